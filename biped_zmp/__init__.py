@@ -1,0 +1,1 @@
+"""biped_zmp: robust cascade ZMP control of a SMART-actuated biped prototype."""
