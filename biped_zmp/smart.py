@@ -1,0 +1,817 @@
+"""SMART nonlinear actuator: the crank-rocker four-bar between a motor and a joint.
+
+The SMART drive (Special Mechatronic Actuator for Robot joinTs; paper section 3,
+Figs. 1-2) is a DC motor with a gearhead driving the *crank* of a four-bar
+linkage whose *rocker* is the robot joint. Crank and coupler ("rod") are real
+links, the rocker and the ground side are virtual; all four lengths differ. The
+transmission ratio ``tr = dgamma/dq`` is finite in mid travel and grows without
+bound at the two toggle positions (crank and coupler collinear), which bound the
+joint travel ``[-q0, q0]``. The paper approximates the exact kinematics by its
+eq. 1,
+
+    tr(q) = g / (q0 sqrt(1 - (q/q0)^2 f(q)^2)),   -q0 <= q <= q0,
+    1 - |xi| <= f(q) <= 1 + |xi|,   (1 - |zeta|) k <= g(q) <= (1 + |zeta|) k,
+
+with ``|xi|, |zeta| << 1``; with ``f = 1`` and ``g = k`` the joint angle is
+``q = q0 sin(phi)`` where ``phi = gamma / k`` is the crank angle from its
+centre. The controller's estimated model (paper section 8) reads
+``q_i = a_i sin((gamma_i - gamma_ci)/236)`` with ``a_1 = 1/6`` (ankle,
+``gamma_c1 = 50``) and ``a_2 = 1/2`` (trunk, ``gamma_c2 = 270``).
+
+Conventions
+-----------
+* ``gamma`` [motor rad]: motor-shaft angle. The gearhead ratio ``N``
+  (``gear_ratio``, 236) relates it to the crank angle,
+  ``phi = phi_c + (gamma - gamma_c) / N`` [rad].
+* ``gamma_c`` (``motor_angle_centre_rad``) is the motor angle at which the
+  joint is at mid travel, ``q(gamma_c) = 0``, and ``phi_c`` is the
+  corresponding crank angle. (Because of the finite coupler the crank is then
+  slightly off the middle of its own travel between toggles; the toggle motor
+  angles are therefore not exactly symmetric about ``gamma_c``.)
+* ``q`` [rad]: rocker angle relative to the bisector of its two extreme
+  (toggle) positions, sign chosen so that ``dq/dgamma > 0`` inside the working
+  travel. Hence ``joint_travel == (-q0, q0)`` exactly.
+* The working travel is the open motor-angle interval between two consecutive
+  toggles, ``(gamma_min, gamma_max)``; the crank travel between them is
+  ``(gamma_max - gamma_min)/N``, equal to pi for the time-ratio-one designs of
+  :func:`ankle_smart_params` and :func:`trunk_smart_params`
+  (``a^2 + d^2 = b^2 + c^2``).
+
+Geometry
+--------
+Crank pivot ``O2`` at the origin, rocker pivot ``O4 = (d, 0)``; crank tip
+``A = a (cos phi, sin phi)``, rocker tip ``B = O4 + c (cos psi, sin psi)``,
+loop closure ``|B - A| = b``, i.e.
+
+    G(phi, psi) = a^2 + c^2 + d^2 - b^2 + 2 d c cos(psi) - 2 a d cos(phi)
+                  - 2 a c cos(psi - phi) = 0.
+
+The closed-form solution and its implicit derivatives
+(``psi' = -G_phi/G_psi``, ``psi'' = -(G_phiphi + 2 G_phipsi psi' + G_psipsi
+psi'^2)/G_psi``) are evaluated with ``pydrake.math`` functions so that the
+kinematics work for ``float``, ``AutoDiffXd`` and ``symbolic.Expression``.
+``G_psi = 0`` (coupler and rocker collinear) never happens in a Grashof
+crank-rocker, so the kinematics are smooth for every crank angle.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Tuple
+
+import numpy as np
+import pydrake.math as drake_math
+from scipy.optimize import brentq, least_squares
+
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+__all__ = [
+    "SmartLinkageParams",
+    "SmartLinkage",
+    "Eq1Fit",
+    "SinApproximationError",
+    "SmartLinkageSystem",
+    "SmartLinkageSystem_",
+    "ankle_smart_params",
+    "trunk_smart_params",
+    "design_time_ratio_one_params",
+    "eq1_transmission_ratio",
+    "PAPER_GEAR_RATIO",
+    "ANKLE_MOTOR_ANGLE_CENTRE",
+    "TRUNK_MOTOR_ANGLE_CENTRE",
+    "ANKLE_SIN_AMPLITUDE",
+    "TRUNK_SIN_AMPLITUDE",
+]
+
+#: Gearhead ratio, motor rad per crank rad (paper section 8: the 1/236 in
+#: ``cos((gamma - gamma_c)/236)``).
+PAPER_GEAR_RATIO = 236.0
+#: Motor-angle centres of the estimated model (paper section 8) [motor rad].
+ANKLE_MOTOR_ANGLE_CENTRE = 50.0
+TRUNK_MOTOR_ANGLE_CENTRE = 270.0
+#: Per-joint multipliers a_i of the estimated model, q_i ~ a_i sin(...) [rad].
+ANKLE_SIN_AMPLITUDE = 1.0 / 6.0
+TRUNK_SIN_AMPLITUDE = 0.5
+
+_LENGTH_FIELDS = (
+    "crank_length_m",
+    "coupler_length_m",
+    "rocker_length_m",
+    "ground_length_m",
+)
+
+
+def _ops(x):
+    """Math namespace for scalar ``x``: ``math`` for floats, else pydrake.math."""
+    if isinstance(x, (float, int)):  # np.float64 is a float subclass
+        return math
+    return drake_math
+
+
+@dataclass(frozen=True)
+class SmartLinkageParams:
+    """Geometry and drive of one SMART crank-rocker linkage.
+
+    Parameters
+    ----------
+    crank_length_m : float
+        Crank ``a`` [m], the real link on the gearhead output; must be the
+        strictly shortest link.
+    coupler_length_m : float
+        Coupler ("rod") ``b`` [m], real link from crank tip to rocker tip.
+    rocker_length_m : float
+        Rocker ``c`` [m], virtual side from the joint axis to the coupler pin.
+    ground_length_m : float
+        Ground ``d`` [m], virtual side from crank axis to joint axis.
+    gear_ratio : float
+        Gearhead ratio ``N`` [motor rad / crank rad], > 0. Default 236.
+    motor_angle_centre_rad : float
+        ``gamma_c`` [motor rad], motor angle at joint mid travel (``q = 0``).
+    assembly_branch : int
+        +1 or -1: which of the two closures of the loop (open / crossed) is
+        used; the rocker tip is ``O4 + c R(branch * beta) (A - O4)/|A - O4|``
+        with ``beta`` the angle at ``O4`` of the triangle ``O4 A B``.
+    crank_half : int
+        +1 or -1: which of the two crank arcs between the toggles is the
+        working travel. +1: from the folded toggle (``|O2 B| = b - a``)
+        counter-clockwise to the extended toggle (``|O2 B| = a + b``);
+        -1: from the extended toggle counter-clockwise to the folded one.
+
+    Raises
+    ------
+    ValueError
+        Non-positive or non-finite length or gear ratio; a loop that cannot
+        be assembled (longest side >= sum of the other three); a crank that is
+        not the strictly shortest link; a non-Grashof linkage
+        (``s + l >= p + q``, the crank cannot turn fully); a branch / half
+        not in {+1, -1}. The message names the field(s) and the allowed range.
+    """
+
+    crank_length_m: float
+    coupler_length_m: float
+    rocker_length_m: float
+    ground_length_m: float
+    gear_ratio: float = PAPER_GEAR_RATIO  # motor rad per crank rad
+    motor_angle_centre_rad: float = 0.0  # motor rad, q(gamma_c) = 0
+    assembly_branch: int = 1  # +1 or -1
+    crank_half: int = 1  # +1 or -1
+
+    def __post_init__(self):
+        for name in _LENGTH_FIELDS + ("gear_ratio",):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(
+                    f"{name} = {v!r} is invalid: allowed range is (0, inf)")
+        if not (isinstance(self.motor_angle_centre_rad, (int, float))
+                and math.isfinite(self.motor_angle_centre_rad)):
+            raise ValueError(
+                f"motor_angle_centre_rad = {self.motor_angle_centre_rad!r} "
+                "must be finite: allowed range is (-inf, inf)")
+        for name in ("assembly_branch", "crank_half"):
+            if getattr(self, name) not in (1, -1):
+                raise ValueError(
+                    f"{name} = {getattr(self, name)!r} is invalid: allowed "
+                    "values are +1 and -1")
+        lengths = {n: float(getattr(self, n)) for n in _LENGTH_FIELDS}
+        longest = max(lengths, key=lengths.get)
+        rest = sum(v for n, v in lengths.items() if n != longest)
+        if lengths[longest] >= rest:
+            raise ValueError(
+                f"the loop cannot be assembled: {longest} = "
+                f"{lengths[longest]:.6g} must be less than the sum of the other "
+                f"three lengths ({rest:.6g}); allowed range for {longest} is "
+                f"(0, {rest:.6g})")
+        a = lengths["crank_length_m"]
+        others = {n: v for n, v in lengths.items() if n != "crank_length_m"}
+        shortest_other = min(others, key=others.get)
+        if not a < others[shortest_other]:
+            raise ValueError(
+                f"crank_length_m = {a:.6g} must be the strictly shortest link "
+                f"for a crank-rocker: allowed range is (0, "
+                f"{others[shortest_other]:.6g}) (< {shortest_other})")
+        if longest == "crank_length_m":  # pragma: no cover - excluded above
+            raise ValueError("crank_length_m must not be the longest link")
+        p_q = sum(v for n, v in others.items() if n != longest)
+        if not a + lengths[longest] < p_q:
+            names = [n for n in others if n != longest]
+            raise ValueError(
+                "Grashof condition violated (crank cannot turn fully, the "
+                "loop cannot be assembled for every crank angle): "
+                f"crank_length_m + {longest} = {a + lengths[longest]:.6g} must "
+                f"be < {names[0]} + {names[1]} = {p_q:.6g}; allowed range for "
+                f"crank_length_m is (0, {p_q - lengths[longest]:.6g})")
+
+    @property
+    def lengths(self) -> Tuple[float, float, float, float]:
+        """``(a, b, c, d)`` = (crank, coupler, rocker, ground) [m]."""
+        return (float(self.crank_length_m), float(self.coupler_length_m),
+                float(self.rocker_length_m), float(self.ground_length_m))
+
+
+@dataclass(frozen=True)
+class Eq1Fit:
+    """Least-squares fit of the paper's eq. 1 to the exact transmission ratio.
+
+    With ``u = q / q0`` and ``s = (2/pi) asin(u)`` (the crank phase of the
+    sin reading ``q = q0 sin(phi)``, scaled to [-1, 1]):
+
+    * ``f(q) = 1 + xi(q)``, ``xi = (1 - u^2) sum_j xi_coefficients[j] u^j``,
+      so that ``f(+-q0) = 1`` and eq. 1 is singular exactly at ``+-q0``;
+    * ``g(q) = k (1 + zeta(q))``, ``zeta = sum_j zeta_coefficients[j]
+      s^(j+1)``, so that ``g(0) = k``. ``zeta`` is a polynomial in ``s``
+      rather than ``u`` because the coupler's asymmetry puts ``sqrt(1 +- u)``
+      terms into the exact ``g``, which are smooth in ``s``.
+
+    The split between ``f`` and ``g`` is not identifiable to first order (a
+    ``(1 - u^2)``-shaped ``xi`` acts like a ``u^2`` term of ``zeta``); a small
+    Tikhonov weight ``regularization`` on the coefficients picks the
+    smallest-norm split.
+
+    Attributes
+    ----------
+    q0_rad : float
+        Half travel of the joint [rad] (the exact rocker half swing).
+    k : float
+        Gain [motor rad / rad of the sin phase]; ~ gear ratio.
+    xi_coefficients, zeta_coefficients : tuple of float
+        Polynomial coefficients as above.
+    max_abs_xi, max_abs_zeta : float
+        ``max |xi|`` and ``max |zeta|`` over the fitted range
+        ``|q| <= fit_fraction q0`` (the polynomials are not meant for
+        extrapolation to the toggles).
+    max_relative_error, rms_relative_error : float
+        ``|tr_eq1 / tr_exact - 1|`` over ``|q| <= fit_fraction q0``.
+    fit_fraction : float
+        Fraction of the half travel used for the fit and the error.
+    regularization : float
+        Tikhonov weight used.
+    """
+
+    q0_rad: float
+    k: float
+    xi_coefficients: Tuple[float, ...]
+    zeta_coefficients: Tuple[float, ...]
+    max_abs_xi: float
+    max_abs_zeta: float
+    max_relative_error: float
+    rms_relative_error: float
+    fit_fraction: float
+    regularization: float
+
+
+@dataclass(frozen=True)
+class SinApproximationError:
+    """Error of the controller's reading ``q ~ a sin((gamma - gamma_c)/N)``.
+
+    Attributes
+    ----------
+    amplitude_rad : float
+        ``a`` used [rad].
+    max_abs_error_rad : float
+        ``max |q_exact(gamma) - a sin((gamma - gamma_c)/N)|`` over the travel.
+    max_relative_error : float
+        ``max_abs_error_rad / q0``.
+    gamma_at_max_rad : float
+        Motor angle where the maximum occurs [motor rad].
+    max_abs_velocity_ratio_error : float
+        ``max |dq/dgamma - (a/N) cos((gamma - gamma_c)/N)|`` [rad / motor rad].
+    max_relative_velocity_ratio_error : float
+        ``max_abs_velocity_ratio_error / (a/N)``.
+    """
+
+    amplitude_rad: float
+    max_abs_error_rad: float
+    max_relative_error: float
+    gamma_at_max_rad: float
+    max_abs_velocity_ratio_error: float
+    max_relative_velocity_ratio_error: float
+
+
+def _xi_poly(u, xi):
+    acc = 0.0 * u
+    for cj in reversed(xi):
+        acc = acc * u + cj
+    return (1.0 - u * u) * acc
+
+
+def _zeta_poly(u, zeta):
+    s = (2.0 / np.pi) * np.arcsin(np.clip(u, -1.0, 1.0))
+    acc = 0.0 * u
+    for cj in reversed(zeta):
+        acc = acc * s + cj
+    return s * acc
+
+
+def eq1_transmission_ratio(q, fit: Eq1Fit):
+    """Paper eq. 1, ``tr(q) = g(q) / (q0 sqrt(1 - (q/q0)^2 f(q)^2))``.
+
+    Parameters
+    ----------
+    q : float or array_like
+        Joint angle [rad], ``|q| < q0``.
+    fit : Eq1Fit
+        Coefficients from :meth:`SmartLinkage.fit_eq1`.
+
+    Returns
+    -------
+    tr : float or ndarray
+        Transmission ratio ``dgamma/dq`` [motor rad / rad].
+    """
+    u = np.asarray(q, dtype=float) / fit.q0_rad
+    f = 1.0 + _xi_poly(u, fit.xi_coefficients)
+    g = fit.k * (1.0 + _zeta_poly(u, fit.zeta_coefficients))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tr = g / (fit.q0_rad * np.sqrt(1.0 - (u * f) ** 2))
+    return tr if np.ndim(tr) else float(tr)
+
+
+class SmartLinkage:
+    """Exact kinematics of a SMART crank-rocker (closed-form loop closure).
+
+    Parameters
+    ----------
+    params : SmartLinkageParams
+        Geometry, gear ratio, centre and branch.
+
+    Notes
+    -----
+    All kinematic methods accept ``gamma`` as ``float``, ``AutoDiffXd`` or
+    ``symbolic.Expression`` and return the same type; no branching on the
+    value is done. ``motor_angle`` and the checks are float-only.
+    """
+
+    def __init__(self, params: SmartLinkageParams):
+        self._p = params
+        a, b, c, d = params.lengths
+        self._a, self._b, self._c, self._d = a, b, c, d
+        self._N = float(params.gear_ratio)
+        self._gc = float(params.motor_angle_centre_rad)
+        self._sig = float(params.assembly_branch)
+        # The rocker direction u(phi) for the chosen branch.
+        phi_e = self._toggle_crank_angle(extended=True)
+        phi_f = self._toggle_crank_angle(extended=False)
+        if params.crank_half == 1:
+            start = phi_f
+            span = (phi_e - phi_f) % (2.0 * math.pi)
+        else:
+            start = phi_e
+            span = (phi_f - phi_e) % (2.0 * math.pi)
+        self._phi_start, self._phi_end = start, start + span
+        us = self._rocker_dir_float(self._phi_start)
+        ue = self._rocker_dir_float(self._phi_end)
+        m = (us[0] + ue[0], us[1] + ue[1])
+        nm = math.hypot(*m)
+        self._umid = (m[0] / nm, m[1] / nm)
+        # Sign so that q increases from start to end.
+        cross_e = self._umid[0] * ue[1] - self._umid[1] * ue[0]
+        self._s = 1.0 if cross_e > 0 else -1.0
+        self._q0 = self._s * math.atan2(
+            cross_e, self._umid[0] * ue[0] + self._umid[1] * ue[1])
+        # Crank angle at joint mid travel, q(phi_c) = 0.
+        self._phi_c = brentq(self._q_of_phi_float, self._phi_start,
+                             self._phi_end, xtol=1e-15, rtol=1e-15)
+        self._gamma_min = self._gc + self._N * (self._phi_start - self._phi_c)
+        self._gamma_max = self._gc + self._N * (self._phi_end - self._phi_c)
+        self._fit_cache = {}
+
+    # ------------------------------------------------------------------ setup
+    @property
+    def params(self) -> SmartLinkageParams:
+        """The linkage parameters."""
+        return self._p
+
+    def _rocker_dir(self, phi, ops):
+        """Unit vector (cos psi, sin psi) of the rocker for crank angle phi."""
+        a, b, c, d = self._a, self._b, self._c, self._d
+        wx = a * ops.cos(phi) - d
+        wy = a * ops.sin(phi)
+        e2 = wx * wx + wy * wy
+        e = ops.sqrt(e2)
+        cb = (c * c + e2 - b * b) / (2.0 * c * e)
+        sb = ops.sqrt(1.0 - cb * cb)
+        ux = (cb * wx - self._sig * sb * wy) / e
+        uy = (cb * wy + self._sig * sb * wx) / e
+        return ux, uy
+
+    def _rocker_dir_float(self, phi):
+        return self._rocker_dir(float(phi), math)
+
+    def _toggle_crank_angle(self, extended: bool) -> float:
+        """Crank angle of the extended (a + b) or folded (b - a) toggle."""
+        a, b, c, d = self._a, self._b, self._c, self._d
+        r = a + b if extended else b - a
+        ca = (r * r + d * d - c * c) / (2.0 * r * d)
+        alpha = math.acos(max(-1.0, min(1.0, ca)))
+        best, best_err = None, math.inf
+        for sgn in (1.0, -1.0):
+            beta = sgn * alpha  # direction of O2 -> B
+            phi = beta if extended else beta + math.pi
+            ux, uy = self._rocker_dir_float(phi)
+            bx, by = d + c * ux, c * uy
+            err = math.hypot(bx - r * math.cos(beta), by - r * math.sin(beta))
+            if err < best_err:
+                best, best_err = phi, err
+        return best
+
+    def _q_of_phi_float(self, phi):
+        ux, uy = self._rocker_dir_float(phi)
+        mx, my = self._umid
+        return self._s * math.atan2(mx * uy - my * ux, mx * ux + my * uy)
+
+    # -------------------------------------------------------------- kinematics
+    def crank_angle(self, gamma):
+        """Crank angle ``phi = phi_c + (gamma - gamma_c)/N`` [rad]."""
+        return self._phi_c + (gamma - self._gc) / self._N
+
+    def joint_angle(self, gamma):
+        """Joint angle ``q`` [rad] for motor angle ``gamma`` [motor rad]."""
+        ops = _ops(gamma)
+        ux, uy = self._rocker_dir(self.crank_angle(gamma), ops)
+        mx, my = self._umid
+        return self._s * ops.atan2(mx * uy - my * ux, mx * ux + my * uy)
+
+    def joint_angle_derivatives(self, gamma):
+        """``(q, dq/dgamma, d2q/dgamma2)`` in closed form.
+
+        Parameters
+        ----------
+        gamma : float, AutoDiffXd or Expression
+            Motor angle [motor rad].
+
+        Returns
+        -------
+        q : scalar
+            Joint angle [rad].
+        dq_dgamma : scalar
+            Velocity ratio ``A_v = 1/tr`` [rad / motor rad].
+        d2q_dgamma2 : scalar
+            [rad / motor rad^2].
+        """
+        ops = _ops(gamma)
+        a, c, d = self._a, self._c, self._d
+        phi = self.crank_angle(gamma)
+        cphi, sphi = ops.cos(phi), ops.sin(phi)
+        ux, uy = self._rocker_dir(phi, ops)  # (cos psi, sin psi)
+        mx, my = self._umid
+        q = self._s * ops.atan2(mx * uy - my * ux, mx * ux + my * uy)
+        # cos(psi - phi), sin(psi - phi)
+        cd = ux * cphi + uy * sphi
+        sd = uy * cphi - ux * sphi
+        # Half partial derivatives of the loop-closure G(phi, psi).
+        g_phi = a * d * sphi - a * c * sd
+        g_psi = -d * c * uy + a * c * sd
+        g_pp = a * d * cphi + a * c * cd
+        g_pq = -a * c * cd
+        g_qq = -d * c * ux + a * c * cd
+        dpsi = -g_phi / g_psi
+        d2psi = -(g_pp + 2.0 * g_pq * dpsi + g_qq * dpsi * dpsi) / g_psi
+        k = self._s / self._N
+        return q, k * dpsi, (k / self._N) * d2psi
+
+    def velocity_ratio(self, gamma):
+        """``A_v = dq/dgamma`` [rad / motor rad]."""
+        return self.joint_angle_derivatives(gamma)[1]
+
+    def transmission_ratio(self, gamma):
+        """``tr = dgamma/dq`` [motor rad / rad]; ``inf`` exactly at a toggle."""
+        v = self.velocity_ratio(gamma)
+        if isinstance(v, float) and v == 0.0:
+            return math.inf
+        return 1.0 / v
+
+    def joint_rate(self, gamma, gamma_dot):
+        """``q_dot = (dq/dgamma) gamma_dot`` [rad/s]."""
+        return self.velocity_ratio(gamma) * gamma_dot
+
+    # ----------------------------------------------------------------- travel
+    @property
+    def toggle_motor_angles(self) -> Tuple[float, float]:
+        """``(gamma_min, gamma_max)`` [motor rad], the toggles bounding the travel."""
+        return (self._gamma_min, self._gamma_max)
+
+    @property
+    def joint_travel(self) -> Tuple[float, float]:
+        """``(q_min, q_max) = (-q0, q0)`` [rad]."""
+        return (-self._q0, self._q0)
+
+    @property
+    def half_travel(self) -> float:
+        """``q0`` [rad], rocker half swing."""
+        return self._q0
+
+    @property
+    def crank_travel(self) -> float:
+        """Crank angle between the two toggles [rad] (pi for time ratio 1)."""
+        return self._phi_end - self._phi_start
+
+    @property
+    def centre_crank_offset(self) -> float:
+        """``phi_c`` minus the middle of the crank travel [rad]."""
+        return self._phi_c - 0.5 * (self._phi_start + self._phi_end)
+
+    def check_motor_angle(self, gamma) -> None:
+        """Raise ValueError unless ``gamma_min < gamma < gamma_max``."""
+        g = gamma.value() if hasattr(gamma, "value") else gamma
+        g = float(g)
+        if not (self._gamma_min < g < self._gamma_max):
+            raise ValueError(
+                f"gamma = {g!r} motor rad is outside the SMART travel: allowed "
+                f"range is the open interval ({self._gamma_min:.6f}, "
+                f"{self._gamma_max:.6f}) motor rad between the toggles")
+
+    def motor_angle(self, q: float) -> float:
+        """Invert ``q(gamma)`` inside the travel (float only).
+
+        Raises
+        ------
+        ValueError
+            If ``q`` is outside ``[-q0, q0]``; names ``q`` and the range.
+        """
+        q = float(q)
+        if not (-self._q0 <= q <= self._q0):
+            raise ValueError(
+                f"q = {q!r} rad is outside the joint travel: allowed range is "
+                f"[{-self._q0:.9f}, {self._q0:.9f}] rad")
+        if q == self._q0:
+            return self._gamma_max
+        if q == -self._q0:
+            return self._gamma_min
+        return brentq(lambda g: self.joint_angle(g) - q, self._gamma_min,
+                      self._gamma_max, xtol=1e-12, rtol=4 * np.finfo(float).eps)
+
+    # ---------------------------------------------------------- approximations
+    def _travel_grid(self, n: int) -> np.ndarray:
+        return np.linspace(self._gamma_min, self._gamma_max, n)
+
+    def fit_eq1(self, fit_fraction: float = 0.95, n_xi: int = 3,
+                n_zeta: int = 4, regularization: float = 1e-5,
+                n_samples: int = 801) -> Eq1Fit:
+        """Least-squares fit of the paper's eq. 1 to the exact ``tr(q)``.
+
+        ``q0`` is the exact half travel (the ends of eq. 1's domain); ``k``,
+        the ``n_xi`` coefficients of ``xi`` and the ``n_zeta`` of ``zeta``
+        (see :class:`Eq1Fit`) minimise the mean squared log-ratio
+        ``log(tr_eq1/tr_exact)`` over ``|q| <= fit_fraction q0`` (uniform in
+        ``q``) plus ``regularization`` times the squared coefficients.
+        Results are cached per argument set.
+        """
+        key = (fit_fraction, n_xi, n_zeta, regularization, n_samples)
+        if key in self._fit_cache:
+            return self._fit_cache[key]
+        if not 0.0 < fit_fraction < 1.0:
+            raise ValueError(
+                f"fit_fraction = {fit_fraction!r}: allowed range is (0, 1)")
+        q0 = self._q0
+        qs = np.linspace(-fit_fraction * q0, fit_fraction * q0, n_samples)
+        # gamma(q): dense table + Newton polishing (q(gamma) is monotonic).
+        gg = self._travel_grid(4001)
+        qq = np.array([self.joint_angle(float(g)) for g in gg])
+        gs = np.interp(qs, qq, gg)
+        for _ in range(4):
+            res = [self.joint_angle_derivatives(float(g)) for g in gs]
+            gs = gs - (np.array([r[0] for r in res]) - qs) / \
+                np.array([r[1] for r in res])
+        tr_exact = np.array([1.0 / self.velocity_ratio(float(g))
+                             for g in gs])
+        u = qs / q0
+        sqrt_n = math.sqrt(n_samples)
+        sqrt_lam = math.sqrt(regularization)
+
+        def model(x):
+            f = 1.0 + _xi_poly(u, x[1:1 + n_xi])
+            g = x[0] * (1.0 + _zeta_poly(u, x[1 + n_xi:]))
+            return g / (q0 * np.sqrt(1.0 - (u * f) ** 2))
+
+        def residual(x):
+            return np.r_[np.log(model(x) / tr_exact) / sqrt_n,
+                         sqrt_lam * x[1:]]
+
+        k0 = q0 * float(self.transmission_ratio(self._gc))
+        x0 = np.r_[k0, np.zeros(n_xi + n_zeta)]
+        x = least_squares(residual, x0, method="lm", xtol=1e-15,
+                          ftol=1e-15).x
+        rel = model(x) / tr_exact - 1.0
+        uu = np.linspace(-fit_fraction, fit_fraction, 2001)
+        xi = tuple(float(v) for v in x[1:1 + n_xi])
+        zeta = tuple(float(v) for v in x[1 + n_xi:])
+        fit = Eq1Fit(
+            q0_rad=q0, k=float(x[0]), xi_coefficients=xi,
+            zeta_coefficients=zeta,
+            max_abs_xi=float(np.max(np.abs(_xi_poly(uu, xi)))),
+            max_abs_zeta=float(np.max(np.abs(_zeta_poly(uu, zeta)))),
+            max_relative_error=float(np.max(np.abs(rel))),
+            rms_relative_error=float(np.sqrt(np.mean(rel ** 2))),
+            fit_fraction=float(fit_fraction),
+            regularization=float(regularization))
+        self._fit_cache[key] = fit
+        return fit
+
+    def eq1_transmission_ratio(self, q, fit: Eq1Fit | None = None):
+        """Eq. 1 at joint angle ``q`` with ``fit`` (default :meth:`fit_eq1`)."""
+        return eq1_transmission_ratio(q, fit if fit is not None
+                                      else self.fit_eq1())
+
+    def sin_approximation_error(self, amplitude_rad: float | None = None,
+                                n_samples: int = 4001) -> SinApproximationError:
+        """Error of ``q ~ a sin((gamma - gamma_c)/N)`` over the travel.
+
+        Parameters
+        ----------
+        amplitude_rad : float, optional
+            ``a`` [rad]; default the half travel ``q0``.
+        """
+        a = self._q0 if amplitude_rad is None else float(amplitude_rad)
+        gg = self._travel_grid(n_samples)
+        res = [self.joint_angle_derivatives(float(g)) for g in gg]
+        q = np.array([r[0] for r in res])
+        dq = np.array([r[1] for r in res])
+        x = (gg - self._gc) / self._N
+        err = np.abs(q - a * np.sin(x))
+        i = int(np.argmax(err))
+        verr = np.abs(dq - a / self._N * np.cos(x))
+        return SinApproximationError(
+            amplitude_rad=a, max_abs_error_rad=float(err[i]),
+            max_relative_error=float(err[i] / self._q0),
+            gamma_at_max_rad=float(gg[i]),
+            max_abs_velocity_ratio_error=float(np.max(verr)),
+            max_relative_velocity_ratio_error=float(np.max(verr) * self._N / a))
+
+
+# ------------------------------------------------------------------ designs
+def _centre_crank_velocity_ratio(q0, rho, d=1.0, **kw):
+    c = d / math.sqrt(rho * rho + math.cos(q0) ** 2)
+    params = SmartLinkageParams(c * math.sin(q0), rho * c, c, d, **kw)
+    lk = SmartLinkage(params)
+    return (lk.velocity_ratio(lk.params.motor_angle_centre_rad)
+            * lk.params.gear_ratio)
+
+
+@functools.lru_cache(maxsize=None)
+def design_time_ratio_one_params(
+        half_swing_rad: float, centre_crank_velocity_ratio: float,
+        ground_length_m: float, gear_ratio: float = PAPER_GEAR_RATIO,
+        motor_angle_centre_rad: float = 0.0, assembly_branch: int = 1,
+        crank_half: int = 1) -> SmartLinkageParams:
+    """Crank-rocker with given half swing, time ratio 1 and centre ``dq/dphi``.
+
+    A crank travel of exactly pi between the toggles (time ratio 1) requires
+    the two toggle positions of the rocker tip to lie on one line through the
+    crank axis; the chord between them then has length ``2a`` and is at
+    distance ``c cos(q0)`` from the joint axis and ``b`` from the crank axis
+    (midpoint), so
+
+        a = c sin(q0),   d^2 = b^2 + c^2 cos^2(q0)   (=> a^2 + d^2 = b^2 + c^2).
+
+    The remaining shape parameter ``rho = b/c`` is solved (brentq) so that
+    ``dq/dphi`` at joint mid travel (``q = 0``) equals
+    ``centre_crank_velocity_ratio``; ``ground_length_m`` sets the scale.
+
+    Raises
+    ------
+    ValueError
+        If no ``rho`` in [0.4, 50] reaches the requested centre ratio.
+    """
+    kw = dict(gear_ratio=gear_ratio, assembly_branch=assembly_branch,
+              crank_half=crank_half)
+    target = float(centre_crank_velocity_ratio)
+    q0 = float(half_swing_rad)
+
+    def resid(rho):
+        return _centre_crank_velocity_ratio(q0, rho, **kw) - target
+
+    grid = np.geomspace(0.4, 50.0, 60)
+    vals = []
+    for r in grid:
+        try:
+            vals.append(resid(r))
+        except ValueError:
+            vals.append(np.nan)
+    vals = np.array(vals)
+    bracket = None
+    for i in range(len(grid) - 1):
+        if np.isfinite(vals[i]) and np.isfinite(vals[i + 1]) \
+                and vals[i] * vals[i + 1] <= 0:
+            bracket = (grid[i], grid[i + 1])
+            break
+    if bracket is None:
+        rng = (np.nanmin(vals) + target, np.nanmax(vals) + target)
+        raise ValueError(
+            f"centre_crank_velocity_ratio = {target!r} is not reachable with "
+            f"half_swing_rad = {q0!r} and time ratio 1: allowed range is about "
+            f"({rng[0]:.6f}, {rng[1]:.6f})")
+    rho = brentq(resid, *bracket, xtol=1e-15, rtol=1e-15)
+    d = float(ground_length_m)
+    c = d / math.sqrt(rho * rho + math.cos(q0) ** 2)
+    return SmartLinkageParams(
+        crank_length_m=c * math.sin(q0), coupler_length_m=rho * c,
+        rocker_length_m=c, ground_length_m=d,
+        motor_angle_centre_rad=float(motor_angle_centre_rad), **kw)
+
+
+def ankle_smart_params() -> SmartLinkageParams:
+    """SMART of the ankle (joint 1): ``q0 = 1/6`` rad, ``gamma_c = 50``.
+
+    Time ratio 1 (crank travel pi between toggles), ``dq/dphi = 1/6`` at
+    joint mid travel, gear ratio 236. Lengths (ground chosen 0.12 m, the rest
+    solved by :func:`design_time_ratio_one_params`):
+
+    ====================  ===========
+    crank ``a``           12.022 mm
+    coupler ``b``         96.400 mm
+    rocker ``c``          72.467 mm
+    ground ``d``          120.000 mm
+    ====================  ===========
+    """
+    return design_time_ratio_one_params(
+        ANKLE_SIN_AMPLITUDE, ANKLE_SIN_AMPLITUDE, 0.12, PAPER_GEAR_RATIO,
+        ANKLE_MOTOR_ANGLE_CENTRE)
+
+
+def trunk_smart_params() -> SmartLinkageParams:
+    """SMART of the trunk / upper joint (joint 2): ``q0 = 1/2`` rad, ``gamma_c = 270``.
+
+    Time ratio 1 (crank travel pi between toggles), ``dq/dphi = 1/2`` at
+    joint mid travel, gear ratio 236. Lengths (ground chosen 0.10 m, the rest
+    solved by :func:`design_time_ratio_one_params`):
+
+    ====================  ===========
+    crank ``a``           36.352 mm
+    coupler ``b``         74.647 mm
+    rocker ``c``          75.825 mm
+    ground ``d``          100.000 mm
+    ====================  ===========
+    """
+    return design_time_ratio_one_params(
+        TRUNK_SIN_AMPLITUDE, TRUNK_SIN_AMPLITUDE, 0.10, PAPER_GEAR_RATIO,
+        TRUNK_MOTOR_ANGLE_CENTRE)
+
+
+# ------------------------------------------------------------------- system
+@TemplateSystem.define("SmartLinkageSystem_")
+def SmartLinkageSystem_(T):
+    """Scalar-type template of :class:`SmartLinkageSystem`."""
+
+    class Impl(LeafSystem_[T]):
+        """Stateless SMART transmission: motor state in, joint state out.
+
+        .. pydrake_system::
+
+            name: SmartLinkageSystem
+            input_ports:
+            - motor_state
+            output_ports:
+            - joint_state
+
+        Ports
+        -----
+        motor_state : 2-vector
+            ``[gamma, gamma_dot]``: motor-shaft angle [motor rad] and speed
+            [motor rad/s].
+        joint_state : 2-vector
+            ``[q, q_dot]``: joint angle from mid travel [rad] and rate
+            [rad/s], ``q = q(gamma)``, ``q_dot = (dq/dgamma) gamma_dot``.
+            Direct feedthrough.
+
+        Parameters
+        ----------
+        params : SmartLinkageParams
+            Linkage parameters (default :func:`trunk_smart_params`).
+        """
+
+        def _construct(self, params: SmartLinkageParams | None = None,
+                       converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            if params is None:
+                params = trunk_smart_params()
+            self.params = params
+            self.linkage = SmartLinkage(params)
+            self._in = self.DeclareVectorInputPort("motor_state", 2)
+            self._out = self.DeclareVectorOutputPort(
+                "joint_state", 2, self._calc_joint_state,
+                prerequisites_of_calc={
+                    self.input_port_ticket(self._in.get_index())})
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, params=other.params, converter=converter)
+
+        def get_motor_state_input_port(self):
+            """Input port ``motor_state`` = [gamma, gamma_dot]."""
+            return self._in
+
+        def get_joint_state_output_port(self):
+            """Output port ``joint_state`` = [q, q_dot]."""
+            return self._out
+
+        def _calc_joint_state(self, context, output):
+            x = self._in.Eval(context)
+            gamma, gamma_dot = x[0], x[1]
+            q, dq, _ = self.linkage.joint_angle_derivatives(gamma)
+            output.SetFromVector(np.array([q, dq * gamma_dot]))
+
+    return Impl
+
+
+SmartLinkageSystem = SmartLinkageSystem_[None]
