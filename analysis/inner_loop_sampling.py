@@ -29,6 +29,10 @@ from biped_zmp.inner_loop import DEFAULT_VOLTAGE_LIMIT_V, SlidingModeGains, samp
 from biped_zmp.motor_space_plant import build_inner_loop_study, tracking_metrics
 
 
+ARMATURE_R_OHM = 4.0  # the lead's true motor (biped_zmp.params.MotorParams)
+ARMATURE_BACK_EMF = 0.02  # V s/rad
+
+
 def bisect(f, lo, hi, tol=1e-4):
     """Root of the increasing-or-decreasing ``f`` on [lo, hi] (sign change assumed)."""
     flo = f(lo)
@@ -73,11 +77,20 @@ def linear_tables(gains: SlidingModeGains) -> None:
     f_crit_off = bisect(
         lambda f: sampled_loop(gains, model.scaled_inertia(f), gamma0=off).spectral_radius - 1,
         1.0, 50.0)
+    import dataclasses
+    j_rotor = bisect(lambda j: sampled_loop(gains, dataclasses.replace(
+        model, rotor_inertia_kg_m2=j)).spectral_radius - 1, model.rotor_inertia_kg_m2, 1e-3,
+        tol=1e-6)
     print()
     print("critical inertia factor (spectral radius = 1): %.2f at the centre, %.2f at +200 motor"
           " rad on both motors" % (f_crit, f_crit_off))
     print("  -> Psi(centre)_11 would have to be %.3g V s^2/rad (printed %.3g); equivalently"
           " the printed gains divided by %.2f" % (psi[0, 0] * f_crit, psi[0, 0], f_crit))
+    print("  -> or the rotor + gear inertia alone raised from %.2g to %.3g kg m^2 (x%.1f);"
+          " mechanical time constant J R/(k_t k_e) = %.0f ms instead of %.0f ms"
+          % (model.rotor_inertia_kg_m2, j_rotor, j_rotor / model.rotor_inertia_kg_m2,
+             1e3 * j_rotor * 4.0 / (0.02 * 0.02),
+             1e3 * model.rotor_inertia_kg_m2 * 4.0 / (0.02 * 0.02)))
     print("critical sample period at the printed inertia: %.3f ms (printed 0.9 ms)"
           % (ts_crit * 1e3))
     print()
@@ -98,27 +111,35 @@ def nonlinear_row(label, gains, *, duration, plant_model=None, plant_umax=None,
     t0 = time.perf_counter()
     sim = study.simulate(duration)
     wall = time.perf_counter() - t0
-    met = tracking_metrics(study.logs(sim), t_start_s=1.0, boundary_layer_rad_per_s=gains.s_a,
+    logs = study.logs(sim)
+    met = tracking_metrics(logs, t_start_s=1.0, boundary_layer_rad_per_s=gains.s_a,
                            voltage_limit_V=gains.voltage_limit_V)
+    # Armature current of the lead's motor (R = 4 ohm, k_e = 0.02 V s/rad), inductance
+    # neglected: i = (U - k_e gamma_dot) / R, with U held over each sample.
+    m = logs["t"] > 1.0
+    i = (logs["u"][:, m] - ARMATURE_BACK_EMF * logs["x"][2:, m]) / ARMATURE_R_OHM
+    i_rms = np.sqrt(np.mean(i ** 2, axis=1))
     amp = max(amplitude[1], 1e-300)
-    print("%-22s %7.3f %13s %13s %13s %13s %11s %11s %5.1f"
+    print("%-22s %7.3f %13s %13s %13s %13s %11s %11s %11s %5.1f"
           % (label, 100 * met["rms_e"][1] / amp,
              "%.3f/%.3f" % tuple(met["max_abs_e"]),
              "%.2f/%.2f" % tuple(met["rms_e"]),
              "%.1f/%.1f" % tuple(met["max_abs_e_dot"]),
              "%.1f/%.1f" % tuple(met["max_abs_phi"]),
              "%.1f/%.1f" % tuple(100 * met["frac_phi_outside"]),
-             "%.0f/%.0f" % tuple(100 * met["frac_saturated"]), wall))
+             "%.0f/%.0f" % tuple(100 * met["frac_saturated"]),
+             "%.2f/%.2f" % tuple(i_rms), wall))
     return met
 
 
 def nonlinear_header(title):
     print(title)
-    print("%-22s %7s %13s %13s %13s %13s %11s %11s %5s"
+    print("%-22s %7s %13s %13s %13s %13s %11s %11s %11s %5s"
           % ("case", "rms e2", "max|e| 1/2", "rms e 1/2", "max|edot|", "max|phi|",
-             "%|phi|>s_a", "% sat", "wall"))
-    print("%-22s %7s %13s %13s %13s %13s %11s %11s %5s"
-          % ("", "% of 50", "motor rad", "motor rad", "rad/s", "rad/s", "1/2", "1/2", "s"))
+             "%|phi|>s_a", "% sat", "i_rms 1/2", "wall"))
+    print("%-22s %7s %13s %13s %13s %13s %11s %11s %11s %5s"
+          % ("", "% of 50", "motor rad", "motor rad", "rad/s", "rad/s", "1/2", "1/2", "A",
+             "s"))
 
 
 def main(argv=None) -> None:

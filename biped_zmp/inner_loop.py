@@ -17,7 +17,65 @@ are evaluated at the *reference* configuration gamma_r (a pure feedforward, "U_h
 eq. 5 does not print the argument, and at the errors seen here the choice changes U_hat by
 well under 1 mV).
 
-RESULTS_PLACEHOLDER
+The 0.9 ms question (PAPER.md section 8, last note) and the amplifier limit
+---------------------------------------------------------------------------
+Numbers from ``analysis/inner_loop_sampling.py`` (printed gains, printed model as the plant,
+trunk tracking ``270 + 50 sin(t)`` motor rad, ankle held at 50).
+
+* **The linear sampled loop diverges.**  Inside the boundary layer the speed gain is
+  ``E_RK (k_l + k_s/s_a) = (8.36, 5.06) V s/rad``; with ``Psi_hat(centre) =
+  [[7.21e-4, 3.40e-4], [3.40e-4, 1.12e-3]] V s^2/rad`` the continuous speed-loop rates are
+  ``eig(Psi^-1 (K + Phi)) = (4.2e3, 1.47e4) rad/s``, ``Ts x rate = (3.8, 13.2)``.  The
+  zero-order-hold closed loop has spectral radius **11.9** (eigenvalue -11.9: a
+  sign-alternating mode at the Nyquist frequency 556 Hz); without saturation the speed error
+  grows 1e-3 -> 20 -> 1e8 rad/s in 2, 6, 10 samples.
+* **A larger inertia would fix it, but is implausible.**  The loop becomes stable when the
+  whole Psi is scaled by **6.6** (6.7 at +200 motor rad), i.e. rotor + gear inertia
+  1.8e-5 kg m^2 instead of 2.6e-6, a mechanical time constant J R/(k_t k_e) of 180 ms for
+  the 4 ohm, 0.02 N m/A motor instead of 26 ms; equivalently the gains divided by 6.6, or a
+  sample period of 0.149 ms instead of 0.9 ms.
+* **Armature dynamics do not fix it.**  A first-order armature lag L/R (back-EMF moved into
+  the circuit) lowers the spectral radius (10.4 at 0.1 ms, 1.9 at 1 ms) but it stays above 1
+  for every L/R up to 10 ms (1.20).
+* **The amplifier's voltage limit does.**  With ``|U| <= U_max`` the loop cannot diverge:
+  the unstable mode grows until U saturates and then settles into a bounded quasi-sliding
+  band, U switching between +-U_max at nearly every sample (period-2 chatter at 556 Hz,
+  96-99 % of ankle samples saturated).  The band scales with U_max (ankle e_dot about
+  ``Ts/2 |Psi^-1 (-1, 1)| U_max = 0.95 rad/s per volt``); tracking stays good because the
+  position integrates the alternating speed error:
+
+  ======  ==============  ===============  ===============  ==============  =========
+  U_max   rms e_2 / 50    max|e| ank/trk   max|e_dot|       max|phi|        i_rms (A)
+  (V)     (%)             (motor rad)      (rad/s)          (rad/s)         ank/trk
+  ======  ==============  ===============  ===============  ==============  =========
+  6       0.13            0.27 / 0.10      12.8 / 8.9       10.9 / 8.5      1.5 / 1.3
+  12      0.32            0.60 / 0.22      25.8 / 17.4      21.6 / 15.6     2.9 / 2.8
+  24      0.78            1.26 / 0.48      39.3 / 25.2      42.7 / 29.8     5.9 / 5.7
+  48      1.71            2.48 / 0.96      60.3 / 45.9      85.2 / 58.4     11.8 / 11.6
+  ======  ==============  ===============  ===============  ==============  =========
+
+  (i_rms: armature current of the lead's motor, (U - k_e gamma_dot)/R with R = 4 ohm.)
+  ``|phi|`` stays inside the printed boundary layer s_a = 20 for U_max <= 10 V (18.0 / 13.2);
+  at 12 V the trunk stays inside (15.6) and the ankle leaves it on 6 % of the samples, by at
+  most 8 % (21.6); at 18 V and above both leave it on 20-60 % of the samples.
+
+**Decision: keep every printed value; the amplifier saturates at U_max = 12 V**
+(:data:`DEFAULT_VOLTAGE_LIMIT_V`).  Reasons: (1) the saturation reading is the only one of the
+three that makes the printed gains work at 0.9 ms without changing a printed number; (2) the
+motor constants fit a 12 V motor (k_e = 0.02 V s/rad: no-load speed 600 rad/s = 5700 rpm
+and 3 A stall current at 12 V; 24 V would mean 11500 rpm at the gearhead input); (3) the
+printed boundary layer s_a = 20 rad/s is about the chatter band a 12 V limit produces
+(max |phi| 21.6 / 15.6), as if it had been sized to the band on the hardware, whereas 24 V
+would need s_a of about 43; (4) the paper's own description (joint errors attracted to a
+"quasi-sliding band" that one state leaves under a large disturbance and returns to) is that
+of a chattering saturated loop, not of a linear one.
+
+Caveats the reading implies: the command is a +-U_max square wave at 556 Hz nearly all the
+time, so (inductance neglected) the armature carries about U_max/R = 2.9 A RMS, some 35 W of
+copper loss per motor at 12 V, whatever the task; a real armature inductance only partly
+filters it (an L/R of 0.1 ms is small against the 0.9 ms half-period).  The band is
+inversely proportional to the inertia the motor actually sees: with half the printed inertia
+the 12 V band doubles (ankle max |phi| 44), with twice the inertia it halves (10.1).
 """
 
 from __future__ import annotations

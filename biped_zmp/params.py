@@ -20,8 +20,9 @@ Calibration (PAPER.md section 8, "notes for calibrating")
 ---------------------------------------------------------
 The trunk and foot are chosen so that the rigid trunk-angle-to-ZMP response is eq. 9's numerator:
 
-* DC gain  -m2 lc2 / (m_total * L/2) * dq2/dgamma2 = -144.1 / 1.185e6 = -1.216e-4 per motor rad,
-  i.e. ``m2 lc2 / m_total = 5.74e-3 m`` with a 0.20 m foot;
+* DC gain  -m2 lc2 k2/(k2 - m2 g lc2) / (m_total * L/2) * dq2/dgamma2 = -144.1 / 1.185e6
+  = -1.216e-4 per motor rad (the trunk compliance k2 lets gravity deflect the trunk 13.5 % beyond
+  its rocker), i.e. ``m2 lc2 k2 / (k2 - m2 g lc2) / m_total = 5.74e-3 m`` with a 0.20 m foot;
 * effective height  ``h_a + l1 + lc2 + I2c / (m2 lc2) = g / 20.30 = 0.4833 m`` so that the zeros
   sit at +-sqrt(144.1/7.1) = +-4.505 rad/s.
 
@@ -117,7 +118,7 @@ class FootParams:
     rear_cell_position_m: float = -0.10
     front_cell_position_m: float = 0.10
     ankle_height_m: float = 0.06  # sole to ankle axis
-    mass_kg: float = 1.71
+    mass_kg: float = 2.88  # foot plate + load cells + adapter; sets eq. 9's DC gain
     com_position_m: float = 0.0  # forward
     com_height_m: float = 0.03
     inertia_about_com_kg_m2: float = 0.006
@@ -204,7 +205,7 @@ def _default_leg() -> LinkParams:
 
 
 def _default_trunk() -> LinkParams:
-    # m2 lc2 / m_total = 0.05 / 8.71 = 5.74e-3 m (eq. 9 DC gain);
+    # m2 lc2 k2/(k2 - m2 g lc2) / m_total = 0.05 * 1.1348 / 9.88 = 5.74e-3 m (eq. 9 DC gain);
     # h_a + l1 + lc2 + I2c/(m2 lc2) = 0.06 + 0.32 + 0.05 + 0.00267/0.05 = 0.4834 m (eq. 9 zeros).
     return LinkParams(mass_kg=1.0, length_m=0.25, com_distance_m=0.05,
                       inertia_about_com_kg_m2=0.00267)

@@ -51,6 +51,13 @@ UNIT_HSV_TOL = 1e-8
 #: rounding shows up as singular values of order sqrt(eps) * s_1).
 MIN_HSV_REL = 1e-7
 
+#: Accepted relative residual of the Riccati equation (scaled by max(1, |A|)).
+RICCATI_RES_TOL = 1e-10
+
+#: Relative regularisations tried in turn when ``beta=None`` and D is singular
+#: (the first one whose Riccati equation is solved accurately is used).
+_AUTO_BETA_REL = (DEFAULT_BETA_REL, 1e-3, 1e-2, 1e-1)
+
 _MARGINAL_MODES = ("split", "factor")
 
 
@@ -206,7 +213,7 @@ def _phase_matrix_gramians(A, B, C, D, beta):
         )
     Q = best
     scale = max(np.linalg.norm(Q), np.linalg.norm(C.T @ np.linalg.solve(Phi, C)), np.finfo(float).tiny)
-    if best_res > 1e-6 * scale * max(1.0, np.linalg.norm(A)):
+    if best_res > RICCATI_RES_TOL * scale * max(1.0, np.linalg.norm(A)):
         raise ValueError(
             "the spectral-factor Riccati equation of the BST is too ill-conditioned "
             f"(relative residual {best_res / scale:.2e}); try a larger beta "
@@ -482,16 +489,15 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
         pi = None
 
     # ---- regularisation ------------------------------------------------------
+    sv = np.linalg.svd(Dr_src, compute_uv=False)
     if beta is None:
         gain = _peak_gain(Ar_src, Br_src, Cr_src, Dr_src)
-        sv = np.linalg.svd(Dr_src, compute_uv=False)
         if p == m and sv.size and sv.min() > np.sqrt(np.finfo(float).eps) * max(gain, sv.max()):
-            beta = 0.0
+            betas = [0.0]
         else:
-            beta = DEFAULT_BETA_REL * max(gain, np.finfo(float).tiny)
-    elif beta == 0.0:
-        sv = np.linalg.svd(Dr_src, compute_uv=False)
-        if sv.min() <= np.sqrt(np.finfo(float).eps) * max(sv.max(), 1e-300) or sv.max() == 0.0:
+            betas = [rel * max(gain, np.finfo(float).tiny) for rel in _AUTO_BETA_REL]
+    else:
+        if beta == 0.0 and (sv.max() == 0.0 or sv.min() <= np.sqrt(np.finfo(float).eps) * sv.max()):
             what = "D of the part being reduced" if pi is not None else "D"
             raise ValueError(
                 f"beta=0 (pure relative-error BST) needs a nonsingular {what}; it is singular "
@@ -499,9 +505,16 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
                 "(or beta=None for the default), or marginal='factor' for a SISO system whose "
                 "relative degree equals the number of kept poles"
             )
+        betas = [beta]
 
     # ---- BST of the stable part ------------------------------------------------
-    hsv, Lc, Lo, U, Vt = _bst_stable(Ar_src, Br_src, Cr_src, Dr_src, beta)
+    for k, beta in enumerate(betas):
+        try:
+            hsv, Lc, Lo, U, Vt = _bst_stable(Ar_src, Br_src, Cr_src, Dr_src, beta)
+            break
+        except ValueError:
+            if k == len(betas) - 1:
+                raise
     hsv_c = np.clip(hsv, 0.0, 1.0)
     n_unit = int(np.sum(hsv_c >= 1.0 - UNIT_HSV_TOL))
     if r < n_unit:

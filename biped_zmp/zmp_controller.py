@@ -549,19 +549,28 @@ class ZmpHinfController(LeafSystem):
             A[sl, sl] = r.A; B[sl] = r.B; Cm[j, sl] = r.C; Dv[j] = r.D; Km[sl, j] = r.K
         self._A, self._B, self._Cm, self._Dv, self._Km = A, B, Cm, Dv, Km
         self._can_condition = (bool(np.any(Km[:, 0])), bool(np.any(Km[:, 1])))
+        # Per-step matrices: [v_C, v_E] = N [x; e];  x+ = M [x; e; dv_C; dv_E]
+        # (conditioning x + Km dv followed by A x + B e, in one product).
+        self._N = np.ascontiguousarray(np.hstack([Cm, Dv.reshape(2, 1)]))
+        self._M = np.ascontiguousarray(np.hstack([A, B.reshape(n, 1), A @ Km]))
+        self._z = np.zeros(n + 3)
+        self._z_head = self._z[: n + 1]
+        self._v = np.zeros(2)
 
         # Ports.
         self._meas_port = self.DeclareVectorInputPort("zmp_measured", 1)
         self._ref_port = self.DeclareVectorInputPort("zmp_reference", 1)
         self._ankle_port = self.DeclareVectorInputPort("ankle_reference_speed", 1)
 
+        # Discrete state groups: three output groups (C++ state output ports, no Python in
+        # the output path) and one internal group [gamma_t, speed, active, x_C, x_E].
         g0 = params.initial_trunk_motor_rad
+        a0 = float(self._initial_active(g0))
         self._trunk_index = self.DeclareDiscreteState(BasicVector(np.array([g0, 0.0, 0.0])))
-        self._active_index = self.DeclareDiscreteState(
-            BasicVector(np.array([float(self._initial_active(g0))])))
+        self._active_index = self.DeclareDiscreteState(BasicVector(np.array([a0])))
         self._error_index = self.DeclareDiscreteState(BasicVector(np.zeros(1)))
-        # Internal: regulator states (at least one element so the group exists).
-        self._x_index = self.DeclareDiscreteState(BasicVector(np.zeros(max(n, 1))))
+        self._int_index = self.DeclareDiscreteState(
+            BasicVector(np.concatenate(([g0, 0.0, a0], np.zeros(n)))))
 
         self._trunk_port = self.DeclareStateOutputPort("trunk_motor_reference",
                                                        self._trunk_index)
@@ -580,7 +589,6 @@ class ZmpHinfController(LeafSystem):
         self._vlim = params.speed_limit_motor_rad_per_s
         self._accel = params.acceleration_output == "backward_difference"
         self._closed = bool(params.zmp_loop_enabled)
-        self._has_x = n > 0
 
     # ---- construction helpers ---------------------------------------------------------------
     @classmethod
@@ -604,12 +612,13 @@ class ZmpHinfController(LeafSystem):
         if not (math.isfinite(g) and p.trunk_min_motor_rad <= g <= p.trunk_max_motor_rad):
             _fail("trunk_motor_rad", f"within [{p.trunk_min_motor_rad}, "
                   f"{p.trunk_max_motor_rad}]", trunk_motor_rad)
+        a = float(self._initial_active(g))
         ds = context.get_mutable_discrete_state()
         ds.get_mutable_vector(self._trunk_index).SetFromVector(np.array([g, 0.0, 0.0]))
-        ds.get_mutable_vector(self._active_index).SetFromVector(
-            np.array([float(self._initial_active(g))]))
+        ds.get_mutable_vector(self._active_index).SetFromVector(np.array([a]))
         ds.get_mutable_vector(self._error_index).SetFromVector(np.zeros(1))
-        ds.get_mutable_vector(self._x_index).SetZero()
+        ds.get_mutable_vector(self._int_index).SetFromVector(
+            np.concatenate(([g, 0.0, a], np.zeros(self._nc + self._ne))))
 
     # ---- accessors --------------------------------------------------------------------------
     def get_zmp_measured_input_port(self):
@@ -646,21 +655,20 @@ class ZmpHinfController(LeafSystem):
 
     def regulator_state_slices(self):
         """Slices of the centre and end regulator states in the internal state group."""
-        return slice(0, self._nc), slice(self._nc, self._nc + self._ne)
+        return slice(3, 3 + self._nc), slice(3 + self._nc, 3 + self._nc + self._ne)
 
     def internal_state_index(self):
-        """DiscreteStateIndex of the stacked regulator states (for tests / diagnostics)."""
-        return self._x_index
+        """DiscreteStateIndex of the internal group ``[gamma_t, speed, active, x_C, x_E]``."""
+        return self._int_index
 
     # ---- the per-step update ----------------------------------------------------------------
     def _update(self, context, discrete_state):
         e = self._sign * (self._ref_port.Eval(context)[0] - self._meas_port.Eval(context)[0])
-        ds_err = discrete_state.get_mutable_value(self._error_index)
-        ds_err[0] = e
+        discrete_state.get_mutable_value(self._error_index)[0] = e
         if not self._closed:
             return
-        trunk = context.get_discrete_state(self._trunk_index).get_value()
-        g_prev, s_prev = trunk[0], trunk[1]
+        xi = context.get_discrete_state(self._int_index).get_value()
+        g_prev, s_prev, a_prev = xi[:3].tolist()
         T = self._T
         g = g_prev + T * s_prev
         # Guard the accumulated position against roundoff past a limit.
@@ -671,7 +679,7 @@ class ZmpHinfController(LeafSystem):
         ap = self._ankle_port
         ff = self._kff * ap.Eval(context)[0] if ap.HasValue(context) else 0.0
 
-        prev_active = int(context.get_discrete_state(self._active_index).get_value()[0])
+        prev_active = int(a_prev)
         active = prev_active
         if self._scheduled:
             d = abs(g - self._gc)
@@ -681,14 +689,16 @@ class ZmpHinfController(LeafSystem):
             elif d < self._d_down:
                 active = REGULATOR_CENTRE
 
-        if self._has_x:
-            x = np.array(context.get_discrete_state(self._x_index).get_value())
-            v_both = self._Cm @ x + self._Dv * e
-            v = v_both[prev_active]
+        n = self._nc + self._ne
+        z = self._z
+        if n:
+            z[:n] = xi[3:]
+            z[n] = e
+            np.dot(self._N, self._z_head, out=self._v)
+            v0, v1 = self._v.tolist()
         else:
-            x = None
-            v_both = self._Dv * e
-            v = v_both[prev_active]
+            v0, v1 = (self._Dv * e).tolist()
+        v = v1 if prev_active else v0
 
         s_cmd = ff + v
         # Speed limit and travel limits (conditional integration).
@@ -706,26 +716,23 @@ class ZmpHinfController(LeafSystem):
             s = s_cmd
         limited = s != s_cmd
 
-        if self._has_x:
-            # Conditioning: standby always tracks the applied share; the active one when the
-            # limits changed its output or when it is the incoming regulator of a switch.
+        new_int = discrete_state.get_mutable_value(self._int_index)
+        if n:
+            # Conditioning: the standby regulator always tracks the applied share; the active
+            # one when the limits changed its output or when it is the incoming one.
             v_applied = (s - ff) if limited else v
             dv0 = 0.0
             dv1 = 0.0
-            if self._can_condition[0] and (active != 0 or limited or prev_active != 0):
-                dv0 = v_applied - v_both[0]
-            if self._can_condition[1] and self._scheduled and (
-                    active != 1 or limited or prev_active != 1):
-                dv1 = v_applied - v_both[1]
-            if dv0 != 0.0 or dv1 != 0.0:
-                x = x + self._Km @ np.array((dv0, dv1))
-            x = self._A @ x + self._B * e
-            discrete_state.get_mutable_value(self._x_index)[:] = x
+            if self._can_condition[0] and (active or limited or prev_active):
+                dv0 = v_applied - v0
+            if self._can_condition[1] and (not active or limited or not prev_active):
+                dv1 = v_applied - v1
+            z[n + 1] = dv0
+            z[n + 2] = dv1
+            np.dot(self._M, z, out=new_int[3:])
+        new_int[:3] = (g, s, float(active))
 
         acc = (s - s_prev) / T if self._accel else 0.0
-        out = discrete_state.get_mutable_value(self._trunk_index)
-        out[0] = g
-        out[1] = s
-        out[2] = acc
+        discrete_state.get_mutable_value(self._trunk_index)[:] = (g, s, acc)
         if active != prev_active:
             discrete_state.get_mutable_value(self._active_index)[0] = float(active)

@@ -277,7 +277,7 @@ def test_anti_windup_clamps_and_leaves_immediately(direction):
     # Internal state conditioned: the regulator's output was matched to the applied 0, so
     # for the next sample it is one integration step, C B e0, away from 0 (not 3 s of wind-up).
     reg = st.sys.regulator_centre
-    x = st.internal()[: reg.order]
+    x = st.internal()[st.sys.regulator_state_slices()[0]]
     assert reg.output(x, e0) == pytest.approx(float(reg.C @ reg.B) * e0, rel=1e-9)
     # Reverse: the speed points inward at the first sample, the position leaves at the next.
     g2, s2, *_ = st.run(np.full(50, -e0))

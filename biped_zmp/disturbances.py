@@ -1,0 +1,241 @@
+"""Disturbance sources of the paper's experiments (section 8-9): platform tilt, foot loads,
+ankle reference motion.
+
+Each is a small LeafSystem whose output is a closed-form function of time, so there is no
+state to integrate and scalar conversion is not needed (sources sit outside the linearized
+sub-diagram).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+
+def _finite(name: str, value, allowed: str = "a finite number"):
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} = {value!r} is outside the allowed range: {allowed}")
+
+
+@dataclass
+class PlatformStep:
+    """A step of the platform tilt, smoothed by a cosine ramp of ``rise_time_s``.
+
+    A true step of position needs infinite acceleration; the ramp's acceleration peak
+    ``pi^2 A / (2 T^2)`` is what excites the ZMP transient of Fig. 23.
+    """
+
+    amplitude_rad: float = 0.0
+    start_time_s: float = 1.0
+    rise_time_s: float = 0.2
+
+    def __post_init__(self):
+        _finite("PlatformStep.amplitude_rad", self.amplitude_rad)
+        _finite("PlatformStep.start_time_s", self.start_time_s)
+        if not (self.start_time_s >= 0):
+            raise ValueError(f"PlatformStep.start_time_s = {self.start_time_s} is outside the "
+                             "allowed range: >= 0")
+        if not (isinstance(self.rise_time_s, (int, float)) and self.rise_time_s > 0):
+            raise ValueError(f"PlatformStep.rise_time_s = {self.rise_time_s!r} is outside the "
+                             "allowed range: > 0")
+
+    def __call__(self, t: float):
+        tau = (t - self.start_time_s) / self.rise_time_s
+        if tau <= 0.0:
+            return 0.0, 0.0, 0.0
+        if tau >= 1.0:
+            return self.amplitude_rad, 0.0, 0.0
+        w = math.pi / self.rise_time_s
+        a = self.amplitude_rad
+        return (0.5 * a * (1 - math.cos(math.pi * tau)), 0.5 * a * w * math.sin(math.pi * tau),
+                0.5 * a * w * w * math.cos(math.pi * tau))
+
+
+@dataclass
+class PlatformSinusoid:
+    """``A sin(2 pi f (t - t0))`` for ``t >= t0`` (faded in over one period to avoid a jerk)."""
+
+    amplitude_rad: float = 0.0
+    frequency_hz: float = 0.5
+    start_time_s: float = 1.0
+
+    def __post_init__(self):
+        _finite("PlatformSinusoid.amplitude_rad", self.amplitude_rad)
+        if not (isinstance(self.frequency_hz, (int, float)) and 0 < self.frequency_hz <= 20):
+            raise ValueError(f"PlatformSinusoid.frequency_hz = {self.frequency_hz!r} is outside "
+                             "the allowed range: (0, 20] Hz")
+        if not (isinstance(self.start_time_s, (int, float)) and self.start_time_s >= 0):
+            raise ValueError(f"PlatformSinusoid.start_time_s = {self.start_time_s!r} is outside "
+                             "the allowed range: >= 0")
+
+    def __call__(self, t: float):
+        return sinusoid_with_fade_in(t, self.amplitude_rad, self.frequency_hz, self.start_time_s)
+
+
+def sinusoid_with_fade_in(t, amplitude, frequency_hz, start_time_s):
+    """Value, rate and acceleration of ``A e(t) sin(w tau)`` with a smooth one-period fade-in
+    ``e = (1 - cos(pi tau / T)) / 2`` (T = one period), then plain sinusoid."""
+    tau = t - start_time_s
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    w = 2 * math.pi * frequency_hz
+    period = 1.0 / frequency_hz
+    s, c = math.sin(w * tau), math.cos(w * tau)
+    if tau >= period:
+        return amplitude * s, amplitude * w * c, -amplitude * w * w * s
+    v = math.pi / period
+    e = 0.5 * (1 - math.cos(v * tau))
+    ed = 0.5 * v * math.sin(v * tau)
+    edd = 0.5 * v * v * math.cos(v * tau)
+    return (amplitude * e * s, amplitude * (ed * s + e * w * c),
+            amplitude * (edd * s + 2 * ed * w * c - e * w * w * s))
+
+
+@dataclass
+class PlatformProfile:
+    """An arbitrary tilt profile through given (time, tilt) samples, cubic with continuous
+    acceleration (Drake ``PiecewisePolynomial``)."""
+
+    times_s: list = field(default_factory=lambda: [0.0, 1.0])
+    tilts_rad: list = field(default_factory=lambda: [0.0, 0.0])
+
+    def __post_init__(self):
+        t = np.asarray(self.times_s, dtype=float)
+        y = np.asarray(self.tilts_rad, dtype=float)
+        if t.ndim != 1 or t.size < 2 or t.shape != y.shape:
+            raise ValueError("PlatformProfile.times_s and tilts_rad must be 1-D lists of the same "
+                             f"length >= 2 (got {t.shape} and {y.shape})")
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+            raise ValueError("PlatformProfile.times_s / tilts_rad must be finite numbers")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError("PlatformProfile.times_s must be strictly increasing")
+        from pydrake.trajectories import PiecewisePolynomial
+
+        self._traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+            t, y.reshape(1, -1), np.zeros((1, 1)), np.zeros((1, 1)))
+        self._d1 = self._traj.derivative(1)
+        self._d2 = self._traj.derivative(2)
+        self._t_end = t[-1]
+        self._y_end = y[-1]
+
+    def __call__(self, t: float):
+        if t >= self._t_end:
+            return self._y_end, 0.0, 0.0
+        t = max(t, 0.0)
+        return (self._traj.value(t)[0, 0], self._d1.value(t)[0, 0], self._d2.value(t)[0, 0])
+
+
+@dataclass
+class FootLoad:
+    """A calibrated mass placed on the foot at ``place_time_s`` and removed at
+    ``remove_time_s`` (``inf``: never).  Paper section 8: 0.5, 1 and 2 kg at front or rear."""
+
+    mass_kg: float = 1.0
+    position_m: float = 0.09  # forward of the ankle along the foot
+    place_time_s: float = 1.0
+    remove_time_s: float = math.inf
+
+    def __post_init__(self):
+        if not (isinstance(self.mass_kg, (int, float)) and 0 < self.mass_kg <= 20):
+            raise ValueError(f"FootLoad.mass_kg = {self.mass_kg!r} is outside the allowed range: "
+                             "(0, 20] kg")
+        _finite("FootLoad.position_m", self.position_m)
+        _finite("FootLoad.place_time_s", self.place_time_s)
+        if not (self.remove_time_s > self.place_time_s):
+            raise ValueError(f"FootLoad.remove_time_s = {self.remove_time_s!r} is outside the "
+                             f"allowed range: > place_time_s = {self.place_time_s}")
+
+
+class PlatformMotionSource(LeafSystem):
+    """Tilt, tilt rate and tilt acceleration of the platform as closed-form functions of time.
+
+    .. pydrake_system::
+
+        name: PlatformMotionSource
+        output_ports:
+        - platform_motion
+
+    ``platform_motion`` (3): tilt [rad] (heel down positive), rate [rad/s], accel [rad/s^2].
+    The tilts of all ``profiles`` add.
+    """
+
+    def __init__(self, profiles=()):
+        super().__init__()
+        self._profiles = list(profiles)
+        self.DeclareVectorOutputPort("platform_motion", 3, self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output):
+        t = context.get_time()
+        total = np.zeros(3)
+        for profile in self._profiles:
+            total += profile(t)
+        output.SetFromVector(total)
+
+
+class FootLoadSource(LeafSystem):
+    """The masses on the foot at time t, in the plant's two load slots.
+
+    .. pydrake_system::
+
+        name: FootLoadSource
+        output_ports:
+        - foot_loads
+
+    At most two loads may be on the foot at the same time (the plant has two slots).
+    """
+
+    def __init__(self, loads=()):
+        super().__init__()
+        self._loads = list(loads)
+        for t in sorted({ld.place_time_s for ld in self._loads}):
+            on = [ld for ld in self._loads if ld.place_time_s <= t < ld.remove_time_s]
+            if len(on) > 2:
+                raise ValueError(f"FootLoadSource.loads: {len(on)} loads on the foot at t = {t} s; "
+                                 "allowed range: at most 2 at a time")
+        self.DeclareVectorOutputPort("foot_loads", 4, self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output):
+        t = context.get_time()
+        value = np.zeros(4)
+        slot = 0
+        for ld in self._loads:
+            if ld.place_time_s <= t < ld.remove_time_s:
+                value[2 * slot] = ld.mass_kg
+                value[2 * slot + 1] = ld.position_m
+                slot += 1
+        output.SetFromVector(value)
+
+
+class AnkleReferenceSource(LeafSystem):
+    """Ankle motor reference: centre plus an optional sinusoid (experiment E5).
+
+    .. pydrake_system::
+
+        name: AnkleReferenceSource
+        output_ports:
+        - ankle_reference
+
+    ``ankle_reference`` (3): position [motor rad], speed [motor rad/s], accel [motor rad/s^2].
+    """
+
+    def __init__(self, centre_rad: float, amplitude_rad: float = 0.0, frequency_hz: float = 0.5,
+                 start_time_s: float = 1.0):
+        super().__init__()
+        _finite("AnkleReferenceSource.centre_rad", centre_rad)
+        _finite("AnkleReferenceSource.amplitude_rad", amplitude_rad)
+        if not (0 < frequency_hz <= 20):
+            raise ValueError(f"AnkleReferenceSource.frequency_hz = {frequency_hz!r} is outside "
+                             "the allowed range: (0, 20] Hz")
+        self._args = (float(amplitude_rad), float(frequency_hz), float(start_time_s))
+        self._centre = float(centre_rad)
+        self.DeclareVectorOutputPort("ankle_reference", 3, self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
+
+    def _calc(self, context, output):
+        y = sinusoid_with_fade_in(context.get_time(), *self._args)
+        output.SetFromVector([self._centre + y[0], y[1], y[2]])
