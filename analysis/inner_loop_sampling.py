@@ -13,7 +13,7 @@ Prints four tables:
 
 Usage::
 
-    python analysis/inner_loop_sampling.py [--duration 6.3] [--umax 6 9 12 18 24 48]
+    python analysis/inner_loop_sampling.py [--duration 6.3] [--umax 6 9 10 12 18 24 48]
 """
 
 from __future__ import annotations

@@ -14,8 +14,8 @@ with E_RK = diag(0.22, 0.22), k_l = diag(37.5, 22.5), k_s = diag(10, 10),
 s_a = (20, 20), Lambda = diag(15, 25) and a 0.9 ms sample.  The controller reads only the
 estimated model (:class:`~biped_zmp.estimated_model.EstimatedMotorModel`); U_hat's matrices
 are evaluated at the *reference* configuration gamma_r (a pure feedforward, "U_hat(reference)";
-eq. 5 does not print the argument, and at the errors seen here the choice changes U_hat by
-well under 1 mV).
+eq. 5 does not print the argument; at the sub-motor-rad errors seen here the choice changes
+U_hat by a few mV, against a +-U_max chatter).
 
 The 0.9 ms question (PAPER.md section 8, last note) and the amplifier limit
 ---------------------------------------------------------------------------
@@ -71,9 +71,10 @@ would need s_a of about 43; (4) the paper's own description (joint errors attrac
 of a chattering saturated loop, not of a linear one.
 
 Caveats the reading implies: the command is a +-U_max square wave at 556 Hz nearly all the
-time, so (inductance neglected) the armature carries about U_max/R = 2.9 A RMS, some 35 W of
-copper loss per motor at 12 V, whatever the task; a real armature inductance only partly
-filters it (an L/R of 0.1 ms is small against the 0.9 ms half-period).  The band is
+time, so (inductance neglected) the armature carries about U_max/R RMS whatever the task:
+2.9 A (ankle) and 2.8 A (trunk) at 12 V, 30-35 W of copper loss per motor; a real armature
+inductance only partly filters it (an L/R of 0.1 ms is small against the 0.9 ms
+half-period).  The band is
 inversely proportional to the inertia the motor actually sees: with half the printed inertia
 the 12 V band doubles (ankle max |phi| 44), with twice the inertia it halves (10.1).
 """

@@ -193,7 +193,13 @@ class InnerLoopStudy:
 
     def logs(self, simulator) -> dict:
         """The four logs as numpy arrays: ``t`` [s], ``x`` (4, n), ``r`` (6, n), ``u`` (2, n),
-        ``phi`` (2, n)."""
+        ``phi`` (2, n).
+
+        All are sampled at ``t_k = k Ts``.  Drake publishes before the discrete update due at
+        the same instant, so ``x[:, k]`` and ``r[:, k]`` are the values at ``t_k`` while
+        ``u[:, k]`` and ``phi[:, k]`` were computed at ``t_(k-1)`` from ``x[:, k-1]`` and
+        ``r[:, k-1]`` (``u[:, k]`` is the voltage held over ``[t_(k-1), t_k)``).
+        """
         ctx = simulator.get_context()
         out = {}
         for key, log in (("x", self.state_log), ("r", self.reference_log),

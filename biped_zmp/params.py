@@ -29,12 +29,10 @@ The trunk and foot are chosen so that the rigid trunk-angle-to-ZMP response is e
 The leg is chosen so that the ankle gravity coefficient ``(m1 lc1 + m2 l1) g`` equals the
 estimate's 20.84 N m.  Eq. 9's DC gain and the estimate's trunk gravity coefficient (13.49 N m)
 cannot both hold for a plausible prototype: 13.49 N m with eq. 9's DC gain would need a 240 kg
-robot on a 0.2 m foot.  The true trunk therefore has ``m2 g lc2 = 0.49 N m`` and the controller's
-estimate overstates it 27-fold (documented in README, tested in ``tests/test_plant.py``).  The
+robot on a 0.2 m foot.  The true trunk therefore has ``m2 g lc2 = 1.47 N m`` and the controller's
+estimate overstates it 9-fold (documented in README, tested in ``tests/test_plant.py``).  The
 four poles of eq. 9 are the hardware force-sensor filter (:mod:`biped_zmp.sensors`).
 """
-
-from __future__ import annotations
 
 import dataclasses
 import math
@@ -83,7 +81,9 @@ class MotorParams:
     # Zero is allowed for idealised (electrically open) studies such as energy conservation.
     back_emf_V_s_per_rad: float = 0.02
     viscous_friction_N_m_s_per_rad: float = 9.5e-5  # (3.9e-2 - 0.02) / 200 from Phi_hat
-    voltage_limit_V: float = 24.0  # amplifier saturation |U| <= limit
+    # Amplifier saturation |U| <= limit: 12 V, the reading that makes the printed sliding-mode
+    # gains work at 0.9 ms (see biped_zmp.inner_loop).
+    voltage_limit_V: float = 12.0
 
     def __post_init__(self):
         _positive(self, "rotor_inertia_kg_m2", "armature_resistance_ohm",
@@ -118,7 +118,7 @@ class FootParams:
     rear_cell_position_m: float = -0.10
     front_cell_position_m: float = 0.10
     ankle_height_m: float = 0.06  # sole to ankle axis
-    mass_kg: float = 2.88  # foot plate + load cells + adapter; sets eq. 9's DC gain
+    mass_kg: float = 6.65  # both feet + force plate + load cells; sets eq. 9's DC gain
     com_position_m: float = 0.0  # forward
     com_height_m: float = 0.03
     inertia_about_com_kg_m2: float = 0.006
@@ -199,16 +199,18 @@ class PlatformParams:
 
 
 def _default_leg() -> LinkParams:
-    # (m1 lc1 + m2 l1) g = (6.0 * 0.30 + 1.0 * 0.32) * 9.81 = 20.80 N m ~ estimate's 20.84.
-    return LinkParams(mass_kg=6.0, length_m=0.32, com_distance_m=0.30,
-                      inertia_about_com_kg_m2=0.05)
+    # Both legs of the double-support prototype lumped into one sagittal link, motors and
+    # gearheads low on the shank.  (m1 lc1 + m2 l1) g = (20 * 0.0583 + 3 * 0.32) * 9.81
+    # = 20.86 N m, the estimate's 20.84 N m (Delta_hat, section 8).
+    return LinkParams(mass_kg=20.0, length_m=0.32, com_distance_m=0.0583,
+                      inertia_about_com_kg_m2=0.17)
 
 
 def _default_trunk() -> LinkParams:
-    # m2 lc2 k2/(k2 - m2 g lc2) / m_total = 0.05 * 1.1348 / 9.88 = 5.74e-3 m (eq. 9 DC gain);
-    # h_a + l1 + lc2 + I2c/(m2 lc2) = 0.06 + 0.32 + 0.05 + 0.00267/0.05 = 0.4834 m (eq. 9 zeros).
-    return LinkParams(mass_kg=1.0, length_m=0.25, com_distance_m=0.05,
-                      inertia_about_com_kg_m2=0.00267)
+    # m2 lc2 k2/(k2 - m2 g lc2) / m_total = 0.15 * 1.1343 / 29.65 = 5.74e-3 m (eq. 9 DC gain);
+    # h_a + l1 + lc2 + I2c/(m2 lc2) = 0.06 + 0.32 + 0.05 + 0.0080/0.15 = 0.4833 m (eq. 9 zeros).
+    return LinkParams(mass_kg=3.0, length_m=0.25, com_distance_m=0.05,
+                      inertia_about_com_kg_m2=0.0080)
 
 
 @dataclass(frozen=True)
@@ -223,13 +225,13 @@ class PrototypeParams:
     trunk_motor: MotorParams = field(default_factory=MotorParams)
     ankle_smart: SmartLinkageParams = field(default_factory=ankle_smart_params)
     trunk_smart: SmartLinkageParams = field(default_factory=trunk_smart_params)
-    # Leg on its ankle linkage: about 12 Hz with the leg's 0.69 kg m^2 about the ankle.
+    # Leg on its ankle linkage: about 12 Hz with the legs' 0.55 kg m^2 about the ankle.
     ankle_compliance: JointComplianceParams = field(
         default_factory=lambda: JointComplianceParams(3900.0, 5.2))
     # Trunk on its linkage: the structural mode of PAPER.md section 3, about 4.2 Hz
-    # (sqrt((4.13 - 0.49) / 0.00517) = 26.5 rad/s), damping ratio about 0.08.
+    # (sqrt((12.4 - 1.47) / 0.0155) = 26.6 rad/s), damping ratio about 0.08.
     trunk_compliance: JointComplianceParams = field(
-        default_factory=lambda: JointComplianceParams(4.13, 0.023))
+        default_factory=lambda: JointComplianceParams(12.4, 0.070))
     end_stops: EndStopParams = field(default_factory=EndStopParams)
     gravity_m_per_s2: float = GRAVITY_M_PER_S2
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 import scipy.linalg as sla
+from scipy.optimize import linear_sum_assignment
 
 __all__ = ["StochasticTruncationResult", "stochastic_balanced_truncation"]
 
@@ -219,6 +220,27 @@ def _phase_matrix_gramians(A, B, C, D, beta):
             f"(relative residual {best_res / scale:.2e}); try a larger beta "
             f"(current beta={beta:g})"
         )
+    if beta == 0.0 and p == C.shape[0] == B.shape[1] and n > 0:
+        # Consistency check (square G, D invertible): the zeros of the spectral
+        # factor W, eig(A - Bw Phi^{-1} (C - Bw' Q)), must be the zeros of G,
+        # eig(A - B D^{-1} C), with right-half-plane ones mirrored.  A
+        # mismatch means that the Hamiltonian eigenvalues were computed
+        # inaccurately (e.g. slow zeros clustered near s = 0 next to fast poles),
+        # in which case the Hankel singular values and the bound are wrong.
+        z_g = np.linalg.eigvals(A - B @ np.linalg.solve(D, C))
+        z_exp = np.where(z_g.real < 0, z_g, -np.conj(z_g))
+        z_w = np.linalg.eigvals(A - Bw @ np.linalg.solve(Phi, C - Bw.T @ Q))
+        cost = np.abs(z_exp[:, None] - z_w[None, :])
+        rows, cols = linear_sum_assignment(cost)
+        err = cost[rows, cols] / (np.abs(z_exp[rows]) + 1e-6 * max(1.0, np.linalg.norm(A, 2)))
+        if err.max() > 1e-2:
+            raise ValueError(
+                "the BST spectral factorization is numerically inaccurate for this system "
+                f"(zeros of the spectral factor off by up to {100 * err.max():.2g} % from the "
+                "zeros of G; typically slow zeros close to s = 0 next to fast poles); the Hankel "
+                "singular values and the error bound would be unreliable. Rescale time or "
+                "pass beta > 0"
+            )
     return P, Q
 
 
@@ -490,12 +512,12 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
 
     # ---- regularisation ------------------------------------------------------
     sv = np.linalg.svd(Dr_src, compute_uv=False)
+    gain = max(_peak_gain(Ar_src, Br_src, Cr_src, Dr_src), np.finfo(float).tiny)
     if beta is None:
-        gain = _peak_gain(Ar_src, Br_src, Cr_src, Dr_src)
         if p == m and sv.size and sv.min() > np.sqrt(np.finfo(float).eps) * max(gain, sv.max()):
             betas = [0.0]
         else:
-            betas = [rel * max(gain, np.finfo(float).tiny) for rel in _AUTO_BETA_REL]
+            betas = [rel * gain for rel in _AUTO_BETA_REL]
     else:
         if beta == 0.0 and (sv.max() == 0.0 or sv.min() <= np.sqrt(np.finfo(float).eps) * sv.max()):
             what = "D of the part being reduced" if pi is not None else "D"
@@ -508,9 +530,13 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
         betas = [beta]
 
     # ---- BST of the stable part ------------------------------------------------
+    # BST is invariant under output scaling G -> G/gain (with beta -> beta/gain):
+    # P and Q, hence the projections, do not change.  Normalising the gain
+    # keeps the Riccati equation well scaled for systems with tiny/huge gain.
     for k, beta in enumerate(betas):
         try:
-            hsv, Lc, Lo, U, Vt = _bst_stable(Ar_src, Br_src, Cr_src, Dr_src, beta)
+            g = float(np.sqrt(np.linalg.norm(Dr_src @ Dr_src.T, 2) + beta**2))
+            hsv, Lc, Lo, U, Vt = _bst_stable(Ar_src, Br_src, Cr_src / g, Dr_src / g, beta / g)
             break
         except ValueError:
             if k == len(betas) - 1:

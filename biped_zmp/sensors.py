@@ -76,10 +76,12 @@ class ForceSensorParams:
             raise ValueError("ForceSensorParams.foot must be a FootParams")
 
     def filter_state_space(self):
-        """Companion-form (A, B, C) of the unity-DC-gain filter of one cell.
+        """Scaled companion form (A, B, C) of the unity-DC-gain filter of one cell.
 
-        The state is the filtered force [N] and its first n-1 time derivatives, so the state
-        has physical units and the output is its first element.
+        State k is the (k)-th time derivative of the filtered force divided by w0^k,
+        w0 = den[-1]^(1/n) the filter's natural frequency: every state is in newtons and of
+        comparable size, which keeps the error-controlled integrator from chasing the huge
+        raw higher derivatives the 556 Hz inner-loop chatter puts into the cell forces.
         """
         den = np.asarray(self.filter_denominator, dtype=float)
         n = len(den) - 1
@@ -90,6 +92,11 @@ class ForceSensorParams:
         B[-1] = den[-1]
         C = np.zeros(n)
         C[0] = 1.0
+        w0 = den[-1] ** (1.0 / n)
+        scale = w0 ** -np.arange(n)  # z = diag(scale) x
+        A = (scale[:, None] * A) / scale[None, :]
+        B = scale * B
+        C = C / scale
         return A, B, C
 
 
@@ -199,7 +206,7 @@ def ForceSensorZmpEstimator_(T):
             xdot = []
             for cell in range(2):
                 xs = x[cell * n:(cell + 1) * n]
-                xdot.extend([xs[k + 1] for k in range(n - 1)])
+                xdot.extend([A[k, k + 1] * xs[k + 1] for k in range(n - 1)])
                 xdot.append(sum(A[-1, k] * xs[k] for k in range(n)) + B[-1] * f[cell])
             # Track the live ZMP while valid; when not, zmp == held and the state freezes.
             xdot.append((zmp - x[2 * n]) / self.params.hold_time_constant_s)

@@ -87,6 +87,19 @@ take over.  The position is continuous by construction (|delta gamma| <= speed l
 A regulator without state (a pure gain) cannot be conditioned; switching to it jumps by the
 gain difference times the error.
 
+Acceleration output
+-------------------
+``"backward_difference"`` (default) gives ``(s_k - s_{k-1})/T``, consistent with the speed.
+The speed regulator of eq. 17 is biproper (high-frequency gain -4.015, Tustin ``D_d`` -3.77;
+times Du/De = 2740 if the scaled design is used), so a *step* in the error steps the speed and
+the difference is a one-sample impulse: 0.01 ZMP units -> about 100 motor rad/s -> 1.1e5
+motor rad/s^2, which times the trunk's Psi_hat ~ 1.1e-3 V s^2/rad is ~130 V of feedforward
+for one sample (the inner loop's amplifier clips it).  Clamping at a travel limit and the
+speed limit give the same kind of impulse.  With a filtered ZMP (the hardware force-sensor
+filter) the error has no steps and the difference is smooth.  ``"zero"`` drops the term; in
+the loop band (about 1 rad/s) the acceleration is about the speed times 1 rad/s, so its
+feedforward is worth ~0.1 V at most.
+
 Feedforward (section 9): ``s_cmd = K_FF gamma_r1_dot + v`` with K_FF = 1.25; the position
 integrates the total speed (feedforward included).
 
@@ -94,11 +107,18 @@ With ``zmp_loop_enabled=False`` the system holds the trunk set point at its init
 (speed and acceleration 0, no feedforward), still reports the ZMP error, and accepts
 ``regulator_centre=None`` (see :meth:`ZmpHinfController.open_loop`).
 
-Per-step cost (pydrake 1.51, this machine; ``tests/test_zmp_controller.py`` prints it): see
-:data:`MEASURED_UPDATE_COST_US`.
-"""
+Timing in a diagram: the update at ``t_k`` reads the inputs at ``t_k``; a system that updates at
+the same instant (the 0.9 ms sliding-mode loop) reads this system's output from before that
+update, i.e. the set point computed at ``t_{k-1}``, as a hardware cascade of two sampled loops
+would.  Likewise a ``LogVectorOutput`` with period T records at ``t_k`` the value computed at
+``t_{k-1}`` (Drake publishes before the discrete update of the same time).
 
-from __future__ import annotations
+Per-step cost (pydrake 1.51, measured by ``tests/test_zmp_controller.py::test_per_step_cost``,
+regulators of order 5 and 1): the update callback about 17 us, one sample in a Simulator about
+24 us (a C++ ``ZeroOrderHold`` alone: 1-2 us), i.e. under 3 % of real time at 0.9 ms.  Most of
+it is pybind calls (three input ``Eval``, state reads and writes, about 1 us each); the
+regulator algebra is two small ``np.dot`` calls into preallocated buffers.
+"""
 
 import dataclasses
 import math
@@ -107,12 +127,14 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 import scipy.linalg as sla
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 __all__ = [
     "REGULATOR_CENTRE",
     "REGULATOR_END",
     "TRUNK_REFERENCE_LAYOUT",
+    "TrunkMotorReference",
     "ZmpControllerParams",
     "DiscreteRegulator",
     "speed_regulator_tf",
@@ -129,11 +151,7 @@ REGULATOR_END = 1
 #: acceleration [motor rad/s^2] of the trunk motor set point (gamma_2 in the paper's model,
 #: centre 270).  Same sign as the trunk motor angle.
 TRUNK_REFERENCE_LAYOUT = ("gamma_t_rad", "gamma_t_dot_rad_per_s", "gamma_t_ddot_rad_per_s2")
-
-#: Wall time of one discrete update measured by the tests (two regulators, orders 5 and 1).
-#: Filled in from ``tests/test_zmp_controller.py::test_per_step_cost`` on the machine that
-#: wrote this module; see the report in that test's output.
-MEASURED_UPDATE_COST_US = 24.0
+TrunkMotorReference = namedview("TrunkMotorReference", list(TRUNK_REFERENCE_LAYOUT))
 
 _DISCRETIZATIONS = ("tustin", "zoh")
 _REGULATOR_OUTPUTS = ("position", "speed")
@@ -521,6 +539,7 @@ class ZmpHinfController(LeafSystem):
         if not isinstance(params, ZmpControllerParams):
             _fail("params", "a ZmpControllerParams", type(params).__name__)
         params.validate()
+        params = dataclasses.replace(params)  # a private copy: later edits do not leak in
         self._params = params
         T = params.sample_period_s
         self._T = T

@@ -31,7 +31,7 @@ def _frictionless():
     return PrototypeParams(
         ankle_motor=motor, trunk_motor=motor,
         ankle_compliance=JointComplianceParams(3900.0, 0.0),
-        trunk_compliance=JointComplianceParams(4.13, 0.0),
+        trunk_compliance=JointComplianceParams(12.4, 0.0),
         end_stops=EndStopParams(damping_N_m_s_per_rad=0.0))
 
 

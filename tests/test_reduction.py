@@ -310,7 +310,11 @@ def test_paper_eq15_to_eq16():
           f"bound(6) = {resA.error_bound:.5f}")
     pA, zA, d15A, d16A = _summary("A: factor (alpha=-0.1), pole -0.02 kept", resA.reduced, f15, f16)
     # Same, with the kept pole -0.02 replaced by an exact integrator, as in eq. 16.
-    zpkA = ct.zpk(zA, [pp for pp in pA if abs(pp + 0.02) > 1e-9] + [0.0], EQ16_GAIN)
+    tfA = ct.tf(resA.reduced)
+    numA, denA = np.ravel(tfA.num[0][0]), np.ravel(tfA.den[0][0])
+    den_rest, rem = np.polydiv(denA, [1.0, 0.02])
+    assert np.max(np.abs(rem)) < 1e-8 * np.max(np.abs(denA))  # -0.02 is an exact pole
+    zpkA = ct.tf(numA, np.polymul(den_rest, [1.0, 0.0]))
     # gain check: the high-frequency gain lim s C(s) is preserved (D of K N / D is kept)
     assert_allclose(np.real(1e6j * siso(resA.reduced, [1e6])[0]), EQ15_GAIN, rtol=1e-3)
     pA0, zA0, d15A0, d16A0 = _summary("A0: factor, -0.02 -> 0 (eq. 16 form)", zpkA, f15, f16)

@@ -8,7 +8,6 @@ sample are known exactly; one test runs it inside a Simulator diagram with a fee
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import control as ct
@@ -416,6 +415,16 @@ def test_open_loop_holds_set_point():
 def test_bad_params_raise_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         ZmpControllerParams(**{field: value})
+
+
+def test_params_load_from_yaml():
+    from pydrake.common.yaml import yaml_load_typed
+    p = yaml_load_typed(schema=ZmpControllerParams,
+                        data="error_sign: -1\nk_ff: 1.0\nregulator_output: speed\n")
+    assert (p.error_sign, p.k_ff, p.regulator_output) == (-1, 1.0, "speed")
+    bad = yaml_load_typed(schema=ZmpControllerParams, data="sample_period_s: -0.001\n")
+    with pytest.raises(ValueError, match="sample_period_s"):
+        ZmpHinfController(C16, None, bad)
 
 
 def test_params_validate_after_mutation():

@@ -1,0 +1,278 @@
+"""The paper's cascade as one Drake diagram (section 8, Fig. 12 and 20).
+
+::
+
+    platform, foot loads --> BipedPlant --load cells--> ForceSensorZmpEstimator --zmp-->
+      ZmpHinfController (+ K_FF ankle speed, centre/end scheduling) --trunk reference-->
+      SlidingModeController (0.9 ms) --U [V]--> BipedPlant
+
+The ankle motor follows its own reference (centre, or the E5 sinusoid); the trunk follows the
+outer loop.  With ``closed_loop=False`` the outer loop holds the trunk set point (the paper's
+open-loop comparisons: inner loop on, ZMP loop off).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (ConstantVectorSource, Gain, LogVectorOutput, MatrixGain,
+                                        Multiplexer, RandomSource)
+from pydrake.common import RandomDistribution
+
+from biped_zmp.disturbances import (AnkleReferenceSource, FootLoad, FootLoadSource,
+                                    PlatformMotionSource)
+from biped_zmp.inner_loop import SlidingModeController, SlidingModeGains
+from biped_zmp.params import PrototypeParams
+from biped_zmp.plant import BipedPlant, _Constants, evaluate_prototype, holding_voltage
+from biped_zmp.sensors import ForceSensorParams, ForceSensorZmpEstimator
+from biped_zmp.zmp_controller import ZmpControllerParams, ZmpHinfController
+
+
+#: Error sign of the printed controllers: e = zmp_measured - zmp_reference (ZmpControllerParams
+#: convention -1).  With eq. 9's negative DC gain and K_red = -4.015 this is the only sign
+#: that closes a stable loop (tests/test_cascade.py).
+PAPER_ERROR_SIGN = -1
+
+#: Du / De of eq. 11: the printed controllers act on the scaled plant G_Pe, so on the unscaled
+#: plant (ZMP in normalised units, trunk in motor rad) they are multiplied by Du / De.
+#: On the unscaled G_P the printed eq. 16 leaves a closed-loop pole at -3.7e-4 rad/s (no
+#: regulation at all); on G_Pe the slowest pole is at -1.16 rad/s, the bandwidth the paper
+#: reports (settling in about 2 s).
+PAPER_SCALING = 740.0 / 0.27
+
+
+def default_regulator():
+    """The regulator the cascade uses unless told otherwise: the paper's eq. 16 for the
+    unscaled plant, ``(Du/De) C_red(s)``, mapping the ZMP error to the trunk position set
+    point [motor rad]."""
+    from biped_zmp.zmp_controller import paper_eq16_regulator
+
+    return PAPER_SCALING * paper_eq16_regulator()
+
+
+@dataclass
+class CascadeConfig:
+    """Everything one closed-loop (or open-loop) run is made of."""
+
+    prototype: PrototypeParams = field(default_factory=PrototypeParams)
+    sensors: ForceSensorParams | None = None  # None: defaults on the prototype's foot
+    inner_loop: SlidingModeGains = field(default_factory=SlidingModeGains)
+    outer_loop: ZmpControllerParams | None = None  # None: defaults + the reading's error sign
+    regulator_centre: object = None  # python-control SISO; None: default_regulator()
+    regulator_end: object = None  # None: no scheduling
+    closed_loop: bool = True
+    zmp_reference: float = 0.0
+    platform_profiles: list = field(default_factory=list)
+    foot_loads: list = field(default_factory=list)
+    ankle_amplitude_rad: float = 0.0
+    ankle_frequency_hz: float = 0.5
+    ankle_start_time_s: float = 1.0
+    initial_ankle_motor_rad: float | None = None  # None: the ankle SMART centre
+    initial_trunk_motor_rad: float | None = None  # None: the trunk SMART centre
+    force_noise_std_N: float = 0.0
+    noise_seed: int = 0
+    log_period_s: float = 0.005
+
+    def __post_init__(self):
+        if not isinstance(self.prototype, PrototypeParams):
+            raise ValueError("CascadeConfig.prototype must be a PrototypeParams")
+        if not (math.isfinite(self.zmp_reference) and -1.0 < self.zmp_reference < 1.0):
+            raise ValueError(f"CascadeConfig.zmp_reference = {self.zmp_reference!r} is outside "
+                             "the allowed range: (-1, 1) (normalised ZMP, +-1 = foot edge)")
+        if not (self.force_noise_std_N >= 0 and math.isfinite(self.force_noise_std_N)):
+            raise ValueError(f"CascadeConfig.force_noise_std_N = {self.force_noise_std_N!r} is "
+                             "outside the allowed range: a finite number >= 0")
+        if not (self.log_period_s > 0 and math.isfinite(self.log_period_s)):
+            raise ValueError(f"CascadeConfig.log_period_s = {self.log_period_s!r} is outside the "
+                             "allowed range: > 0")
+        for ld in self.foot_loads:
+            if not isinstance(ld, FootLoad):
+                raise ValueError("CascadeConfig.foot_loads must hold FootLoad items")
+
+
+@dataclass
+class CascadeDiagram:
+    """A built cascade and handles to its parts and logs."""
+
+    diagram: object
+    plant: object
+    estimator: object
+    inner_loop: object
+    outer_loop: object
+    loggers: dict
+    config: CascadeConfig
+    initial_state: np.ndarray
+
+    def simulate(self, duration_s: float, *, realtime_rate: float = 0.0):
+        """Run from the initial condition for ``duration_s``; return a :class:`CascadeLog`."""
+        if not (duration_s > 0 and math.isfinite(duration_s)):
+            raise ValueError(f"duration_s = {duration_s!r} is outside the allowed range: > 0")
+        simulator = Simulator(self.diagram)
+        self.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()) \
+            .SetContinuousState(self.initial_state)
+        simulator.set_target_realtime_rate(realtime_rate)
+        integrator = simulator.get_mutable_integrator()
+        integrator.set_target_accuracy(1e-4)
+        simulator.Initialize()
+        simulator.AdvanceTo(duration_s)
+        return CascadeLog.from_context(self, simulator.get_context())
+
+
+@dataclass
+class CascadeLog:
+    """Logged signals of one run, as numpy arrays on their own time grids."""
+
+    t: np.ndarray
+    signals: dict
+
+    @classmethod
+    def from_context(cls, cascade: CascadeDiagram, context):
+        signals = {}
+        t = None
+        for name, logger in cascade.loggers.items():
+            log = logger.FindLog(context)
+            if t is None:
+                t = log.sample_times().copy()
+            signals[name] = log.data().copy()
+        return cls(t=t, signals=signals)
+
+    def __getitem__(self, name):
+        return self.signals[name]
+
+
+def _initial_state(params: PrototypeParams, gamma1: float, gamma2: float) -> np.ndarray:
+    from biped_zmp.plant import static_equilibrium_state
+
+    return static_equilibrium_state(params, gamma1, gamma2)
+
+
+def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram:
+    """Wire plant, estimator, inner and outer loop and the disturbance sources.
+
+    Exported diagram ports: none are left open; every input is driven by the configured
+    sources.  Logged signals (``CascadeDiagram.loggers``): ``state``, ``true_zmp``, ``zmp``,
+    ``contact_valid``, ``load_cell_forces``, ``motor_command``, ``sliding_variables``,
+    ``trunk_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
+    ``ankle_reference``.
+    """
+    config = CascadeConfig() if config is None else config
+    p = config.prototype
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(BipedPlant(p))
+    plant.set_name("biped_plant")
+
+    gamma1 = (p.ankle_smart.motor_angle_centre_rad if config.initial_ankle_motor_rad is None
+              else config.initial_ankle_motor_rad)
+    gamma2 = (p.trunk_smart.motor_angle_centre_rad if config.initial_trunk_motor_rad is None
+              else config.initial_trunk_motor_rad)
+    x0 = _initial_state(p, gamma1, gamma2)
+    K = _Constants(p)
+    static = evaluate_prototype(K, x0, holding_voltage(p, x0), (0.0, 0.0, 0.0), (0.0,) * 4)
+    sensor_params = config.sensors or ForceSensorParams(foot=p.foot)
+    estimator = builder.AddSystem(ForceSensorZmpEstimator(
+        sensor_params, initial_cell_forces_N=tuple(float(v) for v in static["cells"])))
+    estimator.set_name("force_sensor_zmp_estimator")
+
+    smc = builder.AddSystem(SlidingModeController(config.inner_loop))
+    smc.set_name("sliding_mode_controller")
+
+    outer_params = config.outer_loop
+    if outer_params is None:
+        outer_params = ZmpControllerParams()
+    import dataclasses
+
+    changes = dict(initial_trunk_motor_rad=gamma2, zmp_loop_enabled=config.closed_loop)
+    if config.outer_loop is None:
+        # The set point must stay inside the true prototype's end stops (which lie inside the
+        # SMART toggles, asymmetric about the centre): anti-windup 10 motor rad before them.
+        changes.update(trunk_min_motor_rad=K.stop_lo[1] + 10.0,
+                       trunk_max_motor_rad=K.stop_hi[1] - 10.0,
+                       trunk_centre_motor_rad=p.trunk_smart.motor_angle_centre_rad,
+                       error_sign=PAPER_ERROR_SIGN,
+                       # A backward-differenced speed turns every error step into a one-sample
+                       # acceleration spike of ~1e5 motor rad/s^2 (130 V of inner-loop
+                       # feedforward); the inner loop gets the set point's position and speed.
+                       acceleration_output="zero")
+    outer_params = dataclasses.replace(outer_params, **changes)
+    regulator = config.regulator_centre
+    if regulator is None and config.closed_loop:
+        regulator = default_regulator()
+    outer = builder.AddSystem(ZmpHinfController(regulator, config.regulator_end, outer_params))
+    outer.set_name("zmp_hinf_controller")
+
+    platform = builder.AddSystem(PlatformMotionSource(config.platform_profiles))
+    platform.set_name("platform_motion")
+    loads = builder.AddSystem(FootLoadSource(config.foot_loads))
+    loads.set_name("foot_loads")
+    ankle = builder.AddSystem(AnkleReferenceSource(
+        gamma1, config.ankle_amplitude_rad, config.ankle_frequency_hz, config.ankle_start_time_s))
+    ankle.set_name("ankle_reference")
+    zmp_ref = builder.AddSystem(ConstantVectorSource([config.zmp_reference]))
+    zmp_ref.set_name("zmp_reference")
+
+    builder.Connect(platform.get_output_port(), plant.get_platform_motion_input_port())
+    builder.Connect(loads.get_output_port(), plant.get_foot_loads_input_port())
+    builder.Connect(smc.GetOutputPort("motor_command_V"), plant.get_motor_voltage_input_port())
+    builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
+    builder.Connect(plant.GetOutputPort("load_cell_forces"),
+                    estimator.get_load_cell_forces_input_port())
+    if config.force_noise_std_N > 0:
+        noise = builder.AddSystem(RandomSource(RandomDistribution.kGaussian, 2,
+                                               sampling_interval_sec=smc_period(config)))
+        noise.set_name("force_noise")
+        scale = builder.AddSystem(Gain(config.force_noise_std_N, 2))
+        builder.Connect(noise.get_output_port(), scale.get_input_port())
+        builder.Connect(scale.get_output_port(), estimator.get_force_noise_input_port())
+    else:
+        zero = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
+        builder.Connect(zero.get_output_port(), estimator.get_force_noise_input_port())
+    builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp_measured"))
+    builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
+    ankle_speed = builder.AddSystem(MatrixGain(np.array([[0.0, 1.0, 0.0]])))
+    builder.Connect(ankle.get_output_port(), ankle_speed.get_input_port())
+    builder.Connect(ankle_speed.get_output_port(), outer.GetInputPort("ankle_reference_speed"))
+    # [ankle (pos, speed, acc), trunk (pos, speed, acc)] -> MotorReference layout.
+    mux = builder.AddSystem(Multiplexer([3, 3]))
+    builder.Connect(ankle.get_output_port(), mux.get_input_port(0))
+    builder.Connect(outer.GetOutputPort("trunk_motor_reference"), mux.get_input_port(1))
+    permute = np.zeros((6, 6))
+    for row, col in enumerate((0, 3, 1, 4, 2, 5)):
+        permute[row, col] = 1.0
+    reorder = builder.AddSystem(MatrixGain(permute))
+    builder.Connect(mux.get_output_port(), reorder.get_input_port())
+    builder.Connect(reorder.get_output_port(), smc.GetInputPort("motor_reference"))
+
+    period = config.log_period_s
+    loggers = {}
+    for name, port in (("state", plant.GetOutputPort("state")),
+                       ("true_zmp", plant.GetOutputPort("true_zmp")),
+                       ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
+                       ("zmp", estimator.GetOutputPort("zmp")),
+                       ("contact_valid", estimator.GetOutputPort("contact_valid")),
+                       ("motor_command", smc.GetOutputPort("motor_command_V")),
+                       ("sliding_variables", smc.GetOutputPort("sliding_variables")),
+                       ("trunk_reference", outer.GetOutputPort("trunk_motor_reference")),
+                       ("active_regulator", outer.GetOutputPort("active_regulator")),
+                       ("platform_motion", platform.get_output_port()),
+                       ("foot_loads", loads.get_output_port()),
+                       ("ankle_reference", ankle.get_output_port())):
+        logger = LogVectorOutput(port, builder, period)
+        logger.set_name(f"log_{name}")
+        loggers[name] = logger
+    diagram = builder.Build()
+    diagram.set_name("biped_zmp_cascade")
+    return CascadeDiagram(diagram=diagram, plant=plant, estimator=estimator, inner_loop=smc,
+                          outer_loop=outer, loggers=loggers, config=config, initial_state=x0)
+
+
+def smc_period(config: CascadeConfig) -> float:
+    return config.inner_loop.sample_period_s
+
+
+def simulate_cascade(config: CascadeConfig | None = None, duration_s: float = 5.0) -> CascadeLog:
+    """Build and run in one call."""
+    return build_cascade_diagram(config).simulate(duration_s)
