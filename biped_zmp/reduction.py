@@ -7,6 +7,11 @@ AB09BD, AB09MD and AB09ND; there is no AB09HD wrapper) provides BST, so this
 module implements the square-root BST algorithm of SLICOT ``AB09HD`` /
 MATLAB ``bstmr`` in numpy/scipy.
 
+Parameter names follow AB09HD: ``alpha`` is the stability boundary that
+separates the part that is reduced from the kept (unstable / marginal) part,
+and ``beta`` is the absolute/relative weighting that regularises systems with
+singular feedthrough (strictly proper systems such as the paper's eq. 15).
+
 References
 ----------
 .. [Green88] M. Green, "Balanced stochastic realizations", Linear Algebra and
@@ -327,10 +332,13 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
         (``None``): 0 if ``D`` is square and nonsingular (smallest singular
         value > sqrt(eps) times the peak gain), otherwise
         ``DEFAULT_BETA_REL = 1e-4`` times the peak gain (estimated on a
-        frequency grid) of the part being reduced.  A smaller beta makes the
-        method closer to relative-error reduction but the Riccati equation
-        worse conditioned (the spectral factor gets zeros near
-        ``|C B| / beta``); a large beta tends to ordinary balanced truncation.
+        frequency grid) of the part being reduced; if the Riccati equation is
+        then not solved accurately, 1e-3, 1e-2 and 1e-1 times the peak gain
+        are tried in turn (the value used is returned in the result).  A
+        smaller beta makes the method closer to relative-error reduction but
+        the Riccati equation worse conditioned (for relative degree one the
+        spectral factor gets a zero near ``-|C B| / beta``); a large beta tends
+        to ordinary (absolute-error) balanced truncation.
     marginal : {"split", "factor"}, optional
         How the poles with ``Re(p) >= alpha`` are handled.
 
@@ -347,8 +355,11 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
         factor cancels in ``G^{-1}(G - Gr) = Gb^{-1}(Gb - Gbr)`` the error
         bound is then a true relative-error bound for ``G`` itself; and for a
         strictly proper ``G`` of relative degree ``k`` ``Gb`` is biproper, so no
-        regularisation is needed.  This is how the printed eq. 16 is obtained
-        from eq. 15 (``C = K N / ((s + 0.02) D)``, reduce ``K N / D``).
+        regularisation is needed.  For the paper's controller this means
+        ``C = K N / ((s + 0.02) D)`` and reducing the biproper ``K N / D``; it
+        reproduces the printed eq. 16 (poles and zeros within ~2 %, with the
+        kept pole at -0.02 instead of eq. 16's exact integrator).  The paper
+        does not say how it handled the near-integrator.
 
     Returns
     -------
@@ -367,7 +378,9 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
         if ``marginal="factor"`` is used on a non-SISO system or one whose
         relative degree is smaller than the number of kept poles; if ``order``
         would truncate a unit singular value (right-half-plane zero) or
-        exceeds the minimal order; or if the Riccati equation cannot be solved.
+        exceeds the minimal order; or if the Riccati equation cannot be solved
+        accurately (residual check, and for ``beta = 0`` a check that the
+        zeros of the spectral factor are the mirrored zeros of G).
 
     Notes
     -----
@@ -375,13 +388,16 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
     Hankel singular values, ``bound = prod (1 + s_i)/(1 - s_i) - 1`` and, on the
     imaginary axis (AB09HD: ``||inv(conj(W)) (G1 - G1r)||_inf <= bound``):
 
-    * ``beta = 0``, ``marginal="factor"`` or no kept poles: relative error
-      ``max_w ||G(jw)^{-1} (G(jw) - Gr(jw))|| <= bound`` (and the multiplicative
-      error with ``Gr^{-1}``), because ``|W(jw)| = |G(jw)|`` for square G.
+    * ``beta = 0`` and either no kept poles or ``marginal="factor"``:
+      relative error ``max_w ||G(jw)^{-1} (G(jw) - Gr(jw))|| <= bound`` (and
+      the multiplicative error with ``Gr^{-1}``), because ``W(jw)^* W(jw) =
+      G(jw) G(jw)^*`` for square G.
     * ``beta > 0``: the weighting is ``W~W = G G~ + beta^2 I``; for SISO
       ``|G - Gr| <= bound * sqrt(|G|^2 + beta^2)`` -- relative where
       ``|G| >> beta``, absolute (``<= bound * beta``) where ``|G| << beta``
-      (e.g. at high frequency for strictly proper G).
+      (e.g. at high frequency for strictly proper G).  With
+      ``marginal="factor"`` this holds for ``Gb = G pi``, i.e.
+      ``|G - Gr| <= bound * sqrt(|G|^2 + beta^2 / |pi|^2)``.
     * ``marginal="split"`` with kept poles: ``G`` is replaced by the stable part
       ``G1`` in the weighting (``G - Gr = G1 - G1r``), so the bound is relative
       to ``G1``, not to ``G``.
@@ -530,9 +546,10 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
         betas = [beta]
 
     # ---- BST of the stable part ------------------------------------------------
-    # BST is invariant under output scaling G -> G/gain (with beta -> beta/gain):
-    # P and Q, hence the projections, do not change.  Normalising the gain
-    # keeps the Riccati equation well scaled for systems with tiny/huge gain.
+    # BST is invariant under output scaling G -> G/g (with beta -> beta/g): P
+    # and Q, hence the projections, do not change.  Scaling by
+    # g = ||[D, beta*I]|| (so that ||Phi|| = 1) keeps the Riccati equation well
+    # scaled for systems with tiny or huge gain.
     for k, beta in enumerate(betas):
         try:
             g = float(np.sqrt(np.linalg.norm(Dr_src @ Dr_src.T, 2) + beta**2))

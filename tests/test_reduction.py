@@ -376,6 +376,18 @@ def test_unstable_part_is_kept():
     assert np.min(np.abs(p - 1.0)) < 1e-10 and np.min(np.abs(p)) < 1e-10
 
 
+def test_tiny_gain_high_relative_degree():
+    # All-pole, relative degree 6, gain 1e-10: default beta; the gain
+    # normalisation inside keeps the Riccati equation well scaled.
+    sys = ct.ss(ct.zpk([], [-1.0, -2.0, -3.0, -4.0, -5.0, -6.0], 1e-10))
+    res = stochastic_balanced_truncation(sys, 3)
+    assert res.beta > 0
+    w = np.logspace(-3, 3, 2000)
+    G, Gr = siso(sys, w), siso(res.reduced, w)
+    weighted = np.max(np.abs(G - Gr) / np.sqrt(np.abs(G) ** 2 + res.beta**2))
+    assert weighted <= res.error_bound * (1 + 1e-6)
+
+
 # ---------------------------------------------------------------------------
 # 4. Bad inputs
 # ---------------------------------------------------------------------------
@@ -481,8 +493,25 @@ def test_cannot_truncate_rhp_zeros():
 
 
 def test_order_above_minimal_order():
-    # Non-minimal: the modes -3 and -4 are uncontrollable, minimal order 2.
-    sys = ct.ss(np.diag([-1.0, -2.0, -3.0, -4.0]), [[1.0], [1.0], [0.0], [0.0]],
-                [[1.0, 1.0, 1.0, 1.0]], [[1.0]])
-    with pytest.raises(ValueError, match="exceeds the minimal order"):
+    # Non-minimal: the modes -3 and -4 are uncontrollable, minimal order 2; a
+    # random similarity hides the structure (this used to upset the Riccati solver).
+    A = np.diag([-1.0, -2.0, -3.0, -4.0])
+    B = np.array([[1.0], [1.0], [0.0], [0.0]])
+    C = np.ones((1, 4))
+    T = np.random.default_rng(3).standard_normal((4, 4))
+    sys = ct.ss(np.linalg.solve(T, A @ T), np.linalg.solve(T, B), C @ T, [[1.0]])
+    res = stochastic_balanced_truncation(sys, 2)
+    assert res.hankel_singular_values[2] < 1e-12
+    with pytest.raises(ValueError, match=r"order=3 exceeds the minimal order.*\[1, 2\]"):
+        stochastic_balanced_truncation(sys, 3)
+
+
+def test_ill_conditioned_spectral_factorization_raises():
+    # Slow lightly damped zeros at |s| ~ 0.2 next to poles at |s| ~ 300: the
+    # Hamiltonian eigenvalues near 0 are computed inaccurately; without the
+    # checks this returned HSVs and a bound violated by a factor 3.
+    sys = ct.ss(ct.zpk([-0.322, -14.18, -0.0646 + 0.1747j, -0.0646 - 0.1747j, -5.82],
+                       [-33.56 + 62.28j, -33.56 - 62.28j, -105.4 + 277.5j, -105.4 - 277.5j, -1.025],
+                       6.55))
+    with pytest.raises(ValueError, match="Riccati|spectral factorization"):
         stochastic_balanced_truncation(sys, 3)

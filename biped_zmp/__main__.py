@@ -1,0 +1,5 @@
+import sys
+
+from biped_zmp.cli import main
+
+sys.exit(main())
