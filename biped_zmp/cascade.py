@@ -153,8 +153,9 @@ def _initial_state(params: PrototypeParams, gamma1: float, gamma2: float) -> np.
 def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram:
     """Wire plant, estimator, inner and outer loop and the disturbance sources.
 
-    Exported diagram ports: none are left open; every input is driven by the configured
-    sources.  Logged signals (``CascadeDiagram.loggers``): ``state``, ``true_zmp``, ``zmp``,
+    Every input is driven by the configured sources.  Exported outputs (by name): ``zmp``,
+    ``true_zmp``, ``contact_valid``, ``motor_state``, ``link_angles``, ``load_cell_forces``,
+    ``motor_command``, ``sliding_variables``, ``trunk_reference``.  Logged signals (``CascadeDiagram.loggers``): ``state``, ``true_zmp``, ``zmp``,
     ``contact_valid``, ``load_cell_forces``, ``motor_command``, ``sliding_variables``,
     ``trunk_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
     ``ankle_reference``.
@@ -196,7 +197,10 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
                        # A backward-differenced speed turns every error step into a one-sample
                        # acceleration spike of ~1e5 motor rad/s^2 (130 V of inner-loop
                        # feedforward); the inner loop gets the set point's position and speed.
-                       acceleration_output="zero")
+                       acceleration_output="zero",
+                       # The 12 V motor's no-load speed is 12 / 0.039 = 308 motor rad/s: keep
+                       # the set point below it so the inner loop can follow.
+                       speed_limit_motor_rad_per_s=250.0)
     outer_params = dataclasses.replace(outer_params, **changes)
     regulator = config.regulator_centre
     if regulator is None and config.closed_loop:
@@ -263,6 +267,16 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
         logger = LogVectorOutput(port, builder, period)
         logger.set_name(f"log_{name}")
         loggers[name] = logger
+    for name, port in (("zmp", estimator.GetOutputPort("zmp")),
+                       ("true_zmp", plant.GetOutputPort("true_zmp")),
+                       ("contact_valid", estimator.GetOutputPort("contact_valid")),
+                       ("motor_state", plant.GetOutputPort("motor_state")),
+                       ("link_angles", plant.GetOutputPort("link_angles")),
+                       ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
+                       ("motor_command", smc.GetOutputPort("motor_command_V")),
+                       ("sliding_variables", smc.GetOutputPort("sliding_variables")),
+                       ("trunk_reference", outer.GetOutputPort("trunk_motor_reference"))):
+        builder.ExportOutput(port, name)
     diagram = builder.Build()
     diagram.set_name("biped_zmp_cascade")
     return CascadeDiagram(diagram=diagram, plant=plant, estimator=estimator, inner_loop=smc,

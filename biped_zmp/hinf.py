@@ -24,9 +24,10 @@ with C replaced by K = -C (equivalently: the printed gain is +4.015 for e = ZMP_
 On G_Pe, eq. 15 closes a stable loop with this sign (slowest closed-loop pole real part
 -1.25 rad/s; cost 3.94) and an unstable one with the other sign (a closed-loop pole at
 Re = +0.70 rad/s); eq. 16 likewise (-1.16 stable, cost 4.04; +0.70 unstable). The reading
-is also physical: the plant's DC gain is negative (raising the trunk motor angle moves the
-ZMP back) and the printed controller's low-frequency gain is positive, so a ZMP ahead of
-the reference raises the trunk angle and pulls the ZMP back.
+is also physical: the plant's DC gain is negative (raising the trunk motor angle lowers the
+normalised ZMP) and the printed controller's low-frequency gain is positive, so a ZMP above
+the reference raises the trunk angle, which brings the ZMP down. With the printed 2.75e3
+instead of 740/0.27 in G_Pe the costs are 3.93 (eq. 15) and 4.03 (eq. 16).
 
 **(b) Scaling: the printed controllers act on the scaled plant G_Pe**, input
 e/De [normalised ZMP / 0.27], output gamma/Du [motor units / 740]. On the unscaled G_P
@@ -38,8 +39,8 @@ C_unscaled = (Du/De) C_e (:func:`unscaled_controller`).
 high-frequency gain of s C(s) (both printed controllers are strictly proper with relative
 degree one, C ~ K_c/s). In this reading eq. 15 and eq. 16 share their high-frequency
 asymptote (the same printed -4.015 for both) *and* their low-frequency one (eq. 15 is about
-151.5 * 0.02/s = 3.03/s above 0.02 rad/s, eq. 16 is 3.01/s), and agree within 3 % (median)
-over 0.1-100 rad/s, as Fig. 18 says. The other reading, K_c as DC gain (Bode form
+151.5 * 0.02/s = 3.03/s above 0.02 rad/s, eq. 16 is 3.01/s), and differ by 3 % (median; at
+most 20 %) over 0.1-100 rad/s, as Fig. 18 says. The other reading, K_c as DC gain (Bode form
 prod(1 - s/z)), makes the two differ by a factor of about 50 and gives eq. 15 a cost of 85.
 
 **(d) Output: a motor angle** (position). C_red of eq. 16 carries the 1/s; feeding C_red e
@@ -48,9 +49,22 @@ point of eq. 17 is s C_red = K_red N_red/D_red (:func:`speed_form`).
 
 Our own design with the same weights (:func:`synthesize`) reaches gamma = 2.574 with
 ||W_G T|| = 2.507, ||W_P S|| = 2.465, ||W_u C S|| = 2.525: the paper's controllers are
-suboptimal for eq. 14 (3.94 and 4.04), consistent with the mu-toolbox's gamma iteration
-stopping early. Neither ours nor the paper's has ||W_G T|| < 1: the weights do not admit a
-controller that passes the small-gain robust-stability test for the whole W_G set.
+suboptimal for eq. 14 (3.94 and 4.04). The paper does not print its synthesis settings;
+since its controller does not cancel the plant's poles (see below) it was probably computed
+on a slightly different realization of the model, or stopped early in the gamma iteration.
+Neither ours nor the paper's has ||W_G T|| < 1: the weights do not admit a controller that
+passes the small-gain robust-stability test for the whole W_G set. At the
+optimum the controller has a pole near -4e8 rad/s and ||W_u C S|| is a plateau reached only
+above 1e3 rad/s; the central controller at 1.01 gamma_opt (``synthesize(gamma_level=...)``)
+has its fastest poles at -970 +- 971j and -117 rad/s, peaks 2.486, 2.492, 0.444, cost 2.599.
+
+Our controller is ninth order like eq. 15 and shares its pole at -0.02 (W_P's pole) and its
+zeros at W_G's poles (-6.47 +- 2.67j, -2.68 +- 6.46j). Unlike eq. 15 its other four zeros
+cancel the plant's poles (-12.65 +- 30.5j, -30.45 +- 12.6j), where eq. 15 has -8.35, -23.2,
+-47.9 and a right-half-plane zero at +13.0; its remaining poles are -4.50 (the mirror of the
+plant's zero at +4.505), -5.63 +- 1.93j, -2.34 +- 4.71j, -980 +- 1141j and -4.1e8, where
+eq. 15 has -3.8 +- 1.1j, -1.6 +- 4.0j, -6.6 +- 4.6j and -101 +- 101j. Loop crossover: ours
+1.71 rad/s (gain margin 2.59, phase margin 58 deg), eq. 15 1.06 rad/s (2.23, 62 deg).
 
 The python-control convention
 -----------------------------
@@ -222,7 +236,7 @@ def validate_weights(w_g, w_p, w_u) -> tuple[ct.TransferFunction, ct.TransferFun
     return tf_g, tf_p, w_u
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MixedSensitivityWeights:
     """The three weights of eq. 14, validated on construction (:func:`validate_weights`).
 
@@ -430,7 +444,7 @@ def hinf_norm_checked(sys, grid: np.ndarray = DEFAULT_GRID_RAD_S) -> NormCheck:
     return NormCheck(value=value, grid_peak=grid_peak, peak_frequency_rad_s=w_peak)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ClosedLoopCost:
     """Closed-loop peaks of eq. 14 for one plant/controller pair."""
 
@@ -493,7 +507,7 @@ def mixed_sensitivity_cost(plant, controller, weights: Optional[MixedSensitivity
 # ---------------------------------------------------------------------------------------
 # Synthesis
 # ---------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class HinfDesign:
     """Result of :func:`synthesize`."""
 
@@ -681,7 +695,8 @@ def synthesize(plant=None, weights: Optional[MixedSensitivityWeights] = None, *,
 # ---------------------------------------------------------------------------------------
 # Controller forms
 # ---------------------------------------------------------------------------------------
-def unscaled_controller(controller, scaling: OuterLoopScaling = OuterLoopScaling()) -> ct.StateSpace:
+def unscaled_controller(controller,
+                        scaling: OuterLoopScaling = OuterLoopScaling()) -> ct.StateSpace:
     """Controller for the unscaled plant G_P: C = (Du/De) C_e.
 
     ``zmp_error`` [normalised ZMP, measured minus reference] -> ``trunk_motor_angle``

@@ -464,3 +464,38 @@ def centre_of_mass_forward_m(params: PrototypeParams, x, tilt_rad: float = 0.0,
     # Projection along the foot: horizontal ground for the centre of pressure is the foot's
     # plane; on a level platform this is just the horizontal offset.
     return -(x_back - sole_x) / ca
+
+
+def reflected_rigid_dynamics(params: PrototypeParams, gamma) -> dict:
+    """The true prototype written in the paper's motor-space form, eq. 3.
+
+    With the joint compliances taken rigid (q = r(gamma)), a level platform and no loads::
+
+        Psi gamma_ddot + Phi gamma_dot + Upsilon gamma_dot^2 + Delta = U
+
+        Psi     = (R/k_t) (J_m I + J M_q J)          J = diag(dr_i/dgamma_i)
+        Phi     = k_e + (R/k_t) b
+        Upsilon = (R/k_t) J M_q diag(d2r_i/dgamma_i^2)
+        Delta   = (R/k_t) J T^T [-(m1 lc1 + m2 l1) g sin theta1, -m2 lc2 g sin theta2]
+
+    where M_q = T^T M_theta T is the link mass matrix in joint coordinates (T maps q to theta)
+    and the Coriolis terms of the links (not in the paper's estimate) are left out.  This is
+    what :class:`biped_zmp.estimated_model.EstimatedMotorModel` estimates.
+    """
+    K = _Constants(params)
+    r, j, jj = zip(*(K.linkages[i].joint_angle_derivatives(float(gamma[i])) for i in range(2)))
+    th1, th2 = r[0], r[0] + r[1]
+    c12 = math.cos(th1 - th2)
+    M_theta = np.array([[K.M11, K.M12 * c12], [K.M12 * c12, K.M22]])
+    T = np.array([[1.0, 0.0], [1.0, 1.0]])
+    M_q = T.T @ M_theta @ T
+    J = np.diag(j)
+    volts_per_N_m = np.array([1.0 / K.kt_over_R[0], 1.0 / K.kt_over_R[1]])
+    V = np.diag(volts_per_N_m)
+    gravity = np.array([-K.G1 * K.g * math.sin(th1), -K.G2 * K.g * math.sin(th2)])
+    return {
+        "Psi": V @ (np.diag(K.Jm) + J @ M_q @ J),
+        "Phi": np.diag([K.ke[i] + volts_per_N_m[i] * K.b[i] for i in range(2)]),
+        "Upsilon": V @ J @ M_q @ np.diag(jj),
+        "Delta": V @ J @ T.T @ gravity,
+    }

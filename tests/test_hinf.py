@@ -127,8 +127,8 @@ def test_printed_controllers_are_for_the_scaled_plant(controller):
     # (Du/De) C on G_P is the same loop as C on G_Pe
     cu = hinf.unscaled_controller(controller)
     assert cu.input_labels == ["zmp_error"] and cu.output_labels == ["trunk_motor_angle"]
-    assert_allclose(freq(ct.ss(pm.plant_gp()) * cu), freq(ct.ss(pm.plant_gpe()) * ct.ss(controller)),
-                    rtol=1e-9)
+    assert_allclose(freq(ct.ss(pm.plant_gp()) * cu),
+                    freq(ct.ss(pm.plant_gpe()) * ct.ss(controller)), rtol=1e-9)
 
 
 def test_printed_gain_multiplies_monic_factors():

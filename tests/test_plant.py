@@ -280,3 +280,51 @@ def test_bad_parameters_name_the_field(make, field):
 def test_motor_angle_outside_travel_is_rejected():
     with pytest.raises(ValueError, match="gamma"):
         static_equilibrium_state(PrototypeParams(), 5000.0, 270.0)
+
+
+@pytest.mark.parametrize("gamma", [(50.0, 270.0), (150.0, 370.0), (-100.0, 100.0),
+                                   (250.0, 500.0)])
+def test_reflected_true_dynamics_against_the_printed_estimate(gamma):
+    """How the true prototype relates to the controller's estimate (section 8), with the
+    tolerances the README documents.  The estimate's numbers are the paper's; the true
+    prototype reproduces eq. 9 instead (see biped_zmp.params)."""
+    from biped_zmp.estimated_model import EstimatedMotorModel
+    from biped_zmp.plant import reflected_rigid_dynamics
+
+    est = EstimatedMotorModel()
+    true = reflected_rigid_dynamics(PrototypeParams(), gamma)
+    # Phi: same motor constants, k_e + (R/k_t) b = 0.02 + 200 * 9.5e-5 = 0.039 V s/rad.
+    assert_allclose(np.diag(true["Phi"]), np.diag(est.damping_matrix()), rtol=1e-3)
+    # Psi: the rotor inertia dominates; the true reflected links are lighter than estimated:
+    # ankle 0.81-0.90 of the estimate, trunk 0.48-0.74 (its link is 3 kg, not the estimate's
+    # ~0.6 kg m^2 about the hip).
+    ratio = np.diag(true["Psi"]) / np.diag(est.inertia_matrix(gamma))
+    assert 0.8 <= ratio[0] <= 1.0 and 0.45 <= ratio[1] <= 0.8, ratio
+    assert np.all(np.linalg.eigvalsh(true["Psi"]) > 0)
+
+
+def test_gravity_coefficients_true_versus_estimate():
+    """The ankle gravity coefficient is the estimate's 20.84 N m; the trunk's is eq. 9's
+    (1.47 N m), 9.2 times below the estimate's 13.49 N m (the documented tension)."""
+    p = PrototypeParams()
+    g = p.gravity_m_per_s2
+    ankle = (p.leg.mass_kg * p.leg.com_distance_m + p.trunk.mass_kg * p.leg.length_m) * g
+    trunk = p.trunk.mass_kg * p.trunk.com_distance_m * g
+    assert_allclose(ankle, 20.84, rtol=2e-3)  # paper section 8, Delta_hat
+    assert_allclose(13.49 / trunk, 9.17, rtol=1e-2)
+
+
+def test_eq9_dc_gain_and_zero_from_the_rigid_prototype():
+    """Closed forms of PAPER.md section 8: DC gain -144.1/1.185e6 per motor rad and zeros at
+    +-sqrt(144.1/7.1) = 4.505 rad/s, from the prototype's masses (rigid ankle, compliant trunk
+    at DC)."""
+    p = PrototypeParams()
+    g = p.gravity_m_per_s2
+    m2lc2 = p.trunk.mass_kg * p.trunk.com_distance_m
+    k2 = p.trunk_compliance.stiffness_N_m_per_rad
+    dq_dgamma = 1.0 / 472.0  # trunk SMART at its centre: a_2 / 236 (tests/test_smart.py)
+    dc = -m2lc2 * k2 / (k2 - m2lc2 * g) / (p.total_mass_kg * 0.5 * p.foot.length_m) * dq_dgamma
+    assert_allclose(dc, -144.1 / 1.185e6, rtol=5e-3)
+    h_eff = (p.foot.ankle_height_m + p.leg.length_m + p.trunk.com_distance_m
+             + p.trunk.inertia_about_com_kg_m2 / m2lc2)
+    assert_allclose(math.sqrt(g / h_eff), math.sqrt(144.1 / 7.1), rtol=5e-3)
