@@ -49,9 +49,9 @@ def default_regulator():
     """The regulator the cascade uses unless told otherwise: the paper's eq. 16 for the
     unscaled plant, ``(Du/De) C_red(s)``, mapping the ZMP error to the trunk position set
     point [motor rad]."""
-    from biped_zmp.zmp_controller import paper_eq16_regulator
+    from biped_zmp.outer_loop_design import paper_regulator
 
-    return PAPER_SCALING * paper_eq16_regulator()
+    return paper_regulator("eq16")
 
 
 @dataclass

@@ -92,3 +92,27 @@ def test_printed_eq16_is_for_scaled_plant_and_measured_minus_reference_error():
     assert -np.max(unscaled.real) < 1e-3  # stable but with no regulation to speak of
     wrong_sign = _closed_loop_poles(PAPER_SCALING * eq16, -PAPER_ERROR_SIGN)
     assert np.any(wrong_sign.real > 0)
+
+
+def test_error_sign_agrees_with_hinf_reading():
+    from biped_zmp import hinf
+
+    # hinf documents the printed controllers' convention as e = zmp - zmp_ref.
+    assert hinf.ZMP_MINUS_REF == "zmp - zmp_ref" and PAPER_ERROR_SIGN == -1
+
+
+def test_our_reduced_regulator_stabilises_eq9_and_the_prototype():
+    """Our synthesized (eq. 14), BST-reduced (6th order) regulator: stable on eq. 9 and it
+    brings the simulated prototype back after a 1 kg load at the foot front."""
+    from biped_zmp.outer_loop_design import design_reduced_regulator
+
+    design = design_reduced_regulator(6)
+    assert ct.poles(design.reduced_unscaled).size == 6
+    assert design.cost.stable
+    poles = _closed_loop_poles(design.reduced_unscaled, PAPER_ERROR_SIGN)
+    assert np.all(poles.real < 0)
+    load = [FootLoad(mass_kg=1.0, position_m=0.09, place_time_s=0.5)]
+    t, z, _ = _zmp_after(CascadeConfig(foot_loads=load,
+                                       regulator_centre=design.reduced_unscaled), 3.5)
+    assert np.abs(z[t >= 3.5 - 1e-9]).max() < 0.02
+    assert np.all(np.isfinite(z))
