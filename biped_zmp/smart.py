@@ -104,10 +104,21 @@ _LENGTH_FIELDS = (
 )
 
 
+class _NumpyOps:
+    """Elementwise math for float arrays: the batched simulation evaluates the same kinematics
+    on a vector of independent copies."""
+
+    sin, cos, sqrt, atan2, acos, asin = (np.sin, np.cos, np.sqrt, np.arctan2, np.arccos,
+                                         np.arcsin)
+
+
 def _ops(x):
-    """Math namespace for scalar ``x``: ``math`` for floats, else pydrake.math."""
+    """Math namespace for scalar ``x``: ``math`` for floats, numpy for float arrays, else
+    pydrake.math."""
     if isinstance(x, (float, int)):  # np.float64 is a float subclass
         return math
+    if isinstance(x, np.ndarray) and x.dtype.kind == "f":
+        return _NumpyOps
     return drake_math
 
 

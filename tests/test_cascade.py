@@ -116,3 +116,18 @@ def test_our_reduced_regulator_stabilises_eq9_and_the_prototype():
                                        regulator_centre=design.reduced_unscaled), 3.5)
     assert np.abs(z[t >= 3.5 - 1e-9]).max() < 0.02
     assert np.all(np.isfinite(z))
+
+
+def test_fixed_step_path_matches_error_controlled_reference():
+    """The default fixed-step RK3 (one step per 0.9 ms sample) against Drake's error-controlled
+    RK3 at 1e-7: the measured ZMP agrees to 5 % of the disturbance over a load step.  The
+    saturated inner loop chatters at 556 Hz, so the two paths' chatter sequences differ
+    sample by sample; the filtered ZMP is what must agree."""
+    config = CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.2)])
+    fast = build_cascade_diagram(config).simulate(1.5)
+    ref = build_cascade_diagram(config).simulate(1.5, integrator="error_controlled",
+                                                 accuracy=1e-7)
+    z_fast = np.interp(ref.t, fast.t, fast["zmp"][0])
+    shift = np.abs(ref["zmp"][0]).max()
+    assert shift > 0.02
+    assert np.abs(z_fast - ref["zmp"][0]).max() < 0.05 * shift
