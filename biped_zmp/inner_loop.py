@@ -260,14 +260,17 @@ def SlidingModeController_(T):
             """Eqs. 4-8 for one sample: returns ``(u1, u2, phi1, phi2)`` (u saturated)."""
             gr1, gr2, gr1d, gr2d, gr1dd, gr2dd = reference
             g1, g2, g1d, g2d = state
-            t = self._model.motor_terms(gr1, gr2, self._sin, self._cos)
+            if isinstance(g1, np.ndarray):  # the batched path: one entry per copy
+                sin, cos, mn, mx = np.sin, np.cos, np.minimum, np.maximum
+            else:
+                sin, cos, mn, mx = self._sin, self._cos, self._min, self._max
+            t = self._model.motor_terms(gr1, gr2, sin, cos)
             uh1 = (t.psi11 * gr1dd + t.psi12 * gr2dd + t.phi11 * gr1d + t.phi12 * gr2d
                    + t.ups11 * gr1d * gr1d + t.ups12 * gr2d * gr2d + t.delta1)
             uh2 = (t.psi21 * gr1dd + t.psi22 * gr2dd + t.phi21 * gr1d + t.phi22 * gr2d
                    + t.ups21 * gr1d * gr1d + t.ups22 * gr2d * gr2d + t.delta2)
             phi1 = self._lam1 * (g1 - gr1) + (g1d - gr1d)
             phi2 = self._lam2 * (g2 - gr2) + (g2d - gr2d)
-            mn, mx = self._min, self._max
             v1 = mx(-1.0, mn(1.0, phi1 * self._inv_sa1))
             v2 = mx(-1.0, mn(1.0, phi2 * self._inv_sa2))
             u1 = uh1 - self._kl1 * phi1 - self._ks1 * v1

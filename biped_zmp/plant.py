@@ -38,7 +38,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from biped_zmp.params import PrototypeParams
-from biped_zmp.scalar import where_greater
+from biped_zmp.scalar import ops_for, where_greater
 from biped_zmp.smart import SmartLinkage
 
 PlantState = namedview("PlantState", [
@@ -111,7 +111,7 @@ class _Constants:
 
 
 def _deadzone(x, half_width):
-    if half_width == 0.0:
+    if np.all(np.equal(half_width, 0.0)):
         return x
     inside_or_below = where_greater(-half_width, x, x + half_width, 0.0 * x)
     return where_greater(x, half_width, x - half_width, inside_or_below)
@@ -125,8 +125,8 @@ def _end_stop_torque(K, i, gamma, gamma_dot):
                          where_greater(K.stop_lo[i], gamma, below, 0.0 * gamma))
 
 
-def _clip(x, limit):
-    return dmath.min(dmath.max(x, -limit), limit)
+def _clip(x, limit, ops):
+    return ops.min(ops.max(x, -limit), limit)
 
 
 def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_forces=True):
@@ -148,7 +148,8 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     ``moment_N_m`` (about the sole point under the ankle, positive backward lean) and
     ``theta`` (link angles).
     """
-    sin, cos = dmath.sin, dmath.cos
+    ops = ops_for(x[0])
+    sin, cos = ops.sin, ops.cos
     gamma = (x[0], x[1])
     q1, q2 = x[2], x[3]
     gamma_dot = (x[4], x[5])
@@ -199,7 +200,7 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     # Motors.
     gdd = [None, None]
     for i in range(2):
-        u = _clip(u_volts[i], K.Umax[i])
+        u = _clip(u_volts[i], K.Umax[i], ops)
         torque = K.kt_over_R[i] * (u - K.ke[i] * gamma_dot[i]) - K.b[i] * gamma_dot[i]
         torque = torque - j[i] * tau[i] + _end_stop_torque(K, i, gamma[i], gamma_dot[i])
         gdd[i] = torque / K.Jm[i]

@@ -1,0 +1,345 @@
+"""Batched fast path: many independent copies of the cascade advanced together with numpy.
+
+The Drake diagram (:mod:`biped_zmp.cascade`) is the reference and the readable source of
+truth, and this path calls the same model functions:
+
+* the plant's :func:`biped_zmp.plant.evaluate_prototype`;
+* the SMART kinematics :meth:`~biped_zmp.smart.SmartLinkage.joint_angle_derivatives`;
+* the sliding-mode law :meth:`SlidingModeController.control`;
+* the discretised regulators of :class:`ZmpHinfController`.
+
+Each of these runs on float arrays with one entry per copy. Only the stepping is re-written:
+
+* the same fixed-step third-order Runge-Kutta as the default Drake path, with one step per
+  0.9 ms sample;
+* zero-order holds and discrete updates at each sample instant, in Drake's order (every
+  update reads the pre-update state);
+* the same estimator filter.
+
+``tests/test_batch.py`` checks a batch of one against the Drake diagram on the same
+scenario.  The copies may differ in every prototype parameter, the SMART geometry
+included, and in their disturbances.  They share the controller, the sensor filter and the
+sample period.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.plant import _Constants, evaluate_prototype, holding_voltage
+from biped_zmp.smart import SmartLinkage
+from biped_zmp.zmp_controller import REGULATOR_CENTRE, REGULATOR_END
+
+
+def _linkage_batch(linkages) -> SmartLinkage:
+    """A SmartLinkage whose kinematic constants are arrays over the copies."""
+    batch = object.__new__(SmartLinkage)
+    for name in ("_a", "_b", "_c", "_d", "_sig", "_s", "_phi_c", "_gc", "_N"):
+        setattr(batch, name, np.array([getattr(lk, name) for lk in linkages], dtype=float))
+    batch._umid = (np.array([lk._umid[0] for lk in linkages]),
+                   np.array([lk._umid[1] for lk in linkages]))
+    return batch
+
+
+def _constants_batch(constants: list) -> _Constants:
+    """Stack per-copy :class:`_Constants` into one whose numbers are arrays."""
+    out = object.__new__(_Constants)
+    first = constants[0]
+    for name, value in vars(first).items():
+        if name == "params":
+            out.params = [k.params for k in constants]
+        elif name == "linkages":
+            out.linkages = tuple(_linkage_batch([k.linkages[i] for k in constants])
+                                 for i in range(2))
+        elif isinstance(value, (tuple, list)):
+            out.__dict__[name] = type(value)(
+                np.array([getattr(k, name)[i] for k in constants], dtype=float)
+                for i in range(len(value)))
+        else:
+            out.__dict__[name] = np.array([getattr(k, name) for k in constants], dtype=float)
+    return out
+
+
+@dataclass
+class BatchLog:
+    """Logged signals of a batch: arrays of shape (copies, samples) on the time grid ``t``."""
+
+    t: np.ndarray
+    signals: dict
+
+    def __getitem__(self, name):
+        return self.signals[name]
+
+
+class BatchCascade:
+    """N copies of the cascade described by ``configs``.
+
+    Parameters
+    ----------
+    configs : list of CascadeConfig
+        One per copy.  The prototypes, initial motor angles, ZMP references and disturbances
+        may differ.  The controller (regulators, gains, outer-loop parameters), the sensor
+        parameters, the closed/open-loop flag and the log period must be the same.  Sensor
+        noise is not supported here: use the Drake path.
+    """
+
+    def __init__(self, configs, trunk_excitation=None):
+        """``trunk_excitation``: optional ``(amplitudes_rad, frequencies_rad_per_s)`` arrays
+        (one per copy) that replace the trunk set point by ``centre + A sin(w t)`` (outer
+        loop off): the identification experiment of section 7.1."""
+        configs = list(configs)
+        if not configs:
+            raise ValueError("configs must hold at least one CascadeConfig")
+        for c in configs:
+            if not isinstance(c, CascadeConfig):
+                raise ValueError("configs must hold CascadeConfig items")
+            if c.force_noise_std_N > 0:
+                raise ValueError("CascadeConfig.force_noise_std_N must be 0 on the batched "
+                                 "path (allowed range: 0); use the Drake diagram for noise")
+        head = configs[0]
+        for c in configs[1:]:
+            for name in ("closed_loop", "log_period_s", "regulator_centre", "regulator_end",
+                         "inner_loop", "outer_loop", "sensors"):
+                if getattr(c, name) is not getattr(head, name) and getattr(c, name) != getattr(
+                        head, name):
+                    raise ValueError(f"CascadeConfig.{name} must be the same for every copy "
+                                     "of a batch")
+        self.configs = configs
+        self.n = n = len(configs)
+        # One Drake diagram supplies the shared controller and sensor systems exactly as the
+        # reference path constructs them; per copy only the initial state and the sources.
+        head_cd = build_cascade_diagram(head)
+        from biped_zmp.disturbances import (AnkleReferenceSource, FootLoadSource,
+                                            PlatformMotionSource)
+        from biped_zmp.plant import static_equilibrium_state
+
+        initial = []
+        for c in configs:
+            p_ = c.prototype
+            g1 = (p_.ankle_smart.motor_angle_centre_rad if c.initial_ankle_motor_rad is None
+                  else c.initial_ankle_motor_rad)
+            g2 = (p_.trunk_smart.motor_angle_centre_rad if c.initial_trunk_motor_rad is None
+                  else c.initial_trunk_motor_rad)
+            initial.append(static_equilibrium_state(p_, g1, g2))
+        # Copies with the same disturbances share one evaluation of the sources.
+        keys, self._group = {}, np.empty(n, dtype=int)
+        self._sources, self._source_contexts = [], []
+        for i, (c, x0) in enumerate(zip(configs, initial)):
+            key = repr((c.platform_profiles, c.foot_loads, c.ankle_amplitude_rad,
+                        c.ankle_frequency_hz, c.ankle_start_time_s, x0[0]))
+            if key not in keys:
+                keys[key] = len(keys)
+                srcs = (PlatformMotionSource(c.platform_profiles), FootLoadSource(c.foot_loads),
+                        AnkleReferenceSource(x0[0], c.ankle_amplitude_rad, c.ankle_frequency_hz,
+                                             c.ankle_start_time_s))
+                self._sources.append(srcs)
+                self._source_contexts.append(tuple(s.CreateDefaultContext() for s in srcs))
+            self._group[i] = keys[key]
+        self._excitation = None
+        if trunk_excitation is not None:
+            amp, freq = (np.broadcast_to(np.asarray(v, dtype=float), (n,))
+                         for v in trunk_excitation)
+            if not (np.all(np.isfinite(amp)) and np.all(np.isfinite(freq)) and np.all(freq > 0)):
+                raise ValueError("trunk_excitation is outside the allowed range: finite "
+                                 "amplitudes [motor rad] and frequencies > 0 rad/s")
+            self._excitation = (amp.copy(), freq.copy())
+        self.smc = head_cd.inner_loop
+        self.outer = head_cd.outer_loop
+        self.T = head.inner_loop.sample_period_s
+        self.K = _constants_batch([_Constants(c.prototype) for c in configs])
+        self.x0 = np.stack(initial, axis=1)  # (8, n)
+        est = head_cd.estimator
+        self._fA, self._fB = est._A, est._B
+        self._fn = est._n
+        self.sensor_params = est.params
+        self._hold_tau = est.params.hold_time_constant_s
+        feet = [c.prototype.foot for c in configs]
+        self._s_rear = np.array([f.rear_cell_position_m for f in feet])
+        self._s_front = np.array([f.front_cell_position_m for f in feet])
+        self._centre = np.array([f.centre_position_m for f in feet])
+        self._half = np.array([0.5 * f.length_m for f in feet])
+        self._zmp_ref = np.array([c.zmp_reference for c in configs])
+        # Initial estimator state: steady filter on the static cell loads.
+        cells0 = []
+        for c, x0 in zip(configs, initial):
+            Kc = _Constants(c.prototype)
+            out = evaluate_prototype(Kc, x0, holding_voltage(c.prototype, x0),
+                                     (0.0, 0.0, 0.0), (0.0,) * 4)
+            cells0.append(out["cells"])
+        cells0 = np.array(cells0)  # (n, 2)
+        steady = np.linalg.solve(self._fA, -self._fB)
+        self.f0 = np.einsum("k,nc->nck", steady, cells0)  # (n, 2, filter order)
+        zmp0, _ = self._zmp_from(self._calibrated(self.f0[:, :, 0]), np.zeros(n))
+        self.held0 = zmp0
+        p = self.outer.params
+        self._closed = bool(p.zmp_loop_enabled)
+        self._kff = float(p.k_ff)
+        self._sign = float(p.error_sign)
+        self._lo, self._hi = p.trunk_min_motor_rad, p.trunk_max_motor_rad
+        self._gc = p.trunk_centre_motor_rad
+        self._d_up, self._d_down = p.switch_to_end_motor_rad, p.switch_to_centre_motor_rad
+        self._vlim = p.speed_limit_motor_rad_per_s
+        self._accel = p.acceleration_output == "backward_difference"
+        self._scheduled = self.outer._scheduled
+        self._nreg = self.outer._nc + self.outer._ne
+        self._gamma_t0 = np.array([x0[1] for x0 in initial])
+
+    # ------------------------------------------------------------------- pieces
+    def _calibrated(self, filtered):
+        p = self.sensor_params
+        return np.stack([p.cell_gains[0] * filtered[:, 0] + p.cell_offsets_N[0],
+                         p.cell_gains[1] * filtered[:, 1] + p.cell_offsets_N[1]], axis=1)
+
+    def _zmp_from(self, cells, held):
+        total = cells[:, 0] + cells[:, 1]
+        thr = self.sensor_params.min_normal_load_N
+        valid = total > thr
+        safe = np.where(valid, total, thr)
+        s = (cells[:, 0] * self._s_rear + cells[:, 1] * self._s_front) / safe
+        live = (s - self._centre) / self._half
+        return np.where(valid, live, held), valid
+
+    def _inputs(self, t):
+        """Platform motion (3, n), foot loads (4, n), ankle reference (3, n) at time t."""
+        groups = len(self._sources)
+        plat = np.empty((3, groups)); loads = np.empty((4, groups)); ank = np.empty((3, groups))
+        for i, (srcs, ctxs) in enumerate(zip(self._sources, self._source_contexts)):
+            for src, ctx, dst in zip(srcs, ctxs, (plat, loads, ank)):
+                ctx.SetTime(t)
+                dst[:, i] = src.get_output_port().Eval(ctx)
+        g = self._group
+        return plat[:, g], loads[:, g], ank[:, g]
+
+    def _excited_trunk(self, t):
+        amp, w = self._excitation
+        s, c = np.sin(w * t), np.cos(w * t)
+        return np.stack([self._gamma_t0 + amp * s, amp * w * c, -amp * w * w * s])
+
+    def _derivatives(self, x, f, held, u, t):
+        plat, loads, _ = self._inputs(t)
+        out = evaluate_prototype(self.K, x, u, plat, loads)
+        xdot = np.array(out["xdot"])
+        cells = np.stack(out["cells"], axis=1)  # (n, 2)
+        # Estimator: the scaled companion filter of each cell, then the hold state.
+        A, B = self._fA, self._fB
+        fdot = np.einsum("jk,nck->ncj", A, f)
+        fdot[:, :, -1] += B[-1] * cells
+        zmp, _ = self._zmp_from(self._calibrated(f[:, :, 0]), held)
+        hdot = (zmp - held) / self._hold_tau
+        return xdot, fdot, hdot, out
+
+    # ------------------------------------------------------------------- the run
+    def simulate(self, duration_s: float) -> BatchLog:
+        """Advance all copies for ``duration_s``; logs at the configs' log period."""
+        if not (duration_s > 0 and math.isfinite(duration_s)):
+            raise ValueError(f"duration_s = {duration_s!r} is outside the allowed range: > 0")
+        T, n = self.T, self.n
+        # End on the last sample instant <= duration_s (as Drake's logger does).
+        steps = int(math.floor(duration_s / T + 1e-9))
+        log_every = max(1, int(round(self.configs[0].log_period_s / T)))
+        x, f, held = self.x0.copy(), self.f0.copy(), self.held0.copy()
+        u = np.zeros((2, n))
+        phi = np.zeros((2, n))
+        # Outer-loop state: trunk reference (pos, speed, acc), active, regulator states.
+        trunk = np.stack([self._gamma_t0, np.zeros(n), np.zeros(n)])
+        active = np.array([self.outer._initial_active(g) for g in self._gamma_t0], dtype=float)
+        xr = np.zeros((self._nreg, n))
+        smc = self.smc
+        logs = {k: [] for k in ("zmp", "true_zmp", "state", "motor_command",
+                                "sliding_variables", "trunk_reference", "active_regulator",
+                                "contact_valid")}
+        times = []
+        for k in range(steps + 1):
+            t = k * T
+            plat, loads, ank = self._inputs(t)
+            zmp, valid = self._zmp_from(self._calibrated(f[:, :, 0]), held)
+            if k % log_every == 0:
+                out = evaluate_prototype(self.K, x, u, plat, loads)
+                normal, moment = out["normal_N"], out["moment_N_m"]
+                times.append(t)
+                logs["zmp"].append(zmp.copy())
+                logs["true_zmp"].append((moment / normal - self._centre) / self._half)
+                logs["state"].append(x.copy())
+                logs["motor_command"].append(u.copy())
+                logs["sliding_variables"].append(phi.copy())
+                logs["trunk_reference"].append(trunk.copy())
+                logs["active_regulator"].append(active.copy())
+                logs["contact_valid"].append(valid.astype(float))
+            if k == steps:
+                break
+            # Discrete updates at t, all from the pre-update values (Drake's semantics).
+            reference = (ank[0], trunk[0], ank[1], trunk[1], ank[2], trunk[2])
+            motor_state = (x[0], x[1], x[4], x[5])
+            u1, u2, p1, p2 = smc.control(reference, motor_state)
+            error = self._sign * (self._zmp_ref - zmp)
+            if self._excitation is not None:
+                trunk = self._excited_trunk(t)
+                reference = (ank[0], trunk[0], ank[1], trunk[1], ank[2], trunk[2])
+            elif self._closed:
+                trunk, active, xr = self._outer_update(trunk, active, xr, error, ank[1])
+            u = np.stack([u1, u2])
+            phi = np.stack([p1, p2])
+            # One RK3 step (Drake's RungeKutta3Integrator tableau) with u held.
+            k1 = self._derivatives(x, f, held, u, t)
+            x2 = x + 0.5 * T * k1[0]; f2 = f + 0.5 * T * k1[1]; h2 = held + 0.5 * T * k1[2]
+            k2 = self._derivatives(x2, f2, h2, u, t + 0.5 * T)
+            x3 = x + T * (2 * k2[0] - k1[0]); f3 = f + T * (2 * k2[1] - k1[1])
+            h3 = held + T * (2 * k2[2] - k1[2])
+            k3 = self._derivatives(x3, f3, h3, u, t + T)
+            x = x + T / 6 * (k1[0] + 4 * k2[0] + k3[0])
+            f = f + T / 6 * (k1[1] + 4 * k2[1] + k3[1])
+            held = held + T / 6 * (k1[2] + 4 * k2[2] + k3[2])
+        signals = {}
+        for name, values in logs.items():
+            arr = np.array(values)  # (samples, ...) -> (copies, components, samples)
+            if arr.ndim == 2:
+                signals[name] = arr.T[:, None, :]
+            else:
+                signals[name] = np.moveaxis(arr, 0, -1).swapaxes(0, 1)
+        return BatchLog(t=np.array(times), signals=signals)
+
+    def _outer_update(self, trunk, active, xr, e, ankle_speed):
+        """:meth:`ZmpHinfController._update` on arrays (same equations, np.where branches)."""
+        o, T = self.outer, self.T
+        g_prev, s_prev = trunk[0], trunk[1]
+        g = np.clip(g_prev + T * s_prev, self._lo, self._hi)
+        ff = self._kff * ankle_speed
+        prev_active = active
+        new_active = active.copy()
+        if self._scheduled:
+            d = np.abs(g - self._gc)
+            up = (prev_active == REGULATOR_CENTRE) & (d > self._d_up)
+            down = (prev_active == REGULATOR_END) & (d < self._d_down)
+            new_active = np.where(up, REGULATOR_END, np.where(down, REGULATOR_CENTRE, active))
+        n = self._nreg
+        if n:
+            z = np.vstack([xr, e[None, :]])
+            v = o._N @ z  # (2, copies)
+            v0, v1 = v[0], v[1]
+        else:
+            v0 = v1 = o._Dv[0] * e
+        v_sel = np.where(prev_active == REGULATOR_END, v1, v0)
+        s_cmd = ff + v_sel
+        s_hi = np.minimum((self._hi - g) / T, self._vlim)
+        s_lo = np.maximum((self._lo - g) / T, -self._vlim)
+        s = np.minimum(np.maximum(s_cmd, s_lo), s_hi)
+        limited = s != s_cmd
+        if n:
+            v_applied = np.where(limited, s - ff, v_sel)
+            dv0 = np.zeros_like(e)
+            dv1 = np.zeros_like(e)
+            is_end = new_active == REGULATOR_END
+            was_end = prev_active == REGULATOR_END
+            if o._can_condition[0]:
+                dv0 = np.where(is_end | limited | was_end, v_applied - v0, 0.0)
+            if o._can_condition[1]:
+                dv1 = np.where(~is_end | limited | ~was_end, v_applied - v1, 0.0)
+            zfull = np.vstack([xr, e[None, :], dv0[None, :], dv1[None, :]])
+            xr = o._M @ zfull
+        acc = (s - s_prev) / T if self._accel else np.zeros_like(s)
+        return np.stack([g, s, acc]), new_active, xr
