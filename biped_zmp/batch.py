@@ -343,3 +343,46 @@ class BatchCascade:
             xr = o._M @ zfull
         acc = (s - s_prev) / T if self._accel else np.zeros_like(s)
         return np.stack([g, s, acc]), new_active, xr
+
+
+def _simulate_chunk(args):
+    configs, duration_s, trunk_excitation = args
+    return BatchCascade(configs, trunk_excitation=trunk_excitation).simulate(duration_s)
+
+
+def simulate_batch(configs, duration_s: float, *, workers: int | None = None,
+                   trunk_excitation=None, executor=None) -> BatchLog:
+    """Simulate many copies, split into one batch per worker process.
+
+    ``workers`` defaults to the machine's cores; 1 runs in this process.  ``executor``: any
+    ``concurrent.futures.Executor`` (a local process pool is made when None).  Returns one
+    :class:`BatchLog` with the copies in the order given.
+    """
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    configs = list(configs)
+    n = len(configs)
+    if n == 0:
+        raise ValueError("configs must hold at least one CascadeConfig")
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    if workers < 1:
+        raise ValueError(f"workers = {workers} is outside the allowed range: >= 1")
+    workers = min(workers, n)
+    bounds = np.linspace(0, n, workers + 1).astype(int)
+    chunks = []
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        exc = None
+        if trunk_excitation is not None:
+            exc = tuple(np.broadcast_to(np.asarray(v, dtype=float), (n,))[lo:hi]
+                        for v in trunk_excitation)
+        chunks.append((configs[lo:hi], duration_s, exc))
+    if workers == 1 and executor is None:
+        logs = [_simulate_chunk(chunks[0])]
+    elif executor is not None:
+        logs = list(executor.map(_simulate_chunk, chunks))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            logs = list(pool.map(_simulate_chunk, chunks))
+    signals = {k: np.concatenate([lg.signals[k] for lg in logs], axis=0) for k in logs[0].signals}
+    return BatchLog(t=logs[0].t, signals=signals)

@@ -32,9 +32,10 @@ Integration (measured on this diagram, ``analysis/identify.py`` repeats it): the
 error-controlled RK3 (accuracy 1e-4) runs at about 0.3x real time because the 556 Hz chatter
 of the saturated sliding-mode loop forces several steps per 0.9 ms sample; fixed-step RK2
 with h = 0.9 ms (one step per sample, steps aligned with the samples) runs at about 3.5x real
-time and changes the identified G by 1e-4 relative (0.001 dB, 0.01 deg; checked at 5 and
-20 rad/s against the error-controlled run; RK3 with h = 0.45 ms: 2e-4 to 8e-4).  It is the
-default here.
+time and changes the identified G by at most 1.5e-3 relative (0.012 dB, 0.05 deg; checked
+at (A, w) = (50, 5), (10, 20), (100, 0.8), (100, 10), (20, 25) against the error-controlled
+run, which took 5-8 times longer; RK3 with h = 0.45 ms: 2e-4 to 1.3e-3).  It is the default
+here.  Log samples are a whole number of steps apart so that logging does not shorten steps.
 
 Points run in parallel processes (``concurrent.futures.ProcessPoolExecutor``, each builds
 its own diagram) and are cached one JSON file per (amplitude, frequency) in ``cache_dir``:
@@ -43,15 +44,20 @@ are skipped.
 
 Amplitudes
 ----------
-The paper does not print its amplitudes.  The default family, 10, 30 and 60 motor rad of
-trunk set point, is chosen from the actuator: the trunk motor's no-load speed at 12 V is
-12/0.039 = 308 motor rad/s and its peak voltage for ``A sin(w t)`` is about
-``A sqrt((Psi w^2)^2 + (Phi w)^2)``, so 60 motor rad can be followed up to about 3 rad/s, 30 up
-to about 6 rad/s and 10 up to about 20 rad/s; above that the amplifier saturates and the
-inner loop falls behind (the "actuator nonlinearity" the paper saw above 2 Hz), and the
-larger amplitudes also reach further into the curved part of the SMART (crank angle
-A/236 rad: cos = 0.97 at 60).  The ZMP amplitude stays below about 0.3 of the half foot
-at every point.  See the module's measured results in the report of ``analysis/identify.py``.
+The paper does not print its amplitudes.  The default family is 20, 50 and 100 motor rad of
+trunk set point (crank angles 0.085, 0.21, 0.42 rad; the trunk SMART's dq/dgamma at the
+extremes is cos(A/236) = 0.996, 0.98, 0.91 of its centre value).  The choice follows the
+actuator: the trunk motor's no-load speed at 12 V is 12/0.039 = 308 motor rad/s, so a set
+point ``A sin(w t)`` can be followed while ``A w`` stays well below that: 100 motor rad up
+to about 3 rad/s, 50 up to about 5, 20 up to about 12 (measured: servo gain >= 0.99 there).
+Above those frequencies the amplifier saturates and the inner loop falls behind (servo gain
+0.77 at 100 motor rad and 5 rad/s, 0.76 at 50 and 10 rad/s, 0.87 at 20 and 20 rad/s): the
+amplitude-dependent "actuator nonlinearity" the paper saw above about 2 Hz.  Below those
+frequencies the families differ only through the SMART curvature (a few tenths of a dB).
+Larger amplitudes than 100 would push the ZMP towards the foot edge at the structural mode
+and reach further into the SMART's curved region; smaller ones than 20 make the ZMP signal
+(1e-4 of the half foot per motor rad) comparable to the chatter-induced ripple at low
+frequency (fundamental fraction 0.92 at 10 motor rad and 2 rad/s against 0.97 at 20).
 """
 
 from __future__ import annotations
@@ -83,7 +89,7 @@ __all__ = [
 #: 20 log-spaced frequencies over 0.1-30 rad/s (section 7.1's fitting band).
 DEFAULT_FREQUENCIES_RAD_S = tuple(float(w) for w in np.logspace(-1.0, math.log10(30.0), 20))
 #: Trunk set-point amplitudes [motor rad] (module docstring).
-DEFAULT_AMPLITUDES_MOTOR_RAD = (10.0, 30.0, 60.0)
+DEFAULT_AMPLITUDES_MOTOR_RAD = (20.0, 50.0, 100.0)
 
 
 # ----------------------------------------------------------------------- FRD helpers
@@ -301,6 +307,7 @@ class SinePoint:
     wall_s: float
     simulated_s: float
     trace: dict = field(default_factory=dict, repr=False)  # decimated window for figures
+    ankle: Optional[HarmonicFit] = None  # measured ankle motor angle (held at its centre)
 
     @property
     def g_ref(self) -> complex:
@@ -317,6 +324,11 @@ class SinePoint:
         """Measured trunk motor angle per set point."""
         return self.motor.phasor / self.reference.phasor
 
+    @property
+    def ankle_coupling(self) -> complex:
+        """Measured ankle motor angle per trunk set point (0 for an ideal ankle servo)."""
+        return self.ankle.phasor / self.reference.phasor if self.ankle is not None else 0j
+
     def to_json(self) -> dict:
         def hf(h: HarmonicFit):
             d = dataclasses.asdict(h)
@@ -326,7 +338,8 @@ class SinePoint:
         return {"amplitude_motor_rad": self.amplitude_motor_rad,
                 "frequency_rad_s": self.frequency_rad_s, "reference": hf(self.reference),
                 "motor": hf(self.motor), "zmp": hf(self.zmp), "wall_s": self.wall_s,
-                "simulated_s": self.simulated_s, "trace": self.trace}
+                "simulated_s": self.simulated_s, "trace": self.trace,
+                "ankle": hf(self.ankle) if self.ankle is not None else None}
 
     @classmethod
     def from_json(cls, d: dict) -> "SinePoint":
@@ -337,7 +350,7 @@ class SinePoint:
             return HarmonicFit(**x)
         return cls(d["amplitude_motor_rad"], d["frequency_rad_s"], hf(d["reference"]),
                    hf(d["motor"]), hf(d["zmp"]), d["wall_s"], d["simulated_s"],
-                   d.get("trace", {}))
+                   d.get("trace", {}), hf(d["ankle"]) if d.get("ankle") else None)
 
 
 def build_sine_experiment(amplitude_motor_rad: float, frequency_rad_s: float,
@@ -434,6 +447,7 @@ def run_prototype_sine_point(amplitude_motor_rad: float, frequency_rad_s: float,
     zl = logs["zmp"].FindLog(ctx)
     t = zl.sample_times()
     z = zl.data()[0]
+    gamma1 = logs["motor_state"].FindLog(ctx).data()[0]
     gamma2 = logs["motor_state"].FindLog(ctx).data()[1]
     r2 = logs["reference"].FindLog(ctx).data()[1]
     u2 = logs["command"].FindLog(ctx).data()[1]
@@ -441,12 +455,14 @@ def run_prototype_sine_point(amplitude_motor_rad: float, frequency_rad_s: float,
     ref = extract_harmonic(t, r2, w, **kw)
     mot = extract_harmonic(t, gamma2, w, **kw)
     zmp = extract_harmonic(t, z, w, **kw)
+    ankle = extract_harmonic(t, gamma1, w, **kw)
     trace_t1 = t0 + min(n, 3) * period
     trace = _decimate_trace(t, {"zmp": z, "trunk_motor": gamma2, "trunk_reference": r2,
                                 "trunk_command_V": u2}, t0, trace_t1)
     trace["zmp_fit"] = (zmp.offset + np.imag(zmp.phasor * np.exp(1j * w * np.asarray(
         trace["t"])))).tolist()
-    return SinePoint(float(amplitude_motor_rad), w, ref, mot, zmp, wall, float(t_end), trace)
+    return SinePoint(float(amplitude_motor_rad), w, ref, mot, zmp, wall, float(t_end), trace,
+                     ankle)
 
 
 def _point_worker(args):
