@@ -82,7 +82,8 @@ __all__ = [
     "DEFAULT_FREQUENCIES_RAD_S", "DEFAULT_AMPLITUDES_MOTOR_RAD", "HarmonicFit",
     "extract_harmonic", "SineExperimentConfig", "measurement_window", "SinePoint",
     "run_prototype_sine_point", "IdentificationResult", "identify_prototype", "identify_lti",
-    "RigidFit", "fit_rigid_numerator", "fit_denominator", "NominalFit", "fit_nominal_model",
+    "RigidFit", "fit_rigid_numerator", "fit_lag_group_delay", "fit_denominator", "NominalFit",
+    "fit_nominal_model",
     "average_family", "make_frd", "frd_response",
 ]
 
@@ -104,7 +105,7 @@ def make_frd(response, omega, *, inputs="trunk_motor_angle", outputs="zmp",
 def frd_response(frd: ct.FrequencyResponseData) -> tuple[np.ndarray, np.ndarray]:
     """(omega, complex response) of a SISO FRD, omega increasing."""
     omega = np.asarray(frd.omega, float)
-    resp = np.asarray(frd.fresp, complex).reshape(-1)
+    resp = np.asarray(frd.frdata if hasattr(frd, "frdata") else frd.fresp, complex).reshape(-1)
     return omega, resp
 
 
@@ -694,33 +695,56 @@ def average_family(families, omega=None) -> ct.FrequencyResponseData:
     return make_frd(acc / len(items), w0, name="G_mean")
 
 
-def _data(data, omega=None):
-    """(omega, complex response) from an FRD, a dict/list of FRDs (all points pooled), or arrays."""
+def _pooled(data, omega=None, quality=None, servo_tolerance: float = 0.02):
+    """(omega, response, quality) pooled over all members.
+
+    ``data``: an :class:`IdentificationResult` (quality from its points, below), an FRD, a
+    dict/list of FRDs, or a complex array with ``omega``.  For an IdentificationResult the
+    quality of a point is its fundamental fraction where the measured trunk motor followed
+    its set point within ``servo_tolerance`` (``|servo - 1|``, complex), and 0 elsewhere:
+    points where the amplifier saturated (the inner loop fell behind) say nothing about the
+    plant's rigid response.  Otherwise quality is ``quality`` or 1.
+    """
+    if isinstance(data, IdentificationResult):
+        g = data.response_array("families")
+        sv = data.response_array("servo")
+        w = np.tile(data.omega, (g.shape[0], 1))
+        q = data.fundamental_fraction * (np.abs(sv - 1.0) <= servo_tolerance)
+        return w.ravel(), g.ravel(), q.ravel().astype(float)
     if isinstance(data, ct.FrequencyResponseData):
-        return frd_response(data)
-    if isinstance(data, dict) or (isinstance(data, (list, tuple)) and data and
-                                  isinstance(data[0], ct.FrequencyResponseData)):
+        w, g = frd_response(data)
+    elif isinstance(data, dict) or (isinstance(data, (list, tuple)) and data and
+                                    isinstance(data[0], ct.FrequencyResponseData)):
         items = list(data.values()) if isinstance(data, dict) else list(data)
+        if not items:
+            raise ValueError("empty family")
         ws, rs = zip(*(frd_response(f) for f in items))
-        return np.concatenate(ws), np.concatenate(rs)
-    if omega is None:
-        raise ValueError("omega is required with array data")
-    return np.asarray(omega, float).reshape(-1), np.asarray(data, complex).reshape(-1)
+        w, g = np.concatenate(ws), np.concatenate(rs)
+    else:
+        if omega is None:
+            raise ValueError("omega is required with array data")
+        w = np.asarray(omega, float).reshape(-1)
+        g = np.asarray(data, complex).reshape(-1)
+    if w.shape != g.shape:
+        raise ValueError(f"{w.size} frequencies for {g.size} responses")
+    q = np.ones(w.size) if quality is None else np.asarray(quality, float).reshape(-1)
+    if q.shape != w.shape:
+        raise ValueError("quality does not match the data")
+    return w, g, q
 
 
 @dataclass(frozen=True)
 class RigidFit:
     """Rigid-body model ``c3 s^2 - c0`` in DC-normalised form (numerator / den(0)).
 
-    ``c3_normalised`` [1/(rad/s)^2 per ...] and ``c0_normalised`` multiply a unity-DC-gain lag:
-    ``G(s) ~ (c3n s^2 - c0n) H(s)`` with H(0) = 1.  The right-half-plane zero is
-    ``sqrt(c0/c3)`` [rad/s].
+    ``G(s) ~ (c3n s^2 - c0n) H(s)`` with a unity-DC-gain lag H (eq. 9: c3n = 7.1/1.185e6,
+    c0n = 144.1/1.185e6 = -G(0)).  The right-half-plane zero is ``sqrt(c0/c3)`` [rad/s].
     """
 
-    c3_normalised: float
-    c0_normalised: float
+    c3_normalised: float  # [normalised ZMP per motor rad per (rad/s)^2]
+    c0_normalised: float  # [normalised ZMP per motor rad]
     band_rad_s: tuple
-    n_points: int
+    n_points: int  # points with nonzero weight
     weighted_rms_relative_error: float
 
     @property
@@ -729,96 +753,132 @@ class RigidFit:
 
 
 def fit_rigid_numerator(data, omega=None, *, band_rad_s=(0.1, 30.0), weights=None,
+                        quality=None, servo_tolerance: float = 0.02,
                         rigid_corner_rad_s: float | None = 4 * math.pi) -> RigidFit:
     """Weighted least squares of the rigid-body model ``c3 s^2 - c0`` (section 7.1).
 
     On s = jw the rigid model is real, ``-(c3 w^2 + c0)``: its phase is constant (180 deg)
-    and only the magnitude carries (c3, c0).  The fit is therefore linear least squares of
-    ``c3 w^2 + c0 = |G(jw)|`` over the band, relative-error weights ``1/|G|`` times an
-    optional roll-off ``1 / (1 + (w / rigid_corner)^4)`` that gives less weight above the
-    corner (default 2 Hz, where the paper's data left the rigid model); ``weights``
-    overrides both.  Exact data of any ``c3 s^2 - c0`` (times a unity-DC-gain lag of unit
+    and only the magnitude carries (c3, c0).  The fit is therefore the linear least squares
+    of ``c3 w^2 + c0 = |G(jw)|`` over the band with weights
+
+        ``q_k / |G_k| / (1 + (w_k / rigid_corner)^4)``
+
+    (relative error; ``q_k`` the point's quality, see :func:`_pooled`; a roll-off above the
+    corner, default 2 Hz, where the paper's data left the rigid model).  ``weights``
+    overrides all of it.  Exact data of any ``c3 s^2 - c0`` (or with a lag of unit
     magnitude) are recovered exactly.
 
     Parameters
     ----------
-    data : FRD, dict/list of FRD (pooled), or complex array with ``omega``.
+    data : IdentificationResult, FRD, dict/list of FRD (pooled), or complex array with omega
     band_rad_s : (float, float)
     weights : array, optional
-        Per-point weights (same length as the data in the band).
+        Per-point weights, same length as the pooled data.
+    quality : array, optional
+        Per-point quality for FRD/array data (an IdentificationResult supplies its own).
+    servo_tolerance : float
+        See :func:`_pooled`.
     rigid_corner_rad_s : float or None
-        None: relative weights only.
+        None: no roll-off.
     """
-    w, g = _data(data, omega)
+    w, g, q = _pooled(data, omega, quality, servo_tolerance)
     if w.size == 0 or not (np.all(np.isfinite(w)) and np.all(np.isfinite(g))):
         raise ValueError("fit_rigid_numerator: data must be non-empty and finite")
-    m = (w >= band_rad_s[0] * (1 - 1e-12)) & (w <= band_rad_s[1] * (1 + 1e-12))
-    if m.sum() < 2:
-        raise ValueError(f"fit_rigid_numerator: {m.sum()} points in the band {band_rad_s}, "
-                         "need at least 2")
-    w, mag = w[m], np.abs(g[m])
     if weights is None:
-        wt = 1.0 / np.maximum(mag, 1e-300)
+        wt = q / np.maximum(np.abs(g), 1e-300)
         if rigid_corner_rad_s is not None:
             wt = wt / (1.0 + (w / rigid_corner_rad_s) ** 4)
     else:
         wt = np.asarray(weights, float).reshape(-1)
-        if wt.size == m.size:
-            wt = wt[m]
         if wt.size != w.size:
             raise ValueError("fit_rigid_numerator: weights do not match the data")
+    m = (w >= band_rad_s[0] * (1 - 1e-12)) & (w <= band_rad_s[1] * (1 + 1e-12)) & (wt > 0)
+    if m.sum() < 2:
+        raise ValueError(f"fit_rigid_numerator: {m.sum()} usable points in the band "
+                         f"{band_rad_s}, need at least 2")
+    w, mag, wt = w[m], np.abs(g[m]), wt[m]
     X = np.column_stack([w ** 2, np.ones_like(w)]) * wt[:, None]
     coef, *_ = np.linalg.lstsq(X, mag * wt, rcond=None)
     c3, c0 = float(coef[0]), float(coef[1])
-    rel = (c3 * w ** 2 + c0 - mag) / np.maximum(mag, 1e-300)
+    if not (c3 > 0 and c0 > 0):
+        raise ValueError(f"fit_rigid_numerator: fitted c3 = {c3:.3g}, c0 = {c0:.3g} are not "
+                         "both positive: the data do not look like c3 s^2 - c0")
+    rel = (c3 * w ** 2 + c0 - mag) / mag
     rms = float(np.sqrt(np.sum((wt * mag * rel) ** 2) / np.sum((wt * mag) ** 2)))
     return RigidFit(c3, c0, tuple(band_rad_s), int(w.size), rms)
 
 
+def fit_lag_group_delay(data, rigid: RigidFit, omega=None, *, band_rad_s=(0.1, 4 * math.pi),
+                        quality=None, servo_tolerance: float = 0.02,
+                        with_offset: bool = True) -> float:
+    """Low-frequency group delay b1 = a1/a0 [s] of the lag ``H = G / (c3n s^2 - c0n)``.
+
+    For H = a0/D(s), ``angle H(jw) = -b1 w + O(w^3)``; least squares of the phase on
+    ``(w, w^3)`` and, with ``with_offset``, a constant (the prototype's small-amplitude data
+    carry a frequency-independent phase offset of a few degrees at low frequency: the
+    ankle's inner loop lets the ankle move by a fixed ~0.7 motor rad in response to the
+    trunk's reaction, a hysteresis-like effect), over the band, quality-weighted.
+    Eq. 9: 93908/1.185e6 = 0.0792 s.  This is the one property of the four poles that data
+    below ~10 rad/s determine well.
+    """
+    w, g, q = _pooled(data, omega, quality, servo_tolerance)
+    m = (w >= band_rad_s[0] * (1 - 1e-12)) & (w <= band_rad_s[1] * (1 + 1e-12)) & (q > 0)
+    if m.sum() < 2:
+        raise ValueError("fit_lag_group_delay: fewer than 2 usable points in the band")
+    w, g, q = w[m], g[m], q[m]
+    n_rigid = rigid.c3_normalised * (1j * w) ** 2 - rigid.c0_normalised
+    ph = np.angle(g / n_rigid)  # within +-pi: the lag is below 90 deg in this band
+    cols = [w, w ** 3] + ([np.ones_like(w)] if with_offset else [])
+    X = np.column_stack(cols) * q[:, None]
+    coef, *_ = np.linalg.lstsq(X, ph * q, rcond=None)
+    return float(-coef[0])
+
+
 def fit_denominator(data, rigid: RigidFit, omega=None, *, order: int = 4,
-                    band_rad_s=(0.1, 30.0), weights=None, iterations: int = 10):
-    """Monic denominator of ``G = (c3n s^2 - c0n) a0 / D(s)`` from the lag ``H = G / N``.
+                    band_rad_s=(0.1, 30.0), quality=None, servo_tolerance: float = 0.02,
+                    iterations: int = 10) -> np.ndarray:
+    """Monic denominator of ``G = (c3n s^2 - c0n) a0 / D(s)`` fitted to the lag ``H = G / N``.
 
     Linear least squares on ``D(jw)/a0 = 1/H(jw)`` (Levy), then Sanathanan-Koerner
-    iterations (weights ``1/|D_prev(jw)|``) so that the error is ``H - H_fit`` relative.
-    Returns the monic coefficients, highest power first.
+    iterations (weights ``1/|D_prev(jw)|``), quality-weighted.  Returns the monic
+    coefficients, highest power first.  Exact data of a rigid numerator over a 4th-order
+    lag are recovered exactly; on the prototype's data the fit is ill-conditioned (below
+    ~10 rad/s the lag is almost a pure group delay and the trunk's structural mode sits at
+    26.6 rad/s), so :func:`fit_nominal_model` keeps eq. 9's poles by default.
     """
-    w, g = _data(data, omega)
-    m = (w >= band_rad_s[0] * (1 - 1e-12)) & (w <= band_rad_s[1] * (1 + 1e-12))
-    w, g = w[m], g[m]
+    w, g, q = _pooled(data, omega, quality, servo_tolerance)
+    m = (w >= band_rad_s[0] * (1 - 1e-12)) & (w <= band_rad_s[1] * (1 + 1e-12)) & (q > 0)
+    w, g, q = w[m], g[m], q[m]
     if w.size < order:
         raise ValueError(f"fit_denominator: {w.size} points for order {order}")
     s = 1j * w
     n_rigid = rigid.c3_normalised * s ** 2 - rigid.c0_normalised
     h_inv = n_rigid / g  # = D(s)/a0
-    base = np.ones(w.size) if weights is None else np.asarray(weights, float)[m] \
-        if np.size(weights) == m.size else np.asarray(weights, float)
     sk = np.ones(w.size)
     b = None
     for _ in range(max(1, iterations)):
         # unknowns b1..b_order: D/a0 = 1 + b1 s + ... + b_order s^order
-        cols = [s ** k for k in range(1, order + 1)]
-        X = np.column_stack(cols) * (base * sk)[:, None]
-        rhs = (h_inv - 1.0) * base * sk
-        Xr = np.vstack([X.real, X.imag])
-        yr = np.concatenate([rhs.real, rhs.imag])
-        b, *_ = np.linalg.lstsq(Xr, yr, rcond=None)
+        X = np.column_stack([s ** k for k in range(1, order + 1)]) * (q * sk)[:, None]
+        rhs = (h_inv - 1.0) * q * sk
+        b, *_ = np.linalg.lstsq(np.vstack([X.real, X.imag]),
+                                np.concatenate([rhs.real, rhs.imag]), rcond=None)
         d_fit = 1.0 + sum(b[k - 1] * s ** k for k in range(1, order + 1))
         sk = 1.0 / np.maximum(np.abs(d_fit), 1e-12)
     a0 = 1.0 / b[-1]
-    den = np.concatenate([[1.0], b[-2::-1] * a0, [a0]])  # s^n + ... + a0
-    return den
+    return np.concatenate([[1.0], b[-2::-1] * a0, [a0]])  # s^n + ... + a0
 
 
 @dataclass
 class NominalFit:
-    """Nominal model from identified data, compared with eq. 9."""
+    """Nominal model from identified data (eq. 9's procedure), compared with eq. 9."""
 
     rigid: RigidFit
-    numerator: np.ndarray  # (c3, 0, -c0), highest power first
+    numerator: np.ndarray  # (c3, 0, -c0), highest power first, on the denominator's a0
     denominator: np.ndarray  # monic, order 4
     model: ct.TransferFunction
-    denominator_source: str  # "fitted" or "eq9"
+    denominator_source: str  # "eq9" or "fitted"
+    lag_group_delay_s: float  # a1/a0 of the data's lag (fit_lag_group_delay)
+    fitted_denominator: np.ndarray | None = None  # Levy/SK four poles, for information
 
     @property
     def c3(self) -> float:
@@ -838,50 +898,63 @@ class NominalFit:
         eq9_den = np.array(pm.G_P_DEN)
         out = {"c3": {"fit": self.c3, "eq9": eq9_num[0]},
                "c0": {"fit": self.c0, "eq9": -eq9_num[-1]},
-               "c3_normalised": {"fit": self.rigid.c3_normalised,
-                                 "eq9": eq9_num[0] / eq9_den[-1]},
-               "c0_normalised (= -DC gain)": {"fit": self.rigid.c0_normalised,
-                                              "eq9": -eq9_num[-1] / eq9_den[-1]},
+               "c3/a0": {"fit": self.rigid.c3_normalised, "eq9": eq9_num[0] / eq9_den[-1]},
+               "c0/a0 (= -DC gain)": {"fit": self.rigid.c0_normalised,
+                                      "eq9": -eq9_num[-1] / eq9_den[-1]},
                "rhp_zero_rad_s": {"fit": self.rhp_zero_rad_s,
-                                  "eq9": math.sqrt(-eq9_num[-1] / eq9_num[0])}}
-        for k, name in enumerate(("s^3", "s^2", "s^1", "s^0")):
-            out[f"den {name}"] = {"fit": float(self.denominator[k + 1]),
-                                  "eq9": float(eq9_den[k + 1])}
+                                  "eq9": math.sqrt(-eq9_num[-1] / eq9_num[0])},
+               "a1/a0 (lag group delay, s)": {"fit": self.lag_group_delay_s,
+                                              "eq9": eq9_den[-2] / eq9_den[-1]}}
+        for k, name in enumerate(("a3 (s^3)", "a2 (s^2)", "a1 (s^1)", "a0 (s^0)")):
+            out[name] = {"fit": float(self.denominator[k + 1]), "eq9": float(eq9_den[k + 1]),
+                         "source": self.denominator_source}
         for v in out.values():
             v["relative_difference"] = (v["fit"] - v["eq9"]) / v["eq9"]
-        poles = np.sort_complex(np.roots(self.denominator))
-        out["poles_fit"] = [[p.real, p.imag] for p in poles]
+        if self.fitted_denominator is not None:
+            poles = np.sort_complex(np.roots(self.fitted_denominator))
+            out["levy_fit_denominator"] = {
+                "coefficients": self.fitted_denominator.tolist(),
+                "poles": [[p.real, p.imag] for p in poles],
+                "stable": bool(np.all(poles.real < 0))}
         out["poles_eq9"] = [[p.real, p.imag] for p in np.sort_complex(np.roots(eq9_den))]
         return out
 
 
 def fit_nominal_model(data, omega=None, *, band_rad_s=(0.1, 30.0),
                       rigid_corner_rad_s: float | None = 4 * math.pi,
-                      denominator: str = "fit", denominator_band_rad_s=(0.1, 30.0)
-                      ) -> NominalFit:
+                      denominator: str = "eq9", denominator_band_rad_s=(0.1, 4 * math.pi),
+                      quality=None, servo_tolerance: float = 0.02) -> NominalFit:
     """Eq. 9's procedure: rigid numerator by weighted LS, then four poles.
 
     Parameters
     ----------
-    data : FRD, dict of FRDs (pooled) or arrays
-    denominator : {"fit", "eq9"}
-        ``"fit"``: fit the four poles to the lag of the data (:func:`fit_denominator`) over
-        ``denominator_band_rad_s``; ``"eq9"``: keep eq. 9's four poles, only rescale them to
-        unity DC gain (the paper's "four poles added far from the origin").
+    data : IdentificationResult (preferred: its per-point quality is used), FRD(s), arrays
+    denominator : {"eq9", "fit"}
+        ``"eq9"`` (default): the paper's four poles "added far from the origin", eq. 9's
+        denominator, with the fitted rigid numerator on it (c3 = c3n a0, c0 = c0n a0).
+        ``"fit"``: the Levy/SK fit of :func:`fit_denominator` over
+        ``denominator_band_rad_s`` (ill-conditioned on the prototype's data; see there).
+        Either way the Levy fit and the lag's group delay are reported.
     """
+    kw = dict(quality=quality, servo_tolerance=servo_tolerance)
     rigid = fit_rigid_numerator(data, omega, band_rad_s=band_rad_s,
-                                rigid_corner_rad_s=rigid_corner_rad_s)
+                                rigid_corner_rad_s=rigid_corner_rad_s, **kw)
+    b1 = fit_lag_group_delay(data, rigid, omega, **kw)
+    try:
+        levy = fit_denominator(data, rigid, omega, band_rad_s=denominator_band_rad_s, **kw)
+    except (ValueError, np.linalg.LinAlgError):
+        levy = None
     if denominator == "fit":
-        den = fit_denominator(data, rigid, omega, band_rad_s=denominator_band_rad_s)
-        src = "fitted"
+        if levy is None:
+            raise ValueError("fit_nominal_model: too few points to fit the denominator")
+        den, src = levy, "fitted"
     elif denominator == "eq9":
-        den = np.array(pm.G_P_DEN, float)
-        src = "eq9"
+        den, src = np.array(pm.G_P_DEN, float), "eq9"
     else:
         raise ValueError(f"denominator = {denominator!r} is outside the allowed range: "
-                         "'fit' or 'eq9'")
+                         "'eq9' or 'fit'")
     a0 = den[-1]
     num = np.array([rigid.c3_normalised * a0, 0.0, -rigid.c0_normalised * a0])
     model = ct.tf(num, den, inputs="trunk_motor_angle", outputs="zmp", name="G_P_identified")
     return NominalFit(rigid=rigid, numerator=num, denominator=den, model=model,
-                      denominator_source=src)
+                      denominator_source=src, lag_group_delay_s=b1, fitted_denominator=levy)

@@ -530,11 +530,44 @@ class LoopTransferFunctions:
             return bool(np.all(np.abs(p) < 1.0))
         return bool(np.all(p.real < 0.0))
 
-    def margins(self) -> dict:
-        """Gain margin, phase margin [deg] and their crossover frequencies [rad/s]."""
-        gm, pm_, wcg, wcp = ct.margin(self.L)
-        return {"gain_margin": float(gm), "phase_margin_deg": float(pm_),
-                "phase_crossover_rad_s": float(wcg), "gain_crossover_rad_s": float(wcp)}
+    def margins(self, omega=None) -> dict:
+        """Gain margin, phase margin [deg] and their crossover frequencies [rad/s].
+
+        Computed on a dense frequency grid (``ct.margin``'s polynomial method is badly
+        conditioned on the discrete loop): gain crossover = lowest frequency with |L| = 1,
+        phase margin there; gain margin = 1/|L| at the phase crossover (Re L < 0,
+        Im L = 0) with the largest |L| < 1.
+        """
+        if omega is None:
+            top = 1e4 if not self.sample_period_s else 0.999 * math.pi / self.sample_period_s
+            omega = np.logspace(-3, math.log10(top), 20000)
+        L = frequency_response(self.L, omega)
+        mag = np.abs(L)
+        out = {"gain_margin": math.inf, "phase_margin_deg": math.inf,
+               "phase_crossover_rad_s": math.nan, "gain_crossover_rad_s": math.nan}
+        cross = np.flatnonzero((mag[:-1] - 1) * (mag[1:] - 1) < 0)
+        if cross.size:
+            k = cross[0]
+            f = (0 - math.log(mag[k])) / (math.log(mag[k + 1]) - math.log(mag[k]))
+            wc = math.exp(math.log(omega[k]) + f * (math.log(omega[k + 1]) - math.log(omega[k])))
+            lc = frequency_response(self.L, [wc])[0]
+            out["gain_crossover_rad_s"] = wc
+            out["phase_margin_deg"] = float(180.0 + math.degrees(math.atan2(lc.imag, lc.real))
+                                            if lc.imag <= 0 else
+                                            math.degrees(math.atan2(lc.imag, lc.real)) - 180.0)
+        im = L.imag
+        pc = np.flatnonzero((im[:-1] * im[1:] < 0) & (L.real[:-1] < 0))
+        best = None
+        for k in pc:
+            f = im[k] / (im[k] - im[k + 1])
+            wp = math.exp(math.log(omega[k]) + f * (math.log(omega[k + 1]) - math.log(omega[k])))
+            lp = abs(frequency_response(self.L, [wp])[0])
+            if lp < 1 and (best is None or lp > best[1]):
+                best = (wp, lp)
+        if best is not None:
+            out["phase_crossover_rad_s"] = best[0]
+            out["gain_margin"] = 1.0 / best[1]
+        return out
 
 
 def discrete_outer_loop_controller(controller, sample_period_s: float = 0.9e-3, *,
@@ -551,9 +584,11 @@ def discrete_outer_loop_controller(controller, sample_period_s: float = 0.9e-3, 
 
     T = float(sample_period_s)
     reg = discretize_regulator(controller, T, "tustin").as_statespace()
-    integ = ct.tf([T], [1.0, -1.0], T)
-    delay = ct.tf([1.0], [1.0] + [0.0] * int(delay_samples), T) if delay_samples else 1
-    sys = ct.ss(ct.minreal(ct.tf(reg) * integ * delay, verbose=False))
+    # State-space products only: transfer-function arithmetic with poles this close to
+    # z = 1 loses most of its digits.
+    sys = reg * ct.ss([[1.0]], [[T]], [[1.0]], [[0.0]], T)  # x+ = x + T v, y = x
+    for _ in range(int(delay_samples)):
+        sys = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]], T) * sys
     return ct.ss(sys.A, sys.B, sys.C, sys.D, T, inputs=["zmp_error"],
                  outputs=["trunk_motor_angle"], name="C_discrete")
 

@@ -34,7 +34,8 @@ import math
 import numpy as np
 import pydrake.math as dmath
 from pydrake.common.containers import namedview
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from biped_zmp.params import PrototypeParams
@@ -110,29 +111,57 @@ class _Constants:
         self.c_stop = p.end_stops.damping_N_m_s_per_rad
 
 
-def _deadzone(x, half_width):
-    if np.all(np.equal(half_width, 0.0)):
+_FLOAT_OPS = ops_for(0.0)
+
+
+def _where_float(a, b, then_value, else_value):
+    return then_value if a > b else else_value
+
+
+def _deadzone(x, half_width, where=where_greater):
+    if isinstance(half_width, float):
+        if half_width == 0.0:
+            return x
+    elif np.all(np.equal(half_width, 0.0)):
         return x
-    inside_or_below = where_greater(-half_width, x, x + half_width, 0.0 * x)
-    return where_greater(x, half_width, x - half_width, inside_or_below)
+    inside_or_below = where(-half_width, x, x + half_width, 0.0 * x)
+    return where(x, half_width, x - half_width, inside_or_below)
 
 
-def _end_stop_torque(K, i, gamma, gamma_dot):
+def _end_stop_torque(K, i, gamma, gamma_dot, where=where_greater):
     """Penalty spring-damper of the crank end stops [N m at the motor shaft]."""
     above = -K.k_stop * (gamma - K.stop_hi[i]) - K.c_stop * gamma_dot
     below = -K.k_stop * (gamma - K.stop_lo[i]) - K.c_stop * gamma_dot
-    return where_greater(gamma, K.stop_hi[i], above,
-                         where_greater(K.stop_lo[i], gamma, below, 0.0 * gamma))
+    return where(gamma, K.stop_hi[i], above,
+                 where(K.stop_lo[i], gamma, below, 0.0 * gamma))
 
 
 def _clip(x, limit, ops):
     return ops.min(ops.max(x, -limit), limit)
 
 
+def _rockers(K, gamma):
+    """SMART rocker angles and velocity ratios ``((r1, r2), (j1, j2))`` of both joints.
+
+    A batch of copies (:mod:`biped_zmp.batch`) may supply ``K.linkage_pair``, which evaluates
+    both joints' :meth:`SmartLinkage.joint_angle_derivatives` in one vectorised call.
+    """
+    pair = getattr(K, "linkage_pair", None)
+    if pair is not None:
+        return pair(gamma[0], gamma[1])
+    r0, j0, _ = K.linkages[0].joint_angle_derivatives(gamma[0])
+    r1, j1, _ = K.linkages[1].joint_angle_derivatives(gamma[1])
+    return (r0, r1), (j0, j1)
+
+
 def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_forces=True):
     """Evaluate the prototype's dynamics at one instant.
 
-    Works for any Drake scalar with ordered comparisons (float, AutoDiffXd).
+    Works for any Drake scalar with ordered comparisons (float, AutoDiffXd), for
+    ``symbolic.Expression`` (``where_greater`` becomes ``if_then_else``) and for float numpy
+    arrays with one entry per copy (:mod:`biped_zmp.batch`).  Floats (numpy float64 included)
+    take a fast path: the inputs are converted to Python floats and branches are plain ``if``;
+    the arithmetic, and so the result, is the same operation for operation.
 
     Parameters
     ----------
@@ -149,6 +178,15 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     ``theta`` (link angles).
     """
     ops = ops_for(x[0])
+    if ops is _FLOAT_OPS:
+        # Python floats are several times cheaper than numpy float64 scalars.
+        x = [float(v) for v in x]
+        u_volts = [float(v) for v in u_volts]
+        platform = [float(v) for v in platform]
+        loads = [float(v) for v in loads]
+        where = _where_float
+    else:
+        where = where_greater
     sin, cos = ops.sin, ops.cos
     gamma = (x[0], x[1])
     q1, q2 = x[2], x[3]
@@ -157,25 +195,18 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     alpha, alpha_d, alpha_dd = platform[0], platform[1], platform[2]
 
     # SMART rockers and joint torques from the compliances.
-    r, j = [None, None], [None, None]
-    for i in range(2):
-        r[i], j[i], _ = K.linkages[i].joint_angle_derivatives(gamma[i])
+    r, j = _rockers(K, gamma)
     qs, qds = (q1, q2), (q1d, q2d)
-    tau = [K.k[i] * _deadzone(r[i] - qs[i], K.half_backlash[i])
+    tau = [K.k[i] * _deadzone(r[i] - qs[i], K.half_backlash[i], where)
            + K.c[i] * (j[i] * gamma_dot[i] - qds[i]) for i in range(2)]
 
-    # Platform frame kinematics: p = R(alpha) rho, R = [[c, s], [-s, c]] on (x_back, z).
+    # Platform frame kinematics: p = R(alpha) rho, R = [[c, s], [-s, c]] on (x_back, z):
+    # position (ca rx + sa rz, -sa rx + ca rz); acceleration of a platform-fixed point
+    # (alpha_dd pz - alpha_d^2 px, -alpha_dd px - alpha_d^2 pz) with (px, pz) its position.
     ca, sa = cos(alpha), sin(alpha)
     ad2 = alpha_d * alpha_d
-
-    def point_accel(rx, rz):
-        return (alpha_dd * (-sa * rx + ca * rz) - ad2 * (ca * rx + sa * rz),
-                alpha_dd * (-ca * rx - sa * rz) - ad2 * (-sa * rx + ca * rz))
-
-    def point_pos(rx, rz):
-        return (ca * rx + sa * rz, -sa * rx + ca * rz)
-
-    aAx, aAz = point_accel(0.0, K.ankle_z)
+    Ax, Az = sa * K.ankle_z, ca * K.ankle_z  # ankle A = R (0, ankle_z)
+    aAx, aAz = alpha_dd * Az - ad2 * Ax, -alpha_dd * Ax - ad2 * Az
     g = K.g
     th1 = alpha + q1
     th2 = th1 + q2
@@ -202,7 +233,7 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     for i in range(2):
         u = _clip(u_volts[i], K.Umax[i], ops)
         torque = K.kt_over_R[i] * (u - K.ke[i] * gamma_dot[i]) - K.b[i] * gamma_dot[i]
-        torque = torque - j[i] * tau[i] + _end_stop_torque(K, i, gamma[i], gamma_dot[i])
+        torque = torque - j[i] * tau[i] + _end_stop_torque(K, i, gamma[i], gamma_dot[i], where)
         gdd[i] = torque / K.Jm[i]
 
     out = {
@@ -213,35 +244,44 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     if not want_forces:
         return out
 
-    # Newton-Euler of foot + loads + links about the sole point O (moving with the platform).
-    Ox, Oz = point_pos(0.0, K.sole_z)
-    Ax, Az = point_pos(0.0, K.ankle_z)
-    Fx = 0.0 * alpha
-    Fz = 0.0 * alpha
+    # Newton-Euler of foot + loads + links about the sole point O (moving with the platform):
+    # each body adds m a to F = (Fx, Fz) with gravity, f = m (a - g_vec), and
+    # (p - O) x f to the moment.
+    Ox, Oz = sa * K.sole_z, ca * K.sole_z
     Mo = (K.If * alpha_dd + K.I1 * th1dd + K.I2 * th2dd)
-
-    def add(m, px, pz, ax, az):
-        nonlocal Fx, Fz, Mo
-        fx, fz = m * ax, m * (az + g)
+    # The foot's centre of mass.
+    rx, rz = K.foot_com
+    px, pz = ca * rx + sa * rz, -sa * rx + ca * rz
+    m = K.mf
+    fx, fz = m * (alpha_dd * pz - ad2 * px), m * ((-alpha_dd * px - ad2 * pz) + g)
+    Fx = 0.0 * alpha + fx
+    Fz = 0.0 * alpha + fz
+    Mo = Mo + (pz - Oz) * fx - (px - Ox) * fz
+    # The two point loads on the foot.
+    for m, s_load in ((loads[0], loads[1]), (loads[2], loads[3])):
+        rx, rz = -s_load, K.load_z
+        px, pz = ca * rx + sa * rz, -sa * rx + ca * rz
+        fx, fz = m * (alpha_dd * pz - ad2 * px), m * ((-alpha_dd * px - ad2 * pz) + g)
         Fx = Fx + fx
         Fz = Fz + fz
         Mo = Mo + (pz - Oz) * fx - (px - Ox) * fz
-
-    fx_, fz_ = K.foot_com
-    px, pz = point_pos(fx_, fz_)
-    ax, az = point_accel(fx_, fz_)
-    add(K.mf, px, pz, ax, az)
-    for m_load, s_load in ((loads[0], loads[1]), (loads[2], loads[3])):
-        rx = -s_load
-        px, pz = point_pos(rx, K.load_z)
-        ax, az = point_accel(rx, K.load_z)
-        add(m_load, px, pz, ax, az)
-    # Leg centre of mass: A + lc1 u1, u = (sin, cos), du/dtheta = n, dn/dtheta = -u.
+    # Leg and trunk centres of mass: A + lc1 u1, u = (sin, cos), du/dtheta = n,
+    # dn/dtheta = -u.
     t1x, t1z = th1dd * c1 - th1d * th1d * s1, -th1dd * s1 - th1d * th1d * c1
     t2x, t2z = th2dd * c2 - th2d * th2d * s2, -th2dd * s2 - th2d * th2d * c2
-    add(K.m1, Ax + K.lc1 * s1, Az + K.lc1 * c1, aAx + K.lc1 * t1x, aAz + K.lc1 * t1z)
-    add(K.m2, Ax + K.l1 * s1 + K.lc2 * s2, Az + K.l1 * c1 + K.lc2 * c2,
-        aAx + K.l1 * t1x + K.lc2 * t2x, aAz + K.l1 * t1z + K.lc2 * t2z)
+    m = K.m1
+    px, pz = Ax + K.lc1 * s1, Az + K.lc1 * c1
+    fx, fz = m * (aAx + K.lc1 * t1x), m * ((aAz + K.lc1 * t1z) + g)
+    Fx = Fx + fx
+    Fz = Fz + fz
+    Mo = Mo + (pz - Oz) * fx - (px - Ox) * fz
+    m = K.m2
+    px, pz = Ax + K.l1 * s1 + K.lc2 * s2, Az + K.l1 * c1 + K.lc2 * c2
+    fx = m * (aAx + K.l1 * t1x + K.lc2 * t2x)
+    fz = m * ((aAz + K.l1 * t1z + K.lc2 * t2z) + g)
+    Fx = Fx + fx
+    Fz = Fz + fz
+    Mo = Mo + (pz - Oz) * fx - (px - Ox) * fz
     normal = Fx * sa + Fz * ca  # component along the foot normal (s, c)
     # Sum of cell moments (forward positions): N_f s_f + N_r s_r = Mo.
     front = (Mo - normal * K.s_rear) / (K.s_front - K.s_rear)
@@ -249,6 +289,7 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     out["normal_N"] = normal
     out["moment_N_m"] = Mo
     return out
+
 
 
 def mechanical_energy(params: PrototypeParams, x) -> float:
@@ -300,6 +341,10 @@ def static_equilibrium_state(params: PrototypeParams, gamma1: float, gamma2: flo
     if np.max(np.abs(residual(q))) > 1e-8:
         raise RuntimeError(f"static equilibrium not found at gamma = ({gamma1}, {gamma2}): {msg}")
     return np.array([gamma1, gamma2, q[0], q[1], 0.0, 0.0, 0.0, 0.0])
+
+
+def _allocate_object():
+    return AbstractValue.Make(None)
 
 
 @TemplateSystem.define("BipedPlant_")
@@ -361,11 +406,22 @@ def BipedPlant_(T):
             self.DeclareVectorOutputPort(
                 "link_angles", 2, self._calc_link_angles,
                 prerequisites_of_calc={self.xc_ticket(), self._platform_port.ticket()})
-            self.DeclareVectorOutputPort("load_cell_forces", 2, self._calc_cells)
-            self.DeclareVectorOutputPort("true_zmp", 1, self._calc_true_zmp)
             foot = params.foot
             self._zmp_centre = foot.centre_position_m
             self._zmp_half = 0.5 * foot.length_m
+            # One evaluate_prototype per context serves the derivatives and both force outputs
+            # (an RK3 stage used to evaluate the dynamics twice: derivatives, then the load
+            # cells for the estimator).
+            self._dynamics = self.DeclareCacheEntry(
+                description="prototype dynamics (xdot, load cells, true ZMP)",
+                value_producer=ValueProducer(allocate=_allocate_object,
+                                             calc=self._calc_dynamics),
+                prerequisites_of_calc={self.all_sources_ticket()})
+            dyn = {self._dynamics.ticket()}
+            self.DeclareVectorOutputPort("load_cell_forces", 2, self._calc_cells,
+                                         prerequisites_of_calc=dyn)
+            self.DeclareVectorOutputPort("true_zmp", 1, self._calc_true_zmp,
+                                         prerequisites_of_calc=dyn)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, params=other.params, converter=converter)
@@ -390,11 +446,19 @@ def BipedPlant_(T):
             u = self._u_port.Eval(context)
             platform = self._platform_port.Eval(context)
             loads = self._loads_port.Eval(context)
+            if T == float:
+                x, u, platform, loads = x.tolist(), u.tolist(), platform.tolist(), loads.tolist()
             return evaluate_prototype(self._K, x, u, platform, loads, want_forces=want_forces)
 
+        def _calc_dynamics(self, context, abstract_value):
+            out = self._evaluate(context, want_forces=True)
+            s_cop = out["moment_N_m"] / out["normal_N"]
+            abstract_value.set_value((
+                np.array(out["xdot"]), np.array(out["cells"]),
+                np.array([(s_cop - self._zmp_centre) / self._zmp_half])))
+
         def DoCalcTimeDerivatives(self, context, derivatives):
-            out = self._evaluate(context, want_forces=False)
-            derivatives.get_mutable_vector().SetFromVector(np.array(out["xdot"]))
+            derivatives.get_mutable_vector().SetFromVector(self._dynamics.Eval(context)[0])
 
         def _calc_state(self, context, output):
             output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
@@ -413,13 +477,10 @@ def BipedPlant_(T):
             output.SetFromVector(np.array([alpha + x[2], alpha + x[2] + x[3]]))
 
         def _calc_cells(self, context, output):
-            out = self._evaluate(context, want_forces=True)
-            output.SetFromVector(np.array(out["cells"]))
+            output.SetFromVector(self._dynamics.Eval(context)[1])
 
         def _calc_true_zmp(self, context, output):
-            out = self._evaluate(context, want_forces=True)
-            s_cop = out["moment_N_m"] / out["normal_N"]
-            output.SetFromVector(np.array([(s_cop - self._zmp_centre) / self._zmp_half]))
+            output.SetFromVector(self._dynamics.Eval(context)[2])
 
     return Impl
 

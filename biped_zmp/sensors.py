@@ -100,6 +100,10 @@ class ForceSensorParams:
         return A, B, C
 
 
+def _where_float(a, b, then_value, else_value):
+    return then_value if a > b else else_value
+
+
 @TemplateSystem.define("ForceSensorZmpEstimator_")
 def ForceSensorZmpEstimator_(T):
 
@@ -138,6 +142,11 @@ def ForceSensorZmpEstimator_(T):
             A, B, C = params.filter_state_space()
             self._A, self._B, self._C = A, B, C
             self._n = n = A.shape[0]
+            # The companion form's nonzero entries as Python floats (per-step arithmetic).
+            self._A_super = [float(A[k, k + 1]) for k in range(n - 1)]
+            self._A_last = [float(v) for v in A[-1, :]]
+            self._B_last = float(B[-1])
+            self._where = _where_float if T == float else where_greater
             foot = params.foot
             self._s_rear, self._s_front = foot.rear_cell_position_m, foot.front_cell_position_m
             self._centre, self._half = foot.centre_position_m, 0.5 * foot.length_m
@@ -177,14 +186,15 @@ def ForceSensorZmpEstimator_(T):
 
         def _zmp_from(self, cells, fallback=0.0):
             """(zmp, valid): the live ZMP, or ``fallback`` when the load is too small."""
+            where = self._where
             total = cells[0] + cells[1]
             threshold = self.params.min_normal_load_N
             # Divide by a load that never falls below the threshold: no 0/0 on either branch.
-            safe_total = where_greater(total, threshold, total, 0.0 * total + threshold)
+            safe_total = where(total, threshold, total, 0.0 * total + threshold)
             s = (cells[0] * self._s_rear + cells[1] * self._s_front) / safe_total
             live = (s - self._centre) / self._half
-            return (where_greater(total, threshold, live, fallback),
-                    where_greater(total, threshold, 1.0, 0.0))
+            return (where(total, threshold, live, fallback),
+                    where(total, threshold, 1.0, 0.0))
 
         def _filtered(self, x):
             n, C = self._n, self._C
@@ -192,8 +202,12 @@ def ForceSensorZmpEstimator_(T):
             front = sum(C[k] * x[n + k] for k in range(n) if C[k] != 0.0)
             return self._apply_calibration((rear, front))
 
-        def _live(self, context):
+        def _state(self, context):
             x = context.get_continuous_state_vector().CopyToVector()
+            return x.tolist() if T == float else x
+
+        def _live(self, context):
+            x = self._state(context)
             cells = self._filtered(x)
             held = x[2 * self._n]
             zmp, valid = self._zmp_from(cells, fallback=held)
@@ -202,12 +216,14 @@ def ForceSensorZmpEstimator_(T):
         def DoCalcTimeDerivatives(self, context, derivatives):
             x, _, zmp, valid = self._live(context)
             f = self._forces_port.Eval(context) + self._noise_port.Eval(context)
-            n, A, B = self._n, self._A, self._B
+            if T == float:
+                f = f.tolist()
+            n, sup, last, b_last = self._n, self._A_super, self._A_last, self._B_last
             xdot = []
             for cell in range(2):
                 xs = x[cell * n:(cell + 1) * n]
-                xdot.extend([A[k, k + 1] * xs[k + 1] for k in range(n - 1)])
-                xdot.append(sum(A[-1, k] * xs[k] for k in range(n)) + B[-1] * f[cell])
+                xdot.extend([sup[k] * xs[k + 1] for k in range(n - 1)])
+                xdot.append(sum(last[k] * xs[k] for k in range(n)) + b_last * f[cell])
             # Track the live ZMP while valid; when not, zmp == held and the state freezes.
             xdot.append((zmp - x[2 * n]) / self.params.hold_time_constant_s)
             derivatives.get_mutable_vector().SetFromVector(np.array(xdot))

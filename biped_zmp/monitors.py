@@ -1,0 +1,520 @@
+"""Run monitors: tipping (witness functions) and numerical guards (issue 7, items 1 and 3).
+
+Two Drake systems watch a running cascade and stop the :class:`~pydrake.systems.analysis.Simulator`
+at the instant something goes wrong, so that a run ends with a :class:`RunOutcome` that says
+*what* happened, *when* and *why*, instead of a post-hoc scan of the logs.
+
+Tipping (:class:`TippingMonitor`)
+    The foot rests on two load cells.  It starts to rotate about an edge when the true centre
+    of pressure reaches that edge (normalised ZMP ``+1`` toe, ``-1`` heel), and it lifts off
+    when the total normal load falls to zero.  The model keeps the foot on the platform
+    whatever the loads (a load cell can go into tension), so past either boundary the
+    simulation is no longer physical.  Three witness functions, each positive while the foot
+    is safely supported::
+
+        toe edge   w = zmp_limit - zmp                    [normalised ZMP]
+        heel edge  w = zmp + zmp_limit                    [normalised ZMP]
+        lift-off   w = (F_rear + F_front) - min_normal_load_N   [N]
+
+    are declared with ``WitnessFunctionDirection.kPositiveThenNonPositive``.  When one
+    crosses zero the Simulator isolates the crossing (to the witness isolation interval, see
+    :func:`configure_witness_isolation`), dispatches the witness' publish event, and the event
+    returns ``EventStatus.ReachedTermination``: ``Simulator.AdvanceTo`` returns early with
+    ``SimulatorStatus.reason() == kReachedTerminationCondition`` at the crossing.  A per-step
+    publish check backs the witnesses up at initialisation (a run that *starts* outside the
+    support has no crossing to detect).
+
+Numerical guard (:class:`NumericalGuard`)
+    A per-step publish event (at initialisation and after every integration step: every 0.9 ms
+    on the default fixed-step path) reads each monitored signal and, at the first non-finite
+    element, ends the run with ``EventStatus.ReachedTermination`` and a message naming the
+    signal, the system that produced it, the element and the time.  Signals carry their
+    same-instant dependencies (``depends_on``), so when a NaN has already spread (a NaN
+    load-cell reading makes the ZMP and then the motor command NaN) the guard names the
+    first one whose own inputs are still finite: the producer, not a victim.
+
+Both return ``ReachedTermination`` rather than ``Failed``: the Simulator then returns
+normally, its context (and the loggers) hold the run up to the stop, and
+:func:`outcome_from_status` turns the returned status into a :class:`RunOutcome`.
+
+Ports are named; per-step Python cost is one ``Eval`` per monitored signal (about 5 us each,
+pydrake 1.51) plus three witness evaluations per step, a few percent of a cascade step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import (EventStatus, LeafSystem, PublishEvent,
+                                       WitnessFunctionDirection)
+
+__all__ = [
+    "RUN_STATUSES",
+    "TIPPING_CAUSES",
+    "RunOutcome",
+    "TippingParams",
+    "TippingMonitor",
+    "GuardedSignal",
+    "NumericalGuard",
+    "MonitorHandles",
+    "add_monitors",
+    "cascade_guard_signals",
+    "configure_witness_isolation",
+    "outcome_from_status",
+    "advance_with_monitors",
+]
+
+#: ``RunOutcome.status`` values.
+RUN_STATUSES = ("completed", "tipped", "numerical_failure")
+
+#: ``RunOutcome.cause`` values for a tipped run.
+TIPPING_CAUSES = ("toe_edge", "heel_edge", "lift_off")
+
+_TIPPED_PREFIX = "tipped: "
+_NUMERICAL_PREFIX = "numerical failure: "
+
+
+def _fail(name: str, allowed: str, value) -> None:
+    raise ValueError(f"{name} = {value!r} is outside the allowed range: {allowed}")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool)
+
+
+# ------------------------------------------------------------------------------------------
+# The outcome of a run.
+# ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RunOutcome:
+    """How a run ended.
+
+    Attributes
+    ----------
+    status : str
+        ``"completed"`` (reached the requested end time), ``"tipped"`` (a
+        :class:`TippingMonitor` witness fired) or ``"numerical_failure"`` (a
+        :class:`NumericalGuard` saw a NaN/inf, or the integrator gave up).
+    time_s : float
+        Simulated time at which the run ended [s].
+    reason : str
+        One line, human readable (empty for a completed run).
+    cause : str
+        ``""`` (completed), one of :data:`TIPPING_CAUSES`, ``"non_finite"`` or
+        ``"integrator"``.
+    system : str
+        Name of the system that stopped the run or produced the bad value (``""`` if none).
+    signal : str
+        For a numerical failure, the signal (``"<system>.<port>[<element>]"``).
+    """
+
+    status: str = "completed"
+    time_s: float = 0.0
+    reason: str = ""
+    cause: str = ""
+    system: str = ""
+    signal: str = ""
+
+    def __post_init__(self):
+        if self.status not in RUN_STATUSES:
+            _fail("RunOutcome.status", f"one of {RUN_STATUSES}", self.status)
+        if not (_is_number(self.time_s) and math.isfinite(self.time_s) and self.time_s >= 0):
+            _fail("RunOutcome.time_s", "a finite time >= 0 s", self.time_s)
+
+    @property
+    def tipped(self) -> bool:
+        return self.status == "tipped"
+
+    @property
+    def completed(self) -> bool:
+        return self.status == "completed"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RunOutcome":
+        return cls(**{k: d[k] for k in ("status", "time_s", "reason", "cause", "system",
+                                         "signal") if k in d})
+
+
+# ------------------------------------------------------------------------------------------
+# Tipping.
+# ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TippingParams:
+    """Where the support ends.
+
+    Parameters
+    ----------
+    zmp_limit : float
+        |true ZMP| at which the foot starts to rotate about an edge [normalised ZMP, +-1 = foot
+        edge], in (0, 1].  Default 1.0 (the edges themselves); a smaller value stops a run
+        with a safety margin.
+    min_normal_load_N : float
+        Total normal load on the two cells below which the foot counts as lifted off [N],
+        finite and >= 0.  Default 5.0 (the estimator's own ``min_normal_load_N``).
+    """
+
+    zmp_limit: float = 1.0
+    min_normal_load_N: float = 5.0
+
+    def __post_init__(self):
+        if not (_is_number(self.zmp_limit) and math.isfinite(self.zmp_limit)
+                and 0.0 < self.zmp_limit <= 1.0):
+            _fail("TippingParams.zmp_limit", "(0, 1] (normalised ZMP, 1 = foot edge)",
+                  self.zmp_limit)
+        if not (_is_number(self.min_normal_load_N) and math.isfinite(self.min_normal_load_N)
+                and self.min_normal_load_N >= 0.0):
+            _fail("TippingParams.min_normal_load_N", "a finite number of newtons >= 0",
+                  self.min_normal_load_N)
+
+
+class TippingMonitor(LeafSystem):
+    """Stops the simulation when the foot starts to tip or lifts off.
+
+    .. pydrake_system::
+
+        name: TippingMonitor
+        input_ports:
+        - true_zmp
+        - load_cell_forces
+
+    * ``true_zmp`` (1): the plant's true centre of pressure, normalised (+-1 = foot edges,
+      positive toward the toes).
+    * ``load_cell_forces`` (2): rear and front normal loads [N] (the plant's, before any
+      sensor fault: tipping is about the mechanics, not the readings).
+
+    The stop is reported through ``EventStatus.ReachedTermination(self, message)`` with a
+    message ``"tipped: <cause> ... at t = <time> s"``; :attr:`last_trigger` holds the same
+    information as a dict (per system, overwritten by each run).
+    """
+
+    def __init__(self, params: TippingParams | None = None):
+        super().__init__()
+        params = TippingParams() if params is None else params
+        if not isinstance(params, TippingParams):
+            _fail("TippingMonitor.params", "a TippingParams", type(params).__name__)
+        self.params = params
+        self._zmp_port = self.DeclareVectorInputPort("true_zmp", 1)
+        self._cells_port = self.DeclareVectorInputPort("load_cell_forces", 2)
+        self.last_trigger: dict | None = None
+        direction = WitnessFunctionDirection.kPositiveThenNonPositive
+        self._witnesses = [
+            self.MakeWitnessFunction(
+                "toe edge: zmp_limit - true_zmp", direction, self._w_toe,
+                PublishEvent(lambda ctx, ev: self._terminate(ctx, "toe_edge"))),
+            self.MakeWitnessFunction(
+                "heel edge: true_zmp + zmp_limit", direction, self._w_heel,
+                PublishEvent(lambda ctx, ev: self._terminate(ctx, "heel_edge"))),
+            self.MakeWitnessFunction(
+                "lift-off: normal load - min_normal_load_N", direction, self._w_load,
+                PublishEvent(lambda ctx, ev: self._terminate(ctx, "lift_off"))),
+        ]
+        self.DeclarePerStepPublishEvent(self._per_step)
+
+    # Witness functions (Drake calls DoGetWitnessFunctions on every step).
+    def DoGetWitnessFunctions(self, context):
+        return self._witnesses
+
+    def get_true_zmp_input_port(self):
+        return self._zmp_port
+
+    def get_load_cell_forces_input_port(self):
+        return self._cells_port
+
+    def _zmp(self, context) -> float:
+        return float(self._zmp_port.Eval(context)[0])
+
+    def _load(self, context) -> float:
+        f = self._cells_port.Eval(context)
+        return float(f[0] + f[1])
+
+    def _w_toe(self, context):
+        return self.params.zmp_limit - self._zmp(context)
+
+    def _w_heel(self, context):
+        return self._zmp(context) + self.params.zmp_limit
+
+    def _w_load(self, context):
+        return self._load(context) - self.params.min_normal_load_N
+
+    def _terminate(self, context, cause: str):
+        t = context.get_time()
+        zmp, load = self._zmp(context), self._load(context)
+        what = {"toe_edge": f"the true ZMP reached the toe edge (zmp = {zmp:.4f} >= "
+                            f"{self.params.zmp_limit:g})",
+                "heel_edge": f"the true ZMP reached the heel edge (zmp = {zmp:.4f} <= "
+                             f"-{self.params.zmp_limit:g})",
+                "lift_off": f"the normal load fell to {load:.2f} N (< "
+                            f"{self.params.min_normal_load_N:g} N): the foot lifts off"}[cause]
+        message = f"{_TIPPED_PREFIX}{cause}: {what} at t = {t:.6f} s"
+        self.last_trigger = {"cause": cause, "time_s": t, "zmp": zmp, "normal_load_N": load,
+                             "message": message}
+        return EventStatus.ReachedTermination(self, message)
+
+    def _per_step(self, context):
+        # Backstop: a run that starts (or a step that ends) outside the support.
+        zmp, load = self._zmp(context), self._load(context)
+        if not (math.isfinite(zmp) and math.isfinite(load)):
+            return EventStatus.DidNothing()  # the numerical guard's business
+        lim = self.params.zmp_limit
+        if zmp >= lim:
+            return self._terminate(context, "toe_edge")
+        if zmp <= -lim:
+            return self._terminate(context, "heel_edge")
+        if load <= self.params.min_normal_load_N:
+            return self._terminate(context, "lift_off")
+        return EventStatus.DidNothing()
+
+
+# ------------------------------------------------------------------------------------------
+# Numerical guard.
+# ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class GuardedSignal:
+    """One signal watched by :class:`NumericalGuard`.
+
+    ``label`` is ``"<system>.<port>"``; ``depends_on`` lists the labels of the guarded
+    signals it is computed from *at the same instant* (state outputs have none).
+    """
+
+    label: str
+    size: int
+    depends_on: tuple = ()
+
+    def __post_init__(self):
+        if not (isinstance(self.label, str) and self.label and "." in self.label):
+            _fail("GuardedSignal.label", "a non-empty '<system>.<port>' string", self.label)
+        if not (isinstance(self.size, (int, np.integer)) and not isinstance(self.size, bool)
+                and self.size >= 1):
+            _fail("GuardedSignal.size", "an integer >= 1", self.size)
+        if not all(isinstance(d, str) for d in self.depends_on):
+            _fail("GuardedSignal.depends_on", "a tuple of signal labels", self.depends_on)
+
+    @property
+    def system(self) -> str:
+        return self.label.split(".", 1)[0]
+
+    @property
+    def port_name(self) -> str:
+        """Input port name on the guard (dots are not allowed in port names)."""
+        return self.label.replace(".", "__")
+
+
+class NumericalGuard(LeafSystem):
+    """Stops the simulation at the first NaN or infinity in any watched signal.
+
+    .. pydrake_system::
+
+        name: NumericalGuard
+        input_ports:
+        - <system>__<port> (one per GuardedSignal)
+
+    Checked at initialisation and after every integration step (per-step publish).  The stop
+    message is ``"numerical failure: non-finite value (nan) in <system>.<port>[<i>], produced
+    by <system>, at t = <time> s"``; :attr:`last_trigger` holds it as a dict.
+    """
+
+    def __init__(self, signals):
+        super().__init__()
+        signals = list(signals)
+        if not signals:
+            _fail("NumericalGuard.signals", "at least one GuardedSignal", signals)
+        labels = set()
+        for s in signals:
+            if not isinstance(s, GuardedSignal):
+                _fail("NumericalGuard.signals", "GuardedSignal items", type(s).__name__)
+            if s.label in labels:
+                _fail("NumericalGuard.signals", "unique labels", s.label)
+            labels.add(s.label)
+        for s in signals:
+            for d in s.depends_on:
+                if d not in labels:
+                    _fail(f"NumericalGuard.signals[{s.label}].depends_on",
+                          f"labels of guarded signals {sorted(labels)}", d)
+        self.signals = signals
+        self._ports = [self.DeclareVectorInputPort(s.port_name, s.size) for s in signals]
+        self.last_trigger: dict | None = None
+        self.DeclarePerStepPublishEvent(self._check)
+
+    def get_signal_input_port(self, label: str):
+        for s, port in zip(self.signals, self._ports):
+            if s.label == label:
+                return port
+        _fail("label", f"one of {[s.label for s in self.signals]}", label)
+
+    def _check(self, context):
+        values = {}
+        bad = []
+        for s, port in zip(self.signals, self._ports):
+            v = port.Eval(context)
+            values[s.label] = v
+            if not np.all(np.isfinite(v)):
+                bad.append(s)
+        if not bad:
+            return EventStatus.DidNothing()
+        bad_labels = {s.label for s in bad}
+        # The producer: a bad signal whose same-instant inputs are all finite.
+        source = next((s for s in bad if not bad_labels.intersection(s.depends_on)), bad[0])
+        v = values[source.label]
+        i = int(np.flatnonzero(~np.isfinite(v))[0])
+        t = context.get_time()
+        message = (f"{_NUMERICAL_PREFIX}non-finite value ({v[i]}) in {source.label}[{i}], "
+                   f"produced by {source.system}, at t = {t:.6f} s")
+        self.last_trigger = {"cause": "non_finite", "time_s": t, "system": source.system,
+                             "signal": f"{source.label}[{i}]", "message": message,
+                             "all_bad": sorted(bad_labels)}
+        return EventStatus.ReachedTermination(self, message)
+
+
+# ------------------------------------------------------------------------------------------
+# Wiring.
+# ------------------------------------------------------------------------------------------
+@dataclass
+class MonitorHandles:
+    """What :func:`add_monitors` added."""
+
+    tipping: TippingMonitor | None = None
+    guard: NumericalGuard | None = None
+    monitors: list = field(default_factory=list)
+
+
+def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=None,
+                          extra=()):
+    """(GuardedSignal, output port) pairs for the cascade's systems.
+
+    Watched: the plant's ``state``, ``load_cell_forces`` and ``true_zmp``; the estimator's
+    ``zmp`` and ``total_normal_load``; the inner loop's ``motor_command_V`` and
+    ``sliding_variables``; the outer loop's ``trunk_motor_reference``.  ``extra`` adds
+    ``(label, port, depends_on)`` triples (e.g. a fault injector's output).
+    """
+    pairs = []
+
+    def add(system, port_name, depends_on=()):
+        port = system.GetOutputPort(port_name)
+        label = f"{system.get_name()}.{port_name}"
+        pairs.append((GuardedSignal(label, port.size(), tuple(depends_on)), port))
+        return label
+
+    u_label = None
+    if inner_loop is not None:
+        u_label = add(inner_loop, "motor_command_V")
+        add(inner_loop, "sliding_variables")
+    x_label = add(plant, "state")
+    deps = (x_label,) + ((u_label,) if u_label else ())
+    add(plant, "load_cell_forces", deps)
+    add(plant, "true_zmp", deps)
+    if estimator is not None:
+        add(estimator, "zmp")
+        add(estimator, "total_normal_load")
+    if outer_loop is not None:
+        add(outer_loop, "trunk_motor_reference")
+    known = {s.label for s, _ in pairs}
+    for label, port, depends_on in extra:
+        depends_on = tuple(d for d in depends_on if d in known)
+        pairs.append((GuardedSignal(label, port.size(), depends_on), port))
+        known.add(label)
+    return pairs
+
+
+def add_monitors(builder, plant, estimator=None, inner_loop=None, outer_loop=None, *,
+                 tipping: TippingParams | None | bool = True, guard: bool = True,
+                 extra_guarded=()) -> MonitorHandles:
+    """Add a :class:`TippingMonitor` and a :class:`NumericalGuard` to a cascade being built.
+
+    Parameters
+    ----------
+    builder : DiagramBuilder
+    plant : BipedPlant (its ``true_zmp`` and ``load_cell_forces`` feed the tipping monitor)
+    estimator, inner_loop, outer_loop : systems in the builder, optional (guarded if given)
+    tipping : TippingParams, True (defaults), or False/None (no tipping monitor)
+    guard : bool
+        Add the numerical guard.
+    extra_guarded : iterable of ``(label, output_port, depends_on)``
+        More signals for the guard.
+
+    Returns
+    -------
+    MonitorHandles
+    """
+    handles = MonitorHandles()
+    if tipping is True:
+        tipping = TippingParams()
+    if tipping:
+        if not isinstance(tipping, TippingParams):
+            _fail("tipping", "a TippingParams, True or False", tipping)
+        mon = builder.AddSystem(TippingMonitor(tipping))
+        mon.set_name("tipping_monitor")
+        builder.Connect(plant.GetOutputPort("true_zmp"), mon.get_true_zmp_input_port())
+        builder.Connect(plant.GetOutputPort("load_cell_forces"),
+                        mon.get_load_cell_forces_input_port())
+        handles.tipping = mon
+        handles.monitors.append(mon)
+    if guard:
+        pairs = cascade_guard_signals(plant, estimator, inner_loop, outer_loop, extra_guarded)
+        g = builder.AddSystem(NumericalGuard([s for s, _ in pairs]))
+        g.set_name("numerical_guard")
+        for s, port in pairs:
+            builder.Connect(port, g.get_signal_input_port(s.label))
+        handles.guard = g
+        handles.monitors.append(g)
+    return handles
+
+
+def configure_witness_isolation(simulator, accuracy: float | None = 1e-4) -> None:
+    """Make the Simulator isolate witness crossings on a fixed-step integrator.
+
+    In fixed-step mode Drake isolates a witness crossing only when the context has an
+    accuracy (``Simulator::GetCurrentWitnessTimeIsolation``); the isolation interval is then
+    ``max(minimum step, 0.01 * accuracy * step)``.  Without it the stop happens at the end of
+    the step in which the witness changed sign (0.9 ms resolution on the default path).
+    ``accuracy=None`` leaves the context alone.  The fixed step itself is unaffected.
+    """
+    if accuracy is None:
+        return
+    if not (_is_number(accuracy) and math.isfinite(accuracy) and 0 < accuracy < 1):
+        _fail("accuracy", "(0, 1)", accuracy)
+    simulator.get_mutable_context().SetAccuracy(float(accuracy))
+
+
+def outcome_from_status(status, end_time_s: float | None = None) -> RunOutcome:
+    """A :class:`RunOutcome` from the ``SimulatorStatus`` that ``AdvanceTo`` returned."""
+    from pydrake.systems.analysis import SimulatorStatus
+
+    t = float(status.return_time())
+    if status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+        return RunOutcome("completed", t)
+    message = status.message()
+    system = status.system()
+    name = system.get_name() if system is not None else ""
+    trigger = getattr(system, "last_trigger", None) or {}
+    if message.startswith(_TIPPED_PREFIX):
+        return RunOutcome("tipped", t, message, trigger.get("cause", ""), name)
+    if message.startswith(_NUMERICAL_PREFIX):
+        return RunOutcome("numerical_failure", t, message, "non_finite",
+                          trigger.get("system", name), trigger.get("signal", ""))
+    # Some other system's termination: report it as completed early, with its message.
+    return RunOutcome("completed", t, message, "", name)
+
+
+def advance_with_monitors(simulator, end_time_s: float) -> RunOutcome:
+    """``simulator.AdvanceTo(end_time_s)`` returning a :class:`RunOutcome`.
+
+    An integrator that gives up on non-finite derivatives (the error-controlled path raises
+    ``RuntimeError`` about a step size below the minimum) becomes a ``numerical_failure``
+    with cause ``"integrator"``.  Other exceptions propagate.
+    """
+    try:
+        status = simulator.AdvanceTo(end_time_s)
+    except RuntimeError as error:
+        text = str(error).splitlines()[0] if str(error) else type(error).__name__
+        lowered = text.lower()
+        if any(k in lowered for k in ("step size", "nan", "finite", "integrat")):
+            t = float(simulator.get_context().get_time())
+            return RunOutcome("numerical_failure", t, f"{_NUMERICAL_PREFIX}{text}",
+                              "integrator", "integrator")
+        raise
+    return outcome_from_status(status, end_time_s)

@@ -1,0 +1,30 @@
+# E4 (paper section 8, Fig. 25): platform rotation combined with 1 kg masses on the foot.
+#
+# Documented choices:
+# * Rotation: the platform tilts by +0.02 rad (E2's amplitude, so the two experiments are
+#   comparable) over 1 s from t = 1 s, stays there, and returns to level over 1 s from
+#   t = 7 s (two cosine-ramped steps).
+# * Masses: 1 kg at the front (+0.09 m) placed at t = 3 s, 1 kg at the rear (-0.08 m) placed
+#   at t = 5 s, both removed at t = 9 s; 11 s in all.
+# * Margin (the paper's "ZMP stability margin", max |ZMP - reference|) over the whole run
+#   from the first event (t = 1 s).
+name: e4_combined
+description: >-
+  Platform rotation (+0.02 rad over 1 s at t = 1 s, back at t = 7 s) with 1 kg at the front
+  (t = 3 s) and 1 kg at the rear (t = 5 s), both removed at t = 9 s.
+experiment: E4
+paper_figure: 25
+cases:
+  - name: rotation_and_masses
+    description: Platform rotation plus 1 kg front and 1 kg rear masses.
+    duration_s: 11.0
+    closed_loop: true
+    open_loop_counterpart: true
+    controller: eq16
+    disturbances:
+      platform_steps:
+        - {amplitude_rad: 0.02, start_time_s: 1.0, rise_time_s: 1.0}
+        - {amplitude_rad: -0.02, start_time_s: 7.0, rise_time_s: 1.0}
+      foot_loads:
+        - {mass_kg: 1.0, position_m: 0.09, place_time_s: 3.0, remove_time_s: 9.0}
+        - {mass_kg: 1.0, position_m: -0.08, place_time_s: 5.0, remove_time_s: 9.0}

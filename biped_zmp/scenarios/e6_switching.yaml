@@ -1,0 +1,41 @@
+# E6 (paper section 10, Fig. 27): operating points outside the flat part of the SMART curve,
+# with switching between the centre regulator C_red_C and the end regulator C_red_E.
+#
+# Documented choices:
+# * The trunk starts 250 motor rad from its SMART centre (520 motor rad), where the trunk's
+#   ZMP gain has fallen to about half its centre value (outer_loop_design.smart_gain_ratio):
+#   outside the flat region, beyond the switching threshold (150 +- 10 motor rad).  The ZMP
+#   reference is the static ZMP of that posture (zmp_reference: null), so the loop starts at
+#   rest.
+# * C_red_C = the printed eq. 16; C_red_E designed the same way against eq. 9 scaled by the
+#   SMART gain ratio at +250 motor rad (outer_loop_design.design_end_regulator).
+# * 1 kg at the rear (-0.08 m) placed at t = 1 s pulls the ZMP back; the trunk must travel
+#   toward the centre, into the centre region (a switch E -> C); removing it at t = 5 s sends
+#   the trunk back out (C -> E).  9 s in all.
+# * Case centre_only: the same with eq. 16 everywhere (no scheduling), for comparison.
+# * Set-point jump test: the set point's increment across each switch against its largest
+#   increment within +-0.1 s (MetricSpec.jump_*): ratio above 2 counts as a jump.
+name: e6_switching
+description: >-
+  Trunk at +250 motor rad (outside the flat SMART region); 1 kg at the rear at t = 1 s,
+  removed at t = 5 s; centre/end regulator switching against the centre regulator alone.
+experiment: E6
+paper_figure: 27
+cases:
+  - &base
+    name: scheduled
+    description: eq. 16 at the centre, C_red_E at the ends, switching by trunk position.
+    duration_s: 9.0
+    closed_loop: true
+    open_loop_counterpart: true
+    controller: eq16+end
+    end_region_offset_motor_rad: 250.0
+    initial_trunk_offset_motor_rad: 250.0
+    zmp_reference: null
+    disturbances:
+      foot_loads:
+        - {mass_kg: 1.0, position_m: -0.08, place_time_s: 1.0, remove_time_s: 5.0}
+  - <<: *base
+    name: centre_only
+    description: The same with eq. 16 everywhere (no scheduling).
+    controller: eq16

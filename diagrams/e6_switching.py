@@ -1,0 +1,24 @@
+"""E6: centre/end regulator switching (paper Fig. 27).
+
+Runs the shipped scenario ``e6_switching`` (biped_zmp/scenarios/e6_switching.yaml) closed and open loop,
+caches the runs under OUT/runs, writes the figures and OUT/e6_switching_metrics.json, and prints
+each claim's verdict.
+
+    python diagrams/e6_switching.py --out out
+"""
+
+import argparse
+
+from biped_zmp.experiments import run_and_report
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="out", help="output directory (default: out)")
+    parser.add_argument("--jobs", type=int, default=1, help="parallel simulations (default 1)")
+    args = parser.parse_args(argv)
+    run_and_report("e6_switching", args.out, progress=print, jobs=args.jobs)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,136 @@
+"""report.html and the cascade diagram SVG (issue 8, items 2-4)."""
+
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+from biped_zmp.diagram_svg import (GraphvizNotFound, diagram_svg, ensure_graphviz, inline_svg)
+from biped_zmp.html_report import claim_rows, verdict_class, write_report_html
+
+import browser
+
+FAKE_CLAIMS = [
+    {"id": "e1.settling", "claim": "The ZMP settles within 2 s after a 1 kg load step",
+     "paper": 2.0, "model": 1.73, "verdict": "pass", "note": ""},
+    {"id": "e1.peak", "claim": "Peak ZMP below 0.3 <with markup & ampersands>",
+     "paper": 0.3, "model": 0.41, "verdict": "fail",
+     "note": "the trunk structural mode adds overshoot"},
+]
+
+
+def _screenshot_dir(tmp_path_factory):
+    d = os.environ.get("BIPED_ZMP_SCREENSHOT_DIR")
+    if d:
+        Path(d).mkdir(parents=True, exist_ok=True)
+        return Path(d)
+    return tmp_path_factory.mktemp("screenshots")
+
+
+@pytest.mark.parametrize("verdict, cls", [
+    ("pass", "v-pass"), ("reproduced", "v-pass"), ("fail", "v-fail"),
+    ("not reproduced", "v-fail"), ("partly", "v-partial"), ("n/a", "v-other")])
+def test_verdict_class(verdict, cls):
+    assert verdict_class(verdict) == cls
+
+
+def test_claim_rows_accept_the_shapes_in_use():
+    run_all_shape = {"experiments": {"e1_load_steps": {"claims": FAKE_CLAIMS}},
+                     "claims": [dict(c, experiment="e1_load_steps") for c in FAKE_CLAIMS]}
+    by_experiment = {"e1_load_steps": {"claims": FAKE_CLAIMS}}
+    for metrics in (run_all_shape, by_experiment):
+        rows = claim_rows(metrics)
+        assert [r["id"] for r in rows] == ["e1.settling", "e1.peak"]
+        assert {r["experiment"] for r in rows} == {"e1_load_steps"}
+    assert len(claim_rows(FAKE_CLAIMS)) == 2
+    assert claim_rows({"closed loop": {"peak_abs_zmp": 0.1}}) == []
+
+
+def test_ensure_graphviz_explains_when_it_cannot_install(monkeypatch):
+    import biped_zmp.diagram_svg as ds
+
+    monkeypatch.setattr(ds, "find_dot", lambda: None)
+    with pytest.raises(GraphvizNotFound, match="apt-get install -y graphviz"):
+        ensure_graphviz(install=False)
+
+
+@pytest.fixture(scope="module")
+def cascade_svg(tmp_path_factory):
+    try:
+        ensure_graphviz()
+    except GraphvizNotFound as error:
+        pytest.skip(str(error))
+    from biped_zmp.cascade import build_cascade_diagram
+
+    path = tmp_path_factory.mktemp("diagram") / "cascade.svg"
+    return diagram_svg(build_cascade_diagram().diagram, path, max_depth=1,
+                       title="biped_zmp cascade")
+
+
+def test_diagram_svg_draws_the_cascade(cascade_svg):
+    text = cascade_svg.read_text()
+    assert "<svg" in text
+    for name in ("biped_plant", "force_sensor_zmp_estimator", "zmp_hinf_controller",
+                 "sliding_mode_controller", "biped_zmp cascade"):
+        assert name in text
+    inline = inline_svg(text)
+    assert inline.startswith("<svg") and "<?xml" not in inline
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory, cascade_svg):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    out = tmp_path_factory.mktemp("report")
+    fig, ax = plt.subplots(figsize=(6, 3))
+    t = np.linspace(0, 5, 200)
+    ax.plot(t, 0.3 * np.exp(-t) * np.sin(4 * t), label="ZMP")
+    ax.set_xlabel("time [s]")
+    ax.legend()
+    fig.savefig(out / "load_step.svg")
+    fig.savefig(out / "load_step.png", dpi=80)
+    ax.set_title("second figure")
+    fig.savefig(out / "other.png", dpi=80)
+    plt.close(fig)
+    anim = out / "anim" / "load_step.html"
+    anim.parent.mkdir()
+    anim.write_text("<html><body>animation</body></html>")
+    metrics = {"experiments": {"e1_load_steps": {
+        "experiment": "E1", "paper_figure": "Fig. 21", "description": "Load steps on the foot.",
+        "claims": FAKE_CLAIMS}}, "versions": {"drake": "1.51"}, "model_fingerprint": "abc"}
+    path = write_report_html(out, metrics,
+                             [out / "load_step.svg", out / "load_step.png", out / "other.png"],
+                             cascade_svg, {"E1 load step": anim})
+    return path
+
+
+def test_report_content(report):
+    text = report.read_text()
+    assert report.name == "report.html"
+    assert "The ZMP settles within 2 s" in text
+    assert "&lt;with markup &amp; ampersands&gt;" in text  # escaped
+    assert "v-pass" in text and "v-fail" in text
+    assert text.count("<svg") == 2  # the figure's SVG (not its PNG twin) and the diagram
+    assert "src='other.png'" in text  # PNG linked relative to the report
+    assert "href='anim/load_step.html'" in text
+    assert "Fig. 21" in text and "drake 1.51" in text
+    # Self-contained: no scripts, no external resources.
+    assert "<script" not in text
+    assert not re.search(r"(src|href)\s*=\s*[\"']?https?:", text, re.I)
+    assert not re.search(r"url\(\s*[\"']?https?:", text, re.I)
+
+
+def test_report_renders_in_headless_chromium(report, tmp_path_factory):
+    chromium, reason = browser.find_or_install_chromium()
+    if chromium is None:
+        pytest.skip(reason)
+    png = _screenshot_dir(tmp_path_factory) / "report.png"
+    result = browser.render(report, png, chromium=chromium, settle_s=0.5)
+    assert result.errors == []
+    assert result.external_requests == []
+    assert not browser.is_blank(png), browser.image_stats(png)
