@@ -27,7 +27,7 @@ import numpy as np
 from biped_zmp import paper_models as pm
 
 __all__ = ["linearize_command", "identify_command", "nyquist_command", "synthesize_command",
-           "calibration_metrics"]
+           "calibration_metrics", "analyse_identification"]
 
 
 def _jsonable(x):
@@ -178,11 +178,9 @@ def identify_command(out_dir, *, amplitudes=None, frequencies=None, n_frequencie
     holds the coefficient comparison with eq. 9, the right-half-plane zero, the cover
     against eq. 10 and whether eq. 10 bounds the families, and the wall time.
     """
-    from biped_zmp import frequency_figures as ff
     from biped_zmp.identification import (DEFAULT_AMPLITUDES_MOTOR_RAD, SineExperimentConfig,
-                                          fit_nominal_model, identify_prototype)
+                                          identify_prototype)
     from biped_zmp.linearize import linearize_prototype
-    from biped_zmp.uncertainty import uncertainty_cover
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

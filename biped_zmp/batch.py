@@ -46,8 +46,18 @@ def _linkage_batch(linkages) -> SmartLinkage:
     return batch
 
 
+def _per_copy(values):
+    """One number per copy as an array, or a Python float when every copy has the same
+    (numpy then multiplies by a scalar, and products of shared constants stay scalar)."""
+    arr = np.array(values, dtype=float)
+    if arr.size and np.all(arr == arr[0]):
+        return float(arr[0])
+    return arr
+
+
 def _constants_batch(constants: list) -> _Constants:
-    """Stack per-copy :class:`_Constants` into one whose numbers are arrays."""
+    """Stack per-copy :class:`_Constants` into one whose numbers are arrays (or floats when
+    shared by every copy)."""
     out = object.__new__(_Constants)
     first = constants[0]
     for name, value in vars(first).items():
@@ -58,11 +68,25 @@ def _constants_batch(constants: list) -> _Constants:
                                  for i in range(2))
         elif isinstance(value, (tuple, list)):
             out.__dict__[name] = type(value)(
-                np.array([getattr(k, name)[i] for k in constants], dtype=float)
+                _per_copy([getattr(k, name)[i] for k in constants])
                 for i in range(len(value)))
         else:
-            out.__dict__[name] = np.array([getattr(k, name) for k in constants], dtype=float)
+            out.__dict__[name] = _per_copy([getattr(k, name) for k in constants])
+    # evaluate_prototype's hook: both joints in one vectorised call (half the numpy calls).
+    out.linkage_pair = _linkage_pair(constants)
     return out
+
+
+def _linkage_pair(constants: list):
+    """Both joints' SMART kinematics as one batch of 2 n linkages, evaluated in one call."""
+    n = len(constants)
+    both = _linkage_batch([k.linkages[0] for k in constants] + [k.linkages[1] for k in constants])
+
+    def pair(gamma1, gamma2):
+        q, dq, _ = both.joint_angle_derivatives(np.concatenate((gamma1, gamma2)))
+        return (q[:n], q[n:]), (dq[:n], dq[n:])
+
+    return pair
 
 
 @dataclass
@@ -159,10 +183,10 @@ class BatchCascade:
         self.sensor_params = est.params
         self._hold_tau = est.params.hold_time_constant_s
         feet = [c.prototype.foot for c in configs]
-        self._s_rear = np.array([f.rear_cell_position_m for f in feet])
-        self._s_front = np.array([f.front_cell_position_m for f in feet])
-        self._centre = np.array([f.centre_position_m for f in feet])
-        self._half = np.array([0.5 * f.length_m for f in feet])
+        self._s_rear = _per_copy([f.rear_cell_position_m for f in feet])
+        self._s_front = _per_copy([f.front_cell_position_m for f in feet])
+        self._centre = _per_copy([f.centre_position_m for f in feet])
+        self._half = _per_copy([0.5 * f.length_m for f in feet])
         self._zmp_ref = np.array([c.zmp_reference for c in configs])
         # Initial estimator state: steady filter on the static cell loads.
         cells0 = []
@@ -174,8 +198,20 @@ class BatchCascade:
         cells0 = np.array(cells0)  # (n, 2)
         steady = np.linalg.solve(self._fA, -self._fB)
         self.f0 = np.einsum("k,nc->nck", steady, cells0)  # (n, 2, filter order)
-        zmp0, _ = self._zmp_from(self._calibrated(self.f0[:, :, 0]), np.zeros(n))
+        zmp0, _ = self._zmp_from(self._calibrated(self.f0[:, :, 0].T), np.zeros(n))
         self.held0 = zmp0
+        # The filter's companion form as Python floats, in the estimator's own order
+        # (ForceSensorZmpEstimator.DoCalcTimeDerivatives): super-diagonal shift, last row.
+        nf = self._fn
+        self._f_super = np.array([self._fA[k, k + 1] for k in range(nf - 1)])[:, None]
+        self._f_last = [float(v) for v in self._fA[-1, :]]
+        self._f_blast = float(self._fB[-1])
+        # Packed state (rows): plant x (8), rear-cell filter (nf), front-cell filter (nf),
+        # held ZMP (1); columns are the copies.
+        self._filtered_rows = slice(8, 8 + 2 * nf, nf)
+        self.X0 = np.concatenate([self.x0, self.f0[:, 0, :].T, self.f0[:, 1, :].T,
+                                  self.held0[None, :]])
+        self._input_memo = {}
         p = self.outer.params
         self._closed = bool(p.zmp_loop_enabled)
         self._kff = float(p.k_ff)
@@ -191,47 +227,73 @@ class BatchCascade:
 
     # ------------------------------------------------------------------- pieces
     def _calibrated(self, filtered):
+        """Calibrated cell loads (rear, front) from the filtered ones, shape (2, copies)."""
         p = self.sensor_params
-        return np.stack([p.cell_gains[0] * filtered[:, 0] + p.cell_offsets_N[0],
-                         p.cell_gains[1] * filtered[:, 1] + p.cell_offsets_N[1]], axis=1)
+        return (p.cell_gains[0] * filtered[0] + p.cell_offsets_N[0],
+                p.cell_gains[1] * filtered[1] + p.cell_offsets_N[1])
 
     def _zmp_from(self, cells, held):
-        total = cells[:, 0] + cells[:, 1]
+        total = cells[0] + cells[1]
         thr = self.sensor_params.min_normal_load_N
         valid = total > thr
         safe = np.where(valid, total, thr)
-        s = (cells[:, 0] * self._s_rear + cells[:, 1] * self._s_front) / safe
+        s = (cells[0] * self._s_rear + cells[1] * self._s_front) / safe
         live = (s - self._centre) / self._half
         return np.where(valid, live, held), valid
 
     def _inputs(self, t):
-        """Platform motion (3, n), foot loads (4, n), ankle reference (3, n) at time t."""
+        """Platform motion (3, n), foot loads (4, n), ankle reference (3, n) at time t.
+
+        Memoised on t: an RK3 step asks for its start time at the sample update and again
+        at its first stage."""
+        hit = self._input_memo.get(t)
+        if hit is not None:
+            return hit
         groups = len(self._sources)
         plat = np.empty((3, groups)); loads = np.empty((4, groups)); ank = np.empty((3, groups))
         for i, (srcs, ctxs) in enumerate(zip(self._sources, self._source_contexts)):
             for src, ctx, dst in zip(srcs, ctxs, (plat, loads, ank)):
                 ctx.SetTime(t)
                 dst[:, i] = src.get_output_port().Eval(ctx)
-        g = self._group
-        return plat[:, g], loads[:, g], ank[:, g]
+        if groups == 1:
+            # Shared by every copy: Python floats, so the source-only arithmetic (platform
+            # kinematics, the foot loads' terms) runs once on scalars, not once per copy.
+            result = tuple(tuple(float(v) for v in a[:, 0]) for a in (plat, loads, ank))
+        else:
+            g = self._group
+            result = plat[:, g], loads[:, g], ank[:, g]
+        if len(self._input_memo) > 3:
+            self._input_memo.clear()
+        self._input_memo[t] = result
+        return result
 
     def _excited_trunk(self, t):
         amp, w = self._excitation
         s, c = np.sin(w * t), np.cos(w * t)
         return np.stack([self._gamma_t0 + amp * s, amp * w * c, -amp * w * w * s])
 
-    def _derivatives(self, x, f, held, u, t):
+    def _derivatives(self, X, u, t):
+        """Time derivative of the packed state X (rows: plant, filters, held ZMP) and the
+        plant's evaluate_prototype output."""
         plat, loads, _ = self._inputs(t)
-        out = evaluate_prototype(self.K, x, u, plat, loads)
-        xdot = np.array(out["xdot"])
-        cells = np.stack(out["cells"], axis=1)  # (n, 2)
-        # Estimator: the scaled companion filter of each cell, then the hold state.
-        A, B = self._fA, self._fB
-        fdot = np.einsum("jk,nck->ncj", A, f)
-        fdot[:, :, -1] += B[-1] * cells
-        zmp, _ = self._zmp_from(self._calibrated(f[:, :, 0]), held)
-        hdot = (zmp - held) / self._hold_tau
-        return xdot, fdot, hdot, out
+        out = evaluate_prototype(self.K, X[:8], u, plat, loads)
+        nf = self._fn
+        dX = np.empty_like(X)
+        dX[:8] = out["xdot"]
+        # Estimator: the scaled companion filter of each cell (the same operations, in the
+        # same order, as ForceSensorZmpEstimator), then the hold state.
+        F = X[8:8 + 2 * nf].reshape(2, nf, -1)
+        dF = dX[8:8 + 2 * nf].reshape(2, nf, -1)
+        dF[:, :-1] = self._f_super * F[:, 1:]
+        last = self._f_last
+        acc = last[0] * F[:, 0]
+        for k in range(1, nf):
+            acc = acc + last[k] * F[:, k]
+        dF[:, -1] = acc + self._f_blast * np.array(out["cells"])
+        held = X[-1]
+        zmp, _ = self._zmp_from(self._calibrated(X[self._filtered_rows]), held)
+        dX[-1] = (zmp - held) / self._hold_tau
+        return dX, out
 
     # ------------------------------------------------------------------- the run
     def simulate(self, duration_s: float) -> BatchLog:
@@ -242,7 +304,7 @@ class BatchCascade:
         # End on the last sample instant <= duration_s (as Drake's logger does).
         steps = int(math.floor(duration_s / T + 1e-9))
         log_every = max(1, int(round(self.configs[0].log_period_s / T)))
-        x, f, held = self.x0.copy(), self.f0.copy(), self.held0.copy()
+        X = self.X0.copy()
         u = np.zeros((2, n))
         phi = np.zeros((2, n))
         # Outer-loop state: trunk reference (pos, speed, acc), active, regulator states.
@@ -254,46 +316,55 @@ class BatchCascade:
                                 "sliding_variables", "trunk_reference", "active_regulator",
                                 "contact_valid")}
         times = []
+        filtered_rows = self._filtered_rows
+        self._input_memo.clear()
+
+        def record(t, out, zmp, valid):
+            # The values before this instant's discrete update (Drake publishes first).
+            times.append(t)
+            logs["zmp"].append(zmp.copy())
+            logs["true_zmp"].append((out["moment_N_m"] / out["normal_N"] - self._centre)
+                                    / self._half)
+            logs["state"].append(X[:8].copy())
+            logs["motor_command"].append(u.copy())
+            logs["sliding_variables"].append(phi.copy())
+            logs["trunk_reference"].append(trunk.copy())
+            logs["active_regulator"].append(active.copy())
+            logs["contact_valid"].append(valid.astype(float))
+
         for k in range(steps + 1):
             t = k * T
             plat, loads, ank = self._inputs(t)
-            zmp, valid = self._zmp_from(self._calibrated(f[:, :, 0]), held)
-            if k % log_every == 0:
-                out = evaluate_prototype(self.K, x, u, plat, loads)
-                normal, moment = out["normal_N"], out["moment_N_m"]
-                times.append(t)
-                logs["zmp"].append(zmp.copy())
-                logs["true_zmp"].append((moment / normal - self._centre) / self._half)
-                logs["state"].append(x.copy())
-                logs["motor_command"].append(u.copy())
-                logs["sliding_variables"].append(phi.copy())
-                logs["trunk_reference"].append(trunk.copy())
-                logs["active_regulator"].append(active.copy())
-                logs["contact_valid"].append(valid.astype(float))
+            zmp, valid = self._zmp_from(self._calibrated(X[filtered_rows]), X[-1])
+            log_now = k % log_every == 0
             if k == steps:
+                if log_now:
+                    record(t, evaluate_prototype(self.K, X[:8], u, plat, loads), zmp, valid)
                 break
             # Discrete updates at t, all from the pre-update values (Drake's semantics).
             reference = (ank[0], trunk[0], ank[1], trunk[1], ank[2], trunk[2])
-            motor_state = (x[0], x[1], x[4], x[5])
+            motor_state = (X[0], X[1], X[4], X[5])
             u1, u2, p1, p2 = smc.control(reference, motor_state)
             error = self._sign * (self._zmp_ref - zmp)
             if self._excitation is not None:
-                trunk = self._excited_trunk(t)
-                reference = (ank[0], trunk[0], ank[1], trunk[1], ank[2], trunk[2])
+                trunk_new, active_new, xr_new = self._excited_trunk(t), active, xr
             elif self._closed:
-                trunk, active, xr = self._outer_update(trunk, active, xr, error, ank[1])
-            u = np.stack([u1, u2])
-            phi = np.stack([p1, p2])
-            # One RK3 step (Drake's RungeKutta3Integrator tableau) with u held.
-            k1 = self._derivatives(x, f, held, u, t)
-            x2 = x + 0.5 * T * k1[0]; f2 = f + 0.5 * T * k1[1]; h2 = held + 0.5 * T * k1[2]
-            k2 = self._derivatives(x2, f2, h2, u, t + 0.5 * T)
-            x3 = x + T * (2 * k2[0] - k1[0]); f3 = f + T * (2 * k2[1] - k1[1])
-            h3 = held + T * (2 * k2[2] - k1[2])
-            k3 = self._derivatives(x3, f3, h3, u, t + T)
-            x = x + T / 6 * (k1[0] + 4 * k2[0] + k3[0])
-            f = f + T / 6 * (k1[1] + 4 * k2[1] + k3[1])
-            held = held + T / 6 * (k1[2] + 4 * k2[2] + k3[2])
+                trunk_new, active_new, xr_new = self._outer_update(trunk, active, xr, error,
+                                                                   ank[1])
+            else:
+                trunk_new, active_new, xr_new = trunk, active, xr
+            u_new = np.stack([u1, u2])
+            # One RK3 step (Drake's RungeKutta3Integrator tableau) with u held.  The first
+            # stage is at (x, t): its load cells and true ZMP (which do not depend on u) are
+            # the logged ones.
+            k1, out = self._derivatives(X, u_new, t)
+            if log_now:
+                record(t, out, zmp, valid)
+            u, phi = u_new, np.stack([p1, p2])
+            trunk, active, xr = trunk_new, active_new, xr_new
+            k2, _ = self._derivatives(X + 0.5 * T * k1, u, t + 0.5 * T)
+            k3, _ = self._derivatives(X + T * (2 * k2 - k1), u, t + T)
+            X = X + T / 6 * (k1 + 4 * k2 + k3)
         signals = {}
         for name, values in logs.items():
             arr = np.array(values)  # (samples, ...) -> (copies, components, samples)

@@ -80,7 +80,33 @@ def graphviz_to_svg(dot_source: str, *, dot: str | None = None, timeout_s: float
     return result.stdout
 
 
-def diagram_svg(diagram, path, max_depth: int = 1, *, title: str | None = None) -> Path:
+_NODE = re.compile(r"^(s\d+) \[shape=none.*?^>\];\n", re.S | re.M)
+
+
+def hide_systems(dot_source: str, pattern: str) -> str:
+    """Drop from Drake's Graphviz source the systems whose name matches ``pattern`` (a regular
+    expression searched in the ``name=`` line, e.g. ``"^log_"`` for the cascade's loggers),
+    with every edge to or from them."""
+    regex = re.compile(pattern)
+    hidden = []
+
+    def drop(match):
+        name = re.search(r"name=([^<\n]+)", match.group(0))
+        if name and regex.search(name.group(1).strip()):
+            hidden.append(match.group(1))
+            return ""
+        return match.group(0)
+
+    text = _NODE.sub(drop, dot_source)
+    if hidden:
+        ids = "|".join(hidden)
+        text = re.sub(rf"^.*\b({ids}):[uy]\d+.*->.*\n|^.*->\s*({ids}):[uy]\d+.*\n", "", text,
+                      flags=re.M)
+    return text
+
+
+def diagram_svg(diagram, path, max_depth: int = 1, *, title: str | None = None,
+                hide: str | None = None) -> Path:
     """Write ``diagram``'s block diagram (``GetGraphvizString(max_depth)``) as SVG to ``path``.
 
     Parameters
@@ -92,6 +118,9 @@ def diagram_svg(diagram, path, max_depth: int = 1, *, title: str | None = None) 
         Nesting depth of sub-diagrams drawn (Drake's ``max_depth``).
     title : str, optional
         Graph label drawn above the diagram.
+    hide : str, optional
+        Regular expression on system names to leave out (:func:`hide_systems`), e.g.
+        ``"^log_"`` drops the cascade's loggers.
 
     Returns
     -------
@@ -99,6 +128,8 @@ def diagram_svg(diagram, path, max_depth: int = 1, *, title: str | None = None) 
     can be embedded inline in HTML.
     """
     source = diagram.GetGraphvizString(max_depth=max_depth)
+    if hide:
+        source = hide_systems(source, hide)
     if title:
         label = title.replace("\\", "\\\\").replace('"', '\\"')
         source = re.sub(r"\{", f'{{\nlabel="{label}";\nlabelloc=t;\nfontsize=20;\n', source,

@@ -51,6 +51,10 @@ def _zmp(log):
     return np.asarray(log["zmp"])[0]
 
 
+def _margin(cm, loop):
+    return f"{cm[loop]['margin']:.3f}" if loop in cm else "n/a"
+
+
 def _finish(ax, ylabel, xlabel="time [s]"):
     ax.set_ylabel(ylabel)
     ax.set_xlabel(xlabel)
@@ -114,7 +118,16 @@ def fig22_phase_portraits(result, out_dir):
 
     gains = SlidingModeGains()
     fig, axes = _figure(2, 2, (11.0, 8.5))
-    cases = result.scenario_set.cases
+    all_cases = result.scenario_set.cases
+
+    def load(c):
+        ld = c.disturbances.foot_loads
+        return (ld[0].mass_kg, ld[0].position_m) if ld else (0.0, 0.0)
+
+    big = max(all_cases, key=load)
+    # Readability: a mid-size load (1 kg where there is one) and the largest one.
+    mid = [c for c in all_cases if load(c)[0] == 1.0 and c is not big]
+    cases = (mid[:1] or [c for c in all_cases if c is not big][:1]) + [big]
     for j, joint in enumerate(("ankle", "trunk")):
         ax = axes[0][j]
         lam, s_a = gains.lam[j], gains.s_a[j]
@@ -134,8 +147,6 @@ def fig22_phase_portraits(result, out_dir):
                      f"{cases[0].metrics.sliding_start_s:g} s)", fontsize=9)
         _finish(ax, "e_dot [motor rad/s]", "e = gamma - gamma_r [motor rad]")
         ax.legend(fontsize=6, loc="upper right")
-    big = max(cases, key=lambda c: (c.disturbances.foot_loads[0].mass_kg,
-                                    c.disturbances.foot_loads[0].position_m))
     log = result.log(big.name, "closed")
     t = np.asarray(log.t)
     phi = np.asarray(log["sliding_variables"])
@@ -203,8 +214,8 @@ def fig24_platform_sinusoid(result, out_dir):
         cm = result.metrics[case.name]["loops"]
         a, b = cm["closed"]["analysis_window_s"]
         ax.axvspan(a, b, color="0.85", alpha=0.4, lw=0, label="analysis window")
-        ax.set_title(f"{case.name}: margin open {cm['open']['margin']:.3f}, closed "
-                     f"{cm['closed']['margin']:.3f}", fontsize=9)
+        ax.set_title(f"{case.name}: margin open {_margin(cm, 'open')}, closed "
+                     f"{_margin(cm, 'closed')}", fontsize=9)
         _finish(ax, ZMP_LABEL)
         ax.legend(fontsize=7)
         _tilt_panel(axes[1][j], result, case)
@@ -222,8 +233,8 @@ def fig25_combined(result, out_dir):
     cm = result.metrics[case.name]["loops"]
     for v in (0.1, -0.1):
         axes[0][0].axhline(cm["closed"]["zmp_reference"] + v, color="r", lw=0.6, ls=":")
-    axes[0][0].set_title(f"margin: closed {cm['closed']['margin']:.3f}, open "
-                         f"{cm['open']['margin']:.3f} (claim: at most 0.1, red)", fontsize=9)
+    axes[0][0].set_title(f"margin: closed {_margin(cm, 'closed')}, open "
+                         f"{_margin(cm, 'open')} (claim: at most 0.1, red)", fontsize=9)
     _finish(axes[0][0], ZMP_LABEL)
     axes[0][0].legend(fontsize=7)
     _tilt_panel(axes[1][0], result, case)

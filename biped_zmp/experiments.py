@@ -187,6 +187,7 @@ def _versions() -> dict:
 
 def simulate_run(case: Scenario, loop: str, set_name: str = ""):
     """Build and simulate one run; return ``(log, metadata)``."""
+    fp = model_fingerprint()
     config = scenario_to_config(case, closed_loop=(loop == "closed"))
     from biped_zmp.cascade import build_cascade_diagram
 
@@ -202,7 +203,7 @@ def simulate_run(case: Scenario, loop: str, set_name: str = ""):
         "outer_loop_params": dataclasses.asdict(outer) if outer is not None else None,
         "versions": _versions(), "noise_seed": config.noise_seed,
         "force_noise_std_N": config.force_noise_std_N,
-        "model_fingerprint": model_fingerprint(), "key": run_key(case, loop),
+        "model_fingerprint": fp, "key": run_key(case, loop, fp),
         "wall_s": wall, "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     return log, meta
@@ -220,6 +221,9 @@ def _save_run(path: Path, log, meta: dict) -> None:
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, **arrays)
         os.replace(tmp, path)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(path, 0o666 & ~umask)  # mkstemp creates 0600
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
@@ -234,11 +238,15 @@ def _load_run(path: Path):
 
 
 def _job(args):
-    """Process-pool worker: simulate, save (if asked), return arrays + metadata."""
-    case, loop, set_name, path = args
+    """Process-pool worker: simulate, save (if asked), return arrays + metadata.
+
+    The file is named by the key computed with the fingerprint of the code that ran (in
+    ``simulate_run``), so a model edited while a job runs never files a result under the
+    old model's key."""
+    case, loop, set_name, runs_dir = args
     log, meta = simulate_run(case, loop, set_name)
-    if path is not None:
-        _save_run(Path(path), log, meta)
+    if runs_dir is not None:
+        _save_run(Path(runs_dir) / f"{meta['key']}.npz", log, meta)
     return np.asarray(log.t), {k: np.asarray(v) for k, v in log.signals.items()}, meta
 
 
@@ -276,7 +284,7 @@ def run_cases(scenario_set: ScenarioSet, out_dir=None, progress=None, jobs: int 
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
             futures = {key: pool.submit(_job, (c, l, scenario_set.name,
-                                               None if p is None else str(p)))
+                                               None if runs_dir is None else str(runs_dir)))
                        for key, (c, l, p) in unique.items()}
             for key, fut in futures.items():
                 t, signals, meta = fut.result()
@@ -287,13 +295,15 @@ def run_cases(scenario_set: ScenarioSet, out_dir=None, progress=None, jobs: int 
     else:
         for key, (c, l, p) in unique.items():
             say(f"{scenario_set.name}/{c.name}/{l}: simulating {c.duration_s:g} s ...")
-            log, meta = simulate_run(c, l, scenario_set.name)
-            if p is not None:
-                _save_run(p, log, meta)
-            results[key] = (log, meta)
+            t, signals, meta = _job((c, l, scenario_set.name,
+                                     None if runs_dir is None else str(runs_dir)))
+            results[key] = (_Log(t, signals), meta)
             say(f"{scenario_set.name}/{c.name}/{l}: {meta['wall_s']:.1f} s wall")
-    for case, loop, path in todo:
+    for case, loop, _ in todo:
         log, meta = results[run_key(case, loop, fp)]
+        if meta["model_fingerprint"] != fp:
+            say(f"{scenario_set.name}/{case.name}/{loop}: the model's source changed while "
+                "running; the result is filed under the new model's key")
         records[(case.name, loop)] = RunRecord(case.name, loop, log, meta,
                                                float(meta["wall_s"]))
     return records
@@ -630,7 +640,14 @@ def _claims_e5(sset, metrics, runs):
                   f"{mm:.4f} (factor {m0 / mm:.2f})")
     if not ok:
         s = static_zmp_sensitivities()
-        note = (f"static ZMP sensitivities at the SMART centres: ankle "
+        f = sset.case("no_ff").disturbances.ankle_sinusoid.frequency_hz
+        open_m = metrics["no_ff"]["loops"].get("open", {}).get("margin")
+        if open_m is not None and open_m < m0:
+            note = (f"without feedforward the closed loop is worse than the open loop "
+                    f"({m0:.4f} against {open_m:.4f}): at {f:g} Hz "
+                    f"({2 * math.pi * f:.2f} rad/s) |S| = {_sensitivity_at(f):.2f} (eq. 9 with "
+                    "eq. 16).  ")
+        note += (f"Static ZMP sensitivities at the SMART centres: ankle "
                 f"{s['ankle_per_motor_rad']:+.3e}, trunk {s['trunk_per_motor_rad']:+.3e} per "
                 f"motor rad: both motors move the ZMP the same way, so in this model's sign "
                 f"conventions a compensating feedforward needs K_FF < 0 (static cancellation at "
@@ -668,7 +685,29 @@ def _claims_e6(sset, metrics, runs):
     if not switched:
         notes.append("the scenario did not make the loop switch both ways")
     if not no_jump:
-        notes.append("a set-point increment at a switch exceeds the nearby ones")
+        log = runs[(case.name, "closed")].log
+        t = np.asarray(log.t)
+        tr = np.asarray(log["trunk_reference"])
+        lim = (c.get("trunk_set_point") or {}).get("max_abs_speed_motor_rad_per_s")
+        for e, jpos, jspd in zip(sw, jp["position"], jp["speed"]):
+            if max(jpos["ratio"], jspd["ratio"]) <= ms.jump_ratio_max:
+                continue
+            k = e["index"]
+            names = {0: "C_red_C", 1: "C_red_E"}
+            notes.append(
+                f"switch {names[e['from']]} -> {names[e['to']]} at {e['time_s']:.3f} s: speed "
+                f"set point {tr[1][k - 1]:+.1f} -> {tr[1][k]:+.1f} -> "
+                f"{tr[1][min(k + 1, t.size - 1)]:+.1f} motor rad/s over two "
+                f"{1e3 * (t[1] - t[0]):.1f} ms log samples (increment {jspd['step']:.1f} "
+                f"against {jspd['typical']:.1f} nearby), position continuous (ratio "
+                f"{jpos['ratio']:.2f}).  The position set point integrates the speed, so it "
+                "cannot jump; the speed (eq. 17's output) does: the incoming regulator is "
+                "conditioned to the outgoing one's output at the switch sample only "
+                "(zmp_controller, 'bumpless transfer'), after which its own, different "
+                "dynamics take over")
+        if lim is not None:
+            notes.append(f"largest |speed set point| in the run {lim:.1f} motor rad/s "
+                         "(limit 250)")
     if not stable:
         notes.append("an event did not settle within its window")
     if any(x.name == "centre_only" for x in sset.cases):

@@ -261,7 +261,7 @@ def plot_nyquist_families(loops: dict, nominal_loops: dict, out_dir,
             ax.plot(L.real, L.imag, "o-", ms=3.5, lw=0.8, color=f"C{k}", label=mlabel)
         ax.plot([-1], [0], "r+", ms=14, mew=2, label="-1")
         th = np.linspace(0, 2 * np.pi, 200)
-        ax.plot(-1 + 0.5 * np.cos(th), 0.5 * np.sin(th), "r:", lw=0.6)
+        ax.plot(-1 + 0.5 * np.cos(th), 0.5 * np.sin(th), "r:", lw=0.6, label="|1 + L| = 0.5")
         ax.set_xlim(-zoom, zoom)
         ax.set_ylim(-zoom, zoom)
         ax.set_aspect("equal")

@@ -46,7 +46,7 @@ figure { margin: 1em 0 2em; background: #fff; border: 1px solid #dde3e9; padding
 figure svg, figure img { max-width: 100%; height: auto; display: block; margin: 0 auto; }
 figcaption { color: #4b5563; font-size: 0.9em; margin-top: 0.4em; }
 .diagram { overflow-x: auto; background: #fff; border: 1px solid #dde3e9; padding: 0.5em; }
-.diagram svg { height: auto; }
+.diagram svg { width: 100%; height: auto; display: block; }
 ul.anim li { margin: 0.3em 0; }
 .note { color: #4b5563; font-size: 0.9em; }
 footer { margin-top: 3em; color: #6b7280; font-size: 0.85em; }
@@ -280,7 +280,8 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
         path = Path(diagram_svg_path)
         if path.exists():
             parts.append("<p class='note'>Drake's <code>GetGraphvizString</code> of the "
-                         "closed-loop diagram, laid out by Graphviz.</p>")
+                         "closed-loop diagram, laid out by Graphviz "
+                         f"(<a href='{_esc(_rel(path, out_dir))}'>open at full size</a>).</p>")
             parts.append(f"<div class='diagram'>{inline_svg(path.read_text())}</div>")
         else:
             parts.append(f"<p class='note'>missing diagram: {_esc(path)}</p>")
@@ -314,3 +315,45 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
     path = out_dir / filename
     path.write_text("\n".join(parts))
     return path
+
+
+def write_report_bundle(out_dir, metrics, *, logs=None, diagram=None, figures=None,
+                        params=None, animation_seconds: float | None = 5.0,
+                        progress=None) -> dict:
+    """Everything item 8 asks of ``reproduce`` in one call; returns the paths written.
+
+    * ``out_dir/cascade.svg`` from ``diagram`` (its loggers left out), when Graphviz is there or
+      can be installed (otherwise the report says so and the rest goes on);
+    * ``out_dir/animations/<name>.html`` for each ``name: log`` in ``logs``
+      (:func:`biped_zmp.visualization.animate_log`, the first ``animation_seconds``);
+    * ``out_dir/report.html`` (:func:`write_report_html`).
+
+    ``progress`` (e.g. ``print``) is called with one line per step.
+    """
+    from biped_zmp.diagram_svg import GraphvizNotFound, diagram_svg
+
+    out_dir = Path(out_dir)
+    say = progress or (lambda *_: None)
+    written = {"animations": {}}
+    svg = None
+    if diagram is not None:
+        try:
+            svg = diagram_svg(diagram, out_dir / "cascade.svg", max_depth=1,
+                              title="biped_zmp cascade", hide="^log_")
+            written["diagram"] = svg
+            say(f"wrote {svg}")
+        except GraphvizNotFound as error:
+            say(f"cascade diagram skipped: {error}")
+    if logs:
+        from biped_zmp.visualization import animate_log
+
+        for i, (name, log) in enumerate(logs.items(), 1):
+            slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("_") or f"run{i}"
+            path = animate_log(log, params, out_dir / "animations" / f"{slug}.html",
+                               max_duration_s=animation_seconds)
+            written["animations"][name] = path
+            say(f"animation {i}/{len(logs)}: {path}")
+    written["report"] = write_report_html(out_dir, metrics, figures, svg,
+                                          written["animations"] or None)
+    say(f"wrote {written['report']}")
+    return written

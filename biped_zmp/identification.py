@@ -754,7 +754,8 @@ class RigidFit:
 
 def fit_rigid_numerator(data, omega=None, *, band_rad_s=(0.1, 30.0), weights=None,
                         quality=None, servo_tolerance: float = 0.02,
-                        rigid_corner_rad_s: float | None = 4 * math.pi) -> RigidFit:
+                        rigid_corner_rad_s: float | None = 4 * math.pi,
+                        lag=None) -> RigidFit:
     """Weighted least squares of the rigid-body model ``c3 s^2 - c0`` (section 7.1).
 
     On s = jw the rigid model is real, ``-(c3 w^2 + c0)``: its phase is constant (180 deg)
@@ -780,8 +781,13 @@ def fit_rigid_numerator(data, omega=None, *, band_rad_s=(0.1, 30.0), weights=Non
         See :func:`_pooled`.
     rigid_corner_rad_s : float or None
         None: no roll-off.
+    lag : LTI, optional
+        A unity-DC-gain lag H already decided on (e.g. eq. 9's four poles): the data are
+        divided by |H(jw)| first, so that ``(c3 s^2 - c0) H`` is what is fitted.
     """
     w, g, q = _pooled(data, omega, quality, servo_tolerance)
+    if lag is not None:
+        g = g / np.abs(np.asarray(ct.frequency_response(lag, w).complex).reshape(-1))
     if w.size == 0 or not (np.all(np.isfinite(w)) and np.all(np.isfinite(g))):
         raise ValueError("fit_rigid_numerator: data must be non-empty and finite")
     if weights is None:
@@ -879,6 +885,7 @@ class NominalFit:
     denominator_source: str  # "eq9" or "fitted"
     lag_group_delay_s: float  # a1/a0 of the data's lag (fit_lag_group_delay)
     fitted_denominator: np.ndarray | None = None  # Levy/SK four poles, for information
+    rigid_without_lag: RigidFit | None = None  # the paper's literal first step
 
     @property
     def c3(self) -> float:
@@ -909,7 +916,14 @@ class NominalFit:
             out[name] = {"fit": float(self.denominator[k + 1]), "eq9": float(eq9_den[k + 1]),
                          "source": self.denominator_source}
         for v in out.values():
-            v["relative_difference"] = (v["fit"] - v["eq9"]) / v["eq9"]
+            f, e = np.asarray(v["fit"], float), np.asarray(v["eq9"], float)
+            v["relative_difference"] = ((f - e) / e).tolist()
+        if self.rigid_without_lag is not None:
+            r = self.rigid_without_lag
+            out["rigid fit before the poles (c3/a0, c0/a0, zero)"] = {
+                "fit": [r.c3_normalised, r.c0_normalised, r.rhp_zero_rad_s],
+                "eq9": [eq9_num[0] / eq9_den[-1], -eq9_num[-1] / eq9_den[-1],
+                        math.sqrt(-eq9_num[-1] / eq9_num[0])]}
         if self.fitted_denominator is not None:
             poles = np.sort_complex(np.roots(self.fitted_denominator))
             out["levy_fit_denominator"] = {
@@ -931,17 +945,19 @@ def fit_nominal_model(data, omega=None, *, band_rad_s=(0.1, 30.0),
     data : IdentificationResult (preferred: its per-point quality is used), FRD(s), arrays
     denominator : {"eq9", "fit"}
         ``"eq9"`` (default): the paper's four poles "added far from the origin", eq. 9's
-        denominator, with the fitted rigid numerator on it (c3 = c3n a0, c0 = c0n a0).
+        denominator; the rigid numerator is then refitted on them (the data divided by the
+        poles' |a0/D(jw)|), c3 = c3n a0, c0 = c0n a0.  The first, pole-free fit is kept in
+        :attr:`NominalFit.rigid_without_lag`.
         ``"fit"``: the Levy/SK fit of :func:`fit_denominator` over
         ``denominator_band_rad_s`` (ill-conditioned on the prototype's data; see there).
         Either way the Levy fit and the lag's group delay are reported.
     """
     kw = dict(quality=quality, servo_tolerance=servo_tolerance)
-    rigid = fit_rigid_numerator(data, omega, band_rad_s=band_rad_s,
-                                rigid_corner_rad_s=rigid_corner_rad_s, **kw)
-    b1 = fit_lag_group_delay(data, rigid, omega, **kw)
+    fit_kw = dict(band_rad_s=band_rad_s, rigid_corner_rad_s=rigid_corner_rad_s, **kw)
+    rigid0 = fit_rigid_numerator(data, omega, **fit_kw)
+    b1 = fit_lag_group_delay(data, rigid0, omega, **kw)
     try:
-        levy = fit_denominator(data, rigid, omega, band_rad_s=denominator_band_rad_s, **kw)
+        levy = fit_denominator(data, rigid0, omega, band_rad_s=denominator_band_rad_s, **kw)
     except (ValueError, np.linalg.LinAlgError):
         levy = None
     if denominator == "fit":
@@ -954,7 +970,13 @@ def fit_nominal_model(data, omega=None, *, band_rad_s=(0.1, 30.0),
         raise ValueError(f"denominator = {denominator!r} is outside the allowed range: "
                          "'eq9' or 'fit'")
     a0 = den[-1]
+    # With the poles decided, refit the numerator on them (|data| / |a0 / D|).
+    if np.all(np.real(np.roots(den)) < 0):
+        rigid = fit_rigid_numerator(data, omega, lag=ct.tf([a0], den), **fit_kw)
+    else:
+        rigid = rigid0
     num = np.array([rigid.c3_normalised * a0, 0.0, -rigid.c0_normalised * a0])
     model = ct.tf(num, den, inputs="trunk_motor_angle", outputs="zmp", name="G_P_identified")
     return NominalFit(rigid=rigid, numerator=num, denominator=den, model=model,
-                      denominator_source=src, lag_group_delay_s=b1, fitted_denominator=levy)
+                      denominator_source=src, lag_group_delay_s=b1, fitted_denominator=levy,
+                      rigid_without_lag=rigid0)

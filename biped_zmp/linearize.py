@@ -385,9 +385,15 @@ class PrototypeLinearization:
     operating_point: OperatingPoint
     open_loop: OpenLoopDiagram = field(repr=False)
 
-    def minimal_trunk_to_zmp(self) -> ct.StateSpace:
-        """``trunk_to_zmp`` without unobservable/uncontrollable states (ct.minreal)."""
-        return ct.minreal(self.trunk_to_zmp, verbose=False)
+    def minimal_trunk_to_zmp(self, tol: float = 1e-9) -> ct.StateSpace:
+        """``trunk_to_zmp`` without unobservable/uncontrollable states (``ct.minreal``).
+
+        Order 8 at every operating point: the sensor filter (4; the rear and front cells'
+        identical filters combine), the trunk structural mode and the ankle mode.  The
+        default tolerance of ``ct.minreal`` misses the filter cancellation away from the
+        centre; 1e-9 finds it (response unchanged to 1e-10).
+        """
+        return ct.minreal(self.trunk_to_zmp, tol=tol, verbose=False)
 
 
 def eliminate_motor_states(sys: ct.StateSpace, angle_idx, rate_idx, *,

@@ -16,13 +16,16 @@ Tipping (:class:`TippingMonitor`)
         heel edge  w = zmp + zmp_limit                    [normalised ZMP]
         lift-off   w = (F_rear + F_front) - min_normal_load_N   [N]
 
-    are declared with ``WitnessFunctionDirection.kPositiveThenNonPositive``.  When one
-    crosses zero the Simulator isolates the crossing (to the witness isolation interval, see
-    :func:`configure_witness_isolation`), dispatches the witness' publish event, and the event
-    returns ``EventStatus.ReachedTermination``: ``Simulator.AdvanceTo`` returns early with
-    ``SimulatorStatus.reason() == kReachedTerminationCondition`` at the crossing.  A per-step
-    publish check backs the witnesses up at initialisation (a run that *starts* outside the
-    support has no crossing to detect).
+    and one witness function, their minimum (the load margin divided by
+    ``max(min_normal_load_N, 1 N)``), declared with
+    ``WitnessFunctionDirection.kPositiveThenNonPositive`` (one witness costs a third of three:
+    Drake evaluates every witness at the start and the end of every step).  When it crosses
+    zero the Simulator isolates the crossing (to the witness isolation interval, see
+    :func:`configure_witness_isolation`), dispatches the witness' publish event, which names
+    the boundary with the smallest margin and returns ``EventStatus.ReachedTermination``:
+    ``Simulator.AdvanceTo`` returns early with ``SimulatorStatus.reason() ==
+    kReachedTerminationCondition`` at the crossing.  An initialisation publish check covers a
+    run that *starts* outside the support (it has no crossing to detect).
 
 Numerical guard (:class:`NumericalGuard`)
     A per-step publish event (at initialisation and after every integration step: every 0.9 ms
@@ -179,71 +182,90 @@ class TippingMonitor(LeafSystem):
 
         name: TippingMonitor
         input_ports:
-        - true_zmp
         - load_cell_forces
 
-    * ``true_zmp`` (1): the plant's true centre of pressure, normalised (+-1 = foot edges,
-      positive toward the toes).
-    * ``load_cell_forces`` (2): rear and front normal loads [N] (the plant's, before any
+    * ``load_cell_forces`` (2): the plant's true rear and front normal loads [N] (before any
       sensor fault: tipping is about the mechanics, not the readings).
 
+    The true ZMP is the centre of pressure of the two cell loads::
+
+        zmp = ((F_rear s_rear + F_front s_front) / (F_rear + F_front) - s_centre) / (L / 2)
+
+    which is exactly the plant's ``true_zmp`` output (the plant splits the normal load N and
+    the moment M_O between the cells so that F_rear s_rear + F_front s_front = M_O); reading
+    only the cells costs one plant force evaluation per context instead of two.  ``foot`` must
+    be the *true* prototype's (the cell positions are geometry, not a controller estimate).
+
     The stop is reported through ``EventStatus.ReachedTermination(self, message)`` with a
-    message ``"tipped: <cause> ... at t = <time> s"``; :attr:`last_trigger` holds the same
+    message ``"tipped: <cause>: ... at t = <time> s"``; :attr:`last_trigger` holds the same
     information as a dict (per system, overwritten by each run).
     """
 
-    def __init__(self, params: TippingParams | None = None):
+    def __init__(self, params: TippingParams | None = None, foot=None):
         super().__init__()
+        from biped_zmp.params import FootParams
+
         params = TippingParams() if params is None else params
         if not isinstance(params, TippingParams):
             _fail("TippingMonitor.params", "a TippingParams", type(params).__name__)
+        foot = FootParams() if foot is None else foot
+        if not isinstance(foot, FootParams):
+            _fail("TippingMonitor.foot", "a FootParams", type(foot).__name__)
         self.params = params
-        self._zmp_port = self.DeclareVectorInputPort("true_zmp", 1)
+        self.foot = foot
+        self._s_rear, self._s_front = foot.rear_cell_position_m, foot.front_cell_position_m
+        self._centre, self._half = foot.centre_position_m, 0.5 * foot.length_m
         self._cells_port = self.DeclareVectorInputPort("load_cell_forces", 2)
         self.last_trigger: dict | None = None
-        direction = WitnessFunctionDirection.kPositiveThenNonPositive
-        self._witnesses = [
-            self.MakeWitnessFunction(
-                "toe edge: zmp_limit - true_zmp", direction, self._w_toe,
-                PublishEvent(lambda ctx, ev: self._terminate(ctx, "toe_edge"))),
-            self.MakeWitnessFunction(
-                "heel edge: true_zmp + zmp_limit", direction, self._w_heel,
-                PublishEvent(lambda ctx, ev: self._terminate(ctx, "heel_edge"))),
-            self.MakeWitnessFunction(
-                "lift-off: normal load - min_normal_load_N", direction, self._w_load,
-                PublishEvent(lambda ctx, ev: self._terminate(ctx, "lift_off"))),
-        ]
-        self.DeclarePerStepPublishEvent(self._per_step)
+        self._load_scale = 1.0 / max(params.min_normal_load_N, 1.0)  # N -> comparable units
+        # One witness for the three boundaries (their minimum: continuous, positive exactly
+        # while the foot is supported); the event names the boundary that was crossed.
+        self._witness = self.MakeWitnessFunction(
+            "support: min(zmp_limit - zmp, zmp + zmp_limit, "
+            "(load - min_normal_load_N) / max(min_normal_load_N, 1 N))",
+            WitnessFunctionDirection.kPositiveThenNonPositive, self._support_margin,
+            PublishEvent(lambda ctx, ev: self._terminate(ctx, self._cause(ctx))))
+        # A run that starts outside the support has no crossing: check once at the start.
+        self.DeclareInitializationPublishEvent(self._initial_check)
 
     # Witness functions (Drake calls DoGetWitnessFunctions on every step).
     def DoGetWitnessFunctions(self, context):
-        return self._witnesses
-
-    def get_true_zmp_input_port(self):
-        return self._zmp_port
+        return [self._witness]
 
     def get_load_cell_forces_input_port(self):
         return self._cells_port
 
-    def _zmp(self, context) -> float:
-        return float(self._zmp_port.Eval(context)[0])
-
-    def _load(self, context) -> float:
+    def zmp_and_load(self, context) -> tuple[float, float]:
+        """(true normalised ZMP, total normal load [N]) at ``context``."""
         f = self._cells_port.Eval(context)
-        return float(f[0] + f[1])
+        rear, front = float(f[0]), float(f[1])
+        load = rear + front
+        if load == 0.0 or not math.isfinite(load):
+            return (math.copysign(math.inf, front - rear) if load == 0.0 else math.nan, load)
+        s = (rear * self._s_rear + front * self._s_front) / load
+        return (s - self._centre) / self._half, load
 
-    def _w_toe(self, context):
-        return self.params.zmp_limit - self._zmp(context)
+    def margins(self, context) -> tuple[float, float, float]:
+        """(toe, heel, load) margins, each positive while supported (load in units of
+        ``max(min_normal_load_N, 1 N)``)."""
+        zmp, load = self.zmp_and_load(context)
+        lim = self.params.zmp_limit
+        return (lim - zmp, zmp + lim,
+                (load - self.params.min_normal_load_N) * self._load_scale)
 
-    def _w_heel(self, context):
-        return self._zmp(context) + self.params.zmp_limit
+    def _support_margin(self, context):
+        m = self.margins(context)
+        if not all(math.isfinite(v) for v in m):
+            return 1.0  # non-finite forces: the numerical guard's business
+        return min(m)
 
-    def _w_load(self, context):
-        return self._load(context) - self.params.min_normal_load_N
+    def _cause(self, context) -> str:
+        m = self.margins(context)
+        return ("toe_edge", "heel_edge", "lift_off")[min(range(3), key=lambda i: m[i])]
 
     def _terminate(self, context, cause: str):
         t = context.get_time()
-        zmp, load = self._zmp(context), self._load(context)
+        zmp, load = self.zmp_and_load(context)
         what = {"toe_edge": f"the true ZMP reached the toe edge (zmp = {zmp:.4f} >= "
                             f"{self.params.zmp_limit:g})",
                 "heel_edge": f"the true ZMP reached the heel edge (zmp = {zmp:.4f} <= "
@@ -255,18 +277,9 @@ class TippingMonitor(LeafSystem):
                              "message": message}
         return EventStatus.ReachedTermination(self, message)
 
-    def _per_step(self, context):
-        # Backstop: a run that starts (or a step that ends) outside the support.
-        zmp, load = self._zmp(context), self._load(context)
-        if not (math.isfinite(zmp) and math.isfinite(load)):
-            return EventStatus.DidNothing()  # the numerical guard's business
-        lim = self.params.zmp_limit
-        if zmp >= lim:
-            return self._terminate(context, "toe_edge")
-        if zmp <= -lim:
-            return self._terminate(context, "heel_edge")
-        if load <= self.params.min_normal_load_N:
-            return self._terminate(context, "lift_off")
+    def _initial_check(self, context):
+        if self._support_margin(context) <= 0.0:
+            return self._terminate(context, self._cause(context))
         return EventStatus.DidNothing()
 
 
@@ -298,10 +311,6 @@ class GuardedSignal:
     def system(self) -> str:
         return self.label.split(".", 1)[0]
 
-    @property
-    def port_name(self) -> str:
-        """Input port name on the guard (dots are not allowed in port names)."""
-        return self.label.replace(".", "__")
 
 
 class NumericalGuard(LeafSystem):
@@ -311,7 +320,11 @@ class NumericalGuard(LeafSystem):
 
         name: NumericalGuard
         input_ports:
-        - <system>__<port> (one per GuardedSignal)
+        - signals
+
+    * ``signals`` (sum of the sizes): the watched signals stacked in the order given (wire them
+      through a C++ ``Multiplexer``, as :func:`add_monitors` does: one Python ``Eval`` per
+      step whatever their number).
 
     Checked at initialisation and after every integration step (per-step publish).  The stop
     message is ``"numerical failure: non-finite value (nan) in <system>.<port>[<i>], produced
@@ -336,33 +349,29 @@ class NumericalGuard(LeafSystem):
                     _fail(f"NumericalGuard.signals[{s.label}].depends_on",
                           f"labels of guarded signals {sorted(labels)}", d)
         self.signals = signals
-        self._ports = [self.DeclareVectorInputPort(s.port_name, s.size) for s in signals]
+        self.sizes = [int(s.size) for s in signals]
+        self._offsets = np.concatenate([[0], np.cumsum(self.sizes)]).astype(int)
+        self._port = self.DeclareVectorInputPort("signals", int(self._offsets[-1]))
         self.last_trigger: dict | None = None
         self.DeclarePerStepPublishEvent(self._check)
 
-    def get_signal_input_port(self, label: str):
-        for s, port in zip(self.signals, self._ports):
-            if s.label == label:
-                return port
-        _fail("label", f"one of {[s.label for s in self.signals]}", label)
+    def get_signals_input_port(self):
+        return self._port
 
     def _check(self, context):
-        values = {}
-        bad = []
-        for s, port in zip(self.signals, self._ports):
-            v = port.Eval(context)
-            values[s.label] = v
-            if not np.all(np.isfinite(v)):
-                bad.append(s)
-        if not bad:
+        v = self._port.Eval(context)
+        if math.isfinite(float(np.sum(v))) or np.all(np.isfinite(v)):
             return EventStatus.DidNothing()
+        bad = [s for s, lo, hi in zip(self.signals, self._offsets[:-1], self._offsets[1:])
+               if not np.all(np.isfinite(v[lo:hi]))]
         bad_labels = {s.label for s in bad}
         # The producer: a bad signal whose same-instant inputs are all finite.
         source = next((s for s in bad if not bad_labels.intersection(s.depends_on)), bad[0])
-        v = values[source.label]
-        i = int(np.flatnonzero(~np.isfinite(v))[0])
+        lo = int(self._offsets[self.signals.index(source)])
+        part = v[lo:lo + source.size]
+        i = int(np.flatnonzero(~np.isfinite(part))[0])
         t = context.get_time()
-        message = (f"{_NUMERICAL_PREFIX}non-finite value ({v[i]}) in {source.label}[{i}], "
+        message = (f"{_NUMERICAL_PREFIX}non-finite value ({part[i]}) in {source.label}[{i}], "
                    f"produced by {source.system}, at t = {t:.6f} s")
         self.last_trigger = {"cause": "non_finite", "time_s": t, "system": source.system,
                              "signal": f"{source.label}[{i}]", "message": message,
@@ -386,7 +395,8 @@ def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=Non
                           extra=()):
     """(GuardedSignal, output port) pairs for the cascade's systems.
 
-    Watched: the plant's ``state``, ``load_cell_forces`` and ``true_zmp``; the estimator's
+    Watched: the plant's ``state`` and ``load_cell_forces`` (``true_zmp`` comes from the
+    same force evaluation); the estimator's
     ``zmp`` and ``total_normal_load``; the inner loop's ``motor_command_V`` and
     ``sliding_variables``; the outer loop's ``trunk_motor_reference``.  ``extra`` adds
     ``(label, port, depends_on)`` triples (e.g. a fault injector's output).
@@ -405,8 +415,8 @@ def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=Non
         add(inner_loop, "sliding_variables")
     x_label = add(plant, "state")
     deps = (x_label,) + ((u_label,) if u_label else ())
+    # (true_zmp is computed from the same force evaluation as the cells: not re-evaluated.)
     add(plant, "load_cell_forces", deps)
-    add(plant, "true_zmp", deps)
     if estimator is not None:
         add(estimator, "zmp")
         add(estimator, "total_normal_load")
@@ -428,7 +438,7 @@ def add_monitors(builder, plant, estimator=None, inner_loop=None, outer_loop=Non
     Parameters
     ----------
     builder : DiagramBuilder
-    plant : BipedPlant (its ``true_zmp`` and ``load_cell_forces`` feed the tipping monitor)
+    plant : BipedPlant (its ``load_cell_forces`` and foot geometry feed the tipping monitor)
     estimator, inner_loop, outer_loop : systems in the builder, optional (guarded if given)
     tipping : TippingParams, True (defaults), or False/None (no tipping monitor)
     guard : bool
@@ -446,19 +456,23 @@ def add_monitors(builder, plant, estimator=None, inner_loop=None, outer_loop=Non
     if tipping:
         if not isinstance(tipping, TippingParams):
             _fail("tipping", "a TippingParams, True or False", tipping)
-        mon = builder.AddSystem(TippingMonitor(tipping))
+        mon = builder.AddSystem(TippingMonitor(tipping, plant.params.foot))
         mon.set_name("tipping_monitor")
-        builder.Connect(plant.GetOutputPort("true_zmp"), mon.get_true_zmp_input_port())
         builder.Connect(plant.GetOutputPort("load_cell_forces"),
                         mon.get_load_cell_forces_input_port())
         handles.tipping = mon
         handles.monitors.append(mon)
     if guard:
+        from pydrake.systems.primitives import Multiplexer
+
         pairs = cascade_guard_signals(plant, estimator, inner_loop, outer_loop, extra_guarded)
         g = builder.AddSystem(NumericalGuard([s for s, _ in pairs]))
         g.set_name("numerical_guard")
-        for s, port in pairs:
-            builder.Connect(port, g.get_signal_input_port(s.label))
+        mux = builder.AddSystem(Multiplexer(g.sizes))
+        mux.set_name("numerical_guard_mux")
+        for i, (_, port) in enumerate(pairs):
+            builder.Connect(port, mux.get_input_port(i))
+        builder.Connect(mux.get_output_port(0), g.get_signals_input_port())
         handles.guard = g
         handles.monitors.append(g)
     return handles

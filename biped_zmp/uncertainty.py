@@ -33,7 +33,6 @@ that vanishes on the grid, too few points for the order) raises :class:`CoverInp
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import control as ct

@@ -187,7 +187,7 @@ def smart_drawings(params: PrototypeParams):
 
 # ---------------------------------------------------------------------- URDF
 def _f(x):
-    return f"{float(x):.6g}"
+    return f"{float(x):.10g}"
 
 
 def _xyz(*v):

@@ -20,6 +20,7 @@ Flags are the ones this machine needs (issue 8): ``--headless --no-sandbox --dis
 from __future__ import annotations
 
 import base64
+import fcntl
 import json
 import os
 import select
@@ -175,8 +176,10 @@ def _console_text(params):
 
 
 def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: float = 3.0,
-           timeout_s: float = 60.0, window_size=WINDOW_SIZE, extra_flags=()) -> PageResult:
-    """Load a page in headless Chromium, let it run ``settle_s`` after load, screenshot it.
+           timeout_s: float = 60.0, window_size=WINDOW_SIZE, extra_flags=(),
+           full_page: bool = False) -> PageResult:
+    """Load a page in headless Chromium, let it run ``settle_s`` after load, screenshot it
+    (the window, or with ``full_page`` the whole scrollable page).
 
     Returns a :class:`PageResult` with the console errors (``console.error``/``assert``,
     uncaught exceptions, browser log entries of level error) and every requested URL.
@@ -188,26 +191,35 @@ def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: floa
     profile = tempfile.mkdtemp(prefix="biped_zmp_chromium_")
     to_chrome_r, to_chrome_w = os.pipe()
     from_chrome_r, from_chrome_w = os.pipe()
-
-    def child_fds():
-        # fd 3: what chromium reads, fd 4: what it writes.
-        # (os.dup gives non-inheritable copies, os.dup2 inheritable targets.)
-        a, b = os.dup(to_chrome_r), os.dup(from_chrome_w)
-        os.dup2(a, 3)
-        os.dup2(b, 4)
-
+    # Chromium reads commands on fd 3 and writes answers on fd 4.  bash puts the pipe ends
+    # there (a preexec_fn would run Python in the forked child of a process with threads,
+    # e.g. a live Meshcat server, and lost the fds in practice).  The ends are first moved to
+    # fds >= 100 so that the redirections cannot clash with them (dash allows only fds < 10).
+    child_r = fcntl.fcntl(to_chrome_r, fcntl.F_DUPFD_CLOEXEC, 100)
+    child_w = fcntl.fcntl(from_chrome_w, fcntl.F_DUPFD_CLOEXEC, 100)
+    for fd in (to_chrome_r, from_chrome_w):
+        os.close(fd)
     cmd = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--remote-debugging-pipe",
            f"--window-size={window_size[0]},{window_size[1]}", "--hide-scrollbars",
            *extra_flags, "about:blank"]
+    launcher = f'exec "$0" "$@" 3<&{child_r} 4>&{child_w} {child_r}<&- {child_w}>&-'
     log = tempfile.TemporaryFile()
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=log,
-                            preexec_fn=child_fds, close_fds=False)
-    os.close(to_chrome_r)
-    os.close(from_chrome_w)
+    proc = subprocess.Popen([shutil.which("bash") or "/bin/bash", "-c", launcher, *cmd], stdin=subprocess.DEVNULL,
+                            stdout=log, stderr=log, pass_fds=(child_r, child_w))
+    os.close(child_r)
+    os.close(child_w)
     pipe = _Pipe(proc, to_chrome_w, from_chrome_r)
     result = PageResult(png_path=png_path)
     try:
-        targets = pipe.call("Target.getTargets", timeout=timeout_s)["targetInfos"]
+        try:
+                targets = pipe.call("Target.getTargets", timeout=timeout_s)["targetInfos"]
+        except (OSError, RuntimeError, TimeoutError) as error:
+            proc.kill()
+            proc.wait()
+            log.seek(0)
+            tail = log.read().decode(errors="replace").splitlines()[-15:]
+            raise RuntimeError(f"chromium did not answer on the DevTools pipe ({error}); "
+                               f"exit {proc.returncode}; stderr:\n" + "\n".join(tail)) from error
         page = next(t for t in targets if t["type"] == "page")
         session = pipe.call("Target.attachToTarget",
                             {"targetId": page["targetId"], "flatten": True})["sessionId"]
@@ -222,7 +234,12 @@ def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: floa
             result.errors.append(f"page did not finish loading in {timeout_s} s")
         result.load_seconds = time.monotonic() - t0
         pipe.pump(settle_s)
-        shot = pipe.call("Page.captureScreenshot", {"format": "png"}, session=session,
+        shot_params = {"format": "png"}
+        if full_page:
+            size = pipe.call("Page.getLayoutMetrics", session=session)["cssContentSize"]
+            shot_params.update(captureBeyondViewport=True, clip={
+                "x": 0, "y": 0, "width": size["width"], "height": size["height"], "scale": 1})
+        shot = pipe.call("Page.captureScreenshot", shot_params, session=session,
                          timeout=timeout_s)
         png_path.parent.mkdir(parents=True, exist_ok=True)
         png_path.write_bytes(base64.b64decode(shot["data"]))

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from biped_zmp.diagram_svg import (GraphvizNotFound, diagram_svg, ensure_graphviz, inline_svg)
+from biped_zmp.diagram_svg import (GraphvizNotFound, diagram_svg, ensure_graphviz, hide_systems,
+                                   inline_svg)
 from biped_zmp.html_report import claim_rows, verdict_class, write_report_html
 
 import browser
@@ -65,7 +66,7 @@ def cascade_svg(tmp_path_factory):
 
     path = tmp_path_factory.mktemp("diagram") / "cascade.svg"
     return diagram_svg(build_cascade_diagram().diagram, path, max_depth=1,
-                       title="biped_zmp cascade")
+                       title="biped_zmp cascade", hide="^log_")
 
 
 def test_diagram_svg_draws_the_cascade(cascade_svg):
@@ -74,8 +75,19 @@ def test_diagram_svg_draws_the_cascade(cascade_svg):
     for name in ("biped_plant", "force_sensor_zmp_estimator", "zmp_hinf_controller",
                  "sliding_mode_controller", "biped_zmp cascade"):
         assert name in text
+    assert "VectorLogSink" not in text  # the loggers are left out
     inline = inline_svg(text)
     assert inline.startswith("<svg") and "<?xml" not in inline
+
+
+def test_hide_systems_drops_nodes_and_their_edges():
+    from biped_zmp.cascade import build_cascade_diagram
+
+    dot = build_cascade_diagram().diagram.GetGraphvizString(max_depth=1)
+    hidden = hide_systems(dot, "^log_")
+    assert dot.count("VectorLogSink") == 12 and "VectorLogSink" not in hidden
+    assert dot.count("->") - hidden.count("->") == 12  # one input edge per logger
+    assert "name=biped_plant" in hidden
 
 
 @pytest.fixture(scope="module")
@@ -134,3 +146,21 @@ def test_report_renders_in_headless_chromium(report, tmp_path_factory):
     assert result.errors == []
     assert result.external_requests == []
     assert not browser.is_blank(png), browser.image_stats(png)
+
+
+def test_write_report_bundle(tmp_path):
+    from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
+    from biped_zmp.disturbances import FootLoad
+    from biped_zmp.html_report import write_report_bundle
+
+    cascade = build_cascade_diagram(CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.2)]))
+    log = cascade.simulate(0.5)
+    lines = []
+    written = write_report_bundle(tmp_path, {"e1": {"claims": FAKE_CLAIMS}},
+                                  logs={"E1 load step / closed": log}, diagram=cascade.diagram,
+                                  progress=lines.append)
+    text = written["report"].read_text()
+    assert written["animations"]["E1 load step / closed"].name == "E1_load_step_closed.html"
+    assert "href='animations/E1_load_step_closed.html'" in text
+    assert ("diagram" in written) == ("<svg" in text)
+    assert any("report.html" in line for line in lines)

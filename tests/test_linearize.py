@@ -13,7 +13,7 @@ from biped_zmp import paper_models as pm
 from biped_zmp.analysis_commands import calibration_metrics
 from biped_zmp.cascade import PAPER_ERROR_SIGN
 from biped_zmp.inner_loop import SlidingModeController
-from biped_zmp.linearize import (CENTRE, MixedStateError, OperatingPoint,
+from biped_zmp.linearize import (MixedStateError, OperatingPoint,
                                  build_open_loop_diagram, central_difference_linearization,
                                  check_linearizable, discrete_outer_loop_controller,
                                  drake_linearize, eliminate_motor_states, linearize_prototype,

@@ -2,7 +2,6 @@
 
 import os
 import re
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -111,8 +110,6 @@ def test_joint_positions_follow_the_log(load_step_log):
 
 def test_model_linkages_close_in_3d(load_step_log):
     """In the MultibodyPlant, each coupler's far end meets its rocker's tip at every frame."""
-    from pydrake.math import RigidTransform  # noqa: F401 (pydrake loaded)
-
     p = PrototypeParams()
     plant = _plant()
     ctx = plant.CreateDefaultContext()
@@ -162,6 +159,11 @@ def test_animation_is_a_small_self_contained_page(animation):
     assert not re.search(r"<(img|iframe)[^>]+src\s*=\s*[\"']?https?:", text, re.I)
 
 
+def test_animate_log_rejects_bad_rates(load_step_log, tmp_path):
+    with pytest.raises(ValueError, match="realtime_rate"):
+        animate_log(load_step_log, None, tmp_path / "x.html", realtime_rate=0.0)
+
+
 def test_animation_renders_in_headless_chromium(animation, tmp_path_factory):
     chromium, reason = browser.find_or_install_chromium()
     if chromium is None:
@@ -190,3 +192,32 @@ def test_chromium_helper_reports_console_errors(tmp_path):
     assert any("undefinedFunction" in e for e in result.errors)
     png, errors = browser.screenshot(page, tmp_path / "bad_cli.png", chromium=chromium)
     assert png.exists() and any("Uncaught" in e for e in errors)
+
+
+class _FakeLog:
+    def __init__(self, t, signals):
+        self.t, self.signals = t, signals
+
+    def __getitem__(self, name):
+        return self.signals[name]
+
+
+def test_positive_tilt_puts_the_heel_down_and_positive_angles_lean_back():
+    p = PrototypeParams()
+    plant = _plant()
+    ctx = plant.CreateDefaultContext()
+    state = np.zeros((8, 2))
+    state[0], state[1] = p.ankle_smart.motor_angle_centre_rad, p.trunk_smart.motor_angle_centre_rad
+    state[2] = 0.1  # leg leans back relative to the foot
+    log = _FakeLog(np.array([0.0, 1.0]), {"state": state,
+                                          "platform_motion": np.array([[0.1, 0.1], [0, 0], [0, 0]])})
+    t, Q = joint_positions(log, p, plant)
+    plant.SetPositions(ctx, Q[:, 0])
+    foot = plant.GetFrameByName("foot")
+    heel, toe = (plant.CalcPointsPositions(ctx, foot, np.array([[s], [0], [0.05]]),
+                                           plant.world_frame())[:, 0]
+                 for s in (p.foot.rear_edge_position_m, p.foot.front_edge_position_m))
+    assert heel[2] < toe[2]  # heel down
+    hip = plant.CalcPointsPositions(ctx, plant.GetFrameByName("trunk"), np.zeros((3, 1)),
+                                    plant.world_frame())[:, 0]
+    assert hip[0] < -0.05  # theta_1 = 0.2 rad backward: the hip is behind the ankle

@@ -31,7 +31,7 @@
       <material name="pedestal"/>
     </visual>
     <visual name="pedestal_2">
-      <origin xyz="0 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.012" length="0.16"/></geometry>
       <material name="pedestal"/>
     </visual>
@@ -72,7 +72,7 @@
       <material name="foot"/>
     </visual>
     <visual name="foot_2">
-      <origin xyz="0 0 0.11" rpy="1.5708 0 0"/>
+      <origin xyz="0 0 0.11" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.011" length="0.09"/></geometry>
       <material name="foot"/>
     </visual>
@@ -119,12 +119,12 @@
       <material name="com"/>
     </visual>
     <visual name="leg_2">
-      <origin xyz="-7.34788e-18 -0.02 0.12" rpy="1.5708 0 0"/>
+      <origin xyz="-7.347880795e-18 -0.02 0.12" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.017" length="0.05"/></geometry>
       <material name="motor"/>
     </visual>
     <visual name="leg_3">
-      <origin xyz="1.83697e-17 -0.02 0.22" rpy="1.5708 0 0"/>
+      <origin xyz="1.836970199e-17 -0.02 0.22" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.017" length="0.05"/></geometry>
       <material name="motor"/>
     </visual>
@@ -143,7 +143,7 @@
       <material name="trunk"/>
     </visual>
     <visual name="trunk_1">
-      <origin xyz="0 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.012" length="0.1"/></geometry>
       <material name="trunk"/>
     </visual>
@@ -162,63 +162,63 @@
   <link name="ankle_crank">
     <inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
     <visual name="ankle_crank_0">
-      <origin xyz="0.00601101 0 0" rpy="0 1.5708 0"/>
-      <geometry><cylinder radius="0.005" length="0.012022"/></geometry>
+      <origin xyz="0.006011010698 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.005" length="0.0120220214"/></geometry>
       <material name="crank"/>
     </visual>
     <visual name="ankle_crank_1">
-      <origin xyz="0 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.007" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
     <visual name="ankle_crank_2">
-      <origin xyz="0.012022 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0.0120220214 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.007" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
   </link>
   <joint name="ankle_crank_angle" type="continuous">
     <parent link="leg"/><child link="ankle_crank"/>
-    <origin xyz="-7.34788e-18 -0.05 0.12" rpy="0 0 0"/>
+    <origin xyz="-7.347880795e-18 -0.05 0.12" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
   </joint>
   <link name="ankle_coupler">
     <inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
     <visual name="ankle_coupler_0">
-      <origin xyz="0.0482002 0 0" rpy="0 1.5708 0"/>
-      <geometry><cylinder radius="0.0035" length="0.0964004"/></geometry>
+      <origin xyz="0.04820020719 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.0035" length="0.09640041437"/></geometry>
       <material name="coupler"/>
     </visual>
     <visual name="ankle_coupler_1">
-      <origin xyz="0 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.0049" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
     <visual name="ankle_coupler_2">
-      <origin xyz="0.0964004 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0.09640041437 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.0049" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
   </link>
   <joint name="ankle_coupler_angle" type="continuous">
     <parent link="ankle_crank"/><child link="ankle_coupler"/>
-    <origin xyz="0.012022 -0.006 0" rpy="0 0 0"/>
+    <origin xyz="0.0120220214 -0.006 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
   </joint>
   <link name="ankle_rocker">
     <inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
     <visual name="ankle_rocker_0">
-      <origin xyz="0.0362336 0 0" rpy="0 1.5708 0"/>
-      <geometry><cylinder radius="0.0045" length="0.0724672"/></geometry>
+      <origin xyz="0.03623357941 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.0045" length="0.07246715882"/></geometry>
       <material name="rocker"/>
     </visual>
     <visual name="ankle_rocker_1">
-      <origin xyz="0 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.0063" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
     <visual name="ankle_rocker_2">
-      <origin xyz="0.0724672 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0.07246715882 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.0063" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
@@ -231,63 +231,63 @@
   <link name="trunk_crank">
     <inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
     <visual name="trunk_crank_0">
-      <origin xyz="0.0181761 0 0" rpy="0 1.5708 0"/>
-      <geometry><cylinder radius="0.005" length="0.0363522"/></geometry>
+      <origin xyz="0.01817611671 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.005" length="0.03635223341"/></geometry>
       <material name="crank"/>
     </visual>
     <visual name="trunk_crank_1">
-      <origin xyz="0 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.007" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
     <visual name="trunk_crank_2">
-      <origin xyz="0.0363522 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0.03635223341 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.007" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
   </link>
   <joint name="trunk_crank_angle" type="continuous">
     <parent link="leg"/><child link="trunk_crank"/>
-    <origin xyz="1.83697e-17 -0.05 0.22" rpy="0 0 0"/>
+    <origin xyz="1.836970199e-17 -0.05 0.22" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
   </joint>
   <link name="trunk_coupler">
     <inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
     <visual name="trunk_coupler_0">
-      <origin xyz="0.0373233 0 0" rpy="0 1.5708 0"/>
-      <geometry><cylinder radius="0.0035" length="0.0746466"/></geometry>
+      <origin xyz="0.03732331731 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.0035" length="0.07464663461"/></geometry>
       <material name="coupler"/>
     </visual>
     <visual name="trunk_coupler_1">
-      <origin xyz="0 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.0049" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
     <visual name="trunk_coupler_2">
-      <origin xyz="0.0746466 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0.07464663461 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.0049" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
   </link>
   <joint name="trunk_coupler_angle" type="continuous">
     <parent link="trunk_crank"/><child link="trunk_coupler"/>
-    <origin xyz="0.0363522 -0.006 0" rpy="0 0 0"/>
+    <origin xyz="0.03635223341 -0.006 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
   </joint>
   <link name="trunk_rocker">
     <inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
     <visual name="trunk_rocker_0">
-      <origin xyz="0.0379123 0 0" rpy="0 1.5708 0"/>
-      <geometry><cylinder radius="0.0045" length="0.0758246"/></geometry>
+      <origin xyz="0.03791228302 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.0045" length="0.07582456604"/></geometry>
       <material name="rocker"/>
     </visual>
     <visual name="trunk_rocker_1">
-      <origin xyz="0 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.0063" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
     <visual name="trunk_rocker_2">
-      <origin xyz="0.0758246 0 0" rpy="1.5708 0 0"/>
+      <origin xyz="0.07582456604 0 0" rpy="1.570796327 0 0"/>
       <geometry><cylinder radius="0.0063" length="0.008"/></geometry>
       <material name="pin"/>
     </visual>
