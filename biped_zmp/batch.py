@@ -89,6 +89,16 @@ def _linkage_pair(constants: list):
     return pair
 
 
+#: The signals a batch logs (``BatchCascade.simulate(log_signals=...)`` picks some).
+LOG_SIGNALS = ("zmp", "true_zmp", "state", "motor_command", "sliding_variables",
+               "trunk_reference", "active_regulator", "contact_valid")
+
+#: Up to this many copies ``BatchCascade.simulate(mode="auto")`` runs them one at a time in
+#: Python floats: about 60 us per copy and sample against about 0.75 ms per sample for numpy
+#: (pydrake 1.51, numpy 2, 2-core machine; numpy's per-call overhead dominates small batches).
+SCALAR_MAX_COPIES = 8
+
+
 @dataclass
 class BatchLog:
     """Logged signals of a batch: arrays of shape (copies, samples) on the time grid ``t``."""
@@ -196,6 +206,15 @@ class BatchCascade:
                                      (0.0, 0.0, 0.0), (0.0,) * 4)
             cells0.append(out["cells"])
         cells0 = np.array(cells0)  # (n, 2)
+        # Per-copy float models for the scalar path: the constants and the estimator as the
+        # Drake diagram builds them (sensor parameters on each copy's own foot by default).
+        from biped_zmp.sensors import ForceSensorParams, ForceSensorZmpEstimator
+
+        self._scalar_models = []
+        for c, cells in zip(configs, cells0):
+            sp = c.sensors or ForceSensorParams(foot=c.prototype.foot)
+            self._scalar_models.append((_Constants(c.prototype), ForceSensorZmpEstimator(
+                sp, initial_cell_forces_N=tuple(float(v) for v in cells))))
         steady = np.linalg.solve(self._fA, -self._fB)
         self.f0 = np.einsum("k,nc->nck", steady, cells0)  # (n, 2, filter order)
         zmp0, _ = self._zmp_from(self._calibrated(self.f0[:, :, 0].T), np.zeros(n))
@@ -296,10 +315,27 @@ class BatchCascade:
         return dX, out
 
     # ------------------------------------------------------------------- the run
-    def simulate(self, duration_s: float) -> BatchLog:
-        """Advance all copies for ``duration_s``; logs at the configs' log period."""
+    def simulate(self, duration_s: float, *, mode: str = "auto",
+                 log_signals=None) -> BatchLog:
+        """Advance all copies for ``duration_s``; logs at the configs' log period.
+
+        ``mode``: ``"vectorized"`` (numpy, one array entry per copy), ``"scalar"`` (one copy
+        after another in Python floats) or ``"auto"`` (scalar for at most
+        :data:`SCALAR_MAX_COPIES` copies, where numpy's per-call overhead dominates).
+        ``log_signals``: names of the signals to log (default all of :data:`LOG_SIGNALS`).
+        """
         if not (duration_s > 0 and math.isfinite(duration_s)):
             raise ValueError(f"duration_s = {duration_s!r} is outside the allowed range: > 0")
+        if mode not in ("auto", "vectorized", "scalar"):
+            raise ValueError(f"mode = {mode!r} is outside the allowed range: 'auto', "
+                             "'vectorized' or 'scalar'")
+        names = LOG_SIGNALS if log_signals is None else tuple(log_signals)
+        unknown = set(names) - set(LOG_SIGNALS)
+        if unknown:
+            raise ValueError(f"log_signals {sorted(unknown)} are outside the allowed range: "
+                             f"names from {LOG_SIGNALS}")
+        if mode == "scalar" or (mode == "auto" and self.n <= SCALAR_MAX_COPIES):
+            return self._simulate_scalar(duration_s, names)
         T, n = self.T, self.n
         # End on the last sample instant <= duration_s (as Drake's logger does).
         steps = int(math.floor(duration_s / T + 1e-9))
@@ -312,9 +348,7 @@ class BatchCascade:
         active = np.array([self.outer._initial_active(g) for g in self._gamma_t0], dtype=float)
         xr = np.zeros((self._nreg, n))
         smc = self.smc
-        logs = {k: [] for k in ("zmp", "true_zmp", "state", "motor_command",
-                                "sliding_variables", "trunk_reference", "active_regulator",
-                                "contact_valid")}
+        logs = {k: [] for k in names}
         times = []
         filtered_rows = self._filtered_rows
         self._input_memo.clear()
@@ -322,15 +356,19 @@ class BatchCascade:
         def record(t, out, zmp, valid):
             # The values before this instant's discrete update (Drake publishes first).
             times.append(t)
-            logs["zmp"].append(zmp.copy())
-            logs["true_zmp"].append((out["moment_N_m"] / out["normal_N"] - self._centre)
-                                    / self._half)
-            logs["state"].append(X[:8].copy())
-            logs["motor_command"].append(u.copy())
-            logs["sliding_variables"].append(phi.copy())
-            logs["trunk_reference"].append(trunk.copy())
-            logs["active_regulator"].append(active.copy())
-            logs["contact_valid"].append(valid.astype(float))
+            values = {
+                "zmp": lambda: zmp.copy(),
+                "true_zmp": lambda: (out["moment_N_m"] / out["normal_N"] - self._centre)
+                / self._half,
+                "state": lambda: X[:8].copy(),
+                "motor_command": lambda: u.copy(),
+                "sliding_variables": lambda: phi.copy(),
+                "trunk_reference": lambda: trunk.copy(),
+                "active_regulator": lambda: active.copy(),
+                "contact_valid": lambda: valid.astype(float),
+            }
+            for name in names:
+                logs[name].append(values[name]())
 
         for k in range(steps + 1):
             t = k * T
@@ -375,59 +413,226 @@ class BatchCascade:
         return BatchLog(t=np.array(times), signals=signals)
 
     def _outer_update(self, trunk, active, xr, e, ankle_speed):
-        """:meth:`ZmpHinfController._update` on arrays (same equations, np.where branches)."""
+        """:meth:`ZmpHinfController._update` on arrays (same equations, ``np.where``
+        branches), or on one copy's Python floats (``xr`` then a 1-D array)."""
         o, T = self.outer, self.T
+        vec = isinstance(e, np.ndarray)
+        if vec:
+            where, mn, mx, ab = np.where, np.minimum, np.maximum, np.abs
+        else:
+            where, mn, mx, ab = _where_scalar, min, max, abs
         g_prev, s_prev = trunk[0], trunk[1]
-        g = np.clip(g_prev + T * s_prev, self._lo, self._hi)
+        g = mn(mx(g_prev + T * s_prev, self._lo), self._hi)
         ff = self._kff * ankle_speed
         prev_active = active
-        new_active = active.copy()
+        new_active = active.copy() if vec else active
         if self._scheduled:
-            d = np.abs(g - self._gc)
+            d = ab(g - self._gc)
             up = (prev_active == REGULATOR_CENTRE) & (d > self._d_up)
             down = (prev_active == REGULATOR_END) & (d < self._d_down)
-            new_active = np.where(up, REGULATOR_END, np.where(down, REGULATOR_CENTRE, active))
+            new_active = where(up, REGULATOR_END, where(down, REGULATOR_CENTRE, active))
         n = self._nreg
         if n:
-            z = np.vstack([xr, e[None, :]])
-            v = o._N @ z  # (2, copies)
+            z = np.vstack([xr, e[None, :]]) if vec else np.append(xr, e)
+            v = o._N @ z  # (2, copies) or (2,)
             v0, v1 = v[0], v[1]
+            if not vec:
+                v0, v1 = float(v0), float(v1)
         else:
             v0 = v1 = o._Dv[0] * e
-        v_sel = np.where(prev_active == REGULATOR_END, v1, v0)
+        v_sel = where(prev_active == REGULATOR_END, v1, v0)
         s_cmd = ff + v_sel
-        s_hi = np.minimum((self._hi - g) / T, self._vlim)
-        s_lo = np.maximum((self._lo - g) / T, -self._vlim)
-        s = np.minimum(np.maximum(s_cmd, s_lo), s_hi)
+        s_hi = mn((self._hi - g) / T, self._vlim)
+        s_lo = mx((self._lo - g) / T, -self._vlim)
+        s = mn(mx(s_cmd, s_lo), s_hi)
         limited = s != s_cmd
         if n:
-            v_applied = np.where(limited, s - ff, v_sel)
-            dv0 = np.zeros_like(e)
-            dv1 = np.zeros_like(e)
+            v_applied = where(limited, s - ff, v_sel)
+            dv0 = np.zeros_like(e) if vec else 0.0
+            dv1 = np.zeros_like(e) if vec else 0.0
             is_end = new_active == REGULATOR_END
             was_end = prev_active == REGULATOR_END
             if o._can_condition[0]:
-                dv0 = np.where(is_end | limited | was_end, v_applied - v0, 0.0)
+                dv0 = where(is_end | limited | was_end, v_applied - v0, 0.0)
             if o._can_condition[1]:
-                dv1 = np.where(~is_end | limited | ~was_end, v_applied - v1, 0.0)
-            zfull = np.vstack([xr, e[None, :], dv0[None, :], dv1[None, :]])
-            xr = o._M @ zfull
-        acc = (s - s_prev) / T if self._accel else np.zeros_like(s)
-        return np.stack([g, s, acc]), new_active, xr
+                dv1 = where(~is_end | limited | ~was_end if vec else
+                            (not is_end) or limited or (not was_end), v_applied - v1, 0.0)
+            if vec:
+                xr = o._M @ np.vstack([xr, e[None, :], dv0[None, :], dv1[None, :]])
+            else:
+                xr = o._M @ np.append(xr, (e, dv0, dv1))
+        if vec:
+            acc = (s - s_prev) / T if self._accel else np.zeros_like(s)
+            return np.stack([g, s, acc]), new_active, xr
+        acc = (s - s_prev) / T if self._accel else 0.0
+        return (g, s, acc), new_active, xr
+
+    # ------------------------------------------------------- one copy at a time, in floats
+    def _source_table(self, group, steps):
+        """The group's source values at every time an RK3 step asks for: ``table[k]`` holds
+        (platform, loads, ankle) at k T, k T + T/2 and k T + T, as tuples of floats.  The
+        sources' own ``_calc`` run on a light stand-in for the context (time only)."""
+        srcs = self._sources[group]
+        clock, sink = _Clock(), _Sink()
+
+        def at(t):
+            clock.t = t
+            values = []
+            for src in srcs:
+                src._calc(clock, sink)
+                values.append(sink.value)
+            return tuple(values)
+
+        T, table, last = self.T, [], None
+        for k in range(steps + 1):
+            t = k * T
+            start = last if (last is not None and last[0] == t) else (t, at(t))
+            mid = at(t + 0.5 * T)
+            end = (t + T, at(t + T))
+            table.append((start[1], mid, end[1]))
+            last = end
+        return table
+
+    def _simulate_scalar(self, duration_s: float, names=None) -> BatchLog:
+        """:meth:`simulate` for one copy after another with Python floats (the Drake
+        LeafSystems' float path), several times cheaper per copy than numpy on a few copies.
+        Same model functions, same RK3, same update order."""
+        T = self.T
+        steps = int(math.floor(duration_s / T + 1e-9))
+        log_every = max(1, int(round(self.configs[0].log_period_s / T)))
+        smc = self.smc
+        tables = {}
+        names = LOG_SIGNALS if names is None else names
+        per_copy = {k: [] for k in names}
+        times = [k * T for k in range(0, steps + 1, log_every)]
+        for i in range(self.n):
+            group = int(self._group[i])
+            if group not in tables:
+                tables[group] = self._source_table(group, steps)
+            table = tables[group]
+            K, est = self._scalar_models[i]
+            zmp_ref = float(self._zmp_ref[i])
+            X = self.X0[:, i].tolist()
+            nf = self._fn
+            u, phi = [0.0, 0.0], [0.0, 0.0]
+            g0 = float(self._gamma_t0[i])
+            trunk = (g0, 0.0, 0.0)
+            active = float(self.outer._initial_active(g0))
+            xr = np.zeros(self._nreg)
+            excite = None
+            if self._excitation is not None:
+                excite = (float(self._excitation[0][i]), float(self._excitation[1][i]))
+            logs = {k: [] for k in names}
+
+            def deriv(X, u, sources):
+                plat, loads, _ = sources
+                out = evaluate_prototype(K, X[:8], u, plat, loads)
+                dX = list(out["xdot"])
+                dX.extend(est.state_derivatives(X[8:], out["cells"]))
+                return dX, out
+
+            for k in range(steps + 1):
+                at_start, at_mid, at_end = table[k]
+                ank = at_start[2]
+                zmp, valid = est.zmp_and_validity(X[8:])
+                log_now = k % log_every == 0
+                if k == steps:
+                    if log_now:
+                        out = evaluate_prototype(K, X[:8], u, at_start[0], at_start[1])
+                        _record(logs, names, out, X, zmp, valid, u, phi, trunk, active,
+                                est)
+                    break
+                reference = (ank[0], trunk[0], ank[1], trunk[1], ank[2], trunk[2])
+                u1, u2, p1, p2 = smc.control(reference, (X[0], X[1], X[4], X[5]))
+                error = self._sign * (zmp_ref - zmp)
+                if excite is not None:
+                    amp, w = excite
+                    t = k * T
+                    sw, cw = math.sin(w * t), math.cos(w * t)
+                    trunk_new, active_new, xr_new = (g0 + amp * sw, amp * w * cw,
+                                                     -amp * w * w * sw), active, xr
+                elif self._closed:
+                    trunk_new, active_new, xr_new = self._outer_update(trunk, active, xr,
+                                                                       error, ank[1])
+                else:
+                    trunk_new, active_new, xr_new = trunk, active, xr
+                u_new = [u1, u2]
+                k1, out = deriv(X, u_new, at_start)
+                if log_now:
+                    _record(logs, names, out, X, zmp, valid, u, phi, trunk, active, est)
+                u, phi = u_new, [p1, p2]
+                trunk, active, xr = trunk_new, active_new, xr_new
+                h = 0.5 * T
+                k2, _ = deriv([a + h * b for a, b in zip(X, k1)], u, at_mid)
+                k3, _ = deriv([a + T * (2 * b - c) for a, b, c in zip(X, k2, k1)], u, at_end)
+                h = T / 6
+                X = [a + h * (b + 4 * c + d) for a, b, c, d in zip(X, k1, k2, k3)]
+            for name in names:
+                per_copy[name].append(np.array(logs[name], dtype=float).T)
+        signals = {}
+        for name in names:
+            arr = np.stack(per_copy[name])  # (copies, components, samples)
+            signals[name] = arr
+        return BatchLog(t=np.array(times), signals=signals)
+
+
+class _Clock:
+    """Stands in for a Context where a source reads only the time."""
+
+    t = 0.0
+
+    def get_time(self):
+        return self.t
+
+
+class _Sink:
+    """Stands in for an output vector: keeps what a source's calc sets, as floats."""
+
+    value = ()
+
+    def SetFromVector(self, value):
+        self.value = tuple(float(v) for v in value)
+
+
+def _where_scalar(condition, then_value, else_value):
+    return then_value if condition else else_value
+
+
+def _record(logs, names, out, X, zmp, valid, u, phi, trunk, active, est):
+    for name in names:
+        if name == "zmp":
+            logs[name].append([zmp])
+        elif name == "true_zmp":
+            logs[name].append([(out["moment_N_m"] / out["normal_N"] - est._centre) / est._half])
+        elif name == "state":
+            logs[name].append(X[:8])
+        elif name == "motor_command":
+            logs[name].append(list(u))
+        elif name == "sliding_variables":
+            logs[name].append(list(phi))
+        elif name == "trunk_reference":
+            logs[name].append(list(trunk))
+        elif name == "active_regulator":
+            logs[name].append([active])
+        else:
+            logs[name].append([valid])
 
 
 def _simulate_chunk(args):
-    configs, duration_s, trunk_excitation = args
-    return BatchCascade(configs, trunk_excitation=trunk_excitation).simulate(duration_s)
+    configs, duration_s, trunk_excitation, options = args
+    return BatchCascade(configs, trunk_excitation=trunk_excitation).simulate(duration_s,
+                                                                             **options)
 
 
 def simulate_batch(configs, duration_s: float, *, workers: int | None = None,
-                   trunk_excitation=None, executor=None) -> BatchLog:
+                   trunk_excitation=None, executor=None, mode: str = "auto",
+                   log_signals=None) -> BatchLog:
     """Simulate many copies, split into one batch per worker process.
 
     ``workers`` defaults to the machine's cores; 1 runs in this process.  ``executor``: any
-    ``concurrent.futures.Executor`` (a local process pool is made when None).  Returns one
-    :class:`BatchLog` with the copies in the order given.
+    ``concurrent.futures.Executor`` (a local process pool is made when None).  ``mode`` and
+    ``log_signals`` as :meth:`BatchCascade.simulate`.  Returns one :class:`BatchLog` with the
+    copies in the order given.
     """
     import os
     from concurrent.futures import ProcessPoolExecutor
@@ -447,7 +652,8 @@ def simulate_batch(configs, duration_s: float, *, workers: int | None = None,
         if trunk_excitation is not None:
             exc = tuple(np.broadcast_to(np.asarray(v, dtype=float), (n,))[lo:hi]
                         for v in trunk_excitation)
-        chunks.append((configs[lo:hi], duration_s, exc))
+        chunks.append((configs[lo:hi], duration_s, exc,
+                       dict(mode=mode, log_signals=log_signals)))
     if workers == 1 and executor is None:
         logs = [_simulate_chunk(chunks[0])]
     elif executor is not None:

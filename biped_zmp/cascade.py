@@ -54,6 +54,25 @@ def default_regulator():
     return paper_regulator("eq16")
 
 
+def default_outer_loop_params(prototype: PrototypeParams, **overrides) -> ZmpControllerParams:
+    """The outer-loop parameters the cascade uses unless ``CascadeConfig.outer_loop`` is given.
+
+    The set point must stay inside the true prototype's end stops (which lie inside the SMART
+    toggles, asymmetric about the centre): anti-windup 10 motor rad before them.  A
+    backward-differenced speed would turn every error step into a one-sample acceleration
+    spike of ~1e5 motor rad/s^2 (130 V of inner-loop feedforward), so the inner loop gets the
+    set point's position and speed only.  The 12 V motor's no-load speed is 12 / 0.039 = 308
+    motor rad/s: the speed set point is limited below it so the inner loop can follow.
+    """
+    K = _Constants(prototype)
+    values = dict(trunk_min_motor_rad=K.stop_lo[1] + 10.0, trunk_max_motor_rad=K.stop_hi[1] - 10.0,
+                  trunk_centre_motor_rad=prototype.trunk_smart.motor_angle_centre_rad,
+                  error_sign=PAPER_ERROR_SIGN, acceleration_output="zero",
+                  speed_limit_motor_rad_per_s=250.0)
+    values.update(overrides)
+    return ZmpControllerParams(**values)
+
+
 @dataclass
 class CascadeConfig:
     """Everything one closed-loop (or open-loop) run is made of."""
@@ -65,6 +84,7 @@ class CascadeConfig:
     regulator_centre: object = None  # python-control SISO; None: default_regulator()
     regulator_end: object = None  # None: no scheduling
     closed_loop: bool = True
+    k_ff: float | None = None  # None: the outer loop's K_FF (paper section 9: 1.25)
     zmp_reference: float = 0.0
     platform_profiles: list = field(default_factory=list)
     foot_loads: list = field(default_factory=list)
@@ -89,6 +109,9 @@ class CascadeConfig:
         if not (self.log_period_s > 0 and math.isfinite(self.log_period_s)):
             raise ValueError(f"CascadeConfig.log_period_s = {self.log_period_s!r} is outside the "
                              "allowed range: > 0")
+        if self.k_ff is not None and not math.isfinite(self.k_ff):
+            raise ValueError(f"CascadeConfig.k_ff = {self.k_ff!r} is outside the allowed range: "
+                             "a finite number")
         for ld in self.foot_loads:
             if not isinstance(ld, FootLoad):
                 raise ValueError("CascadeConfig.foot_loads must hold FootLoad items")
@@ -200,26 +223,15 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
     smc = builder.AddSystem(SlidingModeController(config.inner_loop))
     smc.set_name("sliding_mode_controller")
 
-    outer_params = config.outer_loop
-    if outer_params is None:
-        outer_params = ZmpControllerParams()
     import dataclasses
 
-    changes = dict(initial_trunk_motor_rad=gamma2, zmp_loop_enabled=config.closed_loop)
     if config.outer_loop is None:
-        # The set point must stay inside the true prototype's end stops (which lie inside the
-        # SMART toggles, asymmetric about the centre): anti-windup 10 motor rad before them.
-        changes.update(trunk_min_motor_rad=K.stop_lo[1] + 10.0,
-                       trunk_max_motor_rad=K.stop_hi[1] - 10.0,
-                       trunk_centre_motor_rad=p.trunk_smart.motor_angle_centre_rad,
-                       error_sign=PAPER_ERROR_SIGN,
-                       # A backward-differenced speed turns every error step into a one-sample
-                       # acceleration spike of ~1e5 motor rad/s^2 (130 V of inner-loop
-                       # feedforward); the inner loop gets the set point's position and speed.
-                       acceleration_output="zero",
-                       # The 12 V motor's no-load speed is 12 / 0.039 = 308 motor rad/s: keep
-                       # the set point below it so the inner loop can follow.
-                       speed_limit_motor_rad_per_s=250.0)
+        outer_params = default_outer_loop_params(p)
+    else:
+        outer_params = config.outer_loop
+    changes = dict(initial_trunk_motor_rad=gamma2, zmp_loop_enabled=config.closed_loop)
+    if config.k_ff is not None:
+        changes["k_ff"] = float(config.k_ff)
     outer_params = dataclasses.replace(outer_params, **changes)
     regulator = config.regulator_centre
     if regulator is None and config.closed_loop:

@@ -17,7 +17,7 @@ __all__ = ["plot_experiment", "fig21_load_steps", "fig22_phase_portraits",
            "fig23_platform_step", "fig24_platform_sinusoid", "fig25_combined",
            "fig26_ankle_feedforward", "fig27_switching", "plot_generic"]
 
-ZMP_LABEL = "ZMP [normalised, +-1 = foot edge]"
+ZMP_LABEL = "ZMP [norm., +-1 = foot edge]"
 _LOOP_STYLE = {"closed": dict(lw=1.2), "open": dict(lw=1.0, ls="--")}
 
 

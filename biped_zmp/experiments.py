@@ -30,17 +30,16 @@ import json
 import math
 import os
 import platform
-import sys
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from biped_zmp import metrics as M
-from biped_zmp.scenarios import (Scenario, ScenarioSet, list_scenarios, load_scenario,
-                                 scenario_events, scenario_to_config, static_zmp)
+from biped_zmp.scenarios import (Scenario, ScenarioSet, load_scenario, scenario_events,
+                                 scenario_to_config, static_zmp)
 
 __all__ = [
     "EXPERIMENTS",
@@ -64,9 +63,10 @@ EXPERIMENTS = ("e1_load_steps", "e2_platform_step", "e3_platform_sinusoid", "e4_
                "e5_ankle_sinusoid", "e6_switching")
 
 #: Source files whose content changes what a simulation produces (the cache fingerprint).
+#: (A missing file is skipped; list any module the simulation path comes to depend on.)
 _MODEL_MODULES = ("cascade", "plant", "sensors", "inner_loop", "zmp_controller",
                   "disturbances", "params", "smart", "estimated_model", "outer_loop_design",
-                  "hinf", "paper_models", "reduction", "scalar", "scenarios")
+                  "hinf", "paper_models", "reduction", "scalar", "scenarios", "batch", "fast")
 
 _FORMAT_VERSION = 1
 
@@ -107,7 +107,6 @@ class ExperimentResult:
     metrics: dict  # case -> case_metrics(...)
     claims: list
     wall_s: float
-    notes: dict = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -122,7 +121,6 @@ class ExperimentResult:
         return {
             "name": s.name, "experiment": s.experiment, "paper_figure": s.paper_figure,
             "description": s.description, "claims": self.claims, "cases": self.metrics,
-            "notes": self.notes,
             "runs": {f"{c}/{l}": {"wall_s": r.wall_s, "cached": r.cached,
                                   "key": r.metadata.get("key")}
                      for (c, l), r in self.runs.items()},
@@ -419,10 +417,9 @@ def _claim(cid, claim, paper, model, ok, note=""):
             "verdict": "pass" if ok else "fail", "note": note}
 
 
-def _fmt(x, digits=3):
-    if x is None:
-        return "never"
-    return f"{x:.{digits}g}" if isinstance(x, float) else str(x)
+def _secs(x):
+    """A settling time for the claim text: '1.41 s' or 'never'."""
+    return "never" if x is None else f"{x:.3g} s"
 
 
 def _ev_name(ev):
@@ -446,7 +443,7 @@ def _claims_e1(sset, metrics, runs):
             ts = ev["settling_time_s"]
             ok = ts is not None and 1.0 <= ts <= 3.0
             settle_ok &= ok
-            settle_parts.append(f"{name}: {_fmt(ts)} s (band {ev['band']:.4f})")
+            settle_parts.append(f"{name}: {_secs(ts)} (band {ev['band']:.4f})")
             if not ok:
                 at_lim = M.time_at_limits(t, tr, lo, hi, 1.0, ev["window_s"][0],
                                           ev["window_s"][1])
@@ -523,7 +520,7 @@ def _claims_e2(sset, metrics, runs):
     ev = closed["events"][0]
     ts = ev["settling_time_s"]
     ok = ts is not None and 2.0 <= ts <= 6.0
-    model = (f"closed-loop settling {_fmt(ts)} s into +-{ev['band']:.4f} (10 % of the open-loop "
+    model = (f"closed-loop settling {_secs(ts)} into +-{ev['band']:.4f} (10 % of the open-loop "
              f"step {ev['open_loop_step']:+.4f}); closed-loop peak {ev['peak_excursion']:.3f}")
     if opened is not None:
         model += f", open-loop peak {opened['events'][0]['peak_excursion']:.3f}"
@@ -679,7 +676,8 @@ def _claims_e6(sset, metrics, runs):
     model = (f"{len(sw)} switches ({to_c} to C_red_C, {to_e} to C_red_E) at "
              f"{[round(e['time_s'], 3) for e in sw]} s; set-point increment at a switch / "
              f"largest nearby: position {worst_pos:.2f}, speed {worst_speed:.2f} (jump above "
-             f"{ms.jump_ratio_max:g}); settling after each event {[_fmt(s) for s in settle]} s "
+             f"{ms.jump_ratio_max:g}); settling after each event "
+             f"{', '.join(_secs(s) for s in settle)} "
              f"(bands {[round(e['band'], 4) for e in c['events']]}); margin {c['margin']:.4f}")
     notes = []
     if not switched:
@@ -713,7 +711,7 @@ def _claims_e6(sset, metrics, runs):
     if any(x.name == "centre_only" for x in sset.cases):
         cc = metrics["centre_only"]["loops"]["closed"]
         notes.append("comparison, eq. 16 everywhere: settling "
-                     f"{[_fmt(e['settling_time_s']) for e in cc['events']]} s, margin "
+                     f"{', '.join(_secs(e['settling_time_s']) for e in cc['events'])}, margin "
                      f"{cc['margin']:.4f}")
     return [_claim("E6.switching", "switching between the centre and end regulators keeps the "
                    "loop stable (every event settles, ZMP inside the support) with no jump in "
@@ -813,6 +811,6 @@ def run_and_report(name, out_dir, progress=print, jobs: int = 1) -> dict:
             progress(f"[{c['verdict'].upper()}] {c['id']}: {c['model']}")
             if c["note"]:
                 progress(f"    note: {c['note']}")
-        progress(f"wrote {len(summary['figures'])} figures and "
+        progress(f"wrote {len(summary['figures'])} figure files (PNG and SVG) and "
                  f"{out_dir / (result.name + '_metrics.json')}")
     return _json_safe(summary)

@@ -41,7 +41,8 @@ Sampled with the inner loop (0.9 ms), on the cell readings the estimator receive
   cell by about 0.5 N per sample, a 1 kg load placed on the foot by 9 N; a 50 N default);
 * **stuck**: over a block of ``stuck_window_s`` the cell's peak-to-peak change is below
   ``stuck_ratio`` times the other cell's while the other moves by at least ``min_motion_N``
-  (at perfect rest nothing moves and nothing is flagged);
+  (at perfect rest nothing moves and nothing is flagged; a block in which a range or jump
+  check fired is not judged);
 
 and for the pair:
 
@@ -239,7 +240,9 @@ class EndStopFault:
 
     joint: str = "ankle"  # "ankle" or "trunk"
     side: str = "high"  # "low" or "high"
-    penetration_motor_rad: float = 0.0  # how far into the stop it starts [motor rad], >= 0
+    # How far into the stop it starts [motor rad], in [0, 0.05]: the stop spring (0.65 N m/rad
+    # at the motor) reaches the 12 V motor's stall torque (0.06 N m) 0.09 rad in.
+    penetration_motor_rad: float = 0.0
 
     def __post_init__(self):
         self.validate()
@@ -247,7 +250,9 @@ class EndStopFault:
     def validate(self, path: str = "EndStopFault") -> None:
         _check(f"{path}.joint", self.joint, self.joint in JOINTS, f"one of {JOINTS}")
         _check(f"{path}.side", self.side, self.side in SIDES, f"one of {SIDES}")
-        _finite_in(f"{path}.penetration_motor_rad", self.penetration_motor_rad, 0.0, 5.0)
+        _finite_in(f"{path}.penetration_motor_rad", self.penetration_motor_rad, 0.0, 0.05,
+                   allowed="[0, 0.05] motor rad (deeper, the holding torque exceeds the "
+                   "motor's stall torque)")
 
 
 @dataclass
@@ -484,7 +489,8 @@ _STUCK = slice(8, 10)      # stuck result of the last complete block
 _FLAGS = slice(10, 13)     # latched rear, front, total
 _TIMERS = slice(13, 16)    # time since each raw check was last raised
 _CHECKS = slice(16, 23)    # raw checks of the last sample (PlausibilityChecks)
-_NX = 23
+_DISTURBED = 23            # a range/jump check fired in the current block
+_NX = 24
 
 
 class SensorPlausibilityMonitor(LeafSystem):
@@ -553,10 +559,16 @@ class SensorPlausibilityMonitor(LeafSystem):
                    min(x[5], r_use[1]), max(x[6], r_use[1])]
         count = x[_COUNT] + 1.0
         stuck = [x[8], x[9]]
+        disturbed = max(x[_DISTURBED], rng[0], rng[1], jump[0], jump[1]) \
+            if x[_COUNT] >= 0.5 else max(rng[0], rng[1], jump[0], jump[1])
         if count >= self._block_n:
-            ptp = (blk[1] - blk[0], blk[3] - blk[2])
-            for i, j in ((0, 1), (1, 0)):
-                stuck[i] = float(ptp[j] >= p.min_motion_N and ptp[i] <= p.stuck_ratio * ptp[j])
+            # A block holding a jump or an out-of-range reading says nothing about "stuck"
+            # (the other cell's jump would make a good cell look frozen): keep the last result.
+            if disturbed < 0.5:
+                ptp = (blk[1] - blk[0], blk[3] - blk[2])
+                for i, j in ((0, 1), (1, 0)):
+                    stuck[i] = float(ptp[j] >= p.min_motion_N
+                                     and ptp[i] <= p.stuck_ratio * ptp[j])
             count = 0.0
         total = r[0] + r[1]
         tot = float(not math.isfinite(total) or abs(total - self._expected)
@@ -574,7 +586,8 @@ class SensorPlausibilityMonitor(LeafSystem):
                 flags.append(0.0 if tk >= p.recovery_s - 1e-12 else x[10 + k])
         discrete_state.get_mutable_vector(0).SetFromVector(
             [r_use[0], r_use[1], 1.0, *blk, count, *stuck, *flags, *timers,
-             rng[0], rng[1], jump[0], jump[1], stuck[0], stuck[1], tot])
+             rng[0], rng[1], jump[0], jump[1], stuck[0], stuck[1], tot,
+             0.0 if count == 0.0 else disturbed])
 
     def _calc_flags(self, context, output):
         x = context.get_discrete_state_vector().CopyToVector()

@@ -58,6 +58,29 @@ Larger amplitudes than 100 would push the ZMP towards the foot edge at the struc
 and reach further into the SMART's curved region; smaller ones than 20 make the ZMP signal
 (1e-4 of the half foot per motor rad) comparable to the chatter-induced ripple at low
 frequency (fundamental fraction 0.92 at 10 motor rad and 2 rad/s against 0.97 at 20).
+
+Measured on the default sweep (``analysis/identify.py``, 3 x 20 points, 240 s wall on 2
+busy cores; the points' own wall times add up to 470 s)
+------------------------------------------------------------------------------------------
+* Below the saturation frequencies the families agree with the linearized prototype and
+  eq. 9 within a few per cent, except at small amplitude and low frequency: A = 20 reads
+  +1.2 dB, -5.5 deg at 0.1 rad/s (A = 50: +0.5 dB, -1.8 deg; A = 100: +0.1 dB, -0.8 deg).
+  The cause is the *ankle*: its sliding-mode loop lets the ankle motor move by a nearly
+  amplitude-independent ~0.7 motor rad in response to the trunk's reaction (3.6 % of the
+  trunk motion at A = 20, 0.7 % at A = 100, 0.2 rad/s), and the ZMP is about 4.5 times
+  more sensitive to the ankle than to the trunk.  With both measured motor angles as inputs
+  the two-input linearization predicts the identified ZMP phasor within 0.05 % and 0.04 deg
+  (A = 20, 0.2 rad/s) and 0.1 % / 0.1 deg at 2 and 10 rad/s.
+* Above the saturation frequencies the set-point families fall (servo gain 0.12 at 100
+  motor rad and 30 rad/s); the fundamental fraction dips to 0.1-0.3 where the saturated
+  motion's third harmonic excites the 26.6 rad/s structural mode.
+* Every point lies inside eq. 10's cover of eq. 9: max_k |G/G_P - 1| / |W_G| = 0.31 (at
+  0.1 rad/s, A = 20).
+* Nominal fit (43 of 60 points used; the others are saturated): c3 = 7.58 (+6.8 %),
+  c0 = 147.5 (+2.4 %) on eq. 9's four poles; right-half-plane zero 4.41 rad/s (-2.1 %);
+  the lag's group delay a1/a0 = 0.071 s (eq. 9: 0.079 s, -10 %).  An unconstrained Levy
+  fit of the four poles is unstable (the structural mode and the servo lag dominate
+  what the data say about them).
 """
 
 from __future__ import annotations

@@ -66,6 +66,7 @@ __all__ = [
     "cascade_guard_signals",
     "configure_witness_isolation",
     "outcome_from_status",
+    "initialize_and_advance",
     "advance_with_monitors",
 ]
 
@@ -236,28 +237,31 @@ class TippingMonitor(LeafSystem):
         return self._cells_port
 
     def zmp_and_load(self, context) -> tuple[float, float]:
-        """(true normalised ZMP, total normal load [N]) at ``context``."""
+        """(true normalised ZMP, total normal load [N]) at ``context``; the ZMP is NaN when
+        the load is zero (the centre of pressure is undefined)."""
         f = self._cells_port.Eval(context)
         rear, front = float(f[0]), float(f[1])
         load = rear + front
         if load == 0.0 or not math.isfinite(load):
-            return (math.copysign(math.inf, front - rear) if load == 0.0 else math.nan, load)
+            return math.nan, load
         s = (rear * self._s_rear + front * self._s_front) / load
         return (s - self._centre) / self._half, load
 
     def margins(self, context) -> tuple[float, float, float]:
         """(toe, heel, load) margins, each positive while supported (load in units of
-        ``max(min_normal_load_N, 1 N)``)."""
+        ``max(min_normal_load_N, 1 N)``).  Without load the ZMP margins are +inf (only the
+        load margin speaks)."""
         zmp, load = self.zmp_and_load(context)
         lim = self.params.zmp_limit
-        return (lim - zmp, zmp + lim,
-                (load - self.params.min_normal_load_N) * self._load_scale)
+        m_load = (load - self.params.min_normal_load_N) * self._load_scale
+        if load <= 0.0 or not math.isfinite(zmp):
+            return math.inf, math.inf, m_load
+        return lim - zmp, zmp + lim, m_load
 
     def _support_margin(self, context):
-        m = self.margins(context)
-        if not all(math.isfinite(v) for v in m):
-            return 1.0  # non-finite forces: the numerical guard's business
-        return min(m)
+        m = min(self.margins(context))
+        # A non-finite load is the numerical guard's business, not a fall.
+        return m if math.isfinite(m) else 1.0
 
     def _cause(self, context) -> str:
         m = self.margins(context)
@@ -270,7 +274,7 @@ class TippingMonitor(LeafSystem):
                             f"{self.params.zmp_limit:g})",
                 "heel_edge": f"the true ZMP reached the heel edge (zmp = {zmp:.4f} <= "
                              f"-{self.params.zmp_limit:g})",
-                "lift_off": f"the normal load fell to {load:.2f} N (< "
+                "lift_off": f"the normal load fell to {load:.2f} N (<= "
                             f"{self.params.min_normal_load_N:g} N): the foot lifts off"}[cause]
         message = f"{_TIPPED_PREFIX}{cause}: {what} at t = {t:.6f} s"
         self.last_trigger = {"cause": cause, "time_s": t, "zmp": zmp, "normal_load_N": load,
@@ -512,6 +516,18 @@ def outcome_from_status(status, end_time_s: float | None = None) -> RunOutcome:
                           trigger.get("system", name), trigger.get("signal", ""))
     # Some other system's termination: report it as completed early, with its message.
     return RunOutcome("completed", t, message, "", name)
+
+
+def initialize_and_advance(simulator, end_time_s: float) -> RunOutcome:
+    """``simulator.Initialize()`` then ``AdvanceTo(end_time_s)``, as a :class:`RunOutcome`.
+
+    A monitor that stops the run at initialisation (a state that starts outside the support,
+    a NaN in the initial outputs) ends it there: ``AdvanceTo`` is not called.
+    """
+    outcome = outcome_from_status(simulator.Initialize())
+    if outcome.completed and not outcome.reason:
+        outcome = advance_with_monitors(simulator, end_time_s)
+    return outcome
 
 
 def advance_with_monitors(simulator, end_time_s: float) -> RunOutcome:

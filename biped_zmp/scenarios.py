@@ -511,23 +511,10 @@ def load_scenario(name_or_path, params=None) -> ScenarioSet:
 # ------------------------------------------------------------------------------------------
 
 def outer_loop_params(prototype, k_ff: float):
-    """The outer-loop parameters the cascade uses by default, with ``k_ff`` changed.
+    """The outer-loop parameters the cascade uses by default, with ``k_ff`` changed."""
+    from biped_zmp.cascade import default_outer_loop_params
 
-    ``CascadeConfig`` has no K_FF field and applies its own defaults only when
-    ``outer_loop is None``; this reproduces those defaults (``build_cascade_diagram``) so that
-    a different K_FF changes nothing else.  ``tests/test_scenarios.py`` checks that at the
-    default K_FF it equals what the cascade builds itself.
-    """
-    from biped_zmp.cascade import PAPER_ERROR_SIGN
-    from biped_zmp.plant import _Constants
-    from biped_zmp.zmp_controller import ZmpControllerParams
-
-    K = _Constants(prototype)
-    return ZmpControllerParams(
-        trunk_min_motor_rad=K.stop_lo[1] + 10.0, trunk_max_motor_rad=K.stop_hi[1] - 10.0,
-        trunk_centre_motor_rad=prototype.trunk_smart.motor_angle_centre_rad,
-        error_sign=PAPER_ERROR_SIGN, acceleration_output="zero",
-        speed_limit_motor_rad_per_s=250.0, k_ff=float(k_ff))
+    return default_outer_loop_params(prototype, k_ff=float(k_ff))
 
 
 @lru_cache(maxsize=4)
@@ -630,7 +617,8 @@ def scenario_events(scenario: Scenario) -> List[dict]:
             events.append((ld.remove_time_s, "load_removed",
                            f"{ld.mass_kg:g} kg removed from {ld.position_m:+.3f} m"))
     for s in d.platform_steps:
-        events.append((s.start_time_s, "platform_step", f"platform tilt step {s.amplitude_rad:+g} rad"))
+        events.append((s.start_time_s, "platform_step",
+                       f"platform tilt step {s.amplitude_rad:+g} rad"))
     for s in d.platform_sinusoids:
         events.append((s.start_time_s, "platform_sinusoid",
                        f"platform sinusoid {s.amplitude_rad:g} rad, {s.frequency_hz:g} Hz"))

@@ -146,7 +146,6 @@ def ForceSensorZmpEstimator_(T):
             self._A_super = [float(A[k, k + 1]) for k in range(n - 1)]
             self._A_last = [float(v) for v in A[-1, :]]
             self._B_last = float(B[-1])
-            self._where = _where_float if T == float else where_greater
             foot = params.foot
             self._s_rear, self._s_front = foot.rear_cell_position_m, foot.front_cell_position_m
             self._centre, self._half = foot.centre_position_m, 0.5 * foot.length_m
@@ -186,8 +185,8 @@ def ForceSensorZmpEstimator_(T):
 
         def _zmp_from(self, cells, fallback=0.0):
             """(zmp, valid): the live ZMP, or ``fallback`` when the load is too small."""
-            where = self._where
             total = cells[0] + cells[1]
+            where = _where_float if isinstance(total, float) else where_greater
             threshold = self.params.min_normal_load_N
             # Divide by a load that never falls below the threshold: no 0/0 on either branch.
             safe_total = where(total, threshold, total, 0.0 * total + threshold)
@@ -202,6 +201,27 @@ def ForceSensorZmpEstimator_(T):
             front = sum(C[k] * x[n + k] for k in range(n) if C[k] != 0.0)
             return self._apply_calibration((rear, front))
 
+        def zmp_and_validity(self, x):
+            """``(zmp, valid)`` from a state vector ``x`` (2 n + 1 scalars, this system's
+            continuous-state layout): the value of the ``zmp`` and ``contact_valid`` ports."""
+            return self._zmp_from(self._filtered(x), fallback=x[2 * self._n])
+
+        def state_derivatives(self, x, cell_inputs):
+            """Time derivative of the state ``x`` (2 n + 1 scalars: rear filter, front filter,
+            held ZMP) for the filter inputs ``cell_inputs`` (rear, front [N]: load cells plus
+            noise).  The whole continuous dynamics of this system, on any scalar type or on
+            float arrays with one entry per copy (:mod:`biped_zmp.batch`)."""
+            zmp, _ = self.zmp_and_validity(x)
+            n, sup, last, b_last = self._n, self._A_super, self._A_last, self._B_last
+            xdot = []
+            for cell in range(2):
+                xs = x[cell * n:(cell + 1) * n]
+                xdot.extend([sup[k] * xs[k + 1] for k in range(n - 1)])
+                xdot.append(sum(last[k] * xs[k] for k in range(n)) + b_last * cell_inputs[cell])
+            # Track the live ZMP while valid; when not, zmp == held and the state freezes.
+            xdot.append((zmp - x[2 * n]) / self.params.hold_time_constant_s)
+            return xdot
+
         def _state(self, context):
             x = context.get_continuous_state_vector().CopyToVector()
             return x.tolist() if T == float else x
@@ -214,18 +234,10 @@ def ForceSensorZmpEstimator_(T):
             return x, cells, zmp, valid
 
         def DoCalcTimeDerivatives(self, context, derivatives):
-            x, _, zmp, valid = self._live(context)
             f = self._forces_port.Eval(context) + self._noise_port.Eval(context)
             if T == float:
                 f = f.tolist()
-            n, sup, last, b_last = self._n, self._A_super, self._A_last, self._B_last
-            xdot = []
-            for cell in range(2):
-                xs = x[cell * n:(cell + 1) * n]
-                xdot.extend([sup[k] * xs[k + 1] for k in range(n - 1)])
-                xdot.append(sum(last[k] * xs[k] for k in range(n)) + b_last * f[cell])
-            # Track the live ZMP while valid; when not, zmp == held and the state freezes.
-            xdot.append((zmp - x[2 * n]) / self.params.hold_time_constant_s)
+            xdot = self.state_derivatives(self._state(context), f)
             derivatives.get_mutable_vector().SetFromVector(np.array(xdot))
 
         def _calc_zmp(self, context, output):

@@ -11,7 +11,6 @@ keyed by the model's source, so a model change recomputes).
 """
 
 import json
-import math
 import os
 
 import numpy as np
