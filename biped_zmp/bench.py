@@ -54,9 +54,9 @@ TARGETS = {
 #: Per-step CPU costs used to plan the sweep (measured on the 2-core machine, loaded): a
 #: vectorised batch step costs about VECTOR_STEP_S + VECTOR_COPY_S per copy, a copy stepped
 #: in floats about SCALAR_COPY_S.
-VECTOR_STEP_S = 0.8e-3
+VECTOR_STEP_S = 0.75e-3
 VECTOR_COPY_S = 4e-6
-SCALAR_COPY_S = 90e-6
+SCALAR_COPY_S = 80e-6
 
 
 def e1_config(**changes):
@@ -246,7 +246,7 @@ def _sweep_job(args):
     from biped_zmp.batch import BatchCascade
     from biped_zmp.cascade import CascadeConfig
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     # At least 100 log samples per period of the fastest excitation, at most 10 steps apart.
     every = int(min(10, max(1, math.floor(2 * math.pi / max(freqs) / (100 * sample_period_s)))))
     configs = [CascadeConfig(closed_loop=False, log_period_s=every * sample_period_s)
@@ -266,7 +266,8 @@ def _sweep_job(args):
                     "g_motor": _cpx(z / g), "servo": _cpx(g / r),
                     "zmp_fundamental_fraction": frac})
     return out, {"mode": mode, "copies": len(amps), "duration_s": duration,
-                 "wall_s": time.perf_counter() - t0}
+                 "frequencies_rad_s": sorted(set(freqs)), "wall_s": time.perf_counter() - t0,
+                 "cpu_s": time.process_time() - c0}
 
 
 def _cpx(z: complex) -> list:
@@ -312,6 +313,7 @@ def identification_sweep(amplitudes=(20.0, 50.0, 100.0), frequencies=None, *,
                   key=lambda r: (r["frequency_rad_s"], r["amplitude_motor_rad"]))
     return {"wall_s": wall, "points": len(points), "workers": workers,
             "planned_cpu_makespan_s": estimate,
+            "jobs_cpu_s": float(sum(info["cpu_s"] for _, info in results)),
             "simulated_copy_s": float(sum(p[2] for p in points)),
             "jobs": [info for _, info in results], "rows": rows}
 
@@ -457,7 +459,8 @@ def run_benchmarks(out: str | Path | None = "bench.json", *, quick: bool = False
         det["c_sweep"] = sweep
         fig("c_sweep_wall_s", sweep["wall_s"], "wall s",
             f"{sweep['points']} points, {sweep['simulated_copy_s']:.0f} simulated copy-s, "
-            f"{workers} workers, {len(sweep['jobs'])} jobs")
+            f"{workers} workers, {len(sweep['jobs'])} jobs, {sweep['jobs_cpu_s']:.0f} CPU-s "
+            f"in the workers (planned makespan {sweep['planned_cpu_makespan_s']:.0f} CPU-s)")
     if "d" in parts:
         n, d = (8, 1.0) if quick else (200, 10.0)
         batch = bench_batch(n, d, workers, repeats=max(1, min(repeats, 2)))
@@ -498,3 +501,31 @@ def format_table(report: dict) -> str:
                  f"drake {m['drake']}, control {m['control']}; load {report['load_start']} -> "
                  f"{report.get('load_end')}")
     return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """``biped-zmp bench`` / ``python benchmarks/run.py``: run, print the table, write JSON."""
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="biped-zmp bench", description="Benchmarks of issue 6: (a) E1 closed loop "
+        "real-time factors, (b) python-control peer and a/b, (c) identification sweep, "
+        "(d) 200-copy batch, (e) reproduce end to end; writes bench.json.")
+    parser.add_argument("--out", default="bench.json", help="JSON output (default bench.json)")
+    parser.add_argument("--quick", action="store_true",
+                        help="short smoke run (not the issue's figures)")
+    parser.add_argument("--repeats", type=int, default=None, help="timing repeats (default 3)")
+    parser.add_argument("--workers", type=int, default=2, help="processes for (c) and (d)")
+    parser.add_argument("--parts", default="abcde", help="which of a-e to run (default all)")
+    parser.add_argument("--profile", action="store_true",
+                        help="print a cProfile of a 2 s E1 run on each path instead")
+    args = parser.parse_args(argv)
+    if args.profile:
+        for which in ("drake_reference", "drake_cxx", "batch_scalar"):
+            print(f"===== {which} =====")
+            print(profile_e1(2.0, 20, which))
+        return 0
+    run_benchmarks(args.out, quick=args.quick, repeats=args.repeats, workers=args.workers,
+                   parts=args.parts)
+    print(f"wrote {args.out}")
+    return 0

@@ -91,6 +91,8 @@ __all__ = [
     "InlineExecutor",
     "sample_prototypes",
     "resolve_scenario",
+    "expand_scenarios",
+    "main",
     "campaign_config",
     "run_metrics",
     "run_chunk",
@@ -453,6 +455,25 @@ def resolve_scenario(name: str):
         _fail("scenario", f"'{file_part}:<case>' with a case of {[c.name for c in scen_set.cases]}",
               name)
     return name, scen_set.cases[0]
+
+
+def expand_scenarios(names) -> tuple:
+    """Campaign scenario names with every scenario *file* given without a case expanded to
+    ``"<file>:<case>"`` for each of its cases (aliases and ``file:case`` stay as they are)."""
+    from biped_zmp.scenarios import load_scenario
+
+    if isinstance(names, str):
+        names = [names]
+    out = []
+    for name in names:
+        if not isinstance(name, str) or not name:
+            _fail("scenario", "a non-empty name", name)
+        if name in SCENARIO_ALIASES or ":" in name:
+            out.append(name)
+            continue
+        cases = load_scenario(name).cases
+        out.extend([name] if len(cases) == 1 else [f"{name}:{c.name}" for c in cases])
+    return tuple(dict.fromkeys(out))
 
 
 def _nominal_outer_loop(scenario):
@@ -1014,3 +1035,24 @@ def _figure(summary, runs, spec, out: Path) -> list:
         paths.append(p)
     plt.close(fig)
     return paths
+
+
+def main(args) -> int:
+    """``biped-zmp campaign`` for a parser that has only some of the subcommand's options
+    (``--scenario``, ``--samples``, ``--seed``, ``--jobs``, ``--out``, ``--quiet``): fills the
+    rest with :func:`biped_zmp.validation_cli.add_campaign_parser`'s defaults and runs
+    :func:`biped_zmp.validation_cli.cmd_campaign`."""
+    import argparse
+
+    from biped_zmp.validation_cli import campaign_defaults, cmd_campaign
+
+    values = campaign_defaults()
+    given = vars(args)
+    for key, value in given.items():
+        values[key] = value
+    if "scenarios" not in given and "scenario" in given:
+        values["scenarios"] = [given["scenario"]] if isinstance(given["scenario"], str) \
+            else list(given["scenario"])
+    if "workers" not in given and "jobs" in given:
+        values["workers"] = given["jobs"]
+    return cmd_campaign(argparse.Namespace(**values))

@@ -46,13 +46,13 @@ from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, Log
                                         TrajectorySource, ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.cascade import (PAPER_ERROR_SIGN, CascadeConfig, CascadeDiagram,
-                               _initial_state, default_regulator)
+from biped_zmp.cascade import (CascadeConfig, CascadeDiagram, _initial_state,
+                               default_outer_loop_params, default_regulator)
 from biped_zmp.disturbances import AnkleReferenceSource, FootLoadSource, PlatformMotionSource
 from biped_zmp.inner_loop import SlidingModeController
 from biped_zmp.plant import BipedPlant, _Constants, evaluate_prototype, holding_voltage
 from biped_zmp.sensors import ForceSensorParams, ForceSensorZmpEstimator
-from biped_zmp.zmp_controller import ZmpControllerParams, ZmpHinfController
+from biped_zmp.zmp_controller import ZmpHinfController
 
 ESTIMATOR_OUTPUTS = (("zmp", 1), ("total_normal_load", 1), ("contact_valid", 1),
                      ("filtered_cell_forces", 2))
@@ -76,9 +76,12 @@ def symbolic_estimator(estimator) -> "Diagram":
     ctx.SetContinuousState([Expression(v) + float(c) for v, c in zip(dz, x0)])
     sym.get_load_cell_forces_input_port().FixValue(ctx, [Expression(v) for v in forces])
     sym.get_force_noise_input_port().FixValue(ctx, [Expression(v) for v in noise])
-    dynamics = sym.EvalTimeDerivatives(ctx).CopyToVector()
-    outputs = np.concatenate([sym.GetOutputPort(name).Eval(ctx)
-                              for name, _ in ESTIMATOR_OUTPUTS])
+    # numpy's object-array loops report stale floating-point flags from Drake's symbolic
+    # arithmetic as "invalid value" warnings: nothing is evaluated numerically here.
+    with np.errstate(invalid="ignore"):
+        dynamics = sym.EvalTimeDerivatives(ctx).CopyToVector()
+        outputs = np.concatenate([sym.GetOutputPort(name).Eval(ctx)
+                                  for name, _ in ESTIMATOR_OUTPUTS])
     builder = DiagramBuilder()
     svs = builder.AddNamedSystem("estimator_dynamics", SymbolicVectorSystem(
         state=dz, input=np.concatenate([forces, noise]), dynamics=dynamics, output=outputs))
@@ -182,14 +185,11 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
         sensor_params, initial_cell_forces_N=tuple(float(v) for v in static["cells"]))))
     smc = builder.AddSystem(symbolic_sliding_mode(SlidingModeController(config.inner_loop)))
 
-    outer_params = config.outer_loop or ZmpControllerParams()
+    outer_params = (default_outer_loop_params(p) if config.outer_loop is None
+                    else config.outer_loop)
     changes = dict(initial_trunk_motor_rad=gamma2, zmp_loop_enabled=config.closed_loop)
-    if config.outer_loop is None:  # the reference builder's defaults (biped_zmp.cascade)
-        changes.update(trunk_min_motor_rad=K.stop_lo[1] + 10.0,
-                       trunk_max_motor_rad=K.stop_hi[1] - 10.0,
-                       trunk_centre_motor_rad=p.trunk_smart.motor_angle_centre_rad,
-                       error_sign=PAPER_ERROR_SIGN, acceleration_output="zero",
-                       speed_limit_motor_rad_per_s=250.0)
+    if config.k_ff is not None:
+        changes["k_ff"] = float(config.k_ff)
     outer_params = dataclasses.replace(outer_params, **changes)
     regulator = config.regulator_centre
     if regulator is None and config.closed_loop:

@@ -180,10 +180,14 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     ops = ops_for(x[0])
     if ops is _FLOAT_OPS:
         # Python floats are several times cheaper than numpy float64 scalars.
-        x = [float(v) for v in x]
-        u_volts = [float(v) for v in u_volts]
-        platform = [float(v) for v in platform]
-        loads = [float(v) for v in loads]
+        if type(x[0]) is not float:
+            x = [float(v) for v in x]
+        if type(u_volts[0]) is not float:
+            u_volts = [float(v) for v in u_volts]
+        if type(platform[0]) is not float:
+            platform = [float(v) for v in platform]
+        if type(loads[0]) is not float:
+            loads = [float(v) for v in loads]
         where = _where_float
     else:
         where = where_greater

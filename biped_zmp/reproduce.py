@@ -33,6 +33,25 @@ def _progress(quiet: bool):
     return say
 
 
+def _jsonable(x):
+    """Plain JSON types: complex numbers become [real, imag], numpy scalars numbers."""
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (complex, np.complexfloating)):
+        return [float(x.real), float(x.imag)]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
 def _fmt(value) -> str:
     if isinstance(value, float):
         return f"{value:.4g}"
@@ -141,7 +160,7 @@ def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = 
     metrics["versions"] = _versions()
     metrics["model_fingerprint"] = model_fingerprint()
     metrics["timing_s"] = timing
-    metrics = _json_safe(metrics)
+    metrics = _json_safe(_jsonable(metrics))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     write_report_md(out, metrics)
     say(f"wrote {out / 'metrics.json'} and {out / 'report.md'}")

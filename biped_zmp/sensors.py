@@ -146,6 +146,7 @@ def ForceSensorZmpEstimator_(T):
             self._A_super = [float(A[k, k + 1]) for k in range(n - 1)]
             self._A_last = [float(v) for v in A[-1, :]]
             self._B_last = float(B[-1])
+            self._C_nonzero = tuple(k for k in range(n) if C[k] != 0.0)
             foot = params.foot
             self._s_rear, self._s_front = foot.rear_cell_position_m, foot.front_cell_position_m
             self._centre, self._half = foot.centre_position_m, 0.5 * foot.length_m
@@ -196,9 +197,12 @@ def ForceSensorZmpEstimator_(T):
                     where(total, threshold, 1.0, 0.0))
 
         def _filtered(self, x):
-            n, C = self._n, self._C
-            rear = sum(C[k] * x[k] for k in range(n) if C[k] != 0.0)
-            front = sum(C[k] * x[n + k] for k in range(n) if C[k] != 0.0)
+            n, C, nz = self._n, self._C, self._C_nonzero
+            if nz == (0,):  # the scaled companion form: the filtered force is state 0
+                rear, front = C[0] * x[0], C[0] * x[n]
+            else:
+                rear = sum(C[k] * x[k] for k in nz)
+                front = sum(C[k] * x[n + k] for k in nz)
             return self._apply_calibration((rear, front))
 
         def zmp_and_validity(self, x):
@@ -217,7 +221,10 @@ def ForceSensorZmpEstimator_(T):
             for cell in range(2):
                 xs = x[cell * n:(cell + 1) * n]
                 xdot.extend([sup[k] * xs[k + 1] for k in range(n - 1)])
-                xdot.append(sum(last[k] * xs[k] for k in range(n)) + b_last * cell_inputs[cell])
+                acc = last[0] * xs[0]
+                for k in range(1, n):
+                    acc = acc + last[k] * xs[k]
+                xdot.append(acc + b_last * cell_inputs[cell])
             # Track the live ZMP while valid; when not, zmp == held and the state freezes.
             xdot.append((zmp - x[2 * n]) / self.params.hold_time_constant_s)
             return xdot

@@ -48,6 +48,7 @@ __all__ = [
     "int_in",
     "positive_int",
     "add_campaign_parser",
+    "campaign_defaults",
     "cmd_campaign",
     "run_cli",
     "build_parser",
@@ -172,9 +173,10 @@ def add_campaign_parser(subparsers) -> argparse.ArgumentParser:
                     "the summary (fraction stable, falls, settling time and margin "
                     "distributions, small-gain prediction).",
         epilog="example: biped-zmp campaign --scenarios E1 E3 --samples 200 --out out/campaign")
-    p.add_argument("--scenarios", nargs="+", default=["E1", "E3"], metavar="NAME",
-                   help=f"scenario names: {', '.join(SCENARIO_ALIASES)} or FILE:CASE "
-                        "(default: E1 E3)")
+    p.add_argument("--scenarios", "--scenario", dest="scenarios", nargs="+",
+                   default=["E1", "E3"], metavar="NAME",
+                   help=f"scenario names: {', '.join(SCENARIO_ALIASES)}, FILE:CASE, or a "
+                        "scenario file (all its cases) (default: E1 E3)")
     p.add_argument("--samples", type=int_in(1, 100000), default=200,
                    help="number of sampled prototypes (default 200)")
     p.add_argument("--seed", type=int_in(0, 2 ** 63 - 1), default=0, help="campaign seed")
@@ -202,7 +204,8 @@ def add_campaign_parser(subparsers) -> argparse.ArgumentParser:
                    default=d.smart_length_tol_m, help="SMART length tolerance +- [m] "
                    f"(default {d.smart_length_tol_m})")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int_in(1, 1024), default=None,
+    where.add_argument("--workers", "--jobs", dest="workers", type=int_in(1, 1024),
+                       default=None,
                        help="local worker processes (default: the machine's cores)")
     where.add_argument("--dask", metavar="ADDRESS", default=None,
                        help="run on the Dask scheduler at ADDRESS (tcp://host:port)")
@@ -216,14 +219,23 @@ def add_campaign_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _spec_from_args(args):
-    from biped_zmp.campaign import CampaignSpec, ParameterRanges
+    from biped_zmp.campaign import CampaignSpec, ParameterRanges, expand_scenarios
 
     ranges = ParameterRanges(**{k: getattr(args, k) for k in (
         "mass_rel", "inertia_rel", "friction_rel", "mode_frequency_rel", "mode_damping_rel",
         "backlash_max_rad", "force_noise_max_N", "smart_length_tol_m")})
-    return CampaignSpec(scenarios=tuple(args.scenarios), n_samples=args.samples,
+    return CampaignSpec(scenarios=expand_scenarios(args.scenarios), n_samples=args.samples,
                         seed=args.seed, ranges=ranges, chunk_size=args.chunk_size,
                         path=args.path, duration_s=args.duration)
+
+
+def campaign_defaults() -> dict:
+    """The ``campaign`` subcommand's option defaults (dest -> value)."""
+    parser = argparse.ArgumentParser()
+    add_campaign_parser(parser.add_subparsers())
+    sub = _subparsers(parser).choices["campaign"]
+    return {a.dest: a.default for a in sub._actions  # noqa: SLF001
+            if a.dest not in ("help",)}
 
 
 def cmd_campaign(args) -> int:
@@ -307,7 +319,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = cli.build_parser()
     sub = _subparsers(parser)
-    if sub is not None and "campaign" not in sub.choices:
+    if sub is not None:
+        if "campaign" in sub.choices:  # replace a placeholder with the full subcommand
+            sub._name_parser_map.pop("campaign")  # noqa: SLF001
+            sub._choices_actions[:] = [a for a in sub._choices_actions  # noqa: SLF001
+                                       if a.dest != "campaign"]
         add_campaign_parser(sub)
     return parser
 
