@@ -76,8 +76,31 @@ def write_report_md(out_dir: Path, metrics: dict) -> Path:
                      f"**{c.get('verdict', '')}** | {note} |")
     freq = metrics.get("frequency")
     if freq:
-        lines += ["", "## Frequency domain (section 7)", "", "```",
-                  json.dumps(freq, indent=1, default=str)[:6000], "```"]
+        lines += ["", "## Frequency domain (section 7)", ""]
+        calib = freq.get("linearize", {}).get("calibration", {})
+        if calib:
+            lines += ["Calibration of the linearized prototype at the centre (issue 4, item 6):",
+                      "", "| check | value |", "|---|---|"]
+            lines += [f"| {k} | {_fmt(v)} |" for k, v in calib.items()
+                      if not isinstance(v, (dict, list))]
+        fit = freq.get("identify", {}).get("nominal_fit", {})
+        if fit:
+            lines += ["", "Identified nominal model against eq. 9:", "",
+                      "| coefficient | identified | eq. 9 | relative difference |",
+                      "|---|---|---|---|"]
+            for k, v in fit.items():
+                if isinstance(v, dict):
+                    lines.append(f"| {k} | {_fmt(v.get('fit'))} | {_fmt(v.get('eq9'))} | "
+                                 f"{_fmt(v.get('relative_difference'))} |")
+        gains = freq.get("synthesize", {}).get("small_gain", [])
+        if gains:
+            lines += ["", "Small-gain test ||W_G T||_inf < 1 (robust stability):", "",
+                      "| controller | plant / weight | peak | at [rad/s] | passes |",
+                      "|---|---|---|---|---|"]
+            for g in gains:
+                lines.append(f"| {g.get('controller')} | {g.get('weight')} | "
+                             f"{_fmt(g.get('peak'))} | {_fmt(g.get('peak_frequency_rad_s'))} | "
+                             f"{g.get('passes')} |")
     red = metrics.get("reduction")
     if red:
         lines += ["", "## Stochastic balanced truncation against eq. 16", "", "```",
