@@ -340,18 +340,39 @@ def perturbed_configs(n: int = 200, seed: int = 0, spread: float = 0.10):
     return configs
 
 
+def _children_cpu_s() -> float:
+    """CPU seconds of this process's terminated children (the pool workers)."""
+    import resource
+
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def bench_batch(n: int = 200, duration_s: float = 10.0, workers: int = 2, seed: int = 0,
                 repeats: int = 2) -> dict:
-    """(d): ``simulate_batch`` of :func:`perturbed_configs` on ``workers`` processes."""
+    """(d): ``simulate_batch`` of :func:`perturbed_configs` on ``workers`` processes.
+
+    Besides the wall-clock rate, ``copy_s_per_worker_cpu_s`` divides the simulated copy-time
+    by the workers' CPU seconds per worker: the rate an otherwise idle machine would give."""
     from biped_zmp.batch import simulate_batch
 
     configs = perturbed_configs(n, seed)
-    r = timed(lambda: simulate_batch(configs, duration_s, workers=workers,
-                                     log_signals=("zmp", "state")), repeats)
+    cpu = []
+
+    def run():
+        c0 = _children_cpu_s()
+        log = simulate_batch(configs, duration_s, workers=workers,
+                             log_signals=("zmp", "state"))
+        cpu.append(_children_cpu_s() - c0)
+        return log
+
+    r = timed(run, repeats)
     log = r.pop("value")
     final = log["zmp"][:, 0, -1]
+    per_worker = min(cpu) / max(1, workers) if workers > 1 else r["best_cpu_s"]
     return dict(r, copies=n, simulated_s=duration_s, workers=workers,
                 copy_s_per_wall_s=n * duration_s / r["best_wall_s"],
+                workers_cpu_s=cpu, copy_s_per_worker_cpu_s=n * duration_s / per_worker,
                 final_zmp_mean=float(np.mean(final)), final_zmp_max_abs=float(np.abs(final).max()))
 
 
@@ -467,7 +488,8 @@ def run_benchmarks(out: str | Path | None = "bench.json", *, quick: bool = False
         det["d_batch"] = batch
         fig("d_batch_copy_s_per_wall_s", batch["copy_s_per_wall_s"],
             "simulated copy-s / wall s", f"{n} perturbed E1 copies x {d:g} s, {workers} "
-            f"workers, best of {len(batch['walls_s'])}, spread {batch['spread']:.0%}")
+            f"workers, best of {len(batch['walls_s'])}, spread {batch['spread']:.0%}; "
+            f"{batch['copy_s_per_worker_cpu_s']:.0f} per worker-CPU second (idle-machine rate)")
     if "e" in parts and not quick:
         rep = bench_reproduce()
         det["e_reproduce"] = rep

@@ -400,8 +400,7 @@ def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=Non
     """(GuardedSignal, output port) pairs for the cascade's systems.
 
     Watched: the plant's ``state`` and ``load_cell_forces`` (``true_zmp`` comes from the
-    same force evaluation); the estimator's
-    ``zmp`` and ``total_normal_load``; the inner loop's ``motor_command_V`` and
+    same force evaluation); the estimator's ``zmp``; the inner loop's ``motor_command_V`` and
     ``sliding_variables``; the outer loop's ``trunk_motor_reference``.  ``extra`` adds
     ``(label, port, depends_on)`` triples (e.g. a fault injector's output).
     """
@@ -422,8 +421,7 @@ def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=Non
     # (true_zmp is computed from the same force evaluation as the cells: not re-evaluated.)
     add(plant, "load_cell_forces", deps)
     if estimator is not None:
-        add(estimator, "zmp")
-        add(estimator, "total_normal_load")
+        add(estimator, "zmp")  # (its other outputs come from the same filter state)
     if outer_loop is not None:
         add(outer_loop, "trunk_motor_reference")
     known = {s.label for s, _ in pairs}

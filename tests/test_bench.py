@@ -297,3 +297,25 @@ def test_run_benchmarks_quick_writes_json(tmp_path):
     assert figs["a_e1_real_time_factor"]["target"] == ">= 25"
     assert set(TARGETS) >= {"a_over_b", "c_sweep_wall_s"}
     assert report["figures"].keys() == figs.keys()
+
+
+def test_batch_sweep_point_matches_drake_identification_experiment():
+    """One sweep point on the batch path against identification.py's Drake experiment
+    (C++ Sine set point, fixed-step RK2): the same G_ref and G_motor within 0.5 % and 0.3 deg
+    (the integrators differ; identification.py measured RK2 against error control to 1.5e-3).
+    On the full default sweep the two agree at 0.1 rad/s to 0.01 dB and 0.1 deg."""
+    identification = pytest.importorskip("biped_zmp.identification")
+    from biped_zmp.bench import identification_sweep
+
+    a, w = 50.0, 5.0
+    cfg = identification.SineExperimentConfig(amplitudes_motor_rad=(a,),
+                                              frequencies_rad_s=(w,), settle_time_s=1.0,
+                                              min_measure_time_s=1.0)
+    drake = identification.run_prototype_sine_point(a, w, cfg)
+    sweep = identification_sweep((a,), [w], workers=1, settle_time_s=1.0,
+                                 min_measure_time_s=1.0)
+    row = sweep["rows"][0]
+    for mine, theirs in ((complex(*row["g_ref"]), drake.g_ref),
+                         (complex(*row["g_motor"]), drake.g_motor)):
+        assert abs(abs(mine) / abs(theirs) - 1) < 5e-3
+        assert abs(np.degrees(np.angle(mine / theirs))) < 0.3
