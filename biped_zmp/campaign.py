@@ -21,9 +21,12 @@ neither repeated nor lost; a line cut short by a kill is dropped and the file tr
 last complete line.  A different spec on an existing file is refused (``ValueError``).
 
 Reproducibility: sample ``i`` is drawn from ``numpy.random.default_rng(SeedSequence(seed,
-spawn_key=(i,)))`` whatever ``n_samples`` and the order of execution; tasks are fixed chunks of
-sample ids (``chunk_size``), so a resumed campaign runs every chunk with the same copies as an
-uninterrupted one and gets the same numbers bit for bit.
+spawn_key=(i,)))`` whatever ``n_samples`` and the order of execution.  Batched tasks are fixed
+chunks of sample ids (``chunk_size``; the copies of a batch finish together and are appended
+together), so a resumed campaign runs every chunk with the same copies as an uninterrupted
+one and gets the same numbers bit for bit; Drake-path runs are independent and are one task
+each.  Measured: 400 batched runs (E1 and E3, 9 s each, 200 samples) in 78 s wall on two
+worker processes; a Drake-path run (with sensor noise) takes about 4 s CPU per 9 s run.
 
 Simulation path (``CampaignSpec.path``)
 ---------------------------------------
@@ -266,8 +269,11 @@ class CampaignSpec:
         _number(n + "stability_bound", self.stability_bound, 0.0, 1.0, lo_open=True)
         _number(n + "zmp_limit", self.zmp_limit, 0.0, 1.0, lo_open=True)
         if self.path == "batch" and self.ranges.force_noise_max_N > 0:
-            _fail(n + "path", "'drake' or 'auto' when ranges.force_noise_max_N > 0 (the batched "
-                  "path has no sensor noise)", self.path)
+            from biped_zmp.batch import BatchCascade
+
+            if not getattr(BatchCascade, "supports_force_noise", False):
+                _fail(n + "path", "'drake' or 'auto' when ranges.force_noise_max_N > 0 (the "
+                      "batched path has no sensor noise)", self.path)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -485,17 +491,20 @@ def _nominal_outer_loop(scenario):
     return outer_loop_params(PrototypeParams(), scenario.k_ff)
 
 
-def campaign_config(spec: CampaignSpec, scenario, sample: Sample, *, batch: bool):
-    """The closed-loop :class:`~biped_zmp.cascade.CascadeConfig` of one run."""
+def campaign_config(spec: CampaignSpec, scenario, sample: Sample, *, batch: bool,
+                    noise: bool = False):
+    """The closed-loop :class:`~biped_zmp.cascade.CascadeConfig` of one run (``noise``: keep
+    the sample's sensor noise on the batched path, for a batch that supports it)."""
     from biped_zmp.scenarios import scenario_to_config
 
     cfg = scenario_to_config(scenario, closed_loop=True, params=sample.prototype)
-    changes = {"outer_loop": _nominal_outer_loop(scenario)}
+    changes = {"outer_loop": _nominal_outer_loop(scenario),
+               "force_noise_std_N": float(sample.force_noise_std_N),
+               "noise_seed": int(sample.noise_seed)}
     if batch:
-        changes.update(force_noise_std_N=0.0, log_period_s=BATCH_LOG_PERIOD_S)
-    else:
-        changes.update(force_noise_std_N=float(sample.force_noise_std_N),
-                       noise_seed=int(sample.noise_seed))
+        changes["log_period_s"] = BATCH_LOG_PERIOD_S
+        if not noise:
+            changes["force_noise_std_N"] = 0.0
     names = {f.name for f in dataclasses.fields(cfg)}
     if "tipping" in names and not batch:
         from biped_zmp.monitors import TippingParams
@@ -649,8 +658,11 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
     duration = spec.duration_s if spec.duration_s is not None else scenario.duration_s
     info = _scenario_info(scenario, duration)
     samples = sample_prototypes(spec, sample_ids)
-    use_batch = spec.path == "batch" or (spec.path == "auto"
-                                         and all(s.force_noise_std_N == 0 for s in samples))
+    # A BatchCascade that declares ``supports_force_noise`` (see the report of issue 7) runs
+    # noisy samples too; the current one rejects them.
+    noise_ok = _batch_supports_noise()
+    use_batch = spec.path == "batch" or (spec.path == "auto" and (
+        noise_ok or all(s.force_noise_std_N == 0 for s in samples)))
     records = []
     outer = _nominal_outer_loop(scenario)
     limits = (outer.trunk_min_motor_rad, outer.trunk_max_motor_rad)
@@ -661,7 +673,8 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
         configs, ok = [], []
         for s in samples:
             try:
-                configs.append(campaign_config(spec, scenario, s, batch=True))
+                configs.append(campaign_config(spec, scenario, s, batch=True,
+                                               noise=noise_ok))
                 ok.append(s)
             except (ValueError, RuntimeError) as error:
                 records.append(_record(scenario_name, s, "batch",
@@ -672,13 +685,20 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                 warnings.simplefilter("ignore")
                 log = BatchCascade(configs).simulate(duration)
             wall = (time.perf_counter() - t0) / len(configs)
+            native = getattr(log, "outcomes", None)  # per-copy outcomes, if the batch has them
             for i, (s, cfg) in enumerate(zip(ok, configs)):
                 zmp = log["zmp"][i, 0]
                 true = log["true_zmp"][i, 0]
                 trunk = log["trunk_reference"][i, 0]
-                outcome = _post_hoc_outcome(log.t, true, [log["state"][i], zmp, trunk,
-                                                          log["motor_command"][i]],
-                                            spec.zmp_limit)
+                if native is not None:
+                    from biped_zmp.monitors import RunOutcome
+
+                    outcome = native[i] if isinstance(native[i], RunOutcome) else \
+                        RunOutcome.from_dict(dict(native[i]))
+                else:
+                    outcome = _post_hoc_outcome(log.t, true, [log["state"][i], zmp, trunk,
+                                                              log["motor_command"][i]],
+                                                spec.zmp_limit)
                 m = run_metrics(spec, info, log.t, zmp, true, trunk, cfg.zmp_reference, limits,
                                 outcome)
                 records.append(_record(scenario_name, s, "batch", outcome, m, wall))
@@ -763,12 +783,33 @@ class InlineExecutor(cf.Executor):
         return future
 
 
+def _batch_supports_noise() -> bool:
+    from biped_zmp.batch import BatchCascade
+
+    return bool(getattr(BatchCascade, "supports_force_noise", False))
+
+
 def _tasks(spec: CampaignSpec, done: set) -> list:
+    """``(scenario, sample ids)`` still to run.  Batched chunks are fixed id ranges (a resumed
+    chunk reruns with the same copies); Drake-path runs are independent, one task each, so
+    each is appended as soon as it finishes."""
+    drake_ids = set()
+    if spec.path == "drake":
+        drake_ids = set(range(spec.n_samples))
+    elif spec.path == "auto" and spec.ranges.force_noise_max_N > 0 \
+            and not _batch_supports_noise():
+        noisy = {s.sample_id for s in sample_prototypes(spec) if s.force_noise_std_N > 0}
+        for lo in range(0, spec.n_samples, spec.chunk_size):
+            ids = range(lo, min(lo + spec.chunk_size, spec.n_samples))
+            if any(i in noisy for i in ids):  # run_chunk would take the Drake path
+                drake_ids.update(ids)
     tasks = []
     for scen in spec.scenarios:
         for lo in range(0, spec.n_samples, spec.chunk_size):
             ids = list(range(lo, min(lo + spec.chunk_size, spec.n_samples)))
-            if any((scen, i) not in done for i in ids):
+            if all(i in drake_ids for i in ids):
+                tasks.extend((scen, [i]) for i in ids if (scen, i) not in done)
+            elif any((scen, i) not in done for i in ids):
                 tasks.append((scen, ids))
     return tasks
 

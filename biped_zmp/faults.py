@@ -60,18 +60,39 @@ What the controller then does (``fault_response``)
     The outer loop keeps regulating on the faulty ZMP.  A dropped-out rear cell reads as a ZMP
     at the toe edge (+1): the regulator drives the trunk set point to its travel limit, where
     the anti-windup clamp holds it; the inner loop keeps ``|U| <= 12 V``.  The robot does not
-    fall (the trunk moves the true ZMP by at most about 0.04), but the true ZMP is off the
-    reference by that much for as long as the fault lasts.
+    fall: the trunk's static authority over the ZMP is about 0.04, and the fast trunk motion
+    adds a dynamic transient (the true ZMP reached 0.13 in the test below), but the true ZMP
+    stays off the reference for as long as the fault lasts.
 ``"hold"``
     :class:`ZmpFallbackGate` feeds the outer loop the ZMP *reference* instead of the measured
     ZMP while ``sensor_fault`` is set: the error is zero, the regulator's states decay and the
-    trunk set point stays near where it was when the fault was flagged (it drifts by the
-    integral of the decaying regulator output, a few motor rad).  When the flag clears the
-    measured ZMP is used again.  Bumpless: the regulator never sees the implausible jump.
+    trunk set point coasts from where it was when the fault was flagged (it moves by the
+    integral of the decaying regulator output).  When the flag clears the measured ZMP is used
+    again.  How well this holds depends on the detection delay.
+
+Measured (1 kg at the front at 0.3 s, fault at 0.5 s, 1.5 s run; set-point travel after the
+flag, motor rad; ``tests/test_faults.py``):
+
+=============  =============  ======================  ====================  ===============
+fault          flagged after  set point, ``none``     set point, ``hold``   max |true ZMP|
+                                                                            (none / hold)
+=============  =============  ======================  ====================  ===============
+dropout        1 sample       212 (toward the limit)  29                    0.13 / 0.04
+noise burst    < 15 ms        174                     31                    0.04 / 0.04
+stuck          0.2 s          164                     69                    0.04 / 0.04
+saturate       0.2 s          195                     151                   0.05 / 0.05
+=============  =============  ======================  ====================  ===============
+
+In every case the run completes, nothing is NaN, ``|U| <= 12 V`` and the set point stays
+within its travel limits; the robot does not fall (the trunk moves the true ZMP by a few
+hundredths at most).  A stuck or saturated cell is caught only after one or two 0.1 s
+blocks, by when the regulator has started to chase the faulty ZMP: holding then drifts
+less than chasing, but not little.
 
 ``tests/test_faults.py`` runs each fault with both responses and checks: no NaN anywhere, the
 motor command within the amplifier limit, the trunk set point within its travel limits, the
-flag raised within a bounded delay, and (``"hold"``) the set point held.
+flag raised within its detection delay with no false alarm before, and that ``"hold"``
+drifts less than ``"none"`` (and under 40 motor rad when the fault is caught at once).
 
 Note: no ``from __future__ import annotations`` here: :class:`LoadCellFault` and
 :class:`FaultSpec` are loadable with ``pydrake.common.yaml.yaml_load_typed``, which reads the

@@ -9,8 +9,8 @@ Tipping (:class:`TippingMonitor`)
     of pressure reaches that edge (normalised ZMP ``+1`` toe, ``-1`` heel), and it lifts off
     when the total normal load falls to zero.  The model keeps the foot on the platform
     whatever the loads (a load cell can go into tension), so past either boundary the
-    simulation is no longer physical.  Three witness functions, each positive while the foot
-    is safely supported::
+    simulation is no longer physical.  Three margins, each positive while the foot is safely
+    supported (the ZMP is the centre of pressure of the two cell loads)::
 
         toe edge   w = zmp_limit - zmp                    [normalised ZMP]
         heel edge  w = zmp + zmp_limit                    [normalised ZMP]
@@ -40,8 +40,11 @@ Both return ``ReachedTermination`` rather than ``Failed``: the Simulator then re
 normally, its context (and the loggers) hold the run up to the stop, and
 :func:`outcome_from_status` turns the returned status into a :class:`RunOutcome`.
 
-Ports are named; per-step Python cost is one ``Eval`` per monitored signal (about 5 us each,
-pydrake 1.51) plus three witness evaluations per step, a few percent of a cascade step.
+Cost (pydrake 1.51, measured on the default cascade, CPU time per simulated second): 0.35 s
+without monitors, 0.41 s with the tipping monitor and the guard (+18 %: one witness evaluated
+twice per step, one extra plant force evaluation at each step end, one ``Eval`` of the
+guard's C++ ``Multiplexer``).  Ports are named; the guard watches the stacked signals through
+one input.
 """
 
 from __future__ import annotations

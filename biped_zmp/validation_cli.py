@@ -31,7 +31,6 @@ and exit code 2, with no traceback**:
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time

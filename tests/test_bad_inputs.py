@@ -177,8 +177,15 @@ _INTEGRATED = [
     ("cascade_fault_response", lambda: CascadeConfig(fault_response="panic"), "fault_response"),
     ("cascade_tipping", lambda: CascadeConfig(tipping="yes"), "tipping"),
     ("cascade_guard", lambda: CascadeConfig(numerical_guard=1), "numerical_guard"),
-    ("cascade_fault_item", lambda: CascadeConfig(faults=[LoadCellFault(start_time_s=1.0)])
-     if False else CascadeConfig(faults=[_bad_fault()]), "faults[0]"),
+    ("cascade_fault_item", lambda: CascadeConfig(faults=[_bad_fault()]), "faults[0]"),
+    ("cascade_ankle_frequency", lambda: CascadeConfig(ankle_frequency_hz=-1.0),
+     "ankle_frequency_hz"),
+    ("cascade_noise_seed", lambda: CascadeConfig(noise_seed=-5), "noise_seed"),
+    ("cascade_initial_angle", lambda: CascadeConfig(initial_trunk_motor_rad=math.nan),
+     "initial_trunk_motor_rad"),
+    ("cascade_platform_item", lambda: CascadeConfig(platform_profiles=[0.1]),
+     "platform_profiles[0]"),
+    ("cascade_inner_loop", lambda: CascadeConfig(inner_loop=None), "inner_loop"),
 ]
 
 

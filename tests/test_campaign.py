@@ -219,11 +219,15 @@ def test_batched_path_counts_falls_at_the_drake_witness_time(tmp_path):
             assert b["outcome"]["time_s"] == pytest.approx(d["outcome"]["time_s"], abs=1.5e-3)
 
 
-def test_noisy_samples_run_on_the_drake_path(tmp_path):
+def test_noisy_samples_run_on_the_drake_path_one_run_per_task(tmp_path):
     spec = CampaignSpec(scenarios=("E1",), n_samples=2, seed=2, chunk_size=2, duration_s=1.6,
                         ranges=ParameterRanges(force_noise_max_N=0.5))
-    recs = run_chunk(spec, "E1", [0, 1])
-    for r in recs:
+    seen = []
+    run_campaign(spec, tmp_path / "r.jsonl", InlineExecutor(),
+                 progress=lambda done, total, recs: seen.append((done, len(recs))))
+    assert seen == [(1, 1), (2, 1)]  # each Drake run appended as soon as it finished
+    _, runs = read_results(tmp_path / "r.jsonl")
+    for r in runs.values():
         assert r["path"] == "drake" and r["factors"]["force_noise_std_N"] > 0
         assert r["outcome"]["status"] == "completed"
         assert r["metrics"]["margin"] is not None and math.isfinite(r["metrics"]["margin"])

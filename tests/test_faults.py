@@ -169,7 +169,7 @@ def test_controller_under_load_cell_faults(fault, max_delay_s):
         config = CascadeConfig(foot_loads=LOAD, faults=[fault], fault_response=response)
         log = build_cascade_diagram(config).simulate(1.5)
         assert log.outcome.completed, log.outcome.reason
-        p = _bounded(log, config)
+        _bounded(log, config)
         t, flag = log.t, log["sensor_flags"][3]
         assert not np.any(flag[t < 0.5])  # no false alarm before the fault
         t_flag = t[np.argmax(flag > 0.5)]
