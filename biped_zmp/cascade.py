@@ -96,6 +96,14 @@ class CascadeConfig:
     force_noise_std_N: float = 0.0
     noise_seed: int = 0
     log_period_s: float = 0.005
+    # Issue 7: faults, the estimator's plausibility checks and the run monitors.
+    faults: list = field(default_factory=list)  # biped_zmp.faults.LoadCellFault items
+    fault_response: str = "none"  # what the controller does on a flagged fault: "none", "hold"
+    # Add the SensorPlausibilityMonitor (flags logged as "sensor_flags"); None: only when
+    # there are faults or a fault response (it costs about 10 % of a step otherwise).
+    sensor_plausibility: bool | None = None
+    tipping: object = True  # biped_zmp.monitors.TippingParams, True (defaults) or False
+    numerical_guard: bool = True  # stop at the first NaN/inf in an output
 
     def __post_init__(self):
         if not isinstance(self.prototype, PrototypeParams):
@@ -115,6 +123,61 @@ class CascadeConfig:
         for ld in self.foot_loads:
             if not isinstance(ld, FootLoad):
                 raise ValueError("CascadeConfig.foot_loads must hold FootLoad items")
+        self._validate_issue7()
+
+    def _validate_issue7(self):
+        """Fields added or left unchecked before issue 7 (validation everywhere)."""
+        from biped_zmp.disturbances import PlatformProfile, PlatformSinusoid, PlatformStep
+        from biped_zmp.faults import FAULT_RESPONSES, LoadCellFault
+        from biped_zmp.monitors import TippingParams
+
+        def fail(name, allowed, value):
+            raise ValueError(f"CascadeConfig.{name} = {value!r} is outside the allowed range: "
+                             f"{allowed}")
+
+        def real(v):
+            return isinstance(v, (int, float, np.floating, np.integer)) \
+                and not isinstance(v, (bool, np.bool_)) and math.isfinite(v)
+
+        if not isinstance(self.inner_loop, SlidingModeGains):
+            fail("inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
+        if self.outer_loop is not None and not isinstance(self.outer_loop, ZmpControllerParams):
+            fail("outer_loop", "a ZmpControllerParams or None", type(self.outer_loop).__name__)
+        if self.sensors is not None and not isinstance(self.sensors, ForceSensorParams):
+            fail("sensors", "a ForceSensorParams or None", type(self.sensors).__name__)
+        for i, prof in enumerate(self.platform_profiles):
+            if not isinstance(prof, (PlatformStep, PlatformSinusoid, PlatformProfile)):
+                fail(f"platform_profiles[{i}]", "a PlatformStep, PlatformSinusoid or "
+                     "PlatformProfile", type(prof).__name__)
+        if not real(self.ankle_amplitude_rad):
+            fail("ankle_amplitude_rad", "a finite number of motor rad", self.ankle_amplitude_rad)
+        if not (real(self.ankle_frequency_hz) and 0 < self.ankle_frequency_hz <= 20):
+            fail("ankle_frequency_hz", "(0, 20] Hz", self.ankle_frequency_hz)
+        if not (real(self.ankle_start_time_s) and self.ankle_start_time_s >= 0):
+            fail("ankle_start_time_s", "a finite time >= 0 s", self.ankle_start_time_s)
+        for name in ("initial_ankle_motor_rad", "initial_trunk_motor_rad"):
+            v = getattr(self, name)
+            if v is not None and not real(v):
+                fail(name, "a finite motor angle [motor rad] or None", v)
+        if not (isinstance(self.noise_seed, (int, np.integer)) and not isinstance(
+                self.noise_seed, bool) and 0 <= self.noise_seed < 2 ** 31):
+            fail("noise_seed", "an integer in [0, 2^31)", self.noise_seed)
+        if not isinstance(self.faults, list):
+            fail("faults", "a list of biped_zmp.faults.LoadCellFault", self.faults)
+        for i, f in enumerate(self.faults):
+            if not isinstance(f, LoadCellFault):
+                fail(f"faults[{i}]", "a biped_zmp.faults.LoadCellFault", f)
+            f.validate(f"CascadeConfig.faults[{i}]")
+        if self.fault_response not in FAULT_RESPONSES:
+            fail("fault_response", f"one of {FAULT_RESPONSES}", self.fault_response)
+        if not isinstance(self.tipping, (TippingParams, bool)):
+            fail("tipping", "a TippingParams, True or False", self.tipping)
+        for name in ("sensor_plausibility", "numerical_guard", "closed_loop"):
+            value = getattr(self, name)
+            if name == "sensor_plausibility" and value is None:
+                continue
+            if not isinstance(value, (bool, np.bool_)):
+                fail(name, "True or False", value)
 
 
 @dataclass
@@ -129,6 +192,8 @@ class CascadeDiagram:
     loggers: dict
     config: CascadeConfig
     initial_state: np.ndarray
+    monitors: object = None  # biped_zmp.monitors.MonitorHandles
+    sensor_chain: object = None  # biped_zmp.faults.SensorChain
 
     def simulate(self, duration_s: float, *, integrator: str = "fixed_rk3",
                  accuracy: float = 1e-6, realtime_rate: float = 0.0):
@@ -159,9 +224,17 @@ class CascadeDiagram:
             simulator.get_mutable_integrator().set_fixed_step_mode(True)
         else:
             simulator.get_mutable_integrator().set_target_accuracy(accuracy)
-        simulator.Initialize()
-        simulator.AdvanceTo(duration_s)
-        return CascadeLog.from_context(self, simulator.get_context())
+        from biped_zmp.monitors import configure_witness_isolation, initialize_and_advance
+
+        if self.monitors is not None and self.monitors.tipping is not None \
+                and integrator == "fixed_rk3":
+            # Isolate tipping crossings inside the fixed 0.9 ms step (to ~1e-7 s).
+            configure_witness_isolation(simulator, 1e-4)
+        # Stops early (tipping, NaN) with the reason in log.outcome (biped_zmp.monitors).
+        outcome = initialize_and_advance(simulator, duration_s)
+        log = CascadeLog.from_context(self, simulator.get_context())
+        log.outcome = outcome
+        return log
 
 
 @dataclass
@@ -170,6 +243,7 @@ class CascadeLog:
 
     t: np.ndarray
     signals: dict
+    outcome: object = None  # biped_zmp.monitors.RunOutcome: completed, tipped or numerical_failure
 
     @classmethod
     def from_context(cls, cascade: CascadeDiagram, context):
@@ -253,8 +327,15 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
     builder.Connect(loads.get_output_port(), plant.get_foot_loads_input_port())
     builder.Connect(smc.GetOutputPort("motor_command_V"), plant.get_motor_voltage_input_port())
     builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
-    builder.Connect(plant.GetOutputPort("load_cell_forces"),
-                    estimator.get_load_cell_forces_input_port())
+    from biped_zmp.faults import wire_sensor_chain
+
+    # plant -> [fault injector] -> estimator; plausibility monitor; [fallback gate].
+    plausibility = config.sensor_plausibility
+    if plausibility is None:
+        plausibility = bool(config.faults) or config.fault_response != "none"
+    chain = wire_sensor_chain(builder, plant, estimator, zmp_ref.get_output_port(),
+                              faults=config.faults, fault_response=config.fault_response,
+                              plausibility=plausibility, sample_period_s=smc_period(config))
     if config.force_noise_std_N > 0:
         noise = builder.AddSystem(RandomSource(RandomDistribution.kGaussian, 2,
                                                sampling_interval_sec=smc_period(config)))
@@ -265,7 +346,7 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
     else:
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
         builder.Connect(zero.get_output_port(), estimator.get_force_noise_input_port())
-    builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp_measured"))
+    builder.Connect(chain.zmp_port, outer.GetInputPort("zmp_measured"))
     builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
     ankle_speed = builder.AddSystem(MatrixGain(np.array([[0.0, 1.0, 0.0]])))
     builder.Connect(ankle.get_output_port(), ankle_speed.get_input_port())
@@ -294,7 +375,8 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
                        ("active_regulator", outer.GetOutputPort("active_regulator")),
                        ("platform_motion", platform.get_output_port()),
                        ("foot_loads", loads.get_output_port()),
-                       ("ankle_reference", ankle.get_output_port())):
+                       ("ankle_reference", ankle.get_output_port()),
+                       *chain.logged()):
         logger = LogVectorOutput(port, builder, period)
         logger.set_name(f"log_{name}")
         loggers[name] = logger
@@ -308,10 +390,15 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
                        ("sliding_variables", smc.GetOutputPort("sliding_variables")),
                        ("trunk_reference", outer.GetOutputPort("trunk_motor_reference"))):
         builder.ExportOutput(port, name)
+    from biped_zmp.monitors import add_monitors
+
+    monitors = add_monitors(builder, plant, estimator, smc, outer, tipping=config.tipping,
+                            guard=config.numerical_guard, extra_guarded=chain.guarded())
     diagram = builder.Build()
     diagram.set_name("biped_zmp_cascade")
     return CascadeDiagram(diagram=diagram, plant=plant, estimator=estimator, inner_loop=smc,
-                          outer_loop=outer, loggers=loggers, config=config, initial_state=x0)
+                          outer_loop=outer, loggers=loggers, config=config, initial_state=x0,
+                          monitors=monitors, sensor_chain=chain)
 
 
 def smc_period(config: CascadeConfig) -> float:

@@ -170,25 +170,30 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("bench", "benchmarks of issue 6 (prints a table, writes bench.json)", cmd_bench)
     p.add_argument("--quick", action="store_true", help="short smoke runs")
     p.add_argument("--parts", default="abcde", help="which measurements (default abcde)")
-    p = add("campaign", "Monte Carlo campaign over the prototype's uncertainty", cmd_campaign)
-    p.add_argument("--scenario", default="e1_load_steps", help="scenario name or YAML")
-    p.add_argument("--samples", type=_positive_int, default=200, help="number of prototypes")
-    p.add_argument("--seed", type=int, default=0, help="random seed")
-    p.add_argument("--jobs", type=_positive_int, default=2, help="worker processes")
+    from biped_zmp.validation_cli import add_campaign_parser
+
+    add_campaign_parser(sub)  # issue 7: resumable Monte Carlo campaign (--scenario/--jobs too)
     return parser
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if hasattr(args, "duration") and not args.duration > 0:
+    from biped_zmp.validation_cli import UsageError, one_line_errors
+
+    # argparse errors (unknown option, bad value) as one line and exit code 2, no usage dump.
+    parser = one_line_errors(build_parser())
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as error:
+        print(f"{error.prog}: error: {error.message}", file=sys.stderr)
+        return 2
+    if getattr(args, "duration", None) is not None and not args.duration > 0:
         print(f"biped-zmp: error: --duration = {args.duration} is outside the allowed range: "
               "> 0 s", file=sys.stderr)
         return 2
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError) as error:  # user errors: one line, exit 2
-        print(f"biped-zmp: error: {error}".splitlines()[0], file=sys.stderr)
+    except (ValueError, OSError) as error:  # user errors: one line, exit 2
+        print("biped-zmp: error: " + " ".join(str(error).split()), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("biped-zmp: interrupted; finished runs are cached under --out", file=sys.stderr)

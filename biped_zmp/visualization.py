@@ -400,11 +400,27 @@ def add_prototype(plant, params: PrototypeParams | None = None):
     return parser.AddModelsFromString(text, "urdf")[0]
 
 
+_MESHCAT = {}  # pid -> the process's one Meshcat server
+
+
 def make_meshcat():
-    """A Meshcat server listening on loopback only, on an ephemeral port."""
+    """The process's Meshcat server (loopback only, ephemeral port), cleared for reuse.
+
+    One server per process, never released: Drake's Meshcat aborts the process when it is
+    destroyed off the main thread (``meshcat.cc ~Impl IsThread(main_thread_id_)``), which a
+    garbage collection on a worker thread (e.g. a process pool's manager) can trigger.
+    """
+    import os
+
     from pydrake.geometry import Meshcat, MeshcatParams
 
-    return Meshcat(MeshcatParams(host="localhost", port=0))
+    meshcat = _MESHCAT.get(os.getpid())
+    if meshcat is None:
+        meshcat = _MESHCAT[os.getpid()] = Meshcat(MeshcatParams(host="localhost", port=0))
+    else:
+        meshcat.Delete()
+        meshcat.DeleteRecording()
+    return meshcat
 
 
 def joint_positions(log, params: PrototypeParams | None, plant):

@@ -1,3 +1,21 @@
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+import gc
+
+import pytest
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _collect_garbage_on_the_main_thread():
+    """Collect reference cycles after each test module, on the main thread.
+
+    Drake's Meshcat aborts the process when it is destroyed off the main thread
+    (meshcat.cc ~Impl: ``IsThread(main_thread_id_)``).  A Meshcat left in a reference cycle
+    by the visualization/report tests was collected by a ProcessPoolExecutor's manager
+    thread in test_identification (``Fatal Python error: Aborted``, 1 run in 3).
+    """
+    yield
+    gc.collect()
