@@ -101,6 +101,32 @@ def write_report_md(out_dir: Path, metrics: dict) -> Path:
                 lines.append(f"| {g.get('controller')} | {g.get('weight')} | "
                              f"{_fmt(g.get('peak'))} | {_fmt(g.get('peak_frequency_rad_s'))} | "
                              f"{g.get('passes')} |")
+    camp = metrics.get("campaign", {}).get("scenarios", {})
+    if camp:
+        lines += ["", "## Monte Carlo campaign over the prototype's uncertainty", "",
+                  "| scenario | runs | fraction stable | falls | numerical failures | "
+                  "settling time p05 / median / p95 [s] | margin median / p95 / max |",
+                  "|---|---|---|---|---|---|---|"]
+        for name, c in camp.items():
+            st, mg = c.get("settling_time_s") or {}, c.get("margin") or {}
+            lines.append(f"| {name} | {c.get('n_runs')} | {_fmt(c.get('fraction_stable'))} | "
+                         f"{c.get('falls')} | {c.get('numerical_failures')} | "
+                         f"{_fmt(st.get('p05'))} / {_fmt(st.get('median'))} / "
+                         f"{_fmt(st.get('p95'))} | {_fmt(mg.get('median'))} / "
+                         f"{_fmt(mg.get('p95'))} / {_fmt(mg.get('max'))} |")
+        sg = metrics.get("campaign", {}).get("small_gain") or {}
+        test = sg.get("test") or {}
+        if test:
+            lines += ["", f"Small-gain prediction (eq. 16 on eq. 9, eq. 10 weight): "
+                          f"||W_G T|| = {_fmt(test.get('peak'))} at "
+                          f"{_fmt(test.get('peak_frequency_rad_s'))} rad/s, passes: "
+                          f"{test.get('passes')}; per-sample index below 1 for "
+                          f"{_fmt(sg.get('fraction_index_below_1'))} of the samples, while "
+                          "the fraction stable is as in the table (the condition is only "
+                          "sufficient)."]
+    falls = metrics.get("experiment_falls")
+    if falls is not None:
+        lines += ["", f"Falls in the experiment runs (true ZMP at a foot edge): {falls}"]
     red = metrics.get("reduction")
     if red:
         lines += ["", "## Stochastic balanced truncation against eq. 16", "", "```",
@@ -118,6 +144,25 @@ def write_report_md(out_dir: Path, metrics: dict) -> Path:
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def run_default_campaign(out_dir: Path, *, jobs: int = 2, say=print, n_samples: int = 200,
+                         seed: int = 2024) -> dict:
+    """Issue 7's campaign: ``n_samples`` sampled prototypes on E1 and E3 on the batched path.
+
+    Sensor noise is left out (the batched path has none; noisy samples would need the Drake
+    path, about 4 s CPU each).  Resumes from ``out_dir/results.jsonl``.
+    """
+    from biped_zmp.campaign import CampaignSpec, ParameterRanges, run_campaign, summarize
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    spec = CampaignSpec(scenarios=("E1", "E3"), n_samples=n_samples, seed=seed, chunk_size=50,
+                        ranges=ParameterRanges(force_noise_max_N=0.0))
+    path = out_dir / "results.jsonl"
+    run_campaign(spec, path, max_workers=jobs)
+    summary = summarize(path, out_dir)
+    say(f"Monte Carlo campaign: {n_samples} prototypes on E1 and E3")
+    return summary
 
 
 def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = True,
@@ -174,11 +219,19 @@ def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = 
         summary["figures"] = [str(p) for p in plot_experiment(result, out / "figures")]
         metrics["experiments"][result.name] = summary
         metrics["claims"].extend(dict(c, experiment=result.name) for c in result.claims)
+        for (case, loop) in result.runs:
+            z = result.log(case, loop)["true_zmp"]
+            metrics.setdefault("experiment_falls", 0)
+            metrics["experiment_falls"] += int(abs(z).max() >= 1.0)
         cases = list(result.metrics)
         if cases:
             logs[f"{result.name}_{cases[0]}"] = result.log(cases[0])
         say(f"experiment {i}/{len(EXPERIMENTS)}: {result.name}")
     timing["experiments"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    metrics["campaign"] = run_default_campaign(out / "campaign", jobs=jobs, say=say)
+    timing["campaign"] = time.perf_counter() - t
 
     metrics["versions"] = _versions()
     metrics["model_fingerprint"] = model_fingerprint()
