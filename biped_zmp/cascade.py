@@ -54,6 +54,25 @@ def default_regulator():
     return paper_regulator("eq16")
 
 
+def connect_motor_references(builder, ankle_reference_port, outer, smc) -> None:
+    """Route the ankle reference (pos, speed, acc) and the outer loop's trunk reference to the
+    sliding-mode controller's ``motor_reference`` (MotorReference layout), and the ankle's
+    reference speed to the outer loop's feedforward input.  C++ primitives only."""
+    ankle_speed = builder.AddSystem(MatrixGain(np.array([[0.0, 1.0, 0.0]])))
+    builder.Connect(ankle_reference_port, ankle_speed.get_input_port())
+    builder.Connect(ankle_speed.get_output_port(), outer.GetInputPort("ankle_reference_speed"))
+    # [ankle (pos, speed, acc), trunk (pos, speed, acc)] -> MotorReference layout.
+    mux = builder.AddSystem(Multiplexer([3, 3]))
+    builder.Connect(ankle_reference_port, mux.get_input_port(0))
+    builder.Connect(outer.GetOutputPort("trunk_motor_reference"), mux.get_input_port(1))
+    permute = np.zeros((6, 6))
+    for row, col in enumerate((0, 3, 1, 4, 2, 5)):
+        permute[row, col] = 1.0
+    reorder = builder.AddSystem(MatrixGain(permute))
+    builder.Connect(mux.get_output_port(), reorder.get_input_port())
+    builder.Connect(reorder.get_output_port(), smc.GetInputPort("motor_reference"))
+
+
 def default_outer_loop_params(prototype: PrototypeParams, **overrides) -> ZmpControllerParams:
     """The outer-loop parameters the cascade uses unless ``CascadeConfig.outer_loop`` is given.
 
@@ -348,19 +367,7 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
         builder.Connect(zero.get_output_port(), estimator.get_force_noise_input_port())
     builder.Connect(chain.zmp_port, outer.GetInputPort("zmp_measured"))
     builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
-    ankle_speed = builder.AddSystem(MatrixGain(np.array([[0.0, 1.0, 0.0]])))
-    builder.Connect(ankle.get_output_port(), ankle_speed.get_input_port())
-    builder.Connect(ankle_speed.get_output_port(), outer.GetInputPort("ankle_reference_speed"))
-    # [ankle (pos, speed, acc), trunk (pos, speed, acc)] -> MotorReference layout.
-    mux = builder.AddSystem(Multiplexer([3, 3]))
-    builder.Connect(ankle.get_output_port(), mux.get_input_port(0))
-    builder.Connect(outer.GetOutputPort("trunk_motor_reference"), mux.get_input_port(1))
-    permute = np.zeros((6, 6))
-    for row, col in enumerate((0, 3, 1, 4, 2, 5)):
-        permute[row, col] = 1.0
-    reorder = builder.AddSystem(MatrixGain(permute))
-    builder.Connect(mux.get_output_port(), reorder.get_input_port())
-    builder.Connect(reorder.get_output_port(), smc.GetInputPort("motor_reference"))
+    connect_motor_references(builder, ankle.get_output_port(), outer, smc)
 
     period = config.log_period_s
     loggers = {}

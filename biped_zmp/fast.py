@@ -47,7 +47,8 @@ from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, Log
 from pydrake.trajectories import PiecewisePolynomial
 
 from biped_zmp.cascade import (CascadeConfig, CascadeDiagram, _initial_state,
-                               default_outer_loop_params, default_regulator)
+                               connect_motor_references, default_outer_loop_params,
+                               default_regulator)
 from biped_zmp.disturbances import AnkleReferenceSource, FootLoadSource, PlatformMotionSource
 from biped_zmp.inner_loop import SlidingModeController
 from biped_zmp.plant import BipedPlant, _Constants, evaluate_prototype, holding_voltage
@@ -213,18 +214,7 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
     builder.Connect(zero.get_output_port(), estimator.GetInputPort("force_noise"))
     builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp_measured"))
     builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
-    ankle_speed = builder.AddSystem(MatrixGain(np.array([[0.0, 1.0, 0.0]])))
-    builder.Connect(ankle.get_output_port(), ankle_speed.get_input_port())
-    builder.Connect(ankle_speed.get_output_port(), outer.GetInputPort("ankle_reference_speed"))
-    mux = builder.AddSystem(Multiplexer([3, 3]))
-    builder.Connect(ankle.get_output_port(), mux.get_input_port(0))
-    builder.Connect(outer.GetOutputPort("trunk_motor_reference"), mux.get_input_port(1))
-    permute = np.zeros((6, 6))
-    for row, col in enumerate((0, 3, 1, 4, 2, 5)):
-        permute[row, col] = 1.0
-    reorder = builder.AddSystem(MatrixGain(permute))
-    builder.Connect(mux.get_output_port(), reorder.get_input_port())
-    builder.Connect(reorder.get_output_port(), smc.GetInputPort("motor_reference"))
+    connect_motor_references(builder, ankle.get_output_port(), outer, smc)
 
     ports = {
         "state": plant.GetOutputPort("state"),
