@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from biped_zmp.analysis_commands import identify_command
+from biped_zmp.pipeline.frequency import identify_command
 
 
 def main(argv=None) -> int:

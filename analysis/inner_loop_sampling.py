@@ -5,7 +5,7 @@ Prints four tables:
 (a) the linear sampled loop (eqs. 3-8 linearised at rest, inside the boundary layer, no
     saturation): spectral radius of the closed-loop transition matrix against a scale on the
     plant's inertia, against an armature lag, and the critical inertia factor / sample period;
-(b) the nonlinear loop on :class:`~biped_zmp.motor_space_plant.MotorSpacePlant` with the
+(b) the nonlinear loop on :class:`~biped_zmp.model.motor_space_plant.MotorSpacePlant` with the
     amplifier saturation U_max: chatter band (e, e_dot, phi), boundary-layer occupancy and the
     tracking error of a 1 rad/s, 50-motor-rad sinusoid on the trunk (ankle at its centre);
 (c) the unsaturated nonlinear loop (divergence);
@@ -24,12 +24,12 @@ import time
 
 import numpy as np
 
-from biped_zmp.estimated_model import EstimatedMotorModel
-from biped_zmp.inner_loop import DEFAULT_VOLTAGE_LIMIT_V, SlidingModeGains, sampled_loop
-from biped_zmp.motor_space_plant import build_inner_loop_study, tracking_metrics
+from biped_zmp.paper.estimated_model import EstimatedMotorModel
+from biped_zmp.control.inner_loop import DEFAULT_VOLTAGE_LIMIT_V, SlidingModeGains, sampled_loop
+from biped_zmp.model.motor_space_plant import build_inner_loop_study, tracking_metrics
 
 
-ARMATURE_R_OHM = 4.0  # the lead's true motor (biped_zmp.params.MotorParams)
+ARMATURE_R_OHM = 4.0  # the lead's true motor (biped_zmp.model.params.MotorParams)
 ARMATURE_BACK_EMF = 0.02  # V s/rad
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from biped_zmp.analysis_commands import nyquist_command
+from biped_zmp.pipeline.frequency import nyquist_command
 
 
 def main(argv=None) -> int:

@@ -3,7 +3,7 @@ and compare with the printed eq. 16.  Usage: python analysis/reduce.py"""
 
 import argparse
 
-from biped_zmp.reduction_report import format_comparison, reduction_comparison
+from biped_zmp.report.reduction_report import format_comparison, reduction_comparison
 
 if __name__ == "__main__":
     argparse.ArgumentParser(description=__doc__).parse_args()

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from biped_zmp.analysis_commands import synthesize_command
+from biped_zmp.pipeline.frequency import synthesize_command
 
 
 def main(argv=None) -> int:

@@ -5,7 +5,7 @@ Three discrete-time ``ct.nlsys`` blocks with ``dt = 0.9e-3`` s, connected by sig
 
 * ``prototype``: the plant and the force-sensor chain.  Its update takes one third-order
   Runge-Kutta step (Drake's ``RungeKutta3Integrator`` tableau) of the plant
-  (:func:`biped_zmp.plant.evaluate_prototype` on floats) together with the load-cell filter
+  (:func:`biped_zmp.model.plant.evaluate_prototype` on floats) together with the load-cell filter
   ``z' = A z + B f`` of each cell and the held-ZMP state, the voltage held over the step; the
   disturbance (the foot load) is evaluated at the stage times.  Outputs: motor state and
   measured ZMP (functions of the state: no feedthrough).
@@ -30,10 +30,10 @@ import time
 import control as ct
 import numpy as np
 
-from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.disturbances import FootLoad
-from biped_zmp.inner_loop import SlidingModeController
-from biped_zmp.plant import _Constants, evaluate_prototype
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.model.disturbances import FootLoad
+from biped_zmp.control.inner_loop import SlidingModeController
+from biped_zmp.model.plant import _Constants, evaluate_prototype
 
 
 def e1_config(log_period_s: float = 0.9e-3) -> CascadeConfig:

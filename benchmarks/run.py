@@ -11,7 +11,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from biped_zmp.bench import main  # noqa: E402
+from biped_zmp.bench.benchmarks import main  # noqa: E402
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,5 +1,5 @@
 import sys
 
-from biped_zmp.cli import main
+from biped_zmp.cli.main import main
 
 sys.exit(main())

@@ -9,7 +9,7 @@ each claim's verdict.
 
 import argparse
 
-from biped_zmp.experiments import run_and_report
+from biped_zmp.experiments.runs import run_and_report
 
 
 def main(argv=None):

@@ -7,23 +7,23 @@ import math
 import control as ct
 import pytest
 
-from biped_zmp import paper_models as pm
-from biped_zmp.batch import BatchCascade
-from biped_zmp.campaign import CampaignSpec, ParameterRanges, run_campaign, sample_prototypes
-from biped_zmp.cascade import CascadeConfig
-from biped_zmp.disturbances import FootLoad, PlatformProfile, PlatformSinusoid, PlatformStep
-from biped_zmp.faults import (EndStopFault, FaultSpec, LoadCellFault, LoadCellFaultInjector,
+from biped_zmp.paper import equations as pm
+from biped_zmp.simulation.batch import BatchCascade
+from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign, sample_prototypes
+from biped_zmp.simulation.cascade import CascadeConfig
+from biped_zmp.model.disturbances import FootLoad, PlatformProfile, PlatformSinusoid, PlatformStep
+from biped_zmp.simulation.faults import (EndStopFault, FaultSpec, LoadCellFault, LoadCellFaultInjector,
                               MotorVoltageFault, PlausibilityParams)
-from biped_zmp.hinf import MixedSensitivityWeights, validate_weights
-from biped_zmp.inner_loop import SlidingModeGains
-from biped_zmp.monitors import GuardedSignal, NumericalGuard, RunOutcome, TippingParams
-from biped_zmp.params import (EndStopParams, FootParams, JointComplianceParams, LinkParams,
+from biped_zmp.design.hinf import MixedSensitivityWeights, validate_weights
+from biped_zmp.control.inner_loop import SlidingModeGains
+from biped_zmp.simulation.monitors import GuardedSignal, NumericalGuard, RunOutcome, TippingParams
+from biped_zmp.model.params import (EndStopParams, FootParams, JointComplianceParams, LinkParams,
                               MotorParams, PlatformParams, PrototypeParams)
-from biped_zmp.reduction import stochastic_balanced_truncation
-from biped_zmp.scenarios import FootLoadSpec, Scenario
-from biped_zmp.sensors import ForceSensorParams
-from biped_zmp.smart import SmartLinkageParams
-from biped_zmp.zmp_controller import ZmpControllerParams
+from biped_zmp.design.reduction import stochastic_balanced_truncation
+from biped_zmp.experiments.scenarios import FootLoadSpec, Scenario
+from biped_zmp.model.sensors import ForceSensorParams
+from biped_zmp.model.smart import SmartLinkageParams
+from biped_zmp.control.zmp_controller import ZmpControllerParams
 
 _WG = pm.uncertainty_weight_wg()
 _WP = ct.tf([0.5, 4.0], [1.0, 0.02])
@@ -31,7 +31,7 @@ _LINK = dict(mass_kg=3.0, length_m=0.25, com_distance_m=0.05, inertia_about_com_
 
 #: (id, callable, exception type, substring the message must contain: the field)
 BAD_INPUTS = [
-    # True prototype parameters (biped_zmp.params).
+    # True prototype parameters (biped_zmp.model.params).
     ("motor_voltage_limit", lambda: MotorParams(voltage_limit_V=0.0), ValueError,
      "voltage_limit_V"),
     ("motor_rotor_inertia", lambda: MotorParams(rotor_inertia_kg_m2=-1.0), ValueError,
@@ -196,7 +196,7 @@ def _bad_fault():
 
 
 @pytest.mark.skipif(not hasattr(CascadeConfig(), "faults"),
-                    reason="cascade integration of biped_zmp.monitors/faults not applied yet")
+                    reason="cascade integration of biped_zmp.simulation.monitors/faults not applied yet")
 @pytest.mark.parametrize("make, field", [row[1:] for row in _INTEGRATED],
                          ids=[row[0] for row in _INTEGRATED])
 def test_integrated_cascade_fields_are_validated(make, field):
@@ -207,12 +207,13 @@ def test_integrated_cascade_fields_are_validated(make, field):
 
 # ------------------------------------------------------------------ the CLI
 def _cli_main():
-    """The entry point: ``biped_zmp.cli.main`` once it runs through
-    :mod:`biped_zmp.validation_cli` (one-line argparse errors, the full ``campaign``
-    subcommand), else :func:`biped_zmp.validation_cli.main` (what it will become)."""
+    """The entry point: ``biped_zmp.cli.main.main`` once it runs through
+    :mod:`biped_zmp.cli.arguments` (one-line argparse errors, the full ``campaign``
+    subcommand), else :func:`biped_zmp.cli.arguments.main` (what it will become)."""
     import inspect
 
-    from biped_zmp import cli, validation_cli
+    from biped_zmp.cli import main as cli
+    from biped_zmp.cli import arguments as validation_cli
 
     if "validation_cli" in inspect.getsource(cli):
         return cli.main

@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from biped_zmp.batch import BatchCascade
-from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.disturbances import FootLoad, PlatformStep
-from biped_zmp.params import PrototypeParams
+from biped_zmp.simulation.batch import BatchCascade
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.model.disturbances import FootLoad, PlatformStep
+from biped_zmp.model.params import PrototypeParams
 
 
 def _config(**kw):
@@ -16,7 +16,7 @@ def _config(**kw):
 
 
 # The saturated relay inner loop amplifies a roundoff difference about 12-fold per unsaturated
-# sample (spectral radius 11.9, biped_zmp.inner_loop), so two paths that differ only in the
+# sample (spectral radius 11.9, biped_zmp.control.inner_loop), so two paths that differ only in the
 # order of floating-point operations agree to 1e-9 for some tens of milliseconds after the
 # first disturbance and then only statistically.
 EXACT_WINDOW_S = 0.085

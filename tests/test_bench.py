@@ -1,8 +1,8 @@
 """The fast paths of issue 6 against the reference path, and the benchmark harness.
 
-Reference: the Drake diagram of :func:`biped_zmp.cascade.build_cascade_diagram` (fixed-step
-RK3, Python LeafSystems).  Fast paths: the C++ variant (:mod:`biped_zmp.fast`), the batch
-path in floats and vectorised (:mod:`biped_zmp.batch`), and the python-control peer
+Reference: the Drake diagram of :func:`biped_zmp.simulation.cascade.build_cascade_diagram` (fixed-step
+RK3, Python LeafSystems).  Fast paths: the C++ variant (:mod:`biped_zmp.simulation.cxx`), the batch
+path in floats and vectorised (:mod:`biped_zmp.simulation.batch`), and the python-control peer
 (``benchmarks/peer_python_control.py``).
 
 Stated tolerance (as in tests/test_batch.py): the saturated relay inner loop amplifies a
@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biped_zmp.batch import BatchCascade, simulate_batch
-from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.disturbances import FootLoad
-from biped_zmp.params import PrototypeParams
+from biped_zmp.simulation.batch import BatchCascade, simulate_batch
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.model.disturbances import FootLoad
+from biped_zmp.model.params import PrototypeParams
 
 LOAD_TIME_S = 0.05
 EXACT_WINDOW_S = 0.085
@@ -56,7 +56,7 @@ def test_float_path_of_evaluate_prototype_equals_generic_path():
     """The plant's float fast path (Python floats, plain branches) against the same function
     on AutoDiffXd (pydrake.math, where_greater): the same operations, the same values."""
     from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
-    from biped_zmp.plant import _Constants, evaluate_prototype, static_equilibrium_state
+    from biped_zmp.model.plant import _Constants, evaluate_prototype, static_equilibrium_state
 
     p = PrototypeParams()
     K = _Constants(p)
@@ -75,8 +75,8 @@ def test_float_path_of_evaluate_prototype_equals_generic_path():
 
 # ------------------------------------------------------------------------- C++ variant
 def test_symbolic_estimator_equals_python_estimator():
-    from biped_zmp.fast import ESTIMATOR_OUTPUTS, symbolic_estimator
-    from biped_zmp.sensors import ForceSensorParams, ForceSensorZmpEstimator
+    from biped_zmp.simulation.cxx import ESTIMATOR_OUTPUTS, symbolic_estimator
+    from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 
     est = ForceSensorZmpEstimator(ForceSensorParams(), initial_cell_forces_N=(140.0, 150.0))
     cxx = symbolic_estimator(est)
@@ -104,8 +104,8 @@ def test_symbolic_estimator_equals_python_estimator():
 
 def test_symbolic_sliding_mode_law_equals_control():
     from pydrake.systems.analysis import Simulator
-    from biped_zmp.fast import symbolic_sliding_mode
-    from biped_zmp.inner_loop import SlidingModeController
+    from biped_zmp.simulation.cxx import symbolic_sliding_mode
+    from biped_zmp.control.inner_loop import SlidingModeController
 
     smc = SlidingModeController()
     cxx = symbolic_sliding_mode(smc)
@@ -129,7 +129,7 @@ def test_symbolic_sliding_mode_law_equals_control():
 def test_cxx_cascade_matches_reference_diagram(reference):
     """Same loop, ports, loggers and time grid; same trajectory to 1e-9 until the load sets
     the relay loop chattering, then statistically (stated tolerance above)."""
-    from biped_zmp.fast import build_cascade_diagram_cxx
+    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx
 
     fast = build_cascade_diagram_cxx(_config()).simulate(1.0)
     np.testing.assert_array_equal(fast.t, reference.t)
@@ -145,7 +145,7 @@ def test_cxx_cascade_matches_reference_diagram(reference):
 
 
 def test_cxx_cascade_rejects_noise():
-    from biped_zmp.fast import build_cascade_diagram_cxx
+    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx
 
     with pytest.raises(ValueError, match="force_noise_std_N"):
         build_cascade_diagram_cxx(_config(force_noise_std_N=1.0))
@@ -206,7 +206,7 @@ def test_excited_batch_scalar_equals_vectorized():
 
 
 def test_perturbed_configs_are_seeded_and_within_spread():
-    from biped_zmp.bench import perturbed_configs
+    from biped_zmp.bench.benchmarks import perturbed_configs
 
     a, b = perturbed_configs(5, seed=4), perturbed_configs(5, seed=4)
     base = PrototypeParams()
@@ -218,7 +218,7 @@ def test_perturbed_configs_are_seeded_and_within_spread():
 
 
 def test_simulate_batch_two_workers_equals_one():
-    from biped_zmp.bench import perturbed_configs
+    from biped_zmp.bench.benchmarks import perturbed_configs
 
     configs = perturbed_configs(4, seed=1)
     one = simulate_batch(configs, 0.02, workers=1, mode="vectorized")
@@ -246,7 +246,7 @@ def test_python_control_peer_matches_reference(reference):
 
 # -------------------------------------------------------------------- the sweep (c)
 def test_sweep_plan_covers_every_point_once():
-    from biped_zmp.bench import plan_sweep, sweep_windows
+    from biped_zmp.bench.benchmarks import plan_sweep, sweep_windows
 
     w = np.logspace(-1, math.log10(30.0), 20)
     windows = sweep_windows(w)
@@ -267,7 +267,7 @@ def test_quick_sweep_reads_eq9_at_low_frequency():
     response is eq. 9's within 10 % (README: model within 0.1 dB of eq. 9 up to 2 rad/s,
     the ankle coupling adds a few per cent at small amplitude)."""
     import control as ct
-    from biped_zmp.bench import identification_sweep
+    from biped_zmp.bench.benchmarks import identification_sweep
 
     sweep = identification_sweep((20.0, 100.0), [2.0, 30.0], workers=1, settle_time_s=1.0,
                                  min_measure_time_s=1.0)
@@ -284,7 +284,7 @@ def test_quick_sweep_reads_eq9_at_low_frequency():
 
 # ------------------------------------------------------------------ the harness itself
 def test_run_benchmarks_quick_writes_json(tmp_path):
-    from biped_zmp.bench import TARGETS, run_benchmarks
+    from biped_zmp.bench.benchmarks import TARGETS, run_benchmarks
 
     out = tmp_path / "bench.json"
     report = run_benchmarks(out, quick=True, parts="ab", print_table=False)
@@ -304,8 +304,8 @@ def test_batch_sweep_point_matches_drake_identification_experiment():
     (C++ Sine set point, fixed-step RK2): the same G_ref and G_motor within 0.5 % and 0.3 deg
     (the integrators differ; identification.py measured RK2 against error control to 1.5e-3).
     On the full default sweep the two agree at 0.1 rad/s to 0.01 dB and 0.1 deg."""
-    identification = pytest.importorskip("biped_zmp.identification")
-    from biped_zmp.bench import identification_sweep
+    identification = pytest.importorskip("biped_zmp.sysid.identification")
+    from biped_zmp.bench.benchmarks import identification_sweep
 
     a, w = 50.0, 5.0
     cfg = identification.SineExperimentConfig(amplitudes_motor_rad=(a,),

@@ -13,12 +13,12 @@ import time
 import numpy as np
 import pytest
 
-from biped_zmp.campaign import (CampaignSpec, InlineExecutor, ParameterRanges, read_results,
+from biped_zmp.experiments.campaign import (CampaignSpec, InlineExecutor, ParameterRanges, read_results,
                                 run_campaign, run_chunk, sample_prototypes,
                                 small_gain_prediction, summarize, trunk_zmp_model)
-from biped_zmp.cascade import CascadeConfig
-from biped_zmp.params import PrototypeParams
-from biped_zmp.smart import SmartLinkage
+from biped_zmp.simulation.cascade import CascadeConfig
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.smart import SmartLinkage
 
 NO_NOISE = ParameterRanges(force_noise_max_N=0.0)
 
@@ -149,7 +149,7 @@ def test_dask_local_cluster_executor(tmp_path):
 
 _CHILD = """
 import json, sys
-from biped_zmp.campaign import CampaignSpec, run_campaign
+from biped_zmp.experiments.campaign import CampaignSpec, run_campaign
 run_campaign(CampaignSpec.from_dict(json.loads(sys.argv[1])), sys.argv[2], max_workers=2)
 """
 

@@ -6,13 +6,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from biped_zmp.cascade import (PAPER_ERROR_SIGN, PAPER_SCALING, CascadeConfig,
+from biped_zmp.simulation.cascade import (PAPER_ERROR_SIGN, PAPER_SCALING, CascadeConfig,
                                build_cascade_diagram, default_regulator)
-from biped_zmp.disturbances import FootLoad
-from biped_zmp.inner_loop import SlidingModeController, add_sinusoidal_motor_reference
-from biped_zmp.params import PrototypeParams
-from biped_zmp.plant import BipedPlant
-from biped_zmp.zmp_controller import paper_eq16_regulator
+from biped_zmp.model.disturbances import FootLoad
+from biped_zmp.control.inner_loop import SlidingModeController, add_sinusoidal_motor_reference
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.plant import BipedPlant
+from biped_zmp.control.zmp_controller import paper_eq16_regulator
 
 import control as ct
 
@@ -95,7 +95,7 @@ def test_printed_eq16_is_for_scaled_plant_and_measured_minus_reference_error():
 
 
 def test_error_sign_agrees_with_hinf_reading():
-    from biped_zmp import hinf
+    from biped_zmp.design import hinf
 
     # hinf documents the printed controllers' convention as e = zmp - zmp_ref.
     assert hinf.ZMP_MINUS_REF == "zmp - zmp_ref" and PAPER_ERROR_SIGN == -1
@@ -104,7 +104,7 @@ def test_error_sign_agrees_with_hinf_reading():
 def test_our_reduced_regulator_stabilises_eq9_and_the_prototype():
     """Our synthesized (eq. 14), BST-reduced (6th order) regulator: stable on eq. 9 and it
     brings the simulated prototype back after a 1 kg load at the foot front."""
-    from biped_zmp.outer_loop_design import design_reduced_regulator
+    from biped_zmp.design.chain import design_reduced_regulator
 
     design = design_reduced_regulator(6)
     assert ct.poles(design.reduced_unscaled).size == 6

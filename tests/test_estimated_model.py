@@ -8,7 +8,7 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 
-from biped_zmp.estimated_model import EstimatedMotorModel
+from biped_zmp.paper.estimated_model import EstimatedMotorModel
 
 # Configurations: centre, +-200 motor rad on both motors, and mixed.
 CONFIGS = [(50.0, 270.0), (250.0, 470.0), (-150.0, 70.0), (250.0, 70.0), (-150.0, 470.0),

@@ -16,9 +16,9 @@ import os
 import numpy as np
 import pytest
 
-from biped_zmp import experiments as X
-from biped_zmp.params import PrototypeParams
-from biped_zmp.scenarios import load_scenario
+from biped_zmp.experiments import runs as X
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.experiments.scenarios import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -182,7 +182,7 @@ def test_metrics_json_has_one_entry_per_experiment_with_claims(cache_dir, e2, tm
 
 
 def test_figures_are_written_as_png_and_svg(e1_case, e2, tmp_path):
-    from biped_zmp.experiment_figures import plot_experiment
+    from biped_zmp.report.experiment_figures import plot_experiment
 
     paths = plot_experiment(e1_case, tmp_path) + plot_experiment(e2, tmp_path)
     names = {p.name for p in paths}
@@ -204,7 +204,7 @@ def test_a_user_file_runs_the_same_way(tmp_path):
     p = PrototypeParams()
     expected = 0.7 * -0.05 / (p.total_mass_kg + 0.7) / 0.1
     assert cm["open"]["events"][0]["open_loop_step"] == pytest.approx(expected, rel=0.05)
-    from biped_zmp.experiment_figures import plot_experiment
+    from biped_zmp.report.experiment_figures import plot_experiment
 
     assert len(plot_experiment(result, tmp_path / "out")) == 2
 

@@ -10,18 +10,18 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.disturbances import FootLoad
-from biped_zmp.faults import (EndStopFault, FaultSpec, LoadCellFault, LoadCellFaultInjector,
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.model.disturbances import FootLoad
+from biped_zmp.simulation.faults import (EndStopFault, FaultSpec, LoadCellFault, LoadCellFaultInjector,
                               MotorVoltageFault, PlausibilityParams, SensorPlausibilityMonitor,
                               apply_fault_spec, nominal_weight_N, with_joint_on_end_stop,
                               with_motor_voltage_limit)
-from biped_zmp.plant import _Constants
+from biped_zmp.model.plant import _Constants
 
 T = 0.9e-3
 integrated = pytest.mark.skipif(
     not hasattr(CascadeConfig(), "faults"),
-    reason="cascade integration of biped_zmp.monitors/faults not applied yet")
+    reason="cascade integration of biped_zmp.simulation.monitors/faults not applied yet")
 
 
 def _cells_with_chatter(t_end=2.0):

@@ -7,8 +7,8 @@ import pytest
 import control as ct
 from numpy.testing import assert_allclose
 
-from biped_zmp import hinf
-from biped_zmp import paper_models as pm
+from biped_zmp.design import hinf
+from biped_zmp.paper import equations as pm
 
 W = np.logspace(-2, 3, 400)  # rad/s, for frequency-response comparisons
 

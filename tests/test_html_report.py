@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from biped_zmp.diagram_svg import (GraphvizNotFound, diagram_svg, ensure_graphviz, hide_systems,
+from biped_zmp.report.diagram_svg import (GraphvizNotFound, diagram_svg, ensure_graphviz, hide_systems,
                                    inline_svg)
-from biped_zmp.html_report import claim_rows, verdict_class, write_report_html
+from biped_zmp.report.html_report import claim_rows, verdict_class, write_report_html
 
 import browser
 
@@ -49,7 +49,7 @@ def test_claim_rows_accept_the_shapes_in_use():
 
 
 def test_ensure_graphviz_explains_when_it_cannot_install(monkeypatch):
-    import biped_zmp.diagram_svg as ds
+    import biped_zmp.report.diagram_svg as ds
 
     monkeypatch.setattr(ds, "find_dot", lambda: None)
     with pytest.raises(GraphvizNotFound, match="apt-get install -y graphviz"):
@@ -62,7 +62,7 @@ def cascade_svg(tmp_path_factory):
         ensure_graphviz()
     except GraphvizNotFound as error:
         pytest.skip(str(error))
-    from biped_zmp.cascade import build_cascade_diagram
+    from biped_zmp.simulation.cascade import build_cascade_diagram
 
     path = tmp_path_factory.mktemp("diagram") / "cascade.svg"
     return diagram_svg(build_cascade_diagram().diagram, path, max_depth=1,
@@ -81,7 +81,7 @@ def test_diagram_svg_draws_the_cascade(cascade_svg):
 
 
 def test_hide_systems_drops_nodes_and_their_edges():
-    from biped_zmp.cascade import build_cascade_diagram
+    from biped_zmp.simulation.cascade import build_cascade_diagram
 
     dot = build_cascade_diagram().diagram.GetGraphvizString(max_depth=1)
     hidden = hide_systems(dot, "^log_")
@@ -149,9 +149,9 @@ def test_report_renders_in_headless_chromium(report, tmp_path_factory):
 
 
 def test_write_report_bundle(tmp_path):
-    from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
-    from biped_zmp.disturbances import FootLoad
-    from biped_zmp.html_report import write_report_bundle
+    from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+    from biped_zmp.model.disturbances import FootLoad
+    from biped_zmp.report.html_report import write_report_bundle
 
     cascade = build_cascade_diagram(CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.2)]))
     log = cascade.simulate(0.5)

@@ -6,13 +6,13 @@ import control as ct
 import numpy as np
 import pytest
 
-from biped_zmp import paper_models as pm
-from biped_zmp.identification import (DEFAULT_FREQUENCIES_RAD_S, IdentificationResult,
+from biped_zmp.paper import equations as pm
+from biped_zmp.sysid.identification import (DEFAULT_FREQUENCIES_RAD_S, IdentificationResult,
                                       RigidFit, SineExperimentConfig, extract_harmonic,
                                       fit_denominator, fit_lag_group_delay, fit_nominal_model,
                                       fit_rigid_numerator, frd_response, identify_lti,
                                       identify_prototype, make_frd)
-from biped_zmp.linearize import linearize_prototype
+from biped_zmp.sysid.linearize import linearize_prototype
 
 EQ9_ZERO = math.sqrt(144.1 / 7.1)  # 4.505 rad/s, eq. 9
 
@@ -178,7 +178,7 @@ def test_full_identification_calibration_claims(tmp_path):
     zero within 10 % of eq. 9's; the cover bounds every point."""
     import os
 
-    from biped_zmp.uncertainty import uncertainty_cover
+    from biped_zmp.design.uncertainty import uncertainty_cover
 
     # BIPED_ZMP_IDENTIFY_CACHE may point at an existing points/ directory (e.g. the one of
     # `analysis/identify.py`): finished points with the same settings are reused.

@@ -8,10 +8,10 @@ from numpy.testing import assert_allclose
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.systems.analysis import Simulator
 
-from biped_zmp.estimated_model import EstimatedMotorModel
-from biped_zmp.inner_loop import (DEFAULT_VOLTAGE_LIMIT_V, SlidingModeController,
+from biped_zmp.paper.estimated_model import EstimatedMotorModel
+from biped_zmp.control.inner_loop import (DEFAULT_VOLTAGE_LIMIT_V, SlidingModeController,
                                   SlidingModeController_, SlidingModeGains, sampled_loop)
-from biped_zmp.motor_space_plant import (MotorSpacePlant, build_inner_loop_study,
+from biped_zmp.model.motor_space_plant import (MotorSpacePlant, build_inner_loop_study,
                                          tracking_metrics)
 
 MODEL = EstimatedMotorModel()

@@ -8,18 +8,18 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from biped_zmp import hinf
-from biped_zmp import paper_models as pm
-from biped_zmp.analysis_commands import calibration_metrics
-from biped_zmp.cascade import PAPER_ERROR_SIGN
-from biped_zmp.inner_loop import SlidingModeController
-from biped_zmp.linearize import (MixedStateError, OperatingPoint,
+from biped_zmp.design import hinf
+from biped_zmp.paper import equations as pm
+from biped_zmp.pipeline.frequency import calibration_metrics
+from biped_zmp.simulation.cascade import PAPER_ERROR_SIGN
+from biped_zmp.control.inner_loop import SlidingModeController
+from biped_zmp.sysid.linearize import (MixedStateError, OperatingPoint,
                                  build_open_loop_diagram, central_difference_linearization,
                                  check_linearizable, discrete_outer_loop_controller,
                                  drake_linearize, eliminate_motor_states, linearize_prototype,
                                  loop_transfer_functions)
-from biped_zmp.params import PrototypeParams
-from biped_zmp.plant import BipedPlant
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.plant import BipedPlant
 
 
 @pytest.fixture(scope="module")
@@ -184,7 +184,7 @@ def test_calibration_linearized_centre_inside_eq10_and_close_to_eq9(centre):
 
 def test_linearize_along_travel_gain_falls_off_centre():
     """Away from the SMART centre dq/dgamma (and with it |G(0)|) falls."""
-    from biped_zmp.linearize import linearize_along_travel
+    from biped_zmp.sysid.linearize import linearize_along_travel
 
     lins = linearize_along_travel((170.0, 270.0, 370.0))
     dc = [abs(float(np.real(ct.evalfr(l.minimal_trunk_to_zmp(), 0)))) for l in lins]

@@ -1,11 +1,11 @@
-"""biped_zmp.metrics on synthetic signals with closed-form answers."""
+"""biped_zmp.experiments.metrics on synthetic signals with closed-form answers."""
 
 import math
 
 import numpy as np
 import pytest
 
-from biped_zmp import metrics as M
+from biped_zmp.experiments import metrics as M
 
 DT = 1e-3
 

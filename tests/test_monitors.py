@@ -10,16 +10,16 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Gain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.disturbances import PlatformStep
-from biped_zmp.monitors import (GuardedSignal, NumericalGuard, RunOutcome, TippingMonitor,
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.model.disturbances import PlatformStep
+from biped_zmp.simulation.monitors import (GuardedSignal, NumericalGuard, RunOutcome, TippingMonitor,
                                 TippingParams,
                                 configure_witness_isolation, initialize_and_advance)
 
 # The cascade integration of issue 7 (CascadeConfig.tipping / faults, CascadeLog.outcome).
 integrated = pytest.mark.skipif(
     not hasattr(CascadeConfig(), "tipping"),
-    reason="cascade integration of biped_zmp.monitors/faults not applied yet")
+    reason="cascade integration of biped_zmp.simulation.monitors/faults not applied yet")
 
 
 def _ramp_cells(rear_end, front_end, t_end=4.0):

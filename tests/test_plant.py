@@ -13,11 +13,11 @@ from pydrake.systems.primitives import (ConstantVectorSource, FirstOrderTaylorAp
                                         Linearize, LogVectorOutput, TrajectorySource)
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.params import (EndStopParams, FootParams, JointComplianceParams, LinkParams,
+from biped_zmp.model.params import (EndStopParams, FootParams, JointComplianceParams, LinkParams,
                               MotorParams, PrototypeParams)
-from biped_zmp.plant import (BipedPlant, BipedPlant_, centre_of_mass_forward_m,
+from biped_zmp.model.plant import (BipedPlant, BipedPlant_, centre_of_mass_forward_m,
                              holding_voltage, mechanical_energy, static_equilibrium_state)
-from biped_zmp.sensors import ForceSensorParams, ForceSensorZmpEstimator
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 
 
 def _fix_inputs(plant, context, u=(0.0, 0.0), platform=(0.0, 0.0, 0.0), loads=(0.0,) * 4):
@@ -126,7 +126,7 @@ def test_dynamic_reaction_equals_momentum_rate_under_platform_motion():
     cells = cell_log.FindLog(context).data()
     alpha = np.array([traj.value(ti)[0, 0] for ti in t])
     # World centre of mass (backward x, z) of foot + leg + trunk, from the state alone.
-    from biped_zmp.plant import _Constants
+    from biped_zmp.model.plant import _Constants
     K = _Constants(params)
     masses = np.array([K.mf, K.m1, K.m2])
     com = []
@@ -287,9 +287,9 @@ def test_motor_angle_outside_travel_is_rejected():
 def test_reflected_true_dynamics_against_the_printed_estimate(gamma):
     """How the true prototype relates to the controller's estimate (section 8), with the
     tolerances the README documents.  The estimate's numbers are the paper's; the true
-    prototype reproduces eq. 9 instead (see biped_zmp.params)."""
-    from biped_zmp.estimated_model import EstimatedMotorModel
-    from biped_zmp.plant import reflected_rigid_dynamics
+    prototype reproduces eq. 9 instead (see biped_zmp.model.params)."""
+    from biped_zmp.paper.estimated_model import EstimatedMotorModel
+    from biped_zmp.model.plant import reflected_rigid_dynamics
 
     est = EstimatedMotorModel()
     true = reflected_rigid_dynamics(PrototypeParams(), gamma)

@@ -1,4 +1,4 @@
-"""Tests for biped_zmp.reduction (balanced stochastic truncation).
+"""Tests for biped_zmp.design.reduction (balanced stochastic truncation).
 
 Reference data:
 
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from biped_zmp.reduction import StochasticTruncationResult, stochastic_balanced_truncation
+from biped_zmp.design.reduction import StochasticTruncationResult, stochastic_balanced_truncation
 
 # ---------------------------------------------------------------------------
 # Reference data

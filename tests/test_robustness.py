@@ -7,13 +7,13 @@ import control as ct
 import numpy as np
 import pytest
 
-from biped_zmp import hinf
-from biped_zmp import paper_models as pm
-from biped_zmp.identification import identify_lti
-from biped_zmp.robustness import (member_loop_analysis, our_controllers, paper_controllers,
+from biped_zmp.design import hinf
+from biped_zmp.paper import equations as pm
+from biped_zmp.sysid.identification import identify_lti
+from biped_zmp.design.robustness import (member_loop_analysis, our_controllers, paper_controllers,
                                   small_gain_table, small_gain_test)
 
-# gamma_opt of the paper's problem is 2.574 (biped_zmp.hinf); 1.01 x that skips the search.
+# gamma_opt of the paper's problem is 2.574 (biped_zmp.design.hinf); 1.01 x that skips the search.
 GAMMA_LEVEL = 2.6
 
 
@@ -92,10 +92,10 @@ def test_member_loop_analysis():
 
 
 def test_analysis_commands_write_figures_and_metrics(tmp_path, ours):
-    from biped_zmp.analysis_commands import (linearize_command, nyquist_command,
+    from biped_zmp.pipeline.frequency import (linearize_command, nyquist_command,
                                              synthesize_command)
-    from biped_zmp.identification import IdentificationResult
-    from biped_zmp.linearize import linearize_prototype
+    from biped_zmp.sysid.identification import IdentificationResult
+    from biped_zmp.sysid.linearize import linearize_prototype
 
     lin_dir = tmp_path / "lin"
     m = linearize_command(lin_dir, trunk_motor_rad=(170.0, 270.0))

@@ -6,10 +6,10 @@ import textwrap
 
 import pytest
 
-from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.disturbances import FootLoad, PlatformSinusoid, PlatformStep
-from biped_zmp.params import PrototypeParams
-from biped_zmp.scenarios import (CONTROLLERS, Scenario, ScenarioSet, list_scenarios,
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.model.disturbances import FootLoad, PlatformSinusoid, PlatformStep
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.experiments.scenarios import (CONTROLLERS, Scenario, ScenarioSet, list_scenarios,
                                  load_scenario, outer_loop_params, scenario_events,
                                  scenario_to_config, static_zmp)
 

@@ -11,7 +11,7 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDif
 from pydrake.symbolic import Expression, Variable
 from pydrake.systems.primitives import FirstOrderTaylorApproximation
 
-from biped_zmp.smart import (
+from biped_zmp.model.smart import (
     PAPER_GEAR_RATIO,
     SmartLinkage,
     SmartLinkageParams,

@@ -6,9 +6,9 @@ import control as ct
 import numpy as np
 import pytest
 
-from biped_zmp import paper_models as pm
-from biped_zmp.identification import make_frd
-from biped_zmp.uncertainty import (CoverInputError, bound_ratio, fit_magnitude_weight,
+from biped_zmp.paper import equations as pm
+from biped_zmp.sysid.identification import make_frd
+from biped_zmp.design.uncertainty import (CoverInputError, bound_ratio, fit_magnitude_weight,
                                    relative_deviations, uncertainty_cover)
 
 OMEGA = np.logspace(-1, math.log10(30), 20)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from biped_zmp.params import PrototypeParams
-from biped_zmp.visualization import (LOAD_HOVER_M, PROTOTYPE_URDF_PATH, add_prototype,
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.report.visualization import (LOAD_HOVER_M, PROTOTYPE_URDF_PATH, add_prototype,
                                      animate_log, joint_positions, prototype_urdf,
                                      smart_drawings)
 
@@ -28,8 +28,8 @@ def _screenshot_dir(tmp_path_factory):
 @pytest.fixture(scope="module")
 def load_step_log():
     """A short closed-loop run: 1 kg placed at the foot front at 0.5 s, 2 s."""
-    from biped_zmp.cascade import CascadeConfig, build_cascade_diagram
-    from biped_zmp.disturbances import FootLoad
+    from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+    from biped_zmp.model.disturbances import FootLoad
 
     cfg = CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.5)])
     return build_cascade_diagram(cfg).simulate(2.0)
@@ -45,7 +45,7 @@ def _plant(params=None):
 
 
 def test_shipped_urdf_is_the_generated_default():
-    # `python -m biped_zmp.visualization --write-urdf` regenerates it.
+    # `python -m biped_zmp.report.visualization --write-urdf` regenerates it.
     assert PROTOTYPE_URDF_PATH.read_text().endswith(prototype_urdf(PrototypeParams()))
 
 
@@ -60,7 +60,7 @@ def test_model_parses_with_the_expected_joints():
 
 
 def test_other_geometry_generates_a_model():
-    from biped_zmp.params import LinkParams
+    from biped_zmp.model.params import LinkParams
 
     p = PrototypeParams().replace(trunk=LinkParams(3.0, 0.40, 0.05, 0.008))
     assert "0.4" in prototype_urdf(p)

@@ -1,4 +1,4 @@
-"""Tests of the outer-loop ZMP controller (biped_zmp.zmp_controller).
+"""Tests of the outer-loop ZMP controller (biped_zmp.control.zmp_controller).
 
 Reference regulators: the paper's eq. 16 (``paper_eq16_regulator``, printed numbers) and a
 simple PI for the end regulator.  The system is stepped directly with
@@ -19,7 +19,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput, MatrixGain,
                                         Sine)
 
-from biped_zmp.zmp_controller import (REGULATOR_CENTRE, REGULATOR_END, ZmpControllerParams,
+from biped_zmp.control.zmp_controller import (REGULATOR_CENTRE, REGULATOR_END, ZmpControllerParams,
                                       ZmpHinfController, discretize_regulator,
                                       paper_eq16_regulator, speed_regulator_tf)
 

@@ -1,0 +1,553 @@
+"""Benchmarks of issue 6: how fast the cascade simulates, on every path it has.
+
+:func:`run_benchmarks` measures in one run and writes ``bench.json``:
+
+a. the E1 closed loop (1 kg at the foot front at t = 1 s), 20 s simulated, full cascade:
+   real-time factor (simulated / wall seconds) of
+
+   * the reference Drake diagram (:func:`biped_zmp.simulation.cascade.build_cascade_diagram`, fixed-step
+     RK3 at 0.9 ms, Python plant, estimator, inner and outer loop),
+   * the same diagram with the C++ estimator, sliding-mode law and sources
+     (:func:`biped_zmp.simulation.cxx.build_cascade_diagram_cxx`),
+   * the batched path on one copy in Python floats (:class:`biped_zmp.simulation.batch.BatchCascade`,
+     ``mode="scalar"``);
+b. the same loop as a python-control ``nlsys`` interconnection simulated with
+   ``input_output_response`` (``benchmarks/peer_python_control.py``) and the ratios a/b;
+c. the identification sweep (3 amplitudes x 20 log-spaced frequencies over 0.1-30 rad/s, trunk
+   set point ``centre + A sin(w t)``, outer loop off) on the batch path, planned over the
+   worker processes by duration (:func:`identification_sweep`): wall seconds;
+d. 200 perturbed closed-loop E1 runs of 10 s (trunk mass, leg inertia, motor friction within
+   +-10 %, seeded) with :func:`biped_zmp.simulation.batch.simulate_batch` on 2 workers: simulated
+   copy-seconds per wall second;
+e. ``biped-zmp reproduce --out DIR`` end to end: wall seconds.
+
+Timings repeat (``repeats``) and report the best, the spread and the CPU time of the
+measuring process: other jobs on the machine inflate wall times, and the load average is
+recorded with every figure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+#: The issue's targets on a 2-core machine.
+TARGETS = {
+    "a_e1_real_time_factor": (">=", 25.0),
+    "a_over_b": (">=", 30.0),
+    "c_sweep_wall_s": ("<=", 60.0),
+    "d_batch_copy_s_per_wall_s": (">=", 200.0),
+    "e_reproduce_wall_s": ("<=", 300.0),
+}
+
+#: Per-step CPU costs used to plan the sweep (measured on the 2-core machine, loaded): a
+#: vectorised batch step costs about VECTOR_STEP_S + VECTOR_COPY_S per copy, a copy stepped
+#: in floats about SCALAR_COPY_S.
+VECTOR_STEP_S = 0.75e-3
+VECTOR_COPY_S = 4e-6
+SCALAR_COPY_S = 80e-6
+
+
+def e1_config(**changes):
+    """Experiment E1: 1 kg placed at the foot front (0.09 m) at t = 1 s, closed loop."""
+    from biped_zmp.simulation.cascade import CascadeConfig
+    from biped_zmp.model.disturbances import FootLoad
+
+    return CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 1.0)], **changes)
+
+
+def machine_info() -> dict:
+    import control
+    import numpy
+    import pydrake
+
+    try:
+        from importlib.metadata import version
+        drake_version = version("drake")
+    except Exception:  # pragma: no cover
+        drake_version = getattr(pydrake, "__version__", "unknown")
+    return {
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": numpy.__version__,
+        "drake": drake_version,
+        "control": control.__version__,
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+    }
+
+
+def _load() -> list:
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except OSError:  # pragma: no cover
+        return []
+
+
+def timed(fn, repeats: int = 3) -> dict:
+    """Run ``fn()`` ``repeats`` times: best / worst wall seconds, spread, CPU seconds of this
+    process (children excluded), load averages; ``value`` is the last return value."""
+    walls, cpus, value = [], [], None
+    load_before = _load()
+    for _ in range(max(1, int(repeats))):
+        t0, c0 = time.perf_counter(), time.process_time()
+        value = fn()
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    best = min(walls)
+    return {"best_wall_s": best, "worst_wall_s": max(walls), "walls_s": walls,
+            "spread": (max(walls) - best) / best, "best_cpu_s": min(cpus),
+            "load_before": load_before, "load_after": _load(), "value": value}
+
+
+# ----------------------------------------------------------------------------- (a), (b)
+def bench_e1(duration_s: float = 20.0, repeats: int = 3) -> dict:
+    """(a): the E1 closed loop on the reference Drake diagram, the C++ variant and the
+    scalar batch path; real-time factors from the best wall time (and from CPU time)."""
+    from biped_zmp.simulation.batch import BatchCascade
+    from biped_zmp.simulation.cascade import build_cascade_diagram
+    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx
+
+    config = e1_config()
+    paths = {
+        "drake_reference": build_cascade_diagram(config).simulate,
+        "drake_cxx": build_cascade_diagram_cxx(config).simulate,
+        "batch_scalar": lambda d: BatchCascade([config]).simulate(d, mode="scalar"),
+    }
+    results = {}
+    for name, run in paths.items():
+        r = timed(lambda: run(duration_s), repeats)
+        log = r.pop("value")
+        zmp = log["zmp"][0] if log["zmp"].ndim == 2 else log["zmp"][0, 0]
+        results[name] = dict(r, simulated_s=duration_s,
+                             real_time_factor=duration_s / r["best_wall_s"],
+                             real_time_factor_cpu=duration_s / r["best_cpu_s"],
+                             final_zmp=float(zmp[-1]))
+    return results
+
+
+def _peer_module():
+    """``benchmarks/peer_python_control.py`` of the source tree (not installed)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "peer_python_control.py"
+    if not path.exists():
+        return None
+    spec = importlib.util.spec_from_file_location("peer_python_control", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def bench_peer(duration_s: float = 5.0, repeats: int = 2) -> dict | None:
+    """(b): the python-control peer of the E1 loop (None when the peer script is absent)."""
+    peer = _peer_module()
+    if peer is None:
+        return None
+    r = timed(lambda: peer.run_peer(duration_s), repeats)
+    t, zmp, _ = r.pop("value")
+    return dict(r, simulated_s=duration_s, real_time_factor=duration_s / r["best_wall_s"],
+                real_time_factor_cpu=duration_s / r["best_cpu_s"], final_zmp=float(zmp[-1]))
+
+
+# ---------------------------------------------------------------------------------- (c)
+def _harmonic(t, y, w, t_start, n_periods):
+    """Complex amplitude at w (least squares on 1, sin, cos, harmonics): the identification
+    module's :func:`extract_harmonic` when present, else a local projection."""
+    try:
+        from biped_zmp.sysid.identification import extract_harmonic
+    except ImportError:  # pragma: no cover - identification.py is another issue's module
+        extract_harmonic = None
+    if extract_harmonic is not None:
+        fit = extract_harmonic(t, y, w, t_start=t_start, n_periods=n_periods)
+        return fit.phasor, fit.fundamental_fraction
+    period = 2 * math.pi / w
+    m = (t >= t_start - 1e-12) & (t < t_start + n_periods * period - 1e-9)
+    tt, yy = t[m], y[m]
+    X = np.column_stack([np.ones_like(tt), np.sin(w * tt), np.cos(w * tt)])
+    coef, *_ = np.linalg.lstsq(X, yy, rcond=None)
+    ac = yy - coef[0]
+    frac = (abs(complex(coef[1], coef[2])) ** 2 / 2) / max(float(np.mean(ac ** 2)), 1e-300)
+    return complex(coef[1], coef[2]), min(frac, 1.0)
+
+
+def sweep_windows(frequencies, settle_time_s: float = 4.0, min_measure_time_s: float = 4.0):
+    """(t_start, n_periods, t_end) per frequency: after ``settle_time_s``, a whole number of
+    periods covering at least ``min_measure_time_s`` (identification.measurement_window's
+    rule)."""
+    out = []
+    for w in frequencies:
+        period = 2 * math.pi / w
+        n = max(1, int(math.ceil(min_measure_time_s / period - 1e-9)))
+        out.append((settle_time_s, n, settle_time_s + n * period))
+    return out
+
+
+def plan_sweep(points, workers: int, sample_period_s: float = 0.9e-3):
+    """Split sweep points ``(amplitude, frequency, duration)`` into jobs.
+
+    The longest points run in floats, one frequency (all its amplitudes) per job, each for
+    its own duration; the rest run as one or two vectorised batches to the longest duration
+    among them.  Every split of the points sorted by duration is costed with
+    :data:`VECTOR_STEP_S`, :data:`VECTOR_COPY_S`, :data:`SCALAR_COPY_S` and the jobs
+    assigned longest first to ``workers``; the plan with the shortest makespan wins.
+    Returns ``(jobs, makespan_estimate_s)``, each job ``(mode, [point indices], duration)``.
+    """
+    order = sorted(range(len(points)), key=lambda i: -points[i][2])
+
+    def steps(d):
+        return d / sample_period_s
+
+    def vector_job(idx):
+        d = max(points[i][2] for i in idx)
+        return ("vectorized", idx, d, steps(d) * (VECTOR_STEP_S + VECTOR_COPY_S * len(idx)))
+
+    best = None
+    for split in range(len(order) + 1):
+        scalar_idx, rest = order[:split], order[split:]
+        jobs = []
+        by_freq = {}
+        for i in scalar_idx:
+            by_freq.setdefault(points[i][1], []).append(i)
+        for idx in by_freq.values():
+            d = max(points[i][2] for i in idx)
+            jobs.append(("scalar", idx, d, steps(d) * SCALAR_COPY_S * len(idx)))
+        variants = [[]]
+        if rest:
+            variants = [[vector_job(rest)]]
+            for cut in range(1, len(rest)):
+                variants.append([vector_job(rest[:cut]), vector_job(rest[cut:])])
+        for extra in variants:
+            all_jobs = sorted(jobs + extra, key=lambda j: -j[3])
+            loads = [0.0] * max(1, workers)
+            for job in all_jobs:
+                k = loads.index(min(loads))
+                loads[k] += job[3]
+            makespan = max(loads)
+            if best is None or makespan < best[1]:
+                best = (all_jobs, makespan)
+    jobs, makespan = best
+    return [(mode, idx, d) for mode, idx, d, _ in jobs], makespan
+
+
+def _sweep_job(args):
+    mode, amps, freqs, duration, windows, sample_period_s = args
+    from biped_zmp.simulation.batch import BatchCascade
+    from biped_zmp.simulation.cascade import CascadeConfig
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    # At least 100 log samples per period of the fastest excitation, at most 10 steps apart.
+    every = int(min(10, max(1, math.floor(2 * math.pi / max(freqs) / (100 * sample_period_s)))))
+    configs = [CascadeConfig(closed_loop=False, log_period_s=every * sample_period_s)
+               for _ in amps]
+    # Run past the window's end by two log samples so that the last period is complete.
+    duration = duration + 2 * every * sample_period_s
+    log = BatchCascade(configs, trunk_excitation=(amps, freqs)).simulate(
+        duration, mode=mode, log_signals=("zmp", "trunk_reference", "state"))
+    out = []
+    for i, (a, w) in enumerate(zip(amps, freqs)):
+        t_start, n, _ = windows[i]
+        r, _ = _harmonic(log.t, log["trunk_reference"][i, 0], w, t_start, n)
+        g, _ = _harmonic(log.t, log["state"][i, 1], w, t_start, n)
+        z, frac = _harmonic(log.t, log["zmp"][i, 0], w, t_start, n)
+        out.append({"amplitude_motor_rad": a, "frequency_rad_s": w,
+                    "g_ref": _cpx(z / r),
+                    "g_motor": _cpx(z / g), "servo": _cpx(g / r),
+                    "zmp_fundamental_fraction": frac})
+    return out, {"mode": mode, "copies": len(amps), "duration_s": duration,
+                 "frequencies_rad_s": sorted(set(freqs)), "wall_s": time.perf_counter() - t0,
+                 "cpu_s": time.process_time() - c0}
+
+
+def _cpx(z: complex) -> list:
+    return [float(z.real), float(z.imag)]
+
+
+def identification_sweep(amplitudes=(20.0, 50.0, 100.0), frequencies=None, *,
+                         workers: int = 2, settle_time_s: float = 4.0,
+                         min_measure_time_s: float = 4.0, executor=None) -> dict:
+    """(c): the sinusoidal identification sweep on the batch path.
+
+    Every (amplitude, frequency) is one copy of the open-loop cascade
+    (``CascadeConfig(closed_loop=False)``, trunk set point ``centre + A sin(w t)`` through
+    ``BatchCascade(trunk_excitation=...)``) simulated for ``settle_time_s`` plus a whole
+    number of periods covering ``min_measure_time_s``; :func:`plan_sweep` groups the copies
+    into jobs (long, low frequencies in floats, the rest vectorised) run on ``workers``
+    processes.  Returns the complex responses ``g_ref`` (ZMP per trunk set point),
+    ``g_motor`` (per measured trunk motor angle), ``servo``, and the timing.
+    """
+    from biped_zmp.control.inner_loop import SlidingModeGains
+
+    T = SlidingModeGains().sample_period_s
+    if frequencies is None:
+        frequencies = np.logspace(-1.0, math.log10(30.0), 20)
+    frequencies = [float(w) for w in frequencies]
+    amplitudes = [float(a) for a in amplitudes]
+    windows = sweep_windows(frequencies, settle_time_s, min_measure_time_s)
+    points = [(a, w, windows[j][2]) for j, w in enumerate(frequencies) for a in amplitudes]
+    point_window = [windows[j] for j, _ in enumerate(frequencies) for _ in amplitudes]
+    t0 = time.perf_counter()
+    jobs, estimate = plan_sweep(points, workers, T)
+    args = [(mode, [points[i][0] for i in idx], [points[i][1] for i in idx], d,
+             [point_window[i] for i in idx], T) for mode, idx, d in jobs]
+    if workers <= 1 and executor is None:
+        results = [_sweep_job(a) for a in args]
+    elif executor is not None:
+        results = list(executor.map(_sweep_job, args))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            results = list(pool.map(_sweep_job, args))
+    wall = time.perf_counter() - t0
+    rows = sorted((row for res, _ in results for row in res),
+                  key=lambda r: (r["frequency_rad_s"], r["amplitude_motor_rad"]))
+    return {"wall_s": wall, "points": len(points), "workers": workers,
+            "planned_cpu_makespan_s": estimate,
+            "jobs_cpu_s": float(sum(info["cpu_s"] for _, info in results)),
+            "simulated_copy_s": float(sum(p[2] for p in points)),
+            "jobs": [info for _, info in results], "rows": rows}
+
+
+# ---------------------------------------------------------------------------------- (d)
+def perturbed_configs(n: int = 200, seed: int = 0, spread: float = 0.10):
+    """E1 configs whose trunk mass, leg inertia and motor friction are scaled by independent
+    uniform factors in [1 - spread, 1 + spread] (seeded)."""
+    from biped_zmp.model.params import PrototypeParams
+
+    rng = np.random.default_rng(seed)
+    base = PrototypeParams()
+    configs = []
+    for _ in range(n):
+        f_mass, f_inertia, f_friction = 1.0 + spread * rng.uniform(-1.0, 1.0, 3)
+        motor = lambda m: dataclasses.replace(  # noqa: E731
+            m, viscous_friction_N_m_s_per_rad=m.viscous_friction_N_m_s_per_rad * f_friction)
+        p = dataclasses.replace(
+            base, trunk=dataclasses.replace(base.trunk, mass_kg=base.trunk.mass_kg * f_mass),
+            leg=dataclasses.replace(base.leg, inertia_about_com_kg_m2=(
+                base.leg.inertia_about_com_kg_m2 * f_inertia)),
+            ankle_motor=motor(base.ankle_motor), trunk_motor=motor(base.trunk_motor))
+        configs.append(e1_config(prototype=p))
+    return configs
+
+
+def _children_cpu_s() -> float:
+    """CPU seconds of this process's terminated children (the pool workers)."""
+    import resource
+
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def bench_batch(n: int = 200, duration_s: float = 10.0, workers: int = 2, seed: int = 0,
+                repeats: int = 2) -> dict:
+    """(d): ``simulate_batch`` of :func:`perturbed_configs` on ``workers`` processes.
+
+    Besides the wall-clock rate, ``copy_s_per_worker_cpu_s`` divides the simulated copy-time
+    by the workers' CPU seconds per worker: the rate an otherwise idle machine would give."""
+    from biped_zmp.simulation.batch import simulate_batch
+
+    configs = perturbed_configs(n, seed)
+    cpu = []
+
+    def run():
+        c0 = _children_cpu_s()
+        log = simulate_batch(configs, duration_s, workers=workers,
+                             log_signals=("zmp", "state"))
+        cpu.append(_children_cpu_s() - c0)
+        return log
+
+    r = timed(run, repeats)
+    log = r.pop("value")
+    final = log["zmp"][:, 0, -1]
+    per_worker = min(cpu) / max(1, workers) if workers > 1 else r["best_cpu_s"]
+    return dict(r, copies=n, simulated_s=duration_s, workers=workers,
+                copy_s_per_wall_s=n * duration_s / r["best_wall_s"],
+                workers_cpu_s=cpu, copy_s_per_worker_cpu_s=n * duration_s / per_worker,
+                final_zmp_mean=float(np.mean(final)), final_zmp_max_abs=float(np.abs(final).max()))
+
+
+# ---------------------------------------------------------------------------------- (e)
+def bench_reproduce(repeats: int = 1) -> dict:
+    """(e): ``python -m biped_zmp reproduce --out DIR --quiet`` as a fresh process."""
+    def run():
+        with tempfile.TemporaryDirectory() as out:
+            env = dict(os.environ, MPLBACKEND="Agg")
+            subprocess.run([sys.executable, "-m", "biped_zmp", "reproduce", "--out", out,
+                            "--quiet"], check=True, env=env)
+            return sorted(p.name for p in Path(out).iterdir())
+    r = timed(run, repeats)
+    files = r.pop("value")
+    return dict(r, outputs=files)
+
+
+# ------------------------------------------------------------------------------- profile
+def profile_e1(duration_s: float = 2.0, top: int = 25, which: str = "drake_reference") -> str:
+    """cProfile of one E1 run (``drake_reference``, ``drake_cxx`` or ``batch_scalar``),
+    sorted by internal time: where the time goes."""
+    import cProfile
+    import io
+    import pstats
+
+    from biped_zmp.simulation.batch import BatchCascade
+    from biped_zmp.simulation.cascade import build_cascade_diagram
+    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx
+
+    config = e1_config()
+    if which == "drake_reference":
+        run = build_cascade_diagram(config).simulate
+    elif which == "drake_cxx":
+        run = build_cascade_diagram_cxx(config).simulate
+    else:
+        run = lambda d: BatchCascade([config]).simulate(d, mode="scalar")  # noqa: E731
+    prof = cProfile.Profile()
+    prof.enable()
+    run(duration_s)
+    prof.disable()
+    buf = io.StringIO()
+    pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(top)
+    return buf.getvalue()
+
+
+# ---------------------------------------------------------------------------------- all
+def _verdict(value, target) -> str:
+    op, bound = target
+    ok = value >= bound if op == ">=" else value <= bound
+    return "met" if ok else "missed"
+
+
+def run_benchmarks(out: str | Path | None = "bench.json", *, quick: bool = False,
+                   repeats: int | None = None, workers: int = 2, print_table: bool = True,
+                   parts: str = "abcde") -> dict:
+    """Measure (a)-(e) (``parts`` picks some), print the table, write ``out`` (JSON).
+
+    ``quick``: short runs (smoke test, not the issue's figures): 2 s E1, 1 s peer, a 3 x 3
+    sweep at 2-30 rad/s with 0.5 s settling, 8 copies x 1 s, no reproduce.
+    """
+    repeats = (1 if quick else 3) if repeats is None else repeats
+    report = {"machine": machine_info(), "quick": quick, "load_start": _load(),
+              "timing": ("best of the repeats; spread = (worst - best) / best; CPU is this "
+                         "process's only (worker processes excluded); the machine was "
+                         "shared with other jobs: see the load averages"),
+              "figures": {}, "details": {}}
+    figs, det = report["figures"], report["details"]
+    e1_s = 2.0 if quick else 20.0
+
+    def fig(key, value, unit, note=""):
+        figs[key] = {"value": value, "unit": unit, "note": note}
+        if key in TARGETS:
+            op, bound = TARGETS[key]
+            figs[key].update(target=f"{op} {bound:g}", verdict=_verdict(value, TARGETS[key]))
+
+    if "a" in parts:
+        det["a_e1"] = bench_e1(e1_s, repeats)
+        for name, r in det["a_e1"].items():
+            fig(f"a_e1_rtf_{name}", r["real_time_factor"], "simulated s / wall s",
+                f"{e1_s:g} s E1, best of {repeats}, spread {r['spread']:.0%}, "
+                f"CPU-time RTF {r['real_time_factor_cpu']:.2f}")
+        best_name = max(det["a_e1"], key=lambda k: det["a_e1"][k]["real_time_factor"])
+        fig("a_e1_real_time_factor", det["a_e1"][best_name]["real_time_factor"],
+            "simulated s / wall s", f"fastest full-cascade path: {best_name}")
+    if "b" in parts:
+        peer = bench_peer(1.0 if quick else 5.0, max(1, min(repeats, 2)))
+        det["b_peer"] = peer
+        if peer is not None:
+            fig("b_peer_rtf", peer["real_time_factor"], "simulated s / wall s",
+                f"{peer['simulated_s']:g} s, python-control nlsys interconnection, "
+                f"CPU-time RTF {peer['real_time_factor_cpu']:.2f}")
+            if "a" in parts:
+                for name, r in det["a_e1"].items():
+                    fig(f"a_over_b_{name}", r["real_time_factor"] / peer["real_time_factor"],
+                        "ratio", "real-time factors")
+                fig("a_over_b", figs["a_e1_real_time_factor"]["value"]
+                    / peer["real_time_factor"], "ratio", "fastest path over the peer")
+    if "c" in parts:
+        if quick:
+            sweep = identification_sweep((20.0, 50.0, 100.0), [2.0, 8.0, 30.0],
+                                         workers=workers, settle_time_s=0.5,
+                                         min_measure_time_s=0.5)
+        else:
+            sweep = identification_sweep(workers=workers)
+        det["c_sweep"] = sweep
+        fig("c_sweep_wall_s", sweep["wall_s"], "wall s",
+            f"{sweep['points']} points, {sweep['simulated_copy_s']:.0f} simulated copy-s, "
+            f"{workers} workers, {len(sweep['jobs'])} jobs, {sweep['jobs_cpu_s']:.0f} CPU-s "
+            f"in the workers (planned makespan {sweep['planned_cpu_makespan_s']:.0f} CPU-s)")
+    if "d" in parts:
+        n, d = (8, 1.0) if quick else (200, 10.0)
+        batch = bench_batch(n, d, workers, repeats=max(1, min(repeats, 2)))
+        det["d_batch"] = batch
+        fig("d_batch_copy_s_per_wall_s", batch["copy_s_per_wall_s"],
+            "simulated copy-s / wall s", f"{n} perturbed E1 copies x {d:g} s, {workers} "
+            f"workers, best of {len(batch['walls_s'])}, spread {batch['spread']:.0%}; "
+            f"{batch['copy_s_per_worker_cpu_s']:.0f} per worker-CPU second (idle-machine rate)")
+    if "e" in parts and not quick:
+        rep = bench_reproduce()
+        det["e_reproduce"] = rep
+        fig("e_reproduce_wall_s", rep["best_wall_s"], "wall s",
+            "biped-zmp reproduce --out DIR, fresh process (currently the load step only)")
+    report["load_end"] = _load()
+    if print_table:
+        print(format_table(report))
+    if out is not None:
+        Path(out).write_text(json.dumps(report, indent=2, default=_json_default))
+    return report
+
+
+def _json_default(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, complex):
+        return [value.real, value.imag]
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def format_table(report: dict) -> str:
+    lines = [f"{'figure':34s} {'value':>10s}  {'unit':26s} {'target':>9s}  verdict"]
+    for key, f in report["figures"].items():
+        lines.append(f"{key:34s} {f['value']:10.3g}  {f['unit']:26s} {f.get('target', ''):>9s}"
+                     f"  {f.get('verdict', '')}")
+    m = report["machine"]
+    lines.append(f"machine: {m['cores']} cores, python {m['python']}, numpy {m['numpy']}, "
+                 f"drake {m['drake']}, control {m['control']}; load {report['load_start']} -> "
+                 f"{report.get('load_end')}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """``biped-zmp bench`` / ``python benchmarks/run.py``: run, print the table, write JSON."""
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="biped-zmp bench", description="Benchmarks of issue 6: (a) E1 closed loop "
+        "real-time factors, (b) python-control peer and a/b, (c) identification sweep, "
+        "(d) 200-copy batch, (e) reproduce end to end; writes bench.json.")
+    parser.add_argument("--out", default="bench.json", help="JSON output (default bench.json)")
+    parser.add_argument("--quick", action="store_true",
+                        help="short smoke run (not the issue's figures)")
+    parser.add_argument("--repeats", type=int, default=None, help="timing repeats (default 3)")
+    parser.add_argument("--workers", type=int, default=2, help="processes for (c) and (d)")
+    parser.add_argument("--parts", default="abcde", help="which of a-e to run (default all)")
+    parser.add_argument("--profile", action="store_true",
+                        help="print a cProfile of a 2 s E1 run on each path instead")
+    args = parser.parse_args(argv)
+    if args.profile:
+        for which in ("drake_reference", "drake_cxx", "batch_scalar"):
+            print(f"===== {which} =====")
+            print(profile_e1(2.0, 20, which))
+        return 0
+    run_benchmarks(args.out, quick=args.quick, repeats=args.repeats, workers=args.workers,
+                   parts=args.parts)
+    print(f"wrote {args.out}")
+    return 0

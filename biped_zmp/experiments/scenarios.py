@@ -1,0 +1,641 @@
+"""Scenarios of the paper's experiments (section 8-9, PAPER.md section 7) as YAML files.
+
+A scenario file is loaded with ``pydrake.common.yaml.yaml_load_typed`` into the dataclasses
+below and converted to :class:`biped_zmp.simulation.cascade.CascadeConfig` by :func:`scenario_to_config`.
+The shipped files live in ``biped_zmp/scenarios/*.yaml`` (package data); a user's own file runs
+the same way (:func:`load_scenario` takes a shipped name or a path).
+
+File layout
+-----------
+Either a *set* (what the shipped experiments are)::
+
+    name: e1_load_steps
+    description: ...
+    experiment: E1          # the claim set applied by biped_zmp.experiments.runs ("" = none)
+    paper_figure: 21
+    cases:
+      - name: m1_front      # one Scenario per case (see the Scenario fields)
+        duration_s: 9.0
+        ...
+
+or a single :class:`Scenario` mapping at the top level (a set of one case).  YAML anchors and
+merge keys (``- &base {...}`` then ``- <<: *base``) work in ``cases``.
+
+Every value is checked after loading; a value outside its range raises ``ValueError`` naming
+the file, the field path (``cases[2].disturbances.foot_loads[0].mass_kg``) and the allowed
+range.  An unknown key raises ``ValueError`` naming it and the allowed keys.
+
+Note: this module must not use ``from __future__ import annotations``: ``yaml_load_typed``
+reads the dataclass field types, which that import turns into strings.
+"""
+
+import dataclasses
+import math
+import re
+import typing
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import List, Optional
+
+import yaml
+
+__all__ = [
+    "CONTROLLERS",
+    "PlatformStepSpec",
+    "PlatformSinusoidSpec",
+    "PlatformProfileSpec",
+    "FootLoadSpec",
+    "AnkleSinusoidSpec",
+    "DisturbanceSpec",
+    "MetricSpec",
+    "Scenario",
+    "ScenarioSet",
+    "SCENARIO_DIR",
+    "list_scenarios",
+    "load_scenario",
+    "scenario_to_config",
+    "scenario_events",
+    "static_zmp",
+    "outer_loop_params",
+]
+
+#: Where the shipped scenario files are.
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+
+#: Outer-loop controller choices of a scenario.
+#:
+#: * ``eq16``: the paper's printed sixth-order eq. 16 (the cascade's default);
+#: * ``eq15``: the printed ninth-order eq. 15;
+#: * ``ours``: our eq. 14 synthesis reduced to sixth order by BST
+#:   (:func:`biped_zmp.design.chain.design_reduced_regulator`);
+#: * ``eq16+end``, ``ours+end``: that centre regulator scheduled with an end-region regulator
+#:   C_red_E designed the same way at ``end_region_offset_motor_rad`` from the SMART centre
+#:   (:func:`biped_zmp.design.chain.design_end_regulator`, section 10).
+CONTROLLERS = ("eq16", "eq15", "ours", "eq16+end", "ours+end")
+
+_NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_]*$")
+
+
+def _fail(path: str, allowed: str, value) -> None:
+    raise ValueError(f"{path} = {value!r} is outside the allowed range: {allowed}")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_number(path, value, lo=-math.inf, hi=math.inf, *, lo_open=False, hi_open=False,
+                  allowed=None):
+    ok = _is_number(value) and math.isfinite(value)
+    if ok:
+        ok = (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
+    if not ok:
+        if allowed is None:
+            left = "(" if lo_open else "["
+            right = ")" if hi_open else "]"
+            allowed = f"a finite number in {left}{lo}, {hi}{right}"
+        _fail(path, allowed, value)
+
+
+# ------------------------------------------------------------------------------------------
+# The YAML dataclasses (plain types only: float, int, str, bool, Optional, List, nested).
+# ------------------------------------------------------------------------------------------
+
+@dataclass
+class PlatformStepSpec:
+    """A step of the platform tilt [rad] (positive heel down), smoothed by a cosine ramp of
+    ``rise_time_s`` (:class:`biped_zmp.model.disturbances.PlatformStep`).  Steps add."""
+
+    amplitude_rad: float = 0.0
+    start_time_s: float = 1.0
+    rise_time_s: float = 0.2
+
+    def validate(self, path: str, duration_s: float) -> None:
+        _check_number(f"{path}.amplitude_rad", self.amplitude_rad, -0.5, 0.5)
+        _check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
+                      allowed=f"[0, duration_s = {duration_s}) s")
+        _check_number(f"{path}.rise_time_s", self.rise_time_s, 0.0, 10.0, lo_open=True)
+
+
+@dataclass
+class PlatformSinusoidSpec:
+    """``A sin(2 pi f (t - t0))`` of the platform tilt for t >= t0, faded in over one period
+    (:class:`biped_zmp.model.disturbances.PlatformSinusoid`)."""
+
+    amplitude_rad: float = 0.0
+    frequency_hz: float = 0.5
+    start_time_s: float = 1.0
+
+    def validate(self, path: str, duration_s: float) -> None:
+        _check_number(f"{path}.amplitude_rad", self.amplitude_rad, -0.5, 0.5)
+        _check_number(f"{path}.frequency_hz", self.frequency_hz, 0.0, 20.0, lo_open=True)
+        _check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
+                      allowed=f"[0, duration_s = {duration_s}) s")
+
+
+@dataclass
+class PlatformProfileSpec:
+    """An arbitrary tilt profile through (time, tilt) samples, cubic with continuous
+    acceleration (:class:`biped_zmp.model.disturbances.PlatformProfile`)."""
+
+    times_s: List[float] = field(default_factory=list)
+    tilts_rad: List[float] = field(default_factory=list)
+
+    def validate(self, path: str, duration_s: float) -> None:
+        if len(self.times_s) < 2 or len(self.times_s) != len(self.tilts_rad):
+            _fail(f"{path}.times_s", "a list of >= 2 times, as long as tilts_rad "
+                  f"({len(self.tilts_rad)} values)", self.times_s)
+        for i, t in enumerate(self.times_s):
+            _check_number(f"{path}.times_s[{i}]", t, 0.0, 1e4)
+            if i and not t > self.times_s[i - 1]:
+                _fail(f"{path}.times_s[{i}]", f"> times_s[{i - 1}] = {self.times_s[i - 1]} "
+                      "(strictly increasing)", t)
+        for i, y in enumerate(self.tilts_rad):
+            _check_number(f"{path}.tilts_rad[{i}]", y, -0.5, 0.5)
+
+
+@dataclass
+class FootLoadSpec:
+    """A calibrated mass placed on the foot at ``place_time_s`` and removed at
+    ``remove_time_s`` (null: never).  Position forward of the ankle along the foot [m]
+    (foot edges at -0.10 / +0.10 m)."""
+
+    mass_kg: float = 1.0
+    position_m: float = 0.09
+    place_time_s: float = 1.0
+    remove_time_s: Optional[float] = None
+
+    def validate(self, path: str, duration_s: float, foot) -> None:
+        _check_number(f"{path}.mass_kg", self.mass_kg, 0.0, 20.0, lo_open=True)
+        _check_number(f"{path}.position_m", self.position_m, foot.rear_edge_position_m,
+                      foot.front_edge_position_m,
+                      allowed=f"[{foot.rear_edge_position_m}, {foot.front_edge_position_m}] m "
+                      "(on the foot)")
+        _check_number(f"{path}.place_time_s", self.place_time_s, 0.0, duration_s, hi_open=True,
+                      allowed=f"[0, duration_s = {duration_s}) s")
+        if self.remove_time_s is not None:
+            _check_number(f"{path}.remove_time_s", self.remove_time_s, self.place_time_s, 1e4,
+                          lo_open=True, allowed=f"> place_time_s = {self.place_time_s} s, "
+                          "or null (never removed)")
+
+
+@dataclass
+class AnkleSinusoidSpec:
+    """Sinusoid added to the ankle motor reference [motor rad] (experiment E5), faded in over
+    one period."""
+
+    amplitude_motor_rad: float = 0.0
+    frequency_hz: float = 0.5
+    start_time_s: float = 1.0
+
+    def validate(self, path: str, duration_s: float) -> None:
+        _check_number(f"{path}.amplitude_motor_rad", self.amplitude_motor_rad, -300.0, 300.0)
+        _check_number(f"{path}.frequency_hz", self.frequency_hz, 0.0, 20.0, lo_open=True)
+        _check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
+                      allowed=f"[0, duration_s = {duration_s}) s")
+
+
+@dataclass
+class DisturbanceSpec:
+    """Everything that disturbs the robot in one scenario."""
+
+    platform_steps: List[PlatformStepSpec] = field(default_factory=list)
+    platform_sinusoids: List[PlatformSinusoidSpec] = field(default_factory=list)
+    platform_profiles: List[PlatformProfileSpec] = field(default_factory=list)
+    foot_loads: List[FootLoadSpec] = field(default_factory=list)
+    ankle_sinusoid: Optional[AnkleSinusoidSpec] = None
+    force_noise_std_N: float = 0.0  # white noise on each load cell before the filter
+    noise_seed: int = 0
+
+    def validate(self, path: str, duration_s: float, foot) -> None:
+        for name in ("platform_steps", "platform_sinusoids", "platform_profiles"):
+            for i, item in enumerate(getattr(self, name)):
+                item.validate(f"{path}.{name}[{i}]", duration_s)
+        for i, ld in enumerate(self.foot_loads):
+            ld.validate(f"{path}.foot_loads[{i}]", duration_s, foot)
+        # The plant has two load slots.
+        for i, ld in enumerate(self.foot_loads):
+            t = ld.place_time_s
+            on = [o for o in self.foot_loads if o.place_time_s <= t
+                  and (o.remove_time_s is None or t < o.remove_time_s)]
+            if len(on) > 2:
+                _fail(f"{path}.foot_loads[{i}].place_time_s",
+                      f"a time when at most 2 loads are on the foot ({len(on)} at t = {t} s)", t)
+        if self.ankle_sinusoid is not None:
+            self.ankle_sinusoid.validate(f"{path}.ankle_sinusoid", duration_s)
+        _check_number(f"{path}.force_noise_std_N", self.force_noise_std_N, 0.0, 100.0)
+        if not (isinstance(self.noise_seed, int) and not isinstance(self.noise_seed, bool)
+                and 0 <= self.noise_seed < 2 ** 31):
+            _fail(f"{path}.noise_seed", "an integer in [0, 2^31)", self.noise_seed)
+
+
+@dataclass
+class MetricSpec:
+    """How the metrics of a scenario are taken (documented per scenario file).
+
+    Settling band around the reference ZMP for a disturbance event: ``max(settling_band_min,
+    settling_band_fraction * |open-loop step of that event|)``, where the open-loop step is the
+    open-loop counterpart's ZMP at the end of the event window minus its pre-event level (no
+    counterpart: ``settling_band_min``).  Settling time: see
+    :func:`biped_zmp.experiments.metrics.settling_time`.
+    """
+
+    settling_band_fraction: float = 0.1  # of the open-loop ZMP step (90 % rejected)
+    settling_band_min: float = 0.002  # [normalised ZMP], about 4x the measured ZMP's ripple
+    pre_event_s: float = 0.2  # pre-event level = mean over this long before the event
+    analysis_start_s: Optional[float] = None  # margin / RMS / mean window (None: first event)
+    analysis_end_s: Optional[float] = None  # (None: end of run)
+    sliding_start_s: float = 0.5  # sliding-band statistics from here (start-up chatter skipped)
+    sliding_inside_fraction_min: float = 0.9  # "attracted": |phi_i| <= s_a on >= this fraction
+    sliding_exit_max_s: float = 0.1  # "returns quickly": no excursion outside s_a longer than
+    jump_window_s: float = 0.1  # set-point jump test: increments compared over +- this window
+    jump_ratio_max: float = 2.0  # a switch "jumps" if its increment exceeds this x the window's
+
+    def validate(self, path: str, duration_s: float) -> None:
+        _check_number(f"{path}.settling_band_fraction", self.settling_band_fraction, 0.0, 1.0)
+        _check_number(f"{path}.settling_band_min", self.settling_band_min, 0.0, 1.0)
+        _check_number(f"{path}.pre_event_s", self.pre_event_s, 0.0, 10.0, lo_open=True)
+        for name in ("analysis_start_s", "analysis_end_s"):
+            v = getattr(self, name)
+            if v is not None:
+                _check_number(f"{path}.{name}", v, 0.0, duration_s,
+                              allowed=f"[0, duration_s = {duration_s}] s or null")
+        if (self.analysis_start_s is not None and self.analysis_end_s is not None
+                and not self.analysis_end_s > self.analysis_start_s):
+            _fail(f"{path}.analysis_end_s", f"> analysis_start_s = {self.analysis_start_s}",
+                  self.analysis_end_s)
+        _check_number(f"{path}.sliding_start_s", self.sliding_start_s, 0.0, duration_s,
+                      hi_open=True, allowed=f"[0, duration_s = {duration_s}) s")
+        _check_number(f"{path}.sliding_inside_fraction_min", self.sliding_inside_fraction_min,
+                      0.0, 1.0)
+        _check_number(f"{path}.sliding_exit_max_s", self.sliding_exit_max_s, 0.0, 10.0,
+                      lo_open=True)
+        _check_number(f"{path}.jump_window_s", self.jump_window_s, 0.0, 10.0, lo_open=True)
+        _check_number(f"{path}.jump_ratio_max", self.jump_ratio_max, 1.0, 1e6)
+
+
+@dataclass
+class Scenario:
+    """One simulated situation, closed loop and (optionally) its open-loop counterpart.
+
+    The fields mirror :class:`biped_zmp.simulation.cascade.CascadeConfig`'s user-facing ones.  Motor
+    angles are given as offsets from the SMART centres (gamma_c = 50 ankle, 270 trunk).
+    """
+
+    name: str = ""
+    description: str = ""
+    duration_s: float = 5.0
+    closed_loop: bool = True  # run the closed loop (ZMP loop on)
+    open_loop_counterpart: bool = False  # also run it with the ZMP loop off (inner loop on)
+    controller: str = "eq16"  # one of CONTROLLERS
+    end_region_offset_motor_rad: float = 250.0  # design point of C_red_E ("+end" controllers)
+    k_ff: float = 1.25  # feedforward gain K_FF of section 9 (ankle -> trunk reference speed)
+    zmp_reference: Optional[float] = 0.0  # normalised; null: static ZMP of the initial posture
+    initial_ankle_offset_motor_rad: float = 0.0
+    initial_trunk_offset_motor_rad: float = 0.0
+    disturbances: DisturbanceSpec = field(default_factory=DisturbanceSpec)
+    metrics: MetricSpec = field(default_factory=MetricSpec)
+    log_period_s: float = 0.005
+
+    def validate(self, path: str = "scenario", params=None) -> None:
+        from biped_zmp.model.params import PrototypeParams
+        from biped_zmp.model.plant import _Constants
+
+        p = PrototypeParams() if params is None else params
+        if not (isinstance(self.name, str) and _NAME_RE.match(self.name)):
+            _fail(f"{path}.name", "a non-empty lower-case identifier [a-z0-9_]", self.name)
+        _check_number(f"{path}.duration_s", self.duration_s, 0.0, 600.0, lo_open=True)
+        if not self.closed_loop and self.open_loop_counterpart:
+            _fail(f"{path}.open_loop_counterpart", "false when closed_loop is false (the run is "
+                  "already open loop)", self.open_loop_counterpart)
+        if self.controller not in CONTROLLERS:
+            _fail(f"{path}.controller", f"one of {CONTROLLERS}", self.controller)
+        _check_number(f"{path}.end_region_offset_motor_rad", self.end_region_offset_motor_rad,
+                      0.0, 300.0, lo_open=True)
+        _check_number(f"{path}.k_ff", self.k_ff, -10.0, 10.0)
+        if self.zmp_reference is not None:
+            _check_number(f"{path}.zmp_reference", self.zmp_reference, -1.0, 1.0, lo_open=True,
+                          hi_open=True, allowed="(-1, 1) (normalised ZMP, +-1 = foot edge), "
+                          "or null (the static ZMP of the initial posture)")
+        K = _Constants(p)
+        ca = p.ankle_smart.motor_angle_centre_rad
+        ct_ = p.trunk_smart.motor_angle_centre_rad
+        lo, hi = K.stop_lo[0] - ca, K.stop_hi[0] - ca
+        _check_number(f"{path}.initial_ankle_offset_motor_rad",
+                      self.initial_ankle_offset_motor_rad, lo, hi,
+                      allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (inside the ankle end stops)")
+        # The outer loop's set point lives 10 motor rad inside the end stops (cascade.py).
+        lo, hi = K.stop_lo[1] + 10.0 - ct_, K.stop_hi[1] - 10.0 - ct_
+        _check_number(f"{path}.initial_trunk_offset_motor_rad",
+                      self.initial_trunk_offset_motor_rad, lo, hi,
+                      allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (the trunk set point's travel)")
+        self.disturbances.validate(f"{path}.disturbances", self.duration_s, p.foot)
+        a = self.disturbances.ankle_sinusoid
+        if a is not None:
+            g = ca + self.initial_ankle_offset_motor_rad
+            if not (K.stop_lo[0] <= g - abs(a.amplitude_motor_rad)
+                    and g + abs(a.amplitude_motor_rad) <= K.stop_hi[0]):
+                _fail(f"{path}.disturbances.ankle_sinusoid.amplitude_motor_rad",
+                      f"|A| keeping {g:.1f} +- A inside the ankle end stops "
+                      f"[{K.stop_lo[0]:.1f}, {K.stop_hi[0]:.1f}]", a.amplitude_motor_rad)
+        self.metrics.validate(f"{path}.metrics", self.duration_s)
+        _check_number(f"{path}.log_period_s", self.log_period_s, 0.0, 0.1, lo_open=True)
+
+    @property
+    def loops(self) -> List[str]:
+        """The runs this scenario asks for: ``"closed"`` and/or ``"open"``."""
+        if not self.closed_loop:
+            return ["open"]
+        return ["closed", "open"] if self.open_loop_counterpart else ["closed"]
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class ScenarioSet:
+    """A scenario file: one experiment made of one or more cases."""
+
+    name: str = ""
+    description: str = ""
+    experiment: str = ""  # "E1".."E6": the paper's claim set applied to it; "" = metrics only
+    paper_figure: Optional[int] = None
+    cases: List[Scenario] = field(default_factory=list)
+
+    def validate(self, path: str = "scenario", params=None) -> None:
+        if not (isinstance(self.name, str) and _NAME_RE.match(self.name)):
+            _fail(f"{path}.name", "a non-empty lower-case identifier [a-z0-9_]", self.name)
+        allowed = ("", "E1", "E2", "E3", "E4", "E5", "E6")
+        if self.experiment not in allowed:
+            _fail(f"{path}.experiment", f"one of {allowed}", self.experiment)
+        if not self.cases:
+            _fail(f"{path}.cases", "a non-empty list of scenarios", self.cases)
+        seen = set()
+        for i, case in enumerate(self.cases):
+            case.validate(f"{path}.cases[{i}]", params)
+            if case.name in seen:
+                _fail(f"{path}.cases[{i}].name", "unique within the file", case.name)
+            seen.add(case.name)
+
+    def case(self, name: str) -> Scenario:
+        for c in self.cases:
+            if c.name == name:
+                return c
+        raise ValueError(f"case = {name!r} is outside the allowed range: one of "
+                         f"{[c.name for c in self.cases]}")
+
+    def subset(self, names) -> "ScenarioSet":
+        """A copy with only the named cases (in the given order)."""
+        return dataclasses.replace(self, cases=[self.case(n) for n in names])
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+# ------------------------------------------------------------------------------------------
+# Loading.
+# ------------------------------------------------------------------------------------------
+
+def _type_name(tp) -> str:
+    origin = typing.get_origin(tp)
+    if origin is typing.Union:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return f"{_type_name(args[0])} or null"
+    if origin in (list, List):
+        return f"a list of {_type_name(typing.get_args(tp)[0])}"
+    if dataclasses.is_dataclass(tp):
+        return f"a mapping ({tp.__name__})"
+    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(
+        tp, str(tp))
+
+
+def _check_yaml_types(value, tp, path: str) -> None:
+    """Walk the untyped YAML against the dataclass schema: unknown keys and wrong types get a
+    ValueError naming the field (``yaml_load_typed``'s own messages often do not)."""
+    origin = typing.get_origin(tp)
+    if origin is typing.Union:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return
+        _check_yaml_types(value, args[0], path)
+        return
+    if origin in (list, List):
+        if not isinstance(value, list):
+            _fail(path, _type_name(tp), value)
+        (item,) = typing.get_args(tp)
+        for i, v in enumerate(value):
+            _check_yaml_types(v, item, f"{path}[{i}]")
+        return
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            _fail(path, _type_name(tp), value)
+        hints = typing.get_type_hints(tp)
+        for key, v in value.items():
+            if key not in hints:
+                raise ValueError(f"{path}.{key}: unknown field; allowed fields of "
+                                 f"{tp.__name__}: {sorted(hints)}")
+            _check_yaml_types(v, hints[key], f"{path}.{key}")
+        return
+    if tp is float:
+        if not _is_number(value):
+            _fail(path, "a number", value)
+    elif tp is int:
+        if not (isinstance(value, int) and not isinstance(value, bool)):
+            _fail(path, "an integer", value)
+    elif tp is bool:
+        if not isinstance(value, bool):
+            _fail(path, "true or false", value)
+    elif tp is str:
+        if not isinstance(value, str):
+            _fail(path, "a string", value)
+
+
+def list_scenarios() -> List[str]:
+    """Names of the shipped scenario files (without ``.yaml``), sorted."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def _resolve(name_or_path) -> Path:
+    if isinstance(name_or_path, Path) or any(s in str(name_or_path) for s in ("/", "\\")) \
+            or str(name_or_path).endswith((".yaml", ".yml")):
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ValueError(f"scenario file = {str(path)!r} is outside the allowed range: an "
+                             "existing YAML file")
+        return path
+    path = SCENARIO_DIR / f"{name_or_path}.yaml"
+    if not path.is_file():
+        raise ValueError(f"scenario = {name_or_path!r} is outside the allowed range: a path to "
+                         f"a YAML file or one of {list_scenarios()}")
+    return path
+
+
+def load_scenario(name_or_path, params=None) -> ScenarioSet:
+    """Load and validate a scenario file: a shipped name (see :func:`list_scenarios`) or a
+    path.  A file holding a single :class:`Scenario` becomes a set of one case.
+
+    Raises
+    ------
+    ValueError
+        Unknown file, unknown key, wrong type, or a value outside its allowed range (the
+        message names the file and the field).
+    """
+    from pydrake.common.yaml import yaml_load_typed
+
+    path = _resolve(name_or_path)
+    label = path.name
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"{label}: not valid YAML: {error}") from None
+    if not isinstance(raw, dict):
+        raise ValueError(f"{label}: the top level must be a mapping (a scenario set with "
+                         "'cases', or one scenario)")
+    is_set = "cases" in raw
+    schema = ScenarioSet if is_set else Scenario
+    _check_yaml_types(raw, schema, label)
+    try:
+        loaded = yaml_load_typed(schema=schema, filename=str(path))
+    except (RuntimeError, ValueError, AssertionError, TypeError) as error:
+        raise ValueError(f"{label}: {error}") from None
+    if not is_set:
+        loaded = ScenarioSet(name=loaded.name or "custom", description=loaded.description,
+                             experiment="", cases=[loaded])
+    loaded.validate(label, params)
+    return loaded
+
+
+# ------------------------------------------------------------------------------------------
+# Conversion to the cascade.
+# ------------------------------------------------------------------------------------------
+
+def outer_loop_params(prototype, k_ff: float):
+    """The outer-loop parameters the cascade uses by default, with ``k_ff`` changed."""
+    from biped_zmp.simulation.cascade import default_outer_loop_params
+
+    return default_outer_loop_params(prototype, k_ff=float(k_ff))
+
+
+@lru_cache(maxsize=4)
+def _regulators(controller: str, end_offset: float):
+    from biped_zmp.design.chain import (design_end_regulator, design_reduced_regulator,
+                                             paper_regulator)
+
+    base = controller.split("+")[0]
+    if base in ("eq16", "eq15"):
+        centre = paper_regulator(base)
+    else:
+        centre = design_reduced_regulator(6).reduced_unscaled
+    end = None
+    if controller.endswith("+end"):
+        end = design_end_regulator(float(end_offset))[1].reduced_unscaled
+    return centre, end
+
+
+def static_zmp(params, gamma1: float, gamma2: float) -> float:
+    """Normalised ZMP of the robot at rest with the motors at (gamma1, gamma2) [motor rad]
+    (level platform, no loads): the cascade's initial state."""
+    from biped_zmp.model.plant import (_Constants, evaluate_prototype, holding_voltage,
+                                 static_equilibrium_state)
+
+    x0 = static_equilibrium_state(params, gamma1, gamma2)
+    K = _Constants(params)
+    out = evaluate_prototype(K, x0, holding_voltage(params, x0), (0.0, 0.0, 0.0), (0.0,) * 4)
+    s = out["moment_N_m"] / out["normal_N"]
+    foot = params.foot
+    return float((s - foot.centre_position_m) / (0.5 * foot.length_m))
+
+
+def initial_motor_angles(scenario: Scenario, params=None):
+    from biped_zmp.model.params import PrototypeParams
+
+    p = PrototypeParams() if params is None else params
+    return (p.ankle_smart.motor_angle_centre_rad + scenario.initial_ankle_offset_motor_rad,
+            p.trunk_smart.motor_angle_centre_rad + scenario.initial_trunk_offset_motor_rad)
+
+
+def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None):
+    """The :class:`~biped_zmp.simulation.cascade.CascadeConfig` of one run of ``scenario``.
+
+    ``closed_loop=False`` gives the open-loop counterpart: same disturbances and initial
+    state, ZMP loop off (trunk set point held; no feedforward).
+    """
+    from biped_zmp.simulation.cascade import CascadeConfig
+    from biped_zmp.model.disturbances import (FootLoad, PlatformProfile, PlatformSinusoid,
+                                        PlatformStep)
+    from biped_zmp.model.params import PrototypeParams
+    from biped_zmp.control.zmp_controller import ZmpControllerParams
+
+    p = PrototypeParams() if params is None else params
+    scenario.validate(scenario.name or "scenario", p)
+    d = scenario.disturbances
+    profiles = ([PlatformStep(s.amplitude_rad, s.start_time_s, s.rise_time_s)
+                 for s in d.platform_steps]
+                + [PlatformSinusoid(s.amplitude_rad, s.frequency_hz, s.start_time_s)
+                   for s in d.platform_sinusoids]
+                + [PlatformProfile(list(s.times_s), list(s.tilts_rad))
+                   for s in d.platform_profiles])
+    loads = [FootLoad(ld.mass_kg, ld.position_m, ld.place_time_s,
+                      math.inf if ld.remove_time_s is None else ld.remove_time_s)
+             for ld in d.foot_loads]
+    g1, g2 = initial_motor_angles(scenario, p)
+    zref = scenario.zmp_reference
+    if zref is None:
+        zref = static_zmp(p, g1, g2)
+    centre = end = None
+    if closed_loop:
+        centre, end = _regulators(scenario.controller, scenario.end_region_offset_motor_rad)
+    outer = None
+    if scenario.k_ff != ZmpControllerParams().k_ff:
+        outer = outer_loop_params(p, scenario.k_ff)
+    a = d.ankle_sinusoid
+    return CascadeConfig(
+        prototype=p, outer_loop=outer, regulator_centre=centre, regulator_end=end,
+        closed_loop=bool(closed_loop), zmp_reference=float(zref), platform_profiles=profiles,
+        foot_loads=loads,
+        ankle_amplitude_rad=0.0 if a is None else float(a.amplitude_motor_rad),
+        ankle_frequency_hz=0.5 if a is None else float(a.frequency_hz),
+        ankle_start_time_s=1.0 if a is None else float(a.start_time_s),
+        initial_ankle_motor_rad=g1, initial_trunk_motor_rad=g2,
+        force_noise_std_N=float(d.force_noise_std_N), noise_seed=int(d.noise_seed),
+        log_period_s=float(scenario.log_period_s))
+
+
+def scenario_events(scenario: Scenario) -> List[dict]:
+    """The disturbance events of a scenario, sorted by time: ``{"time_s", "kind", "label"}``.
+
+    Kinds: ``load_placed``, ``load_removed``, ``platform_step``, ``platform_sinusoid``,
+    ``platform_profile``, ``ankle_sinusoid``.  Events at the same instant are merged.
+    """
+    d = scenario.disturbances
+    events = []
+    for ld in d.foot_loads:
+        events.append((ld.place_time_s, "load_placed",
+                       f"{ld.mass_kg:g} kg placed at {ld.position_m:+.3f} m"))
+        if ld.remove_time_s is not None and ld.remove_time_s < scenario.duration_s:
+            events.append((ld.remove_time_s, "load_removed",
+                           f"{ld.mass_kg:g} kg removed from {ld.position_m:+.3f} m"))
+    for s in d.platform_steps:
+        events.append((s.start_time_s, "platform_step",
+                       f"platform tilt step {s.amplitude_rad:+g} rad"))
+    for s in d.platform_sinusoids:
+        events.append((s.start_time_s, "platform_sinusoid",
+                       f"platform sinusoid {s.amplitude_rad:g} rad, {s.frequency_hz:g} Hz"))
+    for s in d.platform_profiles:
+        events.append((s.times_s[0], "platform_profile", "platform profile"))
+    if d.ankle_sinusoid is not None:
+        a = d.ankle_sinusoid
+        events.append((a.start_time_s, "ankle_sinusoid",
+                       f"ankle sinusoid {a.amplitude_motor_rad:g} motor rad, "
+                       f"{a.frequency_hz:g} Hz"))
+    events = [e for e in events if e[0] < scenario.duration_s]
+    events.sort(key=lambda e: e[0])
+    merged = []
+    for t, kind, label in events:
+        if merged and abs(merged[-1]["time_s"] - t) < 1e-9:
+            merged[-1]["kind"] += "+" + kind
+            merged[-1]["label"] += "; " + label
+        else:
+            merged.append({"time_s": float(t), "kind": kind, "label": label})
+    return merged

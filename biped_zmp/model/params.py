@@ -1,0 +1,257 @@
+"""Parameters of the *true* simulated prototype (what the simulation runs).
+
+The controller never reads these: it uses :mod:`biped_zmp.paper.estimated_model`, the paper's
+printed estimate (section 8).  Every field carries its unit in its name or comment.
+
+Sign and frame conventions (fixed by the paper's eq. 9, see ``docs`` in README)
+--------------------------------------------------------------------------------
+* Sagittal plane.  Link angles ``theta_i`` are measured from the vertical and are
+  **positive for a backward lean (toward the heel)**; the platform tilt ``alpha`` is positive
+  in the same sense (heel down).  ``theta_1 = alpha + q_1`` (leg), ``theta_2 = alpha + q_1 + q_2``
+  (trunk), as PAPER.md section 1 reads the gravity term of the estimated model.
+* Positions along the foot (``*_position_m``) are measured **forward** (toward the toes) from
+  the sole point below the ankle; the normalised ZMP is positive toward the toes, +-1 at the
+  foot's front / rear edge.
+* This orientation is what makes a positive trunk motor step *lower* the ZMP at DC, as the
+  identified model eq. 9 requires (G_P(0) = -144.1 / 1.185e6 < 0), while keeping the estimated
+  model's Jacobian (dq/dgamma > 0) and gravity sign (Delta_hat) as printed.
+
+Calibration (PAPER.md section 8, "notes for calibrating")
+---------------------------------------------------------
+The trunk and foot are chosen so that the rigid trunk-angle-to-ZMP response is eq. 9's numerator:
+
+* DC gain  -m2 lc2 k2/(k2 - m2 g lc2) / (m_total * L/2) * dq2/dgamma2 = -144.1 / 1.185e6
+  = -1.216e-4 per motor rad (the trunk compliance k2 lets gravity deflect the trunk 13.5 % beyond
+  its rocker), i.e. ``m2 lc2 k2 / (k2 - m2 g lc2) / m_total = 5.74e-3 m`` with a 0.20 m foot;
+* effective height  ``h_a + l1 + lc2 + I2c / (m2 lc2) = g / 20.30 = 0.4833 m`` so that the zeros
+  sit at +-sqrt(144.1/7.1) = +-4.505 rad/s.
+
+The leg is chosen so that the ankle gravity coefficient ``(m1 lc1 + m2 l1) g`` equals the
+estimate's 20.84 N m.  Eq. 9's DC gain and the estimate's trunk gravity coefficient (13.49 N m)
+cannot both hold for a plausible prototype: 13.49 N m with eq. 9's DC gain would need a 240 kg
+robot on a 0.2 m foot.  The true trunk therefore has ``m2 g lc2 = 1.47 N m`` and the controller's
+estimate overstates it 9-fold (documented in README, tested in ``tests/test_plant.py``).  The
+four poles of eq. 9 are the hardware force-sensor filter (:mod:`biped_zmp.model.sensors`).
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from biped_zmp.model.smart import SmartLinkageParams, ankle_smart_params, trunk_smart_params
+
+GRAVITY_M_PER_S2 = 9.81
+
+
+def _require(condition: bool, name: str, allowed: str, value) -> None:
+    if not condition:
+        raise ValueError(f"{name} = {value!r} is outside the allowed range: {allowed}")
+
+
+def _positive(obj, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        _require(
+            isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+            f"{type(obj).__name__}.{name}", "a finite number > 0", value)
+
+
+def _non_negative(obj, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        _require(
+            isinstance(value, (int, float)) and math.isfinite(value) and value >= 0,
+            f"{type(obj).__name__}.{name}", "a finite number >= 0", value)
+
+
+@dataclass(frozen=True)
+class MotorParams:
+    """A DC motor with gearhead, voltage-driven by a saturating amplifier (eq. 3's U).
+
+    The reading of the paper's estimate (PAPER.md section 3): 200.25 = R / k_t [V/(N m)] turns
+    motor-shaft torque into volts, 2.6e-6 kg m^2 is the rotor + gear inertia at the motor shaft,
+    Phi_hat = 3.9e-2 V s/rad = k_e + (R / k_t) b.  The armature inductance is neglected: a small
+    DC motor's L/R is about 0.1 ms, well below the 0.9 ms sample time, so the current follows
+    (U - k_e gamma_dot) / R within one sample.
+    """
+
+    rotor_inertia_kg_m2: float = 2.6e-6  # rotor + gearhead at the motor shaft
+    armature_resistance_ohm: float = 4.0
+    torque_constant_N_m_per_A: float = 0.02
+    # Zero is allowed for idealised (electrically open) studies such as energy conservation.
+    back_emf_V_s_per_rad: float = 0.02
+    viscous_friction_N_m_s_per_rad: float = 9.5e-5  # (3.9e-2 - 0.02) / 200 from Phi_hat
+    # Amplifier saturation |U| <= limit: 12 V, the reading that makes the printed sliding-mode
+    # gains work at 0.9 ms (see biped_zmp.control.inner_loop).
+    voltage_limit_V: float = 12.0
+
+    def __post_init__(self):
+        _positive(self, "rotor_inertia_kg_m2", "armature_resistance_ohm",
+                  "torque_constant_N_m_per_A", "voltage_limit_V")
+        _non_negative(self, "back_emf_V_s_per_rad", "viscous_friction_N_m_s_per_rad")
+
+    @property
+    def volts_per_N_m(self) -> float:
+        """R / k_t: the factor the paper prints as 200.25."""
+        return self.armature_resistance_ohm / self.torque_constant_N_m_per_A
+
+
+@dataclass(frozen=True)
+class LinkParams:
+    """A rigid link rotating about its proximal joint."""
+
+    mass_kg: float
+    length_m: float  # proximal joint to distal joint
+    com_distance_m: float  # proximal joint to the centre of mass
+    inertia_about_com_kg_m2: float
+
+    def __post_init__(self):
+        _positive(self, "mass_kg", "length_m", "com_distance_m", "inertia_about_com_kg_m2")
+
+
+@dataclass(frozen=True)
+class FootParams:
+    """The foot, rigidly carried by the platform through two load cells (front and rear)."""
+
+    rear_edge_position_m: float = -0.10  # forward coordinate of the heel edge
+    front_edge_position_m: float = 0.10  # forward coordinate of the toe edge
+    rear_cell_position_m: float = -0.10
+    front_cell_position_m: float = 0.10
+    ankle_height_m: float = 0.06  # sole to ankle axis
+    mass_kg: float = 6.65  # both feet + force plate + load cells; sets eq. 9's DC gain
+    com_position_m: float = 0.0  # forward
+    com_height_m: float = 0.03
+    inertia_about_com_kg_m2: float = 0.006
+    load_height_m: float = 0.03  # height above the sole of masses placed on the foot
+
+    def __post_init__(self):
+        _positive(self, "ankle_height_m", "mass_kg", "inertia_about_com_kg_m2")
+        _non_negative(self, "com_height_m", "load_height_m")
+        _require(self.front_edge_position_m > self.rear_edge_position_m,
+                 "FootParams.front_edge_position_m",
+                 f"> rear_edge_position_m = {self.rear_edge_position_m}",
+                 self.front_edge_position_m)
+        length = self.length_m
+        for name in ("rear_cell_position_m", "front_cell_position_m"):
+            value = getattr(self, name)
+            _require(self.rear_edge_position_m <= value <= self.front_edge_position_m,
+                     f"FootParams.{name}",
+                     f"[{self.rear_edge_position_m}, {self.front_edge_position_m}] (on the foot)",
+                     value)
+        # The cells are the support: they must span at least half of the foot, or the
+        # normalised ZMP (+-1 at the edges) would leave the measurable range long before
+        # the foot edge.
+        span = self.front_cell_position_m - self.rear_cell_position_m
+        _require(span >= 0.5 * length, "FootParams.front_cell_position_m - rear_cell_position_m",
+                 f">= half the foot length ({0.5 * length:.4g} m): the load cells must span the foot",
+                 span)
+
+    @property
+    def length_m(self) -> float:
+        return self.front_edge_position_m - self.rear_edge_position_m
+
+    @property
+    def centre_position_m(self) -> float:
+        return 0.5 * (self.front_edge_position_m + self.rear_edge_position_m)
+
+
+@dataclass(frozen=True)
+class JointComplianceParams:
+    """Torsional compliance between the SMART rocker and the link (structural mode).
+
+    The link angle q and the rocker angle r differ by the deflection ``q - r``; the torque on the
+    link is ``k * deadzone(r - q, backlash/2) + c * (r_dot - q_dot)``.
+    """
+
+    stiffness_N_m_per_rad: float
+    damping_N_m_s_per_rad: float
+    backlash_rad: float = 0.0  # total free play; 0 = none
+
+    def __post_init__(self):
+        _positive(self, "stiffness_N_m_per_rad")
+        _non_negative(self, "damping_N_m_s_per_rad", "backlash_rad")
+
+
+@dataclass(frozen=True)
+class EndStopParams:
+    """Mechanical end stops on the SMART crank, inside the toggle positions."""
+
+    crank_limit_fraction: float = 0.92  # stop at this fraction of the crank travel half-width
+    stiffness_N_m_per_rad: float = 0.65  # at the motor shaft (about 500 rad/s on the rotor)
+    damping_N_m_s_per_rad: float = 1.0e-3
+
+    def __post_init__(self):
+        _require(0.0 < self.crank_limit_fraction < 1.0, "EndStopParams.crank_limit_fraction",
+                 "(0, 1): the stops must lie strictly inside the toggle positions",
+                 self.crank_limit_fraction)
+        _positive(self, "stiffness_N_m_per_rad")
+        _non_negative(self, "damping_N_m_s_per_rad")
+
+
+@dataclass(frozen=True)
+class PlatformParams:
+    """The one-degree-of-freedom tilting platform under the foot."""
+
+    pivot_depth_m: float = 0.05  # tilt axis below the sole, under the ankle
+
+    def __post_init__(self):
+        _non_negative(self, "pivot_depth_m")
+
+
+def _default_leg() -> LinkParams:
+    # Both legs of the double-support prototype lumped into one sagittal link, motors and
+    # gearheads low on the shank.  (m1 lc1 + m2 l1) g = (20 * 0.0583 + 3 * 0.32) * 9.81
+    # = 20.86 N m, the estimate's 20.84 N m (Delta_hat, section 8).
+    return LinkParams(mass_kg=20.0, length_m=0.32, com_distance_m=0.0583,
+                      inertia_about_com_kg_m2=0.17)
+
+
+def _default_trunk() -> LinkParams:
+    # m2 lc2 k2/(k2 - m2 g lc2) / m_total = 0.15 * 1.1343 / 29.65 = 5.74e-3 m (eq. 9 DC gain);
+    # h_a + l1 + lc2 + I2c/(m2 lc2) = 0.06 + 0.32 + 0.05 + 0.0080/0.15 = 0.4833 m (eq. 9 zeros).
+    return LinkParams(mass_kg=3.0, length_m=0.25, com_distance_m=0.05,
+                      inertia_about_com_kg_m2=0.0080)
+
+
+@dataclass(frozen=True)
+class PrototypeParams:
+    """Everything the true prototype is made of."""
+
+    leg: LinkParams = field(default_factory=_default_leg)
+    trunk: LinkParams = field(default_factory=_default_trunk)
+    foot: FootParams = field(default_factory=FootParams)
+    platform: PlatformParams = field(default_factory=PlatformParams)
+    ankle_motor: MotorParams = field(default_factory=MotorParams)
+    trunk_motor: MotorParams = field(default_factory=MotorParams)
+    ankle_smart: SmartLinkageParams = field(default_factory=ankle_smart_params)
+    trunk_smart: SmartLinkageParams = field(default_factory=trunk_smart_params)
+    # Leg on its ankle linkage: about 12 Hz with the legs' 0.55 kg m^2 about the ankle.
+    ankle_compliance: JointComplianceParams = field(
+        default_factory=lambda: JointComplianceParams(3900.0, 5.2))
+    # Trunk on its linkage: the structural mode of PAPER.md section 3, about 4.2 Hz
+    # (sqrt((12.4 - 1.47) / 0.0155) = 26.6 rad/s), damping ratio about 0.08.
+    trunk_compliance: JointComplianceParams = field(
+        default_factory=lambda: JointComplianceParams(12.4, 0.070))
+    end_stops: EndStopParams = field(default_factory=EndStopParams)
+    gravity_m_per_s2: float = GRAVITY_M_PER_S2
+
+    def __post_init__(self):
+        _positive(self, "gravity_m_per_s2")
+        for name, kind in (("leg", LinkParams), ("trunk", LinkParams), ("foot", FootParams),
+                           ("platform", PlatformParams), ("ankle_motor", MotorParams),
+                           ("trunk_motor", MotorParams), ("ankle_smart", SmartLinkageParams),
+                           ("trunk_smart", SmartLinkageParams),
+                           ("ankle_compliance", JointComplianceParams),
+                           ("trunk_compliance", JointComplianceParams),
+                           ("end_stops", EndStopParams)):
+            value = getattr(self, name)
+            _require(isinstance(value, kind), f"PrototypeParams.{name}",
+                     f"a {kind.__name__}", type(value).__name__)
+
+    @property
+    def total_mass_kg(self) -> float:
+        """Mass carried by the load cells with no added loads."""
+        return self.foot.mass_kg + self.leg.mass_kg + self.trunk.mass_kg
+
+    def replace(self, **changes) -> "PrototypeParams":
+        return dataclasses.replace(self, **changes)

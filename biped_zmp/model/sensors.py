@@ -1,0 +1,269 @@
+"""Force-sensor chain: load cells -> hardware amplifier and filter -> ZMP (paper Fig. 12).
+
+The paper's force signals are "amplified and filtered at hardware level" before the ZMP is
+computed in real time.  Here each load cell's signal passes through the same fourth-order
+low-pass filter whose poles are eq. 9's denominator::
+
+    H(s) = 1.185e6 / (s^4 + 86.2 s^3 + 3718 s^2 + 93908 s + 1.185e6)
+
+(two pole pairs of about 33 rad/s with damping 0.38 and 0.92, unity DC gain).  That is the
+physical home PAPER.md section 8 suggests for the lag of eq. 9: the prototype's rigid trunk
+response is eq. 9's numerator alone, and this filter supplies the denominator.
+
+The ZMP is then the centre of pressure of the filtered cell loads, normalised to half the foot
+length (+-1 = foot edges, positive toward the toes).  When the filtered total normal load falls
+below ``min_normal_load_N`` the foot is unloaded or airborne: the ZMP output holds the last
+valid value and ``contact_valid`` drops to 0, with no division by a vanishing load.
+
+"Last valid value" is kept in a continuous state that follows the live ZMP with a short time
+constant (``hold_time_constant_s``) while contact is valid and freezes when it is not.  This
+keeps the estimator purely continuous, so Drake's ``Linearize`` works on plant + estimator
+(a discrete hold would mix continuous and discrete state, which ``Linearize`` cannot take).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from biped_zmp.model.params import FootParams
+from biped_zmp.util.scalar import where_greater
+
+# Eq. 9's denominator, highest power first (paper section 7.1).
+EQ9_DENOMINATOR = (1.0, 86.2, 3718.0, 93908.0, 1.185e6)
+
+
+@dataclass(frozen=True)
+class ForceSensorParams:
+    """The amplifier, filter and ZMP computation."""
+
+    filter_denominator: tuple = EQ9_DENOMINATOR  # monic, highest power first, unity DC gain
+    cell_offsets_N: tuple = (0.0, 0.0)  # (rear, front) zero offsets added after the filter
+    cell_gains: tuple = (1.0, 1.0)  # (rear, front) calibration gains (1 = exact)
+    min_normal_load_N: float = 5.0  # below this the contact is not valid
+    hold_time_constant_s: float = 0.005
+    foot: FootParams = field(default_factory=FootParams)
+
+    def __post_init__(self):
+        den = tuple(float(c) for c in self.filter_denominator)
+        if len(den) < 2 or den[0] != 1.0:
+            raise ValueError(
+                f"ForceSensorParams.filter_denominator = {self.filter_denominator!r} is outside "
+                "the allowed range: a monic polynomial of degree >= 1, highest power first")
+        roots = np.roots(den)
+        if not np.all(roots.real < 0):
+            raise ValueError(
+                f"ForceSensorParams.filter_denominator has roots {roots}: allowed range is "
+                "a stable filter (all roots with negative real part)")
+        for name in ("cell_offsets_N", "cell_gains"):
+            value = getattr(self, name)
+            if len(value) != 2 or not all(math.isfinite(v) for v in value):
+                raise ValueError(f"ForceSensorParams.{name} = {value!r} is outside the allowed "
+                                 "range: two finite numbers (rear, front)")
+        if not all(g > 0 for g in self.cell_gains):
+            raise ValueError(f"ForceSensorParams.cell_gains = {self.cell_gains!r} is outside "
+                             "the allowed range: > 0")
+        for name in ("min_normal_load_N", "hold_time_constant_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"ForceSensorParams.{name} = {value!r} is outside the allowed "
+                                 "range: a finite number > 0")
+        if not isinstance(self.foot, FootParams):
+            raise ValueError("ForceSensorParams.foot must be a FootParams")
+
+    def filter_state_space(self):
+        """Scaled companion form (A, B, C) of the unity-DC-gain filter of one cell.
+
+        State k is the (k)-th time derivative of the filtered force divided by w0^k,
+        w0 = den[-1]^(1/n) the filter's natural frequency: every state is in newtons and of
+        comparable size, which keeps the error-controlled integrator from chasing the huge
+        raw higher derivatives the 556 Hz inner-loop chatter puts into the cell forces.
+        """
+        den = np.asarray(self.filter_denominator, dtype=float)
+        n = len(den) - 1
+        A = np.zeros((n, n))
+        A[:-1, 1:] = np.eye(n - 1)
+        A[-1, :] = -den[:0:-1]
+        B = np.zeros(n)
+        B[-1] = den[-1]
+        C = np.zeros(n)
+        C[0] = 1.0
+        w0 = den[-1] ** (1.0 / n)
+        scale = w0 ** -np.arange(n)  # z = diag(scale) x
+        A = (scale[:, None] * A) / scale[None, :]
+        B = scale * B
+        C = C / scale
+        return A, B, C
+
+
+def _where_float(a, b, then_value, else_value):
+    return then_value if a > b else else_value
+
+
+@TemplateSystem.define("ForceSensorZmpEstimator_")
+def ForceSensorZmpEstimator_(T):
+
+    class Impl(LeafSystem_[T]):
+        """Load-cell amplifier + hardware filter + real-time ZMP computation.
+
+        .. pydrake_system::
+
+            name: ForceSensorZmpEstimator
+            input_ports:
+            - load_cell_forces
+            - force_noise
+            output_ports:
+            - zmp
+            - total_normal_load
+            - contact_valid
+            - filtered_cell_forces
+
+        * ``load_cell_forces`` (2): rear, front normal loads [N] (the plant's output).
+        * ``force_noise`` (2): additive noise on each cell before the filter [N]; connect a
+          seeded ``RandomSource`` through a ``Gain`` (``build`` helpers do), or zeros.
+        * ``zmp`` (1): normalised ZMP, +-1 at the foot's front/rear edge, positive forward.
+        * ``total_normal_load`` (1): filtered total normal load [N].
+        * ``contact_valid`` (1): 1 when the total load is above ``min_normal_load_N``, else 0.
+        * ``filtered_cell_forces`` (2): the filtered rear, front loads [N].
+        """
+
+        def _construct(self, params: ForceSensorParams | None = None,
+                       initial_cell_forces_N=(0.0, 0.0), converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            params = ForceSensorParams() if params is None else params
+            if not isinstance(params, ForceSensorParams):
+                raise ValueError("params must be a ForceSensorParams")
+            self.params = params
+            self.initial_cell_forces_N = tuple(float(v) for v in initial_cell_forces_N)
+            A, B, C = params.filter_state_space()
+            self._A, self._B, self._C = A, B, C
+            self._n = n = A.shape[0]
+            # The companion form's nonzero entries as Python floats (per-step arithmetic).
+            self._A_super = [float(A[k, k + 1]) for k in range(n - 1)]
+            self._A_last = [float(v) for v in A[-1, :]]
+            self._B_last = float(B[-1])
+            self._C_nonzero = tuple(k for k in range(n) if C[k] != 0.0)
+            foot = params.foot
+            self._s_rear, self._s_front = foot.rear_cell_position_m, foot.front_cell_position_m
+            self._centre, self._half = foot.centre_position_m, 0.5 * foot.length_m
+            # Start the filter at steady state on the given loads (no start-up transient).
+            x0 = []
+            steady = np.linalg.solve(A, -B)  # A x + B = 0 for a unit input
+            for f in self.initial_cell_forces_N:
+                x0.extend((steady * f).tolist())
+            x0.append(self._zmp_from(self._apply_calibration(self.initial_cell_forces_N))[0])
+            self.DeclareContinuousState(BasicVector_[T](x0), 0, 0, 2 * n + 1)
+            self._forces_port = self.DeclareVectorInputPort("load_cell_forces", 2)
+            self._noise_port = self.DeclareVectorInputPort("force_noise", 2)
+            xc = {self.xc_ticket()}
+            self.DeclareVectorOutputPort("zmp", 1, self._calc_zmp, prerequisites_of_calc=xc)
+            self.DeclareVectorOutputPort("total_normal_load", 1, self._calc_total,
+                                         prerequisites_of_calc=xc)
+            self.DeclareVectorOutputPort("contact_valid", 1, self._calc_valid,
+                                         prerequisites_of_calc=xc)
+            self.DeclareVectorOutputPort("filtered_cell_forces", 2, self._calc_filtered,
+                                         prerequisites_of_calc=xc)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, params=other.params,
+                            initial_cell_forces_N=other.initial_cell_forces_N,
+                            converter=converter)
+
+        def get_load_cell_forces_input_port(self):
+            return self._forces_port
+
+        def get_force_noise_input_port(self):
+            return self._noise_port
+
+        def _apply_calibration(self, filtered):
+            p = self.params
+            return (p.cell_gains[0] * filtered[0] + p.cell_offsets_N[0],
+                    p.cell_gains[1] * filtered[1] + p.cell_offsets_N[1])
+
+        def _zmp_from(self, cells, fallback=0.0):
+            """(zmp, valid): the live ZMP, or ``fallback`` when the load is too small."""
+            total = cells[0] + cells[1]
+            where = _where_float if isinstance(total, float) else where_greater
+            threshold = self.params.min_normal_load_N
+            # Divide by a load that never falls below the threshold: no 0/0 on either branch.
+            safe_total = where(total, threshold, total, 0.0 * total + threshold)
+            s = (cells[0] * self._s_rear + cells[1] * self._s_front) / safe_total
+            live = (s - self._centre) / self._half
+            return (where(total, threshold, live, fallback),
+                    where(total, threshold, 1.0, 0.0))
+
+        def _filtered(self, x):
+            n, C, nz = self._n, self._C, self._C_nonzero
+            if nz == (0,):  # the scaled companion form: the filtered force is state 0
+                rear, front = C[0] * x[0], C[0] * x[n]
+            else:
+                rear = sum(C[k] * x[k] for k in nz)
+                front = sum(C[k] * x[n + k] for k in nz)
+            return self._apply_calibration((rear, front))
+
+        def zmp_and_validity(self, x):
+            """``(zmp, valid)`` from a state vector ``x`` (2 n + 1 scalars, this system's
+            continuous-state layout): the value of the ``zmp`` and ``contact_valid`` ports."""
+            return self._zmp_from(self._filtered(x), fallback=x[2 * self._n])
+
+        def state_derivatives(self, x, cell_inputs):
+            """Time derivative of the state ``x`` (2 n + 1 scalars: rear filter, front filter,
+            held ZMP) for the filter inputs ``cell_inputs`` (rear, front [N]: load cells plus
+            noise).  The whole continuous dynamics of this system, on any scalar type or on
+            float arrays with one entry per copy (:mod:`biped_zmp.simulation.batch`)."""
+            zmp, _ = self.zmp_and_validity(x)
+            n, sup, last, b_last = self._n, self._A_super, self._A_last, self._B_last
+            xdot = []
+            for cell in range(2):
+                xs = x[cell * n:(cell + 1) * n]
+                xdot.extend([sup[k] * xs[k + 1] for k in range(n - 1)])
+                acc = last[0] * xs[0]
+                for k in range(1, n):
+                    acc = acc + last[k] * xs[k]
+                xdot.append(acc + b_last * cell_inputs[cell])
+            # Track the live ZMP while valid; when not, zmp == held and the state freezes.
+            xdot.append((zmp - x[2 * n]) / self.params.hold_time_constant_s)
+            return xdot
+
+        def _state(self, context):
+            x = context.get_continuous_state_vector().CopyToVector()
+            return x.tolist() if T == float else x
+
+        def _live(self, context):
+            x = self._state(context)
+            cells = self._filtered(x)
+            held = x[2 * self._n]
+            zmp, valid = self._zmp_from(cells, fallback=held)
+            return x, cells, zmp, valid
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            f = self._forces_port.Eval(context) + self._noise_port.Eval(context)
+            if T == float:
+                f = f.tolist()
+            xdot = self.state_derivatives(self._state(context), f)
+            derivatives.get_mutable_vector().SetFromVector(np.array(xdot))
+
+        def _calc_zmp(self, context, output):
+            _, _, zmp, _ = self._live(context)
+            output.SetFromVector(np.array([zmp]))
+
+        def _calc_total(self, context, output):
+            _, cells, _, _ = self._live(context)
+            output.SetFromVector(np.array([cells[0] + cells[1]]))
+
+        def _calc_valid(self, context, output):
+            _, _, _, valid = self._live(context)
+            output.SetFromVector(np.array([valid]))
+
+        def _calc_filtered(self, context, output):
+            _, cells, _, _ = self._live(context)
+            output.SetFromVector(np.array(cells))
+
+    return Impl
+
+
+ForceSensorZmpEstimator = ForceSensorZmpEstimator_[None]

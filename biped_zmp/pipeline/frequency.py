@@ -1,0 +1,392 @@
+"""Analysis commands: linearize/Bode, identify, Nyquist, synthesize (issue 4, item 7).
+
+Each function takes an output directory and options, writes PNG + SVG figures and a
+``metrics.json`` there, and returns the metrics as a dict (the CLI and the ``analysis/``
+scripts are thin wrappers).  Figures carry the paper's figure numbers (13, 14, 15, 18, 19).
+
+Layout written
+--------------
+``linearize_command``    bode_linearized.{png,svg}, metrics.json
+``identify_command``     fig13_family_magnitude, fig14_family_phase, fig15_uncertainty_cover,
+                         identification_quality, identification_traces (png, svg),
+                         identification.npz, points/ (one JSON per finished point), metrics.json
+``nyquist_command``      fig19_nyquist_families, fig18_controller_bode, metrics.json
+``synthesize_command``   fig18_controller_bode_ours, metrics.json
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import control as ct
+import numpy as np
+
+from biped_zmp.paper import equations as pm
+
+__all__ = ["linearize_command", "identify_command", "nyquist_command", "synthesize_command",
+           "calibration_metrics", "analyse_identification"]
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else str(v)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, complex):
+        return [x.real, x.imag]
+    return x
+
+
+def _write_metrics(out: Path, metrics: dict) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    clean = _jsonable(metrics)
+    (out / "metrics.json").write_text(json.dumps(clean, indent=2))
+    return metrics
+
+
+def _resp(sys, omega):
+    return np.asarray(ct.frequency_response(sys, omega).complex).reshape(-1)
+
+
+# ------------------------------------------------------------------ calibration (item 6)
+def calibration_metrics(linearized=None, *, omega=None, weight=None) -> dict:
+    """Item 6 claims about the linearized prototype at the centre operating point.
+
+    * ``|G_lin/G_P - 1| <= |W_G|`` (eq. 10) over 0.1-30 rad/s (G_lin inside G_P(1 +- |W_G|));
+    * within 3 dB and 20 deg of eq. 9 over 0.1-10 rad/s.
+
+    Parameters
+    ----------
+    linearized : LTI, optional
+        Default :func:`biped_zmp.sysid.linearize.linearize_prototype` at the centre.
+    omega : array, optional
+        Grid (default 600 log points over 0.1-30 rad/s).
+    """
+    from biped_zmp.sysid.linearize import linearize_prototype
+
+    if linearized is None:
+        linearized = linearize_prototype().trunk_to_zmp
+    weight = pm.uncertainty_weight_wg() if weight is None else weight
+    omega = np.logspace(-1, math.log10(30), 600) if omega is None else np.asarray(omega)
+    g = _resp(linearized, omega)
+    gp = _resp(pm.plant_gp(), omega)
+    wg = np.abs(_resp(weight, omega))
+    ratio = g / gp
+    dev = np.abs(ratio - 1)
+    low = omega <= 10.0 + 1e-9
+    gain_db = 20 * np.log10(np.abs(ratio))
+    phase = np.degrees(np.angle(ratio))
+    i_band = int(np.argmax(dev / wg))
+    i_db = int(np.argmax(np.abs(gain_db[low])))
+    i_ph = int(np.argmax(np.abs(phase[low])))
+    return {
+        "inside_eq10_band_0p1_30": bool(np.all(dev <= wg)),
+        "max_deviation_over_weight": float((dev / wg)[i_band]),
+        "at_rad_s": float(omega[i_band]),
+        "max_gain_difference_dB_0p1_10": float(gain_db[low][i_db]),
+        "gain_difference_at_rad_s": float(omega[low][i_db]),
+        "max_phase_difference_deg_0p1_10": float(phase[low][i_ph]),
+        "phase_difference_at_rad_s": float(omega[low][i_ph]),
+        "within_3dB_20deg_of_eq9_0p1_10": bool(np.all(np.abs(gain_db[low]) <= 3.0)
+                                              and np.all(np.abs(phase[low]) <= 20.0)),
+        "table": [{"omega_rad_s": float(w), "gain_diff_dB": float(d), "phase_diff_deg": float(p),
+                   "deviation": float(v), "W_G": float(m)}
+                  for w, d, p, v, m in zip(omega[::60], gain_db[::60], phase[::60],
+                                           dev[::60], wg[::60])],
+    }
+
+
+# ------------------------------------------------------------------ linearize / Bode
+def linearize_command(out_dir, *, trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 470.0),
+                      ankle_motor_rad: float = 50.0, controller: str = "eq16",
+                      sample_period_s: float = 0.9e-3) -> dict:
+    """Linearize the true prototype at the centre and along the travel; Bode against eq. 9.
+
+    Writes ``bode_linearized`` and ``metrics.json`` (calibration claims of item 6, the
+    models' poles and zeros, and the loop margins of ``controller`` on the centre
+    linearization, continuous and with the discrete outer loop at ``sample_period_s``).
+    """
+    from biped_zmp.report import frequency_figures as ff
+    from biped_zmp.design.hinf import unscaled_controller
+    from biped_zmp.sysid.linearize import (OperatingPoint, discrete_outer_loop_controller,
+                                     linearize_prototype, loop_transfer_functions)
+
+    out = Path(out_dir)
+    t0 = time.perf_counter()
+    lins = {}
+    for g2 in trunk_motor_rad:
+        lins[float(g2)] = linearize_prototype(OperatingPoint(ankle_motor_rad, float(g2)))
+    centre = lins.get(270.0) or linearize_prototype(OperatingPoint(ankle_motor_rad, 270.0))
+    wall = time.perf_counter() - t0
+    models = {f"gamma_2 = {g:g}" + (" (centre)" if g == 270.0 else ""): lin.trunk_to_zmp
+              for g, lin in lins.items()}
+    figs = ff.plot_bode_linearized(models, out)
+    cal = calibration_metrics(centre.trunk_to_zmp)
+    c_paper = {"eq15": pm.controller_eq15(), "eq16": pm.controller_eq16()}[controller]
+    c = unscaled_controller(c_paper)
+    g = centre.minimal_trunk_to_zmp()
+    cont = loop_transfer_functions(g, c, error_sign=-1)
+    disc = loop_transfer_functions(g, discrete_outer_loop_controller(c, sample_period_s),
+                                   error_sign=-1)
+    gmin = ct.minreal(centre.trunk_to_zmp, verbose=False)
+    models_info = {}
+    for gval, lin in lins.items():
+        m = lin.minimal_trunk_to_zmp()
+        zeros = np.sort_complex(m.zeros())
+        models_info[str(gval)] = {
+            "dc_gain": float(np.real(np.squeeze(ct.evalfr(m, 0)))),
+            "zeros": [[z.real, z.imag] for z in zeros],
+            "poles": [[p.real, p.imag] for p in np.sort_complex(m.poles())],
+            "order_minimal": m.nstates,
+            "rhp_zero_rad_s": float(min((z.real for z in zeros if abs(z.imag) < 1e-6
+                                         and z.real > 0), default=math.nan))}
+    metrics = {
+        "figures": figs,
+        "calibration": cal,
+        "eq9": {"dc_gain": -144.1 / 1.185e6, "rhp_zero_rad_s": math.sqrt(144.1 / 7.1)},
+        "models": models_info,
+        "centre_order": centre.trunk_to_zmp.nstates, "centre_order_minimal": gmin.nstates,
+        "loop": {"controller": controller, "continuous": {**cont.margins(),
+                                                          "stable": cont.stable},
+                 "discrete": {**disc.margins(), "stable": disc.stable,
+                              "sample_period_s": sample_period_s}},
+        "wall_s": wall,
+    }
+    return _write_metrics(out, metrics)
+
+
+# ------------------------------------------------------------------ identification
+def identify_command(out_dir, *, amplitudes=None, frequencies=None, n_frequencies: int = 20,
+                     settle_time_s: float = 4.0, min_measure_time_s: float = 4.0,
+                     max_workers: int | None = None, cover_order: int = 4,
+                     quiet: bool = False) -> dict:
+    """Section 7.1 on the nonlinear prototype: families, nominal fit, cover (Figs. 13-15).
+
+    Finished points are cached in ``out_dir/points`` (rerunning resumes).  ``metrics.json``
+    holds the coefficient comparison with eq. 9, the right-half-plane zero, the cover
+    against eq. 10 and whether eq. 10 bounds the families, and the wall time.
+    """
+    from biped_zmp.sysid.identification import (DEFAULT_AMPLITUDES_MOTOR_RAD, SineExperimentConfig,
+                                          identify_prototype)
+    from biped_zmp.sysid.linearize import linearize_prototype
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    amps = tuple(amplitudes) if amplitudes else DEFAULT_AMPLITUDES_MOTOR_RAD
+    if frequencies is None:
+        frequencies = np.logspace(-1, math.log10(30), int(n_frequencies))
+    cfg = SineExperimentConfig(amplitudes_motor_rad=amps,
+                               frequencies_rad_s=tuple(float(w) for w in frequencies),
+                               settle_time_s=settle_time_s,
+                               min_measure_time_s=min_measure_time_s)
+    res = identify_prototype(cfg, cache_dir=out / "points", max_workers=max_workers,
+                             progress=None if quiet else print)
+    res.save_npz(out / "identification.npz")
+    metrics = analyse_identification(res, out, cover_order=cover_order,
+                                     linearized=linearize_prototype().trunk_to_zmp)
+    metrics["wall_s_this_run"] = res.total_wall_s
+    metrics["wall_s_per_point_sum"] = float(res.wall_s.sum())
+    metrics["config"] = {"amplitudes_motor_rad": amps,
+                         "frequencies_rad_s": list(cfg.frequencies_rad_s),
+                         "settle_time_s": settle_time_s,
+                         "min_measure_time_s": min_measure_time_s,
+                         "integrator": cfg.integrator, "step_s": cfg.step_s}
+    return _write_metrics(out, metrics)
+
+
+def analyse_identification(res, out_dir, *, cover_order: int = 4, linearized=None) -> dict:
+    """Fit, cover, figures and metrics for an :class:`IdentificationResult` (no simulation)."""
+    from biped_zmp.report import frequency_figures as ff
+    from biped_zmp.sysid.identification import fit_nominal_model
+    from biped_zmp.design.uncertainty import uncertainty_cover
+
+    out = Path(out_dir)
+    fit = fit_nominal_model(res)
+    cover_eq9 = uncertainty_cover(res.families, pm.plant_gp(), order=cover_order)
+    cover_fit = uncertainty_cover(res.families, fit.model, order=cover_order)
+    labels = [f"A = {a:g} motor rad" for a in res.amplitudes]
+    figs = []
+    figs += ff.plot_family_magnitude(res, out, nominal=fit.model, linearized=linearized)
+    figs += ff.plot_family_phase(res, out, nominal=fit.model, linearized=linearized)
+    figs += ff.plot_uncertainty_cover(cover_eq9, out, labels=labels)
+    figs += ff.plot_uncertainty_cover(cover_fit, out, stem="fig15_uncertainty_cover_fitted_nominal",
+                                      labels=labels)
+    figs += ff.plot_identification_quality(res, out)
+    pts = [p for p in res.points if p.trace]
+    if pts:
+        chosen = []
+        for a in (res.amplitudes[0], res.amplitudes[-1]):
+            for w in (res.omega[len(res.omega) // 3], res.omega[-3]):
+                chosen += [p for p in pts if p.amplitude_motor_rad == a
+                           and abs(p.frequency_rad_s - w) < 1e-9]
+        figs += ff.plot_example_traces(chosen, out)
+    wg10 = np.abs(_resp(pm.uncertainty_weight_wg(), res.omega))
+    bounded = cover_eq9.bound <= wg10
+    eq9_zero = math.sqrt(144.1 / 7.1)
+    metrics = {
+        "figures": figs,
+        "nominal_fit": fit.comparison_with_eq9(),
+        "nominal_fit_rigid_rms_relative_error": fit.rigid.weighted_rms_relative_error,
+        "nominal_model": {"num": fit.numerator.tolist(), "den": fit.denominator.tolist()},
+        "nominal_fit_points_used": fit.rigid.n_points,
+        "rhp_zero_rad_s": fit.rhp_zero_rad_s,
+        "rhp_zero_relative_to_eq9": fit.rhp_zero_rad_s / eq9_zero - 1.0,
+        "families_bounded_by_eq10": bool(np.all(bounded)),
+        "families_max_deviation_over_eq10": float(np.max(cover_eq9.bound / wg10)),
+        "families_max_deviation_over_eq10_at_rad_s":
+            float(res.omega[int(np.argmax(cover_eq9.bound / wg10))]),
+        "cover_relative_to_eq9": {
+            "num": [float(c) for c in cover_eq9.weight.num[0][0]],
+            "den": [float(c) for c in cover_eq9.weight.den[0][0]],
+            "info": cover_eq9.info, "compare_eq10": cover_eq9.compare()},
+        "cover_relative_to_fitted_nominal": {
+            "num": [float(c) for c in cover_fit.weight.num[0][0]],
+            "den": [float(c) for c in cover_fit.weight.den[0][0]],
+            "info": cover_fit.info, "compare_eq10": cover_fit.compare()},
+        "min_fundamental_fraction": float(res.fundamental_fraction.min()),
+        "max_residual_fraction": float(res.residual_fraction.max()),
+        "points": [{"A": float(a), "omega": float(w),
+                    "gain_dB": float(20 * np.log10(abs(g))),
+                    "phase_deg": float(np.degrees(np.angle(g))),
+                    "servo_gain": float(abs(s)),
+                    "fundamental_fraction": float(res.fundamental_fraction[i, k]),
+                    "deviation_from_eq9": float(abs(g / gp - 1))}
+                   for i, a in enumerate(res.amplitudes)
+                   for k, (w, g, s, gp) in enumerate(zip(
+                       res.omega, res.response_array()[i], res.response_array("servo")[i],
+                       _resp(pm.plant_gp(), res.omega)))],
+    }
+    return metrics
+
+
+def _load_identification(identification):
+    from biped_zmp.sysid.identification import IdentificationResult
+
+    p = Path(identification)
+    if p.is_dir():
+        p = p / "identification.npz"
+    if not p.exists():
+        raise ValueError(f"no identification results at {p}: run identify_command first")
+    return IdentificationResult.load_npz(p)
+
+
+# ------------------------------------------------------------------ Nyquist
+def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
+                    gamma_level: float | None = None) -> dict:
+    """Fig. 19 (Nyquist of L for every family member, full and reduced controller) and
+    Fig. 18 (Bode of eq. 15 against eq. 16).
+
+    Parameters
+    ----------
+    identification : path, optional
+        ``identification.npz`` (or the directory of :func:`identify_command`).  Default:
+        ``out_dir/identification.npz`` if present, else the identification is run into
+        ``out_dir`` with defaults.
+    include_ours : bool
+        Also our synthesized controller and its BST reduction.
+    """
+    from biped_zmp.report import frequency_figures as ff
+    from biped_zmp.design.robustness import member_loop_analysis, our_controllers, paper_controllers
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if identification is None:
+        if (out / "identification.npz").exists():
+            identification = out
+        else:
+            identify_command(out)
+            identification = out
+    res = _load_identification(identification)
+    controllers = paper_controllers()
+    labels = {"eq15": "full controller, eq. 15", "eq16": "reduced controller, eq. 16"}
+    info = {}
+    if include_ours:
+        ours, info = our_controllers(gamma_level=gamma_level)
+        controllers.update(ours)
+        labels.update({"ours_full": "ours, full (order 9)",
+                       "ours_reduced": f"ours, BST reduced (order {info['reduced_order']})"})
+    families = {f"A = {a:g} motor rad": res.families[a] for a in res.amplitudes}
+    omega_d = np.logspace(-2, 3, 2000)
+    gp_d = _resp(pm.plant_gp(), omega_d)
+    loops, nominal_loops, member_metrics = {}, {}, {}
+    for key, c in controllers.items():
+        analysis = member_loop_analysis(families, pm.plant_gp(), c)
+        loops[labels[key]] = {m: (d["omega"], d["L"]) for m, d in analysis.items()}
+        nominal_loops[labels[key]] = (omega_d, -gp_d * _resp(c, omega_d))
+        member_metrics[key] = {m: {k: v for k, v in d.items() if k not in ("omega", "L")}
+                               for m, d in analysis.items()}
+    figs = ff.plot_nyquist_families(loops, nominal_loops, out)
+    figs += ff.plot_controller_bode({"eq. 15 (full, order 9)": controllers["eq15"],
+                                     "eq. 16 (reduced, order 6)": controllers["eq16"]}, out)
+    c15 = _resp(controllers["eq15"], np.logspace(-1, 2, 300))
+    c16 = _resp(controllers["eq16"], np.logspace(-1, 2, 300))
+    metrics = {"figures": figs, "members": member_metrics,
+               "eq15_vs_eq16_0p1_100": {
+                   "max_gain_difference_dB": float(np.max(np.abs(20 * np.log10(np.abs(c16 / c15))))),
+                   "median_relative_difference": float(np.median(np.abs(c16 / c15 - 1))),
+                   "max_phase_difference_deg": float(np.max(np.abs(np.degrees(np.angle(c16 / c15)))))},
+               "ours": info}
+    return _write_metrics(out, metrics)
+
+
+# ------------------------------------------------------------------ synthesis
+def synthesize_command(out_dir, *, identification=None, gamma_factor: float = 1.01,
+                       gamma_level: float | None = None, reduced_order: int = 6) -> dict:
+    """Our H-infinity design (eq. 14 weights) and the small-gain table (item 5).
+
+    Small-gain ``||W_G T||_inf < 1`` with its peak frequency for eqs. 15, 16 and ours (full
+    and BST-reduced), against eq. 10 on eq. 9, and, if ``identification`` is given (or
+    ``out_dir/identification.npz`` exists), against the fitted cover on eq. 9 and on the
+    identified nominal.  Writes ``fig18_controller_bode_ours`` and ``metrics.json``.
+    """
+    from biped_zmp.report import frequency_figures as ff
+    from biped_zmp.design.robustness import our_controllers, paper_controllers, small_gain_table
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    ours, info = our_controllers(gamma_factor=gamma_factor, gamma_level=gamma_level,
+                                 reduced_order=reduced_order)
+    controllers = {**paper_controllers(), **ours}
+    plants = {"eq9 / W_G eq10": pm.plant_gp()}
+    weights = {"eq9 / W_G eq10": pm.uncertainty_weight_wg()}
+    if identification is None and (out / "identification.npz").exists():
+        identification = out
+    cover_info = None
+    if identification is not None:
+        from biped_zmp.sysid.identification import fit_nominal_model
+        from biped_zmp.design.uncertainty import uncertainty_cover
+
+        res = _load_identification(identification)
+        fit = fit_nominal_model(res)
+        cov9 = uncertainty_cover(res.families, pm.plant_gp())
+        covf = uncertainty_cover(res.families, fit.model)
+        plants["eq9 / W_G cover"] = pm.plant_gp()
+        weights["eq9 / W_G cover"] = cov9.weight
+        plants["identified nominal / W_G cover"] = fit.model
+        weights["identified nominal / W_G cover"] = covf.weight
+        cover_info = {"cover_eq9": {"num": cov9.weight.num[0][0].tolist(),
+                                    "den": cov9.weight.den[0][0].tolist()},
+                      "cover_fit": {"num": covf.weight.num[0][0].tolist(),
+                                    "den": covf.weight.den[0][0].tolist()}}
+    table = small_gain_table(plants, controllers, weights)
+    figs = ff.plot_controller_bode(
+        {"eq. 15 (full)": controllers["eq15"], "eq. 16 (reduced)": controllers["eq16"],
+         "ours (full)": controllers["ours_full"], "ours (BST reduced)": controllers["ours_reduced"]},
+        out, stem="fig18_controller_bode_ours",
+        title="Full against reduced controllers: paper (eqs. 15/16) and ours (cf. Fig. 18)")
+    metrics = {"figures": figs, "design": info, "small_gain": [r.to_dict() for r in table],
+               "covers": cover_info, "wall_s": time.perf_counter() - t0}
+    return _write_metrics(out, metrics)

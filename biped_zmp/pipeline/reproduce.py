@@ -1,0 +1,255 @@
+"""``biped-zmp reproduce``: the whole paper on built-in defaults, in one command.
+
+Steps (each writes under ``out_dir``; finished simulations are cached, so an interrupted run
+resumes where it stopped):
+
+1. SMART transmission figure (paper Figs. 1-2).
+2. Frequency domain (section 7.1):
+   - linearize the prototype and plot Bode against eq. 9;
+   - identify the families on the nonlinear closed loop (Figs. 13-14);
+   - fit the nominal model and the uncertainty cover (Fig. 15);
+   - Nyquist plots (Fig. 19) and Bode of the full against the reduced controller (Fig. 18);
+   - small-gain table.
+3. Synthesis and stochastic balanced truncation, compared with eq. 16.
+4. The six experiments E1-E6 open and closed loop: Figs. 21-27 and the claims.
+5. ``metrics.json``, ``report.md`` and ``report.html``, with the cascade diagram and
+   animations.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+
+def _progress(quiet: bool):
+    start = time.perf_counter()
+
+    def say(message: str) -> None:
+        if not quiet:
+            print(f"[{time.perf_counter() - start:7.1f} s] {message}", flush=True)
+
+    return say
+
+
+def _jsonable(x):
+    """Plain JSON types: complex numbers become [real, imag], numpy scalars numbers."""
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (complex, np.complexfloating)):
+        return [float(x.real), float(x.imag)]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, (list, tuple)):
+        return ", ".join(_fmt(v) for v in value)
+    return str(value)
+
+
+def write_report_md(out_dir: Path, metrics: dict) -> Path:
+    """A readable report: the claim table, the frequency-domain numbers, the figures."""
+    lines = ["# biped_zmp reproduction report", "",
+             "Caballero, Armada, Akinfiev, *Robust Cascade Controller for Nonlinearly Actuated "
+             "Biped Robots*, IJRR 2004, reproduced on the simulated prototype of this package "
+             "(README: model, calibration, readings of the paper).", "",
+             "## Claims of the paper against the model", "",
+             "| experiment | claim | paper | model | verdict | note |",
+             "|---|---|---|---|---|---|"]
+    for c in metrics.get("claims", []):
+        note = str(c.get("note", "")).replace("|", "/").replace("\n", " ")
+        lines.append(f"| {c.get('experiment', '')} | {c.get('claim', '')} | "
+                     f"{_fmt(c.get('paper', ''))} | {_fmt(c.get('model', ''))} | "
+                     f"**{c.get('verdict', '')}** | {note} |")
+    freq = metrics.get("frequency")
+    if freq:
+        lines += ["", "## Frequency domain (section 7)", ""]
+        calib = freq.get("linearize", {}).get("calibration", {})
+        if calib:
+            lines += ["Calibration of the linearized prototype at the centre (issue 4, item 6):",
+                      "", "| check | value |", "|---|---|"]
+            lines += [f"| {k} | {_fmt(v)} |" for k, v in calib.items()
+                      if not isinstance(v, (dict, list))]
+        fit = freq.get("identify", {}).get("nominal_fit", {})
+        if fit:
+            lines += ["", "Identified nominal model against eq. 9:", "",
+                      "| coefficient | identified | eq. 9 | relative difference |",
+                      "|---|---|---|---|"]
+            for k, v in fit.items():
+                if isinstance(v, dict):
+                    lines.append(f"| {k} | {_fmt(v.get('fit'))} | {_fmt(v.get('eq9'))} | "
+                                 f"{_fmt(v.get('relative_difference'))} |")
+        gains = freq.get("synthesize", {}).get("small_gain", [])
+        if gains:
+            lines += ["", "Small-gain test ||W_G T||_inf < 1 (robust stability):", "",
+                      "| controller | plant / weight | peak | at [rad/s] | passes |",
+                      "|---|---|---|---|---|"]
+            for g in gains:
+                lines.append(f"| {g.get('controller')} | {g.get('weight')} | "
+                             f"{_fmt(g.get('peak'))} | {_fmt(g.get('peak_frequency_rad_s'))} | "
+                             f"{g.get('passes')} |")
+    camp = metrics.get("campaign", {}).get("scenarios", {})
+    if camp:
+        lines += ["", "## Monte Carlo campaign over the prototype's uncertainty", "",
+                  "| scenario | runs | fraction stable | falls | numerical failures | "
+                  "settling time p05 / median / p95 [s] | margin median / p95 / max |",
+                  "|---|---|---|---|---|---|---|"]
+        for name, c in camp.items():
+            st, mg = c.get("settling_time_s") or {}, c.get("margin") or {}
+            lines.append(f"| {name} | {c.get('n_runs')} | {_fmt(c.get('fraction_stable'))} | "
+                         f"{c.get('falls')} | {c.get('numerical_failures')} | "
+                         f"{_fmt(st.get('p05'))} / {_fmt(st.get('median'))} / "
+                         f"{_fmt(st.get('p95'))} | {_fmt(mg.get('median'))} / "
+                         f"{_fmt(mg.get('p95'))} / {_fmt(mg.get('max'))} |")
+        sg = metrics.get("campaign", {}).get("small_gain") or {}
+        test = sg.get("test") or {}
+        if test:
+            lines += ["", f"Small-gain prediction (eq. 16 on eq. 9, eq. 10 weight): "
+                          f"||W_G T|| = {_fmt(test.get('peak'))} at "
+                          f"{_fmt(test.get('peak_frequency_rad_s'))} rad/s, passes: "
+                          f"{test.get('passes')}; per-sample index below 1 for "
+                          f"{_fmt(sg.get('fraction_index_below_1'))} of the samples, while "
+                          "the fraction stable is as in the table (the condition is only "
+                          "sufficient)."]
+    falls = metrics.get("experiment_falls")
+    if falls is not None:
+        lines += ["", f"Falls in the experiment runs (true ZMP at a foot edge): {falls}"]
+    red = metrics.get("reduction")
+    if red:
+        lines += ["", "## Stochastic balanced truncation against eq. 16", "", "```",
+                  red.get("table", ""), "```"]
+    lines += ["", "## Figures", ""]
+    for path in sorted(out_dir.rglob("*.png")):
+        rel = path.relative_to(out_dir)
+        if rel.parts[0] in ("animations",):
+            continue
+        lines.append(f"![{rel.stem}]({rel.as_posix()})")
+    timing = metrics.get("timing_s", {})
+    if timing:
+        lines += ["", "## Wall time", ""]
+        lines += [f"- {k}: {v:.1f} s" for k, v in timing.items()]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def run_default_campaign(out_dir: Path, *, jobs: int = 2, say=print, n_samples: int = 200,
+                         seed: int = 2024) -> dict:
+    """Issue 7's campaign: ``n_samples`` sampled prototypes on E1 and E3 on the batched path.
+
+    Sensor noise is left out (the batched path has none; noisy samples would need the Drake
+    path, about 4 s CPU each).  Resumes from ``out_dir/results.jsonl``.
+    """
+    from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign, summarize
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    spec = CampaignSpec(scenarios=("E1", "E3"), n_samples=n_samples, seed=seed, chunk_size=50,
+                        ranges=ParameterRanges(force_noise_max_N=0.0))
+    path = out_dir / "results.jsonl"
+    run_campaign(spec, path, max_workers=jobs)
+    summary = summarize(path, out_dir)
+    say(f"Monte Carlo campaign: {n_samples} prototypes on E1 and E3")
+    return summary
+
+
+def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = True,
+              animations: bool = True) -> dict:
+    """Run everything; return the metrics dictionary (also written to ``metrics.json``)."""
+    from biped_zmp.experiments.runs import EXPERIMENTS, _json_safe, _versions, model_fingerprint
+    from biped_zmp.experiments.runs import run_experiment
+    from biped_zmp.report.reduction_report import format_comparison, reduction_comparison
+    from biped_zmp.report.smart_figures import smart_transmission_figure
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    say = _progress(quiet)
+    timing = {}
+    metrics: dict = {"claims": [], "experiments": {}}
+
+    t = time.perf_counter()
+    smart_transmission_figure(out / "figures")
+    timing["smart figure"] = time.perf_counter() - t
+    say("SMART transmission figure (Figs. 1-2)")
+
+    if frequency:
+        from biped_zmp.pipeline import frequency as ac
+
+        t = time.perf_counter()
+        freq_dir = out / "frequency"
+        lin = ac.linearize_command(freq_dir / "linearize")
+        say("linearization and Bode against eq. 9")
+        ident = ac.identify_command(freq_dir / "identify", quiet=quiet)
+        say("identification, nominal fit, uncertainty cover (Figs. 13-15)")
+        nyq = ac.nyquist_command(freq_dir / "nyquist", identification=freq_dir / "identify")
+        say("Nyquist (Fig. 19) and full/reduced Bode (Fig. 18)")
+        syn = ac.synthesize_command(freq_dir / "synthesize",
+                                    identification=freq_dir / "identify")
+        say("synthesis and small-gain table")
+        metrics["frequency"] = {"linearize": lin, "identify": ident, "nyquist": nyq,
+                                "synthesize": syn}
+        timing["frequency domain"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    rows = reduction_comparison()
+    metrics["reduction"] = {"rows": rows, "table": format_comparison(rows)}
+    (out / "reduction.txt").write_text(metrics["reduction"]["table"] + "\n")
+    timing["reduction"] = time.perf_counter() - t
+    say("stochastic balanced truncation of eq. 15 and ours against eq. 16")
+
+    from biped_zmp.report.experiment_figures import plot_experiment
+
+    logs = {}
+    t = time.perf_counter()
+    for i, name in enumerate(EXPERIMENTS, 1):
+        result = run_experiment(name, out / "experiments", say, jobs)
+        summary = result.summary()
+        summary["figures"] = [str(p) for p in plot_experiment(result, out / "figures")]
+        metrics["experiments"][result.name] = summary
+        metrics["claims"].extend(dict(c, experiment=result.name) for c in result.claims)
+        for (case, loop) in result.runs:
+            z = result.log(case, loop)["true_zmp"]
+            metrics.setdefault("experiment_falls", 0)
+            metrics["experiment_falls"] += int(abs(z).max() >= 1.0)
+        cases = list(result.metrics)
+        if cases:
+            logs[f"{result.name}_{cases[0]}"] = result.log(cases[0])
+        say(f"experiment {i}/{len(EXPERIMENTS)}: {result.name}")
+    timing["experiments"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    metrics["campaign"] = run_default_campaign(out / "campaign", jobs=jobs, say=say)
+    timing["campaign"] = time.perf_counter() - t
+
+    metrics["versions"] = _versions()
+    metrics["model_fingerprint"] = model_fingerprint()
+    metrics["timing_s"] = timing
+    metrics = _json_safe(_jsonable(metrics))
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    write_report_md(out, metrics)
+    say(f"wrote {out / 'metrics.json'} and {out / 'report.md'}")
+
+    from biped_zmp.simulation.cascade import build_cascade_diagram
+    from biped_zmp.report.html_report import write_report_bundle
+
+    t = time.perf_counter()
+    write_report_bundle(out, metrics, logs=logs if animations else None,
+                        diagram=build_cascade_diagram().diagram, progress=say)
+    timing["html report"] = time.perf_counter() - t
+    total = sum(timing.values())
+    metrics["timing_s"]["total"] = total
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    say(f"reproduce finished in {total:.1f} s wall")
+    return metrics
