@@ -117,10 +117,10 @@ def test_symbolic_sliding_mode_law_equals_control():
         ctx = sim.get_mutable_context()
         cxx.GetInputPort("motor_reference").FixValue(ctx, ref)
         cxx.GetInputPort("motor_state").FixValue(ctx, state)
-        np.testing.assert_array_equal(cxx.GetOutputPort("motor_command_V").Eval(ctx), 0.0)
+        np.testing.assert_array_equal(cxx.GetOutputPort("motor_voltage_V").Eval(ctx), 0.0)
         sim.AdvanceTo(1e-6)  # the zero-order hold samples at t = 0
         expected = smc.control(ref, state)
-        np.testing.assert_allclose(cxx.GetOutputPort("motor_command_V").Eval(ctx),
+        np.testing.assert_allclose(cxx.GetOutputPort("motor_voltage_V").Eval(ctx),
                                    expected[:2], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(cxx.GetOutputPort("sliding_variables").Eval(ctx),
                                    expected[2:], rtol=1e-12, atol=1e-12)
@@ -161,7 +161,7 @@ def test_scalar_and_vectorized_batch_agree_and_match_drake(reference):
     np.testing.assert_array_equal(scalar.t, vector.t)
     np.testing.assert_array_equal(scalar.t, reference.t)
     exact = scalar.t < EXACT_WINDOW_S
-    for name in ("state", "zmp", "true_zmp", "motor_command", "trunk_reference"):
+    for name in ("state", "zmp", "true_zmp", "motor_voltage_V", "trunk_motor_reference"):
         np.testing.assert_allclose(scalar[name][0][:, exact], vector[name][0][:, exact],
                                    rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(vector[name][0][:, exact], reference[name][:, exact],
@@ -201,7 +201,7 @@ def test_excited_batch_scalar_equals_vectorized():
     a = cascade.simulate(0.05, mode="scalar")
     b = cascade.simulate(0.05, mode="vectorized")
     np.testing.assert_allclose(a["state"], b["state"], rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(a["trunk_reference"], b["trunk_reference"], rtol=1e-12,
+    np.testing.assert_allclose(a["trunk_motor_reference"], b["trunk_motor_reference"], rtol=1e-12,
                                atol=1e-9)
 
 

@@ -32,7 +32,7 @@ def test_inner_loop_tracks_trunk_sinusoid_on_true_prototype():
                                          frequency_rad_per_s=(1.0, 1.0))
     builder.Connect(ref, smc.GetInputPort("motor_reference"))
     builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
-    builder.Connect(smc.GetOutputPort("motor_command_V"), plant.get_motor_voltage_input_port())
+    builder.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
     for port, n in ((plant.get_platform_motion_input_port(), 3),
                     (plant.get_foot_loads_input_port(), 4)):
         src = builder.AddSystem(ConstantVectorSource(np.zeros(n)))

@@ -145,10 +145,10 @@ def _bounded(log, config):
     """No NaN anywhere, |U| within the amplifier limit, trunk set point within its travel."""
     for name, values in log.signals.items():
         assert np.all(np.isfinite(values)), name
-    assert np.abs(log["motor_command"]).max() <= config.inner_loop.voltage_limit_V + 1e-9
+    assert np.abs(log["motor_voltage_V"]).max() <= config.inner_loop.voltage_limit_V + 1e-9
     cascade = build_cascade_diagram(config)
     p = cascade.outer_loop.params
-    tr = log["trunk_reference"][0]
+    tr = log["trunk_motor_reference"][0]
     assert tr.min() >= p.trunk_min_motor_rad - 1e-6 and tr.max() <= p.trunk_max_motor_rad + 1e-6
     return p
 
@@ -174,7 +174,7 @@ def test_controller_under_load_cell_faults(fault, max_delay_s):
         assert not np.any(flag[t < 0.5])  # no false alarm before the fault
         t_flag = t[np.argmax(flag > 0.5)]
         assert 0.5 <= t_flag <= 0.5 + max_delay_s + config.log_period_s
-        tr = log["trunk_reference"][0]
+        tr = log["trunk_motor_reference"][0]
         after = t >= t_flag + 0.01
         drift[response] = np.ptp(tr[after])
         # Either way the robot stays up: the trunk moves the true ZMP by a few hundredths.

@@ -47,8 +47,8 @@ def test_ports_and_no_feedthrough():
     assert c.get_motor_reference_input_port().size() == 6
     assert c.get_motor_state_input_port().get_name() == "motor_state"
     assert c.get_motor_state_input_port().size() == 4
-    assert c.get_motor_command_output_port().get_name() == "motor_command_V"
-    assert c.get_motor_command_output_port().size() == 2
+    assert c.get_motor_voltage_output_port().get_name() == "motor_voltage_V"
+    assert c.get_motor_voltage_output_port().size() == 2
     assert c.get_sliding_variables_output_port().get_name() == "sliding_variables"
     assert c.get_sliding_variables_output_port().size() == 2
     assert not c.HasAnyDirectFeedthrough()
@@ -117,7 +117,7 @@ def test_output_held_between_samples():
     x2 = np.array([60.0, 300.0, 2.0, -30.0])
     c.get_motor_reference_input_port().FixValue(ctx, r)
     c.get_motor_state_input_port().FixValue(ctx, x1)
-    out = c.get_motor_command_output_port()
+    out = c.get_motor_voltage_output_port()
     assert_allclose(out.Eval(ctx), [0.0, 0.0])  # before the first sample
     sim.AdvanceTo(0.4e-3)  # the sample at t = 0 has been taken
     u0 = out.Eval(ctx).copy()

@@ -38,8 +38,8 @@ def test_drake_linearize_equals_central_differences(trunk):
     accelerations ~1e6 with filter states ~1e2)."""
     ol = build_open_loop_diagram(OperatingPoint(50.0, trunk))
     outputs = ["zmp", "true_zmp", "motor_state"]
-    lin = drake_linearize(ol.diagram, ol.context, "motor_voltage", outputs)
-    fd = central_difference_linearization(ol.diagram, ol.context, "motor_voltage", outputs)
+    lin = drake_linearize(ol.diagram, ol.context, "motor_voltage_V", outputs)
+    fd = central_difference_linearization(ol.diagram, ol.context, "motor_voltage_V", outputs)
     for name, drake_m, fd_m in zip("ABCD", (lin.A, lin.B, lin.C, lin.D), fd):
         scale = np.abs(drake_m).max(axis=1, keepdims=True)
         scale = np.where(scale > 0, scale, 1.0)
@@ -51,7 +51,7 @@ def test_drake_linearize_equals_central_differences(trunk):
 
 def test_signal_names_and_sizes(centre):
     vm = centre.voltage_model
-    assert vm.input_labels == ["motor_voltage[0]", "motor_voltage[1]"]
+    assert vm.input_labels == ["motor_voltage_V[0]", "motor_voltage_V[1]"]
     assert vm.output_labels[:2] == ["zmp", "true_zmp"]
     assert vm.nstates == 17
     assert vm.state_labels[:8] == ["gamma1", "gamma2", "q1", "q2", "gamma1_dot", "gamma2_dot",
@@ -69,7 +69,7 @@ def _plant_smc_diagram():
     plant = b.AddSystem(BipedPlant(PrototypeParams()))
     smc = b.AddSystem(SlidingModeController())
     b.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
-    b.Connect(smc.GetOutputPort("motor_command_V"), plant.get_motor_voltage_input_port())
+    b.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
     for port, n in ((plant.get_platform_motion_input_port(), 3),
                     (plant.get_foot_loads_input_port(), 4), (smc.GetInputPort("motor_reference"), 6)):
         src = b.AddSystem(ConstantVectorSource(np.zeros(n)))

@@ -137,7 +137,7 @@ def test_tracking_errors_from_a_log_like_object():
                 return x
             if name == "ankle_reference":
                 return np.vstack([np.full(n, 50.0), np.zeros(n), np.zeros(n)])
-            if name == "trunk_reference":
+            if name == "trunk_motor_reference":
                 return np.vstack([np.full(n, 270.0), np.zeros(n), np.zeros(n)])
             raise KeyError(name)
 

@@ -227,7 +227,7 @@ def test_linearize_plant_plus_estimator_matches_central_differences():
         ForceSensorParams(foot=params.foot), initial_cell_forces_N=(weight / 2, weight / 2)))
     builder.Connect(plant.GetOutputPort("load_cell_forces"),
                     estimator.get_load_cell_forces_input_port())
-    builder.ExportInput(plant.get_motor_voltage_input_port(), "motor_voltage")
+    builder.ExportInput(plant.get_motor_voltage_input_port(), "motor_voltage_V")
     for port, value in ((plant.get_platform_motion_input_port(), np.zeros(3)),
                         (plant.get_foot_loads_input_port(), np.zeros(4)),
                         (estimator.get_force_noise_input_port(), np.zeros(2))):

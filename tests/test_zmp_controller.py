@@ -90,7 +90,7 @@ def make(reg_c=C16, reg_e=None, **kw):
 
 def test_ports_and_no_feedthrough():
     sys = ZmpHinfController(C16, pi_position())
-    assert sys.get_zmp_measured_input_port().get_name() == "zmp_measured"
+    assert sys.get_zmp_measured_input_port().get_name() == "zmp"
     assert sys.get_zmp_reference_input_port().get_name() == "zmp_reference"
     assert sys.get_ankle_reference_speed_input_port().get_name() == "ankle_reference_speed"
     assert sys.get_trunk_motor_reference_output_port().get_name() == "trunk_motor_reference"

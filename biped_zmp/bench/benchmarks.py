@@ -254,11 +254,11 @@ def _sweep_job(args):
     # Run past the window's end by two log samples so that the last period is complete.
     duration = duration + 2 * every * sample_period_s
     log = BatchCascade(configs, trunk_excitation=(amps, freqs)).simulate(
-        duration, mode=mode, log_signals=("zmp", "trunk_reference", "state"))
+        duration, mode=mode, log_signals=("zmp", "trunk_motor_reference", "state"))
     out = []
     for i, (a, w) in enumerate(zip(amps, freqs)):
         t_start, n, _ = windows[i]
-        r, _ = _harmonic(log.t, log["trunk_reference"][i, 0], w, t_start, n)
+        r, _ = _harmonic(log.t, log["trunk_motor_reference"][i, 0], w, t_start, n)
         g, _ = _harmonic(log.t, log["state"][i, 1], w, t_start, n)
         z, frac = _harmonic(log.t, log["zmp"][i, 0], w, t_start, n)
         out.append({"amplitude_motor_rad": a, "frequency_rad_s": w,

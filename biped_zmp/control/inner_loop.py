@@ -172,7 +172,7 @@ def SlidingModeController_(T):
             - motor_reference
             - motor_state
             output_ports:
-            - motor_command_V
+            - motor_voltage_V
             - sliding_variables
 
         Parameters
@@ -187,7 +187,7 @@ def SlidingModeController_(T):
         * ``motor_reference`` (6), layout :data:`MotorReference`: gamma_r, gamma_r_dot,
           gamma_r_ddot for both motors.
         * ``motor_state`` (4), layout :data:`~biped_zmp.model.motor_space_plant.MotorState`.
-        * ``motor_command_V`` (2) [V]: U saturated at ``gains.voltage_limit_V``, computed at
+        * ``motor_voltage_V`` (2) [V]: U saturated at ``gains.voltage_limit_V``, computed at
           each sample ``t_k = k Ts`` (first at t = 0) and held until the next (discrete
           state, zero-order hold).
         * ``sliding_variables`` (2) [motor rad/s]: phi as computed at the last sample.
@@ -228,7 +228,7 @@ def SlidingModeController_(T):
             self._phi_index = self.DeclareDiscreteState(2)
             self.DeclarePeriodicDiscreteUpdateEvent(
                 period_sec=g.sample_period_s, offset_sec=0.0, update=self._update)
-            self._u_port = self.DeclareStateOutputPort("motor_command_V", self._u_index)
+            self._u_port = self.DeclareStateOutputPort("motor_voltage_V", self._u_index)
             self._phi_port = self.DeclareStateOutputPort("sliding_variables", self._phi_index)
 
         def _construct_copy(self, other, converter=None):
@@ -241,7 +241,7 @@ def SlidingModeController_(T):
         def get_motor_state_input_port(self):
             return self._state_port
 
-        def get_motor_command_output_port(self):
+        def get_motor_voltage_output_port(self):
             return self._u_port
 
         def get_sliding_variables_output_port(self):

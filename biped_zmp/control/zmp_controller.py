@@ -577,7 +577,7 @@ class ZmpHinfController(LeafSystem):
         self._v = np.zeros(2)
 
         # Ports.
-        self._meas_port = self.DeclareVectorInputPort("zmp_measured", 1)
+        self._meas_port = self.DeclareVectorInputPort("zmp", 1)
         self._ref_port = self.DeclareVectorInputPort("zmp_reference", 1)
         self._ankle_port = self.DeclareVectorInputPort("ankle_reference_speed", 1)
 

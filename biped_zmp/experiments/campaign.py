@@ -689,7 +689,7 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
             for i, (s, cfg) in enumerate(zip(ok, configs)):
                 zmp = log["zmp"][i, 0]
                 true = log["true_zmp"][i, 0]
-                trunk = log["trunk_reference"][i, 0]
+                trunk = log["trunk_motor_reference"][i, 0]
                 if native is not None:
                     from biped_zmp.simulation.monitors import RunOutcome
 
@@ -697,7 +697,7 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                         RunOutcome.from_dict(dict(native[i]))
                 else:
                     outcome = _post_hoc_outcome(log.t, true, [log["state"][i], zmp, trunk,
-                                                              log["motor_command"][i]],
+                                                              log["motor_voltage_V"][i]],
                                                 spec.zmp_limit)
                 m = run_metrics(spec, info, log.t, zmp, true, trunk, cfg.zmp_reference, limits,
                                 outcome)
@@ -715,7 +715,7 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                                        _error_outcome(f"run failed: {error}"), {},
                                        time.perf_counter() - t0, str(error)))
                 continue
-            zmp, true, trunk = log["zmp"][0], log["true_zmp"][0], log["trunk_reference"][0]
+            zmp, true, trunk = log["zmp"][0], log["true_zmp"][0], log["trunk_motor_reference"][0]
             outcome = getattr(log, "outcome", None)
             if outcome is None:  # a cascade without the issue-7 monitors
                 outcome = _post_hoc_outcome(log.t, true, [log["state"], zmp, trunk],

@@ -182,12 +182,12 @@ def tracking_errors(log) -> dict:
 
     ``e_i = gamma_i - gamma_ri`` [motor rad] and ``e_dot_i`` [motor rad/s] from the plant's
     motor state (``state`` rows 0, 1, 4, 5) and the references the inner loop received
-    (``ankle_reference`` and ``trunk_reference`` rows 0, 1).  Returns ``{"t", "e", "e_dot"}``
+    (``ankle_reference`` and ``trunk_motor_reference`` rows 0, 1).  Returns ``{"t", "e", "e_dot"}``
     with 2 x N arrays (row 0 ankle, row 1 trunk).
     """
     x = np.asarray(log["state"])
     a = np.asarray(log["ankle_reference"])
-    r = np.asarray(log["trunk_reference"])
+    r = np.asarray(log["trunk_motor_reference"])
     e = np.vstack([x[0] - a[0], x[1] - r[0]])
     e_dot = np.vstack([x[4] - a[1], x[5] - r[1]])
     return {"t": np.asarray(log.t), "e": e, "e_dot": e_dot}

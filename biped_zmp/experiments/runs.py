@@ -367,7 +367,7 @@ def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) ->
     s_a = SlidingModeGains().s_a
     sl = M.sliding_band_exits(t, np.asarray(log["sliding_variables"]), s_a, ms.sliding_start_s)
     out["sliding"] = {"s_a": list(s_a), "ankle": sl[0], "trunk": sl[1]}
-    tr = np.asarray(log["trunk_reference"])
+    tr = np.asarray(log["trunk_motor_reference"])
     op = meta.get("outer_loop_params") or {}
     lo = op.get("trunk_min_motor_rad", -math.inf)
     hi = op.get("trunk_max_motor_rad", math.inf)
@@ -428,7 +428,7 @@ def _claims_e1(sset, metrics, runs):
         closed, opened = cm["closed"], cm.get("open")
         log = runs[(case.name, "closed")].log
         t = np.asarray(log.t)
-        tr = np.asarray(log["trunk_reference"])[0]
+        tr = np.asarray(log["trunk_motor_reference"])[0]
         lo, hi = closed["trunk_set_point"]["limits_motor_rad"]
         for k, ev in enumerate(closed["events"]):
             name = f"{case.name} {_ev_name(ev)}"
@@ -678,7 +678,7 @@ def _claims_e6(sset, metrics, runs):
     if not no_jump:
         log = runs[(case.name, "closed")].log
         t = np.asarray(log.t)
-        tr = np.asarray(log["trunk_reference"])
+        tr = np.asarray(log["trunk_motor_reference"])
         lim = (c.get("trunk_set_point") or {}).get("max_abs_speed_motor_rad_per_s")
         for e, jpos, jspd in zip(sw, jp["position"], jp["speed"]):
             if max(jpos["ratio"], jspd["ratio"]) <= ms.jump_ratio_max:

@@ -39,7 +39,7 @@ from biped_zmp.paper.estimated_model import EstimatedMotorModel, _require
 MotorState = namedview(
     "MotorState", ["gamma1_rad", "gamma2_rad", "gamma1_dot_rad_per_s", "gamma2_dot_rad_per_s"])
 
-#: Layout of the ``motor_voltage_V`` / ``motor_command_V`` vectors [V] (1 = ankle, 2 = trunk).
+#: Layout of the ``motor_voltage_V`` vectors [V] (1 = ankle, 2 = trunk).
 MotorVoltage = namedview("MotorVoltage", ["u1_V", "u2_V"])
 
 
@@ -170,7 +170,7 @@ class InnerLoopStudy:
     controller: object
     state_log: object  # motor_state, sampled every controller period
     reference_log: object  # motor_reference (6)
-    command_log: object  # motor_command_V (2), as held
+    command_log: object  # motor_voltage_V (2), as held
     sliding_log: object  # sliding_variables (2), as sampled
 
     def simulate(self, duration_s: float, step_s: Optional[float] = None) -> Simulator:
@@ -260,12 +260,12 @@ def build_inner_loop_study(*, gains=None, controller_model=None, plant_model=Non
     builder.Connect(reference, controller.get_motor_reference_input_port())
     builder.Connect(plant.get_motor_state_output_port(),
                     controller.get_motor_state_input_port())
-    builder.Connect(controller.get_motor_command_output_port(),
+    builder.Connect(controller.get_motor_voltage_output_port(),
                     plant.get_motor_voltage_input_port())
     ts = gains.sample_period_s
     state_log = LogVectorOutput(plant.get_motor_state_output_port(), builder, ts)
     reference_log = LogVectorOutput(reference, builder, ts)
-    command_log = LogVectorOutput(controller.get_motor_command_output_port(), builder, ts)
+    command_log = LogVectorOutput(controller.get_motor_voltage_output_port(), builder, ts)
     sliding_log = LogVectorOutput(controller.get_sliding_variables_output_port(), builder, ts)
     diagram = builder.Build()
     diagram.set_name("inner_loop_study")

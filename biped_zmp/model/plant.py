@@ -374,7 +374,7 @@ def BipedPlant_(T):
 
         Ports (all vectors, units in :mod:`biped_zmp.model.plant` namedviews):
 
-        * ``motor_voltage`` (2): amplifier command U [V], saturated at ``voltage_limit_V``.
+        * ``motor_voltage_V`` (2): amplifier command U [V], saturated at ``voltage_limit_V``.
         * ``platform_motion`` (3): :data:`PlatformMotion` (tilt, rate, acceleration).
         * ``foot_loads`` (4): :data:`FootLoads`, two point masses on the foot [kg, m forward].
         * ``state`` (8): :data:`PlantState`.
@@ -397,7 +397,7 @@ def BipedPlant_(T):
                                           params.trunk_smart.motor_angle_centre_rad)
             self._x0 = x0
             self.DeclareContinuousState(BasicVector_[T](x0.tolist()), 4, 4, 0)
-            self._u_port = self.DeclareVectorInputPort("motor_voltage", 2)
+            self._u_port = self.DeclareVectorInputPort("motor_voltage_V", 2)
             self._platform_port = self.DeclareVectorInputPort("platform_motion", 3)
             self._loads_port = self.DeclareVectorInputPort("foot_loads", 4)
             xc = {self.xc_ticket()}

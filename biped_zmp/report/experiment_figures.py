@@ -177,7 +177,7 @@ def _trunk_panel(ax, result, case, loops=("closed",), label_prefix=""):
         if (case.name, loop) not in result.runs:
             continue
         log = result.log(case.name, loop)
-        t, r = _thin(np.asarray(log.t), np.asarray(log["trunk_reference"])[0])
+        t, r = _thin(np.asarray(log.t), np.asarray(log["trunk_motor_reference"])[0])
         ax.plot(t, r, label=f"{label_prefix}{loop} loop set point", **_LOOP_STYLE[loop])
     lo, hi = result.metrics[case.name]["loops"][loops[0]]["trunk_set_point"]["limits_motor_rad"]
     for v in (lo, hi):
@@ -275,7 +275,7 @@ def fig26_ankle_feedforward(result, out_dir):
     _finish(axes[1][0], "ankle motor reference [motor rad]")
     for case in cases:
         log = result.log(case.name, "closed")
-        t, r = _thin(np.asarray(log.t), np.asarray(log["trunk_reference"])[0])
+        t, r = _thin(np.asarray(log.t), np.asarray(log["trunk_motor_reference"])[0])
         axes[2][0].plot(t, r, lw=1.0, label=f"K_FF = {case.k_ff:g}")
     _finish(axes[2][0], "trunk motor set point [motor rad]")
     axes[2][0].legend(fontsize=7)
@@ -293,7 +293,7 @@ def fig27_switching(result, out_dir):
         t = np.asarray(log.t)
         axes[0][0].step(t, np.asarray(log["active_regulator"])[0], where="post",
                         label=f"{case.name} ({case.controller})")
-        tt, r = _thin(t, np.asarray(log["trunk_reference"])[0])
+        tt, r = _thin(t, np.asarray(log["trunk_motor_reference"])[0])
         axes[1][0].plot(tt, r, lw=1.0, label=case.name)
         tt, z = _thin(t, _zmp(log))
         axes[2][0].plot(tt, z, lw=1.0, label=f"{case.name}, closed loop")

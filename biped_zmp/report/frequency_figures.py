@@ -184,7 +184,7 @@ def plot_example_traces(points, out_dir, stem="identification_traces") -> list[s
         row[0].set_title(f"A = {p.amplitude_motor_rad:g} motor rad, w = {p.frequency_rad_s:.3g} "
                          f"rad/s (fundamental fraction {p.zmp.fundamental_fraction:.3f})",
                          fontsize=9)
-        row[1].plot(t, p.trace["trunk_reference"], lw=1, label="trunk set point")
+        row[1].plot(t, p.trace["trunk_motor_reference"], lw=1, label="trunk set point")
         row[1].plot(t, p.trace["trunk_motor"], "--", lw=1, label="trunk motor")
         row[1].set_ylabel("trunk motor [motor rad]")
         for a in row:

@@ -90,8 +90,8 @@ def _linkage_pair(constants: list):
 
 
 #: The signals a batch logs (``BatchCascade.simulate(log_signals=...)`` picks some).
-LOG_SIGNALS = ("zmp", "true_zmp", "state", "motor_command", "sliding_variables",
-               "trunk_reference", "active_regulator", "contact_valid")
+LOG_SIGNALS = ("zmp", "true_zmp", "state", "motor_voltage_V", "sliding_variables",
+               "trunk_motor_reference", "active_regulator", "contact_valid")
 
 #: Up to this many copies ``BatchCascade.simulate(mode="auto")`` runs them one at a time in
 #: Python floats: about 60 us per copy and sample against about 0.75 ms per sample for numpy
@@ -361,9 +361,9 @@ class BatchCascade:
                 "true_zmp": lambda: (out["moment_N_m"] / out["normal_N"] - self._centre)
                 / self._half,
                 "state": lambda: X[:8].copy(),
-                "motor_command": lambda: u.copy(),
+                "motor_voltage_V": lambda: u.copy(),
                 "sliding_variables": lambda: phi.copy(),
-                "trunk_reference": lambda: trunk.copy(),
+                "trunk_motor_reference": lambda: trunk.copy(),
                 "active_regulator": lambda: active.copy(),
                 "contact_valid": lambda: valid.astype(float),
             }
@@ -606,11 +606,11 @@ def _record(logs, names, out, X, zmp, valid, u, phi, trunk, active, est):
             logs[name].append([(out["moment_N_m"] / out["normal_N"] - est._centre) / est._half])
         elif name == "state":
             logs[name].append(X[:8])
-        elif name == "motor_command":
+        elif name == "motor_voltage_V":
             logs[name].append(list(u))
         elif name == "sliding_variables":
             logs[name].append(list(phi))
-        elif name == "trunk_reference":
+        elif name == "trunk_motor_reference":
             logs[name].append(list(trunk))
         elif name == "active_regulator":
             logs[name].append([active])

@@ -290,9 +290,9 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
 
     Every input is driven by the configured sources.  Exported outputs (by name): ``zmp``,
     ``true_zmp``, ``contact_valid``, ``motor_state``, ``link_angles``, ``load_cell_forces``,
-    ``motor_command``, ``sliding_variables``, ``trunk_reference``.  Logged signals (``CascadeDiagram.loggers``): ``state``, ``true_zmp``, ``zmp``,
-    ``contact_valid``, ``load_cell_forces``, ``motor_command``, ``sliding_variables``,
-    ``trunk_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
+    ``motor_voltage_V``, ``sliding_variables``, ``trunk_motor_reference``.  Logged signals (``CascadeDiagram.loggers``): ``state``, ``true_zmp``, ``zmp``,
+    ``contact_valid``, ``load_cell_forces``, ``motor_voltage_V``, ``sliding_variables``,
+    ``trunk_motor_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
     ``ankle_reference``.
     """
     config = CascadeConfig() if config is None else config
@@ -344,7 +344,7 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
 
     builder.Connect(platform.get_output_port(), plant.get_platform_motion_input_port())
     builder.Connect(loads.get_output_port(), plant.get_foot_loads_input_port())
-    builder.Connect(smc.GetOutputPort("motor_command_V"), plant.get_motor_voltage_input_port())
+    builder.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
     builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
     from biped_zmp.simulation.faults import wire_sensor_chain
 
@@ -365,7 +365,7 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
     else:
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
         builder.Connect(zero.get_output_port(), estimator.get_force_noise_input_port())
-    builder.Connect(chain.zmp_port, outer.GetInputPort("zmp_measured"))
+    builder.Connect(chain.zmp_port, outer.GetInputPort("zmp"))
     builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
     connect_motor_references(builder, ankle.get_output_port(), outer, smc)
 
@@ -376,9 +376,9 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
                        ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
                        ("zmp", estimator.GetOutputPort("zmp")),
                        ("contact_valid", estimator.GetOutputPort("contact_valid")),
-                       ("motor_command", smc.GetOutputPort("motor_command_V")),
+                       ("motor_voltage_V", smc.GetOutputPort("motor_voltage_V")),
                        ("sliding_variables", smc.GetOutputPort("sliding_variables")),
-                       ("trunk_reference", outer.GetOutputPort("trunk_motor_reference")),
+                       ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
                        ("active_regulator", outer.GetOutputPort("active_regulator")),
                        ("platform_motion", platform.get_output_port()),
                        ("foot_loads", loads.get_output_port()),
@@ -393,9 +393,9 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
                        ("motor_state", plant.GetOutputPort("motor_state")),
                        ("link_angles", plant.GetOutputPort("link_angles")),
                        ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
-                       ("motor_command", smc.GetOutputPort("motor_command_V")),
+                       ("motor_voltage_V", smc.GetOutputPort("motor_voltage_V")),
                        ("sliding_variables", smc.GetOutputPort("sliding_variables")),
-                       ("trunk_reference", outer.GetOutputPort("trunk_motor_reference"))):
+                       ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference"))):
         builder.ExportOutput(port, name)
     from biped_zmp.simulation.monitors import add_monitors
 

@@ -104,7 +104,7 @@ def symbolic_sliding_mode(smc) -> "Diagram":
     """A C++ diagram equal to ``smc`` (a float :class:`SlidingModeController`): the law of
     :meth:`SlidingModeController.control` as a symbolic system, sampled and held by a
     ``ZeroOrderHold`` at the controller's period (first sample at t = 0, zero before it).
-    Same ports: ``motor_reference``, ``motor_state`` in; ``motor_command_V``,
+    Same ports: ``motor_reference``, ``motor_state`` in; ``motor_voltage_V``,
     ``sliding_variables`` out."""
     sym = smc.ToSymbolic()
     ref = MakeVectorVariable(6, "motor_reference")
@@ -124,7 +124,7 @@ def symbolic_sliding_mode(smc) -> "Diagram":
     builder.Connect(hold.get_output_port(), demux.get_input_port())
     builder.ExportInput(mux.get_input_port(0), "motor_reference")
     builder.ExportInput(mux.get_input_port(1), "motor_state")
-    builder.ExportOutput(demux.get_output_port(0), "motor_command_V")
+    builder.ExportOutput(demux.get_output_port(0), "motor_voltage_V")
     builder.ExportOutput(demux.get_output_port(1), "sliding_variables")
     diagram = builder.Build()
     diagram.set_name("sliding_mode_controller_cxx")
@@ -206,13 +206,13 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
                                      ConstantVectorSource([config.zmp_reference]))
     builder.Connect(platform.get_output_port(), plant.get_platform_motion_input_port())
     builder.Connect(loads.get_output_port(), plant.get_foot_loads_input_port())
-    builder.Connect(smc.GetOutputPort("motor_command_V"), plant.get_motor_voltage_input_port())
+    builder.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
     builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
     builder.Connect(plant.GetOutputPort("load_cell_forces"),
                     estimator.GetInputPort("load_cell_forces"))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
     builder.Connect(zero.get_output_port(), estimator.GetInputPort("force_noise"))
-    builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp_measured"))
+    builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp"))
     builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
     connect_motor_references(builder, ankle.get_output_port(), outer, smc)
 
@@ -222,9 +222,9 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
         "load_cell_forces": plant.GetOutputPort("load_cell_forces"),
         "zmp": estimator.GetOutputPort("zmp"),
         "contact_valid": estimator.GetOutputPort("contact_valid"),
-        "motor_command": smc.GetOutputPort("motor_command_V"),
+        "motor_voltage_V": smc.GetOutputPort("motor_voltage_V"),
         "sliding_variables": smc.GetOutputPort("sliding_variables"),
-        "trunk_reference": outer.GetOutputPort("trunk_motor_reference"),
+        "trunk_motor_reference": outer.GetOutputPort("trunk_motor_reference"),
         "active_regulator": outer.GetOutputPort("active_regulator"),
         "platform_motion": platform.get_output_port(),
         "foot_loads": loads.get_output_port(),
@@ -238,7 +238,7 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
     exported = dict(ports, motor_state=plant.GetOutputPort("motor_state"),
                     link_angles=plant.GetOutputPort("link_angles"))
     for name in ("zmp", "true_zmp", "contact_valid", "motor_state", "link_angles",
-                 "load_cell_forces", "motor_command", "sliding_variables", "trunk_reference"):
+                 "load_cell_forces", "motor_voltage_V", "sliding_variables", "trunk_motor_reference"):
         builder.ExportOutput(exported[name], name)
     diagram = builder.Build()
     diagram.set_name("biped_zmp_cascade_cxx")

@@ -546,7 +546,7 @@ class SensorPlausibilityMonitor(LeafSystem):
         self.params = params
         self._expected = params.expected_total
         self._block_n = int(round(params.stuck_window_s / params.sample_period_s))
-        self._in = self.DeclareVectorInputPort("cell_readings", 2)
+        self._in = self.DeclareVectorInputPort("load_cell_forces", 2)
         x0 = np.zeros(_NX)
         x0[_TIMERS] = 1e9
         self._xd = self.DeclareDiscreteState(BasicVector(x0))
@@ -637,7 +637,7 @@ class ZmpFallbackGate(LeafSystem):
 
     def __init__(self):
         super().__init__()
-        self._meas = self.DeclareVectorInputPort("zmp_measured", 1)
+        self._meas = self.DeclareVectorInputPort("zmp", 1)
         self._fallback = self.DeclareVectorInputPort("zmp_fallback", 1)
         self._fault = self.DeclareVectorInputPort("sensor_fault", 1)
         self.DeclareVectorOutputPort(
@@ -719,7 +719,7 @@ def wire_sensor_chain(builder, plant, estimator, zmp_reference_port, *, faults=(
     if fault_response == "hold":
         gate = builder.AddSystem(ZmpFallbackGate())
         gate.set_name("zmp_fallback_gate")
-        builder.Connect(estimator.GetOutputPort("zmp"), gate.GetInputPort("zmp_measured"))
+        builder.Connect(estimator.GetOutputPort("zmp"), gate.GetInputPort("zmp"))
         builder.Connect(zmp_reference_port, gate.GetInputPort("zmp_fallback"))
         flag = builder.AddSystem(_FlagSelector())
         builder.Connect(chain.plausibility.GetOutputPort("flags"), flag.get_input_port(0))

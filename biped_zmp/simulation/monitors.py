@@ -403,7 +403,7 @@ def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=Non
     """(GuardedSignal, output port) pairs for the cascade's systems.
 
     Watched: the plant's ``state`` and ``load_cell_forces`` (``true_zmp`` comes from the
-    same force evaluation); the estimator's ``zmp``; the inner loop's ``motor_command_V`` and
+    same force evaluation); the estimator's ``zmp``; the inner loop's ``motor_voltage_V`` and
     ``sliding_variables``; the outer loop's ``trunk_motor_reference``.  ``extra`` adds
     ``(label, port, depends_on)`` triples (e.g. a fault injector's output).
     """
@@ -417,7 +417,7 @@ def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=Non
 
     u_label = None
     if inner_loop is not None:
-        u_label = add(inner_loop, "motor_command_V")
+        u_label = add(inner_loop, "motor_voltage_V")
         add(inner_loop, "sliding_variables")
     x_label = add(plant, "state")
     deps = (x_label,) + ((u_label,) if u_label else ())

@@ -405,7 +405,7 @@ def build_sine_experiment(amplitude_motor_rad: float, frequency_rad_s: float,
         frequency_rad_per_s=(float(frequency_rad_s), float(frequency_rad_s)))
     b.Connect(ref, smc.GetInputPort("motor_reference"))
     b.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
-    b.Connect(smc.GetOutputPort("motor_command_V"), plant.get_motor_voltage_input_port())
+    b.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
     b.Connect(plant.GetOutputPort("load_cell_forces"), est.get_load_cell_forces_input_port())
     for label, port, n in (("platform_motion", plant.get_platform_motion_input_port(), 3),
                            ("foot_loads", plant.get_foot_loads_input_port(), 4),
@@ -415,7 +415,7 @@ def build_sine_experiment(amplitude_motor_rad: float, frequency_rad_s: float,
     logs = {"zmp": LogVectorOutput(est.GetOutputPort("zmp"), b, log_period_s),
             "motor_state": LogVectorOutput(plant.GetOutputPort("motor_state"), b, log_period_s),
             "reference": LogVectorOutput(ref, b, log_period_s),
-            "command": LogVectorOutput(smc.GetOutputPort("motor_command_V"), b, log_period_s)}
+            "command": LogVectorOutput(smc.GetOutputPort("motor_voltage_V"), b, log_period_s)}
     diagram = b.Build()
     diagram.set_name("trunk_sine_identification")
     return diagram, plant, x0, logs
@@ -481,7 +481,7 @@ def run_prototype_sine_point(amplitude_motor_rad: float, frequency_rad_s: float,
     zmp = extract_harmonic(t, z, w, **kw)
     ankle = extract_harmonic(t, gamma1, w, **kw)
     trace_t1 = t0 + min(n, 3) * period
-    trace = _decimate_trace(t, {"zmp": z, "trunk_motor": gamma2, "trunk_reference": r2,
+    trace = _decimate_trace(t, {"zmp": z, "trunk_motor": gamma2, "trunk_motor_reference": r2,
                                 "trunk_command_V": u2}, t0, trace_t1)
     trace["zmp_fit"] = (zmp.offset + np.imag(zmp.phasor * np.exp(1j * w * np.asarray(
         trace["t"])))).tolist()

@@ -306,7 +306,7 @@ def build_open_loop_diagram(operating_point: OperatingPoint = CENTRE, *,
                             sensor_params: ForceSensorParams | None = None) -> OpenLoopDiagram:
     """The continuous part of the cascade: BipedPlant + ForceSensorZmpEstimator.
 
-    Exported ports: input ``motor_voltage`` (2) [V]; outputs ``zmp`` (estimated, normalised),
+    Exported ports: input ``motor_voltage_V`` (2) [V]; outputs ``zmp`` (estimated, normalised),
     ``true_zmp``, ``motor_state`` (4).  Platform motion, foot loads and force noise are fixed
     at zero.  The returned context is at the static equilibrium of ``operating_point``, the
     voltage input fixed at the holding voltage and the filter at steady state.
@@ -329,7 +329,7 @@ def build_open_loop_diagram(operating_point: OperatingPoint = CENTRE, *,
                            ("force_noise", est.get_force_noise_input_port(), 2)):
         src = b.AddNamedSystem(f"zero_{label}", ConstantVectorSource(np.zeros(n)))
         b.Connect(src.get_output_port(), port)
-    b.ExportInput(plant.get_motor_voltage_input_port(), "motor_voltage")
+    b.ExportInput(plant.get_motor_voltage_input_port(), "motor_voltage_V")
     b.ExportOutput(est.GetOutputPort("zmp"), "zmp")
     b.ExportOutput(plant.GetOutputPort("true_zmp"), "true_zmp")
     b.ExportOutput(plant.GetOutputPort("motor_state"), "motor_state")
@@ -337,7 +337,7 @@ def build_open_loop_diagram(operating_point: OperatingPoint = CENTRE, *,
     diagram.set_name("prototype_open_loop")
     ctx = diagram.CreateDefaultContext()
     plant.GetMyMutableContextFromRoot(ctx).SetContinuousState(x0)
-    diagram.GetInputPort("motor_voltage").FixValue(ctx, u0)
+    diagram.GetInputPort("motor_voltage_V").FixValue(ctx, u0)
 
     # Locate the plant's states in the diagram vector (marker test, layout-independent).
     n_plant = plant.num_continuous_states()
@@ -368,7 +368,7 @@ class PrototypeLinearization:
     Attributes
     ----------
     voltage_model : control.StateSpace
-        Drake's linearization of plant + estimator: inputs ``motor_voltage[0..1]`` [V],
+        Drake's linearization of plant + estimator: inputs ``motor_voltage_V[0..1]`` [V],
         outputs ``zmp``, ``true_zmp``, ``motor_state[0..3]``, 17 states.
     servo_model : control.StateSpace
         Inner loop as an ideal position servo (exact elimination): inputs
@@ -478,7 +478,7 @@ def linearize_prototype(operating_point: OperatingPoint = CENTRE, *,
     >>> g = lin.trunk_to_zmp            # compare with paper_models.plant_gp() (eq. 9)
     """
     ol = build_open_loop_diagram(operating_point, params=params, sensor_params=sensor_params)
-    vm = drake_linearize(ol.diagram, ol.context, "motor_voltage",
+    vm = drake_linearize(ol.diagram, ol.context, "motor_voltage_V",
                          ["zmp", "true_zmp", "motor_state"], state_names=ol.state_names,
                          name="prototype_voltage_model")
     idx = ol.motor_state_indices
