@@ -28,7 +28,8 @@ import numpy as np
 import control as ct
 
 __all__ = [
-    "G_P_NUM", "G_P_DEN", "W_G_NUM", "W_G_DEN", "DU_MOTOR", "DE_ZMP", "G_PE_PRINTED_GAIN",
+    "G_P_NUM", "G_P_DEN", "W_G_NUM", "W_G_DEN", "DU_MOTOR", "DE_ZMP", "G_PE_PRINTED_GAIN", "DU_OVER_DE",
+    "ERROR_SIGN",
     "W_U", "M_T", "A_T", "W_B_RAD_S", "W_P_NUM", "W_P_DEN",
     "EQ15_GAIN", "EQ15_ZEROS", "EQ15_POLES", "EQ16_GAIN", "EQ16_ZEROS", "EQ16_POLES",
     "plant_gp", "plant_gpe", "plant_gpe_printed", "uncertainty_weight_wg",
@@ -50,6 +51,12 @@ DE_ZMP = 0.27  # De: largest ZMP error, normalised ZMP units
 # The paper prints the product as 2.75e3, but 740/0.27 = 2740.74 (0.34 % lower). We use
 # 740/0.27 everywhere; this constant only reproduces the printed line of eq. 11.
 G_PE_PRINTED_GAIN = 2.75e3
+#: Du/De of eq. 11: the factor between the printed (scaled) controllers and the unscaled plant.
+DU_OVER_DE = DU_MOTOR / DE_ZMP
+
+# --- the error sign: not printed. e = zmp - zmp_ref (measured minus reference) is the one
+# under which the printed gain K_c = -4.015 closes a stable loop; see biped_zmp.design.hinf.
+ERROR_SIGN = -1
 
 # --- eq. 12: control weight (on C S, scaled units) ----------------------------------------
 W_U = 0.15
