@@ -63,10 +63,10 @@ def test_every_subpackage_is_a_declared_layer():
     assert not stray, f"modules outside any layer: {stray}"
 
 
-def test_no_module_imports_a_higher_layer():
+def _upward_imports(graph: dict) -> list[str]:
     rank = {name: i for i, name in enumerate(LAYERS)}
     violations = []
-    for module, imports in _graph().items():
+    for module, imports in graph.items():
         own = _layer(module)
         if own is None:
             continue  # the package root and __main__ may import anything
@@ -74,19 +74,17 @@ def test_no_module_imports_a_higher_layer():
             other = _layer(target)
             if other is not None and rank[other] > rank[own]:
                 violations.append(f"{module}:{line} imports {target} ({other} is above {own})")
-    assert not violations, "\n".join(violations)
+    return violations
 
 
-def test_no_import_cycles():
-    graph = {m: {t for t, _ in imports if t in _modules() and t != m}
-             for m, imports in _graph().items()}
-    # A package's __init__ is imported with each of its modules; count only module edges.
+def _cycles(graph: dict) -> list[str]:
+    edges = {m: {t for t, _ in imports if t in graph and t != m} for m, imports in graph.items()}
     state, cycles = {}, []
 
     def visit(node, stack):
         state[node] = "open"
         stack.append(node)
-        for nxt in sorted(graph.get(node, ())):
+        for nxt in sorted(edges[node]):
             if state.get(nxt) == "open":
                 cycles.append(" -> ".join(stack[stack.index(nxt):] + [nxt]))
             elif nxt not in state:
@@ -94,19 +92,75 @@ def test_no_import_cycles():
         stack.pop()
         state[node] = "done"
 
-    for node in sorted(graph):
+    for node in sorted(edges):
         if node not in state:
             visit(node, [])
+    return cycles
+
+
+def test_no_module_imports_a_higher_layer():
+    violations = _upward_imports(_graph())
+    assert not violations, "\n".join(violations)
+
+
+def test_no_import_cycles():
+    cycles = _cycles(_graph())
     assert not cycles, "\n".join(cycles)
 
 
-@pytest.mark.parametrize("layer", LAYERS)
-def test_the_layering_check_sees_a_violation(layer, tmp_path):
-    """The checker itself: a lower layer importing a higher one is reported."""
-    if layer == LAYERS[-1]:
-        pytest.skip("nothing is above the top layer")
+@pytest.mark.parametrize("layer", LAYERS[:-1])
+def test_the_checker_reports_an_upward_import_inside_a_function(layer, tmp_path):
     higher = LAYERS[LAYERS.index(layer) + 1]
     path = tmp_path / "m.py"
-    path.write_text(f"def f():\n    from biped_zmp.{higher} import x\n")
-    imports = _imported(path, f"biped_zmp.{layer}.m", set())
-    assert imports == [(f"biped_zmp.{higher}", 2)]
+    path.write_text(f"def f():\n    from biped_zmp.{higher}.x import y\n")
+    graph = {f"biped_zmp.{layer}.m": _imported(path, f"biped_zmp.{layer}.m", set())}
+    assert _upward_imports(graph) == [
+        f"biped_zmp.{layer}.m:2 imports biped_zmp.{higher}.x ({higher} is above {layer})"]
+
+
+def test_the_checker_reports_a_cycle_and_accepts_a_chain():
+    a, b, c = "biped_zmp.model.a", "biped_zmp.model.b", "biped_zmp.model.c"
+    assert _cycles({a: [(b, 1)], b: [(c, 1)], c: [(a, 1)]}) == [f"{a} -> {b} -> {c} -> {a}"]
+    assert _cycles({a: [(b, 1)], b: [(c, 1)], c: []}) == []
+
+
+#: Imports that may stay inside functions: optional or heavy dependencies, loaded only by the
+#: code paths that need them.
+LAZY_IMPORTS_ALLOWED = ("matplotlib", "distributed", "graphviz", "multiprocessing",
+                        "concurrent.futures", "cProfile", "pstats", "resource",
+                        "pydrake.geometry", "pydrake.multibody", "pydrake.systems.rendering",
+                        "biped_zmp.simulation.cxx")
+
+
+def _allowed_lazy(module: str) -> bool:
+    return any(module == a or module.startswith(a + ".") for a in LAZY_IMPORTS_ALLOWED)
+
+
+def _function_level_imports(path: Path) -> list[tuple[str, int]]:
+    tree = ast.parse(path.read_text(), str(path))
+    found = []
+    for func in ast.walk(tree):
+        if not isinstance(func, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        for node in ast.walk(func):
+            if isinstance(node, ast.Import):
+                found += [(a.name, node.lineno) for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                found.append((node.module or "", node.lineno))
+    return sorted(set(found))
+
+
+def test_imports_are_at_the_top_of_each_file():
+    lazy = [f"{module}:{line} imports {target} inside a function"
+            for module, path in sorted(_modules().items())
+            for target, line in _function_level_imports(path) if not _allowed_lazy(target)]
+    assert not lazy, "\n".join(lazy)
+
+
+def test_every_module_declares_all():
+    missing = [m for m, p in sorted(_modules().items())
+               if p.name not in ("__init__.py", "__main__.py")
+               and "__all__" not in {t.id for n in ast.parse(p.read_text()).body
+                                     if isinstance(n, ast.Assign) for t in n.targets
+                                     if isinstance(t, ast.Name)}]
+    assert not missing, f"modules without __all__: {missing}"
