@@ -1,0 +1,257 @@
+"""The reduced-order ZMP model of Caballero et al. 2004, sec. 4, eq. 2 (Fig. 5).
+
+    ZMP(t) = alpha_0 + alpha_1 gamma - alpha_2 gamma_dot^2 - alpha_3 gamma_ddot
+
+Its coefficients come in closed form from the two-pendulum double-support model (leg and
+trunk as rigid links on a level foot, Fig. 4) through the exact SMART kinematics. The
+gamma_dot^2 term is where the SMART's second derivative d2q/dgamma2 enters: a joint
+acceleration q_ddot = (dq/dgamma) gamma_ddot + (d2q/dgamma2) gamma_dot^2.
+
+For two motors the same expansion gives a gradient alpha_1 (2), a symmetric alpha_2 (2x2)
+and alpha_3 (2); :func:`trunk_eq2_coefficients` gives the paper's scalar form, for the trunk
+motor with the ankle held.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.util.scalar import ops_for
+
+__all__ = ["RigidZmpTerms", "Eq2Coefficients", "TrunkEq2Coefficients", "rigid_zmp_terms",
+           "eq2_coefficients", "trunk_eq2_coefficients", "eq2_zmp", "ReducedOrderZmpModel_",
+           "ReducedOrderZmpModel"]
+
+
+@dataclass(frozen=True)
+class RigidZmpTerms:
+    """The rigid double-support model's ground reaction at given link angles.
+
+    The moment ``Mo`` about the sole point under the ankle and the normal load ``N`` are
+    affine in the link accelerations and in the squared link rates (absolute angles theta_1,
+    theta_2 from the vertical, positive for a backward lean):
+
+        Mo = Mo_static + a . theta_ddot + b . theta_dot^2,
+        N  = N_static  + na . theta_ddot + nb . theta_dot^2,
+
+    and the centre of pressure is Mo / N (forward coordinate, m).
+    """
+
+    moment_static_N_m: object
+    normal_static_N: float
+    moment_per_acceleration: tuple  # a (2) [N m / (rad/s^2)]
+    moment_per_rate_squared: tuple  # b (2) [N m / (rad/s)^2]
+    normal_per_acceleration: tuple  # na (2) [N / (rad/s^2)]
+    normal_per_rate_squared: tuple  # nb (2) [N / (rad/s)^2]
+    moment_static_gradient: tuple  # dMo_static / dtheta (2) [N m / rad]
+
+
+def rigid_zmp_terms(params: PrototypeParams, theta1, theta2) -> RigidZmpTerms:
+    """:class:`RigidZmpTerms` at link angles ``theta1`` (leg), ``theta2`` (trunk) [rad].
+
+    The same Newton-Euler sums as the full plant (:func:`biped_zmp.model.plant.evaluate_prototype`)
+    on a level platform with no loads on the foot, the links rigidly on their SMART rockers.
+    Any scalar type (float, AutoDiffXd, symbolic.Expression).
+    """
+    ops = ops_for(theta1)
+    g = params.gravity_m_per_s2
+    leg, trunk, foot = params.leg, params.trunk, params.foot
+    m1, l1, lc1, I1 = leg.mass_kg, leg.length_m, leg.com_distance_m, leg.inertia_about_com_kg_m2
+    m2, lc2, I2 = trunk.mass_kg, trunk.com_distance_m, trunk.inertia_about_com_kg_m2
+    h = foot.ankle_height_m  # ankle above the sole point the moment is taken about
+    s1, c1, s2, c2 = ops.sin(theta1), ops.cos(theta1), ops.sin(theta2), ops.cos(theta2)
+    # Trunk centre of mass relative to the sole point: height H2, backward offset P2.
+    H2 = h + l1 * c1 + lc2 * c2
+    P2 = l1 * s1 + lc2 * s2
+    weight = (foot.mass_kg + m1 + m2) * g
+    # The foot's weight acts at its forward centre-of-mass position; the links lean backward.
+    moment_static = (foot.mass_kg * g * foot.com_position_m - m1 * g * lc1 * s1
+                     - m2 * g * P2)
+    a1 = I1 + m1 * lc1 * (h * c1 + lc1) + m2 * l1 * (H2 * c1 + P2 * s1)
+    a2 = I2 + m2 * lc2 * (H2 * c2 + P2 * s2)
+    b1 = -m1 * lc1 * h * s1 + m2 * l1 * (P2 * c1 - H2 * s1)
+    b2 = m2 * lc2 * (P2 * c2 - H2 * s2)
+    G1 = m1 * lc1 + m2 * l1
+    return RigidZmpTerms(
+        moment_static_N_m=moment_static, normal_static_N=weight,
+        moment_per_acceleration=(a1, a2), moment_per_rate_squared=(b1, b2),
+        normal_per_acceleration=(-G1 * s1, -m2 * lc2 * s2),
+        normal_per_rate_squared=(-G1 * c1, -m2 * lc2 * c2),
+        moment_static_gradient=(-g * G1 * c1, -m2 * g * lc2 * c2))
+
+
+@dataclass(frozen=True)
+class Eq2Coefficients:
+    """Eq. 2 for both motors at the operating point ``motor_angles_rad``:
+
+    ZMP = zmp_static + alpha_1 . (gamma - gamma_op) - gamma_dot^T alpha_2 gamma_dot
+          - alpha_3 . gamma_ddot   (normalised ZMP; gamma in motor rad)
+    """
+
+    motor_angles_rad: tuple
+    zmp_static: float  # alpha_0 + alpha_1 . gamma_op: the static ZMP at the operating point
+    alpha_1: np.ndarray  # (2) [1 / motor rad]
+    alpha_2: np.ndarray  # (2, 2) symmetric [1 / (motor rad/s)^2]
+    alpha_3: np.ndarray  # (2) [1 / (motor rad/s^2)]
+
+    @property
+    def alpha_0(self) -> float:
+        """The constant of eq. 2 written with absolute motor angles."""
+        return float(self.zmp_static - self.alpha_1 @ np.asarray(self.motor_angles_rad))
+
+
+def _link_kinematics(params, gamma1, gamma2):
+    """Link angles and the SMART derivatives of both joints at the motor angles."""
+    r1, j1, k1 = SmartLinkage(params.ankle_smart).joint_angle_derivatives(gamma1)
+    r2, j2, k2 = SmartLinkage(params.trunk_smart).joint_angle_derivatives(gamma2)
+    return (r1, r1 + r2), (j1, j2), (k1, k2)
+
+
+def _normalised(params, cop_m):
+    foot = params.foot
+    return (cop_m - foot.centre_position_m) / (0.5 * foot.length_m)
+
+
+def eq2_zmp(params: PrototypeParams, gamma, gamma_dot, gamma_ddot):
+    """Eq. 2 with its coefficients evaluated at the current motor angles: the static ZMP of
+    the rigid model at ``gamma`` plus the first-order acceleration and squared-speed terms.
+
+    Any scalar type; ``gamma``, ``gamma_dot``, ``gamma_ddot`` are pairs (ankle, trunk).
+    """
+    (t1, t2), (j1, j2), (k1, k2) = _link_kinematics(params, gamma[0], gamma[1])
+    terms = rigid_zmp_terms(params, t1, t2)
+    # Link rates and accelerations through the SMART: theta_1 = q_1, theta_2 = q_1 + q_2.
+    w1 = j1 * gamma_dot[0]
+    w2 = w1 + j2 * gamma_dot[1]
+    acc1 = j1 * gamma_ddot[0] + k1 * gamma_dot[0] * gamma_dot[0]
+    acc2 = acc1 + j2 * gamma_ddot[1] + k2 * gamma_dot[1] * gamma_dot[1]
+    weight = terms.normal_static_N
+    cop0 = terms.moment_static_N_m / weight
+    a, b = terms.moment_per_acceleration, terms.moment_per_rate_squared
+    na, nb = terms.normal_per_acceleration, terms.normal_per_rate_squared
+    # d(Mo/N) = (dMo - (Mo/N) dN) / N at rest: first order in the dynamic terms.
+    dynamic = ((a[0] - cop0 * na[0]) * acc1 + (a[1] - cop0 * na[1]) * acc2
+               + (b[0] - cop0 * nb[0]) * w1 * w1 + (b[1] - cop0 * nb[1]) * w2 * w2) / weight
+    return _normalised(params, cop0 + dynamic)
+
+
+def eq2_coefficients(params: PrototypeParams | None = None, motor_angles_rad=None
+                     ) -> Eq2Coefficients:
+    """:class:`Eq2Coefficients` in closed form at ``motor_angles_rad`` (default: centres)."""
+    params = PrototypeParams() if params is None else params
+    if motor_angles_rad is None:
+        motor_angles_rad = (params.ankle_smart.motor_angle_centre_rad,
+                            params.trunk_smart.motor_angle_centre_rad)
+    g1, g2 = (float(v) for v in motor_angles_rad)
+    for linkage, value in ((SmartLinkage(params.ankle_smart), g1),
+                           (SmartLinkage(params.trunk_smart), g2)):
+        linkage.check_motor_angle(value)
+    (t1, t2), (j1, j2), (k1, k2) = _link_kinematics(params, g1, g2)
+    terms = rigid_zmp_terms(params, t1, t2)
+    weight = terms.normal_static_N
+    half = 0.5 * params.foot.length_m
+    cop0 = terms.moment_static_N_m / weight
+    # Sensitivities of the centre of pressure to link accelerations and squared rates.
+    A = np.array([terms.moment_per_acceleration[i] - cop0 * terms.normal_per_acceleration[i]
+                  for i in range(2)]) / weight
+    B = np.array([terms.moment_per_rate_squared[i] - cop0 * terms.normal_per_rate_squared[i]
+                  for i in range(2)]) / weight
+    # theta_ddot = E gamma_ddot + (SMART curvature) gamma_dot^2, theta_dot = E gamma_dot with
+    # E = [[j1, 0], [j1, j2]] (theta_2 = q_1 + q_2).
+    E = np.array([[j1, 0.0], [j1, j2]])
+    alpha_3 = -(A @ E) / half
+    curvature = np.diag([A[0] * k1 + A[1] * k1, A[1] * k2])
+    alpha_2 = -(curvature + E.T @ np.diag(B) @ E) / half
+    grad = np.array(terms.moment_static_gradient) / weight
+    alpha_1 = (grad @ E) / half
+    return Eq2Coefficients(motor_angles_rad=(g1, g2), zmp_static=float(_normalised(params, cop0)),
+                           alpha_1=alpha_1, alpha_2=alpha_2, alpha_3=alpha_3)
+
+
+@dataclass(frozen=True)
+class TrunkEq2Coefficients:
+    """The paper's scalar eq. 2 for the trunk motor (ankle held), at ``trunk_motor_rad``:
+    ZMP = alpha_0 + alpha_1 gamma - alpha_2 gamma_dot^2 - alpha_3 gamma_ddot."""
+
+    trunk_motor_rad: float
+    alpha_0: float
+    alpha_1: float  # [1 / motor rad]
+    alpha_2: float  # [1 / (motor rad/s)^2]
+    alpha_3: float  # [1 / (motor rad/s^2)]
+    source: str  # "closed form" or "least squares"
+
+    @property
+    def zero_rad_s(self) -> float:
+        """The real zero pair +-sqrt(alpha_1/alpha_3) of the linearised eq. 2 (the plant's
+        right-half-plane zero; eq. 9 has it at sqrt(144.1/7.1) = 4.505 rad/s)."""
+        ratio = self.alpha_1 / self.alpha_3
+        return float(np.sqrt(ratio)) if ratio > 0 else float("nan")
+
+
+def trunk_eq2_coefficients(params: PrototypeParams | None = None,
+                           trunk_motor_rad: float | None = None,
+                           ankle_motor_rad: float | None = None) -> TrunkEq2Coefficients:
+    """Scalar eq. 2 for the trunk motor in closed form (see :func:`eq2_coefficients`)."""
+    params = PrototypeParams() if params is None else params
+    trunk = params.trunk_smart.motor_angle_centre_rad if trunk_motor_rad is None else trunk_motor_rad
+    ankle = params.ankle_smart.motor_angle_centre_rad if ankle_motor_rad is None else ankle_motor_rad
+    c = eq2_coefficients(params, (ankle, trunk))
+    alpha_1 = float(c.alpha_1[1])
+    return TrunkEq2Coefficients(trunk_motor_rad=float(trunk),
+                                alpha_0=float(c.zmp_static - alpha_1 * float(trunk)),
+                                alpha_1=alpha_1, alpha_2=float(c.alpha_2[1, 1]),
+                                alpha_3=float(c.alpha_3[1]), source="closed form")
+
+
+@TemplateSystem.define("ReducedOrderZmpModel_")
+def ReducedOrderZmpModel_(T):
+
+    class Impl(LeafSystem_[T]):
+        """Eq. 2 as a Drake system: the ZMP from the motor angles, speeds and accelerations.
+
+        .. pydrake_system::
+
+            name: ReducedOrderZmpModel
+            input_ports:
+            - motor_angles
+            - motor_speeds
+            - motor_accelerations
+            output_ports:
+            - zmp
+
+        * ``motor_angles`` (2) [motor rad], ``motor_speeds`` (2) [motor rad/s],
+          ``motor_accelerations`` (2) [motor rad/s^2]: ankle, trunk.
+        * ``zmp`` (1): normalised ZMP by eq. 2 (+-1 at the foot edges, positive forward),
+          direct feedthrough, no state.
+        """
+
+        def _construct(self, params: PrototypeParams | None = None, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            params = PrototypeParams() if params is None else params
+            if not isinstance(params, PrototypeParams):
+                raise ValueError(f"params = {params!r} is outside the allowed range: "
+                                 "a PrototypeParams")
+            self.params = params
+            self._angles = self.DeclareVectorInputPort("motor_angles", 2)
+            self._speeds = self.DeclareVectorInputPort("motor_speeds", 2)
+            self._accelerations = self.DeclareVectorInputPort("motor_accelerations", 2)
+            self.DeclareVectorOutputPort("zmp", BasicVector_[T](1), self._calc_zmp)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, params=other.params, converter=converter)
+
+        def _calc_zmp(self, context, output):
+            """ZMP by eq. 2 at the current inputs."""
+            gamma = self._angles.Eval(context)
+            gamma_dot = self._speeds.Eval(context)
+            gamma_ddot = self._accelerations.Eval(context)
+            output.SetAtIndex(0, eq2_zmp(self.params, gamma, gamma_dot, gamma_ddot))
+
+    return Impl
+
+
+ReducedOrderZmpModel = ReducedOrderZmpModel_[None]
