@@ -1,4 +1,4 @@
-"""Linearize the true prototype and draw its Bode against eq. 9 (issue 4, items 1 and 6).
+"""Linearize the true prototype and draw its Bode against eq. 9 (Caballero et al. 2004, sec. 7).
 
 Drake's ``Linearize`` of plant + force-sensor estimator at the SMART centre and along the
 trunk travel, inner loop as an ideal position servo; Bode against eq. 9 with the eq. 10

@@ -1,4 +1,5 @@
-"""Our H-infinity design (eq. 14) and the small-gain robust-stability table (item 5).
+"""Our H-infinity design (eq. 14) and the small-gain robust-stability table
+(Caballero et al. 2004, sec. 7.2).
 
 ||W_G T||_inf < 1 with its peak frequency, pass or fail, for eqs. 15, 16 and ours (full and
 BST-reduced), against eq. 10 on eq. 9 and, with identification results, against the fitted
@@ -13,7 +14,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 
 from biped_zmp.pipeline.frequency import synthesize_command
 

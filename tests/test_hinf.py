@@ -2,9 +2,9 @@
 
 import warnings
 
+import control as ct
 import numpy as np
 import pytest
-import control as ct
 from numpy.testing import assert_allclose
 
 from biped_zmp.design import hinf

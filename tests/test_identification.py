@@ -1,17 +1,29 @@
-"""Simulated identification and the nominal fit (issue 4, items 2, 3 and 6)."""
+"""Simulated identification and the nominal fit (Caballero et al. 2004, sec. 7.1, eq. 9)."""
 
 import math
+import os
 
 import control as ct
 import numpy as np
 import pytest
 
+from biped_zmp.design.uncertainty import uncertainty_cover
 from biped_zmp.paper import equations as pm
-from biped_zmp.sysid.identification import (DEFAULT_FREQUENCIES_RAD_S, IdentificationResult,
-                                      RigidFit, SineExperimentConfig, extract_harmonic,
-                                      fit_denominator, fit_lag_group_delay, fit_nominal_model,
-                                      fit_rigid_numerator, frd_response, identify_lti,
-                                      identify_prototype, make_frd)
+from biped_zmp.sysid.identification import (
+    DEFAULT_FREQUENCIES_RAD_S,
+    IdentificationResult,
+    RigidFit,
+    SineExperimentConfig,
+    extract_harmonic,
+    fit_denominator,
+    fit_lag_group_delay,
+    fit_nominal_model,
+    fit_rigid_numerator,
+    frd_response,
+    identify_lti,
+    identify_prototype,
+    make_frd,
+)
 from biped_zmp.sysid.linearize import linearize_prototype
 
 EQ9_ZERO = math.sqrt(144.1 / 7.1)  # 4.505 rad/s, eq. 9
@@ -145,7 +157,7 @@ def test_prototype_points_match_two_input_linearization(short_sweep):
 
 
 def test_prototype_families_bounded_by_eq10_and_zero_close_to_eq9(short_sweep):
-    """Item 6 (short-sweep version; the full 0.1-30 rad/s sweep is the slow test below):
+    """Calibration, short-sweep version (the full 0.1-30 rad/s sweep is the slow test below):
     every identified point lies inside eq. 10's cover of eq. 9, and the rigid fit's
     right-half-plane zero is within 10 % of eq. 9's."""
     _, _, res = short_sweep
@@ -173,13 +185,9 @@ def test_identification_cache_resumes(short_sweep):
 
 @pytest.mark.slow
 def test_full_identification_calibration_claims(tmp_path):
-    """Item 6 on the full default sweep (3 amplitudes x 20 frequencies, about 5 min on 2
+    """Calibration on the full default sweep (3 amplitudes x 20 frequencies, about 5 min on 2
     cores): families bounded by eq. 10 everywhere on 0.1-30 rad/s; nominal's right-half-plane
     zero within 10 % of eq. 9's; the cover bounds every point."""
-    import os
-
-    from biped_zmp.design.uncertainty import uncertainty_cover
-
     # BIPED_ZMP_IDENTIFY_CACHE may point at an existing points/ directory (e.g. the one of
     # `analysis/identify.py`): finished points with the same settings are reused.
     cache = os.environ.get("BIPED_ZMP_IDENTIFY_CACHE") or tmp_path / "points"

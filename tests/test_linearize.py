@@ -1,4 +1,5 @@
-"""Linearization of the true prototype (issue 4, items 1 and 6)."""
+"""Linearization of the true prototype and its calibration against eqs. 9-10 (Caballero et al.
+2004, sec. 7)."""
 
 import math
 
@@ -8,18 +9,26 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from biped_zmp.control.inner_loop import SlidingModeController
 from biped_zmp.design import hinf
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.plant import BipedPlant
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.frequency import calibration_metrics
 from biped_zmp.simulation.cascade import PAPER_ERROR_SIGN
-from biped_zmp.control.inner_loop import SlidingModeController
-from biped_zmp.sysid.linearize import (MixedStateError, OperatingPoint,
-                                 build_open_loop_diagram, central_difference_linearization,
-                                 check_linearizable, discrete_outer_loop_controller,
-                                 drake_linearize, eliminate_motor_states, linearize_prototype,
-                                 loop_transfer_functions)
-from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import BipedPlant
+from biped_zmp.sysid.linearize import (
+    MixedStateError,
+    OperatingPoint,
+    build_open_loop_diagram,
+    central_difference_linearization,
+    check_linearizable,
+    discrete_outer_loop_controller,
+    drake_linearize,
+    eliminate_motor_states,
+    linearize_along_travel,
+    linearize_prototype,
+    loop_transfer_functions,
+)
 
 
 @pytest.fixture(scope="module")
@@ -108,8 +117,8 @@ def test_servo_elimination_is_exact(centre):
 
 def test_servo_model_matches_stiff_pd_servo(centre):
     """The exact elimination agrees with closing a very stiff PD position loop on both motors
-    (critically damped, 2e4 rad/s) within 1 % up to 30 rad/s; the lead's sketch used a
-    ~500 rad/s PD, which adds a few per cent of servo lag at 30 rad/s."""
+    (critically damped, 2e4 rad/s) within 1 % up to 30 rad/s; a ~500 rad/s PD would add a
+    few per cent of servo lag at 30 rad/s."""
     vm = centre.voltage_model
     accel_per_volt = vm.B[4, 0]  # gamma1_ddot per volt (k_t / (R J_m))
     wn = 2e4
@@ -162,7 +171,7 @@ def test_discrete_loop_on_linearized_prototype(centre):
 
 
 def test_calibration_linearized_centre_inside_eq10_and_close_to_eq9(centre):
-    """Item 6: at the centre, the linearized trunk-set-point -> ZMP response lies inside
+    """Calibration: at the centre, the linearized trunk-set-point -> ZMP response lies inside
     G_P (1 +- |W_G|) (eq. 10) over 0.1-30 rad/s, and within 3 dB / 20 deg of eq. 9 over
     0.1-10 rad/s."""
     cal = calibration_metrics(centre.trunk_to_zmp)
@@ -184,8 +193,6 @@ def test_calibration_linearized_centre_inside_eq10_and_close_to_eq9(centre):
 
 def test_linearize_along_travel_gain_falls_off_centre():
     """Away from the SMART centre dq/dgamma (and with it |G(0)|) falls."""
-    from biped_zmp.sysid.linearize import linearize_along_travel
-
     lins = linearize_along_travel((170.0, 270.0, 370.0))
     dc = [abs(float(np.real(ct.evalfr(l.minimal_trunk_to_zmp(), 0)))) for l in lins]
     assert dc[1] > dc[0] and dc[1] > dc[2]

@@ -5,11 +5,13 @@ Reference data:
 * SLICOT AB09HD example: repository SLICOT/SLICOT-Reference, files
   ``examples/AB09HD.dat`` (program data) and ``doc/AB09HD.html`` (sections
   "Program Data" and "Program Results"; results printed with 4 decimals).
-* Paper controllers: PAPER.md section 5, eq. 15 (9th order) and eq. 16
-  (6th order, obtained in the paper by stochastic balanced truncation).
+* Paper controllers: Caballero et al. 2004, sec. 7.2, eq. 15 (9th order) and
+  eq. 16 (6th order, obtained in the paper by stochastic balanced truncation).
 
 Run ``pytest -s tests/test_reduction.py`` to see the printed summaries.
 """
+
+import dataclasses
 
 import control as ct
 import numpy as np
@@ -65,12 +67,12 @@ AB09HD_CR = np.array([
 ])
 AB09HD_DR = np.zeros((3, 2))
 
-# PAPER.md section 5, eq. 15: 9th-order H-infinity controller.
+# Caballero et al. 2004, sec. 7.2, eq. 15: 9th-order H-infinity controller.
 EQ15_GAIN = -4.015
 EQ15_ZEROS = [-8.35, -6.47 + 2.68j, -6.47 - 2.68j, -2.68 + 6.47j, -2.68 - 6.47j, -23.2, 13.0, -47.9]
 EQ15_POLES = [-0.02, -3.8 + 1.1j, -3.8 - 1.1j, -1.6 + 4.0j, -1.6 - 4.0j,
               -6.6 + 4.6j, -6.6 - 4.6j, -101 + 101j, -101 - 101j]
-# PAPER.md section 5, eq. 16: C_red = K_red N_red / (s D_red), 6th order.
+# Caballero et al. 2004, sec. 7.2, eq. 16: C_red = K_red N_red / (s D_red), 6th order.
 EQ16_GAIN = -4.015
 EQ16_ZEROS = [-2.98 + 6.24j, -2.98 - 6.24j, -30.0, 13.0, -42.4]
 EQ16_POLES = [0.0, -2.94, -1.47 + 3.96j, -1.47 - 3.96j, -100.3 + 100.3j, -100.3 - 100.3j]
@@ -359,8 +361,8 @@ def test_signal_names_and_result_frozen():
     res = stochastic_balanced_truncation(sys, 6, alpha=-0.1, marginal="factor")
     assert res.reduced.input_labels == ["e"] and res.reduced.output_labels == ["u"]
     assert res.reduced.nstates == 6 and res.order == 6 and res.n_unreduced == 1
-    with pytest.raises(Exception):
-        res.order = 3  # frozen dataclass
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.order = 3
     # Transfer functions are accepted too.
     res_tf = stochastic_balanced_truncation(eq15(), 6, alpha=-0.1, marginal="factor")
     assert_allclose(siso(res_tf.reduced, W_DENSE), siso(res.reduced, W_DENSE), rtol=1e-8)

@@ -1,4 +1,5 @@
-"""Small-gain robust stability, family-member loops and the analysis commands (items 5, 7)."""
+"""Small-gain robust stability, family-member loops and the analysis commands (Caballero et al.
+2004, sec. 7.2, Fig. 19)."""
 
 import json
 import math
@@ -8,10 +9,17 @@ import numpy as np
 import pytest
 
 from biped_zmp.design import hinf
+from biped_zmp.design.robustness import (
+    member_loop_analysis,
+    our_controllers,
+    paper_controllers,
+    small_gain_table,
+    small_gain_test,
+)
 from biped_zmp.paper import equations as pm
-from biped_zmp.sysid.identification import identify_lti
-from biped_zmp.design.robustness import (member_loop_analysis, our_controllers, paper_controllers,
-                                  small_gain_table, small_gain_test)
+from biped_zmp.pipeline.frequency import linearize_command, nyquist_command, synthesize_command
+from biped_zmp.sysid.identification import IdentificationResult, identify_lti
+from biped_zmp.sysid.linearize import linearize_prototype
 
 # gamma_opt of the paper's problem is 2.574 (biped_zmp.design.hinf); 1.01 x that skips the search.
 GAMMA_LEVEL = 2.6
@@ -92,11 +100,6 @@ def test_member_loop_analysis():
 
 
 def test_analysis_commands_write_figures_and_metrics(tmp_path, ours):
-    from biped_zmp.pipeline.frequency import (linearize_command, nyquist_command,
-                                             synthesize_command)
-    from biped_zmp.sysid.identification import IdentificationResult
-    from biped_zmp.sysid.linearize import linearize_prototype
-
     lin_dir = tmp_path / "lin"
     m = linearize_command(lin_dir, trunk_motor_rad=(170.0, 270.0))
     assert (lin_dir / "bode_linearized.png").exists() and (lin_dir / "bode_linearized.svg").exists()

@@ -1,4 +1,4 @@
-"""Uncertainty cover W_G (issue 4, item 4)."""
+"""Uncertainty cover W_G (Caballero et al. 2004, sec. 7.1, eq. 10, Fig. 15)."""
 
 import math
 
@@ -6,10 +6,15 @@ import control as ct
 import numpy as np
 import pytest
 
+from biped_zmp.design.uncertainty import (
+    CoverInputError,
+    bound_ratio,
+    fit_magnitude_weight,
+    relative_deviations,
+    uncertainty_cover,
+)
 from biped_zmp.paper import equations as pm
 from biped_zmp.sysid.identification import make_frd
-from biped_zmp.design.uncertainty import (CoverInputError, bound_ratio, fit_magnitude_weight,
-                                   relative_deviations, uncertainty_cover)
 
 OMEGA = np.logspace(-1, math.log10(30), 20)
 

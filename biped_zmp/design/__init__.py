@@ -1,0 +1,3 @@
+"""The design layer: H-infinity synthesis, BST reduction, uncertainty cover, robustness."""
+
+__all__ = []

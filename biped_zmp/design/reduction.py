@@ -1,29 +1,10 @@
-"""Balanced stochastic truncation (BST) model reduction.
+"""Balanced stochastic truncation (BST) model reduction, as SLICOT ``AB09HD`` / MATLAB ``bstmr``.
 
-The paper (PAPER.md section 5) designs a ninth-order H-infinity ZMP controller
-(eq. 15) and reduces it to sixth order (eq. 16) by *stochastic balanced
-truncation*.  Neither python-control nor slycot (0.7.x wraps only AB09AD, AB09AX,
-AB09BD, AB09MD and AB09ND; there is no AB09HD wrapper) provides BST, so this
-module implements the square-root BST algorithm of SLICOT ``AB09HD`` /
-MATLAB ``bstmr`` in numpy/scipy.
-
-Parameter names follow AB09HD: ``alpha`` is the stability boundary that
-separates the part that is reduced from the kept (unstable / marginal) part,
-and ``beta`` is the absolute/relative weighting that regularises systems with
-singular feedthrough (strictly proper systems such as the paper's eq. 15).
-
-References
-----------
-.. [Green88] M. Green, "Balanced stochastic realizations", Linear Algebra and
-   its Applications 98 (1988) 211-247.
-.. [SC88] M. G. Safonov and R. Y. Chiang, "Model reduction for robust control:
-   a Schur relative error method", Int. J. Adaptive Control and Signal
-   Processing 2 (1988) 259-272.
-.. [VF93] A. Varga and K. H. Fasol, "A new square-root balancing-free
-   stochastic truncation model reduction algorithm", Proc. 12th IFAC World
-   Congress, Sydney, 1993.
-.. [AB09HD] SLICOT Library routine documentation, AB09HD "Stochastic balancing
-   based model reduction" (SLICOT/SLICOT-Reference, ``doc/AB09HD.html``).
+Reduces the ninth-order H-infinity ZMP controller (Caballero et al. 2004, sec. 7.2, eq. 15)
+to sixth order (eq. 16). Neither python-control nor slycot wraps AB09HD, so the square-root
+algorithm is implemented here in numpy/scipy; parameter names follow AB09HD (``alpha``:
+stability boundary of the kept part, ``beta``: absolute/relative weighting). The checks
+against AB09HD's worked example, eq. 15 -> eq. 16 and the references: ``docs/reduction.md``.
 """
 
 from __future__ import annotations
@@ -284,8 +265,8 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
     Square-root balanced stochastic truncation (BST; Desai-Pal, Green 1988,
     Safonov-Chiang 1988) as in SLICOT ``AB09HD`` (``JOB='B'``, ``DICO='C'``,
     ``EQUIL='N'``, ``ORDSEL='F'``) and MATLAB ``bstmr``.  Used to reduce the
-    paper's ninth-order H-infinity ZMP controller (PAPER.md eq. 15) to sixth
-    order (eq. 16).
+    paper's ninth-order H-infinity ZMP controller (Caballero et al. 2004,
+    sec. 7.2, eq. 15) to sixth order (eq. 16).
 
     Algorithm, for the alpha-stable part ``G1 = (A, B, C, D)`` (p x m):
 
@@ -426,8 +407,8 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
     211-247.  M. G. Safonov and R. Y. Chiang, "Model reduction for robust
     control: a Schur relative error method", Int. J. Adapt. Control Signal
     Process. 2 (1988) 259-272.  SLICOT AB09HD documentation
-    (SLICOT/SLICOT-Reference ``doc/AB09HD.html``).  PAPER.md section 5,
-    eqs. 15-16.
+    (SLICOT/SLICOT-Reference ``doc/AB09HD.html``).  Caballero et al. 2004,
+    sec. 7.2, eqs. 15-16.
     """
     # ---- system and basic checks ------------------------------------------
     if isinstance(sys, control.TransferFunction):

@@ -1,22 +1,13 @@
-"""Robust stability of the ZMP loop: small-gain test and family-member loops (section 7.2).
+"""Robust stability of the ZMP loop: small-gain test and family-member loops (Caballero et al.
+2004, sec. 7.2, eq. 10, Fig. 19).
 
-Multiplicative uncertainty G = G_P (1 + W_G Delta), ||Delta||_inf <= 1 (eq. 10): a controller
-that stabilises G_P stabilises every such G if and only if
-
-.. math:: \\| W_G T \\|_\\infty < 1, \\qquad T = L/(1 + L),\\; L = \\text{error\\_sign}\\, G_P C
-
-(the small-gain theorem).  T does not depend on the Du/De scaling of eq. 11 (G_P C =
-G_Pe C_e), so the printed controllers are evaluated either as printed on G_Pe or as
-(Du/De) C on G_P, with the same result.  :func:`small_gain_test` reports the peak and its
-frequency *as it comes out*, pass or fail; the norm is computed by
-:func:`biped_zmp.design.hinf.hinf_norm_checked` (``system_norm`` on a balanced realization, and a
-dense-grid peak beside it).
-
-For the identified family members themselves (Fig. 19) :func:`member_loop_analysis` gives
-each member's loop ``L_i = error_sign G_i C`` at the data frequencies, its distance to the
-critical point ``min |1 + L_i|``, and the member-wise small-gain index
-``max |(G_i/G_P - 1) T(jw)|`` on the grid (< 1 at every frequency means the member, seen as
-a perturbation of G_P, cannot destabilise the loop at those frequencies).
+Multiplicative uncertainty G = G_P (1 + W_G Delta), ||Delta||_inf <= 1: a controller that
+stabilises G_P stabilises every such G if and only if ``||W_G T||_inf < 1``, T = L/(1 + L),
+L = error_sign G_P C (the small-gain theorem). T does not depend on the Du/De scaling of
+eq. 11, so the printed controllers are evaluated on G_Pe as printed or as (Du/De) C on G_P
+with the same result. :func:`member_loop_analysis` gives, per identified family member, the
+loop L_i = error_sign G_i C, its distance to -1 and the member-wise index
+``max |(G_i/G_P - 1) T(jw)|``.
 """
 
 from __future__ import annotations
@@ -28,8 +19,10 @@ from dataclasses import asdict, dataclass
 import control as ct
 import numpy as np
 
-from biped_zmp.design import hinf
+from biped_zmp.design import chain, hinf
+from biped_zmp.design.frd import frd_response
 from biped_zmp.paper import equations as pm
+from biped_zmp.util.validation import require
 
 __all__ = ["SmallGainResult", "small_gain_test", "small_gain_table", "paper_controllers",
            "our_controllers", "member_loop_analysis", "loop_response"]
@@ -52,11 +45,7 @@ class SmallGainResult:
         return asdict(self)
 
 
-def _unscaled(controller):
-    return hinf.unscaled_controller(controller)
-
-
-def small_gain_test(plant, controller, weight, *, error_sign: int = -1,
+def small_gain_test(plant, controller, weight, *, error_sign: int = pm.ERROR_SIGN,
                     grid=hinf.DEFAULT_GRID_RAD_S, names=("controller", "plant", "W_G")
                     ) -> SmallGainResult:
     """The small-gain robust-stability test ``||W_G T||_inf < 1``.
@@ -71,15 +60,15 @@ def small_gain_test(plant, controller, weight, *, error_sign: int = -1,
     weight : LTI
         W_G (eq. 10 or a cover from :mod:`biped_zmp.design.uncertainty`).
     error_sign : {-1, +1}
-        -1: e = zmp - zmp_ref (the printed controllers).
+        e = error_sign (zmp_ref - zmp); default the printed controllers' -1
+        (:data:`biped_zmp.paper.equations.ERROR_SIGN`, e = zmp - zmp_ref).
     grid : array
         Frequencies [rad/s] for the grid peak.
     names : (str, str, str)
         Labels in the result.
     """
-    conv = {-1: hinf.ZMP_MINUS_REF, 1: hinf.REF_MINUS_ZMP}.get(error_sign)
-    if conv is None:
-        raise ValueError(f"error_sign = {error_sign!r} is outside the allowed range: -1 or +1")
+    require(error_sign in hinf.ERROR_CONVENTIONS, "error_sign", "-1 or +1", error_sign)
+    conv = hinf.ERROR_CONVENTIONS[error_sign]
     poles = hinf._closed_loop_poles(plant, controller, conv)
     stable = bool(np.all(poles.real < 0))
     _, t, _ = hinf.closed_loop_maps(plant, controller, conv)
@@ -98,61 +87,49 @@ def paper_controllers() -> dict:
     (Du/De) C as in :func:`biped_zmp.design.hinf.unscaled_controller`; input ``zmp_error``
     (measured minus reference), output ``trunk_motor_angle`` [motor rad].
     """
-    return {"eq15": _unscaled(pm.controller_eq15()), "eq16": _unscaled(pm.controller_eq16())}
+    return {"eq15": chain.paper_regulator("eq15"), "eq16": chain.paper_regulator("eq16")}
 
 
-def our_controllers(weights=None, *, gamma_factor: float = 1.01,
-                    gamma_level: float | None = None, reduced_order: int = 6,
-                    alpha: float = -0.1) -> tuple[dict, dict]:
-    """Our mixed-sensitivity design (:func:`biped_zmp.design.hinf.synthesize`) and its BST reduction.
+def our_controllers(weights=None, *, gamma_factor: float = chain.GAMMA_MARGIN,
+                    gamma_level: float | None = None, reduced_order: int = chain.REDUCED_ORDER,
+                    alpha: float = chain.KEEP_POLES_ABOVE,
+                    marginal: str = chain.REDUCTION_MARGINAL) -> tuple[dict, dict]:
+    """Our mixed-sensitivity design and its BST reduction, from
+    :func:`biped_zmp.design.chain.design_regulator` (the controller the cascade runs).
 
     Parameters
     ----------
     weights : hinf.MixedSensitivityWeights, optional
         Default: the paper's (eqs. 10, 12, 13).
     gamma_factor : float
-        The central controller at ``gamma_factor * gamma_opt`` (1.01 moves the optimum's
-        pole near -4e8 rad/s to about -117 rad/s; see :mod:`biped_zmp.design.hinf`).
+        The central controller at ``gamma_factor * gamma_opt``.
     gamma_level : float, optional
         Skip the gamma search and use this level directly.
     reduced_order : int
-        Order of the stochastic balanced truncation (:mod:`biped_zmp.design.reduction`), 6 as eq. 16.
+        Order of the stochastic balanced truncation, 6 as eq. 16.
     alpha : float
         BST stability boundary: the near-integrator (W_P's pole at -0.02) is kept.
+    marginal : {"factor", "split"}
+        How the kept pole is handled by the BST.
 
     Returns
     -------
     (dict, dict)
-        ``{"ours_full": C, "ours_reduced": C_red}`` (unscaled, e = zmp - zmp_ref) and design
-        information (gamma, peaks, orders, BST error bound).
+        ``{"ours_full": C, "ours_reduced": C_red}`` (unscaled, e = zmp - zmp_ref) and
+        :meth:`~biped_zmp.design.chain.ReducedRegulatorDesign.summary` (gamma, peaks, orders,
+        BST error bound, poles).
     """
-    from biped_zmp.design.reduction import stochastic_balanced_truncation
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        if gamma_level is None:
-            opt = hinf.synthesize(weights=weights)
-            design = hinf.synthesize(weights=weights, gamma_level=gamma_factor * opt.gamma)
-            gamma_opt = opt.gamma
-        else:
-            design = hinf.synthesize(weights=weights, gamma_level=gamma_level)
-            gamma_opt = None
-        red = stochastic_balanced_truncation(design.controller, reduced_order, alpha=alpha)
-        red_cost = hinf.mixed_sensitivity_cost(design.plant, red.reduced, design.weights)
-    info = {"gamma_optimal": gamma_opt, "gamma": design.gamma,
-            "full_order": design.order, "full_peaks": list(design.cost.peaks),
-            "full_cost": design.cost.stacked.value,
-            "reduced_order": red.order, "reduced_peaks": list(red_cost.peaks),
-            "reduced_cost": red_cost.stacked.value, "reduced_stable": red_cost.stable,
-            "bst_error_bound": red.error_bound,
-            "full_poles": [[p.real, p.imag] for p in np.sort_complex(design.controller.poles())],
-            "reduced_poles": [[p.real, p.imag] for p in np.sort_complex(red.reduced.poles())]}
-    return {"ours_full": _unscaled(design.controller),
-            "ours_reduced": _unscaled(red.reduced)}, info
+        design = chain.design_regulator(weights=weights, gamma_margin=gamma_factor,
+                                        gamma_level=gamma_level, order=reduced_order,
+                                        keep_poles_above=alpha, marginal=marginal)
+    return ({"ours_full": design.full_unscaled, "ours_reduced": design.reduced_unscaled},
+            design.summary())
 
 
 def small_gain_table(plants: dict, controllers: dict, weights: dict, *,
-                     error_sign: int = -1) -> list[SmallGainResult]:
+                     error_sign: int = pm.ERROR_SIGN) -> list[SmallGainResult]:
     """:func:`small_gain_test` for every (plant, weight) pair in ``zip`` order x controller.
 
     ``plants`` and ``weights`` are dicts with the same keys (each weight is relative to its
@@ -167,14 +144,15 @@ def small_gain_table(plants: dict, controllers: dict, weights: dict, *,
     return out
 
 
-def loop_response(response, controller, omega, *, error_sign: int = -1) -> np.ndarray:
+def loop_response(response, controller, omega, *, error_sign: int = pm.ERROR_SIGN
+                  ) -> np.ndarray:
     """``L(jw) = error_sign G(jw) C(jw)`` from samples of G at ``omega``."""
     c = np.asarray(ct.frequency_response(controller, omega).complex).reshape(-1)
     return error_sign * np.asarray(response, complex).reshape(-1) * c
 
 
-def member_loop_analysis(families: dict, nominal, controller, *, error_sign: int = -1
-                         ) -> dict:
+def member_loop_analysis(families: dict, nominal, controller, *,
+                         error_sign: int = pm.ERROR_SIGN) -> dict:
     """Per family member: loop samples, distance to -1 and member-wise small-gain index.
 
     Parameters
@@ -192,8 +170,6 @@ def member_loop_analysis(families: dict, nominal, controller, *, error_sign: int
         name -> {"omega", "L", "min_distance_to_minus_one", "at_rad_s",
         "small_gain_index", "index_at_rad_s"}.
     """
-    from biped_zmp.sysid.identification import frd_response
-
     out = {}
     for name, frd in families.items():
         omega, g = frd_response(frd)

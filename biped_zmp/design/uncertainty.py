@@ -1,34 +1,11 @@
-"""Multiplicative uncertainty cover of identified families (in the spirit of MATLAB ``ucover``).
+"""Multiplicative uncertainty cover of identified families, in the spirit of MATLAB ``ucover``
+(Caballero et al. 2004, sec. 7.1, eq. 10, Fig. 15).
 
-Paper section 7.1, eq. 10 and Fig. 15: the weight W_G is a stable, minimum-phase transfer
-function with
-
-.. math:: |W_G(j w)| \\ge \\max_i |G_{A_i}(j w) / G_P(j w) - 1|
-
-for every identified family member G_Ai and every frequency w of the data; the plant set
-``G_P (1 + W_G Delta)``, ``||Delta||_inf <= 1``, then contains every member, and the
-small-gain test ``||W_G T||_inf < 1`` (:mod:`biped_zmp.design.robustness`) covers it.
-
-Method (:func:`fit_magnitude_weight`)
--------------------------------------
-1. The envelope ``r_k = max_i |G_Ai(jw_k)/G_P(jw_k) - 1|`` on the data grid
-   (:func:`relative_deviations`).
-2. slycot's ``sb10yd`` (SLICOT SB10YD, the routine MATLAB's mu-tools use to fit D-scales)
-   fits a stable, minimum-phase SISO system of the requested order to frequency data.  It is
-   given the magnitudes with zero phase: a rational function that is real and positive on
-   the imaginary axis is a function of w^2, and SB10YD's final step reflects unstable or
-   non-minimum-phase roots into the left half plane, which keeps the magnitude; the result
-   is a minimum-phase W whose magnitude fits the envelope (4th order reproduces eq. 10's own
-   magnitude within 5 % on the 20-point grid).
-3. Where ``|W| < r_k`` the target is raised there by the shortfall and the fit repeated
-   (at most ``max_iterations`` times); a final uniform factor ``max_k r_k/|W(jw_k)|``
-   (>= 1, usually within a few per cent of 1) guarantees the bound at every grid point.
-4. The result is checked: finite, stable (poles in the open left half plane), minimum phase
-   (zeros likewise), biproper, bound at every grid frequency.  A failure raises.
-
-Inconsistent input (no members, members on different grids, NaN/inf responses, a nominal
-that vanishes on the grid, too few points for the order) raises :class:`CoverInputError`
-(a ``ValueError``) with the reason.
+:func:`uncertainty_cover` fits a stable, minimum-phase W_G with
+``|W_G(jw)| >= max_i |G_Ai(jw)/G_P(jw) - 1|`` at every frequency of the data (slycot
+``sb10yd``, raised until it bounds every point); the plant set G_P (1 + W_G Delta) then
+contains every member. Inconsistent input raises :class:`CoverInputError`. The method and
+its checks: ``docs/identification.md``.
 """
 
 from __future__ import annotations
@@ -37,6 +14,7 @@ from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
+import slycot
 
 from biped_zmp.paper import equations as pm
 
@@ -138,8 +116,6 @@ def bound_ratio(weight, omega, bound) -> np.ndarray:
 
 
 def _sb10yd_fit(omega, magnitude, order):
-    import slycot
-
     out = slycot.sb10yd(0, 1, omega.size, np.asarray(magnitude, float),
                         np.zeros(omega.size), np.asarray(omega, float), int(order), 0.0)
     n, A, B, C, D = out
@@ -161,7 +137,7 @@ def fit_magnitude_weight(omega, bound, order: int = 4, *, max_iterations: int = 
     order : int
         McMillan degree of W (4, as eq. 10).
     max_iterations : int
-        Refits raising the target where W falls short (method in the module docstring).
+        Refits raising the target where W falls short (``docs/identification.md``).
     floor_relative : float
         Zero or tiny data are raised to ``floor_relative * max(bound)`` (SB10YD needs a
         non-vanishing target).
@@ -190,7 +166,7 @@ def fit_magnitude_weight(omega, bound, order: int = 4, *, max_iterations: int = 
     target = data.copy()
     best = None
     iterations = 0
-    for iterations in range(1, max_iterations + 1):
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 (the count goes into info)
         sys = _sb10yd_fit(omega, target, order)
         ratio = bound_ratio(sys, omega, data)
         if not np.all(np.isfinite(ratio)):

@@ -1,52 +1,14 @@
-"""Linearization of the continuous part of the prototype and loop transfer functions.
+"""Linearization of the continuous part of the prototype and loop transfer functions
+(Caballero et al. 2004, sec. 7, eqs. 9, 14).
 
-Paper sections 5 and 7 (eqs. 9, 14): the outer loop is designed on the trunk-motor-angle to
-ZMP response at the centre operating point.  This module obtains that response from the
-*true* simulated prototype (:class:`~biped_zmp.model.plant.BipedPlant` +
-:class:`~biped_zmp.model.sensors.ForceSensorZmpEstimator`) with Drake's ``Linearize`` and turns it
-into python-control ``StateSpace`` objects with signal names.
-
-What is linearized, and what is not
------------------------------------
-* **Plant + estimator only (all continuous).**  Drake's ``Linearize`` cannot take a diagram
-  that holds both continuous and discrete state (it aborts the whole process, which no
-  ``except`` clause catches).  :func:`check_linearizable` inspects the system *before*
-  ``Linearize`` is called and raises :class:`MixedStateError` (a ``ValueError``) naming the
-  subsystems that hold discrete state; :func:`drake_linearize` always calls it first.  The
-  discrete controllers (sliding-mode inner loop, 0.9 ms; H-infinity outer loop) are combined
-  with the linearization afterwards in python-control (:func:`loop_transfer_functions`).
-* **The inner loop is not linearized.**  The sliding-mode controller works only through the
-  12 V amplifier saturation (its linear sampled loop has spectral radius 11.9, see
-  :mod:`biped_zmp.control.inner_loop`); in the sliding regime the motor angle follows its reference
-  (equivalent control).  For the linear analysis model the inner loop is therefore an
-  **ideal position servo**: the motor angles gamma become the inputs, and the motor states
-  (gamma, gamma_dot) are eliminated *exactly* from the voltage-input linearization's A/B/C/D
-  partition (:func:`eliminate_motor_states`).  Writing the remaining states r::
-
-      r_dot = A_rr r + A_rg gamma + A_rv gamma_dot          (B_r = 0: U acts on the motors only)
-      y     = C_r r + C_g gamma + C_v gamma_dot
-      z     = r - A_rv gamma   =>   z_dot = A_rr z + (A_rr A_rv + A_rg) gamma
-                                    y     = C_r z + (C_r A_rv + C_g) gamma + C_v gamma_dot
-
-  which is proper when ``C_v = 0``; that holds for the estimated ZMP (the hardware filter
-  has no feedthrough) but not for the plant's ``true_zmp`` (it reads the link accelerations,
-  hence gamma_dot through the compliance damping), which is therefore not offered as an
-  output of the servo model.
-
-Operating points and units
---------------------------
-Motor angles gamma_1 (ankle, centre 50) and gamma_2 (trunk, centre 270) in motor rad; the
-linear models are in deviations from the operating point: ``trunk_motor_angle`` [motor rad]
-to ``zmp`` [normalised, +-1 = foot edge], the units of eq. 9.  The operating point is a
-static equilibrium (:func:`~biped_zmp.model.plant.static_equilibrium_state`) held by the holding
-voltage, with the sensor filter at steady state on the static cell loads.
-
-Loop convention
----------------
-The printed controllers use e = zmp_measured - zmp_reference (``PAPER_ERROR_SIGN = -1`` in
-:mod:`biped_zmp.simulation.cascade`) and u = C e.  In standard negative feedback u = K (r - y) this is
-K = error_sign * C, so L = error_sign * G C, S = 1/(1 + L), T = L/(1 + L) and the control
-sensitivity K S (|K S| = |C S|), as in :func:`biped_zmp.design.hinf.closed_loop_maps`.
+Drake's ``Linearize`` of the *true* simulated prototype (plant + force-sensor ZMP estimator,
+all continuous; a diagram with discrete state is refused before Drake is called, see
+:func:`check_linearizable`), as python-control ``StateSpace`` objects with signal names. The
+inner loop is an ideal position servo: the motor states are eliminated exactly
+(:func:`eliminate_motor_states`), so the motor angles become the inputs. The discrete
+controllers are combined afterwards in python-control (:func:`loop_transfer_functions`, with
+the error sign of :data:`biped_zmp.paper.equations.ERROR_SIGN`). The derivation and the
+operating points: ``docs/identification.md``.
 """
 
 from __future__ import annotations
@@ -57,12 +19,15 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Linearize
+from pydrake.systems.primitives import Linearize
 
+from biped_zmp.control.zmp_controller import discretize_regulator
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import (BipedPlant, PlantState, _Constants, evaluate_prototype,
-                             holding_voltage, static_equilibrium_state)
-from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
+from biped_zmp.model.plant import PlantState
+from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
+from biped_zmp.model.sensors import ForceSensorParams
+from biped_zmp.paper.equations import ERROR_SIGN
+from biped_zmp.util.validation import check_number, require
 
 __all__ = [
     "MixedStateError", "NotLinearizableError", "check_linearizable", "drake_linearize",
@@ -238,18 +203,20 @@ def central_difference_linearization(system, context, input_port: str | None,
     su = np.maximum(1.0, np.abs(u0)) if input_scale is None else np.asarray(input_scale)
     n, m = x0.size, u0.size
     _, y0 = evaluate(x0, u0)
-    A = np.zeros((n, n)); C = np.zeros((y0.size, n))
-    B = np.zeros((n, m)); D = np.zeros((y0.size, m))
+    A, C = np.zeros((n, n)), np.zeros((y0.size, n))
+    B, D = np.zeros((n, m)), np.zeros((y0.size, m))
     for j in range(n):
         h = relative_step * sx[j]
-        e = np.zeros(n); e[j] = h
+        e = np.zeros(n)
+        e[j] = h
         fp, yp = evaluate(x0 + e, u0)
         fm, ym = evaluate(x0 - e, u0)
         A[:, j] = (fp - fm) / (2 * h)
         C[:, j] = (yp - ym) / (2 * h)
     for j in range(m):
         h = relative_step * su[j]
-        e = np.zeros(m); e[j] = h
+        e = np.zeros(m)
+        e[j] = h
         fp, yp = evaluate(x0, u0 + e)
         fm, ym = evaluate(x0, u0 - e)
         B[:, j] = (fp - fm) / (2 * h)
@@ -268,13 +235,11 @@ class OperatingPoint:
 
     def __post_init__(self):
         for name in ("ankle_motor_rad", "trunk_motor_rad"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                raise ValueError(f"OperatingPoint.{name} = {v!r} is outside the allowed "
-                                 "range: a finite number of motor rad")
+            check_number(f"OperatingPoint.{name}", getattr(self, name),
+                         allowed="a finite number of motor rad")
 
 
-#: The SMART centres (the paper's model's operating point, section 8).
+#: The SMART centres (the paper's model's operating point, Caballero et al. 2004, sec. 8).
 CENTRE = OperatingPoint()
 
 
@@ -314,21 +279,13 @@ def build_open_loop_diagram(operating_point: OperatingPoint = CENTRE, *,
     params = PrototypeParams() if params is None else params
     sensor_params = ForceSensorParams(foot=params.foot) if sensor_params is None else sensor_params
     op = operating_point
-    x0 = static_equilibrium_state(params, op.ankle_motor_rad, op.trunk_motor_rad)
-    u0 = holding_voltage(params, x0)
-    static = evaluate_prototype(_Constants(params), x0, u0, (0.0, 0.0, 0.0), (0.0,) * 4)
-    cells = np.array([float(v) for v in static["cells"]])
 
     b = DiagramBuilder()
-    plant = b.AddNamedSystem("biped_plant", BipedPlant(params))
-    est = b.AddNamedSystem("force_sensor_zmp_estimator", ForceSensorZmpEstimator(
-        sensor_params, initial_cell_forces_N=tuple(cells)))
-    b.Connect(plant.GetOutputPort("load_cell_forces"), est.get_load_cell_forces_input_port())
-    for label, port, n in (("platform_motion", plant.get_platform_motion_input_port(), 3),
-                           ("foot_loads", plant.get_foot_loads_input_port(), 4),
-                           ("force_noise", est.get_force_noise_input_port(), 2)):
-        src = b.AddNamedSystem(f"zero_{label}", ConstantVectorSource(np.zeros(n)))
-        b.Connect(src.get_output_port(), port)
+    proto = add_prototype(b, params, sensor_params, ankle_motor_rad=op.ankle_motor_rad,
+                          trunk_motor_rad=op.trunk_motor_rad)
+    fix_unused_inputs_to_zero(b, proto)
+    plant, est, rest = proto.plant, proto.estimator, proto.rest
+    x0, u0, cells = rest.plant_state, rest.holding_voltage_V, rest.cell_forces_N
     b.ExportInput(plant.get_motor_voltage_input_port(), "motor_voltage_V")
     b.ExportOutput(est.GetOutputPort("zmp"), "zmp")
     b.ExportOutput(plant.GetOutputPort("true_zmp"), "true_zmp")
@@ -336,7 +293,7 @@ def build_open_loop_diagram(operating_point: OperatingPoint = CENTRE, *,
     diagram = b.Build()
     diagram.set_name("prototype_open_loop")
     ctx = diagram.CreateDefaultContext()
-    plant.GetMyMutableContextFromRoot(ctx).SetContinuousState(x0)
+    proto.set_rest_state(ctx)
     diagram.GetInputPort("motor_voltage_V").FixValue(ctx, u0)
 
     # Locate the plant's states in the diagram vector (marker test, layout-independent).
@@ -418,7 +375,7 @@ def eliminate_motor_states(sys: ct.StateSpace, angle_idx, rate_idx, *,
     Returns
     -------
     control.StateSpace
-        States: the remaining (non-motor) states, shifted by ``A_rv gamma`` (module docstring).
+        States: the remaining (non-motor) states, shifted by ``A_rv gamma`` (``docs/identification.md``).
 
     Raises
     ------
@@ -470,7 +427,7 @@ def linearize_prototype(operating_point: OperatingPoint = CENTRE, *,
     """Linearize the true prototype (plant + estimator) at ``operating_point``.
 
     Drake's ``Linearize`` on :func:`build_open_loop_diagram`'s diagram (voltage input), then
-    the exact ideal-servo elimination of the motor states (module docstring).
+    the exact ideal-servo elimination of the motor states (:func:`eliminate_motor_states`).
 
     Examples
     --------
@@ -586,8 +543,6 @@ def discrete_outer_loop_controller(controller, sample_period_s: float = 0.9e-3, 
     pipeline delay (the inner loop reads the set point computed at the previous sample).
     Input ``zmp_error``, output ``trunk_motor_angle``; linear part only (no limits).
     """
-    from biped_zmp.control.zmp_controller import discretize_regulator
-
     T = float(sample_period_s)
     reg = discretize_regulator(controller, T, "tustin").as_statespace()
     # State-space products only: transfer-function arithmetic with poles this close to
@@ -599,7 +554,7 @@ def discrete_outer_loop_controller(controller, sample_period_s: float = 0.9e-3, 
                  outputs=["trunk_motor_angle"], name="C_discrete")
 
 
-def loop_transfer_functions(plant, controller, *, error_sign: int = -1,
+def loop_transfer_functions(plant, controller, *, error_sign: int = ERROR_SIGN,
                             sample_period_s: float | None = None,
                             plant_discretization: str = "zoh") -> LoopTransferFunctions:
     """L, S, T, K S of the ZMP loop from a (linearized) plant and a controller.
@@ -614,8 +569,8 @@ def loop_transfer_functions(plant, controller, *, error_sign: int = -1,
         For the printed eqs. 15/16 use the unscaled form (Du/De) C
         (:func:`biped_zmp.design.hinf.unscaled_controller`).
     error_sign : {-1, +1}
-        -1: e = zmp - zmp_ref (the paper's printed controllers, ``PAPER_ERROR_SIGN``);
-        +1: e = zmp_ref - zmp.
+        e = error_sign (zmp_ref - zmp); default the printed controllers' -1
+        (:data:`biped_zmp.paper.equations.ERROR_SIGN`, e = zmp - zmp_ref).
     sample_period_s : float, optional
         If the controller is discrete, its sample period is used and the plant is
         discretised (``plant_discretization``, default zero-order hold).  If given with a
@@ -625,8 +580,7 @@ def loop_transfer_functions(plant, controller, *, error_sign: int = -1,
     -------
     LoopTransferFunctions
     """
-    if error_sign not in (-1, 1):
-        raise ValueError(f"error_sign = {error_sign!r} is outside the allowed range: -1 or +1")
+    require(error_sign in (-1, 1), "error_sign", "-1 or +1", error_sign)
     g = ct.ss(plant)
     c = ct.ss(controller)
     if g.ninputs != 1 or g.noutputs != 1 or c.ninputs != 1 or c.noutputs != 1:
