@@ -1,4 +1,5 @@
-"""Do the paper's printed inner-loop gains work at a 0.9 ms zero-order hold? (PAPER.md sec. 8)
+"""Do the printed inner-loop gains work at a 0.9 ms zero-order hold? (Caballero et al. 2004,
+sec. 8, eqs. 4-8; the readings are in docs/inner_loop.md)
 
 Prints four tables:
 
@@ -19,18 +20,27 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 
 import numpy as np
 
+from biped_zmp.control.inner_loop import (
+    DEFAULT_VOLTAGE_LIMIT_V,
+    SlidingModeGains,
+    build_inner_loop_study,
+    sampled_loop,
+    tracking_metrics,
+)
+from biped_zmp.model.params import MotorParams
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
-from biped_zmp.control.inner_loop import DEFAULT_VOLTAGE_LIMIT_V, SlidingModeGains, sampled_loop
-from biped_zmp.model.motor_space_plant import build_inner_loop_study, tracking_metrics
 
-
-ARMATURE_R_OHM = 4.0  # the lead's true motor (biped_zmp.model.params.MotorParams)
-ARMATURE_BACK_EMF = 0.02  # V s/rad
+# The true prototype's motor (armature resistance, back-EMF and torque constants).
+_MOTOR = MotorParams()
+ARMATURE_R_OHM = _MOTOR.armature_resistance_ohm
+ARMATURE_BACK_EMF = _MOTOR.back_emf_V_s_per_rad  # V s/rad
+TORQUE_CONSTANT = _MOTOR.torque_constant_N_m_per_A  # N m/A
 
 
 def bisect(f, lo, hi, tol=1e-4):
@@ -77,7 +87,6 @@ def linear_tables(gains: SlidingModeGains) -> None:
     f_crit_off = bisect(
         lambda f: sampled_loop(gains, model.scaled_inertia(f), gamma0=off).spectral_radius - 1,
         1.0, 50.0)
-    import dataclasses
     j_rotor = bisect(lambda j: sampled_loop(gains, dataclasses.replace(
         model, rotor_inertia_kg_m2=j)).spectral_radius - 1, model.rotor_inertia_kg_m2, 1e-3,
         tol=1e-6)
@@ -89,8 +98,9 @@ def linear_tables(gains: SlidingModeGains) -> None:
     print("  -> or the rotor + gear inertia alone raised from %.2g to %.3g kg m^2 (x%.1f);"
           " mechanical time constant J R/(k_t k_e) = %.0f ms instead of %.0f ms"
           % (model.rotor_inertia_kg_m2, j_rotor, j_rotor / model.rotor_inertia_kg_m2,
-             1e3 * j_rotor * 4.0 / (0.02 * 0.02),
-             1e3 * model.rotor_inertia_kg_m2 * 4.0 / (0.02 * 0.02)))
+             1e3 * j_rotor * ARMATURE_R_OHM / (TORQUE_CONSTANT * ARMATURE_BACK_EMF),
+             1e3 * model.rotor_inertia_kg_m2 * ARMATURE_R_OHM
+             / (TORQUE_CONSTANT * ARMATURE_BACK_EMF)))
     print("critical sample period at the printed inertia: %.3f ms (printed 0.9 ms)"
           % (ts_crit * 1e3))
     print()
@@ -114,7 +124,7 @@ def nonlinear_row(label, gains, *, duration, plant_model=None, plant_umax=None,
     logs = study.logs(sim)
     met = tracking_metrics(logs, t_start_s=1.0, boundary_layer_rad_per_s=gains.s_a,
                            voltage_limit_V=gains.voltage_limit_V)
-    # Armature current of the lead's motor (R = 4 ohm, k_e = 0.02 V s/rad), inductance
+    # Armature current of the prototype's motor (R = 4 ohm, k_e = 0.02 V s/rad), inductance
     # neglected: i = (U - k_e gamma_dot) / R, with U held over each sample.
     m = logs["t"] > 1.0
     i = (logs["u"][:, m] - ARMATURE_BACK_EMF * logs["x"][2:, m]) / ARMATURE_R_OHM

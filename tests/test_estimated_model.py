@@ -1,4 +1,5 @@
-"""The controller's estimated model reproduces the paper's printed section-8 expressions."""
+"""The controller's estimated model reproduces the printed expressions (Caballero et al. 2004,
+sec. 8, eq. 3)."""
 
 import dataclasses
 import math
@@ -16,7 +17,7 @@ CONFIGS = [(50.0, 270.0), (250.0, 470.0), (-150.0, 70.0), (250.0, 70.0), (-150.0
 
 
 def printed(g1, g2):
-    """The section-8 formulas typed in again from the paper, independently of the module."""
+    """The sec. 8 formulas typed in again from the paper, independently of the module."""
     c1, c2 = math.cos((g1 - 50) / 236), math.cos((g2 - 270) / 236)
     s1, s2 = math.sin((g1 - 50) / 236), math.sin((g2 - 270) / 236)
     C = np.diag([c1, c2])

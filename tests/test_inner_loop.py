@@ -8,17 +8,23 @@ from numpy.testing import assert_allclose
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.systems.analysis import Simulator
 
+from biped_zmp.control.inner_loop import (
+    DEFAULT_VOLTAGE_LIMIT_V,
+    SlidingModeController,
+    SlidingModeController_,
+    SlidingModeGains,
+    build_inner_loop_study,
+    sampled_loop,
+    tracking_metrics,
+)
+from biped_zmp.model.motor_space_plant import MotorSpacePlant
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
-from biped_zmp.control.inner_loop import (DEFAULT_VOLTAGE_LIMIT_V, SlidingModeController,
-                                  SlidingModeController_, SlidingModeGains, sampled_loop)
-from biped_zmp.model.motor_space_plant import (MotorSpacePlant, build_inner_loop_study,
-                                         tracking_metrics)
 
 MODEL = EstimatedMotorModel()
 
 
 def hand_control(r, x, gains, model=MODEL):
-    """Eqs. 4-8 with the section-8 values, written out with numpy matrices."""
+    """Eqs. 4-8 with the sec. 8 values, written out with numpy matrices."""
     r = np.asarray(r, dtype=float)
     x = np.asarray(x, dtype=float)
     gr, grd, grdd = r[:2], r[2:4], r[4:6]

@@ -1,5 +1,5 @@
-"""Physics checks of the true prototype (issue 2): energy, statics, dynamic reaction,
-linearization against finite differences, and bad input."""
+"""Physics checks of the true prototype: energy, statics, dynamic reaction, linearization
+against finite differences, the calibration to eq. 9, and bad input."""
 
 import dataclasses
 import math
@@ -9,15 +9,36 @@ import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, FirstOrderTaylorApproximation,
-                                        Linearize, LogVectorOutput, TrajectorySource)
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    FirstOrderTaylorApproximation,
+    Linearize,
+    LogVectorOutput,
+    TrajectorySource,
+)
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.model.params import (EndStopParams, FootParams, JointComplianceParams, LinkParams,
-                              MotorParams, PrototypeParams)
-from biped_zmp.model.plant import (BipedPlant, BipedPlant_, centre_of_mass_forward_m,
-                             holding_voltage, mechanical_energy, static_equilibrium_state)
+from biped_zmp.model.params import (
+    EndStopParams,
+    FootParams,
+    JointComplianceParams,
+    LinkParams,
+    MotorParams,
+    PrototypeParams,
+)
+from biped_zmp.model.plant import (
+    BipedPlant,
+    BipedPlant_,
+    _Constants,
+    centre_of_mass_forward_m,
+    holding_voltage,
+    mechanical_energy,
+    reflected_rigid_dynamics,
+    static_equilibrium_state,
+)
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
+from biped_zmp.paper.equations import G_P_DEN, G_P_NUM
+from biped_zmp.paper.estimated_model import EstimatedMotorModel
 
 
 def _fix_inputs(plant, context, u=(0.0, 0.0), platform=(0.0, 0.0, 0.0), loads=(0.0,) * 4):
@@ -126,7 +147,6 @@ def test_dynamic_reaction_equals_momentum_rate_under_platform_motion():
     cells = cell_log.FindLog(context).data()
     alpha = np.array([traj.value(ti)[0, 0] for ti in t])
     # World centre of mass (backward x, z) of foot + leg + trunk, from the state alone.
-    from biped_zmp.model.plant import _Constants
     K = _Constants(params)
     masses = np.array([K.mf, K.m1, K.m2])
     com = []
@@ -180,18 +200,24 @@ def _finite_difference_jacobians(system, context, output_port, input_port, h=1e-
 
     n, m = len(x0), len(u0)
     fx0, y0 = f(x0, u0)
-    A = np.zeros((n, n)); C = np.zeros((len(y0), n))
-    B = np.zeros((n, m)); D = np.zeros((len(y0), m))
+    A = np.zeros((n, n))
+    C = np.zeros((len(y0), n))
+    B = np.zeros((n, m))
+    D = np.zeros((len(y0), m))
     for k in range(n):
         step = h * max(1.0, abs(x0[k]))
-        dx = np.zeros(n); dx[k] = step
+        dx = np.zeros(n)
+        dx[k] = step
         (fp, yp), (fm, ym) = f(x0 + dx, u0), f(x0 - dx, u0)
-        A[:, k] = (fp - fm) / (2 * step); C[:, k] = (yp - ym) / (2 * step)
+        A[:, k] = (fp - fm) / (2 * step)
+        C[:, k] = (yp - ym) / (2 * step)
     for k in range(m):
         step = h * max(1.0, abs(u0[k]))
-        du = np.zeros(m); du[k] = step
+        du = np.zeros(m)
+        du[k] = step
         (fp, yp), (fm, ym) = f(x0, u0 + du), f(x0, u0 - du)
-        B[:, k] = (fp - fm) / (2 * step); D[:, k] = (yp - ym) / (2 * step)
+        B[:, k] = (fp - fm) / (2 * step)
+        D[:, k] = (yp - ym) / (2 * step)
     return A, B, C, D
 
 
@@ -285,12 +311,9 @@ def test_motor_angle_outside_travel_is_rejected():
 @pytest.mark.parametrize("gamma", [(50.0, 270.0), (150.0, 370.0), (-100.0, 100.0),
                                    (250.0, 500.0)])
 def test_reflected_true_dynamics_against_the_printed_estimate(gamma):
-    """How the true prototype relates to the controller's estimate (section 8), with the
+    """How the true prototype relates to the controller's estimate (sec. 8), with the
     tolerances the README documents.  The estimate's numbers are the paper's; the true
     prototype reproduces eq. 9 instead (see biped_zmp.model.params)."""
-    from biped_zmp.paper.estimated_model import EstimatedMotorModel
-    from biped_zmp.model.plant import reflected_rigid_dynamics
-
     est = EstimatedMotorModel()
     true = reflected_rigid_dynamics(PrototypeParams(), gamma)
     # Phi: same motor constants, k_e + (R/k_t) b = 0.02 + 200 * 9.5e-5 = 0.039 V s/rad.
@@ -310,21 +333,22 @@ def test_gravity_coefficients_true_versus_estimate():
     g = p.gravity_m_per_s2
     ankle = (p.leg.mass_kg * p.leg.com_distance_m + p.trunk.mass_kg * p.leg.length_m) * g
     trunk = p.trunk.mass_kg * p.trunk.com_distance_m * g
-    assert_allclose(ankle, 20.84, rtol=2e-3)  # paper section 8, Delta_hat
-    assert_allclose(13.49 / trunk, 9.17, rtol=1e-2)
+    printed_ankle, printed_trunk = EstimatedMotorModel().gravity_torque_N_m  # Delta_hat
+    assert_allclose(ankle, printed_ankle, rtol=2e-3)
+    assert_allclose(printed_trunk / trunk, 9.17, rtol=1e-2)
 
 
 def test_eq9_dc_gain_and_zero_from_the_rigid_prototype():
-    """Closed forms of PAPER.md section 8: DC gain -144.1/1.185e6 per motor rad and zeros at
-    +-sqrt(144.1/7.1) = 4.505 rad/s, from the prototype's masses (rigid ankle, compliant trunk
-    at DC)."""
+    """The calibration's closed forms (docs/calibration.md): eq. 9's DC gain -144.1/1.185e6 per
+    motor rad and zeros at +-sqrt(144.1/7.1) = 4.505 rad/s, from the prototype's masses (rigid
+    ankle, compliant trunk at DC)."""
     p = PrototypeParams()
     g = p.gravity_m_per_s2
     m2lc2 = p.trunk.mass_kg * p.trunk.com_distance_m
     k2 = p.trunk_compliance.stiffness_N_m_per_rad
     dq_dgamma = 1.0 / 472.0  # trunk SMART at its centre: a_2 / 236 (tests/test_smart.py)
     dc = -m2lc2 * k2 / (k2 - m2lc2 * g) / (p.total_mass_kg * 0.5 * p.foot.length_m) * dq_dgamma
-    assert_allclose(dc, -144.1 / 1.185e6, rtol=5e-3)
+    assert_allclose(dc, G_P_NUM[-1] / G_P_DEN[-1], rtol=5e-3)
     h_eff = (p.foot.ankle_height_m + p.leg.length_m + p.trunk.com_distance_m
              + p.trunk.inertia_about_com_kg_m2 / m2lc2)
-    assert_allclose(math.sqrt(g / h_eff), math.sqrt(144.1 / 7.1), rtol=5e-3)
+    assert_allclose(math.sqrt(g / h_eff), math.sqrt(-G_P_NUM[-1] / G_P_NUM[0]), rtol=5e-3)

@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 from pydrake.symbolic import Expression, Variable
 from pydrake.systems.primitives import FirstOrderTaylorApproximation
@@ -21,12 +20,13 @@ from biped_zmp.model.smart import (
     eq1_transmission_ratio,
     trunk_smart_params,
 )
+from biped_zmp.paper.equations import JOINT_AMPLITUDE_RAD, MOTOR_CENTRE_RAD
 
-# Paper section 8: q_i ~ a_i sin((gamma_i - gamma_ci)/236), a = 1/6, 1/2;
-# gamma_c = 50, 270 (PAPER.md section 2).
+# The estimated model's reading (Caballero et al. 2004, sec. 8):
+# q_i ~ a_i sin((gamma_i - gamma_ci)/236), a = 1/6, 1/2; gamma_c = 50, 270.
 JOINTS = {
-    "ankle": (ankle_smart_params, 1.0 / 6.0, 50.0),
-    "trunk": (trunk_smart_params, 0.5, 270.0),
+    "ankle": (ankle_smart_params, JOINT_AMPLITUDE_RAD[0], MOTOR_CENTRE_RAD[0]),
+    "trunk": (trunk_smart_params, JOINT_AMPLITUDE_RAD[1], MOTOR_CENTRE_RAD[1]),
 }
 
 
@@ -141,7 +141,7 @@ def test_transmission_ratio_unbounded_at_toggles(lk, a_i, gc):
 def test_design_half_swing_crank_travel_and_centre(lk, a_i, gc):
     p = lk.params
     a, b, c, d = p.lengths
-    # q0 = a_i (PAPER.md sec. 2 reading of the estimated model)
+    # q0 = a_i (the estimated model's reading: the half swing is the sine's amplitude)
     assert_allclose(lk.half_travel, a_i, atol=1e-9)
     assert lk.joint_travel == (-lk.half_travel, lk.half_travel)
     # crank travel between toggles = pi (time ratio 1: a^2 + d^2 = b^2 + c^2)

@@ -14,20 +14,44 @@ import control as ct
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput, MatrixGain,
-                                        Sine)
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    Sine,
+    ZeroOrderHold,
+)
 
-from biped_zmp.control.zmp_controller import (REGULATOR_CENTRE, REGULATOR_END, ZmpControllerParams,
-                                      ZmpHinfController, discretize_regulator,
-                                      paper_eq16_regulator, speed_regulator_tf)
+from biped_zmp.control.zmp_controller import (
+    REGULATOR_CENTRE,
+    REGULATOR_END,
+    ZmpControllerParams,
+    ZmpHinfController,
+    discretize_regulator,
+    paper_eq16_regulator,
+    speed_regulator_tf,
+)
+from biped_zmp.paper.equations import (
+    DU_OVER_DE,
+    EQ16_GAIN,
+    EQ16_POLES,
+    EQ16_ZEROS,
+    ERROR_SIGN,
+    G_P_DEN,
+    G_P_NUM,
+    SAMPLE_PERIOD_S,
+)
 
-T = 0.9e-3
+T = SAMPLE_PERIOD_S
 C16 = paper_eq16_regulator()
 #: The eq. 16 speed regulator s * C_red = K_red N_red / D_red (eq. 17).
-R16 = ct.zpk([-2.98 + 6.24j, -2.98 - 6.24j, -30.0, 13.0, -42.4],
-             [-2.94, -1.47 + 3.96j, -1.47 - 3.96j, -100.3 + 100.3j, -100.3 - 100.3j], -4.015)
+R16 = ct.zpk(list(EQ16_ZEROS), [p for p in EQ16_POLES if p != 0.0], EQ16_GAIN)
+#: Eq. 9's DC gain [normalised ZMP per motor rad].
+G_P_DC = G_P_NUM[-1] / G_P_DEN[-1]
 
 
 def pi_speed(kp=2.0, ki=5.0):
@@ -110,13 +134,12 @@ def test_ports_and_no_feedthrough():
 def test_in_feedback_diagram_with_simulator():
     """No algebraic loop in a loop closed through a feedthrough gain; logs behave."""
     b = DiagramBuilder()
-    ctrl = b.AddSystem(ZmpHinfController(2740.0 * C16, None,
-                                         ZmpControllerParams(error_sign=-1)))
+    ctrl = b.AddSystem(ZmpHinfController(DU_OVER_DE * C16, None,
+                                         ZmpControllerParams(error_sign=ERROR_SIGN)))
     # Static "plant": ZMP = -1.216e-4 (gamma - 270) + 0.02 (eq. 9's DC gain plus an offset
     # that needs 164 motor rad of trunk, inside the travel).
-    gain = b.AddSystem(MatrixGain(np.array([[-1.216e-4, 0.0, 0.0]])))
-    off = b.AddSystem(ConstantVectorSource([0.02 + 1.216e-4 * 270.0]))
-    from pydrake.systems.primitives import Adder
+    gain = b.AddSystem(MatrixGain(np.array([[G_P_DC, 0.0, 0.0]])))
+    off = b.AddSystem(ConstantVectorSource([0.02 - G_P_DC * 270.0]))
     add = b.AddSystem(Adder(2, 1))
     ref = b.AddSystem(ConstantVectorSource([0.0]))
     b.Connect(ctrl.get_trunk_motor_reference_output_port(), gain.get_input_port())
@@ -208,7 +231,7 @@ def test_position_is_forward_euler_integral_of_speed():
     n = 3000
     errs = np.cumsum(rng.normal(0, 0.01, n))
     ankle = 20.0 * np.sin(np.arange(n) * T * 3.0)
-    st = make(2740.0 * C16, pi_position(200.0, 100.0), speed_limit_motor_rad_per_s=150.0)
+    st = make(DU_OVER_DE * C16, pi_position(200.0, 100.0), speed_limit_motor_rad_per_s=150.0)
     g, s, a, act, err = st.run(errs, ankle)
     assert_allclose(np.diff(g), T * s[:-1], rtol=0, atol=1e-12)
     assert g[0] == 270.0
@@ -232,7 +255,7 @@ def test_feedforward_with_zero_error(k_ff):
     g, s, a, act, err = st.run(np.zeros(n), ankle)
     assert_allclose(s, k_ff * ankle, rtol=0, atol=1e-12)
     assert_allclose(g, 270.0 + T * np.concatenate(([0.0], np.cumsum(s[:-1]))), atol=1e-9)
-    assert ZmpControllerParams().k_ff == 1.25  # paper section 9
+    assert ZmpControllerParams().k_ff == 1.25  # sec. 9, as printed
 
 
 def test_unconnected_ankle_port_is_zero_feedforward():
@@ -291,7 +314,7 @@ def test_anti_windup_clamps_and_leaves_immediately(direction):
 def test_anti_windup_position_mode_eq16():
     """Eq. 16 (position form): clamps exactly; after the reversal it leaves within its
     non-minimum-phase transient (the first response to a reversal is outward)."""
-    st = make(2740.0 * C16, None, trunk_min_motor_rad=200.0, trunk_max_motor_rad=340.0)
+    st = make(DU_OVER_DE * C16, None, trunk_min_motor_rad=200.0, trunk_max_motor_rad=340.0)
     g, s, *_ = st.run(np.full(int(2.0 / T), 0.2))
     assert g.max() == 340.0 and g[-1] == 340.0 and np.all(g <= 340.0)
     g2, s2, *_ = st.run(np.full(int(0.5 / T), -0.2))
@@ -384,7 +407,7 @@ def test_initial_region_and_set_initial_state():
 def test_open_loop_holds_set_point():
     sys = ZmpHinfController.open_loop(ZmpControllerParams(initial_trunk_motor_rad=300.0))
     st = Stepper(sys)
-    for k in range(50):
+    for _ in range(50):
         trunk, act, err = st.step(reference=0.1, measured=0.3, ankle=10.0)
         assert_allclose(trunk, [300.0, 0.0, 0.0], atol=0)
         assert err == pytest.approx(-0.2, abs=1e-15)
@@ -418,7 +441,6 @@ def test_bad_params_raise_naming_the_field(field, value):
 
 
 def test_params_load_from_yaml():
-    from pydrake.common.yaml import yaml_load_typed
     p = yaml_load_typed(schema=ZmpControllerParams,
                         data="error_sign: -1\nk_ff: 1.0\nregulator_output: speed\n")
     assert (p.error_sign, p.k_ff, p.regulator_output) == (-1, 1.0, "speed")
@@ -458,8 +480,15 @@ def test_loop_enabled_needs_a_regulator():
 # ------------------------------------------------------------------------------------------
 
 def test_per_step_cost(capsys):
-    """Time 10k updates (direct) and 10k samples in a Simulator; report; loose bound."""
-    st = make(2740.0 * C16, pi_position(200.0, 100.0), error_sign=-1)
+    """Time 10k updates (direct) and 10k samples in a Simulator; report; loose bound.
+
+    Measured with pydrake 1.51 (regulators of order 5 and 1): the update callback about 17 us,
+    one sample in a Simulator about 24 us (a C++ ``ZeroOrderHold`` alone: 1-2 us), i.e. under
+    3 % of real time at 0.9 ms.  Most of it is pybind calls (three input ``Eval``, state reads
+    and writes, about 1 us each); the regulator algebra is two small ``np.dot`` calls into
+    preallocated buffers.
+    """
+    st = make(DU_OVER_DE * C16, pi_position(200.0, 100.0), error_sign=ERROR_SIGN)
     sys, ctx = st.sys, st.ctx
     sys.get_ankle_reference_speed_input_port().FixValue(ctx, [1.0])
     sys.get_zmp_reference_input_port().FixValue(ctx, [0.01])
@@ -470,8 +499,8 @@ def test_per_step_cost(capsys):
     direct_us = (time.perf_counter() - t0) / n * 1e6
 
     b = DiagramBuilder()
-    c = b.AddSystem(ZmpHinfController(2740.0 * C16, pi_position(200.0, 100.0),
-                                      ZmpControllerParams(error_sign=-1)))
+    c = b.AddSystem(ZmpHinfController(DU_OVER_DE * C16, pi_position(200.0, 100.0),
+                                      ZmpControllerParams(error_sign=ERROR_SIGN)))
     src = b.AddSystem(Sine(0.01, 2.0, 0.0, 1, True))
     zero = b.AddSystem(ConstantVectorSource([0.0]))
     b.Connect(src.get_output_port(0), c.get_zmp_measured_input_port())
@@ -486,7 +515,6 @@ def test_per_step_cost(capsys):
 
     b2 = DiagramBuilder()
     b2.AddSystem(Sine(0.01, 2.0, 0.0, 1, True))
-    from pydrake.systems.primitives import ZeroOrderHold
     z = b2.AddSystem(ZeroOrderHold(T, 1))
     s2 = b2.AddSystem(Sine(0.01, 2.0, 0.0, 1, True))
     b2.Connect(s2.get_output_port(0), z.get_input_port())

@@ -1,82 +1,12 @@
-"""Inner loop: the variable-structure (sliding-mode) motor controller, eqs. 4-8, section 8.
+"""Inner loop: the variable-structure (sliding-mode) motor controller (Caballero et al. 2004,
+sec. 8, eqs. 4-8).
 
-Control law (eqs. 4-8 with the section-8 prototype values)::
-
-    e      = gamma - gamma_r                                    [motor rad]
-    phi_i  = lambda_i e_i + e_i_dot                             [motor rad/s]  (eq. 8)
-    U_hat  = Psi_hat gamma_r_ddot + Phi_hat gamma_r_dot
-             + Upsilon_hat gamma_r_dot^2 + Delta_hat            [V]            (eq. 5)
-    v_i    = sat(phi_i / s_a,i)  (= phi_i/|phi_i| outside the boundary layer)   (eq. 7)
-    U      = U_hat - E_RK k_l phi - E_RK k_s v(phi)             [V]            (eqs. 4, 6)
-    U_out  = clip(U, -U_max, U_max), held for one sample (zero-order hold)
-
-with E_RK = diag(0.22, 0.22), k_l = diag(37.5, 22.5), k_s = diag(10, 10),
-s_a = (20, 20), Lambda = diag(15, 25) and a 0.9 ms sample.  The controller reads only the
-estimated model (:class:`~biped_zmp.paper.estimated_model.EstimatedMotorModel`); U_hat's matrices
-are evaluated at the *reference* configuration gamma_r (a pure feedforward, "U_hat(reference)";
-eq. 5 does not print the argument; at the sub-motor-rad errors seen here the choice changes
-U_hat by a few mV, against a +-U_max chatter).
-
-The 0.9 ms question (PAPER.md section 8, last note) and the amplifier limit
----------------------------------------------------------------------------
-Numbers from ``analysis/inner_loop_sampling.py`` (printed gains, printed model as the plant,
-trunk tracking ``270 + 50 sin(t)`` motor rad, ankle held at 50).
-
-* **The linear sampled loop diverges.**  Inside the boundary layer the speed gain is
-  ``E_RK (k_l + k_s/s_a) = (8.36, 5.06) V s/rad``; with ``Psi_hat(centre) =
-  [[7.21e-4, 3.40e-4], [3.40e-4, 1.12e-3]] V s^2/rad`` the continuous speed-loop rates are
-  ``eig(Psi^-1 (K + Phi)) = (4.2e3, 1.47e4) rad/s``, ``Ts x rate = (3.8, 13.2)``.  The
-  zero-order-hold closed loop has spectral radius **11.9** (eigenvalue -11.9: a
-  sign-alternating mode at the Nyquist frequency 556 Hz); without saturation the speed error
-  grows 1e-3 -> 20 -> 1e8 rad/s in 2, 6, 10 samples.
-* **A larger inertia would fix it, but is implausible.**  The loop becomes stable when the
-  whole Psi is scaled by **6.6** (6.7 at +200 motor rad), i.e. rotor + gear inertia
-  1.8e-5 kg m^2 instead of 2.6e-6, a mechanical time constant J R/(k_t k_e) of 180 ms for
-  the 4 ohm, 0.02 N m/A motor instead of 26 ms; equivalently the gains divided by 6.6, or a
-  sample period of 0.149 ms instead of 0.9 ms.
-* **Armature dynamics do not fix it.**  A first-order armature lag L/R (back-EMF moved into
-  the circuit) lowers the spectral radius (10.4 at 0.1 ms, 1.9 at 1 ms) but it stays above 1
-  for every L/R up to 10 ms (1.20).
-* **The amplifier's voltage limit does.**  With ``|U| <= U_max`` the loop cannot diverge:
-  the unstable mode grows until U saturates and then settles into a bounded quasi-sliding
-  band, U switching between +-U_max at nearly every sample (period-2 chatter at 556 Hz,
-  96-99 % of ankle samples saturated).  The band scales with U_max (ankle e_dot about
-  ``Ts/2 |Psi^-1 (-1, 1)| U_max = 0.95 rad/s per volt``); tracking stays good because the
-  position integrates the alternating speed error:
-
-  ======  ==============  ===============  ===============  ==============  =========
-  U_max   rms e_2 / 50    max|e| ank/trk   max|e_dot|       max|phi|        i_rms (A)
-  (V)     (%)             (motor rad)      (rad/s)          (rad/s)         ank/trk
-  ======  ==============  ===============  ===============  ==============  =========
-  6       0.13            0.27 / 0.10      12.8 / 8.9       10.9 / 8.5      1.5 / 1.3
-  12      0.32            0.60 / 0.22      25.8 / 17.4      21.6 / 15.6     2.9 / 2.8
-  24      0.78            1.26 / 0.48      39.3 / 25.2      42.7 / 29.8     5.9 / 5.7
-  48      1.71            2.48 / 0.96      60.3 / 45.9      85.2 / 58.4     11.8 / 11.6
-  ======  ==============  ===============  ===============  ==============  =========
-
-  (i_rms: armature current of the lead's motor, (U - k_e gamma_dot)/R with R = 4 ohm.)
-  ``|phi|`` stays inside the printed boundary layer s_a = 20 for U_max <= 10 V (18.0 / 13.2);
-  at 12 V the trunk stays inside (15.6) and the ankle leaves it on 6 % of the samples, by at
-  most 8 % (21.6); at 18 V and above both leave it on 20-60 % of the samples.
-
-**Decision: keep every printed value; the amplifier saturates at U_max = 12 V**
-(:data:`DEFAULT_VOLTAGE_LIMIT_V`).  Reasons: (1) the saturation reading is the only one of the
-three that makes the printed gains work at 0.9 ms without changing a printed number; (2) the
-motor constants fit a 12 V motor (k_e = 0.02 V s/rad: no-load speed 600 rad/s = 5700 rpm
-and 3 A stall current at 12 V; 24 V would mean 11500 rpm at the gearhead input); (3) the
-printed boundary layer s_a = 20 rad/s is about the chatter band a 12 V limit produces
-(max |phi| 21.6 / 15.6), as if it had been sized to the band on the hardware, whereas 24 V
-would need s_a of about 43; (4) the paper's own description (joint errors attracted to a
-"quasi-sliding band" that one state leaves under a large disturbance and returns to) is that
-of a chattering saturated loop, not of a linear one.
-
-Caveats the reading implies: the command is a +-U_max square wave at 556 Hz nearly all the
-time, so (inductance neglected) the armature carries about U_max/R RMS whatever the task:
-2.9 A (ankle) and 2.8 A (trunk) at 12 V, 30-35 W of copper loss per motor; a real armature
-inductance only partly filters it (an L/R of 0.1 ms is small against the 0.9 ms
-half-period).  The band is
-inversely proportional to the inertia the motor actually sees: with half the printed inertia
-the 12 V band doubles (ankle max |phi| 44), with twice the inertia it halves (10.1).
+:class:`SlidingModeController` is the sampled law with the printed gains, a zero-order-held
+output and the amplifier's 12 V saturation; :func:`add_sinusoidal_motor_reference` feeds it a
+motor sinusoid; :func:`build_inner_loop_study` closes it around the estimated motor-space plant
+(:class:`~biped_zmp.model.motor_space_plant.MotorSpacePlant`) and :func:`sampled_loop` is its
+linear sampled analysis.  The law, and why the printed gains need the voltage limit at the
+0.9 ms sample time, are in ``docs/inner_loop.md``.
 """
 
 from __future__ import annotations
@@ -85,33 +15,48 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pydrake.math as drake_math
 from pydrake.common.containers import namedview
-from pydrake.systems.framework import LeafSystem_
-from pydrake.systems.primitives import Adder, ConstantVectorSource, Multiplexer, Sine
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem_
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    FirstOrderTaylorApproximation,
+    LogVectorOutput,
+    Multiplexer,
+    Sine,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
+from scipy.linalg import expm
 
-from biped_zmp.paper.estimated_model import EstimatedMotorModel, _require
+from biped_zmp.model.motor_space_plant import MotorSpacePlant, MotorState
+from biped_zmp.model.params import AMPLIFIER_VOLTAGE_LIMIT_V
+from biped_zmp.paper.equations import SAMPLE_PERIOD_S
+from biped_zmp.paper.estimated_model import EstimatedMotorModel
+from biped_zmp.util.scalar import ops_for
+from biped_zmp.util.validation import check_positive, is_number, require
+
+__all__ = ["MotorReference", "DEFAULT_VOLTAGE_LIMIT_V", "SlidingModeGains",
+           "SlidingModeController", "SlidingModeController_", "add_sinusoidal_motor_reference",
+           "InnerLoopStudy", "build_inner_loop_study", "tracking_metrics", "SampledLoop",
+           "sampled_loop"]
 
 #: Layout of the ``motor_reference`` port [motor rad, motor rad/s, motor rad/s^2].
 MotorReference = namedview("MotorReference", [
     "gamma_r1_rad", "gamma_r2_rad", "gamma_r1_dot_rad_per_s", "gamma_r2_dot_rad_per_s",
     "gamma_r1_ddot_rad_per_s2", "gamma_r2_ddot_rad_per_s2"])
 
-#: Layout of the ``sliding_variables`` port: phi_i = lambda_i e_i + e_i_dot [motor rad/s].
-SlidingVariables = namedview("SlidingVariables", ["phi1_rad_per_s", "phi2_rad_per_s"])
-
-#: The amplifier voltage limit chosen by ``analysis/inner_loop_sampling.py`` (see above).
-DEFAULT_VOLTAGE_LIMIT_V = 12.0
+#: The amplifier voltage limit (``docs/inner_loop.md``).
+DEFAULT_VOLTAGE_LIMIT_V = AMPLIFIER_VOLTAGE_LIMIT_V
 
 
 def _finite(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    return is_number(x) and math.isfinite(x)
 
 
 @dataclass(frozen=True)
 class SlidingModeGains:
-    """Gains of the sliding-mode inner loop (section 8 prototype values by default).
+    """Gains of the sliding-mode inner loop (the printed sec. 8 values by default).
 
     Parameters
     ----------
@@ -136,7 +81,7 @@ class SlidingModeGains:
     k_s: tuple[float, float] = (10.0, 10.0)  # rad/s
     s_a: tuple[float, float] = (20.0, 20.0)  # motor rad/s
     lam: tuple[float, float] = (15.0, 25.0)  # 1/s
-    sample_period_s: float = 0.9e-3
+    sample_period_s: float = SAMPLE_PERIOD_S
     voltage_limit_V: float = DEFAULT_VOLTAGE_LIMIT_V
 
     def __post_init__(self):
@@ -144,14 +89,11 @@ class SlidingModeGains:
             value = getattr(self, name)
             ok = (isinstance(value, (tuple, list)) and len(value) == 2
                   and all(_finite(v) and v > 0 for v in value))
-            _require(ok, f"SlidingModeGains.{name}", "two finite numbers > 0", value)
-        _require(_finite(self.sample_period_s) and self.sample_period_s > 0,
-                 "SlidingModeGains.sample_period_s", "a finite number of seconds > 0",
-                 self.sample_period_s)
+            require(ok, f"SlidingModeGains.{name}", "two finite numbers > 0", value)
+        check_positive("SlidingModeGains.sample_period_s", self.sample_period_s, unit="s")
         v = self.voltage_limit_V
-        _require(isinstance(v, (int, float)) and not isinstance(v, bool)
-                 and not math.isnan(v) and v > 0, "SlidingModeGains.voltage_limit_V",
-                 "a number of volts > 0 (math.inf for no saturation)", v)
+        require(is_number(v) and not math.isnan(v) and v > 0, "SlidingModeGains.voltage_limit_V",
+                "a number of volts > 0 (math.inf for no saturation)", v)
 
     def linear_speed_gain_V_s_per_rad(self) -> tuple[float, float]:
         """Gain on phi inside the boundary layer, ``E_RK (k_l + k_s / s_a)`` [V s/rad]."""
@@ -161,6 +103,7 @@ class SlidingModeGains:
 
 @TemplateSystem.define("SlidingModeController_")
 def SlidingModeController_(T):
+    """Scalar-type template of :class:`SlidingModeController`."""
 
     class Impl(LeafSystem_[T]):
         """Sampled sliding-mode motor controller (eqs. 4-8) with a held, saturated output.
@@ -178,7 +121,7 @@ def SlidingModeController_(T):
         Parameters
         ----------
         gains : SlidingModeGains, optional
-            Default: the paper's section-8 values and :data:`DEFAULT_VOLTAGE_LIMIT_V`.
+            Default: the printed sec. 8 values and :data:`DEFAULT_VOLTAGE_LIMIT_V`.
         model : EstimatedMotorModel-like, optional
             The estimated model used for U_hat (default: the printed estimate).
 
@@ -201,11 +144,11 @@ def SlidingModeController_(T):
                        model: EstimatedMotorModel | None = None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._gains = SlidingModeGains() if gains is None else gains
-            _require(isinstance(self._gains, SlidingModeGains), "SlidingModeController.gains",
-                     "a SlidingModeGains", type(self._gains).__name__)
+            require(isinstance(self._gains, SlidingModeGains), "SlidingModeController.gains",
+                    "a SlidingModeGains", type(self._gains).__name__)
             self._model = EstimatedMotorModel() if model is None else model
-            _require(hasattr(self._model, "motor_terms"), "SlidingModeController.model",
-                     "an object with motor_terms(gamma1, gamma2, sin, cos)", self._model)
+            require(hasattr(self._model, "motor_terms"), "SlidingModeController.model",
+                    "an object with motor_terms(gamma1, gamma2, sin, cos)", self._model)
             g = self._gains
             # Precomputed scalars for the per-sample callback.
             self._lam1, self._lam2 = float(g.lam[0]), float(g.lam[1])
@@ -215,12 +158,6 @@ def SlidingModeController_(T):
             self._ks2 = float(g.e_rk[1] * g.k_s[1])
             self._inv_sa1, self._inv_sa2 = 1.0 / g.s_a[0], 1.0 / g.s_a[1]
             self._umax = float(g.voltage_limit_V)
-            if T == float:
-                self._sin, self._cos = math.sin, math.cos
-                self._min, self._max = min, max
-            else:
-                self._sin, self._cos = drake_math.sin, drake_math.cos
-                self._min, self._max = drake_math.min, drake_math.max
 
             self._ref_port = self.DeclareVectorInputPort("motor_reference", 6)
             self._state_port = self.DeclareVectorInputPort("motor_state", 4)
@@ -236,23 +173,30 @@ def SlidingModeController_(T):
 
         # ---------------------------------------------------------------- accessors
         def get_motor_reference_input_port(self):
+            """Input port ``motor_reference`` (6), layout :data:`MotorReference`."""
             return self._ref_port
 
         def get_motor_state_input_port(self):
+            """Input port ``motor_state`` (4), layout
+            :data:`~biped_zmp.model.motor_space_plant.MotorState`."""
             return self._state_port
 
         def get_motor_voltage_output_port(self):
+            """Output port ``motor_voltage_V`` (2) [V], held and saturated."""
             return self._u_port
 
         def get_sliding_variables_output_port(self):
+            """Output port ``sliding_variables`` (2), phi_1, phi_2 [motor rad/s]."""
             return self._phi_port
 
         @property
         def gains(self) -> SlidingModeGains:
+            """The controller's gains."""
             return self._gains
 
         @property
         def model(self):
+            """The estimated model used for U_hat."""
             return self._model
 
         # -------------------------------------------------------------------- law
@@ -260,11 +204,11 @@ def SlidingModeController_(T):
             """Eqs. 4-8 for one sample: returns ``(u1, u2, phi1, phi2)`` (u saturated)."""
             gr1, gr2, gr1d, gr2d, gr1dd, gr2dd = reference
             g1, g2, g1d, g2d = state
-            if isinstance(g1, np.ndarray):  # the batched path: one entry per copy
-                sin, cos, mn, mx = np.sin, np.cos, np.minimum, np.maximum
-            else:
-                sin, cos, mn, mx = self._sin, self._cos, self._min, self._max
-            t = self._model.motor_terms(gr1, gr2, sin, cos)
+            # Floats, AutoDiffXd / Expression, or float arrays (the batched path, one entry per
+            # copy: biped_zmp.simulation.batch).
+            ops = ops_for(g1)
+            mn, mx = ops.min, ops.max
+            t = self._model.motor_terms(gr1, gr2, ops.sin, ops.cos)
             uh1 = (t.psi11 * gr1dd + t.psi12 * gr2dd + t.phi11 * gr1d + t.phi12 * gr2d
                    + t.ups11 * gr1d * gr1d + t.ups12 * gr2d * gr2d + t.delta1)
             uh2 = (t.psi21 * gr1dd + t.psi22 * gr2dd + t.phi21 * gr1d + t.phi22 * gr2d
@@ -282,8 +226,10 @@ def SlidingModeController_(T):
             return u1, u2, phi1, phi2
 
         def _update(self, context, discrete_state):
-            u1, u2, phi1, phi2 = self.control(self._ref_port.Eval(context),
-                                              self._state_port.Eval(context))
+            """One sample of eqs. 4-8: the held voltage and the sliding variables."""
+            reference = MotorReference(self._ref_port.Eval(context))
+            state = MotorState(self._state_port.Eval(context))
+            u1, u2, phi1, phi2 = self.control(reference, state)
             discrete_state.get_mutable_vector(self._u_index).SetFromVector(
                 np.array([u1, u2]))
             discrete_state.get_mutable_vector(self._phi_index).SetFromVector(
@@ -317,6 +263,143 @@ def add_sinusoidal_motor_reference(builder, *, centre_rad, amplitude_rad,
     return adder.get_output_port(0)
 
 
+# ------------------------------------------------- the loop on the estimated plant
+@dataclass
+class InnerLoopStudy:
+    """Handles returned by :func:`build_inner_loop_study`."""
+
+    diagram: object
+    plant: object
+    controller: object
+    state_log: object  # motor_state, sampled every controller period
+    reference_log: object  # motor_reference (6)
+    command_log: object  # motor_voltage_V (2), as held
+    sliding_log: object  # sliding_variables (2), as sampled
+
+    def simulate(self, duration_s: float, step_s: float | None = None) -> Simulator:
+        """Run from the default context for ``duration_s`` and return the simulator.
+
+        Integration is fixed-step third-order Runge-Kutta with one step per controller
+        sample by default (``step_s``); ``docs/inner_loop.md`` says why that is accurate.
+        """
+        simulator = Simulator(self.diagram)
+        step = self.controller.gains.sample_period_s if step_s is None else step_s
+        integrator = ResetIntegratorFromFlags(simulator, "runge_kutta3", step)
+        integrator.set_fixed_step_mode(True)
+        simulator.set_target_realtime_rate(0.0)
+        simulator.Initialize()
+        simulator.AdvanceTo(duration_s)
+        return simulator
+
+    def logs(self, simulator) -> dict:
+        """The four logs as numpy arrays: ``t`` [s], ``x`` (4, n), ``r`` (6, n), ``u`` (2, n),
+        ``phi`` (2, n).
+
+        All are sampled at ``t_k = k Ts``.  Drake publishes before the discrete update due at
+        the same instant, so ``x[:, k]`` and ``r[:, k]`` are the values at ``t_k`` while
+        ``u[:, k]`` and ``phi[:, k]`` were computed at ``t_(k-1)`` from ``x[:, k-1]`` and
+        ``r[:, k-1]`` (``u[:, k]`` is the voltage held over ``[t_(k-1), t_k)``).
+        """
+        ctx = simulator.get_context()
+        out = {}
+        for key, log in (("x", self.state_log), ("r", self.reference_log),
+                         ("u", self.command_log), ("phi", self.sliding_log)):
+            data = log.FindLog(ctx)
+            out["t"] = data.sample_times()
+            out[key] = data.data()
+        return out
+
+
+def build_inner_loop_study(*, gains=None, controller_model=None, plant_model=None,
+                           plant_voltage_limit_V: float | None = None,
+                           amplitude_rad=(0.0, 50.0), frequency_rad_per_s=(1.0, 1.0),
+                           centre_rad=None, initial_state=None) -> InnerLoopStudy:
+    """Sliding-mode inner loop on the estimated :class:`MotorSpacePlant`, tracking a motor
+    sinusoid.
+
+    Reference ``gamma_r,i(t) = centre_i + amplitude_i sin(frequency_i t)`` with its exact
+    derivatives (pydrake ``Sine`` primitive).
+
+    Parameters
+    ----------
+    gains : SlidingModeGains, optional
+        Controller gains (default: the paper's, with the chosen voltage limit).
+    controller_model, plant_model : EstimatedMotorModel-like, optional
+        What the controller believes, and what the plant integrates (both default to the
+        printed estimate).
+    plant_voltage_limit_V : float, optional
+        Amplifier saturation in the plant; defaults to ``gains.voltage_limit_V``.
+    amplitude_rad, frequency_rad_per_s, centre_rad : pairs
+        The reference [motor rad], [rad/s] and its centre (default the crank centres).
+    initial_state : 4, optional
+        Plant initial state (default: on the reference at t = 0).
+    """
+    gains = SlidingModeGains() if gains is None else gains
+    controller_model = EstimatedMotorModel() if controller_model is None else controller_model
+    plant_model = controller_model if plant_model is None else plant_model
+    if plant_voltage_limit_V is None:
+        plant_voltage_limit_V = gains.voltage_limit_V
+    if centre_rad is None:
+        centre_rad = tuple(controller_model.motor_centre_rad)
+    if initial_state is None:
+        initial_state = (centre_rad[0], centre_rad[1],
+                         amplitude_rad[0] * frequency_rad_per_s[0],
+                         amplitude_rad[1] * frequency_rad_per_s[1])
+
+    builder = DiagramBuilder()
+    plant = builder.AddNamedSystem("motor_space_plant", MotorSpacePlant(
+        model=plant_model, voltage_limit_V=plant_voltage_limit_V, initial_state=initial_state))
+    controller = builder.AddNamedSystem(
+        "sliding_mode_controller", SlidingModeController(gains=gains, model=controller_model))
+    reference = add_sinusoidal_motor_reference(
+        builder, centre_rad=centre_rad, amplitude_rad=amplitude_rad,
+        frequency_rad_per_s=frequency_rad_per_s)
+    builder.Connect(reference, controller.get_motor_reference_input_port())
+    builder.Connect(plant.get_motor_state_output_port(),
+                    controller.get_motor_state_input_port())
+    builder.Connect(controller.get_motor_voltage_output_port(),
+                    plant.get_motor_voltage_input_port())
+    ts = gains.sample_period_s
+    state_log = LogVectorOutput(plant.get_motor_state_output_port(), builder, ts)
+    reference_log = LogVectorOutput(reference, builder, ts)
+    command_log = LogVectorOutput(controller.get_motor_voltage_output_port(), builder, ts)
+    sliding_log = LogVectorOutput(controller.get_sliding_variables_output_port(), builder, ts)
+    diagram = builder.Build()
+    diagram.set_name("inner_loop_study")
+    return InnerLoopStudy(diagram, plant, controller, state_log, reference_log, command_log,
+                          sliding_log)
+
+
+def tracking_metrics(logs: dict, *, t_start_s: float, boundary_layer_rad_per_s,
+                     voltage_limit_V: float) -> dict:
+    """Summary of an inner-loop run after ``t_start_s`` (logs from :meth:`InnerLoopStudy.logs`).
+
+    Returns per-joint numpy pairs: ``rms_e`` [motor rad], ``max_abs_e`` [motor rad],
+    ``max_abs_e_dot`` [motor rad/s], ``max_abs_phi`` [motor rad/s], ``frac_phi_outside``
+    (fraction of samples with ``|phi_i| > s_a,i``), ``frac_saturated`` (fraction of samples
+    with ``|U_i|`` at the limit), and ``mean_e`` [motor rad].
+    """
+    t, x, r, u, phi = logs["t"], logs["x"], logs["r"], logs["u"], logs["phi"]
+    m = t > t_start_s
+    e = x[:2, m] - r[:2, m]
+    ed = x[2:, m] - r[2:4, m]
+    p = phi[:, m]
+    sa = np.asarray(boundary_layer_rad_per_s, dtype=float)[:, None]
+    if math.isinf(voltage_limit_V):
+        sat = np.zeros(2)
+    else:
+        sat = np.mean(np.abs(u[:, m]) >= voltage_limit_V * (1 - 1e-12), axis=1)
+    return {
+        "rms_e": np.sqrt(np.mean(e ** 2, axis=1)),
+        "mean_e": np.mean(e, axis=1),
+        "max_abs_e": np.max(np.abs(e), axis=1),
+        "max_abs_e_dot": np.max(np.abs(ed), axis=1),
+        "max_abs_phi": np.max(np.abs(p), axis=1),
+        "frac_phi_outside": np.mean(np.abs(p) > sa, axis=1),
+        "frac_saturated": sat,
+    }
+
+
 # ----------------------------------------------------------- linear sampled-loop analysis
 @dataclass
 class SampledLoop:
@@ -332,6 +415,7 @@ class SampledLoop:
 
     @property
     def spectral_radius(self) -> float:
+        """Largest eigenvalue magnitude of the closed-loop transition matrix."""
         return float(np.max(np.abs(np.linalg.eigvals(self.closed_loop))))
 
 
@@ -348,13 +432,9 @@ def sampled_loop(gains: SlidingModeGains | None = None, plant_model=None,
     With ``electrical_time_constant_s`` = L/R > 0 the armature circuit is added: the motor
     torque in volts ``w = R i`` obeys ``(L/R) dw/dt = U - k_e gamma_dot - w`` and replaces U in
     eq. 3, whose damping keeps only the friction part ``Phi - k_e``
-    (``back_emf_V_s_per_rad`` = k_e, the lead's 0.02 V s/rad).  The state is then
+    (``back_emf_V_s_per_rad`` = k_e, the prototype motor's 0.02 V s/rad).  The state is then
     ``(e, e_dot, w)``.
     """
-    from scipy.linalg import expm
-    from pydrake.systems.primitives import FirstOrderTaylorApproximation
-    from biped_zmp.model.motor_space_plant import MotorSpacePlant
-
     gains = SlidingModeGains() if gains is None else gains
     plant_model = EstimatedMotorModel() if plant_model is None else plant_model
     if gamma0 is None:

@@ -1,0 +1,3 @@
+"""The model layer: the simulated prototype (SMART linkages, plant, sensors, disturbances)."""
+
+__all__ = []

@@ -1,5 +1,5 @@
-"""Disturbance sources of the paper's experiments (section 8-9): platform tilt, foot loads,
-ankle reference motion.
+"""Disturbance sources of the experiments (Caballero et al. 2004, secs. 8-9): platform tilt,
+foot loads, ankle reference motion.
 
 Each is a small LeafSystem whose output is a closed-form function of time, so there is no
 state to integrate and scalar conversion is not needed (sources sit outside the linearized
@@ -12,12 +12,30 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
+from pydrake.trajectories import PiecewisePolynomial
+
+from biped_zmp.util.validation import (
+    check_non_negative,
+    check_number,
+    check_positive,
+    fail,
+    require,
+)
+
+__all__ = ["PlatformStep", "PlatformSinusoid", "sinusoid_with_fade_in", "PlatformProfile",
+           "FootLoad", "PlatformMotionSource", "FootLoadSource", "AnkleReferenceSource"]
+
+#: Highest frequency of the sinusoidal disturbances [Hz].
+_MAX_FREQUENCY_HZ = 20.0
 
 
-def _finite(name: str, value, allowed: str = "a finite number"):
-    if not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} = {value!r} is outside the allowed range: {allowed}")
+def _finite(name: str, value) -> None:
+    check_number(name, value)
+
+
+def _frequency(name: str, value) -> None:
+    check_number(name, value, 0.0, _MAX_FREQUENCY_HZ, lo_open=True, unit="Hz")
 
 
 @dataclass
@@ -34,13 +52,8 @@ class PlatformStep:
 
     def __post_init__(self):
         _finite("PlatformStep.amplitude_rad", self.amplitude_rad)
-        _finite("PlatformStep.start_time_s", self.start_time_s)
-        if not (self.start_time_s >= 0):
-            raise ValueError(f"PlatformStep.start_time_s = {self.start_time_s} is outside the "
-                             "allowed range: >= 0")
-        if not (isinstance(self.rise_time_s, (int, float)) and self.rise_time_s > 0):
-            raise ValueError(f"PlatformStep.rise_time_s = {self.rise_time_s!r} is outside the "
-                             "allowed range: > 0")
+        check_non_negative("PlatformStep.start_time_s", self.start_time_s, unit="s")
+        check_positive("PlatformStep.rise_time_s", self.rise_time_s, unit="s")
 
     def __call__(self, t: float):
         tau = (t - self.start_time_s) / self.rise_time_s
@@ -64,12 +77,8 @@ class PlatformSinusoid:
 
     def __post_init__(self):
         _finite("PlatformSinusoid.amplitude_rad", self.amplitude_rad)
-        if not (isinstance(self.frequency_hz, (int, float)) and 0 < self.frequency_hz <= 20):
-            raise ValueError(f"PlatformSinusoid.frequency_hz = {self.frequency_hz!r} is outside "
-                             "the allowed range: (0, 20] Hz")
-        if not (isinstance(self.start_time_s, (int, float)) and self.start_time_s >= 0):
-            raise ValueError(f"PlatformSinusoid.start_time_s = {self.start_time_s!r} is outside "
-                             "the allowed range: >= 0")
+        _frequency("PlatformSinusoid.frequency_hz", self.frequency_hz)
+        check_non_negative("PlatformSinusoid.start_time_s", self.start_time_s, unit="s")
 
     def __call__(self, t: float):
         return sinusoid_with_fade_in(t, self.amplitude_rad, self.frequency_hz, self.start_time_s)
@@ -106,14 +115,13 @@ class PlatformProfile:
         t = np.asarray(self.times_s, dtype=float)
         y = np.asarray(self.tilts_rad, dtype=float)
         if t.ndim != 1 or t.size < 2 or t.shape != y.shape:
-            raise ValueError("PlatformProfile.times_s and tilts_rad must be 1-D lists of the same "
-                             f"length >= 2 (got {t.shape} and {y.shape})")
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
-            raise ValueError("PlatformProfile.times_s / tilts_rad must be finite numbers")
-        if np.any(np.diff(t) <= 0):
-            raise ValueError("PlatformProfile.times_s must be strictly increasing")
-        from pydrake.trajectories import PiecewisePolynomial
-
+            fail("PlatformProfile.times_s, tilts_rad",
+                 "two 1-D lists of the same length >= 2", (self.times_s, self.tilts_rad))
+        require(bool(np.all(np.isfinite(t)) and np.all(np.isfinite(y))),
+                "PlatformProfile.times_s, tilts_rad", "finite numbers",
+                (self.times_s, self.tilts_rad))
+        require(not np.any(np.diff(t) <= 0), "PlatformProfile.times_s", "strictly increasing",
+                self.times_s)
         self._traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
             t, y.reshape(1, -1), np.zeros((1, 1)), np.zeros((1, 1)))
         self._d1 = self._traj.derivative(1)
@@ -131,7 +139,7 @@ class PlatformProfile:
 @dataclass
 class FootLoad:
     """A calibrated mass placed on the foot at ``place_time_s`` and removed at
-    ``remove_time_s`` (``inf``: never).  Paper section 8: 0.5, 1 and 2 kg at front or rear."""
+    ``remove_time_s`` (``inf``: never).  Sec. 8 places 0.5, 1 and 2 kg at front or rear."""
 
     mass_kg: float = 1.0
     position_m: float = 0.09  # forward of the ankle along the foot
@@ -139,14 +147,11 @@ class FootLoad:
     remove_time_s: float = math.inf
 
     def __post_init__(self):
-        if not (isinstance(self.mass_kg, (int, float)) and 0 < self.mass_kg <= 20):
-            raise ValueError(f"FootLoad.mass_kg = {self.mass_kg!r} is outside the allowed range: "
-                             "(0, 20] kg")
+        check_number("FootLoad.mass_kg", self.mass_kg, 0.0, 20.0, lo_open=True, unit="kg")
         _finite("FootLoad.position_m", self.position_m)
         _finite("FootLoad.place_time_s", self.place_time_s)
-        if not (self.remove_time_s > self.place_time_s):
-            raise ValueError(f"FootLoad.remove_time_s = {self.remove_time_s!r} is outside the "
-                             f"allowed range: > place_time_s = {self.place_time_s}")
+        require(self.remove_time_s > self.place_time_s, "FootLoad.remove_time_s",
+                f"> place_time_s = {self.place_time_s}", self.remove_time_s)
 
 
 class PlatformMotionSource(LeafSystem):
@@ -165,15 +170,19 @@ class PlatformMotionSource(LeafSystem):
     def __init__(self, profiles=()):
         super().__init__()
         self._profiles = list(profiles)
-        self.DeclareVectorOutputPort("platform_motion", 3, self._calc,
+        self.DeclareVectorOutputPort("platform_motion", 3, self._calc_platform_motion,
                                      prerequisites_of_calc={self.time_ticket()})
 
-    def _calc(self, context, output):
+    def _calc_platform_motion(self, context, output):
+        """platform_motion: the sum of the profiles at the context time."""
         t = context.get_time()
         total = np.zeros(3)
         for profile in self._profiles:
             total += profile(t)
         output.SetFromVector(total)
+
+    # The batched simulation evaluates the sources without a Drake context.
+    _calc = _calc_platform_motion
 
 
 class FootLoadSource(LeafSystem):
@@ -193,13 +202,13 @@ class FootLoadSource(LeafSystem):
         self._loads = list(loads)
         for t in sorted({ld.place_time_s for ld in self._loads}):
             on = [ld for ld in self._loads if ld.place_time_s <= t < ld.remove_time_s]
-            if len(on) > 2:
-                raise ValueError(f"FootLoadSource.loads: {len(on)} loads on the foot at t = {t} s; "
-                                 "allowed range: at most 2 at a time")
-        self.DeclareVectorOutputPort("foot_loads", 4, self._calc,
+            require(len(on) <= 2, f"FootLoadSource.loads (loads on the foot at t = {t} s)",
+                    "at most 2 at a time", len(on))
+        self.DeclareVectorOutputPort("foot_loads", 4, self._calc_foot_loads,
                                      prerequisites_of_calc={self.time_ticket()})
 
-    def _calc(self, context, output):
+    def _calc_foot_loads(self, context, output):
+        """foot_loads: the loads on the foot at the context time, in the plant's two slots."""
         t = context.get_time()
         value = np.zeros(4)
         slot = 0
@@ -209,6 +218,9 @@ class FootLoadSource(LeafSystem):
                 value[2 * slot + 1] = ld.position_m
                 slot += 1
         output.SetFromVector(value)
+
+    # The batched simulation evaluates the sources without a Drake context.
+    _calc = _calc_foot_loads
 
 
 class AnkleReferenceSource(LeafSystem):
@@ -228,14 +240,16 @@ class AnkleReferenceSource(LeafSystem):
         super().__init__()
         _finite("AnkleReferenceSource.centre_rad", centre_rad)
         _finite("AnkleReferenceSource.amplitude_rad", amplitude_rad)
-        if not (0 < frequency_hz <= 20):
-            raise ValueError(f"AnkleReferenceSource.frequency_hz = {frequency_hz!r} is outside "
-                             "the allowed range: (0, 20] Hz")
+        _frequency("AnkleReferenceSource.frequency_hz", frequency_hz)
         self._args = (float(amplitude_rad), float(frequency_hz), float(start_time_s))
         self._centre = float(centre_rad)
-        self.DeclareVectorOutputPort("ankle_reference", 3, self._calc,
+        self.DeclareVectorOutputPort("ankle_reference", 3, self._calc_ankle_reference,
                                      prerequisites_of_calc={self.time_ticket()})
 
-    def _calc(self, context, output):
+    def _calc_ankle_reference(self, context, output):
+        """ankle_reference: centre plus the faded-in sinusoid and its two derivatives."""
         y = sinusoid_with_fade_in(context.get_time(), *self._args)
         output.SetFromVector([self._centre + y[0], y[1], y[2]])
+
+    # The batched simulation evaluates the sources without a Drake context.
+    _calc = _calc_ankle_reference

@@ -1,78 +1,47 @@
 """Parameters of the *true* simulated prototype (what the simulation runs).
 
-The controller never reads these: it uses :mod:`biped_zmp.paper.estimated_model`, the paper's
-printed estimate (section 8).  Every field carries its unit in its name or comment.
-
-Sign and frame conventions (fixed by the paper's eq. 9, see ``docs`` in README)
---------------------------------------------------------------------------------
-* Sagittal plane.  Link angles ``theta_i`` are measured from the vertical and are
-  **positive for a backward lean (toward the heel)**; the platform tilt ``alpha`` is positive
-  in the same sense (heel down).  ``theta_1 = alpha + q_1`` (leg), ``theta_2 = alpha + q_1 + q_2``
-  (trunk), as PAPER.md section 1 reads the gravity term of the estimated model.
-* Positions along the foot (``*_position_m``) are measured **forward** (toward the toes) from
-  the sole point below the ankle; the normalised ZMP is positive toward the toes, +-1 at the
-  foot's front / rear edge.
-* This orientation is what makes a positive trunk motor step *lower* the ZMP at DC, as the
-  identified model eq. 9 requires (G_P(0) = -144.1 / 1.185e6 < 0), while keeping the estimated
-  model's Jacobian (dq/dgamma > 0) and gravity sign (Delta_hat) as printed.
-
-Calibration (PAPER.md section 8, "notes for calibrating")
----------------------------------------------------------
-The trunk and foot are chosen so that the rigid trunk-angle-to-ZMP response is eq. 9's numerator:
-
-* DC gain  -m2 lc2 k2/(k2 - m2 g lc2) / (m_total * L/2) * dq2/dgamma2 = -144.1 / 1.185e6
-  = -1.216e-4 per motor rad (the trunk compliance k2 lets gravity deflect the trunk 13.5 % beyond
-  its rocker), i.e. ``m2 lc2 k2 / (k2 - m2 g lc2) / m_total = 5.74e-3 m`` with a 0.20 m foot;
-* effective height  ``h_a + l1 + lc2 + I2c / (m2 lc2) = g / 20.30 = 0.4833 m`` so that the zeros
-  sit at +-sqrt(144.1/7.1) = +-4.505 rad/s.
-
-The leg is chosen so that the ankle gravity coefficient ``(m1 lc1 + m2 l1) g`` equals the
-estimate's 20.84 N m.  Eq. 9's DC gain and the estimate's trunk gravity coefficient (13.49 N m)
-cannot both hold for a plausible prototype: 13.49 N m with eq. 9's DC gain would need a 240 kg
-robot on a 0.2 m foot.  The true trunk therefore has ``m2 g lc2 = 1.47 N m`` and the controller's
-estimate overstates it 9-fold (documented in README, tested in ``tests/test_plant.py``).  The
-four poles of eq. 9 are the hardware force-sensor filter (:mod:`biped_zmp.model.sensors`).
+The controller never reads these: it uses :mod:`biped_zmp.paper.estimated_model`, the printed
+estimate (Caballero et al. 2004, sec. 8).  Every field carries its unit in its name or comment.
+Link angles are positive for a backward lean, positions along the foot forward; the defaults
+are calibrated so that the trunk-angle-to-ZMP response reproduces eq. 9 (the sign
+conventions, the calibration and its tension with the printed estimate are in
+``docs/calibration.md``).
 """
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 
 from biped_zmp.model.smart import SmartLinkageParams, ankle_smart_params, trunk_smart_params
+from biped_zmp.util.validation import check_non_negative, check_positive, require
+
+__all__ = ["GRAVITY_M_PER_S2", "AMPLIFIER_VOLTAGE_LIMIT_V", "MotorParams", "LinkParams",
+           "FootParams", "JointComplianceParams", "EndStopParams", "PlatformParams",
+           "PrototypeParams"]
 
 GRAVITY_M_PER_S2 = 9.81
-
-
-def _require(condition: bool, name: str, allowed: str, value) -> None:
-    if not condition:
-        raise ValueError(f"{name} = {value!r} is outside the allowed range: {allowed}")
+#: Amplifier saturation |U| <= 12 V: the reading under which the printed sliding-mode gains
+#: work at the 0.9 ms sample time (``docs/inner_loop.md``).
+AMPLIFIER_VOLTAGE_LIMIT_V = 12.0
 
 
 def _positive(obj, *names: str) -> None:
     for name in names:
-        value = getattr(obj, name)
-        _require(
-            isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
-            f"{type(obj).__name__}.{name}", "a finite number > 0", value)
+        check_positive(f"{type(obj).__name__}.{name}", getattr(obj, name))
 
 
 def _non_negative(obj, *names: str) -> None:
     for name in names:
-        value = getattr(obj, name)
-        _require(
-            isinstance(value, (int, float)) and math.isfinite(value) and value >= 0,
-            f"{type(obj).__name__}.{name}", "a finite number >= 0", value)
+        check_non_negative(f"{type(obj).__name__}.{name}", getattr(obj, name))
 
 
 @dataclass(frozen=True)
 class MotorParams:
     """A DC motor with gearhead, voltage-driven by a saturating amplifier (eq. 3's U).
 
-    The reading of the paper's estimate (PAPER.md section 3): 200.25 = R / k_t [V/(N m)] turns
-    motor-shaft torque into volts, 2.6e-6 kg m^2 is the rotor + gear inertia at the motor shaft,
-    Phi_hat = 3.9e-2 V s/rad = k_e + (R / k_t) b.  The armature inductance is neglected: a small
-    DC motor's L/R is about 0.1 ms, well below the 0.9 ms sample time, so the current follows
-    (U - k_e gamma_dot) / R within one sample.
+    The defaults read the printed estimate (sec. 8): R / k_t = 200 V/(N m) for the printed
+    200.25, the printed rotor + gear inertia, and k_e + (R / k_t) b = Phi_hat = 3.9e-2 V s/rad.
+    The armature inductance is neglected (L/R of about 0.1 ms, against the 0.9 ms sample time);
+    see ``docs/calibration.md``.
     """
 
     rotor_inertia_kg_m2: float = 2.6e-6  # rotor + gearhead at the motor shaft
@@ -81,9 +50,8 @@ class MotorParams:
     # Zero is allowed for idealised (electrically open) studies such as energy conservation.
     back_emf_V_s_per_rad: float = 0.02
     viscous_friction_N_m_s_per_rad: float = 9.5e-5  # (3.9e-2 - 0.02) / 200 from Phi_hat
-    # Amplifier saturation |U| <= limit: 12 V, the reading that makes the printed sliding-mode
-    # gains work at 0.9 ms (see biped_zmp.control.inner_loop).
-    voltage_limit_V: float = 12.0
+    # Amplifier saturation |U| <= limit (AMPLIFIER_VOLTAGE_LIMIT_V).
+    voltage_limit_V: float = AMPLIFIER_VOLTAGE_LIMIT_V
 
     def __post_init__(self):
         _positive(self, "rotor_inertia_kg_m2", "armature_resistance_ohm",
@@ -127,14 +95,14 @@ class FootParams:
     def __post_init__(self):
         _positive(self, "ankle_height_m", "mass_kg", "inertia_about_com_kg_m2")
         _non_negative(self, "com_height_m", "load_height_m")
-        _require(self.front_edge_position_m > self.rear_edge_position_m,
+        require(self.front_edge_position_m > self.rear_edge_position_m,
                  "FootParams.front_edge_position_m",
                  f"> rear_edge_position_m = {self.rear_edge_position_m}",
                  self.front_edge_position_m)
         length = self.length_m
         for name in ("rear_cell_position_m", "front_cell_position_m"):
             value = getattr(self, name)
-            _require(self.rear_edge_position_m <= value <= self.front_edge_position_m,
+            require(self.rear_edge_position_m <= value <= self.front_edge_position_m,
                      f"FootParams.{name}",
                      f"[{self.rear_edge_position_m}, {self.front_edge_position_m}] (on the foot)",
                      value)
@@ -142,16 +110,18 @@ class FootParams:
         # normalised ZMP (+-1 at the edges) would leave the measurable range long before
         # the foot edge.
         span = self.front_cell_position_m - self.rear_cell_position_m
-        _require(span >= 0.5 * length, "FootParams.front_cell_position_m - rear_cell_position_m",
+        require(span >= 0.5 * length, "FootParams.front_cell_position_m - rear_cell_position_m",
                  f">= half the foot length ({0.5 * length:.4g} m): the load cells must span the foot",
                  span)
 
     @property
     def length_m(self) -> float:
+        """Heel-to-toe length of the foot [m]."""
         return self.front_edge_position_m - self.rear_edge_position_m
 
     @property
     def centre_position_m(self) -> float:
+        """Forward position of the foot's middle [m] (the normalised ZMP's zero)."""
         return 0.5 * (self.front_edge_position_m + self.rear_edge_position_m)
 
 
@@ -181,7 +151,7 @@ class EndStopParams:
     damping_N_m_s_per_rad: float = 1.0e-3
 
     def __post_init__(self):
-        _require(0.0 < self.crank_limit_fraction < 1.0, "EndStopParams.crank_limit_fraction",
+        require(0.0 < self.crank_limit_fraction < 1.0, "EndStopParams.crank_limit_fraction",
                  "(0, 1): the stops must lie strictly inside the toggle positions",
                  self.crank_limit_fraction)
         _positive(self, "stiffness_N_m_per_rad")
@@ -201,7 +171,7 @@ class PlatformParams:
 def _default_leg() -> LinkParams:
     # Both legs of the double-support prototype lumped into one sagittal link, motors and
     # gearheads low on the shank.  (m1 lc1 + m2 l1) g = (20 * 0.0583 + 3 * 0.32) * 9.81
-    # = 20.86 N m, the estimate's 20.84 N m (Delta_hat, section 8).
+    # = 20.86 N m, the estimate's 20.84 N m (Delta_hat, sec. 8).
     return LinkParams(mass_kg=20.0, length_m=0.32, com_distance_m=0.0583,
                       inertia_about_com_kg_m2=0.17)
 
@@ -228,7 +198,7 @@ class PrototypeParams:
     # Leg on its ankle linkage: about 12 Hz with the legs' 0.55 kg m^2 about the ankle.
     ankle_compliance: JointComplianceParams = field(
         default_factory=lambda: JointComplianceParams(3900.0, 5.2))
-    # Trunk on its linkage: the structural mode of PAPER.md section 3, about 4.2 Hz
+    # Trunk on its linkage: its structural mode, about 4.2 Hz
     # (sqrt((12.4 - 1.47) / 0.0155) = 26.6 rad/s), damping ratio about 0.08.
     trunk_compliance: JointComplianceParams = field(
         default_factory=lambda: JointComplianceParams(12.4, 0.070))
@@ -245,7 +215,7 @@ class PrototypeParams:
                            ("trunk_compliance", JointComplianceParams),
                            ("end_stops", EndStopParams)):
             value = getattr(self, name)
-            _require(isinstance(value, kind), f"PrototypeParams.{name}",
+            require(isinstance(value, kind), f"PrototypeParams.{name}",
                      f"a {kind.__name__}", type(value).__name__)
 
     @property
@@ -254,4 +224,5 @@ class PrototypeParams:
         return self.foot.mass_kg + self.leg.mass_kg + self.trunk.mass_kg
 
     def replace(self, **changes) -> "PrototypeParams":
+        """A copy with ``changes`` applied (``dataclasses.replace``)."""
         return dataclasses.replace(self, **changes)

@@ -1,12 +1,13 @@
 """The true simulated prototype: two links in double support on a tilting platform.
 
 Leg and trunk are driven by two voltage-controlled DC motors through the SMART four-bar
-linkages (:mod:`biped_zmp.model.smart`) and a torsional compliance at each joint (the structural
-modes of PAPER.md section 3); the foot rests on two load cells on the platform.  This is the
-"true" machine of PAPER.md section 3, the one the paper's eq. 3 estimate only approximates.
+linkages (:mod:`biped_zmp.model.smart`) and a torsional compliance at each joint (their
+structural modes); the foot rests on two load cells on the platform (Caballero et al. 2004,
+sec. 3).  This is the machine that the estimate of sec. 8, eq. 3 only approximates; its
+calibration to eq. 9 is in ``docs/calibration.md``.
 
-Equations (internal horizontal axis ``x`` points *backward*, ``z`` up; see
-:mod:`biped_zmp.model.params` for why angles are positive for a backward lean):
+Equations (internal horizontal axis ``x`` points *backward*, ``z`` up; angles are positive for
+a backward lean, :mod:`biped_zmp.model.params`):
 
 * Links (Lagrange, absolute angles, ankle point A accelerating with the platform)::
 
@@ -32,15 +33,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pydrake.math as dmath
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
+from scipy.optimize import fsolve
 
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.util.scalar import ops_for, where_greater
 from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.util.scalar import ops_for, where_greater
+from biped_zmp.util.validation import fail, require
+
+__all__ = ["PlantState", "PlatformMotion", "evaluate_prototype", "mechanical_energy",
+           "static_equilibrium_state", "BipedPlant", "BipedPlant_", "holding_voltage",
+           "centre_of_mass_forward_m", "reflected_rigid_dynamics"]
 
 PlantState = namedview("PlantState", [
     "gamma1", "gamma2",  # motor-shaft angles [motor rad]
@@ -55,15 +61,10 @@ PlatformMotion = namedview("PlatformMotion", [
     "tilt_accel_rad_per_s2",
 ])
 
-FootLoads = namedview("FootLoads", [
-    "mass1_kg", "position1_m",  # position forward of the ankle along the foot
-    "mass2_kg", "position2_m",
-])
-
-LoadCellForces = namedview("LoadCellForces", [
-    "rear_N",  # normal load on the rear (heel) cell, positive pressing
-    "front_N",  # normal load on the front (toe) cell
-])
+#: Rows of the ``motor_state`` and ``joint_state`` outputs in the :data:`PlantState` layout.
+_MOTOR_ROWS = [PlantState.get_fields().index(n)
+               for n in ("gamma1", "gamma2", "gamma1_dot", "gamma2_dot")]
+_JOINT_ROWS = [PlantState.get_fields().index(n) for n in ("q1", "q2", "q1_dot", "q2_dot")]
 
 
 class _Constants:
@@ -112,10 +113,6 @@ class _Constants:
 
 
 _FLOAT_OPS = ops_for(0.0)
-
-
-def _where_float(a, b, then_value, else_value):
-    return then_value if a > b else else_value
 
 
 def _deadzone(x, half_width, where=where_greater):
@@ -169,7 +166,7 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     x : sequence of 8 scalars in :data:`PlantState` order
     u_volts : 2 motor voltage commands [V] (saturated here at the amplifier limit)
     platform : tilt, tilt rate, tilt acceleration
-    loads : 4 scalars in :data:`FootLoads` order
+    loads : 4 scalars, [mass1_kg, position1_m, mass2_kg, position2_m] (the ``foot_loads`` port)
 
     Returns
     -------
@@ -188,9 +185,7 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
             platform = [float(v) for v in platform]
         if type(loads[0]) is not float:
             loads = [float(v) for v in loads]
-        where = _where_float
-    else:
-        where = where_greater
+    where = ops.where_greater
     sin, cos = ops.sin, ops.cos
     gamma = (x[0], x[1])
     q1, q2 = x[2], x[3]
@@ -295,7 +290,6 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
     return out
 
 
-
 def mechanical_energy(params: PrototypeParams, x) -> float:
     """Kinetic + potential energy [J] of the prototype on a *fixed* level platform.
 
@@ -328,8 +322,6 @@ def static_equilibrium_state(params: PrototypeParams, gamma1: float, gamma2: flo
     Solves ``k (r - q) = gravity torque`` for the two joint deflections (level platform, no
     loads).  The motors are then held by whatever current the controller supplies.
     """
-    from scipy.optimize import fsolve
-
     K = _Constants(params)
     for i, gamma in enumerate((gamma1, gamma2)):
         K.linkages[i].check_motor_angle(gamma)
@@ -361,7 +353,7 @@ def BipedPlant_(T):
 
             name: BipedPlant
             input_ports:
-            - motor_voltage
+            - motor_voltage_V
             - platform_motion
             - foot_loads
             output_ports:
@@ -372,16 +364,18 @@ def BipedPlant_(T):
             - load_cell_forces
             - true_zmp
 
-        Ports (all vectors, units in :mod:`biped_zmp.model.plant` namedviews):
+        Ports (all vectors):
 
         * ``motor_voltage_V`` (2): amplifier command U [V], saturated at ``voltage_limit_V``.
         * ``platform_motion`` (3): :data:`PlatformMotion` (tilt, rate, acceleration).
-        * ``foot_loads`` (4): :data:`FootLoads`, two point masses on the foot [kg, m forward].
+        * ``foot_loads`` (4): two point masses on the foot, ``[mass1_kg, position1_m, mass2_kg,
+          position2_m]`` (positions forward of the ankle along the foot).
         * ``state`` (8): :data:`PlantState`.
         * ``motor_state`` (4): gamma1, gamma2 [motor rad], gamma1_dot, gamma2_dot [motor rad/s].
         * ``joint_state`` (4): q1, q2 [rad], q1_dot, q2_dot [rad/s] (link side of the compliance).
         * ``link_angles`` (2): theta1, theta2 against the vertical [rad], tilt included.
-        * ``load_cell_forces`` (2): :data:`LoadCellForces` [N] from the full dynamic reaction.
+        * ``load_cell_forces`` (2): rear (heel) and front (toe) normal loads [N], positive
+          pressing, from the full dynamic reaction.
         * ``true_zmp`` (1): centre of pressure normalised to half the foot (+-1 = edges),
           the ground truth the estimator's filtered, sampled reading is compared with.
         """
@@ -389,8 +383,8 @@ def BipedPlant_(T):
         def _construct(self, params: PrototypeParams | None = None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             params = PrototypeParams() if params is None else params
-            if not isinstance(params, PrototypeParams):
-                raise ValueError(f"params must be a PrototypeParams, got {type(params).__name__}")
+            require(isinstance(params, PrototypeParams), "BipedPlant.params",
+                    "a PrototypeParams", type(params).__name__)
             self.params = params
             self._K = _Constants(params)
             x0 = static_equilibrium_state(params, params.ankle_smart.motor_angle_centre_rad,
@@ -450,11 +444,12 @@ def BipedPlant_(T):
             u = self._u_port.Eval(context)
             platform = self._platform_port.Eval(context)
             loads = self._loads_port.Eval(context)
-            if T == float:
+            if T is float:
                 x, u, platform, loads = x.tolist(), u.tolist(), platform.tolist(), loads.tolist()
             return evaluate_prototype(self._K, x, u, platform, loads, want_forces=want_forces)
 
         def _calc_dynamics(self, context, abstract_value):
+            """The cache entry: evaluate_prototype's xdot, load cells and true ZMP."""
             out = self._evaluate(context, want_forces=True)
             s_cop = out["moment_N_m"] / out["normal_N"]
             abstract_value.set_value((
@@ -462,28 +457,35 @@ def BipedPlant_(T):
                 np.array([(s_cop - self._zmp_centre) / self._zmp_half])))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
+            """xdot from the dynamics cache entry."""
             derivatives.get_mutable_vector().SetFromVector(self._dynamics.Eval(context)[0])
 
         def _calc_state(self, context, output):
+            """state: the continuous state (PlantState layout)."""
             output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
 
         def _calc_motor_state(self, context, output):
+            """motor_state: gamma1, gamma2, gamma1_dot, gamma2_dot."""
             x = context.get_continuous_state_vector().CopyToVector()
-            output.SetFromVector(x[[0, 1, 4, 5]])
+            output.SetFromVector(x[_MOTOR_ROWS])
 
         def _calc_joint_state(self, context, output):
+            """joint_state: q1, q2, q1_dot, q2_dot."""
             x = context.get_continuous_state_vector().CopyToVector()
-            output.SetFromVector(x[[2, 3, 6, 7]])
+            output.SetFromVector(x[_JOINT_ROWS])
 
         def _calc_link_angles(self, context, output):
+            """link_angles: theta1, theta2 against the vertical, tilt included."""
             x = context.get_continuous_state_vector().CopyToVector()
-            alpha = self._platform_port.Eval(context)[0]
+            alpha = PlatformMotion(self._platform_port.Eval(context)).tilt_rad
             output.SetFromVector(np.array([alpha + x[2], alpha + x[2] + x[3]]))
 
         def _calc_cells(self, context, output):
+            """load_cell_forces from the dynamics cache entry."""
             output.SetFromVector(self._dynamics.Eval(context)[1])
 
         def _calc_true_zmp(self, context, output):
+            """true_zmp from the dynamics cache entry."""
             output.SetFromVector(self._dynamics.Eval(context)[2])
 
     return Impl
@@ -505,8 +507,8 @@ def holding_voltage(params: PrototypeParams, x) -> np.ndarray:
         # gamma_ddot is affine in U: J gdd(U) = J gdd(0) + (k_t/R) U.
         u[i] = -out["xdot"][4 + i] * K.Jm[i] / K.kt_over_R[i]
         if abs(u[i]) > K.Umax[i]:
-            raise ValueError(f"holding voltage {u[i]:.3g} V of motor {i + 1} exceeds "
-                             f"voltage_limit_V = {K.Umax[i]}")
+            fail(f"holding voltage of motor {i + 1} [V]",
+                 f"|U| <= voltage_limit_V = {K.Umax[i]}", float(u[i]))
     return u
 
 

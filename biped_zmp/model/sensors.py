@@ -1,24 +1,13 @@
-"""Force-sensor chain: load cells -> hardware amplifier and filter -> ZMP (paper Fig. 12).
+"""Force-sensor chain: load cells -> hardware amplifier and filter -> ZMP (Caballero et al.
+2004, Fig. 12).
 
-The paper's force signals are "amplified and filtered at hardware level" before the ZMP is
-computed in real time.  Here each load cell's signal passes through the same fourth-order
-low-pass filter whose poles are eq. 9's denominator::
-
-    H(s) = 1.185e6 / (s^4 + 86.2 s^3 + 3718 s^2 + 93908 s + 1.185e6)
-
-(two pole pairs of about 33 rad/s with damping 0.38 and 0.92, unity DC gain).  That is the
-physical home PAPER.md section 8 suggests for the lag of eq. 9: the prototype's rigid trunk
-response is eq. 9's numerator alone, and this filter supplies the denominator.
-
-The ZMP is then the centre of pressure of the filtered cell loads, normalised to half the foot
-length (+-1 = foot edges, positive toward the toes).  When the filtered total normal load falls
-below ``min_normal_load_N`` the foot is unloaded or airborne: the ZMP output holds the last
-valid value and ``contact_valid`` drops to 0, with no division by a vanishing load.
-
-"Last valid value" is kept in a continuous state that follows the live ZMP with a short time
-constant (``hold_time_constant_s``) while contact is valid and freezes when it is not.  This
-keeps the estimator purely continuous, so Drake's ``Linearize`` works on plant + estimator
-(a discrete hold would mix continuous and discrete state, which ``Linearize`` cannot take).
+Each load cell's signal passes through the same unity-DC-gain fourth-order low-pass filter
+whose poles are eq. 9's (:data:`biped_zmp.paper.equations.G_P_DEN`, the physical home of eq. 9's
+lag: ``docs/calibration.md``).  The ZMP is the centre of pressure of the filtered cell loads,
+normalised to half the foot length (+-1 = foot edges, positive toward the toes).  Below
+``min_normal_load_N`` the ZMP holds its last valid value, kept in a continuous state that
+follows the live ZMP with a short time constant, so the estimator stays purely continuous and
+Drake's ``Linearize`` works on plant + estimator.
 """
 
 from __future__ import annotations
@@ -31,17 +20,19 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from biped_zmp.model.params import FootParams
-from biped_zmp.util.scalar import where_greater
+from biped_zmp.paper.equations import G_P_DEN
+from biped_zmp.util.scalar import ops_for
+from biped_zmp.util.validation import check_positive, fail, require
 
-# Eq. 9's denominator, highest power first (paper section 7.1).
-EQ9_DENOMINATOR = (1.0, 86.2, 3718.0, 93908.0, 1.185e6)
+__all__ = ["ForceSensorParams", "ForceSensorZmpEstimator", "ForceSensorZmpEstimator_"]
 
 
 @dataclass(frozen=True)
 class ForceSensorParams:
     """The amplifier, filter and ZMP computation."""
 
-    filter_denominator: tuple = EQ9_DENOMINATOR  # monic, highest power first, unity DC gain
+    # Monic, highest power first, unity DC gain: eq. 9's four poles.
+    filter_denominator: tuple = G_P_DEN
     cell_offsets_N: tuple = (0.0, 0.0)  # (rear, front) zero offsets added after the filter
     cell_gains: tuple = (1.0, 1.0)  # (rear, front) calibration gains (1 = exact)
     min_normal_load_N: float = 5.0  # below this the contact is not valid
@@ -49,31 +40,25 @@ class ForceSensorParams:
     foot: FootParams = field(default_factory=FootParams)
 
     def __post_init__(self):
+        name = "ForceSensorParams.filter_denominator"
         den = tuple(float(c) for c in self.filter_denominator)
-        if len(den) < 2 or den[0] != 1.0:
-            raise ValueError(
-                f"ForceSensorParams.filter_denominator = {self.filter_denominator!r} is outside "
-                "the allowed range: a monic polynomial of degree >= 1, highest power first")
+        require(len(den) >= 2 and den[0] == 1.0, name,
+                "a monic polynomial of degree >= 1, highest power first",
+                self.filter_denominator)
         roots = np.roots(den)
         if not np.all(roots.real < 0):
-            raise ValueError(
-                f"ForceSensorParams.filter_denominator has roots {roots}: allowed range is "
-                "a stable filter (all roots with negative real part)")
+            fail(name, f"a stable filter (all roots with negative real part; roots {roots})",
+                 self.filter_denominator)
         for name in ("cell_offsets_N", "cell_gains"):
             value = getattr(self, name)
-            if len(value) != 2 or not all(math.isfinite(v) for v in value):
-                raise ValueError(f"ForceSensorParams.{name} = {value!r} is outside the allowed "
-                                 "range: two finite numbers (rear, front)")
-        if not all(g > 0 for g in self.cell_gains):
-            raise ValueError(f"ForceSensorParams.cell_gains = {self.cell_gains!r} is outside "
-                             "the allowed range: > 0")
+            require(len(value) == 2 and all(math.isfinite(v) for v in value),
+                    f"ForceSensorParams.{name}", "two finite numbers (rear, front)", value)
+        require(all(g > 0 for g in self.cell_gains), "ForceSensorParams.cell_gains", "> 0",
+                self.cell_gains)
         for name in ("min_normal_load_N", "hold_time_constant_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"ForceSensorParams.{name} = {value!r} is outside the allowed "
-                                 "range: a finite number > 0")
-        if not isinstance(self.foot, FootParams):
-            raise ValueError("ForceSensorParams.foot must be a FootParams")
+            check_positive(f"ForceSensorParams.{name}", getattr(self, name))
+        require(isinstance(self.foot, FootParams), "ForceSensorParams.foot", "a FootParams",
+                type(self.foot).__name__)
 
     def filter_state_space(self):
         """Scaled companion form (A, B, C) of the unity-DC-gain filter of one cell.
@@ -98,10 +83,6 @@ class ForceSensorParams:
         B = scale * B
         C = C / scale
         return A, B, C
-
-
-def _where_float(a, b, then_value, else_value):
-    return then_value if a > b else else_value
 
 
 @TemplateSystem.define("ForceSensorZmpEstimator_")
@@ -135,8 +116,8 @@ def ForceSensorZmpEstimator_(T):
                        initial_cell_forces_N=(0.0, 0.0), converter=None):
             LeafSystem_[T].__init__(self, converter)
             params = ForceSensorParams() if params is None else params
-            if not isinstance(params, ForceSensorParams):
-                raise ValueError("params must be a ForceSensorParams")
+            require(isinstance(params, ForceSensorParams), "ForceSensorZmpEstimator.params",
+                    "a ForceSensorParams", type(params).__name__)
             self.params = params
             self.initial_cell_forces_N = tuple(float(v) for v in initial_cell_forces_N)
             A, B, C = params.filter_state_space()
@@ -187,7 +168,7 @@ def ForceSensorZmpEstimator_(T):
         def _zmp_from(self, cells, fallback=0.0):
             """(zmp, valid): the live ZMP, or ``fallback`` when the load is too small."""
             total = cells[0] + cells[1]
-            where = _where_float if isinstance(total, float) else where_greater
+            where = ops_for(total).where_greater
             threshold = self.params.min_normal_load_N
             # Divide by a load that never falls below the threshold: no 0/0 on either branch.
             safe_total = where(total, threshold, total, 0.0 * total + threshold)
@@ -231,7 +212,7 @@ def ForceSensorZmpEstimator_(T):
 
         def _state(self, context):
             x = context.get_continuous_state_vector().CopyToVector()
-            return x.tolist() if T == float else x
+            return x.tolist() if T is float else x
 
         def _live(self, context):
             x = self._state(context)
@@ -241,25 +222,30 @@ def ForceSensorZmpEstimator_(T):
             return x, cells, zmp, valid
 
         def DoCalcTimeDerivatives(self, context, derivatives):
+            """The filters' and the held ZMP's time derivatives."""
             f = self._forces_port.Eval(context) + self._noise_port.Eval(context)
-            if T == float:
+            if T is float:
                 f = f.tolist()
             xdot = self.state_derivatives(self._state(context), f)
             derivatives.get_mutable_vector().SetFromVector(np.array(xdot))
 
         def _calc_zmp(self, context, output):
+            """zmp: the live normalised ZMP, or the held one without contact."""
             _, _, zmp, _ = self._live(context)
             output.SetFromVector(np.array([zmp]))
 
         def _calc_total(self, context, output):
+            """total_normal_load: rear + front filtered loads [N]."""
             _, cells, _, _ = self._live(context)
             output.SetFromVector(np.array([cells[0] + cells[1]]))
 
         def _calc_valid(self, context, output):
+            """contact_valid: 1 above min_normal_load_N, else 0."""
             _, _, _, valid = self._live(context)
             output.SetFromVector(np.array([valid]))
 
         def _calc_filtered(self, context, output):
+            """filtered_cell_forces: the calibrated filtered loads [N]."""
             _, cells, _, _ = self._live(context)
             output.SetFromVector(np.array(cells))
 

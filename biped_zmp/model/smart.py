@@ -1,57 +1,12 @@
 """SMART nonlinear actuator: the crank-rocker four-bar between a motor and a joint.
 
-The SMART drive (Special Mechatronic Actuator for Robot joinTs; paper section 3,
-Figs. 1-2) is a DC motor with a gearhead driving the *crank* of a four-bar
-linkage whose *rocker* is the robot joint. Crank and coupler ("rod") are real
-links, the rocker and the ground side are virtual; all four lengths differ. The
-transmission ratio ``tr = dgamma/dq`` is finite in mid travel and grows without
-bound at the two toggle positions (crank and coupler collinear), which bound the
-joint travel ``[-q0, q0]``. The paper approximates the exact kinematics by its
-eq. 1,
-
-    tr(q) = g / (q0 sqrt(1 - (q/q0)^2 f(q)^2)),   -q0 <= q <= q0,
-    1 - |xi| <= f(q) <= 1 + |xi|,   (1 - |zeta|) k <= g(q) <= (1 + |zeta|) k,
-
-with ``|xi|, |zeta| << 1``; with ``f = 1`` and ``g = k`` the joint angle is
-``q = q0 sin(phi)`` where ``phi = gamma / k`` is the crank angle from its
-centre. The controller's estimated model (paper section 8) reads
-``q_i = a_i sin((gamma_i - gamma_ci)/236)`` with ``a_1 = 1/6`` (ankle,
-``gamma_c1 = 50``) and ``a_2 = 1/2`` (trunk, ``gamma_c2 = 270``).
-
-Conventions
------------
-* ``gamma`` [motor rad]: motor-shaft angle. The gearhead ratio ``N``
-  (``gear_ratio``, 236) relates it to the crank angle,
-  ``phi = phi_c + (gamma - gamma_c) / N`` [rad].
-* ``gamma_c`` (``motor_angle_centre_rad``) is the motor angle at which the
-  joint is at mid travel, ``q(gamma_c) = 0``, and ``phi_c`` is the
-  corresponding crank angle. (Because of the finite coupler the crank is then
-  slightly off the middle of its own travel between toggles; the toggle motor
-  angles are therefore not exactly symmetric about ``gamma_c``.)
-* ``q`` [rad]: rocker angle relative to the bisector of its two extreme
-  (toggle) positions, sign chosen so that ``dq/dgamma > 0`` inside the working
-  travel. Hence ``joint_travel == (-q0, q0)`` exactly.
-* The working travel is the open motor-angle interval between two consecutive
-  toggles, ``(gamma_min, gamma_max)``; the crank travel between them is
-  ``(gamma_max - gamma_min)/N``, equal to pi for the time-ratio-one designs of
-  :func:`ankle_smart_params` and :func:`trunk_smart_params`
-  (``a^2 + d^2 = b^2 + c^2``).
-
-Geometry
---------
-Crank pivot ``O2`` at the origin, rocker pivot ``O4 = (d, 0)``; crank tip
-``A = a (cos phi, sin phi)``, rocker tip ``B = O4 + c (cos psi, sin psi)``,
-loop closure ``|B - A| = b``, i.e.
-
-    G(phi, psi) = a^2 + c^2 + d^2 - b^2 + 2 d c cos(psi) - 2 a d cos(phi)
-                  - 2 a c cos(psi - phi) = 0.
-
-The closed-form solution and its implicit derivatives
-(``psi' = -G_phi/G_psi``, ``psi'' = -(G_phiphi + 2 G_phipsi psi' + G_psipsi
-psi'^2)/G_psi``) are evaluated with ``pydrake.math`` functions so that the
-kinematics work for ``float``, ``AutoDiffXd`` and ``symbolic.Expression``.
-``G_psi = 0`` (coupler and rocker collinear) never happens in a Grashof
-crank-rocker, so the kinematics are smooth for every crank angle.
+The SMART drive (Special Mechatronic Actuator for Robot joinTs; Caballero et al. 2004, sec. 3,
+Figs. 1-2) is a DC motor with a gearhead driving the *crank* of a four-bar linkage whose
+*rocker* is the robot joint.  :class:`SmartLinkage` is its exact closed-form kinematics on
+float, AutoDiffXd, Expression or float-array motor angles, :class:`SmartLinkageSystem` the
+stateless Drake system, and :func:`ankle_smart_params` / :func:`trunk_smart_params` the
+prototype's two designs.  The fit of eq. 1 and the error of the estimated model's sine reading
+live in :mod:`biped_zmp.model.smart_eq1` (re-exported here).
 """
 
 from __future__ import annotations
@@ -59,14 +14,17 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Tuple
 
 import numpy as np
-import pydrake.math as drake_math
-from scipy.optimize import brentq, least_squares
-
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
+from scipy.optimize import brentq
+
+from biped_zmp.model import smart_eq1
+from biped_zmp.model.smart_eq1 import Eq1Fit, SinApproximationError, eq1_transmission_ratio
+from biped_zmp.paper.equations import GEAR_RATIO, JOINT_AMPLITUDE_RAD, MOTOR_CENTRE_RAD
+from biped_zmp.util.scalar import ops_for
+from biped_zmp.util.validation import check_number, fail, require
 
 __all__ = [
     "SmartLinkageParams",
@@ -86,15 +44,12 @@ __all__ = [
     "TRUNK_SIN_AMPLITUDE",
 ]
 
-#: Gearhead ratio, motor rad per crank rad (paper section 8: the 1/236 in
-#: ``cos((gamma - gamma_c)/236)``).
-PAPER_GEAR_RATIO = 236.0
-#: Motor-angle centres of the estimated model (paper section 8) [motor rad].
-ANKLE_MOTOR_ANGLE_CENTRE = 50.0
-TRUNK_MOTOR_ANGLE_CENTRE = 270.0
+#: Gearhead ratio, motor rad per crank rad (the 1/236 of the estimated model, sec. 8).
+PAPER_GEAR_RATIO = GEAR_RATIO
+#: Motor-angle centres of the estimated model (sec. 8) [motor rad].
+ANKLE_MOTOR_ANGLE_CENTRE, TRUNK_MOTOR_ANGLE_CENTRE = MOTOR_CENTRE_RAD
 #: Per-joint multipliers a_i of the estimated model, q_i ~ a_i sin(...) [rad].
-ANKLE_SIN_AMPLITUDE = 1.0 / 6.0
-TRUNK_SIN_AMPLITUDE = 0.5
+ANKLE_SIN_AMPLITUDE, TRUNK_SIN_AMPLITUDE = JOINT_AMPLITUDE_RAD
 
 _LENGTH_FIELDS = (
     "crank_length_m",
@@ -102,24 +57,6 @@ _LENGTH_FIELDS = (
     "rocker_length_m",
     "ground_length_m",
 )
-
-
-class _NumpyOps:
-    """Elementwise math for float arrays: the batched simulation evaluates the same kinematics
-    on a vector of independent copies."""
-
-    sin, cos, sqrt, atan2, acos, asin = (np.sin, np.cos, np.sqrt, np.arctan2, np.arccos,
-                                         np.arcsin)
-
-
-def _ops(x):
-    """Math namespace for scalar ``x``: ``math`` for floats, numpy for float arrays, else
-    pydrake.math."""
-    if isinstance(x, (float, int)):  # np.float64 is a float subclass
-        return math
-    if isinstance(x, np.ndarray) and x.dtype.kind == "f":
-        return _NumpyOps
-    return drake_math
 
 
 @dataclass(frozen=True)
@@ -172,20 +109,13 @@ class SmartLinkageParams:
 
     def __post_init__(self):
         for name in _LENGTH_FIELDS + ("gear_ratio",):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(
-                    f"{name} = {v!r} is invalid: allowed range is (0, inf)")
-        if not (isinstance(self.motor_angle_centre_rad, (int, float))
-                and math.isfinite(self.motor_angle_centre_rad)):
-            raise ValueError(
-                f"motor_angle_centre_rad = {self.motor_angle_centre_rad!r} "
-                "must be finite: allowed range is (-inf, inf)")
+            check_number(f"SmartLinkageParams.{name}", getattr(self, name), 0.0, lo_open=True,
+                         allowed="a finite number in (0, inf)")
+        check_number("SmartLinkageParams.motor_angle_centre_rad", self.motor_angle_centre_rad)
         for name in ("assembly_branch", "crank_half"):
-            if getattr(self, name) not in (1, -1):
-                raise ValueError(
-                    f"{name} = {getattr(self, name)!r} is invalid: allowed "
-                    "values are +1 and -1")
+            value = getattr(self, name)
+            require(value in (1, -1), f"SmartLinkageParams.{name}",
+                    "+1 and -1 (the two branches)", value)
         lengths = {n: float(getattr(self, n)) for n in _LENGTH_FIELDS}
         longest = max(lengths, key=lengths.get)
         rest = sum(v for n, v in lengths.items() if n != longest)
@@ -216,127 +146,10 @@ class SmartLinkageParams:
                 f"crank_length_m is (0, {p_q - lengths[longest]:.6g})")
 
     @property
-    def lengths(self) -> Tuple[float, float, float, float]:
+    def lengths(self) -> tuple[float, float, float, float]:
         """``(a, b, c, d)`` = (crank, coupler, rocker, ground) [m]."""
         return (float(self.crank_length_m), float(self.coupler_length_m),
                 float(self.rocker_length_m), float(self.ground_length_m))
-
-
-@dataclass(frozen=True)
-class Eq1Fit:
-    """Least-squares fit of the paper's eq. 1 to the exact transmission ratio.
-
-    With ``u = q / q0`` and ``s = (2/pi) asin(u)`` (the crank phase of the
-    sin reading ``q = q0 sin(phi)``, scaled to [-1, 1]):
-
-    * ``f(q) = 1 + xi(q)``, ``xi = (1 - u^2) sum_j xi_coefficients[j] u^j``,
-      so that ``f(+-q0) = 1`` and eq. 1 is singular exactly at ``+-q0``;
-    * ``g(q) = k (1 + zeta(q))``, ``zeta = sum_j zeta_coefficients[j]
-      s^(j+1)``, so that ``g(0) = k``. ``zeta`` is a polynomial in ``s``
-      rather than ``u`` because the coupler's asymmetry puts ``sqrt(1 +- u)``
-      terms into the exact ``g``, which are smooth in ``s``.
-
-    The split between ``f`` and ``g`` is not identifiable to first order (a
-    ``(1 - u^2)``-shaped ``xi`` acts like a ``u^2`` term of ``zeta``); a small
-    Tikhonov weight ``regularization`` on the coefficients picks the
-    smallest-norm split.
-
-    Attributes
-    ----------
-    q0_rad : float
-        Half travel of the joint [rad] (the exact rocker half swing).
-    k : float
-        Gain [motor rad / rad of the sin phase]; ~ gear ratio.
-    xi_coefficients, zeta_coefficients : tuple of float
-        Polynomial coefficients as above.
-    max_abs_xi, max_abs_zeta : float
-        ``max |xi|`` and ``max |zeta|`` over the fitted range
-        ``|q| <= fit_fraction q0`` (the polynomials are not meant for
-        extrapolation to the toggles).
-    max_relative_error, rms_relative_error : float
-        ``|tr_eq1 / tr_exact - 1|`` over ``|q| <= fit_fraction q0``.
-    fit_fraction : float
-        Fraction of the half travel used for the fit and the error.
-    regularization : float
-        Tikhonov weight used.
-    """
-
-    q0_rad: float
-    k: float
-    xi_coefficients: Tuple[float, ...]
-    zeta_coefficients: Tuple[float, ...]
-    max_abs_xi: float
-    max_abs_zeta: float
-    max_relative_error: float
-    rms_relative_error: float
-    fit_fraction: float
-    regularization: float
-
-
-@dataclass(frozen=True)
-class SinApproximationError:
-    """Error of the controller's reading ``q ~ a sin((gamma - gamma_c)/N)``.
-
-    Attributes
-    ----------
-    amplitude_rad : float
-        ``a`` used [rad].
-    max_abs_error_rad : float
-        ``max |q_exact(gamma) - a sin((gamma - gamma_c)/N)|`` over the travel.
-    max_relative_error : float
-        ``max_abs_error_rad / q0``.
-    gamma_at_max_rad : float
-        Motor angle where the maximum occurs [motor rad].
-    max_abs_velocity_ratio_error : float
-        ``max |dq/dgamma - (a/N) cos((gamma - gamma_c)/N)|`` [rad / motor rad].
-    max_relative_velocity_ratio_error : float
-        ``max_abs_velocity_ratio_error / (a/N)``.
-    """
-
-    amplitude_rad: float
-    max_abs_error_rad: float
-    max_relative_error: float
-    gamma_at_max_rad: float
-    max_abs_velocity_ratio_error: float
-    max_relative_velocity_ratio_error: float
-
-
-def _xi_poly(u, xi):
-    acc = 0.0 * u
-    for cj in reversed(xi):
-        acc = acc * u + cj
-    return (1.0 - u * u) * acc
-
-
-def _zeta_poly(u, zeta):
-    s = (2.0 / np.pi) * np.arcsin(np.clip(u, -1.0, 1.0))
-    acc = 0.0 * u
-    for cj in reversed(zeta):
-        acc = acc * s + cj
-    return s * acc
-
-
-def eq1_transmission_ratio(q, fit: Eq1Fit):
-    """Paper eq. 1, ``tr(q) = g(q) / (q0 sqrt(1 - (q/q0)^2 f(q)^2))``.
-
-    Parameters
-    ----------
-    q : float or array_like
-        Joint angle [rad], ``|q| < q0``.
-    fit : Eq1Fit
-        Coefficients from :meth:`SmartLinkage.fit_eq1`.
-
-    Returns
-    -------
-    tr : float or ndarray
-        Transmission ratio ``dgamma/dq`` [motor rad / rad].
-    """
-    u = np.asarray(q, dtype=float) / fit.q0_rad
-    f = 1.0 + _xi_poly(u, fit.xi_coefficients)
-    g = fit.k * (1.0 + _zeta_poly(u, fit.zeta_coefficients))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        tr = g / (fit.q0_rad * np.sqrt(1.0 - (u * f) ** 2))
-    return tr if np.ndim(tr) else float(tr)
 
 
 class SmartLinkage:
@@ -349,9 +162,43 @@ class SmartLinkage:
 
     Notes
     -----
-    All kinematic methods accept ``gamma`` as ``float``, ``AutoDiffXd`` or
-    ``symbolic.Expression`` and return the same type; no branching on the
-    value is done. ``motor_angle`` and the checks are float-only.
+    All kinematic methods accept ``gamma`` as ``float``, ``AutoDiffXd``,
+    ``symbolic.Expression`` or a float numpy array and return the same type; no branching on
+    the value is done. ``motor_angle``, the fits and the checks are float-only.
+
+    The transmission ratio ``tr = dgamma/dq`` is finite in mid travel and grows without bound
+    at the two toggle positions (crank and coupler collinear), which bound the joint travel
+    ``[-q0, q0]``.  Crank and coupler ("rod") are real links, the rocker and the ground side
+    are virtual; all four lengths differ.
+
+    Conventions:
+
+    * ``gamma`` [motor rad]: motor-shaft angle. The gearhead ratio ``N`` (``gear_ratio``, 236)
+      relates it to the crank angle, ``phi = phi_c + (gamma - gamma_c) / N`` [rad].
+    * ``gamma_c`` (``motor_angle_centre_rad``) is the motor angle at which the joint is at mid
+      travel, ``q(gamma_c) = 0``, and ``phi_c`` is the corresponding crank angle. (Because of
+      the finite coupler the crank is then slightly off the middle of its own travel between
+      toggles; the toggle motor angles are therefore not exactly symmetric about ``gamma_c``.)
+    * ``q`` [rad]: rocker angle relative to the bisector of its two extreme (toggle)
+      positions, sign chosen so that ``dq/dgamma > 0`` inside the working travel. Hence
+      ``joint_travel == (-q0, q0)`` exactly.
+    * The working travel is the open motor-angle interval between two consecutive toggles,
+      ``(gamma_min, gamma_max)``; the crank travel between them is
+      ``(gamma_max - gamma_min)/N``, equal to pi for the time-ratio-one designs of
+      :func:`ankle_smart_params` and :func:`trunk_smart_params` (``a^2 + d^2 = b^2 + c^2``).
+
+    Geometry: crank pivot ``O2`` at the origin, rocker pivot ``O4 = (d, 0)``; crank tip
+    ``A = a (cos phi, sin phi)``, rocker tip ``B = O4 + c (cos psi, sin psi)``, loop closure
+    ``|B - A| = b``, i.e.
+
+        G(phi, psi) = a^2 + c^2 + d^2 - b^2 + 2 d c cos(psi) - 2 a d cos(phi)
+                      - 2 a c cos(psi - phi) = 0.
+
+    The closed-form solution and its implicit derivatives (``psi' = -G_phi/G_psi``,
+    ``psi'' = -(G_phiphi + 2 G_phipsi psi' + G_psipsi psi'^2)/G_psi``) are evaluated with the
+    math namespace of :func:`biped_zmp.util.scalar.ops_for`.  ``G_psi = 0`` (coupler and
+    rocker collinear) never happens in a Grashof crank-rocker, so the kinematics are smooth
+    for every crank angle.
     """
 
     def __init__(self, params: SmartLinkageParams):
@@ -439,7 +286,7 @@ class SmartLinkage:
 
     def joint_angle(self, gamma):
         """Joint angle ``q`` [rad] for motor angle ``gamma`` [motor rad]."""
-        ops = _ops(gamma)
+        ops = ops_for(gamma)
         ux, uy = self._rocker_dir(self.crank_angle(gamma), ops)
         mx, my = self._umid
         return self._s * ops.atan2(mx * uy - my * ux, mx * ux + my * uy)
@@ -461,7 +308,7 @@ class SmartLinkage:
         d2q_dgamma2 : scalar
             [rad / motor rad^2].
         """
-        ops = _ops(gamma)
+        ops = ops_for(gamma)
         a, c, d = self._a, self._c, self._d
         phi = self.crank_angle(gamma)
         cphi, sphi = ops.cos(phi), ops.sin(phi)
@@ -499,12 +346,12 @@ class SmartLinkage:
 
     # ----------------------------------------------------------------- travel
     @property
-    def toggle_motor_angles(self) -> Tuple[float, float]:
+    def toggle_motor_angles(self) -> tuple[float, float]:
         """``(gamma_min, gamma_max)`` [motor rad], the toggles bounding the travel."""
         return (self._gamma_min, self._gamma_max)
 
     @property
-    def joint_travel(self) -> Tuple[float, float]:
+    def joint_travel(self) -> tuple[float, float]:
         """``(q_min, q_max) = (-q0, q0)`` [rad]."""
         return (-self._q0, self._q0)
 
@@ -528,10 +375,8 @@ class SmartLinkage:
         g = gamma.value() if hasattr(gamma, "value") else gamma
         g = float(g)
         if not (self._gamma_min < g < self._gamma_max):
-            raise ValueError(
-                f"gamma = {g!r} motor rad is outside the SMART travel: allowed "
-                f"range is the open interval ({self._gamma_min:.6f}, "
-                f"{self._gamma_max:.6f}) motor rad between the toggles")
+            fail("gamma", f"the open interval ({self._gamma_min:.6f}, {self._gamma_max:.6f}) "
+                 "motor rad of the SMART travel, between the toggles", g)
 
     def motor_angle(self, q: float) -> float:
         """Invert ``q(gamma)`` inside the travel (float only).
@@ -543,9 +388,7 @@ class SmartLinkage:
         """
         q = float(q)
         if not (-self._q0 <= q <= self._q0):
-            raise ValueError(
-                f"q = {q!r} rad is outside the joint travel: allowed range is "
-                f"[{-self._q0:.9f}, {self._q0:.9f}] rad")
+            fail("q", f"[{-self._q0:.9f}, {self._q0:.9f}] rad, the joint travel", q)
         if q == self._q0:
             return self._gamma_max
         if q == -self._q0:
@@ -554,71 +397,16 @@ class SmartLinkage:
                       self._gamma_max, xtol=1e-12, rtol=4 * np.finfo(float).eps)
 
     # ---------------------------------------------------------- approximations
-    def _travel_grid(self, n: int) -> np.ndarray:
-        return np.linspace(self._gamma_min, self._gamma_max, n)
-
     def fit_eq1(self, fit_fraction: float = 0.95, n_xi: int = 3,
                 n_zeta: int = 4, regularization: float = 1e-5,
                 n_samples: int = 801) -> Eq1Fit:
-        """Least-squares fit of the paper's eq. 1 to the exact ``tr(q)``.
-
-        ``q0`` is the exact half travel (the ends of eq. 1's domain); ``k``,
-        the ``n_xi`` coefficients of ``xi`` and the ``n_zeta`` of ``zeta``
-        (see :class:`Eq1Fit`) minimise the mean squared log-ratio
-        ``log(tr_eq1/tr_exact)`` over ``|q| <= fit_fraction q0`` (uniform in
-        ``q``) plus ``regularization`` times the squared coefficients.
-        Results are cached per argument set.
-        """
+        """:func:`biped_zmp.model.smart_eq1.fit_eq1` of this linkage, cached per argument
+        set."""
         key = (fit_fraction, n_xi, n_zeta, regularization, n_samples)
-        if key in self._fit_cache:
-            return self._fit_cache[key]
-        if not 0.0 < fit_fraction < 1.0:
-            raise ValueError(
-                f"fit_fraction = {fit_fraction!r}: allowed range is (0, 1)")
-        q0 = self._q0
-        qs = np.linspace(-fit_fraction * q0, fit_fraction * q0, n_samples)
-        # gamma(q): dense table + Newton polishing (q(gamma) is monotonic).
-        gg = self._travel_grid(4001)
-        qq = np.array([self.joint_angle(float(g)) for g in gg])
-        gs = np.interp(qs, qq, gg)
-        for _ in range(4):
-            res = [self.joint_angle_derivatives(float(g)) for g in gs]
-            gs = gs - (np.array([r[0] for r in res]) - qs) / \
-                np.array([r[1] for r in res])
-        tr_exact = np.array([1.0 / self.velocity_ratio(float(g))
-                             for g in gs])
-        u = qs / q0
-        sqrt_n = math.sqrt(n_samples)
-        sqrt_lam = math.sqrt(regularization)
-
-        def model(x):
-            f = 1.0 + _xi_poly(u, x[1:1 + n_xi])
-            g = x[0] * (1.0 + _zeta_poly(u, x[1 + n_xi:]))
-            return g / (q0 * np.sqrt(1.0 - (u * f) ** 2))
-
-        def residual(x):
-            return np.r_[np.log(model(x) / tr_exact) / sqrt_n,
-                         sqrt_lam * x[1:]]
-
-        k0 = q0 * float(self.transmission_ratio(self._gc))
-        x0 = np.r_[k0, np.zeros(n_xi + n_zeta)]
-        x = least_squares(residual, x0, method="lm", xtol=1e-15,
-                          ftol=1e-15).x
-        rel = model(x) / tr_exact - 1.0
-        uu = np.linspace(-fit_fraction, fit_fraction, 2001)
-        xi = tuple(float(v) for v in x[1:1 + n_xi])
-        zeta = tuple(float(v) for v in x[1 + n_xi:])
-        fit = Eq1Fit(
-            q0_rad=q0, k=float(x[0]), xi_coefficients=xi,
-            zeta_coefficients=zeta,
-            max_abs_xi=float(np.max(np.abs(_xi_poly(uu, xi)))),
-            max_abs_zeta=float(np.max(np.abs(_zeta_poly(uu, zeta)))),
-            max_relative_error=float(np.max(np.abs(rel))),
-            rms_relative_error=float(np.sqrt(np.mean(rel ** 2))),
-            fit_fraction=float(fit_fraction),
-            regularization=float(regularization))
-        self._fit_cache[key] = fit
-        return fit
+        if key not in self._fit_cache:
+            self._fit_cache[key] = smart_eq1.fit_eq1(self, fit_fraction, n_xi, n_zeta,
+                                                     regularization, n_samples)
+        return self._fit_cache[key]
 
     def eq1_transmission_ratio(self, q, fit: Eq1Fit | None = None):
         """Eq. 1 at joint angle ``q`` with ``fit`` (default :meth:`fit_eq1`)."""
@@ -627,28 +415,9 @@ class SmartLinkage:
 
     def sin_approximation_error(self, amplitude_rad: float | None = None,
                                 n_samples: int = 4001) -> SinApproximationError:
-        """Error of ``q ~ a sin((gamma - gamma_c)/N)`` over the travel.
-
-        Parameters
-        ----------
-        amplitude_rad : float, optional
-            ``a`` [rad]; default the half travel ``q0``.
-        """
-        a = self._q0 if amplitude_rad is None else float(amplitude_rad)
-        gg = self._travel_grid(n_samples)
-        res = [self.joint_angle_derivatives(float(g)) for g in gg]
-        q = np.array([r[0] for r in res])
-        dq = np.array([r[1] for r in res])
-        x = (gg - self._gc) / self._N
-        err = np.abs(q - a * np.sin(x))
-        i = int(np.argmax(err))
-        verr = np.abs(dq - a / self._N * np.cos(x))
-        return SinApproximationError(
-            amplitude_rad=a, max_abs_error_rad=float(err[i]),
-            max_relative_error=float(err[i] / self._q0),
-            gamma_at_max_rad=float(gg[i]),
-            max_abs_velocity_ratio_error=float(np.max(verr)),
-            max_relative_velocity_ratio_error=float(np.max(verr) * self._N / a))
+        """:func:`biped_zmp.model.smart_eq1.sin_approximation_error` of this linkage
+        (``amplitude_rad`` default: the half travel ``q0``)."""
+        return smart_eq1.sin_approximation_error(self, amplitude_rad, n_samples)
 
 
 # ------------------------------------------------------------------ designs
@@ -660,7 +429,7 @@ def _centre_crank_velocity_ratio(q0, rho, d=1.0, **kw):
             * lk.params.gear_ratio)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def design_time_ratio_one_params(
         half_swing_rad: float, centre_crank_velocity_ratio: float,
         ground_length_m: float, gear_ratio: float = PAPER_GEAR_RATIO,
@@ -709,10 +478,9 @@ def design_time_ratio_one_params(
             break
     if bracket is None:
         rng = (np.nanmin(vals) + target, np.nanmax(vals) + target)
-        raise ValueError(
-            f"centre_crank_velocity_ratio = {target!r} is not reachable with "
-            f"half_swing_rad = {q0!r} and time ratio 1: allowed range is about "
-            f"({rng[0]:.6f}, {rng[1]:.6f})")
+        fail("centre_crank_velocity_ratio",
+             f"about ({rng[0]:.6f}, {rng[1]:.6f}), reachable with half_swing_rad = {q0!r} and "
+             "time ratio 1", target)
     rho = brentq(resid, *bracket, xtol=1e-15, rtol=1e-15)
     d = float(ground_length_m)
     c = d / math.sqrt(rho * rho + math.cos(q0) ** 2)
@@ -817,6 +585,7 @@ def SmartLinkageSystem_(T):
             return self._out
 
         def _calc_joint_state(self, context, output):
+            """joint_state = [q(gamma), (dq/dgamma) gamma_dot]."""
             x = self._in.Eval(context)
             gamma, gamma_dot = x[0], x[1]
             q, dq, _ = self.linkage.joint_angle_derivatives(gamma)

@@ -1,10 +1,11 @@
-"""The paper's printed outer-loop transfer functions, as python-control objects.
+"""The paper's printed numbers and outer-loop transfer functions, as python-control objects.
 
-Every number here is copied from Caballero, Armada and Akinfiev, "Robust Cascade
-Controller for Nonlinearly Actuated Biped Robots: Experimental Evaluation", IJRR 23(10-11),
-2004, section 7 (eqs. 9-17). This module holds data only; the design code that uses it is
-:mod:`biped_zmp.design.hinf`, which also documents how the printed controllers are to be read
-(sign of the error, scaling, gain convention); see that module's docstring for the evidence.
+Every number here is copied from Caballero, Armada and Akinfiev, "Robust Cascade Controller
+for Nonlinearly Actuated Biped Robots: Experimental Evaluation", IJRR 23(10-11), 2004
+(Caballero et al. 2004, sec. 7, eqs. 9-17, and the prototype values of secs. 8-9). This module
+holds data only; the design code that uses it is :mod:`biped_zmp.design.hinf`, which also
+documents how the printed controllers are to be read (sign of the error, scaling, gain
+convention).
 
 Signals and units
 -----------------
@@ -19,17 +20,18 @@ Signals and units
 ``zmp_error``
     ``zmp - zmp_reference`` (measured minus reference). This sign is not printed in the
     paper; it is the one under which the printed gain K_c = -4.015 closes a stable loop
-    (see :mod:`biped_zmp.design.hinf`).
+    (:data:`ERROR_SIGN`, see :mod:`biped_zmp.design.hinf`).
 """
 
 from __future__ import annotations
 
-import numpy as np
 import control as ct
+import numpy as np
 
 __all__ = [
     "G_P_NUM", "G_P_DEN", "W_G_NUM", "W_G_DEN", "DU_MOTOR", "DE_ZMP", "G_PE_PRINTED_GAIN", "DU_OVER_DE",
-    "ERROR_SIGN",
+    "ERROR_SIGN", "SAMPLE_PERIOD_S", "GEAR_RATIO", "MOTOR_CENTRE_RAD", "JOINT_AMPLITUDE_RAD",
+    "K_FF",
     "W_U", "M_T", "A_T", "W_B_RAD_S", "W_P_NUM", "W_P_DEN",
     "EQ15_GAIN", "EQ15_ZEROS", "EQ15_POLES", "EQ16_GAIN", "EQ16_ZEROS", "EQ16_POLES",
     "plant_gp", "plant_gpe", "plant_gpe_printed", "uncertainty_weight_wg",
@@ -57,6 +59,16 @@ DU_OVER_DE = DU_MOTOR / DE_ZMP
 # --- the error sign: not printed. e = zmp - zmp_ref (measured minus reference) is the one
 # under which the printed gain K_c = -4.015 closes a stable loop; see biped_zmp.design.hinf.
 ERROR_SIGN = -1
+
+# --- sec. 8: the prototype's sampling and the estimated model's SMART reading -------------
+SAMPLE_PERIOD_S = 0.9e-3  # the DSP's sample period, both loops [s]
+GEAR_RATIO = 236.0  # motor rad per SMART crank rad: the 1/236 in cos((gamma - gamma_c)/236)
+MOTOR_CENTRE_RAD = (50.0, 270.0)  # gamma_c of the ankle and trunk motors [motor rad]
+# a_i of q_i = a_i sin((gamma_i - gamma_ci)/236), ankle and trunk [rad]
+JOINT_AMPLITUDE_RAD = (1.0 / 6.0, 1.0 / 2.0)
+
+# --- sec. 9: feedforward gain, ankle reference speed -> trunk speed set point --------------
+K_FF = 1.25  # trunk motor rad per ankle motor rad
 
 # --- eq. 12: control weight (on C S, scaled units) ----------------------------------------
 W_U = 0.15

@@ -1,119 +1,58 @@
-"""The controller's estimated motor-space model of the prototype (paper section 8, eq. 3).
+"""The controller's estimated motor-space model of the prototype (Caballero et al. 2004, sec. 8,
+eq. 3).
 
-This is what the sliding-mode inner loop (:mod:`biped_zmp.control.inner_loop`) *believes*; the true
-prototype (:mod:`biped_zmp.model.plant`, :mod:`biped_zmp.model.params`) is a different object and the
-controller never reads it.  Eq. 3 is
-
-    Psi(gamma) gamma_ddot + Phi gamma_dot + Upsilon(gamma) gamma_dot^2 + Delta(gamma) = U,
-
-with ``gamma`` the two motor-shaft angles [motor rad] (1 = ankle, 2 = trunk), ``U`` the two
-motor voltages [V] and ``gamma_dot^2`` the element-wise square ``[g1dot^2, g2dot^2]``.
-With ``c_i = cos((gamma_i - gamma_ci)/236)``, ``s_i = sin((gamma_i - gamma_ci)/236)``,
-``gamma_c = (50, 270)``, the printed estimate is (reproduced exactly, OCR repaired as
-``[2.93751.2812; 1.28120.5938] = [[2.9375, 1.2812], [1.2812, 0.5938]]`` and
-``[0.1670.167; 0 0.5] = [[0.167, 0.167], [0, 0.5]]``)::
-
-    Psi_hat     = 200.25 diag(c) [[1.0e-6, 1.7e-6], [1.7e-6, 3.0e-6]] diag(c)
-                  + 200.25 diag(2.6e-6, 2.6e-6)                                [V s^2/rad]
-    Phi_hat     = diag(3.9e-2, 3.9e-2)                                           [V s/rad]
-    Upsilon_hat = 200.25/236^2 diag(c1/6, c2/2) [[2.9375, 1.2812], [1.2812, 0.5938]]
-                  diag(s1/6, s2/2)                                            [V s^2/rad^2]
-    Delta_hat   = -200.25 diag(c) [[0.167, 0.167], [0, 0.5]]
-                  [(20.84/236) sin(theta_1), (13.49/236) sin(theta_2)]              [V]
-
-Physical reading (the lead's convention, PAPER.md section 3)
--------------------------------------------------------------
-* 200.25 = R / k_t [V/(N m)] turns a motor-shaft torque into the armature voltage that
-  produces it at stall; 2.6e-6 kg m^2 is the rotor + gearhead inertia at the motor shaft;
-  Phi_hat = k_e + (R/k_t) b_visc [V s/rad] (back-EMF plus viscous friction).
-* The SMART crank angle is ``(gamma_i - gamma_ci) / 236`` rad (236:1 gearhead) and the joint
-  angles are ``q_1 = (1/6) sin((gamma_1 - 50)/236)``, ``q_2 = (1/2) sin((gamma_2 - 270)/236)``
-  (:meth:`EstimatedMotorModel.joint_angles`).  The link angles against the vertical are
-  ``theta_1 = q_1``, ``theta_2 = q_1 + q_2`` (:meth:`EstimatedMotorModel.link_angles`).
-  **The controller does not know the platform tilt**: the true ``theta`` also contain the
-  tilt ``alpha``, which the estimate leaves out, so Delta_hat is the gravity of a robot on a
-  level platform.
-* ``[[0.167, 0.167], [0, 0.5]]`` is the transposed Jacobian d theta / d q scaled by the
-  SMART amplitudes (1/6, 1/2) (``d theta / d gamma = [[1,0],[1,1]] diag(a_i c_i / 236)``,
-  whose transpose is ``diag(c) [[a1, a1], [0, a2]] / 236``); 20.84 and 13.49 N m are the
-  gravity-torque coefficients ``m g l_c`` of the two links; the sign (``-``, destabilising for
-  an inverted pendulum) is consistent with that reading.
-
-Observations on the printed numbers (kept as printed)
------------------------------------------------------
-* **Upsilon_hat's sign.**  With ``q_i = a_i sin((gamma_i - gamma_ci)/236)``,
-  ``d^2 q_i / d gamma_i^2 = -(a_i / 236^2) sin(...)``, so reflecting a link mass matrix
-  ``M_l`` through the linkage gives ``Upsilon = 200.25 J^T M_l diag(d^2q/dgamma^2)``
-  ``= -200.25/236^2 diag(a c) M_l diag(a s)``: a *minus* sign the printed matrix does not
-  have.  The printed expression is reproduced with its printed (positive) sign.  The sign
-  is not negligible: with the trunk at 50 rad/s and 200 motor rad off centre
-  (``gamma_2 = 470``) ``Upsilon_hat gamma_dot^2`` is about (0.72, 0.66) V, comparable to the
-  back-EMF feedforward ``Phi_hat gamma_dot`` = 1.95 V.  In the inner loop it only enters the
-  feedforward U_hat; the sliding-mode feedback absorbs the error.
-* **Psi_hat's link block vs Upsilon_hat's mass matrix.**  If ``M_l = [[2.9375, 1.2812],
-  [1.2812, 0.5938]] kg m^2`` were the link mass matrix, the reflected block would be
-  ``a_i a_j M_l,ij / 236^2 = [[1.47e-6, 1.92e-6], [1.92e-6, 2.67e-6]]``, close to but not
-  equal to the printed ``[[1.0e-6, 1.7e-6], [1.7e-6, 3.0e-6]]``.  Both are kept as printed.
-* At the centre ``Psi_hat = [[7.209e-4, 3.404e-4], [3.404e-4, 1.1214e-3]] V s^2/rad``; the
-  rotor term (5.2e-4) dominates the link term everywhere.
-
-Scalar types
-------------
-Every method accepts floats or pydrake ``AutoDiffXd`` (and ``symbolic.Expression``) entries:
-floats use :mod:`math` (fast), anything else uses :mod:`pydrake.math`.  Results are numpy
-arrays (``dtype=object`` for non-float scalars).  :meth:`EstimatedMotorModel.motor_terms` is
-the scalar fast path used by the Drake systems (no numpy in the loop).
+:class:`EstimatedMotorModel` evaluates the printed Psi_hat, Phi_hat, Upsilon_hat and Delta_hat
+of ``Psi gamma_ddot + Phi gamma_dot + Upsilon gamma_dot^2 + Delta = U`` for float, AutoDiffXd or
+Expression motor angles.  This is what the sliding-mode inner loop believes; the true prototype
+is :mod:`biped_zmp.model.plant`.  The printed formulas, their physical reading and the
+observations on the printed numbers are in ``docs/estimated_model.md``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
-import pydrake.math as drake_math
+
+from biped_zmp.paper.equations import GEAR_RATIO, JOINT_AMPLITUDE_RAD, MOTOR_CENTRE_RAD
+from biped_zmp.util.scalar import ops_for
+from biped_zmp.util.validation import check_non_negative, check_positive, is_number, require
+
+__all__ = ["MotorTerms", "EstimatedMotorModel", "trig_for"]
 
 
-def _require(condition: bool, name: str, allowed: str, value) -> None:
-    if not condition:
-        raise ValueError(f"{name} = {value!r} is outside the allowed range: {allowed}")
-
-
-def _is_finite_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+def _finite(x) -> bool:
+    return is_number(x) and math.isfinite(x)
 
 
 def _pair(obj, name: str, *, positive: bool = False, nonneg: bool = False):
     value = getattr(obj, name)
     ok = (isinstance(value, (tuple, list)) and len(value) == 2
-          and all(_is_finite_number(v) for v in value))
+          and all(_finite(v) for v in value))
     if ok and positive:
         ok = all(v > 0 for v in value)
     if ok and nonneg:
         ok = all(v >= 0 for v in value)
     allowed = "two finite numbers" + (" > 0" if positive else " >= 0" if nonneg else "")
-    _require(ok, f"{type(obj).__name__}.{name}", allowed, value)
+    require(ok, f"{type(obj).__name__}.{name}", allowed, value)
 
 
 def _matrix22(obj, name: str):
     value = getattr(obj, name)
     ok = (isinstance(value, (tuple, list)) and len(value) == 2
           and all(isinstance(r, (tuple, list)) and len(r) == 2
-                  and all(_is_finite_number(v) for v in r) for r in value))
-    _require(ok, f"{type(obj).__name__}.{name}", "a 2x2 nested tuple of finite numbers", value)
+                  and all(_finite(v) for v in r) for r in value))
+    require(ok, f"{type(obj).__name__}.{name}", "a 2x2 nested tuple of finite numbers", value)
 
 
 def trig_for(*xs) -> tuple[Callable, Callable]:
-    """Return ``(sin, cos)`` suited to the scalar types of ``xs``.
-
-    Floats (and ints) get :func:`math.sin`/:func:`math.cos` (about 5 times faster than
-    :mod:`pydrake.math` on floats); AutoDiffXd and Expression get :mod:`pydrake.math`.
-    """
-    if all(isinstance(x, (float, int)) for x in xs):
-        return math.sin, math.cos
-    return drake_math.sin, drake_math.cos
+    """``(sin, cos)`` of :func:`biped_zmp.util.scalar.ops_for` for the scalar types of ``xs``."""
+    ops = ops_for(*xs)
+    return ops.sin, ops.cos
 
 
 class MotorTerms(NamedTuple):
@@ -142,7 +81,8 @@ class MotorTerms(NamedTuple):
 
 @dataclass(frozen=True)
 class EstimatedMotorModel:
-    """The paper's printed estimate of eq. 3 (section 8); defaults are the printed numbers.
+    """The printed estimate of eq. 3 (Caballero et al. 2004, sec. 8); defaults are the printed
+    numbers.
 
     Parameters
     ----------
@@ -171,9 +111,9 @@ class EstimatedMotorModel:
     """
 
     torque_to_voltage_V_per_N_m: float = 200.25
-    gear_ratio: float = 236.0
-    motor_centre_rad: tuple[float, float] = (50.0, 270.0)
-    joint_amplitude_rad: tuple[float, float] = (1.0 / 6.0, 1.0 / 2.0)
+    gear_ratio: float = GEAR_RATIO
+    motor_centre_rad: tuple[float, float] = MOTOR_CENTRE_RAD
+    joint_amplitude_rad: tuple[float, float] = JOINT_AMPLITUDE_RAD
     reflected_link_inertia_kg_m2: tuple[tuple[float, float], tuple[float, float]] = (
         (1.0e-6, 1.7e-6), (1.7e-6, 3.0e-6))
     rotor_inertia_kg_m2: float = 2.6e-6
@@ -187,13 +127,9 @@ class EstimatedMotorModel:
     def __post_init__(self):
         cls = type(self).__name__
         for name in ("torque_to_voltage_V_per_N_m", "gear_ratio"):
-            value = getattr(self, name)
-            _require(_is_finite_number(value) and value > 0, f"{cls}.{name}",
-                     "a finite number > 0", value)
+            check_positive(f"{cls}.{name}", getattr(self, name))
         for name in ("rotor_inertia_kg_m2", "damping_V_s_per_rad"):
-            value = getattr(self, name)
-            _require(_is_finite_number(value) and value >= 0, f"{cls}.{name}",
-                     "a finite number >= 0", value)
+            check_non_negative(f"{cls}.{name}", getattr(self, name))
         _pair(self, "motor_centre_rad")
         _pair(self, "joint_amplitude_rad", positive=True)
         _pair(self, "gravity_torque_N_m")
@@ -203,19 +139,18 @@ class EstimatedMotorModel:
         # Psi_hat must stay positive definite for every gamma: the rotor term must be > 0
         # or the link block positive definite.  Checking the rotor term is enough for the
         # printed numbers and simple to state.
-        _require(self.rotor_inertia_kg_m2 > 0, f"{cls}.rotor_inertia_kg_m2",
-                 "> 0 (keeps Psi_hat positive definite at the toggle points)",
-                 self.rotor_inertia_kg_m2)
+        require(self.rotor_inertia_kg_m2 > 0, f"{cls}.rotor_inertia_kg_m2",
+                "> 0 (keeps Psi_hat positive definite at the toggle points)",
+                self.rotor_inertia_kg_m2)
 
     # ------------------------------------------------------------------ helpers
-    def scaled_inertia(self, factor: float) -> "EstimatedMotorModel":
+    def scaled_inertia(self, factor: float) -> EstimatedMotorModel:
         """A copy whose whole Psi (rotor and link terms) is multiplied by ``factor``.
 
         Used by the sampling analysis (an inertia larger than printed); Upsilon and Delta are
         unchanged.
         """
-        _require(_is_finite_number(factor) and factor > 0, "factor", "a finite number > 0",
-                 factor)
+        check_positive("factor", factor)
         m = self.reflected_link_inertia_kg_m2
         return dataclasses.replace(
             self,
@@ -290,8 +225,8 @@ class EstimatedMotorModel:
     def quadratic_matrix(self, gamma: Sequence) -> np.ndarray:
         """Upsilon_hat(gamma) [V s^2/rad^2], 2x2; multiplies ``[g1dot^2, g2dot^2]``.
 
-        Reproduced with the printed sign (see the module docstring: the derivative of the
-        sine reading would give the opposite sign).
+        Reproduced with the printed sign (the derivative of the sine reading would give the
+        opposite sign; see ``docs/estimated_model.md``).
         """
         t = self.motor_terms(gamma[0], gamma[1])
         return self._array([t.ups11, t.ups12, t.ups21, t.ups22], (2, 2))
