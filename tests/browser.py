@@ -12,7 +12,7 @@ self-contained page requests only ``file:``, ``data:`` and ``blob:`` URLs).
 :func:`screenshot` is the one-shot ``--screenshot`` command line, with console errors scanned
 from stderr.
 
-Flags are the ones this machine needs (issue 8): ``--headless --no-sandbox --disable-gpu
+Flags are the ones this machine needs: ``--headless --no-sandbox --disable-gpu
 --disable-quic --no-first-run --disable-background-networking --disable-component-update
 --disable-sync`` and a fresh ``--user-data-dir``.  WebGL then runs on SwiftShader (software).
 """

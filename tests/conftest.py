@@ -1,11 +1,11 @@
-import os
-
-os.environ.setdefault("MPLBACKEND", "Agg")
-
+"""Test-session settings: files-only matplotlib, and garbage collected on the main thread."""
 
 import gc
+import os
 
 import pytest
+
+os.environ.setdefault("MPLBACKEND", "Agg")  # before any test module imports matplotlib
 
 
 @pytest.fixture(autouse=True, scope="module")

@@ -1,29 +1,31 @@
-"""Validation everywhere (issue 7, item 4): a table of bad inputs, each rejected with the
-expected exception type and a message that names the field; the CLI turns user errors into
-one line on stderr and exit code 2, with no traceback."""
+"""Validation everywhere: a table of bad inputs, each rejected with the expected exception
+type and a message that names the field; the CLI turns user errors into one line on stderr
+and exit code 2, with no traceback."""
 
 import math
 
 import control as ct
 import pytest
 
-from biped_zmp.paper import equations as pm
-from biped_zmp.simulation.batch import BatchCascade
-from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign, sample_prototypes
-from biped_zmp.simulation.cascade import CascadeConfig
-from biped_zmp.model.disturbances import FootLoad, PlatformProfile, PlatformSinusoid, PlatformStep
-from biped_zmp.simulation.faults import (EndStopFault, FaultSpec, LoadCellFault, LoadCellFaultInjector,
-                              MotorVoltageFault, PlausibilityParams)
-from biped_zmp.design.hinf import MixedSensitivityWeights, validate_weights
+from biped_zmp.cli.main import main as cli_main
 from biped_zmp.control.inner_loop import SlidingModeGains
-from biped_zmp.simulation.monitors import GuardedSignal, NumericalGuard, RunOutcome, TippingParams
-from biped_zmp.model.params import (EndStopParams, FootParams, JointComplianceParams, LinkParams,
-                              MotorParams, PlatformParams, PrototypeParams)
+from biped_zmp.control.zmp_controller import ZmpControllerParams
+from biped_zmp.design.hinf import MixedSensitivityWeights, validate_weights
 from biped_zmp.design.reduction import stochastic_balanced_truncation
+from biped_zmp.experiments.campaign import (CampaignSpec, ParameterRanges, run_campaign,
+                                            sample_prototypes)
+from biped_zmp.experiments.faults import EndStopFault, FaultSpec, MotorVoltageFault
 from biped_zmp.experiments.scenarios import FootLoadSpec, Scenario
+from biped_zmp.model.disturbances import FootLoad, PlatformProfile, PlatformSinusoid, PlatformStep
+from biped_zmp.model.params import (EndStopParams, FootParams, JointComplianceParams, LinkParams,
+                                    MotorParams, PlatformParams, PrototypeParams)
+from biped_zmp.model.sensor_faults import LoadCellFault, LoadCellFaultInjector, PlausibilityParams
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.smart import SmartLinkageParams
-from biped_zmp.control.zmp_controller import ZmpControllerParams
+from biped_zmp.paper import equations as pm
+from biped_zmp.simulation.batch import BatchCascade
+from biped_zmp.simulation.cascade import CascadeConfig
+from biped_zmp.simulation.monitors import GuardedSignal, NumericalGuard, RunOutcome, TippingParams
 
 _WG = pm.uncertainty_weight_wg()
 _WP = ct.tf([0.5, 4.0], [1.0, 0.02])
@@ -115,7 +117,7 @@ BAD_INPUTS = [
      "controller"),
     ("scenario_load_position", lambda: FootLoadSpec(position_m=0.5).validate(
         "load", 5.0, FootParams()), ValueError, "position_m"),
-    # Faults and monitors (this issue).
+    # Faults and monitors.
     ("fault_cell", lambda: LoadCellFault(cell="middle"), ValueError, "cell"),
     ("fault_kind", lambda: LoadCellFault(kind="melt"), ValueError, "kind"),
     ("fault_burst_without_end", lambda: LoadCellFault(kind="noise_burst"), ValueError,
@@ -171,7 +173,7 @@ def test_bad_input_is_rejected_naming_the_field(make, kind, field):
     assert field in str(info.value), str(info.value)
 
 
-# Fields the issue-7 cascade integration validates (skipped until it is applied).
+# Fields of the cascade's fault and monitor integration.
 _INTEGRATED = [
     ("cascade_faults", lambda: CascadeConfig(faults=["dropout"]), "faults"),
     ("cascade_fault_response", lambda: CascadeConfig(fault_response="panic"), "fault_response"),
@@ -195,8 +197,6 @@ def _bad_fault():
     return f
 
 
-@pytest.mark.skipif(not hasattr(CascadeConfig(), "faults"),
-                    reason="cascade integration of biped_zmp.simulation.monitors/faults not applied yet")
 @pytest.mark.parametrize("make, field", [row[1:] for row in _INTEGRATED],
                          ids=[row[0] for row in _INTEGRATED])
 def test_integrated_cascade_fields_are_validated(make, field):
@@ -206,20 +206,6 @@ def test_integrated_cascade_fields_are_validated(make, field):
 
 
 # ------------------------------------------------------------------ the CLI
-def _cli_main():
-    """The entry point: ``biped_zmp.cli.main.main`` once it runs through
-    :mod:`biped_zmp.cli.arguments` (one-line argparse errors, the full ``campaign``
-    subcommand), else :func:`biped_zmp.cli.arguments.main` (what it will become)."""
-    import inspect
-
-    from biped_zmp.cli import main as cli
-    from biped_zmp.cli import arguments as validation_cli
-
-    if "validation_cli" in inspect.getsource(cli):
-        return cli.main
-    return validation_cli.main
-
-
 CLI_BAD = [
     ("unknown_command", ["frobnicate"], "frobnicate"),
     ("unknown_option", ["loadstep", "--colour", "red"], "--colour"),
@@ -245,7 +231,7 @@ CLI_BAD = [
                          ids=[row[0] for row in CLI_BAD])
 def test_cli_user_error_is_one_line_and_exit_code_2(argv, field, tmp_path, capsys):
     argv = [a.replace("{tmp}", str(tmp_path / "out")) for a in argv]
-    code = _cli_main()(argv)
+    code = cli_main(argv)
     captured = capsys.readouterr()
     assert code == 2
     lines = captured.err.strip().splitlines()
@@ -256,7 +242,7 @@ def test_cli_user_error_is_one_line_and_exit_code_2(argv, field, tmp_path, capsy
 
 
 def test_cli_campaign_spec_mismatch_is_a_user_error(tmp_path, capsys):
-    main = _cli_main()
+    main = cli_main
     out = str(tmp_path / "c")
     args = ["campaign", "--scenarios", "E1", "--samples", "1", "--duration", "0.05",
             "--noise-max", "0", "--workers", "1", "--no-figure", "--quiet", "--out", out]

@@ -1,9 +1,10 @@
-"""The fast paths of issue 6 against the reference path, and the benchmark harness.
+"""The fast simulation paths against the reference path, and the benchmark harness.
 
-Reference: the Drake diagram of :func:`biped_zmp.simulation.cascade.build_cascade_diagram` (fixed-step
-RK3, Python LeafSystems).  Fast paths: the C++ variant (:mod:`biped_zmp.simulation.cxx`), the batch
-path in floats and vectorised (:mod:`biped_zmp.simulation.batch`), and the python-control peer
-(``benchmarks/peer_python_control.py``).
+Reference: the Drake diagram of :func:`biped_zmp.simulation.cascade.build_cascade_diagram`
+(fixed-step RK3, Python LeafSystems).  Fast paths: the C++ variant
+(:mod:`biped_zmp.simulation.cxx`), the batch path in floats and vectorised
+(:mod:`biped_zmp.simulation.batch`), and the python-control peer
+(:mod:`biped_zmp.bench.peer_python_control`).
 
 Stated tolerance (as in tests/test_batch.py): the saturated relay inner loop amplifies a
 roundoff difference about 12-fold per unsaturated sample (spectral radius 11.9), so paths
@@ -14,18 +15,30 @@ afterwards statistically: the filtered ZMP within 3 % of the disturbance.  Paths
 same arithmetic (batch in floats and vectorised) agree to 1e-9 for EXACT_WINDOW_S.
 """
 
-import importlib.util
+import dataclasses
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
+import control as ct
 import numpy as np
 import pytest
+from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
+from pydrake.systems.analysis import Simulator
 
-from biped_zmp.simulation.batch import BatchCascade, simulate_batch
-from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.bench.benchmarks import (TARGETS, identification_sweep, perturbed_configs,
+                                        plan_sweep, run_benchmarks, sweep_windows)
+from biped_zmp.bench.peer_python_control import run_peer
+from biped_zmp.control.inner_loop import SlidingModeController
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.plant import _Constants, evaluate_prototype, static_equilibrium_state
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
+from biped_zmp.simulation.batch import BatchCascade, simulate_batch
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.sysid import identification
 
 LOAD_TIME_S = 0.05
 EXACT_WINDOW_S = 0.085
@@ -55,9 +68,6 @@ def _before_load(t):
 def test_float_path_of_evaluate_prototype_equals_generic_path():
     """The plant's float fast path (Python floats, plain branches) against the same function
     on AutoDiffXd (pydrake.math, where_greater): the same operations, the same values."""
-    from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
-    from biped_zmp.model.plant import _Constants, evaluate_prototype, static_equilibrium_state
-
     p = PrototypeParams()
     K = _Constants(p)
     rng = np.random.default_rng(3)
@@ -75,8 +85,7 @@ def test_float_path_of_evaluate_prototype_equals_generic_path():
 
 # ------------------------------------------------------------------------- C++ variant
 def test_symbolic_estimator_equals_python_estimator():
-    from biped_zmp.simulation.cxx import ESTIMATOR_OUTPUTS, symbolic_estimator
-    from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
+    from biped_zmp.simulation.cxx import ESTIMATOR_OUTPUTS, symbolic_estimator  # compiles
 
     est = ForceSensorZmpEstimator(ForceSensorParams(), initial_cell_forces_N=(140.0, 150.0))
     cxx = symbolic_estimator(est)
@@ -103,9 +112,7 @@ def test_symbolic_estimator_equals_python_estimator():
 
 
 def test_symbolic_sliding_mode_law_equals_control():
-    from pydrake.systems.analysis import Simulator
-    from biped_zmp.simulation.cxx import symbolic_sliding_mode
-    from biped_zmp.control.inner_loop import SlidingModeController
+    from biped_zmp.simulation.cxx import symbolic_sliding_mode  # compiles
 
     smc = SlidingModeController()
     cxx = symbolic_sliding_mode(smc)
@@ -129,7 +136,7 @@ def test_symbolic_sliding_mode_law_equals_control():
 def test_cxx_cascade_matches_reference_diagram(reference):
     """Same loop, ports, loggers and time grid; same trajectory to 1e-9 until the load sets
     the relay loop chattering, then statistically (stated tolerance above)."""
-    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx
+    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx  # compiles
 
     fast = build_cascade_diagram_cxx(_config()).simulate(1.0)
     np.testing.assert_array_equal(fast.t, reference.t)
@@ -145,7 +152,7 @@ def test_cxx_cascade_matches_reference_diagram(reference):
 
 
 def test_cxx_cascade_rejects_noise():
-    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx
+    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx  # compiles
 
     with pytest.raises(ValueError, match="force_noise_std_N"):
         build_cascade_diagram_cxx(_config(force_noise_std_N=1.0))
@@ -172,8 +179,6 @@ def test_scalar_and_vectorized_batch_agree_and_match_drake(reference):
 
 def test_vectorized_copies_do_not_interact():
     base = PrototypeParams()
-    import dataclasses
-
     configs = [_config(prototype=dataclasses.replace(
         base, trunk=dataclasses.replace(base.trunk, mass_kg=m))) for m in (3.0, 3.3, 2.7)]
     together = BatchCascade(configs).simulate(0.06, mode="vectorized")
@@ -206,8 +211,6 @@ def test_excited_batch_scalar_equals_vectorized():
 
 
 def test_perturbed_configs_are_seeded_and_within_spread():
-    from biped_zmp.bench.benchmarks import perturbed_configs
-
     a, b = perturbed_configs(5, seed=4), perturbed_configs(5, seed=4)
     base = PrototypeParams()
     for ca, cb in zip(a, b):
@@ -218,8 +221,6 @@ def test_perturbed_configs_are_seeded_and_within_spread():
 
 
 def test_simulate_batch_two_workers_equals_one():
-    from biped_zmp.bench.benchmarks import perturbed_configs
-
     configs = perturbed_configs(4, seed=1)
     one = simulate_batch(configs, 0.02, workers=1, mode="vectorized")
     two = simulate_batch(configs, 0.02, workers=2, mode="vectorized")
@@ -227,16 +228,8 @@ def test_simulate_batch_two_workers_equals_one():
 
 
 # ------------------------------------------------------------------------ the peer (b)
-def _peer():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "peer_python_control.py"
-    spec = importlib.util.spec_from_file_location("peer_python_control", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_python_control_peer_matches_reference(reference):
-    t, zmp, states = _peer().run_peer(1.0, _config())
+    t, zmp, states = run_peer(1.0, _config())
     np.testing.assert_allclose(t, reference.t, rtol=0, atol=1e-12)
     early = _before_load(t)
     np.testing.assert_allclose(states[:, early], reference["state"][:, early], rtol=1e-9,
@@ -246,8 +239,6 @@ def test_python_control_peer_matches_reference(reference):
 
 # -------------------------------------------------------------------- the sweep (c)
 def test_sweep_plan_covers_every_point_once():
-    from biped_zmp.bench.benchmarks import plan_sweep, sweep_windows
-
     w = np.logspace(-1, math.log10(30.0), 20)
     windows = sweep_windows(w)
     for (t0, n, t1), wi in zip(windows, w):
@@ -266,9 +257,6 @@ def test_quick_sweep_reads_eq9_at_low_frequency():
     """At 2 rad/s and small amplitude the inner loop follows (servo ~ 1) and the plant's
     response is eq. 9's within 10 % (README: model within 0.1 dB of eq. 9 up to 2 rad/s,
     the ankle coupling adds a few per cent at small amplitude)."""
-    import control as ct
-    from biped_zmp.bench.benchmarks import identification_sweep
-
     sweep = identification_sweep((20.0, 100.0), [2.0, 30.0], workers=1, settle_time_s=1.0,
                                  min_measure_time_s=1.0)
     assert sweep["points"] == 4 and len(sweep["rows"]) == 4
@@ -284,8 +272,6 @@ def test_quick_sweep_reads_eq9_at_low_frequency():
 
 # ------------------------------------------------------------------ the harness itself
 def test_run_benchmarks_quick_writes_json(tmp_path):
-    from biped_zmp.bench.benchmarks import TARGETS, run_benchmarks
-
     out = tmp_path / "bench.json"
     report = run_benchmarks(out, quick=True, parts="ab", print_table=False)
     data = json.loads(out.read_text())
@@ -304,9 +290,6 @@ def test_batch_sweep_point_matches_drake_identification_experiment():
     (C++ Sine set point, fixed-step RK2): the same G_ref and G_motor within 0.5 % and 0.3 deg
     (the integrators differ; identification.py measured RK2 against error control to 1.5e-3).
     On the full default sweep the two agree at 0.1 rad/s to 0.01 dB and 0.1 deg."""
-    identification = pytest.importorskip("biped_zmp.sysid.identification")
-    from biped_zmp.bench.benchmarks import identification_sweep
-
     a, w = 50.0, 5.0
     cfg = identification.SineExperimentConfig(amplitudes_motor_rad=(a,),
                                               frequencies_rad_s=(w,), settle_time_s=1.0,
@@ -319,3 +302,21 @@ def test_batch_sweep_point_matches_drake_identification_experiment():
                          (complex(*row["g_motor"]), drake.g_motor)):
         assert abs(abs(mine) / abs(theirs) - 1) < 5e-3
         assert abs(np.degrees(np.angle(mine / theirs))) < 0.3
+
+
+def test_benchmark_scripts_are_thin_wrappers_of_the_package(tmp_path):
+    """benchmarks/*.py run the installed package (no file of the source tree is loaded by
+    path): run.py is ``biped-zmp bench``, peer_python_control.py times the peer."""
+    root = Path(__file__).resolve().parents[1]
+    opts = dict(cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    peer = subprocess.run([sys.executable, str(root / "benchmarks" / "peer_python_control.py"),
+                           "0.05"], **opts)
+    assert peer.returncode == 0, peer.stderr
+    assert "python-control peer: 0.05 s simulated" in peer.stdout
+    run = subprocess.run([sys.executable, str(root / "benchmarks" / "run.py"), "--quick",
+                          "--parts", "b", "--out", str(tmp_path / "bench")], **opts)
+    assert run.returncode == 0, run.stderr
+    assert "b_peer_rtf" in run.stdout
+    assert json.loads((tmp_path / "bench" / "bench.json").read_text())["figures"]["b_peer_rtf"]
+    for path in (root / "biped_zmp" / "bench").glob("*.py"):
+        assert "spec_from_file_location" not in path.read_text(), path

@@ -1,16 +1,28 @@
-"""report.html and the cascade diagram SVG (issue 8, items 2-4)."""
+"""report.html and the cascade diagram SVG (biped_zmp.report.html_report, diagram_svg)."""
 
 import os
 import re
 from pathlib import Path
 
+import matplotlib
+import numpy as np
 import pytest
+from matplotlib.figure import Figure
 
-from biped_zmp.report.diagram_svg import (GraphvizNotFound, diagram_svg, ensure_graphviz, hide_systems,
-                                   inline_svg)
-from biped_zmp.report.html_report import claim_rows, verdict_class, write_report_html
+import biped_zmp.report.diagram_svg as ds
+from biped_zmp.model.disturbances import FootLoad
+from biped_zmp.report.diagram_svg import (GraphvizNotFound, describe_systems, diagram_svg,
+                                          ensure_graphviz, hide_systems, inline_svg,
+                                          write_graphviz)
+from biped_zmp.report.figures import save_figure
+from biped_zmp.report.html_report import (claim_rows, verdict_class, write_report_bundle,
+                                          write_report_html)
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 
-import browser
+import browser  # tests/browser.py: headless Chromium
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
 
 FAKE_CLAIMS = [
     {"id": "e1.settling", "claim": "The ZMP settles within 2 s after a 1 kg load step",
@@ -49,8 +61,6 @@ def test_claim_rows_accept_the_shapes_in_use():
 
 
 def test_ensure_graphviz_explains_when_it_cannot_install(monkeypatch):
-    import biped_zmp.report.diagram_svg as ds
-
     monkeypatch.setattr(ds, "find_dot", lambda: None)
     with pytest.raises(GraphvizNotFound, match="apt-get install -y graphviz"):
         ensure_graphviz(install=False)
@@ -62,8 +72,6 @@ def cascade_svg(tmp_path_factory):
         ensure_graphviz()
     except GraphvizNotFound as error:
         pytest.skip(str(error))
-    from biped_zmp.simulation.cascade import build_cascade_diagram
-
     path = tmp_path_factory.mktemp("diagram") / "cascade.svg"
     return diagram_svg(build_cascade_diagram().diagram, path, max_depth=1,
                        title="biped_zmp cascade", hide="^log_")
@@ -81,8 +89,6 @@ def test_diagram_svg_draws_the_cascade(cascade_svg):
 
 
 def test_hide_systems_drops_nodes_and_their_edges():
-    from biped_zmp.simulation.cascade import build_cascade_diagram
-
     dot = build_cascade_diagram().diagram.GetGraphvizString(max_depth=1)
     hidden = hide_systems(dot, "^log_")
     assert dot.count("VectorLogSink") == 12 and "VectorLogSink" not in hidden
@@ -92,12 +98,6 @@ def test_hide_systems_drops_nodes_and_their_edges():
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory, cascade_svg):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
     out = tmp_path_factory.mktemp("report")
     fig, ax = plt.subplots(figsize=(6, 3))
     t = np.linspace(0, 5, 200)
@@ -149,10 +149,6 @@ def test_report_renders_in_headless_chromium(report, tmp_path_factory):
 
 
 def test_write_report_bundle(tmp_path):
-    from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
-    from biped_zmp.model.disturbances import FootLoad
-    from biped_zmp.report.html_report import write_report_bundle
-
     cascade = build_cascade_diagram(CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.2)]))
     log = cascade.simulate(0.5)
     lines = []
@@ -164,3 +160,33 @@ def test_write_report_bundle(tmp_path):
     assert "href='animations/E1_load_step_closed.html'" in text
     assert ("diagram" in written) == ("<svg" in text)
     assert any("report.html" in line for line in lines)
+
+
+def test_experiment_heading_names_the_paper_figure(tmp_path):
+    metrics = {"experiments": {"e1_load_steps": {"experiment": "E1", "paper_figure": 21,
+                                                 "claims": FAKE_CLAIMS}}}
+    text = write_report_html(tmp_path, metrics).read_text()
+    assert "(E1; paper Fig. 21)" in text and "paper 21" not in text
+
+
+def test_save_figure_writes_png_and_svg_and_closes(tmp_path):
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    paths = save_figure(fig, tmp_path / "a", "line")
+    assert [p.name for p in paths] == ["line.png", "line.svg"]
+    assert all(p.stat().st_size > 1000 for p in paths)
+    assert not plt.fignum_exists(fig.number)  # pyplot's figure is closed
+    bare = Figure()
+    bare.subplots().plot([0, 1])
+    assert [p.suffix for p in save_figure(bare, tmp_path, "bare")] == [".png", ".svg"]
+    assert not bare.axes  # a bare Figure is cleared
+
+
+def test_describe_and_write_graphviz(tmp_path, monkeypatch):
+    diagram = build_cascade_diagram().diagram
+    lines = describe_systems(diagram)
+    plant = next(line for line in lines if line.startswith("biped_plant"))
+    assert "in: motor_voltage_V[2]" in plant and "load_cell_forces[2]" in plant
+    monkeypatch.setattr(ds, "find_dot", lambda: None)  # without Graphviz: the DOT file only
+    (dot,) = write_graphviz(diagram, tmp_path, "cascade", hide="^log_")
+    assert dot.name == "cascade.dot" and "VectorLogSink" not in dot.read_text()

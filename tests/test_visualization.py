@@ -1,19 +1,23 @@
-"""The prototype's visualization model and its HTML animation (issue 8, items 1 and 4)."""
+"""The prototype's visualization model and its HTML animation (biped_zmp.report.visualization)."""
 
 import os
 import re
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from pydrake.multibody.plant import MultibodyPlant
 
-from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.disturbances import FootLoad
+from biped_zmp.model.params import LinkParams, PrototypeParams
 from biped_zmp.report.visualization import (LOAD_HOVER_M, PROTOTYPE_URDF_PATH, add_prototype,
-                                     animate_log, joint_positions, prototype_urdf,
-                                     smart_drawings)
+                                            animate_log, joint_positions, prototype_urdf,
+                                            smart_drawings)
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 
-import browser
+import browser  # tests/browser.py: headless Chromium
 
 
 def _screenshot_dir(tmp_path_factory):
@@ -28,16 +32,11 @@ def _screenshot_dir(tmp_path_factory):
 @pytest.fixture(scope="module")
 def load_step_log():
     """A short closed-loop run: 1 kg placed at the foot front at 0.5 s, 2 s."""
-    from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
-    from biped_zmp.model.disturbances import FootLoad
-
     cfg = CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.5)])
     return build_cascade_diagram(cfg).simulate(2.0)
 
 
 def _plant(params=None):
-    from pydrake.multibody.plant import MultibodyPlant
-
     plant = MultibodyPlant(time_step=0.0)
     add_prototype(plant, params)
     plant.Finalize()
@@ -60,8 +59,6 @@ def test_model_parses_with_the_expected_joints():
 
 
 def test_other_geometry_generates_a_model():
-    from biped_zmp.model.params import LinkParams
-
     p = PrototypeParams().replace(trunk=LinkParams(3.0, 0.40, 0.05, 0.008))
     assert "0.4" in prototype_urdf(p)
     assert _plant(p).num_positions() == 15
@@ -138,8 +135,6 @@ def test_model_linkages_close_in_3d(load_step_log):
 
 @pytest.fixture(scope="module")
 def animation(load_step_log, tmp_path_factory):
-    import time
-
     path = tmp_path_factory.mktemp("anim") / "load_step.html"
     t0 = time.perf_counter()
     animate_log(load_step_log, None, path)

@@ -1,0 +1,1 @@
+"""Benchmarks: how fast the cascade simulates on each path, against a python-control peer."""

@@ -1,35 +1,22 @@
-"""Benchmarks of issue 6: how fast the cascade simulates, on every path it has.
+"""Benchmarks: how fast the cascade simulates, on every path it has.
 
-:func:`run_benchmarks` measures in one run and writes ``bench.json``:
+:func:`run_benchmarks` measures, prints a table and writes ``bench.json``:
 
-a. the E1 closed loop (1 kg at the foot front at t = 1 s), 20 s simulated, full cascade:
-   real-time factor (simulated / wall seconds) of
+a. the E1 closed loop on the reference Drake diagram, its C++ variant and the scalar batch
+   path (real-time factors);
+b. the same loop as a python-control ``nlsys`` interconnection
+   (:mod:`biped_zmp.bench.peer_python_control`) and the ratios a/b;
+c. the identification sweep on the batch path, planned over the worker processes;
+d. 200 perturbed closed-loop E1 runs with :func:`biped_zmp.simulation.batch.simulate_batch`;
+e. ``biped-zmp reproduce`` end to end.
 
-   * the reference Drake diagram (:func:`biped_zmp.simulation.cascade.build_cascade_diagram`, fixed-step
-     RK3 at 0.9 ms, Python plant, estimator, inner and outer loop),
-   * the same diagram with the C++ estimator, sliding-mode law and sources
-     (:func:`biped_zmp.simulation.cxx.build_cascade_diagram_cxx`),
-   * the batched path on one copy in Python floats (:class:`biped_zmp.simulation.batch.BatchCascade`,
-     ``mode="scalar"``);
-b. the same loop as a python-control ``nlsys`` interconnection simulated with
-   ``input_output_response`` (``benchmarks/peer_python_control.py``) and the ratios a/b;
-c. the identification sweep (3 amplitudes x 20 log-spaced frequencies over 0.1-30 rad/s, trunk
-   set point ``centre + A sin(w t)``, outer loop off) on the batch path, planned over the
-   worker processes by duration (:func:`identification_sweep`): wall seconds;
-d. 200 perturbed closed-loop E1 runs of 10 s (trunk mass, leg inertia, motor friction within
-   +-10 %, seeded) with :func:`biped_zmp.simulation.batch.simulate_batch` on 2 workers: simulated
-   copy-seconds per wall second;
-e. ``biped-zmp reproduce --out DIR`` end to end: wall seconds.
-
-Timings repeat (``repeats``) and report the best, the spread and the CPU time of the
-measuring process: other jobs on the machine inflate wall times, and the load average is
-recorded with every figure.
+What each measures, the targets and where the time goes: ``docs/speed.md``.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
+import io
 import math
 import os
 import platform
@@ -38,11 +25,26 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+import control
 import numpy as np
 
-#: The issue's targets on a 2-core machine.
+from biped_zmp.bench.peer_python_control import e1_config, run_peer
+from biped_zmp.control.inner_loop import SlidingModeGains
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.simulation.batch import BatchCascade, simulate_batch
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.sysid.identification import extract_harmonic
+from biped_zmp.util.jsonio import write_json
+
+__all__ = ["TARGETS", "VECTOR_STEP_S", "VECTOR_COPY_S", "SCALAR_COPY_S", "e1_config",
+           "machine_info", "timed", "bench_e1", "bench_peer", "sweep_windows", "plan_sweep",
+           "identification_sweep", "perturbed_configs", "bench_batch", "bench_reproduce",
+           "profile_e1", "run_benchmarks", "format_table"]
+
+#: The targets on a 2-core machine (docs/speed.md).
 TARGETS = {
     "a_e1_real_time_factor": (">=", 25.0),
     "a_over_b": (">=", 30.0),
@@ -59,28 +61,16 @@ VECTOR_COPY_S = 4e-6
 SCALAR_COPY_S = 80e-6
 
 
-def e1_config(**changes):
-    """Experiment E1: 1 kg placed at the foot front (0.09 m) at t = 1 s, closed loop."""
-    from biped_zmp.simulation.cascade import CascadeConfig
-    from biped_zmp.model.disturbances import FootLoad
-
-    return CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 1.0)], **changes)
-
-
 def machine_info() -> dict:
-    import control
-    import numpy
-    import pydrake
-
+    """Cores, Python and library versions, platform: recorded with every timing."""
     try:
-        from importlib.metadata import version
         drake_version = version("drake")
-    except Exception:  # pragma: no cover
-        drake_version = getattr(pydrake, "__version__", "unknown")
+    except PackageNotFoundError:  # pragma: no cover - pydrake built from source
+        drake_version = "unknown"
     return {
         "cores": os.cpu_count(),
         "python": platform.python_version(),
-        "numpy": numpy.__version__,
+        "numpy": np.__version__,
         "drake": drake_version,
         "control": control.__version__,
         "platform": platform.platform(),
@@ -115,9 +105,7 @@ def timed(fn, repeats: int = 3) -> dict:
 def bench_e1(duration_s: float = 20.0, repeats: int = 3) -> dict:
     """(a): the E1 closed loop on the reference Drake diagram, the C++ variant and the
     scalar batch path; real-time factors from the best wall time (and from CPU time)."""
-    from biped_zmp.simulation.batch import BatchCascade
-    from biped_zmp.simulation.cascade import build_cascade_diagram
-    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx
+    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx  # C++ variant: compiles
 
     config = e1_config()
     paths = {
@@ -137,25 +125,9 @@ def bench_e1(duration_s: float = 20.0, repeats: int = 3) -> dict:
     return results
 
 
-def _peer_module():
-    """``benchmarks/peer_python_control.py`` of the source tree (not installed)."""
-    import importlib.util
-
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "peer_python_control.py"
-    if not path.exists():
-        return None
-    spec = importlib.util.spec_from_file_location("peer_python_control", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def bench_peer(duration_s: float = 5.0, repeats: int = 2) -> dict | None:
-    """(b): the python-control peer of the E1 loop (None when the peer script is absent)."""
-    peer = _peer_module()
-    if peer is None:
-        return None
-    r = timed(lambda: peer.run_peer(duration_s), repeats)
+def bench_peer(duration_s: float = 5.0, repeats: int = 2) -> dict:
+    """(b): the python-control peer of the E1 loop (:func:`run_peer`)."""
+    r = timed(lambda: run_peer(duration_s), repeats)
     t, zmp, _ = r.pop("value")
     return dict(r, simulated_s=duration_s, real_time_factor=duration_s / r["best_wall_s"],
                 real_time_factor_cpu=duration_s / r["best_cpu_s"], final_zmp=float(zmp[-1]))
@@ -163,23 +135,9 @@ def bench_peer(duration_s: float = 5.0, repeats: int = 2) -> dict | None:
 
 # ---------------------------------------------------------------------------------- (c)
 def _harmonic(t, y, w, t_start, n_periods):
-    """Complex amplitude at w (least squares on 1, sin, cos, harmonics): the identification
-    module's :func:`extract_harmonic` when present, else a local projection."""
-    try:
-        from biped_zmp.sysid.identification import extract_harmonic
-    except ImportError:  # pragma: no cover - identification.py is another issue's module
-        extract_harmonic = None
-    if extract_harmonic is not None:
-        fit = extract_harmonic(t, y, w, t_start=t_start, n_periods=n_periods)
-        return fit.phasor, fit.fundamental_fraction
-    period = 2 * math.pi / w
-    m = (t >= t_start - 1e-12) & (t < t_start + n_periods * period - 1e-9)
-    tt, yy = t[m], y[m]
-    X = np.column_stack([np.ones_like(tt), np.sin(w * tt), np.cos(w * tt)])
-    coef, *_ = np.linalg.lstsq(X, yy, rcond=None)
-    ac = yy - coef[0]
-    frac = (abs(complex(coef[1], coef[2])) ** 2 / 2) / max(float(np.mean(ac ** 2)), 1e-300)
-    return complex(coef[1], coef[2]), min(frac, 1.0)
+    """Complex amplitude at ``w`` and the fundamental fraction (:func:`extract_harmonic`)."""
+    fit = extract_harmonic(t, y, w, t_start=t_start, n_periods=n_periods)
+    return fit.phasor, fit.fundamental_fraction
 
 
 def sweep_windows(frequencies, settle_time_s: float = 4.0, min_measure_time_s: float = 4.0):
@@ -243,9 +201,6 @@ def plan_sweep(points, workers: int, sample_period_s: float = 0.9e-3):
 
 def _sweep_job(args):
     mode, amps, freqs, duration, windows, sample_period_s = args
-    from biped_zmp.simulation.batch import BatchCascade
-    from biped_zmp.simulation.cascade import CascadeConfig
-
     t0, c0 = time.perf_counter(), time.process_time()
     # At least 100 log samples per period of the fastest excitation, at most 10 steps apart.
     every = int(min(10, max(1, math.floor(2 * math.pi / max(freqs) / (100 * sample_period_s)))))
@@ -287,8 +242,6 @@ def identification_sweep(amplitudes=(20.0, 50.0, 100.0), frequencies=None, *,
     processes.  Returns the complex responses ``g_ref`` (ZMP per trunk set point),
     ``g_motor`` (per measured trunk motor angle), ``servo``, and the timing.
     """
-    from biped_zmp.control.inner_loop import SlidingModeGains
-
     T = SlidingModeGains().sample_period_s
     if frequencies is None:
         frequencies = np.logspace(-1.0, math.log10(30.0), 20)
@@ -322,8 +275,6 @@ def identification_sweep(amplitudes=(20.0, 50.0, 100.0), frequencies=None, *,
 def perturbed_configs(n: int = 200, seed: int = 0, spread: float = 0.10):
     """E1 configs whose trunk mass, leg inertia and motor friction are scaled by independent
     uniform factors in [1 - spread, 1 + spread] (seeded)."""
-    from biped_zmp.model.params import PrototypeParams
-
     rng = np.random.default_rng(seed)
     base = PrototypeParams()
     configs = []
@@ -342,7 +293,7 @@ def perturbed_configs(n: int = 200, seed: int = 0, spread: float = 0.10):
 
 def _children_cpu_s() -> float:
     """CPU seconds of this process's terminated children (the pool workers)."""
-    import resource
+    import resource  # POSIX only: loaded where it is used
 
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
     return ru.ru_utime + ru.ru_stime
@@ -354,8 +305,6 @@ def bench_batch(n: int = 200, duration_s: float = 10.0, workers: int = 2, seed: 
 
     Besides the wall-clock rate, ``copy_s_per_worker_cpu_s`` divides the simulated copy-time
     by the workers' CPU seconds per worker: the rate an otherwise idle machine would give."""
-    from biped_zmp.simulation.batch import simulate_batch
-
     configs = perturbed_configs(n, seed)
     cpu = []
 
@@ -394,13 +343,10 @@ def bench_reproduce(repeats: int = 1) -> dict:
 def profile_e1(duration_s: float = 2.0, top: int = 25, which: str = "drake_reference") -> str:
     """cProfile of one E1 run (``drake_reference``, ``drake_cxx`` or ``batch_scalar``),
     sorted by internal time: where the time goes."""
-    import cProfile
-    import io
+    import cProfile  # profiling only
     import pstats
 
-    from biped_zmp.simulation.batch import BatchCascade
-    from biped_zmp.simulation.cascade import build_cascade_diagram
-    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx
+    from biped_zmp.simulation.cxx import build_cascade_diagram_cxx  # C++ variant: compiles
 
     config = e1_config()
     if which == "drake_reference":
@@ -430,8 +376,8 @@ def run_benchmarks(out: str | Path | None = "bench.json", *, quick: bool = False
                    parts: str = "abcde") -> dict:
     """Measure (a)-(e) (``parts`` picks some), print the table, write ``out`` (JSON).
 
-    ``quick``: short runs (smoke test, not the issue's figures): 2 s E1, 1 s peer, a 3 x 3
-    sweep at 2-30 rad/s with 0.5 s settling, 8 copies x 1 s, no reproduce.
+    ``quick``: short runs (a smoke test, not the figures of docs/speed.md): 2 s E1, 1 s
+    peer, a 3 x 3 sweep at 2-30 rad/s with 0.5 s settling, 8 copies x 1 s, no reproduce.
     """
     repeats = (1 if quick else 3) if repeats is None else repeats
     report = {"machine": machine_info(), "quick": quick, "load_start": _load(),
@@ -460,16 +406,15 @@ def run_benchmarks(out: str | Path | None = "bench.json", *, quick: bool = False
     if "b" in parts:
         peer = bench_peer(1.0 if quick else 5.0, max(1, min(repeats, 2)))
         det["b_peer"] = peer
-        if peer is not None:
-            fig("b_peer_rtf", peer["real_time_factor"], "simulated s / wall s",
-                f"{peer['simulated_s']:g} s, python-control nlsys interconnection, "
-                f"CPU-time RTF {peer['real_time_factor_cpu']:.2f}")
-            if "a" in parts:
-                for name, r in det["a_e1"].items():
-                    fig(f"a_over_b_{name}", r["real_time_factor"] / peer["real_time_factor"],
-                        "ratio", "real-time factors")
-                fig("a_over_b", figs["a_e1_real_time_factor"]["value"]
-                    / peer["real_time_factor"], "ratio", "fastest path over the peer")
+        fig("b_peer_rtf", peer["real_time_factor"], "simulated s / wall s",
+            f"{peer['simulated_s']:g} s, python-control nlsys interconnection, "
+            f"CPU-time RTF {peer['real_time_factor_cpu']:.2f}")
+        if "a" in parts:
+            for name, r in det["a_e1"].items():
+                fig(f"a_over_b_{name}", r["real_time_factor"] / peer["real_time_factor"],
+                    "ratio", "real-time factors")
+            fig("a_over_b", figs["a_e1_real_time_factor"]["value"]
+                / peer["real_time_factor"], "ratio", "fastest path over the peer")
     if "c" in parts:
         if quick:
             sweep = identification_sweep((20.0, 50.0, 100.0), [2.0, 8.0, 30.0],
@@ -494,26 +439,17 @@ def run_benchmarks(out: str | Path | None = "bench.json", *, quick: bool = False
         rep = bench_reproduce()
         det["e_reproduce"] = rep
         fig("e_reproduce_wall_s", rep["best_wall_s"], "wall s",
-            "biped-zmp reproduce --out DIR, fresh process (currently the load step only)")
+            "biped-zmp reproduce --out DIR --quiet, fresh process")
     report["load_end"] = _load()
     if print_table:
         print(format_table(report))
     if out is not None:
-        Path(out).write_text(json.dumps(report, indent=2, default=_json_default))
+        write_json(out, report)
     return report
 
 
-def _json_default(value):
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, complex):
-        return [value.real, value.imag]
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
 def format_table(report: dict) -> str:
+    """The figures of :func:`run_benchmarks` as a plain-text table, then the machine."""
     lines = [f"{'figure':34s} {'value':>10s}  {'unit':26s} {'target':>9s}  verdict"]
     for key, f in report["figures"].items():
         lines.append(f"{key:34s} {f['value']:10.3g}  {f['unit']:26s} {f.get('target', ''):>9s}"
@@ -523,31 +459,3 @@ def format_table(report: dict) -> str:
                  f"drake {m['drake']}, control {m['control']}; load {report['load_start']} -> "
                  f"{report.get('load_end')}")
     return "\n".join(lines)
-
-
-def main(argv=None) -> int:
-    """``biped-zmp bench`` / ``python benchmarks/run.py``: run, print the table, write JSON."""
-    import argparse
-
-    parser = argparse.ArgumentParser(
-        prog="biped-zmp bench", description="Benchmarks of issue 6: (a) E1 closed loop "
-        "real-time factors, (b) python-control peer and a/b, (c) identification sweep, "
-        "(d) 200-copy batch, (e) reproduce end to end; writes bench.json.")
-    parser.add_argument("--out", default="bench.json", help="JSON output (default bench.json)")
-    parser.add_argument("--quick", action="store_true",
-                        help="short smoke run (not the issue's figures)")
-    parser.add_argument("--repeats", type=int, default=None, help="timing repeats (default 3)")
-    parser.add_argument("--workers", type=int, default=2, help="processes for (c) and (d)")
-    parser.add_argument("--parts", default="abcde", help="which of a-e to run (default all)")
-    parser.add_argument("--profile", action="store_true",
-                        help="print a cProfile of a 2 s E1 run on each path instead")
-    args = parser.parse_args(argv)
-    if args.profile:
-        for which in ("drake_reference", "drake_cxx", "batch_scalar"):
-            print(f"===== {which} =====")
-            print(profile_e1(2.0, 20, which))
-        return 0
-    run_benchmarks(args.out, quick=args.quick, repeats=args.repeats, workers=args.workers,
-                   parts=args.parts)
-    print(f"wrote {args.out}")
-    return 0

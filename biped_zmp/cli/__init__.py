@@ -1,0 +1,1 @@
+"""The ``biped-zmp`` command line."""

@@ -12,12 +12,21 @@ import sys
 import time
 from pathlib import Path
 
+from biped_zmp import __version__
+from biped_zmp.bench.benchmarks import profile_e1, run_benchmarks
+from biped_zmp.cli import commands_campaign
+from biped_zmp.cli.arguments import (PROG, UsageError, finite_float, one_line_errors,
+                                     positive_float, positive_int, print_error)
+from biped_zmp.experiments.metrics import settling_time, stability_margin
+from biped_zmp.experiments.scenarios import list_scenarios, load_scenario
+from biped_zmp.model.disturbances import FootLoad
+from biped_zmp.pipeline import frequency
+from biped_zmp.pipeline.experiments import run_and_report
+from biped_zmp.pipeline.reproduce import reproduce
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.util.jsonio import to_jsonable, write_json
 
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
-    return value
+__all__ = ["EXAMPLES", "build_parser", "main"]
 
 
 def _say(args):
@@ -25,8 +34,7 @@ def _say(args):
 
 
 def cmd_reproduce(args) -> int:
-    from biped_zmp.pipeline.reproduce import reproduce
-
+    """``biped-zmp reproduce``: everything, then the claim count."""
     metrics = reproduce(args.out, jobs=args.jobs, quiet=args.quiet,
                         frequency=not args.no_frequency, animations=not args.no_animations)
     if not args.quiet:
@@ -37,29 +45,22 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from biped_zmp.experiments.runs import run_and_report
-    from biped_zmp.experiments.scenarios import load_scenario
-
+    """``biped-zmp simulate NAME``: one scenario, figures and metrics."""
     load_scenario(args.scenario)  # validates name or file first: a clear error, exit 2
     run_and_report(args.scenario, args.out, progress=_say(args), jobs=args.jobs)
     return 0
 
 
 def cmd_scenarios(args) -> int:
-    from biped_zmp.experiments.scenarios import list_scenarios, load_scenario
-
+    """``biped-zmp scenarios``: the shipped scenario names and their first description line."""
     for name in list_scenarios():
-        sset = load_scenario(name)
-        description = getattr(sset, "description", "") or ""
+        description = getattr(load_scenario(name), "description", "") or ""
         print(f"{name:28s} {description.splitlines()[0] if description else ''}")
     return 0
 
 
 def cmd_loadstep(args) -> int:
-    from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
-    from biped_zmp.model.disturbances import FootLoad
-    from biped_zmp.experiments.metrics import settling_time, stability_margin
-
+    """``biped-zmp loadstep``: one load step on the foot, open and closed loop."""
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     say = _say(args)
@@ -76,42 +77,38 @@ def cmd_loadstep(args) -> int:
                                                           t_start=1.0),
                          "final_zmp": float(z[-1]), "wall_s": time.perf_counter() - t0}
         say(f"{label}: {result[label]}")
-    (out / "metrics.json").write_text(json.dumps(result, indent=2, default=str))
-    say(f"wrote {out / 'metrics.json'}")
+    path = write_json(out / "metrics.json", result)
+    say(f"wrote {path}")
     return 0
 
 
-def _analysis(name):
-    def run(args) -> int:
-        from biped_zmp.pipeline import frequency as ac
+_ANALYSES = {"linearize": frequency.linearize_command, "identify": frequency.identify_command,
+             "nyquist": frequency.nyquist_command, "synthesize": frequency.synthesize_command}
 
-        fn = {"linearize": ac.linearize_command, "identify": ac.identify_command,
-              "nyquist": ac.nyquist_command, "synthesize": ac.synthesize_command}[name]
-        kwargs = {}
-        if name == "identify":
-            kwargs["quiet"] = args.quiet
-        result = fn(Path(args.out) / name, **kwargs)
-        if not args.quiet:
-            print(json.dumps(result, indent=1, default=str)[:4000])
-        return 0
 
-    return run
+def cmd_analysis(args) -> int:
+    """``biped-zmp linearize | identify | nyquist | synthesize``: into ``OUT/<command>``."""
+    kwargs = {"quiet": args.quiet} if args.command == "identify" else {}
+    result = _ANALYSES[args.command](Path(args.out) / args.command, **kwargs)
+    if not args.quiet:
+        print(json.dumps(to_jsonable(result), indent=1, default=str)[:4000])
+    return 0
 
 
 def cmd_bench(args) -> int:
-    from biped_zmp.bench.benchmarks import run_benchmarks
-
+    """``biped-zmp bench``: the benchmark table and ``OUT/bench.json`` (or a profile)."""
+    if args.profile:
+        for which in ("drake_reference", "drake_cxx", "batch_scalar"):
+            print(f"===== {which} =====")
+            print(profile_e1(2.0, 20, which))
+        return 0
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    run_benchmarks(out / "bench.json", quick=args.quick, print_table=not args.quiet,
-                   parts=args.parts)
+    run_benchmarks(out / "bench.json", quick=args.quick, repeats=args.repeats,
+                   workers=args.workers, print_table=not args.quiet, parts=args.parts)
+    if not args.quiet:
+        print(f"wrote {out / 'bench.json'}")
     return 0
-
-
-def cmd_campaign(args) -> int:
-    from biped_zmp.experiments.campaign import main as campaign_main
-
-    return campaign_main(args)
 
 
 EXAMPLES = {
@@ -125,13 +122,15 @@ EXAMPLES = {
     "nyquist": "biped-zmp nyquist --out out/freq   (after identify)",
     "synthesize": "biped-zmp synthesize --out out/freq",
     "bench": "biped-zmp bench --out out/bench   (--quick for a smoke run)",
-    "campaign": "biped-zmp campaign --scenario e1_load_steps --samples 200 --out out/mc",
+    "campaign": commands_campaign.EXAMPLE,
 }
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="biped-zmp", description=__doc__,
+    """The ``biped-zmp`` parser, every subcommand with its options."""
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def add(name, help_text, func):
@@ -144,21 +143,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("reproduce", "the main job: identification, synthesis, reduction, all experiments, "
                          "figures, metrics.json, report.md and report.html", cmd_reproduce)
-    p.add_argument("--jobs", type=_positive_int, default=2, help="worker processes (default 2)")
+    p.add_argument("--jobs", type=positive_int, default=2, help="worker processes (default 2)")
     p.add_argument("--no-frequency", action="store_true",
                    help="skip the frequency-domain part (identification is the longest step)")
     p.add_argument("--no-animations", action="store_true", help="skip the Meshcat animations")
     p = add("simulate", "run one scenario (a shipped name or a YAML file), open and closed "
                         "loop; figures and metrics", cmd_simulate)
     p.add_argument("scenario", help="scenario name (see `biped-zmp scenarios`) or YAML path")
-    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes")
+    p.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
     add("scenarios", "list the shipped scenarios", cmd_scenarios)
     p = add("loadstep", "one load step on the foot, open and closed loop", cmd_loadstep)
     p.add_argument("--mass", type=float, default=1.0, help="load mass [kg] (default 1)")
-    p.add_argument("--position", type=float, default=0.09,
+    p.add_argument("--position", type=finite_float, default=0.09,
                    help="load position forward of the ankle [m] (default 0.09)")
-    p.add_argument("--duration", type=float, default=5.0, help="simulated time [s]")
-    p.add_argument("--band", type=float, default=0.02, help="settling band [normalised ZMP]")
+    p.add_argument("--duration", type=positive_float, default=5.0,
+                   help="simulated time [s] (default 5)")
+    p.add_argument("--band", type=positive_float, default=0.02,
+                   help="settling band [normalised ZMP] (default 0.02)")
     for name, text in (("linearize", "linearize the prototype along the travel; Bode against "
                                      "eq. 9"),
                        ("identify", "simulated identification (Figs. 13-15): families, nominal "
@@ -166,37 +167,40 @@ def build_parser() -> argparse.ArgumentParser:
                        ("nyquist", "Nyquist of the loop for every family (Fig. 19), full vs "
                                    "reduced Bode (Fig. 18)"),
                        ("synthesize", "our H-infinity design, reduction and small-gain table")):
-        add(name, text, _analysis(name))
-    p = add("bench", "benchmarks of issue 6 (prints a table, writes bench.json)", cmd_bench)
+        add(name, text, cmd_analysis)
+    p = add("bench", "how fast the cascade simulates on each path (prints a table, writes "
+                     "OUT/bench.json; docs/speed.md)", cmd_bench)
     p.add_argument("--quick", action="store_true", help="short smoke runs")
     p.add_argument("--parts", default="abcde", help="which measurements (default abcde)")
-    from biped_zmp.cli.arguments import add_campaign_parser
-
-    add_campaign_parser(sub)  # issue 7: resumable Monte Carlo campaign (--scenario/--jobs too)
+    p.add_argument("--repeats", type=positive_int, default=None,
+                   help="timing repeats (default 3, 1 with --quick)")
+    p.add_argument("--workers", type=positive_int, default=2,
+                   help="processes for the sweep and the batch (default 2)")
+    p.add_argument("--profile", action="store_true",
+                   help="print a cProfile of a 2 s E1 run on each path instead")
+    commands_campaign.add_parser(sub)
     return parser
 
 
 def main(argv=None) -> int:
-    from biped_zmp.cli.arguments import UsageError, one_line_errors
+    """Run ``biped-zmp`` on ``argv`` (default ``sys.argv[1:]``); return the exit code.
 
-    # argparse errors (unknown option, bad value) as one line and exit code 2, no usage dump.
+    User errors (argparse errors, ``ValueError``, ``OSError``) print one line to stderr and
+    return 2; Ctrl-C returns 130.
+    """
     parser = one_line_errors(build_parser())
     try:
         args = parser.parse_args(argv)
     except UsageError as error:
-        print(f"{error.prog}: error: {error.message}", file=sys.stderr)
-        return 2
-    if getattr(args, "duration", None) is not None and not args.duration > 0:
-        print(f"biped-zmp: error: --duration = {args.duration} is outside the allowed range: "
-              "> 0 s", file=sys.stderr)
+        print_error(error.message, error.prog)
         return 2
     try:
-        return args.func(args)
+        return int(args.func(args) or 0)
     except (ValueError, OSError) as error:  # user errors: one line, exit 2
-        print("biped-zmp: error: " + " ".join(str(error).split()), file=sys.stderr)
+        print_error(str(error) or type(error).__name__)
         return 2
     except KeyboardInterrupt:
-        print("biped-zmp: interrupted; finished runs are cached under --out", file=sys.stderr)
+        print(f"{PROG}: interrupted; finished runs are cached under --out", file=sys.stderr)
         return 130
 
 

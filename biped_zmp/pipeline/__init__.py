@@ -1,0 +1,1 @@
+"""The commands that run the analyses and experiments end to end and write their results."""

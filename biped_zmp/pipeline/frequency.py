@@ -1,8 +1,9 @@
-"""Analysis commands: linearize/Bode, identify, Nyquist, synthesize (issue 4, item 7).
+"""Frequency-domain commands: linearize/Bode, identify, Nyquist, synthesize.
 
 Each function takes an output directory and options, writes PNG + SVG figures and a
 ``metrics.json`` there, and returns the metrics as a dict (the CLI and the ``analysis/``
-scripts are thin wrappers).  Figures carry the paper's figure numbers (13, 14, 15, 18, 19).
+scripts are thin wrappers).  Figures carry the figure numbers of Caballero et al. 2004
+(sec. 7: Figs. 13, 14, 15, 18, 19).
 
 Layout written
 --------------
@@ -16,7 +17,6 @@ Layout written
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -24,35 +24,30 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
+from biped_zmp.design.hinf import unscaled_controller
+from biped_zmp.design.robustness import (member_loop_analysis, our_controllers,
+                                         paper_controllers, small_gain_table)
+from biped_zmp.design.uncertainty import uncertainty_cover
 from biped_zmp.paper import equations as pm
+from biped_zmp.report import frequency_figures as ff
+from biped_zmp.sysid.identification import (DEFAULT_AMPLITUDES_MOTOR_RAD, IdentificationResult,
+                                            SineExperimentConfig, fit_nominal_model,
+                                            identify_prototype)
+from biped_zmp.sysid.linearize import (OperatingPoint, discrete_outer_loop_controller,
+                                       linearize_prototype, loop_transfer_functions)
+from biped_zmp.util.jsonio import write_json
 
 __all__ = ["linearize_command", "identify_command", "nyquist_command", "synthesize_command",
            "calibration_metrics", "analyse_identification"]
 
 
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else str(v)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    if isinstance(x, complex):
-        return [x.real, x.imag]
-    return x
+#: Eq. 9's static gain and right-half-plane zero: G_P(0) = c0 / d0, z = sqrt(-c0 / c2).
+EQ9_DC_GAIN = pm.G_P_NUM[2] / pm.G_P_DEN[4]
+EQ9_RHP_ZERO_RAD_S = math.sqrt(-pm.G_P_NUM[2] / pm.G_P_NUM[0])
 
 
 def _write_metrics(out: Path, metrics: dict) -> dict:
-    out.mkdir(parents=True, exist_ok=True)
-    clean = _jsonable(metrics)
-    (out / "metrics.json").write_text(json.dumps(clean, indent=2))
+    write_json(Path(out) / "metrics.json", metrics)
     return metrics
 
 
@@ -60,9 +55,9 @@ def _resp(sys, omega):
     return np.asarray(ct.frequency_response(sys, omega).complex).reshape(-1)
 
 
-# ------------------------------------------------------------------ calibration (item 6)
+# ------------------------------------------------------------------ calibration
 def calibration_metrics(linearized=None, *, omega=None, weight=None) -> dict:
-    """Item 6 claims about the linearized prototype at the centre operating point.
+    """How close the linearized prototype at the centre operating point is to eq. 9.
 
     * ``|G_lin/G_P - 1| <= |W_G|`` (eq. 10) over 0.1-30 rad/s (G_lin inside G_P(1 +- |W_G|));
     * within 3 dB and 20 deg of eq. 9 over 0.1-10 rad/s.
@@ -74,8 +69,6 @@ def calibration_metrics(linearized=None, *, omega=None, weight=None) -> dict:
     omega : array, optional
         Grid (default 600 log points over 0.1-30 rad/s).
     """
-    from biped_zmp.sysid.linearize import linearize_prototype
-
     if linearized is None:
         linearized = linearize_prototype().trunk_to_zmp
     weight = pm.uncertainty_weight_wg() if weight is None else weight
@@ -114,15 +107,10 @@ def linearize_command(out_dir, *, trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 47
                       sample_period_s: float = 0.9e-3) -> dict:
     """Linearize the true prototype at the centre and along the travel; Bode against eq. 9.
 
-    Writes ``bode_linearized`` and ``metrics.json`` (calibration claims of item 6, the
+    Writes ``bode_linearized`` and ``metrics.json`` (:func:`calibration_metrics`, the
     models' poles and zeros, and the loop margins of ``controller`` on the centre
     linearization, continuous and with the discrete outer loop at ``sample_period_s``).
     """
-    from biped_zmp.report import frequency_figures as ff
-    from biped_zmp.design.hinf import unscaled_controller
-    from biped_zmp.sysid.linearize import (OperatingPoint, discrete_outer_loop_controller,
-                                     linearize_prototype, loop_transfer_functions)
-
     out = Path(out_dir)
     t0 = time.perf_counter()
     lins = {}
@@ -137,9 +125,9 @@ def linearize_command(out_dir, *, trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 47
     c_paper = {"eq15": pm.controller_eq15(), "eq16": pm.controller_eq16()}[controller]
     c = unscaled_controller(c_paper)
     g = centre.minimal_trunk_to_zmp()
-    cont = loop_transfer_functions(g, c, error_sign=-1)
+    cont = loop_transfer_functions(g, c, error_sign=pm.ERROR_SIGN)
     disc = loop_transfer_functions(g, discrete_outer_loop_controller(c, sample_period_s),
-                                   error_sign=-1)
+                                   error_sign=pm.ERROR_SIGN)
     gmin = ct.minreal(centre.trunk_to_zmp, verbose=False)
     models_info = {}
     for gval, lin in lins.items():
@@ -155,7 +143,7 @@ def linearize_command(out_dir, *, trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 47
     metrics = {
         "figures": figs,
         "calibration": cal,
-        "eq9": {"dc_gain": -144.1 / 1.185e6, "rhp_zero_rad_s": math.sqrt(144.1 / 7.1)},
+        "eq9": {"dc_gain": EQ9_DC_GAIN, "rhp_zero_rad_s": EQ9_RHP_ZERO_RAD_S},
         "models": models_info,
         "centre_order": centre.trunk_to_zmp.nstates, "centre_order_minimal": gmin.nstates,
         "loop": {"controller": controller, "continuous": {**cont.margins(),
@@ -172,16 +160,13 @@ def identify_command(out_dir, *, amplitudes=None, frequencies=None, n_frequencie
                      settle_time_s: float = 4.0, min_measure_time_s: float = 4.0,
                      max_workers: int | None = None, cover_order: int = 4,
                      quiet: bool = False) -> dict:
-    """Section 7.1 on the nonlinear prototype: families, nominal fit, cover (Figs. 13-15).
+    """Caballero et al. 2004, sec. 7.1 on the nonlinear prototype: families, nominal fit,
+    cover (Figs. 13-15).
 
     Finished points are cached in ``out_dir/points`` (rerunning resumes).  ``metrics.json``
     holds the coefficient comparison with eq. 9, the right-half-plane zero, the cover
     against eq. 10 and whether eq. 10 bounds the families, and the wall time.
     """
-    from biped_zmp.sysid.identification import (DEFAULT_AMPLITUDES_MOTOR_RAD, SineExperimentConfig,
-                                          identify_prototype)
-    from biped_zmp.sysid.linearize import linearize_prototype
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     amps = tuple(amplitudes) if amplitudes else DEFAULT_AMPLITUDES_MOTOR_RAD
@@ -208,10 +193,6 @@ def identify_command(out_dir, *, amplitudes=None, frequencies=None, n_frequencie
 
 def analyse_identification(res, out_dir, *, cover_order: int = 4, linearized=None) -> dict:
     """Fit, cover, figures and metrics for an :class:`IdentificationResult` (no simulation)."""
-    from biped_zmp.report import frequency_figures as ff
-    from biped_zmp.sysid.identification import fit_nominal_model
-    from biped_zmp.design.uncertainty import uncertainty_cover
-
     out = Path(out_dir)
     fit = fit_nominal_model(res)
     cover_eq9 = uncertainty_cover(res.families, pm.plant_gp(), order=cover_order)
@@ -234,7 +215,6 @@ def analyse_identification(res, out_dir, *, cover_order: int = 4, linearized=Non
         figs += ff.plot_example_traces(chosen, out)
     wg10 = np.abs(_resp(pm.uncertainty_weight_wg(), res.omega))
     bounded = cover_eq9.bound <= wg10
-    eq9_zero = math.sqrt(144.1 / 7.1)
     metrics = {
         "figures": figs,
         "nominal_fit": fit.comparison_with_eq9(),
@@ -242,7 +222,7 @@ def analyse_identification(res, out_dir, *, cover_order: int = 4, linearized=Non
         "nominal_model": {"num": fit.numerator.tolist(), "den": fit.denominator.tolist()},
         "nominal_fit_points_used": fit.rigid.n_points,
         "rhp_zero_rad_s": fit.rhp_zero_rad_s,
-        "rhp_zero_relative_to_eq9": fit.rhp_zero_rad_s / eq9_zero - 1.0,
+        "rhp_zero_relative_to_eq9": fit.rhp_zero_rad_s / EQ9_RHP_ZERO_RAD_S - 1.0,
         "families_bounded_by_eq10": bool(np.all(bounded)),
         "families_max_deviation_over_eq10": float(np.max(cover_eq9.bound / wg10)),
         "families_max_deviation_over_eq10_at_rad_s":
@@ -272,8 +252,6 @@ def analyse_identification(res, out_dir, *, cover_order: int = 4, linearized=Non
 
 
 def _load_identification(identification):
-    from biped_zmp.sysid.identification import IdentificationResult
-
     p = Path(identification)
     if p.is_dir():
         p = p / "identification.npz"
@@ -297,9 +275,6 @@ def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
     include_ours : bool
         Also our synthesized controller and its BST reduction.
     """
-    from biped_zmp.report import frequency_figures as ff
-    from biped_zmp.design.robustness import member_loop_analysis, our_controllers, paper_controllers
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if identification is None:
@@ -332,11 +307,12 @@ def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
                                      "eq. 16 (reduced, order 6)": controllers["eq16"]}, out)
     c15 = _resp(controllers["eq15"], np.logspace(-1, 2, 300))
     c16 = _resp(controllers["eq16"], np.logspace(-1, 2, 300))
+    ratio = c16 / c15
     metrics = {"figures": figs, "members": member_metrics,
                "eq15_vs_eq16_0p1_100": {
-                   "max_gain_difference_dB": float(np.max(np.abs(20 * np.log10(np.abs(c16 / c15))))),
-                   "median_relative_difference": float(np.median(np.abs(c16 / c15 - 1))),
-                   "max_phase_difference_deg": float(np.max(np.abs(np.degrees(np.angle(c16 / c15)))))},
+                   "max_gain_difference_dB": float(np.max(np.abs(20 * np.log10(np.abs(ratio))))),
+                   "median_relative_difference": float(np.median(np.abs(ratio - 1))),
+                   "max_phase_difference_deg": float(np.max(np.abs(np.degrees(np.angle(ratio)))))},
                "ours": info}
     return _write_metrics(out, metrics)
 
@@ -344,16 +320,13 @@ def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
 # ------------------------------------------------------------------ synthesis
 def synthesize_command(out_dir, *, identification=None, gamma_factor: float = 1.01,
                        gamma_level: float | None = None, reduced_order: int = 6) -> dict:
-    """Our H-infinity design (eq. 14 weights) and the small-gain table (item 5).
+    """Our H-infinity design (eq. 14 weights) and the small-gain table.
 
     Small-gain ``||W_G T||_inf < 1`` with its peak frequency for eqs. 15, 16 and ours (full
     and BST-reduced), against eq. 10 on eq. 9, and, if ``identification`` is given (or
     ``out_dir/identification.npz`` exists), against the fitted cover on eq. 9 and on the
     identified nominal.  Writes ``fig18_controller_bode_ours`` and ``metrics.json``.
     """
-    from biped_zmp.report import frequency_figures as ff
-    from biped_zmp.design.robustness import our_controllers, paper_controllers, small_gain_table
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -366,9 +339,6 @@ def synthesize_command(out_dir, *, identification=None, gamma_factor: float = 1.
         identification = out
     cover_info = None
     if identification is not None:
-        from biped_zmp.sysid.identification import fit_nominal_model
-        from biped_zmp.design.uncertainty import uncertainty_cover
-
         res = _load_identification(identification)
         fit = fit_nominal_model(res)
         cov9 = uncertainty_cover(res.families, pm.plant_gp())
@@ -384,7 +354,8 @@ def synthesize_command(out_dir, *, identification=None, gamma_factor: float = 1.
     table = small_gain_table(plants, controllers, weights)
     figs = ff.plot_controller_bode(
         {"eq. 15 (full)": controllers["eq15"], "eq. 16 (reduced)": controllers["eq16"],
-         "ours (full)": controllers["ours_full"], "ours (BST reduced)": controllers["ours_reduced"]},
+         "ours (full)": controllers["ours_full"],
+         "ours (BST reduced)": controllers["ours_reduced"]},
         out, stem="fig18_controller_bode_ours",
         title="Full against reduced controllers: paper (eqs. 15/16) and ours (cf. Fig. 18)")
     metrics = {"figures": figs, "design": info, "small_gain": [r.to_dict() for r in table],

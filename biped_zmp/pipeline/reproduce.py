@@ -1,26 +1,35 @@
 """``biped-zmp reproduce``: the whole paper on built-in defaults, in one command.
 
 Steps (each writes under ``out_dir``; finished simulations are cached, so an interrupted run
-resumes where it stopped):
+resumes where it stopped), Caballero et al. 2004 figure numbers in brackets:
 
-1. SMART transmission figure (paper Figs. 1-2).
-2. Frequency domain (section 7.1):
-   - linearize the prototype and plot Bode against eq. 9;
-   - identify the families on the nonlinear closed loop (Figs. 13-14);
-   - fit the nominal model and the uncertainty cover (Fig. 15);
-   - Nyquist plots (Fig. 19) and Bode of the full against the reduced controller (Fig. 18);
-   - small-gain table.
-3. Synthesis and stochastic balanced truncation, compared with eq. 16.
-4. The six experiments E1-E6 open and closed loop: Figs. 21-27 and the claims.
-5. ``metrics.json``, ``report.md`` and ``report.html``, with the cascade diagram and
-   animations.
+1. the SMART transmission against eq. 1 (Figs. 1-2);
+2. the frequency domain of sec. 7: linearization and Bode against eq. 9, identification of
+   the families (Figs. 13-14), nominal fit and uncertainty cover (Fig. 15), Nyquist (Fig. 19),
+   full against reduced controller (Fig. 18), the small-gain table;
+3. stochastic balanced truncation compared with eq. 16 (sec. 7.2.4);
+4. the six experiments E1-E6 open and closed loop with their claims (Figs. 21-27);
+5. a Monte Carlo campaign over the prototype's uncertainty;
+6. ``metrics.json``, ``report.md`` and ``report.html`` with the cascade diagram and animations.
 """
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
+
+from biped_zmp.experiments.campaign import (CampaignSpec, ParameterRanges, run_campaign,
+                                            summarize)
+from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint, run_experiment
+from biped_zmp.pipeline import frequency as analysis
+from biped_zmp.report.experiment_figures import plot_experiment
+from biped_zmp.report.html_report import write_report_bundle
+from biped_zmp.report.reduction_report import format_comparison, reduction_comparison
+from biped_zmp.report.smart_figures import smart_transmission_figure
+from biped_zmp.simulation.cascade import build_cascade_diagram
+from biped_zmp.util.jsonio import to_jsonable, write_json
+
+__all__ = ["reproduce", "run_default_campaign", "write_report_md"]
 
 
 def _progress(quiet: bool):
@@ -31,25 +40,6 @@ def _progress(quiet: bool):
             print(f"[{time.perf_counter() - start:7.1f} s] {message}", flush=True)
 
     return say
-
-
-def _jsonable(x):
-    """Plain JSON types: complex numbers become [real, imag], numpy scalars numbers."""
-    import numpy as np
-
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (complex, np.complexfloating)):
-        return [float(x.real), float(x.imag)]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, Path):
-        return str(x)
-    return x
 
 
 def _fmt(value) -> str:
@@ -76,10 +66,11 @@ def write_report_md(out_dir: Path, metrics: dict) -> Path:
                      f"**{c.get('verdict', '')}** | {note} |")
     freq = metrics.get("frequency")
     if freq:
-        lines += ["", "## Frequency domain (section 7)", ""]
+        lines += ["", "## Frequency domain (Caballero et al. 2004, sec. 7)", ""]
         calib = freq.get("linearize", {}).get("calibration", {})
         if calib:
-            lines += ["Calibration of the linearized prototype at the centre (issue 4, item 6):",
+            lines += ["Calibration of the linearized prototype at the centre against eq. 9 "
+                      "and the eq. 10 band (Caballero et al. 2004, sec. 7.1):",
                       "", "| check | value |", "|---|---|"]
             lines += [f"| {k} | {_fmt(v)} |" for k, v in calib.items()
                       if not isinstance(v, (dict, list))]
@@ -129,7 +120,8 @@ def write_report_md(out_dir: Path, metrics: dict) -> Path:
         lines += ["", f"Falls in the experiment runs (true ZMP at a foot edge): {falls}"]
     red = metrics.get("reduction")
     if red:
-        lines += ["", "## Stochastic balanced truncation against eq. 16", "", "```",
+        lines += ["", "## Stochastic balanced truncation against eq. 16 (sec. 7.2.4)", "",
+                  "```",
                   red.get("table", ""), "```"]
     lines += ["", "## Figures", ""]
     for path in sorted(out_dir.rglob("*.png")):
@@ -148,13 +140,11 @@ def write_report_md(out_dir: Path, metrics: dict) -> Path:
 
 def run_default_campaign(out_dir: Path, *, jobs: int = 2, say=print, n_samples: int = 200,
                          seed: int = 2024) -> dict:
-    """Issue 7's campaign: ``n_samples`` sampled prototypes on E1 and E3 on the batched path.
+    """The default campaign: ``n_samples`` sampled prototypes on E1 and E3, batched path.
 
     Sensor noise is left out (the batched path has none; noisy samples would need the Drake
     path, about 4 s CPU each).  Resumes from ``out_dir/results.jsonl``.
     """
-    from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign, summarize
-
     out_dir.mkdir(parents=True, exist_ok=True)
     spec = CampaignSpec(scenarios=("E1", "E3"), n_samples=n_samples, seed=seed, chunk_size=50,
                         ranges=ParameterRanges(force_noise_max_N=0.0))
@@ -168,11 +158,6 @@ def run_default_campaign(out_dir: Path, *, jobs: int = 2, say=print, n_samples: 
 def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = True,
               animations: bool = True) -> dict:
     """Run everything; return the metrics dictionary (also written to ``metrics.json``)."""
-    from biped_zmp.experiments.runs import EXPERIMENTS, _json_safe, _versions, model_fingerprint
-    from biped_zmp.experiments.runs import run_experiment
-    from biped_zmp.report.reduction_report import format_comparison, reduction_comparison
-    from biped_zmp.report.smart_figures import smart_transmission_figure
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     say = _progress(quiet)
@@ -185,18 +170,16 @@ def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = 
     say("SMART transmission figure (Figs. 1-2)")
 
     if frequency:
-        from biped_zmp.pipeline import frequency as ac
-
         t = time.perf_counter()
         freq_dir = out / "frequency"
-        lin = ac.linearize_command(freq_dir / "linearize")
+        lin = analysis.linearize_command(freq_dir / "linearize")
         say("linearization and Bode against eq. 9")
-        ident = ac.identify_command(freq_dir / "identify", quiet=quiet)
+        ident = analysis.identify_command(freq_dir / "identify", quiet=quiet)
         say("identification, nominal fit, uncertainty cover (Figs. 13-15)")
-        nyq = ac.nyquist_command(freq_dir / "nyquist", identification=freq_dir / "identify")
+        nyq = analysis.nyquist_command(freq_dir / "nyquist", identification=freq_dir / "identify")
         say("Nyquist (Fig. 19) and full/reduced Bode (Fig. 18)")
-        syn = ac.synthesize_command(freq_dir / "synthesize",
-                                    identification=freq_dir / "identify")
+        syn = analysis.synthesize_command(freq_dir / "synthesize",
+                                          identification=freq_dir / "identify")
         say("synthesis and small-gain table")
         metrics["frequency"] = {"linearize": lin, "identify": ident, "nyquist": nyq,
                                 "synthesize": syn}
@@ -208,8 +191,6 @@ def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = 
     (out / "reduction.txt").write_text(metrics["reduction"]["table"] + "\n")
     timing["reduction"] = time.perf_counter() - t
     say("stochastic balanced truncation of eq. 15 and ours against eq. 16")
-
-    from biped_zmp.report.experiment_figures import plot_experiment
 
     logs = {}
     t = time.perf_counter()
@@ -236,20 +217,17 @@ def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = 
     metrics["versions"] = _versions()
     metrics["model_fingerprint"] = model_fingerprint()
     metrics["timing_s"] = timing
-    metrics = _json_safe(_jsonable(metrics))
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    metrics = to_jsonable(metrics)
+    write_json(out / "metrics.json", metrics)
     write_report_md(out, metrics)
     say(f"wrote {out / 'metrics.json'} and {out / 'report.md'}")
-
-    from biped_zmp.simulation.cascade import build_cascade_diagram
-    from biped_zmp.report.html_report import write_report_bundle
 
     t = time.perf_counter()
     write_report_bundle(out, metrics, logs=logs if animations else None,
                         diagram=build_cascade_diagram().diagram, progress=say)
     timing["html report"] = time.perf_counter() - t
     total = sum(timing.values())
-    metrics["timing_s"]["total"] = total
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    metrics["timing_s"] = {**to_jsonable(timing), "total": total}
+    write_json(out / "metrics.json", metrics)
     say(f"reproduce finished in {total:.1f} s wall")
     return metrics

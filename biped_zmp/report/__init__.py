@@ -1,0 +1,1 @@
+"""Figures, the HTML report, the cascade diagram and the 3-D animations."""

@@ -19,6 +19,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+__all__ = ["INSTALL_COMMAND", "GraphvizNotFound", "find_dot", "ensure_graphviz",
+           "graphviz_to_svg", "hide_systems", "diagram_svg", "inline_svg", "describe_systems",
+           "write_graphviz"]
+
+#: How to install Graphviz on Debian (what :func:`ensure_graphviz` runs as root).
 INSTALL_COMMAND = "apt-get update && apt-get install -y graphviz"
 
 
@@ -147,3 +152,36 @@ def inline_svg(svg_text: str) -> str:
     text = re.sub(r"<!DOCTYPE[^>]*>", "", text, flags=re.S)
     text = re.sub(r"<!--.*?-->", "", text, flags=re.S)
     return text.strip()
+
+
+def describe_systems(diagram) -> list[str]:
+    """One line per system of ``diagram``: its name, input ports and output ports (with
+    sizes), e.g. ``biped_plant  in: motor_voltage_V[2], ...  out: motor_state[4], ...``."""
+    def ports(system, kind):
+        n = system.num_input_ports() if kind == "in" else system.num_output_ports()
+        get = system.get_input_port if kind == "in" else system.get_output_port
+        return ", ".join(f"{get(i).get_name()}[{get(i).size()}]" for i in range(n)) or "-"
+
+    systems = diagram.GetSystems()
+    width = min(28, max((len(s.get_name()) for s in systems), default=0))
+    return [f"{s.get_name():{width}s}  in: {ports(s, 'in')}  out: {ports(s, 'out')}"
+            for s in systems]
+
+
+def write_graphviz(diagram, out_dir, stem: str, max_depth: int = 1, *,
+                   hide: str | None = None) -> list[Path]:
+    """Write ``diagram.GetGraphvizString(max_depth)`` to ``out_dir/stem.dot`` and, when
+    Graphviz's ``dot`` is installed (never installed here), its layout to ``stem.svg``.
+    ``hide`` drops systems by name (:func:`hide_systems`).  Returns the paths written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    source = diagram.GetGraphvizString(max_depth=max_depth)
+    if hide:
+        source = hide_systems(source, hide)
+    paths = [out / f"{stem}.dot"]
+    paths[0].write_text(source)
+    dot = find_dot()
+    if dot is not None:
+        paths.append(out / f"{stem}.svg")
+        paths[1].write_text(graphviz_to_svg(source, dot=dot))
+    return paths

@@ -1,4 +1,4 @@
-"""Figures of the experiments, corresponding to the paper's Figs. 21-27 (PNG and SVG).
+"""Figures of the experiments E1-E6 (Caballero et al. 2004, Figs. 21-27), PNG and SVG.
 
 Each function takes an :class:`biped_zmp.experiments.runs.ExperimentResult` and an output
 directory and returns the paths written.  Figures are built on ``matplotlib.figure.Figure``
@@ -9,9 +9,12 @@ corresponds to; every axis has units.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
+
+from biped_zmp.control.inner_loop import SlidingModeGains
+from biped_zmp.control.zmp_controller import ZmpControllerParams
+from biped_zmp.experiments import metrics as M
+from biped_zmp.report.figures import save_figure
 
 __all__ = ["plot_experiment", "fig21_load_steps", "fig22_phase_portraits",
            "fig23_platform_step", "fig24_platform_sinusoid", "fig25_combined",
@@ -22,24 +25,11 @@ _LOOP_STYLE = {"closed": dict(lw=1.2), "open": dict(lw=1.0, ls="--")}
 
 
 def _figure(nrows, ncols, size, sharex=False):
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # heavy, and only when a figure is drawn
 
     fig = Figure(figsize=size)
     axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
     return fig, axes
-
-
-def _save(fig, out_dir, stem):
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    paths = []
-    for ext in ("png", "svg"):
-        path = out_dir / f"{stem}.{ext}"
-        fig.savefig(path, dpi=120)
-        paths.append(path)
-    fig.clear()
-    return paths
 
 
 def _thin(t, *ys, n=4000):
@@ -75,7 +65,7 @@ def _zmp_panel(ax, result, case, loops=("open", "closed"), label_prefix=""):
 
 
 def fig21_load_steps(result, out_dir):
-    """ZMP, open vs closed loop, for each mass and side (paper Fig. 21)."""
+    """ZMP, open vs closed loop, for each mass and side (Caballero et al. 2004, Fig. 21)."""
     cases = result.scenario_set.cases
     fronts = [c for c in cases if c.disturbances.foot_loads[0].position_m > 0]
     rears = [c for c in cases if c.disturbances.foot_loads[0].position_m <= 0]
@@ -104,18 +94,16 @@ def fig21_load_steps(result, out_dir):
             ax.legend(fontsize=7, loc="best")
     fig.suptitle("E1: measured ZMP after placing (1 s) and removing (5 s) a mass on the foot, "
                  "open vs closed loop; green: settling band (cf. paper Fig. 21)", fontsize=10)
-    return _save(fig, out_dir, "fig21_load_steps")
+    return save_figure(fig, out_dir, "fig21_load_steps")
 
 
 def fig22_phase_portraits(result, out_dir):
-    """Joint-error phase portraits with the sliding lines phi = 0 and the band (paper Fig. 22).
+    """Joint-error phase portraits with the sliding lines phi = 0 and the band
+    (Caballero et al. 2004, Fig. 22).
 
     Top: e_dot against e for the ankle and the trunk (closed loop, every case), with
     phi = lambda e + e_dot = 0 and |phi| = s_a.  Bottom: phi_i(t) of the largest front load.
     """
-    from biped_zmp.experiments import metrics as M
-    from biped_zmp.control.inner_loop import SlidingModeGains
-
     gains = SlidingModeGains()
     fig, axes = _figure(2, 2, (11.0, 8.5))
     all_cases = result.scenario_set.cases
@@ -162,7 +150,7 @@ def fig22_phase_portraits(result, out_dir):
         ax.legend(fontsize=7, loc="upper right")
     fig.suptitle("E1: sliding-mode inner loop, joint errors against the sliding lines "
                  "phi_i = 0 and the quasi-sliding band (cf. paper Fig. 22)", fontsize=10)
-    return _save(fig, out_dir, "fig22_phase_portraits")
+    return save_figure(fig, out_dir, "fig22_phase_portraits")
 
 
 def _tilt_panel(ax, result, case, loop="closed"):
@@ -186,7 +174,8 @@ def _trunk_panel(ax, result, case, loops=("closed",), label_prefix=""):
 
 
 def fig23_platform_step(result, out_dir):
-    """Platform step: ZMP open vs closed, tilt, trunk set point (paper Fig. 23)."""
+    """Platform step: ZMP open vs closed, tilt, trunk set point (Caballero et al. 2004,
+    Fig. 23)."""
     case = result.scenario_set.cases[0]
     fig, axes = _figure(3, 1, (8.0, 8.5), sharex=True)
     zref = _zmp_panel(axes[0][0], result, case)
@@ -201,11 +190,12 @@ def fig23_platform_step(result, out_dir):
     axes[2][0].legend(fontsize=7)
     fig.suptitle("E2: ZMP after a 0.02 rad platform tilt step, open vs closed loop "
                  "(cf. paper Fig. 23)", fontsize=10)
-    return _save(fig, out_dir, "fig23_platform_step")
+    return save_figure(fig, out_dir, "fig23_platform_step")
 
 
 def fig24_platform_sinusoid(result, out_dir):
-    """Platform sinusoid: ZMP open vs closed for each case, tilt (paper Fig. 24)."""
+    """Platform sinusoid: ZMP open vs closed for each case, tilt (Caballero et al. 2004,
+    Fig. 24)."""
     cases = result.scenario_set.cases
     fig, axes = _figure(3, len(cases), (6.5 * len(cases), 8.5))
     for j, case in enumerate(cases):
@@ -222,11 +212,12 @@ def fig24_platform_sinusoid(result, out_dir):
         _trunk_panel(axes[2][j], result, case)
     fig.suptitle("E3: ZMP under a 0.5 Hz platform tilt sinusoid, open vs closed loop "
                  "(cf. paper Fig. 24)", fontsize=10)
-    return _save(fig, out_dir, "fig24_platform_sinusoid")
+    return save_figure(fig, out_dir, "fig24_platform_sinusoid")
 
 
 def fig25_combined(result, out_dir):
-    """Platform rotation plus masses: ZMP, tilt, loads, trunk set point (paper Fig. 25)."""
+    """Platform rotation plus masses: ZMP, tilt, loads, trunk set point (Caballero et al.
+    2004, Fig. 25)."""
     case = result.scenario_set.cases[0]
     fig, axes = _figure(4, 1, (8.0, 10.0), sharex=True)
     _zmp_panel(axes[0][0], result, case)
@@ -247,11 +238,11 @@ def fig25_combined(result, out_dir):
     _trunk_panel(axes[3][0], result, case)
     fig.suptitle("E4: platform rotation combined with 1 kg masses at the front and rear of the "
                  "foot (cf. paper Fig. 25)", fontsize=10)
-    return _save(fig, out_dir, "fig25_combined")
+    return save_figure(fig, out_dir, "fig25_combined")
 
 
 def fig26_ankle_feedforward(result, out_dir):
-    """Ankle sinusoid with and without feedforward (paper Fig. 26)."""
+    """Ankle sinusoid with and without feedforward (Caballero et al. 2004, Fig. 26)."""
     cases = result.scenario_set.cases
     fig, axes = _figure(3, 1, (8.5, 9.0), sharex=True)
     ax = axes[0][0]
@@ -281,11 +272,12 @@ def fig26_ankle_feedforward(result, out_dir):
     axes[2][0].legend(fontsize=7)
     fig.suptitle("E5: ZMP under an ankle sinusoid, with and without the feedforward K_FF "
                  "(cf. paper Fig. 26)", fontsize=10)
-    return _save(fig, out_dir, "fig26_ankle_feedforward")
+    return save_figure(fig, out_dir, "fig26_ankle_feedforward")
 
 
 def fig27_switching(result, out_dir):
-    """Regulator switching: active regulator, trunk set point, ZMP (paper Fig. 27)."""
+    """Regulator switching: active regulator, trunk set point, ZMP (Caballero et al. 2004,
+    Fig. 27)."""
     cases = result.scenario_set.cases
     fig, axes = _figure(3, 1, (8.5, 9.0), sharex=True)
     for case in cases:
@@ -309,8 +301,6 @@ def fig27_switching(result, out_dir):
     _finish(axes[0][0], "active regulator [-]")
     axes[0][0].legend(fontsize=7)
     # Region boundaries of the scheduler (hysteresis band) around the trunk centre.
-    from biped_zmp.control.zmp_controller import ZmpControllerParams
-
     p = ZmpControllerParams()
     for d in (p.switch_to_end_motor_rad, p.switch_to_centre_motor_rad):
         axes[1][0].axhline(p.trunk_centre_motor_rad + d, color="0.5", lw=0.6, ls=":")
@@ -320,7 +310,7 @@ def fig27_switching(result, out_dir):
     axes[2][0].legend(fontsize=7)
     fig.suptitle("E6: centre/end regulator switching outside the flat SMART region "
                  "(cf. paper Fig. 27)", fontsize=10)
-    return _save(fig, out_dir, "fig27_switching")
+    return save_figure(fig, out_dir, "fig27_switching")
 
 
 def plot_generic(result, out_dir):
@@ -335,7 +325,7 @@ def plot_generic(result, out_dir):
         loops = [l for l in ("closed", "open") if (case.name, l) in result.runs]
         _trunk_panel(axes[1][j], result, case, tuple(loops))
     fig.suptitle(f"{result.scenario_set.name}: measured ZMP and trunk set point", fontsize=10)
-    return _save(fig, out_dir, f"{result.scenario_set.name}")
+    return save_figure(fig, out_dir, f"{result.scenario_set.name}")
 
 
 _BY_EXPERIMENT = {

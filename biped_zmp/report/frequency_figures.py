@@ -1,7 +1,9 @@
-"""Frequency-domain figures (paper Figs. 13, 14, 15, 18, 19 and the calibration Bode).
+"""Frequency-domain figures (Caballero et al. 2004, Figs. 13, 14, 15, 18, 19) and the
+calibration Bode of the linearized prototype.
 
-Every function draws one figure, saves it as PNG and SVG with :func:`save_figure`, closes
-it, and returns the paths.  Backend Agg; nothing is shown.
+Every function draws one figure, writes it as PNG and SVG with
+:func:`biped_zmp.report.figures.save_figure` and returns the paths.  Backend Agg; nothing is
+shown.
 """
 
 from __future__ import annotations
@@ -11,29 +13,18 @@ from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
+matplotlib.use("Agg")  # files only, never a window: pick the backend before pyplot loads
 import control as ct  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from biped_zmp.paper import equations as pm  # noqa: E402
+from biped_zmp.report.figures import save_figure  # noqa: E402
+from biped_zmp.sysid.identification import frd_response  # noqa: E402
 
-__all__ = ["save_figure", "plot_bode_linearized", "plot_family_magnitude",
-           "plot_family_phase", "plot_identification_quality", "plot_example_traces",
-           "plot_uncertainty_cover", "plot_controller_bode", "plot_nyquist_families"]
-
-
-def save_figure(fig, out_dir, stem: str) -> list[str]:
-    """Save ``fig`` as ``stem.png`` and ``stem.svg`` in ``out_dir``; close it."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for ext in ("png", "svg"):
-        p = out / f"{stem}.{ext}"
-        fig.savefig(p, dpi=120)
-        paths.append(str(p))
-    plt.close(fig)
-    return paths
+__all__ = ["plot_bode_linearized", "plot_family_magnitude", "plot_family_phase",
+           "plot_identification_quality", "plot_example_traces", "plot_uncertainty_cover",
+           "plot_controller_bode", "plot_nyquist_families"]
 
 
 def _resp(sys, omega):
@@ -54,7 +45,7 @@ def _deg(x, ref=None):
 
 
 def plot_bode_linearized(models: dict, out_dir, stem="bode_linearized", *,
-                         omega=None, weight=None) -> list[str]:
+                         omega=None, weight=None) -> list[Path]:
     """Linearized trunk-set-point -> ZMP responses against eq. 9 and G_P(1 +- |W_G|).
 
     ``models``: label -> SISO LTI (e.g. the centre and points along the travel).
@@ -85,7 +76,6 @@ def plot_bode_linearized(models: dict, out_dir, stem="bode_linearized", *,
         a.legend(fontsize=7)
     fig.suptitle("Linearized true prototype (ideal inner-loop servo), trunk set point -> ZMP,\n"
                  "against eq. 9 and the eq. 10 uncertainty band")
-    fig.tight_layout()
     return save_figure(fig, out_dir, stem)
 
 
@@ -94,10 +84,8 @@ def _family_items(result):
 
 
 def plot_family_magnitude(result, out_dir, stem="fig13_family_magnitude", *,
-                          nominal=None, linearized=None) -> list[str]:
+                          nominal=None, linearized=None) -> list[Path]:
     """Fig. 13: |G_Ai(jw)| of the identified families, with eq. 9 (and fits)."""
-    from biped_zmp.sysid.identification import frd_response
-
     omega_d = np.logspace(-1, math.log10(30), 400)
     fig, ax = plt.subplots(figsize=(8, 5))
     for a, frd in _family_items(result):
@@ -114,15 +102,12 @@ def plot_family_magnitude(result, out_dir, stem="fig13_family_magnitude", *,
     ax.set_title("Identified families, magnitude (cf. paper Fig. 13)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
     return save_figure(fig, out_dir, stem)
 
 
 def plot_family_phase(result, out_dir, stem="fig14_family_phase", *, nominal=None,
-                      linearized=None) -> list[str]:
+                      linearized=None) -> list[Path]:
     """Fig. 14: angle G_Ai(jw) of the identified families, with eq. 9."""
-    from biped_zmp.sysid.identification import frd_response
-
     omega_d = np.logspace(-1, math.log10(30), 400)
     fig, ax = plt.subplots(figsize=(8, 5))
     for a, frd in _family_items(result):
@@ -140,14 +125,11 @@ def plot_family_phase(result, out_dir, stem="fig14_family_phase", *, nominal=Non
     ax.set_title("Identified families, phase (cf. paper Fig. 14)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
     return save_figure(fig, out_dir, stem)
 
 
-def plot_identification_quality(result, out_dir, stem="identification_quality") -> list[str]:
+def plot_identification_quality(result, out_dir, stem="identification_quality") -> list[Path]:
     """Per point: fundamental fraction (coherence-like), residual fraction, servo gain."""
-    from biped_zmp.sysid.identification import frd_response
-
     fig, ax = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
     for i, a in enumerate(result.amplitudes):
         ax[0].semilogx(result.omega, result.fundamental_fraction[i], "o-", ms=4,
@@ -163,12 +145,11 @@ def plot_identification_quality(result, out_dir, stem="identification_quality") 
     for x in ax:
         x.grid(True, which="both", alpha=0.3)
         x.legend(fontsize=8)
-    fig.suptitle("Identification quality per point (the experiment of paper section 7.1)")
-    fig.tight_layout()
+    fig.suptitle("Identification quality per point (Caballero et al. 2004, sec. 7.1)")
     return save_figure(fig, out_dir, stem)
 
 
-def plot_example_traces(points, out_dir, stem="identification_traces") -> list[str]:
+def plot_example_traces(points, out_dir, stem="identification_traces") -> list[Path]:
     """Analysis windows of a few points: ZMP and its fundamental fit; trunk motor and set point."""
     points = [p for p in points if p.trace and p.trace.get("t")]
     if not points:
@@ -191,13 +172,12 @@ def plot_example_traces(points, out_dir, stem="identification_traces") -> list[s
             a.grid(True, alpha=0.3)
             a.legend(fontsize=7)
             a.set_xlabel("time [s]")
-    fig.suptitle("Identification analysis windows (section 7.1 experiment)")
-    fig.tight_layout()
+    fig.suptitle("Identification analysis windows (Caballero et al. 2004, sec. 7.1)")
     return save_figure(fig, out_dir, stem)
 
 
 def plot_uncertainty_cover(cover, out_dir, stem="fig15_uncertainty_cover", *,
-                           labels=None, reference=None) -> list[str]:
+                           labels=None, reference=None) -> list[Path]:
     """Fig. 15: |G_Ai/G_P - 1| per member, their envelope, our W_G and eq. 10's."""
     reference = pm.uncertainty_weight_wg() if reference is None else reference
     omega_d = np.logspace(math.log10(cover.omega.min()) - 0.3,
@@ -215,12 +195,11 @@ def plot_uncertainty_cover(cover, out_dir, stem="fig15_uncertainty_cover", *,
     ax.set_title("Multiplicative uncertainty cover (cf. paper Fig. 15)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
     return save_figure(fig, out_dir, stem)
 
 
 def plot_controller_bode(pairs: dict, out_dir, stem="fig18_controller_bode", *,
-                         omega=None, title=None) -> list[str]:
+                         omega=None, title=None) -> list[Path]:
     """Fig. 18: Bode of full against reduced controllers.
 
     ``pairs``: label -> LTI (all drawn on the same axes).
@@ -239,12 +218,11 @@ def plot_controller_bode(pairs: dict, out_dir, stem="fig18_controller_bode", *,
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=8)
     fig.suptitle(title or "Full against reduced H-infinity controller (cf. paper Fig. 18)")
-    fig.tight_layout()
     return save_figure(fig, out_dir, stem)
 
 
 def plot_nyquist_families(loops: dict, nominal_loops: dict, out_dir,
-                          stem="fig19_nyquist_families", *, zoom: float = 3.0) -> list[str]:
+                          stem="fig19_nyquist_families", *, zoom: float = 3.0) -> list[Path]:
     """Fig. 19: Nyquist of the loop for every identified member, full and reduced controller.
 
     ``loops``: controller label -> {member label -> (omega, L samples)};
@@ -271,5 +249,4 @@ def plot_nyquist_families(loops: dict, nominal_loops: dict, out_dir,
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="lower left")
     fig.suptitle("Loop L = -G C for the identified families (cf. paper Fig. 19)")
-    fig.tight_layout()
     return save_figure(fig, out_dir, stem)

@@ -20,7 +20,10 @@ import os
 import re
 from pathlib import Path
 
-from biped_zmp.report.diagram_svg import inline_svg
+from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg, inline_svg
+from biped_zmp.report.visualization import animate_log
+
+__all__ = ["verdict_class", "claim_rows", "write_report_html", "write_report_bundle"]
 
 _CSS = """
 body { font-family: -apple-system, "Segoe UI", "DejaVu Sans", Helvetica, Arial, sans-serif;
@@ -120,6 +123,12 @@ def _experiment_info(metrics) -> dict:
     return {k: v for k, v in experiments.items() if isinstance(v, dict)}
 
 
+def _paper_figure(value) -> str:
+    """``21`` or ``"21"`` -> ``"Fig. 21"``; a text that names its figure already is kept."""
+    text = str(value).strip()
+    return f"Fig. {text}" if text[:1].isdigit() else text
+
+
 def _claims_html(rows, info) -> str:
     if not rows:
         return "<p class='note'>No claims were evaluated.</p>"
@@ -135,7 +144,7 @@ def _claims_html(rows, info) -> str:
         if entry.get("experiment") and entry.get("experiment") != exp:
             extra.append(_esc(entry["experiment"]))
         if entry.get("paper_figure"):
-            extra.append("paper " + _esc(entry["paper_figure"]))
+            extra.append("paper " + _esc(_paper_figure(entry["paper_figure"])))
         out.append(f"<h3 id='exp-{_esc(title)}'>{_esc(title)}"
                    + (f" <small>({'; '.join(extra)})</small>" if extra else "") + "</h3>")
         if entry.get("description"):
@@ -320,7 +329,7 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
 def write_report_bundle(out_dir, metrics, *, logs=None, diagram=None, figures=None,
                         params=None, animation_seconds: float | None = 5.0,
                         progress=None) -> dict:
-    """Everything item 8 asks of ``reproduce`` in one call; returns the paths written.
+    """The report of ``biped-zmp reproduce`` in one call; returns the paths written.
 
     * ``out_dir/cascade.svg`` from ``diagram`` (its loggers left out), when Graphviz is there or
       can be installed (otherwise the report says so and the rest goes on);
@@ -330,8 +339,6 @@ def write_report_bundle(out_dir, metrics, *, logs=None, diagram=None, figures=No
 
     ``progress`` (e.g. ``print``) is called with one line per step.
     """
-    from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg
-
     out_dir = Path(out_dir)
     say = progress or (lambda *_: None)
     written = {"animations": {}}
@@ -345,8 +352,6 @@ def write_report_bundle(out_dir, metrics, *, logs=None, diagram=None, figures=No
         except GraphvizNotFound as error:
             say(f"cascade diagram skipped: {error}")
     if logs:
-        from biped_zmp.report.visualization import animate_log
-
         for i, (name, log) in enumerate(logs.items(), 1):
             slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("_") or f"run{i}"
             path = animate_log(log, params, out_dir / "animations" / f"{slug}.html",

@@ -1,14 +1,18 @@
 """Eq. 15 and our ninth-order controller, each reduced to sixth order by stochastic balanced
-truncation, set beside the printed eq. 16 (paper section 7.2.4): poles, zeros, Bode gap."""
+truncation, set beside the printed eq. 16 (Caballero et al. 2004, sec. 7.2.4, eqs. 15-16):
+poles, zeros, Bode gap."""
 
-import numpy as np
 import control as ct
+import numpy as np
 
 from biped_zmp.paper import equations as paper_models
 from biped_zmp.design.chain import KEEP_POLES_ABOVE, design_reduced_regulator
 from biped_zmp.design.reduction import stochastic_balanced_truncation
 
-BAND_RAD_S = np.logspace(-1, np.log10(30.0), 400)  # where the loop acts (crossover ~1 rad/s)
+__all__ = ["BAND_RAD_S", "reduction_comparison", "format_comparison"]
+
+#: Where the gaps are measured [rad/s]: where the loop acts (crossover ~1 rad/s).
+BAND_RAD_S = np.logspace(-1, np.log10(30.0), 400)
 
 
 def _max_db_gap(a, b, w=BAND_RAD_S) -> float:
@@ -18,12 +22,15 @@ def _max_db_gap(a, b, w=BAND_RAD_S) -> float:
 
 
 def reduction_comparison() -> dict:
+    """Per controller (``eq15``, ``ours``, ``eq16``): Hankel singular values, error bound,
+    reduced poles and zeros, and the largest Bode gaps [dB] over :data:`BAND_RAD_S`."""
     eq15 = paper_models.controller_eq15()
     eq16 = paper_models.controller_eq16()
     eq15_red = stochastic_balanced_truncation(eq15, 6, alpha=KEEP_POLES_ABOVE, marginal="factor")
     ours = design_reduced_regulator(6)
     rows = {}
-    for name, full, red in (("eq15", eq15, eq15_red), ("ours", ours.full.controller, ours.reduction)):
+    for name, full, red in (("eq15", eq15, eq15_red),
+                            ("ours", ours.full.controller, ours.reduction)):
         rows[name] = {
             "hankel_singular_values": red.hankel_singular_values.tolist(),
             "error_bound": float(red.error_bound),
@@ -39,6 +46,7 @@ def reduction_comparison() -> dict:
 
 
 def format_comparison(rows: dict) -> str:
+    """:func:`reduction_comparison` as indented plain text (one value per line)."""
     def c(z):
         return f"{z.real:.3g}{z.imag:+.3g}j" if abs(z.imag) > 1e-9 else f"{z.real:.3g}"
 

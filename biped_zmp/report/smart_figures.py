@@ -1,4 +1,7 @@
-"""Figure of the SMART transmission (paper Figs. 1-2): exact four-bar ratio against eq. 1."""
+"""Figure of the SMART transmission (Caballero et al. 2004, Figs. 1-2, eq. 1): the exact
+four-bar ratio against the fitted eq. 1."""
+
+from __future__ import annotations
 
 from pathlib import Path
 
@@ -6,20 +9,19 @@ import numpy as np
 
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.report.figures import save_figure
+
+__all__ = ["smart_transmission_figure"]
 
 
-def smart_transmission_figure(out_dir, params: PrototypeParams | None = None) -> list:
+def smart_transmission_figure(out_dir, params: PrototypeParams | None = None) -> list[Path]:
     """Write ``fig01_smart_transmission.{png,svg}``: q(gamma) and tr(q) for both joints, exact
     loop closure against the fitted eq. 1 and the controller's sin reading."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # heavy, and only when the figure is drawn
 
     p = PrototypeParams() if params is None else params
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    fig = Figure(figsize=(10, 7))
+    axes = fig.subplots(2, 2)
     for col, (name, lp, a) in enumerate((("ankle", p.ankle_smart, 1 / 6),
                                          ("trunk", p.trunk_smart, 1 / 2))):
         link = SmartLinkage(lp)
@@ -51,11 +53,4 @@ def smart_transmission_figure(out_dir, params: PrototypeParams | None = None) ->
         for a_ in axes[:, col]:
             a_.grid(True, alpha=0.3)
     fig.suptitle("SMART nonlinear transmission: exact kinematics vs eq. 1 (cf. paper Figs. 1-2)")
-    fig.tight_layout()
-    paths = []
-    for ext in ("png", "svg"):
-        path = out_dir / f"fig01_smart_transmission.{ext}"
-        fig.savefig(path, dpi=110)
-        paths.append(path)
-    plt.close(fig)
-    return paths
+    return save_figure(fig, out_dir, "fig01_smart_transmission")

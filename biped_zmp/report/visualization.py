@@ -1,38 +1,11 @@
 """3-D animation of a simulated run: the prototype drawn from a cascade log, as a static HTML file.
 
-The prototype's geometry (issue 8, item 1) is a URDF: pedestal and tilting platform, the foot on
-its two load cells, the leg (both legs of the double-support prototype lumped into one sagittal
-link, as in :mod:`biped_zmp.model.params`), the trunk, the two SMART four-bars (crank, coupler and
-rocker as separate bodies), the support segment between the foot edges, a marker for the
-measured ZMP and one for the true centre of pressure, and the two load blocks.  The shipped
-package data ``biped_zmp/models/prototype.urdf`` is :func:`prototype_urdf` of the default
-:class:`~biped_zmp.model.params.PrototypeParams`; other geometry is generated on the fly.
-
-The model lives in a :class:`~pydrake.multibody.plant.MultibodyPlant` that only places geometry
-(it is never simulated; the dynamics are :class:`biped_zmp.model.plant.BipedPlant`'s).  Its joint
-positions come from the log (:func:`joint_positions`): platform tilt, link angles ``q_1``, ``q_2``
-and, for each SMART, the crank, coupler and rocker angles solved from the logged motor angle by
-the linkage's own kinematics (:class:`SmartDrawing`).  A
-:class:`~pydrake.systems.primitives.TrajectorySource` (first-order hold of those positions)
-drives :class:`~pydrake.multibody.plant.MultibodyPositionToGeometryPose`, SceneGraph and a
-:class:`~pydrake.geometry.MeshcatVisualizer` whose recording becomes one self-contained
-``Meshcat.StaticHtml()`` page (:func:`animate_log`).
-
-Frames (all in the sagittal plane, the world's x-z plane)
---------------------------------------------------------
-* World x points **forward** (toward the toes), z up, y lateral; the camera looks from -y, so the
-  toes are on the right of the picture.
-* Every revolute joint turns about -y, so that a positive joint angle is a **backward** lean
-  (toward the heel), the convention of :mod:`biped_zmp.model.params`: the platform joint is the tilt
-  (positive heel down), the ankle joint ``q_1`` (leg on the foot), the hip joint ``q_2`` (trunk on
-  the leg).  About -y a positive angle turns a body's +x axis toward +z: a link drawn along its
-  local +x has joint angle ``atan2(dz, dx)`` in its parent's (x, z) coordinates.
-* The platform pivot is ``pivot_depth_m`` below the sole, under the ankle.
-* Both SMART motors sit low on the shank (params' comment on the leg): each crank axis ``O2`` is on
-  the leg axis, the ground length ``d`` from the joint it drives (ankle: above the ankle; trunk:
-  below the hip).  The rocker turns about the joint axis ``O4``; it belongs to the distal body (the
-  foot for the ankle linkage, the trunk for the upper one) and is drawn at the rocker angle
-  ``r(gamma)``, so the difference between rocker and link shows the joint compliance.
+The prototype's geometry is a URDF (:func:`prototype_urdf`; the shipped package data
+``biped_zmp/report/models/prototype.urdf`` is the default :class:`PrototypeParams`' one) placed
+by a never-simulated :class:`~pydrake.multibody.plant.MultibodyPlant` whose joint positions come
+from the log (:func:`joint_positions`), recorded by a Meshcat visualizer into one
+self-contained page (:func:`animate_log`).  Frames, joints and the SMART drawing are described
+in ``docs/visualization.md``.
 
 Examples
 --------
@@ -45,14 +18,28 @@ Examples
 
 from __future__ import annotations
 
+import argparse
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+from pydrake.trajectories import PiecewisePolynomial
 
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
+
+__all__ = ["PROTOTYPE_URDF_PATH", "PIVOT_HEIGHT_M", "LINKAGE_PLANE_Y_M", "LOAD_HOVER_M",
+           "LOAD_PARKED_M", "ZMP_DISPLAY_LIMIT", "SmartDrawing", "smart_drawings",
+           "prototype_urdf", "write_prototype_urdf", "VisualizationDiagram", "add_prototype",
+           "make_meshcat", "joint_positions", "build_visualization_diagram", "animate_log"]
 
 #: The shipped URDF: :func:`prototype_urdf` of the default :class:`PrototypeParams`.
 PROTOTYPE_URDF_PATH = Path(__file__).resolve().parent / "models" / "prototype.urdf"
@@ -390,8 +377,6 @@ class VisualizationDiagram:
 
 def add_prototype(plant, params: PrototypeParams | None = None):
     """Add the prototype model to ``plant`` (shipped URDF or generated); return the instance."""
-    from pydrake.multibody.parsing import Parser
-
     p = PrototypeParams() if params is None else params
     text, path = _urdf_for(p)
     parser = Parser(plant)
@@ -410,9 +395,7 @@ def make_meshcat():
     destroyed off the main thread (``meshcat.cc ~Impl IsThread(main_thread_id_)``), which a
     garbage collection on a worker thread (e.g. a process pool's manager) can trigger.
     """
-    import os
-
-    from pydrake.geometry import Meshcat, MeshcatParams
+    from pydrake.geometry import Meshcat, MeshcatParams  # Meshcat: loaded only to animate
 
     meshcat = _MESHCAT.get(os.getpid())
     if meshcat is None:
@@ -495,12 +478,8 @@ def build_visualization_diagram(params: PrototypeParams | None, t, Q, meshcat=No
                                 frames_per_second: float = 30.0) -> VisualizationDiagram:
     """TrajectorySource(Q(t), first-order hold) -> MultibodyPositionToGeometryPose ->
     SceneGraph -> MeshcatVisualizer (publishing at ``frames_per_second``)."""
+    # pydrake.geometry (SceneGraph, Meshcat) is loaded only to animate.
     from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, SceneGraph
-    from pydrake.multibody.plant import MultibodyPlant
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import TrajectorySource
-    from pydrake.trajectories import PiecewisePolynomial
-    from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
     meshcat = make_meshcat() if meshcat is None else meshcat
     builder = DiagramBuilder()
@@ -537,8 +516,8 @@ def animate_log(log, params: PrototypeParams | None, html_path, *, realtime_rate
     Parameters
     ----------
     log : CascadeLog
-        A run of :func:`biped_zmp.simulation.cascade.build_cascade_diagram` (see :func:`joint_positions`
-        for the signals used).
+        A run of :func:`biped_zmp.simulation.cascade.build_cascade_diagram` (see
+        :func:`joint_positions` for the signals used).
     params : PrototypeParams or None
         The prototype the log was run with (None: defaults).
     html_path : path
@@ -558,8 +537,7 @@ def animate_log(log, params: PrototypeParams | None, html_path, *, realtime_rate
     holds meshcat's JavaScript, the scene and the animation (play it from the "Animations"
     panel; it autoplays once and loops).
     """
-    from pydrake.geometry import MeshcatAnimation
-    from pydrake.systems.analysis import Simulator
+    from pydrake.geometry import MeshcatAnimation  # Meshcat: loaded only to animate
 
     if not (realtime_rate > 0 and math.isfinite(realtime_rate)):
         raise ValueError(f"realtime_rate = {realtime_rate!r} is outside the allowed range: > 0")
@@ -570,8 +548,6 @@ def animate_log(log, params: PrototypeParams | None, html_path, *, realtime_rate
     p = PrototypeParams() if params is None else params
     meshcat = make_meshcat() if meshcat is None else meshcat
     # A throwaway plant just to learn the position layout.
-    from pydrake.multibody.plant import MultibodyPlant
-
     layout = MultibodyPlant(time_step=0.0)
     add_prototype(layout, p)
     layout.Finalize()
@@ -599,8 +575,6 @@ def animate_log(log, params: PrototypeParams | None, html_path, *, realtime_rate
 
 
 def _main(argv=None) -> int:
-    import argparse
-
     parser = argparse.ArgumentParser(
         description="Write the prototype URDF package data (from the default parameters).",
         epilog="example: python -m biped_zmp.report.visualization --write-urdf")
