@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from biped_zmp.simulation.batch import BatchCascade
-from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 from biped_zmp.model.disturbances import FootLoad, PlatformStep
 from biped_zmp.model.params import PrototypeParams
+from biped_zmp.simulation.batch import BatchCascade
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 
 
 def _config(**kw):

@@ -1,6 +1,6 @@
-"""Monte Carlo campaigns (issue 7, item 5): seeded sampling inside the documented ranges,
-any Executor (process pool, Dask LocalCluster, inline), results appended run by run, resume
-after a SIGKILL without losses or repeats, summary beside the small-gain prediction."""
+"""Monte Carlo campaigns (docs/faults_and_campaigns.md): seeded sampling inside the documented
+ranges, any Executor (process pool, Dask LocalCluster, inline), results appended run by run,
+resume after a SIGKILL without losses or repeats, summary beside the small-gain prediction."""
 
 import json
 import math
@@ -10,15 +10,17 @@ import subprocess
 import sys
 import time
 
+import control as ct
 import numpy as np
 import pytest
 
-from biped_zmp.experiments.campaign import (CampaignSpec, InlineExecutor, ParameterRanges, read_results,
-                                run_campaign, run_chunk, sample_prototypes,
-                                small_gain_prediction, summarize, trunk_zmp_model)
-from biped_zmp.simulation.cascade import CascadeConfig
+from biped_zmp.experiments.campaign import (CampaignSpec, InlineExecutor, ParameterRanges,
+                                            read_results, run_campaign, run_chunk,
+                                            sample_prototypes, small_gain_prediction, summarize,
+                                            trunk_zmp_model)
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.paper.equations import G_P_DEN, G_P_NUM
 
 NO_NOISE = ParameterRanges(force_noise_max_N=0.0)
 
@@ -84,11 +86,9 @@ def test_samples_are_seeded_independent_and_inside_their_ranges():
 
 
 def test_trunk_zmp_model_is_eq9_at_low_frequency_and_small_gain_prediction():
-    import control as ct
-
     g = trunk_zmp_model()
     # Eq. 9: DC gain -144.1 / 1.185e6 = -1.216e-4, zeros +-4.505 rad/s (README calibration).
-    assert ct.dcgain(g) == pytest.approx(-144.1 / 1.185e6, rel=2e-3)
+    assert ct.dcgain(g) == pytest.approx(G_P_NUM[-1] / G_P_DEN[-1], rel=2e-3)
     zeros = np.sort(np.abs(g.zeros().real[np.abs(g.zeros()) < 10]))
     np.testing.assert_allclose(zeros, [4.505, 4.505], rtol=2e-3)
     sg = small_gain_prediction([PrototypeParams()])
@@ -112,6 +112,7 @@ def test_inline_campaign_writes_each_run_resumes_and_summarizes(tmp_path):
         assert r["path"] == "batch" and r["outcome"]["status"] == "completed"
         m = r["metrics"]
         assert not m["fell"] and 0.0 < m["settling_time_s"] < 1.0  # the 1 kg step at 1 s
+        assert m["settling_band"] == spec.settling_band  # the band is stated
         assert 0.02 < m["margin"] < 0.06
     again = run_campaign(spec, path, InlineExecutor())
     assert again["n_run"] == 0 and again["n_before"] == 4
@@ -212,11 +213,11 @@ def test_batched_path_counts_falls_at_the_drake_witness_time(tmp_path):
     run_campaign(spec, path, InlineExecutor())
     s = summarize(path, small_gain=False)["scenarios"][str(scen)]
     assert s["falls"] == 2 and s["fall_causes"]["toe_edge"] == 2 and s["fraction_stable"] == 0
-    if hasattr(CascadeConfig(), "tipping"):  # the Drake path's witness, same samples
-        drake = run_chunk(CampaignSpec(**{**spec.__dict__, "path": "drake"}), str(scen), [0, 1])
-        for b, d in zip(recs, drake):
-            assert d["outcome"]["status"] == "tipped" and d["outcome"]["system"] == "tipping_monitor"
-            assert b["outcome"]["time_s"] == pytest.approx(d["outcome"]["time_s"], abs=1.5e-3)
+    # The Drake path's witness, same samples.
+    drake = run_chunk(CampaignSpec(**{**spec.__dict__, "path": "drake"}), str(scen), [0, 1])
+    for b, d in zip(recs, drake):
+        assert d["outcome"]["status"] == "tipped" and d["outcome"]["system"] == "tipping_monitor"
+        assert b["outcome"]["time_s"] == pytest.approx(d["outcome"]["time_s"], abs=1.5e-3)
 
 
 def test_noisy_samples_run_on_the_drake_path_one_run_per_task(tmp_path):

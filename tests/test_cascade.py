@@ -1,23 +1,23 @@
-"""Closed-loop metrics of the cascade on the true prototype (issue 3 "must show")."""
+"""Closed-loop metrics of the cascade on the true prototype (Caballero et al. 2004, sec. 8)."""
 
+import control as ct
 import numpy as np
-import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from biped_zmp.simulation.cascade import (PAPER_ERROR_SIGN, PAPER_SCALING, CascadeConfig,
-                               build_cascade_diagram, default_regulator)
-from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.control.inner_loop import SlidingModeController, add_sinusoidal_motor_reference
+from biped_zmp.control.zmp_controller import paper_eq16_regulator
+from biped_zmp.design import hinf
+from biped_zmp.design.chain import design_reduced_regulator
+from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import BipedPlant
-from biped_zmp.control.zmp_controller import paper_eq16_regulator
-
-import control as ct
+from biped_zmp.paper.equations import DU_OVER_DE, ERROR_SIGN, G_P_DEN, G_P_NUM
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 
 # Eq. 9 of the paper: trunk motor angle [motor rad] -> normalised ZMP.
-EQ9 = ct.tf([7.1, 0.0, -144.1], [1.0, 86.2, 3718.0, 93908.0, 1.185e6])
+EQ9 = ct.tf(G_P_NUM, G_P_DEN)
 
 
 def test_inner_loop_tracks_trunk_sinusoid_on_true_prototype():
@@ -85,31 +85,27 @@ def test_printed_eq16_is_for_scaled_plant_and_measured_minus_reference_error():
     """The reading of the printed controller: only the scaled regulator with e = y - r gives
     a loop with a bandwidth near the paper's (settling in about 2 s)."""
     eq16 = paper_eq16_regulator()
-    scaled = _closed_loop_poles(PAPER_SCALING * eq16, PAPER_ERROR_SIGN)
+    scaled = _closed_loop_poles(DU_OVER_DE * eq16, ERROR_SIGN)
     assert np.all(scaled.real < 0)
     assert -np.max(scaled.real) > 0.5  # slowest pole at -1.16 rad/s
-    unscaled = _closed_loop_poles(eq16, PAPER_ERROR_SIGN)
+    unscaled = _closed_loop_poles(eq16, ERROR_SIGN)
     assert -np.max(unscaled.real) < 1e-3  # stable but with no regulation to speak of
-    wrong_sign = _closed_loop_poles(PAPER_SCALING * eq16, -PAPER_ERROR_SIGN)
+    wrong_sign = _closed_loop_poles(DU_OVER_DE * eq16, -ERROR_SIGN)
     assert np.any(wrong_sign.real > 0)
 
 
 def test_error_sign_agrees_with_hinf_reading():
-    from biped_zmp.design import hinf
-
     # hinf documents the printed controllers' convention as e = zmp - zmp_ref.
-    assert hinf.ZMP_MINUS_REF == "zmp - zmp_ref" and PAPER_ERROR_SIGN == -1
+    assert hinf.ZMP_MINUS_REF == "zmp - zmp_ref" and ERROR_SIGN == -1
 
 
 def test_our_reduced_regulator_stabilises_eq9_and_the_prototype():
     """Our synthesized (eq. 14), BST-reduced (6th order) regulator: stable on eq. 9 and it
     brings the simulated prototype back after a 1 kg load at the foot front."""
-    from biped_zmp.design.chain import design_reduced_regulator
-
     design = design_reduced_regulator(6)
     assert ct.poles(design.reduced_unscaled).size == 6
     assert design.cost.stable
-    poles = _closed_loop_poles(design.reduced_unscaled, PAPER_ERROR_SIGN)
+    poles = _closed_loop_poles(design.reduced_unscaled, ERROR_SIGN)
     assert np.all(poles.real < 0)
     load = [FootLoad(mass_kg=1.0, position_m=0.09, place_time_s=0.5)]
     t, z, _ = _zmp_after(CascadeConfig(foot_loads=load,

@@ -10,6 +10,7 @@ them pass, the strict xfail would report it.
 keyed by the model's source, so a model change recomputes).
 """
 
+import dataclasses
 import json
 import os
 
@@ -17,8 +18,11 @@ import numpy as np
 import pytest
 
 from biped_zmp.experiments import runs as X
-from biped_zmp.model.params import PrototypeParams
+from biped_zmp.experiments.claims import static_zmp_sensitivities
 from biped_zmp.experiments.scenarios import load_scenario
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.report.experiment_figures import plot_experiment
+from biped_zmp.util.jsonio import to_jsonable
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +122,7 @@ def test_reruns_reuse_the_cache_and_recompute_only_what_is_missing(cache_dir, e2
     assert calls == []
     assert all(r.cached for r in again.runs.values())
     def physics(metrics):
-        out = json.loads(json.dumps(X._json_safe(metrics)))
+        out = json.loads(json.dumps(to_jsonable(metrics)))
         for case in out.values():
             for loop in case["loops"].values():
                 loop.pop("cached")
@@ -137,8 +141,6 @@ def test_run_keys_depend_on_the_physics_only():
     a, b = e1.case("m1_front"), e1.case("m1_rear")
     assert X.run_key(a, "closed") != X.run_key(b, "closed")
     assert X.run_key(a, "closed") != X.run_key(a, "open")
-    import dataclasses
-
     renamed = dataclasses.replace(a, name="other", description="x",
                                   metrics=dataclasses.replace(a.metrics, settling_band_min=0.1))
     assert X.run_key(renamed, "closed") == X.run_key(a, "closed")
@@ -152,8 +154,6 @@ def test_an_interrupted_job_keeps_what_was_finished(tmp_path, monkeypatch):
     """Deleting one cached run (as if the job had been killed during it) recomputes that
     run only."""
     sset = load_scenario("e1_load_steps").subset(["m05_front"])
-    import dataclasses
-
     short = dataclasses.replace(sset, cases=[dataclasses.replace(
         sset.cases[0], duration_s=1.5, log_period_s=0.005)])
     X.run_experiment(short, tmp_path)
@@ -182,8 +182,6 @@ def test_metrics_json_has_one_entry_per_experiment_with_claims(cache_dir, e2, tm
 
 
 def test_figures_are_written_as_png_and_svg(e1_case, e2, tmp_path):
-    from biped_zmp.report.experiment_figures import plot_experiment
-
     paths = plot_experiment(e1_case, tmp_path) + plot_experiment(e2, tmp_path)
     names = {p.name for p in paths}
     for stem in ("fig21_load_steps", "fig22_phase_portraits", "fig23_platform_step"):
@@ -204,8 +202,6 @@ def test_a_user_file_runs_the_same_way(tmp_path):
     p = PrototypeParams()
     expected = 0.7 * -0.05 / (p.total_mass_kg + 0.7) / 0.1
     assert cm["open"]["events"][0]["open_loop_step"] == pytest.approx(expected, rel=0.05)
-    from biped_zmp.report.experiment_figures import plot_experiment
-
     assert len(plot_experiment(result, tmp_path / "out")) == 2
 
 
@@ -318,7 +314,7 @@ def test_slow_e5_sign_check_feedforward_of_the_other_sign_helps(full):
     no_ff = m["no_ff"]["loops"]["closed"]["margin"]
     assert m["ff_opposite_sign"]["loops"]["closed"]["margin"] < no_ff
     assert m["ff"]["loops"]["closed"]["margin"] > no_ff
-    s = X.static_zmp_sensitivities()
+    s = static_zmp_sensitivities()
     assert s["ankle_per_motor_rad"] < 0 and s["trunk_per_motor_rad"] < 0
 
 

@@ -1,27 +1,26 @@
-"""Injectable faults, the plausibility checks and what the controller then does (issue 7,
-item 2): no crash, no NaN, bounded commands."""
+"""Injectable faults, the plausibility checks and what the controller then does: no crash,
+no NaN, bounded commands (docs/faults_and_campaigns.md)."""
 
 import math
 
 import numpy as np
 import pytest
+from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.experiments.faults import (EndStopFault, FaultSpec, MotorVoltageFault,
+                                          apply_fault_spec, with_joint_on_end_stop,
+                                          with_motor_voltage_limit)
 from biped_zmp.model.disturbances import FootLoad
-from biped_zmp.simulation.faults import (EndStopFault, FaultSpec, LoadCellFault, LoadCellFaultInjector,
-                              MotorVoltageFault, PlausibilityParams, SensorPlausibilityMonitor,
-                              apply_fault_spec, nominal_weight_N, with_joint_on_end_stop,
-                              with_motor_voltage_limit)
 from biped_zmp.model.plant import _Constants
+from biped_zmp.model.sensor_faults import (LoadCellFault, LoadCellFaultInjector, PlausibilityParams,
+                                           SensorPlausibilityMonitor, nominal_weight_N)
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 
 T = 0.9e-3
-integrated = pytest.mark.skipif(
-    not hasattr(CascadeConfig(), "faults"),
-    reason="cascade integration of biped_zmp.simulation.monitors/faults not applied yet")
 
 
 def _cells_with_chatter(t_end=2.0):
@@ -153,7 +152,6 @@ def _bounded(log, config):
     return p
 
 
-@integrated
 @pytest.mark.parametrize("fault, max_delay_s", [
     (LoadCellFault("rear", "dropout", 0.5), 2 * T),
     (LoadCellFault("front", "stuck", 0.5), 0.2 + 2 * T),
@@ -192,7 +190,6 @@ def test_controller_under_load_cell_faults(fault, max_delay_s):
     assert drift["hold"] < drift["none"]
 
 
-@integrated
 def test_non_finite_reading_stops_the_run_naming_the_injector():
     config = CascadeConfig(foot_loads=LOAD, faults=[LoadCellFault("rear", "non_finite", 0.5)])
     log = build_cascade_diagram(config).simulate(1.5)
@@ -203,7 +200,6 @@ def test_non_finite_reading_stops_the_run_naming_the_injector():
     assert out.time_s == pytest.approx(math.ceil(0.5 / T - 1e-9) * T, abs=1e-9)
 
 
-@integrated
 @pytest.mark.parametrize("make", [
     lambda c: with_motor_voltage_limit(c, "trunk", 4.0),
     lambda c: with_motor_voltage_limit(c, "ankle", 3.0),
@@ -237,8 +233,6 @@ def test_config_level_faults_change_the_prototype_only():
 
 
 def test_fault_spec_applies_and_loads_from_yaml(tmp_path):
-    from pydrake.common.yaml import yaml_load_typed
-
     path = tmp_path / "faults.yaml"
     path.write_text("""
 load_cells:
@@ -256,13 +250,7 @@ response: hold
     assert spec.motor_voltage == [MotorVoltageFault("ankle", 6.0)]
     assert spec.end_stop == EndStopFault("trunk", "high")
     base = CascadeConfig()
-    if hasattr(base, "faults"):
-        config = apply_fault_spec(base, spec)
-        assert config.faults == spec.load_cells and config.fault_response == "hold"
-    else:
-        with pytest.raises(ValueError, match="FaultSpec.load_cells"):
-            apply_fault_spec(base, spec)
-        config = apply_fault_spec(base, FaultSpec(motor_voltage=spec.motor_voltage,
-                                                  end_stop=spec.end_stop))
+    config = apply_fault_spec(base, spec)
+    assert config.faults == spec.load_cells and config.fault_response == "hold"
     assert config.prototype.ankle_motor.voltage_limit_V == 6.0
     assert config.initial_trunk_motor_rad == pytest.approx(_Constants(base.prototype).stop_hi[1])

@@ -156,3 +156,11 @@ def test_bad_inputs_raise():
         M.rms([0.0, 0.0], [1.0, 1.0])
     with pytest.raises(ValueError, match="window"):
         M.stability_margin([0.0, 1.0], [0.0, 1.0], 0.0, 5.0, 6.0)
+
+
+def test_running_mean_is_the_level_a_sinusoid_oscillates_about():
+    t = np.arange(0.0, 4.0, 0.001)
+    y = 0.3 + np.sin(2 * np.pi * 0.5 * t)
+    m = M.running_mean(t, y, 2.0)  # one period
+    assert np.all(np.isnan(m[:1999])) and np.isfinite(m[1999])
+    np.testing.assert_allclose(m[1999:], 0.3, atol=1e-9)

@@ -1,5 +1,5 @@
-"""Run monitors (issue 7, items 1 and 3): tipping stops the simulation at the crossing
-(witness function), a NaN stops it with the time and the system that produced it."""
+"""Run monitors: tipping stops the simulation at the crossing (witness function), a NaN stops
+it with the time and the system that produced it (docs/faults_and_campaigns.md)."""
 
 import math
 
@@ -7,19 +7,14 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Gain, TrajectorySource
+from pydrake.systems.primitives import Gain, Integrator, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 from biped_zmp.model.disturbances import PlatformStep
-from biped_zmp.simulation.monitors import (GuardedSignal, NumericalGuard, RunOutcome, TippingMonitor,
-                                TippingParams,
-                                configure_witness_isolation, initialize_and_advance)
-
-# The cascade integration of issue 7 (CascadeConfig.tipping / faults, CascadeLog.outcome).
-integrated = pytest.mark.skipif(
-    not hasattr(CascadeConfig(), "tipping"),
-    reason="cascade integration of biped_zmp.simulation.monitors/faults not applied yet")
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.simulation.monitors import (GuardedSignal, NumericalGuard, RunOutcome,
+                                           TippingMonitor, TippingParams,
+                                           configure_witness_isolation, initialize_and_advance)
 
 
 def _ramp_cells(rear_end, front_end, t_end=4.0):
@@ -92,8 +87,6 @@ def test_guard_names_the_producer_and_the_time():
     gain = builder.AddSystem(Gain(2.0, 1))
     gain.set_name("gain")
     builder.Connect(src.get_output_port(), gain.get_input_port())
-    from pydrake.systems.primitives import Integrator, Multiplexer
-
     # Continuous state, so that the integrator takes 0.01 s steps.
     integ = builder.AddSystem(Integrator(1))
     builder.Connect(gain.get_output_port(), integ.get_input_port())
@@ -128,7 +121,6 @@ def test_outcome_dict_round_trip_and_validation():
 
 
 # ------------------------------------------------------------------ the cascade, integrated
-@integrated
 @pytest.mark.parametrize("tilt, cause", [(0.2, "toe_edge"), (-0.2, "heel_edge")])
 def test_cascade_stops_when_the_platform_tips_the_robot(tilt, cause):
     """A 0.2 rad platform step in 0.2 s: the acceleration alone carries the true ZMP to the
@@ -147,7 +139,6 @@ def test_cascade_stops_when_the_platform_tips_the_robot(tilt, cause):
     assert np.all(np.abs(z) < 1.0) and np.abs(z).max() > 0.9
 
 
-@integrated
 def test_cascade_completes_and_reports_it():
     config = CascadeConfig(platform_profiles=[PlatformStep(0.02, 0.2, 0.2)])
     log = build_cascade_diagram(config).simulate(0.8)
@@ -155,7 +146,6 @@ def test_cascade_completes_and_reports_it():
     assert not log.outcome.reason
 
 
-@integrated
 def test_cascade_monitors_can_be_switched_off():
     config = CascadeConfig(platform_profiles=[PlatformStep(0.2, 0.5, 0.2)], tipping=False,
                            numerical_guard=False)

@@ -6,12 +6,12 @@ import textwrap
 
 import pytest
 
-from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.experiments.scenarios import (CONTROLLERS, Scenario, ScenarioSet, list_scenarios,
+                                             load_scenario, outer_loop_params, scenario_events,
+                                             scenario_to_config, static_zmp)
 from biped_zmp.model.disturbances import FootLoad, PlatformSinusoid, PlatformStep
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.experiments.scenarios import (CONTROLLERS, Scenario, ScenarioSet, list_scenarios,
-                                 load_scenario, outer_loop_params, scenario_events,
-                                 scenario_to_config, static_zmp)
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 
 SHIPPED = {"e1_load_steps": ("E1", 21), "e2_platform_step": ("E2", 23),
            "e3_platform_sinusoid": ("E3", 24), "e4_combined": ("E4", 25),

@@ -1,0 +1,1 @@
+"""Experiments: scenarios, runs and claims, metrics, faults and Monte Carlo campaigns."""

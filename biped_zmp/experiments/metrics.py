@@ -1,5 +1,8 @@
-"""Closed-loop metrics of the paper's experiments (section 8-9): pure functions on sampled
-signals (numpy arrays) and on :class:`biped_zmp.simulation.cascade.CascadeLog`.
+"""Closed-loop metrics of the paper's experiments (Caballero et al. 2004, secs. 8-10): pure
+functions on sampled signals (numpy arrays) and on
+:class:`biped_zmp.simulation.cascade.CascadeLog`; the one definition used by the experiments
+(:mod:`biped_zmp.experiments.runs`) and the Monte Carlo campaigns
+(:mod:`biped_zmp.experiments.campaign`).
 
 Conventions
 -----------
@@ -10,8 +13,11 @@ Conventions
   sample k where the condition holds counts ``t[k+1] - t[k]`` (the last sample counts the
   previous spacing).
 * The ZMP is normalised to half the foot (+-1 = foot edges).  The paper's "ZMP stability
-  margin" is the largest deviation of the ZMP from its reference (PAPER.md section 7):
-  :func:`stability_margin`.
+  margin" (Caballero et al. 2004, sec. 8) is read as the largest deviation of the ZMP from
+  its reference: :func:`stability_margin`.
+* A settling time is always taken into a band stated by the caller (:func:`settling_time`'s
+  ``band``): the experiments use a band per disturbance event (``MetricSpec``), a campaign
+  one band for every run (``CampaignSpec.settling_band``).
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ import numpy as np
 __all__ = [
     "window_mask",
     "settling_time",
+    "running_mean",
     "stability_margin",
     "rms",
     "mean_and_amplitude",
@@ -105,6 +112,20 @@ def settling_time(t, y, ref=0.0, band=0.02, t_start=0.0, t_end=None):
     if last == tw.size - 1:
         return None
     return float(tw[last + 1] - t_start)
+
+
+def running_mean(t, y, period_s: float) -> np.ndarray:
+    """Mean of ``y`` over the last ``period_s`` (trailing window of ``round(period_s / dt)``
+    samples, ``dt`` the median spacing of ``t``); NaN until the first full window.  Over one
+    period of a sinusoidal disturbance: the level it oscillates about."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    n = max(1, int(round(period_s / dt)))
+    c = np.cumsum(np.concatenate([[0.0], y]))
+    out = np.full(y.shape, np.nan)
+    out[n - 1:] = (c[n:] - c[:-n]) / n
+    return out
 
 
 def stability_margin(t, y, ref=0.0, t_start=None, t_end=None) -> float:

@@ -1,29 +1,12 @@
-"""Scenarios of the paper's experiments (section 8-9, PAPER.md section 7) as YAML files.
+"""Scenarios of the paper's experiments (Caballero et al. 2004, secs. 8-10, Figs. 21-27) as
+YAML files.
 
 A scenario file is loaded with ``pydrake.common.yaml.yaml_load_typed`` into the dataclasses
-below and converted to :class:`biped_zmp.simulation.cascade.CascadeConfig` by :func:`scenario_to_config`.
-The shipped files live in ``biped_zmp/scenarios/*.yaml`` (package data); a user's own file runs
-the same way (:func:`load_scenario` takes a shipped name or a path).
-
-File layout
------------
-Either a *set* (what the shipped experiments are)::
-
-    name: e1_load_steps
-    description: ...
-    experiment: E1          # the claim set applied by biped_zmp.experiments.runs ("" = none)
-    paper_figure: 21
-    cases:
-      - name: m1_front      # one Scenario per case (see the Scenario fields)
-        duration_s: 9.0
-        ...
-
-or a single :class:`Scenario` mapping at the top level (a set of one case).  YAML anchors and
-merge keys (``- &base {...}`` then ``- <<: *base``) work in ``cases``.
-
-Every value is checked after loading; a value outside its range raises ``ValueError`` naming
-the file, the field path (``cases[2].disturbances.foot_loads[0].mass_kg``) and the allowed
-range.  An unknown key raises ``ValueError`` naming it and the allowed keys.
+below and converted to :class:`biped_zmp.simulation.cascade.CascadeConfig` by
+:func:`scenario_to_config`.  The shipped files live in ``biped_zmp/experiments/scenarios/``
+(package data); a user's own file runs the same way (:func:`load_scenario` takes a shipped
+name or a path).  The file layout, the validation rules and how each shipped scenario reads
+the paper: ``docs/experiments.md``.
 
 Note: this module must not use ``from __future__ import annotations``: ``yaml_load_typed``
 reads the dataclass field types, which that import turns into strings.
@@ -32,13 +15,24 @@ reads the dataclass field types, which that import turns into strings.
 import dataclasses
 import math
 import re
+import types
 import typing
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import List, Optional
 
 import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from biped_zmp.control.zmp_controller import ZmpControllerParams
+from biped_zmp.design.chain import design_end_regulator, design_reduced_regulator, paper_regulator
+from biped_zmp.model.disturbances import FootLoad, PlatformProfile, PlatformSinusoid, PlatformStep
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.plant import (_Constants, evaluate_prototype, holding_voltage,
+                                   static_equilibrium_state)
+from biped_zmp.paper.equations import K_FF
+from biped_zmp.simulation.cascade import CascadeConfig, default_outer_loop_params
+from biped_zmp.util.validation import check_int, check_number, fail, is_number
 
 __all__ = [
     "CONTROLLERS",
@@ -57,6 +51,7 @@ __all__ = [
     "scenario_to_config",
     "scenario_events",
     "static_zmp",
+    "initial_motor_angles",
     "outer_loop_params",
 ]
 
@@ -77,29 +72,8 @@ CONTROLLERS = ("eq16", "eq15", "ours", "eq16+end", "ours+end")
 _NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_]*$")
 
 
-def _fail(path: str, allowed: str, value) -> None:
-    raise ValueError(f"{path} = {value!r} is outside the allowed range: {allowed}")
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _check_number(path, value, lo=-math.inf, hi=math.inf, *, lo_open=False, hi_open=False,
-                  allowed=None):
-    ok = _is_number(value) and math.isfinite(value)
-    if ok:
-        ok = (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
-    if not ok:
-        if allowed is None:
-            left = "(" if lo_open else "["
-            right = ")" if hi_open else "]"
-            allowed = f"a finite number in {left}{lo}, {hi}{right}"
-        _fail(path, allowed, value)
-
-
 # ------------------------------------------------------------------------------------------
-# The YAML dataclasses (plain types only: float, int, str, bool, Optional, List, nested).
+# The YAML dataclasses (plain types only: float, int, str, bool, X | None, list[X], nested).
 # ------------------------------------------------------------------------------------------
 
 @dataclass
@@ -112,10 +86,10 @@ class PlatformStepSpec:
     rise_time_s: float = 0.2
 
     def validate(self, path: str, duration_s: float) -> None:
-        _check_number(f"{path}.amplitude_rad", self.amplitude_rad, -0.5, 0.5)
-        _check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
+        check_number(f"{path}.amplitude_rad", self.amplitude_rad, -0.5, 0.5)
+        check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
                       allowed=f"[0, duration_s = {duration_s}) s")
-        _check_number(f"{path}.rise_time_s", self.rise_time_s, 0.0, 10.0, lo_open=True)
+        check_number(f"{path}.rise_time_s", self.rise_time_s, 0.0, 10.0, lo_open=True)
 
 
 @dataclass
@@ -128,9 +102,9 @@ class PlatformSinusoidSpec:
     start_time_s: float = 1.0
 
     def validate(self, path: str, duration_s: float) -> None:
-        _check_number(f"{path}.amplitude_rad", self.amplitude_rad, -0.5, 0.5)
-        _check_number(f"{path}.frequency_hz", self.frequency_hz, 0.0, 20.0, lo_open=True)
-        _check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
+        check_number(f"{path}.amplitude_rad", self.amplitude_rad, -0.5, 0.5)
+        check_number(f"{path}.frequency_hz", self.frequency_hz, 0.0, 20.0, lo_open=True)
+        check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
                       allowed=f"[0, duration_s = {duration_s}) s")
 
 
@@ -139,20 +113,20 @@ class PlatformProfileSpec:
     """An arbitrary tilt profile through (time, tilt) samples, cubic with continuous
     acceleration (:class:`biped_zmp.model.disturbances.PlatformProfile`)."""
 
-    times_s: List[float] = field(default_factory=list)
-    tilts_rad: List[float] = field(default_factory=list)
+    times_s: list[float] = field(default_factory=list)
+    tilts_rad: list[float] = field(default_factory=list)
 
     def validate(self, path: str, duration_s: float) -> None:
         if len(self.times_s) < 2 or len(self.times_s) != len(self.tilts_rad):
-            _fail(f"{path}.times_s", "a list of >= 2 times, as long as tilts_rad "
+            fail(f"{path}.times_s", "a list of >= 2 times, as long as tilts_rad "
                   f"({len(self.tilts_rad)} values)", self.times_s)
         for i, t in enumerate(self.times_s):
-            _check_number(f"{path}.times_s[{i}]", t, 0.0, 1e4)
+            check_number(f"{path}.times_s[{i}]", t, 0.0, 1e4)
             if i and not t > self.times_s[i - 1]:
-                _fail(f"{path}.times_s[{i}]", f"> times_s[{i - 1}] = {self.times_s[i - 1]} "
+                fail(f"{path}.times_s[{i}]", f"> times_s[{i - 1}] = {self.times_s[i - 1]} "
                       "(strictly increasing)", t)
         for i, y in enumerate(self.tilts_rad):
-            _check_number(f"{path}.tilts_rad[{i}]", y, -0.5, 0.5)
+            check_number(f"{path}.tilts_rad[{i}]", y, -0.5, 0.5)
 
 
 @dataclass
@@ -164,18 +138,18 @@ class FootLoadSpec:
     mass_kg: float = 1.0
     position_m: float = 0.09
     place_time_s: float = 1.0
-    remove_time_s: Optional[float] = None
+    remove_time_s: float | None = None
 
     def validate(self, path: str, duration_s: float, foot) -> None:
-        _check_number(f"{path}.mass_kg", self.mass_kg, 0.0, 20.0, lo_open=True)
-        _check_number(f"{path}.position_m", self.position_m, foot.rear_edge_position_m,
+        check_number(f"{path}.mass_kg", self.mass_kg, 0.0, 20.0, lo_open=True)
+        check_number(f"{path}.position_m", self.position_m, foot.rear_edge_position_m,
                       foot.front_edge_position_m,
                       allowed=f"[{foot.rear_edge_position_m}, {foot.front_edge_position_m}] m "
                       "(on the foot)")
-        _check_number(f"{path}.place_time_s", self.place_time_s, 0.0, duration_s, hi_open=True,
+        check_number(f"{path}.place_time_s", self.place_time_s, 0.0, duration_s, hi_open=True,
                       allowed=f"[0, duration_s = {duration_s}) s")
         if self.remove_time_s is not None:
-            _check_number(f"{path}.remove_time_s", self.remove_time_s, self.place_time_s, 1e4,
+            check_number(f"{path}.remove_time_s", self.remove_time_s, self.place_time_s, 1e4,
                           lo_open=True, allowed=f"> place_time_s = {self.place_time_s} s, "
                           "or null (never removed)")
 
@@ -190,9 +164,9 @@ class AnkleSinusoidSpec:
     start_time_s: float = 1.0
 
     def validate(self, path: str, duration_s: float) -> None:
-        _check_number(f"{path}.amplitude_motor_rad", self.amplitude_motor_rad, -300.0, 300.0)
-        _check_number(f"{path}.frequency_hz", self.frequency_hz, 0.0, 20.0, lo_open=True)
-        _check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
+        check_number(f"{path}.amplitude_motor_rad", self.amplitude_motor_rad, -300.0, 300.0)
+        check_number(f"{path}.frequency_hz", self.frequency_hz, 0.0, 20.0, lo_open=True)
+        check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
                       allowed=f"[0, duration_s = {duration_s}) s")
 
 
@@ -200,11 +174,11 @@ class AnkleSinusoidSpec:
 class DisturbanceSpec:
     """Everything that disturbs the robot in one scenario."""
 
-    platform_steps: List[PlatformStepSpec] = field(default_factory=list)
-    platform_sinusoids: List[PlatformSinusoidSpec] = field(default_factory=list)
-    platform_profiles: List[PlatformProfileSpec] = field(default_factory=list)
-    foot_loads: List[FootLoadSpec] = field(default_factory=list)
-    ankle_sinusoid: Optional[AnkleSinusoidSpec] = None
+    platform_steps: list[PlatformStepSpec] = field(default_factory=list)
+    platform_sinusoids: list[PlatformSinusoidSpec] = field(default_factory=list)
+    platform_profiles: list[PlatformProfileSpec] = field(default_factory=list)
+    foot_loads: list[FootLoadSpec] = field(default_factory=list)
+    ankle_sinusoid: AnkleSinusoidSpec | None = None
     force_noise_std_N: float = 0.0  # white noise on each load cell before the filter
     noise_seed: int = 0
 
@@ -220,14 +194,13 @@ class DisturbanceSpec:
             on = [o for o in self.foot_loads if o.place_time_s <= t
                   and (o.remove_time_s is None or t < o.remove_time_s)]
             if len(on) > 2:
-                _fail(f"{path}.foot_loads[{i}].place_time_s",
+                fail(f"{path}.foot_loads[{i}].place_time_s",
                       f"a time when at most 2 loads are on the foot ({len(on)} at t = {t} s)", t)
         if self.ankle_sinusoid is not None:
             self.ankle_sinusoid.validate(f"{path}.ankle_sinusoid", duration_s)
-        _check_number(f"{path}.force_noise_std_N", self.force_noise_std_N, 0.0, 100.0)
-        if not (isinstance(self.noise_seed, int) and not isinstance(self.noise_seed, bool)
-                and 0 <= self.noise_seed < 2 ** 31):
-            _fail(f"{path}.noise_seed", "an integer in [0, 2^31)", self.noise_seed)
+        check_number(f"{path}.force_noise_std_N", self.force_noise_std_N, 0.0, 100.0)
+        check_int(f"{path}.noise_seed", self.noise_seed, 0, 2 ** 31 - 1,
+                  allowed="an integer in [0, 2^31)")
 
 
 @dataclass
@@ -244,8 +217,8 @@ class MetricSpec:
     settling_band_fraction: float = 0.1  # of the open-loop ZMP step (90 % rejected)
     settling_band_min: float = 0.002  # [normalised ZMP], about 4x the measured ZMP's ripple
     pre_event_s: float = 0.2  # pre-event level = mean over this long before the event
-    analysis_start_s: Optional[float] = None  # margin / RMS / mean window (None: first event)
-    analysis_end_s: Optional[float] = None  # (None: end of run)
+    analysis_start_s: float | None = None  # margin / RMS / mean window (None: first event)
+    analysis_end_s: float | None = None  # (None: end of run)
     sliding_start_s: float = 0.5  # sliding-band statistics from here (start-up chatter skipped)
     sliding_inside_fraction_min: float = 0.9  # "attracted": |phi_i| <= s_a on >= this fraction
     sliding_exit_max_s: float = 0.1  # "returns quickly": no excursion outside s_a longer than
@@ -253,26 +226,26 @@ class MetricSpec:
     jump_ratio_max: float = 2.0  # a switch "jumps" if its increment exceeds this x the window's
 
     def validate(self, path: str, duration_s: float) -> None:
-        _check_number(f"{path}.settling_band_fraction", self.settling_band_fraction, 0.0, 1.0)
-        _check_number(f"{path}.settling_band_min", self.settling_band_min, 0.0, 1.0)
-        _check_number(f"{path}.pre_event_s", self.pre_event_s, 0.0, 10.0, lo_open=True)
+        check_number(f"{path}.settling_band_fraction", self.settling_band_fraction, 0.0, 1.0)
+        check_number(f"{path}.settling_band_min", self.settling_band_min, 0.0, 1.0)
+        check_number(f"{path}.pre_event_s", self.pre_event_s, 0.0, 10.0, lo_open=True)
         for name in ("analysis_start_s", "analysis_end_s"):
             v = getattr(self, name)
             if v is not None:
-                _check_number(f"{path}.{name}", v, 0.0, duration_s,
+                check_number(f"{path}.{name}", v, 0.0, duration_s,
                               allowed=f"[0, duration_s = {duration_s}] s or null")
         if (self.analysis_start_s is not None and self.analysis_end_s is not None
                 and not self.analysis_end_s > self.analysis_start_s):
-            _fail(f"{path}.analysis_end_s", f"> analysis_start_s = {self.analysis_start_s}",
+            fail(f"{path}.analysis_end_s", f"> analysis_start_s = {self.analysis_start_s}",
                   self.analysis_end_s)
-        _check_number(f"{path}.sliding_start_s", self.sliding_start_s, 0.0, duration_s,
+        check_number(f"{path}.sliding_start_s", self.sliding_start_s, 0.0, duration_s,
                       hi_open=True, allowed=f"[0, duration_s = {duration_s}) s")
-        _check_number(f"{path}.sliding_inside_fraction_min", self.sliding_inside_fraction_min,
+        check_number(f"{path}.sliding_inside_fraction_min", self.sliding_inside_fraction_min,
                       0.0, 1.0)
-        _check_number(f"{path}.sliding_exit_max_s", self.sliding_exit_max_s, 0.0, 10.0,
+        check_number(f"{path}.sliding_exit_max_s", self.sliding_exit_max_s, 0.0, 10.0,
                       lo_open=True)
-        _check_number(f"{path}.jump_window_s", self.jump_window_s, 0.0, 10.0, lo_open=True)
-        _check_number(f"{path}.jump_ratio_max", self.jump_ratio_max, 1.0, 1e6)
+        check_number(f"{path}.jump_window_s", self.jump_window_s, 0.0, 10.0, lo_open=True)
+        check_number(f"{path}.jump_ratio_max", self.jump_ratio_max, 1.0, 1e6)
 
 
 @dataclass
@@ -290,8 +263,8 @@ class Scenario:
     open_loop_counterpart: bool = False  # also run it with the ZMP loop off (inner loop on)
     controller: str = "eq16"  # one of CONTROLLERS
     end_region_offset_motor_rad: float = 250.0  # design point of C_red_E ("+end" controllers)
-    k_ff: float = 1.25  # feedforward gain K_FF of section 9 (ankle -> trunk reference speed)
-    zmp_reference: Optional[float] = 0.0  # normalised; null: static ZMP of the initial posture
+    k_ff: float = K_FF  # feedforward gain (Caballero et al. 2004, sec. 9): ankle -> trunk speed
+    zmp_reference: float | None = 0.0  # normalised; null: static ZMP of the initial posture
     initial_ankle_offset_motor_rad: float = 0.0
     initial_trunk_offset_motor_rad: float = 0.0
     disturbances: DisturbanceSpec = field(default_factory=DisturbanceSpec)
@@ -299,35 +272,32 @@ class Scenario:
     log_period_s: float = 0.005
 
     def validate(self, path: str = "scenario", params=None) -> None:
-        from biped_zmp.model.params import PrototypeParams
-        from biped_zmp.model.plant import _Constants
-
         p = PrototypeParams() if params is None else params
         if not (isinstance(self.name, str) and _NAME_RE.match(self.name)):
-            _fail(f"{path}.name", "a non-empty lower-case identifier [a-z0-9_]", self.name)
-        _check_number(f"{path}.duration_s", self.duration_s, 0.0, 600.0, lo_open=True)
+            fail(f"{path}.name", "a non-empty lower-case identifier [a-z0-9_]", self.name)
+        check_number(f"{path}.duration_s", self.duration_s, 0.0, 600.0, lo_open=True)
         if not self.closed_loop and self.open_loop_counterpart:
-            _fail(f"{path}.open_loop_counterpart", "false when closed_loop is false (the run is "
+            fail(f"{path}.open_loop_counterpart", "false when closed_loop is false (the run is "
                   "already open loop)", self.open_loop_counterpart)
         if self.controller not in CONTROLLERS:
-            _fail(f"{path}.controller", f"one of {CONTROLLERS}", self.controller)
-        _check_number(f"{path}.end_region_offset_motor_rad", self.end_region_offset_motor_rad,
+            fail(f"{path}.controller", f"one of {CONTROLLERS}", self.controller)
+        check_number(f"{path}.end_region_offset_motor_rad", self.end_region_offset_motor_rad,
                       0.0, 300.0, lo_open=True)
-        _check_number(f"{path}.k_ff", self.k_ff, -10.0, 10.0)
+        check_number(f"{path}.k_ff", self.k_ff, -10.0, 10.0)
         if self.zmp_reference is not None:
-            _check_number(f"{path}.zmp_reference", self.zmp_reference, -1.0, 1.0, lo_open=True,
+            check_number(f"{path}.zmp_reference", self.zmp_reference, -1.0, 1.0, lo_open=True,
                           hi_open=True, allowed="(-1, 1) (normalised ZMP, +-1 = foot edge), "
                           "or null (the static ZMP of the initial posture)")
         K = _Constants(p)
         ca = p.ankle_smart.motor_angle_centre_rad
         ct_ = p.trunk_smart.motor_angle_centre_rad
         lo, hi = K.stop_lo[0] - ca, K.stop_hi[0] - ca
-        _check_number(f"{path}.initial_ankle_offset_motor_rad",
+        check_number(f"{path}.initial_ankle_offset_motor_rad",
                       self.initial_ankle_offset_motor_rad, lo, hi,
                       allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (inside the ankle end stops)")
         # The outer loop's set point lives 10 motor rad inside the end stops (cascade.py).
         lo, hi = K.stop_lo[1] + 10.0 - ct_, K.stop_hi[1] - 10.0 - ct_
-        _check_number(f"{path}.initial_trunk_offset_motor_rad",
+        check_number(f"{path}.initial_trunk_offset_motor_rad",
                       self.initial_trunk_offset_motor_rad, lo, hi,
                       allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (the trunk set point's travel)")
         self.disturbances.validate(f"{path}.disturbances", self.duration_s, p.foot)
@@ -336,14 +306,14 @@ class Scenario:
             g = ca + self.initial_ankle_offset_motor_rad
             if not (K.stop_lo[0] <= g - abs(a.amplitude_motor_rad)
                     and g + abs(a.amplitude_motor_rad) <= K.stop_hi[0]):
-                _fail(f"{path}.disturbances.ankle_sinusoid.amplitude_motor_rad",
+                fail(f"{path}.disturbances.ankle_sinusoid.amplitude_motor_rad",
                       f"|A| keeping {g:.1f} +- A inside the ankle end stops "
                       f"[{K.stop_lo[0]:.1f}, {K.stop_hi[0]:.1f}]", a.amplitude_motor_rad)
         self.metrics.validate(f"{path}.metrics", self.duration_s)
-        _check_number(f"{path}.log_period_s", self.log_period_s, 0.0, 0.1, lo_open=True)
+        check_number(f"{path}.log_period_s", self.log_period_s, 0.0, 0.1, lo_open=True)
 
     @property
-    def loops(self) -> List[str]:
+    def loops(self) -> list[str]:
         """The runs this scenario asks for: ``"closed"`` and/or ``"open"``."""
         if not self.closed_loop:
             return ["open"]
@@ -360,22 +330,22 @@ class ScenarioSet:
     name: str = ""
     description: str = ""
     experiment: str = ""  # "E1".."E6": the paper's claim set applied to it; "" = metrics only
-    paper_figure: Optional[int] = None
-    cases: List[Scenario] = field(default_factory=list)
+    paper_figure: int | None = None
+    cases: list[Scenario] = field(default_factory=list)
 
     def validate(self, path: str = "scenario", params=None) -> None:
         if not (isinstance(self.name, str) and _NAME_RE.match(self.name)):
-            _fail(f"{path}.name", "a non-empty lower-case identifier [a-z0-9_]", self.name)
+            fail(f"{path}.name", "a non-empty lower-case identifier [a-z0-9_]", self.name)
         allowed = ("", "E1", "E2", "E3", "E4", "E5", "E6")
         if self.experiment not in allowed:
-            _fail(f"{path}.experiment", f"one of {allowed}", self.experiment)
+            fail(f"{path}.experiment", f"one of {allowed}", self.experiment)
         if not self.cases:
-            _fail(f"{path}.cases", "a non-empty list of scenarios", self.cases)
+            fail(f"{path}.cases", "a non-empty list of scenarios", self.cases)
         seen = set()
         for i, case in enumerate(self.cases):
             case.validate(f"{path}.cases[{i}]", params)
             if case.name in seen:
-                _fail(f"{path}.cases[{i}].name", "unique within the file", case.name)
+                fail(f"{path}.cases[{i}].name", "unique within the file", case.name)
             seen.add(case.name)
 
     def case(self, name: str) -> Scenario:
@@ -397,12 +367,16 @@ class ScenarioSet:
 # Loading.
 # ------------------------------------------------------------------------------------------
 
+#: What ``typing.get_origin`` returns for ``X | None`` (and for ``typing.Optional[X]``).
+_UNIONS = (types.UnionType, typing.Union)
+
+
 def _type_name(tp) -> str:
     origin = typing.get_origin(tp)
-    if origin is typing.Union:
+    if origin in _UNIONS:
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         return f"{_type_name(args[0])} or null"
-    if origin in (list, List):
+    if origin is list:
         return f"a list of {_type_name(typing.get_args(tp)[0])}"
     if dataclasses.is_dataclass(tp):
         return f"a mapping ({tp.__name__})"
@@ -414,22 +388,22 @@ def _check_yaml_types(value, tp, path: str) -> None:
     """Walk the untyped YAML against the dataclass schema: unknown keys and wrong types get a
     ValueError naming the field (``yaml_load_typed``'s own messages often do not)."""
     origin = typing.get_origin(tp)
-    if origin is typing.Union:
+    if origin in _UNIONS:
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None:
             return
         _check_yaml_types(value, args[0], path)
         return
-    if origin in (list, List):
+    if origin is list:
         if not isinstance(value, list):
-            _fail(path, _type_name(tp), value)
+            fail(path, _type_name(tp), value)
         (item,) = typing.get_args(tp)
         for i, v in enumerate(value):
             _check_yaml_types(v, item, f"{path}[{i}]")
         return
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
-            _fail(path, _type_name(tp), value)
+            fail(path, _type_name(tp), value)
         hints = typing.get_type_hints(tp)
         for key, v in value.items():
             if key not in hints:
@@ -438,20 +412,20 @@ def _check_yaml_types(value, tp, path: str) -> None:
             _check_yaml_types(v, hints[key], f"{path}.{key}")
         return
     if tp is float:
-        if not _is_number(value):
-            _fail(path, "a number", value)
+        if not is_number(value):
+            fail(path, "a number", value)
     elif tp is int:
         if not (isinstance(value, int) and not isinstance(value, bool)):
-            _fail(path, "an integer", value)
+            fail(path, "an integer", value)
     elif tp is bool:
         if not isinstance(value, bool):
-            _fail(path, "true or false", value)
+            fail(path, "true or false", value)
     elif tp is str:
         if not isinstance(value, str):
-            _fail(path, "a string", value)
+            fail(path, "a string", value)
 
 
-def list_scenarios() -> List[str]:
+def list_scenarios() -> list[str]:
     """Names of the shipped scenario files (without ``.yaml``), sorted."""
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
@@ -481,8 +455,6 @@ def load_scenario(name_or_path, params=None) -> ScenarioSet:
         Unknown file, unknown key, wrong type, or a value outside its allowed range (the
         message names the file and the field).
     """
-    from pydrake.common.yaml import yaml_load_typed
-
     path = _resolve(name_or_path)
     label = path.name
     try:
@@ -512,16 +484,11 @@ def load_scenario(name_or_path, params=None) -> ScenarioSet:
 
 def outer_loop_params(prototype, k_ff: float):
     """The outer-loop parameters the cascade uses by default, with ``k_ff`` changed."""
-    from biped_zmp.simulation.cascade import default_outer_loop_params
-
     return default_outer_loop_params(prototype, k_ff=float(k_ff))
 
 
 @lru_cache(maxsize=4)
 def _regulators(controller: str, end_offset: float):
-    from biped_zmp.design.chain import (design_end_regulator, design_reduced_regulator,
-                                             paper_regulator)
-
     base = controller.split("+")[0]
     if base in ("eq16", "eq15"):
         centre = paper_regulator(base)
@@ -536,9 +503,6 @@ def _regulators(controller: str, end_offset: float):
 def static_zmp(params, gamma1: float, gamma2: float) -> float:
     """Normalised ZMP of the robot at rest with the motors at (gamma1, gamma2) [motor rad]
     (level platform, no loads): the cascade's initial state."""
-    from biped_zmp.model.plant import (_Constants, evaluate_prototype, holding_voltage,
-                                 static_equilibrium_state)
-
     x0 = static_equilibrium_state(params, gamma1, gamma2)
     K = _Constants(params)
     out = evaluate_prototype(K, x0, holding_voltage(params, x0), (0.0, 0.0, 0.0), (0.0,) * 4)
@@ -548,8 +512,8 @@ def static_zmp(params, gamma1: float, gamma2: float) -> float:
 
 
 def initial_motor_angles(scenario: Scenario, params=None):
-    from biped_zmp.model.params import PrototypeParams
-
+    """(ankle, trunk) motor angles [motor rad] a scenario starts from: its offsets from the
+    SMART centres."""
     p = PrototypeParams() if params is None else params
     return (p.ankle_smart.motor_angle_centre_rad + scenario.initial_ankle_offset_motor_rad,
             p.trunk_smart.motor_angle_centre_rad + scenario.initial_trunk_offset_motor_rad)
@@ -561,12 +525,6 @@ def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None
     ``closed_loop=False`` gives the open-loop counterpart: same disturbances and initial
     state, ZMP loop off (trunk set point held; no feedforward).
     """
-    from biped_zmp.simulation.cascade import CascadeConfig
-    from biped_zmp.model.disturbances import (FootLoad, PlatformProfile, PlatformSinusoid,
-                                        PlatformStep)
-    from biped_zmp.model.params import PrototypeParams
-    from biped_zmp.control.zmp_controller import ZmpControllerParams
-
     p = PrototypeParams() if params is None else params
     scenario.validate(scenario.name or "scenario", p)
     d = scenario.disturbances
@@ -602,7 +560,7 @@ def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None
         log_period_s=float(scenario.log_period_s))
 
 
-def scenario_events(scenario: Scenario) -> List[dict]:
+def scenario_events(scenario: Scenario) -> list[dict]:
     """The disturbance events of a scenario, sorted by time: ``{"time_s", "kind", "label"}``.
 
     Kinds: ``load_placed``, ``load_removed``, ``platform_step``, ``platform_sinusoid``,

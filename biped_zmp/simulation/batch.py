@@ -24,16 +24,22 @@ sample period.
 
 from __future__ import annotations
 
-import copy
 import math
+import os
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.model.plant import _Constants, evaluate_prototype, holding_voltage
-from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.control.zmp_controller import REGULATOR_CENTRE, REGULATOR_END
+from biped_zmp.model.disturbances import AnkleReferenceSource, FootLoadSource, PlatformMotionSource
+from biped_zmp.model.plant import _Constants, evaluate_prototype
+from biped_zmp.model.prototype import resting_point
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
+from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+
+__all__ = ["LOG_SIGNALS", "SCALAR_MAX_COPIES", "BatchLog", "BatchCascade", "simulate_batch"]
 
 
 def _linkage_batch(linkages) -> SmartLinkage:
@@ -148,18 +154,10 @@ class BatchCascade:
         # One Drake diagram supplies the shared controller and sensor systems exactly as the
         # reference path constructs them; per copy only the initial state and the sources.
         head_cd = build_cascade_diagram(head)
-        from biped_zmp.model.disturbances import (AnkleReferenceSource, FootLoadSource,
-                                            PlatformMotionSource)
-        from biped_zmp.model.plant import static_equilibrium_state
-
-        initial = []
-        for c in configs:
-            p_ = c.prototype
-            g1 = (p_.ankle_smart.motor_angle_centre_rad if c.initial_ankle_motor_rad is None
-                  else c.initial_ankle_motor_rad)
-            g2 = (p_.trunk_smart.motor_angle_centre_rad if c.initial_trunk_motor_rad is None
-                  else c.initial_trunk_motor_rad)
-            initial.append(static_equilibrium_state(p_, g1, g2))
+        # Each copy starts at rest, as add_prototype starts the diagram.
+        rests = [resting_point(c.prototype, c.initial_ankle_motor_rad, c.initial_trunk_motor_rad)
+                 for c in configs]
+        initial = [r.plant_state for r in rests]
         # Copies with the same disturbances share one evaluation of the sources.
         keys, self._group = {}, np.empty(n, dtype=int)
         self._sources, self._source_contexts = [], []
@@ -199,17 +197,9 @@ class BatchCascade:
         self._half = _per_copy([0.5 * f.length_m for f in feet])
         self._zmp_ref = np.array([c.zmp_reference for c in configs])
         # Initial estimator state: steady filter on the static cell loads.
-        cells0 = []
-        for c, x0 in zip(configs, initial):
-            Kc = _Constants(c.prototype)
-            out = evaluate_prototype(Kc, x0, holding_voltage(c.prototype, x0),
-                                     (0.0, 0.0, 0.0), (0.0,) * 4)
-            cells0.append(out["cells"])
-        cells0 = np.array(cells0)  # (n, 2)
+        cells0 = np.array([r.cell_forces_N for r in rests])  # (n, 2)
         # Per-copy float models for the scalar path: the constants and the estimator as the
         # Drake diagram builds them (sensor parameters on each copy's own foot by default).
-        from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
-
         self._scalar_models = []
         for c, cells in zip(configs, cells0):
             sp = c.sensors or ForceSensorParams(foot=c.prototype.foot)
@@ -269,7 +259,7 @@ class BatchCascade:
         if hit is not None:
             return hit
         groups = len(self._sources)
-        plat = np.empty((3, groups)); loads = np.empty((4, groups)); ank = np.empty((3, groups))
+        plat, loads, ank = np.empty((3, groups)), np.empty((4, groups)), np.empty((3, groups))
         for i, (srcs, ctxs) in enumerate(zip(self._sources, self._source_contexts)):
             for src, ctx, dst in zip(srcs, ctxs, (plat, loads, ank)):
                 ctx.SetTime(t)
@@ -471,15 +461,17 @@ class BatchCascade:
     def _source_table(self, group, steps):
         """The group's source values at every time an RK3 step asks for: ``table[k]`` holds
         (platform, loads, ankle) at k T, k T + T/2 and k T + T, as tuples of floats.  The
-        sources' own ``_calc`` run on a light stand-in for the context (time only)."""
-        srcs = self._sources[group]
+        sources' own output callbacks run on a light stand-in for the context (time only)."""
         clock, sink = _Clock(), _Sink()
+        # Calling each source's output callback directly skips a Drake context per
+        # evaluation (6 us against 29 us for the three sources).
+        calcs = [src._calc for src in self._sources[group]]
 
         def at(t):
             clock.t = t
             values = []
-            for src in srcs:
-                src._calc(clock, sink)
+            for calc in calcs:
+                calc(clock, sink)
                 values.append(sink.value)
             return tuple(values)
 
@@ -513,7 +505,6 @@ class BatchCascade:
             K, est = self._scalar_models[i]
             zmp_ref = float(self._zmp_ref[i])
             X = self.X0[:, i].tolist()
-            nf = self._fn
             u, phi = [0.0, 0.0], [0.0, 0.0]
             g0 = float(self._gamma_t0[i])
             trunk = (g0, 0.0, 0.0)
@@ -524,7 +515,7 @@ class BatchCascade:
                 excite = (float(self._excitation[0][i]), float(self._excitation[1][i]))
             logs = {k: [] for k in names}
 
-            def deriv(X, u, sources):
+            def deriv(X, u, sources, K=K, est=est):
                 plat, loads, _ = sources
                 out = evaluate_prototype(K, X[:8], u, plat, loads)
                 dX = list(out["xdot"])
@@ -634,9 +625,6 @@ def simulate_batch(configs, duration_s: float, *, workers: int | None = None,
     ``log_signals`` as :meth:`BatchCascade.simulate`.  Returns one :class:`BatchLog` with the
     copies in the order given.
     """
-    import os
-    from concurrent.futures import ProcessPoolExecutor
-
     configs = list(configs)
     n = len(configs)
     if n == 0:

@@ -1,4 +1,4 @@
-"""The paper's cascade as one Drake diagram (section 8, Fig. 12 and 20).
+"""The paper's cascade as one Drake diagram (Caballero et al. 2004, sec. 8, Figs. 12 and 20).
 
 ::
 
@@ -8,49 +8,62 @@
 
 The ankle motor follows its own reference (centre, or the E5 sinusoid); the trunk follows the
 outer loop.  With ``closed_loop=False`` the outer loop holds the trunk set point (the paper's
-open-loop comparisons: inner loop on, ZMP loop off).
+open-loop comparisons: inner loop on, ZMP loop off).  The run monitors
+(:mod:`biped_zmp.simulation.monitors`) and the sensor chain with its faults
+(:mod:`biped_zmp.simulation.sensor_chain`) are part of every diagram.
 """
 
 from __future__ import annotations
 
-import math
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.common import RandomDistribution
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (ConstantVectorSource, Gain, LogVectorOutput, MatrixGain,
                                         Multiplexer, RandomSource)
-from pydrake.common import RandomDistribution
 
-from biped_zmp.model.disturbances import (AnkleReferenceSource, FootLoad, FootLoadSource,
-                                    PlatformMotionSource)
 from biped_zmp.control.inner_loop import SlidingModeController, SlidingModeGains
-from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import BipedPlant, _Constants, evaluate_prototype, holding_voltage
-from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.control.zmp_controller import ZmpControllerParams, ZmpHinfController
+from biped_zmp.design.chain import paper_regulator
+from biped_zmp.model.disturbances import (AnkleReferenceSource, FootLoad, FootLoadSource,
+                                          PlatformMotionSource, PlatformProfile, PlatformSinusoid,
+                                          PlatformStep)
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.plant import _Constants
+from biped_zmp.model.prototype import add_prototype
+from biped_zmp.model.sensor_faults import FAULT_RESPONSES, LoadCellFault
+from biped_zmp.model.sensors import ForceSensorParams
+from biped_zmp.paper.equations import ERROR_SIGN
+from biped_zmp.simulation.monitors import (TippingParams, add_monitors, configure_witness_isolation,
+                                           initialize_and_advance)
+from biped_zmp.simulation.sensor_chain import wire_sensor_chain
+from biped_zmp.util.validation import (check_choice, check_int, check_non_negative, check_number,
+                                       check_positive, fail)
 
+__all__ = [
+    "CascadeConfig",
+    "CascadeDiagram",
+    "CascadeLog",
+    "default_regulator",
+    "default_outer_loop_params",
+    "outer_loop_controller",
+    "connect_motor_references",
+    "build_cascade_diagram",
+    "simulate_cascade",
+]
 
-#: Error sign of the printed controllers: e = zmp_measured - zmp_reference (ZmpControllerParams
-#: convention -1).  With eq. 9's negative DC gain and K_red = -4.015 this is the only sign
-#: that closes a stable loop (tests/test_cascade.py).
-PAPER_ERROR_SIGN = -1
-
-#: Du / De of eq. 11: the printed controllers act on the scaled plant G_Pe, so on the unscaled
-#: plant (ZMP in normalised units, trunk in motor rad) they are multiplied by Du / De.
-#: On the unscaled G_P the printed eq. 16 leaves a closed-loop pole at -3.7e-4 rad/s (no
-#: regulation at all); on G_Pe the slowest pole is at -1.16 rad/s, the bandwidth the paper
-#: reports (settling in about 2 s).
-PAPER_SCALING = 740.0 / 0.27
+#: Compatibility name for :data:`biped_zmp.paper.equations.ERROR_SIGN` (the one home of the
+#: error sign); new code imports it from there.
+PAPER_ERROR_SIGN = ERROR_SIGN
 
 
 def default_regulator():
     """The regulator the cascade uses unless told otherwise: the paper's eq. 16 for the
-    unscaled plant, ``(Du/De) C_red(s)``, mapping the ZMP error to the trunk position set
-    point [motor rad]."""
-    from biped_zmp.design.chain import paper_regulator
-
+    unscaled plant, ``(Du/De) C_red(s)`` (Caballero et al. 2004, sec. 7, eqs. 11 and 16),
+    mapping the ZMP error to the trunk position set point [motor rad]."""
     return paper_regulator("eq16")
 
 
@@ -86,7 +99,7 @@ def default_outer_loop_params(prototype: PrototypeParams, **overrides) -> ZmpCon
     K = _Constants(prototype)
     values = dict(trunk_min_motor_rad=K.stop_lo[1] + 10.0, trunk_max_motor_rad=K.stop_hi[1] - 10.0,
                   trunk_centre_motor_rad=prototype.trunk_smart.motor_angle_centre_rad,
-                  error_sign=PAPER_ERROR_SIGN, acceleration_output="zero",
+                  error_sign=ERROR_SIGN, acceleration_output="zero",
                   speed_limit_motor_rad_per_s=250.0)
     values.update(overrides)
     return ZmpControllerParams(**values)
@@ -103,7 +116,7 @@ class CascadeConfig:
     regulator_centre: object = None  # python-control SISO; None: default_regulator()
     regulator_end: object = None  # None: no scheduling
     closed_loop: bool = True
-    k_ff: float | None = None  # None: the outer loop's K_FF (paper section 9: 1.25)
+    k_ff: float | None = None  # None: the outer loop's (paper.equations.K_FF, sec. 9)
     zmp_reference: float = 0.0
     platform_profiles: list = field(default_factory=list)
     foot_loads: list = field(default_factory=list)
@@ -115,8 +128,8 @@ class CascadeConfig:
     force_noise_std_N: float = 0.0
     noise_seed: int = 0
     log_period_s: float = 0.005
-    # Issue 7: faults, the estimator's plausibility checks and the run monitors.
-    faults: list = field(default_factory=list)  # biped_zmp.simulation.faults.LoadCellFault items
+    # Load-cell faults, the estimator's plausibility checks and the run monitors.
+    faults: list = field(default_factory=list)  # biped_zmp.model.sensor_faults.LoadCellFault
     fault_response: str = "none"  # what the controller does on a flagged fault: "none", "hold"
     # Add the SensorPlausibilityMonitor (flags logged as "sensor_flags"); None: only when
     # there are faults or a fault response (it costs about 10 % of a step otherwise).
@@ -125,78 +138,55 @@ class CascadeConfig:
     numerical_guard: bool = True  # stop at the first NaN/inf in an output
 
     def __post_init__(self):
+        n = "CascadeConfig."
         if not isinstance(self.prototype, PrototypeParams):
-            raise ValueError("CascadeConfig.prototype must be a PrototypeParams")
-        if not (math.isfinite(self.zmp_reference) and -1.0 < self.zmp_reference < 1.0):
-            raise ValueError(f"CascadeConfig.zmp_reference = {self.zmp_reference!r} is outside "
-                             "the allowed range: (-1, 1) (normalised ZMP, +-1 = foot edge)")
-        if not (self.force_noise_std_N >= 0 and math.isfinite(self.force_noise_std_N)):
-            raise ValueError(f"CascadeConfig.force_noise_std_N = {self.force_noise_std_N!r} is "
-                             "outside the allowed range: a finite number >= 0")
-        if not (self.log_period_s > 0 and math.isfinite(self.log_period_s)):
-            raise ValueError(f"CascadeConfig.log_period_s = {self.log_period_s!r} is outside the "
-                             "allowed range: > 0")
-        if self.k_ff is not None and not math.isfinite(self.k_ff):
-            raise ValueError(f"CascadeConfig.k_ff = {self.k_ff!r} is outside the allowed range: "
-                             "a finite number")
-        for ld in self.foot_loads:
+            fail(n + "prototype", "a PrototypeParams", type(self.prototype).__name__)
+        check_number(n + "zmp_reference", self.zmp_reference, -1.0, 1.0, lo_open=True,
+                     hi_open=True, allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)")
+        check_non_negative(n + "force_noise_std_N", self.force_noise_std_N, unit="N")
+        check_positive(n + "log_period_s", self.log_period_s, unit="s")
+        if self.k_ff is not None:
+            check_number(n + "k_ff", self.k_ff)
+        for i, ld in enumerate(self.foot_loads):
             if not isinstance(ld, FootLoad):
-                raise ValueError("CascadeConfig.foot_loads must hold FootLoad items")
-        self._validate_issue7()
-
-    def _validate_issue7(self):
-        """Fields added or left unchecked before issue 7 (validation everywhere)."""
-        from biped_zmp.model.disturbances import PlatformProfile, PlatformSinusoid, PlatformStep
-        from biped_zmp.simulation.faults import FAULT_RESPONSES, LoadCellFault
-        from biped_zmp.simulation.monitors import TippingParams
-
-        def fail(name, allowed, value):
-            raise ValueError(f"CascadeConfig.{name} = {value!r} is outside the allowed range: "
-                             f"{allowed}")
-
-        def real(v):
-            return isinstance(v, (int, float, np.floating, np.integer)) \
-                and not isinstance(v, (bool, np.bool_)) and math.isfinite(v)
-
+                fail(f"{n}foot_loads[{i}]", "a FootLoad", type(ld).__name__)
         if not isinstance(self.inner_loop, SlidingModeGains):
-            fail("inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
+            fail(n + "inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
         if self.outer_loop is not None and not isinstance(self.outer_loop, ZmpControllerParams):
-            fail("outer_loop", "a ZmpControllerParams or None", type(self.outer_loop).__name__)
+            fail(n + "outer_loop", "a ZmpControllerParams or None", type(self.outer_loop).__name__)
         if self.sensors is not None and not isinstance(self.sensors, ForceSensorParams):
-            fail("sensors", "a ForceSensorParams or None", type(self.sensors).__name__)
+            fail(n + "sensors", "a ForceSensorParams or None", type(self.sensors).__name__)
         for i, prof in enumerate(self.platform_profiles):
             if not isinstance(prof, (PlatformStep, PlatformSinusoid, PlatformProfile)):
-                fail(f"platform_profiles[{i}]", "a PlatformStep, PlatformSinusoid or "
+                fail(f"{n}platform_profiles[{i}]", "a PlatformStep, PlatformSinusoid or "
                      "PlatformProfile", type(prof).__name__)
-        if not real(self.ankle_amplitude_rad):
-            fail("ankle_amplitude_rad", "a finite number of motor rad", self.ankle_amplitude_rad)
-        if not (real(self.ankle_frequency_hz) and 0 < self.ankle_frequency_hz <= 20):
-            fail("ankle_frequency_hz", "(0, 20] Hz", self.ankle_frequency_hz)
-        if not (real(self.ankle_start_time_s) and self.ankle_start_time_s >= 0):
-            fail("ankle_start_time_s", "a finite time >= 0 s", self.ankle_start_time_s)
+        check_number(n + "ankle_amplitude_rad", self.ankle_amplitude_rad,
+                     allowed="a finite number of motor rad")
+        check_number(n + "ankle_frequency_hz", self.ankle_frequency_hz, 0.0, 20.0, lo_open=True,
+                     unit="Hz")
+        check_non_negative(n + "ankle_start_time_s", self.ankle_start_time_s, unit="s")
         for name in ("initial_ankle_motor_rad", "initial_trunk_motor_rad"):
-            v = getattr(self, name)
-            if v is not None and not real(v):
-                fail(name, "a finite motor angle [motor rad] or None", v)
-        if not (isinstance(self.noise_seed, (int, np.integer)) and not isinstance(
-                self.noise_seed, bool) and 0 <= self.noise_seed < 2 ** 31):
-            fail("noise_seed", "an integer in [0, 2^31)", self.noise_seed)
+            value = getattr(self, name)
+            if value is not None:
+                check_number(n + name, value, allowed="a finite motor angle [motor rad] or None")
+        check_int(n + "noise_seed", self.noise_seed, 0, 2 ** 31 - 1,
+                  allowed="an integer in [0, 2^31)")
         if not isinstance(self.faults, list):
-            fail("faults", "a list of biped_zmp.simulation.faults.LoadCellFault", self.faults)
+            fail(n + "faults", "a list of biped_zmp.model.sensor_faults.LoadCellFault",
+                 self.faults)
         for i, f in enumerate(self.faults):
             if not isinstance(f, LoadCellFault):
-                fail(f"faults[{i}]", "a biped_zmp.simulation.faults.LoadCellFault", f)
-            f.validate(f"CascadeConfig.faults[{i}]")
-        if self.fault_response not in FAULT_RESPONSES:
-            fail("fault_response", f"one of {FAULT_RESPONSES}", self.fault_response)
+                fail(f"{n}faults[{i}]", "a biped_zmp.model.sensor_faults.LoadCellFault", f)
+            f.validate(f"{n}faults[{i}]")
+        check_choice(n + "fault_response", self.fault_response, FAULT_RESPONSES)
         if not isinstance(self.tipping, (TippingParams, bool)):
-            fail("tipping", "a TippingParams, True or False", self.tipping)
+            fail(n + "tipping", "a TippingParams, True or False", self.tipping)
         for name in ("sensor_plausibility", "numerical_guard", "closed_loop"):
             value = getattr(self, name)
             if name == "sensor_plausibility" and value is None:
                 continue
             if not isinstance(value, (bool, np.bool_)):
-                fail(name, "True or False", value)
+                fail(n + name, "True or False", value)
 
 
 @dataclass
@@ -212,7 +202,7 @@ class CascadeDiagram:
     config: CascadeConfig
     initial_state: np.ndarray
     monitors: object = None  # biped_zmp.simulation.monitors.MonitorHandles
-    sensor_chain: object = None  # biped_zmp.simulation.faults.SensorChain
+    sensor_chain: object = None  # biped_zmp.simulation.sensor_chain.SensorChain
 
     def simulate(self, duration_s: float, *, integrator: str = "fixed_rk3",
                  accuracy: float = 1e-6, realtime_rate: float = 0.0):
@@ -227,12 +217,12 @@ class CascadeDiagram:
           reference.
         * ``"error_controlled"``: Drake's RK3 with ``accuracy`` (the reference path).  The
           saturated inner loop's 556 Hz chatter forces several steps per sample.
+
+        The run stops early when a monitor fires (tipping, NaN); the reason is in
+        ``log.outcome`` (:class:`biped_zmp.simulation.monitors.RunOutcome`).
         """
-        if not (duration_s > 0 and math.isfinite(duration_s)):
-            raise ValueError(f"duration_s = {duration_s!r} is outside the allowed range: > 0")
-        if integrator not in ("fixed_rk3", "error_controlled"):
-            raise ValueError(f"integrator = {integrator!r} is outside the allowed range: "
-                             "'fixed_rk3' or 'error_controlled'")
+        check_positive("duration_s", duration_s)
+        check_choice("integrator", integrator, ("fixed_rk3", "error_controlled"))
         simulator = Simulator(self.diagram)
         self.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()) \
             .SetContinuousState(self.initial_state)
@@ -243,13 +233,10 @@ class CascadeDiagram:
             simulator.get_mutable_integrator().set_fixed_step_mode(True)
         else:
             simulator.get_mutable_integrator().set_target_accuracy(accuracy)
-        from biped_zmp.simulation.monitors import configure_witness_isolation, initialize_and_advance
-
         if self.monitors is not None and self.monitors.tipping is not None \
                 and integrator == "fixed_rk3":
             # Isolate tipping crossings inside the fixed 0.9 ms step (to ~1e-7 s).
             configure_witness_isolation(simulator, 1e-4)
-        # Stops early (tipping, NaN) with the reason in log.outcome (biped_zmp.simulation.monitors).
         outcome = initialize_and_advance(simulator, duration_s)
         log = CascadeLog.from_context(self, simulator.get_context())
         log.outcome = outcome
@@ -262,7 +249,7 @@ class CascadeLog:
 
     t: np.ndarray
     signals: dict
-    outcome: object = None  # biped_zmp.simulation.monitors.RunOutcome: completed, tipped or numerical_failure
+    outcome: object = None  # biped_zmp.simulation.monitors.RunOutcome
 
     @classmethod
     def from_context(cls, cascade: CascadeDiagram, context):
@@ -279,86 +266,72 @@ class CascadeLog:
         return self.signals[name]
 
 
-def _initial_state(params: PrototypeParams, gamma1: float, gamma2: float) -> np.ndarray:
-    from biped_zmp.model.plant import static_equilibrium_state
-
-    return static_equilibrium_state(params, gamma1, gamma2)
-
-
-def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram:
-    """Wire plant, estimator, inner and outer loop and the disturbance sources.
-
-    Every input is driven by the configured sources.  Exported outputs (by name): ``zmp``,
-    ``true_zmp``, ``contact_valid``, ``motor_state``, ``link_angles``, ``load_cell_forces``,
-    ``motor_voltage_V``, ``sliding_variables``, ``trunk_motor_reference``.  Logged signals (``CascadeDiagram.loggers``): ``state``, ``true_zmp``, ``zmp``,
-    ``contact_valid``, ``load_cell_forces``, ``motor_voltage_V``, ``sliding_variables``,
-    ``trunk_motor_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
-    ``ankle_reference``.
-    """
-    config = CascadeConfig() if config is None else config
-    p = config.prototype
-    builder = DiagramBuilder()
-    plant = builder.AddSystem(BipedPlant(p))
-    plant.set_name("biped_plant")
-
-    gamma1 = (p.ankle_smart.motor_angle_centre_rad if config.initial_ankle_motor_rad is None
-              else config.initial_ankle_motor_rad)
-    gamma2 = (p.trunk_smart.motor_angle_centre_rad if config.initial_trunk_motor_rad is None
-              else config.initial_trunk_motor_rad)
-    x0 = _initial_state(p, gamma1, gamma2)
-    K = _Constants(p)
-    static = evaluate_prototype(K, x0, holding_voltage(p, x0), (0.0, 0.0, 0.0), (0.0,) * 4)
-    sensor_params = config.sensors or ForceSensorParams(foot=p.foot)
-    estimator = builder.AddSystem(ForceSensorZmpEstimator(
-        sensor_params, initial_cell_forces_N=tuple(float(v) for v in static["cells"])))
-    estimator.set_name("force_sensor_zmp_estimator")
-
-    smc = builder.AddSystem(SlidingModeController(config.inner_loop))
-    smc.set_name("sliding_mode_controller")
-
-    import dataclasses
-
-    if config.outer_loop is None:
-        outer_params = default_outer_loop_params(p)
-    else:
-        outer_params = config.outer_loop
-    changes = dict(initial_trunk_motor_rad=gamma2, zmp_loop_enabled=config.closed_loop)
+def outer_loop_controller(config: CascadeConfig, initial_trunk_motor_rad: float
+                          ) -> ZmpHinfController:
+    """The outer loop of ``config``: its parameters (or the defaults), started at
+    ``initial_trunk_motor_rad``, with the configured regulators (closed loop without one:
+    :func:`default_regulator`)."""
+    params = (default_outer_loop_params(config.prototype) if config.outer_loop is None
+              else config.outer_loop)
+    changes = dict(initial_trunk_motor_rad=initial_trunk_motor_rad,
+                   zmp_loop_enabled=config.closed_loop)
     if config.k_ff is not None:
         changes["k_ff"] = float(config.k_ff)
-    outer_params = dataclasses.replace(outer_params, **changes)
+    params = dataclasses.replace(params, **changes)
     regulator = config.regulator_centre
     if regulator is None and config.closed_loop:
         regulator = default_regulator()
-    outer = builder.AddSystem(ZmpHinfController(regulator, config.regulator_end, outer_params))
-    outer.set_name("zmp_hinf_controller")
+    return ZmpHinfController(regulator, config.regulator_end, params)
 
-    platform = builder.AddSystem(PlatformMotionSource(config.platform_profiles))
-    platform.set_name("platform_motion")
-    loads = builder.AddSystem(FootLoadSource(config.foot_loads))
-    loads.set_name("foot_loads")
-    ankle = builder.AddSystem(AnkleReferenceSource(
-        gamma1, config.ankle_amplitude_rad, config.ankle_frequency_hz, config.ankle_start_time_s))
-    ankle.set_name("ankle_reference")
-    zmp_ref = builder.AddSystem(ConstantVectorSource([config.zmp_reference]))
-    zmp_ref.set_name("zmp_reference")
+
+def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram:
+    """Wire plant, estimator, inner and outer loop, the disturbance sources, the sensor chain
+    and the run monitors.
+
+    Every input is driven by the configured sources.  Exported outputs (by name): ``zmp``,
+    ``true_zmp``, ``contact_valid``, ``motor_state``, ``link_angles``, ``load_cell_forces``,
+    ``motor_voltage_V``, ``sliding_variables``, ``trunk_motor_reference``.  Logged signals
+    (``CascadeDiagram.loggers``): ``state``, ``true_zmp``, ``zmp``, ``contact_valid``,
+    ``load_cell_forces``, ``motor_voltage_V``, ``sliding_variables``,
+    ``trunk_motor_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
+    ``ankle_reference``, and those of :meth:`SensorChain.logged
+    <biped_zmp.simulation.sensor_chain.SensorChain.logged>`.
+    """
+    config = CascadeConfig() if config is None else config
+    builder = DiagramBuilder()
+    # The load cells reach the estimator through the sensor chain (faults, plausibility).
+    proto = add_prototype(builder, config.prototype, config.sensors,
+                          ankle_motor_rad=config.initial_ankle_motor_rad,
+                          trunk_motor_rad=config.initial_trunk_motor_rad,
+                          connect_load_cells=False)
+    plant, estimator, rest = proto.plant, proto.estimator, proto.rest
+    smc = builder.AddNamedSystem("sliding_mode_controller",
+                                 SlidingModeController(config.inner_loop))
+    outer = builder.AddNamedSystem("zmp_hinf_controller",
+                                   outer_loop_controller(config, rest.trunk_motor_rad))
+    platform = builder.AddNamedSystem("platform_motion",
+                                      PlatformMotionSource(config.platform_profiles))
+    loads = builder.AddNamedSystem("foot_loads", FootLoadSource(config.foot_loads))
+    ankle = builder.AddNamedSystem("ankle_reference", AnkleReferenceSource(
+        rest.ankle_motor_rad, config.ankle_amplitude_rad, config.ankle_frequency_hz,
+        config.ankle_start_time_s))
+    zmp_ref = builder.AddNamedSystem("zmp_reference",
+                                     ConstantVectorSource([config.zmp_reference]))
 
     builder.Connect(platform.get_output_port(), plant.get_platform_motion_input_port())
     builder.Connect(loads.get_output_port(), plant.get_foot_loads_input_port())
     builder.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
     builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
-    from biped_zmp.simulation.faults import wire_sensor_chain
-
-    # plant -> [fault injector] -> estimator; plausibility monitor; [fallback gate].
+    period = config.inner_loop.sample_period_s
     plausibility = config.sensor_plausibility
     if plausibility is None:
         plausibility = bool(config.faults) or config.fault_response != "none"
     chain = wire_sensor_chain(builder, plant, estimator, zmp_ref.get_output_port(),
                               faults=config.faults, fault_response=config.fault_response,
-                              plausibility=plausibility, sample_period_s=smc_period(config))
+                              plausibility=plausibility, sample_period_s=period)
     if config.force_noise_std_N > 0:
-        noise = builder.AddSystem(RandomSource(RandomDistribution.kGaussian, 2,
-                                               sampling_interval_sec=smc_period(config)))
-        noise.set_name("force_noise")
+        noise = builder.AddNamedSystem("force_noise", RandomSource(
+            RandomDistribution.kGaussian, 2, sampling_interval_sec=period))
         scale = builder.AddSystem(Gain(config.force_noise_std_N, 2))
         builder.Connect(noise.get_output_port(), scale.get_input_port())
         builder.Connect(scale.get_output_port(), estimator.get_force_noise_input_port())
@@ -369,7 +342,6 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
     builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
     connect_motor_references(builder, ankle.get_output_port(), outer, smc)
 
-    period = config.log_period_s
     loggers = {}
     for name, port in (("state", plant.GetOutputPort("state")),
                        ("true_zmp", plant.GetOutputPort("true_zmp")),
@@ -384,7 +356,7 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
                        ("foot_loads", loads.get_output_port()),
                        ("ankle_reference", ankle.get_output_port()),
                        *chain.logged()):
-        logger = LogVectorOutput(port, builder, period)
+        logger = LogVectorOutput(port, builder, config.log_period_s)
         logger.set_name(f"log_{name}")
         loggers[name] = logger
     for name, port in (("zmp", estimator.GetOutputPort("zmp")),
@@ -397,19 +369,14 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
                        ("sliding_variables", smc.GetOutputPort("sliding_variables")),
                        ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference"))):
         builder.ExportOutput(port, name)
-    from biped_zmp.simulation.monitors import add_monitors
-
     monitors = add_monitors(builder, plant, estimator, smc, outer, tipping=config.tipping,
                             guard=config.numerical_guard, extra_guarded=chain.guarded())
     diagram = builder.Build()
     diagram.set_name("biped_zmp_cascade")
     return CascadeDiagram(diagram=diagram, plant=plant, estimator=estimator, inner_loop=smc,
-                          outer_loop=outer, loggers=loggers, config=config, initial_state=x0,
-                          monitors=monitors, sensor_chain=chain)
-
-
-def smc_period(config: CascadeConfig) -> float:
-    return config.inner_loop.sample_period_s
+                          outer_loop=outer, loggers=loggers, config=config,
+                          initial_state=rest.plant_state, monitors=monitors,
+                          sensor_chain=chain)
 
 
 def simulate_cascade(config: CascadeConfig | None = None, duration_s: float = 5.0,

@@ -36,30 +36,32 @@ Two Drake behaviours shape this (pydrake 1.51):
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from pydrake.symbolic import Expression, MakeVectorVariable, Variable
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, LogVectorOutput,
-                                        MatrixGain, Multiplexer, SymbolicVectorSystem,
-                                        TrajectorySource, ZeroOrderHold)
+                                        Multiplexer, SymbolicVectorSystem, TrajectorySource,
+                                        ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.simulation.cascade import (CascadeConfig, CascadeDiagram, _initial_state,
-                               connect_motor_references, default_outer_loop_params,
-                               default_regulator)
-from biped_zmp.model.disturbances import AnkleReferenceSource, FootLoadSource, PlatformMotionSource
 from biped_zmp.control.inner_loop import SlidingModeController
-from biped_zmp.model.plant import BipedPlant, _Constants, evaluate_prototype, holding_voltage
+from biped_zmp.model.disturbances import AnkleReferenceSource, FootLoadSource, PlatformMotionSource
+from biped_zmp.model.plant import BipedPlant
+from biped_zmp.model.prototype import resting_point
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
-from biped_zmp.control.zmp_controller import ZmpHinfController
+from biped_zmp.simulation.cascade import (CascadeConfig, CascadeDiagram, connect_motor_references,
+                                          outer_loop_controller)
+from biped_zmp.util.validation import fail
 
+__all__ = ["ESTIMATOR_OUTPUTS", "symbolic_estimator", "symbolic_sliding_mode", "cxx_sources",
+           "build_cascade_diagram_cxx"]
+
+#: The estimator's output ports, in the order of the symbolic system's output vector.
 ESTIMATOR_OUTPUTS = (("zmp", 1), ("total_normal_load", 1), ("contact_valid", 1),
                      ("filtered_cell_forces", 2))
 
 
-def symbolic_estimator(estimator) -> "Diagram":
+def symbolic_estimator(estimator) -> Diagram:
     """A C++ diagram equal to ``estimator`` (a float :class:`ForceSensorZmpEstimator`).
 
     Same input ports (``load_cell_forces``, ``force_noise``) and output ports (``zmp``,
@@ -100,7 +102,7 @@ def symbolic_estimator(estimator) -> "Diagram":
     return diagram
 
 
-def symbolic_sliding_mode(smc) -> "Diagram":
+def symbolic_sliding_mode(smc) -> Diagram:
     """A C++ diagram equal to ``smc`` (a float :class:`SlidingModeController`): the law of
     :meth:`SlidingModeController.control` as a symbolic system, sampled and held by a
     ``ZeroOrderHold`` at the controller's period (first sample at t = 0, zero before it).
@@ -169,36 +171,21 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
     sub-diagrams.  Sensor noise is not supported (use the reference diagram)."""
     config = CascadeConfig() if config is None else config
     if config.force_noise_std_N > 0:
-        raise ValueError("CascadeConfig.force_noise_std_N must be 0 on the C++ fast path "
-                         "(allowed range: 0); use build_cascade_diagram for noise")
+        fail("CascadeConfig.force_noise_std_N", "0 on the C++ fast path (use "
+             "build_cascade_diagram for noise)", config.force_noise_std_N)
     p = config.prototype
     builder = DiagramBuilder()
+    # add_prototype's systems, with the estimator replaced by its C++ equivalent.
+    rest = resting_point(p, config.initial_ankle_motor_rad, config.initial_trunk_motor_rad)
     plant = builder.AddNamedSystem("biped_plant", BipedPlant(p))
-    gamma1 = (p.ankle_smart.motor_angle_centre_rad if config.initial_ankle_motor_rad is None
-              else config.initial_ankle_motor_rad)
-    gamma2 = (p.trunk_smart.motor_angle_centre_rad if config.initial_trunk_motor_rad is None
-              else config.initial_trunk_motor_rad)
-    x0 = _initial_state(p, gamma1, gamma2)
-    K = _Constants(p)
-    static = evaluate_prototype(K, x0, holding_voltage(p, x0), (0.0, 0.0, 0.0), (0.0,) * 4)
     sensor_params = config.sensors or ForceSensorParams(foot=p.foot)
     estimator = builder.AddSystem(symbolic_estimator(ForceSensorZmpEstimator(
-        sensor_params, initial_cell_forces_N=tuple(float(v) for v in static["cells"]))))
+        sensor_params, initial_cell_forces_N=tuple(rest.cell_forces_N))))
     smc = builder.AddSystem(symbolic_sliding_mode(SlidingModeController(config.inner_loop)))
+    outer = builder.AddNamedSystem("zmp_hinf_controller",
+                                   outer_loop_controller(config, rest.trunk_motor_rad))
 
-    outer_params = (default_outer_loop_params(p) if config.outer_loop is None
-                    else config.outer_loop)
-    changes = dict(initial_trunk_motor_rad=gamma2, zmp_loop_enabled=config.closed_loop)
-    if config.k_ff is not None:
-        changes["k_ff"] = float(config.k_ff)
-    outer_params = dataclasses.replace(outer_params, **changes)
-    regulator = config.regulator_centre
-    if regulator is None and config.closed_loop:
-        regulator = default_regulator()
-    outer = builder.AddNamedSystem("zmp_hinf_controller", ZmpHinfController(
-        regulator, config.regulator_end, outer_params))
-
-    platform, loads, ankle = cxx_sources(config, gamma1)
+    platform, loads, ankle = cxx_sources(config, rest.ankle_motor_rad)
     for system, name in ((platform, "platform_motion"), (loads, "foot_loads"),
                          (ankle, "ankle_reference")):
         builder.AddNamedSystem(name, system)
@@ -243,4 +230,5 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
     diagram = builder.Build()
     diagram.set_name("biped_zmp_cascade_cxx")
     return CascadeDiagram(diagram=diagram, plant=plant, estimator=estimator, inner_loop=smc,
-                          outer_loop=outer, loggers=loggers, config=config, initial_state=x0)
+                          outer_loop=outer, loggers=loggers, config=config,
+                          initial_state=rest.plant_state)

@@ -1,50 +1,13 @@
-"""Run monitors: tipping (witness functions) and numerical guards (issue 7, items 1 and 3).
+"""Run monitors: a tipping monitor (witness function) and a numerical guard stop the
+:class:`~pydrake.systems.analysis.Simulator` at the instant something goes wrong, so that a
+run ends with a :class:`RunOutcome` saying what happened, when and why.
 
-Two Drake systems watch a running cascade and stop the :class:`~pydrake.systems.analysis.Simulator`
-at the instant something goes wrong, so that a run ends with a :class:`RunOutcome` that says
-*what* happened, *when* and *why*, instead of a post-hoc scan of the logs.
-
-Tipping (:class:`TippingMonitor`)
-    The foot rests on two load cells.  It starts to rotate about an edge when the true centre
-    of pressure reaches that edge (normalised ZMP ``+1`` toe, ``-1`` heel), and it lifts off
-    when the total normal load falls to zero.  The model keeps the foot on the platform
-    whatever the loads (a load cell can go into tension), so past either boundary the
-    simulation is no longer physical.  Three margins, each positive while the foot is safely
-    supported (the ZMP is the centre of pressure of the two cell loads)::
-
-        toe edge   w = zmp_limit - zmp                    [normalised ZMP]
-        heel edge  w = zmp + zmp_limit                    [normalised ZMP]
-        lift-off   w = (F_rear + F_front) - min_normal_load_N   [N]
-
-    and one witness function, their minimum (the load margin divided by
-    ``max(min_normal_load_N, 1 N)``), declared with
-    ``WitnessFunctionDirection.kPositiveThenNonPositive`` (one witness costs a third of three:
-    Drake evaluates every witness at the start and the end of every step).  When it crosses
-    zero the Simulator isolates the crossing (to the witness isolation interval, see
-    :func:`configure_witness_isolation`), dispatches the witness' publish event, which names
-    the boundary with the smallest margin and returns ``EventStatus.ReachedTermination``:
-    ``Simulator.AdvanceTo`` returns early with ``SimulatorStatus.reason() ==
-    kReachedTerminationCondition`` at the crossing.  An initialisation publish check covers a
-    run that *starts* outside the support (it has no crossing to detect).
-
-Numerical guard (:class:`NumericalGuard`)
-    A per-step publish event (at initialisation and after every integration step: every 0.9 ms
-    on the default fixed-step path) reads each monitored signal and, at the first non-finite
-    element, ends the run with ``EventStatus.ReachedTermination`` and a message naming the
-    signal, the system that produced it, the element and the time.  Signals carry their
-    same-instant dependencies (``depends_on``), so when a NaN has already spread (a NaN
-    load-cell reading makes the ZMP and then the motor command NaN) the guard names the
-    first one whose own inputs are still finite: the producer, not a victim.
-
-Both return ``ReachedTermination`` rather than ``Failed``: the Simulator then returns
-normally, its context (and the loggers) hold the run up to the stop, and
-:func:`outcome_from_status` turns the returned status into a :class:`RunOutcome`.
-
-Cost (pydrake 1.51, measured on the default cascade, CPU time per simulated second): 0.35 s
-without monitors, 0.41 s with the tipping monitor and the guard (+18 %: one witness evaluated
-twice per step, one extra plant force evaluation at each step end, one ``Eval`` of the
-guard's C++ ``Multiplexer``).  Ports are named; the guard watches the stacked signals through
-one input.
+:class:`TippingMonitor` watches the true centre of pressure of the two load cells (toe edge,
+heel edge) and the total normal load (lift-off); :class:`NumericalGuard` watches the
+cascade's signals for the first NaN or infinity and names the system that produced it.  Both
+end the run with ``EventStatus.ReachedTermination``, so the Simulator returns normally with
+the loggers holding the run up to the stop.  Margins, witness isolation and the measured
+cost: ``docs/faults_and_campaigns.md``.
 """
 
 from __future__ import annotations
@@ -53,8 +16,13 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from pydrake.systems.analysis import SimulatorStatus
 from pydrake.systems.framework import (EventStatus, LeafSystem, PublishEvent,
                                        WitnessFunctionDirection)
+from pydrake.systems.primitives import Multiplexer
+
+from biped_zmp.model.params import FootParams
+from biped_zmp.util.validation import check_int, check_number, fail
 
 __all__ = [
     "RUN_STATUSES",
@@ -81,14 +49,6 @@ TIPPING_CAUSES = ("toe_edge", "heel_edge", "lift_off")
 
 _TIPPED_PREFIX = "tipped: "
 _NUMERICAL_PREFIX = "numerical failure: "
-
-
-def _fail(name: str, allowed: str, value) -> None:
-    raise ValueError(f"{name} = {value!r} is outside the allowed range: {allowed}")
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool)
 
 
 # ------------------------------------------------------------------------------------------
@@ -126,9 +86,8 @@ class RunOutcome:
 
     def __post_init__(self):
         if self.status not in RUN_STATUSES:
-            _fail("RunOutcome.status", f"one of {RUN_STATUSES}", self.status)
-        if not (_is_number(self.time_s) and math.isfinite(self.time_s) and self.time_s >= 0):
-            _fail("RunOutcome.time_s", "a finite time >= 0 s", self.time_s)
+            fail("RunOutcome.status", f"one of {RUN_STATUSES}", self.status)
+        check_number("RunOutcome.time_s", self.time_s, 0.0, allowed="a finite time >= 0 s")
 
     @property
     def tipped(self) -> bool:
@@ -142,7 +101,7 @@ class RunOutcome:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "RunOutcome":
+    def from_dict(cls, d: dict) -> RunOutcome:
         return cls(**{k: d[k] for k in ("status", "time_s", "reason", "cause", "system",
                                          "signal") if k in d})
 
@@ -169,14 +128,10 @@ class TippingParams:
     min_normal_load_N: float = 5.0
 
     def __post_init__(self):
-        if not (_is_number(self.zmp_limit) and math.isfinite(self.zmp_limit)
-                and 0.0 < self.zmp_limit <= 1.0):
-            _fail("TippingParams.zmp_limit", "(0, 1] (normalised ZMP, 1 = foot edge)",
-                  self.zmp_limit)
-        if not (_is_number(self.min_normal_load_N) and math.isfinite(self.min_normal_load_N)
-                and self.min_normal_load_N >= 0.0):
-            _fail("TippingParams.min_normal_load_N", "a finite number of newtons >= 0",
-                  self.min_normal_load_N)
+        check_number("TippingParams.zmp_limit", self.zmp_limit, 0.0, 1.0, lo_open=True,
+                     allowed="(0, 1] (normalised ZMP, 1 = foot edge)")
+        check_number("TippingParams.min_normal_load_N", self.min_normal_load_N, 0.0,
+                     allowed="a finite number of newtons >= 0")
 
 
 class TippingMonitor(LeafSystem):
@@ -207,14 +162,12 @@ class TippingMonitor(LeafSystem):
 
     def __init__(self, params: TippingParams | None = None, foot=None):
         super().__init__()
-        from biped_zmp.model.params import FootParams
-
         params = TippingParams() if params is None else params
         if not isinstance(params, TippingParams):
-            _fail("TippingMonitor.params", "a TippingParams", type(params).__name__)
+            fail("TippingMonitor.params", "a TippingParams", type(params).__name__)
         foot = FootParams() if foot is None else foot
         if not isinstance(foot, FootParams):
-            _fail("TippingMonitor.foot", "a FootParams", type(foot).__name__)
+            fail("TippingMonitor.foot", "a FootParams", type(foot).__name__)
         self.params = params
         self.foot = foot
         self._s_rear, self._s_front = foot.rear_cell_position_m, foot.front_cell_position_m
@@ -262,15 +215,18 @@ class TippingMonitor(LeafSystem):
         return lim - zmp, zmp + lim, m_load
 
     def _support_margin(self, context):
+        """The witness: the smallest of the three margins (1 when the load is not finite)."""
         m = min(self.margins(context))
         # A non-finite load is the numerical guard's business, not a fall.
         return m if math.isfinite(m) else 1.0
 
     def _cause(self, context) -> str:
+        """The boundary with the smallest margin."""
         m = self.margins(context)
         return ("toe_edge", "heel_edge", "lift_off")[min(range(3), key=lambda i: m[i])]
 
     def _terminate(self, context, cause: str):
+        """Record the crossing and end the run (``EventStatus.ReachedTermination``)."""
         t = context.get_time()
         zmp, load = self.zmp_and_load(context)
         what = {"toe_edge": f"the true ZMP reached the toe edge (zmp = {zmp:.4f} >= "
@@ -285,6 +241,7 @@ class TippingMonitor(LeafSystem):
         return EventStatus.ReachedTermination(self, message)
 
     def _initial_check(self, context):
+        """At initialisation: end a run that starts outside the support."""
         if self._support_margin(context) <= 0.0:
             return self._terminate(context, self._cause(context))
         return EventStatus.DidNothing()
@@ -307,12 +264,10 @@ class GuardedSignal:
 
     def __post_init__(self):
         if not (isinstance(self.label, str) and self.label and "." in self.label):
-            _fail("GuardedSignal.label", "a non-empty '<system>.<port>' string", self.label)
-        if not (isinstance(self.size, (int, np.integer)) and not isinstance(self.size, bool)
-                and self.size >= 1):
-            _fail("GuardedSignal.size", "an integer >= 1", self.size)
+            fail("GuardedSignal.label", "a non-empty '<system>.<port>' string", self.label)
+        check_int("GuardedSignal.size", self.size, 1, allowed="an integer >= 1")
         if not all(isinstance(d, str) for d in self.depends_on):
-            _fail("GuardedSignal.depends_on", "a tuple of signal labels", self.depends_on)
+            fail("GuardedSignal.depends_on", "a tuple of signal labels", self.depends_on)
 
     @property
     def system(self) -> str:
@@ -342,18 +297,18 @@ class NumericalGuard(LeafSystem):
         super().__init__()
         signals = list(signals)
         if not signals:
-            _fail("NumericalGuard.signals", "at least one GuardedSignal", signals)
+            fail("NumericalGuard.signals", "at least one GuardedSignal", signals)
         labels = set()
         for s in signals:
             if not isinstance(s, GuardedSignal):
-                _fail("NumericalGuard.signals", "GuardedSignal items", type(s).__name__)
+                fail("NumericalGuard.signals", "GuardedSignal items", type(s).__name__)
             if s.label in labels:
-                _fail("NumericalGuard.signals", "unique labels", s.label)
+                fail("NumericalGuard.signals", "unique labels", s.label)
             labels.add(s.label)
         for s in signals:
             for d in s.depends_on:
                 if d not in labels:
-                    _fail(f"NumericalGuard.signals[{s.label}].depends_on",
+                    fail(f"NumericalGuard.signals[{s.label}].depends_on",
                           f"labels of guarded signals {sorted(labels)}", d)
         self.signals = signals
         self.sizes = [int(s.size) for s in signals]
@@ -366,6 +321,7 @@ class NumericalGuard(LeafSystem):
         return self._port
 
     def _check(self, context):
+        """Per step: end the run at the first non-finite element, naming its producer."""
         v = self._port.Eval(context)
         if math.isfinite(float(np.sum(v))) or np.all(np.isfinite(v)):
             return EventStatus.DidNothing()
@@ -460,7 +416,7 @@ def add_monitors(builder, plant, estimator=None, inner_loop=None, outer_loop=Non
         tipping = TippingParams()
     if tipping:
         if not isinstance(tipping, TippingParams):
-            _fail("tipping", "a TippingParams, True or False", tipping)
+            fail("tipping", "a TippingParams, True or False", tipping)
         mon = builder.AddSystem(TippingMonitor(tipping, plant.params.foot))
         mon.set_name("tipping_monitor")
         builder.Connect(plant.GetOutputPort("load_cell_forces"),
@@ -468,8 +424,6 @@ def add_monitors(builder, plant, estimator=None, inner_loop=None, outer_loop=Non
         handles.tipping = mon
         handles.monitors.append(mon)
     if guard:
-        from pydrake.systems.primitives import Multiplexer
-
         pairs = cascade_guard_signals(plant, estimator, inner_loop, outer_loop, extra_guarded)
         g = builder.AddSystem(NumericalGuard([s for s, _ in pairs]))
         g.set_name("numerical_guard")
@@ -494,15 +448,12 @@ def configure_witness_isolation(simulator, accuracy: float | None = 1e-4) -> Non
     """
     if accuracy is None:
         return
-    if not (_is_number(accuracy) and math.isfinite(accuracy) and 0 < accuracy < 1):
-        _fail("accuracy", "(0, 1)", accuracy)
+    check_number("accuracy", accuracy, 0.0, 1.0, lo_open=True, hi_open=True)
     simulator.get_mutable_context().SetAccuracy(float(accuracy))
 
 
 def outcome_from_status(status, end_time_s: float | None = None) -> RunOutcome:
     """A :class:`RunOutcome` from the ``SimulatorStatus`` that ``AdvanceTo`` returned."""
-    from pydrake.systems.analysis import SimulatorStatus
-
     t = float(status.return_time())
     if status.reason() != SimulatorStatus.ReturnReason.kReachedTerminationCondition:
         return RunOutcome("completed", t)

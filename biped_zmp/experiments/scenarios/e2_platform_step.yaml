@@ -1,7 +1,8 @@
 # E2 (paper section 8, Fig. 23): a step in the platform's position.
 #
 # Documented choices:
-# * The platform's one degree of freedom is a tilt (PAPER.md section 1), positive heel down.
+# * The platform's one degree of freedom is a tilt (biped_zmp.model.disturbances), positive
+#   heel down.
 #   Step of 0.02 rad (1.15 deg) at t = 1 s, cosine ramp of 0.2 s: a fast step, whose
 #   acceleration (pi^2 A / (2 T^2) = 2.5 rad/s^2) produces the "complex transient".  Static
 #   open-loop ZMP shift about -0.027 (the centre of mass 0.13 m above the sole tilts with the

@@ -3,12 +3,12 @@
 #
 # Documented choices:
 # * The trunk starts 250 motor rad from its SMART centre (520 motor rad), where the trunk's
-#   ZMP gain has fallen to about half its centre value (outer_loop_design.smart_gain_ratio):
+#   ZMP gain has fallen to about half its centre value (biped_zmp.design.chain.smart_gain_ratio):
 #   outside the flat region, beyond the switching threshold (150 +- 10 motor rad).  The ZMP
 #   reference is the static ZMP of that posture (zmp_reference: null), so the loop starts at
 #   rest.
 # * C_red_C = the printed eq. 16; C_red_E designed the same way against eq. 9 scaled by the
-#   SMART gain ratio at +250 motor rad (outer_loop_design.design_end_regulator).
+#   SMART gain ratio at +250 motor rad (biped_zmp.design.chain.design_end_regulator).
 # * 1 kg at the rear (-0.08 m) placed at t = 1 s pulls the ZMP back; the trunk must travel
 #   toward the centre, into the centre region (a switch E -> C); removing it at t = 5 s sends
 #   the trunk back out (C -> E).  9 s in all.
