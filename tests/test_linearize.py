@@ -15,7 +15,7 @@ from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import BipedPlant
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.frequency import calibration_metrics
-from biped_zmp.simulation.cascade import PAPER_ERROR_SIGN
+from biped_zmp.paper.equations import ERROR_SIGN as PAPER_ERROR_SIGN
 from biped_zmp.sysid.linearize import (
     MixedStateError,
     OperatingPoint,

@@ -1,0 +1,367 @@
+"""What a Monte Carlo campaign samples and runs: the sampling ranges of the true prototype
+(:class:`ParameterRanges`), the campaign (:class:`CampaignSpec`), the seeded draw of one
+sampled prototype (:func:`sample_prototypes`) and the scenario names a campaign accepts
+(:func:`resolve_scenario`, :func:`expand_scenarios`).
+
+Sample ``i`` is drawn from ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(i,)))``,
+whatever ``n_samples`` and the order of execution (``docs/faults_and_campaigns.md``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from biped_zmp.experiments.scenarios import load_scenario
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.smart import SmartLinkage, SmartLinkageParams
+from biped_zmp.util.validation import check_choice, check_int, check_number, fail, is_int, require
+
+__all__ = [
+    "SCENARIO_ALIASES",
+    "CAMPAIGN_PATHS",
+    "ParameterRanges",
+    "CampaignSpec",
+    "Sample",
+    "sample_prototypes",
+    "resolve_scenario",
+    "expand_scenarios",
+]
+
+#: Short names of the paper's experiments -> ``"<scenario file>:<case>"``.
+SCENARIO_ALIASES = {
+    "E1": "e1_load_steps:m1_front",
+    "E2": "e2_platform_step:tilt_step",
+    "E3": "e3_platform_sinusoid:level_mean",
+    "E4": "e4_combined:rotation_and_masses",
+    "E5": "e5_ankle_sinusoid:ff",
+    "E6": "e6_switching:scheduled",
+}
+
+#: ``CampaignSpec.path`` values: the simulation path of each task.
+CAMPAIGN_PATHS = ("auto", "batch", "drake")
+
+
+@dataclass(frozen=True)
+class ParameterRanges:
+    """Sampling ranges of the true prototype (all uniform, independent per quantity).
+
+    Relative ranges multiply the nominal value by ``U(1 - r, 1 + r)``.
+
+    ==========================  ========  ======================================================
+    field                       default   what
+    ==========================  ========  ======================================================
+    ``mass_rel``                0.10      leg, trunk and foot masses [fraction]
+    ``inertia_rel``             0.20      leg, trunk, foot inertias about their centres of
+                                          mass and both motors' rotor inertia [fraction]
+    ``friction_rel``            0.30      both motors' viscous friction [fraction]
+    ``mode_frequency_rel``      0.15      trunk (4.2 Hz) and ankle (12 Hz) structural mode
+                                          frequencies [fraction]; the compliance stiffness is
+                                          set so that the sampled links have that frequency
+    ``mode_damping_rel``        0.50      their damping ratios (trunk 0.08) [fraction]
+    ``backlash_max_rad``        2e-3      total free play of each joint compliance, U(0, max)
+                                          [rad] (nominal 0)
+    ``force_noise_max_N``       0.5       white noise std on each load cell, U(0, max) [N]
+                                          (nominal 0; > 0 needs the Drake path)
+    ``smart_length_tol_m``      2e-4      each of the 4 lengths of both SMART linkages +-
+                                          U(-tol, tol) [m] (0.2 mm: 1.7 % of the ankle crank);
+                                          resampled until the linkage passes the SMART
+                                          validation (crank-rocker, Grashof), at most 20 times
+    ==========================  ========  ======================================================
+    """
+
+    mass_rel: float = 0.10
+    inertia_rel: float = 0.20
+    friction_rel: float = 0.30
+    mode_frequency_rel: float = 0.15
+    mode_damping_rel: float = 0.50
+    backlash_max_rad: float = 2e-3
+    force_noise_max_N: float = 0.5
+    smart_length_tol_m: float = 2e-4
+
+    def __post_init__(self):
+        n = "ParameterRanges."
+        for name in ("mass_rel", "inertia_rel", "friction_rel", "mode_frequency_rel",
+                     "mode_damping_rel"):
+            check_number(n + name, getattr(self, name), 0.0, 1.0, hi_open=True, unit="(fraction)")
+        check_number(n + "backlash_max_rad", self.backlash_max_rad, 0.0, 0.05, unit="rad")
+        check_number(n + "force_noise_max_N", self.force_noise_max_N, 0.0, 50.0, unit="N")
+        check_number(n + "smart_length_tol_m", self.smart_length_tol_m, 0.0, 5e-3, unit="m")
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A Monte Carlo campaign.
+
+    Parameters
+    ----------
+    scenarios : tuple of str
+        Scenario names: an alias of :data:`SCENARIO_ALIASES` (``"E1"``...), ``"<file>:<case>"``
+        of a shipped scenario file (:func:`biped_zmp.experiments.scenarios.list_scenarios`) or a file of
+        one case.  Non-empty, unique.
+    n_samples : int
+        Number of sampled prototypes, in [1, 100000].  Sample ids are ``0 .. n_samples-1``.
+    seed : int
+        Campaign seed, in [0, 2^63).
+    ranges : ParameterRanges
+    chunk_size : int
+        Samples per task (one batch on the batched path), in [1, 1000].  Default 25.
+    path : str
+        ``"auto"`` (default), ``"batch"`` or ``"drake"`` (:mod:`biped_zmp.experiments.campaign`).
+    duration_s : float or None
+        Simulated time [s] (None: the scenario's), in (0, 600].
+    settling_band : float
+        Settling band on the ZMP error [normalised], in (0, 1).  Default 0.02.
+    stability_window_s : float
+        Window at the end of the run for the stability check [s], > 0.  Default 1.0.
+    stability_bound : float
+        Largest ZMP error in that window for a stable run [normalised], in (0, 1].  Default 0.3.
+    zmp_limit : float
+        |true ZMP| at which the foot tips [normalised], in (0, 1].  Default 1.0 (the edges).
+    """
+
+    scenarios: tuple = ("E1", "E3")
+    n_samples: int = 200
+    seed: int = 0
+    ranges: ParameterRanges = field(default_factory=ParameterRanges)
+    chunk_size: int = 25
+    path: str = "auto"
+    duration_s: float | None = None
+    settling_band: float = 0.02
+    stability_window_s: float = 1.0
+    stability_bound: float = 0.3
+    zmp_limit: float = 1.0
+
+    def __post_init__(self):
+        n = "CampaignSpec."
+        scen = self.scenarios
+        if isinstance(scen, str) or not isinstance(scen, (tuple, list)) or not scen:
+            fail(n + "scenarios", "a non-empty tuple of scenario names", scen)
+        if not all(isinstance(s, str) and s for s in scen):
+            fail(n + "scenarios", "non-empty strings", scen)
+        if len(set(scen)) != len(scen):
+            fail(n + "scenarios", "unique names", scen)
+        object.__setattr__(self, "scenarios", tuple(scen))
+        check_int(n + "n_samples", self.n_samples, 1, 100000)
+        check_int(n + "seed", self.seed, 0, 2 ** 63 - 1, allowed="an integer in [0, 2^63)")
+        if not isinstance(self.ranges, ParameterRanges):
+            fail(n + "ranges", "a ParameterRanges", type(self.ranges).__name__)
+        check_int(n + "chunk_size", self.chunk_size, 1, 1000)
+        check_choice(n + "path", self.path, CAMPAIGN_PATHS)
+        if self.duration_s is not None:
+            check_number(n + "duration_s", self.duration_s, 0.0, 600.0, lo_open=True, unit="s")
+        check_number(n + "settling_band", self.settling_band, 0.0, 1.0, lo_open=True, hi_open=True)
+        check_number(n + "stability_window_s", self.stability_window_s, 0.0, 600.0, lo_open=True,
+                unit="s")
+        check_number(n + "stability_bound", self.stability_bound, 0.0, 1.0, lo_open=True)
+        check_number(n + "zmp_limit", self.zmp_limit, 0.0, 1.0, lo_open=True)
+        if self.path == "batch" and self.ranges.force_noise_max_N > 0:
+            fail(n + "path", "'drake' or 'auto' when ranges.force_noise_max_N > 0 (the "
+                 "batched path has no sensor noise)", self.path)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["scenarios"] = list(self.scenarios)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> CampaignSpec:
+        d = dict(d)
+        d["scenarios"] = tuple(d["scenarios"])
+        d["ranges"] = ParameterRanges(**d["ranges"])
+        return cls(**d)
+
+    @property
+    def fingerprint(self) -> str:
+        """Hash of the spec (what a results file belongs to)."""
+        text = json.dumps(self.to_dict(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class Sample:
+    """One sampled true prototype."""
+
+    sample_id: int
+    prototype: object  # PrototypeParams
+    force_noise_std_N: float
+    noise_seed: int
+    factors: dict  # the sampled numbers (JSON-able), recorded with every run
+
+
+def _sample_rng(seed: int, sample_id: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(sample_id,)))
+
+
+def _mode(k, c, J, G):
+    """(frequency [rad/s], damping ratio) of a link of inertia J [kg m^2] on a compliance
+    (k [N m/rad], c [N m s/rad]) with gravity stiffness G = m g l_c [N m/rad]."""
+    keff = k - G
+    return math.sqrt(keff / J), c / (2.0 * math.sqrt(keff * J))
+
+
+def _compliance_for(w, zeta, J, G):
+    keff = w * w * J
+    return keff + G, 2.0 * zeta * math.sqrt(keff * J)
+
+
+def _draw_one(spec: CampaignSpec, sample_id: int) -> Sample:
+    r = spec.ranges
+    rng = _sample_rng(spec.seed, sample_id)
+    nom = PrototypeParams()
+    g = nom.gravity_m_per_s2
+
+    def rel(width):
+        return float(rng.uniform(1.0 - width, 1.0 + width))
+
+    # Fixed draw order (the file format depends on it).
+    f_mass = {k: rel(r.mass_rel) for k in ("leg", "trunk", "foot")}
+    f_inertia = {k: rel(r.inertia_rel) for k in ("leg", "trunk", "foot", "ankle_rotor",
+                                                  "trunk_rotor")}
+    f_friction = {k: rel(r.friction_rel) for k in ("ankle", "trunk")}
+    f_freq = {k: rel(r.mode_frequency_rel) for k in ("ankle", "trunk")}
+    f_damp = {k: rel(r.mode_damping_rel) for k in ("ankle", "trunk")}
+    backlash = {k: float(rng.uniform(0.0, r.backlash_max_rad)) for k in ("ankle", "trunk")}
+    noise = float(rng.uniform(0.0, r.force_noise_max_N))
+    noise_seed = int(rng.integers(0, 2 ** 31))
+
+    leg = dataclasses.replace(nom.leg, mass_kg=nom.leg.mass_kg * f_mass["leg"],
+                              inertia_about_com_kg_m2=nom.leg.inertia_about_com_kg_m2
+                              * f_inertia["leg"])
+    trunk = dataclasses.replace(nom.trunk, mass_kg=nom.trunk.mass_kg * f_mass["trunk"],
+                                inertia_about_com_kg_m2=nom.trunk.inertia_about_com_kg_m2
+                                * f_inertia["trunk"])
+    foot = dataclasses.replace(nom.foot, mass_kg=nom.foot.mass_kg * f_mass["foot"],
+                               inertia_about_com_kg_m2=nom.foot.inertia_about_com_kg_m2
+                               * f_inertia["foot"])
+    motors = {}
+    for k in ("ankle", "trunk"):
+        m = getattr(nom, f"{k}_motor")
+        motors[k] = dataclasses.replace(
+            m, rotor_inertia_kg_m2=m.rotor_inertia_kg_m2 * f_inertia[f"{k}_rotor"],
+            viscous_friction_N_m_s_per_rad=m.viscous_friction_N_m_s_per_rad * f_friction[k])
+
+    # Structural modes: nominal (w, zeta) of each link on its compliance, scaled, then the
+    # compliance that gives them to the *sampled* link.
+    def inertias(lg, tr):
+        J1 = lg.inertia_about_com_kg_m2 + lg.mass_kg * lg.com_distance_m ** 2 \
+            + tr.mass_kg * lg.length_m ** 2
+        G1 = (lg.mass_kg * lg.com_distance_m + tr.mass_kg * lg.length_m) * g
+        J2 = tr.inertia_about_com_kg_m2 + tr.mass_kg * tr.com_distance_m ** 2
+        G2 = tr.mass_kg * tr.com_distance_m * g
+        return (J1, G1), (J2, G2)
+
+    nom_JG = inertias(nom.leg, nom.trunk)
+    new_JG = inertias(leg, trunk)
+    comps, modes = {}, {}
+    for i, k in enumerate(("ankle", "trunk")):
+        c0 = getattr(nom, f"{k}_compliance")
+        w0, z0 = _mode(c0.stiffness_N_m_per_rad, c0.damping_N_m_s_per_rad, *nom_JG[i])
+        w, z = w0 * f_freq[k], z0 * f_damp[k]
+        kk, cc = _compliance_for(w, z, *new_JG[i])
+        comps[k] = dataclasses.replace(c0, stiffness_N_m_per_rad=kk, damping_N_m_s_per_rad=cc,
+                                       backlash_rad=backlash[k])
+        modes[k] = (w / (2 * math.pi), z)
+
+    # SMART geometry tolerances.
+    smarts, deltas, resamples = {}, {}, {}
+    for k in ("ankle", "trunk"):
+        base = getattr(nom, f"{k}_smart")
+        lengths = base.lengths
+        for attempt in range(21):  # noqa: B007 - the attempt count is recorded below
+            d = rng.uniform(-r.smart_length_tol_m, r.smart_length_tol_m, 4) \
+                if r.smart_length_tol_m > 0 else np.zeros(4)
+            try:
+                params = SmartLinkageParams(*(float(a + b) for a, b in zip(lengths, d)),
+                                            gear_ratio=base.gear_ratio,
+                                            motor_angle_centre_rad=base.motor_angle_centre_rad,
+                                            assembly_branch=base.assembly_branch,
+                                            crank_half=base.crank_half)
+                SmartLinkage(params)
+                break
+            except ValueError:
+                continue
+        else:  # pragma: no cover - 21 failures in a row: keep the nominal geometry
+            params, d, attempt = base, np.zeros(4), -1
+        smarts[k], deltas[k], resamples[k] = params, d, attempt
+
+    proto = nom.replace(leg=leg, trunk=trunk, foot=foot, ankle_motor=motors["ankle"],
+                        trunk_motor=motors["trunk"], ankle_compliance=comps["ankle"],
+                        trunk_compliance=comps["trunk"], ankle_smart=smarts["ankle"],
+                        trunk_smart=smarts["trunk"])
+    factors = {
+        "leg_mass_kg": leg.mass_kg, "trunk_mass_kg": trunk.mass_kg, "foot_mass_kg": foot.mass_kg,
+        "leg_inertia_kg_m2": leg.inertia_about_com_kg_m2,
+        "trunk_inertia_kg_m2": trunk.inertia_about_com_kg_m2,
+        "foot_inertia_kg_m2": foot.inertia_about_com_kg_m2,
+        "ankle_rotor_inertia_kg_m2": motors["ankle"].rotor_inertia_kg_m2,
+        "trunk_rotor_inertia_kg_m2": motors["trunk"].rotor_inertia_kg_m2,
+        "ankle_friction_N_m_s_per_rad": motors["ankle"].viscous_friction_N_m_s_per_rad,
+        "trunk_friction_N_m_s_per_rad": motors["trunk"].viscous_friction_N_m_s_per_rad,
+        "ankle_mode_hz": modes["ankle"][0], "ankle_mode_damping": modes["ankle"][1],
+        "trunk_mode_hz": modes["trunk"][0], "trunk_mode_damping": modes["trunk"][1],
+        "ankle_backlash_rad": backlash["ankle"], "trunk_backlash_rad": backlash["trunk"],
+        "force_noise_std_N": noise,
+        "ankle_smart_dlengths_m": [float(v) for v in deltas["ankle"]],
+        "trunk_smart_dlengths_m": [float(v) for v in deltas["trunk"]],
+        "smart_resamples": [resamples["ankle"], resamples["trunk"]],
+    }
+    return Sample(sample_id, proto, noise, noise_seed, factors)
+
+
+def sample_prototypes(spec: CampaignSpec, sample_ids=None) -> list:
+    """The campaign's samples (all, or the given ids): a list of :class:`Sample`.
+
+    Each sample's draws come from its own generator (``SeedSequence(seed, spawn_key=(id,))``),
+    so sample ``i`` is the same whatever ``n_samples`` and whichever other ids are drawn.
+    """
+    if not isinstance(spec, CampaignSpec):
+        fail("spec", "a CampaignSpec", type(spec).__name__)
+    ids = range(spec.n_samples) if sample_ids is None else list(sample_ids)
+    for i in ids:
+        require(is_int(i) and 0 <= i < spec.n_samples, "sample_ids",
+                f"integers in [0, n_samples = {spec.n_samples})", i)
+    return [_draw_one(spec, int(i)) for i in ids]
+
+
+# ------------------------------------------------------------------------------------------
+# Scenario names.
+# ------------------------------------------------------------------------------------------
+def resolve_scenario(name: str):
+    """``(label, Scenario)`` for a campaign scenario name (see :class:`CampaignSpec`)."""
+    if not isinstance(name, str) or not name:
+        fail("scenario", "a non-empty name", name)
+    target = SCENARIO_ALIASES.get(name, name)
+    file_part, case = target.rsplit(":", 1) if ":" in target else (target, "")
+    scen_set = load_scenario(file_part)
+    if case:
+        return name, scen_set.case(case)
+    if len(scen_set.cases) != 1:
+        fail("scenario", f"'{file_part}:<case>' with a case of {[c.name for c in scen_set.cases]}",
+              name)
+    return name, scen_set.cases[0]
+
+
+def expand_scenarios(names) -> tuple:
+    """Campaign scenario names with every scenario *file* given without a case expanded to
+    ``"<file>:<case>"`` for each of its cases (aliases and ``file:case`` stay as they are)."""
+    if isinstance(names, str):
+        names = [names]
+    out = []
+    for name in names:
+        if not isinstance(name, str) or not name:
+            fail("scenario", "a non-empty name", name)
+        if name in SCENARIO_ALIASES or ":" in name:
+            out.append(name)
+            continue
+        cases = load_scenario(name).cases
+        out.extend([name] if len(cases) == 1 else [f"{name}:{c.name}" for c in cases])
+    return tuple(dict.fromkeys(out))
