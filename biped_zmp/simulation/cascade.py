@@ -55,11 +55,6 @@ __all__ = [
     "simulate_cascade",
 ]
 
-#: Compatibility name for :data:`biped_zmp.paper.equations.ERROR_SIGN` (the one home of the
-#: error sign); new code imports it from there.
-PAPER_ERROR_SIGN = ERROR_SIGN
-
-
 def default_regulator():
     """The regulator the cascade uses unless told otherwise: the paper's eq. 16 for the
     unscaled plant, ``(Du/De) C_red(s)`` (Caballero et al. 2004, sec. 7, eqs. 11 and 16),
