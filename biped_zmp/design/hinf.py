@@ -502,7 +502,7 @@ def zpk_data(sys) -> tuple[np.ndarray, np.ndarray, float]:
     """Zeros, poles and gain in the paper's form K prod(s - z)/prod(s - p) (monic factors).
 
     The gain is evaluated from the frequency response at s = 1j, which is better conditioned
-    than the leading coefficient of ``tf`` when a pole is very fast.
+    than the highest-power coefficient of ``tf`` when a pole is very fast.
     """
     s = _ss(sys)
     zeros = np.sort_complex(np.atleast_1d(s.zeros()))
