@@ -1,0 +1,255 @@
+"""Measured frequency responses as CSV: one row per (operating point, amplitude, frequency).
+
+The families of a sine-sweep identification (Caballero et al. 2004, sec. 7.1, Figs. 13-14)
+in a plain text file a user can write from their own measurements::
+
+    # comments start with '#'
+    operating_point,amplitude,frequency_rad_s,magnitude,phase_deg
+    270,20,0.1,1.2158e-04,179.4
+
+``magnitude`` is linear output/input (normalised ZMP per trunk motor rad), ``phase_deg``
+wrapped or unwrapped, ``operating_point`` a number (trunk motor angle [motor rad]) or a label.
+:func:`read_frd_csv` returns ``{operating_point: {amplitude: FRD}}``; every malformed cell is
+one ``ValueError`` line naming the file, the line, the column and the allowed range. The
+format in full: ``docs/measured_design.md``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from biped_zmp.design.frd import frd_response, make_frd
+from biped_zmp.paper.equations import MOTOR_CENTRE_RAD
+from biped_zmp.sysid.sine_sweep import IdentificationResult
+from biped_zmp.util.validation import fail, range_text
+
+__all__ = ["CSV_COLUMNS", "MIN_FREQUENCIES", "read_frd_csv", "write_frd_csv",
+           "identification_to_csv", "operating_point_label"]
+
+#: The header, in the order :func:`write_frd_csv` writes it (any order is read).
+CSV_COLUMNS = ("operating_point", "amplitude", "frequency_rad_s", "magnitude", "phase_deg")
+
+#: Fewest distinct frequencies per family: two rigid-fit coefficients and a fourth-order
+#: cover (eq. 10) need at least five points.
+MIN_FREQUENCIES = 5
+
+#: What each numeric column allows, for the messages.
+_ALLOWED = {
+    "amplitude": range_text(0.0, lo_open=True, unit="(excitation amplitude, motor rad)"),
+    "frequency_rad_s": range_text(0.0, lo_open=True, unit="rad/s"),
+    "magnitude": range_text(0.0, lo_open=True, unit="(linear output/input)"),
+    "phase_deg": range_text(unit="deg (wrapped or unwrapped)"),
+}
+_POSITIVE = ("amplitude", "frequency_rad_s", "magnitude")
+
+
+def operating_point_label(point) -> str:
+    """The text of an operating point as the CSV and file names show it (``270``, ``centre``)."""
+    if isinstance(point, (int, float, np.integer, np.floating)) and not isinstance(point, bool):
+        return f"{float(point):g}"
+    return str(point)
+
+
+def _where(path, line: int, column: str | None = None) -> str:
+    return f"{path} line {line}" + (f", column {column}" if column else "")
+
+
+def _parse_number(text: str, path, line: int, column: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        fail(_where(path, line, column), _ALLOWED[column], text)
+    if not math.isfinite(value) or (column in _POSITIVE and value <= 0.0):
+        fail(_where(path, line, column), _ALLOWED[column], text)
+    return value
+
+
+def _parse_operating_point(text: str, path, line: int):
+    """A finite number (motor rad) becomes a float key, anything else a label."""
+    if not text:
+        fail(_where(path, line, "operating_point"),
+             "a number (trunk motor angle, motor rad) or a non-empty label", text)
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    if not math.isfinite(value):
+        fail(_where(path, line, "operating_point"),
+             "a finite number (trunk motor angle, motor rad) or a label", text)
+    return value
+
+
+def _data_lines(path: Path):
+    """(line number, text) of the lines that are neither blank nor comments."""
+    with open(path, newline="") as handle:
+        for number, text in enumerate(handle, start=1):
+            stripped = text.strip()
+            if stripped and not stripped.startswith("#"):
+                yield number, stripped
+
+
+def _header(cells, path, line: int) -> dict:
+    names = [c.strip() for c in cells]
+    missing = [c for c in CSV_COLUMNS if c not in names]
+    extra = [c for c in names if c not in CSV_COLUMNS]
+    repeated = sorted({c for c in names if names.count(c) > 1})
+    if missing or extra or repeated:
+        problems = "; ".join(p for p in (
+            f"missing {', '.join(missing)}" if missing else "",
+            f"extra {', '.join(extra)}" if extra else "",
+            f"repeated {', '.join(repeated)}" if repeated else "") if p)
+        fail(_where(path, line, "header"),
+             f"the columns {','.join(CSV_COLUMNS)}, each once, in any order ({problems})",
+             ",".join(names))
+    return {name: names.index(name) for name in CSV_COLUMNS}
+
+
+def read_frd_csv(path) -> dict:
+    """Measured families from a CSV file: ``{operating_point: {amplitude: FRD}}``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file (format above; ``docs/measured_design.md``).
+
+    Returns
+    -------
+    dict
+        Operating points in the order of first appearance: a float (motor rad) when the cell
+        is a number, else the label; each maps amplitude [motor rad], increasing, -> SISO FRD
+        (``trunk_motor_angle`` -> ``zmp``), frequencies increasing.
+
+    Raises
+    ------
+    ValueError
+        One line naming the file, the line, the column and the allowed range: missing or
+        extra columns, non-numeric cells, NaN/inf, magnitude <= 0, a repeated frequency
+        within a family, a family with fewer than :data:`MIN_FREQUENCIES` frequencies (or a
+        single one), an operating point whose row holds no data, families of one operating
+        point on different frequency grids, or a file without data rows.
+    """
+    path = Path(path)
+    if not path.is_file():
+        fail("measured CSV file", "an existing file", str(path))
+    lines = _data_lines(path)
+    first = next(lines, None)
+    if first is None:
+        fail(f"{path} line 1, header", f"a header {','.join(CSV_COLUMNS)} and data rows",
+             "an empty file")
+    header_line, header_text = first
+    column = _header(next(csv.reader([header_text])), path, header_line)
+    rows: dict = {}  # point -> amplitude -> frequency -> (response, line)
+    for number, text in lines:
+        cells = [c.strip() for c in next(csv.reader([text]))]
+        if len(cells) != len(CSV_COLUMNS):
+            name = (CSV_COLUMNS[len(cells)] if len(cells) < len(CSV_COLUMNS) else "(extra)")
+            fail(_where(path, number, name),
+                 f"{len(CSV_COLUMNS)} comma-separated cells ({','.join(CSV_COLUMNS)})",
+                 f"{len(cells)} cells")
+        cell = {name: cells[i] for name, i in column.items()}
+        point = _parse_operating_point(cell["operating_point"], path, number)
+        data_columns = CSV_COLUMNS[1:]
+        if not any(cell[c] for c in data_columns):
+            fail(_where(path, number, "amplitude"),
+                 f"a row with data: operating point {operating_point_label(point)!r} has no "
+                 f"{', '.join(data_columns)}", "")
+        values = {c: _parse_number(cell[c], path, number, c) for c in data_columns}
+        family = rows.setdefault(point, {}).setdefault(values["amplitude"], {})
+        w = values["frequency_rad_s"]
+        if w in family:
+            fail(_where(path, number, "frequency_rad_s"),
+                 f"a frequency not already given for operating point "
+                 f"{operating_point_label(point)!r}, amplitude {values['amplitude']:g} "
+                 f"(line {family[w][1]})", cell["frequency_rad_s"])
+        response = values["magnitude"] * np.exp(1j * math.radians(values["phase_deg"]))
+        family[w] = (response, number)
+    if not rows:
+        fail(f"{path} line {header_line + 1}", "at least one data row after the header",
+             "no data")
+    return {point: _families(point, amplitudes, path) for point, amplitudes in rows.items()}
+
+
+def _families(point, amplitudes: dict, path) -> dict:
+    out, grid, grid_amplitude = {}, None, None
+    label = operating_point_label(point)
+    for amplitude, family in sorted(amplitudes.items()):
+        omega = np.array(sorted(family))
+        last_line = max(line for _, line in family.values())
+        if omega.size < MIN_FREQUENCIES:
+            what = "a single frequency" if omega.size == 1 else f"{omega.size} frequencies"
+            fail(f"{_where(path, last_line, 'frequency_rad_s')}: number of distinct "
+                 f"frequencies of operating point {label!r}, amplitude {amplitude:g}",
+                 f"at least {MIN_FREQUENCIES} per family (this one has {what})",
+                 int(omega.size))
+        if grid is None:
+            grid, grid_amplitude = omega, amplitude
+        elif omega.shape != grid.shape or not np.allclose(omega, grid, rtol=1e-9, atol=0.0):
+            odd = sorted(set(omega.tolist()) ^ set(grid.tolist()))
+            line = family[odd[0]][1] if odd and odd[0] in family else last_line
+            fail(_where(path, line, "frequency_rad_s"),
+                 f"the frequencies of amplitude {grid_amplitude:g} at operating point "
+                 f"{label!r} (every family of one operating point on one grid: "
+                 f"{grid.size} frequencies in [{grid[0]:g}, {grid[-1]:g}] rad/s)",
+                 float(odd[0]) if odd else float(omega[-1]))
+        response = np.array([family[w][0] for w in omega])
+        out[amplitude] = make_frd(response, omega, name=f"G_{label}_A{amplitude:g}")
+    return out
+
+
+def _float_text(value) -> str:
+    """Shortest text that reads back as the same double."""
+    return repr(float(value))
+
+
+def write_frd_csv(path, families_by_point: dict, *, comments=()) -> Path:
+    """Write ``{operating_point: {amplitude: FRD}}`` in the format :func:`read_frd_csv` reads.
+
+    Magnitudes and phases are written with full double precision (phase unwrapped per
+    family, degrees), so reading back gives the same responses to rounding (~1e-15
+    relative). The file is written to a temporary name and renamed, so a reader never
+    sees half of it. ``comments``: lines written first, each prefixed with ``# ``.
+    """
+    path = Path(path)
+    if not families_by_point:
+        fail("families_by_point", "at least one operating point", families_by_point)
+    rows = []
+    for point, families in families_by_point.items():
+        label = operating_point_label(point)
+        if not label or "\n" in label:
+            fail("operating_point", "a number or a non-empty one-line label", point)
+        if not families:
+            fail(f"operating point {label!r}", "at least one family", families)
+        for amplitude, frd in families.items():
+            omega, response = frd_response(frd)
+            order = np.argsort(omega)
+            omega, response = omega[order], response[order]
+            phase = np.degrees(np.unwrap(np.angle(response)))
+            for w, r, ph in zip(omega, response, phase):
+                rows.append((label, _float_text(amplitude), _float_text(w),
+                             _float_text(abs(r)), _float_text(ph)))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="") as handle:
+        for line in comments:
+            handle.write(f"# {line}\n")
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(CSV_COLUMNS)
+        writer.writerows(rows)
+    os.replace(tmp, path)
+    return path
+
+
+def identification_to_csv(result: IdentificationResult, path,
+                          operating_point=MOTOR_CENTRE_RAD[1], *, comments=()) -> Path:
+    """Write an :class:`IdentificationResult`'s families (set point -> ZMP) as one operating
+    point of the CSV format; default operating point: the trunk motor centre, 270 motor rad."""
+    families = {a: result.families[a] for a in result.amplitudes}
+    header = ("simulated sine-sweep identification (Caballero et al. 2004, sec. 7.1)",
+              "magnitude: normalised ZMP per trunk motor set point [motor rad]",
+              *comments)
+    return write_frd_csv(path, {operating_point: families}, comments=header)
