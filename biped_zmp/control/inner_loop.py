@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.containers import namedview
@@ -33,13 +34,21 @@ from biped_zmp.model.motor_space_plant import MotorSpacePlant, MotorState
 from biped_zmp.model.params import AMPLIFIER_VOLTAGE_LIMIT_V
 from biped_zmp.paper.equations import SAMPLE_PERIOD_S
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
-from biped_zmp.util.scalar import ops_for
-from biped_zmp.util.validation import check_positive, is_number, require
+from biped_zmp.util.scalar import DRAKE_MATH, FLOAT_MATH, NUMPY_MATH, backend_name, rebind
+from biped_zmp.util.validation import check_positive, fail, is_number, require
 
 __all__ = ["MotorReference", "DEFAULT_VOLTAGE_LIMIT_V", "SlidingModeGains",
-           "SlidingModeController", "SlidingModeController_", "add_sinusoidal_motor_reference",
-           "InnerLoopStudy", "build_inner_loop_study", "tracking_metrics", "SampledLoop",
-           "sampled_loop"]
+           "SlidingModeConstants", "EstimatedModelConstants", "sliding_mode_constants",
+           "estimated_model_constants", "estimated_motor_terms", "sliding_mode_law",
+           "CORE_FUNCTIONS", "SlidingModeController", "SlidingModeController_",
+           "add_sinusoidal_motor_reference", "InnerLoopStudy", "build_inner_loop_study",
+           "tracking_metrics", "SampledLoop", "sampled_loop"]
+
+# The float backend of the law's core (other backends rebind these names,
+# biped_zmp.util.scalar.rebind).
+sin, cos = FLOAT_MATH["sin"], FLOAT_MATH["cos"]
+fmin, fmax = FLOAT_MATH["fmin"], FLOAT_MATH["fmax"]
+_INF = math.inf
 
 #: Layout of the ``motor_reference`` port [motor rad, motor rad/s, motor rad/s^2].
 MotorReference = namedview("MotorReference", [
@@ -101,6 +110,140 @@ class SlidingModeGains:
                      zip(self.e_rk, self.k_l, self.k_s, self.s_a))
 
 
+# --------------------------------------------------------------------------- the float core
+class SlidingModeConstants(NamedTuple):
+    """:class:`SlidingModeGains` as the law's core uses them."""
+
+    lam1: float  # Lambda [1/s]
+    lam2: float
+    kl1: float  # E_RK k_l [V s/rad]
+    kl2: float
+    ks1: float  # E_RK k_s [V]
+    ks2: float
+    inv_sa1: float  # 1 / s_a [s/motor rad]
+    inv_sa2: float
+    umax: float  # output limit [V], inf for none
+
+
+class EstimatedModelConstants(NamedTuple):
+    """:class:`~biped_zmp.paper.estimated_model.EstimatedMotorModel` as
+    :func:`estimated_motor_terms` uses it."""
+
+    k: float  # R/k_t [V/(N m)]
+    n: float  # gear ratio
+    centre1: float  # motor centres [motor rad]
+    centre2: float
+    a1: float  # joint amplitudes [rad]
+    a2: float
+    m11: float  # reflected link inertia [kg m^2]
+    m12: float
+    m21: float
+    m22: float
+    jr: float  # k times the rotor inertia
+    damping: float  # Phi_hat's diagonal [V s/rad]
+    ku: float  # k / n^2
+    u11: float  # Upsilon_hat's mass matrix [kg m^2]
+    u12: float
+    u21: float
+    u22: float
+    gt1: float  # gravity torques / n
+    gt2: float
+    j11: float  # gravity Jacobian
+    j12: float
+    j21: float
+    j22: float
+
+
+def sliding_mode_constants(gains: SlidingModeGains) -> SlidingModeConstants:
+    """The law's constants from ``gains`` (the products its per-sample arithmetic uses)."""
+    g = gains
+    return SlidingModeConstants(
+        float(g.lam[0]), float(g.lam[1]), float(g.e_rk[0] * g.k_l[0]),
+        float(g.e_rk[1] * g.k_l[1]), float(g.e_rk[0] * g.k_s[0]), float(g.e_rk[1] * g.k_s[1]),
+        1.0 / g.s_a[0], 1.0 / g.s_a[1], float(g.voltage_limit_V))
+
+
+def estimated_model_constants(model: EstimatedMotorModel) -> EstimatedModelConstants:
+    """:func:`estimated_motor_terms`'s constants of an ``EstimatedMotorModel``."""
+    if type(model) is not EstimatedMotorModel:
+        fail("model", "an EstimatedMotorModel (the compiled law reads its fields)",
+             type(model).__name__)
+    k, n = model.torque_to_voltage_V_per_N_m, model.gear_ratio
+    (m11, m12), (m21, m22) = model.reflected_link_inertia_kg_m2
+    (u11, u12), (u21, u22) = model.quadratic_mass_matrix_kg_m2
+    (j11, j12), (j21, j22) = model.gravity_jacobian
+    return EstimatedModelConstants(
+        float(k), float(n), float(model.motor_centre_rad[0]), float(model.motor_centre_rad[1]),
+        float(model.joint_amplitude_rad[0]), float(model.joint_amplitude_rad[1]),
+        float(m11), float(m12), float(m21), float(m22), float(k * model.rotor_inertia_kg_m2),
+        float(model.damping_V_s_per_rad), float(k / (n * n)), float(u11), float(u12),
+        float(u21), float(u22), float(model.gravity_torque_N_m[0] / n),
+        float(model.gravity_torque_N_m[1] / n), float(j11), float(j12), float(j21), float(j22))
+
+
+def estimated_motor_terms(E, gamma1, gamma2):
+    """The 14 entries of Psi_hat, Phi_hat, Upsilon_hat and Delta_hat (the order of
+    :class:`~biped_zmp.paper.estimated_model.MotorTerms`), operation for operation
+    :meth:`EstimatedMotorModel.motor_terms`, as a tuple."""
+    x1 = (gamma1 - E.centre1) / E.n
+    x2 = (gamma2 - E.centre2) / E.n
+    s1, c1, s2, c2 = sin(x1), cos(x1), sin(x2), cos(x2)
+    k = E.k
+    psi11 = k * c1 * E.m11 * c1 + E.jr
+    psi12 = k * c1 * E.m12 * c2
+    psi21 = k * c2 * E.m21 * c1
+    psi22 = k * c2 * E.m22 * c2 + E.jr
+    d = E.damping
+    l1 = E.a1 * c1  # left diag(c1/6, c2/2)
+    l2 = E.a2 * c2
+    r1 = E.a1 * s1  # right diag(s1/6, s2/2)
+    r2 = E.a2 * s2
+    ups11 = E.ku * l1 * E.u11 * r1
+    ups12 = E.ku * l1 * E.u12 * r2
+    ups21 = E.ku * l2 * E.u21 * r1
+    ups22 = E.ku * l2 * E.u22 * r2
+    # Link angles theta_1 = q_1, theta_2 = q_1 + q_2 (no platform tilt).
+    q1 = E.a1 * s1
+    q2 = E.a2 * s2
+    g1 = E.gt1 * sin(q1)
+    g2 = E.gt2 * sin(q1 + q2)
+    delta1 = -k * c1 * (E.j11 * g1 + E.j12 * g2)
+    delta2 = -k * c2 * (E.j21 * g1 + E.j22 * g2)
+    return (psi11, psi12, psi21, psi22, d, 0.0, 0.0, d,
+            ups11, ups12, ups21, ups22, delta1, delta2)
+
+
+def sliding_mode_law(G, terms, gr1, gr2, gr1d, gr2d, gr1dd, gr2dd, g1, g2, g1d, g2d):
+    """Eqs. 4-8 for one sample: ``(u1, u2, phi1, phi2)``, u saturated at ``G.umax``.
+
+    ``terms``: the estimated model's 14 entries at the reference (MotorTerms order);
+    ``gr*``: the reference and its two derivatives, ``g*``: the motor state.
+    """
+    (psi11, psi12, psi21, psi22, phi11, phi12, phi21, phi22,
+     ups11, ups12, ups21, ups22, delta1, delta2) = terms
+    uh1 = (psi11 * gr1dd + psi12 * gr2dd + phi11 * gr1d + phi12 * gr2d
+           + ups11 * gr1d * gr1d + ups12 * gr2d * gr2d + delta1)
+    uh2 = (psi21 * gr1dd + psi22 * gr2dd + phi21 * gr1d + phi22 * gr2d
+           + ups21 * gr1d * gr1d + ups22 * gr2d * gr2d + delta2)
+    phi1 = G.lam1 * (g1 - gr1) + (g1d - gr1d)
+    phi2 = G.lam2 * (g2 - gr2) + (g2d - gr2d)
+    v1 = fmax(-1.0, fmin(1.0, phi1 * G.inv_sa1))
+    v2 = fmax(-1.0, fmin(1.0, phi2 * G.inv_sa2))
+    u1 = uh1 - G.kl1 * phi1 - G.ks1 * v1
+    u2 = uh2 - G.kl2 * phi2 - G.ks2 * v2
+    lim = G.umax
+    if lim != _INF:
+        u1 = fmax(-lim, fmin(lim, u1))
+        u2 = fmax(-lim, fmin(lim, u2))
+    return u1, u2, phi1, phi2
+
+
+#: The law's core functions, for :func:`biped_zmp.util.scalar.rebind`.
+CORE_FUNCTIONS = (estimated_motor_terms, sliding_mode_law)
+_MATH = {"float": FLOAT_MATH, "numpy": NUMPY_MATH, "drake": DRAKE_MATH}
+_BACKENDS = {kind: rebind(CORE_FUNCTIONS, names) for kind, names in _MATH.items()}
+
+
 @TemplateSystem.define("SlidingModeController_")
 def SlidingModeController_(T):
     """Scalar-type template of :class:`SlidingModeController`."""
@@ -150,14 +293,7 @@ def SlidingModeController_(T):
             require(hasattr(self._model, "motor_terms"), "SlidingModeController.model",
                     "an object with motor_terms(gamma1, gamma2, sin, cos)", self._model)
             g = self._gains
-            # Precomputed scalars for the per-sample callback.
-            self._lam1, self._lam2 = float(g.lam[0]), float(g.lam[1])
-            self._kl1 = float(g.e_rk[0] * g.k_l[0])
-            self._kl2 = float(g.e_rk[1] * g.k_l[1])
-            self._ks1 = float(g.e_rk[0] * g.k_s[0])
-            self._ks2 = float(g.e_rk[1] * g.k_s[1])
-            self._inv_sa1, self._inv_sa2 = 1.0 / g.s_a[0], 1.0 / g.s_a[1]
-            self._umax = float(g.voltage_limit_V)
+            self._core = sliding_mode_constants(g)
 
             self._ref_port = self.DeclareVectorInputPort("motor_reference", 6)
             self._state_port = self.DeclareVectorInputPort("motor_state", 4)
@@ -206,24 +342,11 @@ def SlidingModeController_(T):
             g1, g2, g1d, g2d = state
             # Floats, AutoDiffXd / Expression, or float arrays (the batched path, one entry per
             # copy: biped_zmp.simulation.batch).
-            ops = ops_for(g1)
-            mn, mx = ops.min, ops.max
-            t = self._model.motor_terms(gr1, gr2, ops.sin, ops.cos)
-            uh1 = (t.psi11 * gr1dd + t.psi12 * gr2dd + t.phi11 * gr1d + t.phi12 * gr2d
-                   + t.ups11 * gr1d * gr1d + t.ups12 * gr2d * gr2d + t.delta1)
-            uh2 = (t.psi21 * gr1dd + t.psi22 * gr2dd + t.phi21 * gr1d + t.phi22 * gr2d
-                   + t.ups21 * gr1d * gr1d + t.ups22 * gr2d * gr2d + t.delta2)
-            phi1 = self._lam1 * (g1 - gr1) + (g1d - gr1d)
-            phi2 = self._lam2 * (g2 - gr2) + (g2d - gr2d)
-            v1 = mx(-1.0, mn(1.0, phi1 * self._inv_sa1))
-            v2 = mx(-1.0, mn(1.0, phi2 * self._inv_sa2))
-            u1 = uh1 - self._kl1 * phi1 - self._ks1 * v1
-            u2 = uh2 - self._kl2 * phi2 - self._ks2 * v2
-            lim = self._umax
-            if lim != math.inf:
-                u1 = mx(-lim, mn(lim, u1))
-                u2 = mx(-lim, mn(lim, u2))
-            return u1, u2, phi1, phi2
+            kind = backend_name(g1)
+            math_names = _MATH[kind]
+            t = self._model.motor_terms(gr1, gr2, math_names["sin"], math_names["cos"])
+            return _BACKENDS[kind].sliding_mode_law(self._core, t, gr1, gr2, gr1d, gr2d,
+                                                    gr1dd, gr2dd, g1, g2, g1d, g2d)
 
         def _update(self, context, discrete_state):
             """One sample of eqs. 4-8: the held voltage and the sliding variables."""

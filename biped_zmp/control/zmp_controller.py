@@ -12,6 +12,7 @@ maps the error to the trunk *position* set point is in ``docs/readings.md``, (d)
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import control as ct
 import numpy as np
@@ -44,6 +45,9 @@ __all__ = [
     "DiscreteRegulator",
     "speed_regulator_tf",
     "discretize_regulator",
+    "OuterLoopConstants",
+    "outer_loop_law",
+    "CORE_FUNCTIONS",
     "ZmpHinfController",
     "paper_eq16_regulator",
 ]
@@ -189,6 +193,84 @@ class ZmpControllerParams:
     def switch_to_centre_motor_rad(self) -> float:
         """Distance from the centre below which the centre regulator takes over [motor rad]."""
         return self.switch_threshold_motor_rad - 0.5 * self.switch_hysteresis_motor_rad
+
+
+# --------------------------------------------------------------------------------------------
+# The float core of one sample.
+# --------------------------------------------------------------------------------------------
+class OuterLoopConstants(NamedTuple):
+    """What :func:`outer_loop_law` reads (:meth:`ZmpHinfController.core_constants`)."""
+
+    T: float  # sample period [s]
+    lo: float  # travel limits of the position set point [motor rad]
+    hi: float
+    centre: float  # trunk centre [motor rad]
+    d_up: float  # centre -> end hand-over distance [motor rad]
+    d_down: float  # end -> centre
+    vlim: float  # speed limit [motor rad/s]
+    scheduled: bool  # an end regulator exists
+    has_states: bool  # the regulators have states (else pure gains)
+    can_condition_centre: bool  # the regulator's state can be conditioned
+    can_condition_end: bool
+
+
+def outer_loop_law(O, g_prev, s_prev, prev_active, ff, v0, v1):
+    """One sample's region, limited speed and conditioning (:class:`ZmpHinfController`).
+
+    ``g_prev, s_prev``: last position and speed set points; ``prev_active``: the last region
+    (0 centre, 1 end); ``ff``: the feedforward speed; ``v0, v1``: both regulators' outputs at
+    this sample.  Returns ``(g, s, active, dv0, dv1)``: the new position and speed set points,
+    the region, and the corrections of the two regulators' outputs (``x <- x + K dv``).
+    """
+    T = O.T
+    g = g_prev + T * s_prev
+    # Guard the accumulated position against roundoff past a limit.
+    if g > O.hi:
+        g = O.hi
+    elif g < O.lo:
+        g = O.lo
+
+    active = prev_active
+    if O.scheduled:
+        d = abs(g - O.centre)
+        if prev_active == REGULATOR_CENTRE:
+            if d > O.d_up:
+                active = REGULATOR_END
+        elif d < O.d_down:
+            active = REGULATOR_CENTRE
+    v = v1 if prev_active else v0
+
+    s_cmd = ff + v
+    # Speed limit and travel limits (conditional integration).
+    s_hi = (O.hi - g) / T
+    s_lo = (O.lo - g) / T
+    if s_hi > O.vlim:
+        s_hi = O.vlim
+    if s_lo < -O.vlim:
+        s_lo = -O.vlim
+    if s_cmd > s_hi:
+        s = s_hi
+    elif s_cmd < s_lo:
+        s = s_lo
+    else:
+        s = s_cmd
+    limited = s != s_cmd
+
+    dv0 = 0.0
+    dv1 = 0.0
+    if O.has_states:
+        # Conditioning: the standby regulator always tracks the applied share; the active
+        # one when the limits changed its output or when it is the incoming one.
+        v_applied = (s - ff) if limited else v
+        if O.can_condition_centre and (active or limited or prev_active):
+            dv0 = v_applied - v0
+        if O.can_condition_end and (not active or limited or not prev_active):
+            dv1 = v_applied - v1
+    return g, s, active, dv0, dv1
+
+
+#: The outer loop's core functions, for :func:`biped_zmp.util.scalar.rebind`.
+CORE_FUNCTIONS = (outer_loop_law,)
 
 
 # --------------------------------------------------------------------------------------------
@@ -400,6 +482,20 @@ class ZmpHinfController(LeafSystem):
         self._vlim = params.speed_limit_motor_rad_per_s
         self._accel = params.acceleration_output == "backward_difference"
         self._closed = bool(params.zmp_loop_enabled)
+        self._core = self.core_constants()
+
+    def regulator_matrices(self):
+        """``(N, M, Dv)``: both regulators' outputs ``[v_C, v_E] = N [x; e]`` (``Dv e``
+        without states) and the state update ``x+ = M [x; e; dv_C; dv_E]``."""
+        return self._N, self._M, self._Dv
+
+    def core_constants(self) -> OuterLoopConstants:
+        """The constants of :func:`outer_loop_law` for this controller."""
+        return OuterLoopConstants(
+            float(self._T), float(self._lo), float(self._hi), float(self._gc),
+            float(self._d_up), float(self._d_down), float(self._vlim), bool(self._scheduled),
+            bool(self._nc + self._ne), bool(self._can_condition[0]),
+            bool(self._can_condition[1]))
 
     # ---- construction helpers ---------------------------------------------------------------
     @classmethod
@@ -408,6 +504,10 @@ class ZmpHinfController(LeafSystem):
         p = ZmpControllerParams() if params is None else params
         p = dataclasses.replace(p, zmp_loop_enabled=False)
         return cls(None, None, p)
+
+    def initial_region(self, gamma: float) -> int:
+        """The region a run starting at trunk set point ``gamma`` begins in."""
+        return self._initial_active(gamma)
 
     def _initial_active(self, gamma: float) -> int:
         if not self._scheduled:
@@ -489,25 +589,10 @@ class ZmpHinfController(LeafSystem):
         xi = context.get_discrete_state(self._int_index).get_value()
         g_prev, s_prev, a_prev = xi[:3].tolist()
         T = self._T
-        g = g_prev + T * s_prev
-        # Guard the accumulated position against roundoff past a limit.
-        if g > self._hi:
-            g = self._hi
-        elif g < self._lo:
-            g = self._lo
         ap = self._ankle_port
         ff = self._kff * ap.Eval(context)[0] if ap.HasValue(context) else 0.0
 
         prev_active = int(a_prev)
-        active = prev_active
-        if self._scheduled:
-            d = abs(g - self._gc)
-            if prev_active == REGULATOR_CENTRE:
-                if d > self._d_up:
-                    active = REGULATOR_END
-            elif d < self._d_down:
-                active = REGULATOR_CENTRE
-
         n = self._nc + self._ne
         z = self._z
         if n:
@@ -517,35 +602,11 @@ class ZmpHinfController(LeafSystem):
             v0, v1 = self._v.tolist()
         else:
             v0, v1 = (self._Dv * e).tolist()
-        v = v1 if prev_active else v0
-
-        s_cmd = ff + v
-        # Speed limit and travel limits (conditional integration).
-        s_hi = (self._hi - g) / T
-        s_lo = (self._lo - g) / T
-        if s_hi > self._vlim:
-            s_hi = self._vlim
-        if s_lo < -self._vlim:
-            s_lo = -self._vlim
-        if s_cmd > s_hi:
-            s = s_hi
-        elif s_cmd < s_lo:
-            s = s_lo
-        else:
-            s = s_cmd
-        limited = s != s_cmd
+        g, s, active, dv0, dv1 = outer_loop_law(self._core, g_prev, s_prev, prev_active, ff,
+                                                v0, v1)
 
         new_int = discrete_state.get_mutable_value(self._int_index)
         if n:
-            # Conditioning: the standby regulator always tracks the applied share; the active
-            # one when the limits changed its output or when it is the incoming one.
-            v_applied = (s - ff) if limited else v
-            dv0 = 0.0
-            dv1 = 0.0
-            if self._can_condition[0] and (active or limited or prev_active):
-                dv0 = v_applied - v0
-            if self._can_condition[1] and (not active or limited or not prev_active):
-                dv1 = v_applied - v1
             z[n + 1] = dv0
             z[n + 2] = dv1
             np.dot(self._M, z, out=new_int[3:])

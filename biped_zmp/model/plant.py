@@ -31,6 +31,7 @@ a backward lean, :mod:`biped_zmp.model.params`):
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 from pydrake.common.containers import namedview
@@ -39,14 +40,16 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 from scipy.optimize import fsolve
 
+from biped_zmp.model import core
+from biped_zmp.model.core import PlantConstants
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
-from biped_zmp.util.scalar import ops_for, where_greater
+from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
 
-__all__ = ["PlantState", "PlatformMotion", "evaluate_prototype", "mechanical_energy",
-           "static_equilibrium_state", "BipedPlant", "BipedPlant_", "holding_voltage",
-           "centre_of_mass_forward_m", "reflected_rigid_dynamics"]
+__all__ = ["PlantState", "PlatformMotion", "evaluate_prototype", "plant_constants",
+           "mechanical_energy", "static_equilibrium_state", "BipedPlant", "BipedPlant_",
+           "holding_voltage", "centre_of_mass_forward_m", "reflected_rigid_dynamics"]
 
 PlantState = namedview("PlantState", [
     "gamma1", "gamma2",  # motor-shaft angles [motor rad]
@@ -68,7 +71,13 @@ _JOINT_ROWS = [PlantState.get_fields().index(n) for n in ("q1", "q2", "q1_dot", 
 
 
 class _Constants:
-    """Scalars pulled out of the parameter tree once, for a cheap per-step evaluation."""
+    """Scalars pulled out of the parameter tree once, for a cheap per-step evaluation.
+
+    :func:`plant_constants` turns them into the float core's
+    :class:`~biped_zmp.model.core.PlantConstants`.  A batch of copies
+    (:mod:`biped_zmp.simulation.batch`) builds one attribute by attribute with arrays over
+    the copies, and may add ``linkage_pair``: both joints' SMART kinematics in one call.
+    """
 
     def __init__(self, p: PrototypeParams):
         self.params = p
@@ -90,6 +99,7 @@ class _Constants:
         self.foot_com = (-f.com_position_m, f.com_height_m + self.depth)  # backward x, z
         self.load_z = f.load_height_m + self.depth
         self.s_rear, self.s_front = f.rear_cell_position_m, f.front_cell_position_m
+        self.zmp_centre, self.zmp_half = f.centre_position_m, 0.5 * f.length_m
         motors = (p.ankle_motor, p.trunk_motor)
         self.Jm = tuple(m.rotor_inertia_kg_m2 for m in motors)
         self.kt_over_R = tuple(m.torque_constant_N_m_per_A / m.armature_resistance_ohm
@@ -111,44 +121,42 @@ class _Constants:
         self.k_stop = p.end_stops.stiffness_N_m_per_rad
         self.c_stop = p.end_stops.damping_N_m_s_per_rad
 
-
-_FLOAT_OPS = ops_for(0.0)
-
-
-def _deadzone(x, half_width, where=where_greater):
-    if isinstance(half_width, float):
-        if half_width == 0.0:
-            return x
-    elif np.all(np.equal(half_width, 0.0)):
-        return x
-    inside_or_below = where(-half_width, x, x + half_width, 0.0 * x)
-    return where(x, half_width, x - half_width, inside_or_below)
+    @property
+    def core(self) -> PlantConstants:
+        """:func:`plant_constants` of these constants (built once)."""
+        held = _CORE_CONSTANTS.get(self)
+        if held is None:
+            held = _CORE_CONSTANTS[self] = plant_constants(self)
+        return held
 
 
-def _end_stop_torque(K, i, gamma, gamma_dot, where=where_greater):
-    """Penalty spring-damper of the crank end stops [N m at the motor shaft]."""
-    above = -K.k_stop * (gamma - K.stop_hi[i]) - K.c_stop * gamma_dot
-    below = -K.k_stop * (gamma - K.stop_lo[i]) - K.c_stop * gamma_dot
-    return where(gamma, K.stop_hi[i], above,
-                 where(K.stop_lo[i], gamma, below, 0.0 * gamma))
+# Kept outside the instances: a batch copies every instance attribute of a _Constants.
+_CORE_CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _clip(x, limit, ops):
-    return ops.min(ops.max(x, -limit), limit)
+def plant_constants(K) -> PlantConstants:
+    """The float core's :class:`~biped_zmp.model.core.PlantConstants` of a
+    :class:`_Constants` (or a :class:`~biped_zmp.model.params.PrototypeParams`)."""
+    if isinstance(K, PrototypeParams):
+        K = _Constants(K)
+    return PlantConstants(
+        K.g, K.m1, K.l1, K.lc1, K.I1, K.m2, K.lc2, K.I2, K.M11, K.M12, K.M22, K.G1, K.G2,
+        K.ankle_z, K.sole_z, K.mf, K.If, K.foot_com[0], K.foot_com[1], K.load_z,
+        K.s_rear, K.s_front, K.zmp_centre, K.zmp_half,
+        K.Jm[0], K.Jm[1], K.kt_over_R[0], K.kt_over_R[1], K.ke[0], K.ke[1], K.b[0], K.b[1],
+        K.Umax[0], K.Umax[1], K.k[0], K.k[1], K.c[0], K.c[1],
+        K.half_backlash[0], K.half_backlash[1], K.stop_lo[0], K.stop_lo[1],
+        K.stop_hi[0], K.stop_hi[1], K.k_stop, K.c_stop,
+        K.linkages[0].core, K.linkages[1].core)
 
 
-def _rockers(K, gamma):
-    """SMART rocker angles and velocity ratios ``((r1, r2), (j1, j2))`` of both joints.
+#: The float core by backend name (biped_zmp.util.scalar.backend_name).
+_BACKENDS = {"float": core, "numpy": core.NUMPY, "drake": core.DRAKE}
 
-    A batch of copies (:mod:`biped_zmp.simulation.batch`) may supply ``K.linkage_pair``, which evaluates
-    both joints' :meth:`SmartLinkage.joint_angle_derivatives` in one vectorised call.
-    """
-    pair = getattr(K, "linkage_pair", None)
-    if pair is not None:
-        return pair(gamma[0], gamma[1])
-    r0, j0, _ = K.linkages[0].joint_angle_derivatives(gamma[0])
-    r1, j1, _ = K.linkages[1].joint_angle_derivatives(gamma[1])
-    return (r0, r1), (j0, j1)
+
+def _as_floats(values):
+    # Python floats are several times cheaper than numpy float64 scalars.
+    return values if type(values[0]) is float else [float(v) for v in values]
 
 
 def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_forces=True):
@@ -156,9 +164,10 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
 
     Works for any Drake scalar with ordered comparisons (float, AutoDiffXd), for
     ``symbolic.Expression`` (``where_greater`` becomes ``if_then_else``) and for float numpy
-    arrays with one entry per copy (:mod:`biped_zmp.simulation.batch`).  Floats (numpy float64 included)
-    take a fast path: the inputs are converted to Python floats and branches are plain ``if``;
-    the arithmetic, and so the result, is the same operation for operation.
+    arrays with one entry per copy (:mod:`biped_zmp.simulation.batch`): the float core
+    :func:`biped_zmp.model.core.prototype` in the backend of ``x[0]``'s type.  Floats (numpy
+    float64 included) are converted to Python floats; the arithmetic, and so the result, is
+    the same operation for operation on every backend.
 
     Parameters
     ----------
@@ -170,123 +179,30 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
 
     Returns
     -------
-    dict with ``xdot`` (8), ``cells`` (rear, front normal loads [N]), ``normal_N``,
+    dict with ``xdot`` (8), ``theta`` (link angles), ``rocker`` (SMART rocker angles) and,
+    with ``want_forces``, ``cells`` (rear, front normal loads [N]), ``normal_N``,
     ``moment_N_m`` (about the sole point under the ankle, positive backward lean) and
-    ``theta`` (link angles).
+    ``true_zmp`` (normalised centre of pressure).
     """
-    ops = ops_for(x[0])
-    if ops is _FLOAT_OPS:
-        # Python floats are several times cheaper than numpy float64 scalars.
-        if type(x[0]) is not float:
-            x = [float(v) for v in x]
-        if type(u_volts[0]) is not float:
-            u_volts = [float(v) for v in u_volts]
-        if type(platform[0]) is not float:
-            platform = [float(v) for v in platform]
-        if type(loads[0]) is not float:
-            loads = [float(v) for v in loads]
-    where = ops.where_greater
-    sin, cos = ops.sin, ops.cos
-    gamma = (x[0], x[1])
-    q1, q2 = x[2], x[3]
-    gamma_dot = (x[4], x[5])
-    q1d, q2d = x[6], x[7]
-    alpha, alpha_d, alpha_dd = platform[0], platform[1], platform[2]
-
-    # SMART rockers and joint torques from the compliances.
-    r, j = _rockers(K, gamma)
-    qs, qds = (q1, q2), (q1d, q2d)
-    tau = [K.k[i] * _deadzone(r[i] - qs[i], K.half_backlash[i], where)
-           + K.c[i] * (j[i] * gamma_dot[i] - qds[i]) for i in range(2)]
-
-    # Platform frame kinematics: p = R(alpha) rho, R = [[c, s], [-s, c]] on (x_back, z):
-    # position (ca rx + sa rz, -sa rx + ca rz); acceleration of a platform-fixed point
-    # (alpha_dd pz - alpha_d^2 px, -alpha_dd px - alpha_d^2 pz) with (px, pz) its position.
-    ca, sa = cos(alpha), sin(alpha)
-    ad2 = alpha_d * alpha_d
-    Ax, Az = sa * K.ankle_z, ca * K.ankle_z  # ankle A = R (0, ankle_z)
-    aAx, aAz = alpha_dd * Az - ad2 * Ax, -alpha_dd * Ax - ad2 * Az
-    g = K.g
-    th1 = alpha + q1
-    th2 = th1 + q2
-    th1d = alpha_d + q1d
-    th2d = th1d + q2d
-    s1, c1, s2, c2 = sin(th1), cos(th1), sin(th2), cos(th2)
-    s12, c12 = sin(th1 - th2), cos(th1 - th2)
-    # n_i . (a_A - g_vec) with g_vec = (0, -g)
-    n1a = c1 * aAx - s1 * (aAz + g)
-    n2a = c2 * aAx - s2 * (aAz + g)
-    M11, M12c, M22 = K.M11, K.M12 * c12, K.M22
-    h1 = K.M12 * s12 * th2d * th2d + K.G1 * n1a
-    h2 = -K.M12 * s12 * th1d * th1d + K.G2 * n2a
-    b1 = (tau[0] - tau[1]) - h1
-    b2 = tau[1] - h2
-    det = M11 * M22 - M12c * M12c
-    th1dd = (M22 * b1 - M12c * b2) / det
-    th2dd = (M11 * b2 - M12c * b1) / det
-    q1dd = th1dd - alpha_dd
-    q2dd = th2dd - th1dd
-
-    # Motors.
-    gdd = [None, None]
-    for i in range(2):
-        u = _clip(u_volts[i], K.Umax[i], ops)
-        torque = K.kt_over_R[i] * (u - K.ke[i] * gamma_dot[i]) - K.b[i] * gamma_dot[i]
-        torque = torque - j[i] * tau[i] + _end_stop_torque(K, i, gamma[i], gamma_dot[i], where)
-        gdd[i] = torque / K.Jm[i]
-
-    out = {
-        "xdot": (gamma_dot[0], gamma_dot[1], q1d, q2d, gdd[0], gdd[1], q1dd, q2dd),
-        "theta": (th1, th2),
-        "rocker": (r[0], r[1]),
-    }
-    if not want_forces:
-        return out
-
-    # Newton-Euler of foot + loads + links about the sole point O (moving with the platform):
-    # each body adds m a to F = (Fx, Fz) with gravity, f = m (a - g_vec), and
-    # (p - O) x f to the moment.
-    Ox, Oz = sa * K.sole_z, ca * K.sole_z
-    Mo = (K.If * alpha_dd + K.I1 * th1dd + K.I2 * th2dd)
-    # The foot's centre of mass.
-    rx, rz = K.foot_com
-    px, pz = ca * rx + sa * rz, -sa * rx + ca * rz
-    m = K.mf
-    fx, fz = m * (alpha_dd * pz - ad2 * px), m * ((-alpha_dd * px - ad2 * pz) + g)
-    Fx = 0.0 * alpha + fx
-    Fz = 0.0 * alpha + fz
-    Mo = Mo + (pz - Oz) * fx - (px - Ox) * fz
-    # The two point loads on the foot.
-    for m, s_load in ((loads[0], loads[1]), (loads[2], loads[3])):
-        rx, rz = -s_load, K.load_z
-        px, pz = ca * rx + sa * rz, -sa * rx + ca * rz
-        fx, fz = m * (alpha_dd * pz - ad2 * px), m * ((-alpha_dd * px - ad2 * pz) + g)
-        Fx = Fx + fx
-        Fz = Fz + fz
-        Mo = Mo + (pz - Oz) * fx - (px - Ox) * fz
-    # Leg and trunk centres of mass: A + lc1 u1, u = (sin, cos), du/dtheta = n,
-    # dn/dtheta = -u.
-    t1x, t1z = th1dd * c1 - th1d * th1d * s1, -th1dd * s1 - th1d * th1d * c1
-    t2x, t2z = th2dd * c2 - th2d * th2d * s2, -th2dd * s2 - th2d * th2d * c2
-    m = K.m1
-    px, pz = Ax + K.lc1 * s1, Az + K.lc1 * c1
-    fx, fz = m * (aAx + K.lc1 * t1x), m * ((aAz + K.lc1 * t1z) + g)
-    Fx = Fx + fx
-    Fz = Fz + fz
-    Mo = Mo + (pz - Oz) * fx - (px - Ox) * fz
-    m = K.m2
-    px, pz = Ax + K.l1 * s1 + K.lc2 * s2, Az + K.l1 * c1 + K.lc2 * c2
-    fx = m * (aAx + K.l1 * t1x + K.lc2 * t2x)
-    fz = m * ((aAz + K.l1 * t1z + K.lc2 * t2z) + g)
-    Fx = Fx + fx
-    Fz = Fz + fz
-    Mo = Mo + (pz - Oz) * fx - (px - Ox) * fz
-    normal = Fx * sa + Fz * ca  # component along the foot normal (s, c)
-    # Sum of cell moments (forward positions): N_f s_f + N_r s_r = Mo.
-    front = (Mo - normal * K.s_rear) / (K.s_front - K.s_rear)
-    out["cells"] = (normal - front, front)
-    out["normal_N"] = normal
-    out["moment_N_m"] = Mo
+    kind = backend_name(x[0])
+    if kind == "float":
+        x, u_volts = _as_floats(x), _as_floats(u_volts)
+        platform, loads = _as_floats(platform), _as_floats(loads)
+    fns = _BACKENDS[kind]
+    P = K.core
+    pair = getattr(K, "linkage_pair", None)
+    if pair is not None:
+        (r1, r2), (j1, j2) = pair(x[0], x[1])
+    else:
+        r1, j1, _ = fns.smart_joint(P.smart1, x[0])
+        r2, j2, _ = fns.smart_joint(P.smart2, x[1])
+    y = fns.prototype_dynamics(P, x, u_volts, platform, loads, r1, r2, j1, j2, want_forces)
+    out = {"xdot": y[:8], "theta": (y[8], y[9]), "rocker": (r1, r2)}
+    if want_forces:
+        out["cells"] = (y[10], y[11])
+        out["normal_N"] = y[12]
+        out["moment_N_m"] = y[13]
+        out["true_zmp"] = y[14]
     return out
 
 
@@ -387,6 +303,7 @@ def BipedPlant_(T):
                     "a PrototypeParams", type(params).__name__)
             self.params = params
             self._K = _Constants(params)
+            self._P = self._K.core
             x0 = static_equilibrium_state(params, params.ankle_smart.motor_angle_centre_rad,
                                           params.trunk_smart.motor_angle_centre_rad)
             self._x0 = x0
@@ -404,10 +321,7 @@ def BipedPlant_(T):
             self.DeclareVectorOutputPort(
                 "link_angles", 2, self._calc_link_angles,
                 prerequisites_of_calc={self.xc_ticket(), self._platform_port.ticket()})
-            foot = params.foot
-            self._zmp_centre = foot.centre_position_m
-            self._zmp_half = 0.5 * foot.length_m
-            # One evaluate_prototype per context serves the derivatives and both force outputs
+            # One evaluation of the core per context serves the derivatives and both force outputs
             # (an RK3 stage used to evaluate the dynamics twice: derivatives, then the load
             # cells for the estimator).
             self._dynamics = self.DeclareCacheEntry(
@@ -439,22 +353,18 @@ def BipedPlant_(T):
             return self._x0.copy()
 
         # Calculations ----------------------------------------------------------------------
-        def _evaluate(self, context, want_forces):
+        def _calc_dynamics(self, context, abstract_value):
+            """The cache entry: the float core's xdot, load cells and true ZMP."""
             x = context.get_continuous_state_vector().CopyToVector()
             u = self._u_port.Eval(context)
             platform = self._platform_port.Eval(context)
             loads = self._loads_port.Eval(context)
             if T is float:
-                x, u, platform, loads = x.tolist(), u.tolist(), platform.tolist(), loads.tolist()
-            return evaluate_prototype(self._K, x, u, platform, loads, want_forces=want_forces)
-
-        def _calc_dynamics(self, context, abstract_value):
-            """The cache entry: evaluate_prototype's xdot, load cells and true ZMP."""
-            out = self._evaluate(context, want_forces=True)
-            s_cop = out["moment_N_m"] / out["normal_N"]
-            abstract_value.set_value((
-                np.array(out["xdot"]), np.array(out["cells"]),
-                np.array([(s_cop - self._zmp_centre) / self._zmp_half])))
+                y = core.prototype(self._P, x.tolist(), u.tolist(), platform.tolist(),
+                                   loads.tolist(), True)
+            else:
+                y = core.DRAKE.prototype(self._P, x, u, platform, loads, True)
+            abstract_value.set_value((np.array(y[:8]), np.array(y[10:12]), np.array(y[14:15])))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             """xdot from the dynamics cache entry."""

@@ -19,12 +19,18 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from biped_zmp.model import core
+from biped_zmp.model.core import SensorConstants
 from biped_zmp.model.params import FootParams
 from biped_zmp.paper.equations import G_P_DEN
-from biped_zmp.util.scalar import ops_for
+from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import check_positive, fail, require
 
-__all__ = ["ForceSensorParams", "ForceSensorZmpEstimator", "ForceSensorZmpEstimator_"]
+__all__ = ["ForceSensorParams", "ForceSensorZmpEstimator", "ForceSensorZmpEstimator_",
+           "sensor_constants"]
+
+#: The float core by backend name (biped_zmp.util.scalar.backend_name).
+_BACKENDS = {"float": core, "numpy": core.NUMPY, "drake": core.DRAKE}
 
 
 @dataclass(frozen=True)
@@ -85,6 +91,24 @@ class ForceSensorParams:
         return A, B, C
 
 
+def sensor_constants(params: ForceSensorParams) -> SensorConstants:
+    """The float core's :class:`~biped_zmp.model.core.SensorConstants` of ``params``."""
+    A, B, C = params.filter_state_space()
+    n = A.shape[0]
+    # The scaled companion form: only state 0 of each cell reaches the output.
+    require(bool(np.all(C[1:] == 0.0)), "ForceSensorParams.filter_state_space C",
+            "nonzero in its first entry only", C)
+    foot = params.foot
+    return SensorConstants(
+        n=n, a_super=tuple(float(A[k, k + 1]) for k in range(n - 1)) + (0.0,),
+        a_last=tuple(float(v) for v in A[-1, :]), b_last=float(B[-1]), c0=float(C[0]),
+        gain_rear=float(params.cell_gains[0]), gain_front=float(params.cell_gains[1]),
+        offset_rear=float(params.cell_offsets_N[0]), offset_front=float(params.cell_offsets_N[1]),
+        min_load=float(params.min_normal_load_N), s_rear=float(foot.rear_cell_position_m),
+        s_front=float(foot.front_cell_position_m), centre=float(foot.centre_position_m),
+        half=float(0.5 * foot.length_m), hold_tau=float(params.hold_time_constant_s))
+
+
 @TemplateSystem.define("ForceSensorZmpEstimator_")
 def ForceSensorZmpEstimator_(T):
 
@@ -123,13 +147,8 @@ def ForceSensorZmpEstimator_(T):
             A, B, C = params.filter_state_space()
             self._A, self._B, self._C = A, B, C
             self._n = n = A.shape[0]
-            # The companion form's nonzero entries as Python floats (per-step arithmetic).
-            self._A_super = [float(A[k, k + 1]) for k in range(n - 1)]
-            self._A_last = [float(v) for v in A[-1, :]]
-            self._B_last = float(B[-1])
-            self._C_nonzero = tuple(k for k in range(n) if C[k] != 0.0)
+            self._S = sensor_constants(params)
             foot = params.foot
-            self._s_rear, self._s_front = foot.rear_cell_position_m, foot.front_cell_position_m
             self._centre, self._half = foot.centre_position_m, 0.5 * foot.length_m
             # Start the filter at steady state on the given loads (no start-up transient).
             x0 = []
@@ -161,30 +180,15 @@ def ForceSensorZmpEstimator_(T):
             return self._noise_port
 
         def _apply_calibration(self, filtered):
-            p = self.params
-            return (p.cell_gains[0] * filtered[0] + p.cell_offsets_N[0],
-                    p.cell_gains[1] * filtered[1] + p.cell_offsets_N[1])
+            return core.sensor_calibrated(self._S, filtered[0], filtered[1])
 
         def _zmp_from(self, cells, fallback=0.0):
             """(zmp, valid): the live ZMP, or ``fallback`` when the load is too small."""
-            total = cells[0] + cells[1]
-            where = ops_for(total).where_greater
-            threshold = self.params.min_normal_load_N
-            # Divide by a load that never falls below the threshold: no 0/0 on either branch.
-            safe_total = where(total, threshold, total, 0.0 * total + threshold)
-            s = (cells[0] * self._s_rear + cells[1] * self._s_front) / safe_total
-            live = (s - self._centre) / self._half
-            return (where(total, threshold, live, fallback),
-                    where(total, threshold, 1.0, 0.0))
+            fns = _BACKENDS[backend_name(cells[0] + cells[1])]
+            return fns.sensor_zmp(self._S, cells[0], cells[1], fallback)
 
         def _filtered(self, x):
-            n, C, nz = self._n, self._C, self._C_nonzero
-            if nz == (0,):  # the scaled companion form: the filtered force is state 0
-                rear, front = C[0] * x[0], C[0] * x[n]
-            else:
-                rear = sum(C[k] * x[k] for k in nz)
-                front = sum(C[k] * x[n + k] for k in nz)
-            return self._apply_calibration((rear, front))
+            return core.sensor_filtered(self._S, x)
 
         def zmp_and_validity(self, x):
             """``(zmp, valid)`` from a state vector ``x`` (2 n + 1 scalars, this system's
@@ -194,21 +198,13 @@ def ForceSensorZmpEstimator_(T):
         def state_derivatives(self, x, cell_inputs):
             """Time derivative of the state ``x`` (2 n + 1 scalars: rear filter, front filter,
             held ZMP) for the filter inputs ``cell_inputs`` (rear, front [N]: load cells plus
-            noise).  The whole continuous dynamics of this system, on any scalar type or on
-            float arrays with one entry per copy (:mod:`biped_zmp.simulation.batch`)."""
-            zmp, _ = self.zmp_and_validity(x)
-            n, sup, last, b_last = self._n, self._A_super, self._A_last, self._B_last
-            xdot = []
-            for cell in range(2):
-                xs = x[cell * n:(cell + 1) * n]
-                xdot.extend([sup[k] * xs[k + 1] for k in range(n - 1)])
-                acc = last[0] * xs[0]
-                for k in range(1, n):
-                    acc = acc + last[k] * xs[k]
-                xdot.append(acc + b_last * cell_inputs[cell])
-            # Track the live ZMP while valid; when not, zmp == held and the state freezes.
-            xdot.append((zmp - x[2 * n]) / self.params.hold_time_constant_s)
-            return xdot
+            noise).  The whole continuous dynamics of this system
+            (:func:`biped_zmp.model.core.sensor_rates`), on any scalar type or on float arrays
+            with one entry per copy (:mod:`biped_zmp.simulation.batch`)."""
+            out = [None] * (2 * self._n + 1)
+            fns = _BACKENDS[backend_name(x[0])]
+            fns.sensor_rates(self._S, x, cell_inputs[0], cell_inputs[1], out)
+            return out
 
         def _state(self, context):
             x = context.get_continuous_state_vector().CopyToVector()

@@ -20,10 +20,11 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 from scipy.optimize import brentq
 
-from biped_zmp.model import smart_eq1
+from biped_zmp.model import core, smart_eq1
+from biped_zmp.model.core import SmartConstants
 from biped_zmp.model.smart_eq1 import Eq1Fit, SinApproximationError, eq1_transmission_ratio
 from biped_zmp.paper.equations import GEAR_RATIO, JOINT_AMPLITUDE_RAD, MOTOR_CENTRE_RAD
-from biped_zmp.util.scalar import ops_for
+from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import check_number, fail, require
 
 __all__ = [
@@ -50,6 +51,9 @@ PAPER_GEAR_RATIO = GEAR_RATIO
 ANKLE_MOTOR_ANGLE_CENTRE, TRUNK_MOTOR_ANGLE_CENTRE = MOTOR_CENTRE_RAD
 #: Per-joint multipliers a_i of the estimated model, q_i ~ a_i sin(...) [rad].
 ANKLE_SIN_AMPLITUDE, TRUNK_SIN_AMPLITUDE = JOINT_AMPLITUDE_RAD
+
+#: The float core by backend name (biped_zmp.util.scalar.backend_name).
+_BACKENDS = {"float": core, "numpy": core.NUMPY, "drake": core.DRAKE}
 
 _LENGTH_FIELDS = (
     "crank_length_m",
@@ -195,8 +199,9 @@ class SmartLinkage:
                       - 2 a c cos(psi - phi) = 0.
 
     The closed-form solution and its implicit derivatives (``psi' = -G_phi/G_psi``,
-    ``psi'' = -(G_phiphi + 2 G_phipsi psi' + G_psipsi psi'^2)/G_psi``) are evaluated with the
-    math namespace of :func:`biped_zmp.util.scalar.ops_for`.  ``G_psi = 0`` (coupler and
+    ``psi'' = -(G_phiphi + 2 G_phipsi psi' + G_psipsi psi'^2)/G_psi``) are the float core's
+    (:func:`biped_zmp.model.core.smart_joint`, on the constants :attr:`core`) in the backend of
+    ``gamma``'s type.  ``G_psi = 0`` (coupler and
     rocker collinear) never happens in a Grashof crank-rocker, so the kinematics are smooth
     for every crank angle.
     """
@@ -208,6 +213,9 @@ class SmartLinkage:
         self._N = float(params.gear_ratio)
         self._gc = float(params.motor_angle_centre_rad)
         self._sig = float(params.assembly_branch)
+        # The lengths and branch alone (the rocker direction of the setup below).
+        self._geometry = SmartConstants(a, b, c, d, self._N, self._gc, self._sig, 0.0, 1.0,
+                                        1.0, 0.0)
         # The rocker direction u(phi) for the chosen branch.
         phi_e = self._toggle_crank_angle(extended=True)
         phi_f = self._toggle_crank_angle(extended=False)
@@ -234,6 +242,18 @@ class SmartLinkage:
         self._gamma_min = self._gc + self._N * (self._phi_start - self._phi_c)
         self._gamma_max = self._gc + self._N * (self._phi_end - self._phi_c)
         self._fit_cache = {}
+        self._core = self._constants()
+
+    def _constants(self) -> SmartConstants:
+        return SmartConstants(self._a, self._b, self._c, self._d, self._N, self._gc, self._sig,
+                              self._phi_c, self._s, self._umid[0], self._umid[1])
+
+    @property
+    def core(self) -> SmartConstants:
+        """The kinematic constants of :mod:`biped_zmp.model.core` (floats, or arrays over the
+        copies of a batch built attribute by attribute)."""
+        held = self.__dict__.get("_core")
+        return held if held is not None else self._constants()
 
     # ------------------------------------------------------------------ setup
     @property
@@ -241,21 +261,9 @@ class SmartLinkage:
         """The linkage parameters."""
         return self._p
 
-    def _rocker_dir(self, phi, ops):
-        """Unit vector (cos psi, sin psi) of the rocker for crank angle phi."""
-        a, b, c, d = self._a, self._b, self._c, self._d
-        wx = a * ops.cos(phi) - d
-        wy = a * ops.sin(phi)
-        e2 = wx * wx + wy * wy
-        e = ops.sqrt(e2)
-        cb = (c * c + e2 - b * b) / (2.0 * c * e)
-        sb = ops.sqrt(1.0 - cb * cb)
-        ux = (cb * wx - self._sig * sb * wy) / e
-        uy = (cb * wy + self._sig * sb * wx) / e
-        return ux, uy
-
     def _rocker_dir_float(self, phi):
-        return self._rocker_dir(float(phi), math)
+        """Unit vector (cos psi, sin psi) of the rocker for crank angle phi (float)."""
+        return core.smart_rocker_direction(self._geometry, float(phi))
 
     def _toggle_crank_angle(self, extended: bool) -> float:
         """Crank angle of the extended (a + b) or folded (b - a) toggle."""
@@ -282,14 +290,11 @@ class SmartLinkage:
     # -------------------------------------------------------------- kinematics
     def crank_angle(self, gamma):
         """Crank angle ``phi = phi_c + (gamma - gamma_c)/N`` [rad]."""
-        return self._phi_c + (gamma - self._gc) / self._N
+        return core.smart_crank_angle(self.core, gamma)
 
     def joint_angle(self, gamma):
         """Joint angle ``q`` [rad] for motor angle ``gamma`` [motor rad]."""
-        ops = ops_for(gamma)
-        ux, uy = self._rocker_dir(self.crank_angle(gamma), ops)
-        mx, my = self._umid
-        return self._s * ops.atan2(mx * uy - my * ux, mx * ux + my * uy)
+        return _BACKENDS[backend_name(gamma)].smart_joint_angle(self.core, gamma)
 
     def joint_angle_derivatives(self, gamma):
         """``(q, dq/dgamma, d2q/dgamma2)`` in closed form.
@@ -308,26 +313,7 @@ class SmartLinkage:
         d2q_dgamma2 : scalar
             [rad / motor rad^2].
         """
-        ops = ops_for(gamma)
-        a, c, d = self._a, self._c, self._d
-        phi = self.crank_angle(gamma)
-        cphi, sphi = ops.cos(phi), ops.sin(phi)
-        ux, uy = self._rocker_dir(phi, ops)  # (cos psi, sin psi)
-        mx, my = self._umid
-        q = self._s * ops.atan2(mx * uy - my * ux, mx * ux + my * uy)
-        # cos(psi - phi), sin(psi - phi)
-        cd = ux * cphi + uy * sphi
-        sd = uy * cphi - ux * sphi
-        # Half partial derivatives of the loop-closure G(phi, psi).
-        g_phi = a * d * sphi - a * c * sd
-        g_psi = -d * c * uy + a * c * sd
-        g_pp = a * d * cphi + a * c * cd
-        g_pq = -a * c * cd
-        g_qq = -d * c * ux + a * c * cd
-        dpsi = -g_phi / g_psi
-        d2psi = -(g_pp + 2.0 * g_pq * dpsi + g_qq * dpsi * dpsi) / g_psi
-        k = self._s / self._N
-        return q, k * dpsi, (k / self._N) * d2psi
+        return _BACKENDS[backend_name(gamma)].smart_joint(self.core, gamma)
 
     def velocity_ratio(self, gamma):
         """``A_v = dq/dgamma`` [rad / motor rad]."""

@@ -1,0 +1,247 @@
+"""The float core (biped_zmp.model.core and the control laws' cores) against the float path it
+replaced: the modules as they were at commit ``b8b5016`` (read with ``git show``) give the same
+numbers, ``==`` on every output, on random states and inputs; numba's compiled copy of the same
+source agrees too."""
+
+import dataclasses
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from biped_zmp.control.inner_loop import (
+    SlidingModeController,
+    SlidingModeGains,
+    estimated_model_constants,
+    estimated_motor_terms,
+    sliding_mode_constants,
+    sliding_mode_law,
+)
+from biped_zmp.control.zmp_controller import ZmpHinfController
+from biped_zmp.model import core
+from biped_zmp.model.params import JointComplianceParams, PrototypeParams
+from biped_zmp.model.plant import (
+    BipedPlant,
+    _Constants,
+    evaluate_prototype,
+    plant_constants,
+    static_equilibrium_state,
+)
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator, sensor_constants
+from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.paper.estimated_model import EstimatedMotorModel
+from biped_zmp.simulation.cascade import default_outer_loop_params, default_regulator
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The commit whose float path the core must reproduce bit for bit.
+REFERENCE_COMMIT = "b8b5016"
+
+
+def _old_source(path: str) -> str:
+    try:
+        return subprocess.run(["git", "show", f"{REFERENCE_COMMIT}:{path}"], cwd=ROOT,
+                              check=True, capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip(f"git history with commit {REFERENCE_COMMIT} is not available")
+
+
+def _load(name: str, source: str, replace=()) -> types.ModuleType:
+    for old, new in replace:
+        assert old in source
+        source = source.replace(old, new)
+    module = types.ModuleType(name)
+    sys.modules[name] = module  # dataclasses look their module up
+    exec(compile(source, f"<{REFERENCE_COMMIT}:{name}>", "exec"), module.__dict__)
+    return module
+
+
+@pytest.fixture(scope="module")
+def old():
+    smart = _load("_old_smart", _old_source("biped_zmp/model/smart.py"))
+    plant = _load("_old_plant", _old_source("biped_zmp/model/plant.py"), [(
+        "from biped_zmp.model.smart import SmartLinkage", "from _old_smart import SmartLinkage")])
+    sensors = _load("_old_sensors", _old_source("biped_zmp/model/sensors.py"))
+    inner = _load("_old_inner_loop", _old_source("biped_zmp/control/inner_loop.py"))
+    outer = _load("_old_zmp_controller", _old_source("biped_zmp/control/zmp_controller.py"))
+    yield types.SimpleNamespace(smart=smart, plant=plant, sensors=sensors, inner=inner,
+                                outer=outer)
+    for name in ("_old_smart", "_old_plant", "_old_sensors", "_old_inner_loop",
+                 "_old_zmp_controller"):
+        sys.modules.pop(name, None)
+
+
+def _random_inputs(params, rng, n):
+    x0 = static_equilibrium_state(params, 50.0, 270.0)
+    for _ in range(n):
+        x = (x0 + rng.normal(size=8) * [300, 300, 0.01, 0.01, 50, 50, 0.5, 0.5]).tolist()
+        u = (rng.normal(size=2) * 15).tolist()
+        plat = (rng.normal(size=3) * [0.1, 0.5, 3]).tolist()
+        loads = [abs(rng.normal()), rng.normal() * 0.1, abs(rng.normal()), rng.normal() * 0.1]
+        yield x, u, plat, loads
+
+
+PROTOTYPES = {
+    "default": PrototypeParams(),
+    "backlash": PrototypeParams(ankle_compliance=JointComplianceParams(3900.0, 5.2, 0.004),
+                                trunk_compliance=JointComplianceParams(12.4, 0.07, 0.01)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(PROTOTYPES))
+def test_evaluate_prototype_is_bit_identical_to_the_old_float_path(old, name):
+    params = PROTOTYPES[name]
+    K_new, K_old = _Constants(params), old.plant._Constants(params)
+    rng = np.random.default_rng(7)
+    for x, u, plat, loads in _random_inputs(params, rng, 300):
+        for want in (True, False):
+            new = evaluate_prototype(K_new, x, u, plat, loads, want_forces=want)
+            ref = old.plant.evaluate_prototype(K_old, x, u, plat, loads, want_forces=want)
+            for key, value in ref.items():
+                assert new[key] == value, key
+
+
+def test_smart_kinematics_are_bit_identical(old):
+    params = PrototypeParams()
+    rng = np.random.default_rng(1)
+    for sp in (params.ankle_smart, params.trunk_smart):
+        new, ref = SmartLinkage(sp), old.smart.SmartLinkage(sp)
+        assert new.toggle_motor_angles == ref.toggle_motor_angles
+        assert new.half_travel == ref.half_travel
+        for gamma in rng.uniform(*ref.toggle_motor_angles, size=200):
+            assert new.joint_angle_derivatives(float(gamma)) == \
+                ref.joint_angle_derivatives(float(gamma))
+            assert new.joint_angle(float(gamma)) == ref.joint_angle(float(gamma))
+        gammas = rng.uniform(*ref.toggle_motor_angles, size=50)
+        for a, b in zip(new.joint_angle_derivatives(gammas), ref.joint_angle_derivatives(gammas)):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_biped_plant_outputs_are_bit_identical(old):
+    params = PROTOTYPES["backlash"]
+    systems = (BipedPlant(params), old.plant.BipedPlant(params))
+    contexts = [s.CreateDefaultContext() for s in systems]
+    rng = np.random.default_rng(2)
+    for x, u, plat, loads in _random_inputs(params, rng, 50):
+        outputs = []
+        for system, context in zip(systems, contexts):
+            context.SetContinuousState(x)
+            system.get_motor_voltage_input_port().FixValue(context, u)
+            system.get_platform_motion_input_port().FixValue(context, plat)
+            system.get_foot_loads_input_port().FixValue(context, loads)
+            outputs.append([system.EvalTimeDerivatives(context).CopyToVector()]
+                           + [system.GetOutputPort(name).Eval(context)
+                              for name in ("load_cell_forces", "true_zmp")])
+        for a, b in zip(*outputs):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_estimator_is_bit_identical(old):
+    params = ForceSensorParams(cell_gains=(1.01, 0.98), cell_offsets_N=(0.5, -1.5))
+    new = ForceSensorZmpEstimator(params, initial_cell_forces_N=(140.0, 150.0))
+    ref = old.sensors.ForceSensorZmpEstimator(
+        old.sensors.ForceSensorParams(**vars(params)), initial_cell_forces_N=(140.0, 150.0))
+    x0 = new.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
+    np.testing.assert_array_equal(
+        x0, ref.CreateDefaultContext().get_continuous_state_vector().CopyToVector())
+    rng = np.random.default_rng(3)
+    for trial in range(100):
+        x = (x0 + rng.normal(size=x0.size) * 30.0).tolist()
+        if trial % 10 == 0:
+            x[:8] = [0.5] * 8  # unloaded foot: the hold branch
+        cells = (rng.normal(size=2) * 30 + 150).tolist()
+        assert new.state_derivatives(x, cells) == ref.state_derivatives(x, cells)
+        assert new.zmp_and_validity(x) == ref.zmp_and_validity(x)
+
+
+def test_sliding_mode_law_is_bit_identical(old):
+    new, ref = SlidingModeController(), old.inner.SlidingModeController()
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        reference = (rng.normal(size=6) * [100, 200, 300, 300, 1e4, 1e4] + [50, 270, 0, 0, 0, 0])
+        state = rng.normal(size=4) * [100, 200, 300, 300] + [50, 270, 0, 0]
+        reference, state = reference.tolist(), state.tolist()
+        assert new.control(reference, state) == ref.control(reference, state)
+
+
+def test_estimated_motor_terms_core_equals_the_model():
+    model = EstimatedMotorModel()
+    E = estimated_model_constants(model)
+    rng = np.random.default_rng(5)
+    for g1, g2 in rng.normal(size=(200, 2)) * 200 + [50, 270]:
+        assert estimated_motor_terms(E, float(g1), float(g2)) == \
+            tuple(model.motor_terms(float(g1), float(g2)))
+
+
+def test_outer_loop_update_is_bit_identical(old):
+    """Through both regions, a switch each way, the speed limit and a travel limit."""
+    params = default_outer_loop_params(PrototypeParams())
+    end = default_regulator() * 0.8
+    new = ZmpHinfController(default_regulator(), end, params)
+    ref = old.outer.ZmpHinfController(default_regulator(), end,
+                                      old.outer.ZmpControllerParams(**vars(params)))
+    contexts = [s.CreateDefaultContext() for s in (new, ref)]
+    rng = np.random.default_rng(6)
+    regions, positions = [], []
+    for k in range(6000):
+        zmp = [0.3 * np.sin(k * 0.0008) + 0.01 * rng.normal()]
+        ankle_speed = [20.0 * rng.normal()]
+        for system, context in zip((new, ref), contexts):
+            system.get_zmp_measured_input_port().FixValue(context, zmp)
+            system.get_zmp_reference_input_port().FixValue(context, [0.0])
+            system.get_ankle_reference_speed_input_port().FixValue(context, ankle_speed)
+        values = [s.EvalUniquePeriodicDiscreteUpdate(c) for s, c in zip((new, ref), contexts)]
+        for i in range(values[0].num_groups()):
+            np.testing.assert_array_equal(values[0].get_vector(i).get_value(),
+                                          values[1].get_vector(i).get_value())
+        for context, value in zip(contexts, values):
+            context.SetDiscreteState(value)
+        internal = contexts[0].get_discrete_state(new.internal_state_index()).get_value()
+        positions.append(internal[0])
+        regions.append(internal[2])
+    assert np.count_nonzero(np.diff(regions)) >= 2  # to the end regulator and back
+    assert max(positions) == params.trunk_max_motor_rad
+
+
+def test_plant_constants_carry_every_parameter():
+    """A campaign varies prototype parameters as data: the core constants follow them."""
+    base = PrototypeParams()
+    heavy = base.replace(trunk=dataclasses.replace(base.trunk, mass_kg=4.0))
+    P0, P1 = plant_constants(base), plant_constants(heavy)
+    assert P1.m2 == 4.0 and P0.m2 == 3.0 and P1.M12 != P0.M12
+    assert P0.smart1 == _Constants(base).linkages[0].core
+
+
+def test_numba_core_equals_float_core():
+    """numba's copy of the same source (libm's sin/cos/atan2, no fast-math) gives the same
+    bits as Python's math."""
+    pytest.importorskip("numba")
+    # numba is optional for the float core: the compiled copy only when it is installed.
+    from biped_zmp.simulation.kernel import NUMBA_CORE
+
+    params = PROTOTYPES["backlash"]
+    P = plant_constants(params)
+    rng = np.random.default_rng(8)
+    for x, u, plat, loads in _random_inputs(params, rng, 300):
+        ref = core.prototype(P, x, u, plat, loads, True)
+        got = NUMBA_CORE.prototype(P, np.array(x), (u[0], u[1]), (plat[0], plat[1], plat[2]),
+                                   (loads[0], loads[1], loads[2], loads[3]), True)
+        assert got == ref
+    S = sensor_constants(ForceSensorParams())
+    x0 = np.array(ForceSensorZmpEstimator(initial_cell_forces_N=(140.0, 150.0))
+                  .CreateDefaultContext().get_continuous_state_vector().CopyToVector())
+    G, E = sliding_mode_constants(SlidingModeGains()), estimated_model_constants(
+        EstimatedMotorModel())
+    for _ in range(100):
+        x = x0 + rng.normal(size=x0.size) * 30.0
+        ref, got = [0.0] * x.size, np.zeros(x.size)
+        core.sensor_rates(S, x.tolist(), 150.0, 140.0, ref)
+        NUMBA_CORE.sensor_rates(S, x, 150.0, 140.0, got)
+        assert got.tolist() == ref
+        r = (rng.normal(size=10) * [100, 200, 300, 300, 1e4, 1e4, 100, 200, 300, 300]
+             + [50, 270, 0, 0, 0, 0, 50, 270, 0, 0]).tolist()
+        terms = estimated_motor_terms(E, r[0], r[1])
+        assert NUMBA_CORE.estimated_motor_terms(E, r[0], r[1]) == terms
+        assert NUMBA_CORE.sliding_mode_law(G, terms, *r) == sliding_mode_law(G, terms, *r)

@@ -1,0 +1,192 @@
+"""The compiled closed loop (biped_zmp.simulation.kernel) against the Drake diagram, its
+sources against the disturbance systems, its stops, and its speed."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+from biped_zmp.experiments.metrics import settling_time, stability_margin  # noqa: E402
+from biped_zmp.model.disturbances import (  # noqa: E402
+    AnkleReferenceSource,
+    FootLoad,
+    FootLoadSource,
+    PlatformMotionSource,
+    PlatformProfile,
+    PlatformSinusoid,
+    PlatformStep,
+)
+from biped_zmp.simulation import kernel  # noqa: E402
+from biped_zmp.simulation.cascade import (  # noqa: E402
+    CascadeConfig,
+    build_cascade_diagram,
+    default_regulator,
+)
+from biped_zmp.simulation.monitors import TippingParams  # noqa: E402
+
+SAMPLE_S = 0.9e-3
+# The saturated relay inner loop amplifies a roundoff difference about 12-fold per unsaturated
+# sample, so two paths that differ only in the order of floating-point operations agree to
+# 1e-9 for some tens of milliseconds after the first disturbance, then only statistically.
+DISTURBANCE_S = 0.05
+EXACT_WINDOW_S = DISTURBANCE_S + 0.03
+
+
+def _e1(**kw):
+    return CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, DISTURBANCE_S, 10.0)],
+                         log_period_s=SAMPLE_S, **kw)
+
+
+def _e3(**kw):
+    return CascadeConfig(platform_profiles=[PlatformSinusoid(0.114, 0.5, DISTURBANCE_S)],
+                         log_period_s=SAMPLE_S, **kw)
+
+
+@pytest.fixture(scope="module")
+def e1_runs():
+    config = _e1()
+    return kernel.simulate_kernel(config, 3.0), build_cascade_diagram(config).simulate(3.0)
+
+
+@pytest.fixture(scope="module")
+def e3_runs():
+    config = _e3()
+    return kernel.simulate_kernel(config, 4.1), build_cascade_diagram(config).simulate(4.1)
+
+
+def _exact_until_amplified(k, d):
+    assert k.t.shape == d.t.shape
+    np.testing.assert_allclose(k.t, d.t, rtol=0, atol=1e-12)
+    early = k.t < EXACT_WINDOW_S
+    assert np.ptp(d["true_zmp"][0][early]) > 1e-4  # the window holds the disturbance
+    for name in ("state", "zmp", "true_zmp", "motor_voltage_V", "sliding_variables",
+                 "trunk_motor_reference", "load_cell_forces"):
+        np.testing.assert_allclose(k[name][:, early], d[name][:, early], rtol=1e-9, atol=1e-9,
+                                   err_msg=name)
+    np.testing.assert_array_equal(k["active_regulator"], d["active_regulator"])
+
+
+def test_e1_load_step_equals_drake_diagram(e1_runs):
+    k, d = e1_runs
+    assert k.outcome.completed and d.outcome.completed
+    _exact_until_amplified(k, d)
+    # Settling of the measured ZMP after the 1 kg step into a quarter of its open-loop shift
+    # (0.029): on the steep part of the recovery, where the ripple cannot move it.
+    band = 0.25 * 0.029
+    ts_k = settling_time(k.t, k.zmp, band=band, t_start=DISTURBANCE_S)
+    ts_d = settling_time(d.t, d["zmp"][0], band=band, t_start=DISTURBANCE_S)
+    assert ts_d is not None and ts_d > 0.1
+    print(f"settling time kernel {ts_k:.4f} s, Drake {ts_d:.4f} s")
+    assert abs(ts_k - ts_d) <= max(0.01 * ts_d, SAMPLE_S)
+    for metric in (np.mean, np.max):
+        mk, md = (metric(np.abs(z[k.t > DISTURBANCE_S])) for z in (k.zmp, d["zmp"][0]))
+        print(f"{metric.__name__} |zmp| kernel {mk:.5f}, Drake {md:.5f}")
+        assert abs(mk - md) <= 0.01 * md
+
+
+def test_e3_platform_sinusoid_equals_drake_diagram(e3_runs):
+    k, d = e3_runs
+    assert k.outcome.completed and d.outcome.completed
+    _exact_until_amplified(k, d)
+    # Over the last whole period after the one-period fade-in.
+    window = (DISTURBANCE_S + 2.0, DISTURBANCE_S + 4.0)
+    m = (k.t >= window[0]) & (k.t <= window[1])
+    mk, md = (np.mean(np.abs(z[m])) for z in (k.zmp, d["zmp"][0]))
+    sk, sd = (stability_margin(k.t, z, t_start=window[0], t_end=window[1])
+              for z in (k.zmp, d["zmp"][0]))
+    print(f"mean |zmp| kernel {mk:.5f}, Drake {md:.5f}; max {sk:.5f}, {sd:.5f}")
+    assert md > 0.01 and abs(mk - md) <= 0.01 * md
+    assert abs(sk - sd) <= 0.01 * sd
+
+
+SHORT_CASES = {
+    "e2_platform_step": dict(platform_profiles=[PlatformStep(0.02, DISTURBANCE_S, 0.2)]),
+    "e5_ankle_sinusoid": dict(ankle_amplitude_rad=20.0, ankle_frequency_hz=2.0,
+                              ankle_start_time_s=DISTURBANCE_S),
+    "open_loop": dict(closed_loop=False, foot_loads=[FootLoad(1.0, -0.08, DISTURBANCE_S)]),
+    "end_region": dict(initial_trunk_motor_rad=445.0, foot_loads=[FootLoad(1.0, 0.09, 0.05)]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SHORT_CASES))
+def test_short_runs_equal_drake_diagram(name):
+    kw = dict(SHORT_CASES[name])
+    if name == "end_region":
+        kw["regulator_end"] = 0.8 * default_regulator()
+    config = CascadeConfig(log_period_s=SAMPLE_S, **kw)
+    k = kernel.simulate_kernel(config, 0.2)
+    d = build_cascade_diagram(config).simulate(0.2)
+    if name == "end_region":
+        assert np.all(k["active_regulator"] == 1)
+    _exact_until_amplified(k, d)
+
+
+def test_sources_equal_the_disturbance_systems():
+    profiles = [PlatformStep(0.05, 0.3, 0.2), PlatformSinusoid(0.1, 1.5, 0.5),
+                PlatformStep(-0.02, 0.9, 0.05)]
+    loads = [FootLoad(1.0, 0.09, 0.2, 0.6), FootLoad(0.5, -0.08, 0.4, 1.1),
+             FootLoad(2.0, 0.01, 0.7)]
+    ankle = AnkleReferenceSource(50.0, 30.0, 1.3, 0.25)
+    systems = [PlatformMotionSource(profiles), FootLoadSource(loads), ankle]
+    contexts = [s.CreateDefaultContext() for s in systems]
+    table = kernel._profiles_table(profiles)
+    load_table = kernel._loads_table(loads)
+    for t in np.linspace(0.0, 2.5, 701):
+        for c in contexts:
+            c.SetTime(float(t))
+        want = [tuple(s.get_output_port().Eval(c)) for s, c in zip(systems, contexts)]
+        got = [kernel._platform_motion(table, t), kernel._foot_loads(load_table, t),
+               kernel._ankle_reference((50.0, 30.0, 1.3, 0.25), t)]
+        assert got == want
+
+
+def test_tipping_stops_the_run_like_the_drake_monitor():
+    # A 0.05 rad platform step in 20 ms: its acceleration throws the true ZMP past the toe.
+    config = CascadeConfig(platform_profiles=[PlatformStep(0.05, DISTURBANCE_S, 0.02)],
+                           log_period_s=SAMPLE_S)
+    k = kernel.simulate_kernel(config, 0.5)
+    d = build_cascade_diagram(config).simulate(0.5)
+    assert k.outcome.tipped and d.outcome.tipped
+    assert k.outcome.cause == d.outcome.cause == "toe_edge"
+    # Per sample on the kernel, isolated inside the step on the Drake path.
+    assert d.outcome.time_s <= k.outcome.time_s <= d.outcome.time_s + SAMPLE_S + 1e-12
+    assert k.true_zmp[-1] >= 1.0
+    lifted = CascadeConfig(tipping=TippingParams(min_normal_load_N=400.0))
+    out = kernel.simulate_kernel(lifted, 0.1).outcome
+    assert out.tipped and out.cause == "lift_off" and out.time_s == 0.0
+
+
+def test_non_finite_state_stops_the_run():
+    args = kernel.kernel_inputs(_e1())
+    args["X0"][3] = math.nan
+    log = np.empty((10, 22))
+    rows, status, stop, cause, signal = kernel._run(
+        *(args[k] for k in ("P", "S", "G", "E", "O", "N", "M", "Dv", "n_reg", "loop",
+                            "profiles", "loads", "ankle", "X0", "trunk0", "active0")),
+        5, 1, args["noise_std"], args["seed"], args["tipping"], args["guard"], log)
+    outcome = kernel._outcome(status, stop * SAMPLE_S, cause, signal)
+    assert rows == 1 and outcome.status == "numerical_failure"
+    assert outcome.signal == "biped_plant.state" and outcome.time_s == 0.0
+
+
+def test_sensor_noise_is_per_copy_and_reproducible():
+    config = _e1(force_noise_std_N=2.0)
+    a, b = (kernel.simulate_kernel(config, 0.3, seed=s) for s in (1, 2))
+    again = kernel.simulate_kernel(config, 0.3, seed=1)
+    np.testing.assert_array_equal(a.zmp, again.zmp)
+    assert np.abs(a.zmp - b.zmp).max() > 1e-5
+    quiet = kernel.simulate_kernel(_e1(), 0.3)
+    assert np.abs(a.zmp - quiet.zmp).max() > 1e-5
+
+
+def test_unsupported_configurations_are_refused():
+    with pytest.raises(ValueError, match="platform_profiles"):
+        kernel.simulate_kernel(CascadeConfig(platform_profiles=[PlatformProfile()]), 0.1)
+
+
+def test_benchmark_reports_a_real_time_factor():
+    result = kernel.kernel_benchmark(2.0, cold=False)
+    print(result)
+    assert result["completed"] and result["real_time_factor"] > 20
