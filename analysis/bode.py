@@ -19,16 +19,23 @@ from biped_zmp.pipeline.frequency import linearize_command
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--out", default="out/bode", help="output directory")
-    p.add_argument("--trunk", type=float, nargs="+", default=[70.0, 170.0, 270.0, 370.0, 470.0],
-                   help="trunk motor angles [motor rad] of the operating points")
+    p.add_argument(
+        "--trunk",
+        type=float,
+        nargs="+",
+        default=[70.0, 170.0, 270.0, 370.0, 470.0],
+        help="trunk motor angles [motor rad] of the operating points",
+    )
     p.add_argument("--ankle", type=float, default=50.0, help="ankle motor angle [motor rad]")
     p.add_argument("--controller", choices=("eq15", "eq16"), default="eq16")
     args = p.parse_args(argv)
-    m = linearize_command(args.out, trunk_motor_rad=args.trunk, ankle_motor_rad=args.ankle,
-                          controller=args.controller)
+    m = linearize_command(
+        args.out, trunk_motor_rad=args.trunk, ankle_motor_rad=args.ankle, controller=args.controller
+    )
     print(json.dumps({k: m[k] for k in ("calibration", "loop")}, indent=2, default=str))
     return 0
 

@@ -19,20 +19,34 @@ from biped_zmp.pipeline.frequency import synthesize_command
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--out", default="out/synthesize", help="output directory")
-    p.add_argument("--identification", default=None,
-                   help="identification.npz or the directory of analysis/identify.py")
-    p.add_argument("--gamma-factor", type=float, default=1.01,
-                   help="central controller at this multiple of the optimal gamma")
+    p.add_argument(
+        "--identification",
+        default=None,
+        help="identification.npz or the directory of analysis/identify.py",
+    )
+    p.add_argument(
+        "--gamma-factor",
+        type=float,
+        default=1.01,
+        help="central controller at this multiple of the optimal gamma",
+    )
     p.add_argument("--reduced-order", type=int, default=6)
     args = p.parse_args(argv)
-    m = synthesize_command(args.out, identification=args.identification,
-                           gamma_factor=args.gamma_factor, reduced_order=args.reduced_order)
+    m = synthesize_command(
+        args.out,
+        identification=args.identification,
+        gamma_factor=args.gamma_factor,
+        reduced_order=args.reduced_order,
+    )
     for r in m["small_gain"]:
-        print(f"{r['controller']:>13s}  {r['plant']:32s} ||W_G T|| = {r['peak']:.4g} at "
-              f"{r['peak_frequency_rad_s']:.4g} rad/s: {'pass' if r['passes'] else 'FAIL'}")
+        print(
+            f"{r['controller']:>13s}  {r['plant']:32s} ||W_G T|| = {r['peak']:.4g} at "
+            f"{r['peak_frequency_rad_s']:.4g} rad/s: {'pass' if r['passes'] else 'FAIL'}"
+        )
     return 0
 
 

@@ -41,13 +41,17 @@ def main(argv=None) -> int:
     wall_s = time.perf_counter() - t0
     zmp = log["zmp"][0]
     peak = stability_margin(log.t, zmp, config.zmp_reference, t_start=LOAD_TIME_S)
-    settle = settling_time(log.t, zmp, config.zmp_reference, SETTLING_BAND,
-                           t_start=LOAD_TIME_S)
-    print(f"{args.mass:g} kg at +0.09 m, placed at {LOAD_TIME_S:g} s; {args.duration:g} s "
-          f"simulated in {wall_s:.1f} s wall")
+    settle = settling_time(log.t, zmp, config.zmp_reference, SETTLING_BAND, t_start=LOAD_TIME_S)
+    print(
+        f"{args.mass:g} kg at +0.09 m, placed at {LOAD_TIME_S:g} s; {args.duration:g} s "
+        f"simulated in {wall_s:.1f} s wall"
+    )
     print(f"peak |ZMP - reference| after the load: {peak:.4f} (normalised)")
-    print("settling time into +-{:g}: {}".format(
-        SETTLING_BAND, "not settled" if settle is None else f"{settle:.2f} s"))
+    print(
+        "settling time into +-{:g}: {}".format(
+            SETTLING_BAND, "not settled" if settle is None else f"{settle:.2f} s"
+        )
+    )
     return 0
 
 

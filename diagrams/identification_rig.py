@@ -20,8 +20,12 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 
 from biped_zmp.paper import equations as pm
 from biped_zmp.report.diagram_svg import describe_systems, write_graphviz
-from biped_zmp.sysid.identification import (SineExperimentConfig, build_sine_experiment,
-                                            extract_harmonic, measurement_window)
+from biped_zmp.sysid.identification import (
+    SineExperimentConfig,
+    build_sine_experiment,
+    extract_harmonic,
+    measurement_window,
+)
 
 
 def _db_deg(g: complex) -> str:
@@ -31,23 +35,37 @@ def _db_deg(g: complex) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="out/diagrams", help="output folder")
-    parser.add_argument("--amplitude", type=float, default=50.0,
-                        help="trunk set-point amplitude A [motor rad]")
+    parser.add_argument(
+        "--amplitude", type=float, default=50.0, help="trunk set-point amplitude A [motor rad]"
+    )
     parser.add_argument("--frequency", type=float, default=2.0, help="w [rad/s]")
-    parser.add_argument("--settle", type=float, default=4.0,
-                        help="transient left out before the analysis window [s]")
-    parser.add_argument("--measure", type=float, default=4.0,
-                        help="shortest analysis window (whole periods) [s]")
+    parser.add_argument(
+        "--settle",
+        type=float,
+        default=4.0,
+        help="transient left out before the analysis window [s]",
+    )
+    parser.add_argument(
+        "--measure", type=float, default=4.0, help="shortest analysis window (whole periods) [s]"
+    )
     args = parser.parse_args(argv)
 
     w = args.frequency
-    config = SineExperimentConfig(amplitudes_motor_rad=(args.amplitude,),
-                                  frequencies_rad_s=(w,), settle_time_s=args.settle,
-                                  min_measure_time_s=args.measure)
+    config = SineExperimentConfig(
+        amplitudes_motor_rad=(args.amplitude,),
+        frequencies_rad_s=(w,),
+        settle_time_s=args.settle,
+        min_measure_time_s=args.measure,
+    )
     # Log a whole number of integration steps, at least samples_per_period per period.
-    steps_per_log = max(1, int(min(config.max_log_period_s,
-                                   2 * math.pi / w / config.samples_per_period)
-                               / config.step_s + 1e-9))
+    steps_per_log = max(
+        1,
+        int(
+            min(config.max_log_period_s, 2 * math.pi / w / config.samples_per_period)
+            / config.step_s
+            + 1e-9
+        ),
+    )
     log_period_s = steps_per_log * config.step_s
     diagram, plant, x0, logs = build_sine_experiment(args.amplitude, w, config, log_period_s)
     print(f"diagram {diagram.get_name()!r}:")
@@ -77,10 +95,14 @@ def main(argv=None) -> int:
     g_motor = zmp.phasor / motor.phasor
     g_eq9 = complex(np.squeeze(pm.plant_gp()(1j * w)))
 
-    print(f"A = {args.amplitude:g} motor rad, w = {w:g} rad/s: {t_end:.2f} s simulated in "
-          f"{wall_s:.1f} s wall; window {t_start:g}-{t_end:.2f} s ({n_periods} periods)")
-    print(f"  ZMP / set point      {_db_deg(g_ref)}  (fundamental fraction "
-          f"{zmp.fundamental_fraction:.4f})")
+    print(
+        f"A = {args.amplitude:g} motor rad, w = {w:g} rad/s: {t_end:.2f} s simulated in "
+        f"{wall_s:.1f} s wall; window {t_start:g}-{t_end:.2f} s ({n_periods} periods)"
+    )
+    print(
+        f"  ZMP / set point      {_db_deg(g_ref)}  (fundamental fraction "
+        f"{zmp.fundamental_fraction:.4f})"
+    )
     print(f"  ZMP / trunk motor    {_db_deg(g_motor)}")
     print(f"  eq. 9 G_P(jw)        {_db_deg(g_eq9)}")
     ratio = g_motor / g_eq9

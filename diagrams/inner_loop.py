@@ -33,13 +33,17 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="out/diagrams", help="output folder")
     parser.add_argument("--duration", type=float, default=0.5, help="simulated time [s]")
-    parser.add_argument("--step", type=float, default=20.0,
-                        help="trunk motor reference step [motor rad]")
+    parser.add_argument(
+        "--step", type=float, default=20.0, help="trunk motor reference step [motor rad]"
+    )
     args = parser.parse_args(argv)
 
     centre = tuple(EstimatedMotorModel().motor_centre_rad)
-    study = build_inner_loop_study(amplitude_rad=(0.0, 0.0), centre_rad=centre,
-                                   initial_state=(centre[0], centre[1] - args.step, 0.0, 0.0))
+    study = build_inner_loop_study(
+        amplitude_rad=(0.0, 0.0),
+        centre_rad=centre,
+        initial_state=(centre[0], centre[1] - args.step, 0.0, 0.0),
+    )
     print(f"diagram {study.diagram.get_name()!r}:")
     for line in describe_systems(study.diagram):
         print("  " + line)
@@ -52,13 +56,19 @@ def main(argv=None) -> int:
     t, e = logs["t"], logs["x"][1] - logs["r"][1]
     phi = logs["phi"][1]
     s_a = study.controller.gains.s_a[1]
-    print(f"trunk motor step of {args.step:g} motor rad; {args.duration:g} s simulated in "
-          f"{wall_s:.2f} s wall")
+    print(
+        f"trunk motor step of {args.step:g} motor rad; {args.duration:g} s simulated in "
+        f"{wall_s:.2f} s wall"
+    )
     for frac in (0.1, 0.02):
-        print(f"  |e| within {frac:.0%} of the step from: "
-              f"{_entry_time(t, np.abs(e) <= frac * abs(args.step))}")
-    print(f"  final error {e[-1]:+.4f} motor rad; |phi| <= s_a = {s_a:g} on "
-          f"{np.mean(np.abs(phi[t > 0.5 * args.duration]) <= s_a):.0%} of the second half")
+        print(
+            f"  |e| within {frac:.0%} of the step from: "
+            f"{_entry_time(t, np.abs(e) <= frac * abs(args.step))}"
+        )
+    print(
+        f"  final error {e[-1]:+.4f} motor rad; |phi| <= s_a = {s_a:g} on "
+        f"{np.mean(np.abs(phi[t > 0.5 * args.duration]) <= s_a):.0%} of the second half"
+    )
     return 0
 
 

@@ -34,8 +34,9 @@ def test_batch_of_one_equals_drake_diagram():
     early = batch.t < EXACT_WINDOW_S
     assert np.ptp(zd[early]) > 1e-3  # the window holds the start of the load step
     np.testing.assert_allclose(zb[early], zd[early], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(batch["state"][0][:, early], drake["state"][:, early],
-                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        batch["state"][0][:, early], drake["state"][:, early], rtol=1e-9, atol=1e-9
+    )
     shift = np.abs(zd).max()
     assert shift > 0.02
     assert np.abs(zb - zd).max() < 0.02 * shift
@@ -56,8 +57,7 @@ def test_copies_do_not_interact():
     zmps = []
     for i, config in enumerate(configs):
         alone = BatchCascade([config]).simulate(window)
-        np.testing.assert_allclose(together["state"][i], alone["state"][0], rtol=1e-9,
-                                   atol=1e-9)
+        np.testing.assert_allclose(together["state"][i], alone["state"][0], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(together["zmp"][i], alone["zmp"][0], rtol=0, atol=1e-10)
         zmps.append(alone["zmp"][0, 0, -1])
     assert len(set(np.round(zmps, 9))) == 3  # the copies really differ

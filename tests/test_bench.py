@@ -28,8 +28,14 @@ import pytest
 from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
 from pydrake.systems.analysis import Simulator
 
-from biped_zmp.bench.benchmarks import (TARGETS, identification_sweep, perturbed_configs,
-                                        plan_sweep, run_benchmarks, sweep_windows)
+from biped_zmp.bench.benchmarks import (
+    TARGETS,
+    identification_sweep,
+    perturbed_configs,
+    plan_sweep,
+    run_benchmarks,
+    sweep_windows,
+)
 from biped_zmp.bench.peer_python_control import run_peer
 from biped_zmp.control.inner_loop import SlidingModeController
 from biped_zmp.model.disturbances import FootLoad
@@ -45,8 +51,7 @@ EXACT_WINDOW_S = 0.085
 
 
 def _config(**kw):
-    return CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, LOAD_TIME_S)], log_period_s=0.9e-3,
-                         **kw)
+    return CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, LOAD_TIME_S)], log_period_s=0.9e-3, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -79,8 +84,9 @@ def test_float_path_of_evaluate_prototype_equals_generic_path():
         fast = evaluate_prototype(K, x, u, plat, loads)
         ad = evaluate_prototype(K, InitializeAutoDiff(x).ravel(), u, plat, loads)
         for key in ("xdot", "cells"):
-            np.testing.assert_allclose(ExtractValue(np.array(ad[key])).ravel(),
-                                       np.array(fast[key]), rtol=1e-14, atol=0)
+            np.testing.assert_allclose(
+                ExtractValue(np.array(ad[key])).ravel(), np.array(fast[key]), rtol=1e-14, atol=0
+            )
 
 
 # ------------------------------------------------------------------------- C++ variant
@@ -102,13 +108,19 @@ def test_symbolic_estimator_equals_python_estimator():
         for ctx, sys_ in ((ce, est), (cc, cxx)):
             sys_.GetInputPort("load_cell_forces").FixValue(ctx, forces)
             sys_.GetInputPort("force_noise").FixValue(ctx, noise)
-        np.testing.assert_allclose(cxx.EvalTimeDerivatives(cc).CopyToVector(),
-                                   est.EvalTimeDerivatives(ce).CopyToVector(),
-                                   rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(
+            cxx.EvalTimeDerivatives(cc).CopyToVector(),
+            est.EvalTimeDerivatives(ce).CopyToVector(),
+            rtol=1e-12,
+            atol=1e-9,
+        )
         for name, _ in ESTIMATOR_OUTPUTS:
-            np.testing.assert_allclose(cxx.GetOutputPort(name).Eval(cc),
-                                       est.GetOutputPort(name).Eval(ce), rtol=1e-12,
-                                       atol=1e-12)
+            np.testing.assert_allclose(
+                cxx.GetOutputPort(name).Eval(cc),
+                est.GetOutputPort(name).Eval(ce),
+                rtol=1e-12,
+                atol=1e-12,
+            )
 
 
 def test_symbolic_sliding_mode_law_equals_control():
@@ -127,10 +139,12 @@ def test_symbolic_sliding_mode_law_equals_control():
         np.testing.assert_array_equal(cxx.GetOutputPort("motor_voltage_V").Eval(ctx), 0.0)
         sim.AdvanceTo(1e-6)  # the zero-order hold samples at t = 0
         expected = smc.control(ref, state)
-        np.testing.assert_allclose(cxx.GetOutputPort("motor_voltage_V").Eval(ctx),
-                                   expected[:2], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(cxx.GetOutputPort("sliding_variables").Eval(ctx),
-                                   expected[2:], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            cxx.GetOutputPort("motor_voltage_V").Eval(ctx), expected[:2], rtol=1e-12, atol=1e-12
+        )
+        np.testing.assert_allclose(
+            cxx.GetOutputPort("sliding_variables").Eval(ctx), expected[2:], rtol=1e-12, atol=1e-12
+        )
 
 
 def test_cxx_cascade_matches_reference_diagram(reference):
@@ -142,10 +156,10 @@ def test_cxx_cascade_matches_reference_diagram(reference):
     np.testing.assert_array_equal(fast.t, reference.t)
     assert set(fast.signals) == set(reference.signals)
     early = _before_load(reference.t)
-    np.testing.assert_allclose(fast["state"][:, early], reference["state"][:, early],
-                               rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(fast["zmp"][0, early], reference["zmp"][0, early], rtol=0,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        fast["state"][:, early], reference["state"][:, early], rtol=1e-9, atol=1e-9
+    )
+    np.testing.assert_allclose(fast["zmp"][0, early], reference["zmp"][0, early], rtol=0, atol=1e-9)
     for name in ("foot_loads", "platform_motion", "ankle_reference"):
         np.testing.assert_array_equal(fast[name], reference[name])
     _statistically_equal(reference.t, reference["zmp"][0], fast["zmp"][0])
@@ -169,23 +183,28 @@ def test_scalar_and_vectorized_batch_agree_and_match_drake(reference):
     np.testing.assert_array_equal(scalar.t, reference.t)
     exact = scalar.t < EXACT_WINDOW_S
     for name in ("state", "zmp", "true_zmp", "motor_voltage_V", "trunk_motor_reference"):
-        np.testing.assert_allclose(scalar[name][0][:, exact], vector[name][0][:, exact],
-                                   rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(vector[name][0][:, exact], reference[name][:, exact],
-                                   rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(
+            scalar[name][0][:, exact], vector[name][0][:, exact], rtol=1e-9, atol=1e-9
+        )
+        np.testing.assert_allclose(
+            vector[name][0][:, exact], reference[name][:, exact], rtol=1e-9, atol=1e-9
+        )
     _statistically_equal(reference.t, reference["zmp"][0], vector["zmp"][0, 0], 0.02)
     _statistically_equal(reference.t, reference["zmp"][0], scalar["zmp"][0, 0], 0.02)
 
 
 def test_vectorized_copies_do_not_interact():
     base = PrototypeParams()
-    configs = [_config(prototype=dataclasses.replace(
-        base, trunk=dataclasses.replace(base.trunk, mass_kg=m))) for m in (3.0, 3.3, 2.7)]
+    configs = [
+        _config(
+            prototype=dataclasses.replace(base, trunk=dataclasses.replace(base.trunk, mass_kg=m))
+        )
+        for m in (3.0, 3.3, 2.7)
+    ]
     together = BatchCascade(configs).simulate(0.06, mode="vectorized")
     for i, config in enumerate(configs):
         alone = BatchCascade([config]).simulate(0.06, mode="scalar")
-        np.testing.assert_allclose(together["state"][i], alone["state"][0], rtol=1e-9,
-                                   atol=1e-9)
+        np.testing.assert_allclose(together["state"][i], alone["state"][0], rtol=1e-9, atol=1e-9)
 
 
 def test_batch_log_signals_and_mode_checks():
@@ -206,8 +225,9 @@ def test_excited_batch_scalar_equals_vectorized():
     a = cascade.simulate(0.05, mode="scalar")
     b = cascade.simulate(0.05, mode="vectorized")
     np.testing.assert_allclose(a["state"], b["state"], rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(a["trunk_motor_reference"], b["trunk_motor_reference"], rtol=1e-12,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        a["trunk_motor_reference"], b["trunk_motor_reference"], rtol=1e-12, atol=1e-9
+    )
 
 
 def test_perturbed_configs_are_seeded_and_within_spread():
@@ -232,8 +252,7 @@ def test_python_control_peer_matches_reference(reference):
     t, zmp, states = run_peer(1.0, _config())
     np.testing.assert_allclose(t, reference.t, rtol=0, atol=1e-12)
     early = _before_load(t)
-    np.testing.assert_allclose(states[:, early], reference["state"][:, early], rtol=1e-9,
-                               atol=1e-9)
+    np.testing.assert_allclose(states[:, early], reference["state"][:, early], rtol=1e-9, atol=1e-9)
     _statistically_equal(t, reference["zmp"][0], zmp)
 
 
@@ -257,13 +276,15 @@ def test_quick_sweep_reads_eq9_at_low_frequency():
     """At 2 rad/s and small amplitude the inner loop follows (servo ~ 1) and the plant's
     response is eq. 9's within 10 % (README: model within 0.1 dB of eq. 9 up to 2 rad/s,
     the ankle coupling adds a few per cent at small amplitude)."""
-    sweep = identification_sweep((20.0, 100.0), [2.0, 30.0], workers=1, settle_time_s=1.0,
-                                 min_measure_time_s=1.0)
+    sweep = identification_sweep(
+        (20.0, 100.0), [2.0, 30.0], workers=1, settle_time_s=1.0, min_measure_time_s=1.0
+    )
     assert sweep["points"] == 4 and len(sweep["rows"]) == 4
     eq9 = ct.tf([7.1, 0.0, -144.1], [1.0, 86.2, 3718.0, 93908.0, 1.185e6])
     g9 = complex(eq9(2.0j))
-    row = next(r for r in sweep["rows"] if r["frequency_rad_s"] == 2.0
-               and r["amplitude_motor_rad"] == 20.0)
+    row = next(
+        r for r in sweep["rows"] if r["frequency_rad_s"] == 2.0 and r["amplitude_motor_rad"] == 20.0
+    )
     servo = complex(*row["servo"])
     assert abs(servo - 1) < 0.02
     g = complex(*row["g_motor"])
@@ -277,8 +298,14 @@ def test_run_benchmarks_quick_writes_json(tmp_path):
     data = json.loads(out.read_text())
     assert data["machine"]["cores"] >= 1 and "drake" in data["machine"]
     figs = data["figures"]
-    for key in ("a_e1_real_time_factor", "a_e1_rtf_drake_reference", "a_e1_rtf_drake_cxx",
-                "a_e1_rtf_batch_scalar", "b_peer_rtf", "a_over_b"):
+    for key in (
+        "a_e1_real_time_factor",
+        "a_e1_rtf_drake_reference",
+        "a_e1_rtf_drake_cxx",
+        "a_e1_rtf_batch_scalar",
+        "b_peer_rtf",
+        "a_over_b",
+    ):
         assert figs[key]["value"] > 0 and figs[key]["unit"]
     assert figs["a_e1_real_time_factor"]["target"] == ">= 25"
     assert set(TARGETS) >= {"a_over_b", "c_sweep_wall_s"}
@@ -291,15 +318,16 @@ def test_batch_sweep_point_matches_drake_identification_experiment():
     (the integrators differ; identification.py measured RK2 against error control to 1.5e-3).
     On the full default sweep the two agree at 0.1 rad/s to 0.01 dB and 0.1 deg."""
     a, w = 50.0, 5.0
-    cfg = identification.SineExperimentConfig(amplitudes_motor_rad=(a,),
-                                              frequencies_rad_s=(w,), settle_time_s=1.0,
-                                              min_measure_time_s=1.0)
+    cfg = identification.SineExperimentConfig(
+        amplitudes_motor_rad=(a,), frequencies_rad_s=(w,), settle_time_s=1.0, min_measure_time_s=1.0
+    )
     drake = identification.run_prototype_sine_point(a, w, cfg)
-    sweep = identification_sweep((a,), [w], workers=1, settle_time_s=1.0,
-                                 min_measure_time_s=1.0)
+    sweep = identification_sweep((a,), [w], workers=1, settle_time_s=1.0, min_measure_time_s=1.0)
     row = sweep["rows"][0]
-    for mine, theirs in ((complex(*row["g_ref"]), drake.g_ref),
-                         (complex(*row["g_motor"]), drake.g_motor)):
+    for mine, theirs in (
+        (complex(*row["g_ref"]), drake.g_ref),
+        (complex(*row["g_motor"]), drake.g_motor),
+    ):
         assert abs(abs(mine) / abs(theirs) - 1) < 5e-3
         assert abs(np.degrees(np.angle(mine / theirs))) < 0.3
 
@@ -309,12 +337,23 @@ def test_benchmark_scripts_are_thin_wrappers_of_the_package(tmp_path):
     path): run.py is ``biped-zmp bench``, peer_python_control.py times the peer."""
     root = Path(__file__).resolve().parents[1]
     opts = dict(cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    peer = subprocess.run([sys.executable, str(root / "benchmarks" / "peer_python_control.py"),
-                           "0.05"], **opts)
+    peer = subprocess.run(
+        [sys.executable, str(root / "benchmarks" / "peer_python_control.py"), "0.05"], **opts
+    )
     assert peer.returncode == 0, peer.stderr
     assert "python-control peer: 0.05 s simulated" in peer.stdout
-    run = subprocess.run([sys.executable, str(root / "benchmarks" / "run.py"), "--quick",
-                          "--parts", "b", "--out", str(tmp_path / "bench")], **opts)
+    run = subprocess.run(
+        [
+            sys.executable,
+            str(root / "benchmarks" / "run.py"),
+            "--quick",
+            "--parts",
+            "b",
+            "--out",
+            str(tmp_path / "bench"),
+        ],
+        **opts,
+    )
     assert run.returncode == 0, run.stderr
     assert "b_peer_rtf" in run.stdout
     assert json.loads((tmp_path / "bench" / "bench.json").read_text())["figures"]["b_peer_rtf"]

@@ -14,10 +14,18 @@ import control as ct
 import numpy as np
 import pytest
 
-from biped_zmp.experiments.campaign import (CampaignSpec, InlineExecutor, ParameterRanges,
-                                            read_results, run_campaign, run_chunk,
-                                            sample_prototypes, small_gain_prediction, summarize,
-                                            trunk_zmp_model)
+from biped_zmp.experiments.campaign import (
+    CampaignSpec,
+    InlineExecutor,
+    ParameterRanges,
+    read_results,
+    run_campaign,
+    run_chunk,
+    sample_prototypes,
+    small_gain_prediction,
+    summarize,
+    trunk_zmp_model,
+)
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.paper.equations import G_P_DEN, G_P_NUM
@@ -26,8 +34,9 @@ NO_NOISE = ParameterRanges(force_noise_max_N=0.0)
 
 
 def _small_spec(**kw):
-    base = dict(scenarios=("E1",), n_samples=4, seed=11, chunk_size=2, duration_s=2.0,
-                ranges=NO_NOISE)
+    base = dict(
+        scenarios=("E1",), n_samples=4, seed=11, chunk_size=2, duration_s=2.0, ranges=NO_NOISE
+    )
     base.update(kw)
     return CampaignSpec(**base)
 
@@ -35,8 +44,10 @@ def _small_spec(**kw):
 def _comparable(path):
     """Runs of a results file without the wall times."""
     _, runs = read_results(path)
-    return {k: {f: v[f] for f in ("factors", "outcome", "metrics", "path", "error")}
-            for k, v in runs.items()}
+    return {
+        k: {f: v[f] for f in ("factors", "outcome", "metrics", "path", "error")}
+        for k, v in runs.items()
+    }
 
 
 def _run_lines(path):
@@ -59,14 +70,22 @@ def test_samples_are_seeded_independent_and_inside_their_ranges():
     nom = PrototypeParams()
     r = spec.ranges
     f = {k: np.array([s.factors[k] for s in a]) for k in a[0].factors}
-    for key, nominal in (("leg_mass_kg", nom.leg.mass_kg), ("trunk_mass_kg", nom.trunk.mass_kg),
-                         ("foot_mass_kg", nom.foot.mass_kg)):
+    for key, nominal in (
+        ("leg_mass_kg", nom.leg.mass_kg),
+        ("trunk_mass_kg", nom.trunk.mass_kg),
+        ("foot_mass_kg", nom.foot.mass_kg),
+    ):
         assert np.all(np.abs(f[key] / nominal - 1) <= r.mass_rel + 1e-12)
-    assert np.all(np.abs(f["trunk_inertia_kg_m2"] / nom.trunk.inertia_about_com_kg_m2 - 1)
-                  <= r.inertia_rel + 1e-12)
-    assert np.all(np.abs(f["trunk_friction_N_m_s_per_rad"]
-                         / nom.trunk_motor.viscous_friction_N_m_s_per_rad - 1)
-                  <= r.friction_rel + 1e-12)
+    assert np.all(
+        np.abs(f["trunk_inertia_kg_m2"] / nom.trunk.inertia_about_com_kg_m2 - 1)
+        <= r.inertia_rel + 1e-12
+    )
+    assert np.all(
+        np.abs(
+            f["trunk_friction_N_m_s_per_rad"] / nom.trunk_motor.viscous_friction_N_m_s_per_rad - 1
+        )
+        <= r.friction_rel + 1e-12
+    )
     # Structural modes: the nominal trunk mode is 4.2 Hz (README), damping about 0.08.
     nominal_hz = math.sqrt((12.4 - 0.15 * 9.81) / 0.0155) / (2 * math.pi)
     assert np.all(np.abs(f["trunk_mode_hz"] / nominal_hz - 1) <= r.mode_frequency_rel + 1e-9)
@@ -80,8 +99,10 @@ def test_samples_are_seeded_independent_and_inside_their_ranges():
         assert s.prototype.trunk_compliance.backlash_rad == s.factors["trunk_backlash_rad"]
     # The sampled mode is the one the prototype has.
     p = a[0].prototype
-    J2 = p.trunk.inertia_about_com_kg_m2 + p.trunk.mass_kg * p.trunk.com_distance_m ** 2
-    k_eff = p.trunk_compliance.stiffness_N_m_per_rad - p.trunk.mass_kg * 9.81 * p.trunk.com_distance_m
+    J2 = p.trunk.inertia_about_com_kg_m2 + p.trunk.mass_kg * p.trunk.com_distance_m**2
+    k_eff = (
+        p.trunk_compliance.stiffness_N_m_per_rad - p.trunk.mass_kg * 9.81 * p.trunk.com_distance_m
+    )
     assert math.sqrt(k_eff / J2) / (2 * math.pi) == pytest.approx(a[0].factors["trunk_mode_hz"])
 
 
@@ -102,8 +123,12 @@ def test_inline_campaign_writes_each_run_resumes_and_summarizes(tmp_path):
     spec = _small_spec()
     path = tmp_path / "results.jsonl"
     seen = []
-    info = run_campaign(spec, path, InlineExecutor(),
-                        progress=lambda done, total, recs: seen.append((done, total, len(recs))))
+    info = run_campaign(
+        spec,
+        path,
+        InlineExecutor(),
+        progress=lambda done, total, recs: seen.append((done, total, len(recs))),
+    )
     assert info["n_run"] == 4 and info["n_before"] == 0
     assert seen == [(2, 4, 2), (4, 4, 2)]  # appended task by task
     header, runs = read_results(path)
@@ -140,9 +165,12 @@ def test_dask_local_cluster_executor(tmp_path):
     distributed = pytest.importorskip("distributed")
     spec = _small_spec(n_samples=3, chunk_size=1, duration_s=1.2)
     run_campaign(spec, tmp_path / "inline.jsonl", InlineExecutor())
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         info = run_campaign(spec, tmp_path / "dask.jsonl", client.get_executor())
     assert info["n_run"] == 3
     assert _comparable(tmp_path / "dask.jsonl") == _comparable(tmp_path / "inline.jsonl")
@@ -158,9 +186,12 @@ run_campaign(CampaignSpec.from_dict(json.loads(sys.argv[1])), sys.argv[2], max_w
 def test_killed_campaign_resumes_without_losing_or_repeating_runs(tmp_path):
     spec = _small_spec(n_samples=8, chunk_size=2, duration_s=1.5)
     path = tmp_path / "results.jsonl"
-    proc = subprocess.Popen([sys.executable, "-c", _CHILD, json.dumps(spec.to_dict()),
-                             str(path)], start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _CHILD, json.dumps(spec.to_dict()), str(path)],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     try:
         deadline = time.monotonic() + 300
         while len(_run_lines(path)) < 2:
@@ -202,8 +233,9 @@ disturbances:
 def test_batched_path_counts_falls_at_the_drake_witness_time(tmp_path):
     scen = tmp_path / "tip_step.yaml"
     scen.write_text(_TIP_SCENARIO)
-    spec = CampaignSpec(scenarios=(str(scen),), n_samples=2, seed=1, chunk_size=2,
-                        ranges=NO_NOISE, path="batch")
+    spec = CampaignSpec(
+        scenarios=(str(scen),), n_samples=2, seed=1, chunk_size=2, ranges=NO_NOISE, path="batch"
+    )
     recs = run_chunk(spec, str(scen), [0, 1])
     for r in recs:
         assert r["outcome"]["status"] == "tipped" and r["outcome"]["cause"] == "toe_edge"
@@ -221,11 +253,21 @@ def test_batched_path_counts_falls_at_the_drake_witness_time(tmp_path):
 
 
 def test_noisy_samples_run_on_the_drake_path_one_run_per_task(tmp_path):
-    spec = CampaignSpec(scenarios=("E1",), n_samples=2, seed=2, chunk_size=2, duration_s=1.6,
-                        ranges=ParameterRanges(force_noise_max_N=0.5))
+    spec = CampaignSpec(
+        scenarios=("E1",),
+        n_samples=2,
+        seed=2,
+        chunk_size=2,
+        duration_s=1.6,
+        ranges=ParameterRanges(force_noise_max_N=0.5),
+    )
     seen = []
-    run_campaign(spec, tmp_path / "r.jsonl", InlineExecutor(),
-                 progress=lambda done, total, recs: seen.append((done, len(recs))))
+    run_campaign(
+        spec,
+        tmp_path / "r.jsonl",
+        InlineExecutor(),
+        progress=lambda done, total, recs: seen.append((done, len(recs))),
+    )
     assert seen == [(1, 1), (2, 1)]  # each Drake run appended as soon as it finished
     _, runs = read_results(tmp_path / "r.jsonl")
     for r in runs.values():
@@ -240,8 +282,9 @@ def test_campaign_of_200_samples_on_e1_and_e3(tmp_path):
     """200 sampled prototypes on E1 (1 kg at the front) and E3 (0.114 rad, 0.5 Hz platform
     sinusoid), full scenario durations (9 s), batched path.  Sensor noise is left out: the
     batched path has none yet, and 400 Drake runs would take about 15 min on two cores."""
-    spec = CampaignSpec(scenarios=("E1", "E3"), n_samples=200, seed=2024, chunk_size=50,
-                        ranges=NO_NOISE)
+    spec = CampaignSpec(
+        scenarios=("E1", "E3"), n_samples=200, seed=2024, chunk_size=50, ranges=NO_NOISE
+    )
     path = tmp_path / "results.jsonl"
     t0 = time.perf_counter()
     info = run_campaign(spec, path)

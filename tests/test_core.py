@@ -42,8 +42,13 @@ REFERENCE_COMMIT = "b8b5016"
 
 def _old_source(path: str) -> str:
     try:
-        return subprocess.run(["git", "show", f"{REFERENCE_COMMIT}:{path}"], cwd=ROOT,
-                              check=True, capture_output=True, text=True).stdout
+        return subprocess.run(
+            ["git", "show", f"{REFERENCE_COMMIT}:{path}"],
+            cwd=ROOT,
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
     except (OSError, subprocess.CalledProcessError):
         pytest.skip(f"git history with commit {REFERENCE_COMMIT} is not available")
 
@@ -61,15 +66,22 @@ def _load(name: str, source: str, replace=()) -> types.ModuleType:
 @pytest.fixture(scope="module")
 def old():
     smart = _load("_old_smart", _old_source("biped_zmp/model/smart.py"))
-    plant = _load("_old_plant", _old_source("biped_zmp/model/plant.py"), [(
-        "from biped_zmp.model.smart import SmartLinkage", "from _old_smart import SmartLinkage")])
+    plant = _load(
+        "_old_plant",
+        _old_source("biped_zmp/model/plant.py"),
+        [("from biped_zmp.model.smart import SmartLinkage", "from _old_smart import SmartLinkage")],
+    )
     sensors = _load("_old_sensors", _old_source("biped_zmp/model/sensors.py"))
     inner = _load("_old_inner_loop", _old_source("biped_zmp/control/inner_loop.py"))
     outer = _load("_old_zmp_controller", _old_source("biped_zmp/control/zmp_controller.py"))
-    yield types.SimpleNamespace(smart=smart, plant=plant, sensors=sensors, inner=inner,
-                                outer=outer)
-    for name in ("_old_smart", "_old_plant", "_old_sensors", "_old_inner_loop",
-                 "_old_zmp_controller"):
+    yield types.SimpleNamespace(smart=smart, plant=plant, sensors=sensors, inner=inner, outer=outer)
+    for name in (
+        "_old_smart",
+        "_old_plant",
+        "_old_sensors",
+        "_old_inner_loop",
+        "_old_zmp_controller",
+    ):
         sys.modules.pop(name, None)
 
 
@@ -85,8 +97,10 @@ def _random_inputs(params, rng, n):
 
 PROTOTYPES = {
     "default": PrototypeParams(),
-    "backlash": PrototypeParams(ankle_compliance=JointComplianceParams(3900.0, 5.2, 0.004),
-                                trunk_compliance=JointComplianceParams(12.4, 0.07, 0.01)),
+    "backlash": PrototypeParams(
+        ankle_compliance=JointComplianceParams(3900.0, 5.2, 0.004),
+        trunk_compliance=JointComplianceParams(12.4, 0.07, 0.01),
+    ),
 }
 
 
@@ -111,8 +125,9 @@ def test_smart_kinematics_are_bit_identical(old):
         assert new.toggle_motor_angles == ref.toggle_motor_angles
         assert new.half_travel == ref.half_travel
         for gamma in rng.uniform(*ref.toggle_motor_angles, size=200):
-            assert new.joint_angle_derivatives(float(gamma)) == \
-                ref.joint_angle_derivatives(float(gamma))
+            assert new.joint_angle_derivatives(float(gamma)) == ref.joint_angle_derivatives(
+                float(gamma)
+            )
             assert new.joint_angle(float(gamma)) == ref.joint_angle(float(gamma))
         gammas = rng.uniform(*ref.toggle_motor_angles, size=50)
         for a, b in zip(new.joint_angle_derivatives(gammas), ref.joint_angle_derivatives(gammas)):
@@ -131,9 +146,13 @@ def test_biped_plant_outputs_are_bit_identical(old):
             system.get_motor_voltage_input_port().FixValue(context, u)
             system.get_platform_motion_input_port().FixValue(context, plat)
             system.get_foot_loads_input_port().FixValue(context, loads)
-            outputs.append([system.EvalTimeDerivatives(context).CopyToVector()]
-                           + [system.GetOutputPort(name).Eval(context)
-                              for name in ("load_cell_forces", "true_zmp")])
+            outputs.append(
+                [system.EvalTimeDerivatives(context).CopyToVector()]
+                + [
+                    system.GetOutputPort(name).Eval(context)
+                    for name in ("load_cell_forces", "true_zmp")
+                ]
+            )
         for a, b in zip(*outputs):
             np.testing.assert_array_equal(a, b)
 
@@ -142,10 +161,12 @@ def test_estimator_is_bit_identical(old):
     params = ForceSensorParams(cell_gains=(1.01, 0.98), cell_offsets_N=(0.5, -1.5))
     new = ForceSensorZmpEstimator(params, initial_cell_forces_N=(140.0, 150.0))
     ref = old.sensors.ForceSensorZmpEstimator(
-        old.sensors.ForceSensorParams(**vars(params)), initial_cell_forces_N=(140.0, 150.0))
+        old.sensors.ForceSensorParams(**vars(params)), initial_cell_forces_N=(140.0, 150.0)
+    )
     x0 = new.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
     np.testing.assert_array_equal(
-        x0, ref.CreateDefaultContext().get_continuous_state_vector().CopyToVector())
+        x0, ref.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
+    )
     rng = np.random.default_rng(3)
     for trial in range(100):
         x = (x0 + rng.normal(size=x0.size) * 30.0).tolist()
@@ -160,7 +181,7 @@ def test_sliding_mode_law_is_bit_identical(old):
     new, ref = SlidingModeController(), old.inner.SlidingModeController()
     rng = np.random.default_rng(4)
     for _ in range(300):
-        reference = (rng.normal(size=6) * [100, 200, 300, 300, 1e4, 1e4] + [50, 270, 0, 0, 0, 0])
+        reference = rng.normal(size=6) * [100, 200, 300, 300, 1e4, 1e4] + [50, 270, 0, 0, 0, 0]
         state = rng.normal(size=4) * [100, 200, 300, 300] + [50, 270, 0, 0]
         reference, state = reference.tolist(), state.tolist()
         assert new.control(reference, state) == ref.control(reference, state)
@@ -171,8 +192,9 @@ def test_estimated_motor_terms_core_equals_the_model():
     E = estimated_model_constants(model)
     rng = np.random.default_rng(5)
     for g1, g2 in rng.normal(size=(200, 2)) * 200 + [50, 270]:
-        assert estimated_motor_terms(E, float(g1), float(g2)) == \
-            tuple(model.motor_terms(float(g1), float(g2)))
+        assert estimated_motor_terms(E, float(g1), float(g2)) == tuple(
+            model.motor_terms(float(g1), float(g2))
+        )
 
 
 def test_outer_loop_update_is_bit_identical(old):
@@ -180,8 +202,9 @@ def test_outer_loop_update_is_bit_identical(old):
     params = default_outer_loop_params(PrototypeParams())
     end = default_regulator() * 0.8
     new = ZmpHinfController(default_regulator(), end, params)
-    ref = old.outer.ZmpHinfController(default_regulator(), end,
-                                      old.outer.ZmpControllerParams(**vars(params)))
+    ref = old.outer.ZmpHinfController(
+        default_regulator(), end, old.outer.ZmpControllerParams(**vars(params))
+    )
     contexts = [s.CreateDefaultContext() for s in (new, ref)]
     rng = np.random.default_rng(6)
     regions, positions = [], []
@@ -194,8 +217,9 @@ def test_outer_loop_update_is_bit_identical(old):
             system.get_ankle_reference_speed_input_port().FixValue(context, ankle_speed)
         values = [s.EvalUniquePeriodicDiscreteUpdate(c) for s, c in zip((new, ref), contexts)]
         for i in range(values[0].num_groups()):
-            np.testing.assert_array_equal(values[0].get_vector(i).get_value(),
-                                          values[1].get_vector(i).get_value())
+            np.testing.assert_array_equal(
+                values[0].get_vector(i).get_value(), values[1].get_vector(i).get_value()
+            )
         for context, value in zip(contexts, values):
             context.SetDiscreteState(value)
         internal = contexts[0].get_discrete_state(new.internal_state_index()).get_value()
@@ -226,22 +250,36 @@ def test_numba_core_equals_float_core():
     rng = np.random.default_rng(8)
     for x, u, plat, loads in _random_inputs(params, rng, 300):
         ref = core.prototype(P, x, u, plat, loads, True)
-        got = NUMBA_CORE.prototype(P, np.array(x), (u[0], u[1]), (plat[0], plat[1], plat[2]),
-                                   (loads[0], loads[1], loads[2], loads[3]), True)
+        got = NUMBA_CORE.prototype(
+            P,
+            np.array(x),
+            (u[0], u[1]),
+            (plat[0], plat[1], plat[2]),
+            (loads[0], loads[1], loads[2], loads[3]),
+            True,
+        )
         assert got == ref
     S = sensor_constants(ForceSensorParams())
-    x0 = np.array(ForceSensorZmpEstimator(initial_cell_forces_N=(140.0, 150.0))
-                  .CreateDefaultContext().get_continuous_state_vector().CopyToVector())
-    G, E = sliding_mode_constants(SlidingModeGains()), estimated_model_constants(
-        EstimatedMotorModel())
+    x0 = np.array(
+        ForceSensorZmpEstimator(initial_cell_forces_N=(140.0, 150.0))
+        .CreateDefaultContext()
+        .get_continuous_state_vector()
+        .CopyToVector()
+    )
+    G, E = (
+        sliding_mode_constants(SlidingModeGains()),
+        estimated_model_constants(EstimatedMotorModel()),
+    )
     for _ in range(100):
         x = x0 + rng.normal(size=x0.size) * 30.0
         ref, got = [0.0] * x.size, np.zeros(x.size)
         core.sensor_rates(S, x.tolist(), 150.0, 140.0, ref)
         NUMBA_CORE.sensor_rates(S, x, 150.0, 140.0, got)
         assert got.tolist() == ref
-        r = (rng.normal(size=10) * [100, 200, 300, 300, 1e4, 1e4, 100, 200, 300, 300]
-             + [50, 270, 0, 0, 0, 0, 50, 270, 0, 0]).tolist()
+        r = (
+            rng.normal(size=10) * [100, 200, 300, 300, 1e4, 1e4, 100, 200, 300, 300]
+            + [50, 270, 0, 0, 0, 0, 50, 270, 0, 0]
+        ).tolist()
         terms = estimated_motor_terms(E, r[0], r[1])
         assert NUMBA_CORE.estimated_motor_terms(E, r[0], r[1]) == terms
         assert NUMBA_CORE.sliding_mode_law(G, terms, *r) == sliding_mode_law(G, terms, *r)

@@ -57,8 +57,10 @@ def test_defaults_are_what_the_cascade_ran(cascade_design):
 def test_reduced_unscaled_is_du_over_de_times_scaled(cascade_design):
     d = cascade_design
     w = np.logspace(-2, 3, 50)
-    resp = [np.asarray(ct.frequency_response(s, w).complex).reshape(-1)
-            for s in (d.reduced_unscaled, d.reduced_scaled)]
+    resp = [
+        np.asarray(ct.frequency_response(s, w).complex).reshape(-1)
+        for s in (d.reduced_unscaled, d.reduced_scaled)
+    ]
     assert_allclose(resp[0], pm.DU_OVER_DE * resp[1], rtol=1e-12)
     assert d.reduced_unscaled.input_labels == ["zmp_error"]
     assert d.reduced_unscaled.output_labels == ["trunk_motor_angle"]
@@ -71,8 +73,7 @@ def test_reported_numbers(cascade_design, analysed):
     assert d.cost.stable
     assert d.cost.stacked.value == pytest.approx(3.062, abs=2e-3)
     assert d.bst_error_bound == pytest.approx(0.1465, abs=1e-3)
-    peaks = small_gain_test(pm.plant_gp(), analysed[0]["ours_reduced"],
-                            pm.uncertainty_weight_wg())
+    peaks = small_gain_test(pm.plant_gp(), analysed[0]["ours_reduced"], pm.uncertainty_weight_wg())
     assert peaks.nominal_stable and not peaks.passes
     assert peaks.peak == pytest.approx(d.cost.w_g_t.value, rel=1e-6)
     assert peaks.peak == pytest.approx(2.729, abs=2e-3)
@@ -89,8 +90,9 @@ def test_split_is_still_available_and_differs(cascade_design):
 def test_end_regulator_uses_the_chain():
     ratio, end = chain.design_end_regulator(250.0)
     assert 0.4 < ratio < 0.6
-    plant = ct.ss(ratio * pm.plant_gpe(), inputs=["trunk_motor_angle_scaled"],
-                  outputs=["zmp_scaled"])
+    plant = ct.ss(
+        ratio * pm.plant_gpe(), inputs=["trunk_motor_angle_scaled"], outputs=["zmp_scaled"]
+    )
     again = chain.design_regulator(plant=plant)
     _assert_same_realization(again.reduced_unscaled, end.reduced_unscaled)
     assert end.reduction.marginal == "factor" and end.cost.stable

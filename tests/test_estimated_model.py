@@ -12,8 +12,14 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, Ini
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
 
 # Configurations: centre, +-200 motor rad on both motors, and mixed.
-CONFIGS = [(50.0, 270.0), (250.0, 470.0), (-150.0, 70.0), (250.0, 70.0), (-150.0, 470.0),
-           (120.0, 300.0)]
+CONFIGS = [
+    (50.0, 270.0),
+    (250.0, 470.0),
+    (-150.0, 70.0),
+    (250.0, 70.0),
+    (-150.0, 470.0),
+    (120.0, 300.0),
+]
 
 
 def printed(g1, g2):
@@ -21,16 +27,26 @@ def printed(g1, g2):
     c1, c2 = math.cos((g1 - 50) / 236), math.cos((g2 - 270) / 236)
     s1, s2 = math.sin((g1 - 50) / 236), math.sin((g2 - 270) / 236)
     C = np.diag([c1, c2])
-    psi = 200.25 * (C @ np.array([[1.0e-6, 1.7e-6], [1.7e-6, 3.0e-6]]) @ C) \
-        + 200.25 * np.diag([2.6e-6, 2.6e-6])
+    psi = 200.25 * (C @ np.array([[1.0e-6, 1.7e-6], [1.7e-6, 3.0e-6]]) @ C) + 200.25 * np.diag(
+        [2.6e-6, 2.6e-6]
+    )
     phi = np.diag([3.9e-2, 3.9e-2])
-    ups = 200.25 / 236 ** 2 * (np.diag([c1 / 6, c2 / 2])
-                               @ np.array([[2.9375, 1.2812], [1.2812, 0.5938]])
-                               @ np.diag([s1 / 6, s2 / 2]))
+    ups = (
+        200.25
+        / 236**2
+        * (
+            np.diag([c1 / 6, c2 / 2])
+            @ np.array([[2.9375, 1.2812], [1.2812, 0.5938]])
+            @ np.diag([s1 / 6, s2 / 2])
+        )
+    )
     q1, q2 = s1 / 6, s2 / 2
     th1, th2 = q1, q1 + q2
-    delta = -200.25 * (C @ np.array([[0.167, 0.167], [0.0, 0.5]])
-                       @ np.array([20.84 / 236 * math.sin(th1), 13.49 / 236 * math.sin(th2)]))
+    delta = -200.25 * (
+        C
+        @ np.array([[0.167, 0.167], [0.0, 0.5]])
+        @ np.array([20.84 / 236 * math.sin(th1), 13.49 / 236 * math.sin(th2)])
+    )
     return psi, phi, ups, delta, np.array([q1, q2]), np.array([th1, th2])
 
 
@@ -50,8 +66,9 @@ def test_centre_values_by_hand():
     m = EstimatedMotorModel()
     c = (50.0, 270.0)
     # 200.25 * ([[1.0, 1.7], [1.7, 3.0]] + 2.6 I) * 1e-6, worked by hand.
-    assert_allclose(m.inertia_matrix(c), [[7.209e-4, 3.40425e-4], [3.40425e-4, 1.12140e-3]],
-                    rtol=1e-12)
+    assert_allclose(
+        m.inertia_matrix(c), [[7.209e-4, 3.40425e-4], [3.40425e-4, 1.12140e-3]], rtol=1e-12
+    )
     assert_allclose(m.quadratic_matrix(c), np.zeros((2, 2)), atol=0)  # sin(0) = 0
     assert_allclose(m.gravity_vector(c), [0.0, 0.0], atol=0)  # theta = 0
     assert_allclose(m.joint_angles(c), [0.0, 0.0], atol=0)
@@ -70,12 +87,16 @@ def test_trunk_only_offset_by_hand():
     assert_allclose(m.inertia_matrix(g)[0, 1], 200.25 * 1.7e-6 * c2, rtol=1e-12)
     # Delta: -200.25 * c_i * row_i . (0, 13.49/236 sin(1/4)).
     g2 = 13.49 / 236 * math.sin(0.25)
-    assert_allclose(m.gravity_vector(g), [-200.25 * 0.167 * g2, -200.25 * c2 * 0.5 * g2],
-                    rtol=1e-12)
+    assert_allclose(
+        m.gravity_vector(g), [-200.25 * 0.167 * g2, -200.25 * c2 * 0.5 * g2], rtol=1e-12
+    )
     # Upsilon: left diag(1/6, c2/2), right diag(0, 1/4): only the second column is non-zero.
-    k = 200.25 / 236 ** 2
-    assert_allclose(m.quadratic_matrix(g),
-                    [[0.0, k / 6 * 1.2812 / 4], [0.0, k * c2 / 2 * 0.5938 / 4]], rtol=1e-12)
+    k = 200.25 / 236**2
+    assert_allclose(
+        m.quadratic_matrix(g),
+        [[0.0, k / 6 * 1.2812 / 4], [0.0, k * c2 / 2 * 0.5938 / 4]],
+        rtol=1e-12,
+    )
 
 
 def test_upsilon_keeps_printed_sign():
@@ -144,14 +165,17 @@ def test_scaled_inertia_scales_psi_only():
     assert_allclose(m3.quadratic_matrix(g), m.quadratic_matrix(g), rtol=0)
 
 
-@pytest.mark.parametrize("field, value", [
-    ("gear_ratio", 0.0),
-    ("torque_to_voltage_V_per_N_m", -1.0),
-    ("rotor_inertia_kg_m2", 0.0),
-    ("joint_amplitude_rad", (1 / 6,)),
-    ("motor_centre_rad", (50.0, float("nan"))),
-    ("gravity_jacobian", ((0.167, 0.167), (0.0,))),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("gear_ratio", 0.0),
+        ("torque_to_voltage_V_per_N_m", -1.0),
+        ("rotor_inertia_kg_m2", 0.0),
+        ("joint_amplitude_rad", (1 / 6,)),
+        ("motor_centre_rad", (50.0, float("nan"))),
+        ("gravity_jacobian", ((0.167, 0.167), (0.0,))),
+    ],
+)
 def test_bad_fields_name_the_field(field, value):
     with pytest.raises(ValueError, match=f"EstimatedMotorModel.{field}"):
         EstimatedMotorModel(**{field: value})

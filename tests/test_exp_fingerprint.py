@@ -12,9 +12,14 @@ from biped_zmp.util import fingerprint
 
 def test_the_closure_holds_the_monitors_the_sensor_faults_and_the_plant():
     closure = fingerprint.imported_modules(runs.SIMULATION_ROOTS)
-    for module in ("biped_zmp.simulation.monitors", "biped_zmp.simulation.sensor_chain",
-                   "biped_zmp.model.sensor_faults", "biped_zmp.model.plant",
-                   "biped_zmp.model.prototype", "biped_zmp.simulation.cascade"):
+    for module in (
+        "biped_zmp.simulation.monitors",
+        "biped_zmp.simulation.sensor_chain",
+        "biped_zmp.model.sensor_faults",
+        "biped_zmp.model.plant",
+        "biped_zmp.model.prototype",
+        "biped_zmp.simulation.cascade",
+    ):
         assert module in closure, module
     # Plotting and reporting never change a simulation.
     assert not [m for m in closure if m.startswith(("biped_zmp.report", "biped_zmp.pipeline"))]
@@ -24,8 +29,9 @@ def test_the_closure_holds_the_monitors_the_sensor_faults_and_the_plant():
 def package_copy(tmp_path, monkeypatch):
     """A copy of the package, with util.fingerprint reading the copy."""
     copy = tmp_path / "biped_zmp"
-    shutil.copytree(fingerprint.PACKAGE_ROOT, copy,
-                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    shutil.copytree(
+        fingerprint.PACKAGE_ROOT, copy, ignore=shutil.ignore_patterns("__pycache__", "*.pyc")
+    )
     monkeypatch.setattr(fingerprint, "PACKAGE_ROOT", copy)
     return copy
 

@@ -11,13 +11,23 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.experiments.faults import (EndStopFault, FaultSpec, MotorVoltageFault,
-                                          apply_fault_spec, with_joint_on_end_stop,
-                                          with_motor_voltage_limit)
+from biped_zmp.experiments.faults import (
+    EndStopFault,
+    FaultSpec,
+    MotorVoltageFault,
+    apply_fault_spec,
+    with_joint_on_end_stop,
+    with_motor_voltage_limit,
+)
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.plant import _Constants
-from biped_zmp.model.sensor_faults import (LoadCellFault, LoadCellFaultInjector, PlausibilityParams,
-                                           SensorPlausibilityMonitor, nominal_weight_N)
+from biped_zmp.model.sensor_faults import (
+    LoadCellFault,
+    LoadCellFaultInjector,
+    PlausibilityParams,
+    SensorPlausibilityMonitor,
+    nominal_weight_N,
+)
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 
 T = 0.9e-3
@@ -39,13 +49,16 @@ def _simulate_injector(faults, t_end=2.0, monitor_params=None):
     inj = builder.AddSystem(LoadCellFaultInjector(faults, T))
     builder.Connect(src.get_output_port(), inj.get_input_port(0))
     mon = builder.AddSystem(SensorPlausibilityMonitor(monitor_params))
-    builder.Connect(inj.GetOutputPort("faulty_load_cell_forces"),
-                    mon.get_cell_readings_input_port())
-    logs = {"true": LogVectorOutput(src.get_output_port(), builder, T),
-            "out": LogVectorOutput(inj.GetOutputPort("faulty_load_cell_forces"), builder, T),
-            "active": LogVectorOutput(inj.GetOutputPort("fault_active"), builder, T),
-            "flags": LogVectorOutput(mon.GetOutputPort("flags"), builder, T),
-            "checks": LogVectorOutput(mon.GetOutputPort("checks"), builder, T)}
+    builder.Connect(
+        inj.GetOutputPort("faulty_load_cell_forces"), mon.get_cell_readings_input_port()
+    )
+    logs = {
+        "true": LogVectorOutput(src.get_output_port(), builder, T),
+        "out": LogVectorOutput(inj.GetOutputPort("faulty_load_cell_forces"), builder, T),
+        "active": LogVectorOutput(inj.GetOutputPort("fault_active"), builder, T),
+        "flags": LogVectorOutput(mon.GetOutputPort("flags"), builder, T),
+        "checks": LogVectorOutput(mon.GetOutputPort("checks"), builder, T),
+    }
     sim = Simulator(builder.Build())
     sim.AdvanceTo(t_end)
     ctx = sim.get_context()
@@ -54,10 +67,12 @@ def _simulate_injector(faults, t_end=2.0, monitor_params=None):
 
 
 def test_injector_applies_each_fault_in_its_window_on_the_sample_grid():
-    faults = [LoadCellFault("rear", "dropout", 0.2, 0.4),
-              LoadCellFault("rear", "saturate", 0.6, 0.8, saturation_N=141.0),
-              LoadCellFault("front", "stuck", 1.0004),  # latches at the next sample, 1.0008
-              LoadCellFault("rear", "non_finite", 1.5, 1.6)]
+    faults = [
+        LoadCellFault("rear", "dropout", 0.2, 0.4),
+        LoadCellFault("rear", "saturate", 0.6, 0.8, saturation_N=141.0),
+        LoadCellFault("front", "stuck", 1.0004),  # latches at the next sample, 1.0008
+        LoadCellFault("rear", "non_finite", 1.5, 1.6),
+    ]
     t, d = _simulate_injector(faults)
     true, out, active = d["true"], d["out"], d["active"]
     k = np.round(t / T).astype(int)
@@ -84,8 +99,9 @@ def test_injector_applies_each_fault_in_its_window_on_the_sample_grid():
 
 def test_noise_burst_is_seeded_and_has_its_std():
     def burst(seed):
-        t, d = _simulate_injector([LoadCellFault("front", "noise_burst", 0.5, 1.5,
-                                                 noise_std_N=20.0, seed=seed)])
+        t, d = _simulate_injector(
+            [LoadCellFault("front", "noise_burst", 0.5, 1.5, noise_std_N=20.0, seed=seed)]
+        )
         return t, d["out"][1] - d["true"][1]
 
     t, n1 = burst(3)
@@ -152,12 +168,16 @@ def _bounded(log, config):
     return p
 
 
-@pytest.mark.parametrize("fault, max_delay_s", [
-    (LoadCellFault("rear", "dropout", 0.5), 2 * T),
-    (LoadCellFault("front", "stuck", 0.5), 0.2 + 2 * T),
-    (LoadCellFault("rear", "saturate", 0.5, saturation_N=120.0), 0.2 + 2 * T),
-    (LoadCellFault("rear", "noise_burst", 0.5, 1.0, noise_std_N=30.0), 0.05),
-], ids=["dropout", "stuck", "saturate", "noise_burst"])
+@pytest.mark.parametrize(
+    "fault, max_delay_s",
+    [
+        (LoadCellFault("rear", "dropout", 0.5), 2 * T),
+        (LoadCellFault("front", "stuck", 0.5), 0.2 + 2 * T),
+        (LoadCellFault("rear", "saturate", 0.5, saturation_N=120.0), 0.2 + 2 * T),
+        (LoadCellFault("rear", "noise_burst", 0.5, 1.0, noise_std_N=30.0), 0.05),
+    ],
+    ids=["dropout", "stuck", "saturate", "noise_burst"],
+)
 def test_controller_under_load_cell_faults(fault, max_delay_s):
     """Both responses: completed, no NaN, |U| <= 12 V, set point within its travel, the fault
     flagged within its detection delay and no false alarm before it.  ``"none"`` (the paper's
@@ -200,15 +220,25 @@ def test_non_finite_reading_stops_the_run_naming_the_injector():
     assert out.time_s == pytest.approx(math.ceil(0.5 / T - 1e-9) * T, abs=1e-9)
 
 
-@pytest.mark.parametrize("make", [
-    lambda c: with_motor_voltage_limit(c, "trunk", 4.0),
-    lambda c: with_motor_voltage_limit(c, "ankle", 3.0),
-    lambda c: with_joint_on_end_stop(c, "ankle", "high"),
-    lambda c: with_joint_on_end_stop(c, "ankle", "low", 0.05),
-    lambda c: with_joint_on_end_stop(c, "trunk", "high"),
-    lambda c: with_joint_on_end_stop(c, "trunk", "low", 0.02),
-], ids=["trunk_4V", "ankle_3V", "ankle_stop_high", "ankle_stop_low", "trunk_stop_high",
-        "trunk_stop_low"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda c: with_motor_voltage_limit(c, "trunk", 4.0),
+        lambda c: with_motor_voltage_limit(c, "ankle", 3.0),
+        lambda c: with_joint_on_end_stop(c, "ankle", "high"),
+        lambda c: with_joint_on_end_stop(c, "ankle", "low", 0.05),
+        lambda c: with_joint_on_end_stop(c, "trunk", "high"),
+        lambda c: with_joint_on_end_stop(c, "trunk", "low", 0.02),
+    ],
+    ids=[
+        "trunk_4V",
+        "ankle_3V",
+        "ankle_stop_high",
+        "ankle_stop_low",
+        "trunk_stop_high",
+        "trunk_stop_low",
+    ],
+)
 def test_controller_with_a_weak_motor_or_a_joint_on_its_end_stop(make):
     config = make(CascadeConfig(foot_loads=LOAD))
     log = build_cascade_diagram(config).simulate(1.5)
@@ -245,8 +275,9 @@ response: hold
 """)
     spec = yaml_load_typed(schema=FaultSpec, filename=str(path))
     spec.validate()
-    assert spec.load_cells[1] == LoadCellFault("rear", "noise_burst", 1.0, 1.5, noise_std_N=10.0,
-                                               seed=7)
+    assert spec.load_cells[1] == LoadCellFault(
+        "rear", "noise_burst", 1.0, 1.5, noise_std_N=10.0, seed=7
+    )
     assert spec.motor_voltage == [MotorVoltageFault("ankle", 6.0)]
     assert spec.end_stop == EndStopFault("trunk", "high")
     base = CascadeConfig()

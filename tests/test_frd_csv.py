@@ -23,8 +23,10 @@ def linearized_families():
     gain and delay changes (a cheap stand-in for the sine sweep)."""
     g = linearize_prototype().trunk_to_zmp
     r = np.asarray(ct.frequency_response(g, OMEGA).complex).reshape(-1)
-    return {a: make_frd(r * (1 - 0.04 * (a / 50 - 1)) * np.exp(-1j * OMEGA * 0.002 * a / 50),
-                        OMEGA) for a in (20.0, 50.0, 100.0)}
+    return {
+        a: make_frd(r * (1 - 0.04 * (a / 50 - 1)) * np.exp(-1j * OMEGA * 0.002 * a / 50), OMEGA)
+        for a in (20.0, 50.0, 100.0)
+    }
 
 
 def _assert_same_families(a: dict, b: dict, rtol=1e-12):
@@ -37,9 +39,11 @@ def _assert_same_families(a: dict, b: dict, rtol=1e-12):
 
 
 def test_round_trip_is_identical(linearized_families, tmp_path):
-    path = write_frd_csv(tmp_path / "f.csv", {270.0: linearized_families,
-                                              "end": linearized_families},
-                         comments=["two operating points"])
+    path = write_frd_csv(
+        tmp_path / "f.csv",
+        {270.0: linearized_families, "end": linearized_families},
+        comments=["two operating points"],
+    )
     back = read_frd_csv(path)
     assert list(back) == [270.0, "end"]
     for point in back:
@@ -64,10 +68,17 @@ def test_wrapped_and_unwrapped_phase_read_alike(tmp_path):
 
 
 def test_any_column_order_comments_blank_lines_and_row_order(tmp_path):
-    rows = [f"{m!r},{w!r},7,{ph!r},{a!r}" for a in (2.0, 1.0) for w, m, ph in
-            zip(W[::-1], np.linspace(1, 2, len(W)).tolist(), np.linspace(0, -90, len(W)).tolist())]
-    text = ("# a comment\n\n  # indented comment\n"
-            "magnitude,frequency_rad_s,operating_point,phase_deg,amplitude\n" + "\n".join(rows))
+    rows = [
+        f"{m!r},{w!r},7,{ph!r},{a!r}"
+        for a in (2.0, 1.0)
+        for w, m, ph in zip(
+            W[::-1], np.linspace(1, 2, len(W)).tolist(), np.linspace(0, -90, len(W)).tolist()
+        )
+    ]
+    text = (
+        "# a comment\n\n  # indented comment\n"
+        "magnitude,frequency_rad_s,operating_point,phase_deg,amplitude\n" + "\n".join(rows)
+    )
     (tmp_path / "c.csv").write_text(text)
     data = read_frd_csv(tmp_path / "c.csv")
     assert list(data) == [7.0] and list(data[7.0]) == [1.0, 2.0]  # amplitudes sorted
@@ -78,9 +89,16 @@ def test_any_column_order_comments_blank_lines_and_row_order(tmp_path):
 
 def test_identification_result_to_csv(linearized_families, tmp_path):
     g = np.array([frd_response(f)[1] for f in linearized_families.values()])
-    result = IdentificationResult.from_arrays(OMEGA, (20.0, 50.0, 100.0), g, g,
-                                              np.ones_like(g), np.ones(g.shape),
-                                              np.zeros(g.shape), np.zeros(g.shape))
+    result = IdentificationResult.from_arrays(
+        OMEGA,
+        (20.0, 50.0, 100.0),
+        g,
+        g,
+        np.ones_like(g),
+        np.ones(g.shape),
+        np.zeros(g.shape),
+        np.zeros(g.shape),
+    )
     path = identification_to_csv(result, tmp_path / "id.csv")
     back = read_frd_csv(path)
     assert list(back) == [270.0]
@@ -112,17 +130,29 @@ BAD_FILES = {
     "zero magnitude": ([HEADER] + _rows()[:2] + ["270,20,1.5,0,3"], 4, ["column magnitude"]),
     "negative magnitude": ([HEADER] + ["270,20,1.5,-1e-4,3"], 2, ["column magnitude"]),
     "negative amplitude": ([HEADER] + ["270,-20,1.5,1e-4,3"], 2, ["column amplitude"]),
-    "duplicated frequency": ([HEADER] + _rows() + [_rows()[2]], 8,
-                             ["column frequency_rad_s", "line 4"]),
+    "duplicated frequency": (
+        [HEADER] + _rows() + [_rows()[2]],
+        8,
+        ["column frequency_rad_s", "line 4"],
+    ),
     "four frequencies": ([HEADER] + _rows(4), 5, ["column frequency_rad_s", "4 frequencies"]),
-    "single frequency": ([HEADER] + _rows(6) + _rows(1, amplitude="50"), 8,
-                         ["column frequency_rad_s", "a single frequency", "amplitude 50"]),
-    "point without data": ([HEADER] + _rows() + ["end,,,,"], 8,
-                           ["column amplitude", "'end' has no"]),
+    "single frequency": (
+        [HEADER] + _rows(6) + _rows(1, amplitude="50"),
+        8,
+        ["column frequency_rad_s", "a single frequency", "amplitude 50"],
+    ),
+    "point without data": (
+        [HEADER] + _rows() + ["end,,,,"],
+        8,
+        ["column amplitude", "'end' has no"],
+    ),
     "empty operating point": ([HEADER] + [",20,1.5,1e-4,3"], 2, ["column operating_point"]),
     "infinite operating point": ([HEADER] + ["inf,20,1.5,1e-4,3"], 2, ["column operating_point"]),
-    "different grids": ([HEADER] + _rows(6) + [r.replace(",20,", ",50,", 1) for r in _rows(7)],
-                        14, ["column frequency_rad_s", "one grid"]),
+    "different grids": (
+        [HEADER] + _rows(6) + [r.replace(",20,", ",50,", 1) for r in _rows(7)],
+        14,
+        ["column frequency_rad_s", "one grid"],
+    ),
     "header only": ([HEADER, "# nothing else"], 2, ["no data"]),
     "empty file": (["# only a comment"], 1, ["header", "an empty file"]),
 }

@@ -37,8 +37,10 @@ def design():
 @pytest.fixture(scope="module")
 def printed_costs():
     gpe = pm.plant_gpe()
-    return {name: hinf.mixed_sensitivity_cost(gpe, c)
-            for name, c in (("eq15", pm.controller_eq15()), ("eq16", pm.controller_eq16()))}
+    return {
+        name: hinf.mixed_sensitivity_cost(gpe, c)
+        for name, c in (("eq15", pm.controller_eq15()), ("eq16", pm.controller_eq16()))
+    }
 
 
 # --------------------------------------------------------------------------- paper models
@@ -64,8 +66,10 @@ def test_uncertainty_weight_eq10():
     assert np.all(wg.poles().real < 0) and np.all(wg.zeros().real < 0)
 
 
-@pytest.mark.parametrize("params", [hinf.PerformanceWeightParameters(),
-                                    hinf.PerformanceWeightParameters(2.0, 1 / 200, 4.0)])
+@pytest.mark.parametrize(
+    "params",
+    [hinf.PerformanceWeightParameters(), hinf.PerformanceWeightParameters(2.0, 1 / 200, 4.0)],
+)
 def test_performance_weight_from_parameters_is_eq13(params):
     wp = params.transfer_function()
     # eq. 13: W_P = (0.5 s + 4)/(s + 0.02)
@@ -91,8 +95,9 @@ def test_printed_controllers_zpk():
     assert_allclose(k16, -4.015, rtol=1e-9)  # eq. 16
     assert_allclose(np.sort_complex(z16), np.sort_complex(pm.EQ16_ZEROS), atol=1e-6)
     # eq. 17: the speed set point is s C_red = K_red N_red / D_red
-    assert_allclose(freq(hinf.speed_form(pm.controller_eq16())),
-                    freq(pm.controller_eq16_speed()), rtol=1e-8)
+    assert_allclose(
+        freq(hinf.speed_form(pm.controller_eq16())), freq(pm.controller_eq16_speed()), rtol=1e-8
+    )
 
 
 # ----------------------------------------------------------- conventions (decided by numbers)
@@ -102,8 +107,9 @@ def test_printed_controllers_need_error_zmp_minus_ref(name, slowest, printed_cos
     ours = printed_costs[name]
     assert ours.stable
     assert_allclose(ours.closed_loop_poles.real.max(), slowest, atol=2e-3)
-    other = hinf.mixed_sensitivity_cost(pm.plant_gpe(), controller,
-                                        error_convention=hinf.REF_MINUS_ZMP)
+    other = hinf.mixed_sensitivity_cost(
+        pm.plant_gpe(), controller, error_convention=hinf.REF_MINUS_ZMP
+    )
     assert not other.stable
     assert other.closed_loop_poles.real.max() > 0.69  # a pole at Re ~ +0.70 rad/s
 
@@ -127,8 +133,9 @@ def test_printed_controllers_are_for_the_scaled_plant(controller):
     # (Du/De) C on G_P is the same loop as C on G_Pe
     cu = hinf.unscaled_controller(controller)
     assert cu.input_labels == ["zmp_error"] and cu.output_labels == ["trunk_motor_angle"]
-    assert_allclose(freq(ct.ss(pm.plant_gp()) * cu),
-                    freq(ct.ss(pm.plant_gpe()) * ct.ss(controller)), rtol=1e-9)
+    assert_allclose(
+        freq(ct.ss(pm.plant_gp()) * cu), freq(ct.ss(pm.plant_gpe()) * ct.ss(controller)), rtol=1e-9
+    )
 
 
 def test_printed_gain_multiplies_monic_factors():
@@ -145,8 +152,9 @@ def test_printed_gain_multiplies_monic_factors():
     b16 = bode_form(pm.EQ16_ZEROS, pm.EQ16_POLES, -4.015)
     assert np.median(np.abs(freq(b15, w) - freq(b16, w)) / np.abs(freq(b15, w))) > 10
     for conv in (hinf.ZMP_MINUS_REF, hinf.REF_MINUS_ZMP):
-        cost = hinf.mixed_sensitivity_cost(pm.plant_gpe(), b15, error_convention=conv,
-                                           grid=np.logspace(-3, 3, 600))
+        cost = hinf.mixed_sensitivity_cost(
+            pm.plant_gpe(), b15, error_convention=conv, grid=np.logspace(-3, 3, 600)
+        )
         assert (not cost.stable) or cost.stacked.value > 50
 
 
@@ -154,8 +162,9 @@ def test_printed_gain_multiplies_monic_factors():
 def test_printed_reduced_controller_output_is_an_angle(convention):
     # Integrating C_red once more (C_red as a speed) destabilizes the loop for either sign.
     as_speed = ct.ss(pm.controller_eq16()) * ct.ss(ct.tf([1.0], [1.0, 0.0]))
-    assert not hinf.mixed_sensitivity_cost(pm.plant_gpe(), as_speed,
-                                           error_convention=convention).stable
+    assert not hinf.mixed_sensitivity_cost(
+        pm.plant_gpe(), as_speed, error_convention=convention
+    ).stable
 
 
 # ---------------------------------------------------------------------------- our design
@@ -194,8 +203,9 @@ def test_design_convention_matches_printed(design):
     # other sign destabilizes our loop too.
     c_ours, c15 = complex(design.controller(1j)), complex(pm.controller_eq15()(1j))
     assert abs(np.angle(c_ours / c15)) < np.deg2rad(30)
-    other = hinf.mixed_sensitivity_cost(pm.plant_gpe(), design.controller,
-                                        error_convention=hinf.REF_MINUS_ZMP)
+    other = hinf.mixed_sensitivity_cost(
+        pm.plant_gpe(), design.controller, error_convention=hinf.REF_MINUS_ZMP
+    )
     assert not other.stable
 
 
@@ -211,25 +221,29 @@ def test_unscaled_controller_of_design(design):
     cu = hinf.unscaled_controller(design)
     assert cu.input_labels == ["zmp_error"] and cu.output_labels == ["trunk_motor_angle"]
     assert_allclose(freq(cu), 740.0 / 0.27 * freq(design.controller), rtol=1e-9)
-    assert_allclose(freq(ct.ss(pm.plant_gp()) * cu),
-                    freq(ct.ss(pm.plant_gpe()) * design.controller), rtol=1e-9)
+    assert_allclose(
+        freq(ct.ss(pm.plant_gp()) * cu), freq(ct.ss(pm.plant_gpe()) * design.controller), rtol=1e-9
+    )
 
 
 # ----------------------------------------------------------------------------- bad input
 WG, WP = pm.uncertainty_weight_wg(), pm.performance_weight_wp_printed()
 
 
-@pytest.mark.parametrize("w_g, w_p, w_u, match", [
-    (ct.tf([1, 1], [1, -1]), WP, 0.15, "W_G must be stable"),
-    (ct.tf([1, -1], [1, 1]), WP, 0.15, "W_G must be minimum phase"),
-    (ct.tf([1], [1, 1]), WP, 0.15, "W_G must be biproper"),
-    (WG, ct.tf([0.5, -4], [1, 0.02]), 0.15, "W_P must be minimum phase"),
-    (WG, ct.tf([0.5, 4], [1, 0]), 0.15, "W_P must be stable"),
-    (WG, ct.tf([1, 0.5, 4], [1, 0.02]), 0.15, "W_P is improper"),
-    (WG, WP, -0.15, "W_u must be a finite positive"),
-    (WG, WP, 0.0, "W_u must be a finite positive"),
-    (WG, WP, ct.tf(0.15, 1), "W_u must be a positive scalar"),
-])
+@pytest.mark.parametrize(
+    "w_g, w_p, w_u, match",
+    [
+        (ct.tf([1, 1], [1, -1]), WP, 0.15, "W_G must be stable"),
+        (ct.tf([1, -1], [1, 1]), WP, 0.15, "W_G must be minimum phase"),
+        (ct.tf([1], [1, 1]), WP, 0.15, "W_G must be biproper"),
+        (WG, ct.tf([0.5, -4], [1, 0.02]), 0.15, "W_P must be minimum phase"),
+        (WG, ct.tf([0.5, 4], [1, 0]), 0.15, "W_P must be stable"),
+        (WG, ct.tf([1, 0.5, 4], [1, 0.02]), 0.15, "W_P is improper"),
+        (WG, WP, -0.15, "W_u must be a finite positive"),
+        (WG, WP, 0.0, "W_u must be a finite positive"),
+        (WG, WP, ct.tf(0.15, 1), "W_u must be a positive scalar"),
+    ],
+)
 def test_bad_weights(w_g, w_p, w_u, match):
     with pytest.raises(ValueError, match=match):
         hinf.validate_weights(w_g, w_p, w_u)
@@ -246,14 +260,23 @@ def test_bad_performance_parameters():
         hinf.PerformanceWeightParameters(peak_sensitivity=-2.0)
 
 
-@pytest.mark.parametrize("plant, error, match", [
-    (ct.ss([[1.0, 0.0], [0.0, -1.0]], [[0.0], [1.0]], [[1.0, 1.0]], [[0.0]]),
-     ValueError, "not stabilizable"),
-    (ct.ss([[1.0, 0.0], [0.0, -1.0]], [[1.0], [1.0]], [[0.0, 1.0]], [[0.0]]),
-     ValueError, "not detectable"),
-    (ct.tf([1.0, 0.0, 0.0], [1.0, 1.0]), ValueError, "improper"),
-    (ct.tf([1.0], [1.0, 0.0]), RuntimeError, "mixsyn failed.*imaginary axis"),  # integrator
-])
+@pytest.mark.parametrize(
+    "plant, error, match",
+    [
+        (
+            ct.ss([[1.0, 0.0], [0.0, -1.0]], [[0.0], [1.0]], [[1.0, 1.0]], [[0.0]]),
+            ValueError,
+            "not stabilizable",
+        ),
+        (
+            ct.ss([[1.0, 0.0], [0.0, -1.0]], [[1.0], [1.0]], [[0.0, 1.0]], [[0.0]]),
+            ValueError,
+            "not detectable",
+        ),
+        (ct.tf([1.0, 0.0, 0.0], [1.0, 1.0]), ValueError, "improper"),
+        (ct.tf([1.0], [1.0, 0.0]), RuntimeError, "mixsyn failed.*imaginary axis"),  # integrator
+    ],
+)
 def test_bad_plants(plant, error, match):
     with pytest.raises(error, match=match):
         hinf.synthesize(plant)

@@ -35,7 +35,7 @@ def _resp(sys, w):
 
 def _test_system():
     """Eq. 9 with a lightly damped mode at 26 rad/s (like the prototype's trunk mode)."""
-    return pm.plant_gp() * ct.tf([26.0 ** 2], [1.0, 2 * 0.08 * 26.0, 26.0 ** 2])
+    return pm.plant_gp() * ct.tf([26.0**2], [1.0, 2 * 0.08 * 26.0, 26.0**2])
 
 
 # ----------------------------------------------------------------------- extractor
@@ -66,9 +66,13 @@ def test_identification_recovers_known_linear_system_1pct_1deg():
     1 degree in phase at all 20 frequencies over 0.1-30 rad/s (same windows as the
     prototype sweep: 4 s settling, whole periods, at least 4 s)."""
     sys = _test_system()
-    res = identify_lti(sys, amplitudes=(20.0,),
-                       frequencies_rad_s=DEFAULT_FREQUENCIES_RAD_S, samples_per_period=64,
-                       max_sample_period_s=0.02)
+    res = identify_lti(
+        sys,
+        amplitudes=(20.0,),
+        frequencies_rad_s=DEFAULT_FREQUENCIES_RAD_S,
+        samples_per_period=64,
+        max_sample_period_s=0.02,
+    )
     assert len(res.omega) >= 20 and res.omega[0] == pytest.approx(0.1)
     assert res.omega[-1] == pytest.approx(30.0)
     exact = _resp(sys, res.omega)
@@ -87,8 +91,9 @@ def test_identification_with_noise_still_within_tolerance():
     w = np.array([0.3, 3.0, 20.0])
     amp = 50.0
     out_amp = amp * np.abs(_resp(sys, w)).min()
-    res = identify_lti(sys, amplitudes=(amp,), frequencies_rad_s=w,
-                       output_noise_std=0.05 * out_amp, seed=1)
+    res = identify_lti(
+        sys, amplitudes=(amp,), frequencies_rad_s=w, output_noise_std=0.05 * out_amp, seed=1
+    )
     ratio = frd_response(res.families[amp])[1] / _resp(sys, w)
     assert np.max(np.abs(np.abs(ratio) - 1)) < 0.01
     assert np.max(np.abs(np.degrees(np.angle(ratio)))) < 1.0
@@ -134,9 +139,12 @@ def test_denominator_fit_exact_on_eq9_data():
 @pytest.fixture(scope="module")
 def short_sweep(tmp_path_factory):
     """A short sweep on the nonlinear prototype: 2 amplitudes x 5 frequencies (~10 s)."""
-    cfg = SineExperimentConfig(amplitudes_motor_rad=(20.0, 100.0),
-                               frequencies_rad_s=(1.5, 3.0, 6.0, 10.0, 20.0),
-                               settle_time_s=2.5, min_measure_time_s=1.5)
+    cfg = SineExperimentConfig(
+        amplitudes_motor_rad=(20.0, 100.0),
+        frequencies_rad_s=(1.5, 3.0, 6.0, 10.0, 20.0),
+        settle_time_s=2.5,
+        min_measure_time_s=1.5,
+    )
     cache = tmp_path_factory.mktemp("ident_points")
     return cfg, cache, identify_prototype(cfg, cache_dir=cache, max_workers=2)
 

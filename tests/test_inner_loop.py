@@ -28,8 +28,12 @@ def hand_control(r, x, gains, model=MODEL):
     r = np.asarray(r, dtype=float)
     x = np.asarray(x, dtype=float)
     gr, grd, grdd = r[:2], r[2:4], r[4:6]
-    u_hat = (model.inertia_matrix(gr) @ grdd + model.damping_matrix() @ grd
-             + model.quadratic_matrix(gr) @ grd ** 2 + model.gravity_vector(gr))
+    u_hat = (
+        model.inertia_matrix(gr) @ grdd
+        + model.damping_matrix() @ grd
+        + model.quadratic_matrix(gr) @ grd**2
+        + model.gravity_vector(gr)
+    )
     e, ed = x[:2] - gr, x[2:] - grd
     phi = np.array(gains.lam) * e + ed
     v = np.array([p / abs(p) if abs(p) >= sa else p / sa for p, sa in zip(phi, gains.s_a)])
@@ -74,14 +78,17 @@ def test_default_gains_are_printed_values():
 
 
 # --------------------------------------------------------------------- the control law
-@pytest.mark.parametrize("r, x", [
-    # inside the boundary layer, unsaturated: phi = (0.2, -0.4)
-    ((60.0, 300.0, 2.0, -30.0, 0.5, -4.0), (60.01, 299.98, 2.05, -29.9)),
-    # outside the boundary layer on joint 1 (phi_1 = 30), inside on joint 2
-    ((50.0, 270.0, 0.0, 40.0, 0.0, 0.0), (50.0, 270.0, 30.0, 40.5)),
-    # off centre, mixed
-    ((250.0, 70.0, -10.0, 10.0, 3.0, -3.0), (250.1, 69.95, -12.0, 11.0)),
-])
+@pytest.mark.parametrize(
+    "r, x",
+    [
+        # inside the boundary layer, unsaturated: phi = (0.2, -0.4)
+        ((60.0, 300.0, 2.0, -30.0, 0.5, -4.0), (60.01, 299.98, 2.05, -29.9)),
+        # outside the boundary layer on joint 1 (phi_1 = 30), inside on joint 2
+        ((50.0, 270.0, 0.0, 40.0, 0.0, 0.0), (50.0, 270.0, 30.0, 40.5)),
+        # off centre, mixed
+        ((250.0, 70.0, -10.0, 10.0, 3.0, -3.0), (250.1, 69.95, -12.0, 11.0)),
+    ],
+)
 def test_discrete_update_matches_hand_computation(r, x):
     gains = SlidingModeGains(voltage_limit_V=math.inf)
     u, phi = one_update(SlidingModeController(gains=gains), r, x)
@@ -109,8 +116,7 @@ def test_output_is_saturated():
     u, phi = one_update(c, r, (52.0, 265.0, 0.0, 0.0))  # phi = (30, -125): U far beyond 12 V
     assert_allclose(u, [-12.0, 12.0], atol=0)
     assert_allclose(phi, [30.0, -125.0], atol=1e-12)
-    u_big, _ = hand_control(r, (52.0, 265.0, 0.0, 0.0),
-                            SlidingModeGains(voltage_limit_V=math.inf))
+    u_big, _ = hand_control(r, (52.0, 265.0, 0.0, 0.0), SlidingModeGains(voltage_limit_V=math.inf))
     assert abs(u_big[0]) > 12 and abs(u_big[1]) > 12
 
 
@@ -196,8 +202,12 @@ def test_plant_derivatives_are_eq3_with_saturation():
     g, gd = x[:2], x[2:]
     for u_in, u_eff in (((3.0, -4.0), (3.0, -4.0)), ((100.0, -30.0), (12.0, -12.0))):
         p.get_motor_voltage_input_port().FixValue(ctx, np.array(u_in))
-        rhs = (np.array(u_eff) - MODEL.damping_matrix() @ gd
-               - MODEL.quadratic_matrix(g) @ gd ** 2 - MODEL.gravity_vector(g))
+        rhs = (
+            np.array(u_eff)
+            - MODEL.damping_matrix() @ gd
+            - MODEL.quadratic_matrix(g) @ gd**2
+            - MODEL.gravity_vector(g)
+        )
         expected = np.concatenate([gd, np.linalg.solve(MODEL.inertia_matrix(g), rhs)])
         assert_allclose(p.EvalTimeDerivatives(ctx).CopyToVector(), expected, rtol=1e-12)
 
@@ -228,12 +238,21 @@ def tracking_run():
     """Trunk 270 + 50 sin(t) motor rad, ankle held at 50; plant = the printed model with the
     chosen 12 V amplifier limit; one period of the sinusoid."""
     gains = SlidingModeGains()
-    study = build_inner_loop_study(gains=gains, amplitude_rad=(0.0, 50.0),
-                                   frequency_rad_per_s=(1.0, 1.0))
+    study = build_inner_loop_study(
+        gains=gains, amplitude_rad=(0.0, 50.0), frequency_rad_per_s=(1.0, 1.0)
+    )
     sim = study.simulate(2 * math.pi)
     logs = study.logs(sim)
-    return gains, logs, tracking_metrics(logs, t_start_s=1.0, boundary_layer_rad_per_s=gains.s_a,
-                                         voltage_limit_V=gains.voltage_limit_V)
+    return (
+        gains,
+        logs,
+        tracking_metrics(
+            logs,
+            t_start_s=1.0,
+            boundary_layer_rad_per_s=gains.s_a,
+            voltage_limit_V=gains.voltage_limit_V,
+        ),
+    )
 
 
 def test_tracks_trunk_sinusoid(tracking_run):
@@ -264,17 +283,20 @@ def test_sliding_variables_band(tracking_run):
 
 
 # --------------------------------------------------------------------- bad arguments
-@pytest.mark.parametrize("field, value", [
-    ("sample_period_s", 0.0),
-    ("sample_period_s", float("inf")),
-    ("k_l", (37.5, -1.0)),
-    ("k_s", (10.0,)),
-    ("e_rk", (0.22, float("nan"))),
-    ("s_a", (0.0, 20.0)),
-    ("lam", (15.0, 25.0, 1.0)),
-    ("voltage_limit_V", 0.0),
-    ("voltage_limit_V", float("nan")),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("sample_period_s", 0.0),
+        ("sample_period_s", float("inf")),
+        ("k_l", (37.5, -1.0)),
+        ("k_s", (10.0,)),
+        ("e_rk", (0.22, float("nan"))),
+        ("s_a", (0.0, 20.0)),
+        ("lam", (15.0, 25.0, 1.0)),
+        ("voltage_limit_V", 0.0),
+        ("voltage_limit_V", float("nan")),
+    ],
+)
 def test_bad_gains_name_the_field(field, value):
     with pytest.raises(ValueError, match=f"SlidingModeGains.{field}"):
         SlidingModeGains(**{field: value})

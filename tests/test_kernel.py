@@ -35,13 +35,15 @@ EXACT_WINDOW_S = DISTURBANCE_S + 0.03
 
 
 def _e1(**kw):
-    return CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, DISTURBANCE_S, 10.0)],
-                         log_period_s=SAMPLE_S, **kw)
+    return CascadeConfig(
+        foot_loads=[FootLoad(1.0, 0.09, DISTURBANCE_S, 10.0)], log_period_s=SAMPLE_S, **kw
+    )
 
 
 def _e3(**kw):
-    return CascadeConfig(platform_profiles=[PlatformSinusoid(0.114, 0.5, DISTURBANCE_S)],
-                         log_period_s=SAMPLE_S, **kw)
+    return CascadeConfig(
+        platform_profiles=[PlatformSinusoid(0.114, 0.5, DISTURBANCE_S)], log_period_s=SAMPLE_S, **kw
+    )
 
 
 @pytest.fixture(scope="module")
@@ -61,10 +63,18 @@ def _exact_until_amplified(k, d):
     np.testing.assert_allclose(k.t, d.t, rtol=0, atol=1e-12)
     early = k.t < EXACT_WINDOW_S
     assert np.ptp(d["true_zmp"][0][early]) > 1e-4  # the window holds the disturbance
-    for name in ("state", "zmp", "true_zmp", "motor_voltage_V", "sliding_variables",
-                 "trunk_motor_reference", "load_cell_forces"):
-        np.testing.assert_allclose(k[name][:, early], d[name][:, early], rtol=1e-9, atol=1e-9,
-                                   err_msg=name)
+    for name in (
+        "state",
+        "zmp",
+        "true_zmp",
+        "motor_voltage_V",
+        "sliding_variables",
+        "trunk_motor_reference",
+        "load_cell_forces",
+    ):
+        np.testing.assert_allclose(
+            k[name][:, early], d[name][:, early], rtol=1e-9, atol=1e-9, err_msg=name
+        )
     np.testing.assert_array_equal(k["active_regulator"], d["active_regulator"])
 
 
@@ -94,8 +104,9 @@ def test_e3_platform_sinusoid_equals_drake_diagram(e3_runs):
     window = (DISTURBANCE_S + 2.0, DISTURBANCE_S + 4.0)
     m = (k.t >= window[0]) & (k.t <= window[1])
     mk, md = (np.mean(np.abs(z[m])) for z in (k.zmp, d["zmp"][0]))
-    sk, sd = (stability_margin(k.t, z, t_start=window[0], t_end=window[1])
-              for z in (k.zmp, d["zmp"][0]))
+    sk, sd = (
+        stability_margin(k.t, z, t_start=window[0], t_end=window[1]) for z in (k.zmp, d["zmp"][0])
+    )
     print(f"mean |zmp| kernel {mk:.5f}, Drake {md:.5f}; max {sk:.5f}, {sd:.5f}")
     assert md > 0.01 and abs(mk - md) <= 0.01 * md
     assert abs(sk - sd) <= 0.01 * sd
@@ -103,8 +114,9 @@ def test_e3_platform_sinusoid_equals_drake_diagram(e3_runs):
 
 SHORT_CASES = {
     "e2_platform_step": dict(platform_profiles=[PlatformStep(0.02, DISTURBANCE_S, 0.2)]),
-    "e5_ankle_sinusoid": dict(ankle_amplitude_rad=20.0, ankle_frequency_hz=2.0,
-                              ankle_start_time_s=DISTURBANCE_S),
+    "e5_ankle_sinusoid": dict(
+        ankle_amplitude_rad=20.0, ankle_frequency_hz=2.0, ankle_start_time_s=DISTURBANCE_S
+    ),
     "open_loop": dict(closed_loop=False, foot_loads=[FootLoad(1.0, -0.08, DISTURBANCE_S)]),
     "end_region": dict(initial_trunk_motor_rad=445.0, foot_loads=[FootLoad(1.0, 0.09, 0.05)]),
 }
@@ -124,10 +136,16 @@ def test_short_runs_equal_drake_diagram(name):
 
 
 def test_sources_equal_the_disturbance_systems():
-    profiles = [PlatformStep(0.05, 0.3, 0.2), PlatformSinusoid(0.1, 1.5, 0.5),
-                PlatformStep(-0.02, 0.9, 0.05)]
-    loads = [FootLoad(1.0, 0.09, 0.2, 0.6), FootLoad(0.5, -0.08, 0.4, 1.1),
-             FootLoad(2.0, 0.01, 0.7)]
+    profiles = [
+        PlatformStep(0.05, 0.3, 0.2),
+        PlatformSinusoid(0.1, 1.5, 0.5),
+        PlatformStep(-0.02, 0.9, 0.05),
+    ]
+    loads = [
+        FootLoad(1.0, 0.09, 0.2, 0.6),
+        FootLoad(0.5, -0.08, 0.4, 1.1),
+        FootLoad(2.0, 0.01, 0.7),
+    ]
     ankle = AnkleReferenceSource(50.0, 30.0, 1.3, 0.25)
     systems = [PlatformMotionSource(profiles), FootLoadSource(loads), ankle]
     contexts = [s.CreateDefaultContext() for s in systems]
@@ -137,15 +155,19 @@ def test_sources_equal_the_disturbance_systems():
         for c in contexts:
             c.SetTime(float(t))
         want = [tuple(s.get_output_port().Eval(c)) for s, c in zip(systems, contexts)]
-        got = [kernel._platform_motion(table, t), kernel._foot_loads(load_table, t),
-               kernel._ankle_reference((50.0, 30.0, 1.3, 0.25), t)]
+        got = [
+            kernel._platform_motion(table, t),
+            kernel._foot_loads(load_table, t),
+            kernel._ankle_reference((50.0, 30.0, 1.3, 0.25), t),
+        ]
         assert got == want
 
 
 def test_tipping_stops_the_run_like_the_drake_monitor():
     # A 0.05 rad platform step in 20 ms: its acceleration throws the true ZMP past the toe.
-    config = CascadeConfig(platform_profiles=[PlatformStep(0.05, DISTURBANCE_S, 0.02)],
-                           log_period_s=SAMPLE_S)
+    config = CascadeConfig(
+        platform_profiles=[PlatformStep(0.05, DISTURBANCE_S, 0.02)], log_period_s=SAMPLE_S
+    )
     k = kernel.simulate_kernel(config, 0.5)
     d = build_cascade_diagram(config).simulate(0.5)
     assert k.outcome.tipped and d.outcome.tipped
@@ -163,9 +185,35 @@ def test_non_finite_state_stops_the_run():
     args["X0"][3] = math.nan
     log = np.empty((10, 22))
     rows, status, stop, cause, signal = kernel._run(
-        *(args[k] for k in ("P", "S", "G", "E", "O", "N", "M", "Dv", "n_reg", "loop",
-                            "profiles", "loads", "ankle", "X0", "trunk0", "active0")),
-        5, 1, args["noise_std"], args["seed"], args["tipping"], args["guard"], log)
+        *(
+            args[k]
+            for k in (
+                "P",
+                "S",
+                "G",
+                "E",
+                "O",
+                "N",
+                "M",
+                "Dv",
+                "n_reg",
+                "loop",
+                "profiles",
+                "loads",
+                "ankle",
+                "X0",
+                "trunk0",
+                "active0",
+            )
+        ),
+        5,
+        1,
+        args["noise_std"],
+        args["seed"],
+        args["tipping"],
+        args["guard"],
+        log,
+    )
     outcome = kernel._outcome(status, stop * SAMPLE_S, cause, signal)
     assert rows == 1 and outcome.status == "numerical_failure"
     assert outcome.signal == "biped_plant.state" and outcome.time_s == 0.0

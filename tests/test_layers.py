@@ -11,8 +11,20 @@ import pytest
 PACKAGE_ROOT = Path(__file__).resolve().parents[1] / "biped_zmp"
 
 #: The layers, lowest first. A module may import its own layer and the layers before it.
-LAYERS = ("util", "paper", "model", "control", "design", "simulation", "sysid",
-          "experiments", "report", "pipeline", "bench", "cli")
+LAYERS = (
+    "util",
+    "paper",
+    "model",
+    "control",
+    "design",
+    "simulation",
+    "sysid",
+    "experiments",
+    "report",
+    "pipeline",
+    "bench",
+    "cli",
+)
 
 
 def _module_name(path: Path) -> str:
@@ -34,7 +46,7 @@ def _imported(path: Path, module: str, known: set) -> list[tuple[str, int]]:
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")
-                base = base[:len(base) - node.level + 1]
+                base = base[: len(base) - node.level + 1]
                 target = ".".join(base + ([node.module] if node.module else []))
             else:
                 target = node.module or ""
@@ -56,10 +68,13 @@ def _graph() -> dict:
 
 
 def test_every_subpackage_is_a_declared_layer():
-    subpackages = {p.name for p in PACKAGE_ROOT.iterdir()
-                   if p.is_dir() and (p / "__init__.py").exists()}
+    subpackages = {
+        p.name for p in PACKAGE_ROOT.iterdir() if p.is_dir() and (p / "__init__.py").exists()
+    }
     assert subpackages == set(LAYERS)
-    stray = [p.name for p in PACKAGE_ROOT.glob("*.py") if p.name not in ("__init__.py", "__main__.py")]
+    stray = [
+        p.name for p in PACKAGE_ROOT.glob("*.py") if p.name not in ("__init__.py", "__main__.py")
+    ]
     assert not stray, f"modules outside any layer: {stray}"
 
 
@@ -86,7 +101,7 @@ def _cycles(graph: dict) -> list[str]:
         stack.append(node)
         for nxt in sorted(edges[node]):
             if state.get(nxt) == "open":
-                cycles.append(" -> ".join(stack[stack.index(nxt):] + [nxt]))
+                cycles.append(" -> ".join(stack[stack.index(nxt) :] + [nxt]))
             elif nxt not in state:
                 visit(nxt, stack)
         stack.pop()
@@ -115,7 +130,8 @@ def test_the_checker_reports_an_upward_import_inside_a_function(layer, tmp_path)
     path.write_text(f"def f():\n    from biped_zmp.{higher}.x import y\n")
     graph = {f"biped_zmp.{layer}.m": _imported(path, f"biped_zmp.{layer}.m", set())}
     assert _upward_imports(graph) == [
-        f"biped_zmp.{layer}.m:2 imports biped_zmp.{higher}.x ({higher} is above {layer})"]
+        f"biped_zmp.{layer}.m:2 imports biped_zmp.{higher}.x ({higher} is above {layer})"
+    ]
 
 
 def test_the_checker_reports_a_cycle_and_accepts_a_chain():
@@ -126,10 +142,20 @@ def test_the_checker_reports_a_cycle_and_accepts_a_chain():
 
 #: Imports that may stay inside functions: optional or heavy dependencies, loaded only by the
 #: code paths that need them.
-LAZY_IMPORTS_ALLOWED = ("matplotlib", "distributed", "graphviz", "multiprocessing",
-                        "concurrent.futures", "cProfile", "pstats", "resource",
-                        "pydrake.geometry", "pydrake.multibody", "pydrake.systems.rendering",
-                        "biped_zmp.simulation.cxx")
+LAZY_IMPORTS_ALLOWED = (
+    "matplotlib",
+    "distributed",
+    "graphviz",
+    "multiprocessing",
+    "concurrent.futures",
+    "cProfile",
+    "pstats",
+    "resource",
+    "pydrake.geometry",
+    "pydrake.multibody",
+    "pydrake.systems.rendering",
+    "biped_zmp.simulation.cxx",
+)
 
 
 def _allowed_lazy(module: str) -> bool:
@@ -151,16 +177,27 @@ def _function_level_imports(path: Path) -> list[tuple[str, int]]:
 
 
 def test_imports_are_at_the_top_of_each_file():
-    lazy = [f"{module}:{line} imports {target} inside a function"
-            for module, path in sorted(_modules().items())
-            for target, line in _function_level_imports(path) if not _allowed_lazy(target)]
+    lazy = [
+        f"{module}:{line} imports {target} inside a function"
+        for module, path in sorted(_modules().items())
+        for target, line in _function_level_imports(path)
+        if not _allowed_lazy(target)
+    ]
     assert not lazy, "\n".join(lazy)
 
 
 def test_every_module_declares_all():
-    missing = [m for m, p in sorted(_modules().items())
-               if p.name not in ("__init__.py", "__main__.py")
-               and "__all__" not in {t.id for n in ast.parse(p.read_text()).body
-                                     if isinstance(n, ast.Assign) for t in n.targets
-                                     if isinstance(t, ast.Name)}]
+    missing = [
+        m
+        for m, p in sorted(_modules().items())
+        if p.name not in ("__init__.py", "__main__.py")
+        and "__all__"
+        not in {
+            t.id
+            for n in ast.parse(p.read_text()).body
+            if isinstance(n, ast.Assign)
+            for t in n.targets
+            if isinstance(t, ast.Name)
+        }
+    ]
     assert not missing, f"modules without __all__: {missing}"

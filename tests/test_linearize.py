@@ -14,8 +14,8 @@ from biped_zmp.design import hinf
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import BipedPlant
 from biped_zmp.paper import equations as pm
-from biped_zmp.pipeline.frequency import calibration_metrics
 from biped_zmp.paper.equations import ERROR_SIGN as PAPER_ERROR_SIGN
+from biped_zmp.pipeline.frequency import calibration_metrics
 from biped_zmp.sysid.linearize import (
     MixedStateError,
     OperatingPoint,
@@ -63,8 +63,16 @@ def test_signal_names_and_sizes(centre):
     assert vm.input_labels == ["motor_voltage_V[0]", "motor_voltage_V[1]"]
     assert vm.output_labels[:2] == ["zmp", "true_zmp"]
     assert vm.nstates == 17
-    assert vm.state_labels[:8] == ["gamma1", "gamma2", "q1", "q2", "gamma1_dot", "gamma2_dot",
-                                   "q1_dot", "q2_dot"]
+    assert vm.state_labels[:8] == [
+        "gamma1",
+        "gamma2",
+        "q1",
+        "q2",
+        "gamma1_dot",
+        "gamma2_dot",
+        "q1_dot",
+        "q2_dot",
+    ]
     assert centre.servo_model.input_labels == ["ankle_motor_angle", "trunk_motor_angle"]
     assert centre.trunk_to_zmp.input_labels == ["trunk_motor_angle"]
     assert centre.trunk_to_zmp.output_labels == ["zmp"]
@@ -79,8 +87,11 @@ def _plant_smc_diagram():
     smc = b.AddSystem(SlidingModeController())
     b.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
     b.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
-    for port, n in ((plant.get_platform_motion_input_port(), 3),
-                    (plant.get_foot_loads_input_port(), 4), (smc.GetInputPort("motor_reference"), 6)):
+    for port, n in (
+        (plant.get_platform_motion_input_port(), 3),
+        (plant.get_foot_loads_input_port(), 4),
+        (smc.GetInputPort("motor_reference"), 6),
+    ):
         src = b.AddSystem(ConstantVectorSource(np.zeros(n)))
         b.Connect(src.get_output_port(), port)
     b.ExportOutput(plant.GetOutputPort("true_zmp"), "true_zmp")
@@ -109,8 +120,9 @@ def test_servo_elimination_is_exact(centre):
     for w in (0.3, 3.0, 26.0, 100.0):
         s = 1j * w
         resolvent = np.linalg.inv(s * np.eye(len(rest)) - A[np.ix_(rest, rest)])
-        direct = C[:, rest] @ resolvent @ (A[np.ix_(rest, ang)] + s * A[np.ix_(rest, rate)]) \
-            + C[:, ang]
+        direct = (
+            C[:, rest] @ resolvent @ (A[np.ix_(rest, ang)] + s * A[np.ix_(rest, rate)]) + C[:, ang]
+        )
         model = np.asarray(centre.servo_model(s)).reshape(1, 2)
         np.testing.assert_allclose(model, direct, rtol=1e-9)
 
@@ -122,7 +134,7 @@ def test_servo_model_matches_stiff_pd_servo(centre):
     vm = centre.voltage_model
     accel_per_volt = vm.B[4, 0]  # gamma1_ddot per volt (k_t / (R J_m))
     wn = 2e4
-    kp, kd = wn ** 2 / accel_per_volt, 2 * wn / accel_per_volt
+    kp, kd = wn**2 / accel_per_volt, 2 * wn / accel_per_volt
     C_ms = vm.C[2:6]  # motor_state outputs
     K = np.hstack([-kp * np.eye(2), -kd * np.eye(2)])
     Acl = vm.A + vm.B @ K @ C_ms
@@ -136,8 +148,12 @@ def test_true_zmp_has_no_proper_servo_model(centre):
     vm = centre.voltage_model
     idx = centre.open_loop.motor_state_indices
     with pytest.raises(ValueError, match="improper|gamma_dot"):
-        eliminate_motor_states(vm, [idx["gamma1"], idx["gamma2"]],
-                               [idx["gamma1_dot"], idx["gamma2_dot"]], outputs=["true_zmp"])
+        eliminate_motor_states(
+            vm,
+            [idx["gamma1"], idx["gamma2"]],
+            [idx["gamma1_dot"], idx["gamma2_dot"]],
+            outputs=["true_zmp"],
+        )
 
 
 def test_loop_functions_convention_matches_hinf(centre):

@@ -38,8 +38,9 @@ HEADER = "operating_point,amplitude,frequency_rad_s,magnitude,phase_deg"
 def _known_response(k: int) -> np.ndarray:
     """(c3 s^2 - c0)/D_eq9 (1 + 0.3 k s/(s + 20)): a known multiplicative perturbation."""
     s = 1j * OMEGA
-    return (np.polyval([C3, 0.0, -C0], s) / np.polyval(pm.G_P_DEN, s)
-            * (1 + 0.3 * k * s / (s + 20.0)))
+    return (
+        np.polyval([C3, 0.0, -C0], s) / np.polyval(pm.G_P_DEN, s) * (1 + 0.3 * k * s / (s + 20.0))
+    )
 
 
 def _write_known_csv(path) -> None:
@@ -47,12 +48,15 @@ def _write_known_csv(path) -> None:
     rows = []
     for amplitude, k in ((20, -1), (50, 0), (100, 1)):
         for w, g in zip(OMEGA, _known_response(k)):
-            rows.append(f"270,{amplitude},{float(w):.17g},{abs(g):.17g},"
-                        f"{math.degrees(np.angle(g)):.17g}")
+            rows.append(
+                f"270,{amplitude},{float(w):.17g},{abs(g):.17g},{math.degrees(np.angle(g)):.17g}"
+            )
     rng = np.random.default_rng(3)
     rows = [rows[i] for i in rng.permutation(len(rows))]
-    path.write_text("# a known plant, eq. 9 with +-30 % high-frequency perturbations\n"
-                    f"{HEADER}\n" + "\n".join(rows) + "\n")
+    path.write_text(
+        "# a known plant, eq. 9 with +-30 % high-frequency perturbations\n"
+        f"{HEADER}\n" + "\n".join(rows) + "\n"
+    )
 
 
 def _parser():
@@ -88,8 +92,7 @@ def linearized_families():
 @pytest.fixture(scope="module")
 def round_trip(linearized_families, tmp_path_factory):
     """Families through write_frd_csv/read_frd_csv, then designed: (read back, design)."""
-    path = write_frd_csv(tmp_path_factory.mktemp("rt") / "lin.csv",
-                         {270.0: linearized_families})
+    path = write_frd_csv(tmp_path_factory.mktemp("rt") / "lin.csv", {270.0: linearized_families})
     back = read_frd_csv(path)[270.0]
     return back, design_from_families(back, operating_point=270.0, source=str(path))
 
@@ -119,8 +122,7 @@ def test_known_plant_is_recovered(known_run):
     assert p["cover"]["bounds_all_points"] is True and p["cover"]["min_ratio_to_data"] >= 1.0
     assert p["cover"]["stable"] and p["cover"]["minimum_phase"] and p["cover"]["order"] == 4
     # the worst perturbation, |0.3 s/(s + 20)| at 30 rad/s, is what the cover must reach
-    assert p["cover"]["largest_deviation"] == pytest.approx(0.3 * 30 / math.hypot(20, 30),
-                                                            rel=0.1)
+    assert p["cover"]["largest_deviation"] == pytest.approx(0.3 * 30 / math.hypot(20, 30), rel=0.1)
     syn = p["synthesis"]
     assert syn["gamma"] == pytest.approx(1.01 * syn["gamma_optimal"], rel=1e-9)
     assert syn["reduced_stable"] and p["controller"]["order"] == 6
@@ -149,25 +151,33 @@ def test_schedule_and_summary_name_units(known_run):
 def test_round_trip_design_reproduces_nominal_fit(round_trip, linearized_families):
     back, design = round_trip
     for a in linearized_families:
-        assert_allclose(frd_response(back[a])[1], frd_response(linearized_families[a])[1],
-                        rtol=1e-12, atol=0)
+        assert_allclose(
+            frd_response(back[a])[1], frd_response(linearized_families[a])[1], rtol=1e-12, atol=0
+        )
     reference = fit_nominal_model(linearized_families)
     assert design.nominal.c3 == pytest.approx(reference.c3, rel=1e-12)
     assert design.nominal.c0 == pytest.approx(reference.c0, rel=1e-12)
     assert design.nominal.rigid_without_lag.c3_normalised == pytest.approx(
-        reference.rigid_without_lag.c3_normalised, rel=1e-12)
+        reference.rigid_without_lag.c3_normalised, rel=1e-12
+    )
     assert design.cover.covers()
     assert design.regulator.gamma_optimal > 0 and design.controller.nstates == 6
 
 
 def test_schedule_bounds_are_midpoints_and_outputs_replace_atomically(round_trip, tmp_path):
     _, design = round_trip
-    designs = {520.0: dataclasses.replace(design, operating_point=520.0),
-               270.0: design, 20.0: dataclasses.replace(design, operating_point=20.0)}
+    designs = {
+        520.0: dataclasses.replace(design, operating_point=520.0),
+        270.0: design,
+        20.0: dataclasses.replace(design, operating_point=20.0),
+    }
     regions = regulator_schedule(designs)["regions"]
     assert [r["operating_point_motor_rad"] for r in regions] == [20.0, 270.0, 520.0]
     assert [(r["lower_motor_rad"], r["upper_motor_rad"]) for r in regions] == [
-        (-math.inf, 145.0), (145.0, 395.0), (395.0, math.inf)]
+        (-math.inf, 145.0),
+        (145.0, 395.0),
+        (395.0, math.inf),
+    ]
     out = tmp_path / "out"
     out.mkdir()
     (out / "keep.txt").write_text("not ours")
@@ -192,25 +202,30 @@ def test_a_failing_step_writes_nothing(round_trip, tmp_path, monkeypatch):
 # ------------------------------------------------------------------------ config
 def test_config_yaml_accepts_yaml12_numbers(tmp_path):
     path = tmp_path / "design.yaml"
-    path.write_text("band_rad_s: [1e-1, 3e1]\ncover_order: auto\nsample_period_s: 5e-4\n"
-                    "weights:\n  steady_state_error: 5e-3\n  w_u_rolloff_rad_s: 2e2\n")
+    path.write_text(
+        "band_rad_s: [1e-1, 3e1]\ncover_order: auto\nsample_period_s: 5e-4\n"
+        "weights:\n  steady_state_error: 5e-3\n  w_u_rolloff_rad_s: 2e2\n"
+    )
     config = load_design_config(path)
     assert config.band_rad_s == (0.1, 30.0) and config.cover_order == "auto"
     assert config.sample_period_s == 5e-4
     assert config.weights == DesignWeights(steady_state_error=5e-3, w_u_rolloff_rad_s=200.0)
 
 
-@pytest.mark.parametrize("text, words", [
-    ("band_rad_s: [30, 0.1]\n", ["design.yaml", "DesignConfig.band_rad_s", "0 < low < high"]),
-    ("colour: red\n", ["design.yaml", "DesignConfig field = 'colour'", "band_rad_s"]),
-    ("weights: {w_u: -1}\n", ["design.yaml", "DesignWeights.w_u = -1"]),
-    ("weights: {wu: 1}\n", ["design.yaml", "DesignWeights field = 'wu'"]),
-    ("cover_order: 2.5\n", ["design.yaml", "DesignConfig.cover_order", "'auto'"]),
-    ("marginal: both\n", ["design.yaml", "DesignConfig.marginal"]),
-    ("sample_period_s: 0\n", ["design.yaml", "DesignConfig.sample_period_s"]),
-    ("- 1\n- 2\n", ["design.yaml", "the top level"]),
-    ("band_rad_s: [0.1\n", ["design.yaml", "not valid YAML"]),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("band_rad_s: [30, 0.1]\n", ["design.yaml", "DesignConfig.band_rad_s", "0 < low < high"]),
+        ("colour: red\n", ["design.yaml", "DesignConfig field = 'colour'", "band_rad_s"]),
+        ("weights: {w_u: -1}\n", ["design.yaml", "DesignWeights.w_u = -1"]),
+        ("weights: {wu: 1}\n", ["design.yaml", "DesignWeights field = 'wu'"]),
+        ("cover_order: 2.5\n", ["design.yaml", "DesignConfig.cover_order", "'auto'"]),
+        ("marginal: both\n", ["design.yaml", "DesignConfig.marginal"]),
+        ("sample_period_s: 0\n", ["design.yaml", "DesignConfig.sample_period_s"]),
+        ("- 1\n- 2\n", ["design.yaml", "the top level"]),
+        ("band_rad_s: [0.1\n", ["design.yaml", "not valid YAML"]),
+    ],
+)
 def test_bad_config_is_one_line(text, words, tmp_path):
     path = tmp_path / "design.yaml"
     path.write_text(text)
@@ -225,16 +240,18 @@ def test_bad_config_is_one_line(text, words, tmp_path):
 # ------------------------------------------------------------------------ bad input
 def _grid_families(n: int):
     w = np.logspace(-1, math.log10(30.0), n)
-    return {1.0: make_frd(np.polyval([C3, 0, -C0], 1j * w) / np.polyval(pm.G_P_DEN, 1j * w),
-                          w)}
+    return {1.0: make_frd(np.polyval([C3, 0, -C0], 1j * w) / np.polyval(pm.G_P_DEN, 1j * w), w)}
 
 
-@pytest.mark.parametrize("config, field, words", [
-    (DesignConfig(band_rad_s=(100.0, 200.0)), "band_rad_s", ["the band is outside the data"]),
-    (DesignConfig(band_rad_s=(20.0, 30.0)), "band_rad_s", ["at least 5", "it holds 1"]),
-    (DesignConfig(cover_order=8), "cover_order", ["[1, 5]"]),
-    (DesignConfig(nominal="general", denominator_order=7), "denominator_order", ["[2, 6]"]),
-])
+@pytest.mark.parametrize(
+    "config, field, words",
+    [
+        (DesignConfig(band_rad_s=(100.0, 200.0)), "band_rad_s", ["the band is outside the data"]),
+        (DesignConfig(band_rad_s=(20.0, 30.0)), "band_rad_s", ["at least 5", "it holds 1"]),
+        (DesignConfig(cover_order=8), "cover_order", ["[1, 5]"]),
+        (DesignConfig(nominal="general", denominator_order=7), "denominator_order", ["[2, 6]"]),
+    ],
+)
 def test_choices_impossible_for_the_data(config, field, words):
     with pytest.raises(ValueError) as info:
         check_config_against_data(config, _grid_families(6), where="m.csv: operating point 1: ")
@@ -253,8 +270,8 @@ def test_no_families_is_an_error():
 def _bad_csv(tmp_path, case):
     rows = [f"270,20,{float(w)!r},1e-4,170" for w in OMEGA]
     lines = {
-        "missing column": ["operating_point,amplitude,frequency_rad_s,magnitude"] + [
-            r.rsplit(",", 1)[0] for r in rows],
+        "missing column": ["operating_point,amplitude,frequency_rad_s,magnitude"]
+        + [r.rsplit(",", 1)[0] for r in rows],
         "extra column": [HEADER + ",x"] + [r + ",1" for r in rows],
         "non-numeric": [HEADER] + rows[:3] + ["270,20,9.5,high,0"],
         "nan": [HEADER] + rows[:3] + ["270,20,9.5,nan,0"],
@@ -270,10 +287,21 @@ def _bad_csv(tmp_path, case):
     return path
 
 
-@pytest.mark.parametrize("case", ["missing column", "extra column", "non-numeric", "nan", "inf",
-                                  "magnitude <= 0", "duplicated frequency",
-                                  "fewer than 5 points", "a single frequency",
-                                  "operating point with no data"])
+@pytest.mark.parametrize(
+    "case",
+    [
+        "missing column",
+        "extra column",
+        "non-numeric",
+        "nan",
+        "inf",
+        "magnitude <= 0",
+        "duplicated frequency",
+        "fewer than 5 points",
+        "a single frequency",
+        "operating point with no data",
+    ],
+)
 def test_command_bad_csv_exit_2_one_line_nothing_written(case, tmp_path, capsys):
     path = _bad_csv(tmp_path, case)
     out = tmp_path / "out"
@@ -285,12 +313,15 @@ def test_command_bad_csv_exit_2_one_line_nothing_written(case, tmp_path, capsys)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv"]
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--band", "100", "200"], ["band_rad_s", "outside the data"]),
-    (["--band", "1", "10"], ["band_rad_s", "it holds 3"]),
-    (["--cover-order", "12"], ["cover_order", "[1, 4]"]),
-    (["--operating-point", "300"], ["operating point = '300'", "270"]),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--band", "100", "200"], ["band_rad_s", "outside the data"]),
+        (["--band", "1", "10"], ["band_rad_s", "it holds 3"]),
+        (["--cover-order", "12"], ["cover_order", "[1, 4]"]),
+        (["--operating-point", "300"], ["operating point = '300'", "270"]),
+    ],
+)
 def test_command_bad_choice_for_the_data_exit_2(argv, words, tmp_path, capsys):
     rows = [f"270,20,{float(w)!r},1e-4,170" for w in np.logspace(-1, 1, 5)]
     path = tmp_path / "m.csv"
@@ -307,8 +338,16 @@ def test_command_bad_choice_for_the_data_exit_2(argv, words, tmp_path, capsys):
 def test_command_bad_config_exit_2(tmp_path, capsys):
     (tmp_path / "c.yaml").write_text("reduced_order: 0\n")
     _write_known_csv(tmp_path / "k.csv")
-    code = _run(["design", str(tmp_path / "k.csv"), "--config", str(tmp_path / "c.yaml"),
-                 "--out", str(tmp_path / "out")])
+    code = _run(
+        [
+            "design",
+            str(tmp_path / "k.csv"),
+            "--config",
+            str(tmp_path / "c.yaml"),
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "DesignConfig.reduced_order = 0" in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()

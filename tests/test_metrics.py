@@ -52,8 +52,7 @@ def test_stability_margin_rms_mean_amplitude_of_a_sinusoid():
     t = _grid(10.0)
     y = c + A * np.sin(2 * np.pi * f * t)
     assert M.stability_margin(t, y, 0.0, 2.0, 6.0) == pytest.approx(abs(c) + A, rel=1e-6)
-    assert M.rms(t, y, 0.0, 2.0, 6.0 - DT) == pytest.approx(math.sqrt(c ** 2 + A ** 2 / 2),
-                                                           rel=1e-4)
+    assert M.rms(t, y, 0.0, 2.0, 6.0 - DT) == pytest.approx(math.sqrt(c**2 + A**2 / 2), rel=1e-4)
     mean, amp = M.mean_and_amplitude(t, y, 2.0, 6.0 - DT)
     assert mean == pytest.approx(c, abs=1e-5)
     assert amp == pytest.approx(A, rel=1e-6)
@@ -83,7 +82,8 @@ def test_time_at_limits():
     t = _grid(3.0)
     y = np.clip(600.0 * t, None, 568.8)  # reaches the limit at 0.948 s
     assert M.time_at_limits(t, y, -93.3, 568.8, tol=1.0) == pytest.approx(
-        3.0 - (568.8 - 1.0) / 600.0, abs=2 * DT)
+        3.0 - (568.8 - 1.0) / 600.0, abs=2 * DT
+    )
 
 
 def test_sliding_band_exits_counts_runs_and_durations():
@@ -98,8 +98,12 @@ def test_sliding_band_exits_counts_runs_and_durations():
     assert out[0]["longest_exit_s"] == pytest.approx(0.1, abs=1.5 * DT)
     assert out[0]["fraction_outside"] == pytest.approx(0.15 / 2.0, abs=2e-3)
     assert out[0]["max_abs_phi"] == 30.0
-    assert out[1] == {"fraction_outside": 0.0, "exits": 0, "longest_exit_s": 0.0,
-                      "max_abs_phi": 10.0}
+    assert out[1] == {
+        "fraction_outside": 0.0,
+        "exits": 0,
+        "longest_exit_s": 0.0,
+        "max_abs_phi": 10.0,
+    }
     # A window that starts after the first excursion sees one.
     assert M.sliding_band_exits(t, phi, (20.0, 20.0), t_start=1.0)[0]["exits"] == 1
     with pytest.raises(ValueError):

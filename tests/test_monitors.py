@@ -12,15 +12,22 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from biped_zmp.model.disturbances import PlatformStep
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.simulation.monitors import (GuardedSignal, NumericalGuard, RunOutcome,
-                                           TippingMonitor, TippingParams,
-                                           configure_witness_isolation, initialize_and_advance)
+from biped_zmp.simulation.monitors import (
+    GuardedSignal,
+    NumericalGuard,
+    RunOutcome,
+    TippingMonitor,
+    TippingParams,
+    configure_witness_isolation,
+    initialize_and_advance,
+)
 
 
 def _ramp_cells(rear_end, front_end, t_end=4.0):
     """Cell loads going linearly from (150, 150) N at t = 0 to the given values at t_end."""
     return PiecewisePolynomial.FirstOrderHold(
-        [0.0, t_end], np.array([[150.0, rear_end], [150.0, front_end]]))
+        [0.0, t_end], np.array([[150.0, rear_end], [150.0, front_end]])
+    )
 
 
 def _run_monitor(traj, params=None, accuracy=1e-4, t_end=4.0):
@@ -37,11 +44,14 @@ def _run_monitor(traj, params=None, accuracy=1e-4, t_end=4.0):
 
 
 # Default foot: cells at the edges (+-0.10 m), so zmp = (front - rear) / (front + rear).
-@pytest.mark.parametrize("rear_end, front_end, cause, t_cross", [
-    (-150.0, 450.0, "toe_edge", 2.0),  # zmp = 0.5 t
-    (450.0, -150.0, "heel_edge", 2.0),  # zmp = -0.5 t
-    (-50.0, -50.0, "lift_off", 2.95),  # total 300 - 100 t reaches 5 N at 2.95 s
-])
+@pytest.mark.parametrize(
+    "rear_end, front_end, cause, t_cross",
+    [
+        (-150.0, 450.0, "toe_edge", 2.0),  # zmp = 0.5 t
+        (450.0, -150.0, "heel_edge", 2.0),  # zmp = -0.5 t
+        (-50.0, -50.0, "lift_off", 2.95),  # total 300 - 100 t reaches 5 N at 2.95 s
+    ],
+)
 def test_witness_stops_at_the_crossing(rear_end, front_end, cause, t_cross):
     outcome, sim = _run_monitor(_ramp_cells(rear_end, front_end))
     assert outcome.status == "tipped" and outcome.tipped
@@ -73,8 +83,7 @@ class _BadAfter(LeafSystem):
     def __init__(self, t_bad):
         super().__init__()
         self._t_bad = t_bad
-        self.DeclareVectorOutputPort("y", 1, self._calc,
-                                     prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort("y", 1, self._calc, prerequisites_of_calc={self.time_ticket()})
 
     def _calc(self, context, output):
         output.SetFromVector([1.0 if context.get_time() < self._t_bad else math.nan])
@@ -90,8 +99,10 @@ def test_guard_names_the_producer_and_the_time():
     # Continuous state, so that the integrator takes 0.01 s steps.
     integ = builder.AddSystem(Integrator(1))
     builder.Connect(gain.get_output_port(), integ.get_input_port())
-    signals = [GuardedSignal("gain.y", 1, ("bad_source.y",)),  # a victim, listed first
-               GuardedSignal("bad_source.y", 1)]
+    signals = [
+        GuardedSignal("gain.y", 1, ("bad_source.y",)),  # a victim, listed first
+        GuardedSignal("bad_source.y", 1),
+    ]
     guard = builder.AddSystem(NumericalGuard(signals))
     guard.set_name("numerical_guard")
     mux = builder.AddSystem(Multiplexer([1, 1]))
@@ -147,8 +158,9 @@ def test_cascade_completes_and_reports_it():
 
 
 def test_cascade_monitors_can_be_switched_off():
-    config = CascadeConfig(platform_profiles=[PlatformStep(0.2, 0.5, 0.2)], tipping=False,
-                           numerical_guard=False)
+    config = CascadeConfig(
+        platform_profiles=[PlatformStep(0.2, 0.5, 0.2)], tipping=False, numerical_guard=False
+    )
     cascade = build_cascade_diagram(config)
     assert cascade.monitors.tipping is None and cascade.monitors.guard is None
     log = cascade.simulate(0.7)

@@ -50,10 +50,12 @@ def _fix_inputs(plant, context, u=(0.0, 0.0), platform=(0.0, 0.0, 0.0), loads=(0
 def _frictionless():
     motor = MotorParams(back_emf_V_s_per_rad=0.0, viscous_friction_N_m_s_per_rad=0.0)
     return PrototypeParams(
-        ankle_motor=motor, trunk_motor=motor,
+        ankle_motor=motor,
+        trunk_motor=motor,
         ankle_compliance=JointComplianceParams(3900.0, 0.0),
         trunk_compliance=JointComplianceParams(12.4, 0.0),
-        end_stops=EndStopParams(damping_N_m_s_per_rad=0.0))
+        end_stops=EndStopParams(damping_N_m_s_per_rad=0.0),
+    )
 
 
 def test_energy_is_conserved_without_friction_and_input():
@@ -89,7 +91,9 @@ def test_standing_still_zmp_is_normalised_com_projection(gammas):
     xdot = plant.EvalTimeDerivatives(context).CopyToVector()
     assert_allclose(xdot, 0.0, atol=1e-9)  # really standing still
     foot = params.foot
-    expected = (centre_of_mass_forward_m(params, x) - foot.centre_position_m) / (0.5 * foot.length_m)
+    expected = (centre_of_mass_forward_m(params, x) - foot.centre_position_m) / (
+        0.5 * foot.length_m
+    )
     zmp = plant.GetOutputPort("true_zmp").Eval(context)[0]
     assert_allclose(zmp, expected, rtol=1e-10, atol=1e-12)
     cells = plant.GetOutputPort("load_cell_forces").Eval(context)
@@ -112,7 +116,9 @@ def test_mass_on_foot_gives_combined_centre_of_pressure(mass_kg, position_m):
     s_cop = (robot_mass * s_robot + mass_kg * position_m) / (robot_mass + mass_kg)
     cells = plant.GetOutputPort("load_cell_forces").Eval(context)
     foot = params.foot
-    measured = (cells[0] * foot.rear_cell_position_m + cells[1] * foot.front_cell_position_m) / cells.sum()
+    measured = (
+        cells[0] * foot.rear_cell_position_m + cells[1] * foot.front_cell_position_m
+    ) / cells.sum()
     assert_allclose(measured, s_cop, rtol=1e-10, atol=1e-12)
     assert_allclose(cells.sum(), (robot_mass + mass_kg) * g, rtol=1e-12)
 
@@ -127,7 +133,8 @@ def test_dynamic_reaction_equals_momentum_rate_under_platform_motion():
     times = np.linspace(0.0, 2.0, 401)
     tilt = 0.05 * np.sin(2 * np.pi * 1.5 * times)
     traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-        times, tilt.reshape(1, -1), np.zeros((1, 1)), np.zeros((1, 1)))
+        times, tilt.reshape(1, -1), np.zeros((1, 1)), np.zeros((1, 1))
+    )
     source = builder.AddSystem(TrajectorySource(traj, output_derivative_order=2))
     builder.Connect(source.get_output_port(), plant.get_platform_motion_input_port())
     u = builder.AddSystem(ConstantVectorSource(holding_voltage(params, plant.default_state())))
@@ -157,13 +164,17 @@ def test_dynamic_reaction_equals_momentum_rate_under_platform_motion():
         pts = [(ca * fx + sa * fz, -sa * fx + ca * fz)]
         ax_, az_ = sa * K.ankle_z, ca * K.ankle_z
         pts.append((ax_ + K.lc1 * math.sin(th1), az_ + K.lc1 * math.cos(th1)))
-        pts.append((ax_ + K.l1 * math.sin(th1) + K.lc2 * math.sin(th2),
-                    az_ + K.l1 * math.cos(th1) + K.lc2 * math.cos(th2)))
+        pts.append(
+            (
+                ax_ + K.l1 * math.sin(th1) + K.lc2 * math.sin(th2),
+                az_ + K.l1 * math.cos(th1) + K.lc2 * math.cos(th2),
+            )
+        )
         pts = np.array(pts)
         com.append(masses @ pts / masses.sum())
     com = np.array(com)
     dt = t[1] - t[0]
-    acc = (com[2:] - 2 * com[1:-1] + com[:-2]) / dt ** 2
+    acc = (com[2:] - 2 * com[1:-1] + com[:-2]) / dt**2
     total = masses.sum()
     force = total * (acc + np.array([0.0, params.gravity_m_per_s2]))  # F = m (a - g_vec)
     a_mid = alpha[1:-1]
@@ -179,9 +190,11 @@ def test_dynamic_reaction_equals_momentum_rate_under_platform_motion():
 
 def _linearization_check(system, context, rel_tol):
     lin = FirstOrderTaylorApproximation(
-        system, context,
+        system,
+        context,
         input_port_index=system.get_input_port(0).get_index(),
-        output_port_index=system.GetOutputPort(OUTPUT).get_index())
+        output_port_index=system.GetOutputPort(OUTPUT).get_index(),
+    )
     return lin
 
 
@@ -233,12 +246,18 @@ def test_linearize_plant_matches_central_differences():
     x = static_equilibrium_state(params, 50.0, 270.0)
     context.SetContinuousState(x)
     _fix_inputs(plant, context, u=holding_voltage(params, x))
-    lin = Linearize(plant, context,
-                    input_port_index=plant.get_motor_voltage_input_port().get_index(),
-                    output_port_index=plant.GetOutputPort("load_cell_forces").get_index())
+    lin = Linearize(
+        plant,
+        context,
+        input_port_index=plant.get_motor_voltage_input_port().get_index(),
+        output_port_index=plant.GetOutputPort("load_cell_forces").get_index(),
+    )
     A, B, C, D = _finite_difference_jacobians(
-        plant, context, plant.GetOutputPort("load_cell_forces"),
-        plant.get_motor_voltage_input_port())
+        plant,
+        context,
+        plant.GetOutputPort("load_cell_forces"),
+        plant.get_motor_voltage_input_port(),
+    )
     for exact, numeric in ((lin.A(), A), (lin.B(), B), (lin.C(), C), (lin.D(), D)):
         _assert_relative(exact, numeric, 1e-6)
 
@@ -249,14 +268,20 @@ def test_linearize_plant_plus_estimator_matches_central_differences():
     plant = builder.AddSystem(BipedPlant(params))
     x = static_equilibrium_state(params, 50.0, 270.0)
     weight = params.total_mass_kg * params.gravity_m_per_s2
-    estimator = builder.AddSystem(ForceSensorZmpEstimator(
-        ForceSensorParams(foot=params.foot), initial_cell_forces_N=(weight / 2, weight / 2)))
-    builder.Connect(plant.GetOutputPort("load_cell_forces"),
-                    estimator.get_load_cell_forces_input_port())
+    estimator = builder.AddSystem(
+        ForceSensorZmpEstimator(
+            ForceSensorParams(foot=params.foot), initial_cell_forces_N=(weight / 2, weight / 2)
+        )
+    )
+    builder.Connect(
+        plant.GetOutputPort("load_cell_forces"), estimator.get_load_cell_forces_input_port()
+    )
     builder.ExportInput(plant.get_motor_voltage_input_port(), "motor_voltage_V")
-    for port, value in ((plant.get_platform_motion_input_port(), np.zeros(3)),
-                        (plant.get_foot_loads_input_port(), np.zeros(4)),
-                        (estimator.get_force_noise_input_port(), np.zeros(2))):
+    for port, value in (
+        (plant.get_platform_motion_input_port(), np.zeros(3)),
+        (plant.get_foot_loads_input_port(), np.zeros(4)),
+        (estimator.get_force_noise_input_port(), np.zeros(2)),
+    ):
         src = builder.AddSystem(ConstantVectorSource(value))
         builder.Connect(src.get_output_port(), port)
     builder.ExportOutput(estimator.GetOutputPort("zmp"), "zmp")
@@ -264,17 +289,21 @@ def test_linearize_plant_plus_estimator_matches_central_differences():
     context = diagram.CreateDefaultContext()
     plant.GetMyContextFromRoot(context).SetContinuousState(x)
     diagram.get_input_port(0).FixValue(context, holding_voltage(params, x))
-    lin = Linearize(diagram, context, input_port_index=diagram.get_input_port(0).get_index(),
-                    output_port_index=diagram.get_output_port(0).get_index())
-    A, B, C, D = _finite_difference_jacobians(diagram, context, diagram.get_output_port(0),
-                                              diagram.get_input_port(0))
+    lin = Linearize(
+        diagram,
+        context,
+        input_port_index=diagram.get_input_port(0).get_index(),
+        output_port_index=diagram.get_output_port(0).get_index(),
+    )
+    A, B, C, D = _finite_difference_jacobians(
+        diagram, context, diagram.get_output_port(0), diagram.get_input_port(0)
+    )
     for exact, numeric in ((lin.A(), A), (lin.B(), B), (lin.C(), C), (lin.D(), D)):
         _assert_relative(exact, numeric, 1e-6)
 
 
 def test_scalar_conversion_keeps_parameters():
-    params = dataclasses.replace(PrototypeParams(),
-                                 trunk=LinkParams(1.2, 0.25, 0.05, 0.003))
+    params = dataclasses.replace(PrototypeParams(), trunk=LinkParams(1.2, 0.25, 0.05, 0.003))
     plant = BipedPlant(params)
     ad = plant.ToAutoDiffXd()
     assert ad.params == params
@@ -282,21 +311,24 @@ def test_scalar_conversion_keeps_parameters():
     assert isinstance(plant, BipedPlant_[float])
 
 
-@pytest.mark.parametrize("make, field", [
-    (lambda: LinkParams(0.0, 0.3, 0.1, 0.01), "mass_kg"),
-    (lambda: LinkParams(-1.0, 0.3, 0.1, 0.01), "mass_kg"),
-    (lambda: LinkParams(1.0, 0.0, 0.1, 0.01), "length_m"),
-    (lambda: LinkParams(1.0, 0.3, 0.1, -0.01), "inertia_about_com_kg_m2"),
-    (lambda: MotorParams(rotor_inertia_kg_m2=0.0), "rotor_inertia_kg_m2"),
-    (lambda: MotorParams(voltage_limit_V=-1.0), "voltage_limit_V"),
-    (lambda: MotorParams(back_emf_V_s_per_rad=-0.1), "back_emf_V_s_per_rad"),
-    (lambda: FootParams(front_edge_position_m=-0.2), "front_edge_position_m"),
-    (lambda: FootParams(front_cell_position_m=0.15), "front_cell_position_m"),
-    (lambda: FootParams(rear_cell_position_m=0.0, front_cell_position_m=0.02), "span the foot"),
-    (lambda: FootParams(mass_kg=0.0), "mass_kg"),
-    (lambda: JointComplianceParams(0.0, 0.1), "stiffness_N_m_per_rad"),
-    (lambda: EndStopParams(crank_limit_fraction=1.0), "crank_limit_fraction"),
-])
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: LinkParams(0.0, 0.3, 0.1, 0.01), "mass_kg"),
+        (lambda: LinkParams(-1.0, 0.3, 0.1, 0.01), "mass_kg"),
+        (lambda: LinkParams(1.0, 0.0, 0.1, 0.01), "length_m"),
+        (lambda: LinkParams(1.0, 0.3, 0.1, -0.01), "inertia_about_com_kg_m2"),
+        (lambda: MotorParams(rotor_inertia_kg_m2=0.0), "rotor_inertia_kg_m2"),
+        (lambda: MotorParams(voltage_limit_V=-1.0), "voltage_limit_V"),
+        (lambda: MotorParams(back_emf_V_s_per_rad=-0.1), "back_emf_V_s_per_rad"),
+        (lambda: FootParams(front_edge_position_m=-0.2), "front_edge_position_m"),
+        (lambda: FootParams(front_cell_position_m=0.15), "front_cell_position_m"),
+        (lambda: FootParams(rear_cell_position_m=0.0, front_cell_position_m=0.02), "span the foot"),
+        (lambda: FootParams(mass_kg=0.0), "mass_kg"),
+        (lambda: JointComplianceParams(0.0, 0.1), "stiffness_N_m_per_rad"),
+        (lambda: EndStopParams(crank_limit_fraction=1.0), "crank_limit_fraction"),
+    ],
+)
 def test_bad_parameters_name_the_field(make, field):
     with pytest.raises(ValueError, match=field) as info:
         make()
@@ -308,8 +340,7 @@ def test_motor_angle_outside_travel_is_rejected():
         static_equilibrium_state(PrototypeParams(), 5000.0, 270.0)
 
 
-@pytest.mark.parametrize("gamma", [(50.0, 270.0), (150.0, 370.0), (-100.0, 100.0),
-                                   (250.0, 500.0)])
+@pytest.mark.parametrize("gamma", [(50.0, 270.0), (150.0, 370.0), (-100.0, 100.0), (250.0, 500.0)])
 def test_reflected_true_dynamics_against_the_printed_estimate(gamma):
     """How the true prototype relates to the controller's estimate (sec. 8), with the
     tolerances the README documents.  The estimate's numbers are the paper's; the true
@@ -349,6 +380,10 @@ def test_eq9_dc_gain_and_zero_from_the_rigid_prototype():
     dq_dgamma = 1.0 / 472.0  # trunk SMART at its centre: a_2 / 236 (tests/test_smart.py)
     dc = -m2lc2 * k2 / (k2 - m2lc2 * g) / (p.total_mass_kg * 0.5 * p.foot.length_m) * dq_dgamma
     assert_allclose(dc, G_P_NUM[-1] / G_P_DEN[-1], rtol=5e-3)
-    h_eff = (p.foot.ankle_height_m + p.leg.length_m + p.trunk.com_distance_m
-             + p.trunk.inertia_about_com_kg_m2 / m2lc2)
+    h_eff = (
+        p.foot.ankle_height_m
+        + p.leg.length_m
+        + p.trunk.com_distance_m
+        + p.trunk.inertia_about_com_kg_m2 / m2lc2
+    )
     assert_allclose(math.sqrt(g / h_eff), math.sqrt(-G_P_NUM[-1] / G_P_NUM[0]), rtol=5e-3)

@@ -34,7 +34,9 @@ def test_the_resting_point_is_an_equilibrium_and_the_filter_has_settled(trunk_of
     assert zmp == pytest.approx(true_zmp, abs=1e-9)
     assert systems.rest.trunk_motor_rad == trunk
     assert {systems.plant.get_name(), systems.estimator.get_name()} == {
-        "biped_plant", "force_sensor_zmp_estimator"}
+        "biped_plant",
+        "force_sensor_zmp_estimator",
+    }
 
 
 def test_without_load_cell_connection_the_estimator_input_is_left_open():

@@ -10,9 +10,15 @@ from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.reduced_order_zmp import eq2_zmp, trunk_eq2_coefficients
 from biped_zmp.paper import equations as paper
 from biped_zmp.sysid.linearize import OperatingPoint, linearize_prototype
-from biped_zmp.sysid.reduced_order import (central_difference, eq2_prediction, eq2_transfer_function,
-                                          eq2_uncertain_model, fit_trunk_eq2,
-                                          uncertainty_ratio, validity_band)
+from biped_zmp.sysid.reduced_order import (
+    central_difference,
+    eq2_prediction,
+    eq2_transfer_function,
+    eq2_uncertain_model,
+    fit_trunk_eq2,
+    uncertainty_ratio,
+    validity_band,
+)
 
 
 def _sweep(params, t):
@@ -29,14 +35,16 @@ def test_the_fit_recovers_eq2_from_its_own_output():
     gamma, speed = _sweep(params, t)
     acc = central_difference(t, speed)
     ankle = params.ankle_smart.motor_angle_centre_rad
-    zmp = np.array([eq2_zmp(params, (ankle, g), (0.0, s), (0.0, a))
-                    for g, s, a in zip(gamma, speed, acc)])
+    zmp = np.array(
+        [eq2_zmp(params, (ankle, g), (0.0, s), (0.0, a)) for g, s, a in zip(gamma, speed, acc)]
+    )
     fit = fit_trunk_eq2(t, gamma, speed, zmp)
     # +-11 motor rad about the centre, where alpha_i(gamma) are nearly constant.
     centre = trunk_eq2_coefficients(params)
     for name in ("alpha_1", "alpha_3"):
-        assert getattr(fit.coefficients, name) == pytest.approx(getattr(centre, name),
-                                                                rel=2e-3), name
+        assert getattr(fit.coefficients, name) == pytest.approx(getattr(centre, name), rel=2e-3), (
+            name
+        )
     assert fit.coefficients.zero_rad_s == pytest.approx(centre.zero_rad_s, rel=2e-3)
     assert fit.rms_residual < 0.02 * np.std(zmp)
     prediction = eq2_prediction(fit.coefficients, gamma, speed, acc)
@@ -45,15 +53,20 @@ def test_the_fit_recovers_eq2_from_its_own_output():
 
 def test_central_difference_is_exact_on_a_parabola():
     t = np.sort(np.random.default_rng(1).uniform(0, 1, 50))
-    np.testing.assert_allclose(central_difference(t, 3 * t ** 2)[1:-1], 6 * t[1:-1], rtol=1e-9)
+    np.testing.assert_allclose(central_difference(t, 3 * t**2)[1:-1], 6 * t[1:-1], rtol=1e-9)
 
 
-@pytest.mark.parametrize("call, field", [
-    (lambda t: fit_trunk_eq2(t, np.full_like(t, 270.0), np.zeros_like(t), np.zeros_like(t)),
-     "trunk_motor_rad"),
-    (lambda t: fit_trunk_eq2(t[::-1], t, t, t), "t = "),
-    (lambda t: fit_trunk_eq2(t, t, t, t, skip_s=-1.0), "skip_s"),
-])
+@pytest.mark.parametrize(
+    "call, field",
+    [
+        (
+            lambda t: fit_trunk_eq2(t, np.full_like(t, 270.0), np.zeros_like(t), np.zeros_like(t)),
+            "trunk_motor_rad",
+        ),
+        (lambda t: fit_trunk_eq2(t[::-1], t, t, t), "t = "),
+        (lambda t: fit_trunk_eq2(t, t, t, t, skip_s=-1.0), "skip_s"),
+    ],
+)
 def test_bad_runs_are_refused_with_the_field_named(call, field):
     with pytest.raises(ValueError, match=field):
         call(np.linspace(0, 1, 100))
@@ -67,8 +80,10 @@ OMEGA_RAD_S = np.logspace(-1, np.log10(30.0), 120)  # the band of eq. 10's cover
 @pytest.fixture(scope="module")
 def linearized():
     centre = PrototypeParams().trunk_smart.motor_angle_centre_rad
-    return {offset: linearize_prototype(OperatingPoint(trunk_motor_rad=centre + offset))
-            for offset in (0.0, 250.0)}
+    return {
+        offset: linearize_prototype(OperatingPoint(trunk_motor_rad=centre + offset))
+        for offset in (0.0, 250.0)
+    }
 
 
 @pytest.mark.parametrize("offset", [0.0, 250.0])
@@ -76,8 +91,9 @@ def test_the_full_prototype_is_inside_eq2_with_eq10s_uncertainty(linearized, off
     params = PrototypeParams()
     trunk = params.trunk_smart.motor_angle_centre_rad + offset
     nominal = eq2_transfer_function(trunk_eq2_coefficients(params, trunk))
-    ratio = uncertainty_ratio(linearized[offset].trunk_to_zmp, nominal,
-                              paper.uncertainty_weight_wg(), OMEGA_RAD_S)
+    ratio = uncertainty_ratio(
+        linearized[offset].trunk_to_zmp, nominal, paper.uncertainty_weight_wg(), OMEGA_RAD_S
+    )
     assert ratio.max() < 1.0
     # The largest excursion is the trunk's structural mode (about 26 rad/s), which eq. 2's
     # rigid links do not have.
@@ -100,10 +116,13 @@ def test_linearised_eq2_is_drakes_linearize_of_the_rigid_limit():
         params,
         ankle_compliance=dataclasses.replace(
             params.ankle_compliance,
-            stiffness_N_m_per_rad=1e3 * params.ankle_compliance.stiffness_N_m_per_rad),
+            stiffness_N_m_per_rad=1e3 * params.ankle_compliance.stiffness_N_m_per_rad,
+        ),
         trunk_compliance=dataclasses.replace(
             params.trunk_compliance,
-            stiffness_N_m_per_rad=1e3 * params.trunk_compliance.stiffness_N_m_per_rad))
+            stiffness_N_m_per_rad=1e3 * params.trunk_compliance.stiffness_N_m_per_rad,
+        ),
+    )
     omega = np.logspace(-1, 1, 30)
     rigid = linearize_prototype(params=stiff).trunk_to_zmp
     nominal = eq2_transfer_function(trunk_eq2_coefficients(params))
@@ -120,7 +139,7 @@ def test_the_uncertain_model_closes_to_the_set_eq10_describes():
     response = np.asarray(ct.frequency_response(uncertain, w).complex)
     p = np.asarray(ct.frequency_response(nominal, w).complex).reshape(-1)
     wg = np.asarray(ct.frequency_response(paper.uncertainty_weight_wg(), w).complex).reshape(-1)
-    np.testing.assert_allclose(response[0, 0], p, rtol=1e-9)   # u -> zmp
-    np.testing.assert_allclose(response[0, 1], p, rtol=1e-9)   # w -> zmp
+    np.testing.assert_allclose(response[0, 0], p, rtol=1e-9)  # u -> zmp
+    np.testing.assert_allclose(response[0, 1], p, rtol=1e-9)  # w -> zmp
     np.testing.assert_allclose(response[1, 0], wg, rtol=1e-9)  # u -> z
     np.testing.assert_allclose(np.abs(response[1, 1]), 0.0, atol=1e-12)

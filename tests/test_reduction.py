@@ -27,51 +27,82 @@ from biped_zmp.design.reduction import StochasticTruncationResult, stochastic_ba
 # SLICOT/SLICOT-Reference examples/AB09HD.dat: N=7, M=2, P=3, ALPHA=0.0, BETA=1.0,
 # TOL1=0.1, TOL2=0.0, DICO='C', JOB='F' (balancing-free square root), EQUIL='N',
 # ORDSEL='A' (order chosen as the number of HSVs > TOL1 = 0.1 -> NR = 5).
-AB09HD_A = np.array([
-    [-0.04165, 0.0000, 4.9200, -4.9200, 0.0000, 0.0000, 0.0000],
-    [-5.2100, -12.500, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000],
-    [0.0000, 3.3300, -3.3300, 0.0000, 0.0000, 0.0000, 0.0000],
-    [0.5450, 0.0000, 0.0000, 0.0000, -0.5450, 0.0000, 0.0000],
-    [0.0000, 0.0000, 0.0000, 4.9200, -0.04165, 0.0000, 4.9200],
-    [0.0000, 0.0000, 0.0000, 0.0000, -5.2100, -12.500, 0.0000],
-    [0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 3.3300, -3.3300],
-])
-AB09HD_B = np.array([
-    [0.0, 0.0], [12.5, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 12.5], [0.0, 0.0],
-])
-AB09HD_C = np.array([
-    [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
-])
+AB09HD_A = np.array(
+    [
+        [-0.04165, 0.0000, 4.9200, -4.9200, 0.0000, 0.0000, 0.0000],
+        [-5.2100, -12.500, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000],
+        [0.0000, 3.3300, -3.3300, 0.0000, 0.0000, 0.0000, 0.0000],
+        [0.5450, 0.0000, 0.0000, 0.0000, -0.5450, 0.0000, 0.0000],
+        [0.0000, 0.0000, 0.0000, 4.9200, -0.04165, 0.0000, 4.9200],
+        [0.0000, 0.0000, 0.0000, 0.0000, -5.2100, -12.500, 0.0000],
+        [0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 3.3300, -3.3300],
+    ]
+)
+AB09HD_B = np.array(
+    [
+        [0.0, 0.0],
+        [12.5, 0.0],
+        [0.0, 0.0],
+        [0.0, 0.0],
+        [0.0, 0.0],
+        [0.0, 12.5],
+        [0.0, 0.0],
+    ]
+)
+AB09HD_C = np.array(
+    [
+        [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0],
+    ]
+)
 AB09HD_D = np.zeros((3, 2))
 AB09HD_ALPHA = 0.0
 AB09HD_BETA = 1.0
 AB09HD_NR = 5
 # SLICOT/SLICOT-Reference doc/AB09HD.html, "Program Results".
 AB09HD_HSV = np.array([0.8803, 0.8506, 0.8038, 0.4494, 0.3973, 0.0214, 0.0209])
-AB09HD_AR = np.array([
-    [1.2729, 0.0000, 6.5947, 0.0000, -3.4229],
-    [0.0000, 0.8169, 0.0000, 2.4821, 0.0000],
-    [-2.9889, 0.0000, -2.9028, 0.0000, -0.3692],
-    [0.0000, -3.3921, 0.0000, -3.1126, 0.0000],
-    [-1.4767, 0.0000, -2.0339, 0.0000, -0.6107],
-])
-AB09HD_BR = np.array([
-    [0.1331, -0.1331], [-0.0862, -0.0862], [-2.6777, 2.6777], [-3.5767, -3.5767], [-2.3033, 2.3033],
-])
-AB09HD_CR = np.array([
-    [-0.6907, -0.6882, 0.0779, 0.0958, -0.0038],
-    [0.0676, 0.0000, 0.6532, 0.0000, -0.7522],
-    [0.6907, -0.6882, -0.0779, 0.0958, 0.0038],
-])
+AB09HD_AR = np.array(
+    [
+        [1.2729, 0.0000, 6.5947, 0.0000, -3.4229],
+        [0.0000, 0.8169, 0.0000, 2.4821, 0.0000],
+        [-2.9889, 0.0000, -2.9028, 0.0000, -0.3692],
+        [0.0000, -3.3921, 0.0000, -3.1126, 0.0000],
+        [-1.4767, 0.0000, -2.0339, 0.0000, -0.6107],
+    ]
+)
+AB09HD_BR = np.array(
+    [
+        [0.1331, -0.1331],
+        [-0.0862, -0.0862],
+        [-2.6777, 2.6777],
+        [-3.5767, -3.5767],
+        [-2.3033, 2.3033],
+    ]
+)
+AB09HD_CR = np.array(
+    [
+        [-0.6907, -0.6882, 0.0779, 0.0958, -0.0038],
+        [0.0676, 0.0000, 0.6532, 0.0000, -0.7522],
+        [0.6907, -0.6882, -0.0779, 0.0958, 0.0038],
+    ]
+)
 AB09HD_DR = np.zeros((3, 2))
 
 # Caballero et al. 2004, sec. 7.2, eq. 15: 9th-order H-infinity controller.
 EQ15_GAIN = -4.015
 EQ15_ZEROS = [-8.35, -6.47 + 2.68j, -6.47 - 2.68j, -2.68 + 6.47j, -2.68 - 6.47j, -23.2, 13.0, -47.9]
-EQ15_POLES = [-0.02, -3.8 + 1.1j, -3.8 - 1.1j, -1.6 + 4.0j, -1.6 - 4.0j,
-              -6.6 + 4.6j, -6.6 - 4.6j, -101 + 101j, -101 - 101j]
+EQ15_POLES = [
+    -0.02,
+    -3.8 + 1.1j,
+    -3.8 - 1.1j,
+    -1.6 + 4.0j,
+    -1.6 - 4.0j,
+    -6.6 + 4.6j,
+    -6.6 - 4.6j,
+    -101 + 101j,
+    -101 - 101j,
+]
 # Caballero et al. 2004, sec. 7.2, eq. 16: C_red = K_red N_red / (s D_red), 6th order.
 EQ16_GAIN = -4.015
 EQ16_ZEROS = [-2.98 + 6.24j, -2.98 - 6.24j, -30.0, 13.0, -42.4]
@@ -106,7 +137,7 @@ def nearest_match(computed, reference):
     return np.array([np.min(np.abs(computed - r)) for r in reference])
 
 
-W_DENSE = np.logspace(-2, 3, 2000)        # 0.01 .. 1000 rad/s (paper Bode range)
+W_DENSE = np.logspace(-2, 3, 2000)  # 0.01 .. 1000 rad/s (paper Bode range)
 BAND = (W_DENSE >= 0.1) & (W_DENSE <= 30)  # band where the controller acts (paper Fig. 18)
 
 
@@ -192,7 +223,9 @@ def test_relative_error_bound_random_minimum_phase_mimo():
         A = rng.standard_normal((n, n)) - 4.0 * np.eye(n)
         B = rng.standard_normal((n, m))
         K = rng.standard_normal((m, n))
-        if np.all(np.linalg.eigvals(A).real < -0.1) and np.all(np.linalg.eigvals(A - B @ K).real < -0.1):
+        if np.all(np.linalg.eigvals(A).real < -0.1) and np.all(
+            np.linalg.eigvals(A - B @ K).real < -0.1
+        ):
             break
     D = np.eye(m) + 0.3 * rng.standard_normal((m, m))
     sys = ct.ss(A, B, D @ K, D)
@@ -201,15 +234,22 @@ def test_relative_error_bound_random_minimum_phase_mimo():
     for order in (2, 4):
         res = stochastic_balanced_truncation(sys, order)
         Gr = freqresp(res.reduced, w)
-        rel = max(np.linalg.norm(np.linalg.solve(G[:, :, k], G[:, :, k] - Gr[:, :, k]), 2)
-                  for k in range(len(w)))
+        rel = max(
+            np.linalg.norm(np.linalg.solve(G[:, :, k], G[:, :, k] - Gr[:, :, k]), 2)
+            for k in range(len(w))
+        )
         assert rel <= res.error_bound * (1 + 1e-6) + 1e-12, (order, rel, res.error_bound)
 
 
 def test_relative_error_bound_non_minimum_phase_siso():
     # The bound also holds pointwise on the jw-axis (L-infinity) for a NMP G.
-    sys = ct.ss(ct.zpk([5.0, -1.0, -3.0 + 4.0j, -3.0 - 4.0j, -20.0],
-                       [-0.5, -2.0, -1.0 + 6.0j, -1.0 - 6.0j, -8.0], 2.0))
+    sys = ct.ss(
+        ct.zpk(
+            [5.0, -1.0, -3.0 + 4.0j, -3.0 - 4.0j, -20.0],
+            [-0.5, -2.0, -1.0 + 6.0j, -1.0 - 6.0j, -8.0],
+            2.0,
+        )
+    )
     res = stochastic_balanced_truncation(sys, 3)
     assert_allclose(res.hankel_singular_values[0], 1.0, atol=1e-9)  # RHP zero -> HSV 1
     z = res.reduced.zeros()
@@ -239,22 +279,29 @@ def test_error_bound_paper_controller():
     Gr = siso(res.reduced, W_DENSE)
     weighted = np.max(np.abs(G - Gr) / np.sqrt(np.abs(G) ** 2 + res.beta**2))
     rel = np.max(np.abs((G - Gr) / G))
-    print(f"[eq.15 -> 6, default beta={res.beta:.3g}] weighted error {weighted:.5f} <= bound "
-          f"{res.error_bound:.5f}; plain relative error {rel:.5f}")
+    print(
+        f"[eq.15 -> 6, default beta={res.beta:.3g}] weighted error {weighted:.5f} <= bound "
+        f"{res.error_bound:.5f}; plain relative error {rel:.5f}"
+    )
     assert weighted <= res.error_bound * (1 + 1e-6)
 
     # (c) additive split of -0.02 (bstmr-like): bound relative to the stable part G1.
     res = stochastic_balanced_truncation(sys, 6, alpha=-0.1)
     assert res.n_unreduced == 1 and res.beta > 0
     p0 = -0.02
-    residue = EQ15_GAIN * np.prod([p0 - z for z in EQ15_ZEROS]) / np.prod(
-        [p0 - p for p in EQ15_POLES if p != p0])
+    residue = (
+        EQ15_GAIN
+        * np.prod([p0 - z for z in EQ15_ZEROS])
+        / np.prod([p0 - p for p in EQ15_POLES if p != p0])
+    )
     G1 = G - residue.real / (1j * W_DENSE - p0)
     Gr = siso(res.reduced, W_DENSE)
     weighted = np.max(np.abs(G - Gr) / np.sqrt(np.abs(G1) ** 2 + res.beta**2))
     rel = np.max(np.abs((G - Gr) / G))
-    print(f"[eq.15 -> 6, split beta={res.beta:.3g}] weighted (G1) error {weighted:.5f} <= bound "
-          f"{res.error_bound:.5f}; plain relative error {rel:.5f}")
+    print(
+        f"[eq.15 -> 6, split beta={res.beta:.3g}] weighted (G1) error {weighted:.5f} <= bound "
+        f"{res.error_bound:.5f}; plain relative error {rel:.5f}"
+    )
     assert weighted <= res.error_bound * (1 + 1e-6)
 
 
@@ -278,10 +325,12 @@ def test_gain_reading_of_eq15_and_eq16():
     dc15 = ct.zpk(z15, p15, EQ15_GAIN * np.real(np.prod(-p15) / np.prod(-z15)))
     dc16 = ct.zpk(z16, EQ16_POLES, EQ16_GAIN * np.real(np.prod(-p16) / np.prod(-z16)))
     dc_band = np.max(np.abs(db(siso(dc15, W_DENSE)) - db(siso(dc16, W_DENSE)))[BAND])
-    print(f"\n[gain reading] monic: eq15 vs eq16 max |dB diff| 0.1-30 rad/s = {monic_band:.3f} dB; "
-          f"DC-normalised: {dc_band:.1f} dB")
-    assert monic_band < 0.4   # measured 0.35 dB
-    assert dc_band > 20.0     # measured ~34 dB: the DC reading is inconsistent
+    print(
+        f"\n[gain reading] monic: eq15 vs eq16 max |dB diff| 0.1-30 rad/s = {monic_band:.3f} dB; "
+        f"DC-normalised: {dc_band:.1f} dB"
+    )
+    assert monic_band < 0.4  # measured 0.35 dB
+    assert dc_band > 20.0  # measured ~34 dB: the DC reading is inconsistent
 
 
 def _summary(label, red, f15, f16):
@@ -293,8 +342,12 @@ def _summary(label, red, f15, f16):
     print(f"\n[{label}]")
     print("  poles:", np.array2string(p, precision=3, max_line_width=200))
     print("  zeros:", np.array2string(z, precision=3, max_line_width=200))
-    print(f"  max |dB diff| vs eq.15: 0.01-1000 rad/s {d15.max():.3f}, 0.1-30 rad/s {d15[BAND].max():.3f}")
-    print(f"  max |dB diff| vs eq.16: 0.01-1000 rad/s {d16.max():.3f}, 0.1-30 rad/s {d16[BAND].max():.3f}")
+    print(
+        f"  max |dB diff| vs eq.15: 0.01-1000 rad/s {d15.max():.3f}, 0.1-30 rad/s {d15[BAND].max():.3f}"
+    )
+    print(
+        f"  max |dB diff| vs eq.16: 0.01-1000 rad/s {d16.max():.3f}, 0.1-30 rad/s {d16[BAND].max():.3f}"
+    )
     return p, z, d15, d16
 
 
@@ -302,14 +355,19 @@ def test_paper_eq15_to_eq16():
     f15 = siso(eq15(), W_DENSE)
     f16 = siso(eq16(), W_DENSE)
     d_printed = np.abs(db(f15) - db(f16))
-    print(f"\n[printed eq.16 vs eq.15] max |dB diff| 0.01-1000 {d_printed.max():.3f}, "
-          f"0.1-30 {d_printed[BAND].max():.3f}")
+    print(
+        f"\n[printed eq.16 vs eq.15] max |dB diff| 0.01-1000 {d_printed.max():.3f}, "
+        f"0.1-30 {d_printed[BAND].max():.3f}"
+    )
 
     # Variant A: factor out the near-integrator pole -0.02 (K N / ((s+0.02) D)),
     # pure BST of the biproper 8th-order K N / D down to 5 states.
     resA = stochastic_balanced_truncation(eq15(), 6, alpha=-0.1, marginal="factor")
-    print("\nHSV (phase matrix of K N/D, factor):", np.array2string(resA.hankel_singular_values, precision=6),
-          f"bound(6) = {resA.error_bound:.5f}")
+    print(
+        "\nHSV (phase matrix of K N/D, factor):",
+        np.array2string(resA.hankel_singular_values, precision=6),
+        f"bound(6) = {resA.error_bound:.5f}",
+    )
     pA, zA, d15A, d16A = _summary("A: factor (alpha=-0.1), pole -0.02 kept", resA.reduced, f15, f16)
     # Same, with the kept pole -0.02 replaced by an exact integrator, as in eq. 16.
     tfA = ct.tf(resA.reduced)
@@ -323,29 +381,35 @@ def test_paper_eq15_to_eq16():
 
     # Variant B: default (no split; -0.02 reduced with the rest; beta > 0).
     resB = stochastic_balanced_truncation(eq15(), 6)
-    print("\nHSV (default, beta=%.4g):" % resB.beta, np.array2string(resB.hankel_singular_values, precision=6),
-          f"bound(6) = {resB.error_bound:.5f}")
+    print(
+        "\nHSV (default, beta=%.4g):" % resB.beta,
+        np.array2string(resB.hankel_singular_values, precision=6),
+        f"bound(6) = {resB.error_bound:.5f}",
+    )
     pB, zB, d15B, d16B = _summary("B: default (no split, beta>0)", resB.reduced, f15, f16)
 
     # Variant C: additive split of -0.02 (bstmr-like), beta > 0.
     resC = stochastic_balanced_truncation(eq15(), 6, alpha=-0.1)
-    print("\nHSV (split stable part, beta=%.4g):" % resC.beta,
-          np.array2string(resC.hankel_singular_values, precision=6), f"bound(6) = {resC.error_bound:.5f}")
+    print(
+        "\nHSV (split stable part, beta=%.4g):" % resC.beta,
+        np.array2string(resC.hankel_singular_values, precision=6),
+        f"bound(6) = {resC.error_bound:.5f}",
+    )
     pC, zC, d15C, d16C = _summary("C: additive split (alpha=-0.1)", resC.reduced, f15, f16)
 
     # -- what holds -----------------------------------------------------------
     # Every variant reproduces eq. 15 closely over the band where the controller acts.
     for d in (d15A, d15B, d15C):
-        assert d[BAND].max() < 0.3   # measured 0.13 / 0.13 / 0.23 dB
+        assert d[BAND].max() < 0.3  # measured 0.13 / 0.13 / 0.23 dB
     # Factor variant: close to eq. 15 over the whole 0.01-1000 rad/s range ...
-    assert d15A.max() < 0.2          # measured 0.13 dB
+    assert d15A.max() < 0.2  # measured 0.13 dB
     # ... and its poles/zeros are those of eq. 16 within ~2 % (pole -0.02 vs 0 aside).
     ref_p = [pp for pp in EQ16_POLES if pp != 0.0]
     assert np.all(nearest_match(pA, ref_p) <= 0.02 * np.abs(ref_p) + 0.01)
     assert np.all(nearest_match(zA, EQ16_ZEROS) <= 0.02 * np.abs(EQ16_ZEROS) + 0.01)
     assert np.min(np.abs(pA + 0.02)) < 1e-9
     # With -0.02 -> 0 it matches the printed eq. 16 over the whole range.
-    assert d16A0.max() < 0.3         # measured 0.24 dB
+    assert d16A0.max() < 0.3  # measured 0.24 dB
     # The RHP zero +13 is preserved by every variant.
     for z in (zA, zB, zC):
         assert np.min(np.abs(z - 13.0)) < 0.05
@@ -370,8 +434,7 @@ def test_signal_names_and_result_frozen():
 
 def test_unstable_part_is_kept():
     # Unstable pole +1 and an exact integrator are split off and kept exactly.
-    sys = ct.ss(ct.zpk([-3.0, -5.0, -7.0, -9.0, -11.0],
-                       [1.0, 0.0, -2.0, -4.0, -6.0, -8.0], 3.0))
+    sys = ct.ss(ct.zpk([-3.0, -5.0, -7.0, -9.0, -11.0], [1.0, 0.0, -2.0, -4.0, -6.0, -8.0], 3.0))
     res = stochastic_balanced_truncation(sys, 4)
     assert res.n_unreduced == 2
     p = res.reduced.poles()
@@ -512,8 +575,12 @@ def test_ill_conditioned_spectral_factorization_raises():
     # Slow lightly damped zeros at |s| ~ 0.2 next to poles at |s| ~ 300: the
     # Hamiltonian eigenvalues near 0 are computed inaccurately; without the
     # checks this returned HSVs and a bound violated by a factor 3.
-    sys = ct.ss(ct.zpk([-0.322, -14.18, -0.0646 + 0.1747j, -0.0646 - 0.1747j, -5.82],
-                       [-33.56 + 62.28j, -33.56 - 62.28j, -105.4 + 277.5j, -105.4 - 277.5j, -1.025],
-                       6.55))
+    sys = ct.ss(
+        ct.zpk(
+            [-0.322, -14.18, -0.0646 + 0.1747j, -0.0646 - 0.1747j, -5.82],
+            [-33.56 + 62.28j, -33.56 - 62.28j, -105.4 + 277.5j, -105.4 - 277.5j, -1.025],
+            6.55,
+        )
+    )
     with pytest.raises(ValueError, match="Riccati|spectral factorization"):
         stochastic_balanced_truncation(sys, 3)

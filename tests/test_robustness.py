@@ -71,8 +71,9 @@ def test_our_controllers_full_and_reduced(ours):
     controllers, info = ours
     assert info["full_order"] == 9 and info["reduced_order"] == 6
     assert info["reduced_stable"]
-    table = small_gain_table({"eq9": pm.plant_gp()}, controllers,
-                             {"eq9": pm.uncertainty_weight_wg()})
+    table = small_gain_table(
+        {"eq9": pm.plant_gp()}, controllers, {"eq9": pm.uncertainty_weight_wg()}
+    )
     by_name = {r.controller: r for r in table}
     assert by_name["ours_full"].peak == pytest.approx(info["full_peaks"][0], rel=1e-4)
     assert by_name["ours_reduced"].peak == pytest.approx(info["reduced_peaks"][0], rel=1e-4)
@@ -85,17 +86,32 @@ def test_member_loop_analysis():
     """Loop samples are -G_i C; an exact member has index 0 and the nominal's distance."""
     c = paper_controllers()["eq16"]
     w = np.logspace(-1, math.log10(30), 12)
-    exact = identify_lti(pm.plant_gp(), (1.0,), w, settle_time_s=2.0, min_measure_time_s=1.0,
-                         samples_per_period=64, max_sample_period_s=0.02).families[1.0]
+    exact = identify_lti(
+        pm.plant_gp(),
+        (1.0,),
+        w,
+        settle_time_s=2.0,
+        min_measure_time_s=1.0,
+        samples_per_period=64,
+        max_sample_period_s=0.02,
+    ).families[1.0]
     scaled = pm.plant_gp() * 1.3
-    other = identify_lti(scaled, (1.0,), w, settle_time_s=2.0, min_measure_time_s=1.0,
-                         samples_per_period=64, max_sample_period_s=0.02).families[1.0]
+    other = identify_lti(
+        scaled,
+        (1.0,),
+        w,
+        settle_time_s=2.0,
+        min_measure_time_s=1.0,
+        samples_per_period=64,
+        max_sample_period_s=0.02,
+    ).families[1.0]
     out = member_loop_analysis({"exact": exact, "x1.3": other}, pm.plant_gp(), c)
     gc = np.asarray(ct.frequency_response(pm.plant_gp() * c, w).complex).reshape(-1)
     np.testing.assert_allclose(out["exact"]["L"], -gc, rtol=2e-2)
     assert out["exact"]["small_gain_index"] < 0.02
-    assert out["x1.3"]["small_gain_index"] == pytest.approx(0.3 * np.max(np.abs(
-        gc / (gc - 1))), rel=0.05)
+    assert out["x1.3"]["small_gain_index"] == pytest.approx(
+        0.3 * np.max(np.abs(gc / (gc - 1))), rel=0.05
+    )
     assert out["x1.3"]["min_distance_to_minus_one"] < out["exact"]["min_distance_to_minus_one"]
 
 
@@ -110,8 +126,15 @@ def test_analysis_commands_write_figures_and_metrics(tmp_path, ours):
     # A tiny identification result (linearized model, 2 "amplitudes") for the Nyquist command.
     g = linearize_prototype().minimal_trunk_to_zmp()
     w = np.logspace(-1, math.log10(30), 8)
-    res = identify_lti(g, (20.0, 50.0), w, settle_time_s=2.0, min_measure_time_s=1.0,
-                       samples_per_period=64, max_sample_period_s=0.02)
+    res = identify_lti(
+        g,
+        (20.0, 50.0),
+        w,
+        settle_time_s=2.0,
+        min_measure_time_s=1.0,
+        samples_per_period=64,
+        max_sample_period_s=0.02,
+    )
     ny_dir = tmp_path / "ny"
     ny_dir.mkdir()
     res.save_npz(ny_dir / "identification.npz")
@@ -126,5 +149,6 @@ def test_analysis_commands_write_figures_and_metrics(tmp_path, ours):
     assert (syn_dir / "fig18_controller_bode_ours.svg").exists()
     names = {(r["controller"], r["plant"]) for r in m["small_gain"]}
     assert ("eq16", "eq9 / W_G eq10") in names and ("ours_reduced", "eq9 / W_G cover") in names
-    assert isinstance(IdentificationResult.load_npz(ny_dir / "identification.npz").omega,
-                      np.ndarray)
+    assert isinstance(
+        IdentificationResult.load_npz(ny_dir / "identification.npz").omega, np.ndarray
+    )

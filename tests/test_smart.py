@@ -45,11 +45,13 @@ def _variants():
         for br in (1, -1):
             for half in (1, -1):
                 pp = SmartLinkageParams(
-                    *p.lengths, gear_ratio=p.gear_ratio,
+                    *p.lengths,
+                    gear_ratio=p.gear_ratio,
                     motor_angle_centre_rad=p.motor_angle_centre_rad,
-                    assembly_branch=br, crank_half=half)
-                out.append(pytest.param(SmartLinkage(pp),
-                                        id=f"{name}-br{br:+d}-half{half:+d}"))
+                    assembly_branch=br,
+                    crank_half=half,
+                )
+                out.append(pytest.param(SmartLinkage(pp), id=f"{name}-br{br:+d}-half{half:+d}"))
     return out
 
 
@@ -99,8 +101,7 @@ def test_autodiff_and_symbolic_derivatives(lk, a_i, gc):
     assert isinstance(e, Expression)
     g = gc + 30.0
     assert_allclose(e.Evaluate({x: g}), lk.joint_angle(g), rtol=1e-13)
-    assert_allclose(e.Differentiate(x).Evaluate({x: g}), lk.velocity_ratio(g),
-                    rtol=1e-11)
+    assert_allclose(e.Differentiate(x).Evaluate({x: g}), lk.velocity_ratio(g), rtol=1e-11)
 
 
 @pytest.mark.parametrize("lk,a_i,gc", _linkages())
@@ -130,9 +131,11 @@ def test_transmission_ratio_unbounded_at_toggles(lk, a_i, gc):
     # finite in mid travel: tr(gamma_c) = N / a_i by design (1416, 472)
     assert_allclose(lk.transmission_ratio(gc), N / a_i, rtol=1e-9)
     tr_mid = [lk.transmission_ratio(g) for g in _interior(lk, margin=0.2)]
-    print(f"tr(gamma_c) = {lk.transmission_ratio(gc):.2f} motor rad/rad; "
-          f"range over the middle 60 % of gamma: "
-          f"[{min(tr_mid):.1f}, {max(tr_mid):.1f}]")
+    print(
+        f"tr(gamma_c) = {lk.transmission_ratio(gc):.2f} motor rad/rad; "
+        f"range over the middle 60 % of gamma: "
+        f"[{min(tr_mid):.1f}, {max(tr_mid):.1f}]"
+    )
     # values obtained: ankle [1415, 2628], trunk [472, 1049] (sin law: x1.7)
     assert max(tr_mid) < 2.5 * N / a_i and min(tr_mid) > 0.9 * N / a_i
 
@@ -180,10 +183,12 @@ def test_eq1_fit(name):
     factory, a_i, gc = JOINTS[name]
     lk = SmartLinkage(factory())
     fit = lk.fit_eq1()
-    print(f"{name}: eq.1 fit over 95 % of travel: max rel err "
-          f"{fit.max_relative_error:.2e}, rms {fit.rms_relative_error:.2e}, "
-          f"q0 = {fit.q0_rad:.6f}, k = {fit.k:.3f}, max|xi| = "
-          f"{fit.max_abs_xi:.4f}, max|zeta| = {fit.max_abs_zeta:.4f}")
+    print(
+        f"{name}: eq.1 fit over 95 % of travel: max rel err "
+        f"{fit.max_relative_error:.2e}, rms {fit.rms_relative_error:.2e}, "
+        f"q0 = {fit.q0_rad:.6f}, k = {fit.k:.3f}, max|xi| = "
+        f"{fit.max_abs_xi:.4f}, max|zeta| = {fit.max_abs_zeta:.4f}"
+    )
     rel_tol, xi_tol, zeta_tol = EQ1_TOL[name]
     assert fit.max_relative_error < rel_tol
     assert fit.max_abs_xi < xi_tol
@@ -194,8 +199,7 @@ def test_eq1_fit(name):
     for g in _interior(lk, n=9, margin=0.15):
         q = lk.joint_angle(g)
         assert abs(q) < 0.95 * lk.half_travel
-        assert_allclose(eq1_transmission_ratio(q, fit),
-                        lk.transmission_ratio(g), rtol=rel_tol)
+        assert_allclose(eq1_transmission_ratio(q, fit), lk.transmission_ratio(g), rtol=rel_tol)
         assert lk.eq1_transmission_ratio(q) == eq1_transmission_ratio(q, fit)
     qs = np.linspace(-0.9, 0.9, 5) * fit.q0_rad
     assert eq1_transmission_ratio(qs, fit).shape == (5,)
@@ -203,17 +207,22 @@ def test_eq1_fit(name):
     # f = 1, g = k reduces eq. 1 to the sin law's k / (q0 cos(phi))
     plain = dataclasses.replace(fit, xi_coefficients=(), zeta_coefficients=())
     phi = 0.7
-    assert_allclose(eq1_transmission_ratio(fit.q0_rad * math.sin(phi), plain),
-                    fit.k / (fit.q0_rad * math.cos(phi)), rtol=1e-12)
+    assert_allclose(
+        eq1_transmission_ratio(fit.q0_rad * math.sin(phi), plain),
+        fit.k / (fit.q0_rad * math.cos(phi)),
+        rtol=1e-12,
+    )
 
 
 @pytest.mark.parametrize("lk,a_i,gc", _linkages())
 def test_sin_approximation_error(lk, a_i, gc):
     err = lk.sin_approximation_error(a_i)
-    print(f"a = {a_i:.4f}: max |q - a sin((gamma-gamma_c)/236)| = "
-          f"{err.max_abs_error_rad:.5f} rad ({100 * err.max_relative_error:.2f} "
-          f"% of q0) at gamma = {err.gamma_at_max_rad:.1f}; max dq/dgamma "
-          f"error {100 * err.max_relative_velocity_ratio_error:.1f} % of a/236")
+    print(
+        f"a = {a_i:.4f}: max |q - a sin((gamma-gamma_c)/236)| = "
+        f"{err.max_abs_error_rad:.5f} rad ({100 * err.max_relative_error:.2f} "
+        f"% of q0) at gamma = {err.gamma_at_max_rad:.1f}; max dq/dgamma "
+        f"error {100 * err.max_relative_velocity_ratio_error:.1f} % of a/236"
+    )
     # ankle 1.2 %, trunk 2.7 % of q0 (values obtained)
     assert err.max_relative_error < (0.015 if a_i < 0.2 else 0.03)
     assert err.amplitude_rad == a_i
@@ -231,8 +240,7 @@ def test_motor_angle_round_trip(lk):
 
 
 # --------------------------------------------------------------- bad input
-GOOD = dict(crank_length_m=0.03, coupler_length_m=0.07,
-            rocker_length_m=0.08, ground_length_m=0.1)
+GOOD = dict(crank_length_m=0.03, coupler_length_m=0.07, rocker_length_m=0.08, ground_length_m=0.1)
 
 
 @pytest.mark.parametrize("field", list(GOOD) + ["gear_ratio"])
@@ -249,22 +257,22 @@ def test_good_params_accepted():
 
 
 def test_cannot_assemble_rejected():
-    with pytest.raises(ValueError,
-                       match=r"cannot be assembled.*ground_length_m.*allowed range"):
+    with pytest.raises(ValueError, match=r"cannot be assembled.*ground_length_m.*allowed range"):
         SmartLinkageParams(0.01, 0.02, 0.03, 0.2)
 
 
 def test_crank_not_shortest_rejected():
-    with pytest.raises(ValueError,
-                       match=r"crank_length_m.*shortest.*allowed range is \(0, 0\.03"):
+    with pytest.raises(ValueError, match=r"crank_length_m.*shortest.*allowed range is \(0, 0\.03"):
         SmartLinkageParams(0.05, 0.03, 0.08, 0.1)
 
 
 def test_non_grashof_rejected():
     # s + l = 0.03 + 0.08 > p + q = 0.05 + 0.04
-    with pytest.raises(ValueError,
-                       match=r"Grashof.*crank_length_m \+ ground_length_m.*"
-                             r"allowed range for crank_length_m"):
+    with pytest.raises(
+        ValueError,
+        match=r"Grashof.*crank_length_m \+ ground_length_m.*"
+        r"allowed range for crank_length_m",
+    ):
         SmartLinkageParams(0.03, 0.05, 0.04, 0.08)
 
 
@@ -285,8 +293,11 @@ def test_gamma_and_q_outside_travel_rejected(lk, a_i, gc):
     lk.check_motor_angle(gc)
     lk.check_motor_angle(AutoDiffXd(gc, [1.0]))
     for bad in (g0, g1, g0 - 1.0, g1 + 1.0):
-        with pytest.raises(ValueError, match=rf"gamma = .*allowed range.*"
-                                             rf"\({g0:.6f}, {g1:.6f}\)"):
+        with pytest.raises(
+            ValueError,
+            match=rf"gamma = .*allowed range.*"
+            rf"\({g0:.6f}, {g1:.6f}\)",
+        ):
             lk.check_motor_angle(bad)
     for bad in (1.001 * a_i, -1.001 * a_i):
         with pytest.raises(ValueError, match=r"q = .*allowed range"):
@@ -320,26 +331,25 @@ def test_system_ports_and_values(name):
     assert ad.params == system.params
     ctx_ad = ad.CreateDefaultContext()
     ad.get_motor_state_input_port().FixValue(
-        ctx_ad, InitializeAutoDiff(np.array([gamma, gamma_dot])).flatten())
+        ctx_ad, InitializeAutoDiff(np.array([gamma, gamma_dot])).flatten()
+    )
     y_ad = ad.get_joint_state_output_port().Eval(ctx_ad)
     assert_allclose([v.value() for v in y_ad], [q, dq * gamma_dot], rtol=1e-14)
     jac = np.array([[dq, 0.0], [d2q * gamma_dot, dq]])
     assert_allclose(ExtractGradient(y_ad), jac, rtol=1e-9)
     lin = FirstOrderTaylorApproximation(
-        system, ctx, input_port_index=u.get_index(),
-        output_port_index=y.get_index())
+        system, ctx, input_port_index=u.get_index(), output_port_index=y.get_index()
+    )
     assert_allclose(lin.D(), jac, rtol=1e-9)
 
     # Symbolic
     sy = system.ToSymbolic()
     ctx_sy = sy.CreateDefaultContext()
     vg, vgd = Variable("gamma"), Variable("gamma_dot")
-    sy.get_motor_state_input_port().FixValue(
-        ctx_sy, np.array([Expression(vg), Expression(vgd)]))
+    sy.get_motor_state_input_port().FixValue(ctx_sy, np.array([Expression(vg), Expression(vgd)]))
     y_sy = sy.get_joint_state_output_port().Eval(ctx_sy)
     env = {vg: gamma, vgd: gamma_dot}
-    assert_allclose([e.Evaluate(env) for e in y_sy], [q, dq * gamma_dot],
-                    rtol=1e-12)
+    assert_allclose([e.Evaluate(env) for e in y_sy], [q, dq * gamma_dot], rtol=1e-12)
 
 
 def test_system_default_params_and_docstring():

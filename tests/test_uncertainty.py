@@ -27,10 +27,10 @@ def _synthetic_family():
     """Eq. 9 with a lightly damped structural mode, a gain error and a delay: three members."""
     gp = pm.plant_gp()
     members = {}
-    for k, (gain, wn, zeta, delay) in enumerate(((1.1, 26.0, 0.08, 0.0),
-                                                 (0.85, 24.0, 0.12, 0.01),
-                                                 (1.3, 28.0, 0.06, 0.02))):
-        mode = ct.tf([wn ** 2], [1, 2 * zeta * wn, wn ** 2])
+    for k, (gain, wn, zeta, delay) in enumerate(
+        ((1.1, 26.0, 0.08, 0.0), (0.85, 24.0, 0.12, 0.01), (1.3, 28.0, 0.06, 0.02))
+    ):
+        mode = ct.tf([wn**2], [1, 2 * zeta * wn, wn**2])
         g = _resp(gain * gp * mode, OMEGA) * np.exp(-1j * OMEGA * delay)
         members[f"m{k}"] = make_frd(g, OMEGA, name=f"m{k}")
     return members
@@ -65,24 +65,29 @@ def test_cover_of_eq10_magnitude_is_close_to_eq10():
 
 def test_cover_accepts_pairs_and_a_nominal_frd():
     fam = _synthetic_family()
-    pairs = [(OMEGA, np.asarray(f.frdata if hasattr(f, "frdata") else f.fresp).reshape(-1))
-             for f in fam.values()]
+    pairs = [
+        (OMEGA, np.asarray(f.frdata if hasattr(f, "frdata") else f.fresp).reshape(-1))
+        for f in fam.values()
+    ]
     nominal = make_frd(_resp(pm.plant_gp(), OMEGA), OMEGA)
     c1 = uncertainty_cover(pairs, nominal)
     c2 = uncertainty_cover(fam, pm.plant_gp())
     np.testing.assert_allclose(c1.bound, c2.bound, rtol=1e-12)
 
 
-@pytest.mark.parametrize("case, match", [
-    ("empty", "empty"),
-    ("empty_dict", "empty"),
-    ("grids", "different frequency grid"),
-    ("nan", "non-finite"),
-    ("inf", "non-finite"),
-    ("nominal_grid", "different frequency grid"),
-    ("order", "order"),
-    ("not_frd", "must be"),
-])
+@pytest.mark.parametrize(
+    "case, match",
+    [
+        ("empty", "empty"),
+        ("empty_dict", "empty"),
+        ("grids", "different frequency grid"),
+        ("nan", "non-finite"),
+        ("inf", "non-finite"),
+        ("nominal_grid", "different frequency grid"),
+        ("order", "order"),
+        ("not_frd", "must be"),
+    ],
+)
 def test_cover_rejects_inconsistent_input(case, match):
     fam = list(_synthetic_family().values())
     nominal = pm.plant_gp()

@@ -5,6 +5,7 @@ import re
 import time
 from pathlib import Path
 
+import browser  # tests/browser.py: headless Chromium
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -12,12 +13,16 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import LinkParams, PrototypeParams
-from biped_zmp.report.visualization import (LOAD_HOVER_M, PROTOTYPE_URDF_PATH, add_prototype,
-                                            animate_log, joint_positions, prototype_urdf,
-                                            smart_drawings)
+from biped_zmp.report.visualization import (
+    LOAD_HOVER_M,
+    PROTOTYPE_URDF_PATH,
+    add_prototype,
+    animate_log,
+    joint_positions,
+    prototype_urdf,
+    smart_drawings,
+)
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
-
-import browser  # tests/browser.py: headless Chromium
 
 
 def _screenshot_dir(tmp_path_factory):
@@ -52,9 +57,23 @@ def test_model_parses_with_the_expected_joints():
     plant = _plant()
     # platform, ankle, hip; 3 x 2 SMART bodies; 2 ZMP markers; 2 loads x 2 slides.
     assert plant.num_positions() == 15
-    for body in ("pedestal", "platform", "foot", "leg", "trunk", "ankle_crank", "ankle_coupler",
-                 "ankle_rocker", "trunk_crank", "trunk_coupler", "trunk_rocker", "zmp_marker",
-                 "cop_marker", "load_1", "load_2"):
+    for body in (
+        "pedestal",
+        "platform",
+        "foot",
+        "leg",
+        "trunk",
+        "ankle_crank",
+        "ankle_coupler",
+        "ankle_rocker",
+        "trunk_crank",
+        "trunk_coupler",
+        "trunk_rocker",
+        "zmp_marker",
+        "cop_marker",
+        "load_1",
+        "load_2",
+    ):
         plant.GetBodyByName(body)
 
 
@@ -76,8 +95,11 @@ def test_smart_drawing_follows_the_linkage_kinematics(which):
     for gamma in np.linspace(lo + 1.0, hi - 1.0, 41):
         O2, A, B, O4 = drawing.points(gamma)
         # Loop closure: the drawn bars have the linkage's lengths.
-        assert_allclose([np.linalg.norm(A - O2), np.linalg.norm(B - A), np.linalg.norm(B - O4)],
-                        [drawing.a, drawing.b, drawing.c], rtol=1e-12)
+        assert_allclose(
+            [np.linalg.norm(A - O2), np.linalg.norm(B - A), np.linalg.norm(B - O4)],
+            [drawing.a, drawing.b, drawing.c],
+            rtol=1e-12,
+        )
         # The drawn rocker turns by the joint angle of smart.py (sense as placed).
         rocker = drawing.joint_angles(gamma)[2]
         assert_allclose(rocker - rocker0, sense * link.joint_angle(gamma), atol=1e-9)
@@ -116,21 +138,32 @@ def test_model_linkages_close_in_3d(load_step_log):
         plant.SetPositions(ctx, Q[:, k])
         for name, d in zip(("ankle", "trunk"), drawings):
             coupler_end = plant.CalcPointsPositions(
-                ctx, plant.GetFrameByName(f"{name}_coupler"), np.array([[d.b], [0], [0]]),
-                plant.world_frame())[:, 0]
+                ctx,
+                plant.GetFrameByName(f"{name}_coupler"),
+                np.array([[d.b], [0], [0]]),
+                plant.world_frame(),
+            )[:, 0]
             rocker_end = plant.CalcPointsPositions(
-                ctx, plant.GetFrameByName(f"{name}_rocker"), np.array([[d.c], [0], [0]]),
-                plant.world_frame())[:, 0]
+                ctx,
+                plant.GetFrameByName(f"{name}_rocker"),
+                np.array([[d.c], [0], [0]]),
+                plant.world_frame(),
+            )[:, 0]
             assert_allclose(coupler_end[[0, 2]], rocker_end[[0, 2]], atol=1e-9)
         # The hip is where the leg length says, the trunk at the logged angle.
-        hip = plant.CalcPointsPositions(ctx, plant.GetFrameByName("trunk"), np.zeros((3, 1)),
-                                        plant.world_frame())[:, 0]
+        hip = plant.CalcPointsPositions(
+            ctx, plant.GetFrameByName("trunk"), np.zeros((3, 1)), plant.world_frame()
+        )[:, 0]
         theta1 = load_step_log["platform_motion"][0, k] + load_step_log["state"][2, k]
-        ankle = plant.CalcPointsPositions(ctx, plant.GetFrameByName("leg"), np.zeros((3, 1)),
-                                          plant.world_frame())[:, 0]
+        ankle = plant.CalcPointsPositions(
+            ctx, plant.GetFrameByName("leg"), np.zeros((3, 1)), plant.world_frame()
+        )[:, 0]
         # Positive link angle = backward lean: toward -x.
-        assert_allclose(hip[[0, 2]] - ankle[[0, 2]],
-                        p.leg.length_m * np.array([-np.sin(theta1), np.cos(theta1)]), atol=1e-12)
+        assert_allclose(
+            hip[[0, 2]] - ankle[[0, 2]],
+            p.leg.length_m * np.array([-np.sin(theta1), np.cos(theta1)]),
+            atol=1e-12,
+        )
 
 
 @pytest.fixture(scope="module")
@@ -180,8 +213,10 @@ def test_chromium_helper_reports_console_errors(tmp_path):
     if chromium is None:
         pytest.skip(reason)
     page = tmp_path / "bad.html"
-    page.write_text("<html><body><h1>x</h1><script>console.error('boom');"
-                    "undefinedFunction();</script></body></html>")
+    page.write_text(
+        "<html><body><h1>x</h1><script>console.error('boom');"
+        "undefinedFunction();</script></body></html>"
+    )
     result = browser.render(page, tmp_path / "bad.png", chromium=chromium, settle_s=0.2)
     assert any("boom" in e for e in result.errors)
     assert any("undefinedFunction" in e for e in result.errors)
@@ -204,15 +239,21 @@ def test_positive_tilt_puts_the_heel_down_and_positive_angles_lean_back():
     state = np.zeros((8, 2))
     state[0], state[1] = p.ankle_smart.motor_angle_centre_rad, p.trunk_smart.motor_angle_centre_rad
     state[2] = 0.1  # leg leans back relative to the foot
-    log = _FakeLog(np.array([0.0, 1.0]), {"state": state,
-                                          "platform_motion": np.array([[0.1, 0.1], [0, 0], [0, 0]])})
+    log = _FakeLog(
+        np.array([0.0, 1.0]),
+        {"state": state, "platform_motion": np.array([[0.1, 0.1], [0, 0], [0, 0]])},
+    )
     t, Q = joint_positions(log, p, plant)
     plant.SetPositions(ctx, Q[:, 0])
     foot = plant.GetFrameByName("foot")
-    heel, toe = (plant.CalcPointsPositions(ctx, foot, np.array([[s], [0], [0.05]]),
-                                           plant.world_frame())[:, 0]
-                 for s in (p.foot.rear_edge_position_m, p.foot.front_edge_position_m))
+    heel, toe = (
+        plant.CalcPointsPositions(ctx, foot, np.array([[s], [0], [0.05]]), plant.world_frame())[
+            :, 0
+        ]
+        for s in (p.foot.rear_edge_position_m, p.foot.front_edge_position_m)
+    )
     assert heel[2] < toe[2]  # heel down
-    hip = plant.CalcPointsPositions(ctx, plant.GetFrameByName("trunk"), np.zeros((3, 1)),
-                                    plant.world_frame())[:, 0]
+    hip = plant.CalcPointsPositions(
+        ctx, plant.GetFrameByName("trunk"), np.zeros((3, 1)), plant.world_frame()
+    )[:, 0]
     assert hip[0] < -0.05  # theta_1 = 0.2 rad backward: the hip is behind the ankle

@@ -96,8 +96,7 @@ class Stepper:
         """Apply ``errors`` as zmp_reference (measured 0); return arrays g, s, a, active, e."""
         out = np.zeros((len(errors), 5))
         for k, e in enumerate(errors):
-            trunk, active, err = self.step(reference=e,
-                                           ankle=None if ankle is None else ankle[k])
+            trunk, active, err = self.step(reference=e, ankle=None if ankle is None else ankle[k])
             out[k, :3] = trunk
             out[k, 3] = active
             out[k, 4] = err
@@ -111,6 +110,7 @@ def make(reg_c=C16, reg_e=None, **kw):
 # ------------------------------------------------------------------------------------------
 # Structure
 # ------------------------------------------------------------------------------------------
+
 
 def test_ports_and_no_feedthrough():
     sys = ZmpHinfController(C16, pi_position())
@@ -134,8 +134,9 @@ def test_ports_and_no_feedthrough():
 def test_in_feedback_diagram_with_simulator():
     """No algebraic loop in a loop closed through a feedthrough gain; logs behave."""
     b = DiagramBuilder()
-    ctrl = b.AddSystem(ZmpHinfController(DU_OVER_DE * C16, None,
-                                         ZmpControllerParams(error_sign=ERROR_SIGN)))
+    ctrl = b.AddSystem(
+        ZmpHinfController(DU_OVER_DE * C16, None, ZmpControllerParams(error_sign=ERROR_SIGN))
+    )
     # Static "plant": ZMP = -1.216e-4 (gamma - 270) + 0.02 (eq. 9's DC gain plus an offset
     # that needs 164 motor rad of trunk, inside the travel).
     gain = b.AddSystem(MatrixGain(np.array([[G_P_DC, 0.0, 0.0]])))
@@ -161,6 +162,7 @@ def test_in_feedback_diagram_with_simulator():
 # ------------------------------------------------------------------------------------------
 # Discretisation
 # ------------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("method", ["tustin", "zoh"])
 def test_discrete_regulator_matches_continuous(method):
@@ -225,6 +227,7 @@ def test_statespace_input_equals_transfer_function_input():
 # Integration, feedforward, error sign
 # ------------------------------------------------------------------------------------------
 
+
 def test_position_is_forward_euler_integral_of_speed():
     """gamma_{k+1} = gamma_k + T s_k exactly (documented rule), feedforward included."""
     rng = np.random.default_rng(7)
@@ -269,9 +272,9 @@ def test_error_sign_flips_output():
     errs = 0.02 * rng.standard_normal(600)
     ref = make(C16, error_sign=1).run(errs)
     neg = make(C16, error_sign=-1).run(errs)
-    assert_allclose(neg[1], -ref[1], rtol=0, atol=1e-12)          # speed
+    assert_allclose(neg[1], -ref[1], rtol=0, atol=1e-12)  # speed
     assert_allclose(neg[0] - 270.0, -(ref[0] - 270.0), atol=1e-9)  # position about the start
-    assert_allclose(neg[4], -ref[4], atol=0)                      # zmp_error
+    assert_allclose(neg[4], -ref[4], atol=0)  # zmp_error
     # e = error_sign * (reference - measured)
     st = make(C16, error_sign=-1)
     _, _, err = st.step(reference=0.3, measured=0.1)
@@ -282,19 +285,25 @@ def test_error_sign_flips_output():
 # Anti-windup
 # ------------------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("direction", [+1.0, -1.0])
 def test_anti_windup_clamps_and_leaves_immediately(direction):
     """PI speed regulator (integral action): drive to a limit, hold 3 s, reverse."""
     lo, hi = 100.0, 400.0
-    st = make(pi_speed(20.0, 40.0), None, regulator_output="speed",
-              trunk_min_motor_rad=lo, trunk_max_motor_rad=hi)
+    st = make(
+        pi_speed(20.0, 40.0),
+        None,
+        regulator_output="speed",
+        trunk_min_motor_rad=lo,
+        trunk_max_motor_rad=hi,
+    )
     limit = hi if direction > 0 else lo
     e0 = direction * 2.0
     g, s, *_ = st.run(np.full(int(6.0 / T), e0))
     k_hit = int(np.argmax(g == limit))
     assert g[k_hit] == limit and k_hit > 0
-    assert np.all(g[k_hit:] == limit)        # stays clamped, exactly
-    assert np.all(s[k_hit:] == 0.0)          # speed 0 while pushing outward
+    assert np.all(g[k_hit:] == limit)  # stays clamped, exactly
+    assert np.all(s[k_hit:] == 0.0)  # speed 0 while pushing outward
     assert int(6.0 / T) - k_hit > int(3.0 / T)  # clamped for more than 3 s
     # Internal state conditioned: the regulator's output was matched to the applied 0, so
     # for the next sample it is one integration step, C B e0, away from 0 (not 3 s of wind-up).
@@ -323,8 +332,9 @@ def test_anti_windup_position_mode_eq16():
 
 
 def test_speed_limit_and_recovery():
-    st = make(pi_speed(20.0, 40.0), None, regulator_output="speed",
-              speed_limit_motor_rad_per_s=50.0)
+    st = make(
+        pi_speed(20.0, 40.0), None, regulator_output="speed", speed_limit_motor_rad_per_s=50.0
+    )
     g, s, *_ = st.run(np.full(int(1.0 / T), 5.0))
     assert np.max(np.abs(s)) == 50.0 and s[-1] == 50.0
     g2, s2, *_ = st.run(np.full(5, -5.0))
@@ -334,6 +344,7 @@ def test_speed_limit_and_recovery():
 # ------------------------------------------------------------------------------------------
 # Scheduling
 # ------------------------------------------------------------------------------------------
+
 
 def test_switching_hysteresis_and_bumpless():
     p = dict(switch_threshold_motor_rad=60.0, switch_hysteresis_motor_rad=20.0)
@@ -377,7 +388,7 @@ def test_switching_hysteresis_and_bumpless():
         x_out = rec[k][4][sl[out]]
         assert s[k] == pytest.approx(regs[out].output(x_out, rec[k][3]), rel=1e-12, abs=1e-12)
         jump = abs(s[k] - s[k - 1])
-        typical = np.max(np.abs(np.diff(s[k - 20:k])))
+        typical = np.max(np.abs(np.diff(s[k - 20 : k])))
         assert jump <= 2.0 * typical + 1e-9
     # The C->E switch sample equals a run with the centre regulator alone.
     alone = make(rc, None, **p)
@@ -404,6 +415,7 @@ def test_initial_region_and_set_initial_state():
 # Open loop
 # ------------------------------------------------------------------------------------------
 
+
 def test_open_loop_holds_set_point():
     sys = ZmpHinfController.open_loop(ZmpControllerParams(initial_trunk_motor_rad=300.0))
     st = Stepper(sys)
@@ -421,28 +433,39 @@ def test_open_loop_holds_set_point():
 # Validation
 # ------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("field,value", [
-    ("sample_period_s", 0.0), ("sample_period_s", -1e-3), ("sample_period_s", float("nan")),
-    ("error_sign", 0), ("error_sign", 2), ("error_sign", True),
-    ("k_ff", float("inf")),
-    ("regulator_output", "torque"), ("discretization", "euler"),
-    ("acceleration_output", "filtered"),
-    ("trunk_max_motor_rad", -200.0),
-    ("trunk_centre_motor_rad", 1000.0),
-    ("initial_trunk_motor_rad", 700.0),
-    ("switch_threshold_motor_rad", 0.0),
-    ("switch_hysteresis_motor_rad", -1.0), ("switch_hysteresis_motor_rad", 300.0),
-    ("speed_limit_motor_rad_per_s", 0.0),
-    ("zmp_loop_enabled", "yes"),
-])
+
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("sample_period_s", 0.0),
+        ("sample_period_s", -1e-3),
+        ("sample_period_s", float("nan")),
+        ("error_sign", 0),
+        ("error_sign", 2),
+        ("error_sign", True),
+        ("k_ff", float("inf")),
+        ("regulator_output", "torque"),
+        ("discretization", "euler"),
+        ("acceleration_output", "filtered"),
+        ("trunk_max_motor_rad", -200.0),
+        ("trunk_centre_motor_rad", 1000.0),
+        ("initial_trunk_motor_rad", 700.0),
+        ("switch_threshold_motor_rad", 0.0),
+        ("switch_hysteresis_motor_rad", -1.0),
+        ("switch_hysteresis_motor_rad", 300.0),
+        ("speed_limit_motor_rad_per_s", 0.0),
+        ("zmp_loop_enabled", "yes"),
+    ],
+)
 def test_bad_params_raise_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         ZmpControllerParams(**{field: value})
 
 
 def test_params_load_from_yaml():
-    p = yaml_load_typed(schema=ZmpControllerParams,
-                        data="error_sign: -1\nk_ff: 1.0\nregulator_output: speed\n")
+    p = yaml_load_typed(
+        schema=ZmpControllerParams, data="error_sign: -1\nk_ff: 1.0\nregulator_output: speed\n"
+    )
     assert (p.error_sign, p.k_ff, p.regulator_output) == (-1, 1.0, "speed")
     bad = yaml_load_typed(schema=ZmpControllerParams, data="sample_period_s: -0.001\n")
     with pytest.raises(ValueError, match="sample_period_s"):
@@ -456,14 +479,17 @@ def test_params_validate_after_mutation():
         ZmpHinfController(C16, None, p)
 
 
-@pytest.mark.parametrize("bad,why", [
-    (ct.tf([[[1.0], [1.0]]], [[[1.0, 1.0], [1.0, 2.0]]]), "SISO"),
-    (ct.tf([1.0], [1.0, 0.5], 0.01), "continuous"),
-    (ct.tf([1.0, 0.0, 0.0], [1.0, 1.0]), "proper"),
-    (ct.tf([1.0, 2.0], [1.0, 1.0]), "strictly proper"),  # biproper in position mode
-    (np.array([1.0]), "TransferFunction"),
-    (ct.tf([1.0], [1.0, 0.0, 0.0, 0.0]), "pole at the origin"),  # R = 1/s^2
-])
+@pytest.mark.parametrize(
+    "bad,why",
+    [
+        (ct.tf([[[1.0], [1.0]]], [[[1.0, 1.0], [1.0, 2.0]]]), "SISO"),
+        (ct.tf([1.0], [1.0, 0.5], 0.01), "continuous"),
+        (ct.tf([1.0, 0.0, 0.0], [1.0, 1.0]), "proper"),
+        (ct.tf([1.0, 2.0], [1.0, 1.0]), "strictly proper"),  # biproper in position mode
+        (np.array([1.0]), "TransferFunction"),
+        (ct.tf([1.0], [1.0, 0.0, 0.0, 0.0]), "pole at the origin"),  # R = 1/s^2
+    ],
+)
 def test_bad_controllers_raise(bad, why):
     with pytest.raises(ValueError, match="regulator_end") as info:
         ZmpHinfController(C16, bad)
@@ -478,6 +504,7 @@ def test_loop_enabled_needs_a_regulator():
 # ------------------------------------------------------------------------------------------
 # Cost
 # ------------------------------------------------------------------------------------------
+
 
 def test_per_step_cost(capsys):
     """Time 10k updates (direct) and 10k samples in a Simulator; report; loose bound.
@@ -499,8 +526,11 @@ def test_per_step_cost(capsys):
     direct_us = (time.perf_counter() - t0) / n * 1e6
 
     b = DiagramBuilder()
-    c = b.AddSystem(ZmpHinfController(DU_OVER_DE * C16, pi_position(200.0, 100.0),
-                                      ZmpControllerParams(error_sign=ERROR_SIGN)))
+    c = b.AddSystem(
+        ZmpHinfController(
+            DU_OVER_DE * C16, pi_position(200.0, 100.0), ZmpControllerParams(error_sign=ERROR_SIGN)
+        )
+    )
     src = b.AddSystem(Sine(0.01, 2.0, 0.0, 1, True))
     zero = b.AddSystem(ConstantVectorSource([0.0]))
     b.Connect(src.get_output_port(0), c.get_zmp_measured_input_port())
@@ -524,6 +554,8 @@ def test_per_step_cost(capsys):
     sim2.AdvanceTo(n * T)
     base_us = (time.perf_counter() - t0) / n * 1e6
     with capsys.disabled():
-        print(f"\nZmpHinfController per-step cost: direct update {direct_us:.1f} us; "
-              f"in a Simulator {sim_us:.1f} us/sample (C++ ZOH baseline {base_us:.1f} us)")
+        print(
+            f"\nZmpHinfController per-step cost: direct update {direct_us:.1f} us; "
+            f"in a Simulator {sim_us:.1f} us/sample (C++ ZOH baseline {base_us:.1f} us)"
+        )
     assert direct_us < 500.0 and sim_us < 500.0

@@ -39,10 +39,26 @@ from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 from biped_zmp.sysid.identification import extract_harmonic
 from biped_zmp.util.jsonio import write_json
 
-__all__ = ["TARGETS", "VECTOR_STEP_S", "VECTOR_COPY_S", "SCALAR_COPY_S", "e1_config",
-           "machine_info", "timed", "bench_e1", "bench_peer", "sweep_windows", "plan_sweep",
-           "identification_sweep", "perturbed_configs", "bench_batch", "bench_reproduce",
-           "profile_e1", "run_benchmarks", "format_table"]
+__all__ = [
+    "TARGETS",
+    "VECTOR_STEP_S",
+    "VECTOR_COPY_S",
+    "SCALAR_COPY_S",
+    "e1_config",
+    "machine_info",
+    "timed",
+    "bench_e1",
+    "bench_peer",
+    "sweep_windows",
+    "plan_sweep",
+    "identification_sweep",
+    "perturbed_configs",
+    "bench_batch",
+    "bench_reproduce",
+    "profile_e1",
+    "run_benchmarks",
+    "format_table",
+]
 
 #: The targets on a 2-core machine (docs/speed.md).
 TARGETS = {
@@ -96,9 +112,16 @@ def timed(fn, repeats: int = 3) -> dict:
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
     best = min(walls)
-    return {"best_wall_s": best, "worst_wall_s": max(walls), "walls_s": walls,
-            "spread": (max(walls) - best) / best, "best_cpu_s": min(cpus),
-            "load_before": load_before, "load_after": _load(), "value": value}
+    return {
+        "best_wall_s": best,
+        "worst_wall_s": max(walls),
+        "walls_s": walls,
+        "spread": (max(walls) - best) / best,
+        "best_cpu_s": min(cpus),
+        "load_before": load_before,
+        "load_after": _load(),
+        "value": value,
+    }
 
 
 # ----------------------------------------------------------------------------- (a), (b)
@@ -115,13 +138,16 @@ def bench_e1(duration_s: float = 20.0, repeats: int = 3) -> dict:
     }
     results = {}
     for name, run in paths.items():
-        r = timed(lambda: run(duration_s), repeats)
+        r = timed(lambda run=run: run(duration_s), repeats)
         log = r.pop("value")
         zmp = log["zmp"][0] if log["zmp"].ndim == 2 else log["zmp"][0, 0]
-        results[name] = dict(r, simulated_s=duration_s,
-                             real_time_factor=duration_s / r["best_wall_s"],
-                             real_time_factor_cpu=duration_s / r["best_cpu_s"],
-                             final_zmp=float(zmp[-1]))
+        results[name] = dict(
+            r,
+            simulated_s=duration_s,
+            real_time_factor=duration_s / r["best_wall_s"],
+            real_time_factor_cpu=duration_s / r["best_cpu_s"],
+            final_zmp=float(zmp[-1]),
+        )
     return results
 
 
@@ -129,8 +155,13 @@ def bench_peer(duration_s: float = 5.0, repeats: int = 2) -> dict:
     """(b): the python-control peer of the E1 loop (:func:`run_peer`)."""
     r = timed(lambda: run_peer(duration_s), repeats)
     t, zmp, _ = r.pop("value")
-    return dict(r, simulated_s=duration_s, real_time_factor=duration_s / r["best_wall_s"],
-                real_time_factor_cpu=duration_s / r["best_cpu_s"], final_zmp=float(zmp[-1]))
+    return dict(
+        r,
+        simulated_s=duration_s,
+        real_time_factor=duration_s / r["best_wall_s"],
+        real_time_factor_cpu=duration_s / r["best_cpu_s"],
+        final_zmp=float(zmp[-1]),
+    )
 
 
 # ---------------------------------------------------------------------------------- (c)
@@ -204,34 +235,51 @@ def _sweep_job(args):
     t0, c0 = time.perf_counter(), time.process_time()
     # At least 100 log samples per period of the fastest excitation, at most 10 steps apart.
     every = int(min(10, max(1, math.floor(2 * math.pi / max(freqs) / (100 * sample_period_s)))))
-    configs = [CascadeConfig(closed_loop=False, log_period_s=every * sample_period_s)
-               for _ in amps]
+    configs = [CascadeConfig(closed_loop=False, log_period_s=every * sample_period_s) for _ in amps]
     # Run past the window's end by two log samples so that the last period is complete.
     duration = duration + 2 * every * sample_period_s
     log = BatchCascade(configs, trunk_excitation=(amps, freqs)).simulate(
-        duration, mode=mode, log_signals=("zmp", "trunk_motor_reference", "state"))
+        duration, mode=mode, log_signals=("zmp", "trunk_motor_reference", "state")
+    )
     out = []
     for i, (a, w) in enumerate(zip(amps, freqs)):
         t_start, n, _ = windows[i]
         r, _ = _harmonic(log.t, log["trunk_motor_reference"][i, 0], w, t_start, n)
         g, _ = _harmonic(log.t, log["state"][i, 1], w, t_start, n)
         z, frac = _harmonic(log.t, log["zmp"][i, 0], w, t_start, n)
-        out.append({"amplitude_motor_rad": a, "frequency_rad_s": w,
-                    "g_ref": _cpx(z / r),
-                    "g_motor": _cpx(z / g), "servo": _cpx(g / r),
-                    "zmp_fundamental_fraction": frac})
-    return out, {"mode": mode, "copies": len(amps), "duration_s": duration,
-                 "frequencies_rad_s": sorted(set(freqs)), "wall_s": time.perf_counter() - t0,
-                 "cpu_s": time.process_time() - c0}
+        out.append(
+            {
+                "amplitude_motor_rad": a,
+                "frequency_rad_s": w,
+                "g_ref": _cpx(z / r),
+                "g_motor": _cpx(z / g),
+                "servo": _cpx(g / r),
+                "zmp_fundamental_fraction": frac,
+            }
+        )
+    return out, {
+        "mode": mode,
+        "copies": len(amps),
+        "duration_s": duration,
+        "frequencies_rad_s": sorted(set(freqs)),
+        "wall_s": time.perf_counter() - t0,
+        "cpu_s": time.process_time() - c0,
+    }
 
 
 def _cpx(z: complex) -> list:
     return [float(z.real), float(z.imag)]
 
 
-def identification_sweep(amplitudes=(20.0, 50.0, 100.0), frequencies=None, *,
-                         workers: int = 2, settle_time_s: float = 4.0,
-                         min_measure_time_s: float = 4.0, executor=None) -> dict:
+def identification_sweep(
+    amplitudes=(20.0, 50.0, 100.0),
+    frequencies=None,
+    *,
+    workers: int = 2,
+    settle_time_s: float = 4.0,
+    min_measure_time_s: float = 4.0,
+    executor=None,
+) -> dict:
     """(c): the sinusoidal identification sweep on the batch path.
 
     Every (amplitude, frequency) is one copy of the open-loop cascade
@@ -252,8 +300,17 @@ def identification_sweep(amplitudes=(20.0, 50.0, 100.0), frequencies=None, *,
     point_window = [windows[j] for j, _ in enumerate(frequencies) for _ in amplitudes]
     t0 = time.perf_counter()
     jobs, estimate = plan_sweep(points, workers, T)
-    args = [(mode, [points[i][0] for i in idx], [points[i][1] for i in idx], d,
-             [point_window[i] for i in idx], T) for mode, idx, d in jobs]
+    args = [
+        (
+            mode,
+            [points[i][0] for i in idx],
+            [points[i][1] for i in idx],
+            d,
+            [point_window[i] for i in idx],
+            T,
+        )
+        for mode, idx, d in jobs
+    ]
     if workers <= 1 and executor is None:
         results = [_sweep_job(a) for a in args]
     elif executor is not None:
@@ -262,13 +319,20 @@ def identification_sweep(amplitudes=(20.0, 50.0, 100.0), frequencies=None, *,
         with ProcessPoolExecutor(max_workers=workers) as pool:
             results = list(pool.map(_sweep_job, args))
     wall = time.perf_counter() - t0
-    rows = sorted((row for res, _ in results for row in res),
-                  key=lambda r: (r["frequency_rad_s"], r["amplitude_motor_rad"]))
-    return {"wall_s": wall, "points": len(points), "workers": workers,
-            "planned_cpu_makespan_s": estimate,
-            "jobs_cpu_s": float(sum(info["cpu_s"] for _, info in results)),
-            "simulated_copy_s": float(sum(p[2] for p in points)),
-            "jobs": [info for _, info in results], "rows": rows}
+    rows = sorted(
+        (row for res, _ in results for row in res),
+        key=lambda r: (r["frequency_rad_s"], r["amplitude_motor_rad"]),
+    )
+    return {
+        "wall_s": wall,
+        "points": len(points),
+        "workers": workers,
+        "planned_cpu_makespan_s": estimate,
+        "jobs_cpu_s": float(sum(info["cpu_s"] for _, info in results)),
+        "simulated_copy_s": float(sum(p[2] for p in points)),
+        "jobs": [info for _, info in results],
+        "rows": rows,
+    }
 
 
 # ---------------------------------------------------------------------------------- (d)
@@ -280,13 +344,18 @@ def perturbed_configs(n: int = 200, seed: int = 0, spread: float = 0.10):
     configs = []
     for _ in range(n):
         f_mass, f_inertia, f_friction = 1.0 + spread * rng.uniform(-1.0, 1.0, 3)
-        motor = lambda m: dataclasses.replace(  # noqa: E731
-            m, viscous_friction_N_m_s_per_rad=m.viscous_friction_N_m_s_per_rad * f_friction)
+        motor = lambda m, f=f_friction: dataclasses.replace(  # noqa: E731
+            m, viscous_friction_N_m_s_per_rad=m.viscous_friction_N_m_s_per_rad * f
+        )
         p = dataclasses.replace(
-            base, trunk=dataclasses.replace(base.trunk, mass_kg=base.trunk.mass_kg * f_mass),
-            leg=dataclasses.replace(base.leg, inertia_about_com_kg_m2=(
-                base.leg.inertia_about_com_kg_m2 * f_inertia)),
-            ankle_motor=motor(base.ankle_motor), trunk_motor=motor(base.trunk_motor))
+            base,
+            trunk=dataclasses.replace(base.trunk, mass_kg=base.trunk.mass_kg * f_mass),
+            leg=dataclasses.replace(
+                base.leg, inertia_about_com_kg_m2=(base.leg.inertia_about_com_kg_m2 * f_inertia)
+            ),
+            ankle_motor=motor(base.ankle_motor),
+            trunk_motor=motor(base.trunk_motor),
+        )
         configs.append(e1_config(prototype=p))
     return configs
 
@@ -299,8 +368,9 @@ def _children_cpu_s() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def bench_batch(n: int = 200, duration_s: float = 10.0, workers: int = 2, seed: int = 0,
-                repeats: int = 2) -> dict:
+def bench_batch(
+    n: int = 200, duration_s: float = 10.0, workers: int = 2, seed: int = 0, repeats: int = 2
+) -> dict:
     """(d): ``simulate_batch`` of :func:`perturbed_configs` on ``workers`` processes.
 
     Besides the wall-clock rate, ``copy_s_per_worker_cpu_s`` divides the simulated copy-time
@@ -310,8 +380,7 @@ def bench_batch(n: int = 200, duration_s: float = 10.0, workers: int = 2, seed: 
 
     def run():
         c0 = _children_cpu_s()
-        log = simulate_batch(configs, duration_s, workers=workers,
-                             log_signals=("zmp", "state"))
+        log = simulate_batch(configs, duration_s, workers=workers, log_signals=("zmp", "state"))
         cpu.append(_children_cpu_s() - c0)
         return log
 
@@ -319,21 +388,33 @@ def bench_batch(n: int = 200, duration_s: float = 10.0, workers: int = 2, seed: 
     log = r.pop("value")
     final = log["zmp"][:, 0, -1]
     per_worker = min(cpu) / max(1, workers) if workers > 1 else r["best_cpu_s"]
-    return dict(r, copies=n, simulated_s=duration_s, workers=workers,
-                copy_s_per_wall_s=n * duration_s / r["best_wall_s"],
-                workers_cpu_s=cpu, copy_s_per_worker_cpu_s=n * duration_s / per_worker,
-                final_zmp_mean=float(np.mean(final)), final_zmp_max_abs=float(np.abs(final).max()))
+    return dict(
+        r,
+        copies=n,
+        simulated_s=duration_s,
+        workers=workers,
+        copy_s_per_wall_s=n * duration_s / r["best_wall_s"],
+        workers_cpu_s=cpu,
+        copy_s_per_worker_cpu_s=n * duration_s / per_worker,
+        final_zmp_mean=float(np.mean(final)),
+        final_zmp_max_abs=float(np.abs(final).max()),
+    )
 
 
 # ---------------------------------------------------------------------------------- (e)
 def bench_reproduce(repeats: int = 1) -> dict:
     """(e): ``python -m biped_zmp reproduce --out DIR --quiet`` as a fresh process."""
+
     def run():
         with tempfile.TemporaryDirectory() as out:
             env = dict(os.environ, MPLBACKEND="Agg")
-            subprocess.run([sys.executable, "-m", "biped_zmp", "reproduce", "--out", out,
-                            "--quiet"], check=True, env=env)
+            subprocess.run(
+                [sys.executable, "-m", "biped_zmp", "reproduce", "--out", out, "--quiet"],
+                check=True,
+                env=env,
+            )
             return sorted(p.name for p in Path(out).iterdir())
+
     r = timed(run, repeats)
     files = r.pop("value")
     return dict(r, outputs=files)
@@ -371,20 +452,33 @@ def _verdict(value, target) -> str:
     return "met" if ok else "missed"
 
 
-def run_benchmarks(out: str | Path | None = "bench.json", *, quick: bool = False,
-                   repeats: int | None = None, workers: int = 2, print_table: bool = True,
-                   parts: str = "abcde") -> dict:
+def run_benchmarks(
+    out: str | Path | None = "bench.json",
+    *,
+    quick: bool = False,
+    repeats: int | None = None,
+    workers: int = 2,
+    print_table: bool = True,
+    parts: str = "abcde",
+) -> dict:
     """Measure (a)-(e) (``parts`` picks some), print the table, write ``out`` (JSON).
 
     ``quick``: short runs (a smoke test, not the figures of docs/speed.md): 2 s E1, 1 s
     peer, a 3 x 3 sweep at 2-30 rad/s with 0.5 s settling, 8 copies x 1 s, no reproduce.
     """
     repeats = (1 if quick else 3) if repeats is None else repeats
-    report = {"machine": machine_info(), "quick": quick, "load_start": _load(),
-              "timing": ("best of the repeats; spread = (worst - best) / best; CPU is this "
-                         "process's only (worker processes excluded); the machine was "
-                         "shared with other jobs: see the load averages"),
-              "figures": {}, "details": {}}
+    report = {
+        "machine": machine_info(),
+        "quick": quick,
+        "load_start": _load(),
+        "timing": (
+            "best of the repeats; spread = (worst - best) / best; CPU is this "
+            "process's only (worker processes excluded); the machine was "
+            "shared with other jobs: see the load averages"
+        ),
+        "figures": {},
+        "details": {},
+    }
     figs, det = report["figures"], report["details"]
     e1_s = 2.0 if quick else 20.0
 
@@ -397,49 +491,85 @@ def run_benchmarks(out: str | Path | None = "bench.json", *, quick: bool = False
     if "a" in parts:
         det["a_e1"] = bench_e1(e1_s, repeats)
         for name, r in det["a_e1"].items():
-            fig(f"a_e1_rtf_{name}", r["real_time_factor"], "simulated s / wall s",
+            fig(
+                f"a_e1_rtf_{name}",
+                r["real_time_factor"],
+                "simulated s / wall s",
                 f"{e1_s:g} s E1, best of {repeats}, spread {r['spread']:.0%}, "
-                f"CPU-time RTF {r['real_time_factor_cpu']:.2f}")
+                f"CPU-time RTF {r['real_time_factor_cpu']:.2f}",
+            )
         best_name = max(det["a_e1"], key=lambda k: det["a_e1"][k]["real_time_factor"])
-        fig("a_e1_real_time_factor", det["a_e1"][best_name]["real_time_factor"],
-            "simulated s / wall s", f"fastest full-cascade path: {best_name}")
+        fig(
+            "a_e1_real_time_factor",
+            det["a_e1"][best_name]["real_time_factor"],
+            "simulated s / wall s",
+            f"fastest full-cascade path: {best_name}",
+        )
     if "b" in parts:
         peer = bench_peer(1.0 if quick else 5.0, max(1, min(repeats, 2)))
         det["b_peer"] = peer
-        fig("b_peer_rtf", peer["real_time_factor"], "simulated s / wall s",
+        fig(
+            "b_peer_rtf",
+            peer["real_time_factor"],
+            "simulated s / wall s",
             f"{peer['simulated_s']:g} s, python-control nlsys interconnection, "
-            f"CPU-time RTF {peer['real_time_factor_cpu']:.2f}")
+            f"CPU-time RTF {peer['real_time_factor_cpu']:.2f}",
+        )
         if "a" in parts:
             for name, r in det["a_e1"].items():
-                fig(f"a_over_b_{name}", r["real_time_factor"] / peer["real_time_factor"],
-                    "ratio", "real-time factors")
-            fig("a_over_b", figs["a_e1_real_time_factor"]["value"]
-                / peer["real_time_factor"], "ratio", "fastest path over the peer")
+                fig(
+                    f"a_over_b_{name}",
+                    r["real_time_factor"] / peer["real_time_factor"],
+                    "ratio",
+                    "real-time factors",
+                )
+            fig(
+                "a_over_b",
+                figs["a_e1_real_time_factor"]["value"] / peer["real_time_factor"],
+                "ratio",
+                "fastest path over the peer",
+            )
     if "c" in parts:
         if quick:
-            sweep = identification_sweep((20.0, 50.0, 100.0), [2.0, 8.0, 30.0],
-                                         workers=workers, settle_time_s=0.5,
-                                         min_measure_time_s=0.5)
+            sweep = identification_sweep(
+                (20.0, 50.0, 100.0),
+                [2.0, 8.0, 30.0],
+                workers=workers,
+                settle_time_s=0.5,
+                min_measure_time_s=0.5,
+            )
         else:
             sweep = identification_sweep(workers=workers)
         det["c_sweep"] = sweep
-        fig("c_sweep_wall_s", sweep["wall_s"], "wall s",
+        fig(
+            "c_sweep_wall_s",
+            sweep["wall_s"],
+            "wall s",
             f"{sweep['points']} points, {sweep['simulated_copy_s']:.0f} simulated copy-s, "
             f"{workers} workers, {len(sweep['jobs'])} jobs, {sweep['jobs_cpu_s']:.0f} CPU-s "
-            f"in the workers (planned makespan {sweep['planned_cpu_makespan_s']:.0f} CPU-s)")
+            f"in the workers (planned makespan {sweep['planned_cpu_makespan_s']:.0f} CPU-s)",
+        )
     if "d" in parts:
         n, d = (8, 1.0) if quick else (200, 10.0)
         batch = bench_batch(n, d, workers, repeats=max(1, min(repeats, 2)))
         det["d_batch"] = batch
-        fig("d_batch_copy_s_per_wall_s", batch["copy_s_per_wall_s"],
-            "simulated copy-s / wall s", f"{n} perturbed E1 copies x {d:g} s, {workers} "
+        fig(
+            "d_batch_copy_s_per_wall_s",
+            batch["copy_s_per_wall_s"],
+            "simulated copy-s / wall s",
+            f"{n} perturbed E1 copies x {d:g} s, {workers} "
             f"workers, best of {len(batch['walls_s'])}, spread {batch['spread']:.0%}; "
-            f"{batch['copy_s_per_worker_cpu_s']:.0f} per worker-CPU second (idle-machine rate)")
+            f"{batch['copy_s_per_worker_cpu_s']:.0f} per worker-CPU second (idle-machine rate)",
+        )
     if "e" in parts and not quick:
         rep = bench_reproduce()
         det["e_reproduce"] = rep
-        fig("e_reproduce_wall_s", rep["best_wall_s"], "wall s",
-            "biped-zmp reproduce --out DIR --quiet, fresh process")
+        fig(
+            "e_reproduce_wall_s",
+            rep["best_wall_s"],
+            "wall s",
+            "biped-zmp reproduce --out DIR --quiet, fresh process",
+        )
     report["load_end"] = _load()
     if print_table:
         print(format_table(report))
@@ -452,10 +582,14 @@ def format_table(report: dict) -> str:
     """The figures of :func:`run_benchmarks` as a plain-text table, then the machine."""
     lines = [f"{'figure':34s} {'value':>10s}  {'unit':26s} {'target':>9s}  verdict"]
     for key, f in report["figures"].items():
-        lines.append(f"{key:34s} {f['value']:10.3g}  {f['unit']:26s} {f.get('target', ''):>9s}"
-                     f"  {f.get('verdict', '')}")
+        lines.append(
+            f"{key:34s} {f['value']:10.3g}  {f['unit']:26s} {f.get('target', ''):>9s}"
+            f"  {f.get('verdict', '')}"
+        )
     m = report["machine"]
-    lines.append(f"machine: {m['cores']} cores, python {m['python']}, numpy {m['numpy']}, "
-                 f"drake {m['drake']}, control {m['control']}; load {report['load_start']} -> "
-                 f"{report.get('load_end')}")
+    lines.append(
+        f"machine: {m['cores']} cores, python {m['python']}, numpy {m['numpy']}, "
+        f"drake {m['drake']}, control {m['control']}; load {report['load_start']} -> "
+        f"{report.get('load_end')}"
+    )
     return "\n".join(lines)

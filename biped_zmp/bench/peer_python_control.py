@@ -84,7 +84,7 @@ def build_peer(config: CascadeConfig | None = None):
         out = evaluate_prototype(K, x[:8], u, (0.0, 0.0, 0.0), foot_loads(t))
         z = x[8:]
         cells = np.asarray(out["cells"])
-        filt = z[:2 * nf].reshape(2, nf)
+        filt = z[: 2 * nf].reshape(2, nf)
         dfilt = filt @ A.T
         dfilt[:, -1] += B[-1] * cells
         dheld = (zmp_of(z) - z[2 * nf]) / sp.hold_time_constant_s
@@ -101,9 +101,14 @@ def build_peer(config: CascadeConfig | None = None):
         return np.array([x[0], x[1], x[4], x[5], zmp_of(x[8:])])
 
     prototype = ct.nlsys(
-        prototype_update, prototype_output, dt=T, name="prototype",
-        inputs=["u1", "u2"], outputs=["gamma1", "gamma2", "gamma1_dot", "gamma2_dot", "zmp"],
-        states=[f"x{i}" for i in range(8)] + [f"z{i}" for i in range(2 * nf + 1)])
+        prototype_update,
+        prototype_output,
+        dt=T,
+        name="prototype",
+        inputs=["u1", "u2"],
+        outputs=["gamma1", "gamma2", "gamma1_dot", "gamma2_dot", "zmp"],
+        states=[f"x{i}" for i in range(8)] + [f"z{i}" for i in range(2 * nf + 1)],
+    )
 
     smc = SlidingModeController(config.inner_loop)
     gamma_ankle = cd.initial_state[0]
@@ -115,9 +120,13 @@ def build_peer(config: CascadeConfig | None = None):
         return np.array([u1, u2])
 
     inner = ct.nlsys(
-        None, inner_output, dt=T, name="inner_loop",
+        None,
+        inner_output,
+        dt=T,
+        name="inner_loop",
         inputs=["gamma1", "gamma2", "gamma1_dot", "gamma2_dot", "gt", "gt_dot", "gt_ddot"],
-        outputs=["u1", "u2"])
+        outputs=["u1", "u2"],
+    )
 
     outer_sys = cd.outer_loop
     reg = outer_sys.regulator_centre
@@ -138,14 +147,23 @@ def build_peer(config: CascadeConfig | None = None):
         return np.concatenate([[g, s, 0.0], Ar @ xr + Br * e])
 
     outer = ct.nlsys(
-        outer_update, lambda t, x, u, params: x[:3], dt=T, name="outer_loop",
-        inputs=["zmp"], outputs=["gt", "gt_dot", "gt_ddot"],
-        states=["gt", "gt_dot", "gt_ddot"] + [f"r{i}" for i in range(nr)])
+        outer_update,
+        lambda t, x, u, params: x[:3],
+        dt=T,
+        name="outer_loop",
+        inputs=["zmp"],
+        outputs=["gt", "gt_dot", "gt_ddot"],
+        states=["gt", "gt_dot", "gt_ddot"] + [f"r{i}" for i in range(nr)],
+    )
 
-    loop = ct.interconnect([prototype, inner, outer], inplist=[], outlist=[
-        "prototype.zmp", "prototype.gamma2"], name="e1_closed_loop", dt=T)
-    x0 = np.concatenate([cd.initial_state, x_est0,
-                         [cd.initial_state[1], 0.0, 0.0], np.zeros(nr)])
+    loop = ct.interconnect(
+        [prototype, inner, outer],
+        inplist=[],
+        outlist=["prototype.zmp", "prototype.gamma2"],
+        name="e1_closed_loop",
+        dt=T,
+    )
+    x0 = np.concatenate([cd.initial_state, x_est0, [cd.initial_state[1], 0.0, 0.0], np.zeros(nr)])
     return loop, x0, T
 
 

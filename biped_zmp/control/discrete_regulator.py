@@ -14,8 +14,13 @@ import scipy.linalg as sla
 
 from biped_zmp.util.validation import check_choice, fail
 
-__all__ = ["REGULATOR_OUTPUTS", "DISCRETIZATIONS", "DiscreteRegulator", "speed_regulator_tf",
-           "discretize_regulator"]
+__all__ = [
+    "REGULATOR_OUTPUTS",
+    "DISCRETIZATIONS",
+    "DiscreteRegulator",
+    "speed_regulator_tf",
+    "discretize_regulator",
+]
 
 #: ``regulator_output`` values: the given controller maps the error to the trunk position
 #: (the printed reading) or to its speed.
@@ -51,8 +56,11 @@ def _validate_controller(sys, name: str) -> ct.TransferFunction:
     if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))) or den.size == 0:
         fail(name, "finite transfer-function coefficients", "non-finite or zero denominator")
     if num.size > den.size:
-        fail(name, "a proper system (numerator degree <= denominator degree)",
-              f"degrees {num.size - 1}/{den.size - 1}")
+        fail(
+            name,
+            "a proper system (numerator degree <= denominator degree)",
+            f"degrees {num.size - 1}/{den.size - 1}",
+        )
     return ct.tf(num, den)
 
 
@@ -66,8 +74,9 @@ def _origin_poles(den: np.ndarray, rel_tol: float = 1e-9) -> int:
     return m
 
 
-def speed_regulator_tf(controller, regulator_output: str = "position",
-                       name: str = "controller") -> ct.TransferFunction:
+def speed_regulator_tf(
+    controller, regulator_output: str = "position", name: str = "controller"
+) -> ct.TransferFunction:
     """The continuous speed regulator R(s) (error -> trunk speed set point).
 
     Parameters
@@ -98,8 +107,11 @@ def speed_regulator_tf(controller, regulator_output: str = "position",
         return tf
     check_choice("regulator_output", regulator_output, REGULATOR_OUTPUTS)
     if not num.size < den.size:
-        fail(name, "strictly proper when regulator_output='position' (s*C must be proper)",
-              f"degrees {num.size - 1}/{den.size - 1}")
+        fail(
+            name,
+            "strictly proper when regulator_output='position' (s*C must be proper)",
+            f"degrees {num.size - 1}/{den.size - 1}",
+        )
     if _origin_poles(den) >= 1:
         return ct.tf(num, den[:-1])
     return ct.tf(np.append(num, 0.0), den)
@@ -143,13 +155,18 @@ class DiscreteRegulator:
 
     def as_statespace(self) -> ct.StateSpace:
         """The regulator as a discrete python-control StateSpace (dt = the sample period)."""
-        return ct.ss(self.A, self.B.reshape(-1, 1), self.C.reshape(1, -1), [[self.D]],
-                     self.sample_period_s)
+        return ct.ss(
+            self.A, self.B.reshape(-1, 1), self.C.reshape(1, -1), [[self.D]], self.sample_period_s
+        )
 
 
-def discretize_regulator(controller, sample_period_s: float, method: str = "tustin",
-                         regulator_output: str = "position",
-                         name: str = "controller") -> DiscreteRegulator:
+def discretize_regulator(
+    controller,
+    sample_period_s: float,
+    method: str = "tustin",
+    regulator_output: str = "position",
+    name: str = "controller",
+) -> DiscreteRegulator:
     """Discretise a continuous regulator into a :class:`DiscreteRegulator`.
 
     The speed regulator ``R(s)`` (:func:`speed_regulator_tf`) is discretised by Tustin
@@ -176,14 +193,17 @@ def discretize_regulator(controller, sample_period_s: float, method: str = "tust
     T = float(sample_period_s)
     m = _origin_poles(den)
     if m > 1:
-        fail(name, "a speed regulator with at most one pole at the origin",
-              f"{m} poles at the origin")
+        fail(
+            name,
+            "a speed regulator with at most one pole at the origin",
+            f"{m} poles at the origin",
+        )
     k0 = 0.0
     if m == 1:
         d1 = den[:-1]
         k0 = float(num[-1] / d1[-1])
         full = np.zeros(den.size)
-        full[den.size - num.size:] = num
+        full[den.size - num.size :] = num
         rest = full - k0 * np.concatenate(([0.0], d1))
         q = rest[:-1]  # (num - k0 d1) / s: the constant term of rest is zero by construction
         R1 = ct.tf(np.trim_zeros(q, "f") if np.any(q) else [0.0], d1)
@@ -213,8 +233,9 @@ def discretize_regulator(controller, sample_period_s: float, method: str = "tust
     else:
         A, B, C, D = A1, B1, C1, D1
     K = _conditioning_gain(A, C, name)
-    return DiscreteRegulator(A=A, B=B, C=C, D=D, K=K, integrator_gain=k0, continuous=R,
-                             sample_period_s=T, method=method)
+    return DiscreteRegulator(
+        A=A, B=B, C=C, D=D, K=K, integrator_gain=k0, continuous=R, sample_period_s=T, method=method
+    )
 
 
 def _conditioning_gain(A: np.ndarray, C: np.ndarray, name: str) -> np.ndarray:
@@ -232,6 +253,10 @@ def _conditioning_gain(A: np.ndarray, C: np.ndarray, name: str) -> np.ndarray:
         K = C / float(C @ C)  # minimum-norm fallback
         rho = max(abs(np.linalg.eigvals(A @ (np.eye(n) - np.outer(K, C)))))
         if not rho < 1.0 + 1e-9:
-            fail(name, "a regulator whose conditioned iteration A(I - K C) is stable "
-                  "(observable realisation)", f"spectral radius {rho:.6g}")
+            fail(
+                name,
+                "a regulator whose conditioned iteration A(I - K C) is stable "
+                "(observable realisation)",
+                f"spectral radius {rho:.6g}",
+            )
     return K

@@ -37,12 +37,26 @@ from biped_zmp.paper.estimated_model import EstimatedMotorModel
 from biped_zmp.util.scalar import DRAKE_MATH, FLOAT_MATH, NUMPY_MATH, backend_name, rebind
 from biped_zmp.util.validation import check_positive, fail, is_number, require
 
-__all__ = ["MotorReference", "DEFAULT_VOLTAGE_LIMIT_V", "SlidingModeGains",
-           "SlidingModeConstants", "EstimatedModelConstants", "sliding_mode_constants",
-           "estimated_model_constants", "estimated_motor_terms", "sliding_mode_law",
-           "CORE_FUNCTIONS", "SlidingModeController", "SlidingModeController_",
-           "add_sinusoidal_motor_reference", "InnerLoopStudy", "build_inner_loop_study",
-           "tracking_metrics", "SampledLoop", "sampled_loop"]
+__all__ = [
+    "MotorReference",
+    "DEFAULT_VOLTAGE_LIMIT_V",
+    "SlidingModeGains",
+    "SlidingModeConstants",
+    "EstimatedModelConstants",
+    "sliding_mode_constants",
+    "estimated_model_constants",
+    "estimated_motor_terms",
+    "sliding_mode_law",
+    "CORE_FUNCTIONS",
+    "SlidingModeController",
+    "SlidingModeController_",
+    "add_sinusoidal_motor_reference",
+    "InnerLoopStudy",
+    "build_inner_loop_study",
+    "tracking_metrics",
+    "SampledLoop",
+    "sampled_loop",
+]
 
 # The float backend of the law's core (other backends rebind these names,
 # biped_zmp.util.scalar.rebind).
@@ -51,9 +65,17 @@ fmin, fmax = FLOAT_MATH["fmin"], FLOAT_MATH["fmax"]
 _INF = math.inf
 
 #: Layout of the ``motor_reference`` port [motor rad, motor rad/s, motor rad/s^2].
-MotorReference = namedview("MotorReference", [
-    "gamma_r1_rad", "gamma_r2_rad", "gamma_r1_dot_rad_per_s", "gamma_r2_dot_rad_per_s",
-    "gamma_r1_ddot_rad_per_s2", "gamma_r2_ddot_rad_per_s2"])
+MotorReference = namedview(
+    "MotorReference",
+    [
+        "gamma_r1_rad",
+        "gamma_r2_rad",
+        "gamma_r1_dot_rad_per_s",
+        "gamma_r2_dot_rad_per_s",
+        "gamma_r1_ddot_rad_per_s2",
+        "gamma_r2_ddot_rad_per_s2",
+    ],
+)
 
 #: The amplifier voltage limit (``docs/inner_loop.md``).
 DEFAULT_VOLTAGE_LIMIT_V = AMPLIFIER_VOLTAGE_LIMIT_V
@@ -96,18 +118,26 @@ class SlidingModeGains:
     def __post_init__(self):
         for name in ("e_rk", "k_l", "k_s", "s_a", "lam"):
             value = getattr(self, name)
-            ok = (isinstance(value, (tuple, list)) and len(value) == 2
-                  and all(_finite(v) and v > 0 for v in value))
+            ok = (
+                isinstance(value, (tuple, list))
+                and len(value) == 2
+                and all(_finite(v) and v > 0 for v in value)
+            )
             require(ok, f"SlidingModeGains.{name}", "two finite numbers > 0", value)
         check_positive("SlidingModeGains.sample_period_s", self.sample_period_s, unit="s")
         v = self.voltage_limit_V
-        require(is_number(v) and not math.isnan(v) and v > 0, "SlidingModeGains.voltage_limit_V",
-                "a number of volts > 0 (math.inf for no saturation)", v)
+        require(
+            is_number(v) and not math.isnan(v) and v > 0,
+            "SlidingModeGains.voltage_limit_V",
+            "a number of volts > 0 (math.inf for no saturation)",
+            v,
+        )
 
     def linear_speed_gain_V_s_per_rad(self) -> tuple[float, float]:
         """Gain on phi inside the boundary layer, ``E_RK (k_l + k_s / s_a)`` [V s/rad]."""
-        return tuple(e * (kl + ks / sa) for e, kl, ks, sa in
-                     zip(self.e_rk, self.k_l, self.k_s, self.s_a))
+        return tuple(
+            e * (kl + ks / sa) for e, kl, ks, sa in zip(self.e_rk, self.k_l, self.k_s, self.s_a)
+        )
 
 
 # --------------------------------------------------------------------------- the float core
@@ -158,27 +188,55 @@ def sliding_mode_constants(gains: SlidingModeGains) -> SlidingModeConstants:
     """The law's constants from ``gains`` (the products its per-sample arithmetic uses)."""
     g = gains
     return SlidingModeConstants(
-        float(g.lam[0]), float(g.lam[1]), float(g.e_rk[0] * g.k_l[0]),
-        float(g.e_rk[1] * g.k_l[1]), float(g.e_rk[0] * g.k_s[0]), float(g.e_rk[1] * g.k_s[1]),
-        1.0 / g.s_a[0], 1.0 / g.s_a[1], float(g.voltage_limit_V))
+        float(g.lam[0]),
+        float(g.lam[1]),
+        float(g.e_rk[0] * g.k_l[0]),
+        float(g.e_rk[1] * g.k_l[1]),
+        float(g.e_rk[0] * g.k_s[0]),
+        float(g.e_rk[1] * g.k_s[1]),
+        1.0 / g.s_a[0],
+        1.0 / g.s_a[1],
+        float(g.voltage_limit_V),
+    )
 
 
 def estimated_model_constants(model: EstimatedMotorModel) -> EstimatedModelConstants:
     """:func:`estimated_motor_terms`'s constants of an ``EstimatedMotorModel``."""
     if type(model) is not EstimatedMotorModel:
-        fail("model", "an EstimatedMotorModel (the compiled law reads its fields)",
-             type(model).__name__)
+        fail(
+            "model",
+            "an EstimatedMotorModel (the compiled law reads its fields)",
+            type(model).__name__,
+        )
     k, n = model.torque_to_voltage_V_per_N_m, model.gear_ratio
     (m11, m12), (m21, m22) = model.reflected_link_inertia_kg_m2
     (u11, u12), (u21, u22) = model.quadratic_mass_matrix_kg_m2
     (j11, j12), (j21, j22) = model.gravity_jacobian
     return EstimatedModelConstants(
-        float(k), float(n), float(model.motor_centre_rad[0]), float(model.motor_centre_rad[1]),
-        float(model.joint_amplitude_rad[0]), float(model.joint_amplitude_rad[1]),
-        float(m11), float(m12), float(m21), float(m22), float(k * model.rotor_inertia_kg_m2),
-        float(model.damping_V_s_per_rad), float(k / (n * n)), float(u11), float(u12),
-        float(u21), float(u22), float(model.gravity_torque_N_m[0] / n),
-        float(model.gravity_torque_N_m[1] / n), float(j11), float(j12), float(j21), float(j22))
+        float(k),
+        float(n),
+        float(model.motor_centre_rad[0]),
+        float(model.motor_centre_rad[1]),
+        float(model.joint_amplitude_rad[0]),
+        float(model.joint_amplitude_rad[1]),
+        float(m11),
+        float(m12),
+        float(m21),
+        float(m22),
+        float(k * model.rotor_inertia_kg_m2),
+        float(model.damping_V_s_per_rad),
+        float(k / (n * n)),
+        float(u11),
+        float(u12),
+        float(u21),
+        float(u22),
+        float(model.gravity_torque_N_m[0] / n),
+        float(model.gravity_torque_N_m[1] / n),
+        float(j11),
+        float(j12),
+        float(j21),
+        float(j22),
+    )
 
 
 def estimated_motor_terms(E, gamma1, gamma2):
@@ -209,8 +267,7 @@ def estimated_motor_terms(E, gamma1, gamma2):
     g2 = E.gt2 * sin(q1 + q2)
     delta1 = -k * c1 * (E.j11 * g1 + E.j12 * g2)
     delta2 = -k * c2 * (E.j21 * g1 + E.j22 * g2)
-    return (psi11, psi12, psi21, psi22, d, 0.0, 0.0, d,
-            ups11, ups12, ups21, ups22, delta1, delta2)
+    return (psi11, psi12, psi21, psi22, d, 0.0, 0.0, d, ups11, ups12, ups21, ups22, delta1, delta2)
 
 
 def sliding_mode_law(G, terms, gr1, gr2, gr1d, gr2d, gr1dd, gr2dd, g1, g2, g1d, g2d):
@@ -219,12 +276,40 @@ def sliding_mode_law(G, terms, gr1, gr2, gr1d, gr2d, gr1dd, gr2dd, g1, g2, g1d, 
     ``terms``: the estimated model's 14 entries at the reference (MotorTerms order);
     ``gr*``: the reference and its two derivatives, ``g*``: the motor state.
     """
-    (psi11, psi12, psi21, psi22, phi11, phi12, phi21, phi22,
-     ups11, ups12, ups21, ups22, delta1, delta2) = terms
-    uh1 = (psi11 * gr1dd + psi12 * gr2dd + phi11 * gr1d + phi12 * gr2d
-           + ups11 * gr1d * gr1d + ups12 * gr2d * gr2d + delta1)
-    uh2 = (psi21 * gr1dd + psi22 * gr2dd + phi21 * gr1d + phi22 * gr2d
-           + ups21 * gr1d * gr1d + ups22 * gr2d * gr2d + delta2)
+    (
+        psi11,
+        psi12,
+        psi21,
+        psi22,
+        phi11,
+        phi12,
+        phi21,
+        phi22,
+        ups11,
+        ups12,
+        ups21,
+        ups22,
+        delta1,
+        delta2,
+    ) = terms
+    uh1 = (
+        psi11 * gr1dd
+        + psi12 * gr2dd
+        + phi11 * gr1d
+        + phi12 * gr2d
+        + ups11 * gr1d * gr1d
+        + ups12 * gr2d * gr2d
+        + delta1
+    )
+    uh2 = (
+        psi21 * gr1dd
+        + psi22 * gr2dd
+        + phi21 * gr1d
+        + phi22 * gr2d
+        + ups21 * gr1d * gr1d
+        + ups22 * gr2d * gr2d
+        + delta2
+    )
     phi1 = G.lam1 * (g1 - gr1) + (g1d - gr1d)
     phi2 = G.lam2 * (g2 - gr2) + (g2d - gr2d)
     v1 = fmax(-1.0, fmin(1.0, phi1 * G.inv_sa1))
@@ -283,15 +368,27 @@ def SlidingModeController_(T):
         close a loop around a plant.  Both are zero before the first sample.
         """
 
-        def _construct(self, gains: SlidingModeGains | None = None,
-                       model: EstimatedMotorModel | None = None, converter=None):
+        def _construct(
+            self,
+            gains: SlidingModeGains | None = None,
+            model: EstimatedMotorModel | None = None,
+            converter=None,
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._gains = SlidingModeGains() if gains is None else gains
-            require(isinstance(self._gains, SlidingModeGains), "SlidingModeController.gains",
-                    "a SlidingModeGains", type(self._gains).__name__)
+            require(
+                isinstance(self._gains, SlidingModeGains),
+                "SlidingModeController.gains",
+                "a SlidingModeGains",
+                type(self._gains).__name__,
+            )
             self._model = EstimatedMotorModel() if model is None else model
-            require(hasattr(self._model, "motor_terms"), "SlidingModeController.model",
-                    "an object with motor_terms(gamma1, gamma2, sin, cos)", self._model)
+            require(
+                hasattr(self._model, "motor_terms"),
+                "SlidingModeController.model",
+                "an object with motor_terms(gamma1, gamma2, sin, cos)",
+                self._model,
+            )
             g = self._gains
             self._core = sliding_mode_constants(g)
 
@@ -300,7 +397,8 @@ def SlidingModeController_(T):
             self._u_index = self.DeclareDiscreteState(2)
             self._phi_index = self.DeclareDiscreteState(2)
             self.DeclarePeriodicDiscreteUpdateEvent(
-                period_sec=g.sample_period_s, offset_sec=0.0, update=self._update)
+                period_sec=g.sample_period_s, offset_sec=0.0, update=self._update
+            )
             self._u_port = self.DeclareStateOutputPort("motor_voltage_V", self._u_index)
             self._phi_port = self.DeclareStateOutputPort("sliding_variables", self._phi_index)
 
@@ -345,18 +443,17 @@ def SlidingModeController_(T):
             kind = backend_name(g1)
             math_names = _MATH[kind]
             t = self._model.motor_terms(gr1, gr2, math_names["sin"], math_names["cos"])
-            return _BACKENDS[kind].sliding_mode_law(self._core, t, gr1, gr2, gr1d, gr2d,
-                                                    gr1dd, gr2dd, g1, g2, g1d, g2d)
+            return _BACKENDS[kind].sliding_mode_law(
+                self._core, t, gr1, gr2, gr1d, gr2d, gr1dd, gr2dd, g1, g2, g1d, g2d
+            )
 
         def _update(self, context, discrete_state):
             """One sample of eqs. 4-8: the held voltage and the sliding variables."""
             reference = MotorReference(self._ref_port.Eval(context))
             state = MotorState(self._state_port.Eval(context))
             u1, u2, phi1, phi2 = self.control(reference, state)
-            discrete_state.get_mutable_vector(self._u_index).SetFromVector(
-                np.array([u1, u2]))
-            discrete_state.get_mutable_vector(self._phi_index).SetFromVector(
-                np.array([phi1, phi2]))
+            discrete_state.get_mutable_vector(self._u_index).SetFromVector(np.array([u1, u2]))
+            discrete_state.get_mutable_vector(self._phi_index).SetFromVector(np.array([phi1, phi2]))
 
     return Impl
 
@@ -364,22 +461,30 @@ def SlidingModeController_(T):
 SlidingModeController = SlidingModeController_[None]  # the float instantiation
 
 
-def add_sinusoidal_motor_reference(builder, *, centre_rad, amplitude_rad,
-                                   frequency_rad_per_s, phase_rad=(0.0, 0.0)):
+def add_sinusoidal_motor_reference(
+    builder, *, centre_rad, amplitude_rad, frequency_rad_per_s, phase_rad=(0.0, 0.0)
+):
     """Add a ``motor_reference`` source ``centre + amplitude sin(w t + phase)`` (C++ only).
 
     Built from pydrake ``Sine`` (value and its two exact derivatives), a ``Multiplexer``
     and an ``Adder`` with a constant offset; returns the 6-vector output port (layout
     :data:`MotorReference`).
     """
-    sine = builder.AddNamedSystem("motor_reference_sine", Sine(
-        np.asarray(amplitude_rad, dtype=float), np.asarray(frequency_rad_per_s, dtype=float),
-        np.asarray(phase_rad, dtype=float)))
+    sine = builder.AddNamedSystem(
+        "motor_reference_sine",
+        Sine(
+            np.asarray(amplitude_rad, dtype=float),
+            np.asarray(frequency_rad_per_s, dtype=float),
+            np.asarray(phase_rad, dtype=float),
+        ),
+    )
     mux = builder.AddNamedSystem("motor_reference_mux", Multiplexer([2, 2, 2]))
     for i in range(3):
         builder.Connect(sine.get_output_port(i), mux.get_input_port(i))
-    offset = builder.AddNamedSystem("motor_reference_centre", ConstantVectorSource(
-        np.array([centre_rad[0], centre_rad[1], 0.0, 0.0, 0.0, 0.0])))
+    offset = builder.AddNamedSystem(
+        "motor_reference_centre",
+        ConstantVectorSource(np.array([centre_rad[0], centre_rad[1], 0.0, 0.0, 0.0, 0.0])),
+    )
     adder = builder.AddNamedSystem("motor_reference", Adder(2, 6))
     builder.Connect(mux.get_output_port(0), adder.get_input_port(0))
     builder.Connect(offset.get_output_port(0), adder.get_input_port(1))
@@ -425,18 +530,29 @@ class InnerLoopStudy:
         """
         ctx = simulator.get_context()
         out = {}
-        for key, log in (("x", self.state_log), ("r", self.reference_log),
-                         ("u", self.command_log), ("phi", self.sliding_log)):
+        for key, log in (
+            ("x", self.state_log),
+            ("r", self.reference_log),
+            ("u", self.command_log),
+            ("phi", self.sliding_log),
+        ):
             data = log.FindLog(ctx)
             out["t"] = data.sample_times()
             out[key] = data.data()
         return out
 
 
-def build_inner_loop_study(*, gains=None, controller_model=None, plant_model=None,
-                           plant_voltage_limit_V: float | None = None,
-                           amplitude_rad=(0.0, 50.0), frequency_rad_per_s=(1.0, 1.0),
-                           centre_rad=None, initial_state=None) -> InnerLoopStudy:
+def build_inner_loop_study(
+    *,
+    gains=None,
+    controller_model=None,
+    plant_model=None,
+    plant_voltage_limit_V: float | None = None,
+    amplitude_rad=(0.0, 50.0),
+    frequency_rad_per_s=(1.0, 1.0),
+    centre_rad=None,
+    initial_state=None,
+) -> InnerLoopStudy:
     """Sliding-mode inner loop on the estimated :class:`MotorSpacePlant`, tracking a motor
     sinusoid.
 
@@ -465,23 +581,34 @@ def build_inner_loop_study(*, gains=None, controller_model=None, plant_model=Non
     if centre_rad is None:
         centre_rad = tuple(controller_model.motor_centre_rad)
     if initial_state is None:
-        initial_state = (centre_rad[0], centre_rad[1],
-                         amplitude_rad[0] * frequency_rad_per_s[0],
-                         amplitude_rad[1] * frequency_rad_per_s[1])
+        initial_state = (
+            centre_rad[0],
+            centre_rad[1],
+            amplitude_rad[0] * frequency_rad_per_s[0],
+            amplitude_rad[1] * frequency_rad_per_s[1],
+        )
 
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("motor_space_plant", MotorSpacePlant(
-        model=plant_model, voltage_limit_V=plant_voltage_limit_V, initial_state=initial_state))
+    plant = builder.AddNamedSystem(
+        "motor_space_plant",
+        MotorSpacePlant(
+            model=plant_model, voltage_limit_V=plant_voltage_limit_V, initial_state=initial_state
+        ),
+    )
     controller = builder.AddNamedSystem(
-        "sliding_mode_controller", SlidingModeController(gains=gains, model=controller_model))
+        "sliding_mode_controller", SlidingModeController(gains=gains, model=controller_model)
+    )
     reference = add_sinusoidal_motor_reference(
-        builder, centre_rad=centre_rad, amplitude_rad=amplitude_rad,
-        frequency_rad_per_s=frequency_rad_per_s)
+        builder,
+        centre_rad=centre_rad,
+        amplitude_rad=amplitude_rad,
+        frequency_rad_per_s=frequency_rad_per_s,
+    )
     builder.Connect(reference, controller.get_motor_reference_input_port())
-    builder.Connect(plant.get_motor_state_output_port(),
-                    controller.get_motor_state_input_port())
-    builder.Connect(controller.get_motor_voltage_output_port(),
-                    plant.get_motor_voltage_input_port())
+    builder.Connect(plant.get_motor_state_output_port(), controller.get_motor_state_input_port())
+    builder.Connect(
+        controller.get_motor_voltage_output_port(), plant.get_motor_voltage_input_port()
+    )
     ts = gains.sample_period_s
     state_log = LogVectorOutput(plant.get_motor_state_output_port(), builder, ts)
     reference_log = LogVectorOutput(reference, builder, ts)
@@ -489,12 +616,14 @@ def build_inner_loop_study(*, gains=None, controller_model=None, plant_model=Non
     sliding_log = LogVectorOutput(controller.get_sliding_variables_output_port(), builder, ts)
     diagram = builder.Build()
     diagram.set_name("inner_loop_study")
-    return InnerLoopStudy(diagram, plant, controller, state_log, reference_log, command_log,
-                          sliding_log)
+    return InnerLoopStudy(
+        diagram, plant, controller, state_log, reference_log, command_log, sliding_log
+    )
 
 
-def tracking_metrics(logs: dict, *, t_start_s: float, boundary_layer_rad_per_s,
-                     voltage_limit_V: float) -> dict:
+def tracking_metrics(
+    logs: dict, *, t_start_s: float, boundary_layer_rad_per_s, voltage_limit_V: float
+) -> dict:
     """Summary of an inner-loop run after ``t_start_s`` (logs from :meth:`InnerLoopStudy.logs`).
 
     Returns per-joint numpy pairs: ``rms_e`` [motor rad], ``max_abs_e`` [motor rad],
@@ -513,7 +642,7 @@ def tracking_metrics(logs: dict, *, t_start_s: float, boundary_layer_rad_per_s,
     else:
         sat = np.mean(np.abs(u[:, m]) >= voltage_limit_V * (1 - 1e-12), axis=1)
     return {
-        "rms_e": np.sqrt(np.mean(e ** 2, axis=1)),
+        "rms_e": np.sqrt(np.mean(e**2, axis=1)),
         "mean_e": np.mean(e, axis=1),
         "max_abs_e": np.max(np.abs(e), axis=1),
         "max_abs_e_dot": np.max(np.abs(ed), axis=1),
@@ -542,9 +671,13 @@ class SampledLoop:
         return float(np.max(np.abs(np.linalg.eigvals(self.closed_loop))))
 
 
-def sampled_loop(gains: SlidingModeGains | None = None, plant_model=None,
-                 gamma0=None, electrical_time_constant_s: float = 0.0,
-                 back_emf_V_s_per_rad: float = 0.02) -> SampledLoop:
+def sampled_loop(
+    gains: SlidingModeGains | None = None,
+    plant_model=None,
+    gamma0=None,
+    electrical_time_constant_s: float = 0.0,
+    back_emf_V_s_per_rad: float = 0.02,
+) -> SampledLoop:
     """Linearise eq. 3 (``plant_model``) at rest at ``gamma0`` and close the sampled loop.
 
     The plant's linearisation comes from Drake's ``FirstOrderTaylorApproximation`` of a

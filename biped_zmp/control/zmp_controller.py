@@ -146,10 +146,17 @@ class ZmpControllerParams:
     def validate(self) -> None:
         """Raise ValueError naming the first field outside its allowed range."""
         n = "ZmpControllerParams."
-        finite = ("sample_period_s", "k_ff", "trunk_min_motor_rad", "trunk_max_motor_rad",
-                  "trunk_centre_motor_rad", "switch_threshold_motor_rad",
-                  "switch_hysteresis_motor_rad", "initial_trunk_motor_rad",
-                  "speed_limit_motor_rad_per_s")
+        finite = (
+            "sample_period_s",
+            "k_ff",
+            "trunk_min_motor_rad",
+            "trunk_max_motor_rad",
+            "trunk_centre_motor_rad",
+            "switch_threshold_motor_rad",
+            "switch_hysteresis_motor_rad",
+            "initial_trunk_motor_rad",
+            "speed_limit_motor_rad_per_s",
+        )
         for f in finite:
             v = getattr(self, f)
             if not (is_number(v) and math.isfinite(v)):
@@ -165,22 +172,31 @@ class ZmpControllerParams:
         if not lo < hi:
             fail(n + "trunk_max_motor_rad", f"> trunk_min_motor_rad = {lo}", hi)
         if not lo < self.trunk_centre_motor_rad < hi:
-            fail(n + "trunk_centre_motor_rad", f"strictly inside ({lo}, {hi})",
-                  self.trunk_centre_motor_rad)
+            fail(
+                n + "trunk_centre_motor_rad",
+                f"strictly inside ({lo}, {hi})",
+                self.trunk_centre_motor_rad,
+            )
         if not lo <= self.initial_trunk_motor_rad <= hi:
-            fail(n + "initial_trunk_motor_rad", f"within [{lo}, {hi}]",
-                  self.initial_trunk_motor_rad)
+            fail(
+                n + "initial_trunk_motor_rad", f"within [{lo}, {hi}]", self.initial_trunk_motor_rad
+            )
         if not self.switch_threshold_motor_rad > 0:
-            fail(n + "switch_threshold_motor_rad", "> 0 motor rad",
-                  self.switch_threshold_motor_rad)
+            fail(n + "switch_threshold_motor_rad", "> 0 motor rad", self.switch_threshold_motor_rad)
         h = self.switch_hysteresis_motor_rad
         if not 0 <= h < 2 * self.switch_threshold_motor_rad:
-            fail(n + "switch_hysteresis_motor_rad",
-                  f"0 <= value < 2 * switch_threshold_motor_rad = "
-                  f"{2 * self.switch_threshold_motor_rad}", h)
+            fail(
+                n + "switch_hysteresis_motor_rad",
+                f"0 <= value < 2 * switch_threshold_motor_rad = "
+                f"{2 * self.switch_threshold_motor_rad}",
+                h,
+            )
         if not self.speed_limit_motor_rad_per_s > 0:
-            fail(n + "speed_limit_motor_rad_per_s", "> 0 motor rad/s",
-                  self.speed_limit_motor_rad_per_s)
+            fail(
+                n + "speed_limit_motor_rad_per_s",
+                "> 0 motor rad/s",
+                self.speed_limit_motor_rad_per_s,
+            )
         if not isinstance(self.zmp_loop_enabled, (bool, np.bool_)):
             fail(n + "zmp_loop_enabled", "True or False", self.zmp_loop_enabled)
 
@@ -276,6 +292,7 @@ CORE_FUNCTIONS = (outer_loop_law,)
 # --------------------------------------------------------------------------------------------
 # The Drake system.
 # --------------------------------------------------------------------------------------------
+
 
 class ZmpHinfController(LeafSystem):
     """Outer-loop H-infinity ZMP regulator with feedforward and centre/end scheduling.
@@ -398,8 +415,9 @@ class ZmpHinfController(LeafSystem):
     time).
     """
 
-    def __init__(self, regulator_centre, regulator_end=None,
-                 params: ZmpControllerParams | None = None):
+    def __init__(
+        self, regulator_centre, regulator_end=None, params: ZmpControllerParams | None = None
+    ):
         super().__init__()
         if params is None:
             params = ZmpControllerParams()
@@ -417,8 +435,9 @@ class ZmpHinfController(LeafSystem):
             if reg is None:
                 regs.append(None)
             else:
-                regs.append(discretize_regulator(reg, T, params.discretization,
-                                                 params.regulator_output, nm))
+                regs.append(
+                    discretize_regulator(reg, T, params.discretization, params.regulator_output, nm)
+                )
         self._reg_c, self._reg_e = regs
         self._scheduled = self._reg_e is not None
 
@@ -463,10 +482,10 @@ class ZmpHinfController(LeafSystem):
         self._active_index = self.DeclareDiscreteState(BasicVector(np.array([a0])))
         self._error_index = self.DeclareDiscreteState(BasicVector(np.zeros(1)))
         self._int_index = self.DeclareDiscreteState(
-            BasicVector(np.concatenate(([g0, 0.0, a0], np.zeros(n)))))
+            BasicVector(np.concatenate(([g0, 0.0, a0], np.zeros(n))))
+        )
 
-        self._trunk_port = self.DeclareStateOutputPort("trunk_motor_reference",
-                                                       self._trunk_index)
+        self._trunk_port = self.DeclareStateOutputPort("trunk_motor_reference", self._trunk_index)
         self._active_port = self.DeclareStateOutputPort("active_regulator", self._active_index)
         self._error_port = self.DeclareStateOutputPort("zmp_error", self._error_index)
 
@@ -492,10 +511,18 @@ class ZmpHinfController(LeafSystem):
     def core_constants(self) -> OuterLoopConstants:
         """The constants of :func:`outer_loop_law` for this controller."""
         return OuterLoopConstants(
-            float(self._T), float(self._lo), float(self._hi), float(self._gc),
-            float(self._d_up), float(self._d_down), float(self._vlim), bool(self._scheduled),
-            bool(self._nc + self._ne), bool(self._can_condition[0]),
-            bool(self._can_condition[1]))
+            float(self._T),
+            float(self._lo),
+            float(self._hi),
+            float(self._gc),
+            float(self._d_up),
+            float(self._d_down),
+            float(self._vlim),
+            bool(self._scheduled),
+            bool(self._nc + self._ne),
+            bool(self._can_condition[0]),
+            bool(self._can_condition[1]),
+        )
 
     # ---- construction helpers ---------------------------------------------------------------
     @classmethod
@@ -521,15 +548,19 @@ class ZmpHinfController(LeafSystem):
         p = self._params
         g = p.initial_trunk_motor_rad if trunk_motor_rad is None else float(trunk_motor_rad)
         if not (math.isfinite(g) and p.trunk_min_motor_rad <= g <= p.trunk_max_motor_rad):
-            fail("trunk_motor_rad", f"within [{p.trunk_min_motor_rad}, "
-                  f"{p.trunk_max_motor_rad}]", trunk_motor_rad)
+            fail(
+                "trunk_motor_rad",
+                f"within [{p.trunk_min_motor_rad}, {p.trunk_max_motor_rad}]",
+                trunk_motor_rad,
+            )
         a = float(self._initial_active(g))
         ds = context.get_mutable_discrete_state()
         ds.get_mutable_vector(self._trunk_index).SetFromVector(np.array([g, 0.0, 0.0]))
         ds.get_mutable_vector(self._active_index).SetFromVector(np.array([a]))
         ds.get_mutable_vector(self._error_index).SetFromVector(np.zeros(1))
         ds.get_mutable_vector(self._int_index).SetFromVector(
-            np.concatenate(([g, 0.0, a], np.zeros(self._nc + self._ne))))
+            np.concatenate(([g, 0.0, a], np.zeros(self._nc + self._ne)))
+        )
 
     # ---- accessors --------------------------------------------------------------------------
     def get_zmp_measured_input_port(self):
@@ -602,8 +633,7 @@ class ZmpHinfController(LeafSystem):
             v0, v1 = self._v.tolist()
         else:
             v0, v1 = (self._Dv * e).tolist()
-        g, s, active, dv0, dv1 = outer_loop_law(self._core, g_prev, s_prev, prev_active, ff,
-                                                v0, v1)
+        g, s, active, dv0, dv1 = outer_loop_law(self._core, g_prev, s_prev, prev_active, ff, v0, v1)
 
         new_int = discrete_state.get_mutable_value(self._int_index)
         if n:

@@ -24,9 +24,18 @@ from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.paper import equations as paper_models
 from biped_zmp.util.validation import check_int, check_number, fail
 
-__all__ = ["GAMMA_MARGIN", "KEEP_POLES_ABOVE", "REDUCTION_MARGINAL", "REDUCED_ORDER",
-           "ReducedRegulatorDesign", "design_regulator", "design_reduced_regulator",
-           "paper_regulator", "smart_gain_ratio", "design_end_regulator"]
+__all__ = [
+    "GAMMA_MARGIN",
+    "KEEP_POLES_ABOVE",
+    "REDUCTION_MARGINAL",
+    "REDUCED_ORDER",
+    "ReducedRegulatorDesign",
+    "design_regulator",
+    "design_reduced_regulator",
+    "paper_regulator",
+    "smart_gain_ratio",
+    "design_end_regulator",
+]
 
 #: Synthesise slightly above the optimal level: at gamma_opt the central controller has a pole
 #: at about -4e8 rad/s (a flat ||W_u C S|| plateau), which a 0.9 ms discrete loop cannot carry;
@@ -73,33 +82,47 @@ class ReducedRegulatorDesign:
 
     def summary(self) -> dict:
         """Orders, gammas, peaks, costs, the BST bound and the poles, as plain numbers."""
-        return {"gamma_optimal": self.gamma_optimal, "gamma": self.gamma,
-                "full_order": self.full.order, "full_peaks": list(self.full.cost.peaks),
-                "full_cost": self.full.cost.stacked.value,
-                "reduced_order": self.reduction.order, "reduced_peaks": list(self.cost.peaks),
-                "reduced_cost": self.cost.stacked.value, "reduced_stable": self.cost.stable,
-                "bst_error_bound": self.bst_error_bound,
-                "bst_marginal": self.reduction.marginal, "bst_alpha": self.reduction.alpha,
-                "full_poles": _poles(self.full.controller),
-                "reduced_poles": _poles(self.reduced_scaled)}
+        return {
+            "gamma_optimal": self.gamma_optimal,
+            "gamma": self.gamma,
+            "full_order": self.full.order,
+            "full_peaks": list(self.full.cost.peaks),
+            "full_cost": self.full.cost.stacked.value,
+            "reduced_order": self.reduction.order,
+            "reduced_peaks": list(self.cost.peaks),
+            "reduced_cost": self.cost.stacked.value,
+            "reduced_stable": self.cost.stable,
+            "bst_error_bound": self.bst_error_bound,
+            "bst_marginal": self.reduction.marginal,
+            "bst_alpha": self.reduction.alpha,
+            "full_poles": _poles(self.full.controller),
+            "reduced_poles": _poles(self.reduced_scaled),
+        }
 
 
-def _design(plant, weights, gamma_margin, gamma_level, order, keep_poles_above, marginal
-            ) -> ReducedRegulatorDesign:
+def _design(
+    plant, weights, gamma_margin, gamma_level, order, keep_poles_above, marginal
+) -> ReducedRegulatorDesign:
     if gamma_level is None:
         gamma_opt = hinf.synthesize(plant=plant, weights=weights).gamma
         full = hinf.synthesize(plant=plant, weights=weights, gamma_level=gamma_margin * gamma_opt)
     else:
         gamma_opt = None
         full = hinf.synthesize(plant=plant, weights=weights, gamma_level=gamma_level)
-    reduction = stochastic_balanced_truncation(full.controller, order, alpha=keep_poles_above,
-                                               marginal=marginal)
+    reduction = stochastic_balanced_truncation(
+        full.controller, order, alpha=keep_poles_above, marginal=marginal
+    )
     reduced = reduction.reduced
     cost = hinf.mixed_sensitivity_cost(full.plant, reduced, full.weights)
-    return ReducedRegulatorDesign(full=full, reduction=reduction, reduced_scaled=reduced,
-                                  reduced_unscaled=hinf.unscaled_controller(reduced), cost=cost,
-                                  full_unscaled=hinf.unscaled_controller(full.controller),
-                                  gamma_optimal=gamma_opt)
+    return ReducedRegulatorDesign(
+        full=full,
+        reduction=reduction,
+        reduced_scaled=reduced,
+        reduced_unscaled=hinf.unscaled_controller(reduced),
+        cost=cost,
+        full_unscaled=hinf.unscaled_controller(full.controller),
+        gamma_optimal=gamma_opt,
+    )
 
 
 @lru_cache(maxsize=16)
@@ -108,10 +131,16 @@ def _paper_problem_design(gamma_margin, gamma_level, order, keep_poles_above, ma
     return _design(None, None, gamma_margin, gamma_level, order, keep_poles_above, marginal)
 
 
-def design_regulator(plant=None, weights: hinf.MixedSensitivityWeights | None = None, *,
-                     gamma_margin: float = GAMMA_MARGIN, gamma_level: float | None = None,
-                     order: int = REDUCED_ORDER, keep_poles_above: float = KEEP_POLES_ABOVE,
-                     marginal: str = REDUCTION_MARGINAL) -> ReducedRegulatorDesign:
+def design_regulator(
+    plant=None,
+    weights: hinf.MixedSensitivityWeights | None = None,
+    *,
+    gamma_margin: float = GAMMA_MARGIN,
+    gamma_level: float | None = None,
+    order: int = REDUCED_ORDER,
+    keep_poles_above: float = KEEP_POLES_ABOVE,
+    marginal: str = REDUCTION_MARGINAL,
+) -> ReducedRegulatorDesign:
     """Synthesize (eq. 14) and reduce by stochastic balanced truncation (eq. 16).
 
     Parameters
@@ -142,8 +171,7 @@ def design_regulator(plant=None, weights: hinf.MixedSensitivityWeights | None = 
         gamma_level = check_number("gamma_level", gamma_level, 0.0, lo_open=True)
     keep_poles_above = check_number("keep_poles_above", keep_poles_above, hi=0.0)
     if plant is None and weights is None:
-        return _paper_problem_design(gamma_margin, gamma_level, order, keep_poles_above,
-                                     marginal)
+        return _paper_problem_design(gamma_margin, gamma_level, order, keep_poles_above, marginal)
     return _design(plant, weights, gamma_margin, gamma_level, order, keep_poles_above, marginal)
 
 
@@ -185,6 +213,9 @@ def design_end_regulator(trunk_offset_motor_rad: float = 250.0, order: int = RED
     """
     centre = PrototypeParams().trunk_smart.motor_angle_centre_rad
     ratio = smart_gain_ratio(centre + trunk_offset_motor_rad)
-    plant = ct.ss(ratio * paper_models.plant_gpe(), inputs=["trunk_motor_angle_scaled"],
-                  outputs=["zmp_scaled"])
+    plant = ct.ss(
+        ratio * paper_models.plant_gpe(),
+        inputs=["trunk_motor_angle_scaled"],
+        outputs=["zmp_scaled"],
+    )
     return ratio, design_regulator(plant=plant, order=order)

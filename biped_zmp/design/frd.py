@@ -11,8 +11,9 @@ import numpy as np
 __all__ = ["make_frd", "frd_response"]
 
 
-def make_frd(response, omega, *, inputs="trunk_motor_angle", outputs="zmp",
-             name: str | None = None) -> ct.FrequencyResponseData:
+def make_frd(
+    response, omega, *, inputs="trunk_motor_angle", outputs="zmp", name: str | None = None
+) -> ct.FrequencyResponseData:
     """SISO FRD from complex samples ``response`` at ``omega`` [rad/s]."""
     response = np.asarray(response, dtype=complex).reshape(-1)
     omega = np.asarray(omega, dtype=float).reshape(-1)

@@ -35,14 +35,28 @@ from biped_zmp.paper import equations as pm
 from biped_zmp.util.validation import check_positive, fail
 
 __all__ = [
-    "ZMP_MINUS_REF", "REF_MINUS_ZMP", "ERROR_CONVENTIONS", "PAPER_ERROR_CONVENTION",
-    "error_sign_of", "DEFAULT_GRID_RAD_S",
-    "NormCheck", "ClosedLoopCost", "HinfDesign",
-    "closed_loop_maps", "hinf_norm_checked", "mixed_sensitivity_cost", "synthesize",
-    "unscaled_controller", "speed_form", "zpk_data",
+    "ZMP_MINUS_REF",
+    "REF_MINUS_ZMP",
+    "ERROR_CONVENTIONS",
+    "PAPER_ERROR_CONVENTION",
+    "error_sign_of",
+    "DEFAULT_GRID_RAD_S",
+    "NormCheck",
+    "ClosedLoopCost",
+    "HinfDesign",
+    "closed_loop_maps",
+    "hinf_norm_checked",
+    "mixed_sensitivity_cost",
+    "synthesize",
+    "unscaled_controller",
+    "speed_form",
+    "zpk_data",
     # re-exported from biped_zmp.design.weights
-    "PerformanceWeightParameters", "performance_weight", "MixedSensitivityWeights",
-    "validate_weights", "OuterLoopScaling",
+    "PerformanceWeightParameters",
+    "performance_weight",
+    "MixedSensitivityWeights",
+    "validate_weights",
+    "OuterLoopScaling",
 ]
 
 #: e = zmp - zmp_ref (measured minus reference): error sign -1.
@@ -167,10 +181,11 @@ def _grid_peak(sys: ct.StateSpace, grid: np.ndarray) -> tuple[float, float]:
     lo = np.log10(grid[max(i - 1, 0)])
     hi = np.log10(grid[min(i + 1, len(grid) - 1)])
     if hi > lo:
-        res = scipy.optimize.minimize_scalar(lambda x: -gain(10.0 ** x)[0], bounds=(lo, hi),
-                                             method="bounded", options={"xatol": 1e-9})
+        res = scipy.optimize.minimize_scalar(
+            lambda x: -gain(10.0**x)[0], bounds=(lo, hi), method="bounded", options={"xatol": 1e-9}
+        )
         if -res.fun > best:
-            best, w_best = float(-res.fun), float(10.0 ** res.x)
+            best, w_best = float(-res.fun), float(10.0**res.x)
     return best, w_best
 
 
@@ -228,9 +243,14 @@ class ClosedLoopCost:
         return self.w_g_t.value, self.w_p_s.value, self.w_u_c_s.value
 
 
-def mixed_sensitivity_cost(plant, controller, weights: MixedSensitivityWeights | None = None,
-                           *, error_convention: str = PAPER_ERROR_CONVENTION,
-                           grid: np.ndarray = DEFAULT_GRID_RAD_S) -> ClosedLoopCost:
+def mixed_sensitivity_cost(
+    plant,
+    controller,
+    weights: MixedSensitivityWeights | None = None,
+    *,
+    error_convention: str = PAPER_ERROR_CONVENTION,
+    grid: np.ndarray = DEFAULT_GRID_RAD_S,
+) -> ClosedLoopCost:
     """Cost of eq. 14 and closed-loop stability of ``controller`` on ``plant``.
 
     Parameters
@@ -323,11 +343,15 @@ def _pbh_check(plant: ct.StateSpace) -> None:
         m = a - lam * np.eye(n)
         tol = 1e-9 * max(scale, np.linalg.norm(b), np.linalg.norm(c))
         if np.linalg.svd(np.hstack([m, b]), compute_uv=False)[-1] <= tol:
-            raise ValueError(f"plant is not stabilizable: mode at s = {lam:.6g} is not "
-                             f"controllable from the motor input")
+            raise ValueError(
+                f"plant is not stabilizable: mode at s = {lam:.6g} is not "
+                f"controllable from the motor input"
+            )
         if np.linalg.svd(np.vstack([m, c]), compute_uv=False)[-1] <= tol:
-            raise ValueError(f"plant is not detectable: mode at s = {lam:.6g} is not "
-                             f"observable in the ZMP output")
+            raise ValueError(
+                f"plant is not detectable: mode at s = {lam:.6g} is not "
+                f"observable in the ZMP output"
+            )
 
 
 def _error_name(plant: ct.StateSpace) -> str:
@@ -339,9 +363,13 @@ def _named(sys: ct.StateSpace, inp: str, out: str, name: str) -> ct.StateSpace:
     return ct.ss(sys.A, sys.B, sys.C, sys.D, inputs=[inp], outputs=[out], name=name)
 
 
-def synthesize(plant=None, weights: MixedSensitivityWeights | None = None, *,
-               gamma_level: float | None = None,
-               grid: np.ndarray = DEFAULT_GRID_RAD_S) -> HinfDesign:
+def synthesize(
+    plant=None,
+    weights: MixedSensitivityWeights | None = None,
+    *,
+    gamma_level: float | None = None,
+    grid: np.ndarray = DEFAULT_GRID_RAD_S,
+) -> HinfDesign:
     """Mixed-sensitivity H-infinity design of eq. 14 with :func:`control.mixsyn`.
 
     Solves min ||[W_G T; W_P S; W_u C S]||_inf as ``mixsyn(plant, w1=W_P, w2=W_u, w3=W_G)``
@@ -393,8 +421,9 @@ def synthesize(plant=None, weights: MixedSensitivityWeights | None = None, *,
     if isinstance(plant, ct.TransferFunction):
         n_deg, d_deg = _degrees(plant)
         if n_deg > d_deg:
-            raise ValueError(f"plant is improper (numerator degree {n_deg} > denominator "
-                             f"degree {d_deg})")
+            raise ValueError(
+                f"plant is improper (numerator degree {n_deg} > denominator degree {d_deg})"
+            )
     if gamma_level is not None:
         check_positive("gamma_level", gamma_level)
     g = _ss(plant)
@@ -412,19 +441,23 @@ def synthesize(plant=None, weights: MixedSensitivityWeights | None = None, *,
             else:
                 p = ct.augw(g, w1, w2, w3)
                 gamma, gamma_opt = float(gamma_level), None
-                out = slycot.sb10ad(p.nstates, p.ninputs, p.noutputs, 1, 1, gamma,
-                                    p.A, p.B, p.C, p.D, job=4)
+                out = slycot.sb10ad(
+                    p.nstates, p.ninputs, p.noutputs, 1, 1, gamma, p.A, p.B, p.C, p.D, job=4
+                )
                 k = ct.ss(out[1], out[2], out[3], out[4])
                 rcond = out[9]
     except slycot.exceptions.SlycotError as exc:
         if gamma_level is not None:
             raise RuntimeError(
                 f"no stabilizing controller reaches gamma_level = {gamma_level:g} (below the "
-                "optimum, or the problem is singular): " + " ".join(str(exc).split())) from exc
+                "optimum, or the problem is singular): " + " ".join(str(exc).split())
+            ) from exc
         raise RuntimeError(
-            "mixsyn failed to find a stabilizing controller: " + " ".join(str(exc).split())
+            "mixsyn failed to find a stabilizing controller: "
+            + " ".join(str(exc).split())
             + " (a plant pole or zero on the imaginary axis, e.g. an integrator, or a weight "
-            "that makes the problem singular, violates the H-infinity assumptions)") from exc
+            "that makes the problem singular, violates the H-infinity assumptions)"
+        ) from exc
     if not np.all(np.isfinite(k.A)) or not math.isfinite(gamma):
         raise RuntimeError("mixsyn returned a non-finite controller or gamma")
 
@@ -434,31 +467,48 @@ def synthesize(plant=None, weights: MixedSensitivityWeights | None = None, *,
     ref = np.asarray(c_raw(1j * check)).ravel()
     # The balanced realization is the better conditioned one (the raw mixsyn realization has
     # entries ~1e10); this only guards against balred dropping a significant state.
-    if c_bal.nstates == 0 or np.max(np.abs(np.asarray(c_bal(1j * check)).ravel() - ref)
-                                    / np.abs(ref)) > 1e-3:
+    if (
+        c_bal.nstates == 0
+        or np.max(np.abs(np.asarray(c_bal(1j * check)).ravel() - ref) / np.abs(ref)) > 1e-3
+    ):
         c_bal = c_raw
     controller = _named(c_bal, _error_name(g), g.input_labels[0], "C_hinf")
 
     cost = mixed_sensitivity_cost(g, controller, weights, grid=grid)
     if not cost.stable:
         worst = cost.closed_loop_poles[np.argmax(cost.closed_loop_poles.real)]
-        raise RuntimeError(f"mixsyn returned a controller that does not stabilize the plant "
-                           f"(closed-loop pole at {worst:.4g})")
-    for label, chk in (("W_G T", cost.w_g_t), ("W_P S", cost.w_p_s),
-                       ("W_u C S", cost.w_u_c_s), ("stacked", cost.stacked)):
+        raise RuntimeError(
+            f"mixsyn returned a controller that does not stabilize the plant "
+            f"(closed-loop pole at {worst:.4g})"
+        )
+    for label, chk in (
+        ("W_G T", cost.w_g_t),
+        ("W_P S", cost.w_p_s),
+        ("W_u C S", cost.w_u_c_s),
+        ("stacked", cost.stacked),
+    ):
         if chk.relative_discrepancy > 0.01:
-            warnings.warn(f"||{label}||: system_norm {chk.value:.6g} and grid peak "
-                          f"{chk.grid_peak:.6g} differ by more than 1 %", RuntimeWarning,
-                          stacklevel=2)
-    return HinfDesign(controller=controller, gamma=gamma, gamma_optimal=gamma_opt,
-                      cost=cost, rcond=np.asarray(rcond), plant=g, weights=weights)
+            warnings.warn(
+                f"||{label}||: system_norm {chk.value:.6g} and grid peak "
+                f"{chk.grid_peak:.6g} differ by more than 1 %",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+    return HinfDesign(
+        controller=controller,
+        gamma=gamma,
+        gamma_optimal=gamma_opt,
+        cost=cost,
+        rcond=np.asarray(rcond),
+        plant=g,
+        weights=weights,
+    )
 
 
 # ---------------------------------------------------------------------------------------
 # Controller forms
 # ---------------------------------------------------------------------------------------
-def unscaled_controller(controller, scaling: OuterLoopScaling | None = None
-                        ) -> ct.StateSpace:
+def unscaled_controller(controller, scaling: OuterLoopScaling | None = None) -> ct.StateSpace:
     """Controller for the unscaled plant G_P: C = (Du/De) C_e.
 
     ``zmp_error`` [normalised ZMP, measured minus reference] -> ``trunk_motor_angle``

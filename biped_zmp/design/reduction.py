@@ -168,6 +168,7 @@ def _phase_matrix_gramians(A, B, C, D, beta):
     P = 0.5 * (P + P.T)
     Phi = D @ D.T + beta**2 * np.eye(p)
     Bw = P @ C.T + B @ D.T
+
     # Written in the standard form of scipy (extended-pencil solver, which does
     # not invert Phi and so copes with small beta):
     #   A^T Q + Q A - (Q Bw + S) R^{-1} (Bw^T Q + S^T) + 0 = 0,
@@ -199,7 +200,9 @@ def _phase_matrix_gramians(A, B, C, D, beta):
             f"beta (current beta={beta:g}): {'; '.join(errors)}"
         )
     Q = best
-    scale = max(np.linalg.norm(Q), np.linalg.norm(C.T @ np.linalg.solve(Phi, C)), np.finfo(float).tiny)
+    scale = max(
+        np.linalg.norm(Q), np.linalg.norm(C.T @ np.linalg.solve(Phi, C)), np.finfo(float).tiny
+    )
     if best_res > RICCATI_RES_TOL * scale * max(1.0, np.linalg.norm(A)):
         raise ValueError(
             "the spectral-factor Riccati equation of the BST is too ill-conditioned "
@@ -250,8 +253,9 @@ def _poly_matrix(coeffs, A):
 
 def _check_finite(name, M):
     if not np.all(np.isfinite(M)):
-        raise ValueError(f"sys.{name} contains NaN or infinite entries; all state-space "
-                         "matrices must be finite")
+        raise ValueError(
+            f"sys.{name} contains NaN or infinite entries; all state-space matrices must be finite"
+        )
 
 
 # --------------------------------------------------------------------------
@@ -433,7 +437,12 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
     if marginal not in _MARGINAL_MODES:
         raise ValueError(f"marginal must be one of {_MARGINAL_MODES}, got {marginal!r}")
     if beta is not None:
-        if not isinstance(beta, numbers.Real) or isinstance(beta, bool) or not np.isfinite(beta) or beta < 0:
+        if (
+            not isinstance(beta, numbers.Real)
+            or isinstance(beta, bool)
+            or not np.isfinite(beta)
+            or beta < 0
+        ):
             raise ValueError(f"beta must be a finite real number >= 0 (or None), got {beta!r}")
         beta = float(beta)
     if (beta is None or beta == 0.0) and p != m:
@@ -445,7 +454,9 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
     if n < 2:
         raise ValueError(f"sys must have at least 2 states to be reduced, got n={n}")
     if not isinstance(order, numbers.Integral) or isinstance(order, bool):
-        raise ValueError(f"order must be an integer in [1, {n - 1}] (n = {n} states), got {order!r}")
+        raise ValueError(
+            f"order must be an integer in [1, {n - 1}] (n = {n} states), got {order!r}"
+        )
     order = int(order)
     if not 1 <= order <= n - 1:
         raise ValueError(f"order must be an integer in [1, {n - 1}] (n = {n} states), got {order}")
@@ -454,7 +465,12 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
     if alpha is None:
         alpha = -DEFAULT_ALPHA_REL * eig_scale
     else:
-        if not isinstance(alpha, numbers.Real) or isinstance(alpha, bool) or not np.isfinite(alpha) or alpha > 0:
+        if (
+            not isinstance(alpha, numbers.Real)
+            or isinstance(alpha, bool)
+            or not np.isfinite(alpha)
+            or alpha > 0
+        ):
             raise ValueError(f"alpha must be a finite real number <= 0 (or None), got {alpha!r}")
         alpha = float(alpha)
 
@@ -484,8 +500,10 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
     # ---- the part to be reduced: G1 (split) or Gb = G * pi (factor) ----------
     if marginal == "factor" and nu > 0:
         if p != 1 or m != 1:
-            raise ValueError(f"marginal='factor' needs a SISO system, got {p} outputs x {m} inputs; "
-                             "use marginal='split'")
+            raise ValueError(
+                f"marginal='factor' needs a SISO system, got {p} outputs x {m} inputs; "
+                "use marginal='split'"
+            )
         # pi(s): monic polynomial of the kept poles.
         pi = np.real(np.poly(np.linalg.eigvals(A2)))
         mscale = max(np.linalg.norm(C, 2) * np.linalg.norm(B, 2), np.finfo(float).tiny)
@@ -564,7 +582,11 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
         Tl = si[:, None] * (U[:, :r].T @ Lo.T)
         Ar, Br, Cr = Tl @ Ar_src @ Tr, Tl @ Br_src, Cr_src @ Tr
     else:
-        Ar, Br, Cr = np.zeros((0, 0)), np.zeros((0, Br_src.shape[1])), np.zeros((Cr_src.shape[0], 0))
+        Ar, Br, Cr = (
+            np.zeros((0, 0)),
+            np.zeros((0, Br_src.shape[1])),
+            np.zeros((Cr_src.shape[0], 0)),
+        )
     Dr = Dr_src
 
     # ---- put the kept part back --------------------------------------------------
@@ -592,7 +614,10 @@ def stochastic_balanced_truncation(sys, order, *, alpha=None, beta=None, margina
         Df = np.zeros((1, 1))
 
     reduced = control.ss(
-        Af, Bf, Cf, Df,
+        Af,
+        Bf,
+        Cf,
+        Df,
         inputs=list(ss_in.input_labels),
         outputs=list(ss_in.output_labels),
     )

@@ -24,8 +24,15 @@ from biped_zmp.design.frd import frd_response
 from biped_zmp.paper import equations as pm
 from biped_zmp.util.validation import require
 
-__all__ = ["SmallGainResult", "small_gain_test", "small_gain_table", "paper_controllers",
-           "our_controllers", "member_loop_analysis", "loop_response"]
+__all__ = [
+    "SmallGainResult",
+    "small_gain_test",
+    "small_gain_table",
+    "paper_controllers",
+    "our_controllers",
+    "member_loop_analysis",
+    "loop_response",
+]
 
 
 @dataclass(frozen=True)
@@ -45,9 +52,15 @@ class SmallGainResult:
         return asdict(self)
 
 
-def small_gain_test(plant, controller, weight, *, error_sign: int = pm.ERROR_SIGN,
-                    grid=hinf.DEFAULT_GRID_RAD_S, names=("controller", "plant", "W_G")
-                    ) -> SmallGainResult:
+def small_gain_test(
+    plant,
+    controller,
+    weight,
+    *,
+    error_sign: int = pm.ERROR_SIGN,
+    grid=hinf.DEFAULT_GRID_RAD_S,
+    names=("controller", "plant", "W_G"),
+) -> SmallGainResult:
     """The small-gain robust-stability test ``||W_G T||_inf < 1``.
 
     Parameters
@@ -77,8 +90,14 @@ def small_gain_test(plant, controller, weight, *, error_sign: int = pm.ERROR_SIG
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         chk = hinf.hinf_norm_checked(ct.ss(weight) * t, grid)
-    return SmallGainResult(*names, True, float(chk.value), float(chk.peak_frequency_rad_s),
-                           float(chk.grid_peak), bool(chk.value < 1.0))
+    return SmallGainResult(
+        *names,
+        True,
+        float(chk.value),
+        float(chk.peak_frequency_rad_s),
+        float(chk.grid_peak),
+        bool(chk.value < 1.0),
+    )
 
 
 def paper_controllers() -> dict:
@@ -90,10 +109,15 @@ def paper_controllers() -> dict:
     return {"eq15": chain.paper_regulator("eq15"), "eq16": chain.paper_regulator("eq16")}
 
 
-def our_controllers(weights=None, *, gamma_factor: float = chain.GAMMA_MARGIN,
-                    gamma_level: float | None = None, reduced_order: int = chain.REDUCED_ORDER,
-                    alpha: float = chain.KEEP_POLES_ABOVE,
-                    marginal: str = chain.REDUCTION_MARGINAL) -> tuple[dict, dict]:
+def our_controllers(
+    weights=None,
+    *,
+    gamma_factor: float = chain.GAMMA_MARGIN,
+    gamma_level: float | None = None,
+    reduced_order: int = chain.REDUCED_ORDER,
+    alpha: float = chain.KEEP_POLES_ABOVE,
+    marginal: str = chain.REDUCTION_MARGINAL,
+) -> tuple[dict, dict]:
     """Our mixed-sensitivity design and its BST reduction, from
     :func:`biped_zmp.design.chain.design_regulator` (the controller the cascade runs).
 
@@ -121,15 +145,23 @@ def our_controllers(weights=None, *, gamma_factor: float = chain.GAMMA_MARGIN,
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        design = chain.design_regulator(weights=weights, gamma_margin=gamma_factor,
-                                        gamma_level=gamma_level, order=reduced_order,
-                                        keep_poles_above=alpha, marginal=marginal)
-    return ({"ours_full": design.full_unscaled, "ours_reduced": design.reduced_unscaled},
-            design.summary())
+        design = chain.design_regulator(
+            weights=weights,
+            gamma_margin=gamma_factor,
+            gamma_level=gamma_level,
+            order=reduced_order,
+            keep_poles_above=alpha,
+            marginal=marginal,
+        )
+    return (
+        {"ours_full": design.full_unscaled, "ours_reduced": design.reduced_unscaled},
+        design.summary(),
+    )
 
 
-def small_gain_table(plants: dict, controllers: dict, weights: dict, *,
-                     error_sign: int = pm.ERROR_SIGN) -> list[SmallGainResult]:
+def small_gain_table(
+    plants: dict, controllers: dict, weights: dict, *, error_sign: int = pm.ERROR_SIGN
+) -> list[SmallGainResult]:
     """:func:`small_gain_test` for every (plant, weight) pair in ``zip`` order x controller.
 
     ``plants`` and ``weights`` are dicts with the same keys (each weight is relative to its
@@ -139,20 +171,21 @@ def small_gain_table(plants: dict, controllers: dict, weights: dict, *,
     for key, plant in plants.items():
         weight = weights[key]
         for cname, c in controllers.items():
-            out.append(small_gain_test(plant, c, weight, error_sign=error_sign,
-                                       names=(cname, key, key)))
+            out.append(
+                small_gain_test(plant, c, weight, error_sign=error_sign, names=(cname, key, key))
+            )
     return out
 
 
-def loop_response(response, controller, omega, *, error_sign: int = pm.ERROR_SIGN
-                  ) -> np.ndarray:
+def loop_response(response, controller, omega, *, error_sign: int = pm.ERROR_SIGN) -> np.ndarray:
     """``L(jw) = error_sign G(jw) C(jw)`` from samples of G at ``omega``."""
     c = np.asarray(ct.frequency_response(controller, omega).complex).reshape(-1)
     return error_sign * np.asarray(response, complex).reshape(-1) * c
 
 
-def member_loop_analysis(families: dict, nominal, controller, *,
-                         error_sign: int = pm.ERROR_SIGN) -> dict:
+def member_loop_analysis(
+    families: dict, nominal, controller, *, error_sign: int = pm.ERROR_SIGN
+) -> dict:
     """Per family member: loop samples, distance to -1 and member-wise small-gain index.
 
     Parameters
@@ -179,9 +212,12 @@ def member_loop_analysis(families: dict, nominal, controller, *,
         T = Lp / (1 + Lp)
         idx = np.abs((g / gp - 1) * T)
         dist = np.abs(1 + L)
-        out[name] = {"omega": omega, "L": L,
-                     "min_distance_to_minus_one": float(dist.min()),
-                     "at_rad_s": float(omega[np.argmin(dist)]),
-                     "small_gain_index": float(idx.max()),
-                     "index_at_rad_s": float(omega[np.argmax(idx)])}
+        out[name] = {
+            "omega": omega,
+            "L": L,
+            "min_distance_to_minus_one": float(dist.min()),
+            "at_rad_s": float(omega[np.argmin(dist)]),
+            "small_gain_index": float(idx.max()),
+            "index_at_rad_s": float(omega[np.argmax(idx)]),
+        }
     return out

@@ -18,8 +18,14 @@ import slycot
 
 from biped_zmp.paper import equations as pm
 
-__all__ = ["CoverInputError", "relative_deviations", "fit_magnitude_weight",
-           "UncertaintyCover", "uncertainty_cover", "bound_ratio"]
+__all__ = [
+    "CoverInputError",
+    "relative_deviations",
+    "fit_magnitude_weight",
+    "UncertaintyCover",
+    "uncertainty_cover",
+    "bound_ratio",
+]
 
 
 class CoverInputError(ValueError):
@@ -29,36 +35,41 @@ class CoverInputError(ValueError):
 def _member_data(member):
     if isinstance(member, ct.FrequencyResponseData):
         omega = np.asarray(member.omega, float).reshape(-1)
-        resp = np.asarray(member.frdata if hasattr(member, "frdata") else member.fresp,
-                          complex)
+        resp = np.asarray(member.frdata if hasattr(member, "frdata") else member.fresp, complex)
         if resp.ndim == 3 and resp.shape[:2] != (1, 1):
-            raise CoverInputError(f"family member {member.name!r} is not SISO "
-                                  f"({resp.shape[0]}x{resp.shape[1]})")
+            raise CoverInputError(
+                f"family member {member.name!r} is not SISO ({resp.shape[0]}x{resp.shape[1]})"
+            )
         return omega, resp.reshape(-1)
     if isinstance(member, (tuple, list)) and len(member) == 2:
         omega = np.asarray(member[0], float).reshape(-1)
         resp = np.asarray(member[1], complex).reshape(-1)
         if omega.shape != resp.shape:
-            raise CoverInputError(f"family member has {omega.size} frequencies and "
-                                  f"{resp.size} responses")
+            raise CoverInputError(
+                f"family member has {omega.size} frequencies and {resp.size} responses"
+            )
         return omega, resp
-    raise CoverInputError("a family member must be a SISO control.FrequencyResponseData or "
-                          f"an (omega, response) pair, got {type(member).__name__}")
+    raise CoverInputError(
+        "a family member must be a SISO control.FrequencyResponseData or "
+        f"an (omega, response) pair, got {type(member).__name__}"
+    )
 
 
 def _evaluate(nominal, omega) -> np.ndarray:
     if isinstance(nominal, ct.FrequencyResponseData):
         w, r = _member_data(nominal)
         if w.shape != omega.shape or not np.allclose(w, omega, rtol=1e-9, atol=0):
-            raise CoverInputError("the nominal FRD is on a different frequency grid than the "
-                                  "family")
+            raise CoverInputError(
+                "the nominal FRD is on a different frequency grid than the family"
+            )
         return r
     if isinstance(nominal, (ct.TransferFunction, ct.StateSpace)):
         if nominal.ninputs != 1 or nominal.noutputs != 1:
             raise CoverInputError("the nominal model must be SISO")
         return np.asarray(ct.frequency_response(nominal, omega).complex).reshape(-1)
-    raise CoverInputError("the nominal must be an LTI system or an FRD, got "
-                          f"{type(nominal).__name__}")
+    raise CoverInputError(
+        f"the nominal must be an LTI system or an FRD, got {type(nominal).__name__}"
+    )
 
 
 def relative_deviations(families, nominal) -> tuple[np.ndarray, np.ndarray]:
@@ -91,17 +102,22 @@ def relative_deviations(families, nominal) -> tuple[np.ndarray, np.ndarray]:
         raise CoverInputError("uncertainty cover: a family member has no frequency points")
     for k, (w, r) in enumerate(data):
         if w.shape != omega.shape or not np.allclose(w, omega, rtol=1e-9, atol=0):
-            raise CoverInputError(f"uncertainty cover: member {k} is on a different frequency "
-                                  f"grid ({w.size} points, [{w.min():.4g}, {w.max():.4g}] rad/s) "
-                                  f"than member 0 ({omega.size} points, "
-                                  f"[{omega.min():.4g}, {omega.max():.4g}] rad/s)")
+            raise CoverInputError(
+                f"uncertainty cover: member {k} is on a different frequency "
+                f"grid ({w.size} points, [{w.min():.4g}, {w.max():.4g}] rad/s) "
+                f"than member 0 ({omega.size} points, "
+                f"[{omega.min():.4g}, {omega.max():.4g}] rad/s)"
+            )
         if not np.all(np.isfinite(r)):
             bad = omega[~np.isfinite(r)]
-            raise CoverInputError(f"uncertainty cover: member {k} has non-finite responses "
-                                  f"(NaN/inf) at w = {np.round(bad, 4).tolist()} rad/s")
+            raise CoverInputError(
+                f"uncertainty cover: member {k} has non-finite responses "
+                f"(NaN/inf) at w = {np.round(bad, 4).tolist()} rad/s"
+            )
     if not np.all(np.isfinite(omega)) or np.any(omega <= 0) or np.any(np.diff(omega) <= 0):
-        raise CoverInputError("uncertainty cover: frequencies must be finite, > 0 and strictly "
-                              "increasing")
+        raise CoverInputError(
+            "uncertainty cover: frequencies must be finite, > 0 and strictly increasing"
+        )
     g_nom = _evaluate(nominal, omega)
     if not np.all(np.isfinite(g_nom)) or np.any(np.abs(g_nom) == 0):
         raise CoverInputError("uncertainty cover: the nominal is zero or non-finite on the grid")
@@ -116,16 +132,29 @@ def bound_ratio(weight, omega, bound) -> np.ndarray:
 
 
 def _sb10yd_fit(omega, magnitude, order):
-    out = slycot.sb10yd(0, 1, omega.size, np.asarray(magnitude, float),
-                        np.zeros(omega.size), np.asarray(omega, float), int(order), 0.0)
+    out = slycot.sb10yd(
+        0,
+        1,
+        omega.size,
+        np.asarray(magnitude, float),
+        np.zeros(omega.size),
+        np.asarray(omega, float),
+        int(order),
+        0.0,
+    )
     n, A, B, C, D = out
-    sys = ct.ss(np.asarray(A, float).reshape(n, n), np.asarray(B, float).reshape(n, 1),
-                np.asarray(C, float).reshape(1, n), np.asarray(D, float).reshape(1, 1))
+    sys = ct.ss(
+        np.asarray(A, float).reshape(n, n),
+        np.asarray(B, float).reshape(n, 1),
+        np.asarray(C, float).reshape(1, n),
+        np.asarray(D, float).reshape(1, 1),
+    )
     return sys
 
 
-def fit_magnitude_weight(omega, bound, order: int = 4, *, max_iterations: int = 30,
-                         floor_relative: float = 1e-3):
+def fit_magnitude_weight(
+    omega, bound, order: int = 4, *, max_iterations: int = 30, floor_relative: float = 1e-3
+):
     """Stable, minimum-phase W of ``order`` with ``|W(jw_k)| >= bound_k`` on the grid.
 
     Parameters
@@ -150,8 +179,9 @@ def fit_magnitude_weight(omega, bound, order: int = 4, *, max_iterations: int = 
     omega = np.asarray(omega, float).reshape(-1)
     bound = np.asarray(bound, float).reshape(-1)
     if omega.shape != bound.shape or omega.size == 0:
-        raise CoverInputError(f"fit_magnitude_weight: {omega.size} frequencies and "
-                              f"{bound.size} bounds")
+        raise CoverInputError(
+            f"fit_magnitude_weight: {omega.size} frequencies and {bound.size} bounds"
+        )
     if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(bound))):
         raise CoverInputError("fit_magnitude_weight: NaN or inf in the data")
     if np.any(omega <= 0) or np.any(np.diff(omega) <= 0):
@@ -159,8 +189,10 @@ def fit_magnitude_weight(omega, bound, order: int = 4, *, max_iterations: int = 
     if np.any(bound < 0) or not np.any(bound > 0):
         raise CoverInputError("fit_magnitude_weight: bounds must be >= 0 and not all zero")
     if not (isinstance(order, (int, np.integer)) and 1 <= order <= omega.size - 1):
-        raise CoverInputError(f"fit_magnitude_weight: order = {order!r} must be an integer in "
-                              f"[1, {omega.size - 1}] (number of frequencies - 1)")
+        raise CoverInputError(
+            f"fit_magnitude_weight: order = {order!r} must be an integer in "
+            f"[1, {omega.size - 1}] (number of frequencies - 1)"
+        )
     target_min = floor_relative * bound.max()
     data = np.maximum(bound, target_min)
     target = data.copy()
@@ -187,16 +219,23 @@ def fit_magnitude_weight(omega, bound, order: int = 4, *, max_iterations: int = 
     poles = np.atleast_1d(w.poles())
     zeros = np.atleast_1d(w.zeros())
     ratio = bound_ratio(w, omega, data)
-    info = {"iterations": iterations, "final_scale": float(scale),
-            "min_ratio": float(ratio.min()), "stable": bool(np.all(poles.real < 0)),
-            "minimum_phase": bool(np.all(zeros.real < 0)),
-            "order": int(len(poles))}
+    info = {
+        "iterations": iterations,
+        "final_scale": float(scale),
+        "min_ratio": float(ratio.min()),
+        "stable": bool(np.all(poles.real < 0)),
+        "minimum_phase": bool(np.all(zeros.real < 0)),
+        "order": int(len(poles)),
+    }
     if not (info["stable"] and info["minimum_phase"]):
-        raise RuntimeError(f"fit_magnitude_weight: fit is not stable and minimum phase "
-                           f"(poles {poles}, zeros {zeros})")
+        raise RuntimeError(
+            f"fit_magnitude_weight: fit is not stable and minimum phase "
+            f"(poles {poles}, zeros {zeros})"
+        )
     if info["min_ratio"] < 1.0:
-        raise RuntimeError(f"fit_magnitude_weight: bound violated (min ratio "
-                           f"{info['min_ratio']:.6g})")
+        raise RuntimeError(
+            f"fit_magnitude_weight: bound violated (min ratio {info['min_ratio']:.6g})"
+        )
     return w, info
 
 
@@ -226,8 +265,9 @@ class UncertaintyCover:
 
     @property
     def weight_magnitude(self) -> np.ndarray:
-        return np.abs(np.asarray(ct.frequency_response(self.weight, self.omega).complex)
-                      ).reshape(-1)
+        return np.abs(np.asarray(ct.frequency_response(self.weight, self.omega).complex)).reshape(
+            -1
+        )
 
     def covers(self) -> bool:
         """True if |W_G| >= the envelope at every grid frequency."""
@@ -247,8 +287,9 @@ class UncertaintyCover:
             "cover_dc_gain": float(abs(np.squeeze(ct.evalfr(self.weight, 0)))),
             "other_dc_gain": float(abs(np.squeeze(ct.evalfr(other, 0)))),
             "cover_hf_gain": float(abs(self.weight.num[0][0][0] / self.weight.den[0][0][0])),
-            "other_hf_gain": float(abs(np.asarray(other.num[0][0])[0] /
-                                       np.asarray(other.den[0][0])[0])),
+            "other_hf_gain": float(
+                abs(np.asarray(other.num[0][0])[0] / np.asarray(other.den[0][0])[0])
+            ),
         }
 
 

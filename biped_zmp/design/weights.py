@@ -16,8 +16,13 @@ import numpy as np
 from biped_zmp.paper import equations as pm
 from biped_zmp.util.validation import check_positive
 
-__all__ = ["PerformanceWeightParameters", "performance_weight", "validate_weights",
-           "MixedSensitivityWeights", "OuterLoopScaling"]
+__all__ = [
+    "PerformanceWeightParameters",
+    "performance_weight",
+    "validate_weights",
+    "MixedSensitivityWeights",
+    "OuterLoopScaling",
+]
 
 
 # ---------------------------------------------------------------------------------------
@@ -44,12 +49,14 @@ class PerformanceWeightParameters:
 
     def transfer_function(self) -> ct.TransferFunction:
         """The weight W_P as a transfer function (``zmp_error_scaled`` -> ``z_w_p``)."""
-        return performance_weight(self.peak_sensitivity, self.steady_state_error,
-                                  self.bandwidth_rad_s)
+        return performance_weight(
+            self.peak_sensitivity, self.steady_state_error, self.bandwidth_rad_s
+        )
 
 
-def performance_weight(peak_sensitivity: float, steady_state_error: float,
-                       bandwidth_rad_s: float) -> ct.TransferFunction:
+def performance_weight(
+    peak_sensitivity: float, steady_state_error: float, bandwidth_rad_s: float
+) -> ct.TransferFunction:
     """W_P(s) = (s/M_t + w_b)/(s + A_t w_b) (sec. 7.2.2; eq. 13 for (2, 1/200, 4)).
 
     Parameters
@@ -67,8 +74,9 @@ def performance_weight(peak_sensitivity: float, steady_state_error: float,
         ``zmp_error_scaled`` -> ``z_w_p``.
     """
     m_t, a_t, w_b = float(peak_sensitivity), float(steady_state_error), float(bandwidth_rad_s)
-    return ct.tf([1.0 / m_t, w_b], [1.0, a_t * w_b], inputs="zmp_error_scaled",
-                 outputs="z_w_p", name="W_P")
+    return ct.tf(
+        [1.0 / m_t, w_b], [1.0, a_t * w_b], inputs="zmp_error_scaled", outputs="z_w_p", name="W_P"
+    )
 
 
 def _as_siso_tf(weight, name: str) -> ct.TransferFunction:
@@ -79,8 +87,10 @@ def _as_siso_tf(weight, name: str) -> ct.TransferFunction:
             raise ValueError(f"{name} must be continuous-time")
         tf = ct.tf(weight) if isinstance(weight, ct.StateSpace) else weight
         return tf
-    raise ValueError(f"{name} must be a python-control TransferFunction or StateSpace, "
-                     f"got {type(weight).__name__}")
+    raise ValueError(
+        f"{name} must be a python-control TransferFunction or StateSpace, "
+        f"got {type(weight).__name__}"
+    )
 
 
 def _degrees(tf: ct.TransferFunction) -> tuple[int, int]:
@@ -94,21 +104,28 @@ def _check_weight(tf: ct.TransferFunction, name: str, *, biproper: bool) -> None
     if n_deg < 0:
         raise ValueError(f"{name} is identically zero")
     if n_deg > d_deg:
-        raise ValueError(f"{name} is improper (numerator degree {n_deg} > denominator degree "
-                         f"{d_deg}); mixsyn needs a proper weight")
+        raise ValueError(
+            f"{name} is improper (numerator degree {n_deg} > denominator degree "
+            f"{d_deg}); mixsyn needs a proper weight"
+        )
     if biproper and n_deg != d_deg:
-        raise ValueError(f"{name} must be biproper (nonzero high-frequency gain), got "
-                         f"numerator degree {n_deg} < denominator degree {d_deg}")
+        raise ValueError(
+            f"{name} must be biproper (nonzero high-frequency gain), got "
+            f"numerator degree {n_deg} < denominator degree {d_deg}"
+        )
     poles = np.atleast_1d(tf.poles())
     if poles.size and np.any(poles.real >= 0.0):
         bad = poles[poles.real >= 0.0]
-        raise ValueError(f"{name} must be stable: pole(s) {np.round(bad, 6)} not in the open "
-                         f"left half plane")
+        raise ValueError(
+            f"{name} must be stable: pole(s) {np.round(bad, 6)} not in the open left half plane"
+        )
     zeros = np.atleast_1d(tf.zeros())
     if zeros.size and np.any(zeros.real >= 0.0):
         bad = zeros[zeros.real >= 0.0]
-        raise ValueError(f"{name} must be minimum phase: zero(s) {np.round(bad, 6)} not in "
-                         f"the open left half plane")
+        raise ValueError(
+            f"{name} must be minimum phase: zero(s) {np.round(bad, 6)} not in "
+            f"the open left half plane"
+        )
 
 
 def validate_weights(w_g, w_p, w_u) -> tuple[ct.TransferFunction, ct.TransferFunction, float]:
@@ -166,8 +183,9 @@ class MixedSensitivityWeights:
         object.__setattr__(self, "w_u", w_u)
 
     @classmethod
-    def from_parameters(cls, w_g=None, performance: PerformanceWeightParameters | None = None,
-                        w_u: float = pm.W_U) -> MixedSensitivityWeights:
+    def from_parameters(
+        cls, w_g=None, performance: PerformanceWeightParameters | None = None, w_u: float = pm.W_U
+    ) -> MixedSensitivityWeights:
         """Build from W_G (default eq. 10), the W_P parameters (default eq. 13) and W_u."""
         w_g = pm.uncertainty_weight_wg() if w_g is None else w_g
         performance = PerformanceWeightParameters() if performance is None else performance
@@ -207,6 +225,9 @@ class OuterLoopScaling:
         """G_Pe = (Du/De) G_P (default G_P: eq. 9)."""
         if plant is None:
             return pm.plant_gpe(self.du_motor, self.de_zmp)
-        return ct.tf(self.gain * ct.tf(plant), inputs="trunk_motor_angle_scaled",
-                     outputs="zmp_scaled", name="G_Pe")
-
+        return ct.tf(
+            self.gain * ct.tf(plant),
+            inputs="trunk_motor_angle_scaled",
+            outputs="zmp_scaled",
+            name="G_Pe",
+        )

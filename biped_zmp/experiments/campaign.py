@@ -26,11 +26,21 @@ from pathlib import Path
 import numpy as np
 
 from biped_zmp.experiments import metrics as M
-from biped_zmp.experiments.campaign_results import (RESULTS_FORMAT_VERSION, append_records,
-                                                    read_results)
-from biped_zmp.experiments.campaign_sampling import (CAMPAIGN_PATHS, SCENARIO_ALIASES, CampaignSpec,
-                                                     ParameterRanges, Sample, expand_scenarios,
-                                                     resolve_scenario, sample_prototypes)
+from biped_zmp.experiments.campaign_results import (
+    RESULTS_FORMAT_VERSION,
+    append_records,
+    read_results,
+)
+from biped_zmp.experiments.campaign_sampling import (
+    CAMPAIGN_PATHS,
+    SCENARIO_ALIASES,
+    CampaignSpec,
+    ParameterRanges,
+    Sample,
+    expand_scenarios,
+    resolve_scenario,
+    sample_prototypes,
+)
 from biped_zmp.experiments.campaign_summary import small_gain_prediction, summarize, trunk_zmp_model
 from biped_zmp.experiments.scenarios import outer_loop_params, scenario_events, scenario_to_config
 from biped_zmp.model.params import PrototypeParams
@@ -82,9 +92,11 @@ def campaign_config(spec: CampaignSpec, scenario, sample: Sample, *, batch: bool
     On the batched path (``batch``) the log period is one inner-loop sample and there is no
     sensor noise; on the Drake path the tipping monitor stops at ``spec.zmp_limit``."""
     cfg = scenario_to_config(scenario, closed_loop=True, params=sample.prototype)
-    changes = {"outer_loop": _nominal_outer_loop(scenario),
-               "force_noise_std_N": float(sample.force_noise_std_N),
-               "noise_seed": int(sample.noise_seed)}
+    changes = {
+        "outer_loop": _nominal_outer_loop(scenario),
+        "force_noise_std_N": float(sample.force_noise_std_N),
+        "noise_seed": int(sample.noise_seed),
+    }
     if batch:
         changes["log_period_s"] = BATCH_LOG_PERIOD_S
         changes["force_noise_std_N"] = 0.0
@@ -104,28 +116,43 @@ def _scenario_info(scenario, duration_s: float) -> dict:
     t_event = events[0] if events else 0.0
     later = [e for e in events if e > t_event + 1e-9]
     m = scenario.metrics
-    return {"t_event": t_event, "t_next": later[0] if later else None,
-            "period_s": None if freq is None else 1.0 / freq,
-            "analysis_start": m.analysis_start_s if m.analysis_start_s is not None else t_event,
-            "analysis_end": m.analysis_end_s, "duration_s": duration_s}
+    return {
+        "t_event": t_event,
+        "t_next": later[0] if later else None,
+        "period_s": None if freq is None else 1.0 / freq,
+        "analysis_start": m.analysis_start_s if m.analysis_start_s is not None else t_event,
+        "analysis_end": m.analysis_end_s,
+        "duration_s": duration_s,
+    }
 
 
-def run_metrics(spec: CampaignSpec, info: dict, t, zmp, true_zmp, trunk_pos, ref: float,
-                trunk_limits, outcome) -> dict:
+def run_metrics(
+    spec: CampaignSpec, info: dict, t, zmp, true_zmp, trunk_pos, ref: float, trunk_limits, outcome
+) -> dict:
     """Metrics of one run on the samples up to ``outcome.time_s``
     (``docs/faults_and_campaigns.md``); settling times into ``spec.settling_band``, which the
     record states."""
     t = np.asarray(t, float)
     keep = t <= outcome.time_s + 1e-12 if not outcome.completed else np.ones(t.size, bool)
     t, zmp, true_zmp, trunk_pos = t[keep], zmp[keep], true_zmp[keep], trunk_pos[keep]
-    out = {"fell": outcome.tipped, "numerical_failure": outcome.status == "numerical_failure",
-           "stable": False, "settling_time_s": None, "margin": None, "true_margin": None,
-           "final_abs_error": None, "trunk_at_limit_s": None,
-           "settling_band": spec.settling_band}
+    out = {
+        "fell": outcome.tipped,
+        "numerical_failure": outcome.status == "numerical_failure",
+        "stable": False,
+        "settling_time_s": None,
+        "margin": None,
+        "true_margin": None,
+        "final_abs_error": None,
+        "trunk_at_limit_s": None,
+        "settling_band": spec.settling_band,
+    }
     if t.size < 2:
         return out
-    finite = bool(np.all(np.isfinite(zmp)) and np.all(np.isfinite(true_zmp))
-                  and np.all(np.isfinite(trunk_pos)))
+    finite = bool(
+        np.all(np.isfinite(zmp))
+        and np.all(np.isfinite(true_zmp))
+        and np.all(np.isfinite(trunk_pos))
+    )
     if not finite:
         out["numerical_failure"] = True
         return out
@@ -142,8 +169,9 @@ def run_metrics(spec: CampaignSpec, info: dict, t, zmp, true_zmp, trunk_pos, ref
         start = t_ev + info["period_s"]
         m = np.isfinite(y)
         if np.any(m & (t >= start)):
-            out["settling_time_s"] = _shift(M.settling_time(t[m], y[m], ref, spec.settling_band,
-                                                            start, t_next), start - t_ev)
+            out["settling_time_s"] = _shift(
+                M.settling_time(t[m], y[m], ref, spec.settling_band, start, t_next), start - t_ev
+            )
     elif t[-1] > t_ev:
         out["settling_time_s"] = M.settling_time(t, zmp, ref, spec.settling_band, t_ev, t_next)
     w = spec.stability_window_s
@@ -154,8 +182,12 @@ def run_metrics(spec: CampaignSpec, info: dict, t, zmp, true_zmp, trunk_pos, ref
     peak_prev = float(np.max(np.abs(zmp[prev] - ref))) if prev.any() else peak_last
     pinned = M.time_at_limits(t[last], trunk_pos[last], lo, hi, tol=1.0)
     out["trunk_at_limit_s"] = pinned
-    out["stable"] = bool(outcome.completed and peak_last < spec.stability_bound
-                         and peak_last <= 1.5 * peak_prev + 0.01 and pinned <= 0.5 * w)
+    out["stable"] = bool(
+        outcome.completed
+        and peak_last < spec.stability_bound
+        and peak_last <= 1.5 * peak_prev + 0.01
+        and pinned <= 0.5 * w
+    )
     return out
 
 
@@ -175,23 +207,41 @@ def _post_hoc_outcome(t, true_zmp, signals, zmp_limit: float):
     i_bad = int(np.argmax(bad)) if bad.any() else None
     i_tip = int(np.argmax(tip)) if tip.any() else None
     if i_bad is not None and (i_tip is None or i_bad <= i_tip):
-        return RunOutcome("numerical_failure", float(t[i_bad]),
-                          f"numerical failure: non-finite value in the batched copy's logs at "
-                          f"t = {t[i_bad]:.6f} s", "non_finite", "batch")
+        return RunOutcome(
+            "numerical_failure",
+            float(t[i_bad]),
+            f"numerical failure: non-finite value in the batched copy's logs at "
+            f"t = {t[i_bad]:.6f} s",
+            "non_finite",
+            "batch",
+        )
     if i_tip is not None:
         z = float(true_zmp[i_tip])
         cause = "toe_edge" if z > 0 else "heel_edge"
-        return RunOutcome("tipped", float(t[i_tip]),
-                          f"tipped: {cause}: the true ZMP reached the "
-                          f"{'toe' if z > 0 else 'heel'} edge (zmp = {z:.4f}) at "
-                          f"t = {t[i_tip]:.6f} s (batched path, logged samples)", cause, "batch")
+        return RunOutcome(
+            "tipped",
+            float(t[i_tip]),
+            f"tipped: {cause}: the true ZMP reached the "
+            f"{'toe' if z > 0 else 'heel'} edge (zmp = {z:.4f}) at "
+            f"t = {t[i_tip]:.6f} s (batched path, logged samples)",
+            cause,
+            "batch",
+        )
     return RunOutcome("completed", float(t[-1]))
 
 
 def _record(scenario_name, sample, path, outcome, metrics, wall_s, error=None):
-    return {"type": "run", "scenario": scenario_name, "sample_id": int(sample.sample_id),
-            "path": path, "factors": sample.factors, "outcome": outcome.to_dict(),
-            "metrics": metrics, "error": error, "wall_s": round(float(wall_s), 3)}
+    return {
+        "type": "run",
+        "scenario": scenario_name,
+        "sample_id": int(sample.sample_id),
+        "path": path,
+        "factors": sample.factors,
+        "outcome": outcome.to_dict(),
+        "metrics": metrics,
+        "error": error,
+        "wall_s": round(float(wall_s), 3),
+    }
 
 
 def _error_outcome(message):
@@ -208,8 +258,9 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
     info = _scenario_info(scenario, duration)
     samples = sample_prototypes(spec, sample_ids)
     # The batched path has no sensor noise: noisy samples run on the Drake path.
-    use_batch = spec.path == "batch" or (spec.path == "auto" and all(
-        s.force_noise_std_N == 0 for s in samples))
+    use_batch = spec.path == "batch" or (
+        spec.path == "auto" and all(s.force_noise_std_N == 0 for s in samples)
+    )
     records = []
     outer = _nominal_outer_loop(scenario)
     limits = (outer.trunk_min_motor_rad, outer.trunk_max_motor_rad)
@@ -221,9 +272,17 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                 configs.append(campaign_config(spec, scenario, s, batch=True))
                 ok.append(s)
             except (ValueError, RuntimeError) as error:
-                records.append(_record(scenario_name, s, "batch",
-                                       _error_outcome(f"invalid sample: {error}"), {},
-                                       0.0, str(error)))
+                records.append(
+                    _record(
+                        scenario_name,
+                        s,
+                        "batch",
+                        _error_outcome(f"invalid sample: {error}"),
+                        {},
+                        0.0,
+                        str(error),
+                    )
+                )
         if configs:
             with np.errstate(all="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -233,11 +292,15 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                 zmp = log["zmp"][i, 0]
                 true = log["true_zmp"][i, 0]
                 trunk = log["trunk_motor_reference"][i, 0]
-                outcome = _post_hoc_outcome(log.t, true, [log["state"][i], zmp, trunk,
-                                                          log["motor_voltage_V"][i]],
-                                            spec.zmp_limit)
-                m = run_metrics(spec, info, log.t, zmp, true, trunk, cfg.zmp_reference, limits,
-                                outcome)
+                outcome = _post_hoc_outcome(
+                    log.t,
+                    true,
+                    [log["state"][i], zmp, trunk, log["motor_voltage_V"][i]],
+                    spec.zmp_limit,
+                )
+                m = run_metrics(
+                    spec, info, log.t, zmp, true, trunk, cfg.zmp_reference, limits, outcome
+                )
                 records.append(_record(scenario_name, s, "batch", outcome, m, wall))
     else:
         for s in samples:
@@ -246,15 +309,25 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                 cfg = campaign_config(spec, scenario, s, batch=False)
                 log = build_cascade_diagram(cfg).simulate(duration)
             except (ValueError, RuntimeError) as error:
-                records.append(_record(scenario_name, s, "drake",
-                                       _error_outcome(f"run failed: {error}"), {},
-                                       time.perf_counter() - t0, str(error)))
+                records.append(
+                    _record(
+                        scenario_name,
+                        s,
+                        "drake",
+                        _error_outcome(f"run failed: {error}"),
+                        {},
+                        time.perf_counter() - t0,
+                        str(error),
+                    )
+                )
                 continue
             zmp, true, trunk = log["zmp"][0], log["true_zmp"][0], log["trunk_motor_reference"][0]
-            m = run_metrics(spec, info, log.t, zmp, true, trunk, cfg.zmp_reference, limits,
-                            log.outcome)
-            records.append(_record(scenario_name, s, "drake", log.outcome, m,
-                                   time.perf_counter() - t0))
+            m = run_metrics(
+                spec, info, log.t, zmp, true, trunk, cfg.zmp_reference, limits, log.outcome
+            )
+            records.append(
+                _record(scenario_name, s, "drake", log.outcome, m, time.perf_counter() - t0)
+            )
     records.sort(key=lambda r: r["sample_id"])
     return [to_jsonable(r) for r in records]
 
@@ -299,8 +372,14 @@ def _tasks(spec: CampaignSpec, done: set) -> list:
     return tasks
 
 
-def run_campaign(spec: CampaignSpec, results_path, executor=None, *,
-                 max_workers: int | None = None, progress=None) -> dict:
+def run_campaign(
+    spec: CampaignSpec,
+    results_path,
+    executor=None,
+    *,
+    max_workers: int | None = None,
+    progress=None,
+) -> dict:
     """Run (or resume) a campaign, appending each finished run to ``results_path``.
 
     Parameters
@@ -325,8 +404,11 @@ def run_campaign(spec: CampaignSpec, results_path, executor=None, *,
         fail("spec", "a CampaignSpec", type(spec).__name__)
     if max_workers is not None:
         check_int("max_workers", max_workers, 1, allowed="an integer >= 1 or None")
-    if executor is not None and not isinstance(executor, cf.Executor) \
-            and not hasattr(executor, "submit"):
+    if (
+        executor is not None
+        and not isinstance(executor, cf.Executor)
+        and not hasattr(executor, "submit")
+    ):
         fail("executor", "a concurrent.futures.Executor or None", executor)
     for name in spec.scenarios:  # fail early (here, not in a worker) on a bad name
         resolve_scenario(name)
@@ -334,12 +416,16 @@ def run_campaign(spec: CampaignSpec, results_path, executor=None, *,
     path.parent.mkdir(parents=True, exist_ok=True)
     header, runs = read_results(path, repair=True)
     if header is not None and header.get("fingerprint") != spec.fingerprint:
-        raise ValueError(f"results file {str(path)!r} belongs to another campaign (spec "
-                         f"fingerprint {header.get('fingerprint')} != {spec.fingerprint}); "
-                         "allowed range: the same spec, or a new file")
+        raise ValueError(
+            f"results file {str(path)!r} belongs to another campaign (spec "
+            f"fingerprint {header.get('fingerprint')} != {spec.fingerprint}); "
+            "allowed range: the same spec, or a new file"
+        )
     if header is None and runs:
-        raise ValueError(f"results file {str(path)!r} has runs but no campaign header; "
-                         "allowed range: a file written by run_campaign")
+        raise ValueError(
+            f"results file {str(path)!r} has runs but no campaign header; "
+            "allowed range: a file written by run_campaign"
+        )
     n_total = spec.n_samples * len(spec.scenarios)
     wanted = {(s, i) for s in spec.scenarios for i in range(spec.n_samples)}
     done = {k for k in runs if k in wanted}
@@ -352,13 +438,23 @@ def run_campaign(spec: CampaignSpec, results_path, executor=None, *,
     try:
         with open(path, "a", encoding="utf-8") as fh:
             if header is None:
-                append_records(fh, [{"type": "campaign", "version": RESULTS_FORMAT_VERSION,
-                              "fingerprint": spec.fingerprint, "spec": spec.to_dict(),
-                              "created_unix_s": round(time.time(), 3)}])
+                append_records(
+                    fh,
+                    [
+                        {
+                            "type": "campaign",
+                            "version": RESULTS_FORMAT_VERSION,
+                            "fingerprint": spec.fingerprint,
+                            "spec": spec.to_dict(),
+                            "created_unix_s": round(time.time(), 3),
+                        }
+                    ],
+                )
             futures = [executor.submit(run_chunk, spec, scen, ids) for scen, ids in tasks]
             for future in cf.as_completed(futures):
-                records = [r for r in future.result()
-                           if (r["scenario"], r["sample_id"]) not in done]
+                records = [
+                    r for r in future.result() if (r["scenario"], r["sample_id"]) not in done
+                ]
                 append_records(fh, records)
                 done.update((r["scenario"], r["sample_id"]) for r in records)
                 n_run += len(records)
@@ -367,7 +463,10 @@ def run_campaign(spec: CampaignSpec, results_path, executor=None, *,
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
-    return {"results_path": str(path), "n_total": n_total, "n_before": n_before,
-            "n_run": n_run, "n_done": len(done)}
-
-
+    return {
+        "results_path": str(path),
+        "n_total": n_total,
+        "n_before": n_before,
+        "n_run": n_run,
+        "n_done": len(done),
+    }

@@ -40,8 +40,10 @@ def read_results(results_path, *, repair: bool = False):
         try:
             rec = json.loads(line)
         except json.JSONDecodeError:
-            raise ValueError(f"results file {str(path)!r}, line {n + 1}: not valid JSON "
-                             "(allowed range: one JSON object per line)") from None
+            raise ValueError(
+                f"results file {str(path)!r}, line {n + 1}: not valid JSON "
+                "(allowed range: one JSON object per line)"
+            ) from None
         if rec.get("type") == "campaign":
             if header is None:
                 header = rec

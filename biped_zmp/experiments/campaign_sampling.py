@@ -86,8 +86,13 @@ class ParameterRanges:
 
     def __post_init__(self):
         n = "ParameterRanges."
-        for name in ("mass_rel", "inertia_rel", "friction_rel", "mode_frequency_rel",
-                     "mode_damping_rel"):
+        for name in (
+            "mass_rel",
+            "inertia_rel",
+            "friction_rel",
+            "mode_frequency_rel",
+            "mode_damping_rel",
+        ):
             check_number(n + name, getattr(self, name), 0.0, 1.0, hi_open=True, unit="(fraction)")
         check_number(n + "backlash_max_rad", self.backlash_max_rad, 0.0, 0.05, unit="rad")
         check_number(n + "force_noise_max_N", self.force_noise_max_N, 0.0, 50.0, unit="N")
@@ -151,7 +156,7 @@ class CampaignSpec:
             fail(n + "scenarios", "unique names", scen)
         object.__setattr__(self, "scenarios", tuple(scen))
         check_int(n + "n_samples", self.n_samples, 1, 100000)
-        check_int(n + "seed", self.seed, 0, 2 ** 63 - 1, allowed="an integer in [0, 2^63)")
+        check_int(n + "seed", self.seed, 0, 2**63 - 1, allowed="an integer in [0, 2^63)")
         if not isinstance(self.ranges, ParameterRanges):
             fail(n + "ranges", "a ParameterRanges", type(self.ranges).__name__)
         check_int(n + "chunk_size", self.chunk_size, 1, 1000)
@@ -159,13 +164,18 @@ class CampaignSpec:
         if self.duration_s is not None:
             check_number(n + "duration_s", self.duration_s, 0.0, 600.0, lo_open=True, unit="s")
         check_number(n + "settling_band", self.settling_band, 0.0, 1.0, lo_open=True, hi_open=True)
-        check_number(n + "stability_window_s", self.stability_window_s, 0.0, 600.0, lo_open=True,
-                unit="s")
+        check_number(
+            n + "stability_window_s", self.stability_window_s, 0.0, 600.0, lo_open=True, unit="s"
+        )
         check_number(n + "stability_bound", self.stability_bound, 0.0, 1.0, lo_open=True)
         check_number(n + "zmp_limit", self.zmp_limit, 0.0, 1.0, lo_open=True)
         if self.path == "batch" and self.ranges.force_noise_max_N > 0:
-            fail(n + "path", "'drake' or 'auto' when ranges.force_noise_max_N > 0 (the "
-                 "batched path has no sensor noise)", self.path)
+            fail(
+                n + "path",
+                "'drake' or 'auto' when ranges.force_noise_max_N > 0 (the "
+                "batched path has no sensor noise)",
+                self.path,
+            )
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -224,38 +234,50 @@ def _draw_one(spec: CampaignSpec, sample_id: int) -> Sample:
 
     # Fixed draw order (the file format depends on it).
     f_mass = {k: rel(r.mass_rel) for k in ("leg", "trunk", "foot")}
-    f_inertia = {k: rel(r.inertia_rel) for k in ("leg", "trunk", "foot", "ankle_rotor",
-                                                  "trunk_rotor")}
+    f_inertia = {
+        k: rel(r.inertia_rel) for k in ("leg", "trunk", "foot", "ankle_rotor", "trunk_rotor")
+    }
     f_friction = {k: rel(r.friction_rel) for k in ("ankle", "trunk")}
     f_freq = {k: rel(r.mode_frequency_rel) for k in ("ankle", "trunk")}
     f_damp = {k: rel(r.mode_damping_rel) for k in ("ankle", "trunk")}
     backlash = {k: float(rng.uniform(0.0, r.backlash_max_rad)) for k in ("ankle", "trunk")}
     noise = float(rng.uniform(0.0, r.force_noise_max_N))
-    noise_seed = int(rng.integers(0, 2 ** 31))
+    noise_seed = int(rng.integers(0, 2**31))
 
-    leg = dataclasses.replace(nom.leg, mass_kg=nom.leg.mass_kg * f_mass["leg"],
-                              inertia_about_com_kg_m2=nom.leg.inertia_about_com_kg_m2
-                              * f_inertia["leg"])
-    trunk = dataclasses.replace(nom.trunk, mass_kg=nom.trunk.mass_kg * f_mass["trunk"],
-                                inertia_about_com_kg_m2=nom.trunk.inertia_about_com_kg_m2
-                                * f_inertia["trunk"])
-    foot = dataclasses.replace(nom.foot, mass_kg=nom.foot.mass_kg * f_mass["foot"],
-                               inertia_about_com_kg_m2=nom.foot.inertia_about_com_kg_m2
-                               * f_inertia["foot"])
+    leg = dataclasses.replace(
+        nom.leg,
+        mass_kg=nom.leg.mass_kg * f_mass["leg"],
+        inertia_about_com_kg_m2=nom.leg.inertia_about_com_kg_m2 * f_inertia["leg"],
+    )
+    trunk = dataclasses.replace(
+        nom.trunk,
+        mass_kg=nom.trunk.mass_kg * f_mass["trunk"],
+        inertia_about_com_kg_m2=nom.trunk.inertia_about_com_kg_m2 * f_inertia["trunk"],
+    )
+    foot = dataclasses.replace(
+        nom.foot,
+        mass_kg=nom.foot.mass_kg * f_mass["foot"],
+        inertia_about_com_kg_m2=nom.foot.inertia_about_com_kg_m2 * f_inertia["foot"],
+    )
     motors = {}
     for k in ("ankle", "trunk"):
         m = getattr(nom, f"{k}_motor")
         motors[k] = dataclasses.replace(
-            m, rotor_inertia_kg_m2=m.rotor_inertia_kg_m2 * f_inertia[f"{k}_rotor"],
-            viscous_friction_N_m_s_per_rad=m.viscous_friction_N_m_s_per_rad * f_friction[k])
+            m,
+            rotor_inertia_kg_m2=m.rotor_inertia_kg_m2 * f_inertia[f"{k}_rotor"],
+            viscous_friction_N_m_s_per_rad=m.viscous_friction_N_m_s_per_rad * f_friction[k],
+        )
 
     # Structural modes: nominal (w, zeta) of each link on its compliance, scaled, then the
     # compliance that gives them to the *sampled* link.
     def inertias(lg, tr):
-        J1 = lg.inertia_about_com_kg_m2 + lg.mass_kg * lg.com_distance_m ** 2 \
-            + tr.mass_kg * lg.length_m ** 2
+        J1 = (
+            lg.inertia_about_com_kg_m2
+            + lg.mass_kg * lg.com_distance_m**2
+            + tr.mass_kg * lg.length_m**2
+        )
         G1 = (lg.mass_kg * lg.com_distance_m + tr.mass_kg * lg.length_m) * g
-        J2 = tr.inertia_about_com_kg_m2 + tr.mass_kg * tr.com_distance_m ** 2
+        J2 = tr.inertia_about_com_kg_m2 + tr.mass_kg * tr.com_distance_m**2
         G2 = tr.mass_kg * tr.com_distance_m * g
         return (J1, G1), (J2, G2)
 
@@ -267,8 +289,9 @@ def _draw_one(spec: CampaignSpec, sample_id: int) -> Sample:
         w0, z0 = _mode(c0.stiffness_N_m_per_rad, c0.damping_N_m_s_per_rad, *nom_JG[i])
         w, z = w0 * f_freq[k], z0 * f_damp[k]
         kk, cc = _compliance_for(w, z, *new_JG[i])
-        comps[k] = dataclasses.replace(c0, stiffness_N_m_per_rad=kk, damping_N_m_s_per_rad=cc,
-                                       backlash_rad=backlash[k])
+        comps[k] = dataclasses.replace(
+            c0, stiffness_N_m_per_rad=kk, damping_N_m_s_per_rad=cc, backlash_rad=backlash[k]
+        )
         modes[k] = (w / (2 * math.pi), z)
 
     # SMART geometry tolerances.
@@ -277,14 +300,19 @@ def _draw_one(spec: CampaignSpec, sample_id: int) -> Sample:
         base = getattr(nom, f"{k}_smart")
         lengths = base.lengths
         for attempt in range(21):  # noqa: B007 - the attempt count is recorded below
-            d = rng.uniform(-r.smart_length_tol_m, r.smart_length_tol_m, 4) \
-                if r.smart_length_tol_m > 0 else np.zeros(4)
+            d = (
+                rng.uniform(-r.smart_length_tol_m, r.smart_length_tol_m, 4)
+                if r.smart_length_tol_m > 0
+                else np.zeros(4)
+            )
             try:
-                params = SmartLinkageParams(*(float(a + b) for a, b in zip(lengths, d)),
-                                            gear_ratio=base.gear_ratio,
-                                            motor_angle_centre_rad=base.motor_angle_centre_rad,
-                                            assembly_branch=base.assembly_branch,
-                                            crank_half=base.crank_half)
+                params = SmartLinkageParams(
+                    *(float(a + b) for a, b in zip(lengths, d)),
+                    gear_ratio=base.gear_ratio,
+                    motor_angle_centre_rad=base.motor_angle_centre_rad,
+                    assembly_branch=base.assembly_branch,
+                    crank_half=base.crank_half,
+                )
                 SmartLinkage(params)
                 break
             except ValueError:
@@ -293,12 +321,21 @@ def _draw_one(spec: CampaignSpec, sample_id: int) -> Sample:
             params, d, attempt = base, np.zeros(4), -1
         smarts[k], deltas[k], resamples[k] = params, d, attempt
 
-    proto = nom.replace(leg=leg, trunk=trunk, foot=foot, ankle_motor=motors["ankle"],
-                        trunk_motor=motors["trunk"], ankle_compliance=comps["ankle"],
-                        trunk_compliance=comps["trunk"], ankle_smart=smarts["ankle"],
-                        trunk_smart=smarts["trunk"])
+    proto = nom.replace(
+        leg=leg,
+        trunk=trunk,
+        foot=foot,
+        ankle_motor=motors["ankle"],
+        trunk_motor=motors["trunk"],
+        ankle_compliance=comps["ankle"],
+        trunk_compliance=comps["trunk"],
+        ankle_smart=smarts["ankle"],
+        trunk_smart=smarts["trunk"],
+    )
     factors = {
-        "leg_mass_kg": leg.mass_kg, "trunk_mass_kg": trunk.mass_kg, "foot_mass_kg": foot.mass_kg,
+        "leg_mass_kg": leg.mass_kg,
+        "trunk_mass_kg": trunk.mass_kg,
+        "foot_mass_kg": foot.mass_kg,
         "leg_inertia_kg_m2": leg.inertia_about_com_kg_m2,
         "trunk_inertia_kg_m2": trunk.inertia_about_com_kg_m2,
         "foot_inertia_kg_m2": foot.inertia_about_com_kg_m2,
@@ -306,9 +343,12 @@ def _draw_one(spec: CampaignSpec, sample_id: int) -> Sample:
         "trunk_rotor_inertia_kg_m2": motors["trunk"].rotor_inertia_kg_m2,
         "ankle_friction_N_m_s_per_rad": motors["ankle"].viscous_friction_N_m_s_per_rad,
         "trunk_friction_N_m_s_per_rad": motors["trunk"].viscous_friction_N_m_s_per_rad,
-        "ankle_mode_hz": modes["ankle"][0], "ankle_mode_damping": modes["ankle"][1],
-        "trunk_mode_hz": modes["trunk"][0], "trunk_mode_damping": modes["trunk"][1],
-        "ankle_backlash_rad": backlash["ankle"], "trunk_backlash_rad": backlash["trunk"],
+        "ankle_mode_hz": modes["ankle"][0],
+        "ankle_mode_damping": modes["ankle"][1],
+        "trunk_mode_hz": modes["trunk"][0],
+        "trunk_mode_damping": modes["trunk"][1],
+        "ankle_backlash_rad": backlash["ankle"],
+        "trunk_backlash_rad": backlash["trunk"],
         "force_noise_std_N": noise,
         "ankle_smart_dlengths_m": [float(v) for v in deltas["ankle"]],
         "trunk_smart_dlengths_m": [float(v) for v in deltas["trunk"]],
@@ -327,8 +367,12 @@ def sample_prototypes(spec: CampaignSpec, sample_ids=None) -> list:
         fail("spec", "a CampaignSpec", type(spec).__name__)
     ids = range(spec.n_samples) if sample_ids is None else list(sample_ids)
     for i in ids:
-        require(is_int(i) and 0 <= i < spec.n_samples, "sample_ids",
-                f"integers in [0, n_samples = {spec.n_samples})", i)
+        require(
+            is_int(i) and 0 <= i < spec.n_samples,
+            "sample_ids",
+            f"integers in [0, n_samples = {spec.n_samples})",
+            i,
+        )
     return [_draw_one(spec, int(i)) for i in ids]
 
 
@@ -345,8 +389,11 @@ def resolve_scenario(name: str):
     if case:
         return name, scen_set.case(case)
     if len(scen_set.cases) != 1:
-        fail("scenario", f"'{file_part}:<case>' with a case of {[c.name for c in scen_set.cases]}",
-              name)
+        fail(
+            "scenario",
+            f"'{file_part}:<case>' with a case of {[c.name for c in scen_set.cases]}",
+            name,
+        )
     return name, scen_set.cases[0]
 
 

@@ -14,8 +14,11 @@ import numpy as np
 
 from biped_zmp.design.robustness import paper_controllers, small_gain_test
 from biped_zmp.experiments.campaign_results import read_results
-from biped_zmp.experiments.campaign_sampling import (SCENARIO_ALIASES, CampaignSpec,
-                                                     sample_prototypes)
+from biped_zmp.experiments.campaign_sampling import (
+    SCENARIO_ALIASES,
+    CampaignSpec,
+    sample_prototypes,
+)
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.paper import equations as pm
@@ -44,7 +47,7 @@ def trunk_zmp_model(params=None):
     g = p.gravity_m_per_s2
     m2, lc2, I2 = p.trunk.mass_kg, p.trunk.com_distance_m, p.trunk.inertia_about_com_kg_m2
     k, c = p.trunk_compliance.stiffness_N_m_per_rad, p.trunk_compliance.damping_N_m_s_per_rad
-    J2 = I2 + m2 * lc2 ** 2
+    J2 = I2 + m2 * lc2**2
     lk = SmartLinkage(p.trunk_smart)
     dq = lk.velocity_ratio(p.trunk_smart.motor_angle_centre_rad)
     h = p.foot.ankle_height_m + p.leg.length_m + lc2 + I2 / (m2 * lc2)
@@ -79,8 +82,11 @@ def small_gain_prediction(prototypes=(), omega=None) -> dict:
         Gi = np.asarray(ct.frequency_response(trunk_zmp_model(params), omega).complex).reshape(-1)
         return float(np.max(np.abs((Gi / Gp - 1.0) * T)))
 
-    return {"test": test.to_dict(), "nominal_index": index(None),
-            "index": [index(p) for p in prototypes]}
+    return {
+        "test": test.to_dict(),
+        "nominal_index": index(None),
+        "index": [index(p) for p in prototypes],
+    }
 
 
 def _quantiles(values) -> dict:
@@ -88,13 +94,20 @@ def _quantiles(values) -> dict:
     if v.size == 0:
         return {"n": 0}
     q = np.quantile(v, [0.05, 0.25, 0.5, 0.75, 0.95])
-    return {"n": int(v.size), "min": float(v.min()), "p05": float(q[0]), "p25": float(q[1]),
-            "median": float(q[2]), "p75": float(q[3]), "p95": float(q[4]),
-            "max": float(v.max()), "mean": float(v.mean())}
+    return {
+        "n": int(v.size),
+        "min": float(v.min()),
+        "p05": float(q[0]),
+        "p25": float(q[1]),
+        "median": float(q[2]),
+        "p75": float(q[3]),
+        "p95": float(q[4]),
+        "max": float(v.max()),
+        "mean": float(v.mean()),
+    }
 
 
-def summarize(results_path, out_dir=None, *, figure: bool = True,
-              small_gain: bool = True) -> dict:
+def summarize(results_path, out_dir=None, *, figure: bool = True, small_gain: bool = True) -> dict:
     """Summary of a results file: per scenario the fraction stable, falls, numerical
     failures and the distributions of settling time and margin, beside the small-gain
     prediction.  With ``out_dir``: writes ``campaign_summary.json`` and (``figure``) the
@@ -102,11 +115,17 @@ def summarize(results_path, out_dir=None, *, figure: bool = True,
     """
     header, runs = read_results(results_path)
     if header is None:
-        raise ValueError(f"results file {str(results_path)!r} has no campaign header; allowed "
-                         "range: a file written by run_campaign")
+        raise ValueError(
+            f"results file {str(results_path)!r} has no campaign header; allowed "
+            "range: a file written by run_campaign"
+        )
     spec = CampaignSpec.from_dict(header["spec"])
-    summary = {"results_path": str(results_path), "fingerprint": header.get("fingerprint"),
-               "spec": spec.to_dict(), "scenarios": {}}
+    summary = {
+        "results_path": str(results_path),
+        "fingerprint": header.get("fingerprint"),
+        "spec": spec.to_dict(),
+        "scenarios": {},
+    }
     for scen in spec.scenarios:
         recs = [runs[(scen, i)] for i in range(spec.n_samples) if (scen, i) in runs]
         m = [r["metrics"] for r in recs]
@@ -115,15 +134,19 @@ def summarize(results_path, out_dir=None, *, figure: bool = True,
         falls = [r for r in recs if r["outcome"]["status"] == "tipped"]
         s = {
             "label": SCENARIO_ALIASES.get(scen, scen),
-            "n_runs": n, "n_expected": spec.n_samples,
+            "n_runs": n,
+            "n_expected": spec.n_samples,
             "n_stable": int(sum(bool(x.get("stable")) for x in m)),
             "fraction_stable": (sum(bool(x.get("stable")) for x in m) / n) if n else None,
             "falls": len(falls),
-            "fall_causes": {c: sum(r["outcome"]["cause"] == c for r in falls)
-                            for c in ("toe_edge", "heel_edge", "lift_off")},
+            "fall_causes": {
+                c: sum(r["outcome"]["cause"] == c for r in falls)
+                for c in ("toe_edge", "heel_edge", "lift_off")
+            },
             "fall_times_s": _quantiles([r["outcome"]["time_s"] for r in falls]),
-            "numerical_failures": int(sum(r["outcome"]["status"] == "numerical_failure"
-                                          for r in recs)),
+            "numerical_failures": int(
+                sum(r["outcome"]["status"] == "numerical_failure" for r in recs)
+            ),
             "fraction_settled": (sum(v is not None for v in settled) / n) if n else None,
             "settling_time_s": _quantiles(settled),
             "margin": _quantiles([x.get("margin") for x in m]),
@@ -138,16 +161,20 @@ def summarize(results_path, out_dir=None, *, figure: bool = True,
         sg = small_gain_prediction([smp.prototype for smp in samples])
         idx = dict(zip(ids, sg["index"]))
         summary["small_gain"] = {
-            "test": sg["test"], "nominal_index": sg["nominal_index"],
+            "test": sg["test"],
+            "nominal_index": sg["nominal_index"],
             "index": _quantiles(sg["index"]),
             "fraction_index_below_1": float(np.mean(np.asarray(sg["index"]) < 1.0))
-            if sg["index"] else None,
+            if sg["index"]
+            else None,
         }
         for scen in spec.scenarios:
             pred = [i for i in ids if (scen, i) in runs and idx[i] < 1.0]
             summary["scenarios"][scen]["stable_among_predicted"] = (
                 sum(bool(runs[(scen, i)]["metrics"].get("stable")) for i in pred) / len(pred)
-                if pred else None)
+                if pred
+                else None
+            )
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -178,10 +205,12 @@ def _figure(summary, runs, spec, out: Path) -> list:
         ax.set_xlabel(f"settling time into +-{spec.settling_band:g} [s]")
         ax.set_ylabel("runs")
         frac = s["fraction_stable"]
-        ax.set_title(f"{name} ({s['label']}): {s['n_runs']} runs, "
-                     f"stable {0 if frac is None else 100 * frac:.1f} %, falls {s['falls']}, "
-                     f"settled {0 if s['fraction_settled'] is None else 100 * s['fraction_settled']:.0f} %",
-                     fontsize=9)
+        ax.set_title(
+            f"{name} ({s['label']}): {s['n_runs']} runs, "
+            f"stable {0 if frac is None else 100 * frac:.1f} %, falls {s['falls']}, "
+            f"settled {0 if s['fraction_settled'] is None else 100 * s['fraction_settled']:.0f} %",
+            fontsize=9,
+        )
         ax = axes[row][1]
         if mg:
             ax.hist(mg, bins=30, color="tab:orange", alpha=0.8)
@@ -189,9 +218,12 @@ def _figure(summary, runs, spec, out: Path) -> list:
         ax.set_ylabel("runs")
         sg = summary.get("small_gain")
         if sg:
-            ax.set_title(f"small gain: ||W_G T|| = {sg['test']['peak']:.2f} "
-                         f"({'passes' if sg['test']['passes'] else 'fails'}); sample index < 1: "
-                         f"{100 * (sg['fraction_index_below_1'] or 0):.0f} %", fontsize=9)
+            ax.set_title(
+                f"small gain: ||W_G T|| = {sg['test']['peak']:.2f} "
+                f"({'passes' if sg['test']['passes'] else 'fails'}); sample index < 1: "
+                f"{100 * (sg['fraction_index_below_1'] or 0):.0f} %",
+                fontsize=9,
+            )
         for a in axes[row]:
             a.grid(True, alpha=0.3)
     fig.suptitle(f"Monte Carlo campaign: {spec.n_samples} sampled prototypes, seed {spec.seed}")

@@ -66,9 +66,14 @@ class EndStopFault:
     def validate(self, path: str = "EndStopFault") -> None:
         check_choice(f"{path}.joint", self.joint, JOINTS)
         check_choice(f"{path}.side", self.side, SIDES)
-        check_number(f"{path}.penetration_motor_rad", self.penetration_motor_rad, 0.0, 0.05,
-                     allowed="[0, 0.05] motor rad (deeper, the holding torque exceeds the "
-                     "motor's stall torque)")
+        check_number(
+            f"{path}.penetration_motor_rad",
+            self.penetration_motor_rad,
+            0.0,
+            0.05,
+            allowed="[0, 0.05] motor rad (deeper, the holding torque exceeds the "
+            "motor's stall torque)",
+        )
 
 
 @dataclass
@@ -120,8 +125,9 @@ def with_motor_voltage_limit(config, motor: str, voltage_limit_V: float):
     return dataclasses.replace(config, prototype=p.replace(**{name: motor_params}))
 
 
-def with_joint_on_end_stop(config, joint: str, side: str = "high",
-                           penetration_motor_rad: float = 0.0):
+def with_joint_on_end_stop(
+    config, joint: str, side: str = "high", penetration_motor_rad: float = 0.0
+):
     """A copy of ``config`` with ``joint`` on its end stop.
 
     * ``"ankle"``: the ankle motor starts on the stop (``penetration_motor_rad`` into it) and
@@ -145,8 +151,9 @@ def with_joint_on_end_stop(config, joint: str, side: str = "high",
         outer = outer_loop_params(config.prototype, ZmpControllerParams().k_ff)
     lo = min(outer.trunk_min_motor_rad, K.stop_lo[1] - 1.0 - penetration_motor_rad)
     hi = max(outer.trunk_max_motor_rad, K.stop_hi[1] + 1.0 + penetration_motor_rad)
-    outer = dataclasses.replace(outer, trunk_min_motor_rad=lo, trunk_max_motor_rad=hi,
-                                initial_trunk_motor_rad=gamma)
+    outer = dataclasses.replace(
+        outer, trunk_min_motor_rad=lo, trunk_max_motor_rad=hi, initial_trunk_motor_rad=gamma
+    )
     return dataclasses.replace(config, initial_trunk_motor_rad=gamma, outer_loop=outer)
 
 
@@ -161,5 +168,4 @@ def apply_fault_spec(config, spec: FaultSpec):
     if spec.end_stop is not None:
         e = spec.end_stop
         config = with_joint_on_end_stop(config, e.joint, e.side, e.penetration_motor_rad)
-    return dataclasses.replace(config, faults=list(spec.load_cells),
-                               fault_response=spec.response)
+    return dataclasses.replace(config, faults=list(spec.load_cells), fault_response=spec.response)

@@ -49,8 +49,9 @@ def _arrays(t, y):
     t = np.asarray(t, dtype=float).ravel()
     y = np.asarray(y, dtype=float).ravel()
     if t.shape != y.shape:
-        raise ValueError(f"y has {y.size} samples, t has {t.size}: allowed range is the same "
-                         "length")
+        raise ValueError(
+            f"y has {y.size} samples, t has {t.size}: allowed range is the same length"
+        )
     if t.size and np.any(np.diff(t) <= 0):
         raise ValueError("t must be strictly increasing")
     return t, y
@@ -124,7 +125,7 @@ def running_mean(t, y, period_s: float) -> np.ndarray:
     n = max(1, int(round(period_s / dt)))
     c = np.cumsum(np.concatenate([[0.0], y]))
     out = np.full(y.shape, np.nan)
-    out[n - 1:] = (c[n:] - c[:-n]) / n
+    out[n - 1 :] = (c[n:] - c[:-n]) / n
     return out
 
 
@@ -222,8 +223,10 @@ def tracking_error_stats(log, t_start=None, t_end=None) -> dict:
     out = {}
     for i, joint in enumerate(("ankle", "trunk")):
         e = te["e"][i][m]
-        out[joint] = {"rms_motor_rad": float(np.sqrt(np.mean(e ** 2))),
-                      "max_abs_motor_rad": float(np.max(np.abs(e)))}
+        out[joint] = {
+            "rms_motor_rad": float(np.sqrt(np.mean(e**2))),
+            "max_abs_motor_rad": float(np.max(np.abs(e))),
+        }
     return out
 
 
@@ -254,8 +257,10 @@ def sliding_band_exits(t, phi, s_a, t_start=None, t_end=None) -> list:
     t = np.asarray(t, dtype=float).ravel()
     phi = np.atleast_2d(np.asarray(phi, dtype=float))
     if phi.shape[1] != t.size or len(s_a) != phi.shape[0]:
-        raise ValueError(f"phi has shape {phi.shape}, t {t.size} samples, s_a {len(s_a)} "
-                         "values: allowed is phi (len(s_a), len(t))")
+        raise ValueError(
+            f"phi has shape {phi.shape}, t {t.size} samples, s_a {len(s_a)} "
+            "values: allowed is phi (len(s_a), len(t))"
+        )
     m = window_mask(t, t_start, t_end)
     tw = t[m]
     dt = _durations(tw)
@@ -265,9 +270,14 @@ def sliding_band_exits(t, phi, s_a, t_start=None, t_end=None) -> list:
         outside = np.abs(p) > band
         runs = _runs(outside)
         longest = max((float(np.sum(dt[a:b])) for a, b in runs), default=0.0)
-        out.append({"fraction_outside": float(np.mean(outside)) if p.size else 0.0,
-                    "exits": len(runs), "longest_exit_s": longest,
-                    "max_abs_phi": float(np.max(np.abs(p))) if p.size else 0.0})
+        out.append(
+            {
+                "fraction_outside": float(np.mean(outside)) if p.size else 0.0,
+                "exits": len(runs),
+                "longest_exit_s": longest,
+                "max_abs_phi": float(np.max(np.abs(p))) if p.size else 0.0,
+            }
+        )
     return out
 
 
@@ -277,8 +287,10 @@ def switching_events(t, active) -> list:
     t = np.asarray(t, dtype=float).ravel()
     a = np.rint(np.asarray(active, dtype=float).ravel()).astype(int)
     idx = np.nonzero(np.diff(a))[0] + 1
-    return [{"time_s": float(t[k]), "index": int(k), "from": int(a[k - 1]), "to": int(a[k])}
-            for k in idx]
+    return [
+        {"time_s": float(t[k]), "index": int(k), "from": int(a[k - 1]), "to": int(a[k])}
+        for k in idx
+    ]
 
 
 def set_point_jumps(t, y, event_indices, window_s=0.1) -> list:

@@ -19,11 +19,29 @@ from typing import NamedTuple
 
 from biped_zmp.util.scalar import DRAKE_MATH, FLOAT_MATH, NUMPY_MATH, rebind
 
-__all__ = ["SmartConstants", "PlantConstants", "SensorConstants", "PLANT_OUTPUTS",
-           "smart_crank_angle", "smart_rocker_direction", "smart_joint_angle", "smart_joint",
-           "deadzone", "joint_torque", "end_stop_torque", "motor_acceleration",
-           "prototype_dynamics", "prototype", "sensor_calibrated", "sensor_filtered",
-           "sensor_zmp", "sensor_rates", "CORE_FUNCTIONS", "NUMPY", "DRAKE"]
+__all__ = [
+    "SmartConstants",
+    "PlantConstants",
+    "SensorConstants",
+    "PLANT_OUTPUTS",
+    "smart_crank_angle",
+    "smart_rocker_direction",
+    "smart_joint_angle",
+    "smart_joint",
+    "deadzone",
+    "joint_torque",
+    "end_stop_torque",
+    "motor_acceleration",
+    "prototype_dynamics",
+    "prototype",
+    "sensor_calibrated",
+    "sensor_filtered",
+    "sensor_zmp",
+    "sensor_rates",
+    "CORE_FUNCTIONS",
+    "NUMPY",
+    "DRAKE",
+]
 
 # The float backend (other backends rebind these names, biped_zmp.util.scalar.rebind).
 sin, cos, sqrt, atan2 = (FLOAT_MATH[k] for k in ("sin", "cos", "sqrt", "atan2"))
@@ -102,9 +120,23 @@ class PlantConstants(NamedTuple):
 
 
 #: Entries of :func:`prototype`'s tuple.
-PLANT_OUTPUTS = ("gamma1_dot", "gamma2_dot", "q1_dot", "q2_dot", "gamma1_ddot", "gamma2_ddot",
-                 "q1_ddot", "q2_ddot", "theta1", "theta2", "rear_N", "front_N", "normal_N",
-                 "moment_N_m", "true_zmp")
+PLANT_OUTPUTS = (
+    "gamma1_dot",
+    "gamma2_dot",
+    "q1_dot",
+    "q2_dot",
+    "gamma1_ddot",
+    "gamma2_ddot",
+    "q1_ddot",
+    "q2_ddot",
+    "theta1",
+    "theta2",
+    "rear_N",
+    "front_N",
+    "normal_N",
+    "moment_N_m",
+    "true_zmp",
+)
 
 
 class SensorConstants(NamedTuple):
@@ -262,14 +294,13 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
     gdd2 = motor_acceleration(P.Umax2, P.kt_R2, P.ke2, P.bm2, P.Jm2, u[1], g2d, j2, tau2, stop2)
 
     if not want_forces:
-        return (g1d, g2d, q1d, q2d, gdd1, gdd2, q1dd, q2dd, th1, th2,
-                0.0, 0.0, 0.0, 0.0, 0.0)
+        return (g1d, g2d, q1d, q2d, gdd1, gdd2, q1dd, q2dd, th1, th2, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     # Newton-Euler of foot + loads + links about the sole point O (moving with the platform):
     # each body adds m a to F = (Fx, Fz) with gravity, f = m (a - g_vec), and
     # (p - O) x f to the moment.
     Ox, Oz = sa * P.sole_z, ca * P.sole_z
-    Mo = (P.If * alpha_dd + P.I1 * th1dd + P.I2 * th2dd)
+    Mo = P.If * alpha_dd + P.I1 * th1dd + P.I2 * th2dd
     # The foot's centre of mass.
     rx, rz = P.foot_com_x, P.foot_com_z
     px, pz = ca * rx + sa * rz, -sa * rx + ca * rz
@@ -314,8 +345,23 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
     # Sum of cell moments (forward positions): N_f s_f + N_r s_r = Mo.
     front = (Mo - normal * P.s_rear) / (P.s_front - P.s_rear)
     true_zmp = (Mo / normal - P.zmp_centre) / P.zmp_half
-    return (g1d, g2d, q1d, q2d, gdd1, gdd2, q1dd, q2dd, th1, th2,
-            normal - front, front, normal, Mo, true_zmp)
+    return (
+        g1d,
+        g2d,
+        q1d,
+        q2d,
+        gdd1,
+        gdd2,
+        q1dd,
+        q2dd,
+        th1,
+        th2,
+        normal - front,
+        front,
+        normal,
+        Mo,
+        true_zmp,
+    )
 
 
 def prototype(P, x, u, platform, loads, want_forces):
@@ -345,8 +391,10 @@ def sensor_zmp(S, rear, front, fallback):
     safe_total = where_greater(total, threshold, total, 0.0 * total + threshold)
     s = (rear * S.s_rear + front * S.s_front) / safe_total
     live = (s - S.centre) / S.half
-    return (where_greater(total, threshold, live, fallback),
-            where_greater(total, threshold, 1.0, 0.0))
+    return (
+        where_greater(total, threshold, live, fallback),
+        where_greater(total, threshold, 1.0, 0.0),
+    )
 
 
 def sensor_rates(S, x, rear_input, front_input, out):
@@ -368,10 +416,22 @@ def sensor_rates(S, x, rear_input, front_input, out):
 
 
 #: The core's functions, for :func:`biped_zmp.util.scalar.rebind`.
-CORE_FUNCTIONS = (smart_crank_angle, smart_rocker_direction, smart_joint_angle, smart_joint,
-                  deadzone, joint_torque, end_stop_torque, motor_acceleration,
-                  prototype_dynamics, prototype, sensor_calibrated, sensor_filtered, sensor_zmp,
-                  sensor_rates)
+CORE_FUNCTIONS = (
+    smart_crank_angle,
+    smart_rocker_direction,
+    smart_joint_angle,
+    smart_joint,
+    deadzone,
+    joint_torque,
+    end_stop_torque,
+    motor_acceleration,
+    prototype_dynamics,
+    prototype,
+    sensor_calibrated,
+    sensor_filtered,
+    sensor_zmp,
+    sensor_rates,
+)
 #: The core on float numpy arrays (one entry per copy).
 NUMPY = rebind(CORE_FUNCTIONS, NUMPY_MATH)
 #: The core on AutoDiffXd and symbolic.Expression.

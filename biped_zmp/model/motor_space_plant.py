@@ -32,12 +32,17 @@ __all__ = ["MotorState", "MotorSpacePlant", "MotorSpacePlant_"]
 #: Layout of the ``motor_state`` port: motor-shaft angles [motor rad] and speeds [motor rad/s],
 #: positive in the sense that increases the SMART crank angle ``(gamma - gamma_c)/236``.
 MotorState = namedview(
-    "MotorState", ["gamma1_rad", "gamma2_rad", "gamma1_dot_rad_per_s", "gamma2_dot_rad_per_s"])
+    "MotorState", ["gamma1_rad", "gamma2_rad", "gamma1_dot_rad_per_s", "gamma2_dot_rad_per_s"]
+)
 
 
 def _check_voltage_limit(value, name: str) -> float:
-    require(is_number(value) and not math.isnan(value) and value > 0, name,
-            "a number > 0 (math.inf for no saturation)", value)
+    require(
+        is_number(value) and not math.isnan(value) and value > 0,
+        name,
+        "a number > 0 (math.inf for no saturation)",
+        value,
+    )
     return float(value)
 
 
@@ -74,29 +79,47 @@ def MotorSpacePlant_(T):
         :data:`MotorState`; it is the continuous state (no direct feedthrough).
         """
 
-        def _construct(self, model: EstimatedMotorModel | None = None,
-                       voltage_limit_V: float = math.inf, initial_state=None,
-                       converter=None):
+        def _construct(
+            self,
+            model: EstimatedMotorModel | None = None,
+            voltage_limit_V: float = math.inf,
+            initial_state=None,
+            converter=None,
+        ):
             LeafSystem_[T].__init__(self, converter)
             self._model = EstimatedMotorModel() if model is None else model
-            require(hasattr(self._model, "motor_terms"), "MotorSpacePlant.model",
-                    "an object with motor_terms(gamma1, gamma2, sin, cos)", self._model)
+            require(
+                hasattr(self._model, "motor_terms"),
+                "MotorSpacePlant.model",
+                "an object with motor_terms(gamma1, gamma2, sin, cos)",
+                self._model,
+            )
             self._voltage_limit_V = _check_voltage_limit(
-                voltage_limit_V, "MotorSpacePlant.voltage_limit_V")
+                voltage_limit_V, "MotorSpacePlant.voltage_limit_V"
+            )
             if initial_state is None:
                 c = self._model.motor_centre_rad
                 initial_state = (c[0], c[1], 0.0, 0.0)
             x0 = np.asarray(initial_state, dtype=float)
-            require(x0.shape == (4,) and np.all(np.isfinite(x0)),
-                    "MotorSpacePlant.initial_state", "4 finite numbers", initial_state)
+            require(
+                x0.shape == (4,) and np.all(np.isfinite(x0)),
+                "MotorSpacePlant.initial_state",
+                "4 finite numbers",
+                initial_state,
+            )
             self._initial_state = tuple(float(v) for v in x0)
             self._u_port = self.DeclareVectorInputPort("motor_voltage_V", 2)
             index = self.DeclareContinuousState(BasicVector_[T](list(x0)), 2, 2, 0)
             self._x_port = self.DeclareStateOutputPort("motor_state", index)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, model=other._model, voltage_limit_V=other._voltage_limit_V,
-                            initial_state=other._initial_state, converter=converter)
+            Impl._construct(
+                self,
+                model=other._model,
+                voltage_limit_V=other._voltage_limit_V,
+                initial_state=other._initial_state,
+                converter=converter,
+            )
 
         # ---------------------------------------------------------------- accessors
         def get_motor_voltage_input_port(self):
@@ -132,10 +155,22 @@ def MotorSpacePlant_(T):
             t = self._model.motor_terms(g1, g2, ops.sin, ops.cos)
             u1 = self.saturate(u1, ops)
             u2 = self.saturate(u2, ops)
-            r1 = (u1 - t.phi11 * g1d - t.phi12 * g2d
-                  - t.ups11 * g1d * g1d - t.ups12 * g2d * g2d - t.delta1)
-            r2 = (u2 - t.phi21 * g1d - t.phi22 * g2d
-                  - t.ups21 * g1d * g1d - t.ups22 * g2d * g2d - t.delta2)
+            r1 = (
+                u1
+                - t.phi11 * g1d
+                - t.phi12 * g2d
+                - t.ups11 * g1d * g1d
+                - t.ups12 * g2d * g2d
+                - t.delta1
+            )
+            r2 = (
+                u2
+                - t.phi21 * g1d
+                - t.phi22 * g2d
+                - t.ups21 * g1d * g1d
+                - t.ups22 * g2d * g2d
+                - t.delta2
+            )
             det = t.psi11 * t.psi22 - t.psi12 * t.psi21
             a1 = (t.psi22 * r1 - t.psi12 * r2) / det
             a2 = (t.psi11 * r2 - t.psi21 * r1) / det

@@ -14,9 +14,17 @@ from dataclasses import dataclass, field
 from biped_zmp.model.smart import SmartLinkageParams, ankle_smart_params, trunk_smart_params
 from biped_zmp.util.validation import check_non_negative, check_positive, require
 
-__all__ = ["GRAVITY_M_PER_S2", "AMPLIFIER_VOLTAGE_LIMIT_V", "MotorParams", "LinkParams",
-           "FootParams", "JointComplianceParams", "EndStopParams", "PlatformParams",
-           "PrototypeParams"]
+__all__ = [
+    "GRAVITY_M_PER_S2",
+    "AMPLIFIER_VOLTAGE_LIMIT_V",
+    "MotorParams",
+    "LinkParams",
+    "FootParams",
+    "JointComplianceParams",
+    "EndStopParams",
+    "PlatformParams",
+    "PrototypeParams",
+]
 
 GRAVITY_M_PER_S2 = 9.81
 #: Amplifier saturation |U| <= 12 V: the reading under which the printed sliding-mode gains
@@ -54,8 +62,13 @@ class MotorParams:
     voltage_limit_V: float = AMPLIFIER_VOLTAGE_LIMIT_V
 
     def __post_init__(self):
-        _positive(self, "rotor_inertia_kg_m2", "armature_resistance_ohm",
-                  "torque_constant_N_m_per_A", "voltage_limit_V")
+        _positive(
+            self,
+            "rotor_inertia_kg_m2",
+            "armature_resistance_ohm",
+            "torque_constant_N_m_per_A",
+            "voltage_limit_V",
+        )
         _non_negative(self, "back_emf_V_s_per_rad", "viscous_friction_N_m_s_per_rad")
 
     @property
@@ -95,24 +108,31 @@ class FootParams:
     def __post_init__(self):
         _positive(self, "ankle_height_m", "mass_kg", "inertia_about_com_kg_m2")
         _non_negative(self, "com_height_m", "load_height_m")
-        require(self.front_edge_position_m > self.rear_edge_position_m,
-                 "FootParams.front_edge_position_m",
-                 f"> rear_edge_position_m = {self.rear_edge_position_m}",
-                 self.front_edge_position_m)
+        require(
+            self.front_edge_position_m > self.rear_edge_position_m,
+            "FootParams.front_edge_position_m",
+            f"> rear_edge_position_m = {self.rear_edge_position_m}",
+            self.front_edge_position_m,
+        )
         length = self.length_m
         for name in ("rear_cell_position_m", "front_cell_position_m"):
             value = getattr(self, name)
-            require(self.rear_edge_position_m <= value <= self.front_edge_position_m,
-                     f"FootParams.{name}",
-                     f"[{self.rear_edge_position_m}, {self.front_edge_position_m}] (on the foot)",
-                     value)
+            require(
+                self.rear_edge_position_m <= value <= self.front_edge_position_m,
+                f"FootParams.{name}",
+                f"[{self.rear_edge_position_m}, {self.front_edge_position_m}] (on the foot)",
+                value,
+            )
         # The cells are the support: they must span at least half of the foot, or the
         # normalised ZMP (+-1 at the edges) would leave the measurable range long before
         # the foot edge.
         span = self.front_cell_position_m - self.rear_cell_position_m
-        require(span >= 0.5 * length, "FootParams.front_cell_position_m - rear_cell_position_m",
-                 f">= half the foot length ({0.5 * length:.4g} m): the load cells must span the foot",
-                 span)
+        require(
+            span >= 0.5 * length,
+            "FootParams.front_cell_position_m - rear_cell_position_m",
+            f">= half the foot length ({0.5 * length:.4g} m): the load cells must span the foot",
+            span,
+        )
 
     @property
     def length_m(self) -> float:
@@ -151,9 +171,12 @@ class EndStopParams:
     damping_N_m_s_per_rad: float = 1.0e-3
 
     def __post_init__(self):
-        require(0.0 < self.crank_limit_fraction < 1.0, "EndStopParams.crank_limit_fraction",
-                 "(0, 1): the stops must lie strictly inside the toggle positions",
-                 self.crank_limit_fraction)
+        require(
+            0.0 < self.crank_limit_fraction < 1.0,
+            "EndStopParams.crank_limit_fraction",
+            "(0, 1): the stops must lie strictly inside the toggle positions",
+            self.crank_limit_fraction,
+        )
         _positive(self, "stiffness_N_m_per_rad")
         _non_negative(self, "damping_N_m_s_per_rad")
 
@@ -172,15 +195,17 @@ def _default_leg() -> LinkParams:
     # Both legs of the double-support prototype lumped into one sagittal link, motors and
     # gearheads low on the shank.  (m1 lc1 + m2 l1) g = (20 * 0.0583 + 3 * 0.32) * 9.81
     # = 20.86 N m, the estimate's 20.84 N m (Delta_hat, sec. 8).
-    return LinkParams(mass_kg=20.0, length_m=0.32, com_distance_m=0.0583,
-                      inertia_about_com_kg_m2=0.17)
+    return LinkParams(
+        mass_kg=20.0, length_m=0.32, com_distance_m=0.0583, inertia_about_com_kg_m2=0.17
+    )
 
 
 def _default_trunk() -> LinkParams:
     # m2 lc2 k2/(k2 - m2 g lc2) / m_total = 0.15 * 1.1343 / 29.65 = 5.74e-3 m (eq. 9 DC gain);
     # h_a + l1 + lc2 + I2c/(m2 lc2) = 0.06 + 0.32 + 0.05 + 0.0080/0.15 = 0.4833 m (eq. 9 zeros).
-    return LinkParams(mass_kg=3.0, length_m=0.25, com_distance_m=0.05,
-                      inertia_about_com_kg_m2=0.0080)
+    return LinkParams(
+        mass_kg=3.0, length_m=0.25, com_distance_m=0.05, inertia_about_com_kg_m2=0.0080
+    )
 
 
 @dataclass(frozen=True)
@@ -197,26 +222,38 @@ class PrototypeParams:
     trunk_smart: SmartLinkageParams = field(default_factory=trunk_smart_params)
     # Leg on its ankle linkage: about 12 Hz with the legs' 0.55 kg m^2 about the ankle.
     ankle_compliance: JointComplianceParams = field(
-        default_factory=lambda: JointComplianceParams(3900.0, 5.2))
+        default_factory=lambda: JointComplianceParams(3900.0, 5.2)
+    )
     # Trunk on its linkage: its structural mode, about 4.2 Hz
     # (sqrt((12.4 - 1.47) / 0.0155) = 26.6 rad/s), damping ratio about 0.08.
     trunk_compliance: JointComplianceParams = field(
-        default_factory=lambda: JointComplianceParams(12.4, 0.070))
+        default_factory=lambda: JointComplianceParams(12.4, 0.070)
+    )
     end_stops: EndStopParams = field(default_factory=EndStopParams)
     gravity_m_per_s2: float = GRAVITY_M_PER_S2
 
     def __post_init__(self):
         _positive(self, "gravity_m_per_s2")
-        for name, kind in (("leg", LinkParams), ("trunk", LinkParams), ("foot", FootParams),
-                           ("platform", PlatformParams), ("ankle_motor", MotorParams),
-                           ("trunk_motor", MotorParams), ("ankle_smart", SmartLinkageParams),
-                           ("trunk_smart", SmartLinkageParams),
-                           ("ankle_compliance", JointComplianceParams),
-                           ("trunk_compliance", JointComplianceParams),
-                           ("end_stops", EndStopParams)):
+        for name, kind in (
+            ("leg", LinkParams),
+            ("trunk", LinkParams),
+            ("foot", FootParams),
+            ("platform", PlatformParams),
+            ("ankle_motor", MotorParams),
+            ("trunk_motor", MotorParams),
+            ("ankle_smart", SmartLinkageParams),
+            ("trunk_smart", SmartLinkageParams),
+            ("ankle_compliance", JointComplianceParams),
+            ("trunk_compliance", JointComplianceParams),
+            ("end_stops", EndStopParams),
+        ):
             value = getattr(self, name)
-            require(isinstance(value, kind), f"PrototypeParams.{name}",
-                     f"a {kind.__name__}", type(value).__name__)
+            require(
+                isinstance(value, kind),
+                f"PrototypeParams.{name}",
+                f"a {kind.__name__}",
+                type(value).__name__,
+            )
 
     @property
     def total_mass_kg(self) -> float:

@@ -47,26 +47,47 @@ from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
 
-__all__ = ["PlantState", "PlatformMotion", "evaluate_prototype", "plant_constants",
-           "mechanical_energy", "static_equilibrium_state", "BipedPlant", "BipedPlant_",
-           "holding_voltage", "centre_of_mass_forward_m", "reflected_rigid_dynamics"]
+__all__ = [
+    "PlantState",
+    "PlatformMotion",
+    "evaluate_prototype",
+    "plant_constants",
+    "mechanical_energy",
+    "static_equilibrium_state",
+    "BipedPlant",
+    "BipedPlant_",
+    "holding_voltage",
+    "centre_of_mass_forward_m",
+    "reflected_rigid_dynamics",
+]
 
-PlantState = namedview("PlantState", [
-    "gamma1", "gamma2",  # motor-shaft angles [motor rad]
-    "q1", "q2",  # link joint angles (ankle, trunk) relative to the proximal body [rad]
-    "gamma1_dot", "gamma2_dot",  # [motor rad/s]
-    "q1_dot", "q2_dot",  # [rad/s]
-])
+PlantState = namedview(
+    "PlantState",
+    [
+        "gamma1",
+        "gamma2",  # motor-shaft angles [motor rad]
+        "q1",
+        "q2",  # link joint angles (ankle, trunk) relative to the proximal body [rad]
+        "gamma1_dot",
+        "gamma2_dot",  # [motor rad/s]
+        "q1_dot",
+        "q2_dot",  # [rad/s]
+    ],
+)
 
-PlatformMotion = namedview("PlatformMotion", [
-    "tilt_rad",  # positive heel down (same sense as the link angles)
-    "tilt_rate_rad_per_s",
-    "tilt_accel_rad_per_s2",
-])
+PlatformMotion = namedview(
+    "PlatformMotion",
+    [
+        "tilt_rad",  # positive heel down (same sense as the link angles)
+        "tilt_rate_rad_per_s",
+        "tilt_accel_rad_per_s2",
+    ],
+)
 
 #: Rows of the ``motor_state`` and ``joint_state`` outputs in the :data:`PlantState` layout.
-_MOTOR_ROWS = [PlantState.get_fields().index(n)
-               for n in ("gamma1", "gamma2", "gamma1_dot", "gamma2_dot")]
+_MOTOR_ROWS = [
+    PlantState.get_fields().index(n) for n in ("gamma1", "gamma2", "gamma1_dot", "gamma2_dot")
+]
 _JOINT_ROWS = [PlantState.get_fields().index(n) for n in ("q1", "q2", "q1_dot", "q2_dot")]
 
 
@@ -82,13 +103,20 @@ class _Constants:
     def __init__(self, p: PrototypeParams):
         self.params = p
         self.g = p.gravity_m_per_s2
-        self.m1, self.l1, self.lc1, self.I1 = (p.leg.mass_kg, p.leg.length_m,
-                                               p.leg.com_distance_m, p.leg.inertia_about_com_kg_m2)
-        self.m2, self.lc2, self.I2 = (p.trunk.mass_kg, p.trunk.com_distance_m,
-                                      p.trunk.inertia_about_com_kg_m2)
-        self.M11 = self.I1 + self.m1 * self.lc1 ** 2 + self.m2 * self.l1 ** 2
+        self.m1, self.l1, self.lc1, self.I1 = (
+            p.leg.mass_kg,
+            p.leg.length_m,
+            p.leg.com_distance_m,
+            p.leg.inertia_about_com_kg_m2,
+        )
+        self.m2, self.lc2, self.I2 = (
+            p.trunk.mass_kg,
+            p.trunk.com_distance_m,
+            p.trunk.inertia_about_com_kg_m2,
+        )
+        self.M11 = self.I1 + self.m1 * self.lc1**2 + self.m2 * self.l1**2
         self.M12 = self.m2 * self.l1 * self.lc2
-        self.M22 = self.I2 + self.m2 * self.lc2 ** 2
+        self.M22 = self.I2 + self.m2 * self.lc2**2
         self.G1 = self.m1 * self.lc1 + self.m2 * self.l1
         self.G2 = self.m2 * self.lc2
         f = p.foot
@@ -102,8 +130,9 @@ class _Constants:
         self.zmp_centre, self.zmp_half = f.centre_position_m, 0.5 * f.length_m
         motors = (p.ankle_motor, p.trunk_motor)
         self.Jm = tuple(m.rotor_inertia_kg_m2 for m in motors)
-        self.kt_over_R = tuple(m.torque_constant_N_m_per_A / m.armature_resistance_ohm
-                               for m in motors)
+        self.kt_over_R = tuple(
+            m.torque_constant_N_m_per_A / m.armature_resistance_ohm for m in motors
+        )
         self.ke = tuple(m.back_emf_V_s_per_rad for m in motors)
         self.b = tuple(m.viscous_friction_N_m_s_per_rad for m in motors)
         self.Umax = tuple(m.voltage_limit_V for m in motors)
@@ -140,14 +169,55 @@ def plant_constants(K) -> PlantConstants:
     if isinstance(K, PrototypeParams):
         K = _Constants(K)
     return PlantConstants(
-        K.g, K.m1, K.l1, K.lc1, K.I1, K.m2, K.lc2, K.I2, K.M11, K.M12, K.M22, K.G1, K.G2,
-        K.ankle_z, K.sole_z, K.mf, K.If, K.foot_com[0], K.foot_com[1], K.load_z,
-        K.s_rear, K.s_front, K.zmp_centre, K.zmp_half,
-        K.Jm[0], K.Jm[1], K.kt_over_R[0], K.kt_over_R[1], K.ke[0], K.ke[1], K.b[0], K.b[1],
-        K.Umax[0], K.Umax[1], K.k[0], K.k[1], K.c[0], K.c[1],
-        K.half_backlash[0], K.half_backlash[1], K.stop_lo[0], K.stop_lo[1],
-        K.stop_hi[0], K.stop_hi[1], K.k_stop, K.c_stop,
-        K.linkages[0].core, K.linkages[1].core)
+        K.g,
+        K.m1,
+        K.l1,
+        K.lc1,
+        K.I1,
+        K.m2,
+        K.lc2,
+        K.I2,
+        K.M11,
+        K.M12,
+        K.M22,
+        K.G1,
+        K.G2,
+        K.ankle_z,
+        K.sole_z,
+        K.mf,
+        K.If,
+        K.foot_com[0],
+        K.foot_com[1],
+        K.load_z,
+        K.s_rear,
+        K.s_front,
+        K.zmp_centre,
+        K.zmp_half,
+        K.Jm[0],
+        K.Jm[1],
+        K.kt_over_R[0],
+        K.kt_over_R[1],
+        K.ke[0],
+        K.ke[1],
+        K.b[0],
+        K.b[1],
+        K.Umax[0],
+        K.Umax[1],
+        K.k[0],
+        K.k[1],
+        K.c[0],
+        K.c[1],
+        K.half_backlash[0],
+        K.half_backlash[1],
+        K.stop_lo[0],
+        K.stop_lo[1],
+        K.stop_hi[0],
+        K.stop_hi[1],
+        K.k_stop,
+        K.c_stop,
+        K.linkages[0].core,
+        K.linkages[1].core,
+    )
 
 
 #: The float core by backend name (biped_zmp.util.scalar.backend_name).
@@ -217,14 +287,15 @@ def mechanical_energy(params: PrototypeParams, x) -> float:
     th1, th2 = x[2], x[2] + x[3]
     th1d, th2d = x[6], x[6] + x[7]
     kinetic = 0.5 * (K.Jm[0] * gd[0] ** 2 + K.Jm[1] * gd[1] ** 2)
-    kinetic += 0.5 * (K.M11 * th1d ** 2 + 2 * K.M12 * math.cos(th1 - th2) * th1d * th2d
-                      + K.M22 * th2d ** 2)
+    kinetic += 0.5 * (
+        K.M11 * th1d**2 + 2 * K.M12 * math.cos(th1 - th2) * th1d * th2d + K.M22 * th2d**2
+    )
     potential = K.g * (K.G1 * math.cos(th1) + K.G2 * math.cos(th2))
     for i in range(2):
         r, _, _ = K.linkages[i].joint_angle_derivatives(x[i])
         d = abs(r - x[2 + i])
         d = max(d - K.half_backlash[i], 0.0)
-        potential += 0.5 * K.k[i] * d ** 2
+        potential += 0.5 * K.k[i] * d**2
         if x[i] > K.stop_hi[i]:
             potential += 0.5 * K.k_stop * (x[i] - K.stop_hi[i]) ** 2
         elif x[i] < K.stop_lo[i]:
@@ -245,8 +316,7 @@ def static_equilibrium_state(params: PrototypeParams, gamma1: float, gamma2: flo
 
     def residual(q):
         x = (gamma1, gamma2, q[0], q[1], 0.0, 0.0, 0.0, 0.0)
-        out = evaluate_prototype(K, x, (0.0, 0.0), (0.0, 0.0, 0.0), (0.0,) * 4,
-                                 want_forces=False)
+        out = evaluate_prototype(K, x, (0.0, 0.0), (0.0, 0.0, 0.0), (0.0,) * 4, want_forces=False)
         return [out["xdot"][6], out["xdot"][7]]
 
     q, info, ier, msg = fsolve(residual, r, full_output=True, xtol=1e-12)
@@ -299,41 +369,54 @@ def BipedPlant_(T):
         def _construct(self, params: PrototypeParams | None = None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             params = PrototypeParams() if params is None else params
-            require(isinstance(params, PrototypeParams), "BipedPlant.params",
-                    "a PrototypeParams", type(params).__name__)
+            require(
+                isinstance(params, PrototypeParams),
+                "BipedPlant.params",
+                "a PrototypeParams",
+                type(params).__name__,
+            )
             self.params = params
             self._K = _Constants(params)
             self._P = self._K.core
-            x0 = static_equilibrium_state(params, params.ankle_smart.motor_angle_centre_rad,
-                                          params.trunk_smart.motor_angle_centre_rad)
+            x0 = static_equilibrium_state(
+                params,
+                params.ankle_smart.motor_angle_centre_rad,
+                params.trunk_smart.motor_angle_centre_rad,
+            )
             self._x0 = x0
             self.DeclareContinuousState(BasicVector_[T](x0.tolist()), 4, 4, 0)
             self._u_port = self.DeclareVectorInputPort("motor_voltage_V", 2)
             self._platform_port = self.DeclareVectorInputPort("platform_motion", 3)
             self._loads_port = self.DeclareVectorInputPort("foot_loads", 4)
             xc = {self.xc_ticket()}
-            self.DeclareVectorOutputPort("state", 8, self._calc_state,
-                                         prerequisites_of_calc=xc)
-            self.DeclareVectorOutputPort("motor_state", 4, self._calc_motor_state,
-                                         prerequisites_of_calc=xc)
-            self.DeclareVectorOutputPort("joint_state", 4, self._calc_joint_state,
-                                         prerequisites_of_calc=xc)
+            self.DeclareVectorOutputPort("state", 8, self._calc_state, prerequisites_of_calc=xc)
             self.DeclareVectorOutputPort(
-                "link_angles", 2, self._calc_link_angles,
-                prerequisites_of_calc={self.xc_ticket(), self._platform_port.ticket()})
+                "motor_state", 4, self._calc_motor_state, prerequisites_of_calc=xc
+            )
+            self.DeclareVectorOutputPort(
+                "joint_state", 4, self._calc_joint_state, prerequisites_of_calc=xc
+            )
+            self.DeclareVectorOutputPort(
+                "link_angles",
+                2,
+                self._calc_link_angles,
+                prerequisites_of_calc={self.xc_ticket(), self._platform_port.ticket()},
+            )
             # One evaluation of the core per context serves the derivatives and both force outputs
             # (an RK3 stage used to evaluate the dynamics twice: derivatives, then the load
             # cells for the estimator).
             self._dynamics = self.DeclareCacheEntry(
                 description="prototype dynamics (xdot, load cells, true ZMP)",
-                value_producer=ValueProducer(allocate=_allocate_object,
-                                             calc=self._calc_dynamics),
-                prerequisites_of_calc={self.all_sources_ticket()})
+                value_producer=ValueProducer(allocate=_allocate_object, calc=self._calc_dynamics),
+                prerequisites_of_calc={self.all_sources_ticket()},
+            )
             dyn = {self._dynamics.ticket()}
-            self.DeclareVectorOutputPort("load_cell_forces", 2, self._calc_cells,
-                                         prerequisites_of_calc=dyn)
-            self.DeclareVectorOutputPort("true_zmp", 1, self._calc_true_zmp,
-                                         prerequisites_of_calc=dyn)
+            self.DeclareVectorOutputPort(
+                "load_cell_forces", 2, self._calc_cells, prerequisites_of_calc=dyn
+            )
+            self.DeclareVectorOutputPort(
+                "true_zmp", 1, self._calc_true_zmp, prerequisites_of_calc=dyn
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, params=other.params, converter=converter)
@@ -360,8 +443,9 @@ def BipedPlant_(T):
             platform = self._platform_port.Eval(context)
             loads = self._loads_port.Eval(context)
             if T is float:
-                y = core.prototype(self._P, x.tolist(), u.tolist(), platform.tolist(),
-                                   loads.tolist(), True)
+                y = core.prototype(
+                    self._P, x.tolist(), u.tolist(), platform.tolist(), loads.tolist(), True
+                )
             else:
                 y = core.DRAKE.prototype(self._P, x, u, platform, loads, True)
             abstract_value.set_value((np.array(y[:8]), np.array(y[10:12]), np.array(y[14:15])))
@@ -417,13 +501,17 @@ def holding_voltage(params: PrototypeParams, x) -> np.ndarray:
         # gamma_ddot is affine in U: J gdd(U) = J gdd(0) + (k_t/R) U.
         u[i] = -out["xdot"][4 + i] * K.Jm[i] / K.kt_over_R[i]
         if abs(u[i]) > K.Umax[i]:
-            fail(f"holding voltage of motor {i + 1} [V]",
-                 f"|U| <= voltage_limit_V = {K.Umax[i]}", float(u[i]))
+            fail(
+                f"holding voltage of motor {i + 1} [V]",
+                f"|U| <= voltage_limit_V = {K.Umax[i]}",
+                float(u[i]),
+            )
     return u
 
 
-def centre_of_mass_forward_m(params: PrototypeParams, x, tilt_rad: float = 0.0,
-                             loads=(0.0, 0.0, 0.0, 0.0)) -> float:
+def centre_of_mass_forward_m(
+    params: PrototypeParams, x, tilt_rad: float = 0.0, loads=(0.0, 0.0, 0.0, 0.0)
+) -> float:
     """Forward horizontal position [m] of the centre of mass of everything on the load cells,
     relative to the sole point under the ankle, measured along the (tilted) foot."""
     K = _Constants(params)

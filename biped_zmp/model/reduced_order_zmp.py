@@ -22,9 +22,17 @@ from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.util.scalar import ops_for
 
-__all__ = ["RigidZmpTerms", "Eq2Coefficients", "TrunkEq2Coefficients", "rigid_zmp_terms",
-           "eq2_coefficients", "trunk_eq2_coefficients", "eq2_zmp", "ReducedOrderZmpModel_",
-           "ReducedOrderZmpModel"]
+__all__ = [
+    "RigidZmpTerms",
+    "Eq2Coefficients",
+    "TrunkEq2Coefficients",
+    "rigid_zmp_terms",
+    "eq2_coefficients",
+    "trunk_eq2_coefficients",
+    "eq2_zmp",
+    "ReducedOrderZmpModel_",
+    "ReducedOrderZmpModel",
+]
 
 
 @dataclass(frozen=True)
@@ -69,19 +77,21 @@ def rigid_zmp_terms(params: PrototypeParams, theta1, theta2) -> RigidZmpTerms:
     P2 = l1 * s1 + lc2 * s2
     weight = (foot.mass_kg + m1 + m2) * g
     # The foot's weight acts at its forward centre-of-mass position; the links lean backward.
-    moment_static = (foot.mass_kg * g * foot.com_position_m - m1 * g * lc1 * s1
-                     - m2 * g * P2)
+    moment_static = foot.mass_kg * g * foot.com_position_m - m1 * g * lc1 * s1 - m2 * g * P2
     a1 = I1 + m1 * lc1 * (h * c1 + lc1) + m2 * l1 * (H2 * c1 + P2 * s1)
     a2 = I2 + m2 * lc2 * (H2 * c2 + P2 * s2)
     b1 = -m1 * lc1 * h * s1 + m2 * l1 * (P2 * c1 - H2 * s1)
     b2 = m2 * lc2 * (P2 * c2 - H2 * s2)
     G1 = m1 * lc1 + m2 * l1
     return RigidZmpTerms(
-        moment_static_N_m=moment_static, normal_static_N=weight,
-        moment_per_acceleration=(a1, a2), moment_per_rate_squared=(b1, b2),
+        moment_static_N_m=moment_static,
+        normal_static_N=weight,
+        moment_per_acceleration=(a1, a2),
+        moment_per_rate_squared=(b1, b2),
         normal_per_acceleration=(-G1 * s1, -m2 * lc2 * s2),
         normal_per_rate_squared=(-G1 * c1, -m2 * lc2 * c2),
-        moment_static_gradient=(-g * G1 * c1, -m2 * g * lc2 * c2))
+        moment_static_gradient=(-g * G1 * c1, -m2 * g * lc2 * c2),
+    )
 
 
 @dataclass(frozen=True)
@@ -134,21 +144,30 @@ def eq2_zmp(params: PrototypeParams, gamma, gamma_dot, gamma_ddot):
     a, b = terms.moment_per_acceleration, terms.moment_per_rate_squared
     na, nb = terms.normal_per_acceleration, terms.normal_per_rate_squared
     # d(Mo/N) = (dMo - (Mo/N) dN) / N at rest: first order in the dynamic terms.
-    dynamic = ((a[0] - cop0 * na[0]) * acc1 + (a[1] - cop0 * na[1]) * acc2
-               + (b[0] - cop0 * nb[0]) * w1 * w1 + (b[1] - cop0 * nb[1]) * w2 * w2) / weight
+    dynamic = (
+        (a[0] - cop0 * na[0]) * acc1
+        + (a[1] - cop0 * na[1]) * acc2
+        + (b[0] - cop0 * nb[0]) * w1 * w1
+        + (b[1] - cop0 * nb[1]) * w2 * w2
+    ) / weight
     return _normalised(params, cop0 + dynamic)
 
 
-def eq2_coefficients(params: PrototypeParams | None = None, motor_angles_rad=None
-                     ) -> Eq2Coefficients:
+def eq2_coefficients(
+    params: PrototypeParams | None = None, motor_angles_rad=None
+) -> Eq2Coefficients:
     """:class:`Eq2Coefficients` in closed form at ``motor_angles_rad`` (default: centres)."""
     params = PrototypeParams() if params is None else params
     if motor_angles_rad is None:
-        motor_angles_rad = (params.ankle_smart.motor_angle_centre_rad,
-                            params.trunk_smart.motor_angle_centre_rad)
+        motor_angles_rad = (
+            params.ankle_smart.motor_angle_centre_rad,
+            params.trunk_smart.motor_angle_centre_rad,
+        )
     g1, g2 = (float(v) for v in motor_angles_rad)
-    for linkage, value in ((SmartLinkage(params.ankle_smart), g1),
-                           (SmartLinkage(params.trunk_smart), g2)):
+    for linkage, value in (
+        (SmartLinkage(params.ankle_smart), g1),
+        (SmartLinkage(params.trunk_smart), g2),
+    ):
         linkage.check_motor_angle(value)
     (t1, t2), (j1, j2), (k1, k2) = _link_kinematics(params, g1, g2)
     terms = rigid_zmp_terms(params, t1, t2)
@@ -156,10 +175,24 @@ def eq2_coefficients(params: PrototypeParams | None = None, motor_angles_rad=Non
     half = 0.5 * params.foot.length_m
     cop0 = terms.moment_static_N_m / weight
     # Sensitivities of the centre of pressure to link accelerations and squared rates.
-    A = np.array([terms.moment_per_acceleration[i] - cop0 * terms.normal_per_acceleration[i]
-                  for i in range(2)]) / weight
-    B = np.array([terms.moment_per_rate_squared[i] - cop0 * terms.normal_per_rate_squared[i]
-                  for i in range(2)]) / weight
+    A = (
+        np.array(
+            [
+                terms.moment_per_acceleration[i] - cop0 * terms.normal_per_acceleration[i]
+                for i in range(2)
+            ]
+        )
+        / weight
+    )
+    B = (
+        np.array(
+            [
+                terms.moment_per_rate_squared[i] - cop0 * terms.normal_per_rate_squared[i]
+                for i in range(2)
+            ]
+        )
+        / weight
+    )
     # theta_ddot = E gamma_ddot + (SMART curvature) gamma_dot^2, theta_dot = E gamma_dot with
     # E = [[j1, 0], [j1, j2]] (theta_2 = q_1 + q_2).
     E = np.array([[j1, 0.0], [j1, j2]])
@@ -168,8 +201,13 @@ def eq2_coefficients(params: PrototypeParams | None = None, motor_angles_rad=Non
     alpha_2 = -(curvature + E.T @ np.diag(B) @ E) / half
     grad = np.array(terms.moment_static_gradient) / weight
     alpha_1 = (grad @ E) / half
-    return Eq2Coefficients(motor_angles_rad=(g1, g2), zmp_static=float(_normalised(params, cop0)),
-                           alpha_1=alpha_1, alpha_2=alpha_2, alpha_3=alpha_3)
+    return Eq2Coefficients(
+        motor_angles_rad=(g1, g2),
+        zmp_static=float(_normalised(params, cop0)),
+        alpha_1=alpha_1,
+        alpha_2=alpha_2,
+        alpha_3=alpha_3,
+    )
 
 
 @dataclass(frozen=True)
@@ -192,19 +230,29 @@ class TrunkEq2Coefficients:
         return float(np.sqrt(ratio)) if ratio > 0 else float("nan")
 
 
-def trunk_eq2_coefficients(params: PrototypeParams | None = None,
-                           trunk_motor_rad: float | None = None,
-                           ankle_motor_rad: float | None = None) -> TrunkEq2Coefficients:
+def trunk_eq2_coefficients(
+    params: PrototypeParams | None = None,
+    trunk_motor_rad: float | None = None,
+    ankle_motor_rad: float | None = None,
+) -> TrunkEq2Coefficients:
     """Scalar eq. 2 for the trunk motor in closed form (see :func:`eq2_coefficients`)."""
     params = PrototypeParams() if params is None else params
-    trunk = params.trunk_smart.motor_angle_centre_rad if trunk_motor_rad is None else trunk_motor_rad
-    ankle = params.ankle_smart.motor_angle_centre_rad if ankle_motor_rad is None else ankle_motor_rad
+    trunk = (
+        params.trunk_smart.motor_angle_centre_rad if trunk_motor_rad is None else trunk_motor_rad
+    )
+    ankle = (
+        params.ankle_smart.motor_angle_centre_rad if ankle_motor_rad is None else ankle_motor_rad
+    )
     c = eq2_coefficients(params, (ankle, trunk))
     alpha_1 = float(c.alpha_1[1])
-    return TrunkEq2Coefficients(trunk_motor_rad=float(trunk),
-                                alpha_0=float(c.zmp_static - alpha_1 * float(trunk)),
-                                alpha_1=alpha_1, alpha_2=float(c.alpha_2[1, 1]),
-                                alpha_3=float(c.alpha_3[1]), source="closed form")
+    return TrunkEq2Coefficients(
+        trunk_motor_rad=float(trunk),
+        alpha_0=float(c.zmp_static - alpha_1 * float(trunk)),
+        alpha_1=alpha_1,
+        alpha_2=float(c.alpha_2[1, 1]),
+        alpha_3=float(c.alpha_3[1]),
+        source="closed form",
+    )
 
 
 @TemplateSystem.define("ReducedOrderZmpModel_")
@@ -233,8 +281,9 @@ def ReducedOrderZmpModel_(T):
             LeafSystem_[T].__init__(self, converter)
             params = PrototypeParams() if params is None else params
             if not isinstance(params, PrototypeParams):
-                raise ValueError(f"params = {params!r} is outside the allowed range: "
-                                 "a PrototypeParams")
+                raise ValueError(
+                    f"params = {params!r} is outside the allowed range: a PrototypeParams"
+                )
             self.params = params
             self._angles = self.DeclareVectorInputPort("motor_angles", 2)
             self._speeds = self.DeclareVectorInputPort("motor_speeds", 2)

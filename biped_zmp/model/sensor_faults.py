@@ -46,12 +46,15 @@ FAULT_RESPONSES = ("none", "hold")
 #: Longest noise burst [s] (its samples are drawn when the injector is built).
 MAX_BURST_S = 600.0
 
-PlausibilityFlags = namedview("PlausibilityFlags", [
-    "rear_implausible", "front_implausible", "total_inconsistent", "sensor_fault"])
+PlausibilityFlags = namedview(
+    "PlausibilityFlags",
+    ["rear_implausible", "front_implausible", "total_inconsistent", "sensor_fault"],
+)
 
-PlausibilityChecks = namedview("PlausibilityChecks", [
-    "rear_range", "front_range", "rear_jump", "front_jump", "rear_stuck", "front_stuck",
-    "total"])
+PlausibilityChecks = namedview(
+    "PlausibilityChecks",
+    ["rear_range", "front_range", "rear_jump", "front_jump", "rear_stuck", "front_stuck", "total"],
+)
 
 
 def _on_grid(t: float, period: float) -> float:
@@ -98,18 +101,27 @@ class LoadCellFault:
         check_choice(f"{path}.kind", self.kind, LOAD_CELL_FAULT_KINDS)
         check_number(f"{path}.start_time_s", self.start_time_s, 0.0, 1e4)
         if self.end_time_s is not None:
-            check_number(f"{path}.end_time_s", self.end_time_s, self.start_time_s, 1e4,
-                         lo_open=True, allowed=f"> start_time_s = {self.start_time_s} s, "
-                         "or None (never ends)")
+            check_number(
+                f"{path}.end_time_s",
+                self.end_time_s,
+                self.start_time_s,
+                1e4,
+                lo_open=True,
+                allowed=f"> start_time_s = {self.start_time_s} s, or None (never ends)",
+            )
         elif self.kind == "noise_burst":
-            fail(f"{path}.end_time_s", "a finite time > start_time_s for a noise_burst",
-                 self.end_time_s)
+            fail(
+                f"{path}.end_time_s",
+                "a finite time > start_time_s for a noise_burst",
+                self.end_time_s,
+            )
         if self.kind == "noise_burst" and self.end_time_s - self.start_time_s > MAX_BURST_S:
-            fail(f"{path}.end_time_s", f"at most {MAX_BURST_S} s after start_time_s",
-                 self.end_time_s)
+            fail(
+                f"{path}.end_time_s", f"at most {MAX_BURST_S} s after start_time_s", self.end_time_s
+            )
         check_number(f"{path}.saturation_N", self.saturation_N, 0.0, 1e5, lo_open=True)
         check_number(f"{path}.noise_std_N", self.noise_std_N, 0.0, 1e4, lo_open=True)
-        check_int(f"{path}.seed", self.seed, 0, 2 ** 31 - 1, allowed="an integer in [0, 2^31)")
+        check_int(f"{path}.seed", self.seed, 0, 2**31 - 1, allowed="an integer in [0, 2^31)")
 
     @property
     def cell_index(self) -> int:
@@ -149,8 +161,9 @@ class LoadCellFaultInjector(LeafSystem):
             if not isinstance(f, LoadCellFault):
                 fail(f"LoadCellFaultInjector.faults[{i}]", "a LoadCellFault", type(f).__name__)
             f.validate(f"LoadCellFaultInjector.faults[{i}]")
-        check_number("LoadCellFaultInjector.sample_period_s", sample_period_s, 0.0, 1.0,
-                     lo_open=True)
+        check_number(
+            "LoadCellFaultInjector.sample_period_s", sample_period_s, 0.0, 1.0, lo_open=True
+        )
         self.faults = faults
         self.sample_period_s = T = float(sample_period_s)
         self._windows = []
@@ -180,13 +193,15 @@ class LoadCellFaultInjector(LeafSystem):
             for f, slot, (t0, _) in zip(faults, self._stuck_slot, self._windows):
                 if slot is not None:
                     self.DeclarePeriodicDiscreteUpdateEvent(
-                        period_sec=1e9, offset_sec=t0,
-                        update=self._make_latch(slot, f.cell_index))
+                        period_sec=1e9, offset_sec=t0, update=self._make_latch(slot, f.cell_index)
+                    )
         self._n_stuck = n_stuck
-        self.DeclareVectorOutputPort("faulty_load_cell_forces", 2, self._calc_faulty_forces,
-                                     prerequisites_of_calc=prereqs)
-        self.DeclareVectorOutputPort("fault_active", 2, self._calc_fault_active,
-                                     prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "faulty_load_cell_forces", 2, self._calc_faulty_forces, prerequisites_of_calc=prereqs
+        )
+        self.DeclareVectorOutputPort(
+            "fault_active", 2, self._calc_fault_active, prerequisites_of_calc={self.time_ticket()}
+        )
 
     def _make_latch(self, slot: int, cell: int):
         def latch(context, discrete_state):
@@ -194,6 +209,7 @@ class LoadCellFaultInjector(LeafSystem):
             x = discrete_state.get_mutable_vector(0)
             x.SetAtIndex(2 * slot, float(self._in.Eval(context)[cell]))
             x.SetAtIndex(2 * slot + 1, 1.0)
+
         return latch
 
     def _calc_fault_active(self, context, output):
@@ -210,8 +226,9 @@ class LoadCellFaultInjector(LeafSystem):
         t = context.get_time()
         y = np.array(self._in.Eval(context), dtype=float)
         xd = context.get_discrete_state_vector().CopyToVector() if self._n_stuck else None
-        for f, (t0, t1), noise, slot in zip(self.faults, self._windows, self._noise,
-                                            self._stuck_slot):
+        for f, (t0, t1), noise, slot in zip(
+            self.faults, self._windows, self._noise, self._stuck_slot
+        ):
             if not (t0 <= t < t1):
                 continue
             i = f.cell_index
@@ -282,35 +299,46 @@ class PlausibilityParams:
         n = "PlausibilityParams."
         if self.expected_total_N is not None:
             check_number(n + "expected_total_N", self.expected_total_N, 0.0, 1e5, lo_open=True)
-        check_number(n + "total_tolerance_fraction", self.total_tolerance_fraction, 0.0, 1.0,
-                     lo_open=True)
+        check_number(
+            n + "total_tolerance_fraction", self.total_tolerance_fraction, 0.0, 1.0, lo_open=True
+        )
         check_number(n + "cell_min_N", self.cell_min_N, -1e5, 1e5)
-        check_number(n + "cell_max_N", self.cell_max_N, self.cell_min_N, 1e5, lo_open=True,
-                     allowed=f"> cell_min_N = {self.cell_min_N}")
+        check_number(
+            n + "cell_max_N",
+            self.cell_max_N,
+            self.cell_min_N,
+            1e5,
+            lo_open=True,
+            allowed=f"> cell_min_N = {self.cell_min_N}",
+        )
         check_number(n + "max_jump_N", self.max_jump_N, 0.0, 1e5, lo_open=True)
         check_number(n + "sample_period_s", self.sample_period_s, 0.0, 1.0, lo_open=True)
-        check_number(n + "stuck_window_s", self.stuck_window_s, 10 * self.sample_period_s, 100.0,
-                     allowed=f"[10 samples = {10 * self.sample_period_s:g} s, 100] s")
+        check_number(
+            n + "stuck_window_s",
+            self.stuck_window_s,
+            10 * self.sample_period_s,
+            100.0,
+            allowed=f"[10 samples = {10 * self.sample_period_s:g} s, 100] s",
+        )
         check_number(n + "stuck_ratio", self.stuck_ratio, 0.0, 1.0, hi_open=True)
         check_number(n + "min_motion_N", self.min_motion_N, 0.0, 1e5, lo_open=True)
         check_number(n + "recovery_s", self.recovery_s, 0.0, 100.0)
 
     @property
     def expected_total(self) -> float:
-        return nominal_weight_N() if self.expected_total_N is None else float(
-            self.expected_total_N)
+        return nominal_weight_N() if self.expected_total_N is None else float(self.expected_total_N)
 
 
 # Discrete state layout of SensorPlausibilityMonitor.
-_PREV = slice(0, 2)        # previous finite readings
+_PREV = slice(0, 2)  # previous finite readings
 _HAVE_PREV = 2
-_BLOCK = slice(3, 7)       # min_r, max_r, min_f, max_f
+_BLOCK = slice(3, 7)  # min_r, max_r, min_f, max_f
 _COUNT = 7
-_STUCK = slice(8, 10)      # stuck result of the last complete block
-_FLAGS = slice(10, 13)     # latched rear, front, total
-_TIMERS = slice(13, 16)    # time since each raw check was last raised
-_CHECKS = slice(16, 23)    # raw checks of the last sample (PlausibilityChecks)
-_DISTURBED = 23            # a range/jump check fired in the current block
+_STUCK = slice(8, 10)  # stuck result of the last complete block
+_FLAGS = slice(10, 13)  # latched rear, front, total
+_TIMERS = slice(13, 16)  # time since each raw check was last raised
+_CHECKS = slice(16, 23)  # raw checks of the last sample (PlausibilityChecks)
+_DISTURBED = 23  # a range/jump check fired in the current block
 _NX = 24
 
 
@@ -341,8 +369,7 @@ class SensorPlausibilityMonitor(LeafSystem):
         super().__init__()
         params = PlausibilityParams() if params is None else params
         if not isinstance(params, PlausibilityParams):
-            fail("SensorPlausibilityMonitor.params", "a PlausibilityParams",
-                 type(params).__name__)
+            fail("SensorPlausibilityMonitor.params", "a PlausibilityParams", type(params).__name__)
         self.params = params
         self._expected = params.expected_total
         self._block_n = int(round(params.stuck_window_s / params.sample_period_s))
@@ -350,8 +377,9 @@ class SensorPlausibilityMonitor(LeafSystem):
         x0 = np.zeros(_NX)
         x0[_TIMERS] = 1e9
         self._xd = self.DeclareDiscreteState(BasicVector(x0))
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=params.sample_period_s,
-                                                offset_sec=0.0, update=self._do_update)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=params.sample_period_s, offset_sec=0.0, update=self._do_update
+        )
         xd = {self.xd_ticket()}
         self.DeclareVectorOutputPort("flags", 4, self._calc_flags, prerequisites_of_calc=xd)
         self.DeclareVectorOutputPort("checks", 7, self._calc_checks, prerequisites_of_calc=xd)
@@ -369,32 +397,40 @@ class SensorPlausibilityMonitor(LeafSystem):
         fin = (math.isfinite(r[0]), math.isfinite(r[1]))
         prev = (x[0], x[1])
         r_use = tuple(r[i] if fin[i] else prev[i] for i in range(2))
-        rng = [float(not fin[i] or r[i] < p.cell_min_N or r[i] > p.cell_max_N)
-               for i in range(2)]
+        rng = [float(not fin[i] or r[i] < p.cell_min_N or r[i] > p.cell_max_N) for i in range(2)]
         have_prev = x[_HAVE_PREV] > 0.5
-        jump = [float(have_prev and fin[i] and abs(r[i] - prev[i]) > p.max_jump_N)
-                for i in range(2)]
+        jump = [
+            float(have_prev and fin[i] and abs(r[i] - prev[i]) > p.max_jump_N) for i in range(2)
+        ]
         if x[_COUNT] < 0.5:
             blk = [r_use[0], r_use[0], r_use[1], r_use[1]]
         else:
-            blk = [min(x[3], r_use[0]), max(x[4], r_use[0]),
-                   min(x[5], r_use[1]), max(x[6], r_use[1])]
+            blk = [
+                min(x[3], r_use[0]),
+                max(x[4], r_use[0]),
+                min(x[5], r_use[1]),
+                max(x[6], r_use[1]),
+            ]
         count = x[_COUNT] + 1.0
         stuck = [x[8], x[9]]
-        disturbed = max(x[_DISTURBED], rng[0], rng[1], jump[0], jump[1]) \
-            if x[_COUNT] >= 0.5 else max(rng[0], rng[1], jump[0], jump[1])
+        disturbed = (
+            max(x[_DISTURBED], rng[0], rng[1], jump[0], jump[1])
+            if x[_COUNT] >= 0.5
+            else max(rng[0], rng[1], jump[0], jump[1])
+        )
         if count >= self._block_n:
             # A block holding a jump or an out-of-range reading says nothing about "stuck"
             # (the other cell's jump would make a good cell look frozen): keep the last result.
             if disturbed < 0.5:
                 ptp = (blk[1] - blk[0], blk[3] - blk[2])
                 for i, j in ((0, 1), (1, 0)):
-                    stuck[i] = float(ptp[j] >= p.min_motion_N
-                                     and ptp[i] <= p.stuck_ratio * ptp[j])
+                    stuck[i] = float(ptp[j] >= p.min_motion_N and ptp[i] <= p.stuck_ratio * ptp[j])
             count = 0.0
         total = r[0] + r[1]
-        tot = float(not math.isfinite(total) or abs(total - self._expected)
-                    > p.total_tolerance_fraction * self._expected)
+        tot = float(
+            not math.isfinite(total)
+            or abs(total - self._expected) > p.total_tolerance_fraction * self._expected
+        )
         raw = (max(rng[0], jump[0], stuck[0]), max(rng[1], jump[1], stuck[1]), tot)
         T = p.sample_period_s
         timers, flags = [], []
@@ -407,9 +443,25 @@ class SensorPlausibilityMonitor(LeafSystem):
                 timers.append(tk)
                 flags.append(0.0 if tk >= p.recovery_s - 1e-12 else x[10 + k])
         discrete_state.get_mutable_vector(0).SetFromVector(
-            [r_use[0], r_use[1], 1.0, *blk, count, *stuck, *flags, *timers,
-             rng[0], rng[1], jump[0], jump[1], stuck[0], stuck[1], tot,
-             0.0 if count == 0.0 else disturbed])
+            [
+                r_use[0],
+                r_use[1],
+                1.0,
+                *blk,
+                count,
+                *stuck,
+                *flags,
+                *timers,
+                rng[0],
+                rng[1],
+                jump[0],
+                jump[1],
+                stuck[0],
+                stuck[1],
+                tot,
+                0.0 if count == 0.0 else disturbed,
+            ]
+        )
 
     def _calc_flags(self, context, output):
         """The latched flags and their OR (:data:`PlausibilityFlags`)."""
@@ -446,9 +498,15 @@ class ZmpFallbackGate(LeafSystem):
         self._fallback = self.DeclareVectorInputPort("zmp_fallback", 1)
         self._fault = self.DeclareVectorInputPort("sensor_fault", 1)
         self.DeclareVectorOutputPort(
-            "zmp", 1, self._calc_zmp,
-            prerequisites_of_calc={self._meas.ticket(), self._fallback.ticket(),
-                                   self._fault.ticket()})
+            "zmp",
+            1,
+            self._calc_zmp,
+            prerequisites_of_calc={
+                self._meas.ticket(),
+                self._fallback.ticket(),
+                self._fault.ticket(),
+            },
+        )
 
     def _calc_zmp(self, context, output):
         """The fallback while ``sensor_fault`` is raised, else the measured ZMP."""

@@ -26,8 +26,12 @@ from biped_zmp.paper.equations import G_P_DEN
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import check_positive, fail, require
 
-__all__ = ["ForceSensorParams", "ForceSensorZmpEstimator", "ForceSensorZmpEstimator_",
-           "sensor_constants"]
+__all__ = [
+    "ForceSensorParams",
+    "ForceSensorZmpEstimator",
+    "ForceSensorZmpEstimator_",
+    "sensor_constants",
+]
 
 #: The float core by backend name (biped_zmp.util.scalar.backend_name).
 _BACKENDS = {"float": core, "numpy": core.NUMPY, "drake": core.DRAKE}
@@ -48,23 +52,41 @@ class ForceSensorParams:
     def __post_init__(self):
         name = "ForceSensorParams.filter_denominator"
         den = tuple(float(c) for c in self.filter_denominator)
-        require(len(den) >= 2 and den[0] == 1.0, name,
-                "a monic polynomial of degree >= 1, highest power first",
-                self.filter_denominator)
+        require(
+            len(den) >= 2 and den[0] == 1.0,
+            name,
+            "a monic polynomial of degree >= 1, highest power first",
+            self.filter_denominator,
+        )
         roots = np.roots(den)
         if not np.all(roots.real < 0):
-            fail(name, f"a stable filter (all roots with negative real part; roots {roots})",
-                 self.filter_denominator)
+            fail(
+                name,
+                f"a stable filter (all roots with negative real part; roots {roots})",
+                self.filter_denominator,
+            )
         for name in ("cell_offsets_N", "cell_gains"):
             value = getattr(self, name)
-            require(len(value) == 2 and all(math.isfinite(v) for v in value),
-                    f"ForceSensorParams.{name}", "two finite numbers (rear, front)", value)
-        require(all(g > 0 for g in self.cell_gains), "ForceSensorParams.cell_gains", "> 0",
-                self.cell_gains)
+            require(
+                len(value) == 2 and all(math.isfinite(v) for v in value),
+                f"ForceSensorParams.{name}",
+                "two finite numbers (rear, front)",
+                value,
+            )
+        require(
+            all(g > 0 for g in self.cell_gains),
+            "ForceSensorParams.cell_gains",
+            "> 0",
+            self.cell_gains,
+        )
         for name in ("min_normal_load_N", "hold_time_constant_s"):
             check_positive(f"ForceSensorParams.{name}", getattr(self, name))
-        require(isinstance(self.foot, FootParams), "ForceSensorParams.foot", "a FootParams",
-                type(self.foot).__name__)
+        require(
+            isinstance(self.foot, FootParams),
+            "ForceSensorParams.foot",
+            "a FootParams",
+            type(self.foot).__name__,
+        )
 
     def filter_state_space(self):
         """Scaled companion form (A, B, C) of the unity-DC-gain filter of one cell.
@@ -96,17 +118,30 @@ def sensor_constants(params: ForceSensorParams) -> SensorConstants:
     A, B, C = params.filter_state_space()
     n = A.shape[0]
     # The scaled companion form: only state 0 of each cell reaches the output.
-    require(bool(np.all(C[1:] == 0.0)), "ForceSensorParams.filter_state_space C",
-            "nonzero in its first entry only", C)
+    require(
+        bool(np.all(C[1:] == 0.0)),
+        "ForceSensorParams.filter_state_space C",
+        "nonzero in its first entry only",
+        C,
+    )
     foot = params.foot
     return SensorConstants(
-        n=n, a_super=tuple(float(A[k, k + 1]) for k in range(n - 1)) + (0.0,),
-        a_last=tuple(float(v) for v in A[-1, :]), b_last=float(B[-1]), c0=float(C[0]),
-        gain_rear=float(params.cell_gains[0]), gain_front=float(params.cell_gains[1]),
-        offset_rear=float(params.cell_offsets_N[0]), offset_front=float(params.cell_offsets_N[1]),
-        min_load=float(params.min_normal_load_N), s_rear=float(foot.rear_cell_position_m),
-        s_front=float(foot.front_cell_position_m), centre=float(foot.centre_position_m),
-        half=float(0.5 * foot.length_m), hold_tau=float(params.hold_time_constant_s))
+        n=n,
+        a_super=tuple(float(A[k, k + 1]) for k in range(n - 1)) + (0.0,),
+        a_last=tuple(float(v) for v in A[-1, :]),
+        b_last=float(B[-1]),
+        c0=float(C[0]),
+        gain_rear=float(params.cell_gains[0]),
+        gain_front=float(params.cell_gains[1]),
+        offset_rear=float(params.cell_offsets_N[0]),
+        offset_front=float(params.cell_offsets_N[1]),
+        min_load=float(params.min_normal_load_N),
+        s_rear=float(foot.rear_cell_position_m),
+        s_front=float(foot.front_cell_position_m),
+        centre=float(foot.centre_position_m),
+        half=float(0.5 * foot.length_m),
+        hold_tau=float(params.hold_time_constant_s),
+    )
 
 
 @TemplateSystem.define("ForceSensorZmpEstimator_")
@@ -136,12 +171,20 @@ def ForceSensorZmpEstimator_(T):
         * ``filtered_cell_forces`` (2): the filtered rear, front loads [N].
         """
 
-        def _construct(self, params: ForceSensorParams | None = None,
-                       initial_cell_forces_N=(0.0, 0.0), converter=None):
+        def _construct(
+            self,
+            params: ForceSensorParams | None = None,
+            initial_cell_forces_N=(0.0, 0.0),
+            converter=None,
+        ):
             LeafSystem_[T].__init__(self, converter)
             params = ForceSensorParams() if params is None else params
-            require(isinstance(params, ForceSensorParams), "ForceSensorZmpEstimator.params",
-                    "a ForceSensorParams", type(params).__name__)
+            require(
+                isinstance(params, ForceSensorParams),
+                "ForceSensorZmpEstimator.params",
+                "a ForceSensorParams",
+                type(params).__name__,
+            )
             self.params = params
             self.initial_cell_forces_N = tuple(float(v) for v in initial_cell_forces_N)
             A, B, C = params.filter_state_space()
@@ -161,17 +204,23 @@ def ForceSensorZmpEstimator_(T):
             self._noise_port = self.DeclareVectorInputPort("force_noise", 2)
             xc = {self.xc_ticket()}
             self.DeclareVectorOutputPort("zmp", 1, self._calc_zmp, prerequisites_of_calc=xc)
-            self.DeclareVectorOutputPort("total_normal_load", 1, self._calc_total,
-                                         prerequisites_of_calc=xc)
-            self.DeclareVectorOutputPort("contact_valid", 1, self._calc_valid,
-                                         prerequisites_of_calc=xc)
-            self.DeclareVectorOutputPort("filtered_cell_forces", 2, self._calc_filtered,
-                                         prerequisites_of_calc=xc)
+            self.DeclareVectorOutputPort(
+                "total_normal_load", 1, self._calc_total, prerequisites_of_calc=xc
+            )
+            self.DeclareVectorOutputPort(
+                "contact_valid", 1, self._calc_valid, prerequisites_of_calc=xc
+            )
+            self.DeclareVectorOutputPort(
+                "filtered_cell_forces", 2, self._calc_filtered, prerequisites_of_calc=xc
+            )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, params=other.params,
-                            initial_cell_forces_N=other.initial_cell_forces_N,
-                            converter=converter)
+            Impl._construct(
+                self,
+                params=other.params,
+                initial_cell_forces_N=other.initial_cell_forces_N,
+                converter=converter,
+            )
 
         def get_load_cell_forces_input_port(self):
             return self._forces_port

@@ -113,13 +113,22 @@ class SmartLinkageParams:
 
     def __post_init__(self):
         for name in _LENGTH_FIELDS + ("gear_ratio",):
-            check_number(f"SmartLinkageParams.{name}", getattr(self, name), 0.0, lo_open=True,
-                         allowed="a finite number in (0, inf)")
+            check_number(
+                f"SmartLinkageParams.{name}",
+                getattr(self, name),
+                0.0,
+                lo_open=True,
+                allowed="a finite number in (0, inf)",
+            )
         check_number("SmartLinkageParams.motor_angle_centre_rad", self.motor_angle_centre_rad)
         for name in ("assembly_branch", "crank_half"):
             value = getattr(self, name)
-            require(value in (1, -1), f"SmartLinkageParams.{name}",
-                    "+1 and -1 (the two branches)", value)
+            require(
+                value in (1, -1),
+                f"SmartLinkageParams.{name}",
+                "+1 and -1 (the two branches)",
+                value,
+            )
         lengths = {n: float(getattr(self, n)) for n in _LENGTH_FIELDS}
         longest = max(lengths, key=lengths.get)
         rest = sum(v for n, v in lengths.items() if n != longest)
@@ -128,7 +137,8 @@ class SmartLinkageParams:
                 f"the loop cannot be assembled: {longest} = "
                 f"{lengths[longest]:.6g} must be less than the sum of the other "
                 f"three lengths ({rest:.6g}); allowed range for {longest} is "
-                f"(0, {rest:.6g})")
+                f"(0, {rest:.6g})"
+            )
         a = lengths["crank_length_m"]
         others = {n: v for n, v in lengths.items() if n != "crank_length_m"}
         shortest_other = min(others, key=others.get)
@@ -136,7 +146,8 @@ class SmartLinkageParams:
             raise ValueError(
                 f"crank_length_m = {a:.6g} must be the strictly shortest link "
                 f"for a crank-rocker: allowed range is (0, "
-                f"{others[shortest_other]:.6g}) (< {shortest_other})")
+                f"{others[shortest_other]:.6g}) (< {shortest_other})"
+            )
         if longest == "crank_length_m":  # pragma: no cover - excluded above
             raise ValueError("crank_length_m must not be the longest link")
         p_q = sum(v for n, v in others.items() if n != longest)
@@ -147,13 +158,18 @@ class SmartLinkageParams:
                 "loop cannot be assembled for every crank angle): "
                 f"crank_length_m + {longest} = {a + lengths[longest]:.6g} must "
                 f"be < {names[0]} + {names[1]} = {p_q:.6g}; allowed range for "
-                f"crank_length_m is (0, {p_q - lengths[longest]:.6g})")
+                f"crank_length_m is (0, {p_q - lengths[longest]:.6g})"
+            )
 
     @property
     def lengths(self) -> tuple[float, float, float, float]:
         """``(a, b, c, d)`` = (crank, coupler, rocker, ground) [m]."""
-        return (float(self.crank_length_m), float(self.coupler_length_m),
-                float(self.rocker_length_m), float(self.ground_length_m))
+        return (
+            float(self.crank_length_m),
+            float(self.coupler_length_m),
+            float(self.rocker_length_m),
+            float(self.ground_length_m),
+        )
 
 
 class SmartLinkage:
@@ -214,8 +230,9 @@ class SmartLinkage:
         self._gc = float(params.motor_angle_centre_rad)
         self._sig = float(params.assembly_branch)
         # The lengths and branch alone (the rocker direction of the setup below).
-        self._geometry = SmartConstants(a, b, c, d, self._N, self._gc, self._sig, 0.0, 1.0,
-                                        1.0, 0.0)
+        self._geometry = SmartConstants(
+            a, b, c, d, self._N, self._gc, self._sig, 0.0, 1.0, 1.0, 0.0
+        )
         # The rocker direction u(phi) for the chosen branch.
         phi_e = self._toggle_crank_angle(extended=True)
         phi_f = self._toggle_crank_angle(extended=False)
@@ -234,19 +251,30 @@ class SmartLinkage:
         # Sign so that q increases from start to end.
         cross_e = self._umid[0] * ue[1] - self._umid[1] * ue[0]
         self._s = 1.0 if cross_e > 0 else -1.0
-        self._q0 = self._s * math.atan2(
-            cross_e, self._umid[0] * ue[0] + self._umid[1] * ue[1])
+        self._q0 = self._s * math.atan2(cross_e, self._umid[0] * ue[0] + self._umid[1] * ue[1])
         # Crank angle at joint mid travel, q(phi_c) = 0.
-        self._phi_c = brentq(self._q_of_phi_float, self._phi_start,
-                             self._phi_end, xtol=1e-15, rtol=1e-15)
+        self._phi_c = brentq(
+            self._q_of_phi_float, self._phi_start, self._phi_end, xtol=1e-15, rtol=1e-15
+        )
         self._gamma_min = self._gc + self._N * (self._phi_start - self._phi_c)
         self._gamma_max = self._gc + self._N * (self._phi_end - self._phi_c)
         self._fit_cache = {}
         self._core = self._constants()
 
     def _constants(self) -> SmartConstants:
-        return SmartConstants(self._a, self._b, self._c, self._d, self._N, self._gc, self._sig,
-                              self._phi_c, self._s, self._umid[0], self._umid[1])
+        return SmartConstants(
+            self._a,
+            self._b,
+            self._c,
+            self._d,
+            self._N,
+            self._gc,
+            self._sig,
+            self._phi_c,
+            self._s,
+            self._umid[0],
+            self._umid[1],
+        )
 
     @property
     def core(self) -> SmartConstants:
@@ -361,8 +389,12 @@ class SmartLinkage:
         g = gamma.value() if hasattr(gamma, "value") else gamma
         g = float(g)
         if not (self._gamma_min < g < self._gamma_max):
-            fail("gamma", f"the open interval ({self._gamma_min:.6f}, {self._gamma_max:.6f}) "
-                 "motor rad of the SMART travel, between the toggles", g)
+            fail(
+                "gamma",
+                f"the open interval ({self._gamma_min:.6f}, {self._gamma_max:.6f}) "
+                "motor rad of the SMART travel, between the toggles",
+                g,
+            )
 
     def motor_angle(self, q: float) -> float:
         """Invert ``q(gamma)`` inside the travel (float only).
@@ -379,28 +411,39 @@ class SmartLinkage:
             return self._gamma_max
         if q == -self._q0:
             return self._gamma_min
-        return brentq(lambda g: self.joint_angle(g) - q, self._gamma_min,
-                      self._gamma_max, xtol=1e-12, rtol=4 * np.finfo(float).eps)
+        return brentq(
+            lambda g: self.joint_angle(g) - q,
+            self._gamma_min,
+            self._gamma_max,
+            xtol=1e-12,
+            rtol=4 * np.finfo(float).eps,
+        )
 
     # ---------------------------------------------------------- approximations
-    def fit_eq1(self, fit_fraction: float = 0.95, n_xi: int = 3,
-                n_zeta: int = 4, regularization: float = 1e-5,
-                n_samples: int = 801) -> Eq1Fit:
+    def fit_eq1(
+        self,
+        fit_fraction: float = 0.95,
+        n_xi: int = 3,
+        n_zeta: int = 4,
+        regularization: float = 1e-5,
+        n_samples: int = 801,
+    ) -> Eq1Fit:
         """:func:`biped_zmp.model.smart_eq1.fit_eq1` of this linkage, cached per argument
         set."""
         key = (fit_fraction, n_xi, n_zeta, regularization, n_samples)
         if key not in self._fit_cache:
-            self._fit_cache[key] = smart_eq1.fit_eq1(self, fit_fraction, n_xi, n_zeta,
-                                                     regularization, n_samples)
+            self._fit_cache[key] = smart_eq1.fit_eq1(
+                self, fit_fraction, n_xi, n_zeta, regularization, n_samples
+            )
         return self._fit_cache[key]
 
     def eq1_transmission_ratio(self, q, fit: Eq1Fit | None = None):
         """Eq. 1 at joint angle ``q`` with ``fit`` (default :meth:`fit_eq1`)."""
-        return eq1_transmission_ratio(q, fit if fit is not None
-                                      else self.fit_eq1())
+        return eq1_transmission_ratio(q, fit if fit is not None else self.fit_eq1())
 
-    def sin_approximation_error(self, amplitude_rad: float | None = None,
-                                n_samples: int = 4001) -> SinApproximationError:
+    def sin_approximation_error(
+        self, amplitude_rad: float | None = None, n_samples: int = 4001
+    ) -> SinApproximationError:
         """:func:`biped_zmp.model.smart_eq1.sin_approximation_error` of this linkage
         (``amplitude_rad`` default: the half travel ``q0``)."""
         return smart_eq1.sin_approximation_error(self, amplitude_rad, n_samples)
@@ -411,16 +454,19 @@ def _centre_crank_velocity_ratio(q0, rho, d=1.0, **kw):
     c = d / math.sqrt(rho * rho + math.cos(q0) ** 2)
     params = SmartLinkageParams(c * math.sin(q0), rho * c, c, d, **kw)
     lk = SmartLinkage(params)
-    return (lk.velocity_ratio(lk.params.motor_angle_centre_rad)
-            * lk.params.gear_ratio)
+    return lk.velocity_ratio(lk.params.motor_angle_centre_rad) * lk.params.gear_ratio
 
 
 @functools.cache
 def design_time_ratio_one_params(
-        half_swing_rad: float, centre_crank_velocity_ratio: float,
-        ground_length_m: float, gear_ratio: float = PAPER_GEAR_RATIO,
-        motor_angle_centre_rad: float = 0.0, assembly_branch: int = 1,
-        crank_half: int = 1) -> SmartLinkageParams:
+    half_swing_rad: float,
+    centre_crank_velocity_ratio: float,
+    ground_length_m: float,
+    gear_ratio: float = PAPER_GEAR_RATIO,
+    motor_angle_centre_rad: float = 0.0,
+    assembly_branch: int = 1,
+    crank_half: int = 1,
+) -> SmartLinkageParams:
     """Crank-rocker with given half swing, time ratio 1 and centre ``dq/dphi``.
 
     A crank travel of exactly pi between the toggles (time ratio 1) requires
@@ -440,8 +486,7 @@ def design_time_ratio_one_params(
     ValueError
         If no ``rho`` in [0.4, 50] reaches the requested centre ratio.
     """
-    kw = dict(gear_ratio=gear_ratio, assembly_branch=assembly_branch,
-              crank_half=crank_half)
+    kw = dict(gear_ratio=gear_ratio, assembly_branch=assembly_branch, crank_half=crank_half)
     target = float(centre_crank_velocity_ratio)
     q0 = float(half_swing_rad)
 
@@ -458,22 +503,28 @@ def design_time_ratio_one_params(
     vals = np.array(vals)
     bracket = None
     for i in range(len(grid) - 1):
-        if np.isfinite(vals[i]) and np.isfinite(vals[i + 1]) \
-                and vals[i] * vals[i + 1] <= 0:
+        if np.isfinite(vals[i]) and np.isfinite(vals[i + 1]) and vals[i] * vals[i + 1] <= 0:
             bracket = (grid[i], grid[i + 1])
             break
     if bracket is None:
         rng = (np.nanmin(vals) + target, np.nanmax(vals) + target)
-        fail("centre_crank_velocity_ratio",
-             f"about ({rng[0]:.6f}, {rng[1]:.6f}), reachable with half_swing_rad = {q0!r} and "
-             "time ratio 1", target)
+        fail(
+            "centre_crank_velocity_ratio",
+            f"about ({rng[0]:.6f}, {rng[1]:.6f}), reachable with half_swing_rad = {q0!r} and "
+            "time ratio 1",
+            target,
+        )
     rho = brentq(resid, *bracket, xtol=1e-15, rtol=1e-15)
     d = float(ground_length_m)
     c = d / math.sqrt(rho * rho + math.cos(q0) ** 2)
     return SmartLinkageParams(
-        crank_length_m=c * math.sin(q0), coupler_length_m=rho * c,
-        rocker_length_m=c, ground_length_m=d,
-        motor_angle_centre_rad=float(motor_angle_centre_rad), **kw)
+        crank_length_m=c * math.sin(q0),
+        coupler_length_m=rho * c,
+        rocker_length_m=c,
+        ground_length_m=d,
+        motor_angle_centre_rad=float(motor_angle_centre_rad),
+        **kw,
+    )
 
 
 def ankle_smart_params() -> SmartLinkageParams:
@@ -491,8 +542,8 @@ def ankle_smart_params() -> SmartLinkageParams:
     ====================  ===========
     """
     return design_time_ratio_one_params(
-        ANKLE_SIN_AMPLITUDE, ANKLE_SIN_AMPLITUDE, 0.12, PAPER_GEAR_RATIO,
-        ANKLE_MOTOR_ANGLE_CENTRE)
+        ANKLE_SIN_AMPLITUDE, ANKLE_SIN_AMPLITUDE, 0.12, PAPER_GEAR_RATIO, ANKLE_MOTOR_ANGLE_CENTRE
+    )
 
 
 def trunk_smart_params() -> SmartLinkageParams:
@@ -510,8 +561,8 @@ def trunk_smart_params() -> SmartLinkageParams:
     ====================  ===========
     """
     return design_time_ratio_one_params(
-        TRUNK_SIN_AMPLITUDE, TRUNK_SIN_AMPLITUDE, 0.10, PAPER_GEAR_RATIO,
-        TRUNK_MOTOR_ANGLE_CENTRE)
+        TRUNK_SIN_AMPLITUDE, TRUNK_SIN_AMPLITUDE, 0.10, PAPER_GEAR_RATIO, TRUNK_MOTOR_ANGLE_CENTRE
+    )
 
 
 # ------------------------------------------------------------------- system
@@ -546,8 +597,7 @@ def SmartLinkageSystem_(T):
             Linkage parameters (default :func:`trunk_smart_params`).
         """
 
-        def _construct(self, params: SmartLinkageParams | None = None,
-                       converter=None):
+        def _construct(self, params: SmartLinkageParams | None = None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             if params is None:
                 params = trunk_smart_params()
@@ -555,9 +605,11 @@ def SmartLinkageSystem_(T):
             self.linkage = SmartLinkage(params)
             self._in = self.DeclareVectorInputPort("motor_state", 2)
             self._out = self.DeclareVectorOutputPort(
-                "joint_state", 2, self._calc_joint_state,
-                prerequisites_of_calc={
-                    self.input_port_ticket(self._in.get_index())})
+                "joint_state",
+                2,
+                self._calc_joint_state,
+                prerequisites_of_calc={self.input_port_ticket(self._in.get_index())},
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, params=other.params, converter=converter)

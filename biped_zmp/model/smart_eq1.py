@@ -22,8 +22,13 @@ from scipy.optimize import least_squares
 
 from biped_zmp.util.validation import check_number
 
-__all__ = ["Eq1Fit", "SinApproximationError", "eq1_transmission_ratio", "fit_eq1",
-           "sin_approximation_error"]
+__all__ = [
+    "Eq1Fit",
+    "SinApproximationError",
+    "eq1_transmission_ratio",
+    "fit_eq1",
+    "sin_approximation_error",
+]
 
 
 @dataclass(frozen=True)
@@ -148,8 +153,14 @@ def _travel_grid(linkage, n: int) -> np.ndarray:
     return np.linspace(gamma_min, gamma_max, n)
 
 
-def fit_eq1(linkage, fit_fraction: float = 0.95, n_xi: int = 3, n_zeta: int = 4,
-            regularization: float = 1e-5, n_samples: int = 801) -> Eq1Fit:
+def fit_eq1(
+    linkage,
+    fit_fraction: float = 0.95,
+    n_xi: int = 3,
+    n_zeta: int = 4,
+    regularization: float = 1e-5,
+    n_samples: int = 801,
+) -> Eq1Fit:
     """Least-squares fit of eq. 1 to the exact ``tr(q)`` of ``linkage`` (a SmartLinkage).
 
     ``q0`` is the exact half travel (the ends of eq. 1's domain); ``k``, the ``n_xi``
@@ -166,45 +177,45 @@ def fit_eq1(linkage, fit_fraction: float = 0.95, n_xi: int = 3, n_zeta: int = 4,
     gs = np.interp(qs, qq, gg)
     for _ in range(4):
         res = [linkage.joint_angle_derivatives(float(g)) for g in gs]
-        gs = gs - (np.array([r[0] for r in res]) - qs) / \
-            np.array([r[1] for r in res])
-    tr_exact = np.array([1.0 / linkage.velocity_ratio(float(g))
-                         for g in gs])
+        gs = gs - (np.array([r[0] for r in res]) - qs) / np.array([r[1] for r in res])
+    tr_exact = np.array([1.0 / linkage.velocity_ratio(float(g)) for g in gs])
     u = qs / q0
     sqrt_n = math.sqrt(n_samples)
     sqrt_lam = math.sqrt(regularization)
 
     def model(x):
-        f = 1.0 + _xi_poly(u, x[1:1 + n_xi])
-        g = x[0] * (1.0 + _zeta_poly(u, x[1 + n_xi:]))
+        f = 1.0 + _xi_poly(u, x[1 : 1 + n_xi])
+        g = x[0] * (1.0 + _zeta_poly(u, x[1 + n_xi :]))
         return g / (q0 * np.sqrt(1.0 - (u * f) ** 2))
 
     def residual(x):
-        return np.r_[np.log(model(x) / tr_exact) / sqrt_n,
-                     sqrt_lam * x[1:]]
+        return np.r_[np.log(model(x) / tr_exact) / sqrt_n, sqrt_lam * x[1:]]
 
     centre = float(linkage.params.motor_angle_centre_rad)
     k0 = q0 * float(linkage.transmission_ratio(centre))
     x0 = np.r_[k0, np.zeros(n_xi + n_zeta)]
-    x = least_squares(residual, x0, method="lm", xtol=1e-15,
-                      ftol=1e-15).x
+    x = least_squares(residual, x0, method="lm", xtol=1e-15, ftol=1e-15).x
     rel = model(x) / tr_exact - 1.0
     uu = np.linspace(-fit_fraction, fit_fraction, 2001)
-    xi = tuple(float(v) for v in x[1:1 + n_xi])
-    zeta = tuple(float(v) for v in x[1 + n_xi:])
+    xi = tuple(float(v) for v in x[1 : 1 + n_xi])
+    zeta = tuple(float(v) for v in x[1 + n_xi :])
     return Eq1Fit(
-        q0_rad=q0, k=float(x[0]), xi_coefficients=xi,
+        q0_rad=q0,
+        k=float(x[0]),
+        xi_coefficients=xi,
         zeta_coefficients=zeta,
         max_abs_xi=float(np.max(np.abs(_xi_poly(uu, xi)))),
         max_abs_zeta=float(np.max(np.abs(_zeta_poly(uu, zeta)))),
         max_relative_error=float(np.max(np.abs(rel))),
-        rms_relative_error=float(np.sqrt(np.mean(rel ** 2))),
+        rms_relative_error=float(np.sqrt(np.mean(rel**2))),
         fit_fraction=float(fit_fraction),
-        regularization=float(regularization))
+        regularization=float(regularization),
+    )
 
 
-def sin_approximation_error(linkage, amplitude_rad: float | None = None,
-                            n_samples: int = 4001) -> SinApproximationError:
+def sin_approximation_error(
+    linkage, amplitude_rad: float | None = None, n_samples: int = 4001
+) -> SinApproximationError:
     """Error of ``q ~ a sin((gamma - gamma_c)/N)`` over the travel of ``linkage``.
 
     Parameters
@@ -225,8 +236,10 @@ def sin_approximation_error(linkage, amplitude_rad: float | None = None,
     i = int(np.argmax(err))
     verr = np.abs(dq - a / gear_ratio * np.cos(x))
     return SinApproximationError(
-        amplitude_rad=a, max_abs_error_rad=float(err[i]),
+        amplitude_rad=a,
+        max_abs_error_rad=float(err[i]),
         max_relative_error=float(err[i] / q0),
         gamma_at_max_rad=float(gg[i]),
         max_abs_velocity_ratio_error=float(np.max(verr)),
-        max_relative_velocity_ratio_error=float(np.max(verr) * gear_ratio / a))
+        max_relative_velocity_ratio_error=float(np.max(verr) * gear_ratio / a),
+    )

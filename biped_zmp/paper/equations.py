@@ -29,13 +29,39 @@ import control as ct
 import numpy as np
 
 __all__ = [
-    "G_P_NUM", "G_P_DEN", "W_G_NUM", "W_G_DEN", "DU_MOTOR", "DE_ZMP", "G_PE_PRINTED_GAIN", "DU_OVER_DE",
-    "ERROR_SIGN", "SAMPLE_PERIOD_S", "GEAR_RATIO", "MOTOR_CENTRE_RAD", "JOINT_AMPLITUDE_RAD",
+    "G_P_NUM",
+    "G_P_DEN",
+    "W_G_NUM",
+    "W_G_DEN",
+    "DU_MOTOR",
+    "DE_ZMP",
+    "G_PE_PRINTED_GAIN",
+    "DU_OVER_DE",
+    "ERROR_SIGN",
+    "SAMPLE_PERIOD_S",
+    "GEAR_RATIO",
+    "MOTOR_CENTRE_RAD",
+    "JOINT_AMPLITUDE_RAD",
     "K_FF",
-    "W_U", "M_T", "A_T", "W_B_RAD_S", "W_P_NUM", "W_P_DEN",
-    "EQ15_GAIN", "EQ15_ZEROS", "EQ15_POLES", "EQ16_GAIN", "EQ16_ZEROS", "EQ16_POLES",
-    "plant_gp", "plant_gpe", "plant_gpe_printed", "uncertainty_weight_wg",
-    "performance_weight_wp_printed", "controller_eq15", "controller_eq16",
+    "W_U",
+    "M_T",
+    "A_T",
+    "W_B_RAD_S",
+    "W_P_NUM",
+    "W_P_DEN",
+    "EQ15_GAIN",
+    "EQ15_ZEROS",
+    "EQ15_POLES",
+    "EQ16_GAIN",
+    "EQ16_ZEROS",
+    "EQ16_POLES",
+    "plant_gp",
+    "plant_gpe",
+    "plant_gpe_printed",
+    "uncertainty_weight_wg",
+    "performance_weight_wp_printed",
+    "controller_eq15",
+    "controller_eq16",
     "controller_eq16_speed",
 ]
 
@@ -82,16 +108,23 @@ W_P_DEN = (1.0, 0.02)
 
 # --- eq. 15: ninth-order controller C = K_c N(s)/D(s), monic factors (s - z) ---------------
 EQ15_GAIN = -4.015
-EQ15_ZEROS = (-8.35, -6.47 + 2.68j, -6.47 - 2.68j, -2.68 + 6.47j, -2.68 - 6.47j,
-              -23.2, 13.0, -47.9)
-EQ15_POLES = (-0.02, -3.8 + 1.1j, -3.8 - 1.1j, -1.6 + 4.0j, -1.6 - 4.0j,
-              -6.6 + 4.6j, -6.6 - 4.6j, -101.0 + 101.0j, -101.0 - 101.0j)
+EQ15_ZEROS = (-8.35, -6.47 + 2.68j, -6.47 - 2.68j, -2.68 + 6.47j, -2.68 - 6.47j, -23.2, 13.0, -47.9)
+EQ15_POLES = (
+    -0.02,
+    -3.8 + 1.1j,
+    -3.8 - 1.1j,
+    -1.6 + 4.0j,
+    -1.6 - 4.0j,
+    -6.6 + 4.6j,
+    -6.6 - 4.6j,
+    -101.0 + 101.0j,
+    -101.0 - 101.0j,
+)
 
 # --- eq. 16: sixth-order controller C_red = K_red N_red/(s D_red) --------------------------
 EQ16_GAIN = -4.015
 EQ16_ZEROS = (-2.98 + 6.24j, -2.98 - 6.24j, -30.0, 13.0, -42.4)
-EQ16_POLES = (0.0, -2.94, -1.47 + 3.96j, -1.47 - 3.96j,
-              -100.3 + 100.3j, -100.3 - 100.3j)
+EQ16_POLES = (0.0, -2.94, -1.47 + 3.96j, -1.47 - 3.96j, -100.3 + 100.3j, -100.3 - 100.3j)
 
 
 def _poly(roots) -> np.ndarray:
@@ -112,14 +145,24 @@ def plant_gpe(du_motor: float = DU_MOTOR, de_zmp: float = DE_ZMP) -> ct.Transfer
     Uses Du/De = 740/0.27 = 2740.74, not the printed 2.75e3 (see :data:`G_PE_PRINTED_GAIN`).
     """
     k = du_motor / de_zmp
-    return ct.tf(np.multiply(k, G_P_NUM), G_P_DEN, inputs="trunk_motor_angle_scaled",
-                 outputs="zmp_scaled", name="G_Pe")
+    return ct.tf(
+        np.multiply(k, G_P_NUM),
+        G_P_DEN,
+        inputs="trunk_motor_angle_scaled",
+        outputs="zmp_scaled",
+        name="G_Pe",
+    )
 
 
 def plant_gpe_printed() -> ct.TransferFunction:
     """Eq. 11 exactly as printed, with the rounded factor 2.75e3."""
-    return ct.tf(np.multiply(G_PE_PRINTED_GAIN, G_P_NUM), G_P_DEN,
-                 inputs="trunk_motor_angle_scaled", outputs="zmp_scaled", name="G_Pe_printed")
+    return ct.tf(
+        np.multiply(G_PE_PRINTED_GAIN, G_P_NUM),
+        G_P_DEN,
+        inputs="trunk_motor_angle_scaled",
+        outputs="zmp_scaled",
+        name="G_Pe_printed",
+    )
 
 
 def uncertainty_weight_wg() -> ct.TransferFunction:
@@ -136,8 +179,9 @@ def performance_weight_wp_printed() -> ct.TransferFunction:
 
 
 def _controller(zeros, poles, gain, output, name) -> ct.TransferFunction:
-    return ct.tf(gain * _poly(zeros), _poly(poles), inputs="zmp_error_scaled",
-                 outputs=output, name=name)
+    return ct.tf(
+        gain * _poly(zeros), _poly(poles), inputs="zmp_error_scaled", outputs=output, name=name
+    )
 
 
 def controller_eq15() -> ct.TransferFunction:
@@ -166,5 +210,4 @@ def controller_eq16_speed() -> ct.TransferFunction:
     ``zmp_error_scaled`` -> ``trunk_motor_speed_scaled`` [(motor units/s)/Du].
     """
     poles = [p for p in EQ16_POLES if p != 0.0]
-    return _controller(EQ16_ZEROS, poles, EQ16_GAIN, "trunk_motor_speed_scaled",
-                       "C_eq16_speed")
+    return _controller(EQ16_ZEROS, poles, EQ16_GAIN, "trunk_motor_speed_scaled", "C_eq16_speed")

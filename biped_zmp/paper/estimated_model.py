@@ -31,8 +31,7 @@ def _finite(x) -> bool:
 
 def _pair(obj, name: str, *, positive: bool = False, nonneg: bool = False):
     value = getattr(obj, name)
-    ok = (isinstance(value, (tuple, list)) and len(value) == 2
-          and all(_finite(v) for v in value))
+    ok = isinstance(value, (tuple, list)) and len(value) == 2 and all(_finite(v) for v in value)
     if ok and positive:
         ok = all(v > 0 for v in value)
     if ok and nonneg:
@@ -43,9 +42,14 @@ def _pair(obj, name: str, *, positive: bool = False, nonneg: bool = False):
 
 def _matrix22(obj, name: str):
     value = getattr(obj, name)
-    ok = (isinstance(value, (tuple, list)) and len(value) == 2
-          and all(isinstance(r, (tuple, list)) and len(r) == 2
-                  and all(_finite(v) for v in r) for r in value))
+    ok = (
+        isinstance(value, (tuple, list))
+        and len(value) == 2
+        and all(
+            isinstance(r, (tuple, list)) and len(r) == 2 and all(_finite(v) for v in r)
+            for r in value
+        )
+    )
     require(ok, f"{type(obj).__name__}.{name}", "a 2x2 nested tuple of finite numbers", value)
 
 
@@ -115,13 +119,16 @@ class EstimatedMotorModel:
     motor_centre_rad: tuple[float, float] = MOTOR_CENTRE_RAD
     joint_amplitude_rad: tuple[float, float] = JOINT_AMPLITUDE_RAD
     reflected_link_inertia_kg_m2: tuple[tuple[float, float], tuple[float, float]] = (
-        (1.0e-6, 1.7e-6), (1.7e-6, 3.0e-6))
+        (1.0e-6, 1.7e-6),
+        (1.7e-6, 3.0e-6),
+    )
     rotor_inertia_kg_m2: float = 2.6e-6
     damping_V_s_per_rad: float = 3.9e-2
     quadratic_mass_matrix_kg_m2: tuple[tuple[float, float], tuple[float, float]] = (
-        (2.9375, 1.2812), (1.2812, 0.5938))
-    gravity_jacobian: tuple[tuple[float, float], tuple[float, float]] = (
-        (0.167, 0.167), (0.0, 0.5))
+        (2.9375, 1.2812),
+        (1.2812, 0.5938),
+    )
+    gravity_jacobian: tuple[tuple[float, float], tuple[float, float]] = ((0.167, 0.167), (0.0, 0.5))
     gravity_torque_N_m: tuple[float, float] = (20.84, 13.49)
 
     def __post_init__(self):
@@ -133,15 +140,21 @@ class EstimatedMotorModel:
         _pair(self, "motor_centre_rad")
         _pair(self, "joint_amplitude_rad", positive=True)
         _pair(self, "gravity_torque_N_m")
-        for name in ("reflected_link_inertia_kg_m2", "quadratic_mass_matrix_kg_m2",
-                     "gravity_jacobian"):
+        for name in (
+            "reflected_link_inertia_kg_m2",
+            "quadratic_mass_matrix_kg_m2",
+            "gravity_jacobian",
+        ):
             _matrix22(self, name)
         # Psi_hat must stay positive definite for every gamma: the rotor term must be > 0
         # or the link block positive definite.  Checking the rotor term is enough for the
         # printed numbers and simple to state.
-        require(self.rotor_inertia_kg_m2 > 0, f"{cls}.rotor_inertia_kg_m2",
-                "> 0 (keeps Psi_hat positive definite at the toggle points)",
-                self.rotor_inertia_kg_m2)
+        require(
+            self.rotor_inertia_kg_m2 > 0,
+            f"{cls}.rotor_inertia_kg_m2",
+            "> 0 (keeps Psi_hat positive definite at the toggle points)",
+            self.rotor_inertia_kg_m2,
+        )
 
     # ------------------------------------------------------------------ helpers
     def scaled_inertia(self, factor: float) -> EstimatedMotorModel:
@@ -155,7 +168,8 @@ class EstimatedMotorModel:
         return dataclasses.replace(
             self,
             rotor_inertia_kg_m2=self.rotor_inertia_kg_m2 * factor,
-            reflected_link_inertia_kg_m2=tuple(tuple(v * factor for v in row) for row in m))
+            reflected_link_inertia_kg_m2=tuple(tuple(v * factor for v in row) for row in m),
+        )
 
     def _crank(self, gamma1, gamma2, sin, cos):
         n = self.gear_ratio
@@ -202,8 +216,9 @@ class EstimatedMotorModel:
         (j11, j12), (j21, j22) = self.gravity_jacobian
         delta1 = -k * c1 * (j11 * g1 + j12 * g2)
         delta2 = -k * c2 * (j21 * g1 + j22 * g2)
-        return MotorTerms(psi11, psi12, psi21, psi22, d, 0.0, 0.0, d,
-                          ups11, ups12, ups21, ups22, delta1, delta2)
+        return MotorTerms(
+            psi11, psi12, psi21, psi22, d, 0.0, 0.0, d, ups11, ups12, ups21, ups22, delta1, delta2
+        )
 
     # ------------------------------------------------------------ matrix forms
     @staticmethod

@@ -19,9 +19,18 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["INSTALL_COMMAND", "GraphvizNotFound", "find_dot", "ensure_graphviz",
-           "graphviz_to_svg", "hide_systems", "diagram_svg", "inline_svg", "describe_systems",
-           "write_graphviz"]
+__all__ = [
+    "INSTALL_COMMAND",
+    "GraphvizNotFound",
+    "find_dot",
+    "ensure_graphviz",
+    "graphviz_to_svg",
+    "hide_systems",
+    "diagram_svg",
+    "inline_svg",
+    "describe_systems",
+    "write_graphviz",
+]
 
 #: How to install Graphviz on Debian (what :func:`ensure_graphviz` runs as root).
 INSTALL_COMMAND = "apt-get update && apt-get install -y graphviz"
@@ -59,10 +68,10 @@ def ensure_graphviz(*, install: bool = True, verbose: bool = True) -> str:
         env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
         for cmd in (["apt-get", "update", "-q"], ["apt-get", "install", "-y", "-q", "graphviz"]):
             if verbose:
-                print("biped-zmp: installing Graphviz:", " ".join(cmd), file=sys.stderr,
-                      flush=True)
-            result = subprocess.run(cmd, env=env, stdout=subprocess.PIPE,
-                                    stderr=subprocess.STDOUT, text=True)
+                print("biped-zmp: installing Graphviz:", " ".join(cmd), file=sys.stderr, flush=True)
+            result = subprocess.run(
+                cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+            )
             if result.returncode != 0:
                 tail = "\n".join(result.stdout.splitlines()[-5:])
                 why = f"`{' '.join(cmd)}` failed (exit {result.returncode}):\n{tail}"
@@ -71,15 +80,18 @@ def ensure_graphviz(*, install: bool = True, verbose: bool = True) -> str:
         if dot:
             return dot
         why = why or "apt-get finished but `dot` is still not on PATH"
-    raise GraphvizNotFound(f"Graphviz's `dot` is not installed ({why}); install it with: "
-                           f"{'sudo ' if os.geteuid() != 0 else ''}{INSTALL_COMMAND}")
+    raise GraphvizNotFound(
+        f"Graphviz's `dot` is not installed ({why}); install it with: "
+        f"{'sudo ' if os.geteuid() != 0 else ''}{INSTALL_COMMAND}"
+    )
 
 
 def graphviz_to_svg(dot_source: str, *, dot: str | None = None, timeout_s: float = 60.0) -> str:
     """Lay out Graphviz source with ``dot -Tsvg``; return the SVG text."""
     dot = dot or ensure_graphviz()
-    result = subprocess.run([dot, "-Tsvg"], input=dot_source, capture_output=True, text=True,
-                            timeout=timeout_s)
+    result = subprocess.run(
+        [dot, "-Tsvg"], input=dot_source, capture_output=True, text=True, timeout=timeout_s
+    )
     if result.returncode != 0:
         raise RuntimeError(f"dot -Tsvg failed (exit {result.returncode}): {result.stderr.strip()}")
     return result.stdout
@@ -105,13 +117,15 @@ def hide_systems(dot_source: str, pattern: str) -> str:
     text = _NODE.sub(drop, dot_source)
     if hidden:
         ids = "|".join(hidden)
-        text = re.sub(rf"^.*\b({ids}):[uy]\d+.*->.*\n|^.*->\s*({ids}):[uy]\d+.*\n", "", text,
-                      flags=re.M)
+        text = re.sub(
+            rf"^.*\b({ids}):[uy]\d+.*->.*\n|^.*->\s*({ids}):[uy]\d+.*\n", "", text, flags=re.M
+        )
     return text
 
 
-def diagram_svg(diagram, path, max_depth: int = 1, *, title: str | None = None,
-                hide: str | None = None) -> Path:
+def diagram_svg(
+    diagram, path, max_depth: int = 1, *, title: str | None = None, hide: str | None = None
+) -> Path:
     """Write ``diagram``'s block diagram (``GetGraphvizString(max_depth)``) as SVG to ``path``.
 
     Parameters
@@ -137,8 +151,9 @@ def diagram_svg(diagram, path, max_depth: int = 1, *, title: str | None = None,
         source = hide_systems(source, hide)
     if title:
         label = title.replace("\\", "\\\\").replace('"', '\\"')
-        source = re.sub(r"\{", f'{{\nlabel="{label}";\nlabelloc=t;\nfontsize=20;\n', source,
-                        count=1)
+        source = re.sub(
+            r"\{", f'{{\nlabel="{label}";\nlabelloc=t;\nfontsize=20;\n', source, count=1
+        )
     svg = graphviz_to_svg(source)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -157,6 +172,7 @@ def inline_svg(svg_text: str) -> str:
 def describe_systems(diagram) -> list[str]:
     """One line per system of ``diagram``: its name, input ports and output ports (with
     sizes), e.g. ``biped_plant  in: motor_voltage_V[2], ...  out: motor_state[4], ...``."""
+
     def ports(system, kind):
         n = system.num_input_ports() if kind == "in" else system.num_output_ports()
         get = system.get_input_port if kind == "in" else system.get_output_port
@@ -164,12 +180,14 @@ def describe_systems(diagram) -> list[str]:
 
     systems = diagram.GetSystems()
     width = min(28, max((len(s.get_name()) for s in systems), default=0))
-    return [f"{s.get_name():{width}s}  in: {ports(s, 'in')}  out: {ports(s, 'out')}"
-            for s in systems]
+    return [
+        f"{s.get_name():{width}s}  in: {ports(s, 'in')}  out: {ports(s, 'out')}" for s in systems
+    ]
 
 
-def write_graphviz(diagram, out_dir, stem: str, max_depth: int = 1, *,
-                   hide: str | None = None) -> list[Path]:
+def write_graphviz(
+    diagram, out_dir, stem: str, max_depth: int = 1, *, hide: str | None = None
+) -> list[Path]:
     """Write ``diagram.GetGraphvizString(max_depth)`` to ``out_dir/stem.dot`` and, when
     Graphviz's ``dot`` is installed (never installed here), its layout to ``stem.svg``.
     ``hide`` drops systems by name (:func:`hide_systems`).  Returns the paths written."""

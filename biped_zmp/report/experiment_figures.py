@@ -16,9 +16,17 @@ from biped_zmp.control.zmp_controller import ZmpControllerParams
 from biped_zmp.experiments import metrics as M
 from biped_zmp.report.figures import save_figure
 
-__all__ = ["plot_experiment", "fig21_load_steps", "fig22_phase_portraits",
-           "fig23_platform_step", "fig24_platform_sinusoid", "fig25_combined",
-           "fig26_ankle_feedforward", "fig27_switching", "plot_generic"]
+__all__ = [
+    "plot_experiment",
+    "fig21_load_steps",
+    "fig22_phase_portraits",
+    "fig23_platform_step",
+    "fig24_platform_sinusoid",
+    "fig25_combined",
+    "fig26_ankle_feedforward",
+    "fig27_switching",
+    "plot_generic",
+]
 
 ZMP_LABEL = "ZMP [norm., +-1 = foot edge]"
 _LOOP_STYLE = {"closed": dict(lw=1.2), "open": dict(lw=1.0, ls="--")}
@@ -83,17 +91,22 @@ def fig21_load_steps(result, out_dir):
             for ev in closed["events"]:
                 ax.axvline(ev["time_s"], color="0.5", lw=0.6, ls=":")
                 a, b = ev["window_s"]
-                ax.fill_between([a, b], zref - ev["band"], zref + ev["band"], color="g",
-                                alpha=0.12, lw=0)
+                ax.fill_between(
+                    [a, b], zref - ev["band"], zref + ev["band"], color="g", alpha=0.12, lw=0
+                )
             ld = case.disturbances.foot_loads[0]
-            ts = ", ".join(f"{e['settling_time_s']:.2f} s" if e["settling_time_s"] is not None
-                           else "never" for e in closed["events"])
-            ax.set_title(f"{ld.mass_kg:g} kg at {ld.position_m:+.2f} m (settling {ts})",
-                         fontsize=9)
+            ts = ", ".join(
+                f"{e['settling_time_s']:.2f} s" if e["settling_time_s"] is not None else "never"
+                for e in closed["events"]
+            )
+            ax.set_title(f"{ld.mass_kg:g} kg at {ld.position_m:+.2f} m (settling {ts})", fontsize=9)
             _finish(ax, ZMP_LABEL)
             ax.legend(fontsize=7, loc="best")
-    fig.suptitle("E1: measured ZMP after placing (1 s) and removing (5 s) a mass on the foot, "
-                 "open vs closed loop; green: settling band (cf. paper Fig. 21)", fontsize=10)
+    fig.suptitle(
+        "E1: measured ZMP after placing (1 s) and removing (5 s) a mass on the foot, "
+        "open vs closed loop; green: settling band (cf. paper Fig. 21)",
+        fontsize=10,
+    )
     return save_figure(fig, out_dir, "fig21_load_steps")
 
 
@@ -131,8 +144,11 @@ def fig22_phase_portraits(result, out_dir):
         ax.plot(ee, -lam * ee, "k", lw=1.2, label=f"phi = {lam:g} e + e_dot = 0")
         ax.plot(ee, -lam * ee + s_a, "k--", lw=0.8, label=f"|phi| = s_a = {s_a:g}")
         ax.plot(ee, -lam * ee - s_a, "k--", lw=0.8)
-        ax.set_title(f"{joint}: tracking error phase portrait (closed loop, t >= "
-                     f"{cases[0].metrics.sliding_start_s:g} s)", fontsize=9)
+        ax.set_title(
+            f"{joint}: tracking error phase portrait (closed loop, t >= "
+            f"{cases[0].metrics.sliding_start_s:g} s)",
+            fontsize=9,
+        )
         _finish(ax, "e_dot [motor rad/s]", "e = gamma - gamma_r [motor rad]")
         ax.legend(fontsize=6, loc="upper right")
     log = result.log(big.name, "closed")
@@ -148,8 +164,11 @@ def fig22_phase_portraits(result, out_dir):
         ax.set_title(f"{joint}: sliding variable, case {big.name}", fontsize=9)
         _finish(ax, f"phi_{j + 1} [motor rad/s]")
         ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle("E1: sliding-mode inner loop, joint errors against the sliding lines "
-                 "phi_i = 0 and the quasi-sliding band (cf. paper Fig. 22)", fontsize=10)
+    fig.suptitle(
+        "E1: sliding-mode inner loop, joint errors against the sliding lines "
+        "phi_i = 0 and the quasi-sliding band (cf. paper Fig. 22)",
+        fontsize=10,
+    )
     return save_figure(fig, out_dir, "fig22_phase_portraits")
 
 
@@ -180,16 +199,25 @@ def fig23_platform_step(result, out_dir):
     fig, axes = _figure(3, 1, (8.0, 8.5), sharex=True)
     zref = _zmp_panel(axes[0][0], result, case)
     ev = result.metrics[case.name]["loops"]["closed"]["events"][0]
-    axes[0][0].fill_between(ev["window_s"], zref - ev["band"], zref + ev["band"], color="g",
-                            alpha=0.15, lw=0, label="settling band")
+    axes[0][0].fill_between(
+        ev["window_s"],
+        zref - ev["band"],
+        zref + ev["band"],
+        color="g",
+        alpha=0.15,
+        lw=0,
+        label="settling band",
+    )
     axes[0][0].set_title(f"settling (closed loop): {ev['settling_time_s']} s", fontsize=9)
     _finish(axes[0][0], ZMP_LABEL)
     axes[0][0].legend(fontsize=7)
     _tilt_panel(axes[1][0], result, case)
     _trunk_panel(axes[2][0], result, case, ("closed", "open"))
     axes[2][0].legend(fontsize=7)
-    fig.suptitle("E2: ZMP after a 0.02 rad platform tilt step, open vs closed loop "
-                 "(cf. paper Fig. 23)", fontsize=10)
+    fig.suptitle(
+        "E2: ZMP after a 0.02 rad platform tilt step, open vs closed loop (cf. paper Fig. 23)",
+        fontsize=10,
+    )
     return save_figure(fig, out_dir, "fig23_platform_step")
 
 
@@ -204,14 +232,18 @@ def fig24_platform_sinusoid(result, out_dir):
         cm = result.metrics[case.name]["loops"]
         a, b = cm["closed"]["analysis_window_s"]
         ax.axvspan(a, b, color="0.85", alpha=0.4, lw=0, label="analysis window")
-        ax.set_title(f"{case.name}: margin open {_margin(cm, 'open')}, closed "
-                     f"{_margin(cm, 'closed')}", fontsize=9)
+        ax.set_title(
+            f"{case.name}: margin open {_margin(cm, 'open')}, closed {_margin(cm, 'closed')}",
+            fontsize=9,
+        )
         _finish(ax, ZMP_LABEL)
         ax.legend(fontsize=7)
         _tilt_panel(axes[1][j], result, case)
         _trunk_panel(axes[2][j], result, case)
-    fig.suptitle("E3: ZMP under a 0.5 Hz platform tilt sinusoid, open vs closed loop "
-                 "(cf. paper Fig. 24)", fontsize=10)
+    fig.suptitle(
+        "E3: ZMP under a 0.5 Hz platform tilt sinusoid, open vs closed loop (cf. paper Fig. 24)",
+        fontsize=10,
+    )
     return save_figure(fig, out_dir, "fig24_platform_sinusoid")
 
 
@@ -224,8 +256,11 @@ def fig25_combined(result, out_dir):
     cm = result.metrics[case.name]["loops"]
     for v in (0.1, -0.1):
         axes[0][0].axhline(cm["closed"]["zmp_reference"] + v, color="r", lw=0.6, ls=":")
-    axes[0][0].set_title(f"margin: closed {_margin(cm, 'closed')}, open "
-                         f"{_margin(cm, 'open')} (claim: at most 0.1, red)", fontsize=9)
+    axes[0][0].set_title(
+        f"margin: closed {_margin(cm, 'closed')}, open "
+        f"{_margin(cm, 'open')} (claim: at most 0.1, red)",
+        fontsize=9,
+    )
     _finish(axes[0][0], ZMP_LABEL)
     axes[0][0].legend(fontsize=7)
     _tilt_panel(axes[1][0], result, case)
@@ -236,8 +271,11 @@ def fig25_combined(result, out_dir):
     _finish(axes[2][0], "mass on the foot [kg]")
     axes[2][0].legend(fontsize=7)
     _trunk_panel(axes[3][0], result, case)
-    fig.suptitle("E4: platform rotation combined with 1 kg masses at the front and rear of the "
-                 "foot (cf. paper Fig. 25)", fontsize=10)
+    fig.suptitle(
+        "E4: platform rotation combined with 1 kg masses at the front and rear of the "
+        "foot (cf. paper Fig. 25)",
+        fontsize=10,
+    )
     return save_figure(fig, out_dir, "fig25_combined")
 
 
@@ -270,8 +308,11 @@ def fig26_ankle_feedforward(result, out_dir):
         axes[2][0].plot(t, r, lw=1.0, label=f"K_FF = {case.k_ff:g}")
     _finish(axes[2][0], "trunk motor set point [motor rad]")
     axes[2][0].legend(fontsize=7)
-    fig.suptitle("E5: ZMP under an ankle sinusoid, with and without the feedforward K_FF "
-                 "(cf. paper Fig. 26)", fontsize=10)
+    fig.suptitle(
+        "E5: ZMP under an ankle sinusoid, with and without the feedforward K_FF "
+        "(cf. paper Fig. 26)",
+        fontsize=10,
+    )
     return save_figure(fig, out_dir, "fig26_ankle_feedforward")
 
 
@@ -283,8 +324,12 @@ def fig27_switching(result, out_dir):
     for case in cases:
         log = result.log(case.name, "closed")
         t = np.asarray(log.t)
-        axes[0][0].step(t, np.asarray(log["active_regulator"])[0], where="post",
-                        label=f"{case.name} ({case.controller})")
+        axes[0][0].step(
+            t,
+            np.asarray(log["active_regulator"])[0],
+            where="post",
+            label=f"{case.name} ({case.controller})",
+        )
         tt, r = _thin(t, np.asarray(log["trunk_motor_reference"])[0])
         axes[1][0].plot(tt, r, lw=1.0, label=case.name)
         tt, z = _thin(t, _zmp(log))
@@ -308,8 +353,10 @@ def fig27_switching(result, out_dir):
     axes[1][0].legend(fontsize=7)
     _finish(axes[2][0], ZMP_LABEL)
     axes[2][0].legend(fontsize=7)
-    fig.suptitle("E6: centre/end regulator switching outside the flat SMART region "
-                 "(cf. paper Fig. 27)", fontsize=10)
+    fig.suptitle(
+        "E6: centre/end regulator switching outside the flat SMART region (cf. paper Fig. 27)",
+        fontsize=10,
+    )
     return save_figure(fig, out_dir, "fig27_switching")
 
 

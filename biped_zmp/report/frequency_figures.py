@@ -22,9 +22,16 @@ from biped_zmp.paper import equations as pm  # noqa: E402
 from biped_zmp.report.figures import save_figure  # noqa: E402
 from biped_zmp.sysid.identification import frd_response  # noqa: E402
 
-__all__ = ["plot_bode_linearized", "plot_family_magnitude", "plot_family_phase",
-           "plot_identification_quality", "plot_example_traces", "plot_uncertainty_cover",
-           "plot_controller_bode", "plot_nyquist_families"]
+__all__ = [
+    "plot_bode_linearized",
+    "plot_family_magnitude",
+    "plot_family_phase",
+    "plot_identification_quality",
+    "plot_example_traces",
+    "plot_uncertainty_cover",
+    "plot_controller_bode",
+    "plot_nyquist_families",
+]
 
 
 def _resp(sys, omega):
@@ -44,8 +51,9 @@ def _deg(x, ref=None):
     return deg
 
 
-def plot_bode_linearized(models: dict, out_dir, stem="bode_linearized", *,
-                         omega=None, weight=None) -> list[Path]:
+def plot_bode_linearized(
+    models: dict, out_dir, stem="bode_linearized", *, omega=None, weight=None
+) -> list[Path]:
     """Linearized trunk-set-point -> ZMP responses against eq. 9 and G_P(1 +- |W_G|).
 
     ``models``: label -> SISO LTI (e.g. the centre and points along the travel).
@@ -57,9 +65,13 @@ def plot_bode_linearized(models: dict, out_dir, stem="bode_linearized", *,
     wg = np.abs(_resp(weight, omega))
     fig, ax = plt.subplots(3, 1, figsize=(8, 10), sharex=True)
     ax[0].semilogx(omega, _db(gp), "k", lw=2, label="eq. 9 G_P")
-    ax[0].fill_between(omega, _db(np.abs(gp) * np.maximum(1 - wg, 1e-3)),
-                       _db(np.abs(gp) * (1 + wg)), color="0.85",
-                       label="|G_P| (1 +- |W_G|), eq. 10")
+    ax[0].fill_between(
+        omega,
+        _db(np.abs(gp) * np.maximum(1 - wg, 1e-3)),
+        _db(np.abs(gp) * (1 + wg)),
+        color="0.85",
+        label="|G_P| (1 +- |W_G|), eq. 10",
+    )
     ax[1].semilogx(omega, _deg(gp, 180), "k", lw=2, label="eq. 9 G_P")
     ax[2].loglog(omega, wg, "k", lw=2, label="|W_G| (eq. 10)")
     for label, sys in models.items():
@@ -74,8 +86,10 @@ def plot_bode_linearized(models: dict, out_dir, stem="bode_linearized", *,
     for a in ax:
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7)
-    fig.suptitle("Linearized true prototype (ideal inner-loop servo), trunk set point -> ZMP,\n"
-                 "against eq. 9 and the eq. 10 uncertainty band")
+    fig.suptitle(
+        "Linearized true prototype (ideal inner-loop servo), trunk set point -> ZMP,\n"
+        "against eq. 9 and the eq. 10 uncertainty band"
+    )
     return save_figure(fig, out_dir, stem)
 
 
@@ -83,8 +97,9 @@ def _family_items(result):
     return [(a, result.families[a]) for a in result.amplitudes]
 
 
-def plot_family_magnitude(result, out_dir, stem="fig13_family_magnitude", *,
-                          nominal=None, linearized=None) -> list[Path]:
+def plot_family_magnitude(
+    result, out_dir, stem="fig13_family_magnitude", *, nominal=None, linearized=None
+) -> list[Path]:
     """Fig. 13: |G_Ai(jw)| of the identified families, with eq. 9 (and fits)."""
     omega_d = np.logspace(-1, math.log10(30), 400)
     fig, ax = plt.subplots(figsize=(8, 5))
@@ -95,8 +110,13 @@ def plot_family_magnitude(result, out_dir, stem="fig13_family_magnitude", *,
     if nominal is not None:
         ax.semilogx(omega_d, _db(_resp(nominal, omega_d)), "k--", label="identified nominal fit")
     if linearized is not None:
-        ax.semilogx(omega_d, _db(_resp(linearized, omega_d)), ":", color="C7",
-                    label="linearized prototype (ideal servo)")
+        ax.semilogx(
+            omega_d,
+            _db(_resp(linearized, omega_d)),
+            ":",
+            color="C7",
+            label="linearized prototype (ideal servo)",
+        )
     ax.set_xlabel("frequency [rad/s]")
     ax.set_ylabel("|ZMP / trunk set point| [dB] (normalised ZMP per motor rad)")
     ax.set_title("Identified families, magnitude (cf. paper Fig. 13)")
@@ -105,8 +125,9 @@ def plot_family_magnitude(result, out_dir, stem="fig13_family_magnitude", *,
     return save_figure(fig, out_dir, stem)
 
 
-def plot_family_phase(result, out_dir, stem="fig14_family_phase", *, nominal=None,
-                      linearized=None) -> list[Path]:
+def plot_family_phase(
+    result, out_dir, stem="fig14_family_phase", *, nominal=None, linearized=None
+) -> list[Path]:
     """Fig. 14: angle G_Ai(jw) of the identified families, with eq. 9."""
     omega_d = np.logspace(-1, math.log10(30), 400)
     fig, ax = plt.subplots(figsize=(8, 5))
@@ -115,11 +136,17 @@ def plot_family_phase(result, out_dir, stem="fig14_family_phase", *, nominal=Non
         ax.semilogx(w, _deg(g, 180), "o-", ms=4, label=f"identified, A = {a:g} motor rad")
     ax.semilogx(omega_d, _deg(_resp(pm.plant_gp(), omega_d), 180), "k", lw=2, label="eq. 9 G_P")
     if nominal is not None:
-        ax.semilogx(omega_d, _deg(_resp(nominal, omega_d), 180), "k--",
-                    label="identified nominal fit")
+        ax.semilogx(
+            omega_d, _deg(_resp(nominal, omega_d), 180), "k--", label="identified nominal fit"
+        )
     if linearized is not None:
-        ax.semilogx(omega_d, _deg(_resp(linearized, omega_d), 180), ":", color="C7",
-                    label="linearized prototype (ideal servo)")
+        ax.semilogx(
+            omega_d,
+            _deg(_resp(linearized, omega_d), 180),
+            ":",
+            color="C7",
+            label="linearized prototype (ideal servo)",
+        )
     ax.set_xlabel("frequency [rad/s]")
     ax.set_ylabel("phase [deg]")
     ax.set_title("Identified families, phase (cf. paper Fig. 14)")
@@ -132,10 +159,16 @@ def plot_identification_quality(result, out_dir, stem="identification_quality") 
     """Per point: fundamental fraction (coherence-like), residual fraction, servo gain."""
     fig, ax = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
     for i, a in enumerate(result.amplitudes):
-        ax[0].semilogx(result.omega, result.fundamental_fraction[i], "o-", ms=4,
-                       label=f"A = {a:g} motor rad")
-        ax[1].loglog(result.omega, np.maximum(result.residual_fraction[i], 1e-6), "o-", ms=4,
-                     label=f"A = {a:g}")
+        ax[0].semilogx(
+            result.omega, result.fundamental_fraction[i], "o-", ms=4, label=f"A = {a:g} motor rad"
+        )
+        ax[1].loglog(
+            result.omega,
+            np.maximum(result.residual_fraction[i], 1e-6),
+            "o-",
+            ms=4,
+            label=f"A = {a:g}",
+        )
         w, s = frd_response(result.servo[a])
         ax[2].semilogx(w, np.abs(s), "o-", ms=4, label=f"A = {a:g}")
     ax[0].set_ylabel("fundamental fraction [-]\n(ZMP AC power at w)")
@@ -162,9 +195,11 @@ def plot_example_traces(points, out_dir, stem="identification_traces") -> list[P
         row[0].plot(t, p.trace["zmp"], lw=0.8, label="estimated ZMP")
         row[0].plot(t, p.trace["zmp_fit"], "--", lw=1, label="offset + fundamental")
         row[0].set_ylabel("ZMP [normalised]")
-        row[0].set_title(f"A = {p.amplitude_motor_rad:g} motor rad, w = {p.frequency_rad_s:.3g} "
-                         f"rad/s (fundamental fraction {p.zmp.fundamental_fraction:.3f})",
-                         fontsize=9)
+        row[0].set_title(
+            f"A = {p.amplitude_motor_rad:g} motor rad, w = {p.frequency_rad_s:.3g} "
+            f"rad/s (fundamental fraction {p.zmp.fundamental_fraction:.3f})",
+            fontsize=9,
+        )
         row[1].plot(t, p.trace["trunk_motor_reference"], lw=1, label="trunk set point")
         row[1].plot(t, p.trace["trunk_motor"], "--", lw=1, label="trunk motor")
         row[1].set_ylabel("trunk motor [motor rad]")
@@ -176,19 +211,26 @@ def plot_example_traces(points, out_dir, stem="identification_traces") -> list[P
     return save_figure(fig, out_dir, stem)
 
 
-def plot_uncertainty_cover(cover, out_dir, stem="fig15_uncertainty_cover", *,
-                           labels=None, reference=None) -> list[Path]:
+def plot_uncertainty_cover(
+    cover, out_dir, stem="fig15_uncertainty_cover", *, labels=None, reference=None
+) -> list[Path]:
     """Fig. 15: |G_Ai/G_P - 1| per member, their envelope, our W_G and eq. 10's."""
     reference = pm.uncertainty_weight_wg() if reference is None else reference
-    omega_d = np.logspace(math.log10(cover.omega.min()) - 0.3,
-                          math.log10(cover.omega.max()) + 0.3, 400)
+    omega_d = np.logspace(
+        math.log10(cover.omega.min()) - 0.3, math.log10(cover.omega.max()) + 0.3, 400
+    )
     fig, ax = plt.subplots(figsize=(8, 5))
     labels = labels or [f"member {i}" for i in range(cover.deviations.shape[0])]
     for dev, lab in zip(cover.deviations, labels):
         ax.loglog(cover.omega, dev, "o", ms=4, label=f"|G/G_P - 1|, {lab}")
     ax.loglog(cover.omega, cover.bound, "k.", ms=3)
-    ax.loglog(omega_d, np.abs(_resp(cover.weight, omega_d)), "C3", lw=2,
-              label=f"|W_G| fitted cover (order {cover.info.get('order', '?')}, sb10yd)")
+    ax.loglog(
+        omega_d,
+        np.abs(_resp(cover.weight, omega_d)),
+        "C3",
+        lw=2,
+        label=f"|W_G| fitted cover (order {cover.info.get('order', '?')}, sb10yd)",
+    )
     ax.loglog(omega_d, np.abs(_resp(reference, omega_d)), "k--", lw=1.5, label="|W_G| eq. 10")
     ax.set_xlabel("frequency [rad/s]")
     ax.set_ylabel("relative deviation / weight magnitude [-]")
@@ -198,8 +240,9 @@ def plot_uncertainty_cover(cover, out_dir, stem="fig15_uncertainty_cover", *,
     return save_figure(fig, out_dir, stem)
 
 
-def plot_controller_bode(pairs: dict, out_dir, stem="fig18_controller_bode", *,
-                         omega=None, title=None) -> list[Path]:
+def plot_controller_bode(
+    pairs: dict, out_dir, stem="fig18_controller_bode", *, omega=None, title=None
+) -> list[Path]:
     """Fig. 18: Bode of full against reduced controllers.
 
     ``pairs``: label -> LTI (all drawn on the same axes).
@@ -221,8 +264,9 @@ def plot_controller_bode(pairs: dict, out_dir, stem="fig18_controller_bode", *,
     return save_figure(fig, out_dir, stem)
 
 
-def plot_nyquist_families(loops: dict, nominal_loops: dict, out_dir,
-                          stem="fig19_nyquist_families", *, zoom: float = 3.0) -> list[Path]:
+def plot_nyquist_families(
+    loops: dict, nominal_loops: dict, out_dir, stem="fig19_nyquist_families", *, zoom: float = 3.0
+) -> list[Path]:
     """Fig. 19: Nyquist of the loop for every identified member, full and reduced controller.
 
     ``loops``: controller label -> {member label -> (omega, L samples)};
@@ -235,7 +279,7 @@ def plot_nyquist_families(loops: dict, nominal_loops: dict, out_dir,
             w, L = nominal_loops[clabel]
             ax.plot(L.real, L.imag, "k", lw=1.2, label="eq. 9 nominal")
             ax.plot(L.real, -L.imag, "k:", lw=0.6)
-        for k, (mlabel, (w, L)) in enumerate(members.items()):
+        for k, (mlabel, (_w, L)) in enumerate(members.items()):
             ax.plot(L.real, L.imag, "o-", ms=3.5, lw=0.8, color=f"C{k}", label=mlabel)
         ax.plot([-1], [0], "r+", ms=14, mew=2, label="-1")
         th = np.linspace(0, 2 * np.pi, 200)

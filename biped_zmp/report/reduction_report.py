@@ -5,9 +5,9 @@ poles, zeros, Bode gap."""
 import control as ct
 import numpy as np
 
-from biped_zmp.paper import equations as paper_models
 from biped_zmp.design.chain import KEEP_POLES_ABOVE, design_reduced_regulator
 from biped_zmp.design.reduction import stochastic_balanced_truncation
+from biped_zmp.paper import equations as paper_models
 
 __all__ = ["BAND_RAD_S", "reduction_comparison", "format_comparison"]
 
@@ -29,8 +29,10 @@ def reduction_comparison() -> dict:
     eq15_red = stochastic_balanced_truncation(eq15, 6, alpha=KEEP_POLES_ABOVE, marginal="factor")
     ours = design_reduced_regulator(6)
     rows = {}
-    for name, full, red in (("eq15", eq15, eq15_red),
-                            ("ours", ours.full.controller, ours.reduction)):
+    for name, full, red in (
+        ("eq15", eq15, eq15_red),
+        ("ours", ours.full.controller, ours.reduction),
+    ):
         rows[name] = {
             "hankel_singular_values": red.hankel_singular_values.tolist(),
             "error_bound": float(red.error_bound),
@@ -39,14 +41,17 @@ def reduction_comparison() -> dict:
             "max_db_gap_to_full_0.1_30": _max_db_gap(red.reduced, full),
             "max_db_gap_to_eq16_0.1_30": _max_db_gap(red.reduced, eq16),
         }
-    rows["eq16"] = {"poles": [complex(p) for p in np.sort_complex(ct.poles(eq16))],
-                    "zeros": [complex(z) for z in np.sort_complex(ct.zeros(eq16))],
-                    "max_db_gap_to_eq15_0.1_30": _max_db_gap(eq16, eq15)}
+    rows["eq16"] = {
+        "poles": [complex(p) for p in np.sort_complex(ct.poles(eq16))],
+        "zeros": [complex(z) for z in np.sort_complex(ct.zeros(eq16))],
+        "max_db_gap_to_eq15_0.1_30": _max_db_gap(eq16, eq15),
+    }
     return rows
 
 
 def format_comparison(rows: dict) -> str:
     """:func:`reduction_comparison` as indented plain text (one value per line)."""
+
     def c(z):
         return f"{z.real:.3g}{z.imag:+.3g}j" if abs(z.imag) > 1e-9 else f"{z.real:.3g}"
 

@@ -22,8 +22,9 @@ def smart_transmission_figure(out_dir, params: PrototypeParams | None = None) ->
     p = PrototypeParams() if params is None else params
     fig = Figure(figsize=(10, 7))
     axes = fig.subplots(2, 2)
-    for col, (name, lp, a) in enumerate((("ankle", p.ankle_smart, 1 / 6),
-                                         ("trunk", p.trunk_smart, 1 / 2))):
+    for col, (name, lp, a) in enumerate(
+        (("ankle", p.ankle_smart, 1 / 6), ("trunk", p.trunk_smart, 1 / 2))
+    ):
         link = SmartLinkage(lp)
         lo, hi = link.toggle_motor_angles
         gamma = np.linspace(lo, hi, 801)[1:-1]
@@ -34,8 +35,12 @@ def smart_transmission_figure(out_dir, params: PrototypeParams | None = None) ->
         gc = lp.motor_angle_centre_rad
         ax = axes[0, col]
         ax.plot(gamma, q, label="exact four-bar")
-        ax.plot(gamma, a * np.sin((gamma - gc) / lp.gear_ratio), "--",
-                label=f"controller's reading {a:.3g} sin((gamma - {gc:g})/236)")
+        ax.plot(
+            gamma,
+            a * np.sin((gamma - gc) / lp.gear_ratio),
+            "--",
+            label=f"controller's reading {a:.3g} sin((gamma - {gc:g})/236)",
+        )
         ax.set_xlabel("motor angle gamma [motor rad]")
         ax.set_ylabel("joint angle q [rad]")
         ax.set_title(f"{name}: q(gamma), travel between toggles")
@@ -43,9 +48,13 @@ def smart_transmission_figure(out_dir, params: PrototypeParams | None = None) ->
         ax = axes[1, col]
         inside = np.abs(q) < 0.995 * fit.q0_rad
         ax.semilogy(q[inside], tr[inside], label="exact dgamma/dq")
-        ax.semilogy(q[inside], tr_eq1[inside], "--",
-                    label=f"eq. 1 fit (max rel. error {fit.max_relative_error:.1e} over "
-                          f"{fit.fit_fraction:.0%})")
+        ax.semilogy(
+            q[inside],
+            tr_eq1[inside],
+            "--",
+            label=f"eq. 1 fit (max rel. error {fit.max_relative_error:.1e} over "
+            f"{fit.fit_fraction:.0%})",
+        )
         ax.set_xlabel("joint angle q [rad]")
         ax.set_ylabel("transmission ratio tr [motor rad/rad]")
         ax.set_title(f"{name}: tr(q), unbounded at the toggles")

@@ -36,10 +36,24 @@ from pydrake.trajectories import PiecewisePolynomial
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
 
-__all__ = ["PROTOTYPE_URDF_PATH", "PIVOT_HEIGHT_M", "LINKAGE_PLANE_Y_M", "LOAD_HOVER_M",
-           "LOAD_PARKED_M", "ZMP_DISPLAY_LIMIT", "SmartDrawing", "smart_drawings",
-           "prototype_urdf", "write_prototype_urdf", "VisualizationDiagram", "add_prototype",
-           "make_meshcat", "joint_positions", "build_visualization_diagram", "animate_log"]
+__all__ = [
+    "PROTOTYPE_URDF_PATH",
+    "PIVOT_HEIGHT_M",
+    "LINKAGE_PLANE_Y_M",
+    "LOAD_HOVER_M",
+    "LOAD_PARKED_M",
+    "ZMP_DISPLAY_LIMIT",
+    "SmartDrawing",
+    "smart_drawings",
+    "prototype_urdf",
+    "write_prototype_urdf",
+    "VisualizationDiagram",
+    "add_prototype",
+    "make_meshcat",
+    "joint_positions",
+    "build_visualization_diagram",
+    "animate_log",
+]
 
 #: The shipped URDF: :func:`prototype_urdf` of the default :class:`PrototypeParams`.
 PROTOTYPE_URDF_PATH = Path(__file__).resolve().parent / "models" / "prototype.urdf"
@@ -167,8 +181,9 @@ def _wrap(angle):
 def smart_drawings(params: PrototypeParams):
     """The two :class:`SmartDrawing` of the prototype: ``(ankle, trunk)``."""
     ankle = SmartDrawing(SmartLinkage(params.ankle_smart), (0.0, 0.0), (0.0, 1.0), sense=-1)
-    trunk = SmartDrawing(SmartLinkage(params.trunk_smart), (0.0, params.leg.length_m),
-                         (0.0, -1.0), sense=+1)
+    trunk = SmartDrawing(
+        SmartLinkage(params.trunk_smart), (0.0, params.leg.length_m), (0.0, -1.0), sense=+1
+    )
     return ankle, trunk
 
 
@@ -189,16 +204,18 @@ class _Urdf:
 
     def link(self, name, visuals, mass=0.01):
         self.lines.append(f'  <link name="{name}">')
-        self.lines.append(f'    <inertial><mass value="{_f(mass)}"/>'
-                          '<inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/>'
-                          '</inertial>')
+        self.lines.append(
+            f'    <inertial><mass value="{_f(mass)}"/>'
+            '<inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/>'
+            "</inertial>"
+        )
         for i, (geometry, xyz, rpy, material) in enumerate(visuals):
             self.lines.append(f'    <visual name="{name}_{i}">')
             self.lines.append(f'      <origin xyz="{_xyz(*xyz)}" rpy="{_xyz(*rpy)}"/>')
-            self.lines.append(f'      <geometry>{geometry}</geometry>')
+            self.lines.append(f"      <geometry>{geometry}</geometry>")
             self.lines.append(f'      <material name="{material}"/>')
-            self.lines.append('    </visual>')
-        self.lines.append('  </link>')
+            self.lines.append("    </visual>")
+        self.lines.append("  </link>")
 
     def joint(self, name, kind, parent, child, xyz=(0, 0, 0), axis=None, limits=None):
         self.lines.append(f'  <joint name="{name}" type="{kind}">')
@@ -207,9 +224,11 @@ class _Urdf:
         if axis is not None:
             self.lines.append(f'    <axis xyz="{_xyz(*axis)}"/>')
         if limits is not None:
-            self.lines.append(f'    <limit lower="{_f(limits[0])}" upper="{_f(limits[1])}" '
-                              'effort="0" velocity="100"/>')
-        self.lines.append('  </joint>')
+            self.lines.append(
+                f'    <limit lower="{_f(limits[0])}" upper="{_f(limits[1])}" '
+                'effort="0" velocity="100"/>'
+            )
+        self.lines.append("  </joint>")
 
     def text(self):
         return "\n".join(self.lines + ["</robot>", ""])
@@ -235,9 +254,11 @@ _BACKWARD = (0.0, -1.0, 0.0)  # joint axis: positive angle = backward lean (heel
 
 def _bar(name, length, radius, material):
     """Visuals of a linkage bar along local +x from the origin, with pins at both ends."""
-    return [(_cyl(radius, length), (length / 2, 0, 0), _ALONG_X, material),
-            (_cyl(radius * 1.4, 0.008), (0, 0, 0), _ALONG_Y, "pin"),
-            (_cyl(radius * 1.4, 0.008), (length, 0, 0), _ALONG_Y, "pin")]
+    return [
+        (_cyl(radius, length), (length / 2, 0, 0), _ALONG_X, material),
+        (_cyl(radius * 1.4, 0.008), (0, 0, 0), _ALONG_Y, "pin"),
+        (_cyl(radius * 1.4, 0.008), (length, 0, 0), _ALONG_Y, "pin"),
+    ]
 
 
 def prototype_urdf(params: PrototypeParams | None = None) -> str:
@@ -258,31 +279,51 @@ def prototype_urdf(params: PrototypeParams | None = None) -> str:
     ys = LINKAGE_PLANE_Y_M
 
     # Ground and pedestal (world-fixed); the pivot axle at the top.
-    u.link("pedestal", [
-        (_box(0.8, 0.5, 0.004), (0, 0, -PIVOT_HEIGHT_M - 0.002), _NONE, "ground"),
-        (_box(0.06, 0.10, PIVOT_HEIGHT_M - 0.012), (0, 0, -(PIVOT_HEIGHT_M + 0.012) / 2), _NONE,
-         "pedestal"),
-        (_cyl(0.012, 0.16), (0, 0, 0), _ALONG_Y, "pedestal"),
-    ])
+    u.link(
+        "pedestal",
+        [
+            (_box(0.8, 0.5, 0.004), (0, 0, -PIVOT_HEIGHT_M - 0.002), _NONE, "ground"),
+            (
+                _box(0.06, 0.10, PIVOT_HEIGHT_M - 0.012),
+                (0, 0, -(PIVOT_HEIGHT_M + 0.012) / 2),
+                _NONE,
+                "pedestal",
+            ),
+            (_cyl(0.012, 0.16), (0, 0, 0), _ALONG_Y, "pedestal"),
+        ],
+    )
     u.joint("pedestal_weld", "fixed", "world", "pedestal", (0, 0, PIVOT_HEIGHT_M))
     # Platform: plate under the foot, load cells at their positions, sole at `depth`.
     cell_h = min(0.02, 0.4 * depth)
     plate_top = sole - cell_h
     plate_t = min(0.015, 0.5 * plate_top) if plate_top > 0 else 0.01
-    platform = [(_box(length + 0.22, 0.24, plate_t), (centre, 0, plate_top - plate_t / 2), _NONE,
-                 "platform"),
-                (_box(0.03, 0.08, max(plate_top - plate_t, 1e-3)),
-                 (0, 0, (plate_top - plate_t) / 2), _NONE, "platform")]
+    platform = [
+        (
+            _box(length + 0.22, 0.24, plate_t),
+            (centre, 0, plate_top - plate_t / 2),
+            _NONE,
+            "platform",
+        ),
+        (
+            _box(0.03, 0.08, max(plate_top - plate_t, 1e-3)),
+            (0, 0, (plate_top - plate_t) / 2),
+            _NONE,
+            "platform",
+        ),
+    ]
     u.link("platform", platform)
-    u.joint("platform_tilt", "revolute", "pedestal", "platform", (0, 0, 0), _BACKWARD,
-            (-0.6, 0.6))
+    u.joint("platform_tilt", "revolute", "pedestal", "platform", (0, 0, 0), _BACKWARD, (-0.6, 0.6))
     # Foot (rigid on the platform through the cells): sole plate, ankle bracket, the support
     # segment between the edges on the sole (red bar, wider than the foot so it shows), cells.
     foot_t = 0.012
     foot = [
         (_box(length, 0.11, foot_t), (centre, 0, sole + foot_t / 2), _NONE, "foot"),
-        (_box(0.03, 0.07, ankle_z - sole - foot_t), (0, 0, (ankle_z + sole + foot_t) / 2), _NONE,
-         "foot"),
+        (
+            _box(0.03, 0.07, ankle_z - sole - foot_t),
+            (0, 0, (ankle_z + sole + foot_t) / 2),
+            _NONE,
+            "foot",
+        ),
         (_cyl(0.011, 0.09), (0, 0, ankle_z), _ALONG_Y, "foot"),
         (_box(length, 0.15, 0.003), (centre, 0, sole), _NONE, "support"),
         (_box(0.004, 0.15, 0.02), (f.rear_edge_position_m, 0, sole + 0.004), _NONE, "support"),
@@ -295,59 +336,100 @@ def prototype_urdf(params: PrototypeParams | None = None) -> str:
     # Leg: shank from the ankle to the hip, centre-of-mass marker, the two motor cans.
     l1, l2 = p.leg.length_m, p.trunk.length_m
     ankle_draw, trunk_draw = smart_drawings(p)
-    leg = [(_cyl(0.016, l1), (0, 0, l1 / 2), _NONE, "leg"),
-           (_sphere(0.013), (0, ys - 0.012, p.leg.com_distance_m), _NONE, "com")]
+    leg = [
+        (_cyl(0.016, l1), (0, 0, l1 / 2), _NONE, "leg"),
+        (_sphere(0.013), (0, ys - 0.012, p.leg.com_distance_m), _NONE, "com"),
+    ]
     for drawing in (ankle_draw, trunk_draw):
         o2 = drawing.points(drawing.linkage.params.motor_angle_centre_rad)[0]
         leg.append((_cyl(0.017, 0.05), (o2[0], ys + 0.03, o2[1]), _ALONG_Y, "motor"))
     u.link("leg", leg)
     u.joint("ankle", "revolute", "foot", "leg", (0, 0, ankle_z), _BACKWARD, (-1.0, 1.0))
     # Trunk: body above the hip, centre-of-mass marker (in front of the body).
-    u.link("trunk", [
-        (_box(0.07, 0.07, l2), (0, 0, l2 / 2), _NONE, "trunk"),
-        (_cyl(0.012, 0.10), (0, 0, 0), _ALONG_Y, "trunk"),
-        (_sphere(0.013), (0, ys - 0.012, p.trunk.com_distance_m), _NONE, "com"),
-    ])
+    u.link(
+        "trunk",
+        [
+            (_box(0.07, 0.07, l2), (0, 0, l2 / 2), _NONE, "trunk"),
+            (_cyl(0.012, 0.10), (0, 0, 0), _ALONG_Y, "trunk"),
+            (_sphere(0.013), (0, ys - 0.012, p.trunk.com_distance_m), _NONE, "com"),
+        ],
+    )
     u.joint("hip", "revolute", "leg", "trunk", (0, 0, l1), _BACKWARD, (-1.5, 1.5))
     # SMART linkages: crank on the leg at O2, coupler on the crank tip, rocker at the joint O4.
     for name, drawing in (("ankle", ankle_draw), ("trunk", trunk_draw)):
         O2, _, _, O4 = drawing.points(drawing.linkage.params.motor_angle_centre_rad)
         u.link(f"{name}_crank", _bar(name, drawing.a, 0.005, "crank"))
-        u.joint(f"{name}_crank_angle", "continuous", "leg", f"{name}_crank", (O2[0], ys, O2[1]),
-                _BACKWARD)
+        u.joint(
+            f"{name}_crank_angle",
+            "continuous",
+            "leg",
+            f"{name}_crank",
+            (O2[0], ys, O2[1]),
+            _BACKWARD,
+        )
         u.link(f"{name}_coupler", _bar(name, drawing.b, 0.0035, "coupler"))
-        u.joint(f"{name}_coupler_angle", "continuous", f"{name}_crank", f"{name}_coupler",
-                (drawing.a, -0.006, 0), _BACKWARD)
+        u.joint(
+            f"{name}_coupler_angle",
+            "continuous",
+            f"{name}_crank",
+            f"{name}_coupler",
+            (drawing.a, -0.006, 0),
+            _BACKWARD,
+        )
         u.link(f"{name}_rocker", _bar(name, drawing.c, 0.0045, "rocker"))
-        u.joint(f"{name}_rocker_angle", "continuous", "leg", f"{name}_rocker",
-                (O4[0], ys - 0.004, O4[1]), _BACKWARD)
+        u.joint(
+            f"{name}_rocker_angle",
+            "continuous",
+            "leg",
+            f"{name}_rocker",
+            (O4[0], ys - 0.004, O4[1]),
+            _BACKWARD,
+        )
     # ZMP markers on the sole, at the camera side of the support segment.
     half = 0.5 * length
     limit = (centre - 2 * half, centre + 2 * half)
     u.link("zmp_marker", [(_sphere(0.013), (0, 0, 0), _NONE, "zmp")])
     u.joint("zmp_measured", "prismatic", "foot", "zmp_marker", (0, -0.078, sole), (1, 0, 0), limit)
     u.link("cop_marker", [(_sphere(0.009), (0, 0, 0), _NONE, "cop")])
-    u.joint("zmp_true", "prismatic", "foot", "cop_marker", (0, -0.078, sole + 0.022), (1, 0, 0),
-            limit)
+    u.joint(
+        "zmp_true", "prismatic", "foot", "cop_marker", (0, -0.078, sole + 0.022), (1, 0, 0), limit
+    )
     # Load blocks: slide along the foot, hover above it until placed.
     top = sole + foot_t
     for k in (1, 2):
         u.link(f"load_{k}_carriage", [])
-        u.joint(f"load_{k}_position", "prismatic", "foot", f"load_{k}_carriage", (0, 0, top),
-                (1, 0, 0), (-1.0, 1.0))
+        u.joint(
+            f"load_{k}_position",
+            "prismatic",
+            "foot",
+            f"load_{k}_carriage",
+            (0, 0, top),
+            (1, 0, 0),
+            (-1.0, 1.0),
+        )
         u.link(f"load_{k}", [(_box(0.035, 0.05, 0.035), (0, 0, 0.0175), _NONE, "load")])
-        u.joint(f"load_{k}_lift", "prismatic", f"load_{k}_carriage", f"load_{k}", (0, 0, 0),
-                (0, 0, 1), (LOAD_PARKED_M - 1, 1.0))
+        u.joint(
+            f"load_{k}_lift",
+            "prismatic",
+            f"load_{k}_carriage",
+            f"load_{k}",
+            (0, 0, 0),
+            (0, 0, 1),
+            (LOAD_PARKED_M - 1, 1.0),
+        )
     return u.text()
 
 
-def write_prototype_urdf(path: str | Path = PROTOTYPE_URDF_PATH,
-                         params: PrototypeParams | None = None) -> Path:
+def write_prototype_urdf(
+    path: str | Path = PROTOTYPE_URDF_PATH, params: PrototypeParams | None = None
+) -> Path:
     """Write :func:`prototype_urdf` to ``path`` (default: the shipped package data)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    header = ("<?xml version=\"1.0\"?>\n<!-- Generated by biped_zmp.report.visualization."
-              "write_prototype_urdf() from PrototypeParams(); do not edit by hand. -->\n")
+    header = (
+        '<?xml version="1.0"?>\n<!-- Generated by biped_zmp.report.visualization.'
+        "write_prototype_urdf() from PrototypeParams(); do not edit by hand. -->\n"
+    )
     path.write_text(header + prototype_urdf(params))
     return path
 
@@ -474,8 +556,9 @@ def joint_positions(log, params: PrototypeParams | None, plant):
     return t, Q
 
 
-def build_visualization_diagram(params: PrototypeParams | None, t, Q, meshcat=None, *,
-                                frames_per_second: float = 30.0) -> VisualizationDiagram:
+def build_visualization_diagram(
+    params: PrototypeParams | None, t, Q, meshcat=None, *, frames_per_second: float = 30.0
+) -> VisualizationDiagram:
     """TrajectorySource(Q(t), first-order hold) -> MultibodyPositionToGeometryPose ->
     SceneGraph -> MeshcatVisualizer (publishing at ``frames_per_second``)."""
     # pydrake.geometry (SceneGraph, Meshcat) is loaded only to animate.
@@ -489,28 +572,46 @@ def build_visualization_diagram(params: PrototypeParams | None, t, Q, meshcat=No
     add_prototype(plant, params)
     plant.Finalize()
     if Q.shape[0] != plant.num_positions():
-        raise ValueError(f"Q has {Q.shape[0]} rows; the visualization plant has "
-                         f"{plant.num_positions()} positions")
-    traj = PiecewisePolynomial.FirstOrderHold(t, Q) if len(t) > 1 else \
-        PiecewisePolynomial(Q[:, :1])
+        raise ValueError(
+            f"Q has {Q.shape[0]} rows; the visualization plant has "
+            f"{plant.num_positions()} positions"
+        )
+    traj = PiecewisePolynomial.FirstOrderHold(t, Q) if len(t) > 1 else PiecewisePolynomial(Q[:, :1])
     source = builder.AddSystem(TrajectorySource(traj))
     source.set_name("logged_positions")
     to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant, input_multibody_state=False))
     builder.Connect(source.get_output_port(), to_pose.get_input_port())
-    builder.Connect(to_pose.get_output_port(),
-                    scene_graph.get_source_pose_port(plant.get_source_id()))
+    builder.Connect(
+        to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id())
+    )
     vis = MeshcatVisualizer.AddToBuilder(
-        builder, scene_graph, meshcat,
-        MeshcatVisualizerParams(publish_period=1.0 / frames_per_second))
+        builder,
+        scene_graph,
+        meshcat,
+        MeshcatVisualizerParams(publish_period=1.0 / frames_per_second),
+    )
     diagram = builder.Build()
     diagram.set_name("biped_zmp_visualization")
-    return VisualizationDiagram(diagram=diagram, plant=plant, scene_graph=scene_graph,
-                                visualizer=vis, meshcat=meshcat, source=source)
+    return VisualizationDiagram(
+        diagram=diagram,
+        plant=plant,
+        scene_graph=scene_graph,
+        visualizer=vis,
+        meshcat=meshcat,
+        source=source,
+    )
 
 
-def animate_log(log, params: PrototypeParams | None, html_path, *, realtime_rate: float = 1.0,
-                frames_per_second: float = 30.0, max_duration_s: float | None = None,
-                meshcat=None) -> Path:
+def animate_log(
+    log,
+    params: PrototypeParams | None,
+    html_path,
+    *,
+    realtime_rate: float = 1.0,
+    frames_per_second: float = 30.0,
+    max_duration_s: float | None = None,
+    meshcat=None,
+) -> Path:
     """Record the prototype moving as in ``log`` and write a self-contained HTML animation.
 
     Parameters
@@ -542,8 +643,9 @@ def animate_log(log, params: PrototypeParams | None, html_path, *, realtime_rate
     if not (realtime_rate > 0 and math.isfinite(realtime_rate)):
         raise ValueError(f"realtime_rate = {realtime_rate!r} is outside the allowed range: > 0")
     if not (frames_per_second > 0 and math.isfinite(frames_per_second)):
-        raise ValueError(f"frames_per_second = {frames_per_second!r} is outside the allowed "
-                         "range: > 0")
+        raise ValueError(
+            f"frames_per_second = {frames_per_second!r} is outside the allowed range: > 0"
+        )
     html_path = Path(html_path)
     p = PrototypeParams() if params is None else params
     meshcat = make_meshcat() if meshcat is None else meshcat
@@ -577,9 +679,11 @@ def animate_log(log, params: PrototypeParams | None, html_path, *, realtime_rate
 def _main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         description="Write the prototype URDF package data (from the default parameters).",
-        epilog="example: python -m biped_zmp.report.visualization --write-urdf")
-    parser.add_argument("--write-urdf", action="store_true",
-                        help=f"(re)write {PROTOTYPE_URDF_PATH}")
+        epilog="example: python -m biped_zmp.report.visualization --write-urdf",
+    )
+    parser.add_argument(
+        "--write-urdf", action="store_true", help=f"(re)write {PROTOTYPE_URDF_PATH}"
+    )
     args = parser.parse_args(argv)
     if args.write_urdf:
         print("wrote", write_prototype_urdf())

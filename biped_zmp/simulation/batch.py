@@ -47,8 +47,10 @@ def _linkage_batch(linkages) -> SmartLinkage:
     batch = object.__new__(SmartLinkage)
     for name in ("_a", "_b", "_c", "_d", "_sig", "_s", "_phi_c", "_gc", "_N"):
         setattr(batch, name, np.array([getattr(lk, name) for lk in linkages], dtype=float))
-    batch._umid = (np.array([lk._umid[0] for lk in linkages]),
-                   np.array([lk._umid[1] for lk in linkages]))
+    batch._umid = (
+        np.array([lk._umid[0] for lk in linkages]),
+        np.array([lk._umid[1] for lk in linkages]),
+    )
     return batch
 
 
@@ -70,12 +72,13 @@ def _constants_batch(constants: list) -> _Constants:
         if name == "params":
             out.params = [k.params for k in constants]
         elif name == "linkages":
-            out.linkages = tuple(_linkage_batch([k.linkages[i] for k in constants])
-                                 for i in range(2))
+            out.linkages = tuple(
+                _linkage_batch([k.linkages[i] for k in constants]) for i in range(2)
+            )
         elif isinstance(value, (tuple, list)):
             out.__dict__[name] = type(value)(
-                _per_copy([getattr(k, name)[i] for k in constants])
-                for i in range(len(value)))
+                _per_copy([getattr(k, name)[i] for k in constants]) for i in range(len(value))
+            )
         else:
             out.__dict__[name] = _per_copy([getattr(k, name) for k in constants])
     # evaluate_prototype's hook: both joints in one vectorised call (half the numpy calls).
@@ -96,8 +99,16 @@ def _linkage_pair(constants: list):
 
 
 #: The signals a batch logs (``BatchCascade.simulate(log_signals=...)`` picks some).
-LOG_SIGNALS = ("zmp", "true_zmp", "state", "motor_voltage_V", "sliding_variables",
-               "trunk_motor_reference", "active_regulator", "contact_valid")
+LOG_SIGNALS = (
+    "zmp",
+    "true_zmp",
+    "state",
+    "motor_voltage_V",
+    "sliding_variables",
+    "trunk_motor_reference",
+    "active_regulator",
+    "contact_valid",
+)
 
 #: Up to this many copies ``BatchCascade.simulate(mode="auto")`` runs them one at a time in
 #: Python floats: about 60 us per copy and sample against about 0.75 ms per sample for numpy
@@ -139,46 +150,74 @@ class BatchCascade:
             if not isinstance(c, CascadeConfig):
                 raise ValueError("configs must hold CascadeConfig items")
             if c.force_noise_std_N > 0:
-                raise ValueError("CascadeConfig.force_noise_std_N must be 0 on the batched "
-                                 "path (allowed range: 0); use the Drake diagram for noise")
+                raise ValueError(
+                    "CascadeConfig.force_noise_std_N must be 0 on the batched "
+                    "path (allowed range: 0); use the Drake diagram for noise"
+                )
         head = configs[0]
         for c in configs[1:]:
-            for name in ("closed_loop", "log_period_s", "regulator_centre", "regulator_end",
-                         "inner_loop", "outer_loop", "sensors"):
+            for name in (
+                "closed_loop",
+                "log_period_s",
+                "regulator_centre",
+                "regulator_end",
+                "inner_loop",
+                "outer_loop",
+                "sensors",
+            ):
                 if getattr(c, name) is not getattr(head, name) and getattr(c, name) != getattr(
-                        head, name):
-                    raise ValueError(f"CascadeConfig.{name} must be the same for every copy "
-                                     "of a batch")
+                    head, name
+                ):
+                    raise ValueError(
+                        f"CascadeConfig.{name} must be the same for every copy of a batch"
+                    )
         self.configs = configs
         self.n = n = len(configs)
         # One Drake diagram supplies the shared controller and sensor systems exactly as the
         # reference path constructs them; per copy only the initial state and the sources.
         head_cd = build_cascade_diagram(head)
         # Each copy starts at rest, as add_prototype starts the diagram.
-        rests = [resting_point(c.prototype, c.initial_ankle_motor_rad, c.initial_trunk_motor_rad)
-                 for c in configs]
+        rests = [
+            resting_point(c.prototype, c.initial_ankle_motor_rad, c.initial_trunk_motor_rad)
+            for c in configs
+        ]
         initial = [r.plant_state for r in rests]
         # Copies with the same disturbances share one evaluation of the sources.
         keys, self._group = {}, np.empty(n, dtype=int)
         self._sources, self._source_contexts = [], []
         for i, (c, x0) in enumerate(zip(configs, initial)):
-            key = repr((c.platform_profiles, c.foot_loads, c.ankle_amplitude_rad,
-                        c.ankle_frequency_hz, c.ankle_start_time_s, x0[0]))
+            key = repr(
+                (
+                    c.platform_profiles,
+                    c.foot_loads,
+                    c.ankle_amplitude_rad,
+                    c.ankle_frequency_hz,
+                    c.ankle_start_time_s,
+                    x0[0],
+                )
+            )
             if key not in keys:
                 keys[key] = len(keys)
-                srcs = (PlatformMotionSource(c.platform_profiles), FootLoadSource(c.foot_loads),
-                        AnkleReferenceSource(x0[0], c.ankle_amplitude_rad, c.ankle_frequency_hz,
-                                             c.ankle_start_time_s))
+                srcs = (
+                    PlatformMotionSource(c.platform_profiles),
+                    FootLoadSource(c.foot_loads),
+                    AnkleReferenceSource(
+                        x0[0], c.ankle_amplitude_rad, c.ankle_frequency_hz, c.ankle_start_time_s
+                    ),
+                )
                 self._sources.append(srcs)
                 self._source_contexts.append(tuple(s.CreateDefaultContext() for s in srcs))
             self._group[i] = keys[key]
         self._excitation = None
         if trunk_excitation is not None:
-            amp, freq = (np.broadcast_to(np.asarray(v, dtype=float), (n,))
-                         for v in trunk_excitation)
+            amp, freq = (
+                np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in trunk_excitation
+            )
             if not (np.all(np.isfinite(amp)) and np.all(np.isfinite(freq)) and np.all(freq > 0)):
-                raise ValueError("trunk_excitation is outside the allowed range: finite "
-                                 "amplitudes [motor rad] and frequencies > 0 rad/s")
+                raise ValueError(
+                    "trunk_excitation is outside the allowed range: finite "
+                    "amplitudes [motor rad] and frequencies > 0 rad/s"
+                )
             self._excitation = (amp.copy(), freq.copy())
         self.smc = head_cd.inner_loop
         self.outer = head_cd.outer_loop
@@ -203,8 +242,14 @@ class BatchCascade:
         self._scalar_models = []
         for c, cells in zip(configs, cells0):
             sp = c.sensors or ForceSensorParams(foot=c.prototype.foot)
-            self._scalar_models.append((_Constants(c.prototype), ForceSensorZmpEstimator(
-                sp, initial_cell_forces_N=tuple(float(v) for v in cells))))
+            self._scalar_models.append(
+                (
+                    _Constants(c.prototype),
+                    ForceSensorZmpEstimator(
+                        sp, initial_cell_forces_N=tuple(float(v) for v in cells)
+                    ),
+                )
+            )
         steady = np.linalg.solve(self._fA, -self._fB)
         self.f0 = np.einsum("k,nc->nck", steady, cells0)  # (n, 2, filter order)
         zmp0, _ = self._zmp_from(self._calibrated(self.f0[:, :, 0].T), np.zeros(n))
@@ -218,8 +263,9 @@ class BatchCascade:
         # Packed state (rows): plant x (8), rear-cell filter (nf), front-cell filter (nf),
         # held ZMP (1); columns are the copies.
         self._filtered_rows = slice(8, 8 + 2 * nf, nf)
-        self.X0 = np.concatenate([self.x0, self.f0[:, 0, :].T, self.f0[:, 1, :].T,
-                                  self.held0[None, :]])
+        self.X0 = np.concatenate(
+            [self.x0, self.f0[:, 0, :].T, self.f0[:, 1, :].T, self.held0[None, :]]
+        )
         self._input_memo = {}
         p = self.outer.params
         self._closed = bool(p.zmp_loop_enabled)
@@ -238,8 +284,10 @@ class BatchCascade:
     def _calibrated(self, filtered):
         """Calibrated cell loads (rear, front) from the filtered ones, shape (2, copies)."""
         p = self.sensor_params
-        return (p.cell_gains[0] * filtered[0] + p.cell_offsets_N[0],
-                p.cell_gains[1] * filtered[1] + p.cell_offsets_N[1])
+        return (
+            p.cell_gains[0] * filtered[0] + p.cell_offsets_N[0],
+            p.cell_gains[1] * filtered[1] + p.cell_offsets_N[1],
+        )
 
     def _zmp_from(self, cells, held):
         total = cells[0] + cells[1]
@@ -291,8 +339,8 @@ class BatchCascade:
         dX[:8] = out["xdot"]
         # Estimator: the scaled companion filter of each cell (the same operations, in the
         # same order, as ForceSensorZmpEstimator), then the hold state.
-        F = X[8:8 + 2 * nf].reshape(2, nf, -1)
-        dF = dX[8:8 + 2 * nf].reshape(2, nf, -1)
+        F = X[8 : 8 + 2 * nf].reshape(2, nf, -1)
+        dF = dX[8 : 8 + 2 * nf].reshape(2, nf, -1)
         dF[:, :-1] = self._f_super * F[:, 1:]
         last = self._f_last
         acc = last[0] * F[:, 0]
@@ -305,8 +353,7 @@ class BatchCascade:
         return dX, out
 
     # ------------------------------------------------------------------- the run
-    def simulate(self, duration_s: float, *, mode: str = "auto",
-                 log_signals=None) -> BatchLog:
+    def simulate(self, duration_s: float, *, mode: str = "auto", log_signals=None) -> BatchLog:
         """Advance all copies for ``duration_s``; logs at the configs' log period.
 
         ``mode``: ``"vectorized"`` (numpy, one array entry per copy), ``"scalar"`` (one copy
@@ -317,13 +364,16 @@ class BatchCascade:
         if not (duration_s > 0 and math.isfinite(duration_s)):
             raise ValueError(f"duration_s = {duration_s!r} is outside the allowed range: > 0")
         if mode not in ("auto", "vectorized", "scalar"):
-            raise ValueError(f"mode = {mode!r} is outside the allowed range: 'auto', "
-                             "'vectorized' or 'scalar'")
+            raise ValueError(
+                f"mode = {mode!r} is outside the allowed range: 'auto', 'vectorized' or 'scalar'"
+            )
         names = LOG_SIGNALS if log_signals is None else tuple(log_signals)
         unknown = set(names) - set(LOG_SIGNALS)
         if unknown:
-            raise ValueError(f"log_signals {sorted(unknown)} are outside the allowed range: "
-                             f"names from {LOG_SIGNALS}")
+            raise ValueError(
+                f"log_signals {sorted(unknown)} are outside the allowed range: "
+                f"names from {LOG_SIGNALS}"
+            )
         if mode == "scalar" or (mode == "auto" and self.n <= SCALAR_MAX_COPIES):
             return self._simulate_scalar(duration_s, names)
         T, n = self.T, self.n
@@ -348,8 +398,9 @@ class BatchCascade:
             times.append(t)
             values = {
                 "zmp": lambda: zmp.copy(),
-                "true_zmp": lambda: (out["moment_N_m"] / out["normal_N"] - self._centre)
-                / self._half,
+                "true_zmp": lambda: (
+                    (out["moment_N_m"] / out["normal_N"] - self._centre) / self._half
+                ),
                 "state": lambda: X[:8].copy(),
                 "motor_voltage_V": lambda: u.copy(),
                 "sliding_variables": lambda: phi.copy(),
@@ -377,8 +428,7 @@ class BatchCascade:
             if self._excitation is not None:
                 trunk_new, active_new, xr_new = self._excited_trunk(t), active, xr
             elif self._closed:
-                trunk_new, active_new, xr_new = self._outer_update(trunk, active, xr, error,
-                                                                   ank[1])
+                trunk_new, active_new, xr_new = self._outer_update(trunk, active, xr, error, ank[1])
             else:
                 trunk_new, active_new, xr_new = trunk, active, xr
             u_new = np.stack([u1, u2])
@@ -445,8 +495,13 @@ class BatchCascade:
             if o._can_condition[0]:
                 dv0 = where(is_end | limited | was_end, v_applied - v0, 0.0)
             if o._can_condition[1]:
-                dv1 = where(~is_end | limited | ~was_end if vec else
-                            (not is_end) or limited or (not was_end), v_applied - v1, 0.0)
+                dv1 = where(
+                    ~is_end | limited | ~was_end
+                    if vec
+                    else (not is_end) or limited or (not was_end),
+                    v_applied - v1,
+                    0.0,
+                )
             if vec:
                 xr = o._M @ np.vstack([xr, e[None, :], dv0[None, :], dv1[None, :]])
             else:
@@ -530,8 +585,7 @@ class BatchCascade:
                 if k == steps:
                     if log_now:
                         out = evaluate_prototype(K, X[:8], u, at_start[0], at_start[1])
-                        _record(logs, names, out, X, zmp, valid, u, phi, trunk, active,
-                                est)
+                        _record(logs, names, out, X, zmp, valid, u, phi, trunk, active, est)
                     break
                 reference = (ank[0], trunk[0], ank[1], trunk[1], ank[2], trunk[2])
                 u1, u2, p1, p2 = smc.control(reference, (X[0], X[1], X[4], X[5]))
@@ -540,11 +594,15 @@ class BatchCascade:
                     amp, w = excite
                     t = k * T
                     sw, cw = math.sin(w * t), math.cos(w * t)
-                    trunk_new, active_new, xr_new = (g0 + amp * sw, amp * w * cw,
-                                                     -amp * w * w * sw), active, xr
+                    trunk_new, active_new, xr_new = (
+                        (g0 + amp * sw, amp * w * cw, -amp * w * w * sw),
+                        active,
+                        xr,
+                    )
                 elif self._closed:
-                    trunk_new, active_new, xr_new = self._outer_update(trunk, active, xr,
-                                                                       error, ank[1])
+                    trunk_new, active_new, xr_new = self._outer_update(
+                        trunk, active, xr, error, ank[1]
+                    )
                 else:
                     trunk_new, active_new, xr_new = trunk, active, xr
                 u_new = [u1, u2]
@@ -611,13 +669,19 @@ def _record(logs, names, out, X, zmp, valid, u, phi, trunk, active, est):
 
 def _simulate_chunk(args):
     configs, duration_s, trunk_excitation, options = args
-    return BatchCascade(configs, trunk_excitation=trunk_excitation).simulate(duration_s,
-                                                                             **options)
+    return BatchCascade(configs, trunk_excitation=trunk_excitation).simulate(duration_s, **options)
 
 
-def simulate_batch(configs, duration_s: float, *, workers: int | None = None,
-                   trunk_excitation=None, executor=None, mode: str = "auto",
-                   log_signals=None) -> BatchLog:
+def simulate_batch(
+    configs,
+    duration_s: float,
+    *,
+    workers: int | None = None,
+    trunk_excitation=None,
+    executor=None,
+    mode: str = "auto",
+    log_signals=None,
+) -> BatchLog:
     """Simulate many copies, split into one batch per worker process.
 
     ``workers`` defaults to the machine's cores; 1 runs in this process.  ``executor``: any
@@ -638,10 +702,10 @@ def simulate_batch(configs, duration_s: float, *, workers: int | None = None,
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         exc = None
         if trunk_excitation is not None:
-            exc = tuple(np.broadcast_to(np.asarray(v, dtype=float), (n,))[lo:hi]
-                        for v in trunk_excitation)
-        chunks.append((configs[lo:hi], duration_s, exc,
-                       dict(mode=mode, log_signals=log_signals)))
+            exc = tuple(
+                np.broadcast_to(np.asarray(v, dtype=float), (n,))[lo:hi] for v in trunk_excitation
+            )
+        chunks.append((configs[lo:hi], duration_s, exc, dict(mode=mode, log_signals=log_signals)))
     if workers == 1 and executor is None:
         logs = [_simulate_chunk(chunks[0])]
     elif executor is not None:

@@ -39,9 +39,15 @@ from __future__ import annotations
 import numpy as np
 from pydrake.symbolic import Expression, MakeVectorVariable, Variable
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, LogVectorOutput,
-                                        Multiplexer, SymbolicVectorSystem, TrajectorySource,
-                                        ZeroOrderHold)
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    Demultiplexer,
+    LogVectorOutput,
+    Multiplexer,
+    SymbolicVectorSystem,
+    TrajectorySource,
+    ZeroOrderHold,
+)
 from pydrake.trajectories import PiecewisePolynomial
 
 from biped_zmp.control.inner_loop import SlidingModeController
@@ -49,16 +55,29 @@ from biped_zmp.model.disturbances import AnkleReferenceSource, FootLoadSource, P
 from biped_zmp.model.plant import BipedPlant
 from biped_zmp.model.prototype import resting_point
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
-from biped_zmp.simulation.cascade import (CascadeConfig, CascadeDiagram, connect_motor_references,
-                                          outer_loop_controller)
+from biped_zmp.simulation.cascade import (
+    CascadeConfig,
+    CascadeDiagram,
+    connect_motor_references,
+    outer_loop_controller,
+)
 from biped_zmp.util.validation import fail
 
-__all__ = ["ESTIMATOR_OUTPUTS", "symbolic_estimator", "symbolic_sliding_mode", "cxx_sources",
-           "build_cascade_diagram_cxx"]
+__all__ = [
+    "ESTIMATOR_OUTPUTS",
+    "symbolic_estimator",
+    "symbolic_sliding_mode",
+    "cxx_sources",
+    "build_cascade_diagram_cxx",
+]
 
 #: The estimator's output ports, in the order of the symbolic system's output vector.
-ESTIMATOR_OUTPUTS = (("zmp", 1), ("total_normal_load", 1), ("contact_valid", 1),
-                     ("filtered_cell_forces", 2))
+ESTIMATOR_OUTPUTS = (
+    ("zmp", 1),
+    ("total_normal_load", 1),
+    ("contact_valid", 1),
+    ("filtered_cell_forces", 2),
+)
 
 
 def symbolic_estimator(estimator) -> Diagram:
@@ -83,14 +102,20 @@ def symbolic_estimator(estimator) -> Diagram:
     # arithmetic as "invalid value" warnings: nothing is evaluated numerically here.
     with np.errstate(invalid="ignore"):
         dynamics = sym.EvalTimeDerivatives(ctx).CopyToVector()
-        outputs = np.concatenate([sym.GetOutputPort(name).Eval(ctx)
-                                  for name, _ in ESTIMATOR_OUTPUTS])
+        outputs = np.concatenate(
+            [sym.GetOutputPort(name).Eval(ctx) for name, _ in ESTIMATOR_OUTPUTS]
+        )
     builder = DiagramBuilder()
-    svs = builder.AddNamedSystem("estimator_dynamics", SymbolicVectorSystem(
-        state=dz, input=np.concatenate([forces, noise]), dynamics=dynamics, output=outputs))
+    svs = builder.AddNamedSystem(
+        "estimator_dynamics",
+        SymbolicVectorSystem(
+            state=dz, input=np.concatenate([forces, noise]), dynamics=dynamics, output=outputs
+        ),
+    )
     mux = builder.AddNamedSystem("estimator_inputs", Multiplexer([2, 2]))
-    demux = builder.AddNamedSystem("estimator_outputs",
-                                   Demultiplexer([size for _, size in ESTIMATOR_OUTPUTS]))
+    demux = builder.AddNamedSystem(
+        "estimator_outputs", Demultiplexer([size for _, size in ESTIMATOR_OUTPUTS])
+    )
     builder.Connect(mux.get_output_port(), svs.get_input_port())
     builder.Connect(svs.get_output_port(), demux.get_input_port())
     builder.ExportInput(mux.get_input_port(0), "load_cell_forces")
@@ -114,12 +139,17 @@ def symbolic_sliding_mode(smc) -> Diagram:
     law = sym.control([Expression(v) for v in ref], [Expression(v) for v in state])
     dummy = Variable("unused_state")  # see the module docstring
     builder = DiagramBuilder()
-    svs = builder.AddNamedSystem("sliding_mode_law", SymbolicVectorSystem(
-        state=[dummy], dynamics=[Expression(0.0)], input=np.concatenate([ref, state]),
-        output=list(law)))
+    svs = builder.AddNamedSystem(
+        "sliding_mode_law",
+        SymbolicVectorSystem(
+            state=[dummy],
+            dynamics=[Expression(0.0)],
+            input=np.concatenate([ref, state]),
+            output=list(law),
+        ),
+    )
     mux = builder.AddNamedSystem("sliding_mode_inputs", Multiplexer([6, 4]))
-    hold = builder.AddNamedSystem("sliding_mode_hold",
-                                  ZeroOrderHold(smc.gains.sample_period_s, 4))
+    hold = builder.AddNamedSystem("sliding_mode_hold", ZeroOrderHold(smc.gains.sample_period_s, 4))
     demux = builder.AddNamedSystem("sliding_mode_outputs", Demultiplexer([2, 2]))
     builder.Connect(mux.get_output_port(), svs.get_input_port())
     builder.Connect(svs.get_output_port(), hold.get_input_port())
@@ -151,16 +181,25 @@ def _piecewise_constant(source, switch_times, size):
 def cxx_sources(config: CascadeConfig, gamma1: float):
     """(platform, foot loads, ankle reference) systems: C++ where the Python source is
     piecewise constant in time, else the Python source."""
-    platform = (ConstantVectorSource(np.zeros(3)) if not config.platform_profiles
-                else PlatformMotionSource(config.platform_profiles))
+    platform = (
+        ConstantVectorSource(np.zeros(3))
+        if not config.platform_profiles
+        else PlatformMotionSource(config.platform_profiles)
+    )
     py_loads = FootLoadSource(config.foot_loads)
     switches = [t for ld in config.foot_loads for t in (ld.place_time_s, ld.remove_time_s)]
-    loads = _piecewise_constant(py_loads, switches, 4) if config.foot_loads else \
-        ConstantVectorSource(np.zeros(4))
-    ankle = (ConstantVectorSource(np.array([gamma1, 0.0, 0.0]))
-             if config.ankle_amplitude_rad == 0.0 else
-             AnkleReferenceSource(gamma1, config.ankle_amplitude_rad, config.ankle_frequency_hz,
-                                  config.ankle_start_time_s))
+    loads = (
+        _piecewise_constant(py_loads, switches, 4)
+        if config.foot_loads
+        else ConstantVectorSource(np.zeros(4))
+    )
+    ankle = (
+        ConstantVectorSource(np.array([gamma1, 0.0, 0.0]))
+        if config.ankle_amplitude_rad == 0.0
+        else AnkleReferenceSource(
+            gamma1, config.ankle_amplitude_rad, config.ankle_frequency_hz, config.ankle_start_time_s
+        )
+    )
     return platform, loads, ankle
 
 
@@ -171,32 +210,42 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
     sub-diagrams.  Sensor noise is not supported (use the reference diagram)."""
     config = CascadeConfig() if config is None else config
     if config.force_noise_std_N > 0:
-        fail("CascadeConfig.force_noise_std_N", "0 on the C++ fast path (use "
-             "build_cascade_diagram for noise)", config.force_noise_std_N)
+        fail(
+            "CascadeConfig.force_noise_std_N",
+            "0 on the C++ fast path (use build_cascade_diagram for noise)",
+            config.force_noise_std_N,
+        )
     p = config.prototype
     builder = DiagramBuilder()
     # add_prototype's systems, with the estimator replaced by its C++ equivalent.
     rest = resting_point(p, config.initial_ankle_motor_rad, config.initial_trunk_motor_rad)
     plant = builder.AddNamedSystem("biped_plant", BipedPlant(p))
     sensor_params = config.sensors or ForceSensorParams(foot=p.foot)
-    estimator = builder.AddSystem(symbolic_estimator(ForceSensorZmpEstimator(
-        sensor_params, initial_cell_forces_N=tuple(rest.cell_forces_N))))
+    estimator = builder.AddSystem(
+        symbolic_estimator(
+            ForceSensorZmpEstimator(sensor_params, initial_cell_forces_N=tuple(rest.cell_forces_N))
+        )
+    )
     smc = builder.AddSystem(symbolic_sliding_mode(SlidingModeController(config.inner_loop)))
-    outer = builder.AddNamedSystem("zmp_hinf_controller",
-                                   outer_loop_controller(config, rest.trunk_motor_rad))
+    outer = builder.AddNamedSystem(
+        "zmp_hinf_controller", outer_loop_controller(config, rest.trunk_motor_rad)
+    )
 
     platform, loads, ankle = cxx_sources(config, rest.ankle_motor_rad)
-    for system, name in ((platform, "platform_motion"), (loads, "foot_loads"),
-                         (ankle, "ankle_reference")):
+    for system, name in (
+        (platform, "platform_motion"),
+        (loads, "foot_loads"),
+        (ankle, "ankle_reference"),
+    ):
         builder.AddNamedSystem(name, system)
-    zmp_ref = builder.AddNamedSystem("zmp_reference",
-                                     ConstantVectorSource([config.zmp_reference]))
+    zmp_ref = builder.AddNamedSystem("zmp_reference", ConstantVectorSource([config.zmp_reference]))
     builder.Connect(platform.get_output_port(), plant.get_platform_motion_input_port())
     builder.Connect(loads.get_output_port(), plant.get_foot_loads_input_port())
     builder.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
     builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
-    builder.Connect(plant.GetOutputPort("load_cell_forces"),
-                    estimator.GetInputPort("load_cell_forces"))
+    builder.Connect(
+        plant.GetOutputPort("load_cell_forces"), estimator.GetInputPort("load_cell_forces")
+    )
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
     builder.Connect(zero.get_output_port(), estimator.GetInputPort("force_noise"))
     builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp"))
@@ -222,13 +271,32 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
         logger = LogVectorOutput(port, builder, config.log_period_s)
         logger.set_name(f"log_{name}")
         loggers[name] = logger
-    exported = dict(ports, motor_state=plant.GetOutputPort("motor_state"),
-                    link_angles=plant.GetOutputPort("link_angles"))
-    for name in ("zmp", "true_zmp", "contact_valid", "motor_state", "link_angles",
-                 "load_cell_forces", "motor_voltage_V", "sliding_variables", "trunk_motor_reference"):
+    exported = dict(
+        ports,
+        motor_state=plant.GetOutputPort("motor_state"),
+        link_angles=plant.GetOutputPort("link_angles"),
+    )
+    for name in (
+        "zmp",
+        "true_zmp",
+        "contact_valid",
+        "motor_state",
+        "link_angles",
+        "load_cell_forces",
+        "motor_voltage_V",
+        "sliding_variables",
+        "trunk_motor_reference",
+    ):
         builder.ExportOutput(exported[name], name)
     diagram = builder.Build()
     diagram.set_name("biped_zmp_cascade_cxx")
-    return CascadeDiagram(diagram=diagram, plant=plant, estimator=estimator, inner_loop=smc,
-                          outer_loop=outer, loggers=loggers, config=config,
-                          initial_state=rest.plant_state)
+    return CascadeDiagram(
+        diagram=diagram,
+        plant=plant,
+        estimator=estimator,
+        inner_loop=smc,
+        outer_loop=outer,
+        loggers=loggers,
+        config=config,
+        initial_state=rest.plant_state,
+    )

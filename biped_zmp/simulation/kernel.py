@@ -43,16 +43,28 @@ from biped_zmp.simulation.monitors import RunOutcome, TippingParams
 from biped_zmp.util.scalar import rebind
 from biped_zmp.util.validation import check_positive, fail
 
-__all__ = ["NUMBA_MATH", "NUMBA_CORE", "KERNEL_SIGNALS", "KernelLog", "kernel_inputs",
-           "run_kernel", "simulate_kernel", "kernel_benchmark"]
+__all__ = [
+    "NUMBA_MATH",
+    "NUMBA_CORE",
+    "KERNEL_SIGNALS",
+    "KernelLog",
+    "kernel_inputs",
+    "run_kernel",
+    "simulate_kernel",
+    "kernel_benchmark",
+]
 
 
 # ------------------------------------------------------------------ the numba cache
 def _package_sources() -> list:
     root = Path(__file__).resolve().parents[1]
-    return [root / "util" / "scalar.py", root / "model" / "core.py",
-            root / "control" / "inner_loop.py", root / "control" / "zmp_controller.py",
-            Path(__file__).resolve()]
+    return [
+        root / "util" / "scalar.py",
+        root / "model" / "core.py",
+        root / "control" / "inner_loop.py",
+        root / "control" / "zmp_controller.py",
+        Path(__file__).resolve(),
+    ]
 
 
 def _sources_stamp() -> str:
@@ -121,12 +133,22 @@ def _all_zero(x):
 
 
 #: The names a float core takes from its backend, compiled by numba.
-NUMBA_MATH = {"sin": math.sin, "cos": math.cos, "sqrt": math.sqrt, "atan2": math.atan2,
-              "fmin": _fmin, "fmax": _fmax, "where_greater": _where_greater,
-              "all_zero": _all_zero}
+NUMBA_MATH = {
+    "sin": math.sin,
+    "cos": math.cos,
+    "sqrt": math.sqrt,
+    "atan2": math.atan2,
+    "fmin": _fmin,
+    "fmax": _fmax,
+    "where_greater": _where_greater,
+    "all_zero": _all_zero,
+}
 #: Every core function of the cascade compiled by numba (``cache=True``).
-NUMBA_CORE = rebind(core.CORE_FUNCTIONS + inner_loop.CORE_FUNCTIONS
-                    + zmp_controller.CORE_FUNCTIONS, NUMBA_MATH, wrap=_jit)
+NUMBA_CORE = rebind(
+    core.CORE_FUNCTIONS + inner_loop.CORE_FUNCTIONS + zmp_controller.CORE_FUNCTIONS,
+    NUMBA_MATH,
+    wrap=_jit,
+)
 
 # Module-level names: numba resolves globals, not attributes of a namespace.
 _prototype = NUMBA_CORE.prototype
@@ -142,10 +164,16 @@ _STEP, _SINUSOID = 0, 1
 # Outcome codes.
 _COMPLETED, _TIPPED, _NUMERICAL = 0, 1, 2
 _CAUSES = ("", "toe_edge", "heel_edge", "lift_off", "non_finite")
-_SIGNALS = ("", "biped_plant.state", "biped_plant.load_cell_forces",
-            "force_sensor_zmp_estimator.zmp", "sliding_mode_controller.motor_voltage_V",
-            "sliding_mode_controller.sliding_variables",
-            "zmp_hinf_controller.trunk_motor_reference", "force_sensor_zmp_estimator.state")
+_SIGNALS = (
+    "",
+    "biped_plant.state",
+    "biped_plant.load_cell_forces",
+    "force_sensor_zmp_estimator.zmp",
+    "sliding_mode_controller.motor_voltage_V",
+    "sliding_mode_controller.sliding_variables",
+    "zmp_hinf_controller.trunk_motor_reference",
+    "force_sensor_zmp_estimator.state",
+)
 
 
 # ------------------------------------------------------------------ sources
@@ -164,8 +192,11 @@ def _sinusoid_with_fade_in(t, amplitude, frequency_hz, start_time_s):
     e = 0.5 * (1 - math.cos(v * tau))
     ed = 0.5 * v * math.sin(v * tau)
     edd = 0.5 * v * v * math.cos(v * tau)
-    return (amplitude * e * s, amplitude * (ed * s + e * w * c),
-            amplitude * (edd * s + 2 * ed * w * c - e * w * w * s))
+    return (
+        amplitude * e * s,
+        amplitude * (ed * s + e * w * c),
+        amplitude * (edd * s + 2 * ed * w * c - e * w * w * s),
+    )
 
 
 @_jit
@@ -177,8 +208,11 @@ def _platform_step(t, a, start, rise):
     if tau >= 1.0:
         return a, 0.0, 0.0
     w = math.pi / rise
-    return (0.5 * a * (1 - math.cos(math.pi * tau)), 0.5 * a * w * math.sin(math.pi * tau),
-            0.5 * a * w * w * math.cos(math.pi * tau))
+    return (
+        0.5 * a * (1 - math.cos(math.pi * tau)),
+        0.5 * a * w * math.sin(math.pi * tau),
+        0.5 * a * w * w * math.cos(math.pi * tau),
+    )
 
 
 @_jit
@@ -280,8 +314,31 @@ def _tipping_code(rear, front, s_rear, s_front, centre, half, zmp_limit, min_loa
 
 
 @_jit
-def _run(P, S, G, E, O, N, M, Dv, n_reg, loop, profiles, loads, ankle, X0, trunk0, active0,
-         steps, log_every, noise_std, seed, tipping, guard, log):
+def _run(
+    P,
+    S,
+    G,
+    E,
+    O,
+    N,
+    M,
+    Dv,
+    n_reg,
+    loop,
+    profiles,
+    loads,
+    ankle,
+    X0,
+    trunk0,
+    active0,
+    steps,
+    log_every,
+    noise_std,
+    seed,
+    tipping,
+    guard,
+    log,
+):
     """The closed loop for ``steps`` samples; writes the log rows and returns
     ``(rows, status, stop_sample, cause, signal)``.
 
@@ -325,8 +382,9 @@ def _run(P, S, G, E, O, N, M, Dv, n_reg, loop, profiles, loads, ankle, X0, trunk
                 noise_rear = noise_std * np.random.standard_normal()
                 noise_front = noise_std * np.random.standard_normal()
             terms = _motor_terms(E, ank[0], tg)
-            nu1, nu2, np1, np2 = _smc_law(G, terms, ank[0], tg, ank[1], ts, ank[2], ta,
-                                          X[0], X[1], X[4], X[5])
+            nu1, nu2, np1, np2 = _smc_law(
+                G, terms, ank[0], tg, ank[1], ts, ank[2], ta, X[0], X[1], X[4], X[5]
+            )
             ng, ns, na, nactive = tg, ts, ta, active
             if closed:
                 error = sign * (zmp_ref - zmp)
@@ -358,8 +416,9 @@ def _run(P, S, G, E, O, N, M, Dv, n_reg, loop, profiles, loads, ankle, X0, trunk
         bad = _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta) if guard else 0
         tip = 0
         if tipping[0] and bad == 0:
-            tip = _tipping_code(y[10], y[11], tipping[3], tipping[4], tipping[5], tipping[6],
-                                tipping[1], tipping[2])
+            tip = _tipping_code(
+                y[10], y[11], tipping[3], tipping[4], tipping[5], tipping[6], tipping[1], tipping[2]
+            )
         if log_now or bad or tip:
             row = log[rows]
             row[0] = t
@@ -400,10 +459,17 @@ def _run(P, S, G, E, O, N, M, Dv, n_reg, loop, profiles, loads, ankle, X0, trunk
 
 # ------------------------------------------------------------------ the Python side
 #: Log columns of :func:`_run` by signal name (Drake's CascadeLog names).
-KERNEL_SIGNALS = {"zmp": slice(1, 2), "true_zmp": slice(2, 3), "state": slice(3, 11),
-                  "motor_voltage_V": slice(11, 13), "sliding_variables": slice(13, 15),
-                  "trunk_motor_reference": slice(15, 18), "active_regulator": slice(18, 19),
-                  "contact_valid": slice(19, 20), "load_cell_forces": slice(20, 22)}
+KERNEL_SIGNALS = {
+    "zmp": slice(1, 2),
+    "true_zmp": slice(2, 3),
+    "state": slice(3, 11),
+    "motor_voltage_V": slice(11, 13),
+    "sliding_variables": slice(13, 15),
+    "trunk_motor_reference": slice(15, 18),
+    "active_regulator": slice(18, 19),
+    "contact_valid": slice(19, 20),
+    "load_cell_forces": slice(20, 22),
+}
 
 
 @dataclass
@@ -447,15 +513,21 @@ def _profiles_table(profiles) -> np.ndarray:
         elif type(prof) is PlatformSinusoid:
             rows.append((_SINUSOID, prof.amplitude_rad, prof.start_time_s, prof.frequency_hz))
         else:
-            fail(f"CascadeConfig.platform_profiles[{i}]",
-                 "a PlatformStep or PlatformSinusoid on the kernel (use the Drake diagram for "
-                 "a PlatformProfile)", type(prof).__name__)
+            fail(
+                f"CascadeConfig.platform_profiles[{i}]",
+                "a PlatformStep or PlatformSinusoid on the kernel (use the Drake diagram for "
+                "a PlatformProfile)",
+                type(prof).__name__,
+            )
     return np.array(rows, dtype=float).reshape(-1, 4)
 
 
 def _loads_table(loads) -> np.ndarray:
-    rows = [(ld.mass_kg, ld.position_m, ld.place_time_s, ld.remove_time_s) for ld in loads
-            if isinstance(ld, FootLoad)]
+    rows = [
+        (ld.mass_kg, ld.position_m, ld.place_time_s, ld.remove_time_s)
+        for ld in loads
+        if isinstance(ld, FootLoad)
+    ]
     return np.array(rows, dtype=float).reshape(-1, 4)
 
 
@@ -463,14 +535,18 @@ def kernel_inputs(config: CascadeConfig) -> dict:
     """The compiled loop's arguments for ``config`` (built as the Drake diagram builds its
     systems), without the duration and the log."""
     if config.faults or config.fault_response != "none":
-        fail("CascadeConfig.faults, fault_response", "no faults and fault_response 'none' on "
-             "the kernel (use the Drake diagram)", (config.faults, config.fault_response))
-    rest = resting_point(config.prototype, config.initial_ankle_motor_rad,
-                         config.initial_trunk_motor_rad)
-    sensors = (ForceSensorParams(foot=config.prototype.foot) if config.sensors is None
-               else config.sensors)
-    estimator = ForceSensorZmpEstimator(sensors,
-                                        initial_cell_forces_N=tuple(rest.cell_forces_N))
+        fail(
+            "CascadeConfig.faults, fault_response",
+            "no faults and fault_response 'none' on the kernel (use the Drake diagram)",
+            (config.faults, config.fault_response),
+        )
+    rest = resting_point(
+        config.prototype, config.initial_ankle_motor_rad, config.initial_trunk_motor_rad
+    )
+    sensors = (
+        ForceSensorParams(foot=config.prototype.foot) if config.sensors is None else config.sensors
+    )
+    estimator = ForceSensorZmpEstimator(sensors, initial_cell_forces_N=tuple(rest.cell_forces_N))
     x_est = estimator.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
     outer = outer_loop_controller(config, rest.trunk_motor_rad)
     N, M, Dv = (np.ascontiguousarray(a, dtype=float) for a in outer.regulator_matrices())
@@ -479,31 +555,57 @@ def kernel_inputs(config: CascadeConfig) -> dict:
     if tipping is True:
         tipping = TippingParams()
     foot = config.prototype.foot
-    tip = (bool(tipping), float(tipping.zmp_limit) if tipping else 1.0,
-           float(tipping.min_normal_load_N) if tipping else 0.0,
-           float(foot.rear_cell_position_m), float(foot.front_cell_position_m),
-           float(foot.centre_position_m), float(0.5 * foot.length_m))
+    tip = (
+        bool(tipping),
+        float(tipping.zmp_limit) if tipping else 1.0,
+        float(tipping.min_normal_load_N) if tipping else 0.0,
+        float(foot.rear_cell_position_m),
+        float(foot.front_cell_position_m),
+        float(foot.centre_position_m),
+        float(0.5 * foot.length_m),
+    )
     g0 = float(params.initial_trunk_motor_rad)
-    loop = (float(config.inner_loop.sample_period_s), float(params.error_sign),
-            float(params.k_ff), float(config.zmp_reference), bool(params.zmp_loop_enabled),
-            params.acceleration_output == "backward_difference")
+    loop = (
+        float(config.inner_loop.sample_period_s),
+        float(params.error_sign),
+        float(params.k_ff),
+        float(config.zmp_reference),
+        bool(params.zmp_loop_enabled),
+        params.acceleration_output == "backward_difference",
+    )
     if abs(params.sample_period_s - config.inner_loop.sample_period_s) > 1e-15:
-        fail("ZmpControllerParams.sample_period_s",
-             f"the inner loop's {config.inner_loop.sample_period_s} s on the kernel",
-             params.sample_period_s)
+        fail(
+            "ZmpControllerParams.sample_period_s",
+            f"the inner loop's {config.inner_loop.sample_period_s} s on the kernel",
+            params.sample_period_s,
+        )
     return dict(
-        P=plant_constants(config.prototype), S=sensor_constants(sensors),
+        P=plant_constants(config.prototype),
+        S=sensor_constants(sensors),
         G=sliding_mode_constants(config.inner_loop),
-        E=estimated_model_constants(EstimatedMotorModel()), O=outer.core_constants(),
-        N=N, M=M, Dv=Dv, n_reg=int(M.shape[0]), loop=loop,
+        E=estimated_model_constants(EstimatedMotorModel()),
+        O=outer.core_constants(),
+        N=N,
+        M=M,
+        Dv=Dv,
+        n_reg=int(M.shape[0]),
+        loop=loop,
         profiles=_profiles_table(config.platform_profiles),
         loads=_loads_table(config.foot_loads),
-        ankle=(float(rest.ankle_motor_rad), float(config.ankle_amplitude_rad),
-               float(config.ankle_frequency_hz), float(config.ankle_start_time_s)),
+        ankle=(
+            float(rest.ankle_motor_rad),
+            float(config.ankle_amplitude_rad),
+            float(config.ankle_frequency_hz),
+            float(config.ankle_start_time_s),
+        ),
         X0=np.concatenate([rest.plant_state, x_est]).astype(float),
-        trunk0=g0, active0=int(outer.initial_region(g0)),
-        noise_std=float(config.force_noise_std_N), seed=int(config.noise_seed),
-        tipping=tip, guard=bool(config.numerical_guard))
+        trunk0=g0,
+        active0=int(outer.initial_region(g0)),
+        noise_std=float(config.force_noise_std_N),
+        seed=int(config.noise_seed),
+        tipping=tip,
+        guard=bool(config.numerical_guard),
+    )
 
 
 def _outcome(status, t, cause, signal) -> RunOutcome:
@@ -511,13 +613,24 @@ def _outcome(status, t, cause, signal) -> RunOutcome:
     if status == _COMPLETED:
         return RunOutcome("completed", t)
     if status == _TIPPED:
-        return RunOutcome("tipped", t, f"tipped: {cause_name}: the true ZMP or the normal "
-                          f"load left the support at t = {t:.6f} s", cause_name,
-                          "tipping_monitor")
+        return RunOutcome(
+            "tipped",
+            t,
+            f"tipped: {cause_name}: the true ZMP or the normal "
+            f"load left the support at t = {t:.6f} s",
+            cause_name,
+            "tipping_monitor",
+        )
     label = _SIGNALS[signal]
-    return RunOutcome("numerical_failure", t, f"numerical failure: non-finite value in "
-                      f"{label}, produced by {label.split('.')[0]}, at t = {t:.6f} s",
-                      "non_finite", label.split(".")[0], label)
+    return RunOutcome(
+        "numerical_failure",
+        t,
+        f"numerical failure: non-finite value in "
+        f"{label}, produced by {label.split('.')[0]}, at t = {t:.6f} s",
+        "non_finite",
+        label.split(".")[0],
+        label,
+    )
 
 
 def run_kernel(inputs: dict, duration_s: float, log_period_s: float) -> KernelLog:
@@ -531,17 +644,40 @@ def run_kernel(inputs: dict, duration_s: float, log_period_s: float) -> KernelLo
     log_every = max(1, int(round(log_period_s / T)))
     log = np.empty((steps // log_every + 2, 22))
     rows, status, stop, cause, signal = _run(
-        a["P"], a["S"], a["G"], a["E"], a["O"], a["N"], a["M"], a["Dv"], a["n_reg"], a["loop"],
-        a["profiles"], a["loads"], a["ankle"], a["X0"], a["trunk0"], a["active0"], steps,
-        log_every, a["noise_std"], a["seed"], a["tipping"], a["guard"], log)
+        a["P"],
+        a["S"],
+        a["G"],
+        a["E"],
+        a["O"],
+        a["N"],
+        a["M"],
+        a["Dv"],
+        a["n_reg"],
+        a["loop"],
+        a["profiles"],
+        a["loads"],
+        a["ankle"],
+        a["X0"],
+        a["trunk0"],
+        a["active0"],
+        steps,
+        log_every,
+        a["noise_std"],
+        a["seed"],
+        a["tipping"],
+        a["guard"],
+        log,
+    )
     data = log[:rows]
     signals = {name: data[:, cols].T.copy() for name, cols in KERNEL_SIGNALS.items()}
-    return KernelLog(t=data[:, 0].copy(), signals=signals,
-                     outcome=_outcome(status, stop * T, cause, signal))
+    return KernelLog(
+        t=data[:, 0].copy(), signals=signals, outcome=_outcome(status, stop * T, cause, signal)
+    )
 
 
-def simulate_kernel(config: CascadeConfig, duration_s: float, *, seed: int | None = None
-                    ) -> KernelLog:
+def simulate_kernel(
+    config: CascadeConfig, duration_s: float, *, seed: int | None = None
+) -> KernelLog:
     """Run ``config`` for ``duration_s`` on the compiled loop (:func:`kernel_inputs`, then
     :func:`run_kernel` at ``config.log_period_s``).
 
@@ -565,14 +701,22 @@ def _e1_config(log_period_s: float = 0.0009) -> CascadeConfig:
 def _cold_compile_seconds() -> float:
     """First call of the kernel in a fresh process with an empty numba cache [s]."""
     # A subprocess: the only way to time numba's compile from nothing.
-    script = ("import time; t0 = time.perf_counter();"
-              "from biped_zmp.simulation import kernel as k;"
-              "k.simulate_kernel(k._e1_config(), 0.01);"
-              "print(time.perf_counter() - t0)")
+    script = (
+        "import time; t0 = time.perf_counter();"
+        "from biped_zmp.simulation import kernel as k;"
+        "k.simulate_kernel(k._e1_config(), 0.01);"
+        "print(time.perf_counter() - t0)"
+    )
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        out = subprocess.run([sys.executable, "-c", script], env=env, check=True,
-                             capture_output=True, text=True, cwd=Path(__file__).parents[2])
+        out = subprocess.run(
+            [sys.executable, "-c", script],
+            env=env,
+            check=True,
+            capture_output=True,
+            text=True,
+            cwd=Path(__file__).parents[2],
+        )
     return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -598,11 +742,16 @@ def kernel_benchmark(duration_s: float = 20.0, *, cold: bool = True) -> dict:
     log = run_kernel(inputs, duration_s, config.log_period_s)
     loop = time.perf_counter() - t0
     samples = duration_s / config.inner_loop.sample_period_s
-    result = {"duration_s": duration_s, "setup_s": setup, "loop_s": loop,
-              "real_time_factor": duration_s / loop,
-              "total_real_time_factor": duration_s / (loop + setup),
-              "us_per_sample": 1e6 * loop / samples, "first_call_s": first,
-              "completed": log.outcome.completed}
+    result = {
+        "duration_s": duration_s,
+        "setup_s": setup,
+        "loop_s": loop,
+        "real_time_factor": duration_s / loop,
+        "total_real_time_factor": duration_s / (loop + setup),
+        "us_per_sample": 1e6 * loop / samples,
+        "first_call_s": first,
+        "completed": log.outcome.completed,
+    }
     if cold:
         result["cold_compile_s"] = _cold_compile_seconds()
     return result

@@ -17,8 +17,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from pydrake.systems.analysis import SimulatorStatus
-from pydrake.systems.framework import (EventStatus, LeafSystem, PublishEvent,
-                                       WitnessFunctionDirection)
+from pydrake.systems.framework import (
+    EventStatus,
+    LeafSystem,
+    PublishEvent,
+    WitnessFunctionDirection,
+)
 from pydrake.systems.primitives import Multiplexer
 
 from biped_zmp.model.params import FootParams
@@ -102,8 +106,13 @@ class RunOutcome:
 
     @classmethod
     def from_dict(cls, d: dict) -> RunOutcome:
-        return cls(**{k: d[k] for k in ("status", "time_s", "reason", "cause", "system",
-                                         "signal") if k in d})
+        return cls(
+            **{
+                k: d[k]
+                for k in ("status", "time_s", "reason", "cause", "system", "signal")
+                if k in d
+            }
+        )
 
 
 # ------------------------------------------------------------------------------------------
@@ -128,10 +137,20 @@ class TippingParams:
     min_normal_load_N: float = 5.0
 
     def __post_init__(self):
-        check_number("TippingParams.zmp_limit", self.zmp_limit, 0.0, 1.0, lo_open=True,
-                     allowed="(0, 1] (normalised ZMP, 1 = foot edge)")
-        check_number("TippingParams.min_normal_load_N", self.min_normal_load_N, 0.0,
-                     allowed="a finite number of newtons >= 0")
+        check_number(
+            "TippingParams.zmp_limit",
+            self.zmp_limit,
+            0.0,
+            1.0,
+            lo_open=True,
+            allowed="(0, 1] (normalised ZMP, 1 = foot edge)",
+        )
+        check_number(
+            "TippingParams.min_normal_load_N",
+            self.min_normal_load_N,
+            0.0,
+            allowed="a finite number of newtons >= 0",
+        )
 
 
 class TippingMonitor(LeafSystem):
@@ -180,8 +199,10 @@ class TippingMonitor(LeafSystem):
         self._witness = self.MakeWitnessFunction(
             "support: min(zmp_limit - zmp, zmp + zmp_limit, "
             "(load - min_normal_load_N) / max(min_normal_load_N, 1 N))",
-            WitnessFunctionDirection.kPositiveThenNonPositive, self._support_margin,
-            PublishEvent(lambda ctx, ev: self._terminate(ctx, self._cause(ctx))))
+            WitnessFunctionDirection.kPositiveThenNonPositive,
+            self._support_margin,
+            PublishEvent(lambda ctx, ev: self._terminate(ctx, self._cause(ctx))),
+        )
         # A run that starts outside the support has no crossing: check once at the start.
         self.DeclareInitializationPublishEvent(self._initial_check)
 
@@ -229,15 +250,22 @@ class TippingMonitor(LeafSystem):
         """Record the crossing and end the run (``EventStatus.ReachedTermination``)."""
         t = context.get_time()
         zmp, load = self.zmp_and_load(context)
-        what = {"toe_edge": f"the true ZMP reached the toe edge (zmp = {zmp:.4f} >= "
-                            f"{self.params.zmp_limit:g})",
-                "heel_edge": f"the true ZMP reached the heel edge (zmp = {zmp:.4f} <= "
-                             f"-{self.params.zmp_limit:g})",
-                "lift_off": f"the normal load fell to {load:.2f} N (<= "
-                            f"{self.params.min_normal_load_N:g} N): the foot lifts off"}[cause]
+        what = {
+            "toe_edge": f"the true ZMP reached the toe edge (zmp = {zmp:.4f} >= "
+            f"{self.params.zmp_limit:g})",
+            "heel_edge": f"the true ZMP reached the heel edge (zmp = {zmp:.4f} <= "
+            f"-{self.params.zmp_limit:g})",
+            "lift_off": f"the normal load fell to {load:.2f} N (<= "
+            f"{self.params.min_normal_load_N:g} N): the foot lifts off",
+        }[cause]
         message = f"{_TIPPED_PREFIX}{cause}: {what} at t = {t:.6f} s"
-        self.last_trigger = {"cause": cause, "time_s": t, "zmp": zmp, "normal_load_N": load,
-                             "message": message}
+        self.last_trigger = {
+            "cause": cause,
+            "time_s": t,
+            "zmp": zmp,
+            "normal_load_N": load,
+            "message": message,
+        }
         return EventStatus.ReachedTermination(self, message)
 
     def _initial_check(self, context):
@@ -274,7 +302,6 @@ class GuardedSignal:
         return self.label.split(".", 1)[0]
 
 
-
 class NumericalGuard(LeafSystem):
     """Stops the simulation at the first NaN or infinity in any watched signal.
 
@@ -308,8 +335,11 @@ class NumericalGuard(LeafSystem):
         for s in signals:
             for d in s.depends_on:
                 if d not in labels:
-                    fail(f"NumericalGuard.signals[{s.label}].depends_on",
-                          f"labels of guarded signals {sorted(labels)}", d)
+                    fail(
+                        f"NumericalGuard.signals[{s.label}].depends_on",
+                        f"labels of guarded signals {sorted(labels)}",
+                        d,
+                    )
         self.signals = signals
         self.sizes = [int(s.size) for s in signals]
         self._offsets = np.concatenate([[0], np.cumsum(self.sizes)]).astype(int)
@@ -325,20 +355,30 @@ class NumericalGuard(LeafSystem):
         v = self._port.Eval(context)
         if math.isfinite(float(np.sum(v))) or np.all(np.isfinite(v)):
             return EventStatus.DidNothing()
-        bad = [s for s, lo, hi in zip(self.signals, self._offsets[:-1], self._offsets[1:])
-               if not np.all(np.isfinite(v[lo:hi]))]
+        bad = [
+            s
+            for s, lo, hi in zip(self.signals, self._offsets[:-1], self._offsets[1:])
+            if not np.all(np.isfinite(v[lo:hi]))
+        ]
         bad_labels = {s.label for s in bad}
         # The producer: a bad signal whose same-instant inputs are all finite.
         source = next((s for s in bad if not bad_labels.intersection(s.depends_on)), bad[0])
         lo = int(self._offsets[self.signals.index(source)])
-        part = v[lo:lo + source.size]
+        part = v[lo : lo + source.size]
         i = int(np.flatnonzero(~np.isfinite(part))[0])
         t = context.get_time()
-        message = (f"{_NUMERICAL_PREFIX}non-finite value ({part[i]}) in {source.label}[{i}], "
-                   f"produced by {source.system}, at t = {t:.6f} s")
-        self.last_trigger = {"cause": "non_finite", "time_s": t, "system": source.system,
-                             "signal": f"{source.label}[{i}]", "message": message,
-                             "all_bad": sorted(bad_labels)}
+        message = (
+            f"{_NUMERICAL_PREFIX}non-finite value ({part[i]}) in {source.label}[{i}], "
+            f"produced by {source.system}, at t = {t:.6f} s"
+        )
+        self.last_trigger = {
+            "cause": "non_finite",
+            "time_s": t,
+            "system": source.system,
+            "signal": f"{source.label}[{i}]",
+            "message": message,
+            "all_bad": sorted(bad_labels),
+        }
         return EventStatus.ReachedTermination(self, message)
 
 
@@ -354,8 +394,7 @@ class MonitorHandles:
     monitors: list = field(default_factory=list)
 
 
-def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=None,
-                          extra=()):
+def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=None, extra=()):
     """(GuardedSignal, output port) pairs for the cascade's systems.
 
     Watched: the plant's ``state`` and ``load_cell_forces`` (``true_zmp`` comes from the
@@ -391,9 +430,17 @@ def cascade_guard_signals(plant, estimator=None, inner_loop=None, outer_loop=Non
     return pairs
 
 
-def add_monitors(builder, plant, estimator=None, inner_loop=None, outer_loop=None, *,
-                 tipping: TippingParams | None | bool = True, guard: bool = True,
-                 extra_guarded=()) -> MonitorHandles:
+def add_monitors(
+    builder,
+    plant,
+    estimator=None,
+    inner_loop=None,
+    outer_loop=None,
+    *,
+    tipping: TippingParams | None | bool = True,
+    guard: bool = True,
+    extra_guarded=(),
+) -> MonitorHandles:
     """Add a :class:`TippingMonitor` and a :class:`NumericalGuard` to a cascade being built.
 
     Parameters
@@ -419,8 +466,9 @@ def add_monitors(builder, plant, estimator=None, inner_loop=None, outer_loop=Non
             fail("tipping", "a TippingParams, True or False", tipping)
         mon = builder.AddSystem(TippingMonitor(tipping, plant.params.foot))
         mon.set_name("tipping_monitor")
-        builder.Connect(plant.GetOutputPort("load_cell_forces"),
-                        mon.get_load_cell_forces_input_port())
+        builder.Connect(
+            plant.GetOutputPort("load_cell_forces"), mon.get_load_cell_forces_input_port()
+        )
         handles.tipping = mon
         handles.monitors.append(mon)
     if guard:
@@ -464,8 +512,14 @@ def outcome_from_status(status, end_time_s: float | None = None) -> RunOutcome:
     if message.startswith(_TIPPED_PREFIX):
         return RunOutcome("tipped", t, message, trigger.get("cause", ""), name)
     if message.startswith(_NUMERICAL_PREFIX):
-        return RunOutcome("numerical_failure", t, message, "non_finite",
-                          trigger.get("system", name), trigger.get("signal", ""))
+        return RunOutcome(
+            "numerical_failure",
+            t,
+            message,
+            "non_finite",
+            trigger.get("system", name),
+            trigger.get("signal", ""),
+        )
     # Some other system's termination: report it as completed early, with its message.
     return RunOutcome("completed", t, message, "", name)
 
@@ -496,7 +550,8 @@ def advance_with_monitors(simulator, end_time_s: float) -> RunOutcome:
         lowered = text.lower()
         if any(k in lowered for k in ("step size", "nan", "finite", "integrat")):
             t = float(simulator.get_context().get_time())
-            return RunOutcome("numerical_failure", t, f"{_NUMERICAL_PREFIX}{text}",
-                              "integrator", "integrator")
+            return RunOutcome(
+                "numerical_failure", t, f"{_NUMERICAL_PREFIX}{text}", "integrator", "integrator"
+            )
         raise
     return outcome_from_status(status, end_time_s)

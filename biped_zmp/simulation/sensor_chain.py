@@ -10,9 +10,13 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.primitives import MatrixGain
 
-from biped_zmp.model.sensor_faults import (FAULT_RESPONSES, LoadCellFaultInjector,
-                                           PlausibilityParams, SensorPlausibilityMonitor,
-                                           ZmpFallbackGate)
+from biped_zmp.model.sensor_faults import (
+    FAULT_RESPONSES,
+    LoadCellFaultInjector,
+    PlausibilityParams,
+    SensorPlausibilityMonitor,
+    ZmpFallbackGate,
+)
 from biped_zmp.util.validation import check_choice
 
 __all__ = ["SensorChain", "wire_sensor_chain"]
@@ -35,8 +39,9 @@ class SensorChain:
         if self.plausibility is not None:
             out.append(("sensor_flags", self.plausibility.GetOutputPort("flags")))
         if self.injector is not None:
-            out.append(("faulty_load_cell_forces",
-                        self.injector.GetOutputPort("faulty_load_cell_forces")))
+            out.append(
+                ("faulty_load_cell_forces", self.injector.GetOutputPort("faulty_load_cell_forces"))
+            )
             out.append(("fault_active", self.injector.GetOutputPort("fault_active")))
         return out
 
@@ -44,15 +49,27 @@ class SensorChain:
         """``(label, port, depends_on)`` for :func:`biped_zmp.simulation.monitors.add_monitors`."""
         out = []
         if self.injector is not None:
-            out.append((f"{self.injector.get_name()}.faulty_load_cell_forces",
-                        self.injector.GetOutputPort("faulty_load_cell_forces"),
-                        ("biped_plant.load_cell_forces",)))
+            out.append(
+                (
+                    f"{self.injector.get_name()}.faulty_load_cell_forces",
+                    self.injector.GetOutputPort("faulty_load_cell_forces"),
+                    ("biped_plant.load_cell_forces",),
+                )
+            )
         return out
 
 
-def wire_sensor_chain(builder, plant, estimator, zmp_reference_port, *, faults=(),
-                      fault_response: str = "none", plausibility: bool | PlausibilityParams = True,
-                      sample_period_s: float = 0.9e-3) -> SensorChain:
+def wire_sensor_chain(
+    builder,
+    plant,
+    estimator,
+    zmp_reference_port,
+    *,
+    faults=(),
+    fault_response: str = "none",
+    plausibility: bool | PlausibilityParams = True,
+    sample_period_s: float = 0.9e-3,
+) -> SensorChain:
     """Connect plant -> [fault injector] -> estimator, the plausibility monitor, and
     [the fallback gate]; return the ZMP port the outer loop should read.
 
@@ -64,18 +81,23 @@ def wire_sensor_chain(builder, plant, estimator, zmp_reference_port, *, faults=(
     readings = plant.GetOutputPort("load_cell_forces")
     chain = SensorChain(readings_port=readings, zmp_port=estimator.GetOutputPort("zmp"))
     if faults:
-        inj = builder.AddNamedSystem("load_cell_fault_injector",
-                                     LoadCellFaultInjector(faults, sample_period_s))
+        inj = builder.AddNamedSystem(
+            "load_cell_fault_injector", LoadCellFaultInjector(faults, sample_period_s)
+        )
         builder.Connect(readings, inj.get_input_port(0))
         readings = inj.GetOutputPort("faulty_load_cell_forces")
         chain.injector = inj
         chain.readings_port = readings
     builder.Connect(readings, estimator.get_load_cell_forces_input_port())
     if plausibility or fault_response != "none":
-        params = plausibility if isinstance(plausibility, PlausibilityParams) else \
-            PlausibilityParams(sample_period_s=sample_period_s)
-        mon = builder.AddNamedSystem("sensor_plausibility_monitor",
-                                     SensorPlausibilityMonitor(params))
+        params = (
+            plausibility
+            if isinstance(plausibility, PlausibilityParams)
+            else PlausibilityParams(sample_period_s=sample_period_s)
+        )
+        mon = builder.AddNamedSystem(
+            "sensor_plausibility_monitor", SensorPlausibilityMonitor(params)
+        )
         builder.Connect(readings, mon.get_cell_readings_input_port())
         chain.plausibility = mon
     if fault_response == "hold":

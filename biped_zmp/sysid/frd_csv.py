@@ -28,8 +28,14 @@ from biped_zmp.paper.equations import MOTOR_CENTRE_RAD
 from biped_zmp.sysid.sine_sweep import IdentificationResult
 from biped_zmp.util.validation import fail, range_text
 
-__all__ = ["CSV_COLUMNS", "MIN_FREQUENCIES", "read_frd_csv", "write_frd_csv",
-           "identification_to_csv", "operating_point_label"]
+__all__ = [
+    "CSV_COLUMNS",
+    "MIN_FREQUENCIES",
+    "read_frd_csv",
+    "write_frd_csv",
+    "identification_to_csv",
+    "operating_point_label",
+]
 
 #: The header, in the order :func:`write_frd_csv` writes it (any order is read).
 CSV_COLUMNS = ("operating_point", "amplitude", "frequency_rad_s", "magnitude", "phase_deg")
@@ -72,15 +78,21 @@ def _parse_number(text: str, path, line: int, column: str) -> float:
 def _parse_operating_point(text: str, path, line: int):
     """A finite number (motor rad) becomes a float key, anything else a label."""
     if not text:
-        fail(_where(path, line, "operating_point"),
-             "a number (trunk motor angle, motor rad) or a non-empty label", text)
+        fail(
+            _where(path, line, "operating_point"),
+            "a number (trunk motor angle, motor rad) or a non-empty label",
+            text,
+        )
     try:
         value = float(text)
     except ValueError:
         return text
     if not math.isfinite(value):
-        fail(_where(path, line, "operating_point"),
-             "a finite number (trunk motor angle, motor rad) or a label", text)
+        fail(
+            _where(path, line, "operating_point"),
+            "a finite number (trunk motor angle, motor rad) or a label",
+            text,
+        )
     return value
 
 
@@ -99,13 +111,20 @@ def _header(cells, path, line: int) -> dict:
     extra = [c for c in names if c not in CSV_COLUMNS]
     repeated = sorted({c for c in names if names.count(c) > 1})
     if missing or extra or repeated:
-        problems = "; ".join(p for p in (
-            f"missing {', '.join(missing)}" if missing else "",
-            f"extra {', '.join(extra)}" if extra else "",
-            f"repeated {', '.join(repeated)}" if repeated else "") if p)
-        fail(_where(path, line, "header"),
-             f"the columns {','.join(CSV_COLUMNS)}, each once, in any order ({problems})",
-             ",".join(names))
+        problems = "; ".join(
+            p
+            for p in (
+                f"missing {', '.join(missing)}" if missing else "",
+                f"extra {', '.join(extra)}" if extra else "",
+                f"repeated {', '.join(repeated)}" if repeated else "",
+            )
+            if p
+        )
+        fail(
+            _where(path, line, "header"),
+            f"the columns {','.join(CSV_COLUMNS)}, each once, in any order ({problems})",
+            ",".join(names),
+        )
     return {name: names.index(name) for name in CSV_COLUMNS}
 
 
@@ -139,38 +158,48 @@ def read_frd_csv(path) -> dict:
     lines = _data_lines(path)
     first = next(lines, None)
     if first is None:
-        fail(f"{path} line 1, header", f"a header {','.join(CSV_COLUMNS)} and data rows",
-             "an empty file")
+        fail(
+            f"{path} line 1, header",
+            f"a header {','.join(CSV_COLUMNS)} and data rows",
+            "an empty file",
+        )
     header_line, header_text = first
     column = _header(next(csv.reader([header_text])), path, header_line)
     rows: dict = {}  # point -> amplitude -> frequency -> (response, line)
     for number, text in lines:
         cells = [c.strip() for c in next(csv.reader([text]))]
         if len(cells) != len(CSV_COLUMNS):
-            name = (CSV_COLUMNS[len(cells)] if len(cells) < len(CSV_COLUMNS) else "(extra)")
-            fail(_where(path, number, name),
-                 f"{len(CSV_COLUMNS)} comma-separated cells ({','.join(CSV_COLUMNS)})",
-                 f"{len(cells)} cells")
+            name = CSV_COLUMNS[len(cells)] if len(cells) < len(CSV_COLUMNS) else "(extra)"
+            fail(
+                _where(path, number, name),
+                f"{len(CSV_COLUMNS)} comma-separated cells ({','.join(CSV_COLUMNS)})",
+                f"{len(cells)} cells",
+            )
         cell = {name: cells[i] for name, i in column.items()}
         point = _parse_operating_point(cell["operating_point"], path, number)
         data_columns = CSV_COLUMNS[1:]
         if not any(cell[c] for c in data_columns):
-            fail(_where(path, number, "amplitude"),
-                 f"a row with data: operating point {operating_point_label(point)!r} has no "
-                 f"{', '.join(data_columns)}", "")
+            fail(
+                _where(path, number, "amplitude"),
+                f"a row with data: operating point {operating_point_label(point)!r} has no "
+                f"{', '.join(data_columns)}",
+                "",
+            )
         values = {c: _parse_number(cell[c], path, number, c) for c in data_columns}
         family = rows.setdefault(point, {}).setdefault(values["amplitude"], {})
         w = values["frequency_rad_s"]
         if w in family:
-            fail(_where(path, number, "frequency_rad_s"),
-                 f"a frequency not already given for operating point "
-                 f"{operating_point_label(point)!r}, amplitude {values['amplitude']:g} "
-                 f"(line {family[w][1]})", cell["frequency_rad_s"])
+            fail(
+                _where(path, number, "frequency_rad_s"),
+                f"a frequency not already given for operating point "
+                f"{operating_point_label(point)!r}, amplitude {values['amplitude']:g} "
+                f"(line {family[w][1]})",
+                cell["frequency_rad_s"],
+            )
         response = values["magnitude"] * np.exp(1j * math.radians(values["phase_deg"]))
         family[w] = (response, number)
     if not rows:
-        fail(f"{path} line {header_line + 1}", "at least one data row after the header",
-             "no data")
+        fail(f"{path} line {header_line + 1}", "at least one data row after the header", "no data")
     return {point: _families(point, amplitudes, path) for point, amplitudes in rows.items()}
 
 
@@ -182,20 +211,24 @@ def _families(point, amplitudes: dict, path) -> dict:
         last_line = max(line for _, line in family.values())
         if omega.size < MIN_FREQUENCIES:
             what = "a single frequency" if omega.size == 1 else f"{omega.size} frequencies"
-            fail(f"{_where(path, last_line, 'frequency_rad_s')}: number of distinct "
-                 f"frequencies of operating point {label!r}, amplitude {amplitude:g}",
-                 f"at least {MIN_FREQUENCIES} per family (this one has {what})",
-                 int(omega.size))
+            fail(
+                f"{_where(path, last_line, 'frequency_rad_s')}: number of distinct "
+                f"frequencies of operating point {label!r}, amplitude {amplitude:g}",
+                f"at least {MIN_FREQUENCIES} per family (this one has {what})",
+                int(omega.size),
+            )
         if grid is None:
             grid, grid_amplitude = omega, amplitude
         elif omega.shape != grid.shape or not np.allclose(omega, grid, rtol=1e-9, atol=0.0):
             odd = sorted(set(omega.tolist()) ^ set(grid.tolist()))
             line = family[odd[0]][1] if odd and odd[0] in family else last_line
-            fail(_where(path, line, "frequency_rad_s"),
-                 f"the frequencies of amplitude {grid_amplitude:g} at operating point "
-                 f"{label!r} (every family of one operating point on one grid: "
-                 f"{grid.size} frequencies in [{grid[0]:g}, {grid[-1]:g}] rad/s)",
-                 float(odd[0]) if odd else float(omega[-1]))
+            fail(
+                _where(path, line, "frequency_rad_s"),
+                f"the frequencies of amplitude {grid_amplitude:g} at operating point "
+                f"{label!r} (every family of one operating point on one grid: "
+                f"{grid.size} frequencies in [{grid[0]:g}, {grid[-1]:g}] rad/s)",
+                float(odd[0]) if odd else float(omega[-1]),
+            )
         response = np.array([family[w][0] for w in omega])
         out[amplitude] = make_frd(response, omega, name=f"G_{label}_A{amplitude:g}")
     return out
@@ -230,8 +263,15 @@ def write_frd_csv(path, families_by_point: dict, *, comments=()) -> Path:
             omega, response = omega[order], response[order]
             phase = np.degrees(np.unwrap(np.angle(response)))
             for w, r, ph in zip(omega, response, phase):
-                rows.append((label, _float_text(amplitude), _float_text(w),
-                             _float_text(abs(r)), _float_text(ph)))
+                rows.append(
+                    (
+                        label,
+                        _float_text(amplitude),
+                        _float_text(w),
+                        _float_text(abs(r)),
+                        _float_text(ph),
+                    )
+                )
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", newline="") as handle:
@@ -244,12 +284,15 @@ def write_frd_csv(path, families_by_point: dict, *, comments=()) -> Path:
     return path
 
 
-def identification_to_csv(result: IdentificationResult, path,
-                          operating_point=MOTOR_CENTRE_RAD[1], *, comments=()) -> Path:
+def identification_to_csv(
+    result: IdentificationResult, path, operating_point=MOTOR_CENTRE_RAD[1], *, comments=()
+) -> Path:
     """Write an :class:`IdentificationResult`'s families (set point -> ZMP) as one operating
     point of the CSV format; default operating point: the trunk motor centre, 270 motor rad."""
     families = {a: result.families[a] for a in result.amplitudes}
-    header = ("simulated sine-sweep identification (Caballero et al. 2004, sec. 7.1)",
-              "magnitude: normalised ZMP per trunk motor set point [motor rad]",
-              *comments)
+    header = (
+        "simulated sine-sweep identification (Caballero et al. 2004, sec. 7.1)",
+        "magnitude: normalised ZMP per trunk motor set point [motor rad]",
+        *comments,
+    )
     return write_frd_csv(path, {operating_point: families}, comments=header)

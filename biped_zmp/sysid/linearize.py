@@ -30,12 +30,24 @@ from biped_zmp.paper.equations import ERROR_SIGN
 from biped_zmp.util.validation import check_number, require
 
 __all__ = [
-    "MixedStateError", "NotLinearizableError", "check_linearizable", "drake_linearize",
-    "central_difference_linearization", "OperatingPoint", "OpenLoopDiagram",
-    "build_open_loop_diagram", "PrototypeLinearization", "linearize_prototype",
-    "eliminate_motor_states", "linearize_along_travel", "LoopTransferFunctions",
-    "loop_transfer_functions", "discrete_outer_loop_controller", "frequency_response",
-    "SERVO_INPUTS", "CENTRE",
+    "MixedStateError",
+    "NotLinearizableError",
+    "check_linearizable",
+    "drake_linearize",
+    "central_difference_linearization",
+    "OperatingPoint",
+    "OpenLoopDiagram",
+    "build_open_loop_diagram",
+    "PrototypeLinearization",
+    "linearize_prototype",
+    "eliminate_motor_states",
+    "linearize_along_travel",
+    "LoopTransferFunctions",
+    "loop_transfer_functions",
+    "discrete_outer_loop_controller",
+    "frequency_response",
+    "SERVO_INPUTS",
+    "CENTRE",
 ]
 
 #: Inputs of the ideal-servo model: motor angle deviations [motor rad].
@@ -94,7 +106,8 @@ def check_linearizable(system, context=None) -> None:
         n_abstract = context.num_abstract_states()
     if n_abstract > 0 or (n_cont > 0 and n_disc_groups > 0):
         holders = _subsystems_with(
-            system, lambda s: s.num_discrete_state_groups() > 0 or s.num_abstract_states() > 0)
+            system, lambda s: s.num_discrete_state_groups() > 0 or s.num_abstract_states() > 0
+        )
         kind = "abstract" if n_abstract > 0 else "discrete"
         raise MixedStateError(
             f"cannot linearize {system.get_name()!r}: it has {n_cont} continuous states and "
@@ -102,13 +115,15 @@ def check_linearizable(system, context=None) -> None:
             f"({kind} state in: {', '.join(holders) or '?'}). Drake's Linearize aborts the "
             "process on mixed continuous/discrete diagrams: linearize the continuous "
             "sub-diagram (biped_zmp.sysid.linearize.build_open_loop_diagram) and combine it with "
-            "the discrete controllers in python-control (loop_transfer_functions).")
+            "the discrete controllers in python-control (loop_transfer_functions)."
+        )
     if system.ToAutoDiffXdMaybe() is None:
         bad = _subsystems_with(system, lambda s: s.ToAutoDiffXdMaybe() is None)
         raise NotLinearizableError(
             f"cannot linearize {system.get_name()!r}: not convertible to AutoDiffXd "
             f"(non-convertible systems: {', '.join(bad) or '?'}); build an analysis "
-            "sub-diagram without loggers, visualizers or Python VectorSystems")
+            "sub-diagram without loggers, visualizers or Python VectorSystems"
+        )
 
 
 def _port_labels(port) -> list[str]:
@@ -117,9 +132,16 @@ def _port_labels(port) -> list[str]:
     return [name] if n == 1 else [f"{name}[{i}]" for i in range(n)]
 
 
-def drake_linearize(system, context, input_port: str | None, output_ports: list[str], *,
-                    state_names: list[str] | None = None, name: str | None = None,
-                    equilibrium_check_tolerance: float = 1e-6) -> ct.StateSpace:
+def drake_linearize(
+    system,
+    context,
+    input_port: str | None,
+    output_ports: list[str],
+    *,
+    state_names: list[str] | None = None,
+    name: str | None = None,
+    equilibrium_check_tolerance: float = 1e-6,
+) -> ct.StateSpace:
     """Drake ``Linearize`` of ``system`` at ``context``, as a named python-control StateSpace.
 
     Parameters
@@ -153,8 +175,10 @@ def drake_linearize(system, context, input_port: str | None, output_ports: list[
     blocks = []
     for out_name in output_ports:
         out_port = system.GetOutputPort(out_name)
-        kwargs = dict(equilibrium_check_tolerance=equilibrium_check_tolerance,
-                      output_port_index=out_port.get_index())
+        kwargs = dict(
+            equilibrium_check_tolerance=equilibrium_check_tolerance,
+            output_port_index=out_port.get_index(),
+        )
         if in_port is not None:
             kwargs["input_port_index"] = in_port.get_index()
         lin = Linearize(system, context, **kwargs)
@@ -171,13 +195,21 @@ def drake_linearize(system, context, input_port: str | None, output_ports: list[
     states = state_names if state_names is not None else [f"x[{i}]" for i in range(n)]
     if len(states) != n:
         raise ValueError(f"state_names has {len(states)} labels for {n} states")
-    return ct.ss(A, B, C, D, inputs=inputs, outputs=outputs, states=states,
-                 name=name or system.get_name())
+    return ct.ss(
+        A, B, C, D, inputs=inputs, outputs=outputs, states=states, name=name or system.get_name()
+    )
 
 
-def central_difference_linearization(system, context, input_port: str | None,
-                                     output_ports: list[str], *, relative_step: float = 1e-5,
-                                     state_scale=None, input_scale=None):
+def central_difference_linearization(
+    system,
+    context,
+    input_port: str | None,
+    output_ports: list[str],
+    *,
+    relative_step: float = 1e-5,
+    state_scale=None,
+    input_scale=None,
+):
     """(A, B, C, D) of a continuous system by central finite differences.
 
     Each state / input is perturbed by ``h_j = relative_step * scale_j`` (default scale
@@ -235,8 +267,11 @@ class OperatingPoint:
 
     def __post_init__(self):
         for name in ("ankle_motor_rad", "trunk_motor_rad"):
-            check_number(f"OperatingPoint.{name}", getattr(self, name),
-                         allowed="a finite number of motor rad")
+            check_number(
+                f"OperatingPoint.{name}",
+                getattr(self, name),
+                allowed="a finite number of motor rad",
+            )
 
 
 #: The SMART centres (the paper's model's operating point, Caballero et al. 2004, sec. 8).
@@ -266,9 +301,12 @@ def _estimator_state_names(n_filter: int) -> list[str]:
     return names + ["zmp_hold"]
 
 
-def build_open_loop_diagram(operating_point: OperatingPoint = CENTRE, *,
-                            params: PrototypeParams | None = None,
-                            sensor_params: ForceSensorParams | None = None) -> OpenLoopDiagram:
+def build_open_loop_diagram(
+    operating_point: OperatingPoint = CENTRE,
+    *,
+    params: PrototypeParams | None = None,
+    sensor_params: ForceSensorParams | None = None,
+) -> OpenLoopDiagram:
     """The continuous part of the cascade: BipedPlant + ForceSensorZmpEstimator.
 
     Exported ports: input ``motor_voltage_V`` (2) [V]; outputs ``zmp`` (estimated, normalised),
@@ -281,8 +319,13 @@ def build_open_loop_diagram(operating_point: OperatingPoint = CENTRE, *,
     op = operating_point
 
     b = DiagramBuilder()
-    proto = add_prototype(b, params, sensor_params, ankle_motor_rad=op.ankle_motor_rad,
-                          trunk_motor_rad=op.trunk_motor_rad)
+    proto = add_prototype(
+        b,
+        params,
+        sensor_params,
+        ankle_motor_rad=op.ankle_motor_rad,
+        trunk_motor_rad=op.trunk_motor_rad,
+    )
     fix_unused_inputs_to_zero(b, proto)
     plant, est, rest = proto.plant, proto.estimator, proto.rest
     x0, u0, cells = rest.plant_state, rest.holding_voltage_V, rest.cell_forces_N
@@ -310,12 +353,23 @@ def build_open_loop_diagram(operating_point: OperatingPoint = CENTRE, *,
     rest = [i for i in range(n_total) if i not in plant_idx]
     for i, nm in zip(rest, est_names):
         names[i] = nm
-    return OpenLoopDiagram(diagram=diagram, context=ctx, plant=plant, estimator=est,
-                           operating_point=op, x_plant=x0, u_hold=u0, cell_forces_N=cells,
-                           state_names=names,
-                           motor_state_indices={"gamma1": plant_idx[0], "gamma2": plant_idx[1],
-                                                "gamma1_dot": plant_idx[4],
-                                                "gamma2_dot": plant_idx[5]})
+    return OpenLoopDiagram(
+        diagram=diagram,
+        context=ctx,
+        plant=plant,
+        estimator=est,
+        operating_point=op,
+        x_plant=x0,
+        u_hold=u0,
+        cell_forces_N=cells,
+        state_names=names,
+        motor_state_indices={
+            "gamma1": plant_idx[0],
+            "gamma2": plant_idx[1],
+            "gamma1_dot": plant_idx[4],
+            "gamma2_dot": plant_idx[5],
+        },
+    )
 
 
 @dataclass
@@ -353,9 +407,15 @@ class PrototypeLinearization:
         return ct.minreal(self.trunk_to_zmp, tol=tol, verbose=False)
 
 
-def eliminate_motor_states(sys: ct.StateSpace, angle_idx, rate_idx, *,
-                           outputs=None, input_names=SERVO_INPUTS,
-                           tolerance: float = 1e-9) -> ct.StateSpace:
+def eliminate_motor_states(
+    sys: ct.StateSpace,
+    angle_idx,
+    rate_idx,
+    *,
+    outputs=None,
+    input_names=SERVO_INPUTS,
+    tolerance: float = 1e-9,
+) -> ct.StateSpace:
     """Treat motor angles (and their rates, s gamma) as inputs: the ideal-servo model.
 
     Parameters
@@ -395,9 +455,11 @@ def eliminate_motor_states(sys: ct.StateSpace, angle_idx, rate_idx, *,
     Br = B[rest, :]
     scale_b = max(np.abs(B).max(), 1e-300)
     if np.abs(Br).max() > tolerance * scale_b:
-        raise ValueError("eliminate_motor_states: the input reaches non-motor states directly "
-                         f"(max |B_r| = {np.abs(Br).max():.3g}); the ideal-servo elimination "
-                         "assumes the voltage acts on the motors only")
+        raise ValueError(
+            "eliminate_motor_states: the input reaches non-motor states directly "
+            f"(max |B_r| = {np.abs(Br).max():.3g}); the ideal-servo elimination "
+            "assumes the voltage acts on the motors only"
+        )
     labels = list(sys.output_labels)
     keep = list(range(len(labels))) if outputs is None else [labels.index(o) for o in outputs]
     Cr = C[np.ix_(keep, rest)]
@@ -407,8 +469,10 @@ def eliminate_motor_states(sys: ct.StateSpace, angle_idx, rate_idx, *,
     ok = np.abs(Cv).max(axis=1) <= tolerance * scale_c if Cv.size else np.ones(len(keep), bool)
     if outputs is not None and not np.all(ok):
         bad = [labels[keep[i]] for i in np.flatnonzero(~ok)]
-        raise ValueError(f"eliminate_motor_states: output(s) {bad} depend on the motor rate "
-                         "directly (gamma_dot feedthrough): their ideal-servo model is improper")
+        raise ValueError(
+            f"eliminate_motor_states: output(s) {bad} depend on the motor rate "
+            "directly (gamma_dot feedthrough): their ideal-servo model is improper"
+        )
     keep = [k for k, good in zip(keep, ok) if good]
     Cr = C[np.ix_(keep, rest)]
     Cg = C[np.ix_(keep, angle_idx)]
@@ -417,13 +481,24 @@ def eliminate_motor_states(sys: ct.StateSpace, angle_idx, rate_idx, *,
     Cn = Cr
     Dn = Cr @ Arv + Cg
     states = [sys.state_labels[i] for i in rest]
-    return ct.ss(An, Bn, Cn, Dn, inputs=list(input_names), outputs=[labels[k] for k in keep],
-                 states=states, name=f"{sys.name}_servo")
+    return ct.ss(
+        An,
+        Bn,
+        Cn,
+        Dn,
+        inputs=list(input_names),
+        outputs=[labels[k] for k in keep],
+        states=states,
+        name=f"{sys.name}_servo",
+    )
 
 
-def linearize_prototype(operating_point: OperatingPoint = CENTRE, *,
-                        params: PrototypeParams | None = None,
-                        sensor_params: ForceSensorParams | None = None) -> PrototypeLinearization:
+def linearize_prototype(
+    operating_point: OperatingPoint = CENTRE,
+    *,
+    params: PrototypeParams | None = None,
+    sensor_params: ForceSensorParams | None = None,
+) -> PrototypeLinearization:
     """Linearize the true prototype (plant + estimator) at ``operating_point``.
 
     Drake's ``Linearize`` on :func:`build_open_loop_diagram`'s diagram (voltage input), then
@@ -435,28 +510,61 @@ def linearize_prototype(operating_point: OperatingPoint = CENTRE, *,
     >>> g = lin.trunk_to_zmp            # compare with paper_models.plant_gp() (eq. 9)
     """
     ol = build_open_loop_diagram(operating_point, params=params, sensor_params=sensor_params)
-    vm = drake_linearize(ol.diagram, ol.context, "motor_voltage_V",
-                         ["zmp", "true_zmp", "motor_state"], state_names=ol.state_names,
-                         name="prototype_voltage_model")
+    vm = drake_linearize(
+        ol.diagram,
+        ol.context,
+        "motor_voltage_V",
+        ["zmp", "true_zmp", "motor_state"],
+        state_names=ol.state_names,
+        name="prototype_voltage_model",
+    )
     idx = ol.motor_state_indices
-    servo = eliminate_motor_states(vm, [idx["gamma1"], idx["gamma2"]],
-                                   [idx["gamma1_dot"], idx["gamma2_dot"]], outputs=["zmp"])
-    servo = ct.ss(servo.A, servo.B, servo.C, servo.D, inputs=list(SERVO_INPUTS),
-                  outputs=["zmp"], states=list(servo.state_labels), name="prototype_servo_model")
-    trunk = ct.ss(servo.A, servo.B[:, 1:2], servo.C, servo.D[:, 1:2],
-                  inputs=["trunk_motor_angle"], outputs=["zmp"],
-                  states=list(servo.state_labels), name="G_lin")
-    return PrototypeLinearization(voltage_model=vm, servo_model=servo, trunk_to_zmp=trunk,
-                                  operating_point=operating_point, open_loop=ol)
+    servo = eliminate_motor_states(
+        vm, [idx["gamma1"], idx["gamma2"]], [idx["gamma1_dot"], idx["gamma2_dot"]], outputs=["zmp"]
+    )
+    servo = ct.ss(
+        servo.A,
+        servo.B,
+        servo.C,
+        servo.D,
+        inputs=list(SERVO_INPUTS),
+        outputs=["zmp"],
+        states=list(servo.state_labels),
+        name="prototype_servo_model",
+    )
+    trunk = ct.ss(
+        servo.A,
+        servo.B[:, 1:2],
+        servo.C,
+        servo.D[:, 1:2],
+        inputs=["trunk_motor_angle"],
+        outputs=["zmp"],
+        states=list(servo.state_labels),
+        name="G_lin",
+    )
+    return PrototypeLinearization(
+        voltage_model=vm,
+        servo_model=servo,
+        trunk_to_zmp=trunk,
+        operating_point=operating_point,
+        open_loop=ol,
+    )
 
 
-def linearize_along_travel(trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 470.0), *,
-                           ankle_motor_rad: float = 50.0, params: PrototypeParams | None = None,
-                           sensor_params: ForceSensorParams | None = None
-                           ) -> list[PrototypeLinearization]:
+def linearize_along_travel(
+    trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 470.0),
+    *,
+    ankle_motor_rad: float = 50.0,
+    params: PrototypeParams | None = None,
+    sensor_params: ForceSensorParams | None = None,
+) -> list[PrototypeLinearization]:
     """:func:`linearize_prototype` at several trunk motor angles (the SMART travel)."""
-    return [linearize_prototype(OperatingPoint(ankle_motor_rad, float(g)), params=params,
-                                sensor_params=sensor_params) for g in trunk_motor_rad]
+    return [
+        linearize_prototype(
+            OperatingPoint(ankle_motor_rad, float(g)), params=params, sensor_params=sensor_params
+        )
+        for g in trunk_motor_rad
+    ]
 
 
 # ------------------------------------------------------------------ loop functions
@@ -506,8 +614,12 @@ class LoopTransferFunctions:
             omega = np.logspace(-3, math.log10(top), 20000)
         L = frequency_response(self.L, omega)
         mag = np.abs(L)
-        out = {"gain_margin": math.inf, "phase_margin_deg": math.inf,
-               "phase_crossover_rad_s": math.nan, "gain_crossover_rad_s": math.nan}
+        out = {
+            "gain_margin": math.inf,
+            "phase_margin_deg": math.inf,
+            "phase_crossover_rad_s": math.nan,
+            "gain_crossover_rad_s": math.nan,
+        }
         cross = np.flatnonzero((mag[:-1] - 1) * (mag[1:] - 1) < 0)
         if cross.size:
             k = cross[0]
@@ -515,9 +627,11 @@ class LoopTransferFunctions:
             wc = math.exp(math.log(omega[k]) + f * (math.log(omega[k + 1]) - math.log(omega[k])))
             lc = frequency_response(self.L, [wc])[0]
             out["gain_crossover_rad_s"] = wc
-            out["phase_margin_deg"] = float(180.0 + math.degrees(math.atan2(lc.imag, lc.real))
-                                            if lc.imag <= 0 else
-                                            math.degrees(math.atan2(lc.imag, lc.real)) - 180.0)
+            out["phase_margin_deg"] = float(
+                180.0 + math.degrees(math.atan2(lc.imag, lc.real))
+                if lc.imag <= 0
+                else math.degrees(math.atan2(lc.imag, lc.real)) - 180.0
+            )
         im = L.imag
         pc = np.flatnonzero((im[:-1] * im[1:] < 0) & (L.real[:-1] < 0))
         best = None
@@ -533,8 +647,9 @@ class LoopTransferFunctions:
         return out
 
 
-def discrete_outer_loop_controller(controller, sample_period_s: float = 0.9e-3, *,
-                                   delay_samples: int = 1) -> ct.StateSpace:
+def discrete_outer_loop_controller(
+    controller, sample_period_s: float = 0.9e-3, *, delay_samples: int = 1
+) -> ct.StateSpace:
     """The outer loop as :class:`~biped_zmp.control.zmp_controller.ZmpHinfController` runs it.
 
     Speed regulator R(s) = s C(s) discretised by Tustin
@@ -550,13 +665,26 @@ def discrete_outer_loop_controller(controller, sample_period_s: float = 0.9e-3, 
     sys = reg * ct.ss([[1.0]], [[T]], [[1.0]], [[0.0]], T)  # x+ = x + T v, y = x
     for _ in range(int(delay_samples)):
         sys = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]], T) * sys
-    return ct.ss(sys.A, sys.B, sys.C, sys.D, T, inputs=["zmp_error"],
-                 outputs=["trunk_motor_angle"], name="C_discrete")
+    return ct.ss(
+        sys.A,
+        sys.B,
+        sys.C,
+        sys.D,
+        T,
+        inputs=["zmp_error"],
+        outputs=["trunk_motor_angle"],
+        name="C_discrete",
+    )
 
 
-def loop_transfer_functions(plant, controller, *, error_sign: int = ERROR_SIGN,
-                            sample_period_s: float | None = None,
-                            plant_discretization: str = "zoh") -> LoopTransferFunctions:
+def loop_transfer_functions(
+    plant,
+    controller,
+    *,
+    error_sign: int = ERROR_SIGN,
+    sample_period_s: float | None = None,
+    plant_discretization: str = "zoh",
+) -> LoopTransferFunctions:
     """L, S, T, K S of the ZMP loop from a (linearized) plant and a controller.
 
     Parameters
@@ -591,8 +719,7 @@ def loop_transfer_functions(plant, controller, *, error_sign: int = ERROR_SIGN,
     if c.isdtime(strict=True):
         ts = float(c.dt)
         if sample_period_s is not None and not math.isclose(ts, sample_period_s):
-            raise ValueError(f"controller sample period {ts} != sample_period_s "
-                             f"{sample_period_s}")
+            raise ValueError(f"controller sample period {ts} != sample_period_s {sample_period_s}")
     elif sample_period_s is not None:
         ts = float(sample_period_s)
         c = ct.sample_system(c, ts, method="tustin")
@@ -613,5 +740,12 @@ def loop_transfer_functions(plant, controller, *, error_sign: int = ERROR_SIGN,
     T = named(T, "zmp_reference", "zmp", "T")
     KS = named(KS, "zmp_reference", "trunk_motor_angle", "CS")
     poles = np.linalg.eigvals(T.A) if T.nstates else np.zeros(0)
-    return LoopTransferFunctions(L=L, S=S, T=T, CS=KS, error_sign=error_sign,
-                                 sample_period_s=ts, closed_loop_poles=np.sort_complex(poles))
+    return LoopTransferFunctions(
+        L=L,
+        S=S,
+        T=T,
+        CS=KS,
+        error_sign=error_sign,
+        sample_period_s=ts,
+        closed_loop_poles=np.sort_complex(poles),
+    )

@@ -20,8 +20,15 @@ from biped_zmp.paper import equations as pm
 from biped_zmp.sysid.sine_sweep import IdentificationResult
 from biped_zmp.util.validation import fail
 
-__all__ = ["average_family", "RigidFit", "fit_rigid_numerator", "fit_lag_group_delay",
-           "fit_denominator", "NominalFit", "fit_nominal_model"]
+__all__ = [
+    "average_family",
+    "RigidFit",
+    "fit_rigid_numerator",
+    "fit_lag_group_delay",
+    "fit_denominator",
+    "NominalFit",
+    "fit_nominal_model",
+]
 
 
 def average_family(families, omega=None) -> ct.FrequencyResponseData:
@@ -57,8 +64,9 @@ def _pooled(data, omega=None, quality=None, servo_tolerance: float = 0.02):
         return w.ravel(), g.ravel(), q.ravel().astype(float)
     if isinstance(data, ct.FrequencyResponseData):
         w, g = frd_response(data)
-    elif isinstance(data, dict) or (isinstance(data, (list, tuple)) and data and
-                                    isinstance(data[0], ct.FrequencyResponseData)):
+    elif isinstance(data, dict) or (
+        isinstance(data, (list, tuple)) and data and isinstance(data[0], ct.FrequencyResponseData)
+    ):
         items = list(data.values()) if isinstance(data, dict) else list(data)
         if not items:
             raise ValueError("empty family")
@@ -96,10 +104,17 @@ class RigidFit:
         return math.sqrt(self.c0_normalised / self.c3_normalised)
 
 
-def fit_rigid_numerator(data, omega=None, *, band_rad_s=(0.1, 30.0), weights=None,
-                        quality=None, servo_tolerance: float = 0.02,
-                        rigid_corner_rad_s: float | None = 4 * math.pi,
-                        lag=None) -> RigidFit:
+def fit_rigid_numerator(
+    data,
+    omega=None,
+    *,
+    band_rad_s=(0.1, 30.0),
+    weights=None,
+    quality=None,
+    servo_tolerance: float = 0.02,
+    rigid_corner_rad_s: float | None = 4 * math.pi,
+    lag=None,
+) -> RigidFit:
     """Weighted least squares of the rigid-body model ``c3 s^2 - c0`` (sec. 7.1).
 
     On s = jw the rigid model is real, ``-(c3 w^2 + c0)``: its phase is constant (180 deg)
@@ -144,23 +159,34 @@ def fit_rigid_numerator(data, omega=None, *, band_rad_s=(0.1, 30.0), weights=Non
             raise ValueError("fit_rigid_numerator: weights do not match the data")
     m = (w >= band_rad_s[0] * (1 - 1e-12)) & (w <= band_rad_s[1] * (1 + 1e-12)) & (wt > 0)
     if m.sum() < 2:
-        raise ValueError(f"fit_rigid_numerator: {m.sum()} usable points in the band "
-                         f"{band_rad_s}, need at least 2")
+        raise ValueError(
+            f"fit_rigid_numerator: {m.sum()} usable points in the band "
+            f"{band_rad_s}, need at least 2"
+        )
     w, mag, wt = w[m], np.abs(g[m]), wt[m]
-    X = np.column_stack([w ** 2, np.ones_like(w)]) * wt[:, None]
+    X = np.column_stack([w**2, np.ones_like(w)]) * wt[:, None]
     coef, *_ = np.linalg.lstsq(X, mag * wt, rcond=None)
     c3, c0 = float(coef[0]), float(coef[1])
     if not (c3 > 0 and c0 > 0):
-        raise ValueError(f"fit_rigid_numerator: fitted c3 = {c3:.3g}, c0 = {c0:.3g} are not "
-                         "both positive: the data do not look like c3 s^2 - c0")
-    rel = (c3 * w ** 2 + c0 - mag) / mag
+        raise ValueError(
+            f"fit_rigid_numerator: fitted c3 = {c3:.3g}, c0 = {c0:.3g} are not "
+            "both positive: the data do not look like c3 s^2 - c0"
+        )
+    rel = (c3 * w**2 + c0 - mag) / mag
     rms = float(np.sqrt(np.sum((wt * mag * rel) ** 2) / np.sum((wt * mag) ** 2)))
     return RigidFit(c3, c0, tuple(band_rad_s), int(w.size), rms)
 
 
-def fit_lag_group_delay(data, rigid: RigidFit, omega=None, *, band_rad_s=(0.1, 4 * math.pi),
-                        quality=None, servo_tolerance: float = 0.02,
-                        with_offset: bool = True) -> float:
+def fit_lag_group_delay(
+    data,
+    rigid: RigidFit,
+    omega=None,
+    *,
+    band_rad_s=(0.1, 4 * math.pi),
+    quality=None,
+    servo_tolerance: float = 0.02,
+    with_offset: bool = True,
+) -> float:
     """Low-frequency group delay b1 = a1/a0 [s] of the lag ``H = G / (c3n s^2 - c0n)``.
 
     For H = a0/D(s), ``angle H(jw) = -b1 w + O(w^3)``; least squares of the phase on
@@ -178,15 +204,23 @@ def fit_lag_group_delay(data, rigid: RigidFit, omega=None, *, band_rad_s=(0.1, 4
     w, g, q = w[m], g[m], q[m]
     n_rigid = rigid.c3_normalised * (1j * w) ** 2 - rigid.c0_normalised
     ph = np.angle(g / n_rigid)  # within +-pi: the lag is below 90 deg in this band
-    cols = [w, w ** 3] + ([np.ones_like(w)] if with_offset else [])
+    cols = [w, w**3] + ([np.ones_like(w)] if with_offset else [])
     X = np.column_stack(cols) * q[:, None]
     coef, *_ = np.linalg.lstsq(X, ph * q, rcond=None)
     return float(-coef[0])
 
 
-def fit_denominator(data, rigid: RigidFit, omega=None, *, order: int = 4,
-                    band_rad_s=(0.1, 30.0), quality=None, servo_tolerance: float = 0.02,
-                    iterations: int = 10) -> np.ndarray:
+def fit_denominator(
+    data,
+    rigid: RigidFit,
+    omega=None,
+    *,
+    order: int = 4,
+    band_rad_s=(0.1, 30.0),
+    quality=None,
+    servo_tolerance: float = 0.02,
+    iterations: int = 10,
+) -> np.ndarray:
     """Monic denominator of ``G = (c3n s^2 - c0n) a0 / D(s)`` fitted to the lag ``H = G / N``.
 
     Linear least squares on ``D(jw)/a0 = 1/H(jw)`` (Levy), then Sanathanan-Koerner
@@ -202,17 +236,18 @@ def fit_denominator(data, rigid: RigidFit, omega=None, *, order: int = 4,
     if w.size < order:
         raise ValueError(f"fit_denominator: {w.size} points for order {order}")
     s = 1j * w
-    n_rigid = rigid.c3_normalised * s ** 2 - rigid.c0_normalised
+    n_rigid = rigid.c3_normalised * s**2 - rigid.c0_normalised
     h_inv = n_rigid / g  # = D(s)/a0
     sk = np.ones(w.size)
     b = None
     for _ in range(max(1, iterations)):
         # unknowns b1..b_order: D/a0 = 1 + b1 s + ... + b_order s^order
-        X = np.column_stack([s ** k for k in range(1, order + 1)]) * (q * sk)[:, None]
+        X = np.column_stack([s**k for k in range(1, order + 1)]) * (q * sk)[:, None]
         rhs = (h_inv - 1.0) * q * sk
-        b, *_ = np.linalg.lstsq(np.vstack([X.real, X.imag]),
-                                np.concatenate([rhs.real, rhs.imag]), rcond=None)
-        d_fit = 1.0 + sum(b[k - 1] * s ** k for k in range(1, order + 1))
+        b, *_ = np.linalg.lstsq(
+            np.vstack([X.real, X.imag]), np.concatenate([rhs.real, rhs.imag]), rcond=None
+        )
+        d_fit = 1.0 + sum(b[k - 1] * s**k for k in range(1, order + 1))
         sk = 1.0 / np.maximum(np.abs(d_fit), 1e-12)
     a0 = 1.0 / b[-1]
     return np.concatenate([[1.0], b[-2::-1] * a0, [a0]])  # s^n + ... + a0
@@ -247,18 +282,29 @@ class NominalFit:
         """Coefficient-by-coefficient comparison with eq. 9 (relative differences)."""
         eq9_num = np.array(pm.G_P_NUM)
         eq9_den = np.array(pm.G_P_DEN)
-        out = {"c3": {"fit": self.c3, "eq9": eq9_num[0]},
-               "c0": {"fit": self.c0, "eq9": -eq9_num[-1]},
-               "c3/a0": {"fit": self.rigid.c3_normalised, "eq9": eq9_num[0] / eq9_den[-1]},
-               "c0/a0 (= -DC gain)": {"fit": self.rigid.c0_normalised,
-                                      "eq9": -eq9_num[-1] / eq9_den[-1]},
-               "rhp_zero_rad_s": {"fit": self.rhp_zero_rad_s,
-                                  "eq9": math.sqrt(-eq9_num[-1] / eq9_num[0])},
-               "a1/a0 (lag group delay, s)": {"fit": self.lag_group_delay_s,
-                                              "eq9": eq9_den[-2] / eq9_den[-1]}}
+        out = {
+            "c3": {"fit": self.c3, "eq9": eq9_num[0]},
+            "c0": {"fit": self.c0, "eq9": -eq9_num[-1]},
+            "c3/a0": {"fit": self.rigid.c3_normalised, "eq9": eq9_num[0] / eq9_den[-1]},
+            "c0/a0 (= -DC gain)": {
+                "fit": self.rigid.c0_normalised,
+                "eq9": -eq9_num[-1] / eq9_den[-1],
+            },
+            "rhp_zero_rad_s": {
+                "fit": self.rhp_zero_rad_s,
+                "eq9": math.sqrt(-eq9_num[-1] / eq9_num[0]),
+            },
+            "a1/a0 (lag group delay, s)": {
+                "fit": self.lag_group_delay_s,
+                "eq9": eq9_den[-2] / eq9_den[-1],
+            },
+        }
         for k, name in enumerate(("a3 (s^3)", "a2 (s^2)", "a1 (s^1)", "a0 (s^0)")):
-            out[name] = {"fit": float(self.denominator[k + 1]), "eq9": float(eq9_den[k + 1]),
-                         "source": self.denominator_source}
+            out[name] = {
+                "fit": float(self.denominator[k + 1]),
+                "eq9": float(eq9_den[k + 1]),
+                "source": self.denominator_source,
+            }
         for v in out.values():
             f, e = np.asarray(v["fit"], float), np.asarray(v["eq9"], float)
             v["relative_difference"] = ((f - e) / e).tolist()
@@ -266,22 +312,34 @@ class NominalFit:
             r = self.rigid_without_lag
             out["rigid fit before the poles (c3/a0, c0/a0, zero)"] = {
                 "fit": [r.c3_normalised, r.c0_normalised, r.rhp_zero_rad_s],
-                "eq9": [eq9_num[0] / eq9_den[-1], -eq9_num[-1] / eq9_den[-1],
-                        math.sqrt(-eq9_num[-1] / eq9_num[0])]}
+                "eq9": [
+                    eq9_num[0] / eq9_den[-1],
+                    -eq9_num[-1] / eq9_den[-1],
+                    math.sqrt(-eq9_num[-1] / eq9_num[0]),
+                ],
+            }
         if self.fitted_denominator is not None:
             poles = np.sort_complex(np.roots(self.fitted_denominator))
             out["levy_fit_denominator"] = {
                 "coefficients": self.fitted_denominator.tolist(),
                 "poles": [[p.real, p.imag] for p in poles],
-                "stable": bool(np.all(poles.real < 0))}
+                "stable": bool(np.all(poles.real < 0)),
+            }
         out["poles_eq9"] = [[p.real, p.imag] for p in np.sort_complex(np.roots(eq9_den))]
         return out
 
 
-def fit_nominal_model(data, omega=None, *, band_rad_s=(0.1, 30.0),
-                      rigid_corner_rad_s: float | None = 4 * math.pi,
-                      denominator: str = "eq9", denominator_band_rad_s=(0.1, 4 * math.pi),
-                      quality=None, servo_tolerance: float = 0.02) -> NominalFit:
+def fit_nominal_model(
+    data,
+    omega=None,
+    *,
+    band_rad_s=(0.1, 30.0),
+    rigid_corner_rad_s: float | None = 4 * math.pi,
+    denominator: str = "eq9",
+    denominator_band_rad_s=(0.1, 4 * math.pi),
+    quality=None,
+    servo_tolerance: float = 0.02,
+) -> NominalFit:
     """Eq. 9's procedure: rigid numerator by weighted LS, then four poles.
 
     Parameters
@@ -320,6 +378,13 @@ def fit_nominal_model(data, omega=None, *, band_rad_s=(0.1, 30.0),
         rigid = rigid0
     num = np.array([rigid.c3_normalised * a0, 0.0, -rigid.c0_normalised * a0])
     model = ct.tf(num, den, inputs="trunk_motor_angle", outputs="zmp", name="G_P_identified")
-    return NominalFit(rigid=rigid, numerator=num, denominator=den, model=model,
-                      denominator_source=src, lag_group_delay_s=b1, fitted_denominator=levy,
-                      rigid_without_lag=rigid0)
+    return NominalFit(
+        rigid=rigid,
+        numerator=num,
+        denominator=den,
+        model=model,
+        denominator_source=src,
+        lag_group_delay_s=b1,
+        fitted_denominator=levy,
+        rigid_without_lag=rigid0,
+    )

@@ -16,8 +16,16 @@ from biped_zmp.model.reduced_order_zmp import TrunkEq2Coefficients
 from biped_zmp.paper import equations as paper
 from biped_zmp.util.validation import check_number, fail
 
-__all__ = ["Eq2Fit", "central_difference", "fit_trunk_eq2", "eq2_prediction",
-           "eq2_transfer_function", "eq2_uncertain_model", "uncertainty_ratio", "validity_band"]
+__all__ = [
+    "Eq2Fit",
+    "central_difference",
+    "fit_trunk_eq2",
+    "eq2_prediction",
+    "eq2_transfer_function",
+    "eq2_uncertain_model",
+    "uncertainty_ratio",
+    "validity_band",
+]
 
 
 @dataclass(frozen=True)
@@ -40,17 +48,18 @@ def central_difference(t, y) -> np.ndarray:
     return np.gradient(y, t)
 
 
-def eq2_prediction(coefficients: TrunkEq2Coefficients, trunk_motor_rad, trunk_speed,
-                   trunk_acceleration) -> np.ndarray:
+def eq2_prediction(
+    coefficients: TrunkEq2Coefficients, trunk_motor_rad, trunk_speed, trunk_acceleration
+) -> np.ndarray:
     """ZMP = alpha_0 + alpha_1 gamma - alpha_2 gamma_dot^2 - alpha_3 gamma_ddot."""
     c = coefficients
-    gamma, speed, acc = (np.asarray(v, float) for v in
-                         (trunk_motor_rad, trunk_speed, trunk_acceleration))
-    return c.alpha_0 + c.alpha_1 * gamma - c.alpha_2 * speed ** 2 - c.alpha_3 * acc
+    gamma, speed, acc = (
+        np.asarray(v, float) for v in (trunk_motor_rad, trunk_speed, trunk_acceleration)
+    )
+    return c.alpha_0 + c.alpha_1 * gamma - c.alpha_2 * speed**2 - c.alpha_3 * acc
 
 
-def fit_trunk_eq2(t, trunk_motor_rad, trunk_speed, zmp, *, skip_s: float = 0.0
-                  ) -> Eq2Fit:
+def fit_trunk_eq2(t, trunk_motor_rad, trunk_speed, zmp, *, skip_s: float = 0.0) -> Eq2Fit:
     """Least-squares alpha_0..alpha_3 of eq. 2 from a logged run.
 
     Parameters
@@ -73,23 +82,36 @@ def fit_trunk_eq2(t, trunk_motor_rad, trunk_speed, zmp, *, skip_s: float = 0.0
     centre = float(np.mean(gamma))
     # Regress on the deviation from the run's mean angle: better conditioned than absolute
     # motor angles of a few hundred motor rad.
-    X = np.column_stack([np.ones_like(gamma), gamma - centre, -speed ** 2, -acc[keep]])
+    X = np.column_stack([np.ones_like(gamma), gamma - centre, -(speed**2), -acc[keep]])
     scale = np.max(np.abs(X), axis=0)
     if np.any(scale == 0.0):
-        fail("trunk_motor_rad, trunk_speed", "a run in which the trunk motor moves",
-             "a constant trunk motor angle")
+        fail(
+            "trunk_motor_rad, trunk_speed",
+            "a run in which the trunk motor moves",
+            "a constant trunk motor angle",
+        )
     theta, *_ = np.linalg.lstsq(X / scale, y, rcond=None)
     a0c, a1, a2, a3 = theta / scale
-    coefficients = TrunkEq2Coefficients(trunk_motor_rad=centre, alpha_0=float(a0c - a1 * centre),
-                                        alpha_1=float(a1), alpha_2=float(a2), alpha_3=float(a3),
-                                        source="least squares")
+    coefficients = TrunkEq2Coefficients(
+        trunk_motor_rad=centre,
+        alpha_0=float(a0c - a1 * centre),
+        alpha_1=float(a1),
+        alpha_2=float(a2),
+        alpha_3=float(a3),
+        source="least squares",
+    )
     residual = y - X @ (theta / scale)
-    return Eq2Fit(coefficients=coefficients, rms_residual=float(np.sqrt(np.mean(residual ** 2))),
-                  max_residual=float(np.max(np.abs(residual))), samples=int(y.size))
+    return Eq2Fit(
+        coefficients=coefficients,
+        rms_residual=float(np.sqrt(np.mean(residual**2))),
+        max_residual=float(np.max(np.abs(residual))),
+        samples=int(y.size),
+    )
 
 
-def eq2_transfer_function(coefficients: TrunkEq2Coefficients,
-                          filter_denominator=paper.G_P_DEN) -> ct.TransferFunction:
+def eq2_transfer_function(
+    coefficients: TrunkEq2Coefficients, filter_denominator=paper.G_P_DEN
+) -> ct.TransferFunction:
     """Eq. 2 linearised about its operating point, through the force sensors' filter:
 
     ZMP(s) / gamma(s) = (alpha_1 - alpha_3 s^2) H(s),  H(s) = den(0) / den(s),
@@ -114,15 +136,26 @@ def eq2_uncertain_model(nominal, weight=None) -> ct.StateSpace:
     weight = paper.uncertainty_weight_wg() if weight is None else weight
     P = ct.ss(nominal)
     W = ct.ss(weight)
-    plant = ct.ss(P.A, np.hstack([P.B, P.B]), P.C, np.hstack([P.D, P.D]),
-                  inputs=["trunk_motor_angle", "uncertainty_in"], outputs=["zmp"], name="P")
-    weight_block = ct.ss(W.A, W.B, W.C, W.D, inputs=["trunk_motor_angle"],
-                         outputs=["uncertainty_out"], name="W_G")
-    return ct.interconnect([plant, weight_block],
-                           inplist=["trunk_motor_angle", "uncertainty_in"],
-                           inputs=["trunk_motor_angle", "uncertainty_in"],
-                           outlist=["P.zmp", "W_G.uncertainty_out"],
-                           outputs=["zmp", "uncertainty_out"], name="P_eq2_uncertain")
+    plant = ct.ss(
+        P.A,
+        np.hstack([P.B, P.B]),
+        P.C,
+        np.hstack([P.D, P.D]),
+        inputs=["trunk_motor_angle", "uncertainty_in"],
+        outputs=["zmp"],
+        name="P",
+    )
+    weight_block = ct.ss(
+        W.A, W.B, W.C, W.D, inputs=["trunk_motor_angle"], outputs=["uncertainty_out"], name="W_G"
+    )
+    return ct.interconnect(
+        [plant, weight_block],
+        inplist=["trunk_motor_angle", "uncertainty_in"],
+        inputs=["trunk_motor_angle", "uncertainty_in"],
+        outlist=["P.zmp", "W_G.uncertainty_out"],
+        outputs=["zmp", "uncertainty_out"],
+        name="P_eq2_uncertain",
+    )
 
 
 def uncertainty_ratio(plant, nominal, weight, omega) -> np.ndarray:

@@ -33,10 +33,18 @@ from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
 from biped_zmp.util.validation import check_positive
 
 __all__ = [
-    "DEFAULT_FREQUENCIES_RAD_S", "DEFAULT_AMPLITUDES_MOTOR_RAD", "HarmonicFit",
-    "extract_harmonic", "SineExperimentConfig", "measurement_window", "SinePoint",
-    "build_sine_experiment", "run_prototype_sine_point", "IdentificationResult",
-    "identify_prototype", "identify_lti",
+    "DEFAULT_FREQUENCIES_RAD_S",
+    "DEFAULT_AMPLITUDES_MOTOR_RAD",
+    "HarmonicFit",
+    "extract_harmonic",
+    "SineExperimentConfig",
+    "measurement_window",
+    "SinePoint",
+    "build_sine_experiment",
+    "run_prototype_sine_point",
+    "IdentificationResult",
+    "identify_prototype",
+    "identify_lti",
 ]
 
 #: 20 log-spaced frequencies over 0.1-30 rad/s (sec. 7.1's fitting band).
@@ -70,8 +78,15 @@ class HarmonicFit:
         return self.residual_rms / self.ac_rms if self.ac_rms > 0 else 0.0
 
 
-def extract_harmonic(t, y, frequency_rad_s: float, *, t_start: float,
-                     n_periods: int | None = None, n_harmonics: int = 5) -> HarmonicFit:
+def extract_harmonic(
+    t,
+    y,
+    frequency_rad_s: float,
+    *,
+    t_start: float,
+    n_periods: int | None = None,
+    n_harmonics: int = 5,
+) -> HarmonicFit:
     """Least-squares fit of ``offset + sum_k (b_k sin k w t + c_k cos k w t)`` to ``y``.
 
     Parameters
@@ -110,8 +125,10 @@ def extract_harmonic(t, y, frequency_rad_s: float, *, t_start: float,
     if n_periods is None:
         n_periods = int(math.floor(available + 1e-9))
     if n_periods < 1 or available + 1e-6 < n_periods:
-        raise ValueError(f"extract_harmonic: {available:.3g} periods after t_start = {t_start} "
-                         f"s, {n_periods or 1} needed")
+        raise ValueError(
+            f"extract_harmonic: {available:.3g} periods after t_start = {t_start} "
+            f"s, {n_periods or 1} needed"
+        )
     t_end = t_start + n_periods * period
     m = (t >= t_start - 1e-12) & (t <= t_end + 1e-9)
     # Drop the last sample if it closes the period exactly (keeps the sum uniform).
@@ -128,13 +145,20 @@ def extract_harmonic(t, y, frequency_rad_s: float, *, t_start: float,
     fit = X @ coef
     phasors = [complex(coef[2 * k - 1], coef[2 * k]) for k in range(1, n_harmonics + 1)]
     ac = yy - coef[0]
-    ac_rms = float(np.sqrt(np.mean(ac ** 2)))
+    ac_rms = float(np.sqrt(np.mean(ac**2)))
     residual_rms = float(np.sqrt(np.mean((yy - fit) ** 2)))
-    frac = (abs(phasors[0]) ** 2 / 2) / ac_rms ** 2 if ac_rms > 0 else 0.0
-    return HarmonicFit(frequency_rad_s=w, phasor=phasors[0], offset=float(coef[0]),
-                       harmonics=tuple(phasors[1:]), residual_rms=residual_rms, ac_rms=ac_rms,
-                       fundamental_fraction=float(min(frac, 1.0)), n_periods=int(n_periods),
-                       n_samples=int(tt.size))
+    frac = (abs(phasors[0]) ** 2 / 2) / ac_rms**2 if ac_rms > 0 else 0.0
+    return HarmonicFit(
+        frequency_rad_s=w,
+        phasor=phasors[0],
+        offset=float(coef[0]),
+        harmonics=tuple(phasors[1:]),
+        residual_rms=residual_rms,
+        ac_rms=ac_rms,
+        fundamental_fraction=float(min(frac, 1.0)),
+        n_periods=int(n_periods),
+        n_samples=int(tt.size),
+    )
 
 
 # ----------------------------------------------------------------- experiment config
@@ -194,18 +218,31 @@ class SineExperimentConfig:
         amps = tuple(float(a) for a in self.amplitudes_motor_rad)
         freqs = tuple(float(w) for w in self.frequencies_rad_s)
         if not amps or not all(math.isfinite(a) and a > 0 for a in amps):
-            raise ValueError(f"amplitudes_motor_rad = {self.amplitudes_motor_rad!r} is outside "
-                             "the allowed range: one or more finite amplitudes > 0")
-        if not freqs or not all(math.isfinite(w) and w > 0 for w in freqs) or \
-                any(b <= a for a, b in zip(freqs, freqs[1:])):
-            raise ValueError(f"frequencies_rad_s = {self.frequencies_rad_s!r} is outside the "
-                             "allowed range: finite, > 0, strictly increasing")
-        for name in ("settle_time_s", "min_measure_time_s", "step_s", "max_log_period_s",
-                     "accuracy"):
+            raise ValueError(
+                f"amplitudes_motor_rad = {self.amplitudes_motor_rad!r} is outside "
+                "the allowed range: one or more finite amplitudes > 0"
+            )
+        if (
+            not freqs
+            or not all(math.isfinite(w) and w > 0 for w in freqs)
+            or any(b <= a for a, b in zip(freqs, freqs[1:]))
+        ):
+            raise ValueError(
+                f"frequencies_rad_s = {self.frequencies_rad_s!r} is outside the "
+                "allowed range: finite, > 0, strictly increasing"
+            )
+        for name in (
+            "settle_time_s",
+            "min_measure_time_s",
+            "step_s",
+            "max_log_period_s",
+            "accuracy",
+        ):
             check_positive(f"SineExperimentConfig.{name}", getattr(self, name))
         if self.min_periods < 1 or self.n_harmonics < 1 or self.samples_per_period < 8:
-            raise ValueError("SineExperimentConfig: min_periods >= 1, n_harmonics >= 1, "
-                             "samples_per_period >= 8")
+            raise ValueError(
+                "SineExperimentConfig: min_periods >= 1, n_harmonics >= 1, samples_per_period >= 8"
+            )
         object.__setattr__(self, "amplitudes_motor_rad", amps)
         object.__setattr__(self, "frequencies_rad_s", freqs)
 
@@ -220,8 +257,9 @@ class SineExperimentConfig:
         return hashlib.sha1(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def measurement_window(frequency_rad_s: float, config: SineExperimentConfig
-                       ) -> tuple[float, int, float]:
+def measurement_window(
+    frequency_rad_s: float, config: SineExperimentConfig
+) -> tuple[float, int, float]:
     """(t_start, n_periods, t_end) of the analysis window for one frequency."""
     period = 2 * math.pi / frequency_rad_s
     n = max(config.min_periods, int(math.ceil(config.min_measure_time_s / period - 1e-9)))
@@ -270,11 +308,18 @@ class SinePoint:
             d["phasor"] = [h.phasor.real, h.phasor.imag]
             d["harmonics"] = [[c.real, c.imag] for c in h.harmonics]
             return d
-        return {"amplitude_motor_rad": self.amplitude_motor_rad,
-                "frequency_rad_s": self.frequency_rad_s, "reference": hf(self.reference),
-                "motor": hf(self.motor), "zmp": hf(self.zmp), "wall_s": self.wall_s,
-                "simulated_s": self.simulated_s, "trace": self.trace,
-                "ankle": hf(self.ankle) if self.ankle is not None else None}
+
+        return {
+            "amplitude_motor_rad": self.amplitude_motor_rad,
+            "frequency_rad_s": self.frequency_rad_s,
+            "reference": hf(self.reference),
+            "motor": hf(self.motor),
+            "zmp": hf(self.zmp),
+            "wall_s": self.wall_s,
+            "simulated_s": self.simulated_s,
+            "trace": self.trace,
+            "ankle": hf(self.ankle) if self.ankle is not None else None,
+        }
 
     @classmethod
     def from_json(cls, d: dict) -> SinePoint:
@@ -283,32 +328,53 @@ class SinePoint:
             x["phasor"] = complex(*x["phasor"])
             x["harmonics"] = tuple(complex(*c) for c in x["harmonics"])
             return HarmonicFit(**x)
-        return cls(d["amplitude_motor_rad"], d["frequency_rad_s"], hf(d["reference"]),
-                   hf(d["motor"]), hf(d["zmp"]), d["wall_s"], d["simulated_s"],
-                   d.get("trace", {}), hf(d["ankle"]) if d.get("ankle") else None)
+
+        return cls(
+            d["amplitude_motor_rad"],
+            d["frequency_rad_s"],
+            hf(d["reference"]),
+            hf(d["motor"]),
+            hf(d["zmp"]),
+            d["wall_s"],
+            d["simulated_s"],
+            d.get("trace", {}),
+            hf(d["ankle"]) if d.get("ankle") else None,
+        )
 
 
-def build_sine_experiment(amplitude_motor_rad: float, frequency_rad_s: float,
-                          config: SineExperimentConfig, log_period_s: float):
+def build_sine_experiment(
+    amplitude_motor_rad: float,
+    frequency_rad_s: float,
+    config: SineExperimentConfig,
+    log_period_s: float,
+):
     """Plant + estimator + sliding-mode inner loop + sinusoidal trunk set point."""
     b = DiagramBuilder()
-    proto = add_prototype(b, config.prototype, config.sensors,
-                          ankle_motor_rad=config.ankle_motor_rad,
-                          trunk_motor_rad=config.trunk_centre_motor_rad)
+    proto = add_prototype(
+        b,
+        config.prototype,
+        config.sensors,
+        ankle_motor_rad=config.ankle_motor_rad,
+        trunk_motor_rad=config.trunk_centre_motor_rad,
+    )
     plant, est = proto.plant, proto.estimator
     smc = b.AddNamedSystem("sliding_mode_controller", SlidingModeController())
     ref = add_sinusoidal_motor_reference(
-        b, centre_rad=(config.ankle_motor_rad, config.trunk_centre_motor_rad),
+        b,
+        centre_rad=(config.ankle_motor_rad, config.trunk_centre_motor_rad),
         amplitude_rad=(0.0, float(amplitude_motor_rad)),
-        frequency_rad_per_s=(float(frequency_rad_s), float(frequency_rad_s)))
+        frequency_rad_per_s=(float(frequency_rad_s), float(frequency_rad_s)),
+    )
     b.Connect(ref, smc.GetInputPort("motor_reference"))
     b.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
     b.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
     fix_unused_inputs_to_zero(b, proto)
-    logs = {"zmp": LogVectorOutput(est.GetOutputPort("zmp"), b, log_period_s),
-            "motor_state": LogVectorOutput(plant.GetOutputPort("motor_state"), b, log_period_s),
-            "reference": LogVectorOutput(ref, b, log_period_s),
-            "command": LogVectorOutput(smc.GetOutputPort("motor_voltage_V"), b, log_period_s)}
+    logs = {
+        "zmp": LogVectorOutput(est.GetOutputPort("zmp"), b, log_period_s),
+        "motor_state": LogVectorOutput(plant.GetOutputPort("motor_state"), b, log_period_s),
+        "reference": LogVectorOutput(ref, b, log_period_s),
+        "command": LogVectorOutput(smc.GetOutputPort("motor_voltage_V"), b, log_period_s),
+    }
     diagram = b.Build()
     diagram.set_name("trunk_sine_identification")
     return diagram, plant, proto.rest.plant_state, logs
@@ -346,8 +412,9 @@ def _log_period(period: float, config: SineExperimentConfig) -> float:
     return k * config.step_s
 
 
-def run_prototype_sine_point(amplitude_motor_rad: float, frequency_rad_s: float,
-                             config: SineExperimentConfig | None = None) -> SinePoint:
+def run_prototype_sine_point(
+    amplitude_motor_rad: float, frequency_rad_s: float, config: SineExperimentConfig | None = None
+) -> SinePoint:
     """Run one sinusoidal experiment on the nonlinear prototype and extract the response."""
     config = SineExperimentConfig() if config is None else config
     w = float(frequency_rad_s)
@@ -372,12 +439,16 @@ def run_prototype_sine_point(amplitude_motor_rad: float, frequency_rad_s: float,
     zmp = extract_harmonic(t, z, w, **kw)
     ankle = extract_harmonic(t, gamma1, w, **kw)
     trace_t1 = t0 + min(n, 3) * period
-    trace = _decimate_trace(t, {"zmp": z, "trunk_motor": gamma2, "trunk_motor_reference": r2,
-                                "trunk_command_V": u2}, t0, trace_t1)
-    trace["zmp_fit"] = (zmp.offset + np.imag(zmp.phasor * np.exp(1j * w * np.asarray(
-        trace["t"])))).tolist()
-    return SinePoint(float(amplitude_motor_rad), w, ref, mot, zmp, wall, float(t_end), trace,
-                     ankle)
+    trace = _decimate_trace(
+        t,
+        {"zmp": z, "trunk_motor": gamma2, "trunk_motor_reference": r2, "trunk_command_V": u2},
+        t0,
+        trace_t1,
+    )
+    trace["zmp_fit"] = (
+        zmp.offset + np.imag(zmp.phasor * np.exp(1j * w * np.asarray(trace["t"])))
+    ).tolist()
+    return SinePoint(float(amplitude_motor_rad), w, ref, mot, zmp, wall, float(t_end), trace, ankle)
 
 
 def _point_worker(args):
@@ -428,44 +499,88 @@ class IdentificationResult:
         return np.array([frd_response(d[a])[1] for a in self.amplitudes])
 
     def save_npz(self, path) -> None:
-        np.savez(path, omega=self.omega, amplitudes=np.array(self.amplitudes),
-                 g_ref=self.response_array("families"),
-                 g_motor=self.response_array("families_motor"),
-                 servo=self.response_array("servo"),
-                 fundamental_fraction=self.fundamental_fraction,
-                 residual_fraction=self.residual_fraction, wall_s=self.wall_s,
-                 total_wall_s=self.total_wall_s)
+        np.savez(
+            path,
+            omega=self.omega,
+            amplitudes=np.array(self.amplitudes),
+            g_ref=self.response_array("families"),
+            g_motor=self.response_array("families_motor"),
+            servo=self.response_array("servo"),
+            fundamental_fraction=self.fundamental_fraction,
+            residual_fraction=self.residual_fraction,
+            wall_s=self.wall_s,
+            total_wall_s=self.total_wall_s,
+        )
 
     @classmethod
     def load_npz(cls, path) -> IdentificationResult:
         d = np.load(path)
-        return cls.from_arrays(d["omega"], tuple(float(a) for a in d["amplitudes"]), d["g_ref"],
-                               d["g_motor"], d["servo"], d["fundamental_fraction"],
-                               d["residual_fraction"], d["wall_s"], float(d["total_wall_s"]))
+        return cls.from_arrays(
+            d["omega"],
+            tuple(float(a) for a in d["amplitudes"]),
+            d["g_ref"],
+            d["g_motor"],
+            d["servo"],
+            d["fundamental_fraction"],
+            d["residual_fraction"],
+            d["wall_s"],
+            float(d["total_wall_s"]),
+        )
 
     @classmethod
-    def from_arrays(cls, omega, amplitudes, g_ref, g_motor, servo, fundamental_fraction,
-                    residual_fraction, wall_s, total_wall_s=0.0, points=()):
+    def from_arrays(
+        cls,
+        omega,
+        amplitudes,
+        g_ref,
+        g_motor,
+        servo,
+        fundamental_fraction,
+        residual_fraction,
+        wall_s,
+        total_wall_s=0.0,
+        points=(),
+    ):
         omega = np.asarray(omega, float)
         fam = {a: make_frd(g_ref[i], omega, name=f"G_A{a:g}") for i, a in enumerate(amplitudes)}
-        famm = {a: make_frd(g_motor[i], omega, name=f"G_motor_A{a:g}")
-                for i, a in enumerate(amplitudes)}
-        sv = {a: make_frd(servo[i], omega, inputs="trunk_motor_reference",
-                          outputs="trunk_motor_angle", name=f"servo_A{a:g}")
-              for i, a in enumerate(amplitudes)}
-        return cls(omega, tuple(amplitudes), fam, famm, sv, np.asarray(fundamental_fraction),
-                   np.asarray(residual_fraction), np.asarray(wall_s), float(total_wall_s),
-                   list(points))
+        famm = {
+            a: make_frd(g_motor[i], omega, name=f"G_motor_A{a:g}") for i, a in enumerate(amplitudes)
+        }
+        sv = {
+            a: make_frd(
+                servo[i],
+                omega,
+                inputs="trunk_motor_reference",
+                outputs="trunk_motor_angle",
+                name=f"servo_A{a:g}",
+            )
+            for i, a in enumerate(amplitudes)
+        }
+        return cls(
+            omega,
+            tuple(amplitudes),
+            fam,
+            famm,
+            sv,
+            np.asarray(fundamental_fraction),
+            np.asarray(residual_fraction),
+            np.asarray(wall_s),
+            float(total_wall_s),
+            list(points),
+        )
 
 
 def _point_file(cache_dir: Path, amplitude: float, frequency: float) -> Path:
     return cache_dir / f"point_A{amplitude:g}_w{frequency:.6g}.json"
 
 
-def identify_prototype(config: SineExperimentConfig | None = None, *,
-                       cache_dir=None, max_workers: int | None = None,
-                       progress: Callable[[str], None] | None = None
-                       ) -> IdentificationResult:
+def identify_prototype(
+    config: SineExperimentConfig | None = None,
+    *,
+    cache_dir=None,
+    max_workers: int | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> IdentificationResult:
     """The sec. 7.1 experiment on the nonlinear prototype, every (A_i, w_k) point.
 
     Parameters
@@ -512,10 +627,12 @@ def identify_prototype(config: SineExperimentConfig | None = None, *,
             os.replace(tmp, _point_file(cache, a, w))
         if progress is not None:
             g = pt.g_ref
-            progress(f"A = {a:g} motor rad, w = {w:.4g} rad/s: |G| = {20 * math.log10(abs(g)):.2f}"
-                     f" dB, angle {math.degrees(math.atan2(g.imag, g.real)):.1f} deg, fundamental "
-                     f"fraction {pt.zmp.fundamental_fraction:.4f} ({pt.wall_s:.1f} s wall, "
-                     f"{len(done)}/{len(amps) * len(freqs)})")
+            progress(
+                f"A = {a:g} motor rad, w = {w:.4g} rad/s: |G| = {20 * math.log10(abs(g)):.2f}"
+                f" dB, angle {math.degrees(math.atan2(g.imag, g.real)):.1f} deg, fundamental "
+                f"fraction {pt.zmp.fundamental_fraction:.4f} ({pt.wall_s:.1f} s wall, "
+                f"{len(done)}/{len(amps) * len(freqs)})"
+            )
 
     workers = (os.cpu_count() or 1) if max_workers is None else int(max_workers)
     if todo:
@@ -528,8 +645,9 @@ def identify_prototype(config: SineExperimentConfig | None = None, *,
             # "fork" where available: workers need no ``if __name__ == "__main__"`` guard in
             # the calling script, and nothing here runs threads before the fork.
             method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-            with ProcessPoolExecutor(max_workers=min(workers, len(todo)),
-                                     mp_context=mp.get_context(method)) as pool:
+            with ProcessPoolExecutor(
+                max_workers=min(workers, len(todo)), mp_context=mp.get_context(method)
+            ) as pool:
                 futures = {pool.submit(_point_worker, (a, w, config)): (a, w) for a, w in todo}
                 for fut in as_completed(futures):
                     a, w = futures[fut]
@@ -547,16 +665,24 @@ def identify_prototype(config: SineExperimentConfig | None = None, *,
             ff[i, k] = pt.zmp.fundamental_fraction
             rf[i, k] = pt.zmp.residual_fraction
             wall[i, k] = 0.0 if cached else pt.wall_s
-    return IdentificationResult.from_arrays(np.array(freqs), amps, g_ref, g_mot, sv, ff, rf, wall,
-                                            total, points)
+    return IdentificationResult.from_arrays(
+        np.array(freqs), amps, g_ref, g_mot, sv, ff, rf, wall, total, points
+    )
 
 
-def identify_lti(sys, amplitudes: Sequence[float] = (1.0,),
-                 frequencies_rad_s: Sequence[float] = DEFAULT_FREQUENCIES_RAD_S, *,
-                 settle_time_s: float = 4.0, min_measure_time_s: float = 4.0,
-                 samples_per_period: int = 200, max_sample_period_s: float = 0.005,
-                 n_harmonics: int = 5, output_noise_std: float = 0.0,
-                 seed: int = 0) -> IdentificationResult:
+def identify_lti(
+    sys,
+    amplitudes: Sequence[float] = (1.0,),
+    frequencies_rad_s: Sequence[float] = DEFAULT_FREQUENCIES_RAD_S,
+    *,
+    settle_time_s: float = 4.0,
+    min_measure_time_s: float = 4.0,
+    samples_per_period: int = 200,
+    max_sample_period_s: float = 0.005,
+    n_harmonics: int = 5,
+    output_noise_std: float = 0.0,
+    seed: int = 0,
+) -> IdentificationResult:
     """The same experiment and extractor on a linear python-control system (``forced_response``).
 
     Used to check the extractor against a known frequency response
@@ -565,10 +691,14 @@ def identify_lti(sys, amplitudes: Sequence[float] = (1.0,),
     sys = ct.ss(sys)
     if sys.ninputs != 1 or sys.noutputs != 1:
         raise ValueError("identify_lti: SISO system required")
-    cfg = SineExperimentConfig(amplitudes_motor_rad=tuple(amplitudes),
-                               frequencies_rad_s=tuple(frequencies_rad_s),
-                               settle_time_s=settle_time_s, min_measure_time_s=min_measure_time_s,
-                               samples_per_period=samples_per_period, n_harmonics=n_harmonics)
+    cfg = SineExperimentConfig(
+        amplitudes_motor_rad=tuple(amplitudes),
+        frequencies_rad_s=tuple(frequencies_rad_s),
+        settle_time_s=settle_time_s,
+        min_measure_time_s=min_measure_time_s,
+        samples_per_period=samples_per_period,
+        n_harmonics=n_harmonics,
+    )
     rng = np.random.default_rng(seed)
     shape = (len(cfg.amplitudes_motor_rad), len(cfg.frequencies_rad_s))
     g = np.zeros(shape, complex)
@@ -590,8 +720,14 @@ def identify_lti(sys, amplitudes: Sequence[float] = (1.0,),
             rf[i, k] = fy.residual_fraction
     total = time.perf_counter() - start
     ones = np.ones(shape, complex)
-    return IdentificationResult.from_arrays(np.array(cfg.frequencies_rad_s),
-                                            cfg.amplitudes_motor_rad, g, g, ones, ff, rf,
-                                            np.zeros(shape), total)
-
-
+    return IdentificationResult.from_arrays(
+        np.array(cfg.frequencies_rad_s),
+        cfg.amplitudes_motor_rad,
+        g,
+        g,
+        ones,
+        ff,
+        rf,
+        np.zeros(shape),
+        total,
+    )

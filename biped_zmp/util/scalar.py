@@ -24,8 +24,15 @@ import numpy as np
 import pydrake.math as drake_math
 from pydrake.symbolic import Expression, Variable, if_then_else
 
-__all__ = ["ops_for", "where_greater", "backend_name", "FLOAT_MATH", "NUMPY_MATH",
-           "DRAKE_MATH", "rebind"]
+__all__ = [
+    "ops_for",
+    "where_greater",
+    "backend_name",
+    "FLOAT_MATH",
+    "NUMPY_MATH",
+    "DRAKE_MATH",
+    "rebind",
+]
 
 
 def _is_symbolic(*values) -> bool:
@@ -37,10 +44,11 @@ def where_greater(a, b, then_value, else_value):
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return np.where(a > b, then_value, else_value)
     if _is_symbolic(a, b, then_value, else_value):
-        return if_then_else(a > b, Expression(then_value) if not isinstance(then_value, Expression)
-                            else then_value,
-                            Expression(else_value) if not isinstance(else_value, Expression)
-                            else else_value)
+        return if_then_else(
+            a > b,
+            Expression(then_value) if not isinstance(then_value, Expression) else then_value,
+            Expression(else_value) if not isinstance(else_value, Expression) else else_value,
+        )
     return then_value if a > b else else_value
 
 
@@ -103,9 +111,16 @@ def backend_name(*values) -> str:
 
 
 def _math_of(ops, all_zero) -> dict:
-    return {"sin": ops.sin, "cos": ops.cos, "sqrt": ops.sqrt, "atan2": ops.atan2,
-            "fmin": ops.min, "fmax": ops.max, "where_greater": ops.where_greater,
-            "all_zero": all_zero}
+    return {
+        "sin": ops.sin,
+        "cos": ops.cos,
+        "sqrt": ops.sqrt,
+        "atan2": ops.atan2,
+        "fmin": ops.min,
+        "fmax": ops.max,
+        "where_greater": ops.where_greater,
+        "all_zero": all_zero,
+    }
 
 
 #: The names a float core takes from its backend, bound to Python floats (``math``, the
@@ -135,8 +150,9 @@ def rebind(functions, math_names: dict, wrap=None) -> types.SimpleNamespace:
             spaces[module] = space
     copies = {}
     for fn in functions:
-        copy = types.FunctionType(fn.__code__, spaces[fn.__module__], fn.__name__,
-                                  fn.__defaults__, fn.__closure__)
+        copy = types.FunctionType(
+            fn.__code__, spaces[fn.__module__], fn.__name__, fn.__defaults__, fn.__closure__
+        )
         copy.__qualname__ = fn.__qualname__
         copy.__module__ = fn.__module__
         copy.__doc__ = fn.__doc__

@@ -8,8 +8,18 @@ range, e.g. ``FootLoad.mass_kg = -1 is outside the allowed range: a finite numbe
 import math
 import numbers
 
-__all__ = ["fail", "require", "is_number", "is_int", "check_number", "check_int",
-           "check_positive", "check_non_negative", "check_choice", "range_text"]
+__all__ = [
+    "fail",
+    "require",
+    "is_number",
+    "is_int",
+    "check_number",
+    "check_int",
+    "check_positive",
+    "check_non_negative",
+    "check_choice",
+    "range_text",
+]
 
 
 def fail(name: str, allowed: str, value) -> None:
@@ -33,8 +43,9 @@ def is_int(value) -> bool:
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
-def range_text(lo=-math.inf, hi=math.inf, *, lo_open=False, hi_open=False, unit="",
-               integer=False) -> str:
+def range_text(
+    lo=-math.inf, hi=math.inf, *, lo_open=False, hi_open=False, unit="", integer=False
+) -> str:
     """``'a finite number in [lo, hi] unit'`` (or ``'an integer in ...'``)."""
     kind = "an integer" if integer else "a finite number"
     if lo == -math.inf and hi == math.inf:
@@ -52,13 +63,23 @@ def _inside(value, lo, hi, lo_open, hi_open) -> bool:
     return (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
 
 
-def check_number(name: str, value, lo=-math.inf, hi=math.inf, *, lo_open=False,
-                 hi_open=False, unit="", allowed=None) -> float:
+def check_number(
+    name: str,
+    value,
+    lo=-math.inf,
+    hi=math.inf,
+    *,
+    lo_open=False,
+    hi_open=False,
+    unit="",
+    allowed=None,
+) -> float:
     """A finite real number inside the interval; returns it as a float."""
     ok = is_number(value) and math.isfinite(value) and _inside(value, lo, hi, lo_open, hi_open)
     if not ok:
-        fail(name, allowed or range_text(lo, hi, lo_open=lo_open, hi_open=hi_open, unit=unit),
-             value)
+        fail(
+            name, allowed or range_text(lo, hi, lo_open=lo_open, hi_open=hi_open, unit=unit), value
+        )
     return float(value)
 
 
