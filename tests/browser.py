@@ -8,7 +8,8 @@ the caller skips with the reason it returns.
 (``--remote-debugging-pipe``: no port is opened) so that it can tell console *errors* from other
 console output (Chromium's ``--enable-logging=stderr`` prints every console level as
 ``INFO:CONSOLE``), see uncaught exceptions, and list every URL the page requested (a
-self-contained page requests only ``file:``, ``data:`` and ``blob:`` URLs).
+self-contained page requests only ``file:``, ``data:`` and ``blob:`` URLs).  With
+``evaluate=LAYOUT_JS`` it also measures the page's layout (:data:`LAYOUT_JS`).
 :func:`screenshot` is the one-shot ``--screenshot`` command line, with console errors scanned
 from stderr.
 
@@ -31,11 +32,42 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+__all__ = ["CHROMIUM_FLAGS", "WINDOW_SIZE", "LAYOUT_JS", "PageResult", "find_chromium",
+           "find_or_install_chromium", "render", "screenshot", "image_stats", "is_blank",
+           "layout_problems", "drawn_canvases"]
+
 CHROMIUM_FLAGS = (
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
 )
 WINDOW_SIZE = (1200, 900)
+
+#: Measures a page after the screenshot: the document's width against the window's, with the
+#: ``<details>`` closed and then all opened, where the first table starts, and the rendered
+#: size of every image, inline SVG (outermost) and canvas once the images have loaded.
+LAYOUT_JS = r"""
+(async () => {
+  const root = document.documentElement;
+  const width = () => ({scrollWidth: root.scrollWidth, innerWidth: window.innerWidth});
+  const closed = width();
+  const first = document.querySelector('table');
+  const firstTable = first ? first.getBoundingClientRect().top + window.scrollY : null;
+  document.querySelectorAll('details').forEach(d => { d.open = true; });
+  await Promise.all([...document.images].map(i => i.complete ? null :
+      new Promise(r => { i.addEventListener('load', r); i.addEventListener('error', r); })));
+  await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
+  const box = e => { const b = e.getBoundingClientRect(); return [b.width, b.height]; };
+  return {
+    closed, open: width(), firstTable,
+    images: [...document.images].map(i => ({src: (i.currentSrc || i.src).slice(0, 200),
+                                            natural: [i.naturalWidth, i.naturalHeight],
+                                            box: box(i)})),
+    svgs: [...document.querySelectorAll('svg')].filter(s => !s.parentElement.closest('svg'))
+             .map(s => ({id: s.id || s.getAttribute('class') || '', box: box(s)})),
+    canvases: [...document.querySelectorAll('canvas')].map(c => ({box: box(c)})),
+  };
+})()
+"""
 _CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser")
 
 
@@ -99,6 +131,7 @@ class PageResult:
     console: list = field(default_factory=list)  # every console message, "level: text"
     requests: list = field(default_factory=list)  # every URL requested
     load_seconds: float = 0.0
+    evaluated: object = None  # the value of ``evaluate``, when given
 
     @property
     def external_requests(self) -> list:
@@ -177,12 +210,14 @@ def _console_text(params):
 
 def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: float = 3.0,
            timeout_s: float = 60.0, window_size=WINDOW_SIZE, extra_flags=(),
-           full_page: bool = False) -> PageResult:
+           full_page: bool = False, evaluate: str | None = None) -> PageResult:
     """Load a page in headless Chromium, let it run ``settle_s`` after load, screenshot it
     (the window, or with ``full_page`` the whole scrollable page).
 
     Returns a :class:`PageResult` with the console errors (``console.error``/``assert``,
     uncaught exceptions, browser log entries of level error) and every requested URL.
+    ``evaluate``: a JavaScript expression (it may return a promise) run after the screenshot;
+    its JSON value goes to ``PageResult.evaluated`` (e.g. :data:`LAYOUT_JS`).
     """
     chromium = chromium or find_chromium()
     if chromium is None:
@@ -212,7 +247,7 @@ def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: floa
     result = PageResult(png_path=png_path)
     try:
         try:
-                targets = pipe.call("Target.getTargets", timeout=timeout_s)["targetInfos"]
+            targets = pipe.call("Target.getTargets", timeout=timeout_s)["targetInfos"]
         except (OSError, RuntimeError, TimeoutError) as error:
             proc.kill()
             proc.wait()
@@ -243,6 +278,15 @@ def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: floa
                          timeout=timeout_s)
         png_path.parent.mkdir(parents=True, exist_ok=True)
         png_path.write_bytes(base64.b64decode(shot["data"]))
+        if evaluate:
+            answer = pipe.call("Runtime.evaluate", {"expression": evaluate, "awaitPromise": True,
+                                                    "returnByValue": True},
+                               session=session, timeout=timeout_s)
+            if "exceptionDetails" in answer:
+                details = answer["exceptionDetails"]
+                result.errors.append("evaluate: " + str(
+                    details.get("exception", {}).get("description") or details.get("text")))
+            result.evaluated = answer.get("result", {}).get("value")
         for msg in pipe.events:
             method, params = msg.get("method"), msg.get("params", {})
             if method == "Runtime.consoleAPICalled":
@@ -325,3 +369,29 @@ def is_blank(png_path, *, min_colours: int = 16, max_modal_share: float = 0.995)
     """True when the image has almost no distinct colours or is nearly one uniform colour."""
     s = image_stats(png_path)
     return s["distinct_colours"] < min_colours or s["modal_colour_share"] > max_modal_share
+
+
+def layout_problems(measure) -> list:
+    """What :data:`LAYOUT_JS` found wrong: a document wider than the window (details closed or
+    open), an image not loaded or drawn at zero size, an inline SVG of zero size.  (Canvases
+    are only counted: a WebGL page keeps helper canvases hidden.)"""
+    if not isinstance(measure, dict):
+        return [f"no layout measurement ({measure!r})"]
+    problems = []
+    for state in ("closed", "open"):
+        w = measure.get(state) or {}
+        if w.get("scrollWidth", 0) > w.get("innerWidth", 0):
+            problems.append(f"details {state}: page {w.get('scrollWidth')} px wide in a "
+                            f"{w.get('innerWidth')} px window")
+    for img in measure.get("images", []):
+        if min(img["natural"]) <= 0 or min(img["box"]) <= 0:
+            problems.append(f"image {img['src']}: natural {img['natural']}, drawn {img['box']}")
+    for item in measure.get("svgs", []):
+        if min(item["box"]) <= 0:
+            problems.append(f"svg {item.get('id', '')}: drawn {item['box']}")
+    return problems
+
+
+def drawn_canvases(measure) -> int:
+    """How many canvases :data:`LAYOUT_JS` found drawn at a non-zero size."""
+    return sum(min(c["box"]) > 0 for c in (measure or {}).get("canvases", []))

@@ -1,25 +1,39 @@
-"""report.html and the cascade diagram SVG (biped_zmp.report.html_report, diagram_svg)."""
+"""report.html and the cascade diagram SVG (biped_zmp.report.html_report, diagram_svg).
+
+The rendering tests load the report of a small synthetic reproduction (no simulation, tiny
+figures) and a short animation in headless Chromium at 1280 and 800 px.
+"""
 
 import os
 import re
 from pathlib import Path
 
+import browser  # tests/browser.py: headless Chromium
 import matplotlib
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
+from test_report_tables import sample_metrics, write_sample_figures
 
 import biped_zmp.report.diagram_svg as ds
 from biped_zmp.model.disturbances import FootLoad
-from biped_zmp.report.diagram_svg import (GraphvizNotFound, describe_systems, diagram_svg,
-                                          ensure_graphviz, hide_systems, inline_svg,
-                                          write_graphviz)
+from biped_zmp.report.diagram_svg import (
+    GraphvizNotFound,
+    describe_systems,
+    diagram_svg,
+    ensure_graphviz,
+    hide_systems,
+    inline_svg,
+    write_graphviz,
+)
 from biped_zmp.report.figures import save_figure
-from biped_zmp.report.html_report import (claim_rows, verdict_class, write_report_bundle,
-                                          write_report_html)
+from biped_zmp.report.html_report import (
+    claim_rows,
+    verdict_class,
+    write_report_bundle,
+    write_report_html,
+)
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
-
-import browser  # tests/browser.py: headless Chromium
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -43,7 +57,8 @@ def _screenshot_dir(tmp_path_factory):
 
 @pytest.mark.parametrize("verdict, cls", [
     ("pass", "v-pass"), ("reproduced", "v-pass"), ("fail", "v-fail"),
-    ("not reproduced", "v-fail"), ("partly", "v-partial"), ("n/a", "v-other")])
+    ("not reproduced", "v-fail"), ("partly", "v-partial"), ("n/a", "v-other"),
+    ("infeasible", "v-infeasible")])
 def test_verdict_class(verdict, cls):
     assert verdict_class(verdict) == cls
 
@@ -127,10 +142,12 @@ def test_report_content(report):
     assert "The ZMP settles within 2 s" in text
     assert "&lt;with markup &amp; ampersands&gt;" in text  # escaped
     assert "v-pass" in text and "v-fail" in text
-    assert text.count("<svg") == 2  # the figure's SVG (not its PNG twin) and the diagram
+    assert text.count("<svg") == 1  # the diagram, inline; figures are <img>
+    assert "<img src='load_step.svg'" in text and "<img src='load_step.png'" not in text
     assert "src='other.png'" in text  # PNG linked relative to the report
     assert "href='anim/load_step.html'" in text
     assert "Fig. 21" in text and "drake 1.51" in text
+    assert "nowrap" not in text and "table-layout: fixed" in text
     # Self-contained: no scripts, no external resources.
     assert "<script" not in text
     assert not re.search(r"(src|href)\s*=\s*[\"']?https?:", text, re.I)
@@ -166,7 +183,68 @@ def test_experiment_heading_names_the_paper_figure(tmp_path):
     metrics = {"experiments": {"e1_load_steps": {"experiment": "E1", "paper_figure": 21,
                                                  "claims": FAKE_CLAIMS}}}
     text = write_report_html(tmp_path, metrics).read_text()
-    assert "(E1; paper Fig. 21)" in text and "paper 21" not in text
+    assert "E1: load steps (Caballero et al. 2004, Fig. 21)" in text and "paper 21" not in text
+
+
+@pytest.fixture(scope="module")
+def sample_report(tmp_path_factory):
+    """report.html of a small synthetic reproduction, with the diagram when Graphviz is there
+    and one short animation."""
+    out = tmp_path_factory.mktemp("sample_report")
+    write_sample_figures(out)
+    cascade = build_cascade_diagram(CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.1)]))
+    logs = {"e1_load_steps_m1": cascade.simulate(0.3)}
+    written = write_report_bundle(out, sample_metrics(), logs=logs, diagram=cascade.diagram)
+    return written
+
+
+def test_sample_report_puts_the_claims_first(sample_report):
+    text = sample_report["report"].read_text()
+    head = text.split("<h2 id='experiments'")[0]
+    assert "<b>5 claims:</b>" in head and "1 infeasible" in head and "1 not judged" in head
+    assert "<table class='claims'>" in head and head.count("<tr>") == 6
+    row = head.split("E1.<wbr>settling")[1].split("</tr>")[0]
+    assert "settles after 3 of 4 events (1.41-2.90 s)" in row
+    assert "href='#fig-fig21_load_steps'" in row
+    assert "href='animations/e1_load_steps_m1.html'>animation</a>" in row
+    body = text.split("<h2 id='experiments'")[1]
+    e1 = body.split("id='exp-e1_load_steps'")[1].split("id='exp-e3_platform_sinusoid'")[0]
+    assert "<details id='details-e1_load_steps'><summary>Per-case details (2 cases, 4 events)" in e1
+    assert "<th>settling [s]</th>" in e1 and "<td class='num'>not reached</td>" in e1
+    e3 = body.split("id='exp-e3_platform_sinusoid'")[1].split("<h2")[0]
+    assert "settling [s]" not in e3
+    for section in ("frequency", "linearize", "identify", "nyquist", "small-gain", "reduction",
+                    "campaign", "model", "animations", "figures", "timing"):
+        assert f"id='{section}'" in text, section
+    assert "<figcaption><b>E1: load steps</b> (cf. Caballero et al. 2004, Fig. 21)." in text
+    assert "<i>Look for:</i>" in text
+    for raw in ("None", "True", "False", "inside_eq10_band", "nowrap", "issue "):
+        assert raw not in text, raw
+
+
+@pytest.mark.parametrize("width", [1280, 800])
+def test_report_fits_and_loads_in_headless_chromium(sample_report, width, tmp_path_factory):
+    chromium, reason = browser.find_or_install_chromium()
+    if chromium is None:
+        pytest.skip(reason)
+    shots = _screenshot_dir(tmp_path_factory)
+    pages = [(sample_report["report"], "report")]
+    pages += [(p, f"animation_{p.stem}") for p in sample_report["animations"].values()]
+    for page, name in pages:
+        png = shots / f"{name}_{width}.png"
+        result = browser.render(page, png, chromium=chromium, settle_s=0.5 if name == "report"
+                                else 2.0, window_size=(width, 900), evaluate=browser.LAYOUT_JS)
+        assert result.errors == [], (name, result.errors)
+        assert result.external_requests == [], (name, result.external_requests)
+        assert browser.layout_problems(result.evaluated) == [], name
+        assert not browser.is_blank(png), (name, browser.image_stats(png))
+        if name == "report":
+            figures = result.evaluated["images"]
+            assert len(figures) == 7, figures  # every sample figure, once, SVG or PNG
+            assert ("diagram" in sample_report) == bool(result.evaluated["svgs"])
+            assert result.evaluated["firstTable"] < 900  # the claims on the first screen
+        else:
+            assert browser.drawn_canvases(result.evaluated) >= 1
 
 
 def test_save_figure_writes_png_and_svg_and_closes(tmp_path):

@@ -25,13 +25,16 @@ def test_report_md_cites_the_paper_and_reads_on_its_own(tmp_path):
     (tmp_path / "figures").mkdir()
     (tmp_path / "figures" / "fig21_load_steps.png").write_bytes(b"png")
     text = write_report_md(tmp_path, METRICS).read_text()
-    assert "| e1_load_steps | settles within 2 s | 2 | 0.92 | **pass** | a / b |" in text
+    assert ("| e1_load_steps | settles within 2 s (paper: 2.00) | 0.920 | **pass** | Fig. 21 |"
+            in text)
+    assert "A | b." in text and "a / b" not in text  # the note is a reading, not a cell
     assert "(Caballero et al. 2004, sec. 7.1)" in text
-    assert "| max_deviation_over_weight | 0.31 |" in text and "table" not in text.split(
-        "Calibration")[1].split("Identified")[0]
-    assert "| c2 | 7.58 | 7.1 | 0.068 |" in text
-    assert "![fig21_load_steps](figures/fig21_load_steps.png)" in text
-    assert "- experiments: 12.5 s" in text
+    calibration = text.split("Calibration")[1].split("Identified")[0]
+    assert "| largest \\|G/G_P - 1\\| / \\|W_G\\| [-] | 0.310 | \u2013 |" in calibration
+    assert "table" not in calibration and "max_deviation_over_weight" not in calibration
+    assert "| c2 | 7.580 | 7.100 | +6.8\u00a0% |" in text
+    assert "![E1: load steps](figures/fig21_load_steps.png)" in text
+    assert "| experiments | 12.5 |" in text
     for word in ("issue", "item "):
         assert word not in text.lower()
 

@@ -24,11 +24,13 @@ from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint
 from biped_zmp.pipeline import frequency as analysis
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.html_report import write_report_bundle
+from biped_zmp.report.markdown_report import write_report_md
 from biped_zmp.report.reduction_report import format_comparison, reduction_comparison
 from biped_zmp.report.smart_figures import smart_transmission_figure
 from biped_zmp.simulation.cascade import build_cascade_diagram
 from biped_zmp.util.jsonio import to_jsonable, write_json
 
+# write_report_md lives in biped_zmp.report.markdown_report; re-exported for its callers.
 __all__ = ["reproduce", "run_default_campaign", "write_report_md"]
 
 
@@ -40,102 +42,6 @@ def _progress(quiet: bool):
             print(f"[{time.perf_counter() - start:7.1f} s] {message}", flush=True)
 
     return say
-
-
-def _fmt(value) -> str:
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    if isinstance(value, (list, tuple)):
-        return ", ".join(_fmt(v) for v in value)
-    return str(value)
-
-
-def write_report_md(out_dir: Path, metrics: dict) -> Path:
-    """A readable report: the claim table, the frequency-domain numbers, the figures."""
-    lines = ["# biped_zmp reproduction report", "",
-             "Caballero, Armada, Akinfiev, *Robust Cascade Controller for Nonlinearly Actuated "
-             "Biped Robots*, IJRR 2004, reproduced on the simulated prototype of this package "
-             "(README: model, calibration, readings of the paper).", "",
-             "## Claims of the paper against the model", "",
-             "| experiment | claim | paper | model | verdict | note |",
-             "|---|---|---|---|---|---|"]
-    for c in metrics.get("claims", []):
-        note = str(c.get("note", "")).replace("|", "/").replace("\n", " ")
-        lines.append(f"| {c.get('experiment', '')} | {c.get('claim', '')} | "
-                     f"{_fmt(c.get('paper', ''))} | {_fmt(c.get('model', ''))} | "
-                     f"**{c.get('verdict', '')}** | {note} |")
-    freq = metrics.get("frequency")
-    if freq:
-        lines += ["", "## Frequency domain (Caballero et al. 2004, sec. 7)", ""]
-        calib = freq.get("linearize", {}).get("calibration", {})
-        if calib:
-            lines += ["Calibration of the linearized prototype at the centre against eq. 9 "
-                      "and the eq. 10 band (Caballero et al. 2004, sec. 7.1):",
-                      "", "| check | value |", "|---|---|"]
-            lines += [f"| {k} | {_fmt(v)} |" for k, v in calib.items()
-                      if not isinstance(v, (dict, list))]
-        fit = freq.get("identify", {}).get("nominal_fit", {})
-        if fit:
-            lines += ["", "Identified nominal model against eq. 9:", "",
-                      "| coefficient | identified | eq. 9 | relative difference |",
-                      "|---|---|---|---|"]
-            for k, v in fit.items():
-                if isinstance(v, dict):
-                    lines.append(f"| {k} | {_fmt(v.get('fit'))} | {_fmt(v.get('eq9'))} | "
-                                 f"{_fmt(v.get('relative_difference'))} |")
-        gains = freq.get("synthesize", {}).get("small_gain", [])
-        if gains:
-            lines += ["", "Small-gain test ||W_G T||_inf < 1 (robust stability):", "",
-                      "| controller | plant / weight | peak | at [rad/s] | passes |",
-                      "|---|---|---|---|---|"]
-            for g in gains:
-                lines.append(f"| {g.get('controller')} | {g.get('weight')} | "
-                             f"{_fmt(g.get('peak'))} | {_fmt(g.get('peak_frequency_rad_s'))} | "
-                             f"{g.get('passes')} |")
-    camp = metrics.get("campaign", {}).get("scenarios", {})
-    if camp:
-        lines += ["", "## Monte Carlo campaign over the prototype's uncertainty", "",
-                  "| scenario | runs | fraction stable | falls | numerical failures | "
-                  "settling time p05 / median / p95 [s] | margin median / p95 / max |",
-                  "|---|---|---|---|---|---|---|"]
-        for name, c in camp.items():
-            st, mg = c.get("settling_time_s") or {}, c.get("margin") or {}
-            lines.append(f"| {name} | {c.get('n_runs')} | {_fmt(c.get('fraction_stable'))} | "
-                         f"{c.get('falls')} | {c.get('numerical_failures')} | "
-                         f"{_fmt(st.get('p05'))} / {_fmt(st.get('median'))} / "
-                         f"{_fmt(st.get('p95'))} | {_fmt(mg.get('median'))} / "
-                         f"{_fmt(mg.get('p95'))} / {_fmt(mg.get('max'))} |")
-        sg = metrics.get("campaign", {}).get("small_gain") or {}
-        test = sg.get("test") or {}
-        if test:
-            lines += ["", f"Small-gain prediction (eq. 16 on eq. 9, eq. 10 weight): "
-                          f"||W_G T|| = {_fmt(test.get('peak'))} at "
-                          f"{_fmt(test.get('peak_frequency_rad_s'))} rad/s, passes: "
-                          f"{test.get('passes')}; per-sample index below 1 for "
-                          f"{_fmt(sg.get('fraction_index_below_1'))} of the samples, while "
-                          "the fraction stable is as in the table (the condition is only "
-                          "sufficient)."]
-    falls = metrics.get("experiment_falls")
-    if falls is not None:
-        lines += ["", f"Falls in the experiment runs (true ZMP at a foot edge): {falls}"]
-    red = metrics.get("reduction")
-    if red:
-        lines += ["", "## Stochastic balanced truncation against eq. 16 (sec. 7.2.4)", "",
-                  "```",
-                  red.get("table", ""), "```"]
-    lines += ["", "## Figures", ""]
-    for path in sorted(out_dir.rglob("*.png")):
-        rel = path.relative_to(out_dir)
-        if rel.parts[0] in ("animations",):
-            continue
-        lines.append(f"![{rel.stem}]({rel.as_posix()})")
-    timing = metrics.get("timing_s", {})
-    if timing:
-        lines += ["", "## Wall time", ""]
-        lines += [f"- {k}: {v:.1f} s" for k, v in timing.items()]
-    path = out_dir / "report.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 def run_default_campaign(out_dir: Path, *, jobs: int = 2, say=print, n_samples: int = 200,

@@ -1,58 +1,95 @@
-"""``report.html``: the claim table, the figures, the cascade diagram and links to the animations.
+"""``report.html``: the claims first, then each experiment, the frequency domain, small gain,
+reduction, campaign, the model and the animations.
 
 One plain HTML file with a little inline CSS and no external resources (no CDN, no web fonts,
-no scripts), written next to the figures it shows.  SVG figures and the diagram are embedded
-inline; PNG figures are ``<img>`` tags with paths relative to the report (or embedded as data
-URIs with ``embed_png=True``, for a report that can be moved alone).
+no scripts), written next to the figures it shows.  Figures are ``<img>`` tags with paths
+relative to the report (or data URIs with ``embed_png=True``, for a report that can be moved
+alone); the cascade diagram is embedded inline.  Tables wrap their text and fit the window;
+per-case details are folded in ``<details>``.  The content comes from
+:mod:`biped_zmp.report.report_tables` and :mod:`biped_zmp.report.figure_captions`, shared with
+``report.md``.
 
 Examples
 --------
->>> write_report_html("out", metrics, ["out/load_step.svg"], "out/cascade.svg",
-...                   {"load step": "out/load_step.html"})    # doctest: +SKIP
+>>> write_report_html("out", metrics)                      # doctest: +SKIP
+>>> write_report_bundle("out", metrics, logs={"E1": log})  # doctest: +SKIP
 """
 
 from __future__ import annotations
 
 import base64
 import html
-import math
 import os
 import re
 from pathlib import Path
 
+from biped_zmp.report import report_tables as rt
 from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg, inline_svg
+from biped_zmp.report.figure_captions import ReportFigure, report_figures
 from biped_zmp.report.visualization import animate_log
 
-__all__ = ["verdict_class", "claim_rows", "write_report_html", "write_report_bundle"]
+__all__ = ["verdict_class", "claim_rows", "animation_links", "write_report_html",
+           "write_report_bundle"]
 
 _CSS = """
+*, *::before, *::after { box-sizing: border-box; }
+html { -webkit-text-size-adjust: 100%; }
 body { font-family: -apple-system, "Segoe UI", "DejaVu Sans", Helvetica, Arial, sans-serif;
-       margin: 0 auto; max-width: 1180px; padding: 1.2em 1.6em 3em; color: #1d232b;
-       background: #fbfbfa; line-height: 1.45; }
-h1 { font-size: 1.7em; margin-bottom: 0.2em; }
-h2 { border-bottom: 2px solid #c9d2dc; padding-bottom: 0.2em; margin-top: 1.8em; }
-h3 { margin-bottom: 0.3em; }
+       margin: 0 auto; max-width: 1180px; padding: 1em 1.4em 3em; color: #1d232b;
+       background: #fbfbfa; line-height: 1.45; overflow-wrap: anywhere; }
+h1 { font-size: 1.6em; margin: 0.1em 0 0.2em; }
+h2 { border-bottom: 2px solid #c9d2dc; padding-bottom: 0.15em; margin-top: 1.8em; }
+h3 { margin: 1.4em 0 0.3em; }
+h4 { margin: 1em 0 0.3em; font-size: 1em; }
+p { margin: 0.4em 0 0.7em; max-width: 62em; }
 p.sub { color: #4b5563; margin-top: 0; }
-nav a { margin-right: 1.2em; }
-table { border-collapse: collapse; width: 100%; font-size: 0.92em; margin: 0.5em 0 1em; }
-th, td { border: 1px solid #d5dbe1; padding: 0.35em 0.55em; vertical-align: top; text-align: left; }
-th { background: #e8edf2; }
+nav { margin: 0.4em 0 0; }
+h2#claims { margin-top: 0.7em; }
+nav a { margin-right: 1em; display: inline-block; }
+.scroll { max-width: 100%; overflow-x: auto; }
+table { border-collapse: collapse; width: 100%; font-size: 0.9em; margin: 0.4em 0 0.3em; }
+table.claims { table-layout: fixed; }
+th, td { border: 1px solid #d5dbe1; padding: 0.3em 0.5em; vertical-align: top;
+         text-align: left; overflow-wrap: anywhere; }
+th { background: #e8edf2; font-weight: 600; overflow-wrap: normal; }
 tr:nth-child(even) td { background: #f3f5f7; }
-td.num { font-variant-numeric: tabular-nums; white-space: nowrap; }
-.verdict { font-weight: bold; padding: 0.1em 0.5em; border-radius: 0.7em; white-space: nowrap; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; overflow-wrap: normal; }
+caption { text-align: left; font-weight: 600; padding: 0.2em 0; }
+p.tnote { color: #4b5563; font-size: 0.85em; margin: 0 0 1em; }
+.paper { display: block; color: #4b5563; font-size: 0.92em; }
+.verdict { font-weight: 700; padding: 0.05em 0.55em; border-radius: 0.7em;
+           display: inline-block; }
 .v-pass { background: #d6f5dc; color: #176a2b; }
 .v-fail { background: #fbdada; color: #9b1c1c; }
+.v-infeasible { background: #e4e1f7; color: #44337a; }
 .v-partial { background: #fdf0c8; color: #7a5800; }
 .v-other { background: #e5e7eb; color: #374151; }
-.summary span { margin-right: 1em; }
-figure { margin: 1em 0 2em; background: #fff; border: 1px solid #dde3e9; padding: 0.6em; }
-figure svg, figure img { max-width: 100%; height: auto; display: block; margin: 0 auto; }
-figcaption { color: #4b5563; font-size: 0.9em; margin-top: 0.4em; }
+.summary .verdict { margin-right: 0.5em; }
+.claim { border-left: 4px solid #d5dbe1; padding: 0.1em 0 0.1em 0.8em; margin: 0.9em 0; }
+.claim.v-pass-box { border-color: #7fcf91; }
+.claim.v-fail-box { border-color: #e79a9a; }
+.claim.v-infeasible-box { border-color: #a99be0; }
+.claim p { margin: 0.25em 0; }
+figure { margin: 0.8em 0 1.4em; background: #fff; border: 1px solid #dde3e9; padding: 0.6em; }
+figure img { max-width: 100%; max-height: 760px; width: auto; height: auto; display: block;
+             margin: 0 auto; }
+figcaption { color: #374151; font-size: 0.9em; margin-top: 0.4em; }
+figcaption b { color: #1d232b; }
+details { margin: 0.6em 0 1em; border: 1px solid #dde3e9; background: #fff;
+          padding: 0.3em 0.7em; }
+details > summary { cursor: pointer; font-weight: 600; padding: 0.2em 0; }
 .diagram { overflow-x: auto; background: #fff; border: 1px solid #dde3e9; padding: 0.5em; }
 .diagram svg { width: 100%; height: auto; display: block; }
 ul.anim li { margin: 0.3em 0; }
 .note { color: #4b5563; font-size: 0.9em; }
+pre { white-space: pre-wrap; overflow-wrap: anywhere; font-size: 0.85em; }
 footer { margin-top: 3em; color: #6b7280; font-size: 0.85em; }
+@media (max-width: 900px) {
+  body { padding: 0.6em 0.7em 2em; font-size: 15px; }
+  table { font-size: 0.82em; }
+  th, td { padding: 0.25em 0.3em; }
+  .verdict { font-size: 0.85em; padding: 0.05em 0.4em; }
+}
 """
 
 
@@ -60,31 +97,13 @@ def _esc(x) -> str:
     return html.escape("" if x is None else str(x))
 
 
-def _fmt(value) -> str:
-    """Numbers to 4 significant digits; lists element-wise; None as an em dash."""
-    if value is None:
-        return "\u2014"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, (int,)) and not isinstance(value, bool):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "\u221e" if value > 0 else "-\u221e"
-        return f"{value:.4g}"
-    if isinstance(value, (list, tuple)):
-        return ", ".join(_fmt(v) for v in value)
-    if isinstance(value, dict):
-        return ", ".join(f"{k}: {_fmt(v)}" for k, v in value.items())
-    return str(value)
-
-
 def verdict_class(verdict) -> str:
-    """CSS class of a verdict: pass / fail / partial / other."""
+    """CSS class of a verdict: pass / fail / infeasible / partial / other."""
     v = str(verdict or "").strip().lower()
-    if re.search(r"\b(not|fail|failed|no|mismatch|wrong)\b", v):
+    if re.search(r"infeasib|not applicable|cannot", v):
+        return "v-infeasible"
+    if re.search(r"\b(fail|failed|no|mismatch|wrong)\b|\bnot (reproduced|matched|met|passed|ok)",
+                 v):
         return "v-fail"
     if re.search(r"part|approx|qualitative|mixed|close", v):
         return "v-partial"
@@ -93,13 +112,17 @@ def verdict_class(verdict) -> str:
     return "v-other"
 
 
+def _badge(verdict) -> str:
+    return f"<span class='verdict {verdict_class(verdict)}'>{_esc(verdict or 'unknown')}</span>"
+
+
 def claim_rows(metrics) -> list[dict]:
     """Flatten ``metrics`` into claim rows (each a dict with ``experiment`` set).
 
-    Accepts the ``metrics.json`` dictionary of :func:`biped_zmp.experiments.runs.run_all`
-    (``{"experiments": {name: {"claims": [...]}}, ...}``), a mapping ``{experiment: {"claims":
-    [...]}}``, or a plain list of row dicts (``claim``, ``paper``, ``model``, ``verdict``,
-    ``note``, optional ``experiment`` and ``id``).
+    Accepts the ``metrics.json`` dictionary (``{"experiments": {name: {"claims": [...]}},
+    "claims": [...]}``), a mapping ``{experiment: {"claims": [...]}}``, or a plain list of row
+    dicts (``claim``, ``paper``, ``model``, ``verdict``, ``note``, optional ``experiment`` and
+    ``id``).
     """
     if metrics is None:
         return []
@@ -117,110 +140,198 @@ def claim_rows(metrics) -> list[dict]:
 
 
 def _experiment_info(metrics) -> dict:
+    """``{name: entry}`` of the experiments, whichever shape ``metrics`` has."""
     if not isinstance(metrics, dict):
         return {}
     experiments = metrics.get("experiments", metrics)
-    return {k: v for k, v in experiments.items() if isinstance(v, dict)}
-
-
-def _paper_figure(value) -> str:
-    """``21`` or ``"21"`` -> ``"Fig. 21"``; a text that names its figure already is kept."""
-    text = str(value).strip()
-    return f"Fig. {text}" if text[:1].isdigit() else text
-
-
-def _claims_html(rows, info) -> str:
-    if not rows:
-        return "<p class='note'>No claims were evaluated.</p>"
-    order = []
-    for r in rows:
-        if r.get("experiment") not in order:
-            order.append(r.get("experiment"))
-    out = []
-    for exp in order:
-        entry = info.get(exp, {})
-        title = exp if exp is not None else "claims"
-        extra = []
-        if entry.get("experiment") and entry.get("experiment") != exp:
-            extra.append(_esc(entry["experiment"]))
-        if entry.get("paper_figure"):
-            extra.append("paper " + _esc(_paper_figure(entry["paper_figure"])))
-        out.append(f"<h3 id='exp-{_esc(title)}'>{_esc(title)}"
-                   + (f" <small>({'; '.join(extra)})</small>" if extra else "") + "</h3>")
-        if entry.get("description"):
-            out.append(f"<p class='note'>{_esc(entry['description'])}</p>")
-        out.append("<table><thead><tr><th>claim</th><th>paper</th><th>model</th>"
-                   "<th>verdict</th><th>note</th></tr></thead><tbody>")
-        for r in (r for r in rows if r.get("experiment") == exp):
-            cid = f"<br><small class='note'>{_esc(r['id'])}</small>" if r.get("id") else ""
-            verdict = r.get("verdict")
-            out.append(
-                f"<tr><td>{_esc(r.get('claim'))}{cid}</td>"
-                f"<td class='num'>{_esc(_fmt(r.get('paper')))}</td>"
-                f"<td class='num'>{_esc(_fmt(r.get('model')))}</td>"
-                f"<td><span class='verdict {verdict_class(verdict)}'>{_esc(verdict)}</span></td>"
-                f"<td>{_esc(r.get('note'))}</td></tr>")
-        out.append("</tbody></table>")
-    return "\n".join(out)
-
-
-def _as_items(things):
-    """[(caption or None, path)] from a list of paths / (caption, path) pairs or a dict."""
-    if things is None:
-        return []
-    if isinstance(things, dict):
-        items = []
-        for key, value in things.items():
-            if isinstance(value, (list, tuple)):
-                items.extend((f"{key}: {Path(v).stem}", v) for v in value)
-            else:
-                items.append((key, value))
-        return items
-    items = []
-    for thing in things:
-        if isinstance(thing, (list, tuple)) and len(thing) == 2:
-            items.append((thing[0], thing[1]))
-        else:
-            items.append((None, thing))
-    return items
-
-
-def _prefer_svg(items):
-    """Drop a PNG when the SVG of the same figure is also listed."""
-    svgs = {str(Path(p).with_suffix("")) for _, p in items if str(p).lower().endswith(".svg")}
-    return [(c, p) for c, p in items
-            if not (str(p).lower().endswith(".png") and str(Path(p).with_suffix("")) in svgs)]
+    return {k: v for k, v in experiments.items() if isinstance(v, dict)
+            and ("claims" in v or "cases" in v or "experiment" in v)}
 
 
 def _rel(path, out_dir: Path) -> str:
     return Path(os.path.relpath(Path(path).resolve(), out_dir.resolve())).as_posix()
 
 
-def _figure_html(caption, path, out_dir: Path, embed_png: bool) -> str:
-    path = Path(path)
-    cap = _esc(caption if caption is not None else path.name)
-    if not path.exists():
-        return f"<figure><p class='note'>missing figure: {_esc(path)}</p></figure>"
+def _slug(text) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", str(text)).strip("-") or "x"
+
+
+def animation_links(animations, experiments) -> dict:
+    """``{experiment: [(label, path)]}`` for the animations, matched to experiments by name
+    (``e1_load_steps_m05_front`` or ``E1 ...``); unmatched ones under ``None``."""
+    out: dict = {}
+    if not animations:
+        return out
+    items = animations.items() if isinstance(animations, dict) else (
+        (Path(p).stem, p) for p in animations)
+    for name, path in items:
+        key = str(name).lower()
+        match = None
+        for exp, entry in experiments.items():
+            short = str(entry.get("experiment") or "").lower()
+            if key.startswith(str(exp).lower()) or (short and re.match(rf"{re.escape(short)}\b",
+                                                                       key)):
+                match = exp
+                break
+        out.setdefault(match, []).append((str(name), path))
+    return out
+
+
+# --- pieces -----------------------------------------------------------------------------------
+
+def _table_html(table: rt.Table | None, *, cls: str = "", colgroup: str = "") -> str:
+    if table is None:
+        return ""
+    head = "".join(f"<th>{_esc(c)}</th>" for c in table.columns)
+    body = []
+    for row in table.rows:
+        cells = []
+        for i, cell in enumerate(row):
+            num = " class='num'" if i in table.numeric else ""
+            text = _esc(cell)
+            if table.columns[i] == "test" and cell in ("pass", "fail"):
+                text = _badge(cell)
+            cells.append(f"<td{num}>{text}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    anchor = f" id='{_esc(table.anchor)}'" if table.anchor else ""
+    cls_attr = f" class='{cls}'" if cls else ""
+    parts = [f"<div class='scroll'{anchor}><table{cls_attr}>",
+             f"<caption>{_esc(table.title)}</caption>" if table.title else "", colgroup,
+             f"<thead><tr>{head}</tr></thead><tbody>", *body, "</tbody></table></div>"]
+    if table.note:
+        parts.append(f"<p class='tnote'>{_esc(table.note)}</p>")
+    return "\n".join(p for p in parts if p)
+
+
+def _image_src(path: Path, out_dir: Path, embed: bool) -> str:
     suffix = path.suffix.lower()
-    if suffix == ".svg":
-        body = inline_svg(path.read_text())
-    elif suffix in (".png", ".jpg", ".jpeg", ".gif"):
-        if embed_png:
-            mime = {".png": "png", ".jpg": "jpeg", ".jpeg": "jpeg", ".gif": "gif"}[suffix]
-            src = f"data:image/{mime};base64," + base64.b64encode(path.read_bytes()).decode()
-        else:
-            src = _esc(_rel(path, out_dir))
-        body = f"<img src='{src}' alt='{cap}'>"
-    else:
-        body = f"<a href='{_esc(_rel(path, out_dir))}'>{_esc(path.name)}</a>"
-    return f"<figure>{body}<figcaption>{cap}</figcaption></figure>"
+    if embed and suffix != ".svg":
+        mime = {".png": "png", ".jpg": "jpeg", ".jpeg": "jpeg", ".gif": "gif"}.get(suffix, "png")
+        return f"data:image/{mime};base64," + base64.b64encode(path.read_bytes()).decode()
+    return _rel(path, out_dir)
+
+
+def _figure_html(fig: ReportFigure, out_dir: Path, embed_png: bool) -> str:
+    cap = fig.caption
+    if not fig.path.exists():
+        return f"<figure id='{fig.anchor}'><p class='note'>missing figure: {_esc(fig.path)}</p></figure>"
+    src = _image_src(fig.path, out_dir, embed_png)
+    paper = f" (cf. Caballero et al. 2004, {_esc(cap.paper)})" if cap.paper else ""
+    look = f" <i>Look for:</i> {_esc(rt.pretty(cap.look_for))}." if cap.look_for else ""
+    links = f" <a href='{_esc(_rel(fig.path, out_dir))}'>open</a>"
+    if fig.png is not None and fig.png != fig.path:
+        links += f" \u00b7 <a href='{_esc(_rel(fig.png, out_dir))}'>PNG</a>"
+    return (f"<figure id='{fig.anchor}'><img src='{_esc(src)}' alt='{_esc(cap.title)}'>"
+            f"<figcaption><b>{_esc(cap.title)}</b>{paper}. {_esc(rt.pretty(cap.shows))}.{look}"
+            f"<span class='note'>{links}</span></figcaption></figure>")
+
+
+def _figures_html(figs, out_dir, embed_png) -> str:
+    main = [f for f in figs if not f.caption.diagnostic]
+    diag = [f for f in figs if f.caption.diagnostic]
+    parts = [_figure_html(f, out_dir, embed_png) for f in main]
+    if diag:
+        parts.append("<details><summary>Checks of the method "
+                     f"({len(diag)} figure{'s' if len(diag) > 1 else ''})</summary>")
+        parts += [_figure_html(f, out_dir, embed_png) for f in diag]
+        parts.append("</details>")
+    return "\n".join(parts)
+
+
+def _claims_table(claims, info, figs_by_section, anims) -> str:
+    colgroup = ("<colgroup><col style='width:8.5em'><col style='width:37%'><col>"
+                "<col style='width:6.8em'><col style='width:6.8em'></colgroup>")
+    rows = []
+    for c in claims:
+        entry = info.get(c.get("experiment"), {})
+        cid = c.get("id") or c.get("experiment") or "claim"
+        figs = figs_by_section.get(c.get("experiment"), [])
+        stems = rt.claim_figure_stems(c, entry, [f.stem for f in figs])
+        see = []
+        for f in figs:
+            if f.stem in stems:
+                see.append(f"<a href='#{f.anchor}'>{_esc(f.caption.paper or f.caption.title)}</a>")
+        for _label, path in anims.get(c.get("experiment"), [])[:1]:
+            see.append(f"<a href='{_esc(path)}'>animation</a>")
+        paper = c.get("paper")
+        rows.append(
+            f"<tr><td><a href='#claim-{_slug(cid)}'>{_esc(cid).replace('.', '.<wbr>')}</a></td>"
+            f"<td>{_esc(rt.claim_short(c))}"
+            + (f"<span class='paper'>paper: {_esc(rt.fmt(paper))}</span>" if paper not in
+               (None, "") else "") + "</td>"
+            f"<td>{_esc(rt.claim_model_short(c, entry))}</td>"
+            f"<td>{_badge(c.get('verdict'))}</td><td>{' &middot; '.join(see) or '&ndash;'}</td>"
+            "</tr>")
+    return ("<div class='scroll'><table class='claims'>" + colgroup +
+            "<thead><tr><th>claim</th><th>the paper says</th><th>the model gives</th>"
+            "<th>verdict</th><th>see</th></tr></thead><tbody>" + "\n".join(rows) +
+            "</tbody></table></div>")
+
+
+def _claim_block(c, entry) -> str:
+    cid = c.get("id") or c.get("experiment") or "claim"
+    cls = verdict_class(c.get("verdict"))
+    reading = rt.claim_reading(c, entry)
+    model = rt.claim_model_short(c, entry)
+    para = f"<i>Paper:</i> {_esc(rt.fmt(c.get('paper')))}. <i>Model:</i> {_esc(model)}."
+    if reading:
+        para += " " + _esc(reading)
+    return (f"<div class='claim {cls}-box' id='claim-{_slug(cid)}'>"
+            f"<p>{_badge(c.get('verdict'))} <b>{_esc(cid)}</b>: {_esc(rt.pretty(c.get('claim')))}"
+            f"</p><p>{para}</p></div>")
+
+
+def _details_html(name, entry, claims) -> str:
+    tables = rt.experiment_tables(entry)
+    notes = [(c.get("id") or "claim", rt.note_parts(c.get("note"))) for c in claims]
+    notes = [(cid, parts) for cid, parts in notes if parts]
+    if not tables and not notes:
+        return ""
+    cases = len(entry.get("cases") or {})
+    events = sum(len((case.get("loops") or {}).get("closed", {}).get("events") or [])
+                 for case in (entry.get("cases") or {}).values() if isinstance(case, dict))
+    what = f"{cases} case{'s' if cases != 1 else ''}" + (
+        f", {events} event{'s' if events != 1 else ''}" if events else "")
+    parts = [f"<details id='details-{_slug(name)}'><summary>Per-case details ({what})</summary>"]
+    parts += [_table_html(t) for t in tables]
+    if notes:
+        parts.append("<h4>The claims' notes in full</h4>")
+        for cid, items in notes:
+            parts.append(f"<p><b>{_esc(cid)}</b></p><ul>" +
+                         "".join(f"<li>{_esc(rt.pretty(p))}</li>" for p in items) + "</ul>")
+    parts.append("</details>")
+    return "\n".join(parts)
+
+
+def _section(title, anchor, body, level=2) -> str:
+    body = [b for b in body if b]
+    if not body:
+        return ""
+    return f"<h{level} id='{anchor}'>{_esc(title)}</h{level}>\n" + "\n".join(body)
+
+
+def _para(text) -> str:
+    return f"<p>{_esc(text)}</p>" if text else ""
+
+
+def _footer(metrics) -> str:
+    footer = []
+    if isinstance(metrics, dict):
+        if metrics.get("model_fingerprint"):
+            footer.append(f"model fingerprint {_esc(metrics['model_fingerprint'])}")
+        if isinstance(metrics.get("versions"), dict):
+            footer.append(", ".join(f"{_esc(k)} {_esc(v)}" for k, v in metrics["versions"].items()))
+        if isinstance(metrics.get("wall_s"), (int, float)):
+            footer.append(f"computed in {metrics['wall_s']:.0f} s")
+    return ("<footer>" + " &middot; ".join(footer) + "</footer>") if footer else ""
 
 
 def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, animations=None, *,
                       title: str = "biped_zmp: reproduction report",
                       subtitle: str | None = ("Caballero, Armada and Akinfiev, Robust Cascade "
                                               "Controller for Nonlinearly Actuated Biped Robots "
-                                              "(IJRR 2004): the claims against the model"),
+                                              "(IJRR 2004): the paper's claims against the "
+                                              "simulated prototype"),
                       filename: str = "report.html", embed_png: bool = False) -> Path:
     """Write ``out_dir/report.html`` and return its path.
 
@@ -229,12 +340,13 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
     out_dir : path
         Where the report goes; figure and animation links are made relative to it.
     metrics : dict or list
-        Claims, in any form :func:`claim_rows` accepts.  ``versions`` and ``model_fingerprint``
-        of a :func:`biped_zmp.experiments.runs.run_all` dictionary go to the footer.
+        The ``metrics.json`` dictionary of ``biped-zmp reproduce`` (claims, experiments,
+        frequency, reduction, campaign, versions), or just claims in any form
+        :func:`claim_rows` accepts.
     figures : list or dict, optional
-        Paths (or ``(caption, path)`` pairs, or ``{caption: path}``) of SVG or PNG figures.
-        None: the ``figures`` lists of the experiments in ``metrics``, if any.  When a figure
-        is listed as both SVG and PNG, the SVG is shown.
+        Paths (or ``(caption, path)`` pairs, or ``{experiment: paths}``) of SVG or PNG figures.
+        None: the figures named in ``metrics`` and those under ``out_dir``.  A figure present as
+        SVG and PNG is shown once, as SVG.
     diagram_svg_path : path, optional
         The cascade diagram (:func:`biped_zmp.report.diagram_svg.diagram_svg`), embedded inline.
     animations : list or dict, optional
@@ -244,21 +356,22 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    rows = claim_rows(metrics)
+    full = metrics if isinstance(metrics, dict) else {}
+    claims = claim_rows(metrics)
     info = _experiment_info(metrics)
-    if figures is None:
-        figures = {name: entry["figures"] for name, entry in info.items()
-                   if isinstance(entry.get("figures"), list)}
-    fig_items = _prefer_svg(_as_items(figures))
-    anim_items = _as_items(animations)
+    figs = report_figures(out_dir, full, figures)
+    by_section: dict = {}
+    for f in figs:
+        by_section.setdefault(f.section, []).append(f)
+    anim_links = animation_links(animations, info)
+    anims = {exp: [(label, _rel(path, out_dir)) for label, path in items]
+             for exp, items in anim_links.items()}
+    freq = full.get("frequency") or {}
 
-    counts = {}
-    for r in rows:
-        cls = verdict_class(r.get("verdict"))
-        counts[cls] = counts.get(cls, 0) + 1
-    labels = {"v-pass": "pass", "v-fail": "fail", "v-partial": "partial", "v-other": "other"}
-    summary = " ".join(f"<span class='verdict {cls}'>{counts[cls]} {labels[cls]}</span>"
-                       for cls in labels if counts.get(cls))
+    order = list(info)
+    for c in claims:
+        if c.get("experiment") not in order:
+            order.append(c.get("experiment"))
 
     parts = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
              "<meta name='viewport' content='width=device-width, initial-scale=1'>",
@@ -266,63 +379,111 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
              f"<h1>{_esc(title)}</h1>"]
     if subtitle:
         parts.append(f"<p class='sub'>{_esc(subtitle)}</p>")
-    nav = [("claims", "Claims")]
-    if fig_items:
-        nav.append(("figures", "Figures"))
+    counts = rt.verdict_counts(claims)
+    if claims:
+        parts.append(f"<p class='summary'><b>{len(claims)} claim{'s' if len(claims) != 1 else ''}"
+                     ":</b> " + " ".join(
+            f"<span class='verdict {verdict_class(v)}'>{n} {_esc(v)}</span>" for v, n in counts)
+                     + "</p>")
+
+    sections = []  # (anchor, nav label, html)
+    claims_html = (_claims_table(claims, info, by_section, anims) if claims
+                   else "<p class='note'>No claims were evaluated.</p>")
+    sections.append(("claims", "Claims", _section("Claims", "claims", [
+        claims_html, "<p class='note'>ZMP values are normalised: \u00b11 is the foot edge. Each "
+        "claim's reading and its per-case details are under its experiment below.</p>"])))
+
+    exp_html = []
+    falls = full.get("experiment_falls")
+    if falls is not None:
+        exp_html.append(_para(f"Falls in the experiment runs (true ZMP at a foot edge): {falls}."))
+    for name in order:
+        entry = info.get(name, {})
+        these = [c for c in claims if c.get("experiment") == name]
+        body = [_para(rt.pretty(entry.get("description", "")))]
+        body += [_claim_block(c, entry) for c in these]
+        body.append(_figures_html(by_section.pop(name, []), out_dir, embed_png))
+        links = anims.get(name, [])
+        if links:
+            body.append("<p>Animation: " + ", ".join(
+                f"<a href='{_esc(p)}'>{_esc(label)}</a>" for label, p in links) + "</p>")
+        body.append(_details_html(name, entry, these))
+        exp_html.append(_section(rt.experiment_title(str(name), entry) if name else "Claims",
+                                 f"exp-{_slug(name)}", body, level=3))
+    if order:
+        sections.append(("experiments", "Experiments",
+                         _section("Experiments (Caballero et al. 2004, secs. 8-10)",
+                                  "experiments", exp_html)))
+
+    lin = _section("Linearized prototype against eq. 9", "linearize", [
+        _table_html(rt.calibration_table(freq)), _table_html(rt.loop_margin_table(freq)),
+        _figures_html(by_section.pop("linearize", []), out_dir, embed_png)], level=3)
+    ident = _section("Identification and uncertainty cover", "identify", [
+        _table_html(rt.identification_table(freq)), _table_html(rt.nominal_fit_table(freq)),
+        _table_html(rt.cover_table(freq)),
+        _figures_html(by_section.pop("identify", []), out_dir, embed_png)], level=3)
+    nyq = _section("Nyquist and the printed controllers", "nyquist", [
+        _para(rt.nyquist_text(freq)), _table_html(rt.nyquist_table(freq)),
+        _figures_html(by_section.pop("nyquist", []), out_dir, embed_png)], level=3)
+    sections.append(("frequency", "Frequency domain", _section(
+        "Frequency domain (Caballero et al. 2004, sec. 7)", "frequency", [lin, ident, nyq])))
+    sections.append(("small-gain", "Small gain", _section(
+        "Small gain and our synthesis (Caballero et al. 2004, sec. 7.2)", "small-gain", [
+            _table_html(rt.small_gain_table(freq)), _table_html(rt.design_table(freq)),
+            _figures_html(by_section.pop("small_gain", []), out_dir, embed_png)])))
+    red = rt.reduction_table(full)
+    red_text = (full.get("reduction") or {}).get("table")
+    sections.append(("reduction", "Reduction", _section(
+        "Reduction (Caballero et al. 2004, sec. 7.2.4)", "reduction", [
+            _table_html(red) if red else (f"<pre>{_esc(red_text)}</pre>" if red_text else "")])))
+    sections.append(("campaign", "Campaign", _section(
+        "Monte Carlo campaign over the prototype's uncertainty", "campaign", [
+            _para(rt.campaign_text(full)), _table_html(rt.campaign_table(full)),
+            _para(rt.campaign_small_gain_text(full)),
+            _figures_html(by_section.pop("campaign", []), out_dir, embed_png)])))
+
+    model_body = [_figures_html(by_section.pop("model", []), out_dir, embed_png)]
     if diagram_svg_path:
-        nav.append(("diagram", "Cascade diagram"))
-    if anim_items:
-        nav.append(("animations", "Animations"))
-    parts.append("<nav>" + "".join(f"<a href='#{k}'>{v}</a>" for k, v in nav) + "</nav>")
-
-    parts.append("<h2 id='claims'>Claims</h2>")
-    if rows:
-        parts.append(f"<p class='summary'>{len(rows)} claims: {summary}</p>")
-    parts.append(_claims_html(rows, info))
-
-    if fig_items:
-        parts.append("<h2 id='figures'>Figures</h2>")
-        parts.extend(_figure_html(c, p, out_dir, embed_png) for c, p in fig_items)
-
-    if diagram_svg_path:
-        parts.append("<h2 id='diagram'>Cascade diagram</h2>")
         path = Path(diagram_svg_path)
         if path.exists():
-            parts.append("<p class='note'>Drake's <code>GetGraphvizString</code> of the "
-                         "closed-loop diagram, laid out by Graphviz "
-                         f"(<a href='{_esc(_rel(path, out_dir))}'>open at full size</a>).</p>")
-            parts.append(f"<div class='diagram'>{inline_svg(path.read_text())}</div>")
+            model_body.append(
+                "<h3 id='diagram'>Cascade diagram</h3><p class='note'>Drake's "
+                "<code>GetGraphvizString</code> of the closed-loop diagram, laid out by Graphviz "
+                f"(<a href='{_esc(_rel(path, out_dir))}'>open at full size</a>).</p>"
+                f"<div class='diagram'>{inline_svg(path.read_text())}</div>")
         else:
-            parts.append(f"<p class='note'>missing diagram: {_esc(path)}</p>")
+            model_body.append(f"<p class='note'>missing diagram: {_esc(path)}</p>")
+    sections.append(("model", "Model", _section("The model", "model", model_body)))
 
-    if anim_items:
-        parts.append("<h2 id='animations'>Animations</h2>")
-        parts.append("<p class='note'>Each is a self-contained Meshcat page (open it in a "
-                     "browser; the animation plays from the Animations control panel). The "
-                     "prototype is seen from the side, toes to the right: platform and load "
-                     "cells (orange), foot, leg, trunk, the two SMART linkages (crank red, "
-                     "coupler yellow, rocker green), the support segment (red), the measured "
-                     "ZMP (magenta) and the true centre of pressure (cyan).</p><ul class='anim'>")
-        for caption, path in anim_items:
-            rel = _rel(path, out_dir)
-            label = caption if caption is not None else Path(path).stem
-            parts.append(f"<li><a href='{_esc(rel)}'>{_esc(label)}</a> "
-                         f"<span class='note'>({_esc(rel)})</span></li>")
-        parts.append("</ul>")
+    if anim_links:
+        items = [(label, _rel(p, out_dir)) for links in anim_links.values() for label, p in links]
+        sections.append(("animations", "Animations", _section("Animations", "animations", [
+            "<p class='note'>Each is a self-contained Meshcat page (the animation plays from "
+            "its Animations control panel). The prototype is seen from the side, toes to the "
+            "right: platform and load cells (orange), foot, leg, trunk, the two SMART linkages "
+            "(crank red, coupler yellow, rocker green), the support segment (red), the measured "
+            "ZMP (magenta) and the true centre of pressure (cyan).</p><ul class='anim'>" +
+            "".join(f"<li><a href='{_esc(p)}'>{_esc(label)}</a> "
+                    f"<span class='note'>({_esc(p)})</span></li>" for label, p in items) +
+            "</ul>"])))
 
-    footer = []
-    if isinstance(metrics, dict):
-        if metrics.get("model_fingerprint"):
-            footer.append(f"model fingerprint {_esc(metrics['model_fingerprint'])}")
-        if isinstance(metrics.get("versions"), dict):
-            footer.append(", ".join(f"{_esc(k)} {_esc(v)}" for k, v in metrics["versions"].items()))
-        if isinstance(metrics.get("wall_s"), (int, float)):
-            footer.append(f"computed in {metrics['wall_s']:.0f} s")
-    if footer:
-        parts.append("<footer>" + " &middot; ".join(footer) + "</footer>")
+    rest = [f for section in by_section.values() for f in section]
+    if rest:
+        sections.append(("figures", "Other figures", _section(
+            "Other figures", "figures", [_figures_html(rest, out_dir, embed_png)])))
+    timing = rt.timing_table(full)
+    if timing:
+        sections.append(("timing", "Reproduction", _section("Reproduction", "timing",
+                                                            [_table_html(timing)])))
+
+    sections = [s for s in sections if s[2]]
+    parts.append("<nav>" + "".join(f"<a href='#{a}'>{_esc(label)}</a>"
+                                   for a, label, _ in sections) + "</nav>")
+    parts += [s[2] for s in sections]
+    parts.append(_footer(metrics))
     parts.append("</body></html>")
     path = out_dir / filename
-    path.write_text("\n".join(parts))
+    path.write_text("\n".join(p for p in parts if p))
     return path
 
 
