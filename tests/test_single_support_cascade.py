@@ -1,0 +1,144 @@
+"""The single-support cascade and the trunk-impulse study (Caballero et al. 2004, sec. 4):
+the design plant against the full linearisation, the designed regulator, the inner loop's
+sampled stability, rest, and the impulse thresholds open and closed loop."""
+
+import math
+import warnings
+
+import control as ct
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, Linearize
+from scipy.integrate import quad
+
+from biped_zmp.control.inner_loop import SlidingModeGains
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
+from biped_zmp.model.single_support import FLAT, SingleSupportPlant
+from biped_zmp.model.single_support_params import SingleSupportParams
+from biped_zmp.simulation.single_support import (
+    SingleSupportConfig,
+    TrunkPush,
+    build_single_support_diagram,
+    design_plant,
+    design_single_support_regulator,
+    impulse_study,
+    impulse_study_figure,
+    inner_loop_spectral_radius,
+    run_impulse,
+)
+
+PARAMS = SingleSupportParams()
+
+
+@pytest.fixture(scope="module")
+def design():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a grid/system_norm discrepancy note
+        return design_single_support_regulator(PARAMS)
+
+
+def test_design_plant_is_the_linearised_plant_and_estimator_with_ideal_servos():
+    """Drake's linearisation of the flat-foot plant + force-sensor estimator, driven so that
+    the trunk motor follows a sinusoid and the others stay put, gives the design plant."""
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(SingleSupportPlant(PARAMS, mode=FLAT))
+    x = plant.model.rest_state()
+    cells = plant.model.evaluate(FLAT, x, (0, 0, 0), (0, 0))["cells"]
+    estimator = builder.AddSystem(ForceSensorZmpEstimator(
+        ForceSensorParams(foot=PARAMS.foot), initial_cell_forces_N=tuple(cells)))
+    builder.Connect(plant.GetOutputPort("load_cell_forces"),
+                    estimator.get_load_cell_forces_input_port())
+    for port in (plant.get_trunk_external_force_input_port(),
+                 estimator.get_force_noise_input_port()):
+        zero = builder.AddSystem(ConstantVectorSource(np.zeros(port.size())))
+        builder.Connect(zero.get_output_port(), port)
+    builder.ExportInput(plant.get_motor_voltage_input_port(), "u")
+    builder.ExportOutput(estimator.GetOutputPort("zmp"), "zmp")
+    builder.ExportOutput(plant.GetOutputPort("state"), "state")
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant.GetMyMutableContextFromRoot(context).SetContinuousState(x)
+    diagram.GetInputPort("u").FixValue(context, np.zeros(3))
+    lin = [Linearize(diagram, context, input_port_index=diagram.get_input_port(0).get_index(),
+                     output_port_index=diagram.get_output_port(i).get_index())
+           for i in range(2)]
+    A, B = lin[0].A(), lin[0].B()
+    C_zmp, C_state = lin[0].C(), lin[1].C()
+    # Where the plant's motor angles and rates sit in the diagram state.
+    motor = [int(np.argmax(np.abs(C_state[row]))) for row in (1, 2, 3, 5, 6, 7)]
+    rest = [i for i in range(A.shape[0]) if i not in motor]
+    g = design_plant(PARAMS)
+    for w in (0.1, 1.0, 5.0, 30.0):
+        s = 1j * w
+        xm = np.zeros(6, complex)
+        xm[1], xm[4] = 1.0, s  # trunk motor angle 1, its rate s; the others held
+        # (s I - A) x = B u with the motor part prescribed: solve for the rest and u.
+        M = s * np.eye(A.shape[0]) - A
+        lhs = np.hstack([M[:, rest], -B])
+        rhs = -M[:, motor] @ xm
+        sol = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
+        full = np.zeros(A.shape[0], complex)
+        full[motor] = xm
+        full[rest] = sol[:len(rest)]
+        response = complex((C_zmp @ full)[0])
+        assert response == pytest.approx(complex(g(s)), rel=1e-6)
+
+
+def test_the_designed_regulator_is_sixth_order_and_stabilises_the_design_plant(design):
+    assert design.reduction.order == 6 and design.full.order == 9
+    assert design.cost.stable and math.isfinite(design.gamma)
+    loop = ct.feedback(design_plant(PARAMS) * (-ct.ss(design.reduced_unscaled)), 1)
+    assert np.all(np.real(loop.poles()) < 0)
+
+
+def test_the_printed_inner_loop_gains_are_unstable_on_the_rigid_robot():
+    assert inner_loop_spectral_radius(PARAMS, SlidingModeGains()) > 2.0
+    assert inner_loop_spectral_radius(PARAMS) < 1.0
+
+
+def test_the_push_has_its_impulse():
+    for shape in ("half_sine", "rectangular"):
+        push = TrunkPush(impulse_N_s=2.5, start_time_s=0.2, duration_s=0.1, shape=shape)
+        area = quad(push.force_N, 0.0, 0.5, points=[0.2, 0.3], limit=200)[0]
+        assert area == pytest.approx(2.5, rel=1e-9)
+    with pytest.raises(ValueError, match="TrunkPush.shape"):
+        TrunkPush(shape="square")
+
+
+@pytest.mark.parametrize("closed_loop", [False, True])
+def test_the_robot_at_rest_stays_at_rest(closed_loop, design):
+    config = SingleSupportConfig(params=PARAMS, closed_loop=closed_loop,
+                                 regulator=design.reduced_unscaled,
+                                 push=TrunkPush(impulse_N_s=0.0))
+    log = build_single_support_diagram(config).simulate(0.3)
+    assert log.outcome.completed and log.mode_state[2] == 0
+    assert np.max(np.abs(log["true_zmp"])) < 1e-9
+    assert np.max(np.abs(log["zmp"])) < 1e-9
+
+
+def test_coarse_impulse_study_open_and_closed_loop(design, tmp_path):
+    base = SingleSupportConfig(params=PARAMS, regulator=design.reduced_unscaled)
+    study = impulse_study((2.5, 3.5), rel_tol=0.5, base=base, duration_s=0.6)
+    for threshold in (study.open_loop, study.closed_loop):
+        assert (threshold.largest_survived_N_s, threshold.first_failing_N_s) == (2.5, 3.5)
+        survived, failed = threshold.runs
+        assert not survived.rotated and survived.outcome == "completed"
+        assert failed.rotated and failed.outcome == "tipped" and failed.rotation_time_s > 0.3
+    # A 0.1 s pulse is over before the ZMP loop can act; its non-minimum-phase response only
+    # adds to the push.
+    assert study.closed_loop.runs[0].max_abs_true_zmp > study.open_loop.runs[0].max_abs_true_zmp
+    run, log = run_impulse(3.5, False, base=base, duration_s=0.6, stop_on_rotation=False)
+    assert run.rotated and np.min(log["foot_angle"]) < 0.0  # about the toe: heel up
+    fig = impulse_study_figure(study, base=base, path=tmp_path / "impulse.png")
+    assert (tmp_path / "impulse.png").exists() and len(fig.axes) == 4
+
+
+@pytest.mark.slow
+def test_impulse_thresholds_to_two_percent(design):
+    base = SingleSupportConfig(params=PARAMS, regulator=design.reduced_unscaled)
+    study = impulse_study(base=base)
+    for threshold in (study.open_loop, study.closed_loop):
+        assert threshold.relative_bracket <= 0.02
+    assert 2.9 < study.open_loop.largest_survived_N_s < 3.2
+    assert 2.5 < study.closed_loop.largest_survived_N_s < 3.0
