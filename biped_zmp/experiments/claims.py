@@ -17,7 +17,7 @@ import numpy as np
 from biped_zmp.design import hinf
 from biped_zmp.design.chain import paper_regulator
 from biped_zmp.experiments import metrics as M
-from biped_zmp.experiments.scenarios import static_zmp
+from biped_zmp.experiments.scenarios import initial_motor_angles, static_zmp
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.paper import equations as paper_models
 
@@ -32,6 +32,34 @@ def _claim(cid, claim, paper, model, ok, note=""):
 def _secs(x):
     """A settling time for the claim text: '1.41 s' or 'never'."""
     return "never" if x is None else f"{x:.3g} s"
+
+
+def _rhp_zero_rad_per_s() -> float:
+    """The right-half-plane zero of eq. 9 [rad/s] (Caballero et al. 2004, sec. 7)."""
+    zeros = np.atleast_1d(paper_models.plant_gp().zeros())
+    return float(max(z.real for z in zeros))
+
+
+def _bandwidth_rad_per_s() -> float:
+    """Where |S| of eq. 9 with eq. 16 first reaches -3 dB [rad/s]: the loop's bandwidth."""
+    S, _, _ = hinf.closed_loop_maps(paper_models.plant_gp(), paper_regulator("eq16"))
+    w = np.logspace(-3, 3, 3000)
+    mag = np.array([abs(S(1j * x)) for x in w])
+    return float(w[np.argmax(mag >= 1 / math.sqrt(2))])
+
+
+def _trunk_authority(case, loop_metrics) -> tuple[float, float]:
+    """ZMP shift [normalised] when the trunk moves from its start to the low and high limits
+    of its set point, by eq. 9's DC gain."""
+    lo, hi = loop_metrics["trunk_set_point"]["limits_motor_rad"]
+    start = initial_motor_angles(case)[1]
+    gain = float(np.real(paper_models.plant_gp().dcgain()))
+    return gain * (lo - start), gain * (hi - start)
+
+
+def _authority_text(case, loop_metrics) -> str:
+    a, b = _trunk_authority(case, loop_metrics)
+    return f"{min(a, b):+.3f} to {max(a, b):+.3f}"
 
 
 def _ev_name(ev):
@@ -64,8 +92,10 @@ def _claims_e1(sset, metrics, runs):
                         f"{name}: the trunk set point sits at its travel limit for {at_lim:.2f} s "
                         f"(anti-windup) and the ZMP stays {ev['final_deviation']:+.4f} from the "
                         f"reference: the open-loop step {ev['open_loop_step']:+.4f} exceeds "
-                        "what the trunk can correct (eq. 9's DC gain: the trunk's whole travel "
-                        "moves the ZMP by about +-0.04, less far from the SMART centre)")
+                        "what the trunk can correct (eq. 9's DC gain: the trunk's travel from "
+                        f"{initial_motor_angles(case)[1]:g} motor rad to the set point's limits "
+                        f"{lo:.1f} / {hi:.1f} moves the ZMP by "
+                        f"{_authority_text(case, closed)})")
                 elif ts is None:
                     settle_notes.append(f"{name}: still {ev['final_deviation']:+.4f} from the "
                                         "reference at the end of the window")
@@ -89,7 +119,8 @@ def _claims_e1(sset, metrics, runs):
                                "step starts from further away")
                     else:
                         why = ("the trunk's first motion pushes the ZMP the wrong way (the "
-                               "right-half-plane zero of eq. 9 at +4.5 rad/s)")
+                               f"right-half-plane zero of eq. 9 at {_rhp_zero_rad_per_s():+.2g} "
+                               "rad/s)")
                     peak_notes.append(f"{name}: closed-loop peak {100 * (pc / po - 1):.1f} % "
                                       f"above the open loop at t = {ev['peak_time_s']:.3f} s, "
                                       f"trunk set point moved {moved:+.1f} motor rad by then: "
@@ -112,6 +143,9 @@ def _claims_e1(sset, metrics, runs):
         "E1.peak", "closed-loop peak ZMP excursion below the open-loop one for every mass and "
         "side", "always below", "; ".join(peak_parts), peak_ok, "; ".join(peak_notes)))
     ms = sset.cases[0].metrics
+    s_a = sorted({float(v) for c in sset.cases
+                  for v in metrics[c.name]["loops"]["closed"]["sliding"]["s_a"]})
+    voltage = PrototypeParams().ankle_motor.voltage_limit_V  # scenarios run the default rig
     claims.append(_claim(
         "E1.sliding", f"the sliding surfaces phi_i = 0 attract the joint errors: |phi_i| <= s_a "
         f"on >= {100 * ms.sliding_inside_fraction_min:.0f} % of the samples after "
@@ -119,9 +153,10 @@ def _claims_e1(sset, metrics, runs):
         f"{1e3 * ms.sliding_exit_max_s:.0f} ms (Fig. 22)",
         "errors attracted to phi = 0; under a large disturbance one state leaves the "
         "quasi-sliding band and returns quickly", "; ".join(sl_parts), sl_ok,
-        "" if sl_ok else "the 12 V amplifier limit makes the loop chatter in a band whose edge "
-        "is near s_a = 20 (README, 'the 0.9 ms sampling'); excursions above are the chatter "
-        "peaks, not disturbance-driven exits"))
+        "" if sl_ok else f"the {voltage:g} V amplifier limit makes "
+        "the loop chatter in a band whose edge is near s_a = "
+        f"{'/'.join(f'{v:g}' for v in s_a)} (docs/inner_loop.md); excursions above are the "
+        "chatter peaks, not disturbance-driven exits"))
     return claims
 
 
@@ -132,16 +167,28 @@ def _claims_e2(sset, metrics, runs):
     ev = closed["events"][0]
     ts = ev["settling_time_s"]
     ok = ts is not None and 2.0 <= ts <= 6.0
-    model = (f"closed-loop settling {_secs(ts)} into +-{ev['band']:.4f} (10 % of the open-loop "
-             f"step {ev['open_loop_step']:+.4f}); closed-loop peak {ev['peak_excursion']:.3f}")
+    ms = case.metrics
+    step = ev["open_loop_step"]
+    if step is not None and ev["band"] > ms.settling_band_min:
+        band_why = (f"{100 * ms.settling_band_fraction:.0f} % of the open-loop step "
+                    f"{step:+.4f}")
+    elif step is not None:
+        band_why = (f"the band floor settling_band_min; the open-loop step is {step:+.4f}")
+    else:
+        band_why = "the band floor settling_band_min; no open-loop counterpart"
+    model = (f"closed-loop settling {_secs(ts)} into +-{ev['band']:.4f} ({band_why}); "
+             f"closed-loop peak {ev['peak_excursion']:.3f}")
     if opened is not None:
         model += f", open-loop peak {opened['events'][0]['peak_excursion']:.3f}"
     note = ""
     if not ok:
         lim = closed["trunk_set_point"]["time_at_limit_s"]
-        note = ("trunk set point at its travel limit for %.2f s" % lim if lim > 0 else
-                ("faster than the claim's range" if ts is not None and ts < 2 else
-                 "does not settle within the 2-6 s range"))
+        window = ev["window_s"]
+        note = (f"trunk set point at its travel limit for {lim:.2f} s" if lim > 0 else
+                (f"settles in {ts:.3g} s, faster than the claim's range" if ts is not None
+                 and ts < 2 else
+                 f"does not settle within the 2-6 s range (still {ev['final_deviation']:+.4f} "
+                 f"from the reference at {window[1]:g} s, band {ev['band']:.4f})"))
     return [_claim("E2.settling", "closed loop stabilises the ZMP after a platform step within "
                    "2-6 s", "about 4 s", model, ok, note)]
 
@@ -164,13 +211,22 @@ def _claims_e3(sset, metrics, runs):
     ok = 0.35 <= ratio <= 0.65
     note = ""
     if not ok:
+        amp_open = cm["open"]["amplitude"]
+        a, b = _trunk_authority(case, cm["closed"])
+        reach = max(abs(a), abs(b))
+        compare = ("far below" if reach < 0.5 * amp_open else
+                   "below" if reach < amp_open else "above")
+        tilt = case.disturbances.platform_sinusoids[0].amplitude_rad
+        effect = ("amplifies instead of attenuating" if s_mag > 1 else
+                  "attenuates by only " + f"{100 * (1 - s_mag):.0f} %")
         note = (f"the open-loop ZMP oscillates about its reference (mean "
                 f"{cm['open']['mean_deviation']:+.4f}), so there is no mean to reject; at "
                 f"{f:g} Hz ({2 * math.pi * f:.2f} rad/s) the loop's sensitivity |S| = "
-                f"{s_mag:.2f} (eq. 9 with eq. 16: bandwidth about 1 rad/s, limited by the "
-                f"right-half-plane zero at 4.5 rad/s) amplifies instead of attenuating, and the "
-                "trunk's whole travel moves the ZMP by only about +-0.04, far below the 0.2 "
-                "amplitude")
+                f"{s_mag:.2f} (eq. 9 with eq. 16: bandwidth {_bandwidth_rad_per_s():.2g} rad/s, "
+                f"limited by the right-half-plane zero at {_rhp_zero_rad_per_s():.2g} rad/s) "
+                f"{effect}, and the trunk's travel moves the ZMP by only "
+                f"{_authority_text(case, cm['closed'])} (eq. 9's DC gain), {compare} the "
+                f"{amp_open:.3f} open-loop ZMP amplitude of the {tilt:g} rad platform sinusoid")
     claims.append(_claim(
         "E3.margin", "closed/open ZMP stability margin ratio in 0.35-0.65 under a platform "
         "sinusoid whose open-loop margin is about 0.2", "0.2 -> 0.1 (ratio 0.5)",
@@ -184,9 +240,10 @@ def _claims_e3(sset, metrics, runs):
         note = ""
         if not rej:
             lim = c["trunk_set_point"]["time_at_limit_s"]
-            note = (f"the open-loop mean {o['mean_deviation']:+.3f} exceeds the trunk's "
-                    f"authority (about +-0.04): the set point sits at its travel limit for "
-                    f"{lim:.2f} s of the run")
+            tcase = sset.case("tilted_mean")
+            note = (f"the open-loop mean {o['mean_deviation']:+.3f} against the trunk's "
+                    f"authority ({_authority_text(tcase, c)} by eq. 9's DC gain): the set "
+                    f"point sits at its travel limit for {lim:.2f} s of the run")
         claims.append(_claim(
             "E3.mean_only", "closed loop rejects the mean only (reading: platform oscillating "
             "about a tilted mean, case tilted_mean): |closed mean| <= 10 % of the open-loop "
@@ -209,8 +266,13 @@ def _claims_e4(sset, metrics, runs):
         mo = cm["open"]["margin"]
         model += f" (open loop {mo:.4f})"
         if mo <= 0.1:
-            note = ("the open loop also stays within 0.1 with these disturbances, so the "
-                    "bound alone does not show the closed loop's effect")
+            note = (f"the open loop also stays within 0.1 with these disturbances (margin "
+                    f"{mo:.4f}), so the bound alone does not show the closed loop's effect")
+    if mc > 0.1:
+        lim = cm["closed"]["trunk_set_point"]["time_at_limit_s"]
+        note = "; ".join(filter(None, [note, f"closed-loop margin {mc:.4f} above 0.1" + (
+            f"; the trunk set point sits at its travel limit for {lim:.2f} s" if lim > 0
+            else "")]))
     return [_claim("E4.margin", "ZMP stability margin at most 0.1 under platform rotation plus "
                    "1 kg masses", "below 0.1", model, mc <= 0.1, note)]
 
@@ -244,6 +306,10 @@ def _claims_e5(sset, metrics, runs):
                   f"{mm:.4f} (factor {m0 / mm:.2f})")
     if not ok:
         s = static_zmp_sensitivities()
+        opposite = ""
+        if any(c.name == "ff_opposite_sign" for c in sset.cases):
+            opposite = (f", and even K_FF = {sset.case('ff_opposite_sign').k_ff:+g} cancels "
+                        "only a fraction of it")
         f = sset.case("no_ff").disturbances.ankle_sinusoid.frequency_hz
         open_m = metrics["no_ff"]["loops"].get("open", {}).get("margin")
         if open_m is not None and open_m < m0:
@@ -255,8 +321,8 @@ def _claims_e5(sset, metrics, runs):
                 f"{s['ankle_per_motor_rad']:+.3e}, trunk {s['trunk_per_motor_rad']:+.3e} per "
                 f"motor rad: both motors move the ZMP the same way, so in this model's sign "
                 f"conventions a compensating feedforward needs K_FF < 0 (static cancellation at "
-                f"K_FF = {s['compensating_k_ff']:+.2f}); the printed +1.25 adds to the "
-                "disturbance, and even -1.25 cancels only a fraction of it.  The paper's "
+                f"K_FF = {s['compensating_k_ff']:+.2f}); K_FF = {kff:+g} adds to the "
+                f"disturbance{opposite}.  The paper's "
                 "ankle/trunk sign convention is not printed (the model's comes from eq. 9 and "
                 "Delta_hat, README)")
     return [_claim("E5.feedforward", "feedforward K_FF = 1.25 improves the ZMP margin under an "
@@ -311,8 +377,10 @@ def _claims_e6(sset, metrics, runs):
                 "(zmp_controller, 'bumpless transfer'), after which its own, different "
                 "dynamics take over")
         if lim is not None:
-            notes.append(f"largest |speed set point| in the run {lim:.1f} motor rad/s "
-                         "(limit 250)")
+            op = runs[(case.name, "closed")].metadata.get("outer_loop_params") or {}
+            vlim = op.get("speed_limit_motor_rad_per_s")
+            notes.append(f"largest |speed set point| in the run {lim:.1f} motor rad/s"
+                         + ("" if vlim is None else f" (limit {vlim:g})"))
     if not stable:
         notes.append("an event did not settle within its window")
     if any(x.name == "centre_only" for x in sset.cases):

@@ -33,7 +33,7 @@ from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments.claims import CLAIMS
 from biped_zmp.experiments.scenarios import (Scenario, ScenarioSet, load_scenario, scenario_events,
                                              scenario_to_config)
-from biped_zmp.simulation.cascade import build_cascade_diagram
+from biped_zmp.simulation.cascade import CascadeLog, build_cascade_diagram
 from biped_zmp.util.fingerprint import source_fingerprint
 from biped_zmp.util.jsonio import dumps, to_jsonable, write_json
 
@@ -78,15 +78,8 @@ class RunRecord:
     cached: bool = False
 
 
-class _Log:
-    """A CascadeLog read back from the cache (same interface: ``t``, ``signals``, ``[]``)."""
-
-    def __init__(self, t, signals):
-        self.t = t
-        self.signals = signals
-
-    def __getitem__(self, name):
-        return self.signals[name]
+#: A log read back from the cache: a CascadeLog (``t``, ``signals``, ``[]``, ``signal()``).
+_Log = CascadeLog
 
 
 @dataclass
@@ -345,10 +338,11 @@ def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) ->
             "final_deviation": float(z[m][-1] - zref),
         })
     out["events"] = events
-    te = M.tracking_error_stats(log, ms.sliding_start_s)
+    sliding_start = ms.sliding_start_for(case.duration_s)
+    te = M.tracking_error_stats(log, sliding_start)
     out["tracking"] = te
     s_a = SlidingModeGains().s_a
-    sl = M.sliding_band_exits(t, np.asarray(log["sliding_variables"]), s_a, ms.sliding_start_s)
+    sl = M.sliding_band_exits(t, np.asarray(log["sliding_variables"]), s_a, sliding_start)
     out["sliding"] = {"s_a": list(s_a), "ankle": sl[0], "trunk": sl[1]}
     tr = np.asarray(log["trunk_motor_reference"])
     op = meta.get("outer_loop_params") or {}
@@ -391,10 +385,17 @@ def run_experiment(name, out_dir=None, progress=None, jobs: int = 1) -> Experime
     """Run one experiment: a shipped name, a path to a YAML file, or a :class:`ScenarioSet`.
 
     Returns an :class:`ExperimentResult` (logs, metrics, claims).  With ``out_dir``, runs are
-    cached there (module docstring).
+    cached there (module docstring).  The set is validated first, with the case names its
+    experiment's claims read (:data:`biped_zmp.experiments.scenarios.EXPERIMENT_CASES`), so
+    a mistake stops before anything is simulated or written.
     """
     t0 = time.perf_counter()
-    sset = name if isinstance(name, ScenarioSet) else load_scenario(name)
+    if isinstance(name, ScenarioSet):
+        sset = name
+        # Before any run: a set built in Python gets the checks a loaded file gets.
+        sset.validate(sset.name or "scenario")
+    else:
+        sset = load_scenario(name)
     runs = run_cases(sset, out_dir, progress, jobs)
     metrics = {}
     for case in sset.cases:

@@ -26,16 +26,23 @@ from pydrake.common.yaml import yaml_load_typed
 
 from biped_zmp.control.zmp_controller import ZmpControllerParams
 from biped_zmp.design.chain import design_end_regulator, design_reduced_regulator, paper_regulator
-from biped_zmp.model.disturbances import FootLoad, PlatformProfile, PlatformSinusoid, PlatformStep
+from biped_zmp.model.disturbances import (MAX_EVENT_TIME_S, FootLoad, PlatformProfile,
+                                          PlatformSinusoid, PlatformStep, check_ankle_amplitude,
+                                          check_frequency, check_load_mass, check_load_position,
+                                          check_rise_time, check_start_time, check_tilt)
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import (_Constants, evaluate_prototype, holding_voltage,
                                    static_equilibrium_state)
 from biped_zmp.paper.equations import K_FF
-from biped_zmp.simulation.cascade import CascadeConfig, default_outer_loop_params
+from biped_zmp.simulation.cascade import (MAX_ABS_K_FF, MAX_FORCE_NOISE_STD_N, MAX_LOG_PERIOD_S,
+                                          TRUNK_SET_POINT_MARGIN_MOTOR_RAD, CascadeConfig,
+                                          check_duration, default_outer_loop_params)
 from biped_zmp.util.validation import check_int, check_number, fail, is_number
 
 __all__ = [
     "CONTROLLERS",
+    "EXPERIMENT_CASES",
+    "EXPERIMENT_OPTIONAL_CASES",
     "PlatformStepSpec",
     "PlatformSinusoidSpec",
     "PlatformProfileSpec",
@@ -71,6 +78,39 @@ CONTROLLERS = ("eq16", "eq15", "ours", "eq16+end", "ours+end")
 
 _NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_]*$")
 
+#: The cases each experiment's claims (:mod:`biped_zmp.experiments.claims`) read, checked
+#: when a file is loaded, before anything runs: ``{experiment: {case name: what it needs}}``.
+#: ``"*"`` stands for every case (E1) and ``"[0]"`` for the first case (E2, E4), whatever
+#: their names.  Needs: ``closed`` (a closed-loop run), ``open`` (the open-loop
+#: counterpart), ``platform_sinusoid``, ``ankle_sinusoid`` (that disturbance).
+EXPERIMENT_CASES = {
+    "E1": {"*": ("closed",)},
+    "E2": {"[0]": ("closed",)},
+    "E3": {"level_mean": ("closed", "open", "platform_sinusoid")},
+    "E4": {"[0]": ("closed",)},
+    "E5": {"no_ff": ("closed", "ankle_sinusoid"), "ff": ("closed",)},
+    "E6": {"scheduled": ("closed",)},
+}
+#: Cases the claims read when they are there (they add a claim or a comparison).
+EXPERIMENT_OPTIONAL_CASES = {
+    "E3": {"tilted_mean": ("closed", "open")},
+    "E5": {"ff_opposite_sign": ("closed",)},
+    "E6": {"centre_only": ("closed",)},
+}
+
+_NEEDS = {
+    "closed": ("closed_loop", "true (the claims read its closed-loop run)",
+               lambda c: c.closed_loop),
+    "open": ("open_loop_counterpart", "true (the claims compare with the open loop)",
+             lambda c: c.open_loop_counterpart),
+    "platform_sinusoid": ("disturbances.platform_sinusoids",
+                          "at least one platform sinusoid (the claims read its frequency)",
+                          lambda c: bool(c.disturbances.platform_sinusoids)),
+    "ankle_sinusoid": ("disturbances.ankle_sinusoid",
+                       "an ankle sinusoid (the claims read its frequency)",
+                       lambda c: c.disturbances.ankle_sinusoid is not None),
+}
+
 
 # ------------------------------------------------------------------------------------------
 # The YAML dataclasses (plain types only: float, int, str, bool, X | None, list[X], nested).
@@ -86,10 +126,9 @@ class PlatformStepSpec:
     rise_time_s: float = 0.2
 
     def validate(self, path: str, duration_s: float) -> None:
-        check_number(f"{path}.amplitude_rad", self.amplitude_rad, -0.5, 0.5)
-        check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
-                      allowed=f"[0, duration_s = {duration_s}) s")
-        check_number(f"{path}.rise_time_s", self.rise_time_s, 0.0, 10.0, lo_open=True)
+        check_tilt(f"{path}.amplitude_rad", self.amplitude_rad)
+        check_start_time(f"{path}.start_time_s", self.start_time_s, duration_s)
+        check_rise_time(f"{path}.rise_time_s", self.rise_time_s)
 
 
 @dataclass
@@ -102,10 +141,9 @@ class PlatformSinusoidSpec:
     start_time_s: float = 1.0
 
     def validate(self, path: str, duration_s: float) -> None:
-        check_number(f"{path}.amplitude_rad", self.amplitude_rad, -0.5, 0.5)
-        check_number(f"{path}.frequency_hz", self.frequency_hz, 0.0, 20.0, lo_open=True)
-        check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
-                      allowed=f"[0, duration_s = {duration_s}) s")
+        check_tilt(f"{path}.amplitude_rad", self.amplitude_rad)
+        check_frequency(f"{path}.frequency_hz", self.frequency_hz)
+        check_start_time(f"{path}.start_time_s", self.start_time_s, duration_s)
 
 
 @dataclass
@@ -121,12 +159,12 @@ class PlatformProfileSpec:
             fail(f"{path}.times_s", "a list of >= 2 times, as long as tilts_rad "
                   f"({len(self.tilts_rad)} values)", self.times_s)
         for i, t in enumerate(self.times_s):
-            check_number(f"{path}.times_s[{i}]", t, 0.0, 1e4)
+            check_start_time(f"{path}.times_s[{i}]", t)
             if i and not t > self.times_s[i - 1]:
                 fail(f"{path}.times_s[{i}]", f"> times_s[{i - 1}] = {self.times_s[i - 1]} "
                       "(strictly increasing)", t)
         for i, y in enumerate(self.tilts_rad):
-            check_number(f"{path}.tilts_rad[{i}]", y, -0.5, 0.5)
+            check_tilt(f"{path}.tilts_rad[{i}]", y)
 
 
 @dataclass
@@ -141,17 +179,14 @@ class FootLoadSpec:
     remove_time_s: float | None = None
 
     def validate(self, path: str, duration_s: float, foot) -> None:
-        check_number(f"{path}.mass_kg", self.mass_kg, 0.0, 20.0, lo_open=True)
-        check_number(f"{path}.position_m", self.position_m, foot.rear_edge_position_m,
-                      foot.front_edge_position_m,
-                      allowed=f"[{foot.rear_edge_position_m}, {foot.front_edge_position_m}] m "
-                      "(on the foot)")
-        check_number(f"{path}.place_time_s", self.place_time_s, 0.0, duration_s, hi_open=True,
-                      allowed=f"[0, duration_s = {duration_s}) s")
+        check_load_mass(f"{path}.mass_kg", self.mass_kg)
+        check_load_position(f"{path}.position_m", self.position_m, foot)
+        check_start_time(f"{path}.place_time_s", self.place_time_s, duration_s)
         if self.remove_time_s is not None:
-            check_number(f"{path}.remove_time_s", self.remove_time_s, self.place_time_s, 1e4,
-                          lo_open=True, allowed=f"> place_time_s = {self.place_time_s} s, "
-                          "or null (never removed)")
+            check_number(f"{path}.remove_time_s", self.remove_time_s, self.place_time_s,
+                         MAX_EVENT_TIME_S, lo_open=True,
+                         allowed=f"a number in (place_time_s = {self.place_time_s:g}, "
+                         f"{MAX_EVENT_TIME_S:g}] s, or null (never removed)")
 
 
 @dataclass
@@ -164,10 +199,9 @@ class AnkleSinusoidSpec:
     start_time_s: float = 1.0
 
     def validate(self, path: str, duration_s: float) -> None:
-        check_number(f"{path}.amplitude_motor_rad", self.amplitude_motor_rad, -300.0, 300.0)
-        check_number(f"{path}.frequency_hz", self.frequency_hz, 0.0, 20.0, lo_open=True)
-        check_number(f"{path}.start_time_s", self.start_time_s, 0.0, duration_s, hi_open=True,
-                      allowed=f"[0, duration_s = {duration_s}) s")
+        check_ankle_amplitude(f"{path}.amplitude_motor_rad", self.amplitude_motor_rad)
+        check_frequency(f"{path}.frequency_hz", self.frequency_hz)
+        check_start_time(f"{path}.start_time_s", self.start_time_s, duration_s)
 
 
 @dataclass
@@ -198,9 +232,14 @@ class DisturbanceSpec:
                       f"a time when at most 2 loads are on the foot ({len(on)} at t = {t} s)", t)
         if self.ankle_sinusoid is not None:
             self.ankle_sinusoid.validate(f"{path}.ankle_sinusoid", duration_s)
-        check_number(f"{path}.force_noise_std_N", self.force_noise_std_N, 0.0, 100.0)
+        check_number(f"{path}.force_noise_std_N", self.force_noise_std_N, 0.0,
+                     MAX_FORCE_NOISE_STD_N, unit="N")
         check_int(f"{path}.noise_seed", self.noise_seed, 0, 2 ** 31 - 1,
                   allowed="an integer in [0, 2^31)")
+
+
+#: MetricSpec.sliding_start_s when the file does not set it [s].
+_DEFAULT_SLIDING_START_S = 0.5
 
 
 @dataclass
@@ -219,7 +258,9 @@ class MetricSpec:
     pre_event_s: float = 0.2  # pre-event level = mean over this long before the event
     analysis_start_s: float | None = None  # margin / RMS / mean window (None: first event)
     analysis_end_s: float | None = None  # (None: end of run)
-    sliding_start_s: float = 0.5  # sliding-band statistics from here (start-up chatter skipped)
+    # Sliding-band statistics from here (start-up chatter skipped); the default falls back to
+    # 0 in a shorter run (sliding_start_for).
+    sliding_start_s: float = _DEFAULT_SLIDING_START_S
     sliding_inside_fraction_min: float = 0.9  # "attracted": |phi_i| <= s_a on >= this fraction
     sliding_exit_max_s: float = 0.1  # "returns quickly": no excursion outside s_a longer than
     jump_window_s: float = 0.1  # set-point jump test: increments compared over +- this window
@@ -238,14 +279,22 @@ class MetricSpec:
                 and not self.analysis_end_s > self.analysis_start_s):
             fail(f"{path}.analysis_end_s", f"> analysis_start_s = {self.analysis_start_s}",
                   self.analysis_end_s)
-        check_number(f"{path}.sliding_start_s", self.sliding_start_s, 0.0, duration_s,
-                      hi_open=True, allowed=f"[0, duration_s = {duration_s}) s")
+        if self.sliding_start_s != _DEFAULT_SLIDING_START_S:
+            check_number(f"{path}.sliding_start_s", self.sliding_start_s, 0.0, duration_s,
+                         hi_open=True, allowed=f"[0, duration_s = {duration_s}) s")
         check_number(f"{path}.sliding_inside_fraction_min", self.sliding_inside_fraction_min,
                       0.0, 1.0)
         check_number(f"{path}.sliding_exit_max_s", self.sliding_exit_max_s, 0.0, 10.0,
                       lo_open=True)
         check_number(f"{path}.jump_window_s", self.jump_window_s, 0.0, 10.0, lo_open=True)
         check_number(f"{path}.jump_ratio_max", self.jump_ratio_max, 1.0, 1e6)
+
+    def sliding_start_for(self, duration_s: float) -> float:
+        """Where the sliding-band statistics start in a run of ``duration_s``: the default
+        0.5 s start falls back to 0 in a run no longer than that."""
+        if self.sliding_start_s >= duration_s:
+            return 0.0
+        return self.sliding_start_s
 
 
 @dataclass
@@ -275,7 +324,7 @@ class Scenario:
         p = PrototypeParams() if params is None else params
         if not (isinstance(self.name, str) and _NAME_RE.match(self.name)):
             fail(f"{path}.name", "a non-empty lower-case identifier [a-z0-9_]", self.name)
-        check_number(f"{path}.duration_s", self.duration_s, 0.0, 600.0, lo_open=True)
+        check_duration(f"{path}.duration_s", self.duration_s)
         if not self.closed_loop and self.open_loop_counterpart:
             fail(f"{path}.open_loop_counterpart", "false when closed_loop is false (the run is "
                   "already open loop)", self.open_loop_counterpart)
@@ -283,7 +332,7 @@ class Scenario:
             fail(f"{path}.controller", f"one of {CONTROLLERS}", self.controller)
         check_number(f"{path}.end_region_offset_motor_rad", self.end_region_offset_motor_rad,
                       0.0, 300.0, lo_open=True)
-        check_number(f"{path}.k_ff", self.k_ff, -10.0, 10.0)
+        check_number(f"{path}.k_ff", self.k_ff, -MAX_ABS_K_FF, MAX_ABS_K_FF)
         if self.zmp_reference is not None:
             check_number(f"{path}.zmp_reference", self.zmp_reference, -1.0, 1.0, lo_open=True,
                           hi_open=True, allowed="(-1, 1) (normalised ZMP, +-1 = foot edge), "
@@ -295,8 +344,9 @@ class Scenario:
         check_number(f"{path}.initial_ankle_offset_motor_rad",
                       self.initial_ankle_offset_motor_rad, lo, hi,
                       allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (inside the ankle end stops)")
-        # The outer loop's set point lives 10 motor rad inside the end stops (cascade.py).
-        lo, hi = K.stop_lo[1] + 10.0 - ct_, K.stop_hi[1] - 10.0 - ct_
+        # The outer loop's set point lives inside the end stops (cascade.py).
+        margin = TRUNK_SET_POINT_MARGIN_MOTOR_RAD
+        lo, hi = K.stop_lo[1] + margin - ct_, K.stop_hi[1] - margin - ct_
         check_number(f"{path}.initial_trunk_offset_motor_rad",
                       self.initial_trunk_offset_motor_rad, lo, hi,
                       allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (the trunk set point's travel)")
@@ -310,7 +360,8 @@ class Scenario:
                       f"|A| keeping {g:.1f} +- A inside the ankle end stops "
                       f"[{K.stop_lo[0]:.1f}, {K.stop_hi[0]:.1f}]", a.amplitude_motor_rad)
         self.metrics.validate(f"{path}.metrics", self.duration_s)
-        check_number(f"{path}.log_period_s", self.log_period_s, 0.0, 0.1, lo_open=True)
+        check_number(f"{path}.log_period_s", self.log_period_s, 0.0, MAX_LOG_PERIOD_S,
+                     lo_open=True, unit="s")
 
     @property
     def loops(self) -> list[str]:
@@ -347,6 +398,44 @@ class ScenarioSet:
             if case.name in seen:
                 fail(f"{path}.cases[{i}].name", "unique within the file", case.name)
             seen.add(case.name)
+        self.check_experiment_cases(path)
+
+    def check_experiment_cases(self, path: str = "scenario") -> None:
+        """The cases the claims of ``experiment`` read are there and have what the claims
+        need (:data:`EXPERIMENT_CASES`; documented in ``docs/experiments.md``)."""
+        if not self.experiment:
+            return
+        names = [c.name for c in self.cases]
+        required = EXPERIMENT_CASES[self.experiment]
+        named = [n for n in required if n not in ("*", "[0]")]
+        missing = [n for n in named if n not in names]
+        if missing:
+            optional = list(EXPERIMENT_OPTIONAL_CASES.get(self.experiment, {}))
+            extra = f"; optional: {optional}" if optional else ""
+            fail(f"{path}.cases", f"a list holding the case(s) {named} that experiment "
+                 f"{self.experiment}'s claims read (missing: {missing}{extra}); or "
+                 "experiment: '' for metrics only", names)
+        checks = []
+        for key, needs in required.items():
+            if key == "*":
+                checks += [(i, needs) for i in range(len(self.cases))]
+            elif key == "[0]":
+                checks.append((0, needs))
+            else:
+                checks.append((names.index(key), needs))
+        for key, needs in EXPERIMENT_OPTIONAL_CASES.get(self.experiment, {}).items():
+            if key in names:
+                checks.append((names.index(key), needs))
+        for i, needs in checks:
+            case = self.cases[i]
+            for need in needs:
+                field_name, allowed, ok = _NEEDS[need]
+                if not ok(case):
+                    value = case
+                    for part in field_name.split("."):
+                        value = getattr(value, part)
+                    fail(f"{path}.cases[{i}].{field_name}", f"{allowed} in case "
+                         f"{case.name!r} of experiment {self.experiment}", value)
 
     def case(self, name: str) -> Scenario:
         for c in self.cases:
@@ -425,6 +514,23 @@ def _check_yaml_types(value, tp, path: str) -> None:
             fail(path, "a string", value)
 
 
+class _Yaml12Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with the YAML 1.2 core schema's floats: ``5e-3`` and ``1e9`` are
+    numbers (PyYAML's YAML 1.1 rule wants a dot, ``5.0e-3``, and reads them as strings)."""
+
+
+_FLOAT_12 = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                       |\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
+                       |[0-9][0-9_]*[eE][-+]?[0-9]+)
+                       |[-+]?\.(?:inf|Inf|INF)
+                       |\.(?:nan|NaN|NAN))$""", re.X)
+# The float rule replaced in place (its first characters, "-+.0123456789", are the same).
+_Yaml12Loader.yaml_implicit_resolvers = {
+    first: [(tag, _FLOAT_12 if tag == "tag:yaml.org,2002:float" else regexp)
+            for tag, regexp in resolvers]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+
+
 def list_scenarios() -> list[str]:
     """Names of the shipped scenario files (without ``.yaml``), sorted."""
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
@@ -458,7 +564,7 @@ def load_scenario(name_or_path, params=None) -> ScenarioSet:
     path = _resolve(name_or_path)
     label = path.name
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.load(path.read_text(), Loader=_Yaml12Loader)  # noqa: S506 -- a SafeLoader
     except yaml.YAMLError as error:
         raise ValueError(f"{label}: not valid YAML: {error}") from None
     if not isinstance(raw, dict):
@@ -468,7 +574,9 @@ def load_scenario(name_or_path, params=None) -> ScenarioSet:
     schema = ScenarioSet if is_set else Scenario
     _check_yaml_types(raw, schema, label)
     try:
-        loaded = yaml_load_typed(schema=schema, filename=str(path))
+        # Re-dumped, every float carries a dot, which the YAML 1.1 reader of
+        # yaml_load_typed reads as a number.
+        loaded = yaml_load_typed(schema=schema, data=yaml.safe_dump(raw))
     except (RuntimeError, ValueError, AssertionError, TypeError) as error:
         raise ValueError(f"{label}: {error}") from None
     if not is_set:

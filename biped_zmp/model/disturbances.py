@@ -15,27 +15,74 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.util.validation import (
-    check_non_negative,
-    check_number,
-    check_positive,
-    fail,
-    require,
-)
+from biped_zmp.model.params import FootParams
+from biped_zmp.util.validation import check_number, fail, is_number, range_text, require
 
-__all__ = ["PlatformStep", "PlatformSinusoid", "sinusoid_with_fade_in", "PlatformProfile",
-           "FootLoad", "PlatformMotionSource", "FootLoadSource", "AnkleReferenceSource"]
+__all__ = ["MAX_TILT_RAD", "MAX_RISE_TIME_S", "MAX_FREQUENCY_HZ", "MAX_LOAD_MASS_KG",
+           "MAX_EVENT_TIME_S", "MAX_ANKLE_AMPLITUDE_MOTOR_RAD", "check_tilt", "check_rise_time",
+           "check_frequency", "check_start_time", "check_load_mass", "check_load_position",
+           "check_ankle_amplitude", "PlatformStep", "PlatformSinusoid", "sinusoid_with_fade_in",
+           "PlatformProfile", "FootLoad", "PlatformMotionSource", "FootLoadSource",
+           "AnkleReferenceSource"]
 
+# The allowed ranges of every disturbance field: the dataclasses below, the scenario files
+# (biped_zmp.experiments.scenarios) and the command line all check against these.
+#: Largest |platform tilt| of a step, sinusoid or profile [rad] (about 29 degrees).
+MAX_TILT_RAD = 0.5
+#: Longest rise time of a platform step [s].
+MAX_RISE_TIME_S = 10.0
 #: Highest frequency of the sinusoidal disturbances [Hz].
-_MAX_FREQUENCY_HZ = 20.0
+MAX_FREQUENCY_HZ = 20.0
+#: Heaviest single mass placed on the foot [kg].
+MAX_LOAD_MASS_KG = 20.0
+#: Latest time of a disturbance event (start, place, remove, profile sample) [s].
+MAX_EVENT_TIME_S = 1e4
+#: Largest |ankle reference sinusoid| [motor rad] (the SMART travel is narrower still).
+MAX_ANKLE_AMPLITUDE_MOTOR_RAD = 300.0
 
 
-def _finite(name: str, value) -> None:
-    check_number(name, value)
+def check_tilt(name: str, value) -> float:
+    """A platform tilt [rad] in [-MAX_TILT_RAD, MAX_TILT_RAD]."""
+    return check_number(name, value, -MAX_TILT_RAD, MAX_TILT_RAD, unit="rad")
 
 
-def _frequency(name: str, value) -> None:
-    check_number(name, value, 0.0, _MAX_FREQUENCY_HZ, lo_open=True, unit="Hz")
+def check_rise_time(name: str, value) -> float:
+    """A rise time [s] in (0, MAX_RISE_TIME_S]."""
+    return check_number(name, value, 0.0, MAX_RISE_TIME_S, lo_open=True,
+                        allowed=f"a finite number > 0 and <= {MAX_RISE_TIME_S:g} s")
+
+
+def check_frequency(name: str, value) -> float:
+    """A disturbance frequency [Hz] in (0, MAX_FREQUENCY_HZ]."""
+    return check_number(name, value, 0.0, MAX_FREQUENCY_HZ, lo_open=True, unit="Hz")
+
+
+def check_start_time(name: str, value, duration_s: float | None = None) -> float:
+    """An event time [s] in [0, MAX_EVENT_TIME_S], or in [0, duration_s) inside a run of
+    ``duration_s``."""
+    if duration_s is None:
+        return check_number(name, value, 0.0, MAX_EVENT_TIME_S, unit="s")
+    return check_number(name, value, 0.0, duration_s, hi_open=True,
+                        allowed=f"[0, duration_s = {duration_s}) s")
+
+
+def check_load_mass(name: str, value) -> float:
+    """A mass on the foot [kg] in (0, MAX_LOAD_MASS_KG]."""
+    return check_number(name, value, 0.0, MAX_LOAD_MASS_KG, lo_open=True, unit="kg")
+
+
+def check_load_position(name: str, value, foot: FootParams | None = None) -> float:
+    """A position along the foot [m], between its rear and front edges."""
+    foot = FootParams() if foot is None else foot
+    lo, hi = foot.rear_edge_position_m, foot.front_edge_position_m
+    return check_number(name, value, lo, hi, allowed=f"{range_text(lo, hi, unit='m')} "
+                        "(on the foot)")
+
+
+def check_ankle_amplitude(name: str, value) -> float:
+    """An ankle sinusoid amplitude [motor rad] within +-MAX_ANKLE_AMPLITUDE_MOTOR_RAD."""
+    return check_number(name, value, -MAX_ANKLE_AMPLITUDE_MOTOR_RAD,
+                        MAX_ANKLE_AMPLITUDE_MOTOR_RAD, unit="motor rad")
 
 
 @dataclass
@@ -51,9 +98,9 @@ class PlatformStep:
     rise_time_s: float = 0.2
 
     def __post_init__(self):
-        _finite("PlatformStep.amplitude_rad", self.amplitude_rad)
-        check_non_negative("PlatformStep.start_time_s", self.start_time_s, unit="s")
-        check_positive("PlatformStep.rise_time_s", self.rise_time_s, unit="s")
+        check_tilt("PlatformStep.amplitude_rad", self.amplitude_rad)
+        check_start_time("PlatformStep.start_time_s", self.start_time_s)
+        check_rise_time("PlatformStep.rise_time_s", self.rise_time_s)
 
     def __call__(self, t: float):
         tau = (t - self.start_time_s) / self.rise_time_s
@@ -76,9 +123,9 @@ class PlatformSinusoid:
     start_time_s: float = 1.0
 
     def __post_init__(self):
-        _finite("PlatformSinusoid.amplitude_rad", self.amplitude_rad)
-        _frequency("PlatformSinusoid.frequency_hz", self.frequency_hz)
-        check_non_negative("PlatformSinusoid.start_time_s", self.start_time_s, unit="s")
+        check_tilt("PlatformSinusoid.amplitude_rad", self.amplitude_rad)
+        check_frequency("PlatformSinusoid.frequency_hz", self.frequency_hz)
+        check_start_time("PlatformSinusoid.start_time_s", self.start_time_s)
 
     def __call__(self, t: float):
         return sinusoid_with_fade_in(t, self.amplitude_rad, self.frequency_hz, self.start_time_s)
@@ -112,16 +159,25 @@ class PlatformProfile:
     tilts_rad: list = field(default_factory=lambda: [0.0, 0.0])
 
     def __post_init__(self):
+        n = "PlatformProfile."
+        for name in ("times_s", "tilts_rad"):
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray) and value.ndim == 1:
+                value = value.tolist()
+            if not isinstance(value, (list, tuple)):
+                fail(n + name, "a list of numbers", value)
+        if len(self.times_s) < 2 or len(self.times_s) != len(self.tilts_rad):
+            fail(n + "times_s", f"a list of >= 2 times, as long as tilts_rad "
+                 f"({len(self.tilts_rad)} values)", self.times_s)
+        for i, v in enumerate(self.times_s):
+            check_start_time(f"{n}times_s[{i}]", v)
+            if i and not v > self.times_s[i - 1]:
+                fail(f"{n}times_s[{i}]", f"> times_s[{i - 1}] = {self.times_s[i - 1]} "
+                     "(strictly increasing)", v)
+        for i, v in enumerate(self.tilts_rad):
+            check_tilt(f"{n}tilts_rad[{i}]", v)
         t = np.asarray(self.times_s, dtype=float)
         y = np.asarray(self.tilts_rad, dtype=float)
-        if t.ndim != 1 or t.size < 2 or t.shape != y.shape:
-            fail("PlatformProfile.times_s, tilts_rad",
-                 "two 1-D lists of the same length >= 2", (self.times_s, self.tilts_rad))
-        require(bool(np.all(np.isfinite(t)) and np.all(np.isfinite(y))),
-                "PlatformProfile.times_s, tilts_rad", "finite numbers",
-                (self.times_s, self.tilts_rad))
-        require(not np.any(np.diff(t) <= 0), "PlatformProfile.times_s", "strictly increasing",
-                self.times_s)
         self._traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
             t, y.reshape(1, -1), np.zeros((1, 1)), np.zeros((1, 1)))
         self._d1 = self._traj.derivative(1)
@@ -139,19 +195,29 @@ class PlatformProfile:
 @dataclass
 class FootLoad:
     """A calibrated mass placed on the foot at ``place_time_s`` and removed at
-    ``remove_time_s`` (``inf``: never).  Sec. 8 places 0.5, 1 and 2 kg at front or rear."""
+    ``remove_time_s`` (``inf``: never).  Sec. 8 places 0.5, 1 and 2 kg at front or rear.
+
+    ``position_m`` must lie on ``foot`` (default: the prototype's, edges at +-0.10 m);
+    :class:`biped_zmp.simulation.cascade.CascadeConfig` checks it again on its own foot."""
 
     mass_kg: float = 1.0
     position_m: float = 0.09  # forward of the ankle along the foot
     place_time_s: float = 1.0
     remove_time_s: float = math.inf
+    foot: FootParams | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
-        check_number("FootLoad.mass_kg", self.mass_kg, 0.0, 20.0, lo_open=True, unit="kg")
-        _finite("FootLoad.position_m", self.position_m)
-        _finite("FootLoad.place_time_s", self.place_time_s)
-        require(self.remove_time_s > self.place_time_s, "FootLoad.remove_time_s",
-                f"> place_time_s = {self.place_time_s}", self.remove_time_s)
+        if self.foot is not None and not isinstance(self.foot, FootParams):
+            fail("FootLoad.foot", "a FootParams or None", type(self.foot).__name__)
+        check_load_mass("FootLoad.mass_kg", self.mass_kg)
+        check_load_position("FootLoad.position_m", self.position_m, self.foot)
+        check_start_time("FootLoad.place_time_s", self.place_time_s)
+        allowed = (f"a number in (place_time_s = {self.place_time_s:g}, "
+                   f"{MAX_EVENT_TIME_S:g}] s, or inf (never removed)")
+        ok = is_number(self.remove_time_s) and (
+            self.remove_time_s == math.inf
+            or self.place_time_s < self.remove_time_s <= MAX_EVENT_TIME_S)
+        require(ok, "FootLoad.remove_time_s", allowed, self.remove_time_s)
 
 
 class PlatformMotionSource(LeafSystem):
@@ -238,9 +304,10 @@ class AnkleReferenceSource(LeafSystem):
     def __init__(self, centre_rad: float, amplitude_rad: float = 0.0, frequency_hz: float = 0.5,
                  start_time_s: float = 1.0):
         super().__init__()
-        _finite("AnkleReferenceSource.centre_rad", centre_rad)
-        _finite("AnkleReferenceSource.amplitude_rad", amplitude_rad)
-        _frequency("AnkleReferenceSource.frequency_hz", frequency_hz)
+        check_number("AnkleReferenceSource.centre_rad", centre_rad, unit="motor rad")
+        check_ankle_amplitude("AnkleReferenceSource.amplitude_rad", amplitude_rad)
+        check_frequency("AnkleReferenceSource.frequency_hz", frequency_hz)
+        check_start_time("AnkleReferenceSource.start_time_s", start_time_s)
         self._args = (float(amplitude_rad), float(frequency_hz), float(start_time_s))
         self._centre = float(centre_rad)
         self.DeclareVectorOutputPort("ankle_reference", 3, self._calc_ankle_reference,

@@ -26,27 +26,41 @@ from pydrake.systems.primitives import (ConstantVectorSource, Gain, LogVectorOut
                                         Multiplexer, RandomSource)
 
 from biped_zmp.control.inner_loop import SlidingModeController, SlidingModeGains
-from biped_zmp.control.zmp_controller import ZmpControllerParams, ZmpHinfController
+from biped_zmp.control.zmp_controller import (TRUNK_REFERENCE_LAYOUT, ZmpControllerParams,
+                                              ZmpHinfController)
 from biped_zmp.design.chain import paper_regulator
-from biped_zmp.model.disturbances import (AnkleReferenceSource, FootLoad, FootLoadSource,
-                                          PlatformMotionSource, PlatformProfile, PlatformSinusoid,
-                                          PlatformStep)
+from biped_zmp.model.disturbances import (AnkleReferenceSource, FootLoad,
+                                          FootLoadSource, PlatformMotionSource, PlatformProfile,
+                                          PlatformSinusoid, PlatformStep, check_ankle_amplitude,
+                                          check_frequency, check_load_position, check_start_time)
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import _Constants
+from biped_zmp.model.plant import PlantState, PlatformMotion, _Constants
 from biped_zmp.model.prototype import add_prototype
 from biped_zmp.model.sensor_faults import FAULT_RESPONSES, LoadCellFault
 from biped_zmp.model.sensors import ForceSensorParams
+from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.paper.equations import ERROR_SIGN
 from biped_zmp.simulation.monitors import (TippingParams, add_monitors, configure_witness_isolation,
                                            initialize_and_advance)
 from biped_zmp.simulation.sensor_chain import wire_sensor_chain
-from biped_zmp.util.validation import (check_choice, check_int, check_non_negative, check_number,
-                                       check_positive, fail)
+from biped_zmp.util.validation import check_choice, check_int, check_number, fail, range_text
 
 __all__ = [
+    "MAX_DURATION_S",
+    "MAX_LOG_PERIOD_S",
+    "MAX_FORCE_NOISE_STD_N",
+    "MAX_ABS_K_FF",
+    "TRUNK_SET_POINT_MARGIN_MOTOR_RAD",
+    "check_duration",
+    "smart_travel_motor_rad",
+    "SIGNAL_FIELDS",
     "CascadeConfig",
     "CascadeDiagram",
     "CascadeLog",
+    "CascadeSystems",
+    "add_cascade",
+    "add_cascade_loggers",
+    "connect_outer_loop",
     "default_regulator",
     "default_outer_loop_params",
     "outer_loop_controller",
@@ -54,6 +68,31 @@ __all__ = [
     "build_cascade_diagram",
     "simulate_cascade",
 ]
+
+#: Longest simulated run [s]: a run of 600 s takes about 10 minutes of wall time; longer
+#: ones are refused rather than left to look hung.
+MAX_DURATION_S = 600.0
+#: Longest logging period [s] (the slowest dynamics of interest are about 1 Hz).
+MAX_LOG_PERIOD_S = 0.1
+#: Largest standard deviation of the white load-cell noise [N].
+MAX_FORCE_NOISE_STD_N = 100.0
+#: Largest |K_FF| of the ankle-to-trunk speed feedforward (Caballero et al. 2004, sec. 9).
+MAX_ABS_K_FF = 10.0
+#: The default outer loop's anti-windup margin inside the trunk end stops [motor rad].
+TRUNK_SET_POINT_MARGIN_MOTOR_RAD = 10.0
+
+
+def check_duration(name: str, value) -> float:
+    """A run duration [s] in (0, MAX_DURATION_S]."""
+    return check_number(name, value, 0.0, MAX_DURATION_S, lo_open=True, unit="s")
+
+
+def smart_travel_motor_rad(prototype: PrototypeParams) -> dict:
+    """``{"ankle": (lo, hi), "trunk": (lo, hi)}``: the open motor-angle interval between each
+    SMART's toggle positions [motor rad], where an initial motor angle must lie."""
+    return {"ankle": tuple(SmartLinkage(prototype.ankle_smart).toggle_motor_angles),
+            "trunk": tuple(SmartLinkage(prototype.trunk_smart).toggle_motor_angles)}
+
 
 def default_regulator():
     """The regulator the cascade uses unless told otherwise: the paper's eq. 16 for the
@@ -92,7 +131,9 @@ def default_outer_loop_params(prototype: PrototypeParams, **overrides) -> ZmpCon
     motor rad/s: the speed set point is limited below it so the inner loop can follow.
     """
     K = _Constants(prototype)
-    values = dict(trunk_min_motor_rad=K.stop_lo[1] + 10.0, trunk_max_motor_rad=K.stop_hi[1] - 10.0,
+    margin = TRUNK_SET_POINT_MARGIN_MOTOR_RAD
+    values = dict(trunk_min_motor_rad=K.stop_lo[1] + margin,
+                  trunk_max_motor_rad=K.stop_hi[1] - margin,
                   trunk_centre_motor_rad=prototype.trunk_smart.motor_angle_centre_rad,
                   error_sign=ERROR_SIGN, acceleration_output="zero",
                   speed_limit_motor_rad_per_s=250.0)
@@ -138,13 +179,21 @@ class CascadeConfig:
             fail(n + "prototype", "a PrototypeParams", type(self.prototype).__name__)
         check_number(n + "zmp_reference", self.zmp_reference, -1.0, 1.0, lo_open=True,
                      hi_open=True, allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)")
-        check_non_negative(n + "force_noise_std_N", self.force_noise_std_N, unit="N")
-        check_positive(n + "log_period_s", self.log_period_s, unit="s")
+        check_number(n + "force_noise_std_N", self.force_noise_std_N, 0.0,
+                     MAX_FORCE_NOISE_STD_N, unit="N")
+        check_number(n + "log_period_s", self.log_period_s, 0.0, MAX_LOG_PERIOD_S,
+                     lo_open=True, unit="s")
         if self.k_ff is not None:
-            check_number(n + "k_ff", self.k_ff)
+            check_number(n + "k_ff", self.k_ff, -MAX_ABS_K_FF, MAX_ABS_K_FF,
+                         allowed=f"{range_text(-MAX_ABS_K_FF, MAX_ABS_K_FF)} or None")
+        for name in ("platform_profiles", "foot_loads"):
+            if not isinstance(getattr(self, name), (list, tuple)):
+                fail(n + name, "a list", getattr(self, name))
         for i, ld in enumerate(self.foot_loads):
             if not isinstance(ld, FootLoad):
                 fail(f"{n}foot_loads[{i}]", "a FootLoad", type(ld).__name__)
+            check_load_position(f"{n}foot_loads[{i}].position_m", ld.position_m,
+                                self.prototype.foot)
         if not isinstance(self.inner_loop, SlidingModeGains):
             fail(n + "inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
         if self.outer_loop is not None and not isinstance(self.outer_loop, ZmpControllerParams):
@@ -155,15 +204,18 @@ class CascadeConfig:
             if not isinstance(prof, (PlatformStep, PlatformSinusoid, PlatformProfile)):
                 fail(f"{n}platform_profiles[{i}]", "a PlatformStep, PlatformSinusoid or "
                      "PlatformProfile", type(prof).__name__)
-        check_number(n + "ankle_amplitude_rad", self.ankle_amplitude_rad,
-                     allowed="a finite number of motor rad")
-        check_number(n + "ankle_frequency_hz", self.ankle_frequency_hz, 0.0, 20.0, lo_open=True,
-                     unit="Hz")
-        check_non_negative(n + "ankle_start_time_s", self.ankle_start_time_s, unit="s")
-        for name in ("initial_ankle_motor_rad", "initial_trunk_motor_rad"):
+        check_ankle_amplitude(n + "ankle_amplitude_rad", self.ankle_amplitude_rad)
+        check_frequency(n + "ankle_frequency_hz", self.ankle_frequency_hz)
+        check_start_time(n + "ankle_start_time_s", self.ankle_start_time_s)
+        travel = smart_travel_motor_rad(self.prototype)
+        for joint in ("ankle", "trunk"):
+            name = f"initial_{joint}_motor_rad"
             value = getattr(self, name)
             if value is not None:
-                check_number(n + name, value, allowed="a finite motor angle [motor rad] or None")
+                lo, hi = travel[joint]
+                check_number(n + name, value, lo, hi, lo_open=True, hi_open=True,
+                             allowed=f"({lo:.1f}, {hi:.1f}) motor rad (inside the {joint} "
+                             "SMART's travel), or None (its centre)")
         check_int(n + "noise_seed", self.noise_seed, 0, 2 ** 31 - 1,
                   allowed="an integer in [0, 2^31)")
         if not isinstance(self.faults, list):
@@ -198,6 +250,7 @@ class CascadeDiagram:
     initial_state: np.ndarray
     monitors: object = None  # biped_zmp.simulation.monitors.MonitorHandles
     sensor_chain: object = None  # biped_zmp.simulation.sensor_chain.SensorChain
+    systems: object = None  # CascadeSystems (None for a diagram not built by add_cascade)
 
     def simulate(self, duration_s: float, *, integrator: str = "fixed_rk3",
                  accuracy: float = 1e-6, realtime_rate: float = 0.0):
@@ -216,7 +269,7 @@ class CascadeDiagram:
         The run stops early when a monitor fires (tipping, NaN); the reason is in
         ``log.outcome`` (:class:`biped_zmp.simulation.monitors.RunOutcome`).
         """
-        check_positive("duration_s", duration_s)
+        check_duration("duration_s", duration_s)
         check_choice("integrator", integrator, ("fixed_rk3", "error_controlled"))
         simulator = Simulator(self.diagram)
         self.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()) \
@@ -238,9 +291,30 @@ class CascadeDiagram:
         return log
 
 
+#: Names of the rows of each logged signal (:meth:`CascadeLog.signal`).
+SIGNAL_FIELDS = {
+    "state": tuple(PlantState.get_fields()),
+    "true_zmp": ("zmp",),
+    "zmp": ("zmp",),
+    "contact_valid": ("contact_valid",),
+    "load_cell_forces": ("rear_N", "front_N"),
+    "motor_voltage_V": ("ankle_V", "trunk_V"),
+    "sliding_variables": ("phi_ankle", "phi_trunk"),
+    "trunk_motor_reference": TRUNK_REFERENCE_LAYOUT,
+    "active_regulator": ("active_regulator",),
+    "platform_motion": tuple(PlatformMotion.get_fields()),
+    "foot_loads": ("mass1_kg", "position1_m", "mass2_kg", "position2_m"),
+    "ankle_reference": ("gamma_a_rad", "gamma_a_dot_rad_per_s", "gamma_a_ddot_rad_per_s2"),
+}
+
+
 @dataclass
 class CascadeLog:
-    """Logged signals of one run, as numpy arrays on their own time grids."""
+    """Logged signals of one run, as numpy arrays on their own time grids.
+
+    ``log[name]`` is the signal's (rows, samples) array; :meth:`signal` gives its rows by
+    name (:data:`SIGNAL_FIELDS`), e.g. ``log.signal("state")["q2"]``.
+    """
 
     t: np.ndarray
     signals: dict
@@ -248,6 +322,7 @@ class CascadeLog:
 
     @classmethod
     def from_context(cls, cascade: CascadeDiagram, context):
+        """The logs of ``cascade``'s loggers in a context of its diagram."""
         signals = {}
         t = None
         for name, logger in cascade.loggers.items():
@@ -258,7 +333,23 @@ class CascadeLog:
         return cls(t=t, signals=signals)
 
     def __getitem__(self, name):
+        if name not in self.signals:
+            raise KeyError(f"{name!r} is not a logged signal; the signals are: "
+                           f"{', '.join(sorted(self.signals))}")
         return self.signals[name]
+
+    def names(self) -> list:
+        """The logged signals' names, sorted."""
+        return sorted(self.signals)
+
+    def signal(self, name: str) -> dict:
+        """``{row name: 1-D array}`` of one signal (rows without a known name are
+        ``"<signal>[i]"``)."""
+        data = np.asarray(self[name])
+        fields = SIGNAL_FIELDS.get(name, ())
+        if len(fields) != data.shape[0]:
+            fields = tuple(f"{name}[{i}]" for i in range(data.shape[0]))
+        return {field_name: data[i] for i, field_name in enumerate(fields)}
 
 
 def outer_loop_controller(config: CascadeConfig, initial_trunk_motor_rad: float
@@ -279,21 +370,68 @@ def outer_loop_controller(config: CascadeConfig, initial_trunk_motor_rad: float
     return ZmpHinfController(regulator, config.regulator_end, params)
 
 
-def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram:
-    """Wire plant, estimator, inner and outer loop, the disturbance sources, the sensor chain
-    and the run monitors.
+@dataclass
+class CascadeSystems:
+    """What :func:`add_cascade` added to the builder.
 
-    Every input is driven by the configured sources.  Exported outputs (by name): ``zmp``,
-    ``true_zmp``, ``contact_valid``, ``motor_state``, ``link_angles``, ``load_cell_forces``,
-    ``motor_voltage_V``, ``sliding_variables``, ``trunk_motor_reference``.  Logged signals
-    (``CascadeDiagram.loggers``): ``state``, ``true_zmp``, ``zmp``, ``contact_valid``,
-    ``load_cell_forces``, ``motor_voltage_V``, ``sliding_variables``,
-    ``trunk_motor_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
-    ``ankle_reference``, and those of :meth:`SensorChain.logged
-    <biped_zmp.simulation.sensor_chain.SensorChain.logged>`.
+    ``outer_loop`` is None when the cascade was added without it: connect a LeafSystem of
+    your own with :func:`connect_outer_loop`.  ``sources`` holds the named disturbance and
+    reference sources (``platform_motion``, ``foot_loads``, ``ankle_reference``,
+    ``zmp_reference``, and ``force_noise`` when there is noise).
+    """
+
+    plant: object  # biped_zmp.model.plant.BipedPlant
+    estimator: object  # biped_zmp.model.sensors.ForceSensorZmpEstimator
+    inner_loop: object  # SlidingModeController
+    outer_loop: object  # ZmpHinfController, or None
+    sources: dict
+    sensor_chain: object  # biped_zmp.simulation.sensor_chain.SensorChain
+    rest: object  # biped_zmp.model.prototype.RestingPoint: the initial state
+    config: CascadeConfig
+
+    @property
+    def zmp_output_port(self):
+        """The ZMP the outer loop reads (the estimator's, through the sensor chain)."""
+        return self.sensor_chain.zmp_port
+
+    def set_rest_state(self, root_context) -> None:
+        """Put the plant at its resting state in a context of the built diagram."""
+        self.plant.GetMyMutableContextFromRoot(root_context).SetContinuousState(
+            self.rest.plant_state)
+
+
+def connect_outer_loop(builder, systems: CascadeSystems, outer) -> None:
+    """Connect an outer loop to a cascade added with ``outer_loop=False``.
+
+    ``outer`` needs the input ports ``zmp`` (1), ``zmp_reference`` (1) and
+    ``ankle_reference_speed`` (1), and the output port ``trunk_motor_reference`` (3:
+    :data:`biped_zmp.control.zmp_controller.TRUNK_REFERENCE_LAYOUT`), as
+    :class:`~biped_zmp.control.zmp_controller.ZmpHinfController` has.
+    """
+    builder.Connect(systems.zmp_output_port, outer.GetInputPort("zmp"))
+    builder.Connect(systems.sources["zmp_reference"].get_output_port(),
+                    outer.GetInputPort("zmp_reference"))
+    connect_motor_references(builder, systems.sources["ankle_reference"].get_output_port(),
+                             outer, systems.inner_loop)
+
+
+def add_cascade(builder: DiagramBuilder, config: CascadeConfig | None = None, *,
+                outer_loop: bool = True) -> CascadeSystems:
+    """Add the cascade of ``config`` to ``builder`` and return its systems (shaped like
+    pydrake's ``AddMultibodyPlant``).
+
+    Adds the plant and its force-sensor estimator
+    (:func:`biped_zmp.model.prototype.add_prototype`), the sliding-mode inner loop, the
+    disturbance sources, the sensor chain (faults, plausibility) and the load-cell noise, and
+    connects them.  With ``outer_loop`` (default) the ZMP outer loop of ``config`` is added
+    and connected too; with ``outer_loop=False`` the sliding-mode controller's
+    ``motor_reference`` input is left for the caller (:func:`connect_outer_loop` connects a
+    LeafSystem of your own).  Nothing is logged, exported or monitored:
+    :func:`build_cascade_diagram` adds those.
     """
     config = CascadeConfig() if config is None else config
-    builder = DiagramBuilder()
+    if not isinstance(config, CascadeConfig):
+        fail("config", "a CascadeConfig or None", type(config).__name__)
     # The load cells reach the estimator through the sensor chain (faults, plausibility).
     proto = add_prototype(builder, config.prototype, config.sensors,
                           ankle_motor_rad=config.initial_ankle_motor_rad,
@@ -302,8 +440,10 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
     plant, estimator, rest = proto.plant, proto.estimator, proto.rest
     smc = builder.AddNamedSystem("sliding_mode_controller",
                                  SlidingModeController(config.inner_loop))
-    outer = builder.AddNamedSystem("zmp_hinf_controller",
-                                   outer_loop_controller(config, rest.trunk_motor_rad))
+    outer = None
+    if outer_loop:
+        outer = builder.AddNamedSystem("zmp_hinf_controller",
+                                       outer_loop_controller(config, rest.trunk_motor_rad))
     platform = builder.AddNamedSystem("platform_motion",
                                       PlatformMotionSource(config.platform_profiles))
     loads = builder.AddNamedSystem("foot_loads", FootLoadSource(config.foot_loads))
@@ -312,6 +452,8 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
         config.ankle_start_time_s))
     zmp_ref = builder.AddNamedSystem("zmp_reference",
                                      ConstantVectorSource([config.zmp_reference]))
+    sources = {"platform_motion": platform, "foot_loads": loads, "ankle_reference": ankle,
+               "zmp_reference": zmp_ref}
 
     builder.Connect(platform.get_output_port(), plant.get_platform_motion_input_port())
     builder.Connect(loads.get_output_port(), plant.get_foot_loads_input_port())
@@ -330,30 +472,67 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
         scale = builder.AddSystem(Gain(config.force_noise_std_N, 2))
         builder.Connect(noise.get_output_port(), scale.get_input_port())
         builder.Connect(scale.get_output_port(), estimator.get_force_noise_input_port())
+        sources["force_noise"] = noise
     else:
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
         builder.Connect(zero.get_output_port(), estimator.get_force_noise_input_port())
-    builder.Connect(chain.zmp_port, outer.GetInputPort("zmp"))
-    builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
-    connect_motor_references(builder, ankle.get_output_port(), outer, smc)
+    systems = CascadeSystems(plant=plant, estimator=estimator, inner_loop=smc, outer_loop=outer,
+                             sources=sources, sensor_chain=chain, rest=rest, config=config)
+    if outer is not None:
+        connect_outer_loop(builder, systems, outer)
+    return systems
 
+
+def add_cascade_loggers(builder: DiagramBuilder, systems: CascadeSystems,
+                        log_period_s: float | None = None) -> dict:
+    """Log the cascade's signals every ``log_period_s`` (default: the config's); returns
+    ``{signal name: VectorLogSink}`` (the names of :data:`SIGNAL_FIELDS` and those of
+    :meth:`SensorChain.logged <biped_zmp.simulation.sensor_chain.SensorChain.logged>`; the
+    outer loop's only when it is the cascade's own)."""
+    period = systems.config.log_period_s if log_period_s is None else log_period_s
+    check_number("log_period_s", period, 0.0, MAX_LOG_PERIOD_S, lo_open=True, unit="s")
+    plant, estimator, smc, outer = (systems.plant, systems.estimator, systems.inner_loop,
+                                    systems.outer_loop)
+    ports = [("state", plant.GetOutputPort("state")),
+             ("true_zmp", plant.GetOutputPort("true_zmp")),
+             ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
+             ("zmp", estimator.GetOutputPort("zmp")),
+             ("contact_valid", estimator.GetOutputPort("contact_valid")),
+             ("motor_voltage_V", smc.GetOutputPort("motor_voltage_V")),
+             ("sliding_variables", smc.GetOutputPort("sliding_variables"))]
+    if outer is not None:
+        ports += [("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
+                  ("active_regulator", outer.GetOutputPort("active_regulator"))]
+    ports += [(name, systems.sources[name].get_output_port())
+              for name in ("platform_motion", "foot_loads", "ankle_reference")]
     loggers = {}
-    for name, port in (("state", plant.GetOutputPort("state")),
-                       ("true_zmp", plant.GetOutputPort("true_zmp")),
-                       ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
-                       ("zmp", estimator.GetOutputPort("zmp")),
-                       ("contact_valid", estimator.GetOutputPort("contact_valid")),
-                       ("motor_voltage_V", smc.GetOutputPort("motor_voltage_V")),
-                       ("sliding_variables", smc.GetOutputPort("sliding_variables")),
-                       ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
-                       ("active_regulator", outer.GetOutputPort("active_regulator")),
-                       ("platform_motion", platform.get_output_port()),
-                       ("foot_loads", loads.get_output_port()),
-                       ("ankle_reference", ankle.get_output_port()),
-                       *chain.logged()):
-        logger = LogVectorOutput(port, builder, config.log_period_s)
+    for name, port in (*ports, *systems.sensor_chain.logged()):
+        logger = LogVectorOutput(port, builder, period)
         logger.set_name(f"log_{name}")
         loggers[name] = logger
+    return loggers
+
+
+def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram:
+    """The whole cascade as one sealed diagram: :func:`add_cascade`, its loggers
+    (:func:`add_cascade_loggers`), exported outputs and the run monitors.
+
+    Every input is driven by the configured sources.  Exported outputs (by name): ``zmp``,
+    ``true_zmp``, ``contact_valid``, ``motor_state``, ``link_angles``, ``load_cell_forces``,
+    ``motor_voltage_V``, ``sliding_variables``, ``trunk_motor_reference``.  Logged signals
+    (``CascadeDiagram.loggers``): ``state``, ``true_zmp``, ``zmp``, ``contact_valid``,
+    ``load_cell_forces``, ``motor_voltage_V``, ``sliding_variables``,
+    ``trunk_motor_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
+    ``ankle_reference``, and those of :meth:`SensorChain.logged
+    <biped_zmp.simulation.sensor_chain.SensorChain.logged>`.  To replace the outer loop or
+    add systems of your own, build with :func:`add_cascade` in your own builder.
+    """
+    config = CascadeConfig() if config is None else config
+    builder = DiagramBuilder()
+    systems = add_cascade(builder, config)
+    plant, estimator, smc, outer = (systems.plant, systems.estimator, systems.inner_loop,
+                                    systems.outer_loop)
+    loggers = add_cascade_loggers(builder, systems)
     for name, port in (("zmp", estimator.GetOutputPort("zmp")),
                        ("true_zmp", plant.GetOutputPort("true_zmp")),
                        ("contact_valid", estimator.GetOutputPort("contact_valid")),
@@ -365,13 +544,14 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
                        ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference"))):
         builder.ExportOutput(port, name)
     monitors = add_monitors(builder, plant, estimator, smc, outer, tipping=config.tipping,
-                            guard=config.numerical_guard, extra_guarded=chain.guarded())
+                            guard=config.numerical_guard,
+                            extra_guarded=systems.sensor_chain.guarded())
     diagram = builder.Build()
     diagram.set_name("biped_zmp_cascade")
     return CascadeDiagram(diagram=diagram, plant=plant, estimator=estimator, inner_loop=smc,
                           outer_loop=outer, loggers=loggers, config=config,
-                          initial_state=rest.plant_state, monitors=monitors,
-                          sensor_chain=chain)
+                          initial_state=systems.rest.plant_state, monitors=monitors,
+                          sensor_chain=systems.sensor_chain, systems=systems)
 
 
 def simulate_cascade(config: CascadeConfig | None = None, duration_s: float = 5.0,
