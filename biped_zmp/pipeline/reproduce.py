@@ -9,8 +9,10 @@ resumes where it stopped), Caballero et al. 2004 figure numbers in brackets:
    full against reduced controller (Fig. 18), the small-gain table;
 3. stochastic balanced truncation compared with eq. 16 (sec. 7.2.4);
 4. the six experiments E1-E6 open and closed loop with their claims (Figs. 21-27);
-5. a Monte Carlo campaign over the prototype's uncertainty;
-6. ``metrics.json``, ``report.md`` and ``report.html`` with the cascade diagram and animations.
+5. the models of sec. 4: eq. 2 against the full prototype along every run (Fig. 5), and the
+   single-support impulse study (Fig. 3);
+6. a Monte Carlo campaign over the prototype's uncertainty;
+7. ``metrics.json``, ``report.md`` and ``report.html`` with the cascade diagram and animations.
 """
 
 from __future__ import annotations
@@ -18,10 +20,14 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from biped_zmp.experiments.campaign import (CampaignSpec, ParameterRanges, run_campaign,
-                                            summarize)
+from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign, summarize
 from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint, run_experiment
 from biped_zmp.pipeline import frequency as analysis
+from biped_zmp.pipeline.reduced_order import (
+    eq2_examples_figure,
+    reduced_order_section,
+    single_support_section,
+)
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.html_report import write_report_bundle
 from biped_zmp.report.markdown_report import write_report_md
@@ -44,16 +50,22 @@ def _progress(quiet: bool):
     return say
 
 
-def run_default_campaign(out_dir: Path, *, jobs: int = 2, say=print, n_samples: int = 200,
-                         seed: int = 2024) -> dict:
+def run_default_campaign(
+    out_dir: Path, *, jobs: int = 2, say=print, n_samples: int = 200, seed: int = 2024
+) -> dict:
     """The default campaign: ``n_samples`` sampled prototypes on E1 and E3, batched path.
 
     Sensor noise is left out (the batched path has none; noisy samples would need the Drake
     path, about 4 s CPU each).  Resumes from ``out_dir/results.jsonl``.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
-    spec = CampaignSpec(scenarios=("E1", "E3"), n_samples=n_samples, seed=seed, chunk_size=50,
-                        ranges=ParameterRanges(force_noise_max_N=0.0))
+    spec = CampaignSpec(
+        scenarios=("E1", "E3"),
+        n_samples=n_samples,
+        seed=seed,
+        chunk_size=50,
+        ranges=ParameterRanges(force_noise_max_N=0.0),
+    )
     path = out_dir / "results.jsonl"
     run_campaign(spec, path, max_workers=jobs)
     summary = summarize(path, out_dir)
@@ -61,8 +73,9 @@ def run_default_campaign(out_dir: Path, *, jobs: int = 2, say=print, n_samples: 
     return summary
 
 
-def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = True,
-              animations: bool = True) -> dict:
+def reproduce(
+    out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = True, animations: bool = True
+) -> dict:
     """Run everything; return the metrics dictionary (also written to ``metrics.json``)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -84,11 +97,16 @@ def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = 
         say("identification, nominal fit, uncertainty cover (Figs. 13-15)")
         nyq = analysis.nyquist_command(freq_dir / "nyquist", identification=freq_dir / "identify")
         say("Nyquist (Fig. 19) and full/reduced Bode (Fig. 18)")
-        syn = analysis.synthesize_command(freq_dir / "synthesize",
-                                          identification=freq_dir / "identify")
+        syn = analysis.synthesize_command(
+            freq_dir / "synthesize", identification=freq_dir / "identify"
+        )
         say("synthesis and small-gain table")
-        metrics["frequency"] = {"linearize": lin, "identify": ident, "nyquist": nyq,
-                                "synthesize": syn}
+        metrics["frequency"] = {
+            "linearize": lin,
+            "identify": ident,
+            "nyquist": nyq,
+            "synthesize": syn,
+        }
         timing["frequency domain"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -99,14 +117,16 @@ def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = 
     say("stochastic balanced truncation of eq. 15 and ours against eq. 16")
 
     logs = {}
+    results = []
     t = time.perf_counter()
     for i, name in enumerate(EXPERIMENTS, 1):
         result = run_experiment(name, out / "experiments", say, jobs)
+        results.append(result)
         summary = result.summary()
         summary["figures"] = [str(p) for p in plot_experiment(result, out / "figures")]
         metrics["experiments"][result.name] = summary
         metrics["claims"].extend(dict(c, experiment=result.name) for c in result.claims)
-        for (case, loop) in result.runs:
+        for case, loop in result.runs:
             z = result.log(case, loop)["true_zmp"]
             metrics.setdefault("experiment_falls", 0)
             metrics["experiment_falls"] += int(abs(z).max() >= 1.0)
@@ -115,6 +135,17 @@ def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = 
             logs[f"{result.name}_{cases[0]}"] = result.log(cases[0])
         say(f"experiment {i}/{len(EXPERIMENTS)}: {result.name}")
     timing["experiments"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    section = reduced_order_section(results, (metrics.get("frequency") or {}).get("identify"))
+    section["figures"] = eq2_examples_figure(
+        results, out / "figures", section["validity_band_rad_s"]["centre"][1]
+    )
+    metrics["reduced_order_model"] = section
+    say("eq. 2 against the full prototype (sec. 4, Fig. 5)")
+    metrics["single_support"] = single_support_section(out / "figures")
+    say("single support: trunk impulses open and closed loop (sec. 4, Fig. 3)")
+    timing["section 4 models"] = time.perf_counter() - t
 
     t = time.perf_counter()
     metrics["campaign"] = run_default_campaign(out / "campaign", jobs=jobs, say=say)
@@ -129,8 +160,13 @@ def reproduce(out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = 
     say(f"wrote {out / 'metrics.json'} and {out / 'report.md'}")
 
     t = time.perf_counter()
-    write_report_bundle(out, metrics, logs=logs if animations else None,
-                        diagram=build_cascade_diagram().diagram, progress=say)
+    write_report_bundle(
+        out,
+        metrics,
+        logs=logs if animations else None,
+        diagram=build_cascade_diagram().diagram,
+        progress=say,
+    )
     timing["html report"] = time.perf_counter() - t
     total = sum(timing.values())
     metrics["timing_s"] = {**to_jsonable(timing), "total": total}

@@ -167,6 +167,21 @@ CAPTIONS: dict[str, FigureCaption] = {
         "the switch times (top) and whether the trunk set point and the ZMP stay smooth across "
         "each switch",
         "Fig. 27", "e6_switching"),
+    "eq2_against_full_zmp": FigureCaption(
+        "Eq. 2 against the full prototype",
+        "The true ZMP of the full prototype and eq. 2 evaluated on the logged motor motion, raw "
+        "and low-passed at the edge of the band where eq. 2 holds, for one E1 and one E3 run",
+        "in band eq. 2 follows the load step; the raw curve carries the inner loop's chatter "
+        "through the motor acceleration; under platform motion (E3) eq. 2 misses what the "
+        "platform does, which it has no term for",
+        "Fig. 5", "reduced_order"),
+    "single_support_impulse": FigureCaption(
+        "Single support: trunk impulses",
+        "True ZMP and foot angle against time for the largest impulse survived and the first "
+        "one that rotates the foot, open loop (inner loop only) and closed loop",
+        "the ZMP reaching +-1 and the foot angle leaving zero: tipping as an event of the "
+        "dynamics",
+        "Fig. 3", "single_support"),
     "campaign_summary": FigureCaption(
         "Monte Carlo campaign",
         "Settling time and ZMP stability margin over the sampled prototypes, per scenario",

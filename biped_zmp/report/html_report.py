@@ -23,6 +23,7 @@ import os
 import re
 from pathlib import Path
 
+from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg, inline_svg
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
@@ -436,6 +437,14 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
     sections.append(("reduction", "Reduction", _section(
         "Reduction (Caballero et al. 2004, sec. 7.2.4)", "reduction", [
             _table_html(red) if red else (f"<pre>{_esc(red_text)}</pre>" if red_text else "")])))
+    sec4_body = [_table_html(table) for table in ror.reduced_order_tables(full)]
+    sec4_body.append(_figures_html(by_section.pop("reduced_order", []), out_dir, embed_png))
+    sec4_body.append(_table_html(ror.single_support_table(full)))
+    sec4_body.append(_figures_html(by_section.pop("single_support", []), out_dir, embed_png))
+    if any(sec4_body):
+        sections.append(("section-4", "Sec. 4 models", _section(
+            "The reduced-order models of sec. 4 (eq. 2, single support)", "section-4",
+            sec4_body)))
     sections.append(("campaign", "Campaign", _section(
         "Monte Carlo campaign over the prototype's uncertainty", "campaign", [
             _para(rt.campaign_text(full)), _table_html(rt.campaign_table(full)),

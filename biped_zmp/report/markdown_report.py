@@ -12,6 +12,7 @@ import os
 import re
 from pathlib import Path
 
+from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
 
@@ -177,6 +178,15 @@ def write_report_md(out_dir, metrics: dict) -> Path:
         red = ["```", metrics["reduction"]["table"], "```", ""]
     if red:
         lines += ["## Reduction (Caballero et al. 2004, sec. 7.2.4)", ""] + red
+
+    sec4 = []
+    for table in ror.reduced_order_tables(metrics):
+        sec4 += md_table(table)
+    sec4 += _figures(by_section.pop("reduced_order", []), out_dir)
+    sec4 += md_table(ror.single_support_table(metrics))
+    sec4 += _figures(by_section.pop("single_support", []), out_dir)
+    if sec4:
+        lines += ["## The reduced-order models of sec. 4 (eq. 2, single support)", ""] + sec4
 
     camp = []
     if rt.campaign_text(metrics):

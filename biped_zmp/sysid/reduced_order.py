@@ -11,8 +11,10 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+from scipy.signal import butter, filtfilt
 
-from biped_zmp.model.reduced_order_zmp import TrunkEq2Coefficients
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.reduced_order_zmp import TrunkEq2Coefficients, eq2_zmp
 from biped_zmp.paper import equations as paper
 from biped_zmp.util.validation import check_number, fail
 
@@ -25,6 +27,9 @@ __all__ = [
     "eq2_uncertain_model",
     "uncertainty_ratio",
     "validity_band",
+    "Eq2OnRun",
+    "eq2_on_run",
+    "low_pass",
 ]
 
 
@@ -179,3 +184,96 @@ def validity_band(plant, nominal, omega, *, tolerance: float = 0.2) -> tuple[flo
         return (float("nan"), float("nan"))
     last = omega.size - 1 if not bad.size else bad[0] - 1
     return (float(omega[0]), float(omega[last]))
+
+
+@dataclass(frozen=True)
+class Eq2OnRun:
+    """Eq. 2 against the full prototype's true ZMP along one logged run."""
+
+    t: np.ndarray  # [s]
+    eq2_zmp: np.ndarray  # eq. 2 with the run's foot loads added statically
+    true_zmp: np.ndarray  # the full plant's
+    rms_error: float
+    max_error: float
+    band_rad_s: float | None = None  # the low-pass of the in-band comparison
+    rms_error_in_band: float | None = None
+    max_error_in_band: float | None = None
+
+
+def low_pass(t, y, corner_rad_s):
+    """Zero-phase second-order Butterworth at ``corner_rad_s`` on a uniform grid."""
+    dt = float(np.median(np.diff(t)))
+    b, a = butter(2, corner_rad_s / (np.pi / dt))
+    return filtfilt(b, a, y, padlen=min(3 * max(len(a), len(b)), y.size - 1))
+
+
+def eq2_on_run(
+    params: PrototypeParams,
+    t,
+    plant_state,
+    true_zmp,
+    foot_loads=None,
+    *,
+    band_rad_s: float | None = None,
+) -> Eq2OnRun:
+    """Eq. 2 evaluated along a logged run and compared with the true ZMP.
+
+    ``plant_state`` is the plant's logged state (8 rows in ``PlantState`` order: motor angles,
+    joint angles, motor speeds, joint rates); the motor accelerations are central differences
+    of the logged speeds. Masses on the foot (``foot_loads``: mass, position, mass, position)
+    are outside eq. 2 and are added as the static loads they are; the platform's motion is
+    not, so a run on a moving platform shows what eq. 2 leaves out.
+
+    The raw error includes what a log cannot resolve and eq. 2 does not describe: the
+    sliding-mode loop's chatter (hundreds of Hz) in the motor acceleration, which the
+    compliant joints filter out of the true ZMP. With ``band_rad_s`` (e.g. the upper edge of
+    :func:`validity_band`) both signals also pass the same zero-phase low-pass, and the error
+    is reported in the band where eq. 2 is meant to hold.
+    """
+    t = np.asarray(t, float)
+    x = np.asarray(plant_state, float)
+    if x.ndim != 2 or x.shape[0] != 8 or x.shape[1] != t.size:
+        fail("plant_state", f"an (8, {t.size}) array of the plant's logged state", x.shape)
+    accelerations = np.vstack([central_difference(t, x[4]), central_difference(t, x[5])])
+    zmp = np.array(
+        [eq2_zmp(params, x[0:2, k], x[4:6, k], accelerations[:, k]) for k in range(t.size)], float
+    )
+    if foot_loads is not None:
+        loads = np.asarray(foot_loads, float)
+        foot = params.foot
+        half = 0.5 * foot.length_m
+        weight = (
+            foot.mass_kg + params.leg.mass_kg + params.trunk.mass_kg
+        ) * params.gravity_m_per_s2
+        cop = foot.centre_position_m + half * zmp
+        load_weight = params.gravity_m_per_s2 * (loads[0] + loads[2])
+        load_moment = params.gravity_m_per_s2 * (loads[0] * loads[1] + loads[2] * loads[3])
+        cop = (cop * weight + load_moment) / (weight + load_weight)
+        zmp = (cop - foot.centre_position_m) / half
+    truth = np.asarray(true_zmp, float).reshape(-1)
+    error = zmp - truth
+    in_band = {}
+    if band_rad_s is not None:
+        check_number(
+            "band_rad_s",
+            band_rad_s,
+            0.0,
+            np.pi / float(np.median(np.diff(t))),
+            lo_open=True,
+            hi_open=True,
+            unit="rad/s (below the log's Nyquist rate)",
+        )
+        filtered = low_pass(t, zmp, band_rad_s) - low_pass(t, truth, band_rad_s)
+        in_band = {
+            "band_rad_s": float(band_rad_s),
+            "rms_error_in_band": float(np.sqrt(np.mean(filtered**2))),
+            "max_error_in_band": float(np.max(np.abs(filtered))),
+        }
+    return Eq2OnRun(
+        t=t,
+        eq2_zmp=zmp,
+        true_zmp=truth,
+        rms_error=float(np.sqrt(np.mean(error**2))),
+        max_error=float(np.max(np.abs(error))),
+        **in_band,
+    )

@@ -1,0 +1,257 @@
+"""The models of Caballero et al. 2004, sec. 4, in the reproduction: eq. 2 against the full
+prototype (closed-form and least-squares coefficients, the band where it holds, its error
+along every experiment run) and the single-support impulse study. They give the
+``reduced_order_model`` and ``single_support`` sections of ``metrics.json``.
+"""
+
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import LogVectorOutput
+
+from biped_zmp.control.inner_loop import SlidingModeController
+from biped_zmp.experiments.scenarios import scenario_to_config
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
+from biped_zmp.model.reduced_order_zmp import trunk_eq2_coefficients
+from biped_zmp.paper import equations as paper
+from biped_zmp.report.figures import save_figure
+from biped_zmp.report.reduced_order_report import eq2_figure
+from biped_zmp.simulation.single_support import (
+    INNER_LOOP_GAIN_SCALE,
+    impulse_study,
+    impulse_study_figure,
+)
+from biped_zmp.sysid.linearize import OperatingPoint, linearize_prototype
+from biped_zmp.sysid.reduced_order import (
+    eq2_on_run,
+    eq2_transfer_function,
+    fit_trunk_eq2,
+    low_pass,
+    uncertainty_ratio,
+    validity_band,
+)
+
+__all__ = [
+    "VALIDITY_TOLERANCE",
+    "FIT_SINES",
+    "trunk_sine_run",
+    "fitted_eq2",
+    "reduced_order_section",
+    "single_support_section",
+    "EQ2_FIGURE_RUNS",
+    "eq2_examples_figure",
+]
+
+#: eq. 2 "holds" where |G/P - 1| stays within this fraction of the linearized prototype.
+VALIDITY_TOLERANCE = 0.2
+#: Frequencies of the comparison: the band of eq. 10's cover (sec. 7.2).
+OMEGA_RAD_S = np.logspace(-1, np.log10(30.0), 200)
+
+
+#: The trunk set point of the fitting run: two sinusoids, so that the angle and the
+#: acceleration are not proportional (a single sinusoid makes gamma_ddot = -w^2 gamma).
+FIT_SINES = ((30.0, 1.0), (15.0, 3.0))  # (amplitude [motor rad], frequency [rad/s])
+
+
+class _TrunkMultiSine(LeafSystem):
+    """``motor_reference`` (value, rate, acceleration of both motors): the ankle held at
+    its centre, the trunk at its centre plus a sum of sinusoids."""
+
+    def __init__(self, centres, sines):
+        super().__init__()
+        self._centres, self._sines = tuple(centres), tuple(sines)
+        self.DeclareVectorOutputPort("motor_reference", 6, self._calc_reference)
+
+    def _calc_reference(self, context, output):
+        """The reference at the context time."""
+        t = context.get_time()
+        value = sum(a * np.sin(w * t) for a, w in self._sines)
+        rate = sum(a * w * np.cos(w * t) for a, w in self._sines)
+        acceleration = sum(-a * w * w * np.sin(w * t) for a, w in self._sines)
+        output.SetFromVector(
+            [self._centres[0], self._centres[1] + value, 0.0, rate, 0.0, acceleration]
+        )
+
+
+def trunk_sine_run(
+    params: PrototypeParams, sines=FIT_SINES, duration_s: float = 8.0, log_period_s: float = 0.9e-3
+):
+    """The full prototype under its sliding-mode inner loop, the trunk set point a sum of
+    sinusoids about the centre (outer loop off): time, plant state and true ZMP, logged every
+    sample."""
+    builder = DiagramBuilder()
+    systems = add_prototype(builder, params)
+    fix_unused_inputs_to_zero(builder, systems)
+    controller = builder.AddNamedSystem("sliding_mode_controller", SlidingModeController())
+    centres = (params.ankle_smart.motor_angle_centre_rad, params.trunk_smart.motor_angle_centre_rad)
+    reference = builder.AddNamedSystem("trunk_multi_sine", _TrunkMultiSine(centres, sines))
+    builder.Connect(reference.get_output_port(), controller.GetInputPort("motor_reference"))
+    builder.Connect(
+        systems.plant.GetOutputPort("motor_state"), controller.GetInputPort("motor_state")
+    )
+    builder.Connect(
+        controller.GetOutputPort("motor_voltage_V"), systems.plant.get_motor_voltage_input_port()
+    )
+    state = LogVectorOutput(systems.plant.GetOutputPort("state"), builder, log_period_s)
+    zmp = LogVectorOutput(systems.plant.GetOutputPort("true_zmp"), builder, log_period_s)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    systems.set_rest_state(context)
+    simulator.AdvanceTo(duration_s)
+    state_log = state.FindLog(context)
+    return (state_log.sample_times(), state_log.data(), zmp.FindLog(context).data()[0])
+
+
+def fitted_eq2(params: PrototypeParams, band_rad_s: float):
+    """Eq. 2 fitted by least squares to :func:`trunk_sine_run`, with the regressors and the
+    ZMP low-passed at ``band_rad_s`` alike (the inner loop's chatter is outside eq. 2)."""
+    t, x, true_zmp = trunk_sine_run(params)
+
+    def smooth(y):
+        return low_pass(t, np.asarray(y, float), band_rad_s)
+
+    return fit_trunk_eq2(t, smooth(x[1]), smooth(x[5]), smooth(true_zmp), skip_s=1.0)
+
+
+def reduced_order_section(
+    results, identify_metrics: dict | None = None, params: PrototypeParams | None = None
+) -> dict:
+    """The ``reduced_order_model`` section: coefficients, band, and the error per experiment.
+
+    ``results`` are :class:`~biped_zmp.experiments.runs.ExperimentResult` objects; each run's
+    logged plant state and true ZMP give eq. 2's error (raw, and in the band where eq. 2 holds).
+    """
+    params = PrototypeParams() if params is None else params
+    centre = trunk_eq2_coefficients(params)
+    end_trunk = params.trunk_smart.motor_angle_centre_rad + 250.0
+    bands, inside = {}, {}
+    for label, trunk in (("centre", params.trunk_smart.motor_angle_centre_rad), ("end", end_trunk)):
+        linear = linearize_prototype(
+            OperatingPoint(trunk_motor_rad=trunk), params=params
+        ).trunk_to_zmp
+        nominal = eq2_transfer_function(trunk_eq2_coefficients(params, trunk))
+        bands[label] = validity_band(linear, nominal, OMEGA_RAD_S, tolerance=VALIDITY_TOLERANCE)
+        inside[label] = float(
+            uncertainty_ratio(linear, nominal, paper.uncertainty_weight_wg(), OMEGA_RAD_S).max()
+        )
+    band_edge = bands["centre"][1]
+    fit = fitted_eq2(params, band_edge)
+    c3, _, minus_c0 = paper.G_P_NUM
+    section = {
+        "closed_form": {
+            "alpha_0": centre.alpha_0,
+            "alpha_1_per_motor_rad": centre.alpha_1,
+            "alpha_2_per_motor_rad_s2": centre.alpha_2,
+            "alpha_3_per_motor_rad_s2": centre.alpha_3,
+            "alpha_3_over_alpha_1_s2": centre.alpha_3 / centre.alpha_1,
+            "zero_rad_s": centre.zero_rad_s,
+        },
+        "least_squares": {
+            "alpha_1_per_motor_rad": fit.coefficients.alpha_1,
+            "alpha_3_per_motor_rad_s2": fit.coefficients.alpha_3,
+            "alpha_3_over_alpha_1_s2": (fit.coefficients.alpha_3 / fit.coefficients.alpha_1),
+            "zero_rad_s": fit.coefficients.zero_rad_s,
+            "rms_residual": fit.rms_residual,
+            "run": "trunk set point centre + "
+            + " + ".join(f"{a:g} sin({w:g} t)" for a, w in FIT_SINES)
+            + " motor rad, outer loop off",
+        },
+        "eq9_c3_over_c0_s2": c3 / -minus_c0,
+        "validity_band_rad_s": {k: list(v) for k, v in bands.items()},
+        "validity_tolerance": VALIDITY_TOLERANCE,
+        "worst_over_eq10_bound": inside,
+        "experiments": {},
+    }
+    if identify_metrics:
+        fit = identify_metrics.get("nominal_fit") or {}
+        identified = {k: (fit.get(k) or {}).get("fit") for k in ("c3", "c0")}
+        if all(isinstance(v, (int, float)) for v in identified.values()):
+            section["identified_c3_over_c0_s2"] = identified["c3"] / identified["c0"]
+    for result in results:
+        errors = []
+        for (case_name, loop), record in sorted(result.runs.items()):
+            case = next(c for c in result.scenario_set.cases if c.name == case_name)
+            case_params = scenario_to_config(case).prototype
+            log = record.log
+            run = eq2_on_run(
+                case_params,
+                log.t,
+                log["state"],
+                log["true_zmp"],
+                log["foot_loads"],
+                band_rad_s=band_edge,
+            )
+            errors.append(
+                {
+                    "case": case_name,
+                    "loop": loop,
+                    "rms_error": run.rms_error,
+                    "max_error": run.max_error,
+                    "rms_error_in_band": run.rms_error_in_band,
+                    "max_error_in_band": run.max_error_in_band,
+                }
+            )
+        section["experiments"][result.name] = {
+            "runs": errors,
+            "rms_error": float(np.sqrt(np.mean([e["rms_error"] ** 2 for e in errors]))),
+            "max_error": float(max(e["max_error"] for e in errors)),
+            "rms_error_in_band": float(
+                np.sqrt(np.mean([e["rms_error_in_band"] ** 2 for e in errors]))
+            ),
+            "max_error_in_band": float(max(e["max_error_in_band"] for e in errors)),
+        }
+    return section
+
+
+def single_support_section(
+    out_dir, grid_N_s=(1.0, 2.0, 3.0, 4.0, 6.0, 8.0), rel_tol: float = 0.02
+) -> dict:
+    """The ``single_support`` section: the largest trunk impulse (a 0.1 s half-sine push)
+    each loop survives without the foot rotating, and the figure of ZMP and foot angle."""
+    study = impulse_study(grid_N_s, rel_tol=rel_tol)
+    figure = impulse_study_figure(study)
+    paths = save_figure(figure, Path(out_dir), "single_support_impulse")
+    return {
+        "push": {"shape": study.push_shape, "duration_s": study.push_duration_s},
+        "run_duration_s": study.duration_s,
+        "relative_tolerance": rel_tol,
+        "open_loop": {
+            "largest_survived_N_s": study.open_loop.largest_survived_N_s,
+            "first_failing_N_s": study.open_loop.first_failing_N_s,
+        },
+        "closed_loop": {
+            "largest_survived_N_s": study.closed_loop.largest_survived_N_s,
+            "first_failing_N_s": study.closed_loop.first_failing_N_s,
+        },
+        "inner_loop_gain_scale": INNER_LOOP_GAIN_SCALE,
+        "figures": [str(p) for p in paths],
+    }
+
+
+#: The runs of the eq. 2 figure: a load step and a platform sinusoid.
+EQ2_FIGURE_RUNS = (("e1_load_steps", "m1_front"), ("e3_platform_sinusoid", None))
+
+
+def eq2_examples_figure(results, out_dir, band_rad_s: float) -> list[str]:
+    """Eq. 2 against the true ZMP for one E1 and one E3 closed-loop run (those present in
+    ``results``; None picks the experiment's first case). Returns the figure paths."""
+    by_name = {r.name: r for r in results}
+    runs, params = {}, {}
+    for name, case_name in EQ2_FIGURE_RUNS:
+        result = by_name.get(name)
+        if result is None:
+            continue
+        case_name = (
+            case_name if (case_name, "closed") in result.runs else next(iter(result.metrics))
+        )
+        label = f"{name} / {case_name}, closed loop"
+        case = next(c for c in result.scenario_set.cases if c.name == case_name)
+        runs[label] = result.log(case_name)
+        params[label] = scenario_to_config(case).prototype
+    if not runs:
+        return []
+    return [str(p) for p in eq2_figure(runs, out_dir, params, band_rad_s)]
