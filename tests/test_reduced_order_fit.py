@@ -9,6 +9,7 @@ import pytest
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.reduced_order_zmp import eq2_zmp, trunk_eq2_coefficients
 from biped_zmp.paper import equations as paper
+from biped_zmp.pipeline.reduced_order import fitted_eq2
 from biped_zmp.sysid.linearize import OperatingPoint, linearize_prototype
 from biped_zmp.sysid.reduced_order import (
     central_difference,
@@ -143,3 +144,21 @@ def test_the_uncertain_model_closes_to_the_set_eq10_describes():
     np.testing.assert_allclose(response[0, 1], p, rtol=1e-9)  # w -> zmp
     np.testing.assert_allclose(response[1, 0], wg, rtol=1e-9)  # u -> z
     np.testing.assert_allclose(np.abs(response[1, 1]), 0.0, atol=1e-12)
+
+
+def test_least_squares_on_the_full_prototype_finds_eq9s_zero_and_the_compliant_gain():
+    """Fitted to a two-sine trunk run of the full prototype, eq. 2 has eq. 9's zero; its
+    alpha_1 is the rigid one raised by the trunk compliance, 1/(1 - m2 g lc2 / k2)."""
+    params = PrototypeParams()
+    fit = fitted_eq2(params, band_rad_s=5.5)
+    rigid = trunk_eq2_coefficients(params)
+    c3, _, minus_c0 = paper.G_P_NUM
+    assert fit.coefficients.zero_rad_s == pytest.approx(np.sqrt(-minus_c0 / c3), rel=0.01)
+    trunk = params.trunk
+    ratio = (
+        trunk.mass_kg
+        * params.gravity_m_per_s2
+        * trunk.com_distance_m
+        / (params.trunk_compliance.stiffness_N_m_per_rad)
+    )
+    assert fit.coefficients.alpha_1 / rigid.alpha_1 == pytest.approx(1 / (1 - ratio), rel=0.03)
