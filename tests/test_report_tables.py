@@ -11,6 +11,7 @@ import re
 import matplotlib
 import pytest
 
+from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.figure_captions import CAPTIONS, caption_for, report_figures
 
@@ -19,131 +20,290 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 
 def _loop(margin, events, **extra):
-    return {"margin": margin, "amplitude": margin * 0.9, "mean_deviation": 1e-4, "rms": 0.01,
-            "time_outside_support_s": 0.0, "events": events,
-            "sliding": {"s_a": [20.0, 20.0],
-                        "ankle": {"fraction_outside": 0.02, "exits": 3, "longest_exit_s": 0.0009,
-                                  "max_abs_phi": 21.0},
-                        "trunk": {"fraction_outside": 0.07, "exits": 40,
-                                  "longest_exit_s": 0.0072, "max_abs_phi": 185.0}},
-            "trunk_set_point": {"time_at_limit_s": extra.pop("at_limit", 0.0)},
-            "switching": extra.pop("switching", []), "set_point_jumps": extra.pop("jumps", {}),
-            **extra}
+    return {
+        "margin": margin,
+        "amplitude": margin * 0.9,
+        "mean_deviation": 1e-4,
+        "rms": 0.01,
+        "time_outside_support_s": 0.0,
+        "events": events,
+        "sliding": {
+            "s_a": [20.0, 20.0],
+            "ankle": {
+                "fraction_outside": 0.02,
+                "exits": 3,
+                "longest_exit_s": 0.0009,
+                "max_abs_phi": 21.0,
+            },
+            "trunk": {
+                "fraction_outside": 0.07,
+                "exits": 40,
+                "longest_exit_s": 0.0072,
+                "max_abs_phi": 185.0,
+            },
+        },
+        "trunk_set_point": {"time_at_limit_s": extra.pop("at_limit", 0.0)},
+        "switching": extra.pop("switching", []),
+        "set_point_jumps": extra.pop("jumps", {}),
+        **extra,
+    }
 
 
 def _step(t, label, settling, peak, kind="load_placed"):
-    return {"time_s": t, "kind": kind, "label": label, "band": 0.002, "settling_time_s": settling,
-            "peak_excursion": peak}
+    return {
+        "time_s": t,
+        "kind": kind,
+        "label": label,
+        "band": 0.002,
+        "settling_time_s": settling,
+        "peak_excursion": peak,
+    }
 
 
 def sample_metrics() -> dict:
     """A metrics.json of the shape ``biped-zmp reproduce`` writes, small."""
     e1_claims = [
-        {"id": "E1.settling", "claim": "closed loop restores the reference ZMP after each mass "
-         "is placed or removed, settling time within 1-3 s", "paper": "about 2 s",
-         "model": "m1 placed: 1.41 s (band 0.0020); m1 removed: never (band 0.0020); "
-         "m2 placed: 2.9 s (band 0.0030); m2 removed: 1.5 s (band 0.0030)", "verdict": "fail",
-         "note": "m1 removed: the trunk set point sits at its travel limit for 0.89 s"},
-        {"id": "E1.peak", "claim": "closed-loop peak ZMP excursion below the open-loop one",
-         "paper": "always below", "model": "m1 placed: closed 0.0169 / open 0.0165; ...",
-         "verdict": "fail",
-         "note": "; ".join(f"{c} {e}: closed-loop peak {p} % above the open loop at t = {t} s: "
-                           "the right-half-plane zero of eq. 9 at +4.5 rad/s"
-                           for c, e, p, t in (("m1", "placed", 2.5, 1.35),
-                                              ("m1", "removed", 2.8, 5.31),
-                                              ("m2", "placed", 3.6, 1.32),
-                                              ("m2", "removed", 3.5, 5.17)))},
-        {"id": "E1.sliding", "claim": "the sliding surfaces phi_i = 0 attract the joint errors: "
-         "|phi_i| <= s_a on >= 90 % of the samples after 0.5 s (Fig. 22)",
-         "paper": "errors attracted to phi = 0", "model": "m1 ankle: 98.0 % inside",
-         "verdict": "pass", "note": ""}]
+        {
+            "id": "E1.settling",
+            "claim": "closed loop restores the reference ZMP after each mass "
+            "is placed or removed, settling time within 1-3 s",
+            "paper": "about 2 s",
+            "model": "m1 placed: 1.41 s (band 0.0020); m1 removed: never (band 0.0020); "
+            "m2 placed: 2.9 s (band 0.0030); m2 removed: 1.5 s (band 0.0030)",
+            "verdict": "fail",
+            "note": "m1 removed: the trunk set point sits at its travel limit for 0.89 s",
+        },
+        {
+            "id": "E1.peak",
+            "claim": "closed-loop peak ZMP excursion below the open-loop one",
+            "paper": "always below",
+            "model": "m1 placed: closed 0.0169 / open 0.0165; ...",
+            "verdict": "fail",
+            "note": "; ".join(
+                f"{c} {e}: closed-loop peak {p} % above the open loop at t = {t} s: "
+                "the right-half-plane zero of eq. 9 at +4.5 rad/s"
+                for c, e, p, t in (
+                    ("m1", "placed", 2.5, 1.35),
+                    ("m1", "removed", 2.8, 5.31),
+                    ("m2", "placed", 3.6, 1.32),
+                    ("m2", "removed", 3.5, 5.17),
+                )
+            ),
+        },
+        {
+            "id": "E1.sliding",
+            "claim": "the sliding surfaces phi_i = 0 attract the joint errors: "
+            "|phi_i| <= s_a on >= 90 % of the samples after 0.5 s (Fig. 22)",
+            "paper": "errors attracted to phi = 0",
+            "model": "m1 ankle: 98.0 % inside",
+            "verdict": "pass",
+            "note": "",
+        },
+    ]
     e3_claims = [
-        {"id": "E3.mean_only", "claim": "closed loop rejects the mean only (reading: tilted "
-         "mean): |closed mean| <= 10 % of the open-loop mean", "paper": "mean rejected",
-         "model": "mean open -0.0859 -> closed -0.0602; amplitude open 0.1135 -> closed 0.1155",
-         "verdict": "infeasible", "note": "the open-loop mean exceeds the trunk's authority"},
-        {"id": "E3.extra", "claim": "a claim added later", "paper": 0.1, "model": 0.2,
-         "verdict": "not judged", "note": None}]
+        {
+            "id": "E3.mean_only",
+            "claim": "closed loop rejects the mean only (reading: tilted "
+            "mean): |closed mean| <= 10 % of the open-loop mean",
+            "paper": "mean rejected",
+            "model": "mean open -0.0859 -> closed -0.0602; amplitude open 0.1135 -> closed 0.1155",
+            "verdict": "infeasible",
+            "note": "the open-loop mean exceeds the trunk's authority",
+        },
+        {
+            "id": "E3.extra",
+            "claim": "a claim added later",
+            "paper": 0.1,
+            "model": 0.2,
+            "verdict": "not judged",
+            "note": None,
+        },
+    ]
     e1_cases = {}
     for case, settle in (("m1", (1.41, None)), ("m2", (2.9, 1.5))):
-        closed = [_step(1.0, f"{case} placed", settle[0], 0.0169),
-                  _step(5.0, f"{case} removed", settle[1], 0.0170, "load_removed")]
+        closed = [
+            _step(1.0, f"{case} placed", settle[0], 0.0169),
+            _step(5.0, f"{case} removed", settle[1], 0.0170, "load_removed"),
+        ]
         opened = [dict(e, peak_excursion=0.0165) for e in closed]
-        e1_cases[case] = {"description": f"{case} kg on the foot.",
-                          "loops": {"closed": _loop(0.0171, closed, at_limit=0.89),
-                                    "open": _loop(0.0165, opened)}}
-    sine = {"time_s": 1.0, "kind": "platform_sinusoid", "label": "platform sinusoid 0.114 rad",
-            "band": 0.01, "settling_time_s": 2.5, "peak_excursion": 0.247}
-    e3_cases = {"level_mean": {"description": "sinusoid about level", "loops": {
-        "closed": _loop(0.238, [sine]), "open": _loop(0.2, [dict(sine, peak_excursion=0.2)])}}}
+        e1_cases[case] = {
+            "description": f"{case} kg on the foot.",
+            "loops": {
+                "closed": _loop(0.0171, closed, at_limit=0.89),
+                "open": _loop(0.0165, opened),
+            },
+        }
+    sine = {
+        "time_s": 1.0,
+        "kind": "platform_sinusoid",
+        "label": "platform sinusoid 0.114 rad",
+        "band": 0.01,
+        "settling_time_s": 2.5,
+        "peak_excursion": 0.247,
+    }
+    e3_cases = {
+        "level_mean": {
+            "description": "sinusoid about level",
+            "loops": {
+                "closed": _loop(0.238, [sine]),
+                "open": _loop(0.2, [dict(sine, peak_excursion=0.2)]),
+            },
+        }
+    }
     return {
         "claims": [dict(c, experiment="e1_load_steps") for c in e1_claims]
         + [dict(c, experiment="e3_platform_sinusoid") for c in e3_claims],
         "experiments": {
-            "e1_load_steps": {"name": "e1_load_steps", "experiment": "E1", "paper_figure": 21,
-                              "description": "Masses placed on the foot.", "claims": e1_claims,
-                              "cases": e1_cases, "figures": ["/elsewhere/figures/fig21_load_steps.png",
-                                                             "/elsewhere/figures/fig21_load_steps.svg"]},
-            "e3_platform_sinusoid": {"name": "e3_platform_sinusoid", "experiment": "E3",
-                                     "paper_figure": 24, "description": "Platform sinusoid.",
-                                     "claims": e3_claims, "cases": e3_cases, "figures": []}},
+            "e1_load_steps": {
+                "name": "e1_load_steps",
+                "experiment": "E1",
+                "paper_figure": 21,
+                "description": "Masses placed on the foot.",
+                "claims": e1_claims,
+                "cases": e1_cases,
+                "figures": [
+                    "/elsewhere/figures/fig21_load_steps.png",
+                    "/elsewhere/figures/fig21_load_steps.svg",
+                ],
+            },
+            "e3_platform_sinusoid": {
+                "name": "e3_platform_sinusoid",
+                "experiment": "E3",
+                "paper_figure": 24,
+                "description": "Platform sinusoid.",
+                "claims": e3_claims,
+                "cases": e3_cases,
+                "figures": [],
+            },
+        },
         "frequency": {
-            "linearize": {"calibration": {"inside_eq10_band_0p1_30": True,
-                                          "max_deviation_over_weight": 0.4619, "at_rad_s": 26.0,
-                                          "table": [{"omega_rad_s": 0.1}]},
-                          "loop": {"controller": "eq16",
-                                   "continuous": {"gain_margin": 2.26, "stable": True},
-                                   "discrete": {"gain_margin": 2.25, "stable": True,
-                                                "sample_period_s": 0.0009}}},
-            "identify": {"nominal_fit": {
-                "c3": {"fit": 7.58, "eq9": 7.1, "relative_difference": 0.0676},
-                "a3 (s^3)": {"fit": 86.2, "eq9": 86.2, "source": "eq9",
-                             "relative_difference": 0.0},
-                "rigid fit before the poles (c3/a0, c0/a0, zero)": {"fit": [1, 2, 3],
-                                                                     "eq9": [1, 2, 3]},
-                "levy_fit_denominator": {"coefficients": [1.0, 2.0], "stable": False}},
+            "linearize": {
+                "calibration": {
+                    "inside_eq10_band_0p1_30": True,
+                    "max_deviation_over_weight": 0.4619,
+                    "at_rad_s": 26.0,
+                    "table": [{"omega_rad_s": 0.1}],
+                },
+                "loop": {
+                    "controller": "eq16",
+                    "continuous": {"gain_margin": 2.26, "stable": True},
+                    "discrete": {"gain_margin": 2.25, "stable": True, "sample_period_s": 0.0009},
+                },
+            },
+            "identify": {
+                "nominal_fit": {
+                    "c3": {"fit": 7.58, "eq9": 7.1, "relative_difference": 0.0676},
+                    "a3 (s^3)": {
+                        "fit": 86.2,
+                        "eq9": 86.2,
+                        "source": "eq9",
+                        "relative_difference": 0.0,
+                    },
+                    "rigid fit before the poles (c3/a0, c0/a0, zero)": {
+                        "fit": [1, 2, 3],
+                        "eq9": [1, 2, 3],
+                    },
+                    "levy_fit_denominator": {"coefficients": [1.0, 2.0], "stable": False},
+                },
                 "families_bounded_by_eq10": True,
-                "cover_relative_to_eq9": {"info": {"order": 4, "stable": True,
-                                                   "minimum_phase": True},
-                                          "compare_eq10": {"cover_dc_gain": 0.22,
-                                                           "other_dc_gain": 0.6}}},
-            "nyquist": {"members": {"eq16": {"A = 20 motor rad": {
-                "min_distance_to_minus_one": 0.546, "at_rad_s": 2.7,
-                "small_gain_index": 0.43, "index_at_rad_s": 30.0}}},
-                "eq15_vs_eq16_0p1_100": {"max_gain_difference_dB": 0.348,
-                                         "median_relative_difference": 0.0326,
-                                         "max_phase_difference_deg": 11.4}},
-            "synthesize": {"small_gain": [
-                {"controller": "eq16", "plant": "eq9 / W_G eq10", "weight": "eq9 / W_G eq10",
-                 "peak": 2.436, "peak_frequency_rad_s": 31.76, "passes": False},
-                {"controller": "ours_reduced", "plant": "identified nominal / W_G cover",
-                 "weight": "identified nominal / W_G cover", "peak": 0.532,
-                 "peak_frequency_rad_s": 62.2, "passes": True}],
-                "design": {"gamma_optimal": 2.574, "reduced_order": 6}}},
-        "reduction": {"rows": {
-            "eq15": {"hankel_singular_values": [1.0, 0.888], "error_bound": 0.0161,
-                     "reduced_poles": [[-100.46, -100.55], [-100.46, 100.55], [-2.9, 0.0]],
-                     "max_db_gap_to_full_0.1_30": 0.131},
-            "eq16": {"poles": [[0.0, 0.0], [-2.94, 0.0]], "max_db_gap_to_eq15_0.1_30": 0.348}},
-            "table": "== eq15\n  error_bound: 0.01615"},
-        "campaign": {"spec": {"scenarios": ["E1", "E3"], "n_samples": 20, "seed": 7,
-                              "ranges": {"mass_rel": 0.1, "backlash_max_rad": 0.002,
-                                         "force_noise_max_N": 0.0}},
-                     "scenarios": {
-                         "E1": {"label": "e1_load_steps:m1", "n_runs": 20, "fraction_stable": 1.0,
-                                "falls": 0, "numerical_failures": 0,
-                                "settling_time_s": {"p05": 0.80, "median": 0.89, "p95": 0.95},
-                                "margin": {"median": 0.0345, "p95": 0.0373, "max": 0.0381}},
-                         "E3": {"label": "e3_platform_sinusoid:level_mean", "n_runs": 20,
-                                "fraction_stable": 0.95, "falls": 1, "numerical_failures": 0,
-                                "settling_time_s": {"p05": 2.48, "median": 2.49, "p95": 2.51},
-                                "margin": {"median": 0.24, "p95": 0.26, "max": 0.28}}},
-                     "small_gain": {"test": {"controller": "eq16", "plant": "eq9",
-                                             "weight": "eq10", "peak": 2.436,
-                                             "peak_frequency_rad_s": 31.76, "passes": False},
-                                    "fraction_index_below_1": 0.615}},
+                "cover_relative_to_eq9": {
+                    "info": {"order": 4, "stable": True, "minimum_phase": True},
+                    "compare_eq10": {"cover_dc_gain": 0.22, "other_dc_gain": 0.6},
+                },
+            },
+            "nyquist": {
+                "members": {
+                    "eq16": {
+                        "A = 20 motor rad": {
+                            "min_distance_to_minus_one": 0.546,
+                            "at_rad_s": 2.7,
+                            "small_gain_index": 0.43,
+                            "index_at_rad_s": 30.0,
+                        }
+                    }
+                },
+                "eq15_vs_eq16_0p1_100": {
+                    "max_gain_difference_dB": 0.348,
+                    "median_relative_difference": 0.0326,
+                    "max_phase_difference_deg": 11.4,
+                },
+            },
+            "synthesize": {
+                "small_gain": [
+                    {
+                        "controller": "eq16",
+                        "plant": "eq9 / W_G eq10",
+                        "weight": "eq9 / W_G eq10",
+                        "peak": 2.436,
+                        "peak_frequency_rad_s": 31.76,
+                        "passes": False,
+                    },
+                    {
+                        "controller": "ours_reduced",
+                        "plant": "identified nominal / W_G cover",
+                        "weight": "identified nominal / W_G cover",
+                        "peak": 0.532,
+                        "peak_frequency_rad_s": 62.2,
+                        "passes": True,
+                    },
+                ],
+                "design": {"gamma_optimal": 2.574, "reduced_order": 6},
+            },
+        },
+        "reduction": {
+            "rows": {
+                "eq15": {
+                    "hankel_singular_values": [1.0, 0.888],
+                    "error_bound": 0.0161,
+                    "reduced_poles": [[-100.46, -100.55], [-100.46, 100.55], [-2.9, 0.0]],
+                    "max_db_gap_to_full_0.1_30": 0.131,
+                },
+                "eq16": {"poles": [[0.0, 0.0], [-2.94, 0.0]], "max_db_gap_to_eq15_0.1_30": 0.348},
+            },
+            "table": "== eq15\n  error_bound: 0.01615",
+        },
+        "campaign": {
+            "spec": {
+                "scenarios": ["E1", "E3"],
+                "n_samples": 20,
+                "seed": 7,
+                "ranges": {"mass_rel": 0.1, "backlash_max_rad": 0.002, "force_noise_max_N": 0.0},
+            },
+            "scenarios": {
+                "E1": {
+                    "label": "e1_load_steps:m1",
+                    "n_runs": 20,
+                    "fraction_stable": 1.0,
+                    "falls": 0,
+                    "numerical_failures": 0,
+                    "settling_time_s": {"p05": 0.80, "median": 0.89, "p95": 0.95},
+                    "margin": {"median": 0.0345, "p95": 0.0373, "max": 0.0381},
+                },
+                "E3": {
+                    "label": "e3_platform_sinusoid:level_mean",
+                    "n_runs": 20,
+                    "fraction_stable": 0.95,
+                    "falls": 1,
+                    "numerical_failures": 0,
+                    "settling_time_s": {"p05": 2.48, "median": 2.49, "p95": 2.51},
+                    "margin": {"median": 0.24, "p95": 0.26, "max": 0.28},
+                },
+            },
+            "small_gain": {
+                "test": {
+                    "controller": "eq16",
+                    "plant": "eq9",
+                    "weight": "eq10",
+                    "peak": 2.436,
+                    "peak_frequency_rad_s": 31.76,
+                    "passes": False,
+                },
+                "fraction_index_below_1": 0.615,
+            },
+        },
         "experiment_falls": 0,
-        "versions": {"drake": "1.51"}, "model_fingerprint": "abc123",
+        "versions": {"drake": "1.51"},
+        "model_fingerprint": "abc123",
         "timing_s": {"experiments": 12.5, "total": 20.0},
     }
 
@@ -151,10 +311,15 @@ def sample_metrics() -> dict:
 def write_sample_figures(out_dir) -> list:
     """Tiny PNG and SVG figures where a reproduction puts them."""
     written = []
-    for rel in ("figures/fig21_load_steps", "figures/fig22_phase_portraits",
-                "frequency/identify/fig15_uncertainty_cover",
-                "frequency/identify/identification_quality", "campaign/campaign_summary",
-                "figures/fig01_smart_transmission", "figures/unlisted_extra"):
+    for rel in (
+        "figures/fig21_load_steps",
+        "figures/fig22_phase_portraits",
+        "frequency/identify/fig15_uncertainty_cover",
+        "frequency/identify/identification_quality",
+        "campaign/campaign_summary",
+        "figures/fig01_smart_transmission",
+        "figures/unlisted_extra",
+    ):
         path = out_dir / rel
         path.parent.mkdir(parents=True, exist_ok=True)
         fig, ax = plt.subplots(figsize=(3, 1.6))
@@ -169,28 +334,46 @@ def write_sample_figures(out_dir) -> list:
 
 # --- formatting ---------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("value, text", [
-    (None, rt.DASH), (True, "yes"), (False, "no"), (3, "3"), (0.01702, "0.0170"),
-    (2.0, "2.00"), (1186000.0, "1.19e6"), (6.397e-06, "6.40e-6"), ("inf", "\u221e"),
-    (float("nan"), rt.DASH), ([0.5, None], f"0.500, {rt.DASH}"), ("a -> b", "a \u2192 b")])
+
+@pytest.mark.parametrize(
+    "value, text",
+    [
+        (None, rt.DASH),
+        (True, "yes"),
+        (False, "no"),
+        (3, "3"),
+        (0.01702, "0.0170"),
+        (2.0, "2.00"),
+        (1186000.0, "1.19e6"),
+        (6.397e-06, "6.40e-6"),
+        ("inf", "\u221e"),
+        (float("nan"), rt.DASH),
+        ([0.5, None], f"0.500, {rt.DASH}"),
+        ("a -> b", "a \u2192 b"),
+    ],
+)
 def test_fmt(value, text):
     assert rt.fmt(value) == text
 
 
 def test_fmt_roots_joins_conjugates():
-    assert rt.fmt_roots([[-100.46, -100.55], [-100.46, 100.55], [-2.9, 0.0], [0.0, 0.0]]) == \
-        "-100 \u00b1 101j, -2.90, 0"
+    assert (
+        rt.fmt_roots([[-100.46, -100.55], [-100.46, 100.55], [-2.9, 0.0], [0.0, 0.0]])
+        == "-100 \u00b1 101j, -2.90, 0"
+    )
     assert rt.fmt_roots(None) == rt.DASH
 
 
 def test_labels_name_keys_with_units():
     assert rt.label("max_gain_difference_dB_0p1_10") == (
-        "largest gain difference to eq. 9, 0.1-10 rad/s [dB]")
+        "largest gain difference to eq. 9, 0.1-10 rad/s [dB]"
+    )
     assert rt.label("some_new_frequency_rad_s") == "some new frequency [rad/s]"
     assert rt.label("cover_eq10_0p5") == "cover eq. 10 0.5"
 
 
 # --- claims -------------------------------------------------------------------------------------
+
 
 def test_verdict_counts_keep_unknown_verdicts():
     counts = rt.verdict_counts(sample_metrics()["claims"])
@@ -205,8 +388,10 @@ def test_claim_short_texts():
     assert rt.claim_short(m["claims"][3]) == "closed loop rejects the mean only"
     # From the per-case data, not from the model string:
     assert rt.claim_model_short(settling, e1) == "settles after 3 of 4 events (1.41-2.90 s)"
-    assert rt.claim_model_short(peak, e1) == \
-        "closed above open after 4 of 4 events (by up to 3.0\u00a0%)"
+    assert (
+        rt.claim_model_short(peak, e1)
+        == "closed above open after 4 of 4 events (by up to 3.0\u00a0%)"
+    )
     assert rt.claim_model_short(sliding, e1).startswith("inside the band on \u2265 93.0")
     e3 = m["experiments"]["e3_platform_sinusoid"]
     assert rt.claim_model_short(m["claims"][3], e3) == "mean open -0.0859 \u2192 closed -0.0602"
@@ -216,16 +401,20 @@ def test_claim_short_texts():
 def test_claim_reading_merges_cases_that_say_the_same():
     e1 = sample_metrics()["experiments"]["e1_load_steps"]
     text = rt.claim_reading(e1["claims"][1], e1)
-    assert text.startswith("4 cases (m1 placed, m1 removed, \u2026): closed-loop peak "
-                           "2.5\u20263.6 % above the open loop at t = 1.32\u20265.31 s")
+    assert text.startswith(
+        "4 cases (m1 placed, m1 removed, \u2026): closed-loop peak "
+        "2.5\u20263.6 % above the open loop at t = 1.32\u20265.31 s"
+    )
     assert text.count("right-half-plane zero") == 1
     assert rt.claim_reading(e1["claims"][2], e1) == ""
 
 
 def test_note_parts_split_only_at_labelled_parts():
     note = "switch A at 1 s: x; it cannot jump; the speed (eq. 17) does: y; comparison, B: z"
-    assert rt.note_parts(note) == ["switch A at 1 s: x; it cannot jump; the speed (eq. 17) "
-                                   "does: y", "comparison, B: z"]
+    assert rt.note_parts(note) == [
+        "switch A at 1 s: x; it cannot jump; the speed (eq. 17) does: y",
+        "comparison, B: z",
+    ]
 
 
 def test_claim_figures_follow_the_text():
@@ -238,20 +427,36 @@ def test_claim_figures_follow_the_text():
 
 # --- experiment tables ----------------------------------------------------------------------------
 
+
 def _all_cells(tables):
     return [c for t in tables for c in t.columns + [x for row in t.rows for x in row]]
 
 
 def test_experiment_tables_have_real_columns():
     m = sample_metrics()
-    tables = {t.title.split(" (")[0]: t for t in rt.experiment_tables(
-        m["experiments"]["e1_load_steps"])}
+    tables = {
+        t.title.split(" (")[0]: t for t in rt.experiment_tables(m["experiments"]["e1_load_steps"])
+    }
     assert set(tables) == {"Cases", "Events", "Sliding-mode inner loop"}
     events = tables["Events"]
-    assert events.columns == ["case", "event", "at [s]", "settling [s]", "band [norm.]",
-                              "peak closed [norm.]", "peak open [norm.]"]
-    assert events.rows[1] == ["m1", "m1 removed", "5.00", rt.NOT_REACHED, "\u00b10.0020",
-                              "0.0170", "0.0165"]
+    assert events.columns == [
+        "case",
+        "event",
+        "at [s]",
+        "settling [s]",
+        "band [norm.]",
+        "peak closed [norm.]",
+        "peak open [norm.]",
+    ]
+    assert events.rows[1] == [
+        "m1",
+        "m1 removed",
+        "5.00",
+        rt.NOT_REACHED,
+        "\u00b10.0020",
+        "0.0170",
+        "0.0165",
+    ]
     assert "s_a = 20.0 motor rad/s" in tables["Sliding-mode inner loop"].title
     assert "trunk set point at its limit [s]" in tables["Cases"].columns
 
@@ -261,52 +466,81 @@ def test_no_settling_time_for_a_sinusoid():
     cells = _all_cells(rt.experiment_tables(e3))
     assert not any("settling" in c for c in cells)
     assert "amplitude closed / open [norm.]" in cells
-    camp = rt.campaign_table(sample_metrics())
+    camp = rs.campaign_table(sample_metrics())
     assert camp.rows[1][6] == rt.DASH and camp.rows[0][6] == "0.800 / 0.890 / 0.950"
 
 
 def test_tables_have_no_raw_keys_reprs_or_none():
     m = sample_metrics()
-    tables = [rt.calibration_table(m["frequency"]), rt.loop_margin_table(m["frequency"]),
-              rt.identification_table(m["frequency"]), rt.nominal_fit_table(m["frequency"]),
-              rt.cover_table(m["frequency"]), rt.nyquist_table(m["frequency"]),
-              rt.small_gain_table(m["frequency"]), rt.design_table(m["frequency"]),
-              rt.reduction_table(m), rt.campaign_table(m), rt.timing_table(m)]
+    tables = [
+        rs.calibration_table(m["frequency"]),
+        rs.loop_margin_table(m["frequency"]),
+        rs.identification_table(m["frequency"]),
+        rs.nominal_fit_table(m["frequency"]),
+        rs.cover_table(m["frequency"]),
+        rs.nyquist_table(m["frequency"]),
+        rs.small_gain_table(m["frequency"]),
+        rs.design_table(m["frequency"]),
+        rs.reduction_table(m),
+        rs.campaign_table(m),
+        rs.timing_table(m),
+    ]
     tables += [t for e in m["experiments"].values() for t in rt.experiment_tables(e)]
     assert all(t is not None for t in tables)
     text = " ".join(_all_cells(tables) + [t.title for t in tables])
-    for raw in ("inside_eq10_band_0p1_30", "max_deviation_over_weight", "eq9 /", "_rad_s",
-                "levy", "sample_period"):
+    for raw in (
+        "inside_eq10_band_0p1_30",
+        "max_deviation_over_weight",
+        "eq9 /",
+        "_rad_s",
+        "levy",
+        "sample_period",
+    ):
         assert raw not in text, raw
-    for python_repr in (r"\bNone\b", r"\bTrue\b", r"\bFalse\b", r"\bnan\b", r"\[-?\d",
-                        r"\['", r"\{"):
+    for python_repr in (
+        r"\bNone\b",
+        r"\bTrue\b",
+        r"\bFalse\b",
+        r"\bnan\b",
+        r"\[-?\d",
+        r"\['",
+        r"\{",
+    ):
         assert not re.search(python_repr, text), python_repr
-    small_gain = rt.small_gain_table(m["frequency"])
+    small_gain = rs.small_gain_table(m["frequency"])
     assert small_gain.rows[0][:3] == ["eq. 16 (printed, reduced)", "eq. 9", "eq. 10"]
     assert small_gain.rows[1][1:3] == ["identified nominal", "fitted cover"]
-    assert ["sample period [ms]", rt.DASH, "0.900"] in rt.loop_margin_table(m["frequency"]).rows
+    assert ["sample period [ms]", rt.DASH, "0.900"] in rs.loop_margin_table(m["frequency"]).rows
 
 
 def test_missing_parts_give_no_table():
-    for build in (rt.calibration_table, rt.nominal_fit_table, rt.small_gain_table,
-                  rt.nyquist_table, rt.cover_table):
+    for build in (
+        rs.calibration_table,
+        rs.nominal_fit_table,
+        rs.small_gain_table,
+        rs.nyquist_table,
+        rs.cover_table,
+    ):
         assert build({}) is None and build(None) is None
-    assert rt.reduction_table({}) is None and rt.campaign_table({}) is None
-    assert rt.experiment_tables({}) == [] and rt.campaign_text({}) == ""
+    assert rs.reduction_table({}) is None and rs.campaign_table({}) is None
+    assert rt.experiment_tables({}) == [] and rs.campaign_text({}) == ""
 
 
 def test_campaign_texts():
     m = sample_metrics()
-    assert rt.campaign_text(m) == ("20 prototypes sampled (seed 7): masses \u00b110\u00a0%, "
-                                   "backlash up to 2 mrad, no force-sensor noise; each runs E1, "
-                                   "E3 in closed loop.")
-    assert "61.5" in rt.campaign_small_gain_text(m)
+    assert rs.campaign_text(m) == (
+        "20 prototypes sampled (seed 7): masses \u00b110\u00a0%, "
+        "backlash up to 2 mrad, no force-sensor noise; each runs E1, "
+        "E3 in closed loop."
+    )
+    assert "61.5" in rs.campaign_small_gain_text(m)
     broken = copy.deepcopy(m)
     broken["campaign"]["scenarios"]["E1"]["settling_time_s"] = None
-    assert rt.campaign_table(broken).rows[0][6] == rt.DASH
+    assert rs.campaign_table(broken).rows[0][6] == rt.DASH
 
 
 # --- figures --------------------------------------------------------------------------------------
+
 
 def test_every_caption_says_what_it_shows_and_what_to_look_for():
     for stem, cap in CAPTIONS.items():
@@ -334,17 +568,27 @@ def test_report_figures_relocate_listed_paths(tmp_path):
 
 
 def test_switching_claim_and_table_from_the_switch_data():
-    closed = _loop(0.03, [], switching=[{"time_s": 1.53, "from": 1, "to": 0},
-                                        {"time_s": 6.33, "from": 0, "to": 1}],
-                   jumps={"position": [{"time_s": 1.53, "ratio": 0.94}],
-                          "speed": [{"time_s": 1.53, "ratio": 2.02},
-                                    {"time_s": 6.33, "ratio": 67.7}]})
+    closed = _loop(
+        0.03,
+        [],
+        switching=[{"time_s": 1.53, "from": 1, "to": 0}, {"time_s": 6.33, "from": 0, "to": 1}],
+        jumps={
+            "position": [{"time_s": 1.53, "ratio": 0.94}],
+            "speed": [{"time_s": 1.53, "ratio": 2.02}, {"time_s": 6.33, "ratio": 67.7}],
+        },
+    )
     entry = {"cases": {"scheduled": {"loops": {"closed": closed}}}}
     claim = {"id": "E6.switching", "model": "2 switches at [1.53, 6.33] s"}
     assert rt.claim_model_short(claim, entry) == (
-        "2 switches (at 1.53 and 6.33 s); speed set-point step up to 68\u00d7 the nearby steps")
+        "2 switches (at 1.53 and 6.33 s); speed set-point step up to 68\u00d7 the nearby steps"
+    )
     assert rt.claim_model_short(claim, {}) == "2 switches at 1.53, 6.33 s"
     (table,) = [t for t in rt.experiment_tables(entry) if t.title == "Regulator switches"]
-    assert table.rows[0] == ["scheduled", "1.53", "end (C_red_E) \u2192 centre (C_red_C)",
-                             "0.94", "2.0"]
+    assert table.rows[0] == [
+        "scheduled",
+        "1.53",
+        "end (C_red_E) \u2192 centre (C_red_C)",
+        "0.94",
+        "2.0",
+    ]
     assert table.rows[1][3:] == [rt.DASH, "68"]

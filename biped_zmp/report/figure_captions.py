@@ -19,8 +19,14 @@ _SKIP_DIRS = {"animations", "experiments", "points", "runs"}
 _SKIP_NAMES = re.compile(r"^(cascade|report|screenshot)", re.I)
 _SUFFIXES = (".svg", ".png", ".jpg", ".jpeg", ".gif")
 
-__all__ = ["FigureCaption", "CAPTIONS", "ReportFigure", "caption_for", "section_of",
-           "report_figures"]
+__all__ = [
+    "FigureCaption",
+    "CAPTIONS",
+    "ReportFigure",
+    "caption_for",
+    "section_of",
+    "report_figures",
+]
 
 
 @dataclass(frozen=True)
@@ -50,7 +56,9 @@ CAPTIONS: dict[str, FigureCaption] = {
         "and trunk linkages, exact kinematics against the eq. 1 approximation",
         "how far from the centre eq. 1 follows the exact linkage; the ratio grows without "
         "bound at the toggle positions, the ends of the travel",
-        "Figs. 1-2", "model"),
+        "Figs. 1-2",
+        "model",
+    ),
     "bode_linearized": FigureCaption(
         "Linearized prototype against eq. 9",
         "Bode plot of trunk set point to ZMP of the prototype linearized at five trunk "
@@ -59,62 +67,83 @@ CAPTIONS: dict[str, FigureCaption] = {
         "whether the curves stay inside the grey band and below |W_G| up to the structural "
         "resonance (about 26 rad/s); the phase starts at 180 deg since eq. 9's DC gain is "
         "negative",
-        "", "linearize"),
+        "",
+        "linearize",
+    ),
     "fig13_family_magnitude": FigureCaption(
         "Identified families, magnitude",
         "Gain of trunk set point to ZMP identified from sine experiments on the simulated "
         "prototype, one family per excitation amplitude, with eq. 9",
         "how far the families spread with the amplitude (the SMART nonlinearity) and how "
         "closely the identified nominal fit follows eq. 9",
-        "Fig. 13", "identify"),
+        "Fig. 13",
+        "identify",
+    ),
     "fig14_family_phase": FigureCaption(
         "Identified families, phase",
         "Phase of the same identified families with eq. 9",
         "up to which frequency the families follow eq. 9's phase",
-        "Fig. 14", "identify"),
+        "Fig. 14",
+        "identify",
+    ),
     "fig15_uncertainty_cover": FigureCaption(
         "Multiplicative uncertainty cover",
         "Relative deviation |G/G_P - 1| of each identified family from eq. 9 (dots), the "
         "fitted fourth-order cover |W_G| (red) and eq. 10 (dashed)",
         "whether every dot lies under the fitted cover, and how far the cover lies below "
         "eq. 10, the paper's weight",
-        "Fig. 15", "identify"),
+        "Fig. 15",
+        "identify",
+    ),
     "fig15_uncertainty_cover_fitted_nominal": FigureCaption(
         "Uncertainty cover about the identified nominal",
-        "As Fig. 15, with the deviations taken from the identified nominal model instead of "
-        "eq. 9",
+        "As Fig. 15, with the deviations taken from the identified nominal model instead of eq. 9",
         "how much lower the cover is when the nominal sits in the middle of the families",
-        "Fig. 15", "identify"),
+        "Fig. 15",
+        "identify",
+    ),
     "identification_quality": FigureCaption(
         "Identification quality",
         "Per identification point: the share of the ZMP signal in the fundamental harmonic and "
         "the residual",
         "fundamental fractions close to 1 (a clean sine response at every point)",
-        "", "identify", True),
+        "",
+        "identify",
+        True,
+    ),
     "identification_traces": FigureCaption(
         "Identification analysis windows",
         "ZMP and trunk motor traces of a few identification points with the window analysed",
         "a settled periodic response inside each window",
-        "", "identify", True),
+        "",
+        "identify",
+        True,
+    ),
     "fig18_controller_bode": FigureCaption(
         "Full against reduced controller (paper)",
         "Bode plot of the printed ninth-order eq. 15 and sixth-order eq. 16 controllers",
         "how closely the two agree between 0.1 and 30 rad/s; eq. 16 has an exact integrator "
         "where eq. 15 has a pole at -0.02",
-        "Fig. 18", "nyquist"),
+        "Fig. 18",
+        "nyquist",
+    ),
     "fig18_controller_bode_ours": FigureCaption(
         "Full against reduced controller (ours)",
         "Bode plot of eqs. 15/16 and of this package's synthesis, full (ninth order) and "
         "reduced by stochastic balanced truncation (sixth order)",
         "whether our full and reduced controllers overlap (the reduction's quality) and where "
         "they depart from eqs. 15/16",
-        "Fig. 18", "small_gain"),
+        "Fig. 18",
+        "small_gain",
+    ),
     "fig19_nyquist_families": FigureCaption(
         "Nyquist plot of the loop",
         "Loop L = -G C with eq. 15 (left) and eq. 16 (right) for the eq. 9 nominal and the "
         "identified families",
         "whether any curve encircles -1 or enters the circle |1 + L| = 0.5",
-        "Fig. 19", "nyquist"),
+        "Fig. 19",
+        "nyquist",
+    ),
     "fig21_load_steps": FigureCaption(
         "E1: load steps",
         "Measured ZMP after a mass is placed (1 s) and removed (5 s) on the front (top) or rear "
@@ -123,7 +152,9 @@ CAPTIONS: dict[str, FigureCaption] = {
         "whether the closed loop returns into the green band within 1-3 s while the open loop "
         "stays shifted; a closed-loop peak above the open-loop one is the right-half-plane zero "
         "of eq. 9; a ZMP that stays off the reference means the trunk reached its travel limit",
-        "Fig. 21", "e1_load_steps"),
+        "Fig. 21",
+        "e1_load_steps",
+    ),
     "fig22_phase_portraits": FigureCaption(
         "E1: sliding-mode inner loop",
         "Joint tracking errors (e, e_dot) of the ankle and trunk against the sliding lines "
@@ -131,14 +162,18 @@ CAPTIONS: dict[str, FigureCaption] = {
         "largest load (bottom)",
         "whether the errors stay near the line and inside the band, and how fast phi returns "
         "after a large load step drives it out",
-        "Fig. 22", "e1_load_steps"),
+        "Fig. 22",
+        "e1_load_steps",
+    ),
     "fig23_platform_step": FigureCaption(
         "E2: platform step",
         "Measured ZMP, platform tilt and trunk set point after a 0.02 rad platform tilt step, "
         "open against closed loop",
         "the closed loop's return to the reference (the paper: about 4 s) against the open "
         "loop's lasting offset",
-        "Fig. 23", "e2_platform_step"),
+        "Fig. 23",
+        "e2_platform_step",
+    ),
     "fig24_platform_sinusoid": FigureCaption(
         "E3: platform sinusoid",
         "Measured ZMP under a 0.5 Hz platform tilt sinusoid about level (left) and about a "
@@ -146,27 +181,35 @@ CAPTIONS: dict[str, FigureCaption] = {
         "whether the closed-loop amplitude is smaller than the open-loop one (the paper: "
         "margin 0.2 -> 0.1); where the loop's sensitivity |S| exceeds 1 at 0.5 Hz it amplifies; "
         "about a tilted mean, how much of the mean the closed loop removes",
-        "Fig. 24", "e3_platform_sinusoid"),
+        "Fig. 24",
+        "e3_platform_sinusoid",
+    ),
     "fig25_combined": FigureCaption(
         "E4: combined disturbances",
         "Measured ZMP, platform tilt and trunk set point under platform rotation with 1 kg "
         "masses placed at the front and rear",
         "the ZMP's largest excursion against the paper's bound 0.1, closed and open loop",
-        "Fig. 25", "e4_combined"),
+        "Fig. 25",
+        "e4_combined",
+    ),
     "fig26_ankle_feedforward": FigureCaption(
         "E5: ankle feedforward",
         "Measured ZMP, ankle reference and trunk set point under an ankle sinusoid without "
         "feedforward, with K_FF = 1.25 and with K_FF = -1.25, against the open loop",
         "whether K_FF = 1.25 shrinks the ZMP oscillation (the paper: by a factor 2.5) and what "
         "the opposite sign does",
-        "Fig. 26", "e5_ankle_sinusoid"),
+        "Fig. 26",
+        "e5_ankle_sinusoid",
+    ),
     "fig27_switching": FigureCaption(
         "E6: regulator switching",
         "Active regulator, trunk set point and measured ZMP when the trunk works outside the "
         "flat SMART region, scheduled centre/end regulators against eq. 16 everywhere",
         "the switch times (top) and whether the trunk set point and the ZMP stay smooth across "
         "each switch",
-        "Fig. 27", "e6_switching"),
+        "Fig. 27",
+        "e6_switching",
+    ),
     "eq2_against_full_zmp": FigureCaption(
         "Eq. 2 against the full prototype",
         "The true ZMP of the full prototype and eq. 2 evaluated on the logged motor motion, raw "
@@ -174,20 +217,25 @@ CAPTIONS: dict[str, FigureCaption] = {
         "in band eq. 2 follows the load step; the raw curve carries the inner loop's chatter "
         "through the motor acceleration; under platform motion (E3) eq. 2 misses what the "
         "platform does, which it has no term for",
-        "Fig. 5", "reduced_order"),
+        "Fig. 5",
+        "reduced_order",
+    ),
     "single_support_impulse": FigureCaption(
         "Single support: trunk impulses",
         "True ZMP and foot angle against time for the largest impulse survived and the first "
         "one that rotates the foot, open loop (inner loop only) and closed loop",
-        "the ZMP reaching +-1 and the foot angle leaving zero: tipping as an event of the "
-        "dynamics",
-        "Fig. 3", "single_support"),
+        "the ZMP reaching +-1 and the foot angle leaving zero: tipping as an event of the dynamics",
+        "Fig. 3",
+        "single_support",
+    ),
     "campaign_summary": FigureCaption(
         "Monte Carlo campaign",
         "Settling time and ZMP stability margin over the sampled prototypes, per scenario",
         "the spread: a narrow distribution means the loop's behaviour barely changes over the "
         "prototype's uncertainty",
-        "", "campaign"),
+        "",
+        "campaign",
+    ),
 }
 
 
@@ -243,9 +291,13 @@ def _listed_paths(metrics) -> list[tuple[str | None, str]]:
 def _scan(out_dir: Path) -> list[Path]:
     if not out_dir.is_dir():
         return []
-    return sorted(p for p in out_dir.rglob("*") if p.suffix.lower() in _SUFFIXES
-                  and not _SKIP_NAMES.match(p.name)
-                  and not _SKIP_DIRS.intersection(p.relative_to(out_dir).parts[:-1]))
+    return sorted(
+        p
+        for p in out_dir.rglob("*")
+        if p.suffix.lower() in _SUFFIXES
+        and not _SKIP_NAMES.match(p.name)
+        and not _SKIP_DIRS.intersection(p.relative_to(out_dir).parts[:-1])
+    )
 
 
 def _relocate(path: Path, by_name: dict) -> Path | None:
@@ -254,8 +306,12 @@ def _relocate(path: Path, by_name: dict) -> Path | None:
     candidates = by_name.get(path.name, [])
     if not candidates:
         return path if path.exists() else None
-    return max(candidates, key=lambda c: sum(a == b for a, b in zip(reversed(c.parts[:-1]),
-                                                                   reversed(path.parts[:-1]))))
+    return max(
+        candidates,
+        key=lambda c: sum(
+            a == b for a, b in zip(reversed(c.parts[:-1]), reversed(path.parts[:-1]))
+        ),
+    )
 
 
 def _order(stem: str) -> tuple:

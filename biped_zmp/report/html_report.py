@@ -24,13 +24,19 @@ import re
 from pathlib import Path
 
 from biped_zmp.report import reduced_order_report as ror
+from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg, inline_svg
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
 from biped_zmp.report.visualization import animate_log
 
-__all__ = ["verdict_class", "claim_rows", "animation_links", "write_report_html",
-           "write_report_bundle"]
+__all__ = [
+    "verdict_class",
+    "claim_rows",
+    "animation_links",
+    "write_report_html",
+    "write_report_bundle",
+]
 
 _CSS = """
 *, *::before, *::after { box-sizing: border-box; }
@@ -103,8 +109,9 @@ def verdict_class(verdict) -> str:
     v = str(verdict or "").strip().lower()
     if re.search(r"infeasib|not applicable|cannot", v):
         return "v-infeasible"
-    if re.search(r"\b(fail|failed|no|mismatch|wrong)\b|\bnot (reproduced|matched|met|passed|ok)",
-                 v):
+    if re.search(
+        r"\b(fail|failed|no|mismatch|wrong)\b|\bnot (reproduced|matched|met|passed|ok)", v
+    ):
         return "v-fail"
     if re.search(r"part|approx|qualitative|mixed|close", v):
         return "v-partial"
@@ -145,8 +152,11 @@ def _experiment_info(metrics) -> dict:
     if not isinstance(metrics, dict):
         return {}
     experiments = metrics.get("experiments", metrics)
-    return {k: v for k, v in experiments.items() if isinstance(v, dict)
-            and ("claims" in v or "cases" in v or "experiment" in v)}
+    return {
+        k: v
+        for k, v in experiments.items()
+        if isinstance(v, dict) and ("claims" in v or "cases" in v or "experiment" in v)
+    }
 
 
 def _rel(path, out_dir: Path) -> str:
@@ -163,15 +173,19 @@ def animation_links(animations, experiments) -> dict:
     out: dict = {}
     if not animations:
         return out
-    items = animations.items() if isinstance(animations, dict) else (
-        (Path(p).stem, p) for p in animations)
+    items = (
+        animations.items()
+        if isinstance(animations, dict)
+        else ((Path(p).stem, p) for p in animations)
+    )
     for name, path in items:
         key = str(name).lower()
         match = None
         for exp, entry in experiments.items():
             short = str(entry.get("experiment") or "").lower()
-            if key.startswith(str(exp).lower()) or (short and re.match(rf"{re.escape(short)}\b",
-                                                                       key)):
+            if key.startswith(str(exp).lower()) or (
+                short and re.match(rf"{re.escape(short)}\b", key)
+            ):
                 match = exp
                 break
         out.setdefault(match, []).append((str(name), path))
@@ -179,6 +193,7 @@ def animation_links(animations, experiments) -> dict:
 
 
 # --- pieces -----------------------------------------------------------------------------------
+
 
 def _table_html(table: rt.Table | None, *, cls: str = "", colgroup: str = "") -> str:
     if table is None:
@@ -196,9 +211,14 @@ def _table_html(table: rt.Table | None, *, cls: str = "", colgroup: str = "") ->
         body.append("<tr>" + "".join(cells) + "</tr>")
     anchor = f" id='{_esc(table.anchor)}'" if table.anchor else ""
     cls_attr = f" class='{cls}'" if cls else ""
-    parts = [f"<div class='scroll'{anchor}><table{cls_attr}>",
-             f"<caption>{_esc(table.title)}</caption>" if table.title else "", colgroup,
-             f"<thead><tr>{head}</tr></thead><tbody>", *body, "</tbody></table></div>"]
+    parts = [
+        f"<div class='scroll'{anchor}><table{cls_attr}>",
+        f"<caption>{_esc(table.title)}</caption>" if table.title else "",
+        colgroup,
+        f"<thead><tr>{head}</tr></thead><tbody>",
+        *body,
+        "</tbody></table></div>",
+    ]
     if table.note:
         parts.append(f"<p class='tnote'>{_esc(table.note)}</p>")
     return "\n".join(p for p in parts if p)
@@ -222,9 +242,11 @@ def _figure_html(fig: ReportFigure, out_dir: Path, embed_png: bool) -> str:
     links = f" <a href='{_esc(_rel(fig.path, out_dir))}'>open</a>"
     if fig.png is not None and fig.png != fig.path:
         links += f" \u00b7 <a href='{_esc(_rel(fig.png, out_dir))}'>PNG</a>"
-    return (f"<figure id='{fig.anchor}'><img src='{_esc(src)}' alt='{_esc(cap.title)}'>"
-            f"<figcaption><b>{_esc(cap.title)}</b>{paper}. {_esc(rt.pretty(cap.shows))}.{look}"
-            f"<span class='note'>{links}</span></figcaption></figure>")
+    return (
+        f"<figure id='{fig.anchor}'><img src='{_esc(src)}' alt='{_esc(cap.title)}'>"
+        f"<figcaption><b>{_esc(cap.title)}</b>{paper}. {_esc(rt.pretty(cap.shows))}.{look}"
+        f"<span class='note'>{links}</span></figcaption></figure>"
+    )
 
 
 def _figures_html(figs, out_dir, embed_png) -> str:
@@ -232,16 +254,20 @@ def _figures_html(figs, out_dir, embed_png) -> str:
     diag = [f for f in figs if f.caption.diagnostic]
     parts = [_figure_html(f, out_dir, embed_png) for f in main]
     if diag:
-        parts.append("<details><summary>Checks of the method "
-                     f"({len(diag)} figure{'s' if len(diag) > 1 else ''})</summary>")
+        parts.append(
+            "<details><summary>Checks of the method "
+            f"({len(diag)} figure{'s' if len(diag) > 1 else ''})</summary>"
+        )
         parts += [_figure_html(f, out_dir, embed_png) for f in diag]
         parts.append("</details>")
     return "\n".join(parts)
 
 
 def _claims_table(claims, info, figs_by_section, anims) -> str:
-    colgroup = ("<colgroup><col style='width:8.5em'><col style='width:37%'><col>"
-                "<col style='width:6.8em'><col style='width:6.8em'></colgroup>")
+    colgroup = (
+        "<colgroup><col style='width:8.5em'><col style='width:37%'><col>"
+        "<col style='width:6.8em'><col style='width:6.8em'></colgroup>"
+    )
     rows = []
     for c in claims:
         entry = info.get(c.get("experiment"), {})
@@ -258,15 +284,24 @@ def _claims_table(claims, info, figs_by_section, anims) -> str:
         rows.append(
             f"<tr><td><a href='#claim-{_slug(cid)}'>{_esc(cid).replace('.', '.<wbr>')}</a></td>"
             f"<td>{_esc(rt.claim_short(c))}"
-            + (f"<span class='paper'>paper: {_esc(rt.fmt(paper))}</span>" if paper not in
-               (None, "") else "") + "</td>"
+            + (
+                f"<span class='paper'>paper: {_esc(rt.fmt(paper))}</span>"
+                if paper not in (None, "")
+                else ""
+            )
+            + "</td>"
             f"<td>{_esc(rt.claim_model_short(c, entry))}</td>"
             f"<td>{_badge(c.get('verdict'))}</td><td>{' &middot; '.join(see) or '&ndash;'}</td>"
-            "</tr>")
-    return ("<div class='scroll'><table class='claims'>" + colgroup +
-            "<thead><tr><th>claim</th><th>the paper says</th><th>the model gives</th>"
-            "<th>verdict</th><th>see</th></tr></thead><tbody>" + "\n".join(rows) +
-            "</tbody></table></div>")
+            "</tr>"
+        )
+    return (
+        "<div class='scroll'><table class='claims'>"
+        + colgroup
+        + "<thead><tr><th>claim</th><th>the paper says</th><th>the model gives</th>"
+        "<th>verdict</th><th>see</th></tr></thead><tbody>"
+        + "\n".join(rows)
+        + "</tbody></table></div>"
+    )
 
 
 def _claim_block(c, entry) -> str:
@@ -277,9 +312,11 @@ def _claim_block(c, entry) -> str:
     para = f"<i>Paper:</i> {_esc(rt.fmt(c.get('paper')))}. <i>Model:</i> {_esc(model)}."
     if reading:
         para += " " + _esc(reading)
-    return (f"<div class='claim {cls}-box' id='claim-{_slug(cid)}'>"
-            f"<p>{_badge(c.get('verdict'))} <b>{_esc(cid)}</b>: {_esc(rt.pretty(c.get('claim')))}"
-            f"</p><p>{para}</p></div>")
+    return (
+        f"<div class='claim {cls}-box' id='claim-{_slug(cid)}'>"
+        f"<p>{_badge(c.get('verdict'))} <b>{_esc(cid)}</b>: {_esc(rt.pretty(c.get('claim')))}"
+        f"</p><p>{para}</p></div>"
+    )
 
 
 def _details_html(name, entry, claims) -> str:
@@ -289,17 +326,24 @@ def _details_html(name, entry, claims) -> str:
     if not tables and not notes:
         return ""
     cases = len(entry.get("cases") or {})
-    events = sum(len((case.get("loops") or {}).get("closed", {}).get("events") or [])
-                 for case in (entry.get("cases") or {}).values() if isinstance(case, dict))
+    events = sum(
+        len((case.get("loops") or {}).get("closed", {}).get("events") or [])
+        for case in (entry.get("cases") or {}).values()
+        if isinstance(case, dict)
+    )
     what = f"{cases} case{'s' if cases != 1 else ''}" + (
-        f", {events} event{'s' if events != 1 else ''}" if events else "")
+        f", {events} event{'s' if events != 1 else ''}" if events else ""
+    )
     parts = [f"<details id='details-{_slug(name)}'><summary>Per-case details ({what})</summary>"]
     parts += [_table_html(t) for t in tables]
     if notes:
         parts.append("<h4>The claims' notes in full</h4>")
         for cid, items in notes:
-            parts.append(f"<p><b>{_esc(cid)}</b></p><ul>" +
-                         "".join(f"<li>{_esc(rt.pretty(p))}</li>" for p in items) + "</ul>")
+            parts.append(
+                f"<p><b>{_esc(cid)}</b></p><ul>"
+                + "".join(f"<li>{_esc(rt.pretty(p))}</li>" for p in items)
+                + "</ul>"
+            )
     parts.append("</details>")
     return "\n".join(parts)
 
@@ -327,13 +371,23 @@ def _footer(metrics) -> str:
     return ("<footer>" + " &middot; ".join(footer) + "</footer>") if footer else ""
 
 
-def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, animations=None, *,
-                      title: str = "biped_zmp: reproduction report",
-                      subtitle: str | None = ("Caballero, Armada and Akinfiev, Robust Cascade "
-                                              "Controller for Nonlinearly Actuated Biped Robots "
-                                              "(IJRR 2004): the paper's claims against the "
-                                              "simulated prototype"),
-                      filename: str = "report.html", embed_png: bool = False) -> Path:
+def write_report_html(
+    out_dir,
+    metrics,
+    figures=None,
+    diagram_svg_path=None,
+    animations=None,
+    *,
+    title: str = "biped_zmp: reproduction report",
+    subtitle: str | None = (
+        "Caballero, Armada and Akinfiev, Robust Cascade "
+        "Controller for Nonlinearly Actuated Biped Robots "
+        "(IJRR 2004): the paper's claims against the "
+        "simulated prototype"
+    ),
+    filename: str = "report.html",
+    embed_png: bool = False,
+) -> Path:
     """Write ``out_dir/report.html`` and return its path.
 
     Parameters
@@ -365,8 +419,10 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
     for f in figs:
         by_section.setdefault(f.section, []).append(f)
     anim_links = animation_links(animations, info)
-    anims = {exp: [(label, _rel(path, out_dir)) for label, path in items]
-             for exp, items in anim_links.items()}
+    anims = {
+        exp: [(label, _rel(path, out_dir)) for label, path in items]
+        for exp, items in anim_links.items()
+    }
     freq = full.get("frequency") or {}
 
     order = list(info)
@@ -374,25 +430,47 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
         if c.get("experiment") not in order:
             order.append(c.get("experiment"))
 
-    parts = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
-             "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-             f"<title>{_esc(title)}</title><style>{_CSS}</style></head><body>",
-             f"<h1>{_esc(title)}</h1>"]
+    parts = [
+        "<!DOCTYPE html>",
+        "<html lang='en'><head><meta charset='utf-8'>",
+        "<meta name='viewport' content='width=device-width, initial-scale=1'>",
+        f"<title>{_esc(title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{_esc(title)}</h1>",
+    ]
     if subtitle:
         parts.append(f"<p class='sub'>{_esc(subtitle)}</p>")
     counts = rt.verdict_counts(claims)
     if claims:
-        parts.append(f"<p class='summary'><b>{len(claims)} claim{'s' if len(claims) != 1 else ''}"
-                     ":</b> " + " ".join(
-            f"<span class='verdict {verdict_class(v)}'>{n} {_esc(v)}</span>" for v, n in counts)
-                     + "</p>")
+        parts.append(
+            f"<p class='summary'><b>{len(claims)} claim{'s' if len(claims) != 1 else ''}"
+            ":</b> "
+            + " ".join(
+                f"<span class='verdict {verdict_class(v)}'>{n} {_esc(v)}</span>" for v, n in counts
+            )
+            + "</p>"
+        )
 
     sections = []  # (anchor, nav label, html)
-    claims_html = (_claims_table(claims, info, by_section, anims) if claims
-                   else "<p class='note'>No claims were evaluated.</p>")
-    sections.append(("claims", "Claims", _section("Claims", "claims", [
-        claims_html, "<p class='note'>ZMP values are normalised: \u00b11 is the foot edge. Each "
-        "claim's reading and its per-case details are under its experiment below.</p>"])))
+    claims_html = (
+        _claims_table(claims, info, by_section, anims)
+        if claims
+        else "<p class='note'>No claims were evaluated.</p>"
+    )
+    sections.append(
+        (
+            "claims",
+            "Claims",
+            _section(
+                "Claims",
+                "claims",
+                [
+                    claims_html,
+                    "<p class='note'>ZMP values are normalised: \u00b11 is the foot edge. Each "
+                    "claim's reading and its per-case details are under its experiment below.</p>",
+                ],
+            ),
+        )
+    )
 
     exp_html = []
     falls = full.get("experiment_falls")
@@ -406,50 +484,131 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
         body.append(_figures_html(by_section.pop(name, []), out_dir, embed_png))
         links = anims.get(name, [])
         if links:
-            body.append("<p>Animation: " + ", ".join(
-                f"<a href='{_esc(p)}'>{_esc(label)}</a>" for label, p in links) + "</p>")
+            body.append(
+                "<p>Animation: "
+                + ", ".join(f"<a href='{_esc(p)}'>{_esc(label)}</a>" for label, p in links)
+                + "</p>"
+            )
         body.append(_details_html(name, entry, these))
-        exp_html.append(_section(rt.experiment_title(str(name), entry) if name else "Claims",
-                                 f"exp-{_slug(name)}", body, level=3))
+        exp_html.append(
+            _section(
+                rt.experiment_title(str(name), entry) if name else "Claims",
+                f"exp-{_slug(name)}",
+                body,
+                level=3,
+            )
+        )
     if order:
-        sections.append(("experiments", "Experiments",
-                         _section("Experiments (Caballero et al. 2004, secs. 8-10)",
-                                  "experiments", exp_html)))
+        sections.append(
+            (
+                "experiments",
+                "Experiments",
+                _section(
+                    "Experiments (Caballero et al. 2004, secs. 8-10)", "experiments", exp_html
+                ),
+            )
+        )
 
-    lin = _section("Linearized prototype against eq. 9", "linearize", [
-        _table_html(rt.calibration_table(freq)), _table_html(rt.loop_margin_table(freq)),
-        _figures_html(by_section.pop("linearize", []), out_dir, embed_png)], level=3)
-    ident = _section("Identification and uncertainty cover", "identify", [
-        _table_html(rt.identification_table(freq)), _table_html(rt.nominal_fit_table(freq)),
-        _table_html(rt.cover_table(freq)),
-        _figures_html(by_section.pop("identify", []), out_dir, embed_png)], level=3)
-    nyq = _section("Nyquist and the printed controllers", "nyquist", [
-        _para(rt.nyquist_text(freq)), _table_html(rt.nyquist_table(freq)),
-        _figures_html(by_section.pop("nyquist", []), out_dir, embed_png)], level=3)
-    sections.append(("frequency", "Frequency domain", _section(
-        "Frequency domain (Caballero et al. 2004, sec. 7)", "frequency", [lin, ident, nyq])))
-    sections.append(("small-gain", "Small gain", _section(
-        "Small gain and our synthesis (Caballero et al. 2004, sec. 7.2)", "small-gain", [
-            _table_html(rt.small_gain_table(freq)), _table_html(rt.design_table(freq)),
-            _figures_html(by_section.pop("small_gain", []), out_dir, embed_png)])))
-    red = rt.reduction_table(full)
+    lin = _section(
+        "Linearized prototype against eq. 9",
+        "linearize",
+        [
+            _table_html(rs.calibration_table(freq)),
+            _table_html(rs.loop_margin_table(freq)),
+            _figures_html(by_section.pop("linearize", []), out_dir, embed_png),
+        ],
+        level=3,
+    )
+    ident = _section(
+        "Identification and uncertainty cover",
+        "identify",
+        [
+            _table_html(rs.identification_table(freq)),
+            _table_html(rs.nominal_fit_table(freq)),
+            _table_html(rs.cover_table(freq)),
+            _figures_html(by_section.pop("identify", []), out_dir, embed_png),
+        ],
+        level=3,
+    )
+    nyq = _section(
+        "Nyquist and the printed controllers",
+        "nyquist",
+        [
+            _para(rs.nyquist_text(freq)),
+            _table_html(rs.nyquist_table(freq)),
+            _figures_html(by_section.pop("nyquist", []), out_dir, embed_png),
+        ],
+        level=3,
+    )
+    sections.append(
+        (
+            "frequency",
+            "Frequency domain",
+            _section(
+                "Frequency domain (Caballero et al. 2004, sec. 7)", "frequency", [lin, ident, nyq]
+            ),
+        )
+    )
+    sections.append(
+        (
+            "small-gain",
+            "Small gain",
+            _section(
+                "Small gain and our synthesis (Caballero et al. 2004, sec. 7.2)",
+                "small-gain",
+                [
+                    _table_html(rs.small_gain_table(freq)),
+                    _table_html(rs.design_table(freq)),
+                    _figures_html(by_section.pop("small_gain", []), out_dir, embed_png),
+                ],
+            ),
+        )
+    )
+    red = rs.reduction_table(full)
     red_text = (full.get("reduction") or {}).get("table")
-    sections.append(("reduction", "Reduction", _section(
-        "Reduction (Caballero et al. 2004, sec. 7.2.4)", "reduction", [
-            _table_html(red) if red else (f"<pre>{_esc(red_text)}</pre>" if red_text else "")])))
+    sections.append(
+        (
+            "reduction",
+            "Reduction",
+            _section(
+                "Reduction (Caballero et al. 2004, sec. 7.2.4)",
+                "reduction",
+                [_table_html(red) if red else (f"<pre>{_esc(red_text)}</pre>" if red_text else "")],
+            ),
+        )
+    )
     sec4_body = [_table_html(table) for table in ror.reduced_order_tables(full)]
     sec4_body.append(_figures_html(by_section.pop("reduced_order", []), out_dir, embed_png))
     sec4_body.append(_table_html(ror.single_support_table(full)))
     sec4_body.append(_figures_html(by_section.pop("single_support", []), out_dir, embed_png))
     if any(sec4_body):
-        sections.append(("section-4", "Sec. 4 models", _section(
-            "The reduced-order models of sec. 4 (eq. 2, single support)", "section-4",
-            sec4_body)))
-    sections.append(("campaign", "Campaign", _section(
-        "Monte Carlo campaign over the prototype's uncertainty", "campaign", [
-            _para(rt.campaign_text(full)), _table_html(rt.campaign_table(full)),
-            _para(rt.campaign_small_gain_text(full)),
-            _figures_html(by_section.pop("campaign", []), out_dir, embed_png)])))
+        sections.append(
+            (
+                "section-4",
+                "Sec. 4 models",
+                _section(
+                    "The reduced-order models of sec. 4 (eq. 2, single support)",
+                    "section-4",
+                    sec4_body,
+                ),
+            )
+        )
+    sections.append(
+        (
+            "campaign",
+            "Campaign",
+            _section(
+                "Monte Carlo campaign over the prototype's uncertainty",
+                "campaign",
+                [
+                    _para(rs.campaign_text(full)),
+                    _table_html(rs.campaign_table(full)),
+                    _para(rs.campaign_small_gain_text(full)),
+                    _figures_html(by_section.pop("campaign", []), out_dir, embed_png),
+                ],
+            ),
+        )
+    )
 
     model_body = [_figures_html(by_section.pop("model", []), out_dir, embed_png)]
     if diagram_svg_path:
@@ -459,35 +618,59 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
                 "<h3 id='diagram'>Cascade diagram</h3><p class='note'>Drake's "
                 "<code>GetGraphvizString</code> of the closed-loop diagram, laid out by Graphviz "
                 f"(<a href='{_esc(_rel(path, out_dir))}'>open at full size</a>).</p>"
-                f"<div class='diagram'>{inline_svg(path.read_text())}</div>")
+                f"<div class='diagram'>{inline_svg(path.read_text())}</div>"
+            )
         else:
             model_body.append(f"<p class='note'>missing diagram: {_esc(path)}</p>")
     sections.append(("model", "Model", _section("The model", "model", model_body)))
 
     if anim_links:
         items = [(label, _rel(p, out_dir)) for links in anim_links.values() for label, p in links]
-        sections.append(("animations", "Animations", _section("Animations", "animations", [
-            "<p class='note'>Each is a self-contained Meshcat page (the animation plays from "
-            "its Animations control panel). The prototype is seen from the side, toes to the "
-            "right: platform and load cells (orange), foot, leg, trunk, the two SMART linkages "
-            "(crank red, coupler yellow, rocker green), the support segment (red), the measured "
-            "ZMP (magenta) and the true centre of pressure (cyan).</p><ul class='anim'>" +
-            "".join(f"<li><a href='{_esc(p)}'>{_esc(label)}</a> "
-                    f"<span class='note'>({_esc(p)})</span></li>" for label, p in items) +
-            "</ul>"])))
+        sections.append(
+            (
+                "animations",
+                "Animations",
+                _section(
+                    "Animations",
+                    "animations",
+                    [
+                        "<p class='note'>Each is a self-contained Meshcat page (the animation plays from "
+                        "its Animations control panel). The prototype is seen from the side, toes to the "
+                        "right: platform and load cells (orange), foot, leg, trunk, the two SMART linkages "
+                        "(crank red, coupler yellow, rocker green), the support segment (red), the measured "
+                        "ZMP (magenta) and the true centre of pressure (cyan).</p><ul class='anim'>"
+                        + "".join(
+                            f"<li><a href='{_esc(p)}'>{_esc(label)}</a> "
+                            f"<span class='note'>({_esc(p)})</span></li>"
+                            for label, p in items
+                        )
+                        + "</ul>"
+                    ],
+                ),
+            )
+        )
 
     rest = [f for section in by_section.values() for f in section]
     if rest:
-        sections.append(("figures", "Other figures", _section(
-            "Other figures", "figures", [_figures_html(rest, out_dir, embed_png)])))
-    timing = rt.timing_table(full)
+        sections.append(
+            (
+                "figures",
+                "Other figures",
+                _section("Other figures", "figures", [_figures_html(rest, out_dir, embed_png)]),
+            )
+        )
+    timing = rs.timing_table(full)
     if timing:
-        sections.append(("timing", "Reproduction", _section("Reproduction", "timing",
-                                                            [_table_html(timing)])))
+        sections.append(
+            ("timing", "Reproduction", _section("Reproduction", "timing", [_table_html(timing)]))
+        )
 
     sections = [s for s in sections if s[2]]
-    parts.append("<nav>" + "".join(f"<a href='#{a}'>{_esc(label)}</a>"
-                                   for a, label, _ in sections) + "</nav>")
+    parts.append(
+        "<nav>"
+        + "".join(f"<a href='#{a}'>{_esc(label)}</a>" for a, label, _ in sections)
+        + "</nav>"
+    )
     parts += [s[2] for s in sections]
     parts.append(_footer(metrics))
     parts.append("</body></html>")
@@ -496,9 +679,17 @@ def write_report_html(out_dir, metrics, figures=None, diagram_svg_path=None, ani
     return path
 
 
-def write_report_bundle(out_dir, metrics, *, logs=None, diagram=None, figures=None,
-                        params=None, animation_seconds: float | None = 5.0,
-                        progress=None) -> dict:
+def write_report_bundle(
+    out_dir,
+    metrics,
+    *,
+    logs=None,
+    diagram=None,
+    figures=None,
+    params=None,
+    animation_seconds: float | None = 5.0,
+    progress=None,
+) -> dict:
     """The report of ``biped-zmp reproduce`` in one call; returns the paths written.
 
     * ``out_dir/cascade.svg`` from ``diagram`` (its loggers left out), when Graphviz is there or
@@ -515,8 +706,13 @@ def write_report_bundle(out_dir, metrics, *, logs=None, diagram=None, figures=No
     svg = None
     if diagram is not None:
         try:
-            svg = diagram_svg(diagram, out_dir / "cascade.svg", max_depth=1,
-                              title="biped_zmp cascade", hide="^log_")
+            svg = diagram_svg(
+                diagram,
+                out_dir / "cascade.svg",
+                max_depth=1,
+                title="biped_zmp cascade",
+                hide="^log_",
+            )
             written["diagram"] = svg
             say(f"wrote {svg}")
         except GraphvizNotFound as error:
@@ -524,11 +720,16 @@ def write_report_bundle(out_dir, metrics, *, logs=None, diagram=None, figures=No
     if logs:
         for i, (name, log) in enumerate(logs.items(), 1):
             slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("_") or f"run{i}"
-            path = animate_log(log, params, out_dir / "animations" / f"{slug}.html",
-                               max_duration_s=animation_seconds)
+            path = animate_log(
+                log,
+                params,
+                out_dir / "animations" / f"{slug}.html",
+                max_duration_s=animation_seconds,
+            )
             written["animations"][name] = path
             say(f"animation {i}/{len(logs)}: {path}")
-    written["report"] = write_report_html(out_dir, metrics, figures, svg,
-                                          written["animations"] or None)
+    written["report"] = write_report_html(
+        out_dir, metrics, figures, svg, written["animations"] or None
+    )
     say(f"wrote {written['report']}")
     return written

@@ -13,14 +13,17 @@ import re
 from pathlib import Path
 
 from biped_zmp.report import reduced_order_report as ror
+from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
 
 __all__ = ["md_cell", "md_text", "md_table", "write_report_md"]
 
-_INTRO = ("Caballero, Armada, Akinfiev, *Robust Cascade Controller for Nonlinearly Actuated Biped "
-          "Robots*, IJRR 2004, reproduced on the simulated prototype of this package (README: "
-          "model, calibration, readings of the paper).")
+_INTRO = (
+    "Caballero, Armada, Akinfiev, *Robust Cascade Controller for Nonlinearly Actuated Biped "
+    "Robots*, IJRR 2004, reproduced on the simulated prototype of this package (README: "
+    "model, calibration, readings of the paper)."
+)
 
 
 def md_text(text) -> str:
@@ -41,8 +44,10 @@ def md_table(table: rt.Table | None) -> list[str]:
         return []
     align = ["---:" if i in table.numeric else "---" for i in range(len(table.columns))]
     lines = [f"**{md_text(table.title)}**", ""] if table.title else []
-    lines += ["| " + " | ".join(md_cell(c) for c in table.columns) + " |",
-              "|" + "|".join(align) + "|"]
+    lines += [
+        "| " + " | ".join(md_cell(c) for c in table.columns) + " |",
+        "|" + "|".join(align) + "|",
+    ]
     lines += ["| " + " | ".join(md_cell(c) for c in row) + " |" for row in table.rows]
     if table.note:
         lines += ["", f"*{md_text(table.note)}*"]
@@ -58,9 +63,12 @@ def _figure(fig: ReportFigure, out_dir: Path) -> list[str]:
     path = fig.png or fig.path
     paper = f" (cf. Caballero et al. 2004, {cap.paper})" if cap.paper else ""
     look = f" Look for: {md_text(rt.pretty(cap.look_for))}." if cap.look_for else ""
-    return [f"![{md_text(cap.title)}]({_rel(path, out_dir)})", "",
-            f"*{md_text(cap.title)}{paper}.* {md_text(rt.pretty(cap.shows))}.{look}",
-            ""]
+    return [
+        f"![{md_text(cap.title)}]({_rel(path, out_dir)})",
+        "",
+        f"*{md_text(cap.title)}{paper}.* {md_text(rt.pretty(cap.shows))}.{look}",
+        "",
+    ]
 
 
 def _figures(figs, out_dir) -> list[str]:
@@ -71,30 +79,38 @@ def _figures(figs, out_dir) -> list[str]:
 
 
 def _claims_table(claims, info, by_section) -> list[str]:
-    lines = ["| claim | the paper says | the model gives | verdict | see |",
-             "|---|---|---|---|---|"]
+    lines = [
+        "| claim | the paper says | the model gives | verdict | see |",
+        "|---|---|---|---|---|",
+    ]
     for c in claims:
         entry = info.get(c.get("experiment"), {})
         figs = by_section.get(c.get("experiment"), [])
         stems = rt.claim_figure_stems(c, entry, [f.stem for f in figs])
         see = ", ".join(f.caption.paper or f.caption.title for f in figs if f.stem in stems)
         paper = c.get("paper")
-        says = rt.claim_short(c) + (f" (paper: {rt.fmt(paper)})" if paper not in (None, "")
-                                    else "")
-        lines.append(f"| {md_cell(c.get('id') or c.get('experiment') or 'claim')} | "
-                     f"{md_cell(says)} | {md_cell(rt.claim_model_short(c, entry))} | "
-                     f"**{md_cell(c.get('verdict') or 'unknown')}** | {md_cell(see or rt.DASH)} |")
+        says = rt.claim_short(c) + (f" (paper: {rt.fmt(paper)})" if paper not in (None, "") else "")
+        lines.append(
+            f"| {md_cell(c.get('id') or c.get('experiment') or 'claim')} | "
+            f"{md_cell(says)} | {md_cell(rt.claim_model_short(c, entry))} | "
+            f"**{md_cell(c.get('verdict') or 'unknown')}** | {md_cell(see or rt.DASH)} |"
+        )
     return lines + [""]
 
 
 def _claim(c, entry) -> list[str]:
     cid = c.get("id") or c.get("experiment") or "claim"
-    text = (f"*Paper:* {rt.fmt(c.get('paper'))}. *Model:* {rt.claim_model_short(c, entry)}.")
+    text = f"*Paper:* {rt.fmt(c.get('paper'))}. *Model:* {rt.claim_model_short(c, entry)}."
     reading = rt.claim_reading(c, entry)
     if reading:
         text += " " + reading
-    return [f"**{md_text(c.get('verdict') or 'unknown')}: {md_text(cid)}.** "
-            f"{md_text(rt.pretty(c.get('claim')))}", "", md_text(text), ""]
+    return [
+        f"**{md_text(c.get('verdict') or 'unknown')}: {md_text(cid)}.** "
+        f"{md_text(rt.pretty(c.get('claim')))}",
+        "",
+        md_text(text),
+        "",
+    ]
 
 
 def _details(entry, claims) -> list[str]:
@@ -124,14 +140,17 @@ def write_report_md(out_dir, metrics: dict) -> Path:
     lines = ["# biped_zmp reproduction report", "", _INTRO, ""]
     if claims:
         counts = ", ".join(f"{n} {v}" for v, n in rt.verdict_counts(claims))
-        lines += [f"**{len(claims)} claim{'s' if len(claims) != 1 else ''}: {counts}.** ZMP "
-                  "values are normalised: \u00b11 is the foot edge.", ""]
+        lines += [
+            f"**{len(claims)} claim{'s' if len(claims) != 1 else ''}: {counts}.** ZMP "
+            "values are normalised: \u00b11 is the foot edge.",
+            "",
+        ]
     lines += ["## Claims of the paper against the model", ""]
-    lines += _claims_table(claims, info, by_section) if claims else ["No claims were evaluated.",
-                                                                     ""]
+    lines += (
+        _claims_table(claims, info, by_section) if claims else ["No claims were evaluated.", ""]
+    )
 
-    order = list(info) + [c.get("experiment") for c in claims
-                          if c.get("experiment") not in info]
+    order = list(info) + [c.get("experiment") for c in claims if c.get("experiment") not in info]
     order = list(dict.fromkeys(order))
     if order:
         lines += ["## Experiments (Caballero et al. 2004, secs. 8-10)", ""]
@@ -151,15 +170,21 @@ def write_report_md(out_dir, metrics: dict) -> Path:
 
     freq_lines = []
     for title, tables, section in (
-            ("Linearized prototype against eq. 9",
-             [rt.calibration_table(freq), rt.loop_margin_table(freq)], "linearize"),
-            ("Identification and uncertainty cover",
-             [rt.identification_table(freq), rt.nominal_fit_table(freq), rt.cover_table(freq)],
-             "identify"),
-            ("Nyquist and the printed controllers", [rt.nyquist_table(freq)], "nyquist")):
+        (
+            "Linearized prototype against eq. 9",
+            [rs.calibration_table(freq), rs.loop_margin_table(freq)],
+            "linearize",
+        ),
+        (
+            "Identification and uncertainty cover",
+            [rs.identification_table(freq), rs.nominal_fit_table(freq), rs.cover_table(freq)],
+            "identify",
+        ),
+        ("Nyquist and the printed controllers", [rs.nyquist_table(freq)], "nyquist"),
+    ):
         body = []
-        if section == "nyquist" and rt.nyquist_text(freq):
-            body += [rt.nyquist_text(freq), ""]
+        if section == "nyquist" and rs.nyquist_text(freq):
+            body += [rs.nyquist_text(freq), ""]
         for t in tables:
             body += md_table(t)
         body += _figures(by_section.pop(section, []), out_dir)
@@ -168,12 +193,12 @@ def write_report_md(out_dir, metrics: dict) -> Path:
     if freq_lines:
         lines += ["## Frequency domain (Caballero et al. 2004, sec. 7)", ""] + freq_lines
 
-    sg = md_table(rt.small_gain_table(freq)) + md_table(rt.design_table(freq))
+    sg = md_table(rs.small_gain_table(freq)) + md_table(rs.design_table(freq))
     sg += _figures(by_section.pop("small_gain", []), out_dir)
     if sg:
         lines += ["## Small gain and our synthesis (Caballero et al. 2004, sec. 7.2)", ""] + sg
 
-    red = md_table(rt.reduction_table(metrics))
+    red = md_table(rs.reduction_table(metrics))
     if not red and (metrics.get("reduction") or {}).get("table"):
         red = ["```", metrics["reduction"]["table"], "```", ""]
     if red:
@@ -189,19 +214,22 @@ def write_report_md(out_dir, metrics: dict) -> Path:
         lines += ["## The reduced-order models of sec. 4 (eq. 2, single support)", ""] + sec4
 
     camp = []
-    if rt.campaign_text(metrics):
-        camp += [md_text(rt.campaign_text(metrics)), ""]
-    camp += md_table(rt.campaign_table(metrics))
-    if rt.campaign_small_gain_text(metrics):
-        camp += [md_text(rt.campaign_small_gain_text(metrics)), ""]
+    if rs.campaign_text(metrics):
+        camp += [md_text(rs.campaign_text(metrics)), ""]
+    camp += md_table(rs.campaign_table(metrics))
+    if rs.campaign_small_gain_text(metrics):
+        camp += [md_text(rs.campaign_small_gain_text(metrics)), ""]
     camp += _figures(by_section.pop("campaign", []), out_dir)
     if camp:
         lines += ["## Monte Carlo campaign over the prototype's uncertainty", ""] + camp
 
     model = _figures(by_section.pop("model", []), out_dir)
     if (out_dir / "cascade.svg").exists():
-        model += ["The cascade diagram (Drake's `GetGraphvizString`, laid out by Graphviz): "
-                  "[cascade.svg](cascade.svg).", ""]
+        model += [
+            "The cascade diagram (Drake's `GetGraphvizString`, laid out by Graphviz): "
+            "[cascade.svg](cascade.svg).",
+            "",
+        ]
     if model:
         lines += ["## The model", ""] + model
 
@@ -209,14 +237,16 @@ def write_report_md(out_dir, metrics: dict) -> Path:
     if rest:
         lines += ["## Other figures", ""] + _figures(rest, out_dir)
 
-    timing = md_table(rt.timing_table(metrics))
+    timing = md_table(rs.timing_table(metrics))
     if timing:
         lines += ["## Reproduction", ""] + timing
     if metrics.get("model_fingerprint") or metrics.get("versions"):
         versions = ", ".join(f"{k} {v}" for k, v in (metrics.get("versions") or {}).items())
         fp = metrics.get("model_fingerprint")
-        lines += [md_text("; ".join(x for x in (f"model fingerprint {fp}" if fp else "", versions)
-                                    if x)), ""]
+        lines += [
+            md_text("; ".join(x for x in (f"model fingerprint {fp}" if fp else "", versions) if x)),
+            "",
+        ]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines).rstrip() + "\n")
     return path

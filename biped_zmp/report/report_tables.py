@@ -1,5 +1,6 @@
-"""The report's content as data: claim rows, per-experiment sub-tables and the frequency-domain,
-small-gain, reduction and campaign tables, as named quantities with units and sensible digits.
+"""The report's content as data: claim rows and per-experiment sub-tables, as named quantities
+with units and sensible digits, and the formatting shared with
+:mod:`biped_zmp.report.report_sections` (the frequency-domain and campaign tables).
 
 Both writers (:mod:`biped_zmp.report.html_report`, :mod:`biped_zmp.report.markdown_report`)
 render the :class:`Table` objects built here; nothing here knows HTML or Markdown.  The input is
@@ -13,13 +14,27 @@ import math
 import re
 from dataclasses import dataclass, field
 
-__all__ = ["DASH", "NOT_REACHED", "LABELS", "Table", "fmt", "fmt_percent", "fmt_roots", "label",
-           "pretty", "verdict_counts", "claim_list", "claim_short", "claim_model_short",
-           "claim_reading", "note_parts", "claim_figure_stems", "is_periodic_event",
-           "experiment_title", "experiment_tables", "calibration_table", "loop_margin_table",
-           "identification_table", "nominal_fit_table", "cover_table", "nyquist_table",
-           "nyquist_text", "small_gain_table", "design_table", "reduction_table",
-           "campaign_text", "campaign_table", "campaign_small_gain_text", "timing_table"]
+__all__ = [
+    "DASH",
+    "NOT_REACHED",
+    "LABELS",
+    "Table",
+    "fmt",
+    "fmt_percent",
+    "fmt_roots",
+    "label",
+    "pretty",
+    "verdict_counts",
+    "claim_list",
+    "claim_short",
+    "claim_model_short",
+    "claim_reading",
+    "note_parts",
+    "claim_figure_stems",
+    "is_periodic_event",
+    "experiment_title",
+    "experiment_tables",
+]
 
 #: Shown for a value that does not exist (no open loop, no data).
 DASH = "\u2013"
@@ -116,6 +131,7 @@ class Table:
 
 # --- formatting -------------------------------------------------------------------------------
 
+
 def _num(value) -> float | None:
     """A float from a JSON number or "inf"/"-inf", else None."""
     if isinstance(value, bool):
@@ -181,14 +197,21 @@ def fmt_roots(pairs, digits: int = 3) -> str:
         if abs(r.imag) <= 1e-9 * max(1.0, abs(r)):
             out.append(fmt(r.real, digits))
             continue
-        twin = next((j for j in range(i + 1, len(roots)) if j not in skip
-                     and abs(roots[j] - r.conjugate()) <= 1e-6 * max(1.0, abs(r))), None)
+        twin = next(
+            (
+                j
+                for j in range(i + 1, len(roots))
+                if j not in skip and abs(roots[j] - r.conjugate()) <= 1e-6 * max(1.0, abs(r))
+            ),
+            None,
+        )
         if twin is not None:
             skip.add(twin)
             out.append(f"{fmt(r.real, digits)} \u00b1 {fmt(abs(r.imag), digits)}j")
         else:
-            out.append(f"{fmt(r.real, digits)} {'+' if r.imag > 0 else '-'} "
-                       f"{fmt(abs(r.imag), digits)}j")
+            out.append(
+                f"{fmt(r.real, digits)} {'+' if r.imag > 0 else '-'} {fmt(abs(r.imag), digits)}j"
+            )
     return ", ".join(out)
 
 
@@ -199,8 +222,12 @@ def pretty(text: str) -> str:
     """ASCII notation of the claims in typographic form: ``->`` arrow, ``+-``, ``<=``, ``>=``,
     and a Python list of numbers ``[1.53, 6.33]`` as ``1.53, 6.33``."""
     text = _NUMBER_LIST.sub(lambda m: m.group(1).strip(), str(text))
-    return (text.replace("->", "\u2192").replace("+-", "\u00b1")
-            .replace("<=", "\u2264").replace(">=", "\u2265"))
+    return (
+        text.replace("->", "\u2192")
+        .replace("+-", "\u00b1")
+        .replace("<=", "\u2264")
+        .replace(">=", "\u2265")
+    )
 
 
 def label(key) -> str:
@@ -222,9 +249,13 @@ def _eq(text) -> str:
     return re.sub(r"\beq\.?\s?(\d+)\b", r"eq. \1", str(text))
 
 
-_CONTROLLERS = {"eq15": "eq. 15 (printed, full)", "eq16": "eq. 16 (printed, reduced)",
-                "ours_full": "ours, full", "ours_reduced": "ours, reduced",
-                "ours": "ours, reduced here"}
+_CONTROLLERS = {
+    "eq15": "eq. 15 (printed, full)",
+    "eq16": "eq. 16 (printed, reduced)",
+    "ours_full": "ours, full",
+    "ours_reduced": "ours, reduced",
+    "ours": "ours, reduced here",
+}
 
 
 def _controller(name) -> str:
@@ -243,7 +274,8 @@ def verdict_counts(claims) -> list[tuple[str, int]]:
         v = str(c.get("verdict") or "unknown").strip().lower() or "unknown"
         counts[v] = counts.get(v, 0) + 1
     order = [v for v in _VERDICT_ORDER if v in counts] + sorted(
-        v for v in counts if v not in _VERDICT_ORDER)
+        v for v in counts if v not in _VERDICT_ORDER
+    )
     return [(v, counts[v]) for v in order]
 
 
@@ -258,8 +290,11 @@ def claim_list(metrics) -> list[dict]:
     rows = []
     for name, entry in (metrics.get("experiments") or {}).items():
         if isinstance(entry, dict):
-            rows += [dict(c, experiment=c.get("experiment", name))
-                     for c in entry.get("claims") or [] if isinstance(c, dict)]
+            rows += [
+                dict(c, experiment=c.get("experiment", name))
+                for c in entry.get("claims") or []
+                if isinstance(c, dict)
+            ]
     return rows
 
 
@@ -291,8 +326,11 @@ def _closed_open(entry: dict):
     for name, case in (entry.get("cases") or {}).items():
         loops = case.get("loops") or {} if isinstance(case, dict) else {}
         if isinstance(loops.get("closed"), dict):
-            yield name, loops["closed"], loops.get("open") if isinstance(loops.get("open"),
-                                                                         dict) else None
+            yield (
+                name,
+                loops["closed"],
+                loops.get("open") if isinstance(loops.get("open"), dict) else None,
+            )
 
 
 def is_periodic_event(event: dict) -> bool:
@@ -315,8 +353,9 @@ def _settling_summary(entry: dict) -> str | None:
     done = [t for t in times if _num(t) is not None]
     if len(steps) == 1:
         t, band = times[0], _num(steps[0].get("band"))
-        return (f"{fmt(t)} s" if done else NOT_REACHED) + (f" (band \u00b1{fmt(band, 2)})"
-                                                           if band is not None else "")
+        return (f"{fmt(t)} s" if done else NOT_REACHED) + (
+            f" (band \u00b1{fmt(band, 2)})" if band is not None else ""
+        )
     text = f"settles after {len(done)} of {len(steps)} events"
     if done:
         text += f" ({fmt(min(done))}-{fmt(max(done))} s)"
@@ -324,16 +363,21 @@ def _settling_summary(entry: dict) -> str | None:
 
 
 def _peak_summary(entry: dict) -> str | None:
-    pairs = [(_num(ev.get("peak_excursion")), _num((op or {}).get("peak_excursion")))
-             for _, ev, op in _events(entry) if op is not None]
+    pairs = [
+        (_num(ev.get("peak_excursion")), _num((op or {}).get("peak_excursion")))
+        for _, ev, op in _events(entry)
+        if op is not None
+    ]
     pairs = [(c, o) for c, o in pairs if c is not None and o]
     if not pairs:
         return None
     above = [c / o - 1.0 for c, o in pairs if c > o]
     if not above:
         return f"closed below open after all {len(pairs)} events"
-    return (f"closed above open after {len(above)} of {len(pairs)} events "
-            f"(by up to {fmt_percent(max(above))})")
+    return (
+        f"closed above open after {len(above)} of {len(pairs)} events "
+        f"(by up to {fmt_percent(max(above))})"
+    )
 
 
 def _sliding_summary(entry: dict) -> str | None:
@@ -355,13 +399,16 @@ def _sliding_summary(entry: dict) -> str | None:
 
 def _switching_summary(entry: dict) -> str | None:
     for _, closed, _ in _closed_open(entry):
-        switches = [sw for sw in closed.get("switching") or [] if _num(sw.get("time_s")) is not None]
+        switches = [
+            sw for sw in closed.get("switching") or [] if _num(sw.get("time_s")) is not None
+        ]
         if not switches:
             continue
         times = " and ".join(fmt(sw["time_s"]) for sw in switches)
         text = f"{len(switches)} switch{'es' if len(switches) > 1 else ''} (at {times} s)"
-        ratios = [_num(j.get("ratio")) for j in (closed.get("set_point_jumps") or {}).get(
-            "speed") or []]
+        ratios = [
+            _num(j.get("ratio")) for j in (closed.get("set_point_jumps") or {}).get("speed") or []
+        ]
         ratios = [r for r in ratios if r is not None]
         if ratios:
             text += f"; speed set-point step up to {fmt(max(ratios), 2)}\u00d7 the nearby steps"
@@ -369,8 +416,12 @@ def _switching_summary(entry: dict) -> str | None:
     return None
 
 
-_SUMMARIES = {"settling": _settling_summary, "peak": _peak_summary, "sliding": _sliding_summary,
-              "switching": _switching_summary}
+_SUMMARIES = {
+    "settling": _settling_summary,
+    "peak": _peak_summary,
+    "sliding": _sliding_summary,
+    "switching": _switching_summary,
+}
 
 
 def claim_model_short(claim: dict, entry: dict | None = None, limit: int = 90) -> str:
@@ -515,6 +566,7 @@ def claim_figure_stems(claim: dict, entry: dict | None, stems: list[str]) -> lis
 
 # --- experiments ------------------------------------------------------------------------------
 
+
 def experiment_title(name: str, entry: dict) -> str:
     """``E1: load steps (Caballero et al. 2004, Fig. 21)``."""
     short = entry.get("experiment") or name
@@ -554,17 +606,23 @@ def _cases_table(entry: dict) -> Table | None:
         desc = (entry.get("cases") or {}).get(name, {}).get("description", "")
         row = [name, pretty(desc), fmt(closed.get("margin")), fmt(o.get("margin"))]
         if periodic:
-            row += [f"{fmt(closed.get('amplitude'))} / {fmt(o.get('amplitude'))}",
-                    f"{_signed(closed.get('mean_deviation'))} / "
-                    f"{_signed(o.get('mean_deviation'))}"]
+            row += [
+                f"{fmt(closed.get('amplitude'))} / {fmt(o.get('amplitude'))}",
+                f"{_signed(closed.get('mean_deviation'))} / {_signed(o.get('mean_deviation'))}",
+            ]
         if extra_limit:
             row.append(fmt((closed.get("trunk_set_point") or {}).get("time_at_limit_s")))
         if extra_outside:
             row.append(fmt(closed.get("time_outside_support_s")))
         rows.append(row)
-    return Table("Cases", cols, rows, numeric=set(range(2, len(cols))),
-                 note="margin: the largest |ZMP - reference| in the analysis window; ZMP "
-                      "normalised, \u00b11 is the foot edge.")
+    return Table(
+        "Cases",
+        cols,
+        rows,
+        numeric=set(range(2, len(cols))),
+        note="margin: the largest |ZMP - reference| in the analysis window; ZMP "
+        "normalised, \u00b11 is the foot edge.",
+    )
 
 
 def _events_table(entry: dict) -> Table | None:
@@ -584,12 +642,17 @@ def _events_table(entry: dict) -> Table | None:
                 row += [DASH, DASH]
             else:
                 t = ev.get("settling_time_s")
-                row += [fmt(t) if _num(t) is not None else NOT_REACHED,
-                        "\u00b1" + fmt(ev.get("band"), 2)]
+                row += [
+                    fmt(t) if _num(t) is not None else NOT_REACHED,
+                    "\u00b1" + fmt(ev.get("band"), 2),
+                ]
         row += [fmt(ev.get("peak_excursion")), fmt((op or {}).get("peak_excursion"))]
         rows.append(row)
-    note = ("settling: time after the event until the ZMP stays inside the band about its "
-            "final level." if steps else "Sinusoidal disturbances: no settling time.")
+    note = (
+        "settling: time after the event until the ZMP stays inside the band about its final level."
+        if steps
+        else "Sinusoidal disturbances: no settling time."
+    )
     return Table("Events", cols, rows, note=note, numeric=set(range(2, len(cols))))
 
 
@@ -603,19 +666,35 @@ def _sliding_table(entry: dict) -> Table | None:
                 continue
             frac = _num(s.get("fraction_outside"))
             longest = _num(s.get("longest_exit_s"))
-            rows.append([name, joint, fmt_percent(None if frac is None else 1.0 - frac),
-                         fmt(s.get("exits")),
-                         DASH if longest is None else fmt(1000 * longest, 2),
-                         fmt(s.get("max_abs_phi"))])
+            rows.append(
+                [
+                    name,
+                    joint,
+                    fmt_percent(None if frac is None else 1.0 - frac),
+                    fmt(s.get("exits")),
+                    DASH if longest is None else fmt(1000 * longest, 2),
+                    fmt(s.get("max_abs_phi")),
+                ]
+            )
     if not rows:
         return None
     if isinstance(s_a, (list, tuple)) and len({str(v) for v in s_a}) == 1:
         s_a = s_a[0]  # the same band for both joints
     band = f" (band |phi| \u2264 s_a = {fmt(s_a)} motor rad/s)" if s_a is not None else ""
-    return Table("Sliding-mode inner loop" + band,
-                 ["case", "joint", "inside the band [%]", "exits", "longest exit [ms]",
-                  "max |phi| [motor rad/s]"], rows, numeric={2, 3, 4, 5},
-                 note="Closed loop, after the first 0.5 s (Caballero et al. 2004, Fig. 22).")
+    return Table(
+        "Sliding-mode inner loop" + band,
+        [
+            "case",
+            "joint",
+            "inside the band [%]",
+            "exits",
+            "longest exit [ms]",
+            "max |phi| [motor rad/s]",
+        ],
+        rows,
+        numeric={2, 3, 4, 5},
+        note="Closed loop, after the first 0.5 s (Caballero et al. 2004, Fig. 22).",
+    )
 
 
 _REGULATORS = {0: "centre (C_red_C)", 1: "end (C_red_E)"}
@@ -633,17 +712,32 @@ def _switching_table(entry: dict) -> Table | None:
         jumps = closed.get("set_point_jumps") or {}
         for sw in closed.get("switching") or []:
             t = _num(sw.get("time_s"))
-            rows.append([name, fmt(t), f"{_REGULATORS.get(sw.get('from'), sw.get('from'))} "
-                                       f"\u2192 {_REGULATORS.get(sw.get('to'), sw.get('to'))}",
-                         _jump_ratio(jumps, "position", t), _jump_ratio(jumps, "speed", t)])
+            rows.append(
+                [
+                    name,
+                    fmt(t),
+                    f"{_REGULATORS.get(sw.get('from'), sw.get('from'))} "
+                    f"\u2192 {_REGULATORS.get(sw.get('to'), sw.get('to'))}",
+                    _jump_ratio(jumps, "position", t),
+                    _jump_ratio(jumps, "speed", t),
+                ]
+            )
     if not rows:
         return None
-    return Table("Regulator switches", ["case", "at [s]", "regulator",
-                                        "position set-point step / typical [-]",
-                                        "speed set-point step / typical [-]"], rows,
-                 numeric={1, 3, 4},
-                 note="A ratio near 1: the set point moves at the switch as it does nearby; "
-                      "a large ratio is a jump.")
+    return Table(
+        "Regulator switches",
+        [
+            "case",
+            "at [s]",
+            "regulator",
+            "position set-point step / typical [-]",
+            "speed set-point step / typical [-]",
+        ],
+        rows,
+        numeric={1, 3, 4},
+        note="A ratio near 1: the set point moves at the switch as it does nearby; "
+        "a large ratio is a jump.",
+    )
 
 
 def experiment_tables(entry: dict) -> list[Table]:
@@ -651,337 +745,10 @@ def experiment_tables(entry: dict) -> list[Table]:
     data)."""
     if not isinstance(entry, dict):
         return []
-    tables = [_cases_table(entry), _events_table(entry), _sliding_table(entry),
-              _switching_table(entry)]
+    tables = [
+        _cases_table(entry),
+        _events_table(entry),
+        _sliding_table(entry),
+        _switching_table(entry),
+    ]
     return [t for t in tables if t is not None]
-
-
-# --- frequency domain (sec. 7) ----------------------------------------------------------------
-
-_AT = {"max_deviation_over_weight": "at_rad_s",
-       "max_gain_difference_dB_0p1_10": "gain_difference_at_rad_s",
-       "max_phase_difference_deg_0p1_10": "phase_difference_at_rad_s",
-       "families_max_deviation_over_eq10": "families_max_deviation_over_eq10_at_rad_s"}
-
-
-def _quantity_rows(d: dict, keys=None) -> list:
-    at_keys = set(_AT.values())
-    rows = []
-    for k in keys or d:
-        if k not in d or k in at_keys:
-            continue
-        v = d[k]
-        if isinstance(v, (dict, list)) and not (isinstance(v, list) and len(v) <= 4
-                                                and all(_num(x) is not None for x in v)):
-            continue
-        at = d.get(_AT.get(k, ""), None)
-        rows.append([label(k), fmt(v), fmt(at) if at is not None else DASH])
-    return rows
-
-
-def calibration_table(freq: dict) -> Table | None:
-    """The linearized prototype at the centre against eq. 9 and the eq. 10 band."""
-    calib = ((freq or {}).get("linearize") or {}).get("calibration") or {}
-    rows = _quantity_rows(calib)
-    if not rows:
-        return None
-    return Table("Calibration of the linearized prototype against eq. 9 (Caballero et al. "
-                 "2004, sec. 7.1)", ["quantity", "value", "at [rad/s]"], rows, numeric={1, 2},
-                 anchor="calibration")
-
-
-def loop_margin_table(freq: dict) -> Table | None:
-    """Gain and phase margins of the linearized loop with eq. 16."""
-    loop = ((freq or {}).get("linearize") or {}).get("loop") or {}
-    parts = {k: v for k, v in loop.items() if isinstance(v, dict)}
-    if not parts:
-        return None
-    keys = []
-    for v in parts.values():
-        keys += [k for k in v if k not in keys and not isinstance(v[k], (dict, list))]
-    cols = ["quantity"] + [label(k) for k in parts]
-    rows = []
-    for k in keys:
-        if k == "sample_period_s":  # 0.9 ms reads better than 0.000900 s
-            rows.append(["sample period [ms]"] + [fmt(None if _num(v.get(k)) is None else
-                                                      1000 * v[k]) for v in parts.values()])
-        else:
-            rows.append([label(k)] + [fmt(v.get(k)) for v in parts.values()])
-    return Table(f"Loop margins, linearized prototype with {_controller(loop.get('controller'))}"
-                 if loop.get("controller") else "Loop margins", cols, rows,
-                 numeric=set(range(1, len(cols))))
-
-
-def identification_table(freq: dict) -> Table | None:
-    """The identification in numbers: families against eq. 10, fit quality."""
-    ident = (freq or {}).get("identify") or {}
-    keys = ["families_bounded_by_eq10", "families_max_deviation_over_eq10", "rhp_zero_rad_s",
-            "rhp_zero_relative_to_eq9", "nominal_fit_rigid_rms_relative_error",
-            "nominal_fit_points_used", "min_fundamental_fraction", "max_residual_fraction"]
-    rows = _quantity_rows(ident, [k for k in keys if k in ident])
-    if not rows:
-        return None
-    return Table("Identification (Caballero et al. 2004, sec. 7.1, Figs. 13-14)",
-                 ["quantity", "value", "at [rad/s]"], rows, numeric={1, 2})
-
-
-def nominal_fit_table(freq: dict) -> Table | None:
-    """The identified nominal model's coefficients against eq. 9."""
-    fit = ((freq or {}).get("identify") or {}).get("nominal_fit") or {}
-    rows = []
-    for k, v in fit.items():
-        if not isinstance(v, dict) or _num(v.get("fit")) is None or _num(v.get("eq9")) is None:
-            continue
-        rel = v.get("relative_difference")
-        if rel is None and float(v["eq9"]):
-            rel = float(v["fit"]) / float(v["eq9"]) - 1.0
-        name = label(k) + (" (kept from eq. 9)" if v.get("source") == "eq9" else "")
-        rows.append([name, fmt(v["fit"], 4), fmt(v["eq9"], 4), fmt_percent(rel, signed=True)])
-    if not rows:
-        return None
-    return Table("Identified nominal model against eq. 9, G_P = (c3 s^2 - c0) / (s^4 + a3 s^3 + "
-                 "a2 s^2 + a1 s + a0)", ["coefficient", "identified", "eq. 9", "difference"],
-                 rows, numeric={1, 2, 3}, anchor="coefficients")
-
-
-def cover_table(freq: dict) -> Table | None:
-    """The fitted uncertainty cover against eq. 10."""
-    cover = ((freq or {}).get("identify") or {}).get("cover_relative_to_eq9") or {}
-    info, cmp_ = cover.get("info") or {}, cover.get("compare_eq10") or {}
-    if not (info or cmp_):
-        return None
-    rows = []
-    if "cover_dc_gain" in cmp_ or "other_dc_gain" in cmp_:
-        rows.append(["|W_G| at low frequency [-]", fmt(cmp_.get("cover_dc_gain")),
-                     fmt(cmp_.get("other_dc_gain"))])
-    if "cover_hf_gain" in cmp_ or "other_hf_gain" in cmp_:
-        rows.append(["|W_G| at high frequency [-]", fmt(cmp_.get("cover_hf_gain")),
-                     fmt(cmp_.get("other_hf_gain"))])
-    if "cover_min_ratio_to_data" in cmp_ or "other_min_ratio_to_data" in cmp_:
-        rows.append(["smallest |W_G| / |G/G_P - 1| over the data [-]",
-                     fmt(cmp_.get("cover_min_ratio_to_data"), 4),
-                     fmt(cmp_.get("other_min_ratio_to_data"))])
-    if "order" in info:
-        rows.append(["order", fmt(info["order"]), "4"])
-    if "stable" in info or "minimum_phase" in info:
-        rows.append(["stable and minimum phase",
-                     fmt(bool(info.get("stable")) and bool(info.get("minimum_phase"))), "yes"])
-    return Table("Uncertainty cover against eq. 10 (Caballero et al. 2004, Fig. 15)",
-                 ["quantity", "fitted cover", "eq. 10"], rows, numeric={1, 2}, anchor="cover",
-                 note="A cover bounds every identified family's relative deviation from eq. 9; "
-                      "a ratio of 1 is a cover that touches the data.")
-
-
-def nyquist_table(freq: dict) -> Table | None:
-    """Distance of the loop to -1 for each controller and identified family (Fig. 19)."""
-    members = ((freq or {}).get("nyquist") or {}).get("members") or {}
-    rows = []
-    for ctrl, fams in members.items():
-        for fam, d in (fams or {}).items():
-            if isinstance(d, dict):
-                rows.append([_controller(ctrl), pretty(fam),
-                             fmt(d.get("min_distance_to_minus_one")), fmt(d.get("at_rad_s")),
-                             fmt(d.get("small_gain_index")), fmt(d.get("index_at_rad_s"))])
-    if not rows:
-        return None
-    return Table("Loop of each identified family (Caballero et al. 2004, Fig. 19)",
-                 ["controller", "family", "min |1 + L| [-]", "at [rad/s]",
-                  "small-gain index [-]", "at [rad/s]"], rows, numeric={2, 3, 4, 5})
-
-
-def nyquist_text(freq: dict) -> str:
-    """Eq. 15 against eq. 16 in one sentence."""
-    d = ((freq or {}).get("nyquist") or {}).get("eq15_vs_eq16_0p1_100") or {}
-    if not d:
-        return ""
-    return (f"Eq. 16 against eq. 15 between 0.1 and 100 rad/s: at most "
-            f"{fmt(d.get('max_gain_difference_dB'), 2)} dB and "
-            f"{fmt(d.get('max_phase_difference_deg'), 2)} deg apart (median relative difference "
-            f"{fmt_percent(d.get('median_relative_difference'))}).")
-
-
-def _plant_weight(g: dict) -> tuple[str, str]:
-    plant, weight = str(g.get("plant", "")), str(g.get("weight", ""))
-    if " / " in plant and (weight == plant or not weight):
-        plant, weight = plant.split(" / ", 1)
-    weight = re.sub(r"^W_G\s*", "", weight)
-    weight = {"cover": "fitted cover", "eq10": "eq. 10"}.get(weight, weight)
-    plant = {"identified nominal": "identified nominal"}.get(plant, plant)
-    return _eq(plant) or DASH, _eq(weight) or DASH
-
-
-def small_gain_table(freq: dict) -> Table | None:
-    """Robust stability by the small-gain test ``||W_G T||_inf < 1`` for each controller,
-    nominal plant and weight."""
-    gains = ((freq or {}).get("synthesize") or {}).get("small_gain") or []
-    rows = []
-    for g in gains:
-        if not isinstance(g, dict):
-            continue
-        plant, weight = _plant_weight(g)
-        passes = g.get("passes")
-        rows.append([_controller(g.get("controller")), plant, weight, fmt(g.get("peak")),
-                     fmt(g.get("peak_frequency_rad_s")),
-                     DASH if passes is None else ("pass" if passes else "fail")])
-    if not rows:
-        return None
-    return Table("Small-gain test ||W_G T||_inf < 1 (robust stability)",
-                 ["controller", "nominal plant", "weight W_G", "||W_G T||_inf [-]",
-                  "at [rad/s]", "test"], rows, numeric={3, 4}, anchor="small-gain-table",
-                 note="The test is sufficient, not necessary: a failed test does not mean an "
-                      "unstable member.")
-
-
-def design_table(freq: dict) -> Table | None:
-    """The synthesis of our controller (eq. 14) and its reduction."""
-    design = ((freq or {}).get("synthesize") or {}).get("design") or {}
-    keys = [k for k in ("gamma_optimal", "gamma", "full_order", "full_cost", "reduced_order",
-                        "reduced_cost", "reduced_stable", "bst_error_bound") if k in design]
-    if not keys:
-        return None
-    rows = [[label(k), fmt(design[k])] for k in keys]
-    return Table("Our mixed-sensitivity synthesis (Caballero et al. 2004, sec. 7.2, eq. 14)",
-                 ["quantity", "value"], rows, numeric={1})
-
-
-# --- reduction (sec. 7.2.4) -------------------------------------------------------------------
-
-_REDUCTION_COLUMNS = {"eq15": "eq. 15, reduced here", "ours": "ours, reduced",
-                      "eq16": "eq. 16, printed"}
-_REDUCTION_ROWS = (("hankel_singular_values",), ("error_bound",), ("reduced_poles", "poles"),
-                   ("reduced_zeros", "zeros"),
-                   ("max_db_gap_to_full_0.1_30", "max_db_gap_to_eq15_0.1_30"),
-                   ("max_db_gap_to_eq16_0.1_30",))
-
-
-def reduction_table(metrics: dict) -> Table | None:
-    """Stochastic balanced truncation of eq. 15 and of ours, against the printed eq. 16."""
-    red = (metrics or {}).get("reduction") or {}
-    rows_in = {k: v for k, v in (red.get("rows") or {}).items() if isinstance(v, dict)}
-    if not rows_in:
-        return None
-    names = list(rows_in)
-    quantities = [q for q in _REDUCTION_ROWS if any(k in rows_in[n] for n in names for k in q)]
-    known = {k for q in _REDUCTION_ROWS for k in q}
-    for n in names:
-        quantities += [(k,) for k in rows_in[n] if k not in known and (k,) not in quantities]
-    rows = []
-    for q in quantities:
-        cells = []
-        for n in names:
-            key = next((k for k in q if k in rows_in[n]), None)
-            v = rows_in[n].get(key) if key else None
-            if key and ("poles" in key or "zeros" in key):
-                cells.append(fmt_roots(v))
-            else:
-                cells.append(fmt(v))
-        rows.append([label(q[0])] + cells)
-    cols = ["quantity"] + [_REDUCTION_COLUMNS.get(n, _controller(n)) for n in names]
-    return Table("Stochastic balanced truncation of eq. 15 and of ours to sixth order, against "
-                 "the printed eq. 16", cols, rows, anchor="reduction-table",
-                 note="Poles and zeros in rad/s; eq. 16's full controller is eq. 15.")
-
-
-# --- campaign ---------------------------------------------------------------------------------
-
-def _range_text(key: str, value) -> str:
-    x = _num(value)
-    name = label(key)
-    if x is None:
-        return f"{name} {fmt(value)}"
-    if key.endswith("_rel"):
-        return f"{name} \u00b1{100 * x:.3g}\u00a0%"
-    if key == "force_noise_max_N":
-        return "no force-sensor noise" if x == 0 else f"{name} {x:.3g} N"
-    if key.endswith("_rad"):
-        return f"{name} {1000 * x:.3g} mrad"
-    if key.endswith("_m"):
-        return f"{name} \u00b1{1000 * x:.3g} mm"
-    return f"{name} {x:.3g}"
-
-
-def campaign_text(metrics: dict) -> str:
-    """What the campaign sampled, in one sentence."""
-    camp = (metrics or {}).get("campaign") or {}
-    spec = camp.get("spec") or {}
-    if not spec:
-        return ""
-    n, seed = spec.get("n_samples"), spec.get("seed")
-    ranges = ", ".join(_range_text(k, v) for k, v in (spec.get("ranges") or {}).items())
-    scen = ", ".join(str(s) for s in spec.get("scenarios") or [])
-    text = f"{fmt(n)} prototypes sampled (seed {fmt(seed)})"
-    if ranges:
-        text += f": {ranges}"
-    if scen:
-        text += f"; each runs {scen} in closed loop"
-    return text + "."
-
-
-def _scenario_periodic(metrics: dict, scenario: dict, name: str) -> bool:
-    lab = str(scenario.get("label") or name)
-    exp_name, _, case = lab.partition(":")
-    entry = ((metrics or {}).get("experiments") or {}).get(exp_name) or {}
-    events = [ev for c, ev, _ in _events(entry) if not case or c == case]
-    if events:
-        return all(is_periodic_event(ev) for ev in events)
-    return bool(re.search(r"sinus|sine", lab))
-
-
-def _quantiles(d, keys, digits=3) -> str:
-    d = d or {}
-    if not any(_num(d.get(k)) is not None for k in keys):
-        return DASH
-    return " / ".join(fmt(d.get(k), digits) for k in keys)
-
-
-def campaign_table(metrics: dict) -> Table | None:
-    """One row per scenario: runs, stable fraction, falls, settling and margin quantiles."""
-    scenarios = ((metrics or {}).get("campaign") or {}).get("scenarios") or {}
-    rows, any_periodic = [], False
-    for name, c in scenarios.items():
-        if not isinstance(c, dict):
-            continue
-        periodic = _scenario_periodic(metrics, c, name)
-        any_periodic |= periodic
-        lab = str(c.get("label") or "").replace(":", ", ")
-        rows.append([str(name), lab or DASH, fmt(c.get("n_runs")),
-                     fmt_percent(c.get("fraction_stable")), fmt(c.get("falls")),
-                     fmt(c.get("numerical_failures")),
-                     DASH if periodic else _quantiles(c.get("settling_time_s"),
-                                                      ("p05", "median", "p95")),
-                     _quantiles(c.get("margin"), ("median", "p95", "max"))])
-    if not rows:
-        return None
-    note = "Margin: the largest |ZMP - reference| [norm.] of each run."
-    if any_periodic:
-        note += " A sinusoidal scenario has no settling time."
-    return Table("Campaign results", ["scenario", "case", "runs", "stable", "falls",
-                                      "numerical failures", "settling p05 / median / p95 [s]",
-                                      "margin median / p95 / max [norm.]"], rows,
-                 numeric={2, 3, 4, 5, 6, 7}, note=note, anchor="campaign-table")
-
-
-def campaign_small_gain_text(metrics: dict) -> str:
-    """The small-gain prediction for the campaign, in one sentence."""
-    sg = ((metrics or {}).get("campaign") or {}).get("small_gain") or {}
-    test = sg.get("test") or {}
-    if not test:
-        return ""
-    passes = test.get("passes")
-    text = (f"Small-gain prediction ({_controller(test.get('controller'))} on "
-            f"{_eq(test.get('plant', 'eq9'))}, weight {_eq(test.get('weight', 'eq10'))}): "
-            f"||W_G T||_inf = {fmt(test.get('peak'))} at {fmt(test.get('peak_frequency_rad_s'))} "
-            f"rad/s, the test {'passes' if passes else 'fails'}")
-    if sg.get("fraction_index_below_1") is not None:
-        text += (f"; the per-sample index is below 1 for "
-                 f"{fmt_percent(sg.get('fraction_index_below_1'))} of the samples")
-    return text + ". The condition is only sufficient: compare the stable fraction above."
-
-
-def timing_table(metrics: dict) -> Table | None:
-    """Wall time of each step of the reproduction."""
-    timing = (metrics or {}).get("timing_s") or {}
-    rows = [[str(k), fmt(v, 3)] for k, v in timing.items() if _num(v) is not None]
-    if not rows:
-        return None
-    return Table("Wall time", ["step", "wall [s]"], rows, numeric={1})
