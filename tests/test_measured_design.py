@@ -16,16 +16,15 @@ from numpy.testing import assert_allclose
 from biped_zmp.cli.design_command import add_design_parser
 from biped_zmp.design.frd import frd_response, make_frd
 from biped_zmp.paper import equations as pm
-from biped_zmp.pipeline import measured_design as md
-from biped_zmp.pipeline.measured_design import (
+from biped_zmp.pipeline import measured_outputs as md
+from biped_zmp.pipeline.measured_config import (
     DesignConfig,
     DesignWeights,
     check_config_against_data,
-    design_from_families,
     load_design_config,
-    regulator_schedule,
-    write_design_outputs,
 )
+from biped_zmp.pipeline.measured_design import design_from_families, regulator_schedule
+from biped_zmp.pipeline.measured_outputs import write_design_outputs
 from biped_zmp.sysid.frd_csv import read_frd_csv, write_frd_csv
 from biped_zmp.sysid.linearize import linearize_prototype
 from biped_zmp.sysid.nominal_fit import fit_nominal_model

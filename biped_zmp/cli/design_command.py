@@ -16,14 +16,14 @@ import argparse
 import dataclasses
 
 from biped_zmp.cli.arguments import float_in, int_in, positive_float, print_error
-from biped_zmp.pipeline.measured_design import (
+from biped_zmp.pipeline.measured_config import (
     COVER_ORDER_AUTO,
     MARGINALS,
     NOMINAL_FORMS,
     DesignConfig,
     load_design_config,
-    run_measured_design,
 )
+from biped_zmp.pipeline.measured_outputs import run_measured_design
 
 __all__ = ["EXAMPLE", "add_design_parser", "config_from_args", "cmd_design"]
 

@@ -1,0 +1,391 @@
+"""The outputs of the design chain on measured data: figures (cf. Caballero et al. 2004,
+Figs. 13-15, 18-19), ``design.md``, ``design.json`` and ``schedule.yaml``, written into place
+only when everything succeeded; and :func:`run_measured_design`, the whole command.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from biped_zmp.design import chain
+from biped_zmp.design.frd import frd_response
+from biped_zmp.paper import equations as pm
+from biped_zmp.pipeline.measured_config import (
+    DesignConfig,
+    _text,
+)
+from biped_zmp.pipeline.measured_design import (
+    _SCHEDULE_HEADER,
+    MeasuredDesign,
+    _resp,
+    design_operating_points,
+    regulator_schedule,
+)
+from biped_zmp.report.figures import save_figure
+from biped_zmp.sysid.frd_csv import operating_point_label, read_frd_csv
+from biped_zmp.util.jsonio import write_json
+from biped_zmp.util.validation import (
+    fail,
+    is_number,
+)
+
+__all__ = ["write_design_outputs", "run_measured_design"]
+
+
+# ------------------------------------------------------------------------------ figures
+def _slug(label: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.+-]+", "_", label).strip("_") or "point"
+
+
+def _dense(omega) -> np.ndarray:
+    return np.logspace(math.log10(omega[0]) - 0.3, math.log10(omega[-1]) + 0.3, 400)
+
+
+def _new_figure(rows: int, figsize):
+    from matplotlib.figure import Figure  # heavy, only for the figures
+
+    fig = Figure(figsize=figsize)
+    axes = fig.subplots(rows, 1, sharex=rows > 1, squeeze=False)[:, 0]
+    return fig, axes
+
+
+def _phase_deg(x) -> np.ndarray:
+    """Unwrapped phase [deg], shifted to start within (-180, 180]."""
+    deg = np.degrees(np.unwrap(np.angle(x)))
+    return deg - 360.0 * np.round(deg[0] / 360.0) if deg.size else deg
+
+
+def _plot_fit(d: MeasuredDesign, out_dir, stem: str) -> list:
+    omega = frd_response(next(iter(d.families.values())))[0]
+    wd = _dense(omega)
+    fig, (ax_m, ax_p) = _new_figure(2, (8, 7))
+    for k, (a, frd) in enumerate(d.families.items()):
+        w, g = frd_response(frd)
+        ax_m.semilogx(
+            w,
+            20 * np.log10(np.abs(g)),
+            "o",
+            ms=4,
+            color=f"C{k}",
+            label=f"measured, A = {_text(a)} motor rad",
+        )
+        ax_p.semilogx(w, _phase_deg(g), "o", ms=4, color=f"C{k}")
+    fit = _resp(d.nominal.model, wd)
+    eq9 = _resp(pm.plant_gp(), wd)
+    ax_m.semilogx(
+        wd,
+        20 * np.log10(np.abs(fit)),
+        "k",
+        lw=2,
+        label=f"fitted G_P ({d.config.nominal}), zero {d.nominal.rhp_zero_rad_s:.3g} rad/s",
+    )
+    ax_m.semilogx(wd, 20 * np.log10(np.abs(eq9)), "k--", lw=1, label="eq. 9 (reference)")
+    ax_p.semilogx(wd, _phase_deg(fit), "k", lw=2)
+    ax_p.semilogx(wd, _phase_deg(eq9), "k--", lw=1)
+    for ax in (ax_m, ax_p):
+        ax.axvspan(*d.config.band_rad_s, color="0.93", zorder=0)
+        ax.grid(True, which="both", alpha=0.3)
+    ax_m.set_ylabel("|G| [dB] (normalised ZMP per motor rad)")
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel("frequency [rad/s] (shaded: fit band)")
+    ax_m.legend(fontsize=7)
+    fig.suptitle(
+        f"Measured families and the fitted nominal model at operating point {d.label}\n"
+        "(cf. Caballero et al. 2004, Figs. 13-14)"
+    )
+    return save_figure(fig, out_dir, stem)
+
+
+def _plot_cover(d: MeasuredDesign, out_dir, stem: str) -> list:
+    c = d.cover
+    above = c.info.get("above_data_rad_s")
+    wd = _dense(c.omega if above is None else np.concatenate([c.omega, above]))
+    fig, (ax,) = _new_figure(1, (8, 5))
+    for k, (a, dev) in enumerate(zip(d.families, c.deviations)):
+        ax.loglog(
+            c.omega,
+            np.maximum(dev, 1e-12),
+            "o",
+            ms=4,
+            color=f"C{k}",
+            label=f"|G_i/G_P - 1|, A = {_text(a)} motor rad",
+        )
+    if above is not None:
+        ax.loglog(
+            above,
+            [c.info["above_data_level"]] * len(above),
+            "k^",
+            ms=6,
+            label="required above the data (uncertainty_above_data)",
+        )
+    ax.loglog(
+        wd,
+        np.abs(_resp(c.weight, wd)),
+        "C3",
+        lw=2,
+        label=f"|W_G| cover, order {c.info['order']} "
+        f"({'bounds' if c.covers() else 'misses'} every point)",
+    )
+    ax.loglog(
+        wd,
+        np.abs(_resp(pm.uncertainty_weight_wg(), wd)),
+        "k--",
+        lw=1,
+        label="|W_G| eq. 10 (reference)",
+    )
+    ax.set_xlabel("frequency [rad/s]")
+    ax.set_ylabel("relative deviation, weight magnitude [-]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(
+        f"Multiplicative uncertainty of the families and its cover W_G, operating point "
+        f"{d.label}\n(cf. Caballero et al. 2004, Fig. 15)",
+        fontsize=10,
+    )
+    return save_figure(fig, out_dir, stem)
+
+
+def _plot_controller(d: MeasuredDesign, out_dir, stem: str) -> list:
+    wd = np.logspace(-2, 3, 500)
+    fig, (ax_m, ax_p) = _new_figure(2, (8, 7))
+    for sys, style, label in (
+        (d.full_controller, "-", f"full, order {d.full_controller.nstates}"),
+        (d.controller, "--", f"reduced (BST), order {d.controller.nstates}"),
+        (chain.paper_regulator("eq16"), ":", "eq. 16 (reference)"),
+    ):
+        c = _resp(sys, wd)
+        ax_m.semilogx(wd, 20 * np.log10(np.abs(c)), style, label=label)
+        ax_p.semilogx(wd, _phase_deg(c), style)
+    for ax in (ax_m, ax_p):
+        ax.grid(True, which="both", alpha=0.3)
+    ax_m.set_ylabel("|C| [dB] (motor rad per normalised ZMP)")
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel("frequency [rad/s]")
+    ax_m.legend(fontsize=7)
+    fig.suptitle(
+        f"Full against reduced regulator at operating point {d.label}\n"
+        "(cf. Caballero et al. 2004, Fig. 18)"
+    )
+    return save_figure(fig, out_dir, stem)
+
+
+def _plot_nyquist(d: MeasuredDesign, out_dir, stem: str, zoom: float = 3.0) -> list:
+    omega = frd_response(next(iter(d.families.values())))[0]
+    wd = _dense(omega)
+    fig, (ax,) = _new_figure(1, (6.5, 6.5))
+    nominal = pm.ERROR_SIGN * _resp(d.nominal.model, wd) * _resp(d.controller, wd)
+    ax.plot(nominal.real, nominal.imag, "k", lw=1.2, label="fitted G_P")
+    for k, (name, loop) in enumerate(d.member_loops.items()):
+        ax.plot(
+            loop["L"].real,
+            loop["L"].imag,
+            "o-",
+            ms=3.5,
+            lw=0.8,
+            color=f"C{k}",
+            label=f"{name} (|1 + L| >= {loop['min_distance_to_minus_one']:.2f})",
+        )
+    th = np.linspace(0, 2 * np.pi, 200)
+    ax.plot([-1], [0], "r+", ms=14, mew=2)
+    ax.plot(-1 + 0.5 * np.cos(th), 0.5 * np.sin(th), "r:", lw=0.6, label="|1 + L| = 0.5")
+    ax.set_xlim(-zoom, zoom)
+    ax.set_ylim(-zoom, zoom)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re L(jw) [-]")
+    ax.set_ylabel("Im L(jw) [-]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.set_title(
+        f"Loop L = -G_i C_red for each measured family, operating point {d.label}\n"
+        f"||W_G T|| = {d.small_gain.peak:.3f} (cf. Caballero et al. 2004, Fig. 19)",
+        fontsize=10,
+    )
+    return save_figure(fig, out_dir, stem)
+
+
+def _figures(d: MeasuredDesign, out_dir) -> list:
+    slug = _slug(d.label)
+    return (
+        _plot_fit(d, out_dir, f"fig13_14_fit_{slug}")
+        + _plot_cover(d, out_dir, f"fig15_cover_{slug}")
+        + _plot_controller(d, out_dir, f"fig18_controller_{slug}")
+        + _plot_nyquist(d, out_dir, f"fig19_nyquist_{slug}")
+    )
+
+
+# ------------------------------------------------------------------------------ outputs
+def _markdown(designs: dict, source: str | None) -> str:
+    lines = [
+        "# Regulator design from measured frequency responses",
+        "",
+        f"Data: `{source or 'families given in memory'}`, {len(designs)} operating "
+        "point(s). Method: Caballero et al. 2004, secs. 7.1-7.2 and 10 "
+        "(`docs/measured_design.md`). Error e = zmp - zmp_ref (normalised ZMP).",
+        "",
+    ]
+    for d in designs.values():
+        j = d.to_dict()
+        nom, cov, syn, sg = j["nominal"], j["cover"], j["synthesis"], j["small_gain"]["reduced"]
+        verdict = "passes" if sg["passes"] else "FAILS"
+        lines += [
+            f"## Operating point {d.label}"
+            + (" (trunk motor angle, motor rad)" if is_number(d.operating_point) else ""),
+            "",
+            "| quantity | value | unit |",
+            "|---|---|---|",
+            f"| families (amplitudes) | {', '.join(_text(a) for a in d.amplitudes)} | motor rad |",
+            f"| frequencies, fit band | {j['data']['n_frequencies']} in "
+            f"[{j['data']['frequency_range_rad_s'][0]:g}, "
+            f"{j['data']['frequency_range_rad_s'][1]:g}]; band "
+            f"[{d.config.band_rad_s[0]:g}, {d.config.band_rad_s[1]:g}] | rad/s |",
+            f"| nominal G_P = (c3 s^2 - c0)/D(s), D {nom['denominator_source']} | "
+            f"c3 = {nom['c3']:.5g}, c0 = {nom['c0']:.5g} (eq. 9: 7.1, 144.1) | "
+            "ZMP/motor rad x (rad/s)^2, x (rad/s)^4 |",
+            f"| DC gain -c0/a0 | {nom['dc_gain']:.5g} | normalised ZMP per motor rad |",
+            f"| right-half-plane zero sqrt(c0/c3) | {nom['rhp_zero_rad_s']:.4g} | rad/s |",
+            f"| cover W_G | order {cov['order']}, bounds every point: "
+            f"{'yes' if cov['bounds_all_points'] else 'NO'}, largest deviation "
+            f"{cov['largest_deviation']:.3g} | - |",
+            f"| gamma_opt, gamma | {_fmt(syn['gamma_optimal'])}, {syn['gamma']:.4g} | - |",
+            f"| reduced costs W_G T, W_P S, W_u C S | {syn['reduced_costs']['w_g_t']:.3f}, "
+            f"{syn['reduced_costs']['w_p_s']:.3f}, {syn['reduced_costs']['w_u_c_s']:.3f} | - |",
+            f"| regulator order (full -> BST) | {syn['full_order']} -> "
+            f"{j['controller']['order']} (bound {syn['bst_error_bound']:.3g}, "
+            f"{syn['bst_marginal']}) | - |",
+            f"| small gain \\|\\|W_G T\\|\\| | {sg['peak']:.3f} at "
+            f"{sg['peak_frequency_rad_s']:.3g} rad/s: {verdict} | -, rad/s |",
+            f"| sampled loop (ideal servo) | spectral radius "
+            f"{j['discrete_loop']['spectral_radius']:.6f}, period "
+            f"{d.config.sample_period_s * 1e3:g} ms, {d.config.discretization} | - |",
+            "",
+        ]
+        if d.warnings:
+            lines += ["Warnings:", ""] + [f"- {w}" for w in d.warnings] + [""]
+    lines += [
+        "Files: `design.json` (all numbers), `schedule.yaml` (the sampled regulator per "
+        "region), `figures/` (Figs. 13-15, 18-19 per operating point).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _fmt(value) -> str:
+    return "n/a" if value is None else f"{value:.4g}"
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _move_into_place(tmp: Path, out: Path) -> None:
+    """Move the finished files from ``tmp`` into ``out`` (created if missing)."""
+    if not out.exists():
+        tmp.rename(out)
+        return
+    if not out.is_dir():
+        fail("--out", "a directory (or a path that does not exist yet)", str(out))
+    for item in tmp.iterdir():
+        dest = out / item.name
+        if dest.is_dir() and not dest.is_symlink():
+            shutil.rmtree(dest)
+        item.replace(dest)
+    tmp.rmdir()
+
+
+def write_design_outputs(
+    designs: dict, out_dir, *, source: str | None = None, figures: bool = True
+) -> list:
+    """Write ``design.json``, ``design.md``, ``schedule.yaml`` and ``figures/`` under ``out_dir``.
+
+    Everything is written into a temporary directory next to ``out_dir`` first and moved
+    into place only when all of it succeeded. Returns the paths (relative to ``out_dir``).
+    """
+    if not designs:
+        fail("designs", "at least one operating point's design", designs)
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        fail("--out", "a directory (or a path that does not exist yet)", str(out))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        tmp.chmod(0o777 & ~_umask())  # mkdtemp makes it private; the result should not be
+        doc = {
+            "source": source,
+            "method": "Caballero et al. 2004, secs. 7.1-7.2, 10",
+            "units": {
+                "frequency": "rad/s",
+                "magnitude": "normalised ZMP per trunk motor rad",
+                "operating_point": "trunk motor angle [motor rad] (or a label)",
+                "controller": "zmp_error [normalised ZMP] -> trunk motor angle [motor rad]",
+                "sample_period": "s",
+            },
+            "config": dataclasses.asdict(next(iter(designs.values())).config),
+            "operating_points": {d.label: d.to_dict() for d in designs.values()},
+        }
+        write_json(tmp / "design.json", doc)
+        (tmp / "design.md").write_text(_markdown(designs, source))
+        (tmp / "schedule.yaml").write_text(
+            _SCHEDULE_HEADER
+            + yaml.safe_dump(
+                regulator_schedule(designs), sort_keys=False, default_flow_style=None, width=100
+            )
+        )
+        if figures:
+            for d in designs.values():
+                _figures(d, tmp / "figures")
+        written = sorted(p.relative_to(tmp) for p in tmp.rglob("*") if p.is_file())
+        _move_into_place(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return written
+
+
+def run_measured_design(
+    csv_path,
+    out_dir,
+    config: DesignConfig | None = None,
+    *,
+    operating_points=None,
+    figures: bool = True,
+    progress=None,
+) -> dict:
+    """Read a measured CSV, design every (or the selected) operating point, write the outputs.
+
+    ``operating_points``: labels or numbers to keep (default all). Nothing is written when
+    any step fails. Returns ``{point: MeasuredDesign}``.
+    """
+    source = str(csv_path)
+    data = read_frd_csv(csv_path)
+    if operating_points:
+        data = _select(data, operating_points, source)
+    designs = design_operating_points(data, config, source=source, progress=progress)
+    write_design_outputs(designs, out_dir, source=source, figures=figures)
+    return designs
+
+
+def _select(data: dict, wanted, source: str) -> dict:
+    labels = {operating_point_label(p): p for p in data}
+    out = {}
+    for w in wanted:
+        key = operating_point_label(w)
+        if key not in labels:
+            try:
+                key = operating_point_label(float(w))
+            except (TypeError, ValueError):
+                pass
+        if key not in labels:
+            fail(f"{source}: operating point", f"one with data in the file: {', '.join(labels)}", w)
+        out[labels[key]] = data[labels[key]]
+    return out
