@@ -12,13 +12,24 @@ from biped_zmp.control.inner_loop import SlidingModeGains
 from biped_zmp.control.zmp_controller import ZmpControllerParams
 from biped_zmp.design.hinf import MixedSensitivityWeights, validate_weights
 from biped_zmp.design.reduction import stochastic_balanced_truncation
-from biped_zmp.experiments.campaign import (CampaignSpec, ParameterRanges, run_campaign,
-                                            sample_prototypes)
+from biped_zmp.experiments.campaign import (
+    CampaignSpec,
+    ParameterRanges,
+    run_campaign,
+    sample_prototypes,
+)
 from biped_zmp.experiments.faults import EndStopFault, FaultSpec, MotorVoltageFault
 from biped_zmp.experiments.scenarios import FootLoadSpec, Scenario
 from biped_zmp.model.disturbances import FootLoad, PlatformProfile, PlatformSinusoid, PlatformStep
-from biped_zmp.model.params import (EndStopParams, FootParams, JointComplianceParams, LinkParams,
-                                    MotorParams, PlatformParams, PrototypeParams)
+from biped_zmp.model.params import (
+    EndStopParams,
+    FootParams,
+    JointComplianceParams,
+    LinkParams,
+    MotorParams,
+    PlatformParams,
+    PrototypeParams,
+)
 from biped_zmp.model.sensor_faults import LoadCellFault, LoadCellFaultInjector, PlausibilityParams
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.smart import SmartLinkageParams
@@ -211,19 +222,19 @@ CLI_BAD = [
     ("unknown_option", ["loadstep", "--colour", "red"], "--colour"),
     ("missing_value", ["loadstep", "--mass"], "--mass"),
     ("mass_not_a_number", ["loadstep", "--mass", "abc"], "--mass"),
-    ("mass_out_of_range", ["loadstep", "--mass", "-1", "--out", "{tmp}"], "mass"),
-    ("duration_negative", ["loadstep", "--duration", "-1", "--out", "{tmp}"], "duration"),
-    ("unknown_scenario", ["simulate", "no_such_scenario", "--out", "{tmp}"], "scenario"),
+    ("mass_out_of_range", ["loadstep", "--mass", "-1", "--out", "{tmp}"], "--mass"),
+    ("duration_negative", ["loadstep", "--duration", "-1", "--out", "{tmp}"], "--duration"),
+    ("unknown_scenario", ["simulate", "no_such_scenario", "--out", "{tmp}"], "NAME[:CASE]"),
     ("campaign_samples", ["campaign", "--samples", "0", "--out", "{tmp}"], "--samples"),
     ("campaign_seed", ["campaign", "--seed", "x", "--out", "{tmp}"], "--seed"),
     ("campaign_noise_nan", ["campaign", "--noise-max", "nan", "--out", "{tmp}"], "--noise-max"),
     ("campaign_mass_rel", ["campaign", "--mass-rel", "2", "--out", "{tmp}"], "--mass-rel"),
     ("campaign_path", ["campaign", "--path", "gpu", "--out", "{tmp}"], "--path"),
-    ("campaign_scenario", ["campaign", "--scenarios", "E9", "--out", "{tmp}"], "scenario"),
+    ("campaign_scenario", ["campaign", "--scenarios", "E9", "--out", "{tmp}"], "--scenarios"),
     ("campaign_two_executors", ["campaign", "--workers", "2", "--dask-local", "2",
                                 "--out", "{tmp}"], "--dask-local"),
     ("campaign_batch_with_noise", ["campaign", "--path", "batch", "--noise-max", "0.5",
-                                   "--out", "{tmp}"], "path"),
+                                   "--out", "{tmp}"], "--path"),
 ]
 
 

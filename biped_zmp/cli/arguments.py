@@ -1,39 +1,46 @@
-"""Argument types and one-line errors for the ``biped-zmp`` command line.
+"""Argument types, help layout and one-line errors of the ``biped-zmp`` command line.
 
-Every user error of the command line is one line on stderr, ``biped-zmp: error: MESSAGE``
-(or ``biped-zmp SUBCOMMAND: error: ...`` for argparse errors), and exit code 2, with no
-traceback:
-
-* :func:`one_line_errors` makes a parser and its subparsers raise :class:`UsageError` instead
-  of printing the usage and exiting;
-* the ``type=`` validators below reject a bad value with a message that names the allowed
-  range (argparse prefixes the option: ``argument --samples: ...``);
-* :func:`print_error` prints any message as that one line.
+Every user error is one line on stderr, ``biped-zmp SUBCOMMAND: error: argument --flag: VALUE
+is outside the allowed range: ALLOWED`` (or ``biped-zmp: error: --flag = VALUE is outside ...``
+when the check needs more than one option), and exit code 2, with no traceback and nothing
+written.  The ``type=`` validators below check a value when the command line is parsed, so a
+bad value is refused before any work starts; :func:`output_dir` does the same for ``--out``.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
+import textwrap
 import types
+from pathlib import Path
 
 from biped_zmp.util.validation import range_text
 
 __all__ = [
     "PROG",
+    "HELP_WIDTH",
     "UsageError",
+    "HelpFormatter",
+    "add_command",
+    "wrap_description",
     "one_line_errors",
     "print_error",
+    "output_dir",
     "positive_float",
     "non_negative_float",
     "finite_float",
     "float_in",
     "int_in",
     "positive_int",
+    "say",
 ]
 
 PROG = "biped-zmp"
+#: Width the subcommand descriptions are wrapped to.
+HELP_WIDTH = 88
 
 
 class UsageError(Exception):
@@ -66,18 +73,93 @@ def print_error(message, prog: str = PROG) -> None:
     print(f"{prog}: error: {line}", file=sys.stderr)
 
 
+def say(args):
+    """``print`` unless ``args.quiet`` (then a function that prints nothing)."""
+    return (lambda *_a, **_k: None) if getattr(args, "quiet", False) else print
+
+
+# ------------------------------------------------------------------------------------------
+# Help: descriptions as written, every option with its default.
+# ------------------------------------------------------------------------------------------
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Descriptions keep their line breaks; every option's help ends with its default.
+
+    ``(default: X)`` is appended unless the help text already states a default, or the
+    option is a flag (``store_true``, ``--help``) or a positional; no default reads
+    ``(default: none)``.
+    """
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or action.default is argparse.SUPPRESS or action.nargs == 0 \
+                or isinstance(action.default, bool) or not action.option_strings:
+            return text
+        if action.default is None:
+            return f"{text} (default: none)"
+        default = action.default
+        if isinstance(default, (list, tuple)):
+            default = " ".join(str(d) for d in default)
+        return f"{text} (default: {str(default).replace('%', '%%')})"
+
+
+def wrap_description(text: str) -> str:
+    """``text`` wrapped to :data:`HELP_WIDTH`, paragraph by paragraph (blank-line separated)."""
+    return "\n\n".join(textwrap.fill(" ".join(par.split()), HELP_WIDTH)
+                       for par in text.split("\n\n"))
+
+
+def add_command(subparsers, name: str, help_text: str, func, example: str, *,
+                description: str | None = None, out_default: str = "out",
+                out_help: str = "output directory: an existing directory, or a new one "
+                                "inside an existing directory"):
+    """Add subcommand ``name`` with ``--out`` (checked by :func:`output_dir`), ``--quiet``,
+    the example as epilog and :class:`HelpFormatter`; returns its parser."""
+    p = subparsers.add_parser(name, help=help_text,
+                              description=wrap_description(description or help_text),
+                              epilog=f"example: {example}", formatter_class=HelpFormatter)
+    p.add_argument("--out", type=output_dir, default=out_default, help=out_help)
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=func)
+    return p
+
+
 # ------------------------------------------------------------------------------------------
 # argparse type validators (argparse prefixes the option name to the message).
 # ------------------------------------------------------------------------------------------
+def _outside(text: str, allowed: str) -> argparse.ArgumentTypeError:
+    return argparse.ArgumentTypeError(f"{text!r} is outside the allowed range: {allowed}")
+
+
+def output_dir(text: str) -> Path:
+    """An output directory: an existing directory, or a new one whose parent directory exists.
+
+    Refuses a file, a path whose parent is missing (nothing is created on the way) and a
+    directory that cannot be written, so a command fails before it computes anything.
+    """
+    if not text:
+        raise _outside(text, "a directory path")
+    path = Path(text).expanduser()
+    if path.exists():
+        if not path.is_dir():
+            raise _outside(text, "a directory (this is a file)")
+        target = path
+    else:
+        parent = path.parent if str(path.parent) else Path(".")
+        if not parent.is_dir():
+            what = "a file" if parent.exists() else "missing"
+            raise _outside(text, f"a directory inside an existing directory ({str(parent)!r} "
+                                 f"is {what}; create it first)")
+        target = parent
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise _outside(text, f"a directory you can write to ({str(target)!r} is not writable)")
+    return path
+
+
 def _float(text: str) -> float:
     try:
         return float(text)
     except (TypeError, ValueError):
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-
-
-def _outside(text: str, allowed: str) -> argparse.ArgumentTypeError:
-    return argparse.ArgumentTypeError(f"{text!r} is outside the allowed range: {allowed}")
 
 
 def finite_float(text: str) -> float:
@@ -104,9 +186,11 @@ def non_negative_float(text: str) -> float:
     return v
 
 
-def float_in(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False):
-    """A validator for a finite number in the given interval."""
-    allowed = range_text(lo, hi, lo_open=lo_open, hi_open=hi_open)
+def float_in(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False,
+             unit: str = "", allowed: str | None = None):
+    """A validator for a finite number in the given interval (``allowed``: the text of the
+    range in the error message, default :func:`range_text`'s)."""
+    allowed = allowed or range_text(lo, hi, lo_open=lo_open, hi_open=hi_open, unit=unit)
 
     def check(text: str) -> float:
         v = _float(text)

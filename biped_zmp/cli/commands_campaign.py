@@ -1,13 +1,10 @@
 """``biped-zmp campaign``: run (or resume) a Monte Carlo campaign and write its summary.
 
-Example::
-
-    biped-zmp campaign --scenarios E1 E3 --samples 200 --seed 1 --out out/campaign
-
-writes ``out/campaign/results.jsonl`` (one line per finished run; rerunning the same command
-resumes), ``campaign_summary.json`` and ``campaign_summary.{png,svg}``.  ``--dask
-tcp://host:8786`` runs on a Dask cluster, ``--dask-local N`` on a local Dask cluster of N
-worker processes, ``--workers N`` on a local process pool (default).
+``biped-zmp campaign --scenarios E1 E3 --samples 200 --seed 1 --out campaign`` writes
+``campaign/results.jsonl`` (one line per finished run; rerunning the same command resumes),
+``campaign_summary.json`` and ``campaign_summary.{png,svg}``.  ``--dask tcp://host:8786``
+runs on a Dask cluster, ``--dask-local N`` on a local Dask cluster of N worker processes,
+``--workers N`` on a local process pool (default).
 """
 
 from __future__ import annotations
@@ -16,14 +13,22 @@ import argparse
 import time
 from pathlib import Path
 
-from biped_zmp.cli.arguments import float_in, int_in
-from biped_zmp.experiments.campaign import (SCENARIO_ALIASES, CampaignSpec, ParameterRanges,
-                                            expand_scenarios, resolve_scenario, run_campaign,
-                                            summarize)
+from biped_zmp.cli.arguments import add_command, float_in, int_in
+from biped_zmp.cli.commands_simulate import load_name
+from biped_zmp.experiments.campaign import (
+    SCENARIO_ALIASES,
+    CampaignSpec,
+    ParameterRanges,
+    expand_scenarios,
+    resolve_scenario,
+    run_campaign,
+    summarize,
+)
+from biped_zmp.pipeline.experiments import format_band
 
 __all__ = ["EXAMPLE", "add_parser", "spec_from_args", "run"]
 
-EXAMPLE = "biped-zmp campaign --scenarios E1 E3 --samples 200 --out out/campaign"
+EXAMPLE = "biped-zmp campaign --scenarios E1 E3 --samples 200 --out campaign"
 
 #: (option, ParameterRanges field) of the relative half-ranges, each in [0, 1).
 _RELATIVE_RANGES = (("--mass-rel", "mass_rel"), ("--inertia-rel", "inertia_rel"),
@@ -37,60 +42,80 @@ _RANGE_FIELDS = tuple(f for _, f in _RELATIVE_RANGES) + (
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``campaign`` to an ``add_subparsers()`` object; returns its parser."""
     d = ParameterRanges()
-    p = subparsers.add_parser(
-        "campaign", help="Monte Carlo campaign over sampled true prototypes (resumable)",
+    spec = CampaignSpec()
+    p = add_command(
+        subparsers, "campaign", "Monte Carlo campaign over sampled true prototypes (resumable)",
+        run, EXAMPLE,
         description="Sample true prototypes over documented ranges, run the scenarios, "
                     "append each finished run to OUT/results.jsonl (rerun to resume) and write "
-                    "the summary (fraction stable, falls, settling time and margin "
-                    "distributions, small-gain prediction).",
-        epilog=f"example: {EXAMPLE}")
+                    "the summary (fraction stable, falls, settling time into --settling-band "
+                    "and margin distributions, small-gain prediction).  Scenario names are the "
+                    "same as biped-zmp simulate's.")
     p.add_argument("--scenarios", "--scenario", dest="scenarios", nargs="+",
                    default=["E1", "E3"], metavar="NAME",
-                   help=f"scenario names: {', '.join(SCENARIO_ALIASES)}, FILE:CASE, or a "
-                        "scenario file (all its cases) (default: E1 E3)")
+                   help="scenario names: the aliases "
+                        + ", ".join(f"{k} = {v}" for k, v in SCENARIO_ALIASES.items())
+                        + ", NAME:CASE of a shipped file or a YAML file, or a file name alone "
+                        "(all its cases)")
     p.add_argument("--samples", type=int_in(1, 100000), default=200,
-                   help="number of sampled prototypes (default 200)")
+                   help="number of sampled prototypes")
     p.add_argument("--seed", type=int_in(0, 2 ** 63 - 1), default=0, help="campaign seed")
     p.add_argument("--chunk-size", type=int_in(1, 1000), default=25,
-                   help="samples per task / batch (default 25)")
+                   help="samples per task / batch")
     p.add_argument("--path", choices=("auto", "batch", "drake"), default="auto",
-                   help="simulation path (default auto: batched unless there is sensor noise)")
-    p.add_argument("--duration", type=float_in(0.0, 600.0, lo_open=True), default=None,
-                   help="simulated time per run [s] (default: the scenario's)")
+                   help="simulation path: auto is batched unless there is sensor noise")
+    p.add_argument("--duration", type=float_in(0.0, 600.0, lo_open=True, unit="s"),
+                   default=None, help="simulated time per run [s], at most 600 (default: the "
+                   "scenario's)")
+    p.add_argument("--settling-band", "--band", dest="settling_band",
+                   type=float_in(0.0, 1.0, lo_open=True, hi_open=True),
+                   default=spec.settling_band, help="settling band: half-width around the ZMP "
+                   "reference, in normalised ZMP (+-1 = the foot edges), for every run")
     for opt, field in _RELATIVE_RANGES:
         p.add_argument(opt, dest=field, type=float_in(0.0, 1.0, hi_open=True),
                        default=getattr(d, field),
-                       help=f"relative half-range [fraction] (default {getattr(d, field)})")
+                       help="relative half-range [fraction], in [0, 1)")
     p.add_argument("--backlash-max", dest="backlash_max_rad", type=float_in(0.0, 0.05),
-                   default=d.backlash_max_rad, help=f"joint free play U(0, max) [rad] "
-                   f"(default {d.backlash_max_rad})")
+                   default=d.backlash_max_rad, help="joint free play U(0, max) [rad], at most "
+                   "0.05")
     p.add_argument("--noise-max", dest="force_noise_max_N", type=float_in(0.0, 50.0),
-                   default=d.force_noise_max_N, help="load-cell noise std U(0, max) [N] "
-                   f"(default {d.force_noise_max_N}; > 0 uses the Drake path)")
+                   default=d.force_noise_max_N, help="load-cell noise std U(0, max) [N], at "
+                   "most 50; > 0 uses the Drake path")
     p.add_argument("--smart-tol", dest="smart_length_tol_m", type=float_in(0.0, 5e-3),
-                   default=d.smart_length_tol_m, help="SMART length tolerance +- [m] "
-                   f"(default {d.smart_length_tol_m})")
+                   default=d.smart_length_tol_m, help="SMART length tolerance +- [m], at most "
+                   "0.005")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", "--jobs", dest="workers", type=int_in(1, 1024),
                        default=None,
                        help="local worker processes (default: the machine's cores)")
     where.add_argument("--dask", metavar="ADDRESS", default=None,
-                       help="run on the Dask scheduler at ADDRESS (tcp://host:port)")
+                       help="run on the Dask scheduler at ADDRESS (tcp://host:port) (default: "
+                            "no Dask)")
     where.add_argument("--dask-local", type=int_in(1, 256), default=None, metavar="N",
-                       help="run on a local Dask cluster of N worker processes")
-    p.add_argument("--out", default="out/campaign", help="output directory")
+                       help="run on a local Dask cluster of N worker processes (default: no "
+                            "Dask)")
     p.add_argument("--no-figure", action="store_true", help="skip the histogram figure")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    p.set_defaults(func=run)
     return p
 
 
 def spec_from_args(args) -> CampaignSpec:
-    """The :class:`CampaignSpec` the parsed options describe."""
+    """The :class:`CampaignSpec` the parsed options describe; errors name the options."""
+    if args.path == "batch" and args.force_noise_max_N > 0:
+        raise ValueError(f"--path = 'batch' is outside the allowed range: 'drake' or 'auto' "
+                         f"when --noise-max > 0 (the batched path has no sensor noise; "
+                         f"--noise-max is {args.force_noise_max_N:g})")
+    for name in args.scenarios:
+        load_name(name, "--scenarios")  # the same names as simulate, the same errors
+    try:
+        scenarios = expand_scenarios(args.scenarios)
+        for name in scenarios:
+            resolve_scenario(name)  # a bad name is a one-line error before anything starts
+    except ValueError as error:
+        raise ValueError(f"--scenarios: {error}") from None
     ranges = ParameterRanges(**{k: getattr(args, k) for k in _RANGE_FIELDS})
-    return CampaignSpec(scenarios=expand_scenarios(args.scenarios), n_samples=args.samples,
-                        seed=args.seed, ranges=ranges, chunk_size=args.chunk_size,
-                        path=args.path, duration_s=args.duration)
+    return CampaignSpec(scenarios=scenarios, n_samples=args.samples, seed=args.seed,
+                        ranges=ranges, chunk_size=args.chunk_size, path=args.path,
+                        duration_s=args.duration, settling_band=args.settling_band)
 
 
 def _dask_client(args):
@@ -121,12 +146,16 @@ def _f(value, spec: str) -> str:
 def _print_summary(summary: dict, info: dict, results: Path, wall_s: float) -> None:
     print(f"{info['n_run']} runs now, {info['n_before']} resumed, {wall_s:.1f} s; "
           f"results {results}")
+    band = format_band(summary["spec"]["settling_band"])
     for name, s in summary["scenarios"].items():
         st, mg = s["settling_time_s"] or {}, s["margin"] or {}
+        median = st.get("median")
+        settling = "no run settled" if median is None else f"median {median:.2f} s"
         print(f"{name}: {s['n_runs']} runs, stable {_f(s['fraction_stable'], '.3f')}, falls "
-              f"{s['falls']}, numerical failures {s['numerical_failures']}, settling median "
-              f"{_f(st.get('median'), '.3f')} s (settled {_f(s['fraction_settled'], '.3f')}), "
-              f"margin median {_f(mg.get('median'), '.4f')} [p95 {_f(mg.get('p95'), '.4f')}]")
+              f"{s['falls']}, numerical failures {s['numerical_failures']}, settling into "
+              f"+-{band} of the reference: {settling} (fraction settled "
+              f"{_f(s['fraction_settled'], '.3f')}), margin median "
+              f"{_f(mg.get('median'), '.4f')} [p95 {_f(mg.get('p95'), '.4f')}]")
     sg = summary.get("small_gain")
     if sg:
         below = sg["fraction_index_below_1"]
@@ -141,10 +170,8 @@ def _print_summary(summary: dict, info: dict, results: Path, wall_s: float) -> N
 def run(args) -> int:
     """``biped-zmp campaign``: run or resume, then summarise."""
     spec = spec_from_args(args)
-    for name in spec.scenarios:
-        resolve_scenario(name)  # a bad name is a one-line error before anything starts
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(exist_ok=True)
     results = out / "results.jsonl"
     t0 = time.perf_counter()
 

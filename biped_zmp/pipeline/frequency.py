@@ -12,7 +12,10 @@ Layout written
                          identification_quality, identification_traces (png, svg),
                          identification.npz, points/ (one JSON per finished point), metrics.json
 ``nyquist_command``      fig19_nyquist_families, fig18_controller_bode, metrics.json
-``synthesize_command``   fig18_controller_bode_ours, metrics.json
+``synthesize_command``   fig18_controller_bode_ours, controller_ours_{full,reduced}.json
+                         (files ``biped-zmp simulate --controller`` reads), metrics.json
+
+Nyquist and synthesis reuse a finished identification (:func:`find_identification`).
 """
 
 from __future__ import annotations
@@ -24,21 +27,39 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
+from biped_zmp.design import chain
 from biped_zmp.design.hinf import unscaled_controller
-from biped_zmp.design.robustness import (member_loop_analysis, our_controllers,
-                                         paper_controllers, small_gain_table)
+from biped_zmp.design.robustness import (
+    member_loop_analysis,
+    our_controllers,
+    paper_controllers,
+    small_gain_table,
+)
 from biped_zmp.design.uncertainty import uncertainty_cover
 from biped_zmp.paper import equations as pm
+from biped_zmp.pipeline.experiments import write_controller
 from biped_zmp.report import frequency_figures as ff
-from biped_zmp.sysid.identification import (DEFAULT_AMPLITUDES_MOTOR_RAD, IdentificationResult,
-                                            SineExperimentConfig, fit_nominal_model,
-                                            identify_prototype)
-from biped_zmp.sysid.linearize import (OperatingPoint, discrete_outer_loop_controller,
-                                       linearize_prototype, loop_transfer_functions)
+from biped_zmp.sysid.identification import (
+    DEFAULT_AMPLITUDES_MOTOR_RAD,
+    IdentificationResult,
+    SineExperimentConfig,
+    fit_nominal_model,
+    identify_prototype,
+)
+from biped_zmp.sysid.linearize import (
+    OperatingPoint,
+    discrete_outer_loop_controller,
+    linearize_prototype,
+    loop_transfer_functions,
+)
 from biped_zmp.util.jsonio import write_json
 
 __all__ = ["linearize_command", "identify_command", "nyquist_command", "synthesize_command",
-           "calibration_metrics", "analyse_identification"]
+           "calibration_metrics", "analyse_identification", "find_identification",
+           "IDENTIFICATION_FILE", "EQ9_DC_GAIN", "EQ9_RHP_ZERO_RAD_S"]
+
+#: The file :func:`identify_command` writes and the Nyquist and synthesis commands read.
+IDENTIFICATION_FILE = "identification.npz"
 
 
 #: Eq. 9's static gain and right-half-plane zero: G_P(0) = c0 / d0, z = sqrt(-c0 / c2).
@@ -178,7 +199,7 @@ def identify_command(out_dir, *, amplitudes=None, frequencies=None, n_frequencie
                                min_measure_time_s=min_measure_time_s)
     res = identify_prototype(cfg, cache_dir=out / "points", max_workers=max_workers,
                              progress=None if quiet else print)
-    res.save_npz(out / "identification.npz")
+    res.save_npz(out / IDENTIFICATION_FILE)
     metrics = analyse_identification(res, out, cover_order=cover_order,
                                      linearized=linearize_prototype().trunk_to_zmp)
     metrics["wall_s_this_run"] = res.total_wall_s
@@ -251,10 +272,23 @@ def analyse_identification(res, out_dir, *, cover_order: int = 4, linearized=Non
     return metrics
 
 
+def find_identification(*places):
+    """The first of ``places`` (directories of :func:`identify_command`, or
+    ``identification.npz`` files) holding a finished identification; None if none does."""
+    for place in places:
+        if place is None:
+            continue
+        p = Path(place)
+        p = p / IDENTIFICATION_FILE if p.is_dir() or p.suffix != ".npz" else p
+        if p.is_file():
+            return p
+    return None
+
+
 def _load_identification(identification):
     p = Path(identification)
     if p.is_dir():
-        p = p / "identification.npz"
+        p = p / IDENTIFICATION_FILE
     if not p.exists():
         raise ValueError(f"no identification results at {p}: run identify_command first")
     return IdentificationResult.load_npz(p)
@@ -262,7 +296,8 @@ def _load_identification(identification):
 
 # ------------------------------------------------------------------ Nyquist
 def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
-                    gamma_level: float | None = None) -> dict:
+                    gamma_level: float | None = None, identify_dir=None,
+                    progress=None) -> dict:
     """Fig. 19 (Nyquist of L for every family member, full and reduced controller) and
     Fig. 18 (Bode of eq. 15 against eq. 16).
 
@@ -270,19 +305,29 @@ def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
     ----------
     identification : path, optional
         ``identification.npz`` (or the directory of :func:`identify_command`).  Default:
-        ``out_dir/identification.npz`` if present, else the identification is run into
-        ``out_dir`` with defaults.
+        the first of ``out_dir`` and ``identify_dir`` holding one; if neither does, the
+        identification is run (with defaults) into ``identify_dir``, or ``out_dir``.
     include_ours : bool
         Also our synthesized controller and its BST reduction.
+    identify_dir : path, optional
+        Where :func:`identify_command` writes (``biped-zmp identify --out D``: ``D/identify``).
+    progress : callable, optional
+        Told which identification is used, or that a sweep starts.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda msg: None)
     if identification is None:
-        if (out / "identification.npz").exists():
-            identification = out
-        else:
-            identify_command(out)
-            identification = out
+        found = find_identification(out, identify_dir)
+        if found is None:
+            target = Path(identify_dir) if identify_dir is not None else out
+            say(f"no identification in {target}: running the identification sweep "
+                f"(sec. 7.1) into {target} now; finished points are cached in "
+                f"{target / 'points'}")
+            identify_command(target, quiet=progress is None)
+            found = target / IDENTIFICATION_FILE
+        identification = found
+    say(f"using the identification in {identification}")
     res = _load_identification(identification)
     controllers = paper_controllers()
     labels = {"eq15": "full controller, eq. 15", "eq16": "reduced controller, eq. 16"}
@@ -318,27 +363,38 @@ def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
 
 
 # ------------------------------------------------------------------ synthesis
-def synthesize_command(out_dir, *, identification=None, gamma_factor: float = 1.01,
-                       gamma_level: float | None = None, reduced_order: int = 6) -> dict:
+def synthesize_command(out_dir, *, identification=None,
+                       gamma_factor: float = chain.GAMMA_MARGIN,
+                       gamma_level: float | None = None,
+                       reduced_order: int = chain.REDUCED_ORDER, identify_dir=None,
+                       progress=None) -> dict:
     """Our H-infinity design (eq. 14 weights) and the small-gain table.
 
     Small-gain ``||W_G T||_inf < 1`` with its peak frequency for eqs. 15, 16 and ours (full
     and BST-reduced), against eq. 10 on eq. 9, and, if ``identification`` is given (or
-    ``out_dir/identification.npz`` exists), against the fitted cover on eq. 9 and on the
-    identified nominal.  Writes ``fig18_controller_bode_ours`` and ``metrics.json``.
+    ``out_dir`` or ``identify_dir`` holds one), against the fitted cover on eq. 9 and on the
+    identified nominal.  The defaults are the design the cascade runs as "ours"
+    (:func:`biped_zmp.design.chain.design_regulator`).  Writes ``fig18_controller_bode_ours``,
+    the two controllers as ``controller_ours_full.json`` and ``controller_ours_reduced.json``
+    and ``metrics.json``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     ours, info = our_controllers(gamma_factor=gamma_factor, gamma_level=gamma_level,
                                  reduced_order=reduced_order)
     controllers = {**paper_controllers(), **ours}
     plants = {"eq9 / W_G eq10": pm.plant_gp()}
     weights = {"eq9 / W_G eq10": pm.uncertainty_weight_wg()}
-    if identification is None and (out / "identification.npz").exists():
-        identification = out
+    if identification is None:
+        identification = find_identification(out, identify_dir)
     cover_info = None
-    if identification is not None:
+    if identification is None:
+        say("no identification found: small gain against eq. 10 only (run identify first "
+            "for the fitted covers)")
+    else:
+        say(f"using the identification in {identification}")
         res = _load_identification(identification)
         fit = fit_nominal_model(res)
         cov9 = uncertainty_cover(res.families, pm.plant_gp())
@@ -358,6 +414,13 @@ def synthesize_command(out_dir, *, identification=None, gamma_factor: float = 1.
          "ours (BST reduced)": controllers["ours_reduced"]},
         out, stem="fig18_controller_bode_ours",
         title="Full against reduced controllers: paper (eqs. 15/16) and ours (cf. Fig. 18)")
+    files = {}
+    for key, what in (("ours_full", f"full (order {info['full_order']})"),
+                      ("ours_reduced", f"BST reduced (order {info['reduced_order']})")):
+        files[key] = str(write_controller(
+            out / f"controller_{key}.json", controllers[key],
+            description=f"our eq. 14 H-infinity design, {what}, gamma {info['gamma']:.4g}"))
     metrics = {"figures": figs, "design": info, "small_gain": [r.to_dict() for r in table],
-               "covers": cover_info, "wall_s": time.perf_counter() - t0}
+               "covers": cover_info, "controller_files": files,
+               "wall_s": time.perf_counter() - t0}
     return _write_metrics(out, metrics)
