@@ -32,13 +32,30 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["CHROMIUM_FLAGS", "WINDOW_SIZE", "LAYOUT_JS", "PageResult", "find_chromium",
-           "find_or_install_chromium", "render", "screenshot", "image_stats", "is_blank",
-           "layout_problems", "drawn_canvases"]
+__all__ = [
+    "CHROMIUM_FLAGS",
+    "WINDOW_SIZE",
+    "LAYOUT_JS",
+    "PageResult",
+    "find_chromium",
+    "find_or_install_chromium",
+    "render",
+    "screenshot",
+    "image_stats",
+    "is_blank",
+    "layout_problems",
+    "drawn_canvases",
+]
 
 CHROMIUM_FLAGS = (
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
 )
 WINDOW_SIZE = (1200, 900)
 
@@ -74,8 +91,11 @@ _CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser")
 def find_chromium() -> str | None:
     """Path of an installed Chromium, or None."""
     for name in _CANDIDATES:
-        path = shutil.which(name) if not os.path.isabs(name) else (name if os.access(name, os.X_OK)
-                                                                  else None)
+        path = (
+            shutil.which(name)
+            if not os.path.isabs(name)
+            else (name if os.access(name, os.X_OK) else None)
+        )
         if path:
             return path
     return None
@@ -96,18 +116,24 @@ def find_or_install_chromium(*, verbose: bool = True) -> tuple[str | None, str]:
     if shutil.which("apt-get") is None:
         return None, "chromium is not installed and apt-get is not available"
     if os.geteuid() != 0:
-        return None, ("chromium is not installed and installing it needs root: "
-                      "run `sudo apt-get install -y chromium`")
+        return None, (
+            "chromium is not installed and installing it needs root: "
+            "run `sudo apt-get install -y chromium`"
+        )
     env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
     for cmd in (["apt-get", "update", "-q"], ["apt-get", "install", "-y", "-q", "chromium"]):
         if verbose:
             print("browser.py: running", " ".join(cmd), flush=True)
         t0 = time.perf_counter()
-        result = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                text=True, timeout=900)
+        result = subprocess.run(
+            cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=900
+        )
         if verbose:
-            print(f"browser.py: {' '.join(cmd[:2])} exit {result.returncode} "
-                  f"({time.perf_counter() - t0:.0f} s)", flush=True)
+            print(
+                f"browser.py: {' '.join(cmd[:2])} exit {result.returncode} "
+                f"({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
         if result.returncode != 0:
             tail = "\n".join(result.stdout.splitlines()[-5:])
             return None, f"`{' '.join(cmd)}` failed (exit {result.returncode}): {tail}"
@@ -136,8 +162,11 @@ class PageResult:
     @property
     def external_requests(self) -> list:
         """Requested URLs that are not ``file:``, ``data:``, ``blob:`` or ``about:``."""
-        return [u for u in self.requests
-                if not u.startswith(("file:", "data:", "blob:", "about:", "chrome"))]
+        return [
+            u
+            for u in self.requests
+            if not u.startswith(("file:", "data:", "blob:", "about:", "chrome"))
+        ]
 
 
 class _Pipe:
@@ -208,9 +237,18 @@ def _console_text(params):
     return " ".join(parts)
 
 
-def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: float = 3.0,
-           timeout_s: float = 60.0, window_size=WINDOW_SIZE, extra_flags=(),
-           full_page: bool = False, evaluate: str | None = None) -> PageResult:
+def render(
+    url_or_path,
+    png_path,
+    *,
+    chromium: str | None = None,
+    settle_s: float = 3.0,
+    timeout_s: float = 60.0,
+    window_size=WINDOW_SIZE,
+    extra_flags=(),
+    full_page: bool = False,
+    evaluate: str | None = None,
+) -> PageResult:
     """Load a page in headless Chromium, let it run ``settle_s`` after load, screenshot it
     (the window, or with ``full_page`` the whole scrollable page).
 
@@ -234,13 +272,25 @@ def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: floa
     child_w = fcntl.fcntl(from_chrome_w, fcntl.F_DUPFD_CLOEXEC, 100)
     for fd in (to_chrome_r, from_chrome_w):
         os.close(fd)
-    cmd = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--remote-debugging-pipe",
-           f"--window-size={window_size[0]},{window_size[1]}", "--hide-scrollbars",
-           *extra_flags, "about:blank"]
+    cmd = [
+        chromium,
+        *CHROMIUM_FLAGS,
+        f"--user-data-dir={profile}",
+        "--remote-debugging-pipe",
+        f"--window-size={window_size[0]},{window_size[1]}",
+        "--hide-scrollbars",
+        *extra_flags,
+        "about:blank",
+    ]
     launcher = f'exec "$0" "$@" 3<&{child_r} 4>&{child_w} {child_r}<&- {child_w}>&-'
     log = tempfile.TemporaryFile()
-    proc = subprocess.Popen([shutil.which("bash") or "/bin/bash", "-c", launcher, *cmd], stdin=subprocess.DEVNULL,
-                            stdout=log, stderr=log, pass_fds=(child_r, child_w))
+    proc = subprocess.Popen(
+        [shutil.which("bash") or "/bin/bash", "-c", launcher, *cmd],
+        stdin=subprocess.DEVNULL,
+        stdout=log,
+        stderr=log,
+        pass_fds=(child_r, child_w),
+    )
     os.close(child_r)
     os.close(child_w)
     pipe = _Pipe(proc, to_chrome_w, from_chrome_r)
@@ -253,16 +303,26 @@ def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: floa
             proc.wait()
             log.seek(0)
             tail = log.read().decode(errors="replace").splitlines()[-15:]
-            raise RuntimeError(f"chromium did not answer on the DevTools pipe ({error}); "
-                               f"exit {proc.returncode}; stderr:\n" + "\n".join(tail)) from error
+            raise RuntimeError(
+                f"chromium did not answer on the DevTools pipe ({error}); "
+                f"exit {proc.returncode}; stderr:\n" + "\n".join(tail)
+            ) from error
         page = next(t for t in targets if t["type"] == "page")
-        session = pipe.call("Target.attachToTarget",
-                            {"targetId": page["targetId"], "flatten": True})["sessionId"]
+        session = pipe.call(
+            "Target.attachToTarget", {"targetId": page["targetId"], "flatten": True}
+        )["sessionId"]
         for domain in ("Page", "Runtime", "Log", "Network"):
             pipe.call(f"{domain}.enable", session=session)
-        pipe.call("Emulation.setDeviceMetricsOverride",
-                  {"width": window_size[0], "height": window_size[1], "deviceScaleFactor": 1,
-                   "mobile": False}, session=session)
+        pipe.call(
+            "Emulation.setDeviceMetricsOverride",
+            {
+                "width": window_size[0],
+                "height": window_size[1],
+                "deviceScaleFactor": 1,
+                "mobile": False,
+            },
+            session=session,
+        )
         t0 = time.monotonic()
         pipe.call("Page.navigate", {"url": _url(url_or_path)}, session=session)
         if pipe.wait_event("Page.loadEventFired", timeout_s) is None:
@@ -272,20 +332,26 @@ def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: floa
         shot_params = {"format": "png"}
         if full_page:
             size = pipe.call("Page.getLayoutMetrics", session=session)["cssContentSize"]
-            shot_params.update(captureBeyondViewport=True, clip={
-                "x": 0, "y": 0, "width": size["width"], "height": size["height"], "scale": 1})
-        shot = pipe.call("Page.captureScreenshot", shot_params, session=session,
-                         timeout=timeout_s)
+            shot_params.update(
+                captureBeyondViewport=True,
+                clip={"x": 0, "y": 0, "width": size["width"], "height": size["height"], "scale": 1},
+            )
+        shot = pipe.call("Page.captureScreenshot", shot_params, session=session, timeout=timeout_s)
         png_path.parent.mkdir(parents=True, exist_ok=True)
         png_path.write_bytes(base64.b64decode(shot["data"]))
         if evaluate:
-            answer = pipe.call("Runtime.evaluate", {"expression": evaluate, "awaitPromise": True,
-                                                    "returnByValue": True},
-                               session=session, timeout=timeout_s)
+            answer = pipe.call(
+                "Runtime.evaluate",
+                {"expression": evaluate, "awaitPromise": True, "returnByValue": True},
+                session=session,
+                timeout=timeout_s,
+            )
             if "exceptionDetails" in answer:
                 details = answer["exceptionDetails"]
-                result.errors.append("evaluate: " + str(
-                    details.get("exception", {}).get("description") or details.get("text")))
+                result.errors.append(
+                    "evaluate: "
+                    + str(details.get("exception", {}).get("description") or details.get("text"))
+                )
             result.evaluated = answer.get("result", {}).get("value")
         for msg in pipe.events:
             method, params = msg.get("method"), msg.get("params", {})
@@ -300,11 +366,14 @@ def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: floa
                 result.errors.append(f"uncaught exception: {text}")
             elif method == "Log.entryAdded":
                 entry = params.get("entry", {})
-                result.console.append(f"log {entry.get('level')} ({entry.get('source')}): "
-                                      f"{entry.get('text')}")
+                result.console.append(
+                    f"log {entry.get('level')} ({entry.get('source')}): {entry.get('text')}"
+                )
                 if entry.get("level") == "error":
-                    result.errors.append(f"log error ({entry.get('source')}): "
-                                         f"{entry.get('text')} {entry.get('url', '')}")
+                    result.errors.append(
+                        f"log error ({entry.get('source')}): "
+                        f"{entry.get('text')} {entry.get('url', '')}"
+                    )
             elif method == "Network.requestWillBeSent":
                 result.requests.append(params.get("request", {}).get("url", ""))
             elif method == "Network.loadingFailed":
@@ -325,8 +394,9 @@ def render(url_or_path, png_path, *, chromium: str | None = None, settle_s: floa
     return result
 
 
-def screenshot(url_or_path, png_path, *, chromium: str | None = None,
-               timeout_s: float = 120.0) -> tuple[Path, list]:
+def screenshot(
+    url_or_path, png_path, *, chromium: str | None = None, timeout_s: float = 120.0
+) -> tuple[Path, list]:
     """One-shot ``chromium --screenshot``; returns ``(png_path, console_error_lines)``.
 
     Console messages come from ``--enable-logging=stderr --v=0``, where every console level
@@ -339,14 +409,26 @@ def screenshot(url_or_path, png_path, *, chromium: str | None = None,
     png_path = Path(png_path).resolve()
     png_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="biped_zmp_chromium_") as profile:
-        cmd = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
-               f"--screenshot={png_path}", f"--window-size={WINDOW_SIZE[0]},{WINDOW_SIZE[1]}",
-               "--virtual-time-budget=5000", "--enable-logging=stderr", "--v=0",
-               "--hide-scrollbars", _url(url_or_path)]
-        proc = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True,
-                              timeout=timeout_s)
-    errors = [line for line in proc.stderr.splitlines()
-              if "CONSOLE" in line and ('"Uncaught' in line or "ERROR:CONSOLE" in line)]
+        cmd = [
+            chromium,
+            *CHROMIUM_FLAGS,
+            f"--user-data-dir={profile}",
+            f"--screenshot={png_path}",
+            f"--window-size={WINDOW_SIZE[0]},{WINDOW_SIZE[1]}",
+            "--virtual-time-budget=5000",
+            "--enable-logging=stderr",
+            "--v=0",
+            "--hide-scrollbars",
+            _url(url_or_path),
+        ]
+        proc = subprocess.run(
+            cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=timeout_s
+        )
+    errors = [
+        line
+        for line in proc.stderr.splitlines()
+        if "CONSOLE" in line and ('"Uncaught' in line or "ERROR:CONSOLE" in line)
+    ]
     if not png_path.exists():
         errors.append(f"no screenshot written (exit {proc.returncode})")
     return png_path, errors
@@ -361,8 +443,12 @@ def image_stats(png_path) -> dict:
     rgb = np.round(img[..., :3] * 255).astype(np.uint8).reshape(-1, 3)
     colours = np.unique(rgb, axis=0)
     modal_share = np.max(np.unique(rgb, axis=0, return_counts=True)[1]) / rgb.shape[0]
-    return {"shape": img.shape, "distinct_colours": int(colours.shape[0]),
-            "std": float(rgb.astype(float).std()), "modal_colour_share": float(modal_share)}
+    return {
+        "shape": img.shape,
+        "distinct_colours": int(colours.shape[0]),
+        "std": float(rgb.astype(float).std()),
+        "modal_colour_share": float(modal_share),
+    }
 
 
 def is_blank(png_path, *, min_colours: int = 16, max_modal_share: float = 0.995) -> bool:
@@ -381,8 +467,10 @@ def layout_problems(measure) -> list:
     for state in ("closed", "open"):
         w = measure.get(state) or {}
         if w.get("scrollWidth", 0) > w.get("innerWidth", 0):
-            problems.append(f"details {state}: page {w.get('scrollWidth')} px wide in a "
-                            f"{w.get('innerWidth')} px window")
+            problems.append(
+                f"details {state}: page {w.get('scrollWidth')} px wide in a "
+                f"{w.get('innerWidth')} px window"
+            )
     for img in measure.get("images", []):
         if min(img["natural"]) <= 0 or min(img["box"]) <= 0:
             problems.append(f"image {img['src']}: natural {img['natural']}, drawn {img['box']}")

@@ -8,9 +8,14 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.plant import PlantState
-from biped_zmp.simulation.cascade import (SIGNAL_FIELDS, CascadeConfig, add_cascade,
-                                          build_cascade_diagram, connect_outer_loop,
-                                          outer_loop_controller)
+from biped_zmp.simulation.cascade import (
+    SIGNAL_FIELDS,
+    CascadeConfig,
+    add_cascade,
+    build_cascade_diagram,
+    connect_outer_loop,
+    outer_loop_controller,
+)
 
 CONFIG = CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.05)])
 
@@ -44,7 +49,8 @@ def test_add_cascade_gives_the_systems_and_matches_build_cascade_diagram():
     builder = DiagramBuilder()
     systems = add_cascade(builder, CONFIG)
     assert {"platform_motion", "foot_loads", "ankle_reference", "zmp_reference"} <= set(
-        systems.sources)
+        systems.sources
+    )
     assert systems.outer_loop is not None and systems.sensor_chain is not None
     mine = _run(builder, systems, systems.estimator.GetOutputPort("zmp"))
     cascade = build_cascade_diagram(CONFIG)
@@ -66,9 +72,12 @@ def test_an_outer_loop_of_ones_own_plugs_in():
     # The same wiring with the package's own outer loop, open loop: the trunk is held too.
     builder = DiagramBuilder()
     systems = add_cascade(builder, CONFIG, outer_loop=False)
-    outer = builder.AddSystem(outer_loop_controller(
-        CascadeConfig(foot_loads=CONFIG.foot_loads, closed_loop=False),
-        systems.rest.trunk_motor_rad))
+    outer = builder.AddSystem(
+        outer_loop_controller(
+            CascadeConfig(foot_loads=CONFIG.foot_loads, closed_loop=False),
+            systems.rest.trunk_motor_rad,
+        )
+    )
     connect_outer_loop(builder, systems, outer)
     open_loop = _run(builder, systems, systems.zmp_output_port, 0.6)
     assert np.all(np.isfinite(held)) and held[-1] > held[0] + 0.005  # the 1 kg at the front

@@ -45,106 +45,228 @@ _LINK = dict(mass_kg=3.0, length_m=0.25, com_distance_m=0.05, inertia_about_com_
 #: (id, callable, exception type, substring the message must contain: the field)
 BAD_INPUTS = [
     # True prototype parameters (biped_zmp.model.params).
-    ("motor_voltage_limit", lambda: MotorParams(voltage_limit_V=0.0), ValueError,
-     "voltage_limit_V"),
-    ("motor_rotor_inertia", lambda: MotorParams(rotor_inertia_kg_m2=-1.0), ValueError,
-     "rotor_inertia_kg_m2"),
+    (
+        "motor_voltage_limit",
+        lambda: MotorParams(voltage_limit_V=0.0),
+        ValueError,
+        "voltage_limit_V",
+    ),
+    (
+        "motor_rotor_inertia",
+        lambda: MotorParams(rotor_inertia_kg_m2=-1.0),
+        ValueError,
+        "rotor_inertia_kg_m2",
+    ),
     ("link_mass", lambda: LinkParams(**{**_LINK, "mass_kg": -3.0}), ValueError, "mass_kg"),
-    ("link_length_nan", lambda: LinkParams(**{**_LINK, "length_m": math.nan}), ValueError,
-     "length_m"),
-    ("foot_edges", lambda: FootParams(front_edge_position_m=-0.2), ValueError,
-     "front_edge_position_m"),
-    ("foot_cell_off_foot", lambda: FootParams(rear_cell_position_m=-0.3), ValueError,
-     "rear_cell_position_m"),
-    ("compliance_stiffness", lambda: JointComplianceParams(0.0, 1.0), ValueError,
-     "stiffness_N_m_per_rad"),
-    ("compliance_backlash", lambda: JointComplianceParams(12.4, 0.07, backlash_rad=-1e-3),
-     ValueError, "backlash_rad"),
-    ("end_stop_fraction", lambda: EndStopParams(crank_limit_fraction=1.0), ValueError,
-     "crank_limit_fraction"),
+    (
+        "link_length_nan",
+        lambda: LinkParams(**{**_LINK, "length_m": math.nan}),
+        ValueError,
+        "length_m",
+    ),
+    (
+        "foot_edges",
+        lambda: FootParams(front_edge_position_m=-0.2),
+        ValueError,
+        "front_edge_position_m",
+    ),
+    (
+        "foot_cell_off_foot",
+        lambda: FootParams(rear_cell_position_m=-0.3),
+        ValueError,
+        "rear_cell_position_m",
+    ),
+    (
+        "compliance_stiffness",
+        lambda: JointComplianceParams(0.0, 1.0),
+        ValueError,
+        "stiffness_N_m_per_rad",
+    ),
+    (
+        "compliance_backlash",
+        lambda: JointComplianceParams(12.4, 0.07, backlash_rad=-1e-3),
+        ValueError,
+        "backlash_rad",
+    ),
+    (
+        "end_stop_fraction",
+        lambda: EndStopParams(crank_limit_fraction=1.0),
+        ValueError,
+        "crank_limit_fraction",
+    ),
     ("platform_pivot", lambda: PlatformParams(pivot_depth_m=-0.1), ValueError, "pivot_depth_m"),
-    ("prototype_gravity", lambda: PrototypeParams(gravity_m_per_s2=0.0), ValueError,
-     "gravity_m_per_s2"),
+    (
+        "prototype_gravity",
+        lambda: PrototypeParams(gravity_m_per_s2=0.0),
+        ValueError,
+        "gravity_m_per_s2",
+    ),
     ("prototype_leg_type", lambda: PrototypeParams(leg="a leg"), ValueError, "leg"),
     # SMART linkage.
-    ("smart_gear_ratio", lambda: SmartLinkageParams(0.012, 0.0964, 0.0725, 0.12,
-                                                    gear_ratio=-236.0),
-     ValueError, "gear_ratio"),
-    ("smart_crank_not_shortest", lambda: SmartLinkageParams(0.2, 0.1, 0.07, 0.12), ValueError,
-     "crank_length_m"),
-    ("smart_branch", lambda: SmartLinkageParams(0.012, 0.0964, 0.0725, 0.12,
-                                                assembly_branch=0),
-     ValueError, "assembly_branch"),
+    (
+        "smart_gear_ratio",
+        lambda: SmartLinkageParams(0.012, 0.0964, 0.0725, 0.12, gear_ratio=-236.0),
+        ValueError,
+        "gear_ratio",
+    ),
+    (
+        "smart_crank_not_shortest",
+        lambda: SmartLinkageParams(0.2, 0.1, 0.07, 0.12),
+        ValueError,
+        "crank_length_m",
+    ),
+    (
+        "smart_branch",
+        lambda: SmartLinkageParams(0.012, 0.0964, 0.0725, 0.12, assembly_branch=0),
+        ValueError,
+        "assembly_branch",
+    ),
     # Force sensors.
-    ("sensor_min_load", lambda: ForceSensorParams(min_normal_load_N=-1.0), ValueError,
-     "min_normal_load_N"),
-    ("sensor_unstable_filter", lambda: ForceSensorParams(filter_denominator=(1.0, -1.0)),
-     ValueError, "filter_denominator"),
+    (
+        "sensor_min_load",
+        lambda: ForceSensorParams(min_normal_load_N=-1.0),
+        ValueError,
+        "min_normal_load_N",
+    ),
+    (
+        "sensor_unstable_filter",
+        lambda: ForceSensorParams(filter_denominator=(1.0, -1.0)),
+        ValueError,
+        "filter_denominator",
+    ),
     ("sensor_gain", lambda: ForceSensorParams(cell_gains=(1.0, 0.0)), ValueError, "cell_gains"),
     # Disturbances.
     ("foot_load_mass", lambda: FootLoad(mass_kg=25.0), ValueError, "mass_kg"),
-    ("foot_load_removed_before_placed", lambda: FootLoad(1.0, 0.09, 2.0, 1.0), ValueError,
-     "remove_time_s"),
+    (
+        "foot_load_removed_before_placed",
+        lambda: FootLoad(1.0, 0.09, 2.0, 1.0),
+        ValueError,
+        "remove_time_s",
+    ),
     ("platform_step_rise", lambda: PlatformStep(rise_time_s=0.0), ValueError, "rise_time_s"),
-    ("platform_step_inf", lambda: PlatformStep(amplitude_rad=math.inf), ValueError,
-     "amplitude_rad"),
-    ("platform_sinusoid_freq", lambda: PlatformSinusoid(frequency_hz=50.0), ValueError,
-     "frequency_hz"),
-    ("platform_profile_order", lambda: PlatformProfile([0.0, 1.0, 0.5], [0.0, 0.1, 0.0]),
-     ValueError, "times_s"),
+    (
+        "platform_step_inf",
+        lambda: PlatformStep(amplitude_rad=math.inf),
+        ValueError,
+        "amplitude_rad",
+    ),
+    (
+        "platform_sinusoid_freq",
+        lambda: PlatformSinusoid(frequency_hz=50.0),
+        ValueError,
+        "frequency_hz",
+    ),
+    (
+        "platform_profile_order",
+        lambda: PlatformProfile([0.0, 1.0, 0.5], [0.0, 0.1, 0.0]),
+        ValueError,
+        "times_s",
+    ),
     # Controllers and design.
     ("smc_gain_length", lambda: SlidingModeGains(k_l=(37.5,)), ValueError, "k_l"),
-    ("smc_period", lambda: SlidingModeGains(sample_period_s=0.0), ValueError,
-     "sample_period_s"),
+    ("smc_period", lambda: SlidingModeGains(sample_period_s=0.0), ValueError, "sample_period_s"),
     ("zmp_error_sign", lambda: ZmpControllerParams(error_sign=0), ValueError, "error_sign"),
-    ("zmp_speed_limit", lambda: ZmpControllerParams(speed_limit_motor_rad_per_s=-1.0),
-     ValueError, "speed_limit_motor_rad_per_s"),
-    ("zmp_discretization", lambda: ZmpControllerParams(discretization="euler"), ValueError,
-     "discretization"),
-    ("weights_unstable_wp", lambda: MixedSensitivityWeights(_WG, ct.tf([1.0, 4.0], [1.0, -1.0]),
-                                                            0.15),
-     ValueError, "W_P"),
+    (
+        "zmp_speed_limit",
+        lambda: ZmpControllerParams(speed_limit_motor_rad_per_s=-1.0),
+        ValueError,
+        "speed_limit_motor_rad_per_s",
+    ),
+    (
+        "zmp_discretization",
+        lambda: ZmpControllerParams(discretization="euler"),
+        ValueError,
+        "discretization",
+    ),
+    (
+        "weights_unstable_wp",
+        lambda: MixedSensitivityWeights(_WG, ct.tf([1.0, 4.0], [1.0, -1.0]), 0.15),
+        ValueError,
+        "W_P",
+    ),
     ("weights_negative_wu", lambda: validate_weights(_WG, _WP, -0.15), ValueError, "W_u"),
-    ("weights_strictly_proper_wg", lambda: validate_weights(ct.tf([1.0], [1.0, 1.0]), _WP, 0.15),
-     ValueError, "W_G"),
-    ("bst_order", lambda: stochastic_balanced_truncation(ct.ss(ct.tf([1.0], [1.0, 1.0, 1.0])),
-                                                         5),
-     ValueError, "order"),
+    (
+        "weights_strictly_proper_wg",
+        lambda: validate_weights(ct.tf([1.0], [1.0, 1.0]), _WP, 0.15),
+        ValueError,
+        "W_G",
+    ),
+    (
+        "bst_order",
+        lambda: stochastic_balanced_truncation(ct.ss(ct.tf([1.0], [1.0, 1.0, 1.0])), 5),
+        ValueError,
+        "order",
+    ),
     # Cascade and batch.
-    ("cascade_zmp_reference", lambda: CascadeConfig(zmp_reference=1.5), ValueError,
-     "zmp_reference"),
-    ("cascade_noise", lambda: CascadeConfig(force_noise_std_N=-1.0), ValueError,
-     "force_noise_std_N"),
+    (
+        "cascade_zmp_reference",
+        lambda: CascadeConfig(zmp_reference=1.5),
+        ValueError,
+        "zmp_reference",
+    ),
+    (
+        "cascade_noise",
+        lambda: CascadeConfig(force_noise_std_N=-1.0),
+        ValueError,
+        "force_noise_std_N",
+    ),
     ("cascade_log_period", lambda: CascadeConfig(log_period_s=0.0), ValueError, "log_period_s"),
     ("cascade_foot_loads", lambda: CascadeConfig(foot_loads=[1.0]), ValueError, "foot_loads"),
     ("cascade_prototype", lambda: CascadeConfig(prototype=None), ValueError, "prototype"),
     ("batch_empty", lambda: BatchCascade([]), ValueError, "configs"),
-    ("batch_noise", lambda: BatchCascade([CascadeConfig(force_noise_std_N=1.0)]), ValueError,
-     "force_noise_std_N"),
+    (
+        "batch_noise",
+        lambda: BatchCascade([CascadeConfig(force_noise_std_N=1.0)]),
+        ValueError,
+        "force_noise_std_N",
+    ),
     # Scenario fields.
-    ("scenario_duration", lambda: Scenario(name="x", duration_s=-1.0).validate(), ValueError,
-     "duration_s"),
-    ("scenario_controller", lambda: Scenario(name="x", controller="pid").validate(), ValueError,
-     "controller"),
-    ("scenario_load_position", lambda: FootLoadSpec(position_m=0.5).validate(
-        "load", 5.0, FootParams()), ValueError, "position_m"),
+    (
+        "scenario_duration",
+        lambda: Scenario(name="x", duration_s=-1.0).validate(),
+        ValueError,
+        "duration_s",
+    ),
+    (
+        "scenario_controller",
+        lambda: Scenario(name="x", controller="pid").validate(),
+        ValueError,
+        "controller",
+    ),
+    (
+        "scenario_load_position",
+        lambda: FootLoadSpec(position_m=0.5).validate("load", 5.0, FootParams()),
+        ValueError,
+        "position_m",
+    ),
     # Faults and monitors.
     ("fault_cell", lambda: LoadCellFault(cell="middle"), ValueError, "cell"),
     ("fault_kind", lambda: LoadCellFault(kind="melt"), ValueError, "kind"),
-    ("fault_burst_without_end", lambda: LoadCellFault(kind="noise_burst"), ValueError,
-     "end_time_s"),
+    (
+        "fault_burst_without_end",
+        lambda: LoadCellFault(kind="noise_burst"),
+        ValueError,
+        "end_time_s",
+    ),
     ("fault_start", lambda: LoadCellFault(start_time_s=-1.0), ValueError, "start_time_s"),
     ("fault_saturation", lambda: LoadCellFault(saturation_N=0.0), ValueError, "saturation_N"),
     ("fault_injector_items", lambda: LoadCellFaultInjector(["dropout"]), ValueError, "faults"),
-    ("plausibility_range", lambda: PlausibilityParams(cell_max_N=-10.0), ValueError,
-     "cell_max_N"),
+    ("plausibility_range", lambda: PlausibilityParams(cell_max_N=-10.0), ValueError, "cell_max_N"),
     ("motor_fault", lambda: MotorVoltageFault(motor="knee"), ValueError, "motor"),
-    ("end_stop_fault_depth", lambda: EndStopFault(penetration_motor_rad=2.0), ValueError,
-     "penetration_motor_rad"),
+    (
+        "end_stop_fault_depth",
+        lambda: EndStopFault(penetration_motor_rad=2.0),
+        ValueError,
+        "penetration_motor_rad",
+    ),
     ("fault_response", lambda: FaultSpec(response="panic"), ValueError, "response"),
     ("tipping_limit", lambda: TippingParams(zmp_limit=1.5), ValueError, "zmp_limit"),
-    ("tipping_load", lambda: TippingParams(min_normal_load_N=-1.0), ValueError,
-     "min_normal_load_N"),
+    (
+        "tipping_load",
+        lambda: TippingParams(min_normal_load_N=-1.0),
+        ValueError,
+        "min_normal_load_N",
+    ),
     ("outcome_status", lambda: RunOutcome("fell"), ValueError, "status"),
     ("guard_signals", lambda: NumericalGuard([]), ValueError, "signals"),
     ("guard_label", lambda: GuardedSignal("nodot", 1), ValueError, "label"),
@@ -157,17 +279,30 @@ BAD_INPUTS = [
     ("campaign_batch_with_noise", lambda: CampaignSpec(path="batch"), ValueError, "path"),
     ("campaign_seed", lambda: CampaignSpec(seed=-1), ValueError, "seed"),
     ("ranges_mass", lambda: ParameterRanges(mass_rel=1.5), ValueError, "mass_rel"),
-    ("ranges_noise", lambda: ParameterRanges(force_noise_max_N=-1.0), ValueError,
-     "force_noise_max_N"),
-    ("sample_ids", lambda: sample_prototypes(CampaignSpec(n_samples=3), [5]), ValueError,
-     "sample_ids"),
-    ("campaign_executor", lambda: run_campaign(CampaignSpec(n_samples=1), "/nonexistent/x",
-                                               executor="pool"),
-     ValueError, "executor"),
-    ("campaign_unknown_scenario", lambda: run_campaign(CampaignSpec(scenarios=("E9",),
-                                                                    n_samples=1),
-                                                       "/nonexistent/x"),
-     ValueError, "scenario"),
+    (
+        "ranges_noise",
+        lambda: ParameterRanges(force_noise_max_N=-1.0),
+        ValueError,
+        "force_noise_max_N",
+    ),
+    (
+        "sample_ids",
+        lambda: sample_prototypes(CampaignSpec(n_samples=3), [5]),
+        ValueError,
+        "sample_ids",
+    ),
+    (
+        "campaign_executor",
+        lambda: run_campaign(CampaignSpec(n_samples=1), "/nonexistent/x", executor="pool"),
+        ValueError,
+        "executor",
+    ),
+    (
+        "campaign_unknown_scenario",
+        lambda: run_campaign(CampaignSpec(scenarios=("E9",), n_samples=1), "/nonexistent/x"),
+        ValueError,
+        "scenario",
+    ),
 ]
 
 
@@ -176,8 +311,9 @@ def test_the_table_is_big_enough():
     assert len({row[0] for row in BAD_INPUTS}) == len(BAD_INPUTS)
 
 
-@pytest.mark.parametrize("make, kind, field", [row[1:] for row in BAD_INPUTS],
-                         ids=[row[0] for row in BAD_INPUTS])
+@pytest.mark.parametrize(
+    "make, kind, field", [row[1:] for row in BAD_INPUTS], ids=[row[0] for row in BAD_INPUTS]
+)
 def test_bad_input_is_rejected_naming_the_field(make, kind, field):
     with pytest.raises(kind) as info:
         make()
@@ -191,13 +327,22 @@ _INTEGRATED = [
     ("cascade_tipping", lambda: CascadeConfig(tipping="yes"), "tipping"),
     ("cascade_guard", lambda: CascadeConfig(numerical_guard=1), "numerical_guard"),
     ("cascade_fault_item", lambda: CascadeConfig(faults=[_bad_fault()]), "faults[0]"),
-    ("cascade_ankle_frequency", lambda: CascadeConfig(ankle_frequency_hz=-1.0),
-     "ankle_frequency_hz"),
+    (
+        "cascade_ankle_frequency",
+        lambda: CascadeConfig(ankle_frequency_hz=-1.0),
+        "ankle_frequency_hz",
+    ),
     ("cascade_noise_seed", lambda: CascadeConfig(noise_seed=-5), "noise_seed"),
-    ("cascade_initial_angle", lambda: CascadeConfig(initial_trunk_motor_rad=math.nan),
-     "initial_trunk_motor_rad"),
-    ("cascade_platform_item", lambda: CascadeConfig(platform_profiles=[0.1]),
-     "platform_profiles[0]"),
+    (
+        "cascade_initial_angle",
+        lambda: CascadeConfig(initial_trunk_motor_rad=math.nan),
+        "initial_trunk_motor_rad",
+    ),
+    (
+        "cascade_platform_item",
+        lambda: CascadeConfig(platform_profiles=[0.1]),
+        "platform_profiles[0]",
+    ),
     ("cascade_inner_loop", lambda: CascadeConfig(inner_loop=None), "inner_loop"),
 ]
 
@@ -208,8 +353,9 @@ def _bad_fault():
     return f
 
 
-@pytest.mark.parametrize("make, field", [row[1:] for row in _INTEGRATED],
-                         ids=[row[0] for row in _INTEGRATED])
+@pytest.mark.parametrize(
+    "make, field", [row[1:] for row in _INTEGRATED], ids=[row[0] for row in _INTEGRATED]
+)
 def test_integrated_cascade_fields_are_validated(make, field):
     with pytest.raises(ValueError) as info:
         make()
@@ -231,15 +377,22 @@ CLI_BAD = [
     ("campaign_mass_rel", ["campaign", "--mass-rel", "2", "--out", "{tmp}"], "--mass-rel"),
     ("campaign_path", ["campaign", "--path", "gpu", "--out", "{tmp}"], "--path"),
     ("campaign_scenario", ["campaign", "--scenarios", "E9", "--out", "{tmp}"], "--scenarios"),
-    ("campaign_two_executors", ["campaign", "--workers", "2", "--dask-local", "2",
-                                "--out", "{tmp}"], "--dask-local"),
-    ("campaign_batch_with_noise", ["campaign", "--path", "batch", "--noise-max", "0.5",
-                                   "--out", "{tmp}"], "--path"),
+    (
+        "campaign_two_executors",
+        ["campaign", "--workers", "2", "--dask-local", "2", "--out", "{tmp}"],
+        "--dask-local",
+    ),
+    (
+        "campaign_batch_with_noise",
+        ["campaign", "--path", "batch", "--noise-max", "0.5", "--out", "{tmp}"],
+        "--path",
+    ),
 ]
 
 
-@pytest.mark.parametrize("argv, field", [row[1:] for row in CLI_BAD],
-                         ids=[row[0] for row in CLI_BAD])
+@pytest.mark.parametrize(
+    "argv, field", [row[1:] for row in CLI_BAD], ids=[row[0] for row in CLI_BAD]
+)
 def test_cli_user_error_is_one_line_and_exit_code_2(argv, field, tmp_path, capsys):
     argv = [a.replace("{tmp}", str(tmp_path / "out")) for a in argv]
     code = cli_main(argv)
@@ -255,8 +408,23 @@ def test_cli_user_error_is_one_line_and_exit_code_2(argv, field, tmp_path, capsy
 def test_cli_campaign_spec_mismatch_is_a_user_error(tmp_path, capsys):
     main = cli_main
     out = str(tmp_path / "c")
-    args = ["campaign", "--scenarios", "E1", "--samples", "1", "--duration", "0.05",
-            "--noise-max", "0", "--workers", "1", "--no-figure", "--quiet", "--out", out]
+    args = [
+        "campaign",
+        "--scenarios",
+        "E1",
+        "--samples",
+        "1",
+        "--duration",
+        "0.05",
+        "--noise-max",
+        "0",
+        "--workers",
+        "1",
+        "--no-figure",
+        "--quiet",
+        "--out",
+        out,
+    ]
     assert main(args) == 0
     code = main(args[:-2] + ["--seed", "9", "--out", out])
     err = capsys.readouterr().err.strip().splitlines()

@@ -27,14 +27,16 @@ def test_inner_loop_tracks_trunk_sinusoid_on_true_prototype():
     builder = DiagramBuilder()
     plant = builder.AddSystem(BipedPlant(params))
     smc = builder.AddSystem(SlidingModeController())
-    ref = add_sinusoidal_motor_reference(builder, centre_rad=(50.0, 270.0),
-                                         amplitude_rad=(0.0, 50.0),
-                                         frequency_rad_per_s=(1.0, 1.0))
+    ref = add_sinusoidal_motor_reference(
+        builder, centre_rad=(50.0, 270.0), amplitude_rad=(0.0, 50.0), frequency_rad_per_s=(1.0, 1.0)
+    )
     builder.Connect(ref, smc.GetInputPort("motor_reference"))
     builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
     builder.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
-    for port, n in ((plant.get_platform_motion_input_port(), 3),
-                    (plant.get_foot_loads_input_port(), 4)):
+    for port, n in (
+        (plant.get_platform_motion_input_port(), 3),
+        (plant.get_foot_loads_input_port(), 4),
+    ):
         src = builder.AddSystem(ConstantVectorSource(np.zeros(n)))
         builder.Connect(src.get_output_port(), port)
     state_log = LogVectorOutput(plant.GetOutputPort("motor_state"), builder, 0.9e-3)
@@ -108,8 +110,9 @@ def test_our_reduced_regulator_stabilises_eq9_and_the_prototype():
     poles = _closed_loop_poles(design.reduced_unscaled, ERROR_SIGN)
     assert np.all(poles.real < 0)
     load = [FootLoad(mass_kg=1.0, position_m=0.09, place_time_s=0.5)]
-    t, z, _ = _zmp_after(CascadeConfig(foot_loads=load,
-                                       regulator_centre=design.reduced_unscaled), 3.5)
+    t, z, _ = _zmp_after(
+        CascadeConfig(foot_loads=load, regulator_centre=design.reduced_unscaled), 3.5
+    )
     assert np.abs(z[t >= 3.5 - 1e-9]).max() < 0.02
     assert np.all(np.isfinite(z))
 
@@ -121,8 +124,7 @@ def test_fixed_step_path_matches_error_controlled_reference():
     sample by sample; the filtered ZMP is what must agree."""
     config = CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.2)])
     fast = build_cascade_diagram(config).simulate(1.5)
-    ref = build_cascade_diagram(config).simulate(1.5, integrator="error_controlled",
-                                                 accuracy=1e-7)
+    ref = build_cascade_diagram(config).simulate(1.5, integrator="error_controlled", accuracy=1e-7)
     z_fast = np.interp(ref.t, fast.t, fast["zmp"][0])
     shift = np.abs(ref["zmp"][0]).max()
     assert shift > 0.02

@@ -9,13 +9,18 @@ DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 
 #: script -> (short-run arguments, text its output must hold)
 SCRIPTS = {
-    "cascade.py": (["--duration", "1.5"], ["biped_plant", "zmp_hinf_controller",
-                                           "peak |ZMP - reference|", "settling time"]),
-    "inner_loop.py": (["--duration", "0.3"], ["motor_space_plant", "sliding_mode_controller",
-                                              "within 2% of the step"]),
-    "identification_rig.py": (["--frequency", "5", "--settle", "0.5", "--measure", "0.5"],
-                              ["force_sensor_zmp_estimator", "eq. 9 G_P(jw)",
-                               "measured / eq. 9"]),
+    "cascade.py": (
+        ["--duration", "1.5"],
+        ["biped_plant", "zmp_hinf_controller", "peak |ZMP - reference|", "settling time"],
+    ),
+    "inner_loop.py": (
+        ["--duration", "0.3"],
+        ["motor_space_plant", "sliding_mode_controller", "within 2% of the step"],
+    ),
+    "identification_rig.py": (
+        ["--frequency", "5", "--settle", "0.5", "--measure", "0.5"],
+        ["force_sensor_zmp_estimator", "eq. 9 G_P(jw)", "measured / eq. 9"],
+    ),
 }
 
 

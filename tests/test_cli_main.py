@@ -20,8 +20,19 @@ from biped_zmp.pipeline.experiments import read_controller, write_controller
 from biped_zmp.sysid.identification import identify_lti
 from biped_zmp.sysid.linearize import linearize_prototype
 
-SUBCOMMANDS = {"reproduce", "simulate", "scenarios", "loadstep", "linearize", "identify",
-               "nyquist", "synthesize", "bench", "campaign", "design"}
+SUBCOMMANDS = {
+    "reproduce",
+    "simulate",
+    "scenarios",
+    "loadstep",
+    "linearize",
+    "identify",
+    "nyquist",
+    "synthesize",
+    "bench",
+    "campaign",
+    "design",
+}
 
 
 def _subcommands(parser):
@@ -59,8 +70,12 @@ def test_importing_main_module_does_not_run_the_cli(monkeypatch):
 
 
 def test_python_dash_m_runs_the_cli():
-    result = subprocess.run([sys.executable, "-m", "biped_zmp", "--version"],
-                            capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "biped_zmp", "--version"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == f"biped-zmp {biped_zmp.__version__}"
 
@@ -111,9 +126,11 @@ def test_loadstep_prints_the_band_writes_a_figure_and_null_for_never(tmp_path, c
     assert (out / "loadstep.png").stat().st_size > 0 and (out / "loadstep.svg").exists()
 
 
-SHORT = ("name: short_push\nduration_s: 1.2\nopen_loop_counterpart: true\n"
-         "disturbances:\n  foot_loads:\n"
-         "    - {mass_kg: 1.0, position_m: 0.09, place_time_s: 0.5}\n")
+SHORT = (
+    "name: short_push\nduration_s: 1.2\nopen_loop_counterpart: true\n"
+    "disturbances:\n  foot_loads:\n"
+    "    - {mass_kg: 1.0, position_m: 0.09, place_time_s: 0.5}\n"
+)
 
 
 def test_simulate_a_case_of_a_file_with_a_controller_file(tmp_path, capsys):
@@ -124,14 +141,29 @@ def test_simulate_a_case_of_a_file_with_a_controller_file(tmp_path, capsys):
     ctrl = write_controller(tmp_path / "c.json", paper_regulator("eq16"), description="eq16")
     assert read_controller(ctrl).nstates == paper_regulator("eq16").nstates
     out = tmp_path / "out"
-    assert main(["simulate", f"{path}:short_push", "--duration", "1.1", "--controller",
-                 str(ctrl), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                f"{path}:short_push",
+                "--duration",
+                "1.1",
+                "--controller",
+                str(ctrl),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     assert f"controller from {ctrl}" in printed
     assert "placed at +0.090 m: settling into +-0.0029 of the reference:" in printed
     metrics = json.loads((out / "short_push_1_1s_c_metrics.json").read_text())
     assert metrics["claims"] == [] and set(metrics["cases"]["short_push"]["loops"]) == {
-        "closed", "open"}
+        "closed",
+        "open",
+    }
 
 
 def test_simulate_and_campaign_take_the_same_names():
@@ -150,8 +182,15 @@ def test_nyquist_reuses_the_identification_of_identify(tmp_path, capsys):
     """identify --out D writes D/identify; nyquist --out D reads it and runs no sweep."""
     g = linearize_prototype().minimal_trunk_to_zmp()
     w = np.logspace(-1, math.log10(30), 6)
-    res = identify_lti(g, (20.0, 50.0), w, settle_time_s=2.0, min_measure_time_s=1.0,
-                       samples_per_period=64, max_sample_period_s=0.02)
+    res = identify_lti(
+        g,
+        (20.0, 50.0),
+        w,
+        settle_time_s=2.0,
+        min_measure_time_s=1.0,
+        samples_per_period=64,
+        max_sample_period_s=0.02,
+    )
     (tmp_path / "identify").mkdir()
     res.save_npz(tmp_path / "identify" / "identification.npz")
     assert main(["nyquist", "--out", str(tmp_path)]) == 0

@@ -15,21 +15,21 @@ from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 _LOAD = "disturbances:\n  foot_loads:\n    - {mass_kg: 1.0, position_m: 0.09, place_time_s: 0.1}\n"
 YAML = {
     "position": "name: x\nduration_s: 1.0\ndisturbances:\n  foot_loads:\n"
-                "    - {mass_kg: 1.0, position_m: 0.5, place_time_s: 0.1}\n",
+    "    - {mass_kg: 1.0, position_m: 0.5, place_time_s: 0.1}\n",
     "mass": "name: x\nduration_s: 1.0\ndisturbances:\n  foot_loads:\n"
-            "    - {mass_kg: 25.0, position_m: 0.05, place_time_s: 0.1}\n",
+    "    - {mass_kg: 25.0, position_m: 0.05, place_time_s: 0.1}\n",
     "duration": "name: x\nduration_s: -1\n" + _LOAD,
     "duration_huge": "name: x\nduration_s: 1e9\n" + _LOAD,
     "unknown_key": "name: x\nduration_s: 1.0\ncolour: red\n",
     "controller": "name: x\nduration_s: 1.0\ncontroller: pid\n",
     "reference": "name: x\nduration_s: 1.0\nzmp_reference: 1.5\n",
     "tilt": "name: x\nduration_s: 1.0\ndisturbances:\n  platform_steps:\n"
-            "    - {amplitude_rad: 5.0, start_time_s: 0.1}\n",
+    "    - {amplitude_rad: 5.0, start_time_s: 0.1}\n",
     "log_period": "name: x\nduration_s: 1.0\nlog_period_s: 0.0\n",
     "event_after_end": "name: x\nduration_s: 1.0\ndisturbances:\n  foot_loads:\n"
-                       "    - {mass_kg: 1.0, position_m: 0.05, place_time_s: 2.0}\n",
+    "    - {mass_kg: 1.0, position_m: 0.05, place_time_s: 2.0}\n",
     "experiment_cases": "name: mine\nexperiment: E3\ncases:\n"
-                        "  - {name: a, duration_s: 0.2}\n  - {name: b, duration_s: 0.2}\n",
+    "  - {name: a, duration_s: 0.2}\n  - {name: b, duration_s: 0.2}\n",
     "not_a_mapping": "- 1\n- 2\n",
 }
 #: A controller file that is not strictly proper (it cannot give a position set point).
@@ -40,11 +40,14 @@ BIPROPER_CONTROLLER = {"num": [1.0, 2.0], "den": [1.0, 3.0]}
 #: does not exist; {yaml:KEY}: a file of YAML[KEY]; {ctrl}: BIPROPER_CONTROLLER as JSON.
 CLI_MISTAKES = [
     ("loadstep_off_the_foot", ["loadstep", "--position", "0.5"], "--position", "[-0.1, 0.1] m"),
-    ("loadstep_behind_the_heel", ["loadstep", "--position", "-0.2"], "--position",
-     "[-0.1, 0.1] m"),
+    ("loadstep_behind_the_heel", ["loadstep", "--position", "-0.2"], "--position", "[-0.1, 0.1] m"),
     ("loadstep_duration_huge", ["loadstep", "--duration", "1e9"], "--duration", "[1.1, 600] s"),
-    ("loadstep_duration_before_load", ["loadstep", "--duration", "0.5"], "--duration",
-     "[1.1, 600] s"),
+    (
+        "loadstep_duration_before_load",
+        ["loadstep", "--duration", "0.5"],
+        "--duration",
+        "[1.1, 600] s",
+    ),
     ("loadstep_duration_nan", ["loadstep", "--duration", "nan"], "--duration", "[1.1, 600]"),
     ("loadstep_mass_negative", ["loadstep", "--mass", "-1"], "--mass", "(0, 20] kg"),
     ("loadstep_mass_heavy", ["loadstep", "--mass", "25"], "--mass", "(0, 20] kg"),
@@ -52,41 +55,83 @@ CLI_MISTAKES = [
     ("loadstep_band_zero", ["loadstep", "--band", "0"], "--band", "(0, 1)"),
     ("loadstep_band_wide", ["loadstep", "--band", "1.5"], "--band", "(0, 1)"),
     ("out_is_a_file", ["loadstep", "--out", "{file}"], "--out", "a directory (this is a file)"),
-    ("out_parent_missing", ["loadstep", "--out", "{missing}"], "--out",
-     "a directory inside an existing directory"),
+    (
+        "out_parent_missing",
+        ["loadstep", "--out", "{missing}"],
+        "--out",
+        "a directory inside an existing directory",
+    ),
     ("simulate_out_is_a_file", ["simulate", "E2", "--out", "{file}"], "--out", "a directory"),
-    ("campaign_out_parent_missing", ["campaign", "--out", "{missing}"], "--out",
-     "inside an existing directory"),
-    ("synthesize_out_parent_missing", ["synthesize", "--out", "{missing}"], "--out",
-     "inside an existing directory"),
+    (
+        "campaign_out_parent_missing",
+        ["campaign", "--out", "{missing}"],
+        "--out",
+        "inside an existing directory",
+    ),
+    (
+        "synthesize_out_parent_missing",
+        ["synthesize", "--out", "{missing}"],
+        "--out",
+        "inside an existing directory",
+    ),
     ("simulate_unknown_name", ["simulate", "E9"], "NAME[:CASE]", "e1_load_steps"),
     ("simulate_unknown_case", ["simulate", "e1_load_steps:nope"], "NAME[:CASE]", "m1_front"),
-    ("simulate_missing_file", ["simulate", "nowhere/my.yaml"], "NAME[:CASE]",
-     "an existing YAML file"),
-    ("simulate_duration_before_events", ["simulate", "e1_load_steps", "--duration", "0.5"],
-     "--duration", "(1, 600] s"),
-    ("simulate_duration_huge", ["simulate", "E1", "--duration", "1e9"], "--duration",
-     "(0, 600] s"),
-    ("simulate_duration_negative", ["simulate", "E1", "--duration", "-1"], "--duration",
-     "(0, 600] s"),
-    ("simulate_unknown_controller", ["simulate", "E1", "--controller", "pid"], "--controller",
-     "eq16, eq15, ours"),
-    ("simulate_controller_missing", ["simulate", "E1", "--controller", "nowhere.json"],
-     "--controller", "an existing controller file"),
-    ("simulate_controller_biproper", ["simulate", "E1", "--controller", "{ctrl}"],
-     "--controller", "strictly proper"),
+    (
+        "simulate_missing_file",
+        ["simulate", "nowhere/my.yaml"],
+        "NAME[:CASE]",
+        "an existing YAML file",
+    ),
+    (
+        "simulate_duration_before_events",
+        ["simulate", "e1_load_steps", "--duration", "0.5"],
+        "--duration",
+        "(1, 600] s",
+    ),
+    ("simulate_duration_huge", ["simulate", "E1", "--duration", "1e9"], "--duration", "(0, 600] s"),
+    (
+        "simulate_duration_negative",
+        ["simulate", "E1", "--duration", "-1"],
+        "--duration",
+        "(0, 600] s",
+    ),
+    (
+        "simulate_unknown_controller",
+        ["simulate", "E1", "--controller", "pid"],
+        "--controller",
+        "eq16, eq15, ours",
+    ),
+    (
+        "simulate_controller_missing",
+        ["simulate", "E1", "--controller", "nowhere.json"],
+        "--controller",
+        "an existing controller file",
+    ),
+    (
+        "simulate_controller_biproper",
+        ["simulate", "E1", "--controller", "{ctrl}"],
+        "--controller",
+        "strictly proper",
+    ),
     ("simulate_jobs_zero", ["simulate", "E1", "--jobs", "0"], "--jobs", "[1, "),
     ("campaign_samples_zero", ["campaign", "--samples", "0"], "--samples", "[1, 100000]"),
     ("campaign_unknown_scenario", ["campaign", "--scenarios", "E9"], "--scenarios", "E1"),
-    ("campaign_unknown_case", ["campaign", "--scenarios", "e1_load_steps:nope"], "--scenarios",
-     "m1_front"),
+    (
+        "campaign_unknown_case",
+        ["campaign", "--scenarios", "e1_load_steps:nope"],
+        "--scenarios",
+        "m1_front",
+    ),
     ("campaign_mass_rel", ["campaign", "--mass-rel", "1.0"], "--mass-rel", "[0, 1)"),
     ("campaign_noise_nan", ["campaign", "--noise-max", "nan"], "--noise-max", "[0, 50]"),
-    ("campaign_batch_with_noise", ["campaign", "--path", "batch"], "--path",
-     "'drake' or 'auto' when --noise-max > 0"),
+    (
+        "campaign_batch_with_noise",
+        ["campaign", "--path", "batch"],
+        "--path",
+        "'drake' or 'auto' when --noise-max > 0",
+    ),
     ("campaign_duration_zero", ["campaign", "--duration", "0"], "--duration", "(0, 600] s"),
-    ("campaign_settling_band", ["campaign", "--settling-band", "0"], "--settling-band",
-     "(0, 1)"),
+    ("campaign_settling_band", ["campaign", "--settling-band", "0"], "--settling-band", "(0, 1)"),
     ("campaign_seed_negative", ["campaign", "--seed", "-1"], "--seed", "[0, "),
     ("campaign_chunk_zero", ["campaign", "--chunk-size", "0"], "--chunk-size", "[1, 1000]"),
     ("identify_frequencies", ["identify", "--frequencies", "4"], "--frequencies", "[5, 200]"),
@@ -94,33 +139,45 @@ CLI_MISTAKES = [
     ("bench_repeats", ["bench", "--repeats", "0"], "--repeats", "[1, 100]"),
     ("reproduce_jobs", ["reproduce", "--jobs", "0"], "--jobs", "[1, "),
     # YAML files: the field path and its range (the loader's rule, one line).
-    ("yaml_load_off_the_foot", ["simulate", "{yaml:position}"], "foot_loads[0].position_m",
-     "[-0.1, 0.1] m"),
+    (
+        "yaml_load_off_the_foot",
+        ["simulate", "{yaml:position}"],
+        "foot_loads[0].position_m",
+        "[-0.1, 0.1] m",
+    ),
     ("yaml_load_heavy", ["simulate", "{yaml:mass}"], "foot_loads[0].mass_kg", "(0, 20]"),
     ("yaml_duration_negative", ["simulate", "{yaml:duration}"], "duration_s", "(0, 600]"),
-    ("yaml_duration_huge", ["simulate", "{yaml:duration_huge}"], "duration_s",
-     "allowed range"),
+    ("yaml_duration_huge", ["simulate", "{yaml:duration_huge}"], "duration_s", "allowed range"),
     ("yaml_unknown_key", ["simulate", "{yaml:unknown_key}"], "colour", "allowed fields"),
     ("yaml_controller", ["simulate", "{yaml:controller}"], "controller", "eq16"),
     ("yaml_zmp_reference", ["simulate", "{yaml:reference}"], "zmp_reference", "(-1, 1)"),
-    ("yaml_tilt_step", ["simulate", "{yaml:tilt}"], "platform_steps[0].amplitude_rad",
-     "[-0.5, 0.5]"),
+    (
+        "yaml_tilt_step",
+        ["simulate", "{yaml:tilt}"],
+        "platform_steps[0].amplitude_rad",
+        "[-0.5, 0.5]",
+    ),
     ("yaml_log_period", ["simulate", "{yaml:log_period}"], "log_period_s", "(0, 0.1]"),
-    ("yaml_event_after_end", ["simulate", "{yaml:event_after_end}"],
-     "foot_loads[0].place_time_s", "duration_s = 1.0"),
-    ("yaml_not_a_mapping", ["simulate", "{yaml:not_a_mapping}"], "not_a_mapping.yaml",
-     "mapping"),
-    ("yaml_experiment_case_names", ["simulate", "{yaml:experiment_cases}"], "cases",
-     "level_mean"),
+    (
+        "yaml_event_after_end",
+        ["simulate", "{yaml:event_after_end}"],
+        "foot_loads[0].place_time_s",
+        "duration_s = 1.0",
+    ),
+    ("yaml_not_a_mapping", ["simulate", "{yaml:not_a_mapping}"], "not_a_mapping.yaml", "mapping"),
+    ("yaml_experiment_case_names", ["simulate", "{yaml:experiment_cases}"], "cases", "level_mean"),
 ]
 
 
 def _argv(row_argv, tmp_path):
     (tmp_path / "afile.txt").write_text("keep")
     (tmp_path / "biproper.json").write_text(json.dumps(BIPROPER_CONTROLLER))
-    places = {"{out}": str(tmp_path / "out"), "{file}": str(tmp_path / "afile.txt"),
-              "{missing}": str(tmp_path / "no" / "deeper" / "out"),
-              "{ctrl}": str(tmp_path / "biproper.json")}
+    places = {
+        "{out}": str(tmp_path / "out"),
+        "{file}": str(tmp_path / "afile.txt"),
+        "{missing}": str(tmp_path / "no" / "deeper" / "out"),
+        "{ctrl}": str(tmp_path / "biproper.json"),
+    }
     argv = []
     for a in row_argv:
         if a.startswith("{yaml:"):
@@ -145,8 +202,9 @@ def test_the_table_holds_at_least_thirty_mistakes():
 
 
 @pytest.mark.parametrize("argv, field, allowed", [_row(r) for r in CLI_MISTAKES])
-def test_cli_mistake_is_one_line_exit_2_and_nothing_written(argv, field, allowed, tmp_path,
-                                                            capsys, monkeypatch):
+def test_cli_mistake_is_one_line_exit_2_and_nothing_written(
+    argv, field, allowed, tmp_path, capsys, monkeypatch
+):
     monkeypatch.chdir(tmp_path)
     argv = _argv(argv, tmp_path)
     before = sorted(p.name for p in tmp_path.iterdir())
@@ -170,21 +228,48 @@ def test_cli_mistake_is_one_line_exit_2_and_nothing_written(argv, field, allowed
 API_MISTAKES = [
     ("api_foot_load_heavy", lambda: FootLoad(mass_kg=25.0), "FootLoad.mass_kg", "(0, 20]"),
     ("api_foot_load_text", lambda: FootLoad(mass_kg="1"), "FootLoad.mass_kg", "(0, 20]"),
-    ("api_cascade_reference_text", lambda: CascadeConfig(zmp_reference="0"),
-     "CascadeConfig.zmp_reference", "(-1, 1)"),
-    ("api_cascade_reference_edge", lambda: CascadeConfig(zmp_reference=1.0),
-     "CascadeConfig.zmp_reference", "(-1, 1)"),
-    ("api_platform_step_rise", lambda: PlatformStep(rise_time_s=0.0),
-     "PlatformStep.rise_time_s", "> 0"),
-    ("api_foot_load_off_the_foot",
-     lambda: CascadeConfig(foot_loads=[FootLoad(position_m=0.5)]), "position_m",
-     "[-0.1, 0.1]"),
-    ("api_platform_step_amplitude", lambda: PlatformStep(amplitude_rad=5.0),
-     "PlatformStep.amplitude_rad", "[-0.5, 0.5]"),
-    ("api_platform_sinusoid_amplitude", lambda: PlatformSinusoid(amplitude_rad=3.0),
-     "PlatformSinusoid.amplitude_rad", "[-0.5, 0.5]"),
-    ("api_cascade_log_period", lambda: CascadeConfig(log_period_s=5.0),
-     "CascadeConfig.log_period_s", "(0, 0.1]"),
+    (
+        "api_cascade_reference_text",
+        lambda: CascadeConfig(zmp_reference="0"),
+        "CascadeConfig.zmp_reference",
+        "(-1, 1)",
+    ),
+    (
+        "api_cascade_reference_edge",
+        lambda: CascadeConfig(zmp_reference=1.0),
+        "CascadeConfig.zmp_reference",
+        "(-1, 1)",
+    ),
+    (
+        "api_platform_step_rise",
+        lambda: PlatformStep(rise_time_s=0.0),
+        "PlatformStep.rise_time_s",
+        "> 0",
+    ),
+    (
+        "api_foot_load_off_the_foot",
+        lambda: CascadeConfig(foot_loads=[FootLoad(position_m=0.5)]),
+        "position_m",
+        "[-0.1, 0.1]",
+    ),
+    (
+        "api_platform_step_amplitude",
+        lambda: PlatformStep(amplitude_rad=5.0),
+        "PlatformStep.amplitude_rad",
+        "[-0.5, 0.5]",
+    ),
+    (
+        "api_platform_sinusoid_amplitude",
+        lambda: PlatformSinusoid(amplitude_rad=3.0),
+        "PlatformSinusoid.amplitude_rad",
+        "[-0.5, 0.5]",
+    ),
+    (
+        "api_cascade_log_period",
+        lambda: CascadeConfig(log_period_s=5.0),
+        "CascadeConfig.log_period_s",
+        "(0, 0.1]",
+    ),
 ]
 
 

@@ -53,6 +53,7 @@ def _claim(result, cid):
 # Fast: one E1 case, E2, caching, the metrics.json shape, figures.
 # --------------------------------------------------------------------------------------
 
+
 def test_e1_the_disturbance_is_the_static_load_shift(e1_case):
     """The open loop keeps the full static shift m x / (M + m) / (L/2) of the mass."""
     p = PrototypeParams()
@@ -75,9 +76,12 @@ def test_e1_closed_loop_settles_in_1_to_3_s_after_placing_and_removing(e1_case):
     assert c["verdict"] == "pass"
 
 
-@pytest.mark.xfail(strict=True, reason="right-half-plane zero of eq. 9 (+4.5 rad/s): the "
-                   "trunk's first motion pushes the ZMP the wrong way, closed-loop peak 2-4 % "
-                   "above the open loop")
+@pytest.mark.xfail(
+    strict=True,
+    reason="right-half-plane zero of eq. 9 (+4.5 rad/s): the "
+    "trunk's first motion pushes the ZMP the wrong way, closed-loop peak 2-4 % "
+    "above the open loop",
+)
 def test_e1_closed_loop_peak_below_open_loop(e1_case):
     cm = e1_case.metrics["m05_front"]["loops"]
     for evc, evo in zip(cm["closed"]["events"], cm["open"]["events"]):
@@ -86,8 +90,10 @@ def test_e1_closed_loop_peak_below_open_loop(e1_case):
 
 def test_e1_peak_claim_verdict_matches_the_metrics(e1_case):
     cm = e1_case.metrics["m05_front"]["loops"]
-    below = all(c["peak_excursion"] < o["peak_excursion"]
-                for c, o in zip(cm["closed"]["events"], cm["open"]["events"]))
+    below = all(
+        c["peak_excursion"] < o["peak_excursion"]
+        for c, o in zip(cm["closed"]["events"], cm["open"]["events"])
+    )
     assert (_claim(e1_case, "E1.peak")["verdict"] == "pass") == below
 
 
@@ -121,6 +127,7 @@ def test_reruns_reuse_the_cache_and_recompute_only_what_is_missing(cache_dir, e2
     again = X.run_experiment("e2_platform_step", cache_dir)
     assert calls == []
     assert all(r.cached for r in again.runs.values())
+
     def physics(metrics):
         out = json.loads(json.dumps(to_jsonable(metrics)))
         for case in out.values():
@@ -141,8 +148,12 @@ def test_run_keys_depend_on_the_physics_only():
     a, b = e1.case("m1_front"), e1.case("m1_rear")
     assert X.run_key(a, "closed") != X.run_key(b, "closed")
     assert X.run_key(a, "closed") != X.run_key(a, "open")
-    renamed = dataclasses.replace(a, name="other", description="x",
-                                  metrics=dataclasses.replace(a.metrics, settling_band_min=0.1))
+    renamed = dataclasses.replace(
+        a,
+        name="other",
+        description="x",
+        metrics=dataclasses.replace(a.metrics, settling_band_min=0.1),
+    )
     assert X.run_key(renamed, "closed") == X.run_key(a, "closed")
     other_controller = dataclasses.replace(a, controller="ours", k_ff=0.0)
     assert X.run_key(other_controller, "closed") != X.run_key(a, "closed")
@@ -154,8 +165,9 @@ def test_an_interrupted_job_keeps_what_was_finished(tmp_path, monkeypatch):
     """Deleting one cached run (as if the job had been killed during it) recomputes that
     run only."""
     sset = load_scenario("e1_load_steps").subset(["m05_front"])
-    short = dataclasses.replace(sset, cases=[dataclasses.replace(
-        sset.cases[0], duration_s=1.5, log_period_s=0.005)])
+    short = dataclasses.replace(
+        sset, cases=[dataclasses.replace(sset.cases[0], duration_s=1.5, log_period_s=0.005)]
+    )
     X.run_experiment(short, tmp_path)
     files = sorted((tmp_path / "runs").glob("*.npz"))
     assert len(files) == 2
@@ -163,8 +175,7 @@ def test_an_interrupted_job_keeps_what_was_finished(tmp_path, monkeypatch):
     (tmp_path / "runs" / f"{open_key}.npz").unlink()
     calls = []
     real = X.simulate_run
-    monkeypatch.setattr(X, "simulate_run",
-                        lambda c, l, s="": calls.append(l) or real(c, l, s))
+    monkeypatch.setattr(X, "simulate_run", lambda c, l, s="": calls.append(l) or real(c, l, s))
     X.run_experiment(short, tmp_path)
     assert calls == ["open"]
     assert not list((tmp_path / "runs").glob("*.tmp"))
@@ -192,9 +203,11 @@ def test_figures_are_written_as_png_and_svg(e1_case, e2, tmp_path):
 
 def test_a_user_file_runs_the_same_way(tmp_path):
     path = tmp_path / "mine.yaml"
-    path.write_text("name: my_push\nduration_s: 1.5\nopen_loop_counterpart: true\n"
-                    "disturbances:\n  foot_loads:\n"
-                    "    - {mass_kg: 0.7, position_m: -0.05, place_time_s: 0.5}\n")
+    path.write_text(
+        "name: my_push\nduration_s: 1.5\nopen_loop_counterpart: true\n"
+        "disturbances:\n  foot_loads:\n"
+        "    - {mass_kg: 0.7, position_m: -0.05, place_time_s: 0.5}\n"
+    )
     result = X.run_experiment(path, tmp_path / "out")
     assert result.claims == []  # no claim set for a user's file
     cm = result.metrics["my_push"]["loops"]
@@ -209,13 +222,20 @@ def test_a_user_file_runs_the_same_way(tmp_path):
 # Slow: the full claim set.
 # --------------------------------------------------------------------------------------
 
-AUTHORITY = ("trunk authority: eq. 9's DC gain with the trunk's travel moves the ZMP by about "
-             "+-0.04 (less far from the SMART centre), so the set point saturates")
-RHP_ZERO = ("right-half-plane zero of eq. 9 (+4.5 rad/s): the trunk's first motion pushes the "
-            "ZMP the wrong way")
+AUTHORITY = (
+    "trunk authority: eq. 9's DC gain with the trunk's travel moves the ZMP by about "
+    "+-0.04 (less far from the SMART centre), so the set point saturates"
+)
+RHP_ZERO = (
+    "right-half-plane zero of eq. 9 (+4.5 rad/s): the trunk's first motion pushes the "
+    "ZMP the wrong way"
+)
 
-E1_SETTLING_NOT_REPRODUCED = {("m1_front", 0): AUTHORITY, ("m2_front", 0): AUTHORITY,
-                              ("m2_rear", 0): AUTHORITY}
+E1_SETTLING_NOT_REPRODUCED = {
+    ("m1_front", 0): AUTHORITY,
+    ("m2_front", 0): AUTHORITY,
+    ("m2_rear", 0): AUTHORITY,
+}
 E1_CASES = ["m05_front", "m05_rear", "m1_front", "m1_rear", "m2_front", "m2_rear"]
 
 
@@ -276,9 +296,12 @@ def test_slow_e3_open_loop_margin_is_about_0_2(full):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="zero-mean ZMP disturbance (nothing to reject), "
-                   "|S| = 1.77 at 0.5 Hz (RHP zero limits the bandwidth to about 1 rad/s) and "
-                   "the trunk's +-0.04 authority against a 0.2 amplitude")
+@pytest.mark.xfail(
+    strict=True,
+    reason="zero-mean ZMP disturbance (nothing to reject), "
+    "|S| = 1.77 at 0.5 Hz (RHP zero limits the bandwidth to about 1 rad/s) and "
+    "the trunk's +-0.04 authority against a 0.2 amplitude",
+)
 def test_slow_e3_closed_over_open_margin_0_35_to_0_65(full):
     cm = full["e3_platform_sinusoid"].metrics["level_mean"]["loops"]
     assert 0.35 <= cm["closed"]["margin"] / cm["open"]["margin"] <= 0.65
@@ -299,9 +322,12 @@ def test_slow_e4_margin_at_most_0_1(full):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="sign: in this model's conventions ankle and trunk "
-                   "motor motions move the ZMP the same way, so K_FF = +1.25 adds to the "
-                   "disturbance (static cancellation needs K_FF = -4.5)")
+@pytest.mark.xfail(
+    strict=True,
+    reason="sign: in this model's conventions ankle and trunk "
+    "motor motions move the ZMP the same way, so K_FF = +1.25 adds to the "
+    "disturbance (static cancellation needs K_FF = -4.5)",
+)
 def test_slow_e5_feedforward_improves_margin_2x(full):
     m = full["e5_ankle_sinusoid"].metrics
     assert m["no_ff"]["loops"]["closed"]["margin"] >= 2.0 * m["ff"]["loops"]["closed"]["margin"]
@@ -329,9 +355,12 @@ def test_slow_e6_switching_both_ways_and_stable(full):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the speed set point (eq. 17's output) steps at the "
-                   "centre-to-end switch: the incoming regulator is conditioned to the outgoing "
-                   "one's output at the switch sample only")
+@pytest.mark.xfail(
+    strict=True,
+    reason="the speed set point (eq. 17's output) steps at the "
+    "centre-to-end switch: the incoming regulator is conditioned to the outgoing "
+    "one's output at the switch sample only",
+)
 def test_slow_e6_no_jump_in_the_speed_set_point(full):
     c = full["e6_switching"].metrics["scheduled"]["loops"]["closed"]
     for j in c["set_point_jumps"]["speed"]:

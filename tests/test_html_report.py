@@ -39,11 +39,22 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 FAKE_CLAIMS = [
-    {"id": "e1.settling", "claim": "The ZMP settles within 2 s after a 1 kg load step",
-     "paper": 2.0, "model": 1.73, "verdict": "pass", "note": ""},
-    {"id": "e1.peak", "claim": "Peak ZMP below 0.3 <with markup & ampersands>",
-     "paper": 0.3, "model": 0.41, "verdict": "fail",
-     "note": "the trunk structural mode adds overshoot"},
+    {
+        "id": "e1.settling",
+        "claim": "The ZMP settles within 2 s after a 1 kg load step",
+        "paper": 2.0,
+        "model": 1.73,
+        "verdict": "pass",
+        "note": "",
+    },
+    {
+        "id": "e1.peak",
+        "claim": "Peak ZMP below 0.3 <with markup & ampersands>",
+        "paper": 0.3,
+        "model": 0.41,
+        "verdict": "fail",
+        "note": "the trunk structural mode adds overshoot",
+    },
 ]
 
 
@@ -55,17 +66,27 @@ def _screenshot_dir(tmp_path_factory):
     return tmp_path_factory.mktemp("screenshots")
 
 
-@pytest.mark.parametrize("verdict, cls", [
-    ("pass", "v-pass"), ("reproduced", "v-pass"), ("fail", "v-fail"),
-    ("not reproduced", "v-fail"), ("partly", "v-partial"), ("n/a", "v-other"),
-    ("infeasible", "v-infeasible")])
+@pytest.mark.parametrize(
+    "verdict, cls",
+    [
+        ("pass", "v-pass"),
+        ("reproduced", "v-pass"),
+        ("fail", "v-fail"),
+        ("not reproduced", "v-fail"),
+        ("partly", "v-partial"),
+        ("n/a", "v-other"),
+        ("infeasible", "v-infeasible"),
+    ],
+)
 def test_verdict_class(verdict, cls):
     assert verdict_class(verdict) == cls
 
 
 def test_claim_rows_accept_the_shapes_in_use():
-    run_all_shape = {"experiments": {"e1_load_steps": {"claims": FAKE_CLAIMS}},
-                     "claims": [dict(c, experiment="e1_load_steps") for c in FAKE_CLAIMS]}
+    run_all_shape = {
+        "experiments": {"e1_load_steps": {"claims": FAKE_CLAIMS}},
+        "claims": [dict(c, experiment="e1_load_steps") for c in FAKE_CLAIMS],
+    }
     by_experiment = {"e1_load_steps": {"claims": FAKE_CLAIMS}}
     for metrics in (run_all_shape, by_experiment):
         rows = claim_rows(metrics)
@@ -88,15 +109,21 @@ def cascade_svg(tmp_path_factory):
     except GraphvizNotFound as error:
         pytest.skip(str(error))
     path = tmp_path_factory.mktemp("diagram") / "cascade.svg"
-    return diagram_svg(build_cascade_diagram().diagram, path, max_depth=1,
-                       title="biped_zmp cascade", hide="^log_")
+    return diagram_svg(
+        build_cascade_diagram().diagram, path, max_depth=1, title="biped_zmp cascade", hide="^log_"
+    )
 
 
 def test_diagram_svg_draws_the_cascade(cascade_svg):
     text = cascade_svg.read_text()
     assert "<svg" in text
-    for name in ("biped_plant", "force_sensor_zmp_estimator", "zmp_hinf_controller",
-                 "sliding_mode_controller", "biped_zmp cascade"):
+    for name in (
+        "biped_plant",
+        "force_sensor_zmp_estimator",
+        "zmp_hinf_controller",
+        "sliding_mode_controller",
+        "biped_zmp cascade",
+    ):
         assert name in text
     assert "VectorLogSink" not in text  # the loggers are left out
     inline = inline_svg(text)
@@ -127,12 +154,25 @@ def report(tmp_path_factory, cascade_svg):
     anim = out / "anim" / "load_step.html"
     anim.parent.mkdir()
     anim.write_text("<html><body>animation</body></html>")
-    metrics = {"experiments": {"e1_load_steps": {
-        "experiment": "E1", "paper_figure": "Fig. 21", "description": "Load steps on the foot.",
-        "claims": FAKE_CLAIMS}}, "versions": {"drake": "1.51"}, "model_fingerprint": "abc"}
-    path = write_report_html(out, metrics,
-                             [out / "load_step.svg", out / "load_step.png", out / "other.png"],
-                             cascade_svg, {"E1 load step": anim})
+    metrics = {
+        "experiments": {
+            "e1_load_steps": {
+                "experiment": "E1",
+                "paper_figure": "Fig. 21",
+                "description": "Load steps on the foot.",
+                "claims": FAKE_CLAIMS,
+            }
+        },
+        "versions": {"drake": "1.51"},
+        "model_fingerprint": "abc",
+    }
+    path = write_report_html(
+        out,
+        metrics,
+        [out / "load_step.svg", out / "load_step.png", out / "other.png"],
+        cascade_svg,
+        {"E1 load step": anim},
+    )
     return path
 
 
@@ -169,9 +209,13 @@ def test_write_report_bundle(tmp_path):
     cascade = build_cascade_diagram(CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.2)]))
     log = cascade.simulate(0.5)
     lines = []
-    written = write_report_bundle(tmp_path, {"e1": {"claims": FAKE_CLAIMS}},
-                                  logs={"E1 load step / closed": log}, diagram=cascade.diagram,
-                                  progress=lines.append)
+    written = write_report_bundle(
+        tmp_path,
+        {"e1": {"claims": FAKE_CLAIMS}},
+        logs={"E1 load step / closed": log},
+        diagram=cascade.diagram,
+        progress=lines.append,
+    )
     text = written["report"].read_text()
     assert written["animations"]["E1 load step / closed"].name == "E1_load_step_closed.html"
     assert "href='animations/E1_load_step_closed.html'" in text
@@ -180,8 +224,11 @@ def test_write_report_bundle(tmp_path):
 
 
 def test_experiment_heading_names_the_paper_figure(tmp_path):
-    metrics = {"experiments": {"e1_load_steps": {"experiment": "E1", "paper_figure": 21,
-                                                 "claims": FAKE_CLAIMS}}}
+    metrics = {
+        "experiments": {
+            "e1_load_steps": {"experiment": "E1", "paper_figure": 21, "claims": FAKE_CLAIMS}
+        }
+    }
     text = write_report_html(tmp_path, metrics).read_text()
     assert "E1: load steps (Caballero et al. 2004, Fig. 21)" in text and "paper 21" not in text
 
@@ -213,8 +260,19 @@ def test_sample_report_puts_the_claims_first(sample_report):
     assert "<th>settling [s]</th>" in e1 and "<td class='num'>not reached</td>" in e1
     e3 = body.split("id='exp-e3_platform_sinusoid'")[1].split("<h2")[0]
     assert "settling [s]" not in e3
-    for section in ("frequency", "linearize", "identify", "nyquist", "small-gain", "reduction",
-                    "campaign", "model", "animations", "figures", "timing"):
+    for section in (
+        "frequency",
+        "linearize",
+        "identify",
+        "nyquist",
+        "small-gain",
+        "reduction",
+        "campaign",
+        "model",
+        "animations",
+        "figures",
+        "timing",
+    ):
         assert f"id='{section}'" in text, section
     assert "<figcaption><b>E1: load steps</b> (cf. Caballero et al. 2004, Fig. 21)." in text
     assert "<i>Look for:</i>" in text
@@ -232,8 +290,14 @@ def test_report_fits_and_loads_in_headless_chromium(sample_report, width, tmp_pa
     pages += [(p, f"animation_{p.stem}") for p in sample_report["animations"].values()]
     for page, name in pages:
         png = shots / f"{name}_{width}.png"
-        result = browser.render(page, png, chromium=chromium, settle_s=0.5 if name == "report"
-                                else 2.0, window_size=(width, 900), evaluate=browser.LAYOUT_JS)
+        result = browser.render(
+            page,
+            png,
+            chromium=chromium,
+            settle_s=0.5 if name == "report" else 2.0,
+            window_size=(width, 900),
+            evaluate=browser.LAYOUT_JS,
+        )
         assert result.errors == [], (name, result.errors)
         assert result.external_requests == [], (name, result.external_requests)
         assert browser.layout_problems(result.evaluated) == [], name

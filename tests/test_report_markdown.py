@@ -52,9 +52,11 @@ def test_claims_first_and_compact(report_md):
     claims = _tables(head)[0]
     assert claims[0] == "| claim | the paper says | the model gives | verdict | see |"
     row = next(r for r in claims if r.startswith("| E1.settling"))
-    assert row == ("| E1.settling | closed loop restores the reference ZMP after each mass is "
-                   "placed or removed, settling time within 1-3 s (paper: about 2 s) | settles "
-                   "after 3 of 4 events (1.41-2.90 s) | **fail** | Fig. 21 |")
+    assert row == (
+        "| E1.settling | closed loop restores the reference ZMP after each mass is "
+        "placed or removed, settling time within 1-3 s (paper: about 2 s) | settles "
+        "after 3 of 4 events (1.41-2.90 s) | **fail** | Fig. 21 |"
+    )
     assert "| E1.sliding |" in head and "Fig. 22 |" in head
     assert "note" not in claims[0]
 
@@ -72,12 +74,17 @@ def test_details_sit_under_their_experiment(report_md):
 
 
 def test_the_other_sections_are_there(report_md):
-    for heading in ("## Frequency domain (Caballero et al. 2004, sec. 7)",
-                    "### Linearized prototype against eq. 9",
-                    "### Identification and uncertainty cover",
-                    "## Small gain and our synthesis", "## Reduction (Caballero et al. 2004, "
-                    "sec. 7.2.4)", "## Monte Carlo campaign", "## The model", "## Other figures",
-                    "## Reproduction"):
+    for heading in (
+        "## Frequency domain (Caballero et al. 2004, sec. 7)",
+        "### Linearized prototype against eq. 9",
+        "### Identification and uncertainty cover",
+        "## Small gain and our synthesis",
+        "## Reduction (Caballero et al. 2004, sec. 7.2.4)",
+        "## Monte Carlo campaign",
+        "## The model",
+        "## Other figures",
+        "## Reproduction",
+    ):
         assert heading in report_md, heading
     assert "| inside the eq. 10 band, 0.1-30 rad/s | yes | \u2013 |" in report_md
     assert "| eq. 16 (printed, reduced) | eq. 9 | eq. 10 | 2.44 | 31.8 | fail |" in report_md

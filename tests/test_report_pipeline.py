@@ -9,13 +9,28 @@ from biped_zmp.pipeline.experiments import run_and_report
 from biped_zmp.pipeline.reproduce import write_report_md
 
 METRICS = {
-    "claims": [{"experiment": "e1_load_steps", "claim": "settles within 2 s", "paper": 2.0,
-                "model": 0.92, "verdict": "pass", "note": "a | b"}],
-    "frequency": {"linearize": {"calibration": {"inside_eq10_band_0p1_30": True,
-                                                "max_deviation_over_weight": 0.31,
-                                                "table": [{"omega_rad_s": 0.1}]}},
-                  "identify": {"nominal_fit": {"c2": {"fit": 7.58, "eq9": 7.1,
-                                                      "relative_difference": 0.068}}}},
+    "claims": [
+        {
+            "experiment": "e1_load_steps",
+            "claim": "settles within 2 s",
+            "paper": 2.0,
+            "model": 0.92,
+            "verdict": "pass",
+            "note": "a | b",
+        }
+    ],
+    "frequency": {
+        "linearize": {
+            "calibration": {
+                "inside_eq10_band_0p1_30": True,
+                "max_deviation_over_weight": 0.31,
+                "table": [{"omega_rad_s": 0.1}],
+            }
+        },
+        "identify": {
+            "nominal_fit": {"c2": {"fit": 7.58, "eq9": 7.1, "relative_difference": 0.068}}
+        },
+    },
     "reduction": {"table": "== eq15\n  error_bound: 0.1"},
     "timing_s": {"experiments": 12.5},
 }
@@ -25,8 +40,9 @@ def test_report_md_cites_the_paper_and_reads_on_its_own(tmp_path):
     (tmp_path / "figures").mkdir()
     (tmp_path / "figures" / "fig21_load_steps.png").write_bytes(b"png")
     text = write_report_md(tmp_path, METRICS).read_text()
-    assert ("| e1_load_steps | settles within 2 s (paper: 2.00) | 0.920 | **pass** | Fig. 21 |"
-            in text)
+    assert (
+        "| e1_load_steps | settles within 2 s (paper: 2.00) | 0.920 | **pass** | Fig. 21 |" in text
+    )
     assert "A | b." in text and "a / b" not in text  # the note is a reading, not a cell
     assert "(Caballero et al. 2004, sec. 7.1)" in text
     calibration = text.split("Calibration")[1].split("Identified")[0]
@@ -41,9 +57,11 @@ def test_report_md_cites_the_paper_and_reads_on_its_own(tmp_path):
 
 def test_run_and_report_writes_figures_and_metrics(tmp_path):
     path = tmp_path / "short.yaml"
-    path.write_text("name: short_push\nduration_s: 1.2\nopen_loop_counterpart: true\n"
-                    "disturbances:\n  foot_loads:\n"
-                    "    - {mass_kg: 1.0, position_m: 0.09, place_time_s: 0.5}\n")
+    path.write_text(
+        "name: short_push\nduration_s: 1.2\nopen_loop_counterpart: true\n"
+        "disturbances:\n  foot_loads:\n"
+        "    - {mass_kg: 1.0, position_m: 0.09, place_time_s: 0.5}\n"
+    )
     lines = []
     summary = run_and_report(path, tmp_path / "out", progress=lines.append)
     written = tmp_path / "out" / "short_push_metrics.json"

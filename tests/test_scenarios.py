@@ -6,16 +6,29 @@ import textwrap
 
 import pytest
 
-from biped_zmp.experiments.scenarios import (CONTROLLERS, Scenario, ScenarioSet, list_scenarios,
-                                             load_scenario, outer_loop_params, scenario_events,
-                                             scenario_to_config, static_zmp)
+from biped_zmp.experiments.scenarios import (
+    CONTROLLERS,
+    Scenario,
+    ScenarioSet,
+    list_scenarios,
+    load_scenario,
+    outer_loop_params,
+    scenario_events,
+    scenario_to_config,
+    static_zmp,
+)
 from biped_zmp.model.disturbances import FootLoad, PlatformSinusoid, PlatformStep
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 
-SHIPPED = {"e1_load_steps": ("E1", 21), "e2_platform_step": ("E2", 23),
-           "e3_platform_sinusoid": ("E3", 24), "e4_combined": ("E4", 25),
-           "e5_ankle_sinusoid": ("E5", 26), "e6_switching": ("E6", 27)}
+SHIPPED = {
+    "e1_load_steps": ("E1", 21),
+    "e2_platform_step": ("E2", 23),
+    "e3_platform_sinusoid": ("E3", 24),
+    "e4_combined": ("E4", 25),
+    "e5_ankle_sinusoid": ("E5", 26),
+    "e6_switching": ("E6", 27),
+}
 
 
 def test_the_six_experiments_are_shipped_and_load():
@@ -81,10 +94,12 @@ def test_outer_loop_params_reproduce_the_cascade_defaults():
     p = PrototypeParams()
     built = build_cascade_diagram(CascadeConfig()).outer_loop.params
     ours = build_cascade_diagram(
-        CascadeConfig(outer_loop=outer_loop_params(p, 1.25))).outer_loop.params
+        CascadeConfig(outer_loop=outer_loop_params(p, 1.25))
+    ).outer_loop.params
     assert dataclasses.asdict(built) == dataclasses.asdict(ours)
     zero = build_cascade_diagram(
-        CascadeConfig(outer_loop=outer_loop_params(p, 0.0))).outer_loop.params
+        CascadeConfig(outer_loop=outer_loop_params(p, 0.0))
+    ).outer_loop.params
     diff = {k for k, v in dataclasses.asdict(zero).items() if dataclasses.asdict(built)[k] != v}
     assert diff == {"k_ff"}
 
@@ -102,7 +117,8 @@ def test_static_zmp_of_the_initial_posture():
 
 def test_a_user_file_with_a_single_scenario_loads_the_same_way(tmp_path):
     path = tmp_path / "mine.yaml"
-    path.write_text(textwrap.dedent("""\
+    path.write_text(
+        textwrap.dedent("""\
         name: my_push
         description: 0.7 kg at the heel for 2 s
         duration_s: 4.0
@@ -112,7 +128,8 @@ def test_a_user_file_with_a_single_scenario_loads_the_same_way(tmp_path):
             - {mass_kg: 0.7, position_m: -0.05, place_time_s: 0.5, remove_time_s: 2.5}
           platform_profiles:
             - {times_s: [0.0, 1.0, 2.0], tilts_rad: [0.0, 0.01, 0.0]}
-        """))
+        """)
+    )
     s = load_scenario(path)
     assert s.experiment == "" and len(s.cases) == 1 and s.cases[0].name == "my_push"
     c = scenario_to_config(s.cases[0])
@@ -130,29 +147,45 @@ def _write(tmp_path, text):
 BASE = "    name: x\n    duration_s: 3.0\n"
 
 
-@pytest.mark.parametrize("extra, match", [
-    ("bogus: 1\n", r"bad\.yaml\.bogus: unknown field"),
-    ("disturbances:\n  foot_loads:\n    - {mass_kg: heavy}\n",
-     r"disturbances\.foot_loads\[0\]\.mass_kg = 'heavy'.*a number"),
-    ("disturbances:\n  foot_loads:\n    - {mass_kg: -1.0}\n",
-     r"disturbances\.foot_loads\[0\]\.mass_kg = -1\.0 is outside the allowed range"),
-    ("disturbances:\n  foot_loads:\n    - {position_m: 0.2}\n",
-     r"foot_loads\[0\]\.position_m = 0\.2 .*on the foot"),
-    ("controller: lqr\n", r"controller = 'lqr' is outside the allowed range"),
-    ("zmp_reference: 1.5\n", r"zmp_reference = 1\.5 .*\(-1, 1\)"),
-    ("k_ff: .nan\n", r"k_ff = nan"),
-    ("initial_trunk_offset_motor_rad: 400.0\n", r"initial_trunk_offset_motor_rad = 400\.0"),
-    ("closed_loop: false\nopen_loop_counterpart: true\n", r"open_loop_counterpart"),
-    ("initial_ankle_offset_motor_rad: 100.0\n"
-     "disturbances:\n  ankle_sinusoid: {amplitude_motor_rad: 290.0}\n",
-     r"ankle_sinusoid\.amplitude_motor_rad = 290\.0 .*end stops"),
-    ("disturbances:\n  platform_steps:\n    - {start_time_s: 5.0}\n",
-     r"platform_steps\[0\]\.start_time_s = 5\.0 .*duration_s = 3\.0"),
-    ("metrics:\n  settling_band_fraction: 2.0\n", r"metrics\.settling_band_fraction = 2\.0"),
-    ("disturbances:\n  foot_loads:\n    - {place_time_s: 1.0}\n    - {place_time_s: 1.1}\n"
-     "    - {place_time_s: 1.2}\n", r"foot_loads\[2\]\.place_time_s .*at most 2 loads"),
-    ("duration_s: [1]\n", r"duration_s = \[1\] .*a number"),
-])
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        ("bogus: 1\n", r"bad\.yaml\.bogus: unknown field"),
+        (
+            "disturbances:\n  foot_loads:\n    - {mass_kg: heavy}\n",
+            r"disturbances\.foot_loads\[0\]\.mass_kg = 'heavy'.*a number",
+        ),
+        (
+            "disturbances:\n  foot_loads:\n    - {mass_kg: -1.0}\n",
+            r"disturbances\.foot_loads\[0\]\.mass_kg = -1\.0 is outside the allowed range",
+        ),
+        (
+            "disturbances:\n  foot_loads:\n    - {position_m: 0.2}\n",
+            r"foot_loads\[0\]\.position_m = 0\.2 .*on the foot",
+        ),
+        ("controller: lqr\n", r"controller = 'lqr' is outside the allowed range"),
+        ("zmp_reference: 1.5\n", r"zmp_reference = 1\.5 .*\(-1, 1\)"),
+        ("k_ff: .nan\n", r"k_ff = nan"),
+        ("initial_trunk_offset_motor_rad: 400.0\n", r"initial_trunk_offset_motor_rad = 400\.0"),
+        ("closed_loop: false\nopen_loop_counterpart: true\n", r"open_loop_counterpart"),
+        (
+            "initial_ankle_offset_motor_rad: 100.0\n"
+            "disturbances:\n  ankle_sinusoid: {amplitude_motor_rad: 290.0}\n",
+            r"ankle_sinusoid\.amplitude_motor_rad = 290\.0 .*end stops",
+        ),
+        (
+            "disturbances:\n  platform_steps:\n    - {start_time_s: 5.0}\n",
+            r"platform_steps\[0\]\.start_time_s = 5\.0 .*duration_s = 3\.0",
+        ),
+        ("metrics:\n  settling_band_fraction: 2.0\n", r"metrics\.settling_band_fraction = 2\.0"),
+        (
+            "disturbances:\n  foot_loads:\n    - {place_time_s: 1.0}\n    - {place_time_s: 1.1}\n"
+            "    - {place_time_s: 1.2}\n",
+            r"foot_loads\[2\]\.place_time_s .*at most 2 loads",
+        ),
+        ("duration_s: [1]\n", r"duration_s = \[1\] .*a number"),
+    ],
+)
 def test_bad_values_raise_value_error_naming_the_field(tmp_path, extra, match):
     text = BASE + "".join("    " + line + "\n" for line in extra.splitlines())
     with pytest.raises(ValueError, match=match):
@@ -160,12 +193,15 @@ def test_bad_values_raise_value_error_naming_the_field(tmp_path, extra, match):
 
 
 def test_set_files_check_names_and_experiment(tmp_path):
-    path = _write(tmp_path, """\
+    path = _write(
+        tmp_path,
+        """\
         name: twice
         cases:
           - {name: a, duration_s: 2.0}
           - {name: a, duration_s: 2.0}
-        """)
+        """,
+    )
     with pytest.raises(ValueError, match=r"cases\[1\]\.name = 'a' .*unique"):
         load_scenario(path)
     path = _write(tmp_path, "name: x\nexperiment: E9\ncases:\n  - {name: a}\n")

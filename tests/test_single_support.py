@@ -26,8 +26,12 @@ from biped_zmp.sysid.linearize import central_difference_linearization
 
 def _frictionless():
     motor = MotorParams(back_emf_V_s_per_rad=0.0, viscous_friction_N_m_s_per_rad=0.0)
-    return SingleSupportParams(ankle_motor=motor, trunk_motor=motor, swing_motor=motor,
-                               end_stops=EndStopParams(damping_N_m_s_per_rad=0.0))
+    return SingleSupportParams(
+        ankle_motor=motor,
+        trunk_motor=motor,
+        swing_motor=motor,
+        end_stops=EndStopParams(damping_N_m_s_per_rad=0.0),
+    )
 
 
 def _fix(plant, context, u=(0.0, 0.0, 0.0), force=(0.0, 0.0)):
@@ -43,11 +47,14 @@ def _simulator(plant, accuracy=1e-9):
     return simulator
 
 
-@pytest.mark.parametrize("mode, start", [
-    (FLAT, dict(g1d=-20.0, g2d=10.0, g3d=30.0)),
-    (TOE, dict(q1=-0.14, phid=-0.2, g1d=-15.0, g2d=20.0)),
-    (HEEL, dict(q1=0.14, phid=0.2, g1d=15.0, g3d=-20.0)),
-])
+@pytest.mark.parametrize(
+    "mode, start",
+    [
+        (FLAT, dict(g1d=-20.0, g2d=10.0, g3d=30.0)),
+        (TOE, dict(q1=-0.14, phid=-0.2, g1d=-15.0, g2d=20.0)),
+        (HEEL, dict(q1=0.14, phid=0.2, g1d=15.0, g3d=-20.0)),
+    ],
+)
 def test_energy_is_conserved_without_friction_and_input(mode, start):
     params = _frictionless()
     plant = SingleSupportPlant(params, mode=mode)
@@ -84,8 +91,15 @@ def test_foot_starts_to_rotate_when_the_zmp_reaches_the_toe():
         return model.zmp(model.evaluate(FLAT, x, u, force)) - 1.0
 
     reaches_toe.terminal = True
-    ref = solve_ivp(flat, (0.0, 1.0), model.rest_state(), method="DOP853", rtol=1e-12,
-                    atol=1e-12, events=reaches_toe)
+    ref = solve_ivp(
+        flat,
+        (0.0, 1.0),
+        model.rest_state(),
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+        events=reaches_toe,
+    )
     t_cross = float(ref.t_events[0][0])
     assert 0.3 < t_cross < 0.8
 
@@ -98,7 +112,8 @@ def test_foot_starts_to_rotate_when_the_zmp_reaches_the_toe():
     assert plant.GetOutputPort("true_zmp").Eval(context)[0] < 1.0
     simulator.AdvanceTo(0.6)
     mode, t_switch, count, t_first = context.get_discrete_state(
-        plant.mode_state_index()).get_value()
+        plant.mode_state_index()
+    ).get_value()
     assert (mode, count, t_first) == (TOE, 1, t_switch)
     assert abs(t_switch - t_cross) < 1e-6, t_switch - t_cross
     # The foot really rotates about the toe: heel up, all the load on the toe cell.
@@ -120,28 +135,31 @@ def test_rotating_foot_lands_with_a_plastic_impact():
     x0[0], x0[4] = -0.01, 0.3  # heel up, coming down
     context.SetContinuousState(x0)
     context.get_mutable_discrete_state(plant.mode_state_index()).SetFromVector(
-        [TOE, 0.0, 0.0, -1.0])
+        [TOE, 0.0, 0.0, -1.0]
+    )
     model = plant.model
     # Hand-check the impact map on the pre-impact state at the same configuration.
     before = x0.copy()
     before[0] = 0.0
     after = np.array(model.landing_impact(TOE, before))
-    M = np.array(model.evaluate(TOE, before, (0, 0, 0), (0, 0),
-                                want_forces=False)["mass_matrix"], dtype=float)
+    M = np.array(
+        model.evaluate(TOE, before, (0, 0, 0), (0, 0), want_forces=False)["mass_matrix"],
+        dtype=float,
+    )
     jump = M @ (after[4:] - before[4:])
     assert after[4] == 0.0 and np.allclose(jump[1:], 0.0, atol=1e-12 * abs(jump[0]))
     assert model.mechanical_energy(FLAT, after) < model.mechanical_energy(TOE, before)
     simulator.AdvanceTo(0.2)
-    mode, t_land, count, t_first = context.get_discrete_state(
-        plant.mode_state_index()).get_value()
+    mode, t_land, count, t_first = context.get_discrete_state(plant.mode_state_index()).get_value()
     assert count >= 1 and 0.0 < t_first < 0.1
     x = context.get_continuous_state_vector().CopyToVector()
     if mode == FLAT:
         assert x[0] == 0.0 and x[4] == 0.0
 
 
-@pytest.mark.parametrize("gamma", [(50.0, 270.0, 270.0), (90.0, 330.0, 200.0),
-                                   (20.0, 200.0, 350.0)])
+@pytest.mark.parametrize(
+    "gamma", [(50.0, 270.0, 270.0), (90.0, 330.0, 200.0), (20.0, 200.0, 350.0)]
+)
 def test_zmp_at_rest_is_the_centre_of_mass_projection(gamma):
     plant = SingleSupportPlant()
     context = plant.CreateDefaultContext()
@@ -153,8 +171,7 @@ def test_zmp_at_rest_is_the_centre_of_mass_projection(gamma):
     assert np.max(np.abs(xdot)) < 1e-9
     com = model.centre_of_mass_forward_m(FLAT, x)
     half = 0.5 * plant.params.foot.length_m
-    assert plant.GetOutputPort("true_zmp").Eval(context)[0] == pytest.approx(com / half,
-                                                                             abs=1e-12)
+    assert plant.GetOutputPort("true_zmp").Eval(context)[0] == pytest.approx(com / half, abs=1e-12)
     cells = plant.GetOutputPort("load_cell_forces").Eval(context)
     weight = plant.params.total_mass_kg * plant.params.gravity_m_per_s2
     assert cells.sum() == pytest.approx(weight, rel=1e-12)
@@ -167,14 +184,21 @@ def test_linearize_flat_mode_matches_central_differences():
     context.SetContinuousState(x)
     _fix(plant, context, u=plant.model.holding_voltage(x))
     outputs = ["true_zmp", "load_cell_forces"]
-    blocks = [Linearize(plant, context,
-                        input_port_index=plant.get_motor_voltage_input_port().get_index(),
-                        output_port_index=plant.GetOutputPort(o).get_index()) for o in outputs]
+    blocks = [
+        Linearize(
+            plant,
+            context,
+            input_port_index=plant.get_motor_voltage_input_port().get_index(),
+            output_port_index=plant.GetOutputPort(o).get_index(),
+        )
+        for o in outputs
+    ]
     A, B = blocks[0].A(), blocks[0].B()
     C = np.vstack([b.C() for b in blocks])
     D = np.vstack([b.D() for b in blocks])
-    numeric = central_difference_linearization(plant, context, "motor_voltage_V", outputs,
-                                               relative_step=1e-6)
+    numeric = central_difference_linearization(
+        plant, context, "motor_voltage_V", outputs, relative_step=1e-6
+    )
     for exact, approx in zip((A, B, C, D), numeric):
         scale = max(np.abs(approx).max(), 1e-300)
         assert np.abs(exact - approx).max() <= 1e-6 * scale
@@ -193,15 +217,19 @@ def test_scalar_conversion_keeps_parameters_and_mode():
         assert math.isfinite(ad.GetOutputPort("true_zmp").Eval(context)[0].value())
 
 
-@pytest.mark.parametrize("change, field", [
-    (dict(push_height_above_hip_m=2.0), "push_height_above_hip_m"),
-    (dict(fall_foot_angle_rad=0.0), "fall_foot_angle_rad"),
-    (dict(min_normal_load_N=-1.0), "min_normal_load_N"),
-    (dict(leg="leg"), "leg"),
-])
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        (dict(push_height_above_hip_m=2.0), "push_height_above_hip_m"),
+        (dict(fall_foot_angle_rad=0.0), "fall_foot_angle_rad"),
+        (dict(min_normal_load_N=-1.0), "min_normal_load_N"),
+        (dict(leg="leg"), "leg"),
+    ],
+)
 def test_bad_parameters_name_the_field(change, field):
-    with pytest.raises(ValueError, match=f"SingleSupportParams.{field} = .* is outside the "
-                                         "allowed range"):
+    with pytest.raises(
+        ValueError, match=f"SingleSupportParams.{field} = .* is outside the allowed range"
+    ):
         SingleSupportParams(**change)
 
 

@@ -45,12 +45,18 @@ def test_design_plant_is_the_linearised_plant_and_estimator_with_ideal_servos():
     plant = builder.AddSystem(SingleSupportPlant(PARAMS, mode=FLAT))
     x = plant.model.rest_state()
     cells = plant.model.evaluate(FLAT, x, (0, 0, 0), (0, 0))["cells"]
-    estimator = builder.AddSystem(ForceSensorZmpEstimator(
-        ForceSensorParams(foot=PARAMS.foot), initial_cell_forces_N=tuple(cells)))
-    builder.Connect(plant.GetOutputPort("load_cell_forces"),
-                    estimator.get_load_cell_forces_input_port())
-    for port in (plant.get_trunk_external_force_input_port(),
-                 estimator.get_force_noise_input_port()):
+    estimator = builder.AddSystem(
+        ForceSensorZmpEstimator(
+            ForceSensorParams(foot=PARAMS.foot), initial_cell_forces_N=tuple(cells)
+        )
+    )
+    builder.Connect(
+        plant.GetOutputPort("load_cell_forces"), estimator.get_load_cell_forces_input_port()
+    )
+    for port in (
+        plant.get_trunk_external_force_input_port(),
+        estimator.get_force_noise_input_port(),
+    ):
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(port.size())))
         builder.Connect(zero.get_output_port(), port)
     builder.ExportInput(plant.get_motor_voltage_input_port(), "u")
@@ -60,9 +66,15 @@ def test_design_plant_is_the_linearised_plant_and_estimator_with_ideal_servos():
     context = diagram.CreateDefaultContext()
     plant.GetMyMutableContextFromRoot(context).SetContinuousState(x)
     diagram.GetInputPort("u").FixValue(context, np.zeros(3))
-    lin = [Linearize(diagram, context, input_port_index=diagram.get_input_port(0).get_index(),
-                     output_port_index=diagram.get_output_port(i).get_index())
-           for i in range(2)]
+    lin = [
+        Linearize(
+            diagram,
+            context,
+            input_port_index=diagram.get_input_port(0).get_index(),
+            output_port_index=diagram.get_output_port(i).get_index(),
+        )
+        for i in range(2)
+    ]
     A, B = lin[0].A(), lin[0].B()
     C_zmp, C_state = lin[0].C(), lin[1].C()
     # Where the plant's motor angles and rates sit in the diagram state.
@@ -80,7 +92,7 @@ def test_design_plant_is_the_linearised_plant_and_estimator_with_ideal_servos():
         sol = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
         full = np.zeros(A.shape[0], complex)
         full[motor] = xm
-        full[rest] = sol[:len(rest)]
+        full[rest] = sol[: len(rest)]
         response = complex((C_zmp @ full)[0])
         assert response == pytest.approx(complex(g(s)), rel=1e-6)
 
@@ -108,9 +120,12 @@ def test_the_push_has_its_impulse():
 
 @pytest.mark.parametrize("closed_loop", [False, True])
 def test_the_robot_at_rest_stays_at_rest(closed_loop, design):
-    config = SingleSupportConfig(params=PARAMS, closed_loop=closed_loop,
-                                 regulator=design.reduced_unscaled,
-                                 push=TrunkPush(impulse_N_s=0.0))
+    config = SingleSupportConfig(
+        params=PARAMS,
+        closed_loop=closed_loop,
+        regulator=design.reduced_unscaled,
+        push=TrunkPush(impulse_N_s=0.0),
+    )
     log = build_single_support_diagram(config).simulate(0.3)
     assert log.outcome.completed and log.mode_state[2] == 0
     assert np.max(np.abs(log["true_zmp"])) < 1e-9

@@ -36,7 +36,8 @@ def test_static_zmp_is_the_plant_at_rest_over_the_travel(index):
         # At rest the ZMP does not depend on the voltage that holds the robot there.
         static = model.zmp(model.evaluate(FLAT, x, model.holding_voltage(x), (0.0, 0.0)))
         assert single_support_zmp(PARAMS, gamma, (0, 0, 0), (0, 0, 0)) == pytest.approx(
-            static, abs=1e-12)
+            static, abs=1e-12
+        )
         assert single_support_eq2(PARAMS, gamma).zmp_static == pytest.approx(static, abs=1e-12)
         assert np.isfinite(model.zmp(out))
 
@@ -53,7 +54,8 @@ def test_exact_quotient_is_the_plants_true_zmp_in_motion():
         out = model.evaluate(FLAT, x, rng.uniform(-8, 8, 3), (0.0, 0.0))
         gdd = out["xdot"][5:]
         assert single_support_zmp(PARAMS, gamma, x[5:], gdd, exact=True) == pytest.approx(
-            model.zmp(out), abs=1e-10)
+            model.zmp(out), abs=1e-10
+        )
 
 
 def test_eq2_linearisation_matches_the_plants_servo_model():
@@ -76,11 +78,15 @@ def test_coefficients_are_the_derivatives_of_the_exact_zmp():
     for i in range(3):
         e = np.zeros(3)
         e[i] = h
-        d_angle = (single_support_zmp(PARAMS, gamma0 + e, z, z, exact=True)
-                   - single_support_zmp(PARAMS, gamma0 - e, z, z, exact=True)) / (2 * h)
+        d_angle = (
+            single_support_zmp(PARAMS, gamma0 + e, z, z, exact=True)
+            - single_support_zmp(PARAMS, gamma0 - e, z, z, exact=True)
+        ) / (2 * h)
         assert d_angle == pytest.approx(c.alpha_1[i], rel=1e-6)
-        d_acc = (single_support_zmp(PARAMS, gamma0, z, e, exact=True)
-                 - single_support_zmp(PARAMS, gamma0, z, -e, exact=True)) / (2 * h)
+        d_acc = (
+            single_support_zmp(PARAMS, gamma0, z, e, exact=True)
+            - single_support_zmp(PARAMS, gamma0, z, -e, exact=True)
+        ) / (2 * h)
         assert d_acc == pytest.approx(-c.alpha_3[i], rel=1e-6)
     # The speed term is a quadratic form: probe it with unit speeds along pairs of motors.
     for i in range(3):
@@ -88,8 +94,9 @@ def test_coefficients_are_the_derivatives_of_the_exact_zmp():
             v = np.zeros(3)
             v[i] += 1.0
             v[k] += 1.0
-            first_order = single_support_zmp(PARAMS, gamma0, v * 1e-2, z) \
-                - single_support_zmp(PARAMS, gamma0, z, z)
+            first_order = single_support_zmp(PARAMS, gamma0, v * 1e-2, z) - single_support_zmp(
+                PARAMS, gamma0, z, z
+            )
             assert first_order == pytest.approx(-(v @ c.alpha_2 @ v) * 1e-4, rel=1e-9)
 
 
@@ -97,18 +104,26 @@ def test_the_system_outputs_eq2_and_converts_to_autodiff():
     system = SingleSupportReducedZmp(PARAMS)
     context = system.CreateDefaultContext()
     gamma, speed, acc = [60.0, 290.0, 250.0], [5.0, -3.0, 2.0], [100.0, -50.0, 20.0]
-    for port, value in (("motor_angles", gamma), ("motor_speeds", speed),
-                        ("motor_accelerations", acc)):
+    for port, value in (
+        ("motor_angles", gamma),
+        ("motor_speeds", speed),
+        ("motor_accelerations", acc),
+    ):
         system.GetInputPort(port).FixValue(context, value)
     assert system.get_output_port().Eval(context)[0] == pytest.approx(
-        single_support_zmp(PARAMS, gamma, speed, acc))
+        single_support_zmp(PARAMS, gamma, speed, acc)
+    )
     ad = system.ToAutoDiffXd()
     ctx = ad.CreateDefaultContext()
-    for port, value in (("motor_angles", gamma), ("motor_speeds", speed),
-                        ("motor_accelerations", acc)):
+    for port, value in (
+        ("motor_angles", gamma),
+        ("motor_speeds", speed),
+        ("motor_accelerations", acc),
+    ):
         ad.GetInputPort(port).FixValue(ctx, [AutoDiffXd(v) for v in value])
     assert ad.get_output_port().Eval(ctx)[0].value() == pytest.approx(
-        single_support_zmp(PARAMS, gamma, speed, acc))
+        single_support_zmp(PARAMS, gamma, speed, acc)
+    )
 
 
 def test_an_operating_point_off_the_travel_is_refused():

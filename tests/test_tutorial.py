@@ -9,9 +9,11 @@ import pytest
 NOTEBOOK = Path(__file__).resolve().parents[1] / "docs" / "tutorial.ipynb"
 
 nbformat = pytest.importorskip(
-    "nbformat", reason="nbformat is not installed (pip install nbclient nbformat ipykernel)")
+    "nbformat", reason="nbformat is not installed (pip install nbclient nbformat ipykernel)"
+)
 nbclient = pytest.importorskip(
-    "nbclient", reason="nbclient is not installed (pip install nbclient nbformat ipykernel)")
+    "nbclient", reason="nbclient is not installed (pip install nbclient nbformat ipykernel)"
+)
 
 
 def test_notebook_is_stored_without_outputs():
@@ -29,8 +31,9 @@ def test_tutorial_runs_top_to_bottom(tmp_path):
     os.environ["MPLBACKEND"] = "Agg"  # the kernel inherits it: no display needed
     t0 = time.perf_counter()
     try:
-        client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
-                                         resources={"metadata": {"path": str(tmp_path)}})
+        client = nbclient.NotebookClient(
+            nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+        )
         client.execute()
     finally:
         if env_backend is None:
@@ -38,8 +41,13 @@ def test_tutorial_runs_top_to_bottom(tmp_path):
         else:
             os.environ["MPLBACKEND"] = env_backend
     wall = time.perf_counter() - t0
-    text = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                     for o in c.outputs if o.get("output_type") == "stream")
+    text = "\n".join(
+        o.get("text", "")
+        for c in nb.cells
+        if c.cell_type == "code"
+        for o in c.outputs
+        if o.get("output_type") == "stream"
+    )
     assert "biped_plant" in text and "zmp_hinf_controller" in text
     assert "run: completed" in text
     assert "closed loop stable: True" in text

@@ -91,8 +91,13 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
     def _get_help_string(self, action):
         text = action.help or ""
-        if "default" in text or action.default is argparse.SUPPRESS or action.nargs == 0 \
-                or isinstance(action.default, bool) or not action.option_strings:
+        if (
+            "default" in text
+            or action.default is argparse.SUPPRESS
+            or action.nargs == 0
+            or isinstance(action.default, bool)
+            or not action.option_strings
+        ):
             return text
         if action.default is None:
             return f"{text} (default: none)"
@@ -104,19 +109,32 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
 def wrap_description(text: str) -> str:
     """``text`` wrapped to :data:`HELP_WIDTH`, paragraph by paragraph (blank-line separated)."""
-    return "\n\n".join(textwrap.fill(" ".join(par.split()), HELP_WIDTH)
-                       for par in text.split("\n\n"))
+    return "\n\n".join(
+        textwrap.fill(" ".join(par.split()), HELP_WIDTH) for par in text.split("\n\n")
+    )
 
 
-def add_command(subparsers, name: str, help_text: str, func, example: str, *,
-                description: str | None = None, out_default: str = "out",
-                out_help: str = "output directory: an existing directory, or a new one "
-                                "inside an existing directory"):
+def add_command(
+    subparsers,
+    name: str,
+    help_text: str,
+    func,
+    example: str,
+    *,
+    description: str | None = None,
+    out_default: str = "out",
+    out_help: str = "output directory: an existing directory, or a new one "
+    "inside an existing directory",
+):
     """Add subcommand ``name`` with ``--out`` (checked by :func:`output_dir`), ``--quiet``,
     the example as epilog and :class:`HelpFormatter`; returns its parser."""
-    p = subparsers.add_parser(name, help=help_text,
-                              description=wrap_description(description or help_text),
-                              epilog=f"example: {example}", formatter_class=HelpFormatter)
+    p = subparsers.add_parser(
+        name,
+        help=help_text,
+        description=wrap_description(description or help_text),
+        epilog=f"example: {example}",
+        formatter_class=HelpFormatter,
+    )
     p.add_argument("--out", type=output_dir, default=out_default, help=out_help)
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=func)
@@ -147,8 +165,11 @@ def output_dir(text: str) -> Path:
         parent = path.parent if str(path.parent) else Path(".")
         if not parent.is_dir():
             what = "a file" if parent.exists() else "missing"
-            raise _outside(text, f"a directory inside an existing directory ({str(parent)!r} "
-                                 f"is {what}; create it first)")
+            raise _outside(
+                text,
+                f"a directory inside an existing directory ({str(parent)!r} "
+                f"is {what}; create it first)",
+            )
         target = parent
     if not os.access(target, os.W_OK | os.X_OK):
         raise _outside(text, f"a directory you can write to ({str(target)!r} is not writable)")
@@ -186,16 +207,26 @@ def non_negative_float(text: str) -> float:
     return v
 
 
-def float_in(lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False,
-             unit: str = "", allowed: str | None = None):
+def float_in(
+    lo: float,
+    hi: float,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    unit: str = "",
+    allowed: str | None = None,
+):
     """A validator for a finite number in the given interval (``allowed``: the text of the
     range in the error message, default :func:`range_text`'s)."""
     allowed = allowed or range_text(lo, hi, lo_open=lo_open, hi_open=hi_open, unit=unit)
 
     def check(text: str) -> float:
         v = _float(text)
-        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and \
-            (v < hi if hi_open else v <= hi)
+        ok = (
+            math.isfinite(v)
+            and (v > lo if lo_open else v >= lo)
+            and (v < hi if hi_open else v <= hi)
+        )
         if not ok:
             raise _outside(text, allowed)
         return v
@@ -222,4 +253,4 @@ def int_in(lo: int, hi: int):
 
 
 #: An integer >= 1 (worker counts, sample counts).
-positive_int = int_in(1, 2 ** 31 - 1)
+positive_int = int_in(1, 2**31 - 1)

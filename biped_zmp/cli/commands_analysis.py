@@ -14,9 +14,18 @@ from pathlib import Path
 from biped_zmp.cli.arguments import add_command, int_in, say
 from biped_zmp.pipeline import frequency
 
-__all__ = ["EXAMPLES", "add_parsers", "cmd_linearize", "cmd_identify", "cmd_nyquist",
-           "cmd_synthesize", "linearize_summary", "identify_summary", "nyquist_summary",
-           "synthesize_summary"]
+__all__ = [
+    "EXAMPLES",
+    "add_parsers",
+    "cmd_linearize",
+    "cmd_identify",
+    "cmd_nyquist",
+    "cmd_synthesize",
+    "linearize_summary",
+    "identify_summary",
+    "nyquist_summary",
+    "synthesize_summary",
+]
 
 EXAMPLES = {
     "linearize": "biped-zmp linearize --out freq",
@@ -28,33 +37,61 @@ EXAMPLES = {
 
 def add_parsers(subparsers) -> None:
     """Add the four frequency-domain subcommands."""
-    add_command(subparsers, "linearize", "linearize the prototype along the trunk travel; "
-                "Bode and a table against eq. 9", cmd_linearize, EXAMPLES["linearize"])
-    p = add_command(subparsers, "identify", "simulated identification (Figs. 13-15): "
-                    "families, nominal fit, uncertainty cover; resumable", cmd_identify,
-                    EXAMPLES["identify"],
-                    description="Sine sweeps on the nonlinear prototype at several "
-                                "amplitudes (sec. 7.1), written to OUT/identify; finished "
-                                "points are cached in OUT/identify/points, so a rerun "
-                                "resumes.  nyquist and synthesize reuse the result.")
-    p.add_argument("--frequencies", type=int_in(5, 200), default=20,
-                   help="number of frequencies, log-spaced over 0.1-30 rad/s; at least 5 "
-                        "(the order-4 uncertainty cover is fitted through them)")
-    p.add_argument("--workers", type=int_in(1, 1024), default=None,
-                   help="worker processes (default: the machine's cores)")
-    add_command(subparsers, "nyquist", "Nyquist of the loop for every identified family "
-                "member (Fig. 19), full against reduced controller (Fig. 18)", cmd_nyquist,
-                EXAMPLES["nyquist"],
-                description="Uses the identification in OUT/identify (biped-zmp identify "
-                            "--out OUT); without one it runs the sweep first, into "
-                            "OUT/identify, and says so.")
-    add_command(subparsers, "synthesize", "our H-infinity design (eq. 14 weights), its BST "
-                "reduction and the small-gain table; writes controller files", cmd_synthesize,
-                EXAMPLES["synthesize"],
-                description="Writes OUT/synthesize/controller_ours_{full,reduced}.json, "
-                            "which biped-zmp simulate --controller FILE runs.  With an "
-                            "identification in OUT/identify the small-gain table also covers "
-                            "the identified families.")
+    add_command(
+        subparsers,
+        "linearize",
+        "linearize the prototype along the trunk travel; Bode and a table against eq. 9",
+        cmd_linearize,
+        EXAMPLES["linearize"],
+    )
+    p = add_command(
+        subparsers,
+        "identify",
+        "simulated identification (Figs. 13-15): "
+        "families, nominal fit, uncertainty cover; resumable",
+        cmd_identify,
+        EXAMPLES["identify"],
+        description="Sine sweeps on the nonlinear prototype at several "
+        "amplitudes (sec. 7.1), written to OUT/identify; finished "
+        "points are cached in OUT/identify/points, so a rerun "
+        "resumes.  nyquist and synthesize reuse the result.",
+    )
+    p.add_argument(
+        "--frequencies",
+        type=int_in(5, 200),
+        default=20,
+        help="number of frequencies, log-spaced over 0.1-30 rad/s; at least 5 "
+        "(the order-4 uncertainty cover is fitted through them)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int_in(1, 1024),
+        default=None,
+        help="worker processes (default: the machine's cores)",
+    )
+    add_command(
+        subparsers,
+        "nyquist",
+        "Nyquist of the loop for every identified family "
+        "member (Fig. 19), full against reduced controller (Fig. 18)",
+        cmd_nyquist,
+        EXAMPLES["nyquist"],
+        description="Uses the identification in OUT/identify (biped-zmp identify "
+        "--out OUT); without one it runs the sweep first, into "
+        "OUT/identify, and says so.",
+    )
+    add_command(
+        subparsers,
+        "synthesize",
+        "our H-infinity design (eq. 14 weights), its BST "
+        "reduction and the small-gain table; writes controller files",
+        cmd_synthesize,
+        EXAMPLES["synthesize"],
+        description="Writes OUT/synthesize/controller_ours_{full,reduced}.json, "
+        "which biped-zmp simulate --controller FILE runs.  With an "
+        "identification in OUT/identify the small-gain table also covers "
+        "the identified families.",
+    )
 
 
 # ------------------------------------------------------------------------------------------
@@ -100,25 +137,37 @@ def linearize_summary(m: dict, out: Path) -> list[str]:
     rows = [("eq. 9", _n(eq9["dc_gain"], ".4e"), _n(eq9["rhp_zero_rad_s"], ".4f"), "4")]
     for g, info in m["models"].items():
         centre = " (centre)" if float(g) == 270.0 else ""
-        rows.append((f"gamma_2 = {float(g):g}{centre}", _n(info["dc_gain"], ".4e"),
-                     _n(info["rhp_zero_rad_s"], ".4f"), str(info["order_minimal"])))
+        rows.append(
+            (
+                f"gamma_2 = {float(g):g}{centre}",
+                _n(info["dc_gain"], ".4e"),
+                _n(info["rhp_zero_rad_s"], ".4f"),
+                str(info["order_minimal"]),
+            )
+        )
     c, loop = m["calibration"], m["loop"]
-    lines = ["Linearized prototype, trunk motor angle -> normalised ZMP, against eq. 9 "
-             "(sec. 7):"]
-    lines += _table(("model / trunk motor [rad]", "DC gain", "RHP zero [rad/s]",
-                     "minimal order"), rows)
-    lines.append(f"worst |G_lin/G_P - 1| / |W_G| (eq. 10) over 0.1-30 rad/s: "
-                 f"{_n(c['max_deviation_over_weight'], '.3f')} at {_n(c['at_rad_s'], '.3g')} "
-                 f"rad/s (inside the eq. 10 band: {_yes(c['inside_eq10_band_0p1_30'])})")
-    lines.append(f"largest difference from eq. 9 over 0.1-10 rad/s: gain "
-                 f"{_n(c['max_gain_difference_dB_0p1_10'], '+.2f')} dB, phase "
-                 f"{_n(c['max_phase_difference_deg_0p1_10'], '+.2f')} deg")
+    lines = ["Linearized prototype, trunk motor angle -> normalised ZMP, against eq. 9 (sec. 7):"]
+    lines += _table(
+        ("model / trunk motor [rad]", "DC gain", "RHP zero [rad/s]", "minimal order"), rows
+    )
+    lines.append(
+        f"worst |G_lin/G_P - 1| / |W_G| (eq. 10) over 0.1-30 rad/s: "
+        f"{_n(c['max_deviation_over_weight'], '.3f')} at {_n(c['at_rad_s'], '.3g')} "
+        f"rad/s (inside the eq. 10 band: {_yes(c['inside_eq10_band_0p1_30'])})"
+    )
+    lines.append(
+        f"largest difference from eq. 9 over 0.1-10 rad/s: gain "
+        f"{_n(c['max_gain_difference_dB_0p1_10'], '+.2f')} dB, phase "
+        f"{_n(c['max_phase_difference_deg_0p1_10'], '+.2f')} deg"
+    )
     for kind in ("continuous", "discrete"):
         d = loop[kind]
         extra = f", sampled at {1e3 * d['sample_period_s']:g} ms" if kind == "discrete" else ""
-        lines.append(f"loop with {loop['controller']} at the centre ({kind}{extra}): gain "
-                     f"margin {_n(d.get('gain_margin'), '.3g')}, phase margin "
-                     f"{_n(d.get('phase_margin_deg'), '.3g')} deg, stable: {_yes(d['stable'])}")
+        lines.append(
+            f"loop with {loop['controller']} at the centre ({kind}{extra}): gain "
+            f"margin {_n(d.get('gain_margin'), '.3g')}, phase margin "
+            f"{_n(d.get('phase_margin_deg'), '.3g')} deg, stable: {_yes(d['stable'])}"
+        )
     return lines + _written(out, m)
 
 
@@ -129,13 +178,21 @@ def identify_summary(m: dict, out: Path) -> list[str]:
     for key in ("c0/a0 (= -DC gain)", "rhp_zero_rad_s", "c3/a0", "a1/a0 (lag group delay, s)"):
         if key in fit:
             v = fit[key]
-            rows.append((key, _n(v["fit"]), _n(v["eq9"]),
-                         _n(100 * float(v["relative_difference"]), "+.1f") + " %"))
+            rows.append(
+                (
+                    key,
+                    _n(v["fit"]),
+                    _n(v["eq9"]),
+                    _n(100 * float(v["relative_difference"]), "+.1f") + " %",
+                )
+            )
     lines = ["Identified nominal model against eq. 9 (sec. 7.1):"]
     lines += _table(("coefficient", "fit", "eq. 9", "difference"), rows)
-    lines.append(f"families bounded by eq. 10: {_yes(m['families_bounded_by_eq10'])} (worst "
-                 f"deviation / |W_G| {_n(m['families_max_deviation_over_eq10'], '.3f')} at "
-                 f"{_n(m['families_max_deviation_over_eq10_at_rad_s'], '.3g')} rad/s)")
+    lines.append(
+        f"families bounded by eq. 10: {_yes(m['families_bounded_by_eq10'])} (worst "
+        f"deviation / |W_G| {_n(m['families_max_deviation_over_eq10'], '.3f')} at "
+        f"{_n(m['families_max_deviation_over_eq10_at_rad_s'], '.3g')} rad/s)"
+    )
     lines.append(f"wall time of this run: {_n(m.get('wall_s_this_run'), '.0f')} s")
     return lines + _written(out, m)
 
@@ -146,15 +203,22 @@ def nyquist_summary(m: dict, out: Path) -> list[str]:
     for key, members in m["members"].items():
         worst = min(members.items(), key=lambda kv: kv[1]["min_distance_to_minus_one"])
         index = max(members.items(), key=lambda kv: kv[1]["small_gain_index"])
-        rows.append((key, _n(worst[1]["min_distance_to_minus_one"], ".3f"),
-                     f"{worst[0]} at {_n(worst[1]['at_rad_s'], '.3g')} rad/s",
-                     _n(index[1]["small_gain_index"], ".3f")))
+        rows.append(
+            (
+                key,
+                _n(worst[1]["min_distance_to_minus_one"], ".3f"),
+                f"{worst[0]} at {_n(worst[1]['at_rad_s'], '.3g')} rad/s",
+                _n(index[1]["small_gain_index"], ".3f"),
+            )
+        )
     d = m["eq15_vs_eq16_0p1_100"]
     lines = ["Loop of each controller on every identified family member (Fig. 19):"]
     lines += _table(("controller", "min |1 + L|", "where", "max member index"), rows)
-    lines.append(f"eq. 16 against eq. 15 over 0.1-100 rad/s (Fig. 18): at most "
-                 f"{_n(d['max_gain_difference_dB'], '.2f')} dB and "
-                 f"{_n(d['max_phase_difference_deg'], '.1f')} deg apart")
+    lines.append(
+        f"eq. 16 against eq. 15 over 0.1-100 rad/s (Fig. 18): at most "
+        f"{_n(d['max_gain_difference_dB'], '.2f')} dB and "
+        f"{_n(d['max_phase_difference_deg'], '.1f')} deg apart"
+    )
     return lines + _written(out, m)
 
 
@@ -162,27 +226,46 @@ def synthesize_summary(m: dict, out: Path) -> list[str]:
     """Gamma, costs, peaks, the BST bound and the small-gain table."""
     d = m["design"]
     factor = (d["gamma"] / d["gamma_optimal"]) if d.get("gamma_optimal") else None
-    lines = ["Our H-infinity design, eq. 14 weights (sec. 7.2):",
-             f"  gamma: optimal {_n(d.get('gamma_optimal'), '.4g')}, used {_n(d['gamma'], '.4g')}"
-             + (f" ({factor:.3g} x the optimum)" if factor else "")]
+    lines = [
+        "Our H-infinity design, eq. 14 weights (sec. 7.2):",
+        f"  gamma: optimal {_n(d.get('gamma_optimal'), '.4g')}, used {_n(d['gamma'], '.4g')}"
+        + (f" ({factor:.3g} x the optimum)" if factor else ""),
+    ]
     rows = []
     for label, key in (("ours full", "full"), ("ours BST reduced", "reduced")):
         peaks = d[f"{key}_peaks"]
-        rows.append((label, str(d[f"{key}_order"]), _n(d[f"{key}_cost"], ".4g"),
-                     *(_n(p, ".4g") for p in peaks)))
-    lines += _table(("controller", "order", "cost (eq. 14)", "||W_G T||", "||W_P S||",
-                     "||W_u C S||"), rows)
-    lines.append(f"  BST a-priori error bound (relative, order {d['reduced_order']}): "
-                 f"{_n(d['bst_error_bound'], '.3g')}; reduced closed loop stable: "
-                 f"{_yes(d['reduced_stable'])}")
+        rows.append(
+            (
+                label,
+                str(d[f"{key}_order"]),
+                _n(d[f"{key}_cost"], ".4g"),
+                *(_n(p, ".4g") for p in peaks),
+            )
+        )
+    lines += _table(
+        ("controller", "order", "cost (eq. 14)", "||W_G T||", "||W_P S||", "||W_u C S||"), rows
+    )
+    lines.append(
+        f"  BST a-priori error bound (relative, order {d['reduced_order']}): "
+        f"{_n(d['bst_error_bound'], '.3g')}; reduced closed loop stable: "
+        f"{_yes(d['reduced_stable'])}"
+    )
     lines.append("Small gain, ||W_G T||_inf < 1 (robust stability against the weight's set):")
-    rows = [(r["controller"], r["weight"], _n(r["peak"], ".4g"),
-             _n(r["peak_frequency_rad_s"], ".3g"), _yes(r["passes"]))
-            for r in m["small_gain"]]
+    rows = [
+        (
+            r["controller"],
+            r["weight"],
+            _n(r["peak"], ".4g"),
+            _n(r["peak_frequency_rad_s"], ".3g"),
+            _yes(r["passes"]),
+        )
+        for r in m["small_gain"]
+    ]
     lines += _table(("controller", "plant / weight", "||W_G T||", "at [rad/s]", "passes"), rows)
     for key, path in (m.get("controller_files") or {}).items():
-        lines.append(f"controller file ({key}): {path}   (biped-zmp simulate NAME "
-                     f"--controller {path})")
+        lines.append(
+            f"controller file ({key}): {path}   (biped-zmp simulate NAME --controller {path})"
+        )
     return lines + _written(out, m)
 
 
@@ -206,8 +289,9 @@ def cmd_identify(args) -> int:
     """``biped-zmp identify``."""
     out = Path(args.out) / "identify"
     say(args)(f"identification sweep into {out} (finished points cached in {out / 'points'})")
-    m = frequency.identify_command(out, n_frequencies=args.frequencies,
-                                   max_workers=args.workers, quiet=args.quiet)
+    m = frequency.identify_command(
+        out, n_frequencies=args.frequencies, max_workers=args.workers, quiet=args.quiet
+    )
     _print(args, identify_summary(m, out))
     return 0
 
@@ -216,8 +300,9 @@ def cmd_nyquist(args) -> int:
     """``biped-zmp nyquist``: reuses ``OUT/identify``."""
     root = Path(args.out)
     out = root / "nyquist"
-    m = frequency.nyquist_command(out, identify_dir=root / "identify",
-                                  progress=None if args.quiet else print)
+    m = frequency.nyquist_command(
+        out, identify_dir=root / "identify", progress=None if args.quiet else print
+    )
     _print(args, nyquist_summary(m, out))
     return 0
 
@@ -226,7 +311,8 @@ def cmd_synthesize(args) -> int:
     """``biped-zmp synthesize``: uses ``OUT/identify`` when it is there."""
     root = Path(args.out)
     out = root / "synthesize"
-    m = frequency.synthesize_command(out, identify_dir=root / "identify",
-                                     progress=None if args.quiet else print)
+    m = frequency.synthesize_command(
+        out, identify_dir=root / "identify", progress=None if args.quiet else print
+    )
     _print(args, synthesize_summary(m, out))
     return 0

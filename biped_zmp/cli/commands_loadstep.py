@@ -21,8 +21,15 @@ from biped_zmp.report.figures import save_figure
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 from biped_zmp.util.jsonio import write_json
 
-__all__ = ["EXAMPLE", "PLACE_TIME_S", "MAX_DURATION_S", "MAX_MASS_KG", "ZMP_REFERENCE",
-           "add_parser", "cmd_loadstep"]
+__all__ = [
+    "EXAMPLE",
+    "PLACE_TIME_S",
+    "MAX_DURATION_S",
+    "MAX_MASS_KG",
+    "ZMP_REFERENCE",
+    "add_parser",
+    "cmd_loadstep",
+]
 
 EXAMPLE = "biped-zmp loadstep --mass 2 --position -0.08 --band 0.01 --out load"
 
@@ -41,27 +48,47 @@ def add_parser(subparsers):
     foot = FootParams()
     rear, front = foot.rear_edge_position_m, foot.front_edge_position_m
     p = add_command(
-        subparsers, "loadstep", "one mass placed on the foot, open and closed loop: ZMP peak, "
-        "settling time into --band, figure", cmd_loadstep, EXAMPLE,
+        subparsers,
+        "loadstep",
+        "one mass placed on the foot, open and closed loop: ZMP peak, "
+        "settling time into --band, figure",
+        cmd_loadstep,
+        EXAMPLE,
         description=f"Place --mass at --position on the foot at t = {PLACE_TIME_S:g} s and "
-                    "simulate the cascade with the ZMP loop off (open loop) and on (closed "
-                    "loop, eq. 16).  Prints, for each loop, the peak |ZMP - reference| after "
-                    "the load and the settling time: the time after placing the load from "
-                    "which |ZMP - reference| <= --band holds to the end of the run "
-                    "(biped_zmp.experiments.metrics.settling_time).  The experiments use a "
-                    "band per event instead (printed by biped-zmp simulate).")
-    p.add_argument("--mass", type=float_in(0.0, MAX_MASS_KG, lo_open=True, unit="kg"),
-                   default=1.0, help=f"load mass [kg], at most {MAX_MASS_KG:g}")
-    p.add_argument("--position", type=float_in(rear, front, unit="m (on the foot: heel edge "
-                                                                 "to toe edge)"),
-                   default=0.09, help=f"load position forward of the ankle [m], from the heel "
-                   f"edge {rear:g} to the toe edge {front:g}")
-    p.add_argument("--duration", type=float_in(PLACE_TIME_S + 0.1, MAX_DURATION_S, unit="s"),
-                   default=5.0, help=f"simulated time [s], {PLACE_TIME_S + 0.1:g} to "
-                   f"{MAX_DURATION_S:g} (about 1 s of wall time per simulated second and loop)")
-    p.add_argument("--band", type=float_in(0.0, 1.0, lo_open=True, hi_open=True),
-                   default=0.02, help="settling band: half-width around the ZMP reference, in "
-                   "normalised ZMP (+-1 = the foot edges)")
+        "simulate the cascade with the ZMP loop off (open loop) and on (closed "
+        "loop, eq. 16).  Prints, for each loop, the peak |ZMP - reference| after "
+        "the load and the settling time: the time after placing the load from "
+        "which |ZMP - reference| <= --band holds to the end of the run "
+        "(biped_zmp.experiments.metrics.settling_time).  The experiments use a "
+        "band per event instead (printed by biped-zmp simulate).",
+    )
+    p.add_argument(
+        "--mass",
+        type=float_in(0.0, MAX_MASS_KG, lo_open=True, unit="kg"),
+        default=1.0,
+        help=f"load mass [kg], at most {MAX_MASS_KG:g}",
+    )
+    p.add_argument(
+        "--position",
+        type=float_in(rear, front, unit="m (on the foot: heel edge to toe edge)"),
+        default=0.09,
+        help=f"load position forward of the ankle [m], from the heel "
+        f"edge {rear:g} to the toe edge {front:g}",
+    )
+    p.add_argument(
+        "--duration",
+        type=float_in(PLACE_TIME_S + 0.1, MAX_DURATION_S, unit="s"),
+        default=5.0,
+        help=f"simulated time [s], {PLACE_TIME_S + 0.1:g} to "
+        f"{MAX_DURATION_S:g} (about 1 s of wall time per simulated second and loop)",
+    )
+    p.add_argument(
+        "--band",
+        type=float_in(0.0, 1.0, lo_open=True, hi_open=True),
+        default=0.02,
+        help="settling band: half-width around the ZMP reference, in "
+        "normalised ZMP (+-1 = the foot edges)",
+    )
     return p
 
 
@@ -71,18 +98,27 @@ def _figure(runs: dict, args, out: Path) -> list:
 
     fig = Figure(figsize=(7.5, 4.0))
     ax = fig.subplots()
-    ax.axhspan(ZMP_REFERENCE - args.band, ZMP_REFERENCE + args.band, color="tab:green",
-               alpha=0.15, lw=0, label=f"settling band +-{format_band(args.band)}")
+    ax.axhspan(
+        ZMP_REFERENCE - args.band,
+        ZMP_REFERENCE + args.band,
+        color="tab:green",
+        alpha=0.15,
+        lw=0,
+        label=f"settling band +-{format_band(args.band)}",
+    )
     ax.axvline(PLACE_TIME_S, color="0.4", lw=0.8, ls=":", label="load placed")
     for label, (t, z, ts) in runs.items():
-        line, = ax.plot(t, z, lw=1.0, label=label.replace("_", " "))
+        (line,) = ax.plot(t, z, lw=1.0, label=label.replace("_", " "))
         if ts is not None:
             ax.axvline(PLACE_TIME_S + ts, color=line.get_color(), lw=0.8, ls="--")
     ax.axhline(ZMP_REFERENCE, color="k", lw=0.6)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("ZMP [normalised, +-1 = foot edges]")
-    ax.set_title(f"{args.mass:g} kg placed at {args.position:+.3f} m at t = "
-                 f"{PLACE_TIME_S:g} s (dashed: settled)", fontsize=10)
+    ax.set_title(
+        f"{args.mass:g} kg placed at {args.position:+.3f} m at t = "
+        f"{PLACE_TIME_S:g} s (dashed: settled)",
+        fontsize=10,
+    )
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     return save_figure(fig, out, "loadstep")
@@ -92,30 +128,47 @@ def cmd_loadstep(args) -> int:
     """``biped-zmp loadstep``: one load step on the foot, open and closed loop."""
     out = Path(args.out)
     p = say(args)
-    p(f"{args.mass:g} kg placed at {args.position:+.3f} m at t = {PLACE_TIME_S:g} s, "
-      f"{args.duration:g} s simulated, ZMP reference {ZMP_REFERENCE:g}")
-    result = {"load": {"mass_kg": args.mass, "position_m": args.position,
-                       "place_time_s": PLACE_TIME_S},
-              "duration_s": args.duration, "zmp_reference": ZMP_REFERENCE,
-              "settling_band": args.band}
+    p(
+        f"{args.mass:g} kg placed at {args.position:+.3f} m at t = {PLACE_TIME_S:g} s, "
+        f"{args.duration:g} s simulated, ZMP reference {ZMP_REFERENCE:g}"
+    )
+    result = {
+        "load": {"mass_kg": args.mass, "position_m": args.position, "place_time_s": PLACE_TIME_S},
+        "duration_s": args.duration,
+        "zmp_reference": ZMP_REFERENCE,
+        "settling_band": args.band,
+    }
     runs = {}
     for closed in (False, True):
         label = "closed_loop" if closed else "open_loop"
         t0 = time.perf_counter()
-        config = CascadeConfig(foot_loads=[FootLoad(args.mass, args.position, PLACE_TIME_S)],
-                               closed_loop=closed, zmp_reference=ZMP_REFERENCE)
+        config = CascadeConfig(
+            foot_loads=[FootLoad(args.mass, args.position, PLACE_TIME_S)],
+            closed_loop=closed,
+            zmp_reference=ZMP_REFERENCE,
+        )
         log = build_cascade_diagram(config).simulate(args.duration)
         t, z = np.asarray(log.t), np.asarray(log["zmp"])[0]
         ts = settling_time(t, z, ZMP_REFERENCE, args.band, t_start=PLACE_TIME_S)
-        result[label] = {"margin": stability_margin(t, z, ZMP_REFERENCE, t_start=PLACE_TIME_S),
-                         "settling_time_s": ts, "settling_band": args.band,
-                         "final_zmp": float(z[-1]), "wall_s": time.perf_counter() - t0}
+        result[label] = {
+            "margin": stability_margin(t, z, ZMP_REFERENCE, t_start=PLACE_TIME_S),
+            "settling_time_s": ts,
+            "settling_band": args.band,
+            "final_zmp": float(z[-1]),
+            "wall_s": time.perf_counter() - t0,
+        }
         runs[label] = (t, z, ts)
         r = result[label]
-        p(f"  {label.replace('_', ' '):11s}  peak |ZMP - reference| {r['margin']:.4f}; "
-          + settling_text(ts, args.band, window_end_s=float(t[-1]),
-                          final_deviation=r["final_zmp"] - ZMP_REFERENCE)
-          + f"; {r['wall_s']:.1f} s wall")
+        p(
+            f"  {label.replace('_', ' '):11s}  peak |ZMP - reference| {r['margin']:.4f}; "
+            + settling_text(
+                ts,
+                args.band,
+                window_end_s=float(t[-1]),
+                final_deviation=r["final_zmp"] - ZMP_REFERENCE,
+            )
+            + f"; {r['wall_s']:.1f} s wall"
+        )
     out.mkdir(exist_ok=True)
     result["figures"] = [str(f) for f in _figure(runs, args, out)]
     path = write_json(out / "metrics.json", result)

@@ -21,45 +21,73 @@ EXAMPLES = {
 def parts_option(text: str) -> str:
     """``bench --parts``: some of the letters a-e."""
     if not text or set(text) - set("abcde"):
-        raise argparse.ArgumentTypeError(f"{text!r} is outside the allowed range: letters "
-                                         "from abcde (e.g. ab)")
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is outside the allowed range: letters from abcde (e.g. ab)"
+        )
     return text
 
 
 def add_parsers(subparsers) -> None:
     """Add ``reproduce`` and ``bench``."""
-    p = add_command(subparsers, "reproduce", "the main job: identification, synthesis, "
-                    "reduction, all experiments, figures, metrics.json, report.md and "
-                    "report.html", cmd_reproduce, EXAMPLES["reproduce"],
-                    description="Everything on the built-in defaults, written under --out; "
-                                "finished simulations are cached there, so an interrupted "
-                                "run resumes.")
+    p = add_command(
+        subparsers,
+        "reproduce",
+        "the main job: identification, synthesis, "
+        "reduction, all experiments, figures, metrics.json, report.md and "
+        "report.html",
+        cmd_reproduce,
+        EXAMPLES["reproduce"],
+        description="Everything on the built-in defaults, written under --out; "
+        "finished simulations are cached there, so an interrupted "
+        "run resumes.",
+    )
     p.add_argument("--jobs", type=positive_int, default=2, help="worker processes")
-    p.add_argument("--no-frequency", action="store_true",
-                   help="skip the frequency-domain part (identification is the longest step)")
+    p.add_argument(
+        "--no-frequency",
+        action="store_true",
+        help="skip the frequency-domain part (identification is the longest step)",
+    )
     p.add_argument("--no-animations", action="store_true", help="skip the Meshcat animations")
-    p = add_command(subparsers, "bench", "how fast the cascade simulates on each path (prints "
-                    "a table, writes OUT/bench.json; docs/speed.md)", cmd_bench,
-                    EXAMPLES["bench"])
+    p = add_command(
+        subparsers,
+        "bench",
+        "how fast the cascade simulates on each path (prints "
+        "a table, writes OUT/bench.json; docs/speed.md)",
+        cmd_bench,
+        EXAMPLES["bench"],
+    )
     p.add_argument("--quick", action="store_true", help="short smoke runs")
-    p.add_argument("--parts", type=parts_option, default="abcde",
-                   help="which measurements, letters a-e")
-    p.add_argument("--repeats", type=int_in(1, 100), default=None,
-                   help="timing repeats (default: 3, 1 with --quick)")
-    p.add_argument("--workers", type=int_in(1, 1024), default=2,
-                   help="processes for the sweep and the batch")
-    p.add_argument("--profile", action="store_true",
-                   help="print a cProfile of a 2 s E1 run on each path instead")
+    p.add_argument(
+        "--parts", type=parts_option, default="abcde", help="which measurements, letters a-e"
+    )
+    p.add_argument(
+        "--repeats",
+        type=int_in(1, 100),
+        default=None,
+        help="timing repeats (default: 3, 1 with --quick)",
+    )
+    p.add_argument(
+        "--workers", type=int_in(1, 1024), default=2, help="processes for the sweep and the batch"
+    )
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="print a cProfile of a 2 s E1 run on each path instead",
+    )
 
 
 def cmd_reproduce(args) -> int:
     """``biped-zmp reproduce``: everything, then the claim count."""
-    metrics = reproduce(args.out, jobs=args.jobs, quiet=args.quiet,
-                        frequency=not args.no_frequency, animations=not args.no_animations)
+    metrics = reproduce(
+        args.out,
+        jobs=args.jobs,
+        quiet=args.quiet,
+        frequency=not args.no_frequency,
+        animations=not args.no_animations,
+    )
     claims = metrics.get("claims", [])
     passed = sum(1 for c in claims if str(c.get("verdict")) == "pass")
-    say(args)(f"{passed} of {len(claims)} claims reproduced; see "
-              f"{Path(args.out) / 'report.md'}")
+    say(args)(f"{passed} of {len(claims)} claims reproduced; see {Path(args.out) / 'report.md'}")
     return 0
 
 
@@ -72,7 +100,13 @@ def cmd_bench(args) -> int:
         return 0
     out = Path(args.out)
     out.mkdir(exist_ok=True)
-    run_benchmarks(out / "bench.json", quick=args.quick, repeats=args.repeats,
-                   workers=args.workers, print_table=not args.quiet, parts=args.parts)
+    run_benchmarks(
+        out / "bench.json",
+        quick=args.quick,
+        repeats=args.repeats,
+        workers=args.workers,
+        print_table=not args.quiet,
+        parts=args.parts,
+    )
     say(args)(f"wrote {out / 'bench.json'}")
     return 0

@@ -24,12 +24,21 @@ from biped_zmp.experiments.scenarios import (
 )
 from biped_zmp.pipeline.experiments import read_controller, run_and_report
 
-__all__ = ["EXAMPLES", "MAX_DURATION_S", "ControllerFile", "controller_option", "add_parsers",
-           "load_name", "select_scenarios", "cmd_simulate", "cmd_scenarios"]
+__all__ = [
+    "EXAMPLES",
+    "MAX_DURATION_S",
+    "ControllerFile",
+    "controller_option",
+    "add_parsers",
+    "load_name",
+    "select_scenarios",
+    "cmd_simulate",
+    "cmd_scenarios",
+]
 
 EXAMPLES = {
     "simulate": "biped-zmp simulate e1_load_steps:m1_front --duration 4 --out e1   "
-                "(or E1, e2_platform_step, my.yaml, my.yaml:CASE)",
+    "(or E1, e2_platform_step, my.yaml, my.yaml:CASE)",
     "scenarios": "biped-zmp scenarios",
 }
 
@@ -54,7 +63,8 @@ def controller_option(text: str):
     if not path.is_file():
         raise argparse.ArgumentTypeError(
             f"{text!r} is outside the allowed range: one of {', '.join(CONTROLLERS)}, or an "
-            "existing controller file (JSON/YAML)")
+            "existing controller file (JSON/YAML)"
+        )
     try:
         return ControllerFile(path, read_controller(path))
     except ValueError as error:
@@ -65,31 +75,51 @@ def add_parsers(subparsers) -> None:
     """Add ``simulate`` and ``scenarios``."""
     aliases = ", ".join(f"{k} = {v}" for k, v in SCENARIO_ALIASES.items())
     p = add_command(
-        subparsers, "simulate", "run one scenario (a shipped name, an alias, a YAML file, or "
-        "one case of it), open and closed loop; figures and metrics", cmd_simulate,
+        subparsers,
+        "simulate",
+        "run one scenario (a shipped name, an alias, a YAML file, or "
+        "one case of it), open and closed loop; figures and metrics",
+        cmd_simulate,
         EXAMPLES["simulate"],
         description="Run a scenario file's cases, closed loop and (where the file asks for "
-                    "it) open loop, then write the figures and NAME_metrics.json under --out "
-                    "(finished runs are cached in OUT/runs).  Each disturbance event's "
-                    "settling time is printed with its band.  The paper's claims are judged "
-                    "on a whole shipped experiment as it stands; a selected case, --duration "
-                    "or --controller gives the metrics only.")
-    p.add_argument("scenario", metavar="NAME[:CASE]",
-                   help="a shipped scenario (biped-zmp scenarios), a path to a YAML file, or "
-                        f"a campaign alias ({aliases}); ':CASE' selects one case")
-    p.add_argument("--duration", type=float_in(0.0, MAX_DURATION_S, lo_open=True, unit="s"),
-                   default=None, help="simulated time of every case [s], at most "
-                   f"{MAX_DURATION_S:g} (default: the scenario's)")
-    p.add_argument("--controller", type=controller_option, default=None,
-                   metavar="|".join(CONTROLLERS) + "|FILE",
-                   help="outer-loop controller of every case: eq16 / eq15 (the printed eqs. "
-                        "16 / 15), ours (our eq. 14 design, BST-reduced), '+end' scheduled "
-                        "with an end-region regulator, or a controller file (JSON/YAML with "
-                        "num/den or A/B/C/D, as biped-zmp synthesize writes) (default: the "
-                        "scenario's)")
+        "it) open loop, then write the figures and NAME_metrics.json under --out "
+        "(finished runs are cached in OUT/runs).  Each disturbance event's "
+        "settling time is printed with its band.  The paper's claims are judged "
+        "on a whole shipped experiment as it stands; a selected case, --duration "
+        "or --controller gives the metrics only.",
+    )
+    p.add_argument(
+        "scenario",
+        metavar="NAME[:CASE]",
+        help="a shipped scenario (biped-zmp scenarios), a path to a YAML file, or "
+        f"a campaign alias ({aliases}); ':CASE' selects one case",
+    )
+    p.add_argument(
+        "--duration",
+        type=float_in(0.0, MAX_DURATION_S, lo_open=True, unit="s"),
+        default=None,
+        help="simulated time of every case [s], at most "
+        f"{MAX_DURATION_S:g} (default: the scenario's)",
+    )
+    p.add_argument(
+        "--controller",
+        type=controller_option,
+        default=None,
+        metavar="|".join(CONTROLLERS) + "|FILE",
+        help="outer-loop controller of every case: eq16 / eq15 (the printed eqs. "
+        "16 / 15), ours (our eq. 14 design, BST-reduced), '+end' scheduled "
+        "with an end-region regulator, or a controller file (JSON/YAML with "
+        "num/den or A/B/C/D, as biped-zmp synthesize writes) (default: the "
+        "scenario's)",
+    )
     p.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
-    add_command(subparsers, "scenarios", "list the shipped scenario files: names, aliases, "
-                "cases and the path to copy", cmd_scenarios, EXAMPLES["scenarios"])
+    add_command(
+        subparsers,
+        "scenarios",
+        "list the shipped scenario files: names, aliases, cases and the path to copy",
+        cmd_scenarios,
+        EXAMPLES["scenarios"],
+    )
 
 
 # ------------------------------------------------------------------------------------------
@@ -107,14 +137,20 @@ def load_name(text: str, label: str = "NAME[:CASE]"):
     if not known:
         raise ValueError(
             f"{label} = {text!r} is outside the allowed range: "
-            + (f"an existing YAML file ({file_part!r} is not a file)" if is_path else
-               f"one of {', '.join(list_scenarios())}, an alias {', '.join(SCENARIO_ALIASES)}, "
-               "NAME:CASE, or a path to a YAML file"))
+            + (
+                f"an existing YAML file ({file_part!r} is not a file)"
+                if is_path
+                else f"one of {', '.join(list_scenarios())}, an alias {', '.join(SCENARIO_ALIASES)}, "
+                "NAME:CASE, or a path to a YAML file"
+            )
+        )
     sset = load_scenario(file_part)  # a bad field: one line naming the file and the field
     if case is not None and case not in [c.name for c in sset.cases]:
-        raise ValueError(f"{label} = {text!r} is outside the allowed range: a case of "
-                         f"{sset.name}, one of "
-                         f"{', '.join(c.name for c in sset.cases)} ({case!r} is not one)")
+        raise ValueError(
+            f"{label} = {text!r} is outside the allowed range: a case of "
+            f"{sset.name}, one of "
+            f"{', '.join(c.name for c in sset.cases)} ({case!r} is not one)"
+        )
     return sset, case
 
 
@@ -160,7 +196,8 @@ def select_scenarios(text: str, duration_s: float | None = None, controller=None
                 raise ValueError(
                     f"--duration = {duration_s:g} is outside the allowed range: ({last:g}, "
                     f"{MAX_DURATION_S:g}] s for {text} (case {c.name} has an event or the "
-                    f"start of its analysis window at t = {last:g} s)")
+                    f"start of its analysis window at t = {last:g} s)"
+                )
         cases = [_with_duration(c, duration_s) for c in cases]
         parts.append(f"{duration_s:g}s")
     if isinstance(controller, ControllerFile):
@@ -189,18 +226,26 @@ def cmd_simulate(args) -> int:
     if target:
         p(f"{args.scenario} = {target} (the campaign's name for this case)")
     regulator = args.controller.system if isinstance(args.controller, ControllerFile) else None
-    controller = (f"from {args.controller.path}" if regulator is not None
-                  else ", ".join(sorted({c.controller for c in sset.cases})))
-    p(f"{sset.name}: {len(sset.cases)} case(s) ({', '.join(c.name for c in sset.cases)}), "
-      f"{', '.join(sorted({f'{c.duration_s:g}' for c in sset.cases}))} s simulated, "
-      f"controller {controller}")
+    controller = (
+        f"from {args.controller.path}"
+        if regulator is not None
+        else ", ".join(sorted({c.controller for c in sset.cases}))
+    )
+    p(
+        f"{sset.name}: {len(sset.cases)} case(s) ({', '.join(c.name for c in sset.cases)}), "
+        f"{', '.join(sorted({f'{c.duration_s:g}' for c in sset.cases}))} s simulated, "
+        f"controller {controller}"
+    )
     if changed and original.experiment:
-        p(f"note: the paper's {original.experiment} claims are judged on the whole "
-          f"{original.name} as shipped (biped-zmp simulate {original.name}); this run gives "
-          "its metrics only")
+        p(
+            f"note: the paper's {original.experiment} claims are judged on the whole "
+            f"{original.name} as shipped (biped-zmp simulate {original.name}); this run gives "
+            "its metrics only"
+        )
     out.mkdir(exist_ok=True)
-    run_and_report(sset, out, progress=p if not args.quiet else None, jobs=args.jobs,
-                   regulator=regulator)
+    run_and_report(
+        sset, out, progress=p if not args.quiet else None, jobs=args.jobs, regulator=regulator
+    )
     return 0
 
 
@@ -209,6 +254,7 @@ def cmd_simulate(args) -> int:
 # ------------------------------------------------------------------------------------------
 def _claim_cases(experiment: str) -> str:
     """The cases an experiment's claims read, in words (for a user's copy of the file)."""
+
     def name(key):
         return {"*": "every case", "[0]": "the first case"}.get(key, key)
 
@@ -226,8 +272,14 @@ def cmd_scenarios(args) -> int:
     for name in list_scenarios():
         sset = load_scenario(name)
         first = (sset.description or "").strip().splitlines()
-        p(f"{name}" + (f"  ({sset.experiment}, paper Fig. {sset.paper_figure})"
-                       if sset.experiment and sset.paper_figure else ""))
+        p(
+            f"{name}"
+            + (
+                f"  ({sset.experiment}, paper Fig. {sset.paper_figure})"
+                if sset.experiment and sset.paper_figure
+                else ""
+            )
+        )
         if first:
             p(f"    {first[0]}")
         p(f"    cases: {', '.join(c.name for c in sset.cases)}")

@@ -43,37 +43,87 @@ _cover_order.__name__ = "an integer in [1, 12] or 'auto'"
 def add_design_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``design`` to an ``add_subparsers()`` object; returns its parser."""
     p = subparsers.add_parser(
-        "design", help="design the regulators from measured frequency responses (CSV)",
+        "design",
+        help="design the regulators from measured frequency responses (CSV)",
         description="Caballero et al. 2004, secs. 7.1-7.2 and 10 on your own measurements: "
-                    "weighted least-squares nominal fit, multiplicative uncertainty cover, "
-                    "mixed-sensitivity synthesis, balanced stochastic truncation, small-gain "
-                    "check and a sampled regulator per operating point "
-                    "(docs/measured_design.md).",
-        epilog=f"example: {EXAMPLE}")
-    p.add_argument("csv", help="measured families: operating_point,amplitude,frequency_rad_s,"
-                               "magnitude,phase_deg")
-    p.add_argument("--config", default=None, metavar="YAML",
-                   help="design choices (DesignConfig fields); options below override it")
-    p.add_argument("--operating-point", dest="operating_points", action="append",
-                   default=None, metavar="POINT",
-                   help="design only this operating point (repeatable; default all)")
-    p.add_argument("--band", nargs=2, type=positive_float, default=None,
-                   metavar=("LOW", "HIGH"), help="fit band [rad/s] (default 0.1 30)")
-    p.add_argument("--nominal", choices=NOMINAL_FORMS, default=None,
-                   help="rigid (eq. 9's four poles, default) or general (fitted denominator)")
-    p.add_argument("--cover-order", type=_cover_order, default=None,
-                   help="order of W_G, or auto (default 4, as eq. 10)")
-    p.add_argument("--uncertainty-above-data", type=positive_float, default=None,
-                   metavar="U", help="W_G must also reach U (1 = 100 %%) above the highest "
-                                     "measured frequency (default: the data only)")
-    p.add_argument("--order", dest="reduced_order", type=int_in(1, 30), default=None,
-                   help="order of the regulator that runs (default 6, as eq. 16)")
-    p.add_argument("--gamma-margin", type=float_in(1.0, 10.0), default=None,
-                   help="synthesis at this factor over gamma_opt (default 1.01)")
-    p.add_argument("--marginal", choices=MARGINALS, default=None,
-                   help="BST treatment of the kept slow poles (default auto)")
-    p.add_argument("--period", dest="sample_period_s", type=float_in(0.0, 1.0, lo_open=True),
-                   default=None, help="sample period of the regulator [s] (default 0.0009)")
+        "weighted least-squares nominal fit, multiplicative uncertainty cover, "
+        "mixed-sensitivity synthesis, balanced stochastic truncation, small-gain "
+        "check and a sampled regulator per operating point "
+        "(docs/measured_design.md).",
+        epilog=f"example: {EXAMPLE}",
+    )
+    p.add_argument(
+        "csv",
+        help="measured families: operating_point,amplitude,frequency_rad_s,magnitude,phase_deg",
+    )
+    p.add_argument(
+        "--config",
+        default=None,
+        metavar="YAML",
+        help="design choices (DesignConfig fields); options below override it",
+    )
+    p.add_argument(
+        "--operating-point",
+        dest="operating_points",
+        action="append",
+        default=None,
+        metavar="POINT",
+        help="design only this operating point (repeatable; default all)",
+    )
+    p.add_argument(
+        "--band",
+        nargs=2,
+        type=positive_float,
+        default=None,
+        metavar=("LOW", "HIGH"),
+        help="fit band [rad/s] (default 0.1 30)",
+    )
+    p.add_argument(
+        "--nominal",
+        choices=NOMINAL_FORMS,
+        default=None,
+        help="rigid (eq. 9's four poles, default) or general (fitted denominator)",
+    )
+    p.add_argument(
+        "--cover-order",
+        type=_cover_order,
+        default=None,
+        help="order of W_G, or auto (default 4, as eq. 10)",
+    )
+    p.add_argument(
+        "--uncertainty-above-data",
+        type=positive_float,
+        default=None,
+        metavar="U",
+        help="W_G must also reach U (1 = 100 %%) above the highest "
+        "measured frequency (default: the data only)",
+    )
+    p.add_argument(
+        "--order",
+        dest="reduced_order",
+        type=int_in(1, 30),
+        default=None,
+        help="order of the regulator that runs (default 6, as eq. 16)",
+    )
+    p.add_argument(
+        "--gamma-margin",
+        type=float_in(1.0, 10.0),
+        default=None,
+        help="synthesis at this factor over gamma_opt (default 1.01)",
+    )
+    p.add_argument(
+        "--marginal",
+        choices=MARGINALS,
+        default=None,
+        help="BST treatment of the kept slow poles (default auto)",
+    )
+    p.add_argument(
+        "--period",
+        dest="sample_period_s",
+        type=float_in(0.0, 1.0, lo_open=True),
+        default=None,
+        help="sample period of the regulator [s] (default 0.0009)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--out", default="out/design", help="output directory (default out/design)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
@@ -82,15 +132,23 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
 
 
 #: Options that override a field of the configuration of the same name.
-_OVERRIDES = ("nominal", "cover_order", "uncertainty_above_data", "reduced_order",
-              "gamma_margin", "marginal", "sample_period_s")
+_OVERRIDES = (
+    "nominal",
+    "cover_order",
+    "uncertainty_above_data",
+    "reduced_order",
+    "gamma_margin",
+    "marginal",
+    "sample_period_s",
+)
 
 
 def config_from_args(args) -> DesignConfig:
     """The :class:`DesignConfig` of ``--config`` (or the defaults) with the options applied."""
     config = load_design_config(args.config) if args.config else DesignConfig()
-    changes = {name: getattr(args, name) for name in _OVERRIDES
-               if getattr(args, name, None) is not None}
+    changes = {
+        name: getattr(args, name) for name in _OVERRIDES if getattr(args, name, None) is not None
+    }
     if getattr(args, "band", None) is not None:
         changes["band_rad_s"] = tuple(args.band)
     return dataclasses.replace(config, **changes) if changes else config
@@ -101,9 +159,14 @@ def cmd_design(args) -> int:
     say = (lambda *_a: None) if args.quiet else print
     try:
         config = config_from_args(args)
-        designs = run_measured_design(args.csv, args.out, config,
-                                      operating_points=args.operating_points,
-                                      figures=not args.no_figures, progress=say)
+        designs = run_measured_design(
+            args.csv,
+            args.out,
+            config,
+            operating_points=args.operating_points,
+            figures=not args.no_figures,
+            progress=say,
+        )
     except (ValueError, OSError) as error:
         print_error(str(error) or type(error).__name__)
         return 2
@@ -112,9 +175,13 @@ def cmd_design(args) -> int:
         return 1
     for d in designs.values():
         sg = d.small_gain
-        say(f"operating point {d.label}: cover bounds every point: {d.cover.covers()}, "
+        say(
+            f"operating point {d.label}: cover bounds every point: {d.cover.covers()}, "
             f"small gain ||W_G T|| = {sg.peak:.3f} ({'passes' if sg.passes else 'fails'}), "
-            f"regulator order {d.controller.nstates}")
-    say(f"wrote {args.out}/design.json, design.md, schedule.yaml"
-        + ("" if args.no_figures else ", figures/"))
+            f"regulator order {d.controller.nstates}"
+        )
+    say(
+        f"wrote {args.out}/design.json, design.md, schedule.yaml"
+        + ("" if args.no_figures else ", figures/")
+    )
     return 0

@@ -50,8 +50,9 @@ EXAMPLES = {
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``biped-zmp`` parser, every subcommand with its options."""
-    parser = argparse.ArgumentParser(prog=PROG, description=DESCRIPTION,
-                                     formatter_class=HelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=DESCRIPTION, formatter_class=HelpFormatter
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
     commands_reproduce.add_parsers(sub)  # reproduce, bench

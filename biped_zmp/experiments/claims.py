@@ -25,8 +25,14 @@ __all__ = ["CLAIMS", "static_zmp_sensitivities"]
 
 
 def _claim(cid, claim, paper, model, ok, note=""):
-    return {"id": cid, "claim": claim, "paper": paper, "model": model,
-            "verdict": "pass" if ok else "fail", "note": note}
+    return {
+        "id": cid,
+        "claim": claim,
+        "paper": paper,
+        "model": model,
+        "verdict": "pass" if ok else "fail",
+        "note": note,
+    }
 
 
 def _secs(x):
@@ -85,8 +91,7 @@ def _claims_e1(sset, metrics, runs):
             settle_ok &= ok
             settle_parts.append(f"{name}: {_secs(ts)} (band {ev['band']:.4f})")
             if not ok:
-                at_lim = M.time_at_limits(t, tr, lo, hi, 1.0, ev["window_s"][0],
-                                          ev["window_s"][1])
+                at_lim = M.time_at_limits(t, tr, lo, hi, 1.0, ev["window_s"][0], ev["window_s"][1])
                 if ts is None and at_lim > 0:
                     settle_notes.append(
                         f"{name}: the trunk set point sits at its travel limit for {at_lim:.2f} s "
@@ -95,10 +100,13 @@ def _claims_e1(sset, metrics, runs):
                         "what the trunk can correct (eq. 9's DC gain: the trunk's travel from "
                         f"{initial_motor_angles(case)[1]:g} motor rad to the set point's limits "
                         f"{lo:.1f} / {hi:.1f} moves the ZMP by "
-                        f"{_authority_text(case, closed)})")
+                        f"{_authority_text(case, closed)})"
+                    )
                 elif ts is None:
-                    settle_notes.append(f"{name}: still {ev['final_deviation']:+.4f} from the "
-                                        "reference at the end of the window")
+                    settle_notes.append(
+                        f"{name}: still {ev['final_deviation']:+.4f} from the "
+                        "reference at the end of the window"
+                    )
                 elif ts < 1.0:
                     settle_notes.append(f"{name}: faster than the claim's 1-3 s range")
                 else:
@@ -111,52 +119,87 @@ def _claims_e1(sset, metrics, runs):
                 peak_parts.append(f"{name}: closed {pc:.4f} / open {po:.4f}")
                 if not ok:
                     i = int(np.searchsorted(t, ev["peak_time_s"]))
-                    moved = float(tr[min(i, tr.size - 1)] - M.pre_event_level(
-                        t, tr, ev["time_s"], case.metrics.pre_event_s))
+                    moved = float(
+                        tr[min(i, tr.size - 1)]
+                        - M.pre_event_level(t, tr, ev["time_s"], case.metrics.pre_event_s)
+                    )
                     if ev["kind"] == "load_removed" and abs(ev["pre_event_level"]) > ev["band"]:
-                        why = (f"the closed loop had not removed the placed load's shift "
-                               f"(pre-event level {ev['pre_event_level']:+.4f}), so the removal "
-                               "step starts from further away")
+                        why = (
+                            f"the closed loop had not removed the placed load's shift "
+                            f"(pre-event level {ev['pre_event_level']:+.4f}), so the removal "
+                            "step starts from further away"
+                        )
                     else:
-                        why = ("the trunk's first motion pushes the ZMP the wrong way (the "
-                               f"right-half-plane zero of eq. 9 at {_rhp_zero_rad_per_s():+.2g} "
-                               "rad/s)")
-                    peak_notes.append(f"{name}: closed-loop peak {100 * (pc / po - 1):.1f} % "
-                                      f"above the open loop at t = {ev['peak_time_s']:.3f} s, "
-                                      f"trunk set point moved {moved:+.1f} motor rad by then: "
-                                      f"{why}")
+                        why = (
+                            "the trunk's first motion pushes the ZMP the wrong way (the "
+                            f"right-half-plane zero of eq. 9 at {_rhp_zero_rad_per_s():+.2g} "
+                            "rad/s)"
+                        )
+                    peak_notes.append(
+                        f"{name}: closed-loop peak {100 * (pc / po - 1):.1f} % "
+                        f"above the open loop at t = {ev['peak_time_s']:.3f} s, "
+                        f"trunk set point moved {moved:+.1f} motor rad by then: "
+                        f"{why}"
+                    )
         sl = closed["sliding"]
         ms = case.metrics
         for joint in ("ankle", "trunk"):
             s = sl[joint]
-            ok = (1.0 - s["fraction_outside"] >= ms.sliding_inside_fraction_min
-                  and s["longest_exit_s"] <= ms.sliding_exit_max_s)
+            ok = (
+                1.0 - s["fraction_outside"] >= ms.sliding_inside_fraction_min
+                and s["longest_exit_s"] <= ms.sliding_exit_max_s
+            )
             sl_ok &= ok
-            sl_parts.append(f"{case.name} {joint}: {100 * (1 - s['fraction_outside']):.1f} % "
-                            f"inside, {s['exits']} exits, longest {1e3 * s['longest_exit_s']:.1f}"
-                            f" ms, max |phi| {s['max_abs_phi']:.1f}")
-    claims.append(_claim(
-        "E1.settling", "closed loop restores the reference ZMP after each mass is placed or "
-        "removed, settling time within 1-3 s", "about 2 s", "; ".join(settle_parts), settle_ok,
-        "; ".join(settle_notes)))
-    claims.append(_claim(
-        "E1.peak", "closed-loop peak ZMP excursion below the open-loop one for every mass and "
-        "side", "always below", "; ".join(peak_parts), peak_ok, "; ".join(peak_notes)))
+            sl_parts.append(
+                f"{case.name} {joint}: {100 * (1 - s['fraction_outside']):.1f} % "
+                f"inside, {s['exits']} exits, longest {1e3 * s['longest_exit_s']:.1f}"
+                f" ms, max |phi| {s['max_abs_phi']:.1f}"
+            )
+    claims.append(
+        _claim(
+            "E1.settling",
+            "closed loop restores the reference ZMP after each mass is placed or "
+            "removed, settling time within 1-3 s",
+            "about 2 s",
+            "; ".join(settle_parts),
+            settle_ok,
+            "; ".join(settle_notes),
+        )
+    )
+    claims.append(
+        _claim(
+            "E1.peak",
+            "closed-loop peak ZMP excursion below the open-loop one for every mass and side",
+            "always below",
+            "; ".join(peak_parts),
+            peak_ok,
+            "; ".join(peak_notes),
+        )
+    )
     ms = sset.cases[0].metrics
-    s_a = sorted({float(v) for c in sset.cases
-                  for v in metrics[c.name]["loops"]["closed"]["sliding"]["s_a"]})
+    s_a = sorted(
+        {float(v) for c in sset.cases for v in metrics[c.name]["loops"]["closed"]["sliding"]["s_a"]}
+    )
     voltage = PrototypeParams().ankle_motor.voltage_limit_V  # scenarios run the default rig
-    claims.append(_claim(
-        "E1.sliding", f"the sliding surfaces phi_i = 0 attract the joint errors: |phi_i| <= s_a "
-        f"on >= {100 * ms.sliding_inside_fraction_min:.0f} % of the samples after "
-        f"{ms.sliding_start_s} s, and excursions outside the band return within "
-        f"{1e3 * ms.sliding_exit_max_s:.0f} ms (Fig. 22)",
-        "errors attracted to phi = 0; under a large disturbance one state leaves the "
-        "quasi-sliding band and returns quickly", "; ".join(sl_parts), sl_ok,
-        "" if sl_ok else f"the {voltage:g} V amplifier limit makes "
-        "the loop chatter in a band whose edge is near s_a = "
-        f"{'/'.join(f'{v:g}' for v in s_a)} (docs/inner_loop.md); excursions above are the "
-        "chatter peaks, not disturbance-driven exits"))
+    claims.append(
+        _claim(
+            "E1.sliding",
+            f"the sliding surfaces phi_i = 0 attract the joint errors: |phi_i| <= s_a "
+            f"on >= {100 * ms.sliding_inside_fraction_min:.0f} % of the samples after "
+            f"{ms.sliding_start_s} s, and excursions outside the band return within "
+            f"{1e3 * ms.sliding_exit_max_s:.0f} ms (Fig. 22)",
+            "errors attracted to phi = 0; under a large disturbance one state leaves the "
+            "quasi-sliding band and returns quickly",
+            "; ".join(sl_parts),
+            sl_ok,
+            ""
+            if sl_ok
+            else f"the {voltage:g} V amplifier limit makes "
+            "the loop chatter in a band whose edge is near s_a = "
+            f"{'/'.join(f'{v:g}' for v in s_a)} (docs/inner_loop.md); excursions above are the "
+            "chatter peaks, not disturbance-driven exits",
+        )
+    )
     return claims
 
 
@@ -170,27 +213,41 @@ def _claims_e2(sset, metrics, runs):
     ms = case.metrics
     step = ev["open_loop_step"]
     if step is not None and ev["band"] > ms.settling_band_min:
-        band_why = (f"{100 * ms.settling_band_fraction:.0f} % of the open-loop step "
-                    f"{step:+.4f}")
+        band_why = f"{100 * ms.settling_band_fraction:.0f} % of the open-loop step {step:+.4f}"
     elif step is not None:
-        band_why = (f"the band floor settling_band_min; the open-loop step is {step:+.4f}")
+        band_why = f"the band floor settling_band_min; the open-loop step is {step:+.4f}"
     else:
         band_why = "the band floor settling_band_min; no open-loop counterpart"
-    model = (f"closed-loop settling {_secs(ts)} into +-{ev['band']:.4f} ({band_why}); "
-             f"closed-loop peak {ev['peak_excursion']:.3f}")
+    model = (
+        f"closed-loop settling {_secs(ts)} into +-{ev['band']:.4f} ({band_why}); "
+        f"closed-loop peak {ev['peak_excursion']:.3f}"
+    )
     if opened is not None:
         model += f", open-loop peak {opened['events'][0]['peak_excursion']:.3f}"
     note = ""
     if not ok:
         lim = closed["trunk_set_point"]["time_at_limit_s"]
         window = ev["window_s"]
-        note = (f"trunk set point at its travel limit for {lim:.2f} s" if lim > 0 else
-                (f"settles in {ts:.3g} s, faster than the claim's range" if ts is not None
-                 and ts < 2 else
-                 f"does not settle within the 2-6 s range (still {ev['final_deviation']:+.4f} "
-                 f"from the reference at {window[1]:g} s, band {ev['band']:.4f})"))
-    return [_claim("E2.settling", "closed loop stabilises the ZMP after a platform step within "
-                   "2-6 s", "about 4 s", model, ok, note)]
+        note = (
+            f"trunk set point at its travel limit for {lim:.2f} s"
+            if lim > 0
+            else (
+                f"settles in {ts:.3g} s, faster than the claim's range"
+                if ts is not None and ts < 2
+                else f"does not settle within the 2-6 s range (still {ev['final_deviation']:+.4f} "
+                f"from the reference at {window[1]:g} s, band {ev['band']:.4f})"
+            )
+        )
+    return [
+        _claim(
+            "E2.settling",
+            "closed loop stabilises the ZMP after a platform step within 2-6 s",
+            "about 4 s",
+            model,
+            ok,
+            note,
+        )
+    ]
 
 
 def _sensitivity_at(freq_hz: float) -> float:
@@ -214,24 +271,37 @@ def _claims_e3(sset, metrics, runs):
         amp_open = cm["open"]["amplitude"]
         a, b = _trunk_authority(case, cm["closed"])
         reach = max(abs(a), abs(b))
-        compare = ("far below" if reach < 0.5 * amp_open else
-                   "below" if reach < amp_open else "above")
+        compare = (
+            "far below" if reach < 0.5 * amp_open else "below" if reach < amp_open else "above"
+        )
         tilt = case.disturbances.platform_sinusoids[0].amplitude_rad
-        effect = ("amplifies instead of attenuating" if s_mag > 1 else
-                  "attenuates by only " + f"{100 * (1 - s_mag):.0f} %")
-        note = (f"the open-loop ZMP oscillates about its reference (mean "
-                f"{cm['open']['mean_deviation']:+.4f}), so there is no mean to reject; at "
-                f"{f:g} Hz ({2 * math.pi * f:.2f} rad/s) the loop's sensitivity |S| = "
-                f"{s_mag:.2f} (eq. 9 with eq. 16: bandwidth {_bandwidth_rad_per_s():.2g} rad/s, "
-                f"limited by the right-half-plane zero at {_rhp_zero_rad_per_s():.2g} rad/s) "
-                f"{effect}, and the trunk's travel moves the ZMP by only "
-                f"{_authority_text(case, cm['closed'])} (eq. 9's DC gain), {compare} the "
-                f"{amp_open:.3f} open-loop ZMP amplitude of the {tilt:g} rad platform sinusoid")
-    claims.append(_claim(
-        "E3.margin", "closed/open ZMP stability margin ratio in 0.35-0.65 under a platform "
-        "sinusoid whose open-loop margin is about 0.2", "0.2 -> 0.1 (ratio 0.5)",
-        f"open {mo:.3f}, closed {mc:.3f}, ratio {ratio:.2f} (closed amplitude "
-        f"{cm['closed']['amplitude']:.3f}, open {cm['open']['amplitude']:.3f})", ok, note))
+        effect = (
+            "amplifies instead of attenuating"
+            if s_mag > 1
+            else "attenuates by only " + f"{100 * (1 - s_mag):.0f} %"
+        )
+        note = (
+            f"the open-loop ZMP oscillates about its reference (mean "
+            f"{cm['open']['mean_deviation']:+.4f}), so there is no mean to reject; at "
+            f"{f:g} Hz ({2 * math.pi * f:.2f} rad/s) the loop's sensitivity |S| = "
+            f"{s_mag:.2f} (eq. 9 with eq. 16: bandwidth {_bandwidth_rad_per_s():.2g} rad/s, "
+            f"limited by the right-half-plane zero at {_rhp_zero_rad_per_s():.2g} rad/s) "
+            f"{effect}, and the trunk's travel moves the ZMP by only "
+            f"{_authority_text(case, cm['closed'])} (eq. 9's DC gain), {compare} the "
+            f"{amp_open:.3f} open-loop ZMP amplitude of the {tilt:g} rad platform sinusoid"
+        )
+    claims.append(
+        _claim(
+            "E3.margin",
+            "closed/open ZMP stability margin ratio in 0.35-0.65 under a platform "
+            "sinusoid whose open-loop margin is about 0.2",
+            "0.2 -> 0.1 (ratio 0.5)",
+            f"open {mo:.3f}, closed {mc:.3f}, ratio {ratio:.2f} (closed amplitude "
+            f"{cm['closed']['amplitude']:.3f}, open {cm['open']['amplitude']:.3f})",
+            ok,
+            note,
+        )
+    )
     if any(c.name == "tilted_mean" for c in sset.cases):
         cm = metrics["tilted_mean"]["loops"]
         c, o = cm["closed"], cm["open"]
@@ -241,18 +311,26 @@ def _claims_e3(sset, metrics, runs):
         if not rej:
             lim = c["trunk_set_point"]["time_at_limit_s"]
             tcase = sset.case("tilted_mean")
-            note = (f"the open-loop mean {o['mean_deviation']:+.3f} against the trunk's "
-                    f"authority ({_authority_text(tcase, c)} by eq. 9's DC gain): the set "
-                    f"point sits at its travel limit for {lim:.2f} s of the run")
-        claims.append(_claim(
-            "E3.mean_only", "closed loop rejects the mean only (reading: platform oscillating "
-            "about a tilted mean, case tilted_mean): |closed mean| <= 10 % of the open-loop "
-            "mean, closed amplitude >= 90 % of the open-loop amplitude",
-            "mean rejected, oscillation kept; margin 0.2 -> 0.1",
-            f"mean open {o['mean_deviation']:+.4f} -> closed {c['mean_deviation']:+.4f}; "
-            f"amplitude open {o['amplitude']:.4f} -> closed {c['amplitude']:.4f}; margin "
-            f"open {o['margin']:.3f} -> closed {c['margin']:.3f} (ratio "
-            f"{c['margin'] / o['margin']:.2f})", rej and only, note))
+            note = (
+                f"the open-loop mean {o['mean_deviation']:+.3f} against the trunk's "
+                f"authority ({_authority_text(tcase, c)} by eq. 9's DC gain): the set "
+                f"point sits at its travel limit for {lim:.2f} s of the run"
+            )
+        claims.append(
+            _claim(
+                "E3.mean_only",
+                "closed loop rejects the mean only (reading: platform oscillating "
+                "about a tilted mean, case tilted_mean): |closed mean| <= 10 % of the open-loop "
+                "mean, closed amplitude >= 90 % of the open-loop amplitude",
+                "mean rejected, oscillation kept; margin 0.2 -> 0.1",
+                f"mean open {o['mean_deviation']:+.4f} -> closed {c['mean_deviation']:+.4f}; "
+                f"amplitude open {o['amplitude']:.4f} -> closed {c['amplitude']:.4f}; margin "
+                f"open {o['margin']:.3f} -> closed {c['margin']:.3f} (ratio "
+                f"{c['margin'] / o['margin']:.2f})",
+                rej and only,
+                note,
+            )
+        )
     return claims
 
 
@@ -266,15 +344,36 @@ def _claims_e4(sset, metrics, runs):
         mo = cm["open"]["margin"]
         model += f" (open loop {mo:.4f})"
         if mo <= 0.1:
-            note = (f"the open loop also stays within 0.1 with these disturbances (margin "
-                    f"{mo:.4f}), so the bound alone does not show the closed loop's effect")
+            note = (
+                f"the open loop also stays within 0.1 with these disturbances (margin "
+                f"{mo:.4f}), so the bound alone does not show the closed loop's effect"
+            )
     if mc > 0.1:
         lim = cm["closed"]["trunk_set_point"]["time_at_limit_s"]
-        note = "; ".join(filter(None, [note, f"closed-loop margin {mc:.4f} above 0.1" + (
-            f"; the trunk set point sits at its travel limit for {lim:.2f} s" if lim > 0
-            else "")]))
-    return [_claim("E4.margin", "ZMP stability margin at most 0.1 under platform rotation plus "
-                   "1 kg masses", "below 0.1", model, mc <= 0.1, note)]
+        note = "; ".join(
+            filter(
+                None,
+                [
+                    note,
+                    f"closed-loop margin {mc:.4f} above 0.1"
+                    + (
+                        f"; the trunk set point sits at its travel limit for {lim:.2f} s"
+                        if lim > 0
+                        else ""
+                    ),
+                ],
+            )
+        )
+    return [
+        _claim(
+            "E4.margin",
+            "ZMP stability margin at most 0.1 under platform rotation plus 1 kg masses",
+            "below 0.1",
+            model,
+            mc <= 0.1,
+            note,
+        )
+    ]
 
 
 def static_zmp_sensitivities(step_motor_rad: float = 5.0) -> dict:
@@ -286,8 +385,7 @@ def static_zmp_sensitivities(step_motor_rad: float = 5.0) -> dict:
     h = step_motor_rad
     d1 = (static_zmp(p, g1 + h, g2) - static_zmp(p, g1 - h, g2)) / (2 * h)
     d2 = (static_zmp(p, g1, g2 + h) - static_zmp(p, g1, g2 - h)) / (2 * h)
-    return {"ankle_per_motor_rad": d1, "trunk_per_motor_rad": d2,
-            "compensating_k_ff": -d1 / d2}
+    return {"ankle_per_motor_rad": d1, "trunk_per_motor_rad": d2, "compensating_k_ff": -d1 / d2}
 
 
 def _claims_e5(sset, metrics, runs):
@@ -302,32 +400,48 @@ def _claims_e5(sset, metrics, runs):
     note = ""
     if any(c.name == "ff_opposite_sign" for c in sset.cases):
         mm = metrics["ff_opposite_sign"]["loops"]["closed"]["margin"]
-        model += (f"; sign check K_FF = {sset.case('ff_opposite_sign').k_ff:g}: "
-                  f"{mm:.4f} (factor {m0 / mm:.2f})")
+        model += (
+            f"; sign check K_FF = {sset.case('ff_opposite_sign').k_ff:g}: "
+            f"{mm:.4f} (factor {m0 / mm:.2f})"
+        )
     if not ok:
         s = static_zmp_sensitivities()
         opposite = ""
         if any(c.name == "ff_opposite_sign" for c in sset.cases):
-            opposite = (f", and even K_FF = {sset.case('ff_opposite_sign').k_ff:+g} cancels "
-                        "only a fraction of it")
+            opposite = (
+                f", and even K_FF = {sset.case('ff_opposite_sign').k_ff:+g} cancels "
+                "only a fraction of it"
+            )
         f = sset.case("no_ff").disturbances.ankle_sinusoid.frequency_hz
         open_m = metrics["no_ff"]["loops"].get("open", {}).get("margin")
         if open_m is not None and open_m < m0:
-            note = (f"without feedforward the closed loop is worse than the open loop "
-                    f"({m0:.4f} against {open_m:.4f}): at {f:g} Hz "
-                    f"({2 * math.pi * f:.2f} rad/s) |S| = {_sensitivity_at(f):.2f} (eq. 9 with "
-                    "eq. 16).  ")
-        note += (f"Static ZMP sensitivities at the SMART centres: ankle "
-                f"{s['ankle_per_motor_rad']:+.3e}, trunk {s['trunk_per_motor_rad']:+.3e} per "
-                f"motor rad: both motors move the ZMP the same way, so in this model's sign "
-                f"conventions a compensating feedforward needs K_FF < 0 (static cancellation at "
-                f"K_FF = {s['compensating_k_ff']:+.2f}); K_FF = {kff:+g} adds to the "
-                f"disturbance{opposite}.  The paper's "
-                "ankle/trunk sign convention is not printed (the model's comes from eq. 9 and "
-                "Delta_hat, README)")
-    return [_claim("E5.feedforward", "feedforward K_FF = 1.25 improves the ZMP margin under an "
-                   "ankle sinusoid by a factor of at least 2", "0.1 -> 0.04 (factor 2.5)",
-                   model, ok, note)]
+            note = (
+                f"without feedforward the closed loop is worse than the open loop "
+                f"({m0:.4f} against {open_m:.4f}): at {f:g} Hz "
+                f"({2 * math.pi * f:.2f} rad/s) |S| = {_sensitivity_at(f):.2f} (eq. 9 with "
+                "eq. 16).  "
+            )
+        note += (
+            f"Static ZMP sensitivities at the SMART centres: ankle "
+            f"{s['ankle_per_motor_rad']:+.3e}, trunk {s['trunk_per_motor_rad']:+.3e} per "
+            f"motor rad: both motors move the ZMP the same way, so in this model's sign "
+            f"conventions a compensating feedforward needs K_FF < 0 (static cancellation at "
+            f"K_FF = {s['compensating_k_ff']:+.2f}); K_FF = {kff:+g} adds to the "
+            f"disturbance{opposite}.  The paper's "
+            "ankle/trunk sign convention is not printed (the model's comes from eq. 9 and "
+            "Delta_hat, README)"
+        )
+    return [
+        _claim(
+            "E5.feedforward",
+            "feedforward K_FF = 1.25 improves the ZMP margin under an "
+            "ankle sinusoid by a factor of at least 2",
+            "0.1 -> 0.04 (factor 2.5)",
+            model,
+            ok,
+            note,
+        )
+    ]
 
 
 def _claims_e6(sset, metrics, runs):
@@ -341,17 +455,22 @@ def _claims_e6(sset, metrics, runs):
     worst_pos = max((j["ratio"] for j in jp["position"]), default=0.0)
     worst_speed = max((j["ratio"] for j in jp["speed"]), default=0.0)
     settle = [e["settling_time_s"] for e in c["events"]]
-    stable = (all(s is not None for s in settle) and c["time_outside_support_s"] == 0.0
-              and np.isfinite(c["margin"]))
+    stable = (
+        all(s is not None for s in settle)
+        and c["time_outside_support_s"] == 0.0
+        and np.isfinite(c["margin"])
+    )
     no_jump = worst_pos <= ms.jump_ratio_max and worst_speed <= ms.jump_ratio_max
     switched = to_c >= 1 and to_e >= 1
     ok = switched and no_jump and stable
-    model = (f"{len(sw)} switches ({to_c} to C_red_C, {to_e} to C_red_E) at "
-             f"{[round(e['time_s'], 3) for e in sw]} s; set-point increment at a switch / "
-             f"largest nearby: position {worst_pos:.2f}, speed {worst_speed:.2f} (jump above "
-             f"{ms.jump_ratio_max:g}); settling after each event "
-             f"{', '.join(_secs(s) for s in settle)} "
-             f"(bands {[round(e['band'], 4) for e in c['events']]}); margin {c['margin']:.4f}")
+    model = (
+        f"{len(sw)} switches ({to_c} to C_red_C, {to_e} to C_red_E) at "
+        f"{[round(e['time_s'], 3) for e in sw]} s; set-point increment at a switch / "
+        f"largest nearby: position {worst_pos:.2f}, speed {worst_speed:.2f} (jump above "
+        f"{ms.jump_ratio_max:g}); settling after each event "
+        f"{', '.join(_secs(s) for s in settle)} "
+        f"(bands {[round(e['band'], 4) for e in c['events']]}); margin {c['margin']:.4f}"
+    )
     notes = []
     if not switched:
         notes.append("the scenario did not make the loop switch both ways")
@@ -375,25 +494,44 @@ def _claims_e6(sset, metrics, runs):
                 "cannot jump; the speed (eq. 17's output) does: the incoming regulator is "
                 "conditioned to the outgoing one's output at the switch sample only "
                 "(zmp_controller, 'bumpless transfer'), after which its own, different "
-                "dynamics take over")
+                "dynamics take over"
+            )
         if lim is not None:
             op = runs[(case.name, "closed")].metadata.get("outer_loop_params") or {}
             vlim = op.get("speed_limit_motor_rad_per_s")
-            notes.append(f"largest |speed set point| in the run {lim:.1f} motor rad/s"
-                         + ("" if vlim is None else f" (limit {vlim:g})"))
+            notes.append(
+                f"largest |speed set point| in the run {lim:.1f} motor rad/s"
+                + ("" if vlim is None else f" (limit {vlim:g})")
+            )
     if not stable:
         notes.append("an event did not settle within its window")
     if any(x.name == "centre_only" for x in sset.cases):
         cc = metrics["centre_only"]["loops"]["closed"]
-        notes.append("comparison, eq. 16 everywhere: settling "
-                     f"{', '.join(_secs(e['settling_time_s']) for e in cc['events'])}, margin "
-                     f"{cc['margin']:.4f}")
-    return [_claim("E6.switching", "switching between the centre and end regulators keeps the "
-                   "loop stable (every event settles, ZMP inside the support) with no jump in "
-                   "the trunk set point", "switching is reliable (Fig. 27)", model, ok,
-                   "; ".join(notes))]
+        notes.append(
+            "comparison, eq. 16 everywhere: settling "
+            f"{', '.join(_secs(e['settling_time_s']) for e in cc['events'])}, margin "
+            f"{cc['margin']:.4f}"
+        )
+    return [
+        _claim(
+            "E6.switching",
+            "switching between the centre and end regulators keeps the "
+            "loop stable (every event settles, ZMP inside the support) with no jump in "
+            "the trunk set point",
+            "switching is reliable (Fig. 27)",
+            model,
+            ok,
+            "; ".join(notes),
+        )
+    ]
 
 
 #: Claim functions by ScenarioSet.experiment.
-CLAIMS = {"E1": _claims_e1, "E2": _claims_e2, "E3": _claims_e3, "E4": _claims_e4,
-          "E5": _claims_e5, "E6": _claims_e6}
+CLAIMS = {
+    "E1": _claims_e1,
+    "E2": _claims_e2,
+    "E3": _claims_e3,
+    "E4": _claims_e4,
+    "E5": _claims_e5,
+    "E6": _claims_e6,
+}

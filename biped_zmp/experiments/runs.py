@@ -31,8 +31,13 @@ import numpy as np
 from biped_zmp.control.inner_loop import SlidingModeGains
 from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments.claims import CLAIMS
-from biped_zmp.experiments.scenarios import (Scenario, ScenarioSet, load_scenario, scenario_events,
-                                             scenario_to_config)
+from biped_zmp.experiments.scenarios import (
+    Scenario,
+    ScenarioSet,
+    load_scenario,
+    scenario_events,
+    scenario_to_config,
+)
 from biped_zmp.simulation.cascade import CascadeLog, build_cascade_diagram
 from biped_zmp.util.fingerprint import source_fingerprint
 from biped_zmp.util.jsonio import dumps, to_jsonable, write_json
@@ -52,12 +57,21 @@ __all__ = [
 ]
 
 #: The shipped experiments in order.
-EXPERIMENTS = ("e1_load_steps", "e2_platform_step", "e3_platform_sinusoid", "e4_combined",
-               "e5_ankle_sinusoid", "e6_switching")
+EXPERIMENTS = (
+    "e1_load_steps",
+    "e2_platform_step",
+    "e3_platform_sinusoid",
+    "e4_combined",
+    "e5_ankle_sinusoid",
+    "e6_switching",
+)
 
 #: The modules a simulation is built from; the cache fingerprint covers everything they import.
-SIMULATION_ROOTS = ("biped_zmp.experiments.scenarios", "biped_zmp.simulation.cascade",
-                    "biped_zmp.simulation.batch")
+SIMULATION_ROOTS = (
+    "biped_zmp.experiments.scenarios",
+    "biped_zmp.simulation.cascade",
+    "biped_zmp.simulation.batch",
+)
 
 _FORMAT_VERSION = 1
 
@@ -65,6 +79,7 @@ _FORMAT_VERSION = 1
 # ------------------------------------------------------------------------------------------
 # Runs, cache.
 # ------------------------------------------------------------------------------------------
+
 
 @dataclass
 class RunRecord:
@@ -103,11 +118,16 @@ class ExperimentResult:
         """The JSON-able entry of this experiment in ``metrics.json``."""
         s = self.scenario_set
         return {
-            "name": s.name, "experiment": s.experiment, "paper_figure": s.paper_figure,
-            "description": s.description, "claims": self.claims, "cases": self.metrics,
-            "runs": {f"{c}/{l}": {"wall_s": r.wall_s, "cached": r.cached,
-                                  "key": r.metadata.get("key")}
-                     for (c, l), r in self.runs.items()},
+            "name": s.name,
+            "experiment": s.experiment,
+            "paper_figure": s.paper_figure,
+            "description": s.description,
+            "claims": self.claims,
+            "cases": self.metrics,
+            "runs": {
+                f"{c}/{l}": {"wall_s": r.wall_s, "cached": r.cached, "key": r.metadata.get("key")}
+                for (c, l), r in self.runs.items()
+            },
             "wall_s": self.wall_s,
         }
 
@@ -130,8 +150,11 @@ def _physics_dict(case: Scenario, loop: str) -> dict:
 
 def run_key(case: Scenario, loop: str, fingerprint: str | None = None) -> str:
     """Cache key of one run: hash of the simulation-relevant fields and the model."""
-    payload = {"physics": _physics_dict(case, loop),
-               "model": fingerprint or model_fingerprint(), "format": _FORMAT_VERSION}
+    payload = {
+        "physics": _physics_dict(case, loop),
+        "model": fingerprint or model_fingerprint(),
+        "format": _FORMAT_VERSION,
+    }
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
@@ -166,14 +189,21 @@ def simulate_run(case: Scenario, loop: str, set_name: str = ""):
     wall = time.perf_counter() - t0
     outer = getattr(cascade.outer_loop, "params", None)
     meta = {
-        "format": _FORMAT_VERSION, "scenario_set": set_name, "case": case.name, "loop": loop,
-        "scenario": case.to_dict(), "zmp_reference": config.zmp_reference,
+        "format": _FORMAT_VERSION,
+        "scenario_set": set_name,
+        "case": case.name,
+        "loop": loop,
+        "scenario": case.to_dict(),
+        "zmp_reference": config.zmp_reference,
         "config_repr": repr(config),
         "outer_loop_params": dataclasses.asdict(outer) if outer is not None else None,
-        "versions": _versions(), "noise_seed": config.noise_seed,
+        "versions": _versions(),
+        "noise_seed": config.noise_seed,
         "force_noise_std_N": config.force_noise_std_N,
-        "model_fingerprint": fp, "key": run_key(case, loop, fp),
-        "wall_s": wall, "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "model_fingerprint": fp,
+        "key": run_key(case, loop, fp),
+        "wall_s": wall,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     return log, meta
 
@@ -232,14 +262,16 @@ def run_cases(scenario_set: ScenarioSet, out_dir=None, progress=None, jobs: int 
             if path is not None and path.is_file():
                 try:
                     log, meta = _load_run(path)
-                    records[(case.name, loop)] = RunRecord(case.name, loop, log, meta,
-                                                           float(meta.get("wall_s", 0.0)),
-                                                           cached=True)
+                    records[(case.name, loop)] = RunRecord(
+                        case.name, loop, log, meta, float(meta.get("wall_s", 0.0)), cached=True
+                    )
                     say(f"{scenario_set.name}/{case.name}/{loop}: cached ({path.name})")
                     continue
                 except (OSError, ValueError, KeyError) as error:
-                    say(f"{scenario_set.name}/{case.name}/{loop}: unreadable cache "
-                        f"{path.name} ({error}), recomputing")
+                    say(
+                        f"{scenario_set.name}/{case.name}/{loop}: unreadable cache "
+                        f"{path.name} ({error}), recomputing"
+                    )
             todo.append((case, loop, path))
     # Runs that share a key (e.g. one open loop for several controllers) are computed once.
     unique = {}
@@ -251,35 +283,43 @@ def run_cases(scenario_set: ScenarioSet, out_dir=None, progress=None, jobs: int 
 
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            futures = {key: pool.submit(_job, (c, l, scenario_set.name,
-                                               None if runs_dir is None else str(runs_dir)))
-                       for key, (c, l, p) in unique.items()}
+            futures = {
+                key: pool.submit(
+                    _job, (c, l, scenario_set.name, None if runs_dir is None else str(runs_dir))
+                )
+                for key, (c, l, p) in unique.items()
+            }
             for key, fut in futures.items():
                 t, signals, meta = fut.result()
                 results[key] = (_Log(t, signals), meta)
                 c, l, _ = unique[key]
-                say(f"{scenario_set.name}/{c.name}/{l}: simulated {c.duration_s:g} s in "
-                    f"{meta['wall_s']:.1f} s wall")
+                say(
+                    f"{scenario_set.name}/{c.name}/{l}: simulated {c.duration_s:g} s in "
+                    f"{meta['wall_s']:.1f} s wall"
+                )
     else:
         for key, (c, l, _) in unique.items():
             say(f"{scenario_set.name}/{c.name}/{l}: simulating {c.duration_s:g} s ...")
-            t, signals, meta = _job((c, l, scenario_set.name,
-                                     None if runs_dir is None else str(runs_dir)))
+            t, signals, meta = _job(
+                (c, l, scenario_set.name, None if runs_dir is None else str(runs_dir))
+            )
             results[key] = (_Log(t, signals), meta)
             say(f"{scenario_set.name}/{c.name}/{l}: {meta['wall_s']:.1f} s wall")
     for case, loop, _ in todo:
         log, meta = results[run_key(case, loop, fp)]
         if meta["model_fingerprint"] != fp:
-            say(f"{scenario_set.name}/{case.name}/{loop}: the model's source changed while "
-                "running; the result is filed under the new model's key")
-        records[(case.name, loop)] = RunRecord(case.name, loop, log, meta,
-                                               float(meta["wall_s"]))
+            say(
+                f"{scenario_set.name}/{case.name}/{loop}: the model's source changed while "
+                "running; the result is filed under the new model's key"
+            )
+        records[(case.name, loop)] = RunRecord(case.name, loop, log, meta, float(meta["wall_s"]))
     return records
 
 
 # ------------------------------------------------------------------------------------------
 # Metrics of one case.
 # ------------------------------------------------------------------------------------------
+
 
 def _zmp(log):
     return np.asarray(log["zmp"])[0]
@@ -312,8 +352,9 @@ def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) ->
         "amplitude": amp,
         "margin_true_zmp": M.stability_margin(t, np.asarray(log["true_zmp"])[0], zref, a0, a1),
         "time_outside_support_s": M.time_outside_support(t, z, 1.0),
-        "time_contact_lost_s": float(np.sum(np.diff(t, append=t[-1])[
-            np.asarray(log["contact_valid"])[0] < 0.5])),
+        "time_contact_lost_s": float(
+            np.sum(np.diff(t, append=t[-1])[np.asarray(log["contact_valid"])[0] < 0.5])
+        ),
     }
     events = []
     for ev, te, tend in windows:
@@ -329,14 +370,21 @@ def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) ->
             band = max(band, ms.settling_band_fraction * abs(open_step))
         m = M.window_mask(t, te, tend)
         k_peak = int(np.argmax(np.abs(z[m] - pre)))
-        events.append({
-            "time_s": te, "kind": ev["kind"], "label": ev["label"], "window_s": [te, tend],
-            "band": band, "open_loop_step": open_step, "pre_event_level": pre,
-            "settling_time_s": M.settling_time(t, z, zref, band, te, tend),
-            "peak_excursion": M.peak_excursion(t, z, te, tend, ms.pre_event_s),
-            "peak_time_s": float(t[m][k_peak]),
-            "final_deviation": float(z[m][-1] - zref),
-        })
+        events.append(
+            {
+                "time_s": te,
+                "kind": ev["kind"],
+                "label": ev["label"],
+                "window_s": [te, tend],
+                "band": band,
+                "open_loop_step": open_step,
+                "pre_event_level": pre,
+                "settling_time_s": M.settling_time(t, z, zref, band, te, tend),
+                "peak_excursion": M.peak_excursion(t, z, te, tend, ms.pre_event_s),
+                "peak_time_s": float(t[m][k_peak]),
+                "final_deviation": float(z[m][-1] - zref),
+            }
+        )
     out["events"] = events
     sliding_start = ms.sliding_start_for(case.duration_s)
     te = M.tracking_error_stats(log, sliding_start)
@@ -349,7 +397,8 @@ def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) ->
     lo = op.get("trunk_min_motor_rad", -math.inf)
     hi = op.get("trunk_max_motor_rad", math.inf)
     out["trunk_set_point"] = {
-        "min_motor_rad": float(tr[0].min()), "max_motor_rad": float(tr[0].max()),
+        "min_motor_rad": float(tr[0].min()),
+        "max_motor_rad": float(tr[0].max()),
         "limits_motor_rad": [lo, hi],
         "time_at_limit_s": M.time_at_limits(t, tr[0], lo, hi, 1.0),
         "max_abs_speed_motor_rad_per_s": float(np.max(np.abs(tr[1]))),
@@ -370,8 +419,9 @@ def case_metrics(case: Scenario, runs: dict) -> dict:
     open_rec = runs.get("open")
     for loop, rec in runs.items():
         zref = rec.metadata.get("zmp_reference", case.zmp_reference)
-        out["loops"][loop] = _run_metrics(case, rec.log, float(zref), rec.metadata,
-                                          None if open_rec is None else open_rec.log)
+        out["loops"][loop] = _run_metrics(
+            case, rec.log, float(zref), rec.metadata, None if open_rec is None else open_rec.log
+        )
         out["loops"][loop]["wall_s"] = rec.wall_s
         out["loops"][loop]["cached"] = rec.cached
     return out
@@ -380,6 +430,7 @@ def case_metrics(case: Scenario, runs: dict) -> dict:
 # ------------------------------------------------------------------------------------------
 # Entry points.
 # ------------------------------------------------------------------------------------------
+
 
 def run_experiment(name, out_dir=None, progress=None, jobs: int = 1) -> ExperimentResult:
     """Run one experiment: a shipped name, a path to a YAML file, or a :class:`ScenarioSet`.
@@ -400,13 +451,19 @@ def run_experiment(name, out_dir=None, progress=None, jobs: int = 1) -> Experime
     metrics = {}
     for case in sset.cases:
         metrics[case.name] = case_metrics(
-            case, {loop: runs[(case.name, loop)] for loop in case.loops})
+            case, {loop: runs[(case.name, loop)] for loop in case.loops}
+        )
     claims = []
     fn = CLAIMS.get(sset.experiment)
     if fn is not None:
         claims = fn(sset, metrics, runs)
-    return ExperimentResult(scenario_set=sset, runs=runs, metrics=metrics, claims=claims,
-                            wall_s=time.perf_counter() - t0)
+    return ExperimentResult(
+        scenario_set=sset,
+        runs=runs,
+        metrics=metrics,
+        claims=claims,
+        wall_s=time.perf_counter() - t0,
+    )
 
 
 def run_all(out_dir=None, progress=None, jobs: int = 1, names=EXPERIMENTS) -> dict:

@@ -26,17 +26,37 @@ from pydrake.common.yaml import yaml_load_typed
 
 from biped_zmp.control.zmp_controller import ZmpControllerParams
 from biped_zmp.design.chain import design_end_regulator, design_reduced_regulator, paper_regulator
-from biped_zmp.model.disturbances import (MAX_EVENT_TIME_S, FootLoad, PlatformProfile,
-                                          PlatformSinusoid, PlatformStep, check_ankle_amplitude,
-                                          check_frequency, check_load_mass, check_load_position,
-                                          check_rise_time, check_start_time, check_tilt)
+from biped_zmp.model.disturbances import (
+    MAX_EVENT_TIME_S,
+    FootLoad,
+    PlatformProfile,
+    PlatformSinusoid,
+    PlatformStep,
+    check_ankle_amplitude,
+    check_frequency,
+    check_load_mass,
+    check_load_position,
+    check_rise_time,
+    check_start_time,
+    check_tilt,
+)
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import (_Constants, evaluate_prototype, holding_voltage,
-                                   static_equilibrium_state)
+from biped_zmp.model.plant import (
+    _Constants,
+    evaluate_prototype,
+    holding_voltage,
+    static_equilibrium_state,
+)
 from biped_zmp.paper.equations import K_FF
-from biped_zmp.simulation.cascade import (MAX_ABS_K_FF, MAX_FORCE_NOISE_STD_N, MAX_LOG_PERIOD_S,
-                                          TRUNK_SET_POINT_MARGIN_MOTOR_RAD, CascadeConfig,
-                                          check_duration, default_outer_loop_params)
+from biped_zmp.simulation.cascade import (
+    MAX_ABS_K_FF,
+    MAX_FORCE_NOISE_STD_N,
+    MAX_LOG_PERIOD_S,
+    TRUNK_SET_POINT_MARGIN_MOTOR_RAD,
+    CascadeConfig,
+    check_duration,
+    default_outer_loop_params,
+)
 from biped_zmp.util.validation import check_int, check_number, fail, is_number
 
 __all__ = [
@@ -99,22 +119,33 @@ EXPERIMENT_OPTIONAL_CASES = {
 }
 
 _NEEDS = {
-    "closed": ("closed_loop", "true (the claims read its closed-loop run)",
-               lambda c: c.closed_loop),
-    "open": ("open_loop_counterpart", "true (the claims compare with the open loop)",
-             lambda c: c.open_loop_counterpart),
-    "platform_sinusoid": ("disturbances.platform_sinusoids",
-                          "at least one platform sinusoid (the claims read its frequency)",
-                          lambda c: bool(c.disturbances.platform_sinusoids)),
-    "ankle_sinusoid": ("disturbances.ankle_sinusoid",
-                       "an ankle sinusoid (the claims read its frequency)",
-                       lambda c: c.disturbances.ankle_sinusoid is not None),
+    "closed": (
+        "closed_loop",
+        "true (the claims read its closed-loop run)",
+        lambda c: c.closed_loop,
+    ),
+    "open": (
+        "open_loop_counterpart",
+        "true (the claims compare with the open loop)",
+        lambda c: c.open_loop_counterpart,
+    ),
+    "platform_sinusoid": (
+        "disturbances.platform_sinusoids",
+        "at least one platform sinusoid (the claims read its frequency)",
+        lambda c: bool(c.disturbances.platform_sinusoids),
+    ),
+    "ankle_sinusoid": (
+        "disturbances.ankle_sinusoid",
+        "an ankle sinusoid (the claims read its frequency)",
+        lambda c: c.disturbances.ankle_sinusoid is not None,
+    ),
 }
 
 
 # ------------------------------------------------------------------------------------------
 # The YAML dataclasses (plain types only: float, int, str, bool, X | None, list[X], nested).
 # ------------------------------------------------------------------------------------------
+
 
 @dataclass
 class PlatformStepSpec:
@@ -156,13 +187,19 @@ class PlatformProfileSpec:
 
     def validate(self, path: str, duration_s: float) -> None:
         if len(self.times_s) < 2 or len(self.times_s) != len(self.tilts_rad):
-            fail(f"{path}.times_s", "a list of >= 2 times, as long as tilts_rad "
-                  f"({len(self.tilts_rad)} values)", self.times_s)
+            fail(
+                f"{path}.times_s",
+                f"a list of >= 2 times, as long as tilts_rad ({len(self.tilts_rad)} values)",
+                self.times_s,
+            )
         for i, t in enumerate(self.times_s):
             check_start_time(f"{path}.times_s[{i}]", t)
             if i and not t > self.times_s[i - 1]:
-                fail(f"{path}.times_s[{i}]", f"> times_s[{i - 1}] = {self.times_s[i - 1]} "
-                      "(strictly increasing)", t)
+                fail(
+                    f"{path}.times_s[{i}]",
+                    f"> times_s[{i - 1}] = {self.times_s[i - 1]} (strictly increasing)",
+                    t,
+                )
         for i, y in enumerate(self.tilts_rad):
             check_tilt(f"{path}.tilts_rad[{i}]", y)
 
@@ -183,10 +220,15 @@ class FootLoadSpec:
         check_load_position(f"{path}.position_m", self.position_m, foot)
         check_start_time(f"{path}.place_time_s", self.place_time_s, duration_s)
         if self.remove_time_s is not None:
-            check_number(f"{path}.remove_time_s", self.remove_time_s, self.place_time_s,
-                         MAX_EVENT_TIME_S, lo_open=True,
-                         allowed=f"a number in (place_time_s = {self.place_time_s:g}, "
-                         f"{MAX_EVENT_TIME_S:g}] s, or null (never removed)")
+            check_number(
+                f"{path}.remove_time_s",
+                self.remove_time_s,
+                self.place_time_s,
+                MAX_EVENT_TIME_S,
+                lo_open=True,
+                allowed=f"a number in (place_time_s = {self.place_time_s:g}, "
+                f"{MAX_EVENT_TIME_S:g}] s, or null (never removed)",
+            )
 
 
 @dataclass
@@ -225,17 +267,29 @@ class DisturbanceSpec:
         # The plant has two load slots.
         for i, ld in enumerate(self.foot_loads):
             t = ld.place_time_s
-            on = [o for o in self.foot_loads if o.place_time_s <= t
-                  and (o.remove_time_s is None or t < o.remove_time_s)]
+            on = [
+                o
+                for o in self.foot_loads
+                if o.place_time_s <= t and (o.remove_time_s is None or t < o.remove_time_s)
+            ]
             if len(on) > 2:
-                fail(f"{path}.foot_loads[{i}].place_time_s",
-                      f"a time when at most 2 loads are on the foot ({len(on)} at t = {t} s)", t)
+                fail(
+                    f"{path}.foot_loads[{i}].place_time_s",
+                    f"a time when at most 2 loads are on the foot ({len(on)} at t = {t} s)",
+                    t,
+                )
         if self.ankle_sinusoid is not None:
             self.ankle_sinusoid.validate(f"{path}.ankle_sinusoid", duration_s)
-        check_number(f"{path}.force_noise_std_N", self.force_noise_std_N, 0.0,
-                     MAX_FORCE_NOISE_STD_N, unit="N")
-        check_int(f"{path}.noise_seed", self.noise_seed, 0, 2 ** 31 - 1,
-                  allowed="an integer in [0, 2^31)")
+        check_number(
+            f"{path}.force_noise_std_N",
+            self.force_noise_std_N,
+            0.0,
+            MAX_FORCE_NOISE_STD_N,
+            unit="N",
+        )
+        check_int(
+            f"{path}.noise_seed", self.noise_seed, 0, 2**31 - 1, allowed="an integer in [0, 2^31)"
+        )
 
 
 #: MetricSpec.sliding_start_s when the file does not set it [s].
@@ -273,19 +327,36 @@ class MetricSpec:
         for name in ("analysis_start_s", "analysis_end_s"):
             v = getattr(self, name)
             if v is not None:
-                check_number(f"{path}.{name}", v, 0.0, duration_s,
-                              allowed=f"[0, duration_s = {duration_s}] s or null")
-        if (self.analysis_start_s is not None and self.analysis_end_s is not None
-                and not self.analysis_end_s > self.analysis_start_s):
-            fail(f"{path}.analysis_end_s", f"> analysis_start_s = {self.analysis_start_s}",
-                  self.analysis_end_s)
+                check_number(
+                    f"{path}.{name}",
+                    v,
+                    0.0,
+                    duration_s,
+                    allowed=f"[0, duration_s = {duration_s}] s or null",
+                )
+        if (
+            self.analysis_start_s is not None
+            and self.analysis_end_s is not None
+            and not self.analysis_end_s > self.analysis_start_s
+        ):
+            fail(
+                f"{path}.analysis_end_s",
+                f"> analysis_start_s = {self.analysis_start_s}",
+                self.analysis_end_s,
+            )
         if self.sliding_start_s != _DEFAULT_SLIDING_START_S:
-            check_number(f"{path}.sliding_start_s", self.sliding_start_s, 0.0, duration_s,
-                         hi_open=True, allowed=f"[0, duration_s = {duration_s}) s")
-        check_number(f"{path}.sliding_inside_fraction_min", self.sliding_inside_fraction_min,
-                      0.0, 1.0)
-        check_number(f"{path}.sliding_exit_max_s", self.sliding_exit_max_s, 0.0, 10.0,
-                      lo_open=True)
+            check_number(
+                f"{path}.sliding_start_s",
+                self.sliding_start_s,
+                0.0,
+                duration_s,
+                hi_open=True,
+                allowed=f"[0, duration_s = {duration_s}) s",
+            )
+        check_number(
+            f"{path}.sliding_inside_fraction_min", self.sliding_inside_fraction_min, 0.0, 1.0
+        )
+        check_number(f"{path}.sliding_exit_max_s", self.sliding_exit_max_s, 0.0, 10.0, lo_open=True)
         check_number(f"{path}.jump_window_s", self.jump_window_s, 0.0, 10.0, lo_open=True)
         check_number(f"{path}.jump_ratio_max", self.jump_ratio_max, 1.0, 1e6)
 
@@ -326,42 +397,71 @@ class Scenario:
             fail(f"{path}.name", "a non-empty lower-case identifier [a-z0-9_]", self.name)
         check_duration(f"{path}.duration_s", self.duration_s)
         if not self.closed_loop and self.open_loop_counterpart:
-            fail(f"{path}.open_loop_counterpart", "false when closed_loop is false (the run is "
-                  "already open loop)", self.open_loop_counterpart)
+            fail(
+                f"{path}.open_loop_counterpart",
+                "false when closed_loop is false (the run is already open loop)",
+                self.open_loop_counterpart,
+            )
         if self.controller not in CONTROLLERS:
             fail(f"{path}.controller", f"one of {CONTROLLERS}", self.controller)
-        check_number(f"{path}.end_region_offset_motor_rad", self.end_region_offset_motor_rad,
-                      0.0, 300.0, lo_open=True)
+        check_number(
+            f"{path}.end_region_offset_motor_rad",
+            self.end_region_offset_motor_rad,
+            0.0,
+            300.0,
+            lo_open=True,
+        )
         check_number(f"{path}.k_ff", self.k_ff, -MAX_ABS_K_FF, MAX_ABS_K_FF)
         if self.zmp_reference is not None:
-            check_number(f"{path}.zmp_reference", self.zmp_reference, -1.0, 1.0, lo_open=True,
-                          hi_open=True, allowed="(-1, 1) (normalised ZMP, +-1 = foot edge), "
-                          "or null (the static ZMP of the initial posture)")
+            check_number(
+                f"{path}.zmp_reference",
+                self.zmp_reference,
+                -1.0,
+                1.0,
+                lo_open=True,
+                hi_open=True,
+                allowed="(-1, 1) (normalised ZMP, +-1 = foot edge), "
+                "or null (the static ZMP of the initial posture)",
+            )
         K = _Constants(p)
         ca = p.ankle_smart.motor_angle_centre_rad
         ct_ = p.trunk_smart.motor_angle_centre_rad
         lo, hi = K.stop_lo[0] - ca, K.stop_hi[0] - ca
-        check_number(f"{path}.initial_ankle_offset_motor_rad",
-                      self.initial_ankle_offset_motor_rad, lo, hi,
-                      allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (inside the ankle end stops)")
+        check_number(
+            f"{path}.initial_ankle_offset_motor_rad",
+            self.initial_ankle_offset_motor_rad,
+            lo,
+            hi,
+            allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (inside the ankle end stops)",
+        )
         # The outer loop's set point lives inside the end stops (cascade.py).
         margin = TRUNK_SET_POINT_MARGIN_MOTOR_RAD
         lo, hi = K.stop_lo[1] + margin - ct_, K.stop_hi[1] - margin - ct_
-        check_number(f"{path}.initial_trunk_offset_motor_rad",
-                      self.initial_trunk_offset_motor_rad, lo, hi,
-                      allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (the trunk set point's travel)")
+        check_number(
+            f"{path}.initial_trunk_offset_motor_rad",
+            self.initial_trunk_offset_motor_rad,
+            lo,
+            hi,
+            allowed=f"[{lo:.1f}, {hi:.1f}] motor rad (the trunk set point's travel)",
+        )
         self.disturbances.validate(f"{path}.disturbances", self.duration_s, p.foot)
         a = self.disturbances.ankle_sinusoid
         if a is not None:
             g = ca + self.initial_ankle_offset_motor_rad
-            if not (K.stop_lo[0] <= g - abs(a.amplitude_motor_rad)
-                    and g + abs(a.amplitude_motor_rad) <= K.stop_hi[0]):
-                fail(f"{path}.disturbances.ankle_sinusoid.amplitude_motor_rad",
-                      f"|A| keeping {g:.1f} +- A inside the ankle end stops "
-                      f"[{K.stop_lo[0]:.1f}, {K.stop_hi[0]:.1f}]", a.amplitude_motor_rad)
+            if not (
+                K.stop_lo[0] <= g - abs(a.amplitude_motor_rad)
+                and g + abs(a.amplitude_motor_rad) <= K.stop_hi[0]
+            ):
+                fail(
+                    f"{path}.disturbances.ankle_sinusoid.amplitude_motor_rad",
+                    f"|A| keeping {g:.1f} +- A inside the ankle end stops "
+                    f"[{K.stop_lo[0]:.1f}, {K.stop_hi[0]:.1f}]",
+                    a.amplitude_motor_rad,
+                )
         self.metrics.validate(f"{path}.metrics", self.duration_s)
-        check_number(f"{path}.log_period_s", self.log_period_s, 0.0, MAX_LOG_PERIOD_S,
-                     lo_open=True, unit="s")
+        check_number(
+            f"{path}.log_period_s", self.log_period_s, 0.0, MAX_LOG_PERIOD_S, lo_open=True, unit="s"
+        )
 
     @property
     def loops(self) -> list[str]:
@@ -412,9 +512,13 @@ class ScenarioSet:
         if missing:
             optional = list(EXPERIMENT_OPTIONAL_CASES.get(self.experiment, {}))
             extra = f"; optional: {optional}" if optional else ""
-            fail(f"{path}.cases", f"a list holding the case(s) {named} that experiment "
-                 f"{self.experiment}'s claims read (missing: {missing}{extra}); or "
-                 "experiment: '' for metrics only", names)
+            fail(
+                f"{path}.cases",
+                f"a list holding the case(s) {named} that experiment "
+                f"{self.experiment}'s claims read (missing: {missing}{extra}); or "
+                "experiment: '' for metrics only",
+                names,
+            )
         checks = []
         for key, needs in required.items():
             if key == "*":
@@ -434,15 +538,19 @@ class ScenarioSet:
                     value = case
                     for part in field_name.split("."):
                         value = getattr(value, part)
-                    fail(f"{path}.cases[{i}].{field_name}", f"{allowed} in case "
-                         f"{case.name!r} of experiment {self.experiment}", value)
+                    fail(
+                        f"{path}.cases[{i}].{field_name}",
+                        f"{allowed} in case {case.name!r} of experiment {self.experiment}",
+                        value,
+                    )
 
     def case(self, name: str) -> Scenario:
         for c in self.cases:
             if c.name == name:
                 return c
-        raise ValueError(f"case = {name!r} is outside the allowed range: one of "
-                         f"{[c.name for c in self.cases]}")
+        raise ValueError(
+            f"case = {name!r} is outside the allowed range: one of {[c.name for c in self.cases]}"
+        )
 
     def subset(self, names) -> "ScenarioSet":
         """A copy with only the named cases (in the given order)."""
@@ -470,7 +578,8 @@ def _type_name(tp) -> str:
     if dataclasses.is_dataclass(tp):
         return f"a mapping ({tp.__name__})"
     return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(
-        tp, str(tp))
+        tp, str(tp)
+    )
 
 
 def _check_yaml_types(value, tp, path: str) -> None:
@@ -496,8 +605,9 @@ def _check_yaml_types(value, tp, path: str) -> None:
         hints = typing.get_type_hints(tp)
         for key, v in value.items():
             if key not in hints:
-                raise ValueError(f"{path}.{key}: unknown field; allowed fields of "
-                                 f"{tp.__name__}: {sorted(hints)}")
+                raise ValueError(
+                    f"{path}.{key}: unknown field; allowed fields of {tp.__name__}: {sorted(hints)}"
+                )
             _check_yaml_types(v, hints[key], f"{path}.{key}")
         return
     if tp is float:
@@ -519,16 +629,22 @@ class _Yaml12Loader(yaml.SafeLoader):
     numbers (PyYAML's YAML 1.1 rule wants a dot, ``5.0e-3``, and reads them as strings)."""
 
 
-_FLOAT_12 = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+_FLOAT_12 = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?
                        |\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
                        |[0-9][0-9_]*[eE][-+]?[0-9]+)
                        |[-+]?\.(?:inf|Inf|INF)
-                       |\.(?:nan|NaN|NAN))$""", re.X)
+                       |\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
 # The float rule replaced in place (its first characters, "-+.0123456789", are the same).
 _Yaml12Loader.yaml_implicit_resolvers = {
-    first: [(tag, _FLOAT_12 if tag == "tag:yaml.org,2002:float" else regexp)
-            for tag, regexp in resolvers]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    first: [
+        (tag, _FLOAT_12 if tag == "tag:yaml.org,2002:float" else regexp)
+        for tag, regexp in resolvers
+    ]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
 
 
 def list_scenarios() -> list[str]:
@@ -537,17 +653,23 @@ def list_scenarios() -> list[str]:
 
 
 def _resolve(name_or_path) -> Path:
-    if isinstance(name_or_path, Path) or any(s in str(name_or_path) for s in ("/", "\\")) \
-            or str(name_or_path).endswith((".yaml", ".yml")):
+    if (
+        isinstance(name_or_path, Path)
+        or any(s in str(name_or_path) for s in ("/", "\\"))
+        or str(name_or_path).endswith((".yaml", ".yml"))
+    ):
         path = Path(name_or_path)
         if not path.is_file():
-            raise ValueError(f"scenario file = {str(path)!r} is outside the allowed range: an "
-                             "existing YAML file")
+            raise ValueError(
+                f"scenario file = {str(path)!r} is outside the allowed range: an existing YAML file"
+            )
         return path
     path = SCENARIO_DIR / f"{name_or_path}.yaml"
     if not path.is_file():
-        raise ValueError(f"scenario = {name_or_path!r} is outside the allowed range: a path to "
-                         f"a YAML file or one of {list_scenarios()}")
+        raise ValueError(
+            f"scenario = {name_or_path!r} is outside the allowed range: a path to "
+            f"a YAML file or one of {list_scenarios()}"
+        )
     return path
 
 
@@ -568,8 +690,10 @@ def load_scenario(name_or_path, params=None) -> ScenarioSet:
     except yaml.YAMLError as error:
         raise ValueError(f"{label}: not valid YAML: {error}") from None
     if not isinstance(raw, dict):
-        raise ValueError(f"{label}: the top level must be a mapping (a scenario set with "
-                         "'cases', or one scenario)")
+        raise ValueError(
+            f"{label}: the top level must be a mapping (a scenario set with "
+            "'cases', or one scenario)"
+        )
     is_set = "cases" in raw
     schema = ScenarioSet if is_set else Scenario
     _check_yaml_types(raw, schema, label)
@@ -580,8 +704,12 @@ def load_scenario(name_or_path, params=None) -> ScenarioSet:
     except (RuntimeError, ValueError, AssertionError, TypeError) as error:
         raise ValueError(f"{label}: {error}") from None
     if not is_set:
-        loaded = ScenarioSet(name=loaded.name or "custom", description=loaded.description,
-                             experiment="", cases=[loaded])
+        loaded = ScenarioSet(
+            name=loaded.name or "custom",
+            description=loaded.description,
+            experiment="",
+            cases=[loaded],
+        )
     loaded.validate(label, params)
     return loaded
 
@@ -589,6 +717,7 @@ def load_scenario(name_or_path, params=None) -> ScenarioSet:
 # ------------------------------------------------------------------------------------------
 # Conversion to the cascade.
 # ------------------------------------------------------------------------------------------
+
 
 def outer_loop_params(prototype, k_ff: float):
     """The outer-loop parameters the cascade uses by default, with ``k_ff`` changed."""
@@ -623,8 +752,10 @@ def initial_motor_angles(scenario: Scenario, params=None):
     """(ankle, trunk) motor angles [motor rad] a scenario starts from: its offsets from the
     SMART centres."""
     p = PrototypeParams() if params is None else params
-    return (p.ankle_smart.motor_angle_centre_rad + scenario.initial_ankle_offset_motor_rad,
-            p.trunk_smart.motor_angle_centre_rad + scenario.initial_trunk_offset_motor_rad)
+    return (
+        p.ankle_smart.motor_angle_centre_rad + scenario.initial_ankle_offset_motor_rad,
+        p.trunk_smart.motor_angle_centre_rad + scenario.initial_trunk_offset_motor_rad,
+    )
 
 
 def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None):
@@ -636,15 +767,23 @@ def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None
     p = PrototypeParams() if params is None else params
     scenario.validate(scenario.name or "scenario", p)
     d = scenario.disturbances
-    profiles = ([PlatformStep(s.amplitude_rad, s.start_time_s, s.rise_time_s)
-                 for s in d.platform_steps]
-                + [PlatformSinusoid(s.amplitude_rad, s.frequency_hz, s.start_time_s)
-                   for s in d.platform_sinusoids]
-                + [PlatformProfile(list(s.times_s), list(s.tilts_rad))
-                   for s in d.platform_profiles])
-    loads = [FootLoad(ld.mass_kg, ld.position_m, ld.place_time_s,
-                      math.inf if ld.remove_time_s is None else ld.remove_time_s)
-             for ld in d.foot_loads]
+    profiles = (
+        [PlatformStep(s.amplitude_rad, s.start_time_s, s.rise_time_s) for s in d.platform_steps]
+        + [
+            PlatformSinusoid(s.amplitude_rad, s.frequency_hz, s.start_time_s)
+            for s in d.platform_sinusoids
+        ]
+        + [PlatformProfile(list(s.times_s), list(s.tilts_rad)) for s in d.platform_profiles]
+    )
+    loads = [
+        FootLoad(
+            ld.mass_kg,
+            ld.position_m,
+            ld.place_time_s,
+            math.inf if ld.remove_time_s is None else ld.remove_time_s,
+        )
+        for ld in d.foot_loads
+    ]
     g1, g2 = initial_motor_angles(scenario, p)
     zref = scenario.zmp_reference
     if zref is None:
@@ -657,15 +796,23 @@ def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None
         outer = outer_loop_params(p, scenario.k_ff)
     a = d.ankle_sinusoid
     return CascadeConfig(
-        prototype=p, outer_loop=outer, regulator_centre=centre, regulator_end=end,
-        closed_loop=bool(closed_loop), zmp_reference=float(zref), platform_profiles=profiles,
+        prototype=p,
+        outer_loop=outer,
+        regulator_centre=centre,
+        regulator_end=end,
+        closed_loop=bool(closed_loop),
+        zmp_reference=float(zref),
+        platform_profiles=profiles,
         foot_loads=loads,
         ankle_amplitude_rad=0.0 if a is None else float(a.amplitude_motor_rad),
         ankle_frequency_hz=0.5 if a is None else float(a.frequency_hz),
         ankle_start_time_s=1.0 if a is None else float(a.start_time_s),
-        initial_ankle_motor_rad=g1, initial_trunk_motor_rad=g2,
-        force_noise_std_N=float(d.force_noise_std_N), noise_seed=int(d.noise_seed),
-        log_period_s=float(scenario.log_period_s))
+        initial_ankle_motor_rad=g1,
+        initial_trunk_motor_rad=g2,
+        force_noise_std_N=float(d.force_noise_std_N),
+        noise_seed=int(d.noise_seed),
+        log_period_s=float(scenario.log_period_s),
+    )
 
 
 def scenario_events(scenario: Scenario) -> list[dict]:
@@ -677,24 +824,40 @@ def scenario_events(scenario: Scenario) -> list[dict]:
     d = scenario.disturbances
     events = []
     for ld in d.foot_loads:
-        events.append((ld.place_time_s, "load_placed",
-                       f"{ld.mass_kg:g} kg placed at {ld.position_m:+.3f} m"))
+        events.append(
+            (ld.place_time_s, "load_placed", f"{ld.mass_kg:g} kg placed at {ld.position_m:+.3f} m")
+        )
         if ld.remove_time_s is not None and ld.remove_time_s < scenario.duration_s:
-            events.append((ld.remove_time_s, "load_removed",
-                           f"{ld.mass_kg:g} kg removed from {ld.position_m:+.3f} m"))
+            events.append(
+                (
+                    ld.remove_time_s,
+                    "load_removed",
+                    f"{ld.mass_kg:g} kg removed from {ld.position_m:+.3f} m",
+                )
+            )
     for s in d.platform_steps:
-        events.append((s.start_time_s, "platform_step",
-                       f"platform tilt step {s.amplitude_rad:+g} rad"))
+        events.append(
+            (s.start_time_s, "platform_step", f"platform tilt step {s.amplitude_rad:+g} rad")
+        )
     for s in d.platform_sinusoids:
-        events.append((s.start_time_s, "platform_sinusoid",
-                       f"platform sinusoid {s.amplitude_rad:g} rad, {s.frequency_hz:g} Hz"))
+        events.append(
+            (
+                s.start_time_s,
+                "platform_sinusoid",
+                f"platform sinusoid {s.amplitude_rad:g} rad, {s.frequency_hz:g} Hz",
+            )
+        )
     for s in d.platform_profiles:
         events.append((s.times_s[0], "platform_profile", "platform profile"))
     if d.ankle_sinusoid is not None:
         a = d.ankle_sinusoid
-        events.append((a.start_time_s, "ankle_sinusoid",
-                       f"ankle sinusoid {a.amplitude_motor_rad:g} motor rad, "
-                       f"{a.frequency_hz:g} Hz"))
+        events.append(
+            (
+                a.start_time_s,
+                "ankle_sinusoid",
+                f"ankle sinusoid {a.amplitude_motor_rad:g} motor rad, {a.frequency_hz:g} Hz",
+            )
+        )
     events = [e for e in events if e[0] < scenario.duration_s]
     events.sort(key=lambda e: e[0])
     merged = []

@@ -18,12 +18,29 @@ from pydrake.trajectories import PiecewisePolynomial
 from biped_zmp.model.params import FootParams
 from biped_zmp.util.validation import check_number, fail, is_number, range_text, require
 
-__all__ = ["MAX_TILT_RAD", "MAX_RISE_TIME_S", "MAX_FREQUENCY_HZ", "MAX_LOAD_MASS_KG",
-           "MAX_EVENT_TIME_S", "MAX_ANKLE_AMPLITUDE_MOTOR_RAD", "check_tilt", "check_rise_time",
-           "check_frequency", "check_start_time", "check_load_mass", "check_load_position",
-           "check_ankle_amplitude", "PlatformStep", "PlatformSinusoid", "sinusoid_with_fade_in",
-           "PlatformProfile", "FootLoad", "PlatformMotionSource", "FootLoadSource",
-           "AnkleReferenceSource"]
+__all__ = [
+    "MAX_TILT_RAD",
+    "MAX_RISE_TIME_S",
+    "MAX_FREQUENCY_HZ",
+    "MAX_LOAD_MASS_KG",
+    "MAX_EVENT_TIME_S",
+    "MAX_ANKLE_AMPLITUDE_MOTOR_RAD",
+    "check_tilt",
+    "check_rise_time",
+    "check_frequency",
+    "check_start_time",
+    "check_load_mass",
+    "check_load_position",
+    "check_ankle_amplitude",
+    "PlatformStep",
+    "PlatformSinusoid",
+    "sinusoid_with_fade_in",
+    "PlatformProfile",
+    "FootLoad",
+    "PlatformMotionSource",
+    "FootLoadSource",
+    "AnkleReferenceSource",
+]
 
 # The allowed ranges of every disturbance field: the dataclasses below, the scenario files
 # (biped_zmp.experiments.scenarios) and the command line all check against these.
@@ -48,8 +65,14 @@ def check_tilt(name: str, value) -> float:
 
 def check_rise_time(name: str, value) -> float:
     """A rise time [s] in (0, MAX_RISE_TIME_S]."""
-    return check_number(name, value, 0.0, MAX_RISE_TIME_S, lo_open=True,
-                        allowed=f"a finite number > 0 and <= {MAX_RISE_TIME_S:g} s")
+    return check_number(
+        name,
+        value,
+        0.0,
+        MAX_RISE_TIME_S,
+        lo_open=True,
+        allowed=f"a finite number > 0 and <= {MAX_RISE_TIME_S:g} s",
+    )
 
 
 def check_frequency(name: str, value) -> float:
@@ -62,8 +85,9 @@ def check_start_time(name: str, value, duration_s: float | None = None) -> float
     ``duration_s``."""
     if duration_s is None:
         return check_number(name, value, 0.0, MAX_EVENT_TIME_S, unit="s")
-    return check_number(name, value, 0.0, duration_s, hi_open=True,
-                        allowed=f"[0, duration_s = {duration_s}) s")
+    return check_number(
+        name, value, 0.0, duration_s, hi_open=True, allowed=f"[0, duration_s = {duration_s}) s"
+    )
 
 
 def check_load_mass(name: str, value) -> float:
@@ -75,14 +99,16 @@ def check_load_position(name: str, value, foot: FootParams | None = None) -> flo
     """A position along the foot [m], between its rear and front edges."""
     foot = FootParams() if foot is None else foot
     lo, hi = foot.rear_edge_position_m, foot.front_edge_position_m
-    return check_number(name, value, lo, hi, allowed=f"{range_text(lo, hi, unit='m')} "
-                        "(on the foot)")
+    return check_number(
+        name, value, lo, hi, allowed=f"{range_text(lo, hi, unit='m')} (on the foot)"
+    )
 
 
 def check_ankle_amplitude(name: str, value) -> float:
     """An ankle sinusoid amplitude [motor rad] within +-MAX_ANKLE_AMPLITUDE_MOTOR_RAD."""
-    return check_number(name, value, -MAX_ANKLE_AMPLITUDE_MOTOR_RAD,
-                        MAX_ANKLE_AMPLITUDE_MOTOR_RAD, unit="motor rad")
+    return check_number(
+        name, value, -MAX_ANKLE_AMPLITUDE_MOTOR_RAD, MAX_ANKLE_AMPLITUDE_MOTOR_RAD, unit="motor rad"
+    )
 
 
 @dataclass
@@ -110,8 +136,11 @@ class PlatformStep:
             return self.amplitude_rad, 0.0, 0.0
         w = math.pi / self.rise_time_s
         a = self.amplitude_rad
-        return (0.5 * a * (1 - math.cos(math.pi * tau)), 0.5 * a * w * math.sin(math.pi * tau),
-                0.5 * a * w * w * math.cos(math.pi * tau))
+        return (
+            0.5 * a * (1 - math.cos(math.pi * tau)),
+            0.5 * a * w * math.sin(math.pi * tau),
+            0.5 * a * w * w * math.cos(math.pi * tau),
+        )
 
 
 @dataclass
@@ -146,8 +175,11 @@ def sinusoid_with_fade_in(t, amplitude, frequency_hz, start_time_s):
     e = 0.5 * (1 - math.cos(v * tau))
     ed = 0.5 * v * math.sin(v * tau)
     edd = 0.5 * v * v * math.cos(v * tau)
-    return (amplitude * e * s, amplitude * (ed * s + e * w * c),
-            amplitude * (edd * s + 2 * ed * w * c - e * w * w * s))
+    return (
+        amplitude * e * s,
+        amplitude * (ed * s + e * w * c),
+        amplitude * (edd * s + 2 * ed * w * c - e * w * w * s),
+    )
 
 
 @dataclass
@@ -167,19 +199,26 @@ class PlatformProfile:
             if not isinstance(value, (list, tuple)):
                 fail(n + name, "a list of numbers", value)
         if len(self.times_s) < 2 or len(self.times_s) != len(self.tilts_rad):
-            fail(n + "times_s", f"a list of >= 2 times, as long as tilts_rad "
-                 f"({len(self.tilts_rad)} values)", self.times_s)
+            fail(
+                n + "times_s",
+                f"a list of >= 2 times, as long as tilts_rad ({len(self.tilts_rad)} values)",
+                self.times_s,
+            )
         for i, v in enumerate(self.times_s):
             check_start_time(f"{n}times_s[{i}]", v)
             if i and not v > self.times_s[i - 1]:
-                fail(f"{n}times_s[{i}]", f"> times_s[{i - 1}] = {self.times_s[i - 1]} "
-                     "(strictly increasing)", v)
+                fail(
+                    f"{n}times_s[{i}]",
+                    f"> times_s[{i - 1}] = {self.times_s[i - 1]} (strictly increasing)",
+                    v,
+                )
         for i, v in enumerate(self.tilts_rad):
             check_tilt(f"{n}tilts_rad[{i}]", v)
         t = np.asarray(self.times_s, dtype=float)
         y = np.asarray(self.tilts_rad, dtype=float)
         self._traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-            t, y.reshape(1, -1), np.zeros((1, 1)), np.zeros((1, 1)))
+            t, y.reshape(1, -1), np.zeros((1, 1)), np.zeros((1, 1))
+        )
         self._d1 = self._traj.derivative(1)
         self._d2 = self._traj.derivative(2)
         self._t_end = t[-1]
@@ -212,11 +251,14 @@ class FootLoad:
         check_load_mass("FootLoad.mass_kg", self.mass_kg)
         check_load_position("FootLoad.position_m", self.position_m, self.foot)
         check_start_time("FootLoad.place_time_s", self.place_time_s)
-        allowed = (f"a number in (place_time_s = {self.place_time_s:g}, "
-                   f"{MAX_EVENT_TIME_S:g}] s, or inf (never removed)")
+        allowed = (
+            f"a number in (place_time_s = {self.place_time_s:g}, "
+            f"{MAX_EVENT_TIME_S:g}] s, or inf (never removed)"
+        )
         ok = is_number(self.remove_time_s) and (
             self.remove_time_s == math.inf
-            or self.place_time_s < self.remove_time_s <= MAX_EVENT_TIME_S)
+            or self.place_time_s < self.remove_time_s <= MAX_EVENT_TIME_S
+        )
         require(ok, "FootLoad.remove_time_s", allowed, self.remove_time_s)
 
 
@@ -236,8 +278,12 @@ class PlatformMotionSource(LeafSystem):
     def __init__(self, profiles=()):
         super().__init__()
         self._profiles = list(profiles)
-        self.DeclareVectorOutputPort("platform_motion", 3, self._calc_platform_motion,
-                                     prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "platform_motion",
+            3,
+            self._calc_platform_motion,
+            prerequisites_of_calc={self.time_ticket()},
+        )
 
     def _calc_platform_motion(self, context, output):
         """platform_motion: the sum of the profiles at the context time."""
@@ -268,10 +314,15 @@ class FootLoadSource(LeafSystem):
         self._loads = list(loads)
         for t in sorted({ld.place_time_s for ld in self._loads}):
             on = [ld for ld in self._loads if ld.place_time_s <= t < ld.remove_time_s]
-            require(len(on) <= 2, f"FootLoadSource.loads (loads on the foot at t = {t} s)",
-                    "at most 2 at a time", len(on))
-        self.DeclareVectorOutputPort("foot_loads", 4, self._calc_foot_loads,
-                                     prerequisites_of_calc={self.time_ticket()})
+            require(
+                len(on) <= 2,
+                f"FootLoadSource.loads (loads on the foot at t = {t} s)",
+                "at most 2 at a time",
+                len(on),
+            )
+        self.DeclareVectorOutputPort(
+            "foot_loads", 4, self._calc_foot_loads, prerequisites_of_calc={self.time_ticket()}
+        )
 
     def _calc_foot_loads(self, context, output):
         """foot_loads: the loads on the foot at the context time, in the plant's two slots."""
@@ -301,8 +352,13 @@ class AnkleReferenceSource(LeafSystem):
     ``ankle_reference`` (3): position [motor rad], speed [motor rad/s], accel [motor rad/s^2].
     """
 
-    def __init__(self, centre_rad: float, amplitude_rad: float = 0.0, frequency_hz: float = 0.5,
-                 start_time_s: float = 1.0):
+    def __init__(
+        self,
+        centre_rad: float,
+        amplitude_rad: float = 0.0,
+        frequency_hz: float = 0.5,
+        start_time_s: float = 1.0,
+    ):
         super().__init__()
         check_number("AnkleReferenceSource.centre_rad", centre_rad, unit="motor rad")
         check_ankle_amplitude("AnkleReferenceSource.amplitude_rad", amplitude_rad)
@@ -310,8 +366,12 @@ class AnkleReferenceSource(LeafSystem):
         check_start_time("AnkleReferenceSource.start_time_s", start_time_s)
         self._args = (float(amplitude_rad), float(frequency_hz), float(start_time_s))
         self._centre = float(centre_rad)
-        self.DeclareVectorOutputPort("ankle_reference", 3, self._calc_ankle_reference,
-                                     prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "ankle_reference",
+            3,
+            self._calc_ankle_reference,
+            prerequisites_of_calc={self.time_ticket()},
+        )
 
     def _calc_ankle_reference(self, context, output):
         """ankle_reference: centre plus the faded-in sinusoid and its two derivatives."""

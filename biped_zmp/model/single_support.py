@@ -34,20 +34,36 @@ from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.util.scalar import ops_for
 from biped_zmp.util.validation import check_choice, fail, require
 
-__all__ = ["FLAT", "TOE", "HEEL", "MODES", "MODE_NAMES", "SingleSupportState",
-           "SingleSupportModel", "SingleSupportPlant", "SingleSupportPlant_"]
+__all__ = [
+    "FLAT",
+    "TOE",
+    "HEEL",
+    "MODES",
+    "MODE_NAMES",
+    "SingleSupportState",
+    "SingleSupportModel",
+    "SingleSupportPlant",
+    "SingleSupportPlant_",
+]
 
 #: Contact modes: foot flat, rotating about the toe edge, rotating about the heel edge.
 FLAT, TOE, HEEL = 0, 1, -1
 MODES = (FLAT, TOE, HEEL)
 MODE_NAMES = {FLAT: "flat", TOE: "toe", HEEL: "heel"}
 
-SingleSupportState = namedview("SingleSupportState", [
-    "foot_angle",  # [rad], positive toes up (backward, like the link angles); <= 0 about the toe
-    "gamma1", "gamma2", "gamma3",  # ankle, trunk, swing-hip motor angles [motor rad]
-    "foot_angle_dot",  # [rad/s]
-    "gamma1_dot", "gamma2_dot", "gamma3_dot",  # [motor rad/s]
-])
+SingleSupportState = namedview(
+    "SingleSupportState",
+    [
+        "foot_angle",  # [rad], positive toes up (backward, like the link angles); <= 0 about the toe
+        "gamma1",
+        "gamma2",
+        "gamma3",  # ankle, trunk, swing-hip motor angles [motor rad]
+        "foot_angle_dot",  # [rad/s]
+        "gamma1_dot",
+        "gamma2_dot",
+        "gamma3_dot",  # [motor rad/s]
+    ],
+)
 
 _FLOAT_OPS = ops_for(0.0)
 _N_BODIES = 4  # foot, stance leg, trunk, swing leg (absolute angle index = body index)
@@ -100,8 +116,12 @@ class _Pivot:
         ]
         self.push = [ankle, up_l1, (0.0, p.push_height_above_hip_m), None]
         self.masses = (f.mass_kg, p.leg.mass_kg, p.trunk.mass_kg, p.swing.mass_kg)
-        self.inertias = (f.inertia_about_com_kg_m2, p.leg.inertia_about_com_kg_m2,
-                         p.trunk.inertia_about_com_kg_m2, p.swing.inertia_about_com_kg_m2)
+        self.inertias = (
+            f.inertia_about_com_kg_m2,
+            p.leg.inertia_about_com_kg_m2,
+            p.trunk.inertia_about_com_kg_m2,
+            p.swing.inertia_about_com_kg_m2,
+        )
         n = _N_BODIES
         P = [[0.0] * n for _ in range(n)]
         Q = [[0.0] * n for _ in range(n)]
@@ -133,20 +153,28 @@ class SingleSupportModel:
 
     def __init__(self, params: SingleSupportParams | None = None):
         p = SingleSupportParams() if params is None else params
-        require(isinstance(p, SingleSupportParams), "SingleSupportModel.params",
-                "a SingleSupportParams", type(p).__name__)
+        require(
+            isinstance(p, SingleSupportParams),
+            "SingleSupportModel.params",
+            "a SingleSupportParams",
+            type(p).__name__,
+        )
         self.params = p
         self.g = p.gravity_m_per_s2
         f = p.foot
         self.s_rear, self.s_front = f.rear_cell_position_m, f.front_cell_position_m
         self.s_heel, self.s_toe = f.rear_edge_position_m, f.front_edge_position_m
         self.zmp_centre, self.zmp_half = f.centre_position_m, 0.5 * f.length_m
-        self.pivots = {FLAT: _Pivot(p, 0.0), TOE: _Pivot(p, self.s_toe),
-                       HEEL: _Pivot(p, self.s_heel)}
+        self.pivots = {
+            FLAT: _Pivot(p, 0.0),
+            TOE: _Pivot(p, self.s_toe),
+            HEEL: _Pivot(p, self.s_heel),
+        }
         self.linkages = tuple(SmartLinkage(s) for s in p.smarts)
         self.Jm = tuple(m.rotor_inertia_kg_m2 for m in p.motors)
-        self.kt_over_R = tuple(m.torque_constant_N_m_per_A / m.armature_resistance_ohm
-                               for m in p.motors)
+        self.kt_over_R = tuple(
+            m.torque_constant_N_m_per_A / m.armature_resistance_ohm for m in p.motors
+        )
         self.ke = tuple(m.back_emf_V_s_per_rad for m in p.motors)
         self.b = tuple(m.viscous_friction_N_m_s_per_rad for m in p.motors)
         self.Umax = tuple(m.voltage_limit_V for m in p.motors)
@@ -164,13 +192,15 @@ class SingleSupportModel:
     def _stop_torque(self, i, gamma, gamma_dot, where):
         above = -self.k_stop * (gamma - self.stop_hi[i]) - self.c_stop * gamma_dot
         below = -self.k_stop * (gamma - self.stop_lo[i]) - self.c_stop * gamma_dot
-        return where(gamma, self.stop_hi[i], above,
-                     where(self.stop_lo[i], gamma, below, 0.0 * gamma))
+        return where(
+            gamma, self.stop_hi[i], above, where(self.stop_lo[i], gamma, below, 0.0 * gamma)
+        )
 
     def _kinematics(self, mode, x, ops):
         """Absolute angles, rates, curvature terms and SMART ratios at state ``x``."""
-        r, j, k = zip(*(link.joint_angle_derivatives(x[1 + i])
-                        for i, link in enumerate(self.linkages)))
+        r, j, k = zip(
+            *(link.joint_angle_derivatives(x[1 + i]) for i, link in enumerate(self.linkages))
+        )
         zero = 0.0 * x[1]
         alpha = [zero if mode == FLAT else x[0]]
         rate = [zero if mode == FLAT else x[4]]
@@ -234,14 +264,16 @@ class SingleSupportModel:
                 acc = acc + Ma[i][kk] * curv[kk]
                 if kk != i:
                     d = alpha[kk] - alpha[i]
-                    acc = acc + alpha_d[kk] * alpha_d[kk] * (cos(d) * pv.Q[i][kk]
-                                                             - sin(d) * pv.P[i][kk])
+                    acc = acc + alpha_d[kk] * alpha_d[kk] * (
+                        cos(d) * pv.Q[i][kk] - sin(d) * pv.P[i][kk]
+                    )
             acc = acc - self.g * (pv.Gx[i] * ca[i] + pv.Gz[i] * sa[i])
             v = pv.push[i]
             if v is not None:
                 # d(push point)/d(alpha_i) = R J v = (c vz - s vx, -s vz - c vx).
-                acc = acc - ((ca[i] * v[1] - sa[i] * v[0]) * Fx
-                             + (-sa[i] * v[1] - ca[i] * v[0]) * Fz)
+                acc = acc - (
+                    (ca[i] * v[1] - sa[i] * v[0]) * Fx + (-sa[i] * v[1] - ca[i] * v[0]) * Fz
+                )
             bias.append(acc)
         # W: columns of d alpha / d y (y = foot angle?, gamma1..3).
         cols = []
@@ -260,8 +292,7 @@ class SingleSupportModel:
             tau.append(t + self._stop_torque(i, x[1 + i], gd[i], where))
         rhs = [0.0 * alpha[1]] * n
         My = [[None] * n for _ in range(n)]
-        MW = [[sum(Ma[i][kk] * cols[c][kk] for kk in range(4)) for c in range(n)]
-              for i in range(4)]
+        MW = [[sum(Ma[i][kk] * cols[c][kk] for kk in range(4)) for c in range(n)] for i in range(4)]
         for a in range(n):
             for c in range(a, n):
                 val = sum(cols[a][i] * MW[i][c] for i in range(4))
@@ -269,8 +300,7 @@ class SingleSupportModel:
                     val = val + self.Jm[a - (1 if rotating else 0)]
                 My[a][c] = val
                 My[c][a] = val
-            gen = tau[a - 1] if rotating and a > 0 else (0.0 * alpha[1] if rotating
-                                                          else tau[a])
+            gen = tau[a - 1] if rotating and a > 0 else (0.0 * alpha[1] if rotating else tau[a])
             rhs[a] = gen - sum(cols[a][i] * bias[i] for i in range(4))
         ydd = _solve(My, rhs)
         if rotating:
@@ -279,10 +309,14 @@ class SingleSupportModel:
             phidd, gdd = 0.0 * alpha[1], ydd
         alpha_dd = [sum(cols[c][i] * ydd[c] for c in range(n)) + curv[i] for i in range(4)]
         zero = 0.0 * alpha[1]
-        xdot = ((alpha_d[0] if rotating else zero), x[5], x[6], x[7],
-                phidd, gdd[0], gdd[1], gdd[2])
-        out = {"xdot": xdot, "alpha": alpha, "alpha_dot": alpha_d, "alpha_ddot": alpha_dd,
-               "mass_matrix": My}
+        xdot = ((alpha_d[0] if rotating else zero), x[5], x[6], x[7], phidd, gdd[0], gdd[1], gdd[2])
+        out = {
+            "xdot": xdot,
+            "alpha": alpha,
+            "alpha_dot": alpha_d,
+            "alpha_ddot": alpha_dd,
+            "mass_matrix": My,
+        }
         if not want_forces:
             return out
         # Newton-Euler of the whole robot about the sole point O under the ankle (the origin).
@@ -316,8 +350,7 @@ class SingleSupportModel:
             front = normal * (s_edge - self.s_rear) / (self.s_front - self.s_rear)
         else:
             front = (MO - normal * self.s_rear) / (self.s_front - self.s_rear)
-        out.update(normal_N=normal, tangential_N=-FX, moment_N_m=MO,
-                   cells=(normal - front, front))
+        out.update(normal_N=normal, tangential_N=-FX, moment_N_m=MO, cells=(normal - front, front))
         return out
 
     # ------------------------------------------------------------------- derived
@@ -343,13 +376,15 @@ class SingleSupportModel:
         alpha, alpha_d, _, _ = self._kinematics(mode, x, math)
         pv = self.pivots[mode]
         Ma = self.mass_matrix_alpha(mode, alpha)
-        kinetic = 0.5 * sum(alpha_d[i] * Ma[i][k] * alpha_d[k] for i in range(4)
-                            for k in range(4))
+        kinetic = 0.5 * sum(alpha_d[i] * Ma[i][k] * alpha_d[k] for i in range(4) for k in range(4))
         kinetic += 0.5 * sum(self.Jm[i] * x[5 + i] ** 2 for i in range(3))
         potential = 0.0
         for m, vs in zip(pv.masses, pv.vectors):
-            z = sum(-math.sin(alpha[k]) * v[0] + math.cos(alpha[k]) * v[1]
-                    for k, v in enumerate(vs) if v is not None)
+            z = sum(
+                -math.sin(alpha[k]) * v[0] + math.cos(alpha[k]) * v[1]
+                for k, v in enumerate(vs)
+                if v is not None
+            )
             potential += m * self.g * z
         for i in range(3):
             if x[1 + i] > self.stop_hi[i]:
@@ -374,12 +409,17 @@ class SingleSupportModel:
         out = self.evaluate(FLAT, x, (0.0, 0.0, 0.0), force_N, want_forces=False)
         gdd = out["xdot"][5:]
         M = out["mass_matrix"]
-        u = np.array([-sum(M[i][k] * gdd[k] for k in range(3)) / self.kt_over_R[i]
-                      for i in range(3)], dtype=float)
+        u = np.array(
+            [-sum(M[i][k] * gdd[k] for k in range(3)) / self.kt_over_R[i] for i in range(3)],
+            dtype=float,
+        )
         for i in range(3):
             if abs(u[i]) > self.Umax[i]:
-                fail(f"holding voltage of motor {i + 1} [V]",
-                     f"|U| <= voltage_limit_V = {self.Umax[i]}", float(u[i]))
+                fail(
+                    f"holding voltage of motor {i + 1} [V]",
+                    f"|U| <= voltage_limit_V = {self.Umax[i]}",
+                    float(u[i]),
+                )
         return u
 
     def centre_of_mass_forward_m(self, mode, x) -> float:
@@ -389,8 +429,11 @@ class SingleSupportModel:
         pv = self.pivots[mode]
         total, moment = 0.0, 0.0
         for m, vs in zip(pv.masses, pv.vectors):
-            px = pv.ex + sum(math.cos(alpha[k]) * v[0] + math.sin(alpha[k]) * v[1]
-                             for k, v in enumerate(vs) if v is not None)
+            px = pv.ex + sum(
+                math.cos(alpha[k]) * v[0] + math.sin(alpha[k]) * v[1]
+                for k, v in enumerate(vs)
+                if v is not None
+            )
             total += m
             moment += m * px
         return -moment / total
@@ -477,12 +520,15 @@ def SingleSupportPlant_(T):
         discrete state and no event: the system is purely continuous.
         """
 
-        def _construct(self, params: SingleSupportParams | None = None, mode=None,
-                       converter=None):
+        def _construct(self, params: SingleSupportParams | None = None, mode=None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             params = SingleSupportParams() if params is None else params
-            require(isinstance(params, SingleSupportParams), "SingleSupportPlant.params",
-                    "a SingleSupportParams", type(params).__name__)
+            require(
+                isinstance(params, SingleSupportParams),
+                "SingleSupportPlant.params",
+                "a SingleSupportParams",
+                type(params).__name__,
+            )
             if mode is not None:
                 check_choice("SingleSupportPlant.mode", mode, MODES)
             self.params = params
@@ -496,59 +542,73 @@ def SingleSupportPlant_(T):
             hybrid = mode is None
             if hybrid:
                 self._mode_index = self.DeclareDiscreteState(
-                    BasicVector_[T]([float(FLAT), 0.0, 0.0, -1.0]))
+                    BasicVector_[T]([float(FLAT), 0.0, 0.0, -1.0])
+                )
             xc = {self.xc_ticket()}
             state_deps = {self.all_state_ticket()}
-            self.DeclareVectorOutputPort("state", 8, self._calc_state,
-                                         prerequisites_of_calc=xc)
-            self.DeclareVectorOutputPort("motor_state", 6, self._calc_motor_state,
-                                         prerequisites_of_calc=xc)
-            self.DeclareVectorOutputPort("link_angles", 4, self._calc_link_angles,
-                                         prerequisites_of_calc=state_deps)
+            self.DeclareVectorOutputPort("state", 8, self._calc_state, prerequisites_of_calc=xc)
+            self.DeclareVectorOutputPort(
+                "motor_state", 6, self._calc_motor_state, prerequisites_of_calc=xc
+            )
+            self.DeclareVectorOutputPort(
+                "link_angles", 4, self._calc_link_angles, prerequisites_of_calc=state_deps
+            )
             self._dynamics = self.DeclareCacheEntry(
                 description="single-support dynamics (xdot, reaction, ZMP)",
-                value_producer=ValueProducer(allocate=_allocate_object,
-                                             calc=self._calc_dynamics),
-                prerequisites_of_calc={self.all_sources_ticket()})
+                value_producer=ValueProducer(allocate=_allocate_object, calc=self._calc_dynamics),
+                prerequisites_of_calc={self.all_sources_ticket()},
+            )
             dyn = {self._dynamics.ticket()}
-            self.DeclareVectorOutputPort("load_cell_forces", 2, self._calc_cells,
-                                         prerequisites_of_calc=dyn)
-            self.DeclareVectorOutputPort("true_zmp", 1, self._calc_true_zmp,
-                                         prerequisites_of_calc=dyn)
-            self.DeclareVectorOutputPort("ground_reaction", 2, self._calc_reaction,
-                                         prerequisites_of_calc=dyn)
-            self.DeclareVectorOutputPort("foot_angle", 1, self._calc_foot_angle,
-                                         prerequisites_of_calc=xc)
-            self.DeclareVectorOutputPort("mode", 1, self._calc_mode,
-                                         prerequisites_of_calc=state_deps)
+            self.DeclareVectorOutputPort(
+                "load_cell_forces", 2, self._calc_cells, prerequisites_of_calc=dyn
+            )
+            self.DeclareVectorOutputPort(
+                "true_zmp", 1, self._calc_true_zmp, prerequisites_of_calc=dyn
+            )
+            self.DeclareVectorOutputPort(
+                "ground_reaction", 2, self._calc_reaction, prerequisites_of_calc=dyn
+            )
+            self.DeclareVectorOutputPort(
+                "foot_angle", 1, self._calc_foot_angle, prerequisites_of_calc=xc
+            )
+            self.DeclareVectorOutputPort(
+                "mode", 1, self._calc_mode, prerequisites_of_calc=state_deps
+            )
             self._witnesses = {}
             if hybrid:
                 D = WitnessFunctionDirection.kPositiveThenNonPositive
                 U = UnrestrictedUpdateEvent_[T]
                 P = PublishEvent_[T]
                 self._witnesses[FLAT] = [
-                    self.MakeWitnessFunction("toe edge reached", D, self._toe_margin,
-                                             U(self._do_start_rotation)),
-                    self.MakeWitnessFunction("heel edge reached", D, self._heel_margin,
-                                             U(self._do_start_rotation)),
-                    self.MakeWitnessFunction("lift off", D, self._load_margin,
-                                             P(self._do_terminate)),
+                    self.MakeWitnessFunction(
+                        "toe edge reached", D, self._toe_margin, U(self._do_start_rotation)
+                    ),
+                    self.MakeWitnessFunction(
+                        "heel edge reached", D, self._heel_margin, U(self._do_start_rotation)
+                    ),
+                    self.MakeWitnessFunction(
+                        "lift off", D, self._load_margin, P(self._do_terminate)
+                    ),
                 ]
                 for m in (TOE, HEEL):
                     self._witnesses[m] = [
-                        self.MakeWitnessFunction(f"{MODE_NAMES[m]} rotation lands",
-                                                 D, self._rotation_angle,
-                                                 U(self._do_land)),
-                        self.MakeWitnessFunction("fallen", D, self._fall_margin,
-                                                 P(self._do_terminate)),
-                        self.MakeWitnessFunction("lift off", D, self._load_margin,
-                                                 P(self._do_terminate)),
+                        self.MakeWitnessFunction(
+                            f"{MODE_NAMES[m]} rotation lands",
+                            D,
+                            self._rotation_angle,
+                            U(self._do_land),
+                        ),
+                        self.MakeWitnessFunction(
+                            "fallen", D, self._fall_margin, P(self._do_terminate)
+                        ),
+                        self.MakeWitnessFunction(
+                            "lift off", D, self._load_margin, P(self._do_terminate)
+                        ),
                     ]
                 self.DeclarePerStepUnrestrictedUpdateEvent(self._do_contact_check)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, params=other.params, mode=other.fixed_mode,
-                            converter=converter)
+            Impl._construct(self, params=other.params, mode=other.fixed_mode, converter=converter)
 
         # Accessors -------------------------------------------------------------------------
         def get_motor_voltage_input_port(self):
@@ -591,11 +651,15 @@ def SingleSupportPlant_(T):
             mode = self.current_mode(context)
             u, f = self._inputs(context)
             out = self.model.evaluate(mode, self._x(context), u, f)
-            abstract_value.set_value((
-                np.array(out["xdot"]), np.array(out["cells"]),
-                np.array([self.model.zmp(out)]),
-                np.array([out["tangential_N"], out["normal_N"]]),
-                self.model.edge_margins(out)))
+            abstract_value.set_value(
+                (
+                    np.array(out["xdot"]),
+                    np.array(out["cells"]),
+                    np.array([self.model.zmp(out)]),
+                    np.array([out["tangential_N"], out["normal_N"]]),
+                    self.model.edge_margins(out),
+                )
+            )
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             """xdot from the dynamics cache entry."""
@@ -672,7 +736,8 @@ def SingleSupportPlant_(T):
             t = context.get_time()
             first = value[3] if value[2] > 0 else t
             state.get_mutable_discrete_state(self._mode_index).SetFromVector(
-                np.array([float(mode), t, value[2] + 1.0, first]))
+                np.array([float(mode), t, value[2] + 1.0, first])
+            )
 
         def _do_start_rotation(self, context, event, state):
             """Witness: the ZMP reached an edge, the foot starts to rotate about it."""
@@ -721,13 +786,19 @@ def SingleSupportPlant_(T):
             mode = self.current_mode(context)
             normal = float(self._dynamics.Eval(context)[3][1])
             phi = float(context.get_continuous_state_vector().GetAtIndex(0))
-            cause = ("lift_off" if normal <= self.params.min_normal_load_N + 1e-9
-                     else "fallen")
+            cause = "lift_off" if normal <= self.params.min_normal_load_N + 1e-9 else "fallen"
             # The "tipped: " prefix is what biped_zmp.simulation.monitors reads as a fall.
-            message = (f"tipped: {cause}: single support ended (mode {MODE_NAMES[mode]}, foot "
-                       f"angle {phi:.4f} rad, normal load {normal:.1f} N) at t = {t:.6f} s")
-            self.last_trigger = {"cause": cause, "time_s": t, "foot_angle_rad": phi,
-                                "normal_load_N": normal, "message": message}
+            message = (
+                f"tipped: {cause}: single support ended (mode {MODE_NAMES[mode]}, foot "
+                f"angle {phi:.4f} rad, normal load {normal:.1f} N) at t = {t:.6f} s"
+            )
+            self.last_trigger = {
+                "cause": cause,
+                "time_s": t,
+                "foot_angle_rad": phi,
+                "normal_load_N": normal,
+                "message": message,
+            }
             return EventStatus.ReachedTermination(self, message)
 
     return Impl

@@ -23,8 +23,14 @@ from biped_zmp.model.params import (
 from biped_zmp.model.smart import SmartLinkageParams, ankle_smart_params, trunk_smart_params
 from biped_zmp.util.validation import check_number, check_positive, require
 
-__all__ = ["SingleSupportParams", "single_support_foot", "stance_leg", "single_support_trunk",
-           "swing_leg", "JOINT_NAMES"]
+__all__ = [
+    "SingleSupportParams",
+    "single_support_foot",
+    "stance_leg",
+    "single_support_trunk",
+    "swing_leg",
+    "JOINT_NAMES",
+]
 
 #: The three actuated joints, in the order of every motor vector.
 JOINT_NAMES = ("stance_ankle", "trunk", "swing_hip")
@@ -38,20 +44,21 @@ def single_support_foot() -> FootParams:
 
 def stance_leg() -> LinkParams:
     """Ankle to hip with the knee locked (shank + thigh): 11 kg, centre of mass nearer the hip."""
-    return LinkParams(mass_kg=11.0, length_m=0.72, com_distance_m=0.42,
-                      inertia_about_com_kg_m2=0.55)
+    return LinkParams(
+        mass_kg=11.0, length_m=0.72, com_distance_m=0.42, inertia_about_com_kg_m2=0.55
+    )
 
 
 def single_support_trunk() -> LinkParams:
     """Hip to the top of the head (pelvis, torso, arms, head): the rest of 60 kg, 1.55 m tall."""
-    return LinkParams(mass_kg=35.0, length_m=0.77, com_distance_m=0.30,
-                      inertia_about_com_kg_m2=1.6)
+    return LinkParams(mass_kg=35.0, length_m=0.77, com_distance_m=0.30, inertia_about_com_kg_m2=1.6)
 
 
 def swing_leg() -> LinkParams:
     """Hip to the swing sole (leg + foot), hanging below the hip."""
-    return LinkParams(mass_kg=12.5, length_m=0.72, com_distance_m=0.40,
-                      inertia_about_com_kg_m2=0.60)
+    return LinkParams(
+        mass_kg=12.5, length_m=0.72, com_distance_m=0.40, inertia_about_com_kg_m2=0.60
+    )
 
 
 @dataclass(frozen=True)
@@ -85,21 +92,42 @@ class SingleSupportParams:
     gravity_m_per_s2: float = GRAVITY_M_PER_S2
 
     def __post_init__(self):
-        for name, kind in (("foot", FootParams), ("leg", LinkParams), ("trunk", LinkParams),
-                           ("swing", LinkParams), ("ankle_motor", MotorParams),
-                           ("trunk_motor", MotorParams), ("swing_motor", MotorParams),
-                           ("ankle_smart", SmartLinkageParams),
-                           ("trunk_smart", SmartLinkageParams),
-                           ("swing_smart", SmartLinkageParams), ("end_stops", EndStopParams)):
+        for name, kind in (
+            ("foot", FootParams),
+            ("leg", LinkParams),
+            ("trunk", LinkParams),
+            ("swing", LinkParams),
+            ("ankle_motor", MotorParams),
+            ("trunk_motor", MotorParams),
+            ("swing_motor", MotorParams),
+            ("ankle_smart", SmartLinkageParams),
+            ("trunk_smart", SmartLinkageParams),
+            ("swing_smart", SmartLinkageParams),
+            ("end_stops", EndStopParams),
+        ):
             value = getattr(self, name)
-            require(isinstance(value, kind), f"SingleSupportParams.{name}", f"a {kind.__name__}",
-                    type(value).__name__)
-        check_number("SingleSupportParams.push_height_above_hip_m", self.push_height_above_hip_m,
-                     0.0, self.trunk.length_m, unit="m")
-        check_number("SingleSupportParams.fall_foot_angle_rad", self.fall_foot_angle_rad, 0.0,
-                     1.2, lo_open=True, unit="rad")
-        check_number("SingleSupportParams.min_normal_load_N", self.min_normal_load_N, 0.0,
-                     unit="N")
+            require(
+                isinstance(value, kind),
+                f"SingleSupportParams.{name}",
+                f"a {kind.__name__}",
+                type(value).__name__,
+            )
+        check_number(
+            "SingleSupportParams.push_height_above_hip_m",
+            self.push_height_above_hip_m,
+            0.0,
+            self.trunk.length_m,
+            unit="m",
+        )
+        check_number(
+            "SingleSupportParams.fall_foot_angle_rad",
+            self.fall_foot_angle_rad,
+            0.0,
+            1.2,
+            lo_open=True,
+            unit="rad",
+        )
+        check_number("SingleSupportParams.min_normal_load_N", self.min_normal_load_N, 0.0, unit="N")
         check_positive("SingleSupportParams.gravity_m_per_s2", self.gravity_m_per_s2)
 
     @property

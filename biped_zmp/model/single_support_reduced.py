@@ -23,9 +23,17 @@ from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.util.scalar import ops_for
 from biped_zmp.util.validation import require
 
-__all__ = ["PendulumZmpTerms", "SingleSupportEq2", "TrunkEq2", "pendulum_zmp_terms",
-           "single_support_zmp", "single_support_eq2", "trunk_eq2",
-           "SingleSupportReducedZmp_", "SingleSupportReducedZmp"]
+__all__ = [
+    "PendulumZmpTerms",
+    "SingleSupportEq2",
+    "TrunkEq2",
+    "pendulum_zmp_terms",
+    "single_support_zmp",
+    "single_support_eq2",
+    "trunk_eq2",
+    "SingleSupportReducedZmp_",
+    "SingleSupportReducedZmp",
+]
 
 
 @dataclass(frozen=True)
@@ -65,11 +73,21 @@ def pendulum_zmp_terms(params: SingleSupportParams, theta) -> PendulumZmpTerms:
     s = [ops.sin(t) for t in theta]
     c = [ops.cos(t) for t in theta]
     # (mass, inertia, own link index, lever arms L_k on links 0..2)
-    pendulums = ((leg.mass_kg, leg.inertia_about_com_kg_m2, 0, (leg.com_distance_m, 0.0, 0.0)),
-                 (trunk.mass_kg, trunk.inertia_about_com_kg_m2, 1,
-                  (leg.length_m, trunk.com_distance_m, 0.0)),
-                 (swing.mass_kg, swing.inertia_about_com_kg_m2, 2,
-                  (leg.length_m, 0.0, -swing.com_distance_m)))
+    pendulums = (
+        (leg.mass_kg, leg.inertia_about_com_kg_m2, 0, (leg.com_distance_m, 0.0, 0.0)),
+        (
+            trunk.mass_kg,
+            trunk.inertia_about_com_kg_m2,
+            1,
+            (leg.length_m, trunk.com_distance_m, 0.0),
+        ),
+        (
+            swing.mass_kg,
+            swing.inertia_about_com_kg_m2,
+            2,
+            (leg.length_m, 0.0, -swing.com_distance_m),
+        ),
+    )
     moment = foot.mass_kg * g * foot.com_position_m
     a = [0.0 * s[0]] * 3
     b = [0.0 * s[0]] * 3
@@ -90,17 +108,22 @@ def pendulum_zmp_terms(params: SingleSupportParams, theta) -> PendulumZmpTerms:
             nb[k] = nb[k] - m * lever[k] * c[k]
             grad[k] = grad[k] - m * g * dP
         a[own] = a[own] + inertia
-    return PendulumZmpTerms(moment_static_N_m=moment, normal_static_N=params.total_mass_kg * g,
-                            moment_per_acceleration=tuple(a), moment_per_rate_squared=tuple(b),
-                            normal_per_acceleration=tuple(na),
-                            normal_per_rate_squared=tuple(nb),
-                            moment_static_gradient=tuple(grad))
+    return PendulumZmpTerms(
+        moment_static_N_m=moment,
+        normal_static_N=params.total_mass_kg * g,
+        moment_per_acceleration=tuple(a),
+        moment_per_rate_squared=tuple(b),
+        normal_per_acceleration=tuple(na),
+        normal_per_rate_squared=tuple(nb),
+        moment_static_gradient=tuple(grad),
+    )
 
 
 def _kinematics(params, gamma):
     """Link angles, rates-per-motor-rate and curvature factors through the three SMARTs."""
-    r, j, k = zip(*(SmartLinkage(sp).joint_angle_derivatives(gm)
-                    for sp, gm in zip(params.smarts, gamma)))
+    r, j, k = zip(
+        *(SmartLinkage(sp).joint_angle_derivatives(gm) for sp, gm in zip(params.smarts, gamma))
+    )
     theta = (r[0], r[0] + r[1], r[0] + r[1] + r[2])
     return theta, j, k
 
@@ -110,8 +133,9 @@ def _normalised(params, cop_m):
     return (cop_m - foot.centre_position_m) / (0.5 * foot.length_m)
 
 
-def single_support_zmp(params: SingleSupportParams, gamma, gamma_dot, gamma_ddot, *,
-                       exact: bool = False):
+def single_support_zmp(
+    params: SingleSupportParams, gamma, gamma_dot, gamma_ddot, *, exact: bool = False
+):
     """Normalised ZMP of the three pendulums from the motor angles, speeds, accelerations.
 
     ``exact=False``: eq. 2 with coefficients at the current angles (static ZMP plus the
@@ -161,14 +185,19 @@ class SingleSupportEq2:
         return float(self.zmp_static - self.alpha_1 @ np.asarray(self.motor_angles_rad))
 
 
-def single_support_eq2(params: SingleSupportParams | None = None, motor_angles_rad=None
-                       ) -> SingleSupportEq2:
+def single_support_eq2(
+    params: SingleSupportParams | None = None, motor_angles_rad=None
+) -> SingleSupportEq2:
     """:class:`SingleSupportEq2` in closed form (default: the upright posture)."""
     params = SingleSupportParams() if params is None else params
     gamma = params.motor_centres_rad if motor_angles_rad is None else motor_angles_rad
     gamma = tuple(float(v) for v in gamma)
-    require(len(gamma) == 3, "motor_angles_rad", "three motor angles (ankle, trunk, swing hip)",
-            motor_angles_rad)
+    require(
+        len(gamma) == 3,
+        "motor_angles_rad",
+        "three motor angles (ankle, trunk, swing hip)",
+        motor_angles_rad,
+    )
     for sp, value in zip(params.smarts, gamma):
         SmartLinkage(sp).check_motor_angle(value)
     theta, j, k = _kinematics(params, gamma)
@@ -176,19 +205,37 @@ def single_support_eq2(params: SingleSupportParams | None = None, motor_angles_r
     weight = terms.normal_static_N
     half = 0.5 * params.foot.length_m
     cop0 = terms.moment_static_N_m / weight
-    A = np.array([terms.moment_per_acceleration[i] - cop0 * terms.normal_per_acceleration[i]
-                  for i in range(3)]) / weight
-    B = np.array([terms.moment_per_rate_squared[i] - cop0 * terms.normal_per_rate_squared[i]
-                  for i in range(3)]) / weight
+    A = (
+        np.array(
+            [
+                terms.moment_per_acceleration[i] - cop0 * terms.normal_per_acceleration[i]
+                for i in range(3)
+            ]
+        )
+        / weight
+    )
+    B = (
+        np.array(
+            [
+                terms.moment_per_rate_squared[i] - cop0 * terms.normal_per_rate_squared[i]
+                for i in range(3)
+            ]
+        )
+        / weight
+    )
     E = np.array([[j[0], 0.0, 0.0], [j[0], j[1], 0.0], [j[0], j[1], j[2]]])
     alpha_3 = -(A @ E) / half
     # theta_i's curvature term sums k_m gamma_m_dot^2 over m <= i.
     curvature = np.diag([k[m] * A[m:].sum() for m in range(3)])
     alpha_2 = -(curvature + E.T @ np.diag(B) @ E) / half
     alpha_1 = (np.array(terms.moment_static_gradient) / weight @ E) / half
-    return SingleSupportEq2(motor_angles_rad=gamma,
-                            zmp_static=float(_normalised(params, cop0)),
-                            alpha_1=alpha_1, alpha_2=alpha_2, alpha_3=alpha_3)
+    return SingleSupportEq2(
+        motor_angles_rad=gamma,
+        zmp_static=float(_normalised(params, cop0)),
+        alpha_1=alpha_1,
+        alpha_2=alpha_2,
+        alpha_3=alpha_3,
+    )
 
 
 @dataclass(frozen=True)
@@ -214,8 +261,13 @@ def trunk_eq2(params: SingleSupportParams | None = None, motor_angles_rad=None) 
     c = single_support_eq2(params, motor_angles_rad)
     trunk = c.motor_angles_rad[1]
     alpha_1 = float(c.alpha_1[1])
-    return TrunkEq2(trunk_motor_rad=trunk, alpha_0=float(c.zmp_static - alpha_1 * trunk),
-                    alpha_1=alpha_1, alpha_2=float(c.alpha_2[1, 1]), alpha_3=float(c.alpha_3[1]))
+    return TrunkEq2(
+        trunk_motor_rad=trunk,
+        alpha_0=float(c.zmp_static - alpha_1 * trunk),
+        alpha_1=alpha_1,
+        alpha_2=float(c.alpha_2[1, 1]),
+        alpha_3=float(c.alpha_3[1]),
+    )
 
 
 @TemplateSystem.define("SingleSupportReducedZmp_")
@@ -238,12 +290,17 @@ def SingleSupportReducedZmp_(T):
         ``zmp`` (1): normalised ZMP, eq. 2 (or the exact quotient with ``exact=True``).
         """
 
-        def _construct(self, params: SingleSupportParams | None = None, exact: bool = False,
-                       converter=None):
+        def _construct(
+            self, params: SingleSupportParams | None = None, exact: bool = False, converter=None
+        ):
             LeafSystem_[T].__init__(self, converter)
             params = SingleSupportParams() if params is None else params
-            require(isinstance(params, SingleSupportParams), "SingleSupportReducedZmp.params",
-                    "a SingleSupportParams", type(params).__name__)
+            require(
+                isinstance(params, SingleSupportParams),
+                "SingleSupportReducedZmp.params",
+                "a SingleSupportParams",
+                type(params).__name__,
+            )
             self.params = params
             self.exact = bool(exact)
             self._angles = self.DeclareVectorInputPort("motor_angles", 3)
@@ -256,9 +313,16 @@ def SingleSupportReducedZmp_(T):
 
         def _calc_zmp(self, context, output):
             """ZMP by eq. 2 at the current inputs."""
-            output.SetAtIndex(0, single_support_zmp(
-                self.params, self._angles.Eval(context), self._speeds.Eval(context),
-                self._accelerations.Eval(context), exact=self.exact))
+            output.SetAtIndex(
+                0,
+                single_support_zmp(
+                    self.params,
+                    self._angles.Eval(context),
+                    self._speeds.Eval(context),
+                    self._accelerations.Eval(context),
+                    exact=self.exact,
+                ),
+            )
 
     return Impl
 

@@ -32,8 +32,15 @@ from biped_zmp.simulation.cascade import build_cascade_diagram
 from biped_zmp.util.jsonio import to_jsonable, write_json
 from biped_zmp.util.validation import fail
 
-__all__ = ["CONTROLLER_FORMS", "run_and_report", "settling_text", "format_band",
-           "event_lines", "read_controller", "write_controller"]
+__all__ = [
+    "CONTROLLER_FORMS",
+    "run_and_report",
+    "settling_text",
+    "format_band",
+    "event_lines",
+    "read_controller",
+    "write_controller",
+]
 
 #: ``form`` of a controller file: ``unscaled`` maps the ZMP error [normalised ZMP, measured
 #: minus reference] to the trunk position set point [motor rad], as the cascade runs it;
@@ -50,8 +57,13 @@ def format_band(band: float) -> str:
     return f"{band:.2g}"
 
 
-def settling_text(settling_time_s, band: float, *, window_end_s: float | None = None,
-                  final_deviation: float | None = None) -> str:
+def settling_text(
+    settling_time_s,
+    band: float,
+    *,
+    window_end_s: float | None = None,
+    final_deviation: float | None = None,
+) -> str:
     """``'settling into +-0.02 of the reference: 0.92 s'``, the one wording of a settling time.
 
     ``settling_time_s`` is :func:`biped_zmp.experiments.metrics.settling_time`'s value (time
@@ -76,13 +88,20 @@ def event_lines(summary: dict) -> list[str]:
     for case, cm in summary["cases"].items():
         for loop, m in cm["loops"].items():
             a0, a1 = m["analysis_window_s"]
-            lines.append(f"{case} / {loop} loop: peak |ZMP - reference| {m['margin']:.4f} over "
-                         f"{a0:.2f}-{a1:.2f} s")
+            lines.append(
+                f"{case} / {loop} loop: peak |ZMP - reference| {m['margin']:.4f} over "
+                f"{a0:.2f}-{a1:.2f} s"
+            )
             for ev in m["events"]:
-                lines.append(f"    {ev['time_s']:6.2f} s  {ev['label']}: "
-                             + settling_text(ev["settling_time_s"], ev["band"],
-                                             window_end_s=ev["window_s"][1],
-                                             final_deviation=ev["final_deviation"]))
+                lines.append(
+                    f"    {ev['time_s']:6.2f} s  {ev['label']}: "
+                    + settling_text(
+                        ev["settling_time_s"],
+                        ev["band"],
+                        window_end_s=ev["window_s"][1],
+                        final_deviation=ev["final_deviation"],
+                    )
+                )
     return lines
 
 
@@ -94,8 +113,12 @@ def _matrix(label: str, key: str, value, rows=None, cols=None) -> np.ndarray:
         m = np.atleast_2d(np.asarray(value, dtype=float))
     except (TypeError, ValueError):
         fail(f"{label}: {key}", "a matrix of numbers (list of rows)", value)
-    if m.ndim != 2 or not np.all(np.isfinite(m)) or (rows is not None and m.shape[0] != rows) \
-            or (cols is not None and m.shape[1] != cols):
+    if (
+        m.ndim != 2
+        or not np.all(np.isfinite(m))
+        or (rows is not None and m.shape[0] != rows)
+        or (cols is not None and m.shape[1] != cols)
+    ):
         fail(f"{label}: {key}", f"a finite {rows or 'n'} x {cols or 'n'} matrix", value)
     return m
 
@@ -118,15 +141,16 @@ def read_controller(path) -> ct.StateSpace:
         text = path.read_text()
         data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
     except (OSError, ValueError, yaml.YAMLError) as error:
-        raise ValueError(f"{label}: not valid JSON/YAML ({' '.join(str(error).split())})") \
-            from None
+        raise ValueError(f"{label}: not valid JSON/YAML ({' '.join(str(error).split())})") from None
     if not isinstance(data, dict):
-        fail(f"{label}: the top level", "a mapping with num/den or A/B/C/D",
-             type(data).__name__)
+        fail(f"{label}: the top level", "a mapping with num/den or A/B/C/D", type(data).__name__)
     has_tf, has_ss = {"num", "den"} <= set(data), {"A", "B", "C", "D"} <= set(data)
     if has_tf == has_ss:
-        fail(label, "exactly one of num + den (transfer function) or A + B + C + D "
-                    "(state space)", sorted(data))
+        fail(
+            label,
+            "exactly one of num + den (transfer function) or A + B + C + D (state space)",
+            sorted(data),
+        )
     form = data.get("form", "unscaled")
     if form not in CONTROLLER_FORMS:
         fail(f"{label}: form", f"one of {CONTROLLER_FORMS}", form)
@@ -134,21 +158,28 @@ def read_controller(path) -> ct.StateSpace:
         num = _matrix(label, "num", data["num"], rows=1).ravel()
         den = _matrix(label, "den", data["den"], rows=1).ravel()
         if den[0] == 0 or num.size >= den.size:
-            fail(f"{label}: num, den", "a strictly proper transfer function (len(num) < "
-                 "len(den), den[0] != 0)", (data["num"], data["den"]))
+            fail(
+                f"{label}: num, den",
+                "a strictly proper transfer function (len(num) < len(den), den[0] != 0)",
+                (data["num"], data["den"]),
+            )
         system = ct.ss(ct.tf(num, den))
     else:
         A = _matrix(label, "A", data["A"])
         n = A.shape[0]
         A = _matrix(label, "A", data["A"], rows=n, cols=n)
-        system = ct.ss(A, _matrix(label, "B", data["B"], rows=n, cols=1),
-                       _matrix(label, "C", data["C"], rows=1, cols=n),
-                       _matrix(label, "D", data["D"], rows=1, cols=1))
+        system = ct.ss(
+            A,
+            _matrix(label, "B", data["B"], rows=n, cols=1),
+            _matrix(label, "C", data["C"], rows=1, cols=n),
+            _matrix(label, "D", data["D"], rows=1, cols=1),
+        )
     if form == "scaled":
         system = unscaled_controller(system)
     params = ZmpControllerParams()
-    discretize_regulator(system, params.sample_period_s, params.discretization,
-                         params.regulator_output, label)
+    discretize_regulator(
+        system, params.sample_period_s, params.discretization, params.regulator_output, label
+    )
     return system
 
 
@@ -156,46 +187,68 @@ def write_controller(path, controller, *, description: str = "") -> Path:
     """Write a SISO continuous controller (unscaled form) as the JSON :func:`read_controller`
     reads: ``A``, ``B``, ``C``, ``D`` of its state space."""
     ss = ct.ss(controller)
-    data = {"description": description, "form": "unscaled",
-            "input": "ZMP error [normalised ZMP, measured - reference]",
-            "output": "trunk position set point [motor rad]",
-            "A": ss.A.tolist(), "B": ss.B.tolist(), "C": ss.C.tolist(), "D": ss.D.tolist()}
+    data = {
+        "description": description,
+        "form": "unscaled",
+        "input": "ZMP error [normalised ZMP, measured - reference]",
+        "output": "trunk position set point [motor rad]",
+        "A": ss.A.tolist(),
+        "B": ss.B.tolist(),
+        "C": ss.C.tolist(),
+        "D": ss.D.tolist(),
+    }
     return write_json(path, data)
 
 
 # ------------------------------------------------------------------------------------------
 # Running an experiment.
 # ------------------------------------------------------------------------------------------
-def _run_with_regulator(sset: ScenarioSet, out_dir: Path, progress, jobs: int,
-                        regulator) -> ExperimentResult:
+def _run_with_regulator(
+    sset: ScenarioSet, out_dir: Path, progress, jobs: int, regulator
+) -> ExperimentResult:
     """Every case with ``regulator`` in the closed loop (not cached: the cache keys name the
     controller); the open-loop counterparts come from (and go to) the run cache."""
     t0 = time.perf_counter()
     say = progress or (lambda msg: None)
-    opened = [dataclasses.replace(c, closed_loop=False, open_loop_counterpart=False)
-              for c in sset.cases if "open" in c.loops]
+    opened = [
+        dataclasses.replace(c, closed_loop=False, open_loop_counterpart=False)
+        for c in sset.cases
+        if "open" in c.loops
+    ]
     runs = {}
     if opened:
         runs.update(run_cases(dataclasses.replace(sset, cases=opened), out_dir, progress, jobs))
     for case in sset.cases:
         if "closed" not in case.loops:
             continue
-        say(f"{sset.name}/{case.name}/closed: simulating {case.duration_s:g} s with the "
-            "controller file ...")
-        config = dataclasses.replace(scenario_to_config(case, closed_loop=True),
-                                     regulator_centre=regulator, regulator_end=None)
+        say(
+            f"{sset.name}/{case.name}/closed: simulating {case.duration_s:g} s with the "
+            "controller file ..."
+        )
+        config = dataclasses.replace(
+            scenario_to_config(case, closed_loop=True),
+            regulator_centre=regulator,
+            regulator_end=None,
+        )
         t1 = time.perf_counter()
         cascade = build_cascade_diagram(config)
         log = cascade.simulate(case.duration_s)
         outer = getattr(cascade.outer_loop, "params", None)
-        meta = {"zmp_reference": config.zmp_reference, "key": None,
-                "outer_loop_params": dataclasses.asdict(outer) if outer is not None else None}
-        runs[(case.name, "closed")] = RunRecord(case.name, "closed", log, meta,
-                                                time.perf_counter() - t1)
-    metrics = {c.name: case_metrics(c, {loop: runs[(c.name, loop)] for loop in c.loops})
-               for c in sset.cases}
-    return ExperimentResult(scenario_set=sset, runs=runs, metrics=metrics, claims=[],
-                            wall_s=time.perf_counter() - t0)
+        meta = {
+            "zmp_reference": config.zmp_reference,
+            "key": None,
+            "outer_loop_params": dataclasses.asdict(outer) if outer is not None else None,
+        }
+        runs[(case.name, "closed")] = RunRecord(
+            case.name, "closed", log, meta, time.perf_counter() - t1
+        )
+    metrics = {
+        c.name: case_metrics(c, {loop: runs[(c.name, loop)] for loop in c.loops})
+        for c in sset.cases
+    }
+    return ExperimentResult(
+        scenario_set=sset, runs=runs, metrics=metrics, claims=[], wall_s=time.perf_counter() - t0
+    )
 
 
 def run_and_report(name, out_dir, progress=print, jobs: int = 1, *, regulator=None) -> dict:
@@ -225,6 +278,5 @@ def run_and_report(name, out_dir, progress=print, jobs: int = 1, *, regulator=No
             progress(f"[{c['verdict'].upper()}] {c['id']}: {c['model']}")
             if c["note"]:
                 progress(f"    note: {c['note']}")
-        progress(f"wrote {len(summary['figures'])} figure files (PNG and SVG) and "
-                 f"{metrics_path}")
+        progress(f"wrote {len(summary['figures'])} figure files (PNG and SVG) and {metrics_path}")
     return to_jsonable(summary)

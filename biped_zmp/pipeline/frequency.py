@@ -54,9 +54,18 @@ from biped_zmp.sysid.linearize import (
 )
 from biped_zmp.util.jsonio import write_json
 
-__all__ = ["linearize_command", "identify_command", "nyquist_command", "synthesize_command",
-           "calibration_metrics", "analyse_identification", "find_identification",
-           "IDENTIFICATION_FILE", "EQ9_DC_GAIN", "EQ9_RHP_ZERO_RAD_S"]
+__all__ = [
+    "linearize_command",
+    "identify_command",
+    "nyquist_command",
+    "synthesize_command",
+    "calibration_metrics",
+    "analyse_identification",
+    "find_identification",
+    "IDENTIFICATION_FILE",
+    "EQ9_DC_GAIN",
+    "EQ9_RHP_ZERO_RAD_S",
+]
 
 #: The file :func:`identify_command` writes and the Nyquist and synthesis commands read.
 IDENTIFICATION_FILE = "identification.npz"
@@ -113,19 +122,31 @@ def calibration_metrics(linearized=None, *, omega=None, weight=None) -> dict:
         "gain_difference_at_rad_s": float(omega[low][i_db]),
         "max_phase_difference_deg_0p1_10": float(phase[low][i_ph]),
         "phase_difference_at_rad_s": float(omega[low][i_ph]),
-        "within_3dB_20deg_of_eq9_0p1_10": bool(np.all(np.abs(gain_db[low]) <= 3.0)
-                                              and np.all(np.abs(phase[low]) <= 20.0)),
-        "table": [{"omega_rad_s": float(w), "gain_diff_dB": float(d), "phase_diff_deg": float(p),
-                   "deviation": float(v), "W_G": float(m)}
-                  for w, d, p, v, m in zip(omega[::60], gain_db[::60], phase[::60],
-                                           dev[::60], wg[::60])],
+        "within_3dB_20deg_of_eq9_0p1_10": bool(
+            np.all(np.abs(gain_db[low]) <= 3.0) and np.all(np.abs(phase[low]) <= 20.0)
+        ),
+        "table": [
+            {
+                "omega_rad_s": float(w),
+                "gain_diff_dB": float(d),
+                "phase_diff_deg": float(p),
+                "deviation": float(v),
+                "W_G": float(m),
+            }
+            for w, d, p, v, m in zip(omega[::60], gain_db[::60], phase[::60], dev[::60], wg[::60])
+        ],
     }
 
 
 # ------------------------------------------------------------------ linearize / Bode
-def linearize_command(out_dir, *, trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 470.0),
-                      ankle_motor_rad: float = 50.0, controller: str = "eq16",
-                      sample_period_s: float = 0.9e-3) -> dict:
+def linearize_command(
+    out_dir,
+    *,
+    trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 470.0),
+    ankle_motor_rad: float = 50.0,
+    controller: str = "eq16",
+    sample_period_s: float = 0.9e-3,
+) -> dict:
     """Linearize the true prototype at the centre and along the travel; Bode against eq. 9.
 
     Writes ``bode_linearized`` and ``metrics.json`` (:func:`calibration_metrics`, the
@@ -139,16 +160,19 @@ def linearize_command(out_dir, *, trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 47
         lins[float(g2)] = linearize_prototype(OperatingPoint(ankle_motor_rad, float(g2)))
     centre = lins.get(270.0) or linearize_prototype(OperatingPoint(ankle_motor_rad, 270.0))
     wall = time.perf_counter() - t0
-    models = {f"gamma_2 = {g:g}" + (" (centre)" if g == 270.0 else ""): lin.trunk_to_zmp
-              for g, lin in lins.items()}
+    models = {
+        f"gamma_2 = {g:g}" + (" (centre)" if g == 270.0 else ""): lin.trunk_to_zmp
+        for g, lin in lins.items()
+    }
     figs = ff.plot_bode_linearized(models, out)
     cal = calibration_metrics(centre.trunk_to_zmp)
     c_paper = {"eq15": pm.controller_eq15(), "eq16": pm.controller_eq16()}[controller]
     c = unscaled_controller(c_paper)
     g = centre.minimal_trunk_to_zmp()
     cont = loop_transfer_functions(g, c, error_sign=pm.ERROR_SIGN)
-    disc = loop_transfer_functions(g, discrete_outer_loop_controller(c, sample_period_s),
-                                   error_sign=pm.ERROR_SIGN)
+    disc = loop_transfer_functions(
+        g, discrete_outer_loop_controller(c, sample_period_s), error_sign=pm.ERROR_SIGN
+    )
     gmin = ct.minreal(centre.trunk_to_zmp, verbose=False)
     models_info = {}
     for gval, lin in lins.items():
@@ -159,28 +183,44 @@ def linearize_command(out_dir, *, trunk_motor_rad=(70.0, 170.0, 270.0, 370.0, 47
             "zeros": [[z.real, z.imag] for z in zeros],
             "poles": [[p.real, p.imag] for p in np.sort_complex(m.poles())],
             "order_minimal": m.nstates,
-            "rhp_zero_rad_s": float(min((z.real for z in zeros if abs(z.imag) < 1e-6
-                                         and z.real > 0), default=math.nan))}
+            "rhp_zero_rad_s": float(
+                min((z.real for z in zeros if abs(z.imag) < 1e-6 and z.real > 0), default=math.nan)
+            ),
+        }
     metrics = {
         "figures": figs,
         "calibration": cal,
         "eq9": {"dc_gain": EQ9_DC_GAIN, "rhp_zero_rad_s": EQ9_RHP_ZERO_RAD_S},
         "models": models_info,
-        "centre_order": centre.trunk_to_zmp.nstates, "centre_order_minimal": gmin.nstates,
-        "loop": {"controller": controller, "continuous": {**cont.margins(),
-                                                          "stable": cont.stable},
-                 "discrete": {**disc.margins(), "stable": disc.stable,
-                              "sample_period_s": sample_period_s}},
+        "centre_order": centre.trunk_to_zmp.nstates,
+        "centre_order_minimal": gmin.nstates,
+        "loop": {
+            "controller": controller,
+            "continuous": {**cont.margins(), "stable": cont.stable},
+            "discrete": {
+                **disc.margins(),
+                "stable": disc.stable,
+                "sample_period_s": sample_period_s,
+            },
+        },
         "wall_s": wall,
     }
     return _write_metrics(out, metrics)
 
 
 # ------------------------------------------------------------------ identification
-def identify_command(out_dir, *, amplitudes=None, frequencies=None, n_frequencies: int = 20,
-                     settle_time_s: float = 4.0, min_measure_time_s: float = 4.0,
-                     max_workers: int | None = None, cover_order: int = 4,
-                     quiet: bool = False) -> dict:
+def identify_command(
+    out_dir,
+    *,
+    amplitudes=None,
+    frequencies=None,
+    n_frequencies: int = 20,
+    settle_time_s: float = 4.0,
+    min_measure_time_s: float = 4.0,
+    max_workers: int | None = None,
+    cover_order: int = 4,
+    quiet: bool = False,
+) -> dict:
     """Caballero et al. 2004, sec. 7.1 on the nonlinear prototype: families, nominal fit,
     cover (Figs. 13-15).
 
@@ -193,22 +233,29 @@ def identify_command(out_dir, *, amplitudes=None, frequencies=None, n_frequencie
     amps = tuple(amplitudes) if amplitudes else DEFAULT_AMPLITUDES_MOTOR_RAD
     if frequencies is None:
         frequencies = np.logspace(-1, math.log10(30), int(n_frequencies))
-    cfg = SineExperimentConfig(amplitudes_motor_rad=amps,
-                               frequencies_rad_s=tuple(float(w) for w in frequencies),
-                               settle_time_s=settle_time_s,
-                               min_measure_time_s=min_measure_time_s)
-    res = identify_prototype(cfg, cache_dir=out / "points", max_workers=max_workers,
-                             progress=None if quiet else print)
+    cfg = SineExperimentConfig(
+        amplitudes_motor_rad=amps,
+        frequencies_rad_s=tuple(float(w) for w in frequencies),
+        settle_time_s=settle_time_s,
+        min_measure_time_s=min_measure_time_s,
+    )
+    res = identify_prototype(
+        cfg, cache_dir=out / "points", max_workers=max_workers, progress=None if quiet else print
+    )
     res.save_npz(out / IDENTIFICATION_FILE)
-    metrics = analyse_identification(res, out, cover_order=cover_order,
-                                     linearized=linearize_prototype().trunk_to_zmp)
+    metrics = analyse_identification(
+        res, out, cover_order=cover_order, linearized=linearize_prototype().trunk_to_zmp
+    )
     metrics["wall_s_this_run"] = res.total_wall_s
     metrics["wall_s_per_point_sum"] = float(res.wall_s.sum())
-    metrics["config"] = {"amplitudes_motor_rad": amps,
-                         "frequencies_rad_s": list(cfg.frequencies_rad_s),
-                         "settle_time_s": settle_time_s,
-                         "min_measure_time_s": min_measure_time_s,
-                         "integrator": cfg.integrator, "step_s": cfg.step_s}
+    metrics["config"] = {
+        "amplitudes_motor_rad": amps,
+        "frequencies_rad_s": list(cfg.frequencies_rad_s),
+        "settle_time_s": settle_time_s,
+        "min_measure_time_s": min_measure_time_s,
+        "integrator": cfg.integrator,
+        "step_s": cfg.step_s,
+    }
     return _write_metrics(out, metrics)
 
 
@@ -223,16 +270,20 @@ def analyse_identification(res, out_dir, *, cover_order: int = 4, linearized=Non
     figs += ff.plot_family_magnitude(res, out, nominal=fit.model, linearized=linearized)
     figs += ff.plot_family_phase(res, out, nominal=fit.model, linearized=linearized)
     figs += ff.plot_uncertainty_cover(cover_eq9, out, labels=labels)
-    figs += ff.plot_uncertainty_cover(cover_fit, out, stem="fig15_uncertainty_cover_fitted_nominal",
-                                      labels=labels)
+    figs += ff.plot_uncertainty_cover(
+        cover_fit, out, stem="fig15_uncertainty_cover_fitted_nominal", labels=labels
+    )
     figs += ff.plot_identification_quality(res, out)
     pts = [p for p in res.points if p.trace]
     if pts:
         chosen = []
         for a in (res.amplitudes[0], res.amplitudes[-1]):
             for w in (res.omega[len(res.omega) // 3], res.omega[-3]):
-                chosen += [p for p in pts if p.amplitude_motor_rad == a
-                           and abs(p.frequency_rad_s - w) < 1e-9]
+                chosen += [
+                    p
+                    for p in pts
+                    if p.amplitude_motor_rad == a and abs(p.frequency_rad_s - w) < 1e-9
+                ]
         figs += ff.plot_example_traces(chosen, out)
     wg10 = np.abs(_resp(pm.uncertainty_weight_wg(), res.omega))
     bounded = cover_eq9.bound <= wg10
@@ -246,28 +297,43 @@ def analyse_identification(res, out_dir, *, cover_order: int = 4, linearized=Non
         "rhp_zero_relative_to_eq9": fit.rhp_zero_rad_s / EQ9_RHP_ZERO_RAD_S - 1.0,
         "families_bounded_by_eq10": bool(np.all(bounded)),
         "families_max_deviation_over_eq10": float(np.max(cover_eq9.bound / wg10)),
-        "families_max_deviation_over_eq10_at_rad_s":
-            float(res.omega[int(np.argmax(cover_eq9.bound / wg10))]),
+        "families_max_deviation_over_eq10_at_rad_s": float(
+            res.omega[int(np.argmax(cover_eq9.bound / wg10))]
+        ),
         "cover_relative_to_eq9": {
             "num": [float(c) for c in cover_eq9.weight.num[0][0]],
             "den": [float(c) for c in cover_eq9.weight.den[0][0]],
-            "info": cover_eq9.info, "compare_eq10": cover_eq9.compare()},
+            "info": cover_eq9.info,
+            "compare_eq10": cover_eq9.compare(),
+        },
         "cover_relative_to_fitted_nominal": {
             "num": [float(c) for c in cover_fit.weight.num[0][0]],
             "den": [float(c) for c in cover_fit.weight.den[0][0]],
-            "info": cover_fit.info, "compare_eq10": cover_fit.compare()},
+            "info": cover_fit.info,
+            "compare_eq10": cover_fit.compare(),
+        },
         "min_fundamental_fraction": float(res.fundamental_fraction.min()),
         "max_residual_fraction": float(res.residual_fraction.max()),
-        "points": [{"A": float(a), "omega": float(w),
-                    "gain_dB": float(20 * np.log10(abs(g))),
-                    "phase_deg": float(np.degrees(np.angle(g))),
-                    "servo_gain": float(abs(s)),
-                    "fundamental_fraction": float(res.fundamental_fraction[i, k]),
-                    "deviation_from_eq9": float(abs(g / gp - 1))}
-                   for i, a in enumerate(res.amplitudes)
-                   for k, (w, g, s, gp) in enumerate(zip(
-                       res.omega, res.response_array()[i], res.response_array("servo")[i],
-                       _resp(pm.plant_gp(), res.omega)))],
+        "points": [
+            {
+                "A": float(a),
+                "omega": float(w),
+                "gain_dB": float(20 * np.log10(abs(g))),
+                "phase_deg": float(np.degrees(np.angle(g))),
+                "servo_gain": float(abs(s)),
+                "fundamental_fraction": float(res.fundamental_fraction[i, k]),
+                "deviation_from_eq9": float(abs(g / gp - 1)),
+            }
+            for i, a in enumerate(res.amplitudes)
+            for k, (w, g, s, gp) in enumerate(
+                zip(
+                    res.omega,
+                    res.response_array()[i],
+                    res.response_array("servo")[i],
+                    _resp(pm.plant_gp(), res.omega),
+                )
+            )
+        ],
     }
     return metrics
 
@@ -295,9 +361,15 @@ def _load_identification(identification):
 
 
 # ------------------------------------------------------------------ Nyquist
-def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
-                    gamma_level: float | None = None, identify_dir=None,
-                    progress=None) -> dict:
+def nyquist_command(
+    out_dir,
+    *,
+    identification=None,
+    include_ours: bool = False,
+    gamma_level: float | None = None,
+    identify_dir=None,
+    progress=None,
+) -> dict:
     """Fig. 19 (Nyquist of L for every family member, full and reduced controller) and
     Fig. 18 (Bode of eq. 15 against eq. 16).
 
@@ -321,9 +393,11 @@ def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
         found = find_identification(out, identify_dir)
         if found is None:
             target = Path(identify_dir) if identify_dir is not None else out
-            say(f"no identification in {target}: running the identification sweep "
+            say(
+                f"no identification in {target}: running the identification sweep "
                 f"(sec. 7.1) into {target} now; finished points are cached in "
-                f"{target / 'points'}")
+                f"{target / 'points'}"
+            )
             identify_command(target, quiet=progress is None)
             found = target / IDENTIFICATION_FILE
         identification = found
@@ -335,8 +409,12 @@ def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
     if include_ours:
         ours, info = our_controllers(gamma_level=gamma_level)
         controllers.update(ours)
-        labels.update({"ours_full": "ours, full (order 9)",
-                       "ours_reduced": f"ours, BST reduced (order {info['reduced_order']})"})
+        labels.update(
+            {
+                "ours_full": "ours, full (order 9)",
+                "ours_reduced": f"ours, BST reduced (order {info['reduced_order']})",
+            }
+        )
     families = {f"A = {a:g} motor rad": res.families[a] for a in res.amplitudes}
     omega_d = np.logspace(-2, 3, 2000)
     gp_d = _resp(pm.plant_gp(), omega_d)
@@ -345,29 +423,44 @@ def nyquist_command(out_dir, *, identification=None, include_ours: bool = False,
         analysis = member_loop_analysis(families, pm.plant_gp(), c)
         loops[labels[key]] = {m: (d["omega"], d["L"]) for m, d in analysis.items()}
         nominal_loops[labels[key]] = (omega_d, -gp_d * _resp(c, omega_d))
-        member_metrics[key] = {m: {k: v for k, v in d.items() if k not in ("omega", "L")}
-                               for m, d in analysis.items()}
+        member_metrics[key] = {
+            m: {k: v for k, v in d.items() if k not in ("omega", "L")} for m, d in analysis.items()
+        }
     figs = ff.plot_nyquist_families(loops, nominal_loops, out)
-    figs += ff.plot_controller_bode({"eq. 15 (full, order 9)": controllers["eq15"],
-                                     "eq. 16 (reduced, order 6)": controllers["eq16"]}, out)
+    figs += ff.plot_controller_bode(
+        {
+            "eq. 15 (full, order 9)": controllers["eq15"],
+            "eq. 16 (reduced, order 6)": controllers["eq16"],
+        },
+        out,
+    )
     c15 = _resp(controllers["eq15"], np.logspace(-1, 2, 300))
     c16 = _resp(controllers["eq16"], np.logspace(-1, 2, 300))
     ratio = c16 / c15
-    metrics = {"figures": figs, "members": member_metrics,
-               "eq15_vs_eq16_0p1_100": {
-                   "max_gain_difference_dB": float(np.max(np.abs(20 * np.log10(np.abs(ratio))))),
-                   "median_relative_difference": float(np.median(np.abs(ratio - 1))),
-                   "max_phase_difference_deg": float(np.max(np.abs(np.degrees(np.angle(ratio)))))},
-               "ours": info}
+    metrics = {
+        "figures": figs,
+        "members": member_metrics,
+        "eq15_vs_eq16_0p1_100": {
+            "max_gain_difference_dB": float(np.max(np.abs(20 * np.log10(np.abs(ratio))))),
+            "median_relative_difference": float(np.median(np.abs(ratio - 1))),
+            "max_phase_difference_deg": float(np.max(np.abs(np.degrees(np.angle(ratio))))),
+        },
+        "ours": info,
+    }
     return _write_metrics(out, metrics)
 
 
 # ------------------------------------------------------------------ synthesis
-def synthesize_command(out_dir, *, identification=None,
-                       gamma_factor: float = chain.GAMMA_MARGIN,
-                       gamma_level: float | None = None,
-                       reduced_order: int = chain.REDUCED_ORDER, identify_dir=None,
-                       progress=None) -> dict:
+def synthesize_command(
+    out_dir,
+    *,
+    identification=None,
+    gamma_factor: float = chain.GAMMA_MARGIN,
+    gamma_level: float | None = None,
+    reduced_order: int = chain.REDUCED_ORDER,
+    identify_dir=None,
+    progress=None,
+) -> dict:
     """Our H-infinity design (eq. 14 weights) and the small-gain table.
 
     Small-gain ``||W_G T||_inf < 1`` with its peak frequency for eqs. 15, 16 and ours (full
@@ -382,8 +475,9 @@ def synthesize_command(out_dir, *, identification=None,
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
-    ours, info = our_controllers(gamma_factor=gamma_factor, gamma_level=gamma_level,
-                                 reduced_order=reduced_order)
+    ours, info = our_controllers(
+        gamma_factor=gamma_factor, gamma_level=gamma_level, reduced_order=reduced_order
+    )
     controllers = {**paper_controllers(), **ours}
     plants = {"eq9 / W_G eq10": pm.plant_gp()}
     weights = {"eq9 / W_G eq10": pm.uncertainty_weight_wg()}
@@ -391,8 +485,10 @@ def synthesize_command(out_dir, *, identification=None,
         identification = find_identification(out, identify_dir)
     cover_info = None
     if identification is None:
-        say("no identification found: small gain against eq. 10 only (run identify first "
-            "for the fitted covers)")
+        say(
+            "no identification found: small gain against eq. 10 only (run identify first "
+            "for the fitted covers)"
+        )
     else:
         say(f"using the identification in {identification}")
         res = _load_identification(identification)
@@ -403,24 +499,46 @@ def synthesize_command(out_dir, *, identification=None,
         weights["eq9 / W_G cover"] = cov9.weight
         plants["identified nominal / W_G cover"] = fit.model
         weights["identified nominal / W_G cover"] = covf.weight
-        cover_info = {"cover_eq9": {"num": cov9.weight.num[0][0].tolist(),
-                                    "den": cov9.weight.den[0][0].tolist()},
-                      "cover_fit": {"num": covf.weight.num[0][0].tolist(),
-                                    "den": covf.weight.den[0][0].tolist()}}
+        cover_info = {
+            "cover_eq9": {
+                "num": cov9.weight.num[0][0].tolist(),
+                "den": cov9.weight.den[0][0].tolist(),
+            },
+            "cover_fit": {
+                "num": covf.weight.num[0][0].tolist(),
+                "den": covf.weight.den[0][0].tolist(),
+            },
+        }
     table = small_gain_table(plants, controllers, weights)
     figs = ff.plot_controller_bode(
-        {"eq. 15 (full)": controllers["eq15"], "eq. 16 (reduced)": controllers["eq16"],
-         "ours (full)": controllers["ours_full"],
-         "ours (BST reduced)": controllers["ours_reduced"]},
-        out, stem="fig18_controller_bode_ours",
-        title="Full against reduced controllers: paper (eqs. 15/16) and ours (cf. Fig. 18)")
+        {
+            "eq. 15 (full)": controllers["eq15"],
+            "eq. 16 (reduced)": controllers["eq16"],
+            "ours (full)": controllers["ours_full"],
+            "ours (BST reduced)": controllers["ours_reduced"],
+        },
+        out,
+        stem="fig18_controller_bode_ours",
+        title="Full against reduced controllers: paper (eqs. 15/16) and ours (cf. Fig. 18)",
+    )
     files = {}
-    for key, what in (("ours_full", f"full (order {info['full_order']})"),
-                      ("ours_reduced", f"BST reduced (order {info['reduced_order']})")):
-        files[key] = str(write_controller(
-            out / f"controller_{key}.json", controllers[key],
-            description=f"our eq. 14 H-infinity design, {what}, gamma {info['gamma']:.4g}"))
-    metrics = {"figures": figs, "design": info, "small_gain": [r.to_dict() for r in table],
-               "covers": cover_info, "controller_files": files,
-               "wall_s": time.perf_counter() - t0}
+    for key, what in (
+        ("ours_full", f"full (order {info['full_order']})"),
+        ("ours_reduced", f"BST reduced (order {info['reduced_order']})"),
+    ):
+        files[key] = str(
+            write_controller(
+                out / f"controller_{key}.json",
+                controllers[key],
+                description=f"our eq. 14 H-infinity design, {what}, gamma {info['gamma']:.4g}",
+            )
+        )
+    metrics = {
+        "figures": figs,
+        "design": info,
+        "small_gain": [r.to_dict() for r in table],
+        "covers": cover_info,
+        "controller_files": files,
+        "wall_s": time.perf_counter() - t0,
+    }
     return _write_metrics(out, metrics)

@@ -22,17 +22,35 @@ import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, Gain, LogVectorOutput, MatrixGain,
-                                        Multiplexer, RandomSource)
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    Gain,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    RandomSource,
+)
 
 from biped_zmp.control.inner_loop import SlidingModeController, SlidingModeGains
-from biped_zmp.control.zmp_controller import (TRUNK_REFERENCE_LAYOUT, ZmpControllerParams,
-                                              ZmpHinfController)
+from biped_zmp.control.zmp_controller import (
+    TRUNK_REFERENCE_LAYOUT,
+    ZmpControllerParams,
+    ZmpHinfController,
+)
 from biped_zmp.design.chain import paper_regulator
-from biped_zmp.model.disturbances import (AnkleReferenceSource, FootLoad,
-                                          FootLoadSource, PlatformMotionSource, PlatformProfile,
-                                          PlatformSinusoid, PlatformStep, check_ankle_amplitude,
-                                          check_frequency, check_load_position, check_start_time)
+from biped_zmp.model.disturbances import (
+    AnkleReferenceSource,
+    FootLoad,
+    FootLoadSource,
+    PlatformMotionSource,
+    PlatformProfile,
+    PlatformSinusoid,
+    PlatformStep,
+    check_ankle_amplitude,
+    check_frequency,
+    check_load_position,
+    check_start_time,
+)
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import PlantState, PlatformMotion, _Constants
 from biped_zmp.model.prototype import add_prototype
@@ -40,8 +58,12 @@ from biped_zmp.model.sensor_faults import FAULT_RESPONSES, LoadCellFault
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.paper.equations import ERROR_SIGN
-from biped_zmp.simulation.monitors import (TippingParams, add_monitors, configure_witness_isolation,
-                                           initialize_and_advance)
+from biped_zmp.simulation.monitors import (
+    TippingParams,
+    add_monitors,
+    configure_witness_isolation,
+    initialize_and_advance,
+)
 from biped_zmp.simulation.sensor_chain import wire_sensor_chain
 from biped_zmp.util.validation import check_choice, check_int, check_number, fail, range_text
 
@@ -90,8 +112,10 @@ def check_duration(name: str, value) -> float:
 def smart_travel_motor_rad(prototype: PrototypeParams) -> dict:
     """``{"ankle": (lo, hi), "trunk": (lo, hi)}``: the open motor-angle interval between each
     SMART's toggle positions [motor rad], where an initial motor angle must lie."""
-    return {"ankle": tuple(SmartLinkage(prototype.ankle_smart).toggle_motor_angles),
-            "trunk": tuple(SmartLinkage(prototype.trunk_smart).toggle_motor_angles)}
+    return {
+        "ankle": tuple(SmartLinkage(prototype.ankle_smart).toggle_motor_angles),
+        "trunk": tuple(SmartLinkage(prototype.trunk_smart).toggle_motor_angles),
+    }
 
 
 def default_regulator():
@@ -132,11 +156,14 @@ def default_outer_loop_params(prototype: PrototypeParams, **overrides) -> ZmpCon
     """
     K = _Constants(prototype)
     margin = TRUNK_SET_POINT_MARGIN_MOTOR_RAD
-    values = dict(trunk_min_motor_rad=K.stop_lo[1] + margin,
-                  trunk_max_motor_rad=K.stop_hi[1] - margin,
-                  trunk_centre_motor_rad=prototype.trunk_smart.motor_angle_centre_rad,
-                  error_sign=ERROR_SIGN, acceleration_output="zero",
-                  speed_limit_motor_rad_per_s=250.0)
+    values = dict(
+        trunk_min_motor_rad=K.stop_lo[1] + margin,
+        trunk_max_motor_rad=K.stop_hi[1] - margin,
+        trunk_centre_motor_rad=prototype.trunk_smart.motor_angle_centre_rad,
+        error_sign=ERROR_SIGN,
+        acceleration_output="zero",
+        speed_limit_motor_rad_per_s=250.0,
+    )
     values.update(overrides)
     return ZmpControllerParams(**values)
 
@@ -177,23 +204,38 @@ class CascadeConfig:
         n = "CascadeConfig."
         if not isinstance(self.prototype, PrototypeParams):
             fail(n + "prototype", "a PrototypeParams", type(self.prototype).__name__)
-        check_number(n + "zmp_reference", self.zmp_reference, -1.0, 1.0, lo_open=True,
-                     hi_open=True, allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)")
-        check_number(n + "force_noise_std_N", self.force_noise_std_N, 0.0,
-                     MAX_FORCE_NOISE_STD_N, unit="N")
-        check_number(n + "log_period_s", self.log_period_s, 0.0, MAX_LOG_PERIOD_S,
-                     lo_open=True, unit="s")
+        check_number(
+            n + "zmp_reference",
+            self.zmp_reference,
+            -1.0,
+            1.0,
+            lo_open=True,
+            hi_open=True,
+            allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)",
+        )
+        check_number(
+            n + "force_noise_std_N", self.force_noise_std_N, 0.0, MAX_FORCE_NOISE_STD_N, unit="N"
+        )
+        check_number(
+            n + "log_period_s", self.log_period_s, 0.0, MAX_LOG_PERIOD_S, lo_open=True, unit="s"
+        )
         if self.k_ff is not None:
-            check_number(n + "k_ff", self.k_ff, -MAX_ABS_K_FF, MAX_ABS_K_FF,
-                         allowed=f"{range_text(-MAX_ABS_K_FF, MAX_ABS_K_FF)} or None")
+            check_number(
+                n + "k_ff",
+                self.k_ff,
+                -MAX_ABS_K_FF,
+                MAX_ABS_K_FF,
+                allowed=f"{range_text(-MAX_ABS_K_FF, MAX_ABS_K_FF)} or None",
+            )
         for name in ("platform_profiles", "foot_loads"):
             if not isinstance(getattr(self, name), (list, tuple)):
                 fail(n + name, "a list", getattr(self, name))
         for i, ld in enumerate(self.foot_loads):
             if not isinstance(ld, FootLoad):
                 fail(f"{n}foot_loads[{i}]", "a FootLoad", type(ld).__name__)
-            check_load_position(f"{n}foot_loads[{i}].position_m", ld.position_m,
-                                self.prototype.foot)
+            check_load_position(
+                f"{n}foot_loads[{i}].position_m", ld.position_m, self.prototype.foot
+            )
         if not isinstance(self.inner_loop, SlidingModeGains):
             fail(n + "inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
         if self.outer_loop is not None and not isinstance(self.outer_loop, ZmpControllerParams):
@@ -202,8 +244,11 @@ class CascadeConfig:
             fail(n + "sensors", "a ForceSensorParams or None", type(self.sensors).__name__)
         for i, prof in enumerate(self.platform_profiles):
             if not isinstance(prof, (PlatformStep, PlatformSinusoid, PlatformProfile)):
-                fail(f"{n}platform_profiles[{i}]", "a PlatformStep, PlatformSinusoid or "
-                     "PlatformProfile", type(prof).__name__)
+                fail(
+                    f"{n}platform_profiles[{i}]",
+                    "a PlatformStep, PlatformSinusoid or PlatformProfile",
+                    type(prof).__name__,
+                )
         check_ankle_amplitude(n + "ankle_amplitude_rad", self.ankle_amplitude_rad)
         check_frequency(n + "ankle_frequency_hz", self.ankle_frequency_hz)
         check_start_time(n + "ankle_start_time_s", self.ankle_start_time_s)
@@ -213,14 +258,21 @@ class CascadeConfig:
             value = getattr(self, name)
             if value is not None:
                 lo, hi = travel[joint]
-                check_number(n + name, value, lo, hi, lo_open=True, hi_open=True,
-                             allowed=f"({lo:.1f}, {hi:.1f}) motor rad (inside the {joint} "
-                             "SMART's travel), or None (its centre)")
-        check_int(n + "noise_seed", self.noise_seed, 0, 2 ** 31 - 1,
-                  allowed="an integer in [0, 2^31)")
+                check_number(
+                    n + name,
+                    value,
+                    lo,
+                    hi,
+                    lo_open=True,
+                    hi_open=True,
+                    allowed=f"({lo:.1f}, {hi:.1f}) motor rad (inside the {joint} "
+                    "SMART's travel), or None (its centre)",
+                )
+        check_int(
+            n + "noise_seed", self.noise_seed, 0, 2**31 - 1, allowed="an integer in [0, 2^31)"
+        )
         if not isinstance(self.faults, list):
-            fail(n + "faults", "a list of biped_zmp.model.sensor_faults.LoadCellFault",
-                 self.faults)
+            fail(n + "faults", "a list of biped_zmp.model.sensor_faults.LoadCellFault", self.faults)
         for i, f in enumerate(self.faults):
             if not isinstance(f, LoadCellFault):
                 fail(f"{n}faults[{i}]", "a biped_zmp.model.sensor_faults.LoadCellFault", f)
@@ -252,8 +304,14 @@ class CascadeDiagram:
     sensor_chain: object = None  # biped_zmp.simulation.sensor_chain.SensorChain
     systems: object = None  # CascadeSystems (None for a diagram not built by add_cascade)
 
-    def simulate(self, duration_s: float, *, integrator: str = "fixed_rk3",
-                 accuracy: float = 1e-6, realtime_rate: float = 0.0):
+    def simulate(
+        self,
+        duration_s: float,
+        *,
+        integrator: str = "fixed_rk3",
+        accuracy: float = 1e-6,
+        realtime_rate: float = 0.0,
+    ):
         """Run from the initial condition for ``duration_s``; return a :class:`CascadeLog`.
 
         ``integrator``:
@@ -272,17 +330,22 @@ class CascadeDiagram:
         check_duration("duration_s", duration_s)
         check_choice("integrator", integrator, ("fixed_rk3", "error_controlled"))
         simulator = Simulator(self.diagram)
-        self.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()) \
-            .SetContinuousState(self.initial_state)
+        self.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()).SetContinuousState(
+            self.initial_state
+        )
         simulator.set_target_realtime_rate(realtime_rate)
         if integrator == "fixed_rk3":
-            ResetIntegratorFromFlags(simulator, "runge_kutta3",
-                                     self.config.inner_loop.sample_period_s)
+            ResetIntegratorFromFlags(
+                simulator, "runge_kutta3", self.config.inner_loop.sample_period_s
+            )
             simulator.get_mutable_integrator().set_fixed_step_mode(True)
         else:
             simulator.get_mutable_integrator().set_target_accuracy(accuracy)
-        if self.monitors is not None and self.monitors.tipping is not None \
-                and integrator == "fixed_rk3":
+        if (
+            self.monitors is not None
+            and self.monitors.tipping is not None
+            and integrator == "fixed_rk3"
+        ):
             # Isolate tipping crossings inside the fixed 0.9 ms step (to ~1e-7 s).
             configure_witness_isolation(simulator, 1e-4)
         outcome = initialize_and_advance(simulator, duration_s)
@@ -334,8 +397,10 @@ class CascadeLog:
 
     def __getitem__(self, name):
         if name not in self.signals:
-            raise KeyError(f"{name!r} is not a logged signal; the signals are: "
-                           f"{', '.join(sorted(self.signals))}")
+            raise KeyError(
+                f"{name!r} is not a logged signal; the signals are: "
+                f"{', '.join(sorted(self.signals))}"
+            )
         return self.signals[name]
 
     def names(self) -> list:
@@ -352,15 +417,20 @@ class CascadeLog:
         return {field_name: data[i] for i, field_name in enumerate(fields)}
 
 
-def outer_loop_controller(config: CascadeConfig, initial_trunk_motor_rad: float
-                          ) -> ZmpHinfController:
+def outer_loop_controller(
+    config: CascadeConfig, initial_trunk_motor_rad: float
+) -> ZmpHinfController:
     """The outer loop of ``config``: its parameters (or the defaults), started at
     ``initial_trunk_motor_rad``, with the configured regulators (closed loop without one:
     :func:`default_regulator`)."""
-    params = (default_outer_loop_params(config.prototype) if config.outer_loop is None
-              else config.outer_loop)
-    changes = dict(initial_trunk_motor_rad=initial_trunk_motor_rad,
-                   zmp_loop_enabled=config.closed_loop)
+    params = (
+        default_outer_loop_params(config.prototype)
+        if config.outer_loop is None
+        else config.outer_loop
+    )
+    changes = dict(
+        initial_trunk_motor_rad=initial_trunk_motor_rad, zmp_loop_enabled=config.closed_loop
+    )
     if config.k_ff is not None:
         changes["k_ff"] = float(config.k_ff)
     params = dataclasses.replace(params, **changes)
@@ -397,7 +467,8 @@ class CascadeSystems:
     def set_rest_state(self, root_context) -> None:
         """Put the plant at its resting state in a context of the built diagram."""
         self.plant.GetMyMutableContextFromRoot(root_context).SetContinuousState(
-            self.rest.plant_state)
+            self.rest.plant_state
+        )
 
 
 def connect_outer_loop(builder, systems: CascadeSystems, outer) -> None:
@@ -409,14 +480,17 @@ def connect_outer_loop(builder, systems: CascadeSystems, outer) -> None:
     :class:`~biped_zmp.control.zmp_controller.ZmpHinfController` has.
     """
     builder.Connect(systems.zmp_output_port, outer.GetInputPort("zmp"))
-    builder.Connect(systems.sources["zmp_reference"].get_output_port(),
-                    outer.GetInputPort("zmp_reference"))
-    connect_motor_references(builder, systems.sources["ankle_reference"].get_output_port(),
-                             outer, systems.inner_loop)
+    builder.Connect(
+        systems.sources["zmp_reference"].get_output_port(), outer.GetInputPort("zmp_reference")
+    )
+    connect_motor_references(
+        builder, systems.sources["ankle_reference"].get_output_port(), outer, systems.inner_loop
+    )
 
 
-def add_cascade(builder: DiagramBuilder, config: CascadeConfig | None = None, *,
-                outer_loop: bool = True) -> CascadeSystems:
+def add_cascade(
+    builder: DiagramBuilder, config: CascadeConfig | None = None, *, outer_loop: bool = True
+) -> CascadeSystems:
     """Add the cascade of ``config`` to ``builder`` and return its systems (shaped like
     pydrake's ``AddMultibodyPlant``).
 
@@ -433,27 +507,43 @@ def add_cascade(builder: DiagramBuilder, config: CascadeConfig | None = None, *,
     if not isinstance(config, CascadeConfig):
         fail("config", "a CascadeConfig or None", type(config).__name__)
     # The load cells reach the estimator through the sensor chain (faults, plausibility).
-    proto = add_prototype(builder, config.prototype, config.sensors,
-                          ankle_motor_rad=config.initial_ankle_motor_rad,
-                          trunk_motor_rad=config.initial_trunk_motor_rad,
-                          connect_load_cells=False)
+    proto = add_prototype(
+        builder,
+        config.prototype,
+        config.sensors,
+        ankle_motor_rad=config.initial_ankle_motor_rad,
+        trunk_motor_rad=config.initial_trunk_motor_rad,
+        connect_load_cells=False,
+    )
     plant, estimator, rest = proto.plant, proto.estimator, proto.rest
-    smc = builder.AddNamedSystem("sliding_mode_controller",
-                                 SlidingModeController(config.inner_loop))
+    smc = builder.AddNamedSystem(
+        "sliding_mode_controller", SlidingModeController(config.inner_loop)
+    )
     outer = None
     if outer_loop:
-        outer = builder.AddNamedSystem("zmp_hinf_controller",
-                                       outer_loop_controller(config, rest.trunk_motor_rad))
-    platform = builder.AddNamedSystem("platform_motion",
-                                      PlatformMotionSource(config.platform_profiles))
+        outer = builder.AddNamedSystem(
+            "zmp_hinf_controller", outer_loop_controller(config, rest.trunk_motor_rad)
+        )
+    platform = builder.AddNamedSystem(
+        "platform_motion", PlatformMotionSource(config.platform_profiles)
+    )
     loads = builder.AddNamedSystem("foot_loads", FootLoadSource(config.foot_loads))
-    ankle = builder.AddNamedSystem("ankle_reference", AnkleReferenceSource(
-        rest.ankle_motor_rad, config.ankle_amplitude_rad, config.ankle_frequency_hz,
-        config.ankle_start_time_s))
-    zmp_ref = builder.AddNamedSystem("zmp_reference",
-                                     ConstantVectorSource([config.zmp_reference]))
-    sources = {"platform_motion": platform, "foot_loads": loads, "ankle_reference": ankle,
-               "zmp_reference": zmp_ref}
+    ankle = builder.AddNamedSystem(
+        "ankle_reference",
+        AnkleReferenceSource(
+            rest.ankle_motor_rad,
+            config.ankle_amplitude_rad,
+            config.ankle_frequency_hz,
+            config.ankle_start_time_s,
+        ),
+    )
+    zmp_ref = builder.AddNamedSystem("zmp_reference", ConstantVectorSource([config.zmp_reference]))
+    sources = {
+        "platform_motion": platform,
+        "foot_loads": loads,
+        "ankle_reference": ankle,
+        "zmp_reference": zmp_ref,
+    }
 
     builder.Connect(platform.get_output_port(), plant.get_platform_motion_input_port())
     builder.Connect(loads.get_output_port(), plant.get_foot_loads_input_port())
@@ -463,12 +553,21 @@ def add_cascade(builder: DiagramBuilder, config: CascadeConfig | None = None, *,
     plausibility = config.sensor_plausibility
     if plausibility is None:
         plausibility = bool(config.faults) or config.fault_response != "none"
-    chain = wire_sensor_chain(builder, plant, estimator, zmp_ref.get_output_port(),
-                              faults=config.faults, fault_response=config.fault_response,
-                              plausibility=plausibility, sample_period_s=period)
+    chain = wire_sensor_chain(
+        builder,
+        plant,
+        estimator,
+        zmp_ref.get_output_port(),
+        faults=config.faults,
+        fault_response=config.fault_response,
+        plausibility=plausibility,
+        sample_period_s=period,
+    )
     if config.force_noise_std_N > 0:
-        noise = builder.AddNamedSystem("force_noise", RandomSource(
-            RandomDistribution.kGaussian, 2, sampling_interval_sec=period))
+        noise = builder.AddNamedSystem(
+            "force_noise",
+            RandomSource(RandomDistribution.kGaussian, 2, sampling_interval_sec=period),
+        )
         scale = builder.AddSystem(Gain(config.force_noise_std_N, 2))
         builder.Connect(noise.get_output_port(), scale.get_input_port())
         builder.Connect(scale.get_output_port(), estimator.get_force_noise_input_port())
@@ -476,35 +575,54 @@ def add_cascade(builder: DiagramBuilder, config: CascadeConfig | None = None, *,
     else:
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
         builder.Connect(zero.get_output_port(), estimator.get_force_noise_input_port())
-    systems = CascadeSystems(plant=plant, estimator=estimator, inner_loop=smc, outer_loop=outer,
-                             sources=sources, sensor_chain=chain, rest=rest, config=config)
+    systems = CascadeSystems(
+        plant=plant,
+        estimator=estimator,
+        inner_loop=smc,
+        outer_loop=outer,
+        sources=sources,
+        sensor_chain=chain,
+        rest=rest,
+        config=config,
+    )
     if outer is not None:
         connect_outer_loop(builder, systems, outer)
     return systems
 
 
-def add_cascade_loggers(builder: DiagramBuilder, systems: CascadeSystems,
-                        log_period_s: float | None = None) -> dict:
+def add_cascade_loggers(
+    builder: DiagramBuilder, systems: CascadeSystems, log_period_s: float | None = None
+) -> dict:
     """Log the cascade's signals every ``log_period_s`` (default: the config's); returns
     ``{signal name: VectorLogSink}`` (the names of :data:`SIGNAL_FIELDS` and those of
     :meth:`SensorChain.logged <biped_zmp.simulation.sensor_chain.SensorChain.logged>`; the
     outer loop's only when it is the cascade's own)."""
     period = systems.config.log_period_s if log_period_s is None else log_period_s
     check_number("log_period_s", period, 0.0, MAX_LOG_PERIOD_S, lo_open=True, unit="s")
-    plant, estimator, smc, outer = (systems.plant, systems.estimator, systems.inner_loop,
-                                    systems.outer_loop)
-    ports = [("state", plant.GetOutputPort("state")),
-             ("true_zmp", plant.GetOutputPort("true_zmp")),
-             ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
-             ("zmp", estimator.GetOutputPort("zmp")),
-             ("contact_valid", estimator.GetOutputPort("contact_valid")),
-             ("motor_voltage_V", smc.GetOutputPort("motor_voltage_V")),
-             ("sliding_variables", smc.GetOutputPort("sliding_variables"))]
+    plant, estimator, smc, outer = (
+        systems.plant,
+        systems.estimator,
+        systems.inner_loop,
+        systems.outer_loop,
+    )
+    ports = [
+        ("state", plant.GetOutputPort("state")),
+        ("true_zmp", plant.GetOutputPort("true_zmp")),
+        ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
+        ("zmp", estimator.GetOutputPort("zmp")),
+        ("contact_valid", estimator.GetOutputPort("contact_valid")),
+        ("motor_voltage_V", smc.GetOutputPort("motor_voltage_V")),
+        ("sliding_variables", smc.GetOutputPort("sliding_variables")),
+    ]
     if outer is not None:
-        ports += [("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
-                  ("active_regulator", outer.GetOutputPort("active_regulator"))]
-    ports += [(name, systems.sources[name].get_output_port())
-              for name in ("platform_motion", "foot_loads", "ankle_reference")]
+        ports += [
+            ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
+            ("active_regulator", outer.GetOutputPort("active_regulator")),
+        ]
+    ports += [
+        (name, systems.sources[name].get_output_port())
+        for name in ("platform_motion", "foot_loads", "ankle_reference")
+    ]
     loggers = {}
     for name, port in (*ports, *systems.sensor_chain.logged()):
         logger = LogVectorOutput(port, builder, period)
@@ -530,31 +648,54 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
     config = CascadeConfig() if config is None else config
     builder = DiagramBuilder()
     systems = add_cascade(builder, config)
-    plant, estimator, smc, outer = (systems.plant, systems.estimator, systems.inner_loop,
-                                    systems.outer_loop)
+    plant, estimator, smc, outer = (
+        systems.plant,
+        systems.estimator,
+        systems.inner_loop,
+        systems.outer_loop,
+    )
     loggers = add_cascade_loggers(builder, systems)
-    for name, port in (("zmp", estimator.GetOutputPort("zmp")),
-                       ("true_zmp", plant.GetOutputPort("true_zmp")),
-                       ("contact_valid", estimator.GetOutputPort("contact_valid")),
-                       ("motor_state", plant.GetOutputPort("motor_state")),
-                       ("link_angles", plant.GetOutputPort("link_angles")),
-                       ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
-                       ("motor_voltage_V", smc.GetOutputPort("motor_voltage_V")),
-                       ("sliding_variables", smc.GetOutputPort("sliding_variables")),
-                       ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference"))):
+    for name, port in (
+        ("zmp", estimator.GetOutputPort("zmp")),
+        ("true_zmp", plant.GetOutputPort("true_zmp")),
+        ("contact_valid", estimator.GetOutputPort("contact_valid")),
+        ("motor_state", plant.GetOutputPort("motor_state")),
+        ("link_angles", plant.GetOutputPort("link_angles")),
+        ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
+        ("motor_voltage_V", smc.GetOutputPort("motor_voltage_V")),
+        ("sliding_variables", smc.GetOutputPort("sliding_variables")),
+        ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
+    ):
         builder.ExportOutput(port, name)
-    monitors = add_monitors(builder, plant, estimator, smc, outer, tipping=config.tipping,
-                            guard=config.numerical_guard,
-                            extra_guarded=systems.sensor_chain.guarded())
+    monitors = add_monitors(
+        builder,
+        plant,
+        estimator,
+        smc,
+        outer,
+        tipping=config.tipping,
+        guard=config.numerical_guard,
+        extra_guarded=systems.sensor_chain.guarded(),
+    )
     diagram = builder.Build()
     diagram.set_name("biped_zmp_cascade")
-    return CascadeDiagram(diagram=diagram, plant=plant, estimator=estimator, inner_loop=smc,
-                          outer_loop=outer, loggers=loggers, config=config,
-                          initial_state=systems.rest.plant_state, monitors=monitors,
-                          sensor_chain=systems.sensor_chain, systems=systems)
+    return CascadeDiagram(
+        diagram=diagram,
+        plant=plant,
+        estimator=estimator,
+        inner_loop=smc,
+        outer_loop=outer,
+        loggers=loggers,
+        config=config,
+        initial_state=systems.rest.plant_state,
+        monitors=monitors,
+        sensor_chain=systems.sensor_chain,
+        systems=systems,
+    )
 
 
-def simulate_cascade(config: CascadeConfig | None = None, duration_s: float = 5.0,
-                     **simulate_options) -> CascadeLog:
+def simulate_cascade(
+    config: CascadeConfig | None = None, duration_s: float = 5.0, **simulate_options
+) -> CascadeLog:
     """Build and run in one call (options as :meth:`CascadeDiagram.simulate`)."""
     return build_cascade_diagram(config).simulate(duration_s, **simulate_options)

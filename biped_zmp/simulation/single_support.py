@@ -56,12 +56,27 @@ from biped_zmp.util.validation import (
 )
 
 __all__ = [
-    "INNER_LOOP_GAIN_SCALE", "single_support_inner_loop_gains", "ServoModel",
-    "servo_model", "design_plant", "design_single_support_regulator",
-    "inner_loop_spectral_radius", "TrunkPush", "TrunkPushSource", "RotationStop",
-    "SingleSupportConfig", "SingleSupportDiagram", "SingleSupportLog",
-    "build_single_support_diagram", "ImpulseRun", "ImpulseThreshold", "ImpulseStudy",
-    "run_impulse", "largest_survived_impulse", "impulse_study", "impulse_study_figure",
+    "INNER_LOOP_GAIN_SCALE",
+    "single_support_inner_loop_gains",
+    "ServoModel",
+    "servo_model",
+    "design_plant",
+    "design_single_support_regulator",
+    "inner_loop_spectral_radius",
+    "TrunkPush",
+    "TrunkPushSource",
+    "RotationStop",
+    "SingleSupportConfig",
+    "SingleSupportDiagram",
+    "SingleSupportLog",
+    "build_single_support_diagram",
+    "ImpulseRun",
+    "ImpulseThreshold",
+    "ImpulseStudy",
+    "run_impulse",
+    "largest_survived_impulse",
+    "impulse_study",
+    "impulse_study_figure",
 ]
 
 #: E_RK of the single-support inner loop as a fraction of the printed 0.22 (sec. 8).  With
@@ -113,9 +128,12 @@ def servo_model(params: SingleSupportParams | None = None, motor_angles_rad=None
     context.SetContinuousState(x)
     plant.get_motor_voltage_input_port().FixValue(context, plant.model.holding_voltage(x))
     plant.get_trunk_external_force_input_port().FixValue(context, [0.0, 0.0])
-    lin = Linearize(plant, context,
-                    input_port_index=plant.get_motor_voltage_input_port().get_index(),
-                    output_port_index=plant.GetOutputPort("true_zmp").get_index())
+    lin = Linearize(
+        plant,
+        context,
+        input_port_index=plant.get_motor_voltage_input_port().get_index(),
+        output_port_index=plant.GetOutputPort("true_zmp").get_index(),
+    )
     keep = [1, 2, 3, 5, 6, 7]  # the flat mode's foot rows are zero
     A = np.asarray(lin.A())[np.ix_(keep, keep)]
     B = np.asarray(lin.B())[keep]
@@ -124,13 +142,21 @@ def servo_model(params: SingleSupportParams | None = None, motor_angles_rad=None
     per_acc = (D @ np.linalg.inv(B[3:]))[0]
     per_pos = C[0, :3] - per_acc @ A[3:, :3]
     per_vel = C[0, 3:] - per_acc @ A[3:, 3:]
-    sys = ct.ss(A, B, C, D, inputs=[f"motor_voltage_V[{i}]" for i in range(3)],
-                outputs=["true_zmp"], name="single_support_voltage_model")
+    sys = ct.ss(
+        A,
+        B,
+        C,
+        D,
+        inputs=[f"motor_voltage_V[{i}]" for i in range(3)],
+        outputs=["true_zmp"],
+        name="single_support_voltage_model",
+    )
     return ServoModel(tuple(float(v) for v in x[1:4]), per_pos, per_acc, per_vel, sys)
 
 
-def design_plant(params: SingleSupportParams | None = None,
-                 sensors: ForceSensorParams | None = None) -> ct.TransferFunction:
+def design_plant(
+    params: SingleSupportParams | None = None, sensors: ForceSensorParams | None = None
+) -> ct.TransferFunction:
     """Trunk motor angle [motor rad] -> measured ZMP at the upright posture (servo model).
 
     ``(k2 s^2 + k0) F(s)`` with F the force-sensor filter (unity DC gain; the measured ZMP is
@@ -141,14 +167,19 @@ def design_plant(params: SingleSupportParams | None = None,
     servo = servo_model(params)
     den = np.asarray(sensors.filter_denominator, dtype=float)
     k0, k2 = float(servo.zmp_per_motor_rad[1]), float(servo.zmp_per_motor_rad_s2[1])
-    return ct.tf([k2 * den[-1], 0.0, k0 * den[-1]], den, inputs="trunk_motor_angle",
-                 outputs="zmp", name="G_single_support")
+    return ct.tf(
+        [k2 * den[-1], 0.0, k0 * den[-1]],
+        den,
+        inputs="trunk_motor_angle",
+        outputs="zmp",
+        name="G_single_support",
+    )
 
 
 @lru_cache(maxsize=8)
-def design_single_support_regulator(params: SingleSupportParams | None = None,
-                                    bandwidth_rad_s: float | None = None
-                                    ) -> ReducedRegulatorDesign:
+def design_single_support_regulator(
+    params: SingleSupportParams | None = None, bandwidth_rad_s: float | None = None
+) -> ReducedRegulatorDesign:
     """The outer-loop regulator for single support: the package's design chain on
     :func:`design_plant`, scaled by eq. 11's Du/De.
 
@@ -163,15 +194,19 @@ def design_single_support_regulator(params: SingleSupportParams | None = None,
         bandwidth_rad_s = pm.W_B_RAD_S / math.sqrt(-pm.G_P_NUM[-1] / pm.G_P_NUM[0]) * zero
     check_positive("bandwidth_rad_s", bandwidth_rad_s)
     weights = MixedSensitivityWeights.from_parameters(
-        performance=PerformanceWeightParameters(bandwidth_rad_s=float(bandwidth_rad_s)))
-    scaled = ct.ss(pm.DU_OVER_DE * plant, inputs=["trunk_motor_angle_scaled"],
-                   outputs=["zmp_scaled"])
+        performance=PerformanceWeightParameters(bandwidth_rad_s=float(bandwidth_rad_s))
+    )
+    scaled = ct.ss(
+        pm.DU_OVER_DE * plant, inputs=["trunk_motor_angle_scaled"], outputs=["zmp_scaled"]
+    )
     return design_regulator(plant=scaled, weights=weights)
 
 
-def inner_loop_spectral_radius(params: SingleSupportParams | None = None,
-                               gains: SlidingModeGains | None = None,
-                               swing_gains: SlidingModeGains | None = None) -> float:
+def inner_loop_spectral_radius(
+    params: SingleSupportParams | None = None,
+    gains: SlidingModeGains | None = None,
+    swing_gains: SlidingModeGains | None = None,
+) -> float:
     """Spectral radius of the linear sampled inner loop on the flat-foot robot at rest.
 
     The controllers' linear part inside the boundary layer,
@@ -232,9 +267,22 @@ class _Feedforward:
             return float(self._u0[c[a]]) + sum(float(self._grad[c[a], k]) * d[k] for k in range(3))
 
         phi = [0.0 if i is None else self._phi[i] for i in c]
-        return MotorTerms(entry(self._psi, 0, 0), entry(self._psi, 0, 1),
-                          entry(self._psi, 1, 0), entry(self._psi, 1, 1),
-                          phi[0], 0.0, 0.0, phi[1], 0.0, 0.0, 0.0, 0.0, delta(0), delta(1))
+        return MotorTerms(
+            entry(self._psi, 0, 0),
+            entry(self._psi, 0, 1),
+            entry(self._psi, 1, 0),
+            entry(self._psi, 1, 1),
+            phi[0],
+            0.0,
+            0.0,
+            phi[1],
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            delta(0),
+            delta(1),
+        )
 
 
 # --------------------------------------------------------------------------- sources
@@ -279,8 +327,12 @@ class TrunkPushSource(LeafSystem):
     def __init__(self, push: TrunkPush):
         super().__init__()
         self.push = push
-        self.DeclareVectorOutputPort("trunk_external_force_N", 2, self._calc_force,
-                                     prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "trunk_external_force_N",
+            2,
+            self._calc_force,
+            prerequisites_of_calc={self.time_ticket()},
+        )
 
     def _calc_force(self, context, output):
         """trunk_external_force_N: the pulse at the context's time."""
@@ -336,8 +388,15 @@ class SingleSupportConfig:
             fail(n + "inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
         if not isinstance(self.push, TrunkPush):
             fail(n + "push", "a TrunkPush", type(self.push).__name__)
-        check_number(n + "zmp_reference", self.zmp_reference, -1.0, 1.0, lo_open=True,
-                     hi_open=True, allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)")
+        check_number(
+            n + "zmp_reference",
+            self.zmp_reference,
+            -1.0,
+            1.0,
+            lo_open=True,
+            hi_open=True,
+            allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)",
+        )
         check_positive(n + "log_period_s", self.log_period_s, unit="s")
 
 
@@ -348,10 +407,16 @@ def _outer_loop_params(model: SingleSupportModel, config: SingleSupportConfig):
     # Anti-windup 10 motor rad inside the trunk's end stops, the speed set point below the
     # 12 V motor's no-load speed, no acceleration feedforward (as the double-support cascade).
     return ZmpControllerParams(
-        trunk_min_motor_rad=model.stop_lo[1] + 10.0, trunk_max_motor_rad=model.stop_hi[1] - 10.0,
-        trunk_centre_motor_rad=centre, initial_trunk_motor_rad=centre,
-        error_sign=pm.ERROR_SIGN, acceleration_output="zero", k_ff=0.0,
-        speed_limit_motor_rad_per_s=250.0, zmp_loop_enabled=config.closed_loop)
+        trunk_min_motor_rad=model.stop_lo[1] + 10.0,
+        trunk_max_motor_rad=model.stop_hi[1] - 10.0,
+        trunk_centre_motor_rad=centre,
+        initial_trunk_motor_rad=centre,
+        error_sign=pm.ERROR_SIGN,
+        acceleration_output="zero",
+        k_ff=0.0,
+        speed_limit_motor_rad_per_s=250.0,
+        zmp_loop_enabled=config.closed_loop,
+    )
 
 
 @dataclass
@@ -396,13 +461,15 @@ class SingleSupportDiagram:
             log = logger.FindLog(context)
             t = log.sample_times().copy() if t is None else t
             signals[name] = log.data().copy()
-        mode_state = self.plant.GetMyContextFromRoot(context).get_discrete_state(
-            self.plant.mode_state_index()).CopyToVector()
+        mode_state = (
+            self.plant.GetMyContextFromRoot(context)
+            .get_discrete_state(self.plant.mode_state_index())
+            .CopyToVector()
+        )
         return SingleSupportLog(t=t, signals=signals, outcome=outcome, mode_state=mode_state)
 
 
-def build_single_support_diagram(config: SingleSupportConfig | None = None
-                                 ) -> SingleSupportDiagram:
+def build_single_support_diagram(config: SingleSupportConfig | None = None) -> SingleSupportDiagram:
     """Plant, estimator, two sliding-mode controllers (ankle + trunk, swing hip), the ZMP
     loop (off when ``config.closed_loop`` is False) and the trunk push.
 
@@ -417,20 +484,29 @@ def build_single_support_diagram(config: SingleSupportConfig | None = None
     model = plant.model
     x0 = model.rest_state()
     rest = model.evaluate(FLAT, x0, model.holding_voltage(x0), (0.0, 0.0))
-    estimator = builder.AddNamedSystem("force_sensor_zmp_estimator", ForceSensorZmpEstimator(
-        sensors, initial_cell_forces_N=tuple(float(v) for v in rest["cells"])))
-    builder.Connect(plant.GetOutputPort("load_cell_forces"),
-                    estimator.get_load_cell_forces_input_port())
+    estimator = builder.AddNamedSystem(
+        "force_sensor_zmp_estimator",
+        ForceSensorZmpEstimator(
+            sensors, initial_cell_forces_N=tuple(float(v) for v in rest["cells"])
+        ),
+    )
+    builder.Connect(
+        plant.GetOutputPort("load_cell_forces"), estimator.get_load_cell_forces_input_port()
+    )
     noise = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
     builder.Connect(noise.get_output_port(), estimator.get_force_noise_input_port())
 
     # Inner loop: (ankle, trunk) on one two-channel controller, the swing hip on the first
     # channel of a second one whose other channel sees zero state and reference.
     centres = params.motor_centres_rad
-    smc = builder.AddNamedSystem("sliding_mode_controller", SlidingModeController(
-        config.inner_loop, _Feedforward(model, (0, 1))))
-    smc_swing = builder.AddNamedSystem("sliding_mode_controller_swing", SlidingModeController(
-        config.inner_loop, _Feedforward(model, (2, None))))
+    smc = builder.AddNamedSystem(
+        "sliding_mode_controller",
+        SlidingModeController(config.inner_loop, _Feedforward(model, (0, 1))),
+    )
+    smc_swing = builder.AddNamedSystem(
+        "sliding_mode_controller_swing",
+        SlidingModeController(config.inner_loop, _Feedforward(model, (2, None))),
+    )
     pick = np.zeros((4, 6))
     pick[0, 0] = pick[1, 1] = pick[2, 3] = pick[3, 4] = 1.0
     pick_swing = np.zeros((4, 6))
@@ -445,19 +521,25 @@ def build_single_support_diagram(config: SingleSupportConfig | None = None
     volts = builder.AddSystem(MatrixGain(np.eye(3, 4)))
     builder.Connect(mux.get_output_port(), volts.get_input_port())
     builder.Connect(volts.get_output_port(), plant.get_motor_voltage_input_port())
-    swing_ref = builder.AddNamedSystem("swing_reference", ConstantVectorSource(
-        np.array([centres[2], 0.0, 0.0, 0.0, 0.0, 0.0])))
+    swing_ref = builder.AddNamedSystem(
+        "swing_reference", ConstantVectorSource(np.array([centres[2], 0.0, 0.0, 0.0, 0.0, 0.0]))
+    )
     builder.Connect(swing_ref.get_output_port(), smc_swing.GetInputPort("motor_reference"))
 
     # Outer loop on the trunk; the ankle holds its centre.
     regulator = None
     if config.closed_loop:
-        regulator = (design_single_support_regulator(params).reduced_unscaled
-                     if config.regulator is None else config.regulator)
-    outer = builder.AddNamedSystem("zmp_hinf_controller", ZmpHinfController(
-        regulator, None, _outer_loop_params(model, config)))
-    ankle = builder.AddNamedSystem("ankle_reference", ConstantVectorSource(
-        np.array([centres[0], 0.0, 0.0])))
+        regulator = (
+            design_single_support_regulator(params).reduced_unscaled
+            if config.regulator is None
+            else config.regulator
+        )
+    outer = builder.AddNamedSystem(
+        "zmp_hinf_controller", ZmpHinfController(regulator, None, _outer_loop_params(model, config))
+    )
+    ankle = builder.AddNamedSystem(
+        "ankle_reference", ConstantVectorSource(np.array([centres[0], 0.0, 0.0]))
+    )
     connect_motor_references(builder, ankle.get_output_port(), outer, smc)
     zmp_ref = builder.AddNamedSystem("zmp_reference", ConstantVectorSource([config.zmp_reference]))
     builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp"))
@@ -470,23 +552,31 @@ def build_single_support_diagram(config: SingleSupportConfig | None = None
         builder.Connect(plant.GetOutputPort("mode"), stop.get_input_port())
 
     loggers = {}
-    for name, port in (("true_zmp", plant.GetOutputPort("true_zmp")),
-                       ("zmp", estimator.GetOutputPort("zmp")),
-                       ("foot_angle", plant.GetOutputPort("foot_angle")),
-                       ("mode", plant.GetOutputPort("mode")),
-                       ("motor_state", plant.GetOutputPort("motor_state")),
-                       ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
-                       ("motor_voltage_V", volts.get_output_port()),
-                       ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
-                       ("push_force_N", push.get_output_port())):
+    for name, port in (
+        ("true_zmp", plant.GetOutputPort("true_zmp")),
+        ("zmp", estimator.GetOutputPort("zmp")),
+        ("foot_angle", plant.GetOutputPort("foot_angle")),
+        ("mode", plant.GetOutputPort("mode")),
+        ("motor_state", plant.GetOutputPort("motor_state")),
+        ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
+        ("motor_voltage_V", volts.get_output_port()),
+        ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
+        ("push_force_N", push.get_output_port()),
+    ):
         logger = LogVectorOutput(port, builder, config.log_period_s)
         logger.set_name(f"log_{name}")
         loggers[name] = logger
     diagram = builder.Build()
     diagram.set_name("single_support_cascade")
-    return SingleSupportDiagram(diagram=diagram, plant=plant, estimator=estimator,
-                                inner_loops=(smc, smc_swing), outer_loop=outer,
-                                loggers=loggers, config=config)
+    return SingleSupportDiagram(
+        diagram=diagram,
+        plant=plant,
+        estimator=estimator,
+        inner_loops=(smc, smc_swing),
+        outer_loop=outer,
+        loggers=loggers,
+        config=config,
+    )
 
 
 # ----------------------------------------------------------------------- the study
@@ -530,34 +620,56 @@ class ImpulseStudy:
 
     def summary(self) -> dict:
         """The thresholds as plain numbers."""
-        return {name: {"largest_survived_N_s": th.largest_survived_N_s,
-                       "first_failing_N_s": th.first_failing_N_s,
-                       "relative_bracket": th.relative_bracket, "runs": len(th.runs)}
-                for name, th in (("open_loop", self.open_loop),
-                                 ("closed_loop", self.closed_loop))} | {
-            "push_duration_s": self.push_duration_s, "push_shape": self.push_shape}
+        return {
+            name: {
+                "largest_survived_N_s": th.largest_survived_N_s,
+                "first_failing_N_s": th.first_failing_N_s,
+                "relative_bracket": th.relative_bracket,
+                "runs": len(th.runs),
+            }
+            for name, th in (("open_loop", self.open_loop), ("closed_loop", self.closed_loop))
+        } | {"push_duration_s": self.push_duration_s, "push_shape": self.push_shape}
 
 
-def run_impulse(impulse_N_s: float, closed_loop: bool, *, base: SingleSupportConfig | None = None,
-                duration_s: float = 2.0, stop_on_rotation: bool = True,
-                ) -> tuple[ImpulseRun, SingleSupportLog]:
+def run_impulse(
+    impulse_N_s: float,
+    closed_loop: bool,
+    *,
+    base: SingleSupportConfig | None = None,
+    duration_s: float = 2.0,
+    stop_on_rotation: bool = True,
+) -> tuple[ImpulseRun, SingleSupportLog]:
     """Simulate one push (``base`` supplies everything but the impulse and the loop)."""
     base = SingleSupportConfig() if base is None else base
-    config = dataclasses.replace(base, closed_loop=closed_loop,
-                                 push=dataclasses.replace(base.push, impulse_N_s=impulse_N_s),
-                                 stop_on_rotation=stop_on_rotation)
+    config = dataclasses.replace(
+        base,
+        closed_loop=closed_loop,
+        push=dataclasses.replace(base.push, impulse_N_s=impulse_N_s),
+        stop_on_rotation=stop_on_rotation,
+    )
     log = build_single_support_diagram(config).simulate(duration_s)
     rotated = bool(log.mode_state[2] > 0)
     t_rot = float(log.mode_state[3]) if rotated else math.nan
-    run = ImpulseRun(float(impulse_N_s), bool(closed_loop), rotated, t_rot,
-                     float(np.max(np.abs(log["true_zmp"][0]))),
-                     float(np.max(np.abs(log["foot_angle"][0]))), log.outcome.status)
+    run = ImpulseRun(
+        float(impulse_N_s),
+        bool(closed_loop),
+        rotated,
+        t_rot,
+        float(np.max(np.abs(log["true_zmp"][0]))),
+        float(np.max(np.abs(log["foot_angle"][0]))),
+        log.outcome.status,
+    )
     return run, log
 
 
-def largest_survived_impulse(closed_loop: bool, grid_N_s, *, rel_tol: float = 0.02,
-                             base: SingleSupportConfig | None = None,
-                             duration_s: float = 2.0) -> ImpulseThreshold:
+def largest_survived_impulse(
+    closed_loop: bool,
+    grid_N_s,
+    *,
+    rel_tol: float = 0.02,
+    base: SingleSupportConfig | None = None,
+    duration_s: float = 2.0,
+) -> ImpulseThreshold:
     """Scan ``grid_N_s`` (increasing, positive) up to the first rotation, then bisect the
     bracket until its relative width is below ``rel_tol``."""
     grid = [float(v) for v in grid_N_s]
@@ -586,20 +698,33 @@ def largest_survived_impulse(closed_loop: bool, grid_N_s, *, rel_tol: float = 0.
     return ImpulseThreshold(closed_loop, lo, hi, tuple(runs))
 
 
-def impulse_study(grid_N_s=(1.0, 2.0, 3.0, 4.0, 6.0, 8.0), *, rel_tol: float = 0.02,
-                  base: SingleSupportConfig | None = None,
-                  duration_s: float = 2.0) -> ImpulseStudy:
+def impulse_study(
+    grid_N_s=(1.0, 2.0, 3.0, 4.0, 6.0, 8.0),
+    *,
+    rel_tol: float = 0.02,
+    base: SingleSupportConfig | None = None,
+    duration_s: float = 2.0,
+) -> ImpulseStudy:
     """:func:`largest_survived_impulse` open loop (inner loop only) and closed loop."""
     base = SingleSupportConfig() if base is None else base
-    thresholds = [largest_survived_impulse(closed, grid_N_s, rel_tol=rel_tol, base=base,
-                                           duration_s=duration_s) for closed in (False, True)]
-    return ImpulseStudy(open_loop=thresholds[0], closed_loop=thresholds[1],
-                        push_duration_s=base.push.duration_s, push_shape=base.push.shape,
-                        duration_s=duration_s)
+    thresholds = [
+        largest_survived_impulse(
+            closed, grid_N_s, rel_tol=rel_tol, base=base, duration_s=duration_s
+        )
+        for closed in (False, True)
+    ]
+    return ImpulseStudy(
+        open_loop=thresholds[0],
+        closed_loop=thresholds[1],
+        push_duration_s=base.push.duration_s,
+        push_shape=base.push.shape,
+        duration_s=duration_s,
+    )
 
 
-def impulse_study_figure(study: ImpulseStudy, *, base: SingleSupportConfig | None = None,
-                         path=None):
+def impulse_study_figure(
+    study: ImpulseStudy, *, base: SingleSupportConfig | None = None, path=None
+):
     """True ZMP and foot angle against time for the largest survived and the first failing
     impulse, open and closed loop (two columns).  Returns the matplotlib figure."""
     # Optional and heavy: only the figure needs it; a bare Figure leaves pyplot's state alone.
@@ -611,8 +736,13 @@ def impulse_study_figure(study: ImpulseStudy, *, base: SingleSupportConfig | Non
         for impulse, style in ((th.largest_survived_N_s, "-"), (th.first_failing_N_s, "--")):
             if not math.isfinite(impulse) or impulse <= 0.0:
                 continue
-            _, log = run_impulse(impulse, th.closed_loop, base=base,
-                                 duration_s=study.duration_s, stop_on_rotation=False)
+            _, log = run_impulse(
+                impulse,
+                th.closed_loop,
+                base=base,
+                duration_s=study.duration_s,
+                stop_on_rotation=False,
+            )
             label = f"{impulse:.3g} N s"
             axes[0, col].plot(log.t, log["true_zmp"][0], style, label=label)
             axes[1, col].plot(log.t, log["foot_angle"][0], style, label=label)
