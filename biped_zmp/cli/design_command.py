@@ -2,7 +2,7 @@
 
 Example::
 
-    biped-zmp design measured.csv --config design.yaml --out out/design
+    biped-zmp design measured.csv --config design.yaml --out design
 
 reads the CSV of :mod:`biped_zmp.sysid.frd_csv`, designs one regulator per operating point
 (:mod:`biped_zmp.pipeline.measured_design`) and writes ``design.json``, ``design.md``,
@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from biped_zmp.cli.arguments import float_in, int_in, positive_float, print_error
+from biped_zmp.cli.arguments import float_in, int_in, output_dir, positive_float, print_error
 from biped_zmp.pipeline.measured_config import (
     COVER_ORDER_AUTO,
     MARGINALS,
@@ -27,7 +27,7 @@ from biped_zmp.pipeline.measured_outputs import run_measured_design
 
 __all__ = ["EXAMPLE", "add_design_parser", "config_from_args", "cmd_design"]
 
-EXAMPLE = "biped-zmp design measured.csv --config design.yaml --out out/design"
+EXAMPLE = "biped-zmp design measured.csv --config design.yaml --out design"
 
 
 def _cover_order(text: str):
@@ -60,7 +60,8 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
         "--config",
         default=None,
         metavar="YAML",
-        help="design choices (DesignConfig fields); options below override it",
+        help="design choices (DesignConfig fields); options below override it "
+        "(default: the DesignConfig defaults)",
     )
     p.add_argument(
         "--operating-point",
@@ -125,7 +126,13 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
         help="sample period of the regulator [s] (default 0.0009)",
     )
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
-    p.add_argument("--out", default="out/design", help="output directory (default out/design)")
+    p.add_argument(
+        "--out",
+        type=output_dir,
+        default="design",
+        help="output directory: an existing directory, or a new one inside an existing "
+        "directory (default: design)",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_design)
     return p
