@@ -76,7 +76,7 @@ def known_run(tmp_path_factory):
     csv_path = root / "known.csv"
     _write_known_csv(csv_path)
     out = root / "out"
-    code = _run(["design", str(csv_path), "--out", str(out), "--quiet"])
+    code = _run(["design", "--frd", str(csv_path), "--out", str(out), "--quiet"])
     doc = json.loads((out / "design.json").read_text()) if code == 0 else None
     return code, out, doc
 
@@ -349,4 +349,11 @@ def test_command_bad_config_exit_2(tmp_path, capsys):
     )
     err = capsys.readouterr().err
     assert code == 2 and "DesignConfig.reduced_order = 0" in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv", [[], ["a.csv", "--frd", "b.csv"]])
+def test_the_command_wants_exactly_one_csv(argv, tmp_path, capsys):
+    assert _run(["design", *argv, "--out", str(tmp_path / "out")]) == 2
+    assert "exactly one measured-data file" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()

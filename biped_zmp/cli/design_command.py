@@ -54,7 +54,15 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "csv",
+        nargs="?",
+        default=None,
         help="measured families: operating_point,amplitude,frequency_rad_s,magnitude,phase_deg",
+    )
+    p.add_argument(
+        "--frd",
+        default=None,
+        metavar="CSV",
+        help="the same file as the positional CSV, given as an option (default: none)",
     )
     p.add_argument(
         "--config",
@@ -164,10 +172,17 @@ def config_from_args(args) -> DesignConfig:
 def cmd_design(args) -> int:
     """``biped-zmp design CSV``: 0 on success, 2 for bad input, 1 when synthesis fails."""
     say = (lambda *_a: None) if args.quiet else print
+    sources = [s for s in (args.csv, args.frd) if s is not None]
+    if len(sources) != 1:
+        print_error(
+            f"CSV = {sources or None!r} is outside the allowed range: exactly one measured-data "
+            "file, as the positional CSV or as --frd"
+        )
+        return 2
     try:
         config = config_from_args(args)
         designs = run_measured_design(
-            args.csv,
+            sources[0],
             args.out,
             config,
             operating_points=args.operating_points,
