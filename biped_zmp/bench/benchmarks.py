@@ -38,6 +38,7 @@ from biped_zmp.simulation.batch import BatchCascade, simulate_batch
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 from biped_zmp.sysid.identification import extract_harmonic
 from biped_zmp.util.jsonio import write_json
+from biped_zmp.util.progress import Progress
 
 __all__ = [
     "TARGETS",
@@ -460,8 +461,12 @@ def run_benchmarks(
     workers: int = 2,
     print_table: bool = True,
     parts: str = "abcde",
+    progress=None,
 ) -> dict:
     """Measure (a)-(e) (``parts`` picks some), print the table, write ``out`` (JSON).
+
+    ``progress``, if given, is called with one line as each part finishes (a
+    :class:`~biped_zmp.util.progress.Progress` advances one step per part).
 
     ``quick``: short runs (a smoke test, not the figures of docs/speed.md): 2 s E1, 1 s
     peer, a 3 x 3 sweep at 2-30 rad/s with 0.5 s settling, 8 copies x 1 s, no reproduce.
@@ -481,6 +486,12 @@ def run_benchmarks(
     }
     figs, det = report["figures"], report["details"]
     e1_s = 2.0 if quick else 20.0
+
+    def done(message: str) -> None:
+        if isinstance(progress, Progress):
+            progress.advance(1, message)
+        elif progress is not None:
+            progress(message)
 
     def fig(key, value, unit, note=""):
         figs[key] = {"value": value, "unit": unit, "note": note}
@@ -505,6 +516,7 @@ def run_benchmarks(
             "simulated s / wall s",
             f"fastest full-cascade path: {best_name}",
         )
+        done("a: E1 real-time factor on each path")
     if "b" in parts:
         peer = bench_peer(1.0 if quick else 5.0, max(1, min(repeats, 2)))
         det["b_peer"] = peer
@@ -529,6 +541,7 @@ def run_benchmarks(
                 "ratio",
                 "fastest path over the peer",
             )
+        done("b: python-control peer")
     if "c" in parts:
         if quick:
             sweep = identification_sweep(
@@ -549,6 +562,7 @@ def run_benchmarks(
             f"{workers} workers, {len(sweep['jobs'])} jobs, {sweep['jobs_cpu_s']:.0f} CPU-s "
             f"in the workers (planned makespan {sweep['planned_cpu_makespan_s']:.0f} CPU-s)",
         )
+        done("c: identification sweep")
     if "d" in parts:
         n, d = (8, 1.0) if quick else (200, 10.0)
         batch = bench_batch(n, d, workers, repeats=max(1, min(repeats, 2)))
@@ -561,6 +575,7 @@ def run_benchmarks(
             f"workers, best of {len(batch['walls_s'])}, spread {batch['spread']:.0%}; "
             f"{batch['copy_s_per_worker_cpu_s']:.0f} per worker-CPU second (idle-machine rate)",
         )
+        done("d: batched perturbed copies")
     if "e" in parts and not quick:
         rep = bench_reproduce()
         det["e_reproduce"] = rep
@@ -570,7 +585,10 @@ def run_benchmarks(
             "wall s",
             "biped-zmp reproduce --out DIR --quiet, fresh process",
         )
+        done("e: reproduce in a fresh process")
     report["load_end"] = _load()
+    if isinstance(progress, Progress):
+        progress.close()  # end the bar's line before the table
     if print_table:
         print(format_table(report))
     if out is not None:

@@ -10,6 +10,7 @@ runs on a Dask cluster, ``--dask-local N`` on a local Dask cluster of N worker p
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -25,6 +26,7 @@ from biped_zmp.experiments.campaign import (
     summarize,
 )
 from biped_zmp.pipeline.experiments import format_band
+from biped_zmp.util.progress import Progress
 
 __all__ = ["EXAMPLE", "add_parser", "spec_from_args", "run"]
 
@@ -248,16 +250,21 @@ def run(args) -> int:
     out.mkdir(exist_ok=True)
     results = out / "results.jsonl"
     t0 = time.perf_counter()
+    # One plain line per finished chunk on stdout off a terminal, as always; a bar on one.
+    bar = Progress(spec.n_samples * len(spec.scenarios), "campaign", sys.stdout, args.quiet)
 
     def progress(done, total, records):
-        if not args.quiet:
-            print(f"{done}/{total} runs ({time.perf_counter() - t0:.0f} s)", flush=True)
+        if bar.done == 0:  # runs resumed from results.jsonl: counted, not in the ETA's rate
+            bar.skip(done - len(records))
+        bar.total = total
+        bar.advance(done - bar.done, f"{done}/{total} runs ({time.perf_counter() - t0:.0f} s)")
 
     client, cluster = _dask_client(args)
     try:
         executor = client.get_executor() if client is not None else None
         info = run_campaign(spec, results, executor, max_workers=args.workers, progress=progress)
     finally:
+        bar.close()
         if client is not None:
             client.close()
         if cluster is not None:

@@ -4,11 +4,13 @@ fast the cascade simulates."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from biped_zmp.bench.benchmarks import profile_e1, run_benchmarks
 from biped_zmp.cli.arguments import add_command, int_in, positive_int, say
-from biped_zmp.pipeline.reproduce import reproduce
+from biped_zmp.pipeline.reproduce import report_line, reproduce
+from biped_zmp.util.progress import Progress
 
 __all__ = ["EXAMPLES", "add_parsers", "parts_option", "cmd_reproduce", "cmd_bench"]
 
@@ -85,9 +87,7 @@ def cmd_reproduce(args) -> int:
         frequency=not args.no_frequency,
         animations=not args.no_animations,
     )
-    claims = metrics.get("claims", [])
-    passed = sum(1 for c in claims if str(c.get("verdict")) == "pass")
-    say(args)(f"{passed} of {len(claims)} claims reproduced; see {Path(args.out) / 'report.md'}")
+    say(args)(report_line(args.out, metrics))
     return 0
 
 
@@ -100,13 +100,17 @@ def cmd_bench(args) -> int:
         return 0
     out = Path(args.out)
     out.mkdir(exist_ok=True)
-    run_benchmarks(
-        out / "bench.json",
-        quick=args.quick,
-        repeats=args.repeats,
-        workers=args.workers,
-        print_table=not args.quiet,
-        parts=args.parts,
-    )
+    n_parts = len(set(args.parts) - ({"e"} if args.quick else set()))  # --quick skips (e)
+    # On stderr: stdout holds the table, as it always has.
+    with Progress(n_parts, "bench", sys.stderr, args.quiet) as bar:
+        run_benchmarks(
+            out / "bench.json",
+            quick=args.quick,
+            repeats=args.repeats,
+            workers=args.workers,
+            print_table=not args.quiet,
+            parts=args.parts,
+            progress=bar,
+        )
     say(args)(f"wrote {out / 'bench.json'}")
     return 0

@@ -21,6 +21,7 @@ Nyquist and synthesis reuse a finished identification (:func:`find_identificatio
 from __future__ import annotations
 
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -53,6 +54,7 @@ from biped_zmp.sysid.linearize import (
     loop_transfer_functions,
 )
 from biped_zmp.util.jsonio import write_json
+from biped_zmp.util.progress import Progress
 
 __all__ = [
     "linearize_command",
@@ -239,9 +241,11 @@ def identify_command(
         settle_time_s=settle_time_s,
         min_measure_time_s=min_measure_time_s,
     )
-    res = identify_prototype(
-        cfg, cache_dir=out / "points", max_workers=max_workers, progress=None if quiet else print
-    )
+    # One plain line per finished point on stdout off a terminal, as always; a bar on one.
+    with Progress(len(amps) * len(cfg.frequencies_rad_s), "identify", sys.stdout, quiet) as bar:
+        res = identify_prototype(
+            cfg, cache_dir=out / "points", max_workers=max_workers, progress=bar
+        )
     res.save_npz(out / IDENTIFICATION_FILE)
     metrics = analyse_identification(
         res, out, cover_order=cover_order, linearized=linearize_prototype().trunk_to_zmp

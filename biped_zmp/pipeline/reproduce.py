@@ -17,6 +17,7 @@ resumes where it stopped), Caballero et al. 2004 figure numbers in brackets:
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -32,22 +33,30 @@ from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.html_report import write_report_bundle
 from biped_zmp.report.markdown_report import write_report_md
 from biped_zmp.report.reduction_report import format_comparison, reduction_comparison
+from biped_zmp.report.report_tables import verdict_counts
 from biped_zmp.report.smart_figures import smart_transmission_figure
 from biped_zmp.simulation.cascade import build_cascade_diagram
 from biped_zmp.util.jsonio import to_jsonable, write_json
+from biped_zmp.util.progress import Progress
 
 # write_report_md lives in biped_zmp.report.markdown_report; re-exported for its callers.
-__all__ = ["reproduce", "run_default_campaign", "write_report_md"]
+__all__ = ["reproduce", "report_line", "run_default_campaign", "write_report_md"]
 
 
-def _progress(quiet: bool):
-    start = time.perf_counter()
+def _steps(frequency: bool) -> int:
+    """Steps of :func:`reproduce` that advance its progress bar."""
+    # smart figure, reduction, the experiments, eq. 2, single support, campaign, metrics,
+    # html report; plus linearize, identify, nyquist, synthesize.
+    return 7 + len(EXPERIMENTS) + (4 if frequency else 0)
 
-    def say(message: str) -> None:
-        if not quiet:
-            print(f"[{time.perf_counter() - start:7.1f} s] {message}", flush=True)
 
-    return say
+def report_line(out_dir, metrics: dict) -> str:
+    """``report: OUT/report.html (9 claims: 3 pass, 6 fail)``: where and how many."""
+    claims = metrics.get("claims") or []
+    counts = ", ".join(f"{n} {verdict}" for verdict, n in verdict_counts(claims))
+    return f"report: {Path(out_dir) / 'report.html'} ({len(claims)} claims" + (
+        f": {counts})" if counts else ")"
+    )
 
 
 def run_default_campaign(
@@ -79,7 +88,22 @@ def reproduce(
     """Run everything; return the metrics dictionary (also written to ``metrics.json``)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    say = _progress(quiet)
+    # Plain lines (stdout, timestamped) off a terminal, as the logs have always read.
+    bar = Progress(_steps(frequency), "reproduce", sys.stdout, quiet, timestamps=True)
+    try:
+        return _reproduce(
+            out, bar, jobs=jobs, quiet=quiet, frequency=frequency, animations=animations
+        )
+    finally:
+        bar.close()
+
+
+def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) -> dict:
+    """The steps of :func:`reproduce`, each advancing ``bar``."""
+
+    def say(message: str) -> None:
+        bar.advance(1, message)
+
     timing = {}
     metrics: dict = {"claims": [], "experiments": {}}
 
@@ -120,7 +144,7 @@ def reproduce(
     results = []
     t = time.perf_counter()
     for i, name in enumerate(EXPERIMENTS, 1):
-        result = run_experiment(name, out / "experiments", say, jobs)
+        result = run_experiment(name, out / "experiments", bar.note, jobs)
         results.append(result)
         summary = result.summary()
         summary["figures"] = [str(p) for p in plot_experiment(result, out / "figures")]
@@ -165,7 +189,7 @@ def reproduce(
         metrics,
         logs=logs if animations else None,
         diagram=build_cascade_diagram().diagram,
-        progress=say,
+        progress=bar.note,
     )
     timing["html report"] = time.perf_counter() - t
     total = sum(timing.values())

@@ -30,6 +30,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from biped_zmp.control.inner_loop import SlidingModeController, add_sinusoidal_motor_reference
 from biped_zmp.design.frd import frd_response, make_frd
 from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
+from biped_zmp.util.progress import Progress
 from biped_zmp.util.validation import check_positive
 
 __all__ = [
@@ -591,8 +592,10 @@ def identify_prototype(
         instead of run.
     max_workers : int, optional
         Processes (default ``os.cpu_count()``); 1 runs in this process.
-    progress : callable, optional
-        Called with a one-line message per finished point.
+    progress : callable or Progress, optional
+        Called with a one-line message per finished point; a
+        :class:`~biped_zmp.util.progress.Progress` also counts the cached points (``skip``)
+        and advances one step per finished point.
     """
     config = SineExperimentConfig() if config is None else config
     cache = Path(cache_dir) if cache_dir is not None else None
@@ -617,6 +620,12 @@ def identify_prototype(
     # Longest runs first so the pool stays busy to the end.
     todo.sort(key=lambda aw: -measurement_window(aw[1], config)[2])
     start = time.perf_counter()
+    report = progress
+    if isinstance(progress, Progress):
+        progress.skip(len(done))  # cached points: in the count, not in the ETA's rate
+
+        def report(message: str) -> None:
+            progress.advance(1, message)
 
     def finish(a, w, d):
         pt = SinePoint.from_json(d)
@@ -625,9 +634,9 @@ def identify_prototype(
             tmp = _point_file(cache, a, w).with_suffix(".tmp")
             tmp.write_text(json.dumps({"key": config.cache_key(a, w), "point": d}))
             os.replace(tmp, _point_file(cache, a, w))
-        if progress is not None:
+        if report is not None:
             g = pt.g_ref
-            progress(
+            report(
                 f"A = {a:g} motor rad, w = {w:.4g} rad/s: |G| = {20 * math.log10(abs(g)):.2f}"
                 f" dB, angle {math.degrees(math.atan2(g.imag, g.real)):.1f} deg, fundamental "
                 f"fraction {pt.zmp.fundamental_fraction:.4f} ({pt.wall_s:.1f} s wall, "
