@@ -35,6 +35,7 @@ __all__ = [
     "PlatformStep",
     "PlatformSinusoid",
     "sinusoid_with_fade_in",
+    "platform_step_value",
     "PlatformProfile",
     "FootLoad",
     "PlatformMotionSource",
@@ -129,18 +130,25 @@ class PlatformStep:
         check_rise_time("PlatformStep.rise_time_s", self.rise_time_s)
 
     def __call__(self, t: float):
-        tau = (t - self.start_time_s) / self.rise_time_s
-        if tau <= 0.0:
-            return 0.0, 0.0, 0.0
-        if tau >= 1.0:
-            return self.amplitude_rad, 0.0, 0.0
-        w = math.pi / self.rise_time_s
-        a = self.amplitude_rad
-        return (
-            0.5 * a * (1 - math.cos(math.pi * tau)),
-            0.5 * a * w * math.sin(math.pi * tau),
-            0.5 * a * w * w * math.cos(math.pi * tau),
-        )
+        return platform_step_value(t, self.amplitude_rad, self.start_time_s, self.rise_time_s)
+
+
+def platform_step_value(t, amplitude, start_time_s, rise_time_s):
+    """Value, rate and acceleration of a cosine ramp of ``amplitude`` from ``start_time_s``
+    over ``rise_time_s``, then constant (plain floats and ``math``: the compiled kernel
+    runs this same function)."""
+    tau = (t - start_time_s) / rise_time_s
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return amplitude, 0.0, 0.0
+    w = math.pi / rise_time_s
+    a = amplitude
+    return (
+        0.5 * a * (1 - math.cos(math.pi * tau)),
+        0.5 * a * w * math.sin(math.pi * tau),
+        0.5 * a * w * w * math.cos(math.pi * tau),
+    )
 
 
 @dataclass
@@ -162,7 +170,8 @@ class PlatformSinusoid:
 
 def sinusoid_with_fade_in(t, amplitude, frequency_hz, start_time_s):
     """Value, rate and acceleration of ``A e(t) sin(w tau)`` with a smooth one-period fade-in
-    ``e = (1 - cos(pi tau / T)) / 2`` (T = one period), then plain sinusoid."""
+    ``e = (1 - cos(pi tau / T)) / 2`` (T = one period), then plain sinusoid (plain floats and
+    ``math``: the compiled kernel runs this same function)."""
     tau = t - start_time_s
     if tau <= 0.0:
         return 0.0, 0.0, 0.0

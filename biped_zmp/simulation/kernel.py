@@ -32,7 +32,7 @@ from biped_zmp.control.inner_loop import (
     estimated_model_constants,
     sliding_mode_constants,
 )
-from biped_zmp.model import core
+from biped_zmp.model import core, disturbances
 from biped_zmp.model.disturbances import FootLoad, PlatformSinusoid, PlatformStep
 from biped_zmp.model.plant import plant_constants
 from biped_zmp.model.prototype import resting_point
@@ -61,6 +61,7 @@ def _package_sources() -> list:
     return [
         root / "util" / "scalar.py",
         root / "model" / "core.py",
+        root / "model" / "disturbances.py",
         root / "control" / "inner_loop.py",
         root / "control" / "zmp_controller.py",
         Path(__file__).resolve(),
@@ -80,7 +81,7 @@ _STAMP = _sources_stamp()
 
 class _StampMixin:
     # Numba stamps a cached function with its own file only; the compiled loop inlines the
-    # cores of four other files, so every one of them goes into the stamp.
+    # cores of five other files, so every one of them goes into the stamp.
     def get_source_stamp(self):
         return _STAMP
 
@@ -177,42 +178,9 @@ _SIGNALS = (
 
 
 # ------------------------------------------------------------------ sources
-@_jit
-def _sinusoid_with_fade_in(t, amplitude, frequency_hz, start_time_s):
-    # biped_zmp.model.disturbances.sinusoid_with_fade_in, operation for operation.
-    tau = t - start_time_s
-    if tau <= 0.0:
-        return 0.0, 0.0, 0.0
-    w = 2 * math.pi * frequency_hz
-    period = 1.0 / frequency_hz
-    s, c = math.sin(w * tau), math.cos(w * tau)
-    if tau >= period:
-        return amplitude * s, amplitude * w * c, -amplitude * w * w * s
-    v = math.pi / period
-    e = 0.5 * (1 - math.cos(v * tau))
-    ed = 0.5 * v * math.sin(v * tau)
-    edd = 0.5 * v * v * math.cos(v * tau)
-    return (
-        amplitude * e * s,
-        amplitude * (ed * s + e * w * c),
-        amplitude * (edd * s + 2 * ed * w * c - e * w * w * s),
-    )
-
-
-@_jit
-def _platform_step(t, a, start, rise):
-    # biped_zmp.model.disturbances.PlatformStep.__call__, operation for operation.
-    tau = (t - start) / rise
-    if tau <= 0.0:
-        return 0.0, 0.0, 0.0
-    if tau >= 1.0:
-        return a, 0.0, 0.0
-    w = math.pi / rise
-    return (
-        0.5 * a * (1 - math.cos(math.pi * tau)),
-        0.5 * a * w * math.sin(math.pi * tau),
-        0.5 * a * w * w * math.cos(math.pi * tau),
-    )
+# The sources' arithmetic is the model's own functions, compiled.
+_sinusoid_with_fade_in = _jit(disturbances.sinusoid_with_fade_in)
+_platform_step = _jit(disturbances.platform_step_value)
 
 
 @_jit
