@@ -28,6 +28,7 @@ __all__ = [
     "TrunkEq2Coefficients",
     "rigid_zmp_terms",
     "eq2_coefficients",
+    "chain_eq2_expansion",
     "trunk_eq2_coefficients",
     "eq2_zmp",
     "ReducedOrderZmpModel_",
@@ -171,15 +172,37 @@ def eq2_coefficients(
         linkage.check_motor_angle(value)
     (t1, t2), (j1, j2), (k1, k2) = _link_kinematics(params, g1, g2)
     terms = rigid_zmp_terms(params, t1, t2)
+    cop0, alpha_1, alpha_2, alpha_3 = chain_eq2_expansion(
+        terms, (j1, j2), (k1, k2), 0.5 * params.foot.length_m
+    )
+    return Eq2Coefficients(
+        motor_angles_rad=(g1, g2),
+        zmp_static=float(_normalised(params, cop0)),
+        alpha_1=alpha_1,
+        alpha_2=alpha_2,
+        alpha_3=alpha_3,
+    )
+
+
+def chain_eq2_expansion(terms, dq_dgamma, d2q_dgamma2, half_foot_m):
+    """Eq. 2's coefficients of a chain of links on SMART joints, from its ground reaction.
+
+    ``terms`` holds the reaction's static moment and normal load and their sensitivities to
+    the absolute link accelerations and squared rates (:class:`RigidZmpTerms`); link ``i``'s
+    absolute angle is the sum of the joint angles up to it, so theta_dot = E gamma_dot with
+    ``E[i, m] = dq_m/dgamma_m`` for ``m <= i``, and theta_i's acceleration gains the SMART
+    curvature ``d2q_m/dgamma_m^2 gamma_m_dot^2`` of every joint ``m <= i``.
+    Returns ``(cop0_m, alpha_1, alpha_2, alpha_3)`` (normalised by ``half_foot_m``).
+    """
+    n = len(dq_dgamma)
     weight = terms.normal_static_N
-    half = 0.5 * params.foot.length_m
     cop0 = terms.moment_static_N_m / weight
     # Sensitivities of the centre of pressure to link accelerations and squared rates.
     A = (
         np.array(
             [
                 terms.moment_per_acceleration[i] - cop0 * terms.normal_per_acceleration[i]
-                for i in range(2)
+                for i in range(n)
             ]
         )
         / weight
@@ -188,26 +211,17 @@ def eq2_coefficients(
         np.array(
             [
                 terms.moment_per_rate_squared[i] - cop0 * terms.normal_per_rate_squared[i]
-                for i in range(2)
+                for i in range(n)
             ]
         )
         / weight
     )
-    # theta_ddot = E gamma_ddot + (SMART curvature) gamma_dot^2, theta_dot = E gamma_dot with
-    # E = [[j1, 0], [j1, j2]] (theta_2 = q_1 + q_2).
-    E = np.array([[j1, 0.0], [j1, j2]])
-    alpha_3 = -(A @ E) / half
-    curvature = np.diag([A[0] * k1 + A[1] * k1, A[1] * k2])
-    alpha_2 = -(curvature + E.T @ np.diag(B) @ E) / half
-    grad = np.array(terms.moment_static_gradient) / weight
-    alpha_1 = (grad @ E) / half
-    return Eq2Coefficients(
-        motor_angles_rad=(g1, g2),
-        zmp_static=float(_normalised(params, cop0)),
-        alpha_1=alpha_1,
-        alpha_2=alpha_2,
-        alpha_3=alpha_3,
-    )
+    E = np.array([[dq_dgamma[m] if m <= i else 0.0 for m in range(n)] for i in range(n)])
+    alpha_3 = -(A @ E) / half_foot_m
+    curvature = np.diag([d2q_dgamma2[m] * A[m:].sum() for m in range(n)])
+    alpha_2 = -(curvature + E.T @ np.diag(B) @ E) / half_foot_m
+    alpha_1 = (np.array(terms.moment_static_gradient) / weight @ E) / half_foot_m
+    return cop0, alpha_1, alpha_2, alpha_3
 
 
 @dataclass(frozen=True)

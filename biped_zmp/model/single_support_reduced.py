@@ -18,6 +18,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from biped_zmp.model.reduced_order_zmp import chain_eq2_expansion
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.util.scalar import ops_for
@@ -202,33 +203,7 @@ def single_support_eq2(
         SmartLinkage(sp).check_motor_angle(value)
     theta, j, k = _kinematics(params, gamma)
     terms = pendulum_zmp_terms(params, theta)
-    weight = terms.normal_static_N
-    half = 0.5 * params.foot.length_m
-    cop0 = terms.moment_static_N_m / weight
-    A = (
-        np.array(
-            [
-                terms.moment_per_acceleration[i] - cop0 * terms.normal_per_acceleration[i]
-                for i in range(3)
-            ]
-        )
-        / weight
-    )
-    B = (
-        np.array(
-            [
-                terms.moment_per_rate_squared[i] - cop0 * terms.normal_per_rate_squared[i]
-                for i in range(3)
-            ]
-        )
-        / weight
-    )
-    E = np.array([[j[0], 0.0, 0.0], [j[0], j[1], 0.0], [j[0], j[1], j[2]]])
-    alpha_3 = -(A @ E) / half
-    # theta_i's curvature term sums k_m gamma_m_dot^2 over m <= i.
-    curvature = np.diag([k[m] * A[m:].sum() for m in range(3)])
-    alpha_2 = -(curvature + E.T @ np.diag(B) @ E) / half
-    alpha_1 = (np.array(terms.moment_static_gradient) / weight @ E) / half
+    cop0, alpha_1, alpha_2, alpha_3 = chain_eq2_expansion(terms, j, k, 0.5 * params.foot.length_m)
     return SingleSupportEq2(
         motor_angles_rad=gamma,
         zmp_static=float(_normalised(params, cop0)),
