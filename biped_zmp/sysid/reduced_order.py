@@ -235,9 +235,8 @@ def eq2_on_run(
     if x.ndim != 2 or x.shape[0] != 8 or x.shape[1] != t.size:
         fail("plant_state", f"an (8, {t.size}) array of the plant's logged state", x.shape)
     accelerations = np.vstack([central_difference(t, x[4]), central_difference(t, x[5])])
-    zmp = np.array(
-        [eq2_zmp(params, x[0:2, k], x[4:6, k], accelerations[:, k]) for k in range(t.size)], float
-    )
+    # eq2_zmp takes arrays (numpy backend): the whole run in one call.
+    zmp = np.asarray(eq2_zmp(params, x[0:2], x[4:6], accelerations), float)
     if foot_loads is not None:
         loads = np.asarray(foot_loads, float)
         foot = params.foot
