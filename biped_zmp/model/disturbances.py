@@ -294,16 +294,17 @@ class PlatformMotionSource(LeafSystem):
             prerequisites_of_calc={self.time_ticket()},
         )
 
-    def _calc_platform_motion(self, context, output):
-        """platform_motion: the sum of the profiles at the context time."""
-        t = context.get_time()
+    def value_at(self, t: float) -> np.ndarray:
+        """Tilt, rate and acceleration at time ``t``: the sum of the profiles (the batched
+        simulation calls this without a Drake context)."""
         total = np.zeros(3)
         for profile in self._profiles:
             total += profile(t)
-        output.SetFromVector(total)
+        return total
 
-    # The batched simulation evaluates the sources without a Drake context.
-    _calc = _calc_platform_motion
+    def _calc_platform_motion(self, context, output):
+        """platform_motion: the sum of the profiles at the context time."""
+        output.SetFromVector(self.value_at(context.get_time()))
 
 
 class FootLoadSource(LeafSystem):
@@ -333,9 +334,9 @@ class FootLoadSource(LeafSystem):
             "foot_loads", 4, self._calc_foot_loads, prerequisites_of_calc={self.time_ticket()}
         )
 
-    def _calc_foot_loads(self, context, output):
-        """foot_loads: the loads on the foot at the context time, in the plant's two slots."""
-        t = context.get_time()
+    def value_at(self, t: float) -> np.ndarray:
+        """The loads on the foot at time ``t`` in the plant's two slots (mass, position,
+        mass, position)."""
         value = np.zeros(4)
         slot = 0
         for ld in self._loads:
@@ -343,10 +344,11 @@ class FootLoadSource(LeafSystem):
                 value[2 * slot] = ld.mass_kg
                 value[2 * slot + 1] = ld.position_m
                 slot += 1
-        output.SetFromVector(value)
+        return value
 
-    # The batched simulation evaluates the sources without a Drake context.
-    _calc = _calc_foot_loads
+    def _calc_foot_loads(self, context, output):
+        """foot_loads: the loads on the foot at the context time, in the plant's two slots."""
+        output.SetFromVector(self.value_at(context.get_time()))
 
 
 class AnkleReferenceSource(LeafSystem):
@@ -382,10 +384,12 @@ class AnkleReferenceSource(LeafSystem):
             prerequisites_of_calc={self.time_ticket()},
         )
 
+    def value_at(self, t: float) -> np.ndarray:
+        """Position, speed and acceleration at time ``t``: the centre plus the faded-in
+        sinusoid."""
+        y = sinusoid_with_fade_in(t, *self._args)
+        return np.array([self._centre + y[0], y[1], y[2]])
+
     def _calc_ankle_reference(self, context, output):
         """ankle_reference: centre plus the faded-in sinusoid and its two derivatives."""
-        y = sinusoid_with_fade_in(context.get_time(), *self._args)
-        output.SetFromVector([self._centre + y[0], y[1], y[2]])
-
-    # The batched simulation evaluates the sources without a Drake context.
-    _calc = _calc_ankle_reference
+        output.SetFromVector(self.value_at(context.get_time()))

@@ -515,20 +515,12 @@ class BatchCascade:
     # ------------------------------------------------------- one copy at a time, in floats
     def _source_table(self, group, steps):
         """The group's source values at every time an RK3 step asks for: ``table[k]`` holds
-        (platform, loads, ankle) at k T, k T + T/2 and k T + T, as tuples of floats.  The
-        sources' own output callbacks run on a light stand-in for the context (time only)."""
-        clock, sink = _Clock(), _Sink()
-        # Calling each source's output callback directly skips a Drake context per
-        # evaluation (6 us against 29 us for the three sources).
-        calcs = [src._calc for src in self._sources[group]]
+        (platform, loads, ankle) at k T, k T + T/2 and k T + T, as tuples of floats."""
+        # Each source's value_at skips a Drake context per evaluation.
+        sources = [src.value_at for src in self._sources[group]]
 
         def at(t):
-            clock.t = t
-            values = []
-            for calc in calcs:
-                calc(clock, sink)
-                values.append(sink.value)
-            return tuple(values)
+            return tuple(tuple(float(v) for v in value_at(t)) for value_at in sources)
 
         T, table, last = self.T, [], None
         for k in range(steps + 1):
@@ -623,24 +615,6 @@ class BatchCascade:
             arr = np.stack(per_copy[name])  # (copies, components, samples)
             signals[name] = arr
         return BatchLog(t=np.array(times), signals=signals)
-
-
-class _Clock:
-    """Stands in for a Context where a source reads only the time."""
-
-    t = 0.0
-
-    def get_time(self):
-        return self.t
-
-
-class _Sink:
-    """Stands in for an output vector: keeps what a source's calc sets, as floats."""
-
-    value = ()
-
-    def SetFromVector(self, value):
-        self.value = tuple(float(v) for v in value)
 
 
 def _where_scalar(condition, then_value, else_value):
