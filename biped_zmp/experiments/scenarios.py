@@ -27,7 +27,9 @@ from pydrake.common.yaml import yaml_load_typed
 from biped_zmp.control.zmp_controller import ZmpControllerParams
 from biped_zmp.design.chain import design_end_regulator, design_reduced_regulator, paper_regulator
 from biped_zmp.model.disturbances import (
+    LOAD_PLACEMENT_SHAPES,
     MAX_EVENT_TIME_S,
+    MAX_PLACEMENT_S,
     FootLoad,
     PlatformProfile,
     PlatformSinusoid,
@@ -57,7 +59,7 @@ from biped_zmp.simulation.cascade import (
     check_duration,
     default_outer_loop_params,
 )
-from biped_zmp.util.validation import check_int, check_number, fail, is_number
+from biped_zmp.util.validation import check_choice, check_int, check_number, fail, is_number
 
 __all__ = [
     "CONTROLLERS",
@@ -208,27 +210,56 @@ class PlatformProfileSpec:
 class FootLoadSpec:
     """A calibrated mass placed on the foot at ``place_time_s`` and removed at
     ``remove_time_s`` (null: never).  Position forward of the ankle along the foot [m]
-    (foot edges at -0.10 / +0.10 m)."""
+    (foot edges at -0.10 / +0.10 m).  ``placement_shape`` ``step`` (default), ``ramp`` or
+    ``cosine`` with ``placement_s`` > 0: the weight comes onto (and off) the foot over that
+    time (:class:`biped_zmp.model.disturbances.FootLoad`)."""
 
     mass_kg: float = 1.0
     position_m: float = 0.09
     place_time_s: float = 1.0
     remove_time_s: float | None = None
+    placement_s: float = 0.0
+    placement_shape: str = "step"
 
     def validate(self, path: str, duration_s: float, foot) -> None:
         check_load_mass(f"{path}.mass_kg", self.mass_kg)
         check_load_position(f"{path}.position_m", self.position_m, foot)
         check_start_time(f"{path}.place_time_s", self.place_time_s, duration_s)
+        check_choice(f"{path}.placement_shape", self.placement_shape, LOAD_PLACEMENT_SHAPES)
+        if self.placement_shape == "step":
+            check_number(
+                f"{path}.placement_s",
+                self.placement_s,
+                0.0,
+                0.0,
+                unit="s",
+                allowed="0 with placement_shape step (ramp or cosine for a duration)",
+            )
+        else:
+            check_number(
+                f"{path}.placement_s",
+                self.placement_s,
+                0.0,
+                MAX_PLACEMENT_S,
+                lo_open=True,
+                unit="s",
+            )
         if self.remove_time_s is not None:
             check_number(
                 f"{path}.remove_time_s",
                 self.remove_time_s,
-                self.place_time_s,
+                self.place_time_s + self.placement_s,
                 MAX_EVENT_TIME_S,
-                lo_open=True,
-                allowed=f"a number in (place_time_s = {self.place_time_s:g}, "
+                lo_open=self.placement_s == 0.0,
+                allowed=f"a number in (place_time_s + placement_s = "
+                f"{self.place_time_s + self.placement_s:g}, "
                 f"{MAX_EVENT_TIME_S:g}] s, or null (never removed)",
             )
+
+    @property
+    def off_time_s(self) -> float:
+        """When the last of the mass has left the foot [s] (inf: never)."""
+        return math.inf if self.remove_time_s is None else self.remove_time_s + self.placement_s
 
 
 @dataclass
@@ -267,11 +298,7 @@ class DisturbanceSpec:
         # The plant has two load slots.
         for i, ld in enumerate(self.foot_loads):
             t = ld.place_time_s
-            on = [
-                o
-                for o in self.foot_loads
-                if o.place_time_s <= t and (o.remove_time_s is None or t < o.remove_time_s)
-            ]
+            on = [o for o in self.foot_loads if o.place_time_s <= t < o.off_time_s]
             if len(on) > 2:
                 fail(
                     f"{path}.foot_loads[{i}].place_time_s",
@@ -781,6 +808,8 @@ def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None
             ld.position_m,
             ld.place_time_s,
             math.inf if ld.remove_time_s is None else ld.remove_time_s,
+            placement_s=ld.placement_s,
+            placement_shape=ld.placement_shape,
         )
         for ld in d.foot_loads
     ]

@@ -38,6 +38,9 @@ __all__ = [
     "platform_step_value",
     "PlatformProfile",
     "FootLoad",
+    "LOAD_PLACEMENT_SHAPES",
+    "MAX_PLACEMENT_S",
+    "foot_load_fraction",
     "PlatformMotionSource",
     "FootLoadSource",
     "AnkleReferenceSource",
@@ -57,6 +60,12 @@ MAX_LOAD_MASS_KG = 20.0
 MAX_EVENT_TIME_S = 1e4
 #: Largest |ankle reference sinusoid| [motor rad] (the SMART travel is narrower still).
 MAX_ANKLE_AMPLITUDE_MOTOR_RAD = 300.0
+#: How a foot load's mass comes onto (and off) the foot over ``placement_s``: at once, at a
+#: constant rate, or along a half cosine (zero rate at both ends).  The index is the shape
+#: code :func:`foot_load_fraction` takes.
+LOAD_PLACEMENT_SHAPES = ("step", "ramp", "cosine")
+#: Longest placement of a foot load [s]: a hand sets a mass down in some tenths of a second.
+MAX_PLACEMENT_S = 5.0
 
 
 def check_tilt(name: str, value) -> float:
@@ -245,6 +254,12 @@ class FootLoad:
     """A calibrated mass placed on the foot at ``place_time_s`` and removed at
     ``remove_time_s`` (``inf``: never).  Sec. 8 places 0.5, 1 and 2 kg at front or rear.
 
+    ``placement_s`` and ``placement_shape`` (:data:`LOAD_PLACEMENT_SHAPES`) say how the weight
+    comes onto the foot: with ``"step"`` (the default) all of it at ``place_time_s``; with
+    ``"ramp"`` or ``"cosine"`` the fraction on the foot rises from 0 at ``place_time_s`` to 1
+    at ``place_time_s + placement_s`` (a hand letting go of the mass), and falls the same way
+    from ``remove_time_s`` (:func:`foot_load_fraction`).
+
     ``position_m`` must lie on ``foot`` (default: the prototype's, edges at +-0.10 m);
     :class:`biped_zmp.simulation.cascade.CascadeConfig` checks it again on its own foot."""
 
@@ -253,6 +268,8 @@ class FootLoad:
     place_time_s: float = 1.0
     remove_time_s: float = math.inf
     foot: FootParams | None = field(default=None, repr=False, compare=False)
+    placement_s: float = 0.0
+    placement_shape: str = "step"
 
     def __post_init__(self):
         if self.foot is not None and not isinstance(self.foot, FootParams):
@@ -260,15 +277,84 @@ class FootLoad:
         check_load_mass("FootLoad.mass_kg", self.mass_kg)
         check_load_position("FootLoad.position_m", self.position_m, self.foot)
         check_start_time("FootLoad.place_time_s", self.place_time_s)
+        require(
+            self.placement_shape in LOAD_PLACEMENT_SHAPES,
+            "FootLoad.placement_shape",
+            " or ".join(repr(x) for x in LOAD_PLACEMENT_SHAPES),
+            self.placement_shape,
+        )
+        if self.placement_shape == "step":
+            require(
+                self.placement_s == 0.0,
+                "FootLoad.placement_s",
+                "0 with placement_shape 'step' (give 'ramp' or 'cosine' for a gradual placement)",
+                self.placement_s,
+            )
+        else:
+            check_number(
+                "FootLoad.placement_s",
+                self.placement_s,
+                0.0,
+                MAX_PLACEMENT_S,
+                lo_open=True,
+                unit="s",
+            )
         allowed = (
-            f"a number in (place_time_s = {self.place_time_s:g}, "
-            f"{MAX_EVENT_TIME_S:g}] s, or inf (never removed)"
+            f"a number in [place_time_s + placement_s = "
+            f"{self.place_time_s + self.placement_s:g}, {MAX_EVENT_TIME_S:g}] s "
+            f"(> place_time_s for a step), or inf (never removed)"
         )
         ok = is_number(self.remove_time_s) and (
             self.remove_time_s == math.inf
-            or self.place_time_s < self.remove_time_s <= MAX_EVENT_TIME_S
+            or (
+                self.place_time_s < self.remove_time_s <= MAX_EVENT_TIME_S
+                and self.remove_time_s >= self.place_time_s + self.placement_s
+            )
         )
         require(ok, "FootLoad.remove_time_s", allowed, self.remove_time_s)
+
+    @property
+    def shape_code(self) -> int:
+        """Index of ``placement_shape`` in :data:`LOAD_PLACEMENT_SHAPES`."""
+        return LOAD_PLACEMENT_SHAPES.index(self.placement_shape)
+
+    @property
+    def off_time_s(self) -> float:
+        """When the last of the mass has left the foot [s]."""
+        return self.remove_time_s + self.placement_s
+
+    def fraction_at(self, t: float) -> float:
+        """Fraction of the mass on the foot at ``t`` (:func:`foot_load_fraction`)."""
+        return foot_load_fraction(
+            t, self.place_time_s, self.remove_time_s, self.placement_s, self.shape_code
+        )
+
+
+def _rise(tau, shape_code):
+    """0 -> 1 over tau in [0, 1]: linear (1) or half cosine (2)."""
+    if tau <= 0.0:
+        return 0.0
+    if tau >= 1.0:
+        return 1.0
+    if shape_code == 1:
+        return tau
+    return 0.5 * (1.0 - math.cos(math.pi * tau))
+
+
+def foot_load_fraction(t, place_time_s, remove_time_s, placement_s, shape_code):
+    """Fraction (0..1) of a foot load's mass on the foot at ``t``.
+
+    ``shape_code`` indexes :data:`LOAD_PLACEMENT_SHAPES`; with 0 (step) or ``placement_s``
+    = 0 the mass is on for ``place_time_s <= t < remove_time_s``, as before.  Plain floats
+    and ``math``: the compiled kernel runs this same function.
+    """
+    if shape_code == 0 or placement_s <= 0.0:
+        return 1.0 if place_time_s <= t < remove_time_s else 0.0
+    if t < place_time_s:
+        return 0.0
+    if t < remove_time_s:
+        return _rise((t - place_time_s) / placement_s, shape_code)
+    return 1.0 - _rise((t - remove_time_s) / placement_s, shape_code)
 
 
 class PlatformMotionSource(LeafSystem):
@@ -323,7 +409,7 @@ class FootLoadSource(LeafSystem):
         super().__init__()
         self._loads = list(loads)
         for t in sorted({ld.place_time_s for ld in self._loads}):
-            on = [ld for ld in self._loads if ld.place_time_s <= t < ld.remove_time_s]
+            on = [ld for ld in self._loads if ld.place_time_s <= t < ld.off_time_s]
             require(
                 len(on) <= 2,
                 f"FootLoadSource.loads (loads on the foot at t = {t} s)",
@@ -336,12 +422,14 @@ class FootLoadSource(LeafSystem):
 
     def value_at(self, t: float) -> np.ndarray:
         """The loads on the foot at time ``t`` in the plant's two slots (mass, position,
-        mass, position)."""
+        mass, position); a load being placed or removed counts with the fraction of its mass
+        on the foot (:func:`foot_load_fraction`)."""
         value = np.zeros(4)
         slot = 0
         for ld in self._loads:
-            if ld.place_time_s <= t < ld.remove_time_s:
-                value[2 * slot] = ld.mass_kg
+            fraction = ld.fraction_at(t)
+            if fraction > 0.0:
+                value[2 * slot] = fraction * ld.mass_kg
                 value[2 * slot + 1] = ld.position_m
                 slot += 1
         return value

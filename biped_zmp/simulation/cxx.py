@@ -188,11 +188,12 @@ def cxx_sources(config: CascadeConfig, gamma1: float):
     )
     py_loads = FootLoadSource(config.foot_loads)
     switches = [t for ld in config.foot_loads for t in (ld.place_time_s, ld.remove_time_s)]
-    loads = (
-        _piecewise_constant(py_loads, switches, 4)
-        if config.foot_loads
-        else ConstantVectorSource(np.zeros(4))
-    )
+    if not config.foot_loads:
+        loads = ConstantVectorSource(np.zeros(4))
+    elif any(ld.placement_s > 0.0 for ld in config.foot_loads):
+        loads = py_loads  # a gradual placement is not piecewise constant
+    else:
+        loads = _piecewise_constant(py_loads, switches, 4)
     ankle = (
         ConstantVectorSource(np.array([gamma1, 0.0, 0.0]))
         if config.ankle_amplitude_rad == 0.0
