@@ -47,14 +47,21 @@ __all__ = [
     "discretize_regulator",
     "OuterLoopConstants",
     "outer_loop_law",
+    "RegionalLoopConstants",
+    "region_of",
+    "regional_outer_loop_law",
     "CORE_FUNCTIONS",
+    "MAX_REGULATORS",
     "ZmpHinfController",
     "paper_eq16_regulator",
 ]
 
-#: ``active_regulator`` values.
+#: ``active_regulator`` values of the centre/end schedule (with N regulators: 0..N-1,
+#: counted outward from the centre).
 REGULATOR_CENTRE = 0
 REGULATOR_END = 1
+#: Most regulators one :class:`ZmpHinfController` schedules.
+MAX_REGULATORS = 16
 
 #: Layout of ``trunk_motor_reference``: position [motor rad], speed [motor rad/s],
 #: acceleration [motor rad/s^2] of the trunk motor set point (gamma_2 in the paper's model,
@@ -115,6 +122,15 @@ class ZmpControllerParams:
         Width of the hysteresis band centred on the threshold [motor rad],
         0 <= width < 2 * threshold.  Default 20 (hand over to the end regulator beyond 160,
         back to the centre one below 140).
+    switch_thresholds_motor_rad : tuple of float or None
+        Region boundaries on ``|gamma_t - gamma_c|`` [motor rad] for N regulators: N - 1
+        values, > 0, strictly increasing; region i lies between boundaries i - 1 and i.
+        None (default): the single ``switch_threshold_motor_rad``.  When given, it replaces
+        ``switch_threshold_motor_rad``.
+    switch_hysteresis_bands_motor_rad : tuple of float or None
+        Width of the hysteresis band of each boundary [motor rad], >= 0, one per boundary;
+        neighbouring bands may not overlap and the first stays above 0.  None (default):
+        ``switch_hysteresis_motor_rad`` at every boundary.
     initial_trunk_motor_rad : float
         Initial trunk position set point [motor rad], within the limits.  Default 270.
     speed_limit_motor_rad_per_s : float
@@ -136,6 +152,8 @@ class ZmpControllerParams:
     trunk_centre_motor_rad: float = _TRUNK_CENTRE_MOTOR_RAD
     switch_threshold_motor_rad: float = 150.0
     switch_hysteresis_motor_rad: float = 20.0
+    switch_thresholds_motor_rad: tuple | None = None
+    switch_hysteresis_bands_motor_rad: tuple | None = None
     initial_trunk_motor_rad: float = _TRUNK_CENTRE_MOTOR_RAD
     speed_limit_motor_rad_per_s: float = 600.0
     zmp_loop_enabled: bool = True
@@ -199,16 +217,112 @@ class ZmpControllerParams:
             )
         if not isinstance(self.zmp_loop_enabled, (bool, np.bool_)):
             fail(n + "zmp_loop_enabled", "True or False", self.zmp_loop_enabled)
+        self._validate_regions(n)
+
+    def _validate_regions(self, n: str) -> None:
+        """The N-region boundaries: finite, increasing, bands not overlapping."""
+        for name in ("switch_thresholds_motor_rad", "switch_hysteresis_bands_motor_rad"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            ok = (
+                isinstance(value, (tuple, list, np.ndarray))
+                and len(value) >= 1
+                and all(is_number(v) and math.isfinite(v) for v in value)
+            )
+            if not ok:
+                fail(n + name, "None or a non-empty sequence of finite numbers [motor rad]", value)
+            setattr(self, name, tuple(float(v) for v in value))
+        t = self.region_thresholds_motor_rad
+        h = self.region_hysteresis_motor_rad
+        if self.switch_thresholds_motor_rad is not None:
+            if t[0] <= 0:
+                fail(n + "switch_thresholds_motor_rad", "values > 0 motor rad", list(t))
+            for i in range(1, len(t)):
+                if not t[i] > t[i - 1]:
+                    fail(
+                        n + "switch_thresholds_motor_rad",
+                        f"strictly increasing values (entry {i}, {t[i]:g}, is not above "
+                        f"entry {i - 1}, {t[i - 1]:g})",
+                        list(t),
+                    )
+        if self.switch_hysteresis_bands_motor_rad is not None:
+            if len(h) != len(t):
+                fail(
+                    n + "switch_hysteresis_bands_motor_rad",
+                    f"one width per region boundary ({len(t)}: switch_thresholds_motor_rad "
+                    f"= {list(t)})",
+                    list(h),
+                )
+            for i, width in enumerate(h):
+                if width < 0:
+                    fail(
+                        n + "switch_hysteresis_bands_motor_rad",
+                        f"widths >= 0 motor rad (entry {i} is {width:g})",
+                        list(h),
+                    )
+        bands = (
+            "switch_hysteresis_motor_rad"
+            if self.switch_hysteresis_bands_motor_rad is None
+            else "switch_hysteresis_bands_motor_rad"
+        )
+        if not t[0] - 0.5 * h[0] > 0:
+            fail(
+                n + bands,
+                f"a first band below 2 * the first boundary = {2 * t[0]:g} motor rad",
+                list(h),
+            )
+        for i in range(1, len(t)):
+            top, bottom = t[i - 1] + 0.5 * h[i - 1], t[i] - 0.5 * h[i]
+            if not top < bottom:
+                fail(
+                    n + bands,
+                    f"bands that do not overlap: boundary {i - 1}'s band ends at {top:g} "
+                    f"motor rad, boundary {i}'s starts at {bottom:g}",
+                    list(h),
+                )
+
+    @property
+    def region_thresholds_motor_rad(self) -> tuple:
+        """The region boundaries on ``|gamma_t - gamma_c|`` [motor rad], increasing."""
+        if self.switch_thresholds_motor_rad is None:
+            return (self.switch_threshold_motor_rad,)
+        return tuple(self.switch_thresholds_motor_rad)
+
+    @property
+    def region_hysteresis_motor_rad(self) -> tuple:
+        """The hysteresis width of each boundary [motor rad]."""
+        if self.switch_hysteresis_bands_motor_rad is None:
+            return (self.switch_hysteresis_motor_rad,) * len(self.region_thresholds_motor_rad)
+        return tuple(self.switch_hysteresis_bands_motor_rad)
+
+    @property
+    def region_switch_up_motor_rad(self) -> tuple:
+        """Per boundary, the distance beyond which the outer region takes over [motor rad]."""
+        return tuple(
+            t + 0.5 * h
+            for t, h in zip(self.region_thresholds_motor_rad, self.region_hysteresis_motor_rad)
+        )
+
+    @property
+    def region_switch_down_motor_rad(self) -> tuple:
+        """Per boundary, the distance below which the inner region takes over [motor rad]."""
+        return tuple(
+            t - 0.5 * h
+            for t, h in zip(self.region_thresholds_motor_rad, self.region_hysteresis_motor_rad)
+        )
 
     @property
     def switch_to_end_motor_rad(self) -> float:
-        """Distance from the centre beyond which the end regulator takes over [motor rad]."""
-        return self.switch_threshold_motor_rad + 0.5 * self.switch_hysteresis_motor_rad
+        """Distance from the centre beyond which the end regulator takes over [motor rad]
+        (the first boundary's with N regions)."""
+        return self.region_switch_up_motor_rad[0]
 
     @property
     def switch_to_centre_motor_rad(self) -> float:
-        """Distance from the centre below which the centre regulator takes over [motor rad]."""
-        return self.switch_threshold_motor_rad - 0.5 * self.switch_hysteresis_motor_rad
+        """Distance from the centre below which the centre regulator takes over [motor rad]
+        (the first boundary's with N regions)."""
+        return self.region_switch_down_motor_rad[0]
 
 
 # --------------------------------------------------------------------------------------------
@@ -289,6 +403,75 @@ def outer_loop_law(O, g_prev, s_prev, prev_active, ff, v0, v1):
 CORE_FUNCTIONS = (outer_loop_law,)
 
 
+class RegionalLoopConstants(NamedTuple):
+    """What :func:`regional_outer_loop_law` reads (:meth:`ZmpHinfController.regional_constants`)."""
+
+    T: float  # sample period [s]
+    lo: float  # travel limits of the position set point [motor rad]
+    hi: float
+    centre: float  # trunk centre [motor rad]
+    up: tuple  # per boundary: inner -> outer hand-over distance [motor rad]
+    down: tuple  # per boundary: outer -> inner hand-over distance [motor rad]
+    vlim: float  # speed limit [motor rad/s]
+    has_states: bool  # the regulators have states (else pure gains)
+    can_condition: tuple  # per regulator: its state can be conditioned
+
+
+def region_of(up, down, prev_active: int, d: float) -> int:
+    """The region after one sample at distance ``d`` from the centre, coming from
+    ``prev_active``: outward past every boundary ``i`` with ``d > up[i]``, inward past every
+    boundary with ``d < down[i]``.  With one boundary this is the centre/end rule of
+    :func:`outer_loop_law`; non-overlapping bands make the two directions exclusive."""
+    active = prev_active
+    while active < len(up) and d > up[active]:
+        active += 1
+    while active > 0 and d < down[active - 1]:
+        active -= 1
+    return active
+
+
+def regional_outer_loop_law(O, g_prev, s_prev, prev_active, ff, v):
+    """:func:`outer_loop_law` for N regulators (``v``: their outputs at this sample).
+
+    Returns ``(g, s, active, dv)``, ``dv`` one correction per regulator.  Every standby
+    regulator tracks the applied share; the active one when the limits changed its output or
+    when it is the incoming one.  With two regulators the numbers are those of
+    :func:`outer_loop_law` (``tests/test_zmp_controller_regions.py``).
+    """
+    T = O.T
+    g = g_prev + T * s_prev
+    if g > O.hi:
+        g = O.hi
+    elif g < O.lo:
+        g = O.lo
+    active = region_of(O.up, O.down, prev_active, abs(g - O.centre))
+    v_out = v[prev_active]  # the outgoing regulator sets the speed at the switch sample
+
+    s_cmd = ff + v_out
+    s_hi = (O.hi - g) / T
+    s_lo = (O.lo - g) / T
+    if s_hi > O.vlim:
+        s_hi = O.vlim
+    if s_lo < -O.vlim:
+        s_lo = -O.vlim
+    if s_cmd > s_hi:
+        s = s_hi
+    elif s_cmd < s_lo:
+        s = s_lo
+    else:
+        s = s_cmd
+    limited = s != s_cmd
+
+    dv = [0.0] * len(v)
+    if O.has_states:
+        v_applied = (s - ff) if limited else v_out
+        for j in range(len(v)):
+            steady = j == active and j == prev_active and not limited
+            if O.can_condition[j] and not steady:
+                dv[j] = v_applied - v[j]
+    return g, s, active, dv
+
+
 # --------------------------------------------------------------------------------------------
 # The Drake system.
 # --------------------------------------------------------------------------------------------
@@ -325,7 +508,8 @@ class ZmpHinfController(LeafSystem):
         Trunk motor set point (``TRUNK_REFERENCE_LAYOUT``): gamma_t [motor rad],
         gamma_t_dot [motor rad/s], gamma_t_ddot [motor rad/s^2].
     active_regulator : 1
-        0 = centre regulator C_red_C, 1 = end regulator C_red_E.
+        0 = centre regulator C_red_C, 1 = end regulator C_red_E; with N regulators the
+        region index 0..N-1, counted outward from the centre.
     zmp_error : 1
         The error the regulators saw at the last sample, ``error_sign (ref - measured)``.
 
@@ -338,6 +522,13 @@ class ZmpHinfController(LeafSystem):
         C_red_E, same rules.  None: no scheduling (the centre regulator everywhere).
     params : ZmpControllerParams or None
         Defaults if None.
+    regulators : sequence, optional
+        Instead of the two above: one regulator per region, the centre's first (1 to
+        :data:`MAX_REGULATORS`), switched at ``params.region_thresholds_motor_rad`` (one
+        boundary fewer than regulators).  One or two regulators are exactly
+        ``regulator_centre`` (and ``regulator_end``).  Each entry is a continuous controller
+        (the rules above) or a :class:`DiscreteRegulator` at ``params.sample_period_s``
+        (used as it is).
 
     Notes
     -----
@@ -388,7 +579,10 @@ class ZmpHinfController(LeafSystem):
     produced; afterwards the incoming regulator's own dynamics take over.  The position is
     continuous by construction (|delta gamma| <= speed limit * T).  A regulator without state
     (a pure gain) cannot be conditioned; switching to it jumps by the gain difference times
-    the error.
+    the error.  With N regulators (``regulators``) the same holds at every boundary
+    ``i``: region ``i`` hands over to ``i + 1`` when ``d_k > t_i + h_i/2`` and region
+    ``i + 1`` back to ``i`` when ``d_k < t_i - h_i/2`` (:func:`region_of`); every standby
+    regulator tracks the applied share (:func:`regional_outer_loop_law`).
 
     *Acceleration output.*  ``"backward_difference"`` (default) gives ``(s_k - s_{k-1})/T``,
     consistent with the speed.  The speed regulator of eq. 17 is biproper (high-frequency gain
@@ -416,7 +610,12 @@ class ZmpHinfController(LeafSystem):
     """
 
     def __init__(
-        self, regulator_centre, regulator_end=None, params: ZmpControllerParams | None = None
+        self,
+        regulator_centre=None,
+        regulator_end=None,
+        params: ZmpControllerParams | None = None,
+        *,
+        regulators=None,
     ):
         super().__init__()
         if params is None:
@@ -428,30 +627,71 @@ class ZmpHinfController(LeafSystem):
         self._params = params
         T = params.sample_period_s
         self._T = T
-        if regulator_centre is None and params.zmp_loop_enabled:
-            fail("regulator_centre", "a controller when zmp_loop_enabled is True", None)
-        regs = []
-        for reg, nm in ((regulator_centre, "regulator_centre"), (regulator_end, "regulator_end")):
-            if reg is None:
-                regs.append(None)
-            else:
-                regs.append(
-                    discretize_regulator(reg, T, params.discretization, params.regulator_output, nm)
+        if regulators is not None:
+            if regulator_centre is not None or regulator_end is not None:
+                fail(
+                    "regulators",
+                    "either regulators or regulator_centre/regulator_end, not both",
+                    "both given",
                 )
-        self._reg_c, self._reg_e = regs
-        self._scheduled = self._reg_e is not None
+            if not (
+                isinstance(regulators, (list, tuple)) and 1 <= len(regulators) <= MAX_REGULATORS
+            ) or any(r is None for r in regulators):
+                fail(
+                    "regulators",
+                    f"a list of 1 to {MAX_REGULATORS} controllers, innermost region first",
+                    regulators,
+                )
+            if len(regulators) <= 2:  # the centre/end schedule, exactly as before
+                regulator_centre = regulators[0]
+                regulator_end = regulators[1] if len(regulators) == 2 else None
+        regional = regulators is not None and len(regulators) > 2
+        if regulator_centre is None and not regional and params.zmp_loop_enabled:
+            fail("regulator_centre", "a controller when zmp_loop_enabled is True", None)
+        if regional:
+            slots = [
+                self._discrete(r, f"regulators[{i}]", params) for i, r in enumerate(regulators)
+            ]
+        else:
+            slots = [
+                None if reg is None else self._discrete(reg, nm, params)
+                for reg, nm in (
+                    (regulator_centre, "regulator_centre"),
+                    (regulator_end, "regulator_end"),
+                )
+            ]
+        self._slots = slots
+        self._regional = len(slots) > 2
+        count = sum(r is not None for r in slots)
+        boundaries = len(params.region_thresholds_motor_rad)
+        if (count >= 2 and boundaries != count - 1) or (
+            count == 1 and params.switch_thresholds_motor_rad is not None
+        ):
+            fail(
+                "ZmpControllerParams.switch_thresholds_motor_rad",
+                f"{max(count - 1, 0)} region boundaries for {count} regulator(s) "
+                "(one fewer than the regulators)",
+                list(params.region_thresholds_motor_rad),
+            )
+        self._reg_c = slots[0]
+        self._reg_e = None if self._regional else slots[1]
+        self._scheduled = count >= 2
 
-        # Stacked regulator data: x_all = [x_C, x_E].
-        nc = self._reg_c.order if self._reg_c is not None else 0
-        ne = self._reg_e.order if self._reg_e is not None else 0
-        n = nc + ne
-        self._nc, self._ne = nc, ne
+        # Stacked regulator data: x_all = [x_0, x_1, ...] (centre/end: [x_C, x_E]).
+        orders = [r.order if r is not None else 0 for r in slots]
+        n = sum(orders)
+        self._orders = orders
+        self._nc, self._ne = orders[0], n - orders[0]
+        k = len(slots)
         A = np.zeros((n, n))
         B = np.zeros(n)
-        Cm = np.zeros((2, n))
-        Dv = np.zeros(2)
-        Km = np.zeros((n, 2))
-        for j, (r, sl) in enumerate(((self._reg_c, slice(0, nc)), (self._reg_e, slice(nc, n)))):
+        Cm = np.zeros((k, n))
+        Dv = np.zeros(k)
+        Km = np.zeros((n, k))
+        offset = 0
+        for j, r in enumerate(slots):
+            sl = slice(offset, offset + orders[j])
+            offset += orders[j]
             if r is None:
                 continue
             A[sl, sl] = r.A
@@ -460,14 +700,14 @@ class ZmpHinfController(LeafSystem):
             Dv[j] = r.D
             Km[sl, j] = r.K
         self._A, self._B, self._Cm, self._Dv, self._Km = A, B, Cm, Dv, Km
-        self._can_condition = (bool(np.any(Km[:, 0])), bool(np.any(Km[:, 1])))
-        # Per-step matrices: [v_C, v_E] = N [x; e];  x+ = M [x; e; dv_C; dv_E]
+        self._can_condition = tuple(bool(np.any(Km[:, j])) for j in range(k))
+        # Per-step matrices: v = N [x; e];  x+ = M [x; e; dv]
         # (conditioning x + Km dv followed by A x + B e, in one product).
-        self._N = np.ascontiguousarray(np.hstack([Cm, Dv.reshape(2, 1)]))
+        self._N = np.ascontiguousarray(np.hstack([Cm, Dv.reshape(k, 1)]))
         self._M = np.ascontiguousarray(np.hstack([A, B.reshape(n, 1), A @ Km]))
-        self._z = np.zeros(n + 3)
+        self._z = np.zeros(n + 1 + k)
         self._z_head = self._z[: n + 1]
-        self._v = np.zeros(2)
+        self._v = np.zeros(k)
 
         # Ports.
         self._meas_port = self.DeclareVectorInputPort("zmp", 1)
@@ -501,15 +741,61 @@ class ZmpHinfController(LeafSystem):
         self._vlim = params.speed_limit_motor_rad_per_s
         self._accel = params.acceleration_output == "backward_difference"
         self._closed = bool(params.zmp_loop_enabled)
-        self._core = self.core_constants()
+        self._core = None if self._regional else self.core_constants()
+        self._regional_core = self.regional_constants()
+
+    @staticmethod
+    def _discrete(reg, name: str, params: ZmpControllerParams) -> DiscreteRegulator:
+        """A continuous controller discretised as the params say, or a
+        :class:`DiscreteRegulator` at the controller's period as it is."""
+        T = params.sample_period_s
+        if isinstance(reg, DiscreteRegulator):
+            if abs(reg.sample_period_s - T) > 1e-12 * T:
+                fail(
+                    name,
+                    f"a DiscreteRegulator sampled at the controller's period {T} s",
+                    f"sample_period_s = {reg.sample_period_s}",
+                )
+            return reg
+        return discretize_regulator(reg, T, params.discretization, params.regulator_output, name)
 
     def regulator_matrices(self):
-        """``(N, M, Dv)``: both regulators' outputs ``[v_C, v_E] = N [x; e]`` (``Dv e``
-        without states) and the state update ``x+ = M [x; e; dv_C; dv_E]``."""
+        """``(N, M, Dv)``: the regulators' outputs ``[v_C, v_E] = N [x; e]`` (``Dv e``
+        without states) and the state update ``x+ = M [x; e; dv_C; dv_E]``; with N
+        regulators one row of ``N`` and one ``dv`` column of ``M`` per regulator."""
         return self._N, self._M, self._Dv
 
+    @property
+    def region_count(self) -> int:
+        """Number of scheduled regions (1 without scheduling)."""
+        return max(1, sum(r is not None for r in self._slots))
+
+    def regional_constants(self) -> RegionalLoopConstants:
+        """The constants of :func:`regional_outer_loop_law` (any number of regions)."""
+        p = self._params
+        scheduled = self._scheduled
+        return RegionalLoopConstants(
+            float(self._T),
+            float(p.trunk_min_motor_rad),
+            float(p.trunk_max_motor_rad),
+            float(p.trunk_centre_motor_rad),
+            tuple(float(d) for d in p.region_switch_up_motor_rad) if scheduled else (),
+            tuple(float(d) for d in p.region_switch_down_motor_rad) if scheduled else (),
+            float(p.speed_limit_motor_rad_per_s),
+            bool(sum(self._orders)),
+            tuple(self._can_condition),
+        )
+
     def core_constants(self) -> OuterLoopConstants:
-        """The constants of :func:`outer_loop_law` for this controller."""
+        """The constants of :func:`outer_loop_law` for this controller (centre/end only:
+        with more regions, :meth:`regional_constants`)."""
+        if self._regional:
+            fail(
+                "ZmpHinfController.core_constants",
+                "a controller with at most 2 regulators (centre/end; outer_loop_law); "
+                "use regional_constants",
+                f"{self.region_count} regulators",
+            )
         return OuterLoopConstants(
             float(self._T),
             float(self._lo),
@@ -540,7 +826,7 @@ class ZmpHinfController(LeafSystem):
         if not self._scheduled:
             return REGULATOR_CENTRE
         d = abs(gamma - self._params.trunk_centre_motor_rad)
-        return REGULATOR_END if d > self._params.switch_threshold_motor_rad else REGULATOR_CENTRE
+        return sum(d > t for t in self._params.region_thresholds_motor_rad)
 
     def set_initial_state(self, context, trunk_motor_rad: float | None = None) -> None:
         """Reset ``context``: trunk set point at ``trunk_motor_rad`` (default the params'
@@ -599,12 +885,22 @@ class ZmpHinfController(LeafSystem):
 
     @property
     def regulator_end(self) -> DiscreteRegulator | None:
-        """The discretised end speed regulator (None without scheduling)."""
+        """The discretised end speed regulator (None without scheduling, or with more than
+        two regions: :attr:`regulators`)."""
         return self._reg_e
 
+    @property
+    def regulators(self) -> tuple:
+        """The discretised speed regulators, region 0 (the centre) first."""
+        return tuple(r for r in self._slots if r is not None)
+
     def regulator_state_slices(self):
-        """Slices of the centre and end regulator states in the internal state group."""
-        return slice(3, 3 + self._nc), slice(3 + self._nc, 3 + self._nc + self._ne)
+        """Slices of the regulators' states in the internal state group: (centre, end), or
+        one per regulator with more than two regions."""
+        if not self._regional:
+            return slice(3, 3 + self._nc), slice(3 + self._nc, 3 + self._nc + self._ne)
+        bounds = np.concatenate(([0], np.cumsum(self._orders))) + 3
+        return tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]))
 
     def internal_state_index(self):
         """DiscreteStateIndex of the internal group ``[gamma_t, speed, active, x_C, x_E]``."""
@@ -626,6 +922,9 @@ class ZmpHinfController(LeafSystem):
         prev_active = int(a_prev)
         n = self._nc + self._ne
         z = self._z
+        if self._regional:
+            self._regional_update(discrete_state, xi, e, g_prev, s_prev, prev_active, ff, n)
+            return
         if n:
             z[:n] = xi[3:]
             z[n] = e
@@ -643,6 +942,30 @@ class ZmpHinfController(LeafSystem):
         new_int[:3] = (g, s, float(active))
 
         acc = (s - s_prev) / T if self._accel else 0.0
+        trunk = TrunkMotorReference(discrete_state.get_mutable_value(self._trunk_index))
+        trunk.gamma_t_rad, trunk.gamma_t_dot_rad_per_s, trunk.gamma_t_ddot_rad_per_s2 = g, s, acc
+        if active != prev_active:
+            discrete_state.get_mutable_value(self._active_index)[0] = float(active)
+
+    def _regional_update(self, discrete_state, xi, e, g_prev, s_prev, prev_active, ff, n):
+        """The rest of :meth:`_update` with more than two regulators."""
+        z = self._z
+        if n:
+            z[:n] = xi[3:]
+            z[n] = e
+            np.dot(self._N, self._z_head, out=self._v)
+            v = self._v.tolist()
+        else:
+            v = (self._Dv * e).tolist()
+        g, s, active, dv = regional_outer_loop_law(
+            self._regional_core, g_prev, s_prev, prev_active, ff, v
+        )
+        new_int = discrete_state.get_mutable_value(self._int_index)
+        if n:
+            z[n + 1 :] = dv
+            np.dot(self._M, z, out=new_int[3:])
+        new_int[:3] = (g, s, float(active))
+        acc = (s - s_prev) / self._T if self._accel else 0.0
         trunk = TrunkMotorReference(discrete_state.get_mutable_value(self._trunk_index))
         trunk.gamma_t_rad, trunk.gamma_t_dot_rad_per_s, trunk.gamma_t_ddot_rad_per_s2 = g, s, acc
         if active != prev_active:
