@@ -25,6 +25,7 @@ from biped_zmp.model.params import (
     LinkParams,
     MotorParams,
     PrototypeParams,
+    ankle_coefficient_leg,
 )
 from biped_zmp.model.plant import (
     BipedPlant,
@@ -358,15 +359,32 @@ def test_reflected_true_dynamics_against_the_printed_estimate(gamma):
 
 
 def test_gravity_coefficients_true_versus_estimate():
-    """The ankle gravity coefficient is the estimate's 20.84 N m; the trunk's is eq. 9's
-    (1.47 N m), 9.2 times below the estimate's 13.49 N m (the documented tension)."""
-    p = PrototypeParams()
-    g = p.gravity_m_per_s2
-    ankle = (p.leg.mass_kg * p.leg.com_distance_m + p.trunk.mass_kg * p.leg.length_m) * g
-    trunk = p.trunk.mass_kg * p.trunk.com_distance_m * g
+    """The ankle-coefficient calibration keeps the estimate's 20.84 N m at the ankle; in both
+    calibrations the trunk's is eq. 9's (1.47 N m), 9.2 times below the estimate's 13.49 N m,
+    and the default (printed-ratio) keeps 1.545 times the trunk's at the ankle, the printed
+    20.84 / 13.49 (the documented tension, docs/calibration.md)."""
     printed_ankle, printed_trunk = EstimatedMotorModel().gravity_torque_N_m  # Delta_hat
-    assert_allclose(ankle, printed_ankle, rtol=2e-3)
-    assert_allclose(printed_trunk / trunk, 9.17, rtol=1e-2)
+    for p, expected_ankle in (
+        (PrototypeParams(leg=ankle_coefficient_leg()), printed_ankle),
+        (PrototypeParams(), None),
+    ):
+        g = p.gravity_m_per_s2
+        ankle = (p.leg.mass_kg * p.leg.com_distance_m + p.trunk.mass_kg * p.leg.length_m) * g
+        trunk = p.trunk.mass_kg * p.trunk.com_distance_m * g
+        assert_allclose(printed_trunk / trunk, 9.17, rtol=1e-2)
+        if expected_ankle is not None:
+            assert_allclose(ankle, expected_ankle, rtol=2e-3)
+        else:
+            # The static gains see the trunk through its compliance, which lets gravity lean
+            # it 1/(1 - m2 g lc2 / k2) = 1.134 times further (docs/calibration.md): with that
+            # factor the coefficients stand as the printed (20.84 + 13.49) / 13.49.
+            k2 = p.trunk_compliance.stiffness_N_m_per_rad
+            lean = k2 / (k2 - trunk)
+            assert_allclose(
+                (ankle + lean * trunk) / (lean * trunk),
+                (printed_ankle + printed_trunk) / printed_trunk,
+                rtol=0.01,
+            )
 
 
 def test_eq9_dc_gain_and_zero_from_the_rigid_prototype():

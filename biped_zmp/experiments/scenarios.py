@@ -43,12 +43,8 @@ from biped_zmp.model.disturbances import (
     check_tilt,
 )
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import (
-    _Constants,
-    evaluate_prototype,
-    holding_voltage,
-    static_equilibrium_state,
-)
+from biped_zmp.model.plant import _Constants
+from biped_zmp.model.statics import static_zmp
 from biped_zmp.paper.equations import K_FF
 from biped_zmp.simulation.cascade import (
     MAX_ABS_K_FF,
@@ -762,17 +758,6 @@ def _regulators(controller: str, end_offset: float):
     if controller.endswith("+end"):
         end = design_end_regulator(float(end_offset))[1].reduced_unscaled
     return centre, end
-
-
-def static_zmp(params, gamma1: float, gamma2: float) -> float:
-    """Normalised ZMP of the robot at rest with the motors at (gamma1, gamma2) [motor rad]
-    (level platform, no loads): the cascade's initial state."""
-    x0 = static_equilibrium_state(params, gamma1, gamma2)
-    K = _Constants(params)
-    out = evaluate_prototype(K, x0, holding_voltage(params, x0), (0.0, 0.0, 0.0), (0.0,) * 4)
-    s = out["moment_N_m"] / out["normal_N"]
-    foot = params.foot
-    return float((s - foot.centre_position_m) / (0.5 * foot.length_m))
 
 
 def initial_motor_angles(scenario: Scenario, params=None):

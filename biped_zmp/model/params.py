@@ -12,13 +12,14 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from biped_zmp.model.smart import SmartLinkageParams, ankle_smart_params, trunk_smart_params
-from biped_zmp.util.validation import check_non_negative, check_positive, require
+from biped_zmp.util.validation import check_non_negative, check_number, check_positive, require
 
 __all__ = [
     "GRAVITY_M_PER_S2",
     "AMPLIFIER_VOLTAGE_LIMIT_V",
     "MotorParams",
     "LinkParams",
+    "ankle_coefficient_leg",
     "FootParams",
     "JointComplianceParams",
     "EndStopParams",
@@ -79,15 +80,30 @@ class MotorParams:
 
 @dataclass(frozen=True)
 class LinkParams:
-    """A rigid link rotating about its proximal joint."""
+    """A rigid link rotating about its proximal joint.
+
+    ``com_distance_m`` is measured from the proximal joint toward the distal one; it may be
+    zero or negative (the centre of mass at or below the joint): a lumped link's gravity
+    moment about its joint can be small or stabilising, as the printed-ratio calibration's leg
+    is (``docs/calibration.md``).
+    """
 
     mass_kg: float
     length_m: float  # proximal joint to distal joint
-    com_distance_m: float  # proximal joint to the centre of mass
+    com_distance_m: float  # proximal joint to the centre of mass (toward the distal joint)
     inertia_about_com_kg_m2: float
 
     def __post_init__(self):
-        _positive(self, "mass_kg", "length_m", "com_distance_m", "inertia_about_com_kg_m2")
+        _positive(self, "mass_kg", "length_m", "inertia_about_com_kg_m2")
+        check_number(
+            f"{type(self).__name__}.com_distance_m",
+            self.com_distance_m,
+            -self.length_m,
+            self.length_m,
+            unit="m",
+            allowed=f"a number in [-length_m, length_m] = [{-self.length_m:g}, "
+            f"{self.length_m:g}] m (within one link length of the joint)",
+        )
 
 
 @dataclass(frozen=True)
@@ -192,9 +208,22 @@ class PlatformParams:
 
 
 def _default_leg() -> LinkParams:
-    # Both legs of the double-support prototype lumped into one sagittal link, motors and
-    # gearheads low on the shank.  (m1 lc1 + m2 l1) g = (20 * 0.0583 + 3 * 0.32) * 9.81
-    # = 20.86 N m, the estimate's 20.84 N m (Delta_hat, sec. 8).
+    # The printed-ratio calibration (biped_zmp.model.calibrations, docs/calibration.md): the
+    # leg's gravity moment makes the static ZMP gains of the two motors stand in the ratio the
+    # printed estimate fixes, (0.167 * 20.84 + 0.167 * 13.49) / (0.5 * 13.49) = 0.850
+    # (Delta_hat, sec. 8).  l1 stays 0.32 m (eq. 9's zero); lc1 = -0.03481 m solves the ratio
+    # on the exact SMART map (tests/test_calibrations.py re-solves it), and I1c keeps the leg's
+    # inertia about the ankle of ankle_coefficient_leg(): 0.17 + 20 (0.0583^2 - 0.03481^2).
+    return LinkParams(
+        mass_kg=20.0, length_m=0.32, com_distance_m=-0.03481, inertia_about_com_kg_m2=0.21374
+    )
+
+
+def ankle_coefficient_leg() -> LinkParams:
+    """The leg of the ankle-coefficient calibration: both legs of the double-support prototype
+    lumped into one sagittal link, motors and gearheads low on the shank, with
+    (m1 lc1 + m2 l1) g = (20 * 0.0583 + 3 * 0.32) * 9.81 = 20.86 N m, the estimate's 20.84 N m
+    (Delta_hat, Caballero et al. 2004, sec. 8)."""
     return LinkParams(
         mass_kg=20.0, length_m=0.32, com_distance_m=0.0583, inertia_about_com_kg_m2=0.17
     )
