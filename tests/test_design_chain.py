@@ -1,6 +1,8 @@
 """One design chain for "our" controller: what the robustness analysis (small-gain table,
 Nyquist figure) reports is the controller the cascade simulates (design.chain)."""
 
+import warnings
+
 import control as ct
 import numpy as np
 import pytest
@@ -9,6 +11,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from biped_zmp.design import chain, hinf
 from biped_zmp.design.reduction import stochastic_balanced_truncation
 from biped_zmp.design.robustness import our_controllers, small_gain_test
+from biped_zmp.design.weights import MixedSensitivityWeights
 from biped_zmp.paper import equations as pm
 
 
@@ -20,6 +23,12 @@ def cascade_design():
 @pytest.fixture(scope="module")
 def analysed():
     return our_controllers()
+
+
+@pytest.fixture(scope="module")
+def constant_w_u_design():
+    """The paper's weights exactly (eq. 12's constant W_u)."""
+    return chain.design_reduced_regulator(chain.REDUCED_ORDER, None)
 
 
 def _assert_same_realization(a, b):
@@ -40,11 +49,25 @@ def test_analysed_controller_is_the_simulated_one(cascade_design, analysed):
 
 
 def test_defaults_are_what_the_cascade_ran(cascade_design):
-    """1.01 gamma_opt, BST to order 6 with alpha = -0.1, the near-integrator factored out."""
+    """W_u rolled off (chain.ROLLOFF), 1.01 gamma_opt, BST to order 6 with alpha = -0.1, the
+    near-integrator factored out."""
     d = cascade_design
+    assert d.rolloff == chain.ROLLOFF and not d.full.weights.w_u_is_constant
     assert d.gamma == pytest.approx(chain.GAMMA_MARGIN * d.gamma_optimal, rel=1e-12)
-    assert d.gamma_optimal == pytest.approx(2.5741, rel=1e-3)
-    assert d.full.order == 9 and d.reduction.order == 6 and d.reduced_scaled.nstates == 6
+    # gamma_opt against mixsyn called directly with W_u built here from its definition
+    w_c, r = chain.ROLLOFF.corner_rad_s, chain.ROLLOFF.high_frequency_ratio
+    w_u = ct.ss(ct.tf([pm.W_U / w_c, pm.W_U], [1.0 / (w_c * r), 1.0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # augw's use of connect()
+        _, _, (gamma_opt, _) = ct.mixsyn(
+            ct.ss(pm.plant_gpe()),
+            ct.ss(pm.performance_weight_wp_printed()),
+            w_u,
+            ct.ss(pm.uncertainty_weight_wg()),
+        )
+    assert d.gamma_optimal == pytest.approx(gamma_opt, rel=1e-6)
+    # plant (4) + W_G (4) + W_P (1) + the roll-off's lead (1)
+    assert d.full.order == 10 and d.reduction.order == 6 and d.reduced_scaled.nstates == 6
     assert d.reduction.alpha == chain.KEEP_POLES_ABOVE == -0.1
     assert d.reduction.marginal == "factor" and d.reduction.n_unreduced == 1
     assert np.min(np.abs(d.reduced_scaled.poles() + 0.02)) < 1e-9  # W_P's pole kept exactly
@@ -66,24 +89,44 @@ def test_reduced_unscaled_is_du_over_de_times_scaled(cascade_design):
     assert d.reduced_unscaled.output_labels == ["trunk_motor_angle"]
 
 
-def test_reported_numbers(cascade_design, analysed):
-    """The reduced controller's cost of eq. 14, BST bound and small-gain peak on eq. 9 / eq. 10
-    (the numbers docs/reduction.md quotes)."""
-    d = cascade_design
+@pytest.mark.parametrize(
+    "rolloff, cost, bound, sg_peak",
+    [("default", 3.106, 0.3375, 2.963), (None, 3.062, 0.1465, 2.729)],
+)
+def test_reported_numbers(rolloff, cost, bound, sg_peak):
+    """The reduced controller's cost of eq. 14 (under its own weights), BST bound and
+    small-gain peak on eq. 9 / eq. 10, with and without the roll-off (the numbers
+    docs/reduction.md quotes)."""
+    d = chain.design_reduced_regulator(chain.REDUCED_ORDER, rolloff)
+    controllers, _ = our_controllers(rolloff=rolloff)
     assert d.cost.stable
-    assert d.cost.stacked.value == pytest.approx(3.062, abs=2e-3)
-    assert d.bst_error_bound == pytest.approx(0.1465, abs=1e-3)
-    peaks = small_gain_test(pm.plant_gp(), analysed[0]["ours_reduced"], pm.uncertainty_weight_wg())
+    assert d.cost.stacked.value == pytest.approx(cost, abs=2e-3)
+    assert d.bst_error_bound == pytest.approx(bound, abs=1e-3)
+    peaks = small_gain_test(pm.plant_gp(), controllers["ours_reduced"], pm.uncertainty_weight_wg())
     assert peaks.nominal_stable and not peaks.passes
     assert peaks.peak == pytest.approx(d.cost.w_g_t.value, rel=1e-6)
-    assert peaks.peak == pytest.approx(2.729, abs=2e-3)
+    assert peaks.peak == pytest.approx(sg_peak, abs=2e-3)
 
 
-def test_split_is_still_available_and_differs(cascade_design):
+def test_constant_w_u_design_is_the_paper_weights(constant_w_u_design):
+    """rolloff=None and explicit paper weights (used as given) are one design; it is the
+    ninth-order one at 1.01 gamma_opt = 1.01 x 2.5741."""
+    d = constant_w_u_design
+    assert d.rolloff is None and d.full.weights.w_u_is_constant and d.full.order == 9
+    assert d.gamma_optimal == pytest.approx(2.5741, rel=1e-3)
+    explicit = chain.design_regulator(weights=MixedSensitivityWeights.paper())
+    assert explicit.rolloff is None
+    _assert_same_realization(explicit.reduced_unscaled, d.reduced_unscaled)
+    controllers, info = our_controllers(rolloff=None)
+    _assert_same_realization(controllers["ours_reduced"], d.reduced_unscaled)
+    assert info["rolloff"] is None and "ours_constant_w_u" not in info["comparison"]
+
+
+def test_split_is_still_available_and_differs(constant_w_u_design):
     """The additive split of the kept pole is a different (older) reduction."""
-    controllers, info = our_controllers(marginal="split")
+    controllers, info = our_controllers(marginal="split", rolloff=None)
     assert info["bst_marginal"] == "split"
-    assert not np.array_equal(controllers["ours_reduced"].A, cascade_design.reduced_unscaled.A)
+    assert not np.array_equal(controllers["ours_reduced"].A, constant_w_u_design.reduced_unscaled.A)
     assert info["bst_error_bound"] == pytest.approx(0.0682, abs=1e-3)
 
 
@@ -96,6 +139,22 @@ def test_end_regulator_uses_the_chain():
     again = chain.design_regulator(plant=plant)
     _assert_same_realization(again.reduced_unscaled, end.reduced_unscaled)
     assert end.reduction.marginal == "factor" and end.cost.stable
+    assert end.rolloff == chain.ROLLOFF
+    synthesized = chain.end_regulator("ours", 250.0, "synthesis")
+    assert synthesized.ratio == ratio and synthesized.method == "synthesis"
+    _assert_same_realization(synthesized.design.reduced_unscaled, end.reduced_unscaled)
+    _assert_same_realization(synthesized.regulator, end.reduced_unscaled)
+
+
+def test_scaled_centre_end_regulator_is_the_chains_centre():
+    """The scaled-centre C_red_E of "ours" is the chain's reduced regulator over the ratio."""
+    end = chain.end_regulator("ours", 250.0, "scaled_centre")
+    centre = chain.design_reduced_regulator().reduced_unscaled
+    w = np.logspace(-2, 3, 50)
+    got = np.asarray(ct.frequency_response(end.regulator, w).complex).reshape(-1)
+    want = np.asarray(ct.frequency_response(centre, w).complex).reshape(-1) / end.ratio
+    assert_allclose(got, want, rtol=1e-12)
+    assert end.design is None
 
 
 def test_paper_regulator_and_bad_input():
@@ -107,3 +166,5 @@ def test_paper_regulator_and_bad_input():
         chain.design_regulator(gamma_margin=0.9)
     with pytest.raises(ValueError, match="order"):
         chain.design_regulator(order=0)
+    with pytest.raises(ValueError, match="rolloff = 'steep' is outside the allowed range"):
+        chain.design_regulator(rolloff="steep")

@@ -51,6 +51,8 @@ __all__ = [
     "unscaled_controller",
     "speed_form",
     "zpk_data",
+    "HighFrequencyGain",
+    "high_frequency_gain",
     # re-exported from biped_zmp.design.weights
     "PerformanceWeightParameters",
     "performance_weight",
@@ -275,7 +277,8 @@ def mixed_sensitivity_cost(
     poles = _closed_loop_poles(plant, controller, error_convention)
     stable = bool(np.all(poles.real < 0))
     s, t, ks = closed_loop_maps(plant, controller, error_convention)
-    maps = [ct.ss(weights.w_g) * t, ct.ss(weights.w_p) * s, weights.w_u * ks]
+    w_u_ks = weights.w_u * ks if weights.w_u_is_constant else weights.w_u_system() * ks
+    maps = [ct.ss(weights.w_g) * t, ct.ss(weights.w_p) * s, w_u_ks]
     if stable:
         checks = [hinf_norm_checked(m, grid) for m in maps]
         stacked = hinf_norm_checked(_stack_outputs(maps), grid)
@@ -374,7 +377,8 @@ def synthesize(
 
     Solves min ||[W_G T; W_P S; W_u C S]||_inf as ``mixsyn(plant, w1=W_P, w2=W_u, w3=W_G)``
     and returns the controller in this package's convention (e = zmp - zmp_ref, so
-    C = -K_mixsyn).
+    C = -K_mixsyn). The controller's order is the plant's plus the weights' (9 for eq. 14's
+    weights, one more with a first-order W_u roll-off).
 
     Parameters
     ----------
@@ -430,7 +434,7 @@ def synthesize(
     _pbh_check(g)
 
     w1 = ct.ss(weights.w_p)
-    w2 = ct.ss([], [], [], [[weights.w_u]])
+    w2 = weights.w_u_system()
     w3 = ct.ss(weights.w_g)
     try:
         with warnings.catch_warnings():
@@ -561,3 +565,56 @@ def zpk_data(sys) -> tuple[np.ndarray, np.ndarray, float]:
     value = complex(np.asarray(s(s0)).ravel()[0])
     gain = value * np.prod(s0 - poles) / np.prod(s0 - zeros)
     return zeros, poles, float(gain.real)
+
+
+@dataclass(frozen=True)
+class HighFrequencyGain:
+    """The high-frequency asymptote C(s) ~ k s^(-r) of a SISO system (s -> inf)."""
+
+    relative_degree: int
+    """r: the index of the first nonzero Markov parameter (0: D != 0)."""
+    leading_coefficient: float
+    """k: D for r = 0, C A^(r-1) B otherwise. For a strictly proper position controller
+    (r = 1) it is the feedthrough of the speed form s C(s) (eq. 17's K_red: -4.015 for
+    eq. 16 in scaled units, ``docs/readings.md``, (c))."""
+
+    @property
+    def limit(self) -> float:
+        """lim |C(j w)| as w -> inf: |k| for r = 0, 0 otherwise."""
+        return abs(self.leading_coefficient) if self.relative_degree == 0 else 0.0
+
+    @property
+    def sign(self) -> int:
+        """Sign of k."""
+        return int(np.sign(self.leading_coefficient))
+
+    def to_dict(self) -> dict:
+        return {
+            "relative_degree": self.relative_degree,
+            "leading_coefficient": self.leading_coefficient,
+            "limit": self.limit,
+            "sign": self.sign,
+        }
+
+
+def high_frequency_gain(sys, rel_tol: float = 1e-9) -> HighFrequencyGain:
+    """Relative degree and leading coefficient of a SISO system from its Markov parameters.
+
+    A Markov parameter C A^(i-1) B counts as zero when it is below ``rel_tol`` times
+    ||C|| ||A^(i-1)|| ||B|| (what rounding alone would leave in it).
+    """
+    s = _ss(sys)
+    if s.ninputs != 1 or s.noutputs != 1:
+        raise ValueError(f"high_frequency_gain needs a SISO system, got {s.noutputs}x{s.ninputs}")
+    d = float(np.asarray(s.D).ravel()[0])
+    if d != 0.0 or s.nstates == 0:
+        return HighFrequencyGain(0, d)
+    a, b, c = s.A, s.B, s.C
+    power = np.eye(s.nstates)
+    for r in range(1, s.nstates + 1):
+        markov = float((c @ power @ b).ravel()[0])
+        scale = np.linalg.norm(c) * np.linalg.norm(power, 2) * np.linalg.norm(b)
+        if abs(markov) > rel_tol * scale:
+            return HighFrequencyGain(r, markov)
+        power = power @ a
+    return HighFrequencyGain(s.nstates + 1, 0.0)  # identically zero
