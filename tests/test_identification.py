@@ -1,5 +1,6 @@
 """Simulated identification and the nominal fit (Caballero et al. 2004, sec. 7.1, eq. 9)."""
 
+import dataclasses
 import math
 import os
 
@@ -23,6 +24,7 @@ from biped_zmp.sysid.identification import (
     identify_lti,
     identify_prototype,
     make_frd,
+    run_prototype_sine_point,
 )
 from biped_zmp.sysid.linearize import linearize_prototype
 
@@ -189,6 +191,44 @@ def test_identification_cache_resumes(short_sweep):
     res.save_npz(npz)
     loaded = IdentificationResult.load_npz(npz)
     np.testing.assert_allclose(loaded.response_array("servo"), res.response_array("servo"))
+
+
+def test_kernel_sweep_points_match_the_drake_experiment():
+    """The kernel backend against the Drake diagram (fixed-step RK2, the Drake default) at
+    three (A, w) points through the band: G_ref and G_motor within 0.5 % and 0.3 deg.
+
+    Why this tolerance: the kernel steps RK3 and the Drake experiment RK2, and
+    ``docs/identification.md`` measured RK2 against error-controlled RK3 to 1.5e-3; beyond
+    the integrator the saturated relay loop amplifies roundoff, so the two paths' chatter
+    differs sample by sample and the harmonic fits scatter by about 1e-3 and 0.2 deg
+    (measured: 2e-4-1.4e-3 and 0.01-0.13 deg at these points, the same scatter against a
+    fixed-step RK3 Drake run)."""
+    for a, w in ((20.0, 2.0), (50.0, 5.0), (100.0, 10.0)):
+        cfg = SineExperimentConfig(
+            amplitudes_motor_rad=(a,),
+            frequencies_rad_s=(w,),
+            settle_time_s=1.0,
+            min_measure_time_s=1.0,
+        )
+        assert cfg.backend == "kernel"
+        mine = run_prototype_sine_point(a, w, cfg)
+        drake = run_prototype_sine_point(a, w, dataclasses.replace(cfg, backend="drake"))
+        assert mine.simulated_s == drake.simulated_s
+        for q in ("g_ref", "g_motor"):
+            ratio = getattr(mine, q) / getattr(drake, q)
+            assert abs(abs(ratio) - 1) < 5e-3, (a, w, q, ratio)
+            assert abs(math.degrees(np.angle(ratio))) < 0.3, (a, w, q, ratio)
+        # The set point is the same sinusoid on both (a source read at each sample).
+        assert abs(mine.reference.phasor / drake.reference.phasor - 1) < 1e-9
+
+
+def test_sweep_backend_is_checked():
+    with pytest.raises(ValueError, match="backend"):
+        SineExperimentConfig(backend="fast")
+    with pytest.raises(ValueError, match="step_s"):
+        SineExperimentConfig(step_s=0.45e-3)
+    assert "RK3" in SineExperimentConfig().integration
+    assert "runge_kutta2" in SineExperimentConfig(backend="drake", step_s=0.45e-3).integration
 
 
 @pytest.mark.slow

@@ -141,26 +141,33 @@ def test_sources_equal_the_disturbance_systems():
         PlatformSinusoid(0.1, 1.5, 0.5),
         PlatformStep(-0.02, 0.9, 0.05),
     ]
+    profiles.append(PlatformProfile([0.1, 0.4, 0.8, 1.9], [0.0, 0.03, -0.02, 0.01]))
     loads = [
         FootLoad(1.0, 0.09, 0.2, 0.6),
-        FootLoad(0.5, -0.08, 0.4, 1.1),
-        FootLoad(2.0, 0.01, 0.7),
+        FootLoad(0.5, -0.08, 0.4, 1.1, placement_s=0.3, placement_shape="ramp"),
+        FootLoad(2.0, 0.01, 1.2, placement_s=0.25, placement_shape="cosine"),
     ]
     ankle = AnkleReferenceSource(50.0, 30.0, 1.3, 0.25)
     systems = [PlatformMotionSource(profiles), FootLoadSource(loads), ankle]
     contexts = [s.CreateDefaultContext() for s in systems]
-    table = kernel._profiles_table(profiles)
+    table, spline = kernel._profiles_table(profiles)
     load_table = kernel._loads_table(loads)
-    for t in np.linspace(0.0, 2.5, 701):
+    # The breakpoints of the profile's cubic and of the placements are among the times.
+    times = np.union1d(np.linspace(0.0, 2.5, 701), [0.4, 0.8, 1.9, 0.7, 1.1, 1.4, 1.45])
+    for t in times:
         for c in contexts:
             c.SetTime(float(t))
         want = [tuple(s.get_output_port().Eval(c)) for s, c in zip(systems, contexts)]
         got = [
-            kernel._platform_motion(table, t),
+            kernel._platform_motion(table, spline, t),
             kernel._foot_loads(load_table, t),
             kernel._ankle_reference((50.0, 30.0, 1.3, 0.25), t),
         ]
-        assert got == want
+        # Steps, sinusoids, loads and the ankle are the model's own functions: the same bits.
+        assert got[1:] == want[1:]
+        # The cubic is evaluated from its Taylor coefficients at each segment start, not by
+        # Drake's PiecewisePolynomial: equal to roundoff (the tilt is at most 0.05 rad).
+        np.testing.assert_allclose(got[0], want[0], rtol=0, atol=1e-13)
 
 
 def test_tipping_stops_the_run_like_the_drake_monitor():
@@ -183,40 +190,9 @@ def test_tipping_stops_the_run_like_the_drake_monitor():
 def test_non_finite_state_stops_the_run():
     args = kernel.kernel_inputs(_e1())
     args["X0"][3] = math.nan
-    log = np.empty((10, 22))
-    rows, status, stop, cause, signal = kernel._run(
-        *(
-            args[k]
-            for k in (
-                "P",
-                "S",
-                "G",
-                "E",
-                "O",
-                "N",
-                "M",
-                "Dv",
-                "n_reg",
-                "loop",
-                "profiles",
-                "loads",
-                "ankle",
-                "X0",
-                "trunk0",
-                "active0",
-            )
-        ),
-        5,
-        1,
-        args["noise_std"],
-        args["seed"],
-        args["tipping"],
-        args["guard"],
-        log,
-    )
-    outcome = kernel._outcome(status, stop * SAMPLE_S, cause, signal)
-    assert rows == 1 and outcome.status == "numerical_failure"
-    assert outcome.signal == "biped_plant.state" and outcome.time_s == 0.0
+    log = kernel.run_kernel(args, 5 * SAMPLE_S, SAMPLE_S)
+    assert log.t.size == 1 and log.outcome.status == "numerical_failure"
+    assert log.outcome.signal == "biped_plant.state" and log.outcome.time_s == 0.0
 
 
 def test_sensor_noise_is_per_copy_and_reproducible():
@@ -230,8 +206,11 @@ def test_sensor_noise_is_per_copy_and_reproducible():
 
 
 def test_unsupported_configurations_are_refused():
-    with pytest.raises(ValueError, match="platform_profiles"):
-        kernel.simulate_kernel(CascadeConfig(platform_profiles=[PlatformProfile()]), 0.1)
+    # The fallback gate needs the plausibility monitor's flags, which the kernel lacks.
+    with pytest.raises(ValueError, match="fault_response"):
+        kernel.simulate_kernel(CascadeConfig(fault_response="hold"), 0.1)
+    with pytest.raises(ValueError, match="trunk_excitation"):
+        kernel.run_kernel(kernel.kernel_inputs(_e1()), 0.1, SAMPLE_S, trunk_excitation=(20, 2))
 
 
 def test_benchmark_reports_a_real_time_factor():

@@ -5,9 +5,10 @@ of :mod:`biped_zmp.control.inner_loop`, the outer-loop law of
 :mod:`biped_zmp.control.zmp_controller`), rebound to numba's math and compiled with
 ``cache=True``; the platform, foot-load and ankle sources; per-copy load-cell noise; the
 sampled updates in the batch path's order (:mod:`biped_zmp.simulation.batch`) with one
-third-order Runge-Kutta step per 0.9 ms sample; per-sample tipping and non-finite stops.
-:func:`simulate_kernel` runs a :class:`~biped_zmp.simulation.cascade.CascadeConfig` and returns
-a :class:`KernelLog`; :func:`kernel_benchmark` measures it.  What is covered, the timings and
+third-order Runge-Kutta step per 0.9 ms sample; load-cell faults; per-sample tipping and
+non-finite stops.  :func:`simulate_kernel` runs a
+:class:`~biped_zmp.simulation.cascade.CascadeConfig` and returns a :class:`KernelLog`
+(:func:`simulate_cascade_kernel`: a ``CascadeLog``); :func:`kernel_benchmark` measures it.  What is covered, the timings and
 the agreement with the Drake diagram: ``docs/kernel.md``.
 """
 
@@ -33,15 +34,21 @@ from biped_zmp.control.inner_loop import (
     sliding_mode_constants,
 )
 from biped_zmp.model import core, disturbances
-from biped_zmp.model.disturbances import FootLoad, PlatformSinusoid, PlatformStep
+from biped_zmp.model.disturbances import (
+    FootLoad,
+    PlatformProfile,
+    PlatformSinusoid,
+    PlatformStep,
+)
 from biped_zmp.model.plant import plant_constants
 from biped_zmp.model.prototype import resting_point
+from biped_zmp.model.sensor_faults import LOAD_CELL_FAULT_KINDS
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator, sensor_constants
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
-from biped_zmp.simulation.cascade import CascadeConfig, outer_loop_controller
+from biped_zmp.simulation.cascade import CascadeConfig, CascadeLog, outer_loop_controller
 from biped_zmp.simulation.monitors import RunOutcome, TippingParams
 from biped_zmp.util.scalar import rebind
-from biped_zmp.util.validation import check_positive, fail
+from biped_zmp.util.validation import check_number, check_positive, fail
 
 __all__ = [
     "NUMBA_MATH",
@@ -51,6 +58,8 @@ __all__ = [
     "kernel_inputs",
     "run_kernel",
     "simulate_kernel",
+    "simulate_cascade_kernel",
+    "compile_kernel",
     "kernel_benchmark",
 ]
 
@@ -161,7 +170,9 @@ _smc_law = NUMBA_CORE.sliding_mode_law
 _outer_law = NUMBA_CORE.outer_loop_law
 
 # Platform profile kinds (rows of the profile table).
-_STEP, _SINUSOID = 0, 1
+_STEP, _SINUSOID, _PROFILE = 0, 1, 2
+# Load-cell fault kinds (biped_zmp.model.sensor_faults.LOAD_CELL_FAULT_KINDS, in its order).
+_DROPOUT, _STUCK, _SATURATE, _BURST, _NON_FINITE = range(5)
 # Outcome codes.
 _COMPLETED, _TIPPED, _NUMERICAL = 0, 1, 2
 _CAUSES = ("", "toe_edge", "heel_edge", "lift_off", "non_finite")
@@ -174,6 +185,7 @@ _SIGNALS = (
     "sliding_mode_controller.sliding_variables",
     "zmp_hinf_controller.trunk_motor_reference",
     "force_sensor_zmp_estimator.state",
+    "load_cell_fault_injector.faulty_load_cell_forces",
 )
 
 
@@ -181,18 +193,48 @@ _SIGNALS = (
 # The sources' arithmetic is the model's own functions, compiled.
 _sinusoid_with_fade_in = _jit(disturbances.sinusoid_with_fade_in)
 _platform_step = _jit(disturbances.platform_step_value)
+# foot_load_fraction calls the module's _rise: both copied with _rise bound to its compiled
+# copy (numba calls compiled functions only).
+_foot_load_fraction = rebind(
+    [disturbances._rise, disturbances.foot_load_fraction], {}, wrap=_jit
+).foot_load_fraction
 
 
 @_jit
-def _platform_motion(profiles, t):
+def _spline(spline, first, segments, t):
+    """PlatformProfile: its cubic (rows of ``spline`` from ``first``: segment start, then the
+    coefficients of 1, dt, dt^2, dt^3; the row after the last segment holds the end time and
+    tilt): held at the last tilt (at rest) from the end time on; before the first time the
+    cubic at that time, as Drake's PiecewisePolynomial clamps its argument."""
+    end = first + segments
+    if t >= spline[end, 0]:
+        return spline[end, 1], 0.0, 0.0
+    t = max(t, spline[first, 0])
+    i = first
+    while i + 1 < end and t >= spline[i + 1, 0]:
+        i += 1
+    dt = t - spline[i, 0]
+    a0, a1, a2, a3 = spline[i, 1], spline[i, 2], spline[i, 3], spline[i, 4]
+    return (
+        a0 + dt * (a1 + dt * (a2 + dt * a3)),
+        a1 + dt * (2.0 * a2 + dt * 3.0 * a3),
+        2.0 * a2 + dt * 6.0 * a3,
+    )
+
+
+@_jit
+def _platform_motion(profiles, spline, t):
     """PlatformMotionSource: the sum of the profiles (rows: kind, amplitude, start, rise time
-    or frequency), in their order."""
+    or frequency; for a PlatformProfile: kind, first row in ``spline``, segments), in their
+    order."""
     p0, p1, p2 = 0.0, 0.0, 0.0
     for i in range(profiles.shape[0]):
         if profiles[i, 0] == _STEP:
             v = _platform_step(t, profiles[i, 1], profiles[i, 2], profiles[i, 3])
-        else:
+        elif profiles[i, 0] == _SINUSOID:
             v = _sinusoid_with_fade_in(t, profiles[i, 1], profiles[i, 3], profiles[i, 2])
+        else:
+            v = _spline(spline, int(profiles[i, 1]), int(profiles[i, 2]), t)
         p0 += v[0]
         p1 += v[1]
         p2 += v[2]
@@ -201,16 +243,18 @@ def _platform_motion(profiles, t):
 
 @_jit
 def _foot_loads(loads, t):
-    """FootLoadSource: the loads on the foot (rows: mass, position, place, remove) in the
-    plant's two slots."""
+    """FootLoadSource: the loads on the foot (rows: mass, position, place, remove, placement
+    duration, placement shape code) in the plant's two slots, each with the fraction of its
+    mass on the foot."""
     m1, s1, m2, s2 = 0.0, 0.0, 0.0, 0.0
     slot = 0
     for i in range(loads.shape[0]):
-        if loads[i, 2] <= t < loads[i, 3]:
+        fraction = _foot_load_fraction(t, loads[i, 2], loads[i, 3], loads[i, 4], int(loads[i, 5]))
+        if fraction > 0.0:
             if slot == 0:
-                m1, s1 = loads[i, 0], loads[i, 1]
+                m1, s1 = fraction * loads[i, 0], loads[i, 1]
             else:
-                m2, s2 = loads[i, 0], loads[i, 1]
+                m2, s2 = fraction * loads[i, 0], loads[i, 1]
             slot += 1
     return m1, s1, m2, s2
 
@@ -223,26 +267,67 @@ def _ankle_reference(ankle, t):
     return ankle[0] + y[0], y[1], y[2]
 
 
+@_jit
+def _faulty(faults, fault_noise, stuck, T, t, rear, front):
+    """LoadCellFaultInjector: the readings (rear, front) at ``t`` with every active fault
+    applied in list order (rows: cell, kind, start, end, rail, noise offset, noise samples,
+    stuck slot; starts and ends on the sample grid)."""
+    for i in range(faults.shape[0]):
+        t0, t1 = faults[i, 2], faults[i, 3]
+        if not (t0 <= t < t1):
+            continue
+        kind = faults[i, 1]
+        y = rear if faults[i, 0] == 0.0 else front
+        if kind == _DROPOUT:
+            y = 0.0
+        elif kind == _STUCK:
+            slot = int(faults[i, 7])
+            if stuck[2 * slot + 1] > 0.5:
+                y = stuck[2 * slot]
+        elif kind == _SATURATE:
+            y = min(max(y, -faults[i, 4]), faults[i, 4])
+        elif kind == _BURST:
+            s = (t - t0) / T
+            k = int(s)
+            w = s - k
+            base, n = int(faults[i, 5]), int(faults[i, 6])
+            y += (1.0 - w) * fault_noise[base + k] + w * fault_noise[base + min(k + 1, n - 1)]
+        else:
+            y = math.nan
+        if faults[i, 0] == 0.0:
+            rear = y
+        else:
+            front = y
+    return rear, front
+
+
 # ------------------------------------------------------------------ the loop
 @_jit
-def _derivatives(P, S, X, u1, u2, platform, loads, noise_rear, noise_front, out):
+def _derivatives(P, S, X, u1, u2, platform, loads, noise_rear, noise_front, out, fault):
     """Plant and estimator derivatives of the packed state into ``out``; the plant's
-    outputs (core.PLANT_OUTPUTS)."""
+    outputs (core.PLANT_OUTPUTS).  ``fault``: (faults, noise, stuck, T, t) of :func:`_faulty`
+    (no faults: an empty table)."""
     y = _prototype(P, X, (u1, u2), platform, loads, True)
     for i in range(8):
         out[i] = y[i]
-    _sensor_rates(S, X[8:], y[10] + noise_rear, y[11] + noise_front, out[8:])
+    rear, front = y[10], y[11]
+    if fault[0].shape[0]:
+        rear, front = _faulty(fault[0], fault[1], fault[2], fault[3], fault[4], rear, front)
+    _sensor_rates(S, X[8:], rear + noise_rear, front + noise_front, out[8:])
     return y
 
 
 @_jit
-def _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta):
-    """0 when every watched signal is finite, else the code of the first bad one."""
+def _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff):
+    """0 when every watched signal is finite, else the code of the first bad one (``fr``,
+    ``ff``: the readings after the faults)."""
     for i in range(n_plant):
         if not math.isfinite(X[i]):
             return 1
     if not (math.isfinite(y[10]) and math.isfinite(y[11])):
         return 2
+    if not (math.isfinite(fr) and math.isfinite(ff)):
+        return 8
     if not math.isfinite(zmp):
         return 3
     if not (math.isfinite(u1) and math.isfinite(u2)):
@@ -294,8 +379,12 @@ def _run(
     n_reg,
     loop,
     profiles,
+    spline,
     loads,
     ankle,
+    excite,
+    faults,
+    fault_noise,
     X0,
     trunk0,
     active0,
@@ -311,9 +400,11 @@ def _run(
     ``(rows, status, stop_sample, cause, signal)``.
 
     ``loop`` = (T, error sign, K_FF, ZMP reference, closed loop, backward-difference
-    acceleration); ``tipping`` = (on, zmp limit, min load, s_rear, s_front, centre, half).
-    Log columns: t, zmp, true_zmp, state (8), u (2), phi (2), trunk (3), active, valid,
-    cells (2).
+    acceleration); ``excite`` = (on, centre, amplitude, frequency [rad/s]): the trunk set
+    point ``centre + A sin(w t)`` read at each sample, as a sinusoidal source (the
+    identification experiment, outer loop off); ``tipping`` = (on, zmp limit, min load,
+    s_rear, s_front, centre, half).  Log columns: t, zmp, true_zmp, state (8), u (2), phi (2),
+    trunk (3), active, valid, cells (2).
     """
     T, sign, k_ff, zmp_ref, closed, accel = loop
     n_plant = 8
@@ -331,15 +422,23 @@ def _run(
     noise_rear, noise_front = 0.0, 0.0
     if noise_std > 0.0:
         np.random.seed(seed)
+    # Stuck faults: (value, latched) per slot, latched at the fault's first sample.
+    stuck = np.zeros(2 * faults.shape[0] + 2)
     rows = 0
     status, stop, cause, signal = _COMPLETED, steps, 0, 0
     h = 0.5 * T
     h6 = T / 6
     for k in range(steps + 1):
         t = k * T
-        plat = _platform_motion(profiles, t)
+        plat = _platform_motion(profiles, spline, t)
         ld = _foot_loads(loads, t)
         ank = _ankle_reference(ankle, t)
+        if excite[0]:
+            wt = excite[3] * t
+            sw = math.sin(wt)
+            tg = excite[2] * sw + excite[1]
+            ts = excite[2] * excite[3] * math.cos(wt)
+            ta = -excite[2] * excite[3] * excite[3] * sw
         rear_f, front_f = _sensor_filtered(S, X[n_plant:])
         zmp, valid = _sensor_zmp(S, rear_f, front_f, X[n_plant + 2 * nf])
         log_now = k % log_every == 0
@@ -356,7 +455,7 @@ def _run(
             ng, ns, na, nactive = tg, ts, ta, active
             if closed:
                 error = sign * (zmp_ref - zmp)
-                ff = k_ff * ank[1]
+                ff_term = k_ff * ank[1]
                 if n_reg:
                     z[:n_reg] = xr
                     z[n_reg] = error
@@ -366,7 +465,7 @@ def _run(
                         v1 += N[1, j] * z[j]
                 else:
                     v0, v1 = Dv[0] * error, Dv[1] * error
-                ng, ns, nactive, dv0, dv1 = _outer_law(O, tg, ts, active, ff, v0, v1)
+                ng, ns, nactive, dv0, dv1 = _outer_law(O, tg, ts, active, ff_term, v0, v1)
                 if n_reg:
                     z[n_reg + 1] = dv0
                     z[n_reg + 2] = dv1
@@ -378,10 +477,33 @@ def _run(
                 na = (ns - ts) / T if accel else 0.0
             # The first RK3 stage is at (x, t): its cells and true ZMP (which do not depend
             # on u) are the logged and monitored ones.
-            y = _derivatives(P, S, X, nu1, nu2, plat, ld, noise_rear, noise_front, k1)
+            y = _derivatives(
+                P,
+                S,
+                X,
+                nu1,
+                nu2,
+                plat,
+                ld,
+                noise_rear,
+                noise_front,
+                k1,
+                (faults, fault_noise, stuck, T, t),
+            )
         else:
             y = _prototype(P, X, (u1, u2), plat, ld, True)
-        bad = _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta) if guard else 0
+        # The readings after the faults at (x, t), before this instant's latch (the guard's
+        # view).  A stuck fault latches the reading at its first sample, which the first
+        # stage above has already seen unchanged (the same value).
+        fr, ff = y[10], y[11]
+        if faults.shape[0]:
+            fr, ff = _faulty(faults, fault_noise, stuck, T, t, fr, ff)
+            for i in range(faults.shape[0]):
+                if faults[i, 1] == _STUCK and faults[i, 2] == t:
+                    slot = int(faults[i, 7])
+                    stuck[2 * slot] = y[10] if faults[i, 0] == 0.0 else y[11]
+                    stuck[2 * slot + 1] = 1.0
+        bad = _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff) if guard else 0
         tip = 0
         if tipping[0] and bad == 0:
             tip = _tipping_code(
@@ -399,6 +521,9 @@ def _run(
             row[18] = active
             row[19] = valid
             row[20], row[21] = y[10], y[11]
+            row[22], row[23], row[24] = plat[0], plat[1], plat[2]
+            row[25], row[26], row[27], row[28] = ld[0], ld[1], ld[2], ld[3]
+            row[29], row[30], row[31] = ank[0], ank[1], ank[2]
             rows += 1
         if bad:
             status, stop, cause, signal = _NUMERICAL, k, 4, bad
@@ -410,16 +535,40 @@ def _run(
             break
         u1, u2, p1, p2 = nu1, nu2, np1, np2
         tg, ts, ta, active = ng, ns, na, nactive
-        plat = _platform_motion(profiles, t + h)
+        plat = _platform_motion(profiles, spline, t + h)
         ld = _foot_loads(loads, t + h)
         for i in range(X.shape[0]):
             Xs[i] = X[i] + h * k1[i]
-        _derivatives(P, S, Xs, u1, u2, plat, ld, noise_rear, noise_front, k2)
-        plat = _platform_motion(profiles, t + T)
+        _derivatives(
+            P,
+            S,
+            Xs,
+            u1,
+            u2,
+            plat,
+            ld,
+            noise_rear,
+            noise_front,
+            k2,
+            (faults, fault_noise, stuck, T, t + h),
+        )
+        plat = _platform_motion(profiles, spline, t + T)
         ld = _foot_loads(loads, t + T)
         for i in range(X.shape[0]):
             Xs[i] = X[i] + T * (2 * k2[i] - k1[i])
-        _derivatives(P, S, Xs, u1, u2, plat, ld, noise_rear, noise_front, k3)
+        _derivatives(
+            P,
+            S,
+            Xs,
+            u1,
+            u2,
+            plat,
+            ld,
+            noise_rear,
+            noise_front,
+            k3,
+            (faults, fault_noise, stuck, T, t + T),
+        )
         for i in range(X.shape[0]):
             X[i] = X[i] + h6 * (k1[i] + 4 * k2[i] + k3[i])
     return rows, status, stop, cause, signal
@@ -437,7 +586,11 @@ KERNEL_SIGNALS = {
     "active_regulator": slice(18, 19),
     "contact_valid": slice(19, 20),
     "load_cell_forces": slice(20, 22),
+    "platform_motion": slice(22, 25),
+    "foot_loads": slice(25, 29),
+    "ankle_reference": slice(29, 32),
 }
+_LOG_COLUMNS = 32
 
 
 @dataclass
@@ -473,40 +626,147 @@ class KernelLog:
         return self.signals["trunk_motor_reference"]
 
 
-def _profiles_table(profiles) -> np.ndarray:
+def _spline_rows(profile: PlatformProfile) -> list:
+    """A PlatformProfile's cubic as rows (segment start, coefficients of 1, dt, dt^2, dt^3),
+    then (end time, end tilt, 0, 0, 0): each segment's Taylor coefficients at its start
+    (exact for a cubic), from Drake's own PiecewisePolynomial and its derivatives."""
+    traj = profile._traj
+    d1, d2, d3 = traj.derivative(1), traj.derivative(2), traj.derivative(3)
     rows = []
+    for i in range(traj.get_number_of_segments()):
+        t0 = float(traj.start_time(i))
+        rows.append(
+            (
+                t0,
+                float(traj.value(t0)[0, 0]),
+                float(d1.value(t0)[0, 0]),
+                float(d2.value(t0)[0, 0]) / 2.0,
+                float(d3.value(t0)[0, 0]) / 6.0,
+            )
+        )
+    rows.append((float(profile._t_end), float(profile._y_end), 0.0, 0.0, 0.0))
+    return rows
+
+
+def _profiles_table(profiles) -> tuple:
+    """(profile rows, spline rows) of the platform profiles."""
+    rows, spline = [], []
     for i, prof in enumerate(profiles):
         if type(prof) is PlatformStep:
             rows.append((_STEP, prof.amplitude_rad, prof.start_time_s, prof.rise_time_s))
         elif type(prof) is PlatformSinusoid:
             rows.append((_SINUSOID, prof.amplitude_rad, prof.start_time_s, prof.frequency_hz))
+        elif type(prof) is PlatformProfile:
+            segment_rows = _spline_rows(prof)
+            rows.append((_PROFILE, len(spline), len(segment_rows) - 1, 0.0))
+            spline.extend(segment_rows)
         else:
             fail(
                 f"CascadeConfig.platform_profiles[{i}]",
-                "a PlatformStep or PlatformSinusoid on the kernel (use the Drake diagram for "
-                "a PlatformProfile)",
+                "a PlatformStep, PlatformSinusoid or PlatformProfile",
                 type(prof).__name__,
             )
-    return np.array(rows, dtype=float).reshape(-1, 4)
+    return (
+        np.array(rows, dtype=float).reshape(-1, 4),
+        np.array(spline, dtype=float).reshape(-1, 5),
+    )
+
+
+def _faults_table(faults, sample_period_s: float) -> tuple:
+    """(fault rows, noise samples) as LoadCellFaultInjector builds them: windows on the sample
+    grid, the noise bursts' samples drawn from ``default_rng(seed)``."""
+    T = float(sample_period_s)
+    rows, noise = [], []
+    n_stuck = 0
+    for f in faults:
+        k0 = math.ceil(f.start_time_s / T - 1e-9)
+        t0 = k0 * T
+        t1 = math.inf if f.end_time_s is None else math.ceil(f.end_time_s / T - 1e-9) * T
+        base, n, slot = len(noise), 0, -1
+        if f.kind == "noise_burst":
+            n = int(round((t1 - t0) / T)) + 2
+            noise.extend(f.noise_std_N * np.random.default_rng(f.seed).standard_normal(n))
+        if f.kind == "stuck":
+            slot, n_stuck = n_stuck, n_stuck + 1
+        rows.append(
+            (
+                float(f.cell_index),
+                float(LOAD_CELL_FAULT_KINDS.index(f.kind)),
+                t0,
+                t1,
+                float(f.saturation_N),
+                float(base),
+                float(n),
+                float(slot),
+            )
+        )
+    return np.array(rows, dtype=float).reshape(-1, 8), np.array(noise + [0.0], dtype=float)
 
 
 def _loads_table(loads) -> np.ndarray:
     rows = [
-        (ld.mass_kg, ld.position_m, ld.place_time_s, ld.remove_time_s)
+        (
+            ld.mass_kg,
+            ld.position_m,
+            ld.place_time_s,
+            ld.remove_time_s,
+            ld.placement_s,
+            ld.shape_code,
+        )
         for ld in loads
         if isinstance(ld, FootLoad)
     ]
-    return np.array(rows, dtype=float).reshape(-1, 4)
+    return np.array(rows, dtype=float).reshape(-1, 6)
+
+
+# The outer loop's construction (regulator discretisation, about 8 ms) for the last few
+# controllers: the copies of a campaign share one controller, which never sees the sample.
+_CONTROLLERS: list = []
+_CONTROLLERS_KEPT = 8
+
+
+def _controller(config: CascadeConfig, trunk0: float):
+    """(controller, N, M, Dv) of ``config``'s outer loop; the initial set point only sets the
+    run's initial state and region, not these."""
+    key = (
+        repr(config.outer_loop) if config.outer_loop is not None else repr(config.prototype),
+        config.closed_loop,
+        config.k_ff,
+    )
+    for entry in _CONTROLLERS:
+        # Regulators by identity: the entry holds them, so their ids stay theirs.
+        if (
+            entry[0] == key
+            and entry[1] is config.regulator_centre
+            and entry[2] is config.regulator_end
+        ):
+            return entry[3]
+    outer = outer_loop_controller(config, trunk0)
+    N, M, Dv = (np.ascontiguousarray(a, dtype=float) for a in outer.regulator_matrices())
+    value = (outer, N, M, Dv)
+    _CONTROLLERS.insert(0, (key, config.regulator_centre, config.regulator_end, value))
+    del _CONTROLLERS[_CONTROLLERS_KEPT:]
+    return value
 
 
 def kernel_inputs(config: CascadeConfig) -> dict:
     """The compiled loop's arguments for ``config`` (built as the Drake diagram builds its
     systems), without the duration and the log."""
-    if config.faults or config.fault_response != "none":
+    if getattr(config, "regulators", None) is not None:
+        # The compiled outer loop is the centre/end pair of outer_loop_law.
         fail(
-            "CascadeConfig.faults, fault_response",
-            "no faults and fault_response 'none' on the kernel (use the Drake diagram)",
-            (config.faults, config.fault_response),
+            "CascadeConfig.regulators",
+            "None on the kernel (regulator_centre and regulator_end; use the Drake diagram "
+            "for a schedule of more regions)",
+            f"{len(config.regulators)} regulators",
+        )
+    if config.fault_response != "none":
+        # The fallback gate acts on the plausibility monitor's flags, which the kernel does
+        # not compute.
+        fail(
+            "CascadeConfig.fault_response",
+            "'none' on the kernel (use the Drake diagram for 'hold')",
+            config.fault_response,
         )
     rest = resting_point(
         config.prototype, config.initial_ankle_motor_rad, config.initial_trunk_motor_rad
@@ -516,8 +776,7 @@ def kernel_inputs(config: CascadeConfig) -> dict:
     )
     estimator = ForceSensorZmpEstimator(sensors, initial_cell_forces_N=tuple(rest.cell_forces_N))
     x_est = estimator.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
-    outer = outer_loop_controller(config, rest.trunk_motor_rad)
-    N, M, Dv = (np.ascontiguousarray(a, dtype=float) for a in outer.regulator_matrices())
+    outer, N, M, Dv = _controller(config, rest.trunk_motor_rad)
     params = outer.params
     tipping = config.tipping
     if tipping is True:
@@ -532,7 +791,7 @@ def kernel_inputs(config: CascadeConfig) -> dict:
         float(foot.centre_position_m),
         float(0.5 * foot.length_m),
     )
-    g0 = float(params.initial_trunk_motor_rad)
+    g0 = float(rest.trunk_motor_rad)
     loop = (
         float(config.inner_loop.sample_period_s),
         float(params.error_sign),
@@ -547,6 +806,8 @@ def kernel_inputs(config: CascadeConfig) -> dict:
             f"the inner loop's {config.inner_loop.sample_period_s} s on the kernel",
             params.sample_period_s,
         )
+    profiles, spline = _profiles_table(config.platform_profiles)
+    faults, fault_noise = _faults_table(config.faults, config.inner_loop.sample_period_s)
     return dict(
         P=plant_constants(config.prototype),
         S=sensor_constants(sensors),
@@ -558,8 +819,11 @@ def kernel_inputs(config: CascadeConfig) -> dict:
         Dv=Dv,
         n_reg=int(M.shape[0]),
         loop=loop,
-        profiles=_profiles_table(config.platform_profiles),
+        profiles=profiles,
+        spline=spline,
         loads=_loads_table(config.foot_loads),
+        faults=faults,
+        fault_noise=fault_noise,
         ankle=(
             float(rest.ankle_motor_rad),
             float(config.ankle_amplitude_rad),
@@ -601,16 +865,36 @@ def _outcome(status, t, cause, signal) -> RunOutcome:
     )
 
 
-def run_kernel(inputs: dict, duration_s: float, log_period_s: float) -> KernelLog:
+def run_kernel(
+    inputs: dict, duration_s: float, log_period_s: float, *, trunk_excitation=None
+) -> KernelLog:
     """Run the compiled loop on :func:`kernel_inputs` for ``duration_s``, logging every
-    ``round(log_period_s / T)`` samples (and at a stop)."""
+    ``round(log_period_s / T)`` samples (and at a stop).
+
+    ``trunk_excitation``: ``(amplitude [motor rad], frequency [rad/s])`` replaces the trunk
+    set point by ``centre + A sin(w t)`` (the initial trunk angle as centre) read at each
+    sample, as the identification experiment's sinusoidal source (Caballero et al. 2004,
+    sec. 7.1); the outer loop must be off (``closed_loop=False``).
+    """
     check_positive("duration_s", duration_s, unit="s")
     check_positive("log_period_s", log_period_s, unit="s")
     a = inputs
     T = a["loop"][0]
+    excite = (False, 0.0, 0.0, 1.0)
+    if trunk_excitation is not None:
+        amplitude, frequency = (float(v) for v in trunk_excitation)
+        check_number("trunk_excitation amplitude", amplitude, unit="motor rad")
+        check_positive("trunk_excitation frequency", frequency, unit="rad/s")
+        if a["loop"][4]:
+            fail(
+                "trunk_excitation",
+                "None with the outer loop on (closed_loop=False for a trunk excitation)",
+                trunk_excitation,
+            )
+        excite = (True, float(a["trunk0"]), amplitude, frequency)
     steps = int(math.floor(duration_s / T + 1e-9))
     log_every = max(1, int(round(log_period_s / T)))
-    log = np.empty((steps // log_every + 2, 22))
+    log = np.empty((steps // log_every + 2, _LOG_COLUMNS))
     rows, status, stop, cause, signal = _run(
         a["P"],
         a["S"],
@@ -623,8 +907,12 @@ def run_kernel(inputs: dict, duration_s: float, log_period_s: float) -> KernelLo
         a["n_reg"],
         a["loop"],
         a["profiles"],
+        a["spline"],
         a["loads"],
         a["ankle"],
+        excite,
+        a["faults"],
+        a["fault_noise"],
         a["X0"],
         a["trunk0"],
         a["active0"],
@@ -650,8 +938,9 @@ def simulate_kernel(
     :func:`run_kernel` at ``config.log_period_s``).
 
     ``seed`` replaces ``config.noise_seed`` for the load-cell noise (numba's generator: the
-    same statistics as the Drake diagram's RandomSource, not the same draws).  Faults and a
-    ``PlatformProfile`` are not supported (ValueError: use the Drake diagram).
+    same statistics as the Drake diagram's RandomSource, not the same draws).  Load-cell
+    faults run as the Drake diagram's injector; a fault response other than ``"none"`` is not
+    supported (ValueError: use the Drake diagram).
     """
     if not isinstance(config, CascadeConfig):
         fail("config", "a CascadeConfig", type(config).__name__)
@@ -660,6 +949,28 @@ def simulate_kernel(
     if seed is not None:
         inputs["seed"] = int(seed)
     return run_kernel(inputs, duration_s, config.log_period_s)
+
+
+def simulate_cascade_kernel(
+    config: CascadeConfig, duration_s: float, *, seed: int | None = None
+) -> CascadeLog:
+    """:func:`simulate_kernel` as a :class:`~biped_zmp.simulation.cascade.CascadeLog`: the
+    Drake diagram's signal names and shapes (``zmp``, ``true_zmp``, ``contact_valid``,
+    ``state``, ``load_cell_forces``, ``motor_voltage_V``, ``sliding_variables``,
+    ``trunk_motor_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
+    ``ankle_reference``) every ``config.log_period_s`` (a whole number of 0.9 ms samples),
+    and the run's outcome; what experiment metrics read from a run."""
+    log = simulate_kernel(config, duration_s, seed=seed)
+    return CascadeLog(t=log.t, signals=log.signals, outcome=log.outcome)
+
+
+def compile_kernel() -> float:
+    """Compile (or load from the numba cache) the loop with a 10 ms run; the seconds it
+    took.  Called before starting worker processes, so that they load one cache instead of
+    each compiling."""
+    t0 = time.perf_counter()
+    simulate_kernel(_e1_config(), 0.01)
+    return time.perf_counter() - t0
 
 
 def _e1_config(log_period_s: float = 0.0009) -> CascadeConfig:

@@ -3,8 +3,9 @@ sec. 7.1, Figs. 13-14).
 
 Sinusoidal trunk set points of several amplitudes, the ZMP measured, and the complex
 response at the excitation frequency per point (:func:`extract_harmonic`): the families
-G_Ai(jw) of :class:`IdentificationResult`. Points run in parallel processes and are cached
-one JSON file per point. :func:`identify_lti` runs the same experiment on a linear system.
+G_Ai(jw) of :class:`IdentificationResult`. Points run on the compiled loop
+(:mod:`biped_zmp.simulation.kernel`, the default) or the Drake diagram, in parallel
+processes, and are cached one JSON file per point. :func:`identify_lti` runs the same experiment on a linear system.
 The experiment, its integration settings and the amplitudes: ``docs/identification.md``.
 """
 
@@ -27,21 +28,31 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from biped_zmp.control.inner_loop import SlidingModeController, add_sinusoidal_motor_reference
+from biped_zmp.control.inner_loop import (
+    SlidingModeController,
+    SlidingModeGains,
+    add_sinusoidal_motor_reference,
+)
 from biped_zmp.design.frd import frd_response, make_frd
+from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
+from biped_zmp.simulation.cascade import CascadeConfig
+from biped_zmp.simulation.kernel import compile_kernel, kernel_inputs, run_kernel
 from biped_zmp.util.progress import Progress
-from biped_zmp.util.validation import check_positive
+from biped_zmp.util.validation import check_choice, check_positive, fail
 
 __all__ = [
     "DEFAULT_FREQUENCIES_RAD_S",
     "DEFAULT_AMPLITUDES_MOTOR_RAD",
+    "SWEEP_BACKENDS",
+    "KERNEL_STEP_S",
     "HarmonicFit",
     "extract_harmonic",
     "SineExperimentConfig",
     "measurement_window",
     "SinePoint",
     "build_sine_experiment",
+    "kernel_sine_config",
     "run_prototype_sine_point",
     "IdentificationResult",
     "identify_prototype",
@@ -52,6 +63,10 @@ __all__ = [
 DEFAULT_FREQUENCIES_RAD_S = tuple(float(w) for w in np.logspace(-1.0, math.log10(30.0), 20))
 #: Trunk set-point amplitudes [motor rad] (``docs/identification.md``, "Amplitudes").
 DEFAULT_AMPLITUDES_MOTOR_RAD = (20.0, 50.0, 100.0)
+#: ``SineExperimentConfig.backend`` values: the compiled loop or the Drake diagram.
+SWEEP_BACKENDS = ("kernel", "drake")
+#: The kernel's one step per inner-loop sample [s].
+KERNEL_STEP_S = SlidingModeGains().sample_period_s
 
 
 # ------------------------------------------------------------------------ extractor
@@ -142,7 +157,12 @@ def extract_harmonic(
     X = np.column_stack(cols)
     if tt.size < 2 * X.shape[1]:
         raise ValueError(f"extract_harmonic: {tt.size} samples for {X.shape[1]} unknowns")
-    coef, *_ = np.linalg.lstsq(X, yy, rcond=None)
+    # Normal equations: over whole periods the basis is nearly orthogonal (Gram matrix close
+    # to diag(n, n/2, ..., n/2), condition number about 2), so they lose nothing against an
+    # SVD least-squares, which costs several times more through a multithreaded BLAS on a
+    # loaded machine.  einsum keeps the products off the BLAS threads.
+    gram = np.einsum("ki,kj->ij", X, X)
+    coef = np.linalg.solve(gram, np.einsum("ki,k->i", X, yy))
     fit = X @ coef
     phasors = [complex(coef[2 * k - 1], coef[2 * k]) for k in range(1, n_harmonics + 1)]
     ac = yy - coef[0]
@@ -186,17 +206,22 @@ class SineExperimentConfig:
         Log period ``min(max_log_period_s, period / samples_per_period)``.
     max_log_period_s : float
     integrator : str
-        Drake integrator name for ``ResetIntegratorFromFlags`` (``"runge_kutta2"``), or
-        ``"error_controlled"`` for the default RK3 with ``accuracy``.
+        Drake backend: integrator name for ``ResetIntegratorFromFlags``
+        (``"runge_kutta2"``), or ``"error_controlled"`` for the default RK3 with ``accuracy``.
+        The kernel always steps RK3, one step per inner-loop sample.
     step_s : float
-        Fixed step [s] (0.9 ms: one step per inner-loop sample).
+        Fixed step [s] (0.9 ms: one step per inner-loop sample; the kernel's only step).
     accuracy : float
-        Target accuracy when ``integrator == "error_controlled"``.
+        Target accuracy when ``integrator == "error_controlled"`` (Drake backend).
     ankle_motor_rad, trunk_centre_motor_rad : float
         Operating point [motor rad].
     prototype, sensors : optional
         :class:`~biped_zmp.model.params.PrototypeParams` and
         :class:`~biped_zmp.model.sensors.ForceSensorParams` (defaults if None).
+    backend : str
+        ``"kernel"`` (default): the compiled closed loop
+        (:mod:`biped_zmp.simulation.kernel`); ``"drake"``: the Drake diagram of
+        :func:`build_sine_experiment`.  :data:`SWEEP_BACKENDS`.
     """
 
     amplitudes_motor_rad: tuple = DEFAULT_AMPLITUDES_MOTOR_RAD
@@ -214,8 +239,10 @@ class SineExperimentConfig:
     trunk_centre_motor_rad: float = 270.0
     prototype: object = None
     sensors: object = None
+    backend: str = "kernel"
 
     def __post_init__(self):
+        check_choice("SineExperimentConfig.backend", self.backend, SWEEP_BACKENDS)
         amps = tuple(float(a) for a in self.amplitudes_motor_rad)
         freqs = tuple(float(w) for w in self.frequencies_rad_s)
         if not amps or not all(math.isfinite(a) and a > 0 for a in amps):
@@ -244,8 +271,24 @@ class SineExperimentConfig:
             raise ValueError(
                 "SineExperimentConfig: min_periods >= 1, n_harmonics >= 1, samples_per_period >= 8"
             )
+        if self.backend == "kernel" and abs(self.step_s - KERNEL_STEP_S) > 1e-15:
+            fail(
+                "SineExperimentConfig.step_s",
+                f"{KERNEL_STEP_S} s (one step per inner-loop sample) on the kernel backend; "
+                "backend='drake' for another step",
+                self.step_s,
+            )
         object.__setattr__(self, "amplitudes_motor_rad", amps)
         object.__setattr__(self, "frequencies_rad_s", freqs)
+
+    @property
+    def integration(self) -> str:
+        """How a point is integrated, in words (recorded with the results)."""
+        if self.backend == "kernel":
+            return f"kernel: fixed-step RK3, h = {self.step_s * 1e3:g} ms (one step per sample)"
+        if self.integrator == "error_controlled":
+            return f"drake: error-controlled RK3, accuracy {self.accuracy:g}"
+        return f"drake: fixed-step {self.integrator}, h = {self.step_s * 1e3:g} ms"
 
     def cache_key(self, amplitude: float, frequency: float) -> str:
         """Hash of everything that changes one point's result."""
@@ -413,27 +456,78 @@ def _log_period(period: float, config: SineExperimentConfig) -> float:
     return k * config.step_s
 
 
+def kernel_sine_config(config: SineExperimentConfig, log_period_s: float) -> CascadeConfig:
+    """The cascade of the experiment for the kernel: outer loop off, both motors held at the
+    operating point by the sliding-mode loop (the trunk set point is the kernel's
+    ``trunk_excitation``), no tipping stop (as the Drake experiment, which has no monitor)."""
+    return CascadeConfig(
+        prototype=PrototypeParams() if config.prototype is None else config.prototype,
+        sensors=config.sensors,
+        closed_loop=False,
+        initial_ankle_motor_rad=config.ankle_motor_rad,
+        initial_trunk_motor_rad=config.trunk_centre_motor_rad,
+        log_period_s=log_period_s,
+        tipping=False,
+    )
+
+
+# kernel_inputs of the last configuration (the resting point and the outer loop, built once
+# per process and shared by the points of a sweep).
+_KERNEL_INPUTS: dict = {}
+
+
+def _kernel_inputs(config: SineExperimentConfig) -> dict:
+    key = repr((config.prototype, config.sensors, config.ankle_motor_rad))
+    key += repr(config.trunk_centre_motor_rad)
+    if key not in _KERNEL_INPUTS:
+        _KERNEL_INPUTS.clear()
+        _KERNEL_INPUTS[key] = kernel_inputs(kernel_sine_config(config, config.step_s))
+    return _KERNEL_INPUTS[key]
+
+
+def _run_kernel_point(amplitude: float, w: float, config: SineExperimentConfig, log_period, t_end):
+    inputs = _kernel_inputs(config)
+    log = run_kernel(inputs, t_end, log_period, trunk_excitation=(amplitude, w))
+    if not log.outcome.completed:
+        raise RuntimeError(
+            f"sine point A = {amplitude:g} motor rad, w = {w:g} rad/s: {log.outcome.reason}"
+        )
+    x = log["state"]
+    return log.t, log.zmp, x[0], x[1], log.trunk_reference[0], log["motor_voltage_V"][1]
+
+
+def _run_drake_point(amplitude: float, w: float, config: SineExperimentConfig, log_period, t_end):
+    diagram, plant, x0, logs = build_sine_experiment(amplitude, w, config, log_period)
+    sim = _simulate(diagram, plant, x0, config, t_end)
+    ctx = sim.get_context()
+    zl = logs["zmp"].FindLog(ctx)
+    motor = logs["motor_state"].FindLog(ctx).data()
+    return (
+        zl.sample_times(),
+        zl.data()[0],
+        motor[0],
+        motor[1],
+        logs["reference"].FindLog(ctx).data()[1],
+        logs["command"].FindLog(ctx).data()[1],
+    )
+
+
 def run_prototype_sine_point(
     amplitude_motor_rad: float, frequency_rad_s: float, config: SineExperimentConfig | None = None
 ) -> SinePoint:
-    """Run one sinusoidal experiment on the nonlinear prototype and extract the response."""
+    """Run one sinusoidal experiment on the nonlinear prototype (on ``config.backend``) and
+    extract the response."""
     config = SineExperimentConfig() if config is None else config
     w = float(frequency_rad_s)
     period = 2 * math.pi / w
     log_period = _log_period(period, config)
     t0, n, t_end = measurement_window(w, config)
-    diagram, plant, x0, logs = build_sine_experiment(amplitude_motor_rad, w, config, log_period)
+    run = _run_kernel_point if config.backend == "kernel" else _run_drake_point
     start = time.perf_counter()
-    sim = _simulate(diagram, plant, x0, config, t_end + 2 * log_period)
+    t, z, gamma1, gamma2, r2, u2 = run(
+        float(amplitude_motor_rad), w, config, log_period, t_end + 2 * log_period
+    )
     wall = time.perf_counter() - start
-    ctx = sim.get_context()
-    zl = logs["zmp"].FindLog(ctx)
-    t = zl.sample_times()
-    z = zl.data()[0]
-    gamma1 = logs["motor_state"].FindLog(ctx).data()[0]
-    gamma2 = logs["motor_state"].FindLog(ctx).data()[1]
-    r2 = logs["reference"].FindLog(ctx).data()[1]
-    u2 = logs["command"].FindLog(ctx).data()[1]
     kw = dict(t_start=t0, n_periods=n, n_harmonics=config.n_harmonics)
     ref = extract_harmonic(t, r2, w, **kw)
     mot = extract_harmonic(t, gamma2, w, **kw)
@@ -644,6 +738,11 @@ def identify_prototype(
             )
 
     workers = (os.cpu_count() or 1) if max_workers is None else int(max_workers)
+    if todo and config.backend == "kernel":
+        # Compiled (or loaded) once here: forked workers inherit it, spawned ones load the
+        # cache this wrote instead of each compiling.
+        compile_kernel()
+        _kernel_inputs(config)
     if todo:
         if workers <= 1 or len(todo) == 1:
             for a, w in todo:
