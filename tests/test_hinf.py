@@ -241,7 +241,12 @@ WG, WP = pm.uncertainty_weight_wg(), pm.performance_weight_wp_printed()
         (WG, ct.tf([1, 0.5, 4], [1, 0.02]), 0.15, "W_P is improper"),
         (WG, WP, -0.15, "W_u must be a finite positive"),
         (WG, WP, 0.0, "W_u must be a finite positive"),
-        (WG, WP, ct.tf(0.15, 1), "W_u must be a positive scalar"),
+        (WG, WP, "0.15", "W_u must be a positive scalar or a SISO weight"),
+        (WG, WP, ct.tf(-0.15, 1), "W_u must be a finite positive"),
+        (WG, WP, ct.tf([0.1, -1.0], [0.01, 1.0]), "W_u must be minimum phase"),
+        (WG, WP, ct.tf([1.0], [0.01, 1.0]), "W_u must be biproper"),
+        (WG, WP, ct.tf([0.1, 1.0], [0.01, -1.0]), "W_u must be stable"),
+        (WG, WP, ct.tf([-0.1, -1.0], [0.01, 1.0]), "W_u must have a finite positive DC gain"),
     ],
 )
 def test_bad_weights(w_g, w_p, w_u, match):
@@ -249,6 +254,12 @@ def test_bad_weights(w_g, w_p, w_u, match):
         hinf.validate_weights(w_g, w_p, w_u)
     with pytest.raises(ValueError, match=match):
         hinf.MixedSensitivityWeights(w_g, w_p, w_u)
+
+
+def test_static_control_weight_is_eq12s_scalar():
+    """A static LTI W_u is eq. 12's constant, stored as the float."""
+    w = hinf.MixedSensitivityWeights(WG, WP, ct.tf(0.15, 1))
+    assert w.w_u == 0.15 and isinstance(w.w_u, float) and w.w_u_is_constant
 
 
 def test_strictly_proper_performance_weight_is_allowed():
