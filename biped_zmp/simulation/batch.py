@@ -17,7 +17,8 @@ Each of these runs on float arrays with one entry per copy. Only the stepping is
 * the same estimator filter.
 
 ``tests/test_batch.py`` checks a batch of one against the Drake diagram on the same
-scenario.  The copies may differ in every prototype parameter, the SMART geometry
+scenario.  :func:`simulate_batch` runs the copies on the compiled loop
+(:mod:`biped_zmp.simulation.kernel`) by default, or on this path.  The copies may differ in every prototype parameter, the SMART geometry
 included, and in their disturbances.  They share the controller, the sensor filter and the
 sample period.
 """
@@ -38,8 +39,17 @@ from biped_zmp.model.prototype import resting_point
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
+from biped_zmp.simulation.kernel import KERNEL_SIGNALS, compile_kernel, kernel_inputs, run_kernel
+from biped_zmp.util.validation import check_choice, fail
 
-__all__ = ["LOG_SIGNALS", "SCALAR_MAX_COPIES", "BatchLog", "BatchCascade", "simulate_batch"]
+__all__ = [
+    "LOG_SIGNALS",
+    "SCALAR_MAX_COPIES",
+    "BATCH_BACKENDS",
+    "BatchLog",
+    "BatchCascade",
+    "simulate_batch",
+]
 
 
 def _linkage_batch(linkages) -> SmartLinkage:
@@ -118,10 +128,14 @@ SCALAR_MAX_COPIES = 8
 
 @dataclass
 class BatchLog:
-    """Logged signals of a batch: arrays of shape (copies, samples) on the time grid ``t``."""
+    """Logged signals of a batch: arrays of shape (copies, components, samples) on the time
+    grid ``t``.  On the kernel ``outcomes`` holds each copy's
+    :class:`~biped_zmp.simulation.monitors.RunOutcome`; a copy that stopped (tipping, a
+    non-finite value) has NaN after its stop sample."""
 
     t: np.ndarray
     signals: dict
+    outcomes: list | None = None
 
     def __getitem__(self, name):
         return self.signals[name]
@@ -641,9 +655,45 @@ def _record(logs, names, out, X, zmp, valid, u, phi, trunk, active, est):
             logs[name].append([valid])
 
 
+#: ``simulate_batch(backend=...)`` values.
+BATCH_BACKENDS = ("auto", "kernel", "batch")
+
+
+def _kernel_chunk(configs, duration_s, trunk_excitation, names) -> BatchLog:
+    """One process's copies on the compiled loop, one after another, on a shared time grid."""
+    T = configs[0].inner_loop.sample_period_s
+    steps = int(math.floor(duration_s / T + 1e-9))
+    log_every = max(1, int(round(configs[0].log_period_s / T)))
+    t = np.arange(0, steps + 1, log_every) * T
+    signals = {}
+    outcomes = []
+    for i, config in enumerate(configs):
+        excitation = None
+        if trunk_excitation is not None:
+            excitation = (float(trunk_excitation[0][i]), float(trunk_excitation[1][i]))
+        log = run_kernel(
+            kernel_inputs(config), duration_s, config.log_period_s, trunk_excitation=excitation
+        )
+        outcomes.append(log.outcome)
+        # A stopped run also logged its stop sample, off the grid: keep the grid's samples.
+        rows = min(log.t.size, t.size)
+        if not log.outcome.completed and rows and abs(log.t[rows - 1] - t[rows - 1]) > 1e-12:
+            rows -= 1
+        for name in names:
+            data = log.signals[name]
+            if name not in signals:
+                signals[name] = np.full((len(configs), data.shape[0], t.size), np.nan)
+            signals[name][i, :, :rows] = data[:, :rows]
+    return BatchLog(t=t, signals=signals, outcomes=outcomes)
+
+
 def _simulate_chunk(args):
     configs, duration_s, trunk_excitation, options = args
-    return BatchCascade(configs, trunk_excitation=trunk_excitation).simulate(duration_s, **options)
+    if options["backend"] == "kernel":
+        return _kernel_chunk(configs, duration_s, trunk_excitation, options["log_signals"])
+    return BatchCascade(configs, trunk_excitation=trunk_excitation).simulate(
+        duration_s, mode=options["mode"], log_signals=options["log_signals"]
+    )
 
 
 def simulate_batch(
@@ -655,31 +705,63 @@ def simulate_batch(
     executor=None,
     mode: str = "auto",
     log_signals=None,
+    backend: str = "auto",
 ) -> BatchLog:
-    """Simulate many copies, split into one batch per worker process.
+    """Simulate many copies, split into one chunk per worker process.
 
+    ``backend``: ``"kernel"`` (the compiled loop, :mod:`biped_zmp.simulation.kernel`: load-cell
+    noise, faults, tipping and non-finite stops per copy, as the configs say), ``"batch"``
+    (:class:`BatchCascade`, numpy or Python floats by ``mode``: no noise, no stops) or
+    ``"auto"`` (the kernel unless ``mode`` asks for ``"vectorized"`` or ``"scalar"``).
     ``workers`` defaults to the machine's cores; 1 runs in this process.  ``executor``: any
     ``concurrent.futures.Executor`` (a local process pool is made when None).  ``mode`` and
-    ``log_signals`` as :meth:`BatchCascade.simulate`.  Returns one :class:`BatchLog` with the
-    copies in the order given.
+    ``log_signals`` as :meth:`BatchCascade.simulate` (on the kernel any name of
+    :data:`~biped_zmp.simulation.kernel.KERNEL_SIGNALS`).  Returns one :class:`BatchLog` with
+    the copies in the order given.
     """
     configs = list(configs)
     n = len(configs)
     if n == 0:
         raise ValueError("configs must hold at least one CascadeConfig")
+    check_choice("backend", backend, BATCH_BACKENDS)
+    check_choice("mode", mode, ("auto", "vectorized", "scalar"))
+    if backend == "auto":
+        backend = "kernel" if mode == "auto" else "batch"
+    if backend == "kernel":
+        if mode != "auto":
+            fail("mode", "'auto' on the kernel backend (a mode picks the batch path)", mode)
+        for i, c in enumerate(configs):
+            if not isinstance(c, CascadeConfig):
+                fail(f"configs[{i}]", "a CascadeConfig", type(c).__name__)
+            for name in ("log_period_s", "inner_loop"):
+                if getattr(c, name) != getattr(configs[0], name):
+                    fail(
+                        f"configs[{i}].{name}",
+                        "the same for every copy (one time grid)",
+                        getattr(c, name),
+                    )
+        names = LOG_SIGNALS if log_signals is None else tuple(log_signals)
+        unknown = sorted(set(names) - set(KERNEL_SIGNALS))
+        if unknown:
+            fail("log_signals", f"names from {tuple(KERNEL_SIGNALS)}", unknown)
+        log_signals = names
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     if workers < 1:
         raise ValueError(f"workers = {workers} is outside the allowed range: >= 1")
     workers = min(workers, n)
     bounds = np.linspace(0, n, workers + 1).astype(int)
     chunks = []
+    options = dict(mode=mode, log_signals=log_signals, backend=backend)
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         exc = None
         if trunk_excitation is not None:
             exc = tuple(
                 np.broadcast_to(np.asarray(v, dtype=float), (n,))[lo:hi] for v in trunk_excitation
             )
-        chunks.append((configs[lo:hi], duration_s, exc, dict(mode=mode, log_signals=log_signals)))
+        chunks.append((configs[lo:hi], duration_s, exc, options))
+    if backend == "kernel" and (workers > 1 or executor is not None):
+        # Compiled (or loaded) here once: forked workers inherit it, others load its cache.
+        compile_kernel()
     if workers == 1 and executor is None:
         logs = [_simulate_chunk(chunks[0])]
     elif executor is not None:
@@ -688,4 +770,7 @@ def simulate_batch(
         with ProcessPoolExecutor(max_workers=workers) as pool:
             logs = list(pool.map(_simulate_chunk, chunks))
     signals = {k: np.concatenate([lg.signals[k] for lg in logs], axis=0) for k in logs[0].signals}
-    return BatchLog(t=logs[0].t, signals=signals)
+    outcomes = None
+    if backend == "kernel":
+        outcomes = [o for lg in logs for o in lg.outcomes]
+    return BatchLog(t=logs[0].t, signals=signals, outcomes=outcomes)
