@@ -29,6 +29,8 @@ __all__ = [
     "one_line_errors",
     "print_error",
     "output_dir",
+    "output_file",
+    "number_list",
     "positive_float",
     "non_negative_float",
     "finite_float",
@@ -174,6 +176,41 @@ def output_dir(text: str) -> Path:
     if not os.access(target, os.W_OK | os.X_OK):
         raise _outside(text, f"a directory you can write to ({str(target)!r} is not writable)")
     return path
+
+
+def output_file(text: str) -> Path:
+    """A file to write: not a directory, in an existing directory you can write to (nothing
+    is created on the way)."""
+    if not text:
+        raise _outside(text, "a file path")
+    path = Path(text).expanduser()
+    if path.is_dir():
+        raise _outside(text, "a file path (this is a directory)")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise _outside(text, f"a file in an existing directory ({str(parent)!r} is missing)")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise _outside(text, f"a file in a directory you can write to ({str(parent)!r} is not)")
+    return path
+
+
+def number_list(check, allowed: str):
+    """A validator for comma-separated numbers, each passed to ``check(values)`` (which raises
+    ValueError for a bad list); ``allowed`` names the range in the message."""
+
+    def parse(text: str) -> tuple:
+        cells = [c.strip() for c in text.split(",")]
+        try:
+            values = tuple(float(c) for c in cells)
+        except ValueError:
+            raise _outside(text, allowed) from None
+        try:
+            return check(values)
+        except ValueError:
+            raise _outside(text, allowed) from None
+
+    parse.__name__ = allowed
+    return parse
 
 
 def _float(text: str) -> float:

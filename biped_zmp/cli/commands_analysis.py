@@ -11,8 +11,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from biped_zmp.cli.arguments import add_command, int_in, say
+from biped_zmp.cli.arguments import add_command, int_in, number_list, output_file, say
 from biped_zmp.pipeline import frequency
+from biped_zmp.sysid.sine_sweep import DEFAULT_AMPLITUDES_MOTOR_RAD
 
 __all__ = [
     "EXAMPLES",
@@ -29,7 +30,8 @@ __all__ = [
 
 EXAMPLES = {
     "linearize": "biped-zmp linearize --out freq",
-    "identify": "biped-zmp identify --out freq   (--frequencies 5 for a quick look)",
+    "identify": "biped-zmp identify --out freq   (--frequencies 5 for a quick look; "
+    "--operating-points 0,100,200 --export-csv families.csv for biped-zmp design)",
     "nyquist": "biped-zmp nyquist --out freq   (reuses freq/identify from identify)",
     "synthesize": "biped-zmp synthesize --out freq",
 }
@@ -68,6 +70,28 @@ def add_parsers(subparsers) -> None:
         type=int_in(1, 1024),
         default=None,
         help="worker processes (default: the machine's cores)",
+    )
+    lo, hi = frequency.trunk_offset_range(DEFAULT_AMPLITUDES_MOTOR_RAD)
+    p.add_argument(
+        "--operating-points",
+        type=number_list(
+            frequency.check_operating_points,
+            f"comma-separated distinct trunk offsets from the SMART centre in "
+            f"({lo:.1f}, {hi:.1f}) motor rad",
+        ),
+        default=None,
+        metavar="P1,P2,...",
+        help="run the sweeps at each trunk offset from the SMART centre [motor rad] and write "
+        "every family into one CSV (--export-csv, default OUT/identify/families.csv) with "
+        "the trunk motor angle in its operating_point column (default: the centre only)",
+    )
+    p.add_argument(
+        "--export-csv",
+        type=output_file,
+        default=None,
+        metavar="FILE",
+        help="also write the families as the CSV that biped-zmp design reads "
+        "(operating_point,amplitude,frequency_rad_s,magnitude,phase_deg) (default: none)",
     )
     add_command(
         subparsers,
@@ -193,7 +217,27 @@ def identify_summary(m: dict, out: Path) -> list[str]:
         f"deviation / |W_G| {_n(m['families_max_deviation_over_eq10'], '.3f')} at "
         f"{_n(m['families_max_deviation_over_eq10_at_rad_s'], '.3g')} rad/s)"
     )
+    if m.get("operating_points"):
+        lines.append("Per trunk operating point (offset from the SMART centre):")
+        lines += _table(
+            ("offset [motor rad]", "c3", "c0", "RHP zero [rad/s]", "cover bounds all"),
+            [
+                (
+                    _n(p["trunk_offset_motor_rad"], "+g"),
+                    _n(p["c3"]),
+                    _n(p["c0"]),
+                    _n(p["rhp_zero_rad_s"], ".4g"),
+                    _yes(p["cover_bounds_all_points"]),
+                )
+                for p in m["operating_points"]
+            ],
+        )
     lines.append(f"wall time of this run: {_n(m.get('wall_s_this_run'), '.0f')} s")
+    if m.get("families_csv"):
+        lines.append(
+            f"families as CSV: {m['families_csv']}   (biped-zmp design --frd "
+            f"{m['families_csv']} --out DIR)"
+        )
     return lines + _written(out, m)
 
 
@@ -290,7 +334,12 @@ def cmd_identify(args) -> int:
     out = Path(args.out) / "identify"
     say(args)(f"identification sweep into {out} (finished points cached in {out / 'points'})")
     m = frequency.identify_command(
-        out, n_frequencies=args.frequencies, max_workers=args.workers, quiet=args.quiet
+        out,
+        n_frequencies=args.frequencies,
+        max_workers=args.workers,
+        operating_points=args.operating_points,
+        export_csv=args.export_csv,
+        quiet=args.quiet,
     )
     _print(args, identify_summary(m, out))
     return 0

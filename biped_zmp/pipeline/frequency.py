@@ -10,7 +10,9 @@ Layout written
 ``linearize_command``    bode_linearized.{png,svg}, metrics.json
 ``identify_command``     fig13_family_magnitude, fig14_family_phase, fig15_uncertainty_cover,
                          identification_quality, identification_traces (png, svg),
-                         identification.npz, points/ (one JSON per finished point), metrics.json
+                         identification.npz, points/ (one JSON per finished point), metrics.json;
+                         with operating points also points_<offset>/ per trunk position, and
+                         the families as CSV (``biped-zmp design`` reads it)
 ``nyquist_command``      fig19_nyquist_families, fig18_controller_bode, metrics.json
 ``synthesize_command``   fig18_controller_bode_ours, controller_ours_{full,reduced}.json
                          (files ``biped-zmp simulate --controller`` reads), metrics.json
@@ -20,6 +22,7 @@ Nyquist and synthesis reuse a finished identification (:func:`find_identificatio
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -37,9 +40,12 @@ from biped_zmp.design.robustness import (
     small_gain_table,
 )
 from biped_zmp.design.uncertainty import uncertainty_cover
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.plant import _Constants
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.experiments import write_controller
 from biped_zmp.report import frequency_figures as ff
+from biped_zmp.sysid.frd_csv import identifications_to_csv
 from biped_zmp.sysid.identification import (
     DEFAULT_AMPLITUDES_MOTOR_RAD,
     IdentificationResult,
@@ -55,6 +61,7 @@ from biped_zmp.sysid.linearize import (
 )
 from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.progress import Progress
+from biped_zmp.util.validation import fail, is_number
 
 __all__ = [
     "linearize_command",
@@ -64,13 +71,19 @@ __all__ = [
     "calibration_metrics",
     "analyse_identification",
     "find_identification",
+    "trunk_offset_range",
+    "check_operating_points",
     "IDENTIFICATION_FILE",
+    "FAMILIES_CSV_FILE",
     "EQ9_DC_GAIN",
     "EQ9_RHP_ZERO_RAD_S",
 ]
 
 #: The file :func:`identify_command` writes and the Nyquist and synthesis commands read.
 IDENTIFICATION_FILE = "identification.npz"
+#: Where :func:`identify_command` writes the families of several operating points as CSV
+#: when no other file is named.
+FAMILIES_CSV_FILE = "families.csv"
 
 
 #: Eq. 9's static gain and right-half-plane zero: G_P(0) = c0 / d0, z = sqrt(-c0 / c2).
@@ -211,6 +224,41 @@ def linearize_command(
 
 
 # ------------------------------------------------------------------ identification
+def trunk_offset_range(amplitudes=DEFAULT_AMPLITUDES_MOTOR_RAD, prototype=None) -> tuple:
+    """(lo, hi): the open interval of trunk offsets from the SMART centre [motor rad] at which
+    a sweep of ``amplitudes`` stays between the trunk's end stops (which lie inside the SMART
+    travel between its toggles)."""
+    p = PrototypeParams() if prototype is None else prototype
+    stops = _Constants(p)
+    centre = p.trunk_smart.motor_angle_centre_rad
+    reach = max(float(a) for a in amplitudes)
+    return (float(stops.stop_lo[1]) + reach - centre, float(stops.stop_hi[1]) - reach - centre)
+
+
+def check_operating_points(points, amplitudes=DEFAULT_AMPLITUDES_MOTOR_RAD) -> tuple:
+    """The trunk offsets [motor rad] as floats, or a one-line error naming the range."""
+    lo, hi = trunk_offset_range(amplitudes)
+    allowed = (
+        f"distinct finite offsets from the trunk SMART centre in ({lo:.1f}, {hi:.1f}) motor "
+        f"rad (a sweep of +-{max(amplitudes):g} motor rad about each stays inside the "
+        "trunk's end stops, within the SMART travel)"
+    )
+    if not isinstance(points, (list, tuple)) or not points:
+        fail("operating_points", allowed, points)
+    out = []
+    for value in points:
+        ok = is_number(value) and math.isfinite(value) and lo < value < hi
+        if not ok or float(value) in out:
+            fail("operating_points", allowed, value)
+        out.append(float(value))
+    return tuple(out)
+
+
+def _points_dir(out: Path, offset: float) -> Path:
+    """The point cache of one trunk offset (the centre keeps ``points/``)."""
+    return out / "points" if offset == 0.0 else out / f"points_{offset:+g}"
+
+
 def identify_command(
     out_dir,
     *,
@@ -221,6 +269,8 @@ def identify_command(
     min_measure_time_s: float = 4.0,
     max_workers: int | None = None,
     cover_order: int = 4,
+    operating_points=None,
+    export_csv=None,
     quiet: bool = False,
 ) -> dict:
     """Caballero et al. 2004, sec. 7.1 on the nonlinear prototype: families, nominal fit,
@@ -229,10 +279,24 @@ def identify_command(
     Finished points are cached in ``out_dir/points`` (rerunning resumes).  ``metrics.json``
     holds the coefficient comparison with eq. 9, the right-half-plane zero, the cover
     against eq. 10 and whether eq. 10 bounds the families, and the wall time.
+
+    Parameters
+    ----------
+    operating_points : sequence of float, optional
+        Trunk offsets from the SMART centre [motor rad] (:func:`check_operating_points`):
+        the sweep runs about each (cached in ``points_<offset>/``).  The figures,
+        ``identification.npz`` and the eq. 9 comparison are those of the centre (offset 0)
+        if it is listed, else of the first; ``metrics.json["operating_points"]`` has every
+        point's fit.  Default: the centre only.
+    export_csv : path, optional
+        Write the families (every operating point) in the CSV format of
+        :mod:`biped_zmp.sysid.frd_csv`, operating point = trunk motor angle [motor rad].
+        With ``operating_points`` and no ``export_csv``: ``out_dir/families.csv``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     amps = tuple(amplitudes) if amplitudes else DEFAULT_AMPLITUDES_MOTOR_RAD
+    offsets = (0.0,) if operating_points is None else check_operating_points(operating_points, amps)
     if frequencies is None:
         frequencies = np.logspace(-1, math.log10(30), int(n_frequencies))
     cfg = SineExperimentConfig(
@@ -241,17 +305,27 @@ def identify_command(
         settle_time_s=settle_time_s,
         min_measure_time_s=min_measure_time_s,
     )
+    centre = cfg.trunk_centre_motor_rad
+    results = {}
     # One plain line per finished point on stdout off a terminal, as always; a bar on one.
-    with Progress(len(amps) * len(cfg.frequencies_rad_s), "identify", sys.stdout, quiet) as bar:
-        res = identify_prototype(
-            cfg, cache_dir=out / "points", max_workers=max_workers, progress=bar
-        )
+    total = len(offsets) * len(amps) * len(cfg.frequencies_rad_s)
+    with Progress(total, "identify", sys.stdout, quiet) as bar:
+        for offset in offsets:
+            results[offset] = identify_prototype(
+                dataclasses.replace(cfg, trunk_centre_motor_rad=centre + offset),
+                cache_dir=_points_dir(out, offset),
+                max_workers=max_workers,
+                progress=bar,
+            )
+    primary = 0.0 if 0.0 in results else offsets[0]
+    res = results[primary]
     res.save_npz(out / IDENTIFICATION_FILE)
-    metrics = analyse_identification(
-        res, out, cover_order=cover_order, linearized=linearize_prototype().trunk_to_zmp
-    )
-    metrics["wall_s_this_run"] = res.total_wall_s
-    metrics["wall_s_per_point_sum"] = float(res.wall_s.sum())
+    linearized = linearize_prototype(
+        OperatingPoint(cfg.ankle_motor_rad, centre + primary)
+    ).trunk_to_zmp
+    metrics = analyse_identification(res, out, cover_order=cover_order, linearized=linearized)
+    metrics["wall_s_this_run"] = float(sum(r.total_wall_s for r in results.values()))
+    metrics["wall_s_per_point_sum"] = float(sum(r.wall_s.sum() for r in results.values()))
     metrics["config"] = {
         "amplitudes_motor_rad": amps,
         "frequencies_rad_s": list(cfg.frequencies_rad_s),
@@ -259,8 +333,46 @@ def identify_command(
         "min_measure_time_s": min_measure_time_s,
         "integrator": cfg.integrator,
         "step_s": cfg.step_s,
+        "trunk_offsets_motor_rad": list(offsets),
+        "analysed_trunk_offset_motor_rad": primary,
     }
+    if operating_points is not None:
+        metrics["operating_points"] = [
+            _operating_point_metrics(r, offset, centre + offset, cover_order)
+            for offset, r in results.items()
+        ]
+    if export_csv is None and operating_points is not None:
+        export_csv = out / FAMILIES_CSV_FILE
+    if export_csv is not None:
+        path = identifications_to_csv(
+            {centre + offset: r for offset, r in results.items()},
+            export_csv,
+            comments=(
+                f"trunk offsets from the SMART centre {centre:g}: "
+                + ", ".join(f"{o:+g}" for o in offsets)
+                + " motor rad (biped-zmp identify)",
+            ),
+        )
+        metrics["families_csv"] = str(path)
     return _write_metrics(out, metrics)
+
+
+def _operating_point_metrics(res, offset: float, trunk_motor_rad: float, cover_order: int) -> dict:
+    """One operating point's fit and cover, for ``metrics.json``."""
+    fit = fit_nominal_model(res)
+    cover = uncertainty_cover(res.families, fit.model, order=cover_order)
+    return {
+        "trunk_offset_motor_rad": offset,
+        "trunk_motor_rad": trunk_motor_rad,
+        "c3": fit.c3,
+        "c0": fit.c0,
+        "dc_gain": -fit.rigid.c0_normalised,
+        "rhp_zero_rad_s": fit.rhp_zero_rad_s,
+        "cover_bounds_all_points": bool(cover.covers()),
+        "largest_deviation": float(cover.bound.max()),
+        "min_fundamental_fraction": float(res.fundamental_fraction.min()),
+        "wall_s": float(res.total_wall_s),
+    }
 
 
 def analyse_identification(res, out_dir, *, cover_order: int = 4, linearized=None) -> dict:

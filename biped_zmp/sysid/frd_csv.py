@@ -34,6 +34,7 @@ __all__ = [
     "read_frd_csv",
     "write_frd_csv",
     "identification_to_csv",
+    "identifications_to_csv",
     "operating_point_label",
 ]
 
@@ -296,3 +297,18 @@ def identification_to_csv(
         *comments,
     )
     return write_frd_csv(path, {operating_point: families}, comments=header)
+
+
+def identifications_to_csv(results: dict, path, *, comments=()) -> Path:
+    """Write several :class:`IdentificationResult` (``{operating point: result}``, e.g. one
+    per trunk motor angle [motor rad]) into one CSV, one operating point each."""
+    if not results:
+        fail("results", "at least one operating point's identification", results)
+    families = {point: {a: r.families[a] for a in r.amplitudes} for point, r in results.items()}
+    header = (
+        "simulated sine-sweep identification (Caballero et al. 2004, sec. 7.1)",
+        "magnitude: normalised ZMP per trunk motor set point [motor rad]",
+        "operating_point: trunk motor angle at the centre of the sweep [motor rad]",
+        *comments,
+    )
+    return write_frd_csv(path, families, comments=header)

@@ -1,0 +1,169 @@
+"""``biped-zmp identify --export-csv`` and ``--operating-points``: the simulated families in the
+CSV that ``biped-zmp design`` reads, and the round trip (Caballero et al. 2004, sec. 7.1).
+
+The sweeps are short (5 frequencies over 1-5 rad/s, where the trunk servo follows its set
+point within 2 %, so every point is usable by the package's own fit) to keep the tests fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import control as ct
+import numpy as np
+import pytest
+
+from biped_zmp.cli.commands_analysis import add_parsers
+from biped_zmp.cli.design_command import add_design_parser
+from biped_zmp.cli.main import main
+from biped_zmp.design.frd import frd_response
+from biped_zmp.design.uncertainty import uncertainty_cover
+from biped_zmp.paper.equations import G_P_DEN
+from biped_zmp.pipeline.frequency import identify_command, trunk_offset_range
+from biped_zmp.sysid.frd_csv import read_frd_csv
+from biped_zmp.sysid.linearize import OperatingPoint, linearize_prototype
+from biped_zmp.sysid.nominal_fit import fit_nominal_model
+from biped_zmp.sysid.sine_sweep import IdentificationResult
+
+FREQUENCIES = tuple(np.logspace(0.0, math.log10(5.0), 5))
+SWEEP = dict(frequencies=FREQUENCIES, settle_time_s=4.0, min_measure_time_s=4.0, max_workers=1)
+CENTRE = 270.0
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog="biped-zmp")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_parsers(sub)
+    add_design_parser(sub)
+    return parser
+
+
+def _run(argv) -> int:
+    args = _parser().parse_args(argv)
+    return args.func(args)
+
+
+@pytest.fixture(scope="module")
+def centre_sweep(tmp_path_factory):
+    """identify at the centre, two amplitudes, with --export-csv: (out, metrics, csv)."""
+    out = tmp_path_factory.mktemp("identify") / "identify"
+    csv_path = out.parent / "families.csv"
+    metrics = identify_command(
+        out, amplitudes=(20.0, 50.0), export_csv=csv_path, quiet=True, **SWEEP
+    )
+    return out, metrics, csv_path
+
+
+@pytest.fixture(scope="module")
+def design_of_export(centre_sweep, tmp_path_factory):
+    """``biped-zmp design`` (defaults) on the exported file: (exit code, design.json)."""
+    _, _, csv_path = centre_sweep
+    out = tmp_path_factory.mktemp("design") / "design"
+    code = _run(["design", "--frd", str(csv_path), "--out", str(out), "--no-figures", "--quiet"])
+    doc = json.loads((out / "design.json").read_text()) if code == 0 else None
+    return code, doc
+
+
+def test_export_holds_the_families_exactly(centre_sweep):
+    out, metrics, csv_path = centre_sweep
+    res = IdentificationResult.load_npz(out / "identification.npz")
+    data = read_frd_csv(csv_path)
+    assert list(data) == [CENTRE] and list(data[CENTRE]) == [20.0, 50.0]
+    assert metrics["families_csv"] == str(csv_path)
+    for a in res.amplitudes:
+        w0, g0 = frd_response(res.families[a])
+        w1, g1 = frd_response(data[CENTRE][a])
+        np.testing.assert_array_equal(w1, w0)
+        # repr() of each double and the unwrapped phase in degrees: ~1e-15 relative
+        np.testing.assert_allclose(g1, g0, rtol=1e-13, atol=0.0)
+
+
+def test_design_gives_back_the_package_fit_and_cover(centre_sweep, design_of_export):
+    """On the exported families ``design`` computes what the package's own functions compute
+    on them: fit_nominal_model (c3, c0) and uncertainty_cover (order 4), to roundoff."""
+    out, _, _ = centre_sweep
+    code, doc = design_of_export
+    assert code == 0
+    p = doc["operating_points"]["270"]
+    res = IdentificationResult.load_npz(out / "identification.npz")
+    fit = fit_nominal_model(res.families)
+    assert p["nominal"]["c3"] == pytest.approx(fit.c3, rel=1e-9)
+    assert p["nominal"]["c0"] == pytest.approx(fit.c0, rel=1e-9)
+    cover = uncertainty_cover(res.families, fit.model, order=4)
+    w = np.logspace(-1, 2, 50)
+    ours = ct.tf(p["cover"]["num"], p["cover"]["den"])
+    np.testing.assert_allclose(
+        np.abs(ct.frequency_response(ours, w).complex),
+        np.abs(ct.frequency_response(cover.weight, w).complex),
+        rtol=1e-6,
+    )
+    assert p["cover"]["bounds_all_points"] is True and p["cover"]["order"] == 4
+
+
+def test_design_is_close_to_what_identify_reports(centre_sweep, design_of_export):
+    """identify's own fit weights each point by its fundamental fraction (the CSV carries no
+    per-point quality, so design weights them alike). Every point here has a fundamental
+    fraction above 0.9 and its servo within 2 % (checked), so the two weightings differ by
+    under 10 % per point and the coefficients by well under that: 1 % is asserted."""
+    out, metrics, _ = centre_sweep
+    _, doc = design_of_export
+    res = IdentificationResult.load_npz(out / "identification.npz")
+    assert res.fundamental_fraction.min() > 0.9
+    assert np.abs(res.response_array("servo") - 1.0).max() <= 0.02
+    num = metrics["nominal_model"]["num"]
+    p = doc["operating_points"]["270"]["nominal"]
+    assert p["c3"] == pytest.approx(num[0], rel=0.01)
+    assert p["c0"] == pytest.approx(-num[2], rel=0.01)
+    assert p["rhp_zero_rad_s"] == pytest.approx(metrics["rhp_zero_rad_s"], rel=0.01)
+
+
+def test_operating_points_go_into_one_csv(tmp_path):
+    """Two trunk positions, one amplitude: one CSV with both; the static gain at +150 motor
+    rad against the prototype linearized there (an independent computation)."""
+    out = tmp_path / "identify"
+    metrics = identify_command(
+        out, amplitudes=(20.0,), operating_points=(0.0, 150.0), quiet=True, **SWEEP
+    )
+    data = read_frd_csv(out / "families.csv")
+    assert list(data) == [CENTRE, CENTRE + 150.0]
+    assert (out / "points").is_dir() and (out / "points_+150").is_dir()
+    by_offset = {p["trunk_offset_motor_rad"]: p for p in metrics["operating_points"]}
+    assert set(by_offset) == {0.0, 150.0}
+    for offset, p in by_offset.items():
+        lin = linearize_prototype(OperatingPoint(50.0, CENTRE + offset)).minimal_trunk_to_zmp()
+        dc = float(np.real(np.squeeze(ct.evalfr(lin, 0))))
+        # The sine sweep sees the compliant trunk as the linearization does (1.8 % apart at
+        # the centre in the full sweep, docs/identification.md): 5 %.
+        assert p["dc_gain"] == pytest.approx(dc, rel=0.05)
+        assert p["c0"] / G_P_DEN[-1] == pytest.approx(-p["dc_gain"], rel=1e-12)
+    assert by_offset[150.0]["dc_gain"] / by_offset[0.0]["dc_gain"] < 0.9  # the SMART flattens
+    # The CSV rows of +150 are that sweep's families.
+    w, g = frd_response(data[CENTRE + 150.0][20.0])
+    np.testing.assert_array_equal(w, np.array(FREQUENCIES))
+    assert metrics["config"]["trunk_offsets_motor_rad"] == [0.0, 150.0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag", "allowed"),
+    [
+        (["--operating-points", "0,250"], "--operating-points", "trunk offsets"),
+        (["--operating-points", "0,x"], "--operating-points", "trunk offsets"),
+        (["--operating-points", "50,50"], "--operating-points", "distinct"),
+        (["--operating-points", "nan"], "--operating-points", "trunk offsets"),
+        (["--export-csv", "/no/such/dir/f.csv"], "--export-csv", "existing directory"),
+    ],
+)
+def test_bad_options_are_one_line_before_any_work(argv, flag, allowed, tmp_path, capsys):
+    assert main(["identify", "--out", str(tmp_path / "o"), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and flag in err and allowed in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_offset_range_is_the_end_stops_less_the_sweep():
+    lo, hi = trunk_offset_range((20.0, 100.0))
+    lo20, hi20 = trunk_offset_range((20.0,))
+    assert hi20 - hi == pytest.approx(80.0) and lo - lo20 == pytest.approx(80.0)
+    assert lo < 0.0 < hi
