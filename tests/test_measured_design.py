@@ -90,10 +90,16 @@ def linearized_families():
 
 @pytest.fixture(scope="module")
 def round_trip(linearized_families, tmp_path_factory):
-    """Families through write_frd_csv/read_frd_csv, then designed: (read back, design)."""
+    """Families through write_frd_csv/read_frd_csv, then designed: (read back, design).
+
+    The +-3 % spread of these families gives a cover that sb10yd extrapolates flat and small
+    above 30 rad/s; mixsyn then returns a controller with a closed-loop pole in the right
+    half plane, so the cover is made to reach 100 % above the data (the remedy of
+    docs/measured_design.md)."""
     path = write_frd_csv(tmp_path_factory.mktemp("rt") / "lin.csv", {270.0: linearized_families})
     back = read_frd_csv(path)[270.0]
-    return back, design_from_families(back, operating_point=270.0, source=str(path))
+    config = DesignConfig(uncertainty_above_data=1.0)
+    return back, design_from_families(back, config, operating_point=270.0, source=str(path))
 
 
 # ------------------------------------------------------------------------ the chain
@@ -177,6 +183,8 @@ def test_schedule_bounds_are_midpoints_and_outputs_replace_atomically(round_trip
         (145.0, 395.0),
         (395.0, math.inf),
     ]
+    # 20 and 520 lie 250 motor rad either side of the centre: one distance, no switching.
+    assert regulator_schedule(designs)["switching"] is None
     out = tmp_path / "out"
     out.mkdir()
     (out / "keep.txt").write_text("not ours")
@@ -184,6 +192,18 @@ def test_schedule_bounds_are_midpoints_and_outputs_replace_atomically(round_trip
     assert (out / "keep.txt").is_file() and (out / "schedule.yaml").is_file()
     doc = json.loads((out / "design.json").read_text())
     assert list(doc["operating_points"]) == ["520", "270", "20"]
+
+
+def test_schedule_switching_orders_regions_by_distance_from_the_centre(round_trip):
+    _, design = round_trip
+    points = (470.0, 270.0, 170.0, 300.0)  # distances 200, 0, 100, 30
+    designs = {p: dataclasses.replace(design, operating_point=p) for p in points}
+    switching = regulator_schedule(designs)["switching"]
+    assert switching["trunk_centre_motor_rad"] == 270.0
+    assert switching["region_order"] == ["270", "300", "170", "470"]
+    assert switching["thresholds_motor_rad"] == [15.0, 65.0, 150.0]
+    # at most 20 wide, and at most half the gap to a neighbouring boundary (and to 0)
+    assert switching["hysteresis_motor_rad"] == [7.5, 20.0, 20.0]
 
 
 def test_a_failing_step_writes_nothing(round_trip, tmp_path, monkeypatch):
