@@ -178,6 +178,10 @@ class CascadeConfig:
     outer_loop: ZmpControllerParams | None = None  # None: defaults + the reading's error sign
     regulator_centre: object = None  # python-control SISO; None: default_regulator()
     regulator_end: object = None  # None: no scheduling
+    # One regulator per |trunk offset| region, the centre's first (python-control SISO or
+    # DiscreteRegulator), switched at outer_loop's region_thresholds_motor_rad; None: the two
+    # above.  biped_zmp.control.schedule.load_regulator_schedule reads them from a file.
+    regulators: tuple | None = None
     closed_loop: bool = True
     k_ff: float | None = None  # None: the outer loop's (paper.equations.K_FF, sec. 9)
     zmp_reference: float = 0.0
@@ -240,6 +244,16 @@ class CascadeConfig:
             fail(n + "inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
         if self.outer_loop is not None and not isinstance(self.outer_loop, ZmpControllerParams):
             fail(n + "outer_loop", "a ZmpControllerParams or None", type(self.outer_loop).__name__)
+        if self.regulators is not None:
+            if self.regulator_centre is not None or self.regulator_end is not None:
+                fail(
+                    n + "regulators",
+                    "None when regulator_centre or regulator_end is given (one or the other)",
+                    f"{len(self.regulators)} regulators",
+                )
+            if not isinstance(self.regulators, (list, tuple)) or not self.regulators:
+                fail(n + "regulators", "None or a non-empty list of regulators", self.regulators)
+            self.regulators = tuple(self.regulators)
         if self.sensors is not None and not isinstance(self.sensors, ForceSensorParams):
             fail(n + "sensors", "a ForceSensorParams or None", type(self.sensors).__name__)
         for i, prof in enumerate(self.platform_profiles):
@@ -421,8 +435,8 @@ def outer_loop_controller(
     config: CascadeConfig, initial_trunk_motor_rad: float
 ) -> ZmpHinfController:
     """The outer loop of ``config``: its parameters (or the defaults), started at
-    ``initial_trunk_motor_rad``, with the configured regulators (closed loop without one:
-    :func:`default_regulator`)."""
+    ``initial_trunk_motor_rad``, with the configured regulators (``regulators``, else the
+    centre/end pair; closed loop without one: :func:`default_regulator`)."""
     params = (
         default_outer_loop_params(config.prototype)
         if config.outer_loop is None
@@ -434,6 +448,8 @@ def outer_loop_controller(
     if config.k_ff is not None:
         changes["k_ff"] = float(config.k_ff)
     params = dataclasses.replace(params, **changes)
+    if config.regulators is not None:
+        return ZmpHinfController(params=params, regulators=list(config.regulators))
     regulator = config.regulator_centre
     if regulator is None and config.closed_loop:
         regulator = default_regulator()
