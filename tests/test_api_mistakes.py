@@ -201,10 +201,10 @@ YAML = [
 #: (id, YAML text of a set, field path, text the line holds).
 SETS = [
     (
-        "e3_without_level_mean",
+        "e3_without_one_sided",
         "name: mine\nexperiment: E3\ncases:\n  - {name: a, open_loop_counterpart: true}\n",
         "cases",
-        "['level_mean']",
+        "['one_sided']",
     ),
     (
         "e5_without_ff",
@@ -219,15 +219,16 @@ SETS = [
         "['scheduled']",
     ),
     (
-        "e3_level_mean_without_open_loop",
-        "name: mine\nexperiment: E3\ncases:\n  - {name: level_mean, disturbances: "
+        "e3_one_sided_without_open_loop",
+        "name: mine\nexperiment: E3\ncases:\n  - {name: one_sided, disturbances: "
         "{platform_sinusoids: [{amplitude_rad: 0.03}]}}\n",
         "cases[0].open_loop_counterpart",
         "compare with the open loop",
     ),
     (
         "e5_no_ff_without_ankle_sinusoid",
-        "name: mine\nexperiment: E5\ncases:\n  - {name: no_ff}\n  - {name: ff}\n",
+        "name: mine\nexperiment: E5\ncases:\n  - {name: no_ff, open_loop_counterpart: true}\n"
+        "  - {name: ff}\n",
         "cases[0].disturbances.ankle_sinusoid",
         "an ankle sinusoid",
     ),

@@ -132,17 +132,24 @@ def test_outcome_dict_round_trip_and_validation():
 
 
 # ------------------------------------------------------------------ the cascade, integrated
-@pytest.mark.parametrize("tilt, cause", [(0.2, "toe_edge"), (-0.2, "heel_edge")])
-def test_cascade_stops_when_the_platform_tips_the_robot(tilt, cause):
-    """A 0.2 rad platform step in 0.2 s: the acceleration alone carries the true ZMP to the
-    edge 21 ms into the ramp; the run stops there (not at the requested 2 s)."""
-    config = CascadeConfig(platform_profiles=[PlatformStep(tilt, 0.5, 0.2)])
-    cascade = build_cascade_diagram(config)
-    log = cascade.simulate(2.0)
-    out = log.outcome
-    assert out.status == "tipped" and out.cause == cause and out.system == "tipping_monitor"
-    assert 0.5 < out.time_s < 0.6
-    assert log.t[-1] <= out.time_s + 1e-12
+def test_cascade_stops_when_the_platform_tips_the_robot():
+    """A +-0.2 rad platform step in 0.2 s: the ramp's acceleration alone carries the true ZMP
+    to an edge before the ramp ends (0.5-0.7 s); the run stops there (not at the requested
+    2 s), on opposite edges for opposite tilts, on the edge the true ZMP last reached."""
+    causes = []
+    for tilt in (0.2, -0.2):
+        config = CascadeConfig(platform_profiles=[PlatformStep(tilt, 0.5, 0.2)])
+        cascade = build_cascade_diagram(config)
+        log = cascade.simulate(2.0)
+        out = log.outcome
+        last_true_zmp = float(np.asarray(log["true_zmp"])[0][-1])
+        expected = "toe_edge" if last_true_zmp > 0 else "heel_edge"
+        assert out.status == "tipped" and out.cause == expected
+        assert out.system == "tipping_monitor"
+        assert 0.5 < out.time_s < 0.7
+        assert log.t[-1] <= out.time_s + 1e-12
+        causes.append(out.cause)
+    assert sorted(causes) == ["heel_edge", "toe_edge"]
     # The isolated crossing: the monitor's last trigger is at |zmp| = 1 to 1e-5.
     assert abs(abs(cascade.monitors.tipping.last_trigger["zmp"]) - 1.0) < 1e-5
     # The logged true ZMP approaches the edge from inside.

@@ -69,7 +69,8 @@ def ours():
 
 def test_our_controllers_full_and_reduced(ours):
     controllers, info = ours
-    assert info["full_order"] == 9 and info["reduced_order"] == 6
+    # Eq. 14's ninth order, plus one state for the control weight's roll-off.
+    assert info["full_order"] == 9 + (info["rolloff"] is not None) and info["reduced_order"] == 6
     assert info["reduced_stable"]
     table = small_gain_table(
         {"eq9": pm.plant_gp()}, controllers, {"eq9": pm.uncertainty_weight_wg()}

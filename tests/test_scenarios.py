@@ -59,9 +59,12 @@ def test_e1_has_every_mass_and_side_placed_and_removed_with_open_loop_counterpar
 
 def test_e5_compares_the_paper_feedforward_with_none_and_e6_starts_outside_the_flat_region():
     e5 = load_scenario("e5_ankle_sinusoid")
-    assert e5.case("no_ff").k_ff == 0.0 and e5.case("ff").k_ff == 1.25
+    assert e5.case("no_ff").k_ff == 0.0 and abs(e5.case("ff").effective_k_ff) == 1.25
     amp = {c.disturbances.ankle_sinusoid.amplitude_motor_rad for c in e5.cases}
-    assert len(amp) == 1  # the same disturbance in every case
+    assert len(amp) == 1  # the same probe disturbance in every case
+    # The cases compared with no_ff take its amplitude factor.
+    assert e5.case("ff").amplitude_rule.from_case == "no_ff"
+    assert e5.case("ff_literal").amplitude_rule.from_case == "no_ff"
     e6 = load_scenario("e6_switching")
     sched = e6.case("scheduled")
     assert sched.controller == "eq16+end" and sched.initial_trunk_offset_motor_rad == 250.0
@@ -85,7 +88,7 @@ def test_scenario_to_config_maps_every_field():
     assert c.outer_loop.k_ff == 0.0
     assert c.ankle_amplitude_rad == 50.0 and c.ankle_frequency_hz == 0.25
     e3 = load_scenario("e3_platform_sinusoid")
-    c = scenario_to_config(e3.case("tilted_mean"))
+    c = scenario_to_config(e3.case("one_sided"))
     assert [type(p) for p in c.platform_profiles] == [PlatformStep, PlatformSinusoid]
 
 

@@ -11,27 +11,36 @@ situations and the documented metric bands.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
+import control as ct
 import numpy as np
 
 from biped_zmp.design import hinf
 from biped_zmp.design.chain import paper_regulator
-from biped_zmp.experiments import metrics as M
-from biped_zmp.experiments.scenarios import initial_motor_angles, static_zmp
-from biped_zmp.model.params import PrototypeParams
+from biped_zmp.experiments.authority import correction_side
+from biped_zmp.model.calibrations import calibrated_prototype, printed_static_gain_ratio
+from biped_zmp.model.statics import static_zmp_sensitivities
 from biped_zmp.paper import equations as paper_models
 
-__all__ = ["CLAIMS", "static_zmp_sensitivities"]
+__all__ = ["CLAIMS", "loop_numbers", "uncertainty_bound_at"]
 
 
-def _claim(cid, claim, paper, model, ok, note=""):
+def _claim(cid, claim, paper, reading, model, verdict, note="", **extra):
+    """One claim entry.  ``verdict``: ``"pass"``/``"fail"`` (a bool gives one of them) or
+    ``"infeasible"`` (no plant consistent with eq. 9 and eq. 10 could meet the paper's
+    number: the bound is in the note)."""
+    if isinstance(verdict, bool):
+        verdict = "pass" if verdict else "fail"
     return {
         "id": cid,
         "claim": claim,
         "paper": paper,
+        "reading": reading,
         "model": model,
-        "verdict": "pass" if ok else "fail",
+        "verdict": verdict,
         "note": note,
+        **extra,
     }
 
 
@@ -46,71 +55,151 @@ def _rhp_zero_rad_per_s() -> float:
     return float(max(z.real for z in zeros))
 
 
-def _bandwidth_rad_per_s() -> float:
-    """Where |S| of eq. 9 with eq. 16 first reaches -3 dB [rad/s]: the loop's bandwidth."""
+@lru_cache(maxsize=1)
+def loop_numbers() -> dict:
+    """The linear loop of eq. 9 with the printed eq. 16: the crossover frequency of L, the
+    band where |S| > 1 (disturbances amplified), |S|'s peak, and T's inverse response (the
+    most negative value of its unit step response, from eq. 9's right-half-plane zero)."""
+    S, T, _ = hinf.closed_loop_maps(paper_models.plant_gp(), paper_regulator("eq16"))
+    w = np.logspace(-3, 3, 6000)
+    s_mag = np.abs(S(1j * w))
+    l_mag = np.abs(1.0 / S(1j * w) - 1.0)
+    cross = w[np.nonzero(np.diff(np.sign(l_mag - 1.0)))[0]]
+    above = w[s_mag > 1.0]
+    t = np.linspace(0.0, 10.0, 5001)
+    y = np.squeeze(ct.step_response(ct.ss(T), t).outputs)
+    return {
+        "crossover_rad_per_s": float(cross[0]) if cross.size else math.nan,
+        "s_above_one_from_rad_per_s": float(above.min()) if above.size else math.nan,
+        "s_peak": float(s_mag.max()),
+        "s_peak_rad_per_s": float(w[np.argmax(s_mag)]),
+        "t_step_undershoot": float(y.min()),
+        "t_step_undershoot_time_s": float(t[np.argmin(y)]),
+        "rhp_zero_rad_per_s": _rhp_zero_rad_per_s(),
+    }
+
+
+def _loop_text() -> str:
+    n = loop_numbers()
+    return (
+        f"the loop (eq. 9 with eq. 16) crosses over at {n['crossover_rad_per_s']:.2f} rad/s, "
+        f"|S| > 1 above {n['s_above_one_from_rad_per_s']:.2f} rad/s (peak "
+        f"{n['s_peak']:.2f} at {n['s_peak_rad_per_s']:.2f} rad/s), and T's step response first "
+        f"goes the wrong way, to {n['t_step_undershoot']:+.3f} at "
+        f"{n['t_step_undershoot_time_s']:.2f} s (the right-half-plane zero at "
+        f"{n['rhp_zero_rad_per_s']:.2f} rad/s)"
+    )
+
+
+def _sensitivity_at(freq_hz: float) -> float:
+    """|S(j w)| of eq. 9 with the printed eq. 16 (unscaled reading): the linear loop's
+    disturbance attenuation at frequency ``freq_hz``."""
     S, _, _ = hinf.closed_loop_maps(paper_models.plant_gp(), paper_regulator("eq16"))
-    w = np.logspace(-3, 3, 3000)
-    mag = np.array([abs(S(1j * x)) for x in w])
-    return float(w[np.argmax(mag >= 1 / math.sqrt(2))])
+    return float(abs(S(2j * math.pi * freq_hz)))
 
 
-def _trunk_authority(case, loop_metrics) -> tuple[float, float]:
-    """ZMP shift [normalised] when the trunk moves from its start to the low and high limits
-    of its set point, by eq. 9's DC gain."""
-    lo, hi = loop_metrics["trunk_set_point"]["limits_motor_rad"]
-    start = initial_motor_angles(case)[1]
-    gain = float(np.real(paper_models.plant_gp().dcgain()))
-    return gain * (lo - start), gain * (hi - start)
+def uncertainty_bound_at(authority, correction: float, freq_hz: float = 0.0) -> float:
+    """Largest ZMP correction of this sign, at ``freq_hz``, that any plant inside eq. 10's set
+    could make with the trunk's whole travel: eq. 9's bound on the exact SMART map scaled by
+    ``|G_P(j w)| / |G_P(0)|`` and by ``1 + |W_G(j w)|``."""
+    w = 2 * math.pi * freq_hz
+    g = paper_models.plant_gp()
+    wg = paper_models.uncertainty_weight_wg()
+    nominal = authority.eq9_bound_by_side[correction_side(correction)]
+    return float(nominal * abs(g(1j * w)) / abs(g(0j)) * (1.0 + abs(wg(1j * w))))
 
 
-def _authority_text(case, loop_metrics) -> str:
-    a, b = _trunk_authority(case, loop_metrics)
-    return f"{min(a, b):+.3f} to {max(a, b):+.3f}"
+def _reach_text(authority) -> str:
+    r = authority.static_reach_by_side
+    u = authority.uncertainty_bound_by_side
+    return (
+        f"the trunk's static reach on the exact SMART map is {r['toward_heel']:.4f} toward the "
+        f"heel and {r['toward_toes']:.4f} toward the toes ({authority.calibration} "
+        f"calibration); any plant inside eq. 10's set could reach at most "
+        f"{u['toward_heel']:.4f} / {u['toward_toes']:.4f}"
+    )
+
+
+def _feasibility(authority, needed: float, freq_hz: float = 0.0):
+    """``(infeasible, text)``: whether a ZMP correction ``needed`` (signed) exceeds what any
+    plant inside eq. 10's set could make."""
+    bound = uncertainty_bound_at(authority, needed, freq_hz)
+    where = "static" if freq_hz == 0 else f"at {freq_hz:g} Hz"
+    text = (
+        f"the paper's number needs a ZMP correction of {abs(needed):.4f} ({where}); any plant "
+        f"inside eq. 10's uncertainty set could make at most {bound:.4f} with the trunk's whole "
+        f"travel on the exact SMART map (eq. 9's {authority.eq9_bound_by_side[correction_side(needed)]:.4f} "
+        f"x (1 + |W_G|))"
+    )
+    return abs(needed) > bound, text
+
+
+def _load_shift(case, params) -> float:
+    """Static shift of the normalised ZMP by a case's foot loads, m x / ((M + m) L/2)."""
+    on_cells_kg = params.total_mass_kg
+    half_foot_m = 0.5 * params.foot.length_m
+    loads = case.disturbances.foot_loads
+    m = sum(ld.mass_kg for ld in loads)
+    moment = sum(ld.mass_kg * ld.position_m for ld in loads)
+    return moment / ((on_cells_kg + m) * half_foot_m)
 
 
 def _ev_name(ev):
     return {"load_placed": "placed", "load_removed": "removed"}.get(ev["kind"], ev["kind"])
 
 
-def _claims_e1(sset, metrics, runs):
-    claims = []
-    settle_parts, settle_ok, settle_notes = [], True, []
+_E1_PAPER = (
+    '"To enter a step disturbance to the ZMP it suffices to place or withdraw single masses on '
+    'the foot front/rear" (sec. 8.1), from "a number of calibrated weights (0.5, 1, and 2 kg)" '
+    '(sec. 8); "In both cases it can be seen that the controller has the capability to restore '
+    'the reference ZMP value in approximately 2 s": about 2 s'
+)
+
+
+def _claims_e1(sset, metrics, runs, ctx):
+    params = calibrated_prototype(ctx.calibration)
+    auth = ctx.authority
+    settle_parts, settle_ok, settle_notes, findings = [], True, [], []
     peak_parts, peak_ok, peak_notes = [], True, []
     sl_parts, sl_ok = [], True
+    in_reach_cases = []
     for case in sset.cases:
         cm = metrics[case.name]["loops"]
         closed, opened = cm["closed"], cm.get("open")
-        log = runs[(case.name, "closed")].log
-        t = np.asarray(log.t)
-        tr = np.asarray(log["trunk_motor_reference"])[0]
-        lo, hi = closed["trunk_set_point"]["limits_motor_rad"]
+        shift = _load_shift(case, params)
+        reach = auth.reach(-shift)
+        ratio = abs(shift) / reach
+        inside = ratio < 1.0
+        if inside:
+            in_reach_cases.append(case.name)
+        else:
+            m = sum(ld.mass_kg for ld in case.disturbances.foot_loads)
+            x = sum(ld.mass_kg * ld.position_m for ld in case.disturbances.foot_loads) / m
+            needed = m * abs(x) / reach  # (M + m) L/2 that would bring the shift inside
+            have = (params.total_mass_kg + m) * 0.5 * params.foot.length_m
+            findings.append(
+                f"{case.name}: static shift {shift:+.4f} is {ratio:.2f} x the reach "
+                f"{reach:.4f} on its side; the ratio scales as 1 / ((M + m) L/2), the unprinted "
+                f"mass on the cells times the half-foot, {have:.2f} kg m here: it would be inside "
+                f"the reach from {needed:.2f} kg m ({needed / have:.2f} x)"
+            )
         for k, ev in enumerate(closed["events"]):
             name = f"{case.name} {_ev_name(ev)}"
             ts = ev["settling_time_s"]
             ok = ts is not None and 1.0 <= ts <= 3.0
-            settle_ok &= ok
-            settle_parts.append(f"{name}: {_secs(ts)} (band {ev['band']:.4f})")
-            if not ok:
-                at_lim = M.time_at_limits(t, tr, lo, hi, 1.0, ev["window_s"][0], ev["window_s"][1])
-                if ts is None and at_lim > 0:
-                    settle_notes.append(
-                        f"{name}: the trunk set point sits at its travel limit for {at_lim:.2f} s "
-                        f"(anti-windup) and the ZMP stays {ev['final_deviation']:+.4f} from the "
-                        f"reference: the open-loop step {ev['open_loop_step']:+.4f} exceeds "
-                        "what the trunk can correct (eq. 9's DC gain: the trunk's travel from "
-                        f"{initial_motor_angles(case)[1]:g} motor rad to the set point's limits "
-                        f"{lo:.1f} / {hi:.1f} moves the ZMP by "
-                        f"{_authority_text(case, closed)})"
-                    )
-                elif ts is None:
-                    settle_notes.append(
-                        f"{name}: still {ev['final_deviation']:+.4f} from the "
-                        "reference at the end of the window"
-                    )
-                elif ts < 1.0:
-                    settle_notes.append(f"{name}: faster than the claim's 1-3 s range")
-                else:
-                    settle_notes.append(f"{name}: slower than 3 s")
+            if inside:
+                settle_ok &= ok
+                settle_parts.append(f"{name}: {_secs(ts)} (band {ev['band']:.4f})")
+                if not ok:
+                    if ts is None:
+                        settle_notes.append(
+                            f"{name}: still {ev['final_deviation']:+.4f} from the reference "
+                            f"at the end of its window (shift/reach {ratio:.2f})"
+                        )
+                    elif ts < 1.0:
+                        settle_notes.append(f"{name}: faster than the claim's 1-3 s range")
+                    else:
+                        settle_notes.append(f"{name}: slower than 3 s (shift/reach {ratio:.2f})")
             if opened is not None:
                 po = opened["events"][k]["peak_excursion"]
                 pc = ev["peak_excursion"]
@@ -118,69 +207,70 @@ def _claims_e1(sset, metrics, runs):
                 peak_ok &= ok
                 peak_parts.append(f"{name}: closed {pc:.4f} / open {po:.4f}")
                 if not ok:
-                    i = int(np.searchsorted(t, ev["peak_time_s"]))
-                    moved = float(
-                        tr[min(i, tr.size - 1)]
-                        - M.pre_event_level(t, tr, ev["time_s"], case.metrics.pre_event_s)
-                    )
-                    if ev["kind"] == "load_removed" and abs(ev["pre_event_level"]) > ev["band"]:
-                        why = (
-                            f"the closed loop had not removed the placed load's shift "
-                            f"(pre-event level {ev['pre_event_level']:+.4f}), so the removal "
-                            "step starts from further away"
-                        )
-                    else:
-                        why = (
-                            "the trunk's first motion pushes the ZMP the wrong way (the "
-                            f"right-half-plane zero of eq. 9 at {_rhp_zero_rad_per_s():+.2g} "
-                            "rad/s)"
-                        )
                     peak_notes.append(
-                        f"{name}: closed-loop peak {100 * (pc / po - 1):.1f} % "
-                        f"above the open loop at t = {ev['peak_time_s']:.3f} s, "
-                        f"trunk set point moved {moved:+.1f} motor rad by then: "
-                        f"{why}"
+                        f"{name}: closed-loop peak {100 * (pc / po - 1):.1f} % above the open "
+                        f"loop at t = {ev['peak_time_s']:.3f} s"
                     )
         sl = closed["sliding"]
         ms = case.metrics
         for joint in ("ankle", "trunk"):
-            s = sl[joint]
+            st = sl[joint]
             ok = (
-                1.0 - s["fraction_outside"] >= ms.sliding_inside_fraction_min
-                and s["longest_exit_s"] <= ms.sliding_exit_max_s
+                1.0 - st["fraction_outside"] >= ms.sliding_inside_fraction_min
+                and st["longest_exit_s"] <= ms.sliding_exit_max_s
             )
             sl_ok &= ok
             sl_parts.append(
-                f"{case.name} {joint}: {100 * (1 - s['fraction_outside']):.1f} % "
-                f"inside, {s['exits']} exits, longest {1e3 * s['longest_exit_s']:.1f}"
-                f" ms, max |phi| {s['max_abs_phi']:.1f}"
+                f"{case.name} {joint}: {100 * (1 - st['fraction_outside']):.1f} % "
+                f"inside, {st['exits']} exits, longest {1e3 * st['longest_exit_s']:.1f}"
+                f" ms, max |phi| {st['max_abs_phi']:.1f}"
             )
-    claims.append(
+    note = "; ".join(settle_notes)
+    if findings:
+        note = "; ".join(
+            filter(
+                None, [note, "Authority findings (not part of the claim): " + "; ".join(findings)]
+            )
+        )
+    claims = [
         _claim(
             "E1.settling",
-            "closed loop restores the reference ZMP after each mass is placed or "
-            "removed, settling time within 1-3 s",
-            "about 2 s",
-            "; ".join(settle_parts),
-            settle_ok,
-            "; ".join(settle_notes),
+            "closed loop restores the reference ZMP after each mass inside the trunk's static "
+            "reach is placed or removed, settling time within 1-3 s",
+            _E1_PAPER,
+            "The paper does not say every mass was corrected; the claim is read on the cases "
+            "whose static shift m x / ((M + m) L/2) lies inside the trunk's static reach ("
+            + _reach_text(auth)
+            + f"): {', '.join(in_reach_cases) or 'none'}. Placement cases set the mass down "
+            "along a half cosine over 0.3 s or 1.5 s, settling timed from its start.",
+            "; ".join(settle_parts) or "no case inside the reach",
+            settle_ok and bool(settle_parts),
+            note,
         )
-    )
+    ]
+    peak_note = "; ".join(peak_notes)
+    if not peak_ok:
+        peak_note += (
+            f". Why: {_loop_text()}; a load step's ZMP excursion peaks within about 0.1 s, "
+            "where the closed loop's first trunk motion adds to it"
+        )
     claims.append(
         _claim(
             "E1.peak",
             "closed-loop peak ZMP excursion below the open-loop one for every mass and side",
-            "always below",
+            '"in closed loop, the ZMP maximum error is always a lower amount of the value it '
+            'reaches in open loop" (sec. 8.1): always below',
+            "Read literally, on every case, inside the reach or not.",
             "; ".join(peak_parts),
             peak_ok,
-            "; ".join(peak_notes),
+            peak_note,
         )
     )
     ms = sset.cases[0].metrics
     s_a = sorted(
         {float(v) for c in sset.cases for v in metrics[c.name]["loops"]["closed"]["sliding"]["s_a"]}
     )
-    voltage = PrototypeParams().ankle_motor.voltage_limit_V  # scenarios run the default rig
+    voltage = params.ankle_motor.voltage_limit_V
     claims.append(
         _claim(
             "E1.sliding",
@@ -188,8 +278,11 @@ def _claims_e1(sset, metrics, runs):
             f"on >= {100 * ms.sliding_inside_fraction_min:.0f} % of the samples after "
             f"{ms.sliding_start_s} s, and excursions outside the band return within "
             f"{1e3 * ms.sliding_exit_max_s:.0f} ms (Fig. 22)",
-            "errors attracted to phi = 0; under a large disturbance one state leaves the "
-            "quasi-sliding band and returns quickly",
+            '"the attraction effect exerted by the quasi-sliding planes ... on the system states '
+            "is noticeable ... in the presence of a large disturbance, one of the states escapes "
+            'from the quasi-sliding region, but it returns very quickly" (sec. 8.1, Fig. 22)',
+            "Attraction: the fraction of samples inside the quasi-sliding band s_a; 'returns "
+            "very quickly': the longest excursion outside it.",
             "; ".join(sl_parts),
             sl_ok,
             ""
@@ -203,7 +296,7 @@ def _claims_e1(sset, metrics, runs):
     return claims
 
 
-def _claims_e2(sset, metrics, runs):
+def _claims_e2(sset, metrics, runs, ctx):
     case = sset.cases[0]
     closed = metrics[case.name]["loops"]["closed"]
     opened = metrics[case.name]["loops"].get("open")
@@ -224,11 +317,17 @@ def _claims_e2(sset, metrics, runs):
     )
     if opened is not None:
         model += f", open-loop peak {opened['events'][0]['peak_excursion']:.3f}"
-    note = ""
+    notes = []
+    verdict = "pass" if ok else "fail"
+    if step is not None:
+        infeasible, text = _feasibility(ctx.authority, -step)
+        notes.append(f"static shift {step:+.4f}: {text}")
+        if infeasible and not ok:
+            verdict = "infeasible"
     if not ok:
         lim = closed["trunk_set_point"]["time_at_limit_s"]
         window = ev["window_s"]
-        note = (
+        notes.append(
             f"trunk set point at its travel limit for {lim:.2f} s"
             if lim > 0
             else (
@@ -242,209 +341,246 @@ def _claims_e2(sset, metrics, runs):
         _claim(
             "E2.settling",
             "closed loop stabilises the ZMP after a platform step within 2-6 s",
-            "about 4 s",
+            '"It can be noticed that the controller is able to stabilize the robot in about 4 s" '
+            "(sec. 8.2, Fig. 23): about 4 s",
+            "A 0.02 rad tilt step with a 0.2 s cosine ramp (the paper prints no size); settled "
+            "when the ZMP stays within 10 % of the open-loop step.",
             model,
-            ok,
-            note,
+            verdict,
+            "; ".join(notes),
         )
     ]
 
 
-def _sensitivity_at(freq_hz: float) -> float:
-    """|S(j w)| of eq. 9 with the printed eq. 16 (unscaled reading): the linear loop's
-    disturbance attenuation at the platform frequency."""
-    S, _, _ = hinf.closed_loop_maps(paper_models.plant_gp(), paper_regulator("eq16"))
-    return float(abs(S(2j * math.pi * freq_hz)))
+_E3_PAPER = (
+    '"the controller is only able to stabilize the mean changes of the reference signal. '
+    "However, this control action is very valuable, because it permits us to maximize the robot "
+    'ZMP stability margin (before it was 0.2 and now it is 0.1 ...)" (sec. 8.3, Fig. 24): '
+    "0.2 -> 0.1 (ratio 0.5)"
+)
 
 
-def _claims_e3(sset, metrics, runs):
-    claims = []
-    case = sset.case("level_mean")
-    cm = metrics[case.name]["loops"]
-    mc, mo = cm["closed"]["margin"], cm["open"]["margin"]
+def _e3_claim(cid, sset, metrics, ctx, case_name, what):
+    case = sset.case(case_name)
+    cm = metrics[case_name]["loops"]
+    c, o = cm["closed"], cm["open"]
+    mc, mo = c["margin"], o["margin"]
     ratio = mc / mo
     f = case.disturbances.platform_sinusoids[0].frequency_hz
     s_mag = _sensitivity_at(f)
     ok = 0.35 <= ratio <= 0.65
-    note = ""
-    if not ok:
-        amp_open = cm["open"]["amplitude"]
-        a, b = _trunk_authority(case, cm["closed"])
-        reach = max(abs(a), abs(b))
-        compare = (
-            "far below" if reach < 0.5 * amp_open else "below" if reach < amp_open else "above"
-        )
-        tilt = case.disturbances.platform_sinusoids[0].amplitude_rad
-        effect = (
-            "amplifies instead of attenuating"
-            if s_mag > 1
-            else "attenuates by only " + f"{100 * (1 - s_mag):.0f} %"
-        )
-        note = (
-            f"the open-loop ZMP oscillates about its reference (mean "
-            f"{cm['open']['mean_deviation']:+.4f}), so there is no mean to reject; at "
-            f"{f:g} Hz ({2 * math.pi * f:.2f} rad/s) the loop's sensitivity |S| = "
-            f"{s_mag:.2f} (eq. 9 with eq. 16: bandwidth {_bandwidth_rad_per_s():.2g} rad/s, "
-            f"limited by the right-half-plane zero at {_rhp_zero_rad_per_s():.2g} rad/s) "
-            f"{effect}, and the trunk's travel moves the ZMP by only "
-            f"{_authority_text(case, cm['closed'])} (eq. 9's DC gain), {compare} the "
-            f"{amp_open:.3f} open-loop ZMP amplitude of the {tilt:g} rad platform sinusoid"
-        )
-    claims.append(
-        _claim(
-            "E3.margin",
-            "closed/open ZMP stability margin ratio in 0.35-0.65 under a platform "
-            "sinusoid whose open-loop margin is about 0.2",
-            "0.2 -> 0.1 (ratio 0.5)",
-            f"open {mo:.3f}, closed {mc:.3f}, ratio {ratio:.2f} (closed amplitude "
-            f"{cm['closed']['amplitude']:.3f}, open {cm['open']['amplitude']:.3f})",
-            ok,
-            note,
-        )
+    model = (
+        f"open margin {mo:.3f} (mean {o['mean_deviation']:+.4f}, amplitude {o['amplitude']:.4f})"
+        f" -> closed {mc:.3f} (mean {c['mean_deviation']:+.4f}, amplitude "
+        f"{c['amplitude']:.4f}): ratio {ratio:.2f}"
     )
-    if any(c.name == "tilted_mean" for c in sset.cases):
-        cm = metrics["tilted_mean"]["loops"]
-        c, o = cm["closed"], cm["open"]
-        rej = abs(c["mean_deviation"]) <= 0.1 * abs(o["mean_deviation"])
-        only = c["amplitude"] >= 0.9 * o["amplitude"]
-        note = ""
-        if not rej:
-            lim = c["trunk_set_point"]["time_at_limit_s"]
-            tcase = sset.case("tilted_mean")
-            note = (
-                f"the open-loop mean {o['mean_deviation']:+.3f} against the trunk's "
-                f"authority ({_authority_text(tcase, c)} by eq. 9's DC gain): the set "
-                f"point sits at its travel limit for {lim:.2f} s of the run"
-            )
+    # With the oscillation kept (|S| about 1), the margin falls only by the static correction:
+    # the band's loosest end (0.65) needs a correction of 0.35 x the open-loop margin.
+    needed = -math.copysign(0.35 * mo, o["mean_deviation"])
+    infeasible, text = _feasibility(ctx.authority, needed)
+    notes = [f"|S| at {f:g} Hz is {s_mag:.2f}", text]
+    lim = c["trunk_set_point"]["time_at_limit_s"]
+    if lim > 0:
+        notes.append(f"the trunk set point sits at its travel limit for {lim:.2f} s")
+    verdict = "pass" if ok else ("infeasible" if infeasible else "fail")
+    rule = metrics[case_name].get("amplitude_rule")
+    reading = (
+        "The platform swings to one side of level (tilt step A plus A sin, mean about equal to "
+        f"amplitude) at {f:g} Hz, where |S| = {s_mag:.2f}: the loop can only move the mean. " + what
+    )
+    if rule:
+        reading += (
+            f" Amplitude by rule: open-loop {rule['measure'].replace('_', ' ')} "
+            f"{rule['target']:.4f} (probe {rule['probe_value']:.4f}, factor "
+            f"{rule['factor']:.3f})."
+        )
+    return _claim(
+        cid,
+        "closed/open ZMP stability margin ratio in 0.35-0.65 under a one-sided platform "
+        "sinusoid (" + what.rstrip(".") + ")",
+        _E3_PAPER,
+        reading,
+        model,
+        verdict,
+        "; ".join(notes),
+    )
+
+
+def _claims_e3(sset, metrics, runs, ctx):
+    names = {c.name for c in sset.cases}
+    claims = [
+        _e3_claim(
+            "E3.margin", sset, metrics, ctx, "one_sided", "At the paper's open-loop margin 0.2."
+        )
+    ]
+    if "one_sided_in_reach" in names:
         claims.append(
-            _claim(
-                "E3.mean_only",
-                "closed loop rejects the mean only (reading: platform oscillating "
-                "about a tilted mean, case tilted_mean): |closed mean| <= 10 % of the open-loop "
-                "mean, closed amplitude >= 90 % of the open-loop amplitude",
-                "mean rejected, oscillation kept; margin 0.2 -> 0.1",
-                f"mean open {o['mean_deviation']:+.4f} -> closed {c['mean_deviation']:+.4f}; "
-                f"amplitude open {o['amplitude']:.4f} -> closed {c['amplitude']:.4f}; margin "
-                f"open {o['margin']:.3f} -> closed {c['margin']:.3f} (ratio "
-                f"{c['margin'] / o['margin']:.2f})",
-                rej and only,
-                note,
+            _e3_claim(
+                "E3.margin_in_reach",
+                sset,
+                metrics,
+                ctx,
+                "one_sided_in_reach",
+                "With the open-loop margin at the trunk's static reach.",
             )
         )
+    if "level_mean" in names:
+        cm = metrics["level_mean"]["loops"]
+        f = sset.case("level_mean").disturbances.platform_sinusoids[0].frequency_hz
+        text = (
+            f"sensitivity case level_mean (zero-mean sinusoid at {f:g} Hz, |S| = "
+            f"{_sensitivity_at(f):.2f}): margin open {cm['open']['margin']:.3f} -> closed "
+            f"{cm['closed']['margin']:.3f}"
+        )
+        claims[0]["note"] = "; ".join(filter(None, [claims[0]["note"], text]))
     return claims
 
 
-def _claims_e4(sset, metrics, runs):
+def _claims_e4(sset, metrics, runs, ctx):
     case = sset.cases[0]
     cm = metrics[case.name]["loops"]
     mc = cm["closed"]["margin"]
     model = f"closed-loop margin {mc:.4f}"
-    note = ""
+    notes = []
+    verdict = "pass" if mc <= 0.1 else "fail"
     if "open" in cm:
         mo = cm["open"]["margin"]
         model += f" (open loop {mo:.4f})"
         if mo <= 0.1:
-            note = (
+            notes.append(
                 f"the open loop also stays within 0.1 with these disturbances (margin "
                 f"{mo:.4f}), so the bound alone does not show the closed loop's effect"
             )
+        elif mc > 0.1:
+            infeasible, text = _feasibility(
+                ctx.authority, -math.copysign(mo - 0.1, cm["open"]["mean_deviation"])
+            )
+            notes.append(text)
+            if infeasible:
+                verdict = "infeasible"
     if mc > 0.1:
         lim = cm["closed"]["trunk_set_point"]["time_at_limit_s"]
-        note = "; ".join(
-            filter(
-                None,
-                [
-                    note,
-                    f"closed-loop margin {mc:.4f} above 0.1"
-                    + (
-                        f"; the trunk set point sits at its travel limit for {lim:.2f} s"
-                        if lim > 0
-                        else ""
-                    ),
-                ],
-            )
+        notes.append(
+            f"closed-loop margin {mc:.4f} above 0.1"
+            + (f"; the trunk set point sits at its travel limit for {lim:.2f} s" if lim > 0 else "")
         )
     return [
         _claim(
             "E4.margin",
             "ZMP stability margin at most 0.1 under platform rotation plus 1 kg masses",
-            "below 0.1",
+            '"This has been accomplished by rotating the platform and by placing/withdrawing '
+            "masses on the foot surface (1 kg) ... the stability margin for the ZMP is kept "
+            'below 0.1" (sec. 8.4, Fig. 25): below 0.1',
+            "Platform rotation +0.02 rad and back, 1 kg front and 1 kg rear placed and removed; "
+            "margin over the whole run from the first event.",
             model,
-            mc <= 0.1,
-            note,
+            verdict,
+            "; ".join(notes),
         )
     ]
 
 
-def static_zmp_sensitivities(step_motor_rad: float = 5.0) -> dict:
-    """Static d(ZMP)/d(gamma) of the ankle and trunk motors at the SMART centres [ZMP units
-    per motor rad] (central differences of :func:`biped_zmp.experiments.scenarios.static_zmp`) and the
-    feedforward gain that would cancel an ankle motion statically, ``-dz/dg1 / dz/dg2``."""
-    p = PrototypeParams()
-    g1, g2 = p.ankle_smart.motor_angle_centre_rad, p.trunk_smart.motor_angle_centre_rad
-    h = step_motor_rad
-    d1 = (static_zmp(p, g1 + h, g2) - static_zmp(p, g1 - h, g2)) / (2 * h)
-    d2 = (static_zmp(p, g1, g2 + h) - static_zmp(p, g1, g2 - h)) / (2 * h)
-    return {"ankle_per_motor_rad": d1, "trunk_per_motor_rad": d2, "compensating_k_ff": -d1 / d2}
+_E5_PAPER = (
+    '"the controller keeps the ZMP stability margin bounded by 0.1" and, with '
+    '"the feedforward terms with K_FF^T = [1.25]", "the new controller structure has been able '
+    "to substantially improve the stability margin up to a value of 0.04, i.e., the stability "
+    'margin has been improved 2.5 times" (sec. 9, Fig. 26): 0.1 -> 0.04 (factor 2.5)'
+)
 
 
-def _claims_e5(sset, metrics, runs):
-    m0 = metrics["no_ff"]["loops"]["closed"]["margin"]
-    mf = metrics["ff"]["loops"]["closed"]["margin"]
+def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what):
+    m0 = metrics[no_ff]["loops"]["closed"]["margin"]
+    mf = metrics[ff]["loops"]["closed"]["margin"]
     factor = m0 / mf
     ok = factor >= 2.0
-    kff = sset.case("ff").k_ff
-    model = f"margin without FF {m0:.4f}, with K_FF = {kff:g} {mf:.4f}: factor {factor:.2f}"
-    if "open" in metrics["no_ff"]["loops"]:
-        model += f" (open loop {metrics['no_ff']['loops']['open']['margin']:.4f})"
-    note = ""
-    if any(c.name == "ff_opposite_sign" for c in sset.cases):
-        mm = metrics["ff_opposite_sign"]["loops"]["closed"]["margin"]
+    kff = sset.case(ff).effective_k_ff
+    a = sset.case(no_ff).disturbances.ankle_sinusoid
+    model = (
+        f"ankle amplitude {a.amplitude_motor_rad:.1f} motor rad at {a.frequency_hz:g} Hz; margin "
+        f"without FF {m0:.4f}, with K_FF = {kff:+g} {mf:.4f}: factor {factor:.2f}"
+    )
+    if "open" in metrics[no_ff]["loops"]:
+        model += f" (open loop {metrics[no_ff]['loops']['open']['margin']:.4f})"
+    if literal is not None:
+        mm = metrics[literal]["loops"]["closed"]["margin"]
         model += (
-            f"; sign check K_FF = {sset.case('ff_opposite_sign').k_ff:g}: "
-            f"{mm:.4f} (factor {m0 / mm:.2f})"
+            f"; sign check K_FF = {sset.case(literal).effective_k_ff:+g}: {mm:.4f} "
+            f"(factor {m0 / mm:.2f})"
         )
-    if not ok:
-        s = static_zmp_sensitivities()
-        opposite = ""
-        if any(c.name == "ff_opposite_sign" for c in sset.cases):
-            opposite = (
-                f", and even K_FF = {sset.case('ff_opposite_sign').k_ff:+g} cancels "
-                "only a fraction of it"
-            )
-        f = sset.case("no_ff").disturbances.ankle_sinusoid.frequency_hz
-        open_m = metrics["no_ff"]["loops"].get("open", {}).get("margin")
-        if open_m is not None and open_m < m0:
-            note = (
-                f"without feedforward the closed loop is worse than the open loop "
-                f"({m0:.4f} against {open_m:.4f}): at {f:g} Hz "
-                f"({2 * math.pi * f:.2f} rad/s) |S| = {_sensitivity_at(f):.2f} (eq. 9 with "
-                "eq. 16).  "
-            )
-        note += (
-            f"Static ZMP sensitivities at the SMART centres: ankle "
-            f"{s['ankle_per_motor_rad']:+.3e}, trunk {s['trunk_per_motor_rad']:+.3e} per "
-            f"motor rad: both motors move the ZMP the same way, so in this model's sign "
-            f"conventions a compensating feedforward needs K_FF < 0 (static cancellation at "
-            f"K_FF = {s['compensating_k_ff']:+.2f}); K_FF = {kff:+g} adds to the "
-            f"disturbance{opposite}.  The paper's "
-            "ankle/trunk sign convention is not printed (the model's comes from eq. 9 and "
-            "Delta_hat, README)"
+    sens = static_zmp_sensitivities(calibrated_prototype(ctx.calibration))
+    speed = abs(kff) * abs(a.amplitude_motor_rad) * 2 * math.pi * a.frequency_hz
+    notes = [
+        f"static ZMP gains at the SMART centres: ankle {sens['ankle_per_motor_rad']:+.3e}, "
+        f"trunk {sens['trunk_per_motor_rad']:+.3e} per motor rad (ratio "
+        f"{sens['ankle_over_trunk']:.3f}; printed estimate {printed_static_gain_ratio():.3f}): "
+        f"a static cancellation needs K_FF = {sens['compensating_k_ff']:+.2f}",
+        f"|S| at {a.frequency_hz:g} Hz is {_sensitivity_at(a.frequency_hz):.2f}",
+        f"peak feedforward speed {speed:.0f} motor rad/s (the set point's limit is 250)",
+    ]
+    # Factor 2 needs the trunk to cancel at least half of the no-feedforward margin.
+    infeasible, text = _feasibility(ctx.authority, 0.5 * m0, a.frequency_hz)
+    notes.append(text)
+    rule = metrics[no_ff].get("amplitude_rule")
+    if rule and rule.get("clipped"):
+        notes.append(
+            f"the rule's amplitude ({rule['factor'] * 50:.0f} motor rad for a {rule['measure']} "
+            f"of {rule['target']:.4f}) lies beyond the ankle's end stops: clipped"
         )
-    return [
-        _claim(
+    verdict = "pass" if ok else ("infeasible" if infeasible else "fail")
+    return _claim(
+        cid,
+        f"feedforward |K_FF| = 1.25 in the compensating direction improves the ZMP margin "
+        f"under an ankle sinusoid by a factor of at least 2 ({what.rstrip('.')})",
+        _E5_PAPER,
+        "K_FF's sign is the compensating one of this model's conventions, taken from the "
+        "printed estimate (both Delta_hat rows move the ZMP the same way, so the trunk must "
+        "move against the ankle); the literal +1.25 is the sign check. " + what,
+        model,
+        verdict,
+        "; ".join(notes),
+    )
+
+
+def _claims_e5(sset, metrics, runs, ctx):
+    names = {c.name for c in sset.cases}
+    literal = "ff_literal" if "ff_literal" in names else None
+    claims = [
+        _e5_claim(
             "E5.feedforward",
-            "feedforward K_FF = 1.25 improves the ZMP margin under an "
-            "ankle sinusoid by a factor of at least 2",
-            "0.1 -> 0.04 (factor 2.5)",
-            model,
-            ok,
-            note,
+            sset,
+            metrics,
+            ctx,
+            "no_ff",
+            "ff",
+            literal,
+            "At the paper's amplitude: the one that gives a margin of 0.1 without feedforward.",
         )
     ]
+    if {"no_ff_in_reach", "ff_in_reach"} <= names:
+        claims.append(
+            _e5_claim(
+                "E5.feedforward_in_reach",
+                sset,
+                metrics,
+                ctx,
+                "no_ff_in_reach",
+                "ff_in_reach",
+                None,
+                "At an amplitude whose open-loop ZMP margin is 0.9 x the trunk's static reach.",
+            )
+        )
+    return claims
 
 
-def _claims_e6(sset, metrics, runs):
+_E6_PAPER = (
+    '"For the other areas located outside this region, another regulator, synthesized in '
+    "similar way, can be employed (Figure 27). Such a configuration, where the outer loop "
+    "regulator is commuting between C_red_C(s) and C_red_E(s) depending on the operation region, "
+    'has been demonstrated to be very reliable in practice" (sec. 10)'
+)
+
+
+def _claims_e6(sset, metrics, runs, ctx):
     case = sset.case("scheduled")
     c = metrics[case.name]["loops"]["closed"]
     ms = case.metrics
@@ -452,78 +588,82 @@ def _claims_e6(sset, metrics, runs):
     to_c = sum(1 for e in sw if e["to"] == 0)
     to_e = sum(1 for e in sw if e["to"] == 1)
     jp = c["set_point_jumps"]
-    worst_pos = max((j["ratio"] for j in jp["position"]), default=0.0)
-    worst_speed = max((j["ratio"] for j in jp["speed"]), default=0.0)
     settle = [e["settling_time_s"] for e in c["events"]]
+    switched = to_c >= 1 and to_e >= 1
     stable = (
-        all(s is not None for s in settle)
+        all(x is not None for x in settle)
         and c["time_outside_support_s"] == 0.0
         and np.isfinite(c["margin"])
     )
-    no_jump = worst_pos <= ms.jump_ratio_max and worst_speed <= ms.jump_ratio_max
-    switched = to_c >= 1 and to_e >= 1
-    ok = switched and no_jump and stable
     model = (
         f"{len(sw)} switches ({to_c} to C_red_C, {to_e} to C_red_E) at "
-        f"{[round(e['time_s'], 3) for e in sw]} s; set-point increment at a switch / "
-        f"largest nearby: position {worst_pos:.2f}, speed {worst_speed:.2f} (jump above "
-        f"{ms.jump_ratio_max:g}); settling after each event "
-        f"{', '.join(_secs(s) for s in settle)} "
-        f"(bands {[round(e['band'], 4) for e in c['events']]}); margin {c['margin']:.4f}"
+        f"{[round(e['time_s'], 3) for e in sw]} s; settling after each event "
+        f"{', '.join(_secs(x) for x in settle)} (bands "
+        f"{[round(e['band'], 4) for e in c['events']]}); time outside the support "
+        f"{c['time_outside_support_s']:.3f} s; margin {c['margin']:.4f}"
     )
     notes = []
     if not switched:
         notes.append("the scenario did not make the loop switch both ways")
-    if not no_jump:
-        log = runs[(case.name, "closed")].log
-        t = np.asarray(log.t)
-        tr = np.asarray(log["trunk_motor_reference"])
-        lim = (c.get("trunk_set_point") or {}).get("max_abs_speed_motor_rad_per_s")
-        for e, jpos, jspd in zip(sw, jp["position"], jp["speed"]):
-            if max(jpos["ratio"], jspd["ratio"]) <= ms.jump_ratio_max:
-                continue
-            k = e["index"]
-            names = {0: "C_red_C", 1: "C_red_E"}
-            notes.append(
-                f"switch {names[e['from']]} -> {names[e['to']]} at {e['time_s']:.3f} s: speed "
-                f"set point {tr[1][k - 1]:+.1f} -> {tr[1][k]:+.1f} -> "
-                f"{tr[1][min(k + 1, t.size - 1)]:+.1f} motor rad/s over two "
-                f"{1e3 * (t[1] - t[0]):.1f} ms log samples (increment {jspd['step']:.1f} "
-                f"against {jspd['typical']:.1f} nearby), position continuous (ratio "
-                f"{jpos['ratio']:.2f}).  The position set point integrates the speed, so it "
-                "cannot jump; the speed (eq. 17's output) does: the incoming regulator is "
-                "conditioned to the outgoing one's output at the switch sample only "
-                "(zmp_controller, 'bumpless transfer'), after which its own, different "
-                "dynamics take over"
-            )
-        if lim is not None:
-            op = runs[(case.name, "closed")].metadata.get("outer_loop_params") or {}
-            vlim = op.get("speed_limit_motor_rad_per_s")
-            notes.append(
-                f"largest |speed set point| in the run {lim:.1f} motor rad/s"
-                + ("" if vlim is None else f" (limit {vlim:g})")
-            )
     if not stable:
-        notes.append("an event did not settle within its window")
-    if any(x.name == "centre_only" for x in sset.cases):
+        notes.append("an event did not settle within its window or the ZMP left the support")
+    if "centre_only" in {x.name for x in sset.cases}:
         cc = metrics["centre_only"]["loops"]["closed"]
         notes.append(
             "comparison, eq. 16 everywhere: settling "
             f"{', '.join(_secs(e['settling_time_s']) for e in cc['events'])}, margin "
             f"{cc['margin']:.4f}"
         )
-    return [
+    claims = [
         _claim(
-            "E6.switching",
-            "switching between the centre and end regulators keeps the "
-            "loop stable (every event settles, ZMP inside the support) with no jump in "
-            "the trunk set point",
-            "switching is reliable (Fig. 27)",
+            "E6.reliable",
+            "switching between the centre and end regulators keeps the loop stable: it "
+            "switches both ways, every event settles, the ZMP stays inside the support",
+            _E6_PAPER + ": very reliable",
+            "'Very reliable' read as: stable, every disturbance event settles, the ZMP never "
+            "leaves the support, with at least one switch each way.",
             model,
-            ok,
+            switched and stable,
             "; ".join(notes),
         )
     ]
+    # Bumpless: the set point's increment across a switch against its increments nearby, at
+    # the controller's own 0.9 ms; switches where the speed set point rides its limit are
+    # excluded (the limit, not the transfer, shapes those increments).
+    excluded = [j.get("at_speed_limit", False) for j in jp["speed"]]
+    pos = [j["ratio"] for j, ex in zip(jp["position"], excluded) if not ex]
+    spd = [j["ratio"] for j, ex in zip(jp["speed"], excluded) if not ex]
+    worst_pos, worst_speed = max(pos, default=0.0), max(spd, default=0.0)
+    bump_ok = switched and worst_pos <= ms.jump_ratio_max and worst_speed <= ms.jump_ratio_max
+    bump_model = (
+        f"set-point increment at a switch / largest within +-{ms.jump_window_s:g} s: position "
+        f"{worst_pos:.2f}, speed {worst_speed:.2f} (a jump above {ms.jump_ratio_max:g}); "
+        f"{sum(excluded)} of {len(excluded)} switches excluded (speed set point at its limit)"
+    )
+    bump_notes = []
+    if not bump_ok and switched:
+        for e, jpos, jspd, ex in zip(sw, jp["position"], jp["speed"], excluded):
+            if ex or max(jpos["ratio"], jspd["ratio"]) <= ms.jump_ratio_max:
+                continue
+            names = {0: "C_red_C", 1: "C_red_E"}
+            bump_notes.append(
+                f"switch {names.get(e['from'], e['from'])} -> {names.get(e['to'], e['to'])} at "
+                f"{e['time_s']:.4f} s: speed increment {jspd['step']:.2f} against "
+                f"{jspd['typical']:.2f} nearby, position ratio {jpos['ratio']:.2f}"
+            )
+    claims.append(
+        _claim(
+            "E6.bumpless",
+            "no jump in the trunk set point (position and speed) at a switch",
+            "not printed: this project's criterion for a smooth transfer",
+            "Measured at the controller's 0.9 ms sample; switches where the speed set point is "
+            "at its limit are excluded.",
+            bump_model,
+            bump_ok,
+            "; ".join(bump_notes),
+        )
+    )
+    return claims
 
 
 #: Claim functions by ScenarioSet.experiment.

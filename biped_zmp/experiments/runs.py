@@ -30,17 +30,21 @@ import numpy as np
 
 from biped_zmp.control.inner_loop import SlidingModeGains
 from biped_zmp.experiments import metrics as M
+from biped_zmp.experiments.authority import TrunkAuthority, trunk_authority
 from biped_zmp.experiments.claims import CLAIMS
 from biped_zmp.experiments.scenarios import (
     Scenario,
     ScenarioSet,
     load_scenario,
+    scale_amplitudes,
     scenario_events,
     scenario_to_config,
 )
+from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION, calibrated_prototype
 from biped_zmp.simulation.cascade import CascadeLog, build_cascade_diagram
 from biped_zmp.util.fingerprint import source_fingerprint
 from biped_zmp.util.jsonio import dumps, to_jsonable, write_json
+from biped_zmp.util.validation import check_choice, fail, require
 
 __all__ = [
     "EXPERIMENTS",
@@ -51,6 +55,8 @@ __all__ = [
     "simulate_run",
     "run_cases",
     "case_metrics",
+    "ClaimContext",
+    "resolve_amplitude_rules",
     "run_experiment",
     "run_all",
     "write_metrics_json",
@@ -142,16 +148,23 @@ def _physics_dict(case: Scenario, loop: str) -> dict:
     for k in ("name", "description", "metrics", "closed_loop", "open_loop_counterpart"):
         d.pop(k)
     if loop == "open":  # the controller does nothing in the open loop
-        for k in ("controller", "end_region_offset_motor_rad", "k_ff"):
+        for k in ("controller", "end_region_offset_motor_rad", "k_ff", "k_ff_rule"):
             d.pop(k)
     d["loop"] = loop
     return d
 
 
-def run_key(case: Scenario, loop: str, fingerprint: str | None = None) -> str:
-    """Cache key of one run: hash of the simulation-relevant fields and the model."""
+def run_key(
+    case: Scenario,
+    loop: str,
+    fingerprint: str | None = None,
+    calibration: str = DEFAULT_CALIBRATION,
+) -> str:
+    """Cache key of one run: hash of the simulation-relevant fields, the calibration and the
+    model."""
     payload = {
         "physics": _physics_dict(case, loop),
+        "calibration": calibration,
         "model": fingerprint or model_fingerprint(),
         "format": _FORMAT_VERSION,
     }
@@ -179,10 +192,15 @@ def _versions() -> dict:
     return out
 
 
-def simulate_run(case: Scenario, loop: str, set_name: str = ""):
-    """Build and simulate one run; return ``(log, metadata)``."""
+def simulate_run(
+    case: Scenario, loop: str, set_name: str = "", calibration: str = DEFAULT_CALIBRATION
+):
+    """Build and simulate one run of the prototype of ``calibration``; return
+    ``(log, metadata)``."""
     fp = model_fingerprint()
-    config = scenario_to_config(case, closed_loop=(loop == "closed"))
+    config = scenario_to_config(
+        case, closed_loop=(loop == "closed"), params=calibrated_prototype(calibration)
+    )
     t0 = time.perf_counter()
     cascade = build_cascade_diagram(config)
     log = cascade.simulate(case.duration_s)
@@ -193,6 +211,7 @@ def simulate_run(case: Scenario, loop: str, set_name: str = ""):
         "scenario_set": set_name,
         "case": case.name,
         "loop": loop,
+        "calibration": calibration,
         "scenario": case.to_dict(),
         "zmp_reference": config.zmp_reference,
         "config_repr": repr(config),
@@ -201,7 +220,7 @@ def simulate_run(case: Scenario, loop: str, set_name: str = ""):
         "noise_seed": config.noise_seed,
         "force_noise_std_N": config.force_noise_std_N,
         "model_fingerprint": fp,
-        "key": run_key(case, loop, fp),
+        "key": run_key(case, loop, fp, calibration),
         "wall_s": wall,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
@@ -242,22 +261,29 @@ def _job(args):
     The file is named by the key computed with the fingerprint of the code that ran (in
     ``simulate_run``), so a model edited while a job runs never files a result under the
     old model's key."""
-    case, loop, set_name, runs_dir = args
-    log, meta = simulate_run(case, loop, set_name)
+    case, loop, set_name, runs_dir, calibration = args
+    log, meta = simulate_run(case, loop, set_name, calibration)
     if runs_dir is not None:
         _save_run(Path(runs_dir) / f"{meta['key']}.npz", log, meta)
     return np.asarray(log.t), {k: np.asarray(v) for k, v in log.signals.items()}, meta
 
 
-def run_cases(scenario_set: ScenarioSet, out_dir=None, progress=None, jobs: int = 1) -> dict:
-    """Run (or read from the cache) every run of every case; ``{(case, loop): RunRecord}``."""
+def run_cases(
+    scenario_set: ScenarioSet,
+    out_dir=None,
+    progress=None,
+    jobs: int = 1,
+    calibration: str = DEFAULT_CALIBRATION,
+) -> dict:
+    """Run (or read from the cache) every run of every case on the prototype of
+    ``calibration``; ``{(case, loop): RunRecord}``."""
     say = progress or (lambda msg: None)
     runs_dir = None if out_dir is None else Path(out_dir) / "runs"
     fp = model_fingerprint()
     todo, records = [], {}
     for case in scenario_set.cases:
         for loop in case.loops:
-            key = run_key(case, loop, fp)
+            key = run_key(case, loop, fp, calibration)
             path = None if runs_dir is None else runs_dir / f"{key}.npz"
             if path is not None and path.is_file():
                 try:
@@ -276,7 +302,7 @@ def run_cases(scenario_set: ScenarioSet, out_dir=None, progress=None, jobs: int 
     # Runs that share a key (e.g. one open loop for several controllers) are computed once.
     unique = {}
     for case, loop, path in todo:
-        unique.setdefault(run_key(case, loop, fp), (case, loop, path))
+        unique.setdefault(run_key(case, loop, fp, calibration), (case, loop, path))
     results = {}
     if jobs > 1 and len(unique) > 1:
         import multiprocessing  # lazy: only a parallel run needs the spawn context
@@ -285,7 +311,14 @@ def run_cases(scenario_set: ScenarioSet, out_dir=None, progress=None, jobs: int 
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
             futures = {
                 key: pool.submit(
-                    _job, (c, l, scenario_set.name, None if runs_dir is None else str(runs_dir))
+                    _job,
+                    (
+                        c,
+                        l,
+                        scenario_set.name,
+                        None if runs_dir is None else str(runs_dir),
+                        calibration,
+                    ),
                 )
                 for key, (c, l, p) in unique.items()
             }
@@ -301,12 +334,18 @@ def run_cases(scenario_set: ScenarioSet, out_dir=None, progress=None, jobs: int 
         for key, (c, l, _) in unique.items():
             say(f"{scenario_set.name}/{c.name}/{l}: simulating {c.duration_s:g} s ...")
             t, signals, meta = _job(
-                (c, l, scenario_set.name, None if runs_dir is None else str(runs_dir))
+                (
+                    c,
+                    l,
+                    scenario_set.name,
+                    None if runs_dir is None else str(runs_dir),
+                    calibration,
+                )
             )
             results[key] = (_Log(t, signals), meta)
             say(f"{scenario_set.name}/{c.name}/{l}: {meta['wall_s']:.1f} s wall")
     for case, loop, _ in todo:
-        log, meta = results[run_key(case, loop, fp)]
+        log, meta = results[run_key(case, loop, fp, calibration)]
         if meta["model_fingerprint"] != fp:
             say(
                 f"{scenario_set.name}/{case.name}/{loop}: the model's source changed while "
@@ -406,9 +445,15 @@ def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) ->
     sw = M.switching_events(t, np.asarray(log["active_regulator"])[0])
     out["switching"] = sw
     idx = [e["index"] for e in sw]
+    speed_jumps = M.set_point_jumps(t, tr[1], idx, ms.jump_window_s)
+    vlim = op.get("speed_limit_motor_rad_per_s")
+    for k, jump in zip(idx, speed_jumps):
+        # A switch whose speed set point rides the limit: the limit shapes the increments.
+        near = np.abs(tr[1][max(k - 1, 0) : k + 2])
+        jump["at_speed_limit"] = bool(vlim is not None and np.any(near >= 0.99 * vlim))
     out["set_point_jumps"] = {
         "position": M.set_point_jumps(t, tr[0], idx, ms.jump_window_s),
-        "speed": M.set_point_jumps(t, tr[1], idx, ms.jump_window_s),
+        "speed": speed_jumps,
     }
     return out
 
@@ -432,31 +477,143 @@ def case_metrics(case: Scenario, runs: dict) -> dict:
 # ------------------------------------------------------------------------------------------
 
 
-def run_experiment(name, out_dir=None, progress=None, jobs: int = 1) -> ExperimentResult:
-    """Run one experiment: a shipped name, a path to a YAML file, or a :class:`ScenarioSet`.
+@dataclass(frozen=True)
+class ClaimContext:
+    """What the claims of one experiment read besides the runs: the calibration it ran on,
+    the trunk's authority there, and how each rule-scaled case got its amplitudes."""
+
+    calibration: str
+    authority: TrunkAuthority
+    amplitude_rules: dict  # case -> resolve_amplitude_rules() entry
+
+
+def _measured(case: Scenario, loop_metrics: dict, measure: str) -> float:
+    if measure == "open_mean":
+        return abs(loop_metrics["mean_deviation"])
+    return float(loop_metrics["margin"])
+
+
+def resolve_amplitude_rules(
+    scenario_set: ScenarioSet,
+    out_dir=None,
+    progress=None,
+    jobs: int = 1,
+    calibration: str = DEFAULT_CALIBRATION,
+) -> tuple[ScenarioSet, dict]:
+    """The set with every amplitude rule applied
+    (:class:`biped_zmp.experiments.scenarios.AmplitudeRuleSpec`), and per rule-scaled case
+    ``{"measure", "target", "relative_to", "probe_value", "factor", "clipped", "from_case"}``.
+
+    The probes are ordinary cached runs (set ``<name>_probe``), so a rerun reuses them."""
+    rules = {c.name: c.amplitude_rule for c in scenario_set.cases if c.amplitude_rule is not None}
+    if not rules:
+        return scenario_set, {}
+    names = [c.name for c in scenario_set.cases]
+    for name, rule in rules.items():
+        if rule.from_case is not None and (
+            rule.from_case not in names or rules.get(rule.from_case) is None
+        ):
+            fail(
+                f"{scenario_set.name}.{name}.amplitude_rule.from_case",
+                f"a case of this file with its own amplitude rule ({sorted(rules)})",
+                rule.from_case,
+            )
+    reach = trunk_authority(calibration).static_reach_zmp
+    probes = []
+    for case in scenario_set.cases:
+        rule = rules.get(case.name)
+        if rule is None or rule.from_case is not None:
+            continue
+        closed = rule.measure == "closed_margin"
+        probes.append(
+            dataclasses.replace(
+                case,
+                name=f"{case.name}_probe",
+                amplitude_rule=None,
+                closed_loop=closed,
+                open_loop_counterpart=False,
+            )
+        )
+    probe_set = ScenarioSet(name=f"{scenario_set.name}_probe", cases=probes)
+    probe_runs = run_cases(probe_set, out_dir, progress, jobs, calibration)
+    info, cases = {}, []
+    for case in scenario_set.cases:
+        rule = rules.get(case.name)
+        if rule is None or rule.from_case is not None:
+            continue
+        loop = "closed" if rule.measure == "closed_margin" else "open"
+        rec = probe_runs[(f"{case.name}_probe", loop)]
+        zref = float(rec.metadata.get("zmp_reference", 0.0))
+        measured = _measured(case, _run_metrics(case, rec.log, zref, rec.metadata), rule.measure)
+        target = rule.target * (reach if rule.relative_to == "static_reach" else 1.0)
+        info[case.name] = {
+            "measure": rule.measure,
+            "target_setting": rule.target,
+            "relative_to": rule.relative_to,
+            "target": target,
+            "probe_value": measured,
+            "factor": target / measured if measured > 0 else math.nan,
+            "from_case": None,
+        }
+    for case in scenario_set.cases:
+        rule = rules.get(case.name)
+        if rule is None:
+            cases.append(case)
+            continue
+        if rule.from_case is not None:
+            info[case.name] = dict(info[rule.from_case], from_case=rule.from_case)
+        factor = info[case.name]["factor"]
+        require(
+            math.isfinite(factor),
+            f"{scenario_set.name}.{case.name}.amplitude_rule",
+            "a rule whose probe run moves the measured quantity (the probe measured 0)",
+            factor,
+        )
+        scaled, clipped = scale_amplitudes(case, factor, calibrated_prototype(calibration))
+        info[case.name]["clipped"] = clipped
+        cases.append(scaled)
+    return dataclasses.replace(scenario_set, cases=cases), info
+
+
+def run_experiment(
+    name,
+    out_dir=None,
+    progress=None,
+    jobs: int = 1,
+    calibration: str = DEFAULT_CALIBRATION,
+) -> ExperimentResult:
+    """Run one experiment: a shipped name, a path to a YAML file, or a :class:`ScenarioSet`,
+    on the prototype of ``calibration`` (:data:`biped_zmp.model.calibrations.CALIBRATIONS`).
 
     Returns an :class:`ExperimentResult` (logs, metrics, claims).  With ``out_dir``, runs are
     cached there (module docstring).  The set is validated first, with the case names its
     experiment's claims read (:data:`biped_zmp.experiments.scenarios.EXPERIMENT_CASES`), so
-    a mistake stops before anything is simulated or written.
+    a mistake stops before anything is simulated or written.  Amplitude rules are applied
+    first (:func:`resolve_amplitude_rules`).
     """
     t0 = time.perf_counter()
+    check_choice("calibration", calibration, tuple(CALIBRATIONS))
+    params = calibrated_prototype(calibration)
     if isinstance(name, ScenarioSet):
         sset = name
         # Before any run: a set built in Python gets the checks a loaded file gets.
-        sset.validate(sset.name or "scenario")
+        sset.validate(sset.name or "scenario", params)
     else:
-        sset = load_scenario(name)
-    runs = run_cases(sset, out_dir, progress, jobs)
+        sset = load_scenario(name, params)
+    sset, rules = resolve_amplitude_rules(sset, out_dir, progress, jobs, calibration)
+    runs = run_cases(sset, out_dir, progress, jobs, calibration)
     metrics = {}
     for case in sset.cases:
         metrics[case.name] = case_metrics(
             case, {loop: runs[(case.name, loop)] for loop in case.loops}
         )
+        if case.name in rules:
+            metrics[case.name]["amplitude_rule"] = rules[case.name]
     claims = []
     fn = CLAIMS.get(sset.experiment)
     if fn is not None:
-        claims = fn(sset, metrics, runs)
+        ctx = ClaimContext(calibration, trunk_authority(calibration), rules)
+        claims = fn(sset, metrics, runs, ctx)
     return ExperimentResult(
         scenario_set=sset,
         runs=runs,
@@ -466,16 +623,24 @@ def run_experiment(name, out_dir=None, progress=None, jobs: int = 1) -> Experime
     )
 
 
-def run_all(out_dir=None, progress=None, jobs: int = 1, names=EXPERIMENTS) -> dict:
-    """Run the experiments (default all six) and return the ``metrics.json`` dictionary:
-    ``{"experiments": {name: summary}, "claims": [...], "versions", "model_fingerprint",
-    "wall_s"}`` (plain JSON types, :func:`biped_zmp.util.jsonio.to_jsonable`)."""
+def run_all(
+    out_dir=None,
+    progress=None,
+    jobs: int = 1,
+    names=EXPERIMENTS,
+    calibration: str = DEFAULT_CALIBRATION,
+) -> dict:
+    """Run the experiments (default all six) on ``calibration`` and return the
+    ``metrics.json`` dictionary: ``{"experiments": {name: summary}, "claims": [...],
+    "calibration", "authority", "versions", "model_fingerprint", "wall_s"}`` (plain JSON
+    types, :func:`biped_zmp.util.jsonio.to_jsonable`)."""
     t0 = time.perf_counter()
-    out = {"experiments": {}, "claims": []}
+    out = {"experiments": {}, "claims": [], "calibration": calibration}
     for name in names:
-        result = run_experiment(name, out_dir, progress, jobs)
+        result = run_experiment(name, out_dir, progress, jobs, calibration)
         out["experiments"][result.name] = result.summary()
         out["claims"].extend(dict(c, experiment=result.name) for c in result.claims)
+    out["authority"] = trunk_authority(calibration).to_dict()
     out["versions"] = _versions()
     out["model_fingerprint"] = model_fingerprint()
     out["wall_s"] = time.perf_counter() - t0

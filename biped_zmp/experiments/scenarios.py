@@ -25,11 +25,19 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from biped_zmp.control.zmp_controller import ZmpControllerParams
-from biped_zmp.design.chain import design_end_regulator, design_reduced_regulator, paper_regulator
+from biped_zmp.design.chain import (
+    END_METHODS,
+    design_reduced_regulator,
+    end_regulator,
+    paper_regulator,
+)
+from biped_zmp.model.calibrations import printed_static_gain_ratio
 from biped_zmp.model.disturbances import (
     LOAD_PLACEMENT_SHAPES,
+    MAX_ANKLE_AMPLITUDE_MOTOR_RAD,
     MAX_EVENT_TIME_S,
     MAX_PLACEMENT_S,
+    MAX_TILT_RAD,
     FootLoad,
     PlatformProfile,
     PlatformSinusoid,
@@ -78,6 +86,12 @@ __all__ = [
     "static_zmp",
     "initial_motor_angles",
     "outer_loop_params",
+    "AMPLITUDE_MEASURES",
+    "AMPLITUDE_TARGETS_RELATIVE_TO",
+    "AmplitudeRuleSpec",
+    "K_FF_RULES",
+    "compensating_k_ff_sign",
+    "scale_amplitudes",
 ]
 
 #: Where the shipped scenario files are.
@@ -94,6 +108,9 @@ SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 #:   (:func:`biped_zmp.design.chain.design_end_regulator`, section 10).
 CONTROLLERS = ("eq16", "eq15", "ours", "eq16+end", "ours+end")
 
+#: How far a rule-scaled ankle sinusoid stays from the ankle's end stops [motor rad].
+ANKLE_AMPLITUDE_MARGIN_MOTOR_RAD = 10.0
+
 _NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_]*$")
 
 #: The cases each experiment's claims (:mod:`biped_zmp.experiments.claims`) read, checked
@@ -104,15 +121,22 @@ _NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_]*$")
 EXPERIMENT_CASES = {
     "E1": {"*": ("closed",)},
     "E2": {"[0]": ("closed",)},
-    "E3": {"level_mean": ("closed", "open", "platform_sinusoid")},
+    "E3": {"one_sided": ("closed", "open", "platform_sinusoid")},
     "E4": {"[0]": ("closed",)},
-    "E5": {"no_ff": ("closed", "ankle_sinusoid"), "ff": ("closed",)},
+    "E5": {"no_ff": ("closed", "open", "ankle_sinusoid"), "ff": ("closed",)},
     "E6": {"scheduled": ("closed",)},
 }
 #: Cases the claims read when they are there (they add a claim or a comparison).
 EXPERIMENT_OPTIONAL_CASES = {
-    "E3": {"tilted_mean": ("closed", "open")},
-    "E5": {"ff_opposite_sign": ("closed",)},
+    "E3": {
+        "one_sided_in_reach": ("closed", "open", "platform_sinusoid"),
+        "level_mean": ("closed", "open", "platform_sinusoid"),
+    },
+    "E5": {
+        "ff_literal": ("closed",),
+        "no_ff_in_reach": ("closed", "open", "ankle_sinusoid"),
+        "ff_in_reach": ("closed",),
+    },
     "E6": {"centre_only": ("closed",)},
 }
 
@@ -315,6 +339,53 @@ class DisturbanceSpec:
         )
 
 
+#: What an amplitude rule measures on its probe run: the open- or closed-loop ZMP margin
+#: (max |ZMP - reference| over the analysis window) or the open-loop mean deviation.
+AMPLITUDE_MEASURES = ("open_margin", "closed_margin", "open_mean")
+#: What an amplitude rule's target is relative to: a number, or a multiple of the trunk's
+#: static reach over the ZMP of the calibration that runs (biped_zmp.experiments.authority).
+AMPLITUDE_TARGETS_RELATIVE_TO = ("absolute", "static_reach")
+
+
+@dataclass
+class AmplitudeRuleSpec:
+    """Set a case's disturbance amplitudes by a documented rule instead of a number.
+
+    The amplitudes written in the case are a probe: the case runs once as written (open or
+    closed loop, as ``measure`` says), and every tilt and ankle amplitude is then scaled by
+    one factor, ``target / measured``, so that the measured quantity reaches the target
+    (the ZMP responds linearly to these amplitudes while nothing saturates; the value the
+    scaled run reaches is reported beside the target).  ``from_case`` takes another case's
+    factor instead (cases compared at the same amplitude).
+    """
+
+    measure: str = "open_margin"
+    target: float = 0.2
+    relative_to: str = "absolute"
+    from_case: str | None = None
+
+    def validate(self, path: str) -> None:
+        check_choice(f"{path}.measure", self.measure, AMPLITUDE_MEASURES)
+        check_choice(f"{path}.relative_to", self.relative_to, AMPLITUDE_TARGETS_RELATIVE_TO)
+        check_number(f"{path}.target", self.target, 0.0, 1.0, lo_open=True)
+        if self.from_case is not None and not _NAME_RE.match(str(self.from_case)):
+            fail(f"{path}.from_case", "a case name of this file, or null", self.from_case)
+
+
+#: How a case's ``k_ff`` is read: as given, or as the magnitude of a feedforward whose sign
+#: compensates the ankle's static effect on the ZMP by the printed estimate
+#: (:func:`compensating_k_ff_sign`).
+K_FF_RULES = ("as_given", "compensating")
+
+
+def compensating_k_ff_sign() -> float:
+    """The sign of a K_FF that compensates an ankle motion, from the printed estimate: both
+    motors move the ZMP the same way when the static gain ratio of Delta_hat is positive
+    (:func:`biped_zmp.model.calibrations.printed_static_gain_ratio`), so the trunk must move
+    against the ankle."""
+    return -math.copysign(1.0, printed_static_gain_ratio())
+
+
 #: MetricSpec.sliding_start_s when the file does not set it [s].
 _DEFAULT_SLIDING_START_S = 0.5
 
@@ -406,6 +477,9 @@ class Scenario:
     open_loop_counterpart: bool = False  # also run it with the ZMP loop off (inner loop on)
     controller: str = "eq16"  # one of CONTROLLERS
     end_region_offset_motor_rad: float = 250.0  # design point of C_red_E ("+end" controllers)
+    # How C_red_E is made: "scaled_centre" (the centre regulator over the SMART gain ratio, so
+    # the end loop keeps the centre's S and T) or "synthesis" (mixsyn on the scaled plant).
+    end_regulator_method: str = "scaled_centre"
     k_ff: float = K_FF  # feedforward gain (Caballero et al. 2004, sec. 9): ankle -> trunk speed
     zmp_reference: float | None = 0.0  # normalised; null: static ZMP of the initial posture
     initial_ankle_offset_motor_rad: float = 0.0
@@ -413,9 +487,22 @@ class Scenario:
     disturbances: DisturbanceSpec = field(default_factory=DisturbanceSpec)
     metrics: MetricSpec = field(default_factory=MetricSpec)
     log_period_s: float = 0.005
+    k_ff_rule: str = "as_given"  # one of K_FF_RULES
+    amplitude_rule: AmplitudeRuleSpec | None = None  # None: the amplitudes as written
+
+    @property
+    def effective_k_ff(self) -> float:
+        """The K_FF the run uses (``k_ff_rule``)."""
+        if self.k_ff_rule == "compensating":
+            return compensating_k_ff_sign() * abs(self.k_ff)
+        return self.k_ff
 
     def validate(self, path: str = "scenario", params=None) -> None:
         p = PrototypeParams() if params is None else params
+        check_choice(f"{path}.k_ff_rule", self.k_ff_rule, K_FF_RULES)
+        check_choice(f"{path}.end_regulator_method", self.end_regulator_method, END_METHODS)
+        if self.amplitude_rule is not None:
+            self.amplitude_rule.validate(f"{path}.amplitude_rule")
         if not (isinstance(self.name, str) and _NAME_RE.match(self.name)):
             fail(f"{path}.name", "a non-empty lower-case identifier [a-z0-9_]", self.name)
         check_duration(f"{path}.duration_s", self.duration_s)
@@ -748,7 +835,7 @@ def outer_loop_params(prototype, k_ff: float):
 
 
 @lru_cache(maxsize=4)
-def _regulators(controller: str, end_offset: float):
+def _regulators(controller: str, end_offset: float, end_method: str = "scaled_centre"):
     base = controller.split("+")[0]
     if base in ("eq16", "eq15"):
         centre = paper_regulator(base)
@@ -756,7 +843,9 @@ def _regulators(controller: str, end_offset: float):
         centre = design_reduced_regulator(6).reduced_unscaled
     end = None
     if controller.endswith("+end"):
-        end = design_end_regulator(float(end_offset))[1].reduced_unscaled
+        # eq. 15 has no end counterpart of its own: the end regulator scales eq. 16's.
+        which = "ours" if base == "ours" else "eq16"
+        end = end_regulator(which, float(end_offset), end_method).regulator
     return centre, end
 
 
@@ -804,10 +893,14 @@ def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None
         zref = static_zmp(p, g1, g2)
     centre = end = None
     if closed_loop:
-        centre, end = _regulators(scenario.controller, scenario.end_region_offset_motor_rad)
+        centre, end = _regulators(
+            scenario.controller,
+            scenario.end_region_offset_motor_rad,
+            scenario.end_regulator_method,
+        )
     outer = None
-    if scenario.k_ff != ZmpControllerParams().k_ff:
-        outer = outer_loop_params(p, scenario.k_ff)
+    if scenario.effective_k_ff != ZmpControllerParams().k_ff:
+        outer = outer_loop_params(p, scenario.effective_k_ff)
     a = d.ankle_sinusoid
     return CascadeConfig(
         prototype=p,
@@ -882,3 +975,50 @@ def scenario_events(scenario: Scenario) -> list[dict]:
         else:
             merged.append({"time_s": float(t), "kind": kind, "label": label})
     return merged
+
+
+def scale_amplitudes(scenario: Scenario, factor: float, params=None) -> tuple[Scenario, bool]:
+    """A copy of ``scenario`` with every platform tilt and the ankle sinusoid's amplitude
+    multiplied by ``factor`` (its amplitude rule then spent), and whether an amplitude had to
+    be clipped to its allowed range (the tilt limit, or the ankle's end stops)."""
+    p = PrototypeParams() if params is None else params
+    d = scenario.disturbances
+    clipped = False
+
+    def tilt(a: float) -> float:
+        nonlocal clipped
+        v = a * factor
+        if abs(v) > MAX_TILT_RAD:
+            clipped = True
+            v = math.copysign(MAX_TILT_RAD, v)
+        return v
+
+    ankle = d.ankle_sinusoid
+    if ankle is not None:
+        K = _Constants(p)
+        g = p.ankle_smart.motor_angle_centre_rad + scenario.initial_ankle_offset_motor_rad
+        room = min(
+            min(g - K.stop_lo[0], K.stop_hi[0] - g) - ANKLE_AMPLITUDE_MARGIN_MOTOR_RAD,
+            MAX_ANKLE_AMPLITUDE_MOTOR_RAD,
+        )
+        a = ankle.amplitude_motor_rad * factor
+        if abs(a) > room:
+            clipped = True
+            a = math.copysign(room, a)
+        ankle = dataclasses.replace(ankle, amplitude_motor_rad=a)
+    scaled = dataclasses.replace(
+        d,
+        platform_steps=[
+            dataclasses.replace(x, amplitude_rad=tilt(x.amplitude_rad)) for x in d.platform_steps
+        ],
+        platform_sinusoids=[
+            dataclasses.replace(x, amplitude_rad=tilt(x.amplitude_rad))
+            for x in d.platform_sinusoids
+        ],
+        platform_profiles=[
+            dataclasses.replace(x, tilts_rad=[tilt(y) for y in x.tilts_rad])
+            for x in d.platform_profiles
+        ],
+        ankle_sinusoid=ankle,
+    )
+    return dataclasses.replace(scenario, disturbances=scaled, amplitude_rule=None), clipped

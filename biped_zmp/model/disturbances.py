@@ -299,11 +299,17 @@ class FootLoad:
                 lo_open=True,
                 unit="s",
             )
-        allowed = (
-            f"a number in [place_time_s + placement_s = "
-            f"{self.place_time_s + self.placement_s:g}, {MAX_EVENT_TIME_S:g}] s "
-            f"(> place_time_s for a step), or inf (never removed)"
-        )
+        if self.placement_s == 0.0:
+            allowed = (
+                f"a number in (place_time_s = {self.place_time_s:g}, "
+                f"{MAX_EVENT_TIME_S:g}] s, or inf (never removed)"
+            )
+        else:
+            allowed = (
+                f"a number in [place_time_s + placement_s = "
+                f"{self.place_time_s + self.placement_s:g}, {MAX_EVENT_TIME_S:g}] s, "
+                "or inf (never removed)"
+            )
         ok = is_number(self.remove_time_s) and (
             self.remove_time_s == math.inf
             or (

@@ -21,8 +21,11 @@ import sys
 import time
 from pathlib import Path
 
+from biped_zmp.experiments.authority import trunk_authority
+from biped_zmp.experiments.calibration_summary import calibration_entry
 from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign, summarize
 from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint, run_experiment
+from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from biped_zmp.pipeline import frequency as analysis
 from biped_zmp.pipeline.reduced_order import (
     eq2_examples_figure,
@@ -45,9 +48,9 @@ __all__ = ["reproduce", "report_line", "run_default_campaign", "write_report_md"
 
 def _steps(frequency: bool) -> int:
     """Steps of :func:`reproduce` that advance its progress bar."""
-    # smart figure, reduction, the experiments, eq. 2, single support, campaign, metrics,
-    # html report; plus linearize, identify, nyquist, synthesize.
-    return 7 + len(EXPERIMENTS) + (4 if frequency else 0)
+    # smart figure, reduction, the experiments, the other calibrations, eq. 2, single support,
+    # campaign, metrics, html report; plus linearize, identify, nyquist, synthesize.
+    return 6 + len(EXPERIMENTS) + len(CALIBRATIONS) + (4 if frequency else 0)
 
 
 def report_line(out_dir, metrics: dict) -> str:
@@ -158,6 +161,20 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) 
         if cases:
             logs[f"{result.name}_{cases[0]}"] = result.log(cases[0])
         say(f"experiment {i}/{len(EXPERIMENTS)}: {result.name}")
+    metrics["calibration"] = DEFAULT_CALIBRATION
+    metrics["authority"] = trunk_authority(DEFAULT_CALIBRATION).to_dict()
+    metrics["calibrations"] = {
+        DEFAULT_CALIBRATION: calibration_entry(DEFAULT_CALIBRATION, metrics["claims"])
+    }
+    for calibration in CALIBRATIONS:
+        if calibration == DEFAULT_CALIBRATION:
+            continue
+        claims = []
+        for name in EXPERIMENTS:
+            other = run_experiment(name, out / "experiments", bar.note, jobs, calibration)
+            claims.extend(dict(c, experiment=other.name) for c in other.claims)
+        metrics["calibrations"][calibration] = calibration_entry(calibration, claims)
+        say(f"the experiments' claims under the {calibration} calibration")
     timing["experiments"] = time.perf_counter() - t
 
     t = time.perf_counter()

@@ -23,6 +23,7 @@ import os
 import re
 from pathlib import Path
 
+from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
@@ -309,7 +310,10 @@ def _claim_block(c, entry) -> str:
     cls = verdict_class(c.get("verdict"))
     reading = rt.claim_reading(c, entry)
     model = rt.claim_model_short(c, entry)
-    para = f"<i>Paper:</i> {_esc(rt.fmt(c.get('paper')))}. <i>Model:</i> {_esc(model)}."
+    para = f"<i>Paper:</i> {_esc(rt.fmt(c.get('paper')))}."
+    if c.get("reading"):
+        para += f" <i>Reading:</i> {_esc(rt.pretty(c.get('reading')))}"
+    para += f" <i>Model:</i> {_esc(model)}."
     if reading:
         para += " " + _esc(reading)
     return (
@@ -471,6 +475,19 @@ def write_report_html(
             ),
         )
     )
+
+    fidelity = _section(
+        "Authority and calibrations",
+        "authority",
+        [
+            _para(fr.authority_text(full)),
+            _table_html(fr.authority_table(full)),
+            _para(fr.calibrations_text(full)),
+            _table_html(fr.calibrations_table(full)),
+        ],
+    )
+    if fidelity:
+        sections.append(("authority", "Authority", fidelity))
 
     exp_html = []
     falls = full.get("experiment_falls")

@@ -12,6 +12,7 @@ import os
 import re
 from pathlib import Path
 
+from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
@@ -100,7 +101,10 @@ def _claims_table(claims, info, by_section) -> list[str]:
 
 def _claim(c, entry) -> list[str]:
     cid = c.get("id") or c.get("experiment") or "claim"
-    text = f"*Paper:* {rt.fmt(c.get('paper'))}. *Model:* {rt.claim_model_short(c, entry)}."
+    text = f"*Paper:* {rt.fmt(c.get('paper'))}."
+    if c.get("reading"):
+        text += f" *Reading:* {rt.pretty(c.get('reading'))}"
+    text += f" *Model:* {rt.claim_model_short(c, entry)}."
     reading = rt.claim_reading(c, entry)
     if reading:
         text += " " + reading
@@ -149,6 +153,14 @@ def write_report_md(out_dir, metrics: dict) -> Path:
     lines += (
         _claims_table(claims, info, by_section) if claims else ["No claims were evaluated.", ""]
     )
+
+    fidelity = md_table(fr.authority_table(metrics)) + md_table(fr.calibrations_table(metrics))
+    if fidelity:
+        lines += ["## Authority and calibrations", ""]
+        for text in (fr.authority_text(metrics), fr.calibrations_text(metrics)):
+            if text:
+                lines += [md_text(text), ""]
+        lines += fidelity
 
     order = list(info) + [c.get("experiment") for c in claims if c.get("experiment") not in info]
     order = list(dict.fromkeys(order))

@@ -14,6 +14,18 @@
 #   statistics see every controller sample (the loop chatters at 556 Hz).
 # * Controller: the paper's printed eq. 16 (the cascade default), K_FF irrelevant (no ankle
 #   motion).
+# * The paper (sec. 8.1): "To enter a step disturbance to the ZMP it suffices to place or
+#   withdraw single masses on the foot front/rear", from "a number of calibrated weights (0.5,
+#   1, and 2 kg)"; "In both cases it can be seen that the controller has the capability to
+#   restore the reference ZMP value in approximately 2 s".  It never says every mass was
+#   corrected: the settling claim is read on the cases whose static shift lies inside the
+#   trunk's static reach (biped_zmp.experiments.authority); the others are reported as
+#   authority findings.  "the ZMP maximum error is always a lower amount of the value it
+#   reaches in open loop" is read literally, on every case.
+# * Placement (cases *_cos03, *_cos15): a hand sets a mass down over some tenths of a second;
+#   the weight comes onto the foot along a half cosine over 0.3 s or 1.5 s (and leaves the
+#   same way).  Settling is timed from the start of the placement.  Run for the masses inside
+#   the reach: 0.5 kg front and 1 kg rear.
 name: e1_load_steps
 description: >-
   Masses of 0.5, 1 and 2 kg placed on the front (+0.09 m) or rear (-0.08 m) of the foot at
@@ -65,3 +77,31 @@ cases:
     disturbances:
       foot_loads:
         - {mass_kg: 2.0, position_m: -0.08, place_time_s: 1.0, remove_time_s: 5.0}
+  - <<: *base
+    name: m05_front_cos03
+    description: 0.5 kg at the front, set down over 0.3 s (half cosine) at 1 s, lifted at 5 s.
+    disturbances:
+      foot_loads:
+        - {mass_kg: 0.5, position_m: 0.09, place_time_s: 1.0, remove_time_s: 5.0,
+           placement_s: 0.3, placement_shape: cosine}
+  - <<: *base
+    name: m05_front_cos15
+    description: 0.5 kg at the front, set down over 1.5 s (half cosine) at 1 s, lifted at 5 s.
+    disturbances:
+      foot_loads:
+        - {mass_kg: 0.5, position_m: 0.09, place_time_s: 1.0, remove_time_s: 5.0,
+           placement_s: 1.5, placement_shape: cosine}
+  - <<: *base
+    name: m1_rear_cos03
+    description: 1 kg at the rear, set down over 0.3 s (half cosine) at 1 s, lifted at 5 s.
+    disturbances:
+      foot_loads:
+        - {mass_kg: 1.0, position_m: -0.08, place_time_s: 1.0, remove_time_s: 5.0,
+           placement_s: 0.3, placement_shape: cosine}
+  - <<: *base
+    name: m1_rear_cos15
+    description: 1 kg at the rear, set down over 1.5 s (half cosine) at 1 s, lifted at 5 s.
+    disturbances:
+      foot_loads:
+        - {mass_kg: 1.0, position_m: -0.08, place_time_s: 1.0, remove_time_s: 5.0,
+           placement_s: 1.5, placement_shape: cosine}

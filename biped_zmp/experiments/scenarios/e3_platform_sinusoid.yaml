@@ -1,50 +1,64 @@
-# E3 (paper section 8, Fig. 24): a sinusoid in the platform's position.
+# E3 (paper section 8.3, Fig. 24): a sinusoid in the platform's position.
+#
+# The paper: "the controller is only able to stabilize the mean changes of the reference
+# signal.  However, this control action is very valuable, because it permits us to maximize the
+# robot ZMP stability margin (before it was 0.2 and now it is 0.1 ...)".
+#
+# Reading: halving the margin by rejecting "only the mean" needs an open-loop ZMP whose mean is
+# about its amplitude (0.1 + 0.1 -> 0.1), i.e. a platform oscillating to one side of level, at
+# a frequency where the loop neither attenuates nor amplifies the oscillation (|S| about 1).
 #
 # Documented choices:
-# * Frequency 0.5 Hz: a slow platform motion, three periods after a one-period fade-in fit a
-#   9 s run.  Margins, means and amplitudes are taken over the last two whole periods,
-#   t in [5, 9] s (MetricSpec.analysis_*), after the fade-in (1-3 s) and one settling period.
-# * Amplitude chosen once so that the open-loop margin is about the paper's 0.2: from the
-#   statics (1.33 ZMP units per rad of tilt) and a short open-loop calibration run (0.1 rad
-#   gave an open-loop margin of 0.175 at 0.5 Hz), 0.114 rad gives 0.200.
-# * Case level_mean (the claim's case): the tilt oscillates about level, A sin(w t).
-# * Case tilted_mean (a reading, reported alongside, not the claim's case): the paper says
-#   the closed loop "rejects the mean only" and halves the margin (0.2 -> 0.1), which implies
-#   an open-loop ZMP with a mean of about half its peak, i.e. the platform oscillating about a
-#   tilted mean.  Tilt = A' (mean, 1 s cosine ramp at t = 1 s) + A' sin(w (t - 2)); A' =
-#   0.065 rad was chosen the same way (open-loop margin 0.199: mean -0.086, amplitude 0.113).
+# * Frequency 0.168 Hz: where |S(j w)| of eq. 9 with eq. 16 crosses 1 (w = 1.058 rad/s;
+#   tests/test_experiments_readings.py recomputes it).  Period 5.95 s.
+# * One-sided profile: a tilt step of A (cosine ramp of 2 s from t = 1 s) plus A sin(w (t - 3))
+#   faded in over one period (from t = 3 s): after t = 8.95 s the tilt swings between 0 and 2A.
+# * Margins, means and amplitudes over the two whole periods t in [9, 20.9] s.
+# * Amplitudes by rule (amplitude_rule), so that they follow the calibration: A is scaled from
+#   the probe value written below until the open-loop margin is
+#   - the paper's 0.2 (case one_sided, the claim E3.margin), or
+#   - the trunk's static reach (case one_sided_in_reach, the claim E3.margin_in_reach): the
+#     open-loop ZMP stays inside what the trunk can correct.
+# * Case level_mean (a sensitivity case, not a claim): the earlier reading, a sinusoid about
+#   level at 0.5 Hz (|S| = 1.77 there: the loop amplifies), scaled to an open-loop margin of 0.2.
 name: e3_platform_sinusoid
 description: >-
-  Platform tilt sinusoid at 0.5 Hz, amplitude set once for an open-loop ZMP margin of about
-  0.2; closed loop (eq. 16) against its open-loop counterpart.
+  One-sided platform tilt sinusoid at 0.168 Hz (|S| = 1), open-loop margin 0.2 (the paper's)
+  and inside the trunk's reach; zero-mean 0.5 Hz sinusoid as a sensitivity case; closed loop
+  (eq. 16) against the open loop.
 experiment: E3
 paper_figure: 24
 cases:
-  - name: level_mean
-    description: 0.114 rad, 0.5 Hz platform tilt sinusoid about level from t = 1 s.
-    duration_s: 9.0
-    closed_loop: true
-    open_loop_counterpart: true
-    controller: eq16
-    disturbances:
-      platform_sinusoids:
-        - {amplitude_rad: 0.114, frequency_hz: 0.5, start_time_s: 1.0}
-    metrics:
-      analysis_start_s: 5.0
-      analysis_end_s: 9.0
-  - name: tilted_mean
-    description: >-
-      0.065 rad, 0.5 Hz platform tilt sinusoid about a 0.065 rad mean tilt (the reading of
-      "rejects the mean only").
-    duration_s: 9.0
+  - &one_sided
+    name: one_sided
+    description: One-sided 0.168 Hz tilt sinusoid, open-loop ZMP margin 0.2 (the paper's).
+    duration_s: 20.9
     closed_loop: true
     open_loop_counterpart: true
     controller: eq16
     disturbances:
       platform_steps:
-        - {amplitude_rad: 0.065, start_time_s: 1.0, rise_time_s: 1.0}
+        - {amplitude_rad: 0.05, start_time_s: 1.0, rise_time_s: 2.0}
       platform_sinusoids:
-        - {amplitude_rad: 0.065, frequency_hz: 0.5, start_time_s: 2.0}
+        - {amplitude_rad: 0.05, frequency_hz: 0.168, start_time_s: 3.0}
+    amplitude_rule: {measure: open_margin, target: 0.2}
+    metrics:
+      analysis_start_s: 9.0
+      analysis_end_s: 20.9
+  - <<: *one_sided
+    name: one_sided_in_reach
+    description: The same profile with the open-loop ZMP margin at the trunk's static reach.
+    amplitude_rule: {measure: open_margin, target: 1.0, relative_to: static_reach}
+  - name: level_mean
+    description: Sensitivity case, 0.5 Hz tilt sinusoid about level, open-loop margin 0.2.
+    duration_s: 9.0
+    closed_loop: true
+    open_loop_counterpart: true
+    controller: eq16
+    disturbances:
+      platform_sinusoids:
+        - {amplitude_rad: 0.1, frequency_hz: 0.5, start_time_s: 1.0}
+    amplitude_rule: {measure: open_margin, target: 0.2}
     metrics:
       analysis_start_s: 5.0
       analysis_end_s: 9.0

@@ -1,28 +1,37 @@
 # E5 (paper section 9, Fig. 26): sinusoid in the ankle joint position, with and without the
-# feedforward K_FF = 1.25 from the ankle reference speed to the trunk speed set point.
+# feedforward from the ankle reference speed to the trunk speed set point.
+#
+# The paper: "the robot stability is disturbed by inputting to the ankle joint a sinusoidal
+# signal (in position) ... the controller keeps the ZMP stability margin bounded by 0.1"; then
+# "the feedforward terms with K_FF^T = [1.25] are added ... the new controller structure has
+# been able to substantially improve the stability margin up to a value of 0.04, i.e., the
+# stability margin has been improved 2.5 times".
 #
 # Documented choices:
-# * Ankle motor reference 50 + 50 sin(2 pi 0.25 (t - 1)) motor rad (one-period fade-in,
-#   i.e. a leg swing of about +-0.035 rad): 0.25 Hz keeps the ankle reference speed
-#   (79 motor rad/s) and K_FF times it (98) well below the trunk set point's 250 motor rad/s
-#   limit and the motors' 308 rad/s no-load speed, so the comparison is not decided by
-#   saturation.  The paper prints neither amplitude nor frequency.
+# * Ankle motor reference 50 + A sin(2 pi 0.25 (t - 1)) motor rad, one-period fade-in; the
+#   paper prints neither amplitude nor frequency.  0.25 Hz keeps K_FF times the ankle speed
+#   below the trunk set point's 250 motor rad/s limit at the amplitudes below.
 # * Margins over the last two whole periods, t in [5, 13] s.
-# * Case ff (K_FF = 1.25, the paper's value) against no_ff (K_FF = 0): the claim.
-# * Case ff_opposite_sign (K_FF = -1.25): a sign check reported with the claim, not the
-#   paper's value.  In this model's conventions (README) a positive ankle motor motion and a
-#   positive trunk motor motion both move the ZMP toward the heel, so a compensating
-#   feedforward needs K_FF < 0.
+# * Amplitudes by rule (amplitude_rule, scaled from the 50 motor rad probe):
+#   - the paper's: the closed loop without feedforward keeps the margin at 0.1 (case no_ff);
+#   - inside the reach: the open-loop ZMP margin at 0.9 x the trunk's static reach (case
+#     no_ff_in_reach), so that the trunk can cancel the ankle's effect statically.
+#   A rule amplitude beyond the ankle's end stops is clipped and reported.
+# * The feedforward's sign: the printed estimate (Delta_hat's rows, sec. 8) has both motors
+#   move the ZMP the same way, so the compensating K_FF in this model's conventions is
+#   -1.25 (k_ff_rule: compensating takes the sign from the estimate; README conventions).  The
+#   literal +1.25 is kept as a sign check (case ff_literal).
 name: e5_ankle_sinusoid
 description: >-
-  Ankle motor sinusoid of 50 motor rad at 0.25 Hz from t = 1 s; closed loop (eq. 16) with
-  K_FF = 0 and K_FF = 1.25 (and -1.25 as a sign check).
+  Ankle motor sinusoid at 0.25 Hz from t = 1 s, at the paper's margin (0.1 without
+  feedforward) and inside the trunk's reach; closed loop (eq. 16) with K_FF = 0, the
+  compensating |K_FF| = 1.25 and the literal +1.25.
 experiment: E5
 paper_figure: 26
 cases:
   - &base
     name: no_ff
-    description: Closed loop without feedforward (K_FF = 0).
+    description: Closed loop without feedforward (K_FF = 0), amplitude for a margin of 0.1.
     duration_s: 13.0
     closed_loop: true
     open_loop_counterpart: true
@@ -30,16 +39,31 @@ cases:
     k_ff: 0.0
     disturbances:
       ankle_sinusoid: {amplitude_motor_rad: 50.0, frequency_hz: 0.25, start_time_s: 1.0}
+    amplitude_rule: {measure: closed_margin, target: 0.1}
     metrics:
       analysis_start_s: 5.0
       analysis_end_s: 13.0
   - <<: *base
     name: ff
-    description: Closed loop with the paper's feedforward K_FF = 1.25.
+    description: Compensating feedforward |K_FF| = 1.25 (sign from the printed estimate).
     open_loop_counterpart: false
     k_ff: 1.25
+    k_ff_rule: compensating
+    amplitude_rule: {from_case: no_ff}
   - <<: *base
-    name: ff_opposite_sign
-    description: "Sign check (not the paper's value), K_FF = -1.25."
+    name: ff_literal
+    description: "Sign check: the literal K_FF = +1.25 in this model's conventions."
     open_loop_counterpart: false
-    k_ff: -1.25
+    k_ff: 1.25
+    amplitude_rule: {from_case: no_ff}
+  - <<: *base
+    name: no_ff_in_reach
+    description: Without feedforward, open-loop margin at 0.9 x the trunk's static reach.
+    amplitude_rule: {measure: open_margin, target: 0.9, relative_to: static_reach}
+  - <<: *base
+    name: ff_in_reach
+    description: Compensating |K_FF| = 1.25 at the in-reach amplitude.
+    open_loop_counterpart: false
+    k_ff: 1.25
+    k_ff_rule: compensating
+    amplitude_rule: {from_case: no_ff_in_reach}

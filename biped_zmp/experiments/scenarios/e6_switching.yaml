@@ -13,6 +13,11 @@
 #   toward the centre, into the centre region (a switch E -> C); removing it at t = 5 s sends
 #   the trunk back out (C -> E).  9 s in all.
 # * Case centre_only: the same with eq. 16 everywhere (no scheduling), for comparison.
+# * The paper (sec. 10): "another regulator, synthesized in similar way, can be employed
+#   (Figure 27) ... has been demonstrated to be very reliable in practice".  E6.reliable reads
+#   "very reliable" as: stable, every event settles, ZMP inside the support.  E6.bumpless is
+#   this project's own criterion, measured at the 0.9 ms controller sample with switches where
+#   the speed set point rides its limit excluded.
 # * Set-point jump test: the set point's increment across each switch against its largest
 #   increment within +-0.1 s (MetricSpec.jump_*): ratio above 2 counts as a jump.
 name: e6_switching
@@ -29,6 +34,7 @@ cases:
     closed_loop: true
     open_loop_counterpart: true
     controller: eq16+end
+    log_period_s: 0.0009  # the controller's own sample: a switch's set-point step is seen as is
     end_region_offset_motor_rad: 250.0
     initial_trunk_offset_motor_rad: 250.0
     zmp_reference: null

@@ -1,0 +1,36 @@
+"""The ``calibrations`` section of ``metrics.json``: the claims of the paper's experiments
+(Caballero et al. 2004, secs. 8-10) under each named calibration of the prototype, with the
+numbers that tell the calibrations apart."""
+
+from __future__ import annotations
+
+from biped_zmp.experiments.authority import trunk_authority
+from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION, calibrated_prototype
+from biped_zmp.model.statics import static_zmp_sensitivities
+
+__all__ = ["calibration_entry"]
+
+_CLAIM_KEYS = ("id", "experiment", "verdict", "model", "note")
+
+
+def calibration_entry(calibration: str, claims: list) -> dict:
+    """One calibration's entry: what it keeps, its static ZMP gains and trunk authority, and
+    its claims (id, experiment, verdict, model, note)."""
+    p = calibrated_prototype(calibration)
+    g = p.gravity_m_per_s2
+    leg = p.leg
+    return {
+        "description": CALIBRATIONS[calibration],
+        "default": calibration == DEFAULT_CALIBRATION,
+        "leg": {
+            "com_distance_m": leg.com_distance_m,
+            "inertia_about_com_kg_m2": leg.inertia_about_com_kg_m2,
+            "ankle_gravity_coefficient_N_m": (
+                leg.mass_kg * leg.com_distance_m + p.trunk.mass_kg * leg.length_m
+            )
+            * g,
+        },
+        "static_gains": static_zmp_sensitivities(p),
+        "authority": trunk_authority(calibration).to_dict(),
+        "claims": [{k: c.get(k) for k in _CLAIM_KEYS} for c in claims],
+    }
