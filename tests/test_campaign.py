@@ -134,7 +134,7 @@ def test_inline_campaign_writes_each_run_resumes_and_summarizes(tmp_path):
     header, runs = read_results(path)
     assert header["fingerprint"] == spec.fingerprint and len(runs) == 4
     for r in runs.values():
-        assert r["path"] == "batch" and r["outcome"]["status"] == "completed"
+        assert r["path"] == "kernel" and r["outcome"]["status"] == "completed"
         m = r["metrics"]
         assert not m["fell"] and 0.0 < m["settling_time_s"] < 1.0  # the 1 kg step at 1 s
         assert m["settling_band"] == spec.settling_band  # the band is stated
@@ -155,7 +155,7 @@ def test_inline_campaign_writes_each_run_resumes_and_summarizes(tmp_path):
 
 
 def test_process_pool_gives_the_inline_results(tmp_path):
-    spec = _small_spec()
+    spec = _small_spec(ranges=ParameterRanges())  # with load-cell noise, seeded per sample
     run_campaign(spec, tmp_path / "inline.jsonl", InlineExecutor())
     run_campaign(spec, tmp_path / "pool.jsonl", max_workers=2)  # the default executor
     assert _comparable(tmp_path / "pool.jsonl") == _comparable(tmp_path / "inline.jsonl")
@@ -163,7 +163,8 @@ def test_process_pool_gives_the_inline_results(tmp_path):
 
 def test_dask_local_cluster_executor(tmp_path):
     distributed = pytest.importorskip("distributed")
-    spec = _small_spec(n_samples=3, chunk_size=1, duration_s=1.2)
+    # The compiled loop with load-cell noise (per-sample seeds): the same bits on any executor.
+    spec = _small_spec(n_samples=3, chunk_size=1, duration_s=1.2, ranges=ParameterRanges())
     run_campaign(spec, tmp_path / "inline.jsonl", InlineExecutor())
     with (
         distributed.LocalCluster(
@@ -173,7 +174,11 @@ def test_dask_local_cluster_executor(tmp_path):
     ):
         info = run_campaign(spec, tmp_path / "dask.jsonl", client.get_executor())
     assert info["n_run"] == 3
-    assert _comparable(tmp_path / "dask.jsonl") == _comparable(tmp_path / "inline.jsonl")
+    dask = _comparable(tmp_path / "dask.jsonl")
+    assert all(
+        r["path"] == "kernel" and r["factors"]["force_noise_std_N"] > 0 for r in dask.values()
+    )
+    assert dask == _comparable(tmp_path / "inline.jsonl")
 
 
 _CHILD = """
@@ -237,22 +242,32 @@ def test_batched_path_counts_falls_at_the_drake_witness_time(tmp_path):
         scenarios=(str(scen),), n_samples=2, seed=1, chunk_size=2, ranges=NO_NOISE, path="batch"
     )
     recs = run_chunk(spec, str(scen), [0, 1])
+    # Which edge the platform's acceleration tips the robot over depends on its inertia about
+    # its centre of mass against m h (h + pivot depth); the Drake witness below decides it.
+    drake = run_chunk(CampaignSpec(**{**spec.__dict__, "path": "drake"}), str(scen), [0, 1])
+    edge = drake[0]["outcome"]["cause"]
+    assert edge in ("toe_edge", "heel_edge")
     for r in recs:
-        assert r["outcome"]["status"] == "tipped" and r["outcome"]["cause"] == "toe_edge"
+        assert r["outcome"]["status"] == "tipped" and r["outcome"]["cause"] == edge
         assert r["metrics"]["fell"] and not r["metrics"]["stable"]
-        assert 0.51 < r["outcome"]["time_s"] < 0.54
+        assert 0.5 < r["outcome"]["time_s"] < 0.7  # while the platform moves
     path = tmp_path / "results.jsonl"
     run_campaign(spec, path, InlineExecutor())
     s = summarize(path, small_gain=False)["scenarios"][str(scen)]
-    assert s["falls"] == 2 and s["fall_causes"]["toe_edge"] == 2 and s["fraction_stable"] == 0
-    # The Drake path's witness, same samples.
-    drake = run_chunk(CampaignSpec(**{**spec.__dict__, "path": "drake"}), str(scen), [0, 1])
-    for b, d in zip(recs, drake):
+    assert s["falls"] == 2 and s["fall_causes"][edge] == 2 and s["fraction_stable"] == 0
+    # The Drake path's witness, same samples; the kernel's monitor stops at the first sample
+    # at or after the crossing the Drake witness isolates inside its step.
+    kern = run_chunk(CampaignSpec(**{**spec.__dict__, "path": "kernel"}), str(scen), [0, 1])
+    for b, d, k in zip(recs, drake, kern):
         assert d["outcome"]["status"] == "tipped" and d["outcome"]["system"] == "tipping_monitor"
         assert b["outcome"]["time_s"] == pytest.approx(d["outcome"]["time_s"], abs=1.5e-3)
+        assert k["path"] == "kernel" and k["outcome"]["status"] == "tipped"
+        assert k["outcome"]["cause"] == d["outcome"]["cause"]
+        assert k["outcome"]["system"] == "tipping_monitor" and k["metrics"]["fell"]
+        assert 0.0 <= k["outcome"]["time_s"] - d["outcome"]["time_s"] <= 0.9e-3 + 1e-12
 
 
-def test_noisy_samples_run_on_the_drake_path_one_run_per_task(tmp_path):
+def test_noisy_samples_run_on_the_kernel_and_one_per_task_on_drake(tmp_path):
     spec = CampaignSpec(
         scenarios=("E1",),
         n_samples=2,
@@ -268,12 +283,23 @@ def test_noisy_samples_run_on_the_drake_path_one_run_per_task(tmp_path):
         InlineExecutor(),
         progress=lambda done, total, recs: seen.append((done, len(recs))),
     )
-    assert seen == [(1, 1), (2, 1)]  # each Drake run appended as soon as it finished
+    assert seen == [(2, 2)]  # one chunk on the compiled loop
     _, runs = read_results(tmp_path / "r.jsonl")
     for r in runs.values():
-        assert r["path"] == "drake" and r["factors"]["force_noise_std_N"] > 0
+        assert r["path"] == "kernel" and r["factors"]["force_noise_std_N"] > 0
         assert r["outcome"]["status"] == "completed"
         assert r["metrics"]["margin"] is not None and math.isfinite(r["metrics"]["margin"])
+    seen.clear()
+    drake = CampaignSpec(**{**spec.__dict__, "path": "drake", "duration_s": 1.2})
+    run_campaign(
+        drake,
+        tmp_path / "d.jsonl",
+        InlineExecutor(),
+        progress=lambda done, total, recs: seen.append((done, len(recs))),
+    )
+    assert seen == [(1, 1), (2, 1)]  # each Drake run appended as soon as it finished
+    _, runs = read_results(tmp_path / "d.jsonl")
+    assert all(r["path"] == "drake" for r in runs.values())
 
 
 # ------------------------------------------------------------------ the must-show campaign

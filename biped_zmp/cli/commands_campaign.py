@@ -17,6 +17,7 @@ from pathlib import Path
 from biped_zmp.cli.arguments import add_command, float_in, int_in
 from biped_zmp.cli.commands_simulate import load_name
 from biped_zmp.experiments.campaign import (
+    CAMPAIGN_PATHS,
     SCENARIO_ALIASES,
     CampaignSpec,
     ParameterRanges,
@@ -84,9 +85,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--path",
-        choices=("auto", "batch", "drake"),
+        choices=CAMPAIGN_PATHS,
         default="auto",
-        help="simulation path: auto is batched unless there is sensor noise",
+        help="simulation path: auto is the compiled kernel (noise, faults, tipping stops); "
+        "batch the numpy path (no noise); drake the reference diagram",
     )
     p.add_argument(
         "--duration",
@@ -123,7 +125,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         dest="force_noise_max_N",
         type=float_in(0.0, 50.0),
         default=d.force_noise_max_N,
-        help="load-cell noise std U(0, max) [N], at most 50; > 0 uses the Drake path",
+        help="load-cell noise std U(0, max) [N], at most 50 (not on --path batch)",
     )
     p.add_argument(
         "--smart-tol",
@@ -162,7 +164,7 @@ def spec_from_args(args) -> CampaignSpec:
     """The :class:`CampaignSpec` the parsed options describe; errors name the options."""
     if args.path == "batch" and args.force_noise_max_N > 0:
         raise ValueError(
-            f"--path = 'batch' is outside the allowed range: 'drake' or 'auto' "
+            f"--path = 'batch' is outside the allowed range: 'auto', 'kernel' or 'drake' "
             f"when --noise-max > 0 (the batched path has no sensor noise; "
             f"--noise-max is {args.force_noise_max_N:g})"
         )

@@ -7,9 +7,10 @@ controller, which never sees the sample; per-run metrics appended to a results f
 Tasks run on any ``concurrent.futures.Executor``: a local ``ProcessPoolExecutor`` (the
 default), a Dask cluster (``dask.distributed.Client(...).get_executor()``) or
 :class:`InlineExecutor` (this process, in order).  Each task runs a fixed chunk of sample ids
-on the batched path (:class:`biped_zmp.simulation.batch.BatchCascade`; falls found on its
-logged true ZMP) or one sample on the Drake path (sensor noise; the tipping monitor stops the
-run).  The paths, the resume rules and the metrics are described in
+on the compiled loop (:mod:`biped_zmp.simulation.kernel`, the default: sensor noise, the
+tipping monitor stops the run) or on the batched path
+(:class:`biped_zmp.simulation.batch.BatchCascade`; falls found on its logged true ZMP), or
+one sample on the Drake path.  The paths, the resume rules and the metrics are described in
 ``docs/faults_and_campaigns.md``.
 
 The public names of the sampling and summary modules are importable from here too.
@@ -46,6 +47,7 @@ from biped_zmp.experiments.scenarios import outer_loop_params, scenario_events, 
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.simulation.batch import BatchCascade
 from biped_zmp.simulation.cascade import build_cascade_diagram
+from biped_zmp.simulation.kernel import compile_kernel, simulate_kernel
 from biped_zmp.simulation.monitors import RunOutcome, TippingParams
 from biped_zmp.util.jsonio import to_jsonable
 from biped_zmp.util.validation import check_int, fail
@@ -258,13 +260,47 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
     info = _scenario_info(scenario, duration)
     samples = sample_prototypes(spec, sample_ids)
     # The batched path has no sensor noise: noisy samples run on the Drake path.
-    use_batch = spec.path == "batch" or (
-        spec.path == "auto" and all(s.force_noise_std_N == 0 for s in samples)
-    )
+    use_batch = spec.path == "batch"
     records = []
     outer = _nominal_outer_loop(scenario)
     limits = (outer.trunk_min_motor_rad, outer.trunk_max_motor_rad)
-    if use_batch:
+    if spec.path in ("auto", "kernel"):
+        # The Drake path's configuration (noise, the tipping monitor at zmp_limit, the
+        # scenario's log period) on the compiled loop: the same outcome record.
+        for s in samples:
+            t0 = time.perf_counter()
+            try:
+                cfg = campaign_config(spec, scenario, s, batch=False)
+                with np.errstate(all="ignore"):
+                    log = simulate_kernel(cfg, duration)
+            except (ValueError, RuntimeError) as error:
+                records.append(
+                    _record(
+                        scenario_name,
+                        s,
+                        "kernel",
+                        _error_outcome(f"run failed: {error}"),
+                        {},
+                        time.perf_counter() - t0,
+                        str(error),
+                    )
+                )
+                continue
+            m = run_metrics(
+                spec,
+                info,
+                log.t,
+                log.zmp,
+                log.true_zmp,
+                log.trunk_reference[0],
+                cfg.zmp_reference,
+                limits,
+                log.outcome,
+            )
+            records.append(
+                _record(scenario_name, s, "kernel", log.outcome, m, time.perf_counter() - t0)
+            )
+    elif use_batch:
         t0 = time.perf_counter()
         configs, ok = [], []
         for s in samples:
@@ -349,18 +385,11 @@ class InlineExecutor(cf.Executor):
 
 
 def _tasks(spec: CampaignSpec, done: set) -> list:
-    """``(scenario, sample ids)`` still to run.  Batched chunks are fixed id ranges (a resumed
-    chunk reruns with the same copies); Drake-path runs are independent, one task each, so
-    each is appended as soon as it finishes."""
-    drake_ids = set()
-    if spec.path == "drake":
-        drake_ids = set(range(spec.n_samples))
-    elif spec.path == "auto" and spec.ranges.force_noise_max_N > 0:
-        noisy = {s.sample_id for s in sample_prototypes(spec) if s.force_noise_std_N > 0}
-        for lo in range(0, spec.n_samples, spec.chunk_size):
-            ids = range(lo, min(lo + spec.chunk_size, spec.n_samples))
-            if any(i in noisy for i in ids):  # run_chunk would take the Drake path
-                drake_ids.update(ids)
+    """``(scenario, sample ids)`` still to run.  Kernel and batched chunks are fixed id ranges
+    (a resumed chunk reruns with the same copies; runs already in the file are not appended
+    again); Drake-path runs are independent, one task each, so each is appended as soon as it
+    finishes."""
+    drake_ids = set(range(spec.n_samples)) if spec.path == "drake" else set()
     tasks = []
     for scen in spec.scenarios:
         for lo in range(0, spec.n_samples, spec.chunk_size):
@@ -432,6 +461,10 @@ def run_campaign(
     n_before = len(done)
     tasks = _tasks(spec, done)
     own = executor is None and tasks
+    if tasks and spec.path in ("auto", "kernel") and not isinstance(executor, InlineExecutor):
+        # Compiled (or loaded) once here, before the workers start: they load its cache
+        # instead of each compiling.
+        compile_kernel()
     if own:
         executor = cf.ProcessPoolExecutor(max_workers=max_workers)
     n_run = 0

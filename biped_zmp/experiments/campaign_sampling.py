@@ -44,7 +44,7 @@ SCENARIO_ALIASES = {
 }
 
 #: ``CampaignSpec.path`` values: the simulation path of each task.
-CAMPAIGN_PATHS = ("auto", "batch", "drake")
+CAMPAIGN_PATHS = ("auto", "kernel", "batch", "drake")
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,7 @@ class ParameterRanges:
     ``backlash_max_rad``        2e-3      total free play of each joint compliance, U(0, max)
                                           [rad] (nominal 0)
     ``force_noise_max_N``       0.5       white noise std on each load cell, U(0, max) [N]
-                                          (nominal 0; > 0 needs the Drake path)
+                                          (nominal 0; > 0: the kernel or Drake path)
     ``smart_length_tol_m``      2e-4      each of the 4 lengths of both SMART linkages +-
                                           U(-tol, tol) [m] (0.2 mm: 1.7 % of the ankle crank);
                                           resampled until the linkage passes the SMART
@@ -120,7 +120,8 @@ class CampaignSpec:
     chunk_size : int
         Samples per task (one batch on the batched path), in [1, 1000].  Default 25.
     path : str
-        ``"auto"`` (default), ``"batch"`` or ``"drake"`` (:mod:`biped_zmp.experiments.campaign`).
+        ``"auto"`` (default: the compiled loop), ``"kernel"``, ``"batch"`` or ``"drake"``
+        (:mod:`biped_zmp.experiments.campaign`).
     duration_s : float or None
         Simulated time [s] (None: the scenario's), in (0, 600].
     settling_band : float
@@ -172,7 +173,7 @@ class CampaignSpec:
         if self.path == "batch" and self.ranges.force_noise_max_N > 0:
             fail(
                 n + "path",
-                "'drake' or 'auto' when ranges.force_noise_max_N > 0 (the "
+                "'auto', 'kernel' or 'drake' when ranges.force_noise_max_N > 0 (the "
                 "batched path has no sensor noise)",
                 self.path,
             )
