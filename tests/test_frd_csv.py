@@ -8,7 +8,14 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from biped_zmp.design.frd import frd_response, make_frd
-from biped_zmp.sysid.frd_csv import CSV_COLUMNS, identification_to_csv, read_frd_csv, write_frd_csv
+from biped_zmp.sysid.frd_csv import (
+    CSV_COLUMNS,
+    identification_to_csv,
+    identifications_to_csv,
+    read_frd_csv,
+    saturated_points_note,
+    write_frd_csv,
+)
 from biped_zmp.sysid.linearize import linearize_prototype
 from biped_zmp.sysid.sine_sweep import IdentificationResult
 
@@ -183,3 +190,34 @@ def test_writer_refuses_empty_input(tmp_path):
     with pytest.raises(ValueError, match="at least one family"):
         write_frd_csv(tmp_path / "x.csv", {270.0: {}})
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_several_operating_points_and_the_saturated_points_note(tmp_path):
+    """Two identifications in one file; the points whose servo missed by more than 2 % are
+    named in a comment (the CSV has no quality column) and the reader skips it."""
+    w = np.array(W[:6])
+    g = np.tile(-1e-4 * np.exp(-1j * w * 0.05), (2, 1))
+    servo = np.ones((2, w.size), complex)
+    servo[1, 4:] = 1.03  # 3 % off at the two highest frequencies of the larger amplitude
+    servo[0, 5] = 1.0 + 0.019j  # 1.9 %: inside
+    ones = np.ones((2, w.size))
+
+    def result(scale):
+        return IdentificationResult.from_arrays(
+            w, (20.0, 50.0), scale * g, scale * g, servo, ones, 0 * ones, 0 * ones
+        )
+
+    path = identifications_to_csv({270.0: result(1.0), 370.0: result(0.8)}, tmp_path / "two.csv")
+    data = read_frd_csv(path)
+    assert list(data) == [270.0, 370.0]
+    assert_allclose(frd_response(data[370.0][50.0])[1], 0.8 * g[1], rtol=1e-13)
+    note = saturated_points_note(result(1.0), 270.0)
+    assert "2 of 12 points" in note and f"A = 50 at {w[4]:.4g}, {w[5]:.4g} rad/s" in note
+    assert "A = 20" not in note and f"every amplitude follows up to {w[3]:.4g} rad/s" in note
+    comments = [line for line in path.read_text().splitlines() if line.startswith("#")]
+    assert sum("operating point 270: the trunk servo missed" in c for c in comments) == 1
+    assert sum("operating point 370: the trunk servo missed" in c for c in comments) == 1
+    clean = IdentificationResult.from_arrays(
+        w, (20.0,), g[:1], g[:1], 1 + 0 * servo[:1], ones[:1], 0 * ones[:1], 0 * ones[:1]
+    )
+    assert saturated_points_note(clean, 270.0) == ""

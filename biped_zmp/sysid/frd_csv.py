@@ -35,6 +35,8 @@ __all__ = [
     "write_frd_csv",
     "identification_to_csv",
     "identifications_to_csv",
+    "saturated_points_note",
+    "SERVO_TOLERANCE",
     "operating_point_label",
 ]
 
@@ -44,6 +46,11 @@ CSV_COLUMNS = ("operating_point", "amplitude", "frequency_rad_s", "magnitude", "
 #: Fewest distinct frequencies per family: two rigid-fit coefficients and a fourth-order
 #: cover (eq. 10) need at least five points.
 MIN_FREQUENCIES = 5
+
+#: A point where the trunk servo missed its set point by more than this (``|servo - 1|``)
+#: carries no weight in the package's own fit (``fit_nominal_model``'s ``servo_tolerance``):
+#: the amplifier saturated. The CSV has no quality column, so the export names them.
+SERVO_TOLERANCE = 0.02
 
 #: What each numeric column allows, for the messages.
 _ALLOWED = {
@@ -305,10 +312,36 @@ def identifications_to_csv(results: dict, path, *, comments=()) -> Path:
     if not results:
         fail("results", "at least one operating point's identification", results)
     families = {point: {a: r.families[a] for a in r.amplitudes} for point, r in results.items()}
+    notes = [saturated_points_note(r, point) for point, r in results.items()]
     header = (
         "simulated sine-sweep identification (Caballero et al. 2004, sec. 7.1)",
         "magnitude: normalised ZMP per trunk motor set point [motor rad]",
         "operating_point: trunk motor angle at the centre of the sweep [motor rad]",
         *comments,
+        *(n for n in notes if n),
     )
     return write_frd_csv(path, families, comments=header)
+
+
+def saturated_points_note(result: IdentificationResult, operating_point) -> str:
+    """One comment line naming the points whose trunk servo missed its set point by more than
+    :data:`SERVO_TOLERANCE` (weight 0 in the package's own fit), or "" if there are none."""
+    servo = np.abs(result.response_array("servo") - 1.0)
+    bad = servo > SERVO_TOLERANCE
+    if not bad.any():
+        return ""
+    parts = [
+        f"A = {a:g} at " + ", ".join(f"{w:.4g}" for w in result.omega[bad[i]]) + " rad/s"
+        for i, a in enumerate(result.amplitudes)
+        if bad[i].any()
+    ]
+    good = ~bad.any(axis=0)
+    below = result.omega[: int(np.argmin(good))] if not good.all() else result.omega
+    usable = f"; every amplitude follows up to {below[-1]:.4g} rad/s" if below.size else ""
+    return (
+        f"operating point {operating_point_label(operating_point)}: the trunk servo missed its "
+        f"set point by more than {100 * SERVO_TOLERANCE:g} % (amplifier saturated) at "
+        f"{int(bad.sum())} of {bad.size} points, which biped-zmp identify's own fit leaves out: "
+        + "; ".join(parts)
+        + usable
+    )
