@@ -13,15 +13,18 @@ keyed by the model's source, so a model change recomputes).
 import dataclasses
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from biped_zmp.experiments import runs as X
-from biped_zmp.experiments.claims import static_zmp_sensitivities
+from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.statics import static_zmp_sensitivities
 from biped_zmp.report.experiment_figures import plot_experiment
+from biped_zmp.report.readme_claims import claims_markdown, readme_claims_block
 from biped_zmp.util.jsonio import to_jsonable
 
 
@@ -44,8 +47,9 @@ def e2(cache_dir):
 
 def _claim(result, cid):
     (c,) = [c for c in result.claims if c["id"] == cid]
-    assert set(c) == {"id", "claim", "paper", "model", "verdict", "note"}
-    assert c["verdict"] in ("pass", "fail")
+    assert set(c) == {"id", "claim", "paper", "reading", "model", "verdict", "note"}
+    assert c["verdict"] in ("pass", "fail", "infeasible")
+    assert '"' in c["paper"] or c["paper"].startswith("not printed")  # the quoted words
     return c
 
 
@@ -105,23 +109,40 @@ def test_e1_sliding_band_statistics_are_reported(e1_case):
     _claim(e1_case, "E1.sliding")
 
 
-def test_e2_closed_loop_settles_in_2_to_6_s(e2):
-    ev = e2.metrics["tilt_step"]["loops"]["closed"]["events"][0]
-    assert ev["settling_time_s"] is not None
-    assert 2.0 <= ev["settling_time_s"] <= 6.0  # paper: about 4 s
-    assert _claim(e2, "E2.settling")["verdict"] == "pass"
-    # The open loop keeps the tilt's static shift (about 1.33 ZMP units per rad).
+def _centre_of_mass_height_m(p: PrototypeParams) -> float:
+    """Height above the sole of the robot's centre of mass at rest (links upright)."""
+    f, leg, trunk = p.foot, p.leg, p.trunk
+    h_a = f.ankle_height_m
+    moment = (
+        f.mass_kg * f.com_height_m
+        + leg.mass_kg * (h_a + leg.com_distance_m)
+        + trunk.mass_kg * (h_a + leg.length_m + trunk.com_distance_m)
+    )
+    return moment / p.total_mass_kg
+
+
+def test_e2_open_loop_keeps_the_tilts_static_shift_and_the_verdict_follows(e2):
+    """Tilted by alpha with its joints held, the robot's weight moves along the foot by
+    h_com tan(alpha): the open-loop static shift is -h_com tan(alpha) / (L/2) (the trunk and
+    leg lean a little further on their compliances: 10 %)."""
+    p = PrototypeParams()
+    case = e2.scenario_set.cases[0]
+    alpha = case.disturbances.platform_steps[0].amplitude_rad
+    expected = -_centre_of_mass_height_m(p) * np.tan(alpha) / (0.5 * p.foot.length_m)
     shift = e2.metrics["tilt_step"]["loops"]["open"]["events"][0]["open_loop_step"]
-    assert -0.035 < shift < -0.02
+    assert shift == pytest.approx(expected, rel=0.10)
+    ev = e2.metrics["tilt_step"]["loops"]["closed"]["events"][0]
+    settles = ev["settling_time_s"] is not None and 2.0 <= ev["settling_time_s"] <= 6.0
+    assert (_claim(e2, "E2.settling")["verdict"] == "pass") == settles
 
 
 def test_reruns_reuse_the_cache_and_recompute_only_what_is_missing(cache_dir, e2, monkeypatch):
     calls = []
     real = X.simulate_run
 
-    def counting(case, loop, set_name=""):
+    def counting(case, loop, set_name="", calibration="printed_ratio"):
         calls.append((case.name, loop))
-        return real(case, loop, set_name)
+        return real(case, loop, set_name, calibration)
 
     monkeypatch.setattr(X, "simulate_run", counting)
     again = X.run_experiment("e2_platform_step", cache_dir)
@@ -159,6 +180,9 @@ def test_run_keys_depend_on_the_physics_only():
     assert X.run_key(other_controller, "closed") != X.run_key(a, "closed")
     assert X.run_key(other_controller, "open") == X.run_key(a, "open")
     assert X.run_key(a, "closed", "fingerprint1") != X.run_key(a, "closed", "fingerprint2")
+    assert X.run_key(a, "closed", "f", "printed_ratio") != X.run_key(
+        a, "closed", "f", "ankle_coefficient"
+    )
 
 
 def test_an_interrupted_job_keeps_what_was_finished(tmp_path, monkeypatch):
@@ -175,7 +199,11 @@ def test_an_interrupted_job_keeps_what_was_finished(tmp_path, monkeypatch):
     (tmp_path / "runs" / f"{open_key}.npz").unlink()
     calls = []
     real = X.simulate_run
-    monkeypatch.setattr(X, "simulate_run", lambda c, l, s="": calls.append(l) or real(c, l, s))
+    monkeypatch.setattr(
+        X,
+        "simulate_run",
+        lambda c, l, s="", cal="printed_ratio": calls.append(l) or real(c, l, s, cal),
+    )
     X.run_experiment(short, tmp_path)
     assert calls == ["open"]
     assert not list((tmp_path / "runs").glob("*.tmp"))
@@ -188,8 +216,10 @@ def test_metrics_json_has_one_entry_per_experiment_with_claims(cache_dir, e2, tm
     assert list(back["experiments"]) == ["e2_platform_step"]
     (claim,) = back["claims"]
     assert claim["experiment"] == "e2_platform_step"
-    assert {"paper", "model", "verdict", "note"} <= set(claim)
+    assert {"paper", "reading", "model", "verdict", "note"} <= set(claim)
     assert back["model_fingerprint"] == X.model_fingerprint()
+    assert back["calibration"] == "printed_ratio"
+    assert back["authority"]["static_reach_zmp"] == pytest.approx(0.0267, abs=5e-4)
 
 
 def test_figures_are_written_as_png_and_svg(e1_case, e2, tmp_path):
@@ -222,53 +252,85 @@ def test_a_user_file_runs_the_same_way(tmp_path):
 # Slow: the full claim set.
 # --------------------------------------------------------------------------------------
 
-AUTHORITY = (
-    "trunk authority: eq. 9's DC gain with the trunk's travel moves the ZMP by about "
-    "+-0.04 (less far from the SMART centre), so the set point saturates"
-)
-RHP_ZERO = (
-    "right-half-plane zero of eq. 9 (+4.5 rad/s): the trunk's first motion pushes the "
-    "ZMP the wrong way"
-)
-
-E1_SETTLING_NOT_REPRODUCED = {
-    ("m1_front", 0): AUTHORITY,
-    ("m2_front", 0): AUTHORITY,
-    ("m2_rear", 0): AUTHORITY,
-}
-E1_CASES = ["m05_front", "m05_rear", "m1_front", "m1_rear", "m2_front", "m2_rear"]
-
 
 @pytest.fixture(scope="module")
 def full(cache_dir):
     return {name: X.run_experiment(name, cache_dir, jobs=2) for name in X.EXPERIMENTS}
 
 
-def _e1_params():
-    out = []
-    for case in E1_CASES:
-        for k, event in enumerate(("placed", "removed")):
-            reason = E1_SETTLING_NOT_REPRODUCED.get((case, k))
-            marks = [pytest.mark.slow]
-            if reason:
-                marks.append(pytest.mark.xfail(strict=True, reason=reason))
-            out.append(pytest.param(case, k, marks=marks, id=f"{case}-{event}"))
-    return out
+def _all_claims(full):
+    return [dict(c, experiment=r.name) for r in full.values() for c in r.claims]
 
 
-@pytest.mark.parametrize("case, k", _e1_params())
-def test_slow_e1_settling_1_to_3_s(full, case, k):
-    ev = full["e1_load_steps"].metrics[case]["loops"]["closed"]["events"][k]
-    assert ev["settling_time_s"] is not None and 1.0 <= ev["settling_time_s"] <= 3.0, ev
+def _by_id(full):
+    return {c["id"]: c for c in _all_claims(full)}
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=RHP_ZERO)
-@pytest.mark.parametrize("case", E1_CASES)
-def test_slow_e1_closed_peak_below_open(full, case):
-    cm = full["e1_load_steps"].metrics[case]["loops"]
-    for c, o in zip(cm["closed"]["events"], cm["open"]["events"]):
-        assert c["peak_excursion"] < o["peak_excursion"]
+def test_slow_claim_ids_are_the_stable_set(full):
+    assert list(_by_id(full)) == [
+        "E1.settling",
+        "E1.peak",
+        "E1.sliding",
+        "E2.settling",
+        "E3.margin",
+        "E3.margin_in_reach",
+        "E4.margin",
+        "E5.feedforward",
+        "E5.feedforward_in_reach",
+        "E6.reliable",
+        "E6.bumpless",
+    ]
+    for r in full.values():
+        for c in r.claims:
+            _claim(r, c["id"])
+
+
+@pytest.mark.slow
+def test_slow_readme_claim_table_matches_these_claims(full):
+    """The README's table is written from metrics.json (analysis/update_readme_claims.py);
+    the slow run computes the same claims, so a stale README fails here."""
+    readme = Path(__file__).resolve().parents[1] / "README.md"
+    metrics = {"claims": _all_claims(full), "calibration": "printed_ratio"}
+    assert readme_claims_block(readme) == claims_markdown(metrics)
+
+
+@pytest.mark.slow
+def test_slow_e1_settling_is_read_on_the_cases_inside_the_reach(full):
+    """In-reach cases: the static shift m x / ((M + m) L/2) below the trunk's static reach on
+    its side; the verdict is theirs alone, every event settling within 1-3 s."""
+    r = full["e1_load_steps"]
+    c = _by_id(full)["E1.settling"]
+    evaluated = [part.split(" ")[0] for part in c["model"].split("; ")]
+    assert set(evaluated) == {
+        "m05_front", "m05_rear", "m1_rear", "m05_front_cos03", "m05_front_cos15",
+        "m1_rear_cos03", "m1_rear_cos15",
+    }  # fmt: skip
+    ok = all(
+        ev["settling_time_s"] is not None and 1.0 <= ev["settling_time_s"] <= 3.0
+        for name in set(evaluated)
+        for ev in r.metrics[name]["loops"]["closed"]["events"]
+    )
+    assert (c["verdict"] == "pass") == ok
+    for name in ("m1_front", "m2_front", "m2_rear"):
+        assert f"{name}: static shift" in c["note"]  # reported as authority findings
+
+
+@pytest.mark.slow
+def test_slow_e1_peak_claim_follows_the_metrics(full):
+    r = full["e1_load_steps"]
+    below = all(
+        c["peak_excursion"] < o["peak_excursion"]
+        for case in r.scenario_set.cases
+        for c, o in zip(
+            r.metrics[case.name]["loops"]["closed"]["events"],
+            r.metrics[case.name]["loops"]["open"]["events"],
+        )
+    )
+    c = _by_id(full)["E1.peak"]
+    assert (c["verdict"] == "pass") == below
+    if not below:
+        assert "right-half-plane zero" in c["note"] and "crosses over" in c["note"]
 
 
 @pytest.mark.slow
@@ -283,88 +345,57 @@ def test_slow_e1_sliding_surfaces_attract(full):
 
 
 @pytest.mark.slow
-def test_slow_e2_settling_2_to_6_s(full):
-    ev = full["e2_platform_step"].metrics["tilt_step"]["loops"]["closed"]["events"][0]
-    assert ev["settling_time_s"] is not None and 2.0 <= ev["settling_time_s"] <= 6.0
+def test_slow_e3_rules_reach_their_targets(full):
+    """The amplitude rules: open-loop margin 0.2 (the paper's) and the static reach, reached
+    within 5 % by the scaled runs (the ZMP is linear in the tilt while nothing saturates)."""
+    r = full["e3_platform_sinusoid"]
+    reach = trunk_authority("printed_ratio").static_reach_zmp
+    for case, target in (("one_sided", 0.2), ("one_sided_in_reach", reach), ("level_mean", 0.2)):
+        cm = r.metrics[case]["loops"]
+        assert cm["open"]["margin"] == pytest.approx(target, rel=0.05)
+    # One-sided: the open-loop mean about equals the amplitude.
+    o = r.metrics["one_sided"]["loops"]["open"]
+    assert abs(o["mean_deviation"]) == pytest.approx(o["amplitude"], rel=0.1)
 
 
 @pytest.mark.slow
-def test_slow_e3_open_loop_margin_is_about_0_2(full):
-    """The scenario's own calibration (documented in the YAML)."""
-    cm = full["e3_platform_sinusoid"].metrics["level_mean"]["loops"]
-    assert 0.18 <= cm["open"]["margin"] <= 0.22
+def test_slow_e3_infeasible_exactly_when_the_needed_correction_exceeds_the_bound(full):
+    c = _by_id(full)["E3.margin"]
+    o = full["e3_platform_sinusoid"].metrics["one_sided"]["loops"]["open"]
+    bound = trunk_authority("printed_ratio").uncertainty_bound_by_side
+    needed = 0.35 * o["margin"]
+    side = "toward_toes" if o["mean_deviation"] < 0 else "toward_heel"
+    ratio = (
+        full["e3_platform_sinusoid"].metrics["one_sided"]["loops"]["closed"]["margin"] / o["margin"]
+    )
+    if not 0.35 <= ratio <= 0.65:
+        assert (c["verdict"] == "infeasible") == (needed > bound[side])
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="zero-mean ZMP disturbance (nothing to reject), "
-    "|S| = 1.77 at 0.5 Hz (RHP zero limits the bandwidth to about 1 rad/s) and "
-    "the trunk's +-0.04 authority against a 0.2 amplitude",
-)
-def test_slow_e3_closed_over_open_margin_0_35_to_0_65(full):
-    cm = full["e3_platform_sinusoid"].metrics["level_mean"]["loops"]
-    assert 0.35 <= cm["closed"]["margin"] / cm["open"]["margin"] <= 0.65
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=AUTHORITY + ": a mean of -0.086 cannot be rejected")
-def test_slow_e3_tilted_mean_is_rejected(full):
-    cm = full["e3_platform_sinusoid"].metrics["tilted_mean"]["loops"]
-    assert abs(cm["closed"]["mean_deviation"]) <= 0.1 * abs(cm["open"]["mean_deviation"])
-
-
-@pytest.mark.slow
-def test_slow_e4_margin_at_most_0_1(full):
-    r = full["e4_combined"]
-    assert r.metrics["rotation_and_masses"]["loops"]["closed"]["margin"] <= 0.1
-    assert _claim(r, "E4.margin")["verdict"] == "pass"
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="sign: in this model's conventions ankle and trunk "
-    "motor motions move the ZMP the same way, so K_FF = +1.25 adds to the "
-    "disturbance (static cancellation needs K_FF = -4.5)",
-)
-def test_slow_e5_feedforward_improves_margin_2x(full):
-    m = full["e5_ankle_sinusoid"].metrics
-    assert m["no_ff"]["loops"]["closed"]["margin"] >= 2.0 * m["ff"]["loops"]["closed"]["margin"]
-
-
-@pytest.mark.slow
-def test_slow_e5_sign_check_feedforward_of_the_other_sign_helps(full):
-    """The reason given for E5: K_FF = -1.25 does improve the margin (and +1.25 worsens it)."""
+def test_slow_e5_compensating_sign_beats_the_literal_one(full):
+    """With the sign from the estimate the feedforward helps; the literal +1.25 adds to the
+    disturbance (both motors move the ZMP the same way)."""
     m = full["e5_ankle_sinusoid"].metrics
     no_ff = m["no_ff"]["loops"]["closed"]["margin"]
-    assert m["ff_opposite_sign"]["loops"]["closed"]["margin"] < no_ff
-    assert m["ff"]["loops"]["closed"]["margin"] > no_ff
+    assert (
+        m["ff"]["loops"]["closed"]["margin"] < no_ff < m["ff_literal"]["loops"]["closed"]["margin"]
+    )
     s = static_zmp_sensitivities()
     assert s["ankle_per_motor_rad"] < 0 and s["trunk_per_motor_rad"] < 0
 
 
 @pytest.mark.slow
-def test_slow_e6_switching_both_ways_and_stable(full):
+def test_slow_e6_switches_both_ways_and_the_position_set_point_is_continuous(full):
     c = full["e6_switching"].metrics["scheduled"]["loops"]["closed"]
     assert {e["to"] for e in c["switching"]} == {0, 1}
-    assert all(e["settling_time_s"] is not None for e in c["events"])
-    assert c["time_outside_support_s"] == 0.0
     for j in c["set_point_jumps"]["position"]:
-        assert j["ratio"] <= 2.0  # the position set point is continuous
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="the speed set point (eq. 17's output) steps at the "
-    "centre-to-end switch: the incoming regulator is conditioned to the outgoing "
-    "one's output at the switch sample only",
-)
-def test_slow_e6_no_jump_in_the_speed_set_point(full):
-    c = full["e6_switching"].metrics["scheduled"]["loops"]["closed"]
-    for j in c["set_point_jumps"]["speed"]:
-        assert j["ratio"] <= 2.0
+        assert j["ratio"] <= 2.0  # the position set point integrates the speed
+    reliable = _by_id(full)["E6.reliable"]
+    stable = all(e["settling_time_s"] is not None for e in c["events"]) and (
+        c["time_outside_support_s"] == 0.0
+    )
+    assert (reliable["verdict"] == "pass") == stable
 
 
 @pytest.mark.slow
@@ -372,5 +403,7 @@ def test_slow_every_claim_has_numbers_and_a_reason_when_it_fails(full):
     for r in full.values():
         for c in r.claims:
             assert any(ch.isdigit() for ch in c["model"]), c
-            if c["verdict"] == "fail":
+            if c["verdict"] in ("fail", "infeasible"):
                 assert c["note"], c
+            if c["verdict"] == "infeasible":
+                assert "uncertainty set could make at most" in c["note"]

@@ -30,7 +30,7 @@ def _claim(cid, claim, paper, reading, model, verdict, note="", **extra):
     """One claim entry.  ``verdict``: ``"pass"``/``"fail"`` (a bool gives one of them) or
     ``"infeasible"`` (no plant consistent with eq. 9 and eq. 10 could meet the paper's
     number: the bound is in the note)."""
-    if isinstance(verdict, bool):
+    if isinstance(verdict, (bool, np.bool_)):
         verdict = "pass" if verdict else "fail"
     return {
         "id": cid,
@@ -489,6 +489,7 @@ _E5_PAPER = (
 
 
 def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what):
+    title = what.rstrip(".")
     m0 = metrics[no_ff]["loops"]["closed"]["margin"]
     mf = metrics[ff]["loops"]["closed"]["margin"]
     factor = m0 / mf
@@ -515,22 +516,30 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what):
         f"{sens['ankle_over_trunk']:.3f}; printed estimate {printed_static_gain_ratio():.3f}): "
         f"a static cancellation needs K_FF = {sens['compensating_k_ff']:+.2f}",
         f"|S| at {a.frequency_hz:g} Hz is {_sensitivity_at(a.frequency_hz):.2f}",
-        f"peak feedforward speed {speed:.0f} motor rad/s (the set point's limit is 250)",
     ]
     # Factor 2 needs the trunk to cancel at least half of the no-feedforward margin.
     infeasible, text = _feasibility(ctx.authority, 0.5 * m0, a.frequency_hz)
     notes.append(text)
     rule = metrics[no_ff].get("amplitude_rule")
     if rule and rule.get("clipped"):
+        what += (
+            f" The rule's amplitude ({rule['factor'] * rule['probe_amplitude']:.0f} motor rad "
+            f"for a {rule['measure'].replace('_', ' ')} of {rule['target']:.4f}) lies beyond "
+            f"the ankle's end stops, so the case runs at the largest amplitude the ankle can "
+            f"make, {a.amplitude_motor_rad:.0f} motor rad, where the margin without feedforward "
+            f"is {m0:.4f}, not the paper's {rule['target']:.4f}."
+        )
+    limit = 250.0
+    if speed > limit:
         notes.append(
-            f"the rule's amplitude ({rule['factor'] * 50:.0f} motor rad for a {rule['measure']} "
-            f"of {rule['target']:.4f}) lies beyond the ankle's end stops: clipped"
+            f"|K_FF| x the ankle's peak speed is {speed:.0f} motor rad/s, above the trunk speed "
+            f"set point's {limit:g} limit: the feedforward saturates"
         )
     verdict = "pass" if ok else ("infeasible" if infeasible else "fail")
     return _claim(
         cid,
         f"feedforward |K_FF| = 1.25 in the compensating direction improves the ZMP margin "
-        f"under an ankle sinusoid by a factor of at least 2 ({what.rstrip('.')})",
+        f"under an ankle sinusoid by a factor of at least 2 ({title})",
         _E5_PAPER,
         "K_FF's sign is the compensating one of this model's conventions, taken from the "
         "printed estimate (both Delta_hat rows move the ZMP the same way, so the trunk must "
@@ -566,7 +575,7 @@ def _claims_e5(sset, metrics, runs, ctx):
                 "no_ff_in_reach",
                 "ff_in_reach",
                 None,
-                "At an amplitude whose open-loop ZMP margin is 0.9 x the trunk's static reach.",
+                "At an amplitude whose open-loop ZMP margin is 0.8 x the trunk's static reach.",
             )
         )
     return claims
@@ -590,7 +599,7 @@ def _claims_e6(sset, metrics, runs, ctx):
     jp = c["set_point_jumps"]
     settle = [e["settling_time_s"] for e in c["events"]]
     switched = to_c >= 1 and to_e >= 1
-    stable = (
+    stable = bool(
         all(x is not None for x in settle)
         and c["time_outside_support_s"] == 0.0
         and np.isfinite(c["margin"])

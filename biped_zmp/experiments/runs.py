@@ -487,6 +487,13 @@ class ClaimContext:
     amplitude_rules: dict  # case -> resolve_amplitude_rules() entry
 
 
+def _largest_tilt_rad(case: Scenario) -> float:
+    d = case.disturbances
+    tilts = [x.amplitude_rad for x in d.platform_steps + d.platform_sinusoids]
+    tilts += [y for x in d.platform_profiles for y in x.tilts_rad]
+    return max((abs(v) for v in tilts), default=0.0)
+
+
 def _measured(case: Scenario, loop_metrics: dict, measure: str) -> float:
     if measure == "open_mean":
         return abs(loop_metrics["mean_deviation"])
@@ -546,7 +553,11 @@ def resolve_amplitude_rules(
         zref = float(rec.metadata.get("zmp_reference", 0.0))
         measured = _measured(case, _run_metrics(case, rec.log, zref, rec.metadata), rule.measure)
         target = rule.target * (reach if rule.relative_to == "static_reach" else 1.0)
+        ankle = case.disturbances.ankle_sinusoid
         info[case.name] = {
+            "probe_amplitude": (
+                ankle.amplitude_motor_rad if ankle is not None else _largest_tilt_rad(case)
+            ),
             "measure": rule.measure,
             "target_setting": rule.target,
             "relative_to": rule.relative_to,

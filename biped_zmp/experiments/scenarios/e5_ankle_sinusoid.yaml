@@ -14,8 +14,10 @@
 # * Margins over the last two whole periods, t in [5, 13] s.
 # * Amplitudes by rule (amplitude_rule, scaled from the 50 motor rad probe):
 #   - the paper's: the closed loop without feedforward keeps the margin at 0.1 (case no_ff);
-#   - inside the reach: the open-loop ZMP margin at 0.9 x the trunk's static reach (case
-#     no_ff_in_reach), so that the trunk can cancel the ankle's effect statically.
+#   - inside the reach: the open-loop ZMP margin at 0.8 x the trunk's static reach (case
+#     no_ff_in_reach), so that the trunk can cancel the ankle's effect statically and
+#     1.25 x the ankle's peak speed stays under the trunk speed set point's 250 motor rad/s
+#     (0.9 x the reach gave 253).
 #   A rule amplitude beyond the ankle's end stops is clipped and reported.
 # * The feedforward's sign: the printed estimate (Delta_hat's rows, sec. 8) has both motors
 #   move the ZMP the same way, so the compensating K_FF in this model's conventions is
@@ -58,8 +60,8 @@ cases:
     amplitude_rule: {from_case: no_ff}
   - <<: *base
     name: no_ff_in_reach
-    description: Without feedforward, open-loop margin at 0.9 x the trunk's static reach.
-    amplitude_rule: {measure: open_margin, target: 0.9, relative_to: static_reach}
+    description: Without feedforward, open-loop margin at 0.8 x the trunk's static reach.
+    amplitude_rule: {measure: open_margin, target: 0.8, relative_to: static_reach}
   - <<: *base
     name: ff_in_reach
     description: Compensating |K_FF| = 1.25 at the in-reach amplitude.

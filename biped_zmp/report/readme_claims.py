@@ -1,0 +1,65 @@
+"""The README's claim table, written from ``metrics.json`` so that the two cannot drift: one
+row per claim of the paper's experiments (Caballero et al. 2004, secs. 8-10)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from biped_zmp.report.report_tables import claim_list, verdict_counts
+from biped_zmp.util.validation import fail
+
+__all__ = [
+    "BEGIN",
+    "END",
+    "claims_markdown",
+    "paper_value",
+    "replace_claims_table",
+    "readme_claims_block",
+]
+
+BEGIN = "<!-- claims table: written by analysis/update_readme_claims.py from metrics.json -->"
+END = "<!-- end of claims table -->"
+
+
+def paper_value(paper: str) -> str:
+    """The paper's number at the end of a claim's ``paper`` text (after the last ``": "``)."""
+    text = str(paper or "")
+    return text.rsplit('": ', 1)[-1].rsplit("): ", 1)[-1].strip() if text else ""
+
+
+def _cell(text: str) -> str:
+    return re.sub(r"\s+", " ", str(text)).replace("|", "\\|").strip()
+
+
+def claims_markdown(metrics: dict) -> str:
+    """The table (with its verdict count line) for ``metrics``."""
+    claims = claim_list(metrics)
+    counts = ", ".join(f"{n} {v}" for v, n in verdict_counts(claims))
+    lines = [
+        f"{len(claims)} claims ({metrics.get('calibration', 'default')} calibration): {counts}.",
+        "",
+        "| claim | what is claimed | the paper | verdict |",
+        "|---|---|---|---|",
+    ]
+    for c in claims:
+        lines.append(
+            f"| {_cell(c.get('id'))} | {_cell(c.get('claim'))} | {_cell(paper_value(c.get('paper')))}"
+            f" | {_cell(c.get('verdict'))} |"
+        )
+    return "\n".join(lines)
+
+
+def replace_claims_table(readme_text: str, metrics: dict) -> str:
+    """``readme_text`` with the block between :data:`BEGIN` and :data:`END` rewritten."""
+    if BEGIN not in readme_text or END not in readme_text:
+        fail("README", f"a text holding the markers {BEGIN!r} and {END!r}", "no markers")
+    head, rest = readme_text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    return f"{head}{BEGIN}\n{claims_markdown(metrics)}\n{END}{tail}"
+
+
+def readme_claims_block(readme: Path) -> str:
+    """The current block between the markers of the README at ``readme``."""
+    text = Path(readme).read_text()
+    return text.split(BEGIN, 1)[1].split(END, 1)[0].strip()
