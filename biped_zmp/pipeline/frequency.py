@@ -527,7 +527,7 @@ def nyquist_command(
         controllers.update(ours)
         labels.update(
             {
-                "ours_full": "ours, full (order 9)",
+                "ours_full": f"ours, full (order {info['full_order']})",
                 "ours_reduced": f"ours, BST reduced (order {info['reduced_order']})",
             }
         )
