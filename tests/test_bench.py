@@ -30,6 +30,9 @@ from pydrake.systems.analysis import Simulator
 
 from biped_zmp.bench.benchmarks import (
     TARGETS,
+    bench_campaign,
+    bench_kernel_batch,
+    bench_kernel_sweep,
     identification_sweep,
     perturbed_configs,
     plan_sweep,
@@ -309,6 +312,14 @@ def test_run_benchmarks_quick_writes_json(tmp_path):
         assert figs[key]["value"] > 0 and figs[key]["unit"]
     assert figs["a_e1_real_time_factor"]["target"] == ">= 25"
     assert set(TARGETS) >= {"a_over_b", "c_sweep_wall_s"}
+    # The kernel's figures in the same run as the peer; a smoke run skips the cold compile.
+    for key in ("kernel_rtf", "kernel_over_peer", "kernel_compile_warm_s"):
+        assert figs[key]["value"] > 0, key
+    assert figs["kernel_over_peer"]["value"] == pytest.approx(
+        figs["kernel_rtf"]["value"] / figs["b_peer_rtf"]["value"]
+    )
+    assert figs["kernel_rtf"]["target"] == ">= 500"
+    assert "kernel_compile_cold_s" not in figs
     assert report["figures"].keys() == figs.keys()
 
 
@@ -359,3 +370,12 @@ def test_benchmark_scripts_are_thin_wrappers_of_the_package(tmp_path):
     assert json.loads((tmp_path / "bench" / "bench.json").read_text())["figures"]["b_peer_rtf"]
     for path in (root / "biped_zmp" / "bench").glob("*.py"):
         assert "spec_from_file_location" not in path.read_text(), path
+
+
+def test_kernel_sweep_batch_and_campaign_benchmarks_run_small():
+    sweep = bench_kernel_sweep(workers=1, quick=True)
+    assert sweep["points"] == 9 and sweep["wall_s"] > 0 and "RK3" in sweep["integration"]
+    batch = bench_kernel_batch(n=3, duration_s=0.5, workers=1, repeats=1)
+    assert batch["completed"] == 3 and batch["copy_s_per_wall_s"] > 0
+    camp = bench_campaign(n_samples=6, duration_s=0.5, workers=1)
+    assert camp["runs"] == 6 and camp["paths"] == ["kernel"]

@@ -56,20 +56,21 @@ def test_kernel_campaign_summary_equals_the_batched_path_within_monte_carlo_erro
 def test_load_cell_noise_has_the_drake_diagrams_statistics():
     """The kernel draws its own normal numbers (not the RandomSource's), held over each
     sample as the Drake diagram's: the measured ZMP's fluctuation at rest (zero without
-    noise) has the same standard deviation.  One 2.5 s window's standard deviation scatters
-    by about 8 % between realisations (measured over seeds: the sensor filter correlates the
-    samples), so three runs a side compare within 15 % (about two standard errors)."""
-    std = {"kernel": [], "drake": []}
-    for seed in (1, 2, 3):
-        config = CascadeConfig(force_noise_std_N=3.0, noise_seed=seed, log_period_s=0.9e-3)
-        k = kernel.simulate_kernel(config, 3.0)
-        d = build_cascade_diagram(config).simulate(3.0)
-        late = k.t > 0.5
-        std["kernel"].append(np.std(k.zmp[late]))
-        std["drake"].append(np.std(d["zmp"][0][late]))
-    quiet = kernel.simulate_kernel(CascadeConfig(log_period_s=0.9e-3), 3.0)
-    assert np.std(quiet.zmp[quiet.t > 0.5]) < 1e-6  # at rest, the fluctuation is the noise
-    rms = {name: np.sqrt(np.mean(np.square(v))) for name, v in std.items()}
-    print(f"zmp std from noise: {std}")
-    assert rms["drake"] > 1e-4
-    assert abs(rms["kernel"] / rms["drake"] - 1) < 0.15
+    noise) has the same standard deviation.  One 5.5 s window's standard deviation scatters
+    by about 9.4 % between realisations (measured over 40 seeds: the noise excites the relay
+    loop's chatter in bursts), so 40 kernel runs against 4 Drake runs compare with a standard
+    error of about 5 %; the test allows three."""
+
+    def spread(log):
+        return np.std(np.asarray(log["zmp"])[0][log.t > 0.5])
+
+    def config(seed):
+        return CascadeConfig(force_noise_std_N=3.0, noise_seed=seed, log_period_s=0.9e-3)
+
+    mine = np.array([spread(kernel.simulate_kernel(config(s), 6.0)) for s in range(40)])
+    drake = np.array([spread(build_cascade_diagram(config(s)).simulate(6.0)) for s in range(4)])
+    quiet = kernel.simulate_kernel(CascadeConfig(log_period_s=0.9e-3), 6.0)
+    assert spread(quiet) < 1e-6  # at rest, the fluctuation is the noise's
+    print(f"zmp std from noise: kernel {mine.mean():.4g} (40 runs), Drake {drake} (4 runs)")
+    assert drake.mean() > 1e-4
+    assert abs(mine.mean() / drake.mean() - 1) < 0.15

@@ -2,12 +2,15 @@
 
 :func:`run_benchmarks` measures, prints a table and writes ``bench.json``:
 
-a. the E1 closed loop on the reference Drake diagram, its C++ variant and the scalar batch
-   path (real-time factors);
+a. the E1 closed loop on the reference Drake diagram, its C++ variant, the scalar batch
+   path and the compiled kernel (real-time factors; the kernel's compile time, cold and
+   warm);
 b. the same loop as a python-control ``nlsys`` interconnection
-   (:mod:`biped_zmp.bench.peer_python_control`) and the ratios a/b;
-c. the identification sweep on the batch path, planned over the worker processes;
-d. 200 perturbed closed-loop E1 runs with :func:`biped_zmp.simulation.batch.simulate_batch`;
+   (:mod:`biped_zmp.bench.peer_python_control`) and the ratios a/b and kernel/b;
+c. the identification sweep on the batch path, planned over the worker processes, and the
+   sweep of :func:`biped_zmp.sysid.sine_sweep.identify_prototype` on the kernel;
+d. 200 perturbed closed-loop E1 runs with :func:`biped_zmp.simulation.batch.simulate_batch`
+   on the batch path and on the kernel, and a 10,000-sample campaign on the kernel;
 e. ``biped-zmp reproduce`` end to end.
 
 What each measures, the targets and where the time goes: ``docs/speed.md``.
@@ -33,10 +36,17 @@ import numpy as np
 
 from biped_zmp.bench.peer_python_control import e1_config, run_peer
 from biped_zmp.control.inner_loop import SlidingModeGains
+from biped_zmp.experiments.campaign import CampaignSpec, read_results, run_campaign
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.simulation.batch import BatchCascade, simulate_batch
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.sysid.identification import extract_harmonic
+from biped_zmp.simulation.kernel import compile_kernel, kernel_benchmark, simulate_kernel
+from biped_zmp.sysid.identification import (
+    SineExperimentConfig,
+    extract_harmonic,
+    identify_prototype,
+    measurement_window,
+)
 from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.progress import Progress
 
@@ -55,6 +65,12 @@ __all__ = [
     "identification_sweep",
     "perturbed_configs",
     "bench_batch",
+    "bench_kernel_e1",
+    "kernel_first_call_s",
+    "bench_kernel_compile",
+    "bench_kernel_sweep",
+    "bench_kernel_batch",
+    "bench_campaign",
     "bench_reproduce",
     "profile_e1",
     "run_benchmarks",
@@ -68,6 +84,11 @@ TARGETS = {
     "c_sweep_wall_s": ("<=", 60.0),
     "d_batch_copy_s_per_wall_s": (">=", 200.0),
     "e_reproduce_wall_s": ("<=", 300.0),
+    "kernel_rtf": (">=", 500.0),
+    "kernel_over_peer": (">=", 100.0),
+    "kernel_sweep_wall_s": ("<=", 10.0),
+    "kernel_batch_copy_s_per_wall_s": (">=", 2000.0),
+    "campaign_10000_wall_s": ("<=", 120.0),
 }
 
 #: Per-step CPU costs used to plan the sweep (measured on the 2-core machine, loaded): a
@@ -381,7 +402,9 @@ def bench_batch(
 
     def run():
         c0 = _children_cpu_s()
-        log = simulate_batch(configs, duration_s, workers=workers, log_signals=("zmp", "state"))
+        log = simulate_batch(
+            configs, duration_s, workers=workers, log_signals=("zmp", "state"), backend="batch"
+        )
         cpu.append(_children_cpu_s() - c0)
         return log
 
@@ -400,6 +423,134 @@ def bench_batch(
         final_zmp_mean=float(np.mean(final)),
         final_zmp_max_abs=float(np.abs(final).max()),
     )
+
+
+# ------------------------------------------------------------------------- the kernel
+def bench_kernel_e1(duration_s: float = 20.0, repeats: int = 3) -> dict:
+    """(a): the E1 closed loop on the compiled kernel, one core, warm: the whole
+    :func:`~biped_zmp.simulation.kernel.simulate_kernel` call (the Python set-up included)
+    and the compiled loop alone."""
+    config = e1_config()
+    simulate_kernel(config, 0.01)  # compiled or loaded: the cost is reported apart
+    r = timed(lambda: simulate_kernel(config, duration_s), repeats)
+    log = r.pop("value")
+    loop = kernel_benchmark(duration_s, cold=False)
+    return dict(
+        r,
+        simulated_s=duration_s,
+        real_time_factor=duration_s / r["best_wall_s"],
+        real_time_factor_cpu=duration_s / r["best_cpu_s"],
+        loop_real_time_factor=loop["real_time_factor"],
+        us_per_sample=loop["us_per_sample"],
+        completed=log.outcome.completed,
+        final_zmp=float(log.zmp[-1]),
+    )
+
+
+def kernel_first_call_s(cache_dir=None) -> float:
+    """Seconds of the kernel's first call in a fresh process whose numba cache is
+    ``cache_dir`` (None: this process's) (the imports excluded): a compile when it is
+    empty, a load when warm."""
+    script = (
+        "import time\n"
+        "from biped_zmp.simulation import kernel as k\n"
+        "t0 = time.perf_counter()\n"
+        "k.compile_kernel()\n"
+        "print(time.perf_counter() - t0)\n"
+    )
+    env = dict(os.environ)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = str(cache_dir)
+    out = subprocess.run(
+        [sys.executable, "-c", script], env=env, check=True, capture_output=True, text=True
+    )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def bench_kernel_compile(cold: bool = True) -> dict:
+    """(a): the kernel's compile in a fresh process with an empty numba cache (cold), then
+    its load from that cache in another fresh process (warm); without ``cold`` only the load
+    from this process's cache (which :func:`bench_kernel_e1` has filled)."""
+    if not cold:
+        return {"cold_s": None, "warm_s": kernel_first_call_s()}
+    with tempfile.TemporaryDirectory() as cache:
+        cold_s = kernel_first_call_s(cache)
+        warm_s = kernel_first_call_s(cache)
+    return {"cold_s": cold_s, "warm_s": warm_s}
+
+
+def bench_kernel_sweep(workers: int = 2, quick: bool = False) -> dict:
+    """(c): :func:`~biped_zmp.sysid.sine_sweep.identify_prototype` on the kernel, no cache:
+    3 amplitudes x 20 frequencies (``quick``: 3 x 3 at 2-30 rad/s, 0.5 s settling)."""
+    if quick:
+        config = SineExperimentConfig(
+            frequencies_rad_s=(2.0, 8.0, 30.0), settle_time_s=0.5, min_measure_time_s=0.5
+        )
+    else:
+        config = SineExperimentConfig()
+    compile_kernel()
+    t0 = time.perf_counter()
+    res = identify_prototype(config, max_workers=workers)
+    wall = time.perf_counter() - t0
+    simulated = sum(
+        measurement_window(w, config)[2] for _ in config.amplitudes_motor_rad for w in res.omega
+    )
+    return {
+        "wall_s": wall,
+        "points": len(res.points),
+        "workers": workers,
+        "simulated_copy_s": float(simulated),
+        "points_wall_s": float(res.wall_s.sum()),
+        "integration": config.integration,
+    }
+
+
+def bench_kernel_batch(
+    n: int = 200, duration_s: float = 10.0, workers: int = 2, seed: int = 0, repeats: int = 2
+) -> dict:
+    """(d): ``simulate_batch(backend="kernel")`` of :func:`perturbed_configs` on ``workers``
+    processes (the pool's start included)."""
+    configs = perturbed_configs(n, seed)
+    compile_kernel()
+    r = timed(
+        lambda: simulate_batch(
+            configs, duration_s, workers=workers, backend="kernel", log_signals=("zmp", "state")
+        ),
+        repeats,
+    )
+    log = r.pop("value")
+    final = log["zmp"][:, 0, -1]
+    return dict(
+        r,
+        copies=n,
+        simulated_s=duration_s,
+        workers=workers,
+        copy_s_per_wall_s=n * duration_s / r["best_wall_s"],
+        completed=sum(o.completed for o in log.outcomes),
+        final_zmp_mean=float(np.mean(final)),
+    )
+
+
+def bench_campaign(n_samples: int = 10000, duration_s: float = 10.0, workers: int = 2) -> dict:
+    """(d): a campaign of ``n_samples`` sampled prototypes on E1 (load-cell noise included)
+    for ``duration_s`` each on the kernel, ``workers`` local processes, from an empty results
+    file to its last line (``run_campaign``; the summary not included)."""
+    spec = CampaignSpec(scenarios=("E1",), n_samples=n_samples, duration_s=duration_s)
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        info = run_campaign(spec, Path(out) / "results.jsonl", max_workers=workers)
+        wall = time.perf_counter() - t0
+        _, runs = read_results(Path(out) / "results.jsonl")
+    return {
+        "wall_s": wall,
+        "samples": n_samples,
+        "simulated_s": duration_s,
+        "workers": workers,
+        "runs": info["n_done"],
+        "paths": sorted({r["path"] for r in runs.values()}),
+        "falls": sum(bool(r["metrics"].get("fell")) for r in runs.values()),
+        "copy_s_per_wall_s": n_samples * duration_s / wall,
+    }
 
 
 # ---------------------------------------------------------------------------------- (e)
@@ -469,7 +620,8 @@ def run_benchmarks(
     :class:`~biped_zmp.util.progress.Progress` advances one step per part).
 
     ``quick``: short runs (a smoke test, not the figures of docs/speed.md): 2 s E1, 1 s
-    peer, a 3 x 3 sweep at 2-30 rad/s with 0.5 s settling, 8 copies x 1 s, no reproduce.
+    peer, a 3 x 3 sweep at 2-30 rad/s with 0.5 s settling, 8 copies x 1 s, a campaign of
+    100 samples x 1 s, no reproduce.
     """
     repeats = (1 if quick else 3) if repeats is None else repeats
     report = {
@@ -516,6 +668,32 @@ def run_benchmarks(
             "simulated s / wall s",
             f"fastest full-cascade path: {best_name}",
         )
+        kern = bench_kernel_e1(e1_s, repeats)
+        det["a_kernel"] = kern
+        fig(
+            "kernel_rtf",
+            kern["real_time_factor"],
+            "simulated s / wall s",
+            f"{e1_s:g} s E1 on the compiled kernel, one core, warm, set-up included, best of "
+            f"{repeats}; the loop alone {kern['loop_real_time_factor']:.0f} "
+            f"({kern['us_per_sample']:.2f} us per 0.9 ms sample)",
+        )
+        # A cold compile takes 20-35 s: not in a smoke run.
+        compile_s = bench_kernel_compile(cold=not quick)
+        det["a_kernel_compile"] = compile_s
+        if compile_s["cold_s"] is not None:
+            fig(
+                "kernel_compile_cold_s",
+                compile_s["cold_s"],
+                "wall s",
+                "first call in a fresh process, empty numba cache",
+            )
+        fig(
+            "kernel_compile_warm_s",
+            compile_s["warm_s"],
+            "wall s",
+            "first call in a fresh process, the cache warm (a load)",
+        )
         done("a: E1 real-time factor on each path")
     if "b" in parts:
         peer = bench_peer(1.0 if quick else 5.0, max(1, min(repeats, 2)))
@@ -541,6 +719,12 @@ def run_benchmarks(
                 "ratio",
                 "fastest path over the peer",
             )
+            fig(
+                "kernel_over_peer",
+                figs["kernel_rtf"]["value"] / peer["real_time_factor"],
+                "ratio",
+                "kernel_rtf / b_peer_rtf, the same run",
+            )
         done("b: python-control peer")
     if "c" in parts:
         if quick:
@@ -562,6 +746,15 @@ def run_benchmarks(
             f"{workers} workers, {len(sweep['jobs'])} jobs, {sweep['jobs_cpu_s']:.0f} CPU-s "
             f"in the workers (planned makespan {sweep['planned_cpu_makespan_s']:.0f} CPU-s)",
         )
+        ksweep = bench_kernel_sweep(workers, quick)
+        det["c_kernel_sweep"] = ksweep
+        fig(
+            "kernel_sweep_wall_s",
+            ksweep["wall_s"],
+            "wall s",
+            f"identify_prototype on the kernel, {ksweep['points']} points, "
+            f"{ksweep['simulated_copy_s']:.0f} simulated copy-s, {workers} workers, no cache",
+        )
         done("c: identification sweep")
     if "d" in parts:
         n, d = (8, 1.0) if quick else (200, 10.0)
@@ -574,6 +767,25 @@ def run_benchmarks(
             f"{n} perturbed E1 copies x {d:g} s, {workers} "
             f"workers, best of {len(batch['walls_s'])}, spread {batch['spread']:.0%}; "
             f"{batch['copy_s_per_worker_cpu_s']:.0f} per worker-CPU second (idle-machine rate)",
+        )
+        kbatch = bench_kernel_batch(n, d, workers, repeats=max(1, min(repeats, 2)))
+        det["d_kernel_batch"] = kbatch
+        fig(
+            "kernel_batch_copy_s_per_wall_s",
+            kbatch["copy_s_per_wall_s"],
+            "simulated copy-s / wall s",
+            f"{n} perturbed E1 copies x {d:g} s on the kernel, {workers} workers, best of "
+            f"{len(kbatch['walls_s'])}, spread {kbatch['spread']:.0%}",
+        )
+        n_camp, d_camp = (100, 1.0) if quick else (10000, 10.0)
+        camp = bench_campaign(n_camp, d_camp, workers)
+        det["d_campaign"] = camp
+        fig(
+            "campaign_10000_wall_s" if not quick else "campaign_quick_wall_s",
+            camp["wall_s"],
+            "wall s",
+            f"{n_camp} sampled prototypes x {d_camp:g} s on E1 with load-cell noise, "
+            f"{workers} workers, paths {camp['paths']}, {camp['falls']} falls",
         )
         done("d: batched perturbed copies")
     if "e" in parts and not quick:

@@ -82,10 +82,29 @@ BATCH_LOG_PERIOD_S = 0.9e-3
 # ------------------------------------------------------------------------------------------
 # Configurations and metrics of one run.
 # ------------------------------------------------------------------------------------------
+# The nominal outer loop by K_FF, and the scenarios by name, built once per process: a task
+# of 25 runs on the kernel otherwise spends a fifth of its time rebuilding them.
+_OUTER_LOOPS: dict = {}
+_SCENARIOS: dict = {}
+
+
 def _nominal_outer_loop(scenario):
     # The controller's travel limits come from the nominal prototype (it never reads the
     # sample), the same for every copy of a batch.
-    return outer_loop_params(PrototypeParams(), scenario.k_ff)
+    key = repr(scenario.k_ff)
+    if key not in _OUTER_LOOPS:
+        _OUTER_LOOPS[key] = outer_loop_params(PrototypeParams(), scenario.k_ff)
+    return _OUTER_LOOPS[key]
+
+
+def _scenario(spec: CampaignSpec, name: str):
+    """The scenario of a task, parsed once per campaign and process."""
+    key = (spec.fingerprint, name)
+    if key not in _SCENARIOS:
+        if len(_SCENARIOS) > 16:
+            _SCENARIOS.clear()
+        _SCENARIOS[key] = resolve_scenario(name)[1]
+    return _SCENARIOS[key]
 
 
 def campaign_config(spec: CampaignSpec, scenario, sample: Sample, *, batch: bool):
@@ -255,7 +274,7 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
 
     Picklable (a module-level function of picklable arguments): what the executors run.
     """
-    _, scenario = resolve_scenario(scenario_name)
+    scenario = _scenario(spec, scenario_name)
     duration = spec.duration_s if spec.duration_s is not None else scenario.duration_s
     info = _scenario_info(scenario, duration)
     samples = sample_prototypes(spec, sample_ids)

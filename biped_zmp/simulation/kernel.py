@@ -510,20 +510,21 @@ def _run(
                 y[10], y[11], tipping[3], tipping[4], tipping[5], tipping[6], tipping[1], tipping[2]
             )
         if log_now or bad or tip:
-            row = log[rows]
-            row[0] = t
-            row[1] = zmp
-            row[2] = y[14]
+            # Column-major (signal, sample): each signal's samples are contiguous.
+            r = rows
+            log[0, r] = t
+            log[1, r] = zmp
+            log[2, r] = y[14]
             for i in range(8):
-                row[3 + i] = X[i]
-            row[11], row[12], row[13], row[14] = u1, u2, p1, p2
-            row[15], row[16], row[17] = tg, ts, ta
-            row[18] = active
-            row[19] = valid
-            row[20], row[21] = y[10], y[11]
-            row[22], row[23], row[24] = plat[0], plat[1], plat[2]
-            row[25], row[26], row[27], row[28] = ld[0], ld[1], ld[2], ld[3]
-            row[29], row[30], row[31] = ank[0], ank[1], ank[2]
+                log[3 + i, r] = X[i]
+            log[11, r], log[12, r], log[13, r], log[14, r] = u1, u2, p1, p2
+            log[15, r], log[16, r], log[17, r] = tg, ts, ta
+            log[18, r] = active
+            log[19, r] = valid
+            log[20, r], log[21, r] = y[10], y[11]
+            log[22, r], log[23, r], log[24, r] = plat[0], plat[1], plat[2]
+            log[25, r], log[26, r], log[27, r], log[28, r] = ld[0], ld[1], ld[2], ld[3]
+            log[29, r], log[30, r], log[31, r] = ank[0], ank[1], ank[2]
             rows += 1
         if bad:
             status, stop, cause, signal = _NUMERICAL, k, 4, bad
@@ -575,7 +576,7 @@ def _run(
 
 
 # ------------------------------------------------------------------ the Python side
-#: Log columns of :func:`_run` by signal name (Drake's CascadeLog names).
+#: Log rows of :func:`_run` by signal name (Drake's CascadeLog names).
 KERNEL_SIGNALS = {
     "zmp": slice(1, 2),
     "true_zmp": slice(2, 3),
@@ -894,7 +895,7 @@ def run_kernel(
         excite = (True, float(a["trunk0"]), amplitude, frequency)
     steps = int(math.floor(duration_s / T + 1e-9))
     log_every = max(1, int(round(log_period_s / T)))
-    log = np.empty((steps // log_every + 2, _LOG_COLUMNS))
+    log = np.empty((_LOG_COLUMNS, steps // log_every + 2))
     rows, status, stop, cause, signal = _run(
         a["P"],
         a["S"],
@@ -924,10 +925,10 @@ def run_kernel(
         a["guard"],
         log,
     )
-    data = log[:rows]
-    signals = {name: data[:, cols].T.copy() for name, cols in KERNEL_SIGNALS.items()}
+    # Views of the log by signal (copies cost more than the run's Python set-up on 10 s).
+    signals = {name: log[cols, :rows] for name, cols in KERNEL_SIGNALS.items()}
     return KernelLog(
-        t=data[:, 0].copy(), signals=signals, outcome=_outcome(status, stop * T, cause, signal)
+        t=log[0, :rows], signals=signals, outcome=_outcome(status, stop * T, cause, signal)
     )
 
 
