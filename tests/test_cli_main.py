@@ -210,6 +210,7 @@ def test_linearize_and_synthesize_print_a_table_not_json(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "{" not in printed and "BST a-priori error bound" in printed
     assert "gamma: optimal" in printed and "||W_G T||" in printed
-    for key in ("ours_full", "ours_reduced"):
+    # Eq. 14's nine states plus the roll-off weight's one; BST to eq. 16's six.
+    for key, states in (("ours_full", 10), ("ours_reduced", 6)):
         path = tmp_path / "synthesize" / f"controller_{key}.json"
-        assert read_controller(path).nstates in (6, 9) and str(path) in printed
+        assert read_controller(path).nstates == states and str(path) in printed

@@ -35,6 +35,7 @@ from biped_zmp.experiments.claims import CLAIMS
 from biped_zmp.experiments.scenarios import (
     Scenario,
     ScenarioSet,
+    is_schedule_file,
     load_scenario,
     scale_amplitudes,
     scenario_events,
@@ -150,6 +151,9 @@ def _physics_dict(case: Scenario, loop: str) -> dict:
     if loop == "open":  # the controller does nothing in the open loop
         for k in ("controller", "end_region_offset_motor_rad", "k_ff", "k_ff_rule"):
             d.pop(k)
+    if loop == "closed" and is_schedule_file(case.controller):
+        # The schedule's content, not its path, is the controller.
+        d["controller"] = hashlib.sha256(Path(case.controller).read_bytes()).hexdigest()
     d["loop"] = loop
     return d
 

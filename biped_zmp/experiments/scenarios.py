@@ -24,6 +24,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from biped_zmp.control.schedule import load_regulator_schedule
 from biped_zmp.control.zmp_controller import ZmpControllerParams
 from biped_zmp.design.chain import (
     END_METHODS,
@@ -92,6 +93,7 @@ __all__ = [
     "K_FF_RULES",
     "compensating_k_ff_sign",
     "scale_amplitudes",
+    "is_schedule_file",
 ]
 
 #: Where the shipped scenario files are.
@@ -512,8 +514,13 @@ class Scenario:
                 "false when closed_loop is false (the run is already open loop)",
                 self.open_loop_counterpart,
             )
-        if self.controller not in CONTROLLERS:
-            fail(f"{path}.controller", f"one of {CONTROLLERS}", self.controller)
+        if self.controller not in CONTROLLERS and not is_schedule_file(self.controller):
+            fail(
+                f"{path}.controller",
+                f"one of {CONTROLLERS}, or the path of an existing schedule.yaml written by "
+                "biped-zmp design",
+                self.controller,
+            )
         check_number(
             f"{path}.end_region_offset_motor_rad",
             self.end_region_offset_motor_rad,
@@ -835,6 +842,16 @@ def outer_loop_params(prototype, k_ff: float):
 
 
 @lru_cache(maxsize=4)
+def is_schedule_file(controller) -> bool:
+    """Whether a scenario's ``controller`` names a schedule.yaml (an existing ``.yaml`` /
+    ``.yml`` file) rather than one of :data:`CONTROLLERS`."""
+    return (
+        isinstance(controller, str)
+        and controller.endswith((".yaml", ".yml"))
+        and Path(controller).is_file()
+    )
+
+
 def _regulators(controller: str, end_offset: float, end_method: str = "scaled_centre"):
     base = controller.split("+")[0]
     if base in ("eq16", "eq15"):
@@ -891,22 +908,30 @@ def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None
     zref = scenario.zmp_reference
     if zref is None:
         zref = static_zmp(p, g1, g2)
-    centre = end = None
-    if closed_loop:
+    centre = end = regulators = None
+    outer = None
+    if scenario.effective_k_ff != ZmpControllerParams().k_ff:
+        outer = outer_loop_params(p, scenario.effective_k_ff)
+    if closed_loop and is_schedule_file(scenario.controller):
+        # A designed schedule (sec. 10 generalised): its regulators and region boundaries on
+        # top of this prototype's outer-loop limits.
+        schedule = load_regulator_schedule(
+            scenario.controller, base_params=outer_loop_params(p, scenario.effective_k_ff)
+        )
+        outer, regulators = schedule.params, list(schedule.regulators)
+    elif closed_loop:
         centre, end = _regulators(
             scenario.controller,
             scenario.end_region_offset_motor_rad,
             scenario.end_regulator_method,
         )
-    outer = None
-    if scenario.effective_k_ff != ZmpControllerParams().k_ff:
-        outer = outer_loop_params(p, scenario.effective_k_ff)
     a = d.ankle_sinusoid
     return CascadeConfig(
         prototype=p,
         outer_loop=outer,
         regulator_centre=centre,
         regulator_end=end,
+        regulators=regulators,
         closed_loop=bool(closed_loop),
         zmp_reference=float(zref),
         platform_profiles=profiles,
