@@ -22,7 +22,11 @@ from biped_zmp.experiments import runs as X
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.statics import static_zmp_sensitivities
+from biped_zmp.model.statics import (
+    centre_of_mass_height_m,
+    static_tilt_shift,
+    static_zmp_sensitivities,
+)
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.readme_claims import claims_markdown, readme_claims_block
 from biped_zmp.util.jsonio import to_jsonable
@@ -109,28 +113,21 @@ def test_e1_sliding_band_statistics_are_reported(e1_case):
     _claim(e1_case, "E1.sliding")
 
 
-def _centre_of_mass_height_m(p: PrototypeParams) -> float:
-    """Height above the sole of the robot's centre of mass at rest (links upright)."""
-    f, leg, trunk = p.foot, p.leg, p.trunk
-    h_a = f.ankle_height_m
-    moment = (
-        f.mass_kg * f.com_height_m
-        + leg.mass_kg * (h_a + leg.com_distance_m)
-        + trunk.mass_kg * (h_a + leg.length_m + trunk.com_distance_m)
-    )
-    return moment / p.total_mass_kg
-
-
 def test_e2_open_loop_keeps_the_tilts_static_shift_and_the_verdict_follows(e2):
     """Tilted by alpha with its joints held, the robot's weight moves along the foot by
     h_com tan(alpha): the open-loop static shift is -h_com tan(alpha) / (L/2) (the trunk and
-    leg lean a little further on their compliances: 10 %)."""
+    leg lean a little further on their compliances: 10 %).  The rule sized the tilt for a
+    static shift of 0.026 (the 1 kg rear mass's)."""
     p = PrototypeParams()
-    case = e2.scenario_set.cases[0]
-    alpha = case.disturbances.platform_steps[0].amplitude_rad
-    expected = -_centre_of_mass_height_m(p) * np.tan(alpha) / (0.5 * p.foot.length_m)
-    shift = e2.metrics["tilt_step"]["loops"]["open"]["events"][0]["open_loop_step"]
-    assert shift == pytest.approx(expected, rel=0.10)
+    for name in ("tilt_step", "fixed_tilt"):
+        case = e2.scenario_set.case(name)
+        alpha = case.disturbances.platform_steps[0].amplitude_rad
+        shift = e2.metrics[name]["loops"]["open"]["events"][0]["open_loop_step"]
+        assert shift == pytest.approx(static_tilt_shift(p, alpha), rel=0.10)
+    # h_com by hand: (6.65 x 0.03 + 20 x (0.06 - 0.03481) + 3 x 0.43) / 29.65 = 0.0672 m.
+    assert centre_of_mass_height_m(p) == pytest.approx(0.06723, rel=1e-3)
+    rule_tilt = e2.scenario_set.case("tilt_step").disturbances.platform_steps[0].amplitude_rad
+    assert abs(static_tilt_shift(p, rule_tilt)) == pytest.approx(0.026, rel=1e-6)
     ev = e2.metrics["tilt_step"]["loops"]["closed"]["events"][0]
     settles = ev["settling_time_s"] is not None and 2.0 <= ev["settling_time_s"] <= 6.0
     assert (_claim(e2, "E2.settling")["verdict"] == "pass") == settles

@@ -324,6 +324,13 @@ def _claims_e2(sset, metrics, runs, ctx):
         notes.append(f"static shift {step:+.4f}: {text}")
         if infeasible and not ok:
             verdict = "infeasible"
+    if "fixed_tilt" in {c.name for c in sset.cases}:
+        fx = metrics["fixed_tilt"]["loops"]["closed"]["events"][0]
+        amp = sset.case("fixed_tilt").disturbances.platform_steps[0].amplitude_rad
+        notes.append(
+            f"sensitivity case fixed_tilt ({amp:g} rad under every calibration): settling "
+            f"{_secs(fx['settling_time_s'])} into +-{fx['band']:.4f}"
+        )
     if not ok:
         lim = closed["trunk_set_point"]["time_at_limit_s"]
         window = ev["window_s"]
@@ -343,8 +350,10 @@ def _claims_e2(sset, metrics, runs, ctx):
             "closed loop stabilises the ZMP after a platform step within 2-6 s",
             '"It can be noticed that the controller is able to stabilize the robot in about 4 s" '
             "(sec. 8.2, Fig. 23): about 4 s",
-            "A 0.02 rad tilt step with a 0.2 s cosine ramp (the paper prints no size); settled "
-            "when the ZMP stays within 10 % of the open-loop step.",
+            f"A {case.disturbances.platform_steps[0].amplitude_rad:.4f} rad tilt step with a "
+            "0.2 s cosine ramp: the paper prints no size, so the tilt is the one whose static "
+            "ZMP shift is the 1 kg rear mass's (0.026); settled when the ZMP stays within 10 % "
+            "of the open-loop step.",
             model,
             verdict,
             "; ".join(notes),
@@ -471,8 +480,9 @@ def _claims_e4(sset, metrics, runs, ctx):
             '"This has been accomplished by rotating the platform and by placing/withdrawing '
             "masses on the foot surface (1 kg) ... the stability margin for the ZMP is kept "
             'below 0.1" (sec. 8.4, Fig. 25): below 0.1',
-            "Platform rotation +0.02 rad and back, 1 kg front and 1 kg rear placed and removed; "
-            "margin over the whole run from the first event.",
+            f"Platform rotation by {case.disturbances.platform_steps[0].amplitude_rad:+.4f} rad "
+            "and back (E2's rule: a static ZMP shift of 0.026), 1 kg front and 1 kg rear placed "
+            "and removed; margin over the whole run from the first event.",
             model,
             verdict,
             "; ".join(notes),

@@ -42,6 +42,7 @@ from biped_zmp.experiments.scenarios import (
     scenario_to_config,
 )
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION, calibrated_prototype
+from biped_zmp.model.statics import static_tilt_shift
 from biped_zmp.simulation.cascade import CascadeLog, build_cascade_diagram
 from biped_zmp.util.fingerprint import source_fingerprint
 from biped_zmp.util.jsonio import dumps, to_jsonable, write_json
@@ -530,10 +531,11 @@ def resolve_amplitude_rules(
                 rule.from_case,
             )
     reach = trunk_authority(calibration).static_reach_zmp
+    params = calibrated_prototype(calibration)
     probes = []
     for case in scenario_set.cases:
         rule = rules.get(case.name)
-        if rule is None or rule.from_case is not None:
+        if rule is None or rule.from_case is not None or rule.measure == "static_tilt_shift":
             continue
         closed = rule.measure == "closed_margin"
         probes.append(
@@ -545,17 +547,24 @@ def resolve_amplitude_rules(
                 open_loop_counterpart=False,
             )
         )
-    probe_set = ScenarioSet(name=f"{scenario_set.name}_probe", cases=probes)
-    probe_runs = run_cases(probe_set, out_dir, progress, jobs, calibration)
+    probe_runs = {}
+    if probes:
+        probe_set = ScenarioSet(name=f"{scenario_set.name}_probe", cases=probes)
+        probe_runs = run_cases(probe_set, out_dir, progress, jobs, calibration)
     info, cases = {}, []
     for case in scenario_set.cases:
         rule = rules.get(case.name)
         if rule is None or rule.from_case is not None:
             continue
-        loop = "closed" if rule.measure == "closed_margin" else "open"
-        rec = probe_runs[(f"{case.name}_probe", loop)]
-        zref = float(rec.metadata.get("zmp_reference", 0.0))
-        measured = _measured(case, _run_metrics(case, rec.log, zref, rec.metadata), rule.measure)
+        if rule.measure == "static_tilt_shift":
+            measured = abs(static_tilt_shift(params, _largest_tilt_rad(case)))
+        else:
+            loop = "closed" if rule.measure == "closed_margin" else "open"
+            rec = probe_runs[(f"{case.name}_probe", loop)]
+            zref = float(rec.metadata.get("zmp_reference", 0.0))
+            measured = _measured(
+                case, _run_metrics(case, rec.log, zref, rec.metadata), rule.measure
+            )
         target = rule.target * (reach if rule.relative_to == "static_reach" else 1.0)
         ankle = case.disturbances.ankle_sinusoid
         info[case.name] = {

@@ -342,8 +342,10 @@ class DisturbanceSpec:
 
 
 #: What an amplitude rule measures on its probe run: the open- or closed-loop ZMP margin
-#: (max |ZMP - reference| over the analysis window) or the open-loop mean deviation.
-AMPLITUDE_MEASURES = ("open_margin", "closed_margin", "open_mean")
+#: (max |ZMP - reference| over the analysis window) or the open-loop mean deviation; or,
+#: without a probe run, the static ZMP shift of the case's largest platform tilt
+#: (:func:`biped_zmp.model.statics.static_tilt_shift`).
+AMPLITUDE_MEASURES = ("open_margin", "closed_margin", "open_mean", "static_tilt_shift")
 #: What an amplitude rule's target is relative to: a number, or a multiple of the trunk's
 #: static reach over the ZMP of the calibration that runs (biped_zmp.experiments.authority).
 AMPLITUDE_TARGETS_RELATIVE_TO = ("absolute", "static_reach")

@@ -18,7 +18,7 @@ from biped_zmp.model.plant import (
     static_equilibrium_state,
 )
 
-__all__ = ["static_zmp", "static_zmp_sensitivities"]
+__all__ = ["static_zmp", "static_zmp_sensitivities", "centre_of_mass_height_m", "static_tilt_shift"]
 
 
 def static_zmp(params: PrototypeParams, gamma1: float, gamma2: float) -> float:
@@ -49,3 +49,23 @@ def static_zmp_sensitivities(
         "ankle_over_trunk": d1 / d2,
         "compensating_k_ff": float(-d1 / d2) if np.isfinite(d1 / d2) else float("nan"),
     }
+
+
+def centre_of_mass_height_m(params: PrototypeParams) -> float:
+    """Height above the sole of the robot's centre of mass at rest, links upright [m]."""
+    f, leg, trunk = params.foot, params.leg, params.trunk
+    h_a = f.ankle_height_m
+    moment = (
+        f.mass_kg * f.com_height_m
+        + leg.mass_kg * (h_a + leg.com_distance_m)
+        + trunk.mass_kg * (h_a + leg.length_m + trunk.com_distance_m)
+    )
+    return moment / params.total_mass_kg
+
+
+def static_tilt_shift(params: PrototypeParams, tilt_rad: float) -> float:
+    """Static shift of the normalised ZMP when the platform tilts by ``tilt_rad`` with the
+    joints held (rigid): the weight moves along the foot by ``h_com tan(tilt)``, toward the
+    heel for a positive (heel-down) tilt.  The compliances let the links lean a little further
+    (about 10 % at the defaults)."""
+    return float(-centre_of_mass_height_m(params) * np.tan(tilt_rad) / (0.5 * params.foot.length_m))

@@ -8,6 +8,14 @@
 #   open-loop ZMP shift about -0.027 (the centre of mass 0.13 m above the sole tilts with the
 #   robot: 1.33 ZMP units per rad), about the 1 kg load's size and inside the trunk's
 #   authority (+-0.04).
+# * Size by rule (amplitude_rule, static_tilt_shift): the tilt whose static open-loop ZMP shift
+#   is 0.026, the 1 kg rear mass's (1 x 0.08 / (30.65 x 0.1)), the largest E1 load inside the
+#   trunk's reach.  The 0.02 rad written below is the probe; it is the rule's tilt under the
+#   ankle-coefficient calibration, and 0.0387 rad under the printed-ratio default, whose lower
+#   centre of mass moves the ZMP half as far per rad of tilt.
+# * Case fixed_tilt (a sensitivity case, not the claim's): the same 0.02 rad step under every
+#   calibration.
+# * The paper (sec. 8.2): "the controller is able to stabilize the robot in about 4 s".
 # * 7 s after the step: the claim range is 2-6 s.
 # * Settling band as in E1: 10 % of the open-loop ZMP step, at least 0.002.
 name: e2_platform_step
@@ -17,8 +25,9 @@ description: >-
 experiment: E2
 paper_figure: 23
 cases:
-  - name: tilt_step
-    description: 0.02 rad platform tilt step at 1 s (0.2 s cosine ramp).
+  - &base
+    name: tilt_step
+    description: Platform tilt step at 1 s (0.2 s cosine ramp), static ZMP shift 0.026.
     duration_s: 8.0
     closed_loop: true
     open_loop_counterpart: true
@@ -26,6 +35,11 @@ cases:
     disturbances:
       platform_steps:
         - {amplitude_rad: 0.02, start_time_s: 1.0, rise_time_s: 0.2}
+    amplitude_rule: {measure: static_tilt_shift, target: 0.026}
     metrics:
       settling_band_fraction: 0.1
       settling_band_min: 0.002
+  - <<: *base
+    name: fixed_tilt
+    description: Sensitivity case, the 0.02 rad step under every calibration.
+    amplitude_rule: null
