@@ -8,7 +8,11 @@ import pytest
 
 pytest.importorskip("numba")
 
-from biped_zmp.experiments.metrics import settling_time, stability_margin  # noqa: E402
+from biped_zmp.experiments.metrics import (  # noqa: E402
+    settling_time,
+    stability_margin,
+    tracking_errors,
+)
 from biped_zmp.model.disturbances import (  # noqa: E402
     AnkleReferenceSource,
     FootLoad,
@@ -21,6 +25,7 @@ from biped_zmp.model.disturbances import (  # noqa: E402
 from biped_zmp.simulation import kernel  # noqa: E402
 from biped_zmp.simulation.cascade import (  # noqa: E402
     CascadeConfig,
+    CascadeLog,
     build_cascade_diagram,
     default_regulator,
 )
@@ -217,3 +222,34 @@ def test_benchmark_reports_a_real_time_factor():
     result = kernel.kernel_benchmark(2.0, cold=False)
     print(result)
     assert result["completed"] and result["real_time_factor"] > 20
+
+
+def test_cascade_log_for_the_experiment_metrics():
+    """simulate_cascade_kernel gives a CascadeLog with the Drake run's signal names, shapes
+    and time grid at the config's log period (5 ms here), which the metrics read."""
+    config = CascadeConfig(foot_loads=[FootLoad(1.0, 0.09, 0.02)], log_period_s=0.0045)
+    k = kernel.simulate_cascade_kernel(config, 0.1)
+    d = build_cascade_diagram(config).simulate(0.1)
+    assert isinstance(k, CascadeLog) and k.outcome.completed
+    np.testing.assert_allclose(k.t, d.t, rtol=0, atol=1e-12)
+    for name in (
+        "zmp",
+        "true_zmp",
+        "contact_valid",
+        "state",
+        "sliding_variables",
+        "trunk_motor_reference",
+        "active_regulator",
+        "ankle_reference",
+        "platform_motion",
+        "foot_loads",
+        "load_cell_forces",
+        "motor_voltage_V",
+    ):
+        assert k[name].shape == d[name].shape, name
+    assert k.signal("state")["q2"].shape == k.t.shape
+    early = k.t < 0.05
+    np.testing.assert_allclose(k["zmp"][:, early], d["zmp"][:, early], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        tracking_errors(k)["e"][:, early], tracking_errors(d)["e"][:, early], atol=1e-9
+    )
