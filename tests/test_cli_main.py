@@ -167,10 +167,15 @@ def test_simulate_a_case_of_a_file_with_a_controller_file(tmp_path, capsys):
 
 
 def test_simulate_and_campaign_take_the_same_names():
-    for name in ("E2", "e2_platform_step", "e2_platform_step:tilt_step"):
+    sset, shipped, changed = select_scenarios("e2_platform_step")
+    assert [c.name for c in sset.cases] == ["tilt_step", "fixed_tilt"] and not changed
+    assert sset.experiment == "E2"  # the whole shipped experiment: its claims are judged
+    for name in ("E2", "e2_platform_step:tilt_step"):
         sset, shipped, changed = select_scenarios(name)
-        assert [c.name for c in sset.cases] == ["tilt_step"] and not changed
-        assert sset.experiment == "E2"  # the whole shipped experiment: its claims are judged
+        # One case picked out of the two: renamed, no claims judged on it.
+        assert [c.name for c in sset.cases] == ["tilt_step"] and changed
+        assert sset.experiment == ""
+    for name in ("E2", "e2_platform_step", "e2_platform_step:tilt_step"):
         args = build_parser().parse_args(["campaign", "--scenarios", name, "--samples", "2"])
         assert spec_from_args(args).scenarios
     sset, shipped, changed = select_scenarios("E1", duration_s=2.0, controller="ours")

@@ -4,6 +4,7 @@ numbers, ``==`` on every output, on random states and inputs; numba's compiled c
 source agrees too."""
 
 import dataclasses
+import inspect
 import subprocess
 import sys
 import types
@@ -202,8 +203,12 @@ def test_outer_loop_update_is_bit_identical(old):
     params = default_outer_loop_params(PrototypeParams())
     end = default_regulator() * 0.8
     new = ZmpHinfController(default_regulator(), end, params)
+    # The old parameters know the two-region fields only (the N-region ones default to them).
+    known = set(inspect.signature(old.outer.ZmpControllerParams).parameters)
     ref = old.outer.ZmpHinfController(
-        default_regulator(), end, old.outer.ZmpControllerParams(**vars(params))
+        default_regulator(),
+        end,
+        old.outer.ZmpControllerParams(**{k: v for k, v in vars(params).items() if k in known}),
     )
     contexts = [s.CreateDefaultContext() for s in (new, ref)]
     rng = np.random.default_rng(6)
