@@ -404,3 +404,45 @@ def test_slow_every_claim_has_numbers_and_a_reason_when_it_fails(full):
                 assert c["note"], c
             if c["verdict"] == "infeasible":
                 assert "uncertainty set could make at most" in c["note"]
+
+
+def test_kernel_backend_gives_the_diagrams_metrics(e2, cache_dir):
+    """E2 on the compiled kernel: its own cache key, the backend in the metadata, and the
+    Drake diagram's settling time within 2 % or one log sample.  (Measured: 1.5 % on the
+    rule-sized step, 2.796 s against 2.755 s: the two paths agree to roundoff until the
+    relay loop amplifies it, and the last crossing of the band edge moves with it.)"""
+    k = X.run_experiment("e2_platform_step", cache_dir, backend="kernel")
+    for case in ("tilt_step", "fixed_tilt"):
+        rec = k.runs[(case, "closed")]
+        assert rec.metadata["backend"] == "kernel"
+        assert rec.metadata["key"] != e2.runs[(case, "closed")].metadata["key"]
+        ek = k.metrics[case]["loops"]["closed"]["events"][0]["settling_time_s"]
+        ed = e2.metrics[case]["loops"]["closed"]["events"][0]["settling_time_s"]
+        log_period = e2.scenario_set.case(case).log_period_s
+        assert abs(ek - ed) <= max(0.02 * ed, log_period + 1e-9)
+    with pytest.raises(ValueError, match="backend"):
+        X.run_experiment("e2_platform_step", cache_dir, backend="gpu")
+
+
+@pytest.fixture(scope="module")
+def full_kernel(cache_dir):
+    return {name: X.run_experiment(name, cache_dir, backend="kernel") for name in X.EXPERIMENTS}
+
+
+@pytest.mark.slow
+def test_slow_kernel_backend_reproduces_every_case(full, full_kernel):
+    """Every E1-E6 case on the kernel against the Drake diagram: settling times within 2 %
+    (or one log sample), margins within 1 %, the same verdicts."""
+    for name, r in full.items():
+        k = full_kernel[name]
+        for case in r.scenario_set.cases:
+            for loop in case.loops:
+                md, mk = r.metrics[case.name]["loops"][loop], k.metrics[case.name]["loops"][loop]
+                assert mk["margin"] == pytest.approx(md["margin"], rel=0.01), (name, case.name)
+                for ed, ek in zip(md["events"], mk["events"]):
+                    if ed["settling_time_s"] is None or ek["settling_time_s"] is None:
+                        assert ed["settling_time_s"] == ek["settling_time_s"]
+                        continue
+                    tol = max(0.02 * ed["settling_time_s"], case.log_period_s + 1e-9)
+                    assert abs(ek["settling_time_s"] - ed["settling_time_s"]) <= tol
+        assert [c["verdict"] for c in k.claims] == [c["verdict"] for c in r.claims]

@@ -5,7 +5,6 @@ import pytest
 
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.report.fidelity_report import authority_table, calibrations_table
-from biped_zmp.report.report_tables import DASH
 from biped_zmp.report.readme_claims import (
     BEGIN,
     END,
@@ -13,6 +12,7 @@ from biped_zmp.report.readme_claims import (
     paper_value,
     replace_claims_table,
 )
+from biped_zmp.report.report_tables import DASH
 
 CLAIMS = [
     {
@@ -41,6 +41,7 @@ def _metrics():
         "calibrations": {
             "ankle_coefficient": {
                 "default": False,
+                "backend": "kernel",
                 "description": "keeps 20.84 N m",
                 "static_gains": {"ankle_over_trunk": 4.5},
                 "authority": a,
@@ -87,7 +88,7 @@ def test_authority_table_reports_each_side():
 
 def test_calibrations_table_puts_the_default_first():
     t = calibrations_table(_metrics())
-    assert t.columns == ["claim", "printed_ratio (default)", "ankle_coefficient"]
+    assert t.columns == ["claim", "printed_ratio (default, drake)", "ankle_coefficient (kernel)"]
     assert t.rows[0] == ["E1.settling", "fail", "pass"]
     assert t.rows[1] == ["E3.margin", "infeasible", DASH]  # not run under that calibration
     assert t.rows[2] == ["ankle:trunk static ZMP gain ratio", "0.850", "4.50"]

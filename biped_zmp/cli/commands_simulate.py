@@ -14,6 +14,7 @@ from pathlib import Path
 
 from biped_zmp.cli.arguments import add_command, float_in, positive_int, say
 from biped_zmp.experiments.campaign import SCENARIO_ALIASES
+from biped_zmp.experiments.runs import BACKENDS
 from biped_zmp.experiments.scenarios import (
     CONTROLLERS,
     EXPERIMENT_CASES,
@@ -113,6 +114,14 @@ def add_parsers(subparsers) -> None:
         "scenario's)",
     )
     p.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="drake",
+        help="where the runs are simulated: the Drake diagram (default, the reference) or "
+        "the compiled kernel (the same float core in numba, about 100x faster; the figures "
+        "are drawn from its logs)",
+    )
     add_command(
         subparsers,
         "scenarios",
@@ -244,7 +253,12 @@ def cmd_simulate(args) -> int:
         )
     out.mkdir(exist_ok=True)
     run_and_report(
-        sset, out, progress=p if not args.quiet else None, jobs=args.jobs, regulator=regulator
+        sset,
+        out,
+        progress=p if not args.quiet else None,
+        jobs=args.jobs,
+        regulator=regulator,
+        backend=args.backend,
     )
     return 0
 

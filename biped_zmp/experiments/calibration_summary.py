@@ -13,15 +13,16 @@ __all__ = ["calibration_entry"]
 _CLAIM_KEYS = ("id", "experiment", "verdict", "model", "note")
 
 
-def calibration_entry(calibration: str, claims: list) -> dict:
+def calibration_entry(calibration: str, claims: list, backend: str = "drake") -> dict:
     """One calibration's entry: what it keeps, its static ZMP gains and trunk authority, and
-    its claims (id, experiment, verdict, model, note)."""
+    its claims (id, experiment, verdict, model, note), simulated on ``backend``."""
     p = calibrated_prototype(calibration)
     g = p.gravity_m_per_s2
     leg = p.leg
     return {
         "description": CALIBRATIONS[calibration],
         "default": calibration == DEFAULT_CALIBRATION,
+        "backend": backend,
         "leg": {
             "com_distance_m": leg.com_distance_m,
             "inertia_about_com_kg_m2": leg.inertia_about_com_kg_m2,

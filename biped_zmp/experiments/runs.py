@@ -43,13 +43,15 @@ from biped_zmp.experiments.scenarios import (
 )
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION, calibrated_prototype
 from biped_zmp.model.statics import static_tilt_shift
-from biped_zmp.simulation.cascade import CascadeLog, build_cascade_diagram
+from biped_zmp.simulation.cascade import CascadeLog, build_cascade_diagram, outer_loop_controller
+from biped_zmp.simulation.kernel import simulate_cascade_kernel
 from biped_zmp.util.fingerprint import source_fingerprint
 from biped_zmp.util.jsonio import dumps, to_jsonable, write_json
 from biped_zmp.util.validation import check_choice, fail, require
 
 __all__ = [
     "EXPERIMENTS",
+    "BACKENDS",
     "RunRecord",
     "ExperimentResult",
     "model_fingerprint",
@@ -79,7 +81,13 @@ SIMULATION_ROOTS = (
     "biped_zmp.experiments.scenarios",
     "biped_zmp.simulation.cascade",
     "biped_zmp.simulation.batch",
+    "biped_zmp.simulation.kernel",
 )
+
+#: Where a run is simulated: the Drake diagram (the reference; its logs draw the figures) or
+#: the compiled kernel (the same float core in numba, docs/kernel.md), which gives the same
+#: metrics within the relay loop's roundoff, far faster.
+BACKENDS = ("drake", "kernel")
 
 _FORMAT_VERSION = 1
 
@@ -164,15 +172,18 @@ def run_key(
     loop: str,
     fingerprint: str | None = None,
     calibration: str = DEFAULT_CALIBRATION,
+    backend: str = "drake",
 ) -> str:
-    """Cache key of one run: hash of the simulation-relevant fields, the calibration and the
-    model."""
+    """Cache key of one run: hash of the simulation-relevant fields, the calibration, the
+    backend and the model."""
     payload = {
         "physics": _physics_dict(case, loop),
         "calibration": calibration,
         "model": fingerprint or model_fingerprint(),
         "format": _FORMAT_VERSION,
     }
+    if backend != "drake":  # the Drake runs keep their keys
+        payload["backend"] = backend
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
@@ -198,25 +209,38 @@ def _versions() -> dict:
 
 
 def simulate_run(
-    case: Scenario, loop: str, set_name: str = "", calibration: str = DEFAULT_CALIBRATION
+    case: Scenario,
+    loop: str,
+    set_name: str = "",
+    calibration: str = DEFAULT_CALIBRATION,
+    backend: str = "drake",
 ):
-    """Build and simulate one run of the prototype of ``calibration``; return
-    ``(log, metadata)``."""
+    """Build and simulate one run of the prototype of ``calibration`` on ``backend``
+    (:data:`BACKENDS`); return ``(log, metadata)``."""
+    check_choice("backend", backend, BACKENDS)
     fp = model_fingerprint()
     config = scenario_to_config(
         case, closed_loop=(loop == "closed"), params=calibrated_prototype(calibration)
     )
     t0 = time.perf_counter()
-    cascade = build_cascade_diagram(config)
-    log = cascade.simulate(case.duration_s)
+    if backend == "kernel":
+        log = simulate_cascade_kernel(config, case.duration_s)
+        start = config.initial_trunk_motor_rad
+        if start is None:
+            start = config.prototype.trunk_smart.motor_angle_centre_rad
+        outer = outer_loop_controller(config, start).params
+    else:
+        cascade = build_cascade_diagram(config)
+        log = cascade.simulate(case.duration_s)
+        outer = getattr(cascade.outer_loop, "params", None)
     wall = time.perf_counter() - t0
-    outer = getattr(cascade.outer_loop, "params", None)
     meta = {
         "format": _FORMAT_VERSION,
         "scenario_set": set_name,
         "case": case.name,
         "loop": loop,
         "calibration": calibration,
+        "backend": backend,
         "scenario": case.to_dict(),
         "zmp_reference": config.zmp_reference,
         "config_repr": repr(config),
@@ -225,7 +249,7 @@ def simulate_run(
         "noise_seed": config.noise_seed,
         "force_noise_std_N": config.force_noise_std_N,
         "model_fingerprint": fp,
-        "key": run_key(case, loop, fp, calibration),
+        "key": run_key(case, loop, fp, calibration, backend),
         "wall_s": wall,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
@@ -266,8 +290,8 @@ def _job(args):
     The file is named by the key computed with the fingerprint of the code that ran (in
     ``simulate_run``), so a model edited while a job runs never files a result under the
     old model's key."""
-    case, loop, set_name, runs_dir, calibration = args
-    log, meta = simulate_run(case, loop, set_name, calibration)
+    case, loop, set_name, runs_dir, calibration, backend = args
+    log, meta = simulate_run(case, loop, set_name, calibration, backend)
     if runs_dir is not None:
         _save_run(Path(runs_dir) / f"{meta['key']}.npz", log, meta)
     return np.asarray(log.t), {k: np.asarray(v) for k, v in log.signals.items()}, meta
@@ -279,16 +303,18 @@ def run_cases(
     progress=None,
     jobs: int = 1,
     calibration: str = DEFAULT_CALIBRATION,
+    backend: str = "drake",
 ) -> dict:
     """Run (or read from the cache) every run of every case on the prototype of
-    ``calibration``; ``{(case, loop): RunRecord}``."""
+    ``calibration``, on ``backend``; ``{(case, loop): RunRecord}``."""
+    check_choice("backend", backend, BACKENDS)
     say = progress or (lambda msg: None)
     runs_dir = None if out_dir is None else Path(out_dir) / "runs"
     fp = model_fingerprint()
     todo, records = [], {}
     for case in scenario_set.cases:
         for loop in case.loops:
-            key = run_key(case, loop, fp, calibration)
+            key = run_key(case, loop, fp, calibration, backend)
             path = None if runs_dir is None else runs_dir / f"{key}.npz"
             if path is not None and path.is_file():
                 try:
@@ -307,7 +333,7 @@ def run_cases(
     # Runs that share a key (e.g. one open loop for several controllers) are computed once.
     unique = {}
     for case, loop, path in todo:
-        unique.setdefault(run_key(case, loop, fp, calibration), (case, loop, path))
+        unique.setdefault(run_key(case, loop, fp, calibration, backend), (case, loop, path))
     results = {}
     if jobs > 1 and len(unique) > 1:
         import multiprocessing  # lazy: only a parallel run needs the spawn context
@@ -323,6 +349,7 @@ def run_cases(
                         scenario_set.name,
                         None if runs_dir is None else str(runs_dir),
                         calibration,
+                        backend,
                     ),
                 )
                 for key, (c, l, p) in unique.items()
@@ -345,12 +372,13 @@ def run_cases(
                     scenario_set.name,
                     None if runs_dir is None else str(runs_dir),
                     calibration,
+                    backend,
                 )
             )
             results[key] = (_Log(t, signals), meta)
             say(f"{scenario_set.name}/{c.name}/{l}: {meta['wall_s']:.1f} s wall")
     for case, loop, _ in todo:
-        log, meta = results[run_key(case, loop, fp, calibration)]
+        log, meta = results[run_key(case, loop, fp, calibration, backend)]
         if meta["model_fingerprint"] != fp:
             say(
                 f"{scenario_set.name}/{case.name}/{loop}: the model's source changed while "
@@ -511,6 +539,7 @@ def resolve_amplitude_rules(
     progress=None,
     jobs: int = 1,
     calibration: str = DEFAULT_CALIBRATION,
+    backend: str = "drake",
 ) -> tuple[ScenarioSet, dict]:
     """The set with every amplitude rule applied
     (:class:`biped_zmp.experiments.scenarios.AmplitudeRuleSpec`), and per rule-scaled case
@@ -550,7 +579,7 @@ def resolve_amplitude_rules(
     probe_runs = {}
     if probes:
         probe_set = ScenarioSet(name=f"{scenario_set.name}_probe", cases=probes)
-        probe_runs = run_cases(probe_set, out_dir, progress, jobs, calibration)
+        probe_runs = run_cases(probe_set, out_dir, progress, jobs, calibration, backend)
     info, cases = {}, []
     for case in scenario_set.cases:
         rule = rules.get(case.name)
@@ -605,6 +634,7 @@ def run_experiment(
     progress=None,
     jobs: int = 1,
     calibration: str = DEFAULT_CALIBRATION,
+    backend: str = "drake",
 ) -> ExperimentResult:
     """Run one experiment: a shipped name, a path to a YAML file, or a :class:`ScenarioSet`,
     on the prototype of ``calibration`` (:data:`biped_zmp.model.calibrations.CALIBRATIONS`).
@@ -613,7 +643,8 @@ def run_experiment(
     cached there (module docstring).  The set is validated first, with the case names its
     experiment's claims read (:data:`biped_zmp.experiments.scenarios.EXPERIMENT_CASES`), so
     a mistake stops before anything is simulated or written.  Amplitude rules are applied
-    first (:func:`resolve_amplitude_rules`).
+    first (:func:`resolve_amplitude_rules`).  ``backend`` (:data:`BACKENDS`) says where the
+    runs are simulated; every run's metadata records it.
     """
     t0 = time.perf_counter()
     check_choice("calibration", calibration, tuple(CALIBRATIONS))
@@ -624,8 +655,8 @@ def run_experiment(
         sset.validate(sset.name or "scenario", params)
     else:
         sset = load_scenario(name, params)
-    sset, rules = resolve_amplitude_rules(sset, out_dir, progress, jobs, calibration)
-    runs = run_cases(sset, out_dir, progress, jobs, calibration)
+    sset, rules = resolve_amplitude_rules(sset, out_dir, progress, jobs, calibration, backend)
+    runs = run_cases(sset, out_dir, progress, jobs, calibration, backend)
     metrics = {}
     for case in sset.cases:
         metrics[case.name] = case_metrics(
@@ -653,15 +684,16 @@ def run_all(
     jobs: int = 1,
     names=EXPERIMENTS,
     calibration: str = DEFAULT_CALIBRATION,
+    backend: str = "drake",
 ) -> dict:
     """Run the experiments (default all six) on ``calibration`` and return the
     ``metrics.json`` dictionary: ``{"experiments": {name: summary}, "claims": [...],
     "calibration", "authority", "versions", "model_fingerprint", "wall_s"}`` (plain JSON
     types, :func:`biped_zmp.util.jsonio.to_jsonable`)."""
     t0 = time.perf_counter()
-    out = {"experiments": {}, "claims": [], "calibration": calibration}
+    out = {"experiments": {}, "claims": [], "calibration": calibration, "backend": backend}
     for name in names:
-        result = run_experiment(name, out_dir, progress, jobs, calibration)
+        result = run_experiment(name, out_dir, progress, jobs, calibration, backend)
         out["experiments"][result.name] = result.summary()
         out["claims"].extend(dict(c, experiment=result.name) for c in result.claims)
     out["authority"] = trunk_authority(calibration).to_dict()

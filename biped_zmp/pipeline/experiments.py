@@ -251,7 +251,9 @@ def _run_with_regulator(
     )
 
 
-def run_and_report(name, out_dir, progress=print, jobs: int = 1, *, regulator=None) -> dict:
+def run_and_report(
+    name, out_dir, progress=print, jobs: int = 1, *, regulator=None, backend: str = "drake"
+) -> dict:
     """Run one experiment (a shipped name, a YAML file or a ScenarioSet), open and closed loop.
 
     The runs are cached under ``out_dir``; the figures (PNG and SVG, Caballero et al. 2004,
@@ -259,16 +261,19 @@ def run_and_report(name, out_dir, progress=print, jobs: int = 1, *, regulator=No
     claim's verdict and each event's settling time (with its band) are passed to
     ``progress`` (None: silent).  ``regulator`` (a python-control SISO system, unscaled,
     e.g. from :func:`read_controller`) replaces every case's closed-loop controller; the
-    paper's claims are then not judged.  Returns the summary, in plain JSON types.
+    paper's claims are then not judged.  ``backend`` (``drake`` or ``kernel``,
+    :data:`biped_zmp.experiments.runs.BACKENDS`) says where the runs are simulated.  Returns
+    the summary, in plain JSON types.
     """
     out_dir = Path(out_dir)
     if regulator is None:
-        result = run_experiment(name, out_dir, progress, jobs)
+        result = run_experiment(name, out_dir, progress, jobs, backend=backend)
     else:
         sset = name if isinstance(name, ScenarioSet) else load_scenario(name)
         sset = dataclasses.replace(sset, experiment="")
         result = _run_with_regulator(sset, out_dir, progress, jobs, regulator)
     summary = result.summary()
+    summary["backend"] = backend if regulator is None else "drake"
     summary["figures"] = [str(p) for p in plot_experiment(result, out_dir)]
     metrics_path = write_json(out_dir / f"{result.name}_metrics.json", summary)
     if progress is not None:

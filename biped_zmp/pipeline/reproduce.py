@@ -163,18 +163,23 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) 
         say(f"experiment {i}/{len(EXPERIMENTS)}: {result.name}")
     metrics["calibration"] = DEFAULT_CALIBRATION
     metrics["authority"] = trunk_authority(DEFAULT_CALIBRATION).to_dict()
+    metrics["backend"] = "drake"
     metrics["calibrations"] = {
-        DEFAULT_CALIBRATION: calibration_entry(DEFAULT_CALIBRATION, metrics["claims"])
+        DEFAULT_CALIBRATION: calibration_entry(DEFAULT_CALIBRATION, metrics["claims"], "drake")
     }
+    # The other calibrations' numbers come from the compiled kernel: no figure is drawn from
+    # them, and it gives the Drake diagram's metrics within the relay loop's roundoff.
     for calibration in CALIBRATIONS:
         if calibration == DEFAULT_CALIBRATION:
             continue
         claims = []
         for name in EXPERIMENTS:
-            other = run_experiment(name, out / "experiments", bar.note, jobs, calibration)
+            other = run_experiment(
+                name, out / "experiments", bar.note, jobs, calibration, backend="kernel"
+            )
             claims.extend(dict(c, experiment=other.name) for c in other.claims)
-        metrics["calibrations"][calibration] = calibration_entry(calibration, claims)
-        say(f"the experiments' claims under the {calibration} calibration")
+        metrics["calibrations"][calibration] = calibration_entry(calibration, claims, "kernel")
+        say(f"the experiments' claims under the {calibration} calibration (kernel)")
     timing["experiments"] = time.perf_counter() - t
 
     t = time.perf_counter()

@@ -76,13 +76,20 @@ def calibrations_table(metrics: dict) -> Table | None:
         ["static reach (authority.static_reach_zmp)"]
         + [fmt((cal[n].get("authority") or {}).get("static_reach_zmp")) for n in names]
     )
-    cols = ["claim"] + [f"{n} (default)" if cal[n].get("default") else n for n in names]
+    cols = ["claim"] + [
+        f"{n} (default, {cal[n].get('backend', 'drake')})"
+        if cal[n].get("default")
+        else f"{n} ({cal[n].get('backend', 'drake')})"
+        for n in names
+    ]
     return Table(
         "The claims under each calibration of the prototype",
         cols,
         rows,
         anchor="calibrations-table",
-        note="; ".join(f"{n}: {cal[n].get('description', '')}" for n in names),
+        note="; ".join(f"{n}: {cal[n].get('description', '')}" for n in names)
+        + ". In brackets: where the runs were simulated (the Drake diagram, or the compiled "
+        "kernel, which gives the diagram's metrics within the relay loop's roundoff).",
     )
 
 
