@@ -106,8 +106,9 @@ SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 #: * ``ours``: our eq. 14 synthesis reduced to sixth order by BST
 #:   (:func:`biped_zmp.design.chain.design_reduced_regulator`);
 #: * ``eq16+end``, ``ours+end``: that centre regulator scheduled with an end-region regulator
-#:   C_red_E designed the same way at ``end_region_offset_motor_rad`` from the SMART centre
-#:   (:func:`biped_zmp.design.chain.design_end_regulator`, section 10).
+#:   C_red_E for ``end_region_offset_motor_rad`` from the SMART centre
+#:   (:func:`biped_zmp.design.chain.end_regulator`, ``end_regulator_method``, section 10).
+#: A path to a ``schedule.yaml`` written by ``biped-zmp design`` runs its N regulators.
 CONTROLLERS = ("eq16", "eq15", "ours", "eq16+end", "ours+end")
 
 #: How far a rule-scaled ankle sinusoid stays from the ankle's end stops [motor rad].

@@ -3,11 +3,10 @@
 # Documented choices:
 # * The platform's one degree of freedom is a tilt (biped_zmp.model.disturbances), positive
 #   heel down.
-#   Step of 0.02 rad (1.15 deg) at t = 1 s, cosine ramp of 0.2 s: a fast step, whose
-#   acceleration (pi^2 A / (2 T^2) = 2.5 rad/s^2) produces the "complex transient".  Static
-#   open-loop ZMP shift about -0.027 (the centre of mass 0.13 m above the sole tilts with the
-#   robot: 1.33 ZMP units per rad), about the 1 kg load's size and inside the trunk's
-#   authority (+-0.04).
+#   A step at t = 1 s with a cosine ramp of 0.2 s: a fast step, whose acceleration
+#   (pi^2 A / (2 T^2), 2.5 rad/s^2 per 0.02 rad) produces the "complex transient".  The
+#   static open-loop ZMP shift is -h_com tan(A) / (L/2) (the centre of mass tilts with the
+#   robot: 0.067 m above the sole at the default calibration, 0.13 m at ankle_coefficient).
 # * Size by rule (amplitude_rule, static_tilt_shift): the tilt whose static open-loop ZMP shift
 #   is 0.026, the 1 kg rear mass's (1 x 0.08 / (30.65 x 0.1)), the largest E1 load inside the
 #   trunk's reach.  The 0.02 rad written below is the probe; it is the rule's tilt under the

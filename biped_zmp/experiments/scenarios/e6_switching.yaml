@@ -7,8 +7,10 @@
 #   outside the flat region, beyond the switching threshold (150 +- 10 motor rad).  The ZMP
 #   reference is the static ZMP of that posture (zmp_reference: null), so the loop starts at
 #   rest.
-# * C_red_C = the printed eq. 16; C_red_E designed the same way against eq. 9 scaled by the
-#   SMART gain ratio at +250 motor rad (biped_zmp.design.chain.design_end_regulator).
+# * C_red_C = the printed eq. 16; C_red_E = eq. 16 divided by the SMART gain ratio at +250
+#   motor rad (0.507; biped_zmp.design.chain.end_regulator, method scaled_centre), so the end
+#   loop keeps the centre design's S and T; end_regulator_method: synthesis runs mixsyn with
+#   the roll-off weight on the ratio-scaled plant instead.
 # * 1 kg at the rear (-0.08 m) placed at t = 1 s pulls the ZMP back; the trunk must travel
 #   toward the centre, into the centre region (a switch E -> C); removing it at t = 5 s sends
 #   the trunk back out (C -> E).  9 s in all.
