@@ -512,20 +512,28 @@ def bench_kernel_batch(
     processes (the pool's start included)."""
     configs = perturbed_configs(n, seed)
     compile_kernel()
-    r = timed(
-        lambda: simulate_batch(
+    cpu = []
+
+    def run():
+        c0 = _children_cpu_s()
+        log = simulate_batch(
             configs, duration_s, workers=workers, backend="kernel", log_signals=("zmp", "state")
-        ),
-        repeats,
-    )
+        )
+        cpu.append(_children_cpu_s() - c0)
+        return log
+
+    r = timed(run, repeats)
     log = r.pop("value")
     final = log["zmp"][:, 0, -1]
+    per_worker = min(cpu) / max(1, workers) if workers > 1 else r["best_cpu_s"]
     return dict(
         r,
         copies=n,
         simulated_s=duration_s,
         workers=workers,
         copy_s_per_wall_s=n * duration_s / r["best_wall_s"],
+        workers_cpu_s=cpu,
+        copy_s_per_worker_cpu_s=n * duration_s / per_worker,
         completed=sum(o.completed for o in log.outcomes),
         final_zmp_mean=float(np.mean(final)),
     )
@@ -537,12 +545,16 @@ def bench_campaign(n_samples: int = 10000, duration_s: float = 10.0, workers: in
     file to its last line (``run_campaign``; the summary not included)."""
     spec = CampaignSpec(scenarios=("E1",), n_samples=n_samples, duration_s=duration_s)
     with tempfile.TemporaryDirectory() as out:
-        t0 = time.perf_counter()
+        t0, c0, p0 = time.perf_counter(), _children_cpu_s(), time.process_time()
         info = run_campaign(spec, Path(out) / "results.jsonl", max_workers=workers)
         wall = time.perf_counter() - t0
+        cpu = _children_cpu_s() - c0 if workers > 1 else time.process_time() - p0
         _, runs = read_results(Path(out) / "results.jsonl")
     return {
         "wall_s": wall,
+        "workers_cpu_s": cpu,
+        # The wall time an otherwise idle machine would give: the workers' CPU time shared.
+        "idle_machine_wall_s": cpu / max(1, workers),
         "samples": n_samples,
         "simulated_s": duration_s,
         "workers": workers,
@@ -775,7 +787,8 @@ def run_benchmarks(
             kbatch["copy_s_per_wall_s"],
             "simulated copy-s / wall s",
             f"{n} perturbed E1 copies x {d:g} s on the kernel, {workers} workers, best of "
-            f"{len(kbatch['walls_s'])}, spread {kbatch['spread']:.0%}",
+            f"{len(kbatch['walls_s'])}, spread {kbatch['spread']:.0%}; "
+            f"{kbatch['copy_s_per_worker_cpu_s']:.0f} per worker-CPU second (idle-machine rate)",
         )
         n_camp, d_camp = (100, 1.0) if quick else (10000, 10.0)
         camp = bench_campaign(n_camp, d_camp, workers)
@@ -785,7 +798,8 @@ def run_benchmarks(
             camp["wall_s"],
             "wall s",
             f"{n_camp} sampled prototypes x {d_camp:g} s on E1 with load-cell noise, "
-            f"{workers} workers, paths {camp['paths']}, {camp['falls']} falls",
+            f"{workers} workers, paths {camp['paths']}, {camp['falls']} falls; the workers' "
+            f"CPU time per worker {camp['idle_machine_wall_s']:.0f} s (idle-machine wall)",
         )
         done("d: batched perturbed copies")
     if "e" in parts and not quick:

@@ -45,7 +45,12 @@ from biped_zmp.model.prototype import resting_point
 from biped_zmp.model.sensor_faults import LOAD_CELL_FAULT_KINDS
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator, sensor_constants
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
-from biped_zmp.simulation.cascade import CascadeConfig, CascadeLog, outer_loop_controller
+from biped_zmp.simulation.cascade import (
+    CascadeConfig,
+    CascadeLog,
+    default_outer_loop_params,
+    outer_loop_controller,
+)
 from biped_zmp.simulation.monitors import RunOutcome, TippingParams
 from biped_zmp.util.scalar import rebind
 from biped_zmp.util.validation import check_number, check_positive, fail
@@ -729,11 +734,14 @@ _CONTROLLERS_KEPT = 8
 def _controller(config: CascadeConfig, trunk0: float):
     """(controller, N, M, Dv) of ``config``'s outer loop; the initial set point only sets the
     run's initial state and region, not these."""
-    key = (
-        repr(config.outer_loop) if config.outer_loop is not None else repr(config.prototype),
-        config.closed_loop,
-        config.k_ff,
+    # Keyed by the parameters themselves (those a prototype implies when none are given: a
+    # campaign's copies differ in their prototype, rarely in these).
+    params = (
+        config.outer_loop
+        if config.outer_loop is not None
+        else default_outer_loop_params(config.prototype)
     )
+    key = (repr(params), config.closed_loop, config.k_ff)
     for entry in _CONTROLLERS:
         # Regulators by identity: the entry holds them, so their ids stay theirs.
         if (
