@@ -51,7 +51,9 @@ def e2(cache_dir):
 
 def _claim(result, cid):
     (c,) = [c for c in result.claims if c["id"] == cid]
-    assert set(c) == {"id", "claim", "paper", "reading", "model", "verdict", "note"}
+    assert {"id", "claim", "paper", "reading", "model", "verdict", "note"} <= set(c) <= {
+        "id", "claim", "paper", "reading", "model", "verdict", "note", "cases"
+    }  # fmt: skip
     assert c["verdict"] in ("pass", "fail", "infeasible")
     assert '"' in c["paper"] or c["paper"].startswith("not printed")  # the quoted words
     return c

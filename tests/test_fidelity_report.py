@@ -5,14 +5,8 @@ import pytest
 
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.report.fidelity_report import authority_table, calibrations_table
-from biped_zmp.report.readme_claims import (
-    BEGIN,
-    END,
-    claims_markdown,
-    paper_value,
-    replace_claims_table,
-)
-from biped_zmp.report.report_tables import DASH
+from biped_zmp.report.readme_claims import BEGIN, END, claims_markdown, replace_claims_table
+from biped_zmp.report.report_tables import DASH, paper_value
 
 CLAIMS = [
     {

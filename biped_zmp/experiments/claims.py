@@ -246,6 +246,7 @@ def _claims_e1(sset, metrics, runs, ctx):
             "; ".join(settle_parts) or "no case inside the reach",
             settle_ok and bool(settle_parts),
             note,
+            cases=in_reach_cases,
         )
     ]
     peak_note = "; ".join(peak_notes)
@@ -357,6 +358,7 @@ def _claims_e2(sset, metrics, runs, ctx):
             model,
             verdict,
             "; ".join(notes),
+            cases=[case.name],
         )
     ]
 
@@ -412,6 +414,7 @@ def _e3_claim(cid, sset, metrics, ctx, case_name, what):
         model,
         verdict,
         "; ".join(notes),
+        cases=[case_name],
     )
 
 
@@ -557,6 +560,7 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what):
         model,
         verdict,
         "; ".join(notes),
+        cases=[no_ff, ff] + ([literal] if literal else []),
     )
 
 
@@ -644,6 +648,7 @@ def _claims_e6(sset, metrics, runs, ctx):
             model,
             switched and stable,
             "; ".join(notes),
+            cases=[case.name],
         )
     ]
     # Bumpless: the set point's increment across a switch against its increments nearby, at
@@ -680,6 +685,7 @@ def _claims_e6(sset, metrics, runs, ctx):
             bump_model,
             bump_ok,
             "; ".join(bump_notes),
+            cases=[case.name],
         )
     )
     return claims

@@ -286,7 +286,7 @@ def _claims_table(claims, info, figs_by_section, anims) -> str:
             f"<tr><td><a href='#claim-{_slug(cid)}'>{_esc(cid).replace('.', '.<wbr>')}</a></td>"
             f"<td>{_esc(rt.claim_short(c))}"
             + (
-                f"<span class='paper'>paper: {_esc(rt.fmt(paper))}</span>"
+                f"<span class='paper'>paper: {_esc(rt.paper_value(paper))}</span>"
                 if paper not in (None, "")
                 else ""
             )

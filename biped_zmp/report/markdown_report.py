@@ -90,7 +90,9 @@ def _claims_table(claims, info, by_section) -> list[str]:
         stems = rt.claim_figure_stems(c, entry, [f.stem for f in figs])
         see = ", ".join(f.caption.paper or f.caption.title for f in figs if f.stem in stems)
         paper = c.get("paper")
-        says = rt.claim_short(c) + (f" (paper: {rt.fmt(paper)})" if paper not in (None, "") else "")
+        says = rt.claim_short(c) + (
+            f" (paper: {rt.paper_value(paper)})" if paper not in (None, "") else ""
+        )
         lines.append(
             f"| {md_cell(c.get('id') or c.get('experiment') or 'claim')} | "
             f"{md_cell(says)} | {md_cell(rt.claim_model_short(c, entry))} | "

@@ -6,7 +6,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from biped_zmp.report.report_tables import claim_list, verdict_counts
+from biped_zmp.report.report_tables import claim_list, paper_value, verdict_counts
 from biped_zmp.util.validation import fail
 
 __all__ = [
@@ -20,12 +20,6 @@ __all__ = [
 
 BEGIN = "<!-- claims table: written by analysis/update_readme_claims.py from metrics.json -->"
 END = "<!-- end of claims table -->"
-
-
-def paper_value(paper: str) -> str:
-    """The paper's number at the end of a claim's ``paper`` text (after the last ``": "``)."""
-    text = str(paper or "")
-    return text.rsplit('": ', 1)[-1].rsplit("): ", 1)[-1].strip() if text else ""
 
 
 def _cell(text: str) -> str:

@@ -29,6 +29,7 @@ __all__ = [
     "claim_short",
     "claim_model_short",
     "claim_reading",
+    "paper_value",
     "note_parts",
     "claim_figure_stems",
     "is_periodic_event",
@@ -314,6 +315,13 @@ def _shorten(text: str, limit: int) -> str:
     return cut + " \u2026"
 
 
+def paper_value(paper) -> str:
+    """The paper's number at the end of a claim's ``paper`` text (after the quoted words and
+    the section: ``'"... 2 s" (sec. 8.1): about 2 s'`` gives ``about 2 s``)."""
+    text = str(paper or "")
+    return text.rsplit('": ', 1)[-1].rsplit("): ", 1)[-1].strip() if text else ""
+
+
 def claim_short(claim: dict, limit: int = 120) -> str:
     """What the paper says, in short: the claim's statement without its test criterion."""
     text = str(claim.get("claim") or "")
@@ -428,6 +436,11 @@ def claim_model_short(claim: dict, entry: dict | None = None, limit: int = 90) -
     """What the model gives, in short: one or two numbers (from the experiment's per-case data
     where the claim is about settling, peaks or the sliding band)."""
     kind = str(claim.get("id", "")).rsplit(".", 1)[-1].lower()
+    if entry and claim.get("cases"):  # the cases the claim was evaluated on
+        wanted = set(claim["cases"])
+        entry = dict(
+            entry, cases={k: v for k, v in (entry.get("cases") or {}).items() if k in wanted}
+        )
     if entry and kind in _SUMMARIES:
         try:
             text = _SUMMARIES[kind](entry)
