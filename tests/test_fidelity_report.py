@@ -13,6 +13,7 @@ CLAIMS = [
         "id": "E1.settling",
         "claim": "settles | within 1-3 s",
         "paper": '"restore the reference ZMP value in approximately 2 s" (sec. 8.1): about 2 s',
+        "model": "m05_front placed: 1.42 s; m1_rear placed: 3.06 s",
         "verdict": "fail",
         "experiment": "e1_load_steps",
     },
@@ -20,6 +21,7 @@ CLAIMS = [
         "id": "E3.margin",
         "claim": "ratio 0.35-0.65",
         "paper": '"before it was 0.2 and now it is 0.1" (sec. 8.3): 0.2 -> 0.1 (ratio 0.5)',
+        "model": "open margin 0.205 -> closed 0.176: ratio 0.86",
         "verdict": "infeasible",
         "experiment": "e3_platform_sinusoid",
     },
@@ -61,7 +63,8 @@ def test_readme_table_has_one_row_per_claim_and_the_counts():
     text = claims_markdown(_metrics())
     lines = text.splitlines()
     assert lines[0] == "2 claims (printed_ratio calibration): 1 fail, 1 infeasible."
-    assert lines[-2].startswith("| E1.settling | settles \\| within 1-3 s | about 2 s | fail |")
+    assert lines[-2].startswith("| E1.settling | settles \\| within 1-3 s | about 2 s |")
+    assert lines[-2].endswith("| fail |")
     assert lines[-1].endswith("| infeasible |")
 
 

@@ -281,7 +281,8 @@ def _claims_e1(sset, metrics, runs, ctx):
             f"{1e3 * ms.sliding_exit_max_s:.0f} ms (Fig. 22)",
             '"the attraction effect exerted by the quasi-sliding planes ... on the system states '
             "is noticeable ... in the presence of a large disturbance, one of the states escapes "
-            'from the quasi-sliding region, but it returns very quickly" (sec. 8.1, Fig. 22)',
+            'from the quasi-sliding region, but it returns very quickly" (sec. 8.1, Fig. 22): '
+            "errors attracted, quick return",
             "Attraction: the fraction of samples inside the quasi-sliding band s_a; 'returns "
             "very quickly': the longest excursion outside it.",
             "; ".join(sl_parts),
@@ -408,7 +409,7 @@ def _e3_claim(cid, sset, metrics, ctx, case_name, what):
     return _claim(
         cid,
         "closed/open ZMP stability margin ratio in 0.35-0.65 under a one-sided platform "
-        "sinusoid (" + what.rstrip(".") + ")",
+        "sinusoid (" + what[:1].lower() + what[1:].rstrip(".") + ")",
         _E3_PAPER,
         reading,
         model,
@@ -502,7 +503,7 @@ _E5_PAPER = (
 
 
 def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what):
-    title = what.rstrip(".")
+    title = what[:1].lower() + what[1:].rstrip(".")
     m0 = metrics[no_ff]["loops"]["closed"]["margin"]
     mf = metrics[ff]["loops"]["closed"]["margin"]
     factor = m0 / mf

@@ -6,7 +6,12 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from biped_zmp.report.report_tables import claim_list, paper_value, verdict_counts
+from biped_zmp.report.report_tables import (
+    claim_list,
+    claim_model_short,
+    paper_value,
+    verdict_counts,
+)
 from biped_zmp.util.validation import fail
 
 __all__ = [
@@ -33,13 +38,13 @@ def claims_markdown(metrics: dict) -> str:
     lines = [
         f"{len(claims)} claims ({metrics.get('calibration', 'default')} calibration): {counts}.",
         "",
-        "| claim | what is claimed | the paper | verdict |",
-        "|---|---|---|---|",
+        "| claim | what is claimed | the paper | the model | verdict |",
+        "|---|---|---|---|---|",
     ]
     for c in claims:
         lines.append(
             f"| {_cell(c.get('id'))} | {_cell(c.get('claim'))} | {_cell(paper_value(c.get('paper')))}"
-            f" | {_cell(c.get('verdict'))} |"
+            f" | {_cell(claim_model_short(c))} | {_cell(c.get('verdict'))} |"
         )
     return "\n".join(lines)
 
