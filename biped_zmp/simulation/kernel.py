@@ -24,6 +24,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import control
 import numba
 import numpy as np
 from numba.core import caching
@@ -741,21 +742,39 @@ def _controller(config: CascadeConfig, trunk0: float):
         if config.outer_loop is not None
         else default_outer_loop_params(config.prototype)
     )
-    key = (repr(params), config.closed_loop, config.k_ff)
+    key = (
+        repr(params),
+        config.closed_loop,
+        config.k_ff,
+        _regulator_key(config.regulator_centre),
+        _regulator_key(config.regulator_end),
+    )
     for entry in _CONTROLLERS:
-        # Regulators by identity: the entry holds them, so their ids stay theirs.
-        if (
-            entry[0] == key
-            and entry[1] is config.regulator_centre
-            and entry[2] is config.regulator_end
-        ):
-            return entry[3]
+        if entry[0] == key:
+            return entry[2]
     outer = outer_loop_controller(config, trunk0)
     N, M, Dv = (np.ascontiguousarray(a, dtype=float) for a in outer.regulator_matrices())
     value = (outer, N, M, Dv)
-    _CONTROLLERS.insert(0, (key, config.regulator_centre, config.regulator_end, value))
+    # The entry holds the regulators, so that an identity key keeps its object's id.
+    _CONTROLLERS.insert(0, (key, (config.regulator_centre, config.regulator_end), value))
     del _CONTROLLERS[_CONTROLLERS_KEPT:]
     return value
+
+
+def _regulator_key(regulator):
+    """A regulator by its numbers (a campaign builds a new but equal object per run): a
+    python-control state-space or transfer function by the bytes of its matrices or
+    coefficients and its sample time; anything else by identity."""
+    if regulator is None:
+        return None
+    if isinstance(regulator, control.StateSpace):
+        mats = (regulator.A, regulator.B, regulator.C, regulator.D)
+        return ("ss", regulator.dt) + tuple((m.shape, np.asarray(m, float).tobytes()) for m in mats)
+    if isinstance(regulator, control.TransferFunction):
+        coefs = [np.asarray(c, float).tobytes() for c in regulator.num_array.ravel()]
+        coefs += [np.asarray(c, float).tobytes() for c in regulator.den_array.ravel()]
+        return ("tf", regulator.dt, regulator.num_array.shape) + tuple(coefs)
+    return ("object", id(regulator))
 
 
 def kernel_inputs(config: CascadeConfig) -> dict:
