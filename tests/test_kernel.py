@@ -253,3 +253,16 @@ def test_cascade_log_for_the_experiment_metrics():
     np.testing.assert_allclose(
         tracking_errors(k)["e"][:, early], tracking_errors(d)["e"][:, early], atol=1e-9
     )
+
+
+def test_runs_with_equal_regulators_share_one_outer_loop():
+    """Two equal regulator objects (a campaign builds one per run) give one key and one
+    controller; a different regulator another."""
+    a, b = default_regulator(), default_regulator()
+    assert a is not b and kernel.regulator_key(a) == kernel.regulator_key(b)
+    assert kernel.regulator_key(0.8 * a) != kernel.regulator_key(a)
+    first = kernel.kernel_inputs(_e1(regulator_centre=a))
+    again = kernel.kernel_inputs(_e1(regulator_centre=b))
+    other = kernel.kernel_inputs(_e1(regulator_centre=0.8 * a))
+    assert first["N"] is again["N"] and other["N"] is not first["N"]
+    assert not np.array_equal(other["N"], first["N"])

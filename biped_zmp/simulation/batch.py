@@ -39,7 +39,13 @@ from biped_zmp.model.prototype import resting_point
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
-from biped_zmp.simulation.kernel import KERNEL_SIGNALS, compile_kernel, kernel_inputs, run_kernel
+from biped_zmp.simulation.kernel import (
+    KERNEL_SIGNALS,
+    compile_kernel,
+    kernel_inputs,
+    regulator_key,
+    run_kernel,
+)
 from biped_zmp.util.validation import check_choice, fail
 
 __all__ = [
@@ -170,18 +176,16 @@ class BatchCascade:
                 )
         head = configs[0]
         for c in configs[1:]:
-            for name in (
-                "closed_loop",
-                "log_period_s",
-                "regulator_centre",
-                "regulator_end",
-                "inner_loop",
-                "outer_loop",
-                "sensors",
-            ):
+            for name in ("closed_loop", "log_period_s", "inner_loop", "outer_loop", "sensors"):
                 if getattr(c, name) is not getattr(head, name) and getattr(c, name) != getattr(
                     head, name
                 ):
+                    raise ValueError(
+                        f"CascadeConfig.{name} must be the same for every copy of a batch"
+                    )
+            # Regulators by their numbers: equal objects built per copy are the same one.
+            for name in ("regulator_centre", "regulator_end"):
+                if regulator_key(getattr(c, name)) != regulator_key(getattr(head, name)):
                     raise ValueError(
                         f"CascadeConfig.{name} must be the same for every copy of a batch"
                     )

@@ -66,6 +66,7 @@ __all__ = [
     "simulate_kernel",
     "simulate_cascade_kernel",
     "compile_kernel",
+    "regulator_key",
     "kernel_benchmark",
 ]
 
@@ -746,8 +747,8 @@ def _controller(config: CascadeConfig, trunk0: float):
         repr(params),
         config.closed_loop,
         config.k_ff,
-        _regulator_key(config.regulator_centre),
-        _regulator_key(config.regulator_end),
+        regulator_key(config.regulator_centre),
+        regulator_key(config.regulator_end),
     )
     for entry in _CONTROLLERS:
         if entry[0] == key:
@@ -761,7 +762,7 @@ def _controller(config: CascadeConfig, trunk0: float):
     return value
 
 
-def _regulator_key(regulator):
+def regulator_key(regulator):
     """A regulator by its numbers (a campaign builds a new but equal object per run): a
     python-control state-space or transfer function by the bytes of its matrices or
     coefficients and its sample time; anything else by identity."""
