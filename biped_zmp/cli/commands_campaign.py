@@ -164,7 +164,7 @@ def spec_from_args(args) -> CampaignSpec:
     """The :class:`CampaignSpec` the parsed options describe; errors name the options."""
     if args.path == "batch" and args.force_noise_max_N > 0:
         raise ValueError(
-            f"--path = 'batch' is outside the allowed range: 'auto', 'kernel' or 'drake' "
+            f"--path = 'batch' is outside the allowed range: 'kernel', 'drake' or 'auto' "
             f"when --noise-max > 0 (the batched path has no sensor noise; "
             f"--noise-max is {args.force_noise_max_N:g})"
         )

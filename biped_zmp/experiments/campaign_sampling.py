@@ -173,7 +173,7 @@ class CampaignSpec:
         if self.path == "batch" and self.ranges.force_noise_max_N > 0:
             fail(
                 n + "path",
-                "'auto', 'kernel' or 'drake' when ranges.force_noise_max_N > 0 (the "
+                "'kernel', 'drake' or 'auto' when ranges.force_noise_max_N > 0 (the "
                 "batched path has no sensor noise)",
                 self.path,
             )
