@@ -128,7 +128,7 @@ CLI_MISTAKES = [
         "campaign_batch_with_noise",
         ["campaign", "--path", "batch"],
         "--path",
-        "'drake' or 'auto' when --noise-max > 0",
+        "when --noise-max > 0 (the batched path has no sensor noise",
     ),
     ("campaign_duration_zero", ["campaign", "--duration", "0"], "--duration", "(0, 600] s"),
     ("campaign_settling_band", ["campaign", "--settling-band", "0"], "--settling-band", "(0, 1)"),

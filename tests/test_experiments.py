@@ -131,7 +131,8 @@ def test_e2_open_loop_keeps_the_tilts_static_shift_and_the_verdict_follows(e2):
     # h_com by hand: (6.65 x 0.03 + 20 x (0.06 - 0.03481) + 3 x 0.43) / 29.65 = 0.0672 m.
     assert centre_of_mass_height_m(p) == pytest.approx(0.06723, rel=1e-3)
     rule_tilt = e2.scenario_set.case("tilt_step").disturbances.platform_steps[0].amplitude_rad
-    assert abs(static_tilt_shift(p, rule_tilt)) == pytest.approx(0.026, rel=1e-6)
+    # The rule scales the tilt linearly; tan(a)/a - 1 = a^2/3 = 5e-4 at 0.039 rad.
+    assert abs(static_tilt_shift(p, rule_tilt)) == pytest.approx(0.026, rel=1e-3)
     ev = e2.metrics["tilt_step"]["loops"]["closed"]["events"][0]
     settles = ev["settling_time_s"] is not None and 2.0 <= ev["settling_time_s"] <= 6.0
     assert (_claim(e2, "E2.settling")["verdict"] == "pass") == settles
@@ -141,9 +142,9 @@ def test_reruns_reuse_the_cache_and_recompute_only_what_is_missing(cache_dir, e2
     calls = []
     real = X.simulate_run
 
-    def counting(case, loop, set_name="", calibration="printed_ratio"):
+    def counting(case, loop, set_name="", calibration="printed_ratio", backend="drake"):
         calls.append((case.name, loop))
-        return real(case, loop, set_name, calibration)
+        return real(case, loop, set_name, calibration, backend)
 
     monkeypatch.setattr(X, "simulate_run", counting)
     again = X.run_experiment("e2_platform_step", cache_dir)
@@ -203,7 +204,7 @@ def test_an_interrupted_job_keeps_what_was_finished(tmp_path, monkeypatch):
     monkeypatch.setattr(
         X,
         "simulate_run",
-        lambda c, l, s="", cal="printed_ratio": calls.append(l) or real(c, l, s, cal),
+        lambda c, l, s="", cal="printed_ratio", b="drake": calls.append(l) or real(c, l, s, cal, b),
     )
     X.run_experiment(short, tmp_path)
     assert calls == ["open"]

@@ -318,8 +318,9 @@ def _shorten(text: str, limit: int) -> str:
 def paper_value(paper) -> str:
     """The paper's number at the end of a claim's ``paper`` text (after the quoted words and
     the section: ``'"... 2 s" (sec. 8.1): about 2 s'`` gives ``about 2 s``)."""
-    text = str(paper or "")
-    return text.rsplit('": ', 1)[-1].rsplit("): ", 1)[-1].strip() if text else ""
+    if not isinstance(paper, str):
+        return fmt(paper)
+    return paper.rsplit('": ', 1)[-1].rsplit("): ", 1)[-1].strip()
 
 
 def claim_short(claim: dict, limit: int = 120) -> str:
