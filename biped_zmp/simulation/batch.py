@@ -174,6 +174,12 @@ class BatchCascade:
                     "CascadeConfig.force_noise_std_N must be 0 on the batched "
                     "path (allowed range: 0); use the Drake diagram for noise"
                 )
+            if c.regulators is not None:
+                raise ValueError(
+                    f"CascadeConfig.regulators = {len(c.regulators)} regulators is outside the "
+                    "allowed range on the batched path: None (the centre/end pair); use the "
+                    "Drake diagram for an N-region schedule"
+                )
         head = configs[0]
         for c in configs[1:]:
             for name in ("closed_loop", "log_period_s", "inner_loop", "outer_loop", "sensors"):

@@ -19,7 +19,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common import RandomDistribution
+from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
@@ -347,6 +347,8 @@ class CascadeDiagram:
         self.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()).SetContinuousState(
             self.initial_state
         )
+        if self.systems is not None:
+            self.systems.seed_noise(simulator.get_mutable_context(), self.config.noise_seed)
         simulator.set_target_realtime_rate(realtime_rate)
         if integrator == "fixed_rk3":
             ResetIntegratorFromFlags(
@@ -480,11 +482,23 @@ class CascadeSystems:
         """The ZMP the outer loop reads (the estimator's, through the sensor chain)."""
         return self.sensor_chain.zmp_port
 
-    def set_rest_state(self, root_context) -> None:
-        """Put the plant at its resting state in a context of the built diagram."""
+    def set_rest_state(self, root_context, noise_seed: int = 0) -> None:
+        """Put the plant at its resting state in a context of the built diagram, and seed the
+        load-cell noise (:meth:`seed_noise`)."""
         self.plant.GetMyMutableContextFromRoot(root_context).SetContinuousState(
             self.rest.plant_state
         )
+        self.seed_noise(root_context, noise_seed)
+
+    def seed_noise(self, root_context, noise_seed: int) -> None:
+        """Draw the load-cell noise from ``noise_seed``.  A RandomSource's default context
+        takes its seed from a process-wide counter, so without this a run would depend on what
+        ran before it and ``CascadeConfig.noise_seed`` would do nothing."""
+        noise = self.sources.get("force_noise")
+        if noise is not None:
+            noise.SetRandomContext(
+                noise.GetMyMutableContextFromRoot(root_context), RandomGenerator(int(noise_seed))
+            )
 
 
 def connect_outer_loop(builder, systems: CascadeSystems, outer) -> None:
