@@ -107,7 +107,7 @@ class ControlWeightRolloff:
     """
 
     corner_rad_s: float = ROLLOFF_CORNER_RAD_S
-    """w_c [rad/s]: where W_u starts to rise (the lead's zero)."""
+    """w_c [rad/s]: where W_u starts to rise (the zero of its rising factor)."""
     high_frequency_ratio: float = ROLLOFF_HIGH_FREQUENCY_RATIO
     """r [-]: |W_u(inf)|/W_u(0), > 1."""
     order: int = 1

@@ -58,10 +58,6 @@ class TrunkAuthority:
         """Static reach on the side a ZMP correction of this sign needs."""
         return self.static_reach_by_side[correction_side(correction)]
 
-    def uncertainty_bound(self, correction: float) -> float:
-        """Largest static correction of this sign any plant inside eq. 10's set could make."""
-        return self.uncertainty_bound_by_side[correction_side(correction)]
-
     def to_dict(self) -> dict:
         d = asdict(self)
         d["static_reach_zmp"] = self.static_reach_zmp

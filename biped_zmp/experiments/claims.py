@@ -56,11 +56,18 @@ def _rhp_zero_rad_per_s() -> float:
 
 
 @lru_cache(maxsize=1)
+def _eq16_loop():
+    """(S, T) of eq. 9 with the printed eq. 16 (unscaled reading)."""
+    S, T, _ = hinf.closed_loop_maps(paper_models.plant_gp(), paper_regulator("eq16"))
+    return S, T
+
+
+@lru_cache(maxsize=1)
 def loop_numbers() -> dict:
     """The linear loop of eq. 9 with the printed eq. 16: the crossover frequency of L, the
     band where |S| > 1 (disturbances amplified), |S|'s peak, and T's inverse response (the
     most negative value of its unit step response, from eq. 9's right-half-plane zero)."""
-    S, T, _ = hinf.closed_loop_maps(paper_models.plant_gp(), paper_regulator("eq16"))
+    S, T = _eq16_loop()
     w = np.logspace(-3, 3, 6000)
     s_mag = np.abs(S(1j * w))
     l_mag = np.abs(1.0 / S(1j * w) - 1.0)
@@ -94,7 +101,7 @@ def _loop_text() -> str:
 def _sensitivity_at(freq_hz: float) -> float:
     """|S(j w)| of eq. 9 with the printed eq. 16 (unscaled reading): the linear loop's
     disturbance attenuation at frequency ``freq_hz``."""
-    S, _, _ = hinf.closed_loop_maps(paper_models.plant_gp(), paper_regulator("eq16"))
+    S, _ = _eq16_loop()
     return float(abs(S(2j * math.pi * freq_hz)))
 
 
@@ -134,14 +141,14 @@ def _feasibility(authority, needed: float, freq_hz: float = 0.0):
     return abs(needed) > bound, text
 
 
-def _load_shift(case, params) -> float:
-    """Static shift of the normalised ZMP by a case's foot loads, m x / ((M + m) L/2)."""
-    on_cells_kg = params.total_mass_kg
-    half_foot_m = 0.5 * params.foot.length_m
+def _load_shift(case, params) -> tuple[float, float]:
+    """Static shift of the normalised ZMP by a case's foot loads, m x / ((M + m) L/2), and
+    its denominator (M + m) L/2 [kg m]: the unprinted mass on the cells times the half-foot."""
     loads = case.disturbances.foot_loads
     m = sum(ld.mass_kg for ld in loads)
     moment = sum(ld.mass_kg * ld.position_m for ld in loads)
-    return moment / ((on_cells_kg + m) * half_foot_m)
+    lever_kg_m = (params.total_mass_kg + m) * 0.5 * params.foot.length_m
+    return moment / lever_kg_m, lever_kg_m
 
 
 def _ev_name(ev):
@@ -166,17 +173,14 @@ def _claims_e1(sset, metrics, runs, ctx):
     for case in sset.cases:
         cm = metrics[case.name]["loops"]
         closed, opened = cm["closed"], cm.get("open")
-        shift = _load_shift(case, params)
+        shift, have = _load_shift(case, params)
         reach = auth.reach(-shift)
         ratio = abs(shift) / reach
         inside = ratio < 1.0
         if inside:
             in_reach_cases.append(case.name)
         else:
-            m = sum(ld.mass_kg for ld in case.disturbances.foot_loads)
-            x = sum(ld.mass_kg * ld.position_m for ld in case.disturbances.foot_loads) / m
-            needed = m * abs(x) / reach  # (M + m) L/2 that would bring the shift inside
-            have = (params.total_mass_kg + m) * 0.5 * params.foot.length_m
+            needed = ratio * have  # the (M + m) L/2 that would bring the shift inside
             findings.append(
                 f"{case.name}: static shift {shift:+.4f} is {ratio:.2f} x the reach "
                 f"{reach:.4f} on its side; the ratio scales as 1 / ((M + m) L/2), the unprinted "

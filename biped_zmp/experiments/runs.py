@@ -527,7 +527,7 @@ def _largest_tilt_rad(case: Scenario) -> float:
     return max((abs(v) for v in tilts), default=0.0)
 
 
-def _measured(case: Scenario, loop_metrics: dict, measure: str) -> float:
+def _measured(loop_metrics: dict, measure: str) -> float:
     if measure == "open_mean":
         return abs(loop_metrics["mean_deviation"])
     return float(loop_metrics["margin"])
@@ -591,9 +591,7 @@ def resolve_amplitude_rules(
             loop = "closed" if rule.measure == "closed_margin" else "open"
             rec = probe_runs[(f"{case.name}_probe", loop)]
             zref = float(rec.metadata.get("zmp_reference", 0.0))
-            measured = _measured(
-                case, _run_metrics(case, rec.log, zref, rec.metadata), rule.measure
-            )
+            measured = _measured(_run_metrics(case, rec.log, zref, rec.metadata), rule.measure)
         target = rule.target * (reach if rule.relative_to == "static_reach" else 1.0)
         ankle = case.disturbances.ankle_sinusoid
         info[case.name] = {

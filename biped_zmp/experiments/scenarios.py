@@ -34,10 +34,8 @@ from biped_zmp.design.chain import (
 )
 from biped_zmp.model.calibrations import printed_static_gain_ratio
 from biped_zmp.model.disturbances import (
-    LOAD_PLACEMENT_SHAPES,
     MAX_ANKLE_AMPLITUDE_MOTOR_RAD,
     MAX_EVENT_TIME_S,
-    MAX_PLACEMENT_S,
     MAX_TILT_RAD,
     FootLoad,
     PlatformProfile,
@@ -47,6 +45,7 @@ from biped_zmp.model.disturbances import (
     check_frequency,
     check_load_mass,
     check_load_position,
+    check_placement,
     check_rise_time,
     check_start_time,
     check_tilt,
@@ -248,25 +247,7 @@ class FootLoadSpec:
         check_load_mass(f"{path}.mass_kg", self.mass_kg)
         check_load_position(f"{path}.position_m", self.position_m, foot)
         check_start_time(f"{path}.place_time_s", self.place_time_s, duration_s)
-        check_choice(f"{path}.placement_shape", self.placement_shape, LOAD_PLACEMENT_SHAPES)
-        if self.placement_shape == "step":
-            check_number(
-                f"{path}.placement_s",
-                self.placement_s,
-                0.0,
-                0.0,
-                unit="s",
-                allowed="0 with placement_shape step (ramp or cosine for a duration)",
-            )
-        else:
-            check_number(
-                f"{path}.placement_s",
-                self.placement_s,
-                0.0,
-                MAX_PLACEMENT_S,
-                lo_open=True,
-                unit="s",
-            )
+        check_placement(path, self.placement_shape, self.placement_s)
         if self.remove_time_s is not None:
             check_number(
                 f"{path}.remove_time_s",

@@ -41,6 +41,7 @@ __all__ = [
     "LOAD_PLACEMENT_SHAPES",
     "MAX_PLACEMENT_S",
     "foot_load_fraction",
+    "check_placement",
     "PlatformMotionSource",
     "FootLoadSource",
     "AnkleReferenceSource",
@@ -277,28 +278,7 @@ class FootLoad:
         check_load_mass("FootLoad.mass_kg", self.mass_kg)
         check_load_position("FootLoad.position_m", self.position_m, self.foot)
         check_start_time("FootLoad.place_time_s", self.place_time_s)
-        require(
-            self.placement_shape in LOAD_PLACEMENT_SHAPES,
-            "FootLoad.placement_shape",
-            " or ".join(repr(x) for x in LOAD_PLACEMENT_SHAPES),
-            self.placement_shape,
-        )
-        if self.placement_shape == "step":
-            require(
-                self.placement_s == 0.0,
-                "FootLoad.placement_s",
-                "0 with placement_shape 'step' (give 'ramp' or 'cosine' for a gradual placement)",
-                self.placement_s,
-            )
-        else:
-            check_number(
-                "FootLoad.placement_s",
-                self.placement_s,
-                0.0,
-                MAX_PLACEMENT_S,
-                lo_open=True,
-                unit="s",
-            )
+        check_placement("FootLoad", self.placement_shape, self.placement_s)
         if self.placement_s == 0.0:
             allowed = (
                 f"a number in (place_time_s = {self.place_time_s:g}, "
@@ -333,6 +313,28 @@ class FootLoad:
         """Fraction of the mass on the foot at ``t`` (:func:`foot_load_fraction`)."""
         return foot_load_fraction(
             t, self.place_time_s, self.remove_time_s, self.placement_s, self.shape_code
+        )
+
+
+def check_placement(path: str, shape, placement_s) -> None:
+    """``{path}.placement_shape`` one of :data:`LOAD_PLACEMENT_SHAPES` and
+    ``{path}.placement_s`` 0 for a step, in (0, :data:`MAX_PLACEMENT_S`] s otherwise."""
+    require(
+        shape in LOAD_PLACEMENT_SHAPES,
+        f"{path}.placement_shape",
+        " or ".join(repr(x) for x in LOAD_PLACEMENT_SHAPES),
+        shape,
+    )
+    if shape == "step":
+        require(
+            is_number(placement_s) and placement_s == 0.0,
+            f"{path}.placement_s",
+            "0 with placement_shape 'step' (give 'ramp' or 'cosine' for a gradual placement)",
+            placement_s,
+        )
+    else:
+        check_number(
+            f"{path}.placement_s", placement_s, 0.0, MAX_PLACEMENT_S, lo_open=True, unit="s"
         )
 
 

@@ -13,6 +13,7 @@ import numpy as np
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import (
     _Constants,
+    centre_of_mass_forward_m,
     evaluate_prototype,
     holding_voltage,
     static_equilibrium_state,
@@ -65,7 +66,12 @@ def centre_of_mass_height_m(params: PrototypeParams) -> float:
 
 def static_tilt_shift(params: PrototypeParams, tilt_rad: float) -> float:
     """Static shift of the normalised ZMP when the platform tilts by ``tilt_rad`` with the
-    joints held (rigid): the weight moves along the foot by ``h_com tan(tilt)``, toward the
-    heel for a positive (heel-down) tilt.  The compliances let the links lean a little further
-    (about 10 % at the defaults)."""
-    return float(-centre_of_mass_height_m(params) * np.tan(tilt_rad) / (0.5 * params.foot.length_m))
+    joints held (links at rest on their compliances, as rigid): the weight moves along the
+    foot by ``h_com tan(tilt)`` (:func:`centre_of_mass_height_m`), toward the heel for a
+    positive (heel-down) tilt.  Computed by the plant's own geometry,
+    :func:`biped_zmp.model.plant.centre_of_mass_forward_m`."""
+    x = static_equilibrium_state(
+        params, params.ankle_smart.motor_angle_centre_rad, params.trunk_smart.motor_angle_centre_rad
+    )
+    shift_m = centre_of_mass_forward_m(params, x, tilt_rad) - centre_of_mass_forward_m(params, x)
+    return float(shift_m / (0.5 * params.foot.length_m))

@@ -482,13 +482,13 @@ class CascadeSystems:
         """The ZMP the outer loop reads (the estimator's, through the sensor chain)."""
         return self.sensor_chain.zmp_port
 
-    def set_rest_state(self, root_context, noise_seed: int = 0) -> None:
+    def set_rest_state(self, root_context) -> None:
         """Put the plant at its resting state in a context of the built diagram, and seed the
-        load-cell noise (:meth:`seed_noise`)."""
+        load-cell noise with ``config.noise_seed`` (:meth:`seed_noise`)."""
         self.plant.GetMyMutableContextFromRoot(root_context).SetContinuousState(
             self.rest.plant_state
         )
-        self.seed_noise(root_context, noise_seed)
+        self.seed_noise(root_context, self.config.noise_seed)
 
     def seed_noise(self, root_context, noise_seed: int) -> None:
         """Draw the load-cell noise from ``noise_seed``.  A RandomSource's default context
