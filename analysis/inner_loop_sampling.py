@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from biped_zmp.control.inner_loop import (
+from biped_zmp.controllers.inner_loop import (
     DEFAULT_VOLTAGE_LIMIT_V,
     SlidingModeGains,
     build_inner_loop_study,

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from biped_zmp.control.inner_loop import build_inner_loop_study
+from biped_zmp.controllers.inner_loop import build_inner_loop_study
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
 from biped_zmp.report.diagram_svg import describe_systems, write_graphviz
 

@@ -8,8 +8,8 @@ import control as ct
 import pytest
 
 from biped_zmp.cli.main import main as cli_main
-from biped_zmp.control.inner_loop import SlidingModeGains
-from biped_zmp.control.zmp_controller import ZmpControllerParams
+from biped_zmp.controllers.inner_loop import SlidingModeGains
+from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.design.hinf import MixedSensitivityWeights, validate_weights
 from biped_zmp.design.reduction import stochastic_balanced_truncation
 from biped_zmp.experiments.campaign import (

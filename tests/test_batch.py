@@ -17,7 +17,7 @@ def _config(**kw):
 
 
 # The saturated relay inner loop amplifies a roundoff difference about 12-fold per unsaturated
-# sample (spectral radius 11.9, biped_zmp.control.inner_loop), so two paths that differ only in the
+# sample (spectral radius 11.9, biped_zmp.controllers.inner_loop), so two paths that differ only in the
 # order of floating-point operations agree to 1e-9 for some tens of milliseconds after the
 # first disturbance and then only statistically.
 EXACT_WINDOW_S = 0.085

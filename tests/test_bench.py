@@ -40,10 +40,10 @@ from biped_zmp.bench.benchmarks import (
     sweep_windows,
 )
 from biped_zmp.bench.peer_python_control import run_peer
-from biped_zmp.control.inner_loop import SlidingModeController
+from biped_zmp.controllers.inner_loop import SlidingModeController
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import _Constants, evaluate_prototype, static_equilibrium_state
+from biped_zmp.model.plant import PrototypeScalars, evaluate_prototype, static_equilibrium_state
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.simulation.batch import BatchCascade, simulate_batch
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
@@ -77,7 +77,7 @@ def test_float_path_of_evaluate_prototype_equals_generic_path():
     """The plant's float fast path (Python floats, plain branches) against the same function
     on AutoDiffXd (pydrake.math, where_greater): the same operations, the same values."""
     p = PrototypeParams()
-    K = _Constants(p)
+    K = PrototypeScalars(p)
     rng = np.random.default_rng(3)
     x0 = static_equilibrium_state(p, 50.0, 270.0)
     for _ in range(20):

@@ -6,8 +6,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from biped_zmp.control.inner_loop import SlidingModeController, add_sinusoidal_motor_reference
-from biped_zmp.control.zmp_controller import paper_eq16_regulator
+from biped_zmp.controllers.inner_loop import SlidingModeController, add_sinusoidal_motor_reference
+from biped_zmp.controllers.zmp_controller import paper_eq16_regulator
 from biped_zmp.design import hinf
 from biped_zmp.design.chain import design_reduced_regulator
 from biped_zmp.model.disturbances import FootLoad

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biped_zmp.control.inner_loop import (
+from biped_zmp.controllers.inner_loop import (
     SlidingModeController,
     SlidingModeGains,
     estimated_model_constants,
@@ -21,12 +21,12 @@ from biped_zmp.control.inner_loop import (
     sliding_mode_constants,
     sliding_mode_law,
 )
-from biped_zmp.control.zmp_controller import ZmpHinfController
+from biped_zmp.controllers.zmp_controller import ZmpHinfController
 from biped_zmp.model import core
 from biped_zmp.model.params import JointComplianceParams, PrototypeParams
 from biped_zmp.model.plant import (
     BipedPlant,
-    _Constants,
+    PrototypeScalars,
     evaluate_prototype,
     plant_constants,
     static_equilibrium_state,
@@ -73,8 +73,8 @@ def old():
         [("from biped_zmp.model.smart import SmartLinkage", "from _old_smart import SmartLinkage")],
     )
     sensors = _load("_old_sensors", _old_source("biped_zmp/model/sensors.py"))
-    inner = _load("_old_inner_loop", _old_source("biped_zmp/control/inner_loop.py"))
-    outer = _load("_old_zmp_controller", _old_source("biped_zmp/control/zmp_controller.py"))
+    inner = _load("_old_inner_loop", _old_source("biped_zmp/controllers/inner_loop.py"))
+    outer = _load("_old_zmp_controller", _old_source("biped_zmp/controllers/zmp_controller.py"))
     yield types.SimpleNamespace(smart=smart, plant=plant, sensors=sensors, inner=inner, outer=outer)
     for name in (
         "_old_smart",
@@ -108,7 +108,7 @@ PROTOTYPES = {
 @pytest.mark.parametrize("name", sorted(PROTOTYPES))
 def test_evaluate_prototype_is_bit_identical_to_the_old_float_path(old, name):
     params = PROTOTYPES[name]
-    K_new, K_old = _Constants(params), old.plant._Constants(params)
+    K_new, K_old = PrototypeScalars(params), old.plant.PrototypeScalars(params)
     rng = np.random.default_rng(7)
     for x, u, plat, loads in _random_inputs(params, rng, 300):
         for want in (True, False):
@@ -240,7 +240,7 @@ def test_plant_constants_carry_every_parameter():
     heavy = base.replace(trunk=dataclasses.replace(base.trunk, mass_kg=4.0))
     P0, P1 = plant_constants(base), plant_constants(heavy)
     assert P1.m2 == 4.0 and P0.m2 == 3.0 and P1.M12 != P0.M12
-    assert P0.smart1 == _Constants(base).linkages[0].core
+    assert P0.smart1 == PrototypeScalars(base).linkages[0].core
 
 
 def test_numba_core_equals_float_core():

@@ -20,7 +20,7 @@ from biped_zmp.experiments.faults import (
     with_motor_voltage_limit,
 )
 from biped_zmp.model.disturbances import FootLoad
-from biped_zmp.model.plant import _Constants
+from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.model.sensor_faults import (
     LoadCellFault,
     LoadCellFaultInjector,
@@ -253,7 +253,7 @@ def test_config_level_faults_change_the_prototype_only():
     assert weak.prototype.trunk_motor.voltage_limit_V == 4.0
     assert weak.prototype.ankle_motor == base.prototype.ankle_motor
     assert weak.inner_loop == base.inner_loop  # the controller still assumes 12 V
-    K = _Constants(base.prototype)
+    K = PrototypeScalars(base.prototype)
     on_stop = with_joint_on_end_stop(base, "ankle", "high", 0.01)
     assert on_stop.initial_ankle_motor_rad == pytest.approx(K.stop_hi[0] + 0.01)
     trunk = with_joint_on_end_stop(base, "trunk", "low")
@@ -284,4 +284,4 @@ response: hold
     config = apply_fault_spec(base, spec)
     assert config.faults == spec.load_cells and config.fault_response == "hold"
     assert config.prototype.ankle_motor.voltage_limit_V == 6.0
-    assert config.initial_trunk_motor_rad == pytest.approx(_Constants(base.prototype).stop_hi[1])
+    assert config.initial_trunk_motor_rad == pytest.approx(PrototypeScalars(base.prototype).stop_hi[1])

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.systems.analysis import Simulator
 
-from biped_zmp.control.inner_loop import (
+from biped_zmp.controllers.inner_loop import (
     DEFAULT_VOLTAGE_LIMIT_V,
     SlidingModeController,
     SlidingModeController_,

@@ -15,7 +15,7 @@ LAYERS = (
     "util",
     "paper",
     "model",
-    "control",
+    "controllers",
     "design",
     "simulation",
     "sysid",

@@ -9,7 +9,7 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from biped_zmp.control.inner_loop import SlidingModeController
+from biped_zmp.controllers.inner_loop import SlidingModeController
 from biped_zmp.design import hinf
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import BipedPlant

@@ -30,7 +30,7 @@ from biped_zmp.model.params import (
 from biped_zmp.model.plant import (
     BipedPlant,
     BipedPlant_,
-    _Constants,
+    PrototypeScalars,
     centre_of_mass_forward_m,
     holding_voltage,
     mechanical_energy,
@@ -155,7 +155,7 @@ def test_dynamic_reaction_equals_momentum_rate_under_platform_motion():
     cells = cell_log.FindLog(context).data()
     alpha = np.array([traj.value(ti)[0, 0] for ti in t])
     # World centre of mass (backward x, z) of foot + leg + trunk, from the state alone.
-    K = _Constants(params)
+    K = PrototypeScalars(params)
     masses = np.array([K.mf, K.m1, K.m2])
     com = []
     for a, x in zip(alpha, X.T):

@@ -9,7 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import _Constants, evaluate_prototype
+from biped_zmp.model.plant import PrototypeScalars, evaluate_prototype
 from biped_zmp.model.prototype import resting_point
 from biped_zmp.model.reduced_order_zmp import (
     ReducedOrderZmpModel,
@@ -35,7 +35,7 @@ def _full_static_zmp(params, ankle_motor_rad, trunk_motor_rad):
     """The full plant's centre of pressure at its static equilibrium, from its cell forces."""
     rest = resting_point(params, ankle_motor_rad, trunk_motor_rad)
     out = evaluate_prototype(
-        _Constants(params), rest.plant_state, rest.holding_voltage_V, (0.0, 0.0, 0.0), (0.0,) * 4
+        PrototypeScalars(params), rest.plant_state, rest.holding_voltage_V, (0.0, 0.0, 0.0), (0.0,) * 4
     )
     rear, front = out["cells"]
     foot = params.foot

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import yaml
 
-from biped_zmp.control.schedule import load_regulator_schedule
-from biped_zmp.control.zmp_controller import ZmpControllerParams, ZmpHinfController
+from biped_zmp.controllers.schedule import load_regulator_schedule
+from biped_zmp.controllers.zmp_controller import ZmpControllerParams, ZmpHinfController
 from biped_zmp.design.frd import make_frd
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.measured_design import design_from_families

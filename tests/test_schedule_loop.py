@@ -16,7 +16,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from biped_zmp.control.schedule import load_regulator_schedule
+from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.design.chain import smart_gain_ratio
 from biped_zmp.design.frd import make_frd
 from biped_zmp.experiments.metrics import settling_time

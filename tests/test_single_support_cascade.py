@@ -12,7 +12,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Linearize
 from scipy.integrate import quad
 
-from biped_zmp.control.inner_loop import SlidingModeGains
+from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.model.single_support import FLAT, SingleSupportPlant
 from biped_zmp.model.single_support_params import SingleSupportParams

@@ -1,4 +1,4 @@
-"""Tests of the outer-loop ZMP controller (biped_zmp.control.zmp_controller).
+"""Tests of the outer-loop ZMP controller (biped_zmp.controllers.zmp_controller).
 
 Reference regulators: the paper's eq. 16 (``paper_eq16_regulator``, printed numbers) and a
 simple PI for the end regulator.  The system is stepped directly with
@@ -26,7 +26,7 @@ from pydrake.systems.primitives import (
     ZeroOrderHold,
 )
 
-from biped_zmp.control.zmp_controller import (
+from biped_zmp.controllers.zmp_controller import (
     REGULATOR_CENTRE,
     REGULATOR_END,
     ZmpControllerParams,

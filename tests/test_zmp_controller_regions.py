@@ -8,7 +8,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from biped_zmp.control.zmp_controller import (
+from biped_zmp.controllers.zmp_controller import (
     OuterLoopConstants,
     RegionalLoopConstants,
     ZmpControllerParams,

@@ -35,7 +35,7 @@ import control
 import numpy as np
 
 from biped_zmp.bench.peer_python_control import e1_config, run_peer
-from biped_zmp.control.inner_loop import SlidingModeGains
+from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.experiments.campaign import CampaignSpec, read_results, run_campaign
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.simulation.batch import BatchCascade, simulate_batch

@@ -27,9 +27,9 @@ import math
 import control as ct
 import numpy as np
 
-from biped_zmp.control.inner_loop import SlidingModeController
+from biped_zmp.controllers.inner_loop import SlidingModeController
 from biped_zmp.model.disturbances import FootLoad
-from biped_zmp.model.plant import _Constants, evaluate_prototype
+from biped_zmp.model.plant import PrototypeScalars, evaluate_prototype
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 
 __all__ = ["e1_config", "build_peer", "run_peer"]
@@ -50,7 +50,7 @@ def build_peer(config: CascadeConfig | None = None):
     config = e1_config() if config is None else config
     cd = build_cascade_diagram(config)
     p = config.prototype
-    K = _Constants(p)
+    K = PrototypeScalars(p)
     T = config.inner_loop.sample_period_s
     est = cd.estimator
     A, B = est._A, est._B

@@ -16,7 +16,7 @@ from functools import lru_cache
 import numpy as np
 
 from biped_zmp.model.calibrations import DEFAULT_CALIBRATION, calibrated_prototype
-from biped_zmp.model.plant import _Constants
+from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.model.statics import static_zmp
 from biped_zmp.paper import equations as paper
 from biped_zmp.simulation.cascade import TRUNK_SET_POINT_MARGIN_MOTOR_RAD
@@ -73,7 +73,7 @@ def _by_side(low_value: float, high_value: float) -> dict:
 def trunk_authority(calibration: str = DEFAULT_CALIBRATION) -> TrunkAuthority:
     """The trunk's authority at the SMART centres of ``calibration``."""
     p = calibrated_prototype(calibration)
-    K = _Constants(p)
+    K = PrototypeScalars(p)
     g1 = p.ankle_smart.motor_angle_centre_rad
     g2 = p.trunk_smart.motor_angle_centre_rad
     lo, hi = float(K.stop_lo[1]), float(K.stop_hi[1])

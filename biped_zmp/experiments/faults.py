@@ -14,9 +14,9 @@ No ``from __future__ import annotations`` here: :class:`FaultSpec` is loadable w
 import dataclasses
 from dataclasses import dataclass, field
 
-from biped_zmp.control.zmp_controller import ZmpControllerParams
+from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.experiments.scenarios import outer_loop_params
-from biped_zmp.model.plant import _Constants
+from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.model.sensor_faults import FAULT_RESPONSES, LoadCellFault
 from biped_zmp.util.validation import check_choice, check_number, fail
 
@@ -139,7 +139,7 @@ def with_joint_on_end_stop(
       ``config.outer_loop`` is set, whose limits are then widened the same way.
     """
     EndStopFault(joint, side, penetration_motor_rad)  # validates
-    K = _Constants(config.prototype)
+    K = PrototypeScalars(config.prototype)
     i = JOINTS.index(joint)
     sign = 1.0 if side == "high" else -1.0
     stop = (K.stop_hi if side == "high" else K.stop_lo)[i]

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from biped_zmp.control.inner_loop import SlidingModeGains
+from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments.authority import TrunkAuthority, trunk_authority
 from biped_zmp.experiments.claims import CLAIMS

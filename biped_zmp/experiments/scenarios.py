@@ -24,8 +24,8 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from biped_zmp.control.schedule import load_regulator_schedule
-from biped_zmp.control.zmp_controller import ZmpControllerParams
+from biped_zmp.controllers.schedule import load_regulator_schedule
+from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.design.chain import (
     END_METHODS,
     design_reduced_regulator,
@@ -51,7 +51,7 @@ from biped_zmp.model.disturbances import (
     check_tilt,
 )
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import _Constants
+from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.model.statics import static_zmp
 from biped_zmp.paper.equations import K_FF
 from biped_zmp.simulation.cascade import (
@@ -524,7 +524,7 @@ class Scenario:
                 allowed="(-1, 1) (normalised ZMP, +-1 = foot edge), "
                 "or null (the static ZMP of the initial posture)",
             )
-        K = _Constants(p)
+        K = PrototypeScalars(p)
         ca = p.ankle_smart.motor_angle_centre_rad
         ct_ = p.trunk_smart.motor_angle_centre_rad
         lo, hi = K.stop_lo[0] - ca, K.stop_hi[0] - ca
@@ -1004,7 +1004,7 @@ def scale_amplitudes(scenario: Scenario, factor: float, params=None) -> tuple[Sc
 
     ankle = d.ankle_sinusoid
     if ankle is not None:
-        K = _Constants(p)
+        K = PrototypeScalars(p)
         g = p.ankle_smart.motor_angle_centre_rad + scenario.initial_ankle_offset_motor_rad
         room = min(
             min(g - K.stop_lo[0], K.stop_hi[0] - g) - ANKLE_AMPLITUDE_MARGIN_MOTOR_RAD,

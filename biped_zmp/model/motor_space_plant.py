@@ -8,7 +8,7 @@
 (Caballero et al. 2004, sec. 8, eq. 3) for any object with the
 :meth:`~biped_zmp.paper.estimated_model.EstimatedMotorModel.motor_terms` method (by default the
 printed estimate), so the sliding-mode inner loop can be studied without the full prototype
-(:func:`biped_zmp.control.inner_loop.build_inner_loop_study`).  ``sat`` is the amplifier's
+(:func:`biped_zmp.controllers.inner_loop.build_inner_loop_study`).  ``sat`` is the amplifier's
 voltage saturation ``|U_i| <= U_max``.  The armature inductance is neglected: an electrical
 time constant L/R of about 0.1 ms is well below the 0.9 ms sample time, so the current follows
 ``(U - k_e gamma_dot)/R`` within a sample and eq. 3 (first order in the voltage) holds.

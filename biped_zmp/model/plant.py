@@ -48,6 +48,7 @@ from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
 
 __all__ = [
+    "PrototypeScalars",
     "PlantState",
     "PlatformMotion",
     "evaluate_prototype",
@@ -91,7 +92,7 @@ _MOTOR_ROWS = [
 _JOINT_ROWS = [PlantState.get_fields().index(n) for n in ("q1", "q2", "q1_dot", "q2_dot")]
 
 
-class _Constants:
+class PrototypeScalars:
     """Scalars pulled out of the parameter tree once, for a cheap per-step evaluation.
 
     :func:`plant_constants` turns them into the float core's
@@ -159,15 +160,15 @@ class _Constants:
         return held
 
 
-# Kept outside the instances: a batch copies every instance attribute of a _Constants.
+# Kept outside the instances: a batch copies every instance attribute of a PrototypeScalars.
 _CORE_CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def plant_constants(K) -> PlantConstants:
     """The float core's :class:`~biped_zmp.model.core.PlantConstants` of a
-    :class:`_Constants` (or a :class:`~biped_zmp.model.params.PrototypeParams`)."""
+    :class:`PrototypeScalars` (or a :class:`~biped_zmp.model.params.PrototypeParams`)."""
     if isinstance(K, PrototypeParams):
-        K = _Constants(K)
+        K = PrototypeScalars(K)
     return PlantConstants(
         K.g,
         K.m1,
@@ -229,7 +230,7 @@ def _as_floats(values):
     return values if type(values[0]) is float else [float(v) for v in values]
 
 
-def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_forces=True):
+def evaluate_prototype(K: PrototypeScalars, x, u_volts, platform, loads, *, want_forces=True):
     """Evaluate the prototype's dynamics at one instant.
 
     Works for any Drake scalar with ordered comparisons (float, AutoDiffXd), for
@@ -241,7 +242,7 @@ def evaluate_prototype(K: _Constants, x, u_volts, platform, loads, *, want_force
 
     Parameters
     ----------
-    K : _Constants
+    K : PrototypeScalars
     x : sequence of 8 scalars in :data:`PlantState` order
     u_volts : 2 motor voltage commands [V] (saturated here at the amplifier limit)
     platform : tilt, tilt rate, tilt acceleration
@@ -282,7 +283,7 @@ def mechanical_energy(params: PrototypeParams, x) -> float:
     Used by the conservation test: with friction, damping and back-EMF set to zero and no
     voltage, this is constant.
     """
-    K = _Constants(params)
+    K = PrototypeScalars(params)
     gd = (x[4], x[5])
     th1, th2 = x[2], x[2] + x[3]
     th1d, th2d = x[6], x[6] + x[7]
@@ -309,7 +310,7 @@ def static_equilibrium_state(params: PrototypeParams, gamma1: float, gamma2: flo
     Solves ``k (r - q) = gravity torque`` for the two joint deflections (level platform, no
     loads).  The motors are then held by whatever current the controller supplies.
     """
-    K = _Constants(params)
+    K = PrototypeScalars(params)
     for i, gamma in enumerate((gamma1, gamma2)):
         K.linkages[i].check_motor_angle(gamma)
     r = [K.linkages[i].joint_angle(g) for i, g in enumerate((gamma1, gamma2))]
@@ -376,7 +377,7 @@ def BipedPlant_(T):
                 type(params).__name__,
             )
             self.params = params
-            self._K = _Constants(params)
+            self._K = PrototypeScalars(params)
             self._P = self._K.core
             x0 = static_equilibrium_state(
                 params,
@@ -494,7 +495,7 @@ def holding_voltage(params: PrototypeParams, x) -> np.ndarray:
     At a static equilibrium state this holds the robot still; used for initial conditions and
     the statics tests.
     """
-    K = _Constants(params)
+    K = PrototypeScalars(params)
     out = evaluate_prototype(K, x, (0.0, 0.0), (0.0, 0.0, 0.0), (0.0,) * 4, want_forces=False)
     u = np.zeros(2)
     for i in range(2):
@@ -514,7 +515,7 @@ def centre_of_mass_forward_m(
 ) -> float:
     """Forward horizontal position [m] of the centre of mass of everything on the load cells,
     relative to the sole point under the ankle, measured along the (tilted) foot."""
-    K = _Constants(params)
+    K = PrototypeScalars(params)
     ca, sa = math.cos(tilt_rad), math.sin(tilt_rad)
     th1, th2 = tilt_rad + x[2], tilt_rad + x[2] + x[3]
     # World backward-x positions relative to the pivot.
@@ -548,7 +549,7 @@ def reflected_rigid_dynamics(params: PrototypeParams, gamma) -> dict:
     and the Coriolis terms of the links (not in the paper's estimate) are left out.  This is
     what :class:`biped_zmp.paper.estimated_model.EstimatedMotorModel` estimates.
     """
-    K = _Constants(params)
+    K = PrototypeScalars(params)
     r, j, jj = zip(*(K.linkages[i].joint_angle_derivatives(float(gamma[i])) for i in range(2)))
     th1, th2 = r[0], r[0] + r[1]
     c12 = math.cos(th1 - th2)

@@ -12,7 +12,7 @@ import numpy as np
 
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import (
-    _Constants,
+    PrototypeScalars,
     centre_of_mass_forward_m,
     evaluate_prototype,
     holding_voltage,
@@ -26,7 +26,7 @@ def static_zmp(params: PrototypeParams, gamma1: float, gamma2: float) -> float:
     """Normalised ZMP of the robot at rest with the motors at (gamma1, gamma2) [motor rad]
     (level platform, no loads): the cascade's initial state."""
     x0 = static_equilibrium_state(params, gamma1, gamma2)
-    K = _Constants(params)
+    K = PrototypeScalars(params)
     out = evaluate_prototype(K, x0, holding_voltage(params, x0), (0.0, 0.0, 0.0), (0.0,) * 4)
     s = out["moment_N_m"] / out["normal_N"]
     foot = params.foot

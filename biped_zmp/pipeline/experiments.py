@@ -16,8 +16,8 @@ import control as ct
 import numpy as np
 import yaml
 
-from biped_zmp.control.discrete_regulator import discretize_regulator
-from biped_zmp.control.zmp_controller import ZmpControllerParams
+from biped_zmp.controllers.discrete_regulator import discretize_regulator
+from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.design.hinf import unscaled_controller
 from biped_zmp.experiments.runs import (
     ExperimentResult,

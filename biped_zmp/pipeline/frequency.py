@@ -41,7 +41,7 @@ from biped_zmp.design.robustness import (
 )
 from biped_zmp.design.uncertainty import uncertainty_cover
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import _Constants
+from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.experiments import write_controller
 from biped_zmp.report import frequency_figures as ff
@@ -229,7 +229,7 @@ def trunk_offset_range(amplitudes=DEFAULT_AMPLITUDES_MOTOR_RAD, prototype=None) 
     a sweep of ``amplitudes`` stays between the trunk's end stops (which lie inside the SMART
     travel between its toggles)."""
     p = PrototypeParams() if prototype is None else prototype
-    stops = _Constants(p)
+    stops = PrototypeScalars(p)
     centre = p.trunk_smart.motor_angle_centre_rad
     reach = max(float(a) for a in amplitudes)
     return (float(stops.stop_lo[1]) + reach - centre, float(stops.stop_hi[1]) - reach - centre)

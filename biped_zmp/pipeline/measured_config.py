@@ -14,7 +14,7 @@ import control as ct
 import numpy as np
 import yaml
 
-from biped_zmp.control.discrete_regulator import (
+from biped_zmp.controllers.discrete_regulator import (
     DISCRETIZATIONS,
 )
 from biped_zmp.design import chain

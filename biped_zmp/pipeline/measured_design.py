@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-from biped_zmp.control.discrete_regulator import (
+from biped_zmp.controllers.discrete_regulator import (
     DiscreteRegulator,
     discretize_regulator,
 )
@@ -63,7 +63,7 @@ __all__ = [
 ]
 
 #: Widest hysteresis band a schedule puts on a region boundary [motor rad]: the centre/end
-#: default of :class:`~biped_zmp.control.zmp_controller.ZmpControllerParams`.
+#: default of :class:`~biped_zmp.controllers.zmp_controller.ZmpControllerParams`.
 SCHEDULE_HYSTERESIS_MOTOR_RAD = 20.0
 
 
@@ -629,7 +629,7 @@ def design_operating_points(
 def schedule_switching(points, centre_motor_rad: float = pm.MOTOR_CENTRE_RAD[1]):
     """How the outer loop switches among the regulators of numeric operating points, or None.
 
-    :class:`~biped_zmp.control.zmp_controller.ZmpHinfController` switches on the distance
+    :class:`~biped_zmp.controllers.zmp_controller.ZmpHinfController` switches on the distance
     of the trunk set point from the SMART centre (sec. 10), so the regions are ordered by
     ``|point - centre|``; the boundaries are the midpoints between neighbouring distances
     and each band is at most :data:`SCHEDULE_HYSTERESIS_MOTOR_RAD` wide, narrowed to half

@@ -11,7 +11,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
-from biped_zmp.control.inner_loop import SlidingModeController
+from biped_zmp.controllers.inner_loop import SlidingModeController
 from biped_zmp.experiments.scenarios import scenario_to_config
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero

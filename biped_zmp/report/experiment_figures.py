@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped_zmp.control.inner_loop import SlidingModeGains
-from biped_zmp.control.zmp_controller import ZmpControllerParams
+from biped_zmp.controllers.inner_loop import SlidingModeGains
+from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.experiments import metrics as M
 from biped_zmp.report.figures import save_figure
 

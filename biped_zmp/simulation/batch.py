@@ -32,9 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biped_zmp.control.zmp_controller import REGULATOR_CENTRE, REGULATOR_END
+from biped_zmp.controllers.zmp_controller import REGULATOR_CENTRE, REGULATOR_END
 from biped_zmp.model.disturbances import AnkleReferenceSource, FootLoadSource, PlatformMotionSource
-from biped_zmp.model.plant import _Constants, evaluate_prototype
+from biped_zmp.model.plant import PrototypeScalars, evaluate_prototype
 from biped_zmp.model.prototype import resting_point
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.model.smart import SmartLinkage
@@ -79,10 +79,10 @@ def _per_copy(values):
     return arr
 
 
-def _constants_batch(constants: list) -> _Constants:
-    """Stack per-copy :class:`_Constants` into one whose numbers are arrays (or floats when
+def _constants_batch(constants: list) -> PrototypeScalars:
+    """Stack per-copy :class:`PrototypeScalars` into one whose numbers are arrays (or floats when
     shared by every copy)."""
-    out = object.__new__(_Constants)
+    out = object.__new__(PrototypeScalars)
     first = constants[0]
     for name, value in vars(first).items():
         if name == "params":
@@ -246,7 +246,7 @@ class BatchCascade:
         self.smc = head_cd.inner_loop
         self.outer = head_cd.outer_loop
         self.T = head.inner_loop.sample_period_s
-        self.K = _constants_batch([_Constants(c.prototype) for c in configs])
+        self.K = _constants_batch([PrototypeScalars(c.prototype) for c in configs])
         self.x0 = np.stack(initial, axis=1)  # (8, n)
         est = head_cd.estimator
         self._fA, self._fB = est._A, est._B
@@ -268,7 +268,7 @@ class BatchCascade:
             sp = c.sensors or ForceSensorParams(foot=c.prototype.foot)
             self._scalar_models.append(
                 (
-                    _Constants(c.prototype),
+                    PrototypeScalars(c.prototype),
                     ForceSensorZmpEstimator(
                         sp, initial_cell_forces_N=tuple(float(v) for v in cells)
                     ),

@@ -31,8 +31,8 @@ from pydrake.systems.primitives import (
     RandomSource,
 )
 
-from biped_zmp.control.inner_loop import SlidingModeController, SlidingModeGains
-from biped_zmp.control.zmp_controller import (
+from biped_zmp.controllers.inner_loop import SlidingModeController, SlidingModeGains
+from biped_zmp.controllers.zmp_controller import (
     TRUNK_REFERENCE_LAYOUT,
     ZmpControllerParams,
     ZmpHinfController,
@@ -52,7 +52,7 @@ from biped_zmp.model.disturbances import (
     check_start_time,
 )
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import PlantState, PlatformMotion, _Constants
+from biped_zmp.model.plant import PlantState, PlatformMotion, PrototypeScalars
 from biped_zmp.model.prototype import add_prototype
 from biped_zmp.model.sensor_faults import FAULT_RESPONSES, LoadCellFault
 from biped_zmp.model.sensors import ForceSensorParams
@@ -154,7 +154,7 @@ def default_outer_loop_params(prototype: PrototypeParams, **overrides) -> ZmpCon
     set point's position and speed only.  The 12 V motor's no-load speed is 12 / 0.039 = 308
     motor rad/s: the speed set point is limited below it so the inner loop can follow.
     """
-    K = _Constants(prototype)
+    K = PrototypeScalars(prototype)
     margin = TRUNK_SET_POINT_MARGIN_MOTOR_RAD
     values = dict(
         trunk_min_motor_rad=K.stop_lo[1] + margin,
@@ -180,7 +180,7 @@ class CascadeConfig:
     regulator_end: object = None  # None: no scheduling
     # One regulator per |trunk offset| region, the centre's first (python-control SISO or
     # DiscreteRegulator), switched at outer_loop's region_thresholds_motor_rad; None: the two
-    # above.  biped_zmp.control.schedule.load_regulator_schedule reads them from a file.
+    # above.  biped_zmp.controllers.schedule.load_regulator_schedule reads them from a file.
     regulators: tuple | None = None
     closed_loop: bool = True
     k_ff: float | None = None  # None: the outer loop's (paper.equations.K_FF, sec. 9)
@@ -506,8 +506,8 @@ def connect_outer_loop(builder, systems: CascadeSystems, outer) -> None:
 
     ``outer`` needs the input ports ``zmp`` (1), ``zmp_reference`` (1) and
     ``ankle_reference_speed`` (1), and the output port ``trunk_motor_reference`` (3:
-    :data:`biped_zmp.control.zmp_controller.TRUNK_REFERENCE_LAYOUT`), as
-    :class:`~biped_zmp.control.zmp_controller.ZmpHinfController` has.
+    :data:`biped_zmp.controllers.zmp_controller.TRUNK_REFERENCE_LAYOUT`), as
+    :class:`~biped_zmp.controllers.zmp_controller.ZmpHinfController` has.
     """
     builder.Connect(systems.zmp_output_port, outer.GetInputPort("zmp"))
     builder.Connect(

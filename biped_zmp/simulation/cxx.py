@@ -50,7 +50,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.control.inner_loop import SlidingModeController
+from biped_zmp.controllers.inner_loop import SlidingModeController
 from biped_zmp.model.disturbances import AnkleReferenceSource, FootLoadSource, PlatformMotionSource
 from biped_zmp.model.plant import BipedPlant
 from biped_zmp.model.prototype import resting_point

@@ -1,8 +1,8 @@
 """The closed loop compiled with numba: one cascade run in one compiled function.
 
 The same float core as the Drake systems (:mod:`biped_zmp.model.core`, the sliding-mode law
-of :mod:`biped_zmp.control.inner_loop`, the outer-loop law of
-:mod:`biped_zmp.control.zmp_controller`), rebound to numba's math and compiled with
+of :mod:`biped_zmp.controllers.inner_loop`, the outer-loop law of
+:mod:`biped_zmp.controllers.zmp_controller`), rebound to numba's math and compiled with
 ``cache=True``; the platform, foot-load and ankle sources; per-copy load-cell noise; the
 sampled updates in the batch path's order (:mod:`biped_zmp.simulation.batch`) with one
 third-order Runge-Kutta step per 0.9 ms sample; load-cell faults; per-sample tipping and
@@ -29,8 +29,8 @@ import numba
 import numpy as np
 from numba.core import caching
 
-from biped_zmp.control import inner_loop, zmp_controller
-from biped_zmp.control.inner_loop import (
+from biped_zmp.controllers import inner_loop, zmp_controller
+from biped_zmp.controllers.inner_loop import (
     estimated_model_constants,
     sliding_mode_constants,
 )
@@ -78,8 +78,8 @@ def _package_sources() -> list:
         root / "util" / "scalar.py",
         root / "model" / "core.py",
         root / "model" / "disturbances.py",
-        root / "control" / "inner_loop.py",
-        root / "control" / "zmp_controller.py",
+        root / "controllers" / "inner_loop.py",
+        root / "controllers" / "zmp_controller.py",
         Path(__file__).resolve(),
     ]
 

@@ -32,8 +32,8 @@ from pydrake.systems.primitives import (
 )
 from scipy.linalg import expm
 
-from biped_zmp.control.inner_loop import SlidingModeController, SlidingModeGains
-from biped_zmp.control.zmp_controller import ZmpControllerParams, ZmpHinfController
+from biped_zmp.controllers.inner_loop import SlidingModeController, SlidingModeGains
+from biped_zmp.controllers.zmp_controller import ZmpControllerParams, ZmpHinfController
 from biped_zmp.design.chain import ReducedRegulatorDesign, design_regulator
 from biped_zmp.design.weights import MixedSensitivityWeights, PerformanceWeightParameters
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator

@@ -21,7 +21,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Linearize
 
-from biped_zmp.control.zmp_controller import discretize_regulator
+from biped_zmp.controllers.zmp_controller import discretize_regulator
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import PlantState
 from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
@@ -650,10 +650,10 @@ class LoopTransferFunctions:
 def discrete_outer_loop_controller(
     controller, sample_period_s: float = 0.9e-3, *, delay_samples: int = 1
 ) -> ct.StateSpace:
-    """The outer loop as :class:`~biped_zmp.control.zmp_controller.ZmpHinfController` runs it.
+    """The outer loop as :class:`~biped_zmp.controllers.zmp_controller.ZmpHinfController` runs it.
 
     Speed regulator R(s) = s C(s) discretised by Tustin
-    (:func:`~biped_zmp.control.zmp_controller.discretize_regulator`), the position set point the
+    (:func:`~biped_zmp.controllers.zmp_controller.discretize_regulator`), the position set point the
     forward-Euler integral ``T / (z - 1)`` of the held speed, and ``delay_samples`` samples of
     pipeline delay (the inner loop reads the set point computed at the previous sample).
     Input ``zmp_error``, output ``trunk_motor_angle``; linear part only (no limits).

@@ -28,7 +28,7 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from biped_zmp.control.inner_loop import (
+from biped_zmp.controllers.inner_loop import (
     SlidingModeController,
     SlidingModeGains,
     add_sinusoidal_motor_reference,

@@ -5,7 +5,7 @@ Caballero et al. 2004, sec. 7 (eqs. 16-17), secs. 9 and 10.  One discrete Drake 
 and the ankle's reference speed into the trunk motor set point (position, speed,
 acceleration) that the sliding-mode inner loop tracks.  :func:`discretize_regulator` turns a
 continuous regulator into the sampled speed regulator it runs
-(:mod:`biped_zmp.control.discrete_regulator`, re-exported here).  Why the printed controller
+(:mod:`biped_zmp.controllers.discrete_regulator`, re-exported here).  Why the printed controller
 maps the error to the trunk *position* set point is in ``docs/readings.md``, (d).
 """
 
@@ -19,7 +19,7 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from biped_zmp.control.discrete_regulator import (
+from biped_zmp.controllers.discrete_regulator import (
     DISCRETIZATIONS,
     REGULATOR_OUTPUTS,
     DiscreteRegulator,

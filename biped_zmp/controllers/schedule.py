@@ -3,7 +3,7 @@ regulators and region boundaries (Caballero et al. 2004, sec. 10, with N regions
 
 :func:`load_regulator_schedule` reads and checks the file and returns a
 :class:`RegulatorSchedule`: the sampled speed regulators, innermost region first, and the
-:class:`~biped_zmp.control.zmp_controller.ZmpControllerParams` that switch among them. The
+:class:`~biped_zmp.controllers.zmp_controller.ZmpControllerParams` that switch among them. The
 format: ``docs/measured_design.md``.
 """
 
@@ -19,12 +19,12 @@ import control as ct
 import numpy as np
 import yaml
 
-from biped_zmp.control.discrete_regulator import (
+from biped_zmp.controllers.discrete_regulator import (
     DISCRETIZATIONS,
     DiscreteRegulator,
     speed_regulator_tf,
 )
-from biped_zmp.control.zmp_controller import MAX_REGULATORS, ZmpControllerParams
+from biped_zmp.controllers.zmp_controller import MAX_REGULATORS, ZmpControllerParams
 from biped_zmp.util.validation import check_choice, fail, is_number
 
 __all__ = [
@@ -237,7 +237,7 @@ def load_regulator_schedule(
         distance from the centre), boundaries that are not one fewer than the regions, not
         increasing, not between the regions' distances or with overlapping bands, matrices
         that do not realise their continuous controller, or more than
-        :data:`~biped_zmp.control.zmp_controller.MAX_REGULATORS` regions.
+        :data:`~biped_zmp.controllers.zmp_controller.MAX_REGULATORS` regions.
     """
     source = str(path)
     path = Path(path)

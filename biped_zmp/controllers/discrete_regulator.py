@@ -3,7 +3,7 @@
 Validation of a python-control controller, the speed regulator ``R(s) = s C(s)`` of eqs. 16-17
 (Caballero et al. 2004, sec. 7), its Tustin or zero-order-hold discretisation with an exact
 integrator, and the conditioning gain used for anti-windup and bumpless transfer by
-:class:`biped_zmp.control.zmp_controller.ZmpHinfController`.
+:class:`biped_zmp.controllers.zmp_controller.ZmpHinfController`.
 """
 
 from dataclasses import dataclass
@@ -97,9 +97,9 @@ def speed_regulator_tf(
     ``s C_red e`` and the trunk *position* set point is ``C_red e``, the only reading under
     which the printed design closes a stable loop (``docs/readings.md``, (d)).  So with
     ``regulator_output="position"`` (the default of
-    :class:`~biped_zmp.control.zmp_controller.ZmpControllerParams`) the system realises the
+    :class:`~biped_zmp.controllers.zmp_controller.ZmpControllerParams`) the system realises the
     speed regulator ``R(s) = s C(s)`` and the pole at 0 of C becomes the explicit position
-    accumulator of :class:`~biped_zmp.control.zmp_controller.ZmpHinfController`.
+    accumulator of :class:`~biped_zmp.controllers.zmp_controller.ZmpHinfController`.
     """
     tf = _validate_controller(controller, name)
     num, den = _tf_coeffs(tf)
