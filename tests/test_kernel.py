@@ -22,7 +22,7 @@ from biped_zmp.model.disturbances import (  # noqa: E402
     PlatformSinusoid,
     PlatformStep,
 )
-from biped_zmp.simulation import kernel  # noqa: E402
+from biped_zmp.simulation import kernel, kernel_sources  # noqa: E402
 from biped_zmp.simulation.cascade import (  # noqa: E402
     CascadeConfig,
     CascadeLog,
@@ -173,8 +173,8 @@ def test_sources_equal_the_disturbance_systems():
     ankle = AnkleReferenceSource(50.0, 30.0, 1.3, 0.25)
     systems = [PlatformMotionSource(profiles), FootLoadSource(loads), ankle]
     contexts = [s.CreateDefaultContext() for s in systems]
-    table, spline = kernel._profiles_table(profiles)
-    load_table = kernel._loads_table(loads)
+    table, spline = kernel_sources.profiles_table(profiles)
+    load_table = kernel_sources.loads_table(loads)
     # The breakpoints of the profile's cubic and of the placements are among the times.
     times = np.union1d(np.linspace(0.0, 2.5, 701), [0.4, 0.8, 1.9, 0.7, 1.1, 1.4, 1.45])
     for t in times:
@@ -182,9 +182,9 @@ def test_sources_equal_the_disturbance_systems():
             c.SetTime(float(t))
         want = [tuple(s.get_output_port().Eval(c)) for s, c in zip(systems, contexts)]
         got = [
-            kernel._platform_motion(table, spline, t),
-            kernel._foot_loads(load_table, t),
-            kernel._ankle_reference((50.0, 30.0, 1.3, 0.25), t),
+            kernel_sources.platform_motion(table, spline, t),
+            kernel_sources.foot_loads(load_table, t),
+            kernel_sources.ankle_reference((50.0, 30.0, 1.3, 0.25), t),
         ]
         # Steps, sinusoids, loads and the ankle are the model's own functions: the same bits.
         assert got[1:] == want[1:]

@@ -103,6 +103,6 @@ def test_generated_plant_reproduces_the_leaf_system_and_the_kernel():
         got = np.array(generated(x, u, p, loads))
         scale = np.maximum(1.0, np.abs(want))
         np.testing.assert_array_less(np.abs(got - want), 1e-11 * scale)
-        compiled = kernel._prototype(P, x, (u[0], u[1]), p, loads, True)
+        compiled = kernel.NUMBA_CORE.prototype(P, x, (u[0], u[1]), p, loads, True)
         np.testing.assert_array_less(np.abs(np.array(compiled[:8]) - want), 1e-11 * scale)
     assert len(branches) == 4  # both sides of each joint's free play were seen

@@ -1,0 +1,307 @@
+"""The closed loop compiled with numba: one cascade run in one compiled function.
+
+The sampled updates in the Drake diagram's order (every update reads the pre-update values),
+one third-order Runge-Kutta step per 0.9 ms sample, load-cell faults, per-copy load-cell noise,
+per-sample tipping and non-finite stops, and the log.  The set-up is
+:mod:`biped_zmp.simulation.kernel_setup`; the Python entry points are
+:mod:`biped_zmp.simulation.kernel`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from biped_zmp.simulation.kernel_compile import NUMBA_CORE
+from biped_zmp.simulation.kernel_compile import kernel_jit as _jit
+from biped_zmp.simulation.kernel_log import COMPLETED, NUMERICAL, TIPPED
+from biped_zmp.simulation.kernel_outer import outer_loop_step
+from biped_zmp.simulation.kernel_sources import (
+    STUCK,
+    ankle_reference,
+    faulty_readings,
+    foot_loads,
+    platform_motion,
+)
+
+__all__ = ["run_loop"]
+
+# Module-level names: numba resolves globals, not attributes of a namespace.
+_prototype = NUMBA_CORE.prototype
+_sensor_filtered = NUMBA_CORE.sensor_filtered
+_sensor_zmp = NUMBA_CORE.sensor_zmp
+_sensor_rates = NUMBA_CORE.sensor_rates
+_motor_terms = NUMBA_CORE.estimated_motor_terms
+_smc_law = NUMBA_CORE.sliding_mode_law
+
+
+@_jit
+def _derivatives(P, S, X, u1, u2, platform, loads, noise_rear, noise_front, out, fault):
+    """Plant and estimator derivatives of the packed state into ``out``; the plant's
+    outputs (core.PLANT_OUTPUTS).  ``fault``: (faults, noise, stuck, T, t) of :func:`faulty_readings`
+    (no faults: an empty table)."""
+    y = _prototype(P, X, (u1, u2), platform, loads, True)
+    for i in range(8):
+        out[i] = y[i]
+    rear, front = y[10], y[11]
+    if fault[0].shape[0]:
+        rear, front = faulty_readings(fault[0], fault[1], fault[2], fault[3], fault[4], rear, front)
+    _sensor_rates(S, X[8:], rear + noise_rear, front + noise_front, out[8:])
+    return y
+
+
+@_jit
+def _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff):
+    """0 when every watched signal is finite, else the code of the first bad one (``fr``,
+    ``ff``: the readings after the faults)."""
+    for i in range(n_plant):
+        if not math.isfinite(X[i]):
+            return 1
+    if not (math.isfinite(y[10]) and math.isfinite(y[11])):
+        return 2
+    if not (math.isfinite(fr) and math.isfinite(ff)):
+        return 8
+    if not math.isfinite(zmp):
+        return 3
+    if not (math.isfinite(u1) and math.isfinite(u2)):
+        return 4
+    if not (math.isfinite(p1) and math.isfinite(p2)):
+        return 5
+    if not (math.isfinite(tg) and math.isfinite(ts) and math.isfinite(ta)):
+        return 6
+    for i in range(n_plant, X.shape[0]):
+        if not math.isfinite(X[i]):
+            return 7
+    return 0
+
+
+@_jit
+def _tipping_code(rear, front, s_rear, s_front, centre, half, zmp_limit, min_load):
+    """TippingMonitor's margins at the cells (rear, front): 0 while supported, else the
+    cause (1 toe, 2 heel, 3 lift-off)."""
+    load = rear + front
+    m_load = (load - min_load) * (1.0 / max(min_load, 1.0))
+    if load <= 0.0 or not math.isfinite(load):
+        m_toe, m_heel = math.inf, math.inf
+    else:
+        zmp = ((rear * s_rear + front * s_front) / load - centre) / half
+        if not math.isfinite(zmp):
+            m_toe, m_heel = math.inf, math.inf
+        else:
+            m_toe, m_heel = zmp_limit - zmp, zmp + zmp_limit
+    m = min(m_toe, m_heel, m_load)
+    if not math.isfinite(m) or m > 0.0:
+        return 0
+    if m_toe <= m_heel and m_toe <= m_load:
+        return 1
+    if m_heel <= m_load:
+        return 2
+    return 3
+
+
+@_jit
+def run_loop(
+    P,
+    S,
+    G,
+    E,
+    O,
+    N,
+    M,
+    Dv,
+    n_reg,
+    loop,
+    profiles,
+    spline,
+    loads,
+    ankle,
+    excite,
+    faults,
+    fault_noise,
+    X0,
+    trunk0,
+    active0,
+    steps,
+    log_every,
+    noise_std,
+    seed,
+    tipping,
+    guard,
+    log,
+):
+    """The closed loop for ``steps`` samples; writes the log rows and returns
+    ``(rows, status, stop_sample, cause, signal)``.
+
+    ``loop`` = (T, error sign, K_FF, ZMP reference, closed loop, backward-difference
+    acceleration); ``excite`` = (on, centre, amplitude, frequency [rad/s]): the trunk set
+    point ``centre + A sin(w t)`` read at each sample, as a sinusoidal source (the
+    identification experiment, outer loop off); ``tipping`` = (on, zmp limit, min load,
+    s_rear, s_front, centre, half).  Log columns: t, zmp, true_zmp, state (8), u (2), phi (2),
+    trunk (3), active, valid, cells (2).
+    """
+    T, sign, k_ff, zmp_ref, closed, accel = loop
+    n_plant = 8
+    nf = S.n
+    X = X0.copy()
+    k1 = np.empty_like(X)
+    k2 = np.empty_like(X)
+    k3 = np.empty_like(X)
+    Xs = np.empty_like(X)
+    u1, u2, p1, p2 = 0.0, 0.0, 0.0, 0.0
+    tg, ts, ta = trunk0, 0.0, 0.0
+    active = active0
+    xr = np.zeros(n_reg)
+    z = np.zeros(n_reg + 3)
+    noise_rear, noise_front = 0.0, 0.0
+    if noise_std > 0.0:
+        np.random.seed(seed)
+    # Stuck faults: (value, latched) per slot, latched at the fault's first sample.
+    stuck = np.zeros(2 * faults.shape[0] + 2)
+    rows = 0
+    status, stop, cause, signal = COMPLETED, steps, 0, 0
+    h = 0.5 * T
+    h6 = T / 6
+    for k in range(steps + 1):
+        t = k * T
+        plat = platform_motion(profiles, spline, t)
+        ld = foot_loads(loads, t)
+        ank = ankle_reference(ankle, t)
+        if excite[0]:
+            wt = excite[3] * t
+            sw = math.sin(wt)
+            tg = excite[2] * sw + excite[1]
+            ts = excite[2] * excite[3] * math.cos(wt)
+            ta = -excite[2] * excite[3] * excite[3] * sw
+        rear_f, front_f = _sensor_filtered(S, X[n_plant:])
+        zmp, valid = _sensor_zmp(S, rear_f, front_f, X[n_plant + 2 * nf])
+        log_now = k % log_every == 0
+        last = k == steps
+        if not last:
+            # Discrete updates at t, all from the pre-update values (Drake's semantics).
+            if noise_std > 0.0:
+                noise_rear = noise_std * np.random.standard_normal()
+                noise_front = noise_std * np.random.standard_normal()
+            terms = _motor_terms(E, ank[0], tg)
+            nu1, nu2, np1, np2 = _smc_law(
+                G, terms, ank[0], tg, ank[1], ts, ank[2], ta, X[0], X[1], X[4], X[5]
+            )
+            ng, ns, na, nactive = tg, ts, ta, active
+            if closed:
+                ng, ns, na, nactive = outer_loop_step(
+                    O,
+                    N,
+                    M,
+                    Dv,
+                    n_reg,
+                    xr,
+                    z,
+                    T,
+                    sign,
+                    k_ff,
+                    zmp_ref,
+                    accel,
+                    zmp,
+                    ank[1],
+                    tg,
+                    ts,
+                    active,
+                )
+            # The first RK3 stage is at (x, t): its cells and true ZMP (which do not depend
+            # on u) are the logged and monitored ones.
+            y = _derivatives(
+                P,
+                S,
+                X,
+                nu1,
+                nu2,
+                plat,
+                ld,
+                noise_rear,
+                noise_front,
+                k1,
+                (faults, fault_noise, stuck, T, t),
+            )
+        else:
+            y = _prototype(P, X, (u1, u2), plat, ld, True)
+        # The readings after the faults at (x, t), before this instant's latch (the guard's
+        # view).  A stuck fault latches the reading at its first sample, which the first
+        # stage above has already seen unchanged (the same value).
+        fr, ff = y[10], y[11]
+        if faults.shape[0]:
+            fr, ff = faulty_readings(faults, fault_noise, stuck, T, t, fr, ff)
+            for i in range(faults.shape[0]):
+                if faults[i, 1] == STUCK and faults[i, 2] == t:
+                    slot = int(faults[i, 7])
+                    stuck[2 * slot] = y[10] if faults[i, 0] == 0.0 else y[11]
+                    stuck[2 * slot + 1] = 1.0
+        bad = _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff) if guard else 0
+        tip = 0
+        if tipping[0] and bad == 0:
+            tip = _tipping_code(
+                y[10], y[11], tipping[3], tipping[4], tipping[5], tipping[6], tipping[1], tipping[2]
+            )
+        if log_now or bad or tip:
+            # Column-major (signal, sample): each signal's samples are contiguous.
+            r = rows
+            log[0, r] = t
+            log[1, r] = zmp
+            log[2, r] = y[14]
+            for i in range(8):
+                log[3 + i, r] = X[i]
+            log[11, r], log[12, r], log[13, r], log[14, r] = u1, u2, p1, p2
+            log[15, r], log[16, r], log[17, r] = tg, ts, ta
+            log[18, r] = active
+            log[19, r] = valid
+            log[20, r], log[21, r] = y[10], y[11]
+            log[22, r], log[23, r], log[24, r] = plat[0], plat[1], plat[2]
+            log[25, r], log[26, r], log[27, r], log[28, r] = ld[0], ld[1], ld[2], ld[3]
+            log[29, r], log[30, r], log[31, r] = ank[0], ank[1], ank[2]
+            rows += 1
+        if bad:
+            status, stop, cause, signal = NUMERICAL, k, 4, bad
+            break
+        if tip:
+            status, stop, cause = TIPPED, k, tip
+            break
+        if last:
+            break
+        u1, u2, p1, p2 = nu1, nu2, np1, np2
+        tg, ts, ta, active = ng, ns, na, nactive
+        plat = platform_motion(profiles, spline, t + h)
+        ld = foot_loads(loads, t + h)
+        for i in range(X.shape[0]):
+            Xs[i] = X[i] + h * k1[i]
+        _derivatives(
+            P,
+            S,
+            Xs,
+            u1,
+            u2,
+            plat,
+            ld,
+            noise_rear,
+            noise_front,
+            k2,
+            (faults, fault_noise, stuck, T, t + h),
+        )
+        plat = platform_motion(profiles, spline, t + T)
+        ld = foot_loads(loads, t + T)
+        for i in range(X.shape[0]):
+            Xs[i] = X[i] + T * (2 * k2[i] - k1[i])
+        _derivatives(
+            P,
+            S,
+            Xs,
+            u1,
+            u2,
+            plat,
+            ld,
+            noise_rear,
+            noise_front,
+            k3,
+            (faults, fault_noise, stuck, T, t + T),
+        )
+        for i in range(X.shape[0]):
+            X[i] = X[i] + h6 * (k1[i] + 4 * k2[i] + k3[i])
+    return rows, status, stop, cause, signal

@@ -1,0 +1,169 @@
+"""The compiled loop's set-up: its arguments built from a :class:`CascadeConfig` as the Drake
+diagram builds its systems (the resting point, the sensor filter's initial state, the
+discretised regulators, kept for the last few controllers, and the sources' tables)."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+
+from biped_zmp.controllers.inner_loop import (
+    estimated_model_constants,
+    sliding_mode_constants,
+)
+from biped_zmp.model.plant import plant_constants
+from biped_zmp.model.prototype import resting_point
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator, sensor_constants
+from biped_zmp.paper.estimated_model import EstimatedMotorModel
+from biped_zmp.simulation.cascade import (
+    CascadeConfig,
+    default_outer_loop_params,
+    outer_loop_controller,
+)
+from biped_zmp.simulation.kernel_sources import faults_table, loads_table, profiles_table
+from biped_zmp.simulation.monitors import TippingParams
+from biped_zmp.util.validation import fail
+
+__all__ = ["regulator_key", "kernel_inputs"]
+
+
+# The outer loop's construction (regulator discretisation, about 8 ms) for the last few
+# controllers: the copies of a campaign share one controller, which never sees the sample.
+_CONTROLLERS: list = []
+_CONTROLLERS_KEPT = 8
+
+
+def _controller(config: CascadeConfig, trunk0: float):
+    """(controller, N, M, Dv) of ``config``'s outer loop; the initial set point only sets the
+    run's initial state and region, not these."""
+    # Keyed by the parameters themselves (those a prototype implies when none are given: a
+    # campaign's copies differ in their prototype, rarely in these).
+    params = (
+        config.outer_loop
+        if config.outer_loop is not None
+        else default_outer_loop_params(config.prototype)
+    )
+    key = (
+        repr(params),
+        config.closed_loop,
+        config.k_ff,
+        regulator_key(config.regulator_centre),
+        regulator_key(config.regulator_end),
+    )
+    for entry in _CONTROLLERS:
+        if entry[0] == key:
+            return entry[2]
+    outer = outer_loop_controller(config, trunk0)
+    N, M, Dv = (np.ascontiguousarray(a, dtype=float) for a in outer.regulator_matrices())
+    value = (outer, N, M, Dv)
+    # The entry holds the regulators, so that an identity key keeps its object's id.
+    _CONTROLLERS.insert(0, (key, (config.regulator_centre, config.regulator_end), value))
+    del _CONTROLLERS[_CONTROLLERS_KEPT:]
+    return value
+
+
+def regulator_key(regulator):
+    """A regulator by its numbers (a campaign builds a new but equal object per run): a
+    python-control state-space or transfer function by the bytes of its matrices or
+    coefficients and its sample time; anything else by identity."""
+    if regulator is None:
+        return None
+    if isinstance(regulator, control.StateSpace):
+        mats = (regulator.A, regulator.B, regulator.C, regulator.D)
+        return ("ss", regulator.dt) + tuple((m.shape, np.asarray(m, float).tobytes()) for m in mats)
+    if isinstance(regulator, control.TransferFunction):
+        coefs = [np.asarray(c, float).tobytes() for c in regulator.num_array.ravel()]
+        coefs += [np.asarray(c, float).tobytes() for c in regulator.den_array.ravel()]
+        return ("tf", regulator.dt, regulator.num_array.shape) + tuple(coefs)
+    return ("object", id(regulator))
+
+
+def kernel_inputs(config: CascadeConfig) -> dict:
+    """The compiled loop's arguments for ``config`` (built as the Drake diagram builds its
+    systems), without the duration and the log."""
+    if getattr(config, "regulators", None) is not None:
+        # The compiled outer loop is the centre/end pair of outer_loop_law.
+        fail(
+            "CascadeConfig.regulators",
+            "None on the kernel (regulator_centre and regulator_end; use the Drake diagram "
+            "for a schedule of more regions)",
+            f"{len(config.regulators)} regulators",
+        )
+    if config.fault_response != "none":
+        # The fallback gate acts on the plausibility monitor's flags, which the kernel does
+        # not compute.
+        fail(
+            "CascadeConfig.fault_response",
+            "'none' on the kernel (use the Drake diagram for 'hold')",
+            config.fault_response,
+        )
+    rest = resting_point(
+        config.prototype, config.initial_ankle_motor_rad, config.initial_trunk_motor_rad
+    )
+    sensors = (
+        ForceSensorParams(foot=config.prototype.foot) if config.sensors is None else config.sensors
+    )
+    estimator = ForceSensorZmpEstimator(sensors, initial_cell_forces_N=tuple(rest.cell_forces_N))
+    x_est = estimator.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
+    outer, N, M, Dv = _controller(config, rest.trunk_motor_rad)
+    params = outer.params
+    tipping = config.tipping
+    if tipping is True:
+        tipping = TippingParams()
+    foot = config.prototype.foot
+    tip = (
+        bool(tipping),
+        float(tipping.zmp_limit) if tipping else 1.0,
+        float(tipping.min_normal_load_N) if tipping else 0.0,
+        float(foot.rear_cell_position_m),
+        float(foot.front_cell_position_m),
+        float(foot.centre_position_m),
+        float(0.5 * foot.length_m),
+    )
+    g0 = float(rest.trunk_motor_rad)
+    loop = (
+        float(config.inner_loop.sample_period_s),
+        float(params.error_sign),
+        float(params.k_ff),
+        float(config.zmp_reference),
+        bool(params.zmp_loop_enabled),
+        params.acceleration_output == "backward_difference",
+    )
+    if abs(params.sample_period_s - config.inner_loop.sample_period_s) > 1e-15:
+        fail(
+            "ZmpControllerParams.sample_period_s",
+            f"the inner loop's {config.inner_loop.sample_period_s} s on the kernel",
+            params.sample_period_s,
+        )
+    profiles, spline = profiles_table(config.platform_profiles)
+    faults, fault_noise = faults_table(config.faults, config.inner_loop.sample_period_s)
+    return dict(
+        P=plant_constants(config.prototype),
+        S=sensor_constants(sensors),
+        G=sliding_mode_constants(config.inner_loop),
+        E=estimated_model_constants(EstimatedMotorModel()),
+        O=outer.core_constants(),
+        N=N,
+        M=M,
+        Dv=Dv,
+        n_reg=int(M.shape[0]),
+        loop=loop,
+        profiles=profiles,
+        spline=spline,
+        loads=loads_table(config.foot_loads),
+        faults=faults,
+        fault_noise=fault_noise,
+        ankle=(
+            float(rest.ankle_motor_rad),
+            float(config.ankle_amplitude_rad),
+            float(config.ankle_frequency_hz),
+            float(config.ankle_start_time_s),
+        ),
+        X0=np.concatenate([rest.plant_state, x_est]).astype(float),
+        trunk0=g0,
+        active0=int(outer.initial_region(g0)),
+        noise_std=float(config.force_noise_std_N),
+        seed=int(config.noise_seed),
+        tipping=tip,
+        guard=bool(config.numerical_guard),
+    )
