@@ -201,3 +201,82 @@ def test_every_module_declares_all():
         }
     ]
     assert not missing, f"modules without __all__: {missing}"
+
+
+# --- The command line's deferred imports ------------------------------------------------------
+# biped_zmp.cli.main imports a command's modules by name, only when the command is named
+# (biped_zmp.cli.registry.COMMANDS), so that --help answers without Drake.  Those imports are
+# real imports of the package: the graph above counts them as imports of biped_zmp.cli.main,
+# and no other module may import by name.
+CLI_MAIN = "biped_zmp.cli.main"
+
+
+def _registered_imports() -> list[tuple[str, int]]:
+    from biped_zmp.cli.registry import COMMANDS  # the registry is light: argparse-free data
+
+    names = {c.parser for c in COMMANDS.values()} | {c.handler for c in COMMANDS.values()}
+    return sorted((n.partition(":")[0], 0) for n in names)
+
+
+def _graph_with_registry() -> dict:
+    graph = _graph()
+    graph[CLI_MAIN] = sorted(set(graph[CLI_MAIN]) | set(_registered_imports()))
+    return graph
+
+
+def test_every_registered_command_names_a_function_of_a_cli_module():
+    from biped_zmp.cli.registry import COMMANDS
+
+    modules = _modules()
+    for name, c in COMMANDS.items():
+        for dotted in (c.parser, c.handler):
+            module, _, function = dotted.partition(":")
+            assert module.startswith("biped_zmp.cli.") and module in modules, (name, dotted)
+            tree = ast.parse(modules[module].read_text())
+            defined = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+            assert function in defined, (name, dotted)
+
+
+def test_registered_imports_keep_the_layers_and_make_no_cycle():
+    graph = _graph_with_registry()
+    assert not _upward_imports(graph)
+    assert not _cycles(graph)
+
+
+def _imports_by_name(path: Path) -> list[int]:
+    """Lines of ``path`` that import a module by name: importlib, or ``__import__`` of a
+    biped_zmp module."""
+    lines = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import) and any(a.name == "importlib" for a in node.names):
+            lines.append(node.lineno)
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("importlib"):
+            if not (node.module == "importlib.metadata"):  # package versions, not modules
+                lines.append(node.lineno)
+        elif isinstance(node, ast.Call) and getattr(node.func, "id", "") == "__import__":
+            arg = node.args[0] if node.args else None
+            if isinstance(arg, ast.Constant) and str(arg.value).startswith("biped_zmp"):
+                lines.append(node.lineno)
+    return lines
+
+
+def test_only_the_command_line_imports_modules_by_name():
+    found = {m: _imports_by_name(p) for m, p in _modules().items()}
+    hidden = {m: lines for m, lines in found.items() if lines and m != CLI_MAIN}
+    assert not hidden, hidden
+    # ... and there only in load_registered, which refuses a name outside the registry.
+    tree = ast.parse(_modules()[CLI_MAIN].read_text())
+    calls = [
+        (f.name, n.lineno)
+        for f in ast.walk(tree)
+        if isinstance(f, ast.FunctionDef)
+        for n in ast.walk(f)
+        if isinstance(n, ast.Call) and getattr(n.func, "attr", "") == "import_module"
+    ]
+    assert [name for name, _ in calls] == ["load_registered"], calls
+
+
+def test_the_by_name_checker_reports_importlib_elsewhere(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text("def f():\n    import importlib\n    return __import__('biped_zmp.x')\n")
+    assert _imports_by_name(path) == [2, 3]

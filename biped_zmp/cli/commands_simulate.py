@@ -1,50 +1,29 @@
-"""``biped-zmp simulate`` and ``biped-zmp scenarios``: the scenario files, one experiment.
+"""``biped-zmp simulate``: one experiment from the scenario files.
 
 ``simulate NAME[:CASE] [--duration S] [--controller eq16|ours|...|FILE]`` runs a shipped
 scenario file, one case of it, an alias of the campaign (``E1`` ... ``E6``) or a user's YAML
-file; ``scenarios`` lists the shipped files with their cases and paths.
+file (its options: :mod:`biped_zmp.cli.args_simulate`).
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import re
 from pathlib import Path
 
-from biped_zmp.cli.arguments import add_command, float_in, positive_int, say
-from biped_zmp.experiments.campaign import SCENARIO_ALIASES
-from biped_zmp.experiments.runs import BACKENDS
-from biped_zmp.experiments.scenarios import (
-    CONTROLLERS,
-    EXPERIMENT_CASES,
-    EXPERIMENT_OPTIONAL_CASES,
-    SCENARIO_DIR,
-    list_scenarios,
-    load_scenario,
-)
+from biped_zmp.cli.args_simulate import MAX_DURATION_S, ControllerPath
+from biped_zmp.cli.arguments import say
+from biped_zmp.experiments.catalog import SCENARIO_ALIASES, list_scenarios
+from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.pipeline.experiments import read_controller, run_and_report
 
 __all__ = [
-    "EXAMPLES",
-    "MAX_DURATION_S",
     "ControllerFile",
-    "controller_option",
-    "add_parsers",
+    "read_controller_option",
     "load_name",
     "select_scenarios",
     "cmd_simulate",
-    "cmd_scenarios",
 ]
-
-EXAMPLES = {
-    "simulate": "biped-zmp simulate e1_load_steps:m1_front --duration 4 --out e1   "
-    "(or E1, e2_platform_step, my.yaml, my.yaml:CASE)",
-    "scenarios": "biped-zmp scenarios",
-}
-
-#: Longest simulated time a command accepts [s] (the scenario files' limit).
-MAX_DURATION_S = 600.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,80 +34,16 @@ class ControllerFile:
     system: object
 
 
-def controller_option(text: str):
-    """``--controller``: one of the scenario controllers, or a controller file (read and
-    checked now, so a bad file is refused before any simulation)."""
-    if text in CONTROLLERS:
-        return text
-    path = Path(text)
-    if not path.is_file():
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is outside the allowed range: one of {', '.join(CONTROLLERS)}, or an "
-            "existing controller file (JSON/YAML)"
-        )
+def read_controller_option(controller):
+    """``--controller`` as parsed (a controller name, or a :class:`ControllerPath`) with a
+    controller file read and checked (before any simulation; a bad file: one line naming
+    ``--controller``)."""
+    if not isinstance(controller, ControllerPath):
+        return controller
     try:
-        return ControllerFile(path, read_controller(path))
+        return ControllerFile(controller.path, read_controller(controller.path))
     except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
-
-
-def add_parsers(subparsers) -> None:
-    """Add ``simulate`` and ``scenarios``."""
-    aliases = ", ".join(f"{k} = {v}" for k, v in SCENARIO_ALIASES.items())
-    p = add_command(
-        subparsers,
-        "simulate",
-        "run one scenario (a shipped name, an alias, a YAML file, or "
-        "one case of it), open and closed loop; figures and metrics",
-        cmd_simulate,
-        EXAMPLES["simulate"],
-        description="Run a scenario file's cases, closed loop and (where the file asks for "
-        "it) open loop, then write the figures and NAME_metrics.json under --out "
-        "(finished runs are cached in OUT/runs).  Each disturbance event's "
-        "settling time is printed with its band.  The paper's claims are judged "
-        "on a whole shipped experiment as it stands; a selected case, --duration "
-        "or --controller gives the metrics only.",
-    )
-    p.add_argument(
-        "scenario",
-        metavar="NAME[:CASE]",
-        help="a shipped scenario (biped-zmp scenarios), a path to a YAML file, or "
-        f"a campaign alias ({aliases}); ':CASE' selects one case",
-    )
-    p.add_argument(
-        "--duration",
-        type=float_in(0.0, MAX_DURATION_S, lo_open=True, unit="s"),
-        default=None,
-        help="simulated time of every case [s], at most "
-        f"{MAX_DURATION_S:g} (default: the scenario's)",
-    )
-    p.add_argument(
-        "--controller",
-        type=controller_option,
-        default=None,
-        metavar="|".join(CONTROLLERS) + "|FILE",
-        help="outer-loop controller of every case: eq16 / eq15 (the printed eqs. "
-        "16 / 15), ours (our eq. 14 design, BST-reduced), '+end' scheduled "
-        "with an end-region regulator, or a controller file (JSON/YAML with "
-        "num/den or A/B/C/D, as biped-zmp synthesize writes) (default: the "
-        "scenario's)",
-    )
-    p.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
-    p.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        default="drake",
-        help="where the runs are simulated: the Drake diagram (default, the reference) or "
-        "the compiled kernel (the same float core in numba, about 100x faster; the figures "
-        "are drawn from its logs)",
-    )
-    add_command(
-        subparsers,
-        "scenarios",
-        "list the shipped scenario files: names, aliases, cases and the path to copy",
-        cmd_scenarios,
-        EXAMPLES["scenarios"],
-    )
+        raise ValueError(f"--controller: {error}") from None
 
 
 # ------------------------------------------------------------------------------------------
@@ -228,6 +143,7 @@ def select_scenarios(text: str, duration_s: float | None = None, controller=None
 
 def cmd_simulate(args) -> int:
     """``biped-zmp simulate NAME[:CASE]``: one scenario set, figures and metrics."""
+    args.controller = read_controller_option(args.controller)
     sset, original, changed = select_scenarios(args.scenario, args.duration, args.controller)
     p = say(args)
     out = Path(args.out)
@@ -260,49 +176,4 @@ def cmd_simulate(args) -> int:
         regulator=regulator,
         backend=args.backend,
     )
-    return 0
-
-
-# ------------------------------------------------------------------------------------------
-# scenarios
-# ------------------------------------------------------------------------------------------
-def _claim_cases(experiment: str) -> str:
-    """The cases an experiment's claims read, in words (for a user's copy of the file)."""
-
-    def name(key):
-        return {"*": "every case", "[0]": "the first case"}.get(key, key)
-
-    text = ", ".join(name(k) for k in EXPERIMENT_CASES.get(experiment, {}))
-    optional = list(EXPERIMENT_OPTIONAL_CASES.get(experiment, {}))
-    return text + (f" (and, if present, {', '.join(optional)})" if optional else "")
-
-
-def cmd_scenarios(args) -> int:
-    """``biped-zmp scenarios``: each shipped file with its aliases, cases and path."""
-    by_file = {}
-    for alias, target in SCENARIO_ALIASES.items():
-        by_file.setdefault(target.split(":")[0], []).append(f"{alias} = {target}")
-    p = say(args)
-    for name in list_scenarios():
-        sset = load_scenario(name)
-        first = (sset.description or "").strip().splitlines()
-        p(
-            f"{name}"
-            + (
-                f"  ({sset.experiment}, paper Fig. {sset.paper_figure})"
-                if sset.experiment and sset.paper_figure
-                else ""
-            )
-        )
-        if first:
-            p(f"    {first[0]}")
-        p(f"    cases: {', '.join(c.name for c in sset.cases)}")
-        if sset.experiment:
-            p(f"    the {sset.experiment} claims read: {_claim_cases(sset.experiment)}")
-        if name in by_file:
-            p(f"    alias: {'; '.join(by_file[name])}")
-        p(f"    file: {SCENARIO_DIR / (name + '.yaml')}")
-    p("")
-    p("To run your own: copy a file, edit it, run it (the fields: docs/experiments.md):")
-    p(f"    cp {SCENARIO_DIR / 'e1_load_steps.yaml'} my.yaml && biped-zmp simulate my.yaml")
     return 0

@@ -1,19 +1,17 @@
-"""``biped-zmp``: the command line of the package (one parser, every subcommand)."""
+"""``biped-zmp``: the command line of the package (one parser, every subcommand).
+
+The subcommands are listed in :mod:`biped_zmp.cli.registry`; only the named command's parser
+module and, once parsed, its handler are imported (:func:`load_registered`), so ``--help``
+and ``--version`` answer without Drake, numba, matplotlib or python-control.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from biped_zmp import __version__
-from biped_zmp.cli import (
-    commands_analysis,
-    commands_campaign,
-    commands_loadstep,
-    commands_reproduce,
-    commands_simulate,
-    design_command,
-)
 from biped_zmp.cli.arguments import (
     PROG,
     HelpFormatter,
@@ -22,8 +20,9 @@ from biped_zmp.cli.arguments import (
     print_error,
     wrap_description,
 )
+from biped_zmp.cli.registry import COMMANDS, EXAMPLES
 
-__all__ = ["DESCRIPTION", "EXAMPLES", "build_parser", "main"]
+__all__ = ["DESCRIPTION", "EXAMPLES", "load_registered", "build_parser", "main"]
 
 DESCRIPTION = """\
 Robust cascade ZMP control of a SMART-actuated biped prototype: a reproduction of
@@ -36,35 +35,53 @@ range, an unknown scenario, a bad YAML field) prints one line naming the option 
 its allowed range, exits with code 2, and writes nothing.  biped-zmp SUBCOMMAND --help shows
 the options, their defaults and an example."""
 
-#: One example command line per subcommand (shown as the epilog of its --help).
-EXAMPLES = {
-    "reproduce": commands_reproduce.EXAMPLES["reproduce"],
-    **commands_simulate.EXAMPLES,
-    "loadstep": commands_loadstep.EXAMPLE,
-    **commands_analysis.EXAMPLES,
-    "bench": commands_reproduce.EXAMPLES["bench"],
-    "campaign": commands_campaign.EXAMPLE,
-    "design": design_command.EXAMPLE,
-}
+
+def load_registered(dotted: str):
+    """The module (``"package.module"``) or function (``"package.module:function"``) a
+    :data:`~biped_zmp.cli.registry.COMMANDS` entry names, imported now: the one place the
+    command line imports a module by name (its modules import Drake, numba, matplotlib and
+    python-control, which only the command being run needs)."""
+    registered = {c.parser for c in COMMANDS.values()} | {c.handler for c in COMMANDS.values()}
+    if dotted not in registered:
+        raise KeyError(f"{dotted!r} is not in biped_zmp.cli.registry.COMMANDS")
+    module, _, function = dotted.partition(":")
+    loaded = importlib.import_module(module)
+    return getattr(loaded, function) if function else loaded
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``biped-zmp`` parser, every subcommand with its options."""
+def _finish(design: argparse.ArgumentParser) -> None:
+    # Every --help in the same layout, with its defaults (design's parser is built plainly).
+    design.formatter_class = HelpFormatter
+    design.description = wrap_description(design.description or "")
+
+
+def build_parser(command: str | None = None, *, every: bool = True) -> argparse.ArgumentParser:
+    """The ``biped-zmp`` parser.  With ``every`` (the default) each subcommand's options are
+    built (every parser module imported); else only ``command``'s, the others standing as
+    their one-line help (``biped-zmp --help`` lists them, importing none)."""
     parser = argparse.ArgumentParser(
         prog=PROG, description=DESCRIPTION, formatter_class=HelpFormatter
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="SUBCOMMAND")
-    commands_reproduce.add_parsers(sub)  # reproduce, bench
-    commands_simulate.add_parsers(sub)  # simulate, scenarios
-    commands_loadstep.add_parser(sub)
-    commands_analysis.add_parsers(sub)  # linearize, identify, nyquist, synthesize
-    commands_campaign.add_parser(sub)
-    design = design_command.add_design_parser(sub)
-    # Every --help in the same layout, with its defaults.
-    design.formatter_class = HelpFormatter
-    design.description = wrap_description(design.description or "")
+    wanted = [name for name in COMMANDS if every or name == command]
+    for add in dict.fromkeys(COMMANDS[name].parser for name in wanted):
+        load_registered(add)(sub)
+    if "design" in sub.choices:
+        _finish(sub.choices["design"])
+    for name, entry in COMMANDS.items():
+        if name not in sub.choices:
+            sub.add_parser(name, help=entry.help, add_help=False)
     return parser
+
+
+def _command_name(argv) -> str | None:
+    """The subcommand ``argv`` names: its first word that is not an option (the top level
+    has only ``--help`` and ``--version``, which take no value)."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in COMMANDS else None
+    return None
 
 
 def main(argv=None) -> int:
@@ -73,14 +90,16 @@ def main(argv=None) -> int:
     User errors (argparse errors, ``ValueError``, ``OSError``) print one line to stderr and
     return 2; Ctrl-C returns 130.
     """
-    parser = one_line_errors(build_parser())
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = one_line_errors(build_parser(_command_name(argv), every=False))
     try:
         args = parser.parse_args(argv)
     except UsageError as error:
         print_error(error.message, error.prog)
         return 2
     try:
-        return int(args.func(args) or 0)
+        handler = load_registered(COMMANDS[args.command].handler)
+        return int(handler(args) or 0)
     except BrokenPipeError:  # the reader went away (| head): nothing more to say
         sys.stdout = None
         return 0

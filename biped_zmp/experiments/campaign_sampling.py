@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from biped_zmp.experiments.catalog import CAMPAIGN_PATHS, SCENARIO_ALIASES
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage, SmartLinkageParams
@@ -32,19 +33,6 @@ __all__ = [
     "resolve_scenario",
     "expand_scenarios",
 ]
-
-#: Short names of the paper's experiments -> ``"<scenario file>:<case>"``.
-SCENARIO_ALIASES = {
-    "E1": "e1_load_steps:m1_front",
-    "E2": "e2_platform_step:tilt_step",
-    "E3": "e3_platform_sinusoid:level_mean",
-    "E4": "e4_combined:rotation_and_masses",
-    "E5": "e5_ankle_sinusoid:ff",
-    "E6": "e6_switching:scheduled",
-}
-
-#: ``CampaignSpec.path`` values: the simulation path of each task.
-CAMPAIGN_PATHS = ("auto", "kernel", "batch", "drake")
 
 
 @dataclass(frozen=True)

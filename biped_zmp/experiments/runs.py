@@ -31,6 +31,7 @@ import numpy as np
 from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments.authority import TrunkAuthority, trunk_authority
+from biped_zmp.experiments.catalog import BACKENDS
 from biped_zmp.experiments.claims import CLAIMS
 from biped_zmp.experiments.scenarios import (
     Scenario,
@@ -84,10 +85,9 @@ SIMULATION_ROOTS = (
     "biped_zmp.simulation.kernel",
 )
 
-#: Where a run is simulated: the Drake diagram (the reference; its logs draw the figures) or
-#: the compiled kernel (the same float core in numba, docs/kernel.md), which gives the same
-#: metrics within the relay loop's roundoff, far faster.
-BACKENDS = ("drake", "kernel")
+# BACKENDS (biped_zmp.experiments.catalog): where a run is simulated, the Drake diagram (the
+# reference) or the compiled kernel (the same float core in numba, docs/kernel.md), which
+# gives the same metrics within the relay loop's roundoff, far faster.
 
 _FORMAT_VERSION = 1
 
@@ -335,7 +335,9 @@ def run_cases(
     for case, loop, path in todo:
         unique.setdefault(run_key(case, loop, fp, calibration, backend), (case, loop, path))
     results = {}
-    if jobs > 1 and len(unique) > 1:
+    # A kernel run takes about 0.1 s, less than a spawned worker takes to import the package:
+    # the kernel's runs stay in this process.
+    if jobs > 1 and len(unique) > 1 and backend != "kernel":
         import multiprocessing  # lazy: only a parallel run needs the spawn context
 
         ctx = multiprocessing.get_context("spawn")

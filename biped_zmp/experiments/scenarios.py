@@ -32,6 +32,13 @@ from biped_zmp.design.chain import (
     end_regulator,
     paper_regulator,
 )
+from biped_zmp.experiments.catalog import (
+    CONTROLLERS,
+    EXPERIMENT_CASES,
+    EXPERIMENT_OPTIONAL_CASES,
+    SCENARIO_DIR,
+    list_scenarios,
+)
 from biped_zmp.model.calibrations import printed_static_gain_ratio
 from biped_zmp.model.disturbances import (
     MAX_ANKLE_AMPLITUDE_MOTOR_RAD,
@@ -95,52 +102,10 @@ __all__ = [
     "is_schedule_file",
 ]
 
-#: Where the shipped scenario files are.
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
-
-#: Outer-loop controller choices of a scenario.
-#:
-#: * ``eq16``: the paper's printed sixth-order eq. 16 (the cascade's default);
-#: * ``eq15``: the printed ninth-order eq. 15;
-#: * ``ours``: our eq. 14 synthesis reduced to sixth order by BST
-#:   (:func:`biped_zmp.design.chain.design_reduced_regulator`);
-#: * ``eq16+end``, ``ours+end``: that centre regulator scheduled with an end-region regulator
-#:   C_red_E for ``end_region_offset_motor_rad`` from the SMART centre
-#:   (:func:`biped_zmp.design.chain.end_regulator`, ``end_regulator_method``, section 10).
-#: A path to a ``schedule.yaml`` written by ``biped-zmp design`` runs its N regulators.
-CONTROLLERS = ("eq16", "eq15", "ours", "eq16+end", "ours+end")
-
 #: How far a rule-scaled ankle sinusoid stays from the ankle's end stops [motor rad].
 ANKLE_AMPLITUDE_MARGIN_MOTOR_RAD = 10.0
 
 _NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_]*$")
-
-#: The cases each experiment's claims (:mod:`biped_zmp.experiments.claims`) read, checked
-#: when a file is loaded, before anything runs: ``{experiment: {case name: what it needs}}``.
-#: ``"*"`` stands for every case (E1) and ``"[0]"`` for the first case (E2, E4), whatever
-#: their names.  Needs: ``closed`` (a closed-loop run), ``open`` (the open-loop
-#: counterpart), ``platform_sinusoid``, ``ankle_sinusoid`` (that disturbance).
-EXPERIMENT_CASES = {
-    "E1": {"*": ("closed",)},
-    "E2": {"[0]": ("closed",)},
-    "E3": {"one_sided": ("closed", "open", "platform_sinusoid")},
-    "E4": {"[0]": ("closed",)},
-    "E5": {"no_ff": ("closed", "open", "ankle_sinusoid"), "ff": ("closed",)},
-    "E6": {"scheduled": ("closed",)},
-}
-#: Cases the claims read when they are there (they add a claim or a comparison).
-EXPERIMENT_OPTIONAL_CASES = {
-    "E3": {
-        "one_sided_in_reach": ("closed", "open", "platform_sinusoid"),
-        "level_mean": ("closed", "open", "platform_sinusoid"),
-    },
-    "E5": {
-        "ff_literal": ("closed",),
-        "no_ff_in_reach": ("closed", "open", "ankle_sinusoid"),
-        "ff_in_reach": ("closed",),
-    },
-    "E6": {"centre_only": ("closed",)},
-}
 
 _NEEDS = {
     "closed": (
@@ -746,11 +711,6 @@ _Yaml12Loader.yaml_implicit_resolvers = {
     ]
     for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
 }
-
-
-def list_scenarios() -> list[str]:
-    """Names of the shipped scenario files (without ``.yaml``), sorted."""
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
 
 def _resolve(name_or_path) -> Path:

@@ -8,7 +8,10 @@ resumes where it stopped), Caballero et al. 2004 figure numbers in brackets:
    the families (Figs. 13-14), nominal fit and uncertainty cover (Fig. 15), Nyquist (Fig. 19),
    full against reduced controller (Fig. 18), the small-gain table;
 3. stochastic balanced truncation compared with eq. 16 (sec. 7.2.4);
-4. the six experiments E1-E6 open and closed loop with their claims (Figs. 21-27);
+4. the six experiments E1-E6 open and closed loop with their claims (Figs. 21-27), on the
+   compiled kernel by default (figures from its logs), one case of each also on the Drake
+   diagram as a cross-check (:mod:`biped_zmp.pipeline.backend_check`); ``backend="drake"``
+   runs them all on the diagram;
 5. the models of sec. 4: eq. 2 against the full prototype along every run (Fig. 5), and the
    single-support impulse study (Fig. 3);
 6. a Monte Carlo campaign over the prototype's uncertainty;
@@ -27,6 +30,7 @@ from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_ca
 from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint, run_experiment
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from biped_zmp.pipeline import frequency as analysis
+from biped_zmp.pipeline.backend_check import cross_check
 from biped_zmp.pipeline.reduced_order import (
     eq2_examples_figure,
     reduced_order_section,
@@ -41,16 +45,29 @@ from biped_zmp.report.smart_figures import smart_transmission_figure
 from biped_zmp.simulation.cascade import build_cascade_diagram
 from biped_zmp.util.jsonio import to_jsonable, write_json
 from biped_zmp.util.progress import Progress
+from biped_zmp.util.validation import check_choice
 
 # write_report_md lives in biped_zmp.report.markdown_report; re-exported for its callers.
-__all__ = ["reproduce", "report_line", "run_default_campaign", "write_report_md"]
+__all__ = [
+    "REPRODUCE_BACKENDS",
+    "reproduce",
+    "report_line",
+    "run_default_campaign",
+    "write_report_md",
+]
+
+#: Where :func:`reproduce` runs the experiments: the compiled kernel (default, with a Drake
+#: cross-check of one case per experiment) or everything on the Drake diagram.
+REPRODUCE_BACKENDS = ("kernel", "drake")
 
 
-def _steps(frequency: bool) -> int:
+def _steps(frequency: bool, backend: str = "kernel") -> int:
     """Steps of :func:`reproduce` that advance its progress bar."""
     # smart figure, reduction, the experiments, the other calibrations, eq. 2, single support,
-    # campaign, metrics, html report; plus linearize, identify, nyquist, synthesize.
-    return 6 + len(EXPERIMENTS) + len(CALIBRATIONS) + (4 if frequency else 0)
+    # campaign, metrics, html report; plus linearize, identify, nyquist, synthesize; plus the
+    # cross-check on the kernel.
+    extra = (4 if frequency else 0) + (1 if backend == "kernel" else 0)
+    return 6 + len(EXPERIMENTS) + len(CALIBRATIONS) + extra
 
 
 def report_line(out_dir, metrics: dict) -> str:
@@ -86,22 +103,37 @@ def run_default_campaign(
 
 
 def reproduce(
-    out_dir, *, jobs: int = 2, quiet: bool = False, frequency: bool = True, animations: bool = True
+    out_dir,
+    *,
+    jobs: int = 2,
+    quiet: bool = False,
+    frequency: bool = True,
+    animations: bool = True,
+    backend: str = "kernel",
 ) -> dict:
-    """Run everything; return the metrics dictionary (also written to ``metrics.json``)."""
+    """Run everything; return the metrics dictionary (also written to ``metrics.json``).
+
+    ``backend`` (:data:`REPRODUCE_BACKENDS`): where the experiments run."""
+    check_choice("backend", backend, REPRODUCE_BACKENDS)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     # Plain lines (stdout, timestamped) off a terminal, as the logs have always read.
-    bar = Progress(_steps(frequency), "reproduce", sys.stdout, quiet, timestamps=True)
+    bar = Progress(_steps(frequency, backend), "reproduce", sys.stdout, quiet, timestamps=True)
     try:
         return _reproduce(
-            out, bar, jobs=jobs, quiet=quiet, frequency=frequency, animations=animations
+            out,
+            bar,
+            jobs=jobs,
+            quiet=quiet,
+            frequency=frequency,
+            animations=animations,
+            backend=backend,
         )
     finally:
         bar.close()
 
 
-def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) -> dict:
+def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations, backend) -> dict:
     """The steps of :func:`reproduce`, each advancing ``bar``."""
 
     def say(message: str) -> None:
@@ -147,7 +179,7 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) 
     results = []
     t = time.perf_counter()
     for i, name in enumerate(EXPERIMENTS, 1):
-        result = run_experiment(name, out / "experiments", bar.note, jobs)
+        result = run_experiment(name, out / "experiments", bar.note, jobs, backend=backend)
         results.append(result)
         summary = result.summary()
         summary["figures"] = [str(p) for p in plot_experiment(result, out / "figures")]
@@ -163,10 +195,21 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) 
         say(f"experiment {i}/{len(EXPERIMENTS)}: {result.name}")
     metrics["calibration"] = DEFAULT_CALIBRATION
     metrics["authority"] = trunk_authority(DEFAULT_CALIBRATION).to_dict()
-    metrics["backend"] = "drake"
+    metrics["backend"] = backend
     metrics["calibrations"] = {
-        DEFAULT_CALIBRATION: calibration_entry(DEFAULT_CALIBRATION, metrics["claims"], "drake")
+        DEFAULT_CALIBRATION: calibration_entry(DEFAULT_CALIBRATION, metrics["claims"], backend)
     }
+    timing["experiments"] = time.perf_counter() - t
+    if backend == "kernel":
+        t = time.perf_counter()
+        metrics["backend_check"] = cross_check(results, out / "experiments", bar.note, jobs)
+        timing["Drake cross-check"] = time.perf_counter() - t
+        failed = sum(not r["passed"] for r in metrics["backend_check"]["rows"])
+        say(
+            f"cross-check on the Drake diagram: {len(metrics['backend_check']['rows'])} "
+            f"metrics, {failed} outside tolerance"
+        )
+    t = time.perf_counter()
     # The other calibrations' numbers come from the compiled kernel: no figure is drawn from
     # them, and it gives the Drake diagram's metrics within the relay loop's roundoff.
     for calibration in CALIBRATIONS:
@@ -180,7 +223,7 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) 
             claims.extend(dict(c, experiment=other.name) for c in other.claims)
         metrics["calibrations"][calibration] = calibration_entry(calibration, claims, "kernel")
         say(f"the experiments' claims under the {calibration} calibration (kernel)")
-    timing["experiments"] = time.perf_counter() - t
+    timing["other calibrations"] = time.perf_counter() - t
 
     t = time.perf_counter()
     section = reduced_order_section(results, (metrics.get("frequency") or {}).get("identify"))

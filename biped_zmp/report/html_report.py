@@ -23,6 +23,7 @@ import os
 import re
 from pathlib import Path
 
+from biped_zmp.report import backend_check as bc
 from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_sections as rs
@@ -443,6 +444,8 @@ def write_report_html(
     ]
     if subtitle:
         parts.append(f"<p class='sub'>{_esc(subtitle)}</p>")
+    if bc.backend_check_headline(full):
+        parts.append(f"<p class='summary'><b>{_esc(bc.backend_check_headline(full))}</b></p>")
     counts = rt.verdict_counts(claims)
     if claims:
         parts.append(
@@ -476,6 +479,13 @@ def write_report_html(
         )
     )
 
+    check = _section(
+        "The kernel against the Drake diagram",
+        "backend-check",
+        [_table_html(bc.backend_check_table(full))],
+    )
+    if check:
+        sections.append(("backend-check", "Kernel vs Drake", check))
     fidelity = _section(
         "Authority and calibrations",
         "authority",

@@ -12,6 +12,7 @@ import os
 import re
 from pathlib import Path
 
+from biped_zmp.report import backend_check as bc
 from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_sections as rs
@@ -144,6 +145,8 @@ def write_report_md(out_dir, metrics: dict) -> Path:
     freq = metrics.get("frequency") or {}
 
     lines = ["# biped_zmp reproduction report", "", _INTRO, ""]
+    if bc.backend_check_headline(metrics):
+        lines += [f"**{md_text(bc.backend_check_headline(metrics))}**", ""]
     if claims:
         counts = ", ".join(f"{n} {v}" for v, n in rt.verdict_counts(claims))
         lines += [
@@ -156,6 +159,9 @@ def write_report_md(out_dir, metrics: dict) -> Path:
         _claims_table(claims, info, by_section) if claims else ["No claims were evaluated.", ""]
     )
 
+    check = md_table(bc.backend_check_table(metrics))
+    if check:
+        lines += ["## The kernel against the Drake diagram", ""] + check
     fidelity = md_table(fr.authority_table(metrics)) + md_table(fr.calibrations_table(metrics))
     if fidelity:
         lines += ["## Authority and calibrations", ""]
