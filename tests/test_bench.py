@@ -29,16 +29,15 @@ from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
 from pydrake.systems.analysis import Simulator
 
 from biped_zmp.bench.benchmarks import (
-    TARGETS,
     bench_campaign,
     bench_kernel_batch,
     bench_kernel_sweep,
     identification_sweep,
     perturbed_configs,
     plan_sweep,
-    run_benchmarks,
     sweep_windows,
 )
+from biped_zmp.bench.suite import TARGETS, run_benchmarks
 from biped_zmp.bench.peer_python_control import run_peer
 from biped_zmp.controllers.inner_loop import SlidingModeController
 from biped_zmp.model.disturbances import FootLoad
@@ -318,7 +317,19 @@ def test_run_benchmarks_quick_writes_json(tmp_path):
     assert figs["kernel_over_peer"]["value"] == pytest.approx(
         figs["kernel_rtf"]["value"] / figs["b_peer_rtf"]["value"]
     )
-    assert figs["kernel_rtf"]["target"] == ">= 500"
+    assert figs["kernel_rtf"]["target"] == ">= 1000"
+    # The loop's sample beside its floor, measured the same way: the loop takes three plant
+    # evaluations per sample, the floor one, so the loop cannot be under the floor.
+    assert figs["kernel_ns_per_sample"]["value"] > figs["kernel_floor_ns_per_sample"]["value"]
+    assert set(TARGETS) >= {
+        "kernel_rtf",
+        "kernel_over_peer",
+        "kernel_sweep_wall_s",
+        "kernel_batch_copy_s_per_wall_s",
+        "campaign_10000_wall_s",
+        "e_reproduce_wall_s",
+        "cli_help_wall_s",
+    }
     assert "kernel_compile_cold_s" not in figs
     assert report["figures"].keys() == figs.keys()
 

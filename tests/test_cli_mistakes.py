@@ -135,7 +135,7 @@ CLI_MISTAKES = [
     ("campaign_seed_negative", ["campaign", "--seed", "-1"], "--seed", "[0, "),
     ("campaign_chunk_zero", ["campaign", "--chunk-size", "0"], "--chunk-size", "[1, 1000]"),
     ("identify_frequencies", ["identify", "--frequencies", "4"], "--frequencies", "[5, 200]"),
-    ("bench_parts", ["bench", "--parts", "xyz"], "--parts", "abcde"),
+    ("bench_parts", ["bench", "--parts", "xyz"], "--parts", "abcdef"),
     ("bench_repeats", ["bench", "--repeats", "0"], "--repeats", "[1, 100]"),
     ("reproduce_jobs", ["reproduce", "--jobs", "0"], "--jobs", "[1, "),
     # YAML files: the field path and its range (the loader's rule, one line).

@@ -12,10 +12,10 @@ __all__ = ["add_parsers", "parts_option"]
 
 
 def parts_option(text: str) -> str:
-    """``bench --parts``: some of the letters a-e."""
-    if not text or set(text) - set("abcde"):
+    """``bench --parts``: some of the letters a-f."""
+    if not text or set(text) - set("abcdef"):
         raise argparse.ArgumentTypeError(
-            f"{text!r} is outside the allowed range: letters from abcde (e.g. ab)"
+            f"{text!r} is outside the allowed range: letters from abcdef (e.g. ab)"
         )
     return text
 
@@ -55,7 +55,7 @@ def add_parsers(subparsers) -> None:
     )
     p.add_argument("--quick", action="store_true", help="short smoke runs")
     p.add_argument(
-        "--parts", type=parts_option, default="abcde", help="which measurements, letters a-e"
+        "--parts", type=parts_option, default="abcdef", help="which measurements, letters a-f"
     )
     p.add_argument(
         "--repeats",

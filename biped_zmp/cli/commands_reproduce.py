@@ -6,7 +6,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from biped_zmp.bench.benchmarks import profile_e1, run_benchmarks
+from biped_zmp.bench.benchmarks import profile_e1
+from biped_zmp.bench.suite import run_benchmarks
 from biped_zmp.cli.arguments import say
 from biped_zmp.pipeline.reproduce import report_line, reproduce
 from biped_zmp.util.progress import Progress
