@@ -37,8 +37,8 @@ from biped_zmp.bench.benchmarks import (
     plan_sweep,
     sweep_windows,
 )
-from biped_zmp.bench.suite import TARGETS, run_benchmarks
 from biped_zmp.bench.peer_python_control import run_peer
+from biped_zmp.bench.suite import TARGETS, run_benchmarks
 from biped_zmp.controllers.inner_loop import SlidingModeController
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import PrototypeParams

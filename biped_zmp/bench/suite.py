@@ -7,7 +7,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from biped_zmp.bench.benchmarks import (
-    load_average,
     bench_batch,
     bench_campaign,
     bench_e1,
@@ -18,6 +17,7 @@ from biped_zmp.bench.benchmarks import (
     bench_peer,
     e1_config,
     identification_sweep,
+    load_average,
     machine_info,
 )
 from biped_zmp.bench.latency import bench_cli, bench_reproduce
