@@ -284,3 +284,25 @@ def test_runs_with_equal_regulators_share_one_outer_loop():
     other = kernel.kernel_inputs(_e1(regulator_centre=0.8 * a))
     assert first["N"] is again["N"] and other["N"] is not first["N"]
     assert not np.array_equal(other["N"], first["N"])
+
+
+def test_many_copies_in_one_compiled_call_equal_each_copy_alone():
+    """run_kernels over threads: each copy's log and outcome are the same bits as its own
+    run_kernel call (noise seeded per copy, a tipping stop, different prototypes)."""
+    configs = [
+        _e1(force_noise_std_N=0.5, noise_seed=3),
+        _e3(),
+        CascadeConfig(
+            log_period_s=SAMPLE_S, foot_loads=[FootLoad(6.0, 0.095, DISTURBANCE_S)], tipping=True
+        ),
+        _e1(closed_loop=False),
+    ]
+    inputs = [kernel.kernel_inputs(c) for c in configs]
+    alone = [kernel.run_kernel(a, 0.3, SAMPLE_S) for a in inputs]
+    for threads in (1, 2):
+        together = kernel.run_kernels(inputs, 0.3, SAMPLE_S, threads=threads)
+        for a, b in zip(alone, together):
+            assert a.outcome == b.outcome
+            assert a.t.shape == b.t.shape
+            for name in a.signals:
+                np.testing.assert_array_equal(a[name], b[name], err_msg=name)

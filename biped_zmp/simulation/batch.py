@@ -44,7 +44,7 @@ from biped_zmp.simulation.kernel import (
     compile_kernel,
     kernel_inputs,
     regulator_key,
-    run_kernel,
+    run_kernels,
 )
 from biped_zmp.util.validation import check_choice, fail
 
@@ -669,21 +669,29 @@ def _record(logs, names, out, X, zmp, valid, u, phi, trunk, active, est):
 BATCH_BACKENDS = ("auto", "kernel", "batch")
 
 
-def _kernel_chunk(configs, duration_s, trunk_excitation, names) -> BatchLog:
-    """One process's copies on the compiled loop, one after another, on a shared time grid."""
+def _kernel_chunk(configs, duration_s, trunk_excitation, names, threads=1) -> BatchLog:
+    """One process's copies on the compiled loop, in one compiled call over ``threads``
+    threads (:func:`~biped_zmp.simulation.kernel.run_kernels`), on a shared time grid."""
     T = configs[0].inner_loop.sample_period_s
     steps = int(math.floor(duration_s / T + 1e-9))
     log_every = max(1, int(round(configs[0].log_period_s / T)))
     t = np.arange(0, steps + 1, log_every) * T
+    excitations = None
+    if trunk_excitation is not None:
+        excitations = [
+            (float(trunk_excitation[0][i]), float(trunk_excitation[1][i]))
+            for i in range(len(configs))
+        ]
+    kernel_logs = run_kernels(
+        [kernel_inputs(c) for c in configs],
+        duration_s,
+        configs[0].log_period_s,
+        excitations=excitations,
+        threads=threads,
+    )
     signals = {}
     outcomes = []
-    for i, config in enumerate(configs):
-        excitation = None
-        if trunk_excitation is not None:
-            excitation = (float(trunk_excitation[0][i]), float(trunk_excitation[1][i]))
-        log = run_kernel(
-            kernel_inputs(config), duration_s, config.log_period_s, trunk_excitation=excitation
-        )
+    for i, log in enumerate(kernel_logs):
         outcomes.append(log.outcome)
         # A stopped run also logged its stop sample, off the grid: keep the grid's samples.
         rows = min(log.t.size, t.size)
@@ -700,7 +708,9 @@ def _kernel_chunk(configs, duration_s, trunk_excitation, names) -> BatchLog:
 def _simulate_chunk(args):
     configs, duration_s, trunk_excitation, options = args
     if options["backend"] == "kernel":
-        return _kernel_chunk(configs, duration_s, trunk_excitation, options["log_signals"])
+        return _kernel_chunk(
+            configs, duration_s, trunk_excitation, options["log_signals"], options["threads"]
+        )
     return BatchCascade(configs, trunk_excitation=trunk_excitation).simulate(
         duration_s, mode=options["mode"], log_signals=options["log_signals"]
     )
@@ -723,7 +733,8 @@ def simulate_batch(
     noise, faults, tipping and non-finite stops per copy, as the configs say), ``"batch"``
     (:class:`BatchCascade`, numpy or Python floats by ``mode``: no noise, no stops) or
     ``"auto"`` (the kernel unless ``mode`` asks for ``"vectorized"`` or ``"scalar"``).
-    ``workers`` defaults to the machine's cores; 1 runs in this process.  ``executor``: any
+    ``workers`` defaults to the machine's cores; 1 runs in this process (on the kernel, without an
+    ``executor``, the copies run in this process on ``workers`` threads).  ``executor``: any
     ``concurrent.futures.Executor`` (a local process pool is made when None).  ``mode`` and
     ``log_signals`` as :meth:`BatchCascade.simulate` (on the kernel any name of
     :data:`~biped_zmp.simulation.kernel.KERNEL_SIGNALS`).  Returns one :class:`BatchLog` with
@@ -759,9 +770,13 @@ def simulate_batch(
     if workers < 1:
         raise ValueError(f"workers = {workers} is outside the allowed range: >= 1")
     workers = min(workers, n)
+    threads = 1
+    if backend == "kernel" and executor is None:
+        # One compiled call over every copy, on ``workers`` threads: no worker processes.
+        threads, workers = workers, 1
     bounds = np.linspace(0, n, workers + 1).astype(int)
     chunks = []
-    options = dict(mode=mode, log_signals=log_signals, backend=backend)
+    options = dict(mode=mode, log_signals=log_signals, backend=backend, threads=threads)
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         exc = None
         if trunk_excitation is not None:
@@ -769,7 +784,7 @@ def simulate_batch(
                 np.broadcast_to(np.asarray(v, dtype=float), (n,))[lo:hi] for v in trunk_excitation
             )
         chunks.append((configs[lo:hi], duration_s, exc, options))
-    if backend == "kernel" and (workers > 1 or executor is not None):
+    if backend == "kernel" and executor is not None:
         # Compiled (or loaded) here once: forked workers inherit it, others load its cache.
         compile_kernel()
     if workers == 1 and executor is None:

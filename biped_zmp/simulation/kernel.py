@@ -22,11 +22,12 @@ import numpy as np
 
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.simulation.cascade import CascadeConfig, CascadeLog
+from biped_zmp.simulation.kernel_batch import excitation_tuple, run_kernels
 from biped_zmp.simulation.kernel_compile import NUMBA_CORE, NUMBA_MATH
 from biped_zmp.simulation.kernel_log import KERNEL_SIGNALS, LOG_COLUMNS, KernelLog, run_outcome
 from biped_zmp.simulation.kernel_loop import run_loop
 from biped_zmp.simulation.kernel_setup import kernel_inputs, regulator_key
-from biped_zmp.util.validation import check_number, check_positive, fail
+from biped_zmp.util.validation import check_positive, fail
 
 __all__ = [
     "NUMBA_MATH",
@@ -35,6 +36,7 @@ __all__ = [
     "KernelLog",
     "kernel_inputs",
     "run_kernel",
+    "run_kernels",
     "simulate_kernel",
     "simulate_cascade_kernel",
     "compile_kernel",
@@ -58,18 +60,7 @@ def run_kernel(
     check_positive("log_period_s", log_period_s, unit="s")
     a = inputs
     T = a["loop"][0]
-    excite = (False, 0.0, 0.0, 1.0)
-    if trunk_excitation is not None:
-        amplitude, frequency = (float(v) for v in trunk_excitation)
-        check_number("trunk_excitation amplitude", amplitude, unit="motor rad")
-        check_positive("trunk_excitation frequency", frequency, unit="rad/s")
-        if a["loop"][4]:
-            fail(
-                "trunk_excitation",
-                "None with the outer loop on (closed_loop=False for a trunk excitation)",
-                trunk_excitation,
-            )
-        excite = (True, float(a["trunk0"]), amplitude, frequency)
+    excite = excitation_tuple(a, trunk_excitation)
     steps = int(math.floor(duration_s / T + 1e-9))
     log_every = max(1, int(round(log_period_s / T)))
     log = np.empty((LOG_COLUMNS, steps // log_every + 2))
