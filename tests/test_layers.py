@@ -20,6 +20,7 @@ LAYERS = (
     "simulation",
     "sysid",
     "experiments",
+    "embedded",
     "report",
     "pipeline",
     "bench",
