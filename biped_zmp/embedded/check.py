@@ -32,6 +32,7 @@ __all__ = [
     "ClaimValues",
     "scenario_case",
     "in_process_controller",
+    "module_stepper",
     "bit_check",
     "claim_values",
     "open_loop_log",
@@ -71,7 +72,10 @@ def in_process_controller(config, *, float32: bool = False, sensor_filter: str =
     return CController(compile_module(module, build), module), module
 
 
-def _stepper(c: CController):
+def module_stepper(c: CController):
+    """``controller(k, frame) -> command`` of :func:`~biped_zmp.embedded.plant_side.
+    run_in_loop` through the loaded module."""
+
     def step(k, f):
         c.step(f[1:3], f[3:5], f[5:7], f[7:10], f[10])
         return c.output_vector()
@@ -103,7 +107,7 @@ def bit_check(config, duration_s: float, *, float32: bool = False) -> BitCheck:
     ctl, _ = in_process_controller(config, float32=float32)
     plant = PlantSide(config)
     ctl.reset(plant.initial_trunk_motor_rad, plant.initial_cells_N)
-    run = run_in_loop(config, duration_s, _stepper(ctl), plant=plant)
+    run = run_in_loop(config, duration_s, module_stepper(ctl), plant=plant)
     ref = simulate_kernel(config, duration_s)
     max_abs, max_rel = {}, {}
     for name in CONTROLLER_OUTPUTS:

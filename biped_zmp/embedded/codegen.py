@@ -14,6 +14,8 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from biped_zmp import __version__
 from biped_zmp.controllers import inner_loop, zmp_controller
 from biped_zmp.embedded.c_printer import INT, REAL, CPrinter, array_of
@@ -312,7 +314,14 @@ def _source(k: ControllerNumbers, p: CPrinter, sensor_filter: str) -> str:
         if n:
             zm = z + [f"dv[{r}]" for r in range(k.regulators)]
             for i in range(n):
-                w(f"xr[{i}] = {_dot(p, k.M[i], zm)};")
+                if p.float32:
+                    # Delta form: x + (M - I) z.  The slow poles put entries of M within
+                    # 1e-7 of 1, which single precision would round to 1 (moving the poles).
+                    row = np.array(k.M[i], dtype=float)
+                    row[i] -= 1.0
+                    w(f"xr[{i}] = s->regulator_state[{i}] + ({_dot(p, row, zm)});")
+                else:
+                    w(f"xr[{i}] = {_dot(p, k.M[i], zm)};")
             w(f"for (i = 0; i < {n}; ++i) s->regulator_state[i] = xr[i];")
         else:
             w("(void)dv;")

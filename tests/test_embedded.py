@@ -1,0 +1,167 @@
+"""The generated C controller: strict compiles (C99 and C++), the printer's subset, and the
+closed loop through the compiled module against the compiled kernel (E1 20 s, E6 with
+switching) in double and in single precision."""
+
+import dataclasses
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from biped_zmp.controllers import zmp_controller
+from biped_zmp.embedded.build import check_compiles
+from biped_zmp.embedded.c_printer import INT, REAL, CPrinter, CPrinterError
+from biped_zmp.design.chain import paper_regulator
+from biped_zmp.embedded.check import (
+    bit_check,
+    claim_values,
+    in_process_controller,
+    module_stepper,
+    open_loop_log,
+    scenario_case,
+)
+from biped_zmp.embedded.codegen import generate_module, write_module
+from biped_zmp.embedded.numbers import controller_numbers, export_config
+from biped_zmp.embedded.plant_side import PlantSide, run_in_loop
+from biped_zmp.experiments.scenarios import scenario_to_config
+
+pytestmark = pytest.mark.skipif(
+    shutil.which("cc") is None or shutil.which("g++") is None, reason="needs cc and g++"
+)
+
+#: The kernel's controller outputs and the generated module's, double build (issue target).
+DOUBLE_TOLERANCE = 1e-12
+
+
+@pytest.fixture(scope="module")
+def e1_case():
+    # The 20 s E1 run: 1 kg at the front placed at 1 s, removed at 5 s.
+    return scenario_case("e1_load_steps", "m1_front", 20.0)
+
+
+@pytest.fixture(scope="module")
+def e1_double(e1_case):
+    return bit_check(scenario_to_config(e1_case), e1_case.duration_s)
+
+
+@pytest.mark.parametrize("controller", ["eq16", "eq16+end"])
+@pytest.mark.parametrize("float32", [False, True])
+@pytest.mark.parametrize("sensor_filter", ["hardware", "software"])
+def test_module_compiles_strictly_as_c99_and_cxx(controller, float32, sensor_filter, tmp_path):
+    k = controller_numbers(export_config(controller), controller)
+    module = generate_module(k, float32=float32, sensor_filter=sensor_filter)
+    write_module(module, tmp_path)
+    check_compiles(tmp_path, "c")
+    check_compiles(tmp_path, "c++")
+    text = module.source
+    # No heap, no mutable globals, libm only where it cannot be avoided.
+    assert "malloc" not in text and "free(" not in text
+    for line in text.splitlines():
+        if not line.startswith((" ", "}", "{", "#", "/*", " *")) and line.strip():
+            assert line.startswith(("static ", "void ", "typedef")), line
+    called = {w for w in ("sin", "cos", "fabs", "sqrt", "exp", "pow", "atan2", "fmin", "fmax")
+              if f" {w}{'f' if float32 else ''}(" in text or f"({w}{'f' if float32 else ''}(" in text}  # fmt: skip
+    assert called <= {"sin", "cos", "fabs"}
+
+
+def test_numbers_are_printed_with_repr_precision(tmp_path):
+    k = controller_numbers(export_config("eq16"), "eq16")
+    source = generate_module(k).source
+    # Every regulator matrix entry appears as Python prints it (round-trips exactly).
+    for value in np.asarray(k.M).ravel():
+        if value != 0.0:
+            assert repr(float(value)).lstrip("-") in source
+
+
+def test_printer_refuses_what_it_does_not_know():
+    def f(x):
+        return [x for _ in range(2)]
+
+    with pytest.raises(CPrinterError, match="line"):
+        CPrinter().function(f, {}, {"x": REAL})
+
+
+def test_region_of_printed_as_the_python_rule(tmp_path):
+    """The printed region rule of N regions against the Python one on a grid of distances."""
+    up, down = (100.0, 200.0, 300.0), (80.0, 180.0, 280.0)
+    p = CPrinter("double")
+    fn = p.function(zmp_controller.region_of, {"up": up, "down": down},
+                    {"prev_active": INT, "d": REAL})  # fmt: skip
+    src = tmp_path / "r.c"
+    src.write_text(
+        "#include <math.h>\n#include <stdio.h>\n" + "\n".join(p.sources)
+        + "int main(void){int a; double d; for(a=0;a<4;++a) for(d=0;d<400;d+=7.5)"
+        f" printf(\"%d\\n\", {fn.name}(a, d)); return 0;}}\n"
+    )  # fmt: skip
+    exe = tmp_path / "r"
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", str(src), "-o", str(exe)], check=True)
+    got = [int(v) for v in subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()]
+    want = [
+        zmp_controller.region_of(up, down, a, d)
+        for a in range(4)
+        for d in np.arange(0.0, 400.0, 7.5)
+    ]
+    assert got == want
+
+
+def test_double_build_equals_the_kernel_on_e1(e1_double):
+    assert e1_double.duration_s == 20.0
+    for name, dev in e1_double.max_rel.items():
+        assert dev <= DOUBLE_TOLERANCE, (name, dev)
+
+
+def test_double_build_equals_the_kernel_on_e6_with_switching():
+    case = scenario_case("e6_switching", "scheduled")
+    check = bit_check(scenario_to_config(case), case.duration_s)
+    assert check.switches >= 2  # E -> C at the load, C -> E at its removal
+    for name, dev in check.max_rel.items():
+        assert dev <= DOUBLE_TOLERANCE, (name, dev)
+
+
+def test_float32_build_keeps_the_e1_claim_values(e1_case, e1_double):
+    single = bit_check(scenario_to_config(e1_case), e1_case.duration_s, float32=True)
+    print("float32 largest deviations", single.max_abs)
+    ol = open_loop_log(e1_case)
+    ref = claim_values(e1_case, e1_double.kernel_log, ol)
+    got = claim_values(e1_case, single.run.log, ol)
+    rel = ref.relative_differences(got)
+    print("float32 claim values, relative to the kernel", rel)
+    # The claim's verdicts are the same: which events settle in 1-3 s, and whether the
+    # closed-loop peak stays below the open loop's.
+    for a, b in zip(ref.settling_time_s, got.settling_time_s):
+        assert (a is None) == (b is None)
+        if a is not None:
+            assert (1.0 <= a <= 3.0) == (1.0 <= b <= 3.0)
+    for pc_a, pc_b, po in zip(ref.peak_excursion, got.peak_excursion, ref.open_loop_peak_excursion):
+        assert (pc_a < po) == (pc_b < po)
+    # Within 1 % except the placement's peak excursion: the loop chatters at the voltage
+    # limit and single-precision rounding at every sample moves that peak by about 1.5 %
+    # (docs/embedded.md: a 1e-12 N perturbation of one cell in double moves it 0.05 %).
+    for name, value in rel.items():
+        limit = 0.02 if name == "peak_excursion[0]" else 0.01
+        assert value <= limit, (name, value)
+
+
+def test_the_check_catches_a_controller_other_than_the_kernels(e1_case):
+    """Counterfactual: eq. 15's module in the place of the eq. 16 kernel deviates at once,
+    so the comparison can fail."""
+    config = scenario_to_config(e1_case)
+    other = dataclasses.replace(config, regulator_centre=paper_regulator("eq15"))
+    ctl, _ = in_process_controller(other)
+    plant = PlantSide(config)
+    ctl.reset(plant.initial_trunk_motor_rad, plant.initial_cells_N)
+    run = run_in_loop(config, 2.0, module_stepper(ctl), plant=plant)
+    ref = bit_check(config, 2.0)
+    assert ref.largest <= DOUBLE_TOLERANCE
+    dev = np.abs(run.log["trunk_motor_reference"] - ref.kernel_log["trunk_motor_reference"])
+    assert np.max(dev) > 1e-3
+
+
+def test_the_module_has_one_step_function_and_its_docs(tmp_path):
+    k = controller_numbers(export_config("eq16+end"), "eq16+end")
+    module = generate_module(k)
+    assert "void bzc_step(bzc_state *s, const bzc_inputs *in, bzc_outputs *out);" in module.header
+    assert "bzc_init" in module.header and "bzc_reset" in module.header
+    assert "voltage limit 12.0 V" in module.readme
+    assert module.numbers_json["outer_loop"]["regulator_orders"] == [5, 5]
