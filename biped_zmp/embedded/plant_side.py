@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from biped_zmp.simulation import kernel
 from biped_zmp.simulation.cascade import CascadeConfig
 from biped_zmp.simulation.kernel import NUMBA_CORE, KernelLog, kernel_inputs
+from biped_zmp.simulation.kernel_sources import ankle_reference, foot_loads, platform_motion
 from biped_zmp.simulation.monitors import RunOutcome
 from biped_zmp.util.validation import check_positive, fail
 
@@ -60,13 +60,15 @@ COMMAND_FIELDS = (
     "active_region",
 )
 
-_jit = numba.njit(cache=True)
+# Not cached: these inline the kernel's cores, and numba would key a cache on this file's
+# stamp only (a stale copy after a core changes); compiling them takes a few seconds.
+_jit = numba.njit(cache=False)
 _prototype = NUMBA_CORE.prototype
 _sensor_rates = NUMBA_CORE.sensor_rates
 # The kernel's disturbance and reference sources, compiled (its own functions).
-_platform_motion = getattr(kernel, "platform_motion", None) or kernel._platform_motion
-_foot_loads = getattr(kernel, "foot_loads", None) or kernel._foot_loads
-_ankle_reference = getattr(kernel, "ankle_reference", None) or kernel._ankle_reference
+_platform_motion = platform_motion
+_foot_loads = foot_loads
+_ankle_reference = ankle_reference
 
 
 @_jit
