@@ -32,6 +32,7 @@ SUBCOMMANDS = {
     "bench",
     "campaign",
     "design",
+    "export-c",
 }
 
 

@@ -9,6 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
+from biped_zmp.cli.main import main
 from biped_zmp.controllers import zmp_controller
 from biped_zmp.embedded.build import check_compiles
 from biped_zmp.embedded.c_printer import INT, REAL, CPrinter, CPrinterError
@@ -165,3 +166,12 @@ def test_the_module_has_one_step_function_and_its_docs(tmp_path):
     assert "bzc_init" in module.header and "bzc_reset" in module.header
     assert "voltage limit 12.0 V" in module.readme
     assert module.numbers_json["outer_loop"]["regulator_orders"] == [5, 5]
+
+
+def test_export_c_command_writes_a_module_that_compiles(tmp_path):
+    out = tmp_path / "bzc"
+    assert main(["export-c", "--out", str(out), "--controller", "eq16+end", "--quiet"]) == 0
+    assert {p.name for p in out.iterdir()} == {
+        "biped_zmp_controller.h", "biped_zmp_controller.c", "README.md", "numbers.json"
+    }  # fmt: skip
+    assert main(["export-c", "--out", str(tmp_path / "x"), "--controller", "nope"]) == 2

@@ -106,6 +106,13 @@ COMMANDS = {
         _CLI + "design_command:add_design_parser",
         _CLI + "design_command:cmd_design",
     ),
+    "export-c": Command(
+        "write the discrete cascade as a self-contained C99 module (header, source, README "
+        "with the numbers); docs/embedded.md",
+        "biped-zmp export-c --out bzc   (--controller eq16+end, --float32)",
+        _CLI + "args_embedded:add_parsers",
+        _CLI + "commands_embedded:cmd_export_c",
+    ),
 }
 
 #: The parser functions whose modules import nothing heavy (a test holds each to it); the
@@ -114,6 +121,7 @@ LIGHT_PARSERS = (
     _CLI + "args_reproduce:add_parsers",
     _CLI + "args_simulate:add_parsers",
     _CLI + "commands_scenarios:add_parsers",
+    _CLI + "args_embedded:add_parsers",
 )
 
 #: One example command line per subcommand (shown as the epilog of its --help).
