@@ -23,6 +23,7 @@ from biped_zmp.embedded.check import (
     scenario_case,
 )
 from biped_zmp.embedded.codegen import generate_module, write_module
+from biped_zmp.embedded.hil import run_hil
 from biped_zmp.embedded.numbers import controller_numbers, export_config
 from biped_zmp.embedded.plant_side import PlantSide, run_in_loop
 from biped_zmp.experiments.scenarios import scenario_to_config
@@ -175,3 +176,41 @@ def test_export_c_command_writes_a_module_that_compiles(tmp_path):
         "biped_zmp_controller.h", "biped_zmp_controller.c", "README.md", "numbers.json"
     }  # fmt: skip
     assert main(["export-c", "--out", str(tmp_path / "x"), "--controller", "nope"]) == 2
+
+
+@pytest.fixture(scope="module")
+def e1_hil(e1_case):
+    return run_hil(scenario_to_config(e1_case), e1_case.duration_s, realtime=False)
+
+
+def test_udp_loop_reproduces_the_in_process_e1_run(e1_case, e1_double, e1_hil):
+    """Lock step over UDP (every command applied, however late): the same commands as the
+    in-process module, hence the kernel's E1 claim values."""
+    assert e1_hil.missed_deadlines == 0
+    assert np.array_equal(e1_hil.run.commands, e1_double.run.commands)
+    ol = open_loop_log(e1_case)
+    ref = claim_values(e1_case, e1_double.kernel_log, ol)
+    got = claim_values(e1_case, e1_hil.run.log, ol)
+    assert got == ref
+    summary = e1_hil.round_trip_summary()
+    assert summary["frames"] == len(e1_hil.run.commands[0]) and summary["median_us"] > 0
+
+
+@pytest.mark.parametrize("fault", ["dropped", "late"])
+def test_a_missed_frame_holds_the_voltages_for_one_sample(fault, e1_case, e1_hil):
+    config = scenario_to_config(e1_case)
+    hil = run_hil(config, 4.0, realtime=False, fault=fault, fault_time_s=2.0)
+    k = hil.fault_sample
+    assert hil.missed_samples == [k]
+    clean = e1_hil.run.commands[:, : k + 1]
+    # Up to the fault the run is the clean one; at the fault the plant keeps the voltages.
+    assert np.array_equal(hil.run.commands[:, :k], clean[:, :k])
+    assert np.array_equal(hil.run.commands[:, k], clean[:, k - 1])
+    # A dropped frame is caught up on the next one (the controller's clock stays on the
+    # plant's); a late one was stepped when it came, so there is nothing to catch up.
+    assert hil.caught_up_frames == (1 if fault == "dropped" else 0)
+    # The plant's ZMP moves off the clean run after the fault, and by little (one held
+    # sample).
+    n = hil.run.log["true_zmp"].shape[1]
+    dz = np.abs(hil.run.log["true_zmp"][0] - e1_hil.run.log["true_zmp"][0, :n])
+    assert np.all(dz[: k + 1] == 0.0) and 0.0 < np.max(dz) < 0.01

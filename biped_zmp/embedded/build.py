@@ -27,6 +27,7 @@ __all__ = [
     "C_FLAGS",
     "CXX_FLAGS",
     "compiler",
+    "run_compiler",
     "compile_module",
     "check_compiles",
     "CController",
@@ -45,7 +46,8 @@ def compiler(name: str = "cc") -> str:
     return path
 
 
-def _run(cmd: list) -> None:
+def run_compiler(cmd: list) -> None:
+    """Run a compiler command line; OSError with its messages when it fails."""
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         raise OSError(f"{' '.join(cmd)} failed:\n{done.stderr.strip()}")
@@ -62,7 +64,7 @@ def check_compiles(source_dir, language: str = "c") -> None:
         cmd = [compiler("g++"), *CXX_FLAGS, "-O2", "-c", str(src)]
     else:
         fail("language", "'c' or 'c++'", language)
-    _run(cmd + ["-o", str(src.with_suffix(f".{language.replace('+', 'x')}.o"))])
+    run_compiler(cmd + ["-o", str(src.with_suffix(f".{language.replace('+', 'x')}.o"))])
 
 
 def compile_module(module: GeneratedModule, build_dir, *, optimise: str = "-O2") -> Path:
@@ -72,7 +74,7 @@ def compile_module(module: GeneratedModule, build_dir, *, optimise: str = "-O2")
     write_module(module, build)
     lib = build / "libbzc.so"
     src = build / "biped_zmp_controller.c"
-    _run([compiler("cc"), *C_FLAGS, optimise, "-fPIC", "-shared", str(src), "-o", str(lib), "-lm"])
+    run_compiler([compiler("cc"), *C_FLAGS, optimise, "-fPIC", "-shared", str(src), "-o", str(lib), "-lm"])
     return lib
 
 

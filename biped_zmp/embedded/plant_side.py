@@ -29,6 +29,7 @@ __all__ = [
     "InLoopRun",
     "plant_inputs",
     "run_in_loop",
+    "kernel_style_log",
 ]
 
 #: The sensor frame the plant side sends each sample (doubles, in this order).
@@ -219,10 +220,10 @@ def run_in_loop(
         commands[:, k] = cmd
         if k < steps:
             plant.advance(k, cmd[0], cmd[1])
-    return InLoopRun(_kernel_log(plant, frames, commands, rows), commands, frames)
+    return InLoopRun(kernel_style_log(plant, frames, commands, rows), commands, frames)
 
 
-def _kernel_log(plant: PlantSide, frames, commands, rows) -> KernelLog:
+def kernel_style_log(plant: PlantSide, frames, commands, rows) -> KernelLog:
     """The kernel's log columns: a row's voltages, sliding variables, set point and region
     are the previous sample's command (the kernel logs before applying the update)."""
     n = frames.shape[1]
