@@ -34,6 +34,7 @@ from pathlib import Path
 import control
 import numpy as np
 
+from biped_zmp.bench.c_step import bench_c_step
 from biped_zmp.bench.peer_python_control import e1_config, run_peer
 from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.experiments.campaign import CampaignSpec, read_results, run_campaign
@@ -706,6 +707,11 @@ def run_benchmarks(
             "wall s",
             "first call in a fresh process, the cache warm (a load)",
         )
+        det["a_c_step"] = c = bench_c_step(100_000 if quick else 1_000_000)
+        for name in ("double", "float32"):
+            fig(f"c_step_ns{'' if name == 'double' else '_float32'}", c[f"c_step_ns_{name}"],
+                "ns per call", f"generated C bzc_step ({name}, -O2), median over {c['calls']} "
+                f"calls; the kernel's whole sample {c['kernel_ns_per_sample']:.0f} ns")  # fmt: skip
         done("a: E1 real-time factor on each path")
     if "b" in parts:
         peer = bench_peer(1.0 if quick else 5.0, max(1, min(repeats, 2)))
