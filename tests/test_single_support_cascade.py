@@ -1,6 +1,7 @@
 """The single-support cascade and the trunk-impulse study (Caballero et al. 2004, sec. 4):
 the design plant against the full linearisation, the designed regulator, the inner loop's
-sampled stability, rest, and the impulse thresholds open and closed loop."""
+gain criterion on the sampled loop, rest, and the push thresholds with and without the ZMP
+loop against the trunk's static authority."""
 
 import math
 import warnings
@@ -16,16 +17,29 @@ from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.model.single_support import FLAT, SingleSupportPlant
 from biped_zmp.model.single_support_params import SingleSupportParams
+from biped_zmp.design.single_support import (
+    deadbeat_inner_loop_gain_scale,
+    design_plant,
+    design_single_support_regulator,
+    inner_loop_spectral_radius,
+    sampled_inner_loop_eigenvalues,
+    single_support_inner_loop_gains,
+    trunk_acceleration_limit,
+)
+from biped_zmp.experiments.impulse_study import (
+    heel_reach,
+    impulse_example_logs,
+    impulse_study,
+    push_duration_table,
+    run_impulse,
+)
+from biped_zmp.model.single_support import SingleSupportModel
+from biped_zmp.model.single_support_reduced import trunk_eq2
+from biped_zmp.report.single_support_report import impulse_study_figure, single_support_table
 from biped_zmp.simulation.single_support import (
     SingleSupportConfig,
     TrunkPush,
     build_single_support_diagram,
-    design_plant,
-    design_single_support_regulator,
-    impulse_study,
-    impulse_study_figure,
-    inner_loop_spectral_radius,
-    run_impulse,
 )
 
 PARAMS = SingleSupportParams()
@@ -109,6 +123,39 @@ def test_the_printed_inner_loop_gains_are_unstable_on_the_rigid_robot():
     assert inner_loop_spectral_radius(PARAMS) < 1.0
 
 
+def test_the_inner_loop_gain_is_the_deadbeat_root_of_the_sampled_loop():
+    """At the chosen E_RK scale the fastest eigenvalue of the sampled loop is zero; a little
+    below it every eigenvalue has a positive real part, a little above one is negative (a
+    mode alternating in sign every sample)."""
+    scale = deadbeat_inner_loop_gain_scale(PARAMS)
+    assert 0.05 < scale < 0.3
+    at = sampled_inner_loop_eigenvalues(PARAMS, single_support_inner_loop_gains(PARAMS, scale))
+    assert np.min(np.abs(at)) < 1e-6
+    below = sampled_inner_loop_eigenvalues(PARAMS, single_support_inner_loop_gains(PARAMS, 0.9 * scale))
+    above = sampled_inner_loop_eigenvalues(PARAMS, single_support_inner_loop_gains(PARAMS, 1.1 * scale))
+    assert np.min(below.real) > 0.0 > np.min(above.real)
+    # The default config runs these gains.
+    assert SingleSupportConfig(params=PARAMS).inner_loop.e_rk[0] == pytest.approx(0.22 * scale)
+
+
+def test_the_acceleration_limit_spends_the_stated_zmp_budget():
+    limit = trunk_acceleration_limit(PARAMS, 0.1)
+    assert limit * abs(trunk_eq2(PARAMS).alpha_3) == pytest.approx(0.1, rel=1e-12)
+    with pytest.raises(ValueError, match="zmp_budget"):
+        trunk_acceleration_limit(PARAMS, 0.0)
+
+
+def test_heel_reach_is_the_plant_at_rest_with_the_trunk_leaned_back():
+    """The static reach from eq. 2 equals the full plant's true ZMP at rest (Newton-Euler)."""
+    model = SingleSupportModel(PARAMS)
+    c = PARAMS.motor_centres_rad
+    gamma = (c[0], float(model.stop_hi[1]) - 10.0, c[2])
+    x = model.rest_state(gamma)
+    zmp = model.zmp(model.evaluate(FLAT, x, model.holding_voltage(x), (0.0, 0.0)))
+    assert heel_reach(SingleSupportConfig(params=PARAMS)) == pytest.approx(-float(zmp), abs=1e-9)
+    assert 0.3 < heel_reach(SingleSupportConfig(params=PARAMS)) < 0.6
+
+
 def test_the_push_has_its_impulse():
     for shape in ("half_sine", "rectangular"):
         push = TrunkPush(impulse_N_s=2.5, start_time_s=0.2, duration_s=0.1, shape=shape)
@@ -145,15 +192,56 @@ def test_coarse_impulse_study_open_and_closed_loop(design, tmp_path):
     assert study.closed_loop.runs[0].max_abs_true_zmp > study.open_loop.runs[0].max_abs_true_zmp
     run, log = run_impulse(3.5, False, base=base, duration_s=0.6, stop_on_rotation=False)
     assert run.rotated and np.min(log["foot_angle"]) < 0.0  # about the toe: heel up
-    fig = impulse_study_figure(study, base=base, path=tmp_path / "impulse.png")
-    assert (tmp_path / "impulse.png").exists() and len(fig.axes) == 4
+    logs = impulse_example_logs(study, base=base)
+    assert len(logs) == 4
+    fig = impulse_study_figure(study, logs, path=tmp_path / "impulse.png")
+    assert (tmp_path / "impulse.png").exists() and len(fig.axes) == 6
+    assert "0.1 s" in fig._suptitle.get_text() and "Fig. 3" in fig._suptitle.get_text()
+
+
+def test_the_table_reads_the_metrics_section():
+    sec = {
+        "push": {"shape": "half_sine"},
+        "relative_tolerance": 0.02,
+        "inner_loop_gain_scale": 0.1219,
+        "trunk_acceleration_limit_motor_rad_s2": 238.6,
+        "trunk_acceleration_zmp_budget": 0.1,
+        "heel_reach": 0.43,
+        "durations": [
+            {
+                "push_duration_s": 4.0,
+                "open_loop": {"largest_survived_N_s": 126.0},
+                "closed_loop": {"largest_survived_N_s": 178.0},
+                "closed_over_open": 178.0 / 126.0,
+                "static_bound_N_s": 126.0 * 1.43,
+            }
+        ],
+    }
+    table = single_support_table({"single_support": sec})
+    assert table.rows == [["4.00", "126", "178", "1.41", "180"]]
+    assert single_support_table({}) is None
 
 
 @pytest.mark.slow
-def test_impulse_thresholds_to_two_percent(design):
+def test_a_quasi_static_push_beyond_the_inner_loop_is_taken_with_the_zmp_loop(design):
+    """A 4 s push 20 % above what the inner loop alone takes: the ZMP loop leans the trunk
+    against it and the foot stays flat; the same run without the loop (counterfactual) tips."""
+    base = SingleSupportConfig(
+        params=PARAMS, regulator=design.reduced_unscaled, push=TrunkPush(duration_s=4.0)
+    )
+    without, _ = run_impulse(152.0, False, base=base, duration_s=6.3)
+    with_loop, log = run_impulse(152.0, True, base=base, duration_s=6.3, stop_on_rotation=False)
+    assert without.rotated and not with_loop.rotated
+    # It leaned back (trunk motor angle up lowers the ZMP at DC) and stayed inside its travel.
+    assert np.max(log["motor_state"][1]) > 500.0
+    assert np.max(log["motor_state"][1]) < SingleSupportModel(PARAMS).stop_hi[1]
+
+
+@pytest.mark.slow
+def test_quasi_static_thresholds_beat_the_inner_loop_within_the_static_bound(design):
     base = SingleSupportConfig(params=PARAMS, regulator=design.reduced_unscaled)
-    study = impulse_study(base=base)
-    for threshold in (study.open_loop, study.closed_loop):
+    (row,) = push_duration_table((4.0,), rel_tol=0.02, base=base)
+    for threshold in (row.open_loop, row.closed_loop):
         assert threshold.relative_bracket <= 0.02
-    assert 2.9 < study.open_loop.largest_survived_N_s < 3.2
-    assert 2.5 < study.closed_loop.largest_survived_N_s < 3.0
+    assert row.closed_loop.first_failing_N_s > 1.2 * row.open_loop.first_failing_N_s
+    assert row.closed_loop.largest_survived_N_s <= row.static_bound_N_s * 1.02

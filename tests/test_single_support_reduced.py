@@ -14,7 +14,7 @@ from biped_zmp.model.single_support_reduced import (
     trunk_eq2,
 )
 from biped_zmp.model.smart import SmartLinkage
-from biped_zmp.simulation.single_support import servo_model
+from biped_zmp.design.single_support import servo_model
 
 PARAMS = SingleSupportParams()
 

@@ -19,11 +19,19 @@ from biped_zmp.model.reduced_order_zmp import trunk_eq2_coefficients
 from biped_zmp.paper import equations as paper
 from biped_zmp.report.figures import save_figure
 from biped_zmp.report.reduced_order_report import eq2_figure
-from biped_zmp.simulation.single_support import (
-    INNER_LOOP_GAIN_SCALE,
-    impulse_study,
-    impulse_study_figure,
+from biped_zmp.design.single_support import (
+    TRUNK_ACCELERATION_ZMP_BUDGET,
+    deadbeat_inner_loop_gain_scale,
+    trunk_acceleration_limit,
 )
+from biped_zmp.experiments.impulse_study import (
+    PUSH_DURATIONS_S,
+    ImpulseStudy,
+    impulse_example_logs,
+    push_duration_table,
+)
+from biped_zmp.report.single_support_report import impulse_study_figure
+from biped_zmp.simulation.single_support import SingleSupportConfig, TrunkPush
 from biped_zmp.sysid.linearize import OperatingPoint, linearize_prototype
 from biped_zmp.sysid.reduced_order import (
     eq2_on_run,
@@ -207,27 +215,50 @@ def reduced_order_section(
     return section
 
 
-def single_support_section(
-    out_dir, grid_N_s=(1.0, 2.0, 3.0, 4.0, 6.0, 8.0), rel_tol: float = 0.02
-) -> dict:
-    """The ``single_support`` section: the largest trunk impulse (a 0.1 s half-sine push)
-    each loop survives without the foot rotating, and the figure of ZMP and foot angle."""
-    study = impulse_study(grid_N_s, rel_tol=rel_tol)
-    figure = impulse_study_figure(study)
-    paths = save_figure(figure, Path(out_dir), "single_support_impulse")
+def _threshold(th) -> dict:
     return {
-        "push": {"shape": study.push_shape, "duration_s": study.push_duration_s},
-        "run_duration_s": study.duration_s,
+        "largest_survived_N_s": th.largest_survived_N_s,
+        "first_failing_N_s": th.first_failing_N_s,
+        "relative_bracket": th.relative_bracket,
+        "runs": len(th.runs),
+    }
+
+
+def single_support_section(
+    out_dir, durations_s=PUSH_DURATIONS_S, rel_tol: float = 0.02, figure_duration_s: float = 4.0
+) -> dict:
+    """The ``single_support`` section: the largest trunk push (half-sine) each loop survives
+    without the foot rotating, per push duration, with the static authority bound, and the
+    figure of the thresholds' runs for the ``figure_duration_s`` push."""
+    rows = push_duration_table(durations_s, rel_tol=rel_tol)
+    durations = []
+    for row in rows:
+        durations.append(
+            {
+                "push_duration_s": row.push_duration_s,
+                "run_duration_s": row.run_duration_s,
+                "open_loop": _threshold(row.open_loop),
+                "closed_loop": _threshold(row.closed_loop),
+                "closed_over_open": row.closed_over_open,
+                "static_bound_N_s": row.static_bound_N_s,
+            }
+        )
+    paths = []
+    shown = [r for r in rows if r.push_duration_s == figure_duration_s] or rows[-1:]
+    if shown:
+        r = shown[0]
+        study = ImpulseStudy(r.open_loop, r.closed_loop, r.push_duration_s, "half_sine", r.run_duration_s)
+        base = SingleSupportConfig(push=TrunkPush(duration_s=r.push_duration_s))
+        figure = impulse_study_figure(study, impulse_example_logs(study, base=base))
+        paths = save_figure(figure, Path(out_dir), "single_support_impulse")
+    return {
+        "push": {"shape": "half_sine", "start_time_s": TrunkPush().start_time_s},
         "relative_tolerance": rel_tol,
-        "open_loop": {
-            "largest_survived_N_s": study.open_loop.largest_survived_N_s,
-            "first_failing_N_s": study.open_loop.first_failing_N_s,
-        },
-        "closed_loop": {
-            "largest_survived_N_s": study.closed_loop.largest_survived_N_s,
-            "first_failing_N_s": study.closed_loop.first_failing_N_s,
-        },
-        "inner_loop_gain_scale": INNER_LOOP_GAIN_SCALE,
+        "inner_loop_gain_scale": deadbeat_inner_loop_gain_scale(),
+        "trunk_acceleration_zmp_budget": TRUNK_ACCELERATION_ZMP_BUDGET,
+        "trunk_acceleration_limit_motor_rad_s2": trunk_acceleration_limit(),
+        "heel_reach": rows[0].heel_reach if rows else None,
+        "durations": durations,
         "figures": [str(p) for p in paths],
     }
 

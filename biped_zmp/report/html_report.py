@@ -25,6 +25,7 @@ from pathlib import Path
 
 from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
+from biped_zmp.report import single_support_report as ssr
 from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg, inline_svg
@@ -596,7 +597,7 @@ def write_report_html(
     )
     sec4_body = [_table_html(table) for table in ror.reduced_order_tables(full)]
     sec4_body.append(_figures_html(by_section.pop("reduced_order", []), out_dir, embed_png))
-    sec4_body.append(_table_html(ror.single_support_table(full)))
+    sec4_body.append(_table_html(ssr.single_support_table(full)))
     sec4_body.append(_figures_html(by_section.pop("single_support", []), out_dir, embed_png))
     if any(sec4_body):
         sections.append(

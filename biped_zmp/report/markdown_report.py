@@ -14,6 +14,7 @@ from pathlib import Path
 
 from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
+from biped_zmp.report import single_support_report as ssr
 from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
@@ -222,7 +223,7 @@ def write_report_md(out_dir, metrics: dict) -> Path:
     for table in ror.reduced_order_tables(metrics):
         sec4 += md_table(table)
     sec4 += _figures(by_section.pop("reduced_order", []), out_dir)
-    sec4 += md_table(ror.single_support_table(metrics))
+    sec4 += md_table(ssr.single_support_table(metrics))
     sec4 += _figures(by_section.pop("single_support", []), out_dir)
     if sec4:
         lines += ["## The reduced-order models of sec. 4 (eq. 2, single support)", ""] + sec4

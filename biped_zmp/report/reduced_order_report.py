@@ -5,7 +5,7 @@ from biped_zmp.report.figures import save_figure
 from biped_zmp.report.report_tables import Table, fmt
 from biped_zmp.sysid.reduced_order import eq2_on_run, low_pass
 
-__all__ = ["reduced_order_tables", "single_support_table", "eq2_figure"]
+__all__ = ["reduced_order_tables", "eq2_figure"]
 
 
 def reduced_order_tables(metrics: dict) -> list[Table]:
@@ -82,39 +82,6 @@ def reduced_order_tables(metrics: dict) -> list[Table]:
         numeric={1, 2, 3, 4},
     )
     return [coefficients, errors]
-
-
-def single_support_table(metrics: dict) -> Table | None:
-    """The largest trunk impulse each loop survives without foot rotation."""
-    sec = metrics.get("single_support")
-    if not isinstance(sec, dict):
-        return None
-    push = sec.get("push", {})
-    rows = [
-        [
-            label,
-            fmt(sec.get(key, {}).get("largest_survived_N_s")),
-            fmt(sec.get(key, {}).get("first_failing_N_s")),
-        ]
-        for label, key in (
-            ("open loop (inner loop only)", "open_loop"),
-            ("closed loop (ZMP regulator)", "closed_loop"),
-        )
-    ]
-    return Table(
-        "Single support: the largest trunk impulse survived without the foot rotating "
-        "(Caballero et al. 2004, sec. 4, Fig. 3)",
-        ["loop", "largest survived [N s]", "first failing [N s]"],
-        rows,
-        note=(
-            f"A {fmt(push.get('duration_s'))} s {push.get('shape', 'half-sine')} push on the "
-            f"trunk, bracketed to {fmt(100 * sec.get('relative_tolerance', 0.0), 2)} %. The "
-            "inner loop's printed gains are scaled by "
-            f"{fmt(sec.get('inner_loop_gain_scale'))}: unscaled, the sampled loop of the "
-            "rigid single-support robot is unstable (docs/single_support.md)."
-        ),
-        numeric={1, 2},
-    )
 
 
 def eq2_figure(runs: dict, out_dir, params_by_run: dict, band_rad_s: float):

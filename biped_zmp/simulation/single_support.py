@@ -1,15 +1,14 @@
-"""The cascade in single support, and the trunk-impulse study (Caballero et al. 2004, sec. 4).
+"""The cascade in single support (Caballero et al. 2004, sec. 4).
 
 ::
 
     trunk push --> SingleSupportPlant --load cells--> ForceSensorZmpEstimator --zmp-->
-      ZmpHinfController --trunk reference--> SlidingModeController x 2 (0.9 ms) --U--> plant
+      ZmpHinfController --set point--> TrunkReferenceShaper --trunk reference-->
+      SlidingModeController x 2 (0.9 ms) --U--> plant
 
-The outer loop's regulator is designed by :func:`biped_zmp.design.chain.design_regulator`
-(eq. 14, then stochastic balanced truncation as eq. 16) on this plant's linearisation, trunk
-motor to measured ZMP at the upright posture.  :func:`impulse_study` finds the largest trunk
-impulse that the robot takes without foot rotation, open loop (inner loop only) and closed
-loop.  Choices and measured numbers: ``docs/single_support.md``.
+The regulator, the inner loop's gains and the set point's acceleration limit come from
+:mod:`biped_zmp.design.single_support`; the impulse study that runs this diagram is
+:mod:`biped_zmp.experiments.impulse_study`.  Choices and numbers: ``docs/single_support.md``.
 """
 
 from __future__ import annotations
@@ -17,31 +16,34 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 
-import control as ct
 import numpy as np
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.primitives import (
     ConstantVectorSource,
-    Linearize,
     LogVectorOutput,
     MatrixGain,
     Multiplexer,
 )
-from scipy.linalg import expm
 
 from biped_zmp.controllers.inner_loop import SlidingModeController, SlidingModeGains
+from biped_zmp.controllers.trunk_reference_shaper import (
+    TrunkReferenceShaper,
+    TrunkReferenceShaperParams,
+)
 from biped_zmp.controllers.zmp_controller import ZmpControllerParams, ZmpHinfController
-from biped_zmp.design.chain import ReducedRegulatorDesign, design_regulator
-from biped_zmp.design.weights import MixedSensitivityWeights, PerformanceWeightParameters
+from biped_zmp.design.single_support import (
+    TRUNK_ACCELERATION_ZMP_BUDGET,
+    design_single_support_regulator,
+    single_support_inner_loop_gains,
+    trunk_acceleration_limit,
+)
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.model.single_support import FLAT, SingleSupportModel, SingleSupportPlant
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.paper import equations as pm
 from biped_zmp.paper.estimated_model import MotorTerms
-from biped_zmp.simulation.cascade import connect_motor_references
 from biped_zmp.simulation.monitors import (
     RunOutcome,
     configure_witness_isolation,
@@ -56,13 +58,6 @@ from biped_zmp.util.validation import (
 )
 
 __all__ = [
-    "INNER_LOOP_GAIN_SCALE",
-    "single_support_inner_loop_gains",
-    "ServoModel",
-    "servo_model",
-    "design_plant",
-    "design_single_support_regulator",
-    "inner_loop_spectral_radius",
     "TrunkPush",
     "TrunkPushSource",
     "RotationStop",
@@ -70,162 +65,7 @@ __all__ = [
     "SingleSupportDiagram",
     "SingleSupportLog",
     "build_single_support_diagram",
-    "ImpulseRun",
-    "ImpulseThreshold",
-    "ImpulseStudy",
-    "run_impulse",
-    "largest_survived_impulse",
-    "impulse_study",
-    "impulse_study_figure",
 ]
-
-#: E_RK of the single-support inner loop as a fraction of the printed 0.22 (sec. 8).  With
-#: the printed gains the rigid robot's 0.9 ms loop has spectral radius 7.0: any push starts a
-#: +-12 V limit cycle, which the ankle motor's 0.1 ZMP per volt puts straight into the ZMP;
-#: at 0.15 it is 0.987, the fastest mode -0.22 (``docs/single_support.md``).
-INNER_LOOP_GAIN_SCALE = 0.15
-
-
-def single_support_inner_loop_gains(scale: float = INNER_LOOP_GAIN_SCALE) -> SlidingModeGains:
-    """The printed sliding-mode gains with E_RK multiplied by ``scale`` (both channels)."""
-    check_positive("scale", scale)
-    printed = SlidingModeGains()
-    return dataclasses.replace(printed, e_rk=tuple(scale * e for e in printed.e_rk))
-
-
-# ------------------------------------------------------------------------ linear models
-@dataclass(frozen=True)
-class ServoModel:
-    """The flat-foot robot at rest with ideal position servos on the motors.
-
-    True ZMP (normalised) = ``zmp_per_motor_rad . dgamma + zmp_per_motor_rad_s2 . gamma_ddot``
-    to first order (the speed term vanishes at rest); ``voltage_model`` is Drake's
-    linearisation with the foot coordinate removed (states gamma, gamma_dot; input U).
-    """
-
-    motor_angles_rad: tuple
-    zmp_per_motor_rad: np.ndarray  # (3) [1 / motor rad]
-    zmp_per_motor_rad_s2: np.ndarray  # (3) [1 / (motor rad/s^2)]
-    zmp_per_motor_rad_s: np.ndarray  # (3), zero up to rounding
-    voltage_model: ct.StateSpace
-
-    def trunk_zero_rad_s(self) -> float:
-        """The real zero pair +-sqrt(-k0/k2) of the trunk motor's servo model [rad/s]."""
-        ratio = -self.zmp_per_motor_rad[1] / self.zmp_per_motor_rad_s2[1]
-        return math.sqrt(ratio) if ratio > 0 else math.nan
-
-
-def servo_model(params: SingleSupportParams | None = None, motor_angles_rad=None) -> ServoModel:
-    """Drake ``Linearize`` of the flat-foot plant at rest, reduced to the servo form.
-
-    ``gamma_ddot = A_m x + B_m U`` gives ``U = B_m^-1 (gamma_ddot - A_m x)``; substituted in
-    the true ZMP's ``C x + D U`` this is a map from (gamma, gamma_dot, gamma_ddot).
-    """
-    params = SingleSupportParams() if params is None else params
-    plant = SingleSupportPlant(params, mode=FLAT)
-    context = plant.CreateDefaultContext()
-    x = plant.model.rest_state(motor_angles_rad)
-    context.SetContinuousState(x)
-    plant.get_motor_voltage_input_port().FixValue(context, plant.model.holding_voltage(x))
-    plant.get_trunk_external_force_input_port().FixValue(context, [0.0, 0.0])
-    lin = Linearize(
-        plant,
-        context,
-        input_port_index=plant.get_motor_voltage_input_port().get_index(),
-        output_port_index=plant.GetOutputPort("true_zmp").get_index(),
-    )
-    keep = [1, 2, 3, 5, 6, 7]  # the flat mode's foot rows are zero
-    A = np.asarray(lin.A())[np.ix_(keep, keep)]
-    B = np.asarray(lin.B())[keep]
-    C = np.asarray(lin.C())[:, keep]
-    D = np.asarray(lin.D())
-    per_acc = (D @ np.linalg.inv(B[3:]))[0]
-    per_pos = C[0, :3] - per_acc @ A[3:, :3]
-    per_vel = C[0, 3:] - per_acc @ A[3:, 3:]
-    sys = ct.ss(
-        A,
-        B,
-        C,
-        D,
-        inputs=[f"motor_voltage_V[{i}]" for i in range(3)],
-        outputs=["true_zmp"],
-        name="single_support_voltage_model",
-    )
-    return ServoModel(tuple(float(v) for v in x[1:4]), per_pos, per_acc, per_vel, sys)
-
-
-def design_plant(
-    params: SingleSupportParams | None = None, sensors: ForceSensorParams | None = None
-) -> ct.TransferFunction:
-    """Trunk motor angle [motor rad] -> measured ZMP at the upright posture (servo model).
-
-    ``(k2 s^2 + k0) F(s)`` with F the force-sensor filter (unity DC gain; the measured ZMP is
-    F times the true one to first order, both cells having the same filter) -- eq. 9's form.
-    """
-    params = SingleSupportParams() if params is None else params
-    sensors = ForceSensorParams(foot=params.foot) if sensors is None else sensors
-    servo = servo_model(params)
-    den = np.asarray(sensors.filter_denominator, dtype=float)
-    k0, k2 = float(servo.zmp_per_motor_rad[1]), float(servo.zmp_per_motor_rad_s2[1])
-    return ct.tf(
-        [k2 * den[-1], 0.0, k0 * den[-1]],
-        den,
-        inputs="trunk_motor_angle",
-        outputs="zmp",
-        name="G_single_support",
-    )
-
-
-@lru_cache(maxsize=8)
-def design_single_support_regulator(
-    params: SingleSupportParams | None = None, bandwidth_rad_s: float | None = None
-) -> ReducedRegulatorDesign:
-    """The outer-loop regulator for single support: the package's design chain on
-    :func:`design_plant`, scaled by eq. 11's Du/De.
-
-    Weights: eq. 10 (W_G), eq. 12 (W_u) and eq. 13's W_P with its bandwidth moved with the
-    plant's right-half-plane zero (``bandwidth_rad_s`` default ``4 / 4.505`` times the zero,
-    the ratio of eq. 13 to eq. 9).
-    """
-    params = SingleSupportParams() if params is None else params
-    plant = design_plant(params)
-    if bandwidth_rad_s is None:
-        zero = servo_model(params).trunk_zero_rad_s()
-        bandwidth_rad_s = pm.W_B_RAD_S / math.sqrt(-pm.G_P_NUM[-1] / pm.G_P_NUM[0]) * zero
-    check_positive("bandwidth_rad_s", bandwidth_rad_s)
-    weights = MixedSensitivityWeights.from_parameters(
-        performance=PerformanceWeightParameters(bandwidth_rad_s=float(bandwidth_rad_s))
-    )
-    scaled = ct.ss(
-        pm.DU_OVER_DE * plant, inputs=["trunk_motor_angle_scaled"], outputs=["zmp_scaled"]
-    )
-    return design_regulator(plant=scaled, weights=weights)
-
-
-def inner_loop_spectral_radius(
-    params: SingleSupportParams | None = None,
-    gains: SlidingModeGains | None = None,
-    swing_gains: SlidingModeGains | None = None,
-) -> float:
-    """Spectral radius of the linear sampled inner loop on the flat-foot robot at rest.
-
-    The controllers' linear part inside the boundary layer,
-    ``U = -E_RK (k_l + k_s / s_a) (Lambda e + e_dot)``, zero-order held at the sample period,
-    on the three motors coupled through the robot (``servo_model``'s voltage model).
-    """
-    gains = single_support_inner_loop_gains() if gains is None else gains
-    swing_gains = gains if swing_gains is None else swing_gains
-    sys = servo_model(params).voltage_model
-    A, B = np.asarray(sys.A), np.asarray(sys.B)
-    kv = gains.linear_speed_gain_V_s_per_rad() + swing_gains.linear_speed_gain_V_s_per_rad()[:1]
-    lam = tuple(gains.lam) + tuple(swing_gains.lam[:1])
-    K = np.hstack([np.diag(kv) @ np.diag(lam), np.diag(kv)])
-    n, m = B.shape
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n], aug[:n, n:] = A, B
-    phi = expm(aug * gains.sample_period_s)
-    closed = phi[:n, :n] - phi[:n, n:] @ K
-    return float(np.max(np.abs(np.linalg.eigvals(closed))))
 
 
 class _Feedforward:
@@ -371,8 +211,14 @@ class SingleSupportConfig:
 
     params: SingleSupportParams = field(default_factory=SingleSupportParams)
     sensors: ForceSensorParams | None = None  # None: defaults on the robot's foot
-    inner_loop: SlidingModeGains = field(default_factory=single_support_inner_loop_gains)
+    # None: the printed gains with design.single_support's deadbeat E_RK scale for params
+    # (resolved on construction).
+    inner_loop: SlidingModeGains | None = None
     closed_loop: bool = True
+    # Share of the half-foot the trunk set point's acceleration may move the ZMP by
+    # (design.single_support.trunk_acceleration_limit); None: no shaper, the outer loop's set
+    # point goes to the inner loop as it is (stops in one sample at a limit).
+    trunk_acceleration_zmp_budget: float | None = TRUNK_ACCELERATION_ZMP_BUDGET
     regulator: object = None  # None: design_single_support_regulator(params), unscaled
     outer_loop: ZmpControllerParams | None = None  # None: package defaults on this robot
     push: TrunkPush = field(default_factory=TrunkPush)
@@ -384,6 +230,8 @@ class SingleSupportConfig:
         n = "SingleSupportConfig."
         if not isinstance(self.params, SingleSupportParams):
             fail(n + "params", "a SingleSupportParams", type(self.params).__name__)
+        if self.inner_loop is None:
+            self.inner_loop = single_support_inner_loop_gains(self.params)
         if not isinstance(self.inner_loop, SlidingModeGains):
             fail(n + "inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
         if not isinstance(self.push, TrunkPush):
@@ -398,6 +246,15 @@ class SingleSupportConfig:
             allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)",
         )
         check_positive(n + "log_period_s", self.log_period_s, unit="s")
+        if self.trunk_acceleration_zmp_budget is not None:
+            check_number(
+                n + "trunk_acceleration_zmp_budget",
+                self.trunk_acceleration_zmp_budget,
+                0.0,
+                1.0,
+                lo_open=True,
+                allowed="(0, 1] of the half-foot, or None (no shaper)",
+            )
 
 
 def _outer_loop_params(model: SingleSupportModel, config: SingleSupportConfig):
@@ -417,6 +274,24 @@ def _outer_loop_params(model: SingleSupportModel, config: SingleSupportConfig):
         speed_limit_motor_rad_per_s=250.0,
         zmp_loop_enabled=config.closed_loop,
     )
+
+
+def _connect_references(builder, ankle_port, trunk_port, outer, smc) -> None:
+    """[ankle, trunk] (pos, speed, acc) to the sliding-mode controller's ``motor_reference``
+    (MotorReference layout: positions, speeds, accelerations) and the ankle's speed to the
+    outer loop's feedforward input."""
+    ankle_speed = builder.AddSystem(MatrixGain(np.array([[0.0, 1.0, 0.0]])))
+    builder.Connect(ankle_port, ankle_speed.get_input_port())
+    builder.Connect(ankle_speed.get_output_port(), outer.GetInputPort("ankle_reference_speed"))
+    mux = builder.AddSystem(Multiplexer([3, 3]))
+    builder.Connect(ankle_port, mux.get_input_port(0))
+    builder.Connect(trunk_port, mux.get_input_port(1))
+    permute = np.zeros((6, 6))
+    for row, col in enumerate((0, 3, 1, 4, 2, 5)):
+        permute[row, col] = 1.0
+    reorder = builder.AddSystem(MatrixGain(permute))
+    builder.Connect(mux.get_output_port(), reorder.get_input_port())
+    builder.Connect(reorder.get_output_port(), smc.GetInputPort("motor_reference"))
 
 
 @dataclass
@@ -471,7 +346,8 @@ class SingleSupportDiagram:
 
 def build_single_support_diagram(config: SingleSupportConfig | None = None) -> SingleSupportDiagram:
     """Plant, estimator, two sliding-mode controllers (ankle + trunk, swing hip), the ZMP
-    loop (off when ``config.closed_loop`` is False) and the trunk push.
+    loop and its set-point shaper (both off when ``config.closed_loop`` is False) and the
+    trunk push.  ``trunk_motor_reference`` is logged after the shaper.
 
     Logged: ``true_zmp``, ``zmp``, ``foot_angle``, ``mode``, ``motor_state``,
     ``motor_voltage_V``, ``trunk_motor_reference``, ``push_force_N``, ``load_cell_forces``.
@@ -540,7 +416,27 @@ def build_single_support_diagram(config: SingleSupportConfig | None = None) -> S
     ankle = builder.AddNamedSystem(
         "ankle_reference", ConstantVectorSource(np.array([centres[0], 0.0, 0.0]))
     )
-    connect_motor_references(builder, ankle.get_output_port(), outer, smc)
+    trunk_ref_port = outer.GetOutputPort("trunk_motor_reference")
+    if config.closed_loop and config.trunk_acceleration_zmp_budget is not None:
+        op = outer.params
+        shaper = builder.AddNamedSystem(
+            "trunk_reference_shaper",
+            TrunkReferenceShaper(
+                TrunkReferenceShaperParams(
+                    acceleration_limit_motor_rad_s2=trunk_acceleration_limit(
+                        params, config.trunk_acceleration_zmp_budget
+                    ),
+                    speed_limit_motor_rad_per_s=op.speed_limit_motor_rad_per_s,
+                    min_motor_rad=op.trunk_min_motor_rad,
+                    max_motor_rad=op.trunk_max_motor_rad,
+                    initial_motor_rad=op.initial_trunk_motor_rad,
+                    sample_period_s=op.sample_period_s,
+                )
+            ),
+        )
+        builder.Connect(trunk_ref_port, shaper.get_input_port())
+        trunk_ref_port = shaper.get_output_port()
+    _connect_references(builder, ankle.get_output_port(), trunk_ref_port, outer, smc)
     zmp_ref = builder.AddNamedSystem("zmp_reference", ConstantVectorSource([config.zmp_reference]))
     builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp"))
     builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
@@ -560,7 +456,7 @@ def build_single_support_diagram(config: SingleSupportConfig | None = None) -> S
         ("motor_state", plant.GetOutputPort("motor_state")),
         ("load_cell_forces", plant.GetOutputPort("load_cell_forces")),
         ("motor_voltage_V", volts.get_output_port()),
-        ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
+        ("trunk_motor_reference", trunk_ref_port),
         ("push_force_N", push.get_output_port()),
     ):
         logger = LogVectorOutput(port, builder, config.log_period_s)
@@ -577,183 +473,3 @@ def build_single_support_diagram(config: SingleSupportConfig | None = None) -> S
         loggers=loggers,
         config=config,
     )
-
-
-# ----------------------------------------------------------------------- the study
-@dataclass(frozen=True)
-class ImpulseRun:
-    """One push: did the foot rotate, and how far did the ZMP and the foot go."""
-
-    impulse_N_s: float
-    closed_loop: bool
-    rotated: bool
-    rotation_time_s: float  # the first switch (exact event time); nan when it did not rotate
-    max_abs_true_zmp: float  # over the log's samples
-    max_abs_foot_angle_rad: float  # over the log's samples
-    outcome: str  # RunOutcome.status
-
-
-@dataclass(frozen=True)
-class ImpulseThreshold:
-    """The largest impulse taken without foot rotation, bracketed to ``rel_tol``."""
-
-    closed_loop: bool
-    largest_survived_N_s: float
-    first_failing_N_s: float
-    runs: tuple  # ImpulseRun, in the order simulated
-
-    @property
-    def relative_bracket(self) -> float:
-        """(first failing - largest survived) / first failing."""
-        return (self.first_failing_N_s - self.largest_survived_N_s) / self.first_failing_N_s
-
-
-@dataclass(frozen=True)
-class ImpulseStudy:
-    """Largest trunk impulses without foot rotation, open and closed loop."""
-
-    open_loop: ImpulseThreshold
-    closed_loop: ImpulseThreshold
-    push_duration_s: float
-    push_shape: str
-    duration_s: float
-
-    def summary(self) -> dict:
-        """The thresholds as plain numbers."""
-        return {
-            name: {
-                "largest_survived_N_s": th.largest_survived_N_s,
-                "first_failing_N_s": th.first_failing_N_s,
-                "relative_bracket": th.relative_bracket,
-                "runs": len(th.runs),
-            }
-            for name, th in (("open_loop", self.open_loop), ("closed_loop", self.closed_loop))
-        } | {"push_duration_s": self.push_duration_s, "push_shape": self.push_shape}
-
-
-def run_impulse(
-    impulse_N_s: float,
-    closed_loop: bool,
-    *,
-    base: SingleSupportConfig | None = None,
-    duration_s: float = 2.0,
-    stop_on_rotation: bool = True,
-) -> tuple[ImpulseRun, SingleSupportLog]:
-    """Simulate one push (``base`` supplies everything but the impulse and the loop)."""
-    base = SingleSupportConfig() if base is None else base
-    config = dataclasses.replace(
-        base,
-        closed_loop=closed_loop,
-        push=dataclasses.replace(base.push, impulse_N_s=impulse_N_s),
-        stop_on_rotation=stop_on_rotation,
-    )
-    log = build_single_support_diagram(config).simulate(duration_s)
-    rotated = bool(log.mode_state[2] > 0)
-    t_rot = float(log.mode_state[3]) if rotated else math.nan
-    run = ImpulseRun(
-        float(impulse_N_s),
-        bool(closed_loop),
-        rotated,
-        t_rot,
-        float(np.max(np.abs(log["true_zmp"][0]))),
-        float(np.max(np.abs(log["foot_angle"][0]))),
-        log.outcome.status,
-    )
-    return run, log
-
-
-def largest_survived_impulse(
-    closed_loop: bool,
-    grid_N_s,
-    *,
-    rel_tol: float = 0.02,
-    base: SingleSupportConfig | None = None,
-    duration_s: float = 2.0,
-) -> ImpulseThreshold:
-    """Scan ``grid_N_s`` (increasing, positive) up to the first rotation, then bisect the
-    bracket until its relative width is below ``rel_tol``."""
-    grid = [float(v) for v in grid_N_s]
-    if not grid or any(b <= a for a, b in zip(grid, grid[1:])) or grid[0] <= 0.0:
-        fail("grid_N_s", "an increasing sequence of impulses > 0 N s", grid_N_s)
-    check_number("rel_tol", rel_tol, 0.0, 1.0, lo_open=True, hi_open=True)
-    runs = []
-    lo, hi = 0.0, None
-    for value in grid:
-        run, _ = run_impulse(value, closed_loop, base=base, duration_s=duration_s)
-        runs.append(run)
-        if run.rotated:
-            hi = value
-            break
-        lo = value
-    if hi is None:
-        return ImpulseThreshold(closed_loop, lo, math.inf, tuple(runs))
-    while (hi - lo) / hi > rel_tol:
-        mid = 0.5 * (lo + hi)
-        run, _ = run_impulse(mid, closed_loop, base=base, duration_s=duration_s)
-        runs.append(run)
-        if run.rotated:
-            hi = mid
-        else:
-            lo = mid
-    return ImpulseThreshold(closed_loop, lo, hi, tuple(runs))
-
-
-def impulse_study(
-    grid_N_s=(1.0, 2.0, 3.0, 4.0, 6.0, 8.0),
-    *,
-    rel_tol: float = 0.02,
-    base: SingleSupportConfig | None = None,
-    duration_s: float = 2.0,
-) -> ImpulseStudy:
-    """:func:`largest_survived_impulse` open loop (inner loop only) and closed loop."""
-    base = SingleSupportConfig() if base is None else base
-    thresholds = [
-        largest_survived_impulse(
-            closed, grid_N_s, rel_tol=rel_tol, base=base, duration_s=duration_s
-        )
-        for closed in (False, True)
-    ]
-    return ImpulseStudy(
-        open_loop=thresholds[0],
-        closed_loop=thresholds[1],
-        push_duration_s=base.push.duration_s,
-        push_shape=base.push.shape,
-        duration_s=duration_s,
-    )
-
-
-def impulse_study_figure(
-    study: ImpulseStudy, *, base: SingleSupportConfig | None = None, path=None
-):
-    """True ZMP and foot angle against time for the largest survived and the first failing
-    impulse, open and closed loop (two columns).  Returns the matplotlib figure."""
-    # Optional and heavy: only the figure needs it; a bare Figure leaves pyplot's state alone.
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(10, 6))
-    axes = fig.subplots(2, 2, sharex=True)
-    for col, th in enumerate((study.open_loop, study.closed_loop)):
-        for impulse, style in ((th.largest_survived_N_s, "-"), (th.first_failing_N_s, "--")):
-            if not math.isfinite(impulse) or impulse <= 0.0:
-                continue
-            _, log = run_impulse(
-                impulse,
-                th.closed_loop,
-                base=base,
-                duration_s=study.duration_s,
-                stop_on_rotation=False,
-            )
-            label = f"{impulse:.3g} N s"
-            axes[0, col].plot(log.t, log["true_zmp"][0], style, label=label)
-            axes[1, col].plot(log.t, log["foot_angle"][0], style, label=label)
-        axes[0, col].set_title("closed loop" if th.closed_loop else "open loop (inner loop only)")
-        axes[0, col].axhline(1.0, color="k", lw=0.5)
-        axes[0, col].axhline(-1.0, color="k", lw=0.5)
-        axes[0, col].set_ylabel("true ZMP [-]")
-        axes[1, col].set_ylabel("foot angle [rad]")
-        axes[1, col].set_xlabel("time [s]")
-        axes[0, col].legend()
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path)
-    return fig

@@ -1,0 +1,265 @@
+"""The trunk-impulse study of single support (Caballero et al. 2004, sec. 4, Fig. 3): the
+largest push on the trunk that the robot takes without its foot rotating, with the inner loop
+alone and with the ZMP loop, over push durations, against the bound that the trunk's static
+authority on one foot puts on any outer loop.  Numbers: ``docs/single_support.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped_zmp.model.single_support import SingleSupportModel
+from biped_zmp.model.single_support_reduced import single_support_eq2
+from biped_zmp.simulation.single_support import (
+    SingleSupportConfig,
+    SingleSupportLog,
+    TrunkPush,
+    build_single_support_diagram,
+)
+from biped_zmp.util.validation import check_number, fail
+
+__all__ = [
+    "PUSH_DURATIONS_S",
+    "ImpulseRun",
+    "ImpulseThreshold",
+    "ImpulseStudy",
+    "run_impulse",
+    "largest_survived_impulse",
+    "impulse_study",
+    "impulse_example_logs",
+    "heel_reach",
+    "PushDurationRow",
+    "push_duration_table",
+]
+
+#: The push durations of the table [s]: a kick, a shove, and two quasi-static pushes.
+PUSH_DURATIONS_S = (0.1, 0.3, 1.0, 4.0)
+
+
+@dataclass(frozen=True)
+class ImpulseRun:
+    """One push: did the foot rotate, and how far did the ZMP and the foot go."""
+
+    impulse_N_s: float
+    closed_loop: bool
+    rotated: bool
+    rotation_time_s: float  # the first switch (exact event time); nan when it did not rotate
+    max_abs_true_zmp: float  # over the log's samples
+    max_abs_foot_angle_rad: float  # over the log's samples
+    outcome: str  # RunOutcome.status
+
+
+@dataclass(frozen=True)
+class ImpulseThreshold:
+    """The largest impulse taken without foot rotation, bracketed to ``rel_tol``."""
+
+    closed_loop: bool
+    largest_survived_N_s: float
+    first_failing_N_s: float
+    runs: tuple  # ImpulseRun, in the order simulated
+
+    @property
+    def relative_bracket(self) -> float:
+        """(first failing - largest survived) / first failing."""
+        return (self.first_failing_N_s - self.largest_survived_N_s) / self.first_failing_N_s
+
+
+@dataclass(frozen=True)
+class ImpulseStudy:
+    """Largest trunk impulses without foot rotation, open and closed loop."""
+
+    open_loop: ImpulseThreshold
+    closed_loop: ImpulseThreshold
+    push_duration_s: float
+    push_shape: str
+    duration_s: float
+
+    def summary(self) -> dict:
+        """The thresholds as plain numbers."""
+        return {
+            name: {
+                "largest_survived_N_s": th.largest_survived_N_s,
+                "first_failing_N_s": th.first_failing_N_s,
+                "relative_bracket": th.relative_bracket,
+                "runs": len(th.runs),
+            }
+            for name, th in (("open_loop", self.open_loop), ("closed_loop", self.closed_loop))
+        } | {"push_duration_s": self.push_duration_s, "push_shape": self.push_shape}
+
+
+def run_impulse(
+    impulse_N_s: float,
+    closed_loop: bool,
+    *,
+    base: SingleSupportConfig | None = None,
+    duration_s: float = 2.0,
+    stop_on_rotation: bool = True,
+) -> tuple[ImpulseRun, SingleSupportLog]:
+    """Simulate one push (``base`` supplies everything but the impulse and the loop)."""
+    base = SingleSupportConfig() if base is None else base
+    config = dataclasses.replace(
+        base,
+        closed_loop=closed_loop,
+        push=dataclasses.replace(base.push, impulse_N_s=impulse_N_s),
+        stop_on_rotation=stop_on_rotation,
+    )
+    log = build_single_support_diagram(config).simulate(duration_s)
+    rotated = bool(log.mode_state[2] > 0)
+    t_rot = float(log.mode_state[3]) if rotated else math.nan
+    run = ImpulseRun(
+        float(impulse_N_s),
+        bool(closed_loop),
+        rotated,
+        t_rot,
+        float(np.max(np.abs(log["true_zmp"][0]))),
+        float(np.max(np.abs(log["foot_angle"][0]))),
+        log.outcome.status,
+    )
+    return run, log
+
+
+def largest_survived_impulse(
+    closed_loop: bool,
+    grid_N_s,
+    *,
+    rel_tol: float = 0.02,
+    base: SingleSupportConfig | None = None,
+    duration_s: float = 2.0,
+) -> ImpulseThreshold:
+    """Scan ``grid_N_s`` (increasing, positive) up to the first rotation, then bisect the
+    bracket until its relative width is below ``rel_tol``."""
+    grid = [float(v) for v in grid_N_s]
+    if not grid or any(b <= a for a, b in zip(grid, grid[1:])) or grid[0] <= 0.0:
+        fail("grid_N_s", "an increasing sequence of impulses > 0 N s", grid_N_s)
+    check_number("rel_tol", rel_tol, 0.0, 1.0, lo_open=True, hi_open=True)
+    runs = []
+    lo, hi = 0.0, None
+    for value in grid:
+        run, _ = run_impulse(value, closed_loop, base=base, duration_s=duration_s)
+        runs.append(run)
+        if run.rotated:
+            hi = value
+            break
+        lo = value
+    if hi is None:
+        return ImpulseThreshold(closed_loop, lo, math.inf, tuple(runs))
+    while (hi - lo) / hi > rel_tol:
+        mid = 0.5 * (lo + hi)
+        run, _ = run_impulse(mid, closed_loop, base=base, duration_s=duration_s)
+        runs.append(run)
+        if run.rotated:
+            hi = mid
+        else:
+            lo = mid
+    return ImpulseThreshold(closed_loop, lo, hi, tuple(runs))
+
+
+def impulse_study(
+    grid_N_s=(1.0, 2.0, 3.0, 4.0, 6.0, 8.0),
+    *,
+    rel_tol: float = 0.02,
+    base: SingleSupportConfig | None = None,
+    duration_s: float = 2.0,
+) -> ImpulseStudy:
+    """:func:`largest_survived_impulse` open loop (inner loop only) and closed loop."""
+    base = SingleSupportConfig() if base is None else base
+    thresholds = [
+        largest_survived_impulse(
+            closed, grid_N_s, rel_tol=rel_tol, base=base, duration_s=duration_s
+        )
+        for closed in (False, True)
+    ]
+    return ImpulseStudy(
+        open_loop=thresholds[0],
+        closed_loop=thresholds[1],
+        push_duration_s=base.push.duration_s,
+        push_shape=base.push.shape,
+        duration_s=duration_s,
+    )
+
+
+def impulse_example_logs(study: ImpulseStudy, *, base: SingleSupportConfig | None = None) -> dict:
+    """The runs a figure shows: ``{(closed_loop, impulse_N_s): log}`` for the largest survived
+    and the first failing impulse of each loop, run to the end (no stop on rotation)."""
+    logs = {}
+    for th in (study.open_loop, study.closed_loop):
+        for impulse in (th.largest_survived_N_s, th.first_failing_N_s):
+            if not math.isfinite(impulse) or impulse <= 0.0:
+                continue
+            _, log = run_impulse(
+                impulse, th.closed_loop, base=base, duration_s=study.duration_s,
+                stop_on_rotation=False,
+            )
+            logs[(th.closed_loop, impulse)] = log
+    return logs
+
+
+def heel_reach(config: SingleSupportConfig | None = None) -> float:
+    """How far toward the heel the trunk can hold the ZMP at rest [half-foot]: eq. 2's static
+    ZMP with the trunk at the outer loop's set-point limit (leaned back), the other motors at
+    their centres; minus that number, the static ZMP is positive (toward the toes)."""
+    config = SingleSupportConfig() if config is None else config
+    p = config.params
+    if config.outer_loop is not None:
+        limit = config.outer_loop.trunk_max_motor_rad
+    else:
+        limit = float(SingleSupportModel(p).stop_hi[1]) - 10.0
+    c = p.motor_centres_rad
+    return float(-single_support_eq2(p, (c[0], limit, c[2])).zmp_static)
+
+
+@dataclass(frozen=True)
+class PushDurationRow:
+    """Both loops' thresholds for one push duration, and the static authority bound.
+
+    ``static_bound_N_s`` is the open loop's threshold times ``1 + heel_reach``: a quasi-static
+    push moves the ZMP in proportion to its force, the open loop fails where that reaches the
+    toe edge, and no outer loop can hold the ZMP further toward the heel than the trunk's
+    full lean.  It bounds quasi-static pushes only (a short push is a dynamic event).
+    """
+
+    push_duration_s: float
+    open_loop: ImpulseThreshold
+    closed_loop: ImpulseThreshold
+    heel_reach: float
+    run_duration_s: float
+
+    @property
+    def static_bound_N_s(self) -> float:
+        return self.open_loop.largest_survived_N_s * (1.0 + self.heel_reach)
+
+    @property
+    def closed_over_open(self) -> float:
+        return self.closed_loop.largest_survived_N_s / self.open_loop.largest_survived_N_s
+
+
+def push_duration_table(
+    durations_s=PUSH_DURATIONS_S,
+    *,
+    rel_tol: float = 0.02,
+    base: SingleSupportConfig | None = None,
+    settle_s: float = 2.0,
+    peak_forces_N=(20.0, 35.0, 50.0, 65.0, 80.0),
+) -> tuple:
+    """:class:`PushDurationRow` per duration: each push's grid is ``peak_forces_N`` as a
+    half-sine's impulse (``2 F T / pi``; the open loop fails near 50 N at every duration),
+    runs last ``start + duration + settle_s``."""
+    base = SingleSupportConfig() if base is None else base
+    durations = [float(d) for d in durations_s]
+    if not durations:
+        fail("durations_s", "one push duration or more", durations_s)
+    reach = heel_reach(base)
+    rows = []
+    for duration in durations:
+        check_number("durations_s", duration, 1e-3, 10.0, unit="s")
+        cfg = dataclasses.replace(base, push=dataclasses.replace(base.push, duration_s=duration))
+        scale = 2.0 / math.pi if cfg.push.shape == "half_sine" else 1.0
+        grid = [scale * f * duration for f in peak_forces_N]
+        run_s = cfg.push.start_time_s + duration + settle_s
+        study = impulse_study(grid, rel_tol=rel_tol, base=cfg, duration_s=run_s)
+        rows.append(PushDurationRow(duration, study.open_loop, study.closed_loop, reach, run_s))
+    return tuple(rows)
