@@ -31,6 +31,7 @@ import numpy as np
 from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments.authority import TrunkAuthority, trunk_authority
+from biped_zmp.experiments.calibration_regulators import regulators_for_calibration
 from biped_zmp.experiments.claims import CLAIMS
 from biped_zmp.experiments.scenarios import (
     Scenario,
@@ -222,6 +223,7 @@ def simulate_run(
     config = scenario_to_config(
         case, closed_loop=(loop == "closed"), params=calibrated_prototype(calibration)
     )
+    config = regulators_for_calibration(config, calibration)
     t0 = time.perf_counter()
     if backend == "kernel":
         log = simulate_cascade_kernel(config, case.duration_s)
