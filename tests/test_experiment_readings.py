@@ -16,7 +16,11 @@ from biped_zmp.experiments.scenarios import (
     load_scenario,
     scale_amplitudes,
 )
-from biped_zmp.model.calibrations import CALIBRATIONS, calibrated_prototype
+from biped_zmp.model.calibrations import (
+    CALIBRATIONS,
+    SENSITIVITY_CALIBRATIONS,
+    calibrated_prototype,
+)
 from biped_zmp.model.statics import static_zmp_sensitivities
 from biped_zmp.paper import equations as paper
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
@@ -64,7 +68,8 @@ def test_compensating_k_ff_sign_comes_from_the_estimate():
 def test_static_reach_is_below_the_linear_estimate_and_inside_the_bounds():
     """The SMART gain falls toward the stops, so the exact reach is below G_P(0) x travel;
     eq. 10's set at most multiplies eq. 9's bound by 1 + |W_G(0)| = 1.600."""
-    for name in CALIBRATIONS:
+    # A sensitivity calibration has k times eq. 9's gain: it is not a plant of eq. 10's set.
+    for name in (n for n in CALIBRATIONS if n not in SENSITIVITY_CALIBRATIONS):
         a = trunk_authority(name)
         for side in ("toward_heel", "toward_toes"):
             assert a.static_reach_by_side[side] < a.linear_estimate_by_side[side]

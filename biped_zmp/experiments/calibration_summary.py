@@ -5,7 +5,13 @@ numbers that tell the calibrations apart."""
 from __future__ import annotations
 
 from biped_zmp.experiments.authority import trunk_authority
-from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION, calibrated_prototype
+from biped_zmp.model.calibrations import (
+    CALIBRATIONS,
+    DEFAULT_CALIBRATION,
+    SENSITIVITY_CALIBRATIONS,
+    calibrated_prototype,
+    calibration_gain_factor,
+)
 from biped_zmp.model.statics import static_zmp_sensitivities
 
 __all__ = ["calibration_entry"]
@@ -22,6 +28,9 @@ def calibration_entry(calibration: str, claims: list, backend: str = "drake") ->
     return {
         "description": CALIBRATIONS[calibration],
         "default": calibration == DEFAULT_CALIBRATION,
+        # A sensitivity body (k times eq. 9's gain, the regulators divided by k).
+        "sensitivity": calibration in SENSITIVITY_CALIBRATIONS,
+        "gain_factor_k": calibration_gain_factor(calibration),
         "backend": backend,
         "leg": {
             "com_distance_m": leg.com_distance_m,

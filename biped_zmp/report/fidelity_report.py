@@ -79,6 +79,9 @@ def calibrations_table(metrics: dict) -> Table | None:
     cols = ["claim"] + [
         f"{n} (default, {cal[n].get('backend', 'drake')})"
         if cal[n].get("default")
+        else f"{n} (SENSITIVITY, k = {fmt(cal[n].get('gain_factor_k'))}, "
+        f"{cal[n].get('backend', 'drake')})"
+        if cal[n].get("sensitivity")
         else f"{n} ({cal[n].get('backend', 'drake')})"
         for n in names
     ]
@@ -99,7 +102,11 @@ def calibrations_text(metrics: dict) -> str:
         return ""
     default = next((n for n in cal if cal[n].get("default")), None)
     return (
-        "Both calibrations reproduce eq. 9 (DC gain, zero, poles); they differ in the leg. "
+        "The calibrations to eq. 9 reproduce its DC gain, zero and poles and differ in the leg; "
+        "realistic_body (where run) is a sensitivity body, a real prototype's mass "
+        "distribution with eq. 9's zero and poles and k times its gain, its regulators divided "
+        "by k: what fails only there fails for the trunk's authority, what fails in every "
+        "column for the loop's dynamics. "
         f"The default, {default}, keeps the ankle:trunk static ZMP gain ratio that the printed "
         "estimate fixes (Delta_hat, sec. 8), which decides whether K_FF = 1.25 can compensate an "
         "ankle motion (sec. 9); the absolute ankle gravity coefficient it gives up enters only the "
