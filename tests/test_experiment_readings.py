@@ -29,7 +29,7 @@ def test_e3_frequency_is_where_the_sensitivity_crosses_one():
     f = case.disturbances.platform_sinusoids[0].frequency_hz
     S, _, _ = hinf.closed_loop_maps(paper.plant_gp(), paper_regulator("eq16"))
     assert abs(S(2j * math.pi * f)) == pytest.approx(1.0, abs=0.01)
-    assert loop_numbers()["s_above_one_from_rad_per_s"] == pytest.approx(2 * math.pi * f, rel=0.01)
+    assert loop_numbers().s_above_one_from_rad_per_s == pytest.approx(2 * math.pi * f, rel=0.01)
 
 
 def test_one_sided_profile_has_its_mean_equal_to_its_amplitude():

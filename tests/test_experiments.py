@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from biped_zmp.experiments import metrics as M
+from biped_zmp.experiments import results as R
 from biped_zmp.experiments import runs as X
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.experiments.scenarios import load_scenario
@@ -31,7 +32,6 @@ from biped_zmp.model.statics import (
 )
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.readme_claims import claims_markdown, readme_claims_block
-from biped_zmp.util.jsonio import to_jsonable
 
 
 @pytest.fixture(scope="module")
@@ -52,12 +52,12 @@ def e2(cache_dir):
 
 
 def _claim(result, cid):
-    (c,) = [c for c in result.claims if c["id"] == cid]
-    assert {"id", "claim", "paper", "reading", "model", "verdict", "note"} <= set(c) <= {
-        "id", "claim", "paper", "reading", "model", "verdict", "note", "cases"
-    }  # fmt: skip
-    assert c["verdict"] in ("pass", "fail", "infeasible")
-    assert '"' in c["paper"] or c["paper"].startswith("not printed")  # the quoted words
+    (c,) = [c for c in result.claims if c.id == cid]
+    assert isinstance(c, R.Claim) and c.experiment == result.name
+    assert c.verdict in R.VERDICTS
+    assert '"' in c.paper_words or c.paper_words.startswith("not printed")  # the quoted words
+    assert c.values and all(isinstance(v, R.Value) for v in c.values)
+    assert (c.reason == "") == (c.verdict == "pass")
     return c
 
 
@@ -71,21 +71,21 @@ def test_e1_the_disturbance_is_the_static_load_shift(e1_case):
     p = PrototypeParams()
     ld = e1_case.scenario_set.cases[0].disturbances.foot_loads[0]
     expected = ld.mass_kg * ld.position_m / (p.total_mass_kg + ld.mass_kg) / 0.1
-    ev = e1_case.metrics["m05_front"]["loops"]["open"]["events"]
-    assert ev[0]["open_loop_step"] == pytest.approx(expected, rel=0.02)
-    assert ev[1]["open_loop_step"] == pytest.approx(-expected, rel=0.02)
+    ev = e1_case.metrics["m05_front"].open.events
+    assert ev[0].open_loop_step == pytest.approx(expected, rel=0.02)
+    assert ev[1].open_loop_step == pytest.approx(-expected, rel=0.02)
     # The open loop never returns while the mass is on.
-    assert ev[0]["settling_time_s"] is None
+    assert ev[0].settling_time_s is None
 
 
 def test_e1_closed_loop_settles_in_1_to_3_s_after_placing_and_removing(e1_case):
-    closed = e1_case.metrics["m05_front"]["loops"]["closed"]
-    for ev in closed["events"]:
-        assert ev["settling_time_s"] is not None, ev
-        assert 1.0 <= ev["settling_time_s"] <= 3.0, ev  # paper: about 2 s
-        assert abs(ev["final_deviation"]) <= ev["band"]
+    closed = e1_case.metrics["m05_front"].closed
+    for ev in closed.events:
+        assert ev.settling_time_s is not None, ev
+        assert 1.0 <= ev.settling_time_s <= 3.0, ev  # paper: about 2 s
+        assert abs(ev.final_deviation) <= ev.band
     c = _claim(e1_case, "E1.settling")
-    assert c["verdict"] == "pass"
+    assert c.verdict == "pass"
 
 
 @pytest.mark.xfail(
@@ -95,25 +95,25 @@ def test_e1_closed_loop_settles_in_1_to_3_s_after_placing_and_removing(e1_case):
     "above the open loop",
 )
 def test_e1_closed_loop_peak_below_open_loop(e1_case):
-    cm = e1_case.metrics["m05_front"]["loops"]
-    for evc, evo in zip(cm["closed"]["events"], cm["open"]["events"]):
-        assert evc["peak_excursion"] < evo["peak_excursion"]
+    cm = e1_case.metrics["m05_front"].loops
+    for evc, evo in zip(cm["closed"].events, cm["open"].events):
+        assert evc.peak_excursion < evo.peak_excursion
 
 
 def test_e1_peak_claim_verdict_matches_the_metrics(e1_case):
-    cm = e1_case.metrics["m05_front"]["loops"]
+    cm = e1_case.metrics["m05_front"].loops
     below = all(
-        c["peak_excursion"] < o["peak_excursion"]
-        for c, o in zip(cm["closed"]["events"], cm["open"]["events"])
+        c.peak_excursion < o.peak_excursion
+        for c, o in zip(cm["closed"].events, cm["open"].events)
     )
-    assert (_claim(e1_case, "E1.peak")["verdict"] == "pass") == below
+    assert (_claim(e1_case, "E1.peak").verdict == "pass") == below
 
 
 def test_e1_sliding_band_statistics_are_reported(e1_case):
-    sl = e1_case.metrics["m05_front"]["loops"]["closed"]["sliding"]
+    sl = e1_case.metrics["m05_front"].closed.sliding
     for joint in ("ankle", "trunk"):
-        assert 0.0 <= sl[joint]["fraction_outside"] <= 1.0
-        assert sl[joint]["max_abs_phi"] > 0.0  # the inner loop chatters in its band
+        assert 0.0 <= getattr(sl, joint).fraction_outside <= 1.0
+        assert getattr(sl, joint).max_abs_phi > 0.0  # the inner loop chatters in its band
     _claim(e1_case, "E1.sliding")
 
 
@@ -126,16 +126,16 @@ def test_e2_open_loop_keeps_the_tilts_static_shift_and_the_verdict_follows(e2):
     for name in ("tilt_step", "fixed_tilt"):
         case = e2.scenario_set.case(name)
         alpha = case.disturbances.platform_steps[0].amplitude_rad
-        shift = e2.metrics[name]["loops"]["open"]["events"][0]["open_loop_step"]
+        shift = e2.metrics[name].open.events[0].open_loop_step
         assert shift == pytest.approx(static_tilt_shift(p, alpha), rel=0.10)
     # h_com by hand: (6.65 x 0.03 + 20 x (0.06 - 0.03481) + 3 x 0.43) / 29.65 = 0.0672 m.
     assert centre_of_mass_height_m(p) == pytest.approx(0.06723, rel=1e-3)
     rule_tilt = e2.scenario_set.case("tilt_step").disturbances.platform_steps[0].amplitude_rad
     # The rule scales the tilt linearly; tan(a)/a - 1 = a^2/3 = 5e-4 at 0.039 rad.
     assert abs(static_tilt_shift(p, rule_tilt)) == pytest.approx(0.026, rel=1e-3)
-    ev = e2.metrics["tilt_step"]["loops"]["closed"]["events"][0]
-    settles = ev["settling_time_s"] is not None and 2.0 <= ev["settling_time_s"] <= 6.0
-    assert (_claim(e2, "E2.settling")["verdict"] == "pass") == settles
+    ev = e2.metrics["tilt_step"].closed.events[0]
+    settles = ev.settling_time_s is not None and 2.0 <= ev.settling_time_s <= 6.0
+    assert (_claim(e2, "E2.settling").verdict == "pass") == settles
 
 
 def test_reruns_reuse_the_cache_and_recompute_only_what_is_missing(cache_dir, e2, monkeypatch):
@@ -152,7 +152,7 @@ def test_reruns_reuse_the_cache_and_recompute_only_what_is_missing(cache_dir, e2
     assert all(r.cached for r in again.runs.values())
 
     def physics(metrics):
-        out = json.loads(json.dumps(to_jsonable(metrics)))
+        out = json.loads(json.dumps(R.to_json(metrics)))
         for case in out.values():
             for loop in case["loops"].values():
                 loop.pop("cached")
@@ -218,7 +218,9 @@ def test_metrics_json_has_one_entry_per_experiment_with_claims(cache_dir, e2, tm
     assert list(back["experiments"]) == ["e2_platform_step"]
     (claim,) = back["claims"]
     assert claim["experiment"] == "e2_platform_step"
-    assert {"paper", "reading", "model", "verdict", "note"} <= set(claim)
+    assert {"paper_words", "reading", "values", "evidence", "verdict", "reason"} <= set(claim)
+    assert back["schema_version"] == R.SCHEMA_VERSION
+    assert R.claims_from_json([claim])[0].reason == claim["reason"]
     assert back["model_fingerprint"] == X.model_fingerprint()
     assert back["calibration"] == "printed_ratio"
     assert back["authority"]["static_reach_zmp"] == pytest.approx(0.0267, abs=5e-4)
@@ -242,11 +244,11 @@ def test_a_user_file_runs_the_same_way(tmp_path):
     )
     result = X.run_experiment(path, tmp_path / "out")
     assert result.claims == []  # no claim set for a user's file
-    cm = result.metrics["my_push"]["loops"]
+    cm = result.metrics["my_push"].loops
     assert set(cm) == {"closed", "open"}
     p = PrototypeParams()
     expected = 0.7 * -0.05 / (p.total_mass_kg + 0.7) / 0.1
-    assert cm["open"]["events"][0]["open_loop_step"] == pytest.approx(expected, rel=0.05)
+    assert cm["open"].events[0].open_loop_step == pytest.approx(expected, rel=0.05)
     assert len(plot_experiment(result, tmp_path / "out")) == 2
 
 
@@ -261,11 +263,11 @@ def full(cache_dir):
 
 
 def _all_claims(full):
-    return [dict(c, experiment=r.name) for r in full.values() for c in r.claims]
+    return [c for r in full.values() for c in r.claims]
 
 
 def _by_id(full):
-    return {c["id"]: c for c in _all_claims(full)}
+    return {c.id: c for c in _all_claims(full)}
 
 
 @pytest.mark.slow
@@ -285,7 +287,7 @@ def test_slow_claim_ids_are_the_stable_set(full):
     ]
     for r in full.values():
         for c in r.claims:
-            _claim(r, c["id"])
+            _claim(r, c.id)
 
 
 @pytest.mark.slow
@@ -303,47 +305,53 @@ def test_slow_e1_settling_is_read_on_the_cases_inside_the_reach(full):
     its side; the verdict is theirs alone, every event settling within 1-3 s."""
     r = full["e1_load_steps"]
     c = _by_id(full)["E1.settling"]
-    evaluated = [part.split(" ")[0] for part in c["model"].split("; ")]
+    evaluated = [e.case for e in c.evidence]
     assert set(evaluated) == {
         "m05_front", "m05_rear", "m1_rear", "m05_front_cos03", "m05_front_cos15",
         "m1_rear_cos03", "m1_rear_cos15",
     }  # fmt: skip
     ok = all(
-        ev["settling_time_s"] is not None and 1.0 <= ev["settling_time_s"] <= 3.0
+        ev.settling_time_s is not None and 1.0 <= ev.settling_time_s <= 3.0
         for name in set(evaluated)
-        for ev in r.metrics[name]["loops"]["closed"]["events"]
+        for ev in r.metrics[name].closed.events
+        if ev.settled_from_s is None
+    ) and all(
+        ev.settling_from_down_s is not None and 1.0 <= ev.settling_from_down_s <= 3.0
+        for name in set(evaluated)
+        for ev in r.metrics[name].closed.events
+        if ev.settled_from_s is not None
     )
-    assert (c["verdict"] == "pass") == ok
+    assert (c.verdict == "pass") == ok
     for name in ("m1_front", "m2_front", "m2_rear"):
-        assert f"{name}: static shift" in c["note"]  # reported as authority findings
+        assert f"{name}: static shift" in " ".join(c.notes)  # reported as authority findings
 
 
 @pytest.mark.slow
 def test_slow_e1_peak_claim_follows_the_metrics(full):
     r = full["e1_load_steps"]
     below = all(
-        c["peak_excursion"] < o["peak_excursion"]
+        c.peak_excursion < o.peak_excursion
         for case in r.scenario_set.cases
         for c, o in zip(
-            r.metrics[case.name]["loops"]["closed"]["events"],
-            r.metrics[case.name]["loops"]["open"]["events"],
+            r.metrics[case.name].closed.events,
+            r.metrics[case.name].open.events,
         )
     )
     c = _by_id(full)["E1.peak"]
-    assert (c["verdict"] == "pass") == below
+    assert (c.verdict == "pass") == below
     if not below:
-        assert "right-half-plane zero" in c["note"] and "crosses over" in c["note"]
+        assert "right-half-plane zero" in c.notes[0] and "crosses over" in c.notes[0]
 
 
 @pytest.mark.slow
 def test_slow_e1_sliding_surfaces_attract(full):
     r = full["e1_load_steps"]
     for case in r.scenario_set.cases:
-        sl = r.metrics[case.name]["loops"]["closed"]["sliding"]
+        sl = r.metrics[case.name].closed.sliding
         for joint in ("ankle", "trunk"):
-            assert 1 - sl[joint]["fraction_outside"] >= case.metrics.sliding_inside_fraction_min
-            assert sl[joint]["longest_exit_s"] <= case.metrics.sliding_exit_max_s
-    assert _claim(r, "E1.sliding")["verdict"] == "pass"
+            assert 1 - getattr(sl, joint).fraction_outside >= case.metrics.sliding_inside_fraction_min
+            assert getattr(sl, joint).longest_exit_s <= case.metrics.sliding_exit_max_s
+    assert _claim(r, "E1.sliding").verdict == "pass"
 
 
 @pytest.mark.slow
@@ -353,25 +361,25 @@ def test_slow_e3_rules_reach_their_targets(full):
     r = full["e3_platform_sinusoid"]
     reach = trunk_authority("printed_ratio").static_reach_zmp
     for case, target in (("one_sided", 0.2), ("one_sided_in_reach", reach), ("level_mean", 0.2)):
-        cm = r.metrics[case]["loops"]
-        assert cm["open"]["margin"] == pytest.approx(target, rel=0.05)
+        cm = r.metrics[case].loops
+        assert cm["open"].margin == pytest.approx(target, rel=0.05)
     # One-sided: the open-loop mean about equals the amplitude.
-    o = r.metrics["one_sided"]["loops"]["open"]
-    assert abs(o["mean_deviation"]) == pytest.approx(o["amplitude"], rel=0.1)
+    o = r.metrics["one_sided"].open
+    assert abs(o.mean_deviation) == pytest.approx(o.amplitude, rel=0.1)
 
 
 @pytest.mark.slow
 def test_slow_e3_infeasible_exactly_when_the_needed_correction_exceeds_the_bound(full):
     c = _by_id(full)["E3.margin"]
-    o = full["e3_platform_sinusoid"].metrics["one_sided"]["loops"]["open"]
+    o = full["e3_platform_sinusoid"].metrics["one_sided"].open
     bound = trunk_authority("printed_ratio").uncertainty_bound_by_side
-    needed = 0.35 * o["margin"]
-    side = "toward_toes" if o["mean_deviation"] < 0 else "toward_heel"
+    needed = 0.35 * o.margin
+    side = "toward_toes" if o.mean_deviation < 0 else "toward_heel"
     ratio = (
-        full["e3_platform_sinusoid"].metrics["one_sided"]["loops"]["closed"]["margin"] / o["margin"]
+        full["e3_platform_sinusoid"].metrics["one_sided"].closed.margin / o.margin
     )
     if not 0.35 <= ratio <= 0.65:
-        assert (c["verdict"] == "infeasible") == (needed > bound[side])
+        assert (c.verdict == "infeasible") == (needed > bound[side])
 
 
 @pytest.mark.slow
@@ -379,9 +387,9 @@ def test_slow_e5_compensating_sign_beats_the_literal_one(full):
     """With the sign from the estimate the feedforward helps; the literal +1.25 adds to the
     disturbance (both motors move the ZMP the same way)."""
     m = full["e5_ankle_sinusoid"].metrics
-    no_ff = m["no_ff"]["loops"]["closed"]["margin"]
+    no_ff = m["no_ff"].closed.margin
     assert (
-        m["ff"]["loops"]["closed"]["margin"] < no_ff < m["ff_literal"]["loops"]["closed"]["margin"]
+        m["ff"].closed.margin < no_ff < m["ff_literal"].closed.margin
     )
     s = static_zmp_sensitivities()
     assert s["ankle_per_motor_rad"] < 0 and s["trunk_per_motor_rad"] < 0
@@ -389,26 +397,27 @@ def test_slow_e5_compensating_sign_beats_the_literal_one(full):
 
 @pytest.mark.slow
 def test_slow_e6_switches_both_ways_and_the_position_set_point_is_continuous(full):
-    c = full["e6_switching"].metrics["scheduled"]["loops"]["closed"]
-    assert {e["to"] for e in c["switching"]} == {0, 1}
-    for j in c["set_point_jumps"]["position"]:
-        assert j["ratio"] <= 2.0  # the position set point integrates the speed
+    c = full["e6_switching"].metrics["scheduled"].closed
+    assert {e.to for e in c.switching} == {0, 1}
+    for j in c.set_point_jumps.position:
+        assert j.ratio <= 2.0  # the position set point integrates the speed
     reliable = _by_id(full)["E6.reliable"]
-    stable = all(e["settling_time_s"] is not None for e in c["events"]) and (
-        c["time_outside_support_s"] == 0.0
+    stable = all(e.settling_time_s is not None for e in c.events) and (
+        c.time_outside_support_s == 0.0
     )
-    assert (reliable["verdict"] == "pass") == stable
+    assert (reliable.verdict == "pass") == stable
 
 
 @pytest.mark.slow
 def test_slow_every_claim_has_numbers_and_a_reason_when_it_fails(full):
     for r in full.values():
         for c in r.claims:
-            assert any(ch.isdigit() for ch in c["model"]), c
-            if c["verdict"] in ("fail", "infeasible"):
-                assert c["note"], c
-            if c["verdict"] == "infeasible":
-                assert "uncertainty set could make at most" in c["note"]
+            assert all(v.value is not None or v.none_text for v in c.values), c
+            assert c.evidence, c
+            if c.verdict in ("fail", "infeasible"):
+                assert c.reason, c
+            if c.verdict == "infeasible":
+                assert c.bound is not None and c.bound.exceeded, c
 
 
 def test_kernel_backend_gives_the_diagrams_metrics(e2, cache_dir):
@@ -421,8 +430,8 @@ def test_kernel_backend_gives_the_diagrams_metrics(e2, cache_dir):
         rec = k.runs[(case, "closed")]
         assert rec.metadata["backend"] == "kernel"
         assert rec.metadata["key"] != e2.runs[(case, "closed")].metadata["key"]
-        ek = k.metrics[case]["loops"]["closed"]["events"][0]["settling_time_s"]
-        ed = e2.metrics[case]["loops"]["closed"]["events"][0]["settling_time_s"]
+        ek = k.metrics[case].closed.events[0].settling_time_s
+        ed = e2.metrics[case].closed.events[0].settling_time_s
         log_period = e2.scenario_set.case(case).log_period_s
         assert abs(ek - ed) <= max(0.02 * ed, log_period + 1e-9)
     with pytest.raises(ValueError, match="backend"):
@@ -454,21 +463,21 @@ def test_slow_kernel_backend_reproduces_every_case(full, full_kernel):
         k = full_kernel[name]
         for case in r.scenario_set.cases:
             for loop in case.loops:
-                md, mk = r.metrics[case.name]["loops"][loop], k.metrics[case.name]["loops"][loop]
-                assert mk["margin"] == pytest.approx(md["margin"], rel=0.015), (name, case.name)
+                md, mk = r.metrics[case.name].loops[loop], k.metrics[case.name].loops[loop]
+                assert mk.margin == pytest.approx(md.margin, rel=0.015), (name, case.name)
                 log = r.log(case.name, loop)
                 t, z = np.asarray(log.t), np.asarray(log["zmp"])[0]
                 dt = max(case.log_period_s, 0.0009 * math.ceil(case.log_period_s / 0.0009 - 1e-9))
-                for ed, ek in zip(md["events"], mk["events"]):
-                    t0, t1 = ed["window_s"]
-                    zref = md["zmp_reference"]
-                    wide = M.settling_time(t, z, zref, ed["band"] + RIPPLE, t0, t1)
-                    narrow = M.settling_time(t, z, zref, ed["band"] - RIPPLE, t0, t1)
-                    ts = ek["settling_time_s"]
+                for ed, ek in zip(md.events, mk.events):
+                    t0, t1 = ed.window_s
+                    zref = md.zmp_reference
+                    wide = M.settling_time(t, z, zref, ed.band + RIPPLE, t0, t1)
+                    narrow = M.settling_time(t, z, zref, ed.band - RIPPLE, t0, t1)
+                    ts = ek.settling_time_s
                     if (
                         narrow is None or ts is None
                     ):  # near "never": both must agree at the wide edge
                         assert (ts is None) <= (wide is None or narrow is None), (name, case.name)
                         continue
                     assert wide - dt - 1e-9 <= ts <= narrow + dt + 1e-9, (name, case.name, ts)
-        assert [c["verdict"] for c in k.claims] == [c["verdict"] for c in r.claims], name
+        assert [c.verdict for c in k.claims] == [c.verdict for c in r.claims], name

@@ -6,26 +6,39 @@ import pytest
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.report.fidelity_report import authority_table, calibrations_table
 from biped_zmp.report.readme_claims import BEGIN, END, claims_markdown, replace_claims_table
-from biped_zmp.report.report_tables import DASH, paper_value
+from biped_zmp.experiments import results as R
+from biped_zmp.report.report_tables import DASH
 
-CLAIMS = [
-    {
-        "id": "E1.settling",
-        "claim": "settles | within 1-3 s",
-        "paper": '"restore the reference ZMP value in approximately 2 s" (sec. 8.1): about 2 s',
-        "model": "m05_front placed: 1.42 s; m1_rear placed: 3.06 s",
-        "verdict": "fail",
-        "experiment": "e1_load_steps",
-    },
-    {
-        "id": "E3.margin",
-        "claim": "ratio 0.35-0.65",
-        "paper": '"before it was 0.2 and now it is 0.1" (sec. 8.3): 0.2 -> 0.1 (ratio 0.5)',
-        "model": "open margin 0.205 -> closed 0.176: ratio 0.86",
-        "verdict": "infeasible",
-        "experiment": "e3_platform_sinusoid",
-    },
-]
+CLAIMS = R.to_json(
+    [
+        R.Claim(
+            id="E1.settling",
+            claim="settles | within 1-3 s",
+            paper_words='"restore the reference ZMP value in approximately 2 s" (sec. 8.1)',
+            paper_value="about 2 s",
+            reading="",
+            values=(R.Value("longest", 3.06, "s"),),
+            evidence=(
+                R.Evidence("m1_rear", "placed", (R.Value("settling", 3.06, "s"),), False,
+                           "3.06 s > 3 s"),
+            ),
+            verdict="fail",
+            experiment="e1_load_steps",
+        ),
+        R.Claim(
+            id="E3.margin",
+            claim="ratio 0.35-0.65",
+            paper_words='"before it was 0.2 and now it is 0.1" (sec. 8.3)',
+            paper_value="0.2 -> 0.1 (ratio 0.5)",
+            reading="",
+            values=(R.Value("ratio", 0.86, digits=2),),
+            evidence=(),
+            verdict="infeasible",
+            experiment="e3_platform_sinusoid",
+            bound=R.Bound("ZMP correction", 0.07, 0.03),
+        ),
+    ]
+)
 
 
 def _metrics():
@@ -54,17 +67,12 @@ def _metrics():
     }
 
 
-def test_paper_value_is_the_text_after_the_quote():
-    assert paper_value(CLAIMS[0]["paper"]) == "about 2 s"
-    assert paper_value(CLAIMS[1]["paper"]) == "0.2 -> 0.1 (ratio 0.5)"
-
-
 def test_readme_table_has_one_row_per_claim_and_the_counts():
     text = claims_markdown(_metrics())
     lines = text.splitlines()
     assert lines[0] == "2 claims (printed_ratio calibration): 1 fail, 1 infeasible."
     assert lines[-2].startswith("| E1.settling | settles \\| within 1-3 s | about 2 s |")
-    assert lines[-2].endswith("| fail |")
+    assert lines[-2].endswith("longest 3.06 s \u2014 fails: m1_rear placed: 3.06 s > 3 s | fail |")
     assert lines[-1].endswith("| infeasible |")
 
 

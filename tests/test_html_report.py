@@ -16,7 +16,9 @@ from matplotlib.figure import Figure
 from test_report_tables import sample_metrics, write_sample_figures
 
 import biped_zmp.report.diagram_svg as ds
+from biped_zmp.experiments import results as R
 from biped_zmp.model.disturbances import FootLoad
+from biped_zmp.report.claim_tables import claim_list
 from biped_zmp.report.diagram_svg import (
     GraphvizNotFound,
     describe_systems,
@@ -28,7 +30,6 @@ from biped_zmp.report.diagram_svg import (
 )
 from biped_zmp.report.figures import save_figure
 from biped_zmp.report.html_report import (
-    claim_rows,
     verdict_class,
     write_report_bundle,
     write_report_html,
@@ -38,24 +39,33 @@ from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-FAKE_CLAIMS = [
-    {
-        "id": "e1.settling",
-        "claim": "The ZMP settles within 2 s after a 1 kg load step",
-        "paper": 2.0,
-        "model": 1.73,
-        "verdict": "pass",
-        "note": "",
-    },
-    {
-        "id": "e1.peak",
-        "claim": "Peak ZMP below 0.3 <with markup & ampersands>",
-        "paper": 0.3,
-        "model": 0.41,
-        "verdict": "fail",
-        "note": "the trunk structural mode adds overshoot",
-    },
-]
+FAKE_CLAIMS = R.to_json(
+    [
+        R.Claim(
+            id="e1.settling",
+            claim="The ZMP settles within 2 s after a 1 kg load step",
+            paper_words='"in approximately 2 s" (sec. 8.1)',
+            paper_value="2 s",
+            reading="",
+            values=(R.Value("settling", 1.73, "s"),),
+            evidence=(R.Evidence("m1", "placed", (R.Value("settling", 1.73, "s"),), True),),
+            verdict="pass",
+            experiment="e1_load_steps",
+        ),
+        R.Claim(
+            id="e1.peak",
+            claim="Peak ZMP below 0.3 <with markup & ampersands>",
+            paper_words='"always lower" (sec. 8.1)',
+            paper_value="0.3",
+            reading="",
+            values=(R.Value("peak", 0.41),),
+            evidence=(R.Evidence("m1", "placed", (R.Value("peak", 0.41),), False, "0.41 > 0.3"),),
+            verdict="fail",
+            experiment="e1_load_steps",
+            notes=("the trunk structural mode adds overshoot",),
+        ),
+    ]
+)
 
 
 def _screenshot_dir(tmp_path_factory):
@@ -70,30 +80,27 @@ def _screenshot_dir(tmp_path_factory):
     "verdict, cls",
     [
         ("pass", "v-pass"),
-        ("reproduced", "v-pass"),
         ("fail", "v-fail"),
-        ("not reproduced", "v-fail"),
-        ("partly", "v-partial"),
-        ("n/a", "v-other"),
         ("infeasible", "v-infeasible"),
+        ("n/a", "v-other"),
     ],
 )
 def test_verdict_class(verdict, cls):
     assert verdict_class(verdict) == cls
 
 
-def test_claim_rows_accept_the_shapes_in_use():
+def test_claim_list_reads_the_shapes_in_use():
     run_all_shape = {
         "experiments": {"e1_load_steps": {"claims": FAKE_CLAIMS}},
-        "claims": [dict(c, experiment="e1_load_steps") for c in FAKE_CLAIMS],
+        "claims": FAKE_CLAIMS,
     }
-    by_experiment = {"e1_load_steps": {"claims": FAKE_CLAIMS}}
+    by_experiment = {"experiments": {"e1_load_steps": {"claims": FAKE_CLAIMS}}}
     for metrics in (run_all_shape, by_experiment):
-        rows = claim_rows(metrics)
-        assert [r["id"] for r in rows] == ["e1.settling", "e1.peak"]
-        assert {r["experiment"] for r in rows} == {"e1_load_steps"}
-    assert len(claim_rows(FAKE_CLAIMS)) == 2
-    assert claim_rows({"closed loop": {"peak_abs_zmp": 0.1}}) == []
+        rows = claim_list(metrics)
+        assert [r.id for r in rows] == ["e1.settling", "e1.peak"]
+        assert {r.experiment for r in rows} == {"e1_load_steps"}
+    assert len(claim_list(FAKE_CLAIMS)) == 2
+    assert claim_list({"closed loop": {"peak_abs_zmp": 0.1}}) == []
 
 
 def test_ensure_graphviz_explains_when_it_cannot_install(monkeypatch):
@@ -211,7 +218,7 @@ def test_write_report_bundle(tmp_path):
     lines = []
     written = write_report_bundle(
         tmp_path,
-        {"e1": {"claims": FAKE_CLAIMS}},
+        {"experiments": {"e1": {"claims": FAKE_CLAIMS}}},
         logs={"E1 load step / closed": log},
         diagram=cascade.diagram,
         progress=lines.append,
@@ -248,15 +255,17 @@ def sample_report(tmp_path_factory):
 def test_sample_report_puts_the_claims_first(sample_report):
     text = sample_report["report"].read_text()
     head = text.split("<h2 id='experiments'")[0]
-    assert "<b>5 claims:</b>" in head and "1 infeasible" in head and "1 not judged" in head
-    assert "<table class='claims'>" in head and head.count("<tr>") == 6
+    assert "<b>3 claims:</b>" in head and "1 infeasible" in head and "1 fail" in head
+    assert "<table class='claims'>" in head and head.count("<tr>") == 4
     row = head.split("E1.<wbr>settling")[1].split("</tr>")[0]
-    assert "settles after 3 of 4 events (1.41-2.90 s)" in row
+    assert "events settled within 1-3 s 1 of 3; longest 3.09 s" in row
+    assert "m2 placed: 3.09 s &gt; 3 s" in row
     assert "href='#fig-fig21_load_steps'" in row
     assert "href='animations/e1_load_steps_m1.html'>animation</a>" in row
     body = text.split("<h2 id='experiments'")[1]
     e1 = body.split("id='exp-e1_load_steps'")[1].split("id='exp-e3_platform_sinusoid'")[0]
     assert "<details id='details-e1_load_steps'><summary>Per-case details (2 cases, 4 events)" in e1
+    assert "<caption>E1.settling: evidence</caption>" in e1
     assert "<th>settling [s]</th>" in e1 and "<td class='num'>not reached</td>" in e1
     e3 = body.split("id='exp-e3_platform_sinusoid'")[1].split("<h2")[0]
     assert "settling [s]" not in e3

@@ -48,14 +48,15 @@ def test_every_table_row_has_its_header_columns(report_md):
 
 def test_claims_first_and_compact(report_md):
     head = report_md.split("## Experiments")[0]
-    assert "**5 claims: 1 pass, 2 fail, 1 infeasible, 1 not judged.**" in head
+    assert "**3 claims: 1 pass, 1 fail, 1 infeasible.**" in head
     claims = _tables(head)[0]
     assert claims[0] == "| claim | the paper says | the model gives | verdict | see |"
     row = next(r for r in claims if r.startswith("| E1.settling"))
     assert row == (
         "| E1.settling | closed loop restores the reference ZMP after each mass is "
-        "placed or removed, settling time within 1-3 s (paper: about 2 s) | settles "
-        "after 3 of 4 events (1.41-2.90 s) | **fail** | Fig. 21 |"
+        "placed or removed, settling time within 1-3 s (paper: about 2 s) | events settled "
+        "within 1-3 s 1 of 3; longest 3.09 s \u2014 fails: m1 removed: not settled into "
+        "\u00b10.002; m2 placed: 3.09 s > 3 s | **fail** | Fig. 21 |"
     )
     assert "| E1.sliding |" in head and "Fig. 22 |" in head
     assert "note" not in claims[0]

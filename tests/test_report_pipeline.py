@@ -4,21 +4,29 @@
 import json
 import math
 
+from biped_zmp.experiments import results as R
 from biped_zmp.experiments.runs import run_experiment
 from biped_zmp.pipeline.experiments import run_and_report
 from biped_zmp.pipeline.reproduce import write_report_md
 
 METRICS = {
-    "claims": [
-        {
-            "experiment": "e1_load_steps",
-            "claim": "settles within 2 s",
-            "paper": 2.0,
-            "model": 0.92,
-            "verdict": "pass",
-            "note": "a | b",
-        }
-    ],
+    "claims": R.to_json(
+        [
+            R.Claim(
+                id="E1.settling",
+                claim="settles within 2 s",
+                paper_words='"in approximately 2 s" (sec. 8.1)',
+                paper_value="2 s",
+                reading="",
+                values=(R.Value("settling", 0.92, "s"),),
+                evidence=(),
+                verdict="pass",
+                experiment="e1_load_steps",
+                figures=("fig21_load_steps",),
+                notes=("a | b",),
+            )
+        ]
+    ),
     "frequency": {
         "linearize": {
             "calibration": {
@@ -41,7 +49,8 @@ def test_report_md_cites_the_paper_and_reads_on_its_own(tmp_path):
     (tmp_path / "figures" / "fig21_load_steps.png").write_bytes(b"png")
     text = write_report_md(tmp_path, METRICS).read_text()
     assert (
-        "| e1_load_steps | settles within 2 s (paper: 2.00) | 0.920 | **pass** | Fig. 21 |" in text
+        "| E1.settling | settles within 2 s (paper: 2 s) | settling 0.920 s | **pass** | Fig. 21 |"
+        in text
     )
     assert "A | b." in text and "a / b" not in text  # the note is a reading, not a cell
     assert "(Caballero et al. 2004, sec. 7.1)" in text
@@ -66,11 +75,12 @@ def test_run_and_report_writes_figures_and_metrics(tmp_path):
     summary = run_and_report(path, tmp_path / "out", progress=lines.append)
     written = tmp_path / "out" / "short_push_metrics.json"
     text = written.read_text()
-    assert "NaN" not in text and json.loads(text)["figures"] == summary["figures"]
-    assert {p.rsplit(".", 1)[1] for p in summary["figures"]} == {"png", "svg"}
+    assert "NaN" not in text and json.loads(text)["figures"] == list(summary.figures)
+    assert json.loads(text)["schema_version"] == summary.schema_version
+    assert {p.rsplit(".", 1)[1] for p in summary.figures} == {"png", "svg"}
     assert any(str(written) in line for line in lines)
     # The runs are cached: the same result again, without simulating.
     again = run_experiment(path, tmp_path / "out")
     assert all(r.cached for r in again.runs.values())
-    margin = again.metrics["short_push"]["loops"]["closed"]["margin"]
-    assert math.isclose(margin, summary["cases"]["short_push"]["loops"]["closed"]["margin"])
+    margin = again.metrics["short_push"].closed.margin
+    assert math.isclose(margin, summary.cases["short_push"].closed.margin)

@@ -6,11 +6,15 @@ shared with the HTML and Markdown report tests (no simulation runs).
 """
 
 import copy
+import dataclasses
 import re
 
 import matplotlib
 import pytest
 
+from biped_zmp.experiments import results as R
+from biped_zmp.report import claim_tables as ct
+from biped_zmp.report import experiment_tables as et
 from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.figure_captions import CAPTIONS, caption_for, report_figures
@@ -19,163 +23,150 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def _loop(margin, events, **extra):
-    return {
-        "margin": margin,
-        "amplitude": margin * 0.9,
-        "mean_deviation": 1e-4,
-        "rms": 0.01,
-        "time_outside_support_s": 0.0,
-        "events": events,
-        "sliding": {
-            "s_a": [20.0, 20.0],
-            "ankle": {
-                "fraction_outside": 0.02,
-                "exits": 3,
-                "longest_exit_s": 0.0009,
-                "max_abs_phi": 21.0,
-            },
-            "trunk": {
-                "fraction_outside": 0.07,
-                "exits": 40,
-                "longest_exit_s": 0.0072,
-                "max_abs_phi": 185.0,
-            },
-        },
-        "trunk_set_point": {"time_at_limit_s": extra.pop("at_limit", 0.0)},
-        "switching": extra.pop("switching", []),
-        "set_point_jumps": extra.pop("jumps", {}),
-        **extra,
-    }
+def _loop(margin, events, at_limit=0.0, switching=(), jumps=None):
+    return R.LoopMetrics(
+        margin=margin,
+        amplitude=margin * 0.9,
+        mean_deviation=1e-4,
+        rms=0.01,
+        events=tuple(events),
+        sliding=R.SlidingMetrics(
+            s_a=(20.0, 20.0),
+            ankle=R.SlidingStats(0.02, 3, 0.0009, 21.0, 0.8),
+            trunk=R.SlidingStats(0.07, 40, 0.0072, 185.0, 0.9),
+        ),
+        trunk_set_point=R.TrunkSetPoint(time_at_limit_s=at_limit),
+        limits=R.LimitsHit(travel_fraction=at_limit / 10.0),
+        switching=tuple(switching),
+        set_point_jumps=jumps or R.SetPointJumps(),
+    )
 
 
 def _step(t, label, settling, peak, kind="load_placed"):
-    return {
-        "time_s": t,
-        "kind": kind,
-        "label": label,
-        "band": 0.002,
-        "settling_time_s": settling,
-        "peak_excursion": peak,
-    }
+    return R.EventMetrics(
+        time_s=t, kind=kind, label=label, band=0.002, settling_time_s=settling,
+        peak_excursion=peak, window_s=(t, t + 4.0),
+    )
+
+
+def _v(name, value, unit="", **kw):
+    return R.Value(name, value, unit, **kw)
+
+
+def sample_claims():
+    """Typed claims like those the experiments return."""
+    settle = [
+        R.Evidence("m1", "placed", (_v("settling into \u00b10.002", 1.41, "s"),), True),
+        R.Evidence("m1", "removed", (_v("settling into \u00b10.002", None, "s"),), False,
+                   "not settled into \u00b10.002"),
+        R.Evidence("m2", "placed", (_v("settling into \u00b10.002", 3.09, "s"),), False,
+                   "3.09 s > 3 s"),
+    ]
+    e1 = [
+        R.Claim(
+            id="E1.settling",
+            claim="closed loop restores the reference ZMP after each mass is placed or removed, "
+            "settling time within 1-3 s",
+            paper_words='"restore the reference ZMP value in approximately 2 s" (sec. 8.1)',
+            paper_value="about 2 s",
+            reading="Read on the cases inside the reach.",
+            values=(_v("events settled within 1-3 s", 1), _v("of", 3),
+                    _v("longest", 3.09, "s")),
+            evidence=tuple(settle),
+            verdict="fail",
+            experiment="e1_load_steps",
+            figures=("fig21_load_steps",),
+            notes=("m1 removed: the trunk set point sits at its travel limit for 0.89 s",),
+            cases=("m1", "m2"),
+        ),
+        R.Claim(
+            id="E1.sliding",
+            claim="the sliding surfaces phi_i = 0 attract the joint errors: |phi_i| <= s_a on "
+            ">= 90 % of the samples after 0.5 s (Fig. 22)",
+            paper_words='"it returns very quickly" (sec. 8.1, Fig. 22)',
+            paper_value="errors attracted to phi = 0",
+            reading="",
+            values=(_v("inside the band at least", 0.93, "%", decimals=0),),
+            evidence=(R.Evidence("m1", "ankle", (_v("inside", 0.98, "%", decimals=0),), True),),
+            verdict="pass",
+            experiment="e1_load_steps",
+            figures=("fig22_phase_portraits",),
+        ),
+    ]
+    e3 = [
+        R.Claim(
+            id="E3.mean_only",
+            claim="closed loop rejects the mean only",
+            paper_words='"only able to stabilize the mean changes" (sec. 8.3)',
+            paper_value="mean rejected",
+            reading="",
+            values=(_v("mean open", -0.0859, decimals=4, signed=True),
+                    _v("closed", -0.0602, decimals=4, signed=True)),
+            evidence=(R.Evidence("level_mean", "", (_v("ratio", 0.7),), False, "ratio 0.70 > 0.65"),),
+            verdict="infeasible",
+            experiment="e3_platform_sinusoid",
+            bound=R.Bound("ZMP correction (static, toward heel)", 0.0859, 0.03),
+            notes=("the open-loop mean exceeds the trunk's authority",),
+            rescaled="rescaled: at the trunk's reach",
+        ),
+    ]
+    return e1, e3
 
 
 def sample_metrics() -> dict:
     """A metrics.json of the shape ``biped-zmp reproduce`` writes, small."""
-    e1_claims = [
-        {
-            "id": "E1.settling",
-            "claim": "closed loop restores the reference ZMP after each mass "
-            "is placed or removed, settling time within 1-3 s",
-            "paper": "about 2 s",
-            "model": "m1 placed: 1.41 s (band 0.0020); m1 removed: never (band 0.0020); "
-            "m2 placed: 2.9 s (band 0.0030); m2 removed: 1.5 s (band 0.0030)",
-            "verdict": "fail",
-            "note": "m1 removed: the trunk set point sits at its travel limit for 0.89 s",
-        },
-        {
-            "id": "E1.peak",
-            "claim": "closed-loop peak ZMP excursion below the open-loop one",
-            "paper": "always below",
-            "model": "m1 placed: closed 0.0169 / open 0.0165; ...",
-            "verdict": "fail",
-            "note": "; ".join(
-                f"{c} {e}: closed-loop peak {p} % above the open loop at t = {t} s: "
-                "the right-half-plane zero of eq. 9 at +4.5 rad/s"
-                for c, e, p, t in (
-                    ("m1", "placed", 2.5, 1.35),
-                    ("m1", "removed", 2.8, 5.31),
-                    ("m2", "placed", 3.6, 1.32),
-                    ("m2", "removed", 3.5, 5.17),
-                )
-            ),
-        },
-        {
-            "id": "E1.sliding",
-            "claim": "the sliding surfaces phi_i = 0 attract the joint errors: "
-            "|phi_i| <= s_a on >= 90 % of the samples after 0.5 s (Fig. 22)",
-            "paper": "errors attracted to phi = 0",
-            "model": "m1 ankle: 98.0 % inside",
-            "verdict": "pass",
-            "note": "",
-        },
-    ]
-    e3_claims = [
-        {
-            "id": "E3.mean_only",
-            "claim": "closed loop rejects the mean only (reading: tilted "
-            "mean): |closed mean| <= 10 % of the open-loop mean",
-            "paper": "mean rejected",
-            "model": "mean open -0.0859 -> closed -0.0602; amplitude open 0.1135 -> closed 0.1155",
-            "verdict": "infeasible",
-            "note": "the open-loop mean exceeds the trunk's authority",
-        },
-        {
-            "id": "E3.extra",
-            "claim": "a claim added later",
-            "paper": 0.1,
-            "model": 0.2,
-            "verdict": "not judged",
-            "note": None,
-        },
-    ]
+    e1_claims, e3_claims = sample_claims()
     e1_cases = {}
     for case, settle in (("m1", (1.41, None)), ("m2", (2.9, 1.5))):
         closed = [
             _step(1.0, f"{case} placed", settle[0], 0.0169),
             _step(5.0, f"{case} removed", settle[1], 0.0170, "load_removed"),
         ]
-        opened = [dict(e, peak_excursion=0.0165) for e in closed]
-        e1_cases[case] = {
-            "description": f"{case} kg on the foot.",
-            "loops": {
-                "closed": _loop(0.0171, closed, at_limit=0.89),
-                "open": _loop(0.0165, opened),
-            },
-        }
-    sine = {
-        "time_s": 1.0,
-        "kind": "platform_sinusoid",
-        "label": "platform sinusoid 0.114 rad",
-        "band": 0.01,
-        "settling_time_s": 2.5,
-        "peak_excursion": 0.247,
-    }
+        opened = [dataclasses.replace(e, peak_excursion=0.0165) for e in closed]
+        e1_cases[case] = R.CaseMetrics(
+            f"{case} kg on the foot.",
+            {"closed": _loop(0.0171, closed, at_limit=0.89), "open": _loop(0.0165, opened)},
+        )
+    sine = R.EventMetrics(
+        time_s=1.0, kind="platform_sinusoid", label="platform sinusoid 0.114 rad",
+        periodic=True, peak_excursion=0.247,
+    )
     e3_cases = {
-        "level_mean": {
-            "description": "sinusoid about level",
-            "loops": {
+        "level_mean": R.CaseMetrics(
+            "sinusoid about level",
+            {
                 "closed": _loop(0.238, [sine]),
-                "open": _loop(0.2, [dict(sine, peak_excursion=0.2)]),
+                "open": _loop(0.2, [dataclasses.replace(sine, peak_excursion=0.2)]),
             },
-        }
+        )
+    }
+    experiments = {
+        "e1_load_steps": R.ExperimentSummary(
+            name="e1_load_steps",
+            experiment="E1",
+            paper_figure=21,
+            title="E1: masses of 1, 2 kg (Caballero et al. 2004, Fig. 21)",
+            description="Masses placed on the foot.",
+            claims=tuple(e1_claims),
+            cases=e1_cases,
+            figures=(
+                "/elsewhere/figures/fig21_load_steps.png",
+                "/elsewhere/figures/fig21_load_steps.svg",
+            ),
+        ),
+        "e3_platform_sinusoid": R.ExperimentSummary(
+            name="e3_platform_sinusoid",
+            experiment="E3",
+            paper_figure=24,
+            description="Platform sinusoid.",
+            claims=tuple(e3_claims),
+            cases=e3_cases,
+        ),
     }
     return {
-        "claims": [dict(c, experiment="e1_load_steps") for c in e1_claims]
-        + [dict(c, experiment="e3_platform_sinusoid") for c in e3_claims],
-        "experiments": {
-            "e1_load_steps": {
-                "name": "e1_load_steps",
-                "experiment": "E1",
-                "paper_figure": 21,
-                "description": "Masses placed on the foot.",
-                "claims": e1_claims,
-                "cases": e1_cases,
-                "figures": [
-                    "/elsewhere/figures/fig21_load_steps.png",
-                    "/elsewhere/figures/fig21_load_steps.svg",
-                ],
-            },
-            "e3_platform_sinusoid": {
-                "name": "e3_platform_sinusoid",
-                "experiment": "E3",
-                "paper_figure": 24,
-                "description": "Platform sinusoid.",
-                "claims": e3_claims,
-                "cases": e3_cases,
-                "figures": [],
-            },
-        },
+        "schema_version": R.SCHEMA_VERSION,
+        "claims": R.to_json(e1_claims + e3_claims),
+        "experiments": R.to_json(experiments),
         "frequency": {
             "linearize": {
                 "calibration": {
@@ -375,54 +366,62 @@ def test_labels_name_keys_with_units():
 # --- claims -------------------------------------------------------------------------------------
 
 
-def test_verdict_counts_keep_unknown_verdicts():
-    counts = rt.verdict_counts(sample_metrics()["claims"])
-    assert counts == [("pass", 1), ("fail", 2), ("infeasible", 1), ("not judged", 1)]
+def test_verdict_counts_in_the_verdict_vocabulary():
+    counts = ct.verdict_counts(sample_metrics()["claims"])
+    assert counts == [("pass", 1), ("fail", 1), ("infeasible", 1)]
+    with pytest.raises(ValueError, match="verdict 'not judged' is outside the allowed range"):
+        dataclasses.replace(sample_claims()[0][0], verdict="not judged")
 
 
-def test_claim_short_texts():
-    m = sample_metrics()
-    e1 = m["experiments"]["e1_load_steps"]
-    settling, peak, sliding = e1["claims"]
-    assert rt.claim_short(sliding) == "the sliding surfaces phi_i = 0 attract the joint errors"
-    assert rt.claim_short(m["claims"][3]) == "closed loop rejects the mean only"
-    # From the per-case data, not from the model string:
-    assert rt.claim_model_short(settling, e1) == "settles after 3 of 4 events (1.41-2.90 s)"
-    assert (
-        rt.claim_model_short(peak, e1)
-        == "closed above open after 4 of 4 events (by up to 3.0\u00a0%)"
+def test_claims_render_their_fields():
+    claims = ct.claim_list(sample_metrics())
+    settling, sliding, mean = claims
+    assert ct.claim_short(mean) == "closed loop rejects the mean only"
+    assert ct.paper_value(settling) == "about 2 s"
+    # The values and, where the claim does not pass, the reason, from the evidence rows:
+    assert ct.claim_model_short(settling) == (
+        "events settled within 1-3 s 1 of 3; longest 3.09 s \u2014 fails: m1 removed: not "
+        "settled into \u00b10.002; m2 placed: 3.09 s > 3 s"
     )
-    assert rt.claim_model_short(sliding, e1).startswith("inside the band on \u2265 93.0")
-    e3 = m["experiments"]["e3_platform_sinusoid"]
-    assert rt.claim_model_short(m["claims"][3], e3) == "mean open -0.0859 \u2192 closed -0.0602"
-    assert rt.claim_model_short(m["claims"][4], e3) == "0.200"
-
-
-def test_claim_reading_merges_cases_that_say_the_same():
-    e1 = sample_metrics()["experiments"]["e1_load_steps"]
-    text = rt.claim_reading(e1["claims"][1], e1)
-    assert text.startswith(
-        "4 cases (m1 placed, m1 removed, \u2026): closed-loop peak "
-        "2.5\u20263.6 % above the open loop at t = 1.32\u20265.31 s"
+    assert ct.claim_model_short(sliding) == "inside the band at least 93\u00a0%"
+    assert ct.claim_model_short(mean).startswith("[rescaled: at the trunk's reach] mean open -0.0859")
+    assert "infeasible: ZMP correction (static, toward heel): needs 0.0859 > 0.0300 available" in (
+        ct.claim_model_short(mean)
     )
-    assert text.count("right-half-plane zero") == 1
-    assert rt.claim_reading(e1["claims"][2], e1) == ""
 
 
-def test_note_parts_split_only_at_labelled_parts():
-    note = "switch A at 1 s: x; it cannot jump; the speed (eq. 17) does: y; comparison, B: z"
-    assert rt.note_parts(note) == [
-        "switch A at 1 s: x; it cannot jump; the speed (eq. 17) does: y",
-        "comparison, B: z",
-    ]
+def test_claim_reading_and_notes_from_the_fields():
+    claims = ct.claim_list(sample_metrics())
+    assert ct.claim_reading(claims[0]) == (
+        "M1 removed: the trunk set point sits at its travel limit for 0.89 s."
+    )
+    assert ct.claim_reading(claims[1]) == ""
+    assert ct.note_parts(claims[2])[0].startswith("ZMP correction (static, toward heel)")
 
 
-def test_claim_figures_follow_the_text():
-    e1 = sample_metrics()["experiments"]["e1_load_steps"]
+def test_claim_figures_are_the_claims_figure_ids():
+    claims = ct.claim_list(sample_metrics())
     stems = ["fig21_load_steps", "fig22_phase_portraits"]
-    assert rt.claim_figure_stems(e1["claims"][2], e1, stems) == ["fig22_phase_portraits"]
-    assert rt.claim_figure_stems(e1["claims"][0], e1, stems) == ["fig21_load_steps"]
-    assert rt.claim_figure_stems(e1["claims"][0], e1, []) == []
+    assert ct.claim_figure_stems(claims[1], None, stems) == ["fig22_phase_portraits"]
+    assert ct.claim_figure_stems(claims[0], None, stems) == ["fig21_load_steps"]
+    assert ct.claim_figure_stems(claims[0], None, []) == []
+
+
+def test_evidence_table_has_a_row_per_case_and_the_why():
+    settling = ct.claim_list(sample_metrics())[0]
+    t = ct.evidence_table(settling)
+    assert t.columns == ["case", "item", "settling into \u00b10.002", "criterion", "why not"]
+    assert t.rows[2] == ["m2", "placed", "3.09 s", "misses", "3.09 s > 3 s"]
+    assert t.rows[1][2] == "not reached"
+
+
+def test_metrics_json_round_trips_typed():
+    m = sample_metrics()
+    back = et.as_summary(m["experiments"]["e1_load_steps"])
+    assert R.to_json(back) == m["experiments"]["e1_load_steps"]
+    assert R.claims_from_json(m["claims"])[0].reason.startswith("fails: m1 removed")
+    with pytest.raises(ValueError, match="older metrics.json layout"):
+        R.claims_from_json([{"id": "E1.x", "model": "text"}])
 
 
 # --- experiment tables ----------------------------------------------------------------------------
@@ -435,7 +434,7 @@ def _all_cells(tables):
 def test_experiment_tables_have_real_columns():
     m = sample_metrics()
     tables = {
-        t.title.split(" (")[0]: t for t in rt.experiment_tables(m["experiments"]["e1_load_steps"])
+        t.title.split(" (")[0]: t for t in et.experiment_tables(m["experiments"]["e1_load_steps"])
     }
     assert set(tables) == {"Cases", "Events", "Sliding-mode inner loop"}
     events = tables["Events"]
@@ -458,12 +457,13 @@ def test_experiment_tables_have_real_columns():
         "0.0165",
     ]
     assert "s_a = 20.0 motor rad/s" in tables["Sliding-mode inner loop"].title
-    assert "trunk set point at its limit [s]" in tables["Cases"].columns
+    assert "limits hit (closed loop)" in tables["Cases"].columns
+    assert "trunk travel limit 8.9 % of the time" in tables["Cases"].rows[0][-1]
 
 
 def test_no_settling_time_for_a_sinusoid():
     e3 = sample_metrics()["experiments"]["e3_platform_sinusoid"]
-    cells = _all_cells(rt.experiment_tables(e3))
+    cells = _all_cells(et.experiment_tables(e3))
     assert not any("settling" in c for c in cells)
     assert "amplitude closed / open [norm.]" in cells
     camp = rs.campaign_table(sample_metrics())
@@ -485,7 +485,7 @@ def test_tables_have_no_raw_keys_reprs_or_none():
         rs.campaign_table(m),
         rs.timing_table(m),
     ]
-    tables += [t for e in m["experiments"].values() for t in rt.experiment_tables(e)]
+    tables += [t for e in m["experiments"].values() for t in et.experiment_tables(e)]
     assert all(t is not None for t in tables)
     text = " ".join(_all_cells(tables) + [t.title for t in tables])
     for raw in (
@@ -523,7 +523,7 @@ def test_missing_parts_give_no_table():
     ):
         assert build({}) is None and build(None) is None
     assert rs.reduction_table({}) is None and rs.campaign_table({}) is None
-    assert rt.experiment_tables({}) == [] and rs.campaign_text({}) == ""
+    assert et.experiment_tables({}) == [] and rs.campaign_text({}) == ""
 
 
 def test_campaign_texts():
@@ -567,23 +567,18 @@ def test_report_figures_relocate_listed_paths(tmp_path):
     assert figs["unlisted_extra"].section == "other"
 
 
-def test_switching_claim_and_table_from_the_switch_data():
+def test_switching_table_from_the_switch_data():
     closed = _loop(
         0.03,
         [],
-        switching=[{"time_s": 1.53, "from": 1, "to": 0}, {"time_s": 6.33, "from": 0, "to": 1}],
-        jumps={
-            "position": [{"time_s": 1.53, "ratio": 0.94}],
-            "speed": [{"time_s": 1.53, "ratio": 2.02}, {"time_s": 6.33, "ratio": 67.7}],
-        },
+        switching=[R.SwitchEvent(1.53, 10, 1, 0), R.SwitchEvent(6.33, 20, 0, 1)],
+        jumps=R.SetPointJumps(
+            position=(R.SetPointJump(1.53, ratio=0.94),),
+            speed=(R.SetPointJump(1.53, ratio=2.02), R.SetPointJump(6.33, ratio=67.7)),
+        ),
     )
-    entry = {"cases": {"scheduled": {"loops": {"closed": closed}}}}
-    claim = {"id": "E6.switching", "model": "2 switches at [1.53, 6.33] s"}
-    assert rt.claim_model_short(claim, entry) == (
-        "2 switches (at 1.53 and 6.33 s); speed set-point step up to 68\u00d7 the nearby steps"
-    )
-    assert rt.claim_model_short(claim, {}) == "2 switches at 1.53, 6.33 s"
-    (table,) = [t for t in rt.experiment_tables(entry) if t.title == "Regulator switches"]
+    entry = R.ExperimentSummary(cases={"scheduled": R.CaseMetrics(loops={"closed": closed})})
+    (table,) = [t for t in et.experiment_tables(entry) if t.title == "Regulator switches"]
     assert table.rows[0] == [
         "scheduled",
         "1.53",

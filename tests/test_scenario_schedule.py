@@ -77,8 +77,8 @@ def test_the_schedules_content_keys_the_cache(schedule_path, tmp_path):
 
 def test_a_scheduled_scenario_runs_and_switches(schedule_path, tmp_path):
     result = X.run_experiment(_scenario_file(tmp_path, str(schedule_path)), tmp_path / "out")
-    closed = result.metrics["scheduled"]["loops"]["closed"]
-    assert np.isfinite(closed["margin"]) and closed["time_outside_support_s"] == 0.0
+    closed = result.metrics["scheduled"].closed
+    assert np.isfinite(closed.margin) and closed.time_outside_support_s == 0.0
     # Starting 200 motor rad out, the loop starts in the outermost region.
     assert int(np.asarray(result.log("scheduled")["active_regulator"])[0][0]) == len(POINTS) - 1
 

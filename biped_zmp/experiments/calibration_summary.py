@@ -10,12 +10,11 @@ from biped_zmp.model.statics import static_zmp_sensitivities
 
 __all__ = ["calibration_entry"]
 
-_CLAIM_KEYS = ("id", "experiment", "verdict", "model", "note")
 
 
 def calibration_entry(calibration: str, claims: list, backend: str = "drake") -> dict:
     """One calibration's entry: what it keeps, its static ZMP gains and trunk authority, and
-    its claims (id, experiment, verdict, model, note), simulated on ``backend``."""
+    its claims (typed :class:`biped_zmp.experiments.results.Claim`), simulated on ``backend``."""
     p = calibrated_prototype(calibration)
     g = p.gravity_m_per_s2
     leg = p.leg
@@ -33,5 +32,5 @@ def calibration_entry(calibration: str, claims: list, backend: str = "drake") ->
         },
         "static_gains": static_zmp_sensitivities(p),
         "authority": trunk_authority(calibration).to_dict(),
-        "claims": [{k: c.get(k) for k in _CLAIM_KEYS} for c in claims],
+        "claims": list(claims),
     }

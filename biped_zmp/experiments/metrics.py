@@ -30,6 +30,9 @@ __all__ = [
     "window_mask",
     "settling_time",
     "running_mean",
+    "centred_mean",
+    "fraction_at_limits",
+    "fraction_at_rail",
     "stability_margin",
     "rms",
     "mean_and_amplitude",
@@ -78,13 +81,18 @@ def _durations(t: np.ndarray) -> np.ndarray:
     return np.append(dt, dt[-1])
 
 
-def settling_time(t, y, ref=0.0, band=0.02, t_start=0.0, t_end=None):
+def settling_time(t, y, ref=0.0, band=0.02, t_start=0.0, t_end=None, average_s=0.0):
     """Time after ``t_start`` from which ``|y - ref| <= band`` holds up to ``t_end``.
 
-    Defined as ``t[k+1] - t_start`` where k is the *last* sample in the window with
-    ``|y - ref| > band`` (the first sample of the final stay inside the band).  Returns 0.0
-    when the signal never leaves the band in the window, and ``None`` when it is still outside
-    at the window's last sample (it never settles in the window).
+    With ``average_s > 0`` the test is on ``y`` averaged over a centred window of
+    ``average_s`` (the relay inner loop's chatter and the ripple it drives average out, so
+    the time no longer depends on which chatter peak happens to be the last one outside);
+    the window is cut at the event window's ends.  The time is where the (averaged) deviation
+    crosses the band for the last time, interpolated linearly between the last sample
+    outside and the first inside, so that it moves continuously with the signal: a
+    well-conditioned number (``docs/experiments.md``).  Returns 0.0 when the signal never
+    leaves the band in the window, and ``None`` when it is still outside at the window's
+    last sample (it never settles in the window).
 
     Parameters
     ----------
@@ -98,21 +106,47 @@ def settling_time(t, y, ref=0.0, band=0.02, t_start=0.0, t_end=None):
         The disturbance instant [s].
     t_end : float or None
         End of the window (next disturbance, or None for the end of the record).
+    average_s : float
+        Length of the centred moving average [s] (0: the raw samples).
     """
     if not (isinstance(band, (int, float)) and band > 0 and math.isfinite(band)):
         raise ValueError(f"band = {band!r} is outside the allowed range: a finite number > 0")
+    if not (isinstance(average_s, (int, float)) and 0 <= average_s < math.inf):
+        raise ValueError(f"average_s = {average_s!r} is outside the allowed range: >= 0")
     t, y = _arrays(t, y)
     m = window_mask(t, t_start, t_end)
     tw, yw = t[m], y[m]
     if tw.size == 0:
         raise ValueError(f"the window [{t_start}, {t_end}] holds no samples")
-    outside = np.nonzero(np.abs(yw - ref) > band)[0]
+    if average_s > 0 and tw.size > 2:
+        yw = centred_mean(tw, yw, average_s)
+    d = np.abs(yw - ref)
+    outside = np.nonzero(d > band)[0]
     if outside.size == 0:
         return 0.0
     last = outside[-1]
     if last == tw.size - 1:
         return None
-    return float(tw[last + 1] - t_start)
+    d0, d1 = d[last], d[last + 1]
+    frac = (d0 - band) / (d0 - d1) if d0 > d1 else 1.0
+    return float(tw[last] + frac * (tw[last + 1] - tw[last]) - t_start)
+
+
+def centred_mean(t, y, width_s: float) -> np.ndarray:
+    """Mean of ``y`` over a centred window of ``round(width_s / dt) | 1`` samples (``dt`` the
+    median spacing), shrunk symmetrically near the ends so that no sample outside ``y``
+    is used."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    h = max(0, int(round(width_s / dt)) // 2)
+    if h == 0:
+        return y.copy()
+    n = y.size
+    k = np.arange(n)
+    half = np.minimum(h, np.minimum(k, n - 1 - k))
+    c = np.concatenate([[0.0], np.cumsum(y)])
+    return (c[k + half + 1] - c[k - half]) / (2 * half + 1)
 
 
 def running_mean(t, y, period_s: float) -> np.ndarray:
@@ -197,6 +231,24 @@ def time_at_limits(t, y, lo, hi, tol=1.0, t_start=None, t_end=None) -> float:
     tw, yw = t[m], y[m]
     at = (yw <= lo + tol) | (yw >= hi - tol)
     return float(np.sum(_durations(tw)[at]))
+
+
+def fraction_at_limits(t, y, lo, hi, tol=1.0, t_start=None, t_end=None) -> float:
+    """Fraction of the window's time with ``y`` within ``tol`` of ``lo`` or ``hi``."""
+    t, _ = _arrays(t, y)
+    m = window_mask(t, t_start, t_end)
+    total = float(np.sum(_durations(t[m])))
+    return time_at_limits(t, y, lo, hi, tol, t_start, t_end) / total if total > 0 else 0.0
+
+
+def fraction_at_rail(t, u, limit, rel_tol=0.999, t_start=None, t_end=None) -> float:
+    """Fraction of the window's samples with ``|u| >= rel_tol * limit`` (an amplifier at its
+    voltage rail, a set point at its speed limit)."""
+    t, u = _arrays(t, u)
+    m = window_mask(t, t_start, t_end)
+    if not m.any() or not math.isfinite(limit):
+        return 0.0
+    return float(np.mean(np.abs(u[m]) >= rel_tol * limit))
 
 
 def tracking_errors(log) -> dict:

@@ -30,6 +30,7 @@ import numpy as np
 
 from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.experiments import metrics as M
+from biped_zmp.experiments import results as R
 from biped_zmp.experiments.authority import TrunkAuthority, trunk_authority
 from biped_zmp.experiments.claims import CLAIMS
 from biped_zmp.experiments.scenarios import (
@@ -62,6 +63,8 @@ __all__ = [
     "ClaimContext",
     "resolve_amplitude_rules",
     "run_experiment",
+    "experiment_title",
+    "SETTLING_AVERAGE_S",
     "run_all",
     "write_metrics_json",
 ]
@@ -130,22 +133,50 @@ class ExperimentResult:
     def log(self, case: str, loop: str = "closed"):
         return self.runs[(case, loop)].log
 
-    def summary(self) -> dict:
-        """The JSON-able entry of this experiment in ``metrics.json``."""
+    def summary(self, backend: str = "", figures=()) -> R.ExperimentSummary:
+        """The typed entry of this experiment in ``metrics.json``."""
         s = self.scenario_set
-        return {
-            "name": s.name,
-            "experiment": s.experiment,
-            "paper_figure": s.paper_figure,
-            "description": s.description,
-            "claims": self.claims,
-            "cases": self.metrics,
-            "runs": {
-                f"{c}/{l}": {"wall_s": r.wall_s, "cached": r.cached, "key": r.metadata.get("key")}
+        return R.ExperimentSummary(
+            name=s.name,
+            experiment=s.experiment,
+            paper_figure=s.paper_figure,
+            title=experiment_title(s),
+            description=s.description,
+            claims=tuple(self.claims),
+            cases=dict(self.metrics),
+            runs={
+                f"{c}/{l}": R.RunInfo(r.wall_s, r.cached, r.metadata.get("key"))
                 for (c, l), r in self.runs.items()
             },
-            "wall_s": self.wall_s,
-        }
+            wall_s=self.wall_s,
+            backend=backend,
+            figures=tuple(str(p) for p in figures),
+        )
+
+
+def experiment_title(sset: ScenarioSet) -> str:
+    """An experiment's title from its own configuration: its short name, what disturbs it
+    (the tilt, masses and frequencies that were applied) and the paper's figure."""
+    words = []
+    for case in sset.cases[:1]:
+        d = case.disturbances
+        if d.foot_loads:
+            masses = sorted({ld.mass_kg for ld in d.foot_loads})
+            words.append("masses of " + ", ".join(f"{m:g}" for m in masses) + " kg")
+        for st in d.platform_steps:
+            words.append(f"a {st.amplitude_rad:.4f} rad platform tilt step")
+        for sn in d.platform_sinusoids:
+            words.append(f"a {sn.amplitude_rad:.4f} rad, {sn.frequency_hz:g} Hz platform sinusoid")
+        if d.ankle_sinusoid is not None:
+            a = d.ankle_sinusoid
+            words.append(
+                f"an ankle sinusoid of {a.amplitude_motor_rad:.0f} motor rad at {a.frequency_hz:g} Hz"
+            )
+    head = sset.experiment or sset.name
+    title = f"{head}: " + (" and ".join(words) if words else sset.name)
+    if sset.paper_figure not in (None, ""):
+        title += f" (Caballero et al. 2004, Fig. {sset.paper_figure})"
+    return title
 
 
 def model_fingerprint() -> str:
@@ -406,7 +437,33 @@ def _event_windows(case: Scenario):
     return out
 
 
-def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) -> dict:
+#: Width of the centred moving average the settling times are taken on [s]: many periods of
+#: the relay inner loop's 556 Hz chatter and of the ZMP ripple it drives, far below the
+#: outer loop's 1 rad/s crossover (docs/experiments.md, "Settling times").
+SETTLING_AVERAGE_S = 0.05
+
+#: Kinds of event that end in a steady state (a settling time is taken); the others are
+#: periodic disturbances, judged by mean, amplitude and margin.
+STEP_KINDS = ("load_placed", "load_removed", "platform_step", "platform_profile")
+
+
+def _is_periodic(kind: str) -> bool:
+    return any(k not in STEP_KINDS for k in kind.split("+"))
+
+
+def _placement_end_s(case: Scenario, ev: dict) -> float | None:
+    """When the last mass of a placement event is fully down (None: not a placement)."""
+    if "load_placed" not in ev["kind"]:
+        return None
+    ends = [
+        ld.place_time_s + ld.placement_s
+        for ld in case.disturbances.foot_loads
+        if abs(ld.place_time_s - ev["time_s"]) < 1e-9 and ld.placement_shape != "step"
+    ]
+    return max(ends) if ends else None
+
+
+def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) -> R.LoopMetrics:
     ms = case.metrics
     t = np.asarray(log.t)
     z = _zmp(log)
@@ -415,19 +472,7 @@ def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) ->
     a0 = ms.analysis_start_s if ms.analysis_start_s is not None else t_first
     a1 = ms.analysis_end_s if ms.analysis_end_s is not None else case.duration_s
     mean, amp = M.mean_and_amplitude(t, z, a0, a1)
-    out = {
-        "zmp_reference": zref,
-        "analysis_window_s": [a0, a1],
-        "margin": M.stability_margin(t, z, zref, a0, a1),
-        "rms": M.rms(t, z, zref, a0, a1),
-        "mean_deviation": mean - zref,
-        "amplitude": amp,
-        "margin_true_zmp": M.stability_margin(t, np.asarray(log["true_zmp"])[0], zref, a0, a1),
-        "time_outside_support_s": M.time_outside_support(t, z, 1.0),
-        "time_contact_lost_s": float(
-            np.sum(np.diff(t, append=t[-1])[np.asarray(log["contact_valid"])[0] < 0.5])
-        ),
-    }
+    true_z = np.asarray(log["true_zmp"])[0]
     events = []
     for ev, te, tend in windows:
         pre = M.pre_event_level(t, z, te, ms.pre_event_s)
@@ -437,71 +482,128 @@ def _run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) ->
             pre_o = M.pre_event_level(to, zo, te, ms.pre_event_s)
             end_o = float(np.mean(zo[M.window_mask(to, tend - ms.pre_event_s, tend)]))
             open_step = end_o - pre_o
-        band = ms.settling_band_min
-        if open_step is not None:
-            band = max(band, ms.settling_band_fraction * abs(open_step))
         m = M.window_mask(t, te, tend)
         k_peak = int(np.argmax(np.abs(z[m] - pre)))
+        periodic = _is_periodic(ev["kind"])
+        band = settling = from_down = down = None
+        if not periodic:
+            band = ms.settling_band_min
+            if open_step is not None:
+                band = max(band, ms.settling_band_fraction * abs(open_step))
+            settling = M.settling_time(t, z, zref, band, te, tend, SETTLING_AVERAGE_S)
+            down = _placement_end_s(case, ev)
+            if down is not None and down < tend:
+                from_down = M.settling_time(t, z, zref, band, down, tend, SETTLING_AVERAGE_S)
         events.append(
-            {
-                "time_s": te,
-                "kind": ev["kind"],
-                "label": ev["label"],
-                "window_s": [te, tend],
-                "band": band,
-                "open_loop_step": open_step,
-                "pre_event_level": pre,
-                "settling_time_s": M.settling_time(t, z, zref, band, te, tend),
-                "peak_excursion": M.peak_excursion(t, z, te, tend, ms.pre_event_s),
-                "peak_time_s": float(t[m][k_peak]),
-                "final_deviation": float(z[m][-1] - zref),
-            }
+            R.EventMetrics(
+                time_s=te,
+                kind=ev["kind"],
+                label=ev["label"],
+                window_s=(te, tend),
+                periodic=periodic,
+                band=band,
+                settling_average_s=0.0 if periodic else SETTLING_AVERAGE_S,
+                open_loop_step=open_step,
+                pre_event_level=pre,
+                settling_time_s=settling,
+                settled_from_s=down,
+                settling_from_down_s=from_down,
+                peak_excursion=M.peak_excursion(t, z, te, tend, ms.pre_event_s),
+                peak_time_s=float(t[m][k_peak]),
+                final_deviation=float(z[m][-1] - zref),
+            )
         )
-    out["events"] = events
     sliding_start = ms.sliding_start_for(case.duration_s)
-    te = M.tracking_error_stats(log, sliding_start)
-    out["tracking"] = te
+    te_stats = M.tracking_error_stats(log, sliding_start)
     s_a = SlidingModeGains().s_a
     sl = M.sliding_band_exits(t, np.asarray(log["sliding_variables"]), s_a, sliding_start)
-    out["sliding"] = {"s_a": list(s_a), "ankle": sl[0], "trunk": sl[1]}
+    volts = np.asarray(log["motor_voltage_V"])
+    vmax = float(_voltage_limit_V(meta))
+    rails = [M.fraction_at_rail(t, volts[i], vmax, t_start=sliding_start) for i in (0, 1)]
     tr = np.asarray(log["trunk_motor_reference"])
     op = meta.get("outer_loop_params") or {}
     lo = op.get("trunk_min_motor_rad", -math.inf)
     hi = op.get("trunk_max_motor_rad", math.inf)
-    out["trunk_set_point"] = {
-        "min_motor_rad": float(tr[0].min()),
-        "max_motor_rad": float(tr[0].max()),
-        "limits_motor_rad": [lo, hi],
-        "time_at_limit_s": M.time_at_limits(t, tr[0], lo, hi, 1.0),
-        "max_abs_speed_motor_rad_per_s": float(np.max(np.abs(tr[1]))),
-    }
-    sw = M.switching_events(t, np.asarray(log["active_regulator"])[0])
-    out["switching"] = sw
-    idx = [e["index"] for e in sw]
-    speed_jumps = M.set_point_jumps(t, tr[1], idx, ms.jump_window_s)
     vlim = op.get("speed_limit_motor_rad_per_s")
-    for k, jump in zip(idx, speed_jumps):
+    sw = [
+        R.SwitchEvent(time_s=e["time_s"], index=e["index"], from_=e["from"], to=e["to"])
+        for e in M.switching_events(t, np.asarray(log["active_regulator"])[0])
+    ]
+    idx = [e.index for e in sw]
+    speed_jumps = []
+    for k, j in zip(idx, M.set_point_jumps(t, tr[1], idx, ms.jump_window_s)):
         # A switch whose speed set point rides the limit: the limit shapes the increments.
         near = np.abs(tr[1][max(k - 1, 0) : k + 2])
-        jump["at_speed_limit"] = bool(vlim is not None and np.any(near >= 0.99 * vlim))
-    out["set_point_jumps"] = {
-        "position": M.set_point_jumps(t, tr[0], idx, ms.jump_window_s),
-        "speed": speed_jumps,
-    }
-    return out
+        speed_jumps.append(
+            R.SetPointJump(**j, at_speed_limit=bool(vlim is not None and np.any(near >= 0.99 * vlim)))
+        )
+    t_out = M.time_outside_support(t, z, 1.0)
+    return R.LoopMetrics(
+        zmp_reference=zref,
+        analysis_window_s=(a0, a1),
+        margin=M.stability_margin(t, z, zref, a0, a1),
+        rms=M.rms(t, z, zref, a0, a1),
+        mean_deviation=mean - zref,
+        amplitude=amp,
+        margin_true_zmp=M.stability_margin(t, true_z, zref, a0, a1),
+        time_outside_support_s=t_out,
+        time_contact_lost_s=float(
+            np.sum(np.diff(t, append=t[-1])[np.asarray(log["contact_valid"])[0] < 0.5])
+        ),
+        events=tuple(events),
+        tracking={k: R.TrackingStats(**v) for k, v in te_stats.items()},
+        sliding=R.SlidingMetrics(
+            s_a=tuple(s_a),
+            ankle=R.SlidingStats(**sl[0], fraction_at_voltage_limit=rails[0]),
+            trunk=R.SlidingStats(**sl[1], fraction_at_voltage_limit=rails[1]),
+        ),
+        trunk_set_point=R.TrunkSetPoint(
+            min_motor_rad=float(tr[0].min()),
+            max_motor_rad=float(tr[0].max()),
+            limits_motor_rad=(lo, hi),
+            time_at_limit_s=M.time_at_limits(t, tr[0], lo, hi, 1.0),
+            max_abs_speed_motor_rad_per_s=float(np.max(np.abs(tr[1]))),
+        ),
+        limits=R.LimitsHit(
+            travel_fraction=M.fraction_at_limits(t, tr[0], lo, hi, 1.0, a0, a1),
+            speed_fraction=(
+                M.fraction_at_rail(t, tr[1], vlim, 0.99, a0, a1) if vlim is not None else 0.0
+            ),
+            speed_limit_motor_rad_per_s=vlim,
+            ankle_voltage_fraction=M.fraction_at_rail(t, volts[0], vmax, t_start=a0, t_end=a1),
+            trunk_voltage_fraction=M.fraction_at_rail(t, volts[1], vmax, t_start=a0, t_end=a1),
+            voltage_limit_V=vmax,
+            tipped=bool(np.max(np.abs(true_z)) >= 1.0),
+            time_outside_support_s=t_out,
+        ),
+        switching=tuple(sw),
+        set_point_jumps=R.SetPointJumps(
+            position=tuple(
+                R.SetPointJump(**j) for j in M.set_point_jumps(t, tr[0], idx, ms.jump_window_s)
+            ),
+            speed=tuple(speed_jumps),
+        ),
+    )
 
 
-def case_metrics(case: Scenario, runs: dict) -> dict:
+def _voltage_limit_V(meta: dict) -> float:
+    """The amplifier's voltage limit of a run [V] (its calibration's ankle motor)."""
+    params = calibrated_prototype(meta.get("calibration", DEFAULT_CALIBRATION))
+    return params.ankle_motor.voltage_limit_V
+
+
+def case_metrics(case: Scenario, runs: dict) -> R.CaseMetrics:
     """Metrics of each run of one case (``runs``: loop -> RunRecord)."""
-    out = {"description": case.description, "loops": {}}
+    out = R.CaseMetrics(description=case.description)
     open_rec = runs.get("open")
     for loop, rec in runs.items():
         zref = rec.metadata.get("zmp_reference", case.zmp_reference)
-        out["loops"][loop] = _run_metrics(
+        lm = _run_metrics(
             case, rec.log, float(zref), rec.metadata, None if open_rec is None else open_rec.log
         )
-        out["loops"][loop]["wall_s"] = rec.wall_s
-        out["loops"][loop]["cached"] = rec.cached
+        lm.wall_s = rec.wall_s
+        lm.cached = rec.cached
+        out.loops[loop] = lm
     return out
 
 
@@ -527,10 +629,10 @@ def _largest_tilt_rad(case: Scenario) -> float:
     return max((abs(v) for v in tilts), default=0.0)
 
 
-def _measured(loop_metrics: dict, measure: str) -> float:
+def _measured(loop_metrics: R.LoopMetrics, measure: str) -> float:
     if measure == "open_mean":
-        return abs(loop_metrics["mean_deviation"])
-    return float(loop_metrics["margin"])
+        return abs(loop_metrics.mean_deviation)
+    return float(loop_metrics.margin)
 
 
 def resolve_amplitude_rules(
@@ -543,7 +645,7 @@ def resolve_amplitude_rules(
 ) -> tuple[ScenarioSet, dict]:
     """The set with every amplitude rule applied
     (:class:`biped_zmp.experiments.scenarios.AmplitudeRuleSpec`), and per rule-scaled case
-    ``{"measure", "target", "relative_to", "probe_value", "factor", "clipped", "from_case"}``.
+    a :class:`biped_zmp.experiments.results.AmplitudeRule`.
 
     The probes are ordinary cached runs (set ``<name>_probe``), so a rerun reuses them."""
     rules = {c.name: c.amplitude_rule for c in scenario_set.cases if c.amplitude_rule is not None}
@@ -594,26 +696,26 @@ def resolve_amplitude_rules(
             measured = _measured(_run_metrics(case, rec.log, zref, rec.metadata), rule.measure)
         target = rule.target * (reach if rule.relative_to == "static_reach" else 1.0)
         ankle = case.disturbances.ankle_sinusoid
-        info[case.name] = {
-            "probe_amplitude": (
+        info[case.name] = R.AmplitudeRule(
+            probe_amplitude=(
                 ankle.amplitude_motor_rad if ankle is not None else _largest_tilt_rad(case)
             ),
-            "measure": rule.measure,
-            "target_setting": rule.target,
-            "relative_to": rule.relative_to,
-            "target": target,
-            "probe_value": measured,
-            "factor": target / measured if measured > 0 else math.nan,
-            "from_case": None,
-        }
+            measure=rule.measure,
+            target_setting=rule.target,
+            relative_to=rule.relative_to,
+            target=target,
+            probe_value=measured,
+            factor=target / measured if measured > 0 else math.nan,
+            from_case=None,
+        )
     for case in scenario_set.cases:
         rule = rules.get(case.name)
         if rule is None:
             cases.append(case)
             continue
         if rule.from_case is not None:
-            info[case.name] = dict(info[rule.from_case], from_case=rule.from_case)
-        factor = info[case.name]["factor"]
+            info[case.name] = dataclasses.replace(info[rule.from_case], from_case=rule.from_case)
+        factor = info[case.name].factor
         require(
             math.isfinite(factor),
             f"{scenario_set.name}.{case.name}.amplitude_rule",
@@ -621,7 +723,8 @@ def resolve_amplitude_rules(
             factor,
         )
         scaled, clipped = scale_amplitudes(case, factor, calibrated_prototype(calibration))
-        info[case.name]["clipped"] = clipped
+        info[case.name].clipped = clipped
+        info[case.name].wanted_amplitude = factor * info[case.name].probe_amplitude
         cases.append(scaled)
     return dataclasses.replace(scenario_set, cases=cases), info
 
@@ -661,12 +764,16 @@ def run_experiment(
             case, {loop: runs[(case.name, loop)] for loop in case.loops}
         )
         if case.name in rules:
-            metrics[case.name]["amplitude_rule"] = rules[case.name]
+            rule = rules[case.name]
+            loop = "closed" if rule.measure == "closed_margin" else "open"
+            if rule.measure != "static_tilt_shift" and loop in metrics[case.name].loops:
+                rule.achieved = _measured(metrics[case.name].loops[loop], rule.measure)
+            metrics[case.name].amplitude_rule = rule
     claims = []
     fn = CLAIMS.get(sset.experiment)
     if fn is not None:
         ctx = ClaimContext(calibration, trunk_authority(calibration), rules)
-        claims = fn(sset, metrics, runs, ctx)
+        claims = [dataclasses.replace(c, experiment=sset.name) for c in fn(sset, metrics, runs, ctx)]
     return ExperimentResult(
         scenario_set=sset,
         runs=runs,
@@ -689,18 +796,25 @@ def run_all(
     "calibration", "authority", "versions", "model_fingerprint", "wall_s"}`` (plain JSON
     types, :func:`biped_zmp.util.jsonio.to_jsonable`)."""
     t0 = time.perf_counter()
-    out = {"experiments": {}, "claims": [], "calibration": calibration, "backend": backend}
+    out = {
+        "schema_version": R.SCHEMA_VERSION,
+        "experiments": {},
+        "claims": [],
+        "calibration": calibration,
+        "backend": backend,
+    }
     for name in names:
         result = run_experiment(name, out_dir, progress, jobs, calibration, backend)
-        out["experiments"][result.name] = result.summary()
-        out["claims"].extend(dict(c, experiment=result.name) for c in result.claims)
+        out["experiments"][result.name] = result.summary(backend)
+        out["claims"].extend(result.claims)
     out["authority"] = trunk_authority(calibration).to_dict()
     out["versions"] = _versions()
     out["model_fingerprint"] = model_fingerprint()
     out["wall_s"] = time.perf_counter() - t0
-    return to_jsonable(out)
+    return R.to_json(out)
 
 
 def write_metrics_json(data: dict, path) -> Path:
-    """Write ``data`` (from :func:`run_all`) as indented JSON; return the path."""
-    return write_json(path, data)
+    """Write ``data`` (from :func:`run_all`, typed results allowed) as indented JSON with the
+    schema version; return the path."""
+    return write_json(path, {"schema_version": R.SCHEMA_VERSION, **R.to_json(data)})

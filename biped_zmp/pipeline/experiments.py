@@ -19,6 +19,7 @@ import yaml
 from biped_zmp.controllers.discrete_regulator import discretize_regulator
 from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.design.hinf import unscaled_controller
+from biped_zmp.experiments.results import ExperimentSummary, to_json
 from biped_zmp.experiments.runs import (
     ExperimentResult,
     RunRecord,
@@ -29,7 +30,7 @@ from biped_zmp.experiments.runs import (
 from biped_zmp.experiments.scenarios import ScenarioSet, load_scenario, scenario_to_config
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.simulation.cascade import build_cascade_diagram
-from biped_zmp.util.jsonio import to_jsonable, write_json
+from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.validation import fail
 
 __all__ = [
@@ -38,6 +39,7 @@ __all__ = [
     "settling_text",
     "format_band",
     "event_lines",
+    "claim_lines",
     "read_controller",
     "write_controller",
 ]
@@ -82,26 +84,47 @@ def settling_text(
     return text
 
 
-def event_lines(summary: dict) -> list[str]:
-    """Per case and loop: the peak deviation and each event's settling (band stated)."""
+def event_lines(summary: ExperimentSummary) -> list[str]:
+    """Per case and loop: the peak deviation, each step event's settling (band stated), the
+    mean and amplitude for a periodic disturbance, and the limits the run hit."""
     lines = []
-    for case, cm in summary["cases"].items():
-        for loop, m in cm["loops"].items():
-            a0, a1 = m["analysis_window_s"]
+    for case, cm in summary.cases.items():
+        for loop, m in cm.loops.items():
+            a0, a1 = m.analysis_window_s
             lines.append(
-                f"{case} / {loop} loop: peak |ZMP - reference| {m['margin']:.4f} over "
+                f"{case} / {loop} loop: peak |ZMP - reference| {m.margin:.4f} over "
                 f"{a0:.2f}-{a1:.2f} s"
             )
-            for ev in m["events"]:
+            for ev in m.events:
+                if ev.periodic:
+                    lines.append(
+                        f"    {ev.time_s:6.2f} s  {ev.label}: periodic, no settling time; mean "
+                        f"ZMP - reference {m.mean_deviation:+.4f}, amplitude {m.amplitude:.4f}"
+                    )
+                    continue
                 lines.append(
-                    f"    {ev['time_s']:6.2f} s  {ev['label']}: "
+                    f"    {ev.time_s:6.2f} s  {ev.label}: "
                     + settling_text(
-                        ev["settling_time_s"],
-                        ev["band"],
-                        window_end_s=ev["window_s"][1],
-                        final_deviation=ev["final_deviation"],
+                        ev.settling_time_s,
+                        ev.band,
+                        window_end_s=ev.window_s[1],
+                        final_deviation=ev.final_deviation,
                     )
                 )
+            hit = m.limits.named()
+            if hit:
+                lines.append("    limits hit: " + "; ".join(hit))
+    return lines
+
+
+def claim_lines(claims) -> list[str]:
+    """``[PASS] E2.settling: <values>`` and, for a claim that does not pass, its reason."""
+    lines = []
+    for c in claims:
+        tag = f" ({c.rescaled.split(':')[0]})" if c.rescaled else ""
+        lines.append(f"[{c.verdict.upper()}] {c.id}{tag}: {c.summary}")
+        if c.reason:
+            lines.append(f"    {c.reason}")
     return lines
 
 
@@ -263,7 +286,7 @@ def run_and_report(
     e.g. from :func:`read_controller`) replaces every case's closed-loop controller; the
     paper's claims are then not judged.  ``backend`` (``drake`` or ``kernel``,
     :data:`biped_zmp.experiments.runs.BACKENDS`) says where the runs are simulated.  Returns
-    the summary, in plain JSON types.
+    the typed summary (:class:`biped_zmp.experiments.results.ExperimentSummary`).
     """
     out_dir = Path(out_dir)
     if regulator is None:
@@ -272,16 +295,14 @@ def run_and_report(
         sset = name if isinstance(name, ScenarioSet) else load_scenario(name)
         sset = dataclasses.replace(sset, experiment="")
         result = _run_with_regulator(sset, out_dir, progress, jobs, regulator)
-    summary = result.summary()
-    summary["backend"] = backend if regulator is None else "drake"
-    summary["figures"] = [str(p) for p in plot_experiment(result, out_dir)]
-    metrics_path = write_json(out_dir / f"{result.name}_metrics.json", summary)
+    figures = plot_experiment(result, out_dir)
+    summary = result.summary(backend if regulator is None else "drake", figures)
+    metrics_path = write_json(
+        out_dir / f"{result.name}_metrics.json",
+        {"schema_version": summary.schema_version, **to_json(summary)},
+    )
     if progress is not None:
-        for line in event_lines(summary):
+        for line in event_lines(summary) + claim_lines(result.claims):
             progress(line)
-        for c in result.claims:
-            progress(f"[{c['verdict'].upper()}] {c['id']}: {c['model']}")
-            if c["note"]:
-                progress(f"    note: {c['note']}")
-        progress(f"wrote {len(summary['figures'])} figure files (PNG and SVG) and {metrics_path}")
-    return to_jsonable(summary)
+        progress(f"wrote {len(summary.figures)} figure files (PNG and SVG) and {metrics_path}")
+    return summary

@@ -24,6 +24,7 @@ from pathlib import Path
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.experiments.calibration_summary import calibration_entry
 from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign, summarize
+from biped_zmp.experiments.results import SCHEMA_VERSION, to_json
 from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint, run_experiment
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from biped_zmp.pipeline import frequency as analysis
@@ -36,7 +37,7 @@ from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.html_report import write_report_bundle
 from biped_zmp.report.markdown_report import write_report_md
 from biped_zmp.report.reduction_report import format_comparison, reduction_comparison
-from biped_zmp.report.report_tables import verdict_counts
+from biped_zmp.report.claim_tables import verdict_counts
 from biped_zmp.report.smart_figures import smart_transmission_figure
 from biped_zmp.simulation.cascade import build_cascade_diagram
 from biped_zmp.util.jsonio import to_jsonable, write_json
@@ -149,10 +150,9 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) 
     for i, name in enumerate(EXPERIMENTS, 1):
         result = run_experiment(name, out / "experiments", bar.note, jobs)
         results.append(result)
-        summary = result.summary()
-        summary["figures"] = [str(p) for p in plot_experiment(result, out / "figures")]
-        metrics["experiments"][result.name] = summary
-        metrics["claims"].extend(dict(c, experiment=result.name) for c in result.claims)
+        figures = plot_experiment(result, out / "figures")
+        metrics["experiments"][result.name] = result.summary("drake", figures)
+        metrics["claims"].extend(result.claims)
         for case, loop in result.runs:
             z = result.log(case, loop)["true_zmp"]
             metrics.setdefault("experiment_falls", 0)
@@ -177,7 +177,7 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) 
             other = run_experiment(
                 name, out / "experiments", bar.note, jobs, calibration, backend="kernel"
             )
-            claims.extend(dict(c, experiment=other.name) for c in other.claims)
+            claims.extend(other.claims)
         metrics["calibrations"][calibration] = calibration_entry(calibration, claims, "kernel")
         say(f"the experiments' claims under the {calibration} calibration (kernel)")
     timing["experiments"] = time.perf_counter() - t
@@ -200,7 +200,7 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations) 
     metrics["versions"] = _versions()
     metrics["model_fingerprint"] = model_fingerprint()
     metrics["timing_s"] = timing
-    metrics = to_jsonable(metrics)
+    metrics = to_json({"schema_version": SCHEMA_VERSION, **metrics})
     write_json(out / "metrics.json", metrics)
     write_report_md(out, metrics)
     say(f"wrote {out / 'metrics.json'} and {out / 'report.md'}")

@@ -6,7 +6,8 @@ no scripts), written next to the figures it shows.  Figures are ``<img>`` tags w
 relative to the report (or data URIs with ``embed_png=True``, for a report that can be moved
 alone); the cascade diagram is embedded inline.  Tables wrap their text and fit the window;
 per-case details are folded in ``<details>``.  The content comes from
-:mod:`biped_zmp.report.report_tables` and :mod:`biped_zmp.report.figure_captions`, shared with
+:mod:`biped_zmp.report.claim_tables`, :mod:`biped_zmp.report.experiment_tables` and
+:mod:`biped_zmp.report.figure_captions`, shared with
 ``report.md``.
 
 Examples
@@ -18,22 +19,32 @@ Examples
 from __future__ import annotations
 
 import base64
-import html
 import os
 import re
 from pathlib import Path
 
+from biped_zmp.report import claim_tables as ct
+from biped_zmp.report import experiment_tables as et
 from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg, inline_svg
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
+from biped_zmp.report.html_pieces import (
+    badge,
+    claim_block_html,
+    claims_table_html,
+    details_html,
+    esc,
+    slug,
+    table_html,
+    verdict_class,
+)
 from biped_zmp.report.visualization import animate_log
 
 __all__ = [
     "verdict_class",
-    "claim_rows",
     "animation_links",
     "write_report_html",
     "write_report_bundle",
@@ -101,71 +112,15 @@ footer { margin-top: 3em; color: #6b7280; font-size: 0.85em; }
 """
 
 
-def _esc(x) -> str:
-    return html.escape("" if x is None else str(x))
-
-
-def verdict_class(verdict) -> str:
-    """CSS class of a verdict: pass / fail / infeasible / partial / other."""
-    v = str(verdict or "").strip().lower()
-    if re.search(r"infeasib|not applicable|cannot", v):
-        return "v-infeasible"
-    if re.search(
-        r"\b(fail|failed|no|mismatch|wrong)\b|\bnot (reproduced|matched|met|passed|ok)", v
-    ):
-        return "v-fail"
-    if re.search(r"part|approx|qualitative|mixed|close", v):
-        return "v-partial"
-    if re.search(r"\b(pass|passed|yes|ok|reproduced|match|matches|agree|agrees)\b", v):
-        return "v-pass"
-    return "v-other"
-
-
-def _badge(verdict) -> str:
-    return f"<span class='verdict {verdict_class(verdict)}'>{_esc(verdict or 'unknown')}</span>"
-
-
-def claim_rows(metrics) -> list[dict]:
-    """Flatten ``metrics`` into claim rows (each a dict with ``experiment`` set).
-
-    Accepts the ``metrics.json`` dictionary (``{"experiments": {name: {"claims": [...]}},
-    "claims": [...]}``), a mapping ``{experiment: {"claims": [...]}}``, or a plain list of row
-    dicts (``claim``, ``paper``, ``model``, ``verdict``, ``note``, optional ``experiment`` and
-    ``id``).
-    """
-    if metrics is None:
-        return []
-    if isinstance(metrics, (list, tuple)):
-        return [dict(r) for r in metrics]
-    experiments = metrics.get("experiments", metrics) if isinstance(metrics, dict) else {}
-    rows = []
-    for name, entry in experiments.items():
-        if isinstance(entry, dict) and isinstance(entry.get("claims"), list):
-            for claim in entry["claims"]:
-                rows.append(dict(claim, experiment=claim.get("experiment", name)))
-    if not rows and isinstance(metrics, dict) and isinstance(metrics.get("claims"), list):
-        rows = [dict(r) for r in metrics["claims"]]
-    return rows
-
-
 def _experiment_info(metrics) -> dict:
-    """``{name: entry}`` of the experiments, whichever shape ``metrics`` has."""
+    """``{name: typed summary}`` of the experiments of ``metrics.json``."""
     if not isinstance(metrics, dict):
         return {}
-    experiments = metrics.get("experiments", metrics)
-    return {
-        k: v
-        for k, v in experiments.items()
-        if isinstance(v, dict) and ("claims" in v or "cases" in v or "experiment" in v)
-    }
+    return {k: et.as_summary(v) for k, v in (metrics.get("experiments") or {}).items()}
 
 
 def _rel(path, out_dir: Path) -> str:
     return Path(os.path.relpath(Path(path).resolve(), out_dir.resolve())).as_posix()
-
-
-def _slug(text) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", str(text)).strip("-") or "x"
 
 
 def animation_links(animations, experiments) -> dict:
@@ -183,9 +138,10 @@ def animation_links(animations, experiments) -> dict:
         key = str(name).lower()
         match = None
         for exp, entry in experiments.items():
-            short = str(entry.get("experiment") or "").lower()
+            short = str(entry.experiment or "").lower()
+            rest = key[len(short) : len(short) + 1]
             if key.startswith(str(exp).lower()) or (
-                short and re.match(rf"{re.escape(short)}\b", key)
+                short and key.startswith(short) and not (rest.isalnum() or rest == "_")
             ):
                 match = exp
                 break
@@ -194,35 +150,6 @@ def animation_links(animations, experiments) -> dict:
 
 
 # --- pieces -----------------------------------------------------------------------------------
-
-
-def _table_html(table: rt.Table | None, *, cls: str = "", colgroup: str = "") -> str:
-    if table is None:
-        return ""
-    head = "".join(f"<th>{_esc(c)}</th>" for c in table.columns)
-    body = []
-    for row in table.rows:
-        cells = []
-        for i, cell in enumerate(row):
-            num = " class='num'" if i in table.numeric else ""
-            text = _esc(cell)
-            if table.columns[i] == "test" and cell in ("pass", "fail"):
-                text = _badge(cell)
-            cells.append(f"<td{num}>{text}</td>")
-        body.append("<tr>" + "".join(cells) + "</tr>")
-    anchor = f" id='{_esc(table.anchor)}'" if table.anchor else ""
-    cls_attr = f" class='{cls}'" if cls else ""
-    parts = [
-        f"<div class='scroll'{anchor}><table{cls_attr}>",
-        f"<caption>{_esc(table.title)}</caption>" if table.title else "",
-        colgroup,
-        f"<thead><tr>{head}</tr></thead><tbody>",
-        *body,
-        "</tbody></table></div>",
-    ]
-    if table.note:
-        parts.append(f"<p class='tnote'>{_esc(table.note)}</p>")
-    return "\n".join(p for p in parts if p)
 
 
 def _image_src(path: Path, out_dir: Path, embed: bool) -> str:
@@ -236,16 +163,16 @@ def _image_src(path: Path, out_dir: Path, embed: bool) -> str:
 def _figure_html(fig: ReportFigure, out_dir: Path, embed_png: bool) -> str:
     cap = fig.caption
     if not fig.path.exists():
-        return f"<figure id='{fig.anchor}'><p class='note'>missing figure: {_esc(fig.path)}</p></figure>"
+        return f"<figure id='{fig.anchor}'><p class='note'>missing figure: {esc(fig.path)}</p></figure>"
     src = _image_src(fig.path, out_dir, embed_png)
-    paper = f" (cf. Caballero et al. 2004, {_esc(cap.paper)})" if cap.paper else ""
-    look = f" <i>Look for:</i> {_esc(rt.pretty(cap.look_for))}." if cap.look_for else ""
-    links = f" <a href='{_esc(_rel(fig.path, out_dir))}'>open</a>"
+    paper = f" (cf. Caballero et al. 2004, {esc(cap.paper)})" if cap.paper else ""
+    look = f" <i>Look for:</i> {esc(rt.pretty(cap.look_for))}." if cap.look_for else ""
+    links = f" <a href='{esc(_rel(fig.path, out_dir))}'>open</a>"
     if fig.png is not None and fig.png != fig.path:
-        links += f" \u00b7 <a href='{_esc(_rel(fig.png, out_dir))}'>PNG</a>"
+        links += f" \u00b7 <a href='{esc(_rel(fig.png, out_dir))}'>PNG</a>"
     return (
-        f"<figure id='{fig.anchor}'><img src='{_esc(src)}' alt='{_esc(cap.title)}'>"
-        f"<figcaption><b>{_esc(cap.title)}</b>{paper}. {_esc(rt.pretty(cap.shows))}.{look}"
+        f"<figure id='{fig.anchor}'><img src='{esc(src)}' alt='{esc(cap.title)}'>"
+        f"<figcaption><b>{esc(cap.title)}</b>{paper}. {esc(rt.pretty(cap.shows))}.{look}"
         f"<span class='note'>{links}</span></figcaption></figure>"
     )
 
@@ -264,112 +191,24 @@ def _figures_html(figs, out_dir, embed_png) -> str:
     return "\n".join(parts)
 
 
-def _claims_table(claims, info, figs_by_section, anims) -> str:
-    colgroup = (
-        "<colgroup><col style='width:8.5em'><col style='width:37%'><col>"
-        "<col style='width:6.8em'><col style='width:6.8em'></colgroup>"
-    )
-    rows = []
-    for c in claims:
-        entry = info.get(c.get("experiment"), {})
-        cid = c.get("id") or c.get("experiment") or "claim"
-        figs = figs_by_section.get(c.get("experiment"), [])
-        stems = rt.claim_figure_stems(c, entry, [f.stem for f in figs])
-        see = []
-        for f in figs:
-            if f.stem in stems:
-                see.append(f"<a href='#{f.anchor}'>{_esc(f.caption.paper or f.caption.title)}</a>")
-        for _label, path in anims.get(c.get("experiment"), [])[:1]:
-            see.append(f"<a href='{_esc(path)}'>animation</a>")
-        paper = c.get("paper")
-        rows.append(
-            f"<tr><td><a href='#claim-{_slug(cid)}'>{_esc(cid).replace('.', '.<wbr>')}</a></td>"
-            f"<td>{_esc(rt.claim_short(c))}"
-            + (
-                f"<span class='paper'>paper: {_esc(rt.paper_value(paper))}</span>"
-                if paper not in (None, "")
-                else ""
-            )
-            + "</td>"
-            f"<td>{_esc(rt.claim_model_short(c, entry))}</td>"
-            f"<td>{_badge(c.get('verdict'))}</td><td>{' &middot; '.join(see) or '&ndash;'}</td>"
-            "</tr>"
-        )
-    return (
-        "<div class='scroll'><table class='claims'>"
-        + colgroup
-        + "<thead><tr><th>claim</th><th>the paper says</th><th>the model gives</th>"
-        "<th>verdict</th><th>see</th></tr></thead><tbody>"
-        + "\n".join(rows)
-        + "</tbody></table></div>"
-    )
-
-
-def _claim_block(c, entry) -> str:
-    cid = c.get("id") or c.get("experiment") or "claim"
-    cls = verdict_class(c.get("verdict"))
-    reading = rt.claim_reading(c, entry)
-    model = rt.claim_model_short(c, entry)
-    para = f"<i>Paper:</i> {_esc(rt.fmt(c.get('paper')))}."
-    if c.get("reading"):
-        para += f" <i>Reading:</i> {_esc(rt.pretty(c.get('reading')))}"
-    para += f" <i>Model:</i> {_esc(model)}."
-    if reading:
-        para += " " + _esc(reading)
-    return (
-        f"<div class='claim {cls}-box' id='claim-{_slug(cid)}'>"
-        f"<p>{_badge(c.get('verdict'))} <b>{_esc(cid)}</b>: {_esc(rt.pretty(c.get('claim')))}"
-        f"</p><p>{para}</p></div>"
-    )
-
-
-def _details_html(name, entry, claims) -> str:
-    tables = rt.experiment_tables(entry)
-    notes = [(c.get("id") or "claim", rt.note_parts(c.get("note"))) for c in claims]
-    notes = [(cid, parts) for cid, parts in notes if parts]
-    if not tables and not notes:
-        return ""
-    cases = len(entry.get("cases") or {})
-    events = sum(
-        len((case.get("loops") or {}).get("closed", {}).get("events") or [])
-        for case in (entry.get("cases") or {}).values()
-        if isinstance(case, dict)
-    )
-    what = f"{cases} case{'s' if cases != 1 else ''}" + (
-        f", {events} event{'s' if events != 1 else ''}" if events else ""
-    )
-    parts = [f"<details id='details-{_slug(name)}'><summary>Per-case details ({what})</summary>"]
-    parts += [_table_html(t) for t in tables]
-    if notes:
-        parts.append("<h4>The claims' notes in full</h4>")
-        for cid, items in notes:
-            parts.append(
-                f"<p><b>{_esc(cid)}</b></p><ul>"
-                + "".join(f"<li>{_esc(rt.pretty(p))}</li>" for p in items)
-                + "</ul>"
-            )
-    parts.append("</details>")
-    return "\n".join(parts)
-
-
 def _section(title, anchor, body, level=2) -> str:
     body = [b for b in body if b]
     if not body:
         return ""
-    return f"<h{level} id='{anchor}'>{_esc(title)}</h{level}>\n" + "\n".join(body)
+    return f"<h{level} id='{anchor}'>{esc(title)}</h{level}>\n" + "\n".join(body)
 
 
 def _para(text) -> str:
-    return f"<p>{_esc(text)}</p>" if text else ""
+    return f"<p>{esc(text)}</p>" if text else ""
 
 
 def _footer(metrics) -> str:
     footer = []
     if isinstance(metrics, dict):
         if metrics.get("model_fingerprint"):
-            footer.append(f"model fingerprint {_esc(metrics['model_fingerprint'])}")
+            footer.append(f"model fingerprint {esc(metrics['model_fingerprint'])}")
         if isinstance(metrics.get("versions"), dict):
-            footer.append(", ".join(f"{_esc(k)} {_esc(v)}" for k, v in metrics["versions"].items()))
+            footer.append(", ".join(f"{esc(k)} {esc(v)}" for k, v in metrics["versions"].items()))
         if isinstance(metrics.get("wall_s"), (int, float)):
             footer.append(f"computed in {metrics['wall_s']:.0f} s")
     return ("<footer>" + " &middot; ".join(footer) + "</footer>") if footer else ""
@@ -401,7 +240,7 @@ def write_report_html(
     metrics : dict or list
         The ``metrics.json`` dictionary of ``biped-zmp reproduce`` (claims, experiments,
         frequency, reduction, campaign, versions), or just claims in any form
-        :func:`claim_rows` accepts.
+        a list of typed claims.
     figures : list or dict, optional
         Paths (or ``(caption, path)`` pairs, or ``{experiment: paths}``) of SVG or PNG figures.
         None: the figures named in ``metrics`` and those under ``out_dir``.  A figure present as
@@ -416,7 +255,7 @@ def write_report_html(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     full = metrics if isinstance(metrics, dict) else {}
-    claims = claim_rows(metrics)
+    claims = ct.claim_list(metrics)
     info = _experiment_info(metrics)
     figs = report_figures(out_dir, full, figures)
     by_section: dict = {}
@@ -431,32 +270,32 @@ def write_report_html(
 
     order = list(info)
     for c in claims:
-        if c.get("experiment") not in order:
-            order.append(c.get("experiment"))
+        if c.experiment not in order:
+            order.append(c.experiment)
 
     parts = [
         "<!DOCTYPE html>",
         "<html lang='en'><head><meta charset='utf-8'>",
         "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-        f"<title>{_esc(title)}</title><style>{_CSS}</style></head><body>",
-        f"<h1>{_esc(title)}</h1>",
+        f"<title>{esc(title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{esc(title)}</h1>",
     ]
     if subtitle:
-        parts.append(f"<p class='sub'>{_esc(subtitle)}</p>")
-    counts = rt.verdict_counts(claims)
+        parts.append(f"<p class='sub'>{esc(subtitle)}</p>")
+    counts = ct.verdict_counts(claims)
     if claims:
         parts.append(
             f"<p class='summary'><b>{len(claims)} claim{'s' if len(claims) != 1 else ''}"
             ":</b> "
             + " ".join(
-                f"<span class='verdict {verdict_class(v)}'>{n} {_esc(v)}</span>" for v, n in counts
+                f"<span class='verdict {verdict_class(v)}'>{n} {esc(v)}</span>" for v, n in counts
             )
             + "</p>"
         )
 
     sections = []  # (anchor, nav label, html)
     claims_html = (
-        _claims_table(claims, info, by_section, anims)
+        claims_table_html(claims, by_section, anims)
         if claims
         else "<p class='note'>No claims were evaluated.</p>"
     )
@@ -481,9 +320,9 @@ def write_report_html(
         "authority",
         [
             _para(fr.authority_text(full)),
-            _table_html(fr.authority_table(full)),
+            table_html(fr.authority_table(full)),
             _para(fr.calibrations_text(full)),
-            _table_html(fr.calibrations_table(full)),
+            table_html(fr.calibrations_table(full)),
         ],
     )
     if fidelity:
@@ -494,23 +333,23 @@ def write_report_html(
     if falls is not None:
         exp_html.append(_para(f"Falls in the experiment runs (true ZMP at a foot edge): {falls}."))
     for name in order:
-        entry = info.get(name, {})
-        these = [c for c in claims if c.get("experiment") == name]
-        body = [_para(rt.pretty(entry.get("description", "")))]
-        body += [_claim_block(c, entry) for c in these]
+        entry = info.get(name) or et.as_summary({})
+        these = [c for c in claims if c.experiment == name]
+        body = [_para(rt.pretty(entry.description))]
+        body += [claim_block_html(c) for c in these]
         body.append(_figures_html(by_section.pop(name, []), out_dir, embed_png))
         links = anims.get(name, [])
         if links:
             body.append(
                 "<p>Animation: "
-                + ", ".join(f"<a href='{_esc(p)}'>{_esc(label)}</a>" for label, p in links)
+                + ", ".join(f"<a href='{esc(p)}'>{esc(label)}</a>" for label, p in links)
                 + "</p>"
             )
-        body.append(_details_html(name, entry, these))
+        body.append(details_html(name, entry, these))
         exp_html.append(
             _section(
-                rt.experiment_title(str(name), entry) if name else "Claims",
-                f"exp-{_slug(name)}",
+                et.experiment_title(str(name), entry) if name else "Claims",
+                f"exp-{slug(name)}",
                 body,
                 level=3,
             )
@@ -530,8 +369,8 @@ def write_report_html(
         "Linearized prototype against eq. 9",
         "linearize",
         [
-            _table_html(rs.calibration_table(freq)),
-            _table_html(rs.loop_margin_table(freq)),
+            table_html(rs.calibration_table(freq)),
+            table_html(rs.loop_margin_table(freq)),
             _figures_html(by_section.pop("linearize", []), out_dir, embed_png),
         ],
         level=3,
@@ -540,9 +379,9 @@ def write_report_html(
         "Identification and uncertainty cover",
         "identify",
         [
-            _table_html(rs.identification_table(freq)),
-            _table_html(rs.nominal_fit_table(freq)),
-            _table_html(rs.cover_table(freq)),
+            table_html(rs.identification_table(freq)),
+            table_html(rs.nominal_fit_table(freq)),
+            table_html(rs.cover_table(freq)),
             _figures_html(by_section.pop("identify", []), out_dir, embed_png),
         ],
         level=3,
@@ -552,7 +391,7 @@ def write_report_html(
         "nyquist",
         [
             _para(rs.nyquist_text(freq)),
-            _table_html(rs.nyquist_table(freq)),
+            table_html(rs.nyquist_table(freq)),
             _figures_html(by_section.pop("nyquist", []), out_dir, embed_png),
         ],
         level=3,
@@ -574,8 +413,8 @@ def write_report_html(
                 "Small gain and our synthesis (Caballero et al. 2004, sec. 7.2)",
                 "small-gain",
                 [
-                    _table_html(rs.small_gain_table(freq)),
-                    _table_html(rs.design_table(freq)),
+                    table_html(rs.small_gain_table(freq)),
+                    table_html(rs.design_table(freq)),
                     _figures_html(by_section.pop("small_gain", []), out_dir, embed_png),
                 ],
             ),
@@ -590,13 +429,13 @@ def write_report_html(
             _section(
                 "Reduction (Caballero et al. 2004, sec. 7.2.4)",
                 "reduction",
-                [_table_html(red) if red else (f"<pre>{_esc(red_text)}</pre>" if red_text else "")],
+                [table_html(red) if red else (f"<pre>{esc(red_text)}</pre>" if red_text else "")],
             ),
         )
     )
-    sec4_body = [_table_html(table) for table in ror.reduced_order_tables(full)]
+    sec4_body = [table_html(table) for table in ror.reduced_order_tables(full)]
     sec4_body.append(_figures_html(by_section.pop("reduced_order", []), out_dir, embed_png))
-    sec4_body.append(_table_html(ror.single_support_table(full)))
+    sec4_body.append(table_html(ror.single_support_table(full)))
     sec4_body.append(_figures_html(by_section.pop("single_support", []), out_dir, embed_png))
     if any(sec4_body):
         sections.append(
@@ -619,7 +458,7 @@ def write_report_html(
                 "campaign",
                 [
                     _para(rs.campaign_text(full)),
-                    _table_html(rs.campaign_table(full)),
+                    table_html(rs.campaign_table(full)),
                     _para(rs.campaign_small_gain_text(full)),
                     _figures_html(by_section.pop("campaign", []), out_dir, embed_png),
                 ],
@@ -634,11 +473,11 @@ def write_report_html(
             model_body.append(
                 "<h3 id='diagram'>Cascade diagram</h3><p class='note'>Drake's "
                 "<code>GetGraphvizString</code> of the closed-loop diagram, laid out by Graphviz "
-                f"(<a href='{_esc(_rel(path, out_dir))}'>open at full size</a>).</p>"
+                f"(<a href='{esc(_rel(path, out_dir))}'>open at full size</a>).</p>"
                 f"<div class='diagram'>{inline_svg(path.read_text())}</div>"
             )
         else:
-            model_body.append(f"<p class='note'>missing diagram: {_esc(path)}</p>")
+            model_body.append(f"<p class='note'>missing diagram: {esc(path)}</p>")
     sections.append(("model", "Model", _section("The model", "model", model_body)))
 
     if anim_links:
@@ -657,8 +496,8 @@ def write_report_html(
                         "(crank red, coupler yellow, rocker green), the support segment (red), the measured "
                         "ZMP (magenta) and the true centre of pressure (cyan).</p><ul class='anim'>"
                         + "".join(
-                            f"<li><a href='{_esc(p)}'>{_esc(label)}</a> "
-                            f"<span class='note'>({_esc(p)})</span></li>"
+                            f"<li><a href='{esc(p)}'>{esc(label)}</a> "
+                            f"<span class='note'>({esc(p)})</span></li>"
                             for label, p in items
                         )
                         + "</ul>"
@@ -679,13 +518,13 @@ def write_report_html(
     timing = rs.timing_table(full)
     if timing:
         sections.append(
-            ("timing", "Reproduction", _section("Reproduction", "timing", [_table_html(timing)]))
+            ("timing", "Reproduction", _section("Reproduction", "timing", [table_html(timing)]))
         )
 
     sections = [s for s in sections if s[2]]
     parts.append(
         "<nav>"
-        + "".join(f"<a href='#{a}'>{_esc(label)}</a>" for a, label, _ in sections)
+        + "".join(f"<a href='#{a}'>{esc(label)}</a>" for a, label, _ in sections)
         + "</nav>"
     )
     parts += [s[2] for s in sections]
@@ -736,11 +575,11 @@ def write_report_bundle(
             say(f"cascade diagram skipped: {error}")
     if logs:
         for i, (name, log) in enumerate(logs.items(), 1):
-            slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("_") or f"run{i}"
+            stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("_") or f"run{i}"
             path = animate_log(
                 log,
                 params,
-                out_dir / "animations" / f"{slug}.html",
+                out_dir / "animations" / f"{stem}.html",
                 max_duration_s=animation_seconds,
             )
             written["animations"][name] = path

@@ -3,18 +3,19 @@
 A compact claim table first, then each experiment with its claims' readings, figures and
 per-case sub-tables, then the frequency domain, small gain, reduction, campaign and the model.
 Cells escape ``|`` so that claims such as ``|phi_i| <= s_a`` do not split a row.  The content
-comes from :mod:`biped_zmp.report.report_tables` and :mod:`biped_zmp.report.figure_captions`.
+comes from :mod:`biped_zmp.report.claim_tables`, :mod:`biped_zmp.report.experiment_tables` and :mod:`biped_zmp.report.figure_captions`.
 """
 
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 
 from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_sections as rs
+from biped_zmp.report import claim_tables as ct
+from biped_zmp.report import experiment_tables as et
 from biped_zmp.report import report_tables as rt
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
 
@@ -29,8 +30,15 @@ _INTRO = (
 
 def md_text(text) -> str:
     """Running text for Markdown: one line, no tag-like ``<``."""
-    text = re.sub(r"[ \t\r\n]+", " ", "" if text is None else str(text)).strip()  # keeps nbsp
-    return re.sub(r"<(?=[A-Za-z/!])", "&lt;", text)
+    text = "" if text is None else str(text)
+    for ch in "\t\r\n":
+        text = text.replace(ch, " ")
+    text = " ".join(p for p in text.split(" ") if p)  # keeps nbsp
+    out = []
+    for i, ch in enumerate(text):
+        nxt = text[i + 1 : i + 2]
+        out.append("&lt;" if ch == "<" and (nxt.isalpha() or nxt in "/!") and nxt else ch)
+    return "".join(out)
 
 
 def md_cell(text) -> str:
@@ -85,34 +93,27 @@ def _claims_table(claims, info, by_section) -> list[str]:
         "|---|---|---|---|---|",
     ]
     for c in claims:
-        entry = info.get(c.get("experiment"), {})
-        figs = by_section.get(c.get("experiment"), [])
-        stems = rt.claim_figure_stems(c, entry, [f.stem for f in figs])
+        figs = by_section.get(c.experiment, [])
+        stems = ct.claim_figure_stems(c, None, [f.stem for f in figs])
         see = ", ".join(f.caption.paper or f.caption.title for f in figs if f.stem in stems)
-        paper = c.get("paper")
-        says = rt.claim_short(c) + (
-            f" (paper: {rt.paper_value(paper)})" if paper not in (None, "") else ""
-        )
+        says = ct.claim_short(c) + f" (paper: {ct.paper_value(c)})"
         lines.append(
-            f"| {md_cell(c.get('id') or c.get('experiment') or 'claim')} | "
-            f"{md_cell(says)} | {md_cell(rt.claim_model_short(c, entry))} | "
-            f"**{md_cell(c.get('verdict') or 'unknown')}** | {md_cell(see or rt.DASH)} |"
+            f"| {md_cell(c.id)} | {md_cell(says)} | {md_cell(ct.claim_model_short(c))} | "
+            f"**{md_cell(c.verdict)}** | {md_cell(see or rt.DASH)} |"
         )
     return lines + [""]
 
 
-def _claim(c, entry) -> list[str]:
-    cid = c.get("id") or c.get("experiment") or "claim"
-    text = f"*Paper:* {rt.fmt(c.get('paper'))}."
-    if c.get("reading"):
-        text += f" *Reading:* {rt.pretty(c.get('reading'))}"
-    text += f" *Model:* {rt.claim_model_short(c, entry)}."
-    reading = rt.claim_reading(c, entry)
+def _claim(c) -> list[str]:
+    text = f"*Paper:* {c.paper_words}: {c.paper_value}."
+    if c.reading:
+        text += f" *Reading:* {rt.pretty(c.reading)}"
+    text += f" *Model:* {ct.claim_model_short(c)}."
+    reading = ct.claim_reading(c)
     if reading:
         text += " " + reading
     return [
-        f"**{md_text(c.get('verdict') or 'unknown')}: {md_text(cid)}.** "
-        f"{md_text(rt.pretty(c.get('claim')))}",
+        f"**{md_text(c.verdict)}: {md_text(c.id)}.** {md_text(rt.pretty(c.claim))}",
         "",
         md_text(text),
         "",
@@ -121,13 +122,14 @@ def _claim(c, entry) -> list[str]:
 
 def _details(entry, claims) -> list[str]:
     lines = []
-    for t in rt.experiment_tables(entry):
+    for t in et.experiment_tables(entry):
         lines += md_table(t)
-    notes = [(c.get("id") or "claim", rt.note_parts(c.get("note"))) for c in claims]
-    notes = [(cid, parts) for cid, parts in notes if len(parts) > 1]
-    for cid, parts in notes:
-        lines += [f"**{md_text(cid)}, the note in full:**", ""]
-        lines += [f"- {md_text(rt.pretty(p))}" for p in parts] + [""]
+    for c in claims:
+        lines += md_table(ct.evidence_table(c))
+        parts = ct.note_parts(c)
+        if len(parts) > 1:
+            lines += [f"**{md_text(c.id)}, the notes in full:**", ""]
+            lines += [f"- {md_text(p)}" for p in parts] + [""]
     return (["#### Per-case details", ""] + lines) if lines else []
 
 
@@ -136,8 +138,8 @@ def write_report_md(out_dir, metrics: dict) -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = metrics if isinstance(metrics, dict) else {"claims": list(metrics or [])}
-    claims = rt.claim_list(metrics)
-    info = {k: v for k, v in (metrics.get("experiments") or {}).items() if isinstance(v, dict)}
+    claims = ct.claim_list(metrics)
+    info = {k: et.as_summary(v) for k, v in (metrics.get("experiments") or {}).items()}
     by_section: dict = {}
     for f in report_figures(out_dir, metrics):
         by_section.setdefault(f.section, []).append(f)
@@ -145,7 +147,7 @@ def write_report_md(out_dir, metrics: dict) -> Path:
 
     lines = ["# biped_zmp reproduction report", "", _INTRO, ""]
     if claims:
-        counts = ", ".join(f"{n} {v}" for v, n in rt.verdict_counts(claims))
+        counts = ", ".join(f"{n} {v}" for v, n in ct.verdict_counts(claims))
         lines += [
             f"**{len(claims)} claim{'s' if len(claims) != 1 else ''}: {counts}.** ZMP "
             "values are normalised: \u00b11 is the foot edge.",
@@ -164,7 +166,7 @@ def write_report_md(out_dir, metrics: dict) -> Path:
                 lines += [md_text(text), ""]
         lines += fidelity
 
-    order = list(info) + [c.get("experiment") for c in claims if c.get("experiment") not in info]
+    order = list(info) + [c.experiment for c in claims if c.experiment not in info]
     order = list(dict.fromkeys(order))
     if order:
         lines += ["## Experiments (Caballero et al. 2004, secs. 8-10)", ""]
@@ -172,13 +174,13 @@ def write_report_md(out_dir, metrics: dict) -> Path:
         if falls is not None:
             lines += [f"Falls in the experiment runs (true ZMP at a foot edge): {falls}.", ""]
     for name in order:
-        entry = info.get(name, {})
-        these = [c for c in claims if c.get("experiment") == name]
-        lines += [f"### {md_text(rt.experiment_title(str(name), entry))}", ""]
-        if entry.get("description"):
-            lines += [md_text(rt.pretty(entry["description"])), ""]
+        entry = info.get(name) or et.as_summary({})
+        these = [c for c in claims if c.experiment == name]
+        lines += [f"### {md_text(et.experiment_title(str(name), entry))}", ""]
+        if entry.description:
+            lines += [md_text(rt.pretty(entry.description)), ""]
         for c in these:
-            lines += _claim(c, entry)
+            lines += _claim(c)
         lines += _figures(by_section.pop(name, []), out_dir)
         lines += _details(entry, these)
 

@@ -3,10 +3,9 @@ row per claim of the paper's experiments (Caballero et al. 2004, secs. 8-10)."""
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
-from biped_zmp.report.report_tables import (
+from biped_zmp.report.claim_tables import (
     claim_list,
     claim_model_short,
     paper_value,
@@ -28,7 +27,7 @@ END = "<!-- end of claims table -->"
 
 
 def _cell(text: str) -> str:
-    return re.sub(r"\s+", " ", str(text)).replace("|", "\\|").strip()
+    return " ".join(str(text).split()).replace("|", "\\|")
 
 
 def claims_markdown(metrics: dict) -> str:
@@ -43,8 +42,8 @@ def claims_markdown(metrics: dict) -> str:
     ]
     for c in claims:
         lines.append(
-            f"| {_cell(c.get('id'))} | {_cell(c.get('claim'))} | {_cell(paper_value(c.get('paper')))}"
-            f" | {_cell(claim_model_short(c))} | {_cell(c.get('verdict'))} |"
+            f"| {_cell(c.id)} | {_cell(c.claim)} | {_cell(paper_value(c))}"
+            f" | {_cell(claim_model_short(c))} | {_cell(c.verdict)} |"
         )
     return "\n".join(lines)
 

@@ -1,23 +1,22 @@
 """The report's frequency-domain, small-gain, reduction, campaign and timing tables
 (Caballero et al. 2004, sec. 7), as named quantities with units; rendered by both writers like
-the claim tables of :mod:`biped_zmp.report.report_tables`.
+the claim tables of :mod:`biped_zmp.report.claim_tables`.
 """
 
 from __future__ import annotations
 
 import re
 
+from biped_zmp.report.experiment_tables import as_summary
 from biped_zmp.report.report_tables import (
     DASH,
     Table,
-    _controller,
     _eq,
-    _events,
     _num,
+    controller_name,
     fmt,
     fmt_percent,
     fmt_roots,
-    is_periodic_event,
     label,
     pretty,
 )
@@ -101,7 +100,7 @@ def loop_margin_table(freq: dict) -> Table | None:
         else:
             rows.append([label(k)] + [fmt(v.get(k)) for v in parts.values()])
     return Table(
-        f"Loop margins, linearized prototype with {_controller(loop.get('controller'))}"
+        f"Loop margins, linearized prototype with {controller_name(loop.get('controller'))}"
         if loop.get("controller")
         else "Loop margins",
         cols,
@@ -219,7 +218,7 @@ def nyquist_table(freq: dict) -> Table | None:
             if isinstance(d, dict):
                 rows.append(
                     [
-                        _controller(ctrl),
+                        controller_name(ctrl),
                         pretty(fam),
                         fmt(d.get("min_distance_to_minus_one")),
                         fmt(d.get("at_rad_s")),
@@ -279,7 +278,7 @@ def small_gain_table(freq: dict) -> Table | None:
         passes = g.get("passes")
         rows.append(
             [
-                _controller(g.get("controller")),
+                controller_name(g.get("controller")),
                 plant,
                 weight,
                 fmt(g.get("peak")),
@@ -367,7 +366,7 @@ def reduction_table(metrics: dict) -> Table | None:
             else:
                 cells.append(fmt(v))
         rows.append([label(q[0])] + cells)
-    cols = ["quantity"] + [_REDUCTION_COLUMNS.get(n, _controller(n)) for n in names]
+    cols = ["quantity"] + [_REDUCTION_COLUMNS.get(n, controller_name(n)) for n in names]
     return Table(
         "Stochastic balanced truncation of eq. 15 and of ours to sixth order, against "
         "the printed eq. 16",
@@ -417,10 +416,17 @@ def campaign_text(metrics: dict) -> str:
 def _scenario_periodic(metrics: dict, scenario: dict, name: str) -> bool:
     lab = str(scenario.get("label") or name)
     exp_name, _, case = lab.partition(":")
-    entry = ((metrics or {}).get("experiments") or {}).get(exp_name) or {}
-    events = [ev for c, ev, _ in _events(entry) if not case or c == case]
-    if events:
-        return all(is_periodic_event(ev) for ev in events)
+    entry = ((metrics or {}).get("experiments") or {}).get(exp_name)
+    if entry:
+        e = as_summary(entry)
+        events = [
+            ev
+            for c, cm in e.cases.items()
+            if not case or c == case
+            for ev in (cm.loops["closed"].events if "closed" in cm.loops else ())
+        ]
+        if events:
+            return all(ev.periodic for ev in events)
     return bool(re.search(r"sinus|sine", lab))
 
 
@@ -487,7 +493,7 @@ def campaign_small_gain_text(metrics: dict) -> str:
         return ""
     passes = test.get("passes")
     text = (
-        f"Small-gain prediction ({_controller(test.get('controller'))} on "
+        f"Small-gain prediction ({controller_name(test.get('controller'))} on "
         f"{_eq(test.get('plant', 'eq9'))}, weight {_eq(test.get('weight', 'eq10'))}): "
         f"||W_G T||_inf = {fmt(test.get('peak'))} at {fmt(test.get('peak_frequency_rad_s'))} "
         f"rad/s, the test {'passes' if passes else 'fails'}"

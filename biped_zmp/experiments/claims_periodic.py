@@ -1,0 +1,382 @@
+"""The claims of the paper's periodic-disturbance experiments (Caballero et al. 2004, secs.
+8.3, 8.4 and 9, Figs. 24-26): E3's margin ratio under a one-sided platform sinusoid, E4's
+bound under the combination, E5's feedforward factor under an ankle sinusoid."""
+
+from __future__ import annotations
+
+import math
+
+from biped_zmp.experiments.claim_bounds import (
+    ankle_authority,
+    feasibility_bound,
+    sensitivity_at,
+)
+from biped_zmp.experiments.results import Bound, Claim, Evidence, Value
+from biped_zmp.model.calibrations import calibrated_prototype, printed_static_gain_ratio
+from biped_zmp.model.statics import static_zmp_sensitivities
+
+__all__ = ["claims_e3", "claims_e4", "claims_e5", "rule_text"]
+
+
+def rule_text(rule) -> str:
+    """How a rule-scaled case got its amplitude, and how far its own run missed the target."""
+    if rule is None:
+        return ""
+    text = (
+        f"Amplitude by rule: open-loop {rule.measure.replace('_', ' ')} {rule.target:.4f} "
+        f"(probe {rule.probe_value:.4f}, factor {rule.factor:.3f})"
+    )
+    if rule.clipped and rule.wanted_amplitude is not None:
+        text += f", clipped: the rule wanted {rule.wanted_amplitude:.0f}"
+    if rule.miss_fraction is not None and abs(rule.miss_fraction) >= 0.005:
+        text += f"; the run gives {rule.achieved:.4f}, {100 * rule.miss_fraction:+.0f} % off the target"
+    return text + "."
+
+
+_E3_PAPER = (
+    '"the controller is only able to stabilize the mean changes of the reference signal. '
+    "However, this control action is very valuable, because it permits us to maximize the robot "
+    'ZMP stability margin (before it was 0.2 and now it is 0.1 ...)" (sec. 8.3, Fig. 24)'
+)
+
+
+def _e3_claim(cid, sset, metrics, ctx, case_name, what, rescaled=""):
+    case = sset.case(case_name)
+    cm = metrics[case_name]
+    c, o = cm.closed, cm.open
+    ratio = c.margin / o.margin
+    f = case.disturbances.platform_sinusoids[0].frequency_hz
+    s_mag = sensitivity_at(f)
+    ok = 0.35 <= ratio <= 0.65
+    values = (
+        Value("open margin", o.margin, digits=3),
+        Value("closed margin", c.margin, digits=3),
+        Value("ratio", ratio, digits=2),
+    )
+    # With the oscillation kept (|S| about 1), the margin falls only by the static correction:
+    # the band's loosest end (0.65) needs a correction of 0.35 x the open-loop margin.
+    bound = feasibility_bound(ctx.authority, -math.copysign(0.35 * o.margin, o.mean_deviation))
+    why = "" if ok else (f"ratio {ratio:.2f} " + ("> 0.65" if ratio > 0.65 else "< 0.35"))
+    row = Evidence(
+        case_name,
+        "",
+        values
+        + (
+            Value("mean open", o.mean_deviation, decimals=4, signed=True),
+            Value("mean closed", c.mean_deviation, decimals=4, signed=True),
+            Value("amplitude open", o.amplitude, decimals=4),
+            Value("amplitude closed", c.amplitude, decimals=4),
+        ),
+        ok,
+        why,
+    )
+    notes = [f"|S| at {f:g} Hz is {s_mag:.2f}"]
+    lim = c.limits.named()
+    if lim:
+        notes.append("limits hit (closed loop): " + ", ".join(lim))
+    verdict = "pass" if ok else ("infeasible" if bound.exceeded else "fail")
+    reading = (
+        "The platform swings to one side of level (tilt step A plus A sin, mean about equal to "
+        f"amplitude) at {f:g} Hz, where |S| = {s_mag:.2f}: the loop can only move the mean. " + what
+    )
+    reading += (" " + rule_text(cm.amplitude_rule)) if cm.amplitude_rule else ""
+    return Claim(
+        id=cid,
+        claim="closed/open ZMP stability margin ratio in 0.35-0.65 under a one-sided platform "
+        "sinusoid (" + what[:1].lower() + what[1:].rstrip(".") + ")",
+        paper_words=_E3_PAPER,
+        paper_value="0.2 \u2192 0.1 (ratio 0.5)",
+        reading=reading,
+        values=values,
+        evidence=(row,),
+        verdict=verdict,
+        figures=("fig24_platform_sinusoid",),
+        bound=bound,
+        notes=tuple(notes),
+        cases=(case_name,),
+        rescaled=rescaled,
+    )
+
+
+def claims_e3(sset, metrics, runs, ctx):
+    names = {c.name for c in sset.cases}
+    claims = [
+        _e3_claim("E3.margin", sset, metrics, ctx, "one_sided", "At the paper's open-loop margin 0.2.")
+    ]
+    if "one_sided_in_reach" in names:
+        claims.append(
+            _e3_claim(
+                "E3.margin_in_reach",
+                sset,
+                metrics,
+                ctx,
+                "one_sided_in_reach",
+                "With the open-loop margin at the trunk's static reach.",
+                rescaled="rescaled: the open-loop margin is the trunk's static reach, not the "
+                "paper's 0.2",
+            )
+        )
+    if "level_mean" in names:
+        cm = metrics["level_mean"]
+        f = sset.case("level_mean").disturbances.platform_sinusoids[0].frequency_hz
+        text = (
+            f"sensitivity case level_mean (zero-mean sinusoid at {f:g} Hz, |S| = "
+            f"{sensitivity_at(f):.2f}): margin open {cm.open.margin:.3f} -> closed "
+            f"{cm.closed.margin:.3f}"
+        )
+        claims[0].notes = claims[0].notes + (text,)
+    return claims
+
+
+_E4_PAPER = (
+    '"This has been accomplished by rotating the platform and by placing/withdrawing masses on '
+    'the foot surface (1 kg) ... the stability margin for the ZMP is kept below 0.1" (sec. 8.4); '
+    '"a combination of sinusoidal platform movement and with the placement of masses" (Fig. 25)'
+)
+
+
+def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=""):
+    case = sset.case(case_name)
+    cm = metrics[case_name]
+    c, o = cm.closed, cm.open
+    d = case.disturbances
+    values = [Value("closed-loop margin", c.margin, digits=3)]
+    if o is not None:
+        values.append(Value("open-loop margin", o.margin, digits=3))
+    below_bound = c.margin <= 0.1
+    below_open = o is None or c.margin < o.margin
+    why = []
+    if not below_bound:
+        why.append(f"closed {c.margin:.3g} > 0.1")
+    if not below_open:
+        why.append(f"closed {c.margin:.3g} >= open {o.margin:.3g}")
+    ok = below_bound and below_open
+    verdict = "pass" if ok else "fail"
+    bound = None
+    if o is not None and not below_bound:
+        bound = feasibility_bound(ctx.authority, -math.copysign(o.margin - 0.1, o.mean_deviation))
+        if bound.exceeded:
+            verdict = "infeasible"
+    notes = []
+    lim = c.limits.named()
+    if lim:
+        notes.append("limits hit (closed loop): " + ", ".join(lim))
+    parts = []
+    for x in d.platform_sinusoids:
+        parts.append(f"a {x.amplitude_rad:.4f} rad, {x.frequency_hz:g} Hz platform sinusoid")
+    for x in d.platform_steps:
+        parts.append(f"a {x.amplitude_rad:+.4f} rad platform step at {x.start_time_s:g} s")
+    masses = ", ".join(
+        f"{ld.mass_kg:g} kg at {ld.position_m:+.2f} m ({ld.place_time_s:g}-{ld.remove_time_s:g} s)"
+        for ld in d.foot_loads
+    )
+    reading = (
+        f"{'; '.join(parts) or 'no platform motion'}; masses {masses or 'none'}. The claim needs "
+        "the closed-loop margin at most 0.1 and below the open loop's (the loop must be what "
+        "keeps it there); margin over the whole run from the first event."
+    )
+    reading += (" " + rule_text(cm.amplitude_rule)) if cm.amplitude_rule else ""
+    return Claim(
+        id=cid,
+        claim="ZMP stability margin at most 0.1, and below the open loop's, under platform "
+        "motion plus 1 kg masses placed and removed",
+        paper_words=_E4_PAPER,
+        paper_value="below 0.1",
+        reading=reading,
+        values=tuple(values),
+        evidence=(Evidence(case_name, "", tuple(values), ok, ", ".join(why)),),
+        verdict=verdict,
+        figures=("fig25_combined",),
+        bound=bound,
+        notes=tuple(notes),
+        cases=(case_name,),
+        rescaled=rescaled,
+    )
+
+
+def claims_e4(sset, metrics, runs, ctx):
+    names = [c.name for c in sset.cases]
+    main = next((n for n in names if not n.endswith("_in_reach")), names[0])
+    claims = [_e4_claim("E4.margin", sset, metrics, ctx, main)]
+    reach = [n for n in names if n.endswith("_in_reach")]
+    if reach:
+        claims.append(
+            _e4_claim(
+                "E4.margin_in_reach",
+                sset,
+                metrics,
+                ctx,
+                reach[0],
+                rescaled="rescaled: the platform amplitude puts the open-loop margin at the "
+                "trunk's static reach, not the paper's",
+            )
+        )
+    return claims
+
+
+_E5_PAPER = (
+    '"the controller keeps the ZMP stability margin bounded by 0.1" and, with '
+    '"the feedforward terms with K_FF^T = [1.25]", "the new controller structure has been able '
+    "to substantially improve the stability margin up to a value of 0.04, i.e., the stability "
+    'margin has been improved 2.5 times" (sec. 9, Fig. 26)'
+)
+
+
+def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
+    title = what[:1].lower() + what[1:].rstrip(".")
+    params = calibrated_prototype(ctx.calibration)
+    c0, cf = metrics[no_ff].closed, metrics[ff].closed
+    m0, mf = c0.margin, cf.margin
+    factor = m0 / mf
+    kff = sset.case(ff).effective_k_ff
+    case0 = sset.case(no_ff)
+    a = case0.disturbances.ankle_sinusoid
+    ms = case0.metrics
+    values = [
+        Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", decimals=0),
+        Value("margin without FF", m0, digits=3),
+        Value(f"with K_FF = {kff:+g}", mf, digits=3),
+        Value("factor", factor, digits=2),
+    ]
+    if metrics[no_ff].open is not None:
+        values.append(Value("open loop", metrics[no_ff].open.margin, digits=3))
+    rows = []
+    tracking = True
+    for name, cm in ((no_ff, c0), (ff, cf)):
+        inside = 1.0 - cm.sliding.ankle.fraction_outside
+        tracks = inside >= ms.sliding_inside_fraction_min
+        tracking &= tracks
+        rows.append(
+            Evidence(
+                name,
+                "ankle",
+                (
+                    Value("ankle inside its sliding band", inside, "%", decimals=0),
+                    Value("trunk speed set point at its limit", cm.limits.speed_fraction, "%",
+                          decimals=0),
+                    Value("margin", cm.margin, digits=3),
+                ),
+                tracks,
+                "" if tracks else (
+                    f"the ankle is inside its sliding band on {100 * inside:.0f} % < "
+                    f"{100 * ms.sliding_inside_fraction_min:.0f} % of the samples: it does not "
+                    "track its reference"
+                ),
+            )
+        )
+    ok = factor >= 2.0
+    rows.append(
+        Evidence(ff, "factor", (values[3],), ok, "" if ok else f"factor {factor:.2f} < 2")
+    )
+    if literal is not None:
+        mm = metrics[literal].closed.margin
+        rows.append(
+            Evidence(
+                literal,
+                "sign check",
+                (Value(f"margin with K_FF = {sset.case(literal).effective_k_ff:+g}", mm, digits=3),
+                 Value("factor", m0 / mm, digits=2)),
+                None,
+            )
+        )
+    sens = static_zmp_sensitivities(params)
+    notes = [
+        f"static ZMP gains at the SMART centres: ankle {sens['ankle_per_motor_rad']:+.3e}, "
+        f"trunk {sens['trunk_per_motor_rad']:+.3e} per motor rad (ratio "
+        f"{sens['ankle_over_trunk']:.3f}; printed estimate {printed_static_gain_ratio():.3f}): "
+        f"a static cancellation needs K_FF = {sens['compensating_k_ff']:+.2f}",
+        f"|S| at {a.frequency_hz:g} Hz is {sensitivity_at(a.frequency_hz):.2f}",
+        # Factor 2 needs the trunk to cancel at least half of the no-feedforward margin.
+        "trunk: " + feasibility_bound(ctx.authority, 0.5 * m0, a.frequency_hz).text(),
+    ]
+    auth = ankle_authority(params, a.frequency_hz, case0.initial_ankle_offset_motor_rad)
+    rule = metrics[no_ff].amplitude_rule
+    bound = None
+    if rule is not None and rule.wanted_amplitude is not None:
+        bound = Bound(
+            quantity=f"ankle amplitude at {a.frequency_hz:g} Hz for an open-loop "
+            f"{rule.measure.replace('_', ' ')} of {rule.target:.4f}",
+            needed=abs(rule.wanted_amplitude),
+            available=auth.amplitude_motor_rad,
+            unit="motor rad",
+            source=(
+                f"the ankle's travel {auth.travel_motor_rad:.0f}, no-load speed "
+                f"{auth.no_load_speed_motor_rad_per_s:.0f} motor rad/s / "
+                f"(2 pi {a.frequency_hz:g} Hz) = {auth.speed_amplitude_motor_rad:.0f}, voltage "
+                f"limit {params.ankle_motor.voltage_limit_V:g} V with the rotor's inertia "
+                f"{auth.voltage_amplitude_motor_rad:.0f}; limited by its {auth.limited_by}"
+            ),
+        )
+    speed = abs(kff) * abs(a.amplitude_motor_rad) * 2 * math.pi * a.frequency_hz
+    limit = cf.limits.speed_limit_motor_rad_per_s
+    if limit is not None and speed > limit:
+        notes.append(
+            f"|K_FF| x the ankle's peak speed is {speed:.0f} motor rad/s, above the trunk speed "
+            f"set point's {limit:g} limit: the feedforward saturates"
+        )
+    if bound is not None and bound.exceeded:
+        verdict = "infeasible"
+    elif ok and tracking:
+        verdict = "pass"
+    else:
+        verdict = "fail"
+    reading = (
+        "K_FF's sign is the compensating one of this model's conventions, taken from the "
+        "printed estimate (both Delta_hat rows move the ZMP the same way, so the trunk must "
+        "move against the ankle); the literal +1.25 is the sign check. The claim is judged only "
+        f"where the ankle tracks its reference: inside its sliding band on >= "
+        f"{100 * ms.sliding_inside_fraction_min:.0f} % of the samples. " + what
+    )
+    reading += (" " + rule_text(rule)) if rule else ""
+    return Claim(
+        id=cid,
+        claim=f"feedforward |K_FF| = 1.25 in the compensating direction improves the ZMP margin "
+        f"under an ankle sinusoid by a factor of at least 2 ({title})",
+        paper_words=_E5_PAPER,
+        paper_value="0.1 \u2192 0.04 (factor 2.5)",
+        reading=reading,
+        values=tuple(values),
+        evidence=tuple(rows),
+        verdict=verdict,
+        figures=("fig26_ankle_feedforward",),
+        bound=bound,
+        notes=tuple(notes),
+        cases=(no_ff, ff) + ((literal,) if literal else ()),
+        rescaled=rescaled,
+    )
+
+
+def claims_e5(sset, metrics, runs, ctx):
+    names = {c.name for c in sset.cases}
+    literal = "ff_literal" if "ff_literal" in names else None
+    claims = [
+        _e5_claim(
+            "E5.feedforward",
+            sset,
+            metrics,
+            ctx,
+            "no_ff",
+            "ff",
+            literal,
+            "At the paper's amplitude: the one that gives a margin of 0.1 without feedforward.",
+        )
+    ]
+    if {"no_ff_in_reach", "ff_in_reach"} <= names:
+        rule = metrics["no_ff_in_reach"].amplitude_rule
+        frac = rule.target_setting if rule is not None else math.nan
+        claims.append(
+            _e5_claim(
+                "E5.feedforward_in_reach",
+                sset,
+                metrics,
+                ctx,
+                "no_ff_in_reach",
+                "ff_in_reach",
+                None,
+                f"At an amplitude whose open-loop ZMP margin is {frac:g} x the trunk's static "
+                "reach.",
+                rescaled=f"rescaled: the no-feedforward margin is {frac:g} x the trunk's static "
+                "reach, not the paper's 0.1",
+            )
+        )
+    return claims
