@@ -103,8 +103,7 @@ def test_e1_closed_loop_peak_below_open_loop(e1_case):
 def test_e1_peak_claim_verdict_matches_the_metrics(e1_case):
     cm = e1_case.metrics["m05_front"].loops
     below = all(
-        c.peak_excursion < o.peak_excursion
-        for c, o in zip(cm["closed"].events, cm["open"].events)
+        c.peak_excursion < o.peak_excursion for c, o in zip(cm["closed"].events, cm["open"].events)
     )
     assert (_claim(e1_case, "E1.peak").verdict == "pass") == below
 
@@ -349,7 +348,9 @@ def test_slow_e1_sliding_surfaces_attract(full):
     for case in r.scenario_set.cases:
         sl = r.metrics[case.name].closed.sliding
         for joint in ("ankle", "trunk"):
-            assert 1 - getattr(sl, joint).fraction_outside >= case.metrics.sliding_inside_fraction_min
+            assert (
+                1 - getattr(sl, joint).fraction_outside >= case.metrics.sliding_inside_fraction_min
+            )
             assert getattr(sl, joint).longest_exit_s <= case.metrics.sliding_exit_max_s
     assert _claim(r, "E1.sliding").verdict == "pass"
 
@@ -375,9 +376,7 @@ def test_slow_e3_infeasible_exactly_when_the_needed_correction_exceeds_the_bound
     bound = trunk_authority("printed_ratio").uncertainty_bound_by_side
     needed = 0.35 * o.margin
     side = "toward_toes" if o.mean_deviation < 0 else "toward_heel"
-    ratio = (
-        full["e3_platform_sinusoid"].metrics["one_sided"].closed.margin / o.margin
-    )
+    ratio = full["e3_platform_sinusoid"].metrics["one_sided"].closed.margin / o.margin
     if not 0.35 <= ratio <= 0.65:
         assert (c.verdict == "infeasible") == (needed > bound[side])
 
@@ -388,9 +387,7 @@ def test_slow_e5_compensating_sign_beats_the_literal_one(full):
     disturbance (both motors move the ZMP the same way)."""
     m = full["e5_ankle_sinusoid"].metrics
     no_ff = m["no_ff"].closed.margin
-    assert (
-        m["ff"].closed.margin < no_ff < m["ff_literal"].closed.margin
-    )
+    assert m["ff"].closed.margin < no_ff < m["ff_literal"].closed.margin
     s = static_zmp_sensitivities()
     assert s["ankle_per_motor_rad"] < 0 and s["trunk_per_motor_rad"] < 0
 

@@ -3,10 +3,10 @@ metrics dictionary shaped as ``reproduce`` writes it."""
 
 import pytest
 
+from biped_zmp.experiments import results as R
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.report.fidelity_report import authority_table, calibrations_table
 from biped_zmp.report.readme_claims import BEGIN, END, claims_markdown, replace_claims_table
-from biped_zmp.experiments import results as R
 from biped_zmp.report.report_tables import DASH
 
 CLAIMS = R.to_json(
@@ -19,8 +19,9 @@ CLAIMS = R.to_json(
             reading="",
             values=(R.Value("longest", 3.06, "s"),),
             evidence=(
-                R.Evidence("m1_rear", "placed", (R.Value("settling", 3.06, "s"),), False,
-                           "3.06 s > 3 s"),
+                R.Evidence(
+                    "m1_rear", "placed", (R.Value("settling", 3.06, "s"),), False, "3.06 s > 3 s"
+                ),
             ),
             verdict="fail",
             experiment="e1_load_steps",

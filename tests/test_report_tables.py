@@ -44,8 +44,13 @@ def _loop(margin, events, at_limit=0.0, switching=(), jumps=None):
 
 def _step(t, label, settling, peak, kind="load_placed"):
     return R.EventMetrics(
-        time_s=t, kind=kind, label=label, band=0.002, settling_time_s=settling,
-        peak_excursion=peak, window_s=(t, t + 4.0),
+        time_s=t,
+        kind=kind,
+        label=label,
+        band=0.002,
+        settling_time_s=settling,
+        peak_excursion=peak,
+        window_s=(t, t + 4.0),
     )
 
 
@@ -57,10 +62,16 @@ def sample_claims():
     """Typed claims like those the experiments return."""
     settle = [
         R.Evidence("m1", "placed", (_v("settling into \u00b10.002", 1.41, "s"),), True),
-        R.Evidence("m1", "removed", (_v("settling into \u00b10.002", None, "s"),), False,
-                   "not settled into \u00b10.002"),
-        R.Evidence("m2", "placed", (_v("settling into \u00b10.002", 3.09, "s"),), False,
-                   "3.09 s > 3 s"),
+        R.Evidence(
+            "m1",
+            "removed",
+            (_v("settling into \u00b10.002", None, "s"),),
+            False,
+            "not settled into \u00b10.002",
+        ),
+        R.Evidence(
+            "m2", "placed", (_v("settling into \u00b10.002", 3.09, "s"),), False, "3.09 s > 3 s"
+        ),
     ]
     e1 = [
         R.Claim(
@@ -70,8 +81,7 @@ def sample_claims():
             paper_words='"restore the reference ZMP value in approximately 2 s" (sec. 8.1)',
             paper_value="about 2 s",
             reading="Read on the cases inside the reach.",
-            values=(_v("events settled within 1-3 s", 1), _v("of", 3),
-                    _v("longest", 3.09, "s")),
+            values=(_v("events settled within 1-3 s", 1), _v("of", 3), _v("longest", 3.09, "s")),
             evidence=tuple(settle),
             verdict="fail",
             experiment="e1_load_steps",
@@ -100,9 +110,13 @@ def sample_claims():
             paper_words='"only able to stabilize the mean changes" (sec. 8.3)',
             paper_value="mean rejected",
             reading="",
-            values=(_v("mean open", -0.0859, decimals=4, signed=True),
-                    _v("closed", -0.0602, decimals=4, signed=True)),
-            evidence=(R.Evidence("level_mean", "", (_v("ratio", 0.7),), False, "ratio 0.70 > 0.65"),),
+            values=(
+                _v("mean open", -0.0859, decimals=4, signed=True),
+                _v("closed", -0.0602, decimals=4, signed=True),
+            ),
+            evidence=(
+                R.Evidence("level_mean", "", (_v("ratio", 0.7),), False, "ratio 0.70 > 0.65"),
+            ),
             verdict="infeasible",
             experiment="e3_platform_sinusoid",
             bound=R.Bound("ZMP correction (static, toward heel)", 0.0859, 0.03),
@@ -128,8 +142,11 @@ def sample_metrics() -> dict:
             {"closed": _loop(0.0171, closed, at_limit=0.89), "open": _loop(0.0165, opened)},
         )
     sine = R.EventMetrics(
-        time_s=1.0, kind="platform_sinusoid", label="platform sinusoid 0.114 rad",
-        periodic=True, peak_excursion=0.247,
+        time_s=1.0,
+        kind="platform_sinusoid",
+        label="platform sinusoid 0.114 rad",
+        periodic=True,
+        peak_excursion=0.247,
     )
     e3_cases = {
         "level_mean": R.CaseMetrics(
@@ -384,7 +401,9 @@ def test_claims_render_their_fields():
         "settled into \u00b10.002; m2 placed: 3.09 s > 3 s"
     )
     assert ct.claim_model_short(sliding) == "inside the band at least 93\u00a0%"
-    assert ct.claim_model_short(mean).startswith("[rescaled: at the trunk's reach] mean open -0.0859")
+    assert ct.claim_model_short(mean).startswith(
+        "[rescaled: at the trunk's reach] mean open -0.0859"
+    )
     assert "infeasible: ZMP correction (static, toward heel): needs 0.0859 > 0.0300 available" in (
         ct.claim_model_short(mean)
     )

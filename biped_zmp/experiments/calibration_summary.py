@@ -11,7 +11,6 @@ from biped_zmp.model.statics import static_zmp_sensitivities
 __all__ = ["calibration_entry"]
 
 
-
 def calibration_entry(calibration: str, claims: list, backend: str = "drake") -> dict:
     """One calibration's entry: what it keeps, its static ZMP gains and trunk authority, and
     its claims (typed :class:`biped_zmp.experiments.results.Claim`), simulated on ``backend``."""

@@ -172,7 +172,9 @@ def ankle_authority(params, frequency_hz: float, centre_offset_motor_rad: float 
         m.viscous_friction_N_m_s_per_rad
     )
     w = 2 * math.pi * frequency_hz
-    inertia_term = m.armature_resistance_ohm / m.torque_constant_N_m_per_A * m.rotor_inertia_kg_m2 * w
+    inertia_term = (
+        m.armature_resistance_ohm / m.torque_constant_N_m_per_A * m.rotor_inertia_kg_m2 * w
+    )
     no_load = m.voltage_limit_V / phi
     return AnkleAuthority(
         frequency_hz=frequency_hz,

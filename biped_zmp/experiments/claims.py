@@ -11,12 +11,9 @@ the scenario files hold only the situations and the documented metric bands.
 
 from __future__ import annotations
 
-import math
-
 from biped_zmp.experiments.claim_bounds import (
     feasibility_bound,
     loop_numbers,
-    sensitivity_at,
     uncertainty_bound_at,
 )
 from biped_zmp.experiments.claims_periodic import claims_e3, claims_e4, claims_e5
@@ -30,7 +27,10 @@ __all__ = ["CLAIMS", "loop_numbers", "uncertainty_bound_at", "reach_text", "sett
 def settling_value(ev, name: str = "settling") -> Value:
     """An event's settling time as a value that names its band."""
     return Value(
-        f"{name} into \u00b1{ev.band:.2g}", ev.settling_time_s, "s", digits=3,
+        f"{name} into \u00b1{ev.band:.2g}",
+        ev.settling_time_s,
+        "s",
+        digits=3,
         none_text="not settled",
     )
 
@@ -76,15 +76,26 @@ def _settling_row(case_name, ev, ratio):
     down = ev.settled_from_s is not None
     ts = ev.settling_from_down_s if down else ev.settling_time_s
     band = f"\u00b1{ev.band:.2g}"
-    vals = [Value(f"settling into {band}" + (" from fully down" if down else ""), ts, "s",
-                  none_text="not settled")]
+    vals = [
+        Value(
+            f"settling into {band}" + (" from fully down" if down else ""),
+            ts,
+            "s",
+            none_text="not settled",
+        )
+    ]
     if down:
-        vals.append(Value("from the start of the placement", ev.settling_time_s, "s",
-                          none_text="not settled"))
+        vals.append(
+            Value(
+                "from the start of the placement", ev.settling_time_s, "s", none_text="not settled"
+            )
+        )
     ok = ts is not None and _E1_LO_S <= ts <= _E1_HI_S
     if ts is None:
-        why = (f"not settled into {band}: {ev.final_deviation:+.4f} from the reference at the "
-               f"end of its window (shift/reach {ratio:.2f})")
+        why = (
+            f"not settled into {band}: {ev.final_deviation:+.4f} from the reference at the "
+            f"end of its window (shift/reach {ratio:.2f})"
+        )
     elif ts < _E1_LO_S:
         why = f"{ts:.3g} s < {_E1_LO_S:g} s"
     elif ts > _E1_HI_S:
@@ -131,7 +142,9 @@ def _claims_e1(sset, metrics, runs, ctx):
                         _ev_name(ev),
                         (Value("closed", pc, digits=3), Value("open", po, digits=3)),
                         ok,
-                        "" if ok else (
+                        ""
+                        if ok
+                        else (
                             f"closed {pc:.3g} >= open {po:.3g} (+{100 * (pc / po - 1):.1f} %) at "
                             f"t = {ev.peak_time_s:.2f} s"
                         ),
@@ -140,13 +153,20 @@ def _claims_e1(sset, metrics, runs, ctx):
         ms = case.metrics
         for joint, st in closed.sliding.joints().items():
             inside = 1.0 - st.fraction_outside
-            ok = inside >= ms.sliding_inside_fraction_min and st.longest_exit_s <= ms.sliding_exit_max_s
+            ok = (
+                inside >= ms.sliding_inside_fraction_min
+                and st.longest_exit_s <= ms.sliding_exit_max_s
+            )
             why = []
             if inside < ms.sliding_inside_fraction_min:
-                why.append(f"inside {100 * inside:.1f} % < {100 * ms.sliding_inside_fraction_min:.0f} %")
+                why.append(
+                    f"inside {100 * inside:.1f} % < {100 * ms.sliding_inside_fraction_min:.0f} %"
+                )
             if st.longest_exit_s > ms.sliding_exit_max_s:
-                why.append(f"longest exit {1e3 * st.longest_exit_s:.0f} ms > "
-                           f"{1e3 * ms.sliding_exit_max_s:.0f} ms")
+                why.append(
+                    f"longest exit {1e3 * st.longest_exit_s:.0f} ms > "
+                    f"{1e3 * ms.sliding_exit_max_s:.0f} ms"
+                )
             sliding_rows.append(
                 Evidence(
                     case.name,
@@ -184,14 +204,16 @@ def _claims_e1(sset, metrics, runs, ctx):
             "that sets the mass down along a half cosine over 0.3 s or 1.5 s is timed from when "
             "the mass is fully down; the time from the start of the placement is reported beside "
             "it. Settling times are taken on the ZMP averaged over 0.05 s (bands: "
-            + ", ".join(b.split(" ")[-1] for b in bands) + ").",
+            + ", ".join(b.split(" ")[-1] for b in bands)
+            + ").",
             values=settle_values,
             evidence=tuple(settle_rows),
             verdict=bool(settle_rows) and all(r.ok for r in settle_rows),
             figures=("fig21_load_steps",),
             notes=tuple(
                 ["Authority findings (not part of the claim): " + "; ".join(findings)]
-                if findings else []
+                if findings
+                else []
             ),
             cases=tuple(in_reach),
             fail_text="" if settle_rows else "no case inside the reach",
@@ -241,7 +263,7 @@ def _claims_e1(sset, metrics, runs, ctx):
             f"{ms.sliding_start_s} s, and excursions outside the band return within "
             f"{1e3 * ms.sliding_exit_max_s:.0f} ms (Fig. 22)",
             paper_words='"the attraction effect exerted by the quasi-sliding planes ... on the '
-            'system states is noticeable ... in the presence of a large disturbance, one of the '
+            "system states is noticeable ... in the presence of a large disturbance, one of the "
             'states escapes from the quasi-sliding region, but it returns very quickly" '
             "(sec. 8.1, Fig. 22)",
             paper_value="errors attracted, quick return",
@@ -262,13 +284,20 @@ def _claims_e1(sset, metrics, runs, ctx):
                     "ms",
                     digits=2,
                 ),
-                Value(f"amplifier at its {voltage:g} V rail", min(rails, default=None), "%", decimals=0),
+                Value(
+                    f"amplifier at its {voltage:g} V rail",
+                    min(rails, default=None),
+                    "%",
+                    decimals=0,
+                ),
                 Value("to", max(rails, default=None), "%", decimals=0),
             ),
             evidence=tuple(sliding_rows),
             verdict=sl_ok,
             figures=("fig22_phase_portraits",),
-            notes=() if sl_ok else (
+            notes=()
+            if sl_ok
+            else (
                 f"the {voltage:g} V amplifier limit makes the loop chatter in a band whose edge "
                 f"is near s_a = {'/'.join(f'{v:g}' for v in s_a)} (docs/inner_loop.md); "
                 "excursions above are the chatter peaks, not disturbance-driven exits",
@@ -317,8 +346,10 @@ def _claims_e2(sset, metrics, runs, ctx):
             + settling_value(fx).text()
         )
     if ts is None:
-        why = (f"not settled into \u00b1{ev.band:.2g}: {ev.final_deviation:+.4f} from the "
-               f"reference at {ev.window_s[1]:g} s")
+        why = (
+            f"not settled into \u00b1{ev.band:.2g}: {ev.final_deviation:+.4f} from the "
+            f"reference at {ev.window_s[1]:g} s"
+        )
     elif ts < 2.0:
         why = f"{ts:.3g} s < 2 s"
     elif ts > 6.0:

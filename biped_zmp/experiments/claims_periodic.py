@@ -29,7 +29,9 @@ def rule_text(rule) -> str:
     if rule.clipped and rule.wanted_amplitude is not None:
         text += f", clipped: the rule wanted {rule.wanted_amplitude:.0f}"
     if rule.miss_fraction is not None and abs(rule.miss_fraction) >= 0.005:
-        text += f"; the run gives {rule.achieved:.4f}, {100 * rule.miss_fraction:+.0f} % off the target"
+        text += (
+            f"; the run gives {rule.achieved:.4f}, {100 * rule.miss_fraction:+.0f} % off the target"
+        )
     return text + "."
 
 
@@ -101,7 +103,9 @@ def _e3_claim(cid, sset, metrics, ctx, case_name, what, rescaled=""):
 def claims_e3(sset, metrics, runs, ctx):
     names = {c.name for c in sset.cases}
     claims = [
-        _e3_claim("E3.margin", sset, metrics, ctx, "one_sided", "At the paper's open-loop margin 0.2.")
+        _e3_claim(
+            "E3.margin", sset, metrics, ctx, "one_sided", "At the paper's open-loop margin 0.2."
+        )
     ]
     if "one_sided_in_reach" in names:
         claims.append(
@@ -252,12 +256,18 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
                 "ankle",
                 (
                     Value("ankle inside its sliding band", inside, "%", decimals=0),
-                    Value("trunk speed set point at its limit", cm.limits.speed_fraction, "%",
-                          decimals=0),
+                    Value(
+                        "trunk speed set point at its limit",
+                        cm.limits.speed_fraction,
+                        "%",
+                        decimals=0,
+                    ),
                     Value("margin", cm.margin, digits=3),
                 ),
                 tracks,
-                "" if tracks else (
+                ""
+                if tracks
+                else (
                     f"the ankle is inside its sliding band on {100 * inside:.0f} % < "
                     f"{100 * ms.sliding_inside_fraction_min:.0f} % of the samples: it does not "
                     "track its reference"
@@ -265,17 +275,19 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
             )
         )
     ok = factor >= 2.0
-    rows.append(
-        Evidence(ff, "factor", (values[3],), ok, "" if ok else f"factor {factor:.2f} < 2")
-    )
+    rows.append(Evidence(ff, "factor", (values[3],), ok, "" if ok else f"factor {factor:.2f} < 2"))
     if literal is not None:
         mm = metrics[literal].closed.margin
         rows.append(
             Evidence(
                 literal,
                 "sign check",
-                (Value(f"margin with K_FF = {sset.case(literal).effective_k_ff:+g}", mm, digits=3),
-                 Value("factor", m0 / mm, digits=2)),
+                (
+                    Value(
+                        f"margin with K_FF = {sset.case(literal).effective_k_ff:+g}", mm, digits=3
+                    ),
+                    Value("factor", m0 / mm, digits=2),
+                ),
                 None,
             )
         )

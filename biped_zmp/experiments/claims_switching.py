@@ -38,8 +38,14 @@ def claims_e6(sset, metrics, runs, ctx):
             Evidence(
                 case.name,
                 ev.label,
-                (Value(f"settling into \u00b1{ev.band:.2g}", ev.settling_time_s, "s",
-                       none_text="not settled"),),
+                (
+                    Value(
+                        f"settling into \u00b1{ev.band:.2g}",
+                        ev.settling_time_s,
+                        "s",
+                        none_text="not settled",
+                    ),
+                ),
                 ok,
                 "" if ok else f"not settled by {ev.window_s[1]:g} s",
             )
@@ -49,8 +55,10 @@ def claims_e6(sset, metrics, runs, ctx):
         Evidence(
             case.name,
             "support",
-            (Value("ZMP outside the support", c.time_outside_support_s, "s", decimals=3),
-             Value("margin", c.margin, digits=3)),
+            (
+                Value("ZMP outside the support", c.time_outside_support_s, "s", decimals=3),
+                Value("margin", c.margin, digits=3),
+            ),
             inside,
             "" if inside else f"ZMP outside the support for {c.time_outside_support_s:.3f} s",
         )
@@ -110,7 +118,9 @@ def claims_e6(sset, metrics, runs, ctx):
                     Value("largest nearby", jspd.typical, "motor rad/s", digits=2),
                 ),
                 ok,
-                "" if ok is not False else (
+                ""
+                if ok is not False
+                else (
                     f"speed increment {jspd.step:.2f} against {jspd.typical:.2f} nearby "
                     f"(ratio {jspd.ratio:.2f} > {ms.jump_ratio_max:g})"
                 ),
@@ -133,8 +143,11 @@ def claims_e6(sset, metrics, runs, ctx):
             values=(
                 Value("position ratio", worst_pos, digits=2),
                 Value("speed ratio", worst_speed, digits=2),
-                Value("switches excluded (speed set point at its limit)",
-                      len(bump_rows) - len(judged), digits=2),
+                Value(
+                    "switches excluded (speed set point at its limit)",
+                    len(bump_rows) - len(judged),
+                    digits=2,
+                ),
                 Value("of", len(bump_rows), digits=2),
             ),
             evidence=tuple(bump_rows),

@@ -14,7 +14,7 @@ import math
 import types
 import typing
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 
 from biped_zmp.util.jsonio import to_jsonable
 
@@ -58,8 +58,15 @@ VERDICTS = ("pass", "fail", "infeasible")
 # ------------------------------------------------------------------------------------------
 # Printed values.
 # ------------------------------------------------------------------------------------------
-def format_value(value, unit: str = "", digits: int = 3, *, decimals: int | None = None,
-                 signed: bool = False, none_text: str = "n/a") -> str:
+def format_value(
+    value,
+    unit: str = "",
+    digits: int = 3,
+    *,
+    decimals: int | None = None,
+    signed: bool = False,
+    none_text: str = "n/a",
+) -> str:
     """``value`` with ``digits`` significant digits (or ``decimals`` fixed decimals) and its
     unit: ``2.75 s``, ``0.0170``, ``+0.0025``; None (not reached) as ``none_text``."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
@@ -108,8 +115,14 @@ class Value:
         v = self.value
         if self.unit == "%" and isinstance(v, (int, float)) and not isinstance(v, bool):
             v = 100.0 * v
-        return format_value(v, self.unit, self.digits, decimals=self.decimals,
-                            signed=self.signed, none_text=self.none_text)
+        return format_value(
+            v,
+            self.unit,
+            self.digits,
+            decimals=self.decimals,
+            signed=self.signed,
+            none_text=self.none_text,
+        )
 
     def text(self) -> str:
         """``name number``: ``settling into +-0.0029 2.75 s``."""
@@ -195,8 +208,7 @@ class Claim:
             self.verdict = "pass" if self.verdict else "fail"
         if self.verdict not in VERDICTS:
             raise ValueError(
-                f"claim {self.id}: verdict {self.verdict!r} is outside the allowed range "
-                f"{VERDICTS}"
+                f"claim {self.id}: verdict {self.verdict!r} is outside the allowed range {VERDICTS}"
             )
 
     @property
@@ -234,7 +246,9 @@ class Claim:
         for v in self.values:
             if v.name == name:
                 return v
-        raise KeyError(f"claim {self.id} has no value {name!r}: allowed {[v.name for v in self.values]}")
+        raise KeyError(
+            f"claim {self.id} has no value {name!r}: allowed {[v.name for v in self.values]}"
+        )
 
 
 # ------------------------------------------------------------------------------------------
@@ -256,7 +270,9 @@ class EventMetrics:
     open_loop_step: float | None = None
     pre_event_level: float | None = None
     settling_time_s: float | None = None
-    settled_from_s: float | None = None  # the event's own start of the steady part (a placed mass fully down)
+    settled_from_s: float | None = (
+        None  # the event's own start of the steady part (a placed mass fully down)
+    )
     settling_from_down_s: float | None = None
     peak_excursion: float | None = None
     peak_time_s: float | None = None
@@ -469,7 +485,7 @@ def to_json(obj):
     return to_jsonable(obj)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _hints(cls) -> dict:
     return typing.get_type_hints(cls)
 

@@ -105,7 +105,9 @@ def evidence_table(claim: Claim) -> Table | None:
     for e in claim.evidence:
         by = {v.name: v.number() for v in e.values}
         ok = {True: "meets", False: "misses", None: "reported"}[e.ok]
-        rows.append([e.case, pretty(e.item)] + [by.get(n, DASH) for n in names] + [ok, pretty(e.why)])
+        rows.append(
+            [e.case, pretty(e.item)] + [by.get(n, DASH) for n in names] + [ok, pretty(e.why)]
+        )
     return Table(
         f"{claim.id}: evidence",
         ["case", "item"] + [pretty(n) for n in names] + ["criterion", "why not"],

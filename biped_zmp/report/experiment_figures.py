@@ -103,7 +103,12 @@ def fig21_load_steps(result, out_dir):
                 ax.axvline(ev.time_s, color="0.5", lw=0.6, ls=":")
                 a, b = ev.window_s
                 ax.fill_between(
-                    [a, b], zref - ev.band, zref + ev.band, color="g", alpha=0.12, lw=0,
+                    [a, b],
+                    zref - ev.band,
+                    zref + ev.band,
+                    color="g",
+                    alpha=0.12,
+                    lw=0,
                     label="settling band" if k == 0 else None,
                 )
             ld = case.disturbances.foot_loads[0]
@@ -207,8 +212,9 @@ def _trunk_panel(ax, result, case, loops=("closed",), label_prefix=""):
     lo, hi = result.metrics[case.name].loops[loops[0]].trunk_set_point.limits_motor_rad
     for k, v in enumerate((lo, hi)):
         if np.isfinite(v):
-            ax.axhline(v - centre, color="r", lw=0.6, ls=":",
-                       label="travel limit" if k == 0 else None)
+            ax.axhline(
+                v - centre, color="r", lw=0.6, ls=":", label="travel limit" if k == 0 else None
+            )
     _finish(ax, SET_POINT_LABEL)
     ax.legend(fontsize=7)
 
@@ -281,8 +287,13 @@ def fig25_combined(result, out_dir):
     _zmp_panel(axes[0][0], result, case)
     cm = result.metrics[case.name]
     for k, v in enumerate((0.1, -0.1)):
-        axes[0][0].axhline(cm.closed.zmp_reference + v, color="r", lw=0.6, ls=":",
-                           label="claim: 0.1" if k == 0 else None)
+        axes[0][0].axhline(
+            cm.closed.zmp_reference + v,
+            color="r",
+            lw=0.6,
+            ls=":",
+            label="claim: 0.1" if k == 0 else None,
+        )
     axes[0][0].set_title(
         f"margin: closed {_margin(cm, 'closed')}, open "
         f"{_margin(cm, 'open')} (claim: at most 0.1, red)",
@@ -322,8 +333,13 @@ def fig26_ankle_feedforward(result, out_dir):
         log = result.log(case.name, "closed")
         t, z = _thin(np.asarray(log.t), _zmp(log))
         m = result.metrics[case.name].closed.margin
-        ax.plot(t, z, lw=1.1, color=colours[case.name],
-                label=f"{case.name}: closed, K_FF = {case.effective_k_ff:+g} (margin {m:.3f})")
+        ax.plot(
+            t,
+            z,
+            lw=1.1,
+            color=colours[case.name],
+            label=f"{case.name}: closed, K_FF = {case.effective_k_ff:+g} (margin {m:.3f})",
+        )
     a, b = result.metrics[first.name].closed.analysis_window_s
     ax.axvspan(a, b, color="0.85", alpha=0.4, lw=0)
     _finish(ax, ZMP_LABEL)
@@ -337,8 +353,13 @@ def fig26_ankle_feedforward(result, out_dir):
     for case in cases:
         log = result.log(case.name, "closed")
         t, r = _thin(np.asarray(log.t), np.asarray(log["trunk_motor_reference"])[0])
-        axes[2][0].plot(t, r - centre, lw=1.0, color=colours[case.name],
-                        label=f"{case.name}: K_FF = {case.effective_k_ff:+g}")
+        axes[2][0].plot(
+            t,
+            r - centre,
+            lw=1.0,
+            color=colours[case.name],
+            label=f"{case.name}: K_FF = {case.effective_k_ff:+g}",
+        )
     _finish(axes[2][0], SET_POINT_LABEL)
     axes[2][0].legend(fontsize=7)
     fig.suptitle(
@@ -386,8 +407,9 @@ def fig27_switching(result, out_dir):
     # Region boundaries of the scheduler (hysteresis band) around the trunk centre.
     p = ZmpControllerParams()
     for k, d in enumerate((p.switch_to_end_motor_rad, p.switch_to_centre_motor_rad)):
-        axes[1][0].axhline(d, color="0.5", lw=0.6, ls=":",
-                           label="switching thresholds" if k == 0 else None)
+        axes[1][0].axhline(
+            d, color="0.5", lw=0.6, ls=":", label="switching thresholds" if k == 0 else None
+        )
     _finish(axes[1][0], SET_POINT_LABEL)
     axes[1][0].legend(fontsize=7)
     _finish(axes[2][0], ZMP_LABEL)

@@ -37,8 +37,11 @@ def _signed(value, decimals: int = 4) -> str:
 
 
 def _cases_table(e: ExperimentSummary) -> Table | None:
-    data = [(n, c, c.loops["closed"], c.loops.get("open")) for n, c in e.cases.items()
-            if "closed" in c.loops]
+    data = [
+        (n, c, c.loops["closed"], c.loops.get("open"))
+        for n, c in e.cases.items()
+        if "closed" in c.loops
+    ]
     if not data:
         return None
     periodic = any(cl.periodic for _, _, cl, _ in data)
@@ -48,8 +51,12 @@ def _cases_table(e: ExperimentSummary) -> Table | None:
     cols += ["limits hit (closed loop)"]
     rows = []
     for name, cm, closed, opened in data:
-        row = [name, pretty(cm.description), fmt(closed.margin),
-               fmt(opened.margin if opened else None)]
+        row = [
+            name,
+            pretty(cm.description),
+            fmt(closed.margin),
+            fmt(opened.margin if opened else None),
+        ]
         if periodic:
             row += [
                 f"{fmt(closed.amplitude)} / {fmt(opened.amplitude if opened else None)}",
@@ -129,11 +136,20 @@ def _sliding_table(e: ExperimentSummary) -> Table | None:
         return None
     band = ""
     if s_a:
-        band = f" (band |phi| \u2264 s_a = {'/'.join(fmt(v) for v in sorted(set(s_a)))} motor rad/s)"
+        band = (
+            f" (band |phi| \u2264 s_a = {'/'.join(fmt(v) for v in sorted(set(s_a)))} motor rad/s)"
+        )
     return Table(
         "Sliding-mode inner loop" + band,
-        ["case", "joint", "inside the band [%]", "exits", "longest exit [ms]",
-         "max |phi| [motor rad/s]", "amplifier at its rail [%]"],
+        [
+            "case",
+            "joint",
+            "inside the band [%]",
+            "exits",
+            "longest exit [ms]",
+            "max |phi| [motor rad/s]",
+            "amplifier at its rail [%]",
+        ],
         rows,
         numeric={2, 3, 4, 5, 6},
         note="Closed loop, after the first 0.5 s (Caballero et al. 2004, Fig. 22).",
@@ -166,8 +182,13 @@ def _switching_table(e: ExperimentSummary) -> Table | None:
         return None
     return Table(
         "Regulator switches",
-        ["case", "at [s]", "regulator", "position set-point step / typical [-]",
-         "speed set-point step / typical [-]"],
+        [
+            "case",
+            "at [s]",
+            "regulator",
+            "position set-point step / typical [-]",
+            "speed set-point step / typical [-]",
+        ],
         rows,
         numeric={1, 3, 4},
         note="A ratio near 1: the set point moves at the switch as it does nearby; a large "

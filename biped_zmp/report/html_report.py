@@ -23,6 +23,7 @@ import os
 import re
 from pathlib import Path
 
+from biped_zmp.report import backend_check as bc
 from biped_zmp.report import claim_tables as ct
 from biped_zmp.report import experiment_tables as et
 from biped_zmp.report import fidelity_report as fr
@@ -32,7 +33,6 @@ from biped_zmp.report import report_tables as rt
 from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg, inline_svg
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
 from biped_zmp.report.html_pieces import (
-    badge,
     claim_block_html,
     claims_table_html,
     details_html,
@@ -282,6 +282,8 @@ def write_report_html(
     ]
     if subtitle:
         parts.append(f"<p class='sub'>{esc(subtitle)}</p>")
+    if bc.backend_check_headline(full):
+        parts.append(f"<p class='summary'><b>{esc(bc.backend_check_headline(full))}</b></p>")
     counts = ct.verdict_counts(claims)
     if claims:
         parts.append(
@@ -315,6 +317,13 @@ def write_report_html(
         )
     )
 
+    check = _section(
+        "The kernel against the Drake diagram",
+        "backend-check",
+        [table_html(bc.backend_check_table(full))],
+    )
+    if check:
+        sections.append(("backend-check", "Kernel vs Drake", check))
     fidelity = _section(
         "Authority and calibrations",
         "authority",

@@ -205,7 +205,8 @@ def fmt_roots(pairs, digits: int = 3) -> str:
 def pretty(text) -> str:
     """ASCII notation in typographic form: ``->`` arrow, ``+-``, ``<=``, ``>=``."""
     return (
-        str(text).replace("->", "\u2192")
+        str(text)
+        .replace("->", "\u2192")
         .replace("+-", "\u00b1")
         .replace("<=", "\u2264")
         .replace(">=", "\u2265")
