@@ -183,7 +183,7 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations, 
         result = run_experiment(name, out / "experiments", bar.note, jobs, backend=backend)
         results.append(result)
         figures = plot_experiment(result, out / "figures")
-        metrics["experiments"][result.name] = result.summary("drake", figures)
+        metrics["experiments"][result.name] = result.summary(backend, figures)
         metrics["claims"].extend(result.claims)
         for case, loop in result.runs:
             z = result.log(case, loop)["true_zmp"]
