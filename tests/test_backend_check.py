@@ -5,6 +5,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from biped_zmp.experiments import results as R
 from biped_zmp.pipeline import backend_check as pb
 from biped_zmp.report import backend_check as rb
 from biped_zmp.report.markdown_report import write_report_md
@@ -18,8 +19,8 @@ def _rows(margin_kernel, margin_drake=0.5):
     return pb._rows(
         "e1_load_steps",
         CASE,
-        {"margin": margin_kernel, "events": []},
-        {"margin": margin_drake, "events": [], "zmp_reference": 0.0},
+        R.LoopMetrics(margin=margin_kernel),
+        R.LoopMetrics(margin=margin_drake, zmp_reference=0.0),
         _Log(LOG.t, log),
     )
 
