@@ -22,6 +22,7 @@ from biped_zmp.model.disturbances import (  # noqa: E402
     PlatformSinusoid,
     PlatformStep,
 )
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator  # noqa: E402
 from biped_zmp.simulation import kernel, kernel_sources  # noqa: E402
 from biped_zmp.simulation.cascade import (  # noqa: E402
     CascadeConfig,
@@ -29,6 +30,7 @@ from biped_zmp.simulation.cascade import (  # noqa: E402
     build_cascade_diagram,
     default_regulator,
 )
+from biped_zmp.simulation.kernel_setup import estimator_initial_state  # noqa: E402
 from biped_zmp.simulation.monitors import TippingParams  # noqa: E402
 
 SAMPLE_S = 0.9e-3
@@ -306,3 +308,12 @@ def test_many_copies_in_one_compiled_call_equal_each_copy_alone():
             assert a.t.shape == b.t.shape
             for name in a.signals:
                 np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+@pytest.mark.parametrize("forces", [(150.0, 140.7), (0.0, 0.0), (2.5, 300.125)])
+def test_estimator_initial_state_is_the_drake_systems(forces):
+    shifted = ForceSensorParams(cell_offsets_N=(1.5, -2.0), cell_gains=(1.02, 0.97))
+    for sensors in (ForceSensorParams(), shifted):
+        system = ForceSensorZmpEstimator(sensors, initial_cell_forces_N=forces)
+        want = system.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
+        np.testing.assert_array_equal(estimator_initial_state(sensors, forces), want)

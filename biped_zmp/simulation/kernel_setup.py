@@ -11,9 +11,10 @@ from biped_zmp.controllers.inner_loop import (
     estimated_model_constants,
     sliding_mode_constants,
 )
+from biped_zmp.model import core
 from biped_zmp.model.plant import plant_constants
 from biped_zmp.model.prototype import resting_point
-from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator, sensor_constants
+from biped_zmp.model.sensors import ForceSensorParams, sensor_constants
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
 from biped_zmp.simulation.cascade import (
     CascadeConfig,
@@ -24,7 +25,7 @@ from biped_zmp.simulation.kernel_sources import faults_table, loads_table, profi
 from biped_zmp.simulation.monitors import TippingParams
 from biped_zmp.util.validation import fail
 
-__all__ = ["regulator_key", "kernel_inputs"]
+__all__ = ["regulator_key", "estimator_initial_state", "kernel_inputs"]
 
 
 # The outer loop's construction (regulator discretisation, about 8 ms) for the last few
@@ -78,6 +79,43 @@ def regulator_key(regulator):
     return ("object", id(regulator))
 
 
+def _estimated_model_constants():
+    # The paper's estimated motor model has no parameters (Caballero et al. 2004, sec. 6):
+    # built once (its construction checks every number: 1 ms of a 10 ms set-up).
+    if not _ESTIMATED:
+        _ESTIMATED.append(estimated_model_constants(EstimatedMotorModel()))
+    return _ESTIMATED[0]
+
+
+_ESTIMATED: list = []
+_STEADY: dict = {}
+
+
+def estimator_initial_state(sensors: ForceSensorParams, cell_forces_N) -> np.ndarray:
+    """The force-sensor estimator's initial state on ``cell_forces_N`` (rear, front) [N]:
+    each cell's filter at steady state and the held ZMP of the calibrated loads, the numbers
+    :class:`ForceSensorZmpEstimator` starts from (the same operations), without building the
+    Drake system."""
+    forces = tuple(float(v) for v in cell_forces_N)
+    try:
+        steady = _STEADY.get(sensors)
+    except TypeError:  # an unhashable parameter set: not kept
+        steady = None
+    if steady is None:
+        A, B, _ = sensors.filter_state_space()
+        steady = np.linalg.solve(A, -B)  # A x + B = 0 for a unit input
+        try:
+            _STEADY[sensors] = steady
+        except TypeError:
+            pass
+    S = sensor_constants(sensors)
+    x0 = []
+    for f in forces:
+        x0.extend((steady * f).tolist())
+    x0.append(core.sensor_zmp(S, *core.sensor_calibrated(S, forces[0], forces[1]), 0.0)[0])
+    return np.array(x0, dtype=float)
+
+
 def kernel_inputs(config: CascadeConfig) -> dict:
     """The compiled loop's arguments for ``config`` (built as the Drake diagram builds its
     systems), without the duration and the log."""
@@ -103,8 +141,7 @@ def kernel_inputs(config: CascadeConfig) -> dict:
     sensors = (
         ForceSensorParams(foot=config.prototype.foot) if config.sensors is None else config.sensors
     )
-    estimator = ForceSensorZmpEstimator(sensors, initial_cell_forces_N=tuple(rest.cell_forces_N))
-    x_est = estimator.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
+    x_est = estimator_initial_state(sensors, rest.cell_forces_N)
     outer, N, M, Dv = _controller(config, rest.trunk_motor_rad)
     params = outer.params
     tipping = config.tipping
@@ -141,7 +178,7 @@ def kernel_inputs(config: CascadeConfig) -> dict:
         P=plant_constants(config.prototype),
         S=sensor_constants(sensors),
         G=sliding_mode_constants(config.inner_loop),
-        E=estimated_model_constants(EstimatedMotorModel()),
+        E=_estimated_model_constants(),
         O=outer.core_constants(),
         N=N,
         M=M,
