@@ -12,10 +12,19 @@ import time
 import numpy as np
 
 from biped_zmp.experiments import metrics as M
-from biped_zmp.experiments.runs import case_metrics, run_cases
+from biped_zmp.experiments.runs import case_metrics, resolve_amplitude_rules, run_cases
+from biped_zmp.experiments.scenarios import load_scenario
+from biped_zmp.model.calibrations import DEFAULT_CALIBRATION, calibrated_prototype
 from biped_zmp.report.backend_check import BackendCheckRow
 
-__all__ = ["MARGIN_RELATIVE_TOLERANCE", "ZMP_RIPPLE", "checked_case", "cross_check"]
+__all__ = [
+    "MARGIN_RELATIVE_TOLERANCE",
+    "ZMP_RIPPLE",
+    "checked_case",
+    "checked_set",
+    "prefetch_drake_runs",
+    "cross_check",
+]
 
 #: The kernel's margin against the diagram's, relative: the paths agree to roundoff until
 #: the saturated relay loop amplifies it, and then only statistically (docs/kernel.md).
@@ -31,6 +40,39 @@ def checked_case(scenario_set):
     case (the first of equal ones), so that the diagram's share stays small."""
     closed = [c for c in scenario_set.cases if "closed" in c.loops]
     return min(closed, key=lambda c: c.duration_s) if closed else None
+
+
+def checked_set(picked):
+    """One scenario set of the checked cases ``[(experiment name, case), ...]``, closed loop
+    only (its settling band comes from the kernel's open loop), named ``experiment__case``:
+    the diagram's runs share one worker pool, and a run's cache key is its physics, not its
+    name."""
+    cases = [
+        dataclasses.replace(c, name=f"{name}__{c.name}", open_loop_counterpart=False)
+        for name, c in picked
+    ]
+    return cases
+
+
+def prefetch_drake_runs(names, out_dir, calibration: str = DEFAULT_CALIBRATION) -> int:
+    """Run the checked case of each experiment in ``names`` on the Drake diagram into the
+    run cache under ``out_dir`` (the amplitude rules resolved on the kernel, as
+    ``run_experiment(..., backend="kernel")`` resolves them), so that :func:`cross_check`
+    finds them there; the number of runs.  Meant for a background process while the
+    reproduction does other work."""
+    params = calibrated_prototype(calibration)
+    picked, first = [], None
+    for name in names:
+        sset = load_scenario(name, params)
+        sset, _ = resolve_amplitude_rules(sset, out_dir, None, 1, calibration, "kernel")
+        case = checked_case(sset)
+        if case is not None:
+            picked.append((sset.name, case))
+            first = first or sset
+    if not picked:
+        return 0
+    together = dataclasses.replace(first, name="cross_check", cases=checked_set(picked))
+    return len(run_cases(together, out_dir, None, 1, calibration, backend="drake"))
 
 
 def _rows(name, case, kernel_metrics, drake_metrics, drake_log) -> list:
@@ -101,13 +143,7 @@ def cross_check(results, out_dir=None, progress=None, jobs: int = 1, calibration
             picked.append((result, case))
     if not picked:
         return {"backend": "kernel", "rows": [], "wall_s": 0.0}
-    # One set over the experiments, so that the diagram's runs share the worker pool; a run's
-    # cache key is its physics, not its name.
-    # The closed loop only: its settling band comes from the kernel's open loop.
-    cases = [
-        dataclasses.replace(c, name=f"{r.name}__{c.name}", open_loop_counterpart=False)
-        for r, c in picked
-    ]
+    cases = checked_set([(r.name, c) for r, c in picked])
     together = dataclasses.replace(picked[0][0].scenario_set, name="cross_check", cases=cases)
     kwargs = {} if calibration is None else {"calibration": calibration}
     drake = run_cases(together, out_dir, progress, jobs, backend="drake", **kwargs)

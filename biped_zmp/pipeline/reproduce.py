@@ -20,8 +20,10 @@ resumes where it stopped), Caballero et al. 2004 figure numbers in brackets:
 
 from __future__ import annotations
 
+import multiprocessing
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from biped_zmp.experiments.authority import trunk_authority
@@ -31,7 +33,7 @@ from biped_zmp.experiments.results import SCHEMA_VERSION, to_json
 from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint, run_experiment
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from biped_zmp.pipeline import frequency as analysis
-from biped_zmp.pipeline.backend_check import cross_check
+from biped_zmp.pipeline.backend_check import cross_check, prefetch_drake_runs
 from biped_zmp.pipeline.reduced_order import (
     eq2_examples_figure,
     reduced_order_section,
@@ -120,6 +122,12 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     # Plain lines (stdout, timestamped) off a terminal, as the logs have always read.
     bar = Progress(_steps(frequency, backend), "reproduce", sys.stdout, quiet, timestamps=True)
+    pool = prefetch = None
+    if backend == "kernel" and jobs > 1:
+        # The cross-check's Drake runs in a background process from the start: they overlap
+        # the frequency domain and the kernel's experiments instead of following them.
+        pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        prefetch = pool.submit(prefetch_drake_runs, tuple(EXPERIMENTS), str(out / "experiments"))
     try:
         return _reproduce(
             out,
@@ -129,12 +137,17 @@ def reproduce(
             frequency=frequency,
             animations=animations,
             backend=backend,
+            prefetch=prefetch,
         )
     finally:
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
         bar.close()
 
 
-def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations, backend) -> dict:
+def _reproduce(
+    out: Path, bar: Progress, *, jobs, quiet, frequency, animations, backend, prefetch=None
+) -> dict:
     """The steps of :func:`reproduce`, each advancing ``bar``."""
 
     def say(message: str) -> None:
@@ -202,6 +215,11 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations, 
     timing["experiments"] = time.perf_counter() - t
     if backend == "kernel":
         t = time.perf_counter()
+        if prefetch is not None:
+            try:
+                prefetch.result()
+            except Exception as error:  # noqa: BLE001 -- the check then runs them itself
+                bar.note(f"cross-check: the background Drake runs failed ({error}); rerunning")
         metrics["backend_check"] = cross_check(results, out / "experiments", bar.note, jobs)
         timing["Drake cross-check"] = time.perf_counter() - t
         failed = sum(not r["passed"] for r in metrics["backend_check"]["rows"])
