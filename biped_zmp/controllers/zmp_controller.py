@@ -3,43 +3,49 @@
 Caballero et al. 2004, sec. 7 (eqs. 16-17), secs. 9 and 10.  One discrete Drake system,
 :class:`ZmpHinfController`, turns the measured and reference ZMP (normalised, +-1 = foot edge)
 and the ankle's reference speed into the trunk motor set point (position, speed,
-acceleration) that the sliding-mode inner loop tracks.  :func:`discretize_regulator` turns a
-continuous regulator into the sampled speed regulator it runs
-(:mod:`biped_zmp.controllers.discrete_regulator`, re-exported here).  Why the printed controller
-maps the error to the trunk *position* set point is in ``docs/readings.md``, (d).
+acceleration) that the sliding-mode inner loop tracks, by the one law of
+:mod:`biped_zmp.controllers.outer_loop_law`.  Its parameters:
+:mod:`biped_zmp.controllers.outer_loop_params`; the sampled regulators:
+:mod:`biped_zmp.controllers.discrete_regulator` (both re-exported here).  Why the printed
+controller maps the error to the trunk *position* set point is in ``docs/readings.md``, (d).
 """
 
 import dataclasses
 import math
-from dataclasses import dataclass
-from typing import NamedTuple
 
 import control as ct
 import numpy as np
-from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_zmp.controllers.discrete_regulator import (
-    DISCRETIZATIONS,
-    REGULATOR_OUTPUTS,
     DiscreteRegulator,
     discretize_regulator,
     speed_regulator_tf,
 )
-from biped_zmp.paper.equations import (
-    EQ16_GAIN,
-    EQ16_POLES,
-    EQ16_ZEROS,
-    K_FF,
-    MOTOR_CENTRE_RAD,
-    SAMPLE_PERIOD_S,
+from biped_zmp.controllers.outer_loop_law import (
+    CORE_FUNCTIONS,
+    OuterLoopConstants,
+    outer_loop_constants,
+    outer_loop_law,
+    region_of,
 )
-from biped_zmp.util.validation import check_choice, fail, is_number
+from biped_zmp.controllers.outer_loop_params import (
+    BUMPLESS_TRANSFERS,
+    MAX_REGULATORS,
+    REGULATOR_CENTRE,
+    REGULATOR_END,
+    TRUNK_REFERENCE_LAYOUT,
+    TrunkMotorReference,
+    ZmpControllerParams,
+)
+from biped_zmp.paper.equations import EQ16_GAIN, EQ16_POLES, EQ16_ZEROS
+from biped_zmp.util.validation import fail
 
 __all__ = [
     "REGULATOR_CENTRE",
     "REGULATOR_END",
     "TRUNK_REFERENCE_LAYOUT",
+    "BUMPLESS_TRANSFERS",
     "TrunkMotorReference",
     "ZmpControllerParams",
     "DiscreteRegulator",
@@ -47,32 +53,12 @@ __all__ = [
     "discretize_regulator",
     "OuterLoopConstants",
     "outer_loop_law",
-    "RegionalLoopConstants",
     "region_of",
-    "regional_outer_loop_law",
     "CORE_FUNCTIONS",
     "MAX_REGULATORS",
     "ZmpHinfController",
     "paper_eq16_regulator",
 ]
-
-#: ``active_regulator`` values of the centre/end schedule (with N regulators: 0..N-1,
-#: counted outward from the centre).
-REGULATOR_CENTRE = 0
-REGULATOR_END = 1
-#: Most regulators one :class:`ZmpHinfController` schedules.
-MAX_REGULATORS = 16
-
-#: Layout of ``trunk_motor_reference``: position [motor rad], speed [motor rad/s],
-#: acceleration [motor rad/s^2] of the trunk motor set point (gamma_2 in the paper's model,
-#: centre 270).  Same sign as the trunk motor angle.
-TRUNK_REFERENCE_LAYOUT = ("gamma_t_rad", "gamma_t_dot_rad_per_s", "gamma_t_ddot_rad_per_s2")
-TrunkMotorReference = namedview("TrunkMotorReference", list(TRUNK_REFERENCE_LAYOUT))
-
-_ACCELERATION_OUTPUTS = ("backward_difference", "zero")
-
-#: The trunk motor's centre gamma_c2 [motor rad] (sec. 8).
-_TRUNK_CENTRE_MOTOR_RAD = MOTOR_CENTRE_RAD[1]
 
 
 def paper_eq16_regulator() -> ct.TransferFunction:
@@ -86,399 +72,8 @@ def paper_eq16_regulator() -> ct.TransferFunction:
     return ct.zpk(list(EQ16_ZEROS), list(EQ16_POLES), EQ16_GAIN)
 
 
-@dataclass
-class ZmpControllerParams:
-    """Parameters of :class:`ZmpHinfController` (units in the field names).
-
-    Parameters
-    ----------
-    sample_period_s : float
-        Sample period T [s], > 0.  Default 0.9e-3, the DSP sampling time (sec. 8).
-    error_sign : int
-        +1: ``e = zmp_reference - zmp_measured``; -1: ``e = zmp_measured - zmp_reference``.
-        Default +1 (textbook).  The printed controllers need
-        :data:`biped_zmp.paper.equations.ERROR_SIGN` = -1 (with eq. 9's negative DC gain only
-        that sign closes a stable loop; ``docs/readings.md``).
-    k_ff : float
-        Feedforward gain K_FF from the ankle reference speed to the trunk speed set point
-        [trunk motor rad per ankle motor rad], finite.  Default 1.25 (sec. 9).
-    regulator_output : str
-        ``"position"`` (default; the given controller maps the error to the trunk position set
-        point, as eq. 16/17 print it, and the speed regulator is ``s C(s)``) or ``"speed"`` (the
-        given controller is the speed regulator).
-    discretization : str
-        ``"tustin"`` (default) or ``"zoh"``.
-    acceleration_output : str
-        ``"backward_difference"`` (default: ``(s_k - s_{k-1})/T``) or ``"zero"``.
-    trunk_min_motor_rad, trunk_max_motor_rad : float
-        Travel limits of the position set point for anti-windup [motor rad], min < max.
-        Default 270 -+ 340: 30 motor rad inside the SMART toggle points 270 -+ 370.
-    trunk_centre_motor_rad : float
-        Trunk motor centre gamma_c [motor rad], strictly inside the limits.  Default 270.
-    switch_threshold_motor_rad : float
-        Centre/end region boundary on ``|gamma_t - gamma_c|`` [motor rad], > 0.  Default 150
-        (``cos(150/236) = 0.80``).
-    switch_hysteresis_motor_rad : float
-        Width of the hysteresis band centred on the threshold [motor rad],
-        0 <= width < 2 * threshold.  Default 20 (hand over to the end regulator beyond 160,
-        back to the centre one below 140).
-    switch_thresholds_motor_rad : tuple of float or None
-        Region boundaries on ``|gamma_t - gamma_c|`` [motor rad] for N regulators: N - 1
-        values, > 0, strictly increasing; region i lies between boundaries i - 1 and i.
-        None (default): the single ``switch_threshold_motor_rad``.  When given, it replaces
-        ``switch_threshold_motor_rad``.
-    switch_hysteresis_bands_motor_rad : tuple of float or None
-        Width of the hysteresis band of each boundary [motor rad], >= 0, one per boundary;
-        neighbouring bands may not overlap and the first stays above 0.  None (default):
-        ``switch_hysteresis_motor_rad`` at every boundary.
-    initial_trunk_motor_rad : float
-        Initial trunk position set point [motor rad], within the limits.  Default 270.
-    speed_limit_motor_rad_per_s : float
-        Magnitude limit of the speed set point [motor rad/s], > 0.  Default 600 (a small DC
-        motor's no-load speed, about 5700 rpm; an assumption, the paper prints none).
-    zmp_loop_enabled : bool
-        False: hold the trunk set point at ``initial_trunk_motor_rad`` with speed 0 (open loop).
-    """
-
-    sample_period_s: float = SAMPLE_PERIOD_S
-    error_sign: int = 1
-    k_ff: float = K_FF
-    regulator_output: str = "position"
-    discretization: str = "tustin"
-    acceleration_output: str = "backward_difference"
-    # 30 motor rad inside the SMART toggle points, 270 -+ 370.
-    trunk_min_motor_rad: float = _TRUNK_CENTRE_MOTOR_RAD - 340.0
-    trunk_max_motor_rad: float = _TRUNK_CENTRE_MOTOR_RAD + 340.0
-    trunk_centre_motor_rad: float = _TRUNK_CENTRE_MOTOR_RAD
-    switch_threshold_motor_rad: float = 150.0
-    switch_hysteresis_motor_rad: float = 20.0
-    switch_thresholds_motor_rad: tuple | None = None
-    switch_hysteresis_bands_motor_rad: tuple | None = None
-    initial_trunk_motor_rad: float = _TRUNK_CENTRE_MOTOR_RAD
-    speed_limit_motor_rad_per_s: float = 600.0
-    zmp_loop_enabled: bool = True
-
-    def __post_init__(self):
-        self.validate()
-
-    def validate(self) -> None:
-        """Raise ValueError naming the first field outside its allowed range."""
-        n = "ZmpControllerParams."
-        finite = (
-            "sample_period_s",
-            "k_ff",
-            "trunk_min_motor_rad",
-            "trunk_max_motor_rad",
-            "trunk_centre_motor_rad",
-            "switch_threshold_motor_rad",
-            "switch_hysteresis_motor_rad",
-            "initial_trunk_motor_rad",
-            "speed_limit_motor_rad_per_s",
-        )
-        for f in finite:
-            v = getattr(self, f)
-            if not (is_number(v) and math.isfinite(v)):
-                fail(n + f, "a finite real number", v)
-        if not self.sample_period_s > 0:
-            fail(n + "sample_period_s", "> 0 s", self.sample_period_s)
-        if self.error_sign not in (1, -1) or isinstance(self.error_sign, bool):
-            fail(n + "error_sign", "+1 or -1", self.error_sign)
-        check_choice(n + "regulator_output", self.regulator_output, REGULATOR_OUTPUTS)
-        check_choice(n + "discretization", self.discretization, DISCRETIZATIONS)
-        check_choice(n + "acceleration_output", self.acceleration_output, _ACCELERATION_OUTPUTS)
-        lo, hi = self.trunk_min_motor_rad, self.trunk_max_motor_rad
-        if not lo < hi:
-            fail(n + "trunk_max_motor_rad", f"> trunk_min_motor_rad = {lo}", hi)
-        if not lo < self.trunk_centre_motor_rad < hi:
-            fail(
-                n + "trunk_centre_motor_rad",
-                f"strictly inside ({lo}, {hi})",
-                self.trunk_centre_motor_rad,
-            )
-        if not lo <= self.initial_trunk_motor_rad <= hi:
-            fail(
-                n + "initial_trunk_motor_rad", f"within [{lo}, {hi}]", self.initial_trunk_motor_rad
-            )
-        if not self.switch_threshold_motor_rad > 0:
-            fail(n + "switch_threshold_motor_rad", "> 0 motor rad", self.switch_threshold_motor_rad)
-        h = self.switch_hysteresis_motor_rad
-        if not 0 <= h < 2 * self.switch_threshold_motor_rad:
-            fail(
-                n + "switch_hysteresis_motor_rad",
-                f"0 <= value < 2 * switch_threshold_motor_rad = "
-                f"{2 * self.switch_threshold_motor_rad}",
-                h,
-            )
-        if not self.speed_limit_motor_rad_per_s > 0:
-            fail(
-                n + "speed_limit_motor_rad_per_s",
-                "> 0 motor rad/s",
-                self.speed_limit_motor_rad_per_s,
-            )
-        if not isinstance(self.zmp_loop_enabled, (bool, np.bool_)):
-            fail(n + "zmp_loop_enabled", "True or False", self.zmp_loop_enabled)
-        self._validate_regions(n)
-
-    def _validate_regions(self, n: str) -> None:
-        """The N-region boundaries: finite, increasing, bands not overlapping."""
-        for name in ("switch_thresholds_motor_rad", "switch_hysteresis_bands_motor_rad"):
-            value = getattr(self, name)
-            if value is None:
-                continue
-            ok = (
-                isinstance(value, (tuple, list, np.ndarray))
-                and len(value) >= 1
-                and all(is_number(v) and math.isfinite(v) for v in value)
-            )
-            if not ok:
-                fail(n + name, "None or a non-empty sequence of finite numbers [motor rad]", value)
-            setattr(self, name, tuple(float(v) for v in value))
-        t = self.region_thresholds_motor_rad
-        h = self.region_hysteresis_motor_rad
-        if self.switch_thresholds_motor_rad is not None:
-            if t[0] <= 0:
-                fail(n + "switch_thresholds_motor_rad", "values > 0 motor rad", list(t))
-            for i in range(1, len(t)):
-                if not t[i] > t[i - 1]:
-                    fail(
-                        n + "switch_thresholds_motor_rad",
-                        f"strictly increasing values (entry {i}, {t[i]:g}, is not above "
-                        f"entry {i - 1}, {t[i - 1]:g})",
-                        list(t),
-                    )
-        if self.switch_hysteresis_bands_motor_rad is not None:
-            if len(h) != len(t):
-                fail(
-                    n + "switch_hysteresis_bands_motor_rad",
-                    f"one width per region boundary ({len(t)}: switch_thresholds_motor_rad "
-                    f"= {list(t)})",
-                    list(h),
-                )
-            for i, width in enumerate(h):
-                if width < 0:
-                    fail(
-                        n + "switch_hysteresis_bands_motor_rad",
-                        f"widths >= 0 motor rad (entry {i} is {width:g})",
-                        list(h),
-                    )
-        bands = (
-            "switch_hysteresis_motor_rad"
-            if self.switch_hysteresis_bands_motor_rad is None
-            else "switch_hysteresis_bands_motor_rad"
-        )
-        if not t[0] - 0.5 * h[0] > 0:
-            fail(
-                n + bands,
-                f"a first band below 2 * the first boundary = {2 * t[0]:g} motor rad",
-                list(h),
-            )
-        for i in range(1, len(t)):
-            top, bottom = t[i - 1] + 0.5 * h[i - 1], t[i] - 0.5 * h[i]
-            if not top < bottom:
-                fail(
-                    n + bands,
-                    f"bands that do not overlap: boundary {i - 1}'s band ends at {top:g} "
-                    f"motor rad, boundary {i}'s starts at {bottom:g}",
-                    list(h),
-                )
-
-    @property
-    def region_thresholds_motor_rad(self) -> tuple:
-        """The region boundaries on ``|gamma_t - gamma_c|`` [motor rad], increasing."""
-        if self.switch_thresholds_motor_rad is None:
-            return (self.switch_threshold_motor_rad,)
-        return tuple(self.switch_thresholds_motor_rad)
-
-    @property
-    def region_hysteresis_motor_rad(self) -> tuple:
-        """The hysteresis width of each boundary [motor rad]."""
-        if self.switch_hysteresis_bands_motor_rad is None:
-            return (self.switch_hysteresis_motor_rad,) * len(self.region_thresholds_motor_rad)
-        return tuple(self.switch_hysteresis_bands_motor_rad)
-
-    @property
-    def region_switch_up_motor_rad(self) -> tuple:
-        """Per boundary, the distance beyond which the outer region takes over [motor rad]."""
-        return tuple(
-            t + 0.5 * h
-            for t, h in zip(self.region_thresholds_motor_rad, self.region_hysteresis_motor_rad)
-        )
-
-    @property
-    def region_switch_down_motor_rad(self) -> tuple:
-        """Per boundary, the distance below which the inner region takes over [motor rad]."""
-        return tuple(
-            t - 0.5 * h
-            for t, h in zip(self.region_thresholds_motor_rad, self.region_hysteresis_motor_rad)
-        )
-
-    @property
-    def switch_to_end_motor_rad(self) -> float:
-        """Distance from the centre beyond which the end regulator takes over [motor rad]
-        (the first boundary's with N regions)."""
-        return self.region_switch_up_motor_rad[0]
-
-    @property
-    def switch_to_centre_motor_rad(self) -> float:
-        """Distance from the centre below which the centre regulator takes over [motor rad]
-        (the first boundary's with N regions)."""
-        return self.region_switch_down_motor_rad[0]
-
-
-# --------------------------------------------------------------------------------------------
-# The float core of one sample.
-# --------------------------------------------------------------------------------------------
-class OuterLoopConstants(NamedTuple):
-    """What :func:`outer_loop_law` reads (:meth:`ZmpHinfController.core_constants`)."""
-
-    T: float  # sample period [s]
-    lo: float  # travel limits of the position set point [motor rad]
-    hi: float
-    centre: float  # trunk centre [motor rad]
-    d_up: float  # centre -> end hand-over distance [motor rad]
-    d_down: float  # end -> centre
-    vlim: float  # speed limit [motor rad/s]
-    scheduled: bool  # an end regulator exists
-    has_states: bool  # the regulators have states (else pure gains)
-    can_condition_centre: bool  # the regulator's state can be conditioned
-    can_condition_end: bool
-
-
-def outer_loop_law(O, g_prev, s_prev, prev_active, ff, v0, v1):
-    """One sample's region, limited speed and conditioning (:class:`ZmpHinfController`).
-
-    ``g_prev, s_prev``: last position and speed set points; ``prev_active``: the last region
-    (0 centre, 1 end); ``ff``: the feedforward speed; ``v0, v1``: both regulators' outputs at
-    this sample.  Returns ``(g, s, active, dv0, dv1)``: the new position and speed set points,
-    the region, and the corrections of the two regulators' outputs (``x <- x + K dv``).
-    """
-    T = O.T
-    g = g_prev + T * s_prev
-    # Guard the accumulated position against roundoff past a limit.
-    if g > O.hi:
-        g = O.hi
-    elif g < O.lo:
-        g = O.lo
-
-    active = prev_active
-    if O.scheduled:
-        d = abs(g - O.centre)
-        if prev_active == REGULATOR_CENTRE:
-            if d > O.d_up:
-                active = REGULATOR_END
-        elif d < O.d_down:
-            active = REGULATOR_CENTRE
-    v = v1 if prev_active else v0
-
-    s_cmd = ff + v
-    # Speed limit and travel limits (conditional integration).
-    s_hi = (O.hi - g) / T
-    s_lo = (O.lo - g) / T
-    if s_hi > O.vlim:
-        s_hi = O.vlim
-    if s_lo < -O.vlim:
-        s_lo = -O.vlim
-    if s_cmd > s_hi:
-        s = s_hi
-    elif s_cmd < s_lo:
-        s = s_lo
-    else:
-        s = s_cmd
-    limited = s != s_cmd
-
-    dv0 = 0.0
-    dv1 = 0.0
-    if O.has_states:
-        # Conditioning: the standby regulator always tracks the applied share; the active
-        # one when the limits changed its output or when it is the incoming one.
-        v_applied = (s - ff) if limited else v
-        if O.can_condition_centre and (active or limited or prev_active):
-            dv0 = v_applied - v0
-        if O.can_condition_end and (not active or limited or not prev_active):
-            dv1 = v_applied - v1
-    return g, s, active, dv0, dv1
-
-
-#: The outer loop's core functions, for :func:`biped_zmp.util.scalar.rebind`.
-CORE_FUNCTIONS = (outer_loop_law,)
-
-
-class RegionalLoopConstants(NamedTuple):
-    """What :func:`regional_outer_loop_law` reads (:meth:`ZmpHinfController.regional_constants`)."""
-
-    T: float  # sample period [s]
-    lo: float  # travel limits of the position set point [motor rad]
-    hi: float
-    centre: float  # trunk centre [motor rad]
-    up: tuple  # per boundary: inner -> outer hand-over distance [motor rad]
-    down: tuple  # per boundary: outer -> inner hand-over distance [motor rad]
-    vlim: float  # speed limit [motor rad/s]
-    has_states: bool  # the regulators have states (else pure gains)
-    can_condition: tuple  # per regulator: its state can be conditioned
-
-
-def region_of(up, down, prev_active: int, d: float) -> int:
-    """The region after one sample at distance ``d`` from the centre, coming from
-    ``prev_active``: outward past every boundary ``i`` with ``d > up[i]``, inward past every
-    boundary with ``d < down[i]``.  With one boundary this is the centre/end rule of
-    :func:`outer_loop_law`; non-overlapping bands make the two directions exclusive."""
-    active = prev_active
-    while active < len(up) and d > up[active]:
-        active += 1
-    while active > 0 and d < down[active - 1]:
-        active -= 1
-    return active
-
-
-def regional_outer_loop_law(O, g_prev, s_prev, prev_active, ff, v):
-    """:func:`outer_loop_law` for N regulators (``v``: their outputs at this sample).
-
-    Returns ``(g, s, active, dv)``, ``dv`` one correction per regulator.  Every standby
-    regulator tracks the applied share; the active one when the limits changed its output or
-    when it is the incoming one.  With two regulators the numbers are those of
-    :func:`outer_loop_law` (``tests/test_zmp_controller_regions.py``).
-    """
-    T = O.T
-    g = g_prev + T * s_prev
-    if g > O.hi:
-        g = O.hi
-    elif g < O.lo:
-        g = O.lo
-    active = region_of(O.up, O.down, prev_active, abs(g - O.centre))
-    v_out = v[prev_active]  # the outgoing regulator sets the speed at the switch sample
-
-    s_cmd = ff + v_out
-    s_hi = (O.hi - g) / T
-    s_lo = (O.lo - g) / T
-    if s_hi > O.vlim:
-        s_hi = O.vlim
-    if s_lo < -O.vlim:
-        s_lo = -O.vlim
-    if s_cmd > s_hi:
-        s = s_hi
-    elif s_cmd < s_lo:
-        s = s_lo
-    else:
-        s = s_cmd
-    limited = s != s_cmd
-
-    dv = [0.0] * len(v)
-    if O.has_states:
-        v_applied = (s - ff) if limited else v_out
-        for j in range(len(v)):
-            steady = j == active and j == prev_active and not limited
-            if O.can_condition[j] and not steady:
-                dv[j] = v_applied - v[j]
-    return g, s, active, dv
-
-
-# --------------------------------------------------------------------------------------------
-# The Drake system.
-# --------------------------------------------------------------------------------------------
-
-
 class ZmpHinfController(LeafSystem):
-    """Outer-loop H-infinity ZMP regulator with feedforward and centre/end scheduling.
+    """Outer-loop H-infinity ZMP regulator with feedforward and regional scheduling.
 
     Discrete (period ``params.sample_period_s``); all outputs are discrete state, so the
     system has no direct feedthrough (Caballero et al. 2004, eqs. 16-17, secs. 9-10).
@@ -567,22 +162,22 @@ class ZmpHinfController(LeafSystem):
 
     *Scheduling and bumpless transfer (sec. 10, Fig. 27).*  The region is decided on the
     position set point's distance from the trunk centre, ``d_k = |gamma_k -
-    trunk_centre_motor_rad|``, with a band centred on the threshold: the centre regulator
-    ``C_red_C`` hands over to the end regulator ``C_red_E`` when ``d_k > threshold +
-    hysteresis/2`` and takes over again when ``d_k < threshold - hysteresis/2``.  The default
-    threshold, 150 motor rad (``cos(150/236) = 0.80``), is where the SMART's dq/dgamma (and with
-    it the plant gain) has fallen 20 % from the centre.  Both regulators run every sample on
-    the same error; the standby one is in tracking mode, conditioned every sample (same K) so
-    that its output equals the applied regulator share.  At a switch the incoming regulator is
-    conditioned to the outgoing one's (limited) output *at that sample*, so the speed set
-    point at the switch sample is exactly what the outgoing regulator alone would have
-    produced; afterwards the incoming regulator's own dynamics take over.  The position is
-    continuous by construction (|delta gamma| <= speed limit * T).  A regulator without state
-    (a pure gain) cannot be conditioned; switching to it jumps by the gain difference times
-    the error.  With N regulators (``regulators``) the same holds at every boundary
-    ``i``: region ``i`` hands over to ``i + 1`` when ``d_k > t_i + h_i/2`` and region
-    ``i + 1`` back to ``i`` when ``d_k < t_i - h_i/2`` (:func:`region_of`); every standby
-    regulator tracks the applied share (:func:`regional_outer_loop_law`).
+    trunk_centre_motor_rad|``, with a band centred on each threshold: region ``i`` hands over
+    to ``i + 1`` when ``d_k > t_i + h_i/2`` and region ``i + 1`` back to ``i`` when ``d_k <
+    t_i - h_i/2`` (:func:`~biped_zmp.controllers.outer_loop_law.region_of`).  The default
+    centre/end threshold, 150 motor rad (``cos(150/236) = 0.80``), is where the SMART's
+    dq/dgamma (and with it the plant gain) has fallen 20 % from the centre.  The outgoing
+    regulator sets the speed at the switch sample.  With ``bumpless_transfer="observability"``
+    (default) the incoming regulator's state is then set from the outgoing one's so that, with
+    the error held, its output and first difference continue the outgoing one's exactly and
+    its outputs over ``bumpless_window_s`` in least squares
+    (:mod:`biped_zmp.controllers.bumpless_transfer`); the standby regulators are not run.
+    ``"conditioning"``: the standby regulators run in tracking mode, corrected every sample
+    (gain K) so that their output equals the applied one; ``"none"``: they run uncorrected.
+    The position is continuous by construction (|delta gamma| <= speed limit * T).  A
+    regulator without state (a pure gain) cannot be initialised; switching to it jumps by the
+    gain difference times the error.  ``freeze_region_from_s`` stops switching from a time on:
+    the counterfactual run in which the outgoing regulator stays on.
 
     *Acceleration output.*  ``"backward_difference"`` (default) gives ``(s_k - s_{k-1})/T``,
     consistent with the speed.  The speed regulator of eq. 17 is biproper (high-frequency gain
@@ -642,27 +237,23 @@ class ZmpHinfController(LeafSystem):
                     f"a list of 1 to {MAX_REGULATORS} controllers, innermost region first",
                     regulators,
                 )
-            if len(regulators) <= 2:  # the centre/end schedule, exactly as before
-                regulator_centre = regulators[0]
-                regulator_end = regulators[1] if len(regulators) == 2 else None
-        regional = regulators is not None and len(regulators) > 2
-        if regulator_centre is None and not regional and params.zmp_loop_enabled:
-            fail("regulator_centre", "a controller when zmp_loop_enabled is True", None)
-        if regional:
-            slots = [
-                self._discrete(r, f"regulators[{i}]", params) for i, r in enumerate(regulators)
-            ]
+            named = [(r, f"regulators[{i}]") for i, r in enumerate(regulators)]
         else:
-            slots = [
-                None if reg is None else self._discrete(reg, nm, params)
-                for reg, nm in (
+            if regulator_centre is None and regulator_end is not None:
+                fail("regulator_centre", "a controller when regulator_end is given", None)
+            if regulator_centre is None and params.zmp_loop_enabled:
+                fail("regulator_centre", "a controller when zmp_loop_enabled is True", None)
+            named = [
+                (r, nm)
+                for r, nm in (
                     (regulator_centre, "regulator_centre"),
                     (regulator_end, "regulator_end"),
                 )
+                if r is not None
             ]
-        self._slots = slots
-        self._regional = len(slots) > 2
-        count = sum(r is not None for r in slots)
+        self._regulators = tuple(self._discrete(r, nm, params) for r, nm in named)
+        self._from_list = regulators is not None
+        count = len(self._regulators)
         boundaries = len(params.region_thresholds_motor_rad)
         if (count >= 2 and boundaries != count - 1) or (
             count == 1 and params.switch_thresholds_motor_rad is not None
@@ -673,41 +264,13 @@ class ZmpHinfController(LeafSystem):
                 "(one fewer than the regulators)",
                 list(params.region_thresholds_motor_rad),
             )
-        self._reg_c = slots[0]
-        self._reg_e = None if self._regional else slots[1]
         self._scheduled = count >= 2
-
-        # Stacked regulator data: x_all = [x_0, x_1, ...] (centre/end: [x_C, x_E]).
-        orders = [r.order if r is not None else 0 for r in slots]
-        n = sum(orders)
-        self._orders = orders
-        self._nc, self._ne = orders[0], n - orders[0]
-        k = len(slots)
-        A = np.zeros((n, n))
-        B = np.zeros(n)
-        Cm = np.zeros((k, n))
-        Dv = np.zeros(k)
-        Km = np.zeros((n, k))
-        offset = 0
-        for j, r in enumerate(slots):
-            sl = slice(offset, offset + orders[j])
-            offset += orders[j]
-            if r is None:
-                continue
-            A[sl, sl] = r.A
-            B[sl] = r.B
-            Cm[j, sl] = r.C
-            Dv[j] = r.D
-            Km[sl, j] = r.K
-        self._A, self._B, self._Cm, self._Dv, self._Km = A, B, Cm, Dv, Km
-        self._can_condition = tuple(bool(np.any(Km[:, j])) for j in range(k))
-        # Per-step matrices: v = N [x; e];  x+ = M [x; e; dv]
-        # (conditioning x + Km dv followed by A x + B e, in one product).
-        self._N = np.ascontiguousarray(np.hstack([Cm, Dv.reshape(k, 1)]))
-        self._M = np.ascontiguousarray(np.hstack([A, B.reshape(n, 1), A @ Km]))
-        self._z = np.zeros(n + 1 + k)
-        self._z_head = self._z[: n + 1]
-        self._v = np.zeros(k)
+        self._orders = [r.order for r in self._regulators]
+        n = sum(self._orders)
+        self._n_states = n
+        # A placeholder regulator-free constant set for the open loop (never stepped).
+        self._law = outer_loop_constants(self._regulators or (_ZERO_GAIN,), params)
+        self._x_next = np.zeros(n)
 
         # Ports.
         self._meas_port = self.DeclareVectorInputPort("zmp", 1)
@@ -715,7 +278,7 @@ class ZmpHinfController(LeafSystem):
         self._ankle_port = self.DeclareVectorInputPort("ankle_reference_speed", 1)
 
         # Discrete state groups: three output groups (C++ state output ports, no Python in
-        # the output path) and one internal group [gamma_t, speed, active, x_C, x_E].
+        # the output path) and one internal group [gamma_t, speed, active, x_0, x_1, ...].
         g0 = params.initial_trunk_motor_rad
         a0 = float(self._initial_active(g0))
         self._trunk_index = self.DeclareDiscreteState(BasicVector(np.array([g0, 0.0, 0.0])))
@@ -734,15 +297,8 @@ class ZmpHinfController(LeafSystem):
         # Scalars cached for the per-step callback.
         self._sign = float(params.error_sign)
         self._kff = float(params.k_ff)
-        self._lo, self._hi = params.trunk_min_motor_rad, params.trunk_max_motor_rad
-        self._gc = params.trunk_centre_motor_rad
-        self._d_up = params.switch_to_end_motor_rad
-        self._d_down = params.switch_to_centre_motor_rad
-        self._vlim = params.speed_limit_motor_rad_per_s
         self._accel = params.acceleration_output == "backward_difference"
         self._closed = bool(params.zmp_loop_enabled)
-        self._core = None if self._regional else self.core_constants()
-        self._regional_core = self.regional_constants()
 
     @staticmethod
     def _discrete(reg, name: str, params: ZmpControllerParams) -> DiscreteRegulator:
@@ -759,56 +315,15 @@ class ZmpHinfController(LeafSystem):
             return reg
         return discretize_regulator(reg, T, params.discretization, params.regulator_output, name)
 
-    def regulator_matrices(self):
-        """``(N, M, Dv)``: the regulators' outputs ``[v_C, v_E] = N [x; e]`` (``Dv e``
-        without states) and the state update ``x+ = M [x; e; dv_C; dv_E]``; with N
-        regulators one row of ``N`` and one ``dv`` column of ``M`` per regulator."""
-        return self._N, self._M, self._Dv
+    def law_constants(self) -> OuterLoopConstants:
+        """What :func:`~biped_zmp.controllers.outer_loop_law.outer_loop_law` reads for this
+        controller (every backend runs the law on these)."""
+        return self._law
 
     @property
     def region_count(self) -> int:
         """Number of scheduled regions (1 without scheduling)."""
-        return max(1, sum(r is not None for r in self._slots))
-
-    def regional_constants(self) -> RegionalLoopConstants:
-        """The constants of :func:`regional_outer_loop_law` (any number of regions)."""
-        p = self._params
-        scheduled = self._scheduled
-        return RegionalLoopConstants(
-            float(self._T),
-            float(p.trunk_min_motor_rad),
-            float(p.trunk_max_motor_rad),
-            float(p.trunk_centre_motor_rad),
-            tuple(float(d) for d in p.region_switch_up_motor_rad) if scheduled else (),
-            tuple(float(d) for d in p.region_switch_down_motor_rad) if scheduled else (),
-            float(p.speed_limit_motor_rad_per_s),
-            bool(sum(self._orders)),
-            tuple(self._can_condition),
-        )
-
-    def core_constants(self) -> OuterLoopConstants:
-        """The constants of :func:`outer_loop_law` for this controller (centre/end only:
-        with more regions, :meth:`regional_constants`)."""
-        if self._regional:
-            fail(
-                "ZmpHinfController.core_constants",
-                "a controller with at most 2 regulators (centre/end; outer_loop_law); "
-                "use regional_constants",
-                f"{self.region_count} regulators",
-            )
-        return OuterLoopConstants(
-            float(self._T),
-            float(self._lo),
-            float(self._hi),
-            float(self._gc),
-            float(self._d_up),
-            float(self._d_down),
-            float(self._vlim),
-            bool(self._scheduled),
-            bool(self._nc + self._ne),
-            bool(self._can_condition[0]),
-            bool(self._can_condition[1]),
-        )
+        return max(1, len(self._regulators))
 
     # ---- construction helpers ---------------------------------------------------------------
     @classmethod
@@ -845,7 +360,7 @@ class ZmpHinfController(LeafSystem):
         ds.get_mutable_vector(self._active_index).SetFromVector(np.array([a]))
         ds.get_mutable_vector(self._error_index).SetFromVector(np.zeros(1))
         ds.get_mutable_vector(self._int_index).SetFromVector(
-            np.concatenate(([g, 0.0, a], np.zeros(self._nc + self._ne)))
+            np.concatenate(([g, 0.0, a], np.zeros(self._n_states)))
         )
 
     # ---- accessors --------------------------------------------------------------------------
@@ -866,7 +381,8 @@ class ZmpHinfController(LeafSystem):
         return self._trunk_port
 
     def get_active_regulator_output_port(self):
-        """Output port ``active_regulator``: REGULATOR_CENTRE or REGULATOR_END."""
+        """Output port ``active_regulator``: the region index (REGULATOR_CENTRE or
+        REGULATOR_END with two)."""
         return self._active_port
 
     def get_zmp_error_output_port(self):
@@ -881,92 +397,64 @@ class ZmpHinfController(LeafSystem):
     @property
     def regulator_centre(self) -> DiscreteRegulator | None:
         """The discretised centre speed regulator."""
-        return self._reg_c
+        return self._regulators[0] if self._regulators else None
 
     @property
     def regulator_end(self) -> DiscreteRegulator | None:
         """The discretised end speed regulator (None without scheduling, or with more than
         two regions: :attr:`regulators`)."""
-        return self._reg_e
+        return self._regulators[1] if len(self._regulators) == 2 else None
 
     @property
     def regulators(self) -> tuple:
         """The discretised speed regulators, region 0 (the centre) first."""
-        return tuple(r for r in self._slots if r is not None)
+        return self._regulators
 
     def regulator_state_slices(self):
-        """Slices of the regulators' states in the internal state group: (centre, end), or
-        one per regulator with more than two regions."""
-        if not self._regional:
-            return slice(3, 3 + self._nc), slice(3 + self._nc, 3 + self._nc + self._ne)
+        """Slices of the regulators' states in the internal state group, one per regulator
+        (centre, end with two)."""
         bounds = np.concatenate(([0], np.cumsum(self._orders))) + 3
         return tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]))
 
     def internal_state_index(self):
-        """DiscreteStateIndex of the internal group ``[gamma_t, speed, active, x_C, x_E]``."""
+        """DiscreteStateIndex of the internal group ``[gamma_t, speed, active, x_0, ...]``."""
         return self._int_index
 
     # ---- the per-step update ----------------------------------------------------------------
     def _update(self, context, discrete_state):
-        """One sample: error, region, limited speed, conditioned regulator states."""
+        """One sample: error, then :func:`outer_loop_law`."""
         e = self._sign * (self._ref_port.Eval(context)[0] - self._meas_port.Eval(context)[0])
         discrete_state.get_mutable_value(self._error_index)[0] = e
         if not self._closed:
             return
         xi = context.get_discrete_state(self._int_index).get_value()
         g_prev, s_prev, a_prev = xi[:3].tolist()
-        T = self._T
         ap = self._ankle_port
         ff = self._kff * ap.Eval(context)[0] if ap.HasValue(context) else 0.0
-
         prev_active = int(a_prev)
-        n = self._nc + self._ne
-        z = self._z
-        if self._regional:
-            self._regional_update(discrete_state, xi, e, g_prev, s_prev, prev_active, ff, n)
-            return
-        if n:
-            z[:n] = xi[3:]
-            z[n] = e
-            np.dot(self._N, self._z_head, out=self._v)
-            v0, v1 = self._v.tolist()
-        else:
-            v0, v1 = (self._Dv * e).tolist()
-        g, s, active, dv0, dv1 = outer_loop_law(self._core, g_prev, s_prev, prev_active, ff, v0, v1)
-
-        new_int = discrete_state.get_mutable_value(self._int_index)
-        if n:
-            z[n + 1] = dv0
-            z[n + 2] = dv1
-            np.dot(self._M, z, out=new_int[3:])
-        new_int[:3] = (g, s, float(active))
-
-        acc = (s - s_prev) / T if self._accel else 0.0
-        trunk = TrunkMotorReference(discrete_state.get_mutable_value(self._trunk_index))
-        trunk.gamma_t_rad, trunk.gamma_t_dot_rad_per_s, trunk.gamma_t_ddot_rad_per_s2 = g, s, acc
-        if active != prev_active:
-            discrete_state.get_mutable_value(self._active_index)[0] = float(active)
-
-    def _regional_update(self, discrete_state, xi, e, g_prev, s_prev, prev_active, ff, n):
-        """The rest of :meth:`_update` with more than two regulators."""
-        z = self._z
-        if n:
-            z[:n] = xi[3:]
-            z[n] = e
-            np.dot(self._N, self._z_head, out=self._v)
-            v = self._v.tolist()
-        else:
-            v = (self._Dv * e).tolist()
-        g, s, active, dv = regional_outer_loop_law(
-            self._regional_core, g_prev, s_prev, prev_active, ff, v
+        x_next = self._x_next
+        g, s, active = outer_loop_law(
+            self._law, context.get_time(), g_prev, s_prev, prev_active, ff, e, xi[3:], x_next
         )
         new_int = discrete_state.get_mutable_value(self._int_index)
-        if n:
-            z[n + 1 :] = dv
-            np.dot(self._M, z, out=new_int[3:])
+        new_int[3:] = x_next
         new_int[:3] = (g, s, float(active))
         acc = (s - s_prev) / self._T if self._accel else 0.0
         trunk = TrunkMotorReference(discrete_state.get_mutable_value(self._trunk_index))
         trunk.gamma_t_rad, trunk.gamma_t_dot_rad_per_s, trunk.gamma_t_ddot_rad_per_s2 = g, s, acc
         if active != prev_active:
             discrete_state.get_mutable_value(self._active_index)[0] = float(active)
+
+
+#: The stand-in regulator of an open-loop controller's constants (a zero gain).
+_ZERO_GAIN = DiscreteRegulator(
+    A=np.zeros((0, 0)),
+    B=np.zeros(0),
+    C=np.zeros(0),
+    D=0.0,
+    K=np.zeros(0),
+    integrator_gain=0.0,
+    continuous=ct.tf([0.0], [1.0]),
+    sample_period_s=1.0,
+    method="tustin",
+)

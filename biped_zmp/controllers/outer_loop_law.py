@@ -1,0 +1,216 @@
+"""The outer loop's law for one sample: region, limited speed set point, regulator states.
+
+One pure function of floats and arrays, :func:`outer_loop_law`, for any number of regions
+(Caballero et al. 2004, secs. 9-10): the Drake system
+(:class:`biped_zmp.controllers.zmp_controller.ZmpHinfController`), the batched path and the
+compiled kernel all run it; :func:`outer_loop_constants` packs what it reads.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from biped_zmp.controllers.bumpless_transfer import transfer_maps
+from biped_zmp.controllers.outer_loop_params import BUMPLESS_TRANSFERS, ZmpControllerParams
+
+__all__ = [
+    "TRANSFER_NONE",
+    "TRANSFER_CONDITIONING",
+    "TRANSFER_OBSERVABILITY",
+    "OuterLoopConstants",
+    "outer_loop_constants",
+    "region_of",
+    "regulator_output",
+    "outer_loop_law",
+    "CORE_FUNCTIONS",
+]
+
+#: ``OuterLoopConstants.transfer`` codes, in the order of ``BUMPLESS_TRANSFERS``.
+TRANSFER_OBSERVABILITY, TRANSFER_CONDITIONING, TRANSFER_NONE = (
+    BUMPLESS_TRANSFERS.index("observability"),
+    BUMPLESS_TRANSFERS.index("conditioning"),
+    BUMPLESS_TRANSFERS.index("none"),
+)
+
+
+class OuterLoopConstants(NamedTuple):
+    """What :func:`outer_loop_law` reads (:func:`outer_loop_constants`).
+
+    The regulators' states are stacked, regulator ``j`` in ``offsets[j]:offsets[j + 1]``;
+    ``A`` is block diagonal.
+    """
+
+    T: float  # sample period [s]
+    lo: float  # travel limits of the position set point [motor rad]
+    hi: float
+    centre: float  # trunk centre [motor rad]
+    vlim: float  # speed limit [motor rad/s]
+    up: np.ndarray  # per boundary: inner -> outer hand-over distance [motor rad]
+    down: np.ndarray  # per boundary: outer -> inner hand-over distance [motor rad]
+    freeze_from_s: float  # no switching from this time on [s] (inf: never frozen)
+    transfer: int  # TRANSFER_* code
+    offsets: np.ndarray  # int64, (k + 1,)
+    A: np.ndarray  # (n, n)
+    B: np.ndarray  # (n,)
+    C: np.ndarray  # (n,) each regulator's output row in its own block
+    D: np.ndarray  # (k,)
+    K: np.ndarray  # (n,) conditioning gains
+    can_condition: np.ndarray  # bool (k,): the regulator has a state to correct
+    P: np.ndarray  # (k, k, m, m) bumpless maps x_in = P[o, i] x_out + q[o, i] e
+    q: np.ndarray  # (k, k, m)
+
+
+def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopConstants:
+    """The constants for ``regulators`` (discretised, innermost region first; one regulator:
+    no scheduling) switched as ``params`` says."""
+    k = len(regulators)
+    orders = [r.order for r in regulators]
+    offsets = np.concatenate(([0], np.cumsum(orders))).astype(np.int64)
+    n = int(offsets[-1])
+    A = np.zeros((n, n))
+    B = np.zeros(n)
+    C = np.zeros(n)
+    K = np.zeros(n)
+    for j, r in enumerate(regulators):
+        sl = slice(int(offsets[j]), int(offsets[j + 1]))
+        A[sl, sl] = r.A
+        B[sl], C[sl], K[sl] = r.B, r.C, r.K
+    scheduled = k >= 2
+    window = max(2, int(round(params.bumpless_window_s / params.sample_period_s)))
+    if scheduled:
+        P, q = transfer_maps(regulators, window)
+    else:  # nothing to transfer; the shape sizes the law's work array
+        m = max([1] + orders)
+        P, q = np.zeros((k, k, m, m)), np.zeros((k, k, m))
+    freeze = params.freeze_region_from_s
+    return OuterLoopConstants(
+        float(params.sample_period_s),
+        float(params.trunk_min_motor_rad),
+        float(params.trunk_max_motor_rad),
+        float(params.trunk_centre_motor_rad),
+        float(params.speed_limit_motor_rad_per_s),
+        np.array(params.region_switch_up_motor_rad if scheduled else (), dtype=float),
+        np.array(params.region_switch_down_motor_rad if scheduled else (), dtype=float),
+        math.inf if freeze is None else float(freeze),
+        BUMPLESS_TRANSFERS.index(params.bumpless_transfer),
+        offsets,
+        A,
+        B,
+        C,
+        np.array([float(r.D) for r in regulators]),
+        K,
+        np.array([bool(np.any(r.K)) for r in regulators]),
+        np.ascontiguousarray(P),
+        np.ascontiguousarray(q),
+    )
+
+
+def region_of(up, down, prev_active, d):
+    """The region after one sample at distance ``d`` from the centre, coming from
+    ``prev_active``: outward past every boundary ``i`` with ``d > up[i]``, inward past every
+    boundary with ``d < down[i]``; non-overlapping bands make the two directions exclusive."""
+    active = prev_active
+    while active < len(up) and d > up[active]:
+        active += 1
+    while active > 0 and d < down[active - 1]:
+        active -= 1
+    return active
+
+
+def regulator_output(O, j, e, x):
+    """Regulator ``j``'s output ``C_j x_j + D_j e`` from the stacked state ``x``."""
+    v = O.D[j] * e
+    for i in range(O.offsets[j], O.offsets[j + 1]):
+        v += O.C[i] * x[i]
+    return v
+
+
+def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next):
+    """One sample at time ``t`` [s]: returns ``(g, s, active)`` and writes the regulators'
+    next stacked state into ``x_next`` (``x``: this sample's, not modified).
+
+    ``g_prev, s_prev``: the last position and speed set points; ``prev_active``: the last
+    region; ``ff``: the feedforward speed; ``e``: the error.  The position integrates the
+    last speed (clamped to the travel limits); the region follows the position's distance
+    from the centre (:func:`region_of`; frozen from ``O.freeze_from_s``); the outgoing
+    regulator sets this sample's speed, clipped to the speed and travel limits.  The
+    regulator in charge is conditioned when the limits changed its output (back-calculation,
+    ``x <- x + K (v_applied - v)``).  At a switch the incoming regulator's state is set by
+    ``O.transfer``: observability (the outgoing state mapped by ``P, q``), conditioning (the
+    standby regulators track the applied output every sample) or none.  Then every running
+    regulator advances, ``x+ = A x + B e`` (with observability only the one in charge runs).
+    """
+    T = O.T
+    g = g_prev + T * s_prev
+    # Guard the accumulated position against roundoff past a limit.
+    if g > O.hi:
+        g = O.hi
+    elif g < O.lo:
+        g = O.lo
+    active = prev_active
+    if t < O.freeze_from_s:
+        active = region_of(O.up, O.down, prev_active, abs(g - O.centre))
+    v_out = regulator_output(O, prev_active, e, x)
+
+    s_cmd = ff + v_out
+    # Speed limit and travel limits (conditional integration).
+    s_hi = (O.hi - g) / T
+    s_lo = (O.lo - g) / T
+    if s_hi > O.vlim:
+        s_hi = O.vlim
+    if s_lo < -O.vlim:
+        s_lo = -O.vlim
+    if s_cmd > s_hi:
+        s = s_hi
+    elif s_cmd < s_lo:
+        s = s_lo
+    else:
+        s = s_cmd
+    limited = s != s_cmd
+    v_applied = s - ff if limited else v_out
+
+    offsets = O.offsets
+    k = O.D.shape[0]
+    for i in range(x.shape[0]):
+        x_next[i] = x[i]
+    for j in range(k):
+        if not O.can_condition[j]:
+            continue
+        if j == prev_active:
+            if not limited:
+                continue
+            dv = v_applied - v_out
+        elif O.transfer == TRANSFER_CONDITIONING:
+            dv = v_applied - regulator_output(O, j, e, x)
+        else:
+            continue
+        for i in range(offsets[j], offsets[j + 1]):
+            x_next[i] += O.K[i] * dv
+    if active != prev_active and O.transfer == TRANSFER_OBSERVABILITY:
+        a_out, a_in = offsets[prev_active], offsets[active]
+        n_out = offsets[prev_active + 1] - a_out
+        for r in range(offsets[active + 1] - a_in):
+            acc = O.q[prev_active, active, r] * e
+            for c in range(n_out):
+                acc += O.P[prev_active, active, r, c] * x_next[a_out + c]
+            x_next[a_in + r] = acc
+    work = np.empty(O.P.shape[3])
+    for j in range(k):
+        if O.transfer == TRANSFER_OBSERVABILITY and j != active:
+            continue  # standby: set when it is switched in
+        a, b = offsets[j], offsets[j + 1]
+        for i in range(a, b):
+            work[i - a] = x_next[i]
+        for i in range(a, b):
+            acc = O.B[i] * e
+            for c in range(a, b):
+                acc += O.A[i, c] * work[c - a]
+            x_next[i] = acc
+    return g, s, active
+
+
+#: The outer loop's core functions, for :func:`biped_zmp.util.scalar.rebind`.
+CORE_FUNCTIONS = (region_of, regulator_output, outer_loop_law)
