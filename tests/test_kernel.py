@@ -282,5 +282,5 @@ def test_runs_with_equal_regulators_share_one_outer_loop():
     first = kernel.kernel_inputs(_e1(regulator_centre=a))
     again = kernel.kernel_inputs(_e1(regulator_centre=b))
     other = kernel.kernel_inputs(_e1(regulator_centre=0.8 * a))
-    assert first["N"] is again["N"] and other["N"] is not first["N"]
-    assert not np.array_equal(other["N"], first["N"])
+    assert first["O"].C is again["O"].C and other["O"].C is not first["O"].C
+    assert not np.array_equal(other["O"].C, first["O"].C)

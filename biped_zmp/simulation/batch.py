@@ -6,7 +6,8 @@ truth, and this path calls the same model functions:
 * the plant's :func:`biped_zmp.model.plant.evaluate_prototype`;
 * the SMART kinematics :meth:`~biped_zmp.model.smart.SmartLinkage.joint_angle_derivatives`;
 * the sliding-mode law :meth:`SlidingModeController.control`;
-* the discretised regulators of :class:`ZmpHinfController`.
+* the outer-loop law of :class:`ZmpHinfController`
+  (:func:`biped_zmp.controllers.outer_loop_law.outer_loop_law`, compiled over the copies).
 
 Each of these runs on float arrays with one entry per copy. Only the stepping is re-written:
 
@@ -32,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biped_zmp.controllers.zmp_controller import REGULATOR_CENTRE, REGULATOR_END
+from biped_zmp.controllers.outer_loop_law import outer_loop_law
 from biped_zmp.model.disturbances import AnkleReferenceSource, FootLoadSource, PlatformMotionSource
 from biped_zmp.model.plant import PrototypeScalars, evaluate_prototype
 from biped_zmp.model.prototype import resting_point
@@ -46,6 +47,7 @@ from biped_zmp.simulation.kernel import (
     regulator_key,
     run_kernel,
 )
+from biped_zmp.simulation.kernel_outer import outer_loop_copies
 from biped_zmp.util.validation import check_choice, fail
 
 __all__ = [
@@ -174,12 +176,6 @@ class BatchCascade:
                     "CascadeConfig.force_noise_std_N must be 0 on the batched "
                     "path (allowed range: 0); use the Drake diagram for noise"
                 )
-            if c.regulators is not None:
-                raise ValueError(
-                    f"CascadeConfig.regulators = {len(c.regulators)} regulators is outside the "
-                    "allowed range on the batched path: None (the centre/end pair); use the "
-                    "Drake diagram for an N-region schedule"
-                )
         head = configs[0]
         for c in configs[1:]:
             for name in ("closed_loop", "log_period_s", "inner_loop", "outer_loop", "sensors"):
@@ -195,6 +191,11 @@ class BatchCascade:
                     raise ValueError(
                         f"CascadeConfig.{name} must be the same for every copy of a batch"
                     )
+            keys = [tuple(regulator_key(r) for r in x.regulators or ()) for x in (c, head)]
+            if keys[0] != keys[1] or (c.regulators is None) != (head.regulators is None):
+                raise ValueError(
+                    "CascadeConfig.regulators must be the same for every copy of a batch"
+                )
         self.configs = configs
         self.n = n = len(configs)
         # One Drake diagram supplies the shared controller and sensor systems exactly as the
@@ -295,13 +296,9 @@ class BatchCascade:
         self._closed = bool(p.zmp_loop_enabled)
         self._kff = float(p.k_ff)
         self._sign = float(p.error_sign)
-        self._lo, self._hi = p.trunk_min_motor_rad, p.trunk_max_motor_rad
-        self._gc = p.trunk_centre_motor_rad
-        self._d_up, self._d_down = p.switch_to_end_motor_rad, p.switch_to_centre_motor_rad
-        self._vlim = p.speed_limit_motor_rad_per_s
         self._accel = p.acceleration_output == "backward_difference"
-        self._scheduled = self.outer._scheduled
-        self._nreg = self.outer._nc + self.outer._ne
+        self._law = self.outer.law_constants()
+        self._nreg = int(self._law.A.shape[0])
         self._gamma_t0 = np.array([x0[1] for x0 in initial])
 
     # ------------------------------------------------------------------- pieces
@@ -452,7 +449,9 @@ class BatchCascade:
             if self._excitation is not None:
                 trunk_new, active_new, xr_new = self._excited_trunk(t), active, xr
             elif self._closed:
-                trunk_new, active_new, xr_new = self._outer_update(trunk, active, xr, error, ank[1])
+                trunk_new, active_new, xr_new = self._outer_update(
+                    trunk, active, xr, error, ank[1], t
+                )
             else:
                 trunk_new, active_new, xr_new = trunk, active, xr
             u_new = np.stack([u1, u2])
@@ -476,65 +475,32 @@ class BatchCascade:
                 signals[name] = np.moveaxis(arr, 0, -1).swapaxes(0, 1)
         return BatchLog(t=np.array(times), signals=signals)
 
-    def _outer_update(self, trunk, active, xr, e, ankle_speed):
-        """:meth:`ZmpHinfController._update` on arrays (same equations, ``np.where``
-        branches), or on one copy's Python floats (``xr`` then a 1-D array)."""
-        o, T = self.outer, self.T
-        vec = isinstance(e, np.ndarray)
-        if vec:
-            where, mn, mx, ab = np.where, np.minimum, np.maximum, np.abs
-        else:
-            where, mn, mx, ab = _where_scalar, min, max, abs
-        g_prev, s_prev = trunk[0], trunk[1]
-        g = mn(mx(g_prev + T * s_prev, self._lo), self._hi)
+    def _outer_update(self, trunk, active, xr, e, ankle_speed, t):
+        """:func:`~biped_zmp.controllers.outer_loop_law.outer_loop_law` at time ``t``: on
+        every copy (arrays, compiled) or on one copy's Python floats (``xr`` then a 1-D
+        array)."""
         ff = self._kff * ankle_speed
-        prev_active = active
-        new_active = active.copy() if vec else active
-        if self._scheduled:
-            d = ab(g - self._gc)
-            up = (prev_active == REGULATOR_CENTRE) & (d > self._d_up)
-            down = (prev_active == REGULATOR_END) & (d < self._d_down)
-            new_active = where(up, REGULATOR_END, where(down, REGULATOR_CENTRE, active))
-        n = self._nreg
-        if n:
-            z = np.vstack([xr, e[None, :]]) if vec else np.append(xr, e)
-            v = o._N @ z  # (2, copies) or (2,)
-            v0, v1 = v[0], v[1]
-            if not vec:
-                v0, v1 = float(v0), float(v1)
-        else:
-            v0 = v1 = o._Dv[0] * e
-        v_sel = where(prev_active == REGULATOR_END, v1, v0)
-        s_cmd = ff + v_sel
-        s_hi = mn((self._hi - g) / T, self._vlim)
-        s_lo = mx((self._lo - g) / T, -self._vlim)
-        s = mn(mx(s_cmd, s_lo), s_hi)
-        limited = s != s_cmd
-        if n:
-            v_applied = where(limited, s - ff, v_sel)
-            dv0 = np.zeros_like(e) if vec else 0.0
-            dv1 = np.zeros_like(e) if vec else 0.0
-            is_end = new_active == REGULATOR_END
-            was_end = prev_active == REGULATOR_END
-            if o._can_condition[0]:
-                dv0 = where(is_end | limited | was_end, v_applied - v0, 0.0)
-            if o._can_condition[1]:
-                dv1 = where(
-                    ~is_end | limited | ~was_end
-                    if vec
-                    else (not is_end) or limited or (not was_end),
-                    v_applied - v1,
-                    0.0,
-                )
-            if vec:
-                xr = o._M @ np.vstack([xr, e[None, :], dv0[None, :], dv1[None, :]])
-            else:
-                xr = o._M @ np.append(xr, (e, dv0, dv1))
-        if vec:
-            acc = (s - s_prev) / T if self._accel else np.zeros_like(s)
-            return np.stack([g, s, acc]), new_active, xr
-        acc = (s - s_prev) / T if self._accel else 0.0
-        return (g, s, acc), new_active, xr
+        if isinstance(e, np.ndarray):
+            n = e.shape[0]
+            trunk_new, active_new, xr_new = np.empty((3, n)), np.empty(n), np.empty_like(xr)
+            outer_loop_copies(
+                self._law,
+                t,
+                self._accel,
+                np.ascontiguousarray(trunk, dtype=float),
+                np.ascontiguousarray(active, dtype=float),
+                np.ascontiguousarray(np.broadcast_to(ff, (n,)), dtype=float),
+                np.ascontiguousarray(e, dtype=float),
+                xr,
+                trunk_new,
+                active_new,
+                xr_new,
+            )
+            return trunk_new, active_new, xr_new
+        x_next = np.empty_like(xr)
+        g, s, a = outer_loop_law(self._law, t, trunk[0], trunk[1], int(active), ff, e, xr, x_next)
+        acc = (s - trunk[1]) / self.T if self._accel else 0.0
+        return (g, s, acc), float(a), x_next
 
     # ------------------------------------------------------- one copy at a time, in floats
     def _source_table(self, group, steps):
@@ -617,7 +583,7 @@ class BatchCascade:
                     )
                 elif self._closed:
                     trunk_new, active_new, xr_new = self._outer_update(
-                        trunk, active, xr, error, ank[1]
+                        trunk, active, xr, error, ank[1], k * T
                     )
                 else:
                     trunk_new, active_new, xr_new = trunk, active, xr
@@ -639,10 +605,6 @@ class BatchCascade:
             arr = np.stack(per_copy[name])  # (copies, components, samples)
             signals[name] = arr
         return BatchLog(t=np.array(times), signals=signals)
-
-
-def _where_scalar(condition, then_value, else_value):
-    return then_value if condition else else_value
 
 
 def _record(logs, names, out, X, zmp, valid, u, phi, trunk, active, est):

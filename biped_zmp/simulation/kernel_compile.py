@@ -31,6 +31,7 @@ def _package_sources() -> list:
         root / "model" / "disturbances.py",
         root / "controllers" / "inner_loop.py",
         root / "controllers" / "zmp_controller.py",
+        root / "controllers" / "outer_loop_law.py",
         *sorted(Path(__file__).resolve().parent.glob("kernel*.py")),
     ]
 

@@ -107,9 +107,6 @@ def run_loop(
     G,
     E,
     O,
-    N,
-    M,
-    Dv,
     n_reg,
     loop,
     profiles,
@@ -152,7 +149,7 @@ def run_loop(
     tg, ts, ta = trunk0, 0.0, 0.0
     active = active0
     xr = np.zeros(n_reg)
-    z = np.zeros(n_reg + 3)
+    x_next = np.zeros(n_reg)
     noise_rear, noise_front = 0.0, 0.0
     if noise_std > 0.0:
         np.random.seed(seed)
@@ -190,12 +187,9 @@ def run_loop(
             if closed:
                 ng, ns, na, nactive = outer_loop_step(
                     O,
-                    N,
-                    M,
-                    Dv,
-                    n_reg,
                     xr,
-                    z,
+                    x_next,
+                    t,
                     T,
                     sign,
                     k_ff,

@@ -1,16 +1,18 @@
-"""The compiled loop's outer-loop step: the ZMP error through the discretised regulators and
-the switched outer-loop law (Caballero et al. 2004, sec. 6), once per 0.9 ms sample.
+"""The compiled loop's outer-loop step: the ZMP error through the switched outer-loop law
+(Caballero et al. 2004, secs. 9-10), once per 0.9 ms sample, for one run or for the batched
+path's copies.
 
-The law itself is :func:`biped_zmp.controllers.zmp_controller.outer_loop_law` compiled; the
-regulator's state update is the discrete state-space product of
-:meth:`ZmpHinfController.regulator_matrices`.
+The law is :func:`biped_zmp.controllers.outer_loop_law.outer_loop_law` compiled, on the
+constants of :meth:`ZmpHinfController.law_constants` (any number of regions).
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from biped_zmp.simulation.kernel_compile import NUMBA_CORE, kernel_jit
 
-__all__ = ["outer_loop_step"]
+__all__ = ["outer_loop_step", "outer_loop_copies"]
 
 # A module-level name: numba resolves globals, not attributes of a namespace.
 _outer_law = NUMBA_CORE.outer_loop_law
@@ -18,30 +20,34 @@ _outer_law = NUMBA_CORE.outer_loop_law
 
 @kernel_jit
 def outer_loop_step(
-    O, N, M, Dv, n_reg, xr, z, T, sign, k_ff, zmp_ref, accel, zmp, ankle_speed, tg, ts, active
+    O, xr, x_next, t, T, sign, k_ff, zmp_ref, accel, zmp, ankle_speed, tg, ts, active
 ):
     """The trunk set point (position, speed, acceleration) and region after the sample at
-    which the filtered ZMP is ``zmp``; updates the regulator state ``xr`` in place (``z``:
-    scratch of ``n_reg + 3``).  Reads only pre-update values (Drake's discrete semantics)."""
+    time ``t`` at which the filtered ZMP is ``zmp``; updates the regulator state ``xr`` in
+    place (``x_next``: scratch of its size).  Reads only pre-update values (Drake's discrete
+    semantics)."""
     error = sign * (zmp_ref - zmp)
-    ff_term = k_ff * ankle_speed
-    if n_reg:
-        z[:n_reg] = xr
-        z[n_reg] = error
-        v0, v1 = 0.0, 0.0
-        for j in range(n_reg + 1):
-            v0 += N[0, j] * z[j]
-            v1 += N[1, j] * z[j]
-    else:
-        v0, v1 = Dv[0] * error, Dv[1] * error
-    ng, ns, nactive, dv0, dv1 = _outer_law(O, tg, ts, active, ff_term, v0, v1)
-    if n_reg:
-        z[n_reg + 1] = dv0
-        z[n_reg + 2] = dv1
-        for i in range(n_reg):
-            acc = 0.0
-            for j in range(n_reg + 3):
-                acc += M[i, j] * z[j]
-            xr[i] = acc
+    ng, ns, nactive = _outer_law(O, t, tg, ts, active, k_ff * ankle_speed, error, xr, x_next)
+    for i in range(xr.shape[0]):
+        xr[i] = x_next[i]
     na = (ns - ts) / T if accel else 0.0
     return ng, ns, na, nactive
+
+
+@kernel_jit
+def outer_loop_copies(O, t, accel, trunk, active, ff, e, xr, trunk_new, active_new, xr_new):
+    """The law for every copy of a batch (column ``c`` of ``trunk`` (3, copies), ``xr``
+    (states, copies); ``active`` a float per copy) into the ``*_new`` arrays."""
+    n = xr.shape[0]
+    x = np.empty(n)
+    x_next = np.empty(n)
+    for c in range(e.shape[0]):
+        for i in range(n):
+            x[i] = xr[i, c]
+        g, s, a = _outer_law(O, t, trunk[0, c], trunk[1, c], int(active[c]), ff[c], e[c], x, x_next)
+        for i in range(n):
+            xr_new[i, c] = x_next[i]
+        trunk_new[0, c] = g
+        trunk_new[1, c] = s
+        trunk_new[2, c] = (s - trunk[1, c]) / O.T if accel else 0.0
+        active_new[c] = a

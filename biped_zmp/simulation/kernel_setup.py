@@ -34,8 +34,8 @@ _CONTROLLERS_KEPT = 8
 
 
 def _controller(config: CascadeConfig, trunk0: float):
-    """(controller, N, M, Dv) of ``config``'s outer loop; the initial set point only sets the
-    run's initial state and region, not these."""
+    """The controller of ``config``'s outer loop; the initial set point only sets the run's
+    initial state and region, not the controller."""
     # Keyed by the parameters themselves (those a prototype implies when none are given: a
     # campaign's copies differ in their prototype, rarely in these).
     params = (
@@ -49,15 +49,15 @@ def _controller(config: CascadeConfig, trunk0: float):
         config.k_ff,
         regulator_key(config.regulator_centre),
         regulator_key(config.regulator_end),
+        tuple(regulator_key(r) for r in config.regulators or ()),
     )
     for entry in _CONTROLLERS:
         if entry[0] == key:
             return entry[2]
-    outer = outer_loop_controller(config, trunk0)
-    N, M, Dv = (np.ascontiguousarray(a, dtype=float) for a in outer.regulator_matrices())
-    value = (outer, N, M, Dv)
+    value = outer_loop_controller(config, trunk0)
     # The entry holds the regulators, so that an identity key keeps its object's id.
-    _CONTROLLERS.insert(0, (key, (config.regulator_centre, config.regulator_end), value))
+    held = (config.regulator_centre, config.regulator_end, config.regulators)
+    _CONTROLLERS.insert(0, (key, held, value))
     del _CONTROLLERS[_CONTROLLERS_KEPT:]
     return value
 
@@ -81,14 +81,6 @@ def regulator_key(regulator):
 def kernel_inputs(config: CascadeConfig) -> dict:
     """The compiled loop's arguments for ``config`` (built as the Drake diagram builds its
     systems), without the duration and the log."""
-    if getattr(config, "regulators", None) is not None:
-        # The compiled outer loop is the centre/end pair of outer_loop_law.
-        fail(
-            "CascadeConfig.regulators",
-            "None on the kernel (regulator_centre and regulator_end; use the Drake diagram "
-            "for a schedule of more regions)",
-            f"{len(config.regulators)} regulators",
-        )
     if config.fault_response != "none":
         # The fallback gate acts on the plausibility monitor's flags, which the kernel does
         # not compute.
@@ -105,7 +97,7 @@ def kernel_inputs(config: CascadeConfig) -> dict:
     )
     estimator = ForceSensorZmpEstimator(sensors, initial_cell_forces_N=tuple(rest.cell_forces_N))
     x_est = estimator.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
-    outer, N, M, Dv = _controller(config, rest.trunk_motor_rad)
+    outer = _controller(config, rest.trunk_motor_rad)
     params = outer.params
     tipping = config.tipping
     if tipping is True:
@@ -142,11 +134,8 @@ def kernel_inputs(config: CascadeConfig) -> dict:
         S=sensor_constants(sensors),
         G=sliding_mode_constants(config.inner_loop),
         E=estimated_model_constants(EstimatedMotorModel()),
-        O=outer.core_constants(),
-        N=N,
-        M=M,
-        Dv=Dv,
-        n_reg=int(M.shape[0]),
+        O=outer.law_constants(),
+        n_reg=int(outer.law_constants().A.shape[0]),
         loop=loop,
         profiles=profiles,
         spline=spline,

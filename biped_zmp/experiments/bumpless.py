@@ -1,0 +1,273 @@
+"""Is a regulator switch bumpless?  Every switch of a run judged against its counterfactual.
+
+For each switch of a scheduled run (Caballero et al. 2004, sec. 10, Fig. 27), the same run is
+repeated with switching frozen from that switch on (the outgoing regulator stays on,
+``ZmpControllerParams.freeze_region_from_s``): up to the switch both runs are the same run.
+The speed and position set points and the ZMP of the 0.2 s after the switch are compared with
+the counterfactual's, at the controller's own 0.9 ms sample, on every switch, none excluded.
+:func:`evaluate_bumpless` returns a :class:`BumplessEvaluation`; :func:`compare_transfers`
+one per transfer technique.  Readings: ``docs/bumpless.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped_zmp.controllers.outer_loop_params import BUMPLESS_TRANSFERS
+from biped_zmp.simulation.cascade import (
+    CascadeConfig,
+    build_cascade_diagram,
+    default_outer_loop_params,
+)
+from biped_zmp.simulation.kernel import simulate_cascade_kernel
+from biped_zmp.util.validation import check_choice, check_positive, fail
+
+__all__ = [
+    "BUMPLESS_BACKENDS",
+    "BumplessThresholds",
+    "SwitchTrace",
+    "SwitchJudgement",
+    "BumplessEvaluation",
+    "evaluate_bumpless",
+    "compare_transfers",
+]
+
+#: Run backends of :func:`evaluate_bumpless`.
+BUMPLESS_BACKENDS = ("kernel", "drake")
+
+
+@dataclass(frozen=True)
+class BumplessThresholds:
+    """What a bumpless switch must meet, in the ``window_s`` after it.
+
+    * increments: the speed set point's largest sample-to-sample increment after the switch
+      (its own sample included) at most ``increment_ratio_max`` times the larger of its largest
+      increment in the window before the switch and the counterfactual's largest in the window
+      after (increments below ``increment_floor_motor_rad_per_s`` count as that floor): a
+      switch may not step the set point more than twice what the loop steps it without one;
+    * the step of the difference: ``s - s_cf`` may not step by more than the set point's
+      largest increment before the switch (the same floor): the switch adds no step of its own;
+    * speed: ``|s - s_cf|`` at most the inner loop's RMS speed-tracking error in the
+      counterfactual's window (a difference the trunk motor cannot follow is not seen);
+    * position: ``|gamma - gamma_cf|`` at most the inner loop's largest position-tracking
+      error in the counterfactual's window, for the same reason;
+    * ZMP: ``|zmp - zmp_cf|`` at most ``zmp_deviation_max`` (normalised, +-1 = foot edge):
+      5 % of the 0.1 margin the paper's disturbance claims use.
+    """
+
+    window_s: float = 0.2
+    increment_ratio_max: float = 2.0
+    increment_floor_motor_rad_per_s: float = 0.01
+    zmp_deviation_max: float = 0.005
+
+
+@dataclass(frozen=True)
+class SwitchTrace:
+    """Both runs around one switch (``t`` [s] from ``window_s`` before to after it): speed
+    [motor rad/s] and position [motor rad] set points and the measured ZMP."""
+
+    t: np.ndarray
+    speed: np.ndarray
+    speed_counterfactual: np.ndarray
+    position: np.ndarray
+    position_counterfactual: np.ndarray
+    zmp: np.ndarray
+    zmp_counterfactual: np.ndarray
+
+
+@dataclass(frozen=True)
+class SwitchJudgement:
+    """One switch against its counterfactual (speeds in motor rad/s, positions in motor rad,
+    the ZMP normalised); thresholds and reasons in :class:`BumplessThresholds`."""
+
+    time_s: float  # the first log sample with the incoming regulator in charge
+    from_region: int
+    to_region: int
+    speed_at_switch: float
+    at_speed_limit: bool  # the speed set point at its limit at the switch (reported, judged)
+    increment_before: float  # largest |delta s| in the window before the switch
+    increment_after: float  # largest |delta s| from the switch sample through the window
+    counterfactual_increment_after: float
+    difference_step: float  # largest |delta (s - s_cf)| in the window
+    speed_deviation: float  # largest |s - s_cf|
+    speed_tracking_rms: float  # the counterfactual's RMS |gamma_dot - s|
+    position_deviation: float  # largest |gamma - gamma_cf|
+    position_tracking_max: float  # the counterfactual's largest |gamma - gamma_ref|
+    zmp_deviation: float  # largest |zmp - zmp_cf|
+    increment_ok: bool
+    step_ok: bool
+    speed_ok: bool
+    position_ok: bool
+    zmp_ok: bool
+    trace: SwitchTrace
+
+    @property
+    def passed(self) -> bool:
+        """Every criterion met."""
+        return (
+            self.increment_ok
+            and self.step_ok
+            and self.speed_ok
+            and self.position_ok
+            and self.zmp_ok
+        )
+
+    @property
+    def increment_ratio(self) -> float:
+        """``increment_after`` over the larger of the two reference increments."""
+        ref = max(self.increment_before, self.counterfactual_increment_after)
+        return self.increment_after / ref if ref > 0 else float("inf")
+
+
+@dataclass(frozen=True)
+class BumplessEvaluation:
+    """Every switch of one run with one transfer technique."""
+
+    transfer: str
+    backend: str
+    duration_s: float
+    completed: bool
+    thresholds: BumplessThresholds
+    switches: tuple
+
+    @property
+    def passed(self) -> bool:
+        """At least one switch, and every one passed."""
+        return bool(self.switches) and all(s.passed for s in self.switches)
+
+    @property
+    def largest_increment_after(self) -> float:
+        """The largest speed increment after any switch [motor rad/s]."""
+        return max((s.increment_after for s in self.switches), default=0.0)
+
+
+def _simulate(config: CascadeConfig, duration_s: float, backend: str):
+    if backend == "kernel":
+        return simulate_cascade_kernel(config, duration_s)
+    return build_cascade_diagram(config).simulate(duration_s)
+
+
+def _with_outer(config: CascadeConfig, **changes) -> CascadeConfig:
+    base = config.outer_loop or default_outer_loop_params(config.prototype)
+    return dataclasses.replace(config, outer_loop=dataclasses.replace(base, **changes))
+
+
+def _largest_step(x: np.ndarray) -> float:
+    return float(np.max(np.abs(np.diff(x)))) if x.size > 1 else 0.0
+
+
+def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float) -> SwitchJudgement:
+    t = log.t
+    ref, ref_cf = log["trunk_motor_reference"], cf["trunk_motor_reference"]
+    s, s_cf, g, g_cf = ref[1], ref_cf[1], ref[0], ref_cf[0]
+    zmp, zmp_cf = log["zmp"][0], cf["zmp"][0]
+    active = log["active_regulator"][0]
+    if not np.array_equal(ref[:, :k], ref_cf[:, :k]):
+        fail("counterfactual", "the same run as the switched one up to the switch", "diverged")
+    after = slice(k, min(k + n + 1, t.size))
+    floor = th.increment_floor_motor_rad_per_s
+    before = _largest_step(s[max(k - 1 - n, 0) : k])
+    inc_after = _largest_step(s[k - 1 : after.stop])
+    inc_cf = _largest_step(s_cf[k - 1 : after.stop])
+    diff_step = _largest_step(s[k - 1 : after.stop] - s_cf[k - 1 : after.stop])
+    state_cf = cf["state"]  # gamma_2 is row 1, its speed row 5
+    speed_rms = float(np.sqrt(np.mean((state_cf[5, after] - s_cf[after]) ** 2)))
+    pos_max = float(np.max(np.abs(state_cf[1, after] - g_cf[after])))
+    spd_dev = float(np.max(np.abs(s[after] - s_cf[after])))
+    pos_dev = float(np.max(np.abs(g[after] - g_cf[after])))
+    zmp_dev = float(np.max(np.abs(zmp[after] - zmp_cf[after])))
+    window = slice(max(k - n, 0), after.stop)
+    return SwitchJudgement(
+        time_s=float(t[k]),
+        from_region=int(active[k - 1]),
+        to_region=int(active[k]),
+        speed_at_switch=float(s[k]),
+        at_speed_limit=bool(abs(s[k]) >= vlim * (1 - 1e-12)),
+        increment_before=before,
+        increment_after=inc_after,
+        counterfactual_increment_after=inc_cf,
+        difference_step=diff_step,
+        speed_deviation=spd_dev,
+        speed_tracking_rms=speed_rms,
+        position_deviation=pos_dev,
+        position_tracking_max=pos_max,
+        zmp_deviation=zmp_dev,
+        increment_ok=inc_after <= th.increment_ratio_max * max(before, inc_cf, floor),
+        step_ok=diff_step <= max(before, floor),
+        speed_ok=spd_dev <= speed_rms,
+        position_ok=pos_dev <= pos_max,
+        zmp_ok=zmp_dev <= th.zmp_deviation_max,
+        trace=SwitchTrace(
+            t=t[window].copy(),
+            speed=s[window].copy(),
+            speed_counterfactual=s_cf[window].copy(),
+            position=g[window].copy(),
+            position_counterfactual=g_cf[window].copy(),
+            zmp=zmp[window].copy(),
+            zmp_counterfactual=zmp_cf[window].copy(),
+        ),
+    )
+
+
+def evaluate_bumpless(
+    config: CascadeConfig,
+    duration_s: float,
+    *,
+    transfer: str = "observability",
+    backend: str = "kernel",
+    thresholds: BumplessThresholds | None = None,
+) -> BumplessEvaluation:
+    """Run ``config`` (a scheduled outer loop, logged at the controller's sample) with the
+    ``transfer`` technique (:data:`~biped_zmp.controllers.outer_loop_params.BUMPLESS_TRANSFERS`)
+    on ``backend``, then one counterfactual run per switch, and judge every switch."""
+    if not isinstance(config, CascadeConfig):
+        fail("config", "a CascadeConfig", type(config).__name__)
+    check_positive("duration_s", duration_s, unit="s")
+    check_choice("transfer", transfer, BUMPLESS_TRANSFERS)
+    check_choice("backend", backend, BUMPLESS_BACKENDS)
+    th = BumplessThresholds() if thresholds is None else thresholds
+    T = config.inner_loop.sample_period_s
+    if abs(config.log_period_s - T) > 1e-12:
+        fail(
+            "CascadeConfig.log_period_s",
+            f"the controller's sample {T} s (a switch's increment is seen sample by sample)",
+            config.log_period_s,
+        )
+    switched = _with_outer(config, bumpless_transfer=transfer, freeze_region_from_s=None)
+    vlim = switched.outer_loop.speed_limit_motor_rad_per_s
+    log = _simulate(switched, duration_s, backend)
+    active = log["active_regulator"][0]
+    n = int(round(th.window_s / T))
+    judgements = []
+    for k in np.flatnonzero(np.diff(active)) + 1:
+        # The update at t[k - 1] made the switch (a log sample holds the value computed at the
+        # sample before): freeze from just before it.
+        frozen = _with_outer(switched, freeze_region_from_s=max(float(log.t[k - 1]) - 0.25 * T, 0))
+        cf = _simulate(frozen, duration_s, backend)
+        judgements.append(_judge(int(k), log, cf, n, th, vlim))
+    return BumplessEvaluation(
+        transfer=transfer,
+        backend=backend,
+        duration_s=float(duration_s),
+        completed=bool(log.outcome is None or log.outcome.completed),
+        thresholds=th,
+        switches=tuple(judgements),
+    )
+
+
+def compare_transfers(
+    config: CascadeConfig,
+    duration_s: float,
+    *,
+    transfers=BUMPLESS_TRANSFERS,
+    backend: str = "kernel",
+    thresholds: BumplessThresholds | None = None,
+) -> tuple:
+    """:func:`evaluate_bumpless` for each technique of ``transfers``, in that order."""
+    return tuple(
+        evaluate_bumpless(config, duration_s, transfer=tr, backend=backend, thresholds=thresholds)
+        for tr in transfers
+    )
