@@ -1,6 +1,7 @@
 """N-region scheduling of the outer loop (Caballero et al. 2004, sec. 10 generalised): the
-region rule, the N-regulator law against the centre/end law, hysteresis and bumpless transfer
-at every boundary, and the one-line errors of the region parameters."""
+region rule, a list of two regulators as the centre/end pair, hysteresis and bumpless transfer
+at every boundary, and the one-line errors of the region parameters (the law against the
+former centre/end law: tests/test_bumpless_transfer.py)."""
 
 from __future__ import annotations
 
@@ -9,15 +10,11 @@ import numpy as np
 import pytest
 
 from biped_zmp.controllers.zmp_controller import (
-    OuterLoopConstants,
-    RegionalLoopConstants,
     ZmpControllerParams,
     ZmpHinfController,
     discretize_regulator,
-    outer_loop_law,
     paper_eq16_regulator,
     region_of,
-    regional_outer_loop_law,
 )
 from biped_zmp.paper.equations import SAMPLE_PERIOD_S
 
@@ -59,35 +56,6 @@ def test_region_of_crosses_each_boundary_with_its_band():
     # A jump across both bands in one sample lands in the far region, both ways.
     assert region_of(up, down, 0, 170.0) == 2 and region_of(up, down, 2, 10.0) == 0
     assert region_of((), (), 0, 1e6) == 0  # one region: nothing to cross
-
-
-def test_regional_law_is_the_centre_end_law_with_two_regulators():
-    """Random samples (inside, at and beyond the travel and speed limits; both regions; with
-    and without conditioning): identical floats, bit for bit."""
-    rng = np.random.default_rng(7)
-    for _ in range(4000):
-        cond = (bool(rng.integers(2)), bool(rng.integers(2)))
-        h = rng.uniform(0.0, 40.0)
-        thr = rng.uniform(h / 2 + 1.0, 300.0)
-        base = dict(T=T, lo=-90.0, hi=560.0, centre=270.0, vlim=250.0, has_states=True)
-        old = OuterLoopConstants(
-            **base,
-            d_up=thr + 0.5 * h,
-            d_down=thr - 0.5 * h,
-            scheduled=True,
-            can_condition_centre=cond[0],
-            can_condition_end=cond[1],
-        )
-        new = RegionalLoopConstants(
-            **base, up=(thr + 0.5 * h,), down=(thr - 0.5 * h,), can_condition=cond
-        )
-        g = rng.choice([rng.uniform(-95.0, 565.0), 270.0 + thr + 0.5 * h, 560.0])
-        s = rng.uniform(-400.0, 400.0)
-        prev = int(rng.integers(2))
-        ff, v0, v1 = rng.normal(0.0, 150.0, 3)
-        a = outer_loop_law(old, g, s, prev, ff, v0, v1)
-        b = regional_outer_loop_law(new, g, s, prev, ff, [v0, v1])
-        assert a[:3] == b[:3] and [a[3], a[4]] == b[3]
 
 
 def test_regulators_list_of_two_is_the_centre_end_controller_bit_for_bit():
@@ -273,7 +241,3 @@ def test_regulator_arguments_fail_on_one_line():
         ZmpHinfController(regulators=[])
     with pytest.raises(ValueError, match="a list of 1 to 16 controllers"):
         ZmpHinfController(regulators=[C16, None, C16])
-    with pytest.raises(ValueError, match="core_constants.*at most 2 regulators"):
-        ZmpHinfController(
-            params=ZmpControllerParams(**THREE), regulators=_three_regulators()
-        ).core_constants()

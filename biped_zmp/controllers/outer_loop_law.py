@@ -80,7 +80,7 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
         B[sl], C[sl], K[sl] = r.B, r.C, r.K
     scheduled = k >= 2
     window = max(2, int(round(params.bumpless_window_s / params.sample_period_s)))
-    if scheduled:
+    if scheduled and params.bumpless_transfer == "observability":
         P, q = transfer_maps(regulators, window)
     else:  # nothing to transfer; the shape sizes the law's work array
         m = max([1] + orders)

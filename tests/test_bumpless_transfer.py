@@ -1,0 +1,247 @@
+"""The bumpless transfer's closed forms (output continuity and first-difference identities on
+random states, the observability least-squares solution against an independent KKT solve) and
+the one outer-loop law's transfer modes, freeze and parameters."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import pytest
+
+from biped_zmp.controllers.bumpless_transfer import (
+    EXACT_SAMPLES,
+    held_error_response,
+    observability_matrix,
+    predicted_outputs,
+    transfer_map,
+)
+from biped_zmp.controllers.outer_loop_law import outer_loop_constants, outer_loop_law
+from biped_zmp.controllers.zmp_controller import (
+    ZmpControllerParams,
+    ZmpHinfController,
+    discretize_regulator,
+    paper_eq16_regulator,
+)
+from biped_zmp.paper.equations import SAMPLE_PERIOD_S
+
+T = SAMPLE_PERIOD_S
+C16 = paper_eq16_regulator()
+WINDOW = 222  # 0.2 s of 0.9 ms samples
+
+
+def _regulators():
+    """Pairs of different orders and dynamics: eq. 16, eq. 16 / 0.507 (the E6 end
+    regulator), a PI speed regulator and a second-order lead."""
+    return [
+        discretize_regulator(60.0 * C16, T),
+        discretize_regulator(60.0 * C16 / 0.507, T),
+        discretize_regulator(ct.tf([80.0, 30.0], [1.0, 0.0, 0.0]), T),
+        discretize_regulator(ct.tf([5.0, 50.0, 20.0], [1.0, 12.0, 40.0, 0.0]), T),
+    ]
+
+
+def test_output_and_first_difference_continue_on_random_states():
+    rng = np.random.default_rng(3)
+    regs = _regulators()
+    for out in regs:
+        for inc in regs:
+            if inc is out:
+                continue
+            P, q = transfer_map(out, inc, WINDOW)
+            for _ in range(20):
+                x_out = rng.normal(size=out.order) * 10.0
+                e = float(rng.normal())
+                x_in = P @ x_out + q * e
+                # A first-order incoming regulator (the PI) can match the output only.
+                m = min(EXACT_SAMPLES, inc.order)
+                y_out = predicted_outputs(out, x_out, e, m)
+                y_in = predicted_outputs(inc, x_in, e, m)
+                scale = max(1.0, float(np.max(np.abs(y_out))))
+                # Output and first difference, to roundoff of the sizes involved.
+                np.testing.assert_allclose(y_in, y_out, rtol=0, atol=1e-8 * scale)
+                np.testing.assert_allclose(np.diff(y_in), np.diff(y_out), rtol=0, atol=1e-8 * scale)
+
+
+def test_least_squares_solution_equals_an_independent_kkt_solve():
+    """min ||F x - r_F||^2 subject to E x = r_E (E: the first two rows of the incoming
+    observability matrix) solved from its KKT system; the residual is orthogonal to F on
+    the null space of E."""
+    rng = np.random.default_rng(5)
+    regs = _regulators()
+    out, inc = regs[3], regs[0]  # into eq. 16: three free directions past the exact rows
+    P, q = transfer_map(out, inc, WINDOW)
+    O_in = observability_matrix(inc, WINDOW)
+    O_out = observability_matrix(out, WINDOW)
+    E, F = O_in[:2], O_in[2:]
+    for _ in range(10):
+        x_out = rng.normal(size=out.order)
+        e = float(rng.normal())
+        r = (
+            O_out @ x_out
+            + (held_error_response(out, WINDOW) - held_error_response(inc, WINDOW)) * e
+        )
+        n = inc.order
+        kkt = np.block([[F.T @ F, E.T], [E, np.zeros((2, 2))]])
+        rhs = np.concatenate([F.T @ r[2:], r[:2]])
+        want = np.linalg.solve(kkt, rhs)[:n]
+        got = P @ x_out + q * e
+        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-9 * np.max(np.abs(want)))
+        residual = O_in @ got - r
+        np.testing.assert_allclose(residual[:2], 0.0, atol=1e-9 * np.max(np.abs(r)))
+        _, _, vt = np.linalg.svd(E)
+        Z = vt[2:].T
+        normal = (F @ Z).T @ residual[2:]
+        assert np.max(np.abs(normal)) <= 1e-7 * np.linalg.norm(F @ Z) * np.linalg.norm(r)
+
+
+def test_gain_scaled_regulator_is_matched_over_the_whole_window_at_zero_error():
+    """End = centre / 0.507 with the same A (its realisation spreads the factor over B and C,
+    C_E = c C_C): x_in = x_out / c reproduces every output of the window exactly (a zero
+    residual exists), so the least squares must find one."""
+    rng = np.random.default_rng(11)
+    centre, end = _regulators()[:2]
+    np.testing.assert_allclose(end.A, centre.A, rtol=0, atol=1e-12)
+    P, _ = transfer_map(centre, end, WINDOW)
+    x = rng.normal(size=centre.order)
+    c = end.C / centre.C
+    np.testing.assert_allclose(c, c[0], rtol=1e-9)
+    np.testing.assert_allclose(P @ x, x / c[0], rtol=1e-6, atol=1e-9)
+    y_out = predicted_outputs(centre, x, 0.0, WINDOW)
+    y_in = predicted_outputs(end, P @ x, 0.0, WINDOW)
+    np.testing.assert_allclose(y_in, y_out, rtol=0, atol=1e-8 * np.max(np.abs(y_out)))
+
+
+# ------------------------------------------------------------------------------ the law
+class Stepper:
+    def __init__(self, system):
+        self.sys = system
+        self.ctx = system.CreateDefaultContext()
+        self.sys.get_zmp_measured_input_port().FixValue(self.ctx, [0.0])
+
+    def step(self, reference):
+        s, c = self.sys, self.ctx
+        s.get_zmp_reference_input_port().FixValue(c, [reference])
+        c.SetDiscreteState(s.EvalUniquePeriodicDiscreteUpdate(c))
+        c.SetTime(c.get_time() + s.params.sample_period_s)
+        trunk = s.get_trunk_motor_reference_output_port().Eval(c).copy()
+        return trunk, s.get_active_regulator_output_port().Eval(c)[0]
+
+
+THREE = dict(
+    switch_thresholds_motor_rad=(40.0, 100.0),
+    switch_hysteresis_bands_motor_rad=(10.0, 20.0),
+    speed_limit_motor_rad_per_s=1e5,  # never limited: the transfer alone
+)
+
+
+def _three():
+    return [
+        60.0 * C16,
+        60.0 * C16 / 0.7,
+        ct.tf([5.0, 50.0, 20.0], [1.0, 12.0, 40.0, 0.0]),
+    ]
+
+
+def _drive(params, errors):
+    st = Stepper(ZmpHinfController(params=params, regulators=_three()))
+    rows = [st.step(e) for e in errors]
+    return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+
+def test_at_a_switch_the_speed_continues_the_counterfactual_for_two_samples():
+    """Constant error: the error held is the error seen, so the speed at the switch sample
+    and at the next one equal the run where the outgoing regulator stays on."""
+    errors = np.full(6000, 0.4)
+    trunk, active = _drive(ZmpControllerParams(**THREE), errors)
+    switches = np.flatnonzero(np.diff(active)) + 1
+    assert active[switches].tolist() == [1, 2]
+    for k in switches:
+        frozen = ZmpControllerParams(**THREE, freeze_region_from_s=(k - 0.25) * T)
+        trunk_cf, active_cf = _drive(frozen, errors[: k + 3])
+        assert active_cf[k] == active[k - 1]  # the counterfactual stayed
+        np.testing.assert_array_equal(trunk[:k, 1], trunk_cf[:k, 1])
+        s, s_cf = trunk[k : k + 2, 1], trunk_cf[k : k + 2, 1]
+        np.testing.assert_allclose(s, s_cf, rtol=1e-9, atol=1e-9)
+        # Without the transfer the second sample differs (what the technique removes).
+        none = ZmpControllerParams(**THREE, bumpless_transfer="conditioning")
+        trunk_c, _ = _drive(none, errors[: k + 3])
+        assert abs(trunk_c[k + 1, 1] - s_cf[1]) > 1e3 * abs(s[1] - s_cf[1]) + 1e-6
+
+
+def _former_law(O_regs, params, g, s, prev, ff, e, x):
+    """The two-region law as it was (tracking mode, then x+ = A (x + K dv) + B e for both):
+    the reference the ``conditioning`` transfer must reproduce."""
+    c, en = O_regs
+    n0 = c.order
+    xc, xe = x[:n0], x[n0:]
+    v = [c.C @ xc + c.D * e, en.C @ xe + en.D * e]
+    T_ = params.sample_period_s
+    g = min(max(g + T_ * s, params.trunk_min_motor_rad), params.trunk_max_motor_rad)
+    d = abs(g - params.trunk_centre_motor_rad)
+    active = prev
+    if prev == 0 and d > params.switch_to_end_motor_rad:
+        active = 1
+    elif prev == 1 and d < params.switch_to_centre_motor_rad:
+        active = 0
+    s_cmd = ff + v[prev]
+    s_hi = min((params.trunk_max_motor_rad - g) / T_, params.speed_limit_motor_rad_per_s)
+    s_lo = max((params.trunk_min_motor_rad - g) / T_, -params.speed_limit_motor_rad_per_s)
+    s_new = min(max(s_cmd, s_lo), s_hi)
+    limited = s_new != s_cmd
+    v_app = s_new - ff if limited else v[prev]
+    dv0 = v_app - v[0] if (active or limited or prev) else 0.0
+    dv1 = v_app - v[1] if (not active or limited or not prev) else 0.0
+    xn = np.concatenate([c.A @ (xc + c.K * dv0) + c.B * e, en.A @ (xe + en.K * dv1) + en.B * e])
+    return g, s_new, active, xn
+
+
+def test_conditioning_transfer_is_the_former_two_region_law():
+    rng = np.random.default_rng(7)
+    regs = (
+        discretize_regulator(60.0 * C16, T),
+        discretize_regulator(ct.tf([80.0, 30.0], [1.0, 0.0, 0.0]), T),
+    )
+    for _ in range(2000):
+        h = rng.uniform(0.0, 40.0)
+        params = ZmpControllerParams(
+            switch_threshold_motor_rad=rng.uniform(h / 2 + 1.0, 300.0),
+            switch_hysteresis_motor_rad=h,
+            speed_limit_motor_rad_per_s=250.0,
+            bumpless_transfer="conditioning",
+        )
+        O = outer_loop_constants(regs, params)
+        g = rng.uniform(-100.0, 600.0)
+        g = min(max(g, params.trunk_min_motor_rad), params.trunk_max_motor_rad)
+        s = rng.uniform(-300.0, 300.0)
+        prev = int(rng.integers(2))
+        ff, e = rng.normal() * 50.0, rng.normal()
+        x = rng.normal(size=O.A.shape[0]) * 20.0
+        x_next = np.empty_like(x)
+        got = outer_loop_law(O, 0.0, g, s, prev, ff, e, x, x_next)
+        want = _former_law(regs, params, g, s, prev, ff, e, x)
+        assert got[2] == want[2]
+        np.testing.assert_allclose(got[:2], want[:2], rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(x_next, want[3], rtol=1e-10, atol=1e-8)
+
+
+def test_freeze_keeps_the_region():
+    errors = np.full(4000, 0.4)
+    _, active = _drive(ZmpControllerParams(**THREE, freeze_region_from_s=0.0), errors)
+    assert np.all(active == 0)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "allowed"),
+    [
+        ("bumpless_transfer", "smooth", "observability"),
+        ("bumpless_window_s", 1e-4, "[2 * sample_period_s"),
+        ("bumpless_window_s", 11.0, ", 10]"),
+        ("freeze_region_from_s", -1.0, ">= 0"),
+        ("freeze_region_from_s", float("nan"), ">= 0"),
+    ],
+)
+def test_transfer_parameters_fail_on_one_line(field, value, allowed):
+    with pytest.raises(ValueError) as info:
+        ZmpControllerParams(**{field: value})
+    message = str(info.value)
+    assert "\n" not in message and field in message and allowed in message
