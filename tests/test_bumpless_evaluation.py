@@ -1,0 +1,68 @@
+"""E6.bumpless's evaluation: every switch of a scheduled run against its counterfactual (the
+outgoing regulator kept on), for the observability transfer and the two without it, on E6
+and on a three-region run (Caballero et al. 2004, sec. 10, Fig. 27)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from biped_zmp.experiments.bumpless import compare_transfers, evaluate_bumpless
+from biped_zmp.experiments.scenarios import load_scenario, scenario_to_config
+
+
+@pytest.fixture(scope="module")
+def e6():
+    case = load_scenario("e6_switching").case("scheduled")
+    config = scenario_to_config(case)
+    return compare_transfers(config, case.duration_s), config
+
+
+def test_every_switch_is_judged_and_only_the_transfer_passes(e6):
+    evaluations, _ = e6
+    by = {ev.transfer: ev for ev in evaluations}
+    assert set(by) == {"observability", "conditioning", "none"}
+    for ev in evaluations:
+        assert ev.completed and len(ev.switches) == 2  # E -> C under the load, C -> E after
+        assert [(s.from_region, s.to_region) for s in ev.switches] == [(1, 0), (0, 1)]
+    assert by["observability"].passed
+    assert not by["conditioning"].passed and not by["none"].passed
+    for s in by["observability"].switches:
+        print(
+            f"observability {s.from_region}->{s.to_region} at {s.time_s:.4f} s: largest speed "
+            f"increment before {s.increment_before:.3f}, after {s.increment_after:.3f}, "
+            f"counterfactual {s.counterfactual_increment_after:.3f} motor rad/s"
+        )
+
+
+def test_the_kick_without_the_transfer_is_the_one_reported(e6):
+    """Tracking mode alone: at the C -> E switch the speed set point steps by several motor
+    rad/s in one sample, against a few tenths before it and in the counterfactual."""
+    evaluations, _ = e6
+    cond = next(ev for ev in evaluations if ev.transfer == "conditioning")
+    c_to_e = cond.switches[1]
+    assert c_to_e.increment_after > 10 * max(
+        c_to_e.increment_before, c_to_e.counterfactual_increment_after
+    )
+    assert not (c_to_e.increment_ok or c_to_e.step_ok or c_to_e.speed_ok)
+    obs = next(ev for ev in evaluations if ev.transfer == "observability").switches[1]
+    assert obs.increment_after < 0.1 * c_to_e.increment_after
+    assert obs.speed_deviation < 0.1 * c_to_e.speed_deviation
+
+
+def test_the_counterfactual_shares_the_history_and_departs_after(e6):
+    evaluations, _ = e6
+    for s in next(ev for ev in evaluations if ev.transfer == "conditioning").switches:
+        tr = s.trace
+        before = tr.t < s.time_s
+        assert (tr.speed[before] == tr.speed_counterfactual[before]).all()
+        assert abs(tr.speed - tr.speed_counterfactual).max() > 1.0
+
+
+def test_the_log_must_be_at_the_controller_sample(e6):
+    _, config = e6
+    with pytest.raises(ValueError, match="log_period_s.*controller's sample"):
+        evaluate_bumpless(dataclasses.replace(config, log_period_s=0.005), 1.0)
+    with pytest.raises(ValueError, match="transfer"):
+        evaluate_bumpless(config, 1.0, transfer="smooth")
