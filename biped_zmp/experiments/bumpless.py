@@ -17,10 +17,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from biped_zmp.controllers.outer_loop_params import BUMPLESS_TRANSFERS
+from biped_zmp.design.chain import smart_gain_ratio
+from biped_zmp.experiments.scenarios import static_zmp
+from biped_zmp.model.disturbances import FootLoad
+from biped_zmp.model.params import PrototypeParams
 from biped_zmp.simulation.cascade import (
     CascadeConfig,
     build_cascade_diagram,
     default_outer_loop_params,
+    default_regulator,
 )
 from biped_zmp.simulation.kernel import simulate_cascade_kernel
 from biped_zmp.util.validation import check_choice, check_positive, fail
@@ -33,6 +38,8 @@ __all__ = [
     "BumplessEvaluation",
     "evaluate_bumpless",
     "compare_transfers",
+    "THREE_REGION_OFFSETS_MOTOR_RAD",
+    "three_region_e6_config",
 ]
 
 #: Run backends of :func:`evaluate_bumpless`.
@@ -270,4 +277,39 @@ def compare_transfers(
     return tuple(
         evaluate_bumpless(config, duration_s, transfer=tr, backend=backend, thresholds=thresholds)
         for tr in transfers
+    )
+
+
+#: The three-region run's operating points: distances of the trunk from its SMART centre
+#: [motor rad], one regulator designed at each.
+THREE_REGION_OFFSETS_MOTOR_RAD = (0.0, 125.0, 250.0)
+
+
+def three_region_e6_config(params: PrototypeParams | None = None) -> CascadeConfig:
+    """E6 with three regions: the trunk starts 250 motor rad out, 1 kg at the heel (-0.08 m)
+    from 1 s to 5 s pulls it to the centre and its removal sends it back, through every
+    region (9 s).  Region ``i`` runs eq. 16 divided by the SMART gain ratio at its point
+    (:data:`THREE_REGION_OFFSETS_MOTOR_RAD`; the trunk's ZMP gain scales by that ratio to
+    first order, :func:`biped_zmp.design.chain.smart_gain_ratio`), switched midway between
+    the points (62.5 and 187.5 motor rad, 20 motor rad bands), logged at the 0.9 ms sample."""
+    p = PrototypeParams() if params is None else params
+    centre = p.trunk_smart.motor_angle_centre_rad
+    start = centre + THREE_REGION_OFFSETS_MOTOR_RAD[-1]
+    outer = default_outer_loop_params(
+        p,
+        switch_thresholds_motor_rad=(62.5, 187.5),
+        switch_hysteresis_bands_motor_rad=(20.0, 20.0),
+    )
+    regulators = tuple(
+        default_regulator() / smart_gain_ratio(centre + o, p)
+        for o in THREE_REGION_OFFSETS_MOTOR_RAD
+    )
+    return CascadeConfig(
+        prototype=p,
+        outer_loop=outer,
+        regulators=regulators,
+        zmp_reference=float(static_zmp(p, p.ankle_smart.motor_angle_centre_rad, start)),
+        foot_loads=[FootLoad(1.0, -0.08, 1.0, 5.0)],
+        initial_trunk_motor_rad=start,
+        log_period_s=outer.sample_period_s,
     )
