@@ -215,7 +215,7 @@ def test_conditioning_transfer_is_the_former_two_region_law():
         s = rng.uniform(-300.0, 300.0)
         prev = int(rng.integers(2))
         ff, e = rng.normal() * 50.0, rng.normal()
-        x = rng.normal(size=O.A.shape[0]) * 20.0
+        x = rng.normal(size=O.n) * 20.0
         x_next = np.empty_like(x)
         got = outer_loop_law(O, 0.0, g, s, prev, ff, e, x, x_next)
         want = _former_law(regs, params, g, s, prev, ff, e, x)

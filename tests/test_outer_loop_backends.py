@@ -66,7 +66,7 @@ def test_compiled_law_is_the_python_law(transfer):
     config = _config(bumpless_transfer=transfer, speed_limit_motor_rad_per_s=400.0)
     outer = ZmpHinfController(params=config.outer_loop, regulators=list(config.regulators))
     O = outer.law_constants()
-    n = O.A.shape[0]
+    n = O.n
     x_py, x_nb, scratch = np.zeros(n), np.zeros(n), np.zeros(n)
     g_py = g_nb = CENTRE
     s_py = s_nb = 0.0

@@ -8,7 +8,6 @@ compiled kernel all run it; :func:`outer_loop_constants` packs what it reads.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -21,6 +20,7 @@ __all__ = [
     "TRANSFER_CONDITIONING",
     "TRANSFER_OBSERVABILITY",
     "OuterLoopConstants",
+    "NEVER_S",
     "outer_loop_constants",
     "region_of",
     "regulator_output",
@@ -40,7 +40,8 @@ class OuterLoopConstants(NamedTuple):
     """What :func:`outer_loop_law` reads (:func:`outer_loop_constants`).
 
     The regulators' states are stacked, regulator ``j`` in ``offsets[j]:offsets[j + 1]``;
-    ``A`` is block diagonal.
+    matrices are flattened row-major (one index per entry: what numba, Python and a C table
+    index alike).
     """
 
     T: float  # sample period [s]
@@ -50,17 +51,24 @@ class OuterLoopConstants(NamedTuple):
     vlim: float  # speed limit [motor rad/s]
     up: np.ndarray  # per boundary: inner -> outer hand-over distance [motor rad]
     down: np.ndarray  # per boundary: outer -> inner hand-over distance [motor rad]
-    freeze_from_s: float  # no switching from this time on [s] (inf: never frozen)
+    freeze_from_s: float  # no switching from this time on [s] (NEVER_S: never frozen)
     transfer: int  # TRANSFER_* code
-    offsets: np.ndarray  # int64, (k + 1,)
-    A: np.ndarray  # (n, n)
+    k: int  # regulators
+    n: int  # stacked states
+    m: int  # the largest regulator order (at least 1)
+    offsets: np.ndarray  # int64 (k + 1,)
+    A_minus_I: np.ndarray  # (n * n,) the block-diagonal A - I: the update in delta form
     B: np.ndarray  # (n,)
     C: np.ndarray  # (n,) each regulator's output row in its own block
     D: np.ndarray  # (k,)
     K: np.ndarray  # (n,) conditioning gains
-    can_condition: np.ndarray  # bool (k,): the regulator has a state to correct
-    P: np.ndarray  # (k, k, m, m) bumpless maps x_in = P[o, i] x_out + q[o, i] e
-    q: np.ndarray  # (k, k, m)
+    can_condition: np.ndarray  # int64 (k,): 1 when the regulator has a state to correct
+    P: np.ndarray  # (k * k * m * m,) bumpless maps x_in = P[o, i] x_out + q[o, i] e
+    q: np.ndarray  # (k * k * m,)
+
+
+#: ``freeze_from_s`` of a run that switches throughout [s] (finite in single precision).
+NEVER_S = 1e30
 
 
 def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopConstants:
@@ -70,6 +78,7 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
     orders = [r.order for r in regulators]
     offsets = np.concatenate(([0], np.cumsum(orders))).astype(np.int64)
     n = int(offsets[-1])
+    m = max([1] + orders)
     A = np.zeros((n, n))
     B = np.zeros(n)
     C = np.zeros(n)
@@ -78,12 +87,13 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
         sl = slice(int(offsets[j]), int(offsets[j + 1]))
         A[sl, sl] = r.A
         B[sl], C[sl], K[sl] = r.B, r.C, r.K
+    # The slow poles put entries of A within 1e-7 of 1; A - I keeps them in single precision.
+    A_minus_I = A - np.eye(n)
     scheduled = k >= 2
     window = max(2, int(round(params.bumpless_window_s / params.sample_period_s)))
     if scheduled and params.bumpless_transfer == "observability":
         P, q = transfer_maps(regulators, window)
-    else:  # nothing to transfer; the shape sizes the law's work array
-        m = max([1] + orders)
+    else:  # nothing to transfer
         P, q = np.zeros((k, k, m, m)), np.zeros((k, k, m))
     freeze = params.freeze_region_from_s
     return OuterLoopConstants(
@@ -94,17 +104,20 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
         float(params.speed_limit_motor_rad_per_s),
         np.array(params.region_switch_up_motor_rad if scheduled else (), dtype=float),
         np.array(params.region_switch_down_motor_rad if scheduled else (), dtype=float),
-        math.inf if freeze is None else float(freeze),
+        NEVER_S if freeze is None else float(freeze),
         BUMPLESS_TRANSFERS.index(params.bumpless_transfer),
+        k,
+        n,
+        m,
         offsets,
-        A,
+        np.ascontiguousarray(A_minus_I.ravel()),
         B,
         C,
         np.array([float(r.D) for r in regulators]),
         K,
-        np.array([bool(np.any(r.K)) for r in regulators]),
-        np.ascontiguousarray(P),
-        np.ascontiguousarray(q),
+        np.array([int(bool(np.any(r.K))) for r in regulators], dtype=np.int64),
+        np.ascontiguousarray(P.ravel()),
+        np.ascontiguousarray(q.ravel()),
     )
 
 
@@ -172,11 +185,9 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next):
     limited = s != s_cmd
     v_applied = s - ff if limited else v_out
 
-    offsets = O.offsets
-    k = O.D.shape[0]
-    for i in range(x.shape[0]):
+    for i in range(O.n):
         x_next[i] = x[i]
-    for j in range(k):
+    for j in range(O.k):
         if not O.can_condition[j]:
             continue
         if j == prev_active:
@@ -187,28 +198,29 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next):
             dv = v_applied - regulator_output(O, j, e, x)
         else:
             continue
-        for i in range(offsets[j], offsets[j + 1]):
+        for i in range(O.offsets[j], O.offsets[j + 1]):
             x_next[i] += O.K[i] * dv
     if active != prev_active and O.transfer == TRANSFER_OBSERVABILITY:
-        a_out, a_in = offsets[prev_active], offsets[active]
-        n_out = offsets[prev_active + 1] - a_out
-        for r in range(offsets[active + 1] - a_in):
-            acc = O.q[prev_active, active, r] * e
-            for c in range(n_out):
-                acc += O.P[prev_active, active, r, c] * x_next[a_out + c]
+        a_out = O.offsets[prev_active]
+        a_in = O.offsets[active]
+        pair = prev_active * O.k + active
+        for r in range(O.offsets[active + 1] - a_in):
+            acc = O.q[pair * O.m + r] * e
+            for c in range(O.offsets[prev_active + 1] - a_out):
+                acc += O.P[(pair * O.m + r) * O.m + c] * x_next[a_out + c]
             x_next[a_in + r] = acc
-    work = np.empty(O.P.shape[3])
-    for j in range(k):
+    work = [0.0] * O.m
+    for j in range(O.k):
         if O.transfer == TRANSFER_OBSERVABILITY and j != active:
             continue  # standby: set when it is switched in
-        a, b = offsets[j], offsets[j + 1]
-        for i in range(a, b):
+        a = O.offsets[j]
+        for i in range(a, O.offsets[j + 1]):
             work[i - a] = x_next[i]
-        for i in range(a, b):
+        for i in range(a, O.offsets[j + 1]):
             acc = O.B[i] * e
-            for c in range(a, b):
-                acc += O.A[i, c] * work[c - a]
-            x_next[i] = acc
+            for c in range(a, O.offsets[j + 1]):
+                acc += O.A_minus_I[i * O.n + c] * work[c - a]
+            x_next[i] = work[i - a] + acc
     return g, s, active
 
 

@@ -26,6 +26,7 @@ from biped_zmp.simulation.cascade import (
     build_cascade_diagram,
     default_outer_loop_params,
     default_regulator,
+    outer_loop_controller,
 )
 from biped_zmp.simulation.kernel import simulate_cascade_kernel
 from biped_zmp.util.validation import check_choice, check_positive, fail
@@ -53,10 +54,16 @@ class BumplessThresholds:
     * increments: the speed set point's largest sample-to-sample increment after the switch
       (its own sample included) at most ``increment_ratio_max`` times the larger of its largest
       increment in the window before the switch and the counterfactual's largest in the window
-      after (increments below ``increment_floor_motor_rad_per_s`` count as that floor): a
-      switch may not step the set point more than twice what the loop steps it without one;
+      after (increments below ``increment_floor_motor_rad_per_s`` count as that floor), times
+      the incoming regulator's feedthrough over the outgoing one's (``|D_in / D_out|``, at
+      least 1: a regulator with twice the high-frequency gain answers the same error
+      increments twice as strongly): a switch may not step the set point more than twice what
+      the loop steps it without one;
     * the step of the difference: ``s - s_cf`` may not step by more than the set point's
-      largest increment before the switch (the same floor): the switch adds no step of its own;
+      largest increment before the switch (the same floor) plus ``|D_in - D_out|`` times the
+      error's largest increment in the window (what the feedthroughs alone make of the same
+      error; the transfer continues the output and its first difference for a held error):
+      the switch adds no step of its own;
     * speed: ``|s - s_cf|`` at most the inner loop's RMS speed-tracking error in the
       counterfactual's window (a difference the trunk motor cannot follow is not seen);
     * position: ``|gamma - gamma_cf|`` at most the inner loop's largest position-tracking
@@ -99,6 +106,8 @@ class SwitchJudgement:
     increment_after: float  # largest |delta s| from the switch sample through the window
     counterfactual_increment_after: float
     difference_step: float  # largest |delta (s - s_cf)| in the window
+    feedthrough_ratio: float  # |D_in / D_out| (inf without an outgoing feedthrough)
+    feedthrough_step: float  # |D_in - D_out| * the error's largest increment in the window
     speed_deviation: float  # largest |s - s_cf|
     speed_tracking_rms: float  # the counterfactual's RMS |gamma_dot - s|
     position_deviation: float  # largest |gamma - gamma_cf|
@@ -166,7 +175,7 @@ def _largest_step(x: np.ndarray) -> float:
     return float(np.max(np.abs(np.diff(x)))) if x.size > 1 else 0.0
 
 
-def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float) -> SwitchJudgement:
+def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float, D, error) -> SwitchJudgement:
     t = log.t
     ref, ref_cf = log["trunk_motor_reference"], cf["trunk_motor_reference"]
     s, s_cf, g, g_cf = ref[1], ref_cf[1], ref[0], ref_cf[0]
@@ -180,6 +189,9 @@ def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float) -> SwitchJudgemen
     inc_after = _largest_step(s[k - 1 : after.stop])
     inc_cf = _largest_step(s_cf[k - 1 : after.stop])
     diff_step = _largest_step(s[k - 1 : after.stop] - s_cf[k - 1 : after.stop])
+    d_out, d_in = abs(D[int(active[k - 1])]), abs(D[int(active[k])])
+    ratio = d_in / d_out if d_out > 0 else float("inf")
+    fed = abs(D[int(active[k])] - D[int(active[k - 1])]) * _largest_step(error[k - 1 : after.stop])
     state_cf = cf["state"]  # gamma_2 is row 1, its speed row 5
     speed_rms = float(np.sqrt(np.mean((state_cf[5, after] - s_cf[after]) ** 2)))
     pos_max = float(np.max(np.abs(state_cf[1, after] - g_cf[after])))
@@ -197,13 +209,16 @@ def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float) -> SwitchJudgemen
         increment_after=inc_after,
         counterfactual_increment_after=inc_cf,
         difference_step=diff_step,
+        feedthrough_ratio=ratio,
+        feedthrough_step=fed,
         speed_deviation=spd_dev,
         speed_tracking_rms=speed_rms,
         position_deviation=pos_dev,
         position_tracking_max=pos_max,
         zmp_deviation=zmp_dev,
-        increment_ok=inc_after <= th.increment_ratio_max * max(before, inc_cf, floor),
-        step_ok=diff_step <= max(before, floor),
+        increment_ok=inc_after
+        <= th.increment_ratio_max * max(1.0, ratio) * max(before, inc_cf, floor),
+        step_ok=diff_step <= max(before, floor) + fed,
         speed_ok=spd_dev <= speed_rms,
         position_ok=pos_dev <= pos_max,
         zmp_ok=zmp_dev <= th.zmp_deviation_max,
@@ -244,8 +259,14 @@ def evaluate_bumpless(
             config.log_period_s,
         )
     switched = _with_outer(config, bumpless_transfer=transfer, freeze_region_from_s=None)
-    vlim = switched.outer_loop.speed_limit_motor_rad_per_s
+    outer = switched.outer_loop
+    vlim = outer.speed_limit_motor_rad_per_s
+    start = config.initial_trunk_motor_rad
+    if start is None:
+        start = config.prototype.trunk_smart.motor_angle_centre_rad
+    D = [r.D for r in outer_loop_controller(switched, start).regulators]
     log = _simulate(switched, duration_s, backend)
+    error = outer.error_sign * (config.zmp_reference - log["zmp"][0])
     active = log["active_regulator"][0]
     n = int(round(th.window_s / T))
     judgements = []
@@ -254,7 +275,7 @@ def evaluate_bumpless(
         # sample before): freeze from just before it.
         frozen = _with_outer(switched, freeze_region_from_s=max(float(log.t[k - 1]) - 0.25 * T, 0))
         cf = _simulate(frozen, duration_s, backend)
-        judgements.append(_judge(int(k), log, cf, n, th, vlim))
+        judgements.append(_judge(int(k), log, cf, n, th, vlim, D, error))
     return BumplessEvaluation(
         transfer=transfer,
         backend=backend,

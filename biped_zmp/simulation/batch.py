@@ -298,7 +298,7 @@ class BatchCascade:
         self._sign = float(p.error_sign)
         self._accel = p.acceleration_output == "backward_difference"
         self._law = self.outer.law_constants()
-        self._nreg = int(self._law.A.shape[0])
+        self._nreg = int(self._law.n)
         self._gamma_t0 = np.array([x0[1] for x0 in initial])
 
     # ------------------------------------------------------------------- pieces

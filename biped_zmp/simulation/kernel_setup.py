@@ -135,7 +135,7 @@ def kernel_inputs(config: CascadeConfig) -> dict:
         G=sliding_mode_constants(config.inner_loop),
         E=estimated_model_constants(EstimatedMotorModel()),
         O=outer.law_constants(),
-        n_reg=int(outer.law_constants().A.shape[0]),
+        n_reg=int(outer.law_constants().n),
         loop=loop,
         profiles=profiles,
         spline=spline,
