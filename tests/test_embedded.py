@@ -70,7 +70,7 @@ def test_numbers_are_printed_with_repr_precision(tmp_path):
     k = controller_numbers(export_config("eq16"), "eq16")
     source = generate_module(k).source
     # Every regulator matrix entry appears as Python prints it (round-trips exactly).
-    for value in np.asarray(k.M).ravel():
+    for value in np.asarray(k.O.A_minus_I).ravel():
         if value != 0.0:
             assert repr(float(value)).lstrip("-") in source
 

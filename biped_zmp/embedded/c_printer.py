@@ -16,6 +16,8 @@ import math
 import textwrap
 from dataclasses import dataclass, field
 
+import numpy as np
+
 __all__ = ["CPrinter", "REAL", "INT", "array_of", "CPrinterError"]
 
 #: Scalar types of the printer: the module's real type and C int.
@@ -116,8 +118,9 @@ class CPrinter:
         for arg in body.arg_names:
             if arg in params:
                 t = params[arg]
+                const = "" if arg in body.written else "const "
                 args.append(
-                    f"const {self.real} *{_c_name(arg)}"
+                    f"{const}{self.real} *{_c_name(arg)}"
                     if _is_array(t)
                     else f"{self.ctype(t)} {_c_name(arg)}"
                 )
@@ -126,12 +129,12 @@ class CPrinter:
             scalar_return = self.ctype(body.returns[0])
         else:
             for i, t in enumerate(body.returns):
-                args.append(f"{self.real} *bzc_r{i}" if _is_array(t) else f"{self.ctype(t)} *bzc_r{i}")
+                args.append(
+                    f"{self.real} *bzc_r{i}" if _is_array(t) else f"{self.ctype(t)} *bzc_r{i}"
+                )
         head = f"static {scalar_return or 'void'} {name}({', '.join(args) or 'void'})"
         doc = (inspect.getdoc(fn) or "").splitlines()[0]
-        out.source = (
-            f"/* {fn.__module__}.{fn.__name__}: {doc} */\n{head}\n{{\n{body.text()}}}\n"
-        )
+        out.source = f"/* {fn.__module__}.{fn.__name__}: {doc} */\n{head}\n{{\n{body.text()}}}\n"
         self.sources.append(out.source)
         self._done[key] = out
         return out
@@ -153,7 +156,9 @@ class _Body:
         self.arg_names = [a.arg for a in self.node.args.args]
         unknown = set(self.arg_names) - set(constants) - set(params)
         if unknown:
-            raise CPrinterError(f"{fn.__name__}: arguments {sorted(unknown)} neither bound nor typed")
+            raise CPrinterError(
+                f"{fn.__name__}: arguments {sorted(unknown)} neither bound nor typed"
+            )
         self.consts = dict(constants)
         self.types = {n: t for n, t in params.items()}  # names in scope -> type
         self.locals: dict = {}  # declared locals -> type
@@ -161,6 +166,7 @@ class _Body:
         self.single = False
         self.lines: list = []
         self.tables: list = []
+        self.written: set = set()  # array arguments the body writes into (not const)
         self._stmts(self.node.body, 1)
 
     def text(self) -> str:
@@ -272,6 +278,8 @@ class _Body:
                 self.types[target.id] = self.locals.get(target.id, value_type)
             return _c_name(target.id)
         if isinstance(target, ast.Subscript):
+            if isinstance(target.value, ast.Name):
+                self.written.add(target.value.id)
             base = self._expr(target.value)
             index = self._expr(target.slice)
             return f"{base.code}[{_strip(index.code)}]"
@@ -369,6 +377,8 @@ class _Body:
 
     # ---- expressions --------------------------------------------------------------------
     def _const(self, value) -> _Value:
+        if isinstance(value, np.generic):  # an entry of a constant array
+            value = value.item()
         if isinstance(value, (bool, int, float)) and not isinstance(value, complex):
             t = INT if isinstance(value, (bool, int)) else REAL
             return _Value(self.p.literal(value), t, value, True)
@@ -399,7 +409,8 @@ class _Body:
             if base.is_const:
                 if index.is_const:
                     return self._const(base.const[index.const])
-                return _Value(f"{self._table(base.const)}[{_strip(index.code)}]", REAL)
+                table, t = self._table(base.const)
+                return _Value(f"{table}[{_strip(index.code)}]", t)
             if not _is_array(base.type):
                 self._fail(node, "indexing a scalar")
             return _Value(f"{base.code}[{_strip(index.code)}]", REAL)
@@ -458,13 +469,18 @@ class _Body:
             return self._call(node)
         self._fail(node, type(node).__name__)
 
-    def _table(self, values) -> str:
-        """A constant tuple indexed at run time: a local static table."""
+    def _table(self, values) -> tuple:
+        """A constant tuple or array indexed at run time: a local static table, of ints when
+        every entry is an integer (indices, flags), else of reals; (name, entry type)."""
         name = f"table{len(self.tables)}"
-        items = ", ".join(self.p.literal(float(v)) for v in values) or self.p.literal(0.0)
         size = max(len(values), 1)
+        if len(values) and all(isinstance(v, (bool, int, np.integer, np.bool_)) for v in values):
+            items = ", ".join(str(int(v)) for v in values)
+            self.tables.append(f"    static const int {name}[{size}] = {{{items}}};\n")
+            return name, INT
+        items = ", ".join(self.p.literal(float(v)) for v in values) or self.p.literal(0.0)
         self.tables.append(f"    static const {self.p.real} {name}[{size}] = {{{items}}};\n")
-        return name
+        return name, REAL
 
     def _core_callee(self, node):
         if isinstance(node.func, ast.Name):

@@ -4,7 +4,7 @@ The law's functions (the ZMP estimate of :mod:`biped_zmp.model.core`, the slidin
 of eqs. 4-8, the outer-loop law of eq. 17 with its regions and conditioning) are printed from
 their Python source by :class:`~biped_zmp.embedded.c_printer.CPrinter`; the step function
 around them is printed from the numbers (:class:`~biped_zmp.embedded.numbers.
-ControllerNumbers`): the regulators' per-step matrices entry by entry, in the compiled
+ControllerNumbers`): the outer-loop law with the regulators' stacked matrices as tables, in the compiled
 kernel's order of operations.  ``docs/embedded.md`` describes the module and its API.
 """
 
@@ -13,8 +13,6 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import numpy as np
 
 from biped_zmp import __version__
 from biped_zmp.controllers import inner_loop, zmp_controller
@@ -117,18 +115,19 @@ def _law_functions(printer: CPrinter, k: ControllerNumbers):
         inner_loop.sliding_mode_law, {"G": k.G}, {"terms": array_of(14), **{a: R for a in smc_args}}
     ).name
     if k.closed_loop:
-        law = getattr(zmp_controller, k.law)
-        if k.law == "outer_loop_law":
-            params = {"g_prev": R, "s_prev": R, "prev_active": INT, "ff": R, "v0": R, "v1": R}
-        else:
-            params = {
-                "g_prev": R,
-                "s_prev": R,
-                "prev_active": INT,
-                "ff": R,
-                "v": array_of(k.regulators),
-            }
-        names["law"] = printer.function(law, {"O": k.O}, params).name
+        params = {
+            "g_prev": R,
+            "s_prev": R,
+            "prev_active": INT,
+            "ff": R,
+            "e": R,
+            "x": array_of(max(k.states, 1)),
+            "x_next": array_of(max(k.states, 1)),
+        }
+        # The module switches throughout (no counterfactual freeze): time bound to 0.
+        names["law"] = printer.function(
+            zmp_controller.outer_loop_law, {"O": k.O, "t": 0.0}, params
+        ).name
     return names
 
 
@@ -244,8 +243,10 @@ def _source(k: ControllerNumbers, p: CPrinter, sensor_filter: str) -> str:
                     f"s->filter_state[{cell * nf + j}] = "
                     f"{lit(float(k.filter_steady[j]))} * cell_force_N[{cell}];"
                 )
-        w(f"{names['calibrated']}({lit(k.S.c0)} * s->filter_state[0], "
-          f"{lit(k.S.c0)} * s->filter_state[{nf}], &rear, &front);")
+        w(
+            f"{names['calibrated']}({lit(k.S.c0)} * s->filter_state[0], "
+            f"{lit(k.S.c0)} * s->filter_state[{nf}], &rear, &front);"
+        )
     else:
         w(f"{names['calibrated']}(cell_force_N[0], cell_force_N[1], &rear, &front);")
     w(f"{names['zmp']}(rear, front, {lit(0.0)}, &zmp, &valid);")
@@ -271,9 +272,7 @@ def _source(k: ControllerNumbers, p: CPrinter, sensor_filter: str) -> str:
         w(f"bzc_real xf[{2 * nf}];")
     if k.closed_loop:
         w("bzc_real ff;")
-        w(f"bzc_real v[{k.regulators}], dv[{k.regulators}];")
-        if n:
-            w(f"bzc_real xr[{n}];")
+        w(f"bzc_real xr[{max(n, 1)}];")
     need_i = sensor_filter == "software" or (k.closed_loop and n)
     if need_i:
         w("int i;")
@@ -301,30 +300,9 @@ def _source(k: ControllerNumbers, p: CPrinter, sensor_filter: str) -> str:
     if k.closed_loop:
         w("/* Outer loop (eq. 17 at the sample period): regulators, law, state update. */")
         w(f"ff = {lit(k.k_ff)} * in->ankle_reference[1];")
-        z = [f"s->regulator_state[{j}]" for j in range(n)] + ["error"]
-        for r in range(k.regulators):
-            if n:
-                w(f"v[{r}] = {_dot(p, k.N[r], z)};")
-            else:
-                w(f"v[{r}] = {lit(float(k.Dv[r]))} * error;")
-        if k.law == "outer_loop_law":
-            w(f"{names['law']}(tg, ts, active, ff, v[0], v[1], &ng, &ns, &nactive, &dv[0], &dv[1]);")
-        else:
-            w(f"{names['law']}(tg, ts, active, ff, v, &ng, &ns, &nactive, dv);")
+        w(f"{names['law']}(tg, ts, active, ff, error, s->regulator_state, xr, &ng, &ns, &nactive);")
         if n:
-            zm = z + [f"dv[{r}]" for r in range(k.regulators)]
-            for i in range(n):
-                if p.float32:
-                    # Delta form: x + (M - I) z.  The slow poles put entries of M within
-                    # 1e-7 of 1, which single precision would round to 1 (moving the poles).
-                    row = np.array(k.M[i], dtype=float)
-                    row[i] -= 1.0
-                    w(f"xr[{i}] = s->regulator_state[{i}] + ({_dot(p, row, zm)});")
-                else:
-                    w(f"xr[{i}] = {_dot(p, k.M[i], zm)};")
             w(f"for (i = 0; i < {n}; ++i) s->regulator_state[i] = xr[i];")
-        else:
-            w("(void)dv;")
         if k.backward_difference:
             w(f"na = (ns - ts) / {lit(k.sample_period_s)};")
         else:
@@ -373,9 +351,14 @@ def _numbers_json(k: ControllerNumbers) -> dict:
             "region_switch_up_motor_rad": list(k.params.region_switch_up_motor_rad),
             "region_switch_down_motor_rad": list(k.params.region_switch_down_motor_rad),
             "regulator_orders": list(k.orders),
-            "N": k.N.tolist(),
-            "M": k.M.tolist(),
-            "Dv": k.Dv.tolist(),
+            "bumpless_transfer": k.params.bumpless_transfer,
+            "A_minus_I": k.O.A_minus_I.tolist(),
+            "B": k.O.B.tolist(),
+            "C": k.O.C.tolist(),
+            "D": k.O.D.tolist(),
+            "K": k.O.K.tolist(),
+            "transfer_P": k.O.P.tolist(),
+            "transfer_q": k.O.q.tolist(),
             "discretization": k.params.discretization,
             "acceleration_output": k.params.acceleration_output,
         },
@@ -443,8 +426,8 @@ def _readme(k: ControllerNumbers, float32: bool, sensor_filter: str, data: dict)
         f"half length {k.S.half!r} m, contact above {k.S.min_load!r} N, held ZMP gain "
         f"{k.hold_gain!r} per sample.",
         "",
-        "Every number, the regulators' per-step matrices included (`v = N [x; e]`, "
-        "`x+ = M [x; e; dv]`), is in `numbers.json`.",
+        "Every number, the regulators' matrices (stacked, `A - I` row-major: the update in delta "
+        "form) and the bumpless-transfer maps included, is in `numbers.json`.",
         "",
         "## Build",
         "",

@@ -56,12 +56,9 @@ class ControllerNumbers:
     G: SlidingModeConstants
     E: EstimatedModelConstants
     S: SensorConstants
-    law: str  # "outer_loop_law" (centre/end) or "regional_outer_loop_law" (N regions)
-    O: tuple  # the law's constants NamedTuple
-    N: np.ndarray  # v = N [x; e]
-    M: np.ndarray  # x+ = M [x; e; dv]
-    Dv: np.ndarray  # v = Dv e without states
-    regulators: int  # number of regulator slots (outputs v)
+    law: str  # "outer_loop_law", any number of regions
+    O: tuple  # the law's constants (OuterLoopConstants)
+    regulators: int  # number of regulators
     orders: tuple  # states per regulator
     sample_period_s: float
     error_sign: float
@@ -81,7 +78,7 @@ class ControllerNumbers:
     @property
     def states(self) -> int:
         """Regulator states in all."""
-        return int(self.M.shape[0])
+        return int(self.O.n)
 
 
 def export_config(controller="eq16", *, end_offset_motor_rad: float = END_OFFSET_MOTOR_RAD):
@@ -145,9 +142,7 @@ def controller_numbers(config: CascadeConfig, description: str = "") -> Controll
     sensors = (
         ForceSensorParams(foot=config.prototype.foot) if config.sensors is None else config.sensors
     )
-    N, M, Dv = (np.array(a, dtype=float) for a in outer.regulator_matrices())
-    slots = int(N.shape[0])
-    regional = slots > 2
+    O = outer.law_constants()
     orders = tuple(r.order for r in outer.regulators)
     T = float(p.sample_period_s)
     Ad, Bd, steady = _filter_discretisation(sensors, T)
@@ -157,12 +152,9 @@ def controller_numbers(config: CascadeConfig, description: str = "") -> Controll
         G=sliding_mode_constants(config.inner_loop),
         E=estimated_model_constants(EstimatedMotorModel()),
         S=sensor_constants(sensors),
-        law="regional_outer_loop_law" if regional else "outer_loop_law",
-        O=outer.regional_constants() if regional else outer.core_constants(),
-        N=N,
-        M=M,
-        Dv=Dv,
-        regulators=slots,
+        law="outer_loop_law",
+        O=O,
+        regulators=int(O.k),
         orders=orders,
         sample_period_s=T,
         error_sign=float(p.error_sign),
