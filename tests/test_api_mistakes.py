@@ -256,7 +256,8 @@ def test_api_mistake_is_one_line_naming_the_field_and_its_range(make, field, all
 )
 def test_yaml_mistake_is_one_line_naming_the_field_and_its_range(tmp_path, text, field, allowed):
     if not text.startswith("name:"):
-        text = "name: x\nduration_s: 3.0\n" + text
+        # (A row that sets duration_s itself: the loader refuses a key given twice.)
+        text = "name: x\n" + ("" if text.startswith("duration_s:") else "duration_s: 3.0\n") + text
     path = tmp_path / "mine.yaml"
     path.write_text(text)
     message = _one_line(lambda: load_scenario(path))

@@ -2,6 +2,7 @@
 type and a message that names the field; the CLI turns user errors into one line on stderr
 and exit code 2, with no traceback."""
 
+import dataclasses
 import math
 
 import control as ct
@@ -19,7 +20,7 @@ from biped_zmp.experiments.campaign import (
     sample_prototypes,
 )
 from biped_zmp.experiments.faults import EndStopFault, FaultSpec, MotorVoltageFault
-from biped_zmp.experiments.scenarios import FootLoadSpec, Scenario
+from biped_zmp.experiments.scenarios import DisturbanceSpec, Scenario
 from biped_zmp.model.disturbances import FootLoad, PlatformProfile, PlatformSinusoid, PlatformStep
 from biped_zmp.model.params import (
     EndStopParams,
@@ -235,7 +236,9 @@ BAD_INPUTS = [
     ),
     (
         "scenario_load_position",
-        lambda: FootLoadSpec(position_m=0.5).validate("load", 5.0, FootParams()),
+        lambda: DisturbanceSpec(foot_loads=[FootLoad(position_m=0.05)]).validate(
+            "load", 5.0, dataclasses.replace(FootParams(), front_edge_position_m=0.04)
+        ),
         ValueError,
         "position_m",
     ),

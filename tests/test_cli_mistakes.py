@@ -31,13 +31,17 @@ YAML = {
     "experiment_cases": "name: mine\nexperiment: E3\ncases:\n"
     "  - {name: a, duration_s: 0.2}\n  - {name: b, duration_s: 0.2}\n",
     "not_a_mapping": "- 1\n- 2\n",
+    # The same key twice: refused naming both lines, not the second value taken silently.
+    "duplicate": "name: x\nduration_s: 1.0\ndisturbances:\n  foot_loads:\n"
+    "    - mass_kg: 0.7\n      mass_kg: 3.0\n      position_m: 0.05\n",
 }
 #: A controller file that is not strictly proper (it cannot give a position set point).
 BIPROPER_CONTROLLER = {"num": [1.0, 2.0], "den": [1.0, 3.0]}
 
 #: (id, argv, flag or field the line names, allowed range text it holds).
 #: {out}: a fresh output directory; {file}: an existing file; {missing}: a path whose parent
-#: does not exist; {yaml:KEY}: a file of YAML[KEY]; {ctrl}: BIPROPER_CONTROLLER as JSON.
+#: does not exist; {yaml:KEY}: a file of YAML[KEY]; {ctrl}: BIPROPER_CONTROLLER as JSON;
+#: {bin}: a binary file named binary.yaml.
 CLI_MISTAKES = [
     ("loadstep_off_the_foot", ["loadstep", "--position", "0.5"], "--position", "[-0.1, 0.1] m"),
     ("loadstep_behind_the_heel", ["loadstep", "--position", "-0.2"], "--position", "[-0.1, 0.1] m"),
@@ -79,9 +83,12 @@ CLI_MISTAKES = [
     (
         "simulate_missing_file",
         ["simulate", "nowhere/my.yaml"],
-        "NAME[:CASE]",
-        "an existing YAML file",
+        "'nowhere/my.yaml'",
+        "does not exist",
     ),
+    ("yaml_binary_file", ["simulate", "{bin}"], "binary.yaml", "is not UTF-8 text"),
+    ("out_on_proc", ["loadstep", "--out", "/proc/x"], "--out", "a directory you can write to"),
+    ("simulate_jobs_huge", ["simulate", "E1", "--jobs", "100000"], "--jobs", "[1, 1024]"),
     (
         "simulate_duration_before_events",
         ["simulate", "e1_load_steps", "--duration", "0.5"],
@@ -165,6 +172,12 @@ CLI_MISTAKES = [
         "duration_s = 1.0",
     ),
     ("yaml_not_a_mapping", ["simulate", "{yaml:not_a_mapping}"], "not_a_mapping.yaml", "mapping"),
+    (
+        "yaml_duplicate_key",
+        ["simulate", "{yaml:duplicate}"],
+        "'mass_kg' is given twice",
+        "at line 5 and at line 6",
+    ),
     ("yaml_experiment_case_names", ["simulate", "{yaml:experiment_cases}"], "cases", "level_mean"),
 ]
 
@@ -177,7 +190,10 @@ def _argv(row_argv, tmp_path):
         "{file}": str(tmp_path / "afile.txt"),
         "{missing}": str(tmp_path / "no" / "deeper" / "out"),
         "{ctrl}": str(tmp_path / "biproper.json"),
+        "{bin}": str(tmp_path / "binary.yaml"),
     }
+    # A binary file with a .yaml name (a PNG's signature bytes).
+    (tmp_path / "binary.yaml").write_bytes(b"\x89PNG\r\n\x1a\n\xf0\x9f\x00\xff")
     argv = []
     for a in row_argv:
         if a.startswith("{yaml:"):

@@ -284,4 +284,6 @@ response: hold
     config = apply_fault_spec(base, spec)
     assert config.faults == spec.load_cells and config.fault_response == "hold"
     assert config.prototype.ankle_motor.voltage_limit_V == 6.0
-    assert config.initial_trunk_motor_rad == pytest.approx(PrototypeScalars(base.prototype).stop_hi[1])
+    assert config.initial_trunk_motor_rad == pytest.approx(
+        PrototypeScalars(base.prototype).stop_hi[1]
+    )

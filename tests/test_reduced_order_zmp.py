@@ -35,7 +35,11 @@ def _full_static_zmp(params, ankle_motor_rad, trunk_motor_rad):
     """The full plant's centre of pressure at its static equilibrium, from its cell forces."""
     rest = resting_point(params, ankle_motor_rad, trunk_motor_rad)
     out = evaluate_prototype(
-        PrototypeScalars(params), rest.plant_state, rest.holding_voltage_V, (0.0, 0.0, 0.0), (0.0,) * 4
+        PrototypeScalars(params),
+        rest.plant_state,
+        rest.holding_voltage_V,
+        (0.0, 0.0, 0.0),
+        (0.0,) * 4,
     )
     rear, front = out["cells"]
     foot = params.foot

@@ -186,7 +186,9 @@ BASE = "    name: x\n    duration_s: 3.0\n"
             "    - {place_time_s: 1.2}\n",
             r"foot_loads\[2\]\.place_time_s .*at most 2 loads",
         ),
-        ("duration_s: [1]\n", r"duration_s = \[1\] .*a number"),
+        ("log_period_s: [1]\n", r"log_period_s = \[1\] .*a number"),
+        # A key given twice (duration_s, lines 2 and 3) is refused, not the last one taken.
+        ("duration_s: 1.0\n", r"bad\.yaml: key 'duration_s' is given twice .*line 2 .*line 3"),
     ],
 )
 def test_bad_values_raise_value_error_naming_the_field(tmp_path, extra, match):
@@ -212,7 +214,7 @@ def test_set_files_check_names_and_experiment(tmp_path):
         load_scenario(path)
     with pytest.raises(ValueError, match="one of"):
         load_scenario("no_such_experiment")
-    with pytest.raises(ValueError, match="existing YAML file"):
+    with pytest.raises(ValueError, match="missing.yaml. does not exist"):
         load_scenario(tmp_path / "missing.yaml")
 
 

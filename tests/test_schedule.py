@@ -176,7 +176,7 @@ def test_malformed_schedule_is_one_line(written, tmp_path, edit, field, allowed)
 
 def test_file_and_base_mistakes_are_one_line(written, tmp_path):
     _, path, _ = written
-    with pytest.raises(ValueError, match="schedule file .* an existing schedule.yaml"):
+    with pytest.raises(ValueError, match="schedule file .*missing.yaml. does not exist"):
         load_regulator_schedule(tmp_path / "missing.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("regions: [unclosed\n")

@@ -13,6 +13,7 @@ import argparse
 import math
 import os
 import sys
+import tempfile
 import textwrap
 import types
 from pathlib import Path
@@ -173,9 +174,19 @@ def output_dir(text: str) -> Path:
                 f"is {what}; create it first)",
             )
         target = parent
-    if not os.access(target, os.W_OK | os.X_OK):
+    if not os.access(target, os.W_OK | os.X_OK) or not _can_create_in(target):
         raise _outside(text, f"a directory you can write to ({str(target)!r} is not writable)")
     return path
+
+
+def _can_create_in(directory: Path) -> bool:
+    """Whether a directory can really be made in ``directory`` (made and removed at once):
+    ``os.access`` says yes to root on a read-only or virtual file system such as /proc."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".biped-zmp-probe-", dir=directory))
+    except OSError:
+        return False
+    return True
 
 
 def output_file(text: str) -> Path:

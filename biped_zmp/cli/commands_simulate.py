@@ -12,7 +12,7 @@ import dataclasses
 import re
 from pathlib import Path
 
-from biped_zmp.cli.arguments import add_command, float_in, positive_int, say
+from biped_zmp.cli.arguments import add_command, float_in, int_in, say
 from biped_zmp.experiments.campaign import SCENARIO_ALIASES
 from biped_zmp.experiments.runs import BACKENDS
 from biped_zmp.experiments.scenarios import (
@@ -113,7 +113,7 @@ def add_parsers(subparsers) -> None:
         "num/den or A/B/C/D, as biped-zmp synthesize writes) (default: the "
         "scenario's)",
     )
-    p.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
+    p.add_argument("--jobs", type=int_in(1, 1024), default=1, help="worker processes, at most 1024")
     p.add_argument(
         "--backend",
         choices=BACKENDS,
@@ -128,6 +128,9 @@ def add_parsers(subparsers) -> None:
         "list the shipped scenario files: names, aliases, cases and the path to copy",
         cmd_scenarios,
         EXAMPLES["scenarios"],
+        out_default=None,
+        out_help="also write the listing to OUT/scenarios.txt (an existing directory, or a "
+        "new one inside an existing directory) (default: print it only)",
     )
 
 
@@ -143,6 +146,9 @@ def load_name(text: str, label: str = "NAME[:CASE]"):
         file_part, case = target.rsplit(":", 1)
     is_path = "/" in file_part or "\\" in file_part or file_part.endswith((".yaml", ".yml"))
     known = Path(file_part).is_file() if is_path else file_part in list_scenarios()
+    if is_path and not known:
+        missing = "does not exist" if not Path(file_part).exists() else "is not a file"
+        raise ValueError(f"{label} = {text!r}: the scenario file {file_part!r} {missing}")
     if not known:
         raise ValueError(
             f"{label} = {text!r} is outside the allowed range: "
@@ -282,7 +288,8 @@ def cmd_scenarios(args) -> int:
     by_file = {}
     for alias, target in SCENARIO_ALIASES.items():
         by_file.setdefault(target.split(":")[0], []).append(f"{alias} = {target}")
-    p = say(args)
+    lines = []
+    p = lines.append
     for name in list_scenarios():
         sset = load_scenario(name)
         first = (sset.description or "").strip().splitlines()
@@ -303,6 +310,12 @@ def cmd_scenarios(args) -> int:
             p(f"    alias: {'; '.join(by_file[name])}")
         p(f"    file: {SCENARIO_DIR / (name + '.yaml')}")
     p("")
-    p("To run your own: copy a file, edit it, run it (the fields: docs/experiments.md):")
+    p("To run your own: copy a file, edit it, run it (every field: docs/scenario_reference.md):")
     p(f"    cp {SCENARIO_DIR / 'e1_load_steps.yaml'} my.yaml && biped-zmp simulate my.yaml")
+    text = "\n".join(lines) + "\n"
+    say(args)(text, end="")
+    if args.out is not None:
+        args.out.mkdir(exist_ok=True)
+        (args.out / "scenarios.txt").write_text(text)
+        say(args)(f"wrote {args.out / 'scenarios.txt'}")
     return 0

@@ -11,13 +11,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import control as ct
 import numpy as np
-import yaml
 
 from biped_zmp.controllers.discrete_regulator import (
     DISCRETIZATIONS,
@@ -26,6 +24,7 @@ from biped_zmp.controllers.discrete_regulator import (
 )
 from biped_zmp.controllers.zmp_controller import MAX_REGULATORS, ZmpControllerParams
 from biped_zmp.util.validation import check_choice, fail, is_number
+from biped_zmp.util.yaml_files import load_yaml
 
 __all__ = [
     "RegulatorSchedule",
@@ -56,18 +55,6 @@ _REGION_KEYS = (
     "K",
     "integrator_gain",
     "continuous_position_controller",
-)
-
-
-class _Yaml12Loader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that also reads YAML 1.2 floats such as ``9e-4`` (YAML 1.1 wants a
-    dot and a signed exponent), for hand-edited files."""
-
-
-_Yaml12Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?$"),
-    list("-+0123456789."),
 )
 
 
@@ -241,12 +228,7 @@ def load_regulator_schedule(
     """
     source = str(path)
     path = Path(path)
-    if not path.is_file():
-        fail("schedule file", "an existing schedule.yaml (biped-zmp design writes one)", source)
-    try:
-        doc = yaml.load(path.read_text(), Loader=_Yaml12Loader)  # noqa: S506 (safe loader)
-    except yaml.YAMLError as error:
-        raise ValueError(f"{source}: not valid YAML: {' '.join(str(error).split())}") from None
+    doc = load_yaml(path, "schedule file")
     if not isinstance(doc, dict) or not isinstance(doc.get("regions"), list) or not doc["regions"]:
         fail(f"{source}: regions", "a non-empty list of regions (one per operating point)", doc)
     base = ZmpControllerParams() if base_params is None else base_params

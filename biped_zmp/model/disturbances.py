@@ -6,8 +6,6 @@ state to integrate and scalar conversion is not needed (sources sit outside the 
 sub-diagram).
 """
 
-from __future__ import annotations
-
 import math
 from dataclasses import dataclass, field
 
@@ -135,9 +133,14 @@ class PlatformStep:
     rise_time_s: float = 0.2
 
     def __post_init__(self):
-        check_tilt("PlatformStep.amplitude_rad", self.amplitude_rad)
-        check_start_time("PlatformStep.start_time_s", self.start_time_s)
-        check_rise_time("PlatformStep.rise_time_s", self.rise_time_s)
+        self.validate()
+
+    def validate(self, path: str = "PlatformStep", duration_s: float | None = None) -> None:
+        """Raise ValueError naming the first field (``path.field``) outside its range;
+        inside a run of ``duration_s`` the step starts before its end."""
+        check_tilt(f"{path}.amplitude_rad", self.amplitude_rad)
+        check_start_time(f"{path}.start_time_s", self.start_time_s, duration_s)
+        check_rise_time(f"{path}.rise_time_s", self.rise_time_s)
 
     def __call__(self, t: float):
         return platform_step_value(t, self.amplitude_rad, self.start_time_s, self.rise_time_s)
@@ -170,9 +173,13 @@ class PlatformSinusoid:
     start_time_s: float = 1.0
 
     def __post_init__(self):
-        check_tilt("PlatformSinusoid.amplitude_rad", self.amplitude_rad)
-        check_frequency("PlatformSinusoid.frequency_hz", self.frequency_hz)
-        check_start_time("PlatformSinusoid.start_time_s", self.start_time_s)
+        self.validate()
+
+    def validate(self, path: str = "PlatformSinusoid", duration_s: float | None = None) -> None:
+        """Raise ValueError naming the first field (``path.field``) outside its range."""
+        check_tilt(f"{path}.amplitude_rad", self.amplitude_rad)
+        check_frequency(f"{path}.frequency_hz", self.frequency_hz)
+        check_start_time(f"{path}.start_time_s", self.start_time_s, duration_s)
 
     def __call__(self, t: float):
         return sinusoid_with_fade_in(t, self.amplitude_rad, self.frequency_hz, self.start_time_s)
@@ -206,16 +213,21 @@ class PlatformProfile:
     """An arbitrary tilt profile through given (time, tilt) samples, cubic with continuous
     acceleration (Drake ``PiecewisePolynomial``)."""
 
-    times_s: list = field(default_factory=lambda: [0.0, 1.0])
-    tilts_rad: list = field(default_factory=lambda: [0.0, 0.0])
+    times_s: list[float] = field(default_factory=lambda: [0.0, 1.0])
+    tilts_rad: list[float] = field(default_factory=lambda: [0.0, 0.0])
 
     def __post_init__(self):
-        n = "PlatformProfile."
+        self.validate()
+
+    def validate(self, path: str = "PlatformProfile", duration_s: float | None = None) -> None:
+        """Raise ValueError naming the first field (``path.field``) outside its range.
+        (Samples may lie past a run's end: the profile is then cut there.)"""
+        n = f"{path}."
         for name in ("times_s", "tilts_rad"):
             value = getattr(self, name)
             if isinstance(value, np.ndarray) and value.ndim == 1:
-                value = value.tolist()
-            if not isinstance(value, (list, tuple)):
+                setattr(self, name, value.tolist())
+            elif not isinstance(value, (list, tuple)):
                 fail(n + name, "a list of numbers", value)
         if len(self.times_s) < 2 or len(self.times_s) != len(self.tilts_rad):
             fail(
@@ -233,15 +245,41 @@ class PlatformProfile:
                 )
         for i, v in enumerate(self.tilts_rad):
             check_tilt(f"{n}tilts_rad[{i}]", v)
-        t = np.asarray(self.times_s, dtype=float)
-        y = np.asarray(self.tilts_rad, dtype=float)
-        self._traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-            t, y.reshape(1, -1), np.zeros((1, 1)), np.zeros((1, 1))
-        )
-        self._d1 = self._traj.derivative(1)
-        self._d2 = self._traj.derivative(2)
-        self._t_end = t[-1]
-        self._y_end = y[-1]
+
+    def _spline(self):
+        """(trajectory, first and second derivative, last time, last tilt), built from the
+        current samples on first use (a YAML loader sets the fields after construction)."""
+        key = (tuple(self.times_s), tuple(self.tilts_rad))
+        cached = self.__dict__.get("_spline_cache")
+        if cached is None or cached[0] != key:
+            t = np.asarray(self.times_s, dtype=float)
+            y = np.asarray(self.tilts_rad, dtype=float)
+            traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
+                t, y.reshape(1, -1), np.zeros((1, 1)), np.zeros((1, 1))
+            )
+            cached = (key, (traj, traj.derivative(1), traj.derivative(2), t[-1], y[-1]))
+            self.__dict__["_spline_cache"] = cached
+        return cached[1]
+
+    @property
+    def _traj(self):
+        return self._spline()[0]
+
+    @property
+    def _d1(self):
+        return self._spline()[1]
+
+    @property
+    def _d2(self):
+        return self._spline()[2]
+
+    @property
+    def _t_end(self):
+        return self._spline()[3]
+
+    @property
+    def _y_end(self):
+        return self._spline()[4]
 
     def __call__(self, t: float):
         if t >= self._t_end:
@@ -268,27 +306,36 @@ class FootLoad:
     position_m: float = 0.09  # forward of the ankle along the foot
     place_time_s: float = 1.0
     remove_time_s: float = math.inf
-    foot: FootParams | None = field(default=None, repr=False, compare=False)
+    # Not a scenario-file field: the scenario checks the position on its prototype's foot.
+    foot: FootParams | None = field(
+        default=None, repr=False, compare=False, metadata={"yaml": False}
+    )
     placement_s: float = 0.0
     placement_shape: str = "step"
 
     def __post_init__(self):
+        self.validate()
+
+    def validate(self, path: str = "FootLoad", duration_s: float | None = None, foot=None) -> None:
+        """Raise ValueError naming the first field (``path.field``) outside its range: on
+        ``foot`` (default: this load's own, else the prototype's), placed before the end of
+        a run of ``duration_s``."""
         if self.foot is not None and not isinstance(self.foot, FootParams):
-            fail("FootLoad.foot", "a FootParams or None", type(self.foot).__name__)
-        check_load_mass("FootLoad.mass_kg", self.mass_kg)
-        check_load_position("FootLoad.position_m", self.position_m, self.foot)
-        check_start_time("FootLoad.place_time_s", self.place_time_s)
-        check_placement("FootLoad", self.placement_shape, self.placement_s)
+            fail(f"{path}.foot", "a FootParams or None", type(self.foot).__name__)
+        check_load_mass(f"{path}.mass_kg", self.mass_kg)
+        check_load_position(f"{path}.position_m", self.position_m, foot or self.foot)
+        check_start_time(f"{path}.place_time_s", self.place_time_s, duration_s)
+        check_placement(path, self.placement_shape, self.placement_s)
         if self.placement_s == 0.0:
             allowed = (
                 f"a number in (place_time_s = {self.place_time_s:g}, "
-                f"{MAX_EVENT_TIME_S:g}] s, or inf (never removed)"
+                f"{MAX_EVENT_TIME_S:g}] s, or inf (never removed; .inf in YAML)"
             )
         else:
             allowed = (
                 f"a number in [place_time_s + placement_s = "
                 f"{self.place_time_s + self.placement_s:g}, {MAX_EVENT_TIME_S:g}] s, "
-                "or inf (never removed)"
+                "or inf (never removed; .inf in YAML)"
             )
         ok = is_number(self.remove_time_s) and (
             self.remove_time_s == math.inf
@@ -297,7 +344,7 @@ class FootLoad:
                 and self.remove_time_s >= self.place_time_s + self.placement_s
             )
         )
-        require(ok, "FootLoad.remove_time_s", allowed, self.remove_time_s)
+        require(ok, f"{path}.remove_time_s", allowed, self.remove_time_s)
 
     @property
     def shape_code(self) -> int:

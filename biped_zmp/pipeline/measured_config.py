@@ -6,13 +6,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import control as ct
 import numpy as np
-import yaml
 
 from biped_zmp.controllers.discrete_regulator import (
     DISCRETIZATIONS,
@@ -34,6 +32,7 @@ from biped_zmp.util.validation import (
     is_number,
     require,
 )
+from biped_zmp.util.yaml_files import load_yaml
 
 __all__ = [
     "DesignWeights",
@@ -253,18 +252,6 @@ def _with_source(cls, raw: dict, source: str):
         raise ValueError(f"{source}: {error}") from None
 
 
-class _Yaml12Loader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that also reads YAML 1.2 floats such as ``5e-3`` and ``1e3``
-    (YAML 1.1, PyYAML's default, wants a dot and a signed exponent)."""
-
-
-_Yaml12Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?$"),
-    list("-+0123456789."),
-)
-
-
 def load_design_config(path) -> DesignConfig:
     """A :class:`DesignConfig` from a YAML file (keys as the fields; ``weights`` a mapping).
 
@@ -275,12 +262,7 @@ def load_design_config(path) -> DesignConfig:
         names the file and the field).
     """
     path = Path(path)
-    if not path.is_file():
-        fail("design config file", "an existing YAML file", str(path))
-    try:
-        raw = yaml.load(path.read_text(), Loader=_Yaml12Loader)  # noqa: S506 (safe loader)
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not valid YAML: {' '.join(str(error).split())}") from None
+    raw = load_yaml(path, "design config file")
     return DesignConfig.from_mapping(raw, str(path))
 
 
