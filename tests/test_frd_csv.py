@@ -180,7 +180,7 @@ def test_bad_file_is_one_line_naming_file_line_column(case, tmp_path):
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(ValueError, match="an existing file"):
+    with pytest.raises(ValueError, match="nope.csv. does not exist"):
         read_frd_csv(tmp_path / "nope.csv")
 
 

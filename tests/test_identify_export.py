@@ -80,18 +80,60 @@ def test_export_holds_the_families_exactly(centre_sweep):
         np.testing.assert_allclose(g1, g0, rtol=1e-13, atol=0.0)
 
 
-def test_design_gives_back_the_package_fit_and_cover(centre_sweep, design_of_export):
-    """On the exported families ``design`` computes what the package's own functions compute
-    on them: fit_nominal_model (c3, c0) and uncertainty_cover (order 4), to roundoff."""
-    out, _, _ = centre_sweep
-    code, doc = design_of_export
-    assert code == 0
+#: A sweep up to 30 rad/s, where the trunk servo saturates at some points (identify's fit
+#: leaves them out and its CSV flags them).
+SATURATING = dict(SWEEP, frequencies=tuple(np.logspace(0.0, math.log10(30.0), 5)))
+
+
+@pytest.fixture(scope="module")
+def saturating_round_trip(tmp_path_factory):
+    """identify (with saturated points) -> CSV -> design, by default and with
+    --include-left-out: (identification, identify's metrics, design.json, the other one,
+    exit codes)."""
+    root = tmp_path_factory.mktemp("roundtrip")
+    csv_path = root / "families.csv"
+    metrics = identify_command(
+        root / "identify", amplitudes=(20.0, 50.0), export_csv=csv_path, quiet=True, **SATURATING
+    )
+    res = IdentificationResult.load_npz(root / "identify" / "identification.npz")
+    docs, codes = [], []
+    for extra in ([], ["--include-left-out"]):
+        out = root / f"design{len(extra)}"
+        argv = ["design", "--frd", str(csv_path), "--out", str(out), "--no-figures", "--quiet"]
+        codes.append(_run(argv + extra))
+        docs.append(json.loads((out / "design.json").read_text()))
+    return res, metrics, docs[0], docs[1], codes
+
+
+def test_identify_and_design_give_one_nominal_fit(saturating_round_trip):
+    """identify -> CSV -> design: the same c3, c0 and zero as identify reports, to 1e-9
+    (the CSV carries identify's per-point weights and its selection), on families where
+    the selection matters: without it (--include-left-out) the fit moves."""
+    res, metrics, doc, with_all, _ = saturating_round_trip
+    saturated = np.abs(res.response_array("servo") - 1.0) > 0.02
+    assert saturated.any() and not saturated.all()  # the selection has something to do
     p = doc["operating_points"]["270"]
-    res = IdentificationResult.load_npz(out / "identification.npz")
-    fit = fit_nominal_model(res.families)
-    assert p["nominal"]["c3"] == pytest.approx(fit.c3, rel=1e-9)
-    assert p["nominal"]["c0"] == pytest.approx(fit.c0, rel=1e-9)
-    cover = uncertainty_cover(res.families, fit.model, order=4)
+    num = metrics["nominal_model"]["num"]
+    assert p["nominal"]["c3"] == pytest.approx(num[0], rel=1e-9)
+    assert p["nominal"]["c0"] == pytest.approx(-num[2], rel=1e-9)
+    assert p["nominal"]["rhp_zero_rad_s"] == pytest.approx(metrics["rhp_zero_rad_s"], rel=1e-9)
+    assert len(p["data"]["points_left_out_of_fit"]) == int(saturated.sum())
+    # The counterfactual: every point fitted gives another c3.
+    q = with_all["operating_points"]["270"]["nominal"]
+    assert abs(q["c3"] / p["nominal"]["c3"] - 1.0) > 1e-3
+    assert with_all["operating_points"]["270"]["data"]["points_left_out_of_fit"] == [
+        [float(a), float(w)]
+        for i, a in enumerate(res.amplitudes)
+        for w in res.omega[saturated[i]]
+    ]
+
+
+def test_design_cover_is_the_package_cover_on_identify_fit(saturating_round_trip):
+    """The cover of design is uncertainty_cover (order 4) of every measured point (the
+    left-out ones too: they were measured) around identify's own fit."""
+    res, _, doc, _, _ = saturating_round_trip
+    p = doc["operating_points"]["270"]
+    cover = uncertainty_cover(res.families, fit_nominal_model(res).model, order=4)
     w = np.logspace(-1, 2, 50)
     ours = ct.tf(p["cover"]["num"], p["cover"]["den"])
     np.testing.assert_allclose(
@@ -102,21 +144,30 @@ def test_design_gives_back_the_package_fit_and_cover(centre_sweep, design_of_exp
     assert p["cover"]["bounds_all_points"] is True and p["cover"]["order"] == 4
 
 
-def test_design_is_close_to_what_identify_reports(centre_sweep, design_of_export):
-    """identify's own fit weights each point by its fundamental fraction (the CSV carries no
-    per-point quality, so design weights them alike). Every point here has a fundamental
-    fraction above 0.9 and its servo within 2 % (checked), so the two weightings differ by
-    under 10 % per point and the coefficients by well under that: 1 % is asserted."""
-    out, metrics, _ = centre_sweep
-    _, doc = design_of_export
-    res = IdentificationResult.load_npz(out / "identification.npz")
-    assert res.fundamental_fraction.min() > 0.9
-    assert np.abs(res.response_array("servo") - 1.0).max() <= 0.02
-    num = metrics["nominal_model"]["num"]
+def test_a_failed_check_is_listed_and_exits_3(saturating_round_trip):
+    """A small-gain test that fails, or a cover set by a left-out point, is in warnings and
+    failed_checks and the exit status is 3; a design that passes has neither."""
+    _, _, doc, with_all, codes = saturating_round_trip
+    for d, code in zip((doc, with_all), codes):
+        p = d["operating_points"]["270"]
+        failed = p["failed_checks"]
+        expected = []
+        if not p["small_gain"]["reduced"]["passes"]:
+            expected.append("small-gain")
+        assert all(f in p["warnings"] for f in failed)
+        assert all(any(e in f for f in failed) for e in expected)
+        assert code == (3 if failed else 0)
+
+
+def test_design_of_unsaturated_families_exits_0(centre_sweep, design_of_export):
+    """On families where every point is usable design agrees with identify to 1e-9 too."""
+    _, metrics, _ = centre_sweep
+    code, doc = design_of_export
+    assert code == 0
     p = doc["operating_points"]["270"]["nominal"]
-    assert p["c3"] == pytest.approx(num[0], rel=0.01)
-    assert p["c0"] == pytest.approx(-num[2], rel=0.01)
-    assert p["rhp_zero_rad_s"] == pytest.approx(metrics["rhp_zero_rad_s"], rel=0.01)
+    assert p["c3"] == pytest.approx(metrics["nominal_model"]["num"][0], rel=1e-9)
+    assert p["rhp_zero_rad_s"] == pytest.approx(metrics["rhp_zero_rad_s"], rel=1e-9)
+    assert doc["operating_points"]["270"]["failed_checks"] == []
 
 
 def test_operating_points_go_into_one_csv(tmp_path):

@@ -15,14 +15,14 @@ from numpy.testing import assert_allclose
 
 from biped_zmp.cli.design_command import add_design_parser
 from biped_zmp.design.frd import frd_response, make_frd
-from biped_zmp.paper import equations as pm
-from biped_zmp.pipeline import measured_outputs as md
-from biped_zmp.pipeline.measured_config import (
+from biped_zmp.design.measured_config import (
     DesignConfig,
     DesignWeights,
     check_config_against_data,
     load_design_config,
 )
+from biped_zmp.paper import equations as pm
+from biped_zmp.pipeline import measured_outputs as md
 from biped_zmp.pipeline.measured_design import design_from_families, regulator_schedule
 from biped_zmp.pipeline.measured_outputs import write_design_outputs
 from biped_zmp.sysid.frd_csv import read_frd_csv, write_frd_csv

@@ -19,11 +19,11 @@ import pytest
 from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.design.chain import smart_gain_ratio
 from biped_zmp.design.frd import make_frd
+from biped_zmp.design.measured_config import DesignConfig
 from biped_zmp.experiments.metrics import settling_time
 from biped_zmp.experiments.scenarios import static_zmp
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.pipeline.measured_config import DesignConfig
 from biped_zmp.pipeline.measured_design import design_operating_points
 from biped_zmp.pipeline.measured_outputs import write_design_outputs
 from biped_zmp.simulation.cascade import (

@@ -7,16 +7,20 @@ Example::
 reads the CSV of :mod:`biped_zmp.sysid.frd_csv`, designs one regulator per operating point
 (:mod:`biped_zmp.pipeline.measured_design`) and writes ``design.json``, ``design.md``,
 ``schedule.yaml`` and ``figures/`` under ``--out``, or nothing at all when a step fails. A bad
-file or option is one line on stderr and exit code 2; no stabilising controller, exit 1.
+file or option is one line on stderr and exit code 2; no stabilising controller, exit 1; a
+design whose small-gain test fails, or whose cover is set by a point the fit left out, is
+written with its findings under ``warnings`` and exits 3 (:data:`EXIT_CHECK_FAILED`).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
+from pathlib import Path
 
 from biped_zmp.cli.arguments import float_in, int_in, output_dir, positive_float, print_error
-from biped_zmp.pipeline.measured_config import (
+from biped_zmp.design.measured_config import (
     COVER_ORDER_AUTO,
     MARGINALS,
     NOMINAL_FORMS,
@@ -25,9 +29,23 @@ from biped_zmp.pipeline.measured_config import (
 )
 from biped_zmp.pipeline.measured_outputs import run_measured_design
 
-__all__ = ["EXAMPLE", "add_design_parser", "config_from_args", "cmd_design"]
+__all__ = [
+    "EXAMPLE",
+    "EXAMPLE_DIR",
+    "EXIT_CHECK_FAILED",
+    "add_design_parser",
+    "config_from_args",
+    "cmd_design",
+]
 
-EXAMPLE = "biped-zmp design measured.csv --config design.yaml --out design"
+#: Where the example's files ship (package data): ``measured.csv`` and ``design.yaml``.
+EXAMPLE_DIR = Path(__file__).resolve().parents[1] / "design" / "examples"
+EXAMPLE = (
+    f"cd {EXAMPLE_DIR} && biped-zmp design measured.csv --config design.yaml --out /tmp/design"
+)
+#: Exit status of a design that was written but failed a check (small gain, or a cover set
+#: by a point the fit left out); the findings are printed and listed under ``warnings``.
+EXIT_CHECK_FAILED = 3
 
 
 def _cover_order(text: str):
@@ -50,13 +68,17 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
         "mixed-sensitivity synthesis, balanced stochastic truncation, small-gain "
         "check and a sampled regulator per operating point "
         "(docs/measured_design.md).",
-        epilog=f"example: {EXAMPLE}",
+        epilog=f"example: {EXAMPLE}\n\nexit status: 0 designed and every check passed; "
+        "1 no stabilising controller; 2 bad input (nothing written); "
+        f"{EXIT_CHECK_FAILED} designed and written, but the small-gain test failed or the "
+        "cover is set by a point the fit left out (listed under warnings in design.json)",
     )
     p.add_argument(
         "csv",
         nargs="?",
         default=None,
-        help="measured families: operating_point,amplitude,frequency_rad_s,magnitude,phase_deg",
+        help="measured families: operating_point,amplitude,frequency_rad_s,magnitude,"
+        "phase_deg, optionally fundamental_fraction,left_out (as identify writes them)",
     )
     p.add_argument(
         "--frd",
@@ -133,6 +155,12 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
         default=None,
         help="sample period of the regulator [s] (default 0.0009)",
     )
+    p.add_argument(
+        "--include-left-out",
+        action="store_true",
+        help="fit every point, also those the CSV's left_out column flags (identify's own "
+        "fit leaves them out, and so does design by default)",
+    )
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument(
         "--out",
@@ -187,6 +215,7 @@ def cmd_design(args) -> int:
             config,
             operating_points=args.operating_points,
             figures=not args.no_figures,
+            include_left_out=args.include_left_out,
             progress=say,
         )
     except (ValueError, OSError) as error:
@@ -206,4 +235,10 @@ def cmd_design(args) -> int:
         f"wrote {args.out}/design.json, design.md, schedule.yaml"
         + ("" if args.no_figures else ", figures/")
     )
-    return 0
+    failed = [(d.label, f) for d in designs.values() for f in d.failed_checks]
+    for label, finding in failed:  # one line each, on stderr
+        print(
+            f"biped-zmp design: check failed: operating point {label}: {finding}",
+            file=sys.stderr,
+        )
+    return EXIT_CHECK_FAILED if failed else 0

@@ -8,7 +8,18 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 
-__all__ = ["make_frd", "frd_response"]
+__all__ = ["make_frd", "frd_response", "operating_point_label", "MIN_FREQUENCIES"]
+
+#: Fewest distinct frequencies per measured family: two rigid-fit coefficients and a
+#: fourth-order cover (eq. 10) need at least five points.
+MIN_FREQUENCIES = 5
+
+
+def operating_point_label(point) -> str:
+    """The text of an operating point as the CSV and file names show it (``270``, ``centre``)."""
+    if isinstance(point, (int, float, np.integer, np.floating)) and not isinstance(point, bool):
+        return f"{float(point):g}"
+    return str(point)
 
 
 def make_frd(

@@ -18,20 +18,13 @@ import yaml
 
 from biped_zmp.design import chain
 from biped_zmp.design.frd import frd_response
+from biped_zmp.design.measured_chain import MeasuredDesign, _resp
+from biped_zmp.design.measured_config import DesignConfig, _text
+from biped_zmp.design.measured_schedule import SCHEDULE_HEADER, regulator_schedule
 from biped_zmp.paper import equations as pm
-from biped_zmp.pipeline.measured_config import (
-    DesignConfig,
-    _text,
-)
-from biped_zmp.pipeline.measured_design import (
-    _SCHEDULE_HEADER,
-    MeasuredDesign,
-    _resp,
-    design_operating_points,
-    regulator_schedule,
-)
+from biped_zmp.pipeline.measured_design import design_operating_points
 from biped_zmp.report.figures import save_figure
-from biped_zmp.sysid.frd_csv import operating_point_label, read_frd_csv
+from biped_zmp.sysid.frd_csv import operating_point_label, read_frd_table
 from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.validation import (
     fail,
@@ -336,7 +329,7 @@ def write_design_outputs(
         write_json(tmp / "design.json", doc)
         (tmp / "design.md").write_text(_markdown(designs, source))
         (tmp / "schedule.yaml").write_text(
-            _SCHEDULE_HEADER
+            SCHEDULE_HEADER
             + yaml.safe_dump(
                 regulator_schedule(designs), sort_keys=False, default_flow_style=None, width=100
             )
@@ -359,18 +352,23 @@ def run_measured_design(
     *,
     operating_points=None,
     figures: bool = True,
+    include_left_out: bool = False,
     progress=None,
 ) -> dict:
     """Read a measured CSV, design every (or the selected) operating point, write the outputs.
 
-    ``operating_points``: labels or numbers to keep (default all). Nothing is written when
-    any step fails. Returns ``{point: MeasuredDesign}``.
+    ``operating_points``: labels or numbers to keep (default all). The fit leaves out the
+    points the file flags (``left_out``), as identify's own fit did, unless
+    ``include_left_out``. Nothing is written when any step fails. Returns
+    ``{point: MeasuredDesign}``.
     """
     source = str(csv_path)
-    data = read_frd_csv(csv_path)
+    data = read_frd_table(csv_path)
     if operating_points:
         data = _select(data, operating_points, source)
-    designs = design_operating_points(data, config, source=source, progress=progress)
+    designs = design_operating_points(
+        data, config, include_left_out=include_left_out, source=source, progress=progress
+    )
     write_design_outputs(designs, out_dir, source=source, figures=figures)
     return designs
 

@@ -4,14 +4,18 @@ The families of a sine-sweep identification (Caballero et al. 2004, sec. 7.1, Fi
 in a plain text file a user can write from their own measurements::
 
     # comments start with '#'
-    operating_point,amplitude,frequency_rad_s,magnitude,phase_deg
-    270,20,0.1,1.2158e-04,179.4
+    operating_point,amplitude,frequency_rad_s,magnitude,phase_deg,fundamental_fraction,left_out
+    270,20,0.1,1.2158e-04,179.4,0.9998,
+    270,20,30,3.31e-02,12.5,0.91,servo_saturated
 
 ``magnitude`` is linear output/input (normalised ZMP per trunk motor rad), ``phase_deg``
 wrapped or unwrapped, ``operating_point`` a number (trunk motor angle [motor rad]) or a label.
-:func:`read_frd_csv` returns ``{operating_point: {amplitude: FRD}}``; every malformed cell is
-one ``ValueError`` line naming the file, the line, the column and the allowed range. The
-format in full: ``docs/measured_design.md``.
+The last two columns are optional: the point's weight in the nominal fit (its fundamental
+fraction, 1 when absent) and why the fit leaves it out (empty: it is used).
+:func:`read_frd_csv` returns ``{operating_point: {amplitude: FRD}}``, :func:`read_frd_table`
+the points' weights and flags too; every malformed cell is one ``ValueError`` line naming the
+file, the line, the column and the allowed range. The format in full:
+``docs/measured_design.md``.
 """
 
 from __future__ import annotations
@@ -19,19 +23,25 @@ from __future__ import annotations
 import csv
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from biped_zmp.design.frd import frd_response, make_frd
+from biped_zmp.design.frd import MIN_FREQUENCIES, frd_response, make_frd, operating_point_label
 from biped_zmp.paper.equations import MOTOR_CENTRE_RAD
 from biped_zmp.sysid.sine_sweep import IdentificationResult
 from biped_zmp.util.validation import fail, range_text
+from biped_zmp.util.yaml_files import read_text
 
 __all__ = [
     "CSV_COLUMNS",
     "MIN_FREQUENCIES",
+    "OPTIONAL_COLUMNS",
+    "LEFT_OUT_REASONS",
+    "MeasuredPoint",
     "read_frd_csv",
+    "read_frd_table",
     "write_frd_csv",
     "identification_to_csv",
     "identifications_to_csv",
@@ -42,14 +52,17 @@ __all__ = [
 
 #: The header, in the order :func:`write_frd_csv` writes it (any order is read).
 CSV_COLUMNS = ("operating_point", "amplitude", "frequency_rad_s", "magnitude", "phase_deg")
-
-#: Fewest distinct frequencies per family: two rigid-fit coefficients and a fourth-order
-#: cover (eq. 10) need at least five points.
-MIN_FREQUENCIES = 5
+#: Columns a file may add: the point's weight in the nominal fit (the fundamental fraction of
+#: the measured response, in [0, 1]; 1 when absent) and why the fit leaves the point out
+#: (one of :data:`LEFT_OUT_REASONS`, or empty).
+OPTIONAL_COLUMNS = ("fundamental_fraction", "left_out")
+#: Why a point is left out of the nominal fit: the trunk servo missed its set point by more
+#: than :data:`SERVO_TOLERANCE` (the amplifier saturated).
+LEFT_OUT_REASONS = ("servo_saturated",)
 
 #: A point where the trunk servo missed its set point by more than this (``|servo - 1|``)
 #: carries no weight in the package's own fit (``fit_nominal_model``'s ``servo_tolerance``):
-#: the amplifier saturated. The CSV has no quality column, so the export names them.
+#: the amplifier saturated. The export marks them in the ``left_out`` column.
 SERVO_TOLERANCE = 0.02
 
 #: What each numeric column allows, for the messages.
@@ -58,15 +71,9 @@ _ALLOWED = {
     "frequency_rad_s": range_text(0.0, lo_open=True, unit="rad/s"),
     "magnitude": range_text(0.0, lo_open=True, unit="(linear output/input)"),
     "phase_deg": range_text(unit="deg (wrapped or unwrapped)"),
+    "fundamental_fraction": range_text(0.0, 1.0, unit="(weight in the nominal fit), or empty"),
 }
 _POSITIVE = ("amplitude", "frequency_rad_s", "magnitude")
-
-
-def operating_point_label(point) -> str:
-    """The text of an operating point as the CSV and file names show it (``270``, ``centre``)."""
-    if isinstance(point, (int, float, np.integer, np.floating)) and not isinstance(point, bool):
-        return f"{float(point):g}"
-    return str(point)
 
 
 def _where(path, line: int, column: str | None = None) -> str:
@@ -78,7 +85,11 @@ def _parse_number(text: str, path, line: int, column: str) -> float:
         value = float(text)
     except ValueError:
         fail(_where(path, line, column), _ALLOWED[column], text)
-    if not math.isfinite(value) or (column in _POSITIVE and value <= 0.0):
+    if (
+        not math.isfinite(value)
+        or (column in _POSITIVE and value <= 0.0)
+        or (column == "fundamental_fraction" and not 0.0 <= value <= 1.0)
+    ):
         fail(_where(path, line, column), _ALLOWED[column], text)
     return value
 
@@ -106,17 +117,17 @@ def _parse_operating_point(text: str, path, line: int):
 
 def _data_lines(path: Path):
     """(line number, text) of the lines that are neither blank nor comments."""
-    with open(path, newline="") as handle:
-        for number, text in enumerate(handle, start=1):
-            stripped = text.strip()
-            if stripped and not stripped.startswith("#"):
-                yield number, stripped
+    # Decoded whole first: bytes that are not UTF-8 are one error naming the file.
+    for number, text in enumerate(read_text(path, "measured CSV file").splitlines(), start=1):
+        stripped = text.strip()
+        if stripped and not stripped.startswith("#"):
+            yield number, stripped
 
 
 def _header(cells, path, line: int) -> dict:
     names = [c.strip() for c in cells]
     missing = [c for c in CSV_COLUMNS if c not in names]
-    extra = [c for c in names if c not in CSV_COLUMNS]
+    extra = [c for c in names if c not in CSV_COLUMNS + OPTIONAL_COLUMNS]
     repeated = sorted({c for c in names if names.count(c) > 1})
     if missing or extra or repeated:
         problems = "; ".join(
@@ -130,10 +141,34 @@ def _header(cells, path, line: int) -> dict:
         )
         fail(
             _where(path, line, "header"),
-            f"the columns {','.join(CSV_COLUMNS)}, each once, in any order ({problems})",
+            f"the columns {','.join(CSV_COLUMNS)}, each once, in any order, optionally "
+            f"{' and '.join(OPTIONAL_COLUMNS)} ({problems})",
             ",".join(names),
         )
-    return {name: names.index(name) for name in CSV_COLUMNS}
+    return {name: names.index(name) for name in CSV_COLUMNS + OPTIONAL_COLUMNS if name in names}
+
+
+@dataclass(frozen=True)
+class MeasuredPoint:
+    """One operating point of a CSV file (:func:`read_frd_table`)."""
+
+    families: dict
+    """amplitude [motor rad], increasing -> SISO FRD (``trunk_motor_angle`` -> ``zmp``)."""
+    fundamental_fraction: dict
+    """amplitude -> each point's weight in the nominal fit, in [0, 1] (1 if not given)."""
+    left_out: dict
+    """amplitude -> bool per point: the fit leaves it out (the ``left_out`` column)."""
+
+    def fit_quality(self, include_left_out: bool = False) -> np.ndarray:
+        """The per-point weights of ``fit_nominal_model`` in its pooled order (amplitudes,
+        then frequencies): the fundamental fraction, 0 where left out unless
+        ``include_left_out`` (the weights identify's own fit gives its points)."""
+        return np.concatenate(
+            [
+                self.fundamental_fraction[a] * (include_left_out | ~self.left_out[a])
+                for a in self.families
+            ]
+        )
 
 
 def read_frd_csv(path) -> dict:
@@ -154,15 +189,26 @@ def read_frd_csv(path) -> dict:
     Raises
     ------
     ValueError
-        One line naming the file, the line, the column and the allowed range: missing or
-        extra columns, non-numeric cells, NaN/inf, magnitude <= 0, a repeated frequency
-        within a family, a family with fewer than :data:`MIN_FREQUENCIES` frequencies (or a
-        single one), an operating point whose row holds no data, families of one operating
-        point on different frequency grids, or a file without data rows.
+        As :func:`read_frd_table`.
+    """
+    return {point: m.families for point, m in read_frd_table(path).items()}
+
+
+def read_frd_table(path) -> dict:
+    """Measured families with their per-point fit weights and flags:
+    ``{operating_point: MeasuredPoint}``.
+
+    Raises
+    ------
+    ValueError
+        One line naming the file, the line, the column and the allowed range: a missing
+        file, missing or extra columns, non-numeric cells, NaN/inf, magnitude <= 0, a
+        fundamental fraction outside [0, 1], an unknown ``left_out`` reason, a repeated
+        frequency within a family, a family with fewer than :data:`MIN_FREQUENCIES`
+        frequencies (or a single one), an operating point whose row holds no data, families
+        of one operating point on different frequency grids, or a file without data rows.
     """
     path = Path(path)
-    if not path.is_file():
-        fail("measured CSV file", "an existing file", str(path))
     lines = _data_lines(path)
     first = next(lines, None)
     if first is None:
@@ -173,14 +219,15 @@ def read_frd_csv(path) -> dict:
         )
     header_line, header_text = first
     column = _header(next(csv.reader([header_text])), path, header_line)
-    rows: dict = {}  # point -> amplitude -> frequency -> (response, line)
+    rows: dict = {}  # point -> amplitude -> frequency -> (response, line, fraction, left out)
     for number, text in lines:
         cells = [c.strip() for c in next(csv.reader([text]))]
-        if len(cells) != len(CSV_COLUMNS):
-            name = CSV_COLUMNS[len(cells)] if len(cells) < len(CSV_COLUMNS) else "(extra)"
+        if len(cells) != len(column):
+            names = sorted(column, key=column.get)
+            name = names[len(cells)] if len(cells) < len(names) else "(extra)"
             fail(
                 _where(path, number, name),
-                f"{len(CSV_COLUMNS)} comma-separated cells ({','.join(CSV_COLUMNS)})",
+                f"{len(names)} comma-separated cells ({','.join(names)})",
                 f"{len(cells)} cells",
             )
         cell = {name: cells[i] for name, i in column.items()}
@@ -194,6 +241,18 @@ def read_frd_csv(path) -> dict:
                 "",
             )
         values = {c: _parse_number(cell[c], path, number, c) for c in data_columns}
+        fraction = 1.0
+        if cell.get("fundamental_fraction", ""):
+            fraction = _parse_number(
+                cell["fundamental_fraction"], path, number, "fundamental_fraction"
+            )
+        reason = cell.get("left_out", "")
+        if reason and reason not in LEFT_OUT_REASONS:
+            fail(
+                _where(path, number, "left_out"),
+                f"empty (the point is fitted) or one of {', '.join(LEFT_OUT_REASONS)}",
+                reason,
+            )
         family = rows.setdefault(point, {}).setdefault(values["amplitude"], {})
         w = values["frequency_rad_s"]
         if w in family:
@@ -205,18 +264,19 @@ def read_frd_csv(path) -> dict:
                 cell["frequency_rad_s"],
             )
         response = values["magnitude"] * np.exp(1j * math.radians(values["phase_deg"]))
-        family[w] = (response, number)
+        family[w] = (response, number, fraction, bool(reason))
     if not rows:
         fail(f"{path} line {header_line + 1}", "at least one data row after the header", "no data")
-    return {point: _families(point, amplitudes, path) for point, amplitudes in rows.items()}
+    return {point: _point(point, amplitudes, path) for point, amplitudes in rows.items()}
 
 
-def _families(point, amplitudes: dict, path) -> dict:
-    out, grid, grid_amplitude = {}, None, None
+def _point(point, amplitudes: dict, path) -> MeasuredPoint:
+    families, fractions, flags = {}, {}, {}
+    grid, grid_amplitude = None, None
     label = operating_point_label(point)
     for amplitude, family in sorted(amplitudes.items()):
         omega = np.array(sorted(family))
-        last_line = max(line for _, line in family.values())
+        last_line = max(row[1] for row in family.values())
         if omega.size < MIN_FREQUENCIES:
             what = "a single frequency" if omega.size == 1 else f"{omega.size} frequencies"
             fail(
@@ -238,8 +298,10 @@ def _families(point, amplitudes: dict, path) -> dict:
                 float(odd[0]) if odd else float(omega[-1]),
             )
         response = np.array([family[w][0] for w in omega])
-        out[amplitude] = make_frd(response, omega, name=f"G_{label}_A{amplitude:g}")
-    return out
+        families[amplitude] = make_frd(response, omega, name=f"G_{label}_A{amplitude:g}")
+        fractions[amplitude] = np.array([family[w][2] for w in omega])
+        flags[amplitude] = np.array([family[w][3] for w in omega], bool)
+    return MeasuredPoint(families, fractions, flags)
 
 
 def _float_text(value) -> str:
@@ -247,13 +309,15 @@ def _float_text(value) -> str:
     return repr(float(value))
 
 
-def write_frd_csv(path, families_by_point: dict, *, comments=()) -> Path:
+def write_frd_csv(path, families_by_point: dict, *, comments=(), points=None) -> Path:
     """Write ``{operating_point: {amplitude: FRD}}`` in the format :func:`read_frd_csv` reads.
 
     Magnitudes and phases are written with full double precision (phase unwrapped per
     family, degrees), so reading back gives the same responses to rounding (~1e-15
     relative). The file is written to a temporary name and renamed, so a reader never
     sees half of it. ``comments``: lines written first, each prefixed with ``# ``.
+    ``points``: ``{operating_point: {amplitude: (fundamental fractions, left-out reasons)}}``
+    on each family's grid, written as the :data:`OPTIONAL_COLUMNS` (every point needs it).
     """
     path = Path(path)
     if not families_by_point:
@@ -270,7 +334,14 @@ def write_frd_csv(path, families_by_point: dict, *, comments=()) -> Path:
             order = np.argsort(omega)
             omega, response = omega[order], response[order]
             phase = np.degrees(np.unwrap(np.angle(response)))
-            for w, r, ph in zip(omega, response, phase):
+            extra = [()] * omega.size
+            if points is not None:
+                fractions, reasons = points[point][amplitude]
+                extra = [
+                    (_float_text(f), str(why))
+                    for f, why in zip(np.asarray(fractions)[order], np.asarray(reasons)[order])
+                ]
+            for w, r, ph, more in zip(omega, response, phase, extra):
                 rows.append(
                     (
                         label,
@@ -278,6 +349,7 @@ def write_frd_csv(path, families_by_point: dict, *, comments=()) -> Path:
                         _float_text(w),
                         _float_text(abs(r)),
                         _float_text(ph),
+                        *more,
                     )
                 )
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -286,7 +358,7 @@ def write_frd_csv(path, families_by_point: dict, *, comments=()) -> Path:
         for line in comments:
             handle.write(f"# {line}\n")
         writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(CSV_COLUMNS)
+        writer.writerow(CSV_COLUMNS + (OPTIONAL_COLUMNS if points is not None else ()))
         writer.writerows(rows)
     os.replace(tmp, path)
     return path
@@ -297,13 +369,7 @@ def identification_to_csv(
 ) -> Path:
     """Write an :class:`IdentificationResult`'s families (set point -> ZMP) as one operating
     point of the CSV format; default operating point: the trunk motor centre, 270 motor rad."""
-    families = {a: result.families[a] for a in result.amplitudes}
-    header = (
-        "simulated sine-sweep identification (Caballero et al. 2004, sec. 7.1)",
-        "magnitude: normalised ZMP per trunk motor set point [motor rad]",
-        *comments,
-    )
-    return write_frd_csv(path, {operating_point: families}, comments=header)
+    return identifications_to_csv({operating_point: result}, path, comments=comments)
 
 
 def identifications_to_csv(results: dict, path, *, comments=()) -> Path:
@@ -317,10 +383,30 @@ def identifications_to_csv(results: dict, path, *, comments=()) -> Path:
         "simulated sine-sweep identification (Caballero et al. 2004, sec. 7.1)",
         "magnitude: normalised ZMP per trunk motor set point [motor rad]",
         "operating_point: trunk motor angle at the centre of the sweep [motor rad]",
+        "fundamental_fraction: the point's weight in the nominal fit; left_out: why the fit "
+        "leaves it out (biped-zmp design applies the same selection)",
         *comments,
         *(n for n in notes if n),
     )
-    return write_frd_csv(path, families, comments=header)
+    return write_frd_csv(
+        path,
+        families,
+        comments=header,
+        points={point: _point_quality(r) for point, r in results.items()},
+    )
+
+
+def _point_quality(result: IdentificationResult) -> dict:
+    """amplitude -> (fundamental fractions, left-out reasons): identify's fit weights are the
+    fractions where the servo followed (:func:`biped_zmp.sysid.nominal_fit.fit_nominal_model`)."""
+    saturated = np.abs(result.response_array("servo") - 1.0) > SERVO_TOLERANCE
+    return {
+        a: (
+            np.asarray(result.fundamental_fraction[i], float),
+            np.where(saturated[i], LEFT_OUT_REASONS[0], ""),
+        )
+        for i, a in enumerate(result.amplitudes)
+    }
 
 
 def saturated_points_note(result: IdentificationResult, operating_point) -> str:

@@ -337,6 +337,7 @@ def fit_nominal_model(
     rigid_corner_rad_s: float | None = 4 * math.pi,
     denominator: str = "eq9",
     denominator_band_rad_s=(0.1, 4 * math.pi),
+    denominator_order: int = 4,
     quality=None,
     servo_tolerance: float = 0.02,
 ) -> NominalFit:
@@ -352,14 +353,30 @@ def fit_nominal_model(
         :attr:`NominalFit.rigid_without_lag`.
         ``"fit"``: the Levy/SK fit of :func:`fit_denominator` over
         ``denominator_band_rad_s`` (ill-conditioned on the prototype's data; see there).
-        Either way the Levy fit and the lag's group delay are reported.
+        Either way the Levy fit (of ``denominator_order``) and the lag's group delay (over
+        the band up to 4 pi rad/s; nan with fewer than 2 points there) are reported.
+    quality : array, optional
+        Per-point weights for FRD data, in the pooled order (members, then frequencies):
+        e.g. :meth:`biped_zmp.sysid.frd_csv.MeasuredPoint.fit_quality`, the weights this
+        function gives an IdentificationResult's points, read back from its CSV.
     """
     kw = dict(quality=quality, servo_tolerance=servo_tolerance)
     fit_kw = dict(band_rad_s=band_rad_s, rigid_corner_rad_s=rigid_corner_rad_s, **kw)
     rigid0 = fit_rigid_numerator(data, omega, **fit_kw)
-    b1 = fit_lag_group_delay(data, rigid0, omega, **kw)
+    lag_band = (band_rad_s[0], min(band_rad_s[1], 4 * math.pi))
     try:
-        levy = fit_denominator(data, rigid0, omega, band_rad_s=denominator_band_rad_s, **kw)
+        b1 = fit_lag_group_delay(data, rigid0, omega, band_rad_s=lag_band, **kw)
+    except ValueError:  # fewer than 2 points in the low band: the delay is only reported
+        b1 = math.nan
+    try:
+        levy = fit_denominator(
+            data,
+            rigid0,
+            omega,
+            order=denominator_order,
+            band_rad_s=denominator_band_rad_s,
+            **kw,
+        )
     except (ValueError, np.linalg.LinAlgError):
         levy = None
     if denominator == "fit":

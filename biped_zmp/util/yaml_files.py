@@ -100,7 +100,7 @@ def read_text(path, what: str = "file") -> str:
     except UnicodeDecodeError as error:
         raise ValueError(
             f"{what} {str(path)!r} is not UTF-8 text (byte 0x{data[error.start]:02x} at "
-            f"offset {error.start}): a YAML file is expected"
+            f"offset {error.start}; a binary file?)"
         ) from None
 
 

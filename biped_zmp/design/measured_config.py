@@ -16,13 +16,12 @@ from biped_zmp.controllers.discrete_regulator import (
     DISCRETIZATIONS,
 )
 from biped_zmp.design import chain
-from biped_zmp.design.frd import frd_response
+from biped_zmp.design.frd import MIN_FREQUENCIES, frd_response, operating_point_label
 from biped_zmp.design.weights import (
     OuterLoopScaling,
     PerformanceWeightParameters,
 )
 from biped_zmp.paper import equations as pm
-from biped_zmp.sysid.frd_csv import MIN_FREQUENCIES, operating_point_label
 from biped_zmp.util.validation import (
     check_choice,
     check_int,
@@ -303,7 +302,7 @@ def check_config_against_data(config: DesignConfig, families: dict, *, where: st
     Raises
     ------
     ValueError
-        A band with fewer than :data:`~biped_zmp.sysid.frd_csv.MIN_FREQUENCIES` measured
+        A band with fewer than :data:`~biped_zmp.design.frd.MIN_FREQUENCIES` measured
         frequencies (or none: a band outside the data), a cover order of at least the
         number of frequencies, a denominator order above the points in the band.
     """
