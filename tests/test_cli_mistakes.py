@@ -3,9 +3,11 @@ field) and its allowed range; at the command line with exit code 2 and nothing w
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
+from biped_zmp.cli.design_command import EXAMPLE_DIR
 from biped_zmp.cli.main import main as cli_main
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.model.disturbances import FootLoad, PlatformSinusoid, PlatformStep
@@ -41,7 +43,7 @@ BIPROPER_CONTROLLER = {"num": [1.0, 2.0], "den": [1.0, 3.0]}
 #: (id, argv, flag or field the line names, allowed range text it holds).
 #: {out}: a fresh output directory; {file}: an existing file; {missing}: a path whose parent
 #: does not exist; {yaml:KEY}: a file of YAML[KEY]; {ctrl}: BIPROPER_CONTROLLER as JSON;
-#: {bin}: a binary file named binary.yaml.
+#: {bin}: a binary file named binary.yaml; {csv}: the example CSV of ``design --help``.
 CLI_MISTAKES = [
     ("loadstep_off_the_foot", ["loadstep", "--position", "0.5"], "--position", "[-0.1, 0.1] m"),
     ("loadstep_behind_the_heel", ["loadstep", "--position", "-0.2"], "--position", "[-0.1, 0.1] m"),
@@ -142,6 +144,14 @@ CLI_MISTAKES = [
     ("campaign_seed_negative", ["campaign", "--seed", "-1"], "--seed", "[0, "),
     ("campaign_chunk_zero", ["campaign", "--chunk-size", "0"], "--chunk-size", "[1, 1000]"),
     ("identify_frequencies", ["identify", "--frequencies", "4"], "--frequencies", "[5, 200]"),
+    ("design_missing_csv", ["design", "nowhere/m.csv"], "'nowhere/m.csv'", "does not exist"),
+    ("design_binary_csv", ["design", "{bin}"], "binary.yaml", "is not UTF-8 text"),
+    (
+        "design_duplicate_config_key",
+        ["design", "{csv}", "--config", "{yaml:duplicate}"],
+        "'mass_kg' is given twice",
+        "at line 5 and at line 6",
+    ),
     ("bench_parts", ["bench", "--parts", "xyz"], "--parts", "abcde"),
     ("bench_repeats", ["bench", "--repeats", "0"], "--repeats", "[1, 100]"),
     ("reproduce_jobs", ["reproduce", "--jobs", "0"], "--jobs", "[1, "),
@@ -191,6 +201,7 @@ def _argv(row_argv, tmp_path):
         "{missing}": str(tmp_path / "no" / "deeper" / "out"),
         "{ctrl}": str(tmp_path / "biproper.json"),
         "{bin}": str(tmp_path / "binary.yaml"),
+        "{csv}": str(EXAMPLE_DIR / "measured.csv"),
     }
     # A binary file with a .yaml name (a PNG's signature bytes).
     (tmp_path / "binary.yaml").write_bytes(b"\x89PNG\r\n\x1a\n\xf0\x9f\x00\xff")
@@ -310,3 +321,23 @@ def test_an_unknown_signal_lists_the_names():
     with pytest.raises(KeyError) as info:
         log["nope"]
     assert "zmp" in str(info.value) and "true_zmp" in str(info.value)
+
+
+def test_the_design_help_example_runs_as_printed(tmp_path, capsys, monkeypatch):
+    """``biped-zmp design --help`` prints an example whose files ship with the package; run
+    as printed (from a fresh directory) it designs the example and passes its checks."""
+    import shlex
+
+    from biped_zmp.cli.main import build_parser
+
+    monkeypatch.chdir(tmp_path)
+    epilog = build_parser()._subparsers._group_actions[0].choices["design"].epilog
+    line = next(x for x in epilog.splitlines() if x.startswith("example: "))
+    argv = shlex.split(line[len("example: ") :])
+    assert argv[0] == "biped-zmp" and all(
+        Path(a).is_file() for a in argv if a.endswith((".csv", ".yaml"))
+    )
+    assert cli_main(argv[1:] + ["--quiet", "--no-figures"]) == 0, capsys.readouterr().err
+    doc = json.loads((tmp_path / "design" / "design.json").read_text())
+    (point,) = doc["operating_points"].values()
+    assert point["failed_checks"] == [] and point["small_gain"]["reduced"]["passes"]

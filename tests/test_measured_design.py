@@ -377,3 +377,37 @@ def test_the_command_wants_exactly_one_csv(argv, tmp_path, capsys):
     assert _run(["design", *argv, "--out", str(tmp_path / "out")]) == 2
     assert "exactly one measured-data file" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_cover_set_by_a_left_out_point_says_so_and_exits_3(tmp_path, capsys):
+    """The shipped example with its two most perturbed points (A = 20 and 100 motor rad at
+    30 rad/s, where |0.3 s/(s + 20)| peaks) flagged as saturated: the fit leaves them out,
+    the cover still bounds them and is set by one, so design prints that in one line, lists
+    it under warnings and exits 3; unflagged (the counterfactual) it exits 0."""
+    from biped_zmp.cli.design_command import EXAMPLE_DIR, EXIT_CHECK_FAILED
+    from biped_zmp.cli.main import main as cli_main
+
+    lines = (EXAMPLE_DIR / "measured.csv").read_text().splitlines()
+    out_lines = []
+    for line in lines:
+        if line.startswith("#"):
+            continue
+        if line.startswith("operating_point"):
+            out_lines.append(line + ",fundamental_fraction,left_out")
+            continue
+        cells = line.split(",")
+        flagged = cells[1] in ("20", "100") and float(cells[2]) == pytest.approx(30.0)
+        out_lines.append(line + ",1.0," + ("servo_saturated" if flagged else ""))
+    path = tmp_path / "flagged.csv"
+    path.write_text("\n".join(out_lines) + "\n")
+    code = cli_main(["design", str(path), "--out", str(tmp_path / "d"), "--no-figures", "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == EXIT_CHECK_FAILED == 3
+    assert len(err) == 1 and "the cover is set by a point the fit left out" in err[0]
+    p = json.loads((tmp_path / "d" / "design.json").read_text())["operating_points"]["270"]
+    assert p["failed_checks"] and p["failed_checks"][0] in p["warnings"]
+    assert sorted(p["data"]["points_left_out_of_fit"]) == [[20.0, 30.0], [100.0, 30.0]]
+    plain = tmp_path / "plain.csv"
+    plain.write_text("\n".join(line.rsplit(",", 2)[0] for line in out_lines) + "\n")
+    argv = ["design", str(plain), "--out", str(tmp_path / "e"), "--no-figures", "--quiet"]
+    assert cli_main(argv) == 0

@@ -4,7 +4,7 @@ Example::
 
     biped-zmp design measured.csv --config design.yaml --out design
 
-reads the CSV of :mod:`biped_zmp.sysid.frd_csv`, designs one regulator per operating point
+(the example files ship in ``biped_zmp/design/examples/``) reads the CSV of :mod:`biped_zmp.sysid.frd_csv`, designs one regulator per operating point
 (:mod:`biped_zmp.pipeline.measured_design`) and writes ``design.json``, ``design.md``,
 ``schedule.yaml`` and ``figures/`` under ``--out``, or nothing at all when a step fails. A bad
 file or option is one line on stderr and exit code 2; no stabilising controller, exit 1; a
@@ -41,7 +41,8 @@ __all__ = [
 #: Where the example's files ship (package data): ``measured.csv`` and ``design.yaml``.
 EXAMPLE_DIR = Path(__file__).resolve().parents[1] / "design" / "examples"
 EXAMPLE = (
-    f"cd {EXAMPLE_DIR} && biped-zmp design measured.csv --config design.yaml --out /tmp/design"
+    f"biped-zmp design {EXAMPLE_DIR / 'measured.csv'} --config {EXAMPLE_DIR / 'design.yaml'} "
+    "--out design"
 )
 #: Exit status of a design that was written but failed a check (small gain, or a cover set
 #: by a point the fit left out); the findings are printed and listed under ``warnings``.
