@@ -122,9 +122,7 @@ def test_identify_and_design_give_one_nominal_fit(saturating_round_trip):
     q = with_all["operating_points"]["270"]["nominal"]
     assert abs(q["c3"] / p["nominal"]["c3"] - 1.0) > 1e-3
     assert with_all["operating_points"]["270"]["data"]["points_left_out_of_fit"] == [
-        [float(a), float(w)]
-        for i, a in enumerate(res.amplitudes)
-        for w in res.omega[saturated[i]]
+        [float(a), float(w)] for i, a in enumerate(res.amplitudes) for w in res.omega[saturated[i]]
     ]
 
 
