@@ -17,6 +17,7 @@ from pathlib import Path
 from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.design.chain import design_reduced_regulator, end_regulator, paper_regulator
+from biped_zmp.experiments.catalog import list_scenarios
 from biped_zmp.experiments.scenario_schema import (
     AMPLITUDE_MEASURES,
     AMPLITUDE_TARGETS_RELATIVE_TO,
@@ -67,11 +68,6 @@ __all__ = [
     "scale_amplitudes",
     "is_schedule_file",
 ]
-
-
-def list_scenarios() -> list[str]:
-    """Names of the shipped scenario files (without ``.yaml``), sorted."""
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
 
 def _resolve(name_or_path) -> Path:

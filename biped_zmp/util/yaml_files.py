@@ -15,7 +15,6 @@ import typing
 from pathlib import Path
 
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 
 from biped_zmp.util.validation import fail, is_number
 
@@ -201,6 +200,8 @@ def load_typed(path, schema, what: str = "file", *, raw=None, text=None):
         raise ValueError(f"{label}: the top level must be a mapping ({type_name(schema)})")
     # Drake drops root keys that start with "_" (anchors and templates): so do the checks.
     check_yaml_types({k: v for k, v in raw.items() if not str(k).startswith("_")}, schema, label)
+    from pydrake.common.yaml import yaml_load_typed  # Drake: only for a typed load
+
     try:
         return yaml_load_typed(schema=schema, data=text)
     except (RuntimeError, ValueError, AssertionError, TypeError) as error:
