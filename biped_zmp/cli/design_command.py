@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from biped_zmp.cli.arguments import float_in, int_in, output_dir, positive_float, print_error
+from biped_zmp.cli.registry import COMMANDS
 from biped_zmp.design.measured_config import (
     COVER_ORDER_AUTO,
     MARGINALS,
@@ -40,10 +41,7 @@ __all__ = [
 
 #: Where the example's files ship (package data): ``measured.csv`` and ``design.yaml``.
 EXAMPLE_DIR = Path(__file__).resolve().parents[1] / "design" / "examples"
-EXAMPLE = (
-    f"biped-zmp design {EXAMPLE_DIR / 'measured.csv'} --config {EXAMPLE_DIR / 'design.yaml'} "
-    "--out design"
-)
+EXAMPLE = COMMANDS["design"].example
 #: Exit status of a design that was written but failed a check (small gain, or a cover set
 #: by a point the fit left out); the findings are printed and listed under ``warnings``.
 EXIT_CHECK_FAILED = 3
@@ -68,11 +66,12 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
         "weighted least-squares nominal fit, multiplicative uncertainty cover, "
         "mixed-sensitivity synthesis, balanced stochastic truncation, small-gain "
         "check and a sampled regulator per operating point "
-        "(docs/measured_design.md).",
-        epilog=f"example: {EXAMPLE}\n\nexit status: 0 designed and every check passed; "
+        "(docs/measured_design.md). Exit status: 0 designed and every check passed; "
         "1 no stabilising controller; 2 bad input (nothing written); "
         f"{EXIT_CHECK_FAILED} designed and written, but the small-gain test failed or the "
-        "cover is set by a point the fit left out (listed under warnings in design.json)",
+        "cover is set by a point the fit left out (each printed in one line and listed "
+        "under warnings in design.json).",
+        epilog=f"example: {EXAMPLE}",
     )
     p.add_argument(
         "csv",

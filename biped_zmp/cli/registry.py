@@ -11,6 +11,7 @@ function that adds its parser and one that runs it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 __all__ = ["Command", "COMMANDS", "LIGHT_PARSERS", "EXAMPLES"]
 
@@ -29,6 +30,8 @@ class Command:
 
 
 _CLI = "biped_zmp.cli."
+#: The files of ``biped-zmp design``'s example (package data), so it runs as printed.
+_DESIGN_EXAMPLES = Path(__file__).resolve().parents[1] / "design" / "examples"
 
 COMMANDS = {
     "reproduce": Command(
@@ -102,7 +105,8 @@ COMMANDS = {
     ),
     "design": Command(
         "design the regulators from measured frequency responses (CSV)",
-        "biped-zmp design measured.csv --config design.yaml --out design",
+        f"biped-zmp design {_DESIGN_EXAMPLES / 'measured.csv'} --config "
+        f"{_DESIGN_EXAMPLES / 'design.yaml'} --out design",
         _CLI + "design_command:add_design_parser",
         _CLI + "design_command:cmd_design",
     ),

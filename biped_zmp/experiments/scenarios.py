@@ -41,7 +41,8 @@ from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.model.statics import static_zmp
 from biped_zmp.simulation.cascade import CascadeConfig, default_outer_loop_params
-from biped_zmp.util.yaml_files import load_typed, parse_yaml, read_text
+from biped_zmp.util.yaml_files import parse_yaml, read_text
+from biped_zmp.util.yaml_typed import load_typed
 
 __all__ = [
     "CONTROLLERS",

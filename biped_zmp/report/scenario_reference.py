@@ -49,7 +49,7 @@ from biped_zmp.simulation.cascade import (
     TRUNK_SET_POINT_MARGIN_MOTOR_RAD,
 )
 from biped_zmp.util.validation import range_text
-from biped_zmp.util.yaml_files import type_name
+from biped_zmp.util.yaml_typed import type_name
 
 __all__ = ["Range", "SCHEMA_CLASSES", "FIELDS", "scenario_reference_markdown"]
 

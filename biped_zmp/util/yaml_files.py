@@ -4,19 +4,14 @@
 and ``1e9`` are numbers) that refuses a key given twice in one mapping, naming both lines.
 :func:`load_yaml` reads a file with it, and every error it raises (missing file, bytes that
 are not UTF-8, bad syntax, duplicate key) is one ``ValueError`` line that starts with the file.
-:func:`load_typed` then loads the same text into a dataclass schema with Drake's
-``yaml_load_typed`` after checking the field names and types against the schema.
+:mod:`biped_zmp.util.yaml_typed` loads the same text into a dataclass schema with Drake's
+``yaml_load_typed`` (this module needs no Drake).
 """
 
-import dataclasses
 import re
-import types
-import typing
 from pathlib import Path
 
 import yaml
-
-from biped_zmp.util.validation import fail, is_number
 
 __all__ = [
     "YamlLoader",
@@ -24,9 +19,6 @@ __all__ = [
     "read_text",
     "parse_yaml",
     "load_yaml",
-    "load_typed",
-    "check_yaml_types",
-    "type_name",
 ]
 
 
@@ -116,93 +108,3 @@ def parse_yaml(text: str, label: str):
 def load_yaml(path, what: str = "file"):
     """The untyped content of the YAML file ``path`` (mappings, lists, scalars)."""
     return parse_yaml(read_text(path, what), str(path))
-
-
-#: What ``typing.get_origin`` returns for ``X | None`` (and for ``typing.Optional[X]``).
-_UNIONS = (types.UnionType, typing.Union)
-
-
-def type_name(tp) -> str:
-    """A reader's name for a schema type: ``a number``, ``a list of a number``..."""
-    origin = typing.get_origin(tp)
-    if origin in _UNIONS:
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        return f"{type_name(args[0])} or null"
-    if origin is list:
-        return f"a list of {type_name(typing.get_args(tp)[0])}"
-    if dataclasses.is_dataclass(tp):
-        return f"a mapping ({tp.__name__})"
-    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(
-        tp, str(tp)
-    )
-
-
-def check_yaml_types(value, tp, path: str) -> None:
-    """Walk untyped YAML against a dataclass schema: an unknown key or a wrong type is a
-    ValueError naming the field (``yaml_load_typed``'s own messages do not)."""
-    origin = typing.get_origin(tp)
-    if origin in _UNIONS:
-        if value is None:
-            return
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        check_yaml_types(value, args[0], path)
-        return
-    if origin is list:
-        if not isinstance(value, list):
-            fail(path, type_name(tp), value)
-        (item,) = typing.get_args(tp)
-        for i, v in enumerate(value):
-            check_yaml_types(v, item, f"{path}[{i}]")
-        return
-    if dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
-            fail(path, type_name(tp), value)
-        hints = typing.get_type_hints(tp)
-        # A field with metadata {"yaml": False} is for the Python API only.
-        names = [f.name for f in dataclasses.fields(tp) if f.metadata.get("yaml", True)]
-        for key, v in value.items():
-            if key not in names:
-                raise ValueError(
-                    f"{path}.{key}: unknown field; allowed fields of {tp.__name__}: {sorted(names)}"
-                )
-            check_yaml_types(v, hints[key], f"{path}.{key}")
-        return
-    if tp is float:
-        if not is_number(value):
-            fail(path, "a number", value)
-    elif tp is int:
-        if not (isinstance(value, int) and not isinstance(value, bool)):
-            fail(path, "an integer", value)
-    elif tp is bool:
-        if not isinstance(value, bool):
-            fail(path, "true or false", value)
-    elif tp is str:
-        if not isinstance(value, str):
-            fail(path, "a string", value)
-
-
-def load_typed(path, schema, what: str = "file", *, raw=None, text=None):
-    """The YAML file ``path`` loaded into the dataclass ``schema`` by ``yaml_load_typed``.
-
-    The text is read once. :class:`YamlLoader` parses it first (duplicate keys, syntax), the
-    field names and types are checked against ``schema`` (:func:`check_yaml_types`), and
-    ``yaml_load_typed`` then builds the typed object from the same text (YAML 1.2 floats
-    such as ``5e-3`` reach it as strings, which it converts for a float field).  Range
-    checks are the dataclasses' own ``validate`` methods, run by the caller.  ``raw`` and
-    ``text``: the already parsed content and text of ``path`` (to pick the schema first).
-    """
-    label = str(path)
-    if text is None:
-        text = read_text(path, what)
-    if raw is None:
-        raw = parse_yaml(text, label)
-    if not isinstance(raw, dict):
-        raise ValueError(f"{label}: the top level must be a mapping ({type_name(schema)})")
-    # Drake drops root keys that start with "_" (anchors and templates): so do the checks.
-    check_yaml_types({k: v for k, v in raw.items() if not str(k).startswith("_")}, schema, label)
-    from pydrake.common.yaml import yaml_load_typed  # Drake: only for a typed load
-
-    try:
-        return yaml_load_typed(schema=schema, data=text)
-    except (RuntimeError, ValueError, AssertionError, TypeError) as error:
-        raise ValueError(f"{label}: {' '.join(str(error).split())}") from None
