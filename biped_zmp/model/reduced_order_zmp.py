@@ -9,7 +9,9 @@ acceleration q_ddot = (dq/dgamma) gamma_ddot + (d2q/dgamma2) gamma_dot^2.
 
 For two motors the same expansion gives a gradient alpha_1 (2), a symmetric alpha_2 (2x2)
 and alpha_3 (2); :func:`trunk_eq2_coefficients` gives the paper's scalar form, for the trunk
-motor with the ankle held.
+motor with the ankle held.  The chain functions (:func:`chain_zmp_terms`,
+:func:`chain_link_motion`, :func:`chain_zmp_m`, :func:`chain_eq2_expansion`) take any number
+of pendulums: single support's three (:mod:`biped_zmp.model.single_support_reduced`) use them.
 """
 
 from dataclasses import dataclass
@@ -24,6 +26,10 @@ from biped_zmp.util.scalar import ops_for
 
 __all__ = [
     "RigidZmpTerms",
+    "Pendulum",
+    "chain_zmp_terms",
+    "chain_link_motion",
+    "chain_zmp_m",
     "Eq2Coefficients",
     "TrunkEq2Coefficients",
     "rigid_zmp_terms",
@@ -38,11 +44,11 @@ __all__ = [
 
 @dataclass(frozen=True)
 class RigidZmpTerms:
-    """The rigid double-support model's ground reaction at given link angles.
+    """The ground reaction of a chain of rigid pendulums on a level foot at given link angles.
 
     The moment ``Mo`` about the sole point under the ankle and the normal load ``N`` are
-    affine in the link accelerations and in the squared link rates (absolute angles theta_1,
-    theta_2 from the vertical, positive for a backward lean):
+    affine in the link accelerations and in the squared link rates (absolute angles theta_i
+    from the vertical, positive for a backward lean; one entry per link):
 
         Mo = Mo_static + a . theta_ddot + b . theta_dot^2,
         N  = N_static  + na . theta_ddot + nb . theta_dot^2,
@@ -52,46 +58,122 @@ class RigidZmpTerms:
 
     moment_static_N_m: object
     normal_static_N: float
-    moment_per_acceleration: tuple  # a (2) [N m / (rad/s^2)]
-    moment_per_rate_squared: tuple  # b (2) [N m / (rad/s)^2]
-    normal_per_acceleration: tuple  # na (2) [N / (rad/s^2)]
-    normal_per_rate_squared: tuple  # nb (2) [N / (rad/s)^2]
-    moment_static_gradient: tuple  # dMo_static / dtheta (2) [N m / rad]
+    moment_per_acceleration: tuple  # a [N m / (rad/s^2)]
+    moment_per_rate_squared: tuple  # b [N m / (rad/s)^2]
+    normal_per_acceleration: tuple  # na [N / (rad/s^2)]
+    normal_per_rate_squared: tuple  # nb [N / (rad/s)^2]
+    moment_static_gradient: tuple  # dMo_static / dtheta [N m / rad]
+
+
+@dataclass(frozen=True)
+class Pendulum:
+    """One rigid body of the chain: its centre of mass sits at ``sum_k L_k (sin theta_k,
+    cos theta_k)`` above the ankle (backward offset, height), ``levers_m`` the ``L_k`` on
+    every link (0 where it does not ride on that link), ``link`` the one whose rotation spins
+    it (its inertia about its centre of mass enters that link's acceleration term)."""
+
+    mass_kg: float
+    inertia_about_com_kg_m2: float
+    link: int
+    levers_m: tuple
+
+
+def chain_zmp_terms(pendulums, theta, *, foot, gravity_m_per_s2, total_mass_kg) -> RigidZmpTerms:
+    """:class:`RigidZmpTerms` of ``pendulums`` (:class:`Pendulum`) at link angles ``theta``
+    on the level ``foot`` (its weight at its forward centre-of-mass position), by Newton-Euler
+    about the sole point under the ankle.  Any scalar type (float, AutoDiffXd, Expression).
+
+    Caballero et al. 2004, sec. 4, Fig. 4: two pendulums in double support (leg, trunk),
+    three in single support (stance leg, trunk, swing leg).
+    """
+    ops = ops_for(theta[0])
+    g = gravity_m_per_s2
+    h = foot.ankle_height_m
+    n = len(theta)
+    s = [ops.sin(t) for t in theta]
+    c = [ops.cos(t) for t in theta]
+    zero = 0.0 * s[0]
+    moment = foot.mass_kg * g * foot.com_position_m
+    a, b, na, nb, grad = ([zero] * n for _ in range(5))
+    for p in pendulums:
+        m, lever = p.mass_kg, p.levers_m
+        P = sum(lever[k] * s[k] for k in range(n))  # backward offset
+        H = h + sum(lever[k] * c[k] for k in range(n))  # height above the sole
+        moment = moment - m * g * P
+        for k in range(n):
+            if lever[k] == 0.0:
+                continue
+            dP, dH = lever[k] * c[k], -lever[k] * s[k]
+            a[k] = a[k] + m * (H * dP - P * dH)
+            b[k] = b[k] + m * lever[k] * (P * c[k] - H * s[k])
+            na[k] = na[k] + m * dH
+            nb[k] = nb[k] - m * lever[k] * c[k]
+            grad[k] = grad[k] - m * g * dP
+        a[p.link] = a[p.link] + p.inertia_about_com_kg_m2
+    return RigidZmpTerms(
+        moment_static_N_m=moment,
+        normal_static_N=total_mass_kg * g,
+        moment_per_acceleration=tuple(a),
+        moment_per_rate_squared=tuple(b),
+        normal_per_acceleration=tuple(na),
+        normal_per_rate_squared=tuple(nb),
+        moment_static_gradient=tuple(grad),
+    )
+
+
+def chain_link_motion(dq_dgamma, d2q_dgamma2, gamma_dot, gamma_ddot):
+    """Absolute link rates and accelerations of a chain on SMART joints: theta_i is the sum
+    of the joint angles up to link i, each joint's ``q_dot = q' gamma_dot`` and ``q_ddot =
+    q' gamma_ddot + q'' gamma_dot^2``.  Returns ``(rates, accelerations)``."""
+    rates, accs = [], []
+    w = 0.0 * gamma_dot[0]
+    al = 0.0 * gamma_ddot[0]
+    for j, k, gd, gdd in zip(dq_dgamma, d2q_dgamma2, gamma_dot, gamma_ddot):
+        w = w + j * gd
+        al = al + j * gdd + k * gd * gd
+        rates.append(w)
+        accs.append(al)
+    return rates, accs
+
+
+def chain_zmp_m(terms: RigidZmpTerms, rates, accelerations, *, exact: bool = False):
+    """The centre of pressure [m, forward of the sole point under the ankle] of
+    ``terms`` moving at link ``rates`` and ``accelerations``: eq. 2's first order in the
+    dynamic terms (``exact=False``: ``cop0 + (dMo - cop0 dN) / N``) or the full quotient
+    ``Mo / N``."""
+    a, b = terms.moment_per_acceleration, terms.moment_per_rate_squared
+    na, nb = terms.normal_per_acceleration, terms.normal_per_rate_squared
+    n = len(a)
+    d_moment = sum(a[i] * accelerations[i] + b[i] * rates[i] * rates[i] for i in range(n))
+    d_normal = sum(na[i] * accelerations[i] + nb[i] * rates[i] * rates[i] for i in range(n))
+    weight = terms.normal_static_N
+    if exact:
+        return (terms.moment_static_N_m + d_moment) / (weight + d_normal)
+    cop0 = terms.moment_static_N_m / weight
+    # d(Mo/N) = (dMo - (Mo/N) dN) / N at rest: first order in the dynamic terms.
+    return cop0 + (d_moment - cop0 * d_normal) / weight
 
 
 def rigid_zmp_terms(params: PrototypeParams, theta1, theta2) -> RigidZmpTerms:
-    """:class:`RigidZmpTerms` at link angles ``theta1`` (leg), ``theta2`` (trunk) [rad].
+    """:class:`RigidZmpTerms` of the double-support prototype at link angles ``theta1`` (leg),
+    ``theta2`` (trunk) [rad]: the two pendulums of :func:`chain_zmp_terms`.
 
     The same Newton-Euler sums as the full plant (:func:`biped_zmp.model.plant.evaluate_prototype`)
     on a level platform with no loads on the foot, the links rigidly on their SMART rockers.
-    Any scalar type (float, AutoDiffXd, symbolic.Expression).
     """
-    ops = ops_for(theta1)
-    g = params.gravity_m_per_s2
-    leg, trunk, foot = params.leg, params.trunk, params.foot
-    m1, l1, lc1, I1 = leg.mass_kg, leg.length_m, leg.com_distance_m, leg.inertia_about_com_kg_m2
-    m2, lc2, I2 = trunk.mass_kg, trunk.com_distance_m, trunk.inertia_about_com_kg_m2
-    h = foot.ankle_height_m  # ankle above the sole point the moment is taken about
-    s1, c1, s2, c2 = ops.sin(theta1), ops.cos(theta1), ops.sin(theta2), ops.cos(theta2)
-    # Trunk centre of mass relative to the sole point: height H2, backward offset P2.
-    H2 = h + l1 * c1 + lc2 * c2
-    P2 = l1 * s1 + lc2 * s2
-    weight = (foot.mass_kg + m1 + m2) * g
-    # The foot's weight acts at its forward centre-of-mass position; the links lean backward.
-    moment_static = foot.mass_kg * g * foot.com_position_m - m1 * g * lc1 * s1 - m2 * g * P2
-    a1 = I1 + m1 * lc1 * (h * c1 + lc1) + m2 * l1 * (H2 * c1 + P2 * s1)
-    a2 = I2 + m2 * lc2 * (H2 * c2 + P2 * s2)
-    b1 = -m1 * lc1 * h * s1 + m2 * l1 * (P2 * c1 - H2 * s1)
-    b2 = m2 * lc2 * (P2 * c2 - H2 * s2)
-    G1 = m1 * lc1 + m2 * l1
-    return RigidZmpTerms(
-        moment_static_N_m=moment_static,
-        normal_static_N=weight,
-        moment_per_acceleration=(a1, a2),
-        moment_per_rate_squared=(b1, b2),
-        normal_per_acceleration=(-G1 * s1, -m2 * lc2 * s2),
-        normal_per_rate_squared=(-G1 * c1, -m2 * lc2 * c2),
-        moment_static_gradient=(-g * G1 * c1, -m2 * g * lc2 * c2),
+    leg, trunk = params.leg, params.trunk
+    pendulums = (
+        Pendulum(leg.mass_kg, leg.inertia_about_com_kg_m2, 0, (leg.com_distance_m, 0.0)),
+        Pendulum(
+            trunk.mass_kg, trunk.inertia_about_com_kg_m2, 1, (leg.length_m, trunk.com_distance_m)
+        ),
+    )
+    return chain_zmp_terms(
+        pendulums,
+        (theta1, theta2),
+        foot=params.foot,
+        gravity_m_per_s2=params.gravity_m_per_s2,
+        total_mass_kg=params.foot.mass_kg + leg.mass_kg + trunk.mass_kg,
     )
 
 
@@ -133,25 +215,10 @@ def eq2_zmp(params: PrototypeParams, gamma, gamma_dot, gamma_ddot):
 
     Any scalar type; ``gamma``, ``gamma_dot``, ``gamma_ddot`` are pairs (ankle, trunk).
     """
-    (t1, t2), (j1, j2), (k1, k2) = _link_kinematics(params, gamma[0], gamma[1])
+    (t1, t2), j, k = _link_kinematics(params, gamma[0], gamma[1])
     terms = rigid_zmp_terms(params, t1, t2)
-    # Link rates and accelerations through the SMART: theta_1 = q_1, theta_2 = q_1 + q_2.
-    w1 = j1 * gamma_dot[0]
-    w2 = w1 + j2 * gamma_dot[1]
-    acc1 = j1 * gamma_ddot[0] + k1 * gamma_dot[0] * gamma_dot[0]
-    acc2 = acc1 + j2 * gamma_ddot[1] + k2 * gamma_dot[1] * gamma_dot[1]
-    weight = terms.normal_static_N
-    cop0 = terms.moment_static_N_m / weight
-    a, b = terms.moment_per_acceleration, terms.moment_per_rate_squared
-    na, nb = terms.normal_per_acceleration, terms.normal_per_rate_squared
-    # d(Mo/N) = (dMo - (Mo/N) dN) / N at rest: first order in the dynamic terms.
-    dynamic = (
-        (a[0] - cop0 * na[0]) * acc1
-        + (a[1] - cop0 * na[1]) * acc2
-        + (b[0] - cop0 * nb[0]) * w1 * w1
-        + (b[1] - cop0 * nb[1]) * w2 * w2
-    ) / weight
-    return _normalised(params, cop0 + dynamic)
+    rates, accs = chain_link_motion(j, k, gamma_dot, gamma_ddot)
+    return _normalised(params, chain_zmp_m(terms, rates, accs))
 
 
 def eq2_coefficients(

@@ -5,8 +5,8 @@
 
 Stance leg, trunk and swing leg are rigid pendulums on the flat stance foot, driven by the
 three motors through the exact SMART kinematics (:mod:`biped_zmp.model.smart`); the
-coefficients come in closed form at an operating point, as
-:mod:`biped_zmp.model.reduced_order_zmp` does for double support.  With ``exact=True``
+coefficients come in closed form at an operating point by the same n-pendulum expansion
+as double support (:mod:`biped_zmp.model.reduced_order_zmp`'s chain functions).  With ``exact=True``
 :func:`single_support_zmp` is the rigid model's full centre of pressure (not linearised in
 the dynamic terms); it is what :class:`biped_zmp.model.single_support.SingleSupportPlant`
 outputs with the foot flat and no push.
@@ -18,14 +18,19 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from biped_zmp.model.reduced_order_zmp import chain_eq2_expansion
+from biped_zmp.model.reduced_order_zmp import (
+    Pendulum,
+    RigidZmpTerms,
+    chain_eq2_expansion,
+    chain_link_motion,
+    chain_zmp_m,
+    chain_zmp_terms,
+)
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.smart import SmartLinkage
-from biped_zmp.util.scalar import ops_for
 from biped_zmp.util.validation import require
 
 __all__ = [
-    "PendulumZmpTerms",
     "SingleSupportEq2",
     "TrunkEq2",
     "pendulum_zmp_terms",
@@ -37,86 +42,33 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class PendulumZmpTerms:
-    """The three pendulums' ground reaction at link angles theta (flat foot, no push).
-
-    The moment ``Mo`` about the sole point under the ankle and the normal load ``N`` are
-    affine in the link accelerations and squared rates (absolute angles from the vertical,
-    positive for a backward lean; the swing leg hangs down at zero):
-
-        Mo = Mo_static + a . theta_ddot + b . theta_dot^2,
-        N  = N_static  + na . theta_ddot + nb . theta_dot^2,
-
-    and the centre of pressure is Mo / N (forward, m).
-    """
-
-    moment_static_N_m: object
-    normal_static_N: float
-    moment_per_acceleration: tuple  # a (3) [N m / (rad/s^2)]
-    moment_per_rate_squared: tuple  # b (3) [N m / (rad/s)^2]
-    normal_per_acceleration: tuple  # na (3) [N / (rad/s^2)]
-    normal_per_rate_squared: tuple  # nb (3) [N / (rad/s)^2]
-    moment_static_gradient: tuple  # dMo_static / dtheta (3) [N m / rad]
-
-
-def pendulum_zmp_terms(params: SingleSupportParams, theta) -> PendulumZmpTerms:
-    """:class:`PendulumZmpTerms` at link angles ``theta`` = (leg, trunk, swing) [rad].
-
-    Each pendulum's centre of mass sits at ``sum_k L_k (sin theta_k, cos theta_k)`` above the
-    ankle (backward offset, height): the leg on ``lc1``, the trunk on ``l1`` then ``lc2``,
-    the swing leg on ``l1`` then ``-lc3``.  Any scalar type.
-    """
-    ops = ops_for(theta[0])
-    g = params.gravity_m_per_s2
-    foot, leg, trunk, swing = params.foot, params.leg, params.trunk, params.swing
-    h = foot.ankle_height_m
-    s = [ops.sin(t) for t in theta]
-    c = [ops.cos(t) for t in theta]
-    # (mass, inertia, own link index, lever arms L_k on links 0..2)
+def pendulum_zmp_terms(params: SingleSupportParams, theta) -> RigidZmpTerms:
+    """The three pendulums' ground reaction at link angles ``theta`` = (leg, trunk, swing)
+    [rad] (flat foot, no push): :func:`biped_zmp.model.reduced_order_zmp.chain_zmp_terms`
+    with the leg on ``lc1``, the trunk on ``l1`` then ``lc2``, the swing leg on ``l1`` then
+    ``-lc3`` (it hangs down at zero).  Any scalar type."""
+    leg, trunk, swing = params.leg, params.trunk, params.swing
     pendulums = (
-        (leg.mass_kg, leg.inertia_about_com_kg_m2, 0, (leg.com_distance_m, 0.0, 0.0)),
-        (
+        Pendulum(leg.mass_kg, leg.inertia_about_com_kg_m2, 0, (leg.com_distance_m, 0.0, 0.0)),
+        Pendulum(
             trunk.mass_kg,
             trunk.inertia_about_com_kg_m2,
             1,
             (leg.length_m, trunk.com_distance_m, 0.0),
         ),
-        (
+        Pendulum(
             swing.mass_kg,
             swing.inertia_about_com_kg_m2,
             2,
             (leg.length_m, 0.0, -swing.com_distance_m),
         ),
     )
-    moment = foot.mass_kg * g * foot.com_position_m
-    a = [0.0 * s[0]] * 3
-    b = [0.0 * s[0]] * 3
-    na = [0.0 * s[0]] * 3
-    nb = [0.0 * s[0]] * 3
-    grad = [0.0 * s[0]] * 3
-    for m, inertia, own, lever in pendulums:
-        P = sum(lever[k] * s[k] for k in range(3))  # backward offset
-        H = h + sum(lever[k] * c[k] for k in range(3))  # height above the sole
-        moment = moment - m * g * P
-        for k in range(3):
-            if lever[k] == 0.0:
-                continue
-            dP, dH = lever[k] * c[k], -lever[k] * s[k]
-            a[k] = a[k] + m * (H * dP - P * dH)
-            b[k] = b[k] + m * (H * (-lever[k] * s[k]) - P * (-lever[k] * c[k]))
-            na[k] = na[k] + m * dH
-            nb[k] = nb[k] - m * lever[k] * c[k]
-            grad[k] = grad[k] - m * g * dP
-        a[own] = a[own] + inertia
-    return PendulumZmpTerms(
-        moment_static_N_m=moment,
-        normal_static_N=params.total_mass_kg * g,
-        moment_per_acceleration=tuple(a),
-        moment_per_rate_squared=tuple(b),
-        normal_per_acceleration=tuple(na),
-        normal_per_rate_squared=tuple(nb),
-        moment_static_gradient=tuple(grad),
+    return chain_zmp_terms(
+        pendulums,
+        theta,
+        foot=params.foot,
+        gravity_m_per_s2=params.gravity_m_per_s2,
+        total_mass_kg=params.total_mass_kg,
     )
 
 
@@ -145,25 +97,8 @@ def single_support_zmp(
     """
     theta, j, k = _kinematics(params, gamma)
     terms = pendulum_zmp_terms(params, theta)
-    # theta_dot = E gamma_dot and theta_ddot = E gamma_ddot + curvature, theta_i = q_1 + .. q_i.
-    rate, acc = [], []
-    w = 0.0 * gamma_dot[0]
-    al = 0.0 * gamma_ddot[0]
-    for i in range(3):
-        w = w + j[i] * gamma_dot[i]
-        al = al + j[i] * gamma_ddot[i] + k[i] * gamma_dot[i] * gamma_dot[i]
-        rate.append(w)
-        acc.append(al)
-    a, b = terms.moment_per_acceleration, terms.moment_per_rate_squared
-    na, nb = terms.normal_per_acceleration, terms.normal_per_rate_squared
-    d_moment = sum(a[i] * acc[i] + b[i] * rate[i] * rate[i] for i in range(3))
-    d_normal = sum(na[i] * acc[i] + nb[i] * rate[i] * rate[i] for i in range(3))
-    weight = terms.normal_static_N
-    if exact:
-        return _normalised(params, (terms.moment_static_N_m + d_moment) / (weight + d_normal))
-    cop0 = terms.moment_static_N_m / weight
-    # d(Mo/N) = (dMo - (Mo/N) dN) / N at rest: first order in the dynamic terms.
-    return _normalised(params, cop0 + (d_moment - cop0 * d_normal) / weight)
+    rates, accs = chain_link_motion(j, k, gamma_dot, gamma_ddot)
+    return _normalised(params, chain_zmp_m(terms, rates, accs, exact=exact))
 
 
 @dataclass(frozen=True)
