@@ -103,18 +103,21 @@ def test_realistic_body_has_eq9s_zero_and_poles_and_k_times_its_gain():
     assert np.min(np.abs(zeros - zero)) < 2e-3 and np.min(np.abs(zeros + zero)) < 2e-3
     # Over the loop's band the response is k times eq. 9's (poles: the same sensor filter).
     w = np.logspace(-1, 0.5, 7)
-    ratio = ct.frequency_response(g, w).complex.ravel() / ct.frequency_response(
-        paper.plant_gp(), w
-    ).complex.ravel()
+    ratio = (
+        ct.frequency_response(g, w).complex.ravel()
+        / ct.frequency_response(paper.plant_gp(), w).complex.ravel()
+    )
     assert np.max(np.abs(ratio / k - 1.0)) < 0.02
     # Half its mass or more well above the ankle: the upper body's centre of mass.
     p = calibrated_prototype("realistic_body")
     assert p.trunk.mass_kg >= 0.5 * p.total_mass_kg
     assert p.leg.length_m + p.trunk.com_distance_m >= 0.2
     assert links_mass_height_per_total_mass_m(p) > 10 * links_mass_height_per_total_mass_m()
-    assert calibration_gain_factor("printed_ratio") == calibration_gain_factor(
-        "ankle_coefficient"
-    ) == 1.0
+    assert (
+        calibration_gain_factor("printed_ratio")
+        == calibration_gain_factor("ankle_coefficient")
+        == 1.0
+    )
 
 
 def test_regulators_are_divided_by_k_under_the_sensitivity_calibration():

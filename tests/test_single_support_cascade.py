@@ -14,9 +14,6 @@ from pydrake.systems.primitives import ConstantVectorSource, Linearize
 from scipy.integrate import quad
 
 from biped_zmp.controllers.inner_loop import SlidingModeGains
-from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
-from biped_zmp.model.single_support import FLAT, SingleSupportPlant
-from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.design.single_support import (
     deadbeat_inner_loop_gain_scale,
     design_plant,
@@ -33,7 +30,9 @@ from biped_zmp.experiments.impulse_study import (
     push_duration_table,
     run_impulse,
 )
-from biped_zmp.model.single_support import SingleSupportModel
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
+from biped_zmp.model.single_support import FLAT, SingleSupportModel, SingleSupportPlant
+from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.single_support_reduced import trunk_eq2
 from biped_zmp.report.single_support_report import impulse_study_figure, single_support_table
 from biped_zmp.simulation.single_support import (
@@ -131,8 +130,12 @@ def test_the_inner_loop_gain_is_the_deadbeat_root_of_the_sampled_loop():
     assert 0.05 < scale < 0.3
     at = sampled_inner_loop_eigenvalues(PARAMS, single_support_inner_loop_gains(PARAMS, scale))
     assert np.min(np.abs(at)) < 1e-6
-    below = sampled_inner_loop_eigenvalues(PARAMS, single_support_inner_loop_gains(PARAMS, 0.9 * scale))
-    above = sampled_inner_loop_eigenvalues(PARAMS, single_support_inner_loop_gains(PARAMS, 1.1 * scale))
+    below = sampled_inner_loop_eigenvalues(
+        PARAMS, single_support_inner_loop_gains(PARAMS, 0.9 * scale)
+    )
+    above = sampled_inner_loop_eigenvalues(
+        PARAMS, single_support_inner_loop_gains(PARAMS, 1.1 * scale)
+    )
     assert np.min(below.real) > 0.0 > np.min(above.real)
     # The default config runs these gains.
     assert SingleSupportConfig(params=PARAMS).inner_loop.e_rk[0] == pytest.approx(0.22 * scale)

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd
 
+from biped_zmp.design.single_support import servo_model
 from biped_zmp.model.single_support import FLAT, SingleSupportModel
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.single_support_reduced import (
@@ -14,7 +15,6 @@ from biped_zmp.model.single_support_reduced import (
     trunk_eq2,
 )
 from biped_zmp.model.smart import SmartLinkage
-from biped_zmp.design.single_support import servo_model
 
 PARAMS = SingleSupportParams()
 

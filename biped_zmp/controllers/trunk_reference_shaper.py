@@ -53,7 +53,11 @@ class TrunkReferenceShaperParams:
         ):
             check_positive(n + name, getattr(self, name))
         if not (np.isfinite(self.min_motor_rad) and np.isfinite(self.max_motor_rad)):
-            fail(n + "min_motor_rad", "finite travel limits", (self.min_motor_rad, self.max_motor_rad))
+            fail(
+                n + "min_motor_rad",
+                "finite travel limits",
+                (self.min_motor_rad, self.max_motor_rad),
+            )
         if not self.min_motor_rad < self.max_motor_rad:
             fail(n + "max_motor_rad", f"> min_motor_rad = {self.min_motor_rad}", self.max_motor_rad)
         if not self.min_motor_rad <= self.initial_motor_rad <= self.max_motor_rad:

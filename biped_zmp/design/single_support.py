@@ -131,7 +131,9 @@ def trunk_acceleration_limit(
     """The trunk set point's acceleration limit [motor rad/s^2]: ``zmp_budget / |alpha_3|``
     with eq. 2's alpha_3 of the trunk motor at the upright posture (its largest over the
     travel), so that the set point's acceleration moves the ZMP by at most ``zmp_budget``."""
-    check_number("zmp_budget", zmp_budget, 0.0, 1.0, lo_open=True, allowed="(0, 1] of the half-foot")
+    check_number(
+        "zmp_budget", zmp_budget, 0.0, 1.0, lo_open=True, allowed="(0, 1] of the half-foot"
+    )
     return float(zmp_budget / abs(trunk_eq2(params).alpha_3))
 
 

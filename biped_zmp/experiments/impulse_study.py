@@ -17,7 +17,6 @@ from biped_zmp.model.single_support_reduced import single_support_eq2
 from biped_zmp.simulation.single_support import (
     SingleSupportConfig,
     SingleSupportLog,
-    TrunkPush,
     build_single_support_diagram,
 )
 from biped_zmp.util.validation import check_number, fail
@@ -191,7 +190,10 @@ def impulse_example_logs(study: ImpulseStudy, *, base: SingleSupportConfig | Non
             if not math.isfinite(impulse) or impulse <= 0.0:
                 continue
             _, log = run_impulse(
-                impulse, th.closed_loop, base=base, duration_s=study.duration_s,
+                impulse,
+                th.closed_loop,
+                base=base,
+                duration_s=study.duration_s,
                 stop_on_rotation=False,
             )
             logs[(th.closed_loop, impulse)] = log

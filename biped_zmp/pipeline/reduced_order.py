@@ -12,13 +12,6 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from biped_zmp.controllers.inner_loop import SlidingModeController
-from biped_zmp.experiments.scenarios import scenario_to_config
-from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
-from biped_zmp.model.reduced_order_zmp import trunk_eq2_coefficients
-from biped_zmp.paper import equations as paper
-from biped_zmp.report.figures import save_figure
-from biped_zmp.report.reduced_order_report import eq2_figure
 from biped_zmp.design.single_support import (
     TRUNK_ACCELERATION_ZMP_BUDGET,
     deadbeat_inner_loop_gain_scale,
@@ -30,6 +23,13 @@ from biped_zmp.experiments.impulse_study import (
     impulse_example_logs,
     push_duration_table,
 )
+from biped_zmp.experiments.scenarios import scenario_to_config
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
+from biped_zmp.model.reduced_order_zmp import trunk_eq2_coefficients
+from biped_zmp.paper import equations as paper
+from biped_zmp.report.figures import save_figure
+from biped_zmp.report.reduced_order_report import eq2_figure
 from biped_zmp.report.single_support_report import impulse_study_figure
 from biped_zmp.simulation.single_support import SingleSupportConfig, TrunkPush
 from biped_zmp.sysid.linearize import OperatingPoint, linearize_prototype
@@ -247,7 +247,9 @@ def single_support_section(
     shown = [r for r in rows if r.push_duration_s == figure_duration_s] or rows[-1:]
     if shown:
         r = shown[0]
-        study = ImpulseStudy(r.open_loop, r.closed_loop, r.push_duration_s, "half_sine", r.run_duration_s)
+        study = ImpulseStudy(
+            r.open_loop, r.closed_loop, r.push_duration_s, "half_sine", r.run_duration_s
+        )
         base = SingleSupportConfig(push=TrunkPush(duration_s=r.push_duration_s))
         figure = impulse_study_figure(study, impulse_example_logs(study, base=base))
         paths = save_figure(figure, Path(out_dir), "single_support_impulse")

@@ -44,6 +44,7 @@ from biped_zmp.model.single_support import FLAT, SingleSupportModel, SingleSuppo
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.paper import equations as pm
 from biped_zmp.paper.estimated_model import MotorTerms
+from biped_zmp.simulation.cascade import MAX_LOG_PERIOD_S, check_duration
 from biped_zmp.simulation.monitors import (
     RunOutcome,
     configure_witness_isolation,
@@ -53,7 +54,6 @@ from biped_zmp.util.validation import (
     check_choice,
     check_non_negative,
     check_number,
-    check_positive,
     fail,
 )
 
@@ -245,7 +245,10 @@ class SingleSupportConfig:
             hi_open=True,
             allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)",
         )
-        check_positive(n + "log_period_s", self.log_period_s, unit="s")
+        # The cascade's limits (one set for both supports).
+        check_number(
+            n + "log_period_s", self.log_period_s, 0.0, MAX_LOG_PERIOD_S, lo_open=True, unit="s"
+        )
         if self.trunk_acceleration_zmp_budget is not None:
             check_number(
                 n + "trunk_acceleration_zmp_budget",
@@ -324,7 +327,7 @@ class SingleSupportDiagram:
     def simulate(self, duration_s: float) -> SingleSupportLog:
         """Fixed-step RK3 (one step per 0.9 ms sample) with the contact events isolated
         inside the step; stops early on a fall, or on rotation with ``stop_on_rotation``."""
-        check_positive("duration_s", duration_s)
+        check_duration("duration_s", duration_s)
         simulator = Simulator(self.diagram)
         ResetIntegratorFromFlags(simulator, "runge_kutta3", self.config.inner_loop.sample_period_s)
         simulator.get_mutable_integrator().set_fixed_step_mode(True)
