@@ -105,7 +105,7 @@ def cross_check(results, out_dir=None, progress=None, jobs: int = 1, calibration
     # cache key is its physics, not its name.
     # The closed loop only: its settling band comes from the kernel's open loop.
     cases = [
-        dataclasses.replace(c, name=f"{r.name}:{c.name}", open_loop_counterpart=False)
+        dataclasses.replace(c, name=f"{r.name}__{c.name}", open_loop_counterpart=False)
         for r, c in picked
     ]
     together = dataclasses.replace(picked[0][0].scenario_set, name="cross_check", cases=cases)
