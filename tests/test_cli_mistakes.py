@@ -152,7 +152,7 @@ CLI_MISTAKES = [
         "'mass_kg' is given twice",
         "at line 5 and at line 6",
     ),
-    ("bench_parts", ["bench", "--parts", "xyz"], "--parts", "abcde"),
+    ("bench_parts", ["bench", "--parts", "xyz"], "--parts", "abcdef"),
     ("bench_repeats", ["bench", "--repeats", "0"], "--repeats", "[1, 100]"),
     ("reproduce_jobs", ["reproduce", "--jobs", "0"], "--jobs", "[1, "),
     # YAML files: the field path and its range (the loader's rule, one line).

@@ -33,10 +33,10 @@ def checked_case(scenario_set):
     return min(closed, key=lambda c: c.duration_s) if closed else None
 
 
-def _rows(name, case, kernel_metrics: dict, drake_metrics: dict, drake_log) -> list:
+def _rows(name, case, kernel_metrics, drake_metrics, drake_log) -> list:
     mk, md = kernel_metrics, drake_metrics
     rows = []
-    margin_k, margin_d = mk.get("margin"), md.get("margin")
+    margin_k, margin_d = mk.margin, md.margin
     tol = MARGIN_RELATIVE_TOLERANCE * abs(margin_d) if margin_d is not None else None
     rows.append(
         BackendCheckRow(
@@ -54,12 +54,13 @@ def _rows(name, case, kernel_metrics: dict, drake_metrics: dict, drake_log) -> l
     )
     t, z = np.asarray(drake_log.t), np.asarray(drake_log["zmp"])[0]
     dt = max(case.log_period_s, _SAMPLE_S * math.ceil(case.log_period_s / _SAMPLE_S - 1e-9))
-    for i, (ed, ek) in enumerate(zip(md["events"], mk["events"])):
-        t0, t1 = ed["window_s"]
-        zref = md["zmp_reference"]
-        wide = M.settling_time(t, z, zref, ed["band"] + ZMP_RIPPLE, t0, t1)
-        narrow = M.settling_time(t, z, zref, ed["band"] - ZMP_RIPPLE, t0, t1)
-        ts = ek["settling_time_s"]
+    for i, (ed, ek) in enumerate(zip(md.steps, mk.steps)):
+        t0, t1 = ed.window_s
+        zref = md.zmp_reference
+        avg = ed.settling_average_s
+        wide = M.settling_time(t, z, zref, ed.band + ZMP_RIPPLE, t0, t1, avg)
+        narrow = M.settling_time(t, z, zref, ed.band - ZMP_RIPPLE, t0, t1, avg)
+        ts = ek.settling_time_s
         if narrow is None or ts is None or wide is None:
             # Near "never settles": both must agree at the wide edge.
             low = high = None
@@ -76,9 +77,9 @@ def _rows(name, case, kernel_metrics: dict, drake_metrics: dict, drake_log) -> l
                 name,
                 case.name,
                 "closed",
-                f"settling time, event {i + 1} ({ed['label']}) [s]",
+                f"settling time, event {i + 1} ({ed.label}) [s]",
                 ts,
-                ed["settling_time_s"],
+                ed.settling_time_s,
                 low,
                 high,
                 text,
@@ -104,7 +105,7 @@ def cross_check(results, out_dir=None, progress=None, jobs: int = 1, calibration
     # cache key is its physics, not its name.
     # The closed loop only: its settling band comes from the kernel's open loop.
     cases = [
-        dataclasses.replace(c, name=f"{r.name}:{c.name}", open_loop_counterpart=False)
+        dataclasses.replace(c, name=f"{r.name}__{c.name}", open_loop_counterpart=False)
         for r, c in picked
     ]
     together = dataclasses.replace(picked[0][0].scenario_set, name="cross_check", cases=cases)
@@ -114,8 +115,8 @@ def cross_check(results, out_dir=None, progress=None, jobs: int = 1, calibration
     for (result, case), renamed in zip(picked, cases):
         kernel_runs = {loop: result.runs[(case.name, loop)] for loop in case.loops}
         both = dict(kernel_runs, closed=drake[(renamed.name, "closed")])
-        md = case_metrics(case, both)["loops"]["closed"]
-        mk = result.metrics[case.name]["loops"]["closed"]
+        md = case_metrics(case, both).closed
+        mk = result.metrics[case.name].closed
         rows += _rows(result.name, case, mk, md, drake[(renamed.name, "closed")].log)
     return {
         "backend": "kernel",
