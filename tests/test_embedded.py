@@ -8,12 +8,13 @@ import subprocess
 
 import numpy as np
 import pytest
+from scipy.signal import cont2discrete
 
 from biped_zmp.cli.main import main
 from biped_zmp.controllers import zmp_controller
 from biped_zmp.embedded.build import check_compiles
 from biped_zmp.embedded.c_printer import INT, REAL, CPrinter, CPrinterError
-from biped_zmp.design.chain import paper_regulator
+from biped_zmp.design.chain import paper_regulator, smart_gain_ratio
 from biped_zmp.embedded.check import (
     bit_check,
     claim_values,
@@ -27,6 +28,14 @@ from biped_zmp.embedded.hil import run_hil
 from biped_zmp.embedded.numbers import controller_numbers, export_config
 from biped_zmp.embedded.plant_side import PlantSide, run_in_loop
 from biped_zmp.experiments.scenarios import scenario_to_config
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.sensors import ForceSensorParams
+from biped_zmp.simulation.cascade import (
+    CascadeConfig,
+    default_outer_loop_params,
+    default_regulator,
+    outer_loop_controller,
+)
 
 pytestmark = pytest.mark.skipif(
     shutil.which("cc") is None or shutil.which("g++") is None, reason="needs cc and g++"
@@ -214,3 +223,70 @@ def test_a_missed_frame_holds_the_voltages_for_one_sample(fault, e1_case, e1_hil
     n = hil.run.log["true_zmp"].shape[1]
     dz = np.abs(hil.run.log["true_zmp"][0] - e1_hil.run.log["true_zmp"][0, :n])
     assert np.all(dz[: k + 1] == 0.0) and 0.0 < np.max(dz) < 0.01
+
+
+def test_n_region_module_steps_as_the_drake_outer_loop():
+    """Three regions (eq. 16 scaled by the SMART gain ratio at 0, 125, 250 motor rad, as the
+    scheduled-loop test): the module's outer loop against the Drake ZmpHinfController on the
+    same ZMP estimates, sample by sample, through every region and back."""
+    proto = PrototypeParams()
+    centre = proto.trunk_smart.motor_angle_centre_rad
+    params = default_outer_loop_params(
+        proto, switch_thresholds_motor_rad=(62.5, 187.5),
+        switch_hysteresis_bands_motor_rad=(20.0, 20.0),
+    )  # fmt: skip
+    regs = [default_regulator() / smart_gain_ratio(centre + o, proto) for o in (0.0, 125.0, 250.0)]
+    start = centre + 250.0
+    config = CascadeConfig(prototype=proto, outer_loop=params, regulators=tuple(regs),
+                           initial_trunk_motor_rad=start)  # fmt: skip
+    assert controller_numbers(config).law == "regional_outer_loop_law"
+    ctl, _ = in_process_controller(config)
+    ctl.reset(start, (150.0, 150.0))
+    outer = outer_loop_controller(config, start)
+    ctx = outer.CreateDefaultContext()
+    outer.set_initial_state(ctx, start)
+    outer.get_input_port(1).FixValue(ctx, [0.0])
+    outer.get_input_port(2).FixValue(ctx, [0.0])
+    worst, regions = 0.0, []
+    for k in range(6000):
+        z = 0.05 * np.sin(2 * np.pi * k * 0.0009 / 5.0)  # drives the trunk in and out
+        front = 150.0 * (1 + z)
+        o = ctl.step((300.0 - front, front), (50.0, start), (0.0, 0.0), (50.0, 0.0, 0.0), 0.0)
+        outer.get_input_port(0).FixValue(ctx, [o.zmp])
+        ctx.SetDiscreteState(outer.EvalUniquePeriodicDiscreteUpdate(ctx).Clone())
+        ref = outer.get_trunk_motor_reference_output_port().Eval(ctx)
+        region = outer.get_active_regulator_output_port().Eval(ctx)[0]
+        assert o.active_region == region
+        for i in range(3):
+            worst = max(worst, abs(ref[i] - o.trunk_reference[i]) / max(1.0, abs(ref[i])))
+        regions.append(o.active_region)
+    assert sorted(set(regions)) == [0, 1, 2] and np.count_nonzero(np.diff(regions)) == 4
+    # The Drake system sums its matrix products with numpy (another order): roundoff only.
+    assert worst < 1e-11, worst
+
+
+def test_software_filter_is_the_zero_order_hold_of_the_sensor_model():
+    """The module's filter (``--sensor-filter software``) against scipy's own zero-order-hold
+    discretisation of the package's cell filter, on raw cells that move."""
+    config = export_config("eq16")
+    ctl, _ = in_process_controller(config, sensor_filter="software")
+    sensors = ForceSensorParams()
+    A, B, C = sensors.filter_state_space()
+    T = 0.0009
+    Ad, Bd, _, _, _ = cont2discrete((A, B.reshape(-1, 1), C.reshape(1, -1), 0.0), T, "zoh")
+    foot = sensors.foot
+    rear0, front0 = 150.0, 140.0
+    ctl.reset(270.0, (rear0, front0))
+    steady = np.linalg.solve(A, -B)
+    x = [steady * rear0, steady * front0]
+    worst = 0.0
+    for k in range(3000):
+        t = k * T
+        cells = (rear0 + 20.0 * np.sin(9.0 * t), front0 + 30.0 * np.cos(23.0 * t) - 30.0)
+        y = [float(C @ x[0]), float(C @ x[1])]
+        want = ((y[0] * foot.rear_cell_position_m + y[1] * foot.front_cell_position_m)
+                / (y[0] + y[1]) - foot.centre_position_m) / (0.5 * foot.length_m)  # fmt: skip
+        got = ctl.step(cells, (50.0, 270.0), (0.0, 0.0), (50.0, 0.0, 0.0), 0.0).zmp
+        worst = max(worst, abs(got - want))
+        x = [Ad @ x[i] + Bd[:, 0] * cells[i] for i in range(2)]
+    assert worst < 1e-12, worst
