@@ -125,40 +125,45 @@ def run_hil(
     fault_time_s: float = 2.0,
     float32: bool = False,
     build_dir=None,
+    address: tuple | None = None,
 ) -> HilRun:
     """Run ``config``'s plant against its generated controller over UDP for ``duration_s``.
 
     ``realtime``: send frame k at k T of the wall clock and wait for its command until
     (k + 1) T; else lock step (wait for every command; one arriving after the period counts
     as late but is applied, so the loop is the in-process one).  ``fault`` at the sample of
-    ``fault_time_s``: ``"dropped"`` or ``"late"`` (:data:`FAULTS`).
+    ``fault_time_s``: ``"dropped"`` or ``"late"`` (:data:`FAULTS`).  ``address``: a
+    controller already listening there (a target speaking the frames); else the generated
+    module is built and started as a local server.
     """
     check_positive("duration_s", duration_s, unit="s")
     check_choice("fault", fault, FAULTS)
     config = dataclasses.replace(config, log_period_s=config.inner_loop.sample_period_s)
-    module = generate_module(controller_numbers(config, "hil"), float32=float32)
-    build = tempfile.mkdtemp(prefix="bzc_hil_") if build_dir is None else build_dir
-    exe = build_server(module, build)
     plant = PlantSide(config)
     T = plant.T
     steps = int(np.floor(duration_s / T + 1e-9))
     fault_k = int(round(fault_time_s / T)) if fault else None
     if fault and not 0 < fault_k < steps:
         fail("fault_time_s", f"inside the run (0, {duration_s}) s", fault_time_s)
-    port = _free_port()
-    server = subprocess.Popen([str(exe), str(port)], stdout=subprocess.PIPE, text=True)
+    server = None
+    if address is None:
+        module = generate_module(controller_numbers(config, "hil"), float32=float32)
+        build = tempfile.mkdtemp(prefix="bzc_hil_") if build_dir is None else build_dir
+        exe = build_server(module, build)
+        address = ("127.0.0.1", _free_port())
+        server = subprocess.Popen([str(exe), str(address[1])], stdout=subprocess.PIPE, text=True)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    addr = ("127.0.0.1", port)
+    sock.bind(("0.0.0.0" if address[0] != "127.0.0.1" else "127.0.0.1", 0))
     try:
-        return _loop(plant, sock, addr, steps, realtime, fault, fault_k)
+        return _loop(plant, sock, tuple(address), steps, realtime, fault, fault_k)
     finally:
-        sock.sendto(pack_sensor(KIND_STOP, 0, np.zeros(11)), addr)
-        try:
-            server.wait(timeout=2.0)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait()
+        if server is not None:
+            sock.sendto(pack_sensor(KIND_STOP, 0, np.zeros(11)), tuple(address))
+            try:
+                server.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
         sock.close()
 
 
