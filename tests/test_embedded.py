@@ -12,9 +12,9 @@ from scipy.signal import cont2discrete
 
 from biped_zmp.cli.main import main
 from biped_zmp.controllers import zmp_controller
+from biped_zmp.design.chain import paper_regulator, smart_gain_ratio
 from biped_zmp.embedded.build import check_compiles
 from biped_zmp.embedded.c_printer import INT, REAL, CPrinter, CPrinterError
-from biped_zmp.design.chain import paper_regulator, smart_gain_ratio
 from biped_zmp.embedded.check import (
     bit_check,
     claim_values,

@@ -133,7 +133,7 @@ class ClaimValues:
     inside_band_fraction: dict
     rms: float
 
-    def relative_differences(self, other: "ClaimValues") -> dict:
+    def relative_differences(self, other: ClaimValues) -> dict:
         """|other - self| / |self| of every number (a settling time that one of them lacks
         counts as infinite)."""
         out = {}
@@ -165,16 +165,16 @@ def claim_values(case: Scenario, closed_log, open_log) -> ClaimValues:
         "closed": RunRecord(case.name, "closed", closed_log, meta, 0.0),
         "open": RunRecord(case.name, "open", open_log, meta, 0.0),
     }
-    m = case_metrics(case, runs)["loops"]
-    closed, opened = m["closed"], m["open"]
+    m = case_metrics(case, runs)
+    closed, opened = m.closed, m.open
     return ClaimValues(
-        settling_time_s=[e["settling_time_s"] for e in closed["events"]],
-        peak_excursion=[e["peak_excursion"] for e in closed["events"]],
-        open_loop_peak_excursion=[e["peak_excursion"] for e in opened["events"]],
+        settling_time_s=[e.settling_time_s for e in closed.events],
+        peak_excursion=[e.peak_excursion for e in closed.events],
+        open_loop_peak_excursion=[e.peak_excursion for e in opened.events],
         inside_band_fraction={
-            j: 1.0 - closed["sliding"][j]["fraction_outside"] for j in ("ankle", "trunk")
+            j: 1.0 - s.fraction_outside for j, s in closed.sliding.joints().items()
         },
-        rms=float(closed["rms"]),
+        rms=float(closed.rms),
     )
 
 
