@@ -6,25 +6,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import control as ct
 import numpy as np
-import yaml
 
 from biped_zmp.controllers.discrete_regulator import (
     DISCRETIZATIONS,
 )
 from biped_zmp.design import chain
-from biped_zmp.design.frd import frd_response
+from biped_zmp.design.frd import MIN_FREQUENCIES, frd_response, operating_point_label
 from biped_zmp.design.weights import (
     OuterLoopScaling,
     PerformanceWeightParameters,
 )
 from biped_zmp.paper import equations as pm
-from biped_zmp.sysid.frd_csv import MIN_FREQUENCIES, operating_point_label
 from biped_zmp.util.validation import (
     check_choice,
     check_int,
@@ -34,6 +31,7 @@ from biped_zmp.util.validation import (
     is_number,
     require,
 )
+from biped_zmp.util.yaml_files import load_yaml
 
 __all__ = [
     "DesignWeights",
@@ -253,18 +251,6 @@ def _with_source(cls, raw: dict, source: str):
         raise ValueError(f"{source}: {error}") from None
 
 
-class _Yaml12Loader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that also reads YAML 1.2 floats such as ``5e-3`` and ``1e3``
-    (YAML 1.1, PyYAML's default, wants a dot and a signed exponent)."""
-
-
-_Yaml12Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?$"),
-    list("-+0123456789."),
-)
-
-
 def load_design_config(path) -> DesignConfig:
     """A :class:`DesignConfig` from a YAML file (keys as the fields; ``weights`` a mapping).
 
@@ -275,12 +261,7 @@ def load_design_config(path) -> DesignConfig:
         names the file and the field).
     """
     path = Path(path)
-    if not path.is_file():
-        fail("design config file", "an existing YAML file", str(path))
-    try:
-        raw = yaml.load(path.read_text(), Loader=_Yaml12Loader)  # noqa: S506 (safe loader)
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not valid YAML: {' '.join(str(error).split())}") from None
+    raw = load_yaml(path, "design config file")
     return DesignConfig.from_mapping(raw, str(path))
 
 
@@ -321,7 +302,7 @@ def check_config_against_data(config: DesignConfig, families: dict, *, where: st
     Raises
     ------
     ValueError
-        A band with fewer than :data:`~biped_zmp.sysid.frd_csv.MIN_FREQUENCIES` measured
+        A band with fewer than :data:`~biped_zmp.design.frd.MIN_FREQUENCIES` measured
         frequencies (or none: a band outside the data), a cover order of at least the
         number of frequencies, a denominator order above the points in the band.
     """
