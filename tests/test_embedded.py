@@ -239,7 +239,7 @@ def test_n_region_module_steps_as_the_drake_outer_loop():
     start = centre + 250.0
     config = CascadeConfig(prototype=proto, outer_loop=params, regulators=tuple(regs),
                            initial_trunk_motor_rad=start)  # fmt: skip
-    assert controller_numbers(config).law == "regional_outer_loop_law"
+    assert controller_numbers(config).law == "outer_loop_law"  # one law, any number of regions
     ctl, _ = in_process_controller(config)
     ctl.reset(start, (150.0, 150.0))
     outer = outer_loop_controller(config, start)
