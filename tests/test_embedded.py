@@ -3,6 +3,7 @@ closed loop through the compiled module against the compiled kernel (E1 20 s, E6
 switching) in double and in single precision."""
 
 import dataclasses
+import json
 import shutil
 import subprocess
 
@@ -290,3 +291,11 @@ def test_software_filter_is_the_zero_order_hold_of_the_sensor_model():
         worst = max(worst, abs(got - want))
         x = [Ad @ x[i] + Bd[:, 0] * cells[i] for i in range(2)]
     assert worst < 1e-12, worst
+
+
+def test_hil_command_writes_its_figures(tmp_path):
+    out = tmp_path / "hil"
+    assert main(["hil", "--out", str(out), "--duration", "1.5", "--quiet"]) == 0
+    data = json.loads((out / "hil.json").read_text())
+    assert data["missed_deadlines"] == 0 and data["commands_equal"] is True
+    assert data["round_trip"]["frames"] == data["frames"]

@@ -6,15 +6,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from biped_zmp.cli.arguments import add_command
+from biped_zmp.cli.arguments import add_command, float_in
 from biped_zmp.cli.registry import COMMANDS
 from biped_zmp.experiments.catalog import CONTROLLERS
 
-__all__ = ["SENSOR_FILTERS", "export_controller_option", "add_parsers"]
+__all__ = ["SENSOR_FILTERS", "HIL_FAULTS", "export_controller_option", "add_parsers"]
 
 #: ``--sensor-filter``: the load-cell filter in the amplifier (the package's model of the
 #: prototype) or in the generated module.
 SENSOR_FILTERS = ("hardware", "software")
+#: ``hil --fault``: one frame dropped, or sent one period late.
+HIL_FAULTS = ("dropped", "late")
 
 
 def export_controller_option(text: str):
@@ -31,7 +33,7 @@ def export_controller_option(text: str):
 
 
 def add_parsers(subparsers) -> None:
-    """Add ``export-c``."""
+    """Add ``export-c`` and ``hil``."""
     p = add_command(
         subparsers,
         "export-c",
@@ -66,4 +68,36 @@ def add_parsers(subparsers) -> None:
         help="hardware: the inputs are the amplifier filter's outputs (the prototype's "
         "chain, Fig. 12); software: the inputs are the raw cells and the module runs the "
         "filter, discretised with a zero-order hold",
+    )
+    h = add_command(
+        subparsers,
+        "hil",
+        COMMANDS["hil"].help,
+        None,
+        COMMANDS["hil"].example,
+        description="Simulated hardware in the loop: the compiled kernel's plant in this "
+        "process, the generated controller behind a UDP socket in another, one sensor and one "
+        "command frame per 0.9 ms sample.  Prints the round trip, the missed deadlines and "
+        "the E1 claim values in process and over UDP; writes OUT/hil.json.  Lock step (the "
+        "default) waits for every command; --realtime paces the plant by the wall clock and "
+        "holds the voltages when a command misses its sample.  docs/embedded.md",
+    )
+    h.add_argument(
+        "--case",
+        default="e1_load_steps:m1_front",
+        help="SET:CASE of the shipped scenarios (biped-zmp scenarios)",
+    )
+    h.add_argument(
+        "--duration",
+        type=float_in(0.0, 600.0, lo_open=True, unit="s"),
+        default=20.0,
+        help="simulated time [s]",
+    )
+    h.add_argument("--realtime", action="store_true", help="pace the plant by the wall clock")
+    h.add_argument("--fault", choices=HIL_FAULTS, default=None, help="one frame dropped or late")
+    h.add_argument(
+        "--fault-time",
+        type=float_in(0.0, 600.0, lo_open=True, unit="s"),
+        default=2.0,
+        help="when the faulty frame is sent [s]",
     )

@@ -9,10 +9,12 @@ from biped_zmp.cli.arguments import say
 from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.embedded.build import check_compiles
 from biped_zmp.embedded.codegen import generate_module, write_module
+from biped_zmp.embedded.hil_report import compare_hil
 from biped_zmp.embedded.numbers import controller_numbers, export_config
 from biped_zmp.pipeline.experiments import read_controller
+from biped_zmp.util.jsonio import write_json
 
-__all__ = ["cmd_export_c"]
+__all__ = ["cmd_export_c", "cmd_hil"]
 
 
 def _controller(choice):
@@ -54,4 +56,46 @@ def cmd_export_c(args) -> int:
         f"{numbers.states} states, {'float' if args.float32 else 'double'}, "
         f"{args.sensor_filter} sensor filter"
     )
+    return 0
+
+
+def _claims_line(label: str, c) -> str:
+    settle = ", ".join("none" if s is None else f"{s:.4f}" for s in c.settling_time_s)
+    peaks = ", ".join(f"{p:.5f}" for p in c.peak_excursion)
+    band = ", ".join(f"{100 * v:.2f} %" for v in c.inside_band_fraction.values())
+    return f"{label}: settling [{settle}] s, peaks [{peaks}], inside band [{band}], rms {c.rms:.6f}"
+
+
+def cmd_hil(args) -> int:
+    """Run the case in process and over UDP; print and write ``hil.json``."""
+    out = say(args)
+    r = compare_hil(
+        args.case,
+        args.duration,
+        realtime=args.realtime,
+        fault=args.fault,
+        fault_time_s=args.fault_time,
+    )
+    rt = r.round_trip
+    mode = "real time" if r.realtime else "lock step"
+    out(
+        f"{r.case}, {r.duration_s:g} s, {mode}"
+        + (f", frame {r.fault_sample} {r.fault}" if r.fault else "")
+    )
+    out(
+        f"round trip median {rt['median_us']:.0f} us, p99 {rt['p99_us']:.0f} us, max "
+        f"{rt['max_us']:.0f} us over {rt['frames']} frames"
+    )
+    out(
+        f"missed deadlines {r.missed_deadlines} of {r.frames}"
+        + ("" if r.realtime else f" ({r.late_frames} answers after the period, applied)")
+        + (f"; caught up {r.caught_up_frames}" if r.caught_up_frames else "")
+    )
+    if r.send_lag_us:
+        out(f"plant frames sent late by median {r.send_lag_us['median_us']:.0f} us")
+    out(_claims_line("in process", r.in_process))
+    out(_claims_line("over UDP  ", r.hil))
+    out(f"commands equal to the in-process run: {'yes' if r.commands_equal else 'no'}")
+    path = write_json(args.out / "hil.json", r)
+    out(f"wrote {path}")
     return 0

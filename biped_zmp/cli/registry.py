@@ -113,6 +113,13 @@ COMMANDS = {
         _CLI + "args_embedded:add_parsers",
         _CLI + "commands_embedded:cmd_export_c",
     ),
+    "hil": Command(
+        "simulated hardware in the loop: the plant here, the generated controller over UDP at "
+        "0.9 ms; round trip, missed deadlines, claim values (writes OUT/hil.json)",
+        "biped-zmp hil --out hil   (--realtime, --fault dropped)",
+        _CLI + "args_embedded:add_parsers",
+        _CLI + "commands_embedded:cmd_hil",
+    ),
 }
 
 #: The parser functions whose modules import nothing heavy (a test holds each to it); the
