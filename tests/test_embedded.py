@@ -299,3 +299,15 @@ def test_hil_command_writes_its_figures(tmp_path):
     data = json.loads((out / "hil.json").read_text())
     assert data["missed_deadlines"] == 0 and data["commands_equal"] is True
     assert data["round_trip"]["frames"] == data["frames"]
+
+
+def test_open_loop_module_compiles_and_equals_the_kernels_open_loop(e1_case, tmp_path):
+    """The ZMP loop off (the E1 counterpart): no regulator states, the set point held."""
+    config = scenario_to_config(e1_case, closed_loop=False)
+    k = controller_numbers(config, "open loop")
+    assert k.states == 0
+    write_module(generate_module(k, float32=True), tmp_path)
+    check_compiles(tmp_path, "c")
+    check_compiles(tmp_path, "c++")
+    check = bit_check(config, 3.0)
+    assert check.largest <= DOUBLE_TOLERANCE

@@ -79,9 +79,15 @@ def compile_module(module: GeneratedModule, build_dir, *, optimise: str = "-O2")
 
 
 def _struct(name: str, fields, real, ints=()) -> type:
-    layout = [(f, real * n) if n > 1 else (f, real) for f, n in fields]
-    layout += [(f, ctypes.c_int * n) if n > 1 else (f, ctypes.c_int) for f, n in ints]
+    """A ctypes mirror: ``(field, entries)``, an array unless entries is None."""
+    layout = [(f, real) if n is None else (f, real * n) for f, n in fields]
+    layout += [(f, ctypes.c_int) if n is None else (f, ctypes.c_int * n) for f, n in ints]
     return type(name, (ctypes.Structure,), {"_fields_": layout})
+
+
+def _io(fields) -> list:
+    # The input and output structs: one entry is a scalar.
+    return [(f, None if n == 1 else n) for f, n in fields]
 
 
 class CController:
@@ -95,8 +101,8 @@ class CController:
         self.module = module
         real = ctypes.c_float if module.float32 else ctypes.c_double
         self.real = real
-        self.Inputs = _struct("bzc_inputs", INPUT_FIELDS, real)
-        self.Outputs = _struct("bzc_outputs", OUTPUT_FIELDS, real, OUTPUT_INT_FIELDS)
+        self.Inputs = _struct("bzc_inputs", _io(INPUT_FIELDS), real)
+        self.Outputs = _struct("bzc_outputs", _io(OUTPUT_FIELDS), real, _io(OUTPUT_INT_FIELDS))
         state_real = [(f, n) for f, n, kind in module.state_fields if kind == "real"]
         state_int = [(f, n) for f, n, kind in module.state_fields if kind == "int"]
         if [f for f, _, _ in module.state_fields] != [f for f, _ in state_real + state_int]:

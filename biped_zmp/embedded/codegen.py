@@ -66,7 +66,8 @@ class GeneratedModule:
     readme: str
     float32: bool
     sensor_filter: str
-    state_fields: list = field(default_factory=list)  # (name, entries, "real" | "int")
+    # (name, entries or None for a scalar, "real" | "int")
+    state_fields: list = field(default_factory=list)
     numbers_json: dict = field(default_factory=dict)
 
     def files(self) -> dict:
@@ -165,7 +166,7 @@ def _header(k: ControllerNumbers, real: str, state_fields) -> str:
     w("typedef struct {", 0)
     for name, n, kind in state_fields:
         ctype = "bzc_real" if kind == "real" else "int"
-        w(f"{ctype} {name}{f'[{n}]' if n > 1 else ''};")
+        w(f"{ctype} {name}{'' if n is None else f'[{n}]'};")
     w("} bzc_state;", 0)
     w("", 0)
     w("/* The generated start: trunk set point at the configuration's rest posture. */", 0)
@@ -468,11 +469,11 @@ def generate_module(
     state = [
         ("trunk_reference", 3, "real"),
         ("regulator_state", max(numbers.states, 1), "real"),
-        ("zmp_held", 1, "real"),
+        ("zmp_held", None, "real"),
     ]
     if sensor_filter == "software":
         state.append(("filter_state", 2 * numbers.S.n, "real"))
-    state.append(("active", 1, "int"))
+    state.append(("active", None, "int"))
     header = _header(numbers, "float" if float32 else "double", state)
     data = _numbers_json(numbers)
     data["float32"] = bool(float32)
