@@ -8,7 +8,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from biped_zmp.cli.arguments import add_command, float_in, positive_int
+from biped_zmp.cli.arguments import add_command, float_in, int_in
 from biped_zmp.cli.registry import COMMANDS
 from biped_zmp.experiments.catalog import BACKENDS, CONTROLLERS, SCENARIO_ALIASES
 
@@ -78,7 +78,9 @@ def add_parsers(subparsers) -> None:
         "num/den or A/B/C/D, as biped-zmp synthesize writes) (default: the "
         "scenario's)",
     )
-    p.add_argument("--jobs", type=positive_int, default=1, help="worker processes")
+    p.add_argument(
+        "--jobs", type=int_in(1, 1024), default=1, help="worker processes, at most 1024"
+    )
     p.add_argument(
         "--backend",
         choices=BACKENDS,

@@ -6,8 +6,6 @@ validated load is ``biped-zmp simulate``'s), so the listing needs no Drake.
 
 from __future__ import annotations
 
-import yaml
-
 from biped_zmp.cli.arguments import add_command, say
 from biped_zmp.cli.registry import COMMANDS
 from biped_zmp.experiments.catalog import (
@@ -17,6 +15,7 @@ from biped_zmp.experiments.catalog import (
     SCENARIO_DIR,
     list_scenarios,
 )
+from biped_zmp.util.yaml_files import load_yaml
 
 __all__ = ["add_parsers", "scenario_summary", "cmd_scenarios"]
 
@@ -24,13 +23,20 @@ __all__ = ["add_parsers", "scenario_summary", "cmd_scenarios"]
 def add_parsers(subparsers) -> None:
     """Add ``scenarios``."""
     add_command(
-        subparsers, "scenarios", COMMANDS["scenarios"].help, None, COMMANDS["scenarios"].example
+        subparsers,
+        "scenarios",
+        COMMANDS["scenarios"].help,
+        None,
+        COMMANDS["scenarios"].example,
+        out_default=None,
+        out_help="also write the listing to OUT/scenarios.txt (an existing directory, or a "
+        "new one inside an existing directory) (default: print it only)",
     )
 
 
 def scenario_summary(name: str) -> dict:
     """``{"name", "description", "experiment", "paper_figure", "cases"}`` of a shipped file."""
-    raw = yaml.safe_load((SCENARIO_DIR / f"{name}.yaml").read_text()) or {}
+    raw = load_yaml(SCENARIO_DIR / f"{name}.yaml", "scenario file") or {}
     cases = raw.get("cases") if isinstance(raw.get("cases"), list) else [raw]
     return {
         "name": raw.get("name") or name,
@@ -57,7 +63,8 @@ def cmd_scenarios(args) -> int:
     by_file = {}
     for alias, target in SCENARIO_ALIASES.items():
         by_file.setdefault(target.split(":")[0], []).append(f"{alias} = {target}")
-    p = say(args)
+    lines = []
+    p = lines.append
     for name in list_scenarios():
         sset = scenario_summary(name)
         first = str(sset["description"]).strip().splitlines()
@@ -72,6 +79,12 @@ def cmd_scenarios(args) -> int:
             p(f"    alias: {'; '.join(by_file[name])}")
         p(f"    file: {SCENARIO_DIR / (name + '.yaml')}")
     p("")
-    p("To run your own: copy a file, edit it, run it (the fields: docs/experiments.md):")
+    p("To run your own: copy a file, edit it, run it (every field: docs/scenario_reference.md):")
     p(f"    cp {SCENARIO_DIR / 'e1_load_steps.yaml'} my.yaml && biped-zmp simulate my.yaml")
+    text = "\n".join(lines) + "\n"
+    say(args)(text, end="")
+    if args.out is not None:
+        args.out.mkdir(exist_ok=True)
+        (args.out / "scenarios.txt").write_text(text)
+        say(args)(f"wrote {args.out / 'scenarios.txt'}")
     return 0
