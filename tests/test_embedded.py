@@ -148,7 +148,7 @@ def test_float32_build_keeps_the_e1_claim_values(e1_case, e1_double):
     for pc_a, pc_b, po in zip(ref.peak_excursion, got.peak_excursion, ref.open_loop_peak_excursion):
         assert (pc_a < po) == (pc_b < po)
     # Within 1 % except the placement's peak excursion: the loop chatters at the voltage
-    # limit and single-precision rounding at every sample moves that peak by about 1.5 %
+    # limit and single-precision rounding at every sample moves that peak by about 1.4 %
     # (docs/embedded.md: a 1e-12 N perturbation of one cell in double moves it 0.05 %).
     for name, value in rel.items():
         limit = 0.02 if name == "peak_excursion[0]" else 0.01
