@@ -235,6 +235,15 @@ disturbances:
 """
 
 
+#: The inner loop's sample [s]: the kernel sees a tip at the first sample at or after it.
+SAMPLE_S = 0.9e-3
+#: How far the crossing itself may move between the two integrators and CPUs [s]: the relay
+#: loop amplifies roundoff (about 12-fold per unsaturated sample, docs/kernel.md), so the
+#: kernel's crossing is measured 0.1 ms after the Drake witness's on one x86-64 CPU and at it
+#: on another; a third of a sample holds both with room.
+TIP_ROUNDOFF_MARGIN_S = 0.3e-3
+
+
 def test_batched_path_counts_falls_at_the_drake_witness_time(tmp_path):
     scen = tmp_path / "tip_step.yaml"
     scen.write_text(_TIP_SCENARIO)
@@ -264,7 +273,8 @@ def test_batched_path_counts_falls_at_the_drake_witness_time(tmp_path):
         assert k["path"] == "kernel" and k["outcome"]["status"] == "tipped"
         assert k["outcome"]["cause"] == d["outcome"]["cause"]
         assert k["outcome"]["system"] == "tipping_monitor" and k["metrics"]["fell"]
-        assert 0.0 <= k["outcome"]["time_s"] - d["outcome"]["time_s"] <= 0.9e-3 + 1e-12
+        lag = k["outcome"]["time_s"] - d["outcome"]["time_s"]
+        assert -TIP_ROUNDOFF_MARGIN_S <= lag <= SAMPLE_S + TIP_ROUNDOFF_MARGIN_S
 
 
 def test_noisy_samples_run_on_the_kernel_and_one_per_task_on_drake(tmp_path):

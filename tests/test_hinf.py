@@ -6,6 +6,7 @@ import control as ct
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from roots import assert_same_roots
 
 from biped_zmp.design import hinf
 from biped_zmp.paper import equations as pm
@@ -89,11 +90,11 @@ def test_paper_weights_dataclass():
 def test_printed_controllers_zpk():
     z15, p15, k15 = hinf.zpk_data(pm.controller_eq15())
     assert_allclose(k15, -4.015, rtol=1e-9)  # eq. 15
-    assert_allclose(np.sort_complex(p15), np.sort_complex(pm.EQ15_POLES), atol=1e-6)
+    assert_same_roots(p15, pm.EQ15_POLES, atol=1e-6)
     assert len(z15) == 8 and len(p15) == 9
     z16, p16, k16 = hinf.zpk_data(pm.controller_eq16())
     assert_allclose(k16, -4.015, rtol=1e-9)  # eq. 16
-    assert_allclose(np.sort_complex(z16), np.sort_complex(pm.EQ16_ZEROS), atol=1e-6)
+    assert_same_roots(z16, pm.EQ16_ZEROS, atol=1e-6)
     # eq. 17: the speed set point is s C_red = K_red N_red / D_red
     assert_allclose(
         freq(hinf.speed_form(pm.controller_eq16())), freq(pm.controller_eq16_speed()), rtol=1e-8

@@ -17,6 +17,7 @@ import control as ct
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from roots import assert_same_roots
 
 from biped_zmp.design.reduction import StochasticTruncationResult, stochastic_balanced_truncation
 
@@ -164,9 +165,9 @@ def test_slicot_ab09hd_example():
     # JOB='F' (balancing-free) gives another state basis than our square-root
     # balanced one, so compare invariants: eigenvalues and transfer function.
     ref = ct.ss(AB09HD_AR, AB09HD_BR, AB09HD_CR, AB09HD_DR)
-    ev = np.sort_complex(np.linalg.eigvals(res.reduced.A))
-    ev_ref = np.sort_complex(np.linalg.eigvals(AB09HD_AR))
-    assert_allclose(ev, ev_ref, atol=2e-4, rtol=0)  # printed matrices rounded to 1e-4
+    ev = np.linalg.eigvals(res.reduced.A)
+    ev_ref = np.linalg.eigvals(AB09HD_AR)
+    assert_same_roots(ev, ev_ref, atol=2e-4)  # printed matrices rounded to 1e-4
     w = np.logspace(-2, 2, 200)
     Gr = freqresp(res.reduced, w)
     Gref = freqresp(ref, w)
