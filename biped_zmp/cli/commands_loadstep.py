@@ -1,12 +1,14 @@
 """``biped-zmp loadstep``: one mass placed on the foot, open and closed loop (eq. 16).
 
-Prints the peak ZMP deviation and the settling time into ``--band`` for both loops, writes
+Prints the peak ZMP deviation, the settling time into ``--band`` (the experiments' definition:
+on the ZMP averaged over 0.05 s) and the limits the run hit for both loops, writes
 ``OUT/metrics.json`` and the figure ``OUT/loadstep.{png,svg}`` (cf. Caballero et al. 2004,
 Fig. 21).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -14,6 +16,7 @@ import numpy as np
 
 from biped_zmp.cli.arguments import add_command, float_in, say
 from biped_zmp.experiments.metrics import settling_time, stability_margin
+from biped_zmp.experiments.run_metrics import SETTLING_AVERAGE_S, limits_hit
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import FootParams
 from biped_zmp.pipeline.experiments import format_band, settling_text
@@ -147,14 +150,25 @@ def cmd_loadstep(args) -> int:
             closed_loop=closed,
             zmp_reference=ZMP_REFERENCE,
         )
-        log = build_cascade_diagram(config).simulate(args.duration)
+        cascade = build_cascade_diagram(config)
+        log = cascade.simulate(args.duration)
         t, z = np.asarray(log.t), np.asarray(log["zmp"])[0]
-        ts = settling_time(t, z, ZMP_REFERENCE, args.band, t_start=PLACE_TIME_S)
+        ts = settling_time(
+            t, z, ZMP_REFERENCE, args.band, t_start=PLACE_TIME_S, average_s=SETTLING_AVERAGE_S
+        )
+        outer = getattr(cascade.outer_loop, "params", None)
+        hit = limits_hit(
+            log,
+            dataclasses.asdict(outer) if outer is not None else {},
+            config.prototype.ankle_motor.voltage_limit_V,
+            PLACE_TIME_S,
+        )
         result[label] = {
             "margin": stability_margin(t, z, ZMP_REFERENCE, t_start=PLACE_TIME_S),
             "settling_time_s": ts,
             "settling_band": args.band,
             "final_zmp": float(z[-1]),
+            "limits": hit,
             "wall_s": time.perf_counter() - t0,
         }
         runs[label] = (t, z, ts)
@@ -169,9 +183,13 @@ def cmd_loadstep(args) -> int:
             )
             + f"; {r['wall_s']:.1f} s wall"
         )
+        p("               limits hit: " + ("; ".join(hit.named()) or "none"))
     out.mkdir(exist_ok=True)
     result["figures"] = [str(f) for f in _figure(runs, args, out)]
     path = write_json(out / "metrics.json", result)
-    p(f"  (settling times count from the load instant, t = {PLACE_TIME_S:g} s)")
+    p(
+        f"  (settling times count from the load instant, t = {PLACE_TIME_S:g} s, on the ZMP "
+        f"averaged over {SETTLING_AVERAGE_S:g} s; limits: fraction of the time from it)"
+    )
     p(f"wrote {path} and {', '.join(Path(f).name for f in result['figures'])}")
     return 0

@@ -10,6 +10,7 @@ import yaml
 
 from biped_zmp.cli.arguments import add_command, say
 from biped_zmp.cli.registry import COMMANDS
+from biped_zmp.experiments.describe import describe_disturbances
 from biped_zmp.experiments.catalog import (
     EXPERIMENT_CASES,
     EXPERIMENT_OPTIONAL_CASES,
@@ -38,6 +39,13 @@ def scenario_summary(name: str) -> dict:
         "experiment": raw.get("experiment") or "",
         "paper_figure": raw.get("paper_figure") or "",
         "cases": [str(c.get("name", "")) for c in cases if isinstance(c, dict)],
+        "applied": {
+            str(c.get("name", "")): describe_disturbances(
+                c.get("disturbances") or {}, c.get("amplitude_rule")
+            )
+            for c in cases
+            if isinstance(c, dict)
+        },
     }
 
 
@@ -66,6 +74,8 @@ def cmd_scenarios(args) -> int:
         if first:
             p(f"    {first[0]}")
         p(f"    cases: {', '.join(sset['cases'])}")
+        for case, text in sset["applied"].items():
+            p(f"      {case}: {text}")
         if experiment:
             p(f"    the {experiment} claims read: {_claim_cases(experiment)}")
         if name in by_file:

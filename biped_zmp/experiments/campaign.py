@@ -43,6 +43,7 @@ from biped_zmp.experiments.campaign_sampling import (
     sample_prototypes,
 )
 from biped_zmp.experiments.campaign_summary import small_gain_prediction, summarize, trunk_zmp_model
+from biped_zmp.experiments.run_metrics import SETTLING_AVERAGE_S
 from biped_zmp.experiments.scenarios import outer_loop_params, scenario_events, scenario_to_config
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.simulation.batch import BatchCascade
@@ -194,7 +195,10 @@ def run_metrics(
                 M.settling_time(t[m], y[m], ref, spec.settling_band, start, t_next), start - t_ev
             )
     elif t[-1] > t_ev:
-        out["settling_time_s"] = M.settling_time(t, zmp, ref, spec.settling_band, t_ev, t_next)
+        # The experiments' definition: on the ZMP averaged over the chatter (run_metrics).
+        out["settling_time_s"] = M.settling_time(
+            t, zmp, ref, spec.settling_band, t_ev, t_next, SETTLING_AVERAGE_S
+        )
     w = spec.stability_window_s
     lo, hi = trunk_limits
     last = t >= t[-1] - w

@@ -425,6 +425,7 @@ class AmplitudeRule:
 @dataclass
 class CaseMetrics:
     description: str = ""
+    applied: str = ""  # the disturbances the run applied, computed from its configuration
     loops: dict[str, LoopMetrics] = field(default_factory=dict)
     amplitude_rule: AmplitudeRule | None = None
 

@@ -11,10 +11,11 @@ import numpy as np
 from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments import results as R
+from biped_zmp.experiments.describe import describe_case
 from biped_zmp.experiments.scenarios import Scenario, scenario_events
 from biped_zmp.model.calibrations import DEFAULT_CALIBRATION, calibrated_prototype
 
-__all__ = ["SETTLING_AVERAGE_S", "STEP_KINDS", "run_metrics", "case_metrics"]
+__all__ = ["SETTLING_AVERAGE_S", "STEP_KINDS", "run_metrics", "case_metrics", "limits_hit"]
 
 
 # ------------------------------------------------------------------------------------------
@@ -164,18 +165,7 @@ def run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) -> 
             time_at_limit_s=M.time_at_limits(t, tr[0], lo, hi, 1.0),
             max_abs_speed_motor_rad_per_s=float(np.max(np.abs(tr[1]))),
         ),
-        limits=R.LimitsHit(
-            travel_fraction=M.fraction_at_limits(t, tr[0], lo, hi, 1.0, a0, a1),
-            speed_fraction=(
-                M.fraction_at_rail(t, tr[1], vlim, 0.99, a0, a1) if vlim is not None else 0.0
-            ),
-            speed_limit_motor_rad_per_s=vlim,
-            ankle_voltage_fraction=M.fraction_at_rail(t, volts[0], vmax, t_start=a0, t_end=a1),
-            trunk_voltage_fraction=M.fraction_at_rail(t, volts[1], vmax, t_start=a0, t_end=a1),
-            voltage_limit_V=vmax,
-            tipped=bool(np.max(np.abs(true_z)) >= 1.0),
-            time_outside_support_s=t_out,
-        ),
+        limits=limits_hit(log, op, vmax, a0, a1),
         switching=tuple(sw),
         set_point_jumps=R.SetPointJumps(
             position=tuple(
@@ -183,6 +173,33 @@ def run_metrics(case: Scenario, log, zref: float, meta: dict, open_log=None) -> 
             ),
             speed=tuple(speed_jumps),
         ),
+    )
+
+
+def limits_hit(log, outer_params: dict, voltage_limit_V: float, t_start=None, t_end=None):
+    """:class:`~biped_zmp.experiments.results.LimitsHit` of a logged run over the window: the
+    fraction of time the trunk set point sits at its travel limit (within 1 motor rad) or its
+    speed limit (>= 99 %), each amplifier at its voltage rail, and whether the true ZMP reached
+    a foot edge (tipping)."""
+    t = np.asarray(log.t)
+    tr = np.asarray(log["trunk_motor_reference"])
+    volts = np.asarray(log["motor_voltage_V"])
+    op = outer_params or {}
+    lo = op.get("trunk_min_motor_rad", -math.inf)
+    hi = op.get("trunk_max_motor_rad", math.inf)
+    vlim = op.get("speed_limit_motor_rad_per_s")
+    true_z = np.asarray(log["true_zmp"])[0]
+    return R.LimitsHit(
+        travel_fraction=M.fraction_at_limits(t, tr[0], lo, hi, 1.0, t_start, t_end),
+        speed_fraction=(
+            M.fraction_at_rail(t, tr[1], vlim, 0.99, t_start, t_end) if vlim is not None else 0.0
+        ),
+        speed_limit_motor_rad_per_s=vlim,
+        ankle_voltage_fraction=M.fraction_at_rail(t, volts[0], voltage_limit_V, 0.999, t_start, t_end),
+        trunk_voltage_fraction=M.fraction_at_rail(t, volts[1], voltage_limit_V, 0.999, t_start, t_end),
+        voltage_limit_V=voltage_limit_V,
+        tipped=bool(np.max(np.abs(true_z)) >= 1.0),
+        time_outside_support_s=M.time_outside_support(t, np.asarray(log["zmp"])[0], 1.0),
     )
 
 
@@ -194,7 +211,7 @@ def _voltage_limit_V(meta: dict) -> float:
 
 def case_metrics(case: Scenario, runs: dict) -> R.CaseMetrics:
     """Metrics of each run of one case (``runs``: loop -> RunRecord)."""
-    out = R.CaseMetrics(description=case.description)
+    out = R.CaseMetrics(description=case.description, applied=describe_case(case))
     open_rec = runs.get("open")
     for loop, rec in runs.items():
         zref = rec.metadata.get("zmp_reference", case.zmp_reference)

@@ -51,9 +51,10 @@ def _cases_table(e: ExperimentSummary) -> Table | None:
     cols += ["limits hit (closed loop)"]
     rows = []
     for name, cm, closed, opened in data:
+        text = f"{cm.description} Applied: {cm.applied}." if cm.applied else cm.description
         row = [
             name,
-            pretty(cm.description),
+            pretty(text),
             fmt(closed.margin),
             fmt(opened.margin if opened else None),
         ]

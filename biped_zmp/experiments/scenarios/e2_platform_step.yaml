@@ -19,7 +19,8 @@
 # * Settling band as in E1: 10 % of the open-loop ZMP step, at least 0.002.
 name: e2_platform_step
 description: >-
-  Platform tilt step of 0.02 rad (0.2 s ramp) at t = 1 s; closed loop (eq. 16) against its
+  Platform tilt step (0.2 s ramp) at t = 1 s, sized for the 1 kg rear mass's static ZMP shift
+  (0.026; fixed_tilt: 0.02 rad under every calibration); closed loop (eq. 16) against its
   open-loop counterpart.
 experiment: E2
 paper_figure: 23

@@ -13,7 +13,7 @@
 #   from the first event (t = 1 s).
 name: e4_combined
 description: >-
-  Platform rotation (+0.02 rad over 1 s at t = 1 s, back at t = 7 s) with 1 kg at the front
+  Platform rotation (over 1 s at t = 1 s, sized by E2's rule, back at t = 7 s) with 1 kg at the front
   (t = 3 s) and 1 kg at the rear (t = 5 s), both removed at t = 9 s.
 experiment: E4
 paper_figure: 25
