@@ -22,7 +22,9 @@ def main(argv: list[str]) -> int:
         {
             "members": members,
             "wall_s": time.perf_counter() - t0,
-            "values": [dict(r.__dict__, reproducible=r.reproducible, spread=r.spread) for r in rows],
+            "values": [
+                dict(r.__dict__, reproducible=r.reproducible, spread=r.spread) for r in rows
+            ],
             "verdicts": [[c.verdict for c in m] for m in ensemble],
         },
     )

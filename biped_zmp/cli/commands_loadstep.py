@@ -1,7 +1,7 @@
 """``biped-zmp loadstep``: one mass placed on the foot, open and closed loop (eq. 16).
 
 Prints the peak ZMP deviation, the settling time into ``--band`` (the experiments' definition:
-on the ZMP averaged over 0.05 s) and the limits the run hit for both loops, writes
+on the ZMP averaged over 0.5 s) and the limits the run hit for both loops, writes
 ``OUT/metrics.json`` and the figure ``OUT/loadstep.{png,svg}`` (cf. Caballero et al. 2004,
 Fig. 21).
 """

@@ -10,7 +10,6 @@ import yaml
 
 from biped_zmp.cli.arguments import add_command, say
 from biped_zmp.cli.registry import COMMANDS
-from biped_zmp.experiments.describe import describe_disturbances
 from biped_zmp.experiments.catalog import (
     EXPERIMENT_CASES,
     EXPERIMENT_OPTIONAL_CASES,
@@ -18,6 +17,7 @@ from biped_zmp.experiments.catalog import (
     SCENARIO_DIR,
     list_scenarios,
 )
+from biped_zmp.experiments.describe import describe_disturbances
 
 __all__ = ["add_parsers", "scenario_summary", "cmd_scenarios"]
 

@@ -45,12 +45,13 @@ EXPERIMENT_CASES = {
     "E1": {"*": ("closed",)},
     "E2": {"[0]": ("closed",)},
     "E3": {"one_sided": ("closed", "open", "platform_sinusoid")},
-    "E4": {"[0]": ("closed",)},
+    "E4": {"[0]": ("closed", "open")},
     "E5": {"no_ff": ("closed", "open", "ankle_sinusoid"), "ff": ("closed",)},
     "E6": {"scheduled": ("closed",)},
 }
 #: Cases the claims read when they are there (they add a claim or a comparison).
 EXPERIMENT_OPTIONAL_CASES = {
+    "E4": {"sinusoid_and_masses_in_reach": ("closed", "open", "platform_sinusoid")},
     "E3": {
         "one_sided_in_reach": ("closed", "open", "platform_sinusoid"),
         "level_mean": ("closed", "open", "platform_sinusoid"),
@@ -68,7 +69,7 @@ SCENARIO_ALIASES = {
     "E1": "e1_load_steps:m1_front",
     "E2": "e2_platform_step:tilt_step",
     "E3": "e3_platform_sinusoid:level_mean",
-    "E4": "e4_combined:rotation_and_masses",
+    "E4": "e4_combined:sinusoid_and_masses",
     "E5": "e5_ankle_sinusoid:ff",
     "E6": "e6_switching:scheduled",
 }

@@ -18,7 +18,8 @@ from biped_zmp.experiments.claim_bounds import (
 )
 from biped_zmp.experiments.claims_periodic import claims_e3, claims_e4, claims_e5
 from biped_zmp.experiments.claims_switching import claims_e6
-from biped_zmp.experiments.results import Claim, Evidence, Value
+from biped_zmp.experiments.results import Claim, Evidence, Value, seconds, zmp_value
+from biped_zmp.experiments.run_metrics import SETTLING_AVERAGE_S
 from biped_zmp.model.calibrations import calibrated_prototype
 
 __all__ = ["CLAIMS", "loop_numbers", "uncertainty_bound_at", "reach_text", "settling_value"]
@@ -26,13 +27,7 @@ __all__ = ["CLAIMS", "loop_numbers", "uncertainty_bound_at", "reach_text", "sett
 
 def settling_value(ev, name: str = "settling") -> Value:
     """An event's settling time as a value that names its band."""
-    return Value(
-        f"{name} into \u00b1{ev.band:.2g}",
-        ev.settling_time_s,
-        "s",
-        digits=3,
-        none_text="not settled",
-    )
+    return seconds(f"{name} into \u00b1{ev.band:.2g}", ev.settling_time_s)
 
 
 def reach_text(authority) -> str:
@@ -76,30 +71,16 @@ def _settling_row(case_name, ev, ratio):
     down = ev.settled_from_s is not None
     ts = ev.settling_from_down_s if down else ev.settling_time_s
     band = f"\u00b1{ev.band:.2g}"
-    vals = [
-        Value(
-            f"settling into {band}" + (" from fully down" if down else ""),
-            ts,
-            "s",
-            none_text="not settled",
-        )
-    ]
+    vals = [seconds(f"settling into {band}" + (" from fully down" if down else ""), ts)]
     if down:
-        vals.append(
-            Value(
-                "from the start of the placement", ev.settling_time_s, "s", none_text="not settled"
-            )
-        )
+        vals.append(seconds("from the start of the placement", ev.settling_time_s))
     ok = ts is not None and _E1_LO_S <= ts <= _E1_HI_S
     if ts is None:
-        why = (
-            f"not settled into {band}: {ev.final_deviation:+.4f} from the reference at the "
-            f"end of its window (shift/reach {ratio:.2f})"
-        )
+        why = f"not settled into {band} by the end of its window"
     elif ts < _E1_LO_S:
-        why = f"{ts:.3g} s < {_E1_LO_S:g} s"
+        why = f"{vals[0].number()} < {_E1_LO_S:g} s"
     elif ts > _E1_HI_S:
-        why = f"{ts:.3g} s > {_E1_HI_S:g} s (shift/reach {ratio:.2f})"
+        why = f"{vals[0].number()} > {_E1_HI_S:g} s"
     else:
         why = ""
     return Evidence(case_name, _ev_name(ev), tuple(vals), ok, why), ts
@@ -140,14 +121,9 @@ def _claims_e1(sset, metrics, runs, ctx):
                     Evidence(
                         case.name,
                         _ev_name(ev),
-                        (Value("closed", pc, digits=3), Value("open", po, digits=3)),
+                        (zmp_value("closed", pc), zmp_value("open", po)),
                         ok,
-                        ""
-                        if ok
-                        else (
-                            f"closed {pc:.3g} >= open {po:.3g} (+{100 * (pc / po - 1):.1f} %) at "
-                            f"t = {ev.peak_time_s:.2f} s"
-                        ),
+                        "" if ok else ("closed-loop peak above the open loop's"),
                     )
                 )
         ms = case.metrics
@@ -173,10 +149,10 @@ def _claims_e1(sset, metrics, runs, ctx):
                     joint,
                     (
                         Value("inside the band", inside, "%", decimals=0),
-                        Value("exits", st.exits, digits=2),
-                        Value("longest exit", 1e3 * st.longest_exit_s, "ms", digits=2),
-                        Value("max |phi|", st.max_abs_phi, "motor rad/s", digits=2),
-                        Value("at the voltage rail", st.fraction_at_voltage_limit, "%", decimals=0),
+                        Value("exits", st.exits, step=10),
+                        Value("longest exit", 1e3 * st.longest_exit_s, "ms", decimals=1),
+                        Value("max |phi|", st.max_abs_phi, "motor rad/s", step=10),
+                        Value("at the voltage rail", st.fraction_at_voltage_limit, "%", step=5),
                     ),
                     ok,
                     ", ".join(why),
@@ -187,8 +163,8 @@ def _claims_e1(sset, metrics, runs, ctx):
     settle_values = (
         Value("events settled within 1-3 s", sum(r.ok for r in settle_rows), digits=2),
         Value("of", len(settle_rows), digits=2),
-        Value("shortest", min(done, default=None), "s"),
-        Value("longest", max(done, default=None), "s"),
+        seconds("shortest", min(done, default=None)),
+        seconds("longest", max(done, default=None)),
     )
     claims = [
         Claim(
@@ -203,7 +179,7 @@ def _claims_e1(sset, metrics, runs, ctx):
             + f"): {', '.join(in_reach) or 'none'}. 'After each mass is placed': a placement "
             "that sets the mass down along a half cosine over 0.3 s or 1.5 s is timed from when "
             "the mass is fully down; the time from the start of the placement is reported beside "
-            "it. Settling times are taken on the ZMP averaged over 0.05 s (bands: "
+            f"it. Settling times are taken on the ZMP averaged over {SETTLING_AVERAGE_S:g} s (bands: "
             + ", ".join(b.split(" ")[-1] for b in bands)
             + ").",
             values=settle_values,
@@ -241,7 +217,7 @@ def _claims_e1(sset, metrics, runs, ctx):
             values=(
                 Value("events with the closed-loop peak above the open loop", len(above), digits=2),
                 Value("of", len(peak_rows), digits=2),
-                Value("by up to", worst, "%", decimals=1, none_text="0"),
+                Value("by up to", worst, "%", step=5, rounding="up", none_text="0"),
             ),
             evidence=tuple(peak_rows),
             verdict=not above,
@@ -272,25 +248,29 @@ def _claims_e1(sset, metrics, runs, ctx):
             f"of samples with the amplifier at its {voltage:g} V rail: a relay at its rail "
             "holds the state in the band by chattering, not by a linear sliding motion.",
             values=(
+                # "At least" and "below" statements at a resolution coarser than the
+                # roundoff ensemble's spread of these chatter statistics (docs/experiments.md).
                 Value(
                     "inside the band at least",
                     min((r.values[0].value for r in sliding_rows), default=None),
                     "%",
-                    decimals=0,
+                    step=5,
+                    rounding="down",
                 ),
                 Value(
-                    "longest exit",
+                    "longest exit below",
                     max((r.values[2].value for r in sliding_rows), default=None),
                     "ms",
-                    digits=2,
+                    step=10,
+                    rounding="up",
                 ),
                 Value(
-                    f"amplifier at its {voltage:g} V rail",
+                    f"amplifier at its {voltage:g} V rail on more than",
                     min(rails, default=None),
                     "%",
-                    decimals=0,
+                    step=25,
+                    rounding="down",
                 ),
-                Value("to", max(rails, default=None), "%", decimals=0),
             ),
             evidence=tuple(sliding_rows),
             verdict=sl_ok,
@@ -325,12 +305,12 @@ def _claims_e2(sset, metrics, runs, ctx):
         band_why = "the band floor settling_band_min; no open-loop counterpart"
     tilt = case.disturbances.platform_steps[0].amplitude_rad
     values = [
-        Value("platform tilt", tilt, "rad", decimals=4),
+        Value("platform tilt", tilt, "rad", decimals=4),  # a configured amplitude: exact
         settling_value(ev, "closed-loop settling"),
-        Value("closed-loop peak", ev.peak_excursion, digits=3),
+        zmp_value("closed-loop peak", ev.peak_excursion),
     ]
     if opened is not None:
-        values.append(Value("open-loop peak", opened.steps[0].peak_excursion, digits=3))
+        values.append(zmp_value("open-loop peak", opened.steps[0].peak_excursion))
     notes = [f"band: {band_why}"]
     verdict = "pass" if ok else "fail"
     bound = None
@@ -346,19 +326,16 @@ def _claims_e2(sset, metrics, runs, ctx):
             + settling_value(fx).text()
         )
     if ts is None:
-        why = (
-            f"not settled into \u00b1{ev.band:.2g}: {ev.final_deviation:+.4f} from the "
-            f"reference at {ev.window_s[1]:g} s"
-        )
+        why = f"not settled into \u00b1{ev.band:.2g} by {ev.window_s[1]:g} s"
     elif ts < 2.0:
-        why = f"{ts:.3g} s < 2 s"
+        why = f"{values[1].number()} < 2 s"
     elif ts > 6.0:
-        why = f"{ts:.3g} s > 6 s"
+        why = f"{values[1].number()} > 6 s"
     else:
         why = ""
     lim = closed.limits.named()
-    if lim and not ok:
-        why += "; limits hit: " + ", ".join(lim)
+    if lim:
+        notes.append("limits hit (closed loop): " + ", ".join(lim))
     return [
         Claim(
             id="E2.settling",
@@ -368,7 +345,8 @@ def _claims_e2(sset, metrics, runs, ctx):
             paper_value="about 4 s",
             reading=f"A {tilt:.4f} rad tilt step with a 0.2 s cosine ramp: the paper prints no "
             "size, so the tilt is the one whose static ZMP shift is the 1 kg rear mass's "
-            "(0.026); settled when the ZMP, averaged over 0.05 s, stays within 10 % of the "
+            f"(0.026); settled when the ZMP, averaged over {SETTLING_AVERAGE_S:g} s, stays within "
+            "10 % of the "
             "open-loop step.",
             values=tuple(values),
             evidence=(Evidence(case.name, _ev_name(ev), tuple(values[1:]), ok, why),),

@@ -11,7 +11,7 @@ from biped_zmp.experiments.claim_bounds import (
     feasibility_bound,
     sensitivity_at,
 )
-from biped_zmp.experiments.results import Bound, Claim, Evidence, Value
+from biped_zmp.experiments.results import Bound, Claim, Evidence, Value, zmp_value
 from biped_zmp.model.calibrations import calibrated_prototype, printed_static_gain_ratio
 from biped_zmp.model.statics import static_zmp_sensitivities
 
@@ -51,23 +51,23 @@ def _e3_claim(cid, sset, metrics, ctx, case_name, what, rescaled=""):
     s_mag = sensitivity_at(f)
     ok = 0.35 <= ratio <= 0.65
     values = (
-        Value("open margin", o.margin, digits=3),
-        Value("closed margin", c.margin, digits=3),
-        Value("ratio", ratio, digits=2),
+        zmp_value("open margin", o.margin),
+        zmp_value("closed margin", c.margin),
+        Value("ratio", ratio, decimals=1),
     )
     # With the oscillation kept (|S| about 1), the margin falls only by the static correction:
     # the band's loosest end (0.65) needs a correction of 0.35 x the open-loop margin.
     bound = feasibility_bound(ctx.authority, -math.copysign(0.35 * o.margin, o.mean_deviation))
-    why = "" if ok else (f"ratio {ratio:.2f} " + ("> 0.65" if ratio > 0.65 else "< 0.35"))
+    why = "" if ok else (f"ratio {values[2].number()} " + ("> 0.65" if ratio > 0.65 else "< 0.35"))
     row = Evidence(
         case_name,
         "",
         values
         + (
-            Value("mean open", o.mean_deviation, decimals=4, signed=True),
-            Value("mean closed", c.mean_deviation, decimals=4, signed=True),
-            Value("amplitude open", o.amplitude, decimals=4),
-            Value("amplitude closed", c.amplitude, decimals=4),
+            zmp_value("mean open", o.mean_deviation, signed=True),
+            zmp_value("mean closed", c.mean_deviation, signed=True),
+            zmp_value("amplitude open", o.amplitude),
+            zmp_value("amplitude closed", c.amplitude),
         ),
         ok,
         why,
@@ -144,16 +144,16 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=""):
     cm = metrics[case_name]
     c, o = cm.closed, cm.open
     d = case.disturbances
-    values = [Value("closed-loop margin", c.margin, digits=3)]
+    values = [zmp_value("closed-loop margin", c.margin)]
     if o is not None:
-        values.append(Value("open-loop margin", o.margin, digits=3))
+        values.append(zmp_value("open-loop margin", o.margin))
     below_bound = c.margin <= 0.1
     below_open = o is None or c.margin < o.margin
     why = []
     if not below_bound:
-        why.append(f"closed {c.margin:.3g} > 0.1")
+        why.append(f"closed {values[0].number()} > 0.1")
     if not below_open:
-        why.append(f"closed {c.margin:.3g} >= open {o.margin:.3g}")
+        why.append(f"closed {values[0].number()} >= open {values[1].number()}")
     ok = below_bound and below_open
     verdict = "pass" if ok else "fail"
     bound = None
@@ -200,9 +200,9 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=""):
 
 def claims_e4(sset, metrics, runs, ctx):
     names = [c.name for c in sset.cases]
-    main = next((n for n in names if not n.endswith("_in_reach")), names[0])
+    main = names[0]
     claims = [_e4_claim("E4.margin", sset, metrics, ctx, main)]
-    reach = [n for n in names if n.endswith("_in_reach")]
+    reach = [n for n in names[1:] if n == f"{main}_in_reach"]
     if reach:
         claims.append(
             _e4_claim(
@@ -237,13 +237,13 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
     a = case0.disturbances.ankle_sinusoid
     ms = case0.metrics
     values = [
-        Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", decimals=0),
-        Value("margin without FF", m0, digits=3),
-        Value(f"with K_FF = {kff:+g}", mf, digits=3),
-        Value("factor", factor, digits=2),
+        Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", step=5),
+        zmp_value("margin without FF", m0),
+        zmp_value(f"with K_FF = {kff:+g}", mf),
+        Value("factor", factor, decimals=1),
     ]
     if metrics[no_ff].open is not None:
-        values.append(Value("open loop", metrics[no_ff].open.margin, digits=3))
+        values.append(zmp_value("open loop", metrics[no_ff].open.margin))
     rows = []
     tracking = True
     for name, cm in ((no_ff, c0), (ff, cf)):
@@ -255,27 +255,29 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
                 name,
                 "ankle",
                 (
-                    Value("ankle inside its sliding band", inside, "%", decimals=0),
+                    Value("ankle inside its sliding band", inside, "%", step=5),
                     Value(
                         "trunk speed set point at its limit",
                         cm.limits.speed_fraction,
                         "%",
-                        decimals=0,
+                        step=5,
                     ),
-                    Value("margin", cm.margin, digits=3),
+                    zmp_value("margin", cm.margin),
                 ),
                 tracks,
                 ""
                 if tracks
                 else (
-                    f"the ankle is inside its sliding band on {100 * inside:.0f} % < "
+                    f"the ankle is inside its sliding band on less than "
                     f"{100 * ms.sliding_inside_fraction_min:.0f} % of the samples: it does not "
                     "track its reference"
                 ),
             )
         )
     ok = factor >= 2.0
-    rows.append(Evidence(ff, "factor", (values[3],), ok, "" if ok else f"factor {factor:.2f} < 2"))
+    rows.append(
+        Evidence(ff, "factor", (values[3],), ok, "" if ok else f"factor {values[3].number()} < 2")
+    )
     if literal is not None:
         mm = metrics[literal].closed.margin
         rows.append(

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from biped_zmp.experiments.results import Claim, Evidence, Value
+from biped_zmp.experiments.results import Claim, Evidence, Value, seconds, zmp_value
 
 __all__ = ["claims_e6"]
 
@@ -38,14 +38,7 @@ def claims_e6(sset, metrics, runs, ctx):
             Evidence(
                 case.name,
                 ev.label,
-                (
-                    Value(
-                        f"settling into \u00b1{ev.band:.2g}",
-                        ev.settling_time_s,
-                        "s",
-                        none_text="not settled",
-                    ),
-                ),
+                (seconds(f"settling into \u00b1{ev.band:.2g}", ev.settling_time_s),),
                 ok,
                 "" if ok else f"not settled by {ev.window_s[1]:g} s",
             )
@@ -57,7 +50,7 @@ def claims_e6(sset, metrics, runs, ctx):
             "support",
             (
                 Value("ZMP outside the support", c.time_outside_support_s, "s", decimals=3),
-                Value("margin", c.margin, digits=3),
+                zmp_value("margin", c.margin),
             ),
             inside,
             "" if inside else f"ZMP outside the support for {c.time_outside_support_s:.3f} s",
@@ -90,7 +83,7 @@ def claims_e6(sset, metrics, runs, ctx):
                 Value("to C_red_E", to_e, digits=2),
                 Value("events settled", sum(bool(r.ok) for r in rows[:-1]), digits=2),
                 Value("of", len(rows) - 1, digits=2),
-                Value("margin", c.margin, digits=3),
+                zmp_value("margin", c.margin),
             ),
             evidence=tuple(rows),
             verdict=switched and stable,
@@ -112,8 +105,8 @@ def claims_e6(sset, metrics, runs, ctx):
                 case.name,
                 f"{_name(e.from_)} \u2192 {_name(e.to)} at {e.time_s:.2f} s",
                 (
-                    Value("position ratio", jpos.ratio, digits=2),
-                    Value("speed ratio", jspd.ratio, digits=2),
+                    Value("position ratio", jpos.ratio, decimals=1),
+                    Value("speed ratio", jspd.ratio, decimals=1),
                     Value("speed increment", jspd.step, "motor rad/s", digits=2),
                     Value("largest nearby", jspd.typical, "motor rad/s", digits=2),
                 ),
@@ -141,8 +134,8 @@ def claims_e6(sset, metrics, runs, ctx):
             f"{ms.jump_ratio_max:g}; switches where the speed set point is at its limit are "
             "excluded.",
             values=(
-                Value("position ratio", worst_pos, digits=2),
-                Value("speed ratio", worst_speed, digits=2),
+                Value("position ratio", worst_pos, decimals=1),
+                Value("speed ratio", worst_speed, decimals=1),
                 Value(
                     "switches excluded (speed set point at its limit)",
                     len(bump_rows) - len(judged),

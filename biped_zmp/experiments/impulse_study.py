@@ -17,7 +17,6 @@ from biped_zmp.model.single_support_reduced import single_support_eq2
 from biped_zmp.simulation.single_support import (
     SingleSupportConfig,
     SingleSupportLog,
-    TrunkPush,
     build_single_support_diagram,
 )
 from biped_zmp.util.validation import check_number, fail

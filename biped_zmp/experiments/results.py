@@ -22,6 +22,8 @@ __all__ = [
     "SCHEMA_VERSION",
     "VERDICTS",
     "Value",
+    "seconds",
+    "zmp_value",
     "Evidence",
     "Bound",
     "Claim",
@@ -97,9 +99,12 @@ def format_value(
 class Value:
     """One named measured value with its unit and the digits it is printed to.
 
-    ``decimals`` (fixed decimals) wins over ``digits`` (significant digits); ``spread`` is the
-    half-range a roundoff ensemble measured for it, where one was run (None: not measured).
-    A percentage is stored as a fraction with unit ``%``."""
+    ``step`` (rounding to a multiple of it, ``rounding`` ``nearest``, ``down`` for an "at
+    least" or ``up`` for a "below" statement) wins over ``decimals`` (fixed decimals), which
+    wins over ``digits`` (significant digits): the printed resolution is chosen coarser than
+    the spread a roundoff ensemble measured for the value (``docs/experiments.md``), so the
+    printed digits do not depend on the CPU.  A percentage is stored as a fraction with unit
+    ``%`` (``step`` then in percent)."""
 
     name: str
     value: float | int | bool | None
@@ -108,18 +113,29 @@ class Value:
     decimals: int | None = None
     signed: bool = False
     none_text: str = "not reached"
-    spread: float | None = None
+    step: float | None = None
+    rounding: str = "nearest"
 
     def number(self) -> str:
         """The value as printed, with its unit."""
         v = self.value
         if self.unit == "%" and isinstance(v, (int, float)) and not isinstance(v, bool):
             v = 100.0 * v
+        decimals = self.decimals
+        if (
+            self.step
+            and isinstance(v, (int, float))
+            and not isinstance(v, bool)
+            and math.isfinite(v)
+        ):
+            q = {"down": math.floor, "up": math.ceil}.get(self.rounding, round)(v / self.step)
+            v = q * self.step
+            decimals = max(0, -math.floor(math.log10(self.step) + 1e-9))
         return format_value(
             v,
             self.unit,
             self.digits,
-            decimals=self.decimals,
+            decimals=decimals,
             signed=self.signed,
             none_text=self.none_text,
         )
@@ -127,6 +143,18 @@ class Value:
     def text(self) -> str:
         """``name number``: ``settling into +-0.0029 2.75 s``."""
         return f"{self.name} {self.number()}" if self.name else self.number()
+
+
+def seconds(name: str, value, none_text: str = "not settled") -> Value:
+    """A settling time as claims print it: to 0.1 s (a roundoff ensemble moves settling times
+    by up to a few hundredths of a second)."""
+    return Value(name, value, "s", decimals=1, none_text=none_text)
+
+
+def zmp_value(name: str, value, signed: bool = False) -> Value:
+    """A ZMP margin, peak or mean as claims print it: two significant digits (a roundoff
+    ensemble moves them by about 0.3 %)."""
+    return Value(name, value, "", digits=2, signed=signed)
 
 
 @dataclass(frozen=True)
@@ -167,10 +195,18 @@ class Bound:
     def text(self) -> str:
         rel = ">" if self.exceeded else "<="
         return (
-            f"{self.quantity}: needs {format_value(abs(self.needed), self.unit, 3)} {rel} "
-            f"{format_value(self.available, self.unit, 3)} available"
+            f"{self.quantity}: needs {_coarse(abs(self.needed), self.unit)} {rel} "
+            f"{_coarse(self.available, self.unit)} available"
             + (f" ({self.source})" if self.source else "")
         )
+
+
+def _coarse(x: float, unit: str) -> str:
+    """Two significant digits (to 10 from 100 up): a bound's numbers come from the run's
+    margins, which a roundoff ensemble moves by about 0.3 %."""
+    if x >= 100:
+        return format_value(float(round(x, -1)), unit, decimals=0)
+    return format_value(x, unit, 2)
 
 
 _CONTINUES = ("of", "to")
@@ -425,9 +461,9 @@ class AmplitudeRule:
 @dataclass
 class CaseMetrics:
     description: str = ""
-    applied: str = ""  # the disturbances the run applied, computed from its configuration
     loops: dict[str, LoopMetrics] = field(default_factory=dict)
     amplitude_rule: AmplitudeRule | None = None
+    applied: str = ""  # the disturbances the run applied, computed from its configuration
 
     @property
     def closed(self) -> LoopMetrics:

@@ -27,7 +27,8 @@ def perturbed(sset: ScenarioSet, offset_motor_rad: float) -> ScenarioSet:
         sset,
         cases=[
             dataclasses.replace(
-                c, initial_ankle_offset_motor_rad=c.initial_ankle_offset_motor_rad + offset_motor_rad
+                c,
+                initial_ankle_offset_motor_rad=c.initial_ankle_offset_motor_rad + offset_motor_rad,
             )
             for c in sset.cases
         ],
@@ -85,8 +86,11 @@ def spreads(ensemble: list[list[Claim]]) -> list[EnsembleValue]:
         rows = [(v.name, [m[i].values[j] for m in ensemble]) for j, v in enumerate(claim.values)]
         counts = [len(m[i].evidence) for m in ensemble]
         if len(set(counts)) > 1:  # e.g. a different number of regulator switches
-            out.append(EnsembleValue(claim.id, "evidence rows", tuple(map(str, counts)),
-                                     min(counts), max(counts)))
+            out.append(
+                EnsembleValue(
+                    claim.id, "evidence rows", tuple(map(str, counts)), min(counts), max(counts)
+                )
+            )
             continue
         for r, e in enumerate(claim.evidence):
             rows += [

@@ -36,10 +36,11 @@ def _event_windows(case: Scenario):
     return out
 
 
-#: Width of the centred moving average the settling times are taken on [s]: many periods of
-#: the relay inner loop's 556 Hz chatter and of the ZMP ripple it drives, far below the
-#: outer loop's 1 rad/s crossover (docs/experiments.md, "Settling times").
-SETTLING_AVERAGE_S = 0.05
+#: Width of the centred moving average the settling times are taken on [s]: it averages the
+#: relay inner loop's chatter and the ZMP wander it drives (about 1e-4, below 2 Hz), which
+#: roundoff rearranges from run to run, and stays well inside the outer loop's 1 rad/s
+#: crossover (docs/experiments.md, "One rule per metric": measured on a roundoff ensemble).
+SETTLING_AVERAGE_S = 0.5
 
 #: Kinds of event that end in a steady state (a settling time is taken); the others are
 #: periodic disturbances, judged by mean, amplitude and margin.
@@ -195,8 +196,12 @@ def limits_hit(log, outer_params: dict, voltage_limit_V: float, t_start=None, t_
             M.fraction_at_rail(t, tr[1], vlim, 0.99, t_start, t_end) if vlim is not None else 0.0
         ),
         speed_limit_motor_rad_per_s=vlim,
-        ankle_voltage_fraction=M.fraction_at_rail(t, volts[0], voltage_limit_V, 0.999, t_start, t_end),
-        trunk_voltage_fraction=M.fraction_at_rail(t, volts[1], voltage_limit_V, 0.999, t_start, t_end),
+        ankle_voltage_fraction=M.fraction_at_rail(
+            t, volts[0], voltage_limit_V, 0.999, t_start, t_end
+        ),
+        trunk_voltage_fraction=M.fraction_at_rail(
+            t, volts[1], voltage_limit_V, 0.999, t_start, t_end
+        ),
         voltage_limit_V=voltage_limit_V,
         tipped=bool(np.max(np.abs(true_z)) >= 1.0),
         time_outside_support_s=M.time_outside_support(t, np.asarray(log["zmp"])[0], 1.0),

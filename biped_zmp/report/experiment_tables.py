@@ -106,7 +106,7 @@ def _events_table(e: ExperimentSummary) -> Table | None:
         rows.append(row)
     note = (
         "settling: time after the event (after a placed mass is fully down) until the ZMP, "
-        "averaged over 0.05 s, stays inside the band about the reference. Periodic "
+        "averaged over a centred 0.5 s window, stays inside the band about the reference. Periodic "
         "disturbances have no settling time."
         if steps
         else "Periodic disturbances: no settling time."

@@ -28,9 +28,9 @@ from biped_zmp.report import claim_tables as ct
 from biped_zmp.report import experiment_tables as et
 from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
-from biped_zmp.report import single_support_report as ssr
 from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
+from biped_zmp.report import single_support_report as ssr
 from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg, inline_svg
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
 from biped_zmp.report.html_pieces import (
