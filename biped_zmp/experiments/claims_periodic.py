@@ -15,7 +15,14 @@ from biped_zmp.experiments.results import Bound, Claim, Evidence, Value, zmp_val
 from biped_zmp.model.calibrations import calibrated_prototype, printed_static_gain_ratio
 from biped_zmp.model.statics import static_zmp_sensitivities
 
-__all__ = ["claims_e3", "claims_e4", "claims_e5", "rule_text"]
+__all__ = ["TRACKING_INSIDE_MIN", "claims_e3", "claims_e4", "claims_e5", "rule_text"]
+
+#: A disturbed joint tracks its reference when it is inside its sliding band on at least this
+#: fraction of the samples: the relay's chatter alone keeps a joint that follows its reference
+#: inside on 85-98 % of them (every E1 joint, the E5 ankle at the in-reach amplitude, whose
+#: peak speed is 0.6 x the no-load speed), and an ankle asked for more than its no-load speed
+#: falls to 40 % (docs/experiments.md).
+TRACKING_INSIDE_MIN = 0.8
 
 
 def rule_text(rule) -> str:
@@ -235,7 +242,6 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
     kff = sset.case(ff).effective_k_ff
     case0 = sset.case(no_ff)
     a = case0.disturbances.ankle_sinusoid
-    ms = case0.metrics
     values = [
         Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", step=5),
         zmp_value("margin without FF", m0),
@@ -248,7 +254,7 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
     tracking = True
     for name, cm in ((no_ff, c0), (ff, cf)):
         inside = 1.0 - cm.sliding.ankle.fraction_outside
-        tracks = inside >= ms.sliding_inside_fraction_min
+        tracks = inside >= TRACKING_INSIDE_MIN
         tracking &= tracks
         rows.append(
             Evidence(
@@ -269,7 +275,7 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
                 if tracks
                 else (
                     f"the ankle is inside its sliding band on less than "
-                    f"{100 * ms.sliding_inside_fraction_min:.0f} % of the samples: it does not "
+                    f"{100 * TRACKING_INSIDE_MIN:.0f} % of the samples: it does not "
                     "track its reference"
                 ),
             )
@@ -308,8 +314,8 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
     bound = None
     if rule is not None and rule.wanted_amplitude is not None:
         bound = Bound(
-            quantity=f"ankle amplitude at {a.frequency_hz:g} Hz for an open-loop "
-            f"{rule.measure.replace('_', ' ')} of {rule.target:.4f}",
+            quantity=f"ankle amplitude at {a.frequency_hz:g} Hz for a "
+            f"{rule.measure.replace('_', ' ')} of {rule.target:.2g} without feedforward",
             needed=abs(rule.wanted_amplitude),
             available=auth.amplitude_motor_rad,
             unit="motor rad",
@@ -339,7 +345,7 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
         "printed estimate (both Delta_hat rows move the ZMP the same way, so the trunk must "
         "move against the ankle); the literal +1.25 is the sign check. The claim is judged only "
         f"where the ankle tracks its reference: inside its sliding band on >= "
-        f"{100 * ms.sliding_inside_fraction_min:.0f} % of the samples. " + what
+        f"{100 * TRACKING_INSIDE_MIN:.0f} % of the samples. " + what
     )
     reading += (" " + rule_text(rule)) if rule else ""
     return Claim(

@@ -193,23 +193,34 @@ class Bound:
         return abs(self.needed) > self.available
 
     def text(self) -> str:
-        rel = ">" if self.exceeded else "<="
-        return (
-            f"{self.quantity}: needs {_coarse(abs(self.needed), self.unit)} {rel} "
-            f"{_coarse(self.available, self.unit)} available"
-            + (f" ({self.source})" if self.source else "")
-        )
+        if self.exceeded:
+            head = (
+                f"needs more than {_one_digit(abs(self.needed), self.unit, math.floor)}, at most "
+                f"{_one_digit(self.available, self.unit, math.ceil)} available"
+            )
+        else:
+            head = (
+                f"needs at most {_one_digit(abs(self.needed), self.unit, math.ceil)}, more than "
+                f"{_one_digit(self.available, self.unit, math.floor)} available"
+            )
+        return f"{self.quantity}: {head}" + (f" ({self.source})" if self.source else "")
 
 
-def _coarse(x: float, unit: str) -> str:
-    """Two significant digits (to 10 from 100 up): a bound's numbers come from the run's
-    margins, which a roundoff ensemble moves by about 0.3 %."""
-    if x >= 100:
-        return format_value(float(round(x, -1)), unit, decimals=0)
-    return format_value(x, unit, 2)
+def _one_digit(x: float, unit: str, rnd) -> str:
+    """``x`` rounded to one significant digit in the direction that keeps the bound's
+    inequality true (``rnd``: floor for what is needed, ceil for what is available): the
+    needed side comes from the run's margins, which roundoff moves by about 0.3 %."""
+    if x <= 0 or not math.isfinite(x):
+        return format_value(x, unit)
+    scale = 10.0 ** math.floor(math.log10(x))
+    v = rnd(x / scale) * scale
+    decimals = max(0, -int(math.floor(math.log10(scale))))
+    return format_value(float(v), unit, decimals=decimals)
 
 
 _CONTINUES = ("of", "to")
+#: At most this many failing evidence rows in a reason (the rest are counted).
+_REASON_ROWS = 4
 
 
 @dataclass
@@ -260,6 +271,8 @@ class Claim:
         if self.verdict == "infeasible" and self.bound is not None:
             return "infeasible: " + self.bound.text()
         rows = [f"{e.label}: {e.why}" if e.why else e.text() for e in self.failing]
+        if len(rows) > _REASON_ROWS:
+            rows = rows[: _REASON_ROWS - 1] + [f"and {len(rows) - _REASON_ROWS + 1} more rows"]
         if self.fail_text:
             rows.append(self.fail_text)
         head = "fails" if self.verdict == "fail" else self.verdict
