@@ -23,6 +23,7 @@ from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments import results as R
 from biped_zmp.experiments import runs as X
 from biped_zmp.experiments.authority import trunk_authority
+from biped_zmp.experiments.claims_periodic import TRACKING_INSIDE_MIN
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.statics import (
@@ -279,6 +280,7 @@ def test_slow_claim_ids_are_the_stable_set(full):
         "E3.margin",
         "E3.margin_in_reach",
         "E4.margin",
+        "E4.margin_in_reach",
         "E5.feedforward",
         "E5.feedforward_in_reach",
         "E6.reliable",
@@ -478,3 +480,33 @@ def test_slow_kernel_backend_reproduces_every_case(full, full_kernel):
                         continue
                     assert wide - dt - 1e-9 <= ts <= narrow + dt + 1e-9, (name, case.name, ts)
         assert [c.verdict for c in k.claims] == [c.verdict for c in r.claims], name
+
+
+@pytest.mark.slow
+def test_slow_e5_is_judged_on_the_ankles_authority_and_tracking(full):
+    """The amplitude the rule wants for the paper's 0.1 against what the ankle can make at
+    0.25 Hz (travel, no-load speed, voltage): beyond it the verdict is infeasible; a pass
+    needs the ankle inside its sliding band on at least the stated fraction."""
+    r = full["e5_ankle_sinusoid"]
+    for c in (c for c in r.claims if c.id.startswith("E5")):
+        if c.bound is not None and c.bound.exceeded:
+            assert c.verdict == "infeasible" and c.reason.startswith("infeasible: ankle amplitude")
+        if c.verdict == "pass":
+            inside = [v.value for e in c.evidence if e.item == "ankle" for v in e.values[:1]]
+            assert inside and min(inside) >= TRACKING_INSIDE_MIN
+    rule = r.metrics["no_ff"].amplitude_rule
+    assert rule.achieved is not None and rule.miss_fraction is not None
+
+
+@pytest.mark.slow
+def test_slow_e4_needs_the_bound_and_the_open_loop_beaten(full):
+    r = full["e4_combined"]
+    for c in r.claims:
+        (case,) = c.cases
+        m = r.metrics[case]
+        if c.verdict == "pass":
+            assert m.closed.margin <= 0.1 and m.closed.margin < m.open.margin
+        case_cfg = r.scenario_set.case(case)
+        assert (
+            case_cfg.disturbances.platform_sinusoids and len(case_cfg.disturbances.foot_loads) == 2
+        )
