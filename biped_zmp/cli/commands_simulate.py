@@ -58,6 +58,9 @@ def load_name(text: str, label: str = "NAME[:CASE]"):
         file_part, case = target.rsplit(":", 1)
     is_path = "/" in file_part or "\\" in file_part or file_part.endswith((".yaml", ".yml"))
     known = Path(file_part).is_file() if is_path else file_part in list_scenarios()
+    if is_path and not known:
+        missing = "does not exist" if not Path(file_part).exists() else "is not a file"
+        raise ValueError(f"{label} = {text!r}: the scenario file {file_part!r} {missing}")
     if not known:
         raise ValueError(
             f"{label} = {text!r} is outside the allowed range: "

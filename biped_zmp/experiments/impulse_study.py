@@ -190,7 +190,10 @@ def impulse_example_logs(study: ImpulseStudy, *, base: SingleSupportConfig | Non
             if not math.isfinite(impulse) or impulse <= 0.0:
                 continue
             _, log = run_impulse(
-                impulse, th.closed_loop, base=base, duration_s=study.duration_s,
+                impulse,
+                th.closed_loop,
+                base=base,
+                duration_s=study.duration_s,
                 stop_on_rotation=False,
             )
             logs[(th.closed_loop, impulse)] = log
