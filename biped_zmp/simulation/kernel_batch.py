@@ -21,7 +21,7 @@ __all__ = ["run_copies", "excitation_tuple", "run_kernels"]
 
 # The arguments of run_loop that differ per copy, in its order (duration and log shared).
 _PER_COPY = (
-    "P", "S", "G", "E", "O", "N", "M", "Dv", "n_reg", "loop", "profiles", "spline", "loads",
+    "P", "S", "G", "E", "O", "n_reg", "loop", "profiles", "spline", "loads",
     "ankle", "excite", "faults", "fault_noise", "X0", "trunk0", "active0",
 )  # fmt: skip
 _AFTER = ("noise_std", "seed", "tipping", "guard")
@@ -29,7 +29,7 @@ _AFTER = ("noise_std", "seed", "tipping", "guard")
 
 @numba.njit(parallel=True, cache=True)
 def run_copies(
-    P, S, G, E, O, N, M, Dv, n_reg, loop, profiles, spline, loads, ankle, excite, faults,
+    P, S, G, E, O, n_reg, loop, profiles, spline, loads, ankle, excite, faults,
     fault_noise, X0, trunk0, active0, steps, log_every, noise_std, seed, tipping, guard, logs,
     results,
 ):  # fmt: skip
@@ -39,7 +39,7 @@ def run_copies(
     for c in prange(len(P)):
         i = np.int64(c)  # prange counts unsigned; the lists index signed
         r = run_loop(
-            P[i], S[i], G[i], E[i], O[i], N[i], M[i], Dv[i], n_reg[i], loop[i], profiles[i],
+            P[i], S[i], G[i], E[i], O[i], n_reg[i], loop[i], profiles[i],
             spline[i], loads[i], ankle[i], excite[i], faults[i], fault_noise[i], X0[i],
             trunk0[i], active0[i], steps, log_every, noise_std[i], seed[i], tipping[i],
             guard[i], logs[i],
