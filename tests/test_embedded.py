@@ -25,6 +25,7 @@ from biped_zmp.embedded.check import (
     scenario_case,
 )
 from biped_zmp.embedded.codegen import generate_module, write_module
+from biped_zmp.embedded.drake_plant import run_drake_hil
 from biped_zmp.embedded.hil import run_hil
 from biped_zmp.embedded.numbers import controller_numbers, export_config
 from biped_zmp.embedded.plant_side import PlantSide, run_in_loop
@@ -33,6 +34,7 @@ from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.simulation.cascade import (
     CascadeConfig,
+    build_cascade_diagram,
     default_outer_loop_params,
     default_regulator,
     outer_loop_controller,
@@ -311,3 +313,16 @@ def test_open_loop_module_compiles_and_equals_the_kernels_open_loop(e1_case, tmp
     check_compiles(tmp_path, "c++")
     check = bit_check(config, 3.0)
     assert check.largest <= DOUBLE_TOLERANCE
+
+
+def test_drake_plant_through_the_udp_controller_is_the_cascade_diagram(e1_case):
+    """The plant side as the Drake diagram (prototype, estimator, sources) with the generated
+    controller over UDP in place of the sliding-mode and outer loops: the cascade diagram's
+    own run, signal for signal."""
+    config = dataclasses.replace(scenario_to_config(e1_case), log_period_s=0.0009)
+    hil = run_drake_hil(config, 2.0)
+    ref = build_cascade_diagram(config).simulate(2.0)
+    for name in ("zmp", "true_zmp", "state", "motor_voltage_V", "trunk_motor_reference"):
+        a, b = np.asarray(ref[name]), np.asarray(hil.log[name])
+        assert a.shape == b.shape, name
+        assert np.max(np.abs(a - b) / np.maximum(1.0, np.abs(a))) <= DOUBLE_TOLERANCE, name

@@ -34,7 +34,7 @@ from biped_zmp.embedded.plant_side import COMMAND_FIELDS, InLoopRun, PlantSide, 
 from biped_zmp.embedded.udp_server import build_server
 from biped_zmp.util.validation import check_choice, check_positive, fail
 
-__all__ = ["FAULTS", "HilRun", "run_hil"]
+__all__ = ["FAULTS", "HilRun", "free_port", "receive_command", "reset_controller", "run_hil"]
 
 #: One frame ``"dropped"`` (never sent: the controller catches up on the next one) or
 #: ``"late"`` (sent one period late: its command misses the deadline and is discarded).
@@ -70,13 +70,14 @@ class HilRun:
         }
 
 
-def _free_port() -> int:
+def free_port() -> int:
+    """A free UDP port on localhost (for the controller server)."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
 
-def _receive(sock, seq: int, deadline: float):
+def receive_command(sock, seq: int, deadline: float):
     """The command of frame ``seq`` if it arrives before ``deadline`` (perf_counter), else
     None; stale commands are discarded."""
     while True:
@@ -150,7 +151,7 @@ def run_hil(
         module = generate_module(controller_numbers(config, "hil"), float32=float32)
         build = tempfile.mkdtemp(prefix="bzc_hil_") if build_dir is None else build_dir
         exe = build_server(module, build)
-        address = ("127.0.0.1", _free_port())
+        address = ("127.0.0.1", free_port())
         server = subprocess.Popen([str(exe), str(address[1])], stdout=subprocess.PIPE, text=True)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("0.0.0.0" if address[0] != "127.0.0.1" else "127.0.0.1", 0))
@@ -167,13 +168,14 @@ def run_hil(
         sock.close()
 
 
-def _reset(plant: PlantSide, sock, addr) -> None:
+def reset_controller(sock, addr, trunk_motor_rad: float, cells_N) -> None:
+    """Send the reset frame (trunk set point, cells at rest) until the controller answers."""
     frame = np.zeros(11)
-    frame[1], frame[2] = plant.initial_cells_N
-    frame[4] = plant.initial_trunk_motor_rad
+    frame[1], frame[2] = cells_N
+    frame[4] = trunk_motor_rad
     for _ in range(50):  # the server may still be starting
         sock.sendto(pack_sensor(KIND_RESET, RESET_SEQ, frame), addr)
-        if _receive(sock, RESET_SEQ, time.perf_counter() + 0.1) is not None:
+        if receive_command(sock, RESET_SEQ, time.perf_counter() + 0.1) is not None:
             _drain(sock)
             return
     fail("UDP controller", "an answer to the reset frame within 5 s", "none")
@@ -181,7 +183,7 @@ def _reset(plant: PlantSide, sock, addr) -> None:
 
 def _loop(plant, sock, addr, steps, realtime, fault, fault_k) -> HilRun:
     T = plant.T
-    _reset(plant, sock, addr)
+    reset_controller(sock, addr, plant.initial_trunk_motor_rad, plant.initial_cells_N)
     n = steps + 1
     frames = np.empty((11, n))
     commands = np.empty((len(COMMAND_FIELDS), n))
@@ -209,7 +211,7 @@ def _loop(plant, sock, addr, steps, realtime, fault, fault_k) -> HilRun:
             lag.append(sent - start)
             sock.sendto(pack_sensor(KIND_STEP, k, frame), addr)
             deadline = start + T if realtime else sent + _LOCKSTEP_TIMEOUT_S
-            got = _receive(sock, k, deadline)
+            got = receive_command(sock, k, deadline)
             if got is not None:
                 back = time.perf_counter() - sent
                 rtt.append(back)
