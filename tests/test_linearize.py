@@ -22,13 +22,12 @@ from biped_zmp.sysid.linearize import (
     build_open_loop_diagram,
     central_difference_linearization,
     check_linearizable,
-    discrete_outer_loop_controller,
     drake_linearize,
     eliminate_motor_states,
     linearize_along_travel,
     linearize_prototype,
-    loop_transfer_functions,
 )
+from biped_zmp.sysid.loop_functions import discrete_outer_loop_controller, loop_transfer_functions
 
 
 @pytest.fixture(scope="module")

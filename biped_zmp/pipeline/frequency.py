@@ -53,12 +53,8 @@ from biped_zmp.sysid.identification import (
     fit_nominal_model,
     identify_prototype,
 )
-from biped_zmp.sysid.linearize import (
-    OperatingPoint,
-    discrete_outer_loop_controller,
-    linearize_prototype,
-    loop_transfer_functions,
-)
+from biped_zmp.sysid.linearize import OperatingPoint, linearize_prototype
+from biped_zmp.sysid.loop_functions import discrete_outer_loop_controller, loop_transfer_functions
 from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.progress import Progress
 from biped_zmp.util.validation import fail, is_number

@@ -6,28 +6,31 @@ all continuous; a diagram with discrete state is refused before Drake is called,
 :func:`check_linearizable`), as python-control ``StateSpace`` objects with signal names. The
 inner loop is an ideal position servo: the motor states are eliminated exactly
 (:func:`eliminate_motor_states`), so the motor angles become the inputs. The discrete
-controllers are combined afterwards in python-control (:func:`loop_transfer_functions`, with
-the error sign of :data:`biped_zmp.paper.equations.ERROR_SIGN`). The derivation and the
+controllers are combined afterwards in python-control
+(:func:`biped_zmp.sysid.loop_functions.loop_transfer_functions`). The derivation and the
 operating points: ``docs/identification.md``.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Linearize
+from pydrake.systems.framework import DiagramBuilder
 
-from biped_zmp.controllers.zmp_controller import discretize_regulator
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import PlantState
 from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
 from biped_zmp.model.sensors import ForceSensorParams
-from biped_zmp.paper.equations import ERROR_SIGN
-from biped_zmp.util.validation import check_number, require
+from biped_zmp.sysid.drake_linearization import (
+    MixedStateError,
+    NotLinearizableError,
+    central_difference_linearization,
+    check_linearizable,
+    drake_linearize,
+)
+from biped_zmp.util.validation import check_number
 
 __all__ = [
     "MixedStateError",
@@ -42,219 +45,12 @@ __all__ = [
     "linearize_prototype",
     "eliminate_motor_states",
     "linearize_along_travel",
-    "LoopTransferFunctions",
-    "loop_transfer_functions",
-    "discrete_outer_loop_controller",
-    "frequency_response",
     "SERVO_INPUTS",
     "CENTRE",
 ]
 
 #: Inputs of the ideal-servo model: motor angle deviations [motor rad].
 SERVO_INPUTS = ("ankle_motor_angle", "trunk_motor_angle")
-
-
-class NotLinearizableError(ValueError):
-    """The system cannot be handed to Drake's ``Linearize``; the message says why."""
-
-
-class MixedStateError(NotLinearizableError):
-    """The system holds both continuous and discrete (or abstract) state.
-
-    Drake's ``Linearize`` would abort the process on it.  Linearize the continuous
-    sub-diagram instead (e.g. :func:`build_open_loop_diagram`) and combine it with the
-    discrete controllers in python-control (:func:`loop_transfer_functions`).
-    """
-
-
-# ------------------------------------------------------------------------------ checks
-def _subsystems_with(system, predicate, prefix=""):
-    """Names (path) of leaf systems under ``system`` for which ``predicate(leaf)`` holds."""
-    name = prefix + system.get_name()
-    if isinstance(system, Diagram):
-        found = []
-        for sub in system.GetSystems():
-            found += _subsystems_with(sub, predicate, name + "/")
-        return found
-    return [name] if predicate(system) else []
-
-
-def check_linearizable(system, context=None) -> None:
-    """Raise before Drake's ``Linearize`` could abort the process.
-
-    Parameters
-    ----------
-    system : pydrake System
-        The system (usually a Diagram) to be linearized.
-    context : pydrake Context, optional
-        Its context; if given, its state layout is checked too.
-
-    Raises
-    ------
-    MixedStateError
-        Continuous and discrete (or abstract) state together; the message names the leaf
-        systems that hold discrete or abstract state.
-    NotLinearizableError
-        Abstract state only, or a system that cannot be converted to AutoDiffXd.
-    """
-    n_cont = system.num_continuous_states()
-    n_disc_groups = system.num_discrete_state_groups()
-    n_abstract = system.num_abstract_states()
-    if context is not None:
-        n_cont = context.num_continuous_states()
-        n_disc_groups = context.num_discrete_state_groups()
-        n_abstract = context.num_abstract_states()
-    if n_abstract > 0 or (n_cont > 0 and n_disc_groups > 0):
-        holders = _subsystems_with(
-            system, lambda s: s.num_discrete_state_groups() > 0 or s.num_abstract_states() > 0
-        )
-        kind = "abstract" if n_abstract > 0 else "discrete"
-        raise MixedStateError(
-            f"cannot linearize {system.get_name()!r}: it has {n_cont} continuous states and "
-            f"{n_disc_groups} discrete state group(s), {n_abstract} abstract state(s) "
-            f"({kind} state in: {', '.join(holders) or '?'}). Drake's Linearize aborts the "
-            "process on mixed continuous/discrete diagrams: linearize the continuous "
-            "sub-diagram (biped_zmp.sysid.linearize.build_open_loop_diagram) and combine it with "
-            "the discrete controllers in python-control (loop_transfer_functions)."
-        )
-    if system.ToAutoDiffXdMaybe() is None:
-        bad = _subsystems_with(system, lambda s: s.ToAutoDiffXdMaybe() is None)
-        raise NotLinearizableError(
-            f"cannot linearize {system.get_name()!r}: not convertible to AutoDiffXd "
-            f"(non-convertible systems: {', '.join(bad) or '?'}); build an analysis "
-            "sub-diagram without loggers, visualizers or Python VectorSystems"
-        )
-
-
-def _port_labels(port) -> list[str]:
-    n = port.size()
-    name = port.get_name()
-    return [name] if n == 1 else [f"{name}[{i}]" for i in range(n)]
-
-
-def drake_linearize(
-    system,
-    context,
-    input_port: str | None,
-    output_ports: list[str],
-    *,
-    state_names: list[str] | None = None,
-    name: str | None = None,
-    equilibrium_check_tolerance: float = 1e-6,
-) -> ct.StateSpace:
-    """Drake ``Linearize`` of ``system`` at ``context``, as a named python-control StateSpace.
-
-    Parameters
-    ----------
-    system : pydrake System
-        Purely continuous (or purely discrete) and AutoDiffXd-convertible; checked by
-        :func:`check_linearizable` before Drake is called.
-    context : pydrake Context
-        Operating point (must be an equilibrium; inputs not linearized must be fixed or
-        connected).
-    input_port : str or None
-        Name of the (exported) input port to linearize about; None for no input.
-    output_ports : list of str
-        Names of the output ports; their linearizations are stacked in this order.
-    state_names : list of str, optional
-        Labels of the states (default ``x[i]``).
-    name : str, optional
-        Name of the returned system.
-    equilibrium_check_tolerance : float
-        Passed to ``Linearize``.
-
-    Returns
-    -------
-    control.StateSpace
-        Inputs labelled ``port`` or ``port[i]``, outputs likewise.
-    """
-    check_linearizable(system, context)
-    if not output_ports:
-        raise ValueError("drake_linearize: output_ports must name at least one output port")
-    in_port = system.GetInputPort(input_port) if input_port is not None else None
-    blocks = []
-    for out_name in output_ports:
-        out_port = system.GetOutputPort(out_name)
-        kwargs = dict(
-            equilibrium_check_tolerance=equilibrium_check_tolerance,
-            output_port_index=out_port.get_index(),
-        )
-        if in_port is not None:
-            kwargs["input_port_index"] = in_port.get_index()
-        lin = Linearize(system, context, **kwargs)
-        blocks.append(lin)
-    A, B = np.array(blocks[0].A()), np.array(blocks[0].B())
-    C = np.vstack([np.array(b.C()) for b in blocks])
-    D = np.vstack([np.array(b.D()) for b in blocks])
-    n = A.shape[0]
-    if in_port is None:
-        B = np.zeros((n, 0))
-        D = np.zeros((C.shape[0], 0))
-    inputs = _port_labels(in_port) if in_port is not None else []
-    outputs = sum((_port_labels(system.GetOutputPort(o)) for o in output_ports), [])
-    states = state_names if state_names is not None else [f"x[{i}]" for i in range(n)]
-    if len(states) != n:
-        raise ValueError(f"state_names has {len(states)} labels for {n} states")
-    return ct.ss(
-        A, B, C, D, inputs=inputs, outputs=outputs, states=states, name=name or system.get_name()
-    )
-
-
-def central_difference_linearization(
-    system,
-    context,
-    input_port: str | None,
-    output_ports: list[str],
-    *,
-    relative_step: float = 1e-5,
-    state_scale=None,
-    input_scale=None,
-):
-    """(A, B, C, D) of a continuous system by central finite differences.
-
-    Each state / input is perturbed by ``h_j = relative_step * scale_j`` (default scale
-    ``max(1, |x_j|)``), the time derivatives (``EvalTimeDerivatives``) and the outputs are
-    evaluated at ``x +- h_j e_j`` and differenced: truncation error O(h^2), rounding
-    O(eps / h).  Used to check Drake's ``Linearize`` (``tests/test_linearize.py``).
-    """
-    ctx = context.Clone()
-    x0 = ctx.get_continuous_state_vector().CopyToVector()
-    in_port = system.GetInputPort(input_port) if input_port is not None else None
-    u0 = in_port.Eval(ctx).copy() if in_port is not None else np.zeros(0)
-    outs = [system.GetOutputPort(o) for o in output_ports]
-
-    def evaluate(x, u):
-        ctx.SetContinuousState(x)
-        if in_port is not None:
-            in_port.FixValue(ctx, u)
-        xdot = system.EvalTimeDerivatives(ctx).CopyToVector()
-        y = np.concatenate([p.Eval(ctx) for p in outs])
-        return xdot, y
-
-    sx = np.maximum(1.0, np.abs(x0)) if state_scale is None else np.asarray(state_scale)
-    su = np.maximum(1.0, np.abs(u0)) if input_scale is None else np.asarray(input_scale)
-    n, m = x0.size, u0.size
-    _, y0 = evaluate(x0, u0)
-    A, C = np.zeros((n, n)), np.zeros((y0.size, n))
-    B, D = np.zeros((n, m)), np.zeros((y0.size, m))
-    for j in range(n):
-        h = relative_step * sx[j]
-        e = np.zeros(n)
-        e[j] = h
-        fp, yp = evaluate(x0 + e, u0)
-        fm, ym = evaluate(x0 - e, u0)
-        A[:, j] = (fp - fm) / (2 * h)
-        C[:, j] = (yp - ym) / (2 * h)
-    for j in range(m):
-        h = relative_step * su[j]
-        e = np.zeros(m)
-        e[j] = h
-        fp, yp = evaluate(x0, u0 + e)
-        fm, ym = evaluate(x0, u0 - e)
-        B[:, j] = (fp - fm) / (2 * h)
-        D[:, j] = (yp - ym) / (2 * h)
-    evaluate(x0, u0)
-    return A, B, C, D
 
 
 # ------------------------------------------------------------------ prototype diagram
@@ -565,187 +361,3 @@ def linearize_along_travel(
         )
         for g in trunk_motor_rad
     ]
-
-
-# ------------------------------------------------------------------ loop functions
-def frequency_response(sys, omega) -> np.ndarray:
-    """Complex SISO response at ``omega`` [rad/s] (continuous or discrete, or FRD)."""
-    omega = np.atleast_1d(np.asarray(omega, float))
-    if isinstance(sys, ct.FrequencyResponseData):
-        resp = sys.eval(omega) if hasattr(sys, "eval") else sys(omega)
-        return np.asarray(resp).reshape(-1)
-    resp = ct.frequency_response(sys, omega)
-    return np.asarray(resp.complex).reshape(-1)
-
-
-@dataclass
-class LoopTransferFunctions:
-    """L, S, T and the control sensitivity K S of one loop (standard negative feedback).
-
-    With u = C e and e = ``error_sign`` (r - y): K = error_sign C, L = G K, S = 1/(1 + L),
-    T = L/(1 + L), CS = K S (reference -> trunk motor set point; |K S| = |C S|).
-    """
-
-    L: ct.StateSpace
-    S: ct.StateSpace
-    T: ct.StateSpace
-    CS: ct.StateSpace
-    error_sign: int
-    sample_period_s: float | None
-    closed_loop_poles: np.ndarray
-
-    @property
-    def stable(self) -> bool:
-        p = self.closed_loop_poles
-        if self.sample_period_s:
-            return bool(np.all(np.abs(p) < 1.0))
-        return bool(np.all(p.real < 0.0))
-
-    def margins(self, omega=None) -> dict:
-        """Gain margin, phase margin [deg] and their crossover frequencies [rad/s].
-
-        Computed on a dense frequency grid (``ct.margin``'s polynomial method is badly
-        conditioned on the discrete loop): gain crossover = lowest frequency with |L| = 1,
-        phase margin there; gain margin = 1/|L| at the phase crossover (Re L < 0,
-        Im L = 0) with the largest |L| < 1.
-        """
-        if omega is None:
-            top = 1e4 if not self.sample_period_s else 0.999 * math.pi / self.sample_period_s
-            omega = np.logspace(-3, math.log10(top), 20000)
-        L = frequency_response(self.L, omega)
-        mag = np.abs(L)
-        out = {
-            "gain_margin": math.inf,
-            "phase_margin_deg": math.inf,
-            "phase_crossover_rad_s": math.nan,
-            "gain_crossover_rad_s": math.nan,
-        }
-        cross = np.flatnonzero((mag[:-1] - 1) * (mag[1:] - 1) < 0)
-        if cross.size:
-            k = cross[0]
-            f = (0 - math.log(mag[k])) / (math.log(mag[k + 1]) - math.log(mag[k]))
-            wc = math.exp(math.log(omega[k]) + f * (math.log(omega[k + 1]) - math.log(omega[k])))
-            lc = frequency_response(self.L, [wc])[0]
-            out["gain_crossover_rad_s"] = wc
-            out["phase_margin_deg"] = float(
-                180.0 + math.degrees(math.atan2(lc.imag, lc.real))
-                if lc.imag <= 0
-                else math.degrees(math.atan2(lc.imag, lc.real)) - 180.0
-            )
-        im = L.imag
-        pc = np.flatnonzero((im[:-1] * im[1:] < 0) & (L.real[:-1] < 0))
-        best = None
-        for k in pc:
-            f = im[k] / (im[k] - im[k + 1])
-            wp = math.exp(math.log(omega[k]) + f * (math.log(omega[k + 1]) - math.log(omega[k])))
-            lp = abs(frequency_response(self.L, [wp])[0])
-            if lp < 1 and (best is None or lp > best[1]):
-                best = (wp, lp)
-        if best is not None:
-            out["phase_crossover_rad_s"] = best[0]
-            out["gain_margin"] = 1.0 / best[1]
-        return out
-
-
-def discrete_outer_loop_controller(
-    controller, sample_period_s: float = 0.9e-3, *, delay_samples: int = 1
-) -> ct.StateSpace:
-    """The outer loop as :class:`~biped_zmp.controllers.zmp_controller.ZmpHinfController` runs it.
-
-    Speed regulator R(s) = s C(s) discretised by Tustin
-    (:func:`~biped_zmp.controllers.zmp_controller.discretize_regulator`), the position set point the
-    forward-Euler integral ``T / (z - 1)`` of the held speed, and ``delay_samples`` samples of
-    pipeline delay (the inner loop reads the set point computed at the previous sample).
-    Input ``zmp_error``, output ``trunk_motor_angle``; linear part only (no limits).
-    """
-    T = float(sample_period_s)
-    reg = discretize_regulator(controller, T, "tustin").as_statespace()
-    # State-space products only: transfer-function arithmetic with poles this close to
-    # z = 1 loses most of its digits.
-    sys = reg * ct.ss([[1.0]], [[T]], [[1.0]], [[0.0]], T)  # x+ = x + T v, y = x
-    for _ in range(int(delay_samples)):
-        sys = ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]], T) * sys
-    return ct.ss(
-        sys.A,
-        sys.B,
-        sys.C,
-        sys.D,
-        T,
-        inputs=["zmp_error"],
-        outputs=["trunk_motor_angle"],
-        name="C_discrete",
-    )
-
-
-def loop_transfer_functions(
-    plant,
-    controller,
-    *,
-    error_sign: int = ERROR_SIGN,
-    sample_period_s: float | None = None,
-    plant_discretization: str = "zoh",
-) -> LoopTransferFunctions:
-    """L, S, T, K S of the ZMP loop from a (linearized) plant and a controller.
-
-    Parameters
-    ----------
-    plant : LTI
-        SISO ``trunk_motor_angle`` -> ``zmp`` (e.g. ``linearize_prototype().trunk_to_zmp`` or
-        eq. 9), continuous.
-    controller : LTI
-        SISO u = C e, continuous or discrete (e.g. :func:`discrete_outer_loop_controller`).
-        For the printed eqs. 15/16 use the unscaled form (Du/De) C
-        (:func:`biped_zmp.design.hinf.unscaled_controller`).
-    error_sign : {-1, +1}
-        e = error_sign (zmp_ref - zmp); default the printed controllers' -1
-        (:data:`biped_zmp.paper.equations.ERROR_SIGN`, e = zmp - zmp_ref).
-    sample_period_s : float, optional
-        If the controller is discrete, its sample period is used and the plant is
-        discretised (``plant_discretization``, default zero-order hold).  If given with a
-        continuous controller, the controller is discretised by Tustin.
-
-    Returns
-    -------
-    LoopTransferFunctions
-    """
-    require(error_sign in (-1, 1), "error_sign", "-1 or +1", error_sign)
-    g = ct.ss(plant)
-    c = ct.ss(controller)
-    if g.ninputs != 1 or g.noutputs != 1 or c.ninputs != 1 or c.noutputs != 1:
-        raise ValueError("loop_transfer_functions: plant and controller must be SISO")
-    if g.isdtime(strict=True):
-        raise ValueError("loop_transfer_functions: the plant must be continuous-time")
-    ts = None
-    if c.isdtime(strict=True):
-        ts = float(c.dt)
-        if sample_period_s is not None and not math.isclose(ts, sample_period_s):
-            raise ValueError(f"controller sample period {ts} != sample_period_s {sample_period_s}")
-    elif sample_period_s is not None:
-        ts = float(sample_period_s)
-        c = ct.sample_system(c, ts, method="tustin")
-    if ts is not None:
-        g = ct.sample_system(g, ts, method=plant_discretization)
-    k = error_sign * c
-    L = g * k
-    one = ct.ss([], [], [], [[1.0]], ts if ts is not None else 0)
-    S = ct.feedback(one, L)
-    T = ct.feedback(L, one)
-    KS = ct.feedback(k, g)
-
-    def named(sys, inp, out, name):
-        return ct.ss(sys.A, sys.B, sys.C, sys.D, sys.dt, inputs=[inp], outputs=[out], name=name)
-
-    L = named(L, "zmp_error_neg", "zmp", "L")
-    S = named(S, "zmp_output_disturbance", "zmp", "S")
-    T = named(T, "zmp_reference", "zmp", "T")
-    KS = named(KS, "zmp_reference", "trunk_motor_angle", "CS")
-    poles = np.linalg.eigvals(T.A) if T.nstates else np.zeros(0)
-    return LoopTransferFunctions(
-        L=L,
-        S=S,
-        T=T,
-        CS=KS,
-        error_sign=error_sign,
-        sample_period_s=ts,
-        closed_loop_poles=np.sort_complex(poles),
-    )
