@@ -212,7 +212,7 @@ def test_a_failing_step_writes_nothing(round_trip, tmp_path, monkeypatch):
     def broken(*_args, **_kwargs):
         raise RuntimeError("figure failed")
 
-    monkeypatch.setattr(md, "_figures", broken)
+    monkeypatch.setattr(md, "design_figures", broken)
     with pytest.raises(RuntimeError, match="figure failed"):
         write_design_outputs({270.0: design}, tmp_path / "out")
     assert list(tmp_path.iterdir()) == []

@@ -6,24 +6,17 @@ only when everything succeeded; and :func:`run_measured_design`, the whole comma
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
-import re
 import shutil
 import tempfile
 from pathlib import Path
 
-import numpy as np
 import yaml
 
-from biped_zmp.design import chain
-from biped_zmp.design.frd import frd_response
-from biped_zmp.design.measured_chain import MeasuredDesign, _resp
 from biped_zmp.design.measured_config import DesignConfig, _text
 from biped_zmp.design.measured_schedule import SCHEDULE_HEADER, regulator_schedule
-from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.measured_design import design_operating_points
-from biped_zmp.report.figures import save_figure
+from biped_zmp.report.measured_figures import design_figures
 from biped_zmp.sysid.frd_csv import operating_point_label, read_frd_table
 from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.validation import (
@@ -32,187 +25,6 @@ from biped_zmp.util.validation import (
 )
 
 __all__ = ["write_design_outputs", "run_measured_design"]
-
-
-# ------------------------------------------------------------------------------ figures
-def _slug(label: str) -> str:
-    return re.sub(r"[^A-Za-z0-9.+-]+", "_", label).strip("_") or "point"
-
-
-def _dense(omega) -> np.ndarray:
-    return np.logspace(math.log10(omega[0]) - 0.3, math.log10(omega[-1]) + 0.3, 400)
-
-
-def _new_figure(rows: int, figsize):
-    from matplotlib.figure import Figure  # heavy, only for the figures
-
-    fig = Figure(figsize=figsize)
-    axes = fig.subplots(rows, 1, sharex=rows > 1, squeeze=False)[:, 0]
-    return fig, axes
-
-
-def _phase_deg(x) -> np.ndarray:
-    """Unwrapped phase [deg], shifted to start within (-180, 180]."""
-    deg = np.degrees(np.unwrap(np.angle(x)))
-    return deg - 360.0 * np.round(deg[0] / 360.0) if deg.size else deg
-
-
-def _plot_fit(d: MeasuredDesign, out_dir, stem: str) -> list:
-    omega = frd_response(next(iter(d.families.values())))[0]
-    wd = _dense(omega)
-    fig, (ax_m, ax_p) = _new_figure(2, (8, 7))
-    for k, (a, frd) in enumerate(d.families.items()):
-        w, g = frd_response(frd)
-        ax_m.semilogx(
-            w,
-            20 * np.log10(np.abs(g)),
-            "o",
-            ms=4,
-            color=f"C{k}",
-            label=f"measured, A = {_text(a)} motor rad",
-        )
-        ax_p.semilogx(w, _phase_deg(g), "o", ms=4, color=f"C{k}")
-    fit = _resp(d.nominal.model, wd)
-    eq9 = _resp(pm.plant_gp(), wd)
-    ax_m.semilogx(
-        wd,
-        20 * np.log10(np.abs(fit)),
-        "k",
-        lw=2,
-        label=f"fitted G_P ({d.config.nominal}), zero {d.nominal.rhp_zero_rad_s:.3g} rad/s",
-    )
-    ax_m.semilogx(wd, 20 * np.log10(np.abs(eq9)), "k--", lw=1, label="eq. 9 (reference)")
-    ax_p.semilogx(wd, _phase_deg(fit), "k", lw=2)
-    ax_p.semilogx(wd, _phase_deg(eq9), "k--", lw=1)
-    for ax in (ax_m, ax_p):
-        ax.axvspan(*d.config.band_rad_s, color="0.93", zorder=0)
-        ax.grid(True, which="both", alpha=0.3)
-    ax_m.set_ylabel("|G| [dB] (normalised ZMP per motor rad)")
-    ax_p.set_ylabel("phase [deg]")
-    ax_p.set_xlabel("frequency [rad/s] (shaded: fit band)")
-    ax_m.legend(fontsize=7)
-    fig.suptitle(
-        f"Measured families and the fitted nominal model at operating point {d.label}\n"
-        "(cf. Caballero et al. 2004, Figs. 13-14)"
-    )
-    return save_figure(fig, out_dir, stem)
-
-
-def _plot_cover(d: MeasuredDesign, out_dir, stem: str) -> list:
-    c = d.cover
-    above = c.info.get("above_data_rad_s")
-    wd = _dense(c.omega if above is None else np.concatenate([c.omega, above]))
-    fig, (ax,) = _new_figure(1, (8, 5))
-    for k, (a, dev) in enumerate(zip(d.families, c.deviations)):
-        ax.loglog(
-            c.omega,
-            np.maximum(dev, 1e-12),
-            "o",
-            ms=4,
-            color=f"C{k}",
-            label=f"|G_i/G_P - 1|, A = {_text(a)} motor rad",
-        )
-    if above is not None:
-        ax.loglog(
-            above,
-            [c.info["above_data_level"]] * len(above),
-            "k^",
-            ms=6,
-            label="required above the data (uncertainty_above_data)",
-        )
-    ax.loglog(
-        wd,
-        np.abs(_resp(c.weight, wd)),
-        "C3",
-        lw=2,
-        label=f"|W_G| cover, order {c.info['order']} "
-        f"({'bounds' if c.covers() else 'misses'} every point)",
-    )
-    ax.loglog(
-        wd,
-        np.abs(_resp(pm.uncertainty_weight_wg(), wd)),
-        "k--",
-        lw=1,
-        label="|W_G| eq. 10 (reference)",
-    )
-    ax.set_xlabel("frequency [rad/s]")
-    ax.set_ylabel("relative deviation, weight magnitude [-]")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    ax.set_title(
-        f"Multiplicative uncertainty of the families and its cover W_G, operating point "
-        f"{d.label}\n(cf. Caballero et al. 2004, Fig. 15)",
-        fontsize=10,
-    )
-    return save_figure(fig, out_dir, stem)
-
-
-def _plot_controller(d: MeasuredDesign, out_dir, stem: str) -> list:
-    wd = np.logspace(-2, 3, 500)
-    fig, (ax_m, ax_p) = _new_figure(2, (8, 7))
-    for sys, style, label in (
-        (d.full_controller, "-", f"full, order {d.full_controller.nstates}"),
-        (d.controller, "--", f"reduced (BST), order {d.controller.nstates}"),
-        (chain.paper_regulator("eq16"), ":", "eq. 16 (reference)"),
-    ):
-        c = _resp(sys, wd)
-        ax_m.semilogx(wd, 20 * np.log10(np.abs(c)), style, label=label)
-        ax_p.semilogx(wd, _phase_deg(c), style)
-    for ax in (ax_m, ax_p):
-        ax.grid(True, which="both", alpha=0.3)
-    ax_m.set_ylabel("|C| [dB] (motor rad per normalised ZMP)")
-    ax_p.set_ylabel("phase [deg]")
-    ax_p.set_xlabel("frequency [rad/s]")
-    ax_m.legend(fontsize=7)
-    fig.suptitle(
-        f"Full against reduced regulator at operating point {d.label}\n"
-        "(cf. Caballero et al. 2004, Fig. 18)"
-    )
-    return save_figure(fig, out_dir, stem)
-
-
-def _plot_nyquist(d: MeasuredDesign, out_dir, stem: str, zoom: float = 3.0) -> list:
-    omega = frd_response(next(iter(d.families.values())))[0]
-    wd = _dense(omega)
-    fig, (ax,) = _new_figure(1, (6.5, 6.5))
-    nominal = pm.ERROR_SIGN * _resp(d.nominal.model, wd) * _resp(d.controller, wd)
-    ax.plot(nominal.real, nominal.imag, "k", lw=1.2, label="fitted G_P")
-    for k, (name, loop) in enumerate(d.member_loops.items()):
-        ax.plot(
-            loop["L"].real,
-            loop["L"].imag,
-            "o-",
-            ms=3.5,
-            lw=0.8,
-            color=f"C{k}",
-            label=f"{name} (|1 + L| >= {loop['min_distance_to_minus_one']:.2f})",
-        )
-    th = np.linspace(0, 2 * np.pi, 200)
-    ax.plot([-1], [0], "r+", ms=14, mew=2)
-    ax.plot(-1 + 0.5 * np.cos(th), 0.5 * np.sin(th), "r:", lw=0.6, label="|1 + L| = 0.5")
-    ax.set_xlim(-zoom, zoom)
-    ax.set_ylim(-zoom, zoom)
-    ax.set_aspect("equal")
-    ax.set_xlabel("Re L(jw) [-]")
-    ax.set_ylabel("Im L(jw) [-]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="lower left")
-    ax.set_title(
-        f"Loop L = -G_i C_red for each measured family, operating point {d.label}\n"
-        f"||W_G T|| = {d.small_gain.peak:.3f} (cf. Caballero et al. 2004, Fig. 19)",
-        fontsize=10,
-    )
-    return save_figure(fig, out_dir, stem)
-
-
-def _figures(d: MeasuredDesign, out_dir) -> list:
-    slug = _slug(d.label)
-    return (
-        _plot_fit(d, out_dir, f"fig13_14_fit_{slug}")
-        + _plot_cover(d, out_dir, f"fig15_cover_{slug}")
-        + _plot_controller(d, out_dir, f"fig18_controller_{slug}")
-        + _plot_nyquist(d, out_dir, f"fig19_nyquist_{slug}")
-    )
 
 
 # ------------------------------------------------------------------------------ outputs
@@ -336,7 +148,7 @@ def write_design_outputs(
         )
         if figures:
             for d in designs.values():
-                _figures(d, tmp / "figures")
+                design_figures(d, tmp / "figures")
         written = sorted(p.relative_to(tmp) for p in tmp.rglob("*") if p.is_file())
         _move_into_place(tmp, out)
     except BaseException:

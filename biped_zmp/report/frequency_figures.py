@@ -265,19 +265,28 @@ def plot_controller_bode(
 
 
 def plot_nyquist_families(
-    loops: dict, nominal_loops: dict, out_dir, stem="fig19_nyquist_families", *, zoom: float = 3.0
+    loops: dict,
+    nominal_loops: dict,
+    out_dir,
+    stem="fig19_nyquist_families",
+    *,
+    zoom: float = 3.0,
+    nominal_label: str = "eq. 9 nominal",
+    title: str | None = None,
 ) -> list[Path]:
-    """Fig. 19: Nyquist of the loop for every identified member, full and reduced controller.
+    """Fig. 19: Nyquist of the loop for every identified (or measured) member, one panel per
+    controller.
 
     ``loops``: controller label -> {member label -> (omega, L samples)};
-    ``nominal_loops``: controller label -> (omega, L) dense curve on eq. 9.
+    ``nominal_loops``: controller label -> (omega, L) dense curve on the nominal model
+    (``nominal_label``: eq. 9, or a fitted G_P).
     """
     n = len(loops)
     fig, axes = plt.subplots(1, n, figsize=(6 * n, 5.5), squeeze=False)
     for ax, (clabel, members) in zip(axes[0], loops.items()):
         if clabel in nominal_loops:
             w, L = nominal_loops[clabel]
-            ax.plot(L.real, L.imag, "k", lw=1.2, label="eq. 9 nominal")
+            ax.plot(L.real, L.imag, "k", lw=1.2, label=nominal_label)
             ax.plot(L.real, -L.imag, "k:", lw=0.6)
         for k, (mlabel, (_w, L)) in enumerate(members.items()):
             ax.plot(L.real, L.imag, "o-", ms=3.5, lw=0.8, color=f"C{k}", label=mlabel)
@@ -292,5 +301,5 @@ def plot_nyquist_families(
         ax.set_title(clabel, fontsize=9)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="lower left")
-    fig.suptitle("Loop L = -G C for the identified families (cf. paper Fig. 19)")
+    fig.suptitle(title or "Loop L = -G C for the identified families (cf. paper Fig. 19)")
     return save_figure(fig, out_dir, stem)
