@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from biped_zmp.design import chain, hinf
+from biped_zmp.design.reduction_comparison import reduction_comparison
 from biped_zmp.design.robustness import loop_margins, our_controllers
 from biped_zmp.design.weights import ControlWeightRolloff, MixedSensitivityWeights
 from biped_zmp.paper import equations as pm
-from biped_zmp.report.reduction_report import format_comparison, reduction_comparison
+from biped_zmp.report.reduction_report import format_comparison
 
 W = np.logspace(-3, 5, 2000)
 

@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+from biped_zmp.design.reduction_comparison import reduction_comparison
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.experiments.calibration_summary import calibration_entry
 from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign, summarize
@@ -41,7 +42,7 @@ from biped_zmp.report.claim_tables import verdict_counts
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.html_report import write_report_bundle
 from biped_zmp.report.markdown_report import write_report_md
-from biped_zmp.report.reduction_report import format_comparison, reduction_comparison
+from biped_zmp.report.reduction_report import format_comparison
 from biped_zmp.report.smart_figures import smart_transmission_figure
 from biped_zmp.simulation.cascade import build_cascade_diagram
 from biped_zmp.util.jsonio import to_jsonable, write_json
