@@ -29,6 +29,7 @@ from biped_zmp.experiments.campaign import (
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.paper.equations import G_P_DEN, G_P_NUM
+from biped_zmp.report.campaign_figures import summarize_with_figure
 
 NO_NOISE = ParameterRanges(force_noise_max_N=0.0)
 
@@ -142,7 +143,7 @@ def test_inline_campaign_writes_each_run_resumes_and_summarizes(tmp_path):
     again = run_campaign(spec, path, InlineExecutor())
     assert again["n_run"] == 0 and again["n_before"] == 4
     assert len(_run_lines(path)) == 4
-    summary = summarize(path, tmp_path / "summary")
+    summary = summarize_with_figure(path, tmp_path / "summary")
     s = summary["scenarios"]["E1"]
     assert s["n_runs"] == 4 and s["falls"] == 0 and s["numerical_failures"] == 0
     assert s["settling_time_s"]["n"] == 4 and s["margin"]["n"] == 4

@@ -24,9 +24,9 @@ from biped_zmp.experiments.campaign import (
     expand_scenarios,
     resolve_scenario,
     run_campaign,
-    summarize,
 )
 from biped_zmp.pipeline.experiments import format_band
+from biped_zmp.report.campaign_figures import summarize_with_figure
 from biped_zmp.util.progress import Progress
 
 __all__ = ["EXAMPLE", "add_parser", "spec_from_args", "run"]
@@ -271,7 +271,7 @@ def run(args) -> int:
             client.close()
         if cluster is not None:
             cluster.close()
-    summary = summarize(results, out, figure=not args.no_figure)
+    summary = summarize_with_figure(results, out, figure=not args.no_figure)
     if not args.quiet:
         _print_summary(summary, info, results, time.perf_counter() - t0)
     return 0

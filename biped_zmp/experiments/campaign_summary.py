@@ -1,6 +1,6 @@
 """A campaign's summary beside the frequency-domain prediction: per scenario the fraction
 stable, falls, numerical failures and the distributions of settling time and margin
-(:func:`summarize`, with a histogram figure), and the small-gain test of eq. 10
+(:func:`summarize`; its histograms are drawn by :mod:`biped_zmp.report.campaign_figures`), and the small-gain test of eq. 10
 (Caballero et al. 2004, sec. 7, eqs. 9, 10 and 16) with a per-sample index
 (:func:`small_gain_prediction`, :func:`trunk_zmp_model`).
 """
@@ -107,11 +107,11 @@ def _quantiles(values) -> dict:
     }
 
 
-def summarize(results_path, out_dir=None, *, figure: bool = True, small_gain: bool = True) -> dict:
+def summarize(results_path, out_dir=None, *, small_gain: bool = True) -> dict:
     """Summary of a results file: per scenario the fraction stable, falls, numerical
     failures and the distributions of settling time and margin, beside the small-gain
-    prediction.  With ``out_dir``: writes ``campaign_summary.json`` and (``figure``) the
-    histograms ``campaign_summary.png`` / ``.svg`` there.
+    prediction.  With ``out_dir``: writes ``campaign_summary.json`` there (the histograms:
+    :func:`biped_zmp.report.campaign_figures.summarize_with_figure`).
     """
     header, runs = read_results(results_path)
     if header is None:
@@ -179,59 +179,4 @@ def summarize(results_path, out_dir=None, *, figure: bool = True, small_gain: bo
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         write_json(out / "campaign_summary.json", summary)
-        if figure:
-            summary["figures"] = [str(p) for p in _figure(summary, runs, spec, out)]
     return to_jsonable(summary)
-
-
-def _figure(summary, runs, spec, out: Path) -> list:
-    import matplotlib  # lazy: heavy, and only the figure needs it
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    scen = list(spec.scenarios)
-    fig, axes = plt.subplots(len(scen), 2, figsize=(10, 3.2 * len(scen)), squeeze=False)
-    for row, name in enumerate(scen):
-        s = summary["scenarios"][name]
-        recs = [runs[(name, i)] for i in range(spec.n_samples) if (name, i) in runs]
-        st = [r["metrics"].get("settling_time_s") for r in recs]
-        st = [v for v in st if v is not None]
-        mg = [r["metrics"].get("margin") for r in recs]
-        mg = [v for v in mg if v is not None]
-        ax = axes[row][0]
-        if st:
-            ax.hist(st, bins=30, color="tab:blue", alpha=0.8)
-        ax.set_xlabel(f"settling time into +-{spec.settling_band:g} [s]")
-        ax.set_ylabel("runs")
-        frac = s["fraction_stable"]
-        ax.set_title(
-            f"{name} ({s['label']}): {s['n_runs']} runs, "
-            f"stable {0 if frac is None else 100 * frac:.1f} %, falls {s['falls']}, "
-            f"settled {0 if s['fraction_settled'] is None else 100 * s['fraction_settled']:.0f} %",
-            fontsize=9,
-        )
-        ax = axes[row][1]
-        if mg:
-            ax.hist(mg, bins=30, color="tab:orange", alpha=0.8)
-        ax.set_xlabel("ZMP stability margin max|zmp - ref| [normalised]")
-        ax.set_ylabel("runs")
-        sg = summary.get("small_gain")
-        if sg:
-            ax.set_title(
-                f"small gain: ||W_G T|| = {sg['test']['peak']:.2f} "
-                f"({'passes' if sg['test']['passes'] else 'fails'}); sample index < 1: "
-                f"{100 * (sg['fraction_index_below_1'] or 0):.0f} %",
-                fontsize=9,
-            )
-        for a in axes[row]:
-            a.grid(True, alpha=0.3)
-    fig.suptitle(f"Monte Carlo campaign: {spec.n_samples} sampled prototypes, seed {spec.seed}")
-    fig.tight_layout()
-    paths = []
-    for ext in ("png", "svg"):
-        p = out / f"campaign_summary.{ext}"
-        fig.savefig(p, dpi=110)
-        paths.append(p)
-    plt.close(fig)
-    return paths

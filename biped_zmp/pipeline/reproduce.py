@@ -27,7 +27,7 @@ from pathlib import Path
 from biped_zmp.design.reduction_comparison import reduction_comparison
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.experiments.calibration_summary import calibration_entry
-from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign, summarize
+from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_campaign
 from biped_zmp.experiments.results import SCHEMA_VERSION, to_json
 from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint, run_experiment
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
@@ -38,6 +38,7 @@ from biped_zmp.pipeline.reduced_order import (
     reduced_order_section,
     single_support_section,
 )
+from biped_zmp.report.campaign_figures import summarize_with_figure
 from biped_zmp.report.claim_tables import verdict_counts
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.html_report import write_report_bundle
@@ -99,7 +100,7 @@ def run_default_campaign(
     )
     path = out_dir / "results.jsonl"
     run_campaign(spec, path, max_workers=jobs)
-    summary = summarize(path, out_dir)
+    summary = summarize_with_figure(path, out_dir)
     say(f"Monte Carlo campaign: {n_samples} prototypes on E1 and E3")
     return summary
 
