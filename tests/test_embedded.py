@@ -3,6 +3,7 @@ closed loop through the compiled module against the compiled kernel (E1 20 s, E6
 switching) in double and in single precision."""
 
 import dataclasses
+import json
 import shutil
 import subprocess
 
@@ -80,7 +81,7 @@ def test_numbers_are_printed_with_repr_precision(tmp_path):
     k = controller_numbers(export_config("eq16"), "eq16")
     source = generate_module(k).source
     # Every regulator matrix entry appears as Python prints it (round-trips exactly).
-    for value in np.asarray(k.M).ravel():
+    for value in np.asarray(k.O.A_minus_I).ravel():
         if value != 0.0:
             assert repr(float(value)).lstrip("-") in source
 
@@ -239,7 +240,7 @@ def test_n_region_module_steps_as_the_drake_outer_loop():
     start = centre + 250.0
     config = CascadeConfig(prototype=proto, outer_loop=params, regulators=tuple(regs),
                            initial_trunk_motor_rad=start)  # fmt: skip
-    assert controller_numbers(config).law == "regional_outer_loop_law"
+    assert controller_numbers(config).law == "outer_loop_law"  # one law, any number of regions
     ctl, _ = in_process_controller(config)
     ctl.reset(start, (150.0, 150.0))
     outer = outer_loop_controller(config, start)
@@ -290,3 +291,23 @@ def test_software_filter_is_the_zero_order_hold_of_the_sensor_model():
         worst = max(worst, abs(got - want))
         x = [Ad @ x[i] + Bd[:, 0] * cells[i] for i in range(2)]
     assert worst < 1e-12, worst
+
+
+def test_hil_command_writes_its_figures(tmp_path):
+    out = tmp_path / "hil"
+    assert main(["hil", "--out", str(out), "--duration", "1.5", "--quiet"]) == 0
+    data = json.loads((out / "hil.json").read_text())
+    assert data["missed_deadlines"] == 0 and data["commands_equal"] is True
+    assert data["round_trip"]["frames"] == data["frames"]
+
+
+def test_open_loop_module_compiles_and_equals_the_kernels_open_loop(e1_case, tmp_path):
+    """The ZMP loop off (the E1 counterpart): no regulator states, the set point held."""
+    config = scenario_to_config(e1_case, closed_loop=False)
+    k = controller_numbers(config, "open loop")
+    assert k.states == 0
+    write_module(generate_module(k, float32=True), tmp_path)
+    check_compiles(tmp_path, "c")
+    check_compiles(tmp_path, "c++")
+    check = bit_check(config, 3.0)
+    assert check.largest <= DOUBLE_TOLERANCE
