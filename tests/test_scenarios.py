@@ -75,10 +75,12 @@ def test_e5_compares_the_paper_feedforward_with_none_and_e6_starts_outside_the_f
 def test_scenario_to_config_maps_every_field():
     s = load_scenario("e4_combined").cases[0]
     c = scenario_to_config(s, closed_loop=True)
-    assert [type(p) for p in c.platform_profiles] == [PlatformStep, PlatformStep]
-    assert c.platform_profiles[1].amplitude_rad == -0.02
+    # The model's own dataclasses, as the file gives them (steps first, then sinusoids).
+    assert [type(p) for p in c.platform_profiles] == [PlatformStep, PlatformSinusoid]
+    assert c.platform_profiles[1].frequency_hz == 0.168
     assert all(isinstance(ld, FootLoad) for ld in c.foot_loads)
-    assert c.foot_loads[0].remove_time_s == 9.0
+    assert [ld.remove_time_s for ld in c.foot_loads] == [16.0, 19.0]
+    assert c.foot_loads[0] is not s.disturbances.foot_loads[0]  # a copy, not the file's
     assert c.closed_loop and c.regulator_centre is not None and c.regulator_end is None
     assert c.outer_loop is None  # K_FF at the default: the cascade's own outer-loop defaults
     o = scenario_to_config(s, closed_loop=False)
