@@ -223,6 +223,23 @@ def test_set_files_check_names_and_experiment(tmp_path):
 def test_events_are_sorted_and_merged():
     s = load_scenario("e4_combined").cases[0]
     ev = scenario_events(s)
-    assert [e["time_s"] for e in ev] == [1.0, 3.0, 5.0, 7.0, 9.0]
-    assert ev[-1]["kind"] == "load_removed+load_removed"
+    # E4's file: step at 1 s, sinusoid from 3 s, masses on at 10 and 13 s, off at 16 and 19 s.
+    assert [e["time_s"] for e in ev] == [1.0, 3.0, 10.0, 13.0, 16.0, 19.0]
+    assert [e["kind"] for e in ev] == [
+        "platform_step",
+        "platform_sinusoid",
+        "load_placed",
+        "load_placed",
+        "load_removed",
+        "load_removed",
+    ]
+    # Events at one instant merge into one.
+    two = dataclasses.replace(
+        s.disturbances,
+        foot_loads=[
+            dataclasses.replace(ld, remove_time_s=19.0) for ld in s.disturbances.foot_loads
+        ],
+    )
+    merged = scenario_events(dataclasses.replace(s, disturbances=two))
+    assert merged[-1]["time_s"] == 19.0 and merged[-1]["kind"] == "load_removed+load_removed"
     assert math.isclose(ev[0]["time_s"], 1.0)
