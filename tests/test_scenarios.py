@@ -75,10 +75,12 @@ def test_e5_compares_the_paper_feedforward_with_none_and_e6_starts_outside_the_f
 def test_scenario_to_config_maps_every_field():
     s = load_scenario("e4_combined").cases[0]
     c = scenario_to_config(s, closed_loop=True)
-    assert [type(p) for p in c.platform_profiles] == [PlatformStep, PlatformStep]
-    assert c.platform_profiles[1].amplitude_rad == -0.02
+    # The model's own dataclasses, as the file gives them (steps first, then sinusoids).
+    assert [type(p) for p in c.platform_profiles] == [PlatformStep, PlatformSinusoid]
+    assert c.platform_profiles[1].frequency_hz == 0.168
     assert all(isinstance(ld, FootLoad) for ld in c.foot_loads)
-    assert c.foot_loads[0].remove_time_s == 9.0
+    assert [ld.remove_time_s for ld in c.foot_loads] == [16.0, 19.0]
+    assert c.foot_loads[0] is not s.disturbances.foot_loads[0]  # a copy, not the file's
     assert c.closed_loop and c.regulator_centre is not None and c.regulator_end is None
     assert c.outer_loop is None  # K_FF at the default: the cascade's own outer-loop defaults
     o = scenario_to_config(s, closed_loop=False)
@@ -221,6 +223,23 @@ def test_set_files_check_names_and_experiment(tmp_path):
 def test_events_are_sorted_and_merged():
     s = load_scenario("e4_combined").cases[0]
     ev = scenario_events(s)
-    assert [e["time_s"] for e in ev] == [1.0, 3.0, 5.0, 7.0, 9.0]
-    assert ev[-1]["kind"] == "load_removed+load_removed"
+    # E4's file: step at 1 s, sinusoid from 3 s, masses on at 10 and 13 s, off at 16 and 19 s.
+    assert [e["time_s"] for e in ev] == [1.0, 3.0, 10.0, 13.0, 16.0, 19.0]
+    assert [e["kind"] for e in ev] == [
+        "platform_step",
+        "platform_sinusoid",
+        "load_placed",
+        "load_placed",
+        "load_removed",
+        "load_removed",
+    ]
+    # Events at one instant merge into one.
+    two = dataclasses.replace(
+        s.disturbances,
+        foot_loads=[
+            dataclasses.replace(ld, remove_time_s=19.0) for ld in s.disturbances.foot_loads
+        ],
+    )
+    merged = scenario_events(dataclasses.replace(s, disturbances=two))
+    assert merged[-1]["time_s"] == 19.0 and merged[-1]["kind"] == "load_removed+load_removed"
     assert math.isclose(ev[0]["time_s"], 1.0)
