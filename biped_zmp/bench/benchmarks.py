@@ -495,24 +495,25 @@ def bench_kernel_sweep(workers: int = 2, quick: bool = False) -> dict:
 def bench_kernel_batch(
     n: int = 200, duration_s: float = 10.0, workers: int = 2, seed: int = 0, repeats: int = 2
 ) -> dict:
-    """(d): ``simulate_batch(backend="kernel")`` of :func:`perturbed_configs` on ``workers``
-    processes (the pool's start included)."""
+    """(d): ``simulate_batch(backend="kernel")`` of :func:`perturbed_configs`: one compiled
+    call over the copies on ``workers`` threads in this process (the set-up included)."""
     configs = perturbed_configs(n, seed)
     compile_kernel()
+    simulate_batch(configs[:2], 0.01, workers=workers, backend="kernel")  # compiled or loaded
     cpu = []
 
     def run():
-        c0 = _children_cpu_s()
         log = simulate_batch(
             configs, duration_s, workers=workers, backend="kernel", log_signals=("zmp", "state")
         )
-        cpu.append(_children_cpu_s() - c0)
         return log
 
     r = timed(run, repeats)
     log = r.pop("value")
     final = log["zmp"][:, 0, -1]
-    per_worker = min(cpu) / max(1, workers) if workers > 1 else r["best_cpu_s"]
+    # This process's CPU time holds every thread's: shared over the threads.
+    cpu = r["best_cpu_s"]
+    per_worker = cpu / max(1, workers)
     return dict(
         r,
         copies=n,
