@@ -88,6 +88,9 @@ def run_benchmarks(
     e1_s = 2.0 if quick else 20.0
 
     def done(message: str) -> None:
+        # Each part's figures are written as it finishes: an interrupted run keeps them.
+        if out is not None:
+            write_json(out, report)
         if isinstance(progress, Progress):
             progress.advance(1, message)
         elif progress is not None:
