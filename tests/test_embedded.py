@@ -326,3 +326,8 @@ def test_drake_plant_through_the_udp_controller_is_the_cascade_diagram(e1_case):
         a, b = np.asarray(ref[name]), np.asarray(hil.log[name])
         assert a.shape == b.shape, name
         assert np.max(np.abs(a - b) / np.maximum(1.0, np.abs(a))) <= DOUBLE_TOLERANCE, name
+
+
+def test_hil_command_refuses_real_time_on_the_drake_plant(tmp_path):
+    argv = ["hil", "--out", str(tmp_path / "h"), "--plant", "drake", "--realtime", "--quiet"]
+    assert main(argv) == 2

@@ -93,6 +93,13 @@ def add_parsers(subparsers) -> None:
         default=20.0,
         help="simulated time [s]",
     )
+    h.add_argument(
+        "--plant",
+        choices=("kernel", "drake"),
+        default="kernel",
+        help="the plant side: the compiled kernel's plant, or the Drake diagram (lock step; "
+        "compared with the cascade diagram's own run)",
+    )
     h.add_argument("--realtime", action="store_true", help="pace the plant by the wall clock")
     h.add_argument("--fault", choices=HIL_FAULTS, default=None, help="one frame dropped or late")
     h.add_argument(

@@ -75,11 +75,12 @@ def cmd_hil(args) -> int:
         realtime=args.realtime,
         fault=args.fault,
         fault_time_s=args.fault_time,
+        plant=args.plant,
     )
     rt = r.round_trip
     mode = "real time" if r.realtime else "lock step"
     out(
-        f"{r.case}, {r.duration_s:g} s, {mode}"
+        f"{r.case}, {r.duration_s:g} s, {r.plant} plant, {mode}"
         + (f", frame {r.fault_sample} {r.fault}" if r.fault else "")
     )
     out(
@@ -95,7 +96,8 @@ def cmd_hil(args) -> int:
         out(f"plant frames sent late by median {r.send_lag_us['median_us']:.0f} us")
     out(_claims_line("in process", r.in_process))
     out(_claims_line("over UDP  ", r.hil))
-    out(f"commands equal to the in-process run: {'yes' if r.commands_equal else 'no'}")
+    what = "the cascade diagram's run" if r.plant == "drake" else "the in-process run"
+    out(f"commands equal to {what}: {'yes' if r.commands_equal else 'no'}")
     path = write_json(args.out / "hil.json", r)
     out(f"wrote {path}")
     return 0

@@ -57,6 +57,7 @@ class UdpControllerProxy(LeafSystem):
         self.DeclareStateOutputPort("motor_voltage_V", index)
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._update)
         self.commands: list = []
+        self.round_trip_s: list = []
         self._frame = np.zeros(11)
 
     def _update(self, context, discrete_state):
@@ -68,10 +69,12 @@ class UdpControllerProxy(LeafSystem):
         f[3:7] = self._motor.Eval(context)
         f[7:10] = self._ankle.Eval(context)
         f[10] = self._zref
+        sent = time.perf_counter()
         self._sock.sendto(pack_sensor(KIND_STEP, k, f), self._address)
-        got = receive_command(self._sock, k, time.perf_counter() + _TIMEOUT_S)
+        got = receive_command(self._sock, k, sent + _TIMEOUT_S)
         if got is None:
             fail("UDP controller", f"a command for frame {k} within {_TIMEOUT_S} s", "none")
+        self.round_trip_s.append(time.perf_counter() - sent)
         self.commands.append((k, got[2]))
         discrete_state.get_mutable_vector(0).SetFromVector(got[2][:2])
 
@@ -83,6 +86,7 @@ class DrakeHilRun:
 
     log: CascadeLog
     commands: np.ndarray
+    round_trip_us: np.ndarray  # per frame, send to receive [us]
 
 
 def _diagram(config: CascadeConfig, sock, address):
@@ -191,4 +195,5 @@ def run_drake_hil(config: CascadeConfig, duration_s: float, *, build_dir=None) -
         "trunk_motor_reference": prev[4:7],
         "active_regulator": prev[10:11],
     }
-    return DrakeHilRun(CascadeLog(t=t[:n], signals=signals), commands[:, :n])
+    rtt = 1e6 * np.asarray(proxy.round_trip_s)
+    return DrakeHilRun(CascadeLog(t=t[:n], signals=signals), commands[:, :n], rtt)
