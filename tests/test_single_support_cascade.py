@@ -248,3 +248,24 @@ def test_quasi_static_thresholds_beat_the_inner_loop_within_the_static_bound(des
         assert threshold.relative_bracket <= 0.02
     assert row.closed_loop.first_failing_N_s > 1.2 * row.open_loop.first_failing_N_s
     assert row.closed_loop.largest_survived_N_s <= row.static_bound_N_s * 1.02
+
+
+def test_the_duration_table_is_the_same_in_worker_processes(design):
+    """The thresholds are independent runs: two workers give the serial table exactly."""
+    base = SingleSupportConfig(params=PARAMS, regulator=design.reduced_unscaled)
+    kw = dict(rel_tol=0.5, base=base, settle_s=0.3, peak_forces_N=(40.0, 55.0))
+    (row,) = push_duration_table((0.1,), **kw)
+    (other,) = push_duration_table((0.1,), jobs=2, **kw)
+    for a, b in ((row.open_loop, other.open_loop), (row.closed_loop, other.closed_loop)):
+        assert (a.largest_survived_N_s, a.first_failing_N_s) == (
+            b.largest_survived_N_s,
+            b.first_failing_N_s,
+        )
+        assert [r.rotated for r in a.runs] == [r.rotated for r in b.runs]
+        # The regulator travels to the workers as transfer-function coefficients.
+        for ra, rb in zip(a.runs, b.runs):
+            assert ra.max_abs_true_zmp == pytest.approx(rb.max_abs_true_zmp, rel=1e-6)
+    assert row.open_loop.largest_survived_N_s == pytest.approx(2 * 40.0 * 0.1 / math.pi)
+    assert row.static_bound_N_s == pytest.approx(
+        row.open_loop.largest_survived_N_s * (1 + row.heel_reach)
+    )

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
+import control as ct
 import numpy as np
 
 from biped_zmp.model.single_support import SingleSupportModel
@@ -239,6 +241,21 @@ class PushDurationRow:
         return self.closed_loop.largest_survived_N_s / self.open_loop.largest_survived_N_s
 
 
+def _threshold_task(task) -> ImpulseThreshold:
+    closed, grid, rel_tol, cfg, run_s, regulator_tf = task
+    if regulator_tf is not None:
+        # python-control systems do not pickle: the regulator travels as its coefficients.
+        cfg = dataclasses.replace(cfg, regulator=ct.tf(*regulator_tf))
+    return largest_survived_impulse(closed, grid, rel_tol=rel_tol, base=cfg, duration_s=run_s)
+
+
+def _as_coefficients(regulator):
+    if regulator is None:
+        return None
+    tf = ct.tf(regulator)
+    return (np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float))
+
+
 def push_duration_table(
     durations_s=PUSH_DURATIONS_S,
     *,
@@ -246,22 +263,40 @@ def push_duration_table(
     base: SingleSupportConfig | None = None,
     settle_s: float = 2.0,
     peak_forces_N=(20.0, 35.0, 50.0, 65.0, 80.0),
+    jobs: int = 1,
 ) -> tuple:
     """:class:`PushDurationRow` per duration: each push's grid is ``peak_forces_N`` as a
     half-sine's impulse (``2 F T / pi``; the open loop fails near 50 N at every duration),
-    runs last ``start + duration + settle_s``."""
+    runs last ``start + duration + settle_s``.  The thresholds (two per duration) are
+    independent: ``jobs`` > 1 runs them in that many worker processes."""
     base = SingleSupportConfig() if base is None else base
     durations = [float(d) for d in durations_s]
     if not durations:
         fail("durations_s", "one push duration or more", durations_s)
+    check_number("jobs", jobs, 1, 1024)
     reach = heel_reach(base)
-    rows = []
+    regulator_tf = _as_coefficients(base.regulator)
+    base = dataclasses.replace(base, regulator=None)
+    tasks = []
     for duration in durations:
         check_number("durations_s", duration, 1e-3, 10.0, unit="s")
         cfg = dataclasses.replace(base, push=dataclasses.replace(base.push, duration_s=duration))
         scale = 2.0 / math.pi if cfg.push.shape == "half_sine" else 1.0
-        grid = [scale * f * duration for f in peak_forces_N]
+        grid = tuple(scale * f * duration for f in peak_forces_N)
         run_s = cfg.push.start_time_s + duration + settle_s
-        study = impulse_study(grid, rel_tol=rel_tol, base=cfg, duration_s=run_s)
-        rows.append(PushDurationRow(duration, study.open_loop, study.closed_loop, reach, run_s))
-    return tuple(rows)
+        tasks += [(closed, grid, rel_tol, cfg, run_s, regulator_tf) for closed in (False, True)]
+    if int(jobs) <= 1:
+        results = [_threshold_task(t) for t in tasks]
+    else:
+        import multiprocessing as mp  # lazy: only a parallel table needs it
+
+        # "fork" where available (no __main__ guard needed in the calling script).
+        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        with ProcessPoolExecutor(
+            max_workers=min(int(jobs), len(tasks)), mp_context=mp.get_context(method)
+        ) as pool:
+            results = list(pool.map(_threshold_task, tasks))
+    return tuple(
+        PushDurationRow(d, results[2 * i], results[2 * i + 1], reach, tasks[2 * i][4])
+        for i, d in enumerate(durations)
+    )

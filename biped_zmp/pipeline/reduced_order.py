@@ -225,12 +225,17 @@ def _threshold(th) -> dict:
 
 
 def single_support_section(
-    out_dir, durations_s=PUSH_DURATIONS_S, rel_tol: float = 0.02, figure_duration_s: float = 4.0
+    out_dir,
+    durations_s=PUSH_DURATIONS_S,
+    rel_tol: float = 0.02,
+    figure_duration_s: float = 4.0,
+    jobs: int = 2,
 ) -> dict:
     """The ``single_support`` section: the largest trunk push (half-sine) each loop survives
     without the foot rotating, per push duration, with the static authority bound, and the
-    figure of the thresholds' runs for the ``figure_duration_s`` push."""
-    rows = push_duration_table(durations_s, rel_tol=rel_tol)
+    figure of the thresholds' runs for the ``figure_duration_s`` push (``jobs`` worker
+    processes for the thresholds)."""
+    rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs)
     durations = []
     for row in rows:
         durations.append(
