@@ -22,6 +22,7 @@ from biped_zmp.model.disturbances import (  # noqa: E402
     PlatformSinusoid,
     PlatformStep,
 )
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator  # noqa: E402
 from biped_zmp.simulation import kernel, kernel_sources  # noqa: E402
 from biped_zmp.simulation.cascade import (  # noqa: E402
     CascadeConfig,
@@ -29,6 +30,7 @@ from biped_zmp.simulation.cascade import (  # noqa: E402
     build_cascade_diagram,
     default_regulator,
 )
+from biped_zmp.simulation.kernel_setup import estimator_initial_state  # noqa: E402
 from biped_zmp.simulation.monitors import TippingParams  # noqa: E402
 
 SAMPLE_S = 0.9e-3
@@ -282,8 +284,8 @@ def test_runs_with_equal_regulators_share_one_outer_loop():
     first = kernel.kernel_inputs(_e1(regulator_centre=a))
     again = kernel.kernel_inputs(_e1(regulator_centre=b))
     other = kernel.kernel_inputs(_e1(regulator_centre=0.8 * a))
-    assert first["N"] is again["N"] and other["N"] is not first["N"]
-    assert not np.array_equal(other["N"], first["N"])
+    assert first["O"].C is again["O"].C and other["O"].C is not first["O"].C
+    assert not np.array_equal(other["O"].C, first["O"].C)
 
 
 def test_many_copies_in_one_compiled_call_equal_each_copy_alone():
@@ -306,3 +308,12 @@ def test_many_copies_in_one_compiled_call_equal_each_copy_alone():
             assert a.t.shape == b.t.shape
             for name in a.signals:
                 np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+@pytest.mark.parametrize("forces", [(150.0, 140.7), (0.0, 0.0), (2.5, 300.125)])
+def test_estimator_initial_state_is_the_drake_systems(forces):
+    shifted = ForceSensorParams(cell_offsets_N=(1.5, -2.0), cell_gains=(1.02, 0.97))
+    for sensors in (ForceSensorParams(), shifted):
+        system = ForceSensorZmpEstimator(sensors, initial_cell_forces_N=forces)
+        want = system.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
+        np.testing.assert_array_equal(estimator_initial_state(sensors, forces), want)

@@ -34,7 +34,7 @@ from biped_zmp.embedded.plant_side import COMMAND_FIELDS, InLoopRun, PlantSide, 
 from biped_zmp.embedded.udp_server import build_server
 from biped_zmp.util.validation import check_choice, check_positive, fail
 
-__all__ = ["FAULTS", "HilRun", "run_hil"]
+__all__ = ["FAULTS", "HilRun", "free_port", "receive_command", "reset_controller", "run_hil"]
 
 #: One frame ``"dropped"`` (never sent: the controller catches up on the next one) or
 #: ``"late"`` (sent one period late: its command misses the deadline and is discarded).
@@ -70,13 +70,14 @@ class HilRun:
         }
 
 
-def _free_port() -> int:
+def free_port() -> int:
+    """A free UDP port on localhost (for the controller server)."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
 
-def _receive(sock, seq: int, deadline: float):
+def receive_command(sock, seq: int, deadline: float):
     """The command of frame ``seq`` if it arrives before ``deadline`` (perf_counter), else
     None; stale commands are discarded."""
     while True:
@@ -125,50 +126,56 @@ def run_hil(
     fault_time_s: float = 2.0,
     float32: bool = False,
     build_dir=None,
+    address: tuple | None = None,
 ) -> HilRun:
     """Run ``config``'s plant against its generated controller over UDP for ``duration_s``.
 
     ``realtime``: send frame k at k T of the wall clock and wait for its command until
     (k + 1) T; else lock step (wait for every command; one arriving after the period counts
     as late but is applied, so the loop is the in-process one).  ``fault`` at the sample of
-    ``fault_time_s``: ``"dropped"`` or ``"late"`` (:data:`FAULTS`).
+    ``fault_time_s``: ``"dropped"`` or ``"late"`` (:data:`FAULTS`).  ``address``: a
+    controller already listening there (a target speaking the frames); else the generated
+    module is built and started as a local server.
     """
     check_positive("duration_s", duration_s, unit="s")
     check_choice("fault", fault, FAULTS)
     config = dataclasses.replace(config, log_period_s=config.inner_loop.sample_period_s)
-    module = generate_module(controller_numbers(config, "hil"), float32=float32)
-    build = tempfile.mkdtemp(prefix="bzc_hil_") if build_dir is None else build_dir
-    exe = build_server(module, build)
     plant = PlantSide(config)
     T = plant.T
     steps = int(np.floor(duration_s / T + 1e-9))
     fault_k = int(round(fault_time_s / T)) if fault else None
     if fault and not 0 < fault_k < steps:
         fail("fault_time_s", f"inside the run (0, {duration_s}) s", fault_time_s)
-    port = _free_port()
-    server = subprocess.Popen([str(exe), str(port)], stdout=subprocess.PIPE, text=True)
+    server = None
+    if address is None:
+        module = generate_module(controller_numbers(config, "hil"), float32=float32)
+        build = tempfile.mkdtemp(prefix="bzc_hil_") if build_dir is None else build_dir
+        exe = build_server(module, build)
+        address = ("127.0.0.1", free_port())
+        server = subprocess.Popen([str(exe), str(address[1])], stdout=subprocess.PIPE, text=True)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    addr = ("127.0.0.1", port)
+    sock.bind(("0.0.0.0" if address[0] != "127.0.0.1" else "127.0.0.1", 0))
     try:
-        return _loop(plant, sock, addr, steps, realtime, fault, fault_k)
+        return _loop(plant, sock, tuple(address), steps, realtime, fault, fault_k)
     finally:
-        sock.sendto(pack_sensor(KIND_STOP, 0, np.zeros(11)), addr)
-        try:
-            server.wait(timeout=2.0)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait()
+        if server is not None:
+            sock.sendto(pack_sensor(KIND_STOP, 0, np.zeros(11)), tuple(address))
+            try:
+                server.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait()
         sock.close()
 
 
-def _reset(plant: PlantSide, sock, addr) -> None:
+def reset_controller(sock, addr, trunk_motor_rad: float, cells_N) -> None:
+    """Send the reset frame (trunk set point, cells at rest) until the controller answers."""
     frame = np.zeros(11)
-    frame[1], frame[2] = plant.initial_cells_N
-    frame[4] = plant.initial_trunk_motor_rad
+    frame[1], frame[2] = cells_N
+    frame[4] = trunk_motor_rad
     for _ in range(50):  # the server may still be starting
         sock.sendto(pack_sensor(KIND_RESET, RESET_SEQ, frame), addr)
-        if _receive(sock, RESET_SEQ, time.perf_counter() + 0.1) is not None:
+        if receive_command(sock, RESET_SEQ, time.perf_counter() + 0.1) is not None:
             _drain(sock)
             return
     fail("UDP controller", "an answer to the reset frame within 5 s", "none")
@@ -176,7 +183,7 @@ def _reset(plant: PlantSide, sock, addr) -> None:
 
 def _loop(plant, sock, addr, steps, realtime, fault, fault_k) -> HilRun:
     T = plant.T
-    _reset(plant, sock, addr)
+    reset_controller(sock, addr, plant.initial_trunk_motor_rad, plant.initial_cells_N)
     n = steps + 1
     frames = np.empty((11, n))
     commands = np.empty((len(COMMAND_FIELDS), n))
@@ -204,7 +211,7 @@ def _loop(plant, sock, addr, steps, realtime, fault, fault_k) -> HilRun:
             lag.append(sent - start)
             sock.sendto(pack_sensor(KIND_STEP, k, frame), addr)
             deadline = start + T if realtime else sent + _LOCKSTEP_TIMEOUT_S
-            got = _receive(sock, k, deadline)
+            got = receive_command(sock, k, deadline)
             if got is not None:
                 back = time.perf_counter() - sent
                 rtt.append(back)
