@@ -2,6 +2,7 @@
 regulators switched by operating region, generalised to N regions)."""
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -86,3 +87,26 @@ def test_a_scheduled_scenario_runs_and_switches(schedule_path, tmp_path):
 def test_a_missing_schedule_is_one_line(tmp_path):
     with pytest.raises(ValueError, match="controller.*schedule.yaml"):
         load_scenario(_scenario_file(tmp_path, str(tmp_path / "nothing.yaml")))
+
+
+def test_simulate_runs_a_schedule_given_as_the_controller(schedule_path, tmp_path, capsys):
+    """``simulate FILE --controller schedule.yaml``: the schedule as every case's controller,
+    as a scenario's ``controller:`` runs it (its N regulators and boundaries)."""
+    from biped_zmp.cli.main import main
+
+    scenario = _scenario_file(tmp_path, "eq16")
+    out = tmp_path / "out"
+    args = ["simulate", str(scenario), "--controller", str(schedule_path), "--out", str(out)]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert f"controller from {schedule_path.resolve()}" in printed
+    metrics = json.loads(next(out.glob("*_metrics.json")).read_text())
+    closed = metrics["cases"]["scheduled"]["loops"]["closed"]
+    # Starting 200 motor rad out, the loop starts in the outermost of the schedule's regions.
+    assert closed["switching"] and closed["switching"][0]["from"] == len(POINTS) - 1
+    # A broken schedule is one line naming the option, before any simulation.
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("regions: 3\n")
+    assert main(["simulate", str(scenario), "--controller", str(bad), "--out", str(out)]) != 0
+    err = capsys.readouterr().err
+    assert "--controller" in err and "\n" not in err.strip()

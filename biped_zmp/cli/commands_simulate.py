@@ -13,12 +13,15 @@ from pathlib import Path
 
 from biped_zmp.cli.args_simulate import MAX_DURATION_S, ControllerPath
 from biped_zmp.cli.arguments import say
+from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.experiments.catalog import SCENARIO_ALIASES, list_scenarios
+from biped_zmp.experiments.scenario_schema import is_schedule_file
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.pipeline.experiments import read_controller, run_and_report
 
 __all__ = [
     "ControllerFile",
+    "ScheduleFile",
     "read_controller_option",
     "load_name",
     "select_scenarios",
@@ -34,13 +37,24 @@ class ControllerFile:
     system: object
 
 
+@dataclasses.dataclass(frozen=True)
+class ScheduleFile:
+    """``--controller schedule.yaml``: a regulator schedule (``biped-zmp design``'s output),
+    run as a scenario's ``controller:`` runs it (its regulators and region boundaries)."""
+
+    path: Path
+
+
 def read_controller_option(controller):
     """``--controller`` as parsed (a controller name, or a :class:`ControllerPath`) with a
-    controller file read and checked (before any simulation; a bad file: one line naming
-    ``--controller``)."""
+    controller file or a regulator schedule read and checked (before any simulation; a bad
+    file: one line naming ``--controller``)."""
     if not isinstance(controller, ControllerPath):
         return controller
     try:
+        if is_schedule_file(str(controller.path)):
+            load_regulator_schedule(controller.path)  # checked now, loaded again per case
+            return ScheduleFile(controller.path.resolve())
         return ControllerFile(controller.path, read_controller(controller.path))
     except ValueError as error:
         raise ValueError(f"--controller: {error}") from None
@@ -129,6 +143,9 @@ def select_scenarios(text: str, duration_s: float | None = None, controller=None
         parts.append(f"{duration_s:g}s")
     if isinstance(controller, ControllerFile):
         parts.append(controller.path.stem)
+    elif isinstance(controller, ScheduleFile):
+        cases = [dataclasses.replace(c, controller=str(controller.path)) for c in cases]
+        parts.append(controller.path.stem)
     elif controller is not None:
         cases = [dataclasses.replace(c, controller=controller) for c in cases]
         parts.append(controller)
@@ -156,7 +173,7 @@ def cmd_simulate(args) -> int:
     regulator = args.controller.system if isinstance(args.controller, ControllerFile) else None
     controller = (
         f"from {args.controller.path}"
-        if regulator is not None
+        if isinstance(args.controller, (ControllerFile, ScheduleFile))
         else ", ".join(sorted({c.controller for c in sset.cases}))
     )
     p(
