@@ -5,9 +5,13 @@ from __future__ import annotations
 
 import math
 
+from biped_zmp.experiments.bumpless import BumplessThresholds, evaluate_bumpless
+from biped_zmp.experiments.calibration_regulators import regulators_for_calibration
 from biped_zmp.experiments.results import Claim, Evidence, Value
+from biped_zmp.experiments.scenarios import scenario_to_config
+from biped_zmp.model.calibrations import calibrated_prototype
 
-__all__ = ["claims_e6"]
+__all__ = ["claims_e6", "bumpless_evidence"]
 
 _E6_PAPER = (
     '"For the other areas located outside this region, another regulator, synthesized in '
@@ -26,7 +30,6 @@ def _name(region) -> str:
 def claims_e6(sset, metrics, runs, ctx):
     case = sset.case("scheduled")
     c = metrics[case.name].closed
-    ms = case.metrics
     sw = c.switching
     to_c = sum(1 for e in sw if e.to == 0)
     to_e = sum(1 for e in sw if e.to == 1)
@@ -100,61 +103,126 @@ def claims_e6(sset, metrics, runs, ctx):
             fail_text="" if switched else "the scenario did not make the loop switch both ways",
         )
     ]
-    # Bumpless: the set point's increment across a switch against its increments nearby, at
-    # the controller's own 0.9 ms; switches where the speed set point rides its limit are
-    # excluded (the limit, not the transfer, shapes those increments).
-    jp = c.set_point_jumps
-    bump_rows = []
-    for e, jpos, jspd in zip(sw, jp.position, jp.speed):
-        ok = None if jspd.at_speed_limit else max(jpos.ratio, jspd.ratio) <= ms.jump_ratio_max
-        bump_rows.append(
-            Evidence(
-                case.name,
-                f"{_name(e.from_)} \u2192 {_name(e.to)} at {e.time_s:.2f} s",
-                (
-                    Value("position ratio", jpos.ratio, digits=2),
-                    Value("speed ratio", jspd.ratio, digits=2),
-                    Value("speed increment", jspd.step, "motor rad/s", digits=2),
-                    Value("largest nearby", jspd.typical, "motor rad/s", digits=2),
-                ),
-                ok,
-                ""
-                if ok is not False
-                else (
-                    f"speed increment {jspd.step:.2f} against {jspd.typical:.2f} nearby "
-                    f"(ratio {jspd.ratio:.2f} > {ms.jump_ratio_max:g})"
-                ),
-            )
-        )
-    judged = [r for r in bump_rows if r.ok is not None]
-    worst_pos = max((r.values[0].value for r in judged), default=0.0)
-    worst_speed = max((r.values[1].value for r in judged), default=0.0)
-    bump_ok = switched and all(r.ok for r in judged)
-    claims.append(
-        Claim(
-            id="E6.bumpless",
-            claim="no jump in the trunk set point (position and speed) at a switch",
-            paper_words="not printed: this project's criterion for a smooth transfer",
-            paper_value="not printed",
-            reading=f"Set-point increment at a switch / the largest within "
-            f"\u00b1{ms.jump_window_s:g} s, at the controller's 0.9 ms sample; a jump above "
-            f"{ms.jump_ratio_max:g}; switches where the speed set point is at its limit are "
-            "excluded.",
-            values=(
-                Value("position ratio", worst_pos, digits=2),
-                Value("speed ratio", worst_speed, digits=2),
-                Value(
-                    "switches excluded (speed set point at its limit)",
-                    len(bump_rows) - len(judged),
-                    digits=2,
-                ),
-                Value("of", len(bump_rows), digits=2),
-            ),
-            evidence=tuple(bump_rows),
-            verdict=bump_ok,
-            figures=("fig27_switching",),
-            cases=(case.name,),
-            fail_text="" if switched else "the scenario did not make the loop switch both ways",
-        )
-    )
+    claims.append(_bumpless_claim(case, ctx, switched))
     return claims
+
+
+def bumpless_evidence(case_name: str, sw) -> Evidence:
+    """One switch of :func:`~biped_zmp.experiments.bumpless.evaluate_bumpless` as a claim row:
+    the largest speed increments before and after it and the counterfactual's, and the
+    differences from the counterfactual against their bounds."""
+    th_fail = []
+    if not sw.increment_ok:
+        th_fail.append(
+            f"largest speed increment after {sw.increment_after:.3f} > 2 x "
+            f"{max(1.0, sw.feedthrough_ratio):.2f} x "
+            f"{max(sw.increment_before, sw.counterfactual_increment_after):.3f} motor rad/s"
+        )
+    if not sw.step_ok:
+        th_fail.append(
+            f"step of s - s_cf {sw.difference_step:.3f} > "
+            f"{sw.increment_before + sw.feedthrough_step:.3f} motor rad/s"
+        )
+    if not sw.speed_ok:
+        th_fail.append(
+            f"|s - s_cf| {sw.speed_deviation:.2f} > tracking RMS {sw.speed_tracking_rms:.2f} "
+            "motor rad/s"
+        )
+    if not sw.position_ok:
+        th_fail.append(
+            f"|gamma - gamma_cf| {sw.position_deviation:.3f} > tracking "
+            f"{sw.position_tracking_max:.3f} motor rad"
+        )
+    if not sw.zmp_ok:
+        th_fail.append(f"|zmp - zmp_cf| {sw.zmp_deviation:.4f} > 0.005")
+    limit = " (speed set point at its limit)" if sw.at_speed_limit else ""
+    return Evidence(
+        case_name,
+        f"{_name(sw.from_region)} \u2192 {_name(sw.to_region)} at {sw.time_s:.2f} s{limit}",
+        (
+            Value("largest speed increment before", sw.increment_before, "motor rad/s", digits=3),
+            Value("after", sw.increment_after, "motor rad/s", digits=3),
+            Value(
+                "counterfactual after", sw.counterfactual_increment_after, "motor rad/s", digits=3
+            ),
+            Value("|s - s_cf|", sw.speed_deviation, "motor rad/s", digits=3),
+            Value("|gamma - gamma_cf|", sw.position_deviation, "motor rad", digits=3),
+            Value("|zmp - zmp_cf|", sw.zmp_deviation, digits=2),
+        ),
+        sw.passed,
+        "; ".join(th_fail),
+    )
+
+
+def _bumpless_claim(case, ctx, switched: bool) -> Claim:
+    """E6.bumpless on :func:`~biped_zmp.experiments.bumpless.evaluate_bumpless` (the compiled
+    kernel) of the scheduled case under the claims' calibration: every switch against its
+    counterfactual, none excluded; the tracking-mode transfer alone beside it, in the notes."""
+    config = regulators_for_calibration(
+        scenario_to_config(case, params=calibrated_prototype(ctx.calibration)), ctx.calibration
+    )
+    th = BumplessThresholds()
+    ev = evaluate_bumpless(config, case.duration_s, transfer="observability", thresholds=th)
+    before = evaluate_bumpless(config, case.duration_s, transfer="conditioning", thresholds=th)
+    rows = tuple(bumpless_evidence(case.name, sw) for sw in ev.switches)
+    notes = [
+        "without the observability transfer (the standby regulator in tracking mode only): "
+        + "; ".join(
+            f"{_name(sw.from_region)} \u2192 {_name(sw.to_region)} at {sw.time_s:.2f} s: "
+            f"largest speed increment after {sw.increment_after:.2f} motor rad/s against "
+            f"{sw.increment_before:.2f} before and {sw.counterfactual_increment_after:.2f} in "
+            f"the counterfactual, {'passes' if sw.passed else 'fails'}"
+            for sw in before.switches
+        )
+    ]
+    worst = max(ev.switches, key=lambda sw: sw.increment_after, default=None)
+    return Claim(
+        id="E6.bumpless",
+        claim="the switch between regulators is bumpless: against the run in which the "
+        "outgoing regulator stays on, the speed and position set points and the ZMP show no "
+        "step and no departure the loop would see, on every switch",
+        paper_words=_E6_PAPER,
+        paper_value="not printed (the paper switches; its transfer is this project's)",
+        reading=(
+            f"Every switch, none excluded, against its counterfactual (the same run with the "
+            f"region frozen from the switch on), in the {th.window_s:g} s after it at the "
+            f"0.9 ms sample (the compiled kernel).  Thresholds: the largest speed increment "
+            f"after the switch at most {th.increment_ratio_max:g} x |D_in / D_out| (>= 1) x "
+            f"the larger of the largest before and the counterfactual's (floor "
+            f"{th.increment_floor_motor_rad_per_s:g} motor rad/s); the step of s - s_cf at "
+            "most the largest increment before plus |D_in - D_out| x the error's largest "
+            "increment; |s - s_cf| at most the inner loop's RMS speed-tracking error and "
+            "|gamma - gamma_cf| at most its largest position-tracking error in the "
+            f"counterfactual; |zmp - zmp_cf| at most {th.zmp_deviation_max:g}."
+        ),
+        values=(
+            Value("switches judged", len(ev.switches), digits=2),
+            Value("passed", sum(sw.passed for sw in ev.switches), digits=2),
+            Value(
+                "largest speed increment after a switch",
+                worst.increment_after if worst else None,
+                "motor rad/s",
+                digits=3,
+            ),
+            Value(
+                "before it",
+                worst.increment_before if worst else None,
+                "motor rad/s",
+                digits=3,
+            ),
+            Value(
+                "without the transfer",
+                max((sw.increment_after for sw in before.switches), default=None),
+                "motor rad/s",
+                digits=3,
+            ),
+        ),
+        evidence=rows,
+        verdict=switched and ev.passed,
+        figures=("fig27_switching",),
+        notes=tuple(notes),
+        cases=(case.name,),
+        fail_text=""
+        if switched and ev.switches
+        else "the scenario did not make the loop switch both ways",
+    )
