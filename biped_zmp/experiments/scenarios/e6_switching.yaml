@@ -18,10 +18,10 @@
 # * The paper (sec. 10): "another regulator, synthesized in similar way, can be employed
 #   (Figure 27) ... has been demonstrated to be very reliable in practice".  E6.reliable reads
 #   "very reliable" as: stable, every event settles, ZMP inside the support.  E6.bumpless is
-#   this project's own criterion, measured at the 0.9 ms controller sample with switches where
-#   the speed set point rides its limit excluded.
-# * Set-point jump test: the set point's increment across each switch against its largest
-#   increment within +-0.1 s (MetricSpec.jump_*): ratio above 2 counts as a jump.
+#   judged on every switch, none excluded, against its counterfactual (the same run with the
+#   outgoing regulator kept on) in the 0.2 s after it at the 0.9 ms controller sample
+#   (biped_zmp.experiments.bumpless; thresholds in docs/bumpless.md).  MetricSpec.jump_*
+#   feed only the metrics' set-point jump table (reported, not judged).
 name: e6_switching
 description: >-
   Trunk at +250 motor rad (outside the flat SMART region); 1 kg at the rear at t = 1 s,
