@@ -7,7 +7,7 @@ import math
 
 from biped_zmp.experiments.bumpless import BumplessThresholds, evaluate_bumpless
 from biped_zmp.experiments.calibration_regulators import regulators_for_calibration
-from biped_zmp.experiments.results import Claim, Evidence, Value
+from biped_zmp.experiments.results import Claim, Evidence, Value, seconds, zmp_value
 from biped_zmp.experiments.scenarios import scenario_to_config
 from biped_zmp.model.calibrations import calibrated_prototype
 
@@ -41,14 +41,7 @@ def claims_e6(sset, metrics, runs, ctx):
             Evidence(
                 case.name,
                 ev.label,
-                (
-                    Value(
-                        f"settling into \u00b1{ev.band:.2g}",
-                        ev.settling_time_s,
-                        "s",
-                        none_text="not settled",
-                    ),
-                ),
+                (seconds(f"settling into \u00b1{ev.band:.2g}", ev.settling_time_s),),
                 ok,
                 "" if ok else f"not settled by {ev.window_s[1]:g} s",
             )
@@ -60,7 +53,7 @@ def claims_e6(sset, metrics, runs, ctx):
             "support",
             (
                 Value("ZMP outside the support", c.time_outside_support_s, "s", decimals=3),
-                Value("margin", c.margin, digits=3),
+                zmp_value("margin", c.margin),
             ),
             inside,
             "" if inside else f"ZMP outside the support for {c.time_outside_support_s:.3f} s",
@@ -93,7 +86,7 @@ def claims_e6(sset, metrics, runs, ctx):
                 Value("to C_red_E", to_e, digits=2),
                 Value("events settled", sum(bool(r.ok) for r in rows[:-1]), digits=2),
                 Value("of", len(rows) - 1, digits=2),
-                Value("margin", c.margin, digits=3),
+                zmp_value("margin", c.margin),
             ),
             evidence=tuple(rows),
             verdict=switched and stable,
@@ -140,14 +133,16 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
         case_name,
         f"{_name(sw.from_region)} \u2192 {_name(sw.to_region)} at {sw.time_s:.2f} s{limit}",
         (
-            Value("largest speed increment before", sw.increment_before, "motor rad/s", digits=3),
-            Value("after", sw.increment_after, "motor rad/s", digits=3),
+            # Resolutions coarser than a roundoff ensemble moves them (E6: increments by about
+            # 0.01 motor rad/s, |s - s_cf| by 0.2, |gamma - gamma_cf| by 0.01 motor rad).
+            Value("largest speed increment before", sw.increment_before, "motor rad/s", step=0.05),
+            Value("after", sw.increment_after, "motor rad/s", step=0.05),
             Value(
-                "counterfactual after", sw.counterfactual_increment_after, "motor rad/s", digits=3
+                "counterfactual after", sw.counterfactual_increment_after, "motor rad/s", step=0.05
             ),
-            Value("|s - s_cf|", sw.speed_deviation, "motor rad/s", digits=3),
-            Value("|gamma - gamma_cf|", sw.position_deviation, "motor rad", digits=3),
-            Value("|zmp - zmp_cf|", sw.zmp_deviation, digits=2),
+            Value("|s - s_cf|", sw.speed_deviation, "motor rad/s", step=0.5),
+            Value("|gamma - gamma_cf|", sw.position_deviation, "motor rad", step=0.05),
+            Value("|zmp - zmp_cf|", sw.zmp_deviation, step=0.0005),
         ),
         sw.passed,
         "; ".join(th_fail),
@@ -169,8 +164,8 @@ def _bumpless_claim(case, ctx, switched: bool) -> Claim:
         "without the observability transfer (the standby regulator in tracking mode only): "
         + "; ".join(
             f"{_name(sw.from_region)} \u2192 {_name(sw.to_region)} at {sw.time_s:.2f} s: "
-            f"largest speed increment after {sw.increment_after:.2f} motor rad/s against "
-            f"{sw.increment_before:.2f} before and {sw.counterfactual_increment_after:.2f} in "
+            f"largest speed increment after {sw.increment_after:.1f} motor rad/s against "
+            f"{sw.increment_before:.1f} before and {sw.counterfactual_increment_after:.1f} in "
             f"the counterfactual, {'passes' if sw.passed else 'fails'}"
             for sw in before.switches
         )
@@ -198,23 +193,19 @@ def _bumpless_claim(case, ctx, switched: bool) -> Claim:
         values=(
             Value("switches judged", len(ev.switches), digits=2),
             Value("passed", sum(sw.passed for sw in ev.switches), digits=2),
+            # To 0.1 and 1 motor rad/s: a roundoff ensemble moves them by about 0.01 and 0.05.
             Value(
                 "largest speed increment after a switch",
                 worst.increment_after if worst else None,
                 "motor rad/s",
-                digits=3,
+                step=0.1,
             ),
-            Value(
-                "before it",
-                worst.increment_before if worst else None,
-                "motor rad/s",
-                digits=3,
-            ),
+            Value("before it", worst.increment_before if worst else None, "motor rad/s", step=0.1),
             Value(
                 "without the transfer",
                 max((sw.increment_after for sw in before.switches), default=None),
                 "motor rad/s",
-                digits=3,
+                step=1.0,
             ),
         ),
         evidence=rows,
