@@ -142,7 +142,7 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
             ),
             Value("|s - s_cf|", sw.speed_deviation, "motor rad/s", step=0.5),
             Value("|gamma - gamma_cf|", sw.position_deviation, "motor rad", step=0.05),
-            Value("|zmp - zmp_cf|", sw.zmp_deviation, step=0.0005),
+            Value("|zmp - zmp_cf|", sw.zmp_deviation, step=0.0001),
         ),
         sw.passed,
         "; ".join(th_fail),
