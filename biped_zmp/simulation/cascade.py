@@ -52,10 +52,10 @@ from biped_zmp.model.disturbances import (
     check_start_time,
 )
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import PlantState, PlatformMotion, PrototypeScalars
-from biped_zmp.model.prototype import add_prototype
+from biped_zmp.model.plant import BipedPlant, PlantState, PlatformMotion, PrototypeScalars
+from biped_zmp.model.prototype import add_prototype, resting_point
 from biped_zmp.model.sensor_faults import FAULT_RESPONSES, LoadCellFault
-from biped_zmp.model.sensors import ForceSensorParams
+from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.paper.equations import ERROR_SIGN
 from biped_zmp.simulation.monitors import (
@@ -80,6 +80,7 @@ __all__ = [
     "CascadeDiagram",
     "CascadeLog",
     "CascadeSystems",
+    "CascadeParts",
     "add_cascade",
     "add_cascade_loggers",
     "connect_outer_loop",
@@ -458,6 +459,25 @@ def outer_loop_controller(
     return ZmpHinfController(regulator, config.regulator_end, params)
 
 
+@dataclass(frozen=True)
+class CascadeParts:
+    """Building blocks that replace the reference ones in the one cascade assembly
+    (:func:`add_cascade`, :func:`build_cascade_diagram`); ``None`` keeps the reference part.
+
+    ``estimator(ForceSensorZmpEstimator) -> system`` with the same named ports (then the
+    load cells drive it directly: no sensor chain, faults or noise); ``inner_loop(
+    SlidingModeController) -> system`` likewise; ``sources(config, ankle_motor_rad) ->
+    (platform_motion, foot_loads, ankle_reference)``.  ``name`` names the built diagram;
+    ``monitors`` adds the run monitors.  :mod:`biped_zmp.simulation.cxx` gives the C++ parts.
+    """
+
+    estimator: object = None
+    inner_loop: object = None
+    sources: object = None
+    name: str = "biped_zmp_cascade"
+    monitors: bool = True
+
+
 @dataclass
 class CascadeSystems:
     """What :func:`add_cascade` added to the builder.
@@ -473,13 +493,15 @@ class CascadeSystems:
     inner_loop: object  # SlidingModeController
     outer_loop: object  # ZmpHinfController, or None
     sources: dict
-    sensor_chain: object  # biped_zmp.simulation.sensor_chain.SensorChain
+    sensor_chain: object  # biped_zmp.simulation.sensor_chain.SensorChain, or None
     rest: object  # biped_zmp.model.prototype.RestingPoint: the initial state
     config: CascadeConfig
 
     @property
     def zmp_output_port(self):
-        """The ZMP the outer loop reads (the estimator's, through the sensor chain)."""
+        """The ZMP the outer loop reads (the estimator's, through the sensor chain if any)."""
+        if self.sensor_chain is None:
+            return self.estimator.GetOutputPort("zmp")
         return self.sensor_chain.zmp_port
 
     def set_rest_state(self, root_context) -> None:
@@ -519,7 +541,11 @@ def connect_outer_loop(builder, systems: CascadeSystems, outer) -> None:
 
 
 def add_cascade(
-    builder: DiagramBuilder, config: CascadeConfig | None = None, *, outer_loop: bool = True
+    builder: DiagramBuilder,
+    config: CascadeConfig | None = None,
+    *,
+    outer_loop: bool = True,
+    parts: CascadeParts | None = None,
 ) -> CascadeSystems:
     """Add the cascade of ``config`` to ``builder`` and return its systems (shaped like
     pydrake's ``AddMultibodyPlant``).
@@ -530,42 +556,53 @@ def add_cascade(
     connects them.  With ``outer_loop`` (default) the ZMP outer loop of ``config`` is added
     and connected too; with ``outer_loop=False`` the sliding-mode controller's
     ``motor_reference`` input is left for the caller (:func:`connect_outer_loop` connects a
-    LeafSystem of your own).  Nothing is logged, exported or monitored:
-    :func:`build_cascade_diagram` adds those.
+    LeafSystem of your own).  ``parts`` replaces building blocks (:class:`CascadeParts`).
+    Nothing is logged, exported or monitored: :func:`build_cascade_diagram` adds those.
     """
     config = CascadeConfig() if config is None else config
     if not isinstance(config, CascadeConfig):
         fail("config", "a CascadeConfig or None", type(config).__name__)
-    # The load cells reach the estimator through the sensor chain (faults, plausibility).
-    proto = add_prototype(
-        builder,
-        config.prototype,
-        config.sensors,
-        ankle_motor_rad=config.initial_ankle_motor_rad,
-        trunk_motor_rad=config.initial_trunk_motor_rad,
-        connect_load_cells=False,
-    )
-    plant, estimator, rest = proto.plant, proto.estimator, proto.rest
-    smc = builder.AddNamedSystem(
-        "sliding_mode_controller", SlidingModeController(config.inner_loop)
-    )
+    parts = CascadeParts() if parts is None else parts
+    if parts.estimator is None:
+        # The load cells reach the estimator through the sensor chain (faults, plausibility).
+        proto = add_prototype(
+            builder,
+            config.prototype,
+            config.sensors,
+            ankle_motor_rad=config.initial_ankle_motor_rad,
+            trunk_motor_rad=config.initial_trunk_motor_rad,
+            connect_load_cells=False,
+        )
+        plant, estimator, rest = proto.plant, proto.estimator, proto.rest
+    else:
+        plant, estimator, rest = _replaced_prototype(builder, config, parts)
+    if parts.inner_loop is None:
+        smc = builder.AddNamedSystem(
+            "sliding_mode_controller", SlidingModeController(config.inner_loop)
+        )
+    else:
+        smc = builder.AddSystem(parts.inner_loop(SlidingModeController(config.inner_loop)))
     outer = None
     if outer_loop:
         outer = builder.AddNamedSystem(
             "zmp_hinf_controller", outer_loop_controller(config, rest.trunk_motor_rad)
         )
-    platform = builder.AddNamedSystem(
-        "platform_motion", PlatformMotionSource(config.platform_profiles)
-    )
-    loads = builder.AddNamedSystem("foot_loads", FootLoadSource(config.foot_loads))
-    ankle = builder.AddNamedSystem(
-        "ankle_reference",
-        AnkleReferenceSource(
-            rest.ankle_motor_rad,
-            config.ankle_amplitude_rad,
-            config.ankle_frequency_hz,
-            config.ankle_start_time_s,
-        ),
+    if parts.sources is None:
+        made = (
+            PlatformMotionSource(config.platform_profiles),
+            FootLoadSource(config.foot_loads),
+            AnkleReferenceSource(
+                rest.ankle_motor_rad,
+                config.ankle_amplitude_rad,
+                config.ankle_frequency_hz,
+                config.ankle_start_time_s,
+            ),
+        )
+    else:
+        made = parts.sources(config, rest.ankle_motor_rad)
+    platform, loads, ankle = (
+        builder.AddNamedSystem(name, system)
+        for name, system in zip(("platform_motion", "foot_loads", "ankle_reference"), made)
     )
     zmp_ref = builder.AddNamedSystem("zmp_reference", ConstantVectorSource([config.zmp_reference]))
     sources = {
@@ -580,19 +617,25 @@ def add_cascade(
     builder.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
     builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
     period = config.inner_loop.sample_period_s
-    plausibility = config.sensor_plausibility
-    if plausibility is None:
-        plausibility = bool(config.faults) or config.fault_response != "none"
-    chain = wire_sensor_chain(
-        builder,
-        plant,
-        estimator,
-        zmp_ref.get_output_port(),
-        faults=config.faults,
-        fault_response=config.fault_response,
-        plausibility=plausibility,
-        sample_period_s=period,
-    )
+    if parts.estimator is None:
+        plausibility = config.sensor_plausibility
+        if plausibility is None:
+            plausibility = bool(config.faults) or config.fault_response != "none"
+        chain = wire_sensor_chain(
+            builder,
+            plant,
+            estimator,
+            zmp_ref.get_output_port(),
+            faults=config.faults,
+            fault_response=config.fault_response,
+            plausibility=plausibility,
+            sample_period_s=period,
+        )
+    else:
+        chain = None
+        builder.Connect(
+            plant.GetOutputPort("load_cell_forces"), estimator.GetInputPort("load_cell_forces")
+        )
     if config.force_noise_std_N > 0:
         noise = builder.AddNamedSystem(
             "force_noise",
@@ -600,11 +643,11 @@ def add_cascade(
         )
         scale = builder.AddSystem(Gain(config.force_noise_std_N, 2))
         builder.Connect(noise.get_output_port(), scale.get_input_port())
-        builder.Connect(scale.get_output_port(), estimator.get_force_noise_input_port())
+        builder.Connect(scale.get_output_port(), estimator.GetInputPort("force_noise"))
         sources["force_noise"] = noise
     else:
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
-        builder.Connect(zero.get_output_port(), estimator.get_force_noise_input_port())
+        builder.Connect(zero.get_output_port(), estimator.GetInputPort("force_noise"))
     systems = CascadeSystems(
         plant=plant,
         estimator=estimator,
@@ -618,6 +661,31 @@ def add_cascade(
     if outer is not None:
         connect_outer_loop(builder, systems, outer)
     return systems
+
+
+def _replaced_prototype(builder, config: CascadeConfig, parts: CascadeParts):
+    """(plant, estimator, rest) with ``parts.estimator`` in place of the reference estimator
+    (its filter started at the resting load-cell forces, as :func:`add_prototype` does)."""
+    for name, value, allowed in (
+        ("force_noise_std_N", config.force_noise_std_N, 0.0),
+        ("faults", list(config.faults), []),
+        ("fault_response", config.fault_response, "none"),
+    ):
+        if value != allowed:
+            fail(
+                f"CascadeConfig.{name}",
+                f"{allowed!r} with a replaced estimator (it has no sensor chain or noise; "
+                "use the reference diagram)",
+                value,
+            )
+    p = config.prototype
+    rest = resting_point(p, config.initial_ankle_motor_rad, config.initial_trunk_motor_rad)
+    plant = builder.AddNamedSystem("biped_plant", BipedPlant(p))
+    sensor_params = config.sensors or ForceSensorParams(foot=p.foot)
+    reference = ForceSensorZmpEstimator(
+        sensor_params, initial_cell_forces_N=tuple(rest.cell_forces_N)
+    )
+    return plant, builder.AddSystem(parts.estimator(reference)), rest
 
 
 def add_cascade_loggers(
@@ -654,14 +722,17 @@ def add_cascade_loggers(
         for name in ("platform_motion", "foot_loads", "ankle_reference")
     ]
     loggers = {}
-    for name, port in (*ports, *systems.sensor_chain.logged()):
+    chain = systems.sensor_chain
+    for name, port in (*ports, *(chain.logged() if chain is not None else ())):
         logger = LogVectorOutput(port, builder, period)
         logger.set_name(f"log_{name}")
         loggers[name] = logger
     return loggers
 
 
-def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram:
+def build_cascade_diagram(
+    config: CascadeConfig | None = None, *, parts: CascadeParts | None = None
+) -> CascadeDiagram:
     """The whole cascade as one sealed diagram: :func:`add_cascade`, its loggers
     (:func:`add_cascade_loggers`), exported outputs and the run monitors.
 
@@ -673,11 +744,14 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
     ``trunk_motor_reference``, ``active_regulator``, ``platform_motion``, ``foot_loads``,
     ``ankle_reference``, and those of :meth:`SensorChain.logged
     <biped_zmp.simulation.sensor_chain.SensorChain.logged>`.  To replace the outer loop or
-    add systems of your own, build with :func:`add_cascade` in your own builder.
+    add systems of your own, build with :func:`add_cascade` in your own builder; ``parts``
+    replaces building blocks (:class:`CascadeParts`, e.g. the C++ ones of
+    :func:`biped_zmp.simulation.cxx.build_cascade_diagram_cxx`).
     """
     config = CascadeConfig() if config is None else config
+    parts = CascadeParts() if parts is None else parts
     builder = DiagramBuilder()
-    systems = add_cascade(builder, config)
+    systems = add_cascade(builder, config, parts=parts)
     plant, estimator, smc, outer = (
         systems.plant,
         systems.estimator,
@@ -697,18 +771,20 @@ def build_cascade_diagram(config: CascadeConfig | None = None) -> CascadeDiagram
         ("trunk_motor_reference", outer.GetOutputPort("trunk_motor_reference")),
     ):
         builder.ExportOutput(port, name)
-    monitors = add_monitors(
-        builder,
-        plant,
-        estimator,
-        smc,
-        outer,
-        tipping=config.tipping,
-        guard=config.numerical_guard,
-        extra_guarded=systems.sensor_chain.guarded(),
-    )
+    monitors = None
+    if parts.monitors:
+        monitors = add_monitors(
+            builder,
+            plant,
+            estimator,
+            smc,
+            outer,
+            tipping=config.tipping,
+            guard=config.numerical_guard,
+            extra_guarded=systems.sensor_chain.guarded() if systems.sensor_chain else (),
+        )
     diagram = builder.Build()
-    diagram.set_name("biped_zmp_cascade")
+    diagram.set_name(parts.name)
     return CascadeDiagram(
         diagram=diagram,
         plant=plant,

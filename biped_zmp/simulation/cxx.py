@@ -1,6 +1,6 @@
 """C++ fast path of the cascade diagram, built from the readable LeafSystems.
 
-:func:`build_cascade_diagram_cxx` wires the same loop as
+:func:`build_cascade_diagram_cxx` is the one assembly of
 :func:`biped_zmp.simulation.cascade.build_cascade_diagram` (same plant, outer loop, ports, loggers and
 initial state) with three parts replaced by Drake C++ systems derived from the Python ones,
 so the LeafSystems stay the one source of truth:
@@ -42,7 +42,6 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     ConstantVectorSource,
     Demultiplexer,
-    LogVectorOutput,
     Multiplexer,
     SymbolicVectorSystem,
     TrajectorySource,
@@ -50,16 +49,12 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
-from biped_zmp.controllers.inner_loop import SlidingModeController
 from biped_zmp.model.disturbances import AnkleReferenceSource, FootLoadSource, PlatformMotionSource
-from biped_zmp.model.plant import BipedPlant
-from biped_zmp.model.prototype import resting_point
-from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.simulation.cascade import (
     CascadeConfig,
     CascadeDiagram,
-    connect_motor_references,
-    outer_loop_controller,
+    CascadeParts,
+    build_cascade_diagram,
 )
 from biped_zmp.util.validation import fail
 
@@ -68,6 +63,7 @@ __all__ = [
     "symbolic_estimator",
     "symbolic_sliding_mode",
     "cxx_sources",
+    "CXX_PARTS",
     "build_cascade_diagram_cxx",
 ]
 
@@ -204,11 +200,22 @@ def cxx_sources(config: CascadeConfig, gamma1: float):
     return platform, loads, ankle
 
 
+#: The C++ building blocks of the one cascade assembly (no run monitors, as before).
+CXX_PARTS = CascadeParts(
+    estimator=symbolic_estimator,
+    inner_loop=symbolic_sliding_mode,
+    sources=cxx_sources,
+    name="biped_zmp_cascade_cxx",
+    monitors=False,
+)
+
+
 def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDiagram:
-    """:func:`biped_zmp.simulation.cascade.build_cascade_diagram` with the C++ estimator, sliding-mode
-    law and sources (module docstring).  Same exported outputs, loggers, initial state and
-    :meth:`CascadeDiagram.simulate`; ``estimator`` and ``inner_loop`` are the C++
-    sub-diagrams.  Sensor noise is not supported (use the reference diagram)."""
+    """:func:`biped_zmp.simulation.cascade.build_cascade_diagram` with the C++ estimator,
+    sliding-mode law and sources (:data:`CXX_PARTS`; module docstring): the same assembly,
+    exported outputs, loggers, initial state and :meth:`CascadeDiagram.simulate`;
+    ``estimator`` and ``inner_loop`` are the C++ sub-diagrams.  Sensor noise, faults and the
+    run monitors are not supported (use the reference diagram)."""
     config = CascadeConfig() if config is None else config
     if config.force_noise_std_N > 0:
         fail(
@@ -216,88 +223,4 @@ def build_cascade_diagram_cxx(config: CascadeConfig | None = None) -> CascadeDia
             "0 on the C++ fast path (use build_cascade_diagram for noise)",
             config.force_noise_std_N,
         )
-    p = config.prototype
-    builder = DiagramBuilder()
-    # add_prototype's systems, with the estimator replaced by its C++ equivalent.
-    rest = resting_point(p, config.initial_ankle_motor_rad, config.initial_trunk_motor_rad)
-    plant = builder.AddNamedSystem("biped_plant", BipedPlant(p))
-    sensor_params = config.sensors or ForceSensorParams(foot=p.foot)
-    estimator = builder.AddSystem(
-        symbolic_estimator(
-            ForceSensorZmpEstimator(sensor_params, initial_cell_forces_N=tuple(rest.cell_forces_N))
-        )
-    )
-    smc = builder.AddSystem(symbolic_sliding_mode(SlidingModeController(config.inner_loop)))
-    outer = builder.AddNamedSystem(
-        "zmp_hinf_controller", outer_loop_controller(config, rest.trunk_motor_rad)
-    )
-
-    platform, loads, ankle = cxx_sources(config, rest.ankle_motor_rad)
-    for system, name in (
-        (platform, "platform_motion"),
-        (loads, "foot_loads"),
-        (ankle, "ankle_reference"),
-    ):
-        builder.AddNamedSystem(name, system)
-    zmp_ref = builder.AddNamedSystem("zmp_reference", ConstantVectorSource([config.zmp_reference]))
-    builder.Connect(platform.get_output_port(), plant.get_platform_motion_input_port())
-    builder.Connect(loads.get_output_port(), plant.get_foot_loads_input_port())
-    builder.Connect(smc.GetOutputPort("motor_voltage_V"), plant.get_motor_voltage_input_port())
-    builder.Connect(plant.GetOutputPort("motor_state"), smc.GetInputPort("motor_state"))
-    builder.Connect(
-        plant.GetOutputPort("load_cell_forces"), estimator.GetInputPort("load_cell_forces")
-    )
-    zero = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
-    builder.Connect(zero.get_output_port(), estimator.GetInputPort("force_noise"))
-    builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp"))
-    builder.Connect(zmp_ref.get_output_port(), outer.GetInputPort("zmp_reference"))
-    connect_motor_references(builder, ankle.get_output_port(), outer, smc)
-
-    ports = {
-        "state": plant.GetOutputPort("state"),
-        "true_zmp": plant.GetOutputPort("true_zmp"),
-        "load_cell_forces": plant.GetOutputPort("load_cell_forces"),
-        "zmp": estimator.GetOutputPort("zmp"),
-        "contact_valid": estimator.GetOutputPort("contact_valid"),
-        "motor_voltage_V": smc.GetOutputPort("motor_voltage_V"),
-        "sliding_variables": smc.GetOutputPort("sliding_variables"),
-        "trunk_motor_reference": outer.GetOutputPort("trunk_motor_reference"),
-        "active_regulator": outer.GetOutputPort("active_regulator"),
-        "platform_motion": platform.get_output_port(),
-        "foot_loads": loads.get_output_port(),
-        "ankle_reference": ankle.get_output_port(),
-    }
-    loggers = {}
-    for name, port in ports.items():
-        logger = LogVectorOutput(port, builder, config.log_period_s)
-        logger.set_name(f"log_{name}")
-        loggers[name] = logger
-    exported = dict(
-        ports,
-        motor_state=plant.GetOutputPort("motor_state"),
-        link_angles=plant.GetOutputPort("link_angles"),
-    )
-    for name in (
-        "zmp",
-        "true_zmp",
-        "contact_valid",
-        "motor_state",
-        "link_angles",
-        "load_cell_forces",
-        "motor_voltage_V",
-        "sliding_variables",
-        "trunk_motor_reference",
-    ):
-        builder.ExportOutput(exported[name], name)
-    diagram = builder.Build()
-    diagram.set_name("biped_zmp_cascade_cxx")
-    return CascadeDiagram(
-        diagram=diagram,
-        plant=plant,
-        estimator=estimator,
-        inner_loop=smc,
-        outer_loop=outer,
-        loggers=loggers,
-        config=config,
-        initial_state=rest.plant_state,
-    )
+    return build_cascade_diagram(config, parts=CXX_PARTS)
