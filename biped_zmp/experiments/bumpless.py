@@ -18,7 +18,9 @@ import numpy as np
 
 from biped_zmp.controllers.outer_loop_params import BUMPLESS_TRANSFERS
 from biped_zmp.design.chain import smart_gain_ratio
-from biped_zmp.experiments.scenarios import static_zmp
+from biped_zmp.experiments.calibration_regulators import regulators_for_calibration
+from biped_zmp.experiments.scenarios import scenario_to_config, static_zmp
+from biped_zmp.model.calibrations import calibrated_prototype
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.simulation.cascade import (
@@ -41,6 +43,7 @@ __all__ = [
     "compare_transfers",
     "THREE_REGION_OFFSETS_MOTOR_RAD",
     "three_region_e6_config",
+    "scenario_case_config",
 ]
 
 #: Run backends of :func:`evaluate_bumpless`.
@@ -251,6 +254,22 @@ def evaluate_bumpless(
     check_choice("transfer", transfer, BUMPLESS_TRANSFERS)
     check_choice("backend", backend, BUMPLESS_BACKENDS)
     th = BumplessThresholds() if thresholds is None else thresholds
+    # The claim and the figure of one experiment evaluate the same runs: kept for reuse.
+    key = (repr(config), float(duration_s), transfer, backend, th)
+    for entry_key, entry in _EVALUATIONS:
+        if entry_key == key:
+            return entry
+    evaluation = _evaluate(config, duration_s, transfer, backend, th)
+    _EVALUATIONS.insert(0, (key, evaluation))
+    del _EVALUATIONS[_EVALUATIONS_KEPT:]
+    return evaluation
+
+
+_EVALUATIONS: list = []
+_EVALUATIONS_KEPT = 6
+
+
+def _evaluate(config, duration_s, transfer, backend, th) -> BumplessEvaluation:
     T = config.inner_loop.sample_period_s
     if abs(config.log_period_s - T) > 1e-12:
         fail(
@@ -333,4 +352,13 @@ def three_region_e6_config(params: PrototypeParams | None = None) -> CascadeConf
         foot_loads=[FootLoad(1.0, -0.08, 1.0, 5.0)],
         initial_trunk_motor_rad=start,
         log_period_s=outer.sample_period_s,
+    )
+
+
+def scenario_case_config(case, calibration: str) -> CascadeConfig:
+    """The closed-loop configuration a claim's runs use for ``case`` under ``calibration``
+    (its prototype and its regulators, as :func:`biped_zmp.experiments.runs.simulate_run`
+    builds them)."""
+    return regulators_for_calibration(
+        scenario_to_config(case, params=calibrated_prototype(calibration)), calibration
     )

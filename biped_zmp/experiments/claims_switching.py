@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import math
 
-from biped_zmp.experiments.bumpless import BumplessThresholds, evaluate_bumpless
-from biped_zmp.experiments.calibration_regulators import regulators_for_calibration
+from biped_zmp.experiments.bumpless import (
+    BumplessThresholds,
+    evaluate_bumpless,
+    scenario_case_config,
+)
 from biped_zmp.experiments.results import Claim, Evidence, Value, seconds, zmp_value
-from biped_zmp.experiments.scenarios import scenario_to_config
-from biped_zmp.model.calibrations import calibrated_prototype
 
 __all__ = ["claims_e6", "bumpless_evidence"]
 
@@ -153,9 +154,7 @@ def _bumpless_claim(case, ctx, switched: bool) -> Claim:
     """E6.bumpless on :func:`~biped_zmp.experiments.bumpless.evaluate_bumpless` (the compiled
     kernel) of the scheduled case under the claims' calibration: every switch against its
     counterfactual, none excluded; the tracking-mode transfer alone beside it, in the notes."""
-    config = regulators_for_calibration(
-        scenario_to_config(case, params=calibrated_prototype(ctx.calibration)), ctx.calibration
-    )
+    config = scenario_case_config(case, ctx.calibration)
     th = BumplessThresholds()
     ev = evaluate_bumpless(config, case.duration_s, transfer="observability", thresholds=th)
     before = evaluate_bumpless(config, case.duration_s, transfer="conditioning", thresholds=th)
@@ -210,7 +209,7 @@ def _bumpless_claim(case, ctx, switched: bool) -> Claim:
         ),
         evidence=rows,
         verdict=switched and ev.passed,
-        figures=("fig27_switching",),
+        figures=("fig27_switching", "bumpless_e6"),
         notes=tuple(notes),
         cases=(case.name,),
         fail_text=""

@@ -19,6 +19,7 @@ import yaml
 from biped_zmp.controllers.discrete_regulator import discretize_regulator
 from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.design.hinf import unscaled_controller
+from biped_zmp.experiments.bumpless import compare_transfers, scenario_case_config
 from biped_zmp.experiments.results import ExperimentSummary, to_json
 from biped_zmp.experiments.runs import (
     ExperimentResult,
@@ -28,12 +29,15 @@ from biped_zmp.experiments.runs import (
     run_experiment,
 )
 from biped_zmp.experiments.scenarios import ScenarioSet, load_scenario, scenario_to_config
+from biped_zmp.model.calibrations import DEFAULT_CALIBRATION
+from biped_zmp.report.bumpless_figures import bumpless_figure
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.simulation.cascade import build_cascade_diagram
 from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.validation import fail
 
 __all__ = [
+    "experiment_figures",
     "CONTROLLER_FORMS",
     "run_and_report",
     "settling_text",
@@ -274,6 +278,20 @@ def _run_with_regulator(
     )
 
 
+def experiment_figures(result, out_dir, calibration: str = DEFAULT_CALIBRATION) -> list:
+    """Every figure of one experiment result (:func:`plot_experiment`), and for E6 the
+    bumpless transfer against its counterfactual at every switch of the scheduled case
+    (``bumpless_e6``; its evaluations are those E6.bumpless judged, reused)."""
+    paths = list(plot_experiment(result, out_dir))
+    sset = result.scenario_set
+    if sset.experiment == "E6" and "scheduled" in {c.name for c in sset.cases}:
+        case = sset.case("scheduled")
+        evaluations = compare_transfers(scenario_case_config(case, calibration), case.duration_s)
+        title = f"{sset.name} {case.name} ({calibration})"
+        paths.extend(bumpless_figure(evaluations, out_dir, "bumpless_e6", title))
+    return paths
+
+
 def run_and_report(
     name, out_dir, progress=print, jobs: int = 1, *, regulator=None, backend: str = "drake"
 ) -> dict:
@@ -295,7 +313,11 @@ def run_and_report(
         sset = name if isinstance(name, ScenarioSet) else load_scenario(name)
         sset = dataclasses.replace(sset, experiment="")
         result = _run_with_regulator(sset, out_dir, progress, jobs, regulator)
-    figures = plot_experiment(result, out_dir)
+    figures = (
+        experiment_figures(result, out_dir)
+        if regulator is None
+        else plot_experiment(result, out_dir)
+    )
     summary = result.summary(backend if regulator is None else "drake", figures)
     metrics_path = write_json(
         out_dir / f"{result.name}_metrics.json",

@@ -35,6 +35,7 @@ from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from biped_zmp.pipeline import frequency as analysis
 from biped_zmp.pipeline.backend_check import cross_check, prefetch_drake_runs
+from biped_zmp.pipeline.experiments import experiment_figures
 from biped_zmp.pipeline.reduced_order import (
     eq2_examples_figure,
     reduced_order_section,
@@ -42,7 +43,6 @@ from biped_zmp.pipeline.reduced_order import (
 )
 from biped_zmp.report.campaign_figures import summarize_with_figure
 from biped_zmp.report.claim_tables import verdict_counts
-from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.html_report import write_report_bundle
 from biped_zmp.report.markdown_report import write_report_md
 from biped_zmp.report.reduction_report import format_comparison
@@ -197,7 +197,7 @@ def _reproduce(
     for i, name in enumerate(EXPERIMENTS, 1):
         result = run_experiment(name, out / "experiments", bar.note, jobs, backend=backend)
         results.append(result)
-        figures = plot_experiment(result, out / "figures")
+        figures = experiment_figures(result, out / "figures")
         metrics["experiments"][result.name] = result.summary(backend, figures)
         metrics["claims"].extend(result.claims)
         for case, loop in result.runs:

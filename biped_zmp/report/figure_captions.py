@@ -210,6 +210,17 @@ CAPTIONS: dict[str, FigureCaption] = {
         "Fig. 27",
         "e6_switching",
     ),
+    "bumpless_e6": FigureCaption(
+        "E6: bumpless transfer against the counterfactual",
+        "At every switch of the scheduled run, the trunk speed set point with the observability "
+        "transfer, with the standby regulator in tracking mode only and with no transfer, "
+        "against the same run with the outgoing regulator kept on; their differences from it, "
+        "and the ZMP's",
+        "whether the set point steps at the switch (tracking mode: about 6 motor rad/s in one "
+        "sample at the end regulator's switch-in) and how far it departs in the 0.2 s after",
+        "Fig. 27",
+        "e6_switching",
+    ),
     "eq2_against_full_zmp": FigureCaption(
         "Eq. 2 against the full prototype",
         "The true ZMP of the full prototype and eq. 2 evaluated on the logged motor motion, raw "
