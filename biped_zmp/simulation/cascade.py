@@ -74,6 +74,7 @@ __all__ = [
     "MAX_ABS_K_FF",
     "TRUNK_SET_POINT_MARGIN_MOTOR_RAD",
     "check_duration",
+    "check_loop_config",
     "smart_travel_motor_rad",
     "SIGNAL_FIELDS",
     "CascadeConfig",
@@ -108,6 +109,40 @@ TRUNK_SET_POINT_MARGIN_MOTOR_RAD = 10.0
 def check_duration(name: str, value) -> float:
     """A run duration [s] in (0, MAX_DURATION_S]."""
     return check_number(name, value, 0.0, MAX_DURATION_S, lo_open=True, unit="s")
+
+
+def check_loop_config(prefix: str, config) -> None:
+    """The checks every run configuration shares (:class:`CascadeConfig` and
+    :class:`biped_zmp.simulation.single_support.SingleSupportConfig`): the ZMP reference
+    inside the foot, the log period, the inner loop's gains, the outer loop's parameters and
+    the force sensors; ``prefix`` names the class in the messages (``"CascadeConfig."``)."""
+    check_number(
+        prefix + "zmp_reference",
+        config.zmp_reference,
+        -1.0,
+        1.0,
+        lo_open=True,
+        hi_open=True,
+        allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)",
+    )
+    check_number(
+        prefix + "log_period_s",
+        config.log_period_s,
+        0.0,
+        MAX_LOG_PERIOD_S,
+        lo_open=True,
+        unit="s",
+    )
+    if not isinstance(config.inner_loop, SlidingModeGains):
+        fail(prefix + "inner_loop", "a SlidingModeGains", type(config.inner_loop).__name__)
+    if config.outer_loop is not None and not isinstance(config.outer_loop, ZmpControllerParams):
+        fail(
+            prefix + "outer_loop",
+            "a ZmpControllerParams or None",
+            type(config.outer_loop).__name__,
+        )
+    if config.sensors is not None and not isinstance(config.sensors, ForceSensorParams):
+        fail(prefix + "sensors", "a ForceSensorParams or None", type(config.sensors).__name__)
 
 
 def smart_travel_motor_rad(prototype: PrototypeParams) -> dict:
@@ -209,20 +244,9 @@ class CascadeConfig:
         n = "CascadeConfig."
         if not isinstance(self.prototype, PrototypeParams):
             fail(n + "prototype", "a PrototypeParams", type(self.prototype).__name__)
-        check_number(
-            n + "zmp_reference",
-            self.zmp_reference,
-            -1.0,
-            1.0,
-            lo_open=True,
-            hi_open=True,
-            allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)",
-        )
+        check_loop_config(n, self)
         check_number(
             n + "force_noise_std_N", self.force_noise_std_N, 0.0, MAX_FORCE_NOISE_STD_N, unit="N"
-        )
-        check_number(
-            n + "log_period_s", self.log_period_s, 0.0, MAX_LOG_PERIOD_S, lo_open=True, unit="s"
         )
         if self.k_ff is not None:
             check_number(
@@ -241,10 +265,6 @@ class CascadeConfig:
             check_load_position(
                 f"{n}foot_loads[{i}].position_m", ld.position_m, self.prototype.foot
             )
-        if not isinstance(self.inner_loop, SlidingModeGains):
-            fail(n + "inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
-        if self.outer_loop is not None and not isinstance(self.outer_loop, ZmpControllerParams):
-            fail(n + "outer_loop", "a ZmpControllerParams or None", type(self.outer_loop).__name__)
         if self.regulators is not None:
             if self.regulator_centre is not None or self.regulator_end is not None:
                 fail(
@@ -255,8 +275,6 @@ class CascadeConfig:
             if not isinstance(self.regulators, (list, tuple)) or not self.regulators:
                 fail(n + "regulators", "None or a non-empty list of regulators", self.regulators)
             self.regulators = tuple(self.regulators)
-        if self.sensors is not None and not isinstance(self.sensors, ForceSensorParams):
-            fail(n + "sensors", "a ForceSensorParams or None", type(self.sensors).__name__)
         for i, prof in enumerate(self.platform_profiles):
             if not isinstance(prof, (PlatformStep, PlatformSinusoid, PlatformProfile)):
                 fail(

@@ -44,7 +44,7 @@ from biped_zmp.model.single_support import FLAT, SingleSupportModel, SingleSuppo
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.paper import equations as pm
 from biped_zmp.paper.estimated_model import MotorTerms
-from biped_zmp.simulation.cascade import MAX_LOG_PERIOD_S, check_duration
+from biped_zmp.simulation.cascade import check_duration, check_loop_config
 from biped_zmp.simulation.monitors import (
     RunOutcome,
     configure_witness_isolation,
@@ -232,23 +232,10 @@ class SingleSupportConfig:
             fail(n + "params", "a SingleSupportParams", type(self.params).__name__)
         if self.inner_loop is None:
             self.inner_loop = single_support_inner_loop_gains(self.params)
-        if not isinstance(self.inner_loop, SlidingModeGains):
-            fail(n + "inner_loop", "a SlidingModeGains", type(self.inner_loop).__name__)
         if not isinstance(self.push, TrunkPush):
             fail(n + "push", "a TrunkPush", type(self.push).__name__)
-        check_number(
-            n + "zmp_reference",
-            self.zmp_reference,
-            -1.0,
-            1.0,
-            lo_open=True,
-            hi_open=True,
-            allowed="(-1, 1) (normalised ZMP, +-1 = foot edge)",
-        )
-        # The cascade's limits (one set for both supports).
-        check_number(
-            n + "log_period_s", self.log_period_s, 0.0, MAX_LOG_PERIOD_S, lo_open=True, unit="s"
-        )
+        # The cascade's checks and limits (one set for both supports).
+        check_loop_config(n, self)
         if self.trunk_acceleration_zmp_budget is not None:
             check_number(
                 n + "trunk_acceleration_zmp_budget",
