@@ -20,7 +20,7 @@ from biped_zmp.experiments.run_metrics import SETTLING_AVERAGE_S, limits_hit
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import FootParams
 from biped_zmp.pipeline.experiments import format_band, settling_text
-from biped_zmp.report.figures import save_figure
+from biped_zmp.report.loadstep_figure import plot_loadstep
 from biped_zmp.simulation.cascade import CascadeConfig, build_cascade_diagram
 from biped_zmp.util.jsonio import write_json
 
@@ -95,38 +95,6 @@ def add_parser(subparsers):
     return p
 
 
-def _figure(runs: dict, args, out: Path) -> list:
-    """ZMP of both loops against time, the band and the load instant."""
-    from matplotlib.figure import Figure  # heavy: only when the figure is drawn
-
-    fig = Figure(figsize=(7.5, 4.0))
-    ax = fig.subplots()
-    ax.axhspan(
-        ZMP_REFERENCE - args.band,
-        ZMP_REFERENCE + args.band,
-        color="tab:green",
-        alpha=0.15,
-        lw=0,
-        label=f"settling band +-{format_band(args.band)}",
-    )
-    ax.axvline(PLACE_TIME_S, color="0.4", lw=0.8, ls=":", label="load placed")
-    for label, (t, z, ts) in runs.items():
-        (line,) = ax.plot(t, z, lw=1.0, label=label.replace("_", " "))
-        if ts is not None:
-            ax.axvline(PLACE_TIME_S + ts, color=line.get_color(), lw=0.8, ls="--")
-    ax.axhline(ZMP_REFERENCE, color="k", lw=0.6)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("ZMP [normalised, +-1 = foot edges]")
-    ax.set_title(
-        f"{args.mass:g} kg placed at {args.position:+.3f} m at t = "
-        f"{PLACE_TIME_S:g} s (dashed: settled)",
-        fontsize=10,
-    )
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return save_figure(fig, out, "loadstep")
-
-
 def cmd_loadstep(args) -> int:
     """``biped-zmp loadstep``: one load step on the foot, open and closed loop."""
     out = Path(args.out)
@@ -185,7 +153,17 @@ def cmd_loadstep(args) -> int:
         )
         p("               limits hit: " + ("; ".join(hit.named()) or "none"))
     out.mkdir(exist_ok=True)
-    result["figures"] = [str(f) for f in _figure(runs, args, out)]
+    figures = plot_loadstep(
+        runs,
+        out,
+        mass_kg=args.mass,
+        position_m=args.position,
+        place_time_s=PLACE_TIME_S,
+        zmp_reference=ZMP_REFERENCE,
+        band=args.band,
+        band_text=format_band(args.band),
+    )
+    result["figures"] = [str(f) for f in figures]
     path = write_json(out / "metrics.json", result)
     p(
         f"  (settling times count from the load instant, t = {PLACE_TIME_S:g} s, on the ZMP "

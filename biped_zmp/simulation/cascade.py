@@ -33,7 +33,6 @@ from pydrake.systems.primitives import (
 
 from biped_zmp.controllers.inner_loop import SlidingModeController, SlidingModeGains
 from biped_zmp.controllers.zmp_controller import (
-    TRUNK_REFERENCE_LAYOUT,
     ZmpControllerParams,
     ZmpHinfController,
 )
@@ -52,12 +51,13 @@ from biped_zmp.model.disturbances import (
     check_start_time,
 )
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import BipedPlant, PlantState, PlatformMotion, PrototypeScalars
+from biped_zmp.model.plant import BipedPlant, PrototypeScalars
 from biped_zmp.model.prototype import add_prototype, resting_point
 from biped_zmp.model.sensor_faults import FAULT_RESPONSES, LoadCellFault
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.model.smart import SmartLinkage
 from biped_zmp.paper.equations import ERROR_SIGN
+from biped_zmp.simulation.cascade_log import SIGNAL_FIELDS, CascadeLog
 from biped_zmp.simulation.monitors import (
     TippingParams,
     add_monitors,
@@ -387,69 +387,6 @@ class CascadeDiagram:
         log = CascadeLog.from_context(self, simulator.get_context())
         log.outcome = outcome
         return log
-
-
-#: Names of the rows of each logged signal (:meth:`CascadeLog.signal`).
-SIGNAL_FIELDS = {
-    "state": tuple(PlantState.get_fields()),
-    "true_zmp": ("zmp",),
-    "zmp": ("zmp",),
-    "contact_valid": ("contact_valid",),
-    "load_cell_forces": ("rear_N", "front_N"),
-    "motor_voltage_V": ("ankle_V", "trunk_V"),
-    "sliding_variables": ("phi_ankle", "phi_trunk"),
-    "trunk_motor_reference": TRUNK_REFERENCE_LAYOUT,
-    "active_regulator": ("active_regulator",),
-    "platform_motion": tuple(PlatformMotion.get_fields()),
-    "foot_loads": ("mass1_kg", "position1_m", "mass2_kg", "position2_m"),
-    "ankle_reference": ("gamma_a_rad", "gamma_a_dot_rad_per_s", "gamma_a_ddot_rad_per_s2"),
-}
-
-
-@dataclass
-class CascadeLog:
-    """Logged signals of one run, as numpy arrays on their own time grids.
-
-    ``log[name]`` is the signal's (rows, samples) array; :meth:`signal` gives its rows by
-    name (:data:`SIGNAL_FIELDS`), e.g. ``log.signal("state")["q2"]``.
-    """
-
-    t: np.ndarray
-    signals: dict
-    outcome: object = None  # biped_zmp.simulation.monitors.RunOutcome
-
-    @classmethod
-    def from_context(cls, cascade: CascadeDiagram, context):
-        """The logs of ``cascade``'s loggers in a context of its diagram."""
-        signals = {}
-        t = None
-        for name, logger in cascade.loggers.items():
-            log = logger.FindLog(context)
-            if t is None:
-                t = log.sample_times().copy()
-            signals[name] = log.data().copy()
-        return cls(t=t, signals=signals)
-
-    def __getitem__(self, name):
-        if name not in self.signals:
-            raise KeyError(
-                f"{name!r} is not a logged signal; the signals are: "
-                f"{', '.join(sorted(self.signals))}"
-            )
-        return self.signals[name]
-
-    def names(self) -> list:
-        """The logged signals' names, sorted."""
-        return sorted(self.signals)
-
-    def signal(self, name: str) -> dict:
-        """``{row name: 1-D array}`` of one signal (rows without a known name are
-        ``"<signal>[i]"``)."""
-        data = np.asarray(self[name])
-        fields = SIGNAL_FIELDS.get(name, ())
-        if len(fields) != data.shape[0]:
-            fields = tuple(f"{name}[{i}]" for i in range(data.shape[0]))
-        return {field_name: data[i] for i, field_name in enumerate(fields)}
 
 
 def outer_loop_controller(
