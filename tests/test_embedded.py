@@ -14,6 +14,7 @@ from scipy.signal import cont2discrete
 from biped_zmp.cli.main import main
 from biped_zmp.controllers import zmp_controller
 from biped_zmp.design.chain import paper_regulator, smart_gain_ratio
+from biped_zmp.design.frd import make_frd
 from biped_zmp.embedded.build import check_compiles
 from biped_zmp.embedded.c_printer import INT, REAL, CPrinter, CPrinterError
 from biped_zmp.embedded.check import (
@@ -32,6 +33,9 @@ from biped_zmp.embedded.plant_side import PlantSide, run_in_loop
 from biped_zmp.experiments.scenarios import scenario_to_config
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.sensors import ForceSensorParams
+from biped_zmp.paper import equations as pm
+from biped_zmp.pipeline.measured_design import design_from_families
+from biped_zmp.pipeline.measured_outputs import write_design_outputs
 from biped_zmp.simulation.cascade import (
     CascadeConfig,
     build_cascade_diagram,
@@ -331,3 +335,23 @@ def test_drake_plant_through_the_udp_controller_is_the_cascade_diagram(e1_case):
 def test_hil_command_refuses_real_time_on_the_drake_plant(tmp_path):
     argv = ["hil", "--out", str(tmp_path / "h"), "--plant", "drake", "--realtime", "--quiet"]
     assert main(argv) == 2
+
+
+def test_export_c_of_a_designed_schedule_yaml(tmp_path):
+    """A schedule.yaml as biped-zmp design writes it (one design at three trunk points, as
+    tests/test_schedule.py): three regions in the module, strictly compiled."""
+    s = 1j * np.logspace(-1, np.log10(30.0), 20)
+    g = np.polyval([7.1, 0.0, -144.1], s) / np.polyval(pm.G_P_DEN, s)
+    families = {
+        a: make_frd(g * (1 + 0.3 * k * s / (s + 20.0)), s.imag)
+        for a, k in ((20, -1), (50, 0), (100, 1))
+    }
+    design = design_from_families(families, operating_point=270.0)
+    designs = {p: dataclasses.replace(design, operating_point=p) for p in (470.0, 270.0, 370.0)}
+    write_design_outputs(designs, tmp_path / "design", figures=False)
+    out = tmp_path / "bzc"
+    argv = ["export-c", "--out", str(out), "--quiet", "--controller"]
+    assert main(argv + [str(tmp_path / "design" / "schedule.yaml")]) == 0
+    data = json.loads((out / "numbers.json").read_text())
+    assert data["outer_loop"]["regulator_orders"] == [5, 5, 5]
+    assert data["outer_loop"]["region_thresholds_motor_rad"] == [50.0, 150.0]
