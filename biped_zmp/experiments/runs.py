@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+import control as ct
 import numpy as np
 
 from biped_zmp.experiments import results as R
@@ -203,9 +204,11 @@ def run_key(
     fingerprint: str | None = None,
     calibration: str = DEFAULT_CALIBRATION,
     backend: str = "drake",
+    regulator=None,
 ) -> str:
     """Cache key of one run: hash of the simulation-relevant fields, the calibration, the
-    backend and the model."""
+    backend and the model; with ``regulator`` (a closed loop run with a regulator of the
+    caller's, e.g. a controller file) its state-space matrices too."""
     payload = {
         "physics": _physics_dict(case, loop),
         "calibration": calibration,
@@ -214,6 +217,9 @@ def run_key(
     }
     if backend != "drake":  # the Drake runs keep their keys
         payload["backend"] = backend
+    if regulator is not None and loop == "closed":
+        ss = ct.ss(regulator)
+        payload["regulator"] = [np.asarray(m).tolist() for m in (ss.A, ss.B, ss.C, ss.D)]
     text = json.dumps(payload, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
@@ -244,14 +250,20 @@ def simulate_run(
     set_name: str = "",
     calibration: str = DEFAULT_CALIBRATION,
     backend: str = "drake",
+    regulator=None,
 ):
     """Build and simulate one run of the prototype of ``calibration`` on ``backend``
-    (:data:`BACKENDS`); return ``(log, metadata)``."""
+    (:data:`BACKENDS`); return ``(log, metadata)``.  ``regulator``: the closed loop runs it
+    (alone, in place of the case's controller) instead."""
     check_choice("backend", backend, BACKENDS)
     fp = model_fingerprint()
     config = scenario_to_config(
         case, closed_loop=(loop == "closed"), params=calibrated_prototype(calibration)
     )
+    if regulator is not None and loop == "closed":
+        config = dataclasses.replace(
+            config, regulator_centre=regulator, regulator_end=None, regulators=None
+        )
     config = regulators_for_calibration(config, calibration)
     t0 = time.perf_counter()
     if backend == "kernel":
@@ -280,7 +292,7 @@ def simulate_run(
         "noise_seed": config.noise_seed,
         "force_noise_std_N": config.force_noise_std_N,
         "model_fingerprint": fp,
-        "key": run_key(case, loop, fp, calibration, backend),
+        "key": run_key(case, loop, fp, calibration, backend, regulator),
         "wall_s": wall,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
@@ -321,8 +333,8 @@ def _job(args):
     The file is named by the key computed with the fingerprint of the code that ran (in
     ``simulate_run``), so a model edited while a job runs never files a result under the
     old model's key."""
-    case, loop, set_name, runs_dir, calibration, backend = args
-    log, meta = simulate_run(case, loop, set_name, calibration, backend)
+    case, loop, set_name, runs_dir, calibration, backend, regulator = args
+    log, meta = simulate_run(case, loop, set_name, calibration, backend, regulator)
     if runs_dir is not None:
         _save_run(Path(runs_dir) / f"{meta['key']}.npz", log, meta)
     return np.asarray(log.t), {k: np.asarray(v) for k, v in log.signals.items()}, meta
@@ -335,9 +347,11 @@ def run_cases(
     jobs: int = 1,
     calibration: str = DEFAULT_CALIBRATION,
     backend: str = "drake",
+    regulator=None,
 ) -> dict:
     """Run (or read from the cache) every run of every case on the prototype of
-    ``calibration``, on ``backend``; ``{(case, loop): RunRecord}``."""
+    ``calibration``, on ``backend``; ``{(case, loop): RunRecord}``.  ``regulator``: every
+    closed loop runs it instead of its case's controller (cached under its matrices)."""
     check_choice("backend", backend, BACKENDS)
     say = progress or (lambda msg: None)
     runs_dir = None if out_dir is None else Path(out_dir) / "runs"
@@ -345,7 +359,7 @@ def run_cases(
     todo, records = [], {}
     for case in scenario_set.cases:
         for loop in case.loops:
-            key = run_key(case, loop, fp, calibration, backend)
+            key = run_key(case, loop, fp, calibration, backend, regulator)
             path = None if runs_dir is None else runs_dir / f"{key}.npz"
             if path is not None and path.is_file():
                 try:
@@ -364,7 +378,9 @@ def run_cases(
     # Runs that share a key (e.g. one open loop for several controllers) are computed once.
     unique = {}
     for case, loop, path in todo:
-        unique.setdefault(run_key(case, loop, fp, calibration, backend), (case, loop, path))
+        unique.setdefault(
+            run_key(case, loop, fp, calibration, backend, regulator), (case, loop, path)
+        )
     results = {}
     # A kernel run takes about 0.1 s, less than a spawned worker takes to import the package:
     # the kernel's runs stay in this process.
@@ -383,6 +399,7 @@ def run_cases(
                         None if runs_dir is None else str(runs_dir),
                         calibration,
                         backend,
+                        regulator,
                     ),
                 )
                 for key, (c, l, p) in unique.items()
@@ -406,12 +423,13 @@ def run_cases(
                     None if runs_dir is None else str(runs_dir),
                     calibration,
                     backend,
+                    regulator,
                 )
             )
             results[key] = (_Log(t, signals), meta)
             say(f"{scenario_set.name}/{c.name}/{l}: {meta['wall_s']:.1f} s wall")
     for case, loop, _ in todo:
-        log, meta = results[run_key(case, loop, fp, calibration, backend)]
+        log, meta = results[run_key(case, loop, fp, calibration, backend, regulator)]
         if meta["model_fingerprint"] != fp:
             say(
                 f"{scenario_set.name}/{case.name}/{loop}: the model's source changed while "

@@ -23,16 +23,14 @@ from biped_zmp.experiments.bumpless import compare_transfers, scenario_case_conf
 from biped_zmp.experiments.results import ExperimentSummary, to_json
 from biped_zmp.experiments.runs import (
     ExperimentResult,
-    RunRecord,
     case_metrics,
     run_cases,
     run_experiment,
 )
-from biped_zmp.experiments.scenarios import ScenarioSet, load_scenario, scenario_to_config
+from biped_zmp.experiments.scenarios import ScenarioSet, load_scenario
 from biped_zmp.model.calibrations import DEFAULT_CALIBRATION
 from biped_zmp.report.bumpless_figures import bumpless_figure
 from biped_zmp.report.experiment_figures import plot_experiment
-from biped_zmp.simulation.cascade import build_cascade_diagram
 from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.validation import fail
 
@@ -233,42 +231,10 @@ def write_controller(path, controller, *, description: str = "") -> Path:
 def _run_with_regulator(
     sset: ScenarioSet, out_dir: Path, progress, jobs: int, regulator
 ) -> ExperimentResult:
-    """Every case with ``regulator`` in the closed loop (not cached: the cache keys name the
-    controller); the open-loop counterparts come from (and go to) the run cache."""
+    """Every case with ``regulator`` in the closed loop: :func:`run_cases` with its cache (the
+    closed loops filed under the regulator's matrices, the open loops shared)."""
     t0 = time.perf_counter()
-    say = progress or (lambda msg: None)
-    opened = [
-        dataclasses.replace(c, closed_loop=False, open_loop_counterpart=False)
-        for c in sset.cases
-        if "open" in c.loops
-    ]
-    runs = {}
-    if opened:
-        runs.update(run_cases(dataclasses.replace(sset, cases=opened), out_dir, progress, jobs))
-    for case in sset.cases:
-        if "closed" not in case.loops:
-            continue
-        say(
-            f"{sset.name}/{case.name}/closed: simulating {case.duration_s:g} s with the "
-            "controller file ..."
-        )
-        config = dataclasses.replace(
-            scenario_to_config(case, closed_loop=True),
-            regulator_centre=regulator,
-            regulator_end=None,
-        )
-        t1 = time.perf_counter()
-        cascade = build_cascade_diagram(config)
-        log = cascade.simulate(case.duration_s)
-        outer = getattr(cascade.outer_loop, "params", None)
-        meta = {
-            "zmp_reference": config.zmp_reference,
-            "key": None,
-            "outer_loop_params": dataclasses.asdict(outer) if outer is not None else None,
-        }
-        runs[(case.name, "closed")] = RunRecord(
-            case.name, "closed", log, meta, time.perf_counter() - t1
-        )
+    runs = run_cases(sset, out_dir, progress, jobs, regulator=regulator)
     metrics = {
         c.name: case_metrics(c, {loop: runs[(c.name, loop)] for loop in c.loops})
         for c in sset.cases
