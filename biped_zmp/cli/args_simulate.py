@@ -78,9 +78,7 @@ def add_parsers(subparsers) -> None:
         "num/den or A/B/C/D, as biped-zmp synthesize writes) (default: the "
         "scenario's)",
     )
-    p.add_argument(
-        "--jobs", type=int_in(1, 1024), default=1, help="worker processes, at most 1024"
-    )
+    p.add_argument("--jobs", type=int_in(1, 1024), default=1, help="worker processes, at most 1024")
     p.add_argument(
         "--backend",
         choices=BACKENDS,

@@ -48,6 +48,7 @@ __all__ = [
     "design_from_nominal",
 ]
 
+
 def _resp(sys, omega) -> np.ndarray:
     return np.asarray(ct.frequency_response(sys, omega).complex).reshape(-1)
 
