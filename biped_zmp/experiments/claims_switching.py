@@ -3,9 +3,14 @@ centre/end schedule is reliable, and the transfer between the regulators is bump
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
+from biped_zmp.experiments.bumpless import evaluate_bumpless
 from biped_zmp.experiments.results import Claim, Evidence, Value, seconds, zmp_value
+from biped_zmp.experiments.scenarios import scenario_to_config
+from biped_zmp.model.calibrations import calibrated_prototype
+from biped_zmp.simulation.cascade import default_outer_loop_params
 
 __all__ = ["claims_e6"]
 
@@ -26,7 +31,6 @@ def _name(region) -> str:
 def claims_e6(sset, metrics, runs, ctx):
     case = sset.case("scheduled")
     c = metrics[case.name].closed
-    ms = case.metrics
     sw = c.switching
     to_c = sum(1 for e in sw if e.to == 0)
     to_e = sum(1 for e in sw if e.to == 1)
@@ -93,61 +97,91 @@ def claims_e6(sset, metrics, runs, ctx):
             fail_text="" if switched else "the scenario did not make the loop switch both ways",
         )
     ]
-    # Bumpless: the set point's increment across a switch against its increments nearby, at
-    # the controller's own 0.9 ms; switches where the speed set point rides its limit are
-    # excluded (the limit, not the transfer, shapes those increments).
-    jp = c.set_point_jumps
-    bump_rows = []
-    for e, jpos, jspd in zip(sw, jp.position, jp.speed):
-        ok = None if jspd.at_speed_limit else max(jpos.ratio, jspd.ratio) <= ms.jump_ratio_max
-        bump_rows.append(
+    claims.append(_bumpless_claim(case, ctx, switched))
+    return claims
+
+
+def _bumpless_claim(case, ctx, switched: bool) -> Claim:
+    """E6.bumpless: every switch of the scheduled run judged against its counterfactual (the
+    same run with the outgoing regulator kept on from the switch), none excluded
+    (:func:`biped_zmp.experiments.bumpless.evaluate_bumpless`, on the kernel at the
+    controller's 0.9 ms sample)."""
+    config = scenario_to_config(
+        case, closed_loop=True, params=calibrated_prototype(ctx.calibration)
+    )
+    outer = config.outer_loop or default_outer_loop_params(config.prototype)
+    config = dataclasses.replace(config, outer_loop=outer, log_period_s=outer.sample_period_s)
+    ev = evaluate_bumpless(config, case.duration_s, transfer=outer.bumpless_transfer)
+    th = ev.thresholds
+    rows = []
+    for sw in ev.switches:
+        failed = [
+            name
+            for name, ok in (
+                ("speed increment", sw.increment_ok),
+                ("step of the difference", sw.step_ok),
+                ("speed deviation", sw.speed_ok),
+                ("position deviation", sw.position_ok),
+                ("ZMP deviation", sw.zmp_ok),
+            )
+            if not ok
+        ]
+        rows.append(
             Evidence(
                 case.name,
-                f"{_name(e.from_)} \u2192 {_name(e.to)} at {e.time_s:.2f} s",
+                f"{_name(sw.from_region)} \u2192 {_name(sw.to_region)} at {sw.time_s:.2f} s",
                 (
-                    Value("position ratio", jpos.ratio, decimals=1),
-                    Value("speed ratio", jspd.ratio, decimals=1),
-                    Value("speed increment", jspd.step, "motor rad/s", digits=2),
-                    Value("largest nearby", jspd.typical, "motor rad/s", digits=2),
+                    Value(
+                        "largest speed increment before",
+                        sw.increment_before,
+                        "motor rad/s",
+                        digits=1,
+                    ),
+                    Value("after", sw.increment_after, "motor rad/s", digits=1),
+                    Value(
+                        "counterfactual after",
+                        sw.counterfactual_increment_after,
+                        "motor rad/s",
+                        digits=1,
+                    ),
+                    Value("speed deviation", sw.speed_deviation, "motor rad/s", digits=1),
+                    Value("position deviation", sw.position_deviation, "motor rad", digits=1),
+                    Value("ZMP deviation", sw.zmp_deviation, digits=1),
                 ),
-                ok,
-                ""
-                if ok is not False
-                else (
-                    f"speed increment {jspd.step:.2f} against {jspd.typical:.2f} nearby "
-                    f"(ratio {jspd.ratio:.2f} > {ms.jump_ratio_max:g})"
-                ),
+                sw.passed,
+                "" if sw.passed else "fails " + ", ".join(failed),
             )
         )
-    judged = [r for r in bump_rows if r.ok is not None]
-    worst_pos = max((r.values[0].value for r in judged), default=0.0)
-    worst_speed = max((r.values[1].value for r in judged), default=0.0)
-    bump_ok = switched and all(r.ok for r in judged)
-    claims.append(
-        Claim(
-            id="E6.bumpless",
-            claim="no jump in the trunk set point (position and speed) at a switch",
-            paper_words="not printed: this project's criterion for a smooth transfer",
-            paper_value="not printed",
-            reading=f"Set-point increment at a switch / the largest within "
-            f"\u00b1{ms.jump_window_s:g} s, at the controller's 0.9 ms sample; a jump above "
-            f"{ms.jump_ratio_max:g}; switches where the speed set point is at its limit are "
-            "excluded.",
-            values=(
-                Value("position ratio", worst_pos, decimals=1),
-                Value("speed ratio", worst_speed, decimals=1),
-                Value(
-                    "switches excluded (speed set point at its limit)",
-                    len(bump_rows) - len(judged),
-                    digits=2,
-                ),
-                Value("of", len(bump_rows), digits=2),
-            ),
-            evidence=tuple(bump_rows),
-            verdict=bump_ok,
-            figures=("fig27_switching",),
-            cases=(case.name,),
-            fail_text="" if switched else "the scenario did not make the loop switch both ways",
-        )
+    before = max((s.increment_before for s in ev.switches), default=None)
+    after = max((s.increment_after for s in ev.switches), default=None)
+    return Claim(
+        id="E6.bumpless",
+        claim="the transfer between the centre and end regulators is bumpless: at every switch "
+        "the trunk set point and the ZMP continue as with the outgoing regulator kept on",
+        paper_words="not printed: this project's criterion for a smooth transfer, against the "
+        "counterfactual run",
+        paper_value="not printed",
+        reading=f"Every switch, none excluded, against the same run with the outgoing regulator "
+        f"kept on from the switch ({outer.bumpless_transfer} transfer), over the "
+        f"{th.window_s:g} s after it at the controller's 0.9 ms sample: the speed set point's "
+        f"largest increment at most {th.increment_ratio_max:g} x the larger of its largest "
+        "before the switch and the counterfactual's after it (scaled by the feedthrough "
+        f"ratio, floor {th.increment_floor_motor_rad_per_s:g} motor rad/s); the difference to "
+        "the counterfactual steps by no more than the increments before plus what the "
+        "feedthroughs make of the error; the speed and position set points within the inner "
+        "loop's own tracking error of the counterfactual; the ZMP within "
+        f"{th.zmp_deviation_max:g} of it (docs/bumpless.md).",
+        values=(
+            Value("switches judged", len(ev.switches), digits=2),
+            Value("passed", sum(s.passed for s in ev.switches), digits=2),
+            Value("largest speed increment before a switch", before, "motor rad/s", digits=1),
+            Value("after", after, "motor rad/s", digits=1),
+        ),
+        evidence=tuple(rows),
+        verdict=switched and ev.completed and ev.passed,
+        figures=("fig27_switching",),
+        cases=(case.name,),
+        fail_text=""
+        if switched and ev.completed
+        else "the scenario did not make the loop switch both ways or the run stopped",
     )
-    return claims
