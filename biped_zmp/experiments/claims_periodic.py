@@ -246,7 +246,7 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
         Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", step=5),
         zmp_value("margin without FF", m0),
         zmp_value(f"with K_FF = {kff:+g}", mf),
-        Value("factor", factor, decimals=1),
+        Value("factor", factor, step=0.5),  # a ratio of two margins: a few % spread
     ]
     if metrics[no_ff].open is not None:
         values.append(zmp_value("open loop", metrics[no_ff].open.margin))

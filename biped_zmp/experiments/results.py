@@ -153,8 +153,10 @@ def seconds(name: str, value, none_text: str = "not settled") -> Value:
 
 def zmp_value(name: str, value, signed: bool = False) -> Value:
     """A ZMP margin, peak or mean as claims print it: two significant digits (a roundoff
-    ensemble moves them by about 0.3 %)."""
-    return Value(name, value, "", digits=2, signed=signed)
+    ensemble moves them by about 0.3 %), one below 0.01 (there the relay's ripple is a few
+    percent of the value)."""
+    small = value is not None and abs(value) < 0.01
+    return Value(name, value, "", digits=1 if small else 2, signed=signed)
 
 
 @dataclass(frozen=True)
