@@ -14,6 +14,7 @@ from scipy.signal import cont2discrete
 from biped_zmp.cli.main import main
 from biped_zmp.controllers import zmp_controller
 from biped_zmp.design.chain import paper_regulator, smart_gain_ratio
+from biped_zmp.design.frd import make_frd
 from biped_zmp.embedded.build import check_compiles
 from biped_zmp.embedded.c_printer import INT, REAL, CPrinter, CPrinterError
 from biped_zmp.embedded.check import (
@@ -25,14 +26,19 @@ from biped_zmp.embedded.check import (
     scenario_case,
 )
 from biped_zmp.embedded.codegen import generate_module, write_module
+from biped_zmp.embedded.drake_plant import run_drake_hil
 from biped_zmp.embedded.hil import run_hil
 from biped_zmp.embedded.numbers import controller_numbers, export_config
 from biped_zmp.embedded.plant_side import PlantSide, run_in_loop
 from biped_zmp.experiments.scenarios import scenario_to_config
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.sensors import ForceSensorParams
+from biped_zmp.paper import equations as pm
+from biped_zmp.pipeline.measured_design import design_from_families
+from biped_zmp.pipeline.measured_outputs import write_design_outputs
 from biped_zmp.simulation.cascade import (
     CascadeConfig,
+    build_cascade_diagram,
     default_outer_loop_params,
     default_regulator,
     outer_loop_controller,
@@ -148,7 +154,7 @@ def test_float32_build_keeps_the_e1_claim_values(e1_case, e1_double):
     for pc_a, pc_b, po in zip(ref.peak_excursion, got.peak_excursion, ref.open_loop_peak_excursion):
         assert (pc_a < po) == (pc_b < po)
     # Within 1 % except the placement's peak excursion: the loop chatters at the voltage
-    # limit and single-precision rounding at every sample moves that peak by about 1.5 %
+    # limit and single-precision rounding at every sample moves that peak by about 1.4 %
     # (docs/embedded.md: a 1e-12 N perturbation of one cell in double moves it 0.05 %).
     for name, value in rel.items():
         limit = 0.02 if name == "peak_excursion[0]" else 0.01
@@ -311,3 +317,41 @@ def test_open_loop_module_compiles_and_equals_the_kernels_open_loop(e1_case, tmp
     check_compiles(tmp_path, "c++")
     check = bit_check(config, 3.0)
     assert check.largest <= DOUBLE_TOLERANCE
+
+
+def test_drake_plant_through_the_udp_controller_is_the_cascade_diagram(e1_case):
+    """The plant side as the Drake diagram (prototype, estimator, sources) with the generated
+    controller over UDP in place of the sliding-mode and outer loops: the cascade diagram's
+    own run, signal for signal."""
+    config = dataclasses.replace(scenario_to_config(e1_case), log_period_s=0.0009)
+    hil = run_drake_hil(config, 2.0)
+    ref = build_cascade_diagram(config).simulate(2.0)
+    for name in ("zmp", "true_zmp", "state", "motor_voltage_V", "trunk_motor_reference"):
+        a, b = np.asarray(ref[name]), np.asarray(hil.log[name])
+        assert a.shape == b.shape, name
+        assert np.max(np.abs(a - b) / np.maximum(1.0, np.abs(a))) <= DOUBLE_TOLERANCE, name
+
+
+def test_hil_command_refuses_real_time_on_the_drake_plant(tmp_path):
+    argv = ["hil", "--out", str(tmp_path / "h"), "--plant", "drake", "--realtime", "--quiet"]
+    assert main(argv) == 2
+
+
+def test_export_c_of_a_designed_schedule_yaml(tmp_path):
+    """A schedule.yaml as biped-zmp design writes it (one design at three trunk points, as
+    tests/test_schedule.py): three regions in the module, strictly compiled."""
+    s = 1j * np.logspace(-1, np.log10(30.0), 20)
+    g = np.polyval([7.1, 0.0, -144.1], s) / np.polyval(pm.G_P_DEN, s)
+    families = {
+        a: make_frd(g * (1 + 0.3 * k * s / (s + 20.0)), s.imag)
+        for a, k in ((20, -1), (50, 0), (100, 1))
+    }
+    design = design_from_families(families, operating_point=270.0)
+    designs = {p: dataclasses.replace(design, operating_point=p) for p in (470.0, 270.0, 370.0)}
+    write_design_outputs(designs, tmp_path / "design", figures=False)
+    out = tmp_path / "bzc"
+    argv = ["export-c", "--out", str(out), "--quiet", "--controller"]
+    assert main(argv + [str(tmp_path / "design" / "schedule.yaml")]) == 0
+    data = json.loads((out / "numbers.json").read_text())
+    assert data["outer_loop"]["regulator_orders"] == [5, 5, 5]
+    assert data["outer_loop"]["region_thresholds_motor_rad"] == [50.0, 150.0]

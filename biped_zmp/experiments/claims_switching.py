@@ -3,16 +3,16 @@ centre/end schedule is reliable, and the transfer between the regulators is bump
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
-from biped_zmp.experiments.bumpless import evaluate_bumpless
+from biped_zmp.experiments.bumpless import (
+    BumplessThresholds,
+    evaluate_bumpless,
+    scenario_case_config,
+)
 from biped_zmp.experiments.results import Claim, Evidence, Value, seconds, zmp_value
-from biped_zmp.experiments.scenarios import scenario_to_config
-from biped_zmp.model.calibrations import calibrated_prototype
-from biped_zmp.simulation.cascade import default_outer_loop_params
 
-__all__ = ["claims_e6"]
+__all__ = ["claims_e6", "bumpless_evidence"]
 
 _E6_PAPER = (
     '"For the other areas located outside this region, another regulator, synthesized in '
@@ -101,87 +101,118 @@ def claims_e6(sset, metrics, runs, ctx):
     return claims
 
 
-def _bumpless_claim(case, ctx, switched: bool) -> Claim:
-    """E6.bumpless: every switch of the scheduled run judged against its counterfactual (the
-    same run with the outgoing regulator kept on from the switch), none excluded
-    (:func:`biped_zmp.experiments.bumpless.evaluate_bumpless`, on the kernel at the
-    controller's 0.9 ms sample)."""
-    config = scenario_to_config(
-        case, closed_loop=True, params=calibrated_prototype(ctx.calibration)
-    )
-    outer = config.outer_loop or default_outer_loop_params(config.prototype)
-    config = dataclasses.replace(config, outer_loop=outer, log_period_s=outer.sample_period_s)
-    ev = evaluate_bumpless(config, case.duration_s, transfer=outer.bumpless_transfer)
-    th = ev.thresholds
-    rows = []
-    for sw in ev.switches:
-        failed = [
-            name
-            for name, ok in (
-                ("speed increment", sw.increment_ok),
-                ("step of the difference", sw.step_ok),
-                ("speed deviation", sw.speed_ok),
-                ("position deviation", sw.position_ok),
-                ("ZMP deviation", sw.zmp_ok),
-            )
-            if not ok
-        ]
-        rows.append(
-            Evidence(
-                case.name,
-                f"{_name(sw.from_region)} \u2192 {_name(sw.to_region)} at {sw.time_s:.2f} s",
-                (
-                    Value(
-                        "largest speed increment before",
-                        sw.increment_before,
-                        "motor rad/s",
-                        digits=1,
-                    ),
-                    Value("after", sw.increment_after, "motor rad/s", digits=1),
-                    Value(
-                        "counterfactual after",
-                        sw.counterfactual_increment_after,
-                        "motor rad/s",
-                        digits=1,
-                    ),
-                    Value("speed deviation", sw.speed_deviation, "motor rad/s", digits=1),
-                    Value("position deviation", sw.position_deviation, "motor rad", digits=1),
-                    Value("ZMP deviation", sw.zmp_deviation, digits=1),
-                ),
-                sw.passed,
-                "" if sw.passed else "fails " + ", ".join(failed),
-            )
+def bumpless_evidence(case_name: str, sw) -> Evidence:
+    """One switch of :func:`~biped_zmp.experiments.bumpless.evaluate_bumpless` as a claim row:
+    the largest speed increments before and after it and the counterfactual's, and the
+    differences from the counterfactual against their bounds."""
+    th_fail = []
+    if not sw.increment_ok:
+        th_fail.append(
+            f"largest speed increment after {sw.increment_after:.3f} > 2 x "
+            f"{max(1.0, sw.feedthrough_ratio):.2f} x "
+            f"{max(sw.increment_before, sw.counterfactual_increment_after):.3f} motor rad/s"
         )
-    before = max((s.increment_before for s in ev.switches), default=None)
-    after = max((s.increment_after for s in ev.switches), default=None)
+    if not sw.step_ok:
+        th_fail.append(
+            f"step of s - s_cf {sw.difference_step:.3f} > "
+            f"{sw.increment_before + sw.feedthrough_step:.3f} motor rad/s"
+        )
+    if not sw.speed_ok:
+        th_fail.append(
+            f"|s - s_cf| {sw.speed_deviation:.2f} > tracking RMS {sw.speed_tracking_rms:.2f} "
+            "motor rad/s"
+        )
+    if not sw.position_ok:
+        th_fail.append(
+            f"|gamma - gamma_cf| {sw.position_deviation:.3f} > tracking "
+            f"{sw.position_tracking_max:.3f} motor rad"
+        )
+    if not sw.zmp_ok:
+        th_fail.append(f"|zmp - zmp_cf| {sw.zmp_deviation:.4f} > 0.005")
+    limit = " (speed set point at its limit)" if sw.at_speed_limit else ""
+    return Evidence(
+        case_name,
+        f"{_name(sw.from_region)} \u2192 {_name(sw.to_region)} at {sw.time_s:.2f} s{limit}",
+        (
+            # Resolutions coarser than a roundoff ensemble moves them (E6: increments by about
+            # 0.01 motor rad/s, |s - s_cf| by 0.2, |gamma - gamma_cf| by 0.01 motor rad).
+            Value("largest speed increment before", sw.increment_before, "motor rad/s", step=0.05),
+            Value("after", sw.increment_after, "motor rad/s", step=0.05),
+            Value(
+                "counterfactual after", sw.counterfactual_increment_after, "motor rad/s", step=0.05
+            ),
+            Value("|s - s_cf|", sw.speed_deviation, "motor rad/s", step=0.5),
+            Value("|gamma - gamma_cf|", sw.position_deviation, "motor rad", step=0.05),
+            Value("|zmp - zmp_cf|", sw.zmp_deviation, step=0.0001),
+        ),
+        sw.passed,
+        "; ".join(th_fail),
+    )
+
+
+def _bumpless_claim(case, ctx, switched: bool) -> Claim:
+    """E6.bumpless on :func:`~biped_zmp.experiments.bumpless.evaluate_bumpless` (the compiled
+    kernel) of the scheduled case under the claims' calibration: every switch against its
+    counterfactual, none excluded; the tracking-mode transfer alone beside it, in the notes."""
+    config = scenario_case_config(case, ctx.calibration)
+    th = BumplessThresholds()
+    ev = evaluate_bumpless(config, case.duration_s, transfer="observability", thresholds=th)
+    before = evaluate_bumpless(config, case.duration_s, transfer="conditioning", thresholds=th)
+    rows = tuple(bumpless_evidence(case.name, sw) for sw in ev.switches)
+    notes = [
+        "without the observability transfer (the standby regulator in tracking mode only): "
+        + "; ".join(
+            f"{_name(sw.from_region)} \u2192 {_name(sw.to_region)} at {sw.time_s:.2f} s: "
+            f"largest speed increment after {sw.increment_after:.1f} motor rad/s against "
+            f"{sw.increment_before:.1f} before and {sw.counterfactual_increment_after:.1f} in "
+            f"the counterfactual, {'passes' if sw.passed else 'fails'}"
+            for sw in before.switches
+        )
+    ]
+    worst = max(ev.switches, key=lambda sw: sw.increment_after, default=None)
     return Claim(
         id="E6.bumpless",
-        claim="the transfer between the centre and end regulators is bumpless: at every switch "
-        "the trunk set point and the ZMP continue as with the outgoing regulator kept on",
-        paper_words="not printed: this project's criterion for a smooth transfer, against the "
-        "counterfactual run",
-        paper_value="not printed",
-        reading=f"Every switch, none excluded, against the same run with the outgoing regulator "
-        f"kept on from the switch ({outer.bumpless_transfer} transfer), over the "
-        f"{th.window_s:g} s after it at the controller's 0.9 ms sample: the speed set point's "
-        f"largest increment at most {th.increment_ratio_max:g} x the larger of its largest "
-        "before the switch and the counterfactual's after it (scaled by the feedthrough "
-        f"ratio, floor {th.increment_floor_motor_rad_per_s:g} motor rad/s); the difference to "
-        "the counterfactual steps by no more than the increments before plus what the "
-        "feedthroughs make of the error; the speed and position set points within the inner "
-        "loop's own tracking error of the counterfactual; the ZMP within "
-        f"{th.zmp_deviation_max:g} of it (docs/bumpless.md).",
+        claim="the switch between regulators is bumpless: against the run in which the "
+        "outgoing regulator stays on, the speed and position set points and the ZMP show no "
+        "step and no departure the loop would see, on every switch",
+        paper_words=_E6_PAPER,
+        paper_value="not printed (the paper switches; its transfer is this project's)",
+        reading=(
+            f"Every switch, none excluded, against its counterfactual (the same run with the "
+            f"region frozen from the switch on), in the {th.window_s:g} s after it at the "
+            f"0.9 ms sample (the compiled kernel).  Thresholds: the largest speed increment "
+            f"after the switch at most {th.increment_ratio_max:g} x |D_in / D_out| (>= 1) x "
+            f"the larger of the largest before and the counterfactual's (floor "
+            f"{th.increment_floor_motor_rad_per_s:g} motor rad/s); the step of s - s_cf at "
+            "most the largest increment before plus |D_in - D_out| x the error's largest "
+            "increment; |s - s_cf| at most the inner loop's RMS speed-tracking error and "
+            "|gamma - gamma_cf| at most its largest position-tracking error in the "
+            f"counterfactual; |zmp - zmp_cf| at most {th.zmp_deviation_max:g}."
+        ),
         values=(
             Value("switches judged", len(ev.switches), digits=2),
-            Value("passed", sum(s.passed for s in ev.switches), digits=2),
-            Value("largest speed increment before a switch", before, "motor rad/s", digits=1),
-            Value("after", after, "motor rad/s", digits=1),
+            Value("passed", sum(sw.passed for sw in ev.switches), digits=2),
+            # To 0.1 and 1 motor rad/s: a roundoff ensemble moves them by about 0.01 and 0.05.
+            Value(
+                "largest speed increment after a switch",
+                worst.increment_after if worst else None,
+                "motor rad/s",
+                step=0.1,
+            ),
+            Value("before it", worst.increment_before if worst else None, "motor rad/s", step=0.1),
+            Value(
+                "without the transfer",
+                max((sw.increment_after for sw in before.switches), default=None),
+                "motor rad/s",
+                step=1.0,
+            ),
         ),
-        evidence=tuple(rows),
-        verdict=switched and ev.completed and ev.passed,
-        figures=("fig27_switching",),
+        evidence=rows,
+        verdict=switched and ev.passed,
+        figures=("fig27_switching", "bumpless_e6"),
+        notes=tuple(notes),
         cases=(case.name,),
         fail_text=""
-        if switched and ev.completed
-        else "the scenario did not make the loop switch both ways or the run stopped",
+        if switched and ev.switches
+        else "the scenario did not make the loop switch both ways",
     )
