@@ -142,9 +142,9 @@ def test_reruns_reuse_the_cache_and_recompute_only_what_is_missing(cache_dir, e2
     calls = []
     real = X.simulate_run
 
-    def counting(case, loop, set_name="", calibration="printed_ratio", backend="drake"):
+    def counting(case, loop, *rest):
         calls.append((case.name, loop))
-        return real(case, loop, set_name, calibration, backend)
+        return real(case, loop, *rest)
 
     monkeypatch.setattr(X, "simulate_run", counting)
     again = X.run_experiment("e2_platform_step", cache_dir)
@@ -204,7 +204,7 @@ def test_an_interrupted_job_keeps_what_was_finished(tmp_path, monkeypatch):
     monkeypatch.setattr(
         X,
         "simulate_run",
-        lambda c, l, s="", cal="printed_ratio", b="drake": calls.append(l) or real(c, l, s, cal, b),
+        lambda c, l, *rest: calls.append(l) or real(c, l, *rest),
     )
     X.run_experiment(short, tmp_path)
     assert calls == ["open"]
