@@ -11,6 +11,7 @@ from biped_zmp.cli import (
     commands_campaign,
     commands_loadstep,
     commands_reproduce,
+    commands_robustness,
     commands_simulate,
     design_command,
 )
@@ -45,6 +46,7 @@ EXAMPLES = {
     "bench": commands_reproduce.EXAMPLES["bench"],
     "campaign": commands_campaign.EXAMPLE,
     "design": design_command.EXAMPLE,
+    "robustness": commands_robustness.EXAMPLE,
 }
 
 
@@ -60,6 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands_loadstep.add_parser(sub)
     commands_analysis.add_parsers(sub)  # linearize, identify, nyquist, synthesize
     commands_campaign.add_parser(sub)
+    commands_robustness.add_parser(sub)
     design = design_command.add_design_parser(sub)
     # Every --help in the same layout, with its defaults.
     design.formatter_class = HelpFormatter

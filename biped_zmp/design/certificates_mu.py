@@ -1,0 +1,439 @@
+"""Structured singular value of the ZMP loop: the upper bound over frequency from SLICOT AB13MD
+(slycot ``ab13md``, D-G scalings for mixed real/complex blocks), a lower bound from a
+worst-case search that returns the perturbation it found, and dkpy's LMI mu as a cross-check
+(Caballero et al. 2004, sec. 7.2; the structure is :mod:`biped_zmp.design.certificates_structure`).
+
+The lower bound is certified by construction: every value is 1/||Delta|| of a Delta in the
+structure with det(I - M Delta) = 0, checked before it is kept. How the search works and how
+the bounds compare: ``docs/robustness.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import control as ct
+import dkpy
+import numpy as np
+import scipy.optimize
+import slycot
+
+from biped_zmp.design.certificates_structure import Block
+from biped_zmp.util.validation import check_int, fail
+
+__all__ = [
+    "MU_GRID_RAD_S",
+    "LOWER_BOUND_POINTS",
+    "MuResult",
+    "frequency_samples",
+    "mu_upper_bound",
+    "mu_lower_bound_at",
+    "mu_analysis",
+    "dkpy_mu",
+    "dkpy_cross_check",
+]
+
+#: Frequencies of the upper bound [rad/s]: the loop band to past the 0.9 ms loop's Nyquist
+#: frequency (3491 rad/s) is not needed: W_G T has rolled off by 1e3 rad/s.
+MU_GRID_RAD_S = np.logspace(-2.0, 3.0, 400)
+#: Points of the (costlier) lower-bound search, spread over the same band, plus the upper
+#: bound's peak.
+LOWER_BOUND_POINTS = 36
+
+
+def frequency_samples(sys, omega) -> np.ndarray:
+    """N(jw) as an array (outputs, inputs, frequencies)."""
+    resp = np.asarray(ct.frequency_response(sys, np.asarray(omega, float)).complex)
+    return resp.reshape(sys.noutputs, sys.ninputs, -1)
+
+
+def _square(m: np.ndarray, blocks) -> tuple[np.ndarray, list, list]:
+    """M padded with zero columns so every block is square (AB13MD needs square blocks), with
+    its block sizes and types (1 real, 2 complex). A zero column adds a row of Delta that
+    drives nothing, so mu is unchanged."""
+    cols, col = [], 0
+    sizes, types = [], []
+    for b in blocks:
+        n = max(b.inputs, b.outputs)
+        c = np.zeros((m.shape[0], n), complex)
+        c[:, : b.inputs] = m[:, col : col + b.inputs]
+        col += b.inputs
+        cols.append(c)
+        sizes.append(n)
+        types.append(1 if b.kind == "real" else 2)
+    # The rows are z; pad them the same way.
+    rows, row = [], 0
+    full = np.hstack(cols)
+    for b, n in zip(blocks, sizes):
+        r = np.zeros((n, full.shape[1]), complex)
+        r[: b.outputs] = full[row : row + b.outputs]
+        row += b.outputs
+        rows.append(r)
+    return np.vstack(rows), sizes, types
+
+
+def mu_upper_bound(m_omega: np.ndarray, blocks) -> np.ndarray:
+    """AB13MD's upper bound at each frequency of ``m_omega`` (z x w x n_w)."""
+    out = np.empty(m_omega.shape[2])
+    for k in range(m_omega.shape[2]):
+        z, sizes, types = _square(m_omega[:, :, k], blocks)
+        # Cold starts only: slycot 0.7.1's warm start (the x argument) from the neighbouring
+        # frequency can hang AB13MD on this loop; a cold call takes about a millisecond.
+        bound, _d, _g, _x = slycot.ab13md(
+            np.ascontiguousarray(z), np.asarray(sizes, np.int64), np.asarray(types, np.int64)
+        )
+        out[k] = float(bound)
+    return out
+
+
+# ------------------------------------------------------------------------ the lower bound
+class _Search:
+    """Perturbations of the structure, parametrised, with one block's scalar eliminated.
+
+    Each block is delta * a b^H (a: its w directions, b: its z directions; 1 for a scalar
+    block); delta is complex (|delta| <= 1) or real (in [-1, 1]). With every block but the
+    last complex one fixed, det(I - alpha M Delta) = 0 is affine in the last delta: by the
+    determinant lemma it needs delta_last = 1/(alpha b^H (I - alpha M Delta_0)^-1 M a).
+    """
+
+    def __init__(self, m: np.ndarray, blocks):
+        self.m = m
+        self.blocks = list(blocks)
+        complex_idx = [i for i, b in enumerate(self.blocks) if b.kind != "real"]
+        if not complex_idx:
+            fail("blocks", "at least one complex block (a lower bound needs one)", "all real")
+        self.last = complex_idx[-1]
+        w0 = np.cumsum([0] + [b.inputs for b in self.blocks])
+        z0 = np.cumsum([0] + [b.outputs for b in self.blocks])
+        self.w_slices = [slice(int(a), int(b)) for a, b in zip(w0[:-1], w0[1:])]
+        self.z_slices = [slice(int(a), int(b)) for a, b in zip(z0[:-1], z0[1:])]
+        # parameters: per free block, delta (1 real or 2: magnitude, phase) and directions
+        self.layout = []
+        n = 0
+        for i, b in enumerate(self.blocks):
+            k_delta = 0 if i == self.last else (1 if b.kind == "real" else 2)
+            k_dir = (2 * b.inputs if b.inputs > 1 else 0) + (2 * b.outputs if b.outputs > 1 else 0)
+            self.layout.append((n, k_delta, k_dir))
+            n += k_delta + k_dir
+        self.n_params = n
+
+    @staticmethod
+    def _unit(v: np.ndarray, size: int) -> np.ndarray:
+        """Unit complex vectors (batch, size) from 2*size real parameters."""
+        if size == 1:
+            return np.ones((v.shape[0], 1), complex)
+        c = v[:, :size] + 1j * v[:, size:]
+        norm = np.linalg.norm(c, axis=1, keepdims=True)
+        return c / np.where(norm > 0, norm, 1.0)
+
+    def perturbation(self, theta: np.ndarray):
+        """(Delta_0 batch (nb, w, z), a_last (nb, w), b_last (nb, z), deltas (nb, blocks))."""
+        nb = theta.shape[0]
+        nw, nz = self.m.shape[1], self.m.shape[0]
+        delta0 = np.zeros((nb, nw, nz), complex)
+        a_last = np.zeros((nb, nw), complex)
+        b_last = np.zeros((nb, nz), complex)
+        deltas = np.zeros((nb, len(self.blocks)), complex)
+        for i, (b, (n, kd, kdir)) in enumerate(zip(self.blocks, self.layout)):
+            p = theta[:, n : n + kd + kdir]
+            if kd == 1:
+                d = np.sin(p[:, 0]) + 0j
+            elif kd == 2:
+                d = np.abs(np.sin(p[:, 0])) * np.exp(1j * p[:, 1])
+            else:
+                d = np.ones(nb, complex)
+            q = p[:, kd:]
+            ka = 2 * b.inputs if b.inputs > 1 else 0
+            a = self._unit(q[:, :ka], b.inputs)
+            bz = self._unit(q[:, ka:], b.outputs)
+            ws, zs = self.w_slices[i], self.z_slices[i]
+            if i == self.last:
+                a_last[:, ws] = a
+                b_last[:, zs] = bz
+            else:
+                delta0[:, ws, zs] = d[:, None, None] * a[:, :, None] * bz.conj()[:, None, :]
+                deltas[:, i] = d
+        return delta0, a_last, b_last, deltas
+
+    def reach(self, theta: np.ndarray, alpha: float) -> np.ndarray:
+        """alpha |b^H (I - alpha M Delta_0)^-1 M a| (>= 1: destabilising at size alpha)."""
+        delta0, a, b, _ = self.perturbation(theta)
+        nz = self.m.shape[0]
+        lhs = np.eye(nz)[None] - alpha * np.einsum("zw,bwy->bzy", self.m, delta0)
+        rhs = np.einsum("zw,bw->bz", self.m, a)
+        try:
+            x = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            return np.full(theta.shape[0], np.inf)
+        return alpha * np.abs(np.einsum("bz,bz->b", b.conj(), x))
+
+    def delta_matrix(self, theta: np.ndarray, alpha: float):
+        """The full perturbation (w x z) of size alpha that the parameters give, and each
+        block's scalar."""
+        delta0, a, b, deltas = self.perturbation(theta[None])
+        nz = self.m.shape[0]
+        lhs = np.eye(nz) - alpha * self.m @ delta0[0]
+        q = b[0].conj() @ np.linalg.solve(lhs, self.m @ a[0])
+        d_last = 1.0 / (alpha * q)
+        deltas = deltas[0].copy()
+        deltas[self.last] = d_last
+        full = alpha * (delta0[0] + d_last * np.outer(a[0], b[0].conj()))
+        return full, alpha * deltas
+
+
+def _best_reach(search: _Search, alpha: float, rng, start, n_samples: int):
+    theta = rng.uniform(-math.pi, math.pi, size=(n_samples, search.n_params))
+    if start is not None:
+        theta[0] = start
+    values = search.reach(theta, alpha)
+    i = int(np.nanargmax(values))
+    best, x_best = float(values[i]), theta[i]
+    if best < 1.0 and search.n_params:
+        res = scipy.optimize.minimize(
+            lambda t: -float(search.reach(t[None], alpha)[0]),
+            x_best,
+            method="Nelder-Mead",
+            options={"maxiter": 40 * search.n_params, "xatol": 1e-5, "fatol": 1e-7},
+        )
+        if -res.fun > best:
+            best, x_best = float(-res.fun), res.x
+    return best, x_best
+
+
+def mu_lower_bound_at(m: np.ndarray, blocks, upper: float, *, seed: int = 0, n_samples=96):
+    """Lower bound of mu(M) from a worst-case search, and the perturbation that attains it.
+
+    Searches for the smallest alpha at which some Delta of size alpha (every block's scalar
+    within alpha) makes I - M Delta singular: random parameters, then Nelder-Mead on the
+    best, inside a bisection on alpha started at 1/``upper``. Returns ``(lower, deltas)``,
+    ``deltas`` each block's scalar of that Delta (None if nothing was found: lower 0).
+    """
+    search = _Search(m, blocks)
+    rng = np.random.default_rng(seed)
+    if not (upper > 0 and math.isfinite(upper)):
+        return 0.0, None
+    lo, hi, found = 0.0, 1.0 / upper, None
+    start = None
+    for _ in range(40):  # bracket: grow alpha until a destabilising Delta is found
+        value, theta = _best_reach(search, hi, rng, start, n_samples)
+        if value >= 1.0:
+            found = (hi, theta)
+            break
+        lo, hi, start = hi, hi * 1.25, theta
+    if found is None:
+        return 0.0, None
+    start = found[1]
+    for _ in range(14):
+        if hi - lo < 2e-4 * hi:
+            break
+        mid = 0.5 * (lo + hi)
+        value, theta = _best_reach(search, mid, rng, start, n_samples // 2)
+        if value >= 1.0:
+            hi, found, start = mid, (mid, theta), theta
+        else:
+            lo = mid
+    alpha, theta = found
+    full, deltas = search.delta_matrix(theta, alpha)
+    # The certificate: I - M Delta is singular and every block is inside the ball of size alpha.
+    smin = np.linalg.svd(np.eye(m.shape[0]) - m @ full, compute_uv=False)[-1]
+    sizes = np.abs(deltas)
+    if smin > 1e-6 * max(1.0, np.linalg.norm(m, 2) * alpha) or np.any(sizes > alpha * (1 + 1e-6)):
+        return 0.0, None
+    real = [b.kind == "real" for b in blocks]
+    if np.any(np.abs(deltas[real].imag) > 1e-9 * alpha):
+        return 0.0, None
+    return 1.0 / float(np.max(sizes)), deltas
+
+
+@dataclass(frozen=True, eq=False)
+class MuResult:
+    """mu of one loop for one block structure: both bounds over frequency and the peak."""
+
+    test: str  # "robust_stability" or "robust_performance"
+    blocks: tuple  # block names
+    nominal_stable: bool
+    omega_rad_s: np.ndarray = field(repr=False)
+    upper: np.ndarray = field(repr=False)  # AB13MD, on omega_rad_s
+    lower_omega_rad_s: np.ndarray = field(repr=False)
+    lower: np.ndarray = field(repr=False)  # on lower_omega_rad_s
+    peak: float  # max of the upper bound (inf if the nominal loop is unstable)
+    peak_rad_s: float
+    lower_peak: float
+    lower_peak_rad_s: float
+    worst_perturbation: dict  # block name -> complex scalar of the worst Delta found
+
+    @property
+    def margin(self) -> float:
+        """1/mu peak: the largest scaling of every block's bound the loop is proven to take."""
+        return 1.0 / self.peak if self.peak > 0 else math.inf
+
+    @property
+    def passes(self) -> bool:
+        return self.nominal_stable and self.peak < 1.0
+
+    def summary(self) -> dict:
+        return {
+            "test": self.test,
+            "blocks": list(self.blocks),
+            "nominal_stable": self.nominal_stable,
+            "peak": self.peak,
+            "peak_rad_s": self.peak_rad_s,
+            "margin": self.margin,
+            "lower_peak": self.lower_peak,
+            "lower_peak_rad_s": self.lower_peak_rad_s,
+            "passes": self.passes,
+            "worst_perturbation": {
+                k: {"re": v.real, "im": v.imag, "abs": abs(v)}
+                for k, v in self.worst_perturbation.items()
+            },
+        }
+
+
+def _refined_peak(sys_resp, blocks, omega, upper):
+    """Golden-section refinement of the upper bound's peak between its grid neighbours."""
+    i = int(np.argmax(upper))
+    lo = math.log10(omega[max(i - 1, 0)])
+    hi = math.log10(omega[min(i + 1, omega.size - 1)])
+    if hi <= lo:
+        return float(upper[i]), float(omega[i])
+    res = scipy.optimize.minimize_scalar(
+        lambda x: -float(mu_upper_bound(sys_resp([10.0**x]), blocks)[0]),
+        bounds=(lo, hi),
+        method="bounded",
+        options={"xatol": 1e-6},
+    )
+    if -res.fun > upper[i]:
+        return float(-res.fun), float(10.0**res.x)
+    return float(upper[i]), float(omega[i])
+
+
+def mu_analysis(
+    n_sys,
+    blocks,
+    *,
+    test: str = "robust_stability",
+    omega=MU_GRID_RAD_S,
+    lower_points: int = LOWER_BOUND_POINTS,
+    seed: int = 0,
+) -> MuResult:
+    """mu of ``n_sys`` (z x w, blocks in order) over frequency: AB13MD and the worst-case search.
+
+    Parameters
+    ----------
+    n_sys : StateSpace
+        The loop with the blocks pulled out (:func:`~biped_zmp.design.certificates_structure.
+        loop_interconnection`), channels in ``blocks`` order.
+    blocks : sequence of Block
+    omega : array
+        Grid of the upper bound [rad/s].
+    lower_points : int
+        Frequencies of the lower-bound search (log-spaced over ``omega``), plus the peak.
+    """
+    blocks = list(blocks)
+    lower_points = check_int("lower_points", lower_points, 1)
+    if (
+        sum(b.outputs for b in blocks) != n_sys.noutputs
+        or sum(b.inputs for b in blocks) != n_sys.ninputs
+    ):
+        fail(
+            "blocks",
+            f"channels matching the system ({n_sys.noutputs} z, {n_sys.ninputs} w)",
+            [(b.name, b.outputs, b.inputs) for b in blocks],
+        )
+    omega = np.asarray(omega, float)
+    poles = np.linalg.eigvals(n_sys.A) if n_sys.nstates else np.array([])
+    stable = bool(np.all(poles.real < 0))
+    names = tuple(b.name for b in blocks)
+    if not stable:
+        nan = np.full(omega.size, np.nan)
+        return MuResult(
+            test,
+            names,
+            False,
+            omega,
+            nan,
+            omega[:1],
+            nan[:1],
+            math.inf,
+            math.nan,
+            math.inf,
+            math.nan,
+            {},
+        )
+
+    def resp(w):
+        return frequency_samples(n_sys, w)
+
+    m = resp(omega)
+    upper = mu_upper_bound(m, blocks)
+    peak, w_peak = _refined_peak(resp, blocks, omega, upper)
+    idx = np.unique(np.linspace(0, omega.size - 1, lower_points).round().astype(int))
+    w_low = np.unique(np.concatenate([omega[idx], [w_peak]]))
+    m_low = resp(w_low)
+    up_low = mu_upper_bound(m_low, blocks)
+    lower = np.zeros(w_low.size)
+    worst = {}
+    best = -1.0
+    for k in range(w_low.size):
+        lower[k], deltas = mu_lower_bound_at(m_low[:, :, k], blocks, up_low[k], seed=seed + k)
+        if deltas is not None and lower[k] > best:
+            best = lower[k]
+            worst = {n: complex(d) for n, d in zip(names, deltas)}
+    j = int(np.argmax(lower))
+    return MuResult(
+        test,
+        names,
+        True,
+        omega,
+        upper,
+        w_low,
+        lower,
+        peak,
+        w_peak,
+        float(lower[j]),
+        float(w_low[j]),
+        worst,
+    )
+
+
+# ------------------------------------------------------------------------ dkpy cross-check
+def dkpy_mu(m_omega: np.ndarray, blocks) -> np.ndarray:
+    """dkpy's LMI mu (``SsvLmiBisection``, Clarabel) with every block complex.
+
+    dkpy 0.1.9 has no real blocks (its D-scalings raise NotImplementedError for them), so a
+    real block is given to it as complex: compare with AB13MD on the same relaxed structure.
+    """
+    structure = [dkpy.ComplexFullBlock(b.inputs, b.outputs) for b in blocks]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mu, _dl, _dr, info = dkpy.SsvLmiBisection(n_jobs=None, initial_guess=20.0).compute_ssv(
+            m_omega, structure
+        )
+    if mu is None or np.any([v is None for v in np.atleast_1d(mu)]):
+        raise RuntimeError(f"dkpy mu failed: {info.get('status')}")
+    return np.asarray(mu, float)
+
+
+def dkpy_cross_check(n_sys, blocks, omega) -> dict:
+    """AB13MD and dkpy on the complex relaxation of ``blocks`` at ``omega``.
+
+    Returns ``{"omega_rad_s", "ab13md", "dkpy", "max_relative_difference",
+    "peak_relative_difference"}``.
+    """
+    relaxed = [
+        Block(b.name, "complex" if b.kind == "real" else b.kind, b.inputs, b.outputs)
+        for b in blocks
+    ]
+    m = frequency_samples(n_sys, omega)
+    ub = mu_upper_bound(m, relaxed)
+    dk = dkpy_mu(m, relaxed)
+    rel = np.abs(dk - ub) / np.maximum(ub, 1e-12)
+    return {
+        "omega_rad_s": np.asarray(omega, float).tolist(),
+        "ab13md": ub.tolist(),
+        "dkpy": dk.tolist(),
+        "max_relative_difference": float(rel.max()),
+        "peak_relative_difference": float(abs(dk.max() - ub.max()) / ub.max()),
+    }

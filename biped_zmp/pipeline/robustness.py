@@ -1,0 +1,143 @@
+"""``biped-zmp robustness`` and reproduce's robustness step: certify the regulators, check the
+switching certificates by forced-switching simulation, write ``robustness.json`` and the
+figures (Caballero et al. 2004, secs. 7.2 and 10)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import control as ct
+
+from biped_zmp.controllers.discrete_regulator import discretize_regulator
+from biped_zmp.design import certificates as ce
+from biped_zmp.design import chain
+from biped_zmp.design.certificates_synthesis import interpolation_bound, largest_passing_scaling
+from biped_zmp.experiments.switching_check import switching_checks
+from biped_zmp.paper import equations as pm
+from biped_zmp.pipeline.experiments import read_controller
+from biped_zmp.report.robustness_figures import robustness_figures
+from biped_zmp.report.robustness_report import robustness_table
+from biped_zmp.util.jsonio import to_jsonable, write_json
+from biped_zmp.util.validation import fail
+
+__all__ = [
+    "ROBUSTNESS_FILE",
+    "schedules_for",
+    "cover_from",
+    "shortest_switch_interval_s",
+    "robustness_run",
+    "format_table",
+]
+
+ROBUSTNESS_FILE = "robustness.json"
+
+
+def schedules_for(controller: str) -> list:
+    """``all``, ``eq15``, ``eq16``, ``ours``, a ``schedule.yaml`` or a controller file
+    (``biped-zmp synthesize``'s JSON, or YAML with num/den or A/B/C/D: certified at the
+    centre with its SMART-scaled end regulator)."""
+    if controller in ("all", "eq15", "eq16", "ours"):
+        return ce.default_schedules(controller)
+    path = Path(controller)
+    if not path.is_file():
+        fail(
+            "--controller",
+            "eq15, eq16, ours, all, a schedule.yaml or a controller file",
+            controller,
+        )
+    if path.suffix in (".yaml", ".yml") and "regions" in path.read_text():
+        return [ce.schedule_from_file(path)]
+    c = read_controller(path)
+    ratio = chain.smart_gain_ratio(pm.MOTOR_CENTRE_RAD[1] + ce.END_OFFSET_MOTOR_RAD)
+    return [ce._two_region(f"{path.stem}+end", path.stem, c, f"{path.stem}_end", c * (1 / ratio))]
+
+
+def cover_from(place):
+    """The package's cover W_G (relative to eq. 9) from an ``identify`` output directory or its
+    ``metrics.json``; None if ``place`` is None."""
+    if place is None:
+        return None
+    p = Path(place)
+    p = p / "metrics.json" if p.is_dir() else p
+    if not p.is_file():
+        fail("--cover", "an identify output directory or its metrics.json", str(place))
+    try:
+        entry = json.loads(p.read_text())["cover_relative_to_eq9"]
+        return ct.tf(entry["num"], entry["den"])
+    except (KeyError, TypeError, ValueError):
+        fail(f"--cover {p}", "a metrics.json with cover_relative_to_eq9 {num, den}", "missing")
+
+
+def shortest_switch_interval_s(switching_events) -> float | None:
+    """Shortest time between consecutive switches [s] of a run's ``switching`` list."""
+    times = sorted(float(e["time_s"]) for e in (switching_events or []))
+    if len(times) < 2:
+        return None
+    return min(b - a for a, b in zip(times[:-1], times[1:]))
+
+
+def _checks(res) -> dict:
+    s = res.schedule
+    regs = [
+        discretize_regulator(c, s.sample_period_s, s.discretization, "position")
+        for c in s.controllers
+    ]
+    gains = [
+        chain.smart_gain_ratio(pm.MOTOR_CENTRE_RAD[1] + d) for d in s.design_distances_motor_rad
+    ]
+    if len(regs) < 2:
+        return {}
+    return switching_checks(regs, gains, res.switching.dwell_time_samples)
+
+
+def robustness_run(
+    out_dir,
+    controller: str = "all",
+    *,
+    cover=None,
+    synthesis: bool = False,
+    switch_times: dict | None = None,
+    say=print,
+) -> dict:
+    """Certify, simulate the switching checks, write ``robustness.json`` and the figures.
+
+    Returns the ``robustness`` section (as in ``metrics.json``) with ``"table"`` (the
+    printed table's rows) and ``"figures"``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    schedules = schedules_for(controller)
+    results = ce.certify_schedules(schedules, cover=cover, progress=say)
+    checks = {res.schedule.name: _checks(res) for res in results}
+    say("forced-switching simulations against the dwell-time bounds")
+    syn = None
+    if synthesis:
+        syn = {
+            "w_g": largest_passing_scaling("w_g", lo=0.05, steps=0).to_dict(),
+            "w_p": largest_passing_scaling("w_p", lo=0.02, steps=5).to_dict(),
+        }
+        say("design-chain bisection for a controller that passes robust stability")
+    section = ce.metrics_section(
+        results, synthesis=syn, interpolation=interpolation_bound(), switch_times=switch_times
+    )
+    for name, c in checks.items():
+        section["schedules"][name]["forced_switching"] = c
+    section["figures"] = [
+        str(p) for p in robustness_figures(results, out / "figures", switch_times)
+    ]
+    section = to_jsonable(section)
+    write_json(out / ROBUSTNESS_FILE, section)
+    return section
+
+
+def format_table(section: dict) -> str:
+    """The certificate table as fixed-width text."""
+    t = robustness_table({"robustness": section})
+    if t is None:
+        return ""
+    rows = [t.columns] + t.rows
+    widths = [max(len(str(r[i])) for r in rows) for i in range(len(t.columns))]
+    lines = ["  ".join(str(c).ljust(w) for c, w in zip(r, widths)) for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join([t.title, *lines, "", t.note])
