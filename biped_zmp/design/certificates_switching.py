@@ -16,6 +16,7 @@ switch adds no jump of its own; a state map applied at a switch can be given
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import control as ct
@@ -186,7 +187,10 @@ def _balancing(loop: SwitchedLoop) -> np.ndarray:
 
 def _solve(problem) -> str:
     try:
-        problem.solve(solver=cp.CLARABEL)
+        with warnings.catch_warnings():
+            # "Solution may be inaccurate": reported through the status, which is returned.
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=cp.CLARABEL)
     except cp.SolverError as error:
         return f"solver error: {error}"
     return str(problem.status)
