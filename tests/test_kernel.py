@@ -22,7 +22,7 @@ from biped_zmp.model.disturbances import (  # noqa: E402
     PlatformSinusoid,
     PlatformStep,
 )
-from biped_zmp.simulation import kernel  # noqa: E402
+from biped_zmp.simulation import kernel, kernel_sources  # noqa: E402
 from biped_zmp.simulation.cascade import (  # noqa: E402
     CascadeConfig,
     CascadeLog,
@@ -173,8 +173,8 @@ def test_sources_equal_the_disturbance_systems():
     ankle = AnkleReferenceSource(50.0, 30.0, 1.3, 0.25)
     systems = [PlatformMotionSource(profiles), FootLoadSource(loads), ankle]
     contexts = [s.CreateDefaultContext() for s in systems]
-    table, spline = kernel._profiles_table(profiles)
-    load_table = kernel._loads_table(loads)
+    table, spline = kernel_sources.profiles_table(profiles)
+    load_table = kernel_sources.loads_table(loads)
     # The breakpoints of the profile's cubic and of the placements are among the times.
     times = np.union1d(np.linspace(0.0, 2.5, 701), [0.4, 0.8, 1.9, 0.7, 1.1, 1.4, 1.45])
     for t in times:
@@ -182,9 +182,9 @@ def test_sources_equal_the_disturbance_systems():
             c.SetTime(float(t))
         want = [tuple(s.get_output_port().Eval(c)) for s, c in zip(systems, contexts)]
         got = [
-            kernel._platform_motion(table, spline, t),
-            kernel._foot_loads(load_table, t),
-            kernel._ankle_reference((50.0, 30.0, 1.3, 0.25), t),
+            kernel_sources.platform_motion(table, spline, t),
+            kernel_sources.foot_loads(load_table, t),
+            kernel_sources.ankle_reference((50.0, 30.0, 1.3, 0.25), t),
         ]
         # Steps, sinusoids, loads and the ankle are the model's own functions: the same bits.
         assert got[1:] == want[1:]
@@ -284,3 +284,25 @@ def test_runs_with_equal_regulators_share_one_outer_loop():
     other = kernel.kernel_inputs(_e1(regulator_centre=0.8 * a))
     assert first["N"] is again["N"] and other["N"] is not first["N"]
     assert not np.array_equal(other["N"], first["N"])
+
+
+def test_many_copies_in_one_compiled_call_equal_each_copy_alone():
+    """run_kernels over threads: each copy's log and outcome are the same bits as its own
+    run_kernel call (noise seeded per copy, a tipping stop, different prototypes)."""
+    configs = [
+        _e1(force_noise_std_N=0.5, noise_seed=3),
+        _e3(),
+        CascadeConfig(
+            log_period_s=SAMPLE_S, foot_loads=[FootLoad(6.0, 0.095, DISTURBANCE_S)], tipping=True
+        ),
+        _e1(closed_loop=False),
+    ]
+    inputs = [kernel.kernel_inputs(c) for c in configs]
+    alone = [kernel.run_kernel(a, 0.3, SAMPLE_S) for a in inputs]
+    for threads in (1, 2):
+        together = kernel.run_kernels(inputs, 0.3, SAMPLE_S, threads=threads)
+        for a, b in zip(alone, together):
+            assert a.outcome == b.outcome
+            assert a.t.shape == b.t.shape
+            for name in a.signals:
+                np.testing.assert_array_equal(a[name], b[name], err_msg=name)
