@@ -33,6 +33,7 @@ SUBCOMMANDS = {
     "campaign",
     "design",
     "export-c",
+    "robustness",
 }
 
 
