@@ -12,6 +12,7 @@ certificate is about the linear loop.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass
 
@@ -19,10 +20,19 @@ import control as ct
 import numpy as np
 
 from biped_zmp.controllers.zmp_controller import RegionalLoopConstants, regional_outer_loop_law
+from biped_zmp.design.chain import end_regulator, paper_regulator
+from biped_zmp.experiments.metrics import switching_events
+from biped_zmp.experiments.scenarios import load_scenario, scenario_to_config
 from biped_zmp.paper import equations as pm
+from biped_zmp.simulation.cascade import default_outer_loop_params, simulate_cascade
 from biped_zmp.util.validation import check_int
 
-__all__ = ["ForcedSwitchingRun", "forced_switching_run", "switching_checks"]
+__all__ = [
+    "ForcedSwitchingRun",
+    "forced_switching_run",
+    "switching_checks",
+    "n_region_switch_times",
+]
 
 #: Distance the forced set point is placed at [motor rad] (only its relation to the
 #: boundaries matters).
@@ -128,3 +138,29 @@ def switching_checks(regulators, gains, dwell_samples, *, duration_s: float = 2.
         int(k): forced_switching_run(regulators, gains, k, duration_s=duration_s).to_dict()
         for k in sorted(set(periods))
     }
+
+
+def n_region_switch_times(points_motor_rad=(0.0, 125.0, 250.0), hysteresis_motor_rad=20.0):
+    """E6's scenario with eq. 16 scheduled over N regions (each region's regulator eq. 16
+    divided by the SMART gain ratio at its point, boundaries midway), on the Drake diagram
+    (the kernel runs two regions at most): ``{"N-region E6 (N = ..)": shortest time between
+    switches [s]}`` (empty if it switched fewer than twice)."""
+    scenario = next(c for c in load_scenario("e6_switching").cases if c.name == "scheduled")
+    config = scenario_to_config(scenario)
+    pts = tuple(float(d) for d in points_motor_rad)
+    regs = tuple(end_regulator("eq16", d).regulator if d else paper_regulator("eq16") for d in pts)
+    base = config.outer_loop or default_outer_loop_params(config.prototype)
+    outer = dataclasses.replace(
+        base,
+        switch_thresholds_motor_rad=tuple(0.5 * (a + b) for a, b in zip(pts[:-1], pts[1:])),
+        switch_hysteresis_bands_motor_rad=(float(hysteresis_motor_rad),) * (len(pts) - 1),
+    )
+    config = dataclasses.replace(
+        config, regulator_centre=None, regulator_end=None, regulators=regs, outer_loop=outer
+    )
+    log = simulate_cascade(config, scenario.duration_s)
+    events = switching_events(log.t, log.signals["active_regulator"])
+    times = sorted(e["time_s"] for e in events)
+    if len(times) < 2:
+        return {}
+    return {f"N-region E6 (N = {len(pts)})": min(b - a for a, b in zip(times[:-1], times[1:]))}

@@ -37,6 +37,7 @@ from biped_zmp.pipeline.reduced_order import (
     reduced_order_section,
     single_support_section,
 )
+from biped_zmp.pipeline.robustness import robustness_step
 from biped_zmp.report.claim_tables import verdict_counts
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.html_report import write_report_bundle
@@ -68,7 +69,7 @@ def _steps(frequency: bool, backend: str = "kernel") -> int:
     # campaign, metrics, html report; plus linearize, identify, nyquist, synthesize; plus the
     # cross-check on the kernel.
     extra = (4 if frequency else 0) + (1 if backend == "kernel" else 0)
-    return 6 + len(EXPERIMENTS) + len(CALIBRATIONS) + extra
+    return 7 + len(EXPERIMENTS) + len(CALIBRATIONS) + extra  # 7: robustness included
 
 
 def report_line(out_dir, metrics: dict) -> str:
@@ -235,6 +236,11 @@ def _reproduce(out: Path, bar: Progress, *, jobs, quiet, frequency, animations, 
     metrics["single_support"] = single_support_section(out / "figures")
     say("single support: trunk impulses open and closed loop (sec. 4, Fig. 3)")
     timing["section 4 models"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    metrics["robustness"] = robustness_step(out / "robustness", metrics, results, say=bar.note)
+    timing["robustness"] = time.perf_counter() - t
+    say("robustness certificates: mu, disk margins, switching (docs/robustness.md)")
 
     t = time.perf_counter()
     metrics["campaign"] = run_default_campaign(out / "campaign", jobs=jobs, say=say)

@@ -13,7 +13,7 @@ from biped_zmp.controllers.discrete_regulator import discretize_regulator
 from biped_zmp.design import certificates as ce
 from biped_zmp.design import chain
 from biped_zmp.design.certificates_synthesis import interpolation_bound, largest_passing_scaling
-from biped_zmp.experiments.switching_check import switching_checks
+from biped_zmp.experiments.switching_check import n_region_switch_times, switching_checks
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.experiments import read_controller
 from biped_zmp.report.robustness_figures import robustness_figures
@@ -28,6 +28,8 @@ __all__ = [
     "shortest_switch_interval_s",
     "robustness_run",
     "format_table",
+    "e6_switch_times",
+    "robustness_step",
 ]
 
 ROBUSTNESS_FILE = "robustness.json"
@@ -70,8 +72,11 @@ def cover_from(place):
 
 
 def shortest_switch_interval_s(switching_events) -> float | None:
-    """Shortest time between consecutive switches [s] of a run's ``switching`` list."""
-    times = sorted(float(e["time_s"]) for e in (switching_events or []))
+    """Shortest time between consecutive switches [s] of a run's switching events
+    (:class:`~biped_zmp.experiments.results.SwitchEvent` or their dicts)."""
+    times = sorted(
+        float(e["time_s"] if isinstance(e, dict) else e.time_s) for e in (switching_events or [])
+    )
     if len(times) < 2:
         return None
     return min(b - a for a, b in zip(times[:-1], times[1:]))
@@ -141,3 +146,29 @@ def format_table(section: dict) -> str:
     lines = ["  ".join(str(c).ljust(w) for c, w in zip(r, widths)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join([t.title, *lines, "", t.note])
+
+
+def e6_switch_times(results) -> dict:
+    """Shortest time between switches in each closed-loop E6 case that switched more than
+    once, ``{"E6 <case>": seconds}``, from the experiments' typed results."""
+    out = {}
+    for r in results or []:
+        if r.name != "E6":
+            continue
+        for case, m in r.metrics.items():
+            closed = m.loops.get("closed") if hasattr(m, "loops") else None
+            t = shortest_switch_interval_s(closed.switching if closed is not None else ())
+            if t is not None:
+                out[f"E6 {case}"] = t
+    return out
+
+
+def robustness_step(out_dir, metrics: dict, results, *, say=print) -> dict:
+    """reproduce's robustness step: every built-in schedule, the package's cover from the
+    identification (if it ran), E6's switch times, the N-region run's, and the synthesis."""
+    ident = (metrics.get("frequency") or {}).get("identify") or {}
+    entry = ident.get("cover_relative_to_eq9")
+    cover = ct.tf(entry["num"], entry["den"]) if entry else None
+    times = e6_switch_times(results)
+    times.update(n_region_switch_times())
+    return robustness_run(out_dir, "all", cover=cover, synthesis=True, switch_times=times, say=say)

@@ -236,6 +236,33 @@ CAPTIONS: dict[str, FigureCaption] = {
         "",
         "campaign",
     ),
+    "robustness_mu": FigureCaption(
+        "Structured singular value",
+        "Per regulator, mu over frequency for robust stability (eq. 10's W_G, the SMART gain's "
+        "range over the region, the loop delay) and robust performance (plus eq. 13's W_P and "
+        "eq. 12's W_u): the AB13MD upper bound as a line, the worst-case lower bound as circles",
+        "the peak against the dashed 1 (below it is a proof); the bounds meeting means the "
+        "peak is exact",
+        "",
+        "robustness",
+    ),
+    "robustness_disk_margins": FigureCaption(
+        "Disk margins",
+        "The balanced disk margin alpha(w) of each loop at the plant input; the legend gives "
+        "its minimum as a disk-based gain and phase margin",
+        "the dip: the frequency where a combined gain-and-phase change is closest to "
+        "destabilising",
+        "",
+        "robustness",
+    ),
+    "robustness_dwell_time": FigureCaption(
+        "Dwell time under switching",
+        "Per schedule, the dwell time proven for the sampled loop at 0.9 ms, beside the "
+        "shortest time between switches in the E6 and N-region runs",
+        "a run whose shortest interval is above its schedule's bound is covered by the proof",
+        "",
+        "robustness",
+    ),
 }
 
 

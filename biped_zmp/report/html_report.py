@@ -30,6 +30,7 @@ from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
+from biped_zmp.report import robustness_report as rob
 from biped_zmp.report import single_support_report as ssr
 from biped_zmp.report.diagram_svg import GraphvizNotFound, diagram_svg, inline_svg
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
@@ -430,6 +431,13 @@ def write_report_html(
             ),
         )
     )
+    rob_table = rob.robustness_table(full)
+    rob_figs = rob.take_figures(by_section)
+    if rob_table is not None:
+        rob_body = [table_html(rob_table)] + [_para(p) for p in rob.robustness_paragraphs(full)]
+        rob_body.append(_figures_html(rob_figs, out_dir, embed_png))
+        title = "Robustness certificates the paper did not have (mu, disks, switching)"
+        sections.append(("robustness", "Robustness", _section(title, "robustness", rob_body)))
     red = rs.reduction_table(full)
     red_text = (full.get("reduction") or {}).get("table")
     sections.append(

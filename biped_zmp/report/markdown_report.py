@@ -18,6 +18,7 @@ from biped_zmp.report import fidelity_report as fr
 from biped_zmp.report import reduced_order_report as ror
 from biped_zmp.report import report_sections as rs
 from biped_zmp.report import report_tables as rt
+from biped_zmp.report import robustness_report as rob
 from biped_zmp.report import single_support_report as ssr
 from biped_zmp.report.figure_captions import ReportFigure, report_figures
 
@@ -220,6 +221,14 @@ def write_report_md(out_dir, metrics: dict) -> Path:
     sg += _figures(by_section.pop("small_gain", []), out_dir)
     if sg:
         lines += ["## Small gain and our synthesis (Caballero et al. 2004, sec. 7.2)", ""] + sg
+
+    rob_figs = rob.take_figures(by_section)
+    rob_body = md_table(rob.robustness_table(metrics))
+    if rob_body:
+        rob_body += [line for p in rob.robustness_paragraphs(metrics) for line in (md_text(p), "")]
+        rob_body += _figures(rob_figs, out_dir)
+        lines += ["## Robustness certificates the paper did not have (mu, disks, switching)", ""]
+        lines += rob_body
 
     red = md_table(rs.reduction_table(metrics))
     if not red and (metrics.get("reduction") or {}).get("table"):

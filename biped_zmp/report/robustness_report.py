@@ -9,7 +9,14 @@ import math
 from biped_zmp.report.report_tables import Table, fmt
 from biped_zmp.report.robustness_figures import FIGURE_STEMS
 
-__all__ = ["EXPLANATIONS", "robustness_table", "robustness_verdicts", "robustness_figure_stems"]
+__all__ = [
+    "EXPLANATIONS",
+    "robustness_table",
+    "robustness_verdicts",
+    "robustness_paragraphs",
+    "robustness_figure_stems",
+    "take_figures",
+]
 
 #: Each certificate in two sentences, for a reader who knows H-infinity but not mu.
 EXPLANATIONS = (
@@ -25,10 +32,10 @@ EXPLANATIONS = (
         "Small gain ||W_G T||_inf < 1 treats all uncertainty as one full complex block; mu "
         "knows it is three separate scalars (eq. 10's dynamic W_G, the real SMART gain over the "
         "region, the sampled loop's delay) and asks for the smallest common size of the three "
-        "that destabilises, so 1/mu is the factor by which every bound can grow and the loop "
-        "is still proven stable. The upper bound (AB13MD's D-G scalings, the H-infinity norm "
-        "after the best diagonal rescaling) proves stability when below 1; the lower bound is "
-        "an actual perturbation that destabilises at that size, so the truth lies between.",
+        "that destabilises, so 1/mu is the factor by which every bound can grow with the loop "
+        "still stable. The upper bound (AB13MD: the H-infinity-like norm after the best "
+        "diagonal D-G rescaling) proves stability when below 1, and the lower bound is an "
+        "actual destabilising perturbation of that size, so the true mu lies between.",
     ),
     (
         "mu for robust performance",
@@ -170,3 +177,23 @@ def robustness_verdicts(metrics: dict) -> list[str]:
             + "."
         )
     return out
+
+
+def robustness_paragraphs(metrics: dict) -> list[str]:
+    """The section's text: each certificate explained, then the verdicts (empty without the
+    section)."""
+    if _section(metrics) is None:
+        return []
+    return [f"**{title}.** {text}" for title, text in EXPLANATIONS] + robustness_verdicts(metrics)
+
+
+def take_figures(by_section: dict) -> list:
+    """Remove the section's figures from the report's figure groups and return them."""
+    stems = set(FIGURE_STEMS)
+    taken = []
+    for key in list(by_section):
+        keep = []
+        for f in by_section[key]:
+            (taken if f.stem in stems else keep).append(f)
+        by_section[key] = keep
+    return sorted(taken, key=lambda f: FIGURE_STEMS.index(f.stem))
