@@ -41,6 +41,13 @@ def add_parser(subparsers) -> None:
         "(default: eq. 10 only)",
     )
     p.add_argument(
+        "--no-runs",
+        action="store_true",
+        help="skip the two simulations whose shortest time between switches is set beside "
+        "the dwell-time bounds (E6 on the kernel, an N-region E6 on the Drake diagram; about "
+        "a minute)",
+    )
+    p.add_argument(
         "--synthesis",
         action="store_true",
         help="also bisect the design chain for a controller that passes robust stability "

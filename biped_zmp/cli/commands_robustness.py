@@ -8,6 +8,7 @@ are in :mod:`biped_zmp.cli.args_robustness`.
 from __future__ import annotations
 
 from biped_zmp.cli.arguments import say
+from biped_zmp.experiments.switching_check import e6_switch_times, n_region_switch_times
 from biped_zmp.pipeline.robustness import cover_from, format_table, robustness_run
 
 __all__ = ["cmd_robustness"]
@@ -17,8 +18,17 @@ def cmd_robustness(args) -> int:
     """Run ``biped-zmp robustness``."""
     out = args.out / "robustness"
     cover = cover_from(args.cover)  # checked before anything is computed
+    times = None
+    if not args.no_runs:
+        times = {**e6_switch_times(), **n_region_switch_times()}
+        say(args)("E6 and N-region runs: " + ", ".join(f"{k} {v:.3f} s" for k, v in times.items()))
     section = robustness_run(
-        out, args.controller, cover=cover, synthesis=args.synthesis, say=say(args)
+        out,
+        args.controller,
+        cover=cover,
+        synthesis=args.synthesis,
+        switch_times=times,
+        say=say(args),
     )
     print(format_table(section))
     say(args)(f"wrote {out / 'robustness.json'} and {len(section['figures'])} figure files")

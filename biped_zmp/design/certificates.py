@@ -106,13 +106,13 @@ def default_schedules(which: str = "all") -> list[Schedule]:
         fail("--controller", f"one of {', '.join(choices)} or a schedule.yaml path", which)
     eq16_end = chain.end_regulator("eq16", END_OFFSET_MOTOR_RAD).regulator
     out = []
-    if which in ("all", "eq15"):
-        out.append(
-            _two_region("eq15+end", "eq15", chain.paper_regulator("eq15"), "eq16_end", eq16_end)
-        )
     if which in ("all", "eq16"):
         out.append(
             _two_region("eq16+end", "eq16", chain.paper_regulator("eq16"), "eq16_end", eq16_end)
+        )
+    if which in ("all", "eq15"):
+        out.append(
+            _two_region("eq15+end", "eq15", chain.paper_regulator("eq15"), "eq16_end", eq16_end)
         )
     if which in ("all", "ours"):
         design = chain.design_reduced_regulator()
@@ -348,7 +348,9 @@ def metrics_section(results, *, synthesis=None, interpolation=None, switch_times
     schedules = {}
     for res in results:
         for r in res.regulators:
-            regs.setdefault(r.name, r.metrics())
+            # A regulator in two schedules (eq. 16's end in eq15+end) is listed under each.
+            key = r.name if r.name not in regs else f"{r.name} ({res.schedule.name})"
+            regs[key] = r.metrics()
         schedules[res.schedule.name] = {
             "regulators": list(res.schedule.regulator_names),
             "source": res.schedule.source,

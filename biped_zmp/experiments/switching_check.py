@@ -25,6 +25,7 @@ from biped_zmp.experiments.metrics import switching_events
 from biped_zmp.experiments.scenarios import load_scenario, scenario_to_config
 from biped_zmp.paper import equations as pm
 from biped_zmp.simulation.cascade import default_outer_loop_params, simulate_cascade
+from biped_zmp.simulation.kernel import simulate_cascade_kernel
 from biped_zmp.util.validation import check_int
 
 __all__ = [
@@ -32,6 +33,7 @@ __all__ = [
     "forced_switching_run",
     "switching_checks",
     "n_region_switch_times",
+    "e6_switch_times",
 ]
 
 #: Distance the forced set point is placed at [motor rad] (only its relation to the
@@ -164,3 +166,14 @@ def n_region_switch_times(points_motor_rad=(0.0, 125.0, 250.0), hysteresis_motor
     if len(times) < 2:
         return {}
     return {f"N-region E6 (N = {len(pts)})": min(b - a for a, b in zip(times[:-1], times[1:]))}
+
+
+def e6_switch_times() -> dict:
+    """E6's scheduled case (eq. 16 with C_red_E, closed loop) on the compiled kernel:
+    ``{"E6 scheduled": shortest time between switches [s]}`` (empty if fewer than two)."""
+    scenario = next(c for c in load_scenario("e6_switching").cases if c.name == "scheduled")
+    log = simulate_cascade_kernel(scenario_to_config(scenario), scenario.duration_s)
+    times = sorted(e["time_s"] for e in switching_events(log.t, log.signals["active_regulator"]))
+    if len(times) < 2:
+        return {}
+    return {"E6 scheduled": min(b - a for a, b in zip(times[:-1], times[1:]))}

@@ -110,7 +110,7 @@ def plot_dwell_times(certificates, out_dir, switch_times=None, title_suffix: str
         )
     for label, t in (switch_times or {}).items():
         if t is not None and math.isfinite(t):
-            names.append(f"{label}\n(shortest between switches)")
+            names.append(f"{label}\n(shortest gap)")
             values.append(t)
             colours.append("C0")
     fig = Figure(figsize=(max(6.0, 1.3 * len(names)), 4.2))

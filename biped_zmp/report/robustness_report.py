@@ -50,9 +50,8 @@ EXPLANATIONS = (
         "A common quadratic Lyapunov function, feasible as an LMI, proves the scheduled "
         "sampled loop stable however fast it switches; when switching at every sample already "
         "diverges none exists, and per-region Lyapunov functions prove stability instead for "
-        "every switching that stays at least the dwell time in each region. The dwell time "
-        "is a sufficient bound: the loop may tolerate faster switching, but nothing here "
-        "proves it.",
+        "every switching that stays at least the dwell time in each region (a sufficient "
+        "bound: faster switching may be harmless, but is not proven so).",
     ),
 )
 
