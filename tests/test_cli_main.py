@@ -34,6 +34,7 @@ SUBCOMMANDS = {
     "design",
     "export-c",
     "robustness",
+    "hil",
 }
 
 

@@ -124,6 +124,13 @@ COMMANDS = {
         _CLI + "args_robustness:add_parser",
         _CLI + "commands_robustness:cmd_robustness",
     ),
+    "hil": Command(
+        "simulated hardware in the loop: the plant here, the generated controller over UDP at "
+        "0.9 ms; round trip, missed deadlines, claim values (writes OUT/hil.json)",
+        "biped-zmp hil --out hil   (--realtime, --fault dropped)",
+        _CLI + "args_embedded:add_parsers",
+        _CLI + "commands_embedded:cmd_hil",
+    ),
 }
 
 #: The parser functions whose modules import nothing heavy (a test holds each to it); the

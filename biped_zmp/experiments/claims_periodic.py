@@ -11,11 +11,18 @@ from biped_zmp.experiments.claim_bounds import (
     feasibility_bound,
     sensitivity_at,
 )
-from biped_zmp.experiments.results import Bound, Claim, Evidence, Value
+from biped_zmp.experiments.results import Bound, Claim, Evidence, Value, zmp_value
 from biped_zmp.model.calibrations import calibrated_prototype, printed_static_gain_ratio
 from biped_zmp.model.statics import static_zmp_sensitivities
 
-__all__ = ["claims_e3", "claims_e4", "claims_e5", "rule_text"]
+__all__ = ["TRACKING_INSIDE_MIN", "claims_e3", "claims_e4", "claims_e5", "rule_text"]
+
+#: A disturbed joint tracks its reference when it is inside its sliding band on at least this
+#: fraction of the samples: the relay's chatter alone keeps a joint that follows its reference
+#: inside on 85-98 % of them (every E1 joint, the E5 ankle at the in-reach amplitude, whose
+#: peak speed is 0.6 x the no-load speed), and an ankle asked for more than its no-load speed
+#: falls to 40 % (docs/experiments.md).
+TRACKING_INSIDE_MIN = 0.8
 
 
 def rule_text(rule) -> str:
@@ -51,23 +58,23 @@ def _e3_claim(cid, sset, metrics, ctx, case_name, what, rescaled=""):
     s_mag = sensitivity_at(f)
     ok = 0.35 <= ratio <= 0.65
     values = (
-        Value("open margin", o.margin, digits=3),
-        Value("closed margin", c.margin, digits=3),
-        Value("ratio", ratio, digits=2),
+        zmp_value("open margin", o.margin),
+        zmp_value("closed margin", c.margin),
+        Value("ratio", ratio, decimals=1),
     )
     # With the oscillation kept (|S| about 1), the margin falls only by the static correction:
     # the band's loosest end (0.65) needs a correction of 0.35 x the open-loop margin.
     bound = feasibility_bound(ctx.authority, -math.copysign(0.35 * o.margin, o.mean_deviation))
-    why = "" if ok else (f"ratio {ratio:.2f} " + ("> 0.65" if ratio > 0.65 else "< 0.35"))
+    why = "" if ok else (f"ratio {values[2].number()} " + ("> 0.65" if ratio > 0.65 else "< 0.35"))
     row = Evidence(
         case_name,
         "",
         values
         + (
-            Value("mean open", o.mean_deviation, decimals=4, signed=True),
-            Value("mean closed", c.mean_deviation, decimals=4, signed=True),
-            Value("amplitude open", o.amplitude, decimals=4),
-            Value("amplitude closed", c.amplitude, decimals=4),
+            zmp_value("mean open", o.mean_deviation, signed=True),
+            zmp_value("mean closed", c.mean_deviation, signed=True),
+            zmp_value("amplitude open", o.amplitude),
+            zmp_value("amplitude closed", c.amplitude),
         ),
         ok,
         why,
@@ -144,16 +151,16 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=""):
     cm = metrics[case_name]
     c, o = cm.closed, cm.open
     d = case.disturbances
-    values = [Value("closed-loop margin", c.margin, digits=3)]
+    values = [zmp_value("closed-loop margin", c.margin)]
     if o is not None:
-        values.append(Value("open-loop margin", o.margin, digits=3))
+        values.append(zmp_value("open-loop margin", o.margin))
     below_bound = c.margin <= 0.1
     below_open = o is None or c.margin < o.margin
     why = []
     if not below_bound:
-        why.append(f"closed {c.margin:.3g} > 0.1")
+        why.append(f"closed {values[0].number()} > 0.1")
     if not below_open:
-        why.append(f"closed {c.margin:.3g} >= open {o.margin:.3g}")
+        why.append(f"closed {values[0].number()} >= open {values[1].number()}")
     ok = below_bound and below_open
     verdict = "pass" if ok else "fail"
     bound = None
@@ -200,9 +207,9 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=""):
 
 def claims_e4(sset, metrics, runs, ctx):
     names = [c.name for c in sset.cases]
-    main = next((n for n in names if not n.endswith("_in_reach")), names[0])
+    main = names[0]
     claims = [_e4_claim("E4.margin", sset, metrics, ctx, main)]
-    reach = [n for n in names if n.endswith("_in_reach")]
+    reach = [n for n in names[1:] if n == f"{main}_in_reach"]
     if reach:
         claims.append(
             _e4_claim(
@@ -235,47 +242,48 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
     kff = sset.case(ff).effective_k_ff
     case0 = sset.case(no_ff)
     a = case0.disturbances.ankle_sinusoid
-    ms = case0.metrics
     values = [
-        Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", decimals=0),
-        Value("margin without FF", m0, digits=3),
-        Value(f"with K_FF = {kff:+g}", mf, digits=3),
-        Value("factor", factor, digits=2),
+        Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", step=5),
+        zmp_value("margin without FF", m0),
+        zmp_value(f"with K_FF = {kff:+g}", mf),
+        Value("factor", factor, decimals=1),
     ]
     if metrics[no_ff].open is not None:
-        values.append(Value("open loop", metrics[no_ff].open.margin, digits=3))
+        values.append(zmp_value("open loop", metrics[no_ff].open.margin))
     rows = []
     tracking = True
     for name, cm in ((no_ff, c0), (ff, cf)):
         inside = 1.0 - cm.sliding.ankle.fraction_outside
-        tracks = inside >= ms.sliding_inside_fraction_min
+        tracks = inside >= TRACKING_INSIDE_MIN
         tracking &= tracks
         rows.append(
             Evidence(
                 name,
                 "ankle",
                 (
-                    Value("ankle inside its sliding band", inside, "%", decimals=0),
+                    Value("ankle inside its sliding band", inside, "%", step=5),
                     Value(
                         "trunk speed set point at its limit",
                         cm.limits.speed_fraction,
                         "%",
-                        decimals=0,
+                        step=5,
                     ),
-                    Value("margin", cm.margin, digits=3),
+                    zmp_value("margin", cm.margin),
                 ),
                 tracks,
                 ""
                 if tracks
                 else (
-                    f"the ankle is inside its sliding band on {100 * inside:.0f} % < "
-                    f"{100 * ms.sliding_inside_fraction_min:.0f} % of the samples: it does not "
+                    f"the ankle is inside its sliding band on less than "
+                    f"{100 * TRACKING_INSIDE_MIN:.0f} % of the samples: it does not "
                     "track its reference"
                 ),
             )
         )
     ok = factor >= 2.0
-    rows.append(Evidence(ff, "factor", (values[3],), ok, "" if ok else f"factor {factor:.2f} < 2"))
+    rows.append(
+        Evidence(ff, "factor", (values[3],), ok, "" if ok else f"factor {values[3].number()} < 2")
+    )
     if literal is not None:
         mm = metrics[literal].closed.margin
         rows.append(
@@ -306,8 +314,8 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
     bound = None
     if rule is not None and rule.wanted_amplitude is not None:
         bound = Bound(
-            quantity=f"ankle amplitude at {a.frequency_hz:g} Hz for an open-loop "
-            f"{rule.measure.replace('_', ' ')} of {rule.target:.4f}",
+            quantity=f"ankle amplitude at {a.frequency_hz:g} Hz for a "
+            f"{rule.measure.replace('_', ' ')} of {rule.target:.2g} without feedforward",
             needed=abs(rule.wanted_amplitude),
             available=auth.amplitude_motor_rad,
             unit="motor rad",
@@ -337,7 +345,7 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
         "printed estimate (both Delta_hat rows move the ZMP the same way, so the trunk must "
         "move against the ankle); the literal +1.25 is the sign check. The claim is judged only "
         f"where the ankle tracks its reference: inside its sliding band on >= "
-        f"{100 * ms.sliding_inside_fraction_min:.0f} % of the samples. " + what
+        f"{100 * TRACKING_INSIDE_MIN:.0f} % of the samples. " + what
     )
     reading += (" " + rule_text(rule)) if rule else ""
     return Claim(

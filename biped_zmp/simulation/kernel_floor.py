@@ -27,13 +27,13 @@ _smc_law = NUMBA_CORE.sliding_mode_law
 
 
 @kernel_jit
-def floor_loop(P, S, G, E, O, N, M, Dv, n_reg, X, out, steps, T, ankle, trunk0, loads):
+def floor_loop(P, S, G, E, O, n_reg, X, out, steps, T, ankle, trunk0, loads):
     """``steps`` times: the controller at ``X`` and the plant's and estimator's derivatives
     into ``out``; ``X``'s first entry moves by 1e-12 each time, so no evaluation can be
     hoisted out of the loop.  Returns a sum of the results (kept live)."""
     acc = 0.0
     xr = np.zeros(n_reg)
-    z = np.zeros(n_reg + 3)
+    x_next = np.zeros(n_reg)
     nf = S.n
     tg, ts, active = trunk0, 0.0, 0
     for _ in range(steps):
@@ -43,7 +43,7 @@ def floor_loop(P, S, G, E, O, N, M, Dv, n_reg, X, out, steps, T, ankle, trunk0, 
         terms = _motor_terms(E, ankle, tg)
         u1, u2, _p1, _p2 = _smc_law(G, terms, ankle, tg, 0.0, ts, 0.0, 0.0, X[0], X[1], X[4], X[5])
         ng, ns, na, nactive = outer_loop_step(
-            O, N, M, Dv, n_reg, xr, z, T, 1.0, 0.0, 0.0, True, zmp, 0.0, tg, ts, active
+            O, xr, x_next, 0.0, T, 1.0, 0.0, 0.0, True, zmp, 0.0, tg, ts, active
         )
         y = _prototype(P, X, (u1, u2), (0.0, 0.0, 0.0), loads, True)
         for i in range(8):
@@ -59,7 +59,7 @@ def floor_ns_per_sample(inputs: dict, steps: int = 100_000, repeats: int = 5) ->
     a = inputs
     X = a["X0"].copy()
     out = np.empty_like(X)
-    args = (a["P"], a["S"], a["G"], a["E"], a["O"], a["N"], a["M"], a["Dv"], a["n_reg"])
+    args = (a["P"], a["S"], a["G"], a["E"], a["O"], a["n_reg"])
     T, ankle, trunk0 = a["loop"][0], a["ankle"][0], a["trunk0"]
     loads = (1.0, 0.09, 0.0, 0.0)
     floor_loop(*args, X.copy(), out, 10, T, ankle, trunk0, loads)  # compiled or loaded
