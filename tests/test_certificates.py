@@ -195,14 +195,15 @@ def e6_loop():
 def test_modes_are_what_the_controller_law_runs(e6_loop):
     regs, gains, loop = e6_loop
     run, traj = forced_switching_run(regs, gains, 3, duration_s=0.05, record=True)
-    z = np.zeros(loop.order)
+    z = np.zeros(loop.modes[0].shape[0])
     gd = ct.sample_system(ct.ss(pm.plant_gp()), T, method="zoh")
     z[:4] = np.linalg.pinv(np.asarray(gd.C)).ravel() * 0.05
     active = 0
-    for k in range(traj.shape[0]):
-        z = loop.modes[active] @ z
-        active = (k // 3) % 2
-        assert np.allclose(z, traj[k], rtol=1e-9, atol=1e-12 * np.max(np.abs(traj[k])))
+    for k, recorded in enumerate(traj):
+        target = (k // 3) % 2
+        z = (loop.modes[active] if target == active else loop.step(active, target)) @ z
+        active = target
+        assert np.allclose(z, recorded, rtol=1e-9, atol=1e-12 * np.max(np.abs(recorded)))
     # Each mode's poles include the closed loop of that region's sampled loop.
     cd = discrete_outer_loop_controller(EQ16, T)
     gdc = ct.sample_system(ct.ss(pm.plant_gp()), T, method="zoh")

@@ -35,6 +35,7 @@ from biped_zmp.design.certificates_structure import (
     smart_gain_range,
 )
 from biped_zmp.design.certificates_switching import (
+    TRANSFERS,
     SwitchingCertificate,
     switched_loop,
     switching_certificate,
@@ -78,6 +79,8 @@ class Schedule:
     sample_period_s: float = pm.SAMPLE_PERIOD_S
     discretization: str = "tustin"
     source: str = "built in"
+    transfer: str = ZmpControllerParams().bumpless_transfer  # the outer loop's default
+    window_s: float = ZmpControllerParams().bumpless_window_s
 
 
 def _two_region(name, centre_name, centre, end_name, end) -> Schedule:
@@ -175,6 +178,8 @@ def schedule_from_file(path) -> Schedule:
         sample_period_s=s.regulators[0].sample_period_s,
         discretization=s.regulators[0].method,
         source=str(path),
+        transfer=p.bumpless_transfer,
+        window_s=p.bumpless_window_s,
     )
 
 
@@ -313,10 +318,30 @@ def certify_schedule(schedule: Schedule, *, cover=None, lower_points: int = 10):
         chain.smart_gain_ratio(pm.MOTOR_CENTRE_RAD[1] + d)
         for d in schedule.design_distances_motor_rad
     ]
-    loop = switched_loop(
-        discrete, gains, names=schedule.regulator_names, sample_period_s=schedule.sample_period_s
-    )
-    sw = switching_certificate(loop)
+    if schedule.transfer in TRANSFERS:
+        loop = switched_loop(
+            discrete,
+            gains,
+            names=schedule.regulator_names,
+            sample_period_s=schedule.sample_period_s,
+            transfer=schedule.transfer,
+            window_s=schedule.window_s,
+        )
+        sw = switching_certificate(loop)
+    else:  # "none": the incoming regulator resumes a stale state; not analysed
+        sw = SwitchingCertificate(
+            "none",
+            None,
+            None,
+            None,
+            False,
+            (),
+            None,
+            None,
+            f"bumpless_transfer {schedule.transfer!r} is not analysed (only {TRANSFERS})",
+            None,
+            schedule.transfer,
+        )
     regs = tuple(
         certify_regulator(
             n, c, r, d, sw, schedule=schedule.name, cover=cover, lower_points=lower_points

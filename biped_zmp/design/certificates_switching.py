@@ -3,14 +3,15 @@ Fig. 27): the sampled loop at 0.9 ms linearized at each region's operating point
 region, then a common quadratic Lyapunov function (an LMI, cvxpy + Clarabel) or, failing that,
 a dwell-time bound from per-mode Lyapunov functions.
 
-Mode i is what ``ZmpHinfController`` runs with region i active and no limit reached: the
-plant k_i G_P (eq. 9 at region i's SMART gain ratio) under a zero-order hold, the position set
-point the forward-Euler integral of the speed, read by the inner loop one sample later, the
-active regulator's state driven by the error, and every standby regulator conditioned each
-sample to the applied speed (``x_j <- x_j + K_j (v_active - v_j)``, the package's bumpless
-transfer). All regulators keep their states, so every mode acts on one state vector and a
-switch adds no jump of its own; a state map applied at a switch can be given
-(``transfer_maps``). Method and readings: ``docs/robustness.md``.
+Mode i is what ``outer_loop_law`` runs with region i in charge and no limit reached: the plant
+k_i G_P (eq. 9 at region i's SMART gain ratio) under a zero-order hold, the position set point
+the forward-Euler integral of the speed, read by the inner loop one sample later, and the
+regulator's state driven by the error. How a switch i -> j sets the incoming state is the
+outer loop's bumpless transfer: ``"observability"`` (the default: x_j = P_ij x_i + q_ij e, the
+incoming-regulator state map; the mode state holds the active regulator only, and the switch
+sample is a step of its own, S_ij) or ``"conditioning"`` (every standby regulator tracks the
+applied speed each sample; the mode state stacks all regulators and a switch adds no step of
+its own). Method and readings: ``docs/robustness.md``.
 """
 
 from __future__ import annotations
@@ -24,11 +25,14 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg
 
+from biped_zmp.controllers.bumpless_transfer import transfer_map
 from biped_zmp.controllers.discrete_regulator import DiscreteRegulator
+from biped_zmp.controllers.outer_loop_params import ZmpControllerParams
 from biped_zmp.paper import equations as pm
-from biped_zmp.util.validation import check_number, fail
+from biped_zmp.util.validation import check_choice, check_number, fail
 
 __all__ = [
+    "TRANSFERS",
     "SwitchedLoop",
     "switched_loop",
     "SwitchingCertificate",
@@ -41,89 +45,109 @@ __all__ = [
 #: Strictness of the LMIs relative to the normalised P (I <= P): well above Clarabel's 1e-8
 #: tolerances, well below the per-sample decay of the loop (1 - |z| ~ T x 0.5 rad/s ~ 5e-4).
 LMI_MARGIN = 1e-7
+#: A mode whose spectral radius is within this of 1 counts as marginal, not stable.
+MARGINAL_RADIUS = 1e-9
+
+
+#: The transfers analysed (the outer loop's ``bumpless_transfer`` values with a state map).
+TRANSFERS = ("observability", "conditioning")
 
 
 @dataclass(frozen=True, eq=False)
 class SwitchedLoop:
-    """The modes of the sampled scheduled loop on one state vector.
+    """The modes of the sampled scheduled loop and the steps of its switches.
 
-    State: (plant, set point gamma_{k-1}, speed s_{k-1}, every regulator's state).
+    State of mode i: (plant, set point gamma_{k-1}, speed s_{k-1}, regulator states): the
+    active regulator's (``"observability"``) or all of them (``"conditioning"``).
     """
 
     names: tuple
     gains: tuple  # SMART gain ratio of each mode's plant
-    modes: tuple  # x+ = A_i x, one matrix per region
+    modes: tuple  # z+ = A_i z, one matrix per region
     sample_period_s: float
-    transfer_maps: dict = field(default_factory=dict)  # (i, j) -> state map at a switch i -> j
-    transfer: str = "conditioning"  # what the switch does to the incoming regulator
+    switch_steps: dict = field(default_factory=dict)  # (i, j) -> S_ij: the switch sample
+    transfer: str = "observability"
 
     @property
     def order(self) -> int:
         return self.modes[0].shape[0]
 
+    @property
+    def same_order(self) -> bool:
+        return len({a.shape[0] for a in self.modes}) == 1
+
     def spectral_radii(self) -> list[float]:
         return [float(np.max(np.abs(np.linalg.eigvals(a)))) for a in self.modes]
 
-    def jump(self, i: int, j: int) -> np.ndarray:
-        return self.transfer_maps.get((i, j), np.eye(self.order))
+    def step(self, i: int, j: int) -> np.ndarray:
+        """The state map of the sample at which region i hands over to j (mode i's own step
+        when the switch adds none)."""
+        return self.switch_steps.get((i, j), self.modes[i])
 
 
-def switched_loop(
-    regulators,
-    gains,
-    *,
-    names=None,
-    plant=None,
-    sample_period_s: float = pm.SAMPLE_PERIOD_S,
-    transfer_maps: dict | None = None,
-    transfer: str = "conditioning",
-) -> SwitchedLoop:
-    """The per-region modes of the sampled loop.
-
-    Parameters
-    ----------
-    regulators : sequence of DiscreteRegulator
-        Unscaled speed regulators (``zmp_error`` -> trunk speed set point [motor rad/s]), at
-        ``sample_period_s``, innermost region first (a schedule's ``regulators``).
-    gains : sequence of float
-        SMART gain ratio of the plant in each region (1 at the centre).
-    plant : LTI, optional
-        Unscaled continuous plant at the centre; default eq. 9.
-    transfer_maps : dict, optional
-        ``(i, j) -> matrix`` applied to the state at a switch from region i to j.
-    """
-    regulators = list(regulators)
-    gains = [float(g) for g in gains]
-    if not regulators or len(regulators) != len(gains):
-        fail("gains", f"{len(regulators)} values (one per regulator)", len(gains))
-    for r in regulators:
-        if not isinstance(r, DiscreteRegulator):
-            fail("regulators", "DiscreteRegulator entries", type(r).__name__)
-        if abs(r.sample_period_s - sample_period_s) > 1e-12:
-            fail("regulator sample_period_s", f"{sample_period_s} s", r.sample_period_s)
-    T = check_number("sample_period_s", sample_period_s, 0.0, lo_open=True, unit="s")
+def _plant(plant, T):
     g = ct.ss(pm.plant_gp() if plant is None else plant)
     gd = ct.sample_system(g, T, method="zoh")
-    ap, bp, cp = np.asarray(gd.A), np.asarray(gd.B).ravel(), np.asarray(gd.C).ravel()
+    return np.asarray(gd.A), np.asarray(gd.B).ravel(), np.asarray(gd.C).ravel()
+
+
+def _loop_rows(ap, bp, cp, k, T, n):
+    """The plant, set-point and error rows shared by every mode (state starts with the plant,
+    then gamma_{k-1}, s_{k-1})."""
     n_p = ap.shape[0]
-    orders = [r.order for r in regulators]
+    a = np.zeros((n, n))
+    a[:n_p, :n_p] = ap
+    a[:n_p, n_p] = bp  # the plant follows the set point of the previous sample
+    a[n_p, n_p] = 1.0
+    a[n_p, n_p + 1] = T  # gamma_k = gamma_{k-1} + T s_{k-1}
+    e_row = np.zeros(n)
+    e_row[:n_p] = k * cp  # e = zmp - zmp_ref (ERROR_SIGN -1, reference 0)
+    return a, e_row
+
+
+def _observability_loop(regs, gains, ap, bp, cp, T, window):
+    n_p = ap.shape[0]
+    modes, steps = [], {}
+    for i, (ri, ki) in enumerate(zip(regs, gains)):
+        n = n_p + 2 + ri.order
+        a, e_row = _loop_rows(ap, bp, cp, ki, T, n)
+        xi = slice(n_p + 2, n)
+        v_row = e_row * ri.D
+        v_row[xi] += ri.C
+        a[n_p + 1] = v_row  # s_k = v_i
+        a[xi] += np.outer(ri.B, e_row)
+        a[xi, xi] += ri.A
+        modes.append(a)
+        for j, rj in enumerate(regs):
+            if j == i:
+                continue
+            # The switch sample: the outgoing regulator sets the speed, the incoming state is
+            # P x_i + q e, then the incoming regulator advances (outer_loop_law).
+            pm_, q = transfer_map(ri, rj, window)
+            m = np.zeros((n_p + 2 + rj.order, n))
+            m[: n_p + 2] = a[: n_p + 2]
+            xj = slice(n_p + 2, n_p + 2 + rj.order)
+            x_in = np.zeros((rj.order, n))
+            x_in[:, xi] = pm_
+            x_in += np.outer(q, e_row)
+            m[xj] = rj.A @ x_in + np.outer(rj.B, e_row)
+            steps[(i, j)] = m
+    return modes, steps
+
+
+def _conditioning_loop(regs, gains, ap, bp, cp, T):
+    n_p = ap.shape[0]
+    orders = [r.order for r in regs]
     offs = np.concatenate(([0], np.cumsum(orders))).astype(int) + n_p + 2
     n = int(offs[-1])
-    ig, is_ = n_p, n_p + 1
     modes = []
-    for i, (ri, ki) in enumerate(zip(regulators, gains)):
-        a = np.zeros((n, n))
-        a[:n_p, :n_p] = ap
-        a[:n_p, ig] = bp  # the plant follows the set point of the previous sample
-        a[ig, ig] = 1.0
-        a[ig, is_] = T  # gamma_k = gamma_{k-1} + T s_{k-1}
-        e_row = np.zeros(n)
-        e_row[:n_p] = ki * cp  # e = zmp - zmp_ref (ERROR_SIGN -1, reference 0)
+    for i, (ri, ki) in enumerate(zip(regs, gains)):
+        a, e_row = _loop_rows(ap, bp, cp, ki, T, n)
         xi = slice(offs[i], offs[i + 1])
         v_row = e_row * ri.D
-        v_row[xi] += ri.C  # v_i = C_i x_i + D_i e
-        a[is_] = v_row  # s_k = v_i
-        for j, rj in enumerate(regulators):
+        v_row[xi] += ri.C
+        a[n_p + 1] = v_row
+        for j, rj in enumerate(regs):
             xj = slice(offs[j], offs[j + 1])
             if not rj.order:
                 continue
@@ -137,8 +161,55 @@ def switched_loop(
             cond += np.outer(rj.K, v_row - rj.D * e_row)
             a[xj] = rj.A @ cond + np.outer(rj.B, e_row)
         modes.append(a)
+    return modes, {}
+
+
+def switched_loop(
+    regulators,
+    gains,
+    *,
+    names=None,
+    plant=None,
+    sample_period_s: float = pm.SAMPLE_PERIOD_S,
+    transfer: str = "observability",
+    window_s: float | None = None,
+) -> SwitchedLoop:
+    """The per-region modes of the sampled loop and the steps of its switches.
+
+    Parameters
+    ----------
+    regulators : sequence of DiscreteRegulator
+        Unscaled speed regulators (``zmp_error`` -> trunk speed set point [motor rad/s]), at
+        ``sample_period_s``, innermost region first (a schedule's ``regulators``).
+    gains : sequence of float
+        SMART gain ratio of the plant in each region (1 at the centre).
+    plant : LTI, optional
+        Unscaled continuous plant at the centre; default eq. 9.
+    transfer : {"observability", "conditioning"}
+        The outer loop's bumpless transfer (``ZmpControllerParams.bumpless_transfer``).
+    window_s : float, optional
+        The observability transfer's window; default ``ZmpControllerParams``'.
+    """
+    regulators = list(regulators)
+    gains = [float(g) for g in gains]
+    if not regulators or len(regulators) != len(gains):
+        fail("gains", f"{len(regulators)} values (one per regulator)", len(gains))
+    check_choice("transfer", transfer, TRANSFERS)
+    for r in regulators:
+        if not isinstance(r, DiscreteRegulator):
+            fail("regulators", "DiscreteRegulator entries", type(r).__name__)
+        if abs(r.sample_period_s - sample_period_s) > 1e-12:
+            fail("regulator sample_period_s", f"{sample_period_s} s", r.sample_period_s)
+    T = check_number("sample_period_s", sample_period_s, 0.0, lo_open=True, unit="s")
+    ap, bp, cp = _plant(plant, T)
+    if transfer == "observability":
+        w = ZmpControllerParams().bumpless_window_s if window_s is None else window_s
+        window = max(2, int(round(w / T)))  # as outer_loop_constants
+        modes, steps = _observability_loop(regulators, gains, ap, bp, cp, T, window)
+    else:
+        modes, steps = _conditioning_loop(regulators, gains, ap, bp, cp, T)
     names = tuple(names) if names is not None else tuple(f"region_{i}" for i in range(len(gains)))
-    return SwitchedLoop(names, tuple(gains), tuple(modes), T, dict(transfer_maps or {}), transfer)
+    return SwitchedLoop(names, tuple(gains), tuple(modes), T, steps, transfer)
 
 
 @dataclass(frozen=True)
@@ -209,9 +280,9 @@ def common_lyapunov(loop: SwitchedLoop, margin: float = LMI_MARGIN):
     for a in loop.modes:
         at = si @ a @ s
         cons.append(at.T @ p @ at - p << -margin * np.eye(n))
-    for j in loop.transfer_maps.values():
-        jt = si @ j @ s
-        cons.append(jt.T @ p @ jt - p << 0)
+    for m in loop.switch_steps.values():
+        mt = si @ m @ s
+        cons.append(mt.T @ p @ mt - p << -margin * np.eye(n))
     prob = cp.Problem(cp.Minimize(cp.trace(p)), cons)
     status = _solve(prob)
     if status != "optimal" or p.value is None:
@@ -225,10 +296,10 @@ def common_lyapunov(loop: SwitchedLoop, margin: float = LMI_MARGIN):
     return si.T @ pt @ si, status
 
 
-def _lyapunov_matrices(loop: SwitchedLoop, q: np.ndarray) -> list[np.ndarray]:
-    """P_i with A_i' P_i A_i - P_i = -Q (scipy), symmetrised."""
+def _lyapunov_matrices(loop: SwitchedLoop, qs) -> list[np.ndarray]:
+    """P_i with A_i' P_i A_i - P_i = -Q_i (scipy), symmetrised."""
     out = []
-    for a in loop.modes:
+    for a, q in zip(loop.modes, qs):
         p = scipy.linalg.solve_discrete_lyapunov(a.T, q)
         out.append(0.5 * (p + p.T))
     return out
@@ -240,50 +311,61 @@ def _gen_max(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _held_ratio(loop: SwitchedLoop, ps, powers) -> float:
-    """max over switches i -> j of max_x V_j(J A_i^N x)/V_i(x): < 1 proves dwell N."""
+    """max over switches i -> j of max_x V_j(S_ij A_i^(N-1) x)/V_i(x) (``powers``: A_i^(N-1)):
+    < 1 proves dwell N (N samples in region i, the last one the switch sample)."""
     worst = 0.0
     for i, (p_i, a_n) in enumerate(zip(ps, powers)):
         for j, p_j in enumerate(ps):
             if i != j:
-                m = loop.jump(i, j) @ a_n
+                m = loop.step(i, j) @ a_n
                 worst = max(worst, _gen_max(m.T @ p_j @ m, p_i))
     return worst
 
 
-def dwell_time_bound(loop: SwitchedLoop, q_choices=None, max_samples: int = 2_000_000):
+def _q_choices(loop: SwitchedLoop) -> list[list[np.ndarray]]:
+    """Per-mode Q: the identity, and the identity after rescaling every state to a comparable
+    size in its mode's response to its own initial conditions (the set point is ~1e2 motor
+    rad, the plant states ~1e-4)."""
+    eye, scaled = [], []
+    for a in loop.modes:
+        n = a.shape[0]
+        w = scipy.linalg.solve_discrete_lyapunov(a, np.eye(n))
+        eye.append(np.eye(n))
+        scaled.append(np.diag(1.0 / np.maximum(np.diag(w), 1e-300)))
+    return [eye, scaled]
+
+
+def dwell_time_bound(loop: SwitchedLoop, max_samples: int = 2_000_000):
     """Dwell times proven by per-mode Lyapunov functions V_i = x' P_i x (A_i' P_i A_i - P_i = -Q).
 
-    Two bounds from the same P_i: the standard one, N > ln(mu)/(-ln lam) with lam the worst
-    per-sample decay max V_i(A_i x)/V_i(x) and mu the worst ratio max V_j/V_i; and the
-    held-mode condition V_j(A_i^N x) < V_i(x) for every switch i -> j (Geromel and Colaneri's
-    discrete dwell-time condition), which the standard bound implies and which is much less
-    conservative. ``q_choices``: the Q matrices tried (default: the identity in the loop's
-    coordinates and in a diagonally rescaled one); the smallest N wins.
+    Two bounds from the same P_i: the standard one, N > 1 + ln(mu)/(-ln lam) with lam the
+    worst per-sample decay max V_i(A_i x)/V_i(x) and mu the worst ratio max V_j(S_ij x)/V_i(x)
+    across a switch sample; and the held-mode condition V_j(S_ij A_i^(N-1) x) < V_i(x) for
+    every switch i -> j (Geromel and Colaneri's discrete dwell-time condition), which the
+    standard bound implies and which is much less conservative. Q is tried as the identity in
+    the loop's coordinates and in diagonally rescaled ones; the smallest N wins.
     Returns ``(N_held, N_standard, lam, mu)`` or None when a mode is unstable.
     """
-    if max(loop.spectral_radii()) >= 1.0:
+    if max(loop.spectral_radii()) >= 1.0 - MARGINAL_RADIUS:
         return None
-    n = loop.order
-    if q_choices is None:
-        # Rescale so that every state has a comparable size in mode 0's response to its own
-        # initial conditions (the set point is ~1e2 motor rad, the plant states ~1e-4).
-        w = np.sqrt(
-            np.maximum(
-                np.diag(scipy.linalg.solve_discrete_lyapunov(loop.modes[0], np.eye(n))), 1e-300
-            )
-        )
-        q_choices = [np.eye(n), np.diag(1.0 / w**2)]
     best = None
-    for q in q_choices:
+    for q in _q_choices(loop):
         ps = _lyapunov_matrices(loop, q)
         lam = max(_gen_max(a.T @ p @ a, p) for a, p in zip(loop.modes, ps))
-        mu = max(_gen_max(ps[j], ps[i]) for i in range(len(ps)) for j in range(len(ps)) if i != j)
+        mu = max(
+            _gen_max(loop.step(i, j).T @ ps[j] @ loop.step(i, j), ps[i])
+            for i in range(len(ps))
+            for j in range(len(ps))
+            if i != j
+        )
         mu = max(mu, 1.0)
-        n_std = math.ceil(math.log(mu) / -math.log(lam)) if lam < 1.0 else None
+        # lam^(N-1) mu < 1: N - 1 samples in the mode, then the switch sample.
+        n_std = 1 + math.ceil(math.log(mu) / -math.log(lam)) if lam < 1.0 else None
 
         # smallest N with the held-mode condition: doubling, then bisection
         def ok(k, ps=ps):
-            return _held_ratio(loop, ps, [np.linalg.matrix_power(a, k) for a in loop.modes]) < 1.0
+            powers = [np.linalg.matrix_power(a, k - 1) for a in loop.modes]
+            return _held_ratio(loop, ps, powers) < 1.0
 
         hi = 1
         while hi <= max_samples and not ok(hi):
@@ -311,11 +393,13 @@ def switching_certificate(loop: SwitchedLoop) -> SwitchingCertificate:
     (or any) Lyapunov function exists.
     """
     radii = tuple(loop.spectral_radii())
-    stable = all(r < 1.0 for r in radii)
+    # Within 1e-9 of the unit circle is marginal to rounding (the speed form's cancellation
+    # below lands on either side of 1 by a few ulps): not asymptotically stable.
+    stable = all(r < 1.0 - MARGINAL_RADIUS for r in radii)
     if not stable:
         worst = max(radii)
-        why = f"a mode has spectral radius {worst:.12g} >= 1"
-        if abs(worst - 1.0) < 1e-9:
+        why = f"a mode has spectral radius {worst:.12g} (not below 1 - {MARGINAL_RADIUS:g})"
+        if abs(worst - 1.0) < MARGINAL_RADIUS:
             # A position controller without a pole at s = 0 (eq. 15, ours: -0.02) run through
             # its speed form s C(s): the speed regulator's zero at s = 0 cancels the position
             # accumulator, whose offset nothing then corrects.
@@ -342,7 +426,10 @@ def switching_certificate(loop: SwitchedLoop) -> SwitchingCertificate:
         )
     fast = {k: periodic_switching_radius(loop, k) for k in (1, 2)}
     diverging = [k for k, r in fast.items() if r >= 1.0]
-    p, status = common_lyapunov(loop)
+    if loop.same_order:
+        p, status = common_lyapunov(loop)
+    else:
+        p, status = None, "modes of different orders: no common quadratic function on one state"
     if p is not None and not diverging:
         return SwitchingCertificate(
             "common_lyapunov",
@@ -392,5 +479,5 @@ def periodic_switching_radius(loop: SwitchedLoop, samples_per_mode) -> float:
     k = int(samples_per_mode)
     for i, a in enumerate(loop.modes):
         j = (i + 1) % len(loop.modes)
-        m = loop.jump(i, j) @ np.linalg.matrix_power(a, k) @ m
+        m = loop.step(i, j) @ np.linalg.matrix_power(a, k - 1) @ m
     return float(np.max(np.abs(np.linalg.eigvals(m))))

@@ -1,6 +1,6 @@
 """The switching certificate against simulation: the sampled scheduled loop run sample by sample
-with the outer loop's own law (:func:`~biped_zmp.controllers.zmp_controller.
-regional_outer_loop_law`, conditioning and hand-over included) on eq. 9's plant under a
+with the outer loop's own law (:func:`~biped_zmp.controllers.outer_loop_law.
+outer_loop_law`, its bumpless transfer and hand-over included) on eq. 9's plant under a
 zero-order hold, with the region forced to change every ``period`` samples, faster or slower
 than the proven dwell time (Caballero et al. 2004, sec. 10).
 
@@ -19,7 +19,8 @@ from dataclasses import asdict, dataclass
 import control as ct
 import numpy as np
 
-from biped_zmp.controllers.zmp_controller import RegionalLoopConstants, regional_outer_loop_law
+from biped_zmp.controllers.outer_loop_law import outer_loop_constants, outer_loop_law
+from biped_zmp.controllers.outer_loop_params import ZmpControllerParams
 from biped_zmp.design.chain import end_regulator, paper_regulator
 from biped_zmp.experiments.metrics import switching_events
 from biped_zmp.experiments.scenarios import load_scenario, scenario_to_config
@@ -57,11 +58,14 @@ class ForcedSwitchingRun:
         return asdict(self)
 
 
-def _forced_constants(n_regions: int, target: int, g: float, T: float, can_condition):
-    up = tuple(_FAR - 1.0 if i < target else _FAR + 1.0 for i in range(n_regions - 1))
-    down = tuple(_FAR + 1.0 if i >= target else _FAR - 1.0 for i in range(n_regions - 1))
-    return RegionalLoopConstants(
-        T, -math.inf, math.inf, g - _FAR, up, down, math.inf, True, tuple(can_condition)
+def _forced(constants, target: int, g: float):
+    """``constants`` with boundaries around a set point ``_FAR`` from a moved centre, so that
+    the law's own region rule lands in ``target``; limits off."""
+    n_b = constants.k - 1
+    up = np.array([_FAR - 1.0 if i < target else _FAR + 1.0 for i in range(n_b)])
+    down = np.array([_FAR + 1.0 if i >= target else _FAR - 1.0 for i in range(n_b)])
+    return constants._replace(
+        lo=-math.inf, hi=math.inf, vlim=math.inf, centre=g - _FAR, up=up, down=down
     )
 
 
@@ -72,46 +76,56 @@ def forced_switching_run(
     *,
     duration_s: float = 2.0,
     initial_zmp: float = 0.05,
+    transfer: str = "observability",
     plant=None,
     record: bool = False,
 ):
     """Run the scheduled loop switching region every ``period_samples`` samples (0, 1, ...,
-    N-1, 0, ...), each region's plant at its SMART gain ratio; returns a
-    :class:`ForcedSwitchingRun` (and the state trajectory when ``record``)."""
+    N-1, 0, ...) with the outer loop's law and bumpless ``transfer``, the plant at the SMART
+    gain ratio of the region in charge; returns a :class:`ForcedSwitchingRun` (and, when
+    ``record``, the states (plant, set point, speed, the active regulator's state) after each
+    sample)."""
     period = check_int("period_samples", period_samples, 1)
     regs = list(regulators)
     T = regs[0].sample_period_s
+    k = len(regs)
+    params = ZmpControllerParams(
+        sample_period_s=T,
+        bumpless_transfer=transfer,
+        switch_thresholds_motor_rad=tuple(100.0 * (i + 1) for i in range(k - 1)) or None,
+        switch_hysteresis_bands_motor_rad=tuple(10.0 for _ in range(k - 1)) or None,
+    )
+    base = outer_loop_constants(regs, params)
     gd = ct.sample_system(ct.ss(pm.plant_gp() if plant is None else plant), T, method="zoh")
     ap, bp, cp = np.asarray(gd.A), np.asarray(gd.B).ravel(), np.asarray(gd.C).ravel()
-    # Initial state: the plant's output at initial_zmp, at rest along its own output direction.
+    # Initial state: the plant's output at initial_zmp, along its own output direction.
     p = np.linalg.pinv(cp[None, :]).ravel() * initial_zmp
     g_prev, s_prev = 0.0, 0.0
-    xs = [np.zeros(r.order) for r in regs]
-    can = [bool(r.order) for r in regs]
+    x = np.zeros(base.n)
+    x_next = np.zeros(base.n)
     n_steps = int(round(duration_s / T))
     active = 0
     peak, switches = abs(initial_zmp), 0
     traj = [] if record else None
 
     def state():
-        return np.concatenate([p, [g_prev, s_prev], *xs])
+        sl = slice(int(base.offsets[active]), int(base.offsets[active + 1]))
+        return np.concatenate([p, [g_prev, s_prev], x[sl]])
 
     z0 = np.linalg.norm(state())
-    for k in range(n_steps):
-        target = (k // period) % len(regs)
+    for step in range(n_steps):
+        target = (step // period) % k
         y = gains[active] * float(cp @ p)  # the plant of the region in charge this sample
         e = y  # e = zmp - zmp_ref, reference 0 (ERROR_SIGN -1)
-        v = [r.output(x, e) for r, x in zip(regs, xs)]
-        g_new = g_prev + T * s_prev
-        consts = _forced_constants(len(regs), target, g_new, T, can)
-        g, s, new_active, dv = regional_outer_loop_law(consts, g_prev, s_prev, active, 0.0, v)
-        for j, r in enumerate(regs):
-            if r.order:
-                xs[j] = r.A @ (xs[j] + r.K * dv[j]) + r.B * e
+        consts = _forced(base, target, g_prev + T * s_prev) if k > 1 else base
+        g, s, new_active = outer_loop_law(
+            consts, step * T, g_prev, s_prev, active, 0.0, e, x, x_next
+        )
+        x, x_next = x_next, x
         p = ap @ p + bp * g_prev  # the inner loop follows the previous sample's set point
         g_prev, s_prev = g, s
         switches += int(new_active != active)
-        active = new_active
+        active = int(new_active)
         peak = max(peak, abs(y))
         if record:
             traj.append(state())
@@ -128,16 +142,20 @@ def forced_switching_run(
         float(y_end),
         bool(not math.isfinite(growth) or growth > 1e3),
     )
-    return (run, np.asarray(traj)) if record else run
+    return (run, traj) if record else run
 
 
-def switching_checks(regulators, gains, dwell_samples, *, duration_s: float = 2.0) -> dict:
+def switching_checks(
+    regulators, gains, dwell_samples, *, duration_s: float = 2.0, transfer="observability"
+) -> dict:
     """Forced switching at the proven dwell time (if any) and at 1, 2, 5 and 50 samples."""
     periods = [1, 2, 5, 50]
     if dwell_samples:
         periods.append(int(dwell_samples))
     return {
-        int(k): forced_switching_run(regulators, gains, k, duration_s=duration_s).to_dict()
+        int(k): forced_switching_run(
+            regulators, gains, k, duration_s=duration_s, transfer=transfer
+        ).to_dict()
         for k in sorted(set(periods))
     }
 

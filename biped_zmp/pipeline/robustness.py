@@ -12,6 +12,7 @@ import control as ct
 from biped_zmp.controllers.discrete_regulator import discretize_regulator
 from biped_zmp.design import certificates as ce
 from biped_zmp.design import chain
+from biped_zmp.design.certificates_switching import TRANSFERS
 from biped_zmp.design.certificates_synthesis import interpolation_bound, largest_passing_scaling
 from biped_zmp.experiments.switching_check import n_region_switch_times, switching_checks
 from biped_zmp.paper import equations as pm
@@ -93,7 +94,9 @@ def _checks(res) -> dict:
     ]
     if len(regs) < 2:
         return {}
-    return switching_checks(regs, gains, res.switching.dwell_time_samples)
+    if s.transfer not in TRANSFERS:
+        return {}
+    return switching_checks(regs, gains, res.switching.dwell_time_samples, transfer=s.transfer)
 
 
 def robustness_run(
