@@ -22,7 +22,7 @@ from biped_zmp.design.certificates_synthesis import interpolation_bound, rhp_zer
 from biped_zmp.design.robustness import paper_controllers, small_gain_test
 from biped_zmp.experiments.switching_check import forced_switching_run
 from biped_zmp.paper import equations as pm
-from biped_zmp.sysid.linearize import discrete_outer_loop_controller
+from biped_zmp.sysid.loop_functions import discrete_outer_loop_controller
 
 T = pm.SAMPLE_PERIOD_S
 EQ16 = paper_controllers()["eq16"]
