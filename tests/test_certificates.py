@@ -20,8 +20,10 @@ from biped_zmp.design import chain
 from biped_zmp.design.certificates_margins import disk_margin_analysis
 from biped_zmp.design.certificates_synthesis import interpolation_bound, rhp_zero_rad_s
 from biped_zmp.design.robustness import paper_controllers, small_gain_test
+from biped_zmp.experiments import results as R
 from biped_zmp.experiments.switching_check import forced_switching_run
 from biped_zmp.paper import equations as pm
+from biped_zmp.pipeline.robustness import e6_switch_times
 from biped_zmp.sysid.loop_functions import discrete_outer_loop_controller
 
 T = pm.SAMPLE_PERIOD_S
@@ -255,3 +257,20 @@ def test_cli_refuses_an_unknown_controller(tmp_path, capsys):
     assert main(["robustness", "--controller", "eq99", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--controller" in err[0]
+
+
+def test_shortest_time_between_switches_from_typed_results():
+    class E6:
+        name = "E6"
+        metrics = {
+            "scheduled": R.CaseMetrics(
+                loops={
+                    "closed": R.LoopMetrics(
+                        switching=(R.SwitchEvent(1.79), R.SwitchEvent(6.3), R.SwitchEvent(7.0))
+                    )
+                }
+            ),
+            "centre_only": R.CaseMetrics(loops={"closed": R.LoopMetrics()}),
+        }
+
+    assert e6_switch_times([E6()]) == {"E6 scheduled": pytest.approx(0.7)}
