@@ -19,6 +19,7 @@ from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.experiments import read_controller
 from biped_zmp.report.robustness_figures import robustness_figures
 from biped_zmp.report.robustness_report import robustness_table
+from biped_zmp.util.fingerprint import source_fingerprint
 from biped_zmp.util.jsonio import to_jsonable, write_json
 from biped_zmp.util.validation import fail
 
@@ -168,10 +169,36 @@ def e6_switch_times(results) -> dict:
 
 def robustness_step(out_dir, metrics: dict, results, *, say=print) -> dict:
     """reproduce's robustness step: every built-in schedule, the package's cover from the
-    identification (if it ran), E6's switch times, the N-region run's, and the synthesis."""
+    identification (if it ran), E6's switch times, the N-region run's, and the synthesis.
+
+    Cached: a ``robustness.json`` in ``out_dir`` written for the same cover, E6 switch times
+    and source (the fingerprint of the modules this step imports) is reused, so an
+    interrupted reproduce does not redo it.
+    """
     ident = (metrics.get("frequency") or {}).get("identify") or {}
     entry = ident.get("cover_relative_to_eq9")
     cover = ct.tf(entry["num"], entry["den"]) if entry else None
     times = e6_switch_times(results)
+    key = to_jsonable(
+        {
+            "source": source_fingerprint([__name__]),
+            "cover": None if entry is None else [list(entry["num"]), list(entry["den"])],
+            "e6": times,
+        }
+    )
+    path = Path(out_dir) / ROBUSTNESS_FILE
+    if path.is_file():
+        try:
+            cached = json.loads(path.read_text())
+        except ValueError:
+            cached = {}
+        if cached.get("cache_key") == key:
+            say(f"robustness: reusing {path}")
+            return cached
     times.update(n_region_switch_times())
-    return robustness_run(out_dir, "all", cover=cover, synthesis=True, switch_times=times, say=say)
+    section = robustness_run(
+        out_dir, "all", cover=cover, synthesis=True, switch_times=times, say=say
+    )
+    section["cache_key"] = key
+    write_json(path, section)
+    return section
