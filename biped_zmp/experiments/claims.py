@@ -149,10 +149,10 @@ def _claims_e1(sset, metrics, runs, ctx):
                     joint,
                     (
                         Value("inside the band", inside, "%", decimals=0),
-                        Value("exits", st.exits, step=10),
+                        Value("exits", st.exits, step=50),
                         Value("longest exit", 1e3 * st.longest_exit_s, "ms", decimals=1),
-                        Value("max |phi|", st.max_abs_phi, "motor rad/s", step=10),
-                        Value("at the voltage rail", st.fraction_at_voltage_limit, "%", step=5),
+                        Value("max |phi|", st.max_abs_phi, "motor rad/s", step=50),
+                        Value("at the voltage rail", st.fraction_at_voltage_limit, "%", step=10),
                     ),
                     ok,
                     ", ".join(why),

@@ -246,7 +246,7 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
         Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", step=5),
         zmp_value("margin without FF", m0),
         zmp_value(f"with K_FF = {kff:+g}", mf),
-        Value("factor", factor, step=0.5),  # a ratio of two margins: a few % spread
+        Value("factor", factor, step=1.0),  # a ratio of two margins: up to 2 % spread
     ]
     if metrics[no_ff].open is not None:
         values.append(zmp_value("open loop", metrics[no_ff].open.margin))
@@ -291,10 +291,8 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
                 literal,
                 "sign check",
                 (
-                    Value(
-                        f"margin with K_FF = {sset.case(literal).effective_k_ff:+g}", mm, digits=3
-                    ),
-                    Value("factor", m0 / mm, digits=2),
+                    zmp_value(f"margin with K_FF = {sset.case(literal).effective_k_ff:+g}", mm),
+                    Value("factor", m0 / mm, step=0.5),
                 ),
                 None,
             )

@@ -197,7 +197,8 @@ class Bound:
     def text(self) -> str:
         if self.exceeded:
             head = (
-                f"needs more than {_one_digit(abs(self.needed), self.unit, math.floor)}, at most "
+                f"needs more than {_one_digit(0.95 * abs(self.needed), self.unit, math.floor)}, "
+                "at most "
                 f"{_one_digit(self.available, self.unit, math.ceil)} available"
             )
         else:
@@ -210,8 +211,10 @@ class Bound:
 
 def _one_digit(x: float, unit: str, rnd) -> str:
     """``x`` rounded to one significant digit in the direction that keeps the bound's
-    inequality true (``rnd``: floor for what is needed, ceil for what is available): the
-    needed side comes from the run's margins, which roundoff moves by about 0.3 %."""
+    inequality true (``rnd``: floor for what is needed, ceil for what is available).  The
+    needed side comes from the run's margins, which roundoff moves by about 0.3 %: it is
+    floored from 0.95 x its value, so that a need just at a digit (E4: 0.0700) does not print
+    0.07 on one CPU and 0.06 on another."""
     if x <= 0 or not math.isfinite(x):
         return format_value(x, unit)
     scale = 10.0 ** math.floor(math.log10(x))
