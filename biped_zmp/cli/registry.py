@@ -117,6 +117,13 @@ COMMANDS = {
         _CLI + "args_embedded:add_parsers",
         _CLI + "commands_embedded:cmd_export_c",
     ),
+    "robustness": Command(
+        "robustness certificates: structured singular value (RS, RP), disk margins, "
+        "stability under switching; docs/robustness.md",
+        "biped-zmp robustness --out out   (--controller eq16 for one schedule; --synthesis)",
+        _CLI + "args_robustness:add_parser",
+        _CLI + "commands_robustness:cmd_robustness",
+    ),
     "hil": Command(
         "simulated hardware in the loop: the plant here, the generated controller over UDP at "
         "0.9 ms; round trip, missed deadlines, claim values (writes OUT/hil.json)",
@@ -133,6 +140,7 @@ LIGHT_PARSERS = (
     _CLI + "args_simulate:add_parsers",
     _CLI + "commands_scenarios:add_parsers",
     _CLI + "args_embedded:add_parsers",
+    _CLI + "args_robustness:add_parser",
 )
 
 #: One example command line per subcommand (shown as the epilog of its --help).

@@ -19,21 +19,23 @@ import yaml
 from biped_zmp.controllers.discrete_regulator import discretize_regulator
 from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.design.hinf import unscaled_controller
+from biped_zmp.experiments.bumpless import compare_transfers, scenario_case_config
 from biped_zmp.experiments.results import ExperimentSummary, to_json
 from biped_zmp.experiments.runs import (
     ExperimentResult,
-    RunRecord,
     case_metrics,
     run_cases,
     run_experiment,
 )
-from biped_zmp.experiments.scenarios import ScenarioSet, load_scenario, scenario_to_config
+from biped_zmp.experiments.scenarios import ScenarioSet, load_scenario
+from biped_zmp.model.calibrations import DEFAULT_CALIBRATION
+from biped_zmp.report.bumpless_figures import bumpless_figure
 from biped_zmp.report.experiment_figures import plot_experiment
-from biped_zmp.simulation.cascade import build_cascade_diagram
 from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.validation import fail
 
 __all__ = [
+    "experiment_figures",
     "CONTROLLER_FORMS",
     "run_and_report",
     "settling_text",
@@ -229,42 +231,10 @@ def write_controller(path, controller, *, description: str = "") -> Path:
 def _run_with_regulator(
     sset: ScenarioSet, out_dir: Path, progress, jobs: int, regulator
 ) -> ExperimentResult:
-    """Every case with ``regulator`` in the closed loop (not cached: the cache keys name the
-    controller); the open-loop counterparts come from (and go to) the run cache."""
+    """Every case with ``regulator`` in the closed loop: :func:`run_cases` with its cache (the
+    closed loops filed under the regulator's matrices, the open loops shared)."""
     t0 = time.perf_counter()
-    say = progress or (lambda msg: None)
-    opened = [
-        dataclasses.replace(c, closed_loop=False, open_loop_counterpart=False)
-        for c in sset.cases
-        if "open" in c.loops
-    ]
-    runs = {}
-    if opened:
-        runs.update(run_cases(dataclasses.replace(sset, cases=opened), out_dir, progress, jobs))
-    for case in sset.cases:
-        if "closed" not in case.loops:
-            continue
-        say(
-            f"{sset.name}/{case.name}/closed: simulating {case.duration_s:g} s with the "
-            "controller file ..."
-        )
-        config = dataclasses.replace(
-            scenario_to_config(case, closed_loop=True),
-            regulator_centre=regulator,
-            regulator_end=None,
-        )
-        t1 = time.perf_counter()
-        cascade = build_cascade_diagram(config)
-        log = cascade.simulate(case.duration_s)
-        outer = getattr(cascade.outer_loop, "params", None)
-        meta = {
-            "zmp_reference": config.zmp_reference,
-            "key": None,
-            "outer_loop_params": dataclasses.asdict(outer) if outer is not None else None,
-        }
-        runs[(case.name, "closed")] = RunRecord(
-            case.name, "closed", log, meta, time.perf_counter() - t1
-        )
+    runs = run_cases(sset, out_dir, progress, jobs, regulator=regulator)
     metrics = {
         c.name: case_metrics(c, {loop: runs[(c.name, loop)] for loop in c.loops})
         for c in sset.cases
@@ -272,6 +242,20 @@ def _run_with_regulator(
     return ExperimentResult(
         scenario_set=sset, runs=runs, metrics=metrics, claims=[], wall_s=time.perf_counter() - t0
     )
+
+
+def experiment_figures(result, out_dir, calibration: str = DEFAULT_CALIBRATION) -> list:
+    """Every figure of one experiment result (:func:`plot_experiment`), and for E6 the
+    bumpless transfer against its counterfactual at every switch of the scheduled case
+    (``bumpless_e6``; its evaluations are those E6.bumpless judged, reused)."""
+    paths = list(plot_experiment(result, out_dir))
+    sset = result.scenario_set
+    if sset.experiment == "E6" and "scheduled" in {c.name for c in sset.cases}:
+        case = sset.case("scheduled")
+        evaluations = compare_transfers(scenario_case_config(case, calibration), case.duration_s)
+        title = f"{sset.name} {case.name} ({calibration})"
+        paths.extend(bumpless_figure(evaluations, out_dir, "bumpless_e6", title))
+    return paths
 
 
 def run_and_report(
@@ -295,7 +279,11 @@ def run_and_report(
         sset = name if isinstance(name, ScenarioSet) else load_scenario(name)
         sset = dataclasses.replace(sset, experiment="")
         result = _run_with_regulator(sset, out_dir, progress, jobs, regulator)
-    figures = plot_experiment(result, out_dir)
+    figures = (
+        experiment_figures(result, out_dir)
+        if regulator is None
+        else plot_experiment(result, out_dir)
+    )
     summary = result.summary(backend if regulator is None else "drake", figures)
     metrics_path = write_json(
         out_dir / f"{result.name}_metrics.json",

@@ -35,14 +35,15 @@ from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from biped_zmp.pipeline import frequency as analysis
 from biped_zmp.pipeline.backend_check import cross_check, prefetch_drake_runs
+from biped_zmp.pipeline.experiments import experiment_figures
 from biped_zmp.pipeline.reduced_order import (
     eq2_examples_figure,
     reduced_order_section,
     single_support_section,
 )
+from biped_zmp.pipeline.robustness import robustness_step
 from biped_zmp.report.campaign_figures import summarize_with_figure
 from biped_zmp.report.claim_tables import verdict_counts
-from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.html_report import write_report_bundle
 from biped_zmp.report.markdown_report import write_report_md
 from biped_zmp.report.reduction_report import format_comparison
@@ -72,7 +73,7 @@ def _steps(frequency: bool, backend: str = "kernel") -> int:
     # campaign, metrics, html report; plus linearize, identify, nyquist, synthesize; plus the
     # cross-check on the kernel.
     extra = (4 if frequency else 0) + (1 if backend == "kernel" else 0)
-    return 6 + len(EXPERIMENTS) + len(CALIBRATIONS) + extra
+    return 7 + len(EXPERIMENTS) + len(CALIBRATIONS) + extra  # 7: robustness included
 
 
 def report_line(out_dir, metrics: dict) -> str:
@@ -197,7 +198,7 @@ def _reproduce(
     for i, name in enumerate(EXPERIMENTS, 1):
         result = run_experiment(name, out / "experiments", bar.note, jobs, backend=backend)
         results.append(result)
-        figures = plot_experiment(result, out / "figures")
+        figures = experiment_figures(result, out / "figures")
         metrics["experiments"][result.name] = result.summary(backend, figures)
         metrics["claims"].extend(result.claims)
         for case, loop in result.runs:
@@ -255,6 +256,11 @@ def _reproduce(
     metrics["single_support"] = single_support_section(out / "figures")
     say("single support: trunk impulses open and closed loop (sec. 4, Fig. 3)")
     timing["section 4 models"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    metrics["robustness"] = robustness_step(out / "robustness", metrics, results, say=bar.note)
+    timing["robustness"] = time.perf_counter() - t
+    say("robustness certificates: mu, disk margins, switching (docs/robustness.md)")
 
     t = time.perf_counter()
     metrics["campaign"] = run_default_campaign(out / "campaign", jobs=jobs, say=say)
