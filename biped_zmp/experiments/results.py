@@ -153,8 +153,10 @@ def seconds(name: str, value, none_text: str = "not settled") -> Value:
 
 def zmp_value(name: str, value, signed: bool = False) -> Value:
     """A ZMP margin, peak or mean as claims print it: two significant digits (a roundoff
-    ensemble moves them by about 0.3 %)."""
-    return Value(name, value, "", digits=2, signed=signed)
+    ensemble moves them by about 0.3 %), one below 0.01 (there the relay's ripple is a few
+    percent of the value)."""
+    small = value is not None and abs(value) < 0.01
+    return Value(name, value, "", digits=1 if small else 2, signed=signed)
 
 
 @dataclass(frozen=True)
@@ -195,7 +197,8 @@ class Bound:
     def text(self) -> str:
         if self.exceeded:
             head = (
-                f"needs more than {_one_digit(abs(self.needed), self.unit, math.floor)}, at most "
+                f"needs more than {_one_digit(0.95 * abs(self.needed), self.unit, math.floor)}, "
+                "at most "
                 f"{_one_digit(self.available, self.unit, math.ceil)} available"
             )
         else:
@@ -208,8 +211,10 @@ class Bound:
 
 def _one_digit(x: float, unit: str, rnd) -> str:
     """``x`` rounded to one significant digit in the direction that keeps the bound's
-    inequality true (``rnd``: floor for what is needed, ceil for what is available): the
-    needed side comes from the run's margins, which roundoff moves by about 0.3 %."""
+    inequality true (``rnd``: floor for what is needed, ceil for what is available).  The
+    needed side comes from the run's margins, which roundoff moves by about 0.3 %: it is
+    floored from 0.95 x its value, so that a need just at a digit (E4: 0.0700) does not print
+    0.07 on one CPU and 0.06 on another."""
     if x <= 0 or not math.isfinite(x):
         return format_value(x, unit)
     scale = 10.0 ** math.floor(math.log10(x))
