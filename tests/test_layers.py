@@ -281,3 +281,41 @@ def test_the_by_name_checker_reports_importlib_elsewhere(tmp_path):
     path = tmp_path / "m.py"
     path.write_text("def f():\n    import importlib\n    return __import__('biped_zmp.x')\n")
     assert _imports_by_name(path) == [2, 3]
+
+
+# ------------------------------------------------------------------ figures
+#: Calls that draw or save a matplotlib figure (on a Figure, its axes or pyplot).
+_DRAWING_CALLS = ("savefig", "subplots", "add_subplot", "add_axes", "subplot_mosaic")
+
+
+def _drawing(path: Path) -> list[tuple[int, str]]:
+    """(line, what) for every matplotlib import and figure-drawing call in ``path``."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names if a.name.startswith("matplotlib")]
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("matplotlib"):
+            found.append((node.lineno, node.module))
+        elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") in _DRAWING_CALLS:
+            found.append((node.lineno, f".{node.func.attr}()"))
+    return found
+
+
+def test_figures_are_drawn_in_report_only():
+    """Every figure is drawn in biped_zmp/report/ (the other layers compute and pass typed
+    results; a pipeline may save a figure report drew, through report.figures.save_figure)."""
+    outside = {
+        m: _drawing(p)
+        for m, p in sorted(_modules().items())
+        if _layer(m) != "report" and _drawing(p)
+    }
+    assert not outside, outside
+
+
+def test_the_figure_checker_sees_imports_and_drawing_calls(tmp_path):
+    path = tmp_path / "m.py"
+    path.write_text(
+        "def f():\n    from matplotlib.figure import Figure\n"
+        "    fig = Figure()\n    ax = fig.subplots()\n    fig.savefig('x.png')\n"
+    )
+    assert [line for line, _ in _drawing(path)] == [2, 4, 5]
