@@ -114,7 +114,9 @@ def test_region_of_printed_as_the_python_rule(tmp_path):
     )  # fmt: skip
     exe = tmp_path / "r"
     subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", str(src), "-o", str(exe)], check=True)
-    got = [int(v) for v in subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()]
+    got = [
+        int(v) for v in subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
+    ]
     want = [
         zmp_controller.region_of(up, down, a, d)
         for a in range(4)

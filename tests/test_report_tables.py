@@ -404,8 +404,9 @@ def test_claims_render_their_fields():
     assert ct.claim_model_short(mean).startswith(
         "[rescaled: at the trunk's reach] mean open -0.0859"
     )
-    assert "infeasible: ZMP correction (static, toward heel): needs more than 0.08, at most 0.03 available" in (
-        ct.claim_model_short(mean)
+    assert (
+        "infeasible: ZMP correction (static, toward heel): needs more than 0.08, at most 0.03 available"
+        in (ct.claim_model_short(mean))
     )
 
 
@@ -415,7 +416,9 @@ def test_claim_reading_and_notes_from_the_fields():
         "M1 removed: the trunk set point sits at its travel limit for 0.89 s."
     )
     assert ct.claim_reading(claims[1]) == ""
-    assert ct.note_parts(claims[2])[0].startswith("ZMP correction (static, toward heel): needs more than 0.08")
+    assert ct.note_parts(claims[2])[0].startswith(
+        "ZMP correction (static, toward heel): needs more than 0.08"
+    )
 
 
 def test_claim_figures_are_the_claims_figure_ids():

@@ -74,7 +74,9 @@ def compile_module(module: GeneratedModule, build_dir, *, optimise: str = "-O2")
     write_module(module, build)
     lib = build / "libbzc.so"
     src = build / "biped_zmp_controller.c"
-    run_compiler([compiler("cc"), *C_FLAGS, optimise, "-fPIC", "-shared", str(src), "-o", str(lib), "-lm"])
+    run_compiler(
+        [compiler("cc"), *C_FLAGS, optimise, "-fPIC", "-shared", str(src), "-o", str(lib), "-lm"]
+    )
     return lib
 
 

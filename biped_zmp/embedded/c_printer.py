@@ -303,7 +303,7 @@ class _Body:
             if isinstance(value, ast.Call) and self._core_callee(value) is not None:
                 fn, args = self._call_args(value)
                 outs = []
-                for i, (n, ty) in enumerate(zip(names, fn.returns)):
+                for n, ty in zip(names, fn.returns):
                     if _is_array(ty):
                         self._declare(n.id, ty, node)
                         self.types[n.id] = ty

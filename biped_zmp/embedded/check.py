@@ -157,9 +157,7 @@ def claim_values(case: Scenario, closed_log, open_log) -> ClaimValues:
     """:class:`ClaimValues` of ``closed_log`` with the experiments' metrics (the open loop's
     events for the bands and the peaks)."""
     config = scenario_to_config(case)
-    params = dataclasses.asdict(
-        config.outer_loop or default_outer_loop_params(config.prototype)
-    )
+    params = dataclasses.asdict(config.outer_loop or default_outer_loop_params(config.prototype))
     meta = {"zmp_reference": config.zmp_reference, "outer_loop_params": params}
     runs = {
         "closed": RunRecord(case.name, "closed", closed_log, meta, 0.0),

@@ -87,7 +87,7 @@ def receive_command(sock, seq: int, deadline: float):
         sock.settimeout(left)
         try:
             data = sock.recv(256)
-        except (TimeoutError, socket.timeout):
+        except TimeoutError:
             return None
         got = unpack_command(data)
         if got is not None and got[0] == seq:

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import control as ct
 import numpy as np
-
 from scipy.linalg import expm
 
 from biped_zmp.controllers.inner_loop import (

@@ -261,8 +261,7 @@ CAPTIONS: dict[str, FigureCaption] = {
         "Disk margins",
         "The balanced disk margin alpha(w) of each loop at the plant input; the legend gives "
         "its minimum as a disk-based gain and phase margin",
-        "the dip: the frequency where a combined gain-and-phase change is closest to "
-        "destabilising",
+        "the dip: the frequency where a combined gain-and-phase change is closest to destabilising",
         "",
         "robustness",
     ),

@@ -541,9 +541,7 @@ def write_report_html(
 
     sections = [s for s in sections if s[2]]
     parts.append(
-        "<nav>"
-        + "".join(f"<a href='#{a}'>{esc(label)}</a>" for a, label, _ in sections)
-        + "</nav>"
+        "<nav>" + "".join(f"<a href='#{a}'>{esc(label)}</a>" for a, label, _ in sections) + "</nav>"
     )
     parts += [s[2] for s in sections]
     parts.append(_footer(metrics))
