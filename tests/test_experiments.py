@@ -292,11 +292,12 @@ def test_slow_claim_ids_are_the_stable_set(full):
 
 
 @pytest.mark.slow
-def test_slow_readme_claim_table_matches_these_claims(full):
-    """The README's table is written from metrics.json (analysis/update_readme_claims.py);
-    the slow run computes the same claims, so a stale README fails here."""
+def test_slow_readme_claim_table_matches_these_claims(full_kernel):
+    """The README's table is written from reproduce's metrics.json, whose claims run on the
+    kernel (analysis/update_readme_claims.py); the slow run computes the same claims, so a
+    stale README fails here.  The kernel against the diagram is the next test's job."""
     readme = Path(__file__).resolve().parents[1] / "README.md"
-    metrics = {"claims": _all_claims(full), "calibration": "printed_ratio"}
+    metrics = {"claims": _all_claims(full_kernel), "calibration": "printed_ratio"}
     assert readme_claims_block(readme) == claims_markdown(metrics)
 
 
