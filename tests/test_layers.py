@@ -319,3 +319,28 @@ def test_the_figure_checker_sees_imports_and_drawing_calls(tmp_path):
         "    fig = Figure()\n    ax = fig.subplots()\n    fig.savefig('x.png')\n"
     )
     assert [line for line, _ in _drawing(path)] == [2, 4, 5]
+
+
+#: A module longer than this holds more than one topic; split it by topic.
+MAX_MODULE_LINES = 800
+
+
+def _long_modules(root: Path, limit: int) -> list[tuple[str, int]]:
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        n = len(path.read_text().splitlines())
+        if n > limit:
+            found.append((str(path.relative_to(root.parent)), n))
+    return found
+
+
+def test_no_module_is_over_800_lines():
+    assert _long_modules(PACKAGE_ROOT, MAX_MODULE_LINES) == []
+
+
+def test_the_length_checker_reports_a_long_module(tmp_path):
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "short.py").write_text("x = 1\n" * MAX_MODULE_LINES)
+    (pkg / "long.py").write_text("x = 1\n" * (MAX_MODULE_LINES + 1))
+    assert _long_modules(pkg, MAX_MODULE_LINES) == [("pkg/long.py", MAX_MODULE_LINES + 1)]
