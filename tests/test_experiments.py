@@ -468,11 +468,14 @@ def test_slow_kernel_backend_reproduces_every_case(full, full_kernel):
                 log = r.log(case.name, loop)
                 t, z = np.asarray(log.t), np.asarray(log["zmp"])[0]
                 dt = max(case.log_period_s, 0.0009 * math.ceil(case.log_period_s / 0.0009 - 1e-9))
-                for ed, ek in zip(md.events, mk.events):
+                # the steps (a periodic event has no settling time), on the same averaged
+                # ZMP the run's own settling time is read from
+                for ed, ek in zip(md.steps, mk.steps):
                     t0, t1 = ed.window_s
                     zref = md.zmp_reference
-                    wide = M.settling_time(t, z, zref, ed.band + RIPPLE, t0, t1)
-                    narrow = M.settling_time(t, z, zref, ed.band - RIPPLE, t0, t1)
+                    avg = ed.settling_average_s
+                    wide = M.settling_time(t, z, zref, ed.band + RIPPLE, t0, t1, avg)
+                    narrow = M.settling_time(t, z, zref, ed.band - RIPPLE, t0, t1, avg)
                     ts = ek.settling_time_s
                     if (
                         narrow is None or ts is None
