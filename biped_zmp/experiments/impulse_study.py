@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
+from biped_zmp.design.single_support import design_single_support_regulator
 from biped_zmp.model.single_support import SingleSupportModel
 from biped_zmp.model.single_support_reduced import single_support_eq2
 from biped_zmp.simulation.single_support import (
@@ -21,10 +22,12 @@ from biped_zmp.simulation.single_support import (
     SingleSupportLog,
     build_single_support_diagram,
 )
-from biped_zmp.util.validation import check_number, fail
+from biped_zmp.simulation.single_support_fast import prepare_fast
+from biped_zmp.util.validation import check_choice, check_number, fail
 
 __all__ = [
     "PUSH_DURATIONS_S",
+    "IMPULSE_BACKENDS",
     "ImpulseRun",
     "ImpulseThreshold",
     "ImpulseStudy",
@@ -39,6 +42,9 @@ __all__ = [
 
 #: The push durations of the table [s]: a kick, a shove, and two quasi-static pushes.
 PUSH_DURATIONS_S = (0.1, 0.3, 1.0, 4.0)
+#: Where the pushes run: the compiled loop up to the foot's first rotation (a run past a
+#: rotation goes to the diagram), or the Drake diagram throughout.
+IMPULSE_BACKENDS = ("kernel", "drake")
 
 
 @dataclass(frozen=True)
@@ -92,26 +98,20 @@ class ImpulseStudy:
         } | {"push_duration_s": self.push_duration_s, "push_shape": self.push_shape}
 
 
-def run_impulse(
-    impulse_N_s: float,
-    closed_loop: bool,
-    *,
-    base: SingleSupportConfig | None = None,
-    duration_s: float = 2.0,
-    stop_on_rotation: bool = True,
-) -> tuple[ImpulseRun, SingleSupportLog]:
-    """Simulate one push (``base`` supplies everything but the impulse and the loop)."""
+def _config(base, impulse_N_s, closed_loop, stop_on_rotation):
     base = SingleSupportConfig() if base is None else base
-    config = dataclasses.replace(
+    return dataclasses.replace(
         base,
         closed_loop=closed_loop,
         push=dataclasses.replace(base.push, impulse_N_s=impulse_N_s),
         stop_on_rotation=stop_on_rotation,
     )
-    log = build_single_support_diagram(config).simulate(duration_s)
+
+
+def _as_run(impulse_N_s, closed_loop, log: SingleSupportLog) -> ImpulseRun:
     rotated = bool(log.mode_state[2] > 0)
     t_rot = float(log.mode_state[3]) if rotated else math.nan
-    run = ImpulseRun(
+    return ImpulseRun(
         float(impulse_N_s),
         bool(closed_loop),
         rotated,
@@ -120,7 +120,46 @@ def run_impulse(
         float(np.max(np.abs(log["foot_angle"][0]))),
         log.outcome.status,
     )
-    return run, log
+
+
+class _Runner:
+    """Pushes on one configuration (``base`` but the impulse), on ``backend``: the compiled
+    loop is set up once and reused; a kernel run asked to go past a rotation that happens is
+    rerun on the diagram."""
+
+    def __init__(self, base, closed_loop, backend):
+        check_choice("backend", backend, IMPULSE_BACKENDS)
+        self.base = SingleSupportConfig() if base is None else base
+        self.closed_loop = bool(closed_loop)
+        self.backend = backend
+        self._fast = None
+
+    def __call__(self, impulse_N_s, duration_s, stop_on_rotation=True):
+        config = _config(self.base, impulse_N_s, self.closed_loop, stop_on_rotation)
+        log = None
+        if self.backend == "kernel":
+            if self._fast is None:
+                self._fast = prepare_fast(config)
+            log = self._fast.simulate(config.push, duration_s)
+            if not stop_on_rotation and log.mode_state[2] > 0:
+                log = None
+        if log is None:
+            log = build_single_support_diagram(config).simulate(duration_s)
+        return _as_run(impulse_N_s, self.closed_loop, log), log
+
+
+def run_impulse(
+    impulse_N_s: float,
+    closed_loop: bool,
+    *,
+    base: SingleSupportConfig | None = None,
+    duration_s: float = 2.0,
+    stop_on_rotation: bool = True,
+    backend: str = "drake",
+) -> tuple[ImpulseRun, SingleSupportLog]:
+    """Simulate one push (``base`` supplies everything but the impulse and the loop) on
+    ``backend`` (:data:`IMPULSE_BACKENDS`)."""
+    return _Runner(base, closed_loop, backend)(impulse_N_s, duration_s, stop_on_rotation)
 
 
 def largest_survived_impulse(
@@ -130,17 +169,19 @@ def largest_survived_impulse(
     rel_tol: float = 0.02,
     base: SingleSupportConfig | None = None,
     duration_s: float = 2.0,
+    backend: str = "kernel",
 ) -> ImpulseThreshold:
     """Scan ``grid_N_s`` (increasing, positive) up to the first rotation, then bisect the
-    bracket until its relative width is below ``rel_tol``."""
+    bracket until its relative width is below ``rel_tol`` (runs on ``backend``)."""
     grid = [float(v) for v in grid_N_s]
     if not grid or any(b <= a for a, b in zip(grid, grid[1:])) or grid[0] <= 0.0:
         fail("grid_N_s", "an increasing sequence of impulses > 0 N s", grid_N_s)
     check_number("rel_tol", rel_tol, 0.0, 1.0, lo_open=True, hi_open=True)
+    push = _Runner(base, closed_loop, backend)
     runs = []
     lo, hi = 0.0, None
     for value in grid:
-        run, _ = run_impulse(value, closed_loop, base=base, duration_s=duration_s)
+        run, _ = push(value, duration_s)
         runs.append(run)
         if run.rotated:
             hi = value
@@ -150,7 +191,7 @@ def largest_survived_impulse(
         return ImpulseThreshold(closed_loop, lo, math.inf, tuple(runs))
     while (hi - lo) / hi > rel_tol:
         mid = 0.5 * (lo + hi)
-        run, _ = run_impulse(mid, closed_loop, base=base, duration_s=duration_s)
+        run, _ = push(mid, duration_s)
         runs.append(run)
         if run.rotated:
             hi = mid
@@ -165,12 +206,13 @@ def impulse_study(
     rel_tol: float = 0.02,
     base: SingleSupportConfig | None = None,
     duration_s: float = 2.0,
+    backend: str = "kernel",
 ) -> ImpulseStudy:
     """:func:`largest_survived_impulse` open loop (inner loop only) and closed loop."""
     base = SingleSupportConfig() if base is None else base
     thresholds = [
         largest_survived_impulse(
-            closed, grid_N_s, rel_tol=rel_tol, base=base, duration_s=duration_s
+            closed, grid_N_s, rel_tol=rel_tol, base=base, duration_s=duration_s, backend=backend
         )
         for closed in (False, True)
     ]
@@ -183,23 +225,66 @@ def impulse_study(
     )
 
 
-def impulse_example_logs(study: ImpulseStudy, *, base: SingleSupportConfig | None = None) -> dict:
+def impulse_example_logs(
+    study: ImpulseStudy,
+    *,
+    base: SingleSupportConfig | None = None,
+    backend: str = "kernel",
+    jobs: int = 1,
+) -> dict:
     """The runs a figure shows: ``{(closed_loop, impulse_N_s): log}`` for the largest survived
-    and the first failing impulse of each loop, run to the end (no stop on rotation)."""
-    logs = {}
+    and the first failing impulse of each loop, run to the end (no stop on rotation; on the
+    kernel backend the runs that rotate go to the diagram, in ``jobs`` worker processes)."""
+    check_number("jobs", jobs, 1, 1024)
+    base = SingleSupportConfig() if base is None else base
+    logs, on_diagram = {}, []
     for th in (study.open_loop, study.closed_loop):
+        push = _Runner(base, th.closed_loop, backend)
         for impulse in (th.largest_survived_N_s, th.first_failing_N_s):
             if not math.isfinite(impulse) or impulse <= 0.0:
                 continue
-            _, log = run_impulse(
-                impulse,
-                th.closed_loop,
-                base=base,
-                duration_s=study.duration_s,
-                stop_on_rotation=False,
-            )
-            logs[(th.closed_loop, impulse)] = log
+            if backend == "kernel":
+                run, log = push(impulse, study.duration_s)
+                if not run.rotated:
+                    logs[(th.closed_loop, impulse)] = log
+                    continue
+            on_diagram.append((impulse, th.closed_loop))
+    tasks = [
+        (impulse, closed, dataclasses.replace(base, regulator=None), study.duration_s)
+        for impulse, closed in on_diagram
+    ]
+    regulator_tf = _as_coefficients(base.regulator)
+    tasks = [t + (regulator_tf,) for t in tasks]
+    for (impulse, closed), log in zip(on_diagram, _map(_diagram_log_task, tasks, jobs, base, regulator_tf is None)):
+        logs[(closed, impulse)] = log
     return logs
+
+
+def _diagram_log_task(task) -> SingleSupportLog:
+    impulse, closed, cfg, duration_s, regulator_tf = task
+    if regulator_tf is not None:
+        cfg = dataclasses.replace(cfg, regulator=ct.tf(*regulator_tf))
+    return run_impulse(
+        impulse, closed, base=cfg, duration_s=duration_s, stop_on_rotation=False, backend="drake"
+    )[1]
+
+
+def _map(fn, tasks, jobs, base, design: bool):
+    """``fn`` over ``tasks``, in ``jobs`` forked worker processes when there are two or more
+    (with ``design`` the default regulator is designed first, so that the workers inherit
+    it)."""
+    if int(jobs) <= 1 or len(tasks) <= 1:
+        return [fn(t) for t in tasks]
+    import multiprocessing as mp  # lazy: only a parallel run needs it
+
+    if design:
+        design_single_support_regulator(base.params)
+    # "fork" where available (no __main__ guard needed in the calling script).
+    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+    with ProcessPoolExecutor(
+        max_workers=min(int(jobs), len(tasks)), mp_context=mp.get_context(method)
+    ) as pool:
+        return list(pool.map(fn, tasks))
 
 
 def heel_reach(config: SingleSupportConfig | None = None) -> float:
@@ -242,11 +327,13 @@ class PushDurationRow:
 
 
 def _threshold_task(task) -> ImpulseThreshold:
-    closed, grid, rel_tol, cfg, run_s, regulator_tf = task
+    closed, grid, rel_tol, cfg, run_s, regulator_tf, backend = task
     if regulator_tf is not None:
         # python-control systems do not pickle: the regulator travels as its coefficients.
         cfg = dataclasses.replace(cfg, regulator=ct.tf(*regulator_tf))
-    return largest_survived_impulse(closed, grid, rel_tol=rel_tol, base=cfg, duration_s=run_s)
+    return largest_survived_impulse(
+        closed, grid, rel_tol=rel_tol, base=cfg, duration_s=run_s, backend=backend
+    )
 
 
 def _as_coefficients(regulator):
@@ -264,16 +351,19 @@ def push_duration_table(
     settle_s: float = 2.0,
     peak_forces_N=(20.0, 35.0, 50.0, 65.0, 80.0),
     jobs: int = 1,
+    backend: str = "kernel",
 ) -> tuple:
     """:class:`PushDurationRow` per duration: each push's grid is ``peak_forces_N`` as a
     half-sine's impulse (``2 F T / pi``; the open loop fails near 50 N at every duration),
     runs last ``start + duration + settle_s``.  The thresholds (two per duration) are
-    independent: ``jobs`` > 1 runs them in that many worker processes."""
+    independent: ``jobs`` > 1 runs them in that many worker processes; ``backend``
+    (:data:`IMPULSE_BACKENDS`) is where the pushes run."""
     base = SingleSupportConfig() if base is None else base
     durations = [float(d) for d in durations_s]
     if not durations:
         fail("durations_s", "one push duration or more", durations_s)
     check_number("jobs", jobs, 1, 1024)
+    check_choice("backend", backend, IMPULSE_BACKENDS)
     reach = heel_reach(base)
     regulator_tf = _as_coefficients(base.regulator)
     base = dataclasses.replace(base, regulator=None)
@@ -284,18 +374,13 @@ def push_duration_table(
         scale = 2.0 / math.pi if cfg.push.shape == "half_sine" else 1.0
         grid = tuple(scale * f * duration for f in peak_forces_N)
         run_s = cfg.push.start_time_s + duration + settle_s
-        tasks += [(closed, grid, rel_tol, cfg, run_s, regulator_tf) for closed in (False, True)]
-    if int(jobs) <= 1:
-        results = [_threshold_task(t) for t in tasks]
-    else:
-        import multiprocessing as mp  # lazy: only a parallel table needs it
-
-        # "fork" where available (no __main__ guard needed in the calling script).
-        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-        with ProcessPoolExecutor(
-            max_workers=min(int(jobs), len(tasks)), mp_context=mp.get_context(method)
-        ) as pool:
-            results = list(pool.map(_threshold_task, tasks))
+        tasks += [
+            (closed, grid, rel_tol, cfg, run_s, regulator_tf, backend) for closed in (False, True)
+        ]
+    if backend == "kernel" and int(jobs) > 1:
+        # Compile (or load) the loop once, before the workers fork.
+        prepare_fast(base).simulate(base.push, 1e-3)
+    results = _map(_threshold_task, tasks, jobs, base, regulator_tf is None)
     return tuple(
         PushDurationRow(d, results[2 * i], results[2 * i + 1], reach, tasks[2 * i][4])
         for i, d in enumerate(durations)

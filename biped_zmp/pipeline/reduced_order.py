@@ -230,12 +230,14 @@ def single_support_section(
     rel_tol: float = 0.02,
     figure_duration_s: float = 4.0,
     jobs: int = 2,
+    backend: str = "kernel",
 ) -> dict:
     """The ``single_support`` section: the largest trunk push (half-sine) each loop survives
     without the foot rotating, per push duration, with the static authority bound, and the
     figure of the thresholds' runs for the ``figure_duration_s`` push (``jobs`` worker
-    processes for the thresholds)."""
-    rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs)
+    processes; ``backend`` "kernel": the compiled loop up to each push's first rotation,
+    the figure's runs that rotate on the diagram; "drake": the diagram throughout)."""
+    rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs, backend=backend)
     durations = []
     for row in rows:
         durations.append(
@@ -256,11 +258,12 @@ def single_support_section(
             r.open_loop, r.closed_loop, r.push_duration_s, "half_sine", r.run_duration_s
         )
         base = SingleSupportConfig(push=TrunkPush(duration_s=r.push_duration_s))
-        figure = impulse_study_figure(study, impulse_example_logs(study, base=base))
+        figure = impulse_study_figure(study, impulse_example_logs(study, base=base, backend=backend, jobs=jobs))
         paths = save_figure(figure, Path(out_dir), "single_support_impulse")
     return {
         "push": {"shape": "half_sine", "start_time_s": TrunkPush().start_time_s},
         "relative_tolerance": rel_tol,
+        "backend": backend,
         "inner_loop_gain_scale": deadbeat_inner_loop_gain_scale(),
         "trunk_acceleration_zmp_budget": TRUNK_ACCELERATION_ZMP_BUDGET,
         "trunk_acceleration_limit_motor_rad_s2": trunk_acceleration_limit(),

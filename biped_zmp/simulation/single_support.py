@@ -90,6 +90,24 @@ class _Feedforward:
         self._centre = x[1:4].copy()
         self._psi, self._phi, self._u0, self._grad = psi, phi, u0, grad
 
+    def kernel_row(self) -> np.ndarray:
+        """The terms as the compiled loop reads them (``single_support_kernel._terms``):
+        psi (2x2), phi (2), the holding voltage's gradient on the two channels (2x2), the
+        channels' centres (2) and holding voltages (2); zeros for an unused channel."""
+        c = self.channels
+        row = np.zeros(14)
+        for a in range(2):
+            if c[a] is None:
+                continue
+            row[4 + a] = self._phi[c[a]]
+            row[10 + a] = self._centre[c[a]]
+            row[12 + a] = self._u0[c[a]]
+            for b in range(2):
+                if c[b] is not None:
+                    row[2 * a + b] = self._psi[c[a], c[b]]
+                    row[6 + 2 * a + b] = self._grad[c[a], c[b]]
+        return row
+
     def motor_terms(self, gamma1, gamma2, sin=None, cos=None) -> MotorTerms:
         """Eq. 3's terms for the two channels at the reference ``(gamma1, gamma2)``."""
         c = self.channels

@@ -1,0 +1,235 @@
+"""The compiled single-support cascade's set-up and entry point: the constants read from the
+Drake diagram that :func:`~biped_zmp.simulation.single_support.build_single_support_diagram`
+builds for the same configuration (so both paths run one configuration), and a run that
+returns the diagram's :class:`~biped_zmp.simulation.single_support.SingleSupportLog`.
+
+The compiled loop (:mod:`biped_zmp.simulation.single_support_kernel`) runs the flat foot up to
+its first rotation, which is all a threshold of the impulse study needs; a run past a
+rotation is the diagram's.  Agreement with the diagram: ``tests/test_single_support_fast.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from biped_zmp.controllers.inner_loop import sliding_mode_constants
+from biped_zmp.model.sensors import sensor_constants
+from biped_zmp.model.single_support import FLAT, HEEL, TOE
+from biped_zmp.simulation.monitors import RunOutcome
+from biped_zmp.simulation.single_support import (
+    SingleSupportConfig,
+    SingleSupportLog,
+    build_single_support_diagram,
+)
+from biped_zmp.simulation.single_support_kernel import (
+    LIFT_OFF,
+    LOG_ROWS,
+    ROTATED,
+    KernelConstants,
+    run_single_support,
+)
+from biped_zmp.simulation.cascade import check_duration
+from biped_zmp.util.validation import fail
+
+__all__ = ["WITNESS_ISOLATION_S", "FastSingleSupport", "prepare_fast"]
+
+#: Drake's witness isolation on the fixed-step path: ``0.01 * accuracy * 1 s`` with the
+#: accuracy 1e-4 that ``SingleSupportDiagram.simulate`` sets (``Simulator::
+#: GetCurrentWitnessTimeIsolation``).
+WITNESS_ISOLATION_S = 1e-6
+
+
+def _plant_constants(model) -> KernelConstants:
+    pv = model.pivots[FLAT]
+    V = np.zeros((4, 4, 2))
+    VM = np.zeros((4, 4))
+    for b, vectors in enumerate(pv.vectors):
+        for k, v in enumerate(vectors):
+            if v is not None:
+                V[b, k] = v
+                VM[b, k] = 1.0
+    PV = np.zeros((4, 2))
+    PM = np.zeros(4)
+    for k, v in enumerate(pv.push):
+        if v is not None:
+            PV[k] = v
+            PM[k] = 1.0
+    f = np.asarray
+    return KernelConstants(
+        P=f(pv.P, float),
+        Q=f(pv.Q, float),
+        Gx=f(pv.Gx, float),
+        Gz=f(pv.Gz, float),
+        V=V,
+        VM=VM,
+        PV=PV,
+        PM=PM,
+        ex=float(pv.ex),
+        mass=f(pv.masses, float),
+        inertia=f(pv.inertias, float),
+        Jm=f(model.Jm, float),
+        ktR=f(model.kt_over_R, float),
+        ke=f(model.ke, float),
+        b=f(model.b, float),
+        umax=f(model.Umax, float),
+        stop_lo=f(model.stop_lo, float),
+        stop_hi=f(model.stop_hi, float),
+        k_stop=float(model.k_stop),
+        c_stop=float(model.c_stop),
+        g=float(model.g),
+        s_rear=float(model.s_rear),
+        s_front=float(model.s_front),
+        s_heel=float(model.s_heel),
+        s_toe=float(model.s_toe),
+        zmp_centre=float(model.zmp_centre),
+        zmp_half=float(model.zmp_half),
+        weight=float(model.weight_N),
+        min_load=float(model.params.min_normal_load_N),
+    )
+
+
+class FastSingleSupport:
+    """One configuration's constants, ready for runs that differ only in the push."""
+
+    def __init__(self, config: SingleSupportConfig):
+        d = build_single_support_diagram(config)
+        self.config = config
+        model = d.plant.model
+        smc, swing = d.inner_loops
+        outer = d.outer_loop
+        T = config.inner_loop.sample_period_s
+        op = outer.params
+        if abs(op.sample_period_s - T) > 1e-15:
+            fail(
+                "ZmpControllerParams.sample_period_s",
+                f"the inner loop's {T} s on the compiled path",
+                op.sample_period_s,
+            )
+        shaped = d.diagram.HasSubsystemNamed("trunk_reference_shaper")
+        SH = np.zeros(6)
+        if shaped:
+            sp = d.diagram.GetSubsystemByName("trunk_reference_shaper").params
+            if abs(sp.sample_period_s - T) > 1e-15:
+                fail("TrunkReferenceShaperParams.sample_period_s", f"{T} s", sp.sample_period_s)
+            SH[:] = (
+                sp.acceleration_limit_motor_rad_s2,
+                sp.speed_limit_motor_rad_per_s,
+                sp.min_motor_rad,
+                sp.max_motor_rad,
+                sp.tracking_time_constant_s,
+                sp.sample_period_s,
+            )
+        self._SH = SH
+        context = d.diagram.CreateDefaultContext()
+        xp = d.plant.GetMyContextFromRoot(context).get_continuous_state_vector().CopyToVector()
+        xe = d.estimator.GetMyContextFromRoot(context).get_continuous_state_vector()
+        self._X0 = np.concatenate((xp, xe.CopyToVector()))
+        self._C = _plant_constants(model)
+        self._L = tuple(link.core for link in model.linkages)
+        self._S = sensor_constants(d.estimator.params)
+        self._G = sliding_mode_constants(smc.gains)
+        if sliding_mode_constants(swing.gains) != self._G:
+            fail("inner_loop", "the same gains on both controllers", swing.gains)
+        self._FF = np.vstack((smc.model.kernel_row(), swing.model.kernel_row()))
+        self._O = outer.law_constants()
+        centres = config.params.motor_centres_rad
+        g0 = float(op.initial_trunk_motor_rad)
+        self._loop = np.array(
+            [
+                T,
+                config.log_period_s,
+                1.0 if op.zmp_loop_enabled else 0.0,
+                1.0 if shaped else 0.0,
+                float(op.error_sign),
+                float(config.zmp_reference),
+                centres[0],
+                g0,
+                centres[2],
+                float(outer.initial_region(g0)),
+                WITNESS_ISOLATION_S,
+            ]
+        )
+
+    def simulate(self, push, duration_s: float) -> SingleSupportLog:
+        """The run with ``push`` (a ``TrunkPush``) up to ``duration_s`` or the first rotation
+        of the foot, as the diagram's log (``mode_state``: the first switch's mode and exact
+        time; the outcome ``tipped`` when the foot rotated or lifted off)."""
+        check_duration("duration_s", duration_s)
+        PU = np.array(
+            [
+                push.impulse_N_s,
+                push.start_time_s,
+                push.duration_s,
+                1.0 if push.shape == "rectangular" else 0.0,
+            ]
+        )
+        rows_max = int(math.ceil(duration_s / self.config.log_period_s)) + 3
+        log = np.zeros((LOG_ROWS, rows_max))
+        L1, L2, L3 = self._L
+        rows, status, t_rot, edge = run_single_support(
+            self._C,
+            L1,
+            L2,
+            L3,
+            self._S,
+            self._G,
+            self._FF,
+            self._O,
+            self._SH,
+            self._loop,
+            PU,
+            self._X0,
+            float(duration_s),
+            log,
+        )
+        return _as_log(log[:, :rows], int(status), float(t_rot), int(edge))
+
+
+def _as_log(rows: np.ndarray, status: int, t_rot: float, edge: int) -> SingleSupportLog:
+    n = rows.shape[1]
+    zeros = np.zeros((1, n))
+    signals = {
+        "true_zmp": rows[1:2].copy(),
+        "zmp": rows[2:3].copy(),
+        "foot_angle": zeros.copy(),
+        "mode": zeros.copy(),
+        "motor_state": rows[3:9].copy(),
+        "motor_voltage_V": rows[9:12].copy(),
+        "trunk_motor_reference": rows[12:15].copy(),
+        "push_force_N": np.vstack((rows[15], np.zeros(n))),
+        "load_cell_forces": rows[16:18].copy(),
+    }
+    if status == ROTATED:
+        cause = "toe_edge" if edge > 0 else "heel_edge"
+        mode = TOE if edge > 0 else HEEL
+        mode_state = np.array([float(mode), t_rot, 1.0, t_rot])
+        outcome = RunOutcome(
+            "tipped",
+            t_rot,
+            f"tipped: {cause}: the foot rotates at t = {t_rot:.6f} s",
+            cause,
+            "rotation_stop",
+        )
+    else:
+        mode_state = np.array([float(FLAT), 0.0, 0.0, -1.0])
+        if status == LIFT_OFF:
+            outcome = RunOutcome(
+                "tipped",
+                t_rot,
+                f"tipped: lift_off: single support ended at t = {t_rot:.6f} s",
+                "lift_off",
+                "single_support_plant",
+            )
+        else:
+            outcome = RunOutcome("completed", float(rows[0, -1]))
+    return SingleSupportLog(t=rows[0].copy(), signals=signals, outcome=outcome, mode_state=mode_state)
+
+
+def prepare_fast(config: SingleSupportConfig) -> FastSingleSupport:
+    """The compiled path for ``config`` (its push is ignored: each run passes its own)."""
+    if not isinstance(config, SingleSupportConfig):
+        fail("config", "a SingleSupportConfig", type(config).__name__)
+    return FastSingleSupport(dataclasses.replace(config, stop_on_rotation=True))

@@ -1,0 +1,448 @@
+"""The single-support cascade compiled with numba, for the trunk-impulse study (Caballero et
+al. 2004, sec. 4): the flat-foot robot, the force sensor, the two sliding-mode controllers,
+the ZMP loop and its set-point shaper, in the Drake diagram's order, up to the first rotation
+of the foot.
+
+The same fixed-step third-order Runge-Kutta as the diagram (one step per 0.9 ms sample, and a
+step boundary at every 5 ms log time, where Drake's loggers cut the step), the per-step
+contact check and the toe/heel witnesses with their crossing isolated by bisection.  The
+set-up is :mod:`biped_zmp.simulation.single_support_fast`; ``docs/single_support.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from biped_zmp.simulation.kernel_compile import NUMBA_CORE
+from biped_zmp.simulation.single_support_jit import single_support_jit as _jit
+
+__all__ = [
+    "KernelConstants",
+    "COMPLETED",
+    "ROTATED",
+    "LIFT_OFF",
+    "LOG_ROWS",
+    "WORKSPACE_ROWS",
+    "evaluate_flat",
+    "shaper_step",
+    "run_single_support",
+]
+
+# Module-level names: numba resolves globals, not attributes of a namespace.
+_smart_joint = NUMBA_CORE.smart_joint
+_sensor_rates = NUMBA_CORE.sensor_rates
+_sensor_filtered = NUMBA_CORE.sensor_filtered
+_sensor_zmp = NUMBA_CORE.sensor_zmp
+_smc_law = NUMBA_CORE.sliding_mode_law
+_outer_law = NUMBA_CORE.outer_loop_law
+
+#: How a run ended: completed, the foot rotated (toe or heel edge), the normal load vanished.
+COMPLETED, ROTATED, LIFT_OFF = 0, 1, 2
+#: Log rows: t, true ZMP, measured ZMP, motor state (6), voltages (3), trunk reference (3),
+#: push force, cells (rear, front).
+LOG_ROWS = 18
+
+
+class KernelConstants(NamedTuple):
+    """The flat-foot robot (``SingleSupportModel``'s FLAT pivot) and the loop's scalars."""
+
+    P: np.ndarray  # (4, 4) sum m v_i . v_j
+    Q: np.ndarray  # (4, 4) sum m v_i x v_j
+    Gx: np.ndarray  # (4,)
+    Gz: np.ndarray  # (4,)
+    V: np.ndarray  # (4 bodies, 4 angles, 2) body vectors, zero where absent
+    VM: np.ndarray  # (4, 4) 1.0 where a body vector exists
+    PV: np.ndarray  # (4, 2) push-point vectors
+    PM: np.ndarray  # (4,) 1.0 where a push vector exists
+    ex: float  # pivot x (backward) [m]
+    mass: np.ndarray  # (4,)
+    inertia: np.ndarray  # (4,)
+    Jm: np.ndarray  # (3,) rotor inertias
+    ktR: np.ndarray  # (3,) k_t / R
+    ke: np.ndarray  # (3,)
+    b: np.ndarray  # (3,)
+    umax: np.ndarray  # (3,)
+    stop_lo: np.ndarray  # (3,)
+    stop_hi: np.ndarray  # (3,)
+    k_stop: float
+    c_stop: float
+    g: float
+    s_rear: float
+    s_front: float
+    s_heel: float
+    s_toe: float
+    zmp_centre: float
+    zmp_half: float
+    weight: float
+    min_load: float
+
+
+#: Rows of :func:`evaluate_flat`'s workspace (4 columns): 13 vectors, then M (4), W (3),
+#: M W (4) and the reduced mass matrix (3).
+WORKSPACE_ROWS = 27
+
+
+@_jit
+def evaluate_flat(C, L1, L2, L3, x, u0, u1, u2, push_fwd, xdot, wk):
+    """The flat-foot dynamics at ``x`` (8, SingleSupportState order) into ``xdot``;
+    returns ``(normal, moment, rear cell, front cell)``, operation for operation
+    ``SingleSupportModel.evaluate(FLAT, ...)``; ``wk``: (WORKSPACE_ROWS, 4) scratch."""
+    r, jj, kk, alpha, rate, curv, ca, sa = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5], wk[6], wk[7]
+    bias, tau, rhs, ydd, add = wk[8], wk[9], wk[10], wk[11], wk[12]
+    Ma, W, MW, My = wk[13:17], wk[17:20], wk[20:24], wk[24:27]
+    r[0], jj[0], kk[0] = _smart_joint(L1, x[1])
+    r[1], jj[1], kk[1] = _smart_joint(L2, x[2])
+    r[2], jj[2], kk[2] = _smart_joint(L3, x[3])
+    alpha[0], rate[0], curv[0] = 0.0, 0.0, 0.0
+    for i in range(3):
+        gd = x[5 + i]
+        alpha[i + 1] = alpha[i] + r[i]
+        rate[i + 1] = rate[i] + jj[i] * gd
+        curv[i + 1] = curv[i] + kk[i] * gd * gd
+    for i in range(4):
+        ca[i] = math.cos(alpha[i])
+        sa[i] = math.sin(alpha[i])
+    Fx, Fz = -push_fwd, 0.0
+    for i in range(4):
+        Ma[i, i] = C.P[i, i] + C.inertia[i]
+        for j in range(i + 1, 4):
+            d = alpha[j] - alpha[i]
+            Ma[i, j] = math.cos(d) * C.P[i, j] + math.sin(d) * C.Q[i, j]
+            Ma[j, i] = Ma[i, j]
+    for i in range(4):
+        acc = 0.0
+        for k in range(4):
+            acc = acc + Ma[i, k] * curv[k]
+            if k != i:
+                d = alpha[k] - alpha[i]
+                acc = acc + rate[k] * rate[k] * (math.cos(d) * C.Q[i, k] - math.sin(d) * C.P[i, k])
+        acc = acc - C.g * (C.Gx[i] * ca[i] + C.Gz[i] * sa[i])
+        if C.PM[i] > 0.0:
+            vx, vz = C.PV[i, 0], C.PV[i, 1]
+            acc = acc - ((ca[i] * vz - sa[i] * vx) * Fx + (-sa[i] * vz - ca[i] * vx) * Fz)
+        bias[i] = acc
+    # W: the columns d alpha / d gamma_i (the foot is fixed).
+    for c in range(3):
+        for i in range(4):
+            W[c, i] = jj[c] if i > c else 0.0
+    for i in range(3):
+        ui = min(max((u0, u1, u2)[i], -C.umax[i]), C.umax[i])
+        gd = x[5 + i]
+        t = C.ktR[i] * (ui - C.ke[i] * gd) - C.b[i] * gd
+        g = x[1 + i]
+        if g > C.stop_hi[i]:
+            stop = -C.k_stop * (g - C.stop_hi[i]) - C.c_stop * gd
+        elif C.stop_lo[i] > g:
+            stop = -C.k_stop * (g - C.stop_lo[i]) - C.c_stop * gd
+        else:
+            stop = 0.0
+        tau[i] = t + stop
+    for i in range(4):
+        for c in range(3):
+            s = 0.0
+            for k in range(4):
+                s = s + Ma[i, k] * W[c, k]
+            MW[i, c] = s
+    for a in range(3):
+        for c in range(a, 3):
+            s = 0.0
+            for i in range(4):
+                s = s + W[a, i] * MW[i, c]
+            if a == c:
+                s = s + C.Jm[a]
+            My[a, c] = s
+            My[c, a] = s
+        s = 0.0
+        for i in range(4):
+            s = s + W[a, i] * bias[i]
+        rhs[a] = tau[a] - s
+    # Gaussian elimination without pivoting (SPD), as the model's _solve.
+    for k in range(3):
+        inv = 1.0 / My[k, k]
+        for i in range(k + 1, 3):
+            f = My[i, k] * inv
+            for j in range(k + 1, 3):
+                My[i, j] = My[i, j] - f * My[k, j]
+            rhs[i] = rhs[i] - f * rhs[k]
+    for k in range(2, -1, -1):
+        acc = rhs[k]
+        for j in range(k + 1, 3):
+            acc = acc - My[k, j] * ydd[j]
+        ydd[k] = acc / My[k, k]
+    for i in range(4):
+        s = 0.0
+        for c in range(3):
+            s = s + W[c, i] * ydd[c]
+        add[i] = s + curv[i]
+    xdot[0] = 0.0
+    xdot[1], xdot[2], xdot[3] = x[5], x[6], x[7]
+    xdot[4] = 0.0
+    xdot[5], xdot[6], xdot[7] = ydd[0], ydd[1], ydd[2]
+    # Newton-Euler of the whole robot about the sole point under the ankle.
+    FX, FZ, MO = 0.0, 0.0, 0.0
+    for bdy in range(4):
+        px, pz, ax, az = C.ex, 0.0, 0.0, 0.0
+        for k in range(4):
+            if C.VM[bdy, k] > 0.0:
+                vx, vz = C.V[bdy, k, 0], C.V[bdy, k, 1]
+                rx, rz = ca[k] * vx + sa[k] * vz, -sa[k] * vx + ca[k] * vz
+                w2 = rate[k] * rate[k]
+                px, pz = px + rx, pz + rz
+                ax = ax + add[k] * (ca[k] * vz - sa[k] * vx) - w2 * rx
+                az = az + add[k] * (-sa[k] * vz - ca[k] * vx) - w2 * rz
+        fx, fz = C.mass[bdy] * ax, C.mass[bdy] * (az + C.g)
+        FX, FZ = FX + fx, FZ + fz
+        MO = MO + C.inertia[bdy] * add[bdy] + pz * fx - px * fz
+    ex_x, ex_z = C.ex, 0.0
+    for k in range(4):
+        if C.PM[k] > 0.0:
+            vx, vz = C.PV[k, 0], C.PV[k, 1]
+            ex_x, ex_z = ex_x + (ca[k] * vx + sa[k] * vz), ex_z + (-sa[k] * vx + ca[k] * vz)
+    normal = FZ - Fz
+    MO = MO - (ex_z * Fx - ex_x * Fz)
+    front = (MO - normal * C.s_rear) / (C.s_front - C.s_rear)
+    return normal, MO, normal - front, front
+
+
+@_jit
+def shaper_step(SH, pos, speed, command_position, command_speed):
+    """``shaped_reference_step`` (TrunkReferenceShaper), operation for operation; ``SH`` =
+    (acceleration limit, speed limit, min, max, tracking time constant, sample period)."""
+    a, vmax, lo, hi, tau, T = SH[0], SH[1], SH[2], SH[3], SH[4], SH[5]
+    e = command_position - pos
+    mag = min(abs(e) / tau, math.sqrt(2.0 * a * abs(e)))
+    desired = command_speed + (mag if e > 0.0 else -mag)
+    desired = min(max(desired, -vmax), vmax)
+    to_hi = math.sqrt(2.0 * a * max(hi - pos, 0.0))
+    to_lo = math.sqrt(2.0 * a * max(pos - lo, 0.0))
+    desired = min(max(desired, -to_lo), to_hi)
+    acc = min(max((desired - speed) / T, -a), a)
+    new_pos = min(max(pos + speed * T + 0.5 * acc * T * T, lo), hi)
+    return new_pos, speed + acc * T, acc
+
+
+@_jit
+def _push_force(PU, t):
+    # PU = (impulse, start, duration, rectangular?)
+    tau = (t - PU[1]) / PU[2]
+    if not (0.0 <= tau <= 1.0):
+        return 0.0
+    if PU[3] > 0.0:
+        return PU[0] / PU[2]
+    return 0.5 * math.pi * PU[0] / PU[2] * math.sin(math.pi * tau)
+
+
+@_jit
+def _stage(C, L1, L2, L3, S, X, u, f, out, wk, res):
+    """Plant and estimator derivatives of the packed state ``X`` into ``out``; ``res`` gets
+    (toe margin, heel margin, load margin, normal, moment, rear, front)."""
+    normal, moment, rear, front = evaluate_flat(C, L1, L2, L3, X, u[0], u[1], u[2], f, out, wk)
+    _sensor_rates(S, X[8:], rear, front, out[8:])
+    scale = 1.0 / (C.weight * C.zmp_half)
+    res[0] = (normal * C.s_toe - moment) * scale
+    res[1] = (moment - normal * C.s_heel) * scale
+    res[2] = (normal - C.min_load) / C.weight
+    res[3], res[4], res[5], res[6] = normal, moment, rear, front
+
+
+@_jit
+def _next_sample(t, period):
+    # Drake's next time of a periodic event (offset 0) after t.
+    nxt = (math.floor(t / period) + 1.0) * period
+    if nxt <= t:
+        nxt = nxt + period
+    return nxt
+
+
+@_jit
+def _advance(C, L1, L2, L3, S, X, u, PU, t, h, K, Xs, wk, res0, res1, Xout):
+    """One RK3 step of size h from (t, X) (Drake's RungeKutta3Integrator) into ``Xout``:
+    ``res0`` the witnesses at the start (with the voltages of the step), ``res1`` at the end;
+    ``K`` (4, n) the stages' derivatives.  One call site of the dynamics (compile time)."""
+    n = X.shape[0]
+    for stage in range(4):
+        if stage == 0:
+            tau = t
+            for i in range(n):
+                Xs[i] = X[i]
+        elif stage == 1:
+            tau = t + 0.5 * h
+            for i in range(n):
+                Xs[i] = X[i] + 0.5 * h * K[0, i]
+        elif stage == 2:
+            tau = t + h
+            for i in range(n):
+                Xs[i] = X[i] + h * (2.0 * K[1, i] - K[0, i])
+        else:
+            tau = t + h
+            for i in range(n):
+                Xout[i] = X[i] + h / 6.0 * (K[0, i] + 4.0 * K[1, i] + K[2, i])
+                Xs[i] = Xout[i]
+        _stage(C, L1, L2, L3, S, Xs, u, _push_force(PU, tau), K[stage], wk, res0 if stage == 0 else res1)
+
+
+@_jit
+def _terms(FF, row, gamma1, gamma2):
+    """The single-support feedforward's MotorTerms at the reference (``_Feedforward``):
+    ``FF[row]`` = (psi 2x2, phi 2, grad 2x2, centres 2, holding voltages 2)."""
+    d1 = gamma1 - FF[row, 10]
+    d2 = gamma2 - FF[row, 11]
+    acc1 = 0.0 + FF[row, 6] * d1
+    acc1 = acc1 + FF[row, 7] * d2
+    acc2 = 0.0 + FF[row, 8] * d1
+    acc2 = acc2 + FF[row, 9] * d2
+    return (
+        FF[row, 0],
+        FF[row, 1],
+        FF[row, 2],
+        FF[row, 3],
+        FF[row, 4],
+        0.0,
+        0.0,
+        FF[row, 5],
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        FF[row, 12] + acc1,
+        FF[row, 13] + acc2,
+    )
+
+
+@_jit
+def _log(C, S, X, u, ref, f, res, t, log, r):
+    rf, ff = _sensor_filtered(S, X[8:])
+    zmp, _ = _sensor_zmp(S, rf, ff, X[8 + 2 * S.n])
+    log[0, r] = t
+    log[1, r] = (res[4] / res[3] - C.zmp_centre) / C.zmp_half
+    log[2, r] = zmp
+    for i in range(3):
+        log[3 + i, r] = X[1 + i]
+        log[6 + i, r] = X[5 + i]
+        log[9 + i, r] = u[i]
+        log[12 + i, r] = ref[i]
+    log[15, r] = f
+    log[16, r], log[17, r] = res[5], res[6]
+
+
+@_jit
+def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, log):
+    """The cascade from ``X0`` (plant 8 + estimator) for ``duration`` seconds, up to the first
+    rotation of the foot; writes the log at the log times and returns ``(rows, status, time
+    of the first switch, edge (1 toe, -1 heel, 0 none))``.
+
+    ``G``: the sliding-mode law's constants (both controllers); ``FF`` (2, 14): their
+    feedforward (:func:`_terms`), row 0 the (ankle, trunk) controller, row 1 the swing hip on
+    its first channel; ``O``: the outer loop's law constants; ``SH``: the shaper's
+    (:func:`shaper_step`); ``loop`` = (T, log period, closed, shaper on, error sign, ZMP
+    reference, ankle centre, trunk initial, swing centre, initial region, isolation [s]);
+    ``PU`` the push (:func:`_push_force`).
+    """
+    T, log_period, closed, shaped = loop[0], loop[1], loop[2] > 0.0, loop[3] > 0.0
+    sign, zref, c_ank, g0, c_sw = loop[4], loop[5], loop[6], loop[7], loop[8]
+    isolation = loop[10]
+    n = X0.shape[0]
+    X = X0.copy()
+    Xn = np.empty(n)
+    Xs = np.empty(n)
+    K = np.empty((4, n))
+    wk = np.empty((WORKSPACE_ROWS, 4))
+    res0 = np.empty(7)
+    res1 = np.empty(7)
+    u = np.zeros(3)
+    ref = np.array([g0, 0.0, 0.0])  # the trunk reference the inner loop reads
+    # The outer loop's output and internal state, the shaper's state.
+    tg, ts = g0, 0.0
+    active = int(loop[9])
+    xr = np.zeros(O.n)
+    x_next = np.zeros(O.n)
+    sp, ss, sa = g0, 0.0, 0.0
+    t = 0.0
+    sample_at = 0.0
+    status, t_rot, edge = COMPLETED, math.nan, 0
+    rows = 0
+    first = True
+    while True:
+        if first:
+            # Drake's loggers publish at the initial time (the voltages still zero); the
+            # per-step check below reads the same margins.
+            _advance(C, L1, L2, L3, S, X, u, PU, t, 0.0, K, Xs, wk, res1, res0, Xn)
+            _log(C, S, X, u, ref, _push_force(PU, t), res1, t, log, rows)
+            rows += 1
+            first = False
+        # The per-step contact check, before this instant's discrete updates: the margins
+        # with the held voltages (those at the end of the last step).
+        if res1[0] < 0.0 or res1[1] < 0.0:
+            status, t_rot = ROTATED, t
+            edge = 1 if res1[0] < res1[1] else -1
+            break
+        if t == sample_at:
+            # Discrete updates at t, every one from the pre-update values.
+            rf, ff = _sensor_filtered(S, X[8:])
+            zmp, _ = _sensor_zmp(S, rf, ff, X[8 + 2 * S.n])
+            ntg, nts, nact = tg, ts, active
+            if closed:
+                e = sign * (zref - zmp)
+                ntg, nts, nact = _outer_law(O, t, tg, ts, active, 0.0, e, xr, x_next)
+                for i in range(O.n):
+                    xr[i] = x_next[i]
+            rg, rs, ra = ref[0], ref[1], ref[2]
+            terms = _terms(FF, 0, c_ank, rg)
+            v0, v1, _, _ = _smc_law(G, terms, c_ank, rg, 0.0, rs, 0.0, ra, X[1], X[2], X[5], X[6])
+            terms = _terms(FF, 1, c_sw, 0.0)
+            v2, _, _, _ = _smc_law(G, terms, c_sw, 0.0, 0.0, 0.0, 0.0, 0.0, X[3], 0.0, X[7], 0.0)
+            u[0], u[1], u[2] = v0, v1, v2
+            if closed and shaped:
+                sp, ss, sa = shaper_step(SH, sp, ss, tg, ts)
+                ref[0], ref[1], ref[2] = sp, ss, sa
+            else:
+                ref[0], ref[1], ref[2] = ntg, nts, 0.0
+            tg, ts, active = ntg, nts, nact
+        # The step: to the next sample, log time or the end, whichever comes first.  A
+        # witness (toe, heel, load) that goes from > 0 to <= 0 in it is isolated by bisection
+        # on one step from t, as Drake's Simulator does, and ends the run there.
+        ns = _next_sample(t, T)
+        nl = _next_sample(t, log_period)
+        t_end = min(ns, nl, duration)
+        h = t_end - t
+        lo, hi, trial, isolating = 0.0, h, h, False
+        while True:
+            _advance(C, L1, L2, L3, S, X, u, PU, t, trial, K, Xs, wk, res0, res1, Xn)
+            crossed = False
+            for w in range(3):
+                if res0[w] > 0.0 and res1[w] <= 0.0:
+                    crossed = True
+            if not isolating:
+                if not crossed:
+                    break
+                isolating = True
+            elif trial == hi and hi - lo <= isolation:
+                break
+            elif crossed:
+                hi = trial
+            else:
+                lo = trial
+            trial = hi if hi - lo <= isolation else 0.5 * (lo + hi)
+        if isolating:
+            t_rot = t + hi
+            if (res0[0] > 0.0 and res1[0] <= 0.0) or (res0[1] > 0.0 and res1[1] <= 0.0):
+                status = ROTATED
+                edge = 1 if res1[0] <= res1[1] else -1
+            else:
+                status = LIFT_OFF
+            break
+        for i in range(n):
+            X[i] = Xn[i]
+        if t_end == ns:
+            sample_at = ns
+        t = t_end
+        if t == nl:
+            _log(C, S, X, u, ref, _push_force(PU, t), res1, t, log, rows)
+            rows += 1
+        if t >= duration:
+            # AdvanceTo returns here: no per-step check at the end time.
+            break
+    return rows, status, t_rot, edge
