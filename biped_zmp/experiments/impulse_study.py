@@ -124,8 +124,7 @@ def _as_run(impulse_N_s, closed_loop, log: SingleSupportLog) -> ImpulseRun:
 
 class _Runner:
     """Pushes on one configuration (``base`` but the impulse), on ``backend``: the compiled
-    loop is set up once and reused; a kernel run asked to go past a rotation that happens is
-    rerun on the diagram."""
+    loop is set up once and reused."""
 
     def __init__(self, base, closed_loop, backend):
         check_choice("backend", backend, IMPULSE_BACKENDS)
@@ -136,14 +135,11 @@ class _Runner:
 
     def __call__(self, impulse_N_s, duration_s, stop_on_rotation=True):
         config = _config(self.base, impulse_N_s, self.closed_loop, stop_on_rotation)
-        log = None
         if self.backend == "kernel":
             if self._fast is None:
                 self._fast = prepare_fast(config)
-            log = self._fast.simulate(config.push, duration_s)
-            if not stop_on_rotation and log.mode_state[2] > 0:
-                log = None
-        if log is None:
+            log = self._fast.simulate(config.push, duration_s, stop_on_rotation)
+        else:
             log = build_single_support_diagram(config).simulate(duration_s)
         return _as_run(impulse_N_s, self.closed_loop, log), log
 
@@ -234,8 +230,9 @@ def impulse_example_logs(
 ) -> dict:
     """The runs a figure shows: ``{(closed_loop, impulse_N_s): log}`` for the largest survived
     and the first failing impulse of each loop, run to the end (no stop on rotation; on the
-    kernel backend the runs that rotate go to the diagram, in ``jobs`` worker processes)."""
+    diagram backend in ``jobs`` worker processes)."""
     check_number("jobs", jobs, 1, 1024)
+    check_choice("backend", backend, IMPULSE_BACKENDS)
     base = SingleSupportConfig() if base is None else base
     logs, on_diagram = {}, []
     for th in (study.open_loop, study.closed_loop):
@@ -244,18 +241,17 @@ def impulse_example_logs(
             if not math.isfinite(impulse) or impulse <= 0.0:
                 continue
             if backend == "kernel":
-                run, log = push(impulse, study.duration_s)
-                if not run.rotated:
-                    logs[(th.closed_loop, impulse)] = log
-                    continue
-            on_diagram.append((impulse, th.closed_loop))
+                logs[(th.closed_loop, impulse)] = push(impulse, study.duration_s, False)[1]
+            else:
+                on_diagram.append((impulse, th.closed_loop))
+    regulator_tf = _as_coefficients(base.regulator)
     tasks = [
-        (impulse, closed, dataclasses.replace(base, regulator=None), study.duration_s)
+        (impulse, closed, dataclasses.replace(base, regulator=None), study.duration_s, regulator_tf)
         for impulse, closed in on_diagram
     ]
-    regulator_tf = _as_coefficients(base.regulator)
-    tasks = [t + (regulator_tf,) for t in tasks]
-    for (impulse, closed), log in zip(on_diagram, _map(_diagram_log_task, tasks, jobs, base, regulator_tf is None)):
+    for (impulse, closed), log in zip(
+        on_diagram, _map(_diagram_log_task, tasks, jobs, base, regulator_tf is None)
+    ):
         logs[(closed, impulse)] = log
     return logs
 

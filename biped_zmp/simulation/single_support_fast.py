@@ -25,6 +25,7 @@ from biped_zmp.simulation.single_support import (
     build_single_support_diagram,
 )
 from biped_zmp.simulation.single_support_kernel import (
+    FALLEN,
     LIFT_OFF,
     LOG_ROWS,
     ROTATED,
@@ -43,33 +44,39 @@ WITNESS_ISOLATION_S = 1e-6
 
 
 def _plant_constants(model) -> KernelConstants:
-    pv = model.pivots[FLAT]
-    V = np.zeros((4, 4, 2))
+    pivots = [model.pivots[m] for m in (FLAT, TOE, HEEL)]
+    V = np.zeros((3, 4, 4, 2))
     VM = np.zeros((4, 4))
-    for b, vectors in enumerate(pv.vectors):
-        for k, v in enumerate(vectors):
-            if v is not None:
-                V[b, k] = v
-                VM[b, k] = 1.0
-    PV = np.zeros((4, 2))
+    PV = np.zeros((3, 4, 2))
     PM = np.zeros(4)
-    for k, v in enumerate(pv.push):
-        if v is not None:
-            PV[k] = v
-            PM[k] = 1.0
+    for m, pv in enumerate(pivots):
+        for b, vectors in enumerate(pv.vectors):
+            for k, v in enumerate(vectors):
+                if v is not None:
+                    V[m, b, k] = v
+                    VM[b, k] = 1.0
+        for k, v in enumerate(pv.push):
+            if v is not None:
+                PV[m, k] = v
+                PM[k] = 1.0
+
+    def stack(name):
+        return np.array([np.asarray(getattr(pv, name), dtype=float) for pv in pivots])
+
     f = np.asarray
     return KernelConstants(
-        P=f(pv.P, float),
-        Q=f(pv.Q, float),
-        Gx=f(pv.Gx, float),
-        Gz=f(pv.Gz, float),
+        P=stack("P"),
+        Q=stack("Q"),
+        Gx=stack("Gx"),
+        Gz=stack("Gz"),
         V=V,
         VM=VM,
         PV=PV,
         PM=PM,
-        ex=float(pv.ex),
-        mass=f(pv.masses, float),
-        inertia=f(pv.inertias, float),
+        ex=stack("ex"),
+        edge=stack("forward_position_m"),
+        mass=f(pivots[0].masses, float),
+        inertia=f(pivots[0].inertias, float),
         Jm=f(model.Jm, float),
         ktR=f(model.kt_over_R, float),
         ke=f(model.ke, float),
@@ -88,6 +95,7 @@ def _plant_constants(model) -> KernelConstants:
         zmp_half=float(model.zmp_half),
         weight=float(model.weight_N),
         min_load=float(model.params.min_normal_load_N),
+        fall_angle=float(model.params.fall_foot_angle_rad),
     )
 
 
@@ -150,13 +158,14 @@ class FastSingleSupport:
                 centres[2],
                 float(outer.initial_region(g0)),
                 WITNESS_ISOLATION_S,
+                1.0,
             ]
         )
 
-    def simulate(self, push, duration_s: float) -> SingleSupportLog:
-        """The run with ``push`` (a ``TrunkPush``) up to ``duration_s`` or the first rotation
-        of the foot, as the diagram's log (``mode_state``: the first switch's mode and exact
-        time; the outcome ``tipped`` when the foot rotated or lifted off)."""
+    def simulate(self, push, duration_s: float, stop_on_rotation: bool = True) -> SingleSupportLog:
+        """The run with ``push`` (a ``TrunkPush``) for ``duration_s``, as the diagram's log:
+        stopped at the foot's first rotation with ``stop_on_rotation`` (as the diagram's
+        ``RotationStop``), else through the rotations and landings (until a fall)."""
         check_duration("duration_s", duration_s)
         PU = np.array(
             [
@@ -166,10 +175,13 @@ class FastSingleSupport:
                 1.0 if push.shape == "rectangular" else 0.0,
             ]
         )
+        loop = self._loop.copy()
+        loop[11] = 1.0 if stop_on_rotation else 0.0
         rows_max = int(math.ceil(duration_s / self.config.log_period_s)) + 3
         log = np.zeros((LOG_ROWS, rows_max))
+        mode_state = np.zeros(4)
         L1, L2, L3 = self._L
-        rows, status, t_rot, edge = run_single_support(
+        rows, status = run_single_support(
             self._C,
             L1,
             L2,
@@ -179,57 +191,58 @@ class FastSingleSupport:
             self._FF,
             self._O,
             self._SH,
-            self._loop,
+            loop,
             PU,
             self._X0,
             float(duration_s),
             log,
+            mode_state,
         )
-        return _as_log(log[:, :rows], int(status), float(t_rot), int(edge))
+        return _as_log(log[:, :rows], int(status), mode_state)
 
 
-def _as_log(rows: np.ndarray, status: int, t_rot: float, edge: int) -> SingleSupportLog:
+def _as_log(rows: np.ndarray, status: int, mode_state: np.ndarray) -> SingleSupportLog:
     n = rows.shape[1]
-    zeros = np.zeros((1, n))
     signals = {
         "true_zmp": rows[1:2].copy(),
         "zmp": rows[2:3].copy(),
-        "foot_angle": zeros.copy(),
-        "mode": zeros.copy(),
+        "foot_angle": rows[18:19].copy(),
+        "mode": rows[19:20].copy(),
         "motor_state": rows[3:9].copy(),
         "motor_voltage_V": rows[9:12].copy(),
         "trunk_motor_reference": rows[12:15].copy(),
         "push_force_N": np.vstack((rows[15], np.zeros(n))),
         "load_cell_forces": rows[16:18].copy(),
     }
+    t_switch = float(mode_state[1])
     if status == ROTATED:
-        cause = "toe_edge" if edge > 0 else "heel_edge"
-        mode = TOE if edge > 0 else HEEL
-        mode_state = np.array([float(mode), t_rot, 1.0, t_rot])
+        cause = "toe_edge" if mode_state[0] > 0 else "heel_edge"
         outcome = RunOutcome(
             "tipped",
-            t_rot,
-            f"tipped: {cause}: the foot rotates at t = {t_rot:.6f} s",
+            t_switch,
+            f"tipped: {cause}: the foot rotates at t = {t_switch:.6f} s",
             cause,
             "rotation_stop",
         )
+    elif status in (LIFT_OFF, FALLEN):
+        cause = "lift_off" if status == LIFT_OFF else "fallen"
+        outcome = RunOutcome(
+            "tipped",
+            float(rows[0, -1]),
+            f"tipped: {cause}: single support ended",
+            cause,
+            "single_support_plant",
+        )
     else:
-        mode_state = np.array([float(FLAT), 0.0, 0.0, -1.0])
-        if status == LIFT_OFF:
-            outcome = RunOutcome(
-                "tipped",
-                t_rot,
-                f"tipped: lift_off: single support ended at t = {t_rot:.6f} s",
-                "lift_off",
-                "single_support_plant",
-            )
-        else:
-            outcome = RunOutcome("completed", float(rows[0, -1]))
-    return SingleSupportLog(t=rows[0].copy(), signals=signals, outcome=outcome, mode_state=mode_state)
+        outcome = RunOutcome("completed", float(rows[0, -1]))
+    return SingleSupportLog(
+        t=rows[0].copy(), signals=signals, outcome=outcome, mode_state=mode_state.copy()
+    )
 
 
 def prepare_fast(config: SingleSupportConfig) -> FastSingleSupport:
-    """The compiled path for ``config`` (its push is ignored: each run passes its own)."""
+    """The compiled path for ``config`` (its push and ``stop_on_rotation`` are ignored: each
+    run passes its own)."""
     if not isinstance(config, SingleSupportConfig):
         fail("config", "a SingleSupportConfig", type(config).__name__)
-    return FastSingleSupport(dataclasses.replace(config, stop_on_rotation=True))
+    return FastSingleSupport(config)

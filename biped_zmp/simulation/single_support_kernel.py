@@ -24,9 +24,10 @@ __all__ = [
     "COMPLETED",
     "ROTATED",
     "LIFT_OFF",
+    "FALLEN",
     "LOG_ROWS",
     "WORKSPACE_ROWS",
-    "evaluate_flat",
+    "evaluate",
     "shaper_step",
     "run_single_support",
 ]
@@ -39,25 +40,27 @@ _sensor_zmp = NUMBA_CORE.sensor_zmp
 _smc_law = NUMBA_CORE.sliding_mode_law
 _outer_law = NUMBA_CORE.outer_loop_law
 
-#: How a run ended: completed, the foot rotated (toe or heel edge), the normal load vanished.
-COMPLETED, ROTATED, LIFT_OFF = 0, 1, 2
+#: How a run ended: completed, stopped at the foot's first rotation, the normal load vanished,
+#: the foot rotated to the fall angle.
+COMPLETED, ROTATED, LIFT_OFF, FALLEN = 0, 1, 2, 3
 #: Log rows: t, true ZMP, measured ZMP, motor state (6), voltages (3), trunk reference (3),
-#: push force, cells (rear, front).
-LOG_ROWS = 18
+#: push force, cells (rear, front), foot angle, mode.
+LOG_ROWS = 20
 
 
 class KernelConstants(NamedTuple):
-    """The flat-foot robot (``SingleSupportModel``'s FLAT pivot) and the loop's scalars."""
+    """``SingleSupportModel``'s pivots (index 0 flat, 1 toe, 2 heel) and scalars."""
 
-    P: np.ndarray  # (4, 4) sum m v_i . v_j
-    Q: np.ndarray  # (4, 4) sum m v_i x v_j
-    Gx: np.ndarray  # (4,)
-    Gz: np.ndarray  # (4,)
-    V: np.ndarray  # (4 bodies, 4 angles, 2) body vectors, zero where absent
+    P: np.ndarray  # (3, 4, 4) sum m v_i . v_j
+    Q: np.ndarray  # (3, 4, 4) sum m v_i x v_j
+    Gx: np.ndarray  # (3, 4)
+    Gz: np.ndarray  # (3, 4)
+    V: np.ndarray  # (3, 4 bodies, 4 angles, 2) body vectors, zero where absent
     VM: np.ndarray  # (4, 4) 1.0 where a body vector exists
-    PV: np.ndarray  # (4, 2) push-point vectors
+    PV: np.ndarray  # (3, 4, 2) push-point vectors
     PM: np.ndarray  # (4,) 1.0 where a push vector exists
-    ex: float  # pivot x (backward) [m]
+    ex: np.ndarray  # (3,) pivot x (backward) [m]
+    edge: np.ndarray  # (3,) pivot position along the foot (forward) [m]
     mass: np.ndarray  # (4,)
     inertia: np.ndarray  # (4,)
     Jm: np.ndarray  # (3,) rotor inertias
@@ -78,57 +81,80 @@ class KernelConstants(NamedTuple):
     zmp_half: float
     weight: float
     min_load: float
+    fall_angle: float
 
 
-#: Rows of :func:`evaluate_flat`'s workspace (4 columns): 13 vectors, then M (4), W (3),
-#: M W (4) and the reduced mass matrix (3).
-WORKSPACE_ROWS = 27
+#: Rows of :func:`evaluate`'s workspace (4 columns): 13 vectors, then M (4), W (4), M W (4),
+#: the mass matrix in the mode's coordinates (4, eliminated in place) and its copy (4), and
+#: cos / sin of the angle differences (4 each).
+WORKSPACE_ROWS = 41
 
 
 @_jit
-def evaluate_flat(C, L1, L2, L3, x, u0, u1, u2, push_fwd, xdot, wk):
-    """The flat-foot dynamics at ``x`` (8, SingleSupportState order) into ``xdot``;
-    returns ``(normal, moment, rear cell, front cell)``, operation for operation
-    ``SingleSupportModel.evaluate(FLAT, ...)``; ``wk``: (WORKSPACE_ROWS, 4) scratch."""
+def evaluate(C, L1, L2, L3, mi, x, u0, u1, u2, push_fwd, xdot, wk):
+    """The dynamics in contact mode ``mi`` (0 flat, 1 toe, 2 heel) at ``x`` (8,
+    SingleSupportState order) into ``xdot``; returns ``(normal, moment, rear cell, front
+    cell)``, operation for operation ``SingleSupportModel.evaluate``; ``wk``:
+    (WORKSPACE_ROWS, 4) scratch, whose rows 29-32 then hold the mass matrix."""
     r, jj, kk, alpha, rate, curv, ca, sa = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5], wk[6], wk[7]
     bias, tau, rhs, ydd, add = wk[8], wk[9], wk[10], wk[11], wk[12]
-    Ma, W, MW, My = wk[13:17], wk[17:20], wk[20:24], wk[24:27]
+    Ma, W, MW, My, Mc = wk[13:17], wk[17:21], wk[21:25], wk[25:29], wk[29:33]
+    cd, sd = wk[33:37], wk[37:41]
+    rot = mi != 0
+    o = 1 if rot else 0
+    # Loop bounds read at run time: no full unrolling of the nested loops (compile time).
+    nb = C.mass.shape[0]
+    nm = C.Jm.shape[0]
+    n = nm + o
+    P, Q = C.P[mi], C.Q[mi]
     r[0], jj[0], kk[0] = _smart_joint(L1, x[1])
     r[1], jj[1], kk[1] = _smart_joint(L2, x[2])
     r[2], jj[2], kk[2] = _smart_joint(L3, x[3])
-    alpha[0], rate[0], curv[0] = 0.0, 0.0, 0.0
-    for i in range(3):
+    alpha[0] = x[0] if rot else 0.0
+    rate[0] = x[4] if rot else 0.0
+    curv[0] = 0.0
+    for i in range(nm):
         gd = x[5 + i]
         alpha[i + 1] = alpha[i] + r[i]
         rate[i + 1] = rate[i] + jj[i] * gd
         curv[i + 1] = curv[i] + kk[i] * gd * gd
-    for i in range(4):
+    for i in range(nb):
         ca[i] = math.cos(alpha[i])
         sa[i] = math.sin(alpha[i])
-    Fx, Fz = -push_fwd, 0.0
-    for i in range(4):
-        Ma[i, i] = C.P[i, i] + C.inertia[i]
+        cd[i, i], sd[i, i] = 1.0, 0.0
         for j in range(i + 1, 4):
+            # alpha_j - alpha_i; its negative is exact, cos even and sin odd.
             d = alpha[j] - alpha[i]
-            Ma[i, j] = math.cos(d) * C.P[i, j] + math.sin(d) * C.Q[i, j]
+            cd[i, j] = math.cos(d)
+            sd[i, j] = math.sin(d)
+            cd[j, i] = cd[i, j]
+            sd[j, i] = -sd[i, j]
+    Fx, Fz = -push_fwd, 0.0
+    for i in range(nb):
+        Ma[i, i] = P[i, i] + C.inertia[i]
+        for j in range(i + 1, 4):
+            Ma[i, j] = cd[i, j] * P[i, j] + sd[i, j] * Q[i, j]
             Ma[j, i] = Ma[i, j]
-    for i in range(4):
+    for i in range(nb):
         acc = 0.0
-        for k in range(4):
+        for k in range(nb):
             acc = acc + Ma[i, k] * curv[k]
             if k != i:
-                d = alpha[k] - alpha[i]
-                acc = acc + rate[k] * rate[k] * (math.cos(d) * C.Q[i, k] - math.sin(d) * C.P[i, k])
-        acc = acc - C.g * (C.Gx[i] * ca[i] + C.Gz[i] * sa[i])
+                acc = acc + rate[k] * rate[k] * (cd[i, k] * Q[i, k] - sd[i, k] * P[i, k])
+        acc = acc - C.g * (C.Gx[mi, i] * ca[i] + C.Gz[mi, i] * sa[i])
         if C.PM[i] > 0.0:
-            vx, vz = C.PV[i, 0], C.PV[i, 1]
+            vx, vz = C.PV[mi, i, 0], C.PV[mi, i, 1]
             acc = acc - ((ca[i] * vz - sa[i] * vx) * Fx + (-sa[i] * vz - ca[i] * vx) * Fz)
         bias[i] = acc
-    # W: the columns d alpha / d gamma_i (the foot is fixed).
-    for c in range(3):
-        for i in range(4):
-            W[c, i] = jj[c] if i > c else 0.0
-    for i in range(3):
+    # W: the columns d alpha / d y (the foot angle while rotating, then gamma_1..3).
+    for c in range(n):
+        m = c - o
+        for i in range(nb):
+            if m < 0:
+                W[c, i] = 1.0
+            else:
+                W[c, i] = jj[m] if i > m else 0.0
+    for i in range(nm):
         ui = min(max((u0, u1, u2)[i], -C.umax[i]), C.umax[i])
         gd = x[5 + i]
         t = C.ktR[i] * (ui - C.ke[i] * gd) - C.b[i] * gd
@@ -140,54 +166,45 @@ def evaluate_flat(C, L1, L2, L3, x, u0, u1, u2, push_fwd, xdot, wk):
         else:
             stop = 0.0
         tau[i] = t + stop
-    for i in range(4):
-        for c in range(3):
+    for i in range(nb):
+        for c in range(n):
             s = 0.0
-            for k in range(4):
+            for k in range(nb):
                 s = s + Ma[i, k] * W[c, k]
             MW[i, c] = s
-    for a in range(3):
-        for c in range(a, 3):
+    for a in range(n):
+        for c in range(a, n):
             s = 0.0
-            for i in range(4):
+            for i in range(nb):
                 s = s + W[a, i] * MW[i, c]
-            if a == c:
-                s = s + C.Jm[a]
+            if a == c and a >= o:
+                s = s + C.Jm[a - o]
             My[a, c] = s
             My[c, a] = s
+            Mc[a, c] = s
+            Mc[c, a] = s
         s = 0.0
-        for i in range(4):
+        for i in range(nb):
             s = s + W[a, i] * bias[i]
-        rhs[a] = tau[a] - s
-    # Gaussian elimination without pivoting (SPD), as the model's _solve.
-    for k in range(3):
-        inv = 1.0 / My[k, k]
-        for i in range(k + 1, 3):
-            f = My[i, k] * inv
-            for j in range(k + 1, 3):
-                My[i, j] = My[i, j] - f * My[k, j]
-            rhs[i] = rhs[i] - f * rhs[k]
-    for k in range(2, -1, -1):
-        acc = rhs[k]
-        for j in range(k + 1, 3):
-            acc = acc - My[k, j] * ydd[j]
-        ydd[k] = acc / My[k, k]
-    for i in range(4):
+        gen = tau[a - o] if a >= o else 0.0
+        rhs[a] = gen - s
+    _eliminate(My, rhs, ydd, n)
+    for i in range(nb):
         s = 0.0
-        for c in range(3):
+        for c in range(n):
             s = s + W[c, i] * ydd[c]
         add[i] = s + curv[i]
-    xdot[0] = 0.0
+    xdot[0] = rate[0] if rot else 0.0
     xdot[1], xdot[2], xdot[3] = x[5], x[6], x[7]
-    xdot[4] = 0.0
-    xdot[5], xdot[6], xdot[7] = ydd[0], ydd[1], ydd[2]
+    xdot[4] = ydd[0] if rot else 0.0
+    xdot[5], xdot[6], xdot[7] = ydd[o], ydd[o + 1], ydd[o + 2]
     # Newton-Euler of the whole robot about the sole point under the ankle.
     FX, FZ, MO = 0.0, 0.0, 0.0
-    for bdy in range(4):
-        px, pz, ax, az = C.ex, 0.0, 0.0, 0.0
-        for k in range(4):
+    for bdy in range(nb):
+        px, pz, ax, az = C.ex[mi], 0.0, 0.0, 0.0
+        for k in range(nb):
             if C.VM[bdy, k] > 0.0:
-                vx, vz = C.V[bdy, k, 0], C.V[bdy, k, 1]
+                vx, vz = C.V[mi, bdy, k, 0], C.V[mi, bdy, k, 1]
                 rx, rz = ca[k] * vx + sa[k] * vz, -sa[k] * vx + ca[k] * vz
                 w2 = rate[k] * rate[k]
                 px, pz = px + rx, pz + rz
@@ -196,15 +213,36 @@ def evaluate_flat(C, L1, L2, L3, x, u0, u1, u2, push_fwd, xdot, wk):
         fx, fz = C.mass[bdy] * ax, C.mass[bdy] * (az + C.g)
         FX, FZ = FX + fx, FZ + fz
         MO = MO + C.inertia[bdy] * add[bdy] + pz * fx - px * fz
-    ex_x, ex_z = C.ex, 0.0
-    for k in range(4):
+    ex_x, ex_z = C.ex[mi], 0.0
+    for k in range(nb):
         if C.PM[k] > 0.0:
-            vx, vz = C.PV[k, 0], C.PV[k, 1]
+            vx, vz = C.PV[mi, k, 0], C.PV[mi, k, 1]
             ex_x, ex_z = ex_x + (ca[k] * vx + sa[k] * vz), ex_z + (-sa[k] * vx + ca[k] * vz)
     normal = FZ - Fz
     MO = MO - (ex_z * Fx - ex_x * Fz)
-    front = (MO - normal * C.s_rear) / (C.s_front - C.s_rear)
+    if rot:
+        # All of the load is at the pivot edge: the lever rule between the two cells.
+        front = normal * (C.edge[mi] - C.s_rear) / (C.s_front - C.s_rear)
+    else:
+        front = (MO - normal * C.s_rear) / (C.s_front - C.s_rear)
     return normal, MO, normal - front, front
+
+
+@_jit
+def _eliminate(M, b, z, n):
+    # Gaussian elimination without pivoting (SPD), as the model's _solve; M and b in place.
+    for k in range(n):
+        inv = 1.0 / M[k, k]
+        for i in range(k + 1, n):
+            f = M[i, k] * inv
+            for j in range(k + 1, n):
+                M[i, j] = M[i, j] - f * M[k, j]
+            b[i] = b[i] - f * b[k]
+    for k in range(n - 1, -1, -1):
+        acc = b[k]
+        for j in range(k + 1, n):
+            acc = acc - M[k, j] * z[j]
+        z[k] = acc / M[k, k]
 
 
 @_jit
@@ -236,29 +274,37 @@ def _push_force(PU, t):
 
 
 @_jit
-def _stage(C, L1, L2, L3, S, X, u, f, out, wk, res):
-    """Plant and estimator derivatives of the packed state ``X`` into ``out``; ``res`` gets
-    (toe margin, heel margin, load margin, normal, moment, rear, front)."""
-    normal, moment, rear, front = evaluate_flat(C, L1, L2, L3, X, u[0], u[1], u[2], f, out, wk)
+def _stage(C, L1, L2, L3, S, mi, X, u, f, out, wk, res):
+    """Plant and estimator derivatives of the packed state ``X`` in mode ``mi`` into
+    ``out``; ``res`` gets the mode's three witnesses (flat: toe margin, heel margin, load
+    margin; rotating: rotation angle, fall margin, load margin), then normal, moment, rear,
+    front."""
+    normal, moment, rear, front = evaluate(C, L1, L2, L3, mi, X, u[0], u[1], u[2], f, out, wk)
     _sensor_rates(S, X[8:], rear, front, out[8:])
-    scale = 1.0 / (C.weight * C.zmp_half)
-    res[0] = (normal * C.s_toe - moment) * scale
-    res[1] = (moment - normal * C.s_heel) * scale
+    if mi == 0:
+        scale = 1.0 / (C.weight * C.zmp_half)
+        res[0] = (normal * C.s_toe - moment) * scale
+        res[1] = (moment - normal * C.s_heel) * scale
+    else:
+        res[0] = -X[0] if mi == 1 else X[0]
+        res[1] = C.fall_angle - res[0]
     res[2] = (normal - C.min_load) / C.weight
     res[3], res[4], res[5], res[6] = normal, moment, rear, front
 
 
 @_jit
 def _next_sample(t, period):
-    # Drake's next time of a periodic event (offset 0) after t.
-    nxt = (math.floor(t / period) + 1.0) * period
+    # Drake's next time of a periodic event (offset 0) after t (LeafSystem's
+    # GetNextSampleTime: ceil, then one more period if that is not after t).
+    k = math.ceil(t / period)
+    nxt = k * period
     if nxt <= t:
-        nxt = nxt + period
+        nxt = (k + 1.0) * period
     return nxt
 
 
 @_jit
-def _advance(C, L1, L2, L3, S, X, u, PU, t, h, K, Xs, wk, res0, res1, Xout):
+def _advance(C, L1, L2, L3, S, mi, X, u, PU, t, h, K, Xs, wk, res0, res1, Xout):
     """One RK3 step of size h from (t, X) (Drake's RungeKutta3Integrator) into ``Xout``:
     ``res0`` the witnesses at the start (with the voltages of the step), ``res1`` at the end;
     ``K`` (4, n) the stages' derivatives.  One call site of the dynamics (compile time)."""
@@ -281,7 +327,8 @@ def _advance(C, L1, L2, L3, S, X, u, PU, t, h, K, Xs, wk, res0, res1, Xout):
             for i in range(n):
                 Xout[i] = X[i] + h / 6.0 * (K[0, i] + 4.0 * K[1, i] + K[2, i])
                 Xs[i] = Xout[i]
-        _stage(C, L1, L2, L3, S, Xs, u, _push_force(PU, tau), K[stage], wk, res0 if stage == 0 else res1)
+        res = res0 if stage == 0 else res1
+        _stage(C, L1, L2, L3, S, mi, Xs, u, _push_force(PU, tau), K[stage], wk, res)
 
 
 @_jit
@@ -313,7 +360,7 @@ def _terms(FF, row, gamma1, gamma2):
 
 
 @_jit
-def _log(C, S, X, u, ref, f, res, t, log, r):
+def _log(C, S, mi, X, u, ref, f, res, t, log, r):
     rf, ff = _sensor_filtered(S, X[8:])
     zmp, _ = _sensor_zmp(S, rf, ff, X[8 + 2 * S.n])
     log[0, r] = t
@@ -326,24 +373,42 @@ def _log(C, S, X, u, ref, f, res, t, log, r):
         log[12 + i, r] = ref[i]
     log[15, r] = f
     log[16, r], log[17, r] = res[5], res[6]
+    log[18, r] = X[0]
+    log[19, r] = (0.0, 1.0, -1.0)[mi]
 
 
 @_jit
-def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, log):
-    """The cascade from ``X0`` (plant 8 + estimator) for ``duration`` seconds, up to the first
-    rotation of the foot; writes the log at the log times and returns ``(rows, status, time
-    of the first switch, edge (1 toe, -1 heel, 0 none))``.
+def _land(X, wk):
+    """A rotating foot lands flat (``SingleSupportModel.landing_impact``): ``X`` in place,
+    with the mass matrix that :func:`evaluate`'s last call at ``X`` left in ``wk``."""
+    M = wk[29:33]
+    b = wk[10]
+    z = wk[11]
+    b[0], b[1], b[2], b[3] = 1.0, 0.0, 0.0, 0.0
+    _eliminate(M, b, z, 4)
+    impulse = -X[4] / z[0]
+    X[0] = 0.0
+    X[4] = 0.0
+    for i in range(3):
+        X[5 + i] = X[5 + i] + z[1 + i] * impulse
+
+
+@_jit
+def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, log, mode_state):
+    """The cascade from ``X0`` (plant 8 + estimator, flat foot) for ``duration`` seconds;
+    writes the log at the log times and ``mode_state`` (the plant's [mode, time of the last
+    switch, switches, time of the first switch]); returns ``(rows, status)``.
 
     ``G``: the sliding-mode law's constants (both controllers); ``FF`` (2, 14): their
     feedforward (:func:`_terms`), row 0 the (ankle, trunk) controller, row 1 the swing hip on
     its first channel; ``O``: the outer loop's law constants; ``SH``: the shaper's
     (:func:`shaper_step`); ``loop`` = (T, log period, closed, shaper on, error sign, ZMP
-    reference, ankle centre, trunk initial, swing centre, initial region, isolation [s]);
-    ``PU`` the push (:func:`_push_force`).
+    reference, ankle centre, trunk initial, swing centre, initial region, isolation [s],
+    stop at the first rotation); ``PU`` the push (:func:`_push_force`).
     """
     T, log_period, closed, shaped = loop[0], loop[1], loop[2] > 0.0, loop[3] > 0.0
     sign, zref, c_ank, g0, c_sw = loop[4], loop[5], loop[6], loop[7], loop[8]
-    isolation = loop[10]
+    isolation, stop_on_rotation = loop[10], loop[11] > 0.0
     n = X0.shape[0]
     X = X0.copy()
     Xn = np.empty(n)
@@ -360,25 +425,50 @@ def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, l
     xr = np.zeros(O.n)
     x_next = np.zeros(O.n)
     sp, ss, sa = g0, 0.0, 0.0
+    mode_state[0], mode_state[1], mode_state[2], mode_state[3] = 0.0, 0.0, 0.0, -1.0
+    # The mode index from data, not a literal 0: one compiled specialisation of the dynamics.
+    mi = int(mode_state[0])
     t = 0.0
     sample_at = 0.0
-    status, t_rot, edge = COMPLETED, math.nan, 0
+    status = COMPLETED
     rows = 0
-    first = True
+    fresh = True  # the witnesses at (t, X) are to be evaluated (start, or a mode change)
+    deciding = False  # a landing's contact mode is to be chosen
+    stopping = False  # the first rotation ends the run
+    log_now = True
     while True:
-        if first:
-            # Drake's loggers publish at the initial time (the voltages still zero); the
-            # per-step check below reads the same margins.
-            _advance(C, L1, L2, L3, S, X, u, PU, t, 0.0, K, Xs, wk, res1, res0, Xn)
-            _log(C, S, X, u, ref, _push_force(PU, t), res1, t, log, rows)
+        if fresh:
+            # The witnesses at (t, X) after a mode change (or at the start).
+            _advance(C, L1, L2, L3, S, mi, X, u, PU, t, 0.0, K, Xs, wk, res1, res0, Xn)
+            fresh = False
+            if deciding:
+                # After a landing: the mode the contact conditions choose
+                # (SingleSupportModel.contact_mode, on the flat foot's margins).
+                deciding = False
+                toe, heel = res1[0], res1[1]
+                mi = 1 if (toe < 0.0 and toe <= heel) else (2 if heel < 0.0 else 0)
+                _switch(mode_state, mi, t)
+                if mi != 0:
+                    fresh = True
+                    continue
+        if log_now:
+            # The loggers publish at the end of a step that lands on a log time, after its
+            # events (and at the initial time, the voltages still zero).
+            _log(C, S, mi, X, u, ref, _push_force(PU, t), res1, t, log, rows)
             rows += 1
-            first = False
-        # The per-step contact check, before this instant's discrete updates: the margins
-        # with the held voltages (those at the end of the last step).
-        if res1[0] < 0.0 or res1[1] < 0.0:
-            status, t_rot = ROTATED, t
-            edge = 1 if res1[0] < res1[1] else -1
-            break
+            log_now = False
+        # The per-step contact check, before this instant's discrete updates, with the held
+        # voltages (the witnesses at the end of the last step, whose mass matrix is in wk).
+        if mi == 0 and (res1[0] < 0.0 or res1[1] < 0.0):
+            mi = 1 if res1[0] < res1[1] else 2
+            _switch(mode_state, mi, t)
+            fresh = True
+            stopping = stop_on_rotation
+            continue
+        if (X[0] > 0.0 and mi == 1) or (X[0] < 0.0 and mi == 2):
+            _land(X, wk)
+            mi, fresh, deciding = 0, True, True
+            continue
         if t == sample_at:
             # Discrete updates at t, every one from the pre-update values.
             rf, ff = _sensor_filtered(S, X[8:])
@@ -402,15 +492,15 @@ def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, l
                 ref[0], ref[1], ref[2] = ntg, nts, 0.0
             tg, ts, active = ntg, nts, nact
         # The step: to the next sample, log time or the end, whichever comes first.  A
-        # witness (toe, heel, load) that goes from > 0 to <= 0 in it is isolated by bisection
-        # on one step from t, as Drake's Simulator does, and ends the run there.
+        # witness that goes from > 0 to <= 0 in it is isolated by bisection on one step from
+        # t, as Drake's Simulator does; its event happens there and the step resumes.
         ns = _next_sample(t, T)
         nl = _next_sample(t, log_period)
         t_end = min(ns, nl, duration)
         h = t_end - t
         lo, hi, trial, isolating = 0.0, h, h, False
         while True:
-            _advance(C, L1, L2, L3, S, X, u, PU, t, trial, K, Xs, wk, res0, res1, Xn)
+            _advance(C, L1, L2, L3, S, mi, X, u, PU, t, trial, K, Xs, wk, res0, res1, Xn)
             crossed = False
             for w in range(3):
                 if res0[w] > 0.0 and res1[w] <= 0.0:
@@ -426,23 +516,56 @@ def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, l
             else:
                 lo = trial
             trial = hi if hi - lo <= isolation else 0.5 * (lo + hi)
-        if isolating:
-            t_rot = t + hi
-            if (res0[0] > 0.0 and res1[0] <= 0.0) or (res0[1] > 0.0 and res1[1] <= 0.0):
-                status = ROTATED
-                edge = 1 if res1[0] <= res1[1] else -1
-            else:
-                status = LIFT_OFF
-            break
         for i in range(n):
             X[i] = Xn[i]
-        if t_end == ns:
+        # The publishes at the end of the step come before its witness's update (Drake
+        # handles that at the start of the next step): a step integrated with the foot
+        # rotating ends a run that stops on rotation (the diagram's RotationStop).
+        stop_now = stopping and mi != 0
+        if isolating:
+            t = t_end if hi == h else t + hi
+            if res0[2] > 0.0 and res1[2] <= 0.0:
+                status = LIFT_OFF
+                break
+            if stop_now:
+                status = ROTATED
+                break
+            if mi == 0:
+                # The centre of pressure reached an edge: the foot rotates about it.
+                mi = 1 if res1[0] <= res1[1] else 2
+                _switch(mode_state, mi, t)
+                X[0] = 0.0
+                X[4] = 0.0
+                stopping = stop_on_rotation
+            elif res0[1] > 0.0 and res1[1] <= 0.0:
+                status = FALLEN
+                break
+            else:
+                _land(X, wk)
+                mi, deciding = 0, True
+            fresh = True
+        else:
+            t = t_end
+        if t == ns:
             sample_at = ns
-        t = t_end
         if t == nl:
-            _log(C, S, X, u, ref, _push_force(PU, t), res1, t, log, rows)
-            rows += 1
-        if t >= duration:
+            log_now = True
+        if t >= duration or stop_now:
             # AdvanceTo returns here: no per-step check at the end time.
+            if log_now and not fresh:
+                _log(C, S, mi, X, u, ref, _push_force(PU, t), res1, t, log, rows)
+                rows += 1
+            if stop_now:
+                status = ROTATED
             break
-    return rows, status, t_rot, edge
+    return rows, status
+
+
+@_jit
+def _switch(mode_state, mi, t):
+    # SingleSupportPlant._set_mode: the mode, this time, one more switch, the first's time.
+    first = mode_state[3] if mode_state[2] > 0.0 else t
+    mode_state[0] = (0.0, 1.0, -1.0)[mi]
+    mode_state[1] = t
+    mode_state[2] = mode_state[2] + 1.0
+    mode_state[3] = first
