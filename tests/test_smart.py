@@ -10,6 +10,9 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDif
 from pydrake.symbolic import Expression, Variable
 from pydrake.systems.primitives import FirstOrderTaylorApproximation
 
+from biped_zmp.model.params import PrototypeParams
+from biped_zmp.model.plant import PrototypeScalars
+from biped_zmp.model.single_support import SingleSupportModel
 from biped_zmp.model.smart import (
     PAPER_GEAR_RATIO,
     SmartLinkage,
@@ -17,6 +20,7 @@ from biped_zmp.model.smart import (
     SmartLinkageSystem,
     ankle_smart_params,
     design_time_ratio_one_params,
+    end_stop_motor_angles,
     eq1_transmission_ratio,
     trunk_smart_params,
 )
@@ -358,3 +362,26 @@ def test_system_default_params_and_docstring():
     doc = SmartLinkageSystem.__doc__
     assert ".. pydrake_system::" in doc
     assert "motor_state" in doc and "joint_state" in doc
+
+
+@pytest.mark.parametrize("make", [ankle_smart_params, trunk_smart_params])
+def test_end_stops_sit_at_the_stated_fraction_of_the_crank_travel(make):
+    """Time-ratio-one designs (a^2 + d^2 = b^2 + c^2) turn the crank by exactly pi between the
+    toggles, so the stops at fraction f span f * N * pi motor rad about the travel's middle;
+    both the double- and the single-support plant use these stops."""
+    link = SmartLinkage(make())
+    lo, hi = end_stop_motor_angles(link, 0.92)
+    g_min, g_max = link.toggle_motor_angles
+    assert hi - lo == pytest.approx(0.92 * link.params.gear_ratio * math.pi, rel=1e-12)
+    assert 0.5 * (lo + hi) == pytest.approx(0.5 * (g_min + g_max), rel=1e-15)
+    assert g_min < lo < hi < g_max
+    with pytest.raises(ValueError, match="crank_limit_fraction"):
+        end_stop_motor_angles(link, 1.0)
+    ss = SingleSupportModel()
+    assert (ss.stop_lo[0], ss.stop_hi[0]) == end_stop_motor_angles(
+        ss.linkages[0], ss.params.end_stops.crank_limit_fraction
+    )
+    ds = PrototypeScalars(PrototypeParams())
+    assert (ds.stop_lo[1], ds.stop_hi[1]) == end_stop_motor_angles(
+        ds.linkages[1], PrototypeParams().end_stops.crank_limit_fraction
+    )

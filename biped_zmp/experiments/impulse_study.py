@@ -151,7 +151,7 @@ def run_impulse(
     base: SingleSupportConfig | None = None,
     duration_s: float = 2.0,
     stop_on_rotation: bool = True,
-    backend: str = "drake",
+    backend: str = "kernel",
 ) -> tuple[ImpulseRun, SingleSupportLog]:
     """Simulate one push (``base`` supplies everything but the impulse and the loop) on
     ``backend`` (:data:`IMPULSE_BACKENDS`)."""

@@ -43,7 +43,7 @@ from scipy.optimize import fsolve
 from biped_zmp.model import core
 from biped_zmp.model.core import PlantConstants
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.model.smart import SmartLinkage, end_stop_motor_angles
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
 
@@ -144,10 +144,9 @@ class PrototypeScalars:
         self.linkages = (SmartLinkage(p.ankle_smart), SmartLinkage(p.trunk_smart))
         self.stop_lo, self.stop_hi = [], []
         for link in self.linkages:
-            lo, hi = link.toggle_motor_angles
-            mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-            self.stop_lo.append(mid - p.end_stops.crank_limit_fraction * half)
-            self.stop_hi.append(mid + p.end_stops.crank_limit_fraction * half)
+            lo, hi = end_stop_motor_angles(link, p.end_stops.crank_limit_fraction)
+            self.stop_lo.append(lo)
+            self.stop_hi.append(hi)
         self.k_stop = p.end_stops.stiffness_N_m_per_rad
         self.c_stop = p.end_stops.damping_N_m_s_per_rad
 

@@ -30,6 +30,7 @@ from biped_zmp.util.validation import check_number, fail, require
 __all__ = [
     "SmartLinkageParams",
     "SmartLinkage",
+    "end_stop_motor_angles",
     "Eq1Fit",
     "SinApproximationError",
     "SmartLinkageSystem",
@@ -566,6 +567,20 @@ def trunk_smart_params() -> SmartLinkageParams:
 
 
 # ------------------------------------------------------------------- system
+
+
+def end_stop_motor_angles(
+    linkage: SmartLinkage, crank_limit_fraction: float
+) -> tuple[float, float]:
+    """``(lo, hi)`` [motor rad]: the crank end stops at ``crank_limit_fraction`` of the crank
+    travel's half-width either side of its middle, between the toggles (the prototype's
+    mechanical stops, ``EndStopParams``)."""
+    check_number("crank_limit_fraction", crank_limit_fraction, 0.0, 1.0, lo_open=True, hi_open=True)
+    lo, hi = linkage.toggle_motor_angles
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    return mid - crank_limit_fraction * half, mid + crank_limit_fraction * half
+
+
 @TemplateSystem.define("SmartLinkageSystem_")
 def SmartLinkageSystem_(T):
     """Scalar-type template of :class:`SmartLinkageSystem`."""

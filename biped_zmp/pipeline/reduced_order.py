@@ -258,7 +258,9 @@ def single_support_section(
             r.open_loop, r.closed_loop, r.push_duration_s, "half_sine", r.run_duration_s
         )
         base = SingleSupportConfig(push=TrunkPush(duration_s=r.push_duration_s))
-        figure = impulse_study_figure(study, impulse_example_logs(study, base=base, backend=backend, jobs=jobs))
+        figure = impulse_study_figure(
+            study, impulse_example_logs(study, base=base, backend=backend, jobs=jobs)
+        )
         paths = save_figure(figure, Path(out_dir), "single_support_impulse")
     return {
         "push": {"shape": "half_sine", "start_time_s": TrunkPush().start_time_s},

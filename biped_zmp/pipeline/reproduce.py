@@ -253,9 +253,7 @@ def _reproduce(
     )
     metrics["reduced_order_model"] = section
     say("eq. 2 against the full prototype (sec. 4, Fig. 5)")
-    metrics["single_support"] = single_support_section(
-        out / "figures", jobs=jobs, backend=backend
-    )
+    metrics["single_support"] = single_support_section(out / "figures", jobs=jobs, backend=backend)
     say("single support: trunk impulses open and closed loop (sec. 4, Fig. 3)")
     timing["section 4 models"] = time.perf_counter() - t
 

@@ -10,7 +10,6 @@ rotation is the diagram's.  Agreement with the diagram: ``tests/test_single_supp
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -18,6 +17,7 @@ import numpy as np
 from biped_zmp.controllers.inner_loop import sliding_mode_constants
 from biped_zmp.model.sensors import sensor_constants
 from biped_zmp.model.single_support import FLAT, HEEL, TOE
+from biped_zmp.simulation.cascade import check_duration
 from biped_zmp.simulation.monitors import RunOutcome
 from biped_zmp.simulation.single_support import (
     SingleSupportConfig,
@@ -32,7 +32,6 @@ from biped_zmp.simulation.single_support_kernel import (
     KernelConstants,
     run_single_support,
 )
-from biped_zmp.simulation.cascade import check_duration
 from biped_zmp.util.validation import fail
 
 __all__ = ["WITNESS_ISOLATION_S", "FastSingleSupport", "prepare_fast"]
