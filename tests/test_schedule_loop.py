@@ -117,17 +117,6 @@ def test_three_gain_scheduled_regions_in_an_e6_like_run():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "known defect: with the observability-matrix bumpless transfer (the default) the "
-        "designed 4-state regulators hand over at the 1 -> 0 switch while the speed set point "
-        "is at its limit and the trunk runs on through the centre (switches 0.5 s apart, "
-        "+177 to -198 motor rad); with bumpless_transfer='conditioning' or 'none' the same run "
-        "switches inward under the load and outward after it. Ill-conditioning of the "
-        "least-squares rows is not the cause (rcond 1e-6 does not help). docs/bumpless.md"
-    ),
-)
 def test_three_designed_regions_from_schedule_yaml_in_an_e6_like_run(tmp_path):
     omega = np.logspace(-1, math.log10(30.0), 20)
     families = {}

@@ -5,8 +5,10 @@ at the switch, its outputs continue the outgoing regulator's: the output and its
 difference exactly, the outputs over a window in least squares on the incoming regulator's
 observability matrix (the state initialisation of switched linear controllers; Graebe and
 Ahlen 1996, "Dynamic transfer among alternative controllers and its relation to
-antiwindup controller design", IEEE TCST 4(1)).  Every map is linear,
-``x_in = P x_out + q e``, so it is computed once per ordered pair of regulators.
+antiwindup controller design", IEEE TCST 4(1)).  While a set-point limit is active the
+outgoing prediction carries its wind-up, so the limited map also pulls the incoming
+regulator's free response after the window onto its tracked (conditioned) state's.  Every
+map is linear, ``x_in = P x_out + R x_trk + q e``, computed once per ordered pair.
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ from biped_zmp.util.validation import fail
 
 __all__ = [
     "EXACT_SAMPLES",
+    "TAIL_HORIZON_S",
+    "tail_gramian",
+    "limited_transfer_map",
     "observability_matrix",
     "held_error_response",
     "predicted_outputs",
@@ -27,6 +32,10 @@ __all__ = [
 
 #: Outputs matched exactly at a switch: the output and its first difference.
 EXACT_SAMPLES = 2
+#: How far past the window the limited map weighs the incoming free response [s]: long
+#: against the slowest regulator mode the package designs (0.02 rad/s, 50 s), finite so that
+#: a mode on the unit circle (eq. 15's, cancelled by its zero) keeps the sum finite.
+TAIL_HORIZON_S = 100.0
 
 
 def observability_matrix(reg: DiscreteRegulator, samples: int) -> np.ndarray:
@@ -59,6 +68,28 @@ def predicted_outputs(reg: DiscreteRegulator, x, e: float, samples: int) -> np.n
     ) * float(e)
 
 
+def _exact_rows(O_in: np.ndarray, order: int):
+    """``(E_pinv, Z)``: the pseudo-inverse of the exactly matched rows and their null space."""
+    m = min(EXACT_SAMPLES, order)
+    E = O_in[:m]
+    _, sv, vt = np.linalg.svd(E)
+    rank = int(np.sum(sv > 1e-12 * max(sv.max(initial=0.0), 1e-300)))
+    return np.linalg.pinv(E), vt[rank:].T, m
+
+
+def _targets(outgoing, incoming, window_samples):
+    """The window's targets as maps of ``(x_out, e)``: ``O_out x_out + (h_out - h_in) e``,
+    shape (window, n_out + 1)."""
+    h_in = held_error_response(incoming, window_samples)
+    h_out = held_error_response(outgoing, window_samples)
+    O_out = (
+        observability_matrix(outgoing, window_samples)
+        if outgoing.order
+        else np.zeros((window_samples, 0))
+    )
+    return np.hstack([O_out, (h_out - h_in)[:, None]])
+
+
 def transfer_map(
     outgoing: DiscreteRegulator, incoming: DiscreteRegulator, window_samples: int
 ) -> tuple:
@@ -78,42 +109,93 @@ def transfer_map(
     if n_in == 0:
         return np.zeros((0, n_out)), np.zeros(0)
     O_in = observability_matrix(incoming, window_samples)
-    m = min(EXACT_SAMPLES, n_in)
-    E, F = O_in[:m], O_in[m:]
-    E_pinv = np.linalg.pinv(E)
-    # Null space of the exact rows (right singular vectors beyond their rank).
-    _, sv, vt = np.linalg.svd(E)
-    rank = int(np.sum(sv > 1e-12 * max(sv.max(initial=0.0), 1e-300)))
-    Z = vt[rank:].T
-    S1 = np.zeros((m, window_samples))
-    S1[:, :m] = np.eye(m)
-    S2 = np.zeros((window_samples - m, window_samples))
-    S2[:, m:] = np.eye(window_samples - m)
-    G = E_pinv @ S1
+    E_pinv, Z, m = _exact_rows(O_in, n_in)
+    T = _targets(outgoing, incoming, window_samples)
+    X = E_pinv @ T[:m]
+    F = O_in[m:]
     if Z.shape[1] and F.shape[0]:
-        FZ_pinv = np.linalg.pinv(F @ Z, rcond=1e-12)
-        G = G + Z @ FZ_pinv @ (S2 - F @ E_pinv @ S1)
-    h_in = held_error_response(incoming, window_samples)
-    h_out = held_error_response(outgoing, window_samples)
-    O_out = (
-        observability_matrix(outgoing, window_samples) if n_out else np.zeros((window_samples, 0))
-    )
-    return G @ O_out, G @ (h_out - h_in)
+        X = X - Z @ np.linalg.pinv(F @ Z, rcond=1e-12) @ (F @ X - T[m:])
+    return X[:, :n_out], X[:, n_out]
 
 
-def transfer_maps(regulators, window_samples: int) -> tuple:
+def tail_gramian(reg: DiscreteRegulator, start: int, horizon_samples: int) -> np.ndarray:
+    """``sum_{j=start}^{start+N-1} (C A^j)^T (C A^j)`` with ``N`` the smallest power of two
+    >= ``horizon_samples`` (by doubling: ``S_2N = S_N + (A^N)^T S_N A^N``): the energy of the
+    free response from ``start`` samples on, as a quadratic form of the state."""
+    if reg.order == 0:
+        return np.zeros((0, 0))
+    S = np.outer(reg.C, reg.C)
+    An = np.array(reg.A, dtype=float)
+    N = 1
+    while N < horizon_samples:
+        S = S + An.T @ S @ An
+        An = An @ An
+        N *= 2
+    A0 = np.linalg.matrix_power(np.asarray(reg.A, float), start)
+    return A0.T @ S @ A0
+
+
+def limited_transfer_map(
+    outgoing: DiscreteRegulator,
+    incoming: DiscreteRegulator,
+    window_samples: int,
+    tail_samples: int,
+) -> tuple:
+    """``(P, R, q)`` with ``x_in = P x_out + R x_trk + q e``: the incoming state at a switch
+    while a set-point limit is active (``x_trk``: the incoming regulator's state tracked on
+    the applied set point, the ``"conditioning"`` technique's).
+
+    The exact rows and the window's least squares are :func:`transfer_map`'s; added to the
+    least squares, the incoming free response from the window's end over ``tail_samples``
+    (:func:`tail_gramian`) is pulled onto the tracked state's, ``||L (x - x_trk)||^2`` with
+    ``L^T L`` that Gramian.  Under the limit the outgoing prediction is its unsaturated,
+    wound-up output, and a 0.2 s window cannot tell slow modes apart: without the tail the fit
+    gives them values that cancel in the window and carry the wind-up on for seconds.
+    """
+    if window_samples < EXACT_SAMPLES:
+        fail("window_samples", f">= {EXACT_SAMPLES}", window_samples)
+    n_in, n_out = incoming.order, outgoing.order
+    if n_in == 0:
+        return np.zeros((0, n_out)), np.zeros((0, 0)), np.zeros(0)
+    O_in = observability_matrix(incoming, window_samples)
+    E_pinv, Z, m = _exact_rows(O_in, n_in)
+    # Unknown map columns: (x_out, e, x_trk).
+    T = np.hstack([_targets(outgoing, incoming, window_samples), np.zeros((window_samples, n_in))])
+    X = E_pinv @ T[:m]
+    w, V = np.linalg.eigh(tail_gramian(incoming, window_samples, tail_samples))
+    L = (V * np.sqrt(np.clip(w, 0.0, None))).T  # L^T L = the tail Gramian
+    pick_trk = np.hstack([np.zeros((n_in, n_out + 1)), np.eye(n_in)])
+    M = [L @ Z]
+    b = [L @ (X - pick_trk)]
+    F = O_in[m:]
+    if F.shape[0]:
+        M.insert(0, F @ Z)
+        b.insert(0, F @ X - T[m:])
+    if Z.shape[1]:
+        X = X - Z @ np.linalg.pinv(np.vstack(M), rcond=1e-15) @ np.vstack(b)
+    return X[:, :n_out], X[:, n_out + 1 :], X[:, n_out]
+
+
+def transfer_maps(regulators, window_samples: int, tail_samples: int) -> tuple:
     """The maps of every ordered pair, padded to the largest order ``m`` (at least 1):
-    ``P`` of shape (k, k, m, m) and ``q`` of shape (k, k, m), entry ``[o, i]`` the switch from
-    regulator ``o`` to ``i`` (zero on the diagonal)."""
+    ``P`` and ``R`` of shape (2, k, k, m, m), ``q`` of shape (2, k, k, m); entry ``[l, o, i]``
+    the switch from regulator ``o`` to ``i`` (zero on the diagonal), ``l = 0``
+    (:func:`transfer_map`, ``R = 0``) with no limit active at the switch, ``l = 1``
+    (:func:`limited_transfer_map`) with one."""
     k = len(regulators)
     m = max([1] + [r.order for r in regulators])
-    P = np.zeros((k, k, m, m))
-    q = np.zeros((k, k, m))
+    P = np.zeros((2, k, k, m, m))
+    R = np.zeros((2, k, k, m, m))
+    q = np.zeros((2, k, k, m))
     for o, ro in enumerate(regulators):
         for i, ri in enumerate(regulators):
             if o == i:
                 continue
             Pi, qi = transfer_map(ro, ri, window_samples)
-            P[o, i, : ri.order, : ro.order] = Pi
-            q[o, i, : ri.order] = qi
-    return P, q
+            P[0, o, i, : ri.order, : ro.order] = Pi
+            q[0, o, i, : ri.order] = qi
+            Pi, Ri, qi = limited_transfer_map(ro, ri, window_samples, tail_samples)
+            P[1, o, i, : ri.order, : ro.order] = Pi
+            R[1, o, i, : ri.order, : ri.order] = Ri
+            q[1, o, i, : ri.order] = qi
+    return P, R, q

@@ -8,11 +8,12 @@ compiled kernel all run it; :func:`outer_loop_constants` packs what it reads.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
-from biped_zmp.controllers.bumpless_transfer import transfer_maps
+from biped_zmp.controllers.bumpless_transfer import TAIL_HORIZON_S, transfer_maps
 from biped_zmp.controllers.outer_loop_params import BUMPLESS_TRANSFERS, ZmpControllerParams
 
 __all__ = [
@@ -63,8 +64,11 @@ class OuterLoopConstants(NamedTuple):
     D: np.ndarray  # (k,)
     K: np.ndarray  # (n,) conditioning gains
     can_condition: np.ndarray  # int64 (k,): 1 when the regulator has a state to correct
-    P: np.ndarray  # (k * k * m * m,) bumpless maps x_in = P[o, i] x_out + q[o, i] e
-    q: np.ndarray  # (k * k * m,)
+    # Bumpless maps x_in = P[l, o, i] x_out + R[l, o, i] x_trk + q[l, o, i] e (l = 1: a limit
+    # is active at the switch; x_trk the incoming regulator's tracked state).
+    P: np.ndarray  # (2 * k * k * m * m,)
+    R: np.ndarray  # (2 * k * k * m * m,)
+    q: np.ndarray  # (2 * k * k * m,)
 
 
 #: ``freeze_from_s`` of a run that switches throughout [s] (finite in single precision).
@@ -92,9 +96,10 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
     scheduled = k >= 2
     window = max(2, int(round(params.bumpless_window_s / params.sample_period_s)))
     if scheduled and params.bumpless_transfer == "observability":
-        P, q = transfer_maps(regulators, window)
+        tail = int(math.ceil(TAIL_HORIZON_S / params.sample_period_s))
+        P, R, q = transfer_maps(regulators, window, tail)
     else:  # nothing to transfer
-        P, q = np.zeros((k, k, m, m)), np.zeros((k, k, m))
+        P, R, q = np.zeros((2, k, k, m, m)), np.zeros((2, k, k, m, m)), np.zeros((2, k, k, m))
     freeze = params.freeze_region_from_s
     return OuterLoopConstants(
         float(params.sample_period_s),
@@ -117,6 +122,7 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
         K,
         np.array([int(bool(np.any(r.K))) for r in regulators], dtype=np.int64),
         np.ascontiguousarray(P.ravel()),
+        np.ascontiguousarray(R.ravel()),
         np.ascontiguousarray(q.ravel()),
     )
 
@@ -151,10 +157,12 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next):
     from the centre (:func:`region_of`; frozen from ``O.freeze_from_s``); the outgoing
     regulator sets this sample's speed, clipped to the speed and travel limits.  The
     regulator in charge is conditioned when the limits changed its output (back-calculation,
-    ``x <- x + K (v_applied - v)``).  At a switch the incoming regulator's state is set by
-    ``O.transfer``: observability (the outgoing state mapped by ``P, q``), conditioning (the
-    standby regulators track the applied output every sample) or none.  Then every running
-    regulator advances, ``x+ = A x + B e`` (with observability only the one in charge runs).
+    ``x <- x + K (v_applied - v)``).  With observability or conditioning the standby
+    regulators track the applied output every sample the same way.  At a switch with
+    observability the incoming state is ``P x_out + R x_trk + q e`` (the limited maps while
+    a limit is active, :mod:`biped_zmp.controllers.bumpless_transfer`); with conditioning it
+    is the tracked state; with none the standby regulator as it ran.  Then every regulator
+    advances, ``x+ = A x + B e``.
     """
     T = O.T
     g = g_prev + T * s_prev
@@ -194,25 +202,30 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next):
             if not limited:
                 continue
             dv = v_applied - v_out
-        elif O.transfer == TRANSFER_CONDITIONING:
+        elif O.transfer != TRANSFER_NONE:
             dv = v_applied - regulator_output(O, j, e, x)
         else:
             continue
         for i in range(O.offsets[j], O.offsets[j + 1]):
             x_next[i] += O.K[i] * dv
+    work = [0.0] * O.m
     if active != prev_active and O.transfer == TRANSFER_OBSERVABILITY:
         a_out = O.offsets[prev_active]
         a_in = O.offsets[active]
+        n_in = O.offsets[active + 1] - a_in
         pair = prev_active * O.k + active
-        for r in range(O.offsets[active + 1] - a_in):
+        if limited:
+            pair += O.k * O.k  # the limited maps
+        for r in range(n_in):
             acc = O.q[pair * O.m + r] * e
             for c in range(O.offsets[prev_active + 1] - a_out):
                 acc += O.P[(pair * O.m + r) * O.m + c] * x_next[a_out + c]
-            x_next[a_in + r] = acc
-    work = [0.0] * O.m
+            for c in range(n_in):
+                acc += O.R[(pair * O.m + r) * O.m + c] * x_next[a_in + c]
+            work[r] = acc
+        for r in range(n_in):
+            x_next[a_in + r] = work[r]
     for j in range(O.k):
-        if O.transfer == TRANSFER_OBSERVABILITY and j != active:
-            continue  # standby: set when it is switched in
         a = O.offsets[j]
         for i in range(a, O.offsets[j + 1]):
             work[i - a] = x_next[i]
