@@ -10,6 +10,7 @@ import pytest
 from biped_zmp.design import hinf
 from biped_zmp.design.chain import paper_regulator
 from biped_zmp.experiments.authority import trunk_authority
+from biped_zmp.experiments.claim_bounds import feasibility_bound
 from biped_zmp.experiments.claims import loop_numbers, uncertainty_bound_at
 from biped_zmp.experiments.scenarios import (
     compensating_k_ff_sign,
@@ -20,6 +21,7 @@ from biped_zmp.model.calibrations import (
     CALIBRATIONS,
     SENSITIVITY_CALIBRATIONS,
     calibrated_prototype,
+    calibration_gain_factor,
 )
 from biped_zmp.model.statics import static_zmp_sensitivities
 from biped_zmp.paper import equations as paper
@@ -83,6 +85,31 @@ def test_static_reach_is_below_the_linear_estimate_and_inside_the_bounds():
         assert uncertainty_bound_at(a, -0.01) == pytest.approx(
             a.uncertainty_bound_by_side["toward_heel"]
         )
+
+
+def test_each_calibrations_eq10_bound_is_its_own_plants():
+    """The infeasible verdicts' bound is eq. 10's set around the calibration's own nominal
+    plant: k x eq. 9's DC gain, k computed from its statics (1 for the calibrations to eq. 9,
+    about 6.29 for realistic_body).  With eq. 9's reach shared by every calibration the
+    realistic body's bound (0.045) would sit far below what its own trunk reaches (0.168)."""
+    base = trunk_authority("printed_ratio")
+    for name in CALIBRATIONS:
+        a = trunk_authority(name)
+        k = calibration_gain_factor(name)
+        for side in ("toward_heel", "toward_toes"):
+            assert a.eq9_bound_by_side[side] == pytest.approx(k * base.eq9_bound_by_side[side])
+            # The calibration's prototype is a plant of its own eq. 10 set.
+            assert a.static_reach_by_side[side] <= a.uncertainty_bound_by_side[side]
+    body = trunk_authority("realistic_body")
+    assert body.static_reach_zmp > 1.5 * min(base.uncertainty_bound_by_side.values())
+    # The claims' bound (claim_bounds.feasibility_bound) reads the calibration's authority.
+    needed = -0.1
+    assert not feasibility_bound(body, needed).exceeded
+    assert feasibility_bound(base, needed).exceeded
+    assert feasibility_bound(body, needed).available == pytest.approx(
+        calibration_gain_factor("realistic_body") * feasibility_bound(base, needed).available
+    )
+    assert body.gain_factor_k == calibration_gain_factor("realistic_body") > 6.0
 
 
 def test_amplitude_scaling_scales_tilts_and_clips_the_ankle():

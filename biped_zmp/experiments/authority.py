@@ -1,6 +1,8 @@
 """The trunk's static authority over the ZMP (Caballero et al. 2004, secs. 7, 8 and 10): how far
 the trunk can move the ZMP of the robot at rest, and the largest static correction that any
-plant consistent with eq. 9 and eq. 10's uncertainty could make.
+plant consistent with eq. 9 and eq. 10's uncertainty could make.  Each calibration's bound is
+its own plant's: eq. 9's DC gain times the calibration's computed gain factor k (1 for the
+calibrations to eq. 9, 6.29 for ``realistic_body``), eq. 10's set taken around that plant.
 
 The real reach is the static ZMP at each end stop of the trunk on the exact SMART map
 (:func:`biped_zmp.model.statics.static_zmp`); the linear estimate ``G_P(0) x travel`` ignores
@@ -15,7 +17,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from biped_zmp.model.calibrations import DEFAULT_CALIBRATION, calibrated_prototype
+from biped_zmp.model.calibrations import (
+    DEFAULT_CALIBRATION,
+    calibrated_prototype,
+    calibration_gain_factor,
+)
 from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.model.statics import static_zmp
 from biped_zmp.paper import equations as paper
@@ -45,9 +51,10 @@ class TrunkAuthority:
     static_reach_by_side: dict  # exact SMART map, true prototype, at the end stops
     set_point_reach_by_side: dict  # the same at the outer loop's anti-windup limits
     linear_estimate_by_side: dict  # |G_P(0)| x motor travel to the stop (eq. 9, linear)
-    eq9_bound_by_side: dict  # eq. 9's DC gain on the exact SMART map
-    uncertainty_bound_by_side: dict  # (1 + |W_G(0)|) x the eq. 9 bound (eq. 10)
+    eq9_bound_by_side: dict  # k x eq. 9's DC gain on the exact SMART map (the nominal plant's)
+    uncertainty_bound_by_side: dict  # (1 + |W_G(0)|) x the nominal bound (eq. 10)
     w_g_dc: float  # |W_G(0)| of eq. 10
+    gain_factor_k: float  # the calibration's trunk static ZMP gain over eq. 9's (computed)
 
     @property
     def static_reach_zmp(self) -> float:
@@ -86,7 +93,10 @@ def trunk_authority(calibration: str = DEFAULT_CALIBRATION) -> TrunkAuthority:
     linkage = K.linkages[1]
     q_c = float(linkage.joint_angle(g2))
     dq_c = float(linkage.velocity_ratio(g2))
-    gain = float(np.real(paper.plant_gp().dcgain()))  # per motor rad at the centre
+    # The calibration's own nominal plant: eq. 9's poles and zero, k times its DC gain (k from
+    # the calibration's statics; 1 for the calibrations to eq. 9), per motor rad at the centre.
+    k = calibration_gain_factor(calibration)
+    gain = k * float(np.real(paper.plant_gp().dcgain()))
     w_g = abs(float(np.real(paper.uncertainty_weight_wg().dcgain())))
 
     def eq9(gamma2: float) -> float:
@@ -106,4 +116,5 @@ def trunk_authority(calibration: str = DEFAULT_CALIBRATION) -> TrunkAuthority:
         eq9_bound_by_side=nominal,
         uncertainty_bound_by_side={k: (1.0 + w_g) * v for k, v in nominal.items()},
         w_g_dc=w_g,
+        gain_factor_k=k,
     )

@@ -105,7 +105,8 @@ def sensitivity_at(freq_hz: float) -> float:
 
 def uncertainty_bound_at(authority, correction: float, freq_hz: float = 0.0) -> float:
     """Largest ZMP correction of this sign, at ``freq_hz``, that any plant inside eq. 10's set
-    could make with the trunk's whole travel: eq. 9's bound on the exact SMART map scaled by
+    around the calibration's nominal plant (k x eq. 9, ``authority.gain_factor_k``) could make
+    with the trunk's whole travel: that plant's bound on the exact SMART map scaled by
     ``|G_P(j w)| / |G_P(0)|`` and by ``1 + |W_G(j w)|``."""
     w = 2 * math.pi * freq_hz
     g = paper_models.plant_gp()
@@ -116,7 +117,7 @@ def uncertainty_bound_at(authority, correction: float, freq_hz: float = 0.0) -> 
 
 def feasibility_bound(authority, needed: float, freq_hz: float = 0.0) -> Bound:
     """The ZMP correction ``needed`` (signed) against what any plant inside eq. 10's set
-    could make with the trunk's whole travel."""
+    around the calibration's nominal plant could make with the trunk's whole travel."""
     where = "static" if freq_hz == 0 else f"at {freq_hz:g} Hz"
     side = correction_side(needed)
     return Bound(
@@ -126,9 +127,14 @@ def feasibility_bound(authority, needed: float, freq_hz: float = 0.0) -> Bound:
         unit="",
         source=(
             f"the most any plant inside eq. 10's set makes with the trunk's whole travel: "
-            f"eq. 9's {authority.eq9_bound_by_side[side]:.4f} x (1 + |W_G|)"
+            f"{_nominal_name(authority)}'s {authority.eq9_bound_by_side[side]:.4f} x (1 + |W_G|)"
         ),
     )
+
+
+def _nominal_name(authority) -> str:
+    k = authority.gain_factor_k
+    return "eq. 9" if k == 1.0 else f"{authority.calibration} (k = {k:.2f} x eq. 9)"
 
 
 @dataclass(frozen=True)

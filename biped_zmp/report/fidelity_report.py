@@ -14,7 +14,7 @@ _AUTHORITY_ROWS = (
     ("static_reach_by_side", "static reach at the end stops (exact SMART map)"),
     ("set_point_reach_by_side", "static reach at the set point's limits"),
     ("linear_estimate_by_side", "linear estimate |G_P(0)| x motor travel"),
-    ("eq9_bound_by_side", "eq. 9's DC gain on the exact SMART map"),
+    ("eq9_bound_by_side", "the nominal plant's (k x eq. 9) DC gain on the exact SMART map"),
     ("uncertainty_bound_by_side", "any plant inside eq. 10's set: x (1 + |W_G(0)|)"),
 )
 
@@ -76,6 +76,10 @@ def calibrations_table(metrics: dict) -> Table | None:
         ["static reach (authority.static_reach_zmp)"]
         + [fmt((cal[n].get("authority") or {}).get("static_reach_zmp")) for n in names]
     )
+    rows.append(
+        ["eq. 10 bound on its own plant, smaller side (authority.uncertainty_bound_by_side)"]
+        + [_smaller((cal[n].get("authority") or {}).get("uncertainty_bound_by_side")) for n in names]
+    )
     cols = ["claim"] + [
         f"{n} (default, {cal[n].get('backend', 'drake')})"
         if cal[n].get("default")
@@ -94,6 +98,12 @@ def calibrations_table(metrics: dict) -> Table | None:
         + ". In brackets: where the runs were simulated (the Drake diagram, or the compiled "
         "kernel, which gives the diagram's metrics within the relay loop's roundoff).",
     )
+
+
+def _smaller(by_side) -> str:
+    if not isinstance(by_side, dict) or not by_side:
+        return DASH
+    return fmt(min(by_side.values()))
 
 
 def calibrations_text(metrics: dict) -> str:
