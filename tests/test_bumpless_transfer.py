@@ -11,8 +11,10 @@ import pytest
 from biped_zmp.controllers.bumpless_transfer import (
     EXACT_SAMPLES,
     held_error_response,
+    limited_transfer_map,
     observability_matrix,
     predicted_outputs,
+    tail_gramian,
     transfer_map,
 )
 from biped_zmp.controllers.outer_loop_law import outer_loop_constants, outer_loop_law
@@ -92,6 +94,82 @@ def test_least_squares_solution_equals_an_independent_kkt_solve():
         Z = vt[2:].T
         normal = (F @ Z).T @ residual[2:]
         assert np.max(np.abs(normal)) <= 1e-7 * np.linalg.norm(F @ Z) * np.linalg.norm(r)
+
+
+def _slow_regulator(slow_rad_per_s: float):
+    """A speed regulator with a slow pole (the measured-design chain's regulators have one at
+    0.02 rad/s): s C(s) with C = 60 eq. 16 x (s + 1) / (s + slow)."""
+    return discretize_regulator(60.0 * C16 * ct.tf([1.0, 1.0], [1.0, slow_rad_per_s]), T)
+
+
+def test_tail_gramian_by_doubling_equals_the_explicit_sum():
+    reg = _regulators()[3]
+    O = observability_matrix(reg, 40 + 64)
+    want = O[40:].T @ O[40:]
+    np.testing.assert_allclose(tail_gramian(reg, 40, 64), want, rtol=1e-10, atol=0)
+    # 50 samples round up to the next power of two, 64.
+    np.testing.assert_allclose(tail_gramian(reg, 40, 50), want, rtol=1e-10, atol=0)
+
+
+def test_limited_map_continues_output_and_first_difference_and_solves_its_kkt():
+    """Under a limit: output and first difference exactly, then min ||F x - r_F||^2 +
+    ||C A^j (x - x_trk)||^2 over the tail, checked against its KKT system on explicit rows."""
+    rng = np.random.default_rng(7)
+    regs = _regulators()
+    W, tail = 30, 64
+    for out, inc in ((regs[3], regs[0]), (regs[0], _slow_regulator(0.05)), (regs[2], regs[3])):
+        P, R, q = limited_transfer_map(out, inc, W, tail)
+        O_all = observability_matrix(inc, W + tail)
+        E, F, G = O_all[:2], O_all[2:W], O_all[W:]
+        n = inc.order
+        for _ in range(5):
+            x_out = rng.normal(size=out.order) * 10.0
+            x_trk = rng.normal(size=n) * 10.0
+            e = float(rng.normal())
+            got = P @ x_out + R @ x_trk + q * e
+            r = predicted_outputs(out, x_out, e, W) - held_error_response(inc, W) * e
+            scale = max(1.0, float(np.max(np.abs(r))))
+            np.testing.assert_allclose(E @ got, r[:2], rtol=0, atol=1e-8 * scale)
+            H = F.T @ F + G.T @ G
+            kkt = np.block([[H, E.T], [E, np.zeros((2, 2))]])
+            rhs = np.concatenate([F.T @ r[2:] + G.T @ G @ x_trk, r[:2]])
+            want = np.linalg.solve(kkt, rhs)[:n]
+            np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-8 * np.max(np.abs(want)))
+
+
+def test_limited_map_keeps_a_tracked_state_that_already_continues_the_outgoing():
+    """Into a copy of the outgoing regulator with x_trk = x_out every term is zero at x_out."""
+    rng = np.random.default_rng(9)
+    reg = _slow_regulator(0.02)
+    P, R, q = limited_transfer_map(reg, reg, WINDOW, 4096)
+    for _ in range(5):
+        x = rng.normal(size=reg.order) * 100.0
+        e = float(rng.normal())
+        np.testing.assert_allclose(P @ x + R @ x + q * e, x, rtol=1e-6, atol=1e-6 * np.abs(x).max())
+
+
+def test_limited_map_does_not_carry_the_window_fit_into_slow_modes():
+    """A 0.2 s window cannot tell a 0.02 rad/s mode from a constant: the window-only fit
+    gives the incoming free response a tail far from the tracked state's (the wind-up that
+    ran the designed three-region schedule through the centre); the limited map keeps it
+    within a tenth of that (about 1/30 on these draws)."""
+    rng = np.random.default_rng(13)
+    out, inc = _slow_regulator(0.03), _slow_regulator(0.02)
+    P0, q0 = transfer_map(out, inc, WINDOW)
+    P, R, q = limited_transfer_map(out, inc, WINDOW, 2**17)
+    far = slice(WINDOW, WINDOW + 20000)
+    worse = 0
+    for _ in range(10):
+        x_out = rng.normal(size=out.order) * 100.0
+        e = 0.01 * float(rng.normal())
+        x_trk = x_out.copy()  # a tracked state close to the outgoing one
+        y_trk = predicted_outputs(inc, x_trk, e, WINDOW + 20000)[far]
+        y_free = predicted_outputs(inc, P0 @ x_out + q0 * e, e, WINDOW + 20000)[far]
+        y_lim = predicted_outputs(inc, P @ x_out + R @ x_trk + q * e, e, WINDOW + 20000)[far]
+        dev_free = np.max(np.abs(y_free - y_trk))
+        dev_lim = np.max(np.abs(y_lim - y_trk))
+        worse += dev_lim >= 0.1 * dev_free
+    assert worse == 0
 
 
 def test_gain_scaled_regulator_is_matched_over_the_whole_window_at_zero_error():

@@ -106,8 +106,10 @@ class ZmpControllerParams:
         so that its output and its output's first difference continue the outgoing
         regulator's exactly, and its next outputs (error held) match the outgoing one's in
         least squares over ``bumpless_window_s`` (its observability matrix;
-        :func:`biped_zmp.controllers.bumpless_transfer.transfer_map`); the regulators on
-        standby are not run.  ``"conditioning"``: every standby regulator runs in tracking
+        :func:`biped_zmp.controllers.bumpless_transfer.transfer_map`); the standby regulators
+        track the applied speed as with ``"conditioning"``, and while a set-point limit is
+        active at the switch the incoming free response after the window is also pulled onto
+        its tracked state's (:func:`~biped_zmp.controllers.bumpless_transfer.limited_transfer_map`).  ``"conditioning"``: every standby regulator runs in tracking
         mode, its state corrected each sample so that its output equals the applied one
         (back-calculation with its conditioning gain K); this matches the output at the switch
         but not its differences.  ``"none"``: the standby regulators run on the error

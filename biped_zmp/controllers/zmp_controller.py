@@ -171,8 +171,10 @@ class ZmpHinfController(LeafSystem):
     (default) the incoming regulator's state is then set from the outgoing one's so that, with
     the error held, its output and first difference continue the outgoing one's exactly and
     its outputs over ``bumpless_window_s`` in least squares
-    (:mod:`biped_zmp.controllers.bumpless_transfer`); the standby regulators are not run.
-    ``"conditioning"``: the standby regulators run in tracking mode, corrected every sample
+    (:mod:`biped_zmp.controllers.bumpless_transfer`); the standby regulators track the applied
+    speed (gain K) and, while a limit is active at the switch, the incoming free response after
+    the window is also pulled onto its tracked state's, so that the outgoing regulator's
+    wind-up is not carried into slow modes.  ``"conditioning"``: the standby regulators run in tracking mode, corrected every sample
     (gain K) so that their output equals the applied one; ``"none"``: they run uncorrected.
     The position is continuous by construction (|delta gamma| <= speed limit * T).  A
     regulator without state (a pure gain) cannot be initialised; switching to it jumps by the

@@ -8,8 +8,9 @@ k_i G_P (eq. 9 at region i's SMART gain ratio) under a zero-order hold, the posi
 the forward-Euler integral of the speed, read by the inner loop one sample later, and the
 regulator's state driven by the error. How a switch i -> j sets the incoming state is the
 outer loop's bumpless transfer: ``"observability"`` (the default: x_j = P_ij x_i + q_ij e, the
-incoming-regulator state map; the mode state holds the active regulator only, and the switch
-sample is a step of its own, S_ij) or ``"conditioning"`` (every standby regulator tracks the
+incoming-regulator state map with no limit active; the mode state holds the active regulator
+only, since the standby regulators' tracking does not feed back into the loop until a limited
+switch, which is not a mode of the linear loop; the switch sample is a step of its own, S_ij) or ``"conditioning"`` (every standby regulator tracks the
 applied speed each sample; the mode state stacks all regulators and a switch adds no step of
 its own). Method and readings: ``docs/robustness.md``.
 """
