@@ -12,6 +12,7 @@ does the work; the small modules beside it hold each certificate. Readings:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -24,7 +25,12 @@ from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.design import chain
 from biped_zmp.design.certificates_margins import disk_margin_analysis
-from biped_zmp.design.certificates_mu import MuResult, frequency_samples, mu_analysis
+from biped_zmp.design.certificates_mu import (
+    MU_GRID_RAD_S,
+    MuResult,
+    frequency_samples,
+    mu_analysis,
+)
 from biped_zmp.design.certificates_structure import (
     Block,
     UncertaintyStructure,
@@ -54,6 +60,8 @@ __all__ = [
     "certify_regulator",
     "certify_schedule",
     "certify_schedules",
+    "cover_certificate",
+    "with_cover",
     "metrics_section",
 ]
 
@@ -250,7 +258,8 @@ def _tests(controller, structure, lower_points) -> tuple[MuResult, MuResult, flo
     blocks = structure.blocks + [Block("performance", "full", 1, 2)]
     rp = mu_analysis(n_sys, blocks, test="robust_performance", lower_points=lower_points)
     if rs.nominal_stable:
-        npk, npw = _nominal_performance(n_sys, nb, rs.omega_rad_s)
+        # On the whole grid (the mu results keep only the points their upper bound used).
+        npk, npw = _nominal_performance(n_sys, nb, MU_GRID_RAD_S)
     else:
         npk, npw = math.inf, math.nan
     return rs, rp, npk, npw
@@ -289,27 +298,56 @@ def certify_regulator(
     disk = disk_margin_analysis(ct.ss(controller) * plant_at_design)
     cover_out = {}
     if cover is not None:
-        cs = _structure(cover, gain, delay, "cover")
-        c_rs, c_rp, _, _ = _tests(controller, cs, 1)
-        cover_out = {
-            "mu_rs_peak": c_rs.peak,
-            "mu_rs_peak_rad_s": c_rs.peak_rad_s,
-            "mu_rs_lower_peak": c_rs.lower_peak,
-            "mu_rp_peak": c_rp.peak,
-            "mu_rp_lower_peak": c_rp.lower_peak,
-            "passes_rs": c_rs.passes,
-            "passes_rp": c_rp.passes,
-        }
+        cover_out = cover_certificate(controller, region, design_distance_motor_rad, cover)
     return RegulatorCertificate(
         name, schedule, structure, rs, rp, npk, npw, sg.peak, disk, switching, cover_out
     )
 
 
-def certify_schedule(schedule: Schedule, *, cover=None, lower_points: int = 10):
-    """Every regulator of ``schedule`` and its switching certificate."""
-    regions = region_distances_motor_rad(
+def cover_certificate(controller, region: tuple, design_distance_motor_rad: float, cover) -> dict:
+    """RS and RP of one regulator with ``cover`` in eq. 10's place (upper bound and the
+    peak's lower bound only): the ``cover`` entry of :class:`RegulatorCertificate`."""
+    gain = smart_gain_range(region[0], region[1], design_distance_motor_rad)
+    cs = _structure(cover, gain, delay_weight(loop_delay_s()), "cover")
+    c_rs, c_rp, _, _ = _tests(controller, cs, 1)
+    return {
+        "mu_rs_peak": c_rs.peak,
+        "mu_rs_peak_rad_s": c_rs.peak_rad_s,
+        "mu_rs_lower_peak": c_rs.lower_peak,
+        "mu_rp_peak": c_rp.peak,
+        "mu_rp_lower_peak": c_rp.lower_peak,
+        "passes_rs": c_rs.passes,
+        "passes_rp": c_rp.passes,
+    }
+
+
+def _regions(schedule: Schedule) -> list:
+    return region_distances_motor_rad(
         schedule.thresholds_motor_rad, schedule.hysteresis_motor_rad, schedule.travel_motor_rad
     )
+
+
+def with_cover(results, cover) -> list:
+    """``results`` (:class:`ScheduleCertificate`, certified without a cover) with every
+    regulator's :func:`cover_certificate` against ``cover`` filled in: the same numbers as
+    :func:`certify_schedules` given the cover, computed apart so that the certificates against
+    eq. 10 need not wait for the identification."""
+    out = []
+    for res in results:
+        s = res.schedule
+        regs = tuple(
+            dataclasses.replace(r, cover=cover_certificate(c, region, d, cover))
+            for r, c, region, d in zip(
+                res.regulators, s.controllers, _regions(s), s.design_distances_motor_rad
+            )
+        )
+        out.append(dataclasses.replace(res, regulators=regs))
+    return out
+
+
+def certify_schedule(schedule: Schedule, *, cover=None, lower_points: int = 10):
+    """Every regulator of ``schedule`` and its switching certificate."""
+    regions = _regions(schedule)
     discrete = [
         discretize_regulator(c, schedule.sample_period_s, schedule.discretization, "position", n)
         for c, n in zip(schedule.controllers, schedule.regulator_names)

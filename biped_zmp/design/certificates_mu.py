@@ -25,6 +25,8 @@ from biped_zmp.util.validation import check_int, fail
 
 __all__ = [
     "MU_GRID_RAD_S",
+    "UPPER_STRIDE",
+    "UPPER_KEEP",
     "LOWER_BOUND_POINTS",
     "MuResult",
     "frequency_samples",
@@ -38,6 +40,10 @@ __all__ = [
 #: Frequencies of the upper bound [rad/s]: the loop band to past the 0.9 ms loop's Nyquist
 #: frequency (3491 rad/s) is not needed: W_G T has rolled off by 1e3 rad/s.
 MU_GRID_RAD_S = np.logspace(-2.0, 3.0, 400)
+#: The upper bound is computed on every UPPER_STRIDE-th grid point, then on every point around
+#: each coarse local maximum within UPPER_KEEP of the largest (:func:`_upper_on_grid`).
+UPPER_STRIDE = 4
+UPPER_KEEP = 0.9
 #: Points of the (costlier) lower-bound search, spread over the same band, plus the upper
 #: bound's peak.
 LOWER_BOUND_POINTS = 36
@@ -118,6 +124,10 @@ class _Search:
             self.layout.append((n, k_delta, k_dir))
             n += k_delta + k_dir
         self.n_params = n
+        self._eye = np.eye(m.shape[0])[None]
+        last = self.blocks[self.last]
+        self._m_a = m[:, self.w_slices[self.last].start] if last.inputs == 1 else None
+        self._z_last = self.z_slices[self.last].start if last.outputs == 1 else None
 
     @staticmethod
     def _unit(v: np.ndarray, size: int) -> np.ndarray:
@@ -138,35 +148,42 @@ class _Search:
         deltas = np.zeros((nb, len(self.blocks)), complex)
         for i, (b, (n, kd, kdir)) in enumerate(zip(self.blocks, self.layout)):
             p = theta[:, n : n + kd + kdir]
+            ws, zs = self.w_slices[i], self.z_slices[i]
+            if i == self.last:
+                # A scalar block's direction is 1: written as such, not as a product with 1.
+                ka = 2 * b.inputs if b.inputs > 1 else 0
+                a_last[:, ws] = 1.0 if b.inputs == 1 else self._unit(p[:, :ka], b.inputs)
+                b_last[:, zs] = 1.0 if b.outputs == 1 else self._unit(p[:, ka:], b.outputs)
+                continue
             if kd == 1:
                 d = np.sin(p[:, 0]) + 0j
-            elif kd == 2:
+            else:  # kd == 2: every block but the last has its scalar
                 d = np.abs(np.sin(p[:, 0])) * np.exp(1j * p[:, 1])
-            else:
-                d = np.ones(nb, complex)
+            deltas[:, i] = d
+            if b.inputs == 1 and b.outputs == 1:
+                delta0[:, ws.start, zs.start] = d
+                continue
             q = p[:, kd:]
             ka = 2 * b.inputs if b.inputs > 1 else 0
             a = self._unit(q[:, :ka], b.inputs)
             bz = self._unit(q[:, ka:], b.outputs)
-            ws, zs = self.w_slices[i], self.z_slices[i]
-            if i == self.last:
-                a_last[:, ws] = a
-                b_last[:, zs] = bz
-            else:
-                delta0[:, ws, zs] = d[:, None, None] * a[:, :, None] * bz.conj()[:, None, :]
-                deltas[:, i] = d
+            delta0[:, ws, zs] = d[:, None, None] * a[:, :, None] * bz.conj()[:, None, :]
         return delta0, a_last, b_last, deltas
 
     def reach(self, theta: np.ndarray, alpha: float) -> np.ndarray:
         """alpha |b^H (I - alpha M Delta_0)^-1 M a| (>= 1: destabilising at size alpha)."""
         delta0, a, b, _ = self.perturbation(theta)
-        nz = self.m.shape[0]
-        lhs = np.eye(nz)[None] - alpha * np.einsum("zw,bwy->bzy", self.m, delta0)
-        rhs = np.einsum("zw,bw->bz", self.m, a)
+        lhs = self._eye - alpha * np.einsum("zw,bwy->bzy", self.m, delta0)
+        if self._m_a is not None:  # M a is M's column when a is 1 (a scalar block's input)
+            rhs = np.broadcast_to(self._m_a, (theta.shape[0], self._m_a.size))
+        else:
+            rhs = np.einsum("zw,bw->bz", self.m, a)
         try:
             x = np.linalg.solve(lhs, rhs[..., None])[..., 0]
         except np.linalg.LinAlgError:
             return np.full(theta.shape[0], np.inf)
+        if self._z_last is not None:  # b^H x is x's entry when b is 1
+            return alpha * np.abs(x[:, self._z_last])
         return alpha * np.abs(np.einsum("bz,bz->b", b.conj(), x))
 
     def delta_matrix(self, theta: np.ndarray, alpha: float):
@@ -255,7 +272,7 @@ class MuResult:
     blocks: tuple  # block names
     nominal_stable: bool
     omega_rad_s: np.ndarray = field(repr=False)
-    upper: np.ndarray = field(repr=False)  # AB13MD, on omega_rad_s
+    upper: np.ndarray = field(repr=False)  # AB13MD, on omega_rad_s (the grid points evaluated)
     lower_omega_rad_s: np.ndarray = field(repr=False)
     lower: np.ndarray = field(repr=False)  # on lower_omega_rad_s
     peak: float  # max of the upper bound (inf if the nominal loop is unstable)
@@ -291,22 +308,53 @@ class MuResult:
         }
 
 
-def _refined_peak(sys_resp, blocks, omega, upper):
-    """Golden-section refinement of the upper bound's peak between its grid neighbours."""
-    i = int(np.argmax(upper))
+def _refined_peak(sys_resp, blocks, omega, i: int, value: float):
+    """Golden-section refinement of the upper bound's peak ``value`` at ``omega[i]`` between
+    its grid neighbours."""
     lo = math.log10(omega[max(i - 1, 0)])
     hi = math.log10(omega[min(i + 1, omega.size - 1)])
     if hi <= lo:
-        return float(upper[i]), float(omega[i])
+        return float(value), float(omega[i])
     res = scipy.optimize.minimize_scalar(
         lambda x: -float(mu_upper_bound(sys_resp([10.0**x]), blocks)[0]),
         bounds=(lo, hi),
         method="bounded",
         options={"xatol": 1e-6},
     )
-    if -res.fun > upper[i]:
+    if -res.fun > value:
         return float(-res.fun), float(10.0**res.x)
-    return float(upper[i]), float(omega[i])
+    return float(value), float(omega[i])
+
+
+def _upper_on_grid(sys_resp, blocks, omega, stride: int, keep: float):
+    """The upper bound on every ``stride``-th point of ``omega`` (and its last), then on every
+    point of ``omega`` between the neighbours of each coarse local maximum within ``keep`` of
+    the largest: the grid's own maximum, at a quarter of the AB13MD calls.
+
+    Returns the indices into ``omega`` evaluated (sorted) and the bound there.  The grid's
+    maximum is found exactly when it lies next to such a coarse maximum, i.e. when no peak
+    narrower than ``stride`` grid steps rises from below ``keep`` of the largest coarse value
+    above it (mu of these loops varies over decades, the grid has 80 points per decade;
+    ``tests/test_certificates.py`` checks the shipped loops against the whole grid).
+    """
+    n = omega.size
+    coarse = np.unique(np.r_[np.arange(0, n, max(1, int(stride))), n - 1])
+    values = dict(zip(coarse.tolist(), mu_upper_bound(sys_resp(omega[coarse]), blocks)))
+    v = np.array([values[int(i)] for i in coarse])
+    finite = v[np.isfinite(v)]
+    top = finite.max() if finite.size else math.nan
+    fill = set()
+    for k in range(coarse.size):
+        left = v[k - 1] if k > 0 else -math.inf
+        right = v[k + 1] if k + 1 < coarse.size else -math.inf
+        if v[k] >= keep * top and v[k] >= left and v[k] >= right:
+            lo, hi = coarse[max(k - 1, 0)], coarse[min(k + 1, coarse.size - 1)]
+            fill.update(range(int(lo), int(hi) + 1))
+    fill = sorted(fill - set(values))
+    if fill:
+        values.update(zip(fill, mu_upper_bound(sys_resp(omega[fill]), blocks)))
+    idx = np.array(sorted(values))
+    return idx, np.array([values[int(i)] for i in idx], float)
 
 
 def mu_analysis(
@@ -366,9 +414,9 @@ def mu_analysis(
     def resp(w):
         return frequency_samples(n_sys, w)
 
-    m = resp(omega)
-    upper = mu_upper_bound(m, blocks)
-    peak, w_peak = _refined_peak(resp, blocks, omega, upper)
+    idx_up, upper = _upper_on_grid(resp, blocks, omega, UPPER_STRIDE, UPPER_KEEP)
+    j = int(np.argmax(upper))
+    peak, w_peak = _refined_peak(resp, blocks, omega, int(idx_up[j]), upper[j])
     idx = np.unique(np.linspace(0, omega.size - 1, lower_points).round().astype(int))
     w_low = np.unique(np.concatenate([omega[idx], [w_peak]]))
     m_low = resp(w_low)
@@ -386,7 +434,7 @@ def mu_analysis(
         test,
         names,
         True,
-        omega,
+        omega[idx_up],
         upper,
         w_low,
         lower,

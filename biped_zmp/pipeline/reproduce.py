@@ -20,10 +20,8 @@ resumes where it stopped), Caballero et al. 2004 figure numbers in brackets:
 
 from __future__ import annotations
 
-import multiprocessing
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from biped_zmp.design.reduction_comparison import reduction_comparison
@@ -35,13 +33,18 @@ from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from biped_zmp.pipeline import frequency as analysis
 from biped_zmp.pipeline.backend_check import cross_check, prefetch_drake_runs
+from biped_zmp.pipeline.background import Lane, single_threaded_blas
 from biped_zmp.pipeline.experiments import experiment_figures
 from biped_zmp.pipeline.reduced_order import (
     eq2_examples_figure,
     reduced_order_section,
     single_support_section,
 )
-from biped_zmp.pipeline.robustness import robustness_step
+from biped_zmp.pipeline.robustness import (
+    e6_switch_times,
+    robustness_certificates,
+    robustness_step,
+)
 from biped_zmp.report.campaign_figures import summarize_with_figure
 from biped_zmp.report.claim_tables import verdict_counts
 from biped_zmp.report.html_report import write_report_bundle
@@ -56,6 +59,7 @@ from biped_zmp.util.validation import check_choice
 # write_report_md lives in biped_zmp.report.markdown_report; re-exported for its callers.
 __all__ = [
     "REPRODUCE_BACKENDS",
+    "STEPS_FILE",
     "reproduce",
     "report_line",
     "run_default_campaign",
@@ -65,6 +69,9 @@ __all__ = [
 #: Where :func:`reproduce` runs the experiments: the compiled kernel (default, with a Drake
 #: cross-check of one case per experiment) or everything on the Drake diagram.
 REPRODUCE_BACKENDS = ("kernel", "drake")
+#: Which steps of a reproduction are done, with their wall and CPU seconds (rewritten after
+#: each step: an interrupted run leaves it saying how far it got).
+STEPS_FILE = "steps.json"
 
 
 def _steps(frequency: bool, backend: str = "kernel") -> int:
@@ -119,53 +126,101 @@ def reproduce(
 ) -> dict:
     """Run everything; return the metrics dictionary (also written to ``metrics.json``).
 
-    ``backend`` (:data:`REPRODUCE_BACKENDS`): where the experiments run."""
+    ``backend`` (:data:`REPRODUCE_BACKENDS`): where the experiments run.  With ``jobs`` > 1
+    the steps that need nothing of this process's memory (the robustness certificates, the
+    cross-check's Drake runs) run in a second process beside the others
+    (:class:`~biped_zmp.pipeline.background.Lane`); the metrics are assembled in one fixed
+    order, so they are those of ``jobs=1``."""
     check_choice("backend", backend, REPRODUCE_BACKENDS)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     # Plain lines (stdout, timestamped) off a terminal, as the logs have always read.
     bar = Progress(_steps(frequency, backend), "reproduce", sys.stdout, quiet, timestamps=True)
-    pool = prefetch = None
-    if backend == "kernel" and jobs > 1:
-        # The cross-check's Drake runs in a background process from the start: they overlap
-        # the frequency domain and the kernel's experiments instead of following them.
-        pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
-        prefetch = pool.submit(prefetch_drake_runs, tuple(EXPERIMENTS), str(out / "experiments"))
-    try:
-        return _reproduce(
-            out,
-            bar,
-            jobs=jobs,
-            quiet=quiet,
-            frequency=frequency,
-            animations=animations,
-            backend=backend,
-            prefetch=prefetch,
+    with single_threaded_blas():
+        lane = Lane(jobs > 1)
+        try:
+            return _reproduce(
+                out,
+                bar,
+                lane,
+                jobs=jobs,
+                quiet=quiet,
+                frequency=frequency,
+                animations=animations,
+                backend=backend,
+            )
+        finally:
+            lane.close()
+            bar.close()
+
+
+def _timed(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` with its wall and CPU seconds (of the process it ran in)."""
+    t, c = time.perf_counter(), time.process_time()
+    value = fn(*args, **kwargs)
+    return value, {"wall_s": time.perf_counter() - t, "cpu_s": time.process_time() - c}
+
+
+class _Steps:
+    """Each step's wall and CPU seconds in this process, and ``steps.json``: which steps are
+    done (rewritten after each, so an interrupted run says how far it got)."""
+
+    def __init__(self, out: Path):
+        self.path = out / STEPS_FILE
+        self.wall, self.cpu, self.background = {}, {}, {}
+        self._t = self._c = None
+
+    def start(self) -> None:
+        self._t, self._c = time.perf_counter(), time.process_time()
+
+    def done(self, name: str) -> None:
+        self.wall[name] = self.wall.get(name, 0.0) + time.perf_counter() - self._t
+        self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - self._c
+        self.write()
+
+    def write(self) -> None:
+        write_json(
+            self.path,
+            {
+                "done": list(self.wall),
+                "wall_s": self.wall,
+                "cpu_s": self.cpu,
+                "background": self.background,
+            },
         )
-    finally:
-        if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
-        bar.close()
 
 
 def _reproduce(
-    out: Path, bar: Progress, *, jobs, quiet, frequency, animations, backend, prefetch=None
+    out: Path, bar: Progress, lane: Lane, *, jobs, quiet, frequency, animations, backend
 ) -> dict:
     """The steps of :func:`reproduce`, each advancing ``bar``."""
 
     def say(message: str) -> None:
         bar.advance(1, message)
 
-    timing = {}
-    metrics: dict = {"claims": [], "experiments": {}}
+    steps = _Steps(out)
+    parts: dict = {"claims": [], "experiments": {}}
+    # The background lane, in this order: the certificates against eq. 10 (design inputs
+    # only), then the cross-check's Drake runs (into the run cache; by then this process has
+    # compiled the kernel the amplitude probes need, and the worker loads it).
+    lane.submit("robustness certificates", robustness_certificates, str(out / "robustness"))
+    prefetch = None
+    if backend == "kernel":
+        prefetch = lane.submit(
+            "Drake cross-check runs",
+            _timed,
+            prefetch_drake_runs,
+            tuple(EXPERIMENTS),
+            str(out / "experiments"),
+        )
 
-    t = time.perf_counter()
+    steps.start()
     smart_transmission_figure(out / "figures")
-    timing["smart figure"] = time.perf_counter() - t
+    steps.done("smart figure")
     say("SMART transmission figure (Figs. 1-2)")
 
     if frequency:
-        t = time.perf_counter()
+        steps.start()
         freq_dir = out / "frequency"
         lin = analysis.linearize_command(freq_dir / "linearize")
         say("linearization and Bode against eq. 9")
@@ -177,60 +232,61 @@ def _reproduce(
             freq_dir / "synthesize", identification=freq_dir / "identify"
         )
         say("synthesis and small-gain table")
-        metrics["frequency"] = {
+        parts["frequency"] = {
             "linearize": lin,
             "identify": ident,
             "nyquist": nyq,
             "synthesize": syn,
         }
-        timing["frequency domain"] = time.perf_counter() - t
+        steps.done("frequency domain")
 
-    t = time.perf_counter()
+    steps.start()
     rows = reduction_comparison()
-    metrics["reduction"] = {"rows": rows, "table": format_comparison(rows)}
-    (out / "reduction.txt").write_text(metrics["reduction"]["table"] + "\n")
-    timing["reduction"] = time.perf_counter() - t
+    parts["reduction"] = {"rows": rows, "table": format_comparison(rows)}
+    (out / "reduction.txt").write_text(parts["reduction"]["table"] + "\n")
+    steps.done("reduction")
     say("stochastic balanced truncation of eq. 15 and ours against eq. 16")
 
     logs = {}
     results = []
-    t = time.perf_counter()
+    steps.start()
     for i, name in enumerate(EXPERIMENTS, 1):
         result = run_experiment(name, out / "experiments", bar.note, jobs, backend=backend)
         results.append(result)
         figures = experiment_figures(result, out / "figures")
-        metrics["experiments"][result.name] = result.summary(backend, figures)
-        metrics["claims"].extend(result.claims)
+        parts["experiments"][result.name] = result.summary(backend, figures)
+        parts["claims"].extend(result.claims)
         for case, loop in result.runs:
             z = result.log(case, loop)["true_zmp"]
-            metrics.setdefault("experiment_falls", 0)
-            metrics["experiment_falls"] += int(abs(z).max() >= 1.0)
+            parts.setdefault("experiment_falls", 0)
+            parts["experiment_falls"] += int(abs(z).max() >= 1.0)
         cases = list(result.metrics)
         if cases:
             logs[f"{result.name}_{cases[0]}"] = result.log(cases[0])
         say(f"experiment {i}/{len(EXPERIMENTS)}: {result.name}")
-    metrics["calibration"] = DEFAULT_CALIBRATION
-    metrics["authority"] = trunk_authority(DEFAULT_CALIBRATION).to_dict()
-    metrics["backend"] = backend
-    metrics["calibrations"] = {
-        DEFAULT_CALIBRATION: calibration_entry(DEFAULT_CALIBRATION, metrics["claims"], backend)
+    parts["calibration"] = DEFAULT_CALIBRATION
+    parts["authority"] = trunk_authority(DEFAULT_CALIBRATION).to_dict()
+    parts["backend"] = backend
+    parts["calibrations"] = {
+        DEFAULT_CALIBRATION: calibration_entry(DEFAULT_CALIBRATION, parts["claims"], backend)
     }
-    timing["experiments"] = time.perf_counter() - t
-    if backend == "kernel":
-        t = time.perf_counter()
-        if prefetch is not None:
-            try:
-                prefetch.result()
-            except Exception as error:  # noqa: BLE001 -- the check then runs them itself
-                bar.note(f"cross-check: the background Drake runs failed ({error}); rerunning")
-        metrics["backend_check"] = cross_check(results, out / "experiments", bar.note, jobs)
-        timing["Drake cross-check"] = time.perf_counter() - t
-        failed = sum(not r["passed"] for r in metrics["backend_check"]["rows"])
-        say(
-            f"cross-check on the Drake diagram: {len(metrics['backend_check']['rows'])} "
-            f"metrics, {failed} outside tolerance"
-        )
-    t = time.perf_counter()
+    steps.done("experiments")
+    # Its last inputs are here (the cover, E6's switch times): the rest of the robustness
+    # step runs in the background lane after the certificates.
+    cover_entry = ((parts.get("frequency") or {}).get("identify") or {}).get(
+        "cover_relative_to_eq9"
+    )
+    robustness = lane.submit(
+        "robustness",
+        _timed,
+        robustness_step,
+        str(out / "robustness"),
+        cover_entry,
+        e6_switch_times(results),
+        say=_silent,
+    )
+
+    steps.start()
     # The other calibrations' numbers come from the compiled kernel: no figure is drawn from
     # them, and it gives the Drake diagram's metrics within the relay loop's roundoff.
     for calibration in CALIBRATIONS:
@@ -242,39 +298,52 @@ def _reproduce(
                 name, out / "experiments", bar.note, jobs, calibration, backend="kernel"
             )
             claims.extend(other.claims)
-        metrics["calibrations"][calibration] = calibration_entry(calibration, claims, "kernel")
+        parts["calibrations"][calibration] = calibration_entry(calibration, claims, "kernel")
         say(f"the experiments' claims under the {calibration} calibration (kernel)")
-    timing["other calibrations"] = time.perf_counter() - t
+    steps.done("other calibrations")
 
-    t = time.perf_counter()
-    section = reduced_order_section(results, (metrics.get("frequency") or {}).get("identify"))
+    steps.start()
+    section = reduced_order_section(results, (parts.get("frequency") or {}).get("identify"))
     section["figures"] = eq2_examples_figure(
         results, out / "figures", section["validity_band_rad_s"]["centre"][1]
     )
-    metrics["reduced_order_model"] = section
+    parts["reduced_order_model"] = section
     say("eq. 2 against the full prototype (sec. 4, Fig. 5)")
-    metrics["single_support"] = single_support_section(out / "figures", jobs=jobs, backend=backend)
+    parts["single_support"] = single_support_section(out / "figures", jobs=jobs, backend=backend)
     say("single support: trunk impulses open and closed loop (sec. 4, Fig. 3)")
-    timing["section 4 models"] = time.perf_counter() - t
+    steps.done("section 4 models")
 
-    t = time.perf_counter()
-    metrics["robustness"] = robustness_step(out / "robustness", metrics, results, say=bar.note)
-    timing["robustness"] = time.perf_counter() - t
+    steps.start()
+    parts["campaign"] = run_default_campaign(out / "campaign", jobs=jobs, say=say)
+    steps.done("campaign")
+
+    if prefetch is not None:
+        steps.start()
+        _, steps.background["Drake cross-check runs"] = prefetch.result(bar.note)
+        parts["backend_check"] = cross_check(results, out / "experiments", bar.note, jobs)
+        steps.done("Drake cross-check")
+        failed = sum(not r["passed"] for r in parts["backend_check"]["rows"])
+        say(
+            f"cross-check on the Drake diagram: {len(parts['backend_check']['rows'])} "
+            f"metrics, {failed} outside tolerance"
+        )
+
+    steps.start()
+    parts["robustness"], steps.background["robustness"] = robustness.result(bar.note)
+    steps.done("robustness")
     say("robustness certificates: mu, disk margins, switching (docs/robustness.md)")
 
-    t = time.perf_counter()
-    metrics["campaign"] = run_default_campaign(out / "campaign", jobs=jobs, say=say)
-    timing["campaign"] = time.perf_counter() - t
-
+    # One order of the sections whatever order the steps ran in.
+    metrics = {k: parts[k] for k in _SECTION_ORDER if k in parts}
     metrics["versions"] = _versions()
     metrics["model_fingerprint"] = model_fingerprint()
-    metrics["timing_s"] = timing
+    metrics["timing_s"] = dict(steps.wall)
     metrics = to_json({"schema_version": SCHEMA_VERSION, **metrics})
     write_json(out / "metrics.json", metrics)
     write_report_md(out, metrics)
     say(f"wrote {out / 'metrics.json'} and {out / 'report.md'}")
 
-    t = time.perf_counter()
+    steps.start()
     write_report_bundle(
         out,
         metrics,
@@ -282,9 +351,34 @@ def _reproduce(
         diagram=build_cascade_diagram().diagram,
         progress=bar.note,
     )
-    timing["html report"] = time.perf_counter() - t
-    total = sum(timing.values())
-    metrics["timing_s"] = {**to_jsonable(timing), "total": total}
+    steps.done("html report")
+    total = sum(steps.wall.values())
+    metrics["timing_s"] = {**to_jsonable(steps.wall), "total": total}
+    metrics["timing_cpu_s"] = {**to_jsonable(steps.cpu), "total": sum(steps.cpu.values())}
+    metrics["timing_background_s"] = to_jsonable(steps.background)
     write_json(out / "metrics.json", metrics)
     say(f"reproduce finished in {total:.1f} s wall")
     return metrics
+
+
+def _silent(message: str) -> None:
+    """Progress of a background task: not shown (its lines would interleave)."""
+
+
+#: The sections of ``metrics.json`` in order (as the steps ran before they ran in parallel).
+_SECTION_ORDER = (
+    "claims",
+    "experiments",
+    "frequency",
+    "reduction",
+    "experiment_falls",
+    "calibration",
+    "authority",
+    "backend",
+    "calibrations",
+    "backend_check",
+    "reduced_order_model",
+    "single_support",
+    "robustness",
+    "campaign",
+)

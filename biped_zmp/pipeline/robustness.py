@@ -5,6 +5,8 @@ figures (Caballero et al. 2004, secs. 7.2 and 10)."""
 from __future__ import annotations
 
 import json
+import os
+import pickle
 from pathlib import Path
 
 import control as ct
@@ -25,16 +27,20 @@ from biped_zmp.util.validation import fail
 
 __all__ = [
     "ROBUSTNESS_FILE",
+    "CERTIFICATES_FILE",
     "schedules_for",
     "cover_from",
     "shortest_switch_interval_s",
     "robustness_run",
     "format_table",
     "e6_switch_times",
+    "robustness_certificates",
     "robustness_step",
 ]
 
 ROBUSTNESS_FILE = "robustness.json"
+#: The certificates that need nothing else of the run (:func:`robustness_certificates`).
+CERTIFICATES_FILE = "certificates.pkl"
 
 
 def schedules_for(controller: str) -> list:
@@ -100,6 +106,29 @@ def _checks(res) -> dict:
     return switching_checks(regs, gains, res.switching.dwell_time_samples, transfer=s.transfer)
 
 
+def _synthesis() -> dict:
+    return {
+        "w_g": largest_passing_scaling("w_g", lo=0.05, steps=0).to_dict(),
+        "w_p": largest_passing_scaling("w_p", lo=0.02, steps=5).to_dict(),
+    }
+
+
+def _write_section(out: Path, results, checks, syn, switch_times) -> dict:
+    """The section from the certificates, the forced-switching checks and the synthesis;
+    its figures drawn and ``robustness.json`` written."""
+    section = ce.metrics_section(
+        results, synthesis=syn, interpolation=interpolation_bound(), switch_times=switch_times
+    )
+    for name, c in checks.items():
+        section["schedules"][name]["forced_switching"] = c
+    section["figures"] = [
+        str(p) for p in robustness_figures(results, out / "figures", switch_times)
+    ]
+    section = to_jsonable(section)
+    write_json(out / ROBUSTNESS_FILE, section)
+    return section
+
+
 def robustness_run(
     out_dir,
     controller: str = "all",
@@ -122,22 +151,9 @@ def robustness_run(
     say("forced-switching simulations against the dwell-time bounds")
     syn = None
     if synthesis:
-        syn = {
-            "w_g": largest_passing_scaling("w_g", lo=0.05, steps=0).to_dict(),
-            "w_p": largest_passing_scaling("w_p", lo=0.02, steps=5).to_dict(),
-        }
+        syn = _synthesis()
         say("design-chain bisection for a controller that passes robust stability")
-    section = ce.metrics_section(
-        results, synthesis=syn, interpolation=interpolation_bound(), switch_times=switch_times
-    )
-    for name, c in checks.items():
-        section["schedules"][name]["forced_switching"] = c
-    section["figures"] = [
-        str(p) for p in robustness_figures(results, out / "figures", switch_times)
-    ]
-    section = to_jsonable(section)
-    write_json(out / ROBUSTNESS_FILE, section)
-    return section
+    return _write_section(out, results, checks, syn, switch_times)
 
 
 def format_table(section: dict) -> str:
@@ -167,18 +183,66 @@ def e6_switch_times(results) -> dict:
     return out
 
 
-def robustness_step(out_dir, metrics: dict, results, *, say=print) -> dict:
-    """reproduce's robustness step: every built-in schedule, the package's cover from the
-    identification (if it ran), E6's switch times, the N-region run's, and the synthesis.
+def _read_pickle(path: Path, key):
+    """The payload pickled at ``path`` by :func:`_write_pickle` under ``key``, or None."""
+    try:
+        with open(path, "rb") as f:
+            stored = pickle.load(f)
+    except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError):
+        return None
+    if not isinstance(stored, dict) or stored.get("key") != key:
+        return None
+    return stored.get("payload")
 
-    Cached: a ``robustness.json`` in ``out_dir`` written for the same cover, E6 switch times
-    and source (the fingerprint of the modules this step imports) is reused, so an
-    interrupted reproduce does not redo it.
+
+def _write_pickle(path: Path, key, payload) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    with open(tmp, "wb") as f:
+        pickle.dump({"key": key, "payload": payload}, f, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(tmp, path)  # whole or absent: an interrupted write leaves no half file
+
+
+def robustness_certificates(out_dir, *, say=None) -> dict:
+    """What reproduce's robustness step computes from the design inputs alone: every
+    built-in schedule certified against eq. 10 (no cover), the forced-switching checks, the
+    design-chain bisection and the N-region run's switch times.  Needs nothing else of the
+    run, so it can start at once beside the rest; written to ``out_dir/certificates.pkl``
+    (keyed by the source fingerprint of the modules this step imports) when done, and
+    reused from there by a rerun."""
+    say = say or (lambda message: None)
+    key = source_fingerprint([__name__])
+    path = Path(out_dir) / CERTIFICATES_FILE
+    cached = _read_pickle(path, key)
+    if cached is not None:
+        say(f"robustness: reusing the certificates in {path}")
+        return cached
+    results = ce.certify_schedules(schedules_for("all"), cover=None, progress=say)
+    payload = {
+        "results": results,
+        "checks": {res.schedule.name: _checks(res) for res in results},
+        "synthesis": _synthesis(),
+        "n_region_switch_times": n_region_switch_times(),
+    }
+    _write_pickle(path, key, payload)
+    return payload
+
+
+def robustness_step(out_dir, cover_entry, e6_times: dict, *, say=print, certificates=None) -> dict:
+    """reproduce's robustness step: every built-in schedule, the package's cover from the
+    identification (``cover_entry``: its ``{"num", "den"}``, or None), E6's switch times
+    (:func:`e6_switch_times`), the N-region run's, and the synthesis.
+
+    ``certificates``: :func:`robustness_certificates` if already computed (else computed
+    here, or read from ``out_dir``).  The cover's tests are run here, on those certificates:
+    the numbers are those of certifying with the cover from the start.  Cached: a
+    ``robustness.json`` in ``out_dir`` written for the same cover, E6 switch times and
+    source (the fingerprint of the modules this step imports) is reused, so an interrupted
+    reproduce does not redo it.
     """
-    ident = (metrics.get("frequency") or {}).get("identify") or {}
-    entry = ident.get("cover_relative_to_eq9")
+    entry = cover_entry
     cover = ct.tf(entry["num"], entry["den"]) if entry else None
-    times = e6_switch_times(results)
+    times = dict(e6_times)
     key = to_jsonable(
         {
             "source": source_fingerprint([__name__]),
@@ -186,7 +250,8 @@ def robustness_step(out_dir, metrics: dict, results, *, say=print) -> dict:
             "e6": times,
         }
     )
-    path = Path(out_dir) / ROBUSTNESS_FILE
+    out = Path(out_dir)
+    path = out / ROBUSTNESS_FILE
     if path.is_file():
         try:
             cached = json.loads(path.read_text())
@@ -195,10 +260,14 @@ def robustness_step(out_dir, metrics: dict, results, *, say=print) -> dict:
         if cached.get("cache_key") == key:
             say(f"robustness: reusing {path}")
             return cached
-    times.update(n_region_switch_times())
-    section = robustness_run(
-        out_dir, "all", cover=cover, synthesis=True, switch_times=times, say=say
-    )
+    out.mkdir(parents=True, exist_ok=True)
+    payload = certificates or robustness_certificates(out, say=say)
+    results = payload["results"]
+    if cover is not None:
+        results = ce.with_cover(results, cover)
+        say("robustness: the certificates against the package's cover")
+    times.update(payload["n_region_switch_times"])
+    section = _write_section(out, results, payload["checks"], payload["synthesis"], times)
     section["cache_key"] = key
     write_json(path, section)
     return section
