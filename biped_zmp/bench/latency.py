@@ -12,7 +12,13 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["cli_wall_s", "first_progress_s", "bench_cli", "bench_reproduce"]
+__all__ = [
+    "cli_wall_s",
+    "first_progress_s",
+    "bench_cli",
+    "bench_reproduce",
+    "reproduce_shares",
+]
 
 
 def _env(**extra) -> dict:
@@ -89,11 +95,39 @@ def bench_reproduce(repeats: int = 1, *, cold_numba_cache: bool = True) -> dict:
             walls.append(time.perf_counter() - t0)
             metrics = json.loads((Path(out) / "metrics.json").read_text())
             steps = metrics.get("timing_s") or {}
+            cpu = metrics.get("timing_cpu_s") or {}
+            background = metrics.get("timing_background_s") or {}
+            compile_s = metrics.get("timing_compile_s")
             outputs = sorted(p.name for p in Path(out).iterdir())
     return {
         "best_wall_s": min(walls),
         "walls_s": walls,
         "cold_numba_cache": cold_numba_cache,
         "steps_s": steps,
+        "steps_cpu_s": cpu,
+        "background_s": background,
+        "compile_s": compile_s,
         "outputs": outputs,
     }
+
+
+def reproduce_shares(rep: dict) -> str:
+    """Each step's wall seconds and share of the main process's wall time, its CPU seconds,
+    the background lane's tasks and numba's compile time, from :func:`bench_reproduce`."""
+    steps = {k: v for k, v in (rep.get("steps_s") or {}).items() if k != "total"}
+    cpu = rep.get("steps_cpu_s") or {}
+    total = sum(steps.values()) or float("nan")
+    parts = [
+        f"{k} {v:.0f} s ({100 * v / total:.0f} %" + (f", CPU {cpu[k]:.0f} s)" if k in cpu else ")")
+        for k, v in steps.items()
+    ]
+    text = ", ".join(parts)
+    background = rep.get("background_s") or {}
+    if background:
+        text += "; in the second process: " + ", ".join(
+            f"{k} {v.get('wall_s', float('nan')):.0f} s (CPU {v.get('cpu_s', float('nan')):.0f} s)"
+            for k, v in background.items()
+        )
+    if rep.get("compile_s") is not None:
+        text += f"; numba compiling {rep['compile_s']:.0f} s of it (main process)"
+    return text

@@ -21,7 +21,7 @@ from biped_zmp.bench.benchmarks import (
     machine_info,
 )
 from biped_zmp.bench.c_step import bench_c_step
-from biped_zmp.bench.latency import bench_cli, bench_reproduce
+from biped_zmp.bench.latency import bench_cli, bench_reproduce, reproduce_shares
 from biped_zmp.simulation.kernel import kernel_inputs
 from biped_zmp.simulation.kernel_floor import floor_ns_per_sample
 from biped_zmp.util.jsonio import write_json
@@ -271,7 +271,7 @@ def run_benchmarks(
     if "e" in parts and not quick:
         rep = bench_reproduce()
         det["e_reproduce"] = rep
-        steps = ", ".join(f"{k} {v:.0f} s" for k, v in rep["steps_s"].items() if k != "total")
+        steps = reproduce_shares(rep)
         fig(
             "e_reproduce_wall_s",
             rep["best_wall_s"],

@@ -24,6 +24,8 @@ import sys
 import time
 from pathlib import Path
 
+from numba.core.event import TimingListener, install_listener
+
 from biped_zmp.design.reduction_comparison import reduction_comparison
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.experiments.calibration_summary import calibration_entry
@@ -136,13 +138,15 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     # Plain lines (stdout, timestamped) off a terminal, as the logs have always read.
     bar = Progress(_steps(frequency, backend), "reproduce", sys.stdout, quiet, timestamps=True)
-    with single_threaded_blas():
+    compiling = TimingListener()  # numba's compilations (cache misses) in this process
+    with single_threaded_blas(), install_listener("numba:compile", compiling):
         lane = Lane(jobs > 1)
         try:
             return _reproduce(
                 out,
                 bar,
                 lane,
+                compiling,
                 jobs=jobs,
                 quiet=quiet,
                 frequency=frequency,
@@ -191,7 +195,16 @@ class _Steps:
 
 
 def _reproduce(
-    out: Path, bar: Progress, lane: Lane, *, jobs, quiet, frequency, animations, backend
+    out: Path,
+    bar: Progress,
+    lane: Lane,
+    compiling: TimingListener,
+    *,
+    jobs,
+    quiet,
+    frequency,
+    animations,
+    backend,
 ) -> dict:
     """The steps of :func:`reproduce`, each advancing ``bar``."""
 
@@ -356,6 +369,8 @@ def _reproduce(
     metrics["timing_s"] = {**to_jsonable(steps.wall), "total": total}
     metrics["timing_cpu_s"] = {**to_jsonable(steps.cpu), "total": sum(steps.cpu.values())}
     metrics["timing_background_s"] = to_jsonable(steps.background)
+    # Inside the steps above: numba compiling from an empty cache (the kernels' first calls).
+    metrics["timing_compile_s"] = compiling.duration if compiling.done else 0.0
     write_json(out / "metrics.json", metrics)
     say(f"reproduce finished in {total:.1f} s wall")
     return metrics
