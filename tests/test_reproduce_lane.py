@@ -4,6 +4,8 @@ mu's upper bound on the coarse grid finds the whole grid's peak."""
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -13,7 +15,7 @@ from biped_zmp.design import certificates_structure as cs
 from biped_zmp.design import chain
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.background import Lane, single_threaded_blas
-from biped_zmp.pipeline.robustness import _read_pickle, _write_pickle
+from biped_zmp.pipeline.robustness import _portable, _read_pickle, _restored, _write_pickle
 
 
 def _solve(seed: int) -> np.ndarray:
@@ -71,7 +73,9 @@ def test_cover_added_later_equals_certifying_with_it():
     cover = 0.5 * pm.uncertainty_weight_wg()
     s = _one_region()
     at_once = ce.certify_schedule(s, cover=cover, lower_points=1)
-    later = ce.with_cover([ce.certify_schedule(s, lower_points=1)], cover)[0]
+    # As the background lane hands them over: pickled, the regulators as their matrices.
+    handed = pickle.loads(pickle.dumps(_portable([ce.certify_schedule(s, lower_points=1)])))
+    later = ce.with_cover(_restored(handed), cover)[0]
     assert later.regulators[0].cover == at_once.regulators[0].cover
     assert later.regulators[0].metrics() == at_once.regulators[0].metrics()
 

@@ -4,12 +4,14 @@ figures (Caballero et al. 2004, secs. 7.2 and 10)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import pickle
 from pathlib import Path
 
 import control as ct
+import numpy as np
 
 from biped_zmp.controllers.discrete_regulator import discretize_regulator
 from biped_zmp.design import certificates as ce
@@ -198,9 +200,42 @@ def _read_pickle(path: Path, key):
 def _write_pickle(path: Path, key, payload) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        pickle.dump({"key": key, "payload": payload}, f, protocol=pickle.HIGHEST_PROTOCOL)
-    os.replace(tmp, path)  # whole or absent: an interrupted write leaves no half file
+    try:
+        with open(tmp, "wb") as f:
+            pickle.dump({"key": key, "payload": payload}, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)  # whole or absent: an interrupted write leaves no half file
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _portable(results) -> list:
+    """The certificates with each schedule's regulators as their (A, B, C, D): python-control's
+    StateSpace does not pickle (it holds a local lambda), and these cross a process boundary."""
+    out = []
+    for r in results:
+        mats = tuple(tuple(np.asarray(m) for m in _abcd(c)) for c in r.schedule.controllers)
+        out.append(
+            dataclasses.replace(r, schedule=dataclasses.replace(r.schedule, controllers=mats))
+        )
+    return out
+
+
+def _abcd(c):
+    s = ct.ss(c)
+    return s.A, s.B, s.C, s.D
+
+
+def _restored(results) -> list:
+    """:func:`_portable`'s inverse: the regulators as StateSpace again (the same matrices)."""
+    return [
+        dataclasses.replace(
+            r,
+            schedule=dataclasses.replace(
+                r.schedule, controllers=tuple(ct.ss(*m) for m in r.schedule.controllers)
+            ),
+        )
+        for r in results
+    ]
 
 
 def robustness_certificates(out_dir, *, say=None) -> dict:
@@ -219,7 +254,7 @@ def robustness_certificates(out_dir, *, say=None) -> dict:
         return cached
     results = ce.certify_schedules(schedules_for("all"), cover=None, progress=say)
     payload = {
-        "results": results,
+        "results": _portable(results),
         "checks": {res.schedule.name: _checks(res) for res in results},
         "synthesis": _synthesis(),
         "n_region_switch_times": n_region_switch_times(),
@@ -262,7 +297,7 @@ def robustness_step(out_dir, cover_entry, e6_times: dict, *, say=print, certific
             return cached
     out.mkdir(parents=True, exist_ok=True)
     payload = certificates or robustness_certificates(out, say=say)
-    results = payload["results"]
+    results = _restored(payload["results"])
     if cover is not None:
         results = ce.with_cover(results, cover)
         say("robustness: the certificates against the package's cover")
