@@ -216,7 +216,9 @@ def _reproduce(
     # The background lane, in this order: the certificates against eq. 10 (design inputs
     # only), then the cross-check's Drake runs (into the run cache; by then this process has
     # compiled the kernel the amplitude probes need, and the worker loads it).
-    lane.submit("robustness certificates", robustness_certificates, str(out / "robustness"))
+    certificates = lane.submit(
+        "robustness certificates", _timed, robustness_certificates, str(out / "robustness")
+    )
     prefetch = None
     if backend == "kernel":
         prefetch = lane.submit(
@@ -342,6 +344,8 @@ def _reproduce(
         )
 
     steps.start()
+    if lane.parallel:  # done before the task below started (one worker, in order)
+        _, steps.background["robustness certificates"] = certificates.result(bar.note)
     parts["robustness"], steps.background["robustness"] = robustness.result(bar.note)
     steps.done("robustness")
     say("robustness certificates: mu, disk margins, switching (docs/robustness.md)")
