@@ -1,4 +1,5 @@
-"""The bumpless transfer judged on every switch of E6 and of a three-region run, against the
+"""The bumpless transfer judged on every switch of E6, of a three-region run and of a
+three-region run on regulators designed by the measured-design chain, against the
 counterfactual (the outgoing regulator kept on), for each transfer technique; the
 before/after figures (cf. paper Fig. 27).
 
@@ -17,6 +18,7 @@ from biped_zmp.experiments.bumpless import (
     three_region_e6_config,
 )
 from biped_zmp.experiments.scenarios import load_scenario, scenario_to_config
+from biped_zmp.pipeline.designed_schedule_run import designed_three_region_run
 from biped_zmp.report.bumpless_figures import bumpless_figure
 
 
@@ -40,6 +42,16 @@ def main(argv=None) -> int:
             "three regions (eq. 16 / SMART gain ratio at 0, 125, 250 motor rad)",
             three_region_e6_config(),
             9.0,
+        ),
+    )
+    # Logged at the controller's sample, as the other two (a switch is judged sample by sample).
+    designed = designed_three_region_run(args.out, log_period_s=runs[1][2].log_period_s)
+    runs += (
+        (
+            "designed_three_regions",
+            "three designed regions (schedule.yaml, 0 / 125 / 250 motor rad)",
+            designed.config,
+            designed.duration_s,
         ),
     )
     for stem, title, config, duration in runs:

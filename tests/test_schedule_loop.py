@@ -12,27 +12,21 @@ from __future__ import annotations
 
 import math
 
-import control as ct
 import numpy as np
 import pytest
 
-from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.design.chain import smart_gain_ratio
-from biped_zmp.design.frd import make_frd
-from biped_zmp.design.measured_config import DesignConfig
 from biped_zmp.experiments.metrics import settling_time
 from biped_zmp.experiments.scenarios import static_zmp
 from biped_zmp.model.disturbances import FootLoad
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.pipeline.measured_design import design_operating_points
-from biped_zmp.pipeline.measured_outputs import write_design_outputs
+from biped_zmp.pipeline.designed_schedule_run import designed_three_region_run
 from biped_zmp.simulation.cascade import (
     CascadeConfig,
     build_cascade_diagram,
     default_outer_loop_params,
     default_regulator,
 )
-from biped_zmp.sysid.linearize import OperatingPoint, linearize_prototype
 
 PROTOTYPE = PrototypeParams()
 CENTRE = PROTOTYPE.trunk_smart.motor_angle_centre_rad
@@ -118,22 +112,11 @@ def test_three_gain_scheduled_regions_in_an_e6_like_run():
 
 @pytest.mark.slow
 def test_three_designed_regions_from_schedule_yaml_in_an_e6_like_run(tmp_path):
-    omega = np.logspace(-1, math.log10(30.0), 20)
-    families = {}
-    for offset in OFFSETS:
-        g = linearize_prototype(OperatingPoint(50.0, CENTRE + offset)).trunk_to_zmp
-        r = np.asarray(ct.frequency_response(g, omega).complex).reshape(-1)
-        # three "amplitudes" +-3 % apart, as tests/test_measured_design.py
-        families[CENTRE + offset] = {
-            a: make_frd(r * (1 + 0.03 * (a / 50 - 1)), omega) for a in (20.0, 50.0, 100.0)
-        }
-    # A cover that reaches 100 % above the data keeps the crossover inside the measured band
-    # (docs/measured_design.md); the default gave no stabilising controller on these data.
-    designs = design_operating_points(families, DesignConfig(uncertainty_above_data=1.0))
-    write_design_outputs(designs, tmp_path / "design", figures=False)
-    schedule = load_regulator_schedule(
-        tmp_path / "design" / "schedule.yaml", default_outer_loop_params(PROTOTYPE)
-    )
+    """Fails with a transfer that continues the outgoing regulator's wound-up prediction at a
+    switch under the speed limit: the trunk then runs through the centre (docs/bumpless.md)."""
+    run = designed_three_region_run(tmp_path)
+    designs, schedule = run.designs, run.schedule
+    assert (tmp_path / "design" / "schedule.yaml").is_file()
     assert schedule.distances_motor_rad == OFFSETS
     assert schedule.params.region_thresholds_motor_rad == THRESHOLDS
     assert schedule.params.region_hysteresis_motor_rad == BANDS
