@@ -20,7 +20,7 @@ import numpy as np
 from biped_zmp.experiments.catalog import CAMPAIGN_PATHS, SCENARIO_ALIASES
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.smart import SmartLinkage, SmartLinkageParams
+from biped_zmp.model.smart import SmartLinkageParams, smart_linkage
 from biped_zmp.util.validation import check_choice, check_int, check_number, fail, is_int, require
 
 __all__ = [
@@ -302,7 +302,7 @@ def _draw_one(spec: CampaignSpec, sample_id: int) -> Sample:
                     assembly_branch=base.assembly_branch,
                     crank_half=base.crank_half,
                 )
-                SmartLinkage(params)
+                smart_linkage(params)
                 break
             except ValueError:
                 continue

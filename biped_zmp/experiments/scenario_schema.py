@@ -35,7 +35,7 @@ from biped_zmp.model.disturbances import (
     check_start_time,
 )
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import PrototypeScalars
+from biped_zmp.model.plant import prototype_scalars
 from biped_zmp.paper.equations import K_FF
 from biped_zmp.simulation.cascade import (
     MAX_ABS_K_FF,
@@ -358,7 +358,7 @@ class Scenario:
                 allowed="(-1, 1) (normalised ZMP, +-1 = foot edge), "
                 "or null (the static ZMP of the initial posture)",
             )
-        K = PrototypeScalars(p)
+        K = prototype_scalars(p)
         ca = p.ankle_smart.motor_angle_centre_rad
         ct_ = p.trunk_smart.motor_angle_centre_rad
         lo, hi = K.stop_lo[0] - ca, K.stop_hi[0] - ca

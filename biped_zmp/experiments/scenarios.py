@@ -133,7 +133,22 @@ def outer_loop_params(prototype, k_ff: float):
     return default_outer_loop_params(prototype, k_ff=float(k_ff))
 
 
+# The regulators by (controller, end offset, end method): fixed numbers (the printed
+# controllers unscaled, or the package's design), the same for every run of a campaign,
+# while building one costs 3 ms.  Regulators are not changed after they are built.
+_REGULATORS: dict = {}
+
+
 def _regulators(controller: str, end_offset: float, end_method: str = "scaled_centre"):
+    key = (controller, float(end_offset), end_method)
+    if key not in _REGULATORS:
+        if len(_REGULATORS) > 16:
+            _REGULATORS.clear()
+        _REGULATORS[key] = _build_regulators(controller, end_offset, end_method)
+    return _REGULATORS[key]
+
+
+def _build_regulators(controller: str, end_offset: float, end_method: str):
     base = controller.split("+")[0]
     if base in ("eq16", "eq15"):
         centre = paper_regulator(base)

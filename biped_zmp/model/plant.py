@@ -43,12 +43,13 @@ from scipy.optimize import fsolve
 from biped_zmp.model import core
 from biped_zmp.model.core import PlantConstants
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.model.smart import smart_linkage
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
 
 __all__ = [
     "PrototypeScalars",
+    "prototype_scalars",
     "PlantState",
     "PlatformMotion",
     "evaluate_prototype",
@@ -141,7 +142,7 @@ class PrototypeScalars:
         self.k = tuple(c.stiffness_N_m_per_rad for c in comps)
         self.c = tuple(c.damping_N_m_s_per_rad for c in comps)
         self.half_backlash = tuple(0.5 * c.backlash_rad for c in comps)
-        self.linkages = (SmartLinkage(p.ankle_smart), SmartLinkage(p.trunk_smart))
+        self.linkages = (smart_linkage(p.ankle_smart), smart_linkage(p.trunk_smart))
         self.stop_lo, self.stop_hi = [], []
         for link in self.linkages:
             lo, hi = link.toggle_motor_angles
@@ -162,13 +163,32 @@ class PrototypeScalars:
 
 # Kept outside the instances: a batch copies every instance attribute of a PrototypeScalars.
 _CORE_CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+# The scalars by prototype: a run's set-up reads them in several places (the resting point,
+# the holding voltage, the constants, the end stops).
+_SCALARS: dict = {}
+_SCALARS_KEPT = 16
+
+
+def prototype_scalars(params: PrototypeParams) -> PrototypeScalars:
+    """The :class:`PrototypeScalars` of ``params``, one object shared by equal parameters
+    (read-only: a batch copies the attributes it needs)."""
+    try:
+        held = _SCALARS.get(params)
+    except TypeError:  # unhashable: not kept
+        return PrototypeScalars(params)
+    if held is None:
+        held = PrototypeScalars(params)
+        if len(_SCALARS) >= _SCALARS_KEPT:
+            del _SCALARS[next(iter(_SCALARS))]
+        _SCALARS[params] = held
+    return held
 
 
 def plant_constants(K) -> PlantConstants:
     """The float core's :class:`~biped_zmp.model.core.PlantConstants` of a
     :class:`PrototypeScalars` (or a :class:`~biped_zmp.model.params.PrototypeParams`)."""
     if isinstance(K, PrototypeParams):
-        K = PrototypeScalars(K)
+        return prototype_scalars(K).core
     return PlantConstants(
         K.g,
         K.m1,
@@ -283,7 +303,7 @@ def mechanical_energy(params: PrototypeParams, x) -> float:
     Used by the conservation test: with friction, damping and back-EMF set to zero and no
     voltage, this is constant.
     """
-    K = PrototypeScalars(params)
+    K = prototype_scalars(params)
     gd = (x[4], x[5])
     th1, th2 = x[2], x[2] + x[3]
     th1d, th2d = x[6], x[6] + x[7]
@@ -310,15 +330,22 @@ def static_equilibrium_state(params: PrototypeParams, gamma1: float, gamma2: flo
     Solves ``k (r - q) = gravity torque`` for the two joint deflections (level platform, no
     loads).  The motors are then held by whatever current the controller supplies.
     """
-    K = PrototypeScalars(params)
+    K = prototype_scalars(params)
     for i, gamma in enumerate((gamma1, gamma2)):
         K.linkages[i].check_motor_angle(gamma)
     r = [K.linkages[i].joint_angle(g) for i, g in enumerate((gamma1, gamma2))]
+    # The motors do not move during the solve: their rockers and ratios once (the same
+    # numbers evaluate_prototype computes at every call).
+    gamma1, gamma2 = float(gamma1), float(gamma2)
+    P = K.core
+    r1, j1, _ = core.smart_joint(P.smart1, gamma1)
+    r2, j2, _ = core.smart_joint(P.smart2, gamma2)
+    rest = (0.0, 0.0, 0.0)
 
     def residual(q):
-        x = (gamma1, gamma2, q[0], q[1], 0.0, 0.0, 0.0, 0.0)
-        out = evaluate_prototype(K, x, (0.0, 0.0), (0.0, 0.0, 0.0), (0.0,) * 4, want_forces=False)
-        return [out["xdot"][6], out["xdot"][7]]
+        x = (gamma1, gamma2, float(q[0]), float(q[1]), 0.0, 0.0, 0.0, 0.0)
+        y = core.prototype_dynamics(P, x, (0.0, 0.0), rest, (0.0,) * 4, r1, r2, j1, j2, False)
+        return [y[6], y[7]]
 
     q, info, ier, msg = fsolve(residual, r, full_output=True, xtol=1e-12)
     if np.max(np.abs(residual(q))) > 1e-8:
@@ -495,7 +522,7 @@ def holding_voltage(params: PrototypeParams, x) -> np.ndarray:
     At a static equilibrium state this holds the robot still; used for initial conditions and
     the statics tests.
     """
-    K = PrototypeScalars(params)
+    K = prototype_scalars(params)
     out = evaluate_prototype(K, x, (0.0, 0.0), (0.0, 0.0, 0.0), (0.0,) * 4, want_forces=False)
     u = np.zeros(2)
     for i in range(2):
@@ -515,7 +542,7 @@ def centre_of_mass_forward_m(
 ) -> float:
     """Forward horizontal position [m] of the centre of mass of everything on the load cells,
     relative to the sole point under the ankle, measured along the (tilted) foot."""
-    K = PrototypeScalars(params)
+    K = prototype_scalars(params)
     ca, sa = math.cos(tilt_rad), math.sin(tilt_rad)
     th1, th2 = tilt_rad + x[2], tilt_rad + x[2] + x[3]
     # World backward-x positions relative to the pivot.
@@ -549,7 +576,7 @@ def reflected_rigid_dynamics(params: PrototypeParams, gamma) -> dict:
     and the Coriolis terms of the links (not in the paper's estimate) are left out.  This is
     what :class:`biped_zmp.paper.estimated_model.EstimatedMotorModel` estimates.
     """
-    K = PrototypeScalars(params)
+    K = prototype_scalars(params)
     r, j, jj = zip(*(K.linkages[i].joint_angle_derivatives(float(gamma[i])) for i in range(2)))
     th1, th2 = r[0], r[0] + r[1]
     c12 = math.cos(th1 - th2)

@@ -15,9 +15,9 @@ from pydrake.systems.primitives import ConstantVectorSource
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import (
     BipedPlant,
-    PrototypeScalars,
     evaluate_prototype,
     holding_voltage,
+    prototype_scalars,
     static_equilibrium_state,
 )
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
@@ -76,7 +76,7 @@ def resting_point(
     )
     x0 = static_equilibrium_state(params, gamma1, gamma2)
     u0 = holding_voltage(params, x0)
-    static = evaluate_prototype(PrototypeScalars(params), x0, u0, (0.0, 0.0, 0.0), (0.0,) * 4)
+    static = evaluate_prototype(prototype_scalars(params), x0, u0, (0.0, 0.0, 0.0), (0.0,) * 4)
     cells = np.array([float(v) for v in static["cells"]])
     return RestingPoint(gamma1, gamma2, x0, np.asarray(u0, float), cells)
 

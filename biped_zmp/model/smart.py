@@ -30,6 +30,7 @@ from biped_zmp.util.validation import check_number, fail, require
 __all__ = [
     "SmartLinkageParams",
     "SmartLinkage",
+    "smart_linkage",
     "Eq1Fit",
     "SinApproximationError",
     "SmartLinkageSystem",
@@ -450,6 +451,27 @@ class SmartLinkage:
 
 
 # ------------------------------------------------------------------ designs
+# Linkages by their parameters: a run builds the same two linkages several times (the
+# resting point, the constants, the end stops, the travel check), each a root search.
+_LINKAGES: dict = {}
+_LINKAGES_KEPT = 512
+
+
+def smart_linkage(params: SmartLinkageParams) -> SmartLinkage:
+    """The :class:`SmartLinkage` of ``params``, one object shared by equal parameters (a
+    linkage is not changed after its set-up)."""
+    try:
+        held = _LINKAGES.get(params)
+    except TypeError:  # unhashable (a field holding an array): not kept
+        return SmartLinkage(params)
+    if held is None:
+        held = SmartLinkage(params)
+        if len(_LINKAGES) >= _LINKAGES_KEPT:
+            del _LINKAGES[next(iter(_LINKAGES))]
+        _LINKAGES[params] = held
+    return held
+
+
 def _centre_crank_velocity_ratio(q0, rho, d=1.0, **kw):
     c = d / math.sqrt(rho * rho + math.cos(q0) ** 2)
     params = SmartLinkageParams(c * math.sin(q0), rho * c, c, d, **kw)

@@ -51,11 +51,11 @@ from biped_zmp.model.disturbances import (
     check_start_time,
 )
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.plant import BipedPlant, PrototypeScalars
+from biped_zmp.model.plant import BipedPlant, prototype_scalars
 from biped_zmp.model.prototype import add_prototype, resting_point
 from biped_zmp.model.sensor_faults import FAULT_RESPONSES, LoadCellFault
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
-from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.model.smart import smart_linkage
 from biped_zmp.paper.equations import ERROR_SIGN
 from biped_zmp.simulation.cascade_log import SIGNAL_FIELDS, CascadeLog
 from biped_zmp.simulation.monitors import (
@@ -149,8 +149,8 @@ def smart_travel_motor_rad(prototype: PrototypeParams) -> dict:
     """``{"ankle": (lo, hi), "trunk": (lo, hi)}``: the open motor-angle interval between each
     SMART's toggle positions [motor rad], where an initial motor angle must lie."""
     return {
-        "ankle": tuple(SmartLinkage(prototype.ankle_smart).toggle_motor_angles),
-        "trunk": tuple(SmartLinkage(prototype.trunk_smart).toggle_motor_angles),
+        "ankle": tuple(smart_linkage(prototype.ankle_smart).toggle_motor_angles),
+        "trunk": tuple(smart_linkage(prototype.trunk_smart).toggle_motor_angles),
     }
 
 
@@ -190,7 +190,7 @@ def default_outer_loop_params(prototype: PrototypeParams, **overrides) -> ZmpCon
     set point's position and speed only.  The 12 V motor's no-load speed is 12 / 0.039 = 308
     motor rad/s: the speed set point is limited below it so the inner loop can follow.
     """
-    K = PrototypeScalars(prototype)
+    K = prototype_scalars(prototype)
     margin = TRUNK_SET_POINT_MARGIN_MOTOR_RAD
     values = dict(
         trunk_min_motor_rad=K.stop_lo[1] + margin,
