@@ -141,7 +141,7 @@ def regulator_output(O, j, e, x):
     return v
 
 
-def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next):
+def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work=None):
     """One sample at time ``t`` [s]: returns ``(g, s, active)`` and writes the regulators'
     next stacked state into ``x_next`` (``x``: this sample's, not modified).
 
@@ -155,6 +155,8 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next):
     ``O.transfer``: observability (the outgoing state mapped by ``P, q``), conditioning (the
     standby regulators track the applied output every sample) or none.  Then every running
     regulator advances, ``x+ = A x + B e`` (with observability only the one in charge runs).
+    ``work``: scratch of at least ``O.m`` entries (a compiled caller passes one, so that no
+    sample allocates).
     """
     T = O.T
     g = g_prev + T * s_prev
@@ -209,18 +211,18 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next):
             for c in range(O.offsets[prev_active + 1] - a_out):
                 acc += O.P[(pair * O.m + r) * O.m + c] * x_next[a_out + c]
             x_next[a_in + r] = acc
-    work = [0.0] * O.m
+    buf = np.empty(O.m) if work is None else work
     for j in range(O.k):
         if O.transfer == TRANSFER_OBSERVABILITY and j != active:
             continue  # standby: set when it is switched in
         a = O.offsets[j]
         for i in range(a, O.offsets[j + 1]):
-            work[i - a] = x_next[i]
+            buf[i - a] = x_next[i]
         for i in range(a, O.offsets[j + 1]):
             acc = O.B[i] * e
             for c in range(a, O.offsets[j + 1]):
-                acc += O.A_minus_I[i * O.n + c] * work[c - a]
-            x_next[i] = work[i - a] + acc
+                acc += O.A_minus_I[i * O.n + c] * buf[c - a]
+            x_next[i] = buf[i - a] + acc
     return g, s, active
 
 

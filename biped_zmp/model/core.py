@@ -26,8 +26,10 @@ __all__ = [
     "PLANT_OUTPUTS",
     "smart_crank_angle",
     "smart_rocker_direction",
+    "smart_rocker_from_crank",
     "smart_joint_angle",
     "smart_joint",
+    "smart_joint_ratio",
     "deadzone",
     "joint_torque",
     "end_stop_torque",
@@ -168,9 +170,15 @@ def smart_crank_angle(L, gamma):
 
 def smart_rocker_direction(L, phi):
     """Unit vector (cos psi, sin psi) of the rocker for crank angle phi."""
+    return smart_rocker_from_crank(L, cos(phi), sin(phi))
+
+
+def smart_rocker_from_crank(L, cphi, sphi):
+    """:func:`smart_rocker_direction` from the crank's (cos phi, sin phi) (the callers that
+    also need them compute them once)."""
     a, b, c, d = L.a, L.b, L.c, L.d
-    wx = a * cos(phi) - d
-    wy = a * sin(phi)
+    wx = a * cphi - d
+    wy = a * sphi
     e2 = wx * wx + wy * wy
     e = sqrt(e2)
     cb = (c * c + e2 - b * b) / (2.0 * c * e)
@@ -187,21 +195,29 @@ def smart_joint_angle(L, gamma):
     return L.s * atan2(mx * uy - my * ux, mx * ux + my * uy)
 
 
-def smart_joint(L, gamma):
-    """``(q, dq/dgamma, d2q/dgamma2)`` in closed form (loop closure and its implicit
-    derivatives, :class:`biped_zmp.model.smart.SmartLinkage`)."""
+def _smart_closure(L, gamma):
+    # The crank's trig, the rocker direction, q and the loop closure's half partial
+    # derivatives G_phi, G_psi: what smart_joint and smart_joint_ratio share.
     a, c, d = L.a, L.c, L.d
     phi = smart_crank_angle(L, gamma)
     cphi, sphi = cos(phi), sin(phi)
-    ux, uy = smart_rocker_direction(L, phi)  # (cos psi, sin psi)
+    ux, uy = smart_rocker_from_crank(L, cphi, sphi)  # (cos psi, sin psi)
     mx, my = L.umid_x, L.umid_y
     q = L.s * atan2(mx * uy - my * ux, mx * ux + my * uy)
     # cos(psi - phi), sin(psi - phi)
     cd = ux * cphi + uy * sphi
     sd = uy * cphi - ux * sphi
-    # Half partial derivatives of the loop-closure G(phi, psi).
     g_phi = a * d * sphi - a * c * sd
     g_psi = -d * c * uy + a * c * sd
+    return q, ux, cphi, cd, g_phi, g_psi
+
+
+def smart_joint(L, gamma):
+    """``(q, dq/dgamma, d2q/dgamma2)`` in closed form (loop closure and its implicit
+    derivatives, :class:`biped_zmp.model.smart.SmartLinkage`)."""
+    a, c, d = L.a, L.c, L.d
+    q, ux, cphi, cd, g_phi, g_psi = _smart_closure(L, gamma)
+    # The second half partial derivatives of the loop-closure G(phi, psi).
     g_pp = a * d * cphi + a * c * cd
     g_pq = -a * c * cd
     g_qq = -d * c * ux + a * c * cd
@@ -209,6 +225,14 @@ def smart_joint(L, gamma):
     d2psi = -(g_pp + 2.0 * g_pq * dpsi + g_qq * dpsi * dpsi) / g_psi
     k = L.s / L.N
     return q, k * dpsi, (k / L.N) * d2psi
+
+
+def smart_joint_ratio(L, gamma):
+    """``(q, dq/dgamma)``: :func:`smart_joint` without the second derivative (the plant's
+    evaluation needs only these; the same operations, so the same numbers)."""
+    q, _ux, _cphi, _cd, g_phi, g_psi = _smart_closure(L, gamma)
+    dpsi = -g_phi / g_psi
+    return q, (L.s / L.N) * dpsi
 
 
 # ------------------------------------------------------------------------------ plant
@@ -366,8 +390,8 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
 
 def prototype(P, x, u, platform, loads, want_forces):
     """:func:`prototype_dynamics` with both SMART rockers evaluated from ``x``."""
-    r1, j1, _ = smart_joint(P.smart1, x[0])
-    r2, j2, _ = smart_joint(P.smart2, x[1])
+    r1, j1 = smart_joint_ratio(P.smart1, x[0])
+    r2, j2 = smart_joint_ratio(P.smart2, x[1])
     return prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces)
 
 
@@ -419,8 +443,11 @@ def sensor_rates(S, x, rear_input, front_input, out):
 CORE_FUNCTIONS = (
     smart_crank_angle,
     smart_rocker_direction,
+    smart_rocker_from_crank,
     smart_joint_angle,
+    _smart_closure,
     smart_joint,
+    smart_joint_ratio,
     deadzone,
     joint_torque,
     end_stop_torque,

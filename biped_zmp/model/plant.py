@@ -285,8 +285,8 @@ def evaluate_prototype(K: PrototypeScalars, x, u_volts, platform, loads, *, want
     if pair is not None:
         (r1, r2), (j1, j2) = pair(x[0], x[1])
     else:
-        r1, j1, _ = fns.smart_joint(P.smart1, x[0])
-        r2, j2, _ = fns.smart_joint(P.smart2, x[1])
+        r1, j1 = fns.smart_joint_ratio(P.smart1, x[0])
+        r2, j2 = fns.smart_joint_ratio(P.smart2, x[1])
     y = fns.prototype_dynamics(P, x, u_volts, platform, loads, r1, r2, j1, j2, want_forces)
     out = {"xdot": y[:8], "theta": (y[8], y[9]), "rocker": (r1, r2)}
     if want_forces:
@@ -338,8 +338,8 @@ def static_equilibrium_state(params: PrototypeParams, gamma1: float, gamma2: flo
     # numbers evaluate_prototype computes at every call).
     gamma1, gamma2 = float(gamma1), float(gamma2)
     P = K.core
-    r1, j1, _ = core.smart_joint(P.smart1, gamma1)
-    r2, j2, _ = core.smart_joint(P.smart2, gamma2)
+    r1, j1 = core.smart_joint_ratio(P.smart1, gamma1)
+    r2, j2 = core.smart_joint_ratio(P.smart2, gamma2)
     rest = (0.0, 0.0, 0.0)
 
     def residual(q):

@@ -27,7 +27,7 @@ _PER_COPY = (
 _AFTER = ("noise_std", "seed", "tipping", "guard")
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(parallel=True, cache=True, error_model="numpy")
 def run_copies(
     P, S, G, E, O, n_reg, loop, profiles, spline, loads, ankle, excite, faults,
     fault_noise, X0, trunk0, active0, steps, log_every, noise_std, seed, tipping, guard, logs,

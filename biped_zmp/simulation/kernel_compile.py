@@ -19,7 +19,7 @@ from biped_zmp.controllers import inner_loop, zmp_controller
 from biped_zmp.model import core
 from biped_zmp.util.scalar import rebind
 
-__all__ = ["kernel_jit", "NUMBA_MATH", "NUMBA_CORE"]
+__all__ = ["kernel_jit", "kernel_jit_inline", "NUMBA_MATH", "NUMBA_CORE"]
 
 
 # ------------------------------------------------------------------ the numba cache
@@ -77,29 +77,36 @@ for _locator in (_UserWideLocator, _InTreeLocator, _UserProvidedLocator):
     if _locator not in caching.CacheImpl._locator_classes:
         caching.CacheImpl._locator_classes.insert(0, _locator)
 
-#: numba's ``njit`` with the package's cache (every kernel module compiles with it).
-kernel_jit = numba.njit(cache=True)
+#: numba's ``njit`` with the package's cache (every kernel module compiles with it).  The
+#: numpy error model: a division by zero gives IEEE inf or nan (which the loop's non-finite
+#: guard reports) instead of a checked branch at every division, which costs 15 % of a plant
+#: evaluation; every other result is the same bits.
+kernel_jit = numba.njit(cache=True, error_model="numpy")
+#: The same, inlined into its callers at numba's level: the small functions of arrays (or of
+#: constants holding arrays) on the sample's path, whose every call otherwise costs atomic
+#: reference counts on each array, and the tiny math helpers.
+kernel_jit_inline = numba.njit(cache=True, error_model="numpy", inline="always")
 _jit = kernel_jit
 
 
 # ------------------------------------------------------------------ numba's math
-@_jit
+@kernel_jit_inline
 def _fmin(a, b):
     # Python's min(a, b): the first unless the second is smaller.
     return b if b < a else a
 
 
-@_jit
+@kernel_jit_inline
 def _fmax(a, b):
     return b if b > a else a
 
 
-@_jit
+@kernel_jit_inline
 def _where_greater(a, b, then_value, else_value):
     return then_value if a > b else else_value
 
 
-@_jit
+@kernel_jit_inline
 def _all_zero(x):
     return x == 0.0
 
@@ -115,9 +122,39 @@ NUMBA_MATH = {
     "where_greater": _where_greater,
     "all_zero": _all_zero,
 }
+# The cores inlined into their callers (see kernel_jit_inline); the plant, the SMART
+# kinematics, the laws and the outer loop stay calls (inlining them multiplies the compile
+# time for little: they take scalars).
+_INLINED = {
+    "sensor_calibrated",
+    "sensor_filtered",
+    "sensor_zmp",
+    "sensor_rates",
+    "region_of",
+    "regulator_output",
+    "smart_crank_angle",
+    "smart_rocker_from_crank",
+    "_smart_closure",
+    "smart_joint_ratio",
+    "deadzone",
+    "joint_torque",
+    "end_stop_torque",
+    "motor_acceleration",
+    "prototype_dynamics",
+    "prototype",
+    "estimated_motor_terms",
+    "sliding_mode_law",
+    "outer_loop_law",
+}
+
+
+def _core_jit(fn):
+    return (kernel_jit_inline if fn.__name__ in _INLINED else kernel_jit)(fn)
+
+
 #: Every core function of the cascade compiled by numba (``cache=True``).
 NUMBA_CORE = rebind(
     core.CORE_FUNCTIONS + inner_loop.CORE_FUNCTIONS + zmp_controller.CORE_FUNCTIONS,
     NUMBA_MATH,
-    wrap=_jit,
+    wrap=_core_jit,
 )

@@ -15,6 +15,7 @@ import numpy as np
 
 from biped_zmp.simulation.kernel_compile import NUMBA_CORE
 from biped_zmp.simulation.kernel_compile import kernel_jit as _jit
+from biped_zmp.simulation.kernel_compile import kernel_jit_inline as _inline
 from biped_zmp.simulation.kernel_log import COMPLETED, NUMERICAL, TIPPED
 from biped_zmp.simulation.kernel_outer import outer_loop_step
 from biped_zmp.simulation.kernel_sources import (
@@ -36,22 +37,23 @@ _motor_terms = NUMBA_CORE.estimated_motor_terms
 _smc_law = NUMBA_CORE.sliding_mode_law
 
 
-@_jit
-def _derivatives(P, S, X, u1, u2, platform, loads, noise_rear, noise_front, out, fault):
-    """Plant and estimator derivatives of the packed state into ``out``; the plant's
-    outputs (core.PLANT_OUTPUTS).  ``fault``: (faults, noise, stuck, T, t) of :func:`faulty_readings`
-    (no faults: an empty table)."""
-    y = _prototype(P, X, (u1, u2), platform, loads, True)
+@_inline
+def _derivatives(P, S, X, u1, u2, platform, loads, noise_rear, noise_front, out, row, fault):
+    """Plant and estimator derivatives of the packed state into row ``row`` of ``out``; the
+    plant's outputs (core.PLANT_OUTPUTS).  ``fault``: (faults, noise, stuck, T, t) of
+    :func:`faulty_readings` (no faults: an empty table)."""
+    y = _prototype(P, (X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7]), (u1, u2), platform,
+                   loads, True)  # fmt: skip
     for i in range(8):
-        out[i] = y[i]
+        out[row, i] = y[i]
     rear, front = y[10], y[11]
     if fault[0].shape[0]:
         rear, front = faulty_readings(fault[0], fault[1], fault[2], fault[3], fault[4], rear, front)
-    _sensor_rates(S, X[8:], rear + noise_rear, front + noise_front, out[8:])
+    _sensor_rates(S, X[8:], rear + noise_rear, front + noise_front, out[row, 8:])
     return y
 
 
-@_jit
+@_inline
 def _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff):
     """0 when every watched signal is finite, else the code of the first bad one (``fr``,
     ``ff``: the readings after the faults)."""
@@ -76,7 +78,7 @@ def _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff):
     return 0
 
 
-@_jit
+@_inline
 def _tipping_code(rear, front, s_rear, s_front, centre, half, zmp_limit, min_load):
     """TippingMonitor's margins at the cells (rear, front): 0 while supported, else the
     cause (1 toe, 2 heel, 3 lift-off)."""
@@ -140,16 +142,20 @@ def run_loop(
     T, sign, k_ff, zmp_ref, closed, accel = loop
     n_plant = 8
     nf = S.n
+    n_x = X0.shape[0]
     X = X0.copy()
-    k1 = np.empty_like(X)
-    k2 = np.empty_like(X)
-    k3 = np.empty_like(X)
+    # The three RK3 stage derivatives (rows) and the stage state.
+    K = np.empty((3, n_x))
     Xs = np.empty_like(X)
     u1, u2, p1, p2 = 0.0, 0.0, 0.0, 0.0
+    nu1, nu2, np1, np2 = 0.0, 0.0, 0.0, 0.0
     tg, ts, ta = trunk0, 0.0, 0.0
+    ng, ns, na = trunk0, 0.0, 0.0
     active = active0
+    nactive = active0
     xr = np.zeros(n_reg)
     x_next = np.zeros(n_reg)
+    work = np.zeros(max(n_reg, 1))
     noise_rear, noise_front = 0.0, 0.0
     if noise_std > 0.0:
         np.random.seed(seed)
@@ -159,10 +165,9 @@ def run_loop(
     status, stop, cause, signal = COMPLETED, steps, 0, 0
     h = 0.5 * T
     h6 = T / 6
+    done = False
     for k in range(steps + 1):
         t = k * T
-        plat = platform_motion(profiles, spline, t)
-        ld = foot_loads(loads, t)
         ank = ankle_reference(ankle, t)
         if excite[0]:
             wt = excite[3] * t
@@ -186,116 +191,89 @@ def run_loop(
             ng, ns, na, nactive = tg, ts, ta, active
             if closed:
                 ng, ns, na, nactive = outer_loop_step(
-                    O,
-                    xr,
-                    x_next,
-                    t,
-                    T,
-                    sign,
-                    k_ff,
-                    zmp_ref,
-                    accel,
-                    zmp,
-                    ank[1],
-                    tg,
-                    ts,
+                    O, xr, x_next, work, t, T, sign, k_ff, zmp_ref, accel, zmp, ank[1], tg, ts,
                     active,
-                )
-            # The first RK3 stage is at (x, t): its cells and true ZMP (which do not depend
-            # on u) are the logged and monitored ones.
-            y = _derivatives(
-                P,
-                S,
-                X,
-                nu1,
-                nu2,
-                plat,
-                ld,
-                noise_rear,
-                noise_front,
-                k1,
-                (faults, fault_noise, stuck, T, t),
-            )
+                )  # fmt: skip
         else:
-            y = _prototype(P, X, (u1, u2), plat, ld, True)
-        # The readings after the faults at (x, t), before this instant's latch (the guard's
-        # view).  A stuck fault latches the reading at its first sample, which the first
-        # stage above has already seen unchanged (the same value).
-        fr, ff = y[10], y[11]
-        if faults.shape[0]:
-            fr, ff = faulty_readings(faults, fault_noise, stuck, T, t, fr, ff)
-            for i in range(faults.shape[0]):
-                if faults[i, 1] == STUCK and faults[i, 2] == t:
-                    slot = int(faults[i, 7])
-                    stuck[2 * slot] = y[10] if faults[i, 0] == 0.0 else y[11]
-                    stuck[2 * slot + 1] = 1.0
-        bad = _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff) if guard else 0
-        tip = 0
-        if tipping[0] and bad == 0:
-            tip = _tipping_code(
-                y[10], y[11], tipping[3], tipping[4], tipping[5], tipping[6], tipping[1], tipping[2]
+            # The last sample only logs: its plant outputs at the held voltage.
+            nu1, nu2 = u1, u2
+        # One RK3 step, its stages in one place (one copy of the plant in the compiled
+        # loop): at (x, t) with the new voltage, (x + h k1, t + h), (x + T (2 k2 - k1), t + T).
+        for stage in range(3):
+            if stage == 0:
+                t_s = t
+                for i in range(n_x):
+                    Xs[i] = X[i]
+            elif stage == 1:
+                t_s = t + h
+                for i in range(n_x):
+                    Xs[i] = X[i] + h * K[0, i]
+            else:
+                t_s = t + T
+                for i in range(n_x):
+                    Xs[i] = X[i] + T * (2 * K[1, i] - K[0, i])
+            plat_s = platform_motion(profiles, spline, t_s)
+            ld_s = foot_loads(loads, t_s)
+            y_s = _derivatives(
+                P, S, Xs, nu1, nu2, plat_s, ld_s, noise_rear, noise_front, K, stage,
+                (faults, fault_noise, stuck, T, t_s),
+            )  # fmt: skip
+            if stage > 0:
+                continue
+            # The first stage's cells and true ZMP (which do not depend on u) are the
+            # logged and monitored ones.
+            y, plat, ld = y_s, plat_s, ld_s
+            # The readings after the faults at (x, t), before this instant's latch (the
+            # guard's view).  A stuck fault latches the reading at its first sample, which
+            # the first stage has already seen unchanged (the same value).
+            fr, ff = y[10], y[11]
+            if faults.shape[0]:
+                fr, ff = faulty_readings(faults, fault_noise, stuck, T, t, fr, ff)
+                for i in range(faults.shape[0]):
+                    if faults[i, 1] == STUCK and faults[i, 2] == t:
+                        slot = int(faults[i, 7])
+                        stuck[2 * slot] = y[10] if faults[i, 0] == 0.0 else y[11]
+                        stuck[2 * slot + 1] = 1.0
+            bad = (
+                _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff) if guard else 0
             )
-        if log_now or bad or tip:
-            # Column-major (signal, sample): each signal's samples are contiguous.
-            r = rows
-            log[0, r] = t
-            log[1, r] = zmp
-            log[2, r] = y[14]
-            for i in range(8):
-                log[3 + i, r] = X[i]
-            log[11, r], log[12, r], log[13, r], log[14, r] = u1, u2, p1, p2
-            log[15, r], log[16, r], log[17, r] = tg, ts, ta
-            log[18, r] = active
-            log[19, r] = valid
-            log[20, r], log[21, r] = y[10], y[11]
-            log[22, r], log[23, r], log[24, r] = plat[0], plat[1], plat[2]
-            log[25, r], log[26, r], log[27, r], log[28, r] = ld[0], ld[1], ld[2], ld[3]
-            log[29, r], log[30, r], log[31, r] = ank[0], ank[1], ank[2]
-            rows += 1
-        if bad:
-            status, stop, cause, signal = NUMERICAL, k, 4, bad
+            tip = 0
+            if tipping[0] and bad == 0:
+                tip = _tipping_code(
+                    y[10], y[11], tipping[3], tipping[4], tipping[5], tipping[6], tipping[1],
+                    tipping[2],
+                )  # fmt: skip
+            if log_now or bad or tip:
+                # Column-major (signal, sample): each signal's samples are contiguous.
+                r = rows
+                log[0, r] = t
+                log[1, r] = zmp
+                log[2, r] = y[14]
+                for i in range(8):
+                    log[3 + i, r] = X[i]
+                log[11, r], log[12, r], log[13, r], log[14, r] = u1, u2, p1, p2
+                log[15, r], log[16, r], log[17, r] = tg, ts, ta
+                log[18, r] = active
+                log[19, r] = valid
+                log[20, r], log[21, r] = y[10], y[11]
+                log[22, r], log[23, r], log[24, r] = plat[0], plat[1], plat[2]
+                log[25, r], log[26, r], log[27, r], log[28, r] = ld[0], ld[1], ld[2], ld[3]
+                log[29, r], log[30, r], log[31, r] = ank[0], ank[1], ank[2]
+                rows += 1
+            if bad:
+                status, stop, cause, signal = NUMERICAL, k, 4, bad
+                done = True
+            elif tip:
+                status, stop, cause = TIPPED, k, tip
+                done = True
+            elif last:
+                done = True
+            if done:
+                break
+            u1, u2, p1, p2 = nu1, nu2, np1, np2
+            tg, ts, ta, active = ng, ns, na, nactive
+        if done:
             break
-        if tip:
-            status, stop, cause = TIPPED, k, tip
-            break
-        if last:
-            break
-        u1, u2, p1, p2 = nu1, nu2, np1, np2
-        tg, ts, ta, active = ng, ns, na, nactive
-        plat = platform_motion(profiles, spline, t + h)
-        ld = foot_loads(loads, t + h)
-        for i in range(X.shape[0]):
-            Xs[i] = X[i] + h * k1[i]
-        _derivatives(
-            P,
-            S,
-            Xs,
-            u1,
-            u2,
-            plat,
-            ld,
-            noise_rear,
-            noise_front,
-            k2,
-            (faults, fault_noise, stuck, T, t + h),
-        )
-        plat = platform_motion(profiles, spline, t + T)
-        ld = foot_loads(loads, t + T)
-        for i in range(X.shape[0]):
-            Xs[i] = X[i] + T * (2 * k2[i] - k1[i])
-        _derivatives(
-            P,
-            S,
-            Xs,
-            u1,
-            u2,
-            plat,
-            ld,
-            noise_rear,
-            noise_front,
-            k3,
-            (faults, fault_noise, stuck, T, t + T),
-        )
-        for i in range(X.shape[0]):
-            X[i] = X[i] + h6 * (k1[i] + 4 * k2[i] + k3[i])
+        for i in range(n_x):
+            X[i] = X[i] + h6 * (K[0, i] + 4 * K[1, i] + K[2, i])
     return rows, status, stop, cause, signal

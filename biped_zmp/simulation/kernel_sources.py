@@ -18,6 +18,7 @@ from biped_zmp.model.disturbances import (
 )
 from biped_zmp.model.sensor_faults import LOAD_CELL_FAULT_KINDS
 from biped_zmp.simulation.kernel_compile import kernel_jit as _jit
+from biped_zmp.simulation.kernel_compile import kernel_jit_inline as _inline
 from biped_zmp.util.scalar import rebind
 from biped_zmp.util.validation import fail
 
@@ -78,7 +79,7 @@ def _spline(spline, first, segments, t):
     )
 
 
-@_jit
+@_inline
 def platform_motion(profiles, spline, t):
     """PlatformMotionSource: the sum of the profiles (rows: kind, amplitude, start, rise time
     or frequency; for a PlatformProfile: kind, first row in ``spline``, segments), in their
@@ -97,7 +98,7 @@ def platform_motion(profiles, spline, t):
     return p0, p1, p2
 
 
-@_jit
+@_inline
 def foot_loads(loads, t):
     """FootLoadSource: the loads on the foot (rows: mass, position, place, remove, placement
     duration, placement shape code) in the plant's two slots, each with the fraction of its
@@ -115,7 +116,7 @@ def foot_loads(loads, t):
     return m1, s1, m2, s2
 
 
-@_jit
+@_inline
 def ankle_reference(ankle, t):
     """AnkleReferenceSource: centre plus the faded-in sinusoid (centre, amplitude,
     frequency, start)."""
@@ -123,7 +124,7 @@ def ankle_reference(ankle, t):
     return ankle[0] + y[0], y[1], y[2]
 
 
-@_jit
+@_inline
 def faulty_readings(faults, fault_noise, stuck, T, t, rear, front):
     """LoadCellFaultInjector: the readings (rear, front) at ``t`` with every active fault
     applied in list order (rows: cell, kind, start, end, rail, noise offset, noise samples,
