@@ -1,5 +1,5 @@
-"""The command line answers at once: ``--help``, ``--version``, ``scenarios`` and the light
-subcommands' ``--help`` import none of Drake, numba, matplotlib or python-control
+"""The command line answers at once: ``--help``, ``--version``, ``scenarios`` and every
+subcommand's ``--help`` import none of Drake, numba, matplotlib, python-control or scipy
 (measured with ``python -X importtime``, whose report lists every module imported)."""
 
 import subprocess
@@ -7,14 +7,14 @@ import sys
 
 import pytest
 
-from biped_zmp.cli.registry import COMMANDS, LIGHT_PARSERS
+from biped_zmp.cli.registry import COMMANDS
 
 HEAVY = ("pydrake", "numba", "matplotlib", "control", "scipy")
 
 
-def _imported(argv) -> set:
+def _imported(argv, *, module: str = "biped_zmp.cli.main", marker=None) -> set:
     result = subprocess.run(
-        [sys.executable, "-X", "importtime", "-m", "biped_zmp.cli.main", *argv],
+        [sys.executable, "-X", "importtime", *(["-m", module] if module else []), *argv],
         capture_output=True,
         text=True,
         timeout=300,
@@ -24,7 +24,7 @@ def _imported(argv) -> set:
     for line in result.stderr.splitlines():
         if line.startswith("import time:") and "|" in line:
             names.add(line.rsplit("|", 1)[1].strip())
-    assert "biped_zmp.cli.registry" in names  # the report is read, not empty
+    assert (marker or "biped_zmp.cli.registry") in names  # the report is read, not empty
     return names
 
 
@@ -32,20 +32,23 @@ def _heavy(names: set) -> list:
     return sorted(n for n in names if n.split(".")[0] in HEAVY)
 
 
-LIGHT_COMMANDS = sorted(name for name, c in COMMANDS.items() if c.parser in LIGHT_PARSERS)
-
-
 @pytest.mark.parametrize(
-    "argv", [["--help"], ["--version"], ["scenarios"]] + [[c, "--help"] for c in LIGHT_COMMANDS]
+    "argv", [["--help"], ["--version"], ["scenarios"]] + [[c, "--help"] for c in sorted(COMMANDS)]
 )
 def test_answers_without_heavy_imports(argv):
     assert _heavy(_imported(argv)) == [], argv
 
 
 def test_the_check_sees_a_heavy_import():
-    # A command that needs Drake is reported as importing it (the check can fail).
-    assert "pydrake" in {n.split(".")[0] for n in _imported(["loadstep", "--help"])}
+    # A command's own module (what runs it) imports Drake: the check reports it (it can
+    # fail).
+    names = _imported(
+        ["-c", "import biped_zmp.cli.commands_loadstep"],
+        module="",
+        marker="biped_zmp.cli.commands_loadstep",
+    )
+    assert "pydrake" in {n.split(".")[0] for n in names}
 
 
 def test_light_commands_cover_the_required_ones():
-    assert {"reproduce", "bench", "simulate", "scenarios"} <= set(LIGHT_COMMANDS)
+    assert {"reproduce", "bench", "simulate", "scenarios", "loadstep", "design"} <= set(COMMANDS)

@@ -2,9 +2,9 @@
 adds its parser and the function that runs it.
 
 The command line imports a command's modules only when that command is named: ``biped-zmp
---help`` and ``--version`` import none, and a light parser module (:data:`LIGHT_PARSERS`:
-argparse and the package's light catalogues only) answers ``biped-zmp COMMAND --help``
-without Drake, numba, matplotlib or python-control.  A new command is one entry here, a
+--help`` and ``--version`` import none, and every parser module (:data:`LIGHT_PARSERS`:
+argparse and the package's light modules only) answers ``biped-zmp COMMAND --help`` without
+Drake, numba, matplotlib, python-control or scipy.  A new command is one entry here, a
 function that adds its parser and one that runs it.
 """
 
@@ -66,13 +66,13 @@ COMMANDS = {
         "one mass placed on the foot, open and closed loop: ZMP peak, settling time into "
         "--band, figure",
         "biped-zmp loadstep --mass 2 --position -0.08 --band 0.01 --out load",
-        _CLI + "commands_loadstep:add_parser",
+        _CLI + "args_loadstep:add_parser",
         _CLI + "commands_loadstep:cmd_loadstep",
     ),
     "linearize": Command(
         "linearize the prototype along the trunk travel; Bode and a table against eq. 9",
         "biped-zmp linearize --out freq",
-        _CLI + "commands_analysis:add_parsers",
+        _CLI + "args_analysis:add_parsers",
         _CLI + "commands_analysis:cmd_linearize",
     ),
     "identify": Command(
@@ -80,34 +80,34 @@ COMMANDS = {
         "resumable",
         "biped-zmp identify --out freq   (--frequencies 5 for a quick look; --operating-points "
         "0,100,200 --export-csv families.csv for biped-zmp design)",
-        _CLI + "commands_analysis:add_parsers",
+        _CLI + "args_analysis:add_parsers",
         _CLI + "commands_analysis:cmd_identify",
     ),
     "nyquist": Command(
         "Nyquist of the loop for every identified family member (Fig. 19), full against "
         "reduced controller (Fig. 18)",
         "biped-zmp nyquist --out freq   (reuses freq/identify from identify)",
-        _CLI + "commands_analysis:add_parsers",
+        _CLI + "args_analysis:add_parsers",
         _CLI + "commands_analysis:cmd_nyquist",
     ),
     "synthesize": Command(
         "our H-infinity design (eq. 14 weights), its BST reduction and the small-gain table; "
         "writes controller files",
         "biped-zmp synthesize --out freq",
-        _CLI + "commands_analysis:add_parsers",
+        _CLI + "args_analysis:add_parsers",
         _CLI + "commands_analysis:cmd_synthesize",
     ),
     "campaign": Command(
         "Monte Carlo campaign over sampled true prototypes (resumable)",
         "biped-zmp campaign --scenarios E1 E3 --samples 200 --out campaign",
-        _CLI + "commands_campaign:add_parser",
+        _CLI + "args_campaign:add_parser",
         _CLI + "commands_campaign:run",
     ),
     "design": Command(
         "design the regulators from measured frequency responses (CSV)",
         f"biped-zmp design {_DESIGN_EXAMPLES / 'measured.csv'} --config "
         f"{_DESIGN_EXAMPLES / 'design.yaml'} --out design",
-        _CLI + "design_command:add_design_parser",
+        _CLI + "args_design:add_design_parser",
         _CLI + "design_command:cmd_design",
     ),
     "export-c": Command(
@@ -133,15 +133,9 @@ COMMANDS = {
     ),
 }
 
-#: The parser functions whose modules import nothing heavy (a test holds each to it); the
-#: others read option defaults from the prototype's dataclasses, which import Drake.
-LIGHT_PARSERS = (
-    _CLI + "args_reproduce:add_parsers",
-    _CLI + "args_simulate:add_parsers",
-    _CLI + "commands_scenarios:add_parsers",
-    _CLI + "args_embedded:add_parsers",
-    _CLI + "args_robustness:add_parser",
-)
+#: The parser functions whose modules import nothing heavy (a test holds each to it): every
+#: command's ``--help`` answers without Drake, numba, matplotlib, python-control or scipy.
+LIGHT_PARSERS = tuple(dict.fromkeys(c.parser for c in COMMANDS.values()))
 
 #: One example command line per subcommand (shown as the epilog of its --help).
 EXAMPLES = {name: c.example for name, c in COMMANDS.items()}

@@ -17,6 +17,7 @@ from biped_zmp.controllers.discrete_regulator import (
 )
 from biped_zmp.design import chain
 from biped_zmp.design.frd import MIN_FREQUENCIES, frd_response, operating_point_label
+from biped_zmp.design.measured_choices import COVER_ORDER_AUTO, MARGINALS, NOMINAL_FORMS
 from biped_zmp.design.weights import (
     OuterLoopScaling,
     PerformanceWeightParameters,
@@ -46,15 +47,6 @@ __all__ = [
 ]
 
 
-#: ``DesignConfig.nominal``: eq. 9's rigid numerator over its four far poles, or the rigid
-#: numerator over a fitted (Levy/Sanathanan-Koerner) denominator of ``denominator_order``.
-NOMINAL_FORMS = ("rigid", "general")
-#: ``DesignConfig.marginal``: how the BST treats the kept slow poles. "auto" is the chain's
-#: "factor" (eq. 16 keeps the integrator as a factor), or "split" when the synthesised
-#: controller's relative degree is too low for it (a cover that stays small above the data).
-MARGINALS = ("auto", "factor", "split")
-#: ``DesignConfig.cover_order`` value that scans the orders (:func:`_auto_cover`).
-COVER_ORDER_AUTO = "auto"
 #: Where ``DesignConfig.uncertainty_above_data`` applies: these multiples of the highest
 #: measured frequency.
 ABOVE_DATA_FACTORS = (2.0, 4.0, 8.0, 16.0)

@@ -11,6 +11,7 @@ conventions, the calibration and its tension with the printed estimate are in
 import dataclasses
 from dataclasses import dataclass, field
 
+from biped_zmp.model.foot import FootParams
 from biped_zmp.model.smart import SmartLinkageParams, ankle_smart_params, trunk_smart_params
 from biped_zmp.util.validation import check_non_negative, check_number, check_positive, require
 
@@ -104,61 +105,6 @@ class LinkParams:
             allowed=f"a number in [-length_m, length_m] = [{-self.length_m:g}, "
             f"{self.length_m:g}] m (within one link length of the joint)",
         )
-
-
-@dataclass(frozen=True)
-class FootParams:
-    """The foot, rigidly carried by the platform through two load cells (front and rear)."""
-
-    rear_edge_position_m: float = -0.10  # forward coordinate of the heel edge
-    front_edge_position_m: float = 0.10  # forward coordinate of the toe edge
-    rear_cell_position_m: float = -0.10
-    front_cell_position_m: float = 0.10
-    ankle_height_m: float = 0.06  # sole to ankle axis
-    mass_kg: float = 6.65  # both feet + force plate + load cells; sets eq. 9's DC gain
-    com_position_m: float = 0.0  # forward
-    com_height_m: float = 0.03
-    inertia_about_com_kg_m2: float = 0.006
-    load_height_m: float = 0.03  # height above the sole of masses placed on the foot
-
-    def __post_init__(self):
-        _positive(self, "ankle_height_m", "mass_kg", "inertia_about_com_kg_m2")
-        _non_negative(self, "com_height_m", "load_height_m")
-        require(
-            self.front_edge_position_m > self.rear_edge_position_m,
-            "FootParams.front_edge_position_m",
-            f"> rear_edge_position_m = {self.rear_edge_position_m}",
-            self.front_edge_position_m,
-        )
-        length = self.length_m
-        for name in ("rear_cell_position_m", "front_cell_position_m"):
-            value = getattr(self, name)
-            require(
-                self.rear_edge_position_m <= value <= self.front_edge_position_m,
-                f"FootParams.{name}",
-                f"[{self.rear_edge_position_m}, {self.front_edge_position_m}] (on the foot)",
-                value,
-            )
-        # The cells are the support: they must span at least half of the foot, or the
-        # normalised ZMP (+-1 at the edges) would leave the measurable range long before
-        # the foot edge.
-        span = self.front_cell_position_m - self.rear_cell_position_m
-        require(
-            span >= 0.5 * length,
-            "FootParams.front_cell_position_m - rear_cell_position_m",
-            f">= half the foot length ({0.5 * length:.4g} m): the load cells must span the foot",
-            span,
-        )
-
-    @property
-    def length_m(self) -> float:
-        """Heel-to-toe length of the foot [m]."""
-        return self.front_edge_position_m - self.rear_edge_position_m
-
-    @property
-    def centre_position_m(self) -> float:
-        """Forward position of the foot's middle [m] (the normalised ZMP's zero)."""
-        return 0.5 * (self.front_edge_position_m + self.rear_edge_position_m)
 
 
 @dataclass(frozen=True)

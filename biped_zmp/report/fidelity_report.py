@@ -78,7 +78,10 @@ def calibrations_table(metrics: dict) -> Table | None:
     )
     rows.append(
         ["eq. 10 bound on its own plant, smaller side (authority.uncertainty_bound_by_side)"]
-        + [_smaller((cal[n].get("authority") or {}).get("uncertainty_bound_by_side")) for n in names]
+        + [
+            _smaller((cal[n].get("authority") or {}).get("uncertainty_bound_by_side"))
+            for n in names
+        ]
     )
     cols = ["claim"] + [
         f"{n} (default, {cal[n].get('backend', 'drake')})"
