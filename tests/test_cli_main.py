@@ -14,7 +14,8 @@ import pytest
 import biped_zmp
 from biped_zmp.cli.commands_campaign import spec_from_args
 from biped_zmp.cli.commands_simulate import select_scenarios
-from biped_zmp.cli.main import EXAMPLES, build_parser, main
+from biped_zmp.cli.main import EXAMPLES, build_parser, load_registered, main
+from biped_zmp.cli.registry import COMMANDS
 from biped_zmp.design.chain import paper_regulator
 from biped_zmp.pipeline.experiments import read_controller, write_controller
 from biped_zmp.sysid.identification import identify_lti
@@ -55,7 +56,8 @@ def test_one_parser_holds_every_subcommand_with_an_example():
 def test_campaign_options_keep_their_aliases():
     args = build_parser().parse_args(["campaign", "--scenario", "E1", "--jobs", "3"])
     assert args.scenarios == ["E1"] and args.workers == 3
-    assert args.func.__module__ == "biped_zmp.cli.commands_campaign"
+    handler = load_registered(COMMANDS[args.command].handler)
+    assert handler.__module__ == "biped_zmp.cli.commands_campaign"
 
 
 def test_version(capsys):

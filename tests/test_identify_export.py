@@ -15,9 +15,10 @@ import control as ct
 import numpy as np
 import pytest
 
-from biped_zmp.cli.commands_analysis import add_parsers
-from biped_zmp.cli.design_command import add_design_parser
-from biped_zmp.cli.main import main
+from biped_zmp.cli.args_analysis import add_parsers
+from biped_zmp.cli.args_design import add_design_parser
+from biped_zmp.cli.main import load_registered, main
+from biped_zmp.cli.registry import COMMANDS
 from biped_zmp.design.frd import frd_response
 from biped_zmp.design.uncertainty import uncertainty_cover
 from biped_zmp.paper.equations import G_P_DEN
@@ -41,8 +42,9 @@ def _parser():
 
 
 def _run(argv) -> int:
+    # What biped-zmp runs for the parsed command: its registered handler.
     args = _parser().parse_args(argv)
-    return args.func(args)
+    return load_registered(COMMANDS[args.command].handler)(args)
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,9 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from biped_zmp.cli.design_command import add_design_parser
+from biped_zmp.cli.args_design import add_design_parser
+from biped_zmp.cli.main import load_registered
+from biped_zmp.cli.registry import COMMANDS
 from biped_zmp.design.frd import frd_response, make_frd
 from biped_zmp.design.measured_config import (
     DesignConfig,
@@ -65,8 +67,9 @@ def _parser():
 
 
 def _run(argv) -> int:
+    # What biped-zmp runs for the parsed command: its registered handler.
     args = _parser().parse_args(argv)
-    return args.func(args)
+    return load_registered(COMMANDS[args.command].handler)(args)
 
 
 @pytest.fixture(scope="module")

@@ -143,4 +143,6 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
         "directory (default: design)",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    # As every command's parser: the handler is the registry's (biped_zmp.cli.main runs it).
+    p.set_defaults(func=None)
     return p

@@ -244,7 +244,12 @@ def cmd_identify(args) -> int:
     """``biped-zmp identify``."""
     out = Path(args.out) / "identify"
     if args.operating_points is not None:  # a bad offset: one line, before anything runs
-        frequency.check_operating_points(args.operating_points)
+        try:
+            frequency.check_operating_points(args.operating_points)
+        except ValueError as error:
+            raise ValueError(
+                f"argument --operating-points (trunk offsets [motor rad]): {error}"
+            ) from None
     say(args)(f"identification sweep into {out} (finished points cached in {out / 'points'})")
     m = frequency.identify_command(
         out,
