@@ -43,7 +43,11 @@ from scipy.optimize import fsolve
 from biped_zmp.model import core
 from biped_zmp.model.core import PlantConstants
 from biped_zmp.model.params import PrototypeParams
+<<<<<<< HEAD
 from biped_zmp.model.smart import smart_linkage
+=======
+from biped_zmp.model.smart import SmartLinkage, end_stop_motor_angles
+>>>>>>> main
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
 
@@ -145,10 +149,9 @@ class PrototypeScalars:
         self.linkages = (smart_linkage(p.ankle_smart), smart_linkage(p.trunk_smart))
         self.stop_lo, self.stop_hi = [], []
         for link in self.linkages:
-            lo, hi = link.toggle_motor_angles
-            mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-            self.stop_lo.append(mid - p.end_stops.crank_limit_fraction * half)
-            self.stop_hi.append(mid + p.end_stops.crank_limit_fraction * half)
+            lo, hi = end_stop_motor_angles(link, p.end_stops.crank_limit_fraction)
+            self.stop_lo.append(lo)
+            self.stop_hi.append(hi)
         self.k_stop = p.end_stops.stiffness_N_m_per_rad
         self.c_stop = p.end_stops.damping_N_m_s_per_rad
 
