@@ -43,11 +43,7 @@ from scipy.optimize import fsolve
 from biped_zmp.model import core
 from biped_zmp.model.core import PlantConstants
 from biped_zmp.model.params import PrototypeParams
-<<<<<<< HEAD
-from biped_zmp.model.smart import smart_linkage
-=======
-from biped_zmp.model.smart import SmartLinkage, end_stop_motor_angles
->>>>>>> main
+from biped_zmp.model.smart import end_stop_motor_angles, smart_linkage
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
 
