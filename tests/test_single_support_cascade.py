@@ -217,11 +217,13 @@ def test_the_table_reads_the_metrics_section():
                 "closed_loop": {"largest_survived_N_s": 178.0},
                 "closed_over_open": 178.0 / 126.0,
                 "static_bound_N_s": 126.0 * 1.43,
+                "trajectory_bound_N_s": 210.0,
+                "fraction_of_trajectory_bound": {"open_loop": 0.6, "closed_loop": 178.0 / 210.0},
             }
         ],
     }
     table = single_support_table({"single_support": sec})
-    assert table.rows == [["4.00", "126", "178", "1.41", "180"]]
+    assert table.rows == [["4.00", "126", "178", "1.41", "180", "210", "0.85"]]
     assert single_support_table({}) is None
 
 

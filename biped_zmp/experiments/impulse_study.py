@@ -15,6 +15,7 @@ import control as ct
 import numpy as np
 
 from biped_zmp.design.single_support import design_single_support_regulator
+from biped_zmp.experiments.push_bound import PushBound, largest_push_any_trunk_motion
 from biped_zmp.model.single_support import SingleSupportModel
 from biped_zmp.model.single_support_reduced import single_support_eq2
 from biped_zmp.simulation.single_support import (
@@ -312,6 +313,20 @@ class PushDurationRow:
     closed_loop: ImpulseThreshold
     heel_reach: float
     run_duration_s: float
+    #: The largest push some trunk motion takes, the trunk at rest until the push starts
+    #: (:func:`~biped_zmp.experiments.push_bound.largest_push_any_trunk_motion`); None when
+    #: not computed.
+    trajectory_bound: PushBound | None = None
+
+    @property
+    def trajectory_bound_N_s(self) -> float:
+        return math.nan if self.trajectory_bound is None else self.trajectory_bound.largest_push_N_s
+
+    @property
+    def fraction_of_trajectory_bound(self) -> tuple[float, float]:
+        """(inner loop only, with the ZMP loop) over :attr:`trajectory_bound_N_s`."""
+        b = self.trajectory_bound_N_s
+        return (self.open_loop.largest_survived_N_s / b, self.closed_loop.largest_survived_N_s / b)
 
     @property
     def static_bound_N_s(self) -> float:
@@ -348,12 +363,14 @@ def push_duration_table(
     peak_forces_N=(20.0, 35.0, 50.0, 65.0, 80.0),
     jobs: int = 1,
     backend: str = "kernel",
+    trajectory_bound: bool = True,
 ) -> tuple:
     """:class:`PushDurationRow` per duration: each push's grid is ``peak_forces_N`` as a
     half-sine's impulse (``2 F T / pi``; the open loop fails near 50 N at every duration),
     runs last ``start + duration + settle_s``.  The thresholds (two per duration) are
     independent: ``jobs`` > 1 runs them in that many worker processes; ``backend``
-    (:data:`IMPULSE_BACKENDS`) is where the pushes run."""
+    (:data:`IMPULSE_BACKENDS`) is where the pushes run; with ``trajectory_bound`` each row
+    carries the linear program's bound (:mod:`biped_zmp.experiments.push_bound`)."""
     base = SingleSupportConfig() if base is None else base
     durations = [float(d) for d in durations_s]
     if not durations:
@@ -377,7 +394,25 @@ def push_duration_table(
         # Compile (or load) the loop once, before the workers fork.
         prepare_fast(base).simulate(base.push, 1e-3)
     results = _map(_threshold_task, tasks, jobs, base, regulator_tf is None)
+    bounds = [
+        largest_push_any_trunk_motion(
+            d,
+            params=base.params,
+            start_time_s=base.push.start_time_s,
+            settle_s=settle_s,
+            step_s=_bound_step_s(d),
+        )
+        if trajectory_bound and base.push.shape == "half_sine"
+        else None
+        for d in durations
+    ]
     return tuple(
-        PushDurationRow(d, results[2 * i], results[2 * i + 1], reach, tasks[2 * i][4])
+        PushDurationRow(d, results[2 * i], results[2 * i + 1], reach, tasks[2 * i][4], bounds[i])
         for i, d in enumerate(durations)
     )
+
+
+def _bound_step_s(duration_s: float) -> float:
+    # 5 ms (20 steps over a 0.1 s push) up to 10 ms for the 4 s push: the bound moves by
+    # under 0.2 % from 5 to 2.5 ms (docs/single_support.md).
+    return float(min(max(duration_s / 400.0, 0.005), 0.01))

@@ -248,6 +248,10 @@ def single_support_section(
                 "closed_loop": _threshold(row.closed_loop),
                 "closed_over_open": row.closed_over_open,
                 "static_bound_N_s": row.static_bound_N_s,
+                "trajectory_bound_N_s": row.trajectory_bound_N_s,
+                "fraction_of_trajectory_bound": dict(
+                    zip(("open_loop", "closed_loop"), row.fraction_of_trajectory_bound)
+                ),
             }
         )
     paths = []

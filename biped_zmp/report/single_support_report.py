@@ -28,9 +28,24 @@ def single_support_table(metrics: dict) -> Table | None:
                 fmt(row.get("closed_loop", {}).get("largest_survived_N_s")),
                 fmt(row.get("closed_over_open"), 3),
                 fmt(row.get("static_bound_N_s")),
+                fmt(row.get("trajectory_bound_N_s")),
+                fmt((row.get("fraction_of_trajectory_bound") or {}).get("closed_loop"), 2),
             ]
         )
     push = sec.get("push", {})
+    short = []
+    for row in sec["durations"]:
+        # Quasi-static pushes (1 s and longer) where the ZMP loop takes less than without it.
+        d, b = row.get("push_duration_s"), row.get("trajectory_bound_N_s")
+        o = row.get("open_loop", {}).get("largest_survived_N_s")
+        c = row.get("closed_loop", {}).get("largest_survived_N_s")
+        if None in (d, o, c) or d < 1.0 or c >= o:
+            continue
+        short.append(
+            f"At {fmt(d)} s the ZMP loop takes {fmt(c)} N s, less than the inner loop alone "
+            f"({fmt(o)} N s), and no bound excludes better: some trunk motion takes "
+            f"{fmt(b)} N s."
+        )
     return Table(
         "Single support: the largest trunk push survived without the foot rotating "
         "(Caballero et al. 2004, sec. 4, Fig. 3)",
@@ -40,6 +55,8 @@ def single_support_table(metrics: dict) -> Table | None:
             "with the ZMP loop [N s]",
             "with / without",
             "static authority bound [N s]",
+            "any trunk motion, LP bound [N s]",
+            "ZMP loop / LP bound",
         ],
         rows,
         note=(
@@ -51,10 +68,12 @@ def single_support_table(metrics: dict) -> Table | None:
             f"motor rad/s^2 (eq. 2's alpha_3 moves the ZMP by at most "
             f"{fmt(sec.get('trunk_acceleration_zmp_budget'))} of the half-foot). Bound: the "
             f"inner-loop-only threshold x (1 + {fmt(sec.get('heel_reach'), 3)}), the trunk's "
-            "static reach toward the heel on one foot; it bounds quasi-static pushes only "
-            "(docs/single_support.md)."
-        ),
-        numeric={0, 1, 2, 3, 4},
+            "static reach toward the heel on one foot; it bounds quasi-static pushes only. "
+            "LP bound: the largest push some trunk trajectory takes on eq. 2 (exact statics, "
+            "the acceleration term and the motors' 12 V at the upright posture), the trunk "
+            "at rest until the push starts (docs/single_support.md). " + " ".join(short)
+        ).strip(),
+        numeric={0, 1, 2, 3, 4, 5, 6},
     )
 
 
