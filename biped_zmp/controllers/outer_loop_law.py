@@ -26,6 +26,7 @@ __all__ = [
     "region_of",
     "regulator_output",
     "outer_loop_law",
+    "outer_loop_law_into",
     "CORE_FUNCTIONS",
 ]
 
@@ -148,6 +149,13 @@ def regulator_output(O, j, e, x):
 
 
 def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work=None):
+    """:func:`outer_loop_law_into` with scratch ``work`` of at least ``O.m`` entries, allocated
+    when None (a compiled caller passes one, so that no sample allocates)."""
+    buf = np.empty(O.m) if work is None else work
+    return outer_loop_law_into(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, buf)
+
+
+def outer_loop_law_into(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work):
     """One sample at time ``t`` [s]: returns ``(g, s, active)`` and writes the regulators'
     next stacked state into ``x_next`` (``x``: this sample's, not modified).
 
@@ -162,8 +170,7 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work=Non
     observability the incoming state is ``P x_out + R x_trk + q e`` (the limited maps while
     a limit is active, :mod:`biped_zmp.controllers.bumpless_transfer`); with conditioning it
     is the tracked state; with none the standby regulator as it ran.  Then every regulator
-    advances, ``x+ = A x + B e``.  ``work``: scratch of at least ``O.m`` entries (a compiled
-    caller passes one, so that no sample allocates).
+    advances, ``x+ = A x + B e``.  ``work``: scratch of at least ``O.m`` entries.
     """
     T = O.T
     g = g_prev + T * s_prev
@@ -209,7 +216,6 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work=Non
             continue
         for i in range(O.offsets[j], O.offsets[j + 1]):
             x_next[i] += O.K[i] * dv
-    buf = np.empty(O.m) if work is None else work
     if active != prev_active and O.transfer == TRANSFER_OBSERVABILITY:
         a_out = O.offsets[prev_active]
         a_in = O.offsets[active]
@@ -223,20 +229,20 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work=Non
                 acc += O.P[(pair * O.m + r) * O.m + c] * x_next[a_out + c]
             for c in range(n_in):
                 acc += O.R[(pair * O.m + r) * O.m + c] * x_next[a_in + c]
-            buf[r] = acc
+            work[r] = acc
         for r in range(n_in):
-            x_next[a_in + r] = buf[r]
+            x_next[a_in + r] = work[r]
     for j in range(O.k):
         a = O.offsets[j]
         for i in range(a, O.offsets[j + 1]):
-            buf[i - a] = x_next[i]
+            work[i - a] = x_next[i]
         for i in range(a, O.offsets[j + 1]):
             acc = O.B[i] * e
             for c in range(a, O.offsets[j + 1]):
-                acc += O.A_minus_I[i * O.n + c] * buf[c - a]
-            x_next[i] = buf[i - a] + acc
+                acc += O.A_minus_I[i * O.n + c] * work[c - a]
+            x_next[i] = work[i - a] + acc
     return g, s, active
 
 
 #: The outer loop's core functions, for :func:`biped_zmp.util.scalar.rebind`.
-CORE_FUNCTIONS = (region_of, regulator_output, outer_loop_law)
+CORE_FUNCTIONS = (region_of, regulator_output, outer_loop_law_into, outer_loop_law)

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from biped_zmp import __version__
-from biped_zmp.controllers import inner_loop, zmp_controller
+from biped_zmp.controllers import inner_loop
+from biped_zmp.controllers.outer_loop_law import outer_loop_law_into
 from biped_zmp.embedded.c_printer import INT, REAL, CPrinter, array_of
 from biped_zmp.embedded.numbers import ControllerNumbers
 from biped_zmp.model import core
@@ -124,11 +125,10 @@ def _law_functions(printer: CPrinter, k: ControllerNumbers):
             "e": R,
             "x": array_of(max(k.states, 1)),
             "x_next": array_of(max(k.states, 1)),
+            "work": array_of(int(k.O.m)),
         }
         # The module switches throughout (no counterfactual freeze): time bound to 0.
-        names["law"] = printer.function(
-            zmp_controller.outer_loop_law, {"O": k.O, "t": 0.0}, params
-        ).name
+        names["law"] = printer.function(outer_loop_law_into, {"O": k.O, "t": 0.0}, params).name
     return names
 
 
@@ -274,6 +274,7 @@ def _source(k: ControllerNumbers, p: CPrinter, sensor_filter: str) -> str:
     if k.closed_loop:
         w("bzc_real ff;")
         w(f"bzc_real xr[{max(n, 1)}];")
+        w(f"bzc_real law_work[{int(k.O.m)}];")
     need_i = sensor_filter == "software" or (k.closed_loop and n)
     if need_i:
         w("int i;")
@@ -301,7 +302,10 @@ def _source(k: ControllerNumbers, p: CPrinter, sensor_filter: str) -> str:
     if k.closed_loop:
         w("/* Outer loop (eq. 17 at the sample period): regulators, law, state update. */")
         w(f"ff = {lit(k.k_ff)} * in->ankle_reference[1];")
-        w(f"{names['law']}(tg, ts, active, ff, error, s->regulator_state, xr, &ng, &ns, &nactive);")
+        w(
+            f"{names['law']}(tg, ts, active, ff, error, s->regulator_state, xr, law_work, &ng, "
+            "&ns, &nactive);"
+        )
         if n:
             w(f"for (i = 0; i < {n}; ++i) s->regulator_state[i] = xr[i];")
         if k.backward_difference:
