@@ -385,7 +385,7 @@ def _land(X, wk):
     b = wk[10]
     z = wk[11]
     b[0], b[1], b[2], b[3] = 1.0, 0.0, 0.0, 0.0
-    _eliminate(M, b, z, 4)
+    _eliminate(M, b, z, M.shape[0])
     impulse = -X[4] / z[0]
     X[0] = 0.0
     X[4] = 0.0
@@ -431,7 +431,9 @@ def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, l
     t = 0.0
     sample_at = 0.0
     status = COMPLETED
-    rows = 0
+    # Counters and indices from data, not literals: one compiled specialisation each.
+    rows = int(mode_state[2])
+    smc_main, smc_swing = rows, rows + 1
     fresh = True  # the witnesses at (t, X) are to be evaluated (start, or a mode change)
     deciding = False  # a landing's contact mode is to be chosen
     stopping = False  # the first rotation ends the run
@@ -480,9 +482,9 @@ def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, l
                 for i in range(O.n):
                     xr[i] = x_next[i]
             rg, rs, ra = ref[0], ref[1], ref[2]
-            terms = _terms(FF, 0, c_ank, rg)
+            terms = _terms(FF, smc_main, c_ank, rg)
             v0, v1, _, _ = _smc_law(G, terms, c_ank, rg, 0.0, rs, 0.0, ra, X[1], X[2], X[5], X[6])
-            terms = _terms(FF, 1, c_sw, 0.0)
+            terms = _terms(FF, smc_swing, c_sw, 0.0)
             v2, _, _, _ = _smc_law(G, terms, c_sw, 0.0, 0.0, 0.0, 0.0, 0.0, X[3], 0.0, X[7], 0.0)
             u[0], u[1], u[2] = v0, v1, v2
             if closed and shaped:
