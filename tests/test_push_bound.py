@@ -3,14 +3,18 @@ al. 2004, sec. 4, eq. 2): its envelopes bound the exact statics, its optimum is 
 when re-evaluated outside the solver, and it contains the trunk held still (the push's lever
 in closed form)."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from biped_zmp.experiments.push_bound import largest_push_any_trunk_motion, static_zmp_envelopes
+from biped_zmp.model.params import MotorParams
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.single_support_reduced import single_support_eq2
+from biped_zmp.simulation.single_support import SingleSupportConfig, TrunkPush
+from biped_zmp.simulation.single_support_fast import prepare_fast
 
 P = SingleSupportParams()
 
@@ -65,3 +69,43 @@ def test_bad_input_names_the_field():
         largest_push_any_trunk_motion(0.0)
     with pytest.raises(ValueError, match="envelope_lines"):
         largest_push_any_trunk_motion(0.3, envelope_lines=1)
+
+
+def test_a_held_program_is_the_inner_loop_alone():
+    """A trunk program that holds the centre gives the run without one, sample by sample."""
+    cfg = SingleSupportConfig(params=P, closed_loop=False, push=TrunkPush(impulse_N_s=2.5))
+    fast = prepare_fast(cfg)
+    table = np.zeros((3, 10))
+    table[0] = P.motor_centres_rad[1]
+    a = fast.simulate(cfg.push, 0.6)
+    b = fast.simulate(cfg.push, 0.6, trunk_program=(0.1, table))
+    for name in ("true_zmp", "motor_state", "motor_voltage_V"):
+        assert np.array_equal(a[name], b[name])
+    with pytest.raises(ValueError, match="trunk_program"):
+        prepare_fast(SingleSupportConfig(params=P)).simulate(
+            cfg.push, 0.6, trunk_program=(0.1, table)
+        )
+
+
+def test_the_hip_strategy_takes_a_one_second_push_the_inner_loop_alone_cannot():
+    """On the nonlinear robot (the compiled cascade, the inner loop tracking the program): the
+    LP's trunk motion for a 1 s push, planned with margins (ZMP within 0.8, 8 V), keeps the
+    foot flat under 38.8 N s (0.9 of that plan's 43.1), where the trunk held tips; the inner
+    loop alone takes 31.2 N s at 1 s (docs/single_support.md)."""
+    volts = {
+        f"{j}_motor": dataclasses.replace(MotorParams(), voltage_limit_V=8.0)
+        for j in ("ankle", "trunk", "swing")
+    }
+    plan = largest_push_any_trunk_motion(1.0, params=P.replace(**volts), zmp_limit=0.8)
+    assert plan.largest_push_N_s == pytest.approx(43.1, abs=0.5)
+    impulse = 0.9 * plan.largest_push_N_s
+    cfg = SingleSupportConfig(params=P, closed_loop=False, push=TrunkPush(duration_s=1.0))
+    fast = prepare_fast(cfg)
+    push = dataclasses.replace(cfg.push, impulse_N_s=impulse)
+    held = fast.simulate(push, 3.3)
+    hip = fast.simulate(push, 3.3, trunk_program=plan.trunk_program())
+    assert held.mode_state[2] > 0  # tipped
+    assert hip.mode_state[2] == 0 and np.max(np.abs(hip["true_zmp"])) < 0.97
+    # The trunk leans back first, then is thrown forward with the push.
+    trunk = hip["motor_state"][1]
+    assert np.max(trunk) > 285.0 and np.min(trunk) < 100.0

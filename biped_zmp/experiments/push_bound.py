@@ -40,8 +40,20 @@ class PushBound:
     step_s: float
     t_s: np.ndarray  # the grid
     trunk_motor_rad: np.ndarray  # the optimal trunk motor angle on it
+    trunk_speed_motor_rad_s: np.ndarray
+    trunk_acceleration_motor_rad_s2: np.ndarray  # held over each step (last entry 0)
     zmp_upper: np.ndarray  # the ZMP's upper envelope (the toe side) along it
     trunk_voltage_V: np.ndarray
+
+    def trunk_program(self) -> tuple[float, np.ndarray]:
+        """``(step_s, (3, m) table)``: the trajectory as motor angle, speed and the
+        acceleration held over each step (``FastSingleSupport.simulate``'s trunk program)."""
+        table = (
+            self.trunk_motor_rad,
+            self.trunk_speed_motor_rad_s,
+            self.trunk_acceleration_motor_rad_s2,
+        )
+        return self.step_s, np.vstack(table)
 
 
 @lru_cache(maxsize=8)
@@ -112,6 +124,7 @@ def largest_push_any_trunk_motion(
     step_s: float = 0.005,
     anticipating: bool = False,
     envelope_lines: int = 12,
+    zmp_limit: float = 1.0,
 ) -> PushBound:
     """The LP bound for a half-sine forward push of ``push_duration_s`` starting at
     ``start_time_s``, over a run of ``start + duration + settle_s`` on a grid of ``step_s``
@@ -121,9 +134,11 @@ def largest_push_any_trunk_motion(
     any controller that reacts to the push can do (a causal loop on a robot at rest sees
     nothing before it).  With it the trunk may move before the push too (it knows the push).
     ``envelope_lines`` of each envelope's hull lines are kept (evenly; fewer lines give a
-    weaker envelope, still a bound)."""
+    weaker envelope, still a bound).  ``zmp_limit`` (1: the foot's edges) and the params'
+    voltage limits give trajectories with a margin (to run on the robot)."""
     check_number("push_duration_s", push_duration_s, 1e-3, 10.0, unit="s")
     check_number("step_s", step_s, 1e-4, 0.05, unit="s")
+    check_number("zmp_limit", zmp_limit, 0.0, 1.0, lo_open=True)
     p = SingleSupportParams() if params is None else params
     model = SingleSupportModel(p)
     c = np.array(p.motor_centres_rad, dtype=float)
@@ -198,10 +213,10 @@ def largest_push_any_trunk_motion(
 
     for slope, icpt in lower:
         # Toe side: max(lower lines) + k_acc a + z_F F s <= 1 (each lower line).
-        family([(ig + k, slope), (ia + k, k_acc), (i_s + 0 * k, z_per_N * fk)], 1.0 - icpt)
+        family([(ig + k, slope), (ia + k, k_acc), (i_s + 0 * k, z_per_N * fk)], zmp_limit - icpt)
     for slope, icpt in upper:
         # Heel side: min(upper lines) + ... >= -1.
-        family([(ig + k, -slope), (ia + k, -k_acc), (i_s + 0 * k, -z_per_N * fk)], 1.0 + icpt)
+        family([(ig + k, -slope), (ia + k, -k_acc), (i_s + 0 * k, -z_per_N * fk)], zmp_limit + icpt)
     for i in range(3):
         # U_i = u0 + u_g (g - c) + u_f F s + u_acc a (+ the trunk's speed term) in +-Umax.
         terms = [(ig + k, u_g[i]), (ia + k, u_acc[i]), (i_s + 0 * k, u_f[i] * fk)]
@@ -250,5 +265,14 @@ def largest_push_any_trunk_motion(
     volts = u0[1] + u_g[1] * (g_opt - c[1]) + u_f[1] * force * s + u_acc[1] * a_opt
     volts = volts + u_speed * v_opt
     return PushBound(
-        float(push_duration_s), bool(anticipating), s, float(step_s), t, g_opt, z_up, volts
+        float(push_duration_s),
+        bool(anticipating),
+        s,
+        float(step_s),
+        t,
+        g_opt,
+        v_opt,
+        a_opt,
+        z_up,
+        volts,
     )

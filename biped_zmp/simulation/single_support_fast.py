@@ -161,11 +161,26 @@ class FastSingleSupport:
             ]
         )
 
-    def simulate(self, push, duration_s: float, stop_on_rotation: bool = True) -> SingleSupportLog:
+    def simulate(
+        self, push, duration_s: float, stop_on_rotation: bool = True, trunk_program=None
+    ) -> SingleSupportLog:
         """The run with ``push`` (a ``TrunkPush``) for ``duration_s``, as the diagram's log:
         stopped at the foot's first rotation with ``stop_on_rotation`` (as the diagram's
-        ``RotationStop``), else through the rotations and landings (until a fall)."""
+        ``RotationStop``), else through the rotations and landings (until a fall).
+
+        ``trunk_program`` ``(step_s, table)``: the inner loop's trunk reference read from
+        ``table`` (3, m: motor angle, speed, acceleration every ``step_s``, the acceleration
+        held in between) instead of the outer loop's, which must then be open (a
+        precomputed trunk motion, e.g. a :class:`~biped_zmp.experiments.push_bound.PushBound`'s;
+        no diagram has this input)."""
         check_duration("duration_s", duration_s)
+        RT, rt_step = np.zeros((3, 0)), 1.0
+        if trunk_program is not None:
+            if self._loop[2] > 0.0:
+                fail("trunk_program", "a run with the ZMP loop open (closed_loop=False)", "closed")
+            rt_step, RT = float(trunk_program[0]), np.ascontiguousarray(trunk_program[1], float)
+            if not (rt_step > 0.0 and RT.ndim == 2 and RT.shape[0] == 3 and RT.shape[1] > 0):
+                fail("trunk_program", "(step_s > 0, a (3, m) table)", (rt_step, RT.shape))
         PU = np.array(
             [
                 push.impulse_N_s,
@@ -196,6 +211,8 @@ class FastSingleSupport:
             float(duration_s),
             log,
             mode_state,
+            RT,
+            rt_step,
         )
         return _as_log(log[:, :rows], int(status), mode_state)
 

@@ -394,7 +394,9 @@ def _land(X, wk):
 
 
 @_jit
-def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, log, mode_state):
+def run_single_support(
+    C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, log, mode_state, RT, rt_step
+):
     """The cascade from ``X0`` (plant 8 + estimator, flat foot) for ``duration`` seconds;
     writes the log at the log times and ``mode_state`` (the plant's [mode, time of the last
     switch, switches, time of the first switch]); returns ``(rows, status)``.
@@ -404,7 +406,10 @@ def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, l
     its first channel; ``O``: the outer loop's law constants; ``SH``: the shaper's
     (:func:`shaper_step`); ``loop`` = (T, log period, closed, shaper on, error sign, ZMP
     reference, ankle centre, trunk initial, swing centre, initial region, isolation [s],
-    stop at the first rotation); ``PU`` the push (:func:`_push_force`).
+    stop at the first rotation); ``PU`` the push (:func:`_push_force`).  ``RT`` (3, m): a
+    trunk reference program (position, speed, acceleration at ``k rt_step``, the
+    acceleration held to the next entry) that the inner loop reads at each sample in place
+    of the outer loop's set point (m = 0: none).
     """
     T, log_period, closed, shaped = loop[0], loop[1], loop[2] > 0.0, loop[3] > 0.0
     sign, zref, c_ank, g0, c_sw = loop[4], loop[5], loop[6], loop[7], loop[8]
@@ -482,6 +487,13 @@ def run_single_support(C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, l
                 for i in range(O.n):
                     xr[i] = x_next[i]
             rg, rs, ra = ref[0], ref[1], ref[2]
+            if RT.shape[1] > 0:
+                # The program's entry at or before t, advanced with its held acceleration.
+                kr = min(int(math.floor(t / rt_step + 1e-9)), RT.shape[1] - 1)
+                tr = t - kr * rt_step
+                rg = RT[0, kr] + RT[1, kr] * tr + 0.5 * RT[2, kr] * tr * tr
+                rs = RT[1, kr] + RT[2, kr] * tr
+                ra = RT[2, kr]
             terms = _terms(FF, smc_main, c_ank, rg)
             v0, v1, _, _ = _smc_law(G, terms, c_ank, rg, 0.0, rs, 0.0, ra, X[1], X[2], X[5], X[6])
             terms = _terms(FF, smc_swing, c_sw, 0.0)
