@@ -1,9 +1,11 @@
 """The reproduction's background lane gives what the calling process gives; the robustness
 certificates computed in parts (eq. 10 first, the cover later) equal those computed at once;
-mu's upper bound on the coarse grid finds the whole grid's peak."""
+mu's upper bound on the coarse grid finds the whole grid's peak; (slow) a one-process and a
+two-process reproduction write the same numbers and verdicts."""
 
 from __future__ import annotations
 
+import json
 import pickle
 
 import numpy as np
@@ -15,6 +17,7 @@ from biped_zmp.design import certificates_structure as cs
 from biped_zmp.design import chain
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.background import Lane, single_threaded_blas
+from biped_zmp.pipeline.reproduce import reproduce
 from biped_zmp.pipeline.robustness import _portable, _read_pickle, _restored, _write_pickle
 
 
@@ -103,3 +106,27 @@ def test_coarse_upper_bound_finds_the_whole_grids_peak(regulator):
         # The same values where computed, and the grid's own maximum among them.
         assert np.array_equal(upper, whole[idx])
         assert idx[int(np.argmax(upper))] == int(np.argmax(whole))
+
+
+def _numbers_and_verdicts(metrics, out_dir) -> str:
+    """``metrics`` without timings (keys naming a wall or timing), paths made relative."""
+
+    def strip(v):
+        if isinstance(v, dict):
+            return {k: strip(x) for k, x in v.items() if "wall" not in k and "timing" not in k}
+        if isinstance(v, list):
+            return [strip(x) for x in v]
+        return v
+
+    return json.dumps(strip(metrics), sort_keys=True).replace(str(out_dir), "OUT")
+
+
+@pytest.mark.slow
+def test_serial_and_parallel_reproduce_write_the_same_metrics(tmp_path):
+    serial = reproduce(tmp_path / "a", jobs=1, quiet=True, animations=False)
+    parallel = reproduce(tmp_path / "b", jobs=2, quiet=True, animations=False)
+    assert _numbers_and_verdicts(serial, tmp_path / "a") == _numbers_and_verdicts(
+        parallel, tmp_path / "b"
+    )
+    steps = json.loads((tmp_path / "b" / "steps.json").read_text())
+    assert "robustness" in steps["done"] and "html report" in steps["done"]
