@@ -67,7 +67,7 @@ def test_compiled_law_is_the_python_law(transfer):
     outer = ZmpHinfController(params=config.outer_loop, regulators=list(config.regulators))
     O = outer.law_constants()
     n = O.n
-    x_py, x_nb, scratch, work = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    x_py, x_nb, scratch = np.zeros(n), np.zeros(n), np.zeros(n)
     g_py = g_nb = CENTRE
     s_py = s_nb = 0.0
     a_py = a_nb = 0
@@ -79,7 +79,7 @@ def test_compiled_law_is_the_python_law(transfer):
         g_py, s_py, a_py = outer_loop_law(O, t, g_py, s_py, a_py, 0.0, e, x_py, x_next)
         x_py = x_next
         g_nb, s_nb, _, a_nb = outer_loop_step(
-            O, x_nb, scratch, work, t, SAMPLE_S, -1.0, 0.0, 0.0, True, zmp, 0.0, g_nb, s_nb, a_nb
+            O, x_nb, scratch, t, SAMPLE_S, -1.0, 0.0, 0.0, True, zmp, 0.0, g_nb, s_nb, a_nb
         )
         rows_py.append([g_py, s_py, a_py, *x_py])
         rows_nb.append([g_nb, s_nb, a_nb, *x_nb])

@@ -147,7 +147,7 @@ def regulator_output(O, j, e, x):
     return v
 
 
-def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work=None):
+def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next):
     """One sample at time ``t`` [s]: returns ``(g, s, active)`` and writes the regulators'
     next stacked state into ``x_next`` (``x``: this sample's, not modified).
 
@@ -162,8 +162,7 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work=Non
     observability the incoming state is ``P x_out + R x_trk + q e`` (the limited maps while
     a limit is active, :mod:`biped_zmp.controllers.bumpless_transfer`); with conditioning it
     is the tracked state; with none the standby regulator as it ran.  Then every regulator
-    advances, ``x+ = A x + B e``.  ``work``: scratch of at least ``O.m`` entries (a compiled
-    caller passes one, so that no sample allocates).
+    advances, ``x+ = A x + B e``.
     """
     T = O.T
     g = g_prev + T * s_prev
@@ -209,7 +208,7 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work=Non
             continue
         for i in range(O.offsets[j], O.offsets[j + 1]):
             x_next[i] += O.K[i] * dv
-    buf = np.empty(O.m) if work is None else work
+    work = [0.0] * O.m
     if active != prev_active and O.transfer == TRANSFER_OBSERVABILITY:
         a_out = O.offsets[prev_active]
         a_in = O.offsets[active]
@@ -223,18 +222,18 @@ def outer_loop_law(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, work=Non
                 acc += O.P[(pair * O.m + r) * O.m + c] * x_next[a_out + c]
             for c in range(n_in):
                 acc += O.R[(pair * O.m + r) * O.m + c] * x_next[a_in + c]
-            buf[r] = acc
+            work[r] = acc
         for r in range(n_in):
-            x_next[a_in + r] = buf[r]
+            x_next[a_in + r] = work[r]
     for j in range(O.k):
         a = O.offsets[j]
         for i in range(a, O.offsets[j + 1]):
-            buf[i - a] = x_next[i]
+            work[i - a] = x_next[i]
         for i in range(a, O.offsets[j + 1]):
             acc = O.B[i] * e
             for c in range(a, O.offsets[j + 1]):
-                acc += O.A_minus_I[i * O.n + c] * buf[c - a]
-            x_next[i] = buf[i - a] + acc
+                acc += O.A_minus_I[i * O.n + c] * work[c - a]
+            x_next[i] = work[i - a] + acc
     return g, s, active
 
 

@@ -34,7 +34,6 @@ def floor_loop(P, S, G, E, O, n_reg, X, out, steps, T, ankle, trunk0, loads):
     acc = 0.0
     xr = np.zeros(n_reg)
     x_next = np.zeros(n_reg)
-    work = np.zeros(max(n_reg, 1))
     nf = S.n
     tg, ts, active = trunk0, 0.0, 0
     for _ in range(steps):
@@ -44,7 +43,7 @@ def floor_loop(P, S, G, E, O, n_reg, X, out, steps, T, ankle, trunk0, loads):
         terms = _motor_terms(E, ankle, tg)
         u1, u2, _p1, _p2 = _smc_law(G, terms, ankle, tg, 0.0, ts, 0.0, 0.0, X[0], X[1], X[4], X[5])
         ng, ns, na, nactive = outer_loop_step(
-            O, xr, x_next, work, 0.0, T, 1.0, 0.0, 0.0, True, zmp, 0.0, tg, ts, active
+            O, xr, x_next, 0.0, T, 1.0, 0.0, 0.0, True, zmp, 0.0, tg, ts, active
         )
         y = _prototype(
             P, (X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7]), (u1, u2), (0.0, 0.0, 0.0), loads,

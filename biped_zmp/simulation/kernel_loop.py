@@ -155,7 +155,6 @@ def run_loop(
     nactive = active0
     xr = np.zeros(n_reg)
     x_next = np.zeros(n_reg)
-    work = np.zeros(max(n_reg, 1))
     noise_rear, noise_front = 0.0, 0.0
     if noise_std > 0.0:
         np.random.seed(seed)
@@ -191,7 +190,7 @@ def run_loop(
             ng, ns, na, nactive = tg, ts, ta, active
             if closed:
                 ng, ns, na, nactive = outer_loop_step(
-                    O, xr, x_next, work, t, T, sign, k_ff, zmp_ref, accel, zmp, ank[1], tg, ts,
+                    O, xr, x_next, t, T, sign, k_ff, zmp_ref, accel, zmp, ank[1], tg, ts,
                     active,
                 )  # fmt: skip
         else:

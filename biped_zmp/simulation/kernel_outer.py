@@ -20,15 +20,14 @@ _outer_law = NUMBA_CORE.outer_loop_law
 
 @kernel_jit_inline
 def outer_loop_step(
-    O, xr, x_next, work, t, T, sign, k_ff, zmp_ref, accel, zmp, ankle_speed, tg, ts, active
+    O, xr, x_next, t, T, sign, k_ff, zmp_ref, accel, zmp, ankle_speed, tg, ts, active
 ):
     """The trunk set point (position, speed, acceleration) and region after the sample at
     time ``t`` at which the filtered ZMP is ``zmp``; updates the regulator state ``xr`` in
-    place (``x_next``: scratch of its size, ``work``: of at least the largest regulator's
-    order).  Reads only pre-update values (Drake's discrete
+    place (``x_next``: scratch of its size).  Reads only pre-update values (Drake's discrete
     semantics)."""
     error = sign * (zmp_ref - zmp)
-    ng, ns, nactive = _outer_law(O, t, tg, ts, active, k_ff * ankle_speed, error, xr, x_next, work)
+    ng, ns, nactive = _outer_law(O, t, tg, ts, active, k_ff * ankle_speed, error, xr, x_next)
     for i in range(xr.shape[0]):
         xr[i] = x_next[i]
     na = (ns - ts) / T if accel else 0.0
@@ -42,13 +41,10 @@ def outer_loop_copies(O, t, accel, trunk, active, ff, e, xr, trunk_new, active_n
     n = xr.shape[0]
     x = np.empty(n)
     x_next = np.empty(n)
-    work = np.empty(O.m)
     for c in range(e.shape[0]):
         for i in range(n):
             x[i] = xr[i, c]
-        g, s, a = _outer_law(
-            O, t, trunk[0, c], trunk[1, c], int(active[c]), ff[c], e[c], x, x_next, work
-        )
+        g, s, a = _outer_law(O, t, trunk[0, c], trunk[1, c], int(active[c]), ff[c], e[c], x, x_next)
         for i in range(n):
             xr_new[i, c] = x_next[i]
         trunk_new[0, c] = g
