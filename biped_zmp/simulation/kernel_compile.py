@@ -145,6 +145,7 @@ _INLINED = {
     "estimated_motor_terms",
     "sliding_mode_law",
     "outer_loop_law",
+    "outer_loop_law_into",
 }
 
 
