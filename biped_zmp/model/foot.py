@@ -5,19 +5,9 @@ re-exports it."""
 
 from dataclasses import dataclass
 
-from biped_zmp.util.validation import check_non_negative, check_positive, require
+from biped_zmp.util.validation import check_fields_non_negative, check_fields_positive, require
 
 __all__ = ["FootParams"]
-
-
-def _positive(obj, *names: str) -> None:
-    for name in names:
-        check_positive(f"{type(obj).__name__}.{name}", getattr(obj, name))
-
-
-def _non_negative(obj, *names: str) -> None:
-    for name in names:
-        check_non_negative(f"{type(obj).__name__}.{name}", getattr(obj, name))
 
 
 @dataclass(frozen=True)
@@ -36,8 +26,8 @@ class FootParams:
     load_height_m: float = 0.03  # height above the sole of masses placed on the foot
 
     def __post_init__(self):
-        _positive(self, "ankle_height_m", "mass_kg", "inertia_about_com_kg_m2")
-        _non_negative(self, "com_height_m", "load_height_m")
+        check_fields_positive(self, "ankle_height_m", "mass_kg", "inertia_about_com_kg_m2")
+        check_fields_non_negative(self, "com_height_m", "load_height_m")
         require(
             self.front_edge_position_m > self.rear_edge_position_m,
             "FootParams.front_edge_position_m",

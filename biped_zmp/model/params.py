@@ -13,7 +13,12 @@ from dataclasses import dataclass, field
 
 from biped_zmp.model.foot import FootParams
 from biped_zmp.model.smart import SmartLinkageParams, ankle_smart_params, trunk_smart_params
-from biped_zmp.util.validation import check_non_negative, check_number, check_positive, require
+from biped_zmp.util.validation import (
+    check_fields_non_negative,
+    check_fields_positive,
+    check_number,
+    require,
+)
 
 __all__ = [
     "GRAVITY_M_PER_S2",
@@ -32,16 +37,6 @@ GRAVITY_M_PER_S2 = 9.81
 #: Amplifier saturation |U| <= 12 V: the reading under which the printed sliding-mode gains
 #: work at the 0.9 ms sample time (``docs/inner_loop.md``).
 AMPLIFIER_VOLTAGE_LIMIT_V = 12.0
-
-
-def _positive(obj, *names: str) -> None:
-    for name in names:
-        check_positive(f"{type(obj).__name__}.{name}", getattr(obj, name))
-
-
-def _non_negative(obj, *names: str) -> None:
-    for name in names:
-        check_non_negative(f"{type(obj).__name__}.{name}", getattr(obj, name))
 
 
 @dataclass(frozen=True)
@@ -64,14 +59,14 @@ class MotorParams:
     voltage_limit_V: float = AMPLIFIER_VOLTAGE_LIMIT_V
 
     def __post_init__(self):
-        _positive(
+        check_fields_positive(
             self,
             "rotor_inertia_kg_m2",
             "armature_resistance_ohm",
             "torque_constant_N_m_per_A",
             "voltage_limit_V",
         )
-        _non_negative(self, "back_emf_V_s_per_rad", "viscous_friction_N_m_s_per_rad")
+        check_fields_non_negative(self, "back_emf_V_s_per_rad", "viscous_friction_N_m_s_per_rad")
 
     @property
     def volts_per_N_m(self) -> float:
@@ -95,7 +90,7 @@ class LinkParams:
     inertia_about_com_kg_m2: float
 
     def __post_init__(self):
-        _positive(self, "mass_kg", "length_m", "inertia_about_com_kg_m2")
+        check_fields_positive(self, "mass_kg", "length_m", "inertia_about_com_kg_m2")
         check_number(
             f"{type(self).__name__}.com_distance_m",
             self.com_distance_m,
@@ -120,8 +115,8 @@ class JointComplianceParams:
     backlash_rad: float = 0.0  # total free play; 0 = none
 
     def __post_init__(self):
-        _positive(self, "stiffness_N_m_per_rad")
-        _non_negative(self, "damping_N_m_s_per_rad", "backlash_rad")
+        check_fields_positive(self, "stiffness_N_m_per_rad")
+        check_fields_non_negative(self, "damping_N_m_s_per_rad", "backlash_rad")
 
 
 @dataclass(frozen=True)
@@ -139,8 +134,8 @@ class EndStopParams:
             "(0, 1): the stops must lie strictly inside the toggle positions",
             self.crank_limit_fraction,
         )
-        _positive(self, "stiffness_N_m_per_rad")
-        _non_negative(self, "damping_N_m_s_per_rad")
+        check_fields_positive(self, "stiffness_N_m_per_rad")
+        check_fields_non_negative(self, "damping_N_m_s_per_rad")
 
 
 @dataclass(frozen=True)
@@ -150,7 +145,7 @@ class PlatformParams:
     pivot_depth_m: float = 0.05  # tilt axis below the sole, under the ankle
 
     def __post_init__(self):
-        _non_negative(self, "pivot_depth_m")
+        check_fields_non_negative(self, "pivot_depth_m")
 
 
 def _default_leg() -> LinkParams:
@@ -208,7 +203,7 @@ class PrototypeParams:
     gravity_m_per_s2: float = GRAVITY_M_PER_S2
 
     def __post_init__(self):
-        _positive(self, "gravity_m_per_s2")
+        check_fields_positive(self, "gravity_m_per_s2")
         for name, kind in (
             ("leg", LinkParams),
             ("trunk", LinkParams),

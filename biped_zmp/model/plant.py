@@ -44,6 +44,7 @@ from biped_zmp.model import core
 from biped_zmp.model.core import PlantConstants
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import end_stop_motor_angles, smart_linkage
+from biped_zmp.util.memo import BoundedMemo
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
 
@@ -164,23 +165,13 @@ class PrototypeScalars:
 _CORE_CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 # The scalars by prototype: a run's set-up reads them in several places (the resting point,
 # the holding voltage, the constants, the end stops).
-_SCALARS: dict = {}
-_SCALARS_KEPT = 16
+_SCALARS = BoundedMemo(PrototypeScalars, limit=16)
 
 
 def prototype_scalars(params: PrototypeParams) -> PrototypeScalars:
     """The :class:`PrototypeScalars` of ``params``, one object shared by equal parameters
     (read-only: a batch copies the attributes it needs)."""
-    try:
-        held = _SCALARS.get(params)
-    except TypeError:  # unhashable: not kept
-        return PrototypeScalars(params)
-    if held is None:
-        held = PrototypeScalars(params)
-        if len(_SCALARS) >= _SCALARS_KEPT:
-            del _SCALARS[next(iter(_SCALARS))]
-        _SCALARS[params] = held
-    return held
+    return _SCALARS(params)
 
 
 def plant_constants(K) -> PlantConstants:

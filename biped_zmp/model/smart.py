@@ -24,6 +24,7 @@ from biped_zmp.model import core, smart_eq1
 from biped_zmp.model.core import SmartConstants
 from biped_zmp.model.smart_eq1 import Eq1Fit, SinApproximationError, eq1_transmission_ratio
 from biped_zmp.paper.equations import GEAR_RATIO, JOINT_AMPLITUDE_RAD, MOTOR_CENTRE_RAD
+from biped_zmp.util.memo import BoundedMemo
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import check_number, fail, require
 
@@ -454,23 +455,13 @@ class SmartLinkage:
 # ------------------------------------------------------------------ designs
 # Linkages by their parameters: a run builds the same two linkages several times (the
 # resting point, the constants, the end stops, the travel check), each a root search.
-_LINKAGES: dict = {}
-_LINKAGES_KEPT = 512
+_LINKAGES = BoundedMemo(SmartLinkage, limit=512)
 
 
 def smart_linkage(params: SmartLinkageParams) -> SmartLinkage:
     """The :class:`SmartLinkage` of ``params``, one object shared by equal parameters (a
     linkage is not changed after its set-up)."""
-    try:
-        held = _LINKAGES.get(params)
-    except TypeError:  # unhashable (a field holding an array): not kept
-        return SmartLinkage(params)
-    if held is None:
-        held = SmartLinkage(params)
-        if len(_LINKAGES) >= _LINKAGES_KEPT:
-            del _LINKAGES[next(iter(_LINKAGES))]
-        _LINKAGES[params] = held
-    return held
+    return _LINKAGES(params)
 
 
 def _centre_crank_velocity_ratio(q0, rho, d=1.0, **kw):

@@ -17,6 +17,8 @@ __all__ = [
     "check_int",
     "check_positive",
     "check_non_negative",
+    "check_fields_positive",
+    "check_fields_non_negative",
     "check_choice",
     "range_text",
 ]
@@ -98,6 +100,18 @@ def check_positive(name: str, value, *, unit="") -> float:
 def check_non_negative(name: str, value, *, unit="") -> float:
     """A finite number >= 0."""
     return check_number(name, value, 0.0, unit=unit)
+
+
+def check_fields_positive(obj, *names: str) -> None:
+    """Each named field of the dataclass ``obj`` a finite number > 0 (named ``Type.field``)."""
+    for name in names:
+        check_positive(f"{type(obj).__name__}.{name}", getattr(obj, name))
+
+
+def check_fields_non_negative(obj, *names: str) -> None:
+    """Each named field of the dataclass ``obj`` a finite number >= 0."""
+    for name in names:
+        check_non_negative(f"{type(obj).__name__}.{name}", getattr(obj, name))
 
 
 def check_choice(name: str, value, choices) -> None:
