@@ -192,6 +192,9 @@ def _bumpless_claim(case, ctx, switched: bool) -> Claim:
         values=(
             Value("switches judged", len(ev.switches), digits=2),
             Value("passed", sum(sw.passed for sw in ev.switches), digits=2),
+            # At the speed limit both runs hold the limit through the window, so such a switch
+            # passes without showing anything: the count says how many the verdict rests on.
+            Value("at the speed limit", sum(sw.at_speed_limit for sw in ev.switches), digits=2),
             # To 0.1 and 1 motor rad/s: a roundoff ensemble moves them by about 0.01 and 0.05.
             Value(
                 "largest speed increment after a switch",
@@ -201,7 +204,7 @@ def _bumpless_claim(case, ctx, switched: bool) -> Claim:
             ),
             Value("before it", worst.increment_before if worst else None, "motor rad/s", step=0.1),
             Value(
-                "without the transfer",
+                "tracking mode only",
                 max((sw.increment_after for sw in before.switches), default=None),
                 "motor rad/s",
                 step=1.0,

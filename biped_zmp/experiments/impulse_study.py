@@ -43,8 +43,8 @@ __all__ = [
 
 #: The push durations of the table [s]: a kick, a shove, and two quasi-static pushes.
 PUSH_DURATIONS_S = (0.1, 0.3, 1.0, 4.0)
-#: Where the pushes run: the compiled loop up to the foot's first rotation (a run past a
-#: rotation goes to the diagram), or the Drake diagram throughout.
+#: Where the pushes run: the compiled loop (every contact mode), or the Drake diagram
+#: throughout.
 IMPULSE_BACKENDS = ("kernel", "drake")
 
 

@@ -1,6 +1,7 @@
 """The largest trunk push that any trunk motion could take on one foot (Caballero et al.
-2004, sec. 4, eq. 2): a linear program over the whole trunk trajectory, known in advance, so
-an upper bound for every outer loop, causal or not.  Numbers: ``docs/single_support.md``.
+2004, sec. 4, eq. 2): a linear program over the whole trunk trajectory, known in advance.  It
+bounds every outer loop, causal or not, on eq. 2's model at the upright posture, not on the
+nonlinear robot (near the end stops it overstates the trunk's authority).  Numbers: ``docs/single_support.md``.
 
 The robot is flat on its foot with the ankle and the swing hip held at their centres; the
 trunk motor's trajectory is free within its end stops and its amplifier's 12 V (every motor's

@@ -41,6 +41,7 @@ from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.model.statics import static_zmp
 from biped_zmp.simulation.cascade import CascadeConfig, default_outer_loop_params
+from biped_zmp.util.memo import BoundedMemo
 from biped_zmp.util.yaml_files import parse_yaml, read_text
 from biped_zmp.util.yaml_typed import load_typed
 
@@ -134,18 +135,13 @@ def outer_loop_params(prototype, k_ff: float):
 
 
 # The regulators by (controller, end offset, end method): fixed numbers (the printed
-# controllers unscaled, or the package's design), the same for every run of a campaign,
-# while building one costs 3 ms.  Regulators are not changed after they are built.
-_REGULATORS: dict = {}
+# controllers unscaled, or the package's design), the same for every run of a campaign.
+# Regulators are not changed after they are built.
+_REGULATORS = BoundedMemo(lambda key: _build_regulators(*key), limit=16)
 
 
 def _regulators(controller: str, end_offset: float, end_method: str = "scaled_centre"):
-    key = (controller, float(end_offset), end_method)
-    if key not in _REGULATORS:
-        if len(_REGULATORS) > 16:
-            _REGULATORS.clear()
-        _REGULATORS[key] = _build_regulators(controller, end_offset, end_method)
-    return _REGULATORS[key]
+    return _REGULATORS((controller, float(end_offset), end_method))
 
 
 def _build_regulators(controller: str, end_offset: float, end_method: str):

@@ -235,8 +235,8 @@ def single_support_section(
     """The ``single_support`` section: the largest trunk push (half-sine) each loop survives
     without the foot rotating, per push duration, with the static authority bound, and the
     figure of the thresholds' runs for the ``figure_duration_s`` push (``jobs`` worker
-    processes; ``backend`` "kernel": the compiled loop up to each push's first rotation,
-    the figure's runs that rotate on the diagram; "drake": the diagram throughout)."""
+    processes; ``backend`` "kernel": the compiled loop for the thresholds and the figure;
+    "drake": the diagram throughout)."""
     rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs, backend=backend)
     durations = []
     for row in rows:

@@ -3,9 +3,9 @@ Drake diagram that :func:`~biped_zmp.simulation.single_support.build_single_supp
 builds for the same configuration (so both paths run one configuration), and a run that
 returns the diagram's :class:`~biped_zmp.simulation.single_support.SingleSupportLog`.
 
-The compiled loop (:mod:`biped_zmp.simulation.single_support_kernel`) runs the flat foot up to
-its first rotation, which is all a threshold of the impulse study needs; a run past a
-rotation is the diagram's.  Agreement with the diagram: ``tests/test_single_support_fast.py``.
+The compiled loop (:mod:`biped_zmp.simulation.single_support_kernel`) runs the foot in every
+contact mode (flat, rotating about the toe or heel, landing), and stops at the first rotation
+when a threshold only needs to know whether the foot tipped.  Agreement with the diagram: ``tests/test_single_support_fast.py``.
 """
 
 from __future__ import annotations

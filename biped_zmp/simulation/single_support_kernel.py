@@ -1,7 +1,7 @@
 """The single-support cascade compiled with numba, for the trunk-impulse study (Caballero et
 al. 2004, sec. 4): the flat-foot robot, the force sensor, the two sliding-mode controllers,
-the ZMP loop and its set-point shaper, in the Drake diagram's order, up to the first rotation
-of the foot.
+the ZMP loop and its set-point shaper, in the Drake diagram's order, in every contact mode
+until a fall or lift-off.
 
 The same fixed-step third-order Runge-Kutta as the diagram (one step per 0.9 ms sample, and a
 step boundary at every 5 ms log time, where Drake's loggers cut the step), the per-step
