@@ -4,8 +4,9 @@ cores they run beside the main lane, and each writes its own result under the ou
 directory when done, so that an interrupted run keeps it.
 
 :class:`Lane` runs its tasks one after another, in the order submitted, in one worker
-process (forked at the start, before any thread or compiled code exists, so that it needs
-no second import of the package); :meth:`Pending.result` returns a task's value.  Without a
+process started from a fork server (a fresh process): forking the caller itself deadlocks
+when a native thread pool it used holds a lock (Clarabel's solve after an earlier one in the
+same process); :meth:`Pending.result` returns a task's value.  Without a
 worker (``enabled=False``, one core) a task runs in the calling process when its result is
 asked for: the same functions on the same inputs, so the numbers are those of the parallel
 run.  A task whose worker fails is run again in the calling process.
@@ -78,7 +79,8 @@ class Lane:
         self._pool = None
         if enabled:
             methods = multiprocessing.get_all_start_methods()
-            context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+            method = "forkserver" if "forkserver" in methods else "spawn"
+            context = multiprocessing.get_context(method)
             self._pool = ProcessPoolExecutor(1, mp_context=context)
 
     @property
