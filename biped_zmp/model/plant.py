@@ -43,7 +43,7 @@ from scipy.optimize import fsolve
 from biped_zmp.model import core
 from biped_zmp.model.core import PlantConstants
 from biped_zmp.model.params import PrototypeParams
-from biped_zmp.model.smart import end_stop_motor_angles, smart_linkage
+from biped_zmp.model.smart import end_stop_tables, smart_linkage
 from biped_zmp.util.memo import BoundedMemo
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
@@ -144,11 +144,9 @@ class PrototypeScalars:
         self.c = tuple(c.damping_N_m_s_per_rad for c in comps)
         self.half_backlash = tuple(0.5 * c.backlash_rad for c in comps)
         self.linkages = (smart_linkage(p.ankle_smart), smart_linkage(p.trunk_smart))
-        self.stop_lo, self.stop_hi = [], []
-        for link in self.linkages:
-            lo, hi = end_stop_motor_angles(link, p.end_stops.crank_limit_fraction)
-            self.stop_lo.append(lo)
-            self.stop_hi.append(hi)
+        self.stop_lo, self.stop_hi = end_stop_tables(
+            self.linkages, p.end_stops.crank_limit_fraction
+        )
         self.k_stop = p.end_stops.stiffness_N_m_per_rad
         self.c_stop = p.end_stops.damping_N_m_s_per_rad
 

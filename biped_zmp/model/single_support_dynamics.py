@@ -12,7 +12,7 @@ import numpy as np
 from pydrake.common.containers import namedview
 
 from biped_zmp.model.single_support_params import SingleSupportParams
-from biped_zmp.model.smart import SmartLinkage, end_stop_motor_angles
+from biped_zmp.model.smart import SmartLinkage, end_stop_tables
 from biped_zmp.util.scalar import ops_for
 from biped_zmp.util.validation import fail, require
 
@@ -158,11 +158,9 @@ class SingleSupportModel:
         self.ke = tuple(m.back_emf_V_s_per_rad for m in p.motors)
         self.b = tuple(m.viscous_friction_N_m_s_per_rad for m in p.motors)
         self.Umax = tuple(m.voltage_limit_V for m in p.motors)
-        self.stop_lo, self.stop_hi = [], []
-        for link in self.linkages:
-            lo, hi = end_stop_motor_angles(link, p.end_stops.crank_limit_fraction)
-            self.stop_lo.append(lo)
-            self.stop_hi.append(hi)
+        self.stop_lo, self.stop_hi = end_stop_tables(
+            self.linkages, p.end_stops.crank_limit_fraction
+        )
         self.k_stop = p.end_stops.stiffness_N_m_per_rad
         self.c_stop = p.end_stops.damping_N_m_s_per_rad
         self.weight_N = p.total_mass_kg * self.g

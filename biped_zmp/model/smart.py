@@ -33,6 +33,7 @@ __all__ = [
     "SmartLinkage",
     "smart_linkage",
     "end_stop_motor_angles",
+    "end_stop_tables",
     "Eq1Fit",
     "SinApproximationError",
     "SmartLinkageSystem",
@@ -661,3 +662,13 @@ def SmartLinkageSystem_(T):
 
 
 SmartLinkageSystem = SmartLinkageSystem_[None]
+
+
+def end_stop_tables(linkages, crank_limit_fraction: float) -> tuple[list, list]:
+    """``(lows, highs)`` [motor rad]: :func:`end_stop_motor_angles` of each linkage, in order."""
+    lows, highs = [], []
+    for link in linkages:
+        lo, hi = end_stop_motor_angles(link, crank_limit_fraction)
+        lows.append(lo)
+        highs.append(hi)
+    return lows, highs
