@@ -185,3 +185,53 @@ def test_the_study_runs_on_the_kernel_by_default(regulator):
     study = impulse_study((2.5, 3.5), rel_tol=0.5, base=_base(regulator), duration_s=0.6)
     assert study.open_loop.largest_survived_N_s == 2.5
     assert study.closed_loop.first_failing_N_s == 3.5
+
+
+@pytest.mark.parametrize("closed_loop, impulse_N_s", [(False, 2.0), (True, 40.0)])
+def test_a_run_in_chunks_is_the_run_in_one(regulator, closed_loop, impulse_N_s):
+    """Resuming the loop from its saved state at inner-loop samples changes nothing: the
+    same log to the last bit (a survived push open loop; closed loop a 40 N s, 1 s push that
+    tips the foot and lands it, so the chunks cross a rotation and a landing)."""
+    base = _base(regulator, 1.0 if closed_loop else 0.1)
+    cfg = SingleSupportConfig(
+        params=PARAMS, regulator=regulator, closed_loop=closed_loop, push=base.push
+    )
+    fast = prepare_fast(cfg)
+    push = TrunkPush(impulse_N_s, 0.3, base.push.duration_s)
+    whole = fast.simulate(push, 2.0, stop_on_rotation=False)
+    state, chunks, m, T = np.zeros(fast.resume_state_size()), [], 0, 0.0009
+    while True:
+        m += 23
+        rows, status = fast.run_chunk(push, min(m * T, 2.0), state, stop_on_rotation=False)
+        chunks.append(rows)
+        if status or m * T >= 2.0:
+            break
+    rows = np.hstack(chunks)
+    assert rows.shape[1] == whole.t.shape[0]
+    assert np.array_equal(rows[0], whole.t)
+    assert np.array_equal(rows[3:9], whole["motor_state"])
+    assert np.array_equal(rows[2], whole["zmp"][0])
+    assert np.array_equal(state[20:24], whole.mode_state)
+    # Closed loop the foot rotated and landed within the run (two contact switches or more).
+    assert (whole.mode_state[2] >= 2) == closed_loop
+
+
+def test_an_additive_zero_program_is_the_closed_loop(regulator):
+    """The additive trunk program adds to the ZMP loop's shaped set point: a zero program
+    leaves the closed-loop run as it is; a program on an open loop in additive mode, or a
+    replacing program on a closed one, is refused."""
+    cfg = _base(regulator, 1.0)
+    fast = prepare_fast(cfg)
+    push = TrunkPush(20.0, 0.3, 1.0)
+    whole = fast.simulate(push, 1.5)
+    state = np.zeros(fast.resume_state_size())
+    rows, _ = fast.run_chunk(push, 1.5, state, trunk_program=(0.01, np.zeros((3, 200))),
+                             additive=True)
+    assert np.array_equal(rows[3:9], whole["motor_state"])
+    with pytest.raises(ValueError, match="trunk_program"):
+        fast.run_chunk(push, 1.5, np.zeros(fast.resume_state_size()),
+                       trunk_program=(0.01, np.zeros((3, 200))))
+    open_fast = prepare_fast(SingleSupportConfig(params=PARAMS, closed_loop=False))
+    with pytest.raises(ValueError, match="additive"):
+        open_fast.run_chunk(push, 1.5, np.zeros(open_fast.resume_state_size()),
+                            trunk_program=(0.01, np.zeros((3, 200))), additive=True)

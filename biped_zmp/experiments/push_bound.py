@@ -23,7 +23,8 @@ import scipy.sparse as sp
 from scipy.optimize import linprog
 
 from biped_zmp.design.single_support import servo_model
-from biped_zmp.model.single_support import FLAT, SingleSupportModel
+from biped_zmp.design.trunk_lp import stack_families, trajectory_equalities, trunk_coefficients
+from biped_zmp.model.single_support import SingleSupportModel
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.single_support_reduced import single_support_eq2
 from biped_zmp.util.validation import check_number, fail
@@ -143,23 +144,12 @@ def largest_push_any_trunk_motion(
     p = SingleSupportParams() if params is None else params
     model = SingleSupportModel(p)
     c = np.array(p.motor_centres_rad, dtype=float)
-    x0 = model.rest_state()
-    servo = servo_model(p)
-    k_acc = float(servo.zmp_per_motor_rad_s2[1])
-    # The push's lever with the motors held (the robot rigid): the ZMP per newton, and each
-    # holding voltage's change per newton and per trunk motor rad.
-    u0 = model.holding_voltage(x0)
-    u_f = model.holding_voltage(x0, (1.0, 0.0)) - u0
-    z0 = model.zmp(model.evaluate(FLAT, x0, u0, (0.0, 0.0)))
-    z_per_N = model.zmp(model.evaluate(FLAT, x0, u0 + u_f, (1.0, 0.0))) - z0
-    dg = 1.0
-    step = np.zeros(8)
-    step[2] = dg
-    u_g = (model.holding_voltage(x0 + step) - model.holding_voltage(x0 - step)) / (2 * dg)
-    mass = np.array(model.evaluate(FLAT, x0, u0, (0.0, 0.0))["mass_matrix"], dtype=float)
-    volts_per = np.array([1.0 / k for k in model.kt_over_R])
-    u_acc = volts_per * mass[:, 1]  # V per trunk motor rad/s^2
-    u_speed = model.ke[1] + volts_per[1] * model.b[1]  # the trunk's own back-EMF and friction
+    k_acc = float(servo_model(p).zmp_per_motor_rad_s2[1])
+    # The push's lever with the motors held (the robot rigid), and the motor equations'
+    # coefficients, at the upright posture.
+    co = trunk_coefficients(p)
+    z_per_N, u0, u_f, u_g = co.zmp_per_N, co.holding_V, co.volts_per_N, co.volts_per_motor_rad
+    u_acc, u_speed = co.volts_per_motor_rad_s2, co.trunk_volts_per_motor_rad_s
     lower, upper, _ = static_zmp_envelopes(p)
     lower, upper = (_thin(e, int(envelope_lines)) for e in (lower, upper))
 
@@ -174,27 +164,11 @@ def largest_push_any_trunk_motion(
     ig, iv, ia, i_s = 0, n + 1, 2 * (n + 1), 3 * n + 2
     nv = 3 * n + 3
     h = step_s
-    rows, cols, vals = [], [], []
-    b_eq = []
-    r = 0
-    for name, value in (("g", c[1]), ("v", 0.0)):
-        rows.append(r)
-        cols.append((ig if name == "g" else iv) + 0)
-        vals.append(1.0)
-        b_eq.append(value)
-        r += 1
-    for k in range(n):
-        # g_{k+1} = g_k + h v_k + h^2/2 a_k;  v_{k+1} = v_k + h a_k
-        rows += [r, r, r, r]
-        cols += [ig + k + 1, ig + k, iv + k, ia + k]
-        vals += [1.0, -1.0, -h, -0.5 * h * h]
-        b_eq.append(0.0)
-        r += 1
-        rows += [r, r, r]
-        cols += [iv + k + 1, iv + k, ia + k]
-        vals += [1.0, -1.0, -h]
-        b_eq.append(0.0)
-        r += 1
+    rows, cols, vals, b_eq = [0, 1], [ig, iv], [1.0, 1.0], [c[1], 0.0]
+    dyn = trajectory_equalities(n, h, ig, iv, ia)
+    rows = list(rows) + list(dyn[0] + 2)
+    cols, vals, b_eq = list(cols) + list(dyn[1]), list(vals) + list(dyn[2]), b_eq + list(dyn[3])
+    r = 2 + 2 * n
     if not anticipating:
         for k in np.nonzero(t <= start_time_s)[0][1:]:
             for col, value in ((ig + k, c[1]), (iv + k, 0.0)):
@@ -226,18 +200,7 @@ def largest_push_any_trunk_motion(
         base = u0[i] - u_g[i] * c[1]
         family(terms, model.Umax[i] - base)
         family([(col, -val) for col, val in terms], model.Umax[i] + base)
-    rows, cols, vals, b_ub = [], [], [], []
-    for f, (columns, values, bound) in enumerate(blocks):
-        row = f * n + k
-        for col, val in zip(columns, values):
-            rows.append(row)
-            cols.append(col)
-            vals.append(np.broadcast_to(val, (n,)))
-        b_ub.append(np.broadcast_to(bound, (n,)))
-    rows, cols, vals = (np.concatenate(v) for v in (rows, cols, vals))
-    b_ub = np.concatenate(b_ub)
-    r = len(blocks) * n
-    A_ub = sp.csr_matrix((vals, (rows, cols)), shape=(r, nv))
+    A_ub, b_ub = stack_families(blocks, n, nv)
     bounds = [(model.stop_lo[1], model.stop_hi[1])] * (n + 1) + [(None, None)] * (2 * n + 1)
     bounds.append((0.0, None))
     cost = np.zeros(nv)

@@ -28,6 +28,7 @@ from biped_zmp.simulation.single_support_kernel import (
     FALLEN,
     LIFT_OFF,
     LOG_ROWS,
+    RESUME_HEADER,
     ROTATED,
     KernelConstants,
     run_single_support,
@@ -158,6 +159,75 @@ class FastSingleSupport:
                 float(outer.initial_region(g0)),
                 WITNESS_ISOLATION_S,
                 1.0,
+                0.0,
+            ]
+        )
+
+    def initial_motor_state(self) -> np.ndarray:
+        """The run's initial motor angles and speeds (6)."""
+        return self._X0[[1, 2, 3, 5, 6, 7]].copy()
+
+    def resume_state_size(self) -> int:
+        """The length of :meth:`run_chunk`'s state vector."""
+        return RESUME_HEADER + self._X0.shape[0] + int(self._O.n)
+
+    def run_chunk(
+        self,
+        push,
+        end_time_s: float,
+        state: np.ndarray,
+        trunk_program=None,
+        additive: bool = False,
+        stop_on_rotation: bool = True,
+        log_period_s: float | None = None,
+    ):
+        """Advance the run whose whole loop state is ``state`` (zeros: the start) to
+        ``end_time_s``; ``state`` is updated in place.  Returns ``(log rows (LOG_ROWS, k),
+        status)``: the log times after the chunk's start (and the start itself for the first
+        chunk).  ``trunk_program`` as in :meth:`simulate`; with ``additive`` it is added to
+        the ZMP loop's shaped set point instead of replacing it (the loop closed).  End
+        chunks on the inner loop's samples (``k * sample period``) so that chunking does not
+        change a step."""
+        if state.shape != (self.resume_state_size(),):
+            fail("state", f"a vector of {self.resume_state_size()}", state.shape)
+        RT, rt_step = self._program(trunk_program, additive)
+        loop = self._loop.copy()
+        loop[11] = 1.0 if stop_on_rotation else 0.0
+        loop[12] = 1.0 if additive else 0.0
+        if log_period_s is not None:
+            loop[1] = float(log_period_s)
+        t0 = float(state[1]) if state[0] > 0 else 0.0
+        rows_max = int(math.ceil((end_time_s - t0) / loop[1])) + 3
+        log = np.zeros((LOG_ROWS, max(rows_max, 3)))
+        mode_state = np.zeros(4)
+        L1, L2, L3 = self._L
+        rows, status = run_single_support(
+            self._C, L1, L2, L3, self._S, self._G, self._FF, self._O, self._SH, loop,
+            self._push_vector(push), self._X0, float(end_time_s), log, mode_state, RT,
+            rt_step, state,
+        )
+        return log[:, :rows], int(status)
+
+    def _program(self, trunk_program, additive):
+        if trunk_program is None:
+            return np.zeros((3, 0)), 1.0
+        if self._loop[2] > 0.0 and not additive:
+            fail("trunk_program", "a run with the ZMP loop open (closed_loop=False)", "closed")
+        if additive and self._loop[2] <= 0.0:
+            fail("additive", "a run with the ZMP loop closed", "open")
+        rt_step, RT = float(trunk_program[0]), np.ascontiguousarray(trunk_program[1], float)
+        if not (rt_step > 0.0 and RT.ndim == 2 and RT.shape[0] == 3 and RT.shape[1] > 0):
+            fail("trunk_program", "(step_s > 0, a (3, m) table)", (rt_step, RT.shape))
+        return RT, rt_step
+
+    @staticmethod
+    def _push_vector(push):
+        return np.array(
+            [
+                push.impulse_N_s,
+                push.start_time_s,
+                push.duration_s,
+                1.0 if push.shape == "rectangular" else 0.0,
             ]
         )
 
@@ -174,21 +244,8 @@ class FastSingleSupport:
         precomputed trunk motion, e.g. a :class:`~biped_zmp.experiments.push_bound.PushBound`'s;
         no diagram has this input)."""
         check_duration("duration_s", duration_s)
-        RT, rt_step = np.zeros((3, 0)), 1.0
-        if trunk_program is not None:
-            if self._loop[2] > 0.0:
-                fail("trunk_program", "a run with the ZMP loop open (closed_loop=False)", "closed")
-            rt_step, RT = float(trunk_program[0]), np.ascontiguousarray(trunk_program[1], float)
-            if not (rt_step > 0.0 and RT.ndim == 2 and RT.shape[0] == 3 and RT.shape[1] > 0):
-                fail("trunk_program", "(step_s > 0, a (3, m) table)", (rt_step, RT.shape))
-        PU = np.array(
-            [
-                push.impulse_N_s,
-                push.start_time_s,
-                push.duration_s,
-                1.0 if push.shape == "rectangular" else 0.0,
-            ]
-        )
+        RT, rt_step = self._program(trunk_program, False)
+        PU = self._push_vector(push)
         loop = self._loop.copy()
         loop[11] = 1.0 if stop_on_rotation else 0.0
         rows_max = int(math.ceil(duration_s / self.config.log_period_s)) + 3
@@ -213,6 +270,7 @@ class FastSingleSupport:
             mode_state,
             RT,
             rt_step,
+            np.zeros(self.resume_state_size()),
         )
         return _as_log(log[:, :rows], int(status), mode_state)
 

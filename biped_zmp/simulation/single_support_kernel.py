@@ -26,6 +26,8 @@ __all__ = [
     "LIFT_OFF",
     "FALLEN",
     "LOG_ROWS",
+    "RESUME_HEADER",
+    "RESUME_MODE_STATE",
     "WORKSPACE_ROWS",
     "evaluate",
     "shaper_step",
@@ -83,6 +85,12 @@ class KernelConstants(NamedTuple):
     min_load: float
     fall_angle: float
 
+
+#: Scalars at the head of :func:`run_single_support`'s resume state (then the packed state
+#: X and the outer loop's state).
+RESUME_HEADER = 27
+#: Where the plant's mode state (4) sits in the resume state.
+RESUME_MODE_STATE = 20
 
 #: Rows of :func:`evaluate`'s workspace (4 columns): 13 vectors, then M (4), W (4), M W (4),
 #: the mass matrix in the mode's coordinates (4, eliminated in place) and its copy (4), and
@@ -395,7 +403,7 @@ def _land(X, wk):
 
 @_jit
 def run_single_support(
-    C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, log, mode_state, RT, rt_step
+    C, L1, L2, L3, S, G, FF, O, SH, loop, PU, X0, duration, log, mode_state, RT, rt_step, RS
 ):
     """The cascade from ``X0`` (plant 8 + estimator, flat foot) for ``duration`` seconds;
     writes the log at the log times and ``mode_state`` (the plant's [mode, time of the last
@@ -409,11 +417,14 @@ def run_single_support(
     stop at the first rotation); ``PU`` the push (:func:`_push_force`).  ``RT`` (3, m): a
     trunk reference program (position, speed, acceleration at ``k rt_step``, the
     acceleration held to the next entry) that the inner loop reads at each sample in place
-    of the outer loop's set point (m = 0: none).
+    of the outer loop's set point (m = 0: none), or added to it (``loop[12]`` > 0: additive,
+    the ZMP loop closed).  ``RS`` (:data:`RESUME_HEADER` + n + O.n): the loop's whole state,
+    written at the end of the run; a run whose ``RS[0]`` is 1 starts from it (a chunk of a
+    longer run: the log's rows then start at 0 and the run ends at time ``duration``).
     """
     T, log_period, closed, shaped = loop[0], loop[1], loop[2] > 0.0, loop[3] > 0.0
     sign, zref, c_ank, g0, c_sw = loop[4], loop[5], loop[6], loop[7], loop[8]
-    isolation, stop_on_rotation = loop[10], loop[11] > 0.0
+    isolation, stop_on_rotation, additive = loop[10], loop[11] > 0.0, loop[12] > 0.0
     n = X0.shape[0]
     X = X0.copy()
     Xn = np.empty(n)
@@ -424,6 +435,7 @@ def run_single_support(
     res1 = np.empty(7)
     u = np.zeros(3)
     ref = np.array([g0, 0.0, 0.0])  # the trunk reference the inner loop reads
+    prog = np.array([g0, 0.0, 0.0])  # the program's reference at the last sample
     # The outer loop's output and internal state, the shaper's state.
     tg, ts = g0, 0.0
     active = int(loop[9])
@@ -443,6 +455,25 @@ def run_single_support(
     deciding = False  # a landing's contact mode is to be chosen
     stopping = False  # the first rotation ends the run
     log_now = True
+    resumed = RS[0] > 0.0
+    if resumed:
+        t, sample_at, mi = RS[1], RS[2], int(RS[3])
+        fresh, deciding, stopping, log_now = RS[4] > 0.0, RS[5] > 0.0, RS[6] > 0.0, RS[7] > 0.0
+        for i in range(3):
+            u[i], ref[i] = RS[8 + i], RS[11 + i]
+        tg, ts, active = RS[14], RS[15], int(RS[16])
+        sp, ss, sa = RS[17], RS[18], RS[19]
+        for i in range(4):
+            mode_state[i] = RS[20 + i]
+        for i in range(3):
+            prog[i] = RS[24 + i]
+        for i in range(n):
+            X[i] = RS[RESUME_HEADER + i]
+        for i in range(O.n):
+            xr[i] = RS[RESUME_HEADER + n + i]
+        # The witnesses (and the mass matrix a landing reads) at (t, X) with the held
+        # voltages: what the last step of the chunk before ended with.
+        fresh = True
     while True:
         if fresh:
             # The witnesses at (t, X) after a mode change (or at the start).
@@ -461,7 +492,7 @@ def run_single_support(
         if log_now:
             # The loggers publish at the end of a step that lands on a log time, after its
             # events (and at the initial time, the voltages still zero).
-            _log(C, S, mi, X, u, ref, _push_force(PU, t), res1, t, log, rows)
+            _log(C, S, mi, X, u, prog if RT.shape[1] > 0 else ref, _push_force(PU, t), res1, t, log, rows)
             rows += 1
             log_now = False
         # The per-step contact check, before this instant's discrete updates, with the held
@@ -491,9 +522,13 @@ def run_single_support(
                 # The program's entry at or before t, advanced with its held acceleration.
                 kr = min(int(math.floor(t / rt_step + 1e-9)), RT.shape[1] - 1)
                 tr = t - kr * rt_step
-                rg = RT[0, kr] + RT[1, kr] * tr + 0.5 * RT[2, kr] * tr * tr
-                rs = RT[1, kr] + RT[2, kr] * tr
-                ra = RT[2, kr]
+                pg = RT[0, kr] + RT[1, kr] * tr + 0.5 * RT[2, kr] * tr * tr
+                ps = RT[1, kr] + RT[2, kr] * tr
+                pa = RT[2, kr]
+                if additive:
+                    rg, rs, ra = rg + pg, rs + ps, ra + pa
+                else:
+                    rg, rs, ra = pg, ps, pa
             terms = _terms(FF, smc_main, c_ank, rg)
             v0, v1, _, _ = _smc_law(G, terms, c_ank, rg, 0.0, rs, 0.0, ra, X[1], X[2], X[5], X[6])
             terms = _terms(FF, smc_swing, c_sw, 0.0)
@@ -504,6 +539,9 @@ def run_single_support(
                 ref[0], ref[1], ref[2] = sp, ss, sa
             else:
                 ref[0], ref[1], ref[2] = ntg, nts, 0.0
+            if RT.shape[1] > 0:
+                # The log's trunk reference: what the inner loop read (the program's).
+                prog[0], prog[1], prog[2] = rg, rs, ra
             tg, ts, active = ntg, nts, nact
         # The step: to the next sample, log time or the end, whichever comes first.  A
         # witness that goes from > 0 to <= 0 in it is isolated by bisection on one step from
@@ -567,11 +605,27 @@ def run_single_support(
         if t >= duration or stop_now:
             # AdvanceTo returns here: no per-step check at the end time.
             if log_now and not fresh:
-                _log(C, S, mi, X, u, ref, _push_force(PU, t), res1, t, log, rows)
+                _log(C, S, mi, X, u, prog if RT.shape[1] > 0 else ref, _push_force(PU, t), res1, t, log, rows)
                 rows += 1
             if stop_now:
                 status = ROTATED
             break
+    RS[0], RS[1], RS[2], RS[3] = 1.0, t, sample_at, float(mi)
+    RS[4], RS[5] = 1.0 if fresh else 0.0, 1.0 if deciding else 0.0
+    # A log time at the end was logged above unless a mode change was pending.
+    RS[6], RS[7] = 1.0 if stopping else 0.0, 1.0 if (log_now and fresh) else 0.0
+    for i in range(3):
+        RS[8 + i], RS[11 + i] = u[i], ref[i]
+    RS[14], RS[15], RS[16] = tg, ts, float(active)
+    RS[17], RS[18], RS[19] = sp, ss, sa
+    for i in range(4):
+        RS[20 + i] = mode_state[i]
+    for i in range(3):
+        RS[24 + i] = prog[i]
+    for i in range(n):
+        RS[RESUME_HEADER + i] = X[i]
+    for i in range(O.n):
+        RS[RESUME_HEADER + n + i] = xr[i]
     return rows, status
 
 

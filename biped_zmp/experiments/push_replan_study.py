@@ -1,0 +1,109 @@
+"""The re-planning loop's impulse thresholds over push durations (Caballero et al. 2004,
+sec. 4), by the impulse study's rule (a grid of peak forces, then bisection), against the
+inner loop alone and the ZMP loop.  Numbers: ``docs/single_support.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from biped_zmp.design.push_force_estimator import sensor_filter_lag_s
+from biped_zmp.experiments.impulse_study import PUSH_DURATIONS_S
+from biped_zmp.experiments.push_replan import ReplanParams, run_replanning
+from biped_zmp.simulation.single_support import SingleSupportConfig
+from biped_zmp.simulation.single_support_fast import prepare_fast
+from biped_zmp.util.validation import check_number, fail
+
+__all__ = ["REPLAN_VARIANTS", "ReplanThreshold", "replan_threshold", "replan_table"]
+
+#: The designs the study measures, by name (``docs/single_support.md`` gives each one's
+#: criterion): the push held at its estimate, plan from the measured state, worst margin;
+#: the same from the tracked reference with the final rest's margin weighted as the worst
+#: one; the estimate extrapolated along its slope; three branches (held, growing, ended).
+_LAG_S = sensor_filter_lag_s()
+REPLAN_VARIANTS = {
+    "held": ReplanParams(),
+    "held_terminal": ReplanParams(terminal_weight=1.0, plan_from="reference"),
+    "extrapolated": ReplanParams(predictor="linear", lag_s=_LAG_S, plan_from="reference"),
+    "branches": ReplanParams(
+        predictor="scenarios",
+        lag_s=_LAG_S,
+        plan_from="reference",
+        overload_cost_per_V=1000.0,
+        near_margin=0.0,
+    ),
+}
+
+
+@dataclass(frozen=True)
+class ReplanThreshold:
+    """The largest impulse the re-planning loop takes without foot rotation."""
+
+    variant: str
+    push_duration_s: float
+    largest_survived_N_s: float
+    first_failing_N_s: float
+    runs: int
+
+
+def replan_threshold(
+    variant: str,
+    push_duration_s: float,
+    *,
+    base: SingleSupportConfig | None = None,
+    peak_forces_N=(20.0, 35.0, 50.0, 65.0, 80.0),
+    rel_tol: float = 0.02,
+    settle_s: float = 2.0,
+    fast=None,
+) -> ReplanThreshold:
+    """:data:`REPLAN_VARIANTS` ``variant``'s threshold for a half-sine push of
+    ``push_duration_s``: the impulse study's grid (``peak_forces_N`` as ``2 F T / pi``) up
+    to the first rotation, then bisection to ``rel_tol``; runs last start + duration +
+    ``settle_s``."""
+    if variant not in REPLAN_VARIANTS:
+        fail("variant", f"one of {sorted(REPLAN_VARIANTS)}", variant)
+    check_number("push_duration_s", push_duration_s, 1e-3, 10.0, unit="s")
+    check_number("rel_tol", rel_tol, 0.0, 1.0, lo_open=True, hi_open=True)
+    base = SingleSupportConfig(closed_loop=False) if base is None else base
+    base = dataclasses.replace(
+        base, closed_loop=False, push=dataclasses.replace(base.push, duration_s=push_duration_s)
+    )
+    fast = prepare_fast(base) if fast is None else fast
+    replan = REPLAN_VARIANTS[variant]
+    run_s = base.push.start_time_s + push_duration_s + settle_s
+    runs = 0
+
+    def rotated(impulse):
+        nonlocal runs
+        runs += 1
+        push = dataclasses.replace(base.push, impulse_N_s=float(impulse))
+        return run_replanning(fast, push, run_s, replan).rotated
+
+    lo, hi = 0.0, None
+    for f in peak_forces_N:
+        value = 2.0 / math.pi * f * push_duration_s
+        if rotated(value):
+            hi = value
+            break
+        lo = value
+    if hi is None:
+        return ReplanThreshold(variant, float(push_duration_s), lo, math.inf, runs)
+    while (hi - lo) / hi > rel_tol:
+        mid = 0.5 * (lo + hi)
+        if rotated(mid):
+            hi = mid
+        else:
+            lo = mid
+    return ReplanThreshold(variant, float(push_duration_s), lo, hi, runs)
+
+
+def replan_table(variants=tuple(REPLAN_VARIANTS), durations_s=PUSH_DURATIONS_S, **kw) -> tuple:
+    """:func:`replan_threshold` for every variant and duration (one compiled set-up)."""
+    base = kw.pop("base", None)
+    base = SingleSupportConfig(closed_loop=False) if base is None else base
+    fast = prepare_fast(dataclasses.replace(base, closed_loop=False))
+    return tuple(
+        replan_threshold(v, d, base=base, fast=fast, **kw) for v in variants for d in durations_s
+    )

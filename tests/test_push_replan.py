@@ -1,0 +1,143 @@
+"""The push-force estimator, the trunk's linear-program pieces and the re-planning loop on one
+foot (Caballero et al. 2004, sec. 4, eq. 2).
+
+The estimator is checked against the true push force passed through the force sensor's
+filter F(s) (scipy's lsim on the logged force: an independent discretisation), on runs where
+the trunk is held and where the ZMP loop leans it back to its travel limit.  Its tolerance,
+1 % of the push's peak force, is the rigid model's terms beyond eq. 2's expansion at the
+trunk's angle (measured 0.001 N with the trunk held, 0.33 N of 59 N at the full lean).
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.signal import lsim
+
+from biped_zmp.design.push_force_estimator import PushForceEstimator, sensor_filter_lag_s
+from biped_zmp.design.single_support import design_single_support_regulator, servo_model
+from biped_zmp.design.trunk_lp import trunk_coefficients, trunk_table
+from biped_zmp.experiments.push_replan import ReplanParams, TrunkReplanner, run_replanning
+from biped_zmp.experiments.push_replan_study import replan_threshold
+from biped_zmp.model.sensors import ForceSensorParams
+from biped_zmp.model.single_support_params import SingleSupportParams
+from biped_zmp.model.single_support_reduced import single_support_eq2
+from biped_zmp.simulation.single_support import SingleSupportConfig, TrunkPush
+from biped_zmp.simulation.single_support_fast import prepare_fast
+
+PARAMS = SingleSupportParams()
+T = 0.0009
+
+
+@pytest.fixture(scope="module")
+def regulator():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a grid/system_norm discrepancy note
+        return design_single_support_regulator(PARAMS).reduced_unscaled
+
+
+def test_the_sensor_lag_is_the_filters_group_delay():
+    # F(s) = a0 / (s^4 + ... + a1 s + a0): the phase at low frequency is -w a1 / a0.
+    den = np.array(ForceSensorParams().filter_denominator)
+    w = 1e-3
+    phase = np.angle(den[-1] / np.polyval(den, 1j * w))
+    assert sensor_filter_lag_s() == pytest.approx(-phase / w, rel=1e-6)
+    assert sensor_filter_lag_s() == pytest.approx(0.0792, abs=1e-4)
+
+
+def test_the_table_is_eq2_and_the_bounds_coefficients():
+    """At its grid points the table is eq. 2 (closed form) and, at the centre, the upright
+    coefficients the bound uses; in between, linear interpolation of the static ZMP stays
+    within 1e-3 of the half-foot of eq. 2's exact value."""
+    tb = trunk_table(PARAMS)
+    c = PARAMS.motor_centres_rad
+    for g in tb.trunk_motor_rad[::10]:
+        e = single_support_eq2(PARAMS, (c[0], g, c[2]))
+        assert tb.at("zmp_static", g) == pytest.approx(e.zmp_static, abs=1e-12)
+        assert tb.at("zmp_per_motor_rad_s2", g) == pytest.approx(-e.alpha_3, rel=1e-12)
+    mid = 0.5 * (tb.trunk_motor_rad[:-1] + tb.trunk_motor_rad[1:])
+    exact = [single_support_eq2(PARAMS, (c[0], g, c[2])).zmp_static for g in mid]
+    assert np.max(np.abs(tb.at("zmp_static", mid) - exact)) < 1e-3
+    up = trunk_coefficients(PARAMS)
+    assert up.zmp_per_motor_rad_s2[1] == pytest.approx(
+        servo_model(PARAMS).zmp_per_motor_rad_s2[1], rel=1e-6
+    )
+
+
+def _estimate(cfg, push, duration_s):
+    fast = prepare_fast(cfg)
+    state = np.zeros(fast.resume_state_size())
+    rows, _ = fast.run_chunk(
+        push, round(duration_s / T) * T, state, stop_on_rotation=False, log_period_s=T
+    )
+    est = PushForceEstimator(cfg.params, ForceSensorParams(foot=cfg.params.foot), T)
+    x = est.initial_state(rows[3:9, 0])
+    f_hat = np.empty(rows.shape[1])
+    for j in range(rows.shape[1]):
+        x = est.update(x, rows[3:9, j])
+        f_hat[j] = est.force_N(x, rows[2, j])
+    den = np.array(ForceSensorParams().filter_denominator)
+    _, filtered, _ = lsim((den[-1:], den), rows[15], rows[0])
+    return rows, f_hat, filtered
+
+
+@pytest.mark.parametrize(
+    "closed_loop, impulse_N_s, duration_s",
+    [(False, 8.0, 0.3), (False, 31.0, 1.0), (True, 25.0, 1.0)],
+)
+def test_the_force_estimate_is_the_push_through_the_sensor_filter(
+    regulator, closed_loop, impulse_N_s, duration_s
+):
+    cfg = SingleSupportConfig(params=PARAMS, regulator=regulator, closed_loop=closed_loop)
+    rows, f_hat, filtered = _estimate(cfg, TrunkPush(impulse_N_s, 0.3, duration_s), 1.3 + duration_s)
+    peak = np.max(rows[15])
+    assert np.max(np.abs(f_hat - filtered)) < 0.01 * peak
+    # The estimate is F(s)'s output, not the push itself: it lags it (a counterfactual that
+    # fails, so the comparison above is not one any smooth signal passes).
+    assert np.max(np.abs(f_hat - rows[15])) > 0.1 * peak
+    if closed_loop:
+        assert np.max(rows[4]) > 500.0  # the trunk leaned far back: the posture-dependent terms
+
+
+def test_a_plan_at_rest_holds_and_a_held_push_leans_the_trunk_back():
+    planner = TrunkReplanner(PARAMS, ReplanParams(terminal_weight=1.0))
+    rest = np.array([*PARAMS.motor_centres_rad, 0.0, 0.0, 0.0])
+    plan = planner.plan(0.0, rest, 0.0, 0.0)
+    # At rest with no push the plan holds the trunk, up to the table's interpolation of the
+    # static ZMP (1e-3 of the half-foot, above: that much margin, or 1e-3 / |alpha_1| of lean).
+    assert plan.margin == pytest.approx(1.0, abs=1e-3)
+    alpha_1 = abs(trunk_coefficients(PARAMS).zmp_per_motor_rad[1])
+    assert np.max(np.abs(plan.trunk_motor_rad - rest[1])) < 1e-3 / alpha_1
+    plan = planner.plan(0.0, rest, 25.0, 0.0)
+    # Leaning back is a larger trunk motor angle; the plan ends at rest, within 12 V.
+    assert plan.trunk_motor_rad[-1] > rest[1] + 100.0
+    assert plan.trunk_speed_motor_rad_s[-1] == pytest.approx(0.0, abs=1e-6)
+    assert plan.overload_V == pytest.approx(0.0, abs=1e-9)
+    assert 0.0 < plan.margin < 1.0 - 25.0 * trunk_coefficients(PARAMS).zmp_per_N + 1e-9
+
+
+def test_bad_input_names_the_field():
+    with pytest.raises(ValueError, match="predictor"):
+        ReplanParams(predictor="oracle")
+    with pytest.raises(ValueError, match="replan_samples"):
+        ReplanParams(replan_samples=0)
+    with pytest.raises(ValueError, match="variant"):
+        replan_threshold("best", 1.0)
+    fast = prepare_fast(SingleSupportConfig(params=PARAMS))
+    with pytest.raises(ValueError, match="fast"):
+        run_replanning(fast, TrunkPush(1.0), 0.5)
+
+
+@pytest.mark.slow
+def test_the_terminal_rest_plan_takes_a_four_second_push_the_inner_loop_alone_cannot():
+    """140 N s over 4 s: the inner loop alone (trunk held) tips the foot; the re-planning
+    loop (the push held at its estimate, the final rest's margin weighted) keeps it flat."""
+    cfg = SingleSupportConfig(params=PARAMS, closed_loop=False)
+    fast = prepare_fast(cfg)
+    push = TrunkPush(140.0, 0.3, 4.0)
+    held = fast.simulate(push, 6.3)
+    assert held.outcome.status == "tipped"
+    run = run_replanning(
+        fast, push, 6.3, ReplanParams(terminal_weight=1.0, plan_from="reference")
+    )
+    assert not run.rotated
