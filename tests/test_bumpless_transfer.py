@@ -64,6 +64,34 @@ def test_output_and_first_difference_continue_on_random_states():
                 np.testing.assert_allclose(np.diff(y_in), np.diff(y_out), rtol=0, atol=1e-8 * scale)
 
 
+def test_with_the_error_slope_output_and_first_difference_continue_on_a_ramp():
+    """``e_j = e + j d``: the slope map continues the output and its first difference of an
+    error that keeps its last increment (what the feedthroughs' difference makes of d is
+    absorbed in the state); its ``P, q`` are the held-error map's (each column its own
+    problem); the held-error map misses the first difference by ``(D_out - D_in) d``."""
+    rng = np.random.default_rng(11)
+    regs = _regulators()
+    for out in regs:
+        for inc in regs:
+            if inc is out or inc.order < EXACT_SAMPLES:
+                continue
+            P0, q0 = transfer_map(out, inc, WINDOW)
+            P, q, p = transfer_map(out, inc, WINDOW, with_slope=True)
+            np.testing.assert_array_equal(P, P0)
+            np.testing.assert_array_equal(q, q0)
+            for _ in range(10):
+                x_out = rng.normal(size=out.order) * 10.0
+                e, d = float(rng.normal()), float(rng.normal()) * 1e-2
+                y_out = predicted_outputs(out, x_out, e, 2, slope=d)
+                y_in = predicted_outputs(inc, P @ x_out + q * e + p * d, e, 2, slope=d)
+                scale = max(1.0, float(np.max(np.abs(y_out))))
+                np.testing.assert_allclose(y_in, y_out, rtol=0, atol=1e-8 * scale)
+                held = predicted_outputs(inc, P0 @ x_out + q0 * e, e, 2, slope=d)
+                np.testing.assert_allclose(
+                    held[1] - y_out[1], (inc.D - out.D) * d, rtol=1e-6, atol=1e-8 * scale
+                )
+
+
 def test_least_squares_solution_equals_an_independent_kkt_solve():
     """min ||F x - r_F||^2 subject to E x = r_E (E: the first two rows of the incoming
     observability matrix) solved from its KKT system; the residual is orthogonal to F on
@@ -246,12 +274,50 @@ def test_at_a_switch_the_speed_continues_the_counterfactual_for_two_samples():
         assert abs(trunk_c[k + 1, 1] - s_cf[1]) > 1e3 * abs(s[1] - s_cf[1]) + 1e-6
 
 
+def _drive_law(O, errors):
+    """The Python law on ``errors`` from rest: (speed, region) after each sample."""
+    x, x_next = np.zeros(O.n), np.zeros(O.n)
+    g, s, a = O.centre, 0.0, 0
+    rows = []
+    for j, e in enumerate(errors):
+        g, s, a = outer_loop_law(O, j * T, g, s, a, 0.0, float(e), x, x_next)
+        x, x_next = x_next, x
+        rows.append((s, a))
+    return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+
+def test_on_a_ramp_error_the_speed_continues_the_counterfactual_for_two_samples():
+    """An error moving by 1e-4 per sample: with the error's slope in the transfer the speed
+    at the switch sample and the next equal the run with the outgoing regulator kept on; the
+    held-error transfer (the previous law: p = 0) misses the second by about ``|D_in -
+    D_out| 1e-4``."""
+    errors = 0.4 + 1e-4 * np.arange(6000)
+    regs = [discretize_regulator(c, T) for c in _three()]
+    O = outer_loop_constants(regs, ZmpControllerParams(**THREE))
+    s, active = _drive_law(O, errors)
+    switches = np.flatnonzero(np.diff(active)) + 1
+    assert active[switches].tolist() == [1, 2]
+    held = O._replace(p=np.zeros_like(O.p))
+    s_held, active_held = _drive_law(held, errors[: switches[0] + 3])
+    misses = []
+    for k in switches:
+        s_cf, active_cf = _drive_law(O._replace(freeze_from_s=(k - 0.25) * T), errors[: k + 3])
+        assert active_cf[k] == active[k - 1]
+        np.testing.assert_array_equal(s[:k], s_cf[:k])
+        np.testing.assert_allclose(s[k : k + 2], s_cf[k : k + 2], rtol=1e-9, atol=1e-6)
+        misses.append(abs(s[k + 1] - s_cf[k + 1]))
+    k = switches[0]
+    d_step = abs(regs[1].D - regs[0].D) * 1e-4
+    assert active_held[k] == 1
+    assert abs(s_held[k + 1] - s[k + 1]) > 0.5 * d_step > 1e3 * misses[0]
+
+
 def _former_law(O_regs, params, g, s, prev, ff, e, x):
     """The two-region law as it was (tracking mode, then x+ = A (x + K dv) + B e for both):
     the reference the ``conditioning`` transfer must reproduce."""
     c, en = O_regs
     n0 = c.order
-    xc, xe = x[:n0], x[n0:]
+    xc, xe = x[:n0], x[n0 : n0 + en.order]  # then the law's previous error
     v = [c.C @ xc + c.D * e, en.C @ xe + en.D * e]
     T_ = params.sample_period_s
     g = min(max(g + T_ * s, params.trunk_min_motor_rad), params.trunk_max_motor_rad)
@@ -269,7 +335,9 @@ def _former_law(O_regs, params, g, s, prev, ff, e, x):
     v_app = s_new - ff if limited else v[prev]
     dv0 = v_app - v[0] if (active or limited or prev) else 0.0
     dv1 = v_app - v[1] if (not active or limited or not prev) else 0.0
-    xn = np.concatenate([c.A @ (xc + c.K * dv0) + c.B * e, en.A @ (xe + en.K * dv1) + en.B * e])
+    xn = np.concatenate(
+        [c.A @ (xc + c.K * dv0) + c.B * e, en.A @ (xe + en.K * dv1) + en.B * e, [e]]
+    )
     return g, s_new, active, xn
 
 

@@ -13,6 +13,8 @@ map is linear, ``x_in = P x_out + R x_trk + q e``, computed once per ordered pai
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from biped_zmp.controllers.discrete_regulator import DiscreteRegulator
@@ -20,6 +22,8 @@ from biped_zmp.util.validation import fail
 
 __all__ = [
     "EXACT_SAMPLES",
+    "SLOPE_DECAY_S",
+    "error_slope_response",
     "TAIL_HORIZON_S",
     "tail_gramian",
     "limited_transfer_map",
@@ -36,6 +40,8 @@ EXACT_SAMPLES = 2
 #: against the slowest regulator mode the package designs (0.02 rad/s, 50 s), finite so that
 #: a mode on the unit circle (eq. 15's, cancelled by its zero) keeps the sum finite.
 TAIL_HORIZON_S = 100.0
+#: Time constant of the error's increment in the prediction [s] (inf: a ramp).
+SLOPE_DECAY_S = math.inf
 
 
 def observability_matrix(reg: DiscreteRegulator, samples: int) -> np.ndarray:
@@ -60,12 +66,40 @@ def held_error_response(reg: DiscreteRegulator, samples: int) -> np.ndarray:
     return h
 
 
-def predicted_outputs(reg: DiscreteRegulator, x, e: float, samples: int) -> np.ndarray:
-    """The regulator's next ``samples`` outputs from state ``x`` with the error held at
-    ``e``: ``O x + h e``."""
-    return observability_matrix(reg, samples) @ np.asarray(x, float) + held_error_response(
-        reg, samples
-    ) * float(e)
+def error_slope_profile(samples: int, sample_period_s: float) -> np.ndarray:
+    """``rho_j``: the error's predicted change ``j`` samples after the switch per unit of its
+    last increment, ``e_j = e + rho_j (e - e_prev)``: the increment decays with the time
+    constant :data:`SLOPE_DECAY_S` (infinite: a ramp)."""
+    tau = SLOPE_DECAY_S
+    lam = math.exp(-sample_period_s / tau) if math.isfinite(tau) else 1.0
+    steps = lam ** np.arange(max(samples - 1, 0))
+    return np.concatenate(([0.0], np.cumsum(steps)))[:samples]
+
+
+def error_slope_response(reg: DiscreteRegulator, samples: int) -> np.ndarray:
+    """The outputs from a zero state under the error ``rho_j`` (:func:`error_slope_profile`),
+    shape (samples,): with :func:`held_error_response`, the prediction of an error that
+    keeps its last increment."""
+    rho = error_slope_profile(samples, reg.sample_period_s)
+    out = np.zeros(samples)
+    x = np.zeros(reg.order)
+    for j in range(samples):
+        out[j] = (float(reg.C @ x) if reg.order else 0.0) + reg.D * rho[j]
+        x = reg.A @ x + reg.B * rho[j] if reg.order else x
+    return out
+
+
+def predicted_outputs(
+    reg: DiscreteRegulator, x, e: float, samples: int, slope: float = 0.0
+) -> np.ndarray:
+    """The regulator's next ``samples`` outputs from state ``x`` with the error at ``e`` and
+    changing by ``slope`` per sample (:func:`error_slope_profile`; 0: held): ``O x + h e +
+    g slope``."""
+    y = observability_matrix(reg, samples) @ np.asarray(x, float)
+    y = y + held_error_response(reg, samples) * float(e)
+    if slope:
+        y = y + error_slope_response(reg, samples) * float(slope)
+    return y
 
 
 def _exact_rows(O_in: np.ndarray, order: int):
@@ -78,44 +112,55 @@ def _exact_rows(O_in: np.ndarray, order: int):
 
 
 def _targets(outgoing, incoming, window_samples):
-    """The window's targets as maps of ``(x_out, e)``: ``O_out x_out + (h_out - h_in) e``,
-    shape (window, n_out + 1)."""
+    """The window's targets as maps of ``(x_out, e, d)`` (``d = e - e_prev``): ``O_out x_out
+    + (h_out - h_in) e + (g_out - g_in) d``, shape (window, n_out + 2)."""
     h_in = held_error_response(incoming, window_samples)
     h_out = held_error_response(outgoing, window_samples)
+    g_in = error_slope_response(incoming, window_samples)
+    g_out = error_slope_response(outgoing, window_samples)
     O_out = (
         observability_matrix(outgoing, window_samples)
         if outgoing.order
         else np.zeros((window_samples, 0))
     )
-    return np.hstack([O_out, (h_out - h_in)[:, None]])
+    return np.hstack([O_out, (h_out - h_in)[:, None], (g_out - g_in)[:, None]])
 
 
 def transfer_map(
-    outgoing: DiscreteRegulator, incoming: DiscreteRegulator, window_samples: int
+    outgoing: DiscreteRegulator,
+    incoming: DiscreteRegulator,
+    window_samples: int,
+    *,
+    with_slope: bool = False,
 ) -> tuple:
-    """``(P, q)`` with ``x_in = P x_out + q e`` the incoming state at a switch.
+    """``(P, q)`` with ``x_in = P x_out + q e`` the incoming state at a switch; with
+    ``with_slope``, ``(P, q, p)`` with ``x_in = P x_out + q e + p (e - e_prev)``.
 
-    With the error held at ``e``, the outgoing regulator's next outputs are ``r = O_out x_out
-    + h_out e`` (:func:`predicted_outputs`).  The incoming state solves ``O_in x = r`` on its
-    first :data:`EXACT_SAMPLES` rows exactly (output and first difference continue) and on
-    the remaining rows of the ``window_samples`` window in least squares: ``x = x_p + Z y``
-    with ``x_p`` the minimum-norm solution of the exact rows, ``Z`` their null space and ``y``
-    the least-squares solution of the rest.  An incoming regulator of order below
-    :data:`EXACT_SAMPLES` matches as many outputs as it has states (least squares over them).
+    With the error at ``e`` (held, or changing by its last increment ``d = e - e_prev``:
+    :func:`error_slope_profile`), the outgoing regulator's next outputs are ``r = O_out x_out
+    + h_out e + g_out d`` (:func:`predicted_outputs`).  The incoming state solves ``O_in x +
+    h_in e + g_in d = r`` on its first :data:`EXACT_SAMPLES` rows exactly (output and first
+    difference continue) and on the remaining rows of the ``window_samples`` window in least
+    squares: ``x = x_p + Z y`` with ``x_p`` the minimum-norm solution of the exact rows, ``Z``
+    their null space and ``y`` the least-squares solution of the rest.  Each column of the map
+    is its own problem, so ``P`` and ``q`` do not depend on ``with_slope``.  An incoming
+    regulator of order below :data:`EXACT_SAMPLES` matches as many outputs as it has states.
     """
     if window_samples < EXACT_SAMPLES:
         fail("window_samples", f">= {EXACT_SAMPLES}", window_samples)
     n_in, n_out = incoming.order, outgoing.order
     if n_in == 0:
-        return np.zeros((0, n_out)), np.zeros(0)
-    O_in = observability_matrix(incoming, window_samples)
-    E_pinv, Z, m = _exact_rows(O_in, n_in)
-    T = _targets(outgoing, incoming, window_samples)
-    X = E_pinv @ T[:m]
-    F = O_in[m:]
-    if Z.shape[1] and F.shape[0]:
-        X = X - Z @ np.linalg.pinv(F @ Z, rcond=1e-12) @ (F @ X - T[m:])
-    return X[:, :n_out], X[:, n_out]
+        X = np.zeros((0, n_out + 2))
+    else:
+        O_in = observability_matrix(incoming, window_samples)
+        E_pinv, Z, m = _exact_rows(O_in, n_in)
+        T = _targets(outgoing, incoming, window_samples)
+        X = E_pinv @ T[:m]
+        F = O_in[m:]
+        if Z.shape[1] and F.shape[0]:
+            X = X - Z @ np.linalg.pinv(F @ Z, rcond=1e-12) @ (F @ X - T[m:])
+    P, q, p = X[:, :n_out], X[:, n_out], X[:, n_out + 1]
+    return (P, q, p) if with_slope else (P, q)
 
 
 def tail_gramian(reg: DiscreteRegulator, start: int, horizon_samples: int) -> np.ndarray:
@@ -140,10 +185,13 @@ def limited_transfer_map(
     incoming: DiscreteRegulator,
     window_samples: int,
     tail_samples: int,
+    *,
+    with_slope: bool = False,
 ) -> tuple:
     """``(P, R, q)`` with ``x_in = P x_out + R x_trk + q e``: the incoming state at a switch
     while a set-point limit is active (``x_trk``: the incoming regulator's state tracked on
-    the applied set point, the ``"conditioning"`` technique's).
+    the applied set point, the ``"conditioning"`` technique's); with ``with_slope``, ``(P, R,
+    q, p)`` and ``+ p (e - e_prev)`` (:func:`transfer_map`).
 
     The exact rows and the window's least squares are :func:`transfer_map`'s; added to the
     least squares, the incoming free response from the window's end over ``tail_samples``
@@ -156,46 +204,55 @@ def limited_transfer_map(
         fail("window_samples", f">= {EXACT_SAMPLES}", window_samples)
     n_in, n_out = incoming.order, outgoing.order
     if n_in == 0:
-        return np.zeros((0, n_out)), np.zeros((0, 0)), np.zeros(0)
-    O_in = observability_matrix(incoming, window_samples)
-    E_pinv, Z, m = _exact_rows(O_in, n_in)
-    # Unknown map columns: (x_out, e, x_trk).
-    T = np.hstack([_targets(outgoing, incoming, window_samples), np.zeros((window_samples, n_in))])
-    X = E_pinv @ T[:m]
-    w, V = np.linalg.eigh(tail_gramian(incoming, window_samples, tail_samples))
-    L = (V * np.sqrt(np.clip(w, 0.0, None))).T  # L^T L = the tail Gramian
-    pick_trk = np.hstack([np.zeros((n_in, n_out + 1)), np.eye(n_in)])
-    M = [L @ Z]
-    b = [L @ (X - pick_trk)]
-    F = O_in[m:]
-    if F.shape[0]:
-        M.insert(0, F @ Z)
-        b.insert(0, F @ X - T[m:])
-    if Z.shape[1]:
-        X = X - Z @ np.linalg.pinv(np.vstack(M), rcond=1e-15) @ np.vstack(b)
-    return X[:, :n_out], X[:, n_out + 1 :], X[:, n_out]
+        X = np.zeros((0, n_out + 2))
+    else:
+        O_in = observability_matrix(incoming, window_samples)
+        E_pinv, Z, m = _exact_rows(O_in, n_in)
+        # Unknown map columns: (x_out, e, d, x_trk).
+        T = np.hstack(
+            [_targets(outgoing, incoming, window_samples), np.zeros((window_samples, n_in))]
+        )
+        X = E_pinv @ T[:m]
+        w, V = np.linalg.eigh(tail_gramian(incoming, window_samples, tail_samples))
+        L = (V * np.sqrt(np.clip(w, 0.0, None))).T  # L^T L = the tail Gramian
+        pick_trk = np.hstack([np.zeros((n_in, n_out + 2)), np.eye(n_in)])
+        M = [L @ Z]
+        b = [L @ (X - pick_trk)]
+        F = O_in[m:]
+        if F.shape[0]:
+            M.insert(0, F @ Z)
+            b.insert(0, F @ X - T[m:])
+        if Z.shape[1]:
+            X = X - Z @ np.linalg.pinv(np.vstack(M), rcond=1e-15) @ np.vstack(b)
+    P, q, p, R = X[:, :n_out], X[:, n_out], X[:, n_out + 1], X[:, n_out + 2 :]
+    return (P, R, q, p) if with_slope else (P, R, q)
 
 
 def transfer_maps(regulators, window_samples: int, tail_samples: int) -> tuple:
     """The maps of every ordered pair, padded to the largest order ``m`` (at least 1):
-    ``P`` and ``R`` of shape (2, k, k, m, m), ``q`` of shape (2, k, k, m); entry ``[l, o, i]``
-    the switch from regulator ``o`` to ``i`` (zero on the diagonal), ``l = 0``
-    (:func:`transfer_map`, ``R = 0``) with no limit active at the switch, ``l = 1``
-    (:func:`limited_transfer_map`) with one."""
+    ``P`` and ``R`` of shape (2, k, k, m, m), ``q`` and ``p`` (the error slope's) of shape
+    (2, k, k, m); entry ``[l, o, i]`` the switch from regulator ``o`` to ``i`` (zero on the
+    diagonal), ``l = 0`` (:func:`transfer_map`, ``R = 0``) with no limit active at the
+    switch, ``l = 1`` (:func:`limited_transfer_map`) with one."""
     k = len(regulators)
     m = max([1] + [r.order for r in regulators])
     P = np.zeros((2, k, k, m, m))
     R = np.zeros((2, k, k, m, m))
     q = np.zeros((2, k, k, m))
+    p = np.zeros((2, k, k, m))
     for o, ro in enumerate(regulators):
         for i, ri in enumerate(regulators):
             if o == i:
                 continue
-            Pi, qi = transfer_map(ro, ri, window_samples)
+            Pi, qi, pi = transfer_map(ro, ri, window_samples, with_slope=True)
             P[0, o, i, : ri.order, : ro.order] = Pi
             q[0, o, i, : ri.order] = qi
-            Pi, Ri, qi = limited_transfer_map(ro, ri, window_samples, tail_samples)
+            p[0, o, i, : ri.order] = pi
+            Pi, Ri, qi, pi = limited_transfer_map(
+                ro, ri, window_samples, tail_samples, with_slope=True
+            )
             P[1, o, i, : ri.order, : ro.order] = Pi
             R[1, o, i, : ri.order, : ri.order] = Ri
             q[1, o, i, : ri.order] = qi
-    return P, R, q
+            p[1, o, i, : ri.order] = pi
+    return P, R, q, p

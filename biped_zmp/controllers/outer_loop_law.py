@@ -41,9 +41,10 @@ TRANSFER_OBSERVABILITY, TRANSFER_CONDITIONING, TRANSFER_NONE = (
 class OuterLoopConstants(NamedTuple):
     """What :func:`outer_loop_law` reads (:func:`outer_loop_constants`).
 
-    The regulators' states are stacked, regulator ``j`` in ``offsets[j]:offsets[j + 1]``;
-    matrices are flattened row-major (one index per entry: what numba, Python and a C table
-    index alike).
+    The regulators' states are stacked, regulator ``j`` in ``offsets[j]:offsets[j + 1]``,
+    and after them (entry ``offsets[k]``, the last of ``n``) the previous sample's error, which
+    the transfer's prediction reads; matrices are flattened row-major (one index per entry:
+    what numba, Python and a C table index alike).
     """
 
     T: float  # sample period [s]
@@ -56,7 +57,7 @@ class OuterLoopConstants(NamedTuple):
     freeze_from_s: float  # no switching from this time on [s] (NEVER_S: never frozen)
     transfer: int  # TRANSFER_* code
     k: int  # regulators
-    n: int  # stacked states
+    n: int  # stacked states: the regulators' and the previous error
     m: int  # the largest regulator order (at least 1)
     offsets: np.ndarray  # int64 (k + 1,)
     A_minus_I: np.ndarray  # (n * n,) the block-diagonal A - I: the update in delta form
@@ -65,11 +66,13 @@ class OuterLoopConstants(NamedTuple):
     D: np.ndarray  # (k,)
     K: np.ndarray  # (n,) conditioning gains
     can_condition: np.ndarray  # int64 (k,): 1 when the regulator has a state to correct
-    # Bumpless maps x_in = P[l, o, i] x_out + R[l, o, i] x_trk + q[l, o, i] e (l = 1: a limit
-    # is active at the switch; x_trk the incoming regulator's tracked state).
+    # Bumpless maps x_in = P[l, o, i] x_out + R[l, o, i] x_trk + q[l, o, i] e
+    # + p[l, o, i] (e - e_prev) (l = 1: a limit is active at the switch; x_trk the incoming
+    # regulator's tracked state).
     P: np.ndarray  # (2 * k * k * m * m,)
     R: np.ndarray  # (2 * k * k * m * m,)
     q: np.ndarray  # (2 * k * k * m,)
+    p: np.ndarray  # (2 * k * k * m,)
 
 
 #: ``freeze_from_s`` of a run that switches throughout [s] (finite in single precision).
@@ -82,7 +85,7 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
     k = len(regulators)
     orders = [r.order for r in regulators]
     offsets = np.concatenate(([0], np.cumsum(orders))).astype(np.int64)
-    n = int(offsets[-1])
+    n = int(offsets[-1]) + 1  # the regulators' states, then the previous error
     m = max([1] + orders)
     A = np.zeros((n, n))
     B = np.zeros(n)
@@ -93,14 +96,16 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
         A[sl, sl] = r.A
         B[sl], C[sl], K[sl] = r.B, r.C, r.K
     # The slow poles put entries of A within 1e-7 of 1; A - I keeps them in single precision.
+    # (The previous error's row and column are never read.)
     A_minus_I = A - np.eye(n)
     scheduled = k >= 2
     window = max(2, int(round(params.bumpless_window_s / params.sample_period_s)))
     if scheduled and params.bumpless_transfer == "observability":
         tail = int(math.ceil(TAIL_HORIZON_S / params.sample_period_s))
-        P, R, q = transfer_maps(regulators, window, tail)
+        P, R, q, p = transfer_maps(regulators, window, tail)
     else:  # nothing to transfer
-        P, R, q = np.zeros((2, k, k, m, m)), np.zeros((2, k, k, m, m)), np.zeros((2, k, k, m))
+        P, R = np.zeros((2, k, k, m, m)), np.zeros((2, k, k, m, m))
+        q, p = np.zeros((2, k, k, m)), np.zeros((2, k, k, m))
     freeze = params.freeze_region_from_s
     return OuterLoopConstants(
         float(params.sample_period_s),
@@ -125,6 +130,7 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
         np.ascontiguousarray(P.ravel()),
         np.ascontiguousarray(R.ravel()),
         np.ascontiguousarray(q.ravel()),
+        np.ascontiguousarray(p.ravel()),
     )
 
 
@@ -167,10 +173,12 @@ def outer_loop_law_into(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, wor
     regulator in charge is conditioned when the limits changed its output (back-calculation,
     ``x <- x + K (v_applied - v)``).  With observability or conditioning the standby
     regulators track the applied output every sample the same way.  At a switch with
-    observability the incoming state is ``P x_out + R x_trk + q e`` (the limited maps while
-    a limit is active, :mod:`biped_zmp.controllers.bumpless_transfer`); with conditioning it
-    is the tracked state; with none the standby regulator as it ran.  Then every regulator
-    advances, ``x+ = A x + B e``.  ``work``: scratch of at least ``O.m`` entries.
+    observability the incoming state is ``P x_out + R x_trk + q e + p (e - e_prev)`` (the
+    error predicted with its last increment; the limited maps while a limit is active,
+    :mod:`biped_zmp.controllers.bumpless_transfer`); with conditioning it is the tracked
+    state; with none the standby regulator as it ran.  Then every regulator advances, ``x+ =
+    A x + B e``, and ``e`` is kept as the next sample's ``e_prev`` (``x``'s last entry).
+    ``work``: scratch of at least ``O.m`` entries.
     """
     T = O.T
     g = g_prev + T * s_prev
@@ -223,8 +231,9 @@ def outer_loop_law_into(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, wor
         pair = prev_active * O.k + active
         if limited:
             pair += O.k * O.k  # the limited maps
+        d = e - x[O.offsets[O.k]]  # the error's last increment
         for r in range(n_in):
-            acc = O.q[pair * O.m + r] * e
+            acc = O.q[pair * O.m + r] * e + O.p[pair * O.m + r] * d
             for c in range(O.offsets[prev_active + 1] - a_out):
                 acc += O.P[(pair * O.m + r) * O.m + c] * x_next[a_out + c]
             for c in range(n_in):
@@ -241,6 +250,7 @@ def outer_loop_law_into(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, wor
             for c in range(a, O.offsets[j + 1]):
                 acc += O.A_minus_I[i * O.n + c] * work[c - a]
             x_next[i] = work[i - a] + acc
+    x_next[O.offsets[O.k]] = e
     return g, s, active
 
 

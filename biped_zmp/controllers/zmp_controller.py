@@ -268,10 +268,10 @@ class ZmpHinfController(LeafSystem):
             )
         self._scheduled = count >= 2
         self._orders = [r.order for r in self._regulators]
-        n = sum(self._orders)
-        self._n_states = n
         # A placeholder regulator-free constant set for the open loop (never stepped).
         self._law = outer_loop_constants(self._regulators or (_ZERO_GAIN,), params)
+        n = int(self._law.n)  # the regulators' states and the law's previous error
+        self._n_states = n
         self._x_next = np.zeros(n)
 
         # Ports.
@@ -280,7 +280,7 @@ class ZmpHinfController(LeafSystem):
         self._ankle_port = self.DeclareVectorInputPort("ankle_reference_speed", 1)
 
         # Discrete state groups: three output groups (C++ state output ports, no Python in
-        # the output path) and one internal group [gamma_t, speed, active, x_0, x_1, ...].
+        # the output path) and one internal group [gamma_t, speed, active, x_0, x_1, ..., e_prev].
         g0 = params.initial_trunk_motor_rad
         a0 = float(self._initial_active(g0))
         self._trunk_index = self.DeclareDiscreteState(BasicVector(np.array([g0, 0.0, 0.0])))
@@ -419,7 +419,7 @@ class ZmpHinfController(LeafSystem):
         return tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]))
 
     def internal_state_index(self):
-        """DiscreteStateIndex of the internal group ``[gamma_t, speed, active, x_0, ...]``."""
+        """DiscreteStateIndex of the internal group ``[gamma_t, speed, active, x_0, ..., e_prev]``."""
         return self._int_index
 
     # ---- the per-step update ----------------------------------------------------------------

@@ -7,9 +7,9 @@ Mode i is what ``outer_loop_law`` runs with region i in charge and no limit reac
 k_i G_P (eq. 9 at region i's SMART gain ratio) under a zero-order hold, the position set point
 the forward-Euler integral of the speed, read by the inner loop one sample later, and the
 regulator's state driven by the error. How a switch i -> j sets the incoming state is the
-outer loop's bumpless transfer: ``"observability"`` (the default: x_j = P_ij x_i + q_ij e, the
-incoming-regulator state map with no limit active; the mode state holds the active regulator
-only, since the standby regulators' tracking does not feed back into the loop until a limited
+outer loop's bumpless transfer: ``"observability"`` (the default: x_j = P_ij x_i + q_ij e +
+p_ij (e - e_prev), the incoming-regulator state map with no limit active; the mode state holds
+the active regulator and the previous error only, since the standby regulators' tracking does not feed back into the loop until a limited
 switch, which is not a mode of the linear loop; the switch sample is a step of its own, S_ij) or ``"conditioning"`` (every standby regulator tracks the
 applied speed each sample; the mode state stacks all regulators and a switch adds no step of
 its own). Method and readings: ``docs/robustness.md``.
@@ -59,7 +59,8 @@ class SwitchedLoop:
     """The modes of the sampled scheduled loop and the steps of its switches.
 
     State of mode i: (plant, set point gamma_{k-1}, speed s_{k-1}, regulator states): the
-    active regulator's (``"observability"``) or all of them (``"conditioning"``).
+    active regulator's and the previous error (``"observability"``) or all the regulators'
+    (``"conditioning"``).
     """
 
     names: tuple
@@ -110,28 +111,32 @@ def _observability_loop(regs, gains, ap, bp, cp, T, window):
     n_p = ap.shape[0]
     modes, steps = [], {}
     for i, (ri, ki) in enumerate(zip(regs, gains)):
-        n = n_p + 2 + ri.order
+        n = n_p + 3 + ri.order  # ..., the regulator's states, the previous error
         a, e_row = _loop_rows(ap, bp, cp, ki, T, n)
-        xi = slice(n_p + 2, n)
+        xi = slice(n_p + 2, n - 1)
         v_row = e_row * ri.D
         v_row[xi] += ri.C
         a[n_p + 1] = v_row  # s_k = v_i
         a[xi] += np.outer(ri.B, e_row)
         a[xi, xi] += ri.A
+        a[n - 1] = e_row  # kept for the transfer's error slope
         modes.append(a)
         for j, rj in enumerate(regs):
             if j == i:
                 continue
             # The switch sample: the outgoing regulator sets the speed, the incoming state is
-            # P x_i + q e, then the incoming regulator advances (outer_loop_law).
-            pm_, q = transfer_map(ri, rj, window)
-            m = np.zeros((n_p + 2 + rj.order, n))
+            # P x_i + q e + p (e - e_prev), then the incoming regulator advances
+            # (outer_loop_law).
+            pm_, q, p = transfer_map(ri, rj, window, with_slope=True)
+            m = np.zeros((n_p + 3 + rj.order, n))
             m[: n_p + 2] = a[: n_p + 2]
             xj = slice(n_p + 2, n_p + 2 + rj.order)
             x_in = np.zeros((rj.order, n))
             x_in[:, xi] = pm_
-            x_in += np.outer(q, e_row)
+            x_in += np.outer(q + p, e_row)
+            x_in[:, n - 1] -= p
             m[xj] = rj.A @ x_in + np.outer(rj.B, e_row)
+            m[-1] = e_row
             steps[(i, j)] = m
     return modes, steps
 

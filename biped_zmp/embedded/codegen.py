@@ -364,6 +364,8 @@ def _numbers_json(k: ControllerNumbers) -> dict:
             "K": k.O.K.tolist(),
             "transfer_P": k.O.P.tolist(),
             "transfer_q": k.O.q.tolist(),
+            "transfer_R": k.O.R.tolist(),
+            "transfer_p": k.O.p.tolist(),
             "discretization": k.params.discretization,
             "acceleration_output": k.params.acceleration_output,
         },

@@ -76,7 +76,7 @@ class ControllerNumbers:
 
     @property
     def states(self) -> int:
-        """Regulator states in all."""
+        """Entries of the law's state: every regulator's states, then the previous error."""
         return int(self.O.n)
 
 

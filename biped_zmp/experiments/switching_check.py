@@ -83,8 +83,8 @@ def forced_switching_run(
     """Run the scheduled loop switching region every ``period_samples`` samples (0, 1, ...,
     N-1, 0, ...) with the outer loop's law and bumpless ``transfer``, the plant at the SMART
     gain ratio of the region in charge; returns a :class:`ForcedSwitchingRun` (and, when
-    ``record``, the states (plant, set point, speed, the active regulator's state) after each
-    sample)."""
+    ``record``, the states (plant, set point, speed, the active regulator's state and, with
+    observability, the law's previous error) after each sample)."""
     period = check_int("period_samples", period_samples, 1)
     regs = list(regulators)
     T = regs[0].sample_period_s
@@ -110,6 +110,8 @@ def forced_switching_run(
 
     def state():
         sl = slice(int(base.offsets[active]), int(base.offsets[active + 1]))
+        if transfer == "observability":  # the law's previous error, as the certificate's modes
+            return np.concatenate([p, [g_prev, s_prev], x[sl], x[-1:]])
         return np.concatenate([p, [g_prev, s_prev], x[sl]])
 
     z0 = np.linalg.norm(state())
