@@ -297,3 +297,25 @@ def test_bad_plants(plant, error, match):
 def test_gamma_level_below_optimum_fails():
     with pytest.raises(RuntimeError, match="gamma_level"):
         hinf.synthesize(gamma_level=2.0)  # optimum is 2.574
+
+
+def test_grid_peak_sees_a_peak_above_the_default_grid():
+    # A resonance at 1e5 rad/s, zeta 0.01: peak 1 / (2 zeta sqrt(1 - zeta^2)) = 50.0025 (the
+    # closed form of a second-order low-pass), a decade above DEFAULT_GRID_RAD_S's top.
+    wn, zeta = 1e5, 0.01
+    sys = ct.tf([wn**2], [1, 2 * zeta * wn, wn**2])
+    chk = hinf.hinf_norm_checked(sys)
+    closed_form = 1.0 / (2 * zeta * np.sqrt(1 - zeta**2))
+    assert chk.value == pytest.approx(closed_form, rel=1e-6)
+    assert chk.grid_peak == pytest.approx(closed_form, rel=1e-6)
+    assert chk.peak_frequency_rad_s == pytest.approx(wn * np.sqrt(1 - 2 * zeta**2), rel=1e-4)
+
+
+def test_covering_grid_keeps_the_grid_and_reaches_past_the_poles():
+    grid = hinf.DEFAULT_GRID_RAD_S
+    wide = hinf.covering_grid(grid, np.array([-8.5e7, -0.0096]))
+    assert np.all(np.diff(wide) > 0)
+    assert wide[0] <= 0.00096 * 1.0001 and wide[-1] >= 8.5e8 * 0.9999
+    inside = (wide >= grid[0]) & (wide <= grid[-1])
+    assert np.array_equal(wide[inside], grid)
+    assert np.array_equal(hinf.covering_grid(grid, np.array([-1.0, -10.0])), grid)

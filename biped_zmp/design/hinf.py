@@ -45,6 +45,7 @@ __all__ = [
     "ClosedLoopCost",
     "HinfDesign",
     "closed_loop_maps",
+    "covering_grid",
     "hinf_norm_checked",
     "mixed_sensitivity_cost",
     "synthesize",
@@ -191,6 +192,26 @@ def _grid_peak(sys: ct.StateSpace, grid: np.ndarray) -> tuple[float, float]:
     return best, w_best
 
 
+def covering_grid(grid: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """``grid`` extended, at its own density, to a decade beyond the system's fastest and
+    slowest nonzero pole.  A near-optimal mixsyn controller can have a pole at 1e8 rad/s; a
+    peak of W_u C S above the default grid's top (1e4 rad/s) would otherwise be missed."""
+    grid = np.asarray(grid, dtype=float)
+    mags = np.abs(poles[np.abs(poles) > 0]) if poles.size else np.array([])
+    if mags.size == 0 or grid.size < 2:
+        return grid
+    per_decade = (grid.size - 1) / np.log10(grid[-1] / grid[0])
+    parts = [grid]
+    top, bottom = 10.0 * mags.max(), mags.min() / 10.0
+    if top > grid[-1]:
+        n = int(np.ceil(per_decade * np.log10(top / grid[-1]))) + 1
+        parts.append(np.logspace(np.log10(grid[-1]), np.log10(top), n)[1:])
+    if bottom < grid[0]:
+        n = int(np.ceil(per_decade * np.log10(grid[0] / bottom))) + 1
+        parts.insert(0, np.logspace(np.log10(bottom), np.log10(grid[0]), n)[:-1])
+    return np.concatenate(parts)
+
+
 def _balanced(sys: ct.StateSpace) -> ct.StateSpace:
     """A balanced minimal realization (balred to full order), or minreal if that fails."""
     if sys.nstates == 0:
@@ -211,13 +232,14 @@ def hinf_norm_checked(sys, grid: np.ndarray = DEFAULT_GRID_RAD_S) -> NormCheck:
     :func:`control.system_norm` (slycot ``ab13dd``) can be badly wrong on an unbalanced
     realization of a mixsyn controller loop, so the system is first balanced
     (:func:`control.balred` to full order, which also removes unobservable and
-    uncontrollable states), then the result is reported beside the grid peak.
+    uncontrollable states), then the result is reported beside the grid peak, taken on
+    ``grid`` widened to cover the system's poles (:func:`covering_grid`).
     """
     sys = _ss(sys)
     poles = np.linalg.eigvals(sys.A) if sys.nstates else np.array([])
     if poles.size and np.any(poles.real >= 0):
         return NormCheck(math.inf, math.inf, math.nan)
-    grid_peak, w_peak = _grid_peak(sys, np.asarray(grid, dtype=float))
+    grid_peak, w_peak = _grid_peak(sys, covering_grid(grid, poles))
     value = float(ct.system_norm(_balanced(sys), p="inf", tol=1e-10))
     return NormCheck(value=value, grid_peak=grid_peak, peak_frequency_rad_s=w_peak)
 
