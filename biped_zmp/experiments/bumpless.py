@@ -65,7 +65,8 @@ class BumplessThresholds:
     * the step of the difference: ``s - s_cf`` may not step by more than the set point's
       largest increment before the switch (the same floor) plus ``|D_in - D_out|`` times the
       error's largest increment in the window (what the feedthroughs alone make of the same
-      error; the transfer continues the output and its first difference for a held error):
+      error; the transfer continues the output and its first difference for an error that keeps
+      its last increment):
       the switch adds no step of its own;
     * speed: ``|s - s_cf|`` at most the inner loop's RMS speed-tracking error in the
       counterfactual's window (a difference the trunk motor cannot follow is not seen);
