@@ -75,6 +75,9 @@ class ReplanParams:
     plan_from: str = "measured"
     terminal_rest: bool = True
     near_margin: float | None = None
+    margin_floor: float | None = None
+    acceleration_limit_motor_rad_s2: float | None = None
+    floor_cost: float = 10.0
 
     def __post_init__(self):
         n = "ReplanParams."
@@ -168,7 +171,8 @@ class TrunkReplanner:
         self.im = 3 * n + 2
         self.iw = self.im + n + 1
         self.io = self.iw + 1
-        self.nv = self.io + 1
+        self.isf = self.io + 1  # the worst margin's shortfall below the floor
+        self.nv = self.isf + 1
         rows, cols, vals, rhs = trajectory_equalities(n, h, self.ig, self.iv, self.ia)
         self._eq = (rows + 4, cols, vals)  # after g_0, v_0, a_0, v_n
         cost = np.zeros(self.nv)
@@ -176,12 +180,20 @@ class TrunkReplanner:
         cost[self.im : self.im + n + 1] = -self.params.mean_margin_weight / (n + 1)
         cost[self.io] = self.params.overload_cost_per_V
         cost[self.im + n] -= self.params.terminal_weight
+        if self.params.margin_floor is not None:
+            # Keep the worst margin above the floor (its shortfall costs more than the final
+            # margin's whole range), then maximise the final rest's margin.
+            cost[self.iw] = 0.0
+            cost[self.isf] = self.params.floor_cost
         self.cost = cost
+        a_max = self.params.acceleration_limit_motor_rad_s2
+        acc = (None, None) if a_max is None else (-a_max, a_max)
         self.bounds = (
             [(self.lo, self.hi)] * (n + 1)
-            + [(None, None)] * (2 * n + 1)
+            + [(None, None)] * (n + 1)
+            + [acc] * n
             + [(None, None)] * (n + 2)
-            + [(0.0, None)]
+            + [(0.0, None), (0.0, None)]
         )
 
     def plan(
@@ -287,6 +299,9 @@ class TrunkReplanner:
             vblocks.append((cols, vals, lim - base))
             vblocks.append((cols, [-v for v in vals[:2]] + [-1.0] + [-v for v in vals[3:]],
                             lim + base))
+        floor = 0.0 if p.margin_floor is None else p.margin_floor
+        # floor - m <= shortfall (one row; the family's other rows repeat it).
+        blocks.append(([iw + 0 * k, self.isf + 0 * k], [-1.0, -1.0], -floor))
         A1, b1 = stack_families(blocks, n + 1, self.nv)
         A2, b2 = stack_families(vblocks, n, self.nv)
         A_ub = sp.vstack((A1, A2)).tocsr()

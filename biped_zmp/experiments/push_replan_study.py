@@ -10,6 +10,10 @@ import math
 from dataclasses import dataclass
 
 from biped_zmp.design.push_force_estimator import sensor_filter_lag_s
+from biped_zmp.design.single_support import (
+    TRUNK_ACCELERATION_ZMP_BUDGET,
+    trunk_acceleration_limit,
+)
 from biped_zmp.experiments.impulse_study import PUSH_DURATIONS_S
 from biped_zmp.experiments.push_replan import ReplanParams, run_replanning
 from biped_zmp.simulation.single_support import SingleSupportConfig
@@ -21,12 +25,20 @@ __all__ = ["REPLAN_VARIANTS", "ReplanThreshold", "replan_threshold", "replan_tab
 #: The designs the study measures, by name (``docs/single_support.md`` gives each one's
 #: criterion): the push held at its estimate, plan from the measured state, worst margin;
 #: the same from the tracked reference with the final rest's margin weighted as the worst
-#: one; the estimate extrapolated along its slope; three branches (held, growing, ended).
+#: one; the estimate extrapolated along its slope; the held push with the worst margin kept
+#: above the shaper's acceleration budget (0.1) and the final rest's margin maximised, the
+#: acceleration limited as the shaper's; three branches (held, growing, ended).
 _LAG_S = sensor_filter_lag_s()
 REPLAN_VARIANTS = {
     "held": ReplanParams(),
     "held_terminal": ReplanParams(terminal_weight=1.0, plan_from="reference"),
     "extrapolated": ReplanParams(predictor="linear", lag_s=_LAG_S, plan_from="reference"),
+    "floor": ReplanParams(
+        terminal_weight=1.0,
+        plan_from="reference",
+        margin_floor=TRUNK_ACCELERATION_ZMP_BUDGET,
+        acceleration_limit_motor_rad_s2=trunk_acceleration_limit(),
+    ),
     "branches": ReplanParams(
         predictor="scenarios",
         lag_s=_LAG_S,
