@@ -23,16 +23,25 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("--variant", nargs="+", choices=sorted(REPLAN_VARIANTS),
-                   default=list(REPLAN_VARIANTS))
-    p.add_argument("--duration", type=float, nargs="+", default=list(PUSH_DURATIONS_S),
-                   help="push durations [s]")
+    p.add_argument(
+        "--variant", nargs="+", choices=sorted(REPLAN_VARIANTS), default=list(REPLAN_VARIANTS)
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        nargs="+",
+        default=list(PUSH_DURATIONS_S),
+        help="push durations [s]",
+    )
     p.add_argument("--out", default="out/push_replan.json", help="JSON output")
     args = p.parse_args(argv)
     rows = replan_table(tuple(args.variant), tuple(args.duration))
     for r in rows:
-        print(f"{r.variant:14s} {r.push_duration_s:4.1f} s  survived {r.largest_survived_N_s:8.3f}"
-              f"  fails {r.first_failing_N_s:8.3f} N s  ({r.runs} runs)", flush=True)
+        print(
+            f"{r.variant:14s} {r.push_duration_s:4.1f} s  survived {r.largest_survived_N_s:8.3f}"
+            f"  fails {r.first_failing_N_s:8.3f} N s  ({r.runs} runs)",
+            flush=True,
+        )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps([dataclasses.asdict(r) for r in rows], indent=1))

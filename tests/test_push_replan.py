@@ -89,7 +89,9 @@ def test_the_force_estimate_is_the_push_through_the_sensor_filter(
     regulator, closed_loop, impulse_N_s, duration_s
 ):
     cfg = SingleSupportConfig(params=PARAMS, regulator=regulator, closed_loop=closed_loop)
-    rows, f_hat, filtered = _estimate(cfg, TrunkPush(impulse_N_s, 0.3, duration_s), 1.3 + duration_s)
+    rows, f_hat, filtered = _estimate(
+        cfg, TrunkPush(impulse_N_s, 0.3, duration_s), 1.3 + duration_s
+    )
     peak = np.max(rows[15])
     assert np.max(np.abs(f_hat - filtered)) < 0.01 * peak
     # The estimate is F(s)'s output, not the push itself: it lags it (a counterfactual that
@@ -137,7 +139,5 @@ def test_the_terminal_rest_plan_takes_a_four_second_push_the_inner_loop_alone_ca
     push = TrunkPush(140.0, 0.3, 4.0)
     held = fast.simulate(push, 6.3)
     assert held.outcome.status == "tipped"
-    run = run_replanning(
-        fast, push, 6.3, ReplanParams(terminal_weight=1.0, plan_from="reference")
-    )
+    run = run_replanning(fast, push, 6.3, ReplanParams(terminal_weight=1.0, plan_from="reference"))
     assert not run.rotated

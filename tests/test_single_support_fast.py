@@ -225,13 +225,20 @@ def test_an_additive_zero_program_is_the_closed_loop(regulator):
     push = TrunkPush(20.0, 0.3, 1.0)
     whole = fast.simulate(push, 1.5)
     state = np.zeros(fast.resume_state_size())
-    rows, _ = fast.run_chunk(push, 1.5, state, trunk_program=(0.01, np.zeros((3, 200))),
-                             additive=True)
+    rows, _ = fast.run_chunk(
+        push, 1.5, state, trunk_program=(0.01, np.zeros((3, 200))), additive=True
+    )
     assert np.array_equal(rows[3:9], whole["motor_state"])
     with pytest.raises(ValueError, match="trunk_program"):
-        fast.run_chunk(push, 1.5, np.zeros(fast.resume_state_size()),
-                       trunk_program=(0.01, np.zeros((3, 200))))
+        fast.run_chunk(
+            push, 1.5, np.zeros(fast.resume_state_size()), trunk_program=(0.01, np.zeros((3, 200)))
+        )
     open_fast = prepare_fast(SingleSupportConfig(params=PARAMS, closed_loop=False))
     with pytest.raises(ValueError, match="additive"):
-        open_fast.run_chunk(push, 1.5, np.zeros(open_fast.resume_state_size()),
-                            trunk_program=(0.01, np.zeros((3, 200))), additive=True)
+        open_fast.run_chunk(
+            push,
+            1.5,
+            np.zeros(open_fast.resume_state_size()),
+            trunk_program=(0.01, np.zeros((3, 200))),
+            additive=True,
+        )

@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import linprog
 
-from biped_zmp.design.push_force_estimator import PushForceEstimator, sensor_filter_lag_s
+from biped_zmp.design.push_force_estimator import PushForceEstimator
 from biped_zmp.design.trunk_lp import stack_families, trajectory_equalities, trunk_table
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.single_support_params import SingleSupportParams
@@ -56,7 +56,10 @@ class ReplanParams:
     mean margin, plus ``terminal_weight`` times the margin at the horizon's end (where the
     trunk is at rest with ``terminal_rest``); a volt above ``voltage_limit_V`` on any motor
     costs ``overload_cost_per_V`` (the limit is soft so that every re-plan has a plan); with
-    ``near_margin`` the plan's first free step keeps at least that margin (hard).  The trunk's
+    ``near_margin`` the plan's first free step keeps at least that margin (hard); with
+    ``margin_floor`` the worst margin's shortfall below it costs ``floor_cost`` and the worst
+    margin itself nothing (keep the floor, then maximise the final rest's margin); the
+    planned acceleration within ``acceleration_limit_motor_rad_s2`` (None: free).  The trunk's
     set point stays ``stop_clearance_motor_rad`` inside its end stops.  ``predictor``
     (:data:`PREDICTORS`): the push over the horizon; ``lag_s``: the estimate advanced by its
     slope over this time (the sensor filter's lag, :func:`sensor_filter_lag_s`);
@@ -94,8 +97,18 @@ class ReplanParams:
         check_number(n + "lag_s", self.lag_s, 0.0, 1.0, unit="s")
         check_number(n + "terminal_weight", self.terminal_weight, 0.0, 100.0)
         check_choice(n + "plan_from", self.plan_from, PLAN_STARTS)
-        if self.near_margin is not None:
-            check_number(n + "near_margin", self.near_margin, -1.0, 1.0)
+        for name in ("near_margin", "margin_floor"):
+            if getattr(self, name) is not None:
+                check_number(n + name, getattr(self, name), -1.0, 1.0)
+        check_number(n + "floor_cost", self.floor_cost, 0.0, 1e6, lo_open=True)
+        if self.acceleration_limit_motor_rad_s2 is not None:
+            check_number(
+                n + "acceleration_limit_motor_rad_s2",
+                self.acceleration_limit_motor_rad_s2,
+                0.0,
+                1e6,
+                lo_open=True,
+            )
 
     @property
     def step_s(self) -> float:
@@ -277,7 +290,11 @@ class TrunkReplanner:
         blocks = [
             # m_k <= 1 - ZMP_k and m_k <= 1 + ZMP_k; m <= m_k.
             ([im + k, ig + k, acc_cols, iv + k], [1.0, slope[:, 1], k_acc_rows, qv], 1.0 - const),
-            ([im + k, ig + k, acc_cols, iv + k], [1.0, -slope[:, 1], -k_acc_rows, -qv], 1.0 + const),
+            (
+                [im + k, ig + k, acc_cols, iv + k],
+                [1.0, -slope[:, 1], -k_acc_rows, -qv],
+                1.0 + const,
+            ),
             # Step 0's ZMP is the measured state's and the committed acceleration's: it is
             # not the plan's to improve, so it is left out of the worst margin.
             ([iw + 0 * k, im + k], [1.0, np.where(k == 0, 0.0, -1.0)], np.where(k == 0, 2.0, 0.0)),
@@ -297,8 +314,9 @@ class TrunkReplanner:
                 cols.append(iv + ka)
                 vals.append(u_speed)
             vblocks.append((cols, vals, lim - base))
-            vblocks.append((cols, [-v for v in vals[:2]] + [-1.0] + [-v for v in vals[3:]],
-                            lim + base))
+            vblocks.append(
+                (cols, [-v for v in vals[:2]] + [-1.0] + [-v for v in vals[3:]], lim + base)
+            )
         floor = 0.0 if p.margin_floor is None else p.margin_floor
         # floor - m <= shortfall (one row; the family's other rows repeat it).
         blocks.append(([iw + 0 * k, self.isf + 0 * k], [-1.0, -1.0], -floor))
@@ -428,8 +446,14 @@ class ReplanRun:
     force_estimate_N: np.ndarray  # the estimate at every logged sample
 
 
-def run_replanning(fast, push, duration_s: float, replan: ReplanParams | None = None,
-                   *, stop_on_rotation: bool = True) -> ReplanRun:
+def run_replanning(
+    fast,
+    push,
+    duration_s: float,
+    replan: ReplanParams | None = None,
+    *,
+    stop_on_rotation: bool = True,
+) -> ReplanRun:
     """``push`` (a ``TrunkPush``) on the compiled cascade ``fast``
     (:class:`~biped_zmp.simulation.single_support_fast.FastSingleSupport`, ZMP loop open)
     with the re-planning loop's plan as the inner loop's trunk reference, for
@@ -458,8 +482,12 @@ def run_replanning(fast, push, duration_s: float, replan: ReplanParams | None = 
         estimates.append(loop.force_N)
         end = min(m + R, total)
         rows, status = fast.run_chunk(
-            push, end * T, state, trunk_program=(h, program),
-            stop_on_rotation=stop_on_rotation, log_period_s=T,
+            push,
+            end * T,
+            state,
+            trunk_program=(h, program),
+            stop_on_rotation=stop_on_rotation,
+            log_period_s=T,
         )
         chunks.append(rows)
         for c in range(rows.shape[1]):

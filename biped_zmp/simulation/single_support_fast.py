@@ -202,9 +202,24 @@ class FastSingleSupport:
         mode_state = np.zeros(4)
         L1, L2, L3 = self._L
         rows, status = run_single_support(
-            self._C, L1, L2, L3, self._S, self._G, self._FF, self._O, self._SH, loop,
-            self._push_vector(push), self._X0, float(end_time_s), log, mode_state, RT,
-            rt_step, state,
+            self._C,
+            L1,
+            L2,
+            L3,
+            self._S,
+            self._G,
+            self._FF,
+            self._O,
+            self._SH,
+            loop,
+            self._push_vector(push),
+            self._X0,
+            float(end_time_s),
+            log,
+            mode_state,
+            RT,
+            rt_step,
+            state,
         )
         return log[:, :rows], int(status)
 

@@ -492,7 +492,19 @@ def run_single_support(
         if log_now:
             # The loggers publish at the end of a step that lands on a log time, after its
             # events (and at the initial time, the voltages still zero).
-            _log(C, S, mi, X, u, prog if RT.shape[1] > 0 else ref, _push_force(PU, t), res1, t, log, rows)
+            _log(
+                C,
+                S,
+                mi,
+                X,
+                u,
+                prog if RT.shape[1] > 0 else ref,
+                _push_force(PU, t),
+                res1,
+                t,
+                log,
+                rows,
+            )
             rows += 1
             log_now = False
         # The per-step contact check, before this instant's discrete updates, with the held
@@ -605,7 +617,19 @@ def run_single_support(
         if t >= duration or stop_now:
             # AdvanceTo returns here: no per-step check at the end time.
             if log_now and not fresh:
-                _log(C, S, mi, X, u, prog if RT.shape[1] > 0 else ref, _push_force(PU, t), res1, t, log, rows)
+                _log(
+                    C,
+                    S,
+                    mi,
+                    X,
+                    u,
+                    prog if RT.shape[1] > 0 else ref,
+                    _push_force(PU, t),
+                    res1,
+                    t,
+                    log,
+                    rows,
+                )
                 rows += 1
             if stop_now:
                 status = ROTATED
