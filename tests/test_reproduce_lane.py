@@ -130,3 +130,18 @@ def test_serial_and_parallel_reproduce_write_the_same_metrics(tmp_path):
     )
     steps = json.loads((tmp_path / "b" / "steps.json").read_text())
     assert "robustness" in steps["done"] and "html report" in steps["done"]
+
+
+def test_cross_check_split_covers_every_case_once():
+    """The second process's share of the cross-check (its shortest cases) and the main
+    process's rest: together every case, none twice, the share within its bound."""
+    from biped_zmp.pipeline.backend_check import shortest_share
+
+    durations = [9.0, 9.0, 8.0, 20.9, 13.0, 9.0]
+    for share in (0.0, 0.3, 0.4, 0.5, 1.0):
+        lane = shortest_share(durations, share)
+        rest = [i for i in range(len(durations)) if i not in lane]
+        assert sorted(list(lane) + rest) == list(range(len(durations)))
+        assert sum(durations[i] for i in lane) <= share * sum(durations) + 1e-9
+    assert shortest_share(durations, 0.3) == {2, 0}  # 8 s, then the first 9 s case
+    assert shortest_share(durations, 1.0) == set(range(6))

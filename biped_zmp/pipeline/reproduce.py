@@ -54,14 +54,18 @@ from biped_zmp.report.markdown_report import write_report_md
 from biped_zmp.report.reduction_report import format_comparison
 from biped_zmp.report.smart_figures import smart_transmission_figure
 from biped_zmp.simulation.cascade import build_cascade_diagram
+from biped_zmp.simulation.single_support import SingleSupportConfig
+from biped_zmp.simulation.single_support_fast import prepare_fast
 from biped_zmp.util.jsonio import to_jsonable, write_json
 from biped_zmp.util.progress import Progress
 from biped_zmp.util.validation import check_choice
 
 # write_report_md lives in biped_zmp.report.markdown_report; re-exported for its callers.
 __all__ = [
+    "LANE_DRAKE_SHARE",
     "REPRODUCE_BACKENDS",
     "STEPS_FILE",
+    "compile_single_support",
     "reproduce",
     "report_line",
     "run_default_campaign",
@@ -71,6 +75,10 @@ __all__ = [
 #: Where :func:`reproduce` runs the experiments: the compiled kernel (default, with a Drake
 #: cross-check of one case per experiment) or everything on the Drake diagram.
 REPRODUCE_BACKENDS = ("kernel", "drake")
+#: The share of the cross-check's simulated time (its shortest cases) run in the second
+#: process; the main process runs the rest after the campaign, when its own steps are done.
+#: The split that evens out the two processes' CPU seconds (docs/speed.md).
+LANE_DRAKE_SHARE = 0.3
 #: Which steps of a reproduction are done, with their wall and CPU seconds (rewritten after
 #: each step: an interrupted run leaves it saying how far it got).
 STEPS_FILE = "steps.json"
@@ -213,9 +221,16 @@ def _reproduce(
 
     steps = _Steps(out)
     parts: dict = {"claims": [], "experiments": {}}
-    # The background lane, in this order: the certificates against eq. 10 (design inputs
+    # The background lane, in this order: numba's compile of the single-support loop (into
+    # the on-disk cache, beside this process's compile of the double-support kernel: sec. 4
+    # then loads it), the certificates against eq. 10 (design inputs
     # only), then the cross-check's Drake runs (into the run cache; by then this process has
     # compiled the kernel the amplitude probes need, and the worker loads it).
+    single_support_compile = None
+    if lane.parallel and backend == "kernel":
+        single_support_compile = lane.submit(
+            "single-support compile", _timed, compile_single_support
+        )
     certificates = lane.submit(
         "robustness certificates", _timed, robustness_certificates, str(out / "robustness")
     )
@@ -227,6 +242,7 @@ def _reproduce(
             prefetch_drake_runs,
             tuple(EXPERIMENTS),
             str(out / "experiments"),
+            duration_share=LANE_DRAKE_SHARE,
         )
 
     steps.start()
@@ -318,6 +334,8 @@ def _reproduce(
     steps.done("other calibrations")
 
     steps.start()
+    if single_support_compile is not None:  # the loop in numba's cache before its first call
+        _, steps.background["single-support compile"] = single_support_compile.result(bar.note)
     section = reduced_order_section(results, (parts.get("frequency") or {}).get("identify"))
     section["figures"] = eq2_examples_figure(
         results, out / "figures", section["validity_band_rad_s"]["centre"][1]
@@ -334,6 +352,14 @@ def _reproduce(
 
     if prefetch is not None:
         steps.start()
+        # The cases the second process leaves run here first, one after another (the other
+        # core is busy with that process's tasks); then all are in the run cache.
+        prefetch_drake_runs(
+            tuple(EXPERIMENTS),
+            str(out / "experiments"),
+            duration_share=LANE_DRAKE_SHARE,
+            rest=True,
+        )
         _, steps.background["Drake cross-check runs"] = prefetch.result(bar.note)
         parts["backend_check"] = cross_check(results, out / "experiments", bar.note, jobs)
         steps.done("Drake cross-check")
@@ -378,6 +404,14 @@ def _reproduce(
     write_json(out / "metrics.json", metrics)
     say(f"reproduce finished in {total:.1f} s wall")
     return metrics
+
+
+def compile_single_support() -> None:
+    """Compile (or load from numba's cache) the single-support loop with a 1 ms run, as
+    the impulse study does before its workers fork; the same loop and signature, so a later
+    first call in another process loads it from the cache."""
+    config = SingleSupportConfig()
+    prepare_fast(config).simulate(config.push, 1e-3)
 
 
 def _silent(message: str) -> None:
