@@ -332,21 +332,46 @@ def with_cover(results, cover) -> list:
     regulator's :func:`cover_certificate` against ``cover`` filled in: the same numbers as
     :func:`certify_schedules` given the cover, computed apart so that the certificates against
     eq. 10 need not wait for the identification."""
-    out = []
+    out, memo = [], {}  # a regulator in two schedules is tested once (deterministic tests)
     for res in results:
         s = res.schedule
-        regs = tuple(
-            dataclasses.replace(r, cover=cover_certificate(c, region, d, cover))
-            for r, c, region, d in zip(
-                res.regulators, s.controllers, _regions(s), s.design_distances_motor_rad
-            )
-        )
-        out.append(dataclasses.replace(res, regulators=regs))
+        regs = []
+        for r, c, region, d in zip(
+            res.regulators, s.controllers, _regions(s), s.design_distances_motor_rad
+        ):
+            key = _regulator_key(c, region, d, cover, 1)
+            if key not in memo:
+                memo[key] = cover_certificate(c, region, d, cover)
+            regs.append(dataclasses.replace(r, cover=dict(memo[key])))
+        out.append(dataclasses.replace(res, regulators=tuple(regs)))
     return out
 
 
-def certify_schedule(schedule: Schedule, *, cover=None, lower_points: int = 10):
-    """Every regulator of ``schedule`` and its switching certificate."""
+def _regulator_key(controller, region, design_distance_motor_rad, cover, lower_points):
+    """What a regulator's certificate depends on (its name and schedule aside): the
+    regulator's state-space matrices, its region, its design point, the cover, the points of
+    the lower bound."""
+    mats = tuple(np.asarray(m, float).tobytes() for m in _abcd(controller))
+    cover_key = None if cover is None else id(cover)
+    return (
+        mats,
+        tuple(map(float, region)),
+        float(design_distance_motor_rad),
+        cover_key,
+        int(lower_points),
+    )
+
+
+def _abcd(controller):
+    s = ct.ss(controller)
+    return s.A, s.B, s.C, s.D
+
+
+def certify_schedule(schedule: Schedule, *, cover=None, lower_points: int = 10, memo=None):
+    """Every regulator of ``schedule`` and its switching certificate.  ``memo`` (a dict,
+    shared between calls): a regulator certified before with the same matrices, region,
+    design point and cover is not certified again (the same numbers: the tests are
+    deterministic), only renamed."""
     regions = _regions(schedule)
     discrete = [
         discretize_regulator(c, schedule.sample_period_s, schedule.discretization, "position", n)
@@ -380,25 +405,28 @@ def certify_schedule(schedule: Schedule, *, cover=None, lower_points: int = 10):
             None,
             schedule.transfer,
         )
-    regs = tuple(
-        certify_regulator(
-            n, c, r, d, sw, schedule=schedule.name, cover=cover, lower_points=lower_points
-        )
-        for n, c, r, d in zip(
-            schedule.regulator_names,
-            schedule.controllers,
-            regions,
-            schedule.design_distances_motor_rad,
-        )
-    )
-    return ScheduleCertificate(schedule, regs, sw)
+    memo = {} if memo is None else memo
+    regs = []
+    for n, c, r, d in zip(
+        schedule.regulator_names,
+        schedule.controllers,
+        regions,
+        schedule.design_distances_motor_rad,
+    ):
+        key = _regulator_key(c, r, d, cover, lower_points)
+        if key not in memo:
+            memo[key] = certify_regulator(
+                n, c, r, d, sw, schedule=schedule.name, cover=cover, lower_points=lower_points
+            )
+        regs.append(dataclasses.replace(memo[key], name=n, schedule=schedule.name, switching=sw))
+    return ScheduleCertificate(schedule, tuple(regs), sw)
 
 
 def certify_schedules(schedules, *, cover=None, lower_points: int = 10, progress=None):
     """:func:`certify_schedule` for each; ``progress(message)`` after each."""
-    out = []
+    out, memo = [], {}
     for s in schedules:
-        out.append(certify_schedule(s, cover=cover, lower_points=lower_points))
+        out.append(certify_schedule(s, cover=cover, lower_points=lower_points, memo=memo))
         if progress is not None:
             progress(f"certified {s.name}")
     return out

@@ -78,7 +78,7 @@ REPRODUCE_BACKENDS = ("kernel", "drake")
 #: The share of the cross-check's simulated time (its shortest cases) run in the second
 #: process; the main process runs the rest after the campaign, when its own steps are done.
 #: The split that evens out the two processes' CPU seconds (docs/speed.md).
-LANE_DRAKE_SHARE = 0.3
+LANE_DRAKE_SHARE = 0.4
 #: Which steps of a reproduction are done, with their wall and CPU seconds (rewritten after
 #: each step: an interrupted run leaves it saying how far it got).
 STEPS_FILE = "steps.json"
