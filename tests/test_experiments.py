@@ -408,6 +408,21 @@ def test_slow_e6_switches_both_ways_and_the_position_set_point_is_continuous(ful
     assert (reliable.verdict == "pass") == stable
 
 
+def test_e6_claims_on_a_run_with_no_switch_are_untested_with_the_reason(cache_dir):
+    """Under ``realistic_body`` the trunk is stronger and the scenario's 1 kg load moves it
+    only 250 -> about 193 motor rad from the centre, short of the 140 hand-over: a claim on
+    switching judged on that run is neither met nor missed (the scenario is left as it is)."""
+    r = X.run_experiment("e6_switching", cache_dir, calibration="realistic_body", backend="kernel")
+    c = r.metrics["scheduled"].closed
+    assert not c.switching
+    for cid in ("E6.reliable", "E6.bumpless"):
+        claim = _claim(r, cid)
+        assert claim.verdict == "untested", claim
+        assert claim.reason.startswith("untested: no switch on this run"), claim.reason
+        assert "inward below 140, outward above 160" in claim.reason
+    assert _claim(r, "E6.bumpless").evidence == ()
+
+
 @pytest.mark.slow
 def test_slow_every_claim_has_numbers_and_a_reason_when_it_fails(full):
     for r in full.values():

@@ -3,8 +3,9 @@ judged against the model's metrics.
 
 Each claim is a :class:`biped_zmp.experiments.results.Claim`: the paper's quoted words, the
 reading, named measured values with units, per-case evidence rows and a verdict: ``pass``,
-``fail``, or ``infeasible`` (no plant consistent with eq. 9 and eq. 10, or no actuator within
-its limits, could meet the paper's number: the bound is the claim's ``bound``).  All claim
+``fail``, ``infeasible`` (no plant consistent with eq. 9 and eq. 10, or no actuator within
+its limits, could meet the paper's number: the bound is the claim's ``bound``) or
+``untested`` (the run never showed what the claim is about: no switch for E6).  All claim
 logic is here (:data:`CLAIMS`, applied by :func:`biped_zmp.experiments.runs.run_experiment`);
 the scenario files hold only the situations and the documented metric bands.
 """

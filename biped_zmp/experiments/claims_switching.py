@@ -11,8 +11,9 @@ from biped_zmp.experiments.bumpless import (
     scenario_case_config,
 )
 from biped_zmp.experiments.results import Claim, Evidence, Value, seconds, zmp_value
+from biped_zmp.simulation.cascade import outer_loop_controller
 
-__all__ = ["claims_e6", "bumpless_evidence"]
+__all__ = ["claims_e6", "bumpless_evidence", "no_switch_text"]
 
 _E6_PAPER = (
     '"For the other areas located outside this region, another regulator, synthesized in '
@@ -28,6 +29,27 @@ def _name(region) -> str:
     return _NAMES.get(region, f"region {region}")
 
 
+def no_switch_text(case, calibration: str, trunk_set_point) -> str:
+    """Why a run never switched: where the trunk set point went against the hand-over
+    distances of the case's schedule under ``calibration``."""
+    config = scenario_case_config(case, calibration)
+    p = outer_loop_controller(config, config.initial_trunk_motor_rad).params
+    c = p.trunk_centre_motor_rad
+    lo, hi = trunk_set_point.min_motor_rad, trunk_set_point.max_motor_rad
+    near = 0.0 if lo <= c <= hi else min(abs(lo - c), abs(hi - c))
+    far = max(abs(lo - c), abs(hi - c))
+    bands = ", ".join(
+        f"inward below {d:.0f}, outward above {u:.0f}"
+        for d, u in zip(p.region_switch_down_motor_rad, p.region_switch_up_motor_rad)
+    )
+    return (
+        f"no switch on this run (the trunk set point stayed within {lo:.1f}-"
+        f"{hi:.1f} motor rad, {near:.1f}-{far:.1f} from the centre; the regions hand over "
+        f"{bands} motor rad from it): the scenario's loads never bring the trunk to a region "
+        "boundary under this calibration"
+    )
+
+
 def claims_e6(sset, metrics, runs, ctx):
     case = sset.case("scheduled")
     c = metrics[case.name].closed
@@ -35,6 +57,8 @@ def claims_e6(sset, metrics, runs, ctx):
     to_c = sum(1 for e in sw if e.to == 0)
     to_e = sum(1 for e in sw if e.to == 1)
     switched = to_c >= 1 and to_e >= 1
+    # A claim about switching judged on a run that never switches is neither met nor missed.
+    untested = no_switch_text(case, ctx.calibration, c.trunk_set_point) if not sw else ""
     rows = []
     for ev in c.steps:
         ok = ev.settling_time_s is not None
@@ -90,14 +114,15 @@ def claims_e6(sset, metrics, runs, ctx):
                 zmp_value("margin", c.margin),
             ),
             evidence=tuple(rows),
-            verdict=switched and stable,
+            verdict="untested" if untested else switched and stable,
             figures=("fig27_switching",),
             notes=tuple(notes + ([f"switches at {switch_times} s"] if sw else [])),
             cases=(case.name,),
-            fail_text="" if switched else "the scenario did not make the loop switch both ways",
+            fail_text=untested
+            or ("" if switched else "the scenario did not make the loop switch both ways"),
         )
     ]
-    claims.append(_bumpless_claim(case, ctx, switched))
+    claims.append(_bumpless_claim(case, ctx, switched, untested))
     return claims
 
 
@@ -150,10 +175,11 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
     )
 
 
-def _bumpless_claim(case, ctx, switched: bool) -> Claim:
+def _bumpless_claim(case, ctx, switched: bool, untested: str = "") -> Claim:
     """E6.bumpless on :func:`~biped_zmp.experiments.bumpless.evaluate_bumpless` (the compiled
     kernel) of the scheduled case under the claims' calibration: every switch against its
-    counterfactual, none excluded; the tracking-mode transfer alone beside it, in the notes."""
+    counterfactual, none excluded; the tracking-mode transfer alone beside it, in the notes.
+    ``untested``: why the run has no switch to judge (the verdict is then ``untested``)."""
     config = scenario_case_config(case, ctx.calibration)
     th = BumplessThresholds()
     ev = evaluate_bumpless(config, case.duration_s, transfer="observability", thresholds=th)
@@ -211,11 +237,14 @@ def _bumpless_claim(case, ctx, switched: bool) -> Claim:
             ),
         ),
         evidence=rows,
-        verdict=switched and ev.passed,
+        verdict="untested" if untested and not ev.switches else switched and ev.passed,
         figures=("fig27_switching", "bumpless_e6"),
         notes=tuple(notes),
         cases=(case.name,),
-        fail_text=""
-        if switched and ev.switches
-        else "the scenario did not make the loop switch both ways",
+        fail_text=(untested if not ev.switches else "")
+        or (
+            ""
+            if switched and ev.switches
+            else "the scenario did not make the loop switch both ways"
+        ),
     )

@@ -53,8 +53,10 @@ __all__ = [
 SCHEMA_VERSION = 2
 
 #: The verdicts a claim can have: the paper's number is met, missed, or beyond any plant
-#: consistent with eq. 9 and eq. 10 (the bound is the claim's :class:`Bound`).
-VERDICTS = ("pass", "fail", "infeasible")
+#: consistent with eq. 9 and eq. 10 (the bound is the claim's :class:`Bound`), or the run
+#: never showed what the claim is about (a claim on switching judged on a run with no
+#: switch: ``untested``, with the reason in its ``fail_text``).
+VERDICTS = ("pass", "fail", "infeasible", "untested")
 
 
 # ------------------------------------------------------------------------------------------
@@ -270,11 +272,13 @@ class Claim:
     @property
     def reason(self) -> str:
         """Empty for a pass; else ``fails: 1 kg rear, placed: 3.09 s > 3 s`` (the failing
-        evidence rows) or ``infeasible: <the bound>``."""
+        evidence rows), ``infeasible: <the bound>`` or ``untested: <why>``."""
         if self.verdict == "pass":
             return ""
         if self.verdict == "infeasible" and self.bound is not None:
             return "infeasible: " + self.bound.text()
+        if self.verdict == "untested":
+            return "untested: " + (self.fail_text or "the run did not show what the claim is about")
         rows = [f"{e.label}: {e.why}" if e.why else e.text() for e in self.failing]
         if len(rows) > _REASON_ROWS:
             rows = rows[: _REASON_ROWS - 1] + [f"and {len(rows) - _REASON_ROWS + 1} more rows"]

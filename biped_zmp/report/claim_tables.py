@@ -22,7 +22,7 @@ __all__ = [
 
 
 def verdict_counts(claims) -> list[tuple[str, int]]:
-    """``[(verdict, count)]`` in the order pass, fail, infeasible (those present)."""
+    """``[(verdict, count)]`` in the order pass, fail, infeasible, untested (those present)."""
     verdicts = [c.verdict if isinstance(c, Claim) else c["verdict"] for c in claims or []]
     counts = {v: verdicts.count(v) for v in VERDICTS}
     return [(v, n) for v, n in counts.items() if n]

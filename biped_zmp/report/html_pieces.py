@@ -37,7 +37,7 @@ def slug(text) -> str:
 
 def verdict_class(verdict) -> str:
     """CSS class of a verdict of :data:`~biped_zmp.experiments.results.VERDICTS` (``v-pass``,
-    ``v-fail``, ``v-infeasible``); anything else ``v-other``."""
+    ``v-fail``, ``v-infeasible``, ``v-untested``); anything else ``v-other``."""
     v = str(verdict or "").strip().lower()
     return f"v-{v}" if v in VERDICTS else "v-other"
 

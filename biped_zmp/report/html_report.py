@@ -83,6 +83,7 @@ p.tnote { color: #4b5563; font-size: 0.85em; margin: 0 0 1em; }
 .v-pass { background: #d6f5dc; color: #176a2b; }
 .v-fail { background: #fbdada; color: #9b1c1c; }
 .v-infeasible { background: #e4e1f7; color: #44337a; }
+.v-untested { background: #fdf3d0; color: #6b4e00; }
 .v-partial { background: #fdf0c8; color: #7a5800; }
 .v-other { background: #e5e7eb; color: #374151; }
 .summary .verdict { margin-right: 0.5em; }
@@ -90,6 +91,7 @@ p.tnote { color: #4b5563; font-size: 0.85em; margin: 0 0 1em; }
 .claim.v-pass-box { border-color: #7fcf91; }
 .claim.v-fail-box { border-color: #e79a9a; }
 .claim.v-infeasible-box { border-color: #a99be0; }
+.claim.v-untested-box { border-color: #e6cf7a; }
 .claim p { margin: 0.25em 0; }
 figure { margin: 0.8em 0 1.4em; background: #fff; border: 1px solid #dde3e9; padding: 0.6em; }
 figure img { max-width: 100%; max-height: 760px; width: auto; height: auto; display: block;
