@@ -146,6 +146,8 @@ def _header(k: ControllerNumbers, real: str, state_fields) -> str:
     w(f"typedef {real} bzc_real;", 0)
     w("", 0)
     w(f"#define BZC_SAMPLE_PERIOD_S {k.sample_period_s!r}", 0)
+    w("/* regulator_state: every regulator's states, then the previous ZMP error (read by the", 0)
+    w(" * bumpless transfer's prediction). */", 0)
     w(f"#define BZC_REGULATOR_STATES {k.states}", 0)
     w(f"#define BZC_REGULATORS {k.regulators}", 0)
     w("", 0)
