@@ -180,11 +180,12 @@ def smart_rocker_from_crank(L, cphi, sphi):
     wx = a * cphi - d
     wy = a * sphi
     e2 = wx * wx + wy * wy
-    e = sqrt(e2)
-    cb = (c * c + e2 - b * b) / (2.0 * c * e)
+    # One division for the three quotients by e (the law of cosines' cb and the unit vector).
+    inv_e = 1.0 / sqrt(e2)
+    cb = (c * c + e2 - b * b) * (inv_e * (0.5 / c))
     sb = sqrt(1.0 - cb * cb)
-    ux = (cb * wx - L.sig * sb * wy) / e
-    uy = (cb * wy + L.sig * sb * wx) / e
+    ux = (cb * wx - L.sig * sb * wy) * inv_e
+    uy = (cb * wy + L.sig * sb * wx) * inv_e
     return ux, uy
 
 
@@ -295,8 +296,12 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
     th2 = th1 + q2
     th1d = alpha_d + q1d
     th2d = th1d + q2d
-    s1, c1, s2, c2 = sin(th1), cos(th1), sin(th2), cos(th2)
-    s12, c12 = sin(th1 - th2), cos(th1 - th2)
+    # theta_2 = theta_1 + q_2: its sine and cosine by the angle-addition identities, and
+    # theta_1 - theta_2 = -q_2 (one sincos fewer per evaluation).
+    s1, c1 = sin(th1), cos(th1)
+    sq2, cq2 = sin(q2), cos(q2)
+    s2, c2 = s1 * cq2 + c1 * sq2, c1 * cq2 - s1 * sq2
+    s12, c12 = -sq2, cq2
     # n_i . (a_A - g_vec) with g_vec = (0, -g)
     n1a = c1 * aAx - s1 * (aAz + g)
     n2a = c2 * aAx - s2 * (aAz + g)
@@ -305,9 +310,9 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
     h2 = -P.M12 * s12 * th1d * th1d + P.G2 * n2a
     b1 = (tau1 - tau2) - h1
     b2 = tau2 - h2
-    det = M11 * M22 - M12c * M12c
-    th1dd = (M22 * b1 - M12c * b2) / det
-    th2dd = (M11 * b2 - M12c * b1) / det
+    inv_det = 1.0 / (M11 * M22 - M12c * M12c)
+    th1dd = (M22 * b1 - M12c * b2) * inv_det
+    th2dd = (M11 * b2 - M12c * b1) * inv_det
     q1dd = th1dd - alpha_dd
     q2dd = th2dd - th1dd
 
