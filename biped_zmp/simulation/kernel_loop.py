@@ -166,6 +166,7 @@ def run_loop(
     h = 0.5 * T
     h6 = T / 6
     done = False
+    countdown = 0
     for k in range(steps + 1):
         t = k * T
         ank = ankle_reference(ankle, t)
@@ -177,7 +178,9 @@ def run_loop(
             ta = -excite[2] * excite[3] * excite[3] * sw
         rear_f, front_f = _sensor_filtered(S, X[n_plant:])
         zmp, valid = _sensor_zmp(S, rear_f, front_f, X[n_plant + 2 * nf])
-        log_now = k % log_every == 0
+        # The log's decimation as a countdown (no integer division per sample).
+        log_now = countdown == 0
+        countdown = log_every - 1 if log_now else countdown - 1
         last = k == steps
         if not last:
             # Discrete updates at t, all from the pre-update values (Drake's semantics).

@@ -119,7 +119,11 @@ def foot_loads(loads, t):
 @_inline
 def ankle_reference(ankle, t):
     """AnkleReferenceSource: centre plus the faded-in sinusoid (centre, amplitude,
-    frequency, start)."""
+    frequency, start).  A zero amplitude gives the centre at rest without the sinusoid's
+    trig, which the source otherwise evaluates at every sample from its start on (the same
+    values: zero times the sinusoid)."""
+    if ankle[1] == 0.0:
+        return ankle[0], 0.0, 0.0
     y = _sinusoid_with_fade_in(t, ankle[1], ankle[2], ankle[3])
     return ankle[0] + y[0], y[1], y[2]
 
