@@ -1,7 +1,18 @@
 """The float core (biped_zmp.model.core and the control laws' cores) against the float path it
-replaced: the modules as they were at commit ``b8b5016`` (read with ``git show``) give the same
-numbers, ``==`` on every output, on random states and inputs; numba's compiled copy of the same
-source agrees too."""
+replaced and against its own reference commit.
+
+* The modules as they were at commit ``b8b5016`` (read with ``git show``): the estimator and the
+  sliding-mode law give the same bits (``==``); the plant, the SMART kinematics and the outer-loop
+  update agree to 1e-13 of each output's range (the core now takes theta_2's trig by the
+  angle-addition identities and divides once where it divided three times, which is exact in
+  algebra but not in the last bit; the outer-loop law's arithmetic was reordered since).
+* The core as it is at :data:`CORE_COMMIT` (the commit of those formulas): ``==`` on every
+  output of the plant and the SMART kinematics, so any later change of its roundoff is a
+  deliberate re-basing, as this one was.
+* numba's compiled copy of the same source gives the same bits as Python's floats.
+
+Both sides of every comparison run on this machine, so none depends on the CPU's roundoff.
+"""
 
 import dataclasses
 import inspect
@@ -37,21 +48,26 @@ from biped_zmp.paper.estimated_model import EstimatedMotorModel
 from biped_zmp.simulation.cascade import default_outer_loop_params, default_regulator
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The commit whose float path the core must reproduce bit for bit.
+#: The float path before the core existed: the old formulas.
 REFERENCE_COMMIT = "b8b5016"
+#: The commit of the core's current formulas, which it must reproduce bit for bit.
+CORE_COMMIT = "4354d0b"
+#: Agreement with the old formulas, relative to each output's largest magnitude over the
+#: random inputs (a few ulps of the terms that cancel in the accelerations).
+OLD_FORMULAS_RTOL = 1e-13
 
 
-def _old_source(path: str) -> str:
+def _old_source(path: str, commit: str = REFERENCE_COMMIT) -> str:
     try:
         return subprocess.run(
-            ["git", "show", f"{REFERENCE_COMMIT}:{path}"],
+            ["git", "show", f"{commit}:{path}"],
             cwd=ROOT,
             check=True,
             capture_output=True,
             text=True,
         ).stdout
     except (OSError, subprocess.CalledProcessError):
-        pytest.skip(f"git history with commit {REFERENCE_COMMIT} is not available")
+        pytest.skip(f"git history with {commit}:{path} is not available")
 
 
 def _load(name: str, source: str, replace=()) -> types.ModuleType:
@@ -60,7 +76,7 @@ def _load(name: str, source: str, replace=()) -> types.ModuleType:
         source = source.replace(old, new)
     module = types.ModuleType(name)
     sys.modules[name] = module  # dataclasses look their module up
-    exec(compile(source, f"<{REFERENCE_COMMIT}:{name}>", "exec"), module.__dict__)
+    exec(compile(source, f"<{name}>", "exec"), module.__dict__)
     return module
 
 
@@ -73,8 +89,12 @@ def old():
         [("from biped_zmp.model.smart import SmartLinkage", "from _old_smart import SmartLinkage")],
     )
     sensors = _load("_old_sensors", _old_source("biped_zmp/model/sensors.py"))
-    inner = _load("_old_inner_loop", _old_source("biped_zmp/controllers/inner_loop.py"))
-    outer = _load("_old_zmp_controller", _old_source("biped_zmp/controllers/zmp_controller.py"))
+    inner = _load("_old_inner_loop", _old_source("biped_zmp/control/inner_loop.py"))
+    outer = _load(
+        "_old_zmp_controller",
+        _old_source("biped_zmp/control/zmp_controller.py"),
+        [("from biped_zmp.control.", "from biped_zmp.controllers.")],
+    )
     yield types.SimpleNamespace(smart=smart, plant=plant, sensors=sensors, inner=inner, outer=outer)
     for name in (
         "_old_smart",
@@ -105,41 +125,91 @@ PROTOTYPES = {
 }
 
 
+def _assert_close_by_range(new_rows, ref_rows, keys, rtol=OLD_FORMULAS_RTOL):
+    """Each column of ``new_rows`` within ``rtol`` of its largest magnitude in ``ref_rows``."""
+    new, ref = np.asarray(new_rows, float), np.asarray(ref_rows, float)
+    assert new.shape == ref.shape
+    for j, key in enumerate(keys):
+        scale = np.max(np.abs(ref[:, j]))
+        err = np.max(np.abs(new[:, j] - ref[:, j]))
+        assert err <= rtol * scale, (key, err, scale)
+
+
+@pytest.fixture(scope="module")
+def reference_core():
+    """:mod:`biped_zmp.model.core` as it was at :data:`CORE_COMMIT`."""
+    module = _load("_reference_core", _old_source("biped_zmp/model/core.py", CORE_COMMIT))
+    yield module
+    sys.modules.pop("_reference_core", None)
+
+
 @pytest.mark.parametrize("name", sorted(PROTOTYPES))
-def test_evaluate_prototype_is_bit_identical_to_the_old_float_path(old, name):
+def test_evaluate_prototype_agrees_with_the_old_float_path(old, name):
     params = PROTOTYPES[name]
-    K_new, K_old = PrototypeScalars(params), old.plant.PrototypeScalars(params)
+    K_new, K_old = PrototypeScalars(params), old.plant._Constants(params)
     rng = np.random.default_rng(7)
-    for x, u, plat, loads in _random_inputs(params, rng, 300):
-        for want in (True, False):
+    for want in (True, False):
+        new_rows, ref_rows, keys = [], [], None
+        for x, u, plat, loads in _random_inputs(params, rng, 300):
             new = evaluate_prototype(K_new, x, u, plat, loads, want_forces=want)
             ref = old.plant.evaluate_prototype(K_old, x, u, plat, loads, want_forces=want)
-            for key, value in ref.items():
-                assert new[key] == value, key
+            keys = sorted(ref)
+            assert set(new) >= set(ref)
+            new_rows.append([np.ravel(new[k]) for k in keys])
+            ref_rows.append([np.ravel(ref[k]) for k in keys])
+        widths = [len(v) for v in ref_rows[0]]
+        flat = [f"{k}[{i}]" for k, w in zip(keys, widths) for i in range(w)]
+        _assert_close_by_range(
+            [np.concatenate(r) for r in new_rows], [np.concatenate(r) for r in ref_rows], flat
+        )
 
 
-def test_smart_kinematics_are_bit_identical(old):
+def test_smart_kinematics_agree_with_the_old_formulas(old):
     params = PrototypeParams()
     rng = np.random.default_rng(1)
     for sp in (params.ankle_smart, params.trunk_smart):
         new, ref = SmartLinkage(sp), old.smart.SmartLinkage(sp)
-        assert new.toggle_motor_angles == ref.toggle_motor_angles
-        assert new.half_travel == ref.half_travel
-        for gamma in rng.uniform(*ref.toggle_motor_angles, size=200):
-            assert new.joint_angle_derivatives(float(gamma)) == ref.joint_angle_derivatives(
-                float(gamma)
-            )
-            assert new.joint_angle(float(gamma)) == ref.joint_angle(float(gamma))
-        gammas = rng.uniform(*ref.toggle_motor_angles, size=50)
-        for a, b in zip(new.joint_angle_derivatives(gammas), ref.joint_angle_derivatives(gammas)):
-            np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(new.toggle_motor_angles, ref.toggle_motor_angles, rtol=1e-13)
+        np.testing.assert_allclose(new.half_travel, ref.half_travel, rtol=1e-13)
+        gammas = rng.uniform(*ref.toggle_motor_angles, size=200)
+        new_rows = [new.joint_angle_derivatives(float(g)) + (new.joint_angle(float(g)),)
+                    for g in gammas]  # fmt: skip
+        ref_rows = [ref.joint_angle_derivatives(float(g)) + (ref.joint_angle(float(g)),)
+                    for g in gammas]  # fmt: skip
+        _assert_close_by_range(new_rows, ref_rows, ("q", "dq", "d2q", "joint_angle"))
+        arrays = rng.uniform(*ref.toggle_motor_angles, size=50)
+        _assert_close_by_range(
+            np.transpose(new.joint_angle_derivatives(arrays)),
+            np.transpose(ref.joint_angle_derivatives(arrays)),
+            ("q", "dq", "d2q"),
+        )
 
 
-def test_biped_plant_outputs_are_bit_identical(old):
+def test_core_is_bit_identical_to_its_reference_commit(reference_core):
+    """The plant (both sides of the backlash, with and without forces) and the SMART
+    kinematics give the bits of :data:`CORE_COMMIT`."""
+    rng = np.random.default_rng(9)
+    for name, params in sorted(PROTOTYPES.items()):
+        P = plant_constants(params)
+        for x, u, plat, loads in _random_inputs(params, rng, 300):
+            for want in (True, False):
+                assert core.prototype(P, x, u, plat, loads, want) == reference_core.prototype(
+                    P, x, u, plat, loads, want
+                ), name
+        for L in (P.smart1, P.smart2):
+            for gamma in rng.normal(size=100) * 300.0 + L.gc:
+                g = float(gamma)
+                assert core.smart_joint(L, g) == reference_core.smart_joint(L, g)
+                assert core.smart_joint_ratio(L, g) == reference_core.smart_joint_ratio(L, g)
+                assert core.smart_joint_angle(L, g) == reference_core.smart_joint_angle(L, g)
+
+
+def test_biped_plant_outputs_agree_with_the_old_float_path(old):
     params = PROTOTYPES["backlash"]
     systems = (BipedPlant(params), old.plant.BipedPlant(params))
     contexts = [s.CreateDefaultContext() for s in systems]
     rng = np.random.default_rng(2)
+    new_rows, ref_rows = [], []
     for x, u, plat, loads in _random_inputs(params, rng, 50):
         outputs = []
         for system, context in zip(systems, contexts):
@@ -154,8 +224,10 @@ def test_biped_plant_outputs_are_bit_identical(old):
                     for name in ("load_cell_forces", "true_zmp")
                 ]
             )
-        for a, b in zip(*outputs):
-            np.testing.assert_array_equal(a, b)
+        new_rows.append(np.concatenate(outputs[0]))
+        ref_rows.append(np.concatenate(outputs[1]))
+    keys = [f"xdot[{i}]" for i in range(8)] + ["rear_N", "front_N", "true_zmp"]
+    _assert_close_by_range(new_rows, ref_rows, keys)
 
 
 def test_estimator_is_bit_identical(old):
@@ -198,8 +270,12 @@ def test_estimated_motor_terms_core_equals_the_model():
         )
 
 
-def test_outer_loop_update_is_bit_identical(old):
-    """Through both regions, a switch each way, the speed limit and a travel limit."""
+def test_outer_loop_update_agrees_with_the_old_float_path(old):
+    """Through both regions, a switch each way, the speed limit and a travel limit.  Until
+    the first switch each update is within 1e-13 of the group's largest entry (the law's
+    arithmetic was reordered since the reference commit, which moves last bits) and the
+    switch comes at the same sample; from the switch on the bumpless transfer is the current
+    design, not the old one (its own tests: test_outer_loop_backends, test_bumpless*)."""
     params = default_outer_loop_params(PrototypeParams())
     end = default_regulator() * 0.8
     new = ZmpHinfController(default_regulator(), end, params)
@@ -213,6 +289,7 @@ def test_outer_loop_update_is_bit_identical(old):
     contexts = [s.CreateDefaultContext() for s in (new, ref)]
     rng = np.random.default_rng(6)
     regions, positions = [], []
+    compared = 0
     for k in range(6000):
         zmp = [0.3 * np.sin(k * 0.0008) + 0.01 * rng.normal()]
         ankle_speed = [20.0 * rng.normal()]
@@ -221,15 +298,22 @@ def test_outer_loop_update_is_bit_identical(old):
             system.get_zmp_reference_input_port().FixValue(context, [0.0])
             system.get_ankle_reference_speed_input_port().FixValue(context, ankle_speed)
         values = [s.EvalUniquePeriodicDiscreteUpdate(c) for s, c in zip((new, ref), contexts)]
-        for i in range(values[0].num_groups()):
-            np.testing.assert_array_equal(
-                values[0].get_vector(i).get_value(), values[1].get_vector(i).get_value()
-            )
         for context, value in zip(contexts, values):
             context.SetDiscreteState(value)
         internal = contexts[0].get_discrete_state(new.internal_state_index()).get_value()
         positions.append(internal[0])
         regions.append(internal[2])
+        if not compared and regions[-1] != regions[0]:
+            old_internal = contexts[1].get_discrete_state(ref.internal_state_index()).get_value()
+            assert old_internal[2] == internal[2], k  # the old law switches at this sample too
+            compared = k
+        if not compared:
+            for i in range(values[0].num_groups()):
+                a, b = values[0].get_vector(i).get_value(), values[1].get_vector(i).get_value()
+                np.testing.assert_allclose(
+                    a, b, rtol=0.0, atol=OLD_FORMULAS_RTOL * np.max(np.abs(b))
+                )
+    assert compared > 100  # the comparison covered the run up to the first switch
     assert np.count_nonzero(np.diff(regions)) >= 2  # to the end regulator and back
     assert max(positions) == params.trunk_max_motor_rad
 
