@@ -3,7 +3,7 @@ reaction, and the force-sensor filter with its ZMP (Caballero et al. 2004, secs.
 
 Plain functions of a constants :class:`~typing.NamedTuple` (every prototype parameter, the
 SMART geometry included, is runtime data) returning tuples.  Their math (``sin, cos, sqrt,
-atan2, fmin, fmax, where_greater, all_zero``) are this module's globals, bound to Python floats
+atan2, asin, fmin, fmax, where_greater, all_zero``) are this module's globals, bound to Python floats
 here; :data:`NUMPY` and :data:`DRAKE` are the same functions rebound to float arrays and to
 AutoDiffXd / symbolic.Expression (:func:`biped_zmp.util.scalar.rebind`), and
 :mod:`biped_zmp.simulation.kernel` compiles them with numba.  The systems
@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 # The float backend (other backends rebind these names, biped_zmp.util.scalar.rebind).
-sin, cos, sqrt, atan2 = (FLOAT_MATH[k] for k in ("sin", "cos", "sqrt", "atan2"))
+sin, cos, sqrt, atan2, asin = (FLOAT_MATH[k] for k in ("sin", "cos", "sqrt", "atan2", "asin"))
 fmin, fmax = FLOAT_MATH["fmin"], FLOAT_MATH["fmax"]
 where_greater, all_zero = FLOAT_MATH["where_greater"], FLOAT_MATH["all_zero"]
 
@@ -192,8 +192,15 @@ def smart_rocker_from_crank(L, cphi, sphi):
 def smart_joint_angle(L, gamma):
     """Joint angle ``q`` [rad] for motor angle ``gamma`` [motor rad]."""
     ux, uy = smart_rocker_direction(L, smart_crank_angle(L, gamma))
-    mx, my = L.umid_x, L.umid_y
-    return L.s * atan2(mx * uy - my * ux, mx * ux + my * uy)
+    return _rocker_swing(L, ux, uy)
+
+
+def _rocker_swing(L, ux, uy):
+    # The rocker's angle from its mid direction: the arcsine of the two unit vectors' cross
+    # product.  A crank-rocker's rocker swings between its toggles for every crank angle, so
+    # the angle never exceeds the half travel, which SmartLinkage keeps below 80 degrees:
+    # there the arcsine is the angle (exact in algebra) and costs two thirds of an atan2.
+    return L.s * asin(L.umid_x * uy - L.umid_y * ux)
 
 
 def _smart_closure(L, gamma):
@@ -203,8 +210,7 @@ def _smart_closure(L, gamma):
     phi = smart_crank_angle(L, gamma)
     cphi, sphi = cos(phi), sin(phi)
     ux, uy = smart_rocker_from_crank(L, cphi, sphi)  # (cos psi, sin psi)
-    mx, my = L.umid_x, L.umid_y
-    q = L.s * atan2(mx * uy - my * ux, mx * ux + my * uy)
+    q = _rocker_swing(L, ux, uy)
     # cos(psi - phi), sin(psi - phi)
     cd = ux * cphi + uy * sphi
     sd = uy * cphi - ux * sphi
@@ -450,6 +456,7 @@ CORE_FUNCTIONS = (
     smart_rocker_direction,
     smart_rocker_from_crank,
     smart_joint_angle,
+    _rocker_swing,
     _smart_closure,
     smart_joint,
     smart_joint_ratio,

@@ -29,6 +29,7 @@ from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import check_number, fail, require
 
 __all__ = [
+    "MAX_HALF_SWING_DEG",
     "SmartLinkageParams",
     "SmartLinkage",
     "smart_linkage",
@@ -48,6 +49,10 @@ __all__ = [
     "ANKLE_SIN_AMPLITUDE",
     "TRUNK_SIN_AMPLITUDE",
 ]
+
+#: The largest rocker half swing a linkage may have [deg] (the core's arcsine; a crank-rocker
+#: of the paper's kind swings about 10-30 degrees each way).
+MAX_HALF_SWING_DEG = 80.0
 
 #: Gearhead ratio, motor rad per crank rad (the 1/236 of the estimated model, sec. 8).
 PAPER_GEAR_RATIO = GEAR_RATIO
@@ -256,6 +261,14 @@ class SmartLinkage:
         cross_e = self._umid[0] * ue[1] - self._umid[1] * ue[0]
         self._s = 1.0 if cross_e > 0 else -1.0
         self._q0 = self._s * math.atan2(cross_e, self._umid[0] * ue[0] + self._umid[1] * ue[1])
+        # The core takes the rocker's angle from its mid direction by an arcsine
+        # (core._rocker_swing), which needs the swing well below 90 degrees.
+        require(
+            abs(self._q0) <= math.radians(MAX_HALF_SWING_DEG),
+            "SmartLinkageParams.lengths (rocker half swing)",
+            f"a linkage whose rocker half swing is at most {MAX_HALF_SWING_DEG:g} deg",
+            f"{math.degrees(abs(self._q0)):.3f} deg",
+        )
         # Crank angle at joint mid travel, q(phi_c) = 0.
         self._phi_c = brentq(
             self._q_of_phi_float, self._phi_start, self._phi_end, xtol=1e-15, rtol=1e-15

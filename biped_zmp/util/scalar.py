@@ -116,6 +116,7 @@ def _math_of(ops, all_zero) -> dict:
         "cos": ops.cos,
         "sqrt": ops.sqrt,
         "atan2": ops.atan2,
+        "asin": ops.asin,
         "fmin": ops.min,
         "fmax": ops.max,
         "where_greater": ops.where_greater,
