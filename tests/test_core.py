@@ -4,7 +4,8 @@ replaced and against its own reference commit.
 * The modules as they were at commit ``b8b5016`` (read with ``git show``): the estimator and the
   sliding-mode law give the same bits (``==``); the plant, the SMART kinematics and the outer-loop
   update agree to 1e-13 of each output's range (the core now takes theta_2's trig by the
-  angle-addition identities and divides once where it divided three times, which is exact in
+  angle-addition identities, divides once where it divided three times and takes the SMART
+  rocker's swing by an arcsine instead of an atan2, which is exact in
   algebra but not in the last bit; the outer-loop law's arithmetic was reordered since).
 * The core as it is at :data:`CORE_COMMIT` (the commit of those formulas): ``==`` on every
   output of the plant and the SMART kinematics, so any later change of its roundoff is a
@@ -51,7 +52,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: The float path before the core existed: the old formulas.
 REFERENCE_COMMIT = "b8b5016"
 #: The commit of the core's current formulas, which it must reproduce bit for bit.
-CORE_COMMIT = "4354d0b"
+CORE_COMMIT = "35ae05c"
 #: Agreement with the old formulas, relative to each output's largest magnitude over the
 #: random inputs (a few ulps of the terms that cancel in the accelerations).
 OLD_FORMULAS_RTOL = 1e-13

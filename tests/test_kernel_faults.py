@@ -19,7 +19,10 @@ EXACT_S = 0.08
 
 FAULTS = {
     "dropout": LoadCellFault("front", "dropout", START_S, 0.2),
-    "stuck": LoadCellFault("front", "stuck", START_S),
+    # Latched one sample before the load lands, so that the held reading misses it: latched
+    # after, it equals the moving reading to within the relay's roundoff and the check below
+    # that the fault changed the ZMP measured roundoff, not the fault.
+    "stuck": LoadCellFault("front", "stuck", START_S - SAMPLE_S),
     "saturate": LoadCellFault("front", "saturate", START_S, saturation_N=5.0),
     "noise_burst": LoadCellFault("rear", "noise_burst", START_S, 0.3, noise_std_N=20.0, seed=7),
 }
@@ -46,7 +49,9 @@ def test_load_cell_faults_equal_the_injector(name):
     )
     k, d = _compare(config, 0.12)
     # The fault changed the measured ZMP (else the comparison shows nothing).
-    plain = kernel.simulate_kernel(CascadeConfig(foot_loads=config.foot_loads), 0.12)
+    plain = kernel.simulate_kernel(
+        CascadeConfig(foot_loads=config.foot_loads, log_period_s=SAMPLE_S), 0.12
+    )
     plain_zmp = np.interp(k.t, plain.t, plain.zmp)
     assert np.abs(k.zmp - plain_zmp)[k.t < EXACT_S].max() > 2e-5
 

@@ -10,6 +10,7 @@ from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDif
 from pydrake.symbolic import Expression, Variable
 from pydrake.systems.primitives import FirstOrderTaylorApproximation
 
+from biped_zmp.model import core
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.model.single_support import SingleSupportModel
@@ -131,7 +132,9 @@ def test_transmission_ratio_unbounded_at_toggles(lk, a_i, gc):
         assert trs[1] > trs[0] > 0
         assert trs[1] / trs[0] == pytest.approx(100.0, rel=0.02)  # ~ 1/delta
         assert ks[1] == pytest.approx(ks[0], rel=0.01)
-        assert lk.transmission_ratio(toggle) > 1e9 * lk.transmission_ratio(gc)
+        # At the toggle itself dq/dgamma is zero in exact arithmetic: its computed value is
+        # roundoff of either sign, so the claim is on the magnitude.
+        assert abs(lk.transmission_ratio(toggle)) > 1e9 * lk.transmission_ratio(gc)
     # finite in mid travel: tr(gamma_c) = N / a_i by design (1416, 472)
     assert_allclose(lk.transmission_ratio(gc), N / a_i, rtol=1e-9)
     tr_mid = [lk.transmission_ratio(g) for g in _interior(lk, margin=0.2)]
@@ -385,3 +388,27 @@ def test_end_stops_sit_at_the_stated_fraction_of_the_crank_travel(make):
     assert (ds.stop_lo[1], ds.stop_hi[1]) == end_stop_motor_angles(
         ds.linkages[1], PrototypeParams().end_stops.crank_limit_fraction
     )
+
+
+def test_rocker_half_swing_above_the_arcsine_limit_rejected():
+    # 81 deg each way: the core's arcsine of the rocker's swing would not be the angle near 90.
+    with pytest.raises(ValueError, match=r"rocker half swing.*at most 80 deg"):
+        SmartLinkage(SmartLinkageParams(0.03, 0.035, 0.0305, 0.035))
+
+
+@pytest.mark.parametrize(
+    "lengths",
+    [tuple(GOOD.values()), (0.03, 0.04, 0.031, 0.04)],  # 76.7 deg each way
+)
+def test_rocker_swing_by_arcsine_is_the_atan2_angle_for_every_crank_angle(lengths):
+    """The rocker of a crank-rocker stays between its toggles for every crank angle (beyond
+    the motor travel too), so the core's arcsine equals the quadrant-aware angle."""
+    lk = SmartLinkage(SmartLinkageParams(*lengths))
+    L = lk.core
+    for phi in np.linspace(0.0, 2.0 * math.pi, 721):
+        ux, uy = core.smart_rocker_direction(L, float(phi))
+        cross, dot = L.umid_x * uy - L.umid_y * ux, L.umid_x * ux + L.umid_y * uy
+        assert dot > 0.0
+        q = core.smart_joint_angle(L, L.gc + L.N * (float(phi) - L.phi_c))
+        assert abs(q - L.s * math.atan2(cross, dot)) <= 1e-13
+        assert abs(q) <= lk.half_travel + 1e-12
