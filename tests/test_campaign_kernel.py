@@ -70,7 +70,10 @@ def test_load_cell_noise_has_the_drake_diagrams_statistics():
     mine = np.array([spread(kernel.simulate_kernel(config(s), 6.0)) for s in range(40)])
     drake = np.array([spread(build_cascade_diagram(config(s)).simulate(6.0)) for s in range(4)])
     quiet = kernel.simulate_kernel(CascadeConfig(log_period_s=0.9e-3), 6.0)
-    assert spread(quiet) < 1e-6  # at rest, the fluctuation is the noise's
     print(f"zmp std from noise: kernel {mine.mean():.4g} (40 runs), Drake {drake} (4 runs)")
     assert drake.mean() > 1e-4
+    # At rest the fluctuation is the noise's.  Without noise the relay loop still amplifies
+    # the resting point's last-bit residual (its accelerations are 1e-29 rad/s^2, or exactly
+    # zero, as fsolve's roundoff falls): 1.5e-5 here, 1 % of the noise's.
+    assert spread(quiet) < 0.05 * mine.mean()
     assert abs(mine.mean() / drake.mean() - 1) < 0.15

@@ -311,8 +311,11 @@ def test_outer_loop_update_agrees_with_the_old_float_path(old):
         if not compared:
             for i in range(values[0].num_groups()):
                 a, b = values[0].get_vector(i).get_value(), values[1].get_vector(i).get_value()
+                # The law's state has grown entries at its end since (the previous error of
+                # the bumpless transfer): the old layout is its prefix.
+                assert a.size >= b.size
                 np.testing.assert_allclose(
-                    a, b, rtol=0.0, atol=OLD_FORMULAS_RTOL * np.max(np.abs(b))
+                    a[: b.size], b, rtol=0.0, atol=OLD_FORMULAS_RTOL * np.max(np.abs(b))
                 )
     assert compared > 100  # the comparison covered the run up to the first switch
     assert np.count_nonzero(np.diff(regions)) >= 2  # to the end regulator and back

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import gc
 import time
 import warnings
 from pathlib import Path
@@ -407,6 +408,14 @@ class InlineExecutor(cf.Executor):
         return future
 
 
+def _worker_start() -> None:
+    """A pool worker's start: what it inherited (the package, Drake, numpy: some 200,000
+    objects) moves out of the cyclic garbage collector's reach.  A full collection over them
+    came every hundred runs or so and cost about 1 ms per 10 s run; the runs' own garbage is
+    still collected."""
+    gc.freeze()
+
+
 def _tasks(spec: CampaignSpec, done: set) -> list:
     """``(scenario, sample ids)`` still to run.  Kernel and batched chunks are fixed id ranges
     (a resumed chunk reruns with the same copies; runs already in the file are not appended
@@ -489,7 +498,7 @@ def run_campaign(
         # instead of each compiling.
         compile_kernel()
     if own:
-        executor = cf.ProcessPoolExecutor(max_workers=max_workers)
+        executor = cf.ProcessPoolExecutor(max_workers=max_workers, initializer=_worker_start)
     n_run = 0
     try:
         with open(path, "a", encoding="utf-8") as fh:
