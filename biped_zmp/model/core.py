@@ -3,7 +3,7 @@ reaction, and the force-sensor filter with its ZMP (Caballero et al. 2004, secs.
 
 Plain functions of a constants :class:`~typing.NamedTuple` (every prototype parameter, the
 SMART geometry included, is runtime data) returning tuples.  Their math (``sin, cos, sqrt,
-atan2, fmin, fmax, where_greater, all_zero``) are this module's globals, bound to Python floats
+atan2, asin, fmin, fmax, where_greater, all_zero``) are this module's globals, bound to Python floats
 here; :data:`NUMPY` and :data:`DRAKE` are the same functions rebound to float arrays and to
 AutoDiffXd / symbolic.Expression (:func:`biped_zmp.util.scalar.rebind`), and
 :mod:`biped_zmp.simulation.kernel` compiles them with numba.  The systems
@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 # The float backend (other backends rebind these names, biped_zmp.util.scalar.rebind).
-sin, cos, sqrt, atan2 = (FLOAT_MATH[k] for k in ("sin", "cos", "sqrt", "atan2"))
+sin, cos, sqrt, atan2, asin = (FLOAT_MATH[k] for k in ("sin", "cos", "sqrt", "atan2", "asin"))
 fmin, fmax = FLOAT_MATH["fmin"], FLOAT_MATH["fmax"]
 where_greater, all_zero = FLOAT_MATH["where_greater"], FLOAT_MATH["all_zero"]
 
@@ -180,19 +180,27 @@ def smart_rocker_from_crank(L, cphi, sphi):
     wx = a * cphi - d
     wy = a * sphi
     e2 = wx * wx + wy * wy
-    e = sqrt(e2)
-    cb = (c * c + e2 - b * b) / (2.0 * c * e)
+    # One division for the three quotients by e (the law of cosines' cb and the unit vector).
+    inv_e = 1.0 / sqrt(e2)
+    cb = (c * c + e2 - b * b) * (inv_e * (0.5 / c))
     sb = sqrt(1.0 - cb * cb)
-    ux = (cb * wx - L.sig * sb * wy) / e
-    uy = (cb * wy + L.sig * sb * wx) / e
+    ux = (cb * wx - L.sig * sb * wy) * inv_e
+    uy = (cb * wy + L.sig * sb * wx) * inv_e
     return ux, uy
 
 
 def smart_joint_angle(L, gamma):
     """Joint angle ``q`` [rad] for motor angle ``gamma`` [motor rad]."""
     ux, uy = smart_rocker_direction(L, smart_crank_angle(L, gamma))
-    mx, my = L.umid_x, L.umid_y
-    return L.s * atan2(mx * uy - my * ux, mx * ux + my * uy)
+    return _rocker_swing(L, ux, uy)
+
+
+def _rocker_swing(L, ux, uy):
+    # The rocker's angle from its mid direction: the arcsine of the two unit vectors' cross
+    # product.  A crank-rocker's rocker swings between its toggles for every crank angle, so
+    # the angle never exceeds the half travel, which SmartLinkage keeps below 80 degrees:
+    # there the arcsine is the angle (exact in algebra) and costs two thirds of an atan2.
+    return L.s * asin(L.umid_x * uy - L.umid_y * ux)
 
 
 def _smart_closure(L, gamma):
@@ -202,8 +210,7 @@ def _smart_closure(L, gamma):
     phi = smart_crank_angle(L, gamma)
     cphi, sphi = cos(phi), sin(phi)
     ux, uy = smart_rocker_from_crank(L, cphi, sphi)  # (cos psi, sin psi)
-    mx, my = L.umid_x, L.umid_y
-    q = L.s * atan2(mx * uy - my * ux, mx * ux + my * uy)
+    q = _rocker_swing(L, ux, uy)
     # cos(psi - phi), sin(psi - phi)
     cd = ux * cphi + uy * sphi
     sd = uy * cphi - ux * sphi
@@ -295,8 +302,12 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
     th2 = th1 + q2
     th1d = alpha_d + q1d
     th2d = th1d + q2d
-    s1, c1, s2, c2 = sin(th1), cos(th1), sin(th2), cos(th2)
-    s12, c12 = sin(th1 - th2), cos(th1 - th2)
+    # theta_2 = theta_1 + q_2: its sine and cosine by the angle-addition identities, and
+    # theta_1 - theta_2 = -q_2 (one sincos fewer per evaluation).
+    s1, c1 = sin(th1), cos(th1)
+    sq2, cq2 = sin(q2), cos(q2)
+    s2, c2 = s1 * cq2 + c1 * sq2, c1 * cq2 - s1 * sq2
+    s12, c12 = -sq2, cq2
     # n_i . (a_A - g_vec) with g_vec = (0, -g)
     n1a = c1 * aAx - s1 * (aAz + g)
     n2a = c2 * aAx - s2 * (aAz + g)
@@ -305,9 +316,9 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
     h2 = -P.M12 * s12 * th1d * th1d + P.G2 * n2a
     b1 = (tau1 - tau2) - h1
     b2 = tau2 - h2
-    det = M11 * M22 - M12c * M12c
-    th1dd = (M22 * b1 - M12c * b2) / det
-    th2dd = (M11 * b2 - M12c * b1) / det
+    inv_det = 1.0 / (M11 * M22 - M12c * M12c)
+    th1dd = (M22 * b1 - M12c * b2) * inv_det
+    th2dd = (M11 * b2 - M12c * b1) * inv_det
     q1dd = th1dd - alpha_dd
     q2dd = th2dd - th1dd
 
@@ -445,6 +456,7 @@ CORE_FUNCTIONS = (
     smart_rocker_direction,
     smart_rocker_from_crank,
     smart_joint_angle,
+    _rocker_swing,
     _smart_closure,
     smart_joint,
     smart_joint_ratio,
