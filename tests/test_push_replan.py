@@ -18,7 +18,7 @@ from biped_zmp.design.push_force_estimator import PushForceEstimator, sensor_fil
 from biped_zmp.design.single_support import design_single_support_regulator, servo_model
 from biped_zmp.design.trunk_lp import trunk_coefficients, trunk_table
 from biped_zmp.experiments.push_replan import ReplanParams, TrunkReplanner, run_replanning
-from biped_zmp.experiments.push_replan_study import replan_threshold
+from biped_zmp.experiments.push_replan_study import REPLAN_VARIANTS, replan_threshold
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.single_support_reduced import single_support_eq2
@@ -141,3 +141,21 @@ def test_the_terminal_rest_plan_takes_a_four_second_push_the_inner_loop_alone_ca
     assert held.outcome.status == "tipped"
     run = run_replanning(fast, push, 6.3, ReplanParams(terminal_weight=1.0, plan_from="reference"))
     assert not run.rotated
+
+
+@pytest.mark.slow
+def test_the_led_floor_plan_takes_a_one_second_push_the_inner_loop_alone_cannot():
+    """32.5 N s over 1 s, between the inner loop alone's threshold bracket (31.2-31.8 N s)
+    and the `floor_lead` loop's (33.6-34.2): with the trunk held the foot tips, with the
+    re-planning loop it stays flat."""
+    cfg = SingleSupportConfig(params=PARAMS, closed_loop=False)
+    fast = prepare_fast(cfg)
+    push = TrunkPush(32.5, 0.3, 1.0)
+    assert fast.simulate(push, 3.3).outcome.status == "tipped"
+    run = run_replanning(fast, push, 3.3, REPLAN_VARIANTS["floor_lead"])
+    assert not run.rotated
+    # It is the hip strategy in small: a lean back started within 0.1 s of the onset, then
+    # braked (the trunk accelerated toward the push) while the push peaks.
+    t, ref = run.log[0], run.log[14]
+    assert np.max(ref[(t > 0.3) & (t < 0.4)]) > 100.0
+    assert np.min(ref[(t > 0.6) & (t < 1.0)]) < -100.0

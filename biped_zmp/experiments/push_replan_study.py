@@ -27,7 +27,8 @@ __all__ = ["REPLAN_VARIANTS", "ReplanThreshold", "replan_threshold", "replan_tab
 #: the same from the tracked reference with the final rest's margin weighted as the worst
 #: one; the estimate extrapolated along its slope; the held push with the worst margin kept
 #: above the shaper's acceleration budget (0.1) and the final rest's margin maximised, the
-#: acceleration limited as the shaper's; three branches (held, growing, ended).
+#: acceleration limited as the shaper's; the same with the held estimate advanced along its
+#: slope by its own lag; three branches (held, growing, ended).
 _LAG_S = sensor_filter_lag_s()
 REPLAN_VARIANTS = {
     "held": ReplanParams(),
@@ -38,6 +39,13 @@ REPLAN_VARIANTS = {
         plan_from="reference",
         margin_floor=TRUNK_ACCELERATION_ZMP_BUDGET,
         acceleration_limit_motor_rad_s2=trunk_acceleration_limit(),
+    ),
+    "floor_lead": ReplanParams(
+        terminal_weight=1.0,
+        plan_from="reference",
+        margin_floor=TRUNK_ACCELERATION_ZMP_BUDGET,
+        acceleration_limit_motor_rad_s2=trunk_acceleration_limit(),
+        lag_s=_LAG_S,
     ),
     "branches": ReplanParams(
         predictor="scenarios",
