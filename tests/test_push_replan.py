@@ -19,6 +19,7 @@ from biped_zmp.design.single_support import design_single_support_regulator, ser
 from biped_zmp.design.trunk_lp import trunk_coefficients, trunk_table
 from biped_zmp.experiments.push_replan import ReplanParams, TrunkReplanner, run_replanning
 from biped_zmp.experiments.push_replan_study import REPLAN_VARIANTS, replan_threshold
+from biped_zmp.experiments.push_replan_system import build_single_support_replanning_diagram
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.single_support_reduced import single_support_eq2
@@ -159,3 +160,28 @@ def test_the_led_floor_plan_takes_a_one_second_push_the_inner_loop_alone_cannot(
     t, ref = run.log[0], run.log[14]
     assert np.max(ref[(t > 0.3) & (t < 0.4)]) > 100.0
     assert np.min(ref[(t > 0.6) & (t < 1.0)]) < -100.0
+
+
+def test_the_drake_system_and_its_compiled_twin_agree():
+    """The re-planning loop as a Drake system in the cascade's diagram, against the same loop
+    around the compiled cascade run in chunks: a 1 s push of 20 N s, 0.7 s (the trunk leans
+    back 14 motor rad; 22 re-plans), logged at every sample.  Measured 4e-13 on the motor
+    state (the diagram's outer products summed in another order); the re-plans see inputs
+    that close and their linear programs return the same plans."""
+    rp = REPLAN_VARIANTS["floor_lead"]
+    push = TrunkPush(20.0, 0.3, 1.0)
+    cfg = SingleSupportConfig(params=PARAMS, closed_loop=False, push=push, log_period_s=T)
+    diagram, system = build_single_support_replanning_diagram(cfg, rp)
+    duration_s = 778 * T  # 0.7 s, ended on a sample as the twin's chunks are
+    log = diagram.simulate(duration_s)
+    run = run_replanning(
+        prepare_fast(SingleSupportConfig(params=PARAMS, closed_loop=False)), push, 0.7, rp
+    )
+    assert log.t.shape[0] == run.log.shape[1]
+    assert np.array_equal(log.t, run.log[0])
+    scale = np.maximum(np.max(np.abs(run.log[3:9]), axis=1), 1.0)
+    assert np.all(np.max(np.abs(log["motor_state"] - run.log[3:9]), axis=1) / scale < 1e-9)
+    assert np.max(np.abs(log["trunk_motor_reference"] - run.log[12:15])) < 1e-6
+    assert np.max(np.abs(log["zmp"][0] - run.log[2])) < 1e-9
+    assert np.max(run.log[4]) > 280.0  # the plans moved the trunk
+    assert len(run.records) >= 20

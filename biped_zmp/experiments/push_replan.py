@@ -9,6 +9,7 @@ not a controller of the package (no Drake system): the numbers and why it is not
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -373,6 +374,14 @@ class ReplanningLoop:
         self.count = 0
         self.records: list[ReplanRecord] = []
         self.force_N = 0.0
+        self.last_reference = (g0, 0.0, 0.0)  # what the last sample returned
+
+    def __deepcopy__(self, memo):
+        # The estimator, the planner and the plans are not changed by a sample: shared.
+        new = copy.copy(self)
+        new.est_state = self.est_state.copy()
+        new.records = list(self.records)
+        return new
 
     def sample(self, time_s: float, zmp: float, motor_state) -> tuple:
         """One inner-loop sample; returns the reference the inner loop reads now."""
@@ -382,6 +391,7 @@ class ReplanningLoop:
             # The plan solved at the last re-plan takes effect now (its step 1).
             self.current = self.next
         ref = self._reference(self.current, 1 if self.count >= R else 0, j)
+        self.last_reference = ref
         self.est_state = self.estimator.update(self.est_state, motor_state)
         self.force_N = self.estimator.force_N(self.est_state, zmp)
         if j == 0:

@@ -352,10 +352,16 @@ class SingleSupportDiagram:
         return SingleSupportLog(t=t, signals=signals, outcome=outcome, mode_state=mode_state)
 
 
-def build_single_support_diagram(config: SingleSupportConfig | None = None) -> SingleSupportDiagram:
+def build_single_support_diagram(
+    config: SingleSupportConfig | None = None, trunk_reference=None
+) -> SingleSupportDiagram:
     """Plant, estimator, two sliding-mode controllers (ankle + trunk, swing hip), the ZMP
     loop and its set-point shaper (both off when ``config.closed_loop`` is False) and the
     trunk push.  ``trunk_motor_reference`` is logged after the shaper.
+
+    ``trunk_reference``: a system with inputs ``zmp`` (the measured ZMP) and ``motor_state``
+    (the plant's) whose output ``trunk_motor_reference`` (angle, speed, acceleration) is the
+    inner loop's trunk reference in place of the outer loop's (which must then be open).
 
     Logged: ``true_zmp``, ``zmp``, ``foot_angle``, ``mode``, ``motor_state``,
     ``motor_voltage_V``, ``trunk_motor_reference``, ``push_force_N``, ``load_cell_forces``.
@@ -444,6 +450,13 @@ def build_single_support_diagram(config: SingleSupportConfig | None = None) -> S
         )
         builder.Connect(trunk_ref_port, shaper.get_input_port())
         trunk_ref_port = shaper.get_output_port()
+    if trunk_reference is not None:
+        if config.closed_loop:
+            fail("trunk_reference", "a run with the ZMP loop open (closed_loop=False)", "closed")
+        planner = builder.AddNamedSystem("trunk_reference", trunk_reference)
+        builder.Connect(estimator.GetOutputPort("zmp"), planner.GetInputPort("zmp"))
+        builder.Connect(plant.GetOutputPort("motor_state"), planner.GetInputPort("motor_state"))
+        trunk_ref_port = planner.GetOutputPort("trunk_motor_reference")
     _connect_references(builder, ankle.get_output_port(), trunk_ref_port, outer, smc)
     zmp_ref = builder.AddNamedSystem("zmp_reference", ConstantVectorSource([config.zmp_reference]))
     builder.Connect(estimator.GetOutputPort("zmp"), outer.GetInputPort("zmp"))
