@@ -10,15 +10,16 @@ not a controller of the package (no Drake system): the numbers and why it is not
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from dataclasses import dataclass
 
+import highspy
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linprog
 
 from biped_zmp.design.push_force_estimator import PushForceEstimator
-from biped_zmp.design.trunk_lp import stack_families, trajectory_equalities, trunk_table
+from biped_zmp.design.trunk_lp import family_triplets, trajectory_equalities, trunk_table
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.paper.equations import SAMPLE_PERIOD_S
@@ -130,6 +131,8 @@ class TrunkPlan:
     trunk_acceleration_motor_rad_s2: np.ndarray  # (n)
     margin: float
     overload_V: float
+    # The solver's final basis (None: none), to warm-start the next re-plan's solve.
+    basis: object = dataclasses.field(default=None, compare=False, repr=False)
 
     def step(self, j: int) -> tuple:
         """(angle, speed, acceleration) at the start of step ``j`` (held beyond the end)."""
@@ -209,6 +212,7 @@ class TrunkReplanner:
             + [(None, None)] * (n + 2)
             + [(0.0, None), (0.0, None)]
         )
+        self._build_pattern()
 
     def plan(
         self,
@@ -218,12 +222,14 @@ class TrunkReplanner:
         committed_acceleration: float,
         nominal: np.ndarray | None = None,
         nominal_speed: np.ndarray | None = None,
+        warm_start=None,
     ) -> TrunkPlan | None:
         """The plan from ``time_s`` (None if the solver fails).  ``motor_state``: the
         angles and speeds it starts from; ``force_N``: the push over the horizon's n + 1
         points (a number: held; (branches, n + 1): one plan per branch, sharing the first
         free step); ``nominal``, ``nominal_speed``: the trunk angles and speeds (n + 1) to
-        linearise about (default: held at rest at the start's angle)."""
+        linearise about (default: held at rest at the start's angle); ``warm_start``: a
+        previous plan of the same shape whose final basis starts the simplex."""
         forces = np.atleast_2d(np.asarray(force_N, dtype=float))
         parts = [
             self._branch(motor_state, f, committed_acceleration, nominal, nominal_speed)
@@ -231,26 +237,30 @@ class TrunkReplanner:
         ]
         B = len(parts)
         nv = self.nv
-        A_ub = sp.block_diag([q[0] for q in parts], format="csr")
-        b_ub = np.concatenate([q[1] for q in parts])
-        A_eq = sp.block_diag([q[2] for q in parts], format="csr")
-        b_eq = np.concatenate([q[3] for q in parts])
-        if B > 1:
+        if B == 1:
+            # The matrix's pattern is fixed: its values go straight into the stored
+            # row-wise structure (no sparse assembly per re-plan).
+            vals, row_lo, row_hi, col_lo, col_hi = parts[0]
+            start, index, value = self._start, self._index, vals[self._order]
+            cost = self.cost
+        else:
+            mats = [self._matrix(q[0]) for q in parts]
+            A = sp.block_diag(mats, format="csr")
             # One plan until the next re-plan: every branch's first free step is the same.
             rows = np.repeat(np.arange(B - 1), 2)
             cols = np.ravel([[self.ia + 1, b * nv + self.ia + 1] for b in range(1, B)])
-            vals = np.tile([1.0, -1.0], B - 1)
-            link = sp.csr_matrix((vals, (rows, cols)), shape=(B - 1, B * nv))
-            A_eq = sp.vstack((A_eq, link)).tocsr()
-            b_eq = np.concatenate((b_eq, np.zeros(B - 1)))
-        cost = np.concatenate([self.cost / B] * B)
-        bounds = parts[0][4] * B
-        res = linprog(
-            cost, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs"
-        )
-        if res.status != 0:
+            link = sp.csr_matrix((np.tile([1.0, -1.0], B - 1), (rows, cols)), (B - 1, B * nv))
+            A = sp.vstack((A, link)).tocsr()
+            row_lo = np.concatenate([q[1] for q in parts] + [np.zeros(B - 1)])
+            row_hi = np.concatenate([q[2] for q in parts] + [np.zeros(B - 1)])
+            col_lo = np.concatenate([q[3] for q in parts])
+            col_hi = np.concatenate([q[4] for q in parts])
+            start, index, value = A.indptr, A.indices, A.data
+            cost = np.concatenate([self.cost / B] * B)
+        x, basis = self._solve(cost, col_lo, col_hi, row_lo, row_hi, start, index, value,
+                               None if warm_start is None else warm_start.basis)
+        if x is None:
             return None
-        x = res.x
         ig, iv, ia, iw, io = self.ig, self.iv, self.ia, self.iw, self.io
         n, h = self.params.horizon_steps, self.params.step_s
         return TrunkPlan(
@@ -259,11 +269,97 @@ class TrunkReplanner:
             x[ig : ig + n + 1].copy(),
             x[iv : iv + n + 1].copy(),
             x[ia : ia + n].copy(),
-            float(min(x[b * nv + iw] for b in range(B))),
+            # The worst planned margin after step 0 (the objective's variable for it is
+            # free above the floor when only its shortfall is costed: not its value).
+            float(min(x[b * nv + self.im + 1 : b * nv + self.im + n + 1].min() for b in range(B))),
             float(max(x[b * nv + io] for b in range(B))),
+            basis if B == 1 else None,
         )
 
+    def _solve(self, cost, col_lo, col_hi, row_lo, row_hi, start, index, value, basis):
+        """HiGHS on ``min cost x``, ``row_lo <= A x <= row_hi``, ``col_lo <= x <= col_hi``
+        (A row-wise); from ``basis`` when given (the last re-plan's: the dual simplex then
+        starts a few pivots from this LP's optimum).  (x, final basis), x None on failure."""
+        h = self._highs
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.num_row_ = len(cost), len(row_lo)
+        lp.col_cost_, lp.col_lower_, lp.col_upper_ = cost, col_lo, col_hi
+        lp.row_lower_, lp.row_upper_ = row_lo, row_hi
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
+        lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = len(cost), len(row_lo)
+        lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = start, index, value
+        status = h.passModel(lp)
+        if status == highspy.HighsStatus.kError:
+            return None, None
+        if basis is not None:
+            h.setBasis(basis)
+        h.run()
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            return None, None
+        return np.array(h.getSolution().col_value), h.getBasis()
+
+    def _matrix(self, vals):
+        """The stored pattern with ``vals`` (in the triplets' order) as a CSR matrix."""
+        return sp.csr_matrix(
+            (vals[self._order], self._index, self._start), shape=(self._rows, self.nv)
+        )
+
+    def _build_pattern(self):
+        """The LP's rows (inequalities, then equalities) and their fixed sparsity pattern,
+        from one branch's triplets: the order that puts them row-wise."""
+        p = self.params
+        n = p.horizon_steps
+        rows, cols = self._triplet_index(n)
+        order = np.lexsort((cols, rows))
+        if np.any((np.diff(rows[order]) == 0) & (np.diff(cols[order]) == 0)):
+            raise AssertionError("the re-plan LP's pattern has a repeated entry")
+        self._rows = int(rows.max()) + 1
+        self._order = order
+        self._index = cols[order].astype(np.int32)
+        self._start = np.searchsorted(rows[order], np.arange(self._rows + 1)).astype(np.int32)
+        lo = np.array([-np.inf if b[0] is None else b[0] for b in self.bounds])
+        hi = np.array([np.inf if b[1] is None else b[1] for b in self.bounds])
+        lo[0], hi[0] = -np.inf, np.inf  # the start's angle may be outside the set point's limits
+        if p.near_margin is not None:
+            lo[self.im + 1] = p.near_margin
+        self._col_lo, self._col_hi = lo, hi
+        self._highs = highspy.Highs()
+        self._highs.setOptionValue("output_flag", False)
+
+    def _triplet_index(self, n):
+        """Rows and columns of one branch's triplets (inequality families, then the
+        equalities), as :meth:`_branch` orders their values."""
+        ig, iv, ia, im, iw, io, isf = self.ig, self.iv, self.ia, self.im, self.iw, self.io, self.isf
+        k, ka = np.arange(n + 1), np.arange(n)
+        acc_cols = np.append(ia + ka, io)  # the last row's acceleration column is a dummy
+        z = np.zeros(n + 1, dtype=int)
+        fam = [
+            [im + k, ig + k, acc_cols, iv + k],
+            [im + k, ig + k, acc_cols, iv + k],
+            [iw + z, im + k],
+            [iw + z, isf + z],
+        ]
+        vfam = []
+        for i in range(3):
+            cols = [ig + ka, ia + ka, io + 0 * ka] + ([iv + ka] if i == 1 else [])
+            vfam += [cols, cols]
+        rows, cols = [], []
+        for f, columns in enumerate(fam):
+            rows += [f * (n + 1) + k] * len(columns)
+            cols += columns
+        off = len(fam) * (n + 1)
+        for f, columns in enumerate(vfam):
+            rows += [off + f * n + ka] * len(columns)
+            cols += columns
+        off += len(vfam) * n
+        er, ec, _ = self._eq
+        rows += [off + np.array([0, 1, 2, 3]), off + er]
+        cols += [np.array([ig, iv, ia, iv + n]), ec]
+        return np.concatenate(rows), np.concatenate(cols)
+
     def _branch(self, motor_state, force_N, committed_acceleration, nominal, nominal_speed):
+        """One branch's matrix values (in :meth:`_triplet_index`'s order), row bounds and
+        column bounds."""
         p, tb = self.params, self.table
         n = p.horizon_steps
         ms = np.asarray(motor_state, dtype=float)
@@ -284,61 +380,35 @@ class TrunkReplanner:
         const = zs + offset + z_push - q * vn * vn
         qv = 2.0 * q * vn
         k = np.arange(n + 1)
-        ka = np.arange(n)
-        ig, iv, ia, im, iw, io = self.ig, self.iv, self.ia, self.im, self.iw, self.io
-        acc_cols = np.append(ia + ka, io)  # the last row's acceleration column is a dummy
         k_acc_rows = np.append(k_acc[:n], 0.0)
-        blocks = [
-            # m_k <= 1 - ZMP_k and m_k <= 1 + ZMP_k; m <= m_k.
-            ([im + k, ig + k, acc_cols, iv + k], [1.0, slope[:, 1], k_acc_rows, qv], 1.0 - const),
-            (
-                [im + k, ig + k, acc_cols, iv + k],
-                [1.0, -slope[:, 1], -k_acc_rows, -qv],
-                1.0 + const,
-            ),
-            # Step 0's ZMP is the measured state's and the committed acceleration's: it is
-            # not the plan's to improve, so it is left out of the worst margin.
-            ([iw + 0 * k, im + k], [1.0, np.where(k == 0, 0.0, -1.0)], np.where(k == 0, 2.0, 0.0)),
-        ]
+        ones = np.ones(n + 1)
+        floor = 0.0 if p.margin_floor is None else p.margin_floor
+        # m_k <= 1 - ZMP_k and m_k <= 1 + ZMP_k; m <= m_k (step 0's ZMP is the measured
+        # state's and the committed acceleration's: not the plan's to improve, so it is left
+        # out of the worst margin); floor - m <= shortfall (one row, repeated).
+        vals = [ones, slope[:, 1], k_acc_rows, qv, ones, -slope[:, 1], -k_acc_rows, -qv]
+        vals += [ones, np.where(k == 0, 0.0, -1.0), -ones, -ones]
+        bound = [1.0 - const, 1.0 + const, np.where(k == 0, 2.0, 0.0), np.full(n + 1, -floor)]
         u0 = tb.at("holding_V", gn[:n])
         u_g = tb.at("volts_per_motor_rad", gn[:n])
         u_acc = tb.at("volts_per_motor_rad_s2", gn[:n])
         u_f = tb.at("volts_per_N", gn[:n]) * force_N[:n, None]
-        u_speed = tb.trunk_volts_per_motor_rad_s
+        speed = np.full(n, tb.trunk_volts_per_motor_rad_s)
         lim = p.voltage_limit_V
-        vblocks = []
+        minus = -np.ones(n)
         for i in range(3):
             base = u0[:, i] - u_g[:, i] * gn[:n] + u_f[:, i]
-            cols = [ig + ka, ia + ka, io + 0 * ka]
-            vals = [u_g[:, i], u_acc[:, i], -1.0]
-            if i == 1:
-                cols.append(iv + ka)
-                vals.append(u_speed)
-            vblocks.append((cols, vals, lim - base))
-            vblocks.append(
-                (cols, [-v for v in vals[:2]] + [-1.0] + [-v for v in vals[3:]], lim + base)
-            )
-        floor = 0.0 if p.margin_floor is None else p.margin_floor
-        # floor - m <= shortfall (one row; the family's other rows repeat it).
-        blocks.append(([iw + 0 * k, self.isf + 0 * k], [-1.0, -1.0], -floor))
-        A1, b1 = stack_families(blocks, n + 1, self.nv)
-        A2, b2 = stack_families(vblocks, n, self.nv)
-        A_ub = sp.vstack((A1, A2)).tocsr()
-        b_ub = np.concatenate((b1, b2))
-        rows, cols, vals = self._eq
-        rows = np.concatenate(([0, 1, 2, 3], rows))
-        cols = np.concatenate(([ig, iv, ia, iv + n], cols))
-        vals = np.concatenate(([1.0, 1.0, 1.0, 1.0], vals))
-        if not p.terminal_rest:
-            vals = vals.copy()
-            vals[3] = 0.0
+            extra = [speed] if i == 1 else []
+            vals += [u_g[:, i], u_acc[:, i], minus] + extra
+            vals += [-u_g[:, i], -u_acc[:, i], minus] + [-e for e in extra]
+            bound += [lim - base, lim + base]
+        _, _, eq_vals = self._eq
+        vals += [np.array([1.0, 1.0, 1.0, 1.0 if p.terminal_rest else 0.0]), eq_vals]
+        b_ub = np.concatenate(bound)
         b_eq = np.concatenate(([g0, v0, committed_acceleration, 0.0], np.zeros(2 * n)))
-        A_eq = sp.csr_matrix((vals, (rows, cols)), shape=(4 + 2 * n, self.nv))
-        bounds = list(self.bounds)
-        bounds[0] = (None, None)  # the measured angle may be outside the set point's limits
-        if p.near_margin is not None:
-            bounds[self.im + 1] = (p.near_margin, None)
-        return A_ub, b_ub, A_eq, b_eq, bounds
+        row_lo = np.concatenate((np.full(len(b_ub), -np.inf), b_eq))
+        row_hi = np.concatenate((b_ub, b_eq))
+        return np.concatenate(vals), row_lo, row_hi, self._col_lo, self._col_hi
 
 
 @dataclass(frozen=True)
@@ -428,7 +498,9 @@ class ReplanningLoop:
         if rp.plan_from == "reference":
             g, v, _ = self.current.step(step)
             start[1], start[4] = g, v
-        plan = self.planner.plan(time_s, start, force, committed, nominal, nominal_speed)
+        plan = self.planner.plan(
+            time_s, start, force, committed, nominal, nominal_speed, warm_start=self.current
+        )
         if plan is None:
             # Keep the plan being applied, one step on.
             self.records.append(ReplanRecord(float(time_s), self.force_N, math.nan, math.nan))
