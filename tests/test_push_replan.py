@@ -8,21 +8,29 @@ the trunk is held and where the ZMP loop leans it back to its travel limit.  Its
 trunk's angle (measured 0.001 N with the trunk held, 0.33 N of 59 N at the full lean).
 """
 
+import dataclasses
 import warnings
 
 import numpy as np
 import pytest
+from scipy.optimize import linprog
 from scipy.signal import lsim
 
 from biped_zmp.design.push_force_estimator import PushForceEstimator, sensor_filter_lag_s
 from biped_zmp.design.single_support import design_single_support_regulator, servo_model
 from biped_zmp.design.trunk_lp import trunk_coefficients, trunk_table
+from biped_zmp.experiments.impulse_study import largest_survived_impulse
 from biped_zmp.experiments.push_replan import ReplanParams, TrunkReplanner, run_replanning
-from biped_zmp.experiments.push_replan_study import REPLAN_VARIANTS, replan_threshold
+from biped_zmp.experiments.push_replan_study import (
+    REPLAN_VARIANTS,
+    replan_check,
+    replan_threshold,
+)
 from biped_zmp.experiments.push_replan_system import build_single_support_replanning_diagram
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.single_support_reduced import single_support_eq2
+from biped_zmp.report.single_support_report import single_support_table
 from biped_zmp.simulation.single_support import SingleSupportConfig, TrunkPush
 from biped_zmp.simulation.single_support_fast import prepare_fast
 
@@ -160,6 +168,63 @@ def test_the_led_floor_plan_takes_a_one_second_push_the_inner_loop_alone_cannot(
     t, ref = run.log[0], run.log[14]
     assert np.max(ref[(t > 0.3) & (t < 0.4)]) > 100.0
     assert np.min(ref[(t > 0.6) & (t < 1.0)]) < -100.0
+
+
+def test_the_warm_started_plan_is_scipys_cold_plan_of_the_same_lp():
+    """The stored pattern filled with one re-plan's values, solved by highspy from the last
+    re-plan's basis, is the plan scipy's linprog finds cold on the same matrix (an
+    independent assembly: the pattern's CSR against linprog's own parsing)."""
+    replan = REPLAN_VARIANTS["floor_lead"]
+    planner = TrunkReplanner(PARAMS, replan)
+    n = replan.horizon_steps
+    state = np.array([*PARAMS.motor_centres_rad, 0.0, 3.0, 0.0])
+    state[1] += 5.0
+    nominal = state[1] + np.linspace(0.0, 10.0, n + 1)
+    speeds = np.linspace(2.0, 0.0, n + 1)
+    first = planner.plan(0.0, state, 20.0, 1.0, nominal, speeds)
+    warm = planner.plan(0.0, state, 21.0, 1.0, nominal, speeds, warm_start=first)
+    vals, row_lo, row_hi, col_lo, col_hi = planner._branch(state, 21.0, 1.0, nominal, speeds)
+    A = planner._matrix(vals)
+    eq = row_lo == row_hi
+    res = linprog(
+        planner.cost,
+        A_ub=A[~eq],
+        b_ub=row_hi[~eq],
+        A_eq=A[eq],
+        b_eq=row_hi[eq],
+        bounds=list(zip(col_lo, col_hi)),
+        method="highs",
+    )
+    assert res.status == 0
+    assert warm.trunk_motor_rad == pytest.approx(res.x[: n + 1], abs=1e-6)
+    assert warm.trunk_acceleration_motor_rad_s2 == pytest.approx(
+        res.x[2 * (n + 1) : 3 * n + 2], abs=1e-6
+    )
+    assert abs(warm.margin - first.margin) > 1e-3  # a different LP from the basis's
+
+
+def test_the_replanning_check_survives_where_the_inner_loop_alone_tips():
+    """A 1 s push at the inner loop alone's first failing impulse by the impulse study's own
+    bisection: the inner loop alone tips there (the counterfactual), the re-planning loop
+    keeps the foot flat, and the report's verdict follows the check's."""
+    cfg = SingleSupportConfig(params=PARAMS, closed_loop=False, push=TrunkPush(duration_s=1.0))
+    fast = prepare_fast(cfg)
+    grid = tuple(2.0 / np.pi * f * 1.0 for f in (20.0, 35.0, 50.0, 65.0, 80.0))
+    alone = largest_survived_impulse(False, grid, base=cfg, duration_s=3.3)
+    push = TrunkPush(alone.first_failing_N_s, 0.3, 1.0)
+    assert fast.simulate(push, 3.3).outcome.status == "tipped"
+    check = replan_check(alone, 1.0, 3.3, base=cfg, fast=fast)
+    assert check.impulse_N_s == alone.first_failing_N_s and check.survived
+    assert check.replans == 184
+    sec = {
+        "durations": [{"push_duration_s": 1.0}],
+        "replanning_check": [{**check.__dict__, "survived": check.survived}],
+    }
+    assert "than without: holds" in single_support_table({"single_support": sec}).note
+    sec["replanning_check"][0]["survived"] = False
+    assert "than without: does not hold" in single_support_table({"single_support": sec}).note
+    with pytest.raises(ValueError, match="first_failing_N_s"):
+        replan_check(dataclasses.replace(alone, first_failing_N_s=np.inf), 1.0, 3.3)
 
 
 def test_the_drake_system_and_its_compiled_twin_agree():

@@ -18,7 +18,6 @@ from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.single_support_reduced import single_support_eq2
 
 __all__ = [
-    "family_triplets",
     "TrunkCoefficients",
     "trunk_coefficients",
     "TrunkTable",
@@ -168,9 +167,10 @@ def trajectory_equalities(n: int, step_s: float, ig: int, iv: int, ia: int):
     return rows, cols, vals, np.zeros(2 * n)
 
 
-def family_triplets(blocks, n: int):
-    """``(rows, cols, vals, bound)`` of inequality families, one row per step each (the
-    triplets of :func:`stack_families`, in a fixed order for a fixed ``blocks`` layout)."""
+def stack_families(blocks, n: int, nv: int):
+    """``(A_ub, b_ub)`` of inequality families, one row per step each: ``blocks`` is a list
+    of ``(columns, values, bound)``, each column an (n) index array, each value a scalar or
+    (n) array, the bound likewise (``sum values x[columns] <= bound``)."""
     k = np.arange(n)
     rows, cols, vals, b_ub = [], [], [], []
     for f, (columns, values, bound) in enumerate(blocks):
@@ -181,13 +181,5 @@ def family_triplets(blocks, n: int):
             vals.append(np.broadcast_to(val, (n,)))
         b_ub.append(np.broadcast_to(bound, (n,)))
     rows, cols, vals = (np.concatenate(v) for v in (rows, cols, vals))
-    return rows, cols, vals, np.concatenate(b_ub)
-
-
-def stack_families(blocks, n: int, nv: int):
-    """``(A_ub, b_ub)`` of inequality families, one row per step each: ``blocks`` is a list
-    of ``(columns, values, bound)``, each column an (n) index array, each value a scalar or
-    (n) array, the bound likewise (``sum values x[columns] <= bound``)."""
-    rows, cols, vals, b_ub = family_triplets(blocks, n)
     A = sp.csr_matrix((vals, (rows, cols)), shape=(len(blocks) * n, nv))
-    return A, b_ub
+    return A, np.concatenate(b_ub)

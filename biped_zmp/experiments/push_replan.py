@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from biped_zmp.design.push_force_estimator import PushForceEstimator
-from biped_zmp.design.trunk_lp import family_triplets, trajectory_equalities, trunk_table
+from biped_zmp.design.trunk_lp import trajectory_equalities, trunk_table
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.paper.equations import SAMPLE_PERIOD_S
@@ -257,11 +257,20 @@ class TrunkReplanner:
             col_hi = np.concatenate([q[4] for q in parts])
             start, index, value = A.indptr, A.indices, A.data
             cost = np.concatenate([self.cost / B] * B)
-        x, basis = self._solve(cost, col_lo, col_hi, row_lo, row_hi, start, index, value,
-                               None if warm_start is None else warm_start.basis)
+        x, basis = self._solve(
+            cost,
+            col_lo,
+            col_hi,
+            row_lo,
+            row_hi,
+            start,
+            index,
+            value,
+            None if warm_start is None else warm_start.basis,
+        )
         if x is None:
             return None
-        ig, iv, ia, iw, io = self.ig, self.iv, self.ia, self.iw, self.io
+        ig, iv, ia, io = self.ig, self.iv, self.ia, self.io
         n, h = self.params.horizon_steps, self.params.step_s
         return TrunkPlan(
             float(time_s),

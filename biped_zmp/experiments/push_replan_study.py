@@ -20,7 +20,15 @@ from biped_zmp.simulation.single_support import SingleSupportConfig
 from biped_zmp.simulation.single_support_fast import prepare_fast
 from biped_zmp.util.validation import check_number, fail
 
-__all__ = ["REPLAN_VARIANTS", "ReplanThreshold", "replan_threshold", "replan_table"]
+__all__ = [
+    "REPLAN_VARIANTS",
+    "CHECK_VARIANT",
+    "ReplanThreshold",
+    "replan_threshold",
+    "replan_table",
+    "ReplanCheck",
+    "replan_check",
+]
 
 #: The designs the study measures, by name (``docs/single_support.md`` gives each one's
 #: criterion): the push held at its estimate, plan from the measured state, worst margin;
@@ -126,4 +134,67 @@ def replan_table(variants=tuple(REPLAN_VARIANTS), durations_s=PUSH_DURATIONS_S, 
     fast = prepare_fast(dataclasses.replace(base, closed_loop=False))
     return tuple(
         replan_threshold(v, d, base=base, fast=fast, **kw) for v in variants for d in durations_s
+    )
+
+
+#: The variant the reproduction checks (the one that meets the re-planning loop's goal).
+CHECK_VARIANT = "floor_lead"
+
+
+@dataclass(frozen=True)
+class ReplanCheck:
+    """One push under the re-planning loop at the inner loop alone's first failing impulse
+    (the inner loop alone tips there by its own bisection): does the loop keep the foot
+    flat where the inner loop alone does not?"""
+
+    variant: str
+    push_duration_s: float
+    run_duration_s: float
+    impulse_N_s: float  # the inner loop alone's first failing impulse
+    inner_loop_largest_survived_N_s: float
+    rotated: bool  # under the re-planning loop
+    rotation_time_s: float  # nan when the foot stayed flat
+    replans: int
+
+    @property
+    def survived(self) -> bool:
+        return not self.rotated
+
+
+def replan_check(
+    open_loop_threshold,
+    push_duration_s: float,
+    run_duration_s: float,
+    *,
+    variant: str = CHECK_VARIANT,
+    base: SingleSupportConfig | None = None,
+    fast=None,
+) -> ReplanCheck:
+    """:data:`REPLAN_VARIANTS` ``variant`` on a half-sine push of ``push_duration_s`` at
+    ``open_loop_threshold``'s first failing impulse (an ``ImpulseThreshold`` of the inner
+    loop alone from the impulse study: finite), run for ``run_duration_s`` as that study's
+    runs."""
+    if variant not in REPLAN_VARIANTS:
+        fail("variant", f"one of {sorted(REPLAN_VARIANTS)}", variant)
+    impulse = float(open_loop_threshold.first_failing_N_s)
+    if not math.isfinite(impulse):
+        fail("open_loop_threshold.first_failing_N_s", "a finite impulse (the loop tipped)", impulse)
+    check_number("push_duration_s", push_duration_s, 1e-3, 10.0, unit="s")
+    check_number("run_duration_s", run_duration_s, 0.0, 100.0, lo_open=True, unit="s")
+    base = SingleSupportConfig(closed_loop=False) if base is None else base
+    base = dataclasses.replace(
+        base, closed_loop=False, push=dataclasses.replace(base.push, duration_s=push_duration_s)
+    )
+    fast = prepare_fast(base) if fast is None else fast
+    push = dataclasses.replace(base.push, impulse_N_s=impulse)
+    run = run_replanning(fast, push, run_duration_s, REPLAN_VARIANTS[variant])
+    return ReplanCheck(
+        variant,
+        float(push_duration_s),
+        float(run_duration_s),
+        impulse,
+        float(open_loop_threshold.largest_survived_N_s),
+        run.rotated,
+        run.rotation_time_s,
+        len(run.records),
     )

@@ -4,6 +4,7 @@ along every experiment run) and the single-support impulse study. They give the
 ``reduced_order_model`` and ``single_support`` sections of ``metrics.json``.
 """
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from biped_zmp.experiments.impulse_study import (
     impulse_example_logs,
     push_duration_table,
 )
+from biped_zmp.experiments.push_replan_study import replan_check
 from biped_zmp.experiments.scenarios import scenario_to_config
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
@@ -254,6 +256,14 @@ def single_support_section(
                 ),
             }
         )
+    # The re-planning loop at each quasi-static push's (>= 1 s) first impulse the inner loop
+    # alone fails, by the study's own bisection (the compiled cascade).
+    checks = [
+        replan_check(row.open_loop, row.push_duration_s, row.run_duration_s)
+        for row in rows
+        if row.push_duration_s >= 1.0 and np.isfinite(row.open_loop.first_failing_N_s)
+    ]
+    replanning = [{**dataclasses.asdict(c), "survived": c.survived} for c in checks]
     paths = []
     shown = [r for r in rows if r.push_duration_s == figure_duration_s] or rows[-1:]
     if shown:
@@ -275,6 +285,7 @@ def single_support_section(
         "trunk_acceleration_limit_motor_rad_s2": trunk_acceleration_limit(),
         "heel_reach": rows[0].heel_reach if rows else None,
         "durations": durations,
+        "replanning_check": replanning,
         "figures": [str(p) for p in paths],
     }
 

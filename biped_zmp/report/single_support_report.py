@@ -46,6 +46,23 @@ def single_support_table(metrics: dict) -> Table | None:
             f"({fmt(o)} N s), and no bound excludes better: some trunk motion takes "
             f"{fmt(b)} N s."
         )
+    checks = [c for c in sec.get("replanning_check") or [] if isinstance(c, dict)]
+    if checks:
+        # Quasi-static pushes at the inner loop alone's first failing impulse, re-planned.
+        verdicts = [
+            f"{fmt(c.get('push_duration_s'))} s at {fmt(c.get('impulse_N_s'))} N s: "
+            + ("the foot stays flat" if c.get("survived") else "the foot tips")
+            for c in checks
+        ]
+        holds = all(c.get("survived") for c in checks)
+        short.append(
+            "Quasi-static pushes (>= 1 s) are survived better with the re-planning loop "
+            f"({checks[0].get('variant')}, docs/single_support.md) than without: "
+            + ("holds" if holds else "does not hold")
+            + ". At the inner loop alone's first failing impulse (its bisection above), "
+            + "; ".join(verdicts)
+            + "."
+        )
     return Table(
         "Single support: the largest trunk push survived without the foot rotating "
         "(Caballero et al. 2004, sec. 4, Fig. 3)",
