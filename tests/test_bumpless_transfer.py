@@ -312,12 +312,58 @@ def test_on_a_ramp_error_the_speed_continues_the_counterfactual_for_two_samples(
     assert abs(s_held[k + 1] - s[k + 1]) > 0.5 * d_step > 1e3 * misses[0]
 
 
+def test_a_switch_on_the_first_sample_predicts_no_error_slope():
+    """The law's first sample has no previous error: its increment is 0, not the error itself
+    (from the zero state every backend starts with).  Started past the first boundary in the
+    centre region, the law switches on its first sample (a log's k = 1) under a constant
+    error: the incoming state is the held-error map's, and the speed at the switch sample and
+    the next equal the run with the outgoing regulator kept on.  Taking the first increment as
+    ``e - 0`` predicts a ramp of slope 0.4 per sample and misses the second by about
+    ``|D_in - D_out| 0.4``."""
+    regs = [discretize_regulator(c, T) for c in _three()]
+    O = outer_loop_constants(regs, ZmpControllerParams(**THREE))
+    e = 0.4
+    g0 = O.centre + O.up[0] + 1.0  # past the first boundary, inside the second
+
+    def drive(consts, samples=3):
+        x, x_next = np.zeros(consts.n), np.zeros(consts.n)
+        g, s, a = g0, 0.0, 0
+        speeds, regions, states = [], [], []
+        for j in range(samples):
+            g, s, a = outer_loop_law(consts, j * T, g, s, a, 0.0, e, x, x_next)
+            x, x_next = x_next, x
+            speeds.append(s)
+            regions.append(a)
+            states.append(x.copy())
+        return np.array(speeds), regions, states
+
+    s, regions, states = drive(O)
+    assert regions[0] == 1  # switched on the first sample
+    s_cf, regions_cf, _ = drive(O._replace(freeze_from_s=0.0))
+    assert regions_cf == [0, 0, 0]
+    # The incoming state: P x_out + q e at x_out = 0, advanced once.
+    P, q = transfer_map(regs[0], regs[1], WINDOW)
+    a, b = int(O.offsets[1]), int(O.offsets[2])
+    np.testing.assert_allclose(
+        states[0][a:b], regs[1].A @ (q * e) + regs[1].B * e, rtol=1e-9, atol=1e-12
+    )
+    np.testing.assert_allclose(s[:2], s_cf[:2], rtol=1e-9, atol=1e-6)
+    # The first increment read as e - 0: what the fix removes.
+    ramp = outer_loop_constants(regs, ZmpControllerParams(**THREE))
+    x, x_next = np.zeros(ramp.n), np.zeros(ramp.n)
+    x[int(ramp.offsets[ramp.k]) + 1] = 1.0  # as if a previous error of 0 had been seen
+    g, v, a_ = outer_loop_law(ramp, 0.0, g0, 0.0, 0, 0.0, e, x, x_next)
+    assert a_ == 1
+    g, v, _ = outer_loop_law(ramp, T, g, v, a_, 0.0, e, x_next, x)
+    assert abs(v - s_cf[1]) > 0.5 * abs(regs[1].D - regs[0].D) * e
+
+
 def _former_law(O_regs, params, g, s, prev, ff, e, x):
     """The two-region law as it was (tracking mode, then x+ = A (x + K dv) + B e for both):
     the reference the ``conditioning`` transfer must reproduce."""
     c, en = O_regs
     n0 = c.order
-    xc, xe = x[:n0], x[n0 : n0 + en.order]  # then the law's previous error
+    xc, xe = x[:n0], x[n0 : n0 + en.order]  # then the law's previous error and its flag
     v = [c.C @ xc + c.D * e, en.C @ xe + en.D * e]
     T_ = params.sample_period_s
     g = min(max(g + T_ * s, params.trunk_min_motor_rad), params.trunk_max_motor_rad)
@@ -336,7 +382,7 @@ def _former_law(O_regs, params, g, s, prev, ff, e, x):
     dv0 = v_app - v[0] if (active or limited or prev) else 0.0
     dv1 = v_app - v[1] if (not active or limited or not prev) else 0.0
     xn = np.concatenate(
-        [c.A @ (xc + c.K * dv0) + c.B * e, en.A @ (xe + en.K * dv1) + en.B * e, [e]]
+        [c.A @ (xc + c.K * dv0) + c.B * e, en.A @ (xe + en.K * dv1) + en.B * e, [e, 1.0]]
     )
     return g, s_new, active, xn
 

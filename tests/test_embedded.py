@@ -313,7 +313,7 @@ def test_open_loop_module_compiles_and_equals_the_kernels_open_loop(e1_case, tmp
     """The ZMP loop off (the E1 counterpart): no regulator states, the set point held."""
     config = scenario_to_config(e1_case, closed_loop=False)
     k = controller_numbers(config, "open loop")
-    assert sum(k.orders) == 0 and k.states == 1  # only the law's previous error
+    assert sum(k.orders) == 0 and k.states == 2  # only the law's previous error and its flag
     write_module(generate_module(k, float32=True), tmp_path)
     check_compiles(tmp_path, "c")
     check_compiles(tmp_path, "c++")

@@ -408,6 +408,17 @@ def test_slow_e6_switches_both_ways_and_the_position_set_point_is_continuous(ful
     assert (reliable.verdict == "pass") == stable
 
 
+def _check_claim_contract(c):
+    """Numbers for every value; evidence rows unless the run never showed the claim's
+    situation (``untested``); a reason for every verdict but pass, an untested one saying why."""
+    assert all(v.value is not None or v.none_text for v in c.values), c
+    assert c.evidence or c.verdict == "untested", c
+    if c.verdict in ("fail", "infeasible", "untested"):
+        assert c.reason, c
+    if c.verdict == "untested":
+        assert c.reason.startswith("untested: ") and c.fail_text, c
+
+
 def test_e6_claims_on_a_run_with_no_switch_are_untested_with_the_reason(cache_dir):
     """Under ``realistic_body`` the trunk is stronger and the scenario's 1 kg load moves it
     only 250 -> about 193 motor rad from the centre, short of the 140 hand-over: a claim on
@@ -421,16 +432,42 @@ def test_e6_claims_on_a_run_with_no_switch_are_untested_with_the_reason(cache_di
         assert claim.reason.startswith("untested: no switch on this run"), claim.reason
         assert "inward below 140, outward above 160" in claim.reason
     assert _claim(r, "E6.bumpless").evidence == ()
+    for claim in r.claims:
+        _check_claim_contract(claim)
+
+
+def test_e6_reliable_on_a_run_with_no_switch_that_does_not_settle_fails(cache_dir):
+    """``untested`` is for a run that did not show the situation; a failure the run did show
+    stays a failure.  Under ``realistic_body`` (no switch) cut to 5.5 s, the removal at 5 s
+    has 0.5 s to settle (it takes about 1.4 s): E6.reliable fails on that event and says
+    the run never switched; E6.bumpless, with no switch to judge, stays ``untested``."""
+    sset = load_scenario("e6_switching")
+    cases = [
+        dataclasses.replace(c, duration_s=5.5) if c.name == "scheduled" else c
+        for c in sset.cases
+    ]
+    r = X.run_experiment(
+        dataclasses.replace(sset, cases=cases),
+        cache_dir,
+        calibration="realistic_body",
+        backend="kernel",
+    )
+    c = r.metrics["scheduled"].closed
+    assert not c.switching
+    assert any(ev.settling_time_s is None for ev in c.steps)
+    reliable = _claim(r, "E6.reliable")
+    assert reliable.verdict == "fail", reliable
+    assert reliable.reason.startswith("fails: "), reliable.reason
+    assert "not settled by 5.5 s" in reliable.reason
+    assert "no switch on this run" in reliable.reason
+    assert _claim(r, "E6.bumpless").verdict == "untested"
 
 
 @pytest.mark.slow
 def test_slow_every_claim_has_numbers_and_a_reason_when_it_fails(full):
     for r in full.values():
         for c in r.claims:
-            assert all(v.value is not None or v.none_text for v in c.values), c
-            assert c.evidence, c
-            if c.verdict in ("fail", "infeasible"):
-                assert c.reason, c
+            _check_claim_contract(c)
             if c.verdict == "infeasible":
                 assert c.bound is not None and c.bound.exceeded, c
 

@@ -1,19 +1,18 @@
 """Bumpless transfer between sampled regulators: the incoming state from the outgoing one.
 
-At a switch the incoming regulator's state is set so that, with the error held at its value
-at the switch, its outputs continue the outgoing regulator's: the output and its first
-difference exactly, the outputs over a window in least squares on the incoming regulator's
+At a switch the incoming regulator's state is set so that, with the error predicted to keep
+its last increment (a ramp), its outputs continue the outgoing regulator's: the output and its
+first difference exactly, the outputs over a window in least squares on the incoming regulator's
 observability matrix (the state initialisation of switched linear controllers; Graebe and
 Ahlen 1996, "Dynamic transfer among alternative controllers and its relation to
 antiwindup controller design", IEEE TCST 4(1)).  While a set-point limit is active the
 outgoing prediction carries its wind-up, so the limited map also pulls the incoming
 regulator's free response after the window onto its tracked (conditioned) state's.  Every
-map is linear, ``x_in = P x_out + R x_trk + q e``, computed once per ordered pair.
+map is linear, ``x_in = P x_out + R x_trk + q e + p (e - e_prev)``, computed once per ordered
+pair.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -22,7 +21,7 @@ from biped_zmp.util.validation import fail
 
 __all__ = [
     "EXACT_SAMPLES",
-    "SLOPE_DECAY_S",
+    "error_slope_profile",
     "error_slope_response",
     "TAIL_HORIZON_S",
     "tail_gramian",
@@ -40,8 +39,6 @@ EXACT_SAMPLES = 2
 #: against the slowest regulator mode the package designs (0.02 rad/s, 50 s), finite so that
 #: a mode on the unit circle (eq. 15's, cancelled by its zero) keeps the sum finite.
 TAIL_HORIZON_S = 100.0
-#: Time constant of the error's increment in the prediction [s] (inf: a ramp).
-SLOPE_DECAY_S = math.inf
 
 
 def observability_matrix(reg: DiscreteRegulator, samples: int) -> np.ndarray:
@@ -66,21 +63,17 @@ def held_error_response(reg: DiscreteRegulator, samples: int) -> np.ndarray:
     return h
 
 
-def error_slope_profile(samples: int, sample_period_s: float) -> np.ndarray:
-    """``rho_j``: the error's predicted change ``j`` samples after the switch per unit of its
-    last increment, ``e_j = e + rho_j (e - e_prev)``: the increment decays with the time
-    constant :data:`SLOPE_DECAY_S` (infinite: a ramp)."""
-    tau = SLOPE_DECAY_S
-    lam = math.exp(-sample_period_s / tau) if math.isfinite(tau) else 1.0
-    steps = lam ** np.arange(max(samples - 1, 0))
-    return np.concatenate(([0.0], np.cumsum(steps)))[:samples]
+def error_slope_profile(samples: int) -> np.ndarray:
+    """``rho_j = j``: the error's predicted change ``j`` samples after the switch per unit of
+    its last increment, ``e_j = e + rho_j (e - e_prev)`` (a ramp)."""
+    return np.arange(max(samples, 0), dtype=float)
 
 
 def error_slope_response(reg: DiscreteRegulator, samples: int) -> np.ndarray:
     """The outputs from a zero state under the error ``rho_j`` (:func:`error_slope_profile`),
     shape (samples,): with :func:`held_error_response`, the prediction of an error that
     keeps its last increment."""
-    rho = error_slope_profile(samples, reg.sample_period_s)
+    rho = error_slope_profile(samples)
     out = np.zeros(samples)
     x = np.zeros(reg.order)
     for j in range(samples):

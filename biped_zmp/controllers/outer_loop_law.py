@@ -42,8 +42,10 @@ class OuterLoopConstants(NamedTuple):
     """What :func:`outer_loop_law` reads (:func:`outer_loop_constants`).
 
     The regulators' states are stacked, regulator ``j`` in ``offsets[j]:offsets[j + 1]``,
-    and after them (entry ``offsets[k]``, the last of ``n``) the previous sample's error, which
-    the transfer's prediction reads; matrices are flattened row-major (one index per entry:
+    and after them (entry ``offsets[k]``) the previous sample's error, which the transfer's
+    prediction reads, and (entry ``offsets[k] + 1``, the last of ``n``) 1 once it holds one:
+    every backend starts the state at zeros, so the first sample's error increment is 0, not
+    the first error itself; matrices are flattened row-major (one index per entry:
     what numba, Python and a C table index alike).
     """
 
@@ -57,7 +59,7 @@ class OuterLoopConstants(NamedTuple):
     freeze_from_s: float  # no switching from this time on [s] (NEVER_S: never frozen)
     transfer: int  # TRANSFER_* code
     k: int  # regulators
-    n: int  # stacked states: the regulators' and the previous error
+    n: int  # stacked states: the regulators', the previous error and its flag
     m: int  # the largest regulator order (at least 1)
     offsets: np.ndarray  # int64 (k + 1,)
     A_minus_I: np.ndarray  # (n * n,) the block-diagonal A - I: the update in delta form
@@ -85,7 +87,7 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
     k = len(regulators)
     orders = [r.order for r in regulators]
     offsets = np.concatenate(([0], np.cumsum(orders))).astype(np.int64)
-    n = int(offsets[-1]) + 1  # the regulators' states, then the previous error
+    n = int(offsets[-1]) + 2  # the regulators' states, the previous error, its flag
     m = max([1] + orders)
     A = np.zeros((n, n))
     B = np.zeros(n)
@@ -96,7 +98,7 @@ def outer_loop_constants(regulators, params: ZmpControllerParams) -> OuterLoopCo
         A[sl, sl] = r.A
         B[sl], C[sl], K[sl] = r.B, r.C, r.K
     # The slow poles put entries of A within 1e-7 of 1; A - I keeps them in single precision.
-    # (The previous error's row and column are never read.)
+    # (The previous error's and its flag's rows and columns are never read.)
     A_minus_I = A - np.eye(n)
     scheduled = k >= 2
     window = max(2, int(round(params.bumpless_window_s / params.sample_period_s)))
@@ -174,10 +176,11 @@ def outer_loop_law_into(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, wor
     ``x <- x + K (v_applied - v)``).  With observability or conditioning the standby
     regulators track the applied output every sample the same way.  At a switch with
     observability the incoming state is ``P x_out + R x_trk + q e + p (e - e_prev)`` (the
-    error predicted with its last increment; the limited maps while a limit is active,
-    :mod:`biped_zmp.controllers.bumpless_transfer`); with conditioning it is the tracked
+    error predicted with its last increment, 0 on the first sample; the limited maps while a
+    limit is active, :mod:`biped_zmp.controllers.bumpless_transfer`); with conditioning it is the tracked
     state; with none the standby regulator as it ran.  Then every regulator advances, ``x+ =
-    A x + B e``, and ``e`` is kept as the next sample's ``e_prev`` (``x``'s last entry).
+    A x + B e``, and ``e`` is kept as the next sample's ``e_prev`` (``x[offsets[k]]``, with
+    ``x[offsets[k] + 1]`` set to 1).
     ``work``: scratch of at least ``O.m`` entries.
     """
     T = O.T
@@ -231,7 +234,9 @@ def outer_loop_law_into(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, wor
         pair = prev_active * O.k + active
         if limited:
             pair += O.k * O.k  # the limited maps
-        d = e - x[O.offsets[O.k]]  # the error's last increment
+        d = 0.0  # the error's last increment; none before the first sample
+        if x[O.offsets[O.k] + 1] != 0.0:
+            d = e - x[O.offsets[O.k]]
         for r in range(n_in):
             acc = O.q[pair * O.m + r] * e + O.p[pair * O.m + r] * d
             for c in range(O.offsets[prev_active + 1] - a_out):
@@ -251,6 +256,7 @@ def outer_loop_law_into(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, wor
                 acc += O.A_minus_I[i * O.n + c] * work[c - a]
             x_next[i] = work[i - a] + acc
     x_next[O.offsets[O.k]] = e
+    x_next[O.offsets[O.k] + 1] = 1.0
     return g, s, active
 
 

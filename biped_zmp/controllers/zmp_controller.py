@@ -270,7 +270,7 @@ class ZmpHinfController(LeafSystem):
         self._orders = [r.order for r in self._regulators]
         # A placeholder regulator-free constant set for the open loop (never stepped).
         self._law = outer_loop_constants(self._regulators or (_ZERO_GAIN,), params)
-        n = int(self._law.n)  # the regulators' states and the law's previous error
+        n = int(self._law.n)  # the regulators' states, the law's previous error and its flag
         self._n_states = n
         self._x_next = np.zeros(n)
 
@@ -280,7 +280,8 @@ class ZmpHinfController(LeafSystem):
         self._ankle_port = self.DeclareVectorInputPort("ankle_reference_speed", 1)
 
         # Discrete state groups: three output groups (C++ state output ports, no Python in
-        # the output path) and one internal group [gamma_t, speed, active, x_0, x_1, ..., e_prev].
+        # the output path) and one internal group [gamma_t, speed, active, x_0, x_1, ...,
+        # e_prev, flag]: zeros, so the law's first error increment is 0 (outer_loop_law).
         g0 = params.initial_trunk_motor_rad
         a0 = float(self._initial_active(g0))
         self._trunk_index = self.DeclareDiscreteState(BasicVector(np.array([g0, 0.0, 0.0])))
@@ -419,7 +420,8 @@ class ZmpHinfController(LeafSystem):
         return tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]))
 
     def internal_state_index(self):
-        """DiscreteStateIndex of the internal group ``[gamma_t, speed, active, x_0, ..., e_prev]``."""
+        """DiscreteStateIndex of the internal group ``[gamma_t, speed, active, x_0, ...,
+        e_prev, flag]`` (the flag: 1 once e_prev holds an error)."""
         return self._int_index
 
     # ---- the per-step update ----------------------------------------------------------------

@@ -147,7 +147,7 @@ def _header(k: ControllerNumbers, real: str, state_fields) -> str:
     w("", 0)
     w(f"#define BZC_SAMPLE_PERIOD_S {k.sample_period_s!r}", 0)
     w("/* regulator_state: every regulator's states, then the previous ZMP error (read by the", 0)
-    w(" * bumpless transfer's prediction). */", 0)
+    w(" * bumpless transfer's prediction) and 1 once it holds one (start at zeros). */", 0)
     w(f"#define BZC_REGULATOR_STATES {k.states}", 0)
     w(f"#define BZC_REGULATORS {k.regulators}", 0)
     w("", 0)

@@ -76,7 +76,7 @@ class ControllerNumbers:
 
     @property
     def states(self) -> int:
-        """Entries of the law's state: every regulator's states, then the previous error."""
+        """Entries of the law's state: every regulator's states, then the previous error and its flag."""
         return int(self.O.n)
 
 

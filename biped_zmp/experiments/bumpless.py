@@ -64,10 +64,12 @@ class BumplessThresholds:
       the loop steps it without one;
     * the step of the difference: ``s - s_cf`` may not step by more than the set point's
       largest increment before the switch (the same floor) plus ``|D_in - D_out|`` times the
-      error's largest increment in the window (what the feedthroughs alone make of the same
-      error; the transfer continues the output and its first difference for an error that keeps
-      its last increment):
-      the switch adds no step of its own;
+      error's largest second difference in the window.  The transfer continues the output and
+      its first difference for an error that keeps its last increment (a ramp), so the first
+      difference after the switch misses by exactly ``(D_in - D_out)`` times the error's
+      departure from that ramp, its second difference; the later steps of ``s - s_cf`` are
+      those of two smooth set points, within the set point's own increments: the switch adds
+      no step of its own;
     * speed: ``|s - s_cf|`` at most the inner loop's RMS speed-tracking error in the
       counterfactual's window (a difference the trunk motor cannot follow is not seen);
     * position: ``|gamma - gamma_cf|`` at most the inner loop's largest position-tracking
@@ -111,7 +113,9 @@ class SwitchJudgement:
     counterfactual_increment_after: float
     difference_step: float  # largest |delta (s - s_cf)| in the window
     feedthrough_ratio: float  # |D_in / D_out| (inf without an outgoing feedthrough)
-    feedthrough_step: float  # |D_in - D_out| * the error's largest increment in the window
+    feedthrough_step: float  # |D_in - D_out| * error_second_difference: the ramp's miss
+    error_increment: float  # the error's largest |delta e| in the window
+    error_second_difference: float  # the error's largest |delta^2 e| in the window
     speed_deviation: float  # largest |s - s_cf|
     speed_tracking_rms: float  # the counterfactual's RMS |gamma_dot - s|
     position_deviation: float  # largest |gamma - gamma_cf|
@@ -195,7 +199,9 @@ def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float, D, error) -> Swit
     diff_step = _largest_step(s[k - 1 : after.stop] - s_cf[k - 1 : after.stop])
     d_out, d_in = abs(D[int(active[k - 1])]), abs(D[int(active[k])])
     ratio = d_in / d_out if d_out > 0 else float("inf")
-    fed = abs(D[int(active[k])] - D[int(active[k - 1])]) * _largest_step(error[k - 1 : after.stop])
+    e_inc = _largest_step(error[k - 1 : after.stop])
+    e_acc = _largest_step(np.diff(error[max(k - 2, 0) : after.stop]))
+    fed = abs(D[int(active[k])] - D[int(active[k - 1])]) * e_acc
     state_cf = cf["state"]  # gamma_2 is row 1, its speed row 5
     speed_rms = float(np.sqrt(np.mean((state_cf[5, after] - s_cf[after]) ** 2)))
     pos_max = float(np.max(np.abs(state_cf[1, after] - g_cf[after])))
@@ -215,6 +221,8 @@ def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float, D, error) -> Swit
         difference_step=diff_step,
         feedthrough_ratio=ratio,
         feedthrough_step=fed,
+        error_increment=e_inc,
+        error_second_difference=e_acc,
         speed_deviation=spd_dev,
         speed_tracking_rms=speed_rms,
         position_deviation=pos_dev,

@@ -57,7 +57,9 @@ def claims_e6(sset, metrics, runs, ctx):
     to_c = sum(1 for e in sw if e.to == 0)
     to_e = sum(1 for e in sw if e.to == 1)
     switched = to_c >= 1 and to_e >= 1
-    # A claim about switching judged on a run that never switches is neither met nor missed.
+    # A claim about switching judged on a run that never switches is neither met nor missed;
+    # E6.reliable's failure of what the run did show (an event not settled, the ZMP outside
+    # the support) stays a failure (below).
     untested = no_switch_text(case, ctx.calibration, c.trunk_set_point) if not sw else ""
     rows = []
     for ev in c.steps:
@@ -114,10 +116,11 @@ def claims_e6(sset, metrics, runs, ctx):
                 zmp_value("margin", c.margin),
             ),
             evidence=tuple(rows),
-            verdict="untested" if untested else switched and stable,
+            verdict="untested" if untested and stable else switched and stable,
             figures=("fig27_switching",),
             notes=tuple(notes + ([f"switches at {switch_times} s"] if sw else [])),
             cases=(case.name,),
+            # Failing with no switch: the failing rows, then why the run never switched.
             fail_text=untested
             or ("" if switched else "the scenario did not make the loop switch both ways"),
         )
@@ -131,6 +134,7 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
     the largest speed increments before and after it and the counterfactual's, and the
     differences from the counterfactual against their bounds."""
     th_fail = []
+    floor = BumplessThresholds().increment_floor_motor_rad_per_s
     if not sw.increment_ok:
         th_fail.append(
             f"largest speed increment after {sw.increment_after:.3f} > 2 x "
@@ -140,7 +144,7 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
     if not sw.step_ok:
         th_fail.append(
             f"step of s - s_cf {sw.difference_step:.3f} > "
-            f"{sw.increment_before + sw.feedthrough_step:.3f} motor rad/s"
+            f"{max(sw.increment_before, floor) + sw.feedthrough_step:.3f} motor rad/s"
         )
     if not sw.speed_ok:
         th_fail.append(
@@ -211,7 +215,10 @@ def _bumpless_claim(case, ctx, switched: bool, untested: str = "") -> Claim:
             f"the larger of the largest before and the counterfactual's (floor "
             f"{th.increment_floor_motor_rad_per_s:g} motor rad/s); the step of s - s_cf at "
             "most the largest increment before plus |D_in - D_out| x the error's largest "
-            "increment; |s - s_cf| at most the inner loop's RMS speed-tracking error and "
+            "second difference in the window (the transfer continues the output and its first "
+            "difference for an error that keeps its last increment, so the feedthroughs miss "
+            "the next output by (D_in - D_out) x the error's departure from that ramp, its "
+            "second difference); |s - s_cf| at most the inner loop's RMS speed-tracking error and "
             "|gamma - gamma_cf| at most its largest position-tracking error in the "
             f"counterfactual; |zmp - zmp_cf| at most {th.zmp_deviation_max:g}."
         ),

@@ -111,7 +111,8 @@ def forced_switching_run(
     def state():
         sl = slice(int(base.offsets[active]), int(base.offsets[active + 1]))
         if transfer == "observability":  # the law's previous error, as the certificate's modes
-            return np.concatenate([p, [g_prev, s_prev], x[sl], x[-1:]])
+            ie = int(base.offsets[base.k])
+            return np.concatenate([p, [g_prev, s_prev], x[sl], x[ie : ie + 1]])
         return np.concatenate([p, [g_prev, s_prev], x[sl]])
 
     z0 = np.linalg.norm(state())
