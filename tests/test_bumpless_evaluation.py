@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from biped_zmp.experiments.bumpless import compare_transfers, evaluate_bumpless
 from biped_zmp.experiments.scenarios import load_scenario, scenario_to_config
+from biped_zmp.simulation.cascade import outer_loop_controller
 
 
 @pytest.fixture(scope="module")
@@ -34,6 +36,26 @@ def test_every_switch_is_judged_and_only_the_transfer_passes(e6):
             f"increment before {s.increment_before:.3f}, after {s.increment_after:.3f}, "
             f"counterfactual {s.counterfactual_increment_after:.3f} motor rad/s"
         )
+
+
+def test_the_step_allowance_is_what_the_ramp_prediction_misses(e6):
+    """The step of s - s_cf may exceed the set point's own largest increment by |D_in - D_out|
+    x the error's largest second difference (the slope transfer's miss), not by |D_in -
+    D_out| x its largest increment (a held-error transfer's miss): at E6's switches the
+    second difference is under a tenth of the increment."""
+    evaluations, config = e6
+    obs = next(ev for ev in evaluations if ev.transfer == "observability")
+    d_c, d_e = (
+        r.D for r in outer_loop_controller(config, config.initial_trunk_motor_rad).regulators
+    )
+    for s in obs.switches:
+        assert 0 < s.error_second_difference < 0.1 * s.error_increment
+        np.testing.assert_allclose(
+            s.feedthrough_step, abs(d_e - d_c) * s.error_second_difference, rtol=1e-12
+        )
+        own = max(s.increment_before, s.counterfactual_increment_after, 0.01)
+        np.testing.assert_allclose(s.step_bound, own + s.feedthrough_step, rtol=1e-12)
+        assert s.step_ok == (s.difference_step <= s.step_bound)
 
 
 def test_the_kick_without_the_transfer_is_the_one_reported(e6):

@@ -312,6 +312,26 @@ def test_on_a_ramp_error_the_speed_continues_the_counterfactual_for_two_samples(
     assert abs(s_held[k + 1] - s[k + 1]) > 0.5 * d_step > 1e3 * misses[0]
 
 
+def test_the_slope_transfer_misses_the_next_output_by_the_feedthroughs_on_the_second_difference():
+    """What E6.bumpless's step criterion allows on top of the set point's own increments: an
+    error with a constant second difference c (``e_j = 0.4 + 1e-4 j + c j^2 / 2``) fed to the
+    law and to its counterfactual; at the sample after each switch the speed differs by
+    ``(D_in - D_out) c``: what the ramp prediction misses, and nothing else."""
+    c = 1e-6
+    j = np.arange(6000)
+    errors = 0.4 + 1e-4 * j + 0.5 * c * j**2
+    regs = [discretize_regulator(r, T) for r in _three()]
+    O = outer_loop_constants(regs, ZmpControllerParams(**THREE))
+    s, active = _drive_law(O, errors)
+    switches = np.flatnonzero(np.diff(active)) + 1
+    assert active[switches].tolist() == [1, 2]
+    for k in switches:
+        s_cf, _ = _drive_law(O._replace(freeze_from_s=(k - 0.25) * T), errors[: k + 3])
+        miss = (s[k + 1] - s_cf[k + 1]) - (s[k] - s_cf[k])
+        want = (regs[active[k]].D - regs[active[k - 1]].D) * c
+        np.testing.assert_allclose(miss, want, rtol=1e-4)
+
+
 def test_a_switch_on_the_first_sample_predicts_no_error_slope():
     """The law's first sample has no previous error: its increment is 0, not the error itself
     (from the zero state every backend starts with).  Started past the first boundary in the

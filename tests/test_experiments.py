@@ -443,8 +443,7 @@ def test_e6_reliable_on_a_run_with_no_switch_that_does_not_settle_fails(cache_di
     the run never switched; E6.bumpless, with no switch to judge, stays ``untested``."""
     sset = load_scenario("e6_switching")
     cases = [
-        dataclasses.replace(c, duration_s=5.5) if c.name == "scheduled" else c
-        for c in sset.cases
+        dataclasses.replace(c, duration_s=5.5) if c.name == "scheduled" else c for c in sset.cases
     ]
     r = X.run_experiment(
         dataclasses.replace(sset, cases=cases),

@@ -62,14 +62,14 @@ class BumplessThresholds:
       least 1: a regulator with twice the high-frequency gain answers the same error
       increments twice as strongly): a switch may not step the set point more than twice what
       the loop steps it without one;
-    * the step of the difference: ``s - s_cf`` may not step by more than the set point's
-      largest increment before the switch (the same floor) plus ``|D_in - D_out|`` times the
-      error's largest second difference in the window.  The transfer continues the output and
-      its first difference for an error that keeps its last increment (a ramp), so the first
-      difference after the switch misses by exactly ``(D_in - D_out)`` times the error's
-      departure from that ramp, its second difference; the later steps of ``s - s_cf`` are
-      those of two smooth set points, within the set point's own increments: the switch adds
-      no step of its own;
+    * the step of the difference: ``s - s_cf`` may not step by more than the set point's own
+      largest increment (the larger of the two references above, the same floor) plus
+      ``|D_in - D_out|`` times the error's largest second difference in the window.  The
+      transfer continues the output and its first difference for an error that keeps its last
+      increment (a ramp), so the first difference after the switch misses by exactly ``(D_in -
+      D_out)`` times the error's departure from that ramp, its second difference; the later
+      steps of ``s - s_cf`` are those of two smooth set points, within the set point's own
+      increments: the switch adds no step of its own;
     * speed: ``|s - s_cf|`` at most the inner loop's RMS speed-tracking error in the
       counterfactual's window (a difference the trunk motor cannot follow is not seen);
     * position: ``|gamma - gamma_cf|`` at most the inner loop's largest position-tracking
@@ -112,8 +112,10 @@ class SwitchJudgement:
     increment_after: float  # largest |delta s| from the switch sample through the window
     counterfactual_increment_after: float
     difference_step: float  # largest |delta (s - s_cf)| in the window
+    difference_step_after_s: float  # when it comes, after the switch sample [s]
     feedthrough_ratio: float  # |D_in / D_out| (inf without an outgoing feedthrough)
     feedthrough_step: float  # |D_in - D_out| * error_second_difference: the ramp's miss
+    step_bound: float  # what difference_step may be (BumplessThresholds)
     error_increment: float  # the error's largest |delta e| in the window
     error_second_difference: float  # the error's largest |delta^2 e| in the window
     speed_deviation: float  # largest |s - s_cf|
@@ -196,12 +198,15 @@ def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float, D, error) -> Swit
     before = _largest_step(s[max(k - 1 - n, 0) : k])
     inc_after = _largest_step(s[k - 1 : after.stop])
     inc_cf = _largest_step(s_cf[k - 1 : after.stop])
-    diff_step = _largest_step(s[k - 1 : after.stop] - s_cf[k - 1 : after.stop])
+    diff_steps = np.abs(np.diff(s[k - 1 : after.stop] - s_cf[k - 1 : after.stop]))
+    diff_at = int(np.argmax(diff_steps)) if diff_steps.size else 0
+    diff_step = float(diff_steps[diff_at]) if diff_steps.size else 0.0
     d_out, d_in = abs(D[int(active[k - 1])]), abs(D[int(active[k])])
     ratio = d_in / d_out if d_out > 0 else float("inf")
     e_inc = _largest_step(error[k - 1 : after.stop])
     e_acc = _largest_step(np.diff(error[max(k - 2, 0) : after.stop]))
     fed = abs(D[int(active[k])] - D[int(active[k - 1])]) * e_acc
+    step_bound = max(before, inc_cf, floor) + fed
     state_cf = cf["state"]  # gamma_2 is row 1, its speed row 5
     speed_rms = float(np.sqrt(np.mean((state_cf[5, after] - s_cf[after]) ** 2)))
     pos_max = float(np.max(np.abs(state_cf[1, after] - g_cf[after])))
@@ -219,8 +224,10 @@ def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float, D, error) -> Swit
         increment_after=inc_after,
         counterfactual_increment_after=inc_cf,
         difference_step=diff_step,
+        difference_step_after_s=float(t[k + diff_at] - t[k]),
         feedthrough_ratio=ratio,
         feedthrough_step=fed,
+        step_bound=step_bound,
         error_increment=e_inc,
         error_second_difference=e_acc,
         speed_deviation=spd_dev,
@@ -230,7 +237,7 @@ def _judge(k, log, cf, n, th: BumplessThresholds, vlim: float, D, error) -> Swit
         zmp_deviation=zmp_dev,
         increment_ok=inc_after
         <= th.increment_ratio_max * max(1.0, ratio) * max(before, inc_cf, floor),
-        step_ok=diff_step <= max(before, floor) + fed,
+        step_ok=diff_step <= step_bound,
         speed_ok=spd_dev <= speed_rms,
         position_ok=pos_dev <= pos_max,
         zmp_ok=zmp_dev <= th.zmp_deviation_max,
@@ -253,16 +260,21 @@ def evaluate_bumpless(
     transfer: str = "observability",
     backend: str = "kernel",
     thresholds: BumplessThresholds | None = None,
+    reuse: bool = True,
 ) -> BumplessEvaluation:
     """Run ``config`` (a scheduled outer loop, logged at the controller's sample) with the
     ``transfer`` technique (:data:`~biped_zmp.controllers.outer_loop_params.BUMPLESS_TRANSFERS`)
-    on ``backend``, then one counterfactual run per switch, and judge every switch."""
+    on ``backend``, then one counterfactual run per switch, and judge every switch.
+    ``reuse``: return an evaluation of the same arguments kept from before (False: run afresh
+    and keep nothing, for a caller that changes the law itself between calls)."""
     if not isinstance(config, CascadeConfig):
         fail("config", "a CascadeConfig", type(config).__name__)
     check_positive("duration_s", duration_s, unit="s")
     check_choice("transfer", transfer, BUMPLESS_TRANSFERS)
     check_choice("backend", backend, BUMPLESS_BACKENDS)
     th = BumplessThresholds() if thresholds is None else thresholds
+    if not reuse:
+        return _evaluate(config, duration_s, transfer, backend, th)
     # The claim and the figure of one experiment evaluate the same runs: kept for reuse.
     key = (repr(config), float(duration_s), transfer, backend, th)
     for entry_key, entry in _EVALUATIONS:

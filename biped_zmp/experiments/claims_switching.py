@@ -134,7 +134,6 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
     the largest speed increments before and after it and the counterfactual's, and the
     differences from the counterfactual against their bounds."""
     th_fail = []
-    floor = BumplessThresholds().increment_floor_motor_rad_per_s
     if not sw.increment_ok:
         th_fail.append(
             f"largest speed increment after {sw.increment_after:.3f} > 2 x "
@@ -143,8 +142,7 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
         )
     if not sw.step_ok:
         th_fail.append(
-            f"step of s - s_cf {sw.difference_step:.3f} > "
-            f"{max(sw.increment_before, floor) + sw.feedthrough_step:.3f} motor rad/s"
+            f"step of s - s_cf {sw.difference_step:.3f} > {sw.step_bound:.3f} motor rad/s"
         )
     if not sw.speed_ok:
         th_fail.append(
@@ -214,8 +212,8 @@ def _bumpless_claim(case, ctx, switched: bool, untested: str = "") -> Claim:
             f"after the switch at most {th.increment_ratio_max:g} x |D_in / D_out| (>= 1) x "
             f"the larger of the largest before and the counterfactual's (floor "
             f"{th.increment_floor_motor_rad_per_s:g} motor rad/s); the step of s - s_cf at "
-            "most the largest increment before plus |D_in - D_out| x the error's largest "
-            "second difference in the window (the transfer continues the output and its first "
+            "most the larger of the same two references plus |D_in - D_out| x the error's "
+            "largest second difference in the window (the transfer continues the output and its first "
             "difference for an error that keeps its last increment, so the feedthroughs miss "
             "the next output by (D_in - D_out) x the error's departure from that ramp, its "
             "second difference); |s - s_cf| at most the inner loop's RMS speed-tracking error and "
