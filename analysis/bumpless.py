@@ -10,6 +10,8 @@ Usage::
 
     python analysis/bumpless.py [--out out/bumpless] [--backend kernel|drake]
         [--noise-std-N 0.5] [--seeds 3 7 11]
+
+It also writes the readings' tables, from the same fields, to ``OUT/readings.md``.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 
@@ -32,6 +35,37 @@ from biped_zmp.pipeline.designed_schedule_run import designed_three_region_run
 from biped_zmp.report.bumpless_figures import bumpless_figure
 
 _CRITERIA = ("increment", "step", "speed", "position", "zmp")
+_TRANSFER_NAMES = {"observability": "observability (this law)", "conditioning": "tracking mode"}
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    return "0" if x == 0 else f"{x:.{digits}g}"
+
+
+def _md_row(s, transfer: str) -> str:
+    failed = [c for c in _CRITERIA if not getattr(s, f"{c}_ok")]
+    limit = " (at the limit)" if s.at_speed_limit else ""
+    return (
+        f"| {s.from_region} -> {s.to_region} {s.time_s:.2f} s{limit} | {transfer} | "
+        f"{s.increment_before:.3f} | {s.increment_after:.3f} | "
+        f"{s.counterfactual_increment_after:.3f} | {_fmt(s.difference_step, 2)} / "
+        f"{_fmt(s.step_bound, 3)} (+{s.difference_step_after_s * 1e3:.0f} ms) | "
+        f"{_fmt(s.speed_deviation, 2)} / {s.speed_tracking_rms:.1f} | "
+        f"{_fmt(s.position_deviation, 2)} / {s.position_tracking_max:.2f} | "
+        f"{s.zmp_deviation:.1e} | {'fail: ' + ', '.join(failed) if failed else 'pass'} |"
+    )
+
+
+_MD_HEAD = (
+    "| switch | transfer | largest increment before | after | cf after | step of s - s_cf "
+    "/ bound (when) | max \\|s - s_cf\\| / bound | max \\|gamma - gamma_cf\\| / bound "
+    "[motor rad] | max \\|zmp - zmp_cf\\| | verdict |\n|---|---|---|---|---|---|---|---|---|---|"
+)
+_MD_ENSEMBLE_HEAD = (
+    "| switch | law | step of s - s_cf | bound | max \\|s - s_cf\\| | max \\|gamma - "
+    "gamma_cf\\| | max \\|zmp - zmp_cf\\| | passed | held / slope step |\n"
+    "|---|---|---|---|---|---|---|---|---|"
+)
 
 
 def _line(s) -> str:
@@ -69,12 +103,13 @@ def _held_error_law():
 
 
 def _span(values, fmt: str) -> str:
-    lo, hi = min(values), max(values)
-    return f"{lo:{fmt}}" if lo == hi else f"{lo:{fmt}}-{hi:{fmt}}"
+    lo, hi = f"{min(values):{fmt}}", f"{max(values):{fmt}}"
+    return lo if lo == hi else f"{lo}-{hi}"
 
 
-def _ensemble(title, config, duration, backend, noise_std_N, seeds) -> None:
-    """Per switch, ranges over the noise-free run and one run per seed, slope and held."""
+def _ensemble(title, config, duration, backend, noise_std_N, seeds, md) -> None:
+    """Per switch, ranges over the noise-free run and one run per seed, slope and held;
+    markdown rows appended to ``md``."""
     variants = [config] + [
         dataclasses.replace(config, force_noise_std_N=noise_std_N, noise_seed=s) for s in seeds
     ]
@@ -89,9 +124,12 @@ def _ensemble(title, config, duration, backend, noise_std_N, seeds) -> None:
                 for c in variants
             ]
     counts = {len(ev.switches) for evs in by_law.values() for ev in evs}
+    md.append(f"\n**{title}**, over the noise-free run and {noise_std_N:g} N seeds {seeds}:\n")
     if len(counts) != 1:
         print(f"  the runs switch {sorted(counts)} times: no per-switch ranges")
+        md.append(f"the runs switch {sorted(counts)} times: no per-switch ranges")
         return
+    md.append(_MD_ENSEMBLE_HEAD)
     for i in range(counts.pop()):
         for name, evs in by_law.items():
             sws = [ev.switches[i] for ev in evs]
@@ -108,9 +146,25 @@ def _ensemble(title, config, duration, backend, noise_std_N, seeds) -> None:
             )
         slope = [ev.switches[i].difference_step for ev in by_law["slope"]]
         held = [ev.switches[i].difference_step for ev in by_law["held error"]]
+        ratio = ""
         if min(slope) > 0:
-            ratios = [h / s for h, s in zip(held, slope)]
-            print(f"    held / slope step of s - s_cf, run by run: {_span(ratios, '.1f')}")
+            ratio = _span([h / s for h, s in zip(held, slope)], ".1f")
+            print(f"    held / slope step of s - s_cf, run by run: {ratio}")
+        for name, evs in by_law.items():
+            sws = [ev.switches[i] for ev in evs]
+            first = sws[0]
+            lim = " (at the limit)" if all(s.at_speed_limit for s in sws) else ""
+            md.append(
+                f"| {first.from_region} -> {first.to_region} "
+                f"{_span([s.time_s for s in sws], '.2f')} s{lim} | {name} | "
+                f"{_span([s.difference_step for s in sws], '.2g')} | "
+                f"{_span([s.step_bound for s in sws], '.2f')} | "
+                f"{_span([s.speed_deviation for s in sws], '.2g')} | "
+                f"{_span([s.position_deviation for s in sws], '.2g')} | "
+                f"{_span([s.zmp_deviation for s in sws], '.1e')} | "
+                f"{sum(s.passed for s in sws)} of {len(sws)} | "
+                f"{ratio if name == 'held error' else ''} |"
+            )
 
 
 def main(argv=None) -> int:
@@ -152,18 +206,24 @@ def main(argv=None) -> int:
             designed.duration_s,
         ),
     )
+    md = []
     for stem, title, config, duration in runs:
         evaluations = compare_transfers(config, duration, backend=args.backend)
         print(f"{title}:")
+        md += [f"\n**{title}**:\n", _MD_HEAD]
         for ev in evaluations:
             print(f"  {ev.transfer}: {'pass' if ev.passed else 'FAIL'}")
             for s in ev.switches:
                 print(_line(s))
+                md.append(_md_row(s, _TRANSFER_NAMES.get(ev.transfer, ev.transfer)))
         for path in bumpless_figure(evaluations, args.out, f"bumpless_{stem}", title):
             print(f"  wrote {path}")
     if args.seeds:
         for _, title, config, duration in ensemble:
-            _ensemble(title, config, duration, args.backend, args.noise_std_N, args.seeds)
+            _ensemble(title, config, duration, args.backend, args.noise_std_N, args.seeds, md)
+    path = Path(args.out) / "readings.md"
+    path.write_text("\n".join(md) + "\n")
+    print(f"wrote {path}")
     return 0
 
 
