@@ -24,6 +24,7 @@ __all__ = [
     "checked_case",
     "checked_set",
     "shortest_share",
+    "lane_cases",
     "prefetch_drake_runs",
     "cross_check",
 ]
@@ -69,6 +70,14 @@ def shortest_share(durations_s, share: float) -> set:
     return out
 
 
+def lane_cases(picked, duration_share: float, rest: bool) -> list:
+    """Of ``picked`` ((experiment, case) pairs), the shortest cases making up at most
+    ``duration_share`` of their simulated time, or with ``rest`` all the others: the two
+    processes' halves of the cross-check."""
+    shortest = shortest_share([c.duration_s for _, c in picked], duration_share)
+    return [p for i, p in enumerate(picked) if (i in shortest) != rest]
+
+
 def prefetch_drake_runs(
     names,
     out_dir,
@@ -93,8 +102,7 @@ def prefetch_drake_runs(
         if case is not None:
             picked.append((sset.name, case))
             first = first or sset
-    shortest = shortest_share([c.duration_s for _, c in picked], duration_share)
-    kept = [p for i, p in enumerate(picked) if (i in shortest) != rest]
+    kept = lane_cases(picked, duration_share, rest)
     if not kept:
         return 0
     together = dataclasses.replace(first, name="cross_check", cases=checked_set(kept))
