@@ -16,8 +16,8 @@ from biped_zmp.design import certificates_mu as cm
 from biped_zmp.design import certificates_structure as cs
 from biped_zmp.design import chain
 from biped_zmp.paper import equations as pm
-from biped_zmp.pipeline.background import Lane, single_threaded_blas
 from biped_zmp.pipeline.backend_check import lane_cases, shortest_share
+from biped_zmp.pipeline.background import Lane, single_threaded_blas
 from biped_zmp.pipeline.reproduce import reproduce
 from biped_zmp.pipeline.robustness import _portable, _read_pickle, _restored, _write_pickle
 

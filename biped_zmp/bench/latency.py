@@ -129,9 +129,9 @@ def reproduce_shares(rep: dict) -> str:
             for k, v in background.items()
         )
     if rep.get("compile_s") is not None:
-        text += (
-            f"; numba compiling {rep['compile_s']:.0f} s of it in the main process"
-            + (" (the single-support loop's compile is the second process's task above)"
-               if "single-support compile" in background else "")
+        text += f"; numba compiling {rep['compile_s']:.0f} s of it in the main process" + (
+            " (the single-support loop's compile is the second process's task above)"
+            if "single-support compile" in background
+            else ""
         )
     return text
