@@ -58,17 +58,24 @@ CORE_COMMIT = "35ae05c"
 OLD_FORMULAS_RTOL = 1e-13
 
 
+def _git(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True)
+
+
 def _old_source(path: str, commit: str = REFERENCE_COMMIT) -> str:
+    """``path`` at ``commit``.  Skips only where the history is not there (no git, a shallow
+    clone); a commit that is there without the path fails, because a renamed module would
+    otherwise turn these comparisons into skips."""
     try:
-        return subprocess.run(
-            ["git", "show", f"{commit}:{path}"],
-            cwd=ROOT,
-            check=True,
-            capture_output=True,
-            text=True,
-        ).stdout
-    except (OSError, subprocess.CalledProcessError):
-        pytest.skip(f"git history with {commit}:{path} is not available")
+        have_commit = _git("cat-file", "-e", f"{commit}^{{commit}}").returncode == 0
+    except OSError:
+        have_commit = False
+    if not have_commit:
+        pytest.skip(f"git history with commit {commit} is not available")
+    shown = _git("show", f"{commit}:{path}")
+    if shown.returncode != 0:
+        pytest.fail(f"{path} does not exist at {commit}: {shown.stderr.strip()}")
+    return shown.stdout
 
 
 def _load(name: str, source: str, replace=()) -> types.ModuleType:
@@ -188,7 +195,9 @@ def test_smart_kinematics_agree_with_the_old_formulas(old):
 
 def test_core_is_bit_identical_to_its_reference_commit(reference_core):
     """The plant (both sides of the backlash, with and without forces) and the SMART
-    kinematics give the bits of :data:`CORE_COMMIT`."""
+    kinematics give the bits of :data:`CORE_COMMIT`.  A change detector, not a physics
+    check: it fails on any edit of the core's roundoff, which must then be re-based here
+    deliberately (the physics is the old-formula and agreement tests' job)."""
     rng = np.random.default_rng(9)
     for name, params in sorted(PROTOTYPES.items()):
         P = plant_constants(params)
