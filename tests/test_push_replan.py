@@ -203,21 +203,26 @@ def test_the_warm_started_plan_is_scipys_cold_plan_of_the_same_lp():
     assert abs(warm.margin - first.margin) > 1e-3  # a different LP from the basis's
 
 
-def test_the_replanning_check_survives_where_the_inner_loop_alone_tips():
-    """A 1 s push at the inner loop alone's first failing impulse by the impulse study's own
-    bisection: the inner loop alone tips there (the counterfactual), the re-planning loop
-    keeps the foot flat, and the report's verdict follows the check's."""
-    cfg = SingleSupportConfig(params=PARAMS, closed_loop=False, push=TrunkPush(duration_s=1.0))
+@pytest.mark.parametrize("duration_s", [1.0, pytest.param(4.0, marks=pytest.mark.slow)])
+def test_the_replanning_check_survives_where_the_inner_loop_alone_tips(duration_s):
+    """A quasi-static push at the inner loop alone's first failing impulse by the impulse
+    study's own bisection (grid, tolerance and run length as ``push_duration_table``'s): the
+    inner loop alone tips there (the counterfactual), the re-planning loop keeps the foot
+    flat, and the report's verdict follows the check's."""
+    cfg = SingleSupportConfig(
+        params=PARAMS, closed_loop=False, push=TrunkPush(duration_s=duration_s)
+    )
     fast = prepare_fast(cfg)
-    grid = tuple(2.0 / np.pi * f * 1.0 for f in (20.0, 35.0, 50.0, 65.0, 80.0))
-    alone = largest_survived_impulse(False, grid, base=cfg, duration_s=3.3)
-    push = TrunkPush(alone.first_failing_N_s, 0.3, 1.0)
-    assert fast.simulate(push, 3.3).outcome.status == "tipped"
-    check = replan_check(alone, 1.0, 3.3, base=cfg, fast=fast)
+    run_s = 0.3 + duration_s + 2.0
+    grid = tuple(2.0 / np.pi * f * duration_s for f in (20.0, 35.0, 50.0, 65.0, 80.0))
+    alone = largest_survived_impulse(False, grid, base=cfg, duration_s=run_s)
+    push = TrunkPush(alone.first_failing_N_s, 0.3, duration_s)
+    assert fast.simulate(push, run_s).outcome.status == "tipped"
+    check = replan_check(alone, duration_s, run_s, base=cfg, fast=fast)
     assert check.impulse_N_s == alone.first_failing_N_s and check.survived
-    assert check.replans == 184
+    assert check.replans == -(-int(round(run_s / T)) // 20)  # every 20 samples, from 0
     sec = {
-        "durations": [{"push_duration_s": 1.0}],
+        "durations": [{"push_duration_s": duration_s}],
         "replanning_check": [{**check.__dict__, "survived": check.survived}],
     }
     assert "than without: holds" in single_support_table({"single_support": sec}).note
