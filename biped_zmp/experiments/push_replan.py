@@ -2,8 +2,8 @@
 compiled cascade (Caballero et al. 2004, sec. 4, eq. 2): every few inner-loop samples, a
 linear program over the trunk's motion on a horizon from the current state, with the push
 predicted from its estimate (:class:`~biped_zmp.design.push_force_estimator.
-PushForceEstimator`); its plan is the inner loop's trunk reference.  A study of the design,
-not a controller of the package (no Drake system): the numbers and why it is not one are in
+PushForceEstimator`); its plan is the inner loop's trunk reference.  Its Drake system is
+:mod:`~biped_zmp.experiments.push_replan_system`; the numbers are in
 ``docs/single_support.md``.
 """
 
