@@ -9,6 +9,8 @@ trunk's angle (measured 0.001 N with the trunk held, 0.33 N of 59 N at the full 
 """
 
 import dataclasses
+import math
+import types
 import warnings
 
 import numpy as np
@@ -25,11 +27,12 @@ from biped_zmp.experiments.push_replan_study import (
     REPLAN_VARIANTS,
     replan_check,
     replan_threshold,
+    replan_variants,
 )
 from biped_zmp.experiments.push_replan_system import build_single_support_replanning_diagram
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.model.single_support_params import SingleSupportParams
-from biped_zmp.model.single_support_reduced import single_support_eq2
+from biped_zmp.model.single_support_reduced import single_support_eq2, trunk_eq2
 from biped_zmp.report.single_support_report import single_support_table
 from biped_zmp.simulation.single_support import SingleSupportConfig, TrunkPush
 from biped_zmp.simulation.single_support_fast import prepare_fast
@@ -52,6 +55,38 @@ def test_the_sensor_lag_is_the_filters_group_delay():
     phase = np.angle(den[-1] / np.polyval(den, 1j * w))
     assert sensor_filter_lag_s() == pytest.approx(-phase / w, rel=1e-6)
     assert sensor_filter_lag_s() == pytest.approx(0.0792, abs=1e-4)
+
+
+def test_the_constants_meet_their_stated_bounds():
+    """The re-plan period and horizon are bounds the values satisfy, not values computed from
+    them: the period at most a quarter of the estimate's lag (79.2 ms / 4 = 19.8 ms: up to
+    22 samples; 20 used), the horizon at least three time constants of eq. 2's
+    right-half-plane zero (3 / 2.15 rad/s = 1.395 s: 78 steps or more; 80 used); the lead is
+    the lag."""
+    rp = REPLAN_VARIANTS["floor_lead"]
+    lag_s = sensor_filter_lag_s()
+    z = trunk_eq2(PARAMS).zero_rad_s
+    assert z == pytest.approx(2.15, abs=0.01)
+    assert rp.step_s <= lag_s / 4.0
+    assert rp.horizon_steps * rp.step_s >= 3.0 / z
+    # The bounds' extreme values (what "a quarter of the lag" and "3 / z" would compute to).
+    assert math.floor(lag_s / 4.0 / T) == 22 and math.ceil(3.0 / z / rp.step_s) == 78
+    assert rp.lag_s == lag_s
+
+
+def test_the_lead_is_the_runs_own_sensor_filters_lag():
+    """A configuration with a slower force-sensor filter (F(s/2): twice the lag) runs the
+    check's variant with that filter's lag as its lead, not the default filter's."""
+    den = np.array(ForceSensorParams().filter_denominator)
+    slow = ForceSensorParams(
+        foot=PARAMS.foot, filter_denominator=tuple(den * 0.5 ** np.arange(len(den)))
+    )
+    assert sensor_filter_lag_s(slow) == pytest.approx(2.0 * sensor_filter_lag_s(), rel=1e-12)
+    assert replan_variants(slow)["floor_lead"].lag_s == sensor_filter_lag_s(slow)
+    cfg = SingleSupportConfig(params=PARAMS, closed_loop=False, sensors=slow)
+    alone = types.SimpleNamespace(first_failing_N_s=5.0, largest_survived_N_s=4.0)
+    check = replan_check(alone, 1.0, 20 * T, base=cfg)
+    assert check.lead_s == sensor_filter_lag_s(slow)
 
 
 def test_the_table_is_eq2_and_the_bounds_coefficients():
@@ -232,10 +267,31 @@ def test_the_replanning_check_survives_where_the_inner_loop_alone_tips(duration_
         replan_check(dataclasses.replace(alone, first_failing_N_s=np.inf), 1.0, 3.3)
 
 
+@pytest.mark.slow
+def test_a_held_out_two_second_push_the_inner_loop_alone_tips_leaves_the_foot_flat():
+    """A duration the variant was not chosen on (it was chosen on 0.1, 0.3, 1 and 4 s): a 2 s
+    half-sine at the inner loop alone's first failing impulse by the impulse study's own
+    bisection (measured 62.47 survived / 63.66 N s tips).  The inner loop alone tips there;
+    `floor_lead` keeps the foot flat (it also does at 66.8 and 70.0 N s)."""
+    duration_s = 2.0
+    cfg = SingleSupportConfig(
+        params=PARAMS, closed_loop=False, push=TrunkPush(duration_s=duration_s)
+    )
+    fast = prepare_fast(cfg)
+    run_s = 0.3 + duration_s + 2.0
+    grid = tuple(2.0 / np.pi * f * duration_s for f in (20.0, 35.0, 50.0, 65.0, 80.0))
+    alone = largest_survived_impulse(False, grid, base=cfg, duration_s=run_s)
+    assert np.isfinite(alone.first_failing_N_s)
+    push = TrunkPush(alone.first_failing_N_s, 0.3, duration_s)
+    assert fast.simulate(push, run_s).outcome.status == "tipped"
+    check = replan_check(alone, duration_s, run_s, base=cfg, fast=fast)
+    assert check.impulse_N_s == alone.first_failing_N_s and check.survived
+
+
 def test_the_drake_system_and_its_compiled_twin_agree():
     """The re-planning loop as a Drake system in the cascade's diagram, against the same loop
     around the compiled cascade run in chunks: a 1 s push of 20 N s, 0.7 s (the trunk leans
-    back 14 motor rad; 22 re-plans), logged at every sample.  Measured 4e-13 on the motor
+    back 14 motor rad; 39 re-plans, one every 20 samples from 0), logged at every sample.  Measured 4e-13 on the motor
     state (the diagram's outer products summed in another order); the re-plans see inputs
     that close and their linear programs return the same plans."""
     rp = REPLAN_VARIANTS["floor_lead"]
@@ -254,4 +310,4 @@ def test_the_drake_system_and_its_compiled_twin_agree():
     assert np.max(np.abs(log["trunk_motor_reference"] - run.log[12:15])) < 1e-6
     assert np.max(np.abs(log["zmp"][0] - run.log[2])) < 1e-9
     assert np.max(run.log[4]) > 280.0  # the plans moved the trunk
-    assert len(run.records) >= 20
+    assert len(run.records) == 39  # ceil(778 / 20)

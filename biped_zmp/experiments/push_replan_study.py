@@ -16,11 +16,13 @@ from biped_zmp.design.single_support import (
 )
 from biped_zmp.experiments.impulse_study import PUSH_DURATIONS_S
 from biped_zmp.experiments.push_replan import ReplanParams, run_replanning
+from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.simulation.single_support import SingleSupportConfig
 from biped_zmp.simulation.single_support_fast import prepare_fast
 from biped_zmp.util.validation import check_number, fail
 
 __all__ = [
+    "replan_variants",
     "REPLAN_VARIANTS",
     "CHECK_VARIANT",
     "ReplanThreshold",
@@ -30,39 +32,52 @@ __all__ = [
     "replan_check",
 ]
 
-#: The designs the study measures, by name (``docs/single_support.md`` gives each one's
-#: criterion): the push held at its estimate, plan from the measured state, worst margin;
-#: the same from the tracked reference with the final rest's margin weighted as the worst
-#: one; the estimate extrapolated along its slope; the held push with the worst margin kept
-#: above the shaper's acceleration budget (0.1) and the final rest's margin maximised, the
-#: acceleration limited as the shaper's; the same with the held estimate advanced along its
-#: slope by its own lag; three branches (held, growing, ended).
-_LAG_S = sensor_filter_lag_s()
-REPLAN_VARIANTS = {
-    "held": ReplanParams(),
-    "held_terminal": ReplanParams(terminal_weight=1.0, plan_from="reference"),
-    "extrapolated": ReplanParams(predictor="linear", lag_s=_LAG_S, plan_from="reference"),
-    "floor": ReplanParams(
-        terminal_weight=1.0,
-        plan_from="reference",
-        margin_floor=TRUNK_ACCELERATION_ZMP_BUDGET,
-        acceleration_limit_motor_rad_s2=trunk_acceleration_limit(),
-    ),
-    "floor_lead": ReplanParams(
-        terminal_weight=1.0,
-        plan_from="reference",
-        margin_floor=TRUNK_ACCELERATION_ZMP_BUDGET,
-        acceleration_limit_motor_rad_s2=trunk_acceleration_limit(),
-        lag_s=_LAG_S,
-    ),
-    "branches": ReplanParams(
-        predictor="scenarios",
-        lag_s=_LAG_S,
-        plan_from="reference",
-        overload_cost_per_V=1000.0,
-        near_margin=0.0,
-    ),
-}
+def replan_variants(sensors: ForceSensorParams | None = None) -> dict:
+    """The designs the study measures, by name (``docs/single_support.md`` gives each one's
+    criterion), their lead the lag of ``sensors``' filter (None: the default sensors): the
+    push held at its estimate, plan from the measured state, worst margin; the same from the
+    tracked reference with the final rest's margin weighted as the worst one; the estimate
+    extrapolated along its slope; the held push with the worst margin kept above the
+    shaper's acceleration budget (0.1) and the final rest's margin maximised, the
+    acceleration limited as the shaper's; the same with the held estimate advanced along its
+    slope by its filter's lag; three branches (held, growing, ended)."""
+    lag_s = sensor_filter_lag_s(sensors)
+    return {
+        "held": ReplanParams(),
+        "held_terminal": ReplanParams(terminal_weight=1.0, plan_from="reference"),
+        "extrapolated": ReplanParams(predictor="linear", lag_s=lag_s, plan_from="reference"),
+        "floor": ReplanParams(
+            terminal_weight=1.0,
+            plan_from="reference",
+            margin_floor=TRUNK_ACCELERATION_ZMP_BUDGET,
+            acceleration_limit_motor_rad_s2=trunk_acceleration_limit(),
+        ),
+        "floor_lead": ReplanParams(
+            terminal_weight=1.0,
+            plan_from="reference",
+            margin_floor=TRUNK_ACCELERATION_ZMP_BUDGET,
+            acceleration_limit_motor_rad_s2=trunk_acceleration_limit(),
+            lag_s=lag_s,
+        ),
+        "branches": ReplanParams(
+            predictor="scenarios",
+            lag_s=lag_s,
+            plan_from="reference",
+            overload_cost_per_V=1000.0,
+            near_margin=0.0,
+        ),
+    }
+
+
+#: :func:`replan_variants` for the default force sensors (the names; a run's own variant is
+#: built from its configuration's sensors).
+REPLAN_VARIANTS = replan_variants()
+
+
+def _variant(variant: str, base: SingleSupportConfig) -> ReplanParams:
+    """``variant`` with its lead from ``base``'s own sensor filter."""
+    sensors = ForceSensorParams(foot=base.params.foot) if base.sensors is None else base.sensors
+    return replan_variants(sensors)[variant]
 
 
 @dataclass(frozen=True)
@@ -99,7 +114,7 @@ def replan_threshold(
         base, closed_loop=False, push=dataclasses.replace(base.push, duration_s=push_duration_s)
     )
     fast = prepare_fast(base) if fast is None else fast
-    replan = REPLAN_VARIANTS[variant]
+    replan = _variant(variant, base)
     run_s = base.push.start_time_s + push_duration_s + settle_s
     runs = 0
 
@@ -155,6 +170,8 @@ class ReplanCheck:
     rotated: bool  # under the re-planning loop
     rotation_time_s: float  # nan when the foot stayed flat
     replans: int
+    # The slope's lead the loop ran with: the lag of the run's own sensor filter [s].
+    lead_s: float = math.nan
 
     @property
     def survived(self) -> bool:
@@ -187,7 +204,8 @@ def replan_check(
     )
     fast = prepare_fast(base) if fast is None else fast
     push = dataclasses.replace(base.push, impulse_N_s=impulse)
-    run = run_replanning(fast, push, run_duration_s, REPLAN_VARIANTS[variant])
+    replan = _variant(variant, base)
+    run = run_replanning(fast, push, run_duration_s, replan)
     return ReplanCheck(
         variant,
         float(push_duration_s),
@@ -197,4 +215,5 @@ def replan_check(
         run.rotated,
         run.rotation_time_s,
         len(run.records),
+        float(replan.lag_s),
     )
