@@ -187,33 +187,65 @@ def test_the_study_runs_on_the_kernel_by_default(regulator):
     assert study.closed_loop.first_failing_N_s == 3.5
 
 
-@pytest.mark.parametrize("closed_loop, impulse_N_s", [(False, 2.0), (True, 40.0)])
-def test_a_run_in_chunks_is_the_run_in_one(regulator, closed_loop, impulse_N_s):
+def _program(n):
+    """A trunk program (step 10.8 ms, so that its steps do not align with 23-sample chunks):
+    a 30 motor rad lean and back, its speed and acceleration those of the angle's sine."""
+    step_s = 0.0108
+    t = np.arange(n) * step_s
+    w = 2.0 * np.pi / (n * step_s)
+    return step_s, np.vstack(
+        [30.0 * np.sin(w * t), 30.0 * w * np.cos(w * t), -30.0 * w * w * np.sin(w * t)]
+    )
+
+
+@pytest.mark.parametrize(
+    "closed_loop, impulse_N_s, program",
+    [(False, 2.0, None), (True, 40.0, None), (False, 2.0, "replace"), (True, 40.0, "additive")],
+)
+def test_a_run_in_chunks_is_the_run_in_one(regulator, closed_loop, impulse_N_s, program):
     """Resuming the loop from its saved state at inner-loop samples changes nothing: the
-    same log to the last bit (a survived push open loop; closed loop a 40 N s, 1 s push that
-    tips the foot and lands it, so the chunks cross a rotation and a landing)."""
+    same log, every row, to the last bit (a survived push open loop; closed loop a 40 N s,
+    1 s push that tips the foot and lands it, so the chunks cross a rotation and a landing;
+    both again with a trunk program, replacing the reference open loop as the re-planning
+    loop's plan does, added to the ZMP loop's set point closed loop)."""
     base = _base(regulator, 1.0 if closed_loop else 0.1)
     cfg = SingleSupportConfig(
         params=PARAMS, regulator=regulator, closed_loop=closed_loop, push=base.push
     )
     fast = prepare_fast(cfg)
     push = TrunkPush(impulse_N_s, 0.3, base.push.duration_s)
-    whole = fast.simulate(push, 2.0, stop_on_rotation=False)
-    state, chunks, m, T = np.zeros(fast.resume_state_size()), [], 0, 0.0009
+    T, total = 0.0009, 2222  # 2 s, ended on a sample
+    kw = {"stop_on_rotation": False}
+    if program is not None:
+        kw.update(trunk_program=_program(200), additive=program == "additive")
+    whole, _ = fast.run_chunk(push, total * T, np.zeros(fast.resume_state_size()), **kw)
+    state, chunks, m = np.zeros(fast.resume_state_size()), [], 0
     while True:
-        m += 23
-        rows, status = fast.run_chunk(push, min(m * T, 2.0), state, stop_on_rotation=False)
+        m = min(m + 23, total)
+        rows, status = fast.run_chunk(push, m * T, state, **kw)
         chunks.append(rows)
-        if status or m * T >= 2.0:
+        if status or m >= total:
             break
     rows = np.hstack(chunks)
-    assert rows.shape[1] == whole.t.shape[0]
-    assert np.array_equal(rows[0], whole.t)
-    assert np.array_equal(rows[3:9], whole["motor_state"])
-    assert np.array_equal(rows[2], whole["zmp"][0])
-    assert np.array_equal(state[20:24], whole.mode_state)
-    # Closed loop the foot rotated and landed within the run (two contact switches or more).
-    assert (whole.mode_state[2] >= 2) == closed_loop
+    assert rows.shape == whole.shape
+    assert np.array_equal(rows, whole, equal_nan=True)
+    if program is None:  # the one-chunk run is the run's log
+        log = fast.simulate(push, total * T, stop_on_rotation=False)
+        assert np.array_equal(whole[0], log.t)
+        assert np.array_equal(whole[3:9], log["motor_state"])
+        assert np.array_equal(state[20:24], log.mode_state)
+        # Closed loop the foot rotated and landed within the run (two contact switches or more).
+        assert (log.mode_state[2] >= 2) == closed_loop
+    else:  # the program moved the trunk (a program that did nothing would test nothing)
+        assert np.max(np.abs(whole[12] - _program(200)[1][0, 0])) > 5.0
+
+
+def test_a_chunk_ending_off_the_sample_grid_is_refused(regulator):
+    fast = prepare_fast(_base(regulator))
+    state = np.zeros(fast.resume_state_size())
+    with pytest.raises(ValueError, match="end_time_s"):
+        fast.run_chunk(TrunkPush(), 0.1, state)  # 111.1 samples
+    fast.run_chunk(TrunkPush(), 111 * 0.0009, state)
 
 
 def test_an_additive_zero_program_is_the_closed_loop(regulator):
@@ -223,21 +255,24 @@ def test_an_additive_zero_program_is_the_closed_loop(regulator):
     cfg = _base(regulator, 1.0)
     fast = prepare_fast(cfg)
     push = TrunkPush(20.0, 0.3, 1.0)
-    whole = fast.simulate(push, 1.5)
+    whole = fast.simulate(push, 1667 * 0.0009)
     state = np.zeros(fast.resume_state_size())
     rows, _ = fast.run_chunk(
-        push, 1.5, state, trunk_program=(0.01, np.zeros((3, 200))), additive=True
+        push, 1667 * 0.0009, state, trunk_program=(0.01, np.zeros((3, 200))), additive=True
     )
     assert np.array_equal(rows[3:9], whole["motor_state"])
     with pytest.raises(ValueError, match="trunk_program"):
         fast.run_chunk(
-            push, 1.5, np.zeros(fast.resume_state_size()), trunk_program=(0.01, np.zeros((3, 200)))
+            push,
+            1667 * 0.0009,
+            np.zeros(fast.resume_state_size()),
+            trunk_program=(0.01, np.zeros((3, 200))),
         )
     open_fast = prepare_fast(SingleSupportConfig(params=PARAMS, closed_loop=False))
     with pytest.raises(ValueError, match="additive"):
         open_fast.run_chunk(
             push,
-            1.5,
+            1667 * 0.0009,
             np.zeros(open_fast.resume_state_size()),
             trunk_program=(0.01, np.zeros((3, 200))),
             additive=True,

@@ -32,6 +32,7 @@ __all__ = [
     "replan_check",
 ]
 
+
 def replan_variants(sensors: ForceSensorParams | None = None) -> dict:
     """The designs the study measures, by name (``docs/single_support.md`` gives each one's
     criterion), their lead the lag of ``sensors``' filter (None: the default sensors): the

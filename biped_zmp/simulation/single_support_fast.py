@@ -190,6 +190,15 @@ class FastSingleSupport:
         change a step."""
         if state.shape != (self.resume_state_size(),):
             fail("state", f"a vector of {self.resume_state_size()}", state.shape)
+        T = float(self.config.inner_loop.sample_period_s)
+        k = round(float(end_time_s) / T)
+        if not (k >= 1 and abs(float(end_time_s) - k * T) <= 1e-9 * T * k):
+            # Off the grid a chunk's last step is shortened and the next one starts off it.
+            fail(
+                "end_time_s",
+                f"a positive multiple k * {T} s of the inner loop's sample",
+                end_time_s,
+            )
         RT, rt_step = self._program(trunk_program, additive)
         loop = self._loop.copy()
         loop[11] = 1.0 if stop_on_rotation else 0.0
