@@ -1,7 +1,7 @@
 """The re-planning outer loop as a Drake system (Caballero et al. 2004, sec. 4): the
 estimator and the planner of :mod:`biped_zmp.experiments.push_replan` in one periodic update
 at the inner loop's sample, and the builder that puts it in the single-support cascade in
-place of the ZMP loop.  Float only: each re-plan is a linear program (scipy's HiGHS).  Its
+place of the ZMP loop.  Float only: each re-plan is a linear program (HiGHS through highspy).  Its
 twin is :func:`~biped_zmp.experiments.push_replan.run_replanning` on the compiled cascade;
 their agreement: ``tests/test_push_replan.py``.
 """
