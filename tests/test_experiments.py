@@ -24,6 +24,7 @@ from biped_zmp.experiments import results as R
 from biped_zmp.experiments import runs as X
 from biped_zmp.experiments.authority import trunk_authority
 from biped_zmp.experiments.claims_periodic import TRACKING_INSIDE_MIN
+from biped_zmp.experiments.claims_single_support import single_support_claims
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.statics import (
@@ -31,6 +32,7 @@ from biped_zmp.model.statics import (
     static_tilt_shift,
     static_zmp_sensitivities,
 )
+from biped_zmp.pipeline.reduced_order import single_support_study
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.report.readme_claims import claims_markdown, readme_claims_block
 
@@ -295,9 +297,14 @@ def test_slow_claim_ids_are_the_stable_set(full):
 def test_slow_readme_claim_table_matches_these_claims(full_kernel):
     """The README's table is written from reproduce's metrics.json, whose claims run on the
     kernel (analysis/update_readme_claims.py); the slow run computes the same claims, so a
-    stale README fails here.  The kernel against the diagram is the next test's job."""
+    stale README fails here.  The kernel against the diagram is the next test's job.  The
+    sec. 4 claims follow the experiments' (reproduce's order), from the impulse study."""
     readme = Path(__file__).resolve().parents[1] / "README.md"
-    metrics = {"claims": _all_claims(full_kernel), "calibration": "printed_ratio"}
+    single_support = single_support_claims(*single_support_study())
+    metrics = {
+        "claims": _all_claims(full_kernel) + single_support,
+        "calibration": "printed_ratio",
+    }
     assert readme_claims_block(readme) == claims_markdown(metrics)
 
 

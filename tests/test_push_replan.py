@@ -19,7 +19,8 @@ from scipy.signal import lsim
 from biped_zmp.design.push_force_estimator import PushForceEstimator, sensor_filter_lag_s
 from biped_zmp.design.single_support import design_single_support_regulator, servo_model
 from biped_zmp.design.trunk_lp import trunk_coefficients, trunk_table
-from biped_zmp.experiments.impulse_study import largest_survived_impulse
+from biped_zmp.experiments.claims_single_support import quasi_static_push_claim
+from biped_zmp.experiments.impulse_study import PushDurationRow, largest_survived_impulse
 from biped_zmp.experiments.push_replan import ReplanParams, TrunkReplanner, run_replanning
 from biped_zmp.experiments.push_replan_study import (
     REPLAN_VARIANTS,
@@ -225,9 +226,13 @@ def test_the_replanning_check_survives_where_the_inner_loop_alone_tips(duration_
         "durations": [{"push_duration_s": duration_s}],
         "replanning_check": [{**check.__dict__, "survived": check.survived}],
     }
-    assert "than without: holds" in single_support_table({"single_support": sec}).note
-    sec["replanning_check"][0]["survived"] = False
-    assert "than without: does not hold" in single_support_table({"single_support": sec}).note
+    assert "the foot stays flat" in single_support_table({"single_support": sec}).note
+    # The claim's verdict follows the check's field (tests/test_claims_single_support.py has
+    # the verdicts' table on every duration).
+    row = PushDurationRow(duration_s, alone, alone, 0.3, run_s)
+    assert quasi_static_push_claim([row], [check]).verdict == "pass"
+    tipped = dataclasses.replace(check, rotated=True, rotation_time_s=1.0)
+    assert quasi_static_push_claim([row], [tipped]).verdict == "fail"
     with pytest.raises(ValueError, match="first_failing_N_s"):
         replan_check(dataclasses.replace(alone, first_failing_N_s=np.inf), 1.0, 3.3)
 

@@ -18,6 +18,7 @@ from biped_zmp.design.single_support import (
     deadbeat_inner_loop_gain_scale,
     trunk_acceleration_limit,
 )
+from biped_zmp.experiments.claims_single_support import single_support_claims
 from biped_zmp.experiments.impulse_study import (
     PUSH_DURATIONS_S,
     ImpulseStudy,
@@ -50,6 +51,7 @@ __all__ = [
     "trunk_sine_run",
     "fitted_eq2",
     "reduced_order_section",
+    "single_support_study",
     "single_support_section",
     "EQ2_FIGURE_RUNS",
     "eq2_examples_figure",
@@ -226,6 +228,22 @@ def _threshold(th) -> dict:
     }
 
 
+def single_support_study(
+    durations_s=PUSH_DURATIONS_S, rel_tol: float = 0.02, jobs: int = 2, backend: str = "kernel"
+) -> tuple[list, list]:
+    """The impulse study's typed results: the ``PushDurationRow`` per push duration (both
+    loops' thresholds, the bounds) and a ``ReplanCheck`` per quasi-static push (>= 1 s): the
+    re-planning loop at that push's first impulse the inner loop alone fails, by the study's
+    own bisection (the compiled cascade)."""
+    rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs, backend=backend)
+    checks = [
+        replan_check(row.open_loop, row.push_duration_s, row.run_duration_s)
+        for row in rows
+        if row.push_duration_s >= 1.0 and np.isfinite(row.open_loop.first_failing_N_s)
+    ]
+    return rows, checks
+
+
 def single_support_section(
     out_dir,
     durations_s=PUSH_DURATIONS_S,
@@ -233,13 +251,15 @@ def single_support_section(
     figure_duration_s: float = 4.0,
     jobs: int = 2,
     backend: str = "kernel",
-) -> dict:
-    """The ``single_support`` section: the largest trunk push (half-sine) each loop survives
-    without the foot rotating, per push duration, with the static authority bound, and the
-    figure of the thresholds' runs for the ``figure_duration_s`` push (``jobs`` worker
-    processes; ``backend`` "kernel": the compiled loop for the thresholds and the figure;
-    "drake": the diagram throughout)."""
-    rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs, backend=backend)
+) -> tuple[dict, list]:
+    """The ``single_support`` section and its typed claims (sec. 4's quasi-static pushes,
+    :func:`~biped_zmp.experiments.claims_single_support.single_support_claims`) from
+    :func:`single_support_study`: the largest trunk push (half-sine) each loop survives
+    without the foot rotating, per push duration, with the static authority bound, the
+    re-planning check, and the figure of the thresholds' runs for the ``figure_duration_s``
+    push (``jobs`` worker processes; ``backend`` "kernel": the compiled loop for the
+    thresholds and the figure; "drake": the diagram throughout)."""
+    rows, checks = single_support_study(durations_s, rel_tol, jobs, backend)
     durations = []
     for row in rows:
         durations.append(
@@ -256,13 +276,6 @@ def single_support_section(
                 ),
             }
         )
-    # The re-planning loop at each quasi-static push's (>= 1 s) first impulse the inner loop
-    # alone fails, by the study's own bisection (the compiled cascade).
-    checks = [
-        replan_check(row.open_loop, row.push_duration_s, row.run_duration_s)
-        for row in rows
-        if row.push_duration_s >= 1.0 and np.isfinite(row.open_loop.first_failing_N_s)
-    ]
     replanning = [{**dataclasses.asdict(c), "survived": c.survived} for c in checks]
     paths = []
     shown = [r for r in rows if r.push_duration_s == figure_duration_s] or rows[-1:]
@@ -276,7 +289,7 @@ def single_support_section(
             study, impulse_example_logs(study, base=base, backend=backend, jobs=jobs)
         )
         paths = save_figure(figure, Path(out_dir), "single_support_impulse")
-    return {
+    section = {
         "push": {"shape": "half_sine", "start_time_s": TrunkPush().start_time_s},
         "relative_tolerance": rel_tol,
         "backend": backend,
@@ -288,6 +301,8 @@ def single_support_section(
         "replanning_check": replanning,
         "figures": [str(p) for p in paths],
     }
+    # The claims from the same typed rows and checks (nothing read back from the dict).
+    return section, single_support_claims(rows, checks)
 
 
 #: The runs of the eq. 2 figure: a load step and a platform sinusoid.

@@ -342,7 +342,13 @@ def _reproduce(
     )
     parts["reduced_order_model"] = section
     say("eq. 2 against the full prototype (sec. 4, Fig. 5)")
-    parts["single_support"] = single_support_section(out / "figures", jobs=jobs, backend=backend)
+    parts["single_support"], single_support_claims = single_support_section(
+        out / "figures", jobs=jobs, backend=backend
+    )
+    # After the experiments' claims: the report's tables show sec. 4 after secs. 8-10. The
+    # single-support model has no calibration variants: its claims join the default's column.
+    parts["claims"].extend(single_support_claims)
+    parts["calibrations"][DEFAULT_CALIBRATION]["claims"].extend(single_support_claims)
     say("single support: trunk impulses open and closed loop (sec. 4, Fig. 3)")
     steps.done("section 4 models")
 

@@ -141,6 +141,8 @@ def details_html(name, entry, claims) -> str:
     what = f"{cases} case{'s' if cases != 1 else ''}" + (
         f", {events} event{'s' if events != 1 else ''}" if events else ""
     )
+    if not cases:  # claims with no experiment summary (sec. 4's): their evidence rows
+        what = f"the evidence of {len(claims)} claim{'s' if len(claims) != 1 else ''}"
     parts = [f"<details id='details-{slug(name)}'><summary>Per-case details ({what})</summary>"]
     parts += [table_html(t) for t in tables]
     parts += [table_html(t) for t in evidence if t is not None]

@@ -23,6 +23,7 @@ import os
 import re
 from pathlib import Path
 
+from biped_zmp.experiments.claims_single_support import SINGLE_SUPPORT
 from biped_zmp.report import backend_check as bc
 from biped_zmp.report import claim_tables as ct
 from biped_zmp.report import experiment_tables as et
@@ -274,7 +275,8 @@ def write_report_html(
 
     order = list(info)
     for c in claims:
-        if c.experiment not in order:
+        # The single-support claims go with the sec. 4 section's table and figure.
+        if c.experiment not in order and c.experiment != SINGLE_SUPPORT:
             order.append(c.experiment)
 
     parts = [
@@ -456,7 +458,11 @@ def write_report_html(
     sec4_body = [table_html(table) for table in ror.reduced_order_tables(full)]
     sec4_body.append(_figures_html(by_section.pop("reduced_order", []), out_dir, embed_png))
     sec4_body.append(table_html(ssr.single_support_table(full)))
+    single = [c for c in claims if c.experiment == SINGLE_SUPPORT]
+    sec4_body += [claim_block_html(c) for c in single]
     sec4_body.append(_figures_html(by_section.pop("single_support", []), out_dir, embed_png))
+    if single:
+        sec4_body.append(details_html(SINGLE_SUPPORT, et.as_summary({}), single))
     if any(sec4_body):
         sections.append(
             (

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from biped_zmp.experiments.claims_single_support import SINGLE_SUPPORT
 from biped_zmp.report import backend_check as bc
 from biped_zmp.report import claim_tables as ct
 from biped_zmp.report import experiment_tables as et
@@ -174,8 +175,9 @@ def write_report_md(out_dir, metrics: dict) -> Path:
                 lines += [md_text(text), ""]
         lines += fidelity
 
+    # The single-support claims go with the sec. 4 section's table and figure below.
     order = list(info) + [c.experiment for c in claims if c.experiment not in info]
-    order = list(dict.fromkeys(order))
+    order = [n for n in dict.fromkeys(order) if n != SINGLE_SUPPORT]
     if order:
         lines += ["## Experiments (Caballero et al. 2004, secs. 8-10)", ""]
         falls = metrics.get("experiment_falls")
@@ -241,7 +243,11 @@ def write_report_md(out_dir, metrics: dict) -> Path:
         sec4 += md_table(table)
     sec4 += _figures(by_section.pop("reduced_order", []), out_dir)
     sec4 += md_table(ssr.single_support_table(metrics))
+    single = [c for c in claims if c.experiment == SINGLE_SUPPORT]
+    for c in single:
+        sec4 += _claim(c)
     sec4 += _figures(by_section.pop("single_support", []), out_dir)
+    sec4 += _details(et.as_summary({}), single)
     if sec4:
         lines += ["## The reduced-order models of sec. 4 (eq. 2, single support)", ""] + sec4
 

@@ -48,20 +48,17 @@ def single_support_table(metrics: dict) -> Table | None:
         )
     checks = [c for c in sec.get("replanning_check") or [] if isinstance(c, dict)]
     if checks:
-        # Quasi-static pushes at the inner loop alone's first failing impulse, re-planned.
-        verdicts = [
-            f"{fmt(c.get('push_duration_s'))} s at {fmt(c.get('impulse_N_s'))} N s: "
-            + ("the foot stays flat" if c.get("survived") else "the foot tips")
-            for c in checks
-        ]
-        holds = all(c.get("survived") for c in checks)
+        # The verdict itself is the typed claim's (S4.quasi_static_push), not this note's.
         short.append(
-            "Quasi-static pushes (>= 1 s) are survived better with the re-planning loop "
-            f"({checks[0].get('variant')}, docs/single_support.md) than without: "
-            + ("holds" if holds else "does not hold")
-            + ". At the inner loop alone's first failing impulse (its bisection above), "
-            + "; ".join(verdicts)
-            + "."
+            "The re-planning loop "
+            f"({checks[0].get('variant')}, docs/single_support.md) at the inner loop alone's "
+            "first failing impulse (its bisection above): "
+            + "; ".join(
+                f"{fmt(c.get('push_duration_s'))} s at {fmt(c.get('impulse_N_s'))} N s, "
+                + ("the foot stays flat" if c.get("survived") else "the foot tips")
+                for c in checks
+            )
+            + " (claims S4.quasi_static_push and S4.quasi_static_push_zmp_loop)."
         )
     return Table(
         "Single support: the largest trunk push survived without the foot rotating "
