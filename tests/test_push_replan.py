@@ -257,6 +257,18 @@ def test_the_replanning_check_survives_where_the_inner_loop_alone_tips(duration_
     check = replan_check(alone, duration_s, run_s, base=cfg, fast=fast)
     assert check.impulse_N_s == alone.first_failing_N_s and check.survived
     assert check.replans == -(-int(round(run_s / T)) // 20)  # every 20 samples, from 0
+    # What the actuators did: the peak true ZMP is below the tipping edge (1) as the verdict
+    # says; at 1 s no plan overloads and the trunk amplifier never reaches its rail (measured
+    # peak 0.946: a tight pass); at 4 s it does, after the push (0 % of the push window,
+    # 18.7 % of the run), while the plans overload by 0.035 V at most.
+    assert 0.0 < check.peak_true_zmp < 1.0 and check.backend == "kernel"
+    assert 0.0 <= check.trunk_on_rail_fraction <= 1.0
+    assert 0.0 <= check.trunk_on_rail_fraction_run <= 1.0
+    if duration_s == 1.0:
+        assert check.peak_true_zmp > 0.9
+        assert check.planned_overload_max_V == 0.0 and check.trunk_on_rail_fraction_run == 0.0
+    else:
+        assert check.trunk_on_rail_fraction_run > 0.1
     sec = {
         "durations": [{"push_duration_s": duration_s}],
         "replanning_check": [{**check.__dict__, "survived": check.survived}],

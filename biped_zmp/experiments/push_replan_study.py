@@ -9,6 +9,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from biped_zmp.design.push_force_estimator import sensor_filter_lag_s
 from biped_zmp.design.single_support import (
     TRUNK_ACCELERATION_ZMP_BUDGET,
@@ -173,6 +175,16 @@ class ReplanCheck:
     replans: int
     # The slope's lead the loop ran with: the lag of the run's own sensor filter [s].
     lead_s: float = math.nan
+    # Whether the actuators did what the plan assumed: the largest planned voltage above the
+    # plan's soft limit (12 V) over the re-plans [V], the fraction of the push window's
+    # samples (and of the whole run's) with the trunk motor's amplifier on its rail, and the
+    # run's peak |true ZMP| (of the half-foot; 1 tips).
+    planned_overload_max_V: float = math.nan
+    trunk_on_rail_fraction: float = math.nan
+    trunk_on_rail_fraction_run: float = math.nan
+    peak_true_zmp: float = math.nan
+    # Where the check ran: the compiled cascade ("kernel"), whatever backend bisected.
+    backend: str = "kernel"
 
     @property
     def survived(self) -> bool:
@@ -207,6 +219,9 @@ def replan_check(
     push = dataclasses.replace(base.push, impulse_N_s=impulse)
     replan = _variant(variant, base)
     run = run_replanning(fast, push, run_duration_s, replan)
+    # A failed re-plan keeps the last plan and records nan: not an overload.
+    overloads = [r.overload_V for r in run.records if math.isfinite(r.overload_V)]
+    rail_V = base.params.motors[1].voltage_limit_V
     return ReplanCheck(
         variant,
         float(push_duration_s),
@@ -217,4 +232,22 @@ def replan_check(
         run.rotation_time_s,
         len(run.records),
         float(replan.lag_s),
+        float(max(overloads, default=0.0)),
+        _trunk_on_rail_fraction(run.log, push, rail_V),
+        _trunk_on_rail_fraction(run.log, None, rail_V),
+        float(run.max_abs_true_zmp),
+        "kernel",
     )
+
+
+def _trunk_on_rail_fraction(log, push, rail_V: float) -> float:
+    """The fraction of the log's samples within ``push`` (its start to its end; None: the
+    whole log) where the trunk amplifier's voltage (log row 10) is at ``rail_V`` (to 1e-9 V)."""
+    t = log[0]
+    if push is None:
+        window = np.ones(t.shape, bool)
+    else:
+        window = (t >= push.start_time_s) & (t <= push.start_time_s + push.duration_s)
+    if not np.any(window):
+        return 0.0
+    return float(np.mean(np.abs(log[10, window]) >= rail_V - 1e-9))
