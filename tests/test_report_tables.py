@@ -609,3 +609,14 @@ def test_switching_table_from_the_switch_data():
         "2.0",
     ]
     assert table.rows[1][3:] == [rt.DASH, "68"]
+
+
+def test_bound_text_takes_more_digits_where_one_prints_both_sides_alike():
+    # The single-support push bound: 127.3 N s needed against 210.2 available; at one
+    # digit both would print 200.
+    b = R.Bound("impulse over 4 s", needed=127.3, available=210.2, unit="N s")
+    assert b.text() == "impulse over 4 s: needs at most 130 N s, more than 210 N s available"
+    # One digit where it separates the sides (the E3-style bound above).
+    assert R.Bound("ZMP", needed=0.0859, available=0.0345).text() == (
+        "ZMP: needs more than 0.08, at most 0.04 available"
+    )

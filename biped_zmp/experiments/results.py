@@ -197,29 +197,31 @@ class Bound:
         return abs(self.needed) > self.available
 
     def text(self) -> str:
-        if self.exceeded:
-            head = (
-                f"needs more than {_one_digit(0.95 * abs(self.needed), self.unit, math.floor)}, "
-                "at most "
-                f"{_one_digit(self.available, self.unit, math.ceil)} available"
-            )
-        else:
-            head = (
-                f"needs at most {_one_digit(abs(self.needed), self.unit, math.ceil)}, more than "
-                f"{_one_digit(self.available, self.unit, math.floor)} available"
-            )
+        # One significant digit where that separates the two sides; more where one digit
+        # would print them alike (127 needed against 210 available: "200" and "200").
+        for digits in (1, 2, 3):
+            if self.exceeded:
+                need = _rounded(0.95 * abs(self.needed), self.unit, math.floor, digits)
+                have = _rounded(self.available, self.unit, math.ceil, digits)
+                head = f"needs more than {need}, at most {have} available"
+            else:
+                need = _rounded(abs(self.needed), self.unit, math.ceil, digits)
+                have = _rounded(self.available, self.unit, math.floor, digits)
+                head = f"needs at most {need}, more than {have} available"
+            if need != have:
+                break
         return f"{self.quantity}: {head}" + (f" ({self.source})" if self.source else "")
 
 
-def _one_digit(x: float, unit: str, rnd) -> str:
-    """``x`` rounded to one significant digit in the direction that keeps the bound's
+def _rounded(x: float, unit: str, rnd, digits: int = 1) -> str:
+    """``x`` rounded to ``digits`` significant digits in the direction that keeps the bound's
     inequality true (``rnd``: floor for what is needed, ceil for what is available).  The
     needed side comes from the run's margins, which roundoff moves by about 0.3 %: it is
     floored from 0.95 x its value, so that a need just at a digit (E4: 0.0700) does not print
     0.07 on one CPU and 0.06 on another."""
     if x <= 0 or not math.isfinite(x):
         return format_value(x, unit)
-    scale = 10.0 ** math.floor(math.log10(x))
+    scale = 10.0 ** (math.floor(math.log10(x)) - (digits - 1))
     v = rnd(x / scale) * scale
     decimals = max(0, -int(math.floor(math.log10(scale))))
     return format_value(float(v), unit, decimals=decimals)
