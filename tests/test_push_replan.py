@@ -146,6 +146,24 @@ def test_the_force_estimate_is_the_push_through_the_sensor_filter(
         assert np.max(rows[4]) > 500.0  # the trunk leaned far back: the posture-dependent terms
 
 
+def test_the_estimate_inside_a_replanning_run_is_the_push_through_the_filter():
+    """The estimate the re-planning loop plans with (``ReplanRun.force_estimate_N``, one per
+    logged sample), on a 1 s push of 33 N s that the loop leans the trunk back against,
+    against scipy's lsim of F(s) on the logged push force: within 1 % of the peak force
+    (measured 0.026 N of 51.8 N); it lags the push (the raw force is not within 10 %)."""
+    fast = prepare_fast(SingleSupportConfig(params=PARAMS, closed_loop=False))
+    run = run_replanning(fast, TrunkPush(33.0, 0.3, 1.0), 2.0, REPLAN_VARIANTS["floor_lead"])
+    n = run.force_estimate_N.shape[0]
+    assert not run.rotated and n == run.log.shape[1] - 1  # none at the last sample
+    den = np.array(ForceSensorParams().filter_denominator)
+    _, filtered, _ = lsim((den[-1:], den), run.log[15], run.log[0])
+    peak = np.max(run.log[15])
+    err = np.max(np.abs(run.force_estimate_N - filtered[:n]))
+    assert err < 0.01 * peak
+    assert np.max(np.abs(run.force_estimate_N - run.log[15, :n])) > 0.1 * peak
+    assert np.max(run.log[4]) - run.log[4, 0] > 50.0  # the trunk leaned (64): the posture terms act
+
+
 def test_a_plan_at_rest_holds_and_a_held_push_leans_the_trunk_back():
     planner = TrunkReplanner(PARAMS, ReplanParams(terminal_weight=1.0))
     rest = np.array([*PARAMS.motor_centres_rad, 0.0, 0.0, 0.0])

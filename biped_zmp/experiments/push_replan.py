@@ -534,7 +534,9 @@ class ReplanRun:
     max_abs_true_zmp: float
     log: np.ndarray  # the compiled loop's log rows (LOG_ROWS, k), one column per sample
     records: tuple  # ReplanRecord per re-plan
-    force_estimate_N: np.ndarray  # the estimate at every logged sample
+    # The estimate at every logged sample (on a run to its end, not the last: the loop ends
+    # before it would read it).
+    force_estimate_N: np.ndarray
 
 
 def run_replanning(
