@@ -147,12 +147,8 @@ def quasi_static_push_claim(rows, checks, variant: str = "") -> Claim:
     elif missing:
         verdict = "untested"
         fail_text = "the inner loop alone never tipped on the study's grid at " + ", ".join(missing)
-    elif held == len(quasi):
-        verdict = "pass"
-    elif bound is not None and bound.exceeded:
-        verdict = "infeasible"
     else:
-        verdict = "fail"
+        verdict = _verdict(len(quasi), held, bound)
     return Claim(
         id="S4.quasi_static_push",
         claim=(
@@ -178,6 +174,18 @@ def quasi_static_push_claim(rows, checks, variant: str = "") -> Claim:
     )
 
 
+def _verdict(n_quasi: int, held: int, bound) -> str:
+    """untested with no quasi-static push; pass when every one held; infeasible when one
+    failed beyond the LP bound; fail otherwise."""
+    if not n_quasi:
+        return "untested"
+    if held == n_quasi:
+        return "pass"
+    if bound is not None and bound.exceeded:
+        return "infeasible"
+    return "fail"
+
+
 def zmp_loop_quasi_static_push_claim(rows) -> Claim:
     """``S4.quasi_static_push_zmp_loop``: the paper's cascade (the H-infinity ZMP loop on the
     inner loop) survives, at every quasi-static push of ``rows``, the impulse at which the
@@ -193,14 +201,7 @@ def zmp_loop_quasi_static_push_claim(rows) -> Claim:
         )
         values.append(_impulse("against inner loop alone", r.open_loop.largest_survived_N_s))
     bound = _bound(quasi)
-    if not quasi:
-        verdict = "untested"
-    elif held == len(quasi):
-        verdict = "pass"
-    elif bound is not None and bound.exceeded:
-        verdict = "infeasible"
-    else:
-        verdict = "fail"
+    verdict = _verdict(len(quasi), held, bound)
     return Claim(
         id="S4.quasi_static_push_zmp_loop",
         claim=(
