@@ -508,8 +508,9 @@ RIPPLE = 0.0005
 
 @pytest.mark.slow
 def test_slow_kernel_backend_reproduces_every_case(full, full_kernel):
-    """Every E1-E6 case on the kernel against the Drake diagram: margins within 1.5 %, the
-    same verdicts, and each settling time where the Drake run's band edge puts it.
+    """Every E1-E6 case on the kernel against the Drake diagram: margins within 1.5 % or the
+    ripple (0.0005, which decides at the in-reach margins of about 0.02), the same verdicts,
+    and each settling time where the Drake run's band edge puts it.
 
     A settling time is ill-conditioned where the ZMP creeps along the band's edge: E6's two
     paths differ by 2e-4 in ZMP and 0.17 s (9 %) in settling.  The closed loop's measured ZMP
@@ -522,7 +523,11 @@ def test_slow_kernel_backend_reproduces_every_case(full, full_kernel):
         for case in r.scenario_set.cases:
             for loop in case.loops:
                 md, mk = r.metrics[case.name].loops[loop], k.metrics[case.name].loops[loop]
-                assert mk.margin == pytest.approx(md.margin, rel=0.015), (name, case.name)
+                # A margin, like a settling time, is defined only to within the ripple.
+                assert mk.margin == pytest.approx(md.margin, rel=0.015, abs=RIPPLE), (
+                    name,
+                    case.name,
+                )
                 log = r.log(case.name, loop)
                 t, z = np.asarray(log.t), np.asarray(log["zmp"])[0]
                 dt = max(case.log_period_s, 0.0009 * math.ceil(case.log_period_s / 0.0009 - 1e-9))

@@ -56,7 +56,16 @@ def test_slow_evidence_moves_less_than_a_printed_unit(ensemble):
 
 @pytest.mark.slow
 def test_slow_readme_claim_table_is_what_the_ensemble_prints(ensemble):
+    """The README's row of every claim the ensemble computes (E1-E6; the sec. 4 claims come
+    from the single-support study, which the ensemble does not run)."""
     readme = Path(__file__).resolve().parents[1] / "README.md"
+    readme_rows = {r.split("|")[1].strip(): r for r in _rows(readme_claims_block(readme))}
     for member in ensemble:
         table = claims_markdown({"claims": member, "calibration": "printed_ratio"})
-        assert readme_claims_block(readme) == table
+        for row in _rows(table):
+            assert readme_rows.get(row.split("|")[1].strip()) == row
+
+
+def _rows(block: str) -> list:
+    """The claim rows of a claims table (after its header and rule)."""
+    return [r for r in block.splitlines() if r.startswith("| E")]

@@ -155,9 +155,10 @@ def seconds(name: str, value, none_text: str = "not settled") -> Value:
 
 def zmp_value(name: str, value, signed: bool = False) -> Value:
     """A ZMP margin, peak or mean as claims print it: two significant digits (a roundoff
-    ensemble moves them by about 0.3 %), one below 0.01 (there the relay's ripple is a few
-    percent of the value)."""
-    small = value is not None and abs(value) < 0.01
+    ensemble moves them by about 0.3 %), one below 0.025 (there the relay's ripple, about
+    0.0005, is 2 % or more of the value: an in-reach margin of 0.0235 printed 0.023 or 0.024
+    across the ensemble)."""
+    small = value is not None and abs(value) < 0.025
     return Value(name, value, "", digits=1 if small else 2, signed=signed)
 
 
