@@ -149,21 +149,16 @@ def quasi_static_push_claim(rows, checks, variant: str = "") -> Claim:
         fail_text = "the inner loop alone never tipped on the study's grid at " + ", ".join(missing)
     else:
         verdict = _verdict(len(quasi), held, bound)
-    return Claim(
+    return _s4_claim(
         id="S4.quasi_static_push",
         claim=(
             "Quasi-static pushes (>= 1 s) on one foot are survived better with the outer loop "
             f"than without: at each, the re-planning loop ({variant}) keeps the foot flat at "
             "the impulse the inner loop alone tips at, by the same run's bisection"
         ),
-        paper_words=PAPER_WORDS,
-        paper_value=_PAPER_VALUE,
-        reading=_READING,
-        values=tuple(values),
-        evidence=tuple(evidence),
+        values=values,
+        evidence=evidence,
         verdict=verdict,
-        experiment=SINGLE_SUPPORT,
-        figures=("single_support_impulse",),
         bound=bound,
         notes=(
             "The re-planning loop is this package's single-support outer loop (a trunk "
@@ -171,6 +166,20 @@ def quasi_static_push_claim(rows, checks, variant: str = "") -> Claim:
             "paper's H-infinity ZMP loop: that one is judged in S4.quasi_static_push_zmp_loop.",
         ),
         fail_text=fail_text,
+    )
+
+
+def _s4_claim(*, values, evidence, **fields) -> Claim:
+    """A sec. 4 claim: the paper's words, reading and figure the two claims share."""
+    return Claim(
+        paper_words=PAPER_WORDS,
+        paper_value=_PAPER_VALUE,
+        reading=_READING,
+        values=tuple(values),
+        evidence=tuple(evidence),
+        experiment=SINGLE_SUPPORT,
+        figures=("single_support_impulse",),
+        **fields,
     )
 
 
@@ -202,21 +211,16 @@ def zmp_loop_quasi_static_push_claim(rows) -> Claim:
         values.append(_impulse("against inner loop alone", r.open_loop.largest_survived_N_s))
     bound = _bound(quasi)
     verdict = _verdict(len(quasi), held, bound)
-    return Claim(
+    return _s4_claim(
         id="S4.quasi_static_push_zmp_loop",
         claim=(
             "Quasi-static pushes (>= 1 s) on one foot are survived better with the paper's "
             "H-infinity ZMP loop than without: at each, it survives the impulse the inner loop "
             "alone tips at, by the same run's bisections"
         ),
-        paper_words=PAPER_WORDS,
-        paper_value=_PAPER_VALUE,
-        reading=_READING,
-        values=tuple(values),
-        evidence=tuple(evidence),
+        values=values,
+        evidence=evidence,
         verdict=verdict,
-        experiment=SINGLE_SUPPORT,
-        figures=("single_support_impulse",),
         bound=bound,
         notes=(
             "Where the ZMP loop takes less than the inner loop alone, the LP bound shows that "
