@@ -39,6 +39,27 @@ YAML = {
 }
 #: A controller file that is not strictly proper (it cannot give a position set point).
 BIPROPER_CONTROLLER = {"num": [1.0, 2.0], "den": [1.0, 3.0]}
+#: Controller files the rows refer to as {ctrl:KEY} (written as KEY.json).
+CONTROLLER_FILES = {
+    "empty_den": {"num": [1.0], "den": []},
+    "empty_num": {"num": [], "den": [1.0, 2.0]},
+    "zero_num": {"num": [0.0], "den": [1.0, 2.0]},
+    "leading_zero_den": {"num": [1.0], "den": [0.0, 1.0, 2.0]},
+    "biproper_state_space": {"A": [[-1.0]], "B": [[1.0]], "C": [[1.0]], "D": [[1.0]]},
+    "zero_state_space": {"A": [[0.0]], "B": [[0.0]], "C": [[1.0]], "D": [[0.0]]},
+}
+#: Controller files as YAML ({yaml:KEY}): read as controller files, not as schedules.
+YAML.update(
+    {
+        "controller_empty_den": "num: [1]\nden: []\n",
+        "controller_duplicate": "num: [1]\nden: [1, 2, 0]\nnum: [2]\n",
+    }
+)
+#: The example CSV of ``design --help`` with one cell changed ({csv:KEY}): (old row, new row).
+CSV_EDITS = {
+    # Line 7's phase: 1e6 deg among phases near 179 deg (taken mod 360 it is -80 deg).
+    "phase_outlier": ("270,20,0.1,1.216625e-04,179.4600", "270,20,0.1,1.216625e-04,1e6"),
+}
 
 #: (id, argv, flag or field the line names, allowed range text it holds).
 #: {out}: a fresh output directory; {file}: an existing file; {missing}: a path whose parent
@@ -189,6 +210,94 @@ CLI_MISTAKES = [
         "at line 5 and at line 6",
     ),
     ("yaml_experiment_case_names", ["simulate", "{yaml:experiment_cases}"], "cases", "level_mean"),
+    # Controller files: each field named, before any simulation, code generation or file.
+    *(
+        (f"{command}_controller_{key}", [*argv, "--controller", f"{{ctrl:{key}}}"], field, allowed)
+        for command, argv in (
+            ("simulate", ["simulate", "E1"]),
+            ("export_c", ["export-c"]),
+            ("robustness", ["robustness"]),
+        )
+        for key, field, allowed in (
+            ("empty_den", ": den = []", "at least one coefficient, the leading one nonzero"),
+            ("empty_num", ": num = []", "at least one nonzero coefficient"),
+        )
+    ),
+    ("controller_zero_num", ["export-c", "--controller", "{ctrl:zero_num}"], ": num", "nonzero"),
+    (
+        "controller_leading_zero_den",
+        ["simulate", "E1", "--controller", "{ctrl:leading_zero_den}"],
+        ": den = [0.0, 1.0, 2.0]",
+        "the leading one nonzero",
+    ),
+    (
+        "controller_biproper_state_space",
+        ["export-c", "--controller", "{ctrl:biproper_state_space}"],
+        ": D = [[1.0]]",
+        "strictly proper",
+    ),
+    (
+        "controller_zero_state_space",
+        ["export-c", "--controller", "{ctrl:zero_state_space}"],
+        ": A, B, C",
+        "not zero",
+    ),
+    (
+        "controller_yaml_empty_den",
+        ["export-c", "--controller", "{yaml:controller_empty_den}"],
+        ": den = []",
+        "at least one coefficient",
+    ),
+    (
+        "controller_yaml_duplicate_key",
+        ["simulate", "E1", "--controller", "{yaml:controller_duplicate}"],
+        "'num' is given twice",
+        "at line 1 and at line 3",
+    ),
+    (
+        "robustness_unknown_controller",
+        ["robustness", "--controller", "nosuch"],
+        "--controller",
+        "eq15, eq16, ours, all, a schedule.yaml or a controller file",
+    ),
+    (
+        "hil_duration_before_events",
+        ["hil", "--duration", "1"],
+        "--duration",
+        "(1, 600] s for e1_load_steps:m1_front",
+    ),
+    (
+        "hil_fault_after_the_run",
+        ["hil", "--fault", "dropped", "--fault-time", "30"],
+        "--fault-time",
+        "(0, 20) s",
+    ),
+    ("hil_case_without_case", ["hil", "--case", "e1_load_steps"], "--case", "SET:CASE, one of"),
+    ("hil_unknown_case", ["hil", "--case", "E1:x"], "--case", "e1_load_steps"),
+    (
+        "hil_drake_plant_in_real_time",
+        ["hil", "--plant", "drake", "--realtime"],
+        "--plant",
+        "'kernel' with --realtime or --fault",
+    ),
+    (
+        "design_phase_outlier",
+        ["design", "{csv:phase_outlier}"],
+        "line 7, column phase_deg = 1000000.0",
+        "within 360 deg of the phase at the neighbouring frequency 0.167955 rad/s",
+    ),
+    (
+        "campaign_dask_not_an_address",
+        ["campaign", "--dask", "notanaddress"],
+        "--dask",
+        "cannot reach the scheduler",
+    ),
+    (
+        "identify_export_csv_under_a_file",
+        ["identify", "--export-csv", "{file}/x.csv"],
+        "--export-csv",
+        "is a file",
+    ),
 ]
 
 
@@ -207,6 +316,21 @@ def _argv(row_argv, tmp_path):
     (tmp_path / "binary.yaml").write_bytes(b"\x89PNG\r\n\x1a\n\xf0\x9f\x00\xff")
     argv = []
     for a in row_argv:
+        if a.startswith("{ctrl:"):
+            key = a[6:-1]
+            path = tmp_path / f"{key}.json"
+            path.write_text(json.dumps(CONTROLLER_FILES[key]))
+            a = str(path)
+        if a.startswith("{csv:"):
+            key = a[5:-1]
+            old, new = CSV_EDITS[key]
+            text = (EXAMPLE_DIR / "measured.csv").read_text()
+            assert text.count(old) == 1
+            path = tmp_path / f"{key}.csv"
+            path.write_text(text.replace(old, new))
+            a = str(path)
+        if a.startswith("{file}/"):
+            a = str(tmp_path / "afile.txt") + a[6:]
         if a.startswith("{yaml:"):
             key = a[6:-1]
             path = tmp_path / f"{key}.yaml"

@@ -85,7 +85,8 @@ def add_parsers(subparsers) -> None:
     h.add_argument(
         "--case",
         default="e1_load_steps:m1_front",
-        help="SET:CASE of the shipped scenarios (biped-zmp scenarios)",
+        help="SET:CASE of the shipped scenarios (biped-zmp scenarios), or an alias "
+        "E1 ... E6 (as simulate takes them)",
     )
     h.add_argument(
         "--duration",

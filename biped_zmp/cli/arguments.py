@@ -199,7 +199,8 @@ def output_file(text: str) -> Path:
         raise _outside(text, "a file path (this is a directory)")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
-        raise _outside(text, f"a file in an existing directory ({str(parent)!r} is missing)")
+        what = "a file" if parent.exists() else "missing"
+        raise _outside(text, f"a file in an existing directory ({str(parent)!r} is {what})")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise _outside(text, f"a file in a directory you can write to ({str(parent)!r} is not)")
     return path

@@ -76,7 +76,7 @@ def _dask_client(args):
         return Client(cluster), cluster
     try:
         return Client(args.dask, timeout="10s"), None
-    except OSError as error:
+    except (OSError, ValueError) as error:  # unreachable, or not an address
         raise ValueError(f"--dask = {args.dask!r}: cannot reach the scheduler ({error})") from None
 
 
@@ -117,6 +117,7 @@ def _print_summary(summary: dict, info: dict, results: Path, wall_s: float) -> N
 def run(args) -> int:
     """``biped-zmp campaign``: run or resume, then summarise."""
     spec = spec_from_args(args)
+    client, cluster = _dask_client(args)  # a bad --dask address is refused before any file
     out = Path(args.out)
     out.mkdir(exist_ok=True)
     results = out / "results.jsonl"
@@ -130,7 +131,6 @@ def run(args) -> int:
         bar.total = total
         bar.advance(done - bar.done, f"{done}/{total} runs ({time.perf_counter() - t0:.0f} s)")
 
-    client, cluster = _dask_client(args)
     try:
         executor = client.get_executor() if client is not None else None
         info = run_campaign(spec, results, executor, max_workers=args.workers, progress=progress)

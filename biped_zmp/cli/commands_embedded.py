@@ -6,11 +6,13 @@ import shutil
 from pathlib import Path
 
 from biped_zmp.cli.arguments import say
+from biped_zmp.cli.commands_simulate import check_duration, is_schedule_yaml, load_name
 from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.embedded.build import check_compiles
 from biped_zmp.embedded.codegen import generate_module, write_module
 from biped_zmp.embedded.hil_report import compare_hil
 from biped_zmp.embedded.numbers import controller_numbers, export_config
+from biped_zmp.experiments.catalog import SCENARIO_ALIASES
 from biped_zmp.pipeline.experiments import read_controller
 from biped_zmp.util.jsonio import write_json
 
@@ -18,19 +20,13 @@ __all__ = ["cmd_export_c", "cmd_hil"]
 
 
 def _controller(choice):
-    """(what export_config takes, its description): a name as it is; a YAML file as a
-    schedule.yaml when it reads as one, else as a controller file (JSON/YAML)."""
+    """(what export_config takes, its description): a name as it is; a schedule.yaml
+    (checked now); else a controller file (JSON/YAML)."""
     if not isinstance(choice, Path):
         return choice, choice
-    if choice.suffix.lower() in (".yaml", ".yml"):
-        try:
-            load_regulator_schedule(choice)
-            return choice, f"schedule {choice.name}"
-        except ValueError as schedule_error:
-            try:
-                return read_controller(choice), f"controller file {choice.name}"
-            except ValueError:
-                raise schedule_error from None
+    if is_schedule_yaml(choice):
+        load_regulator_schedule(choice)
+        return choice, f"schedule {choice.name}"
     return read_controller(choice), f"controller file {choice.name}"
 
 
@@ -66,11 +62,34 @@ def _claims_line(label: str, c) -> str:
     return f"{label}: settling [{settle}] s, peaks [{peaks}], inside band [{band}], rms {c.rms:.6f}"
 
 
+def _hil_case(args) -> str:
+    """``--case`` as ``SET:CASE`` (an alias resolved), with ``--duration``, ``--fault-time``
+    and ``--plant`` checked against it before anything runs (one line naming the option)."""
+    sset, case = load_name(args.case, "--case")
+    if case is None:
+        raise ValueError(
+            f"--case = {args.case!r} is outside the allowed range: SET:CASE, one of "
+            + ", ".join(f"{sset.name}:{c.name}" for c in sset.cases)
+        )
+    check_duration(next(c for c in sset.cases if c.name == case), args.duration, args.case)
+    if args.fault and not args.fault_time < args.duration:
+        raise ValueError(
+            f"--fault-time = {args.fault_time:g} is outside the allowed range: (0, "
+            f"{args.duration:g}) s (inside the run of --duration {args.duration:g} s)"
+        )
+    if args.plant == "drake" and (args.realtime or args.fault):
+        raise ValueError(
+            "--plant = 'drake' is outside the allowed range: 'kernel' with --realtime or "
+            "--fault (the Drake plant runs in lock step)"
+        )
+    return SCENARIO_ALIASES.get(args.case, args.case)
+
+
 def cmd_hil(args) -> int:
     """Run the case in process and over UDP; print and write ``hil.json``."""
     out = say(args)
     r = compare_hil(
-        args.case,
+        _hil_case(args),
         args.duration,
         realtime=args.realtime,
         fault=args.fault,

@@ -9,15 +9,21 @@ from __future__ import annotations
 
 from biped_zmp.cli.arguments import say
 from biped_zmp.experiments.switching_check import e6_switch_times, n_region_switch_times
-from biped_zmp.pipeline.robustness import cover_from, format_table, robustness_run
+from biped_zmp.pipeline.robustness import cover_from, format_table, robustness_run, schedules_for
 
 __all__ = ["cmd_robustness"]
+
+#: The --controller names that need no file (each is a built-in schedule).
+BUILT_IN_SCHEDULES = ("all", "eq15", "eq16", "ours")
 
 
 def cmd_robustness(args) -> int:
     """Run ``biped-zmp robustness``."""
     out = args.out / "robustness"
-    cover = cover_from(args.cover)  # checked before anything is computed
+    # Both checked before anything is computed or written (a file is read again below: cheap).
+    if args.controller not in BUILT_IN_SCHEDULES:
+        schedules_for(args.controller)
+    cover = cover_from(args.cover)
     times = None
     if not args.no_runs:
         times = {**e6_switch_times(), **n_region_switch_times()}

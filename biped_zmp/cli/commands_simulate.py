@@ -15,15 +15,17 @@ from biped_zmp.cli.args_simulate import MAX_DURATION_S, ControllerPath
 from biped_zmp.cli.arguments import say
 from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.experiments.catalog import SCENARIO_ALIASES, list_scenarios
-from biped_zmp.experiments.scenario_schema import is_schedule_file
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.pipeline.experiments import read_controller, run_and_report
+from biped_zmp.util.yaml_files import load_yaml
 
 __all__ = [
     "ControllerFile",
     "ScheduleFile",
+    "is_schedule_yaml",
     "read_controller_option",
     "load_name",
+    "check_duration",
     "select_scenarios",
     "cmd_simulate",
 ]
@@ -45,6 +47,20 @@ class ScheduleFile:
     path: Path
 
 
+def is_schedule_yaml(path) -> bool:
+    """Whether a ``--controller`` file is a regulator schedule (``biped-zmp design``'s
+    schedule.yaml: a YAML mapping with ``regions``) rather than a controller file (JSON or
+    YAML with num/den or A/B/C/D); a file that does not parse is read as a controller file,
+    whose reader names the error."""
+    if Path(path).suffix.lower() not in (".yaml", ".yml"):
+        return False
+    try:
+        data = load_yaml(path, "controller file")
+    except ValueError:
+        return False
+    return isinstance(data, dict) and "regions" in data
+
+
 def read_controller_option(controller):
     """``--controller`` as parsed (a controller name, or a :class:`ControllerPath`) with a
     controller file or a regulator schedule read and checked (before any simulation; a bad
@@ -52,7 +68,7 @@ def read_controller_option(controller):
     if not isinstance(controller, ControllerPath):
         return controller
     try:
-        if is_schedule_file(str(controller.path)):
+        if is_schedule_yaml(controller.path):
             load_regulator_schedule(controller.path)  # checked now, loaded again per case
             return ScheduleFile(controller.path.resolve())
         return ControllerFile(controller.path, read_controller(controller.path))
@@ -108,6 +124,18 @@ def _last_start_s(case) -> float:
     return max(times, default=0.0)
 
 
+def check_duration(case, duration_s: float, text: str) -> None:
+    """Refuse ``--duration`` unless the run of ``case`` (of ``NAME[:CASE]`` = ``text``) goes
+    past its last event and the starts of its windows: one line naming the option."""
+    last = _last_start_s(case)
+    if not duration_s > last:
+        raise ValueError(
+            f"--duration = {duration_s:g} is outside the allowed range: ({last:g}, "
+            f"{MAX_DURATION_S:g}] s for {text} (case {case.name} has an event or the "
+            f"start of its analysis window at t = {last:g} s)"
+        )
+
+
 def _with_duration(case, duration_s: float):
     """``case`` run for ``duration_s``; an analysis window ending later ends with the run."""
     metrics = case.metrics
@@ -132,13 +160,7 @@ def select_scenarios(text: str, duration_s: float | None = None, controller=None
     parts = [sset.name] + ([case] if case is not None and len(sset.cases) > 1 else [])
     if duration_s is not None:
         for c in cases:
-            last = _last_start_s(c)
-            if not duration_s > last:
-                raise ValueError(
-                    f"--duration = {duration_s:g} is outside the allowed range: ({last:g}, "
-                    f"{MAX_DURATION_S:g}] s for {text} (case {c.name} has an event or the "
-                    f"start of its analysis window at t = {last:g} s)"
-                )
+            check_duration(c, duration_s, text)
         cases = [_with_duration(c, duration_s) for c in cases]
         parts.append(f"{duration_s:g}s")
     if isinstance(controller, ControllerFile):

@@ -17,6 +17,8 @@ from __future__ import annotations
 import dataclasses
 import sys
 
+import numpy as np
+
 from biped_zmp.cli.args_design import EXAMPLE, EXAMPLE_DIR, EXIT_CHECK_FAILED, add_design_parser
 from biped_zmp.cli.arguments import print_error
 from biped_zmp.design.measured_config import DesignConfig, load_design_config
@@ -28,6 +30,7 @@ __all__ = [
     "EXIT_CHECK_FAILED",
     "add_design_parser",
     "config_from_args",
+    "failed_checks",
     "cmd_design",
 ]
 
@@ -53,6 +56,32 @@ def config_from_args(args) -> DesignConfig:
     if getattr(args, "band", None) is not None:
         changes["band_rad_s"] = tuple(args.band)
     return dataclasses.replace(config, **changes) if changes else config
+
+
+def failed_checks(design) -> list[str]:
+    """The design's failed checks, one line each; the small-gain one names its cause when
+    the reduced regulator does not stabilise the fitted G_P (its ||W_G T|| is then infinite
+    at no frequency, which says nothing of why)."""
+    sg, full = design.small_gain, design.small_gain_full
+    if sg.nominal_stable:
+        return list(design.failed_checks)
+    held = (
+        f"the full order-{design.full_controller.nstates} regulator does, with ||W_G T|| = "
+        f"{full.peak:.4g}"
+        if full.nominal_stable
+        else f"nor does the full order-{design.full_controller.nstates} one"
+    )
+    cover = design.cover
+    i, k = np.unravel_index(int(np.argmax(cover.deviations)), cover.deviations.shape)
+    cause = (
+        f"robust stability NOT shown: the order-{design.controller.nstates} reduced regulator "
+        f"does not stabilise the fitted G_P ({held}): raise --order, or check the data for "
+        f"an outlier (the largest deviation from the fit, {cover.deviations[i, k]:.3g}, is at "
+        f"A = {design.amplitudes[i]:g} motor rad, {cover.omega[k]:.4g} rad/s)"
+    )
+    return [
+        cause if f.startswith("robust stability NOT shown") else f for f in design.failed_checks
+    ]
 
 
 def cmd_design(args) -> int:
@@ -84,16 +113,20 @@ def cmd_design(args) -> int:
         return 1
     for d in designs.values():
         sg = d.small_gain
+        gain = (
+            f"small gain ||W_G T|| = {sg.peak:.3f} ({'passes' if sg.passes else 'fails'})"
+            if sg.nominal_stable
+            else "small gain fails (the reduced regulator does not stabilise G_P)"
+        )
         say(
             f"operating point {d.label}: cover bounds every point: {d.cover.covers()}, "
-            f"small gain ||W_G T|| = {sg.peak:.3f} ({'passes' if sg.passes else 'fails'}), "
-            f"regulator order {d.controller.nstates}"
+            f"{gain}, regulator order {d.controller.nstates}"
         )
     say(
         f"wrote {args.out}/design.json, design.md, schedule.yaml"
         + ("" if args.no_figures else ", figures/")
     )
-    failed = [(d.label, f) for d in designs.values() for f in d.failed_checks]
+    failed = [(d.label, f) for d in designs.values() for f in failed_checks(d)]
     for label, finding in failed:  # one line each, on stderr
         print(
             f"biped-zmp design: check failed: operating point {label}: {finding}",

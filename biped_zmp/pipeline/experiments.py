@@ -33,6 +33,7 @@ from biped_zmp.report.bumpless_figures import bumpless_figure
 from biped_zmp.report.experiment_figures import plot_experiment
 from biped_zmp.util.jsonio import write_json
 from biped_zmp.util.validation import fail
+from biped_zmp.util.yaml_files import parse_yaml
 
 __all__ = [
     "experiment_figures",
@@ -148,6 +149,14 @@ def _matrix(label: str, key: str, value, rows=None, cols=None) -> np.ndarray:
     return m
 
 
+def _refuse_repeated_keys(pairs) -> dict:
+    keys = [k for k, _ in pairs]
+    repeated = sorted({k for k in keys if keys.count(k) > 1})
+    if repeated:
+        raise ValueError(f"key {repeated[0]!r} is given twice in one object (keep one)")
+    return dict(pairs)
+
+
 def read_controller(path) -> ct.StateSpace:
     """A SISO continuous controller from a JSON or YAML file, as the cascade runs it.
 
@@ -164,9 +173,14 @@ def read_controller(path) -> ct.StateSpace:
         fail("controller file", "an existing JSON or YAML file", str(path))
     try:
         text = path.read_text()
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+        data = (
+            json.loads(text, object_pairs_hook=_refuse_repeated_keys)
+            if path.suffix == ".json"
+            else parse_yaml(text, label)  # refuses a key given twice, as JSON does here
+        )
     except (OSError, ValueError, yaml.YAMLError) as error:
-        raise ValueError(f"{label}: not valid JSON/YAML ({' '.join(str(error).split())})") from None
+        why = " ".join(str(error).split()).removeprefix(f"{label}: ")
+        raise ValueError(f"{label}: not valid JSON/YAML ({why})") from None
     if not isinstance(data, dict):
         fail(f"{label}: the top level", "a mapping with num/den or A/B/C/D", type(data).__name__)
     has_tf, has_ss = {"num", "den"} <= set(data), {"A", "B", "C", "D"} <= set(data)
@@ -182,10 +196,14 @@ def read_controller(path) -> ct.StateSpace:
     if has_tf:
         num = _matrix(label, "num", data["num"], rows=1).ravel()
         den = _matrix(label, "den", data["den"], rows=1).ravel()
-        if den[0] == 0 or num.size >= den.size:
+        if den.size == 0 or den[0] == 0:
+            fail(f"{label}: den", "at least one coefficient, the leading one nonzero", data["den"])
+        if not np.any(num / den[0]):  # after the division ct.tf makes
+            fail(f"{label}: num", "at least one nonzero coefficient", data["num"])
+        if num.size >= den.size:
             fail(
                 f"{label}: num, den",
-                "a strictly proper transfer function (len(num) < len(den), den[0] != 0)",
+                "a strictly proper transfer function (len(num) < len(den))",
                 (data["num"], data["den"]),
             )
         system = ct.ss(ct.tf(num, den))
@@ -199,6 +217,10 @@ def read_controller(path) -> ct.StateSpace:
             _matrix(label, "C", data["C"], rows=1, cols=n),
             _matrix(label, "D", data["D"], rows=1, cols=1),
         )
+        if system.D[0, 0] != 0:
+            fail(f"{label}: D", "[[0]] (a strictly proper controller)", data["D"])
+        if not np.any(ct.tf(system).num[0][0]):
+            fail(f"{label}: A, B, C", "a controller that is not zero", "C (sI - A)^-1 B = 0")
     if form == "scaled":
         system = unscaled_controller(system)
     params = ZmpControllerParams()

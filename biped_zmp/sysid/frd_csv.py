@@ -9,7 +9,8 @@ in a plain text file a user can write from their own measurements::
     270,20,30,3.31e-02,12.5,0.91,servo_saturated
 
 ``magnitude`` is linear output/input (normalised ZMP per trunk motor rad), ``phase_deg``
-wrapped or unwrapped, ``operating_point`` a number (trunk motor angle [motor rad]) or a label.
+wrapped or unwrapped (within 360 deg of the neighbouring frequency's),
+``operating_point`` a number (trunk motor angle [motor rad]) or a label.
 The last two columns are optional: the point's weight in the nominal fit (its fundamental
 fraction, 1 when absent) and why the fit leaves it out (empty: it is used).
 :func:`read_frd_csv` returns ``{operating_point: {amplitude: FRD}}``, :func:`read_frd_table`
@@ -47,6 +48,7 @@ __all__ = [
     "identifications_to_csv",
     "saturated_points_note",
     "SERVO_TOLERANCE",
+    "MAX_PHASE_STEP_DEG",
     "operating_point_label",
 ]
 
@@ -64,6 +66,10 @@ LEFT_OUT_REASONS = ("servo_saturated",)
 #: carries no weight in the package's own fit (``fit_nominal_model``'s ``servo_tolerance``):
 #: the amplifier saturated. The export marks them in the ``left_out`` column.
 SERVO_TOLERANCE = 0.02
+
+#: Largest phase step [deg] between neighbouring frequencies of a family, as written: a
+#: wrapped phase steps by less than a turn, and so does any phase a sweep can unwrap.
+MAX_PHASE_STEP_DEG = 360.0
 
 #: What each numeric column allows, for the messages.
 _ALLOWED = {
@@ -204,7 +210,8 @@ def read_frd_table(path) -> dict:
         One line naming the file, the line, the column and the allowed range: a missing
         file, missing or extra columns, non-numeric cells, NaN/inf, magnitude <= 0, a
         fundamental fraction outside [0, 1], an unknown ``left_out`` reason, a repeated
-        frequency within a family, a family with fewer than :data:`MIN_FREQUENCIES`
+        frequency within a family, a phase more than :data:`MAX_PHASE_STEP_DEG` from the
+        neighbouring frequency's (:func:`_check_phases`), a family with fewer than :data:`MIN_FREQUENCIES`
         frequencies (or a single one), an operating point whose row holds no data, families
         of one operating point on different frequency grids, or a file without data rows.
     """
@@ -264,7 +271,7 @@ def read_frd_table(path) -> dict:
                 cell["frequency_rad_s"],
             )
         response = values["magnitude"] * np.exp(1j * math.radians(values["phase_deg"]))
-        family[w] = (response, number, fraction, bool(reason))
+        family[w] = (response, number, fraction, bool(reason), values["phase_deg"])
     if not rows:
         fail(f"{path} line {header_line + 1}", "at least one data row after the header", "no data")
     return {point: _point(point, amplitudes, path) for point, amplitudes in rows.items()}
@@ -297,11 +304,33 @@ def _point(point, amplitudes: dict, path) -> MeasuredPoint:
                 f"{grid.size} frequencies in [{grid[0]:g}, {grid[-1]:g}] rad/s)",
                 float(odd[0]) if odd else float(omega[-1]),
             )
+        _check_phases([family[w] for w in omega], omega, path, label, amplitude)
         response = np.array([family[w][0] for w in omega])
         families[amplitude] = make_frd(response, omega, name=f"G_{label}_A{amplitude:g}")
         fractions[amplitude] = np.array([family[w][2] for w in omega])
         flags[amplitude] = np.array([family[w][3] for w in omega], bool)
     return MeasuredPoint(families, fractions, flags)
+
+
+def _check_phases(rows, omega, path, label, amplitude) -> None:
+    """Refuse a phase more than :data:`MAX_PHASE_STEP_DEG` from its neighbouring frequency's,
+    as written: a wrap moves it by less, and a measured sweep cannot resolve a full turn
+    between two of its frequencies.  Of the pair, the point named is the one farther from
+    the family's median phase (the outlier, such as 1e6 deg among values near 180 deg)."""
+    phases = np.array([row[4] for row in rows])
+    median = float(np.median(phases))
+    for k in range(len(rows) - 1):
+        if abs(phases[k + 1] - phases[k]) <= MAX_PHASE_STEP_DEG:
+            continue
+        far = abs(phases[k] - median) >= abs(phases[k + 1] - median)
+        bad, other = (k, k + 1) if far else (k + 1, k)
+        fail(
+            _where(path, rows[bad][1], "phase_deg"),
+            f"within {MAX_PHASE_STEP_DEG:g} deg of the phase at the neighbouring frequency "
+            f"{omega[other]:g} rad/s ({phases[other]:g} deg, line {rows[other][1]}) of "
+            f"operating point {label!r}, amplitude {amplitude:g}",
+            float(phases[bad]),
+        )
 
 
 def _float_text(value) -> str:
