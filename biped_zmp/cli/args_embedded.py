@@ -86,7 +86,7 @@ def add_parsers(subparsers) -> None:
         "--case",
         default="e1_load_steps:m1_front",
         help="SET:CASE of the shipped scenarios (biped-zmp scenarios), or an alias "
-        "E1 ... E6 (as simulate takes them)",
+        "E1-E6 (as simulate takes them)",
     )
     h.add_argument(
         "--duration",
