@@ -19,7 +19,6 @@ The public names of the sampling and summary modules are importable from here to
 from __future__ import annotations
 
 import concurrent.futures as cf
-import dataclasses
 import gc
 import time
 import warnings
@@ -27,11 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
-from biped_zmp.experiments import metrics as M
+from biped_zmp.experiments.campaign_kernel import kernel_records
+from biped_zmp.experiments.campaign_metrics import compile_metrics, run_metrics
 from biped_zmp.experiments.campaign_results import (
     RESULTS_FORMAT_VERSION,
     append_records,
     read_results,
+    run_record,
 )
 from biped_zmp.experiments.campaign_sampling import (
     CAMPAIGN_PATHS,
@@ -43,14 +44,19 @@ from biped_zmp.experiments.campaign_sampling import (
     resolve_scenario,
     sample_prototypes,
 )
+from biped_zmp.experiments.campaign_setup import (
+    BATCH_LOG_PERIOD_S,
+    campaign_config,
+    error_outcome,
+    nominal_outer_loop,
+    scenario_info,
+    task_scenario,
+)
 from biped_zmp.experiments.campaign_summary import small_gain_prediction, summarize, trunk_zmp_model
-from biped_zmp.experiments.run_metrics import SETTLING_AVERAGE_S
-from biped_zmp.experiments.scenarios import outer_loop_params, scenario_events, scenario_to_config
-from biped_zmp.model.params import PrototypeParams
 from biped_zmp.simulation.batch import BatchCascade
 from biped_zmp.simulation.cascade import build_cascade_diagram
-from biped_zmp.simulation.kernel import compile_kernel, simulate_kernel
-from biped_zmp.simulation.monitors import RunOutcome, TippingParams
+from biped_zmp.simulation.kernel import compile_kernel
+from biped_zmp.simulation.monitors import RunOutcome
 from biped_zmp.util.jsonio import to_jsonable
 from biped_zmp.util.validation import check_int, fail
 
@@ -61,7 +67,8 @@ __all__ = [
     "run_metrics",
     "run_chunk",
     "run_campaign",
-    # re-exported from campaign_sampling, campaign_results and campaign_summary
+    # re-exported from campaign_setup, campaign_metrics, campaign_sampling, campaign_results
+    # and campaign_summary
     "SCENARIO_ALIASES",
     "CAMPAIGN_PATHS",
     "ParameterRanges",
@@ -75,150 +82,6 @@ __all__ = [
     "trunk_zmp_model",
     "small_gain_prediction",
 ]
-
-#: Log period of the batched path [s]: one inner-loop sample, so that the post-hoc tipping
-#: instant has the Drake witness' resolution on the default fixed-step path.
-BATCH_LOG_PERIOD_S = 0.9e-3
-
-
-# ------------------------------------------------------------------------------------------
-# Configurations and metrics of one run.
-# ------------------------------------------------------------------------------------------
-# The nominal outer loop by K_FF, and the scenarios by name, built once per process: a task
-# of 25 runs on the kernel otherwise spends a fifth of its time rebuilding them.
-_OUTER_LOOPS: dict = {}
-_SCENARIOS: dict = {}
-
-
-def _nominal_outer_loop(scenario):
-    # The controller's travel limits come from the nominal prototype (it never reads the
-    # sample), the same for every copy of a batch.
-    key = repr(scenario.k_ff)
-    if key not in _OUTER_LOOPS:
-        _OUTER_LOOPS[key] = outer_loop_params(PrototypeParams(), scenario.k_ff)
-    return _OUTER_LOOPS[key]
-
-
-def _scenario(spec: CampaignSpec, name: str):
-    """The scenario of a task, parsed once per campaign and process."""
-    key = (spec.fingerprint, name)
-    if key not in _SCENARIOS:
-        if len(_SCENARIOS) > 16:
-            _SCENARIOS.clear()
-        _SCENARIOS[key] = resolve_scenario(name)[1]
-    return _SCENARIOS[key]
-
-
-def campaign_config(spec: CampaignSpec, scenario, sample: Sample, *, batch: bool):
-    """The closed-loop :class:`~biped_zmp.simulation.cascade.CascadeConfig` of one run.
-
-    On the batched path (``batch``) the log period is one inner-loop sample and there is no
-    sensor noise; on the Drake path the tipping monitor stops at ``spec.zmp_limit``."""
-    cfg = scenario_to_config(scenario, closed_loop=True, params=sample.prototype)
-    changes = {
-        "outer_loop": _nominal_outer_loop(scenario),
-        "force_noise_std_N": float(sample.force_noise_std_N),
-        "noise_seed": int(sample.noise_seed),
-    }
-    if batch:
-        changes["log_period_s"] = BATCH_LOG_PERIOD_S
-        changes["force_noise_std_N"] = 0.0
-    else:
-        changes["tipping"] = TippingParams(zmp_limit=spec.zmp_limit)
-    return dataclasses.replace(cfg, **changes)
-
-
-def _scenario_info(scenario, duration_s: float) -> dict:
-    events = [e["time_s"] for e in scenario_events(scenario)]
-    d = scenario.disturbances
-    freq = None
-    if d.platform_sinusoids:
-        freq = d.platform_sinusoids[0].frequency_hz
-    elif d.ankle_sinusoid is not None:
-        freq = d.ankle_sinusoid.frequency_hz
-    t_event = events[0] if events else 0.0
-    later = [e for e in events if e > t_event + 1e-9]
-    m = scenario.metrics
-    return {
-        "t_event": t_event,
-        "t_next": later[0] if later else None,
-        "period_s": None if freq is None else 1.0 / freq,
-        "analysis_start": m.analysis_start_s if m.analysis_start_s is not None else t_event,
-        "analysis_end": m.analysis_end_s,
-        "duration_s": duration_s,
-    }
-
-
-def run_metrics(
-    spec: CampaignSpec, info: dict, t, zmp, true_zmp, trunk_pos, ref: float, trunk_limits, outcome
-) -> dict:
-    """Metrics of one run on the samples up to ``outcome.time_s``
-    (``docs/faults_and_campaigns.md``); settling times into ``spec.settling_band``, which the
-    record states."""
-    t = np.asarray(t, float)
-    keep = t <= outcome.time_s + 1e-12 if not outcome.completed else np.ones(t.size, bool)
-    t, zmp, true_zmp, trunk_pos = t[keep], zmp[keep], true_zmp[keep], trunk_pos[keep]
-    out = {
-        "fell": outcome.tipped,
-        "numerical_failure": outcome.status == "numerical_failure",
-        "stable": False,
-        "settling_time_s": None,
-        "margin": None,
-        "true_margin": None,
-        "final_abs_error": None,
-        "trunk_at_limit_s": None,
-        "settling_band": spec.settling_band,
-    }
-    if t.size < 2:
-        return out
-    finite = bool(
-        np.all(np.isfinite(zmp))
-        and np.all(np.isfinite(true_zmp))
-        and np.all(np.isfinite(trunk_pos))
-    )
-    if not finite:
-        out["numerical_failure"] = True
-        return out
-    a0 = info["analysis_start"]
-    a1 = info["analysis_end"]
-    if (a1 is not None and a1 <= t[0]) or a0 > t[-1]:
-        a0, a1 = None, None
-    out["margin"] = M.stability_margin(t, zmp, ref, a0, a1)
-    out["true_margin"] = M.stability_margin(t, true_zmp, ref, a0, a1)
-    out["final_abs_error"] = float(abs(zmp[-1] - ref))
-    t_ev, t_next = info["t_event"], info["t_next"]
-    if info["period_s"] is not None:
-        y = M.running_mean(t, zmp, info["period_s"])
-        start = t_ev + info["period_s"]
-        m = np.isfinite(y)
-        if np.any(m & (t >= start)):
-            out["settling_time_s"] = _shift(
-                M.settling_time(t[m], y[m], ref, spec.settling_band, start, t_next), start - t_ev
-            )
-    elif t[-1] > t_ev:
-        # The experiments' definition: on the ZMP averaged over the chatter (run_metrics).
-        out["settling_time_s"] = M.settling_time(
-            t, zmp, ref, spec.settling_band, t_ev, t_next, SETTLING_AVERAGE_S
-        )
-    w = spec.stability_window_s
-    lo, hi = trunk_limits
-    last = t >= t[-1] - w
-    prev = (t >= t[-1] - 2 * w) & ~last
-    peak_last = float(np.max(np.abs(zmp[last] - ref)))
-    peak_prev = float(np.max(np.abs(zmp[prev] - ref))) if prev.any() else peak_last
-    pinned = M.time_at_limits(t[last], trunk_pos[last], lo, hi, tol=1.0)
-    out["trunk_at_limit_s"] = pinned
-    out["stable"] = bool(
-        outcome.completed
-        and peak_last < spec.stability_bound
-        and peak_last <= 1.5 * peak_prev + 0.01
-        and pinned <= 0.5 * w
-    )
-    return out
-
-
-def _shift(value, offset):
-    return None if value is None else float(value + offset)
 
 
 # ------------------------------------------------------------------------------------------
@@ -256,74 +119,24 @@ def _post_hoc_outcome(t, true_zmp, signals, zmp_limit: float):
     return RunOutcome("completed", float(t[-1]))
 
 
-def _record(scenario_name, sample, path, outcome, metrics, wall_s, error=None):
-    return {
-        "type": "run",
-        "scenario": scenario_name,
-        "sample_id": int(sample.sample_id),
-        "path": path,
-        "factors": sample.factors,
-        "outcome": outcome.to_dict(),
-        "metrics": metrics,
-        "error": error,
-        "wall_s": round(float(wall_s), 3),
-    }
-
-
-def _error_outcome(message):
-    return RunOutcome("numerical_failure", 0.0, message, "error", "")
-
-
 def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
     """Run one task: the given samples on one scenario.  Returns JSON-able run records.
 
     Picklable (a module-level function of picklable arguments): what the executors run.
     """
-    scenario = _scenario(spec, scenario_name)
+    scenario = task_scenario(spec, scenario_name)
     duration = spec.duration_s if spec.duration_s is not None else scenario.duration_s
-    info = _scenario_info(scenario, duration)
+    info = scenario_info(scenario, duration)
     samples = sample_prototypes(spec, sample_ids)
     # The batched path has no sensor noise: noisy samples run on the Drake path.
     use_batch = spec.path == "batch"
     records = []
-    outer = _nominal_outer_loop(scenario)
+    outer = nominal_outer_loop(scenario)
     limits = (outer.trunk_min_motor_rad, outer.trunk_max_motor_rad)
     if spec.path in ("auto", "kernel"):
         # The Drake path's configuration (noise, the tipping monitor at zmp_limit, the
         # scenario's log period) on the compiled loop: the same outcome record.
-        for s in samples:
-            t0 = time.perf_counter()
-            try:
-                cfg = campaign_config(spec, scenario, s, batch=False)
-                with np.errstate(all="ignore"):
-                    log = simulate_kernel(cfg, duration)
-            except (ValueError, RuntimeError) as error:
-                records.append(
-                    _record(
-                        scenario_name,
-                        s,
-                        "kernel",
-                        _error_outcome(f"run failed: {error}"),
-                        {},
-                        time.perf_counter() - t0,
-                        str(error),
-                    )
-                )
-                continue
-            m = run_metrics(
-                spec,
-                info,
-                log.t,
-                log.zmp,
-                log.true_zmp,
-                log.trunk_reference[0],
-                cfg.zmp_reference,
-                limits,
-                log.outcome,
-            )
-            records.append(
-                _record(scenario_name, s, "kernel", log.outcome, m, time.perf_counter() - t0)
-            )
+        records = kernel_records(spec, scenario_name, scenario, info, samples, duration, limits)
     elif use_batch:
         t0 = time.perf_counter()
         configs, ok = [], []
@@ -333,11 +146,11 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                 ok.append(s)
             except (ValueError, RuntimeError) as error:
                 records.append(
-                    _record(
+                    run_record(
                         scenario_name,
                         s,
                         "batch",
-                        _error_outcome(f"invalid sample: {error}"),
+                        error_outcome(f"invalid sample: {error}"),
                         {},
                         0.0,
                         str(error),
@@ -361,7 +174,7 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                 m = run_metrics(
                     spec, info, log.t, zmp, true, trunk, cfg.zmp_reference, limits, outcome
                 )
-                records.append(_record(scenario_name, s, "batch", outcome, m, wall))
+                records.append(run_record(scenario_name, s, "batch", outcome, m, wall))
     else:
         for s in samples:
             t0 = time.perf_counter()
@@ -370,11 +183,11 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                 log = build_cascade_diagram(cfg).simulate(duration)
             except (ValueError, RuntimeError) as error:
                 records.append(
-                    _record(
+                    run_record(
                         scenario_name,
                         s,
                         "drake",
-                        _error_outcome(f"run failed: {error}"),
+                        error_outcome(f"run failed: {error}"),
                         {},
                         time.perf_counter() - t0,
                         str(error),
@@ -386,7 +199,7 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
                 spec, info, log.t, zmp, true, trunk, cfg.zmp_reference, limits, log.outcome
             )
             records.append(
-                _record(scenario_name, s, "drake", log.outcome, m, time.perf_counter() - t0)
+                run_record(scenario_name, s, "drake", log.outcome, m, time.perf_counter() - t0)
             )
     records.sort(key=lambda r: r["sample_id"])
     return [to_jsonable(r) for r in records]
@@ -494,9 +307,10 @@ def run_campaign(
     tasks = _tasks(spec, done)
     own = executor is None and tasks
     if tasks and spec.path in ("auto", "kernel") and not isinstance(executor, InlineExecutor):
-        # Compiled (or loaded) once here, before the workers start: they load its cache
+        # Compiled (or loaded) once here, before the workers start: they load the caches
         # instead of each compiling.
         compile_kernel()
+        compile_metrics()
     if own:
         executor = cf.ProcessPoolExecutor(max_workers=max_workers, initializer=_worker_start)
     n_run = 0

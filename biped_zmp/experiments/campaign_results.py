@@ -12,7 +12,7 @@ from pathlib import Path
 
 from biped_zmp.util.jsonio import dumps
 
-__all__ = ["RESULTS_FORMAT_VERSION", "read_results", "append_records"]
+__all__ = ["RESULTS_FORMAT_VERSION", "read_results", "append_records", "run_record"]
 
 #: ``"version"`` of the header line.
 RESULTS_FORMAT_VERSION = 1
@@ -58,3 +58,20 @@ def append_records(fh, records) -> None:
         fh.write(dumps(rec, sort_keys=True) + "\n")
     fh.flush()
     os.fsync(fh.fileno())
+
+
+def run_record(scenario_name, sample, path, outcome, metrics, wall_s, error=None) -> dict:
+    """A ``{"type": "run", ...}`` line of ``sample``'s run on ``path``: its factors, its
+    outcome (a :class:`~biped_zmp.simulation.monitors.RunOutcome`), its metrics, the error
+    where its set-up failed and its wall time [s]."""
+    return {
+        "type": "run",
+        "scenario": scenario_name,
+        "sample_id": int(sample.sample_id),
+        "path": path,
+        "factors": sample.factors,
+        "outcome": outcome.to_dict(),
+        "metrics": metrics,
+        "error": error,
+        "wall_s": round(float(wall_s), 3),
+    }

@@ -158,10 +158,21 @@ def _compliance_for(w, zeta, J, G):
     return keff + G, 2.0 * zeta * math.sqrt(keff * J)
 
 
+def _nominal() -> PrototypeParams:
+    # Built once per process (frozen: shared by every sample); its checks are a seventh of
+    # a draw.
+    if not _NOMINAL:
+        _NOMINAL.append(PrototypeParams())
+    return _NOMINAL[0]
+
+
+_NOMINAL: list = []
+
+
 def _draw_one(spec: CampaignSpec, sample_id: int) -> Sample:
     r = spec.ranges
     rng = _sample_rng(spec.seed, sample_id)
-    nom = PrototypeParams()
+    nom = _nominal()
     g = nom.gravity_m_per_s2
 
     def rel(width):

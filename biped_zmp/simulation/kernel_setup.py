@@ -91,29 +91,33 @@ _ESTIMATED: list = []
 _STEADY: dict = {}
 
 
+def _filter_steady_state(sensors: ForceSensorParams) -> np.ndarray:
+    """One cell filter's state at steady state for a unit input: ``A x + B = 0``."""
+    # Kept by the filter's polynomial, all its state space reads (a campaign's sensors differ
+    # per sample only in the foot's mass and inertia).
+    key = tuple(float(c) for c in sensors.filter_denominator)
+    steady = _STEADY.get(key)
+    if steady is None:
+        A, B, _ = sensors.filter_state_space()
+        steady = _STEADY[key] = np.linalg.solve(A, -B)
+    return steady
+
+
+def _estimator_state(S, steady, forces) -> np.ndarray:
+    x0 = []
+    for f in forces:
+        x0.extend((steady * f).tolist())
+    x0.append(core.sensor_zmp(S, *core.sensor_calibrated(S, forces[0], forces[1]), 0.0)[0])
+    return np.array(x0, dtype=float)
+
+
 def estimator_initial_state(sensors: ForceSensorParams, cell_forces_N) -> np.ndarray:
     """The force-sensor estimator's initial state on ``cell_forces_N`` (rear, front) [N]:
     each cell's filter at steady state and the held ZMP of the calibrated loads, the numbers
     :class:`ForceSensorZmpEstimator` starts from (the same operations), without building the
     Drake system."""
     forces = tuple(float(v) for v in cell_forces_N)
-    try:
-        steady = _STEADY.get(sensors)
-    except TypeError:  # an unhashable parameter set: not kept
-        steady = None
-    if steady is None:
-        A, B, _ = sensors.filter_state_space()
-        steady = np.linalg.solve(A, -B)  # A x + B = 0 for a unit input
-        try:
-            _STEADY[sensors] = steady
-        except TypeError:
-            pass
-    S = sensor_constants(sensors)
-    x0 = []
-    for f in forces:
-        x0.extend((steady * f).tolist())
-    x0.append(core.sensor_zmp(S, *core.sensor_calibrated(S, forces[0], forces[1]), 0.0)[0])
-    return np.array(x0, dtype=float)
+    return _estimator_state(sensor_constants(sensors), _filter_steady_state(sensors), forces)
 
 
 def kernel_inputs(config: CascadeConfig) -> dict:
@@ -133,7 +137,9 @@ def kernel_inputs(config: CascadeConfig) -> dict:
     sensors = (
         ForceSensorParams(foot=config.prototype.foot) if config.sensors is None else config.sensors
     )
-    x_est = estimator_initial_state(sensors, rest.cell_forces_N)
+    S = sensor_constants(sensors)
+    forces = tuple(float(v) for v in rest.cell_forces_N)
+    x_est = _estimator_state(S, _filter_steady_state(sensors), forces)
     outer = _controller(config, rest.trunk_motor_rad)
     params = outer.params
     tipping = config.tipping
@@ -168,7 +174,7 @@ def kernel_inputs(config: CascadeConfig) -> dict:
     faults, fault_noise = faults_table(config.faults, config.inner_loop.sample_period_s)
     return dict(
         P=plant_constants(config.prototype),
-        S=sensor_constants(sensors),
+        S=S,
         G=sliding_mode_constants(config.inner_loop),
         E=_estimated_model_constants(),
         O=outer.law_constants(),

@@ -1,0 +1,83 @@
+"""A campaign task's runs on the compiled loop, one after another in this process: each run's
+configuration from the scenario's (:func:`~biped_zmp.experiments.campaign_setup.
+campaign_config`), its log written into one buffer the process keeps (a new 2.8 MB log per
+10 s run costs its page faults, about a sixth of the loop's time), its metrics compiled over
+that log (:func:`~biped_zmp.experiments.campaign_metrics.log_metrics`).  A run's record is the
+one ``simulate_kernel`` and :func:`~biped_zmp.experiments.campaign_metrics.run_metrics` give
+(``tests/test_campaign_batch.py``)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from biped_zmp.experiments.campaign_metrics import log_metrics
+from biped_zmp.experiments.campaign_results import run_record
+from biped_zmp.experiments.campaign_setup import campaign_config, error_outcome
+from biped_zmp.simulation.kernel import kernel_inputs
+from biped_zmp.simulation.kernel_batch import _AFTER, _PER_COPY, excitation_tuple
+from biped_zmp.simulation.kernel_log import KERNEL_SIGNALS, LOG_COLUMNS, run_outcome
+from biped_zmp.simulation.kernel_loop import run_loop
+
+__all__ = ["kernel_records"]
+
+_BUFFER: list = []
+_ZMP = KERNEL_SIGNALS["zmp"].start
+_TRUE_ZMP = KERNEL_SIGNALS["true_zmp"].start
+_TRUNK_SET_POINT = KERNEL_SIGNALS["trunk_motor_reference"].start
+
+
+def _log_buffer(samples: int) -> np.ndarray:
+    """The process's log of at least ``samples`` rows (the loop writes only the rows it
+    returns, and a run's metrics are read before the next run starts)."""
+    if not _BUFFER or _BUFFER[0].shape[1] < samples:
+        _BUFFER[:] = [np.empty((LOG_COLUMNS, samples))]
+    return _BUFFER[0]
+
+
+def _run(inputs: dict, duration_s: float, log_period_s: float):
+    """``run_kernel``'s run into the process's log: ``(log, rows, outcome)``."""
+    T = inputs["loop"][0]
+    steps = int(math.floor(duration_s / T + 1e-9))
+    log_every = max(1, int(round(log_period_s / T)))
+    log = _log_buffer(steps // log_every + 2)
+    excite = excitation_tuple(inputs, None)
+    before = [excite if k == "excite" else inputs[k] for k in _PER_COPY]
+    rows, status, stop, cause, signal = run_loop(
+        *before, steps, log_every, *(inputs[k] for k in _AFTER), log
+    )
+    return log, rows, run_outcome(status, stop * T, cause, signal)
+
+
+def kernel_records(spec, scenario_name, scenario, info, samples, duration_s, limits) -> list:
+    """The run records of ``samples`` on ``scenario`` for ``duration_s`` (the Drake path's
+    configuration: noise, the tipping monitor at ``spec.zmp_limit``, the scenario's log
+    period); a run whose set-up fails gets an error record."""
+    records = []
+    for s in samples:
+        t0 = time.perf_counter()
+        try:
+            cfg = campaign_config(spec, scenario, s, batch=False)
+            with np.errstate(all="ignore"):
+                log, rows, outcome = _run(kernel_inputs(cfg), duration_s, cfg.log_period_s)
+        except (ValueError, RuntimeError) as error:
+            outcome = error_outcome(f"run failed: {error}")
+            wall = time.perf_counter() - t0
+            records.append(run_record(scenario_name, s, "kernel", outcome, {}, wall, str(error)))
+            continue
+        m = log_metrics(
+            spec,
+            info,
+            log[0, :rows],
+            log[_ZMP, :rows],
+            log[_TRUE_ZMP, :rows],
+            log[_TRUNK_SET_POINT, :rows],
+            cfg.zmp_reference,
+            limits,
+            outcome,
+        )
+        wall = time.perf_counter() - t0
+        records.append(run_record(scenario_name, s, "kernel", outcome, m, wall))
+    return records
