@@ -7,13 +7,14 @@ controller, which never sees the sample; per-run metrics appended to a results f
 Tasks run on any ``concurrent.futures.Executor``: a local ``ProcessPoolExecutor`` (the
 default), a Dask cluster (``dask.distributed.Client(...).get_executor()``) or
 :class:`InlineExecutor` (this process, in order).  Each task runs a fixed chunk of sample ids
-on the compiled loop (:mod:`biped_zmp.simulation.kernel`, the default: sensor noise, the
-tipping monitor stops the run) or on the batched path
+on the compiled loop (:mod:`biped_zmp.experiments.campaign_kernel`, the default: sensor
+noise, the tipping monitor stops the run) or on the batched path
 (:class:`biped_zmp.simulation.batch.BatchCascade`; falls found on its logged true ZMP), or
 one sample on the Drake path.  The paths, the resume rules and the metrics are described in
 ``docs/faults_and_campaigns.md``.
 
-The public names of the sampling and summary modules are importable from here too.
+The public names of the set-up, metrics, sampling and summary modules are importable from
+here too.
 """
 
 from __future__ import annotations

@@ -1,8 +1,7 @@
 """A campaign task's runs on the compiled loop, one after another in this process: each run's
 configuration from the scenario's (:func:`~biped_zmp.experiments.campaign_setup.
-campaign_config`), its log written into one buffer the process keeps (a new 2.8 MB log per
-10 s run costs its page faults, about a sixth of the loop's time), its metrics compiled over
-that log (:func:`~biped_zmp.experiments.campaign_metrics.log_metrics`).  A run's record is the
+campaign_config`), its log written into one buffer the process keeps (a fresh 2.8 MB log
+per 10 s run costs its allocation and its cold pages), its metrics compiled over that log (:func:`~biped_zmp.experiments.campaign_metrics.log_metrics`).  A run's record is the
 one ``simulate_kernel`` and :func:`~biped_zmp.experiments.campaign_metrics.run_metrics` give
 (``tests/test_campaign_batch.py``)."""
 

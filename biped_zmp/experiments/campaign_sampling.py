@@ -159,8 +159,8 @@ def _compliance_for(w, zeta, J, G):
 
 
 def _nominal() -> PrototypeParams:
-    # Built once per process (frozen: shared by every sample); its checks are a seventh of
-    # a draw.
+    # Built once per process (frozen: shared by every sample): its construction checks
+    # every field, which would otherwise be part of every draw.
     if not _NOMINAL:
         _NOMINAL.append(PrototypeParams())
     return _NOMINAL[0]
