@@ -8,8 +8,11 @@ the trunk is held and where the ZMP loop leans it back to its travel limit.  Its
 trunk's angle (measured 0.001 N with the trunk held, 0.33 N of 59 N at the full lean).
 """
 
+import copy
 import dataclasses
 import math
+import subprocess
+import sys
 import types
 import warnings
 
@@ -23,7 +26,12 @@ from biped_zmp.design.single_support import design_single_support_regulator, ser
 from biped_zmp.design.trunk_lp import trunk_coefficients, trunk_table
 from biped_zmp.experiments.claims_single_support import quasi_static_push_claim
 from biped_zmp.experiments.impulse_study import PushDurationRow, largest_survived_impulse
-from biped_zmp.experiments.push_replan import ReplanParams, TrunkReplanner, run_replanning
+from biped_zmp.experiments.push_replan import (
+    ReplanningLoop,
+    ReplanParams,
+    TrunkReplanner,
+    run_replanning,
+)
 from biped_zmp.experiments.push_replan_study import (
     REPLAN_VARIANTS,
     replan_check,
@@ -346,3 +354,96 @@ def test_the_drake_system_and_its_compiled_twin_agree():
     assert np.max(np.abs(log["zmp"][0] - run.log[2])) < 1e-9
     assert np.max(run.log[4]) > 280.0  # the plans moved the trunk
     assert len(run.records) == 39  # ceil(778 / 20)
+
+
+# Two copies of the loop re-planning in two threads (a 1 us switch interval: the threads
+# alternate between any two bytecodes), each on its own recorded run; the copies are the
+# Drake system's context and its clone.  With one HiGHS object shared by the copies this
+# crashed (a segfault), so it runs in a process of its own.
+_THREADED_COPIES = """
+import sys, threading
+import numpy as np
+from biped_zmp.experiments.push_replan_study import REPLAN_VARIANTS
+from biped_zmp.experiments.push_replan_system import ReplanningTrunkReference
+from biped_zmp.simulation.single_support import SingleSupportConfig
+
+logs = np.load(sys.argv[1])
+system = ReplanningTrunkReference(
+    SingleSupportConfig(closed_loop=False), REPLAN_VARIANTS["floor_lead"]
+)
+context = system.CreateDefaultContext()
+loops = {"a": system.loop(context), "b": system.loop(context.Clone())}
+out = {}
+
+def run(name):
+    log, loop = logs[name], loops[name]
+    out[name] = np.array([loop.sample(log[0, c], log[2, c], log[3:9, c]) for c in range(log.shape[1])])
+    out[name + "_records"] = np.array([[r.force_N, r.margin, r.overload_V] for r in loop.records])
+
+sys.setswitchinterval(1e-6)
+threads = [threading.Thread(target=run, args=(name,)) for name in loops]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+np.savez(sys.argv[2], **out)
+"""
+
+
+def _replay(loop, log):
+    """The references and the re-plans' records of ``loop`` fed ``log``'s samples."""
+    refs = [loop.sample(log[0, c], log[2, c], log[3:9, c]) for c in range(log.shape[1])]
+    records = [[r.force_N, r.margin, r.overload_V] for r in loop.records]
+    return np.array(refs), np.array(records)
+
+
+def test_copies_of_the_loop_replan_on_their_own(tmp_path):
+    """Copies of the re-planning loop (``copy.deepcopy``; Drake's context and its clone)
+    re-planning interleaved, each on its own recorded run (20 and 30 N s pushes, 0.4 s: 23
+    re-plans each), return exactly the references and re-plans each returns alone:
+    interleaved sample by sample in this process, and in two threads."""
+    rp = REPLAN_VARIANTS["floor_lead"]
+    fast = prepare_fast(SingleSupportConfig(params=PARAMS, closed_loop=False))
+    logs = {
+        name: run_replanning(fast, TrunkPush(impulse, 0.3, 1.0), 0.4, rp).log
+        for name, impulse in (("a", 20.0), ("b", 30.0))
+    }
+    sensors = ForceSensorParams(foot=PARAMS.foot)
+    rest = fast.initial_motor_state()
+    alone = {
+        name: _replay(ReplanningLoop(PARAMS, sensors, rp, rest), log) for name, log in logs.items()
+    }
+    assert len(alone["a"][1]) == 23 and not np.array_equal(alone["a"][0], alone["b"][0])
+    # Interleaved sample by sample.
+    a = ReplanningLoop(PARAMS, sensors, rp, rest)
+    loops = {"a": a, "b": copy.deepcopy(a)}
+    refs = {name: [] for name in loops}
+    for c in range(logs["a"].shape[1]):
+        for name, loop in loops.items():
+            log = logs[name]
+            refs[name].append(loop.sample(log[0, c], log[2, c], log[3:9, c]))
+    for name, loop in loops.items():
+        records = [[r.force_N, r.margin, r.overload_V] for r in loop.records]
+        assert np.array_equal(np.array(refs[name]), alone[name][0])
+        assert np.array_equal(np.array(records), alone[name][1], equal_nan=True)
+    # In two threads, on the Drake system's context and its clone.
+    np.savez(tmp_path / "logs.npz", **logs)
+    child = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            _THREADED_COPIES,
+            str(tmp_path / "logs.npz"),
+            str(tmp_path / "out.npz"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert child.returncode == 0, (
+        f"the threaded copies' process: {child.returncode}, {child.stderr[-2000:]}"
+    )
+    out = np.load(tmp_path / "out.npz")
+    for name in loops:
+        assert np.array_equal(out[name], alone[name][0])
+        assert np.array_equal(out[name + "_records"], alone[name][1], equal_nan=True)

@@ -332,8 +332,14 @@ class TrunkReplanner:
         if p.near_margin is not None:
             lo[self.im + 1] = p.near_margin
         self._col_lo, self._col_hi = lo, hi
-        self._highs = highspy.Highs()
-        self._highs.setOptionValue("output_flag", False)
+        self._highs = _new_solver()
+
+    def __deepcopy__(self, memo):
+        # The LP's structure is read only: shared.  The solver holds the last model passed
+        # to it and is not safe to call from two threads: each copy gets its own.
+        new = copy.copy(self)
+        new._highs = _new_solver()
+        return new
 
     def _triplet_index(self, n):
         """Rows and columns of one branch's triplets (inequality families, then the
@@ -420,6 +426,13 @@ class TrunkReplanner:
         return np.concatenate(vals), row_lo, row_hi, self._col_lo, self._col_hi
 
 
+def _new_solver() -> highspy.Highs:
+    """A HiGHS instance without console output."""
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    return h
+
+
 @dataclass(frozen=True)
 class ReplanRecord:
     """What one re-plan saw and decided."""
@@ -456,8 +469,11 @@ class ReplanningLoop:
         self.last_reference = (g0, 0.0, 0.0)  # what the last sample returned
 
     def __deepcopy__(self, memo):
-        # The estimator, the planner and the plans are not changed by a sample: shared.
+        # The estimator and the plans are not changed by a sample: shared.  The planner's
+        # solver is (it holds each re-plan's model): a copy of its own, so that copies (a
+        # Drake context and its clone) re-plan independently, also from two threads.
         new = copy.copy(self)
+        new.planner = copy.deepcopy(self.planner, memo)
         new.est_state = self.est_state.copy()
         new.records = list(self.records)
         return new

@@ -35,7 +35,8 @@ class ReplanningTrunkReference(LeafSystem):
     sample reads the reference of that same sample (the compiled twin's order), and a
     logger (a publish at the end of a step) the one before.  Abstract state: the
     :class:`~biped_zmp.experiments.push_replan.ReplanningLoop` (estimator state, the plans,
-    the re-plans' records)."""
+    the re-plans' records); a context's clone deep-copies it, its solver included, so that
+    contexts re-plan independently."""
 
     def __init__(self, config: SingleSupportConfig, replan: ReplanParams | None = None):
         super().__init__()
