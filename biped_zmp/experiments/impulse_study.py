@@ -24,6 +24,7 @@ from biped_zmp.simulation.single_support import (
     build_single_support_diagram,
 )
 from biped_zmp.simulation.single_support_fast import prepare_fast
+from biped_zmp.util.processes import worker_context
 from biped_zmp.util.validation import check_choice, check_number, fail
 
 __all__ = [
@@ -245,43 +246,55 @@ def impulse_example_logs(
                 logs[(th.closed_loop, impulse)] = push(impulse, study.duration_s, False)[1]
             else:
                 on_diagram.append((impulse, th.closed_loop))
-    regulator_tf = _as_coefficients(base.regulator)
+    regulator = _portable_regulator(base, len(on_diagram) > 1 and int(jobs) > 1)
     tasks = [
-        (impulse, closed, dataclasses.replace(base, regulator=None), study.duration_s, regulator_tf)
+        (impulse, closed, dataclasses.replace(base, regulator=None), study.duration_s, regulator)
         for impulse, closed in on_diagram
     ]
-    for (impulse, closed), log in zip(
-        on_diagram, _map(_diagram_log_task, tasks, jobs, base, regulator_tf is None)
-    ):
+    for (impulse, closed), log in zip(on_diagram, _map(_diagram_log_task, tasks, jobs)):
         logs[(closed, impulse)] = log
     return logs
 
 
 def _diagram_log_task(task) -> SingleSupportLog:
-    impulse, closed, cfg, duration_s, regulator_tf = task
-    if regulator_tf is not None:
-        cfg = dataclasses.replace(cfg, regulator=ct.tf(*regulator_tf))
+    impulse, closed, cfg, duration_s, regulator = task
+    cfg = _with_regulator(cfg, regulator)
     return run_impulse(
         impulse, closed, base=cfg, duration_s=duration_s, stop_on_rotation=False, backend="drake"
     )[1]
 
 
-def _map(fn, tasks, jobs, base, design: bool):
-    """``fn`` over ``tasks``, in ``jobs`` forked worker processes when there are two or more
-    (with ``design`` the default regulator is designed first, so that the workers inherit
-    it)."""
+def _map(fn, tasks, jobs):
+    """``fn`` over ``tasks``, in ``jobs`` worker processes when there are two or more: fresh
+    ones (:func:`~biped_zmp.util.processes.worker_context`), not forks of this process."""
     if int(jobs) <= 1 or len(tasks) <= 1:
         return [fn(t) for t in tasks]
-    import multiprocessing as mp  # lazy: only a parallel run needs it
-
-    if design:
-        design_single_support_regulator(base.params)
-    # "fork" where available (no __main__ guard needed in the calling script).
-    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
     with ProcessPoolExecutor(
-        max_workers=min(int(jobs), len(tasks)), mp_context=mp.get_context(method)
+        max_workers=min(int(jobs), len(tasks)), mp_context=worker_context()
     ) as pool:
         return list(pool.map(fn, tasks))
+
+
+def _portable_regulator(base: SingleSupportConfig, parallel: bool):
+    """``base``'s regulator as arrays a worker process can take (python-control systems do
+    not pickle): a given one as its transfer function's coefficients; the default design
+    (None) as its state-space matrices when ``parallel`` (designed once here, not in every
+    worker: the same matrices run the same steps), else None (designed where it runs)."""
+    if base.regulator is not None:
+        tf = ct.tf(base.regulator)
+        return ("tf", np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float))
+    if not parallel:
+        return None
+    ss = design_single_support_regulator(base.params).reduced_unscaled
+    return ("ss", *(np.asarray(m, float) for m in (ss.A, ss.B, ss.C, ss.D)))
+
+
+def _with_regulator(cfg: SingleSupportConfig, regulator) -> SingleSupportConfig:
+    """``cfg`` with the regulator of :func:`_portable_regulator` (None: ``cfg`` as it is)."""
+    if regulator is None:
+        return cfg
+    kind, *arrays = regulator
+    return dataclasses.replace(cfg, regulator=(ct.tf if kind == "tf" else ct.ss)(*arrays))
 
 
 def heel_reach(config: SingleSupportConfig | None = None) -> float:
@@ -338,20 +351,15 @@ class PushDurationRow:
 
 
 def _threshold_task(task) -> ImpulseThreshold:
-    closed, grid, rel_tol, cfg, run_s, regulator_tf, backend = task
-    if regulator_tf is not None:
-        # python-control systems do not pickle: the regulator travels as its coefficients.
-        cfg = dataclasses.replace(cfg, regulator=ct.tf(*regulator_tf))
+    closed, grid, rel_tol, cfg, run_s, regulator, backend = task
     return largest_survived_impulse(
-        closed, grid, rel_tol=rel_tol, base=cfg, duration_s=run_s, backend=backend
+        closed,
+        grid,
+        rel_tol=rel_tol,
+        base=_with_regulator(cfg, regulator),
+        duration_s=run_s,
+        backend=backend,
     )
-
-
-def _as_coefficients(regulator):
-    if regulator is None:
-        return None
-    tf = ct.tf(regulator)
-    return (np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float))
 
 
 def push_duration_table(
@@ -378,7 +386,7 @@ def push_duration_table(
     check_number("jobs", jobs, 1, 1024)
     check_choice("backend", backend, IMPULSE_BACKENDS)
     reach = heel_reach(base)
-    regulator_tf = _as_coefficients(base.regulator)
+    regulator = _portable_regulator(base, int(jobs) > 1)
     base = dataclasses.replace(base, regulator=None)
     tasks = []
     for duration in durations:
@@ -388,12 +396,13 @@ def push_duration_table(
         grid = tuple(scale * f * duration for f in peak_forces_N)
         run_s = cfg.push.start_time_s + duration + settle_s
         tasks += [
-            (closed, grid, rel_tol, cfg, run_s, regulator_tf, backend) for closed in (False, True)
+            (closed, grid, rel_tol, cfg, run_s, regulator, backend) for closed in (False, True)
         ]
     if backend == "kernel" and int(jobs) > 1:
-        # Compile (or load) the loop once, before the workers fork.
+        # Compile (or load) the loop once here: the workers load numba's cache this wrote
+        # instead of each compiling it.
         prepare_fast(base).simulate(base.push, 1e-3)
-    results = _map(_threshold_task, tasks, jobs, base, regulator_tf is None)
+    results = _map(_threshold_task, tasks, jobs)
     bounds = [
         largest_push_any_trunk_motion(
             d,

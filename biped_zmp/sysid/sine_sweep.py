@@ -40,6 +40,7 @@ from biped_zmp.sysid.sine_point import (
     measurement_window,
     run_prototype_sine_point,
 )
+from biped_zmp.util.processes import worker_context
 from biped_zmp.util.progress import Progress
 
 __all__ = [
@@ -249,8 +250,8 @@ def identify_prototype(
 
     workers = (os.cpu_count() or 1) if max_workers is None else int(max_workers)
     if todo and config.backend == "kernel":
-        # Compiled (or loaded) once here: forked workers inherit it, spawned ones load the
-        # cache this wrote instead of each compiling.
+        # Compiled (or loaded) once here: the workers load numba's cache this wrote instead
+        # of each compiling.
         compile_kernel()
         _kernel_inputs(config)
     if todo:
@@ -258,13 +259,10 @@ def identify_prototype(
             for a, w in todo:
                 finish(a, w, _point_worker((a, w, config)))
         else:
-            import multiprocessing as mp  # lazy: only a parallel sweep needs it
-
-            # "fork" where available: workers need no ``if __name__ == "__main__"`` guard in
-            # the calling script, and nothing here runs threads before the fork.
-            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+            # Fresh workers, not forks of this process (which may run Drake's or numba's
+            # threads): a calling script needs an ``if __name__ == "__main__"`` guard.
             with ProcessPoolExecutor(
-                max_workers=min(workers, len(todo)), mp_context=mp.get_context(method)
+                max_workers=min(workers, len(todo)), mp_context=worker_context()
             ) as pool:
                 futures = {pool.submit(_point_worker, (a, w, config)): (a, w) for a, w in todo}
                 for fut in as_completed(futures):
