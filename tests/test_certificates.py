@@ -5,6 +5,7 @@ switching certificate against forced-switching simulation."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -12,6 +13,8 @@ import pytest
 
 from biped_zmp.cli.main import main
 from biped_zmp.controllers.discrete_regulator import discretize_regulator
+from biped_zmp.controllers.outer_loop_law import outer_loop_constants, outer_loop_law
+from biped_zmp.controllers.outer_loop_params import ZmpControllerParams
 from biped_zmp.design import certificates as ce
 from biped_zmp.design import certificates_mu as cm
 from biped_zmp.design import certificates_structure as cs
@@ -229,6 +232,46 @@ def test_e6_schedule_has_a_dwell_time_that_simulation_respects(e6_loop):
     fast = forced_switching_run(regs, gains, 1, duration_s=1.0)
     assert not slow.diverged and abs(slow.final_zmp) < 0.05
     assert fast.diverged
+
+
+def test_the_certificate_is_stated_to_be_of_the_linear_loop_only(e6_loop):
+    """Every certificate carries its scope (the linear loop, the limits not modelled) into the
+    report's JSON and docs/robustness.md states the same; and the scope is needed: from a 0.5
+    ZMP offset the outer loop's law clips the speed set point at its 600 motor rad/s limit
+    where the mode's speed row gives eq. 16's direct term times the error (-5163), while from
+    0.05 (below 600 / 10325) the two are one map."""
+    regs, gains, loop = e6_loop
+    a1 = np.array([[0.5, 0.2], [0.0, 0.6]])
+    tiny = sw.switching_certificate(sw.SwitchedLoop(("a",), (1.0,), (a1,), T))
+    s15 = ce.default_schedules("eq15")[0]
+    regs15 = [discretize_regulator(c, T, "tustin", "position") for c in s15.controllers]
+    none = sw.switching_certificate(sw.switched_loop(regs15, gains))  # z = 1: nothing proven
+    assert (tiny.certificate, none.certificate) == ("common_lyapunov", "none")
+    for cert in (tiny, none):
+        assert cert.scope == sw.SWITCHING_SCOPE and cert.to_dict()["scope"] == cert.scope
+    assert "limited loop" in sw.SWITCHING_SCOPE and "speed and travel limits" in sw.SWITCHING_SCOPE
+    docs = Path(__file__).resolve().parents[1] / "docs" / "robustness.md"
+    assert " ".join(sw.SWITCHING_SCOPE.split()) in " ".join(docs.read_text().split())
+    params = ZmpControllerParams(
+        sample_period_s=T,
+        switch_thresholds_motor_rad=(100.0,),
+        switch_hysteresis_bands_motor_rad=(10.0,),
+    )
+    constants = outer_loop_constants(regs, params)
+    c = np.asarray(ct.sample_system(ct.ss(pm.plant_gp()), T, method="zoh").C).ravel()
+    g0 = params.initial_trunk_motor_rad
+    speeds = {}
+    for zmp in (0.05, 0.5):
+        plant = np.linalg.pinv(c[None, :]).ravel() * zmp
+        z = np.concatenate([plant, [g0, 0.0], np.zeros(regs[0].order + 1)])
+        x, x_next = np.zeros(constants.n), np.zeros(constants.n)
+        e = gains[0] * float(c @ plant)
+        _, s, _ = outer_loop_law(constants, 0.0, g0, 0.0, 0, 0.0, e, x, x_next)
+        speeds[zmp] = (s, (loop.modes[0] @ z)[plant.size + 1], regs[0].D * e)
+    assert speeds[0.05][0] == pytest.approx(speeds[0.05][1], rel=1e-12)
+    assert speeds[0.5][0] == -params.speed_limit_motor_rad_per_s
+    assert speeds[0.5][1] == pytest.approx(speeds[0.5][2], rel=1e-12)
+    assert speeds[0.5][1] < -5000.0
 
 
 def test_common_lyapunov_found_when_one_exists():

@@ -12,7 +12,8 @@ p_ij (e - e_prev), the incoming-regulator state map with no limit active; the mo
 the active regulator and the previous error only, since the standby regulators' tracking does not feed back into the loop until a limited
 switch, which is not a mode of the linear loop; the switch sample is a step of its own, S_ij) or ``"conditioning"`` (every standby regulator tracks the
 applied speed each sample; the mode state stacks all regulators and a switch adds no step of
-its own). Method and readings: ``docs/robustness.md``.
+its own). The certificate is of this linear loop only, not of the limited one
+(:data:`SWITCHING_SCOPE`). Method and readings: ``docs/robustness.md``.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from biped_zmp.util.validation import check_choice, check_number, fail
 
 __all__ = [
     "TRANSFERS",
+    "SWITCHING_SCOPE",
     "SwitchedLoop",
     "switched_loop",
     "SwitchingCertificate",
@@ -52,6 +54,16 @@ MARGINAL_RADIUS = 1e-9
 
 #: The transfers analysed (the outer loop's ``bumpless_transfer`` values with a state map).
 TRANSFERS = ("observability", "conditioning")
+#: What a certificate is about (every certificate's ``scope``, printed with it): the modes are
+#: linear, so a limited loop's sample (a clipped speed set point) is none of them.
+SWITCHING_SCOPE = (
+    "the linear loop only: each mode is the outer loop's law with no set-point limit active, "
+    "on eq. 9 linearized at its region's operating point. Not modelled: the speed and travel "
+    "limits of the set point (a clipped speed set point, the conditioning it triggers and the "
+    "limited transfer maps of a switch under a limit), and the prototype's backlash dead "
+    "zone, voltage saturation and relay inner loop. It certifies nothing about the limited "
+    "loop."
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,6 +245,7 @@ class SwitchingCertificate:
     common_lyapunov_status: str
     every_sample_radius: float | None  # spectral radius of switching at every sample
     transfer: str
+    scope: str = SWITCHING_SCOPE  # what the certificate is about: the linear loop
 
     def to_dict(self) -> dict:
         return {
@@ -247,6 +260,7 @@ class SwitchingCertificate:
             "common_lyapunov_status": self.common_lyapunov_status,
             "every_sample_switching_radius": self.every_sample_radius,
             "transfer": self.transfer,
+            "scope": self.scope,
         }
 
 
