@@ -1,26 +1,68 @@
 """Every claim prints the same on a roundoff ensemble: the experiments on the kernel from
 initial ankle angles 1e-12 motor rad apart (what another x86-64 CPU's roundoff does to the
-relay loop), and the README's claim table at its printed precision.
+relay loop), the sec. 4 single-support study with its push started 1e-12 s apart, and the
+README's claim table at its printed precision.
 
-Slow (three kernel runs of all six experiments, a few minutes); the runs are cached under
-``BIPED_ZMP_ENSEMBLE_CACHE`` when it is set.
+Slow (three kernel runs of all six experiments and of the single-support study, several
+minutes); the experiments' runs are cached under ``BIPED_ZMP_ENSEMBLE_CACHE`` when it is set.
 """
 
 import os
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from biped_zmp.experiments.claims_single_support import QUASI_STATIC_S, single_support_claims
+from biped_zmp.experiments.impulse_study import PUSH_DURATIONS_S, push_duration_table
+from biped_zmp.experiments.push_replan_study import replan_check
 from biped_zmp.experiments.roundoff import PERTURBATION_MOTOR_RAD, perturbed, run_ensemble, spreads
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.report.claim_tables import claim_model_short
 from biped_zmp.report.readme_claims import claims_markdown, readme_claims_block
+from biped_zmp.simulation.single_support import SingleSupportConfig, TrunkPush
+
+MEMBERS = 3
+#: The single-support study's step between members: the push's start time [s].  Its runs
+#: start from the model's rest state, which no configuration field moves; a push 1e-12 s
+#: later changes the force at every sample by at most pi F_peak / T_push x 1e-12 s (2e-9 N
+#: on the shortest, 0.1 s push: 3e-11 of its peak), a different order of floating-point
+#: operations' worth, in every run (both loops' bisections and the re-planning checks).
+PUSH_START_STEP_S = 1e-12
+
+
+def single_support_member(k: int) -> tuple:
+    """Member ``k``'s impulse table and re-planning checks: the reproduction's study
+    (``pipeline.reduced_order.single_support_study``: every push duration, 2 % brackets, the
+    LP bound, a check per quasi-static push) with the push started ``k`` steps later."""
+    push = TrunkPush(start_time_s=TrunkPush().start_time_s + k * PUSH_START_STEP_S)
+    base = SingleSupportConfig(push=push)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a grid/system_norm discrepancy note
+        rows = push_duration_table(PUSH_DURATIONS_S, rel_tol=0.02, base=base, jobs=2)
+    checks = [
+        replan_check(r.open_loop, r.push_duration_s, r.run_duration_s, base=base)
+        for r in rows
+        if r.push_duration_s >= QUASI_STATIC_S and np.isfinite(r.open_loop.first_failing_N_s)
+    ]
+    return rows, checks
 
 
 @pytest.fixture(scope="module")
-def ensemble(tmp_path_factory):
+def single_support_ensemble():
+    return [single_support_member(k) for k in range(MEMBERS)]
+
+
+@pytest.fixture(scope="module")
+def ensemble(tmp_path_factory, single_support_ensemble):
+    """Each member's claims: the experiments' (E1-E6), then sec. 4's (as the reproduction
+    orders them)."""
     cache = os.environ.get("BIPED_ZMP_ENSEMBLE_CACHE") or tmp_path_factory.mktemp("ensemble")
-    return run_ensemble(3, out_dir=cache)
+    return [
+        claims + single_support_claims(*study)
+        for claims, study in zip(run_ensemble(MEMBERS, out_dir=cache), single_support_ensemble)
+    ]
 
 
 def test_perturbation_moves_only_the_initial_ankle_angle():
@@ -34,10 +76,33 @@ def test_perturbation_moves_only_the_initial_ankle_angle():
 
 
 @pytest.mark.slow
+def test_slow_the_push_start_step_reaches_the_single_support_runs(single_support_ensemble):
+    """The members' runs are not one run three times: their unrounded peak ZMPs differ
+    (measured: 60 of member 1's 63 from member 0's, by up to 6e-9), so the printed agreement
+    below is a test."""
+    peaks = [
+        [
+            run.max_abs_true_zmp
+            for row in rows
+            for th in (row.open_loop, row.closed_loop)
+            for run in th.runs
+        ]
+        + [c.peak_true_zmp for c in checks]
+        for rows, checks in single_support_ensemble
+    ]
+    for member in peaks[1:]:
+        assert len(member) != len(peaks[0]) or member != peaks[0]
+    first = single_support_ensemble[0]
+    assert [c.push_duration_s for c in first[1]] == [1.0, 4.0]  # a check per quasi-static push
+    assert [r.push_duration_s for r in first[0]] == list(PUSH_DURATIONS_S)
+
+
+@pytest.mark.slow
 def test_slow_every_claim_prints_the_same_on_the_ensemble(ensemble):
     first = ensemble[0]
     for member in ensemble[1:]:
         assert [c.id for c in member] == [c.id for c in first]
+        assert {"S4.quasi_static_push", "S4.quasi_static_push_zmp_loop"} <= {c.id for c in member}
         for a, b in zip(first, member):
             assert b.verdict == a.verdict, a.id
             assert claim_model_short(b) == claim_model_short(a), a.id  # values and reason
@@ -56,16 +121,10 @@ def test_slow_evidence_moves_less_than_a_printed_unit(ensemble):
 
 @pytest.mark.slow
 def test_slow_readme_claim_table_is_what_the_ensemble_prints(ensemble):
-    """The README's row of every claim the ensemble computes (E1-E6; the sec. 4 claims come
-    from the single-support study, which the ensemble does not run)."""
+    """The README's claim table, whole (its verdict count and every row, E1-E6 and sec. 4),
+    is what every member prints."""
     readme = Path(__file__).resolve().parents[1] / "README.md"
-    readme_rows = {r.split("|")[1].strip(): r for r in _rows(readme_claims_block(readme))}
+    block = readme_claims_block(readme)
+    assert "| S4.quasi_static_push |" in block and "| S4.quasi_static_push_zmp_loop |" in block
     for member in ensemble:
-        table = claims_markdown({"claims": member, "calibration": "printed_ratio"})
-        for row in _rows(table):
-            assert readme_rows.get(row.split("|")[1].strip()) == row
-
-
-def _rows(block: str) -> list:
-    """The claim rows of a claims table (after its header and rule)."""
-    return [r for r in block.splitlines() if r.startswith("| E")]
+        assert claims_markdown({"claims": member, "calibration": "printed_ratio"}) == block
