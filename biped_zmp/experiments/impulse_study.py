@@ -266,11 +266,12 @@ def _diagram_log_task(task) -> SingleSupportLog:
 
 def _map(fn, tasks, jobs):
     """``fn`` over ``tasks``, in ``jobs`` worker processes when there are two or more: fresh
-    ones (:func:`~biped_zmp.util.processes.worker_context`), not forks of this process."""
+    ones (:func:`~biped_zmp.util.processes.worker_context`, this module imported before the
+    work), not forks of this process."""
     if int(jobs) <= 1 or len(tasks) <= 1:
         return [fn(t) for t in tasks]
     with ProcessPoolExecutor(
-        max_workers=min(int(jobs), len(tasks)), mp_context=worker_context()
+        max_workers=min(int(jobs), len(tasks)), mp_context=worker_context((__name__,))
     ) as pool:
         return list(pool.map(fn, tasks))
 

@@ -262,7 +262,8 @@ def identify_prototype(
             # Fresh workers, not forks of this process (which may run Drake's or numba's
             # threads): a calling script needs an ``if __name__ == "__main__"`` guard.
             with ProcessPoolExecutor(
-                max_workers=min(workers, len(todo)), mp_context=worker_context()
+                max_workers=min(workers, len(todo)),
+                mp_context=worker_context((_point_worker.__module__,)),
             ) as pool:
                 futures = {pool.submit(_point_worker, (a, w, config)): (a, w) for a, w in todo}
                 for fut in as_completed(futures):

@@ -12,7 +12,17 @@ from multiprocessing.context import BaseContext
 __all__ = ["worker_context"]
 
 
-def worker_context() -> BaseContext:
-    """The ``forkserver`` context where the platform has it, else ``spawn``."""
+def worker_context(preload: tuple = ()) -> BaseContext:
+    """The ``forkserver`` context where the platform has it, else ``spawn``.  ``preload``:
+    modules the fork server imports once, so that its workers start with them, when this
+    process's fork server is not running yet (one per process, started at its first pool).
+    The server only imports: after importing the package's modules its only threads are
+    OpenBLAS's idle pool, which OpenBLAS shuts down at a fork; no Drake or numba work runs
+    in it.  Without a preload each worker imports Drake itself (seconds per worker)."""
     methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if "forkserver" not in methods:
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    if preload:
+        context.set_forkserver_preload(list(preload))
+    return context
