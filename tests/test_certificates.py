@@ -27,6 +27,7 @@ from biped_zmp.experiments import results as R
 from biped_zmp.experiments.switching_check import forced_switching_run
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.robustness import e6_switch_times
+from biped_zmp.report.robustness_report import robustness_table
 from biped_zmp.sysid.loop_functions import discrete_outer_loop_controller
 
 T = pm.SAMPLE_PERIOD_S
@@ -317,3 +318,13 @@ def test_shortest_time_between_switches_from_typed_results():
         }
 
     assert e6_switch_times([E6()]) == {"E6 scheduled": pytest.approx(0.7)}
+
+
+def test_the_report_prints_the_switching_certificates_scope():
+    """The report's certificate table carries the scope beside the verdicts, so a reader of
+    report.html does not take the dwell time for a certificate of the limited loop."""
+    entry = {"switching": {"certificate": "dwell_time", "dwell_time_s": 0.38}}
+    metrics = {"robustness": {"regulators": {"eq16": entry}}}
+    assert "Switching certificates" not in (robustness_table(metrics).note or "")
+    entry["switching"]["scope"] = sw.SWITCHING_SCOPE
+    assert robustness_table(metrics).note.endswith(sw.SWITCHING_SCOPE)

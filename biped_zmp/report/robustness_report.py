@@ -48,7 +48,7 @@ EXPLANATIONS = (
     (
         "Stability under switching",
         "A common quadratic Lyapunov function, feasible as an LMI, proves the scheduled "
-        "sampled loop stable however fast it switches; when switching at every sample already "
+        "sampled loop, linear with no set-point limit active, stable however fast it switches; when switching at every sample already "
         "diverges none exists, and per-region Lyapunov functions prove stability instead for "
         "every switching that stays at least the dwell time in each region (a sufficient "
         "bound: faster switching may be harmless, but is not proven so).",
@@ -122,6 +122,11 @@ def robustness_table(metrics: dict) -> Table | None:
             f"||W_P S|| = {fmt(wp.get('w_p_s'))}, crossover {fmt(wp.get('crossover_rad_s'))} "
             f"rad/s against {fmt(wp.get('crossover_rad_s_paper_design'))})."
         )
+    # The switching certificates hold for the linear loop only; the report says so beside them.
+    scopes = {(e.get("switching") or {}).get("scope") for e in sec["regulators"].values()}
+    scopes.discard(None)
+    if scopes:
+        note += " Switching certificates: " + " ".join(sorted(scopes))
     return Table(
         "Robustness certificates (mu, disk margins, switching) of every regulator",
         [
