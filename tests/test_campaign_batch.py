@@ -32,15 +32,6 @@ from biped_zmp.util.jsonio import to_jsonable
 
 NO_NOISE = ParameterRanges(force_noise_max_N=0.0)
 
-_TIP_SCENARIO = """
-name: tip_step
-description: 0.2 rad platform step in 0.2 s at 0.5 s; the acceleration tips the robot.
-duration_s: 1.5
-disturbances:
-  platform_steps:
-    - {amplitude_rad: 0.2, start_time_s: 0.5, rise_time_s: 0.2}
-"""
-
 _REGULATOR_FIELDS = ("regulator_centre", "regulator_end")
 
 
@@ -128,19 +119,21 @@ def test_chunk_records_are_the_one_at_a_time_records(name, ranges, duration_s):
     assert chunk == single
 
 
-def test_a_fall_and_a_shorter_run_reuse_the_log_without_leaking_rows(tmp_path):
+def test_a_fall_and_a_shorter_run_reuse_the_log_without_leaking_rows():
     """A run that tips stops early: its metrics are on its own rows of the process's log,
-    not on a longer earlier run's, and a run after it has its full length again."""
-    scen = tmp_path / "tip_step.yaml"
-    scen.write_text(_TIP_SCENARIO)
+    not on a longer earlier run's, and a run after it has its full length again.  The tip:
+    E1's load step takes the ZMP about 0.04 from its reference, past a limit of 0.03."""
     long = CampaignSpec(scenarios=("E1",), n_samples=4, seed=1, ranges=NO_NOISE, duration_s=3.0)
-    tip = CampaignSpec(scenarios=(str(scen),), n_samples=4, seed=1, ranges=NO_NOISE)
+    tip = CampaignSpec(**{**long.__dict__, "zmp_limit": 0.03})
     first = run_chunk(long, "E1", [0])
-    fell = _without_wall(run_chunk(tip, str(scen), [0, 1]))
+    fell = _without_wall(run_chunk(tip, "E1", [0, 1]))
     again = run_chunk(long, "E1", [0])
-    assert all(r["outcome"]["status"] == "tipped" and r["metrics"]["fell"] for r in fell)
-    assert fell == _without_wall(_one_at_a_time(tip, str(scen), [0, 1]))
+    for r in fell:
+        assert r["outcome"]["status"] == "tipped" and r["metrics"]["fell"]
+        assert 1.0 < r["outcome"]["time_s"] < 1.5  # after the load step at 1 s
+    assert fell == _without_wall(_one_at_a_time(tip, "E1", [0, 1]))
     assert _without_wall(again) == _without_wall(first)
+    assert first[0]["outcome"]["status"] == "completed"
 
 
 class _Spec:

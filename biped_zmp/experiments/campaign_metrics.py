@@ -77,13 +77,19 @@ def run_metrics(
     peak_prev = float(np.max(np.abs(zmp[prev] - ref))) if prev.any() else peak_last
     pinned = M.time_at_limits(t[last], trunk_pos[last], lo, hi, tol=1.0)
     out["trunk_at_limit_s"] = pinned
-    out["stable"] = bool(
+    out["stable"] = _stable(spec, outcome, peak_last, peak_prev, pinned)
+    return out
+
+
+def _stable(spec, outcome, peak_last: float, peak_prev: float, pinned_s: float) -> bool:
+    """A completed run whose ZMP error in the last window is below the bound, not growing
+    on the window before, with the trunk at a limit at most half of it."""
+    return bool(
         outcome.completed
         and peak_last < spec.stability_bound
         and peak_last <= 1.5 * peak_prev + 0.01
-        and pinned <= 0.5 * w
+        and pinned_s <= 0.5 * spec.stability_window_s
     )
-    return out
 
 
 def _shift(value, offset):
@@ -291,18 +297,12 @@ def log_metrics(spec, info, t, zmp, true_zmp, trunk_pos, ref, trunk_limits, outc
         return out
     margin, true_margin, final, settling, peak_last, peak_prev = (float(v) for v in r[1:])
     pinned = float(np.sum(picked))
-    w = spec.stability_window_s
     out["margin"] = margin
     out["true_margin"] = true_margin
     out["final_abs_error"] = final
     out["settling_time_s"] = None if math.isnan(settling) else settling
     out["trunk_at_limit_s"] = pinned
-    out["stable"] = bool(
-        outcome.completed
-        and peak_last < spec.stability_bound
-        and peak_last <= 1.5 * peak_prev + 0.01
-        and pinned <= 0.5 * w
-    )
+    out["stable"] = _stable(spec, outcome, peak_last, peak_prev, pinned)
     return out
 
 
