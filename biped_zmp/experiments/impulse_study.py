@@ -40,6 +40,9 @@ __all__ = [
     "heel_reach",
     "PushDurationRow",
     "push_duration_table",
+    "push_grid_N_s",
+    "InnerLoopRow",
+    "inner_loop_rows",
 ]
 
 #: The push durations of the table [s]: a kick, a shove, and two quasi-static pushes.
@@ -60,6 +63,9 @@ class ImpulseRun:
     max_abs_true_zmp: float  # over the log's samples
     max_abs_foot_angle_rad: float  # over the log's samples
     outcome: str  # RunOutcome.status
+    #: The fraction of the push window's log samples (its start to its end, or to the stop on
+    #: rotation) with the trunk motor's amplifier on its rail.
+    trunk_on_rail_fraction: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -110,9 +116,13 @@ def _config(base, impulse_N_s, closed_loop, stop_on_rotation):
     )
 
 
-def _as_run(impulse_N_s, closed_loop, log: SingleSupportLog) -> ImpulseRun:
+def _as_run(impulse_N_s, closed_loop, log: SingleSupportLog, config) -> ImpulseRun:
     rotated = bool(log.mode_state[2] > 0)
     t_rot = float(log.mode_state[3]) if rotated else math.nan
+    push = config.push
+    window = (log.t >= push.start_time_s) & (log.t <= push.start_time_s + push.duration_s)
+    rail_V = config.params.motors[1].voltage_limit_V
+    trunk_V = np.abs(log["motor_voltage_V"][1, window])
     return ImpulseRun(
         float(impulse_N_s),
         bool(closed_loop),
@@ -121,6 +131,7 @@ def _as_run(impulse_N_s, closed_loop, log: SingleSupportLog) -> ImpulseRun:
         float(np.max(np.abs(log["true_zmp"][0]))),
         float(np.max(np.abs(log["foot_angle"][0]))),
         log.outcome.status,
+        float(np.mean(trunk_V >= rail_V - 1e-9)) if trunk_V.size else 0.0,
     )
 
 
@@ -143,7 +154,7 @@ class _Runner:
             log = self._fast.simulate(config.push, duration_s, stop_on_rotation)
         else:
             log = build_single_support_diagram(config).simulate(duration_s)
-        return _as_run(impulse_N_s, self.closed_loop, log), log
+        return _as_run(impulse_N_s, self.closed_loop, log, config), log
 
 
 def run_impulse(
@@ -393,8 +404,7 @@ def push_duration_table(
     for duration in durations:
         check_number("durations_s", duration, 1e-3, 10.0, unit="s")
         cfg = dataclasses.replace(base, push=dataclasses.replace(base.push, duration_s=duration))
-        scale = 2.0 / math.pi if cfg.push.shape == "half_sine" else 1.0
-        grid = tuple(scale * f * duration for f in peak_forces_N)
+        grid = push_grid_N_s(cfg.push, peak_forces_N)
         run_s = cfg.push.start_time_s + duration + settle_s
         tasks += [
             (closed, grid, rel_tol, cfg, run_s, regulator, backend) for closed in (False, True)
@@ -426,3 +436,51 @@ def _bound_step_s(duration_s: float) -> float:
     # 5 ms (20 steps over a 0.1 s push) up to 10 ms for the 4 s push: the bound moves by
     # under 0.2 % from 5 to 2.5 ms (docs/single_support.md).
     return float(min(max(duration_s / 400.0, 0.005), 0.01))
+
+
+def push_grid_N_s(push, peak_forces_N) -> tuple:
+    """The impulses [N s] of ``peak_forces_N`` [N] as pushes of ``push``'s shape and duration
+    (a half-sine's impulse is ``2 F T / pi``, a rectangle's ``F T``)."""
+    scale = 2.0 / math.pi if push.shape == "half_sine" else 1.0
+    return tuple(scale * f * push.duration_s for f in peak_forces_N)
+
+
+@dataclass(frozen=True)
+class InnerLoopRow:
+    """The inner loop alone's threshold for one push duration, by :func:`push_duration_table`'s
+    rule (its grid, tolerance and run length), without the ZMP loop's or the LP bound's."""
+
+    push_duration_s: float
+    open_loop: ImpulseThreshold
+    run_duration_s: float
+
+
+def inner_loop_rows(
+    durations_s,
+    *,
+    rel_tol: float = 0.02,
+    base: SingleSupportConfig | None = None,
+    settle_s: float = 2.0,
+    peak_forces_N=(20.0, 35.0, 50.0, 65.0, 80.0),
+    backend: str = "kernel",
+) -> tuple:
+    """:class:`InnerLoopRow` per duration of ``durations_s``: the same bisection as
+    :func:`push_duration_table`'s open loop (so a check at its first failing impulse is held
+    to the same rule as the table's), at a duration outside the table."""
+    base = SingleSupportConfig() if base is None else base
+    check_choice("backend", backend, IMPULSE_BACKENDS)
+    out = []
+    for duration in (float(d) for d in durations_s):
+        check_number("durations_s", duration, 1e-3, 10.0, unit="s")
+        cfg = dataclasses.replace(base, push=dataclasses.replace(base.push, duration_s=duration))
+        run_s = cfg.push.start_time_s + duration + settle_s
+        th = largest_survived_impulse(
+            False,
+            push_grid_N_s(cfg.push, peak_forces_N),
+            rel_tol=rel_tol,
+            base=cfg,
+            duration_s=run_s,
+            backend=backend,
+        )
+        out.append(InnerLoopRow(duration, th, run_s))
+    return tuple(out)

@@ -27,6 +27,8 @@ __all__ = [
     "replan_variants",
     "REPLAN_VARIANTS",
     "CHECK_VARIANT",
+    "SELECTION_DURATIONS_S",
+    "HELD_OUT_DURATIONS_S",
     "ReplanThreshold",
     "replan_threshold",
     "replan_table",
@@ -157,6 +159,14 @@ def replan_table(variants=tuple(REPLAN_VARIANTS), durations_s=PUSH_DURATIONS_S, 
 
 #: The variant the reproduction checks (the one that meets the re-planning loop's goal).
 CHECK_VARIANT = "floor_lead"
+#: The push durations the variants were compared and ``floor_lead`` chosen on [s] (the
+#: impulse study's table): a check there is in-sample, not evidence for the choice.
+SELECTION_DURATIONS_S = PUSH_DURATIONS_S
+#: Quasi-static durations no variant was chosen on [s], which decide the re-planning claim:
+#: 2 s, the geometric middle of the selection's 1 and 4 s, and 3 s, between 2 and 4 s, the
+#: long end the claim's "quasi-static" is about.  Both were fixed before any check ran at 3 s
+#: (the 2 s one had been run once, for the held-out figure of docs/single_support.md).
+HELD_OUT_DURATIONS_S = (2.0, 3.0)
 
 
 @dataclass(frozen=True)

@@ -23,9 +23,10 @@ from biped_zmp.experiments.impulse_study import (
     PUSH_DURATIONS_S,
     ImpulseStudy,
     impulse_example_logs,
+    inner_loop_rows,
     push_duration_table,
 )
-from biped_zmp.experiments.push_replan_study import replan_check
+from biped_zmp.experiments.push_replan_study import HELD_OUT_DURATIONS_S, replan_check
 from biped_zmp.experiments.scenarios import scenario_to_config
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.prototype import add_prototype, fix_unused_inputs_to_zero
@@ -236,9 +237,12 @@ def single_support_study(
     re-planning loop at that push's first impulse the inner loop alone fails, by the study's
     own bisection (the compiled cascade)."""
     rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs, backend=backend)
+    # The held-out durations decide the claim: the inner loop alone's bisection there, then one
+    # check at its first failing impulse.
+    held_out = inner_loop_rows(HELD_OUT_DURATIONS_S, rel_tol=rel_tol, backend=backend)
     checks = [
         replan_check(row.open_loop, row.push_duration_s, row.run_duration_s)
-        for row in rows
+        for row in (*rows, *held_out)
         if row.push_duration_s >= 1.0 and np.isfinite(row.open_loop.first_failing_N_s)
     ]
     return rows, checks
