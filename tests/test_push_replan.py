@@ -25,7 +25,12 @@ from biped_zmp.design.push_force_estimator import PushForceEstimator, sensor_fil
 from biped_zmp.design.single_support import design_single_support_regulator, servo_model
 from biped_zmp.design.trunk_lp import trunk_coefficients, trunk_table
 from biped_zmp.experiments.claims_single_support import quasi_static_push_claim
-from biped_zmp.experiments.impulse_study import PushDurationRow, largest_survived_impulse
+from biped_zmp.experiments.impulse_study import (
+    PushDurationRow,
+    inner_loop_rows,
+    largest_survived_impulse,
+    push_duration_table,
+)
 from biped_zmp.experiments.push_replan import (
     ReplanningLoop,
     ReplanParams,
@@ -300,12 +305,16 @@ def test_the_replanning_check_survives_where_the_inner_loop_alone_tips(duration_
         "replanning_check": [{**check.__dict__, "survived": check.survived}],
     }
     assert "the foot stays flat" in single_support_table({"single_support": sec}).note
-    # The claim's verdict follows the check's field (tests/test_claims_single_support.py has
-    # the verdicts' table on every duration).
+    # The claim's verdict follows the check's fields, judged as a held-out duration
+    # (tests/test_claims_single_support.py has the verdicts on synthetic inputs): at 1 s a
+    # pass; at 4 s untested, its plans overloading.
     row = PushDurationRow(duration_s, alone, alone, 0.3, run_s)
-    assert quasi_static_push_claim([row], [check]).verdict == "pass"
-    tipped = dataclasses.replace(check, rotated=True, rotation_time_s=1.0)
-    assert quasi_static_push_claim([row], [tipped]).verdict == "fail"
+    claim = quasi_static_push_claim([row], [check], held_out_s=(duration_s,))
+    assert claim.verdict == ("pass" if duration_s == 1.0 else "untested")
+    if duration_s == 1.0:
+        tipped = dataclasses.replace(check, rotated=True, rotation_time_s=1.0)
+        verdict = quasi_static_push_claim([row], [tipped], held_out_s=(duration_s,)).verdict
+        assert verdict == "fail"
     with pytest.raises(ValueError, match="first_failing_N_s"):
         replan_check(dataclasses.replace(alone, first_failing_N_s=np.inf), 1.0, 3.3)
 
@@ -329,6 +338,23 @@ def test_a_held_out_two_second_push_the_inner_loop_alone_tips_leaves_the_foot_fl
     assert fast.simulate(push, run_s).outcome.status == "tipped"
     check = replan_check(alone, duration_s, run_s, base=cfg, fast=fast)
     assert check.impulse_N_s == alone.first_failing_N_s and check.survived
+    # ... but not as the plan assumed (measured: plans 1.28 V over, the trunk amplifier on
+    # its rail 35.6 % of the push): the claim counts it untested.
+    assert check.planned_overload_max_V > 0.0 and check.trunk_on_rail_fraction > 0.0
+    row = PushDurationRow(duration_s, alone, alone, 0.3, run_s)
+    claim = quasi_static_push_claim([row], [check], held_out_s=(duration_s,))
+    assert claim.verdict == "untested"
+
+
+def test_the_held_out_bisection_is_the_tables_own():
+    """The inner loop alone's threshold at a duration outside the table comes from the same
+    rule as the table's (grid, tolerance, run length): the same runs, bit for bit."""
+    kw = {"rel_tol": 0.05, "base": SingleSupportConfig(params=PARAMS)}
+    (table,) = push_duration_table((0.1,), trajectory_bound=False, **kw)
+    (held,) = inner_loop_rows((0.1,), **kw)
+    assert held.open_loop == table.open_loop and held.run_duration_s == table.run_duration_s
+    with pytest.raises(ValueError, match="durations_s"):
+        inner_loop_rows((20.0,))
 
 
 def test_the_drake_system_and_its_compiled_twin_agree():
