@@ -11,14 +11,14 @@ import os
 import warnings
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from biped_zmp.experiments.claims_single_support import QUASI_STATIC_S, single_support_claims
-from biped_zmp.experiments.impulse_study import PUSH_DURATIONS_S, push_duration_table
-from biped_zmp.experiments.push_replan_study import replan_check
+from biped_zmp.experiments.claims_single_support import single_support_claims
+from biped_zmp.experiments.impulse_study import PUSH_DURATIONS_S
+from biped_zmp.experiments.push_replan_study import HELD_OUT_DURATIONS_S
 from biped_zmp.experiments.roundoff import PERTURBATION_MOTOR_RAD, perturbed, run_ensemble, spreads
 from biped_zmp.experiments.scenarios import load_scenario
+from biped_zmp.pipeline.reduced_order import single_support_study
 from biped_zmp.report.claim_tables import claim_model_short
 from biped_zmp.report.readme_claims import claims_markdown, readme_claims_block
 from biped_zmp.simulation.single_support import SingleSupportConfig, TrunkPush
@@ -34,19 +34,13 @@ PUSH_START_STEP_S = 1e-12
 
 def single_support_member(k: int) -> tuple:
     """Member ``k``'s impulse table and re-planning checks: the reproduction's study
-    (``pipeline.reduced_order.single_support_study``: every push duration, 2 % brackets, the
-    LP bound, a check per quasi-static push) with the push started ``k`` steps later."""
+    (:func:`~biped_zmp.pipeline.reduced_order.single_support_study`: every push duration, 2 %
+    brackets, the LP bound, a check per quasi-static push and per held-out push) with the push
+    started ``k`` steps later."""
     push = TrunkPush(start_time_s=TrunkPush().start_time_s + k * PUSH_START_STEP_S)
-    base = SingleSupportConfig(push=push)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a grid/system_norm discrepancy note
-        rows = push_duration_table(PUSH_DURATIONS_S, rel_tol=0.02, base=base, jobs=2)
-    checks = [
-        replan_check(r.open_loop, r.push_duration_s, r.run_duration_s, base=base)
-        for r in rows
-        if r.push_duration_s >= QUASI_STATIC_S and np.isfinite(r.open_loop.first_failing_N_s)
-    ]
-    return rows, checks
+        return single_support_study(base=SingleSupportConfig(push=push), jobs=2)
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +87,8 @@ def test_slow_the_push_start_step_reaches_the_single_support_runs(single_support
     for member in peaks[1:]:
         assert len(member) != len(peaks[0]) or member != peaks[0]
     first = single_support_ensemble[0]
-    assert [c.push_duration_s for c in first[1]] == [1.0, 4.0]  # a check per quasi-static push
+    # a check per quasi-static push of the table, then per held-out push
+    assert [c.push_duration_s for c in first[1]] == [1.0, 4.0, *HELD_OUT_DURATIONS_S]
     assert [r.push_duration_s for r in first[0]] == list(PUSH_DURATIONS_S)
 
 

@@ -230,18 +230,24 @@ def _threshold(th) -> dict:
 
 
 def single_support_study(
-    durations_s=PUSH_DURATIONS_S, rel_tol: float = 0.02, jobs: int = 2, backend: str = "kernel"
+    durations_s=PUSH_DURATIONS_S,
+    rel_tol: float = 0.02,
+    jobs: int = 2,
+    backend: str = "kernel",
+    base: SingleSupportConfig | None = None,
 ) -> tuple[list, list]:
     """The impulse study's typed results: the ``PushDurationRow`` per push duration (both
     loops' thresholds, the bounds) and a ``ReplanCheck`` per quasi-static push (>= 1 s): the
     re-planning loop at that push's first impulse the inner loop alone fails, by the study's
-    own bisection (the compiled cascade)."""
-    rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs, backend=backend)
+    own bisection (the compiled cascade).  ``base`` is the configuration every run starts from
+    (the default prototype and push when None)."""
+    base = SingleSupportConfig() if base is None else base
+    rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs, backend=backend, base=base)
     # The held-out durations decide the claim: the inner loop alone's bisection there, then one
     # check at its first failing impulse.
-    held_out = inner_loop_rows(HELD_OUT_DURATIONS_S, rel_tol=rel_tol, backend=backend)
+    held_out = inner_loop_rows(HELD_OUT_DURATIONS_S, rel_tol=rel_tol, backend=backend, base=base)
     checks = [
-        replan_check(row.open_loop, row.push_duration_s, row.run_duration_s)
+        replan_check(row.open_loop, row.push_duration_s, row.run_duration_s, base=base)
         for row in (*rows, *held_out)
         if row.push_duration_s >= 1.0 and np.isfinite(row.open_loop.first_failing_N_s)
     ]
