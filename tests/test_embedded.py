@@ -34,6 +34,7 @@ from biped_zmp.experiments.scenarios import scenario_to_config
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.sensors import ForceSensorParams
 from biped_zmp.paper import equations as pm
+from biped_zmp.pipeline.experiments import read_controller
 from biped_zmp.pipeline.measured_design import design_from_families
 from biped_zmp.pipeline.measured_outputs import write_design_outputs
 from biped_zmp.simulation.cascade import (
@@ -357,3 +358,31 @@ def test_export_c_of_a_designed_schedule_yaml(tmp_path):
     data = json.loads((out / "numbers.json").read_text())
     assert data["outer_loop"]["regulator_orders"] == [5, 5, 5]
     assert data["outer_loop"]["region_thresholds_motor_rad"] == [50.0, 150.0]
+
+
+@pytest.mark.parametrize(
+    "num, den",
+    [([50.0], [1.0, 2.0]), ([100.0], [1.0, 3.0, 2.0])],
+    ids=["order1", "order2"],
+)
+def test_export_c_of_a_low_order_controller_file_compiles_and_equals_the_kernel(
+    num, den, e1_case, tmp_path
+):
+    """A controller file of order 1 or 2 (one regulator, so its one-entry scratch): the CLI
+    writes a module that compiles strictly as C99 and C++, and that module closed on the
+    plant side gives the kernel's controller outputs over the E1 load placement."""
+    path = tmp_path / "controller.json"
+    path.write_text(json.dumps({"num": num, "den": den}))
+    out = tmp_path / "bzc"
+    assert main(["export-c", "--out", str(out), "--quiet", "--controller", str(path)]) == 0
+    data = json.loads((out / "numbers.json").read_text())
+    assert data["outer_loop"]["regulator_orders"] == [len(den) - 1]
+    config = dataclasses.replace(
+        scenario_to_config(e1_case), regulator_centre=read_controller(path)
+    )
+    check = bit_check(config, 2.0)  # the load is placed at 1 s
+    # The regulator moves the set point, so its state is exercised, not only carried.
+    reference = np.asarray(check.kernel_log["trunk_motor_reference"])[0]
+    assert np.ptp(reference) > 0.1
+    for name, dev in check.max_rel.items():
+        assert dev <= DOUBLE_TOLERANCE, (name, dev)

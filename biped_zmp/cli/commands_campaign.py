@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from biped_zmp.cli.args_campaign import EXAMPLE, RANGE_FIELDS, add_parser
-from biped_zmp.cli.commands_simulate import load_name
+from biped_zmp.cli.commands_simulate import check_duration, load_name
 from biped_zmp.experiments.campaign import (
     CampaignSpec,
     ParameterRanges,
@@ -41,10 +41,14 @@ def spec_from_args(args) -> CampaignSpec:
         load_name(name, "--scenarios")  # the same names as simulate, the same errors
     try:
         scenarios = expand_scenarios(args.scenarios)
-        for name in scenarios:
-            resolve_scenario(name)  # a bad name is a one-line error before anything starts
+        cases = [resolve_scenario(name) for name in scenarios]  # one-line errors, up front
     except ValueError as error:
         raise ValueError(f"--scenarios: {error}") from None
+    if args.duration is not None:
+        # A run that ends before a scenario's last event reads no response to it: refused as
+        # simulate refuses it, not run as "stable" with nothing settled.
+        for name, case in cases:
+            check_duration(case, args.duration, name)
     ranges = ParameterRanges(**{k: getattr(args, k) for k in RANGE_FIELDS})
     return CampaignSpec(
         scenarios=scenarios,

@@ -26,6 +26,7 @@ from biped_zmp.util.validation import fail
 __all__ = [
     "C_FLAGS",
     "CXX_FLAGS",
+    "ModuleBuildError",
     "compiler",
     "run_compiler",
     "compile_module",
@@ -46,17 +47,22 @@ def compiler(name: str = "cc") -> str:
     return path
 
 
+class ModuleBuildError(RuntimeError):
+    """The compiler refused generated code: a defect of the generator, not a user error (the
+    CLI reports user errors, ValueError and OSError, with exit code 2)."""
+
+
 def run_compiler(cmd: list) -> None:
-    """Run a compiler command line; OSError with its messages when it fails."""
+    """Run a compiler command line; ModuleBuildError with its messages when it fails."""
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
-        raise OSError(f"{' '.join(cmd)} failed:\n{done.stderr.strip()}")
+        raise ModuleBuildError(f"{' '.join(cmd)} failed:\n{done.stderr.strip()}")
 
 
 def check_compiles(source_dir, language: str = "c") -> None:
     """Compile ``biped_zmp_controller.c`` in ``source_dir`` to an object file with the
-    strict flags as C99 (``language="c"``) or as C++ (``"c++"``, with ``g++``); OSError with
-    the compiler's messages on any warning."""
+    strict flags as C99 (``language="c"``) or as C++ (``"c++"``, with ``g++``);
+    ModuleBuildError with the compiler's messages on any warning."""
     src = Path(source_dir) / "biped_zmp_controller.c"
     if language == "c":
         cmd = [compiler("cc"), *C_FLAGS, "-O2", "-c", str(src)]

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from biped_zmp import __version__
 from biped_zmp.controllers import inner_loop
-from biped_zmp.controllers.outer_loop_law import outer_loop_law_into
+from biped_zmp.controllers.outer_loop_law import TRANSFER_NONE, outer_loop_law_into
 from biped_zmp.embedded.c_printer import INT, REAL, CPrinter, array_of
 from biped_zmp.embedded.numbers import ControllerNumbers
 from biped_zmp.model import core
@@ -99,6 +99,16 @@ class _Writer:
         return "\n".join(self.lines) + "\n"
 
 
+def _printed_law_constants(O):
+    """``O`` as the law is printed: one regulator never switches region (``region_of`` of no
+    boundaries keeps region 0), so its transfer is dead code, printed as none.  Left in, a
+    first-order regulator's one-entry scratch makes gcc -O2 -Warray-bounds flag the dead
+    transfer loop (it cannot bound the region index), and -Werror refuses the module."""
+    if O.k > 1:
+        return O
+    return O._replace(transfer=TRANSFER_NONE)
+
+
 def _law_functions(printer: CPrinter, k: ControllerNumbers):
     """Print the law's functions; their C names."""
     R = REAL
@@ -128,7 +138,8 @@ def _law_functions(printer: CPrinter, k: ControllerNumbers):
             "work": array_of(int(k.O.m)),
         }
         # The module switches throughout (no counterfactual freeze): time bound to 0.
-        names["law"] = printer.function(outer_loop_law_into, {"O": k.O, "t": 0.0}, params).name
+        constants = {"O": _printed_law_constants(k.O), "t": 0.0}
+        names["law"] = printer.function(outer_loop_law_into, constants, params).name
     return names
 
 
