@@ -17,10 +17,9 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-import numpy as np
-
 from biped_zmp.cli.args_design import EXAMPLE, EXAMPLE_DIR, EXIT_CHECK_FAILED, add_design_parser
 from biped_zmp.cli.arguments import print_error
+from biped_zmp.design.measured_chain import small_gain_text
 from biped_zmp.design.measured_config import DesignConfig, load_design_config
 from biped_zmp.pipeline.measured_outputs import run_measured_design
 
@@ -59,29 +58,9 @@ def config_from_args(args) -> DesignConfig:
 
 
 def failed_checks(design) -> list[str]:
-    """The design's failed checks, one line each; the small-gain one names its cause when
-    the reduced regulator does not stabilise the fitted G_P (its ||W_G T|| is then infinite
-    at no frequency, which says nothing of why)."""
-    sg, full = design.small_gain, design.small_gain_full
-    if sg.nominal_stable:
-        return list(design.failed_checks)
-    held = (
-        f"the full order-{design.full_controller.nstates} regulator does, with ||W_G T|| = "
-        f"{full.peak:.4g}"
-        if full.nominal_stable
-        else f"nor does the full order-{design.full_controller.nstates} one"
-    )
-    cover = design.cover
-    i, k = np.unravel_index(int(np.argmax(cover.deviations)), cover.deviations.shape)
-    cause = (
-        f"robust stability NOT shown: the order-{design.controller.nstates} reduced regulator "
-        f"does not stabilise the fitted G_P ({held}): raise --order, or check the data for "
-        f"an outlier (the largest deviation from the fit, {cover.deviations[i, k]:.3g}, is at "
-        f"A = {design.amplitudes[i]:g} motor rad, {cover.omega[k]:.4g} rad/s)"
-    )
-    return [
-        cause if f.startswith("robust stability NOT shown") else f for f in design.failed_checks
-    ]
+    """The design's failed checks, one line each, as ``design.json`` states them (a reduced
+    regulator that does not stabilise the fitted G_P named as the cause)."""
+    return list(design.failed_checks)
 
 
 def cmd_design(args) -> int:
@@ -116,7 +95,7 @@ def cmd_design(args) -> int:
         gain = (
             f"small gain ||W_G T|| = {sg.peak:.3f} ({'passes' if sg.passes else 'fails'})"
             if sg.nominal_stable
-            else "small gain fails (the reduced regulator does not stabilise G_P)"
+            else f"small gain fails ({small_gain_text(sg)})"
         )
         say(
             f"operating point {d.label}: cover bounds every point: {d.cover.covers()}, "

@@ -46,6 +46,7 @@ from biped_zmp.util.validation import (
 __all__ = [
     "MeasuredDesign",
     "design_from_nominal",
+    "small_gain_text",
 ]
 
 
@@ -526,12 +527,9 @@ def design_from_nominal(
             "cover's extrapolation (DesignConfig.uncertainty_above_data, or data at "
             "higher frequencies, bound it)"
         )
-    if not small_gain.nominal_stable:
-        notes.append(
-            "the reduced regulator does not stabilise the fitted G_P: raise "
-            "DesignConfig.reduced_order"
-        )
-    failed = _failed_checks(small_gain, cover, flagged, families)
+    failed = _failed_checks(
+        small_gain, small_gain_full, controller.nstates, full.nstates, cover, flagged, families
+    )
     notes = failed + notes
     return MeasuredDesign(
         operating_point=operating_point,
@@ -572,22 +570,47 @@ def _flag_array(families: dict, left_out, n: int, where: str) -> np.ndarray:
     return flags
 
 
-def _failed_checks(small_gain, cover, flagged: np.ndarray, families: dict) -> list:
+def small_gain_text(small_gain: SmallGainResult) -> str:
+    """``||W_G T|| = peak at w rad/s``, or, when the regulator does not stabilise the fitted
+    G_P (the norm is then infinite at no frequency, which says nothing of why), that."""
+    if not small_gain.nominal_stable:
+        return "||W_G T|| undefined: the reduced regulator does not stabilise the fitted G_P"
+    return f"||W_G T|| = {small_gain.peak:.4g} at {small_gain.peak_frequency_rad_s:.4g} rad/s"
+
+
+def _failed_checks(
+    small_gain, small_gain_full, order: int, full_order: int, cover, flagged, families: dict
+) -> list:
     """The one-line findings that make ``biped-zmp design`` exit non-zero: the small-gain
-    test failed, or the cover's largest deviation sits on a point the fit left out."""
+    test failed (with its cause when the order-``order`` reduced regulator does not
+    stabilise the fitted G_P: whether the order-``full_order`` one does, and where the data
+    are farthest from the fit), or the cover's largest deviation sits on a point the fit left
+    out."""
     out = []
-    if not small_gain.passes:
-        out.append(
-            f"robust stability NOT shown: the small-gain test ||W_G T|| = "
-            f"{small_gain.peak:.4g} at {small_gain.peak_frequency_rad_s:.4g} rad/s is not < 1"
+    i, k = np.unravel_index(int(np.argmax(cover.deviations)), cover.deviations.shape)
+    if not small_gain.nominal_stable:
+        held = (
+            f"the full order-{full_order} regulator does, with ||W_G T|| = "
+            f"{small_gain_full.peak:.4g}"
+            if small_gain_full.nominal_stable
+            else f"nor does the full order-{full_order} one"
         )
-    if flagged.any():
-        i, k = np.unravel_index(int(np.argmax(cover.deviations)), cover.deviations.shape)
-        if flagged[i, k]:
-            amplitude = list(families)[i]
-            out.append(
-                f"the cover is set by a point the fit left out: its largest deviation "
-                f"{cover.deviations[i, k]:.4g} is at A = {_text(amplitude)} motor rad, "
-                f"{cover.omega[k]:.4g} rad/s (flagged in the data: the amplifier saturated)"
-            )
+        out.append(
+            f"robust stability NOT shown: the order-{order} reduced regulator does not "
+            f"stabilise the fitted G_P ({held}): raise the reduced order (--order, "
+            f"DesignConfig.reduced_order), or check the data for an outlier (the largest "
+            f"deviation from the fit, {cover.deviations[i, k]:.3g}, is at A = "
+            f"{_text(list(families)[i])} motor rad, {cover.omega[k]:.4g} rad/s)"
+        )
+    elif not small_gain.passes:
+        out.append(
+            f"robust stability NOT shown: the small-gain test {small_gain_text(small_gain)} "
+            "is not < 1"
+        )
+    if flagged.any() and flagged[i, k]:
+        out.append(
+            f"the cover is set by a point the fit left out: its largest deviation "
+            f"{cover.deviations[i, k]:.4g} is at A = {_text(list(families)[i])} motor rad, "
+            f"{cover.omega[k]:.4g} rad/s (flagged in the data: the amplifier saturated)"
+        )
     return out

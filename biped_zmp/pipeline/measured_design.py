@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from biped_zmp.design.frd import operating_point_label
-from biped_zmp.design.measured_chain import MeasuredDesign, design_from_nominal
+from biped_zmp.design.measured_chain import MeasuredDesign, design_from_nominal, small_gain_text
 from biped_zmp.design.measured_config import DesignConfig, check_config_against_data
 from biped_zmp.design.measured_schedule import regulator_schedule, schedule_switching
 from biped_zmp.sysid.frd_csv import MeasuredPoint
@@ -130,6 +130,6 @@ def design_operating_points(
             progress(
                 f"operating point {d.label}: c3 = {d.nominal.c3:.4g}, c0 = "
                 f"{d.nominal.c0:.4g}, zero {d.nominal.rhp_zero_rad_s:.4g} rad/s, gamma = "
-                f"{d.regulator.gamma:.4g}, ||W_G T|| = {d.small_gain.peak:.3f}"
+                f"{d.regulator.gamma:.4g}, {small_gain_text(d.small_gain)}"
             )
     return out

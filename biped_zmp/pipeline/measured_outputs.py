@@ -13,6 +13,7 @@ from pathlib import Path
 
 import yaml
 
+from biped_zmp.design.measured_chain import small_gain_text
 from biped_zmp.design.measured_config import DesignConfig, _text
 from biped_zmp.design.measured_schedule import SCHEDULE_HEADER, regulator_schedule
 from biped_zmp.pipeline.measured_design import design_operating_points
@@ -41,6 +42,7 @@ def _markdown(designs: dict, source: str | None) -> str:
         j = d.to_dict()
         nom, cov, syn, sg = j["nominal"], j["cover"], j["synthesis"], j["small_gain"]["reduced"]
         verdict = "passes" if sg["passes"] else "FAILS"
+        gain = small_gain_text(d.small_gain).replace("|", r"\|")  # a table cell
         lines += [
             f"## Operating point {d.label}"
             + (" (trunk motor angle, motor rad)" if is_number(d.operating_point) else ""),
@@ -66,8 +68,7 @@ def _markdown(designs: dict, source: str | None) -> str:
             f"| regulator order (full -> BST) | {syn['full_order']} -> "
             f"{j['controller']['order']} (bound {syn['bst_error_bound']:.3g}, "
             f"{syn['bst_marginal']}) | - |",
-            f"| small gain \\|\\|W_G T\\|\\| | {sg['peak']:.3f} at "
-            f"{sg['peak_frequency_rad_s']:.3g} rad/s: {verdict} | -, rad/s |",
+            f"| small gain | {gain}: {verdict} | -, rad/s |",
             f"| sampled loop (ideal servo) | spectral radius "
             f"{j['discrete_loop']['spectral_radius']:.6f}, period "
             f"{d.config.sample_period_s * 1e3:g} ms, {d.config.discretization} | - |",
