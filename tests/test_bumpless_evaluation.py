@@ -55,7 +55,18 @@ def test_the_step_allowance_is_what_the_ramp_prediction_misses(e6):
         )
         own = max(s.increment_before, s.counterfactual_increment_after, 0.01)
         np.testing.assert_allclose(s.step_bound, own + s.feedthrough_step, rtol=1e-12)
-        assert s.step_ok == (s.difference_step <= s.step_bound)
+
+
+def test_a_switch_at_the_speed_limit_compares_nothing_and_is_not_judged(e6):
+    """E6's E -> C switch comes with the speed set point at its limit in both runs: every
+    compared value is exactly 0, so it is not judged; the C -> E switch is, and passes."""
+    evaluations, _ = e6
+    obs = next(ev for ev in evaluations if ev.transfer == "observability")
+    silent, judged = obs.switches
+    assert silent.at_speed_limit and not silent.compared
+    assert silent.increment_after == silent.speed_deviation == silent.zmp_deviation == 0.0
+    assert judged.compared and judged.passed
+    assert obs.judged == (judged,) and obs.passed
 
 
 def test_the_kick_without_the_transfer_is_the_one_reported(e6):

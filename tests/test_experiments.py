@@ -23,8 +23,9 @@ from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments import results as R
 from biped_zmp.experiments import runs as X
 from biped_zmp.experiments.authority import trunk_authority
-from biped_zmp.experiments.claims_periodic import TRACKING_INSIDE_MIN
+from biped_zmp.experiments.claims_periodic import RULE_MISS_MAX, TRACKING_INSIDE_MIN
 from biped_zmp.experiments.claims_single_support import single_support_claims
+from biped_zmp.experiments.results import zmp_value
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.statics import (
@@ -103,14 +104,6 @@ def test_e1_closed_loop_peak_below_open_loop(e1_case):
         assert evc.peak_excursion < evo.peak_excursion
 
 
-def test_e1_peak_claim_verdict_matches_the_metrics(e1_case):
-    cm = e1_case.metrics["m05_front"].loops
-    below = all(
-        c.peak_excursion < o.peak_excursion for c, o in zip(cm["closed"].events, cm["open"].events)
-    )
-    assert (_claim(e1_case, "E1.peak").verdict == "pass") == below
-
-
 def test_e1_sliding_band_statistics_are_reported(e1_case):
     sl = e1_case.metrics["m05_front"].closed.sliding
     for joint in ("ankle", "trunk"):
@@ -135,9 +128,7 @@ def test_e2_open_loop_keeps_the_tilts_static_shift_and_the_verdict_follows(e2):
     rule_tilt = e2.scenario_set.case("tilt_step").disturbances.platform_steps[0].amplitude_rad
     # The rule scales the tilt linearly; tan(a)/a - 1 = a^2/3 = 5e-4 at 0.039 rad.
     assert abs(static_tilt_shift(p, rule_tilt)) == pytest.approx(0.026, rel=1e-3)
-    ev = e2.metrics["tilt_step"].closed.events[0]
-    settles = ev.settling_time_s is not None and 2.0 <= ev.settling_time_s <= 6.0
-    assert (_claim(e2, "E2.settling").verdict == "pass") == settles
+    _claim(e2, "E2.settling")  # its verdict on hand-known inputs: test_claims_verdicts.py
 
 
 def test_reruns_reuse_the_cache_and_recompute_only_what_is_missing(cache_dir, e2, monkeypatch):
@@ -312,44 +303,28 @@ def test_slow_readme_claim_table_matches_these_claims(full_kernel):
 def test_slow_e1_settling_is_read_on_the_cases_inside_the_reach(full):
     """In-reach cases: the static shift m x / ((M + m) L/2) below the trunk's static reach on
     its side; the verdict is theirs alone, every event settling within 1-3 s."""
-    r = full["e1_load_steps"]
     c = _by_id(full)["E1.settling"]
-    evaluated = [e.case for e in c.evidence]
+    evaluated = [e.case for e in c.evidence if e.ok is not None]
     assert set(evaluated) == {
         "m05_front", "m05_rear", "m1_rear", "m05_front_cos03", "m05_front_cos15",
         "m1_rear_cos03", "m1_rear_cos15",
     }  # fmt: skip
-    ok = all(
-        ev.settling_time_s is not None and 1.0 <= ev.settling_time_s <= 3.0
-        for name in set(evaluated)
-        for ev in r.metrics[name].closed.events
-        if ev.settled_from_s is None
-    ) and all(
-        ev.settling_from_down_s is not None and 1.0 <= ev.settling_from_down_s <= 3.0
-        for name in set(evaluated)
-        for ev in r.metrics[name].closed.events
-        if ev.settled_from_s is not None
-    )
-    assert (c.verdict == "pass") == ok
+    # The cases outside the reach are rows too, each event infeasible, not judged.
+    outside = [e for e in c.evidence if e.ok is None]
+    assert {e.case for e in outside} == {"m1_front", "m2_front", "m2_rear"}
+    assert len(outside) == 6 and all(e.why.startswith("infeasible: ") for e in outside)
+    assert c.value("of").value == 20
     for name in ("m1_front", "m2_front", "m2_rear"):
         assert f"{name}: static shift" in " ".join(c.notes)  # reported as authority findings
 
 
 @pytest.mark.slow
 def test_slow_e1_peak_claim_follows_the_metrics(full):
-    r = full["e1_load_steps"]
-    below = all(
-        c.peak_excursion < o.peak_excursion
-        for case in r.scenario_set.cases
-        for c, o in zip(
-            r.metrics[case.name].closed.events,
-            r.metrics[case.name].open.events,
-        )
-    )
     c = _by_id(full)["E1.peak"]
-    assert (c.verdict == "pass") == below
-    if not below:
-        assert "right-half-plane zero" in c.notes[0] and "crosses over" in c.notes[0]
+    # The right-half-plane zero's inverse response puts closed-loop peaks above the open
+    # loop's (the fast E1 test's strict xfail): the claim fails and says why.
+    assert c.verdict == "fail"
+    assert "right-half-plane zero" in c.notes[0] and "crosses over" in c.notes[0]
 
 
 @pytest.mark.slow
@@ -381,14 +356,16 @@ def test_slow_e3_rules_reach_their_targets(full):
 
 @pytest.mark.slow
 def test_slow_e3_infeasible_exactly_when_the_needed_correction_exceeds_the_bound(full):
+    """At the paper's open-loop 0.2 (|S| about 1 at 0.168 Hz) the ratio stays near 1, and
+    the static correction the band's loosest end needs, 0.35 x 0.2 = 0.07, exceeds the most
+    any plant inside eq. 10's set could make (about 0.05): infeasible."""
     c = _by_id(full)["E3.margin"]
     o = full["e3_platform_sinusoid"].metrics["one_sided"].open
     bound = trunk_authority("printed_ratio").uncertainty_bound_by_side
-    needed = 0.35 * o.margin
     side = "toward_toes" if o.mean_deviation < 0 else "toward_heel"
     ratio = full["e3_platform_sinusoid"].metrics["one_sided"].closed.margin / o.margin
-    if not 0.35 <= ratio <= 0.65:
-        assert (c.verdict == "infeasible") == (needed > bound[side])
+    assert ratio > 0.65 and 0.35 * o.margin > bound[side]
+    assert c.verdict == "infeasible"
 
 
 @pytest.mark.slow
@@ -408,11 +385,9 @@ def test_slow_e6_switches_both_ways_and_the_position_set_point_is_continuous(ful
     assert {e.to for e in c.switching} == {0, 1}
     for j in c.set_point_jumps.position:
         assert j.ratio <= 2.0  # the position set point integrates the speed
-    reliable = _by_id(full)["E6.reliable"]
-    stable = all(e.settling_time_s is not None for e in c.events) and (
-        c.time_outside_support_s == 0.0
-    )
-    assert (reliable.verdict == "pass") == stable
+    assert all(e.settling_time_s is not None for e in c.events)
+    assert c.time_outside_support_s == 0.0
+    assert _by_id(full)["E6.reliable"].verdict == "pass"
 
 
 def _check_claim_contract(c):
@@ -561,19 +536,56 @@ def test_slow_e5_is_judged_on_the_ankles_authority_and_tracking(full):
         if c.verdict == "pass":
             inside = [v.value for e in c.evidence if e.item == "ankle" for v in e.values[:1]]
             assert inside and min(inside) >= TRACKING_INSIDE_MIN
-    rule = r.metrics["no_ff"].amplitude_rule
-    assert rule.achieved is not None and rule.miss_fraction is not None
+
+
+#: What every amplitude rule's own run does against its target: ``on target`` within
+#: RULE_MISS_MAX, ``clipped`` (the amplitude it wants is beyond the actuator: short of the
+#: target, its claim infeasible) or ``misses`` (no amplitude can reach it: its claim
+#: untested).  E2's rule is a closed form (static_tilt_shift, the fast E2 test).
+RULE_OUTCOMES = {
+    ("e3_platform_sinusoid", "one_sided"): "on target",
+    ("e3_platform_sinusoid", "one_sided_in_reach"): "on target",
+    ("e3_platform_sinusoid", "level_mean"): "on target",
+    ("e4_combined", "sinusoid_and_masses"): "on target",
+    ("e4_combined", "sinusoid_and_masses_in_reach"): "misses",
+    ("e5_ankle_sinusoid", "no_ff"): "clipped",
+    ("e5_ankle_sinusoid", "no_ff_in_reach"): "on target",
+}
 
 
 @pytest.mark.slow
-def test_slow_e4_needs_the_bound_and_the_open_loop_beaten(full):
+def test_slow_every_amplitude_rule_meets_its_target(full):
+    found = {}
+    for name, r in full.items():
+        for case, cm in r.metrics.items():
+            rule = cm.amplitude_rule
+            if rule is None or rule.from_case is not None or rule.measure == "static_tilt_shift":
+                continue
+            found[(name, case)] = rule
+    assert set(found) == set(RULE_OUTCOMES)
+    by_case = {case: c for c in _all_claims(full) for case in c.cases[:1]}
+    for key, rule in found.items():
+        outcome = RULE_OUTCOMES[key]
+        if outcome == "on target":
+            assert abs(rule.miss_fraction) <= RULE_MISS_MAX, (key, rule)
+        elif outcome == "clipped":
+            assert rule.clipped and rule.achieved < rule.target, (key, rule)
+            assert by_case[key[1]].verdict == "infeasible"
+        else:
+            assert rule.miss_fraction > RULE_MISS_MAX, (key, rule)
+            assert by_case[key[1]].verdict == "untested"
+
+
+@pytest.mark.slow
+def test_slow_e4_in_reach_is_untested_where_its_rule_cannot_reach_the_target(full):
+    """The rule scales the platform only; the front 1 kg mass alone moves the open loop by
+    m x / ((M + m) L/2) = 0.09 / (30.65 x 0.1) = 0.029, above the reach 0.0267: the run
+    misses its target and the claim is untested, with the achieved figures in its text."""
     r = full["e4_combined"]
-    for c in r.claims:
-        (case,) = c.cases
-        m = r.metrics[case]
-        if c.verdict == "pass":
-            assert m.closed.margin <= 0.1 and m.closed.margin < m.open.margin
-        case_cfg = r.scenario_set.case(case)
-        assert (
-            case_cfg.disturbances.platform_sinusoids and len(case_cfg.disturbances.foot_loads) == 2
-        )
+    c = _by_id(full)["E4.margin_in_reach"]
+    m = r.metrics["sinusoid_and_masses_in_reach"]
+    assert c.verdict == "untested" and "the largest alone beyond the target" in c.reason
+    assert zmp_value("", m.open.margin).number() in c.rescaled
+    for case in ("sinusoid_and_masses", "sinusoid_and_masses_in_reach"):
+        d = r.scenario_set.case(case).disturbances
+        assert d.platform_sinusoids and len(d.foot_loads) == 2

@@ -60,8 +60,11 @@ def test_e1_has_every_mass_and_side_placed_and_removed_with_open_loop_counterpar
 def test_e5_compares_the_paper_feedforward_with_none_and_e6_starts_outside_the_flat_region():
     e5 = load_scenario("e5_ankle_sinusoid")
     assert e5.case("no_ff").k_ff == 0.0 and abs(e5.case("ff").effective_k_ff) == 1.25
-    amp = {c.disturbances.ankle_sinusoid.amplitude_motor_rad for c in e5.cases}
-    assert len(amp) == 1  # the same probe disturbance in every case
+    # A case compared with another takes its probe disturbance (the rule scales both alike).
+    for c in e5.cases:
+        src = c.amplitude_rule.from_case
+        if src is not None:
+            assert c.disturbances == e5.case(src).disturbances, c.name
     # The cases compared with no_ff take its amplitude factor.
     assert e5.case("ff").amplitude_rule.from_case == "no_ff"
     assert e5.case("ff_literal").amplitude_rule.from_case == "no_ff"

@@ -142,6 +142,25 @@ class SwitchJudgement:
         )
 
     @property
+    def compared(self) -> bool:
+        """Whether the window shows anything to judge: False when every compared value is
+        exactly zero (both runs hold the speed set point at its limit through the window, so
+        neither moves the set points or the ZMP apart): such a switch passes every criterion
+        without testing one, and is reported as untested."""
+        return any(
+            v != 0.0
+            for v in (
+                self.increment_before,
+                self.increment_after,
+                self.counterfactual_increment_after,
+                self.difference_step,
+                self.speed_deviation,
+                self.position_deviation,
+                self.zmp_deviation,
+            )
+        )
+
+    @property
     def increment_ratio(self) -> float:
         """``increment_after`` over the larger of the two reference increments."""
         ref = max(self.increment_before, self.counterfactual_increment_after)
@@ -160,9 +179,14 @@ class BumplessEvaluation:
     switches: tuple
 
     @property
+    def judged(self) -> tuple:
+        """The switches whose window shows something to compare (:attr:`SwitchJudgement.compared`)."""
+        return tuple(s for s in self.switches if s.compared)
+
+    @property
     def passed(self) -> bool:
-        """At least one switch, and every one passed."""
-        return bool(self.switches) and all(s.passed for s in self.switches)
+        """At least one judged switch, and every judged one passed."""
+        return bool(self.judged) and all(s.passed for s in self.judged)
 
     @property
     def largest_increment_after(self) -> float:

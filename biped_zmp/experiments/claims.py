@@ -12,6 +12,8 @@ the scenario files hold only the situations and the documented metric bands.
 
 from __future__ import annotations
 
+import dataclasses
+
 from biped_zmp.experiments.claim_bounds import (
     feasibility_bound,
     loop_numbers,
@@ -109,10 +111,21 @@ def _claims_e1(sset, metrics, runs, ctx):
                 f"the reach from {needed:.2f} kg m ({needed / have:.2f} x)"
             )
         for k, ev in enumerate(closed.steps):
+            row, ts = _settling_row(case.name, ev, ratio)
             if ratio < 1.0:
-                row, ts = _settling_row(case.name, ev, ratio)
                 settle_rows.append(row)
                 times.append(ts)
+            else:
+                # Outside the reach: kept as a row, not judged (no trunk posture can hold
+                # the shift), with the reach bound as its verdict.
+                settle_rows.append(
+                    dataclasses.replace(
+                        row,
+                        ok=None,
+                        why=f"infeasible: static shift {shift:+.4f} is {ratio:.2f} x the "
+                        f"trunk's static reach {reach:.4f} on its side",
+                    )
+                )
             if opened is not None:
                 po, pc = opened.steps[k].peak_excursion, ev.peak_excursion
                 ok = pc < po
@@ -122,7 +135,11 @@ def _claims_e1(sset, metrics, runs, ctx):
                     Evidence(
                         case.name,
                         _ev_name(ev),
-                        (zmp_value("closed", pc), zmp_value("open", po)),
+                        (
+                            zmp_value("closed", pc),
+                            zmp_value("open", po),
+                            Value("closed/open", pc / po, step=0.02),
+                        ),
                         ok,
                         "" if ok else ("closed-loop peak above the open loop's"),
                     )
@@ -161,9 +178,12 @@ def _claims_e1(sset, metrics, runs, ctx):
             )
     done = [t for t in times if t is not None]
     bands = sorted({r.values[0].name for r in settle_rows})
+    judged = [r for r in settle_rows if r.ok is not None]
     settle_values = (
-        Value("events settled within 1-3 s", sum(r.ok for r in settle_rows), digits=2),
+        Value("events settled within 1-3 s", sum(r.ok is True for r in settle_rows), digits=2),
         Value("of", len(settle_rows), digits=2),
+        Value("judged (inside the reach)", len(judged), digits=2),
+        Value("infeasible (outside it)", len(settle_rows) - len(judged), digits=2),
         seconds("shortest", min(done, default=None)),
         seconds("longest", max(done, default=None)),
     )
@@ -177,7 +197,9 @@ def _claims_e1(sset, metrics, runs, ctx):
             reading="The paper does not say every mass was corrected; the claim is read on the "
             "cases whose static shift m x / ((M + m) L/2) lies inside the trunk's static reach ("
             + reach_text(auth)
-            + f"): {', '.join(in_reach) or 'none'}. 'After each mass is placed': a placement "
+            + f"): {', '.join(in_reach) or 'none'}. The events of the cases outside it are "
+            "rows too, counted and not judged: their verdict is infeasible (no trunk posture "
+            "holds the shift). 'After each mass is placed': a placement "
             "that sets the mass down along a half cosine over 0.3 s or 1.5 s is timed from when "
             "the mass is fully down; the time from the start of the placement is reported beside "
             f"it. Settling times are taken on the ZMP averaged over {SETTLING_AVERAGE_S:g} s (bands: "
@@ -185,7 +207,7 @@ def _claims_e1(sset, metrics, runs, ctx):
             + ").",
             values=settle_values,
             evidence=tuple(settle_rows),
-            verdict=bool(settle_rows) and all(r.ok for r in settle_rows),
+            verdict=bool(judged) and all(r.ok for r in judged),
             figures=("fig21_load_steps",),
             notes=tuple(
                 ["Authority findings (not part of the claim): " + "; ".join(findings)]
@@ -193,7 +215,7 @@ def _claims_e1(sset, metrics, runs, ctx):
                 else []
             ),
             cases=tuple(in_reach),
-            fail_text="" if settle_rows else "no case inside the reach",
+            fail_text="" if judged else "no case inside the reach",
         )
     ]
     above = [r for r in peak_rows if not r.ok]
@@ -218,7 +240,9 @@ def _claims_e1(sset, metrics, runs, ctx):
             values=(
                 Value("events with the closed-loop peak above the open loop", len(above), digits=2),
                 Value("of", len(peak_rows), digits=2),
-                Value("by up to", worst, "%", step=5, rounding="up", none_text="0"),
+                # The largest excess is a maximum over chatter-borne peaks: a roundoff
+                # ensemble moves it over 10.2-11.7 %, so it prints to the nearest 5 %.
+                Value("by up to", worst, "%", step=5, none_text="0"),
             ),
             evidence=tuple(peak_rows),
             verdict=not above,

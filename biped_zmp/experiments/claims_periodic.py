@@ -15,7 +15,30 @@ from biped_zmp.experiments.results import Bound, Claim, Evidence, Value, zmp_val
 from biped_zmp.model.calibrations import calibrated_prototype, printed_static_gain_ratio
 from biped_zmp.model.statics import static_zmp_sensitivities
 
-__all__ = ["TRACKING_INSIDE_MIN", "claims_e3", "claims_e4", "claims_e5", "rule_text"]
+__all__ = [
+    "TRACKING_INSIDE_MIN",
+    "RULE_MISS_MAX",
+    "E4_PAPER_BOUND",
+    "E4_PAPER_OPEN_MARGIN",
+    "claims_e3",
+    "claims_e4",
+    "claims_e5",
+    "rule_text",
+]
+
+#: E4's bound on the closed-loop margin, "kept below 0.1" (Caballero et al. 2004, sec. 8.4).
+E4_PAPER_BOUND = 0.1
+#: The open-loop margin that bound was set against: the paper prints none for Fig. 25, whose
+#: platform motion is E3's, so the scenario sizes it at E3's printed open-loop margin "before it
+#: was 0.2" (sec. 8.3, Fig. 24).  A rescaled E4 scales the bound with the disturbance:
+#: closed <= (E4_PAPER_BOUND / E4_PAPER_OPEN_MARGIN) x open.
+E4_PAPER_OPEN_MARGIN = 0.2
+
+#: A rescaled claim is judged only where its amplitude rule's own run lands within this
+#: fraction of the target: the rules scale linearly, and the ZMP is linear in the amplitude
+#: while nothing saturates (E3's rules land within 0.5 %, tests/test_experiments.py); a larger
+#: miss means the scaled run is not the situation the claim's threshold was set for.
+RULE_MISS_MAX = 0.05
 
 #: A disturbed joint tracks its reference when it is inside its sliding band on at least this
 #: fraction of the samples: the relay's chatter alone keeps a joint that follows its reference
@@ -60,7 +83,7 @@ def _e3_claim(cid, sset, metrics, ctx, case_name, what, rescaled=""):
     values = (
         zmp_value("open margin", o.margin),
         zmp_value("closed margin", c.margin),
-        Value("ratio", ratio, decimals=1),
+        Value("ratio", ratio, decimals=2),
     )
     # With the oscillation kept (|S| about 1), the margin falls only by the static correction:
     # the band's loosest end (0.65) needs a correction of 0.35 x the open-loop margin.
@@ -146,28 +169,62 @@ _E4_PAPER = (
 )
 
 
-def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=""):
+def _load_shifts(case, params) -> list[float]:
+    """Each foot load's static ZMP shift m x / ((M + m) L/2): an amplitude rule scales the
+    platform only, so these stay as they are."""
+    out = []
+    for ld in case.disturbances.foot_loads:
+        lever_kg_m = (params.total_mass_kg + ld.mass_kg) * 0.5 * params.foot.length_m
+        out.append(ld.mass_kg * ld.position_m / lever_kg_m)
+    return out
+
+
+def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=False):
     case = sset.case(case_name)
     cm = metrics[case_name]
     c, o = cm.closed, cm.open
     d = case.disturbances
+    rule = cm.amplitude_rule
+    scale = E4_PAPER_BOUND / E4_PAPER_OPEN_MARGIN
+    # At the paper's disturbance the paper's 0.1; rescaled, the same fraction of the open loop.
+    limit = scale * o.margin if (rescaled and o is not None) else E4_PAPER_BOUND
     values = [zmp_value("closed-loop margin", c.margin)]
     if o is not None:
         values.append(zmp_value("open-loop margin", o.margin))
-    below_bound = c.margin <= 0.1
+        values.append(Value("closed/open", c.margin / o.margin, decimals=2))
+    travel = Value("trunk at its travel limit", c.limits.travel_fraction, "%", decimals=0)
+    below_bound = c.margin <= limit
     below_open = o is None or c.margin < o.margin
+    limit_text = f"{scale:g} x open" if rescaled and o is not None else f"{E4_PAPER_BOUND:g}"
     why = []
     if not below_bound:
-        why.append(f"closed {values[0].number()} > 0.1")
+        why.append(f"closed {values[0].number()} > {limit_text}")
     if not below_open:
         why.append(f"closed {values[0].number()} >= open {values[1].number()}")
     ok = below_bound and below_open
     verdict = "pass" if ok else "fail"
     bound = None
     if o is not None and not below_bound:
-        bound = feasibility_bound(ctx.authority, -math.copysign(o.margin - 0.1, o.mean_deviation))
+        bound = feasibility_bound(ctx.authority, -math.copysign(o.margin - limit, o.mean_deviation))
         if bound.exceeded:
             verdict = "infeasible"
+    fail_text = ""
+    params = calibrated_prototype(ctx.calibration)
+    shifts = _load_shifts(case, params)
+    if rescaled and rule is not None and rule.miss_fraction is not None:
+        if abs(rule.miss_fraction) > RULE_MISS_MAX:
+            verdict = "untested"
+            largest = max(shifts, key=abs, default=0.0)
+            fail_text = (
+                f"the amplitude rule's run gives an open-loop margin of "
+                f"{zmp_value('', rule.achieved).number()}, "
+                f"{Value('', rule.miss_fraction, '%', step=5, signed=True).number()} off its "
+                f"target {zmp_value('', rule.target).number()} (more than "
+                f"{100 * RULE_MISS_MAX:g} %): the rule scales the platform only, and the "
+                f"masses' static shifts m x / ((M + m) L/2) stay "
+                + " / ".join(zmp_value("", x, signed=True).number() for x in shifts)
+                + (", the largest alone beyond the target" if abs(largest) > rule.target else "")
+            )
     notes = []
     lim = c.limits.named()
     if lim:
@@ -181,27 +238,57 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=""):
         f"{ld.mass_kg:g} kg at {ld.position_m:+.2f} m ({ld.place_time_s:g}-{ld.remove_time_s:g} s)"
         for ld in d.foot_loads
     )
+    if rescaled:
+        need = (
+            f"the closed-loop margin at most {scale:g} x the open loop's (the paper's "
+            f"{E4_PAPER_BOUND:g} against the open-loop {E4_PAPER_OPEN_MARGIN:g} of its "
+            "disturbance, sec. 8.3-8.4, scaled with the disturbance)"
+        )
+    else:
+        need = (
+            f"the closed-loop margin at most {E4_PAPER_BOUND:g} and below the open loop's (the "
+            "loop must be what keeps it there)"
+        )
     reading = (
         f"{'; '.join(parts) or 'no platform motion'}; masses {masses or 'none'}. The claim needs "
-        "the closed-loop margin at most 0.1 and below the open loop's (the loop must be what "
-        "keeps it there); margin over the whole run from the first event."
+        f"{need}; margin over the whole run from the first event. The trunk's time at its "
+        "travel limit is in the row: there the trunk does not follow the loop."
     )
-    reading += (" " + rule_text(cm.amplitude_rule)) if cm.amplitude_rule else ""
+    reading += (" " + rule_text(rule)) if rule else ""
+    rescaled_text = ""
+    if rescaled and rule is not None:
+        reach = ctx.authority.static_reach_zmp
+        amp = max((abs(x.amplitude_rad) for x in d.platform_sinusoids), default=0.0)
+        got = rule.achieved if rule.achieved is not None else math.nan
+        rescaled_text = (
+            f"rescaled: platform amplitude {Value('', amp, 'rad', digits=2).number()}, open-loop "
+            f"margin {zmp_value('', got).number()} = "
+            f"{Value('', got / reach, decimals=1).number()} x the trunk's static reach (rule "
+            f"target {rule.target_setting:g} x), not the paper's {E4_PAPER_OPEN_MARGIN:g}"
+        )
+    claim_text = (
+        f"ZMP stability margin at most {scale:g} x the open loop's (the paper's "
+        f"{E4_PAPER_BOUND:g} against {E4_PAPER_OPEN_MARGIN:g}) under platform motion plus 1 kg "
+        "masses placed and removed"
+        if rescaled
+        else f"ZMP stability margin at most {E4_PAPER_BOUND:g}, and below the open loop's, "
+        "under platform motion plus 1 kg masses placed and removed"
+    )
     return Claim(
         id=cid,
-        claim="ZMP stability margin at most 0.1, and below the open loop's, under platform "
-        "motion plus 1 kg masses placed and removed",
+        claim=claim_text,
         paper_words=_E4_PAPER,
         paper_value="below 0.1",
         reading=reading,
         values=tuple(values),
-        evidence=(Evidence(case_name, "", tuple(values), ok, ", ".join(why)),),
+        evidence=(Evidence(case_name, "", tuple(values) + (travel,), ok, ", ".join(why)),),
         verdict=verdict,
         figures=("fig25_combined",),
         bound=bound,
         notes=tuple(notes),
         cases=(case_name,),
-        rescaled=rescaled,
+        rescaled=rescaled_text,
+        fail_text=fail_text,
     )
 
 
@@ -211,17 +298,7 @@ def claims_e4(sset, metrics, runs, ctx):
     claims = [_e4_claim("E4.margin", sset, metrics, ctx, main)]
     reach = [n for n in names[1:] if n == f"{main}_in_reach"]
     if reach:
-        claims.append(
-            _e4_claim(
-                "E4.margin_in_reach",
-                sset,
-                metrics,
-                ctx,
-                reach[0],
-                rescaled="rescaled: the platform amplitude puts the open-loop margin at the "
-                "trunk's static reach, not the paper's",
-            )
-        )
+        claims.append(_e4_claim("E4.margin_in_reach", sset, metrics, ctx, reach[0], rescaled=True))
     return claims
 
 
@@ -233,7 +310,14 @@ _E5_PAPER = (
 )
 
 
-def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
+#: The in-reach E5 margins print to one significant digit: across the roundoff ensemble the
+#: ankle's relay moves its open-loop margin, and so the rule's amplitude and every margin at
+#: it, by about 3 % (docs/experiments.md); the factors, ratios of margins at one amplitude,
+#: move by about 1 % and print to 0.5.
+E5_IN_REACH_MARGIN_DIGITS = 1
+
+
+def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled="", digits=2):
     title = what[:1].lower() + what[1:].rstrip(".")
     params = calibrated_prototype(ctx.calibration)
     c0, cf = metrics[no_ff].closed, metrics[ff].closed
@@ -242,14 +326,33 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
     kff = sset.case(ff).effective_k_ff
     case0 = sset.case(no_ff)
     a = case0.disturbances.ankle_sinusoid
-    values = [
-        Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", step=5),
-        zmp_value("margin without FF", m0),
-        zmp_value(f"with K_FF = {kff:+g}", mf),
-        Value("factor", factor, step=1.0),  # a ratio of two margins: up to 2 % spread
+    opened = metrics[no_ff].open
+    factor_step = 0.1 if digits > 1 else 0.5
+    amplitude = Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", step=5)
+    # In reach the amplitude moves with the rule's probe (3 %): it is in the factor row only.
+    values = [amplitude] if digits > 1 else []
+    values += [
+        zmp_value("margin without FF", m0, digits=digits),
+        zmp_value(f"with K_FF = {kff:+g}", mf, digits=digits),
+        # Ratios of two margins at one amplitude: about 1 % spread across the ensemble.
+        Value("factor", factor, step=factor_step),
     ]
-    if metrics[no_ff].open is not None:
-        values.append(zmp_value("open loop", metrics[no_ff].open.margin))
+    if opened is not None:
+        values += [
+            zmp_value("open loop", opened.margin, digits=digits),
+            Value("factor against the open loop", opened.margin / mf, step=factor_step),
+            # |S| at the disturbance: the loop without feedforward amplifies the open loop's.
+            Value("without FF against the open loop", m0 / opened.margin, step=0.1),
+        ]
+    if literal is not None:
+        values.append(
+            Value(
+                f"factor with the literal K_FF = {sset.case(literal).effective_k_ff:+g}",
+                m0 / metrics[literal].closed.margin,
+                step=0.05,
+            )
+        )
+    factor_value = next(v for v in values if v.name == "factor")
     rows = []
     tracking = True
     for name, cm in ((no_ff, c0), (ff, cf)):
@@ -268,7 +371,7 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
                         "%",
                         step=5,
                     ),
-                    zmp_value("margin", cm.margin),
+                    zmp_value("margin", cm.margin, digits=digits),
                 ),
                 tracks,
                 ""
@@ -282,7 +385,13 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
         )
     ok = factor >= 2.0
     rows.append(
-        Evidence(ff, "factor", (values[3],), ok, "" if ok else f"factor {values[3].number()} < 2")
+        Evidence(
+            ff,
+            "factor",
+            (amplitude, factor_value),
+            ok,
+            "" if ok else f"factor {factor_value.number()} < 2",
+        )
     )
     if literal is not None:
         mm = metrics[literal].closed.margin
@@ -291,8 +400,12 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
                 literal,
                 "sign check",
                 (
-                    zmp_value(f"margin with K_FF = {sset.case(literal).effective_k_ff:+g}", mm),
-                    Value("factor", m0 / mm, step=0.5),
+                    zmp_value(
+                        f"margin with K_FF = {sset.case(literal).effective_k_ff:+g}",
+                        mm,
+                        digits=digits,
+                    ),
+                    Value("factor", m0 / mm, step=0.05),
                 ),
                 None,
             )
@@ -346,6 +459,16 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled=""):
         f"{100 * TRACKING_INSIDE_MIN:.0f} % of the samples. " + what
     )
     reading += (" " + rule_text(rule)) if rule else ""
+    if rescaled and (rule is None or rule.achieved is None):
+        rescaled = "rescaled: the amplitude is the in-reach rule's, not the paper's"
+    elif rescaled:
+        got = Value("", rule.achieved / ctx.authority.static_reach_zmp, step=0.05).number()
+        title = f"at an amplitude whose open-loop ZMP margin is {got} x the trunk's static reach"
+        rescaled = (
+            f"rescaled: open-loop margin {got} x the "
+            f"trunk's static reach (rule target {rule.target_setting:g} x), not the paper's "
+            "0.1 without feedforward"
+        )
     return Claim(
         id=cid,
         claim=f"feedforward |K_FF| = 1.25 in the compensating direction improves the ZMP margin "
@@ -380,8 +503,7 @@ def claims_e5(sset, metrics, runs, ctx):
         )
     ]
     if {"no_ff_in_reach", "ff_in_reach"} <= names:
-        rule = metrics["no_ff_in_reach"].amplitude_rule
-        frac = rule.target_setting if rule is not None else math.nan
+        literal_in_reach = "ff_literal_in_reach" if "ff_literal_in_reach" in names else None
         claims.append(
             _e5_claim(
                 "E5.feedforward_in_reach",
@@ -390,11 +512,10 @@ def claims_e5(sset, metrics, runs, ctx):
                 ctx,
                 "no_ff_in_reach",
                 "ff_in_reach",
-                None,
-                f"At an amplitude whose open-loop ZMP margin is {frac:g} x the trunk's static "
-                "reach.",
-                rescaled=f"rescaled: the no-feedforward margin is {frac:g} x the trunk's static "
-                "reach, not the paper's 0.1",
+                literal_in_reach,
+                "At an amplitude inside the trunk's static reach.",
+                rescaled="rescaled",
+                digits=E5_IN_REACH_MARGIN_DIGITS,
             )
         )
     return claims

@@ -157,6 +157,12 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
     if not sw.zmp_ok:
         th_fail.append(f"|zmp - zmp_cf| {sw.zmp_deviation:.4f} > 0.005")
     limit = " (speed set point at its limit)" if sw.at_speed_limit else ""
+    if not sw.compared:
+        # Every criterion holds with equality at zero: the switch tested nothing.
+        th_fail = [
+            "untested: every compared value is exactly 0 (both runs hold the speed set point "
+            "at its limit through the window)"
+        ]
     return Evidence(
         case_name,
         f"{_name(sw.from_region)} \u2192 {_name(sw.to_region)} at {sw.time_s:.2f} s{limit}",
@@ -172,7 +178,7 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
             Value("|gamma - gamma_cf|", sw.position_deviation, "motor rad", step=0.05),
             Value("|zmp - zmp_cf|", sw.zmp_deviation, step=0.0001),
         ),
-        sw.passed,
+        sw.passed if sw.compared else None,
         "; ".join(th_fail),
     )
 
@@ -197,7 +203,18 @@ def _bumpless_claim(case, ctx, switched: bool, untested: str = "") -> Claim:
             for sw in before.switches
         )
     ]
-    worst = max(ev.switches, key=lambda sw: sw.increment_after, default=None)
+    judged = ev.judged
+    worst = max(judged, key=lambda sw: sw.increment_after, default=None)
+    if untested and not ev.switches:
+        verdict = "untested"
+    elif not judged:
+        verdict = "untested"
+        untested = (
+            f"every one of the {len(ev.switches)} switches has all its compared values "
+            "exactly 0 (both runs at the speed limit): no switch was judged"
+        )
+    else:
+        verdict = switched and ev.passed
     return Claim(
         id="E6.bumpless",
         claim="the switch between regulators is bumpless: against the run in which the "
@@ -218,14 +235,18 @@ def _bumpless_claim(case, ctx, switched: bool, untested: str = "") -> Claim:
             "the next output by (D_in - D_out) x the error's departure from that ramp, its "
             "second difference); |s - s_cf| at most the inner loop's RMS speed-tracking error and "
             "|gamma - gamma_cf| at most its largest position-tracking error in the "
-            f"counterfactual; |zmp - zmp_cf| at most {th.zmp_deviation_max:g}."
+            f"counterfactual; |zmp - zmp_cf| at most {th.zmp_deviation_max:g}.  A switch "
+            "whose compared values are all exactly 0 (both runs hold the speed set point at "
+            "its limit through the window) meets every threshold without testing one: its row "
+            "is untested and the verdict rests on the judged switches (untested if none)."
         ),
         values=(
-            Value("switches judged", len(ev.switches), digits=2),
-            Value("passed", sum(sw.passed for sw in ev.switches), digits=2),
-            # At the speed limit both runs hold the limit through the window, so such a switch
-            # passes without showing anything: the count says how many the verdict rests on.
-            Value("at the speed limit", sum(sw.at_speed_limit for sw in ev.switches), digits=2),
+            # The verdict rests on the judged switches; one whose compared values are all
+            # exactly 0 (both runs at the speed limit through the window) is untested.
+            Value("switches judged", len(judged), digits=2),
+            Value("untested", len(ev.switches) - len(judged), digits=2),
+            Value("passed", sum(sw.passed for sw in judged), digits=2),
+            Value("of", len(judged), digits=2),
             # To 0.1 and 1 motor rad/s: a roundoff ensemble moves them by about 0.01 and 0.05.
             Value(
                 "largest speed increment after a switch",
@@ -242,14 +263,10 @@ def _bumpless_claim(case, ctx, switched: bool, untested: str = "") -> Claim:
             ),
         ),
         evidence=rows,
-        verdict="untested" if untested and not ev.switches else switched and ev.passed,
+        verdict=verdict,
         figures=("fig27_switching", "bumpless_e6"),
         notes=tuple(notes),
         cases=(case.name,),
-        fail_text=(untested if not ev.switches else "")
-        or (
-            ""
-            if switched and ev.switches
-            else "the scenario did not make the loop switch both ways"
-        ),
+        fail_text=(untested if not judged else "")
+        or ("" if switched else "the scenario did not make the loop switch both ways"),
     )

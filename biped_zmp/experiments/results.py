@@ -153,13 +153,14 @@ def seconds(name: str, value, none_text: str = "not settled") -> Value:
     return Value(name, value, "s", decimals=1, none_text=none_text)
 
 
-def zmp_value(name: str, value, signed: bool = False) -> Value:
-    """A ZMP margin, peak or mean as claims print it: two significant digits (a roundoff
-    ensemble moves them by about 0.3 %), one below 0.025 (there the relay's ripple, about
-    0.0005, is 2 % or more of the value: an in-reach margin of 0.0235 printed 0.023 or 0.024
-    across the ensemble)."""
-    small = value is not None and abs(value) < 0.025
-    return Value(name, value, "", digits=1 if small else 2, signed=signed)
+def zmp_value(name: str, value, signed: bool = False, digits: int = 2) -> Value:
+    """A ZMP margin, peak or mean as claims print it: two significant digits.  A roundoff
+    ensemble moves most of them by 0.1-0.7 %, within a unit of the second digit down to the
+    smallest (0.0166); averaging the ZMP over 5-50 ms before taking the margin leaves the
+    spreads as they are (the logged ZMP holds no relay chatter to remove).  Where a claim's
+    margins move by more (the in-reach E5 amplitude, 3 %), the claim asks for ``digits=1``
+    and prints its ratios beside (``docs/experiments.md``)."""
+    return Value(name, value, "", digits=digits, signed=signed)
 
 
 @dataclass(frozen=True)

@@ -62,12 +62,22 @@ cases:
     amplitude_rule: {from_case: no_ff}
   - <<: *base
     name: no_ff_in_reach
-    description: Without feedforward, open-loop margin at 0.8 x the trunk's static reach.
-    amplitude_rule: {measure: open_margin, target: 0.8, relative_to: static_reach}
+    description: Without feedforward, open-loop margin at 0.65 x the trunk's static reach.
+    disturbances: &in_reach
+      ankle_sinusoid: {amplitude_motor_rad: 115.0, frequency_hz: 0.25, start_time_s: 1.0}
+    amplitude_rule: {measure: open_margin, target: 0.65, relative_to: static_reach}
   - <<: *base
     name: ff_in_reach
     description: Compensating |K_FF| = 1.25 at the in-reach amplitude.
+    disturbances: *in_reach
     open_loop_counterpart: false
     k_ff: 1.25
     k_ff_rule: compensating
+    amplitude_rule: {from_case: no_ff_in_reach}
+  - <<: *base
+    name: ff_literal_in_reach
+    description: "Sign check at the in-reach amplitude: the literal K_FF = +1.25."
+    disturbances: *in_reach
+    open_loop_counterpart: false
+    k_ff: 1.25
     amplitude_rule: {from_case: no_ff_in_reach}

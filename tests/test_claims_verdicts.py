@@ -1,0 +1,288 @@
+"""The E1-E6 claims' verdicts on fixed synthetic metrics whose verdicts are known by hand
+(no simulation): each case sets the fields a claim reads to numbers chosen on either side of
+the claim's criterion, so the expected verdict follows from the criterion's words alone."""
+
+import dataclasses
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from biped_zmp.experiments import claims_switching as CS
+from biped_zmp.experiments import results as R
+from biped_zmp.experiments.authority import trunk_authority
+from biped_zmp.experiments.bumpless import (
+    BumplessEvaluation,
+    BumplessThresholds,
+    SwitchJudgement,
+    SwitchTrace,
+)
+from biped_zmp.experiments.claims import CLAIMS
+from biped_zmp.experiments.claims_periodic import claims_e3, claims_e4, claims_e5
+from biped_zmp.experiments.runs import ClaimContext
+from biped_zmp.experiments.scenarios import load_scenario
+
+CAL = "printed_ratio"
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    return ClaimContext(CAL, trunk_authority(CAL), {})
+
+
+def _loop(margin, mean=0.0, travel=0.0, inside=1.0, events=()):
+    return R.LoopMetrics(
+        margin=margin,
+        mean_deviation=mean,
+        amplitude=margin,
+        limits=R.LimitsHit(travel_fraction=travel),
+        sliding=R.SlidingMetrics(
+            s_a=(1.0, 1.0),
+            ankle=R.SlidingStats(fraction_outside=1.0 - inside),
+            trunk=R.SlidingStats(fraction_outside=1.0 - inside),
+        ),
+        events=tuple(events),
+    )
+
+
+def _case(closed, opened=None, rule=None):
+    loops = {"closed": closed} | ({"open": opened} if opened is not None else {})
+    return R.CaseMetrics(loops=loops, amplitude_rule=rule)
+
+
+def _rule(target, achieved, setting=1.0, relative_to="static_reach"):
+    return R.AmplitudeRule(
+        probe_amplitude=0.05,
+        measure="open_margin",
+        target_setting=setting,
+        relative_to=relative_to,
+        target=target,
+        probe_value=target,
+        factor=1.0,
+        achieved=achieved,
+    )
+
+
+def _by_id(claims):
+    return {c.id: c for c in claims}
+
+
+# ------------------------------------------------------------------------------------------
+# E6.bumpless: a switch that compares nothing is untested.
+# ------------------------------------------------------------------------------------------
+def _switch(time_s, increment, deviation, passed=True):
+    z = np.zeros(3)
+    return SwitchJudgement(
+        time_s=time_s,
+        from_region=0,
+        to_region=1,
+        speed_at_switch=0.0,
+        at_speed_limit=increment == 0.0,
+        increment_before=increment,
+        increment_after=increment,
+        counterfactual_increment_after=increment,
+        difference_step=increment,
+        difference_step_after_s=0.0,
+        feedthrough_ratio=1.0,
+        feedthrough_step=0.0,
+        step_bound=2 * increment,
+        error_increment=0.0,
+        error_second_difference=0.0,
+        speed_deviation=deviation,
+        speed_tracking_rms=1.0,
+        position_deviation=deviation,
+        position_tracking_max=1.0,
+        zmp_deviation=0.0,
+        increment_ok=passed,
+        step_ok=True,
+        speed_ok=True,
+        position_ok=True,
+        zmp_ok=True,
+        trace=SwitchTrace(z, z, z, z, z, z, z),
+    )
+
+
+def _bumpless(monkeypatch, switches):
+    ev = BumplessEvaluation("observability", "kernel", 1.0, True, BumplessThresholds(), switches)
+    monkeypatch.setattr(CS, "scenario_case_config", lambda case, cal: None)
+    monkeypatch.setattr(CS, "evaluate_bumpless", lambda *a, **k: ev)
+    case = SimpleNamespace(name="scheduled", duration_s=1.0)
+    return CS._bumpless_claim(case, SimpleNamespace(calibration=CAL), True)
+
+
+def test_e6_bumpless_rests_on_the_judged_switches(monkeypatch):
+    """One switch with every compared value exactly 0 (both runs at the speed limit) and one
+    that passes: judged 1, untested 1, pass; the untested row has ok None."""
+    c = _bumpless(monkeypatch, (_switch(1.79, 0.0, 0.0), _switch(6.34, 0.25, 0.3)))
+    assert c.verdict == "pass"
+    assert c.value("switches judged").value == 1 and c.value("untested").value == 1
+    assert c.value("passed").value == 1
+    assert [e.ok for e in c.evidence] == [None, True]
+    assert c.evidence[0].why.startswith("untested: every compared value is exactly 0")
+
+
+def test_e6_bumpless_with_only_silent_switches_is_untested(monkeypatch):
+    c = _bumpless(monkeypatch, (_switch(1.79, 0.0, 0.0),))
+    assert c.verdict == "untested"
+    assert c.reason.startswith("untested: every one of the 1 switches")
+
+
+def test_e6_bumpless_fails_on_a_judged_switch_that_fails(monkeypatch):
+    c = _bumpless(monkeypatch, (_switch(1.79, 0.0, 0.0), _switch(6.34, 0.25, 0.3, passed=False)))
+    assert c.verdict == "fail"
+    assert [e.ok for e in c.evidence] == [None, False]
+
+
+# ------------------------------------------------------------------------------------------
+# E4: the rescaled bound scales with the disturbance; a rule that misses is untested.
+# ------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def e4():
+    return load_scenario("e4_combined")
+
+
+def _e4(e4, ctx, main, in_reach):
+    metrics = {"sinusoid_and_masses": main, "sinusoid_and_masses_in_reach": in_reach}
+    return _by_id(claims_e4(e4, metrics, None, ctx))
+
+
+def test_e4_in_reach_needs_half_the_open_loop_margin(e4, ctx):
+    """Rescaled, closed <= (0.1 / 0.2) x open: 0.040 against an open 0.048 (0.83) fails,
+    though it is below 0.1 and below the open loop; 0.020 (0.42) passes.  The rules are set
+    on target (miss 0), the main case at the paper's 0.2 with 0.09 <= 0.1 passing."""
+    reach = ctx.authority.static_reach_zmp
+    main = _case(_loop(0.09, -0.05), _loop(0.2, -0.07), _rule(0.2, 0.2, 0.2, "absolute"))
+    for closed, verdict in ((0.040, "fail"), (0.020, "pass")):
+        in_reach = _case(
+            _loop(closed, -0.002, travel=0.134), _loop(0.048, -0.008), _rule(0.048, 0.048, 1.8)
+        )
+        c = _e4(e4, ctx, main, in_reach)
+        assert c["E4.margin"].verdict == "pass"
+        got = c["E4.margin_in_reach"]
+        assert got.verdict == verdict, got.reason
+        assert got.evidence[0].values[-1].text() == "trunk at its travel limit 13\u00a0%"
+        assert "1.8 x the trunk's static reach" in got.rescaled, got.rescaled
+    assert 0.048 / reach == pytest.approx(1.8, abs=0.05)  # the rescaled text's figure
+
+
+def test_e4_in_reach_whose_rule_misses_its_target_is_untested(e4, ctx):
+    """The rule wanted 0.0267 and its run gave 0.048 (+80 %): untested, and the rescaled text
+    gives the achieved figure, not the target's."""
+    reach = ctx.authority.static_reach_zmp
+    main = _case(_loop(0.09, -0.05), _loop(0.2, -0.07), _rule(0.2, 0.2, 0.2, "absolute"))
+    in_reach = _case(_loop(0.020, -0.002), _loop(0.048, -0.008), _rule(reach, 0.048))
+    c = _e4(e4, ctx, main, in_reach)["E4.margin_in_reach"]
+    assert c.verdict == "untested"
+    assert "+80\u00a0% off its target 0.027" in c.reason, c.reason
+    assert "0.048 = 1.8 x" in c.rescaled and "rule target 1 x" in c.rescaled
+    # A rule 4 % off is within the 5 % tolerance: judged (0.020 <= 0.5 x 0.048 passes).
+    near = _case(_loop(0.020, -0.002), _loop(0.048, -0.008), _rule(0.048 / 1.04, 0.048))
+    assert _e4(e4, ctx, main, near)["E4.margin_in_reach"].verdict == "pass"
+
+
+# ------------------------------------------------------------------------------------------
+# E5: the title from the achieved margin, the factors against both baselines.
+# ------------------------------------------------------------------------------------------
+def test_e5_in_reach_text_and_factors_come_from_the_run(ctx):
+    """no-FF 0.024, FF 0.006, open 0.018, literal 0.030: factor 4.0, 3.0 against the open
+    loop, 1.3 no-FF against open, 0.80 with the literal sign; the rule's run gave 0.5 x the
+    reach against its 0.65 x target: the title says 0.50."""
+    e5 = load_scenario("e5_ankle_sinusoid")
+    reach = ctx.authority.static_reach_zmp
+    rule = _rule(0.65 * reach, 0.5 * reach, 0.65)
+    paper_rule = _rule(0.1, 0.054, 0.1, "absolute")
+    metrics = {
+        "no_ff": _case(_loop(0.054), _loop(0.049), paper_rule),
+        "ff": _case(_loop(0.027), rule=paper_rule),
+        "ff_literal": _case(_loop(0.0635), rule=paper_rule),
+        "no_ff_in_reach": _case(_loop(0.024), _loop(0.018), rule),
+        "ff_in_reach": _case(_loop(0.006), rule=rule),
+        "ff_literal_in_reach": _case(_loop(0.030), rule=rule),
+    }
+    c = _by_id(claims_e5(e5, metrics, None, ctx))["E5.feedforward_in_reach"]
+    assert "0.50 x the trunk's static reach" in c.claim and "0.65 x the" not in c.claim
+    assert "0.50 x" in c.rescaled and "rule target 0.65 x" in c.rescaled
+    assert c.value("factor").number() == "4.0"
+    assert c.value("factor against the open loop").number() == "3.0"
+    assert c.value("without FF against the open loop").number() == "1.3"
+    assert c.value("factor with the literal K_FF = +1.25").number() == "0.80"
+    assert c.verdict == "pass"
+    paper = _by_id(claims_e5(e5, metrics, None, ctx))["E5.feedforward"]
+    assert paper.value("factor with the literal K_FF = +1.25").number() == "0.85"
+
+
+# ------------------------------------------------------------------------------------------
+# Printed margins: two significant digits, so a row's numbers give its verdict.
+# ------------------------------------------------------------------------------------------
+def test_margins_print_to_two_significant_digits():
+    assert R.zmp_value("", 0.0166).number() == "0.017"
+    assert R.zmp_value("", 0.0233).number() == "0.023"
+    assert R.zmp_value("", 0.0047).number() == "0.0047"
+    assert R.zmp_value("", 0.0233, digits=1).number() == "0.02"
+
+
+def test_e3_in_reach_row_prints_numbers_that_give_its_verdict(ctx):
+    """open 0.0267, closed 0.0166: ratio 0.622, inside 0.35-0.65 (pass); the printed 0.017 /
+    0.027 = 0.63 is inside too, and the ratio prints 0.62."""
+    e3 = load_scenario("e3_platform_sinusoid")
+    metrics = {
+        "one_sided": _case(_loop(0.176, -0.073), _loop(0.2046, -0.099)),
+        "one_sided_in_reach": _case(_loop(0.0166, 3e-5), _loop(0.0267, -0.013)),
+        "level_mean": _case(_loop(0.238), _loop(0.1996)),
+    }
+    c = _by_id(claims_e3(e3, metrics, None, ctx))["E3.margin_in_reach"]
+    assert c.verdict == "pass"
+    printed = [float(v.number()) for v in c.values]
+    assert printed == [0.027, 0.017, 0.62]
+    assert 0.35 <= printed[1] / printed[0] <= 0.65
+    assert _by_id(claims_e3(e3, metrics, None, ctx))["E3.margin"].verdict in ("fail", "infeasible")
+
+
+# ------------------------------------------------------------------------------------------
+# E1: the cases outside the reach are rows, counted, infeasible; the peak's excess.
+# ------------------------------------------------------------------------------------------
+def _e1_event(kind, settling, peak):
+    return R.EventMetrics(
+        time_s=1.0, kind=kind, band=0.002, settling_time_s=settling, peak_excursion=peak,
+        peak_time_s=1.3,
+    )  # fmt: skip
+
+
+def test_e1_settling_counts_the_cases_outside_the_reach_as_infeasible_rows(ctx):
+    """m05_front (shift 0.015, inside the reach 0.027) settles in 1.5 s and 2.5 s: judged,
+    pass; m2_front (shift 0.057, outside) never settles: two rows, ok None, infeasible, not
+    in the verdict.  Counts: 2 of 4 settled, 2 judged, 2 infeasible.  Peaks: closed 0.0216
+    against open 0.0200 is 8 % above (prints 10 % to the nearest 5 %)."""
+    sset = load_scenario("e1_load_steps").subset(["m05_front", "m2_front"])
+
+    def case(t_place, t_remove, closed_peak):
+        closed = [
+            _e1_event("load_placed", t_place, closed_peak),
+            _e1_event("load_removed", t_remove, 0.01),
+        ]
+        opened = [_e1_event("load_placed", None, 0.02), _e1_event("load_removed", None, 0.02)]
+        return _case(_loop(0.02, events=closed), _loop(0.02, events=opened))
+
+    metrics = {"m05_front": case(1.5, 2.5, 0.0216), "m2_front": case(None, None, 0.01)}
+    claims = _by_id(CLAIMS["E1"](sset, metrics, None, ctx))
+    c = claims["E1.settling"]
+    assert c.verdict == "pass", c.reason
+    assert [e.ok for e in c.evidence] == [True, True, None, None]
+    assert all(e.why.startswith("infeasible: static shift +0.05") for e in c.evidence[2:])
+    assert c.summary.startswith(
+        "events settled within 1-3 s 2 of 4; judged (inside the reach) 2; infeasible (outside it) 2"
+    ), c.summary
+    peak = claims["E1.peak"]
+    assert peak.verdict == "fail" and peak.value("by up to").number() == "10\u00a0%"
+    # One judged event outside 1-3 s fails the claim.
+    metrics["m05_front"] = case(3.2, 2.5, 0.0216)
+    assert CLAIMS["E1"](sset, metrics, None, ctx)[0].verdict == "fail"
+
+
+def test_a_claim_with_an_untested_row_keeps_it_out_of_the_reason():
+    row = R.Evidence("c", "x", (R.Value("v", 0.0),), None, "untested: nothing compared")
+    claim = R.Claim("X.y", "c", '"w"', "p", "r", (R.Value("v", 1),), (row,), "pass")
+    assert claim.failing == () and claim.reason == ""
+    assert dataclasses.replace(claim, verdict="untested", fail_text="why").reason == (
+        "untested: why"
+    )
