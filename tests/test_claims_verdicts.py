@@ -286,3 +286,28 @@ def test_a_claim_with_an_untested_row_keeps_it_out_of_the_reason():
     assert dataclasses.replace(claim, verdict="untested", fail_text="why").reason == (
         "untested: why"
     )
+
+
+def test_e2_settling_passes_inside_2_to_6_s_only(ctx):
+    """The tilt step settling in 2.8 s passes; 1.5 s and 6.5 s fail with the comparison; a
+    step the trunk can hold (open-loop step 0.026, inside the reach) is never infeasible."""
+    e2 = load_scenario("e2_platform_step")
+
+    def metrics(ts):
+        ev = R.EventMetrics(
+            time_s=1.0, kind="platform_step", band=0.0026, open_loop_step=-0.026,
+            settling_time_s=ts, peak_excursion=0.17, window_s=(1.0, 9.0),
+        )  # fmt: skip
+        fixed = R.EventMetrics(kind="platform_step", band=0.0026, settling_time_s=2.0)
+        return {
+            "tilt_step": _case(_loop(0.17, events=(ev,)), _loop(0.2, events=(ev,))),
+            "fixed_tilt": _case(_loop(0.17, events=(fixed,))),
+        }
+
+    for ts, verdict, why in (
+        (2.8, "pass", ""),
+        (1.5, "fail", "1.5 s < 2 s"),
+        (6.5, "fail", "6.5 s > 6 s"),
+    ):
+        (c,) = CLAIMS["E2"](e2, metrics(ts), None, ctx)
+        assert c.verdict == verdict and c.evidence[0].why.endswith(why), c.reason

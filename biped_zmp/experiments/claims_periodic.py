@@ -313,7 +313,7 @@ _E5_PAPER = (
 #: The in-reach E5 margins print to one significant digit: across the roundoff ensemble the
 #: ankle's relay moves its open-loop margin, and so the rule's amplitude and every margin at
 #: it, by about 3 % (docs/experiments.md); the factors, ratios of margins at one amplitude,
-#: move by about 1 % and print to 0.5.
+#: move by under 1 % and print to 0.2.
 E5_IN_REACH_MARGIN_DIGITS = 1
 
 
@@ -327,7 +327,8 @@ def _e5_claim(cid, sset, metrics, ctx, no_ff, ff, literal, what, rescaled="", di
     case0 = sset.case(no_ff)
     a = case0.disturbances.ankle_sinusoid
     opened = metrics[no_ff].open
-    factor_step = 0.1 if digits > 1 else 0.5
+    # Factors to 0.2: their ensemble spread is under 0.03 (docs/experiments.md).
+    factor_step = 0.2
     amplitude = Value("ankle amplitude", a.amplitude_motor_rad, "motor rad", step=5)
     # In reach the amplitude moves with the rule's probe (3 %): it is in the factor row only.
     values = [amplitude] if digits > 1 else []

@@ -10,21 +10,25 @@
 # Documented choices:
 # * Ankle motor reference 50 + A sin(2 pi 0.25 (t - 1)) motor rad, one-period fade-in; the
 #   paper prints neither amplitude nor frequency.  At 0.25 Hz, 1.25 x the ankle's peak speed
-#   is 1.25 x 2 pi 0.25 A = 1.96 A motor rad/s: 226 at the in-reach amplitude (115 motor rad
-#   under the default calibration), under the trunk set point's 250 motor rad/s limit; 589 at
-#   the paper's-margin amplitude (the rule wants 459, clipped to 300), far above it.
+#   is 1.25 x 2 pi 0.25 A = 1.96 A motor rad/s: 225-233 at the in-reach amplitude (115-119
+#   motor rad under the default calibration, across a roundoff ensemble), under the trunk set
+#   point's 250 motor rad/s limit; 589 at the paper's-margin amplitude (the rule wants 461,
+#   clipped to 300), far above it.
 # * Margins over the last two whole periods, t in [5, 13] s.
-# * Amplitudes by rule (amplitude_rule, scaled from the 50 motor rad probe):
-#   - the paper's: the closed loop without feedforward keeps the margin at 0.1 (case no_ff);
-#   - inside the reach: the open-loop ZMP margin at 0.8 x the trunk's static reach (case
-#     no_ff_in_reach), so that the trunk can cancel the ankle's effect statically and
-#     1.25 x the ankle's peak speed stays under the trunk speed set point's 250 motor rad/s
-#     (226 at 0.8 x the reach under the default calibration).
+# * Amplitudes by rule (amplitude_rule):
+#   - the paper's: the closed loop without feedforward keeps the margin at 0.1 (case no_ff,
+#     from the 50 motor rad probe);
+#   - inside the reach: the open-loop ZMP margin at 0.65 x the trunk's static reach (case
+#     no_ff_in_reach, from a 115 motor rad probe near the answer: the open-loop margin is not
+#     proportional to A at small amplitudes, and from 50 motor rad a 0.8 x target landed at
+#     0.64 x), so that the trunk can cancel the ankle's effect statically and 1.25 x the
+#     ankle's peak speed stays under the trunk speed set point's 250 motor rad/s (0.8 x would
+#     need about 150 motor rad, 290 motor rad/s).
 #   A rule amplitude beyond the ankle's end stops is clipped and reported.
 # * The feedforward's sign: the printed estimate (Delta_hat's rows, sec. 8) has both motors
 #   move the ZMP the same way, so the compensating K_FF in this model's conventions is
 #   -1.25 (k_ff_rule: compensating takes the sign from the estimate; README conventions).  The
-#   literal +1.25 is kept as a sign check (case ff_literal).
+#   literal +1.25 is kept as a sign check (cases ff_literal, ff_literal_in_reach).
 name: e5_ankle_sinusoid
 description: >-
   Ankle motor sinusoid at 0.25 Hz from t = 1 s, at the paper's margin (0.1 without
