@@ -90,6 +90,25 @@ def test_lower_bound_never_exceeds_upper_and_its_perturbation_destabilises(struc
     assert abs(1 - g_pert * complex(EQ16(s))) < 1e-6  # L = -G C: 1 + L = 1 - G C
 
 
+def test_one_point_reach_is_the_batch_reach_to_the_bit(structure, loop_n):
+    # Nelder-Mead's one-point path must follow the batch's numbers exactly: the lower bound's
+    # search (and every value it prints) is a deterministic function of them.
+    nb = len(structure.blocks)
+    rng = np.random.default_rng(7)
+    for n_sys, blocks in (
+        (loop_n[:nb, :nb], structure.blocks),
+        (loop_n, structure.blocks + [cs.Block("performance", "full", 1, 2)]),
+    ):
+        m_omega = cm.frequency_samples(n_sys, np.logspace(-1, 2, 5))
+        for k in range(m_omega.shape[2]):
+            search = cm._Search(m_omega[:, :, k], blocks)
+            theta = rng.uniform(-4.0, 4.0, size=(200, search.n_params))
+            for alpha in (0.05, 0.4, 2.0):
+                batch = search.reach(theta, alpha)
+                one = np.array([search.reach_one(t, alpha) for t in theta])
+                assert np.array_equal(one, batch)
+
+
 def test_dkpy_agrees_with_ab13md_within_two_percent(structure, loop_n):
     # dkpy 0.1.9 has no real blocks: both tools on the complex relaxation of the structure,
     # RS and RP, over the loop band and the peak.

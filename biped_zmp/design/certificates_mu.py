@@ -10,6 +10,7 @@ the bounds compare: ``docs/robustness.md``.
 
 from __future__ import annotations
 
+import cmath
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -19,6 +20,7 @@ import dkpy
 import numpy as np
 import scipy.optimize
 import slycot
+from numpy.linalg import _umath_linalg
 
 from biped_zmp.design.certificates_structure import Block
 from biped_zmp.util.validation import check_int, fail
@@ -128,6 +130,20 @@ class _Search:
         last = self.blocks[self.last]
         self._m_a = m[:, self.w_slices[self.last].start] if last.inputs == 1 else None
         self._z_last = self.z_slices[self.last].start if last.outputs == 1 else None
+        # reach_one's structure: (parameter index, delta parameters, w, z) of each scalar
+        # block but the last, when every block but the last is scalar and the last's input
+        # is one channel (else None: reach_one uses reach).
+        self._scalar_columns = None
+        if self._m_a is not None and all(
+            b.inputs == 1 and b.outputs == 1 for i, b in enumerate(self.blocks) if i != self.last
+        ):
+            self._scalar_columns = [
+                (n, kd, self.w_slices[i].start, self.z_slices[i].start)
+                for i, (n, kd, _) in enumerate(self.layout)
+                if i != self.last
+            ]
+        self._m_columns = [m[:, k].tolist() for k in range(m.shape[1])]
+        self._eye_complex = np.eye(m.shape[0], dtype=complex)
 
     @staticmethod
     def _unit(v: np.ndarray, size: int) -> np.ndarray:
@@ -186,6 +202,48 @@ class _Search:
             return alpha * np.abs(x[:, self._z_last])
         return alpha * np.abs(np.einsum("bz,bz->b", b.conj(), x))
 
+    def reach_one(self, theta, alpha: float) -> float:
+        """:meth:`reach` of one parameter vector, to the same bits (``tests/
+        test_certificates.py``): Nelder-Mead calls it one point at a time, where the batch's
+        set-up was most of its cost.  Delta_0 of scalar blocks has one entry per column, so
+        M Delta_0 is M's columns times the scalars, in Python's complex arithmetic (which
+        gives ``einsum``'s bits; numpy's elementwise complex multiply differs from both in
+        the last bit); the solve is numpy's (LAPACK's ``zgesv``) without its error-state
+        set-up.  Structures with a block of more than one channel before the last are left
+        to :meth:`reach`."""
+        cols = self._scalar_columns
+        if cols is None:
+            return float(self.reach(np.asarray(theta, float)[None], alpha)[0])
+        theta = np.asarray(theta, float)
+        p = theta.tolist()
+        lhs = self._eye_complex.copy()
+        for n, kd, w, z in cols:
+            if kd == 1:
+                d = math.sin(p[n]) + 0j
+            else:
+                d = abs(math.sin(p[n])) * cmath.exp(1j * p[n + 1])
+            column = self._m_columns[w]
+            for r in range(len(column)):
+                lhs[r, z] = (1.0 if r == z else 0.0) - alpha * (column[r] * d)
+        x = _solve_vector(lhs, self._m_a)
+        xs = x.tolist()
+        if not all(map(cmath.isfinite, xs)):  # singular, or not finite: numpy's path decides
+            return float(self.reach(theta[None], alpha)[0])
+        if self._z_last is not None:
+            return float(alpha * np.abs(x[self._z_last]))
+        # b^H x over the last block's z channels (its unit direction b as _unit makes it).
+        n, _, _ = self.layout[self.last]
+        b = self.blocks[self.last]
+        ka = 2 * b.inputs if b.inputs > 1 else 0
+        v = theta[None, n + ka : n + ka + 2 * b.outputs]
+        c = v[:, : b.outputs] + 1j * v[:, b.outputs :]
+        norm = np.sqrt(np.add.reduce((c.conj() * c).real, axis=1, keepdims=True))
+        direction = (c / np.where(norm > 0, norm, 1.0))[0].tolist()
+        q = 0j
+        for k, z in enumerate(range(self.z_slices[self.last].start, self.z_slices[self.last].stop)):
+            q = q + direction[k].conjugate() * xs[z]
+        return float(alpha * np.abs(np.complex128(q)))
+
     def delta_matrix(self, theta: np.ndarray, alpha: float):
         """The full perturbation (w x z) of size alpha that the parameters give, and each
         block's scalar."""
@@ -200,6 +258,14 @@ class _Search:
         return full, alpha * deltas
 
 
+def _solve_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.linalg.solve(a, b)`` for one complex matrix and vector: the same gufunc (LAPACK's
+    ``zgesv``) without ``solve``'s checks and error-state set-up, which cost twice the solve
+    on these 3-5 row matrices.  A singular ``a`` gives NaN here instead of LinAlgError."""
+    with np.errstate(invalid="ignore"):
+        return _umath_linalg.solve1(a, b, signature="DD->D")
+
+
 def _best_reach(search: _Search, alpha: float, rng, start, n_samples: int):
     theta = rng.uniform(-math.pi, math.pi, size=(n_samples, search.n_params))
     if start is not None:
@@ -209,7 +275,7 @@ def _best_reach(search: _Search, alpha: float, rng, start, n_samples: int):
     best, x_best = float(values[i]), theta[i]
     if best < 1.0 and search.n_params:
         res = scipy.optimize.minimize(
-            lambda t: -float(search.reach(t[None], alpha)[0]),
+            lambda t: -search.reach_one(t, alpha),
             x_best,
             method="Nelder-Mead",
             options={"maxiter": 40 * search.n_params, "xatol": 1e-5, "fatol": 1e-7},

@@ -208,9 +208,13 @@ class FastSingleSupport:
         t0 = float(state[1]) if state[0] > 0 else 0.0
         rows_max = int(math.ceil((end_time_s - t0) / loop[1])) + 3
         log = np.zeros((LOG_ROWS, max(rows_max, 3)))
-        mode_state = np.zeros(4)
+        rows, status = self._run(loop, push, end_time_s, log, np.zeros(4), RT, rt_step, state)
+        return log[:, :rows], int(status)
+
+    def _run(self, loop, push, end_time_s, log, mode_state, RT, rt_step, state):
+        """:func:`run_single_support` on this configuration's constants: ``(rows, status)``."""
         L1, L2, L3 = self._L
-        rows, status = run_single_support(
+        return run_single_support(
             self._C,
             L1,
             L2,
@@ -230,7 +234,6 @@ class FastSingleSupport:
             rt_step,
             state,
         )
-        return log[:, :rows], int(status)
 
     def _program(self, trunk_program, additive):
         if trunk_program is None:
@@ -269,33 +272,13 @@ class FastSingleSupport:
         no diagram has this input)."""
         check_duration("duration_s", duration_s)
         RT, rt_step = self._program(trunk_program, False)
-        PU = self._push_vector(push)
         loop = self._loop.copy()
         loop[11] = 1.0 if stop_on_rotation else 0.0
         rows_max = int(math.ceil(duration_s / self.config.log_period_s)) + 3
         log = np.zeros((LOG_ROWS, rows_max))
         mode_state = np.zeros(4)
-        L1, L2, L3 = self._L
-        rows, status = run_single_support(
-            self._C,
-            L1,
-            L2,
-            L3,
-            self._S,
-            self._G,
-            self._FF,
-            self._O,
-            self._SH,
-            loop,
-            PU,
-            self._X0,
-            float(duration_s),
-            log,
-            mode_state,
-            RT,
-            rt_step,
-            np.zeros(self.resume_state_size()),
-        )
+        state = np.zeros(self.resume_state_size())
+        rows, status = self._run(loop, push, duration_s, log, mode_state, RT, rt_step, state)
         return _as_log(log[:, :rows], int(status), mode_state)
 
 

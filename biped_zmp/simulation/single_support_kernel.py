@@ -368,7 +368,12 @@ def _terms(FF, row, gamma1, gamma2):
 
 
 @_jit
-def _log(C, S, mi, X, u, ref, f, res, t, log, r):
+def _log(C, S, mi, X, u, RT, prog, ref, PU, res, t, log, r):
+    """Log row ``r`` at ``t``, with the trunk reference the inner loop read (the program's
+    if ``RT`` has one, else the outer loop's ``ref``); returns the next row."""
+    if RT.shape[1] > 0:
+        ref = prog
+    f = _push_force(PU, t)
     rf, ff = _sensor_filtered(S, X[8:])
     zmp, _ = _sensor_zmp(S, rf, ff, X[8 + 2 * S.n])
     log[0, r] = t
@@ -383,6 +388,7 @@ def _log(C, S, mi, X, u, ref, f, res, t, log, r):
     log[16, r], log[17, r] = res[5], res[6]
     log[18, r] = X[0]
     log[19, r] = (0.0, 1.0, -1.0)[mi]
+    return r + 1
 
 
 @_jit
@@ -492,20 +498,7 @@ def run_single_support(
         if log_now:
             # The loggers publish at the end of a step that lands on a log time, after its
             # events (and at the initial time, the voltages still zero).
-            _log(
-                C,
-                S,
-                mi,
-                X,
-                u,
-                prog if RT.shape[1] > 0 else ref,
-                _push_force(PU, t),
-                res1,
-                t,
-                log,
-                rows,
-            )
-            rows += 1
+            rows = _log(C, S, mi, X, u, RT, prog, ref, PU, res1, t, log, rows)
             log_now = False
         # The per-step contact check, before this instant's discrete updates, with the held
         # voltages (the witnesses at the end of the last step, whose mass matrix is in wk).
@@ -617,20 +610,7 @@ def run_single_support(
         if t >= duration or stop_now:
             # AdvanceTo returns here: no per-step check at the end time.
             if log_now and not fresh:
-                _log(
-                    C,
-                    S,
-                    mi,
-                    X,
-                    u,
-                    prog if RT.shape[1] > 0 else ref,
-                    _push_force(PU, t),
-                    res1,
-                    t,
-                    log,
-                    rows,
-                )
-                rows += 1
+                rows = _log(C, S, mi, X, u, RT, prog, ref, PU, res1, t, log, rows)
             if stop_now:
                 status = ROTATED
             break
