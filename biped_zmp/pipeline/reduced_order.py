@@ -118,10 +118,11 @@ def trunk_sine_run(
     return (state_log.sample_times(), state_log.data(), zmp.FindLog(context).data()[0])
 
 
-def fitted_eq2(params: PrototypeParams, band_rad_s: float):
+def fitted_eq2(params: PrototypeParams, band_rad_s: float, run=None):
     """Eq. 2 fitted by least squares to :func:`trunk_sine_run`, with the regressors and the
-    ZMP low-passed at ``band_rad_s`` alike (the inner loop's chatter is outside eq. 2)."""
-    t, x, true_zmp = trunk_sine_run(params)
+    ZMP low-passed at ``band_rad_s`` alike (the inner loop's chatter is outside eq. 2).
+    ``run``: that run's ``(t, state, true ZMP)`` if already simulated (for ``params``)."""
+    t, x, true_zmp = trunk_sine_run(params) if run is None else run
 
     def smooth(y):
         return low_pass(t, np.asarray(y, float), band_rad_s)
@@ -130,12 +131,17 @@ def fitted_eq2(params: PrototypeParams, band_rad_s: float):
 
 
 def reduced_order_section(
-    results, identify_metrics: dict | None = None, params: PrototypeParams | None = None
+    results,
+    identify_metrics: dict | None = None,
+    params: PrototypeParams | None = None,
+    fit_run=None,
 ) -> dict:
     """The ``reduced_order_model`` section: coefficients, band, and the error per experiment.
 
     ``results`` are :class:`~biped_zmp.experiments.runs.ExperimentResult` objects; each run's
     logged plant state and true ZMP give eq. 2's error (raw, and in the band where eq. 2 holds).
+    ``fit_run``: :func:`trunk_sine_run` of ``params`` if already simulated (it needs nothing
+    else, so a second process can run it meanwhile).
     """
     params = PrototypeParams() if params is None else params
     centre = trunk_eq2_coefficients(params)
@@ -151,7 +157,7 @@ def reduced_order_section(
             uncertainty_ratio(linear, nominal, paper.uncertainty_weight_wg(), OMEGA_RAD_S).max()
         )
     band_edge = bands["centre"][1]
-    fit = fitted_eq2(params, band_edge)
+    fit = fitted_eq2(params, band_edge, fit_run)
     c3, _, minus_c0 = paper.G_P_NUM
     section = {
         "closed_form": {

@@ -33,6 +33,7 @@ from biped_zmp.experiments.campaign import CampaignSpec, ParameterRanges, run_ca
 from biped_zmp.experiments.results import SCHEMA_VERSION, to_json
 from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint, run_experiment
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
+from biped_zmp.model.params import PrototypeParams
 from biped_zmp.pipeline import frequency as analysis
 from biped_zmp.pipeline.backend_check import cross_check, prefetch_drake_runs
 from biped_zmp.pipeline.background import Lane, single_threaded_blas
@@ -41,6 +42,7 @@ from biped_zmp.pipeline.reduced_order import (
     eq2_examples_figure,
     reduced_order_section,
     single_support_section,
+    trunk_sine_run,
 )
 from biped_zmp.pipeline.robustness import (
     e6_switch_times,
@@ -223,7 +225,7 @@ def _reproduce(
     parts: dict = {"claims": [], "experiments": {}}
     # The background lane, in this order: numba's compile of the single-support loop (into
     # the on-disk cache, beside this process's compile of the double-support kernel: sec. 4
-    # then loads it), the certificates against eq. 10 (design inputs
+    # then loads it), eq. 2's fitting run, the certificates against eq. 10 (design inputs
     # only), then the cross-check's Drake runs (into the run cache; by then this process has
     # compiled the kernel the amplitude probes need, and the worker loads it).
     single_support_compile = None
@@ -231,6 +233,9 @@ def _reproduce(
         single_support_compile = lane.submit(
             "single-support compile", _timed, compile_single_support
         )
+    fit_run = None  # needed after the experiments: before the certificates
+    if lane.parallel:
+        fit_run = lane.submit("eq. 2 fitting run", _timed, trunk_sine_run, PrototypeParams())
     certificates = lane.submit(
         "robustness certificates", _timed, robustness_certificates, str(out / "robustness")
     )
@@ -336,7 +341,12 @@ def _reproduce(
     steps.start()
     if single_support_compile is not None:  # the loop in numba's cache before its first call
         _, steps.background["single-support compile"] = single_support_compile.result(bar.note)
-    section = reduced_order_section(results, (parts.get("frequency") or {}).get("identify"))
+    sine_run = None
+    if fit_run is not None:
+        sine_run, steps.background["eq. 2 fitting run"] = fit_run.result(bar.note)
+    section = reduced_order_section(
+        results, (parts.get("frequency") or {}).get("identify"), fit_run=sine_run
+    )
     section["figures"] = eq2_examples_figure(
         results, out / "figures", section["validity_band_rad_s"]["centre"][1]
     )
