@@ -8,8 +8,11 @@ the trunk is held and where the ZMP loop leans it back to its travel limit.  Its
 trunk's angle (measured 0.001 N with the trunk held, 0.33 N of 59 N at the full lean).
 """
 
+import copy
 import dataclasses
 import math
+import subprocess
+import sys
 import types
 import warnings
 
@@ -22,8 +25,18 @@ from biped_zmp.design.push_force_estimator import PushForceEstimator, sensor_fil
 from biped_zmp.design.single_support import design_single_support_regulator, servo_model
 from biped_zmp.design.trunk_lp import trunk_coefficients, trunk_table
 from biped_zmp.experiments.claims_single_support import quasi_static_push_claim
-from biped_zmp.experiments.impulse_study import PushDurationRow, largest_survived_impulse
-from biped_zmp.experiments.push_replan import ReplanParams, TrunkReplanner, run_replanning
+from biped_zmp.experiments.impulse_study import (
+    PushDurationRow,
+    inner_loop_rows,
+    largest_survived_impulse,
+    push_duration_table,
+)
+from biped_zmp.experiments.push_replan import (
+    ReplanningLoop,
+    ReplanParams,
+    TrunkReplanner,
+    run_replanning,
+)
 from biped_zmp.experiments.push_replan_study import (
     REPLAN_VARIANTS,
     replan_check,
@@ -292,12 +305,16 @@ def test_the_replanning_check_survives_where_the_inner_loop_alone_tips(duration_
         "replanning_check": [{**check.__dict__, "survived": check.survived}],
     }
     assert "the foot stays flat" in single_support_table({"single_support": sec}).note
-    # The claim's verdict follows the check's field (tests/test_claims_single_support.py has
-    # the verdicts' table on every duration).
+    # The claim's verdict follows the check's fields, judged as a held-out duration
+    # (tests/test_claims_single_support.py has the verdicts on synthetic inputs): at 1 s a
+    # pass; at 4 s untested, its plans overloading.
     row = PushDurationRow(duration_s, alone, alone, 0.3, run_s)
-    assert quasi_static_push_claim([row], [check]).verdict == "pass"
-    tipped = dataclasses.replace(check, rotated=True, rotation_time_s=1.0)
-    assert quasi_static_push_claim([row], [tipped]).verdict == "fail"
+    claim = quasi_static_push_claim([row], [check], held_out_s=(duration_s,))
+    assert claim.verdict == ("pass" if duration_s == 1.0 else "untested")
+    if duration_s == 1.0:
+        tipped = dataclasses.replace(check, rotated=True, rotation_time_s=1.0)
+        verdict = quasi_static_push_claim([row], [tipped], held_out_s=(duration_s,)).verdict
+        assert verdict == "fail"
     with pytest.raises(ValueError, match="first_failing_N_s"):
         replan_check(dataclasses.replace(alone, first_failing_N_s=np.inf), 1.0, 3.3)
 
@@ -321,6 +338,23 @@ def test_a_held_out_two_second_push_the_inner_loop_alone_tips_leaves_the_foot_fl
     assert fast.simulate(push, run_s).outcome.status == "tipped"
     check = replan_check(alone, duration_s, run_s, base=cfg, fast=fast)
     assert check.impulse_N_s == alone.first_failing_N_s and check.survived
+    # ... but not as the plan assumed (measured: plans 1.28 V over, the trunk amplifier on
+    # its rail 35.6 % of the push): the claim counts it untested.
+    assert check.planned_overload_max_V > 0.0 and check.trunk_on_rail_fraction > 0.0
+    row = PushDurationRow(duration_s, alone, alone, 0.3, run_s)
+    claim = quasi_static_push_claim([row], [check], held_out_s=(duration_s,))
+    assert claim.verdict == "untested"
+
+
+def test_the_held_out_bisection_is_the_tables_own():
+    """The inner loop alone's threshold at a duration outside the table comes from the same
+    rule as the table's (grid, tolerance, run length): the same runs, bit for bit."""
+    kw = {"rel_tol": 0.05, "base": SingleSupportConfig(params=PARAMS)}
+    (table,) = push_duration_table((0.1,), trajectory_bound=False, **kw)
+    (held,) = inner_loop_rows((0.1,), **kw)
+    assert held.open_loop == table.open_loop and held.run_duration_s == table.run_duration_s
+    with pytest.raises(ValueError, match="durations_s"):
+        inner_loop_rows((20.0,))
 
 
 def test_the_drake_system_and_its_compiled_twin_agree():
@@ -346,3 +380,96 @@ def test_the_drake_system_and_its_compiled_twin_agree():
     assert np.max(np.abs(log["zmp"][0] - run.log[2])) < 1e-9
     assert np.max(run.log[4]) > 280.0  # the plans moved the trunk
     assert len(run.records) == 39  # ceil(778 / 20)
+
+
+# Two copies of the loop re-planning in two threads (a 1 us switch interval: the threads
+# alternate between any two bytecodes), each on its own recorded run; the copies are the
+# Drake system's context and its clone.  With one HiGHS object shared by the copies this
+# crashed (a segfault), so it runs in a process of its own.
+_THREADED_COPIES = """
+import sys, threading
+import numpy as np
+from biped_zmp.experiments.push_replan_study import REPLAN_VARIANTS
+from biped_zmp.experiments.push_replan_system import ReplanningTrunkReference
+from biped_zmp.simulation.single_support import SingleSupportConfig
+
+logs = np.load(sys.argv[1])
+system = ReplanningTrunkReference(
+    SingleSupportConfig(closed_loop=False), REPLAN_VARIANTS["floor_lead"]
+)
+context = system.CreateDefaultContext()
+loops = {"a": system.loop(context), "b": system.loop(context.Clone())}
+out = {}
+
+def run(name):
+    log, loop = logs[name], loops[name]
+    out[name] = np.array([loop.sample(log[0, c], log[2, c], log[3:9, c]) for c in range(log.shape[1])])
+    out[name + "_records"] = np.array([[r.force_N, r.margin, r.overload_V] for r in loop.records])
+
+sys.setswitchinterval(1e-6)
+threads = [threading.Thread(target=run, args=(name,)) for name in loops]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+np.savez(sys.argv[2], **out)
+"""
+
+
+def _replay(loop, log):
+    """The references and the re-plans' records of ``loop`` fed ``log``'s samples."""
+    refs = [loop.sample(log[0, c], log[2, c], log[3:9, c]) for c in range(log.shape[1])]
+    records = [[r.force_N, r.margin, r.overload_V] for r in loop.records]
+    return np.array(refs), np.array(records)
+
+
+def test_copies_of_the_loop_replan_on_their_own(tmp_path):
+    """Copies of the re-planning loop (``copy.deepcopy``; Drake's context and its clone)
+    re-planning interleaved, each on its own recorded run (20 and 30 N s pushes, 0.4 s: 23
+    re-plans each), return exactly the references and re-plans each returns alone:
+    interleaved sample by sample in this process, and in two threads."""
+    rp = REPLAN_VARIANTS["floor_lead"]
+    fast = prepare_fast(SingleSupportConfig(params=PARAMS, closed_loop=False))
+    logs = {
+        name: run_replanning(fast, TrunkPush(impulse, 0.3, 1.0), 0.4, rp).log
+        for name, impulse in (("a", 20.0), ("b", 30.0))
+    }
+    sensors = ForceSensorParams(foot=PARAMS.foot)
+    rest = fast.initial_motor_state()
+    alone = {
+        name: _replay(ReplanningLoop(PARAMS, sensors, rp, rest), log) for name, log in logs.items()
+    }
+    assert len(alone["a"][1]) == 23 and not np.array_equal(alone["a"][0], alone["b"][0])
+    # Interleaved sample by sample.
+    a = ReplanningLoop(PARAMS, sensors, rp, rest)
+    loops = {"a": a, "b": copy.deepcopy(a)}
+    refs = {name: [] for name in loops}
+    for c in range(logs["a"].shape[1]):
+        for name, loop in loops.items():
+            log = logs[name]
+            refs[name].append(loop.sample(log[0, c], log[2, c], log[3:9, c]))
+    for name, loop in loops.items():
+        records = [[r.force_N, r.margin, r.overload_V] for r in loop.records]
+        assert np.array_equal(np.array(refs[name]), alone[name][0])
+        assert np.array_equal(np.array(records), alone[name][1], equal_nan=True)
+    # In two threads, on the Drake system's context and its clone.
+    np.savez(tmp_path / "logs.npz", **logs)
+    child = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            _THREADED_COPIES,
+            str(tmp_path / "logs.npz"),
+            str(tmp_path / "out.npz"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert child.returncode == 0, (
+        f"the threaded copies' process: {child.returncode}, {child.stderr[-2000:]}"
+    )
+    out = np.load(tmp_path / "out.npz")
+    for name in loops:
+        assert np.array_equal(out[name], alone[name][0])
+        assert np.array_equal(out[name + "_records"], alone[name][1], equal_nan=True)

@@ -24,6 +24,7 @@ from biped_zmp.simulation.single_support import (
     build_single_support_diagram,
 )
 from biped_zmp.simulation.single_support_fast import prepare_fast
+from biped_zmp.util.processes import worker_context
 from biped_zmp.util.validation import check_choice, check_number, fail
 
 __all__ = [
@@ -39,6 +40,9 @@ __all__ = [
     "heel_reach",
     "PushDurationRow",
     "push_duration_table",
+    "push_grid_N_s",
+    "InnerLoopRow",
+    "inner_loop_rows",
 ]
 
 #: The push durations of the table [s]: a kick, a shove, and two quasi-static pushes.
@@ -59,6 +63,9 @@ class ImpulseRun:
     max_abs_true_zmp: float  # over the log's samples
     max_abs_foot_angle_rad: float  # over the log's samples
     outcome: str  # RunOutcome.status
+    #: The fraction of the push window's log samples (its start to its end, or to the stop on
+    #: rotation) with the trunk motor's amplifier on its rail.
+    trunk_on_rail_fraction: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -109,9 +116,13 @@ def _config(base, impulse_N_s, closed_loop, stop_on_rotation):
     )
 
 
-def _as_run(impulse_N_s, closed_loop, log: SingleSupportLog) -> ImpulseRun:
+def _as_run(impulse_N_s, closed_loop, log: SingleSupportLog, config) -> ImpulseRun:
     rotated = bool(log.mode_state[2] > 0)
     t_rot = float(log.mode_state[3]) if rotated else math.nan
+    push = config.push
+    window = (log.t >= push.start_time_s) & (log.t <= push.start_time_s + push.duration_s)
+    rail_V = config.params.motors[1].voltage_limit_V
+    trunk_V = np.abs(log["motor_voltage_V"][1, window])
     return ImpulseRun(
         float(impulse_N_s),
         bool(closed_loop),
@@ -120,6 +131,7 @@ def _as_run(impulse_N_s, closed_loop, log: SingleSupportLog) -> ImpulseRun:
         float(np.max(np.abs(log["true_zmp"][0]))),
         float(np.max(np.abs(log["foot_angle"][0]))),
         log.outcome.status,
+        float(np.mean(trunk_V >= rail_V - 1e-9)) if trunk_V.size else 0.0,
     )
 
 
@@ -142,7 +154,7 @@ class _Runner:
             log = self._fast.simulate(config.push, duration_s, stop_on_rotation)
         else:
             log = build_single_support_diagram(config).simulate(duration_s)
-        return _as_run(impulse_N_s, self.closed_loop, log), log
+        return _as_run(impulse_N_s, self.closed_loop, log, config), log
 
 
 def run_impulse(
@@ -245,43 +257,56 @@ def impulse_example_logs(
                 logs[(th.closed_loop, impulse)] = push(impulse, study.duration_s, False)[1]
             else:
                 on_diagram.append((impulse, th.closed_loop))
-    regulator_tf = _as_coefficients(base.regulator)
+    regulator = _portable_regulator(base, len(on_diagram) > 1 and int(jobs) > 1)
     tasks = [
-        (impulse, closed, dataclasses.replace(base, regulator=None), study.duration_s, regulator_tf)
+        (impulse, closed, dataclasses.replace(base, regulator=None), study.duration_s, regulator)
         for impulse, closed in on_diagram
     ]
-    for (impulse, closed), log in zip(
-        on_diagram, _map(_diagram_log_task, tasks, jobs, base, regulator_tf is None)
-    ):
+    for (impulse, closed), log in zip(on_diagram, _map(_diagram_log_task, tasks, jobs)):
         logs[(closed, impulse)] = log
     return logs
 
 
 def _diagram_log_task(task) -> SingleSupportLog:
-    impulse, closed, cfg, duration_s, regulator_tf = task
-    if regulator_tf is not None:
-        cfg = dataclasses.replace(cfg, regulator=ct.tf(*regulator_tf))
+    impulse, closed, cfg, duration_s, regulator = task
+    cfg = _with_regulator(cfg, regulator)
     return run_impulse(
         impulse, closed, base=cfg, duration_s=duration_s, stop_on_rotation=False, backend="drake"
     )[1]
 
 
-def _map(fn, tasks, jobs, base, design: bool):
-    """``fn`` over ``tasks``, in ``jobs`` forked worker processes when there are two or more
-    (with ``design`` the default regulator is designed first, so that the workers inherit
-    it)."""
+def _map(fn, tasks, jobs):
+    """``fn`` over ``tasks``, in ``jobs`` worker processes when there are two or more: fresh
+    ones (:func:`~biped_zmp.util.processes.worker_context`, this module imported before the
+    work), not forks of this process."""
     if int(jobs) <= 1 or len(tasks) <= 1:
         return [fn(t) for t in tasks]
-    import multiprocessing as mp  # lazy: only a parallel run needs it
-
-    if design:
-        design_single_support_regulator(base.params)
-    # "fork" where available (no __main__ guard needed in the calling script).
-    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
     with ProcessPoolExecutor(
-        max_workers=min(int(jobs), len(tasks)), mp_context=mp.get_context(method)
+        max_workers=min(int(jobs), len(tasks)), mp_context=worker_context((__name__,))
     ) as pool:
         return list(pool.map(fn, tasks))
+
+
+def _portable_regulator(base: SingleSupportConfig, parallel: bool):
+    """``base``'s regulator as arrays a worker process can take (python-control systems do
+    not pickle): a given one as its transfer function's coefficients; the default design
+    (None) as its state-space matrices when ``parallel`` (designed once here, not in every
+    worker: the same matrices run the same steps), else None (designed where it runs)."""
+    if base.regulator is not None:
+        tf = ct.tf(base.regulator)
+        return ("tf", np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float))
+    if not parallel:
+        return None
+    ss = design_single_support_regulator(base.params).reduced_unscaled
+    return ("ss", *(np.asarray(m, float) for m in (ss.A, ss.B, ss.C, ss.D)))
+
+
+def _with_regulator(cfg: SingleSupportConfig, regulator) -> SingleSupportConfig:
+    """``cfg`` with the regulator of :func:`_portable_regulator` (None: ``cfg`` as it is)."""
+    if regulator is None:
+        return cfg
+    kind, *arrays = regulator
+    return dataclasses.replace(cfg, regulator=(ct.tf if kind == "tf" else ct.ss)(*arrays))
 
 
 def heel_reach(config: SingleSupportConfig | None = None) -> float:
@@ -338,20 +363,15 @@ class PushDurationRow:
 
 
 def _threshold_task(task) -> ImpulseThreshold:
-    closed, grid, rel_tol, cfg, run_s, regulator_tf, backend = task
-    if regulator_tf is not None:
-        # python-control systems do not pickle: the regulator travels as its coefficients.
-        cfg = dataclasses.replace(cfg, regulator=ct.tf(*regulator_tf))
+    closed, grid, rel_tol, cfg, run_s, regulator, backend = task
     return largest_survived_impulse(
-        closed, grid, rel_tol=rel_tol, base=cfg, duration_s=run_s, backend=backend
+        closed,
+        grid,
+        rel_tol=rel_tol,
+        base=_with_regulator(cfg, regulator),
+        duration_s=run_s,
+        backend=backend,
     )
-
-
-def _as_coefficients(regulator):
-    if regulator is None:
-        return None
-    tf = ct.tf(regulator)
-    return (np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float))
 
 
 def push_duration_table(
@@ -378,22 +398,22 @@ def push_duration_table(
     check_number("jobs", jobs, 1, 1024)
     check_choice("backend", backend, IMPULSE_BACKENDS)
     reach = heel_reach(base)
-    regulator_tf = _as_coefficients(base.regulator)
+    regulator = _portable_regulator(base, int(jobs) > 1)
     base = dataclasses.replace(base, regulator=None)
     tasks = []
     for duration in durations:
         check_number("durations_s", duration, 1e-3, 10.0, unit="s")
         cfg = dataclasses.replace(base, push=dataclasses.replace(base.push, duration_s=duration))
-        scale = 2.0 / math.pi if cfg.push.shape == "half_sine" else 1.0
-        grid = tuple(scale * f * duration for f in peak_forces_N)
+        grid = push_grid_N_s(cfg.push, peak_forces_N)
         run_s = cfg.push.start_time_s + duration + settle_s
         tasks += [
-            (closed, grid, rel_tol, cfg, run_s, regulator_tf, backend) for closed in (False, True)
+            (closed, grid, rel_tol, cfg, run_s, regulator, backend) for closed in (False, True)
         ]
     if backend == "kernel" and int(jobs) > 1:
-        # Compile (or load) the loop once, before the workers fork.
+        # Compile (or load) the loop once here: the workers load numba's cache this wrote
+        # instead of each compiling it.
         prepare_fast(base).simulate(base.push, 1e-3)
-    results = _map(_threshold_task, tasks, jobs, base, regulator_tf is None)
+    results = _map(_threshold_task, tasks, jobs)
     bounds = [
         largest_push_any_trunk_motion(
             d,
@@ -416,3 +436,51 @@ def _bound_step_s(duration_s: float) -> float:
     # 5 ms (20 steps over a 0.1 s push) up to 10 ms for the 4 s push: the bound moves by
     # under 0.2 % from 5 to 2.5 ms (docs/single_support.md).
     return float(min(max(duration_s / 400.0, 0.005), 0.01))
+
+
+def push_grid_N_s(push, peak_forces_N) -> tuple:
+    """The impulses [N s] of ``peak_forces_N`` [N] as pushes of ``push``'s shape and duration
+    (a half-sine's impulse is ``2 F T / pi``, a rectangle's ``F T``)."""
+    scale = 2.0 / math.pi if push.shape == "half_sine" else 1.0
+    return tuple(scale * f * push.duration_s for f in peak_forces_N)
+
+
+@dataclass(frozen=True)
+class InnerLoopRow:
+    """The inner loop alone's threshold for one push duration, by :func:`push_duration_table`'s
+    rule (its grid, tolerance and run length), without the ZMP loop's or the LP bound's."""
+
+    push_duration_s: float
+    open_loop: ImpulseThreshold
+    run_duration_s: float
+
+
+def inner_loop_rows(
+    durations_s,
+    *,
+    rel_tol: float = 0.02,
+    base: SingleSupportConfig | None = None,
+    settle_s: float = 2.0,
+    peak_forces_N=(20.0, 35.0, 50.0, 65.0, 80.0),
+    backend: str = "kernel",
+) -> tuple:
+    """:class:`InnerLoopRow` per duration of ``durations_s``: the same bisection as
+    :func:`push_duration_table`'s open loop (so a check at its first failing impulse is held
+    to the same rule as the table's), at a duration outside the table."""
+    base = SingleSupportConfig() if base is None else base
+    check_choice("backend", backend, IMPULSE_BACKENDS)
+    out = []
+    for duration in (float(d) for d in durations_s):
+        check_number("durations_s", duration, 1e-3, 10.0, unit="s")
+        cfg = dataclasses.replace(base, push=dataclasses.replace(base.push, duration_s=duration))
+        run_s = cfg.push.start_time_s + duration + settle_s
+        th = largest_survived_impulse(
+            False,
+            push_grid_N_s(cfg.push, peak_forces_N),
+            rel_tol=rel_tol,
+            base=cfg,
+            duration_s=run_s,
+            backend=backend,
+        )
+        out.append(InnerLoopRow(duration, th, run_s))
+    return tuple(out)
