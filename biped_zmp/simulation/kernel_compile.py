@@ -19,7 +19,7 @@ from biped_zmp.controllers import inner_loop, zmp_controller
 from biped_zmp.model import core
 from biped_zmp.util.scalar import rebind
 
-__all__ = ["kernel_jit", "kernel_jit_inline", "NUMBA_MATH", "NUMBA_CORE"]
+__all__ = ["kernel_jit", "kernel_jit_inline", "kernel_jit_nrt_free", "NUMBA_MATH", "NUMBA_CORE"]
 
 
 # ------------------------------------------------------------------ the numba cache
@@ -86,6 +86,12 @@ kernel_jit = numba.njit(cache=True, error_model="numpy")
 #: constants holding arrays) on the sample's path, whose every call otherwise costs atomic
 #: reference counts on each array, and the tiny math helpers.
 kernel_jit_inline = numba.njit(cache=True, error_model="numpy", inline="always")
+#: The same without numba's reference-counted runtime (NRT): a function that allocates
+#: nothing (its caller passes the scratch arrays) and counts no references on the arrays it
+#: reads.  numba counts a reference on every array an inlined call binds (the cores' views of
+#: the state, the constants' arrays) with an atomic instruction and removes only the pairs
+#: inside a block or a diamond; in the sample loop they cost 15 % of the time.
+kernel_jit_nrt_free = numba.njit(cache=True, error_model="numpy", _nrt=False)
 _jit = kernel_jit
 
 

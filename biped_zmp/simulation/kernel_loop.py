@@ -16,6 +16,7 @@ import numpy as np
 from biped_zmp.simulation.kernel_compile import NUMBA_CORE
 from biped_zmp.simulation.kernel_compile import kernel_jit as _jit
 from biped_zmp.simulation.kernel_compile import kernel_jit_inline as _inline
+from biped_zmp.simulation.kernel_compile import kernel_jit_nrt_free as _nrt_free
 from biped_zmp.simulation.kernel_log import COMPLETED, NUMERICAL, TIPPED
 from biped_zmp.simulation.kernel_outer import outer_loop_step
 from biped_zmp.simulation.kernel_sources import (
@@ -138,29 +139,48 @@ def run_loop(
     identification experiment, outer loop off); ``tipping`` = (on, zmp limit, min load,
     s_rear, s_front, centre, half).  Log columns: t, zmp, true_zmp, state (8), u (2), phi (2),
     trunk (3), active, valid, cells (2).
+
+    Allocates the loop's scratch and runs :func:`_sample_loop`, which allocates nothing and
+    runs without numba's reference counts.
     """
+    n_x = X0.shape[0]
+    # The state, the three RK3 stage derivatives (rows) and the stage state.
+    X = X0.copy()
+    K = np.empty((3, n_x))
+    Xs = np.empty(n_x)
+    # The regulators' stacked state, its next value, and the law's scratch.
+    xr = np.zeros(n_reg)
+    x_next = np.zeros(n_reg)
+    work = np.zeros(max(n_reg, 1))
+    # Stuck faults: (value, latched) per slot, latched at the fault's first sample.
+    stuck = np.zeros(2 * faults.shape[0] + 2)
+    return _sample_loop(
+        P, S, G, E, O, loop, profiles, spline, loads, ankle, excite, faults, fault_noise,
+        trunk0, active0, steps, log_every, noise_std, seed, tipping, guard, log, X, K, Xs, xr,
+        x_next, work, stuck,
+    )  # fmt: skip
+
+
+@_nrt_free
+def _sample_loop(
+    P, S, G, E, O, loop, profiles, spline, loads, ankle, excite, faults, fault_noise, trunk0,
+    active0, steps, log_every, noise_std, seed, tipping, guard, log, X, K, Xs, xr, x_next,
+    work, stuck,
+):  # fmt: skip
+    """:func:`run_loop`'s samples on its scratch (``X`` the state from the initial one)."""
     T, sign, k_ff, zmp_ref, closed, accel = loop
     n_plant = 8
     nf = S.n
-    n_x = X0.shape[0]
-    X = X0.copy()
-    # The three RK3 stage derivatives (rows) and the stage state.
-    K = np.empty((3, n_x))
-    Xs = np.empty_like(X)
+    n_x = X.shape[0]
     u1, u2, p1, p2 = 0.0, 0.0, 0.0, 0.0
     nu1, nu2, np1, np2 = 0.0, 0.0, 0.0, 0.0
     tg, ts, ta = trunk0, 0.0, 0.0
     ng, ns, na = trunk0, 0.0, 0.0
     active = active0
     nactive = active0
-    xr = np.zeros(n_reg)
-    x_next = np.zeros(n_reg)
-    work = np.zeros(max(n_reg, 1))
     noise_rear, noise_front = 0.0, 0.0
     if noise_std > 0.0:
         np.random.seed(seed)
-    # Stuck faults: (value, latched) per slot, latched at the fault's first sample.
-    stuck = np.zeros(2 * faults.shape[0] + 2)
     rows = 0
     status, stop, cause, signal = COMPLETED, steps, 0, 0
     h = 0.5 * T

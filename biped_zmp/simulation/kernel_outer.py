@@ -16,6 +16,8 @@ __all__ = ["outer_loop_step", "outer_loop_copies"]
 
 # A module-level name: numba resolves globals, not attributes of a namespace.
 _outer_law = NUMBA_CORE.outer_loop_law
+# The law with its scratch given (allocates nothing: the loop runs without numba's runtime).
+_outer_law_into = NUMBA_CORE.outer_loop_law_into
 
 
 @kernel_jit_inline
@@ -28,7 +30,9 @@ def outer_loop_step(
     order).  Reads only pre-update values (Drake's discrete
     semantics)."""
     error = sign * (zmp_ref - zmp)
-    ng, ns, nactive = _outer_law(O, t, tg, ts, active, k_ff * ankle_speed, error, xr, x_next, work)
+    ng, ns, nactive = _outer_law_into(
+        O, t, tg, ts, active, k_ff * ankle_speed, error, xr, x_next, work
+    )
     for i in range(xr.shape[0]):
         xr[i] = x_next[i]
     na = (ns - ts) / T if accel else 0.0
