@@ -46,6 +46,8 @@ __all__ = [
     "sliding_mode_constants",
     "estimated_model_constants",
     "estimated_motor_terms",
+    "ankle_motor_trig",
+    "estimated_motor_terms_at",
     "sliding_mode_law",
     "CORE_FUNCTIONS",
     "SlidingModeController",
@@ -243,9 +245,26 @@ def estimated_motor_terms(E, gamma1, gamma2):
     """The 14 entries of Psi_hat, Phi_hat, Upsilon_hat and Delta_hat (the order of
     :class:`~biped_zmp.paper.estimated_model.MotorTerms`), operation for operation
     :meth:`EstimatedMotorModel.motor_terms`, as a tuple."""
+    s1, c1, g1 = ankle_motor_trig(E, gamma1)
+    return estimated_motor_terms_at(E, s1, c1, g1, gamma2)
+
+
+def ankle_motor_trig(E, gamma1):
+    """What :func:`estimated_motor_terms` takes from the ankle's motor angle alone: the sine
+    and cosine of its joint coordinate and its gravity term (a caller whose ankle reference
+    holds still computes them once)."""
     x1 = (gamma1 - E.centre1) / E.n
+    s1 = sin(x1)
+    c1 = cos(x1)
+    g1 = E.gt1 * sin(E.a1 * s1)
+    return s1, c1, g1
+
+
+def estimated_motor_terms_at(E, s1, c1, g1, gamma2):
+    """:func:`estimated_motor_terms` from :func:`ankle_motor_trig`'s ``(s1, c1, g1)``."""
     x2 = (gamma2 - E.centre2) / E.n
-    s1, c1, s2, c2 = sin(x1), cos(x1), sin(x2), cos(x2)
+    s2 = sin(x2)
+    c2 = cos(x2)
     k = E.k
     psi11 = k * c1 * E.m11 * c1 + E.jr
     psi12 = k * c1 * E.m12 * c2
@@ -260,10 +279,9 @@ def estimated_motor_terms(E, gamma1, gamma2):
     ups12 = E.ku * l1 * E.u12 * r2
     ups21 = E.ku * l2 * E.u21 * r1
     ups22 = E.ku * l2 * E.u22 * r2
-    # Link angles theta_1 = q_1, theta_2 = q_1 + q_2 (no platform tilt).
+    # Link angles theta_1 = q_1, theta_2 = q_1 + q_2 (no platform tilt; g1 = G_1 sin q_1).
     q1 = E.a1 * s1
     q2 = E.a2 * s2
-    g1 = E.gt1 * sin(q1)
     g2 = E.gt2 * sin(q1 + q2)
     delta1 = -k * c1 * (E.j11 * g1 + E.j12 * g2)
     delta2 = -k * c2 * (E.j21 * g1 + E.j22 * g2)
@@ -324,7 +342,12 @@ def sliding_mode_law(G, terms, gr1, gr2, gr1d, gr2d, gr1dd, gr2dd, g1, g2, g1d, 
 
 
 #: The law's core functions, for :func:`biped_zmp.util.scalar.rebind`.
-CORE_FUNCTIONS = (estimated_motor_terms, sliding_mode_law)
+CORE_FUNCTIONS = (
+    ankle_motor_trig,
+    estimated_motor_terms_at,
+    estimated_motor_terms,
+    sliding_mode_law,
+)
 _MATH = {"float": FLOAT_MATH, "numpy": NUMPY_MATH, "drake": DRAKE_MATH}
 _BACKENDS = {kind: rebind(CORE_FUNCTIONS, names) for kind, names in _MATH.items()}
 

@@ -35,7 +35,9 @@ __all__ = [
     "end_stop_torque",
     "motor_acceleration",
     "prototype_dynamics",
+    "prototype_dynamics_tilted",
     "prototype",
+    "prototype_tilted",
     "sensor_calibrated",
     "sensor_filtered",
     "sensor_zmp",
@@ -280,6 +282,15 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
     load, moment about the sole point under the ankle and the true normalised ZMP; zeros
     when not ``want_forces``).
     """
+    alpha = platform[0]
+    return prototype_dynamics_tilted(
+        P, x, u, platform, cos(alpha), sin(alpha), loads, r1, r2, j1, j2, want_forces
+    )
+
+
+def prototype_dynamics_tilted(P, x, u, platform, ca, sa, loads, r1, r2, j1, j2, want_forces):
+    """:func:`prototype_dynamics` with the tilt's cosine ``ca`` and sine ``sa`` given (a
+    caller that knows the platform level passes 1 and the tilt, the same numbers)."""
     g1, g2 = x[0], x[1]
     q1, q2 = x[2], x[3]
     g1d, g2d = x[4], x[5]
@@ -293,7 +304,6 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
     # Platform frame kinematics: p = R(alpha) rho, R = [[c, s], [-s, c]] on (x_back, z):
     # position (ca rx + sa rz, -sa rx + ca rz); acceleration of a platform-fixed point
     # (alpha_dd pz - alpha_d^2 px, -alpha_dd px - alpha_d^2 pz) with (px, pz) its position.
-    ca, sa = cos(alpha), sin(alpha)
     ad2 = alpha_d * alpha_d
     Ax, Az = sa * P.ankle_z, ca * P.ankle_z  # ankle A = R (0, ankle_z)
     aAx, aAz = alpha_dd * Az - ad2 * Ax, -alpha_dd * Ax - ad2 * Az
@@ -401,9 +411,16 @@ def prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces):
 
 def prototype(P, x, u, platform, loads, want_forces):
     """:func:`prototype_dynamics` with both SMART rockers evaluated from ``x``."""
+    alpha = platform[0]
+    return prototype_tilted(P, x, u, platform, cos(alpha), sin(alpha), loads, want_forces)
+
+
+def prototype_tilted(P, x, u, platform, ca, sa, loads, want_forces):
+    """:func:`prototype` with the tilt's cosine and sine given
+    (:func:`prototype_dynamics_tilted`)."""
     r1, j1 = smart_joint_ratio(P.smart1, x[0])
     r2, j2 = smart_joint_ratio(P.smart2, x[1])
-    return prototype_dynamics(P, x, u, platform, loads, r1, r2, j1, j2, want_forces)
+    return prototype_dynamics_tilted(P, x, u, platform, ca, sa, loads, r1, r2, j1, j2, want_forces)
 
 
 # ----------------------------------------------------------------------------- sensor
@@ -465,7 +482,9 @@ CORE_FUNCTIONS = (
     end_stop_torque,
     motor_acceleration,
     prototype_dynamics,
+    prototype_dynamics_tilted,
     prototype,
+    prototype_tilted,
     sensor_calibrated,
     sensor_filtered,
     sensor_zmp,

@@ -30,12 +30,22 @@ from biped_zmp.simulation.kernel_sources import (
 __all__ = ["run_loop"]
 
 # Module-level names: numba resolves globals, not attributes of a namespace.
-_prototype = NUMBA_CORE.prototype
+_prototype_tilted = NUMBA_CORE.prototype_tilted
 _sensor_filtered = NUMBA_CORE.sensor_filtered
 _sensor_zmp = NUMBA_CORE.sensor_zmp
 _sensor_rates = NUMBA_CORE.sensor_rates
-_motor_terms = NUMBA_CORE.estimated_motor_terms
+_ankle_trig = NUMBA_CORE.ankle_motor_trig
+_motor_terms_at = NUMBA_CORE.estimated_motor_terms_at
 _smc_law = NUMBA_CORE.sliding_mode_law
+
+
+@_inline
+def _tilt_trig(alpha):
+    """(cos, sin) of the platform tilt: (1, alpha) on a level platform, the same numbers as
+    libm's (sin keeps a zero's sign) without its call (three per sample)."""
+    if alpha == 0.0:
+        return 1.0, alpha
+    return math.cos(alpha), math.sin(alpha)
 
 
 @_inline
@@ -43,8 +53,9 @@ def _derivatives(P, S, X, u1, u2, platform, loads, noise_rear, noise_front, out,
     """Plant and estimator derivatives of the packed state into row ``row`` of ``out``; the
     plant's outputs (core.PLANT_OUTPUTS).  ``fault``: (faults, noise, stuck, T, t) of
     :func:`faulty_readings` (no faults: an empty table)."""
-    y = _prototype(P, (X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7]), (u1, u2), platform,
-                   loads, True)  # fmt: skip
+    ca, sa = _tilt_trig(platform[0])
+    y = _prototype_tilted(P, (X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7]), (u1, u2),
+                          platform, ca, sa, loads, True)  # fmt: skip
     for i in range(8):
         out[row, i] = y[i]
     rear, front = y[10], y[11]
@@ -181,6 +192,9 @@ def _sample_loop(
     noise_rear, noise_front = 0.0, 0.0
     if noise_std > 0.0:
         np.random.seed(seed)
+    # The estimated model's ankle terms, kept while the ankle reference holds still (NaN:
+    # none yet).
+    ank_gamma, ank_s, ank_c, ank_g = math.nan, 0.0, 0.0, 0.0
     rows = 0
     status, stop, cause, signal = COMPLETED, steps, 0, 0
     h = 0.5 * T
@@ -207,7 +221,10 @@ def _sample_loop(
             if noise_std > 0.0:
                 noise_rear = noise_std * np.random.standard_normal()
                 noise_front = noise_std * np.random.standard_normal()
-            terms = _motor_terms(E, ank[0], tg)
+            if ank[0] != ank_gamma:
+                ank_gamma = ank[0]
+                ank_s, ank_c, ank_g = _ankle_trig(E, ank_gamma)
+            terms = _motor_terms_at(E, ank_s, ank_c, ank_g, tg)
             nu1, nu2, np1, np2 = _smc_law(
                 G, terms, ank[0], tg, ank[1], ts, ank[2], ta, X[0], X[1], X[4], X[5]
             )
