@@ -246,15 +246,21 @@ def outer_loop_law_into(O, t, g_prev, s_prev, prev_active, ff, e, x, x_next, wor
             work[r] = acc
         for r in range(n_in):
             x_next[a_in + r] = work[r]
+    n = O.n
     for j in range(O.k):
         a = O.offsets[j]
-        for i in range(a, O.offsets[j + 1]):
-            work[i - a] = x_next[i]
-        for i in range(a, O.offsets[j + 1]):
+        # The block's order and its rows by zero-based counters, read once (a compiled loop
+        # would otherwise reload the bounds after every store into x_next).
+        order = O.offsets[j + 1] - a
+        for r in range(order):
+            work[r] = x_next[a + r]
+        for r in range(order):
+            i = a + r
+            row = i * n + a
             acc = O.B[i] * e
-            for c in range(a, O.offsets[j + 1]):
-                acc += O.A_minus_I[i * O.n + c] * work[c - a]
-            x_next[i] = work[i - a] + acc
+            for c in range(order):
+                acc += O.A_minus_I[row + c] * work[c]
+            x_next[i] = work[r] + acc
     x_next[O.offsets[O.k]] = e
     x_next[O.offsets[O.k] + 1] = 1.0
     return g, s, active

@@ -453,7 +453,9 @@ def sensor_rates(S, x, rear_input, front_input, out):
     """Write the estimator's state derivative (2 n + 1: rear filter, front filter, held
     ZMP) for filter inputs ``rear_input, front_input`` [N] into ``out``."""
     rear, front = sensor_filtered(S, x)
-    n = S.n
+    # The filter's order as the length of a tuple: a constant of the compiled types, so that
+    # numba's loops below unroll with the table entries in registers.
+    n = len(S.a_last)
     zmp, _ = sensor_zmp(S, rear, front, x[2 * n])
     for cell in range(2):
         base = cell * n
