@@ -16,6 +16,7 @@ import numpy as np
 from biped_zmp.simulation.kernel_compile import NUMBA_CORE
 from biped_zmp.simulation.kernel_compile import kernel_jit as _jit
 from biped_zmp.simulation.kernel_compile import kernel_jit_inline as _inline
+from biped_zmp.simulation.kernel_compile import kernel_jit_nrt_free as _nrt_free
 from biped_zmp.simulation.kernel_log import COMPLETED, NUMERICAL, TIPPED
 from biped_zmp.simulation.kernel_outer import outer_loop_step
 from biped_zmp.simulation.kernel_sources import (
@@ -29,12 +30,22 @@ from biped_zmp.simulation.kernel_sources import (
 __all__ = ["run_loop"]
 
 # Module-level names: numba resolves globals, not attributes of a namespace.
-_prototype = NUMBA_CORE.prototype
+_prototype_tilted = NUMBA_CORE.prototype_tilted
 _sensor_filtered = NUMBA_CORE.sensor_filtered
 _sensor_zmp = NUMBA_CORE.sensor_zmp
 _sensor_rates = NUMBA_CORE.sensor_rates
-_motor_terms = NUMBA_CORE.estimated_motor_terms
+_ankle_trig = NUMBA_CORE.ankle_motor_trig
+_motor_terms_at = NUMBA_CORE.estimated_motor_terms_at
 _smc_law = NUMBA_CORE.sliding_mode_law
+
+
+@_inline
+def _tilt_trig(alpha):
+    """(cos, sin) of the platform tilt: (1, alpha) on a level platform, the same numbers as
+    libm's (sin keeps a zero's sign) without its call (three per sample)."""
+    if alpha == 0.0:
+        return 1.0, alpha
+    return math.cos(alpha), math.sin(alpha)
 
 
 @_inline
@@ -42,8 +53,9 @@ def _derivatives(P, S, X, u1, u2, platform, loads, noise_rear, noise_front, out,
     """Plant and estimator derivatives of the packed state into row ``row`` of ``out``; the
     plant's outputs (core.PLANT_OUTPUTS).  ``fault``: (faults, noise, stuck, T, t) of
     :func:`faulty_readings` (no faults: an empty table)."""
-    y = _prototype(P, (X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7]), (u1, u2), platform,
-                   loads, True)  # fmt: skip
+    ca, sa = _tilt_trig(platform[0])
+    y = _prototype_tilted(P, (X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7]), (u1, u2),
+                          platform, ca, sa, loads, True)  # fmt: skip
     for i in range(8):
         out[row, i] = y[i]
     rear, front = y[10], y[11]
@@ -138,29 +150,51 @@ def run_loop(
     identification experiment, outer loop off); ``tipping`` = (on, zmp limit, min load,
     s_rear, s_front, centre, half).  Log columns: t, zmp, true_zmp, state (8), u (2), phi (2),
     trunk (3), active, valid, cells (2).
+
+    Allocates the loop's scratch and runs :func:`_sample_loop`, which allocates nothing and
+    runs without numba's reference counts.
     """
+    n_x = X0.shape[0]
+    # The state, the three RK3 stage derivatives (rows) and the stage state.
+    X = X0.copy()
+    K = np.empty((3, n_x))
+    Xs = np.empty(n_x)
+    # The regulators' stacked state, its next value, and the law's scratch.
+    xr = np.zeros(n_reg)
+    x_next = np.zeros(n_reg)
+    work = np.zeros(max(n_reg, 1))
+    # Stuck faults: (value, latched) per slot, latched at the fault's first sample.
+    stuck = np.zeros(2 * faults.shape[0] + 2)
+    return _sample_loop(
+        P, S, G, E, O, loop, profiles, spline, loads, ankle, excite, faults, fault_noise,
+        trunk0, active0, steps, log_every, noise_std, seed, tipping, guard, log, X, K, Xs, xr,
+        x_next, work, stuck,
+    )  # fmt: skip
+
+
+@_nrt_free
+def _sample_loop(
+    P, S, G, E, O, loop, profiles, spline, loads, ankle, excite, faults, fault_noise, trunk0,
+    active0, steps, log_every, noise_std, seed, tipping, guard, log, X, K, Xs, xr, x_next,
+    work, stuck,
+):  # fmt: skip
+    """:func:`run_loop`'s samples on its scratch (``X`` the state from the initial one)."""
     T, sign, k_ff, zmp_ref, closed, accel = loop
     n_plant = 8
     nf = S.n
-    n_x = X0.shape[0]
-    X = X0.copy()
-    # The three RK3 stage derivatives (rows) and the stage state.
-    K = np.empty((3, n_x))
-    Xs = np.empty_like(X)
+    n_x = X.shape[0]
     u1, u2, p1, p2 = 0.0, 0.0, 0.0, 0.0
     nu1, nu2, np1, np2 = 0.0, 0.0, 0.0, 0.0
     tg, ts, ta = trunk0, 0.0, 0.0
     ng, ns, na = trunk0, 0.0, 0.0
     active = active0
     nactive = active0
-    xr = np.zeros(n_reg)
-    x_next = np.zeros(n_reg)
-    work = np.zeros(max(n_reg, 1))
     noise_rear, noise_front = 0.0, 0.0
     if noise_std > 0.0:
         np.random.seed(seed)
-    # Stuck faults: (value, latched) per slot, latched at the fault's first sample.
-    stuck = np.zeros(2 * faults.shape[0] + 2)
+    # The estimated model's ankle terms, kept while the ankle reference holds still (NaN:
+    # none yet).
+    ank_gamma, ank_s, ank_c, ank_g = math.nan, 0.0, 0.0, 0.0
     rows = 0
     status, stop, cause, signal = COMPLETED, steps, 0, 0
     h = 0.5 * T
@@ -187,7 +221,10 @@ def run_loop(
             if noise_std > 0.0:
                 noise_rear = noise_std * np.random.standard_normal()
                 noise_front = noise_std * np.random.standard_normal()
-            terms = _motor_terms(E, ank[0], tg)
+            if ank[0] != ank_gamma:
+                ank_gamma = ank[0]
+                ank_s, ank_c, ank_g = _ankle_trig(E, ank_gamma)
+            terms = _motor_terms_at(E, ank_s, ank_c, ank_g, tg)
             nu1, nu2, np1, np2 = _smc_law(
                 G, terms, ank[0], tg, ank[1], ts, ank[2], ta, X[0], X[1], X[4], X[5]
             )
