@@ -381,10 +381,11 @@ CLI_BAD = [
     ("campaign_path", ["campaign", "--path", "gpu", "--out", "{tmp}"], "--path"),
     ("campaign_scenario", ["campaign", "--scenarios", "E9", "--out", "{tmp}"], "--scenarios"),
     (
-        # E1's load comes at 1 s: a 0.5 s run would read no response to it.
+        # E1's load comes at 1 s: a 0.5 s run would read no response to it, and the 1 s
+        # window the stability verdict reads must come after the load.
         "campaign_duration_before_the_event",
         ["campaign", "--scenarios", "E1", "--duration", "0.5", "--out", "{tmp}"],
-        "--duration = 0.5 is outside the allowed range: (1, 600] s",
+        "--duration = 0.5 is outside the allowed range: [2, 600] s",
     ),
     (
         "campaign_two_executors",
@@ -424,7 +425,7 @@ def test_cli_campaign_spec_mismatch_is_a_user_error(tmp_path, capsys):
         "--samples",
         "1",
         "--duration",
-        "1.5",  # past E1's load at 1 s (a shorter run is refused)
+        "2",  # E1's load at 1 s and the 1 s stability window after it (shorter: refused)
         "--noise-max",
         "0",
         "--workers",

@@ -45,10 +45,12 @@ def spec_from_args(args) -> CampaignSpec:
     except ValueError as error:
         raise ValueError(f"--scenarios: {error}") from None
     if args.duration is not None:
-        # A run that ends before a scenario's last event reads no response to it: refused as
-        # simulate refuses it, not run as "stable" with nothing settled.
+        # A run that ends before a scenario's last event reads no response to it, and one
+        # whose stability window starts before it judges the samples before the event:
+        # refused as simulate refuses the first, not run as "stable" with nothing settled.
+        window = (CampaignSpec.stability_window_s, "window the stability verdict reads")
         for name, case in cases:
-            check_duration(case, args.duration, name)
+            check_duration(case, args.duration, name, window)
     ranges = ParameterRanges(**{k: getattr(args, k) for k in RANGE_FIELDS})
     return CampaignSpec(
         scenarios=scenarios,

@@ -124,15 +124,22 @@ def _last_start_s(case) -> float:
     return max(times, default=0.0)
 
 
-def check_duration(case, duration_s: float, text: str) -> None:
+def check_duration(case, duration_s: float, text: str, window: tuple = (0.0, "")) -> None:
     """Refuse ``--duration`` unless the run of ``case`` (of ``NAME[:CASE]`` = ``text``) goes
-    past its last event and the starts of its windows: one line naming the option."""
+    past its last event and the starts of its windows, and by ``window = (seconds, what)``
+    more when a window of that length read at the run's end must come after them: one line
+    naming the option."""
     last = _last_start_s(case)
-    if not duration_s > last:
+    after_s, what = window
+    lo = last + after_s
+    inside = duration_s >= lo if after_s > 0 else duration_s > lo
+    if not inside:
+        bracket = "[" if after_s > 0 else "("
+        after = f", and the {after_s:g} s {what} must follow it" if after_s > 0 else ""
         raise ValueError(
-            f"--duration = {duration_s:g} is outside the allowed range: ({last:g}, "
+            f"--duration = {duration_s:g} is outside the allowed range: {bracket}{lo:g}, "
             f"{MAX_DURATION_S:g}] s for {text} (case {case.name} has an event or the "
-            f"start of its analysis window at t = {last:g} s)"
+            f"start of its analysis window at t = {last:g} s{after})"
         )
 
 
