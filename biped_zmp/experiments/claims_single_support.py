@@ -220,6 +220,7 @@ def quasi_static_push_claim(
     sample_text = " and ".join(f"{c.push_duration_s:g} s" for c in in_sample) or "no"
     return _s4_claim(
         id="S4.quasi_static_push",
+        subject="project",  # the re-planning loop, not the paper's H-infinity ZMP loop
         claim=(
             "Quasi-static pushes (>= 1 s) on one foot are survived better with the outer loop "
             f"than without: at the held-out {held_text} pushes (no variant was chosen on "

@@ -222,6 +222,7 @@ def _bumpless_claim(case, ctx, switched: bool, untested: str = "") -> Claim:
         "step and no departure the loop would see, on every switch",
         paper_words=_E6_PAPER,
         paper_value="not printed (the paper switches; its transfer is this project's)",
+        subject="project",
         reading=(
             f"Every switch, none excluded, against its counterfactual (the same run with the "
             f"region frozen from the switch on), in the {th.window_s:g} s after it at the "

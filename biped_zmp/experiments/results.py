@@ -57,6 +57,10 @@ SCHEMA_VERSION = 2
 #: never showed what the claim is about (a claim on switching judged on a run with no
 #: switch: ``untested``, with the reason in its ``fail_text``).
 VERDICTS = ("pass", "fail", "infeasible", "untested")
+#: What a claim judges: ``paper`` a claim the paper makes of its own loop; ``project`` a
+#: feature this project adds where the paper prints nothing (its bumpless transfer, the
+#: re-planning loop on one foot), judged by the same rules but not a reproduction.
+SUBJECTS = ("paper", "project")
 
 
 # ------------------------------------------------------------------------------------------
@@ -260,6 +264,7 @@ class Claim:
     cases: tuple[str, ...] = ()
     rescaled: str = ""  # non-empty: how this variant departs from the paper's scenario
     fail_text: str = ""  # why it fails when no evidence row says so (a whole-run criterion)
+    subject: str = "paper"  # one of SUBJECTS
 
     def __post_init__(self):
         if isinstance(self.verdict, bool):
@@ -267,6 +272,10 @@ class Claim:
         if self.verdict not in VERDICTS:
             raise ValueError(
                 f"claim {self.id}: verdict {self.verdict!r} is outside the allowed range {VERDICTS}"
+            )
+        if self.subject not in SUBJECTS:
+            raise ValueError(
+                f"claim {self.id}: subject {self.subject!r} is outside the allowed range {SUBJECTS}"
             )
 
     @property

@@ -50,7 +50,7 @@ from biped_zmp.pipeline.robustness import (
     robustness_step,
 )
 from biped_zmp.report.campaign_figures import summarize_with_figure
-from biped_zmp.report.claim_tables import verdict_counts
+from biped_zmp.report.claim_tables import verdict_count_text
 from biped_zmp.report.html_report import write_report_bundle
 from biped_zmp.report.markdown_report import write_report_md
 from biped_zmp.report.reduction_report import format_comparison
@@ -98,7 +98,7 @@ def _steps(frequency: bool, backend: str = "kernel") -> int:
 def report_line(out_dir, metrics: dict) -> str:
     """``report: OUT/report.html (9 claims: 3 pass, 6 fail)``: where and how many."""
     claims = metrics.get("claims") or []
-    counts = ", ".join(f"{n} {verdict}" for verdict, n in verdict_counts(claims))
+    counts = verdict_count_text(claims)
     return f"report: {Path(out_dir) / 'report.html'} ({len(claims)} claims" + (
         f": {counts})" if counts else ")"
     )

@@ -10,6 +10,8 @@ from biped_zmp.report.report_tables import DASH, Table, pretty
 
 __all__ = [
     "verdict_counts",
+    "verdict_count_text",
+    "claim_kinds_line",
     "claim_list",
     "claim_short",
     "claim_model_short",
@@ -26,6 +28,32 @@ def verdict_counts(claims) -> list[tuple[str, int]]:
     verdicts = [c.verdict if isinstance(c, Claim) else c["verdict"] for c in claims or []]
     counts = {v: verdicts.count(v) for v in VERDICTS}
     return [(v, n) for v, n in counts.items() if n]
+
+
+def verdict_count_text(claims) -> str:
+    """``8 pass, 3 fail, 3 infeasible``."""
+    return ", ".join(f"{n} {v}" for v, n in verdict_counts(claims))
+
+
+def claim_kinds_line(claims) -> str:
+    """What the count is made of: the paper's claims at its own conditions, those rescaled to
+    this prototype's reach, and those judging the project's own additions."""
+    kinds = (
+        (
+            "at the paper's own conditions",
+            [c for c in claims if c.subject == "paper" and not c.rescaled],
+        ),
+        ("rescaled to this prototype's reach", [c for c in claims if c.rescaled]),
+        (
+            "judging this project's additions (not the paper's loop)",
+            [c for c in claims if c.subject == "project" and not c.rescaled],
+        ),
+    )
+    parts = []
+    for what, group in kinds:
+        if group:
+            parts.append(f"{len(group)} {what} ({verdict_count_text(group)})")
+    return "Of these, " + "; ".join(parts) + "."
 
 
 def claim_list(metrics) -> list[Claim]:

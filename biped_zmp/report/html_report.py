@@ -300,6 +300,7 @@ def write_report_html(
             )
             + "</p>"
         )
+        parts.append(f"<p class='sub'>{esc(ct.claim_kinds_line(claims))}</p>")
 
     sections = []  # (anchor, nav label, html)
     claims_html = (

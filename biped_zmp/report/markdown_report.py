@@ -153,9 +153,9 @@ def write_report_md(out_dir, metrics: dict) -> Path:
     if bc.backend_check_headline(metrics):
         lines += [f"**{md_text(bc.backend_check_headline(metrics))}**", ""]
     if claims:
-        counts = ", ".join(f"{n} {v}" for v, n in ct.verdict_counts(claims))
         lines += [
-            f"**{len(claims)} claim{'s' if len(claims) != 1 else ''}: {counts}.** ZMP "
+            f"**{len(claims)} claim{'s' if len(claims) != 1 else ''}: "
+            f"{ct.verdict_count_text(claims)}.** {ct.claim_kinds_line(claims)} ZMP "
             "values are normalised: \u00b11 is the foot edge.",
             "",
         ]

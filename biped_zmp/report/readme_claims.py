@@ -6,10 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from biped_zmp.report.claim_tables import (
+    claim_kinds_line,
     claim_list,
     claim_model_short,
     paper_value,
-    verdict_counts,
+    verdict_count_text,
 )
 from biped_zmp.util.validation import fail
 
@@ -33,9 +34,11 @@ def _cell(text: str) -> str:
 def claims_markdown(metrics: dict) -> str:
     """The table (with its verdict count line) for ``metrics``."""
     claims = claim_list(metrics)
-    counts = ", ".join(f"{n} {v}" for v, n in verdict_counts(claims))
     lines = [
-        f"{len(claims)} claims ({metrics.get('calibration', 'default')} calibration): {counts}.",
+        f"{len(claims)} claims ({metrics.get('calibration', 'default')} calibration): "
+        f"{verdict_count_text(claims)}.",
+        "",
+        claim_kinds_line(claims),
         "",
         "| claim | what is claimed | the paper | the model | verdict |",
         "|---|---|---|---|---|",
