@@ -206,7 +206,11 @@ def test_integrator_stays_an_integrator():
         # eq. 16 used (wrongly) as a speed regulator: its pole at 0 is split off exactly.
         r16 = discretize_regulator(C16, T, method, "speed")
         assert r16.A[-1, -1] == 1.0 and np.all(r16.A[-1, :-1] == 0.0)
-        assert r16.integrator_gain == pytest.approx(3.0079632322798577, rel=1e-12)
+        # Its gain is eq. 16's residue at s = 0: num(0) / (den(s) / s)(0), from the printed
+        # zeros, poles and gain (Caballero et al. 2004, eq. 16), about 3.008.
+        num16, den16 = (np.asarray(v[0][0], dtype=float) for v in (C16.num, C16.den))
+        assert den16[-1] == 0.0
+        assert r16.integrator_gain == pytest.approx(num16[-1] / den16[-2], rel=1e-12)
         # The position-form regulator has no pole at 1: s*C cancels the origin pole exactly.
         rp = discretize_regulator(C16, T, method, "position")
         assert np.max(np.abs(np.linalg.eigvals(rp.A))) < 0.9988
