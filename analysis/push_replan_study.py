@@ -1,8 +1,8 @@
 """The re-planning outer loop's impulse thresholds on one foot (Caballero et al. 2004, sec. 4),
 every variant at every push duration, printed and written as JSON after each row (an
 interrupted study keeps the rows it finished).  The variants were compared on the impulse
-study's durations (0.1, 0.3, 1, 4 s); 2 s is held out (no variant was chosen on it), with the
-inner loop alone's threshold beside it.  About 1 CPU-s per 1 s run, 2.5 per 4 s run (load 2).
+study's durations (0.1, 0.3, 1, 4 s); the claim's held-out durations (2 and 3 s; no variant
+was chosen on them) run with the inner loop alone's threshold beside them.  About 1 CPU-s per 1 s run, 2.5 per 4 s run (load 2).
 
 Usage::
 
@@ -20,12 +20,14 @@ from pathlib import Path
 import numpy as np
 
 from biped_zmp.experiments.impulse_study import PUSH_DURATIONS_S, largest_survived_impulse
-from biped_zmp.experiments.push_replan_study import REPLAN_VARIANTS, replan_threshold
+from biped_zmp.experiments.push_replan_study import (
+    HELD_OUT_DURATIONS_S,
+    REPLAN_VARIANTS,
+    replan_threshold,
+)
 from biped_zmp.simulation.single_support import SingleSupportConfig, TrunkPush
 from biped_zmp.simulation.single_support_fast import prepare_fast
 
-#: A duration no variant was chosen on.
-HELD_OUT_DURATIONS_S = (2.0,)
 _PEAK_FORCES_N = (20.0, 35.0, 50.0, 65.0, 80.0)  # the impulse study's grid, as 2 F T / pi
 _SETTLE_S = 2.0
 
