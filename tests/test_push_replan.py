@@ -270,19 +270,26 @@ def test_the_warm_started_plan_is_scipys_cold_plan_of_the_same_lp():
     assert abs(warm.margin - first.margin) > 1e-3  # a different LP from the basis's
 
 
-@pytest.mark.parametrize("duration_s", [1.0, pytest.param(4.0, marks=pytest.mark.slow)])
-def test_the_replanning_check_survives_where_the_inner_loop_alone_tips(duration_s):
-    """A quasi-static push at the inner loop alone's first failing impulse by the impulse
-    study's own bisection (grid, tolerance and run length as ``push_duration_table``'s): the
-    inner loop alone tips there (the counterfactual), the re-planning loop keeps the foot
-    flat, and the report's verdict follows the check's."""
+def _inner_loop_alone_at(duration_s: float):
+    """The inner loop alone's threshold for a ``duration_s`` push by the impulse study's own
+    bisection (grid, tolerance and run length as ``push_duration_table``'s), with the
+    configuration, the compiled runner and the run length it used."""
     cfg = SingleSupportConfig(
         params=PARAMS, closed_loop=False, push=TrunkPush(duration_s=duration_s)
     )
     fast = prepare_fast(cfg)
     run_s = 0.3 + duration_s + 2.0
     grid = tuple(2.0 / np.pi * f * duration_s for f in (20.0, 35.0, 50.0, 65.0, 80.0))
-    alone = largest_survived_impulse(False, grid, base=cfg, duration_s=run_s)
+    return cfg, fast, run_s, largest_survived_impulse(False, grid, base=cfg, duration_s=run_s)
+
+
+@pytest.mark.parametrize("duration_s", [1.0, pytest.param(4.0, marks=pytest.mark.slow)])
+def test_the_replanning_check_survives_where_the_inner_loop_alone_tips(duration_s):
+    """A quasi-static push at the inner loop alone's first failing impulse by the impulse
+    study's own bisection (grid, tolerance and run length as ``push_duration_table``'s): the
+    inner loop alone tips there (the counterfactual), the re-planning loop keeps the foot
+    flat, and the report's verdict follows the check's."""
+    cfg, fast, run_s, alone = _inner_loop_alone_at(duration_s)
     push = TrunkPush(alone.first_failing_N_s, 0.3, duration_s)
     assert fast.simulate(push, run_s).outcome.status == "tipped"
     check = replan_check(alone, duration_s, run_s, base=cfg, fast=fast)
@@ -326,13 +333,7 @@ def test_a_held_out_two_second_push_the_inner_loop_alone_tips_leaves_the_foot_fl
     bisection (measured 62.47 survived / 63.66 N s tips).  The inner loop alone tips there;
     `floor_lead` keeps the foot flat (it also does at 66.8 and 70.0 N s)."""
     duration_s = 2.0
-    cfg = SingleSupportConfig(
-        params=PARAMS, closed_loop=False, push=TrunkPush(duration_s=duration_s)
-    )
-    fast = prepare_fast(cfg)
-    run_s = 0.3 + duration_s + 2.0
-    grid = tuple(2.0 / np.pi * f * duration_s for f in (20.0, 35.0, 50.0, 65.0, 80.0))
-    alone = largest_survived_impulse(False, grid, base=cfg, duration_s=run_s)
+    cfg, fast, run_s, alone = _inner_loop_alone_at(duration_s)
     assert np.isfinite(alone.first_failing_N_s)
     push = TrunkPush(alone.first_failing_N_s, 0.3, duration_s)
     assert fast.simulate(push, run_s).outcome.status == "tipped"
