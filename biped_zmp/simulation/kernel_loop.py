@@ -16,7 +16,8 @@ import numpy as np
 from biped_zmp.simulation.kernel_compile import NUMBA_CORE
 from biped_zmp.simulation.kernel_compile import kernel_jit as _jit
 from biped_zmp.simulation.kernel_compile import kernel_jit_inline as _inline
-from biped_zmp.simulation.kernel_compile import kernel_jit_nrt_free as _nrt_free
+from biped_zmp.simulation.kernel_compile import kernel_jit_internal as _internal
+from biped_zmp.simulation.kernel_compile import kernel_jit_nrt_free_inline as _nrt_free_inline
 from biped_zmp.simulation.kernel_log import COMPLETED, NUMERICAL, TIPPED
 from biped_zmp.simulation.kernel_outer import outer_loop_step
 from biped_zmp.simulation.kernel_sources import (
@@ -65,7 +66,7 @@ def _derivatives(P, S, X, u1, u2, platform, loads, noise_rear, noise_front, out,
     return y
 
 
-@_inline
+@_nrt_free_inline
 def _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff):
     """0 when every watched signal is finite, else the code of the first bad one (``fr``,
     ``ff``: the readings after the faults)."""
@@ -90,7 +91,7 @@ def _finite_code(X, n_plant, y, zmp, u1, u2, p1, p2, tg, ts, ta, fr, ff):
     return 0
 
 
-@_inline
+@_nrt_free_inline
 def _tipping_code(rear, front, s_rear, s_front, centre, half, zmp_limit, min_load):
     """TippingMonitor's margins at the cells (rear, front): 0 while supported, else the
     cause (1 toe, 2 heel, 3 lift-off)."""
@@ -172,7 +173,7 @@ def run_loop(
     )  # fmt: skip
 
 
-@_nrt_free
+@_internal
 def _sample_loop(
     P, S, G, E, O, loop, profiles, spline, loads, ankle, excite, faults, fault_noise, trunk0,
     active0, steps, log_every, noise_std, seed, tipping, guard, log, X, K, Xs, xr, x_next,

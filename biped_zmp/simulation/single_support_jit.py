@@ -1,76 +1,39 @@
-"""numba's cache for the compiled single-support loop, keyed by every source it inlines.
-
-numba stamps a cached function with its own file only; the single-support loop inlines the
-float cores of the SMART, the force sensor, the sliding-mode law and the outer-loop law, so
-each of those files goes into the stamp (a change to any of them recompiles the loop).
+"""numba's cache for the compiled single-support loop, keyed by every source it embeds: the
+float cores it calls (the SMART, the force sensor, the sliding-mode law and the outer-loop law)
+and the loop's own files (a change to any of them recompiles the loop).
 """
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numba
-from numba.core import caching
 
-__all__ = ["single_support_jit"]
+from biped_zmp.simulation.kernel_compile import CORE_SOURCES, stamp_sources
 
+__all__ = [
+    "single_support_jit",
+    "single_support_jit_nrt_free",
+    "single_support_jit_internal",
+    "single_support_jit_inline",
+]
 
-def _sources() -> list:
-    root = Path(__file__).resolve().parents[1]
-    here = Path(__file__).resolve().parent
-    return [
-        root / "util" / "scalar.py",
-        root / "model" / "core.py",
-        root / "controllers" / "inner_loop.py",
-        root / "controllers" / "zmp_controller.py",
-        root / "controllers" / "outer_loop_law.py",
-        here / "kernel_compile.py",
-        here / "single_support_jit.py",
-        here / "single_support_kernel.py",
-    ]
+_HERE = Path(__file__).resolve().parent
+stamp_sources(
+    [_HERE / "single_support_kernel.py"],
+    [*CORE_SOURCES, _HERE / "single_support_jit.py", _HERE / "single_support_kernel.py"],
+)
 
-
-_FILES = {str(p) for p in _sources()}
-_OWN = {str(Path(__file__).resolve().parent / "single_support_kernel.py")}
-
-
-def _stamp() -> str:
-    digest = hashlib.sha256()
-    for path in _sources():
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
-
-
-_STAMP = _stamp()
-
-
-class _Stamped:
-    def get_source_stamp(self):
-        return _STAMP
-
-    @classmethod
-    def from_function(cls, py_func, py_file):
-        if str(Path(py_file).resolve()) not in _OWN:
-            return None
-        return super().from_function(py_func, py_file)
-
-
-class _UserProvided(_Stamped, caching.UserProvidedCacheLocator):
-    pass
-
-
-class _InTree(_Stamped, caching.InTreeCacheLocator):
-    pass
-
-
-class _UserWide(_Stamped, caching.UserWideCacheLocator):
-    pass
-
-
-for _locator in (_UserWide, _InTree, _UserProvided):
-    if _locator not in caching.CacheImpl._locator_classes:
-        caching.CacheImpl._locator_classes.insert(0, _locator)
-
-#: numba's ``njit`` with this loop's cache.
-single_support_jit = numba.njit(cache=True)
+#: numba's ``njit`` with this loop's cache (no C-callable wrapper: nothing takes the loop's
+#: functions as first-class values).
+single_support_jit = numba.njit(cache=True, no_cfunc_wrapper=True)
+#: The same without numba's reference counts on the arrays a function is given (one that
+#: allocates nothing).
+single_support_jit_nrt_free = numba.njit(cache=True, no_cfunc_wrapper=True, _nrt=False)
+#: The same for a function that only compiled code calls and that allocates nothing: no
+#: wrapper from Python objects, no reference counts on the arrays it is given.
+single_support_jit_internal = numba.njit(
+    cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, _nrt=False
+)
+#: The same, inlined into its caller by numba (a function of one call site).
+single_support_jit_inline = numba.njit(cache=True, no_cfunc_wrapper=True, inline="always")

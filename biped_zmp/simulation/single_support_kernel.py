@@ -18,6 +18,9 @@ import numpy as np
 
 from biped_zmp.simulation.kernel_compile import NUMBA_CORE
 from biped_zmp.simulation.single_support_jit import single_support_jit as _jit
+from biped_zmp.simulation.single_support_jit import single_support_jit_inline as _inline
+from biped_zmp.simulation.single_support_jit import single_support_jit_internal as _internal
+from biped_zmp.simulation.single_support_jit import single_support_jit_nrt_free as _nrt_free
 
 __all__ = [
     "KernelConstants",
@@ -40,7 +43,8 @@ _sensor_rates = NUMBA_CORE.sensor_rates
 _sensor_filtered = NUMBA_CORE.sensor_filtered
 _sensor_zmp = NUMBA_CORE.sensor_zmp
 _smc_law = NUMBA_CORE.sliding_mode_law
-_outer_law = NUMBA_CORE.outer_loop_law
+# The law with its scratch given (no allocation per sample).
+_outer_law_into = NUMBA_CORE.outer_loop_law_into
 
 #: How a run ended: completed, stopped at the foot's first rotation, the normal load vanished,
 #: the foot rotated to the fall angle.
@@ -98,7 +102,7 @@ RESUME_MODE_STATE = 20
 WORKSPACE_ROWS = 41
 
 
-@_jit
+@_nrt_free
 def evaluate(C, L1, L2, L3, mi, x, u0, u1, u2, push_fwd, xdot, wk):
     """The dynamics in contact mode ``mi`` (0 flat, 1 toe, 2 heel) at ``x`` (8,
     SingleSupportState order) into ``xdot``; returns ``(normal, moment, rear cell, front
@@ -236,7 +240,7 @@ def evaluate(C, L1, L2, L3, mi, x, u0, u1, u2, push_fwd, xdot, wk):
     return normal, MO, normal - front, front
 
 
-@_jit
+@_internal
 def _eliminate(M, b, z, n):
     # Gaussian elimination without pivoting (SPD), as the model's _solve; M and b in place.
     for k in range(n):
@@ -253,7 +257,7 @@ def _eliminate(M, b, z, n):
         z[k] = acc / M[k, k]
 
 
-@_jit
+@_nrt_free
 def shaper_step(SH, pos, speed, command_position, command_speed):
     """``shaped_reference_step`` (TrunkReferenceShaper), operation for operation; ``SH`` =
     (acceleration limit, speed limit, min, max, tracking time constant, sample period)."""
@@ -270,7 +274,7 @@ def shaper_step(SH, pos, speed, command_position, command_speed):
     return new_pos, speed + acc * T, acc
 
 
-@_jit
+@_internal
 def _push_force(PU, t):
     # PU = (impulse, start, duration, rectangular?)
     tau = (t - PU[1]) / PU[2]
@@ -281,7 +285,7 @@ def _push_force(PU, t):
     return 0.5 * math.pi * PU[0] / PU[2] * math.sin(math.pi * tau)
 
 
-@_jit
+@_inline
 def _stage(C, L1, L2, L3, S, mi, X, u, f, out, wk, res):
     """Plant and estimator derivatives of the packed state ``X`` in mode ``mi`` into
     ``out``; ``res`` gets the mode's three witnesses (flat: toe margin, heel margin, load
@@ -300,7 +304,7 @@ def _stage(C, L1, L2, L3, S, mi, X, u, f, out, wk, res):
     res[3], res[4], res[5], res[6] = normal, moment, rear, front
 
 
-@_jit
+@_internal
 def _next_sample(t, period):
     # Drake's next time of a periodic event (offset 0) after t (LeafSystem's
     # GetNextSampleTime: ceil, then one more period if that is not after t).
@@ -311,7 +315,7 @@ def _next_sample(t, period):
     return nxt
 
 
-@_jit
+@_internal
 def _advance(C, L1, L2, L3, S, mi, X, u, PU, t, h, K, Xs, wk, res0, res1, Xout):
     """One RK3 step of size h from (t, X) (Drake's RungeKutta3Integrator) into ``Xout``:
     ``res0`` the witnesses at the start (with the voltages of the step), ``res1`` at the end;
@@ -339,7 +343,7 @@ def _advance(C, L1, L2, L3, S, mi, X, u, PU, t, h, K, Xs, wk, res0, res1, Xout):
         _stage(C, L1, L2, L3, S, mi, Xs, u, _push_force(PU, tau), K[stage], wk, res)
 
 
-@_jit
+@_internal
 def _terms(FF, row, gamma1, gamma2):
     """The single-support feedforward's MotorTerms at the reference (``_Feedforward``):
     ``FF[row]`` = (psi 2x2, phi 2, grad 2x2, centres 2, holding voltages 2)."""
@@ -367,7 +371,7 @@ def _terms(FF, row, gamma1, gamma2):
     )
 
 
-@_jit
+@_internal
 def _log(C, S, mi, X, u, RT, prog, ref, PU, res, t, log, r):
     """Log row ``r`` at ``t``, with the trunk reference the inner loop read (the program's
     if ``RT`` has one, else the outer loop's ``ref``); returns the next row."""
@@ -391,7 +395,7 @@ def _log(C, S, mi, X, u, RT, prog, ref, PU, res, t, log, r):
     return r + 1
 
 
-@_jit
+@_internal
 def _land(X, wk):
     """A rotating foot lands flat (``SingleSupportModel.landing_impact``): ``X`` in place,
     with the mass matrix that :func:`evaluate`'s last call at ``X`` left in ``wk``."""
@@ -447,6 +451,7 @@ def run_single_support(
     active = int(loop[9])
     xr = np.zeros(O.n)
     x_next = np.zeros(O.n)
+    work = np.empty(O.m)
     sp, ss, sa = g0, 0.0, 0.0
     mode_state[0], mode_state[1], mode_state[2], mode_state[3] = 0.0, 0.0, 0.0, -1.0
     # The mode index from data, not a literal 0: one compiled specialisation of the dynamics.
@@ -519,7 +524,7 @@ def run_single_support(
             ntg, nts, nact = tg, ts, active
             if closed:
                 e = sign * (zref - zmp)
-                ntg, nts, nact = _outer_law(O, t, tg, ts, active, 0.0, e, xr, x_next)
+                ntg, nts, nact = _outer_law_into(O, t, tg, ts, active, 0.0, e, xr, x_next, work)
                 for i in range(O.n):
                     xr[i] = x_next[i]
             rg, rs, ra = ref[0], ref[1], ref[2]
@@ -633,7 +638,7 @@ def run_single_support(
     return rows, status
 
 
-@_jit
+@_internal
 def _switch(mode_state, mi, t):
     # SingleSupportPlant._set_mode: the mode, this time, one more switch, the first's time.
     first = mode_state[3] if mode_state[2] > 0.0 else t
