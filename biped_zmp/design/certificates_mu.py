@@ -23,6 +23,7 @@ import slycot
 from numpy.linalg import _umath_linalg
 
 from biped_zmp.design.certificates_structure import Block
+from biped_zmp.design.nelder_mead import nelder_mead
 from biped_zmp.util.validation import check_int, fail
 
 __all__ = [
@@ -203,19 +204,19 @@ class _Search:
         return alpha * np.abs(np.einsum("bz,bz->b", b.conj(), x))
 
     def reach_one(self, theta, alpha: float) -> float:
-        """:meth:`reach` of one parameter vector, to the same bits (``tests/
-        test_certificates.py``): Nelder-Mead calls it one point at a time, where the batch's
-        set-up was most of its cost.  Delta_0 of scalar blocks has one entry per column, so
-        M Delta_0 is M's columns times the scalars, in Python's complex arithmetic (which
-        gives ``einsum``'s bits; numpy's elementwise complex multiply differs from both in
-        the last bit); the solve is numpy's (LAPACK's ``zgesv``) without its error-state
-        set-up.  Structures with a block of more than one channel before the last are left
-        to :meth:`reach`."""
+        """:meth:`reach` of one parameter vector (an array or a list), to the same bits
+        (``tests/test_certificates.py``): Nelder-Mead calls it one point at a time, where the
+        batch's set-up was most of its cost.  Delta_0 of scalar blocks has one entry per
+        column, so M Delta_0 is M's columns times the scalars, in Python's complex arithmetic
+        (which gives ``einsum``'s bits; numpy's elementwise complex multiply differs from both
+        in the last bit); the solve is numpy's (LAPACK's ``zgesv``) without its error-state
+        set-up.  The last block's unit direction is :meth:`_unit`'s, operation for operation
+        (:func:`_unit_direction`).  Structures with a block of more than one channel before
+        the last are left to :meth:`reach`."""
         cols = self._scalar_columns
         if cols is None:
             return float(self.reach(np.asarray(theta, float)[None], alpha)[0])
-        theta = np.asarray(theta, float)
-        p = theta.tolist()
+        p = theta if isinstance(theta, list) else np.asarray(theta, float).tolist()
         lhs = self._eye_complex.copy()
         for n, kd, w, z in cols:
             if kd == 1:
@@ -228,17 +229,16 @@ class _Search:
         x = _solve_vector(lhs, self._m_a)
         xs = x.tolist()
         if not all(map(cmath.isfinite, xs)):  # singular, or not finite: numpy's path decides
-            return float(self.reach(theta[None], alpha)[0])
+            return float(self.reach(np.asarray(p, float)[None], alpha)[0])
         if self._z_last is not None:
             return float(alpha * np.abs(x[self._z_last]))
         # b^H x over the last block's z channels (its unit direction b as _unit makes it).
         n, _, _ = self.layout[self.last]
         b = self.blocks[self.last]
         ka = 2 * b.inputs if b.inputs > 1 else 0
-        v = theta[None, n + ka : n + ka + 2 * b.outputs]
-        c = v[:, : b.outputs] + 1j * v[:, b.outputs :]
-        norm = np.sqrt(np.add.reduce((c.conj() * c).real, axis=1, keepdims=True))
-        direction = (c / np.where(norm > 0, norm, 1.0))[0].tolist()
+        direction = _unit_direction(p[n + ka : n + ka + 2 * b.outputs])
+        if direction is None:
+            return float(self.reach(np.asarray(p, float)[None], alpha)[0])
         q = 0j
         for k, z in enumerate(range(self.z_slices[self.last].start, self.z_slices[self.last].stop)):
             q = q + direction[k].conjugate() * xs[z]
@@ -261,9 +261,43 @@ class _Search:
 def _solve_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``np.linalg.solve(a, b)`` for one complex matrix and vector: the same gufunc (LAPACK's
     ``zgesv``) without ``solve``'s checks and error-state set-up, which cost twice the solve
-    on these 3-5 row matrices.  A singular ``a`` gives NaN here instead of LinAlgError."""
-    with np.errstate(invalid="ignore"):
-        return _umath_linalg.solve1(a, b, signature="DD->D")
+    on these 3-5 row matrices.  A singular ``a`` gives NaN here instead of LinAlgError (and
+    numpy's invalid-value warning unless the caller ignores it, as the search does once
+    around all its solves)."""
+    return _umath_linalg.solve1(a, b, signature="DD->D")
+
+
+def _fma(x: float, y: float, z: float) -> float:
+    """x y + z rounded once, as the fused multiply-add numpy's SIMD complex multiply uses
+    (exact in integers, then Python's correctly rounded integer division)."""
+    if x == 0.0 or y == 0.0:
+        return x * y + z
+    nx, dx = x.as_integer_ratio()
+    ny, dy = y.as_integer_ratio()
+    nz, dz = z.as_integer_ratio()
+    return (nx * ny * dz + nz * dx * dy) / (dx * dy * dz)
+
+
+def _unit_direction(v: list):
+    """:meth:`_Search._unit` of one vector of 2 size parameters (size 2-8), as Python complex
+    numbers with the same bits: (c^H c).real per entry is numpy's complex multiply,
+    fma(re, re, im im); add.reduce adds the first entry to the sum of the rest; c / norm is
+    numpy's complex division by norm + 0j.  None if a parameter is not finite (the caller
+    then takes numpy's path)."""
+    size = len(v) // 2
+    if not 2 <= size <= 8 or not all(map(math.isfinite, v)):
+        return None
+    re, im = v[:size], v[size:]
+    squares = [_fma(a, a, b * b) for a, b in zip(re, im)]
+    rest = 0.0
+    for sq in squares[1:]:
+        rest += sq
+    norm = math.sqrt(squares[0] + rest)
+    if not norm > 0:
+        norm = 1.0
+    # numpy's complex division (Smith's) by (norm, 0): ratio 0, scale 1 / norm
+    scale = 1.0 / (norm + 0.0 * 0.0)
+    return [complex((a + b * 0.0) * scale, (b - a * 0.0) * scale) for a, b in zip(re, im)]
 
 
 def _best_reach(search: _Search, alpha: float, rng, start, n_samples: int):
@@ -274,14 +308,18 @@ def _best_reach(search: _Search, alpha: float, rng, start, n_samples: int):
     i = int(np.nanargmax(values))
     best, x_best = float(values[i]), theta[i]
     if best < 1.0 and search.n_params:
-        res = scipy.optimize.minimize(
-            lambda t: -search.reach_one(t, alpha),
-            x_best,
-            method="Nelder-Mead",
-            options={"maxiter": 40 * search.n_params, "xatol": 1e-5, "fatol": 1e-7},
-        )
-        if -res.fun > best:
-            best, x_best = float(-res.fun), res.x
+        # scipy's Nelder-Mead to the bit (maxiter 40 n, xatol 1e-5, fatol 1e-7); a singular
+        # solve is NaN, which reach_one hands to numpy's path
+        with np.errstate(invalid="ignore"):
+            x, fun = nelder_mead(
+                lambda t: -search.reach_one(t, alpha),
+                x_best,
+                maxiter=40 * search.n_params,
+                xatol=1e-5,
+                fatol=1e-7,
+            )
+        if -fun > best:
+            best, x_best = float(-fun), x
     return best, x_best
 
 

@@ -23,6 +23,7 @@ import scipy.optimize
 import slycot
 import slycot.exceptions
 
+from biped_zmp.design.freqresp import laub_points, near_max, screening_response
 from biped_zmp.design.weights import (
     MixedSensitivityWeights,
     OuterLoopScaling,
@@ -171,16 +172,32 @@ def _block_diag(mats):
     return scipy.linalg.block_diag(*mats) if mats else np.zeros((0, 0))
 
 
+def _gains(resp: np.ndarray, noutputs: int) -> np.ndarray:
+    """The 2-norm over outputs of a single-input response, per frequency."""
+    resp = np.asarray(resp).reshape(noutputs, -1)
+    return np.sqrt(np.sum(np.abs(resp) ** 2, axis=0))
+
+
 def _grid_peak(sys: ct.StateSpace, grid: np.ndarray) -> tuple[float, float]:
     def gain(w):
         resp = np.atleast_1d(sys(1j * np.atleast_1d(w)))
         # resp has shape (noutputs, ninputs, nw) for MIMO, (nw,) for SISO
-        resp = np.asarray(resp).reshape(sys.noutputs, -1)
-        return np.sqrt(np.sum(np.abs(resp) ** 2, axis=0))
+        return _gains(resp, sys.noutputs)
 
-    mags = gain(grid)
-    i = int(np.argmax(mags))
-    best, w_best = float(mags[i]), float(grid[i])
+    # The whole grid screened at once, then the points that can hold its maximum as
+    # python-control evaluates the grid (slycot tb05ad, reduced at the grid's first
+    # frequency): the maximum is python-control's to the bit.
+    fast, bound = screening_response(sys, grid)
+    fast_gains = _gains(fast, sys.noutputs)
+    bound *= math.sqrt(sys.noutputs)  # on the 2-norm over the outputs
+    top = near_max(fast_gains, bound)
+    values = _gains(laub_points(sys, grid[0], grid[top]), sys.noutputs)
+    if np.any(np.abs(values - fast_gains[top]) > bound + 1e-9 * np.max(values)):
+        top = np.arange(grid.size)  # the screen is off: every point as python-control
+        values = gain(grid)
+    j = int(np.argmax(values))
+    i, best = int(top[j]), float(values[j])
+    w_best = float(grid[i])
     lo = np.log10(grid[max(i - 1, 0)])
     hi = np.log10(grid[min(i + 1, len(grid) - 1)])
     if hi > lo:
