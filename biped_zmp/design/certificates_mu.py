@@ -268,8 +268,8 @@ def _solve_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _fma(x: float, y: float, z: float) -> float:
-    """x y + z rounded once, as the fused multiply-add numpy's SIMD complex multiply uses
-    (exact in integers, then Python's correctly rounded integer division)."""
+    """x y + z rounded once (exact in integers, then Python's correctly rounded integer
+    division): the fused multiply-add of numpy's SIMD complex multiply."""
     if x == 0.0 or y == 0.0:
         return x * y + z
     nx, dx = x.as_integer_ratio()
@@ -278,21 +278,37 @@ def _fma(x: float, y: float, z: float) -> float:
     return (nx * ny * dz + nz * dx * dy) / (dx * dy * dz)
 
 
+def _numpy_abs2():
+    """How numpy's complex multiply rounds (c^H c).real on this machine: fused (its SIMD
+    loops with FMA), plain (re re + im im), or neither (None: the one-point reach then
+    leaves the direction to numpy)."""
+    v = np.random.default_rng(0).uniform(-4.0, 4.0, (2, 256))
+    c = v[0] + 1j * v[1]
+    got = (c.conj() * c).real.tolist()
+    pairs = list(zip(v[0].tolist(), v[1].tolist()))
+    fused = [_fma(a, a, b * b) for a, b in pairs]
+    plain = [a * a + b * b for a, b in pairs]
+    if got == fused:
+        return lambda a, b: _fma(a, a, b * b)
+    if got == plain:
+        return lambda a, b: a * a + b * b
+    return None
+
+
+_ABS2 = _numpy_abs2()
+
+
 def _unit_direction(v: list):
-    """:meth:`_Search._unit` of one vector of 2 size parameters (size 2-8), as Python complex
-    numbers with the same bits: (c^H c).real per entry is numpy's complex multiply,
-    fma(re, re, im im); add.reduce adds the first entry to the sum of the rest; c / norm is
-    numpy's complex division by norm + 0j.  None if a parameter is not finite (the caller
-    then takes numpy's path)."""
-    size = len(v) // 2
-    if not 2 <= size <= 8 or not all(map(math.isfinite, v)):
+    """:meth:`_Search._unit` of one vector of 2 size parameters (size 2), as Python complex
+    numbers with the same bits: (c^H c).real per entry as numpy's complex multiply rounds it
+    (:func:`_numpy_abs2`); add.reduce of two entries is their sum; c / norm is numpy's
+    complex division by norm + 0j.  None where numpy's own path should decide (a parameter
+    not finite or huge, another size, an unknown rounding)."""
+    if len(v) != 4 or _ABS2 is None or not all(abs(x) < 1e150 for x in v):
         return None
-    re, im = v[:size], v[size:]
-    squares = [_fma(a, a, b * b) for a, b in zip(re, im)]
-    rest = 0.0
-    for sq in squares[1:]:
-        rest += sq
-    norm = math.sqrt(squares[0] + rest)
+    re, im = v[:2], v[2:]
+    squares = [_ABS2(a, b) for a, b in zip(re, im)]
+    norm = math.sqrt(squares[0] + squares[1])
     if not norm > 0:
         norm = 1.0
     # numpy's complex division (Smith's) by (norm, 0): ratio 0, scale 1 / norm
