@@ -432,9 +432,30 @@ def test_claim_figures_are_the_claims_figure_ids():
 def test_evidence_table_has_a_row_per_case_and_the_why():
     settling = ct.claim_list(sample_metrics())[0]
     t = ct.evidence_table(settling)
-    assert t.columns == ["case", "item", "settling into \u00b10.002", "criterion", "why not"]
+    assert t.columns == ["case", "item", "settling into \u00b10.002", "status", "why"]
     assert t.rows[2] == ["m2", "placed", "3.09 s", "misses", "3.09 s > 3 s"]
     assert t.rows[1][2] == "not reached"
+
+
+def test_evidence_table_prints_a_row_not_judged_by_its_status():
+    """ok None rows print what they are (untested, infeasible) from the row's status, a row
+    with no status "reported"; a judged row cannot carry an unjudged status."""
+    v = (R.Value("v", 1.0),)
+    rows = (
+        R.Evidence("a", "x", v, None, "untested: at the rail", "untested"),
+        R.Evidence("b", "x", v, None, "infeasible: beyond the reach", "infeasible"),
+        R.Evidence("c", "x", v, None, "beside the claim"),
+        R.Evidence("d", "x", v, True),
+    )
+    claim = R.Claim("X.y", "c", '"w"', "p", "r", v, rows, "pass")
+    t = ct.evidence_table(claim)
+    assert [r[-2] for r in t.rows] == ["untested", "infeasible", "reported", "meets"]
+    back = R.claims_from_json(R.to_json([claim]))[0]
+    assert [e.status for e in back.evidence] == ["untested", "infeasible", "reported", "meets"]
+    with pytest.raises(ValueError, match="status 'untested' with ok = True"):
+        R.Evidence("e", "x", v, True, "", "untested")
+    with pytest.raises(ValueError, match="status 'passed'"):
+        R.Evidence("e", "x", v, None, "", "passed")
 
 
 def test_metrics_json_round_trips_typed():

@@ -149,16 +149,17 @@ def _check_row(c, held_out: bool) -> Evidence:
         Value("peak true ZMP", float(c.peak_true_zmp), digits=3),
     )
     gap = _actuator_gap(c.planned_overload_max_V, c.trunk_on_rail_fraction)
+    status = ""
     if not held_out:
         why = "in-sample: the variant was chosen on this duration" + (f"; {gap}" if gap else "")
         ok = None
     elif gap:
-        ok, why = None, f"untested: {gap}"
+        ok, why, status = None, f"untested: {gap}", "untested"
     else:
         ok = c.survived
         why = "" if ok else f"the foot tips at {c.rotation_time_s:.2f} s under {impulse.number()}"
     item = f"re-planning loop ({c.variant}), {'held out' if held_out else 'in-sample'}"
-    return Evidence(_label(c.push_duration_s), item, values, ok, why)
+    return Evidence(_label(c.push_duration_s), item, values, ok, why, status)
 
 
 def quasi_static_push_claim(

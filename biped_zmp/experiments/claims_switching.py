@@ -180,6 +180,7 @@ def bumpless_evidence(case_name: str, sw) -> Evidence:
         ),
         sw.passed if sw.compared else None,
         "; ".join(th_fail),
+        "" if sw.compared else "untested",
     )
 
 

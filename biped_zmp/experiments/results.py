@@ -21,6 +21,7 @@ from biped_zmp.util.jsonio import to_jsonable
 __all__ = [
     "SCHEMA_VERSION",
     "VERDICTS",
+    "EVIDENCE_STATUSES",
     "Value",
     "seconds",
     "zmp_value",
@@ -57,6 +58,9 @@ SCHEMA_VERSION = 2
 #: never showed what the claim is about (a claim on switching judged on a run with no
 #: switch: ``untested``, with the reason in its ``fail_text``).
 VERDICTS = ("pass", "fail", "infeasible", "untested")
+#: What one evidence row of a claim is (:class:`Evidence`): judged (``meets``, ``misses``)
+#: or not (``untested``, ``infeasible``, ``reported``).
+EVIDENCE_STATUSES = ("meets", "misses", "untested", "infeasible", "reported")
 #: What a claim judges: ``paper`` a claim the paper makes of its own loop; ``project`` a
 #: feature this project adds where the paper prints nothing (its bumpless transfer, the
 #: re-planning loop on one foot), judged by the same rules but not a reproduction.
@@ -170,14 +174,32 @@ def zmp_value(name: str, value, signed: bool = False, digits: int = 2) -> Value:
 @dataclass(frozen=True)
 class Evidence:
     """One per-case (per-event, per-joint) row of a claim: its values, whether the row meets
-    the claim's criterion (None: reported, not judged) and, for a row that misses, why, as a
-    comparison of its own value against the criterion's limit (``3.09 s > 3 s``)."""
+    the claim's criterion (None: not judged) and, for a row that misses, why, as a
+    comparison of its own value against the criterion's limit (``3.09 s > 3 s``).
+
+    ``status`` (:data:`EVIDENCE_STATUSES`) says what the row is: ``meets`` / ``misses`` for
+    a judged row (set from ``ok``); for a row not judged, ``untested`` (the run did not show
+    what the criterion is about, or the actuators did not do what the claim assumes),
+    ``infeasible`` (no plant or actuator could meet it) or ``reported`` (shown beside the
+    judged rows, the default)."""
 
     case: str
     item: str = ""  # the event ("placed"), the joint ("ankle") or "" for the whole case
     values: tuple[Value, ...] = ()
     ok: bool | None = None
     why: str = ""
+    status: str = ""  # one of EVIDENCE_STATUSES; "" takes it from ``ok`` (None: "reported")
+
+    def __post_init__(self):
+        judged = {True: "meets", False: "misses"}.get(self.ok)
+        allowed = (judged,) if judged else EVIDENCE_STATUSES[2:]
+        status = self.status or (judged or "reported")
+        if status not in allowed:
+            raise ValueError(
+                f"evidence {self.label!r}: status {self.status!r} with ok = {self.ok} is "
+                f"outside the allowed range {allowed}"
+            )
+        object.__setattr__(self, "status", status)  # frozen: set once, here
 
     @property
     def label(self) -> str:

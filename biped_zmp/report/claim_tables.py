@@ -120,8 +120,8 @@ def claim_figure_stems(claim: Claim, entry, stems: list[str]) -> list[str]:
 
 
 def evidence_table(claim: Claim) -> Table | None:
-    """The claim's per-case evidence rows: case, item, each value, whether it meets the
-    criterion and why not."""
+    """The claim's per-case evidence rows: case, item, each value, the row's status (meets,
+    misses, or for a row not judged untested, infeasible or reported) and why."""
     if not claim.evidence:
         return None
     names = []
@@ -132,13 +132,12 @@ def evidence_table(claim: Claim) -> Table | None:
     rows = []
     for e in claim.evidence:
         by = {v.name: v.number() for v in e.values}
-        ok = {True: "meets", False: "misses", None: "reported"}[e.ok]
         rows.append(
-            [e.case, pretty(e.item)] + [by.get(n, DASH) for n in names] + [ok, pretty(e.why)]
+            [e.case, pretty(e.item)] + [by.get(n, DASH) for n in names] + [e.status, pretty(e.why)]
         )
     return Table(
         f"{claim.id}: evidence",
-        ["case", "item"] + [pretty(n) for n in names] + ["criterion", "why not"],
+        ["case", "item"] + [pretty(n) for n in names] + ["status", "why"],
         rows,
         numeric=set(range(2, 2 + len(names))),
         anchor=f"evidence-{claim.id}",
