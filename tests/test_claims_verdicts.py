@@ -17,10 +17,13 @@ from biped_zmp.experiments.bumpless import (
     SwitchJudgement,
     SwitchTrace,
 )
+from biped_zmp.experiments.catalog import NO_SWITCHING_LOOP
 from biped_zmp.experiments.claims import CLAIMS
 from biped_zmp.experiments.claims_periodic import claims_e3, claims_e4, claims_e5
+from biped_zmp.experiments.claims_sliding import sliding_claim
 from biped_zmp.experiments.runs import ClaimContext
 from biped_zmp.experiments.scenarios import load_scenario
+from biped_zmp.paper.equations import SAMPLE_PERIOD_S
 
 CAL = "printed_ratio"
 
@@ -264,7 +267,8 @@ def test_e1_settling_counts_the_cases_outside_the_reach_as_infeasible_rows(ctx):
         return _case(_loop(0.02, events=closed), _loop(0.02, events=opened))
 
     metrics = {"m05_front": case(1.5, 2.5, 0.0216), "m2_front": case(None, None, 0.01)}
-    claims = _by_id(CLAIMS["E1"](sset, metrics, None, ctx))
+    runs = _sliding_runs(sset, _phi_with_exits([]), _phi_with_exits([]), rail_fraction=0.0)
+    claims = _by_id(CLAIMS["E1"](sset, metrics, runs, ctx))
     c = claims["E1.settling"]
     assert c.verdict == "pass", c.reason
     assert [e.ok for e in c.evidence] == [True, True, None, None]
@@ -276,7 +280,97 @@ def test_e1_settling_counts_the_cases_outside_the_reach_as_infeasible_rows(ctx):
     assert peak.verdict == "fail" and peak.value("by up to").number() == "10\u00a0%"
     # One judged event outside 1-3 s fails the claim.
     metrics["m05_front"] = case(3.2, 2.5, 0.0216)
-    assert CLAIMS["E1"](sset, metrics, None, ctx)[0].verdict == "fail"
+    assert CLAIMS["E1"](sset, metrics, runs, ctx)[0].verdict == "fail"
+
+
+# ------------------------------------------------------------------------------------------
+# E1.sliding: the law against its k_s = 0 counterfactual, per event window and joint.
+# ------------------------------------------------------------------------------------------
+_T = np.arange(0.0, 9.0, SAMPLE_PERIOD_S)  # a 9 s E1 run sampled at the controller's 0.9 ms
+_WINDOWS = ((1.0, 5.0), (5.0, 9.0))  # mass placed at 1 s, removed at 5 s
+
+
+def _phi_with_exits(lengths, start_s=2.0, gap_samples=50):
+    """Sliding variables [motor rad/s] inside the 20 rad/s band but for runs of ``lengths``
+    samples at 30 rad/s (in each window, from ``start_s`` after its start, ``gap_samples``
+    apart), both joints alike."""
+    phi = np.full(_T.size, 5.0)
+    for w0, _ in _WINDOWS:
+        k = int(np.searchsorted(_T, w0 + start_s))
+        for n in lengths:
+            phi[k : k + n] = 30.0
+            k += n + gap_samples
+    return np.vstack([phi, phi])
+
+
+class _Log:
+    def __init__(self, phi, volts):
+        self.t = _T
+        self._signals = {"sliding_variables": phi, "motor_voltage_V": volts}
+
+    def __getitem__(self, name):
+        return self._signals[name]
+
+
+def _sliding_runs(sset, phi_law, phi_cf, rail_fraction):
+    """Runs of every case of ``sset``: the law's and the k_s = 0 counterfactual's sliding
+    variables, the amplifier at its 12 V rail on the first ``rail_fraction`` of each
+    window's samples."""
+    volts = np.zeros((2, _T.size))
+    for w0, w1 in _WINDOWS:
+        k0, k1 = np.searchsorted(_T, (w0, w1))
+        volts[:, k0 : k0 + int(rail_fraction * (k1 - k0))] = 12.0
+    runs = {}
+    for c in sset.cases:
+        runs[(c.name, "closed")] = SimpleNamespace(log=_Log(phi_law, volts))
+        runs[(c.name, NO_SWITCHING_LOOP)] = SimpleNamespace(log=_Log(phi_cf, volts))
+    return runs
+
+
+def _sliding(phi_law, phi_cf, rail_fraction=0.0):
+    sset = load_scenario("e1_load_steps").subset(["m2_front"])
+    events = [
+        R.EventMetrics(time_s=w0, kind=k, window_s=(w0, w1))
+        for (w0, w1), k in zip(_WINDOWS, ("load_placed", "load_removed"))
+    ]
+    metrics = {"m2_front": _case(_loop(0.02, events=events))}
+    runs = _sliding_runs(sset, phi_law, phi_cf, rail_fraction)
+    return sliding_claim(sset, metrics, runs, 12.0)
+
+
+def test_e1_sliding_passes_where_the_law_keeps_more_inside_than_k_s_0():
+    """Law: never outside; k_s = 0: 400 of the window's 4445 samples outside (9 points
+    less inside, far above roundoff's 1 point): every window and joint attracts, pass."""
+    c = _sliding(_phi_with_exits([]), _phi_with_exits([100] * 4))
+    assert [e.status for e in c.evidence] == ["meets"] * 4
+    assert c.verdict == "pass" and c.value("event windows judged").value == 4
+
+
+def test_e1_sliding_fails_where_the_counterfactual_holds_the_band_as_well():
+    """The same sliding variables with and without the switching term: no gain, fail."""
+    phi = _phi_with_exits([3, 5])
+    c = _sliding(phi, phi)
+    assert c.verdict == "fail" and {e.status for e in c.evidence} == {"misses"}
+    assert "within roundoff's 1.0 points / 2 samples" in c.evidence[0].why
+
+
+def test_e1_sliding_counts_a_return_three_samples_sooner_and_not_two():
+    """Equal fractions inside (4 samples outside each): the law's longest exit of 1 sample
+    against k_s = 0's 4 is three samples sooner (meets); 2 against 4 is two, roundoff's
+    spread (misses)."""
+    assert _sliding(_phi_with_exits([1, 1, 1, 1]), _phi_with_exits([4])).verdict == "pass"
+    assert _sliding(_phi_with_exits([2, 2]), _phi_with_exits([4])).verdict == "fail"
+
+
+def test_e1_sliding_is_untested_where_the_amplifier_sits_at_its_rail():
+    """At the rail on 60 % of each window's samples (more than half): every row untested,
+    the verdict untested, though the law would pass against k_s = 0; at 40 % judged."""
+    law, cf = _phi_with_exits([]), _phi_with_exits([100] * 4)
+    c = _sliding(law, cf, rail_fraction=0.6)
+    assert {e.status for e in c.evidence} == {"untested"} and c.verdict == "untested"
+    assert c.reason.startswith("untested: on every event window the amplifier is at its 12 V")
+    assert c.reason.endswith("(judged anyway against k_s = 0 it would pass)")
+    assert _sliding(law, cf, rail_fraction=0.4).verdict == "pass"
 
 
 def test_a_claim_with_an_untested_row_keeps_it_out_of_the_reason():

@@ -189,7 +189,7 @@ def test_an_interrupted_job_keeps_what_was_finished(tmp_path, monkeypatch):
     )
     X.run_experiment(short, tmp_path)
     files = sorted((tmp_path / "runs").glob("*.npz"))
-    assert len(files) == 2
+    assert len(files) == 3  # closed, open and the sliding counterpart
     open_key = X.run_key(short.cases[0], "open")
     (tmp_path / "runs" / f"{open_key}.npz").unlink()
     calls = []
@@ -328,16 +328,15 @@ def test_slow_e1_peak_claim_follows_the_metrics(full):
 
 
 @pytest.mark.slow
-def test_slow_e1_sliding_surfaces_attract(full):
-    r = full["e1_load_steps"]
-    for case in r.scenario_set.cases:
-        sl = r.metrics[case.name].closed.sliding
-        for joint in ("ankle", "trunk"):
-            assert (
-                1 - getattr(sl, joint).fraction_outside >= case.metrics.sliding_inside_fraction_min
-            )
-            assert getattr(sl, joint).longest_exit_s <= case.metrics.sliding_exit_max_s
-    assert _claim(r, "E1.sliding").verdict == "pass"
+def test_slow_e1_sliding_is_untested_at_the_rail(full):
+    """Every E1 event window has the amplifier at its rail on most samples (the sampled
+    loop with the printed gains chatters between the rails): E1.sliding is untested, with a
+    counterfactual row per window and joint."""
+    c = _claim(full["e1_load_steps"], "E1.sliding")
+    n_windows = 2 * 2 * len(full["e1_load_steps"].scenario_set.cases)  # 2 events x 2 joints
+    assert len(c.evidence) == n_windows
+    assert c.verdict == "untested"
+    assert {e.status for e in c.evidence} == {"untested"}
 
 
 @pytest.mark.slow

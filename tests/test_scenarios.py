@@ -6,6 +6,8 @@ import textwrap
 
 import pytest
 
+from biped_zmp.controllers.inner_loop import SlidingModeGains
+from biped_zmp.experiments.catalog import NO_SWITCHING_LOOP
 from biped_zmp.experiments.scenarios import (
     CONTROLLERS,
     Scenario,
@@ -44,17 +46,35 @@ def test_the_six_experiments_are_shipped_and_load():
             assert isinstance(config, CascadeConfig)
 
 
-def test_e1_has_every_mass_and_side_placed_and_removed_with_open_loop_counterparts():
+def test_e1_has_every_mass_and_side_placed_and_removed_with_both_counterparts():
     s = load_scenario("e1_load_steps")
     combos = set()
     for case in s.cases:
         (ld,) = case.disturbances.foot_loads
         combos.add((ld.mass_kg, ld.position_m))
         assert ld.remove_time_s is not None and ld.remove_time_s < case.duration_s
-        assert case.loops == ["closed", "open"]
+        assert case.loops == ["closed", "open", NO_SWITCHING_LOOP]
         assert [e["kind"] for e in scenario_events(case)] == ["load_placed", "load_removed"]
     # Paper section 8: 0.5, 1 and 2 kg at the front and rear of the foot (edges +-0.10 m).
     assert combos == {(m, x) for m in (0.5, 1.0, 2.0) for x in (0.09, -0.08)}
+
+
+def test_the_sliding_counterpart_is_the_same_run_without_the_switching_term():
+    """Its configuration differs from the closed loop's in k_s = 0 alone (eq. 6); a file
+    asking for it without a closed loop, or an E1 case without it, is refused by name."""
+    case = load_scenario("e1_load_steps").cases[0]
+    law = scenario_to_config(case)
+    cf = scenario_to_config(case, switching=False)
+    assert cf.inner_loop.k_s == (0.0, 0.0) and law.inner_loop == SlidingModeGains()
+    assert dataclasses.replace(cf, inner_loop=law.inner_loop) == law
+    with pytest.raises(ValueError, match="sliding_counterpart"):
+        dataclasses.replace(case, closed_loop=False, open_loop_counterpart=False).validate()
+    sset = load_scenario("e1_load_steps")
+    bare = dataclasses.replace(
+        sset, cases=[dataclasses.replace(sset.cases[0], sliding_counterpart=False)]
+    )
+    with pytest.raises(ValueError, match="sliding_counterpart"):
+        bare.validate()
 
 
 def test_e5_compares_the_paper_feedforward_with_none_and_e6_starts_outside_the_flat_region():

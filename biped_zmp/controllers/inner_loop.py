@@ -120,12 +120,16 @@ class SlidingModeGains:
     def __post_init__(self):
         for name in ("e_rk", "k_l", "k_s", "s_a", "lam"):
             value = getattr(self, name)
+            # k_s = 0 is the law without its switching term K_s v(s) (eq. 6): the
+            # counterfactual that tells the sliding-mode attraction from the linear K_l s.
+            zero_ok = name == "k_s"
             ok = (
                 isinstance(value, (tuple, list))
                 and len(value) == 2
-                and all(_finite(v) and v > 0 for v in value)
+                and all(_finite(v) and (v > 0 or (zero_ok and v == 0)) for v in value)
             )
-            require(ok, f"SlidingModeGains.{name}", "two finite numbers > 0", value)
+            allowed = "two finite numbers >= 0" if name == "k_s" else "two finite numbers > 0"
+            require(ok, f"SlidingModeGains.{name}", allowed, value)
         check_positive("SlidingModeGains.sample_period_s", self.sample_period_s, unit="s")
         v = self.voltage_limit_V
         require(

@@ -15,6 +15,7 @@ __all__ = [
     "EXPERIMENT_OPTIONAL_CASES",
     "SCENARIO_ALIASES",
     "CAMPAIGN_PATHS",
+    "NO_SWITCHING_LOOP",
     "list_scenarios",
 ]
 
@@ -36,13 +37,19 @@ CONTROLLERS = ("eq16", "eq15", "ours", "eq16+end", "ours+end")
 #: Where a run is simulated: the Drake diagram (the reference) or the compiled kernel.
 BACKENDS = ("drake", "kernel")
 
+#: The run of a case with ``sliding_counterpart``: its closed loop with the sliding-mode
+#: law's switching term K_s v(s) removed (k_s = 0, Caballero et al. 2004, sec. 6, eq. 6),
+#: the counterfactual E1.sliding compares the attraction of the quasi-sliding band against.
+NO_SWITCHING_LOOP = "closed_no_switching"
+
 #: The cases each experiment's claims (:mod:`biped_zmp.experiments.claims`) read, checked
 #: when a file is loaded, before anything runs: ``{experiment: {case name: what it needs}}``.
 #: ``"*"`` stands for every case (E1) and ``"[0]"`` for the first case (E2, E4), whatever
 #: their names.  Needs: ``closed`` (a closed-loop run), ``open`` (the open-loop
-#: counterpart), ``platform_sinusoid``, ``ankle_sinusoid`` (that disturbance).
+#: counterpart), ``no_switching`` (the run without the law's switching term,
+#: :data:`NO_SWITCHING_LOOP`), ``platform_sinusoid``, ``ankle_sinusoid`` (that disturbance).
 EXPERIMENT_CASES = {
-    "E1": {"*": ("closed",)},
+    "E1": {"*": ("closed", "no_switching")},
     "E2": {"[0]": ("closed",)},
     "E3": {"one_sided": ("closed", "open", "platform_sinusoid")},
     "E4": {"[0]": ("closed", "open")},

@@ -20,6 +20,7 @@ from biped_zmp.experiments.claim_bounds import (
     uncertainty_bound_at,
 )
 from biped_zmp.experiments.claims_periodic import claims_e3, claims_e4, claims_e5
+from biped_zmp.experiments.claims_sliding import sliding_claim
 from biped_zmp.experiments.claims_switching import claims_e6
 from biped_zmp.experiments.results import Claim, Evidence, Value, seconds, zmp_value
 from biped_zmp.experiments.run_metrics import SETTLING_AVERAGE_S
@@ -92,7 +93,7 @@ def _settling_row(case_name, ev, ratio):
 def _claims_e1(sset, metrics, runs, ctx):
     params = calibrated_prototype(ctx.calibration)
     auth = ctx.authority
-    settle_rows, peak_rows, sliding_rows, findings, in_reach, times = [], [], [], [], [], []
+    settle_rows, peak_rows, findings, in_reach, times = [], [], [], [], []
     peak_lags = []
     for case in sset.cases:
         cm = metrics[case.name]
@@ -122,6 +123,7 @@ def _claims_e1(sset, metrics, runs, ctx):
                     dataclasses.replace(
                         row,
                         ok=None,
+                        status="infeasible",
                         why=f"infeasible: static shift {shift:+.4f} is {ratio:.2f} x the "
                         f"trunk's static reach {reach:.4f} on its side",
                     )
@@ -144,38 +146,6 @@ def _claims_e1(sset, metrics, runs, ctx):
                         "" if ok else ("closed-loop peak above the open loop's"),
                     )
                 )
-        ms = case.metrics
-        for joint, st in closed.sliding.joints().items():
-            inside = 1.0 - st.fraction_outside
-            ok = (
-                inside >= ms.sliding_inside_fraction_min
-                and st.longest_exit_s <= ms.sliding_exit_max_s
-            )
-            why = []
-            if inside < ms.sliding_inside_fraction_min:
-                why.append(
-                    f"inside {100 * inside:.1f} % < {100 * ms.sliding_inside_fraction_min:.0f} %"
-                )
-            if st.longest_exit_s > ms.sliding_exit_max_s:
-                why.append(
-                    f"longest exit {1e3 * st.longest_exit_s:.0f} ms > "
-                    f"{1e3 * ms.sliding_exit_max_s:.0f} ms"
-                )
-            sliding_rows.append(
-                Evidence(
-                    case.name,
-                    joint,
-                    (
-                        Value("inside the band", inside, "%", decimals=0),
-                        Value("exits", st.exits, step=50),
-                        Value("longest exit", 1e3 * st.longest_exit_s, "ms", decimals=1),
-                        Value("max |phi|", st.max_abs_phi, "motor rad/s", step=50),
-                        Value("at the voltage rail", st.fraction_at_voltage_limit, "%", step=10),
-                    ),
-                    ok,
-                    ", ".join(why),
-                )
-            )
     done = [t for t in times if t is not None]
     bands = sorted({r.values[0].name for r in settle_rows})
     judged = [r for r in settle_rows if r.ok is not None]
@@ -251,65 +221,7 @@ def _claims_e1(sset, metrics, runs, ctx):
             cases=tuple(c.name for c in sset.cases),
         )
     )
-    ms = sset.cases[0].metrics
-    s_a = sorted({float(v) for c in sset.cases for v in metrics[c.name].closed.sliding.s_a})
-    voltage = params.ankle_motor.voltage_limit_V
-    sl_ok = all(r.ok for r in sliding_rows)
-    rails = [r.values[4].value for r in sliding_rows if r.values[4].value is not None]
-    claims.append(
-        Claim(
-            id="E1.sliding",
-            claim=f"the sliding surfaces phi_i = 0 attract the joint errors: |phi_i| <= s_a "
-            f"on >= {100 * ms.sliding_inside_fraction_min:.0f} % of the samples after "
-            f"{ms.sliding_start_s} s, and excursions outside the band return within "
-            f"{1e3 * ms.sliding_exit_max_s:.0f} ms (Fig. 22)",
-            paper_words='"the attraction effect exerted by the quasi-sliding planes ... on the '
-            "system states is noticeable ... in the presence of a large disturbance, one of the "
-            'states escapes from the quasi-sliding region, but it returns very quickly" '
-            "(sec. 8.1, Fig. 22)",
-            paper_value="errors attracted, quick return",
-            reading="Attraction: the fraction of samples inside the quasi-sliding band s_a; "
-            "'returns very quickly': the longest excursion outside it. Beside it, the fraction "
-            f"of samples with the amplifier at its {voltage:g} V rail: a relay at its rail "
-            "holds the state in the band by chattering, not by a linear sliding motion.",
-            values=(
-                # "At least" and "below" statements at a resolution coarser than the
-                # roundoff ensemble's spread of these chatter statistics (docs/experiments.md).
-                Value(
-                    "inside the band at least",
-                    min((r.values[0].value for r in sliding_rows), default=None),
-                    "%",
-                    step=5,
-                    rounding="down",
-                ),
-                Value(
-                    "longest exit below",
-                    max((r.values[2].value for r in sliding_rows), default=None),
-                    "ms",
-                    step=10,
-                    rounding="up",
-                ),
-                Value(
-                    f"amplifier at its {voltage:g} V rail on more than",
-                    min(rails, default=None),
-                    "%",
-                    step=25,
-                    rounding="down",
-                ),
-            ),
-            evidence=tuple(sliding_rows),
-            verdict=sl_ok,
-            figures=("fig22_phase_portraits",),
-            notes=()
-            if sl_ok
-            else (
-                f"the {voltage:g} V amplifier limit makes the loop chatter in a band whose edge "
-                f"is near s_a = {'/'.join(f'{v:g}' for v in s_a)} (docs/inner_loop.md); "
-                "excursions above are the chatter peaks, not disturbance-driven exits",
-            ),
-            cases=tuple(c.name for c in sset.cases),
-        )
-    )
+    claims.append(sliding_claim(sset, metrics, runs, params.ankle_motor.voltage_limit_V))
     return claims
 
 

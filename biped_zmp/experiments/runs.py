@@ -32,7 +32,7 @@ import numpy as np
 from biped_zmp.experiments import results as R
 from biped_zmp.experiments.authority import TrunkAuthority, trunk_authority
 from biped_zmp.experiments.calibration_regulators import regulators_for_calibration
-from biped_zmp.experiments.catalog import BACKENDS
+from biped_zmp.experiments.catalog import BACKENDS, NO_SWITCHING_LOOP
 from biped_zmp.experiments.claims import CLAIMS
 from biped_zmp.experiments.run_metrics import SETTLING_AVERAGE_S, case_metrics, run_metrics
 from biped_zmp.experiments.scenarios import (
@@ -186,7 +186,14 @@ def model_fingerprint() -> str:
 
 def _physics_dict(case: Scenario, loop: str) -> dict:
     d = case.to_dict()
-    for k in ("name", "description", "metrics", "closed_loop", "open_loop_counterpart"):
+    for k in (
+        "name",
+        "description",
+        "metrics",
+        "closed_loop",
+        "open_loop_counterpart",
+        "sliding_counterpart",
+    ):
         d.pop(k)
     if loop == "open":  # the controller does nothing in the open loop
         for k in ("controller", "end_region_offset_motor_rad", "k_ff", "k_ff_rule"):
@@ -217,7 +224,7 @@ def run_key(
     }
     if backend != "drake":  # the Drake runs keep their keys
         payload["backend"] = backend
-    if regulator is not None and loop == "closed":
+    if regulator is not None and loop != "open":
         ss = ct.ss(regulator)
         payload["regulator"] = [np.asarray(m).tolist() for m in (ss.A, ss.B, ss.C, ss.D)]
     text = json.dumps(payload, sort_keys=True, default=repr)
@@ -258,9 +265,12 @@ def simulate_run(
     check_choice("backend", backend, BACKENDS)
     fp = model_fingerprint()
     config = scenario_to_config(
-        case, closed_loop=(loop == "closed"), params=calibrated_prototype(calibration)
+        case,
+        closed_loop=(loop != "open"),
+        params=calibrated_prototype(calibration),
+        switching=(loop != NO_SWITCHING_LOOP),
     )
-    if regulator is not None and loop == "closed":
+    if regulator is not None and loop != "open":
         config = dataclasses.replace(
             config, regulator_centre=regulator, regulator_end=None, regulators=None
         )

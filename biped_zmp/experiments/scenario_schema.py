@@ -22,6 +22,7 @@ from biped_zmp.experiments.catalog import (
     CONTROLLERS,
     EXPERIMENT_CASES,
     EXPERIMENT_OPTIONAL_CASES,
+    NO_SWITCHING_LOOP,
     SCENARIO_DIR,
 )
 from biped_zmp.model.calibrations import printed_static_gain_ratio
@@ -80,6 +81,11 @@ _NEEDS = {
         "open_loop_counterpart",
         "true (the claims compare with the open loop)",
         lambda c: c.open_loop_counterpart,
+    ),
+    "no_switching": (
+        "sliding_counterpart",
+        "true (E1.sliding compares with the law without its switching term)",
+        lambda c: c.sliding_counterpart,
     ),
     "platform_sinusoid": (
         "disturbances.platform_sinusoids",
@@ -229,8 +235,6 @@ class MetricSpec:
     # Sliding-band statistics from here (start-up chatter skipped); the default falls back to
     # 0 in a shorter run (sliding_start_for).
     sliding_start_s: float = _DEFAULT_SLIDING_START_S
-    sliding_inside_fraction_min: float = 0.9  # "attracted": |phi_i| <= s_a on >= this fraction
-    sliding_exit_max_s: float = 0.1  # "returns quickly": no excursion outside s_a longer than
     jump_window_s: float = 0.1  # set-point jump test: increments compared over +- this window
     jump_ratio_max: float = 2.0  # a switch "jumps" if its increment exceeds this x the window's
 
@@ -267,10 +271,6 @@ class MetricSpec:
                 hi_open=True,
                 allowed=f"[0, duration_s = {duration_s}) s",
             )
-        check_number(
-            f"{path}.sliding_inside_fraction_min", self.sliding_inside_fraction_min, 0.0, 1.0
-        )
-        check_number(f"{path}.sliding_exit_max_s", self.sliding_exit_max_s, 0.0, 10.0, lo_open=True)
         check_number(f"{path}.jump_window_s", self.jump_window_s, 0.0, 10.0, lo_open=True)
         check_number(f"{path}.jump_ratio_max", self.jump_ratio_max, 1.0, 1e6)
 
@@ -295,6 +295,9 @@ class Scenario:
     duration_s: float = 5.0
     closed_loop: bool = True  # run the closed loop (ZMP loop on)
     open_loop_counterpart: bool = False  # also run it with the ZMP loop off (inner loop on)
+    # Also run the closed loop with the sliding-mode law's switching term K_s v(s) removed
+    # (k_s = 0, eq. 6): the counterfactual of the quasi-sliding band's attraction (E1).
+    sliding_counterpart: bool = False
     controller: str = "eq16"  # one of CONTROLLERS
     end_region_offset_motor_rad: float = 250.0  # design point of C_red_E ("+end" controllers)
     # How C_red_E is made: "scaled_centre" (the centre regulator over the SMART gain ratio, so
@@ -331,6 +334,12 @@ class Scenario:
                 f"{path}.open_loop_counterpart",
                 "false when closed_loop is false (the run is already open loop)",
                 self.open_loop_counterpart,
+            )
+        if not self.closed_loop and self.sliding_counterpart:
+            fail(
+                f"{path}.sliding_counterpart",
+                "false when closed_loop is false (the counterfactual is a closed loop)",
+                self.sliding_counterpart,
             )
         if self.controller not in CONTROLLERS and not is_schedule_file(self.controller):
             fail(
@@ -400,10 +409,12 @@ class Scenario:
 
     @property
     def loops(self) -> list[str]:
-        """The runs this scenario asks for: ``"closed"`` and/or ``"open"``."""
+        """The runs this scenario asks for: ``"closed"`` and/or ``"open"``, and
+        :data:`NO_SWITCHING_LOOP` with ``sliding_counterpart``."""
         if not self.closed_loop:
             return ["open"]
-        return ["closed", "open"] if self.open_loop_counterpart else ["closed"]
+        loops = ["closed", "open"] if self.open_loop_counterpart else ["closed"]
+        return loops + ([NO_SWITCHING_LOOP] if self.sliding_counterpart else [])
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

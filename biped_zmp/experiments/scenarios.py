@@ -14,6 +14,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+from biped_zmp.controllers.inner_loop import SlidingModeGains
 from biped_zmp.controllers.schedule import load_regulator_schedule
 from biped_zmp.controllers.zmp_controller import ZmpControllerParams
 from biped_zmp.design.chain import design_reduced_regulator, end_regulator, paper_regulator
@@ -168,11 +169,14 @@ def initial_motor_angles(scenario: Scenario, params=None):
     )
 
 
-def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None):
+def scenario_to_config(
+    scenario: Scenario, closed_loop: bool = True, params=None, switching: bool = True
+):
     """The :class:`~biped_zmp.simulation.cascade.CascadeConfig` of one run of ``scenario``.
 
     ``closed_loop=False`` gives the open-loop counterpart: same disturbances and initial
-    state, ZMP loop off (trunk set point held; no feedforward).
+    state, ZMP loop off (trunk set point held; no feedforward).  ``switching=False`` gives
+    the sliding counterpart: the inner loop without its switching term (k_s = 0, eq. 6).
     """
     p = PrototypeParams() if params is None else params
     scenario.validate(scenario.name or "scenario", p)
@@ -223,6 +227,7 @@ def scenario_to_config(scenario: Scenario, closed_loop: bool = True, params=None
         force_noise_std_N=float(d.force_noise_std_N),
         noise_seed=int(d.noise_seed),
         log_period_s=float(scenario.log_period_s),
+        inner_loop=SlidingModeGains() if switching else SlidingModeGains(k_s=(0.0, 0.0)),
     )
 
 

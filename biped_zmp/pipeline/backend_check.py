@@ -47,11 +47,13 @@ def checked_case(scenario_set):
 
 def checked_set(picked):
     """One scenario set of the checked cases ``[(experiment name, case), ...]``, closed loop
-    only (its settling band comes from the kernel's open loop), named ``experiment__case``:
-    the diagram's runs share one worker pool, and a run's cache key is its physics, not its
-    name."""
+    only (its settling band comes from the kernel's open loop; E1's sliding counterfactual
+    stays on the kernel), named ``experiment__case``: the diagram's runs share one worker
+    pool, and a run's cache key is its physics, not its name."""
     cases = [
-        dataclasses.replace(c, name=f"{name}__{c.name}", open_loop_counterpart=False)
+        dataclasses.replace(
+            c, name=f"{name}__{c.name}", open_loop_counterpart=False, sliding_counterpart=False
+        )
         for name, c in picked
     ]
     return cases

@@ -130,6 +130,11 @@ FIELDS = {
         "also run it with the ZMP loop off (inner loop on)",
         "true or false; false when closed_loop is false",
     ),
+    "Scenario.sliding_counterpart": (
+        "also run the closed loop without the sliding-mode law's switching term (k_s = 0, "
+        "eq. 6): E1.sliding's counterfactual",
+        "true or false; false when closed_loop is false",
+    ),
     "Scenario.controller": (
         "the outer-loop regulator (`eq16`/`eq15`: the printed eqs. 16/15; `ours`: our eq. 14 "
         "design reduced by BST; `+end`: scheduled with an end-region regulator)",
@@ -252,14 +257,6 @@ FIELDS = {
     "MetricSpec.sliding_start_s": (
         "sliding-band statistics from here (the default falls back to 0 in a shorter run)",
         "[0, duration_s)",
-    ),
-    "MetricSpec.sliding_inside_fraction_min": (
-        "'attracted': inside the band on at least this fraction",
-        Range(0.0, 1.0),
-    ),
-    "MetricSpec.sliding_exit_max_s": (
-        "'returns quickly': no excursion longer than this",
-        Range(0.0, 10.0, lo_open=True),
     ),
     "MetricSpec.jump_window_s": ("set-point jump test window", Range(0.0, 10.0, lo_open=True)),
     "MetricSpec.jump_ratio_max": ("a switch 'jumps' above this increment ratio", Range(1.0, 1e6)),

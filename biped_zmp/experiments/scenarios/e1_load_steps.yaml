@@ -14,6 +14,9 @@
 #   statistics see every controller sample (the loop chatters at 556 Hz).
 # * Controller: the paper's printed eq. 16 (the cascade default), K_FF irrelevant (no ankle
 #   motion).
+# * Sliding counterpart (every case): the same closed loop with the sliding-mode law's
+#   switching term K_s v(s) removed (k_s = 0, eq. 6), the linear E_RK k_l phi left; E1.sliding
+#   compares the quasi-sliding band's attraction on every event against it (on the kernel).
 # * The paper (sec. 8.1): "To enter a step disturbance to the ZMP it suffices to place or
 #   withdraw single masses on the foot front/rear", from "a number of calibrated weights (0.5,
 #   1, and 2 kg)"; "In both cases it can be seen that the controller has the capability to
@@ -39,6 +42,7 @@ cases:
     duration_s: 9.0
     closed_loop: true
     open_loop_counterpart: true
+    sliding_counterpart: true
     controller: eq16
     log_period_s: 0.0009
     disturbances:
