@@ -225,7 +225,7 @@ def test_margins_print_to_two_significant_digits():
 
 
 def test_e3_in_reach_row_prints_numbers_that_give_its_verdict(ctx):
-    """open 0.0267, closed 0.0166: ratio 0.622, inside 0.35-0.65 (pass); the printed 0.017 /
+    """open 0.0267, closed 0.0166: ratio 0.622, inside 0.25-0.75 (pass); the printed 0.017 /
     0.027 = 0.63 is inside too, and the ratio prints 0.62."""
     e3 = load_scenario("e3_platform_sinusoid")
     metrics = {
@@ -237,8 +237,33 @@ def test_e3_in_reach_row_prints_numbers_that_give_its_verdict(ctx):
     assert c.verdict == "pass"
     printed = [float(v.number()) for v in c.values]
     assert printed == [0.027, 0.017, 0.62]
-    assert 0.35 <= printed[1] / printed[0] <= 0.65
+    assert 0.25 <= printed[1] / printed[0] <= 0.75
     assert _by_id(claims_e3(e3, metrics, None, ctx))["E3.margin"].verdict in ("fail", "infeasible")
+
+
+@pytest.mark.parametrize(
+    "closed, verdict",
+    [(0.0499, "fail"), (0.0501, "pass"), (0.1499, "pass"), (0.1501, "infeasible")],
+)
+def test_e3_band_is_the_papers_0_1_to_its_printed_digit(ctx, closed, verdict):
+    """The paper prints 0.2 -> 0.1 to one significant digit: a closed-loop margin against an
+    open loop of 0.2 passes from 0.05 to 0.15 (what prints 0.1), ratio 0.25-0.75.  Above it
+    the needed static correction 0.25 x 0.2 = 0.05 exceeds eq. 10's most (0.0457 toward the
+    toes): infeasible; below it the loop over-corrects: fail."""
+    e3 = load_scenario("e3_platform_sinusoid")
+    metrics = {"one_sided": _case(_loop(closed, -0.05), _loop(0.2, -0.1))}
+    c = claims_e3(e3.subset(["one_sided"]), metrics, None, ctx)[0]
+    assert c.verdict == verdict, c.reason
+    assert "0.25-0.75" in c.claim and "one significant digit" in c.reading
+
+
+def test_a_bound_prints_its_sides_apart_in_the_inequalitys_direction():
+    """0.95 x 0.0512 = 0.0486 needed against 0.0457: one digit would print 0.04 against
+    0.05, the wrong way round; two digits print 0.048 against 0.046."""
+    b = R.Bound("ZMP correction", 0.0512, 0.0457)
+    assert b.text() == "ZMP correction: needs more than 0.048, at most 0.046 available"
+    assert R.Bound("q", 0.07, 0.0454).text() == "q: needs more than 0.06, at most 0.05 available"
+    assert R.Bound("q", 0.02, 0.0457).text() == "q: needs at most 0.02, more than 0.04 available"
 
 
 # ------------------------------------------------------------------------------------------

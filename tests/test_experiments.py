@@ -23,7 +23,11 @@ from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments import results as R
 from biped_zmp.experiments import runs as X
 from biped_zmp.experiments.authority import trunk_authority
-from biped_zmp.experiments.claims_periodic import RULE_MISS_MAX, TRACKING_INSIDE_MIN
+from biped_zmp.experiments.claims_periodic import (
+    E3_RATIO_MAX,
+    RULE_MISS_MAX,
+    TRACKING_INSIDE_MIN,
+)
 from biped_zmp.experiments.claims_single_support import single_support_claims
 from biped_zmp.experiments.results import zmp_value
 from biped_zmp.experiments.scenarios import load_scenario
@@ -356,14 +360,14 @@ def test_slow_e3_rules_reach_their_targets(full):
 @pytest.mark.slow
 def test_slow_e3_infeasible_exactly_when_the_needed_correction_exceeds_the_bound(full):
     """At the paper's open-loop 0.2 (|S| about 1 at 0.168 Hz) the ratio stays near 1, and
-    the static correction the band's loosest end needs, 0.35 x 0.2 = 0.07, exceeds the most
-    any plant inside eq. 10's set could make (about 0.05): infeasible."""
+    the static correction the band's loosest end needs, 0.25 x 0.2 = 0.05, exceeds the most
+    any plant inside eq. 10's set could make (0.0457 toward the toes): infeasible."""
     c = _by_id(full)["E3.margin"]
     o = full["e3_platform_sinusoid"].metrics["one_sided"].open
     bound = trunk_authority("printed_ratio").uncertainty_bound_by_side
     side = "toward_toes" if o.mean_deviation < 0 else "toward_heel"
     ratio = full["e3_platform_sinusoid"].metrics["one_sided"].closed.margin / o.margin
-    assert ratio > 0.65 and 0.35 * o.margin > bound[side]
+    assert ratio > E3_RATIO_MAX and (1 - E3_RATIO_MAX) * o.margin > bound[side]
     assert c.verdict == "infeasible"
 
 

@@ -16,6 +16,8 @@ from biped_zmp.model.calibrations import calibrated_prototype, printed_static_ga
 from biped_zmp.model.statics import static_zmp_sensitivities
 
 __all__ = [
+    "E3_RATIO_MIN",
+    "E3_RATIO_MAX",
     "TRACKING_INSIDE_MIN",
     "RULE_MISS_MAX",
     "E4_PAPER_BOUND",
@@ -25,6 +27,17 @@ __all__ = [
     "claims_e5",
     "rule_text",
 ]
+
+#: E3's printed margins, "before it was 0.2 and now it is 0.1" (Caballero et al. 2004, sec.
+#: 8.3), each to one significant digit: the 0.1 stands for any closed-loop margin that prints
+#: so, 0.05-0.15 (half a unit of its digit either side), against the open loop's 0.2.  The
+#: ratio closed/open the paper's words support is therefore 0.25-0.75 (its 0.5 within the
+#: printed precision), and a rescaled E3 keeps the same ratio.
+E3_PAPER_OPEN_MARGIN = 0.2
+E3_PAPER_CLOSED_MARGIN = 0.1
+E3_PRINTED_HALF_UNIT = 0.05
+E3_RATIO_MIN = (E3_PAPER_CLOSED_MARGIN - E3_PRINTED_HALF_UNIT) / E3_PAPER_OPEN_MARGIN
+E3_RATIO_MAX = (E3_PAPER_CLOSED_MARGIN + E3_PRINTED_HALF_UNIT) / E3_PAPER_OPEN_MARGIN
 
 #: E4's bound on the closed-loop margin, "kept below 0.1" (Caballero et al. 2004, sec. 8.4).
 E4_PAPER_BOUND = 0.1
@@ -79,16 +92,22 @@ def _e3_claim(cid, sset, metrics, ctx, case_name, what, rescaled=""):
     ratio = c.margin / o.margin
     f = case.disturbances.platform_sinusoids[0].frequency_hz
     s_mag = sensitivity_at(f)
-    ok = 0.35 <= ratio <= 0.65
+    ok = E3_RATIO_MIN <= ratio <= E3_RATIO_MAX
     values = (
         zmp_value("open margin", o.margin),
         zmp_value("closed margin", c.margin),
         Value("ratio", ratio, decimals=2),
     )
     # With the oscillation kept (|S| about 1), the margin falls only by the static correction:
-    # the band's loosest end (0.65) needs a correction of 0.35 x the open-loop margin.
-    bound = feasibility_bound(ctx.authority, -math.copysign(0.35 * o.margin, o.mean_deviation))
-    why = "" if ok else (f"ratio {values[2].number()} " + ("> 0.65" if ratio > 0.65 else "< 0.35"))
+    # the band's loosest end needs a correction of (1 - E3_RATIO_MAX) x the open-loop margin.
+    need = (1.0 - E3_RATIO_MAX) * o.margin
+    bound = feasibility_bound(ctx.authority, -math.copysign(need, o.mean_deviation))
+    if ok:
+        why = ""
+    elif ratio > E3_RATIO_MAX:
+        why = f"ratio {values[2].number()} > {E3_RATIO_MAX:g}"
+    else:
+        why = f"ratio {values[2].number()} < {E3_RATIO_MIN:g}"
     row = Evidence(
         case_name,
         "",
@@ -106,16 +125,28 @@ def _e3_claim(cid, sset, metrics, ctx, case_name, what, rescaled=""):
     lim = c.limits.named()
     if lim:
         notes.append("limits hit (closed loop): " + ", ".join(lim))
-    verdict = "pass" if ok else ("infeasible" if bound.exceeded else "fail")
+    # Infeasible only where the margin stays above the band for want of authority; below it
+    # the loop did more than the paper's 0.1, a miss the bound does not explain.
+    short = ratio > E3_RATIO_MAX and bound.exceeded
+    verdict = "pass" if ok else ("infeasible" if short else "fail")
     reading = (
         "The platform swings to one side of level (tilt step A plus A sin, mean about equal to "
-        f"amplitude) at {f:g} Hz, where |S| = {s_mag:.2f}: the loop can only move the mean. " + what
+        f"amplitude) at {f:g} Hz, where |S| = {s_mag:.2f}: the loop can only move the mean. "
+        + what
+        + f" The paper prints its margins to one significant digit, {E3_PAPER_OPEN_MARGIN:g} "
+        f"open and {E3_PAPER_CLOSED_MARGIN:g} closed: any closed-loop margin from "
+        f"{E3_PAPER_CLOSED_MARGIN - E3_PRINTED_HALF_UNIT:g} to "
+        f"{E3_PAPER_CLOSED_MARGIN + E3_PRINTED_HALF_UNIT:g} prints 0.1, so the ratio the "
+        f"paper supports is {E3_RATIO_MIN:g}-{E3_RATIO_MAX:g}."
     )
     reading += (" " + rule_text(cm.amplitude_rule)) if cm.amplitude_rule else ""
     return Claim(
         id=cid,
-        claim="closed/open ZMP stability margin ratio in 0.35-0.65 under a one-sided platform "
-        "sinusoid (" + what[:1].lower() + what[1:].rstrip(".") + ")",
+        claim=f"closed/open ZMP stability margin ratio in {E3_RATIO_MIN:g}-{E3_RATIO_MAX:g} "
+        "(the paper's 0.2 -> 0.1 to its printed digit) under a one-sided platform sinusoid ("
+        + what[:1].lower()
+        + what[1:].rstrip(".")
+        + ")",
         paper_words=_E3_PAPER,
         paper_value="0.2 \u2192 0.1 (ratio 0.5)",
         reading=reading,

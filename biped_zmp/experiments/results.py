@@ -225,20 +225,35 @@ class Bound:
         return abs(self.needed) > self.available
 
     def text(self) -> str:
-        # One significant digit where that separates the two sides; more where one digit
-        # would print them alike (127 needed against 210 available: "200" and "200").
+        # One significant digit where the printed sides keep the inequality; more where one
+        # digit would print them alike or reversed (127 needed against 210 available: "200"
+        # and "200"; 0.0486 against 0.0457: "0.04" and "0.05").
         for digits in (1, 2, 3):
             if self.exceeded:
-                need = _rounded(0.95 * abs(self.needed), self.unit, math.floor, digits)
-                have = _rounded(self.available, self.unit, math.ceil, digits)
-                head = f"needs more than {need}, at most {have} available"
+                need_x = _rounded_number(0.95 * abs(self.needed), math.floor, digits)
+                have_x = _rounded_number(self.available, math.ceil, digits)
+                head = "needs more than {}, at most {} available"
+                separated = need_x > have_x
             else:
-                need = _rounded(abs(self.needed), self.unit, math.ceil, digits)
-                have = _rounded(self.available, self.unit, math.floor, digits)
-                head = f"needs at most {need}, more than {have} available"
-            if need != have:
+                need_x = _rounded_number(abs(self.needed), math.ceil, digits)
+                have_x = _rounded_number(self.available, math.floor, digits)
+                head = "needs at most {}, more than {} available"
+                separated = need_x < have_x
+            need = _rounded(need_x, self.unit, round, digits)
+            have = _rounded(have_x, self.unit, round, digits)
+            head = head.format(need, have)
+            if separated:
                 break
         return f"{self.quantity}: {head}" + (f" ({self.source})" if self.source else "")
+
+
+def _rounded_number(x: float, rnd, digits: int) -> float:
+    """``x`` rounded by ``rnd`` to ``digits`` significant digits (non-positive or infinite
+    values as they are)."""
+    if x <= 0 or not math.isfinite(x):
+        return x
+    scale = 10.0 ** (math.floor(math.log10(x)) - (digits - 1))
+    return rnd(x / scale) * scale
 
 
 def _rounded(x: float, unit: str, rnd, digits: int = 1) -> str:
@@ -250,9 +265,8 @@ def _rounded(x: float, unit: str, rnd, digits: int = 1) -> str:
     if x <= 0 or not math.isfinite(x):
         return format_value(x, unit)
     scale = 10.0 ** (math.floor(math.log10(x)) - (digits - 1))
-    v = rnd(x / scale) * scale
     decimals = max(0, -int(math.floor(math.log10(scale))))
-    return format_value(float(v), unit, decimals=decimals)
+    return format_value(float(_rounded_number(x, rnd, digits)), unit, decimals=decimals)
 
 
 _CONTINUES = ("of", "to")
