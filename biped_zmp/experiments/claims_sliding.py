@@ -82,12 +82,14 @@ def sliding_row(case: str, item: str, law: WindowStats, cf: WindowStats, voltage
     (:data:`RAIL_MAJORITY`), else it meets when the law keeps more inside or returns faster
     than the counterfactual by more than roundoff's spread."""
     inside, samples = _gains(law, cf)
+    # Steps coarser than a roundoff ensemble moves one window's statistics (1.0 point
+    # inside, 1.8 ms of exit, 1.3 points at the rail): a row prints at most two neighbours.
     values = (
-        Value("inside the band", law.inside_fraction, "%", decimals=1),
-        Value("inside, k_s = 0", cf.inside_fraction, "%", decimals=1),
-        Value("longest exit", 1e3 * law.longest_exit_s, "ms", decimals=1),
-        Value("longest exit, k_s = 0", 1e3 * cf.longest_exit_s, "ms", decimals=1),
-        Value("at the voltage rail", law.rail_fraction, "%", decimals=0),
+        Value("inside the band", law.inside_fraction, "%", step=2),
+        Value("inside, k_s = 0", cf.inside_fraction, "%", step=2),
+        Value("longest exit", 1e3 * law.longest_exit_s, "ms", step=5),
+        Value("longest exit, k_s = 0", 1e3 * cf.longest_exit_s, "ms", step=5),
+        Value("at the voltage rail", law.rail_fraction, "%", step=5),
     )
     if law.rail_fraction > RAIL_MAJORITY:
         why = (
