@@ -16,9 +16,8 @@ from biped_zmp.experiments.campaign_metrics import log_metrics
 from biped_zmp.experiments.campaign_results import run_record
 from biped_zmp.experiments.campaign_setup import campaign_config, error_outcome
 from biped_zmp.simulation.kernel import kernel_inputs
-from biped_zmp.simulation.kernel_batch import _AFTER, _PER_COPY, excitation_tuple
+from biped_zmp.simulation.kernel_batch import run_into
 from biped_zmp.simulation.kernel_log import KERNEL_SIGNALS, LOG_COLUMNS, run_outcome
-from biped_zmp.simulation.kernel_loop import run_loop
 
 __all__ = ["kernel_records"]
 
@@ -42,11 +41,7 @@ def _run(inputs: dict, duration_s: float, log_period_s: float):
     steps = int(math.floor(duration_s / T + 1e-9))
     log_every = max(1, int(round(log_period_s / T)))
     log = _log_buffer(steps // log_every + 2)
-    excite = excitation_tuple(inputs, None)
-    before = [excite if k == "excite" else inputs[k] for k in _PER_COPY]
-    rows, status, stop, cause, signal = run_loop(
-        *before, steps, log_every, *(inputs[k] for k in _AFTER), log
-    )
+    rows, status, stop, cause, signal = run_into(inputs, steps, log_every, log)
     return log, rows, run_outcome(status, stop * T, cause, signal)
 
 

@@ -17,7 +17,7 @@ from biped_zmp.simulation.kernel_log import KERNEL_SIGNALS, LOG_COLUMNS, KernelL
 from biped_zmp.simulation.kernel_loop import run_loop
 from biped_zmp.util.validation import check_number, check_positive, fail
 
-__all__ = ["run_copies", "excitation_tuple", "run_kernels"]
+__all__ = ["run_copies", "excitation_tuple", "run_into", "run_kernels"]
 
 # The arguments of run_loop that differ per copy, in its order (duration and log shared).
 _PER_COPY = (
@@ -66,6 +66,17 @@ def excitation_tuple(inputs: dict, trunk_excitation) -> tuple:
     return (True, float(inputs["trunk0"]), amplitude, frequency)
 
 
+def run_into(inputs: dict, steps: int, log_every: int, log, trunk_excitation=None) -> tuple:
+    """:func:`~biped_zmp.simulation.kernel_loop.run_loop` on one
+    :func:`~biped_zmp.simulation.kernel.kernel_inputs` for ``steps`` samples, logging every
+    ``log_every`` samples into the caller's ``log`` (``LOG_COLUMNS`` rows, at least
+    ``steps // log_every + 2`` columns: a buffer a caller reuses); its ``(rows, status,
+    stop_sample, cause, signal)``."""
+    excite = excitation_tuple(inputs, trunk_excitation)
+    before = [excite if k == "excite" else inputs[k] for k in _PER_COPY]
+    return run_loop(*before, steps, log_every, *(inputs[k] for k in _AFTER), log)
+
+
 def run_kernels(
     inputs_list, duration_s: float, log_period_s: float, *, excitations=None, threads=None
 ) -> list:
@@ -100,10 +111,14 @@ def run_kernels(
     if threads is not None:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     try:
-        run_copies(
-            *(columns[k] for k in _PER_COPY), steps, log_every,
-            *(columns[k] for k in _AFTER), logs, results,
-        )  # fmt: skip
+        # One copy at a time to whichever thread is free: the default splits the copies in
+        # equal halves up front, so a thread the machine's other jobs slow down sets the wall
+        # time.  A copy runs wholly on one thread either way (the same bits).
+        with numba.parallel_chunksize(1):
+            run_copies(
+                *(columns[k] for k in _PER_COPY), steps, log_every,
+                *(columns[k] for k in _AFTER), logs, results,
+            )  # fmt: skip
     finally:
         numba.set_num_threads(previous)
     out = []

@@ -34,16 +34,13 @@ _CONTROLLERS: list = []
 _CONTROLLERS_KEPT = 8
 
 
-def _controller(config: CascadeConfig, trunk0: float):
+def _controller(config: CascadeConfig, trunk0: float, proto):
     """The controller of ``config``'s outer loop; the initial set point only sets the run's
-    initial state and region, not the controller."""
+    initial state and region, not the controller.  ``proto``: the prototype's
+    :class:`_PrototypeSetUp`."""
     # Keyed by the parameters themselves (those a prototype implies when none are given: a
     # campaign's copies differ in their prototype, rarely in these).
-    params = (
-        config.outer_loop
-        if config.outer_loop is not None
-        else default_outer_loop_params(config.prototype)
-    )
+    params = config.outer_loop if config.outer_loop is not None else proto.outer
     key = (
         repr(params),
         config.closed_loop,
@@ -103,6 +100,89 @@ def _filter_steady_state(sensors: ForceSensorParams) -> np.ndarray:
     return steady
 
 
+# What the set-up reads from the prototype alone, for the last few prototype objects.
+_PROTOTYPES: dict = {}
+_PROTOTYPES_KEPT = 256
+
+
+class _PrototypeSetUp:
+    """A prototype's resting points by initial motor angles, its plant constants and its
+    default outer-loop parameters, built when first asked for.  Kept by the object (held
+    here, so that its id keys no other; frozen, so the same numbers): copies that share a
+    prototype object (a sweep's points, a batch run again) build them once, and a campaign's
+    sample, one object per run, builds each once (the plant's own memo keeps 16)."""
+
+    __slots__ = ("prototype", "rests", "_plant", "_outer")
+
+    def __init__(self, prototype):
+        self.prototype = prototype
+        self.rests = {}
+        self._plant = None
+        self._outer = None
+
+    def rest(self, g1, g2):
+        """``resting_point`` at the initial motor angles (0.4 ms, most of it scipy's fsolve),
+        keyed by the angles' bits."""
+        key = tuple(None if v is None else float(v).hex() for v in (g1, g2))
+        rest = self.rests.get(key)
+        if rest is None:
+            rest = self.rests[key] = resting_point(self.prototype, g1, g2)
+        return rest
+
+    @property
+    def plant(self):
+        if self._plant is None:
+            self._plant = plant_constants(self.prototype)
+        return self._plant
+
+    @property
+    def outer(self):
+        if self._outer is None:
+            self._outer = default_outer_loop_params(self.prototype)
+        return self._outer
+
+
+def _prototype_set_up(prototype) -> _PrototypeSetUp:
+    entry = _PROTOTYPES.get(id(prototype))
+    if entry is None:
+        if len(_PROTOTYPES) >= _PROTOTYPES_KEPT:
+            del _PROTOTYPES[next(iter(_PROTOTYPES))]
+        entry = _PROTOTYPES[id(prototype)] = _PrototypeSetUp(prototype)
+    return entry
+
+
+# The default sensors' constants by the foot's geometry (see _sensor_chain).
+_DEFAULT_SENSORS: dict = {}
+_DEFAULT_SENSORS_KEPT = 64
+
+
+def _sensor_chain(config: CascadeConfig) -> tuple:
+    """``(sensor_constants, one cell filter's steady state)`` of ``config``'s sensors."""
+    if config.sensors is not None:
+        return sensor_constants(config.sensors), _filter_steady_state(config.sensors)
+    # The default sensors on the prototype's foot: sensor_constants reads only the foot's
+    # edges and cell positions (a campaign's samples differ in the foot's mass and inertia),
+    # and building ForceSensorParams (its filter's roots) costs 0.1 ms per run.  Keyed by
+    # the numbers' bits, so that a -0.0 keys apart from a 0.0.
+    foot = config.prototype.foot
+    key = tuple(
+        float(v).hex()
+        for v in (
+            foot.rear_edge_position_m,
+            foot.front_edge_position_m,
+            foot.rear_cell_position_m,
+            foot.front_cell_position_m,
+        )
+    )
+    held = _DEFAULT_SENSORS.get(key)
+    if held is None:
+        sensors = ForceSensorParams(foot=foot)
+        if len(_DEFAULT_SENSORS) >= _DEFAULT_SENSORS_KEPT:
+            _DEFAULT_SENSORS.clear()
+        held = _DEFAULT_SENSORS[key] = (sensor_constants(sensors), _filter_steady_state(sensors))
+    return held
+
+
 def _estimator_state(S, steady, forces) -> np.ndarray:
     x0 = []
     for f in forces:
@@ -131,16 +211,12 @@ def kernel_inputs(config: CascadeConfig) -> dict:
             "'none' on the kernel (use the Drake diagram for 'hold')",
             config.fault_response,
         )
-    rest = resting_point(
-        config.prototype, config.initial_ankle_motor_rad, config.initial_trunk_motor_rad
-    )
-    sensors = (
-        ForceSensorParams(foot=config.prototype.foot) if config.sensors is None else config.sensors
-    )
-    S = sensor_constants(sensors)
+    proto = _prototype_set_up(config.prototype)
+    rest = proto.rest(config.initial_ankle_motor_rad, config.initial_trunk_motor_rad)
+    S, steady = _sensor_chain(config)
     forces = tuple(float(v) for v in rest.cell_forces_N)
-    x_est = _estimator_state(S, _filter_steady_state(sensors), forces)
-    outer = _controller(config, rest.trunk_motor_rad)
+    x_est = _estimator_state(S, steady, forces)
+    outer = _controller(config, rest.trunk_motor_rad, proto)
     params = outer.params
     tipping = config.tipping
     if tipping is True:
@@ -173,7 +249,7 @@ def kernel_inputs(config: CascadeConfig) -> dict:
     profiles, spline = profiles_table(config.platform_profiles)
     faults, fault_noise = faults_table(config.faults, config.inner_loop.sample_period_s)
     return dict(
-        P=plant_constants(config.prototype),
+        P=proto.plant,
         S=S,
         G=sliding_mode_constants(config.inner_loop),
         E=_estimated_model_constants(),

@@ -51,9 +51,10 @@ DROPOUT, STUCK, SATURATE, BURST, NON_FINITE = range(5)
 _sinusoid_with_fade_in = _jit(disturbances.sinusoid_with_fade_in)
 _platform_step = _jit(disturbances.platform_step_value)
 # foot_load_fraction calls the module's _rise: both copied with _rise bound to its compiled
-# copy (numba calls compiled functions only).
+# copy (numba calls compiled functions only), inlined: the loop evaluates the loads at every
+# RK3 stage, three calls per sample otherwise.
 _foot_load_fraction = rebind(
-    [disturbances._rise, disturbances.foot_load_fraction], {}, wrap=_jit
+    [disturbances._rise, disturbances.foot_load_fraction], {}, wrap=_inline
 ).foot_load_fraction
 
 
