@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 
 import control as ct
 import numpy as np
@@ -72,6 +73,9 @@ class ScalingSynthesis:
         return asdict(self)
 
 
+# Cached: both bisections of reproduce start from the paper's design (scale 1), and the
+# chain is deterministic.
+@lru_cache(maxsize=4)
 def _design_at(scale: float, scaled: str = "w_g"):
     w = MixedSensitivityWeights.paper()
     a, rho = (scale, 1.0) if scaled == "w_g" else (1.0, scale)
