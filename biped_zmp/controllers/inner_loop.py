@@ -12,6 +12,7 @@ linear sampled analysis.  The law, and why the printed gains need the voltage li
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -350,9 +351,12 @@ CORE_FUNCTIONS = (
 )
 _MATH = {"float": FLOAT_MATH, "numpy": NUMPY_MATH, "drake": DRAKE_MATH}
 _BACKENDS = {kind: rebind(CORE_FUNCTIONS, names) for kind, names in _MATH.items()}
+# What SlidingModeController.control picks for floats, bound once for the per-sample update.
+_FLOAT_SIN, _FLOAT_COS = FLOAT_MATH["sin"], FLOAT_MATH["cos"]
+_FLOAT_LAW = _BACKENDS["float"].sliding_mode_law
 
 
-@TemplateSystem.define("SlidingModeController_")
+@TemplateSystem.define("SlidingModeController_", scope=sys.modules[__name__])
 def SlidingModeController_(T):
     """Scalar-type template of :class:`SlidingModeController`."""
 
@@ -472,6 +476,17 @@ def SlidingModeController_(T):
 
         def _update(self, context, discrete_state):
             """One sample of eqs. 4-8: the held voltage and the sliding variables."""
+            if T is float:
+                # Python floats: the same law, several times cheaper than on numpy scalars.
+                gr1, gr2, gr1d, gr2d, gr1dd, gr2dd = self._ref_port.Eval(context).tolist()
+                g1, g2, g1d, g2d = self._state_port.Eval(context).tolist()
+                t = self._model.motor_terms(gr1, gr2, _FLOAT_SIN, _FLOAT_COS)
+                u1, u2, phi1, phi2 = _FLOAT_LAW(
+                    self._core, t, gr1, gr2, gr1d, gr2d, gr1dd, gr2dd, g1, g2, g1d, g2d
+                )
+                discrete_state.get_mutable_value(self._u_index)[:] = (u1, u2)
+                discrete_state.get_mutable_value(self._phi_index)[:] = (phi1, phi2)
+                return
             reference = MotorReference(self._ref_port.Eval(context))
             state = MotorState(self._state_port.Eval(context))
             u1, u2, phi1, phi2 = self.control(reference, state)

@@ -9,6 +9,7 @@ toward the travel limits so that it can always stop inside them.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,7 +97,7 @@ def shaped_reference_step(p: TrunkReferenceShaperParams, state, command_position
     return new_pos, speed + acc * T, acc
 
 
-@TemplateSystem.define("TrunkReferenceShaper_")
+@TemplateSystem.define("TrunkReferenceShaper_", scope=sys.modules[__name__])
 def TrunkReferenceShaper_(T):
 
     class Impl(LeafSystem_[T]):

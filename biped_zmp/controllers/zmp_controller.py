@@ -272,7 +272,13 @@ class ZmpHinfController(LeafSystem):
         self._law = outer_loop_constants(self._regulators or (_ZERO_GAIN,), params)
         n = int(self._law.n)  # the regulators' states, the law's previous error and its flag
         self._n_states = n
-        self._x_next = np.zeros(n)
+        # The per-sample update runs the law on the same constants as Python floats and lists:
+        # the same IEEE operations as on numpy scalars (so the same bits), several times
+        # cheaper per operation.
+        self._law_floats = self._law._replace(
+            **{k: v.tolist() for k, v in self._law._asdict().items() if isinstance(v, np.ndarray)}
+        )
+        self._work = [0.0] * int(self._law.m)
 
         # Ports.
         self._meas_port = self.DeclareVectorInputPort("zmp", 1)
@@ -427,25 +433,32 @@ class ZmpHinfController(LeafSystem):
     # ---- the per-step update ----------------------------------------------------------------
     def _update(self, context, discrete_state):
         """One sample: error, then :func:`outer_loop_law`."""
-        e = self._sign * (self._ref_port.Eval(context)[0] - self._meas_port.Eval(context)[0])
+        e = self._sign * float(self._ref_port.Eval(context)[0] - self._meas_port.Eval(context)[0])
         discrete_state.get_mutable_value(self._error_index)[0] = e
         if not self._closed:
             return
-        xi = context.get_discrete_state(self._int_index).get_value()
-        g_prev, s_prev, a_prev = xi[:3].tolist()
+        xi = context.get_discrete_state(self._int_index).get_value().tolist()
+        g_prev, s_prev, a_prev = xi[:3]
         ap = self._ankle_port
-        ff = self._kff * ap.Eval(context)[0] if ap.HasValue(context) else 0.0
+        ff = self._kff * float(ap.Eval(context)[0]) if ap.HasValue(context) else 0.0
         prev_active = int(a_prev)
-        x_next = self._x_next
+        x_next = [0.0] * self._n_states
         g, s, active = outer_loop_law(
-            self._law, context.get_time(), g_prev, s_prev, prev_active, ff, e, xi[3:], x_next
+            self._law_floats,
+            context.get_time(),
+            g_prev,
+            s_prev,
+            prev_active,
+            ff,
+            e,
+            xi[3:],
+            x_next,
+            self._work,
         )
-        new_int = discrete_state.get_mutable_value(self._int_index)
-        new_int[3:] = x_next
-        new_int[:3] = (g, s, float(active))
         acc = (s - s_prev) / self._T if self._accel else 0.0
-        trunk = TrunkMotorReference(discrete_state.get_mutable_value(self._trunk_index))
-        trunk.gamma_t_rad, trunk.gamma_t_dot_rad_per_s, trunk.gamma_t_ddot_rad_per_s2 = g, s, acc
+        # [gamma_t, speed, active, x_0, ...] and TRUNK_REFERENCE_LAYOUT.
+        discrete_state.get_mutable_value(self._int_index)[:] = [g, s, float(active), *x_next]
+        discrete_state.get_mutable_value(self._trunk_index)[:] = (g, s, acc)
         if active != prev_active:
             discrete_state.get_mutable_value(self._active_index)[0] = float(active)
 

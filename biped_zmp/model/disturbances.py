@@ -428,11 +428,12 @@ class PlatformMotionSource(LeafSystem):
     def __init__(self, profiles=()):
         super().__init__()
         self._profiles = list(profiles)
+        # A level platform's zeros are computed once per context, not at every RK3 stage.
         self.DeclareVectorOutputPort(
             "platform_motion",
             3,
             self._calc_platform_motion,
-            prerequisites_of_calc={self.time_ticket()},
+            prerequisites_of_calc={self.time_ticket() if self._profiles else self.nothing_ticket()},
         )
 
     def value_at(self, t: float) -> np.ndarray:
@@ -471,8 +472,12 @@ class FootLoadSource(LeafSystem):
                 "at most 2 at a time",
                 len(on),
             )
+        # No loads: the zeros are computed once per context, not at every RK3 stage.
         self.DeclareVectorOutputPort(
-            "foot_loads", 4, self._calc_foot_loads, prerequisites_of_calc={self.time_ticket()}
+            "foot_loads",
+            4,
+            self._calc_foot_loads,
+            prerequisites_of_calc={self.time_ticket() if self._loads else self.nothing_ticket()},
         )
 
     def value_at(self, t: float) -> np.ndarray:

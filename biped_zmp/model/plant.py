@@ -31,12 +31,18 @@ a backward lean, :mod:`biped_zmp.model.params`):
 from __future__ import annotations
 
 import math
+import sys
 import weakref
 
 import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector_, LeafSystem_, ValueProducer
+from pydrake.systems.framework import (
+    BasicVector_,
+    ContinuousStateIndex,
+    LeafSystem_,
+    ValueProducer,
+)
 from pydrake.systems.scalar_conversion import TemplateSystem
 from scipy.optimize import fsolve
 
@@ -92,6 +98,10 @@ _MOTOR_ROWS = [
     PlantState.get_fields().index(n) for n in ("gamma1", "gamma2", "gamma1_dot", "gamma2_dot")
 ]
 _JOINT_ROWS = [PlantState.get_fields().index(n) for n in ("q1", "q2", "q1_dot", "q2_dot")]
+#: Entries of the dynamics cache (:data:`~biped_zmp.model.core.PLANT_OUTPUTS`) behind the
+#: ``load_cell_forces`` and ``true_zmp`` outputs.
+_CELL_ROWS = slice(core.PLANT_OUTPUTS.index("rear_N"), core.PLANT_OUTPUTS.index("front_N") + 1)
+_ZMP_ROWS = slice(core.PLANT_OUTPUTS.index("true_zmp"), core.PLANT_OUTPUTS.index("true_zmp") + 1)
 
 
 class PrototypeScalars:
@@ -345,7 +355,7 @@ def _allocate_object():
     return AbstractValue.Make(None)
 
 
-@TemplateSystem.define("BipedPlant_")
+@TemplateSystem.define("BipedPlant_", scope=sys.modules[__name__])
 def BipedPlant_(T):
 
     class Impl(LeafSystem_[T]):
@@ -405,7 +415,8 @@ def BipedPlant_(T):
             self._platform_port = self.DeclareVectorInputPort("platform_motion", 3)
             self._loads_port = self.DeclareVectorInputPort("foot_loads", 4)
             xc = {self.xc_ticket()}
-            self.DeclareVectorOutputPort("state", 8, self._calc_state, prerequisites_of_calc=xc)
+            # The state itself: a C++ output (no Python call per evaluation).
+            self.DeclareStateOutputPort("state", ContinuousStateIndex(0))
             self.DeclareVectorOutputPort(
                 "motor_state", 4, self._calc_motor_state, prerequisites_of_calc=xc
             )
@@ -452,8 +463,11 @@ def BipedPlant_(T):
             return self._x0.copy()
 
         # Calculations ----------------------------------------------------------------------
+        # The float path works on Python floats and tuples: the same float core, several times
+        # cheaper per call than numpy scalars and small arrays (docs/speed.md, "Seventh round").
         def _calc_dynamics(self, context, abstract_value):
-            """The cache entry: the float core's xdot, load cells and true ZMP."""
+            """The cache entry: the float core's :data:`~biped_zmp.model.core.PLANT_OUTPUTS`
+            (xdot, link angles, load cells, normal load, moment, true ZMP) as one array."""
             x = context.get_continuous_state_vector().CopyToVector()
             u = self._u_port.Eval(context)
             platform = self._platform_port.Eval(context)
@@ -462,17 +476,14 @@ def BipedPlant_(T):
                 y = core.prototype(
                     self._P, x.tolist(), u.tolist(), platform.tolist(), loads.tolist(), True
                 )
+                abstract_value.set_value(np.array(y))
             else:
                 y = core.DRAKE.prototype(self._P, x, u, platform, loads, True)
-            abstract_value.set_value((np.array(y[:8]), np.array(y[10:12]), np.array(y[14:15])))
+                abstract_value.set_value(np.array(y, dtype=object))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             """xdot from the dynamics cache entry."""
-            derivatives.get_mutable_vector().SetFromVector(self._dynamics.Eval(context)[0])
-
-        def _calc_state(self, context, output):
-            """state: the continuous state (PlantState layout)."""
-            output.SetFromVector(context.get_continuous_state_vector().CopyToVector())
+            derivatives.SetFromVector(self._dynamics.Eval(context)[:8])
 
         def _calc_motor_state(self, context, output):
             """motor_state: gamma1, gamma2, gamma1_dot, gamma2_dot."""
@@ -492,11 +503,11 @@ def BipedPlant_(T):
 
         def _calc_cells(self, context, output):
             """load_cell_forces from the dynamics cache entry."""
-            output.SetFromVector(self._dynamics.Eval(context)[1])
+            output.SetFromVector(self._dynamics.Eval(context)[_CELL_ROWS])
 
         def _calc_true_zmp(self, context, output):
             """true_zmp from the dynamics cache entry."""
-            output.SetFromVector(self._dynamics.Eval(context)[2])
+            output.SetFromVector(self._dynamics.Eval(context)[_ZMP_ROWS])
 
     return Impl
 

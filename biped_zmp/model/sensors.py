@@ -13,6 +13,7 @@ Drake's ``Linearize`` works on plant + estimator.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -144,7 +145,15 @@ def sensor_constants(params: ForceSensorParams) -> SensorConstants:
     )
 
 
-@TemplateSystem.define("ForceSensorZmpEstimator_")
+def _set_scalar(output, value):
+    # A float goes straight in; other scalars through an array (their conversions).
+    if type(value) is float:
+        output.SetAtIndex(0, value)
+    else:
+        output.SetFromVector(np.array([value]))
+
+
+@TemplateSystem.define("ForceSensorZmpEstimator_", scope=sys.modules[__name__])
 def ForceSensorZmpEstimator_(T):
 
     class Impl(LeafSystem_[T]):
@@ -261,6 +270,11 @@ def ForceSensorZmpEstimator_(T):
 
         def _live(self, context):
             x = self._state(context)
+            if T is float:
+                # Python floats straight into the float core (no backend lookup per call).
+                cells = core.sensor_filtered(self._S, x)
+                zmp, valid = core.sensor_zmp(self._S, cells[0], cells[1], x[2 * self._n])
+                return x, cells, zmp, valid
             cells = self._filtered(x)
             held = x[2 * self._n]
             zmp, valid = self._zmp_from(cells, fallback=held)
@@ -270,24 +284,27 @@ def ForceSensorZmpEstimator_(T):
             """The filters' and the held ZMP's time derivatives."""
             f = self._forces_port.Eval(context) + self._noise_port.Eval(context)
             if T is float:
-                f = f.tolist()
-            xdot = self.state_derivatives(self._state(context), f)
-            derivatives.get_mutable_vector().SetFromVector(np.array(xdot))
+                # Python floats straight into the float core (no backend lookup per call).
+                xdot = [0.0] * (2 * self._n + 1)
+                core.sensor_rates(self._S, self._state(context), *f.tolist(), xdot)
+            else:
+                xdot = self.state_derivatives(self._state(context), f)
+            derivatives.SetFromVector(np.array(xdot))
 
         def _calc_zmp(self, context, output):
             """zmp: the live normalised ZMP, or the held one without contact."""
             _, _, zmp, _ = self._live(context)
-            output.SetFromVector(np.array([zmp]))
+            _set_scalar(output, zmp)
 
         def _calc_total(self, context, output):
             """total_normal_load: rear + front filtered loads [N]."""
             _, cells, _, _ = self._live(context)
-            output.SetFromVector(np.array([cells[0] + cells[1]]))
+            _set_scalar(output, cells[0] + cells[1])
 
         def _calc_valid(self, context, output):
             """contact_valid: 1 above min_normal_load_N, else 0."""
             _, _, _, valid = self._live(context)
-            output.SetFromVector(np.array([valid]))
+            _set_scalar(output, valid)
 
         def _calc_filtered(self, context, output):
             """filtered_cell_forces: the calibrated filtered loads [N]."""

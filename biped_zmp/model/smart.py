@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -608,7 +609,7 @@ def end_stop_motor_angles(
     return mid - crank_limit_fraction * half, mid + crank_limit_fraction * half
 
 
-@TemplateSystem.define("SmartLinkageSystem_")
+@TemplateSystem.define("SmartLinkageSystem_", scope=sys.modules[__name__])
 def SmartLinkageSystem_(T):
     """Scalar-type template of :class:`SmartLinkageSystem`."""
 

@@ -216,8 +216,7 @@ class TippingMonitor(LeafSystem):
     def zmp_and_load(self, context) -> tuple[float, float]:
         """(true normalised ZMP, total normal load [N]) at ``context``; the ZMP is NaN when
         the load is zero (the centre of pressure is undefined)."""
-        f = self._cells_port.Eval(context)
-        rear, front = float(f[0]), float(f[1])
+        rear, front = self._cells_port.Eval(context).tolist()
         load = rear + front
         if load == 0.0 or not math.isfinite(load):
             return math.nan, load
@@ -353,7 +352,9 @@ class NumericalGuard(LeafSystem):
     def _check(self, context):
         """Per step: end the run at the first non-finite element, naming its producer."""
         v = self._port.Eval(context)
-        if math.isfinite(float(np.sum(v))) or np.all(np.isfinite(v)):
+        # A finite sum has finite terms (an overflowing one falls to the element test); the
+        # builtin sum of Python floats costs a fraction of numpy's on this short vector.
+        if math.isfinite(sum(v.tolist())) or np.all(np.isfinite(v)):
             return EventStatus.DidNothing()
         bad = [
             s
