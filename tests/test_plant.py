@@ -18,6 +18,7 @@ from pydrake.systems.primitives import (
 )
 from pydrake.trajectories import PiecewisePolynomial
 
+from biped_zmp.model import core
 from biped_zmp.model.params import (
     EndStopParams,
     FootParams,
@@ -34,6 +35,7 @@ from biped_zmp.model.plant import (
     centre_of_mass_forward_m,
     holding_voltage,
     mechanical_energy,
+    prototype_scalars,
     reflected_rigid_dynamics,
     static_equilibrium_state,
 )
@@ -301,6 +303,36 @@ def test_linearize_plant_plus_estimator_matches_central_differences():
     )
     for exact, numeric in ((lin.A(), A), (lin.B(), B), (lin.C(), C), (lin.D(), D)):
         _assert_relative(exact, numeric, 1e-6)
+
+
+def test_system_outputs_are_the_one_call_float_core():
+    """The system's derivatives and force outputs are the one-call ``core.prototype`` bit
+    for bit (its cache and ports pass the numbers on; the compiled kernel is checked against
+    this system), across the end stops, the amplifier limit, a tilting platform and loads."""
+    params = PrototypeParams()
+    plant = BipedPlant(params)
+    K = prototype_scalars(params)
+    context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(7)
+    x0 = plant.default_state()
+    for _ in range(40):
+        x = x0 + rng.normal(0.0, [60.0, 60.0, 0.02, 0.02, 40.0, 40.0, 0.5, 0.5])
+        # Half the samples past an end stop (the crank's limits are motor angles).
+        if rng.random() < 0.5:
+            x[0] = K.stop_hi[0] + rng.uniform(0.0, 5.0)
+            x[1] = K.stop_lo[1] - rng.uniform(0.0, 5.0)
+        u = rng.uniform(-20.0, 20.0, 2)  # beyond the 12 V limit too
+        platform = rng.normal(0.0, [0.05, 0.3, 2.0])
+        loads = [rng.uniform(0.0, 2.0), rng.uniform(-0.05, 0.1), 0.0, 0.0]
+        context.SetContinuousState(x)
+        _fix_inputs(plant, context, u, platform, loads)
+        y = core.prototype(
+            K.core, x.tolist(), u.tolist(), platform.tolist(), [float(v) for v in loads], True
+        )
+        xdot = plant.EvalTimeDerivatives(context).CopyToVector()
+        assert np.array_equal(xdot, y[:8])
+        assert np.array_equal(plant.GetOutputPort("load_cell_forces").Eval(context), y[10:12])
+        assert np.array_equal(plant.GetOutputPort("true_zmp").Eval(context), y[14:15])
 
 
 def test_scalar_conversion_keeps_parameters():

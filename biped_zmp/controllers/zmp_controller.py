@@ -437,7 +437,10 @@ class ZmpHinfController(LeafSystem):
         discrete_state.get_mutable_value(self._error_index)[0] = e
         if not self._closed:
             return
-        xi = context.get_discrete_state(self._int_index).get_value().tolist()
+        # Drake hands the update the current discrete state to change (the region is left
+        # as it is unless it switches): the internal group is read from there.
+        internal = discrete_state.get_mutable_value(self._int_index)
+        xi = internal.tolist()
         g_prev, s_prev, a_prev = xi[:3]
         ap = self._ankle_port
         ff = self._kff * float(ap.Eval(context)[0]) if ap.HasValue(context) else 0.0
@@ -457,7 +460,7 @@ class ZmpHinfController(LeafSystem):
         )
         acc = (s - s_prev) / self._T if self._accel else 0.0
         # [gamma_t, speed, active, x_0, ...] and TRUNK_REFERENCE_LAYOUT.
-        discrete_state.get_mutable_value(self._int_index)[:] = [g, s, float(active), *x_next]
+        internal[:] = [g, s, float(active), *x_next]
         discrete_state.get_mutable_value(self._trunk_index)[:] = (g, s, acc)
         if active != prev_active:
             discrete_state.get_mutable_value(self._active_index)[0] = float(active)
