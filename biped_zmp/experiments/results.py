@@ -21,6 +21,7 @@ from biped_zmp.util.jsonio import to_jsonable
 __all__ = [
     "SCHEMA_VERSION",
     "VERDICTS",
+    "EVIDENCE_STATUSES",
     "Value",
     "seconds",
     "zmp_value",
@@ -57,6 +58,9 @@ SCHEMA_VERSION = 2
 #: never showed what the claim is about (a claim on switching judged on a run with no
 #: switch: ``untested``, with the reason in its ``fail_text``).
 VERDICTS = ("pass", "fail", "infeasible", "untested")
+#: What one evidence row of a claim is (:class:`Evidence`): judged (``meets``, ``misses``)
+#: or not (``untested``, ``infeasible``, ``reported``).
+EVIDENCE_STATUSES = ("meets", "misses", "untested", "infeasible", "reported")
 #: What a claim judges: ``paper`` a claim the paper makes of its own loop; ``project`` a
 #: feature this project adds where the paper prints nothing (its bumpless transfer, the
 #: re-planning loop on one foot), judged by the same rules but not a reproduction.
@@ -170,14 +174,32 @@ def zmp_value(name: str, value, signed: bool = False, digits: int = 2) -> Value:
 @dataclass(frozen=True)
 class Evidence:
     """One per-case (per-event, per-joint) row of a claim: its values, whether the row meets
-    the claim's criterion (None: reported, not judged) and, for a row that misses, why, as a
-    comparison of its own value against the criterion's limit (``3.09 s > 3 s``)."""
+    the claim's criterion (None: not judged) and, for a row that misses, why, as a
+    comparison of its own value against the criterion's limit (``3.09 s > 3 s``).
+
+    ``status`` (:data:`EVIDENCE_STATUSES`) says what the row is: ``meets`` / ``misses`` for
+    a judged row (set from ``ok``); for a row not judged, ``untested`` (the run did not show
+    what the criterion is about, or the actuators did not do what the claim assumes),
+    ``infeasible`` (no plant or actuator could meet it) or ``reported`` (shown beside the
+    judged rows, the default)."""
 
     case: str
     item: str = ""  # the event ("placed"), the joint ("ankle") or "" for the whole case
     values: tuple[Value, ...] = ()
     ok: bool | None = None
     why: str = ""
+    status: str = ""  # one of EVIDENCE_STATUSES; "" takes it from ``ok`` (None: "reported")
+
+    def __post_init__(self):
+        judged = {True: "meets", False: "misses"}.get(self.ok)
+        allowed = (judged,) if judged else EVIDENCE_STATUSES[2:]
+        status = self.status or (judged or "reported")
+        if status not in allowed:
+            raise ValueError(
+                f"evidence {self.label!r}: status {self.status!r} with ok = {self.ok} is "
+                f"outside the allowed range {allowed}"
+            )
+        object.__setattr__(self, "status", status)  # frozen: set once, here
 
     @property
     def label(self) -> str:
@@ -203,20 +225,35 @@ class Bound:
         return abs(self.needed) > self.available
 
     def text(self) -> str:
-        # One significant digit where that separates the two sides; more where one digit
-        # would print them alike (127 needed against 210 available: "200" and "200").
+        # One significant digit where the printed sides keep the inequality; more where one
+        # digit would print them alike or reversed (127 needed against 210 available: "200"
+        # and "200"; 0.0486 against 0.0457: "0.04" and "0.05").
         for digits in (1, 2, 3):
             if self.exceeded:
-                need = _rounded(0.95 * abs(self.needed), self.unit, math.floor, digits)
-                have = _rounded(self.available, self.unit, math.ceil, digits)
-                head = f"needs more than {need}, at most {have} available"
+                need_x = _rounded_number(0.95 * abs(self.needed), math.floor, digits)
+                have_x = _rounded_number(self.available, math.ceil, digits)
+                head = "needs more than {}, at most {} available"
+                separated = need_x > have_x
             else:
-                need = _rounded(abs(self.needed), self.unit, math.ceil, digits)
-                have = _rounded(self.available, self.unit, math.floor, digits)
-                head = f"needs at most {need}, more than {have} available"
-            if need != have:
+                need_x = _rounded_number(abs(self.needed), math.ceil, digits)
+                have_x = _rounded_number(self.available, math.floor, digits)
+                head = "needs at most {}, more than {} available"
+                separated = need_x < have_x
+            need = _rounded(need_x, self.unit, round, digits)
+            have = _rounded(have_x, self.unit, round, digits)
+            head = head.format(need, have)
+            if separated:
                 break
         return f"{self.quantity}: {head}" + (f" ({self.source})" if self.source else "")
+
+
+def _rounded_number(x: float, rnd, digits: int) -> float:
+    """``x`` rounded by ``rnd`` to ``digits`` significant digits (non-positive or infinite
+    values as they are)."""
+    if x <= 0 or not math.isfinite(x):
+        return x
+    scale = 10.0 ** (math.floor(math.log10(x)) - (digits - 1))
+    return rnd(x / scale) * scale
 
 
 def _rounded(x: float, unit: str, rnd, digits: int = 1) -> str:
@@ -228,9 +265,8 @@ def _rounded(x: float, unit: str, rnd, digits: int = 1) -> str:
     if x <= 0 or not math.isfinite(x):
         return format_value(x, unit)
     scale = 10.0 ** (math.floor(math.log10(x)) - (digits - 1))
-    v = rnd(x / scale) * scale
     decimals = max(0, -int(math.floor(math.log10(scale))))
-    return format_value(float(v), unit, decimals=decimals)
+    return format_value(float(_rounded_number(x, rnd, digits)), unit, decimals=decimals)
 
 
 _CONTINUES = ("of", "to")
