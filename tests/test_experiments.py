@@ -23,7 +23,11 @@ from biped_zmp.experiments import metrics as M
 from biped_zmp.experiments import results as R
 from biped_zmp.experiments import runs as X
 from biped_zmp.experiments.authority import trunk_authority
-from biped_zmp.experiments.claims_periodic import RULE_MISS_MAX, TRACKING_INSIDE_MIN
+from biped_zmp.experiments.claims_periodic import (
+    E3_RATIO_MAX,
+    RULE_MISS_MAX,
+    TRACKING_INSIDE_MIN,
+)
 from biped_zmp.experiments.claims_single_support import single_support_claims
 from biped_zmp.experiments.results import zmp_value
 from biped_zmp.experiments.scenarios import load_scenario
@@ -189,7 +193,7 @@ def test_an_interrupted_job_keeps_what_was_finished(tmp_path, monkeypatch):
     )
     X.run_experiment(short, tmp_path)
     files = sorted((tmp_path / "runs").glob("*.npz"))
-    assert len(files) == 2
+    assert len(files) == 3  # closed, open and the sliding counterpart
     open_key = X.run_key(short.cases[0], "open")
     (tmp_path / "runs" / f"{open_key}.npz").unlink()
     calls = []
@@ -328,16 +332,15 @@ def test_slow_e1_peak_claim_follows_the_metrics(full):
 
 
 @pytest.mark.slow
-def test_slow_e1_sliding_surfaces_attract(full):
-    r = full["e1_load_steps"]
-    for case in r.scenario_set.cases:
-        sl = r.metrics[case.name].closed.sliding
-        for joint in ("ankle", "trunk"):
-            assert (
-                1 - getattr(sl, joint).fraction_outside >= case.metrics.sliding_inside_fraction_min
-            )
-            assert getattr(sl, joint).longest_exit_s <= case.metrics.sliding_exit_max_s
-    assert _claim(r, "E1.sliding").verdict == "pass"
+def test_slow_e1_sliding_is_untested_at_the_rail(full):
+    """Every E1 event window has the amplifier at its rail on most samples (the sampled
+    loop with the printed gains chatters between the rails): E1.sliding is untested, with a
+    counterfactual row per window and joint."""
+    c = _claim(full["e1_load_steps"], "E1.sliding")
+    n_windows = 2 * 2 * len(full["e1_load_steps"].scenario_set.cases)  # 2 events x 2 joints
+    assert len(c.evidence) == n_windows
+    assert c.verdict == "untested"
+    assert {e.status for e in c.evidence} == {"untested"}
 
 
 @pytest.mark.slow
@@ -357,14 +360,14 @@ def test_slow_e3_rules_reach_their_targets(full):
 @pytest.mark.slow
 def test_slow_e3_infeasible_exactly_when_the_needed_correction_exceeds_the_bound(full):
     """At the paper's open-loop 0.2 (|S| about 1 at 0.168 Hz) the ratio stays near 1, and
-    the static correction the band's loosest end needs, 0.35 x 0.2 = 0.07, exceeds the most
-    any plant inside eq. 10's set could make (about 0.05): infeasible."""
+    the static correction the band's loosest end needs, 0.25 x 0.2 = 0.05, exceeds the most
+    any plant inside eq. 10's set could make (0.0457 toward the toes): infeasible."""
     c = _by_id(full)["E3.margin"]
     o = full["e3_platform_sinusoid"].metrics["one_sided"].open
     bound = trunk_authority("printed_ratio").uncertainty_bound_by_side
     side = "toward_toes" if o.mean_deviation < 0 else "toward_heel"
     ratio = full["e3_platform_sinusoid"].metrics["one_sided"].closed.margin / o.margin
-    assert ratio > 0.65 and 0.35 * o.margin > bound[side]
+    assert ratio > E3_RATIO_MAX and (1 - E3_RATIO_MAX) * o.margin > bound[side]
     assert c.verdict == "infeasible"
 
 
