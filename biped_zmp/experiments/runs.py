@@ -23,6 +23,7 @@ import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -225,6 +226,14 @@ def run_key(
 
 
 def _versions() -> dict:
+    """The interpreter, the platform and the library versions (a copy: callers keep it)."""
+    return dict(_library_versions())
+
+
+@lru_cache(maxsize=1)
+def _library_versions() -> dict:
+    # Read once per process (the package metadata lookup is a scan of the path, 1.5 ms per
+    # run): the libraries a process imported do not change under it.
     out = {"python": platform.python_version(), "platform": platform.platform()}
     for mod in ("pydrake", "numpy", "scipy", "control", "slycot", "matplotlib"):
         try:
@@ -251,12 +260,15 @@ def simulate_run(
     calibration: str = DEFAULT_CALIBRATION,
     backend: str = "drake",
     regulator=None,
+    fingerprint: str | None = None,
 ):
     """Build and simulate one run of the prototype of ``calibration`` on ``backend``
     (:data:`BACKENDS`); return ``(log, metadata)``.  ``regulator``: the closed loop runs it
-    (alone, in place of the case's controller) instead."""
+    (alone, in place of the case's controller) instead.  ``fingerprint``: the
+    :func:`model_fingerprint` of the code this process runs, when the caller has it (None:
+    computed here, from the sources as they are now)."""
     check_choice("backend", backend, BACKENDS)
-    fp = model_fingerprint()
+    fp = model_fingerprint() if fingerprint is None else fingerprint
     config = scenario_to_config(
         case, closed_loop=(loop == "closed"), params=calibrated_prototype(calibration)
     )
@@ -329,14 +341,17 @@ def _load_run(path: Path):
     return _Log(t, signals), meta
 
 
-def _job(args):
+def _job(args, fingerprint: str | None = None):
     """Process-pool worker: simulate, save (if asked), return arrays + metadata.
 
-    The file is named by the key computed with the fingerprint of the code that ran (in
-    ``simulate_run``), so a model edited while a job runs never files a result under the
-    old model's key."""
+    The file is named by the key computed with the fingerprint of the code that ran: a
+    worker's (computed in ``simulate_run`` from the sources it imported), so a model edited
+    while a job runs never files a result under the old model's key; or, for a run in the
+    calling process, ``fingerprint``, that of the code the caller imported and runs."""
     case, loop, set_name, runs_dir, calibration, backend, regulator = args
-    log, meta = simulate_run(case, loop, set_name, calibration, backend, regulator)
+    log, meta = simulate_run(
+        case, loop, set_name, calibration, backend, regulator, fingerprint=fingerprint
+    )
     if runs_dir is not None:
         _save_run(Path(runs_dir) / f"{meta['key']}.npz", log, meta)
     return np.asarray(log.t), {k: np.asarray(v) for k, v in log.signals.items()}, meta
@@ -426,7 +441,10 @@ def run_cases(
                     calibration,
                     backend,
                     regulator,
-                )
+                ),
+                # Each run's fingerprint is a walk of the imports over some 50 sources
+                # (26 ms); in this process the code that runs is what it imported.
+                fp,
             )
             results[key] = (_Log(t, signals), meta)
             say(f"{scenario_set.name}/{c.name}/{l}: {meta['wall_s']:.1f} s wall")

@@ -6,7 +6,10 @@ directory when done, so that an interrupted run keeps it.
 :class:`Lane` runs its tasks one after another, in the order submitted, in one worker
 process started from a fork server (a fresh process): forking the caller itself deadlocks
 when a native thread pool it used holds a lock (Clarabel's solve after an earlier one in the
-same process); :meth:`Pending.result` returns a task's value.  Without a
+same process); :meth:`Pending.result` returns a task's value.  The server imports the
+``preload`` modules once, as soon as the first task is queued (beside the caller's own
+work), and every process it forks starts with them: the lane's worker, and the pools that
+the caller's steps open later (they share the server, :func:`worker_context`).  Without a
 worker (``enabled=False``, one core) a task runs in the calling process when its result is
 asked for: the same functions on the same inputs, so the numbers are those of the parallel
 run.  A task whose worker fails is run again in the calling process.
@@ -15,11 +18,12 @@ run.  A task whose worker fails is run again in the calling process.
 from __future__ import annotations
 
 import contextlib
-import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 
 from threadpoolctl import threadpool_limits
+
+from biped_zmp.util.processes import worker_context
 
 __all__ = ["Lane", "Pending", "single_threaded_blas"]
 
@@ -73,15 +77,13 @@ class Pending:
 
 
 class Lane:
-    """One worker process running the submitted tasks in order (``enabled``), or none."""
+    """One worker process running the submitted tasks in order (``enabled``), or none;
+    ``preload``: the modules its fork server imports before forking it (module docstring)."""
 
-    def __init__(self, enabled: bool):
+    def __init__(self, enabled: bool, preload: tuple = ()):
         self._pool = None
         if enabled:
-            methods = multiprocessing.get_all_start_methods()
-            method = "forkserver" if "forkserver" in methods else "spawn"
-            context = multiprocessing.get_context(method)
-            self._pool = ProcessPoolExecutor(1, mp_context=context)
+            self._pool = ProcessPoolExecutor(1, mp_context=worker_context(tuple(preload)))
 
     @property
     def parallel(self) -> bool:

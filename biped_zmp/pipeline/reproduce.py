@@ -150,7 +150,10 @@ def reproduce(
     bar = Progress(_steps(frequency, backend), "reproduce", sys.stdout, quiet, timestamps=True)
     compiling = TimingListener()  # numba's compilations (cache misses) in this process
     with single_threaded_blas(), install_listener("numba:compile", compiling):
-        lane = Lane(jobs > 1)
+        # The lane's fork server imports this module (so the whole package) while this
+        # process starts on the first steps: its worker, and the impulse study's workers
+        # later forked from the same server, then import nothing.
+        lane = Lane(jobs > 1, preload=(__name__,))
         try:
             return _reproduce(
                 out,
