@@ -349,9 +349,7 @@ def _job(args, fingerprint: str | None = None):
     while a job runs never files a result under the old model's key; or, for a run in the
     calling process, ``fingerprint``, that of the code the caller imported and runs."""
     case, loop, set_name, runs_dir, calibration, backend, regulator = args
-    log, meta = simulate_run(
-        case, loop, set_name, calibration, backend, regulator, fingerprint=fingerprint
-    )
+    log, meta = simulate_run(case, loop, set_name, calibration, backend, regulator, fingerprint)
     if runs_dir is not None:
         _save_run(Path(runs_dir) / f"{meta['key']}.npz", log, meta)
     return np.asarray(log.t), {k: np.asarray(v) for k, v in log.signals.items()}, meta
