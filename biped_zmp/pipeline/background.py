@@ -25,7 +25,19 @@ from threadpoolctl import threadpool_limits
 
 from biped_zmp.util.processes import worker_context
 
-__all__ = ["Lane", "Pending", "single_threaded_blas"]
+__all__ = ["Lane", "Pending", "claim", "single_threaded_blas"]
+
+
+def claim(claims_dir, name: str) -> bool:
+    """Take the piece of work ``name`` for this process: True for the first process that
+    asks (it creates ``claims_dir/name``, atomically), False for any later one.  Lets two
+    processes share a list of independent pieces, each taking the next free one when it
+    gets there, so that they finish at about the same time whatever each did before."""
+    try:
+        os.close(os.open(os.path.join(claims_dir, name), os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return False
+    return True
 
 
 @contextlib.contextmanager

@@ -52,6 +52,7 @@ __all__ = [
     "trunk_sine_run",
     "fitted_eq2",
     "reduced_order_section",
+    "held_out_checks",
     "single_support_study",
     "single_support_section",
     "EQ2_FIGURE_RUNS",
@@ -235,29 +236,46 @@ def _threshold(th) -> dict:
     }
 
 
+def _replan_checks(rows, base: SingleSupportConfig) -> list:
+    """A ``ReplanCheck`` per quasi-static push of ``rows`` (>= 1 s) whose inner loop alone
+    tipped: the re-planning loop at that push's first failing impulse."""
+    return [
+        replan_check(row.open_loop, row.push_duration_s, row.run_duration_s, base=base)
+        for row in rows
+        if row.push_duration_s >= 1.0 and np.isfinite(row.open_loop.first_failing_N_s)
+    ]
+
+
+def held_out_checks(
+    rel_tol: float = 0.02, backend: str = "kernel", base: SingleSupportConfig | None = None
+) -> list:
+    """The held-out durations' checks, which decide the claim: the inner loop alone's
+    bisection there (the study's rule), then one ``ReplanCheck`` at its first failing impulse.
+    They need nothing of the table, so they can run apart from it."""
+    base = SingleSupportConfig() if base is None else base
+    rows = inner_loop_rows(HELD_OUT_DURATIONS_S, rel_tol=rel_tol, backend=backend, base=base)
+    return _replan_checks(rows, base)
+
+
 def single_support_study(
     durations_s=PUSH_DURATIONS_S,
     rel_tol: float = 0.02,
     jobs: int = 2,
     backend: str = "kernel",
     base: SingleSupportConfig | None = None,
+    held_out: list | None = None,
 ) -> tuple[list, list]:
     """The impulse study's typed results: the ``PushDurationRow`` per push duration (both
     loops' thresholds, the bounds) and a ``ReplanCheck`` per quasi-static push (>= 1 s): the
     re-planning loop at that push's first impulse the inner loop alone fails, by the study's
-    own bisection (the compiled cascade).  ``base`` is the configuration every run starts from
-    (the default prototype and push when None)."""
+    own bisection (the compiled cascade), the table's then the held-out durations'.  ``base``
+    is the configuration every run starts from (the default prototype and push when None);
+    ``held_out``: :func:`held_out_checks` of the same arguments if already computed."""
     base = SingleSupportConfig() if base is None else base
     rows = push_duration_table(durations_s, rel_tol=rel_tol, jobs=jobs, backend=backend, base=base)
-    # The held-out durations decide the claim: the inner loop alone's bisection there, then one
-    # check at its first failing impulse.
-    held_out = inner_loop_rows(HELD_OUT_DURATIONS_S, rel_tol=rel_tol, backend=backend, base=base)
-    checks = [
-        replan_check(row.open_loop, row.push_duration_s, row.run_duration_s, base=base)
-        for row in (*rows, *held_out)
-        if row.push_duration_s >= 1.0 and np.isfinite(row.open_loop.first_failing_N_s)
-    ]
-    return rows, checks
+    if held_out is None:
+        held_out = held_out_checks(rel_tol, backend, base)
+    return rows, [*_replan_checks(rows, base), *held_out]
 
 
 def single_support_section(
@@ -267,6 +285,7 @@ def single_support_section(
     figure_duration_s: float = 4.0,
     jobs: int = 2,
     backend: str = "kernel",
+    held_out: list | None = None,
 ) -> tuple[dict, list]:
     """The ``single_support`` section and its typed claims (sec. 4's quasi-static pushes,
     :func:`~biped_zmp.experiments.claims_single_support.single_support_claims`) from
@@ -274,8 +293,9 @@ def single_support_section(
     without the foot rotating, per push duration, with the static authority bound, the
     re-planning check, and the figure of the thresholds' runs for the ``figure_duration_s``
     push (``jobs`` worker processes; ``backend`` "kernel": the compiled loop for the
-    thresholds and the figure; "drake": the diagram throughout)."""
-    rows, checks = single_support_study(durations_s, rel_tol, jobs, backend)
+    thresholds and the figure; "drake": the diagram throughout; ``held_out``: as for
+    :func:`single_support_study`)."""
+    rows, checks = single_support_study(durations_s, rel_tol, jobs, backend, held_out=held_out)
     durations = []
     for row in rows:
         durations.append(

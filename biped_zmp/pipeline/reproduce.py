@@ -20,7 +20,9 @@ resumes where it stopped), Caballero et al. 2004 figure numbers in brackets:
 
 from __future__ import annotations
 
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -35,11 +37,12 @@ from biped_zmp.experiments.runs import EXPERIMENTS, _versions, model_fingerprint
 from biped_zmp.model.calibrations import CALIBRATIONS, DEFAULT_CALIBRATION
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.pipeline import frequency as analysis
-from biped_zmp.pipeline.backend_check import cross_check, prefetch_drake_runs
-from biped_zmp.pipeline.background import Lane, single_threaded_blas
+from biped_zmp.pipeline.backend_check import checked_case, cross_check, prefetch_drake_runs
+from biped_zmp.pipeline.background import Lane, claim, single_threaded_blas
 from biped_zmp.pipeline.experiments import experiment_figures
 from biped_zmp.pipeline.reduced_order import (
     eq2_examples_figure,
+    held_out_checks,
     reduced_order_section,
     single_support_section,
     trunk_sine_run,
@@ -64,23 +67,25 @@ from biped_zmp.util.validation import check_choice
 
 # write_report_md lives in biped_zmp.report.markdown_report; re-exported for its callers.
 __all__ = [
-    "LANE_DRAKE_SHARE",
+    "LANE_HELD_OUT_CHECKS",
     "REPRODUCE_BACKENDS",
     "STEPS_FILE",
     "compile_single_support",
     "reproduce",
     "report_line",
     "run_default_campaign",
+    "shared_drake_runs",
     "write_report_md",
 ]
 
 #: Where :func:`reproduce` runs the experiments: the compiled kernel (default, with a Drake
 #: cross-check of one case per experiment) or everything on the Drake diagram.
 REPRODUCE_BACKENDS = ("kernel", "drake")
-#: The share of the cross-check's simulated time (its shortest cases) run in the second
-#: process; the main process runs the rest after the campaign, when its own steps are done.
-#: The split that evens out the two processes' CPU seconds (docs/speed.md).
-LANE_DRAKE_SHARE = 0.4
+#: Whether the second process runs sec. 4's held-out single-support checks (their
+#: bisections and re-planning runs: about 5 CPU-s, needing nothing of the table).  The two
+#: processes' finishing times are evened out by the cross-check's Drake runs, which each
+#: takes one at a time when its other steps are done (:func:`shared_drake_runs`).
+LANE_HELD_OUT_CHECKS = True
 #: Which steps of a reproduction are done, with their wall and CPU seconds (rewritten after
 #: each step: an interrupted run leaves it saying how far it got).
 STEPS_FILE = "steps.json"
@@ -228,9 +233,10 @@ def _reproduce(
     parts: dict = {"claims": [], "experiments": {}}
     # The background lane, in this order: numba's compile of the single-support loop (into
     # the on-disk cache, beside this process's compile of the double-support kernel: sec. 4
-    # then loads it), eq. 2's fitting run, the certificates against eq. 10 (design inputs
-    # only), then the cross-check's Drake runs (into the run cache; by then this process has
-    # compiled the kernel the amplitude probes need, and the worker loads it).
+    # then loads it), eq. 2's fitting run, sec. 4's held-out single-support checks (on the
+    # loop it compiled), the certificates against eq. 10 (design inputs only); after the
+    # experiments, the rest of the robustness step, then its share of the cross-check's
+    # Drake runs (into the run cache).
     single_support_compile = None
     if lane.parallel and backend == "kernel":
         single_support_compile = lane.submit(
@@ -239,19 +245,12 @@ def _reproduce(
     fit_run = None  # needed after the experiments: before the certificates
     if lane.parallel:
         fit_run = lane.submit("eq. 2 fitting run", _timed, trunk_sine_run, PrototypeParams())
+    held_out = None  # needed at sec. 4, as the fitting run
+    if lane.parallel and backend == "kernel" and LANE_HELD_OUT_CHECKS:
+        held_out = lane.submit("held-out single-support checks", _timed, held_out_checks)
     certificates = lane.submit(
         "robustness certificates", _timed, robustness_certificates, str(out / "robustness")
     )
-    prefetch = None
-    if backend == "kernel":
-        prefetch = lane.submit(
-            "Drake cross-check runs",
-            _timed,
-            prefetch_drake_runs,
-            tuple(EXPERIMENTS),
-            str(out / "experiments"),
-            duration_share=LANE_DRAKE_SHARE,
-        )
 
     steps.start()
     smart_transmission_figure(out / "figures")
@@ -324,6 +323,21 @@ def _reproduce(
         e6_switch_times(results),
         say=_silent,
     )
+    prefetch = claims = None
+    if backend == "kernel":
+        # Both processes take the cross-check's Drake runs one at a time, longest first,
+        # when their other steps are done (this one after the campaign, the lane after the
+        # robustness step).
+        claims = tempfile.mkdtemp(prefix="drake-claims-", dir=out / "experiments")
+        order = _longest_checked_first(results)
+        prefetch = lane.submit(
+            "Drake cross-check runs",
+            _timed,
+            shared_drake_runs,
+            order,
+            str(out / "experiments"),
+            claims,
+        )
 
     steps.start()
     # The other calibrations' numbers come from the compiled kernel: no figure is drawn from
@@ -355,8 +369,13 @@ def _reproduce(
     )
     parts["reduced_order_model"] = section
     say("eq. 2 against the full prototype (sec. 4, Fig. 5)")
+    held_out_rows = None
+    if held_out is not None:
+        held_out_rows, steps.background["held-out single-support checks"] = held_out.result(
+            bar.note
+        )
     parts["single_support"], single_support_claims = single_support_section(
-        out / "figures", jobs=jobs, backend=backend
+        out / "figures", jobs=jobs, backend=backend, held_out=held_out_rows
     )
     # After the experiments' claims: the report's tables show sec. 4 after secs. 8-10. The
     # single-support model has no calibration variants: its claims join the default's column.
@@ -371,15 +390,12 @@ def _reproduce(
 
     if prefetch is not None:
         steps.start()
-        # The cases the second process leaves run here first, one after another (the other
-        # core is busy with that process's tasks); then all are in the run cache.
-        prefetch_drake_runs(
-            tuple(EXPERIMENTS),
-            str(out / "experiments"),
-            duration_share=LANE_DRAKE_SHARE,
-            rest=True,
-        )
+        # The runs the second process has not taken run here, one after another; once its
+        # task is done, all are in the run cache (a run taken by a worker that failed is
+        # computed by the cross-check itself).
+        shared_drake_runs(order, str(out / "experiments"), claims)
         _, steps.background["Drake cross-check runs"] = prefetch.result(bar.note)
+        shutil.rmtree(claims, ignore_errors=True)
         parts["backend_check"] = cross_check(results, out / "experiments", bar.note, jobs)
         steps.done("Drake cross-check")
         failed = sum(not r["passed"] for r in parts["backend_check"]["rows"])
@@ -431,6 +447,26 @@ def compile_single_support() -> None:
     first call in another process loads it from the cache."""
     config = SingleSupportConfig()
     prepare_fast(config).simulate(config.push, 1e-3)
+
+
+def _longest_checked_first(results) -> tuple:
+    """The experiments of ``results`` that have a cross-check case, the longest case first
+    (taken in that order, the last runs are the short ones: the two processes end close)."""
+    cases = [(r.name, checked_case(r.scenario_set)) for r in results]
+    ranked = sorted((c for c in cases if c[1] is not None), key=lambda c: -c[1].duration_s)
+    return tuple(name for name, _ in ranked)
+
+
+def shared_drake_runs(names, out_dir, claims_dir) -> int:
+    """The cross-check's Drake run of each experiment of ``names``, in that order, that no
+    other process has taken (:func:`~biped_zmp.pipeline.background.claim` in
+    ``claims_dir``), into the run cache under ``out_dir``; the number of runs made.  A Drake
+    run is deterministic wherever it runs, so the cross-check reads the same numbers."""
+    made = 0
+    for name in names:
+        if claim(claims_dir, name):
+            made += prefetch_drake_runs((name,), out_dir)
+    return made
 
 
 def _silent(message: str) -> None:
