@@ -17,8 +17,8 @@ from biped_zmp.design import certificates_structure as cs
 from biped_zmp.design import chain
 from biped_zmp.paper import equations as pm
 from biped_zmp.pipeline.backend_check import lane_cases, shortest_share
-from biped_zmp.pipeline.background import Lane, single_threaded_blas
-from biped_zmp.pipeline.reproduce import reproduce
+from biped_zmp.pipeline.background import Lane, claim, single_threaded_blas
+from biped_zmp.pipeline.reproduce import reproduce, shared_drake_runs
 from biped_zmp.pipeline.robustness import _portable, _read_pickle, _restored, _write_pickle
 
 
@@ -56,6 +56,21 @@ def test_a_failed_background_task_runs_in_the_caller(monkeypatch):
     finally:
         lane.close()
     assert notes and "fails" in notes[0] and "running it here" in notes[0]
+
+
+def test_each_piece_of_work_is_claimed_by_one_process_only(tmp_path):
+    # Two processes ask in turn: the first asker of each name takes it.
+    assert claim(tmp_path, "e4_combined")
+    assert not claim(tmp_path, "e4_combined")
+    assert claim(tmp_path, "e5_ankle_sinusoid")
+
+
+def test_shared_drake_runs_skip_what_another_process_took(tmp_path):
+    claims = tmp_path / "claims"
+    claims.mkdir()
+    assert claim(claims, "e2_platform_step")
+    assert shared_drake_runs(("e2_platform_step",), str(tmp_path / "runs"), claims) == 0
+    assert not (tmp_path / "runs").exists()  # nothing simulated, nothing cached
 
 
 def test_step_pickle_is_reused_only_under_its_key(tmp_path):

@@ -323,12 +323,12 @@ def _reproduce(
         e6_switch_times(results),
         say=_silent,
     )
-    prefetch = claims = None
+    prefetch = drake_claims = None
     if backend == "kernel":
         # Both processes take the cross-check's Drake runs one at a time, longest first,
         # when their other steps are done (this one after the campaign, the lane after the
         # robustness step).
-        claims = tempfile.mkdtemp(prefix="drake-claims-", dir=out / "experiments")
+        drake_claims = tempfile.mkdtemp(prefix="drake-claims-", dir=out / "experiments")
         order = _longest_checked_first(results)
         prefetch = lane.submit(
             "Drake cross-check runs",
@@ -336,7 +336,7 @@ def _reproduce(
             shared_drake_runs,
             order,
             str(out / "experiments"),
-            claims,
+            drake_claims,
         )
 
     steps.start()
@@ -393,9 +393,9 @@ def _reproduce(
         # The runs the second process has not taken run here, one after another; once its
         # task is done, all are in the run cache (a run taken by a worker that failed is
         # computed by the cross-check itself).
-        shared_drake_runs(order, str(out / "experiments"), claims)
+        shared_drake_runs(order, str(out / "experiments"), drake_claims)
         _, steps.background["Drake cross-check runs"] = prefetch.result(bar.note)
-        shutil.rmtree(claims, ignore_errors=True)
+        shutil.rmtree(drake_claims, ignore_errors=True)
         parts["backend_check"] = cross_check(results, out / "experiments", bar.note, jobs)
         steps.done("Drake cross-check")
         failed = sum(not r["passed"] for r in parts["backend_check"]["rows"])
