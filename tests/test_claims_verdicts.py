@@ -17,10 +17,13 @@ from biped_zmp.experiments.bumpless import (
     SwitchJudgement,
     SwitchTrace,
 )
+from biped_zmp.experiments.catalog import NO_SWITCHING_LOOP
 from biped_zmp.experiments.claims import CLAIMS
 from biped_zmp.experiments.claims_periodic import claims_e3, claims_e4, claims_e5
+from biped_zmp.experiments.claims_sliding import sliding_claim
 from biped_zmp.experiments.runs import ClaimContext
 from biped_zmp.experiments.scenarios import load_scenario
+from biped_zmp.paper.equations import SAMPLE_PERIOD_S
 
 CAL = "printed_ratio"
 
@@ -222,7 +225,7 @@ def test_margins_print_to_two_significant_digits():
 
 
 def test_e3_in_reach_row_prints_numbers_that_give_its_verdict(ctx):
-    """open 0.0267, closed 0.0166: ratio 0.622, inside 0.35-0.65 (pass); the printed 0.017 /
+    """open 0.0267, closed 0.0166: ratio 0.622, inside 0.25-0.75 (pass); the printed 0.017 /
     0.027 = 0.63 is inside too, and the ratio prints 0.62."""
     e3 = load_scenario("e3_platform_sinusoid")
     metrics = {
@@ -234,8 +237,33 @@ def test_e3_in_reach_row_prints_numbers_that_give_its_verdict(ctx):
     assert c.verdict == "pass"
     printed = [float(v.number()) for v in c.values]
     assert printed == [0.027, 0.017, 0.62]
-    assert 0.35 <= printed[1] / printed[0] <= 0.65
+    assert 0.25 <= printed[1] / printed[0] <= 0.75
     assert _by_id(claims_e3(e3, metrics, None, ctx))["E3.margin"].verdict in ("fail", "infeasible")
+
+
+@pytest.mark.parametrize(
+    "closed, verdict",
+    [(0.0499, "fail"), (0.0501, "pass"), (0.1499, "pass"), (0.1501, "infeasible")],
+)
+def test_e3_band_is_the_papers_0_1_to_its_printed_digit(ctx, closed, verdict):
+    """The paper prints 0.2 -> 0.1 to one significant digit: a closed-loop margin against an
+    open loop of 0.2 passes from 0.05 to 0.15 (what prints 0.1), ratio 0.25-0.75.  Above it
+    the needed static correction 0.25 x 0.2 = 0.05 exceeds eq. 10's most (0.0457 toward the
+    toes): infeasible; below it the loop over-corrects: fail."""
+    e3 = load_scenario("e3_platform_sinusoid")
+    metrics = {"one_sided": _case(_loop(closed, -0.05), _loop(0.2, -0.1))}
+    c = claims_e3(e3.subset(["one_sided"]), metrics, None, ctx)[0]
+    assert c.verdict == verdict, c.reason
+    assert "0.25-0.75" in c.claim and "one significant digit" in c.reading
+
+
+def test_a_bound_prints_its_sides_apart_in_the_inequalitys_direction():
+    """0.95 x 0.0512 = 0.0486 needed against 0.0457: one digit would print 0.04 against
+    0.05, the wrong way round; two digits print 0.048 against 0.046."""
+    b = R.Bound("ZMP correction", 0.0512, 0.0457)
+    assert b.text() == "ZMP correction: needs more than 0.048, at most 0.046 available"
+    assert R.Bound("q", 0.07, 0.0454).text() == "q: needs more than 0.06, at most 0.05 available"
+    assert R.Bound("q", 0.02, 0.0457).text() == "q: needs at most 0.02, more than 0.04 available"
 
 
 # ------------------------------------------------------------------------------------------
@@ -264,7 +292,8 @@ def test_e1_settling_counts_the_cases_outside_the_reach_as_infeasible_rows(ctx):
         return _case(_loop(0.02, events=closed), _loop(0.02, events=opened))
 
     metrics = {"m05_front": case(1.5, 2.5, 0.0216), "m2_front": case(None, None, 0.01)}
-    claims = _by_id(CLAIMS["E1"](sset, metrics, None, ctx))
+    runs = _sliding_runs(sset, _phi_with_exits([]), _phi_with_exits([]), rail_fraction=0.0)
+    claims = _by_id(CLAIMS["E1"](sset, metrics, runs, ctx))
     c = claims["E1.settling"]
     assert c.verdict == "pass", c.reason
     assert [e.ok for e in c.evidence] == [True, True, None, None]
@@ -276,7 +305,97 @@ def test_e1_settling_counts_the_cases_outside_the_reach_as_infeasible_rows(ctx):
     assert peak.verdict == "fail" and peak.value("by up to").number() == "10\u00a0%"
     # One judged event outside 1-3 s fails the claim.
     metrics["m05_front"] = case(3.2, 2.5, 0.0216)
-    assert CLAIMS["E1"](sset, metrics, None, ctx)[0].verdict == "fail"
+    assert CLAIMS["E1"](sset, metrics, runs, ctx)[0].verdict == "fail"
+
+
+# ------------------------------------------------------------------------------------------
+# E1.sliding: the law against its k_s = 0 counterfactual, per event window and joint.
+# ------------------------------------------------------------------------------------------
+_T = np.arange(0.0, 9.0, SAMPLE_PERIOD_S)  # a 9 s E1 run sampled at the controller's 0.9 ms
+_WINDOWS = ((1.0, 5.0), (5.0, 9.0))  # mass placed at 1 s, removed at 5 s
+
+
+def _phi_with_exits(lengths, start_s=2.0, gap_samples=50):
+    """Sliding variables [motor rad/s] inside the 20 rad/s band but for runs of ``lengths``
+    samples at 30 rad/s (in each window, from ``start_s`` after its start, ``gap_samples``
+    apart), both joints alike."""
+    phi = np.full(_T.size, 5.0)
+    for w0, _ in _WINDOWS:
+        k = int(np.searchsorted(_T, w0 + start_s))
+        for n in lengths:
+            phi[k : k + n] = 30.0
+            k += n + gap_samples
+    return np.vstack([phi, phi])
+
+
+class _Log:
+    def __init__(self, phi, volts):
+        self.t = _T
+        self._signals = {"sliding_variables": phi, "motor_voltage_V": volts}
+
+    def __getitem__(self, name):
+        return self._signals[name]
+
+
+def _sliding_runs(sset, phi_law, phi_cf, rail_fraction):
+    """Runs of every case of ``sset``: the law's and the k_s = 0 counterfactual's sliding
+    variables, the amplifier at its 12 V rail on the first ``rail_fraction`` of each
+    window's samples."""
+    volts = np.zeros((2, _T.size))
+    for w0, w1 in _WINDOWS:
+        k0, k1 = np.searchsorted(_T, (w0, w1))
+        volts[:, k0 : k0 + int(rail_fraction * (k1 - k0))] = 12.0
+    runs = {}
+    for c in sset.cases:
+        runs[(c.name, "closed")] = SimpleNamespace(log=_Log(phi_law, volts))
+        runs[(c.name, NO_SWITCHING_LOOP)] = SimpleNamespace(log=_Log(phi_cf, volts))
+    return runs
+
+
+def _sliding(phi_law, phi_cf, rail_fraction=0.0):
+    sset = load_scenario("e1_load_steps").subset(["m2_front"])
+    events = [
+        R.EventMetrics(time_s=w0, kind=k, window_s=(w0, w1))
+        for (w0, w1), k in zip(_WINDOWS, ("load_placed", "load_removed"))
+    ]
+    metrics = {"m2_front": _case(_loop(0.02, events=events))}
+    runs = _sliding_runs(sset, phi_law, phi_cf, rail_fraction)
+    return sliding_claim(sset, metrics, runs, 12.0)
+
+
+def test_e1_sliding_passes_where_the_law_keeps_more_inside_than_k_s_0():
+    """Law: never outside; k_s = 0: 400 of the window's 4445 samples outside (9 points
+    less inside, far above roundoff's 1 point): every window and joint attracts, pass."""
+    c = _sliding(_phi_with_exits([]), _phi_with_exits([100] * 4))
+    assert [e.status for e in c.evidence] == ["meets"] * 4
+    assert c.verdict == "pass" and c.value("event windows judged").value == 4
+
+
+def test_e1_sliding_fails_where_the_counterfactual_holds_the_band_as_well():
+    """The same sliding variables with and without the switching term: no gain, fail."""
+    phi = _phi_with_exits([3, 5])
+    c = _sliding(phi, phi)
+    assert c.verdict == "fail" and {e.status for e in c.evidence} == {"misses"}
+    assert "within roundoff's 1.0 points / 2 samples" in c.evidence[0].why
+
+
+def test_e1_sliding_counts_a_return_three_samples_sooner_and_not_two():
+    """Equal fractions inside (4 samples outside each): the law's longest exit of 1 sample
+    against k_s = 0's 4 is three samples sooner (meets); 2 against 4 is two, roundoff's
+    spread (misses)."""
+    assert _sliding(_phi_with_exits([1, 1, 1, 1]), _phi_with_exits([4])).verdict == "pass"
+    assert _sliding(_phi_with_exits([2, 2]), _phi_with_exits([4])).verdict == "fail"
+
+
+def test_e1_sliding_is_untested_where_the_amplifier_sits_at_its_rail():
+    """At the rail on 60 % of each window's samples (more than half): every row untested,
+    the verdict untested, though the law would pass against k_s = 0; at 40 % judged."""
+    law, cf = _phi_with_exits([]), _phi_with_exits([100] * 4)
+    c = _sliding(law, cf, rail_fraction=0.6)
+    assert {e.status for e in c.evidence} == {"untested"} and c.verdict == "untested"
+    assert c.reason.startswith("untested: on every event window the amplifier is at its 12 V")
+    assert c.reason.endswith("(judged anyway against k_s = 0 it would pass)")
+    assert _sliding(law, cf, rail_fraction=0.4).verdict == "pass"
 
 
 def test_a_claim_with_an_untested_row_keeps_it_out_of_the_reason():
