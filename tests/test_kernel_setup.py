@@ -52,8 +52,8 @@ def test_inputs_with_kept_set_up_equal_a_fresh_build():
     configs = [_config(nominal), _config(heavier), _config(nominal, **offset), _config(nominal)]
     kept = [kernel.kernel_inputs(c) for c in configs]
     for config, inputs in zip(configs, kept):
-        kernel_setup._PROTOTYPES.clear()
-        kernel_setup._DEFAULT_SENSORS.clear()
+        kernel_setup._prototype_set_up.clear()
+        kernel_setup._default_sensors.clear()
         _same(inputs, kernel.kernel_inputs(config))
     # A prototype's own resting point, not that of the one before it or of other angles.
     assert not np.array_equal(kept[0]["X0"], kept[1]["X0"])

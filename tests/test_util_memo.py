@@ -22,6 +22,16 @@ def test_equal_parameters_share_one_object_and_the_oldest_is_dropped():
     assert memo(1) is not first and built == [1, 2, 3, 1]
 
 
+def test_a_key_function_keys_the_kept_objects():
+    built = []
+    memo = BoundedMemo(lambda params: built.append(params) or list(params), limit=4, key=len)
+    first = memo((1, 2))
+    assert memo((3, 4)) is first and built == [(1, 2)]  # equal keys: the first one's object
+    assert memo((5,)) == [5] and len(memo) == 2
+    memo.clear()
+    assert len(memo) == 0 and memo((1, 2)) is not first
+
+
 def test_unhashable_parameters_are_built_every_time():
     memo = BoundedMemo(lambda key: [len(key)], limit=4)
     key = [np.zeros(2)]

@@ -23,6 +23,7 @@ from biped_zmp.simulation.cascade import (
 )
 from biped_zmp.simulation.kernel_sources import faults_table, loads_table, profiles_table
 from biped_zmp.simulation.monitors import TippingParams
+from biped_zmp.util.memo import BoundedMemo
 from biped_zmp.util.validation import fail
 
 __all__ = ["regulator_key", "estimator_initial_state", "kernel_inputs"]
@@ -100,11 +101,6 @@ def _filter_steady_state(sensors: ForceSensorParams) -> np.ndarray:
     return steady
 
 
-# What the set-up reads from the prototype alone, for the last few prototype objects.
-_PROTOTYPES: dict = {}
-_PROTOTYPES_KEPT = 256
-
-
 class _PrototypeSetUp:
     """A prototype's resting points by initial motor angles, its plant constants and its
     default outer-loop parameters, built when first asked for.  Kept by the object (held
@@ -142,30 +138,16 @@ class _PrototypeSetUp:
         return self._outer
 
 
-def _prototype_set_up(prototype) -> _PrototypeSetUp:
-    entry = _PROTOTYPES.get(id(prototype))
-    if entry is None:
-        if len(_PROTOTYPES) >= _PROTOTYPES_KEPT:
-            del _PROTOTYPES[next(iter(_PROTOTYPES))]
-        entry = _PROTOTYPES[id(prototype)] = _PrototypeSetUp(prototype)
-    return entry
+# What the set-up reads from the prototype alone, for the last few prototype objects, kept
+# by the object's id (hashing a frozen prototype costs 0.1 ms; the entry holds the object,
+# so that its id keys no other while it is kept).
+_prototype_set_up = BoundedMemo(_PrototypeSetUp, limit=256, key=id)
 
 
-# The default sensors' constants by the foot's geometry (see _sensor_chain).
-_DEFAULT_SENSORS: dict = {}
-_DEFAULT_SENSORS_KEPT = 64
-
-
-def _sensor_chain(config: CascadeConfig) -> tuple:
-    """``(sensor_constants, one cell filter's steady state)`` of ``config``'s sensors."""
-    if config.sensors is not None:
-        return sensor_constants(config.sensors), _filter_steady_state(config.sensors)
-    # The default sensors on the prototype's foot: sensor_constants reads only the foot's
-    # edges and cell positions (a campaign's samples differ in the foot's mass and inertia),
-    # and building ForceSensorParams (its filter's roots) costs 0.1 ms per run.  Keyed by
-    # the numbers' bits, so that a -0.0 keys apart from a 0.0.
-    foot = config.prototype.foot
-    key = tuple(
+def _foot_geometry_bits(foot) -> tuple:
+    # sensor_constants reads only the foot's edges and cell positions (a campaign's samples
+    # differ in the foot's mass and inertia); their bits, so that a -0.0 keys apart from a 0.0
+    return tuple(
         float(v).hex()
         for v in (
             foot.rear_edge_position_m,
@@ -174,13 +156,23 @@ def _sensor_chain(config: CascadeConfig) -> tuple:
             foot.front_cell_position_m,
         )
     )
-    held = _DEFAULT_SENSORS.get(key)
-    if held is None:
-        sensors = ForceSensorParams(foot=foot)
-        if len(_DEFAULT_SENSORS) >= _DEFAULT_SENSORS_KEPT:
-            _DEFAULT_SENSORS.clear()
-        held = _DEFAULT_SENSORS[key] = (sensor_constants(sensors), _filter_steady_state(sensors))
-    return held
+
+
+def _default_sensor_chain(foot) -> tuple:
+    sensors = ForceSensorParams(foot=foot)
+    return sensor_constants(sensors), _filter_steady_state(sensors)
+
+
+# The default sensors' constants by the foot's geometry: building ForceSensorParams (its
+# filter's roots) costs 0.1 ms per run.
+_default_sensors = BoundedMemo(_default_sensor_chain, limit=64, key=_foot_geometry_bits)
+
+
+def _sensor_chain(config: CascadeConfig) -> tuple:
+    """``(sensor_constants, one cell filter's steady state)`` of ``config``'s sensors."""
+    if config.sensors is not None:
+        return sensor_constants(config.sensors), _filter_steady_state(config.sensors)
+    return _default_sensors(config.prototype.foot)
 
 
 def _estimator_state(S, steady, forces) -> np.ndarray:
