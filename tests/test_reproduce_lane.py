@@ -16,7 +16,6 @@ from biped_zmp.design import certificates_mu as cm
 from biped_zmp.design import certificates_structure as cs
 from biped_zmp.design import chain
 from biped_zmp.paper import equations as pm
-from biped_zmp.pipeline.backend_check import lane_cases, shortest_share
 from biped_zmp.pipeline.background import Lane, claim, single_threaded_blas
 from biped_zmp.pipeline.reproduce import reproduce, shared_drake_runs
 from biped_zmp.pipeline.robustness import _portable, _read_pickle, _restored, _write_pickle
@@ -146,25 +145,3 @@ def test_serial_and_parallel_reproduce_write_the_same_metrics(tmp_path):
     )
     steps = json.loads((tmp_path / "b" / "steps.json").read_text())
     assert "robustness" in steps["done"] and "html report" in steps["done"]
-
-
-def test_cross_check_split_covers_every_case_once():
-    """The second process's share of the cross-check (its shortest cases, ``rest=False``)
-    and the main process's (``rest=True``), each as ``prefetch_drake_runs`` selects it:
-    together every case, none twice, the share within its bound."""
-
-    class Case:
-        def __init__(self, duration_s):
-            self.duration_s = duration_s
-
-    durations = [9.0, 9.0, 8.0, 20.9, 13.0, 9.0]
-    picked = [(f"E{i + 1}", Case(d)) for i, d in enumerate(durations)]
-    for share in (0.0, 0.3, 0.4, 0.5, 1.0):
-        lane = lane_cases(picked, share, rest=False)
-        main = lane_cases(picked, share, rest=True)
-        assert sorted(name for name, _ in lane + main) == sorted(name for name, _ in picked)
-        assert not {name for name, _ in lane} & {name for name, _ in main}
-        assert sum(c.duration_s for _, c in lane) <= share * sum(durations) + 1e-9
-    assert [name for name, _ in lane_cases(picked, 0.3, rest=False)] == ["E1", "E3"]
-    assert shortest_share(durations, 0.3) == {2, 0}  # 8 s, then the first 9 s case
-    assert shortest_share(durations, 1.0) == set(range(6))

@@ -16,15 +16,12 @@ from biped_zmp.experiments.runs import case_metrics, resolve_amplitude_rules, ru
 from biped_zmp.experiments.scenarios import load_scenario
 from biped_zmp.model.calibrations import DEFAULT_CALIBRATION, calibrated_prototype
 from biped_zmp.report.backend_check import BackendCheckRow
-from biped_zmp.util.validation import check_number
 
 __all__ = [
     "MARGIN_RELATIVE_TOLERANCE",
     "ZMP_RIPPLE",
     "checked_case",
     "checked_set",
-    "shortest_share",
-    "lane_cases",
     "prefetch_drake_runs",
     "cross_check",
 ]
@@ -59,42 +56,13 @@ def checked_set(picked):
     return cases
 
 
-def shortest_share(durations_s, share: float) -> set:
-    """Indices of the shortest of ``durations_s`` (the first of equal ones first) whose sum
-    is at most ``share`` of the whole."""
-    total = float(sum(durations_s))
-    out, used = set(), 0.0
-    for i in sorted(range(len(durations_s)), key=lambda i: durations_s[i]):  # stable
-        if used + durations_s[i] > share * total + 1e-9:
-            break
-        out.add(i)
-        used += durations_s[i]
-    return out
-
-
-def lane_cases(picked, duration_share: float, rest: bool) -> list:
-    """Of ``picked`` ((experiment, case) pairs), the shortest cases making up at most
-    ``duration_share`` of their simulated time, or with ``rest`` all the others: the two
-    processes' halves of the cross-check."""
-    shortest = shortest_share([c.duration_s for _, c in picked], duration_share)
-    return [p for i, p in enumerate(picked) if (i in shortest) != rest]
-
-
-def prefetch_drake_runs(
-    names,
-    out_dir,
-    calibration: str = DEFAULT_CALIBRATION,
-    duration_share: float = 1.0,
-    rest: bool = False,
-) -> int:
+def prefetch_drake_runs(names, out_dir, calibration: str = DEFAULT_CALIBRATION) -> int:
     """Run the checked case of each experiment in ``names`` on the Drake diagram into the
     run cache under ``out_dir`` (the amplitude rules resolved on the kernel, as
     ``run_experiment(..., backend="kernel")`` resolves them), so that :func:`cross_check`
-    finds them there; the number of runs.  Meant for a background process while the
-    reproduction does other work; ``duration_share`` (0-1): only the shortest cases whose
-    simulated time adds up to at most that share of all of them, or with ``rest`` only the
-    others (two processes can share the cross-check's runs that way)."""
-    check_number("duration_share", duration_share, 0.0, 1.0)
+    finds them there; the number of runs.  Meant for a process that is free while the
+    reproduction does other work (two processes share them run by run:
+    :func:`~biped_zmp.pipeline.reproduce.shared_drake_runs`)."""
     params = calibrated_prototype(calibration)
     picked, first = [], None
     for name in names:
@@ -104,10 +72,9 @@ def prefetch_drake_runs(
         if case is not None:
             picked.append((sset.name, case))
             first = first or sset
-    kept = lane_cases(picked, duration_share, rest)
-    if not kept:
+    if not picked:
         return 0
-    together = dataclasses.replace(first, name="cross_check", cases=checked_set(kept))
+    together = dataclasses.replace(first, name="cross_check", cases=checked_set(picked))
     return len(run_cases(together, out_dir, None, 1, calibration, backend="drake"))
 
 
