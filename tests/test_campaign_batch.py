@@ -17,7 +17,7 @@ from biped_zmp.experiments.campaign import (
     run_chunk,
     sample_prototypes,
 )
-from biped_zmp.experiments.campaign_metrics import log_metrics, run_metrics
+from biped_zmp.experiments.campaign_metrics import _median_spacing, log_metrics, run_metrics
 from biped_zmp.experiments.campaign_results import run_record
 from biped_zmp.experiments.campaign_setup import (
     campaign_config,
@@ -191,3 +191,18 @@ def test_compiled_metrics_equal_the_python_on_the_edge_cases():
     info = {**_INFO, "t_event": 1.0, "t_next": 0.5}
     with pytest.raises(ValueError, match="holds no samples"):
         _both(t, zmp, done, info)
+
+
+def test_the_compiled_median_spacing_is_numpys_median_of_the_differences():
+    # Hoare's selection against numpy's sort-based median, odd and even counts, runs of equal
+    # spacings with roundoff between them (a log's time axis) and spacings all different.
+    rng = np.random.default_rng(7)
+    for n in (2, 3, 4, 5, 8, 101, 1000, 1001):
+        for steps in ([1e-3, 1e-3 + 1e-18, 1.1e-3], [5e-3]):
+            t = np.cumsum(rng.choice(steps, size=n))
+            assert _median_spacing(t, 0, n) == np.median(np.diff(t))
+            if n > 2:
+                assert _median_spacing(t, 1, n) == np.median(np.diff(t[1:]))
+        t = np.cumsum(rng.random(n))
+        assert _median_spacing(t, 0, n) == np.median(np.diff(t))
+    assert _median_spacing(np.array([0.0, 1.0]), 0, 1) == 1.0  # one sample: no spacing

@@ -100,10 +100,53 @@ def _shift(value, offset):
 # Compiled.
 # ------------------------------------------------------------------------------------------
 @_jit
+def _kth_smallest(x, k):
+    """The ``k``-th smallest of ``x`` (from 0), ``x`` reordered: Hoare's selection
+    (C. A. R. Hoare, Algorithm 65 "Find", CACM 4(7), 1961), whose partition keeps runs of
+    equal values balanced (a log's spacings are equal but for roundoff).  A selection, so the
+    element ``np.median`` picks, bit for bit; numba's ``np.median`` and ``np.diff`` take
+    two thirds of this module's compile."""
+    lo, hi = 0, x.size - 1
+    while lo < hi:
+        pivot = x[(lo + hi) >> 1]
+        i, j = lo, hi
+        while i <= j:
+            while x[i] < pivot:
+                i += 1
+            while x[j] > pivot:
+                j -= 1
+            if i <= j:
+                x[i], x[j] = x[j], x[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:  # between the two parts: equal to the pivot
+            break
+    return x[k]
+
+
+@_jit
 def _median_spacing(t, lo, hi):
-    if hi - lo > 1:
-        return np.median(np.diff(t[lo:hi]))
-    return 1.0
+    """``np.median(np.diff(t[lo:hi]))`` (numba's: the mean of the two middle values of an
+    even count as ``(a + b) / 2``); 1 for fewer than two samples."""
+    n = hi - lo - 1
+    if n < 1:
+        return 1.0
+    d = np.empty(n)
+    for k in range(n):
+        d[k] = t[lo + k + 1] - t[lo + k]
+    half = n >> 1
+    if n & 1:
+        return _kth_smallest(d, half)
+    a = _kth_smallest(d, half - 1)
+    # The selection leaves the larger values after it: the next order statistic is their least.
+    b = d[half]
+    for k in range(half + 1, n):
+        b = min(b, d[k])
+    return (a + b) / 2
 
 
 @_jit
@@ -164,7 +207,9 @@ def compiled_run_metrics(
     last window's samples at a trunk limit, for numpy to sum (its pairwise summation; numba's
     ``sum`` adds in order).  ``code``: OK, SHORT (fewer than two samples), NON_FINITE,
     FALLBACK (let the Python compute it)."""
-    out = np.full(_N_OUT, np.nan)
+    out = np.empty(_N_OUT)
+    for k in range(_N_OUT):
+        out[k] = np.nan
     none = np.empty(0)
     n = t.size
     if not completed:
