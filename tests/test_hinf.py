@@ -172,7 +172,11 @@ def test_printed_reduced_controller_output_is_an_angle(convention):
 def test_design_is_stable_with_finite_gamma(design, printed_costs):
     assert design.stable and np.all(design.closed_loop_poles.real < 0)
     assert np.isfinite(design.gamma)
-    assert_allclose(design.gamma, 2.5741, rtol=1e-3)  # computed here (mixsyn, eqs. 10-14)
+    # gamma_opt by its definition (Glover-Doyle's test at a fixed level, sb10ad): a stabilizing
+    # controller reaches 1.001 gamma_opt and none reaches 0.999 gamma_opt.
+    hinf.synthesize(gamma_level=1.001 * design.gamma)
+    with pytest.raises(RuntimeError, match="gamma_level"):
+        hinf.synthesize(gamma_level=0.999 * design.gamma)
     assert design.gamma < printed_costs["eq15"].stacked.value  # the printed one is suboptimal
     assert design.order == 9  # as eq. 15: plant (4) + W_G (4) + W_P (1)
     assert design.controller.input_labels == ["zmp_error_scaled"]

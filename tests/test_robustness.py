@@ -55,8 +55,18 @@ def test_paper_controllers_small_gain_as_it_comes_out():
         assert r.peak == pytest.approx(cost.w_g_t.value, rel=1e-6)
         assert r.passes == (r.peak < 1.0)
         results[name] = r
-    assert results["eq15"].peak == pytest.approx(2.42, abs=0.02)
-    assert results["eq16"].peak == pytest.approx(2.44, abs=0.02)
+    for name, r in results.items():
+        # Independently of python-control's norm: |W_G G C / (1 - G C)| (e = zmp - zmp_ref)
+        # from the transfer functions' coefficients by numpy.polyval on a fine grid.
+        w = np.logspace(0.0, 2.5, 40001)
+        s = 1j * w
+
+        def value(tf, s=s):
+            return np.polyval(tf.num[0][0], s) / np.polyval(tf.den[0][0], s)
+
+        loop = value(ct.tf(pm.plant_gp())) * value(ct.tf(controllers[name]))
+        peak = np.max(np.abs(value(ct.tf(pm.uncertainty_weight_wg())) * loop / (1.0 - loop)))
+        assert r.peak == pytest.approx(peak, rel=1e-4)
     for r in results.values():
         assert not r.passes
         assert 25.0 < r.peak_frequency_rad_s < 40.0
