@@ -117,15 +117,6 @@ kernel_jit_nrt_free = numba.njit(cache=True, error_model="numpy", no_cfunc_wrapp
 kernel_jit_nrt_free_inline = numba.njit(
     cache=True, error_model="numpy", no_cfunc_wrapper=True, _nrt=False, forceinline=True
 )
-#: ``kernel_jit_nrt_free`` for a function that only compiled code calls: without the wrapper
-#: from Python objects (for the sample loop, a tenth of its machine code).
-kernel_jit_internal = numba.njit(
-    cache=True,
-    error_model="numpy",
-    no_cfunc_wrapper=True,
-    no_cpython_wrapper=True,
-    _nrt=False,
-)
 _jit = kernel_jit
 
 

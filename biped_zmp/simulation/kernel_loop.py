@@ -12,11 +12,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba.extending import register_jitable
 
 from biped_zmp.simulation.kernel_compile import NUMBA_CORE
-from biped_zmp.simulation.kernel_compile import kernel_jit as _jit
 from biped_zmp.simulation.kernel_compile import kernel_jit_inline as _inline
-from biped_zmp.simulation.kernel_compile import kernel_jit_internal as _internal
+from biped_zmp.simulation.kernel_compile import kernel_jit_nrt_free as _nrt_free
 from biped_zmp.simulation.kernel_compile import kernel_jit_nrt_free_inline as _nrt_free_inline
 from biped_zmp.simulation.kernel_log import COMPLETED, NUMERICAL, TIPPED
 from biped_zmp.simulation.kernel_outer import outer_loop_step
@@ -115,7 +115,11 @@ def _tipping_code(rear, front, s_rear, s_front, centre, half, zmp_limit, min_loa
     return 3
 
 
-@_jit
+# Python's for a call from Python (numpy allocates the scratch, the compiled sample loop runs
+# on it), numba's in a compiled caller (the batch's threads): the same scratch either way.  A
+# compiled entry point of its own would link the sample loop's code into a second module and
+# optimise and emit it again (about a sixth of the loop's cold compile).
+@register_jitable(error_model="numpy", no_cfunc_wrapper=True)
 def run_loop(
     P,
     S,
@@ -153,7 +157,7 @@ def run_loop(
     trunk (3), active, valid, cells (2).
 
     Allocates the loop's scratch and runs :func:`_sample_loop`, which allocates nothing and
-    runs without numba's reference counts.
+    runs without numba's reference counts; callable from Python and from compiled code.
     """
     n_x = X0.shape[0]
     # The state, the three RK3 stage derivatives (rows) and the stage state.
@@ -173,7 +177,7 @@ def run_loop(
     )  # fmt: skip
 
 
-@_internal
+@_nrt_free
 def _sample_loop(
     P, S, G, E, O, loop, profiles, spline, loads, ankle, excite, faults, fault_noise, trunk0,
     active0, steps, log_every, noise_std, seed, tipping, guard, log, X, K, Xs, xr, x_next,
