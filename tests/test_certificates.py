@@ -5,6 +5,7 @@ switching certificate against forced-switching simulation."""
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import control as ct
@@ -19,10 +20,11 @@ from biped_zmp.design import certificates as ce
 from biped_zmp.design import certificates_mu as cm
 from biped_zmp.design import certificates_structure as cs
 from biped_zmp.design import certificates_switching as sw
-from biped_zmp.design import chain
+from biped_zmp.design import certificates_synthesis, chain
 from biped_zmp.design.certificates_margins import disk_margin_analysis
 from biped_zmp.design.certificates_synthesis import interpolation_bound, rhp_zero_rad_s
 from biped_zmp.design.robustness import paper_controllers, small_gain_test
+from biped_zmp.design.weights import MixedSensitivityWeights
 from biped_zmp.experiments import results as R
 from biped_zmp.experiments.switching_check import forced_switching_run
 from biped_zmp.paper import equations as pm
@@ -111,6 +113,51 @@ def test_one_point_reach_is_the_batch_reach_to_the_bit(structure, loop_n):
                 batch = search.reach(theta, alpha)
                 one = np.array([search.reach_one(t, alpha) for t in theta])
                 assert np.array_equal(one, batch)
+
+
+def test_a_frequencys_response_does_not_depend_on_the_others_asked(loop_n):
+    # mu_analysis evaluates each frequency's upper bound once, whichever call asked first:
+    # python-control reduces A once per call, whatever the frequencies, so a response is the
+    # same bits alone, first or among others (python-control sorts the frequencies).
+    omega = cm.MU_GRID_RAD_S
+    whole = cm.frequency_samples(loop_n, omega)
+    for pick in ([0], [399], [17], [5, 17, 250], list(range(3, 400, 37))):
+        assert np.array_equal(cm.frequency_samples(loop_n, omega[pick]), whole[:, :, pick])
+
+
+def test_peak_only_lower_bound_is_the_whole_searchs_peak(structure, loop_n):
+    # lower_bound="peak" leaves out the frequencies whose upper bound is below a lower bound
+    # already found: the same peak, frequency and worst perturbation as searching them all.
+    nb = len(structure.blocks)
+    for n_sys, blocks in (
+        (loop_n[:nb, :nb], structure.blocks),
+        (loop_n, structure.blocks + [cs.Block("performance", "full", 1, 2)]),
+    ):
+        every = cm.mu_analysis(n_sys, blocks, lower_points=4)
+        peak = cm.mu_analysis(n_sys, blocks, lower_points=4, lower_bound="peak")
+        none = cm.mu_analysis(n_sys, blocks, lower_points=4, lower_bound="none")
+        assert peak.lower_omega_rad_s.size < every.lower_omega_rad_s.size
+        assert peak.lower_peak == every.lower_peak
+        assert peak.lower_peak_rad_s == every.lower_peak_rad_s
+        assert peak.worst_perturbation == every.worst_perturbation
+        searched = np.isin(every.lower_omega_rad_s, peak.lower_omega_rad_s)
+        assert np.array_equal(every.lower[searched], peak.lower)
+        for res in (peak, none):
+            assert np.array_equal(res.upper, every.upper) and res.peak == every.peak
+        assert none.lower.size == 0 and math.isnan(none.lower_peak)
+
+
+def test_the_bisections_paper_design_is_the_chains():
+    # The bisection's scale 1 is the chain's cached design: eq. 10's W_G and eq. 13's W_P
+    # times 1.0 are the same coefficients, so designing them anew gives the same controller.
+    w = MixedSensitivityWeights.paper()
+    ones = MixedSensitivityWeights(w_g=1.0 * w.w_g, w_p=1.0 * w.w_p, w_u=w.w_u)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        anew = chain.design_regulator(weights=ones.with_rolloff(chain.ROLLOFF))
+    cached = certificates_synthesis._design_at(1.0)
+    for m in "ABCD":
+        assert np.array_equal(getattr(anew.reduced_scaled, m), getattr(cached.reduced_scaled, m))
 
 
 def test_dkpy_agrees_with_ab13md_within_two_percent(structure, loop_n):

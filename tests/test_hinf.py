@@ -189,6 +189,15 @@ def test_design_peaks_grid_vs_system_norm(design):
     assert_allclose(cost.stacked.value, design.gamma, rtol=1e-3)
 
 
+def test_robust_stability_and_performance_are_the_costs_numbers(design):
+    gpe = pm.plant_gpe()
+    for c in (design.controller, pm.controller_eq16(), -design.controller):  # the last unstable
+        cost = hinf.mixed_sensitivity_cost(gpe, c)
+        got = hinf.robust_stability_and_performance(gpe, c)
+        assert got == (cost.w_g_t, cost.w_p_s, cost.stable)
+    assert not cost.stable
+
+
 def test_design_structure_matches_eq15(design):
     z, p, _ = hinf.zpk_data(design.controller)
     # like eq. 15: a pole at W_P's pole -0.02 and zeros at W_G's poles (-6.47+-2.68j, -2.68+-6.47j)

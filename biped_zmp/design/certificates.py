@@ -251,13 +251,27 @@ def _structure(w_g, gain, delay, name) -> UncertaintyStructure:
     return UncertaintyStructure(w_g=w_g, gain=gain, delay=delay, w_g_name=name)
 
 
-def _tests(controller, structure, lower_points) -> tuple[MuResult, MuResult, float, float]:
+def _tests(
+    controller, structure, lower_points, *, lower_bound: str = "curve", nominal: bool = True
+) -> tuple[MuResult, MuResult, float, float]:
+    """RS and RP (``lower_bound`` as :func:`mu_analysis`'s), and nominal performance unless
+    ``nominal`` is False (nan then: it does not depend on the structure's W_G)."""
     n_sys = loop_interconnection(controller, structure)
     nb = len(structure.blocks)
-    rs = mu_analysis(n_sys[:nb, :nb], structure.blocks, lower_points=lower_points)
+    rs = mu_analysis(
+        n_sys[:nb, :nb], structure.blocks, lower_points=lower_points, lower_bound=lower_bound
+    )
     blocks = structure.blocks + [Block("performance", "full", 1, 2)]
-    rp = mu_analysis(n_sys, blocks, test="robust_performance", lower_points=lower_points)
-    if rs.nominal_stable:
+    rp = mu_analysis(
+        n_sys,
+        blocks,
+        test="robust_performance",
+        lower_points=lower_points,
+        lower_bound=lower_bound,
+    )
+    if not nominal:
+        npk, npw = math.nan, math.nan
+    elif rs.nominal_stable:
         # On the whole grid (the mu results keep only the points their upper bound used).
         npk, npw = _nominal_performance(n_sys, nb, MU_GRID_RAD_S)
     else:
@@ -293,7 +307,7 @@ def certify_regulator(
         sg = mu_analysis(
             loop_interconnection(controller * plant_at_design, one, performance=False),
             one.blocks,
-            lower_points=1,
+            lower_bound="none",  # its peak is all that is kept
         )
     disk = disk_margin_analysis(ct.ss(controller) * plant_at_design)
     cover_out = {}
@@ -309,7 +323,7 @@ def cover_certificate(controller, region: tuple, design_distance_motor_rad: floa
     peak's lower bound only): the ``cover`` entry of :class:`RegulatorCertificate`."""
     gain = smart_gain_range(region[0], region[1], design_distance_motor_rad)
     cs = _structure(cover, gain, delay_weight(loop_delay_s()), "cover")
-    c_rs, c_rp, _, _ = _tests(controller, cs, 1)
+    c_rs, c_rp, _, _ = _tests(controller, cs, 1, lower_bound="peak", nominal=False)
     return {
         "mu_rs_peak": c_rs.peak,
         "mu_rs_peak_rad_s": c_rs.peak_rad_s,

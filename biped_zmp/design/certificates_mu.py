@@ -24,7 +24,7 @@ from numpy.linalg import _umath_linalg
 
 from biped_zmp.design.certificates_structure import Block
 from biped_zmp.design.nelder_mead import nelder_mead
-from biped_zmp.util.validation import check_int, fail
+from biped_zmp.util.validation import check_choice, check_int, fail
 
 __all__ = [
     "MU_GRID_RAD_S",
@@ -50,6 +50,10 @@ UPPER_KEEP = 0.9
 #: Points of the (costlier) lower-bound search, spread over the same band, plus the upper
 #: bound's peak.
 LOWER_BOUND_POINTS = 36
+#: A frequency is left out of the peak's lower bound (``lower_bound="peak"``) when its upper
+#: bound is this much (relative) below the best lower bound found: the search's values are
+#: certified lower bounds of mu (I - M Delta singular to 1e-6), so it cannot beat that one.
+_PEAK_SKIP_MARGIN = 1e-2
 
 
 def frequency_samples(sys, omega) -> np.ndarray:
@@ -428,15 +432,23 @@ class MuResult:
         }
 
 
-def _refined_peak(sys_resp, blocks, omega, i: int, value: float):
+def _refined_peak(sys_resp, blocks, omega, i: int, value: float, known=None):
     """Golden-section refinement of the upper bound's peak ``value`` at ``omega[i]`` between
-    its grid neighbours."""
+    its grid neighbours.  ``known`` (a dict, optional) receives every bound evaluated,
+    by frequency."""
     lo = math.log10(omega[max(i - 1, 0)])
     hi = math.log10(omega[min(i + 1, omega.size - 1)])
     if hi <= lo:
         return float(value), float(omega[i])
+    known = {} if known is None else known
+
+    def bound(x):
+        w = float(10.0**x)
+        known[w] = float(mu_upper_bound(sys_resp([w]), blocks)[0])
+        return known[w]
+
     res = scipy.optimize.minimize_scalar(
-        lambda x: -float(mu_upper_bound(sys_resp([10.0**x]), blocks)[0]),
+        lambda x: -bound(x),
         bounds=(lo, hi),
         method="bounded",
         options={"xatol": 1e-6},
@@ -485,6 +497,7 @@ def mu_analysis(
     omega=MU_GRID_RAD_S,
     lower_points: int = LOWER_BOUND_POINTS,
     seed: int = 0,
+    lower_bound: str = "curve",
 ) -> MuResult:
     """mu of ``n_sys`` (z x w, blocks in order) over frequency: AB13MD and the worst-case search.
 
@@ -498,9 +511,14 @@ def mu_analysis(
         Grid of the upper bound [rad/s].
     lower_points : int
         Frequencies of the lower-bound search (log-spaced over ``omega``), plus the peak.
+    lower_bound : {"curve", "peak", "none"}
+        "curve": the search at every one of those frequencies; "peak": only where it can give
+        the largest lower bound (the same ``lower_peak`` and worst perturbation, the others
+        left out of ``lower``); "none": no search (``lower_peak`` nan).
     """
     blocks = list(blocks)
     lower_points = check_int("lower_points", lower_points, 1)
+    check_choice("lower_bound", lower_bound, ("curve", "peak", "none"))
     if (
         sum(b.outputs for b in blocks) != n_sys.noutputs
         or sum(b.inputs for b in blocks) != n_sys.ninputs
@@ -535,20 +553,42 @@ def mu_analysis(
         return frequency_samples(n_sys, w)
 
     idx_up, upper = _upper_on_grid(resp, blocks, omega, UPPER_STRIDE, UPPER_KEEP)
+    # The bound by frequency: a frequency's response does not depend on the others asked
+    # with it (python-control evaluates each alone after one reduction), nor AB13MD's bound
+    # on it, so a point evaluated for the grid or the refinement is not evaluated again.
+    known = dict(zip(omega[idx_up].tolist(), upper.tolist()))
     j = int(np.argmax(upper))
-    peak, w_peak = _refined_peak(resp, blocks, omega, int(idx_up[j]), upper[j])
+    peak, w_peak = _refined_peak(resp, blocks, omega, int(idx_up[j]), upper[j], known)
+    if lower_bound == "none":
+        return MuResult(
+            test, names, True, omega[idx_up], upper, omega[:0], upper[:0], peak, w_peak,
+            math.nan, math.nan, {},
+        )  # fmt: skip
     idx = np.unique(np.linspace(0, omega.size - 1, lower_points).round().astype(int))
     w_low = np.unique(np.concatenate([omega[idx], [w_peak]]))
     m_low = resp(w_low)
-    up_low = mu_upper_bound(m_low, blocks)
-    lower = np.zeros(w_low.size)
+    todo = [w for w in w_low.tolist() if w not in known]  # ascending, as python-control returns
+    if todo:
+        known.update(zip(todo, mu_upper_bound(resp(todo), blocks).tolist()))
+    up_low = np.array([known[w] for w in w_low.tolist()])
+    lower = np.full(w_low.size, math.nan)
+    found = {}
+    # Largest upper bound first: with lower_bound="peak", a point whose upper bound is below
+    # the best lower bound found cannot hold the largest lower bound, and is not searched.
+    for k in sorted(range(w_low.size), key=lambda k: -up_low[k]):
+        if lower_bound == "peak" and up_low[k] * (1.0 + _PEAK_SKIP_MARGIN) < np.nanmax(
+            lower, initial=-math.inf
+        ):
+            continue
+        lower[k], found[k] = mu_lower_bound_at(m_low[:, :, k], blocks, up_low[k], seed=seed + k)
+    searched = np.flatnonzero(~np.isnan(lower))
     worst = {}
     best = -1.0
-    for k in range(w_low.size):
-        lower[k], deltas = mu_lower_bound_at(m_low[:, :, k], blocks, up_low[k], seed=seed + k)
-        if deltas is not None and lower[k] > best:
+    for k in searched.tolist():
+        if found[k] is not None and lower[k] > best:
             best = lower[k]
-            worst = {n: complex(d) for n, d in zip(names, deltas)}
+            worst = {n: complex(d) for n, d in zip(names, found[k])}
+    w_low, lower = w_low[searched], lower[searched]
     j = int(np.argmax(lower))
     return MuResult(
         test,

@@ -82,20 +82,40 @@ def _design_at(scale: float, scaled: str = "w_g"):
     weights = MixedSensitivityWeights(w_g=a * w.w_g, w_p=rho * w.w_p, w_u=w.w_u)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        design = chain.design_regulator(weights=weights.with_rolloff(chain.ROLLOFF))
-    return design
+        if scale == 1.0:
+            # The paper's weights with the roll-off: the chain's own design (cached there,
+            # and made anyway for the certified schedules); a W_G or W_P times 1.0 has the
+            # same coefficients, so it is the same controller to the bit.
+            return chain.design_regulator()
+        return chain.design_regulator(weights=weights.with_rolloff(chain.ROLLOFF))
 
 
-def _peaks(design, scale: float):
+# Cached with the designs: the bisection's answer and the paper's design (in both
+# bisections) are measured again after their step.
+@lru_cache(maxsize=16)
+def _unscaled_peaks(scale: float, scaled: str = "w_g"):
+    """(||W_G T||, ||W_P S||, crossover) of :func:`_design_at`'s reduced controller against
+    eqs. 10 and 13; None if the loop is unstable."""
     g = pm.plant_gpe()
+    controller = _design_at(scale, scaled).reduced_scaled
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        cost = hinf.mixed_sensitivity_cost(g, design.reduced_scaled)
-        loop = -(ct.ss(g) * design.reduced_scaled)
+        w_g_t, w_p_s, stable = hinf.robust_stability_and_performance(g, controller)
+        loop = -(ct.ss(g) * controller)
         _gm, _pm, _sm, _wg, w_c, _ws = ct.stability_margins(loop)
-    if not cost.stable:
+    if not stable:
+        return None
+    return w_g_t.value, w_p_s.value, float(w_c)
+
+
+def _peaks(scale: float, scaled: str, w_g_scale: float):
+    """(||a W_G T|| with a = ``w_g_scale``, ||W_G T||, ||W_P S||, crossover) of the design
+    at ``scale``."""
+    peaks = _unscaled_peaks(scale, scaled)
+    if peaks is None:
         return math.inf, math.inf, math.inf, math.nan
-    return scale * cost.w_g_t.value, cost.w_g_t.value, cost.w_p_s.value, float(w_c)
+    w_g_t, w_p_s, w_c = peaks
+    return w_g_scale * w_g_t, w_g_t, w_p_s, w_c
 
 
 def largest_passing_scaling(
@@ -112,32 +132,29 @@ def largest_passing_scaling(
     lo = check_number("lo", lo, 0.0, lo_open=True)
     hi = check_number("hi", hi, lo, lo_open=True)
     tested = []
-    paper = _design_at(1.0)
-    p_rs, _p_eq10, p_wps, p_wc = _peaks(paper, 1.0)
+    p_rs, _p_eq10, p_wps, p_wc = _peaks(1.0, "w_g", 1.0)
 
-    def rs_of(d, x):
-        return _peaks(d, x if scaled == "w_g" else 1.0)[0]
+    def rs_of(x):
+        return _peaks(x, scaled, x if scaled == "w_g" else 1.0)[0]
 
     tested.append((1.0, p_rs))
     best = None
     if hi == 1.0 and p_rs < 1.0:
-        best = (1.0, paper)
+        best = (1.0, "w_g")
     else:
-        d_lo = _design_at(lo, scaled)
-        rs_lo = rs_of(d_lo, lo)
+        rs_lo = rs_of(lo)
         tested.append((lo, rs_lo))
         if rs_lo >= 1.0:
             best = None
         else:
-            best = (lo, d_lo)
+            best = (lo, scaled)
             a, b = lo, hi
             for _ in range(int(steps)):
                 mid = math.sqrt(a * b)
-                d = _design_at(mid, scaled)
-                rs = rs_of(d, mid)
+                rs = rs_of(mid)
                 tested.append((mid, rs))
                 if rs < 1.0:
-                    a, best = mid, (mid, d)
+                    a, best = mid, (mid, scaled)
                 else:
                     b = mid
     if best is None:
@@ -153,6 +170,6 @@ def largest_passing_scaling(
             len(tested),
             tested,
         )
-    scale, design = best
-    rs, eq10, wps, wc = _peaks(design, scale if scaled == "w_g" else 1.0)
+    scale, design_scaled = best
+    rs, eq10, wps, wc = _peaks(scale, design_scaled, scale if scaled == "w_g" else 1.0)
     return ScalingSynthesis(scaled, scale, rs, eq10, wps, p_wps, wc, p_wc, len(tested), tested)

@@ -49,6 +49,7 @@ __all__ = [
     "covering_grid",
     "hinf_norm_checked",
     "mixed_sensitivity_cost",
+    "robust_stability_and_performance",
     "synthesize",
     "unscaled_controller",
     "speed_form",
@@ -312,12 +313,7 @@ def mixed_sensitivity_cost(
     ClosedLoopCost
         Norms are ``inf`` when the loop is unstable.
     """
-    weights = MixedSensitivityWeights.paper() if weights is None else weights
-    poles = _closed_loop_poles(plant, controller, error_convention)
-    stable = bool(np.all(poles.real < 0))
-    s, t, ks = closed_loop_maps(plant, controller, error_convention)
-    w_u_ks = weights.w_u * ks if weights.w_u_is_constant else weights.w_u_system() * ks
-    maps = [ct.ss(weights.w_g) * t, ct.ss(weights.w_p) * s, w_u_ks]
+    poles, stable, maps = _weighted_maps(plant, controller, weights, error_convention)
     if stable:
         checks = [hinf_norm_checked(m, grid) for m in maps]
         stacked = hinf_norm_checked(_stack_outputs(maps), grid)
@@ -325,6 +321,36 @@ def mixed_sensitivity_cost(
         checks = [NormCheck(math.inf, math.inf, math.nan)] * 3
         stacked = NormCheck(math.inf, math.inf, math.nan)
     return ClosedLoopCost(*checks, stacked=stacked, stable=stable, closed_loop_poles=poles)
+
+
+def _weighted_maps(plant, controller, weights, error_convention):
+    """The closed-loop poles, whether they are stable, and [W_G T, W_P S, W_u C S]."""
+    weights = MixedSensitivityWeights.paper() if weights is None else weights
+    poles = _closed_loop_poles(plant, controller, error_convention)
+    stable = bool(np.all(poles.real < 0))
+    s, t, ks = closed_loop_maps(plant, controller, error_convention)
+    w_u_ks = weights.w_u * ks if weights.w_u_is_constant else weights.w_u_system() * ks
+    return poles, stable, [ct.ss(weights.w_g) * t, ct.ss(weights.w_p) * s, w_u_ks]
+
+
+def robust_stability_and_performance(
+    plant,
+    controller,
+    weights: MixedSensitivityWeights | None = None,
+    *,
+    error_convention: str = PAPER_ERROR_CONVENTION,
+    grid: np.ndarray = DEFAULT_GRID_RAD_S,
+) -> tuple[NormCheck, NormCheck, bool]:
+    """(||W_G T||, ||W_P S||, stable) of :func:`mixed_sensitivity_cost`, the same numbers,
+    without the W_u C S and stacked norms it also computes."""
+    _poles, stable, maps = _weighted_maps(plant, controller, weights, error_convention)
+    if not stable:
+        return (
+            NormCheck(math.inf, math.inf, math.nan),
+            NormCheck(math.inf, math.inf, math.nan),
+            False,
+        )
+    return hinf_norm_checked(maps[0], grid), hinf_norm_checked(maps[1], grid), True
 
 
 # ---------------------------------------------------------------------------------------
