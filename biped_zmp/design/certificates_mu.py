@@ -149,6 +149,25 @@ class _Search:
             ]
         self._m_columns = [m[:, k].tolist() for k in range(m.shape[1])]
         self._eye_complex = np.eye(m.shape[0], dtype=complex)
+        # reach_one's fill of I - alpha M Delta_0: per scalar block, its parameters, its
+        # column of M with the identity's entries beside (row, M entry, identity entry), z
+        self._fill = None
+        if self._scalar_columns is not None:
+            self._fill = [
+                (
+                    n,
+                    kd,
+                    z,
+                    [(r, c, 1.0 if r == z else 0.0) for r, c in enumerate(self._m_columns[w])],
+                )
+                for n, kd, w, z in self._scalar_columns
+            ]
+        # and the last block's z channels with its direction's parameters, when it has more
+        # than one (the performance block)
+        self._last_z = list(range(self.z_slices[self.last].start, self.z_slices[self.last].stop))
+        n_last, _, _ = self.layout[self.last]
+        ka = 2 * last.inputs if last.inputs > 1 else 0
+        self._direction_params = slice(n_last + ka, n_last + ka + 2 * last.outputs)
 
     @staticmethod
     def _unit(v: np.ndarray, size: int) -> np.ndarray:
@@ -217,35 +236,32 @@ class _Search:
         set-up.  The last block's unit direction is :meth:`_unit`'s, operation for operation
         (:func:`_unit_direction`).  Structures with a block of more than one channel before
         the last are left to :meth:`reach`."""
-        cols = self._scalar_columns
-        if cols is None:
+        fill = self._fill
+        if fill is None:
             return float(self.reach(np.asarray(theta, float)[None], alpha)[0])
         p = theta if isinstance(theta, list) else np.asarray(theta, float).tolist()
         lhs = self._eye_complex.copy()
-        for n, kd, w, z in cols:
+        for n, kd, z, column in fill:
             if kd == 1:
                 d = math.sin(p[n]) + 0j
             else:
                 d = abs(math.sin(p[n])) * cmath.exp(1j * p[n + 1])
-            column = self._m_columns[w]
-            for r in range(len(column)):
-                lhs[r, z] = (1.0 if r == z else 0.0) - alpha * (column[r] * d)
+            for r, c, one in column:
+                lhs[r, z] = one - alpha * (c * d)
         x = _solve_vector(lhs, self._m_a)
         xs = x.tolist()
         if not all(map(cmath.isfinite, xs)):  # singular, or not finite: numpy's path decides
             return float(self.reach(np.asarray(p, float)[None], alpha)[0])
+        # |.| as numpy's (Python's abs of a complex rounds differently in the last bit)
         if self._z_last is not None:
             return float(alpha * np.abs(x[self._z_last]))
         # b^H x over the last block's z channels (its unit direction b as _unit makes it).
-        n, _, _ = self.layout[self.last]
-        b = self.blocks[self.last]
-        ka = 2 * b.inputs if b.inputs > 1 else 0
-        direction = _unit_direction(p[n + ka : n + ka + 2 * b.outputs])
+        direction = _unit_direction(p[self._direction_params])
         if direction is None:
             return float(self.reach(np.asarray(p, float)[None], alpha)[0])
         q = 0j
-        for k, z in enumerate(range(self.z_slices[self.last].start, self.z_slices[self.last].stop)):
-            q = q + direction[k].conjugate() * xs[z]
+        for u, z in zip(direction, self._last_z):
+            q = q + u.conjugate() * xs[z]
         return float(alpha * np.abs(np.complex128(q)))
 
     def delta_matrix(self, theta: np.ndarray, alpha: float):
@@ -302,13 +318,16 @@ def _numpy_abs2():
 _ABS2 = _numpy_abs2()
 
 
+_BELOW_HUGE = (1e150).__gt__  # x < 1e150 (False for nan)
+
+
 def _unit_direction(v: list):
     """:meth:`_Search._unit` of one vector of 2 size parameters (size 2), as Python complex
     numbers with the same bits: (c^H c).real per entry as numpy's complex multiply rounds it
     (:func:`_numpy_abs2`); add.reduce of two entries is their sum; c / norm is numpy's
     complex division by norm + 0j.  None where numpy's own path should decide (a parameter
     not finite or huge, another size, an unknown rounding)."""
-    if len(v) != 4 or _ABS2 is None or not all(abs(x) < 1e150 for x in v):
+    if len(v) != 4 or _ABS2 is None or not all(map(_BELOW_HUGE, map(abs, v))):
         return None
     re, im = v[:2], v[2:]
     squares = [_ABS2(a, b) for a, b in zip(re, im)]

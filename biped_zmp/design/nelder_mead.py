@@ -13,6 +13,7 @@ test_nelder_mead.py`` checks the results against scipy's to the bit.
 from __future__ import annotations
 
 import math
+from operator import add
 
 import numpy as np
 
@@ -54,16 +55,17 @@ def nelder_mead(func, x0, *, maxiter: int, xatol: float, fatol: float):
     rho_chi, psi_rho = _RHO * _CHI, _PSI * _RHO
     iterations = 1
     while iterations < maxiter:
-        # np.max(...) <= tol is every value <= tol (a nan fails both)
+        # np.max(...) <= tol is every value <= tol (a nan fails both); the values' test
+        # first, as it is n comparisons against the points' n^2 (both have to hold)
         best, f0 = sim[0], fsim[0]
-        if all(abs(a - b) <= xatol for v in sim[1:] for a, b in zip(v, best)) and all(
-            abs(f0 - f) <= fatol for f in fsim[1:]
+        if all(abs(f0 - f) <= fatol for f in fsim[1:]) and all(
+            abs(a - b) <= xatol for v in sim[1:] for a, b in zip(v, best)
         ):
             break
         # np.add.reduce(sim[:-1], 0) adds the rows in order
-        total = list(sim[0])
+        total = sim[0]
         for v in sim[1:-1]:
-            total = [a + b for a, b in zip(total, v)]
+            total = list(map(add, total, v))
         xbar = [t / n for t in total]
         worst = sim[-1]
         xr = [(1 + _RHO) * b - _RHO * w for b, w in zip(xbar, worst)]
