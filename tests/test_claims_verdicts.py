@@ -181,6 +181,12 @@ def test_e4_in_reach_whose_rule_misses_its_target_is_untested(e4, ctx):
     # A rule 4 % off is within the 5 % tolerance: judged (0.020 <= 0.5 x 0.048 passes).
     near = _case(_loop(0.020, -0.002), _loop(0.048, -0.008), _rule(0.048 / 1.04, 0.048))
     assert _e4(e4, ctx, main, near)["E4.margin_in_reach"].verdict == "pass"
+    # Scaling the masses with the platform, a miss is not the masses' static shift.
+    both = dataclasses.replace(_rule(reach, 0.048), scaled_foot_loads=True)
+    c = _e4(e4, ctx, main, _case(_loop(0.020, -0.002), _loop(0.048, -0.008), both))
+    c = c["E4.margin_in_reach"]
+    assert c.verdict == "untested" and "the platform and the masses together" in c.reason
+    assert "static shifts" not in c.reason and "(scaled with the platform)" in c.rescaled
 
 
 # ------------------------------------------------------------------------------------------

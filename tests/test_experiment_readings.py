@@ -122,3 +122,15 @@ def test_amplitude_scaling_scales_tilts_and_clips_the_ankle():
     scaled, clipped = scale_amplitudes(e5, 100.0)
     assert clipped and scaled.disturbances.ankle_sinusoid.amplitude_motor_rad == 300.0
     dataclasses.replace(scaled, name="x").validate("x")  # still a valid case
+
+
+def test_amplitude_scaling_scales_the_masses_only_when_asked():
+    e4 = load_scenario("e4_combined").case("sinusoid_and_masses_in_reach")
+    assert e4.amplitude_rule.scale_foot_loads
+    kept, _ = scale_amplitudes(e4, 0.5)
+    assert [ld.mass_kg for ld in kept.disturbances.foot_loads] == [1.0, 1.0]
+    scaled, clipped = scale_amplitudes(e4, 0.5, scale_foot_loads=True)
+    assert not clipped and [ld.mass_kg for ld in scaled.disturbances.foot_loads] == [0.5, 0.5]
+    assert scaled.disturbances.platform_sinusoids[0].amplitude_rad == 0.025
+    _, clipped = scale_amplitudes(e4, 50.0, scale_foot_loads=True)  # 50 kg > MAX_LOAD_MASS_KG
+    assert clipped

@@ -550,7 +550,7 @@ RULE_OUTCOMES = {
     ("e3_platform_sinusoid", "one_sided_in_reach"): "on target",
     ("e3_platform_sinusoid", "level_mean"): "on target",
     ("e4_combined", "sinusoid_and_masses"): "on target",
-    ("e4_combined", "sinusoid_and_masses_in_reach"): "misses",
+    ("e4_combined", "sinusoid_and_masses_in_reach"): "on target",
     ("e5_ankle_sinusoid", "no_ff"): "clipped",
     ("e5_ankle_sinusoid", "no_ff_in_reach"): "on target",
 }
@@ -580,15 +580,22 @@ def test_slow_every_amplitude_rule_meets_its_target(full):
 
 
 @pytest.mark.slow
-def test_slow_e4_in_reach_is_untested_where_its_rule_cannot_reach_the_target(full):
-    """The rule scales the platform only; the front 1 kg mass alone moves the open loop by
-    m x / ((M + m) L/2) = 0.09 / (30.65 x 0.1) = 0.029, above the reach 0.0267: the run
-    misses its target and the claim is untested, with the achieved figures in its text."""
+def test_slow_e4_in_reach_scales_platform_and_masses_together(full):
+    """The rule scales the platform and the 1 kg masses by one factor: with the platform alone
+    the front mass's static shift m x / ((M + m) L/2) = 0.09 / (30.65 x 0.1) = 0.029 would
+    already exceed the reach 0.0267.  Scaled as a whole, the run lands on its target and the
+    claim is judged on the run's own margins (closed <= 0.5 x open), with the trunk inside
+    its travel."""
     r = full["e4_combined"]
     c = _by_id(full)["E4.margin_in_reach"]
     m = r.metrics["sinusoid_and_masses_in_reach"]
-    assert c.verdict == "untested" and "the largest alone beyond the target" in c.reason
+    rule = m.amplitude_rule
+    assert rule.scaled_foot_loads and abs(rule.miss_fraction) <= RULE_MISS_MAX
+    loads = r.scenario_set.case("sinusoid_and_masses_in_reach").disturbances.foot_loads
+    assert [ld.mass_kg for ld in loads] == [rule.factor * 1.0] * 2
+    assert m.closed.limits.travel_fraction == 0.0
+    assert c.verdict == ("pass" if m.closed.margin <= 0.5 * m.open.margin else "fail")
     assert zmp_value("", m.open.margin).number() in c.rescaled
-    for case in ("sinusoid_and_masses", "sinusoid_and_masses_in_reach"):
-        d = r.scenario_set.case(case).disturbances
-        assert d.platform_sinusoids and len(d.foot_loads) == 2
+    assert "(scaled with the platform)" in c.rescaled
+    main = r.scenario_set.case("sinusoid_and_masses").disturbances.foot_loads
+    assert [ld.mass_kg for ld in main] == [1.0, 1.0]  # the paper's masses, platform only

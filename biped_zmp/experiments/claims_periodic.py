@@ -219,7 +219,10 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=False):
     scale = E4_PAPER_BOUND / E4_PAPER_OPEN_MARGIN
     # At the paper's disturbance the paper's 0.1; rescaled, the same fraction of the open loop.
     limit = scale * o.margin if (rescaled and o is not None) else E4_PAPER_BOUND
-    values = [zmp_value("closed-loop margin", c.margin)]
+    # In reach the closed-loop margin sits at 0.01845-0.01860 over the roundoff ensemble,
+    # across the two-digit boundary 0.0185: one digit there, the ratio beside it carries the
+    # verdict (docs/experiments.md).
+    values = [zmp_value("closed-loop margin", c.margin, digits=1 if rescaled else 2)]
     if o is not None:
         values.append(zmp_value("open-loop margin", o.margin))
         values.append(Value("closed/open", c.margin / o.margin, decimals=2))
@@ -251,11 +254,24 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=False):
                 f"{zmp_value('', rule.achieved).number()}, "
                 f"{Value('', rule.miss_fraction, '%', step=5, signed=True).number()} off its "
                 f"target {zmp_value('', rule.target).number()} (more than "
-                f"{100 * RULE_MISS_MAX:g} %): the rule scales the platform only, and the "
-                f"masses' static shifts m x / ((M + m) L/2) stay "
-                + " / ".join(zmp_value("", x, signed=True).number() for x in shifts)
-                + (", the largest alone beyond the target" if abs(largest) > rule.target else "")
+                f"{100 * RULE_MISS_MAX:g} %)"
             )
+            if rule.scaled_foot_loads:
+                fail_text += (
+                    ": the rule scales the platform and the masses together, and the open loop "
+                    "is not proportional to them over this range"
+                )
+            else:
+                fail_text += (
+                    ": the rule scales the platform only, and the masses' static shifts "
+                    "m x / ((M + m) L/2) stay "
+                    + " / ".join(zmp_value("", x, signed=True).number() for x in shifts)
+                    + (
+                        ", the largest alone beyond the target"
+                        if abs(largest) > rule.target
+                        else ""
+                    )
+                )
     notes = []
     lim = c.limits.named()
     if lim:
@@ -266,8 +282,13 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=False):
     for x in d.platform_steps:
         parts.append(f"a {x.amplitude_rad:+.4f} rad platform step at {x.start_time_s:g} s")
     masses = ", ".join(
-        f"{ld.mass_kg:g} kg at {ld.position_m:+.2f} m ({ld.place_time_s:g}-{ld.remove_time_s:g} s)"
+        f"{Value('', ld.mass_kg, 'kg', digits=2).number()} at {ld.position_m:+.2f} m "
+        f"({ld.place_time_s:g}-{ld.remove_time_s:g} s)"
         for ld in d.foot_loads
+    )
+    # The claim's own masses (the paper's 1 kg, or scaled with the platform by the rule).
+    mass_text = " / ".join(
+        dict.fromkeys(Value("", ld.mass_kg, "kg", digits=2).number() for ld in d.foot_loads)
     )
     if rescaled:
         need = (
@@ -291,19 +312,23 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=False):
         reach = ctx.authority.static_reach_zmp
         amp = max((abs(x.amplitude_rad) for x in d.platform_sinusoids), default=0.0)
         got = rule.achieved if rule.achieved is not None else math.nan
+        scaled_masses = (
+            f"masses {mass_text} (scaled with the platform), " if rule.scaled_foot_loads else ""
+        )
         rescaled_text = (
-            f"rescaled: platform amplitude {Value('', amp, 'rad', digits=2).number()}, open-loop "
+            f"rescaled: platform amplitude {Value('', amp, 'rad', digits=2).number()}, "
+            f"{scaled_masses}open-loop "
             f"margin {zmp_value('', got).number()} = "
             f"{Value('', got / reach, decimals=1).number()} x the trunk's static reach (rule "
             f"target {rule.target_setting:g} x), not the paper's {E4_PAPER_OPEN_MARGIN:g}"
         )
     claim_text = (
         f"ZMP stability margin at most {scale:g} x the open loop's (the paper's "
-        f"{E4_PAPER_BOUND:g} against {E4_PAPER_OPEN_MARGIN:g}) under platform motion plus 1 kg "
-        "masses placed and removed"
+        f"{E4_PAPER_BOUND:g} against {E4_PAPER_OPEN_MARGIN:g}) under platform motion plus "
+        f"{mass_text} masses placed and removed"
         if rescaled
         else f"ZMP stability margin at most {E4_PAPER_BOUND:g}, and below the open loop's, "
-        "under platform motion plus 1 kg masses placed and removed"
+        f"under platform motion plus {mass_text} masses placed and removed"
     )
     return Claim(
         id=cid,

@@ -520,6 +520,7 @@ class AmplitudeRule:
     clipped: bool = False
     wanted_amplitude: float | None = None
     achieved: float | None = None  # the measure on the scaled run itself
+    scaled_foot_loads: bool = False  # the masses on the foot scaled by the factor too
 
     @property
     def miss_fraction(self) -> float | None:

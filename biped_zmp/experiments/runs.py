@@ -582,7 +582,13 @@ def resolve_amplitude_rules(
             "a rule whose probe run moves the measured quantity (the probe measured 0)",
             factor,
         )
-        scaled, clipped = scale_amplitudes(case, factor, calibrated_prototype(calibration))
+        scaled, clipped = scale_amplitudes(
+            case,
+            factor,
+            calibrated_prototype(calibration),
+            scale_foot_loads=rule.scale_foot_loads,
+        )
+        info[case.name].scaled_foot_loads = rule.scale_foot_loads
         info[case.name].clipped = clipped
         info[case.name].wanted_amplitude = factor * info[case.name].probe_amplitude
         cases.append(scaled)

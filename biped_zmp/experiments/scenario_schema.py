@@ -182,13 +182,17 @@ class AmplitudeRuleSpec:
     one factor, ``target / measured``, so that the measured quantity reaches the target
     (the ZMP responds linearly to these amplitudes while nothing saturates; the value the
     scaled run reaches is reported beside the target).  ``from_case`` takes another case's
-    factor instead (cases compared at the same amplitude).
+    factor instead (cases compared at the same amplitude).  ``scale_foot_loads`` scales the
+    masses on the foot by the same factor, so that a disturbance made of platform motion and
+    masses is scaled as a whole (the masses' static ZMP shifts are otherwise left as they are,
+    and the measured quantity is affine in the factor, not proportional to it).
     """
 
     measure: str = "open_margin"
     target: float = 0.2
     relative_to: str = "absolute"
     from_case: str | None = None
+    scale_foot_loads: bool = False
 
     def validate(self, path: str) -> None:
         check_choice(f"{path}.measure", self.measure, AMPLITUDE_MEASURES)

@@ -37,7 +37,11 @@ from biped_zmp.experiments.scenario_schema import (
     compensating_k_ff_sign,
     is_schedule_file,
 )
-from biped_zmp.model.disturbances import MAX_ANKLE_AMPLITUDE_MOTOR_RAD, MAX_TILT_RAD
+from biped_zmp.model.disturbances import (
+    MAX_ANKLE_AMPLITUDE_MOTOR_RAD,
+    MAX_LOAD_MASS_KG,
+    MAX_TILT_RAD,
+)
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.plant import PrototypeScalars
 from biped_zmp.model.statics import static_zmp
@@ -286,10 +290,14 @@ def scenario_events(scenario: Scenario) -> list[dict]:
     return merged
 
 
-def scale_amplitudes(scenario: Scenario, factor: float, params=None) -> tuple[Scenario, bool]:
+def scale_amplitudes(
+    scenario: Scenario, factor: float, params=None, *, scale_foot_loads: bool = False
+) -> tuple[Scenario, bool]:
     """A copy of ``scenario`` with every platform tilt and the ankle sinusoid's amplitude
     multiplied by ``factor`` (its amplitude rule then spent), and whether an amplitude had to
-    be clipped to its allowed range (the tilt limit, or the ankle's end stops)."""
+    be clipped to its allowed range (the tilt limit, or the ankle's end stops).  With
+    ``scale_foot_loads`` every mass on the foot is multiplied by ``factor`` too (clipped to
+    ``MAX_LOAD_MASS_KG``)."""
     p = PrototypeParams() if params is None else params
     d = scenario.disturbances
     clipped = False
@@ -315,8 +323,23 @@ def scale_amplitudes(scenario: Scenario, factor: float, params=None) -> tuple[Sc
             clipped = True
             a = math.copysign(room, a)
         ankle = dataclasses.replace(ankle, amplitude_motor_rad=a)
+
+    def mass(m: float) -> float:
+        nonlocal clipped
+        v = m * factor
+        if v > MAX_LOAD_MASS_KG:
+            clipped = True
+            v = MAX_LOAD_MASS_KG
+        return v
+
+    loads = (
+        [dataclasses.replace(x, mass_kg=mass(x.mass_kg)) for x in d.foot_loads]
+        if scale_foot_loads
+        else d.foot_loads
+    )
     scaled = dataclasses.replace(
         d,
+        foot_loads=loads,
         platform_steps=[
             dataclasses.replace(x, amplitude_rad=tilt(x.amplitude_rad)) for x in d.platform_steps
         ],

@@ -273,6 +273,10 @@ FIELDS = {
         "take another case's factor instead; null: this case's probe",
         "a case name of the file, or null",
     ),
+    "AmplitudeRuleSpec.scale_foot_loads": (
+        "scale the masses on the foot by the same factor (the disturbance as a whole)",
+        "true or false",
+    ),
 }
 
 #: Unit of a field from its name's suffix (the package's naming rule).

@@ -13,13 +13,13 @@
 # * Amplitude by rule on the whole combination (amplitude_rule, open_margin): the open-loop
 #   margin is E3's paper number 0.2 (case sinusoid_and_masses, the claim E4.margin), or the
 #   trunk's static reach (case sinusoid_and_masses_in_reach, E4.margin_in_reach, a rescaled
-#   variant).  The rule scales the platform amplitudes only; the masses' static shifts
-#   (+0.029 and -0.026, m x / ((M + m) L/2)) stay, so the open-loop margin is affine in the
-#   amplitude, not proportional, and a linear rule lands on its target only from a probe near
-#   the answer: 0.125 rad for 0.2 (from 0.05 rad the rule missed by -17 %).  The front mass
-#   alone moves the open loop by 1.1 x the reach, so no platform amplitude reaches the
-#   in-reach target: its run (from the 0.05 rad probe) misses it by about +80 % and
-#   E4.margin_in_reach is untested.
+#   variant).  At 0.2 the rule scales the platform amplitudes only and the paper's 1 kg masses
+#   stay; their static shifts (+0.029 and -0.026, m x / ((M + m) L/2)) do not scale, so the
+#   open-loop margin is affine in the amplitude, not proportional, and a linear rule lands on
+#   its target only from a probe near the answer: 0.125 rad for 0.2 (from 0.05 rad the rule
+#   missed by -17 %).  The front mass alone moves the open loop by 1.1 x the reach, so the
+#   in-reach case scales the masses with the platform (scale_foot_loads): the disturbance is
+#   scaled as a whole, and the rule lands on its target from the 0.05 rad, 1 kg probe.
 # * The claim: margin (max |ZMP - reference|) over the two whole periods t in [9, 20.9] s at
 #   most 0.1 and below the open loop's; rescaled, at most (0.1 / 0.2) x the open loop's (the
 #   paper's bound against the open-loop margin of its disturbance).
@@ -52,12 +52,13 @@ cases:
   - <<: *combined
     name: sinusoid_and_masses_in_reach
     description: >-
-      The same with the rule's open-loop margin target at the trunk's static reach (rescaled;
-      the masses alone exceed it, so the rule misses and the claim is untested).
+      The same with the rule's open-loop margin target at the trunk's static reach (rescaled:
+      platform and masses scaled together, since the 1 kg masses alone exceed it).
     disturbances:
       platform_steps:
         - {amplitude_rad: 0.05, start_time_s: 1.0, rise_time_s: 2.0}
       platform_sinusoids:
         - {amplitude_rad: 0.05, frequency_hz: 0.168, start_time_s: 3.0}
       foot_loads: *masses
-    amplitude_rule: {measure: open_margin, target: 1.0, relative_to: static_reach}
+    amplitude_rule:
+      {measure: open_margin, target: 1.0, relative_to: static_reach, scale_foot_loads: true}
