@@ -24,7 +24,7 @@ from numpy.linalg import _umath_linalg
 
 from biped_zmp.design.certificates_structure import Block
 from biped_zmp.design.nelder_mead import nelder_mead
-from biped_zmp.util.validation import check_int, fail
+from biped_zmp.util.validation import check_choice, check_int, fail
 
 __all__ = [
     "MU_GRID_RAD_S",
@@ -50,6 +50,10 @@ UPPER_KEEP = 0.9
 #: Points of the (costlier) lower-bound search, spread over the same band, plus the upper
 #: bound's peak.
 LOWER_BOUND_POINTS = 36
+#: A frequency is left out of the peak's lower bound (``lower_bound="peak"``) when its upper
+#: bound is this much (relative) below the best lower bound found: the search's values are
+#: certified lower bounds of mu (I - M Delta singular to 1e-6), so it cannot beat that one.
+_PEAK_SKIP_MARGIN = 1e-2
 
 
 def frequency_samples(sys, omega) -> np.ndarray:
@@ -145,6 +149,25 @@ class _Search:
             ]
         self._m_columns = [m[:, k].tolist() for k in range(m.shape[1])]
         self._eye_complex = np.eye(m.shape[0], dtype=complex)
+        # reach_one's fill of I - alpha M Delta_0: per scalar block, its parameters, its
+        # column of M with the identity's entries beside (row, M entry, identity entry), z
+        self._fill = None
+        if self._scalar_columns is not None:
+            self._fill = [
+                (
+                    n,
+                    kd,
+                    z,
+                    [(r, c, 1.0 if r == z else 0.0) for r, c in enumerate(self._m_columns[w])],
+                )
+                for n, kd, w, z in self._scalar_columns
+            ]
+        # and the last block's z channels with its direction's parameters, when it has more
+        # than one (the performance block)
+        self._last_z = list(range(self.z_slices[self.last].start, self.z_slices[self.last].stop))
+        n_last, _, _ = self.layout[self.last]
+        ka = 2 * last.inputs if last.inputs > 1 else 0
+        self._direction_params = slice(n_last + ka, n_last + ka + 2 * last.outputs)
 
     @staticmethod
     def _unit(v: np.ndarray, size: int) -> np.ndarray:
@@ -213,35 +236,32 @@ class _Search:
         set-up.  The last block's unit direction is :meth:`_unit`'s, operation for operation
         (:func:`_unit_direction`).  Structures with a block of more than one channel before
         the last are left to :meth:`reach`."""
-        cols = self._scalar_columns
-        if cols is None:
+        fill = self._fill
+        if fill is None:
             return float(self.reach(np.asarray(theta, float)[None], alpha)[0])
         p = theta if isinstance(theta, list) else np.asarray(theta, float).tolist()
         lhs = self._eye_complex.copy()
-        for n, kd, w, z in cols:
+        for n, kd, z, column in fill:
             if kd == 1:
                 d = math.sin(p[n]) + 0j
             else:
                 d = abs(math.sin(p[n])) * cmath.exp(1j * p[n + 1])
-            column = self._m_columns[w]
-            for r in range(len(column)):
-                lhs[r, z] = (1.0 if r == z else 0.0) - alpha * (column[r] * d)
+            for r, c, one in column:
+                lhs[r, z] = one - alpha * (c * d)
         x = _solve_vector(lhs, self._m_a)
         xs = x.tolist()
         if not all(map(cmath.isfinite, xs)):  # singular, or not finite: numpy's path decides
             return float(self.reach(np.asarray(p, float)[None], alpha)[0])
+        # |.| as numpy's (Python's abs of a complex rounds differently in the last bit)
         if self._z_last is not None:
             return float(alpha * np.abs(x[self._z_last]))
         # b^H x over the last block's z channels (its unit direction b as _unit makes it).
-        n, _, _ = self.layout[self.last]
-        b = self.blocks[self.last]
-        ka = 2 * b.inputs if b.inputs > 1 else 0
-        direction = _unit_direction(p[n + ka : n + ka + 2 * b.outputs])
+        direction = _unit_direction(p[self._direction_params])
         if direction is None:
             return float(self.reach(np.asarray(p, float)[None], alpha)[0])
         q = 0j
-        for k, z in enumerate(range(self.z_slices[self.last].start, self.z_slices[self.last].stop)):
-            q = q + direction[k].conjugate() * xs[z]
+        for u, z in zip(direction, self._last_z):
+            q = q + u.conjugate() * xs[z]
         return float(alpha * np.abs(np.complex128(q)))
 
     def delta_matrix(self, theta: np.ndarray, alpha: float):
@@ -298,13 +318,16 @@ def _numpy_abs2():
 _ABS2 = _numpy_abs2()
 
 
+_BELOW_HUGE = (1e150).__gt__  # x < 1e150 (False for nan)
+
+
 def _unit_direction(v: list):
     """:meth:`_Search._unit` of one vector of 2 size parameters (size 2), as Python complex
     numbers with the same bits: (c^H c).real per entry as numpy's complex multiply rounds it
     (:func:`_numpy_abs2`); add.reduce of two entries is their sum; c / norm is numpy's
     complex division by norm + 0j.  None where numpy's own path should decide (a parameter
     not finite or huge, another size, an unknown rounding)."""
-    if len(v) != 4 or _ABS2 is None or not all(abs(x) < 1e150 for x in v):
+    if len(v) != 4 or _ABS2 is None or not all(map(_BELOW_HUGE, map(abs, v))):
         return None
     re, im = v[:2], v[2:]
     squares = [_ABS2(a, b) for a, b in zip(re, im)]
@@ -428,15 +451,23 @@ class MuResult:
         }
 
 
-def _refined_peak(sys_resp, blocks, omega, i: int, value: float):
+def _refined_peak(sys_resp, blocks, omega, i: int, value: float, known=None):
     """Golden-section refinement of the upper bound's peak ``value`` at ``omega[i]`` between
-    its grid neighbours."""
+    its grid neighbours.  ``known`` (a dict, optional) receives every bound evaluated,
+    by frequency."""
     lo = math.log10(omega[max(i - 1, 0)])
     hi = math.log10(omega[min(i + 1, omega.size - 1)])
     if hi <= lo:
         return float(value), float(omega[i])
+    known = {} if known is None else known
+
+    def bound(x):
+        w = float(10.0**x)
+        known[w] = float(mu_upper_bound(sys_resp([w]), blocks)[0])
+        return known[w]
+
     res = scipy.optimize.minimize_scalar(
-        lambda x: -float(mu_upper_bound(sys_resp([10.0**x]), blocks)[0]),
+        lambda x: -bound(x),
         bounds=(lo, hi),
         method="bounded",
         options={"xatol": 1e-6},
@@ -485,6 +516,7 @@ def mu_analysis(
     omega=MU_GRID_RAD_S,
     lower_points: int = LOWER_BOUND_POINTS,
     seed: int = 0,
+    lower_bound: str = "curve",
 ) -> MuResult:
     """mu of ``n_sys`` (z x w, blocks in order) over frequency: AB13MD and the worst-case search.
 
@@ -498,9 +530,14 @@ def mu_analysis(
         Grid of the upper bound [rad/s].
     lower_points : int
         Frequencies of the lower-bound search (log-spaced over ``omega``), plus the peak.
+    lower_bound : {"curve", "peak", "none"}
+        "curve": the search at every one of those frequencies; "peak": only where it can give
+        the largest lower bound (the same ``lower_peak`` and worst perturbation, the others
+        left out of ``lower``); "none": no search (``lower_peak`` nan).
     """
     blocks = list(blocks)
     lower_points = check_int("lower_points", lower_points, 1)
+    check_choice("lower_bound", lower_bound, ("curve", "peak", "none"))
     if (
         sum(b.outputs for b in blocks) != n_sys.noutputs
         or sum(b.inputs for b in blocks) != n_sys.ninputs
@@ -535,20 +572,42 @@ def mu_analysis(
         return frequency_samples(n_sys, w)
 
     idx_up, upper = _upper_on_grid(resp, blocks, omega, UPPER_STRIDE, UPPER_KEEP)
+    # The bound by frequency: a frequency's response does not depend on the others asked
+    # with it (python-control evaluates each alone after one reduction), nor AB13MD's bound
+    # on it, so a point evaluated for the grid or the refinement is not evaluated again.
+    known = dict(zip(omega[idx_up].tolist(), upper.tolist()))
     j = int(np.argmax(upper))
-    peak, w_peak = _refined_peak(resp, blocks, omega, int(idx_up[j]), upper[j])
+    peak, w_peak = _refined_peak(resp, blocks, omega, int(idx_up[j]), upper[j], known)
+    if lower_bound == "none":
+        return MuResult(
+            test, names, True, omega[idx_up], upper, omega[:0], upper[:0], peak, w_peak,
+            math.nan, math.nan, {},
+        )  # fmt: skip
     idx = np.unique(np.linspace(0, omega.size - 1, lower_points).round().astype(int))
     w_low = np.unique(np.concatenate([omega[idx], [w_peak]]))
     m_low = resp(w_low)
-    up_low = mu_upper_bound(m_low, blocks)
-    lower = np.zeros(w_low.size)
+    todo = [w for w in w_low.tolist() if w not in known]  # ascending, as python-control returns
+    if todo:
+        known.update(zip(todo, mu_upper_bound(resp(todo), blocks).tolist()))
+    up_low = np.array([known[w] for w in w_low.tolist()])
+    lower = np.full(w_low.size, math.nan)
+    found = {}
+    # Largest upper bound first: with lower_bound="peak", a point whose upper bound is below
+    # the best lower bound found cannot hold the largest lower bound, and is not searched.
+    for k in sorted(range(w_low.size), key=lambda k: -up_low[k]):
+        if lower_bound == "peak" and up_low[k] * (1.0 + _PEAK_SKIP_MARGIN) < np.nanmax(
+            lower, initial=-math.inf
+        ):
+            continue
+        lower[k], found[k] = mu_lower_bound_at(m_low[:, :, k], blocks, up_low[k], seed=seed + k)
+    searched = np.flatnonzero(~np.isnan(lower))
     worst = {}
     best = -1.0
-    for k in range(w_low.size):
-        lower[k], deltas = mu_lower_bound_at(m_low[:, :, k], blocks, up_low[k], seed=seed + k)
-        if deltas is not None and lower[k] > best:
+    for k in searched.tolist():
+        if found[k] is not None and lower[k] > best:
             best = lower[k]
-            worst = {n: complex(d) for n, d in zip(names, deltas)}
+            worst = {n: complex(d) for n, d in zip(names, found[k])}
+    w_low, lower = w_low[searched], lower[searched]
     j = int(np.argmax(lower))
     return MuResult(
         test,
