@@ -10,8 +10,9 @@ default), a Dask cluster (``dask.distributed.Client(...).get_executor()``) or
 on the compiled loop (:mod:`biped_zmp.experiments.campaign_kernel`, the default: sensor
 noise, the tipping monitor stops the run) or on the batched path
 (:class:`biped_zmp.simulation.batch.BatchCascade`; falls found on its logged true ZMP), or
-one sample on the Drake path.  The paths, the resume rules and the metrics are described in
-``docs/faults_and_campaigns.md``.
+one sample on the Drake path, and hands back its records with their results-file lines
+encoded, so that the process writing the file only writes.  The paths, the resume rules and
+the metrics are described in ``docs/faults_and_campaigns.md``.
 
 The public names of the set-up, metrics, sampling and summary modules are importable from
 here too.
@@ -27,11 +28,14 @@ from pathlib import Path
 
 import numpy as np
 
+from biped_zmp.experiments.campaign_compile import prepare_kernel_runs
 from biped_zmp.experiments.campaign_kernel import kernel_records
-from biped_zmp.experiments.campaign_metrics import compile_metrics, run_metrics
+from biped_zmp.experiments.campaign_metrics import run_metrics
 from biped_zmp.experiments.campaign_results import (
     RESULTS_FORMAT_VERSION,
+    append_lines,
     append_records,
+    jsonable_line,
     read_results,
     run_record,
 )
@@ -56,7 +60,6 @@ from biped_zmp.experiments.campaign_setup import (
 from biped_zmp.experiments.campaign_summary import small_gain_prediction, summarize, trunk_zmp_model
 from biped_zmp.simulation.batch import BatchCascade
 from biped_zmp.simulation.cascade import build_cascade_diagram
-from biped_zmp.simulation.kernel import compile_kernel
 from biped_zmp.simulation.monitors import RunOutcome
 from biped_zmp.util.jsonio import to_jsonable
 from biped_zmp.util.validation import check_int, fail
@@ -120,11 +123,12 @@ def _post_hoc_outcome(t, true_zmp, signals, zmp_limit: float):
     return RunOutcome("completed", float(t[-1]))
 
 
-def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
+def run_chunk(
+    spec: CampaignSpec, scenario_name: str, sample_ids, compiled_metrics: bool = True
+) -> list:
     """Run one task: the given samples on one scenario.  Returns JSON-able run records.
-
-    Picklable (a module-level function of picklable arguments): what the executors run.
-    """
+    ``compiled_metrics``: a kernel run's metrics by the compiled loop (else by its Python
+    reference, the same numbers: :mod:`biped_zmp.experiments.campaign_compile`)."""
     scenario = task_scenario(spec, scenario_name)
     duration = spec.duration_s if spec.duration_s is not None else scenario.duration_s
     info = scenario_info(scenario, duration)
@@ -137,7 +141,9 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
     if spec.path in ("auto", "kernel"):
         # The Drake path's configuration (noise, the tipping monitor at zmp_limit, the
         # scenario's log period) on the compiled loop: the same outcome record.
-        records = kernel_records(spec, scenario_name, scenario, info, samples, duration, limits)
+        records = kernel_records(
+            spec, scenario_name, scenario, info, samples, duration, limits, compiled_metrics
+        )
     elif use_batch:
         t0 = time.perf_counter()
         configs, ok = [], []
@@ -204,6 +210,14 @@ def run_chunk(spec: CampaignSpec, scenario_name: str, sample_ids) -> list:
             )
     records.sort(key=lambda r: r["sample_id"])
     return [to_jsonable(r) for r in records]
+
+
+def _encoded_chunk(spec: CampaignSpec, scenario_name: str, sample_ids, compiled_metrics: bool):
+    """What the executors run (a module-level function of picklable arguments): the task's
+    records, each with its results-file line.  A worker encodes its own lines: in the process
+    that writes the file they took about 0.3 ms per run, on a core the workers need."""
+    records = run_chunk(spec, scenario_name, sample_ids, compiled_metrics)
+    return [(r, jsonable_line(r)) for r in records]
 
 
 # ------------------------------------------------------------------------------------------
@@ -307,11 +321,11 @@ def run_campaign(
     n_before = len(done)
     tasks = _tasks(spec, done)
     own = executor is None and tasks
-    if tasks and spec.path in ("auto", "kernel") and not isinstance(executor, InlineExecutor):
-        # Compiled (or loaded) once here, before the workers start: they load the caches
-        # instead of each compiling.
-        compile_kernel()
-        compile_metrics()
+    compiled_metrics = True
+    if tasks and spec.path in ("auto", "kernel"):
+        compiled_metrics = prepare_kernel_runs(
+            sum(len(ids) for _, ids in tasks), in_process=isinstance(executor, InlineExecutor)
+        )
     if own:
         executor = cf.ProcessPoolExecutor(max_workers=max_workers, initializer=_worker_start)
     n_run = 0
@@ -330,12 +344,18 @@ def run_campaign(
                         }
                     ],
                 )
-            futures = [executor.submit(run_chunk, spec, scen, ids) for scen, ids in tasks]
+            futures = [
+                executor.submit(_encoded_chunk, spec, scen, ids, compiled_metrics)
+                for scen, ids in tasks
+            ]
             for future in cf.as_completed(futures):
-                records = [
-                    r for r in future.result() if (r["scenario"], r["sample_id"]) not in done
+                new = [
+                    (r, line)
+                    for r, line in future.result()
+                    if (r["scenario"], r["sample_id"]) not in done
                 ]
-                append_records(fh, records)
+                records = [r for r, _ in new]
+                append_lines(fh, [line for _, line in new])
                 done.update((r["scenario"], r["sample_id"]) for r in records)
                 n_run += len(records)
                 if progress is not None:

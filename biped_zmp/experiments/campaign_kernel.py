@@ -1,9 +1,11 @@
 """A campaign task's runs on the compiled loop, one after another in this process: each run's
 configuration from the scenario's (:func:`~biped_zmp.experiments.campaign_setup.
 campaign_config`), its log written into one buffer the process keeps (a fresh 2.8 MB log
-per 10 s run costs its allocation and its cold pages), its metrics compiled over that log (:func:`~biped_zmp.experiments.campaign_metrics.log_metrics`).  A run's record is the
-one ``simulate_kernel`` and :func:`~biped_zmp.experiments.campaign_metrics.run_metrics` give
-(``tests/test_campaign_batch.py``)."""
+per 10 s run costs its allocation and its cold pages), its metrics compiled over that log
+(:func:`~biped_zmp.experiments.campaign_metrics.log_metrics`) or by their Python reference
+(:func:`~biped_zmp.experiments.campaign_metrics.run_metrics`, where the campaign did not
+compile them: :mod:`biped_zmp.experiments.campaign_compile`).  A run's record is the one
+``simulate_kernel`` and ``run_metrics`` give (``tests/test_campaign_batch.py``)."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ import time
 
 import numpy as np
 
-from biped_zmp.experiments.campaign_metrics import log_metrics
+from biped_zmp.experiments.campaign_metrics import log_metrics, run_metrics
 from biped_zmp.experiments.campaign_results import run_record
 from biped_zmp.experiments.campaign_setup import campaign_config, error_outcome
 from biped_zmp.simulation.kernel import kernel_inputs
@@ -45,10 +47,14 @@ def _run(inputs: dict, duration_s: float, log_period_s: float):
     return log, rows, run_outcome(status, stop * T, cause, signal)
 
 
-def kernel_records(spec, scenario_name, scenario, info, samples, duration_s, limits) -> list:
+def kernel_records(
+    spec, scenario_name, scenario, info, samples, duration_s, limits, compiled_metrics=True
+) -> list:
     """The run records of ``samples`` on ``scenario`` for ``duration_s`` (the Drake path's
     configuration: noise, the tipping monitor at ``spec.zmp_limit``, the scenario's log
-    period); a run whose set-up fails gets an error record."""
+    period); a run whose set-up fails gets an error record.  ``compiled_metrics``: the
+    metrics by :func:`log_metrics` (else by ``run_metrics``, the same numbers)."""
+    metrics = log_metrics if compiled_metrics else run_metrics
     records = []
     for s in samples:
         t0 = time.perf_counter()
@@ -61,7 +67,7 @@ def kernel_records(spec, scenario_name, scenario, info, samples, duration_s, lim
             wall = time.perf_counter() - t0
             records.append(run_record(scenario_name, s, "kernel", outcome, {}, wall, str(error)))
             continue
-        m = log_metrics(
+        m = metrics(
             spec,
             info,
             log[0, :rows],

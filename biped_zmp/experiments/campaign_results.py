@@ -1,7 +1,8 @@
 """A campaign's results file: JSON lines, a ``{"type": "campaign", ...}`` header then one
 ``{"type": "run", ...}`` line per finished run, appended and synced as each task returns, so
 that a killed campaign resumes without losing or repeating runs
-(``docs/faults_and_campaigns.md``).
+(``docs/faults_and_campaigns.md``).  A line is :func:`record_line` of its record, which a
+worker may encode itself (:func:`append_lines` writes its lines as they are).
 """
 
 from __future__ import annotations
@@ -12,7 +13,15 @@ from pathlib import Path
 
 from biped_zmp.util.jsonio import dumps
 
-__all__ = ["RESULTS_FORMAT_VERSION", "read_results", "append_records", "run_record"]
+__all__ = [
+    "RESULTS_FORMAT_VERSION",
+    "read_results",
+    "append_records",
+    "append_lines",
+    "record_line",
+    "jsonable_line",
+    "run_record",
+]
 
 #: ``"version"`` of the header line.
 RESULTS_FORMAT_VERSION = 1
@@ -52,10 +61,30 @@ def read_results(results_path, *, repair: bool = False):
     return header, runs
 
 
+def record_line(record) -> str:
+    """The results file's line of ``record`` (without its newline): sorted keys, NaN as null
+    and infinities as strings (:func:`biped_zmp.util.jsonio.dumps`)."""
+    return dumps(record, sort_keys=True)
+
+
+def jsonable_line(record) -> str:
+    """:func:`record_line` of a record already in plain JSON types
+    (:func:`biped_zmp.util.jsonio.to_jsonable`'s output, which that function leaves as it
+    is): the encoding alone, without a second pass over the record."""
+    return json.dumps(record, sort_keys=True, allow_nan=False)
+
+
 def append_records(fh, records) -> None:
     """Append ``records`` to an open results file, one JSON line each, and sync it to disk."""
-    for rec in records:
-        fh.write(dumps(rec, sort_keys=True) + "\n")
+    append_lines(fh, [record_line(rec) for rec in records])
+
+
+def append_lines(fh, lines) -> None:
+    """Append the :func:`record_line` texts ``lines`` to an open results file and sync it to
+    disk (a writer killed meanwhile leaves at most its last line cut, which
+    :func:`read_results` drops)."""
+    if lines:
+        fh.write("".join(line + "\n" for line in lines))
     fh.flush()
     os.fsync(fh.fileno())
 
