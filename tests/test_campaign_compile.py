@@ -5,13 +5,14 @@ are the results file's."""
 
 import json
 import math
+import multiprocessing
 import os
 import subprocess
 import sys
 
 import numpy as np
 
-from biped_zmp.experiments import campaign_compile
+from biped_zmp.experiments import campaign, campaign_compile
 from biped_zmp.experiments.campaign import (
     CampaignSpec,
     InlineExecutor,
@@ -55,18 +56,56 @@ def test_an_empty_cache_is_read_without_compiling(tmp_path):
 
 def test_the_metrics_are_compiled_only_where_the_compile_pays(monkeypatch):
     compiles = []
+    monkeypatch.setattr(campaign_compile, "compile_kernel", lambda: None)
     monkeypatch.setattr(campaign_compile, "compile_metrics", lambda: compiles.append(1))
     monkeypatch.setattr(campaign_compile, "load_cached_metrics", lambda: False)
     pays = math.ceil(
         campaign_compile.METRICS_COMPILE_CPU_S / campaign_compile.PYTHON_METRICS_EXTRA_CPU_S
     )
-    assert not campaign_compile.prepare_kernel_runs(pays - 1, in_process=True)
-    assert compiles == []
-    assert campaign_compile.prepare_kernel_runs(pays, in_process=True)
-    assert compiles == [1]
+    route = campaign_compile.metrics_route
+    assert route(pays - 1, in_process=False, beside=True) == campaign_compile.PYTHON
+    assert route(pays, in_process=False, beside=True) == campaign_compile.TO_COMPILE
+    assert compiles == []  # left to the thread beside the workers
+    assert route(pays, in_process=False, beside=False) == campaign_compile.CACHED
+    assert compiles == [1]  # workers that cannot watch it: compiled before they start
     monkeypatch.setattr(campaign_compile, "load_cached_metrics", lambda: True)
-    assert campaign_compile.prepare_kernel_runs(1, in_process=True)
+    assert route(1, in_process=True, beside=True) == campaign_compile.CACHED
     assert compiles == [1]
+
+
+def test_a_worker_takes_the_compiled_metrics_once_the_compile_is_done():
+    compile_metrics()  # in numba's cache from here on
+    done = multiprocessing.Event()
+    campaign_compile.watch_compiled_metrics(done)
+    try:
+        assert not campaign_compile.compiled_metrics_loaded()
+        done.set()
+        assert campaign_compile.compiled_metrics_loaded()
+    finally:
+        campaign_compile.watch_compiled_metrics(None)
+
+
+def test_a_pool_campaign_compiling_beside_its_workers_gives_the_inline_records(
+    tmp_path, monkeypatch
+):
+    spec = CampaignSpec(
+        scenarios=("E1",), n_samples=6, seed=8, chunk_size=1, duration_s=1.0, path="kernel"
+    )
+    run_campaign(spec, tmp_path / "inline.jsonl", InlineExecutor())
+    started = []
+    real = campaign.compile_beside
+    monkeypatch.setattr(campaign, "metrics_route", lambda n, **kw: campaign_compile.TO_COMPILE)
+    monkeypatch.setattr(campaign, "compile_beside", lambda e: started.append(1) or real(e))
+    info = run_campaign(spec, tmp_path / "pool.jsonl", max_workers=2)
+    assert info["n_run"] == 6 and started == [1]
+    inline, pool = (
+        sorted(
+            _without_wall(json.loads(x) for x in (tmp_path / f).read_text().splitlines()[1:]),
+            key=lambda r: r["sample_id"],
+        )
+        for f in ("inline.jsonl", "pool.jsonl")
+    )
+    assert pool == inline
 
 
 def test_the_workers_lines_are_the_files_canonical_lines(tmp_path):

@@ -22,13 +22,20 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import gc
+import multiprocessing
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from biped_zmp.experiments.campaign_compile import prepare_kernel_runs
+from biped_zmp.experiments.campaign_compile import (
+    CACHED,
+    TO_COMPILE,
+    compile_beside,
+    metrics_route,
+    watch_compiled_metrics,
+)
 from biped_zmp.experiments.campaign_kernel import kernel_records
 from biped_zmp.experiments.campaign_metrics import run_metrics
 from biped_zmp.experiments.campaign_results import (
@@ -236,12 +243,15 @@ class InlineExecutor(cf.Executor):
         return future
 
 
-def _worker_start() -> None:
+def _worker_start(metrics_compiled=None) -> None:
     """A pool worker's start: what it inherited (the package, Drake, numpy: some 200,000
     objects) moves out of the cyclic garbage collector's reach.  A full collection over them
     came every hundred runs or so and cost about 1 ms per 10 s run; the runs' own garbage is
-    still collected."""
+    still collected.  ``metrics_compiled``: the event set once the metrics' compile beside
+    the workers is done (:mod:`biped_zmp.experiments.campaign_compile`)."""
     gc.freeze()
+    if metrics_compiled is not None:
+        watch_compiled_metrics(metrics_compiled)
 
 
 def _tasks(spec: CampaignSpec, done: set) -> list:
@@ -321,13 +331,19 @@ def run_campaign(
     n_before = len(done)
     tasks = _tasks(spec, done)
     own = executor is None and tasks
-    compiled_metrics = True
+    route = CACHED
     if tasks and spec.path in ("auto", "kernel"):
-        compiled_metrics = prepare_kernel_runs(
-            sum(len(ids) for _, ids in tasks), in_process=isinstance(executor, InlineExecutor)
+        route = metrics_route(
+            sum(len(ids) for _, ids in tasks),
+            in_process=isinstance(executor, InlineExecutor),
+            beside=bool(own),  # only this process's own workers can watch its compile
         )
+    metrics_compiled = multiprocessing.Event() if route == TO_COMPILE else None
     if own:
-        executor = cf.ProcessPoolExecutor(max_workers=max_workers, initializer=_worker_start)
+        executor = cf.ProcessPoolExecutor(
+            max_workers=max_workers, initializer=_worker_start, initargs=(metrics_compiled,)
+        )
+    compiler = None
     n_run = 0
     try:
         with open(path, "a", encoding="utf-8") as fh:
@@ -345,9 +361,11 @@ def run_campaign(
                     ],
                 )
             futures = [
-                executor.submit(_encoded_chunk, spec, scen, ids, compiled_metrics)
+                executor.submit(_encoded_chunk, spec, scen, ids, route == CACHED)
                 for scen, ids in tasks
             ]
+            if metrics_compiled is not None:  # the workers are forked: compile beside them
+                compiler = compile_beside(metrics_compiled)
             for future in cf.as_completed(futures):
                 new = [
                     (r, line)
@@ -360,6 +378,8 @@ def run_campaign(
                 n_run += len(records)
                 if progress is not None:
                     progress(len(done), n_total, records)
+        if compiler is not None:
+            compiler.join()  # nothing left running once the campaign returns
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)

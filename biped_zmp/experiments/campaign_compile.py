@@ -1,13 +1,17 @@
-"""What a campaign compiles before its workers start: the compiled loop, and the metrics'
-loop only where it pays.  A kernel run's metrics come from the compiled
-:func:`~biped_zmp.experiments.campaign_metrics.log_metrics` or from its Python reference
-:func:`~biped_zmp.experiments.campaign_metrics.run_metrics` (the same bits,
-``tests/test_campaign_batch.py``).  Loading the compiled metrics from numba's cache takes a
-fraction of a second; compiling them takes about 10 CPU-s in this process while the workers
-wait, more than the Python reference adds to a campaign of fewer than about 14,000 runs
+"""What a campaign compiles, and when: the compiled loop before its workers start, the
+metrics' loop only where it pays and never while the workers wait.  A kernel run's metrics
+come from the compiled :func:`~biped_zmp.experiments.campaign_metrics.log_metrics` or from
+its Python reference :func:`~biped_zmp.experiments.campaign_metrics.run_metrics` (the same
+bits, ``tests/test_campaign_batch.py``), so a worker may take either for any run.  Loading
+the compiled metrics from numba's cache takes a fraction of a second; compiling them takes
+about 4 CPU-s, more than the Python reference adds to a campaign of fewer than about 5,300
+runs.  A larger campaign on the process's own pool compiles them beside the workers, which
+take the Python reference until numba's cache holds the compiled loop
 (``docs/speed.md``, "Eighth round: the campaign's wall time")."""
 
 from __future__ import annotations
+
+import threading
 
 from numba.core import event as numba_event
 
@@ -17,15 +21,25 @@ from biped_zmp.simulation.kernel import compile_kernel
 __all__ = [
     "METRICS_COMPILE_CPU_S",
     "PYTHON_METRICS_EXTRA_CPU_S",
+    "CACHED",
+    "PYTHON",
+    "TO_COMPILE",
     "load_cached_metrics",
-    "prepare_kernel_runs",
+    "metrics_route",
+    "compile_beside",
+    "watch_compiled_metrics",
+    "compiled_metrics_loaded",
 ]
 
 #: CPU time of compiling the metrics' loop from nothing [s], and what the Python reference
-#: adds to a 10 s E1 run's metrics against the compiled loop [s] (0.95 against 0.24 ms),
-#: both measured on the 2-core machine.
-METRICS_COMPILE_CPU_S = 10.0
-PYTHON_METRICS_EXTRA_CPU_S = 0.7e-3
+#: adds to a 10 s E1 run's metrics against the compiled loop [s] (about 1.0 against 0.25
+#: ms), both measured on the 2-core machine.
+METRICS_COMPILE_CPU_S = 4.0
+PYTHON_METRICS_EXTRA_CPU_S = 0.75e-3
+
+#: :func:`metrics_route`'s answers: the compiled metrics are loaded; the Python reference
+#: for every run; the compile pays but is not done yet.
+CACHED, PYTHON, TO_COMPILE = "cached", "python", "to_compile"
 
 
 class _NotCached(Exception):
@@ -53,17 +67,58 @@ def load_cached_metrics() -> bool:
     return True
 
 
-def prepare_kernel_runs(n_runs: int, *, in_process: bool) -> bool:
+def metrics_route(n_runs: int, *, in_process: bool, beside: bool) -> str:
     """Before a campaign's ``n_runs`` kernel runs: compile (or load) the loop here unless the
     runs are ``in_process`` (they compile it at their first call), so that the workers load
-    one cache instead of each compiling; then whether the runs take the compiled metrics.
-    They do when numba's cache holds them, or when ``n_runs`` is large enough for the
-    compile (done here) to cost less than the Python reference would add."""
+    one cache instead of each compiling; then how the runs get their metrics: ``CACHED``
+    (loaded from numba's cache, or compiled here now where the workers cannot watch a
+    compile ``beside`` them), ``PYTHON`` (a compile would cost more than the Python
+    reference adds to ``n_runs``) or ``TO_COMPILE`` (by :func:`compile_beside`)."""
     if not in_process:
         compile_kernel()
     if load_cached_metrics():
-        return True
+        return CACHED
     if n_runs * PYTHON_METRICS_EXTRA_CPU_S < METRICS_COMPILE_CPU_S:
-        return False
-    compile_metrics()
-    return True
+        return PYTHON
+    if not beside:
+        compile_metrics()
+        return CACHED
+    return TO_COMPILE
+
+
+def compile_beside(done) -> threading.Thread:
+    """Compile the metrics in a thread of this process and then set ``done`` (a
+    ``multiprocessing.Event`` the workers watch); the thread, started.  Start it after the
+    workers are forked: a fork during the compile would copy numba's held compiler lock."""
+
+    def compile_then_tell():
+        try:
+            compile_metrics()
+        finally:
+            done.set()
+
+    thread = threading.Thread(target=compile_then_tell, name="metrics-compile", daemon=True)
+    thread.start()
+    return thread
+
+
+# A worker's view: the pool's event, then whether this process loaded the compiled metrics.
+_WATCHED: list = []
+_LOADED: list = []
+
+
+def watch_compiled_metrics(done) -> None:
+    """A pool worker's start: the event :func:`compile_beside` sets (None: none)."""
+    _WATCHED[:] = [] if done is None else [done]
+    _LOADED.clear()
+
+
+def compiled_metrics_loaded() -> bool:
+    """Whether this worker takes the compiled metrics: once the watched compile is done, they
+    are loaded from numba's cache (never compiled here: if the cache did not keep them, the
+    runs stay on the Python reference)."""
+    if not _LOADED:
+        if not (_WATCHED and _WATCHED[0].is_set()):
+            return False
+        _LOADED.append(load_cached_metrics())
+    return _LOADED[0]

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from biped_zmp.experiments.campaign_compile import compiled_metrics_loaded
 from biped_zmp.experiments.campaign_metrics import log_metrics, run_metrics
 from biped_zmp.experiments.campaign_results import run_record
 from biped_zmp.experiments.campaign_setup import campaign_config, error_outcome
@@ -53,10 +54,12 @@ def kernel_records(
     """The run records of ``samples`` on ``scenario`` for ``duration_s`` (the Drake path's
     configuration: noise, the tipping monitor at ``spec.zmp_limit``, the scenario's log
     period); a run whose set-up fails gets an error record.  ``compiled_metrics``: the
-    metrics by :func:`log_metrics` (else by ``run_metrics``, the same numbers)."""
-    metrics = log_metrics if compiled_metrics else run_metrics
+    metrics by :func:`log_metrics`; else by ``run_metrics`` (the same numbers) until a
+    compile beside the workers has stored the compiled ones."""
     records = []
     for s in samples:
+        compiled = compiled_metrics or compiled_metrics_loaded()
+        metrics = log_metrics if compiled else run_metrics
         t0 = time.perf_counter()
         try:
             cfg = campaign_config(spec, scenario, s, batch=False)
