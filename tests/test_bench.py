@@ -390,3 +390,4 @@ def test_kernel_sweep_batch_and_campaign_benchmarks_run_small():
     assert batch["completed"] == 3 and batch["copy_s_per_wall_s"] > 0
     camp = bench_campaign(n_samples=6, duration_s=0.5, workers=1)
     assert camp["runs"] == 6 and camp["paths"] == ["kernel"]
+    assert 0.0 < camp["first_records_s"] <= camp["wall_s"]

@@ -530,17 +530,30 @@ def bench_kernel_batch(
 def bench_campaign(n_samples: int = 10000, duration_s: float = 10.0, workers: int = 2) -> dict:
     """(d): a campaign of ``n_samples`` sampled prototypes on E1 (load-cell noise included)
     for ``duration_s`` each on the kernel, ``workers`` local processes, from an empty results
-    file to its last line (``run_campaign``; the summary not included)."""
+    file to its last line (``run_campaign``; the summary not included).  Beside the wall
+    time: the workers' and this process's CPU time (its compiles, its writing) and the wall
+    time to the first task's records."""
     spec = CampaignSpec(scenarios=("E1",), n_samples=n_samples, duration_s=duration_s)
+    first = []
+
+    def progress(done, total, records):
+        if not first:
+            first.append(time.perf_counter())
+
     with tempfile.TemporaryDirectory() as out:
         t0, c0, p0 = time.perf_counter(), _children_cpu_s(), time.process_time()
-        info = run_campaign(spec, Path(out) / "results.jsonl", max_workers=workers)
+        info = run_campaign(
+            spec, Path(out) / "results.jsonl", max_workers=workers, progress=progress
+        )
         wall = time.perf_counter() - t0
-        cpu = _children_cpu_s() - c0 if workers > 1 else time.process_time() - p0
+        own_cpu = time.process_time() - p0
+        cpu = _children_cpu_s() - c0 if workers > 1 else own_cpu
         _, runs = read_results(Path(out) / "results.jsonl")
     return {
         "wall_s": wall,
         "workers_cpu_s": cpu,
+        "parent_cpu_s": own_cpu if workers > 1 else 0.0,
+        "first_records_s": first[0] - t0,
         # The wall time an otherwise idle machine would give: the workers' CPU time shared.
         "idle_machine_wall_s": cpu / max(1, workers),
         "samples": n_samples,
