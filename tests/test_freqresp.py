@@ -56,6 +56,26 @@ def test_screening_is_within_its_bound_of_python_control(maps):
         assert bound <= 1e-7 * np.max(np.abs(ref))
 
 
+def test_stacked_screen_from_the_parts_is_within_its_bound(maps):
+    # mixed_sensitivity_cost screens the stacked map by its three maps' responses one above
+    # the other: python-control's stacked response to roundoff of the peak, inside the bound.
+    for k in range(0, len(maps), 4):
+        parts, stack = maps[k : k + 3], maps[k + 3]
+        poles = np.linalg.eigvals(stack.A)
+        omega = hinf.covering_grid(np.logspace(-3, 4, 2000), poles)
+        fast = np.concatenate([freqresp.grid_response(m, omega) for m in parts], axis=0)
+        bound = freqresp.screening_bound(fast)
+        assert np.max(np.abs(fast - _python_control(stack, omega))) <= 0.1 * bound
+
+
+def test_the_costs_norms_are_each_maps_own(maps):
+    for k in range(0, len(maps), 4):
+        parts, stack = maps[k : k + 3], maps[k + 3]
+        checks, stacked = hinf._norms_and_stacked_norm(parts, hinf.DEFAULT_GRID_RAD_S)
+        assert checks == [hinf.hinf_norm_checked(m) for m in parts]
+        assert stacked == hinf.hinf_norm_checked(stack)
+
+
 def test_laub_points_are_python_controls_bits(maps):
     omega = np.logspace(-3, 4, 500)
     for sys in maps:

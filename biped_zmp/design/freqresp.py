@@ -18,7 +18,14 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
-__all__ = ["RECHECK", "screening_response", "grid_response", "near_max", "laub_points"]
+__all__ = [
+    "RECHECK",
+    "screening_response",
+    "screening_bound",
+    "grid_response",
+    "near_max",
+    "laub_points",
+]
 
 #: Relative margin kept on top of the screening bound: points within it of the largest value
 #: are evaluated again (python-control's own roundoff between neighbouring points).
@@ -32,7 +39,13 @@ def screening_response(sys, omega) -> tuple[np.ndarray, float]:
     """sys(jw) on ``omega`` (outputs, inputs, frequencies) by :func:`grid_response`, and a
     bound on the difference of every entry from python-control's value (absolute)."""
     resp = grid_response(sys, omega)
-    return resp, _SCREEN_BOUND * float(np.max(np.abs(resp))) if resp.size else 0.0
+    return resp, screening_bound(resp)
+
+
+def screening_bound(resp: np.ndarray) -> float:
+    """The bound of :func:`screening_response` for a response computed by
+    :func:`grid_response` (or stacked from such responses)."""
+    return _SCREEN_BOUND * float(np.max(np.abs(resp))) if resp.size else 0.0
 
 
 def near_max(values: np.ndarray, bound: float) -> np.ndarray:

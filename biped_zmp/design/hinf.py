@@ -23,7 +23,13 @@ import scipy.optimize
 import slycot
 import slycot.exceptions
 
-from biped_zmp.design.freqresp import laub_points, near_max, screening_response
+from biped_zmp.design.freqresp import (
+    grid_response,
+    laub_points,
+    near_max,
+    screening_bound,
+    screening_response,
+)
 from biped_zmp.design.weights import (
     MixedSensitivityWeights,
     OuterLoopScaling,
@@ -179,7 +185,10 @@ def _gains(resp: np.ndarray, noutputs: int) -> np.ndarray:
     return np.sqrt(np.sum(np.abs(resp) ** 2, axis=0))
 
 
-def _grid_peak(sys: ct.StateSpace, grid: np.ndarray) -> tuple[float, float]:
+def _grid_peak(sys: ct.StateSpace, grid: np.ndarray, screen=None) -> tuple[float, float]:
+    """The largest gain on ``grid``, refined; ``screen``: sys's (response, bound) on ``grid``
+    as :func:`~biped_zmp.design.freqresp.screening_response` gives them, if already known."""
+
     def gain(w):
         resp = np.atleast_1d(sys(1j * np.atleast_1d(w)))
         # resp has shape (noutputs, ninputs, nw) for MIMO, (nw,) for SISO
@@ -188,7 +197,7 @@ def _grid_peak(sys: ct.StateSpace, grid: np.ndarray) -> tuple[float, float]:
     # The whole grid screened at once, then the points that can hold its maximum as
     # python-control evaluates the grid (slycot tb05ad, reduced at the grid's first
     # frequency): the maximum is python-control's to the bit.
-    fast, bound = screening_response(sys, grid)
+    fast, bound = screening_response(sys, grid) if screen is None else screen
     fast_gains = _gains(fast, sys.noutputs)
     bound *= math.sqrt(sys.noutputs)  # on the 2-norm over the outputs
     top = near_max(fast_gains, bound)
@@ -254,12 +263,46 @@ def hinf_norm_checked(sys, grid: np.ndarray = DEFAULT_GRID_RAD_S) -> NormCheck:
     ``grid`` widened to cover the system's poles (:func:`covering_grid`).
     """
     sys = _ss(sys)
-    poles = np.linalg.eigvals(sys.A) if sys.nstates else np.array([])
+    poles = _poles(sys)
     if poles.size and np.any(poles.real >= 0):
         return NormCheck(math.inf, math.inf, math.nan)
-    grid_peak, w_peak = _grid_peak(sys, covering_grid(grid, poles))
+    return _norm_check(sys, covering_grid(grid, poles))
+
+
+def _poles(sys: ct.StateSpace) -> np.ndarray:
+    return np.linalg.eigvals(sys.A) if sys.nstates else np.array([])
+
+
+def _norm_check(sys: ct.StateSpace, cover: np.ndarray, screen=None) -> NormCheck:
+    """:func:`hinf_norm_checked` of a stable ``sys`` on its covering grid ``cover``."""
+    grid_peak, w_peak = _grid_peak(sys, cover, screen)
     value = float(ct.system_norm(_balanced(sys), p="inf", tol=1e-10))
     return NormCheck(value=value, grid_peak=grid_peak, peak_frequency_rad_s=w_peak)
+
+
+def _norms_and_stacked_norm(maps, grid: np.ndarray) -> tuple[list[NormCheck], NormCheck]:
+    """:func:`hinf_norm_checked` of each single-input map and of their stack, the same
+    numbers with less work: the stack is the maps' block diagonal with their shared input,
+    so its screening response is theirs one above the other, computed with each map's own
+    in one pass (the values kept are python-control's either way, :func:`_grid_peak`)."""
+    maps = [_ss(m) for m in maps]
+    stack = _stack_outputs(maps)
+    poles = [_poles(m) for m in maps]
+    stack_poles = _poles(stack)
+    if any(p.size and np.any(p.real >= 0) for p in [*poles, stack_poles]):
+        return [hinf_norm_checked(m, grid) for m in maps], hinf_norm_checked(stack, grid)
+    stack_grid = covering_grid(grid, stack_poles)
+    checks, stack_parts = [], []
+    for m, p in zip(maps, poles):
+        own = covering_grid(grid, p)
+        both = np.union1d(own, stack_grid)
+        resp = grid_response(m, both)
+        own_resp = resp[:, :, np.searchsorted(both, own)]
+        stack_parts.append(resp[:, :, np.searchsorted(both, stack_grid)])
+        checks.append(_norm_check(m, own, (own_resp, screening_bound(own_resp))))
+    stack_resp = np.concatenate(stack_parts, axis=0)
+    stacked = _norm_check(stack, stack_grid, (stack_resp, screening_bound(stack_resp)))
+    return checks, stacked
 
 
 @dataclass(frozen=True, eq=False)
@@ -315,8 +358,7 @@ def mixed_sensitivity_cost(
     """
     poles, stable, maps = _weighted_maps(plant, controller, weights, error_convention)
     if stable:
-        checks = [hinf_norm_checked(m, grid) for m in maps]
-        stacked = hinf_norm_checked(_stack_outputs(maps), grid)
+        checks, stacked = _norms_and_stacked_norm(maps, grid)
     else:
         checks = [NormCheck(math.inf, math.inf, math.nan)] * 3
         stacked = NormCheck(math.inf, math.inf, math.nan)
