@@ -138,10 +138,13 @@ def test_diagram_svg_draws_the_cascade(cascade_svg):
 
 
 def test_hide_systems_drops_nodes_and_their_edges():
-    dot = build_cascade_diagram().diagram.GetGraphvizString(max_depth=1)
+    cascade = build_cascade_diagram()
+    dot = cascade.diagram.GetGraphvizString(max_depth=1)
     hidden = hide_systems(dot, "^log_")
-    assert dot.count("VectorLogSink") == 12 and "VectorLogSink" not in hidden
-    assert dot.count("->") - hidden.count("->") == 12  # one input edge per logger
+    assert dot.count("VectorLogSink") == 1 and "VectorLogSink" not in hidden
+    assert "log_signals_mux" in dot and "log_signals_mux" not in hidden
+    # One edge per logged signal into the loggers' multiplexer, and its one into the sink.
+    assert dot.count("->") - hidden.count("->") == len(cascade.loggers) + 1
     assert "name=biped_plant" in hidden
 
 

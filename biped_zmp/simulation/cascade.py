@@ -57,7 +57,7 @@ from biped_zmp.model.sensor_faults import FAULT_RESPONSES, LoadCellFault
 from biped_zmp.model.sensors import ForceSensorParams, ForceSensorZmpEstimator
 from biped_zmp.model.smart import smart_linkage
 from biped_zmp.paper.equations import ERROR_SIGN
-from biped_zmp.simulation.cascade_log import SIGNAL_FIELDS, CascadeLog
+from biped_zmp.simulation.cascade_log import SIGNAL_FIELDS, CascadeLog, LoggedSignal
 from biped_zmp.simulation.monitors import (
     TippingParams,
     add_monitors,
@@ -647,9 +647,14 @@ def add_cascade_loggers(
     builder: DiagramBuilder, systems: CascadeSystems, log_period_s: float | None = None
 ) -> dict:
     """Log the cascade's signals every ``log_period_s`` (default: the config's); returns
-    ``{signal name: VectorLogSink}`` (the names of :data:`SIGNAL_FIELDS` and those of
+    ``{signal name: LoggedSignal}`` (the names of :data:`SIGNAL_FIELDS` and those of
     :meth:`SensorChain.logged <biped_zmp.simulation.sensor_chain.SensorChain.logged>`; the
-    outer loop's only when it is the cascade's own)."""
+    outer loop's only when it is the cascade's own).
+
+    The signals are stacked by one ``Multiplexer`` (``log_signals_mux``) into one
+    ``VectorLogSink`` (``log_signals``); each :class:`LoggedSignal` is its rows there, with
+    the sink's ``FindLog(context)``.  The samples are the same numbers one sink per signal
+    would log, at the same times."""
     period = systems.config.log_period_s if log_period_s is None else log_period_s
     check_number("log_period_s", period, 0.0, MAX_LOG_PERIOD_S, lo_open=True, unit="s")
     plant, estimator, smc, outer = (
@@ -676,12 +681,18 @@ def add_cascade_loggers(
         (name, systems.sources[name].get_output_port())
         for name in ("platform_motion", "foot_loads", "ankle_reference")
     ]
-    loggers = {}
     chain = systems.sensor_chain
-    for name, port in (*ports, *(chain.logged() if chain is not None else ())):
-        logger = LogVectorOutput(port, builder, period)
-        logger.set_name(f"log_{name}")
-        loggers[name] = logger
+    ports += chain.logged() if chain is not None else []
+    sizes = [port.size() for _, port in ports]
+    mux = builder.AddNamedSystem("log_signals_mux", Multiplexer(sizes))
+    for i, (_, port) in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(i))
+    sink = LogVectorOutput(mux.get_output_port(), builder, period)
+    sink.set_name("log_signals")
+    loggers, start = {}, 0
+    for (name, _), size in zip(ports, sizes):
+        loggers[name] = LoggedSignal(sink, slice(start, start + size))
+        start += size
     return loggers
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from biped_zmp.controllers.zmp_controller import TRUNK_REFERENCE_LAYOUT
 from biped_zmp.model.plant import PlantState, PlatformMotion
 
-__all__ = ["SIGNAL_FIELDS", "CascadeLog"]
+__all__ = ["SIGNAL_FIELDS", "CascadeLog", "LoggedSignal", "SignalLog"]
 
 
 #: Names of the rows of each logged signal (:meth:`CascadeLog.signal`).
@@ -28,6 +28,38 @@ SIGNAL_FIELDS = {
     "foot_loads": ("mass1_kg", "position1_m", "mass2_kg", "position2_m"),
     "ankle_reference": ("gamma_a_rad", "gamma_a_dot_rad_per_s", "gamma_a_ddot_rad_per_s2"),
 }
+
+
+@dataclass(frozen=True)
+class SignalLog:
+    """One signal's samples in a context: the rows ``rows`` of the shared logger's log."""
+
+    log: object  # pydrake VectorLog
+    rows: slice
+
+    def sample_times(self) -> np.ndarray:
+        return self.log.sample_times()
+
+    def data(self) -> np.ndarray:
+        """The signal's (rows, samples) array."""
+        return self.log.data()[self.rows]
+
+    def num_samples(self) -> int:
+        return self.log.num_samples()
+
+
+@dataclass(frozen=True)
+class LoggedSignal:
+    """One logged signal of a cascade: its rows in the one ``VectorLogSink`` that logs every
+    signal, stacked by a ``Multiplexer``.  One logger in place of one per signal saves a
+    publish event, an input evaluation and a log append per signal at every log time
+    (docs/speed.md, "Eighth round"); ``FindLog(context)`` reads like the sink's own."""
+
+    sink: object  # pydrake VectorLogSink
+    rows: slice
+
+    def FindLog(self, context) -> SignalLog:
+        return SignalLog(self.sink.FindLog(context), self.rows)
 
 
 @dataclass
@@ -48,11 +80,21 @@ class CascadeLog:
         in a context of its diagram."""
         signals = {}
         t = None
+        sinks = {}  # the shared logger's samples, read once
         for name, logger in cascade.loggers.items():
-            log = logger.FindLog(context)
+            if isinstance(logger, LoggedSignal):
+                key = id(logger.sink)
+                if key not in sinks:
+                    log = logger.sink.FindLog(context)
+                    sinks[key] = (log.sample_times(), log.data())
+                times, data = sinks[key]
+                rows = data[logger.rows]
+            else:
+                log = logger.FindLog(context)
+                times, rows = log.sample_times(), log.data()
             if t is None:
-                t = log.sample_times().copy()
-            signals[name] = log.data().copy()
+                t = times.copy()
+            signals[name] = rows.copy()
         return cls(t=t, signals=signals)
 
     def __getitem__(self, name):
