@@ -282,13 +282,20 @@ def ForceSensorZmpEstimator_(T):
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             """The filters' and the held ZMP's time derivatives."""
-            f = self._forces_port.Eval(context) + self._noise_port.Eval(context)
             if T is float:
-                # Python floats straight into the float core (no backend lookup per call).
+                # Python floats end to end: the cell plus its noise is the same IEEE sum
+                # numpy's would be, and Drake takes the list as it is (no numpy temporaries:
+                # about 8 us of a 30 us evaluation, docs/speed.md "Eighth round").
+                rear, front = self._forces_port.Eval(context).tolist()
+                noise_rear, noise_front = self._noise_port.Eval(context).tolist()
                 xdot = [0.0] * (2 * self._n + 1)
-                core.sensor_rates(self._S, self._state(context), *f.tolist(), xdot)
-            else:
-                xdot = self.state_derivatives(self._state(context), f)
+                core.sensor_rates(
+                    self._S, self._state(context), rear + noise_rear, front + noise_front, xdot
+                )
+                derivatives.SetFromVector(xdot)
+                return
+            f = self._forces_port.Eval(context) + self._noise_port.Eval(context)
+            xdot = self.state_derivatives(self._state(context), f)
             derivatives.SetFromVector(np.array(xdot))
 
         def _calc_zmp(self, context, output):
