@@ -2,6 +2,7 @@
 Nyquist figure) reports is the controller the cascade simulates (design.chain)."""
 
 import warnings
+from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -89,23 +90,42 @@ def test_reduced_unscaled_is_du_over_de_times_scaled(cascade_design):
     assert d.reduced_unscaled.output_labels == ["trunk_motor_angle"]
 
 
+REDUCTION_DOC = Path(__file__).resolve().parents[1] / "docs" / "reduction.md"
+
+
+def _reduction_doc_row(label: str) -> list[str]:
+    """The cells of docs/reduction.md's sixth-order table row that starts with ``label``."""
+    for line in REDUCTION_DOC.read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells[0].startswith(label) and len(cells) == 6:
+            return cells
+    raise AssertionError(f"docs/reduction.md has no row {label!r}")
+
+
+def _quoted(cell: str) -> float:
+    return float(cell.split()[0])
+
+
 @pytest.mark.parametrize(
-    "rolloff, cost, bound, sg_peak",
-    [("default", 3.106, 0.3375, 2.963), (None, 3.062, 0.1465, 2.729)],
+    "rolloff, label",
+    [("default", "W_u rolled off (the default"), (None, "eq. 12's constant W_u (`rolloff=None`)")],
 )
-def test_reported_numbers(rolloff, cost, bound, sg_peak):
-    """The reduced controller's cost of eq. 14 (under its own weights), BST bound and
-    small-gain peak on eq. 9 / eq. 10, with and without the roll-off (the numbers
-    docs/reduction.md quotes)."""
+def test_the_numbers_docs_reduction_quotes_are_the_designs(rolloff, label):
+    """The reduced controller's BST bound, ||W_G T||, cost of eq. 14 (under its own weights)
+    and small-gain peak on eq. 9 / eq. 10, with and without the roll-off, are what
+    docs/reduction.md's table prints, to its printed digits."""
+    # design | reduction | BST bound | ||W_G T|| | cost of eq. 14 | small-gain peak
+    bound, w_g_t, cost, sg_peak = (_quoted(c) for c in _reduction_doc_row(label)[2:])
     d = chain.design_reduced_regulator(chain.REDUCED_ORDER, rolloff)
     controllers, _ = our_controllers(rolloff=rolloff)
     assert d.cost.stable
-    assert d.cost.stacked.value == pytest.approx(cost, abs=2e-3)
-    assert d.bst_error_bound == pytest.approx(bound, abs=1e-3)
+    assert round(d.cost.stacked.value, 3) == cost
+    assert round(d.cost.w_g_t.value, 3) == w_g_t
+    assert round(d.bst_error_bound, 4) == bound
     peaks = small_gain_test(pm.plant_gp(), controllers["ours_reduced"], pm.uncertainty_weight_wg())
     assert peaks.nominal_stable and not peaks.passes
     assert peaks.peak == pytest.approx(d.cost.w_g_t.value, rel=1e-6)
-    assert peaks.peak == pytest.approx(sg_peak, abs=2e-3)
+    assert round(peaks.peak, 3) == sg_peak
 
 
 def test_constant_w_u_design_is_the_paper_weights(constant_w_u_design):
