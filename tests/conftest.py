@@ -1,4 +1,5 @@
-"""Test-session settings: files-only matplotlib, and garbage collected on the main thread."""
+"""Test-session settings: files-only matplotlib, one BLAS thread, and garbage collected on the
+main thread."""
 
 import gc
 import os
@@ -6,6 +7,9 @@ import os
 import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # before any test module imports matplotlib
+# As the command line and reproduce run (biped_zmp.cli.main, pipeline.background): before any
+# test module imports numpy. The designs' tests run 3x faster than with two threads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 @pytest.fixture(autouse=True, scope="module")

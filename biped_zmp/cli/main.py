@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from biped_zmp import __version__
@@ -91,6 +92,10 @@ def main(argv=None) -> int:
     return 2; Ctrl-C returns 130.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
+    # One BLAS thread unless the caller chose: on the package's matrices of a few dozen rows
+    # OpenBLAS's pool only adds synchronisation (slycot's sb10ad 5-10x slower with two
+    # threads, docs/speed.md). Read when numpy loads, which no command has done yet.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = one_line_errors(build_parser(_command_name(argv), every=False))
     try:
         args = parser.parse_args(argv)
