@@ -12,7 +12,6 @@ linear sampled analysis.  The law, and why the printed gains need the voltage li
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -28,13 +27,13 @@ from pydrake.systems.primitives import (
     Multiplexer,
     Sine,
 )
-from pydrake.systems.scalar_conversion import TemplateSystem
 from scipy.linalg import expm
 
 from biped_zmp.model.motor_space_plant import MotorSpacePlant, MotorState
 from biped_zmp.model.params import AMPLIFIER_VOLTAGE_LIMIT_V
 from biped_zmp.paper.equations import SAMPLE_PERIOD_S
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
+from biped_zmp.util.drake_templates import template_system
 from biped_zmp.util.scalar import DRAKE_MATH, FLOAT_MATH, NUMPY_MATH, backend_name, rebind
 from biped_zmp.util.validation import check_positive, fail, is_number, require
 
@@ -360,7 +359,7 @@ _FLOAT_SIN, _FLOAT_COS = FLOAT_MATH["sin"], FLOAT_MATH["cos"]
 _FLOAT_LAW = _BACKENDS["float"].sliding_mode_law
 
 
-@TemplateSystem.define("SlidingModeController_", scope=sys.modules[__name__])
+@template_system("SlidingModeController_", __name__)
 def SlidingModeController_(T):
     """Scalar-type template of :class:`SlidingModeController`."""
 

@@ -9,14 +9,13 @@ toward the travel limits so that it can always stop inside them.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from biped_zmp.paper.equations import SAMPLE_PERIOD_S
+from biped_zmp.util.drake_templates import template_system
 from biped_zmp.util.scalar import ops_for
 from biped_zmp.util.validation import check_positive, fail
 
@@ -97,7 +96,7 @@ def shaped_reference_step(p: TrunkReferenceShaperParams, state, command_position
     return new_pos, speed + acc * T, acc
 
 
-@TemplateSystem.define("TrunkReferenceShaper_", scope=sys.modules[__name__])
+@template_system("TrunkReferenceShaper_", __name__)
 def TrunkReferenceShaper_(T):
 
     class Impl(LeafSystem_[T]):

@@ -21,9 +21,9 @@ import math
 import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from biped_zmp.paper.estimated_model import EstimatedMotorModel
+from biped_zmp.util.drake_templates import template_system
 from biped_zmp.util.scalar import ops_for
 from biped_zmp.util.validation import is_number, require
 
@@ -46,7 +46,7 @@ def _check_voltage_limit(value, name: str) -> float:
     return float(value)
 
 
-@TemplateSystem.define("MotorSpacePlant_")
+@template_system("MotorSpacePlant_", __name__)
 def MotorSpacePlant_(T):
     """Scalar-type template of :class:`MotorSpacePlant`."""
 

@@ -31,7 +31,6 @@ a backward lean, :mod:`biped_zmp.model.params`):
 from __future__ import annotations
 
 import math
-import sys
 import weakref
 
 import numpy as np
@@ -43,13 +42,13 @@ from pydrake.systems.framework import (
     LeafSystem_,
     ValueProducer,
 )
-from pydrake.systems.scalar_conversion import TemplateSystem
 from scipy.optimize import fsolve
 
 from biped_zmp.model import core
 from biped_zmp.model.core import PlantConstants
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import end_stop_tables, smart_linkage
+from biped_zmp.util.drake_templates import template_system
 from biped_zmp.util.memo import BoundedMemo
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import fail, require
@@ -355,7 +354,7 @@ def _allocate_object():
     return AbstractValue.Make(None)
 
 
-@TemplateSystem.define("BipedPlant_", scope=sys.modules[__name__])
+@template_system("BipedPlant_", __name__)
 def BipedPlant_(T):
 
     class Impl(LeafSystem_[T]):

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from biped_zmp.model.params import PrototypeParams
 from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.util.drake_templates import template_system
 from biped_zmp.util.scalar import ops_for
 
 __all__ = [
@@ -336,7 +336,7 @@ def trunk_eq2_coefficients(
     )
 
 
-@TemplateSystem.define("ReducedOrderZmpModel_")
+@template_system("ReducedOrderZmpModel_", __name__)
 def ReducedOrderZmpModel_(T):
 
     class Impl(LeafSystem_[T]):

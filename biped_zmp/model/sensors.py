@@ -13,17 +13,16 @@ Drake's ``Linearize`` works on plant + estimator.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from biped_zmp.model import core
 from biped_zmp.model.core import SensorConstants
 from biped_zmp.model.params import FootParams
 from biped_zmp.paper.equations import G_P_DEN
+from biped_zmp.util.drake_templates import template_system
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import check_positive, fail, require
 
@@ -153,7 +152,7 @@ def _set_scalar(output, value):
         output.SetFromVector(np.array([value]))
 
 
-@TemplateSystem.define("ForceSensorZmpEstimator_", scope=sys.modules[__name__])
+@template_system("ForceSensorZmpEstimator_", __name__)
 def ForceSensorZmpEstimator_(T):
 
     class Impl(LeafSystem_[T]):

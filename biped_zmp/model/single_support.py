@@ -24,7 +24,6 @@ from pydrake.systems.framework import (
     ValueProducer,
     WitnessFunctionDirection,
 )
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from biped_zmp.model.single_support_dynamics import (
     FLAT,
@@ -36,6 +35,7 @@ from biped_zmp.model.single_support_dynamics import (
     SingleSupportState,
 )
 from biped_zmp.model.single_support_params import SingleSupportParams
+from biped_zmp.util.drake_templates import template_system
 from biped_zmp.util.scalar import ops_for
 from biped_zmp.util.validation import check_choice, require
 
@@ -59,7 +59,7 @@ def _allocate_object():
 _MOTOR_ROWS = [1, 2, 3, 5, 6, 7]
 
 
-@TemplateSystem.define("SingleSupportPlant_")
+@template_system("SingleSupportPlant_", __name__)
 def SingleSupportPlant_(T):
 
     class Impl(LeafSystem_[T]):

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from biped_zmp.model.reduced_order_zmp import (
     Pendulum,
@@ -28,6 +27,7 @@ from biped_zmp.model.reduced_order_zmp import (
 )
 from biped_zmp.model.single_support_params import SingleSupportParams
 from biped_zmp.model.smart import SmartLinkage
+from biped_zmp.util.drake_templates import template_system
 from biped_zmp.util.validation import require
 
 __all__ = [
@@ -180,7 +180,7 @@ def trunk_eq2(params: SingleSupportParams | None = None, motor_angles_rad=None) 
     )
 
 
-@TemplateSystem.define("SingleSupportReducedZmp_")
+@template_system("SingleSupportReducedZmp_", __name__)
 def SingleSupportReducedZmp_(T):
 
     class Impl(LeafSystem_[T]):

@@ -13,18 +13,17 @@ from __future__ import annotations
 
 import functools
 import math
-import sys
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 from scipy.optimize import brentq
 
 from biped_zmp.model import core, smart_eq1
 from biped_zmp.model.core import SmartConstants
 from biped_zmp.model.smart_eq1 import Eq1Fit, SinApproximationError, eq1_transmission_ratio
 from biped_zmp.paper.equations import GEAR_RATIO, JOINT_AMPLITUDE_RAD, MOTOR_CENTRE_RAD
+from biped_zmp.util.drake_templates import template_system
 from biped_zmp.util.memo import BoundedMemo
 from biped_zmp.util.scalar import backend_name
 from biped_zmp.util.validation import check_number, fail, require
@@ -609,7 +608,7 @@ def end_stop_motor_angles(
     return mid - crank_limit_fraction * half, mid + crank_limit_fraction * half
 
 
-@TemplateSystem.define("SmartLinkageSystem_", scope=sys.modules[__name__])
+@template_system("SmartLinkageSystem_", __name__)
 def SmartLinkageSystem_(T):
     """Scalar-type template of :class:`SmartLinkageSystem`."""
 
