@@ -18,8 +18,9 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 __all__ = ["template_system"]
 
-#: pydrake's own lookup, kept for the check that the frame's lookup finds the same module.
-PYDRAKE_MODULE_LOOKUP = cpp_template._get_module_from_stack
+#: pydrake's own lookup, kept for the check that the frame's lookup finds the same module
+#: (None if a pydrake release no longer has it: its templates then keep their own lookup).
+PYDRAKE_MODULE_LOOKUP = getattr(cpp_template, "_get_module_from_stack", None)
 
 
 def _module_of_frame(frame: int = 2):
@@ -32,5 +33,6 @@ def template_system(name: str, module_name: str):
     """``TemplateSystem.define(name, scope=<module module_name>)``, with pydrake's module lookup
     for the template methods of each instantiation taken from the frame, not the whole stack
     (the same module)."""
-    cpp_template._get_module_from_stack = _module_of_frame
+    if PYDRAKE_MODULE_LOOKUP is not None:
+        cpp_template._get_module_from_stack = _module_of_frame
     return TemplateSystem.define(name, scope=sys.modules[module_name])
