@@ -50,6 +50,16 @@ def loop_n(structure):
     return cs.loop_interconnection(EQ16, structure)
 
 
+@pytest.fixture(scope="module")
+def rs_and_rp(structure, loop_n):
+    """(system, blocks) of robust stability and of robust performance (one more full block)."""
+    nb = len(structure.blocks)
+    return (
+        (loop_n[:nb, :nb], structure.blocks),
+        (loop_n, structure.blocks + [cs.Block("performance", "full", 1, 2)]),
+    )
+
+
 # ------------------------------------------------------------------------------ mu
 def test_one_complex_block_is_the_small_gain_index():
     one = cs.UncertaintyStructure(pm.uncertainty_weight_wg())
@@ -67,12 +77,8 @@ def test_one_complex_block_is_the_small_gain_index():
     assert res.lower_peak == pytest.approx(res.peak, rel=1e-4)
 
 
-def test_lower_bound_never_exceeds_upper_and_its_perturbation_destabilises(structure, loop_n):
-    nb = len(structure.blocks)
-    for n_sys, blocks in (
-        (loop_n[:nb, :nb], structure.blocks),
-        (loop_n, structure.blocks + [cs.Block("performance", "full", 1, 2)]),
-    ):
+def test_lower_bound_never_exceeds_upper_and_its_perturbation_destabilises(structure, rs_and_rp):
+    for n_sys, blocks in rs_and_rp:
         res = cm.mu_analysis(n_sys, blocks, lower_points=8)
         upper_there = cm.mu_upper_bound(cm.frequency_samples(n_sys, res.lower_omega_rad_s), blocks)
         assert np.all(res.lower <= upper_there * (1 + 1e-6))
@@ -84,7 +90,7 @@ def test_lower_bound_never_exceeds_upper_and_its_perturbation_destabilises(struc
         assert size == pytest.approx(1.0 / res.lower_peak, rel=1e-6)
         assert abs(deltas["smart_gain"].imag) < 1e-12
     # ... and for RS it makes 1 + L singular for the perturbed plant at its frequency.
-    res = cm.mu_analysis(loop_n[:nb, :nb], structure.blocks, lower_points=4)
+    res = cm.mu_analysis(*rs_and_rp[0], lower_points=4)
     d = res.worst_perturbation
     w = res.lower_peak_rad_s
     s = 1j * w
@@ -96,15 +102,11 @@ def test_lower_bound_never_exceeds_upper_and_its_perturbation_destabilises(struc
     assert abs(1 - g_pert * complex(EQ16(s))) < 1e-6  # L = -G C: 1 + L = 1 - G C
 
 
-def test_one_point_reach_is_the_batch_reach_to_the_bit(structure, loop_n):
+def test_one_point_reach_is_the_batch_reach_to_the_bit(rs_and_rp):
     # Nelder-Mead's one-point path must follow the batch's numbers exactly: the lower bound's
     # search (and every value it prints) is a deterministic function of them.
-    nb = len(structure.blocks)
     rng = np.random.default_rng(7)
-    for n_sys, blocks in (
-        (loop_n[:nb, :nb], structure.blocks),
-        (loop_n, structure.blocks + [cs.Block("performance", "full", 1, 2)]),
-    ):
+    for n_sys, blocks in rs_and_rp:
         m_omega = cm.frequency_samples(n_sys, np.logspace(-1, 2, 5))
         for k in range(m_omega.shape[2]):
             search = cm._Search(m_omega[:, :, k], blocks)
@@ -125,14 +127,10 @@ def test_a_frequencys_response_does_not_depend_on_the_others_asked(loop_n):
         assert np.array_equal(cm.frequency_samples(loop_n, omega[pick]), whole[:, :, pick])
 
 
-def test_peak_only_lower_bound_is_the_whole_searchs_peak(structure, loop_n):
+def test_peak_only_lower_bound_is_the_whole_searchs_peak(rs_and_rp):
     # lower_bound="peak" leaves out the frequencies whose upper bound is below a lower bound
     # already found: the same peak, frequency and worst perturbation as searching them all.
-    nb = len(structure.blocks)
-    for n_sys, blocks in (
-        (loop_n[:nb, :nb], structure.blocks),
-        (loop_n, structure.blocks + [cs.Block("performance", "full", 1, 2)]),
-    ):
+    for n_sys, blocks in rs_and_rp:
         every = cm.mu_analysis(n_sys, blocks, lower_points=4)
         peak = cm.mu_analysis(n_sys, blocks, lower_points=4, lower_bound="peak")
         none = cm.mu_analysis(n_sys, blocks, lower_points=4, lower_bound="none")
