@@ -232,7 +232,8 @@ def test_margins_print_to_two_significant_digits():
 
 def test_e3_in_reach_row_prints_numbers_that_give_its_verdict(ctx):
     """open 0.0267, closed 0.0166: ratio 0.622, inside 0.25-0.75 (pass); the printed 0.017 /
-    0.027 = 0.63 is inside too, and the ratio prints 0.62."""
+    0.027 = 0.63 is inside too, and the ratio prints 0.6 (one decimal: its roundoff ensemble
+    reaches the two-decimal edge 0.625)."""
     e3 = load_scenario("e3_platform_sinusoid")
     metrics = {
         "one_sided": _case(_loop(0.176, -0.073), _loop(0.2046, -0.099)),
@@ -242,7 +243,7 @@ def test_e3_in_reach_row_prints_numbers_that_give_its_verdict(ctx):
     c = _by_id(claims_e3(e3, metrics, None, ctx))["E3.margin_in_reach"]
     assert c.verdict == "pass"
     printed = [float(v.number()) for v in c.values]
-    assert printed == [0.027, 0.017, 0.62]
+    assert printed == [0.027, 0.017, 0.6]
     assert 0.25 <= printed[1] / printed[0] <= 0.75
     assert _by_id(claims_e3(e3, metrics, None, ctx))["E3.margin"].verdict in ("fail", "infeasible")
 

@@ -93,10 +93,12 @@ def _e3_claim(cid, sset, metrics, ctx, case_name, what, rescaled=""):
     f = case.disturbances.platform_sinusoids[0].frequency_hz
     s_mag = sensitivity_at(f)
     ok = E3_RATIO_MIN <= ratio <= E3_RATIO_MAX
+    # In reach the ratio's roundoff ensemble reaches 0.62495, at the two-decimal edge 0.625:
+    # one decimal there (docs/experiments.md).
     values = (
         zmp_value("open margin", o.margin),
         zmp_value("closed margin", c.margin),
-        Value("ratio", ratio, decimals=2),
+        Value("ratio", ratio, decimals=1 if rescaled else 2),
     )
     # With the oscillation kept (|S| about 1), the margin falls only by the static correction:
     # the band's loosest end needs a correction of (1 - E3_RATIO_MAX) x the open-loop margin.
@@ -219,13 +221,13 @@ def _e4_claim(cid, sset, metrics, ctx, case_name, rescaled=False):
     scale = E4_PAPER_BOUND / E4_PAPER_OPEN_MARGIN
     # At the paper's disturbance the paper's 0.1; rescaled, the same fraction of the open loop.
     limit = scale * o.margin if (rescaled and o is not None) else E4_PAPER_BOUND
-    # In reach the closed-loop margin sits at 0.01845-0.01860 over the roundoff ensemble,
-    # across the two-digit boundary 0.0185: one digit there, the ratio beside it carries the
-    # verdict (docs/experiments.md).
+    # In reach the roundoff ensemble puts the closed-loop margin at 0.01845-0.01860, across
+    # the two-digit boundary 0.0185, and the ratio at 0.679-0.684, 0.001 short of 0.685: one
+    # digit and one decimal there; the ratio still carries the verdict (docs/experiments.md).
     values = [zmp_value("closed-loop margin", c.margin, digits=1 if rescaled else 2)]
     if o is not None:
         values.append(zmp_value("open-loop margin", o.margin))
-        values.append(Value("closed/open", c.margin / o.margin, decimals=2))
+        values.append(Value("closed/open", c.margin / o.margin, decimals=1 if rescaled else 2))
     travel = Value("trunk at its travel limit", c.limits.travel_fraction, "%", decimals=0)
     below_bound = c.margin <= limit
     below_open = o is None or c.margin < o.margin
